@@ -1,0 +1,33 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>softfinger_ros</name>
+  <version>0.1.0</version>
+  <description>
+    Quasi-static grasp prediction for two-finger grippers with hemispherical soft fingertips
+    (Inoue and Hirai): object pose, fingertip displacements and elastic energy from the finger
+    JointState, and grasp stability indices (Cutkosky and Wright, Watanabe) as diagnostics.
+  </description>
+  <maintainer email="dev@softfinger.invalid">softfinger_ros developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
