@@ -235,9 +235,9 @@ class QuasiStaticSolver:
             total = span - dxc - dys
             phi_r, phi_l = th - theta_r, th + theta_l
             cos_r, cos_l = cos(phi_r), cos(phi_l)
+            if total <= 0.0 or cos_r <= 0.0 or cos_l <= 0.0:
+                break                        # a face turned away or lost: no minimum here
             c_sum = cos_r + cos_l
-            if total <= 0.0 or c_sum <= 0.0:
-                break
             u = (dx * st - dy * ct) / total
             v = -(sin(phi_r) + sin(phi_l)) / c_sum
             slope = 3.0 * u - 2.0 * v                                   # d log U* / d theta
