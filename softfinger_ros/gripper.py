@@ -22,6 +22,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,8 +40,7 @@ class GraspStatus(enum.Enum):
     NO_MINIMUM = "no_minimum"          # no local minimum left near the tracked one: squeezed out
 
 
-@dataclass(frozen=True, slots=True)
-class GraspState:
+class GraspState(NamedTuple):
     """The quasi-static grasp for one pair of finger angles (SI units; NaN where undefined).
 
     ``x, y`` is the object point (``TwoFingerGripper.object_offset``) in ``gripper_base``;
@@ -217,9 +217,10 @@ class QuasiStaticSolver:
                              f"theta_r={theta_r!r}, theta_l={theta_l!r}")
         sin, cos = math.sin, math.cos
         L = self._length
-        olx, oly = L * sin(theta_l), L * cos(theta_l)
-        dx = self._spacing - L * sin(theta_r) - olx
-        dy = L * cos(theta_r) - oly
+        cr, sr, cl, sl = cos(theta_r), sin(theta_r), cos(theta_l), sin(theta_l)
+        olx, oly = L * sl, L * cl
+        dx = self._spacing - L * sr - olx
+        dy = L * cr - oly
         span = self._span
         if span - math.hypot(dx, dy) <= 0.0:
             self._theta = None
@@ -233,13 +234,13 @@ class QuasiStaticSolver:
             ct, st = cos(th), sin(th)
             dxc, dys = dx * ct, dy * st
             total = span - dxc - dys
-            phi_r, phi_l = th - theta_r, th + theta_l
-            cos_r, cos_l = cos(phi_r), cos(phi_l)
+            # cos and sin of the face tilts phi_r = th - theta_r, phi_l = th + theta_l
+            cos_r, cos_l = ct * cr + st * sr, ct * cl - st * sl
             if total <= 0.0 or cos_r <= 0.0 or cos_l <= 0.0:
                 break                        # a face turned away or lost: no minimum here
             c_sum = cos_r + cos_l
             u = (dx * st - dy * ct) / total
-            v = -(sin(phi_r) + sin(phi_l)) / c_sum
+            v = -((st * cr - ct * sr) + (st * cl + ct * sl)) / c_sum
             slope = 3.0 * u - 2.0 * v                                   # d log U* / d theta
             curvature = 3.0 * ((dxc + dys) / total - u * u) + 2.0 + 2.0 * v * v
             step = -slope / curvature if curvature > 0.0 else -math.copysign(max_step, slope)
@@ -266,9 +267,8 @@ class QuasiStaticSolver:
         ct, st = math.cos(th), math.sin(th)
         w, h = self._offset
         along_n = a - d_l + w
-        return GraspState(
+        return GraspState(  # positional: this is the hot path
             theta_r, theta_l, GraspStatus.OK if valid else GraspStatus.OUT_OF_DOMAIN,
-            theta_obj=th, d_r=d_r, d_l=d_l, energy=energy,
-            force_r=force, force_l=force,
-            x=olx + along_n * ct - h * st, y=oly + along_n * st + h * ct,
-            rotational_stiffness=energy * curvature, iterations=iterations)
+            th, d_r, d_l, energy, force, force,
+            olx + along_n * ct - h * st, oly + along_n * st + h * ct,
+            energy * curvature, iterations)
