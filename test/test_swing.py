@@ -1,0 +1,49 @@
+"""The swing sequence generator (paper Sec. V-B and VI) and the main job's outputs."""
+import math
+
+import numpy as np
+import pytest
+
+from softfinger_ros import demo
+from softfinger_ros.swing import swing_sequence
+
+DEG = math.pi / 180
+
+
+def test_swing_sequence_visits_the_papers_poses_in_order():
+    seq = swing_sequence(rate_hz=100.0, swings=3, speed=20 * DEG, hold=0.5)
+    assert seq.t[0] == 0.0 and np.all(np.diff(seq.t) > 0)
+    np.testing.assert_allclose(np.diff(seq.t)[:-1], 0.01, atol=1e-12)
+    # phase 0 parallel, phase 1 both closed by 8 deg, then 20 deg either side: (l, r) poses
+    assert np.all(seq.theta_r[seq.phase == 0] == 0) and np.all(seq.theta_l[seq.phase == 0] == 0)
+    ends = np.flatnonzero(np.r_[(np.diff(seq.phase) != 0) | (np.diff(seq.swing) != 0), True])
+    poses = [(seq.phase[i], round(seq.theta_l[i] / DEG, 9), round(seq.theta_r[i] / DEG, 9))
+             for i in ends]
+    assert poses == [(0, 0, 0), (1, 8, 8)] + [(2, -12, 28), (3, 28, -12)] * 3
+    # the fingers move together: theta_r + theta_l is 16 deg during every swing
+    swinging = seq.phase >= 2
+    np.testing.assert_allclose(seq.theta_r[swinging] + seq.theta_l[swinging], 16 * DEG, atol=1e-12)
+    # duration: 0.5 s hold, 8 deg closing, 20 deg, then 40 deg per later phase, at 20 deg/s
+    assert seq.t[-1] == pytest.approx(0.5 + (8 + 20 + 40 * 5) / 20)
+    assert np.max(np.abs(np.diff(seq.theta_r))) <= 20 * DEG / 100 + 1e-12
+
+
+@pytest.mark.parametrize("kwargs", [dict(rate_hz=0.0), dict(rate_hz=float("nan")),
+                                    dict(swings=0), dict(speed=-1.0), dict(hold=-0.1)])
+def test_swing_sequence_rejects_bad_options(kwargs):
+    with pytest.raises(ValueError):
+        swing_sequence(**kwargs)
+
+
+def test_main_job_prints_the_phase_table_and_writes_the_figures(tmp_path, capsys):
+    assert demo.main(["--out", str(tmp_path), "--swings", "1"]) == 0
+    out = capsys.readouterr().out
+    rows = [line.split() for line in out.splitlines() if line[:6].strip().replace(".", "").isdigit()]
+    assert [r[1] for r in rows] == ["0", "1", "2", "3"]
+    closed = rows[1]   # end of phase 1: symmetric, theta_obj = 0, d_r = d_l
+    assert float(closed[5]) == 0.0 and closed[6] == closed[7]
+    ccw = rows[2]      # t, phase, name, #, theta_r, theta_l, theta_obj, d_r, d_l, U, status
+    assert float(ccw[6]) < 0 and float(ccw[8]) > float(ccw[7])
+    for name in ("fig5_energy_vs_orientation.png", "fig10_swing_sequence.png"):
+        data = (tmp_path / name).read_bytes()
+        assert data.startswith(b"\x89PNG") and len(data) > 10_000
