@@ -1,0 +1,27 @@
+"""The paper's swing sequence as a bag of sensor_msgs/JointState on /joint_states."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..swing import swing_sequence
+from . import cdr, schemas
+from .process import INPUT_TOPIC, LEFT_JOINT, RIGHT_JOINT
+from .writer import BagWriter
+
+# 2025-12-06T05:33:20Z: a fixed, realistic epoch so stamps are neither zero nor the wall clock
+DEFAULT_START_NS = 1_765_000_000 * 1_000_000_000
+
+
+def make_swing_bag(path: str | Path, rate_hz: float = 100.0, swings: int = 3,
+                   start_ns: int = DEFAULT_START_NS, compression: str = "zstd") -> int:
+    """Write the sequence; header stamp = log time = publish time = start + t. Returns the count."""
+    seq = swing_sequence(rate_hz=rate_hz, swings=swings)
+    names = (RIGHT_JOINT, LEFT_JOINT)
+    with BagWriter(path, compression=compression) as bag:
+        bag.add_topic(INPUT_TOPIC, schemas.JOINT_STATE)
+        for t, theta_r, theta_l in zip(seq.t.tolist(), seq.theta_r.tolist(), seq.theta_l.tolist()):
+            stamp = start_ns + round(t * 1e9)
+            sec, nanosec = divmod(stamp, 1_000_000_000)
+            bag.write(INPUT_TOPIC, cdr.encode_joint_state(sec, nanosec, "", names,
+                                                          (theta_r, theta_l)), stamp)
+        return bag.message_count

@@ -1,0 +1,144 @@
+"""``softfinger``: bag tools for the swing sequence and the nodes' topics.
+
+Subcommands: make-bag, info, process, plot (no middleware), play, record (rclpy). Errors print
+one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _make_bag(args) -> int:
+    from .bag.swing_bag import make_swing_bag
+    count = make_swing_bag(args.out, rate_hz=args.rate, swings=args.swings,
+                           start_ns=args.start_ns, compression=args.compression)
+    print(f"wrote {count} JointState messages on /joint_states to {args.out}")
+    return 0
+
+
+def _info(args) -> int:
+    from .bag.info import bag_info
+    info = bag_info(args.bag)
+    print(info.format())
+    if info.truncated:
+        print(f"softfinger: error: {info.truncated}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _process(args) -> int:
+    from .bag.process import process_bag
+    from .bag.reader import BagTruncated
+    try:
+        summary = process_bag(args.input, args.output, topic=args.topic,
+                              right_joint=args.right_joint, left_joint=args.left_joint,
+                              compression=args.compression)
+    except BagTruncated as exc:
+        _print_summary(exc.summary, args.output)
+        raise
+    _print_summary(summary, args.output)
+    return 0
+
+
+def _print_summary(summary, output) -> None:
+    print(f"read {summary.input_messages} JointState messages, solved {summary.solved}")
+    for reason, count in sorted(summary.skipped.items()):
+        print(f"  not published ({reason}): {count}")
+    for topic, count in summary.written.items():
+        print(f"  {topic}: {count}")
+    print(f"wrote {output}")
+
+
+def _plot(args) -> int:
+    from .bag.plot import plot_outputs
+    for path in plot_outputs(args.bag, args.out):
+        print(f"wrote {path}")
+    return 0
+
+
+def _play(args) -> int:
+    from .bag.play import play_bag
+    count = play_bag(args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
+                     clock=args.clock, start_delay=args.delay)
+    print(f"published {count} messages")
+    return 0
+
+
+def _record(args) -> int:
+    from .bag.record import record_bag
+    count = record_bag(args.bag, topics=args.topics, duration=args.duration,
+                       compression=args.compression, max_messages=args.max_messages)
+    print(f"recorded {count} messages to {args.bag}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="softfinger", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    compression = dict(choices=("zstd", "lz4", "none"), default="zstd",
+                       help="chunk compression (default zstd)")
+
+    p = sub.add_parser("make-bag", help="write the paper's swing sequence as /joint_states")
+    p.add_argument("out", type=Path, nargs="?", default=Path("swing_sequence.mcap"))
+    p.add_argument("--rate", type=float, default=100.0, help="sample rate [Hz] (default 100)")
+    p.add_argument("--swings", type=int, default=3, help="number of swings (default 3)")
+    p.add_argument("--start-ns", type=int, default=None,
+                   help="stamp of the first sample [ns since epoch] (default fixed, 2025-12-06)")
+    p.add_argument("--compression", **compression)
+    p.set_defaults(run=_make_bag)
+
+    p = sub.add_parser("info", help="topics, types, counts and duration of a bag")
+    p.add_argument("bag", type=Path)
+    p.set_defaults(run=_info)
+
+    p = sub.add_parser("process", help="run the solver over a bag's JointState offline")
+    p.add_argument("input", type=Path)
+    p.add_argument("output", type=Path)
+    p.add_argument("--topic", default="/joint_states", help="input topic (default /joint_states)")
+    p.add_argument("--right-joint", default="right_finger_joint")
+    p.add_argument("--left-joint", default="left_finger_joint")
+    p.add_argument("--compression", **compression)
+    p.set_defaults(run=_process)
+
+    p = sub.add_parser("plot", help="PNG figures from an outputs bag")
+    p.add_argument("bag", type=Path)
+    p.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
+    p.set_defaults(run=_plot)
+
+    p = sub.add_parser("play", help="publish a bag's messages with their recorded timing")
+    p.add_argument("bag", type=Path)
+    p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
+    p.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
+    p.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    p.add_argument("--clock", action="store_true", help="publish /clock from the log times")
+    p.add_argument("--delay", type=float, default=0.5,
+                   help="seconds to wait for subscribers before the first message (default 0.5)")
+    p.set_defaults(run=_play)
+
+    p = sub.add_parser("record", help="record topics into a bag until Ctrl-C")
+    p.add_argument("bag", type=Path)
+    p.add_argument("--topics", nargs="+", required=True)
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument("--max-messages", type=int, default=None, help="stop after this many messages")
+    p.add_argument("--compression", **compression)
+    p.set_defaults(run=_record)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "start_ns", 0) is None:
+        from .bag.swing_bag import DEFAULT_START_NS
+        args.start_ns = DEFAULT_START_NS
+    from .bag.reader import BagError
+    try:
+        return args.run(args)
+    except (BagError, ValueError, OSError) as exc:
+        print(f"softfinger: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
