@@ -10,3 +10,80 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+# ---- ROS fixtures of the node tests (test_nodes_*.py) -------------------------------------------
+import time as _time
+
+import pytest
+
+
+class RosHarness:
+    """One rclpy Context and SingleThreadedExecutor per test; waits on conditions, never sleeps."""
+
+    def __init__(self, args=None):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
+        self.context = Context()
+        rclpy.init(args=args, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def node(self, name):
+        return self.add(self.rclpy.create_node(name, context=self.context))
+
+    def spin_until(self, predicate, timeout=10.0):
+        """Spin until ``predicate()`` is true; returns its final value (False on timeout)."""
+        deadline = _time.monotonic() + timeout
+        while not predicate():
+            if _time.monotonic() > deadline:
+                return predicate()
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def wait_matched(self, *endpoints, timeout=10.0):
+        """Wait until every publisher has a subscription and every subscription a publisher."""
+        def matched():
+            for e in endpoints:
+                count = (e.get_subscription_count() if hasattr(e, "get_subscription_count")
+                         else e.get_publisher_count())
+                if count < 1:
+                    return False
+            return True
+        assert self.spin_until(matched, timeout), "endpoints never matched"
+
+    def close(self):
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def ros():
+    harness = RosHarness()
+    yield harness
+    harness.close()
+
+
+@pytest.fixture
+def ros_factory():
+    """Make harnesses with custom rclpy args (e.g. --params-file); all are closed at the end."""
+    made = []
+
+    def make(args=None):
+        made.append(RosHarness(args))
+        return made[-1]
+
+    yield make
+    for harness in made:
+        harness.close()

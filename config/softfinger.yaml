@@ -1,0 +1,38 @@
+# softfinger_ros parameters: the paper's simulation (Inoue & Hirai 2005, Sec. V-B) and this
+# package's default widths. ROS 2 params file; load it into both nodes with
+#   ros2 run softfinger_ros solver_node --ros-args --params-file <this file>
+#   ros2 run softfinger_ros stability_node --ros-args --params-file <this file>
+# The model and the joint mapping are shared ("/**" matches every node): both nodes must use the
+# same values, or stability_node reports ERROR ("model matches solver": false).
+# Doubles must be written with a decimal point (304000.0, not 304000).
+/**:
+  ros__parameters:
+    # model [SI]
+    young_modulus: 304000.0        # E [Pa] (0.304 MPa)
+    fingertip_radius: 0.020        # a [m] (40 mm diameter)
+    finger_length: 0.051           # L [m]
+    finger_spacing: 0.070          # W_fi [m] = W_obj + 2a: fingertips just touch at phase 0
+    object_width: 0.030            # W_obj [m]
+    object_offset: [0.0, 0.0]      # reported point from the object's centre [m] (normal, face)
+    # driver joints -> model closing angles: theta = sign * (position - offset) [rad]
+    right_joint: right_finger_joint
+    left_joint: left_finger_joint
+    right_sign: 1
+    left_sign: 1
+    right_offset: 0.0
+    left_offset: 0.0
+    hardware_id: softfinger_gripper
+
+solver_node:
+  ros__parameters:
+    frame_id: gripper_base
+    status_period: 1.0             # [s] solver_status heartbeat
+    input_queue_depth: 100         # joint_states queue [messages]
+
+stability_node:
+  ros__parameters:
+    publish_rate: 1.0              # /diagnostics [Hz]
+    stale_timeout: 3.0             # [s] without solver output -> STALE
+    warn_depth_margin_ratio: 0.25  # WARN when a - d < 0.25 a
+    warn_tilt_margin: 0.1          # [rad] WARN when the tilt is within this of the model's limit
+    warn_rotational_stiffness: 0.0 # [N m/rad] WARN below this; 0 = off

@@ -1,0 +1,15 @@
+"""ROS 2 front ends of the core: solver_node and stability_node, and their node-free helpers.
+
+Everything a node does besides talking to the middleware lives in functions and classes that take
+plain core objects and messages and need no node or context, so the offline bag processing can
+produce exactly the same outputs:
+
+- :mod:`.messages`: ``solver_outputs`` (GraspState -> PoseStamped / JointState / Float64), stamps,
+  quaternions, the solver's status message;
+- :mod:`.pipeline`: ``JointMapping``, ``SolverPipeline`` (JointState in -> state, outputs, counters,
+  episodes) and ``StateJoiner`` (solver outputs joined back into the exact GraspState by stamp);
+- :mod:`.diagnostics`: REP-107 levels, ``TaskReport``, ``DiagnosticTask`` and ``DiagnosticUpdater``
+  (the useful part of diagnostic_updater: named tasks, rate limits, timing, STALE);
+- :mod:`.tasks`: the energy-well and solver statuses (``energy_well_status``, ...);
+- :mod:`.parameters`: parameter descriptors, defaults and validation shared by both nodes.
+"""

@@ -1,0 +1,139 @@
+"""ROS parameters of both nodes: one table of names, defaults (the paper's values), units and ranges.
+
+``declare(node, specs)`` declares them with descriptors; ``model_from_values(values)`` builds the
+core objects and raises ValueError with a reason for anything the core or the mapping rejects, so
+a node validates a run-time change by building the new model before accepting it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+
+from ..fingertip import HemisphericalFingertip
+from ..gripper import TwoFingerGripper
+from ..params import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH, PAPER_FINGER_LENGTH,
+                      PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS)
+from .pipeline import JointMapping
+
+_TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
+          str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
+          list: ParameterType.PARAMETER_DOUBLE_ARRAY}
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    default: Any
+    description: str          # with the unit in brackets
+    range: tuple | None = None  # (from, to[, step]) for numbers
+    read_only: bool = False
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(name=self.name, type=_TYPES[type(self.default)],
+                                description=self.description, read_only=self.read_only)
+        if self.range is not None:
+            lo, hi, *step = self.range
+            if isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=step[0] if step else 1)]
+            else:
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                             step=0.0)]
+        return d
+
+
+MODEL = (
+    ParamSpec("young_modulus", PAPER_YOUNG_MODULUS,
+              "Young's modulus E of the fingertip material [Pa]", (1.0e2, 1.0e11)),
+    ParamSpec("fingertip_radius", PAPER_FINGERTIP_RADIUS,
+              "radius a of the hemispherical fingertip [m]", (1.0e-4, 1.0)),
+    ParamSpec("finger_length", PAPER_FINGER_LENGTH,
+              "finger length L, joint axis to fingertip centre [m]", (1.0e-3, 5.0)),
+    ParamSpec("finger_spacing", DEFAULT_FINGER_SPACING,
+              "finger spacing W_fi, left joint axis to right joint axis [m]", (1.0e-3, 5.0)),
+    ParamSpec("object_width", DEFAULT_OBJECT_WIDTH,
+              "object width W_obj between the two grasped faces [m]", (1.0e-4, 5.0)),
+    ParamSpec("object_offset", [0.0, 0.0],
+              "point reported as object_pose, offset from the object's centre [m]: "
+              "[along the left face's inward normal, along the face]; "
+              "[-object_width/2, 0] is the paper's reference point on the left face"),
+)
+
+MAPPING = (
+    ParamSpec("right_joint", "right_finger_joint", "JointState name of the right finger joint"),
+    ParamSpec("left_joint", "left_finger_joint", "JointState name of the left finger joint"),
+    ParamSpec("right_sign", 1, "+1 if the driver's positive right position closes the finger, "
+              "-1 if it opens it [1]", (-1, 1, 2)),
+    ParamSpec("left_sign", 1, "+1 if the driver's positive left position closes the finger, "
+              "-1 if it opens it [1]", (-1, 1, 2)),
+    ParamSpec("right_offset", 0.0, "driver position of the right joint with the finger parallel "
+              "(model angle = sign * (position - offset)) [rad]", (-2 * math.pi, 2 * math.pi)),
+    ParamSpec("left_offset", 0.0, "driver position of the left joint with the finger parallel "
+              "(model angle = sign * (position - offset)) [rad]", (-2 * math.pi, 2 * math.pi)),
+)
+
+HARDWARE_ID = ParamSpec("hardware_id", "softfinger_gripper",
+                        "hardware_id of the diagnostic statuses (REP-107)")
+
+SOLVER = MODEL + MAPPING + (
+    HARDWARE_ID,
+    ParamSpec("frame_id", "gripper_base", "frame_id of all outputs: the gripper base frame"),
+    ParamSpec("status_period", 1.0, "period of the solver_status heartbeat; it is also "
+              "published at once when the input case changes [s]", (0.01, 60.0)),
+    ParamSpec("input_queue_depth", 100, "depth of the joint_states subscription queue [messages]",
+              (1, 10000), read_only=True),
+)
+
+STABILITY = MODEL + MAPPING + (
+    HARDWARE_ID,
+    ParamSpec("publish_rate", 1.0, "rate of the DiagnosticArray on /diagnostics [Hz]", (0.01, 100.0)),
+    ParamSpec("stale_timeout", 3.0, "statuses are STALE after this long without solver output "
+              "[s]", (0.01, 3600.0)),
+    ParamSpec("warn_depth_margin_ratio", 0.25, "energy well WARN when a fingertip's depth margin "
+              "a - d is below this fraction of the radius a [1]", (0.0, 1.0)),
+    ParamSpec("warn_tilt_margin", 0.1, "energy well WARN when a face's tilt margin to the model's "
+              "limit is below this [rad]", (0.0, math.pi / 2)),
+    ParamSpec("warn_rotational_stiffness", 0.0, "energy well WARN when the rotational stiffness is "
+              "below this; 0 disables (it scales with d^3 and depends on the grasp) [N m/rad]",
+              (0.0, 1.0e6)),
+)
+
+
+def declare(node, specs) -> None:
+    """Declare ``specs`` on ``node`` (values from overrides / --params-file take precedence)."""
+    for spec in specs:
+        node.declare_parameter(spec.name, spec.default, spec.descriptor())
+
+
+def values(node, specs) -> dict[str, Any]:
+    return {spec.name: node.get_parameter(spec.name).value for spec in specs}
+
+
+def model_from_values(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping]:
+    """The gripper and the joint mapping for a parameter dict; ValueError with a reason."""
+    offset = list(values["object_offset"])
+    if len(offset) != 2:
+        raise ValueError(f"object_offset must have 2 elements [m, m], got {offset!r}")
+    width = float(values["object_width"])
+    tip = HemisphericalFingertip(radius=float(values["fingertip_radius"]),
+                                 young_modulus=float(values["young_modulus"]))
+    gripper = TwoFingerGripper(tip, finger_length=float(values["finger_length"]),
+                               finger_spacing=float(values["finger_spacing"]),
+                               object_width=width,
+                               object_offset=(0.5 * width + float(offset[0]), float(offset[1])))
+    mapping = JointMapping(right_joint=str(values["right_joint"]), left_joint=str(values["left_joint"]),
+                           right_sign=int(values["right_sign"]), left_sign=int(values["left_sign"]),
+                           right_offset=float(values["right_offset"]),
+                           left_offset=float(values["left_offset"]))
+    return gripper, mapping
+
+
+def merged(node, specs, changes) -> dict[str, Any]:
+    """Current values of ``specs`` with the proposed ``changes`` (rclpy Parameters) applied."""
+    out = values(node, specs)
+    for p in changes:
+        if p.name in out:
+            out[p.name] = p.value
+    return out

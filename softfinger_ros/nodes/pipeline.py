@@ -1,0 +1,301 @@
+"""Node-free input handling of solver_node and the stamp join of stability_node.
+
+``SolverPipeline.handle(joint_state)`` does everything solver_node does with one message except
+publishing and logging: map the driver's joints to the model's closing angles, reject malformed
+input, restart tracking when the stamp goes backwards, solve, build the outputs, count every case
+and tell when a new episode of a case starts (for logging once per episode).
+
+``StateJoiner`` rebuilds, from solver_node's own outputs and the joint angles, exactly the
+GraspState the solver published for a stamp -- the stability node never re-solves.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+from sensor_msgs.msg import JointState
+
+from ..gripper import GraspState, GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from .messages import FINGERTIP_NAMES, solver_outputs, stamp_to_ns, yaw_from_quaternion
+
+
+class InputCase(enum.Enum):
+    """What happened to one JointState message (the value is the counter's key)."""
+
+    OK = "solved ok"
+    NO_CONTACT = "no contact"
+    OUT_OF_DOMAIN = "out of validity domain"
+    NO_MINIMUM = "no local minimum"
+    MISSING_JOINT = "missing finger joint"
+    LENGTH_MISMATCH = "length mismatch"
+    NON_FINITE = "non-finite angle"
+
+    @property
+    def rejected(self) -> bool:
+        """The message was malformed and not solved at all."""
+        return self in (InputCase.MISSING_JOINT, InputCase.LENGTH_MISMATCH, InputCase.NON_FINITE)
+
+    @property
+    def problem(self) -> bool:
+        """Anything but a solved, valid grasp or open fingers."""
+        return self not in (InputCase.OK, InputCase.NO_CONTACT)
+
+
+_CASE_OF_STATUS = {GraspStatus.OK: InputCase.OK, GraspStatus.NO_CONTACT: InputCase.NO_CONTACT,
+                   GraspStatus.OUT_OF_DOMAIN: InputCase.OUT_OF_DOMAIN,
+                   GraspStatus.NO_MINIMUM: InputCase.NO_MINIMUM}
+
+STAMP_BACKWARDS = "stamp went backwards"
+INPUTS_RECEIVED = "inputs received"
+COUNTER_KEYS = (INPUTS_RECEIVED, *(case.value for case in InputCase), STAMP_BACKWARDS)
+
+
+class InputError(ValueError):
+    """A JointState the solver cannot use; ``case`` says why."""
+
+    def __init__(self, case: InputCase, reason: str):
+        super().__init__(reason)
+        self.case = case
+
+
+@dataclass(frozen=True)
+class JointMapping:
+    """Driver joint -> model closing angle: ``theta = sign * (position - offset)`` [rad].
+
+    ``offset`` is the driver's position at which the finger is parallel (the model's zero);
+    ``sign`` is +1 if the driver's positive direction closes the finger, -1 if it opens it
+    (a mirrored mimic joint).
+    """
+
+    right_joint: str = "right_finger_joint"
+    left_joint: str = "left_finger_joint"
+    right_sign: int = 1
+    left_sign: int = 1
+    right_offset: float = 0.0
+    left_offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        for side in ("right", "left"):
+            if getattr(self, f"{side}_sign") not in (1, -1):
+                raise ValueError(f"{side}_sign must be 1 or -1, got {getattr(self, f'{side}_sign')!r}")
+            offset = getattr(self, f"{side}_offset")
+            if not math.isfinite(offset):
+                raise ValueError(f"{side}_offset must be finite, got {offset!r}")
+            if not getattr(self, f"{side}_joint"):
+                raise ValueError(f"{side}_joint must not be empty")
+        if self.right_joint == self.left_joint:
+            raise ValueError(f"right_joint and left_joint are both {self.right_joint!r}")
+
+    def angles(self, msg: JointState) -> tuple[float, float]:
+        """(theta_r, theta_l) [rad] from a JointState, or InputError."""
+        names = msg.name
+        if len(msg.position) != len(names):
+            raise InputError(InputCase.LENGTH_MISMATCH,
+                             f"JointState has {len(names)} names but {len(msg.position)} positions")
+        try:
+            i_r = names.index(self.right_joint)
+            i_l = names.index(self.left_joint)
+        except ValueError:
+            missing = [j for j in (self.right_joint, self.left_joint) if j not in names]
+            raise InputError(InputCase.MISSING_JOINT,
+                             f"JointState lacks finger joint(s) {missing} (has {list(names)})") from None
+        p_r, p_l = float(msg.position[i_r]), float(msg.position[i_l])
+        if not (math.isfinite(p_r) and math.isfinite(p_l)):
+            raise InputError(InputCase.NON_FINITE,
+                             f"non-finite finger position(s): {self.right_joint}={p_r}, "
+                             f"{self.left_joint}={p_l}")
+        return self.right_sign * (p_r - self.right_offset), self.left_sign * (p_l - self.left_offset)
+
+
+def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
+    """A string that is equal for two nodes exactly when they use the same model and mapping."""
+    tip = gripper.fingertip
+    w, h = gripper.object_offset
+    return (f"E={tip.young_modulus!r} a={tip.radius!r} L={gripper.finger_length!r} "
+            f"W_fi={gripper.finger_spacing!r} W_obj={gripper.object_width!r} w={w!r} h={h!r} "
+            f"right={mapping.right_joint}:{mapping.right_sign}:{mapping.right_offset!r} "
+            f"left={mapping.left_joint}:{mapping.left_sign}:{mapping.left_offset!r}")
+
+
+@dataclass
+class HandleResult:
+    """The outcome of one input: its case, the solved state (None if rejected), the messages to
+    publish (``solver_outputs``; all None if rejected), whether the case starts a new episode,
+    whether tracking was restarted because the stamp went backwards, and a reason for problems."""
+
+    case: InputCase
+    stamp_ns: int
+    state: GraspState | None = None
+    outputs: tuple = (None, None, None)
+    new_episode: bool = False
+    restarted: bool = False
+    reason: str = ""
+
+
+@dataclass
+class SolverPipeline:
+    """solver_node without the middleware (see the module doc). Counters survive reconfiguration."""
+
+    gripper: TwoFingerGripper
+    mapping: JointMapping = field(default_factory=JointMapping)
+    frame_id: str = "gripper_base"
+
+    def __post_init__(self) -> None:
+        self.solver = QuasiStaticSolver(self.gripper)
+        self.counters: dict[str, int] = {key: 0 for key in COUNTER_KEYS}
+        self.last_case: InputCase | None = None
+        self.last_stamp_ns: int | None = None
+        self.last_reason = ""
+
+    def reconfigure(self, gripper: TwoFingerGripper, mapping: JointMapping, frame_id: str) -> None:
+        """Swap the model atomically; tracking restarts from first contact."""
+        self.gripper, self.mapping, self.frame_id = gripper, mapping, frame_id
+        self.solver = QuasiStaticSolver(gripper)
+        self.last_stamp_ns = None
+        self.last_case = None
+
+    @property
+    def signature(self) -> str:
+        return model_signature(self.gripper, self.mapping)
+
+    def handle(self, msg: JointState) -> HandleResult:
+        self.counters[INPUTS_RECEIVED] += 1
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        try:
+            theta_r, theta_l = self.mapping.angles(msg)
+        except InputError as error:
+            return self._finish(HandleResult(error.case, stamp_ns, reason=str(error)))
+        restarted = self.last_stamp_ns is not None and stamp_ns < self.last_stamp_ns
+        if restarted:
+            self.counters[STAMP_BACKWARDS] += 1
+            self.solver.reset()
+        self.last_stamp_ns = stamp_ns
+        state = self.solver.solve(theta_r, theta_l)
+        case = _CASE_OF_STATUS[state.status]
+        reason = ""
+        if case is InputCase.OUT_OF_DOMAIN:
+            reason = (f"fingertip outside the model's validity domain (d_r={state.d_r:.6g} m, "
+                      f"d_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)")
+        elif case is InputCase.NO_MINIMUM:
+            reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
+                      f"theta_l={theta_l:.6g} rad: the object is squeezed out")
+        result = HandleResult(case, stamp_ns, state,
+                              solver_outputs(state, msg.header.stamp, self.frame_id),
+                              restarted=restarted, reason=reason)
+        return self._finish(result)
+
+    def _finish(self, result: HandleResult) -> HandleResult:
+        self.counters[result.case.value] += 1
+        result.new_episode = result.case is not self.last_case
+        self.last_case = result.case
+        if result.reason:
+            self.last_reason = result.reason
+        return result
+
+
+@dataclass(frozen=True)
+class JoinedSample:
+    """The pieces of one published solver state, joined by stamp."""
+
+    stamp_ns: int
+    theta_r: float
+    theta_l: float
+    d_r: float
+    d_l: float
+    force_r: float
+    force_l: float
+    pose: tuple[float, float, float] | None    # (x, y, theta_obj) or None for no contact
+
+    def state(self, gripper: TwoFingerGripper) -> GraspState:
+        """The GraspState the solver published (energy from eq. 27 at the same point)."""
+        if self.pose is None:
+            return GraspState(self.theta_r, self.theta_l, GraspStatus.NO_CONTACT)
+        x, y, theta_obj = self.pose
+        energy = float(gripper.total_energy(self.d_r, theta_obj, self.theta_r, self.theta_l))
+        partial = GraspState(self.theta_r, self.theta_l, GraspStatus.OK, theta_obj=theta_obj,
+                             d_r=self.d_r, d_l=self.d_l, energy=energy, force_r=self.force_r,
+                             force_l=self.force_l, x=x, y=y)
+        h = gripper.energy_hessian(partial)
+        rot = float(h[1, 1] - h[0, 1] ** 2 / h[0, 0])
+        return GraspState(self.theta_r, self.theta_l, GraspStatus.OK, theta_obj=theta_obj,
+                          d_r=self.d_r, d_l=self.d_l, energy=energy, force_r=self.force_r,
+                          force_l=self.force_l, x=x, y=y, rotational_stiffness=rot)
+
+
+class StateJoiner:
+    """Joins joint_states, fingertip_displacements and object_pose by header.stamp.
+
+    A stamp is complete when its joint angles and displacements are known and, unless the
+    displacements are zero (no contact: the solver publishes no pose), its pose. Every complete
+    stamp replaces :attr:`latest` (arrival order, so a bag that restarts is followed). Partial
+    stamps are kept in bounded FIFO buffers.
+    """
+
+    def __init__(self, mapping: JointMapping, capacity: int = 1000):
+        self.mapping = mapping
+        self.capacity = capacity
+        self.latest: JoinedSample | None = None
+        self.completed = 0
+        self._angles: OrderedDict[int, tuple[float, float]] = OrderedDict()
+        self._disp: OrderedDict[int, tuple[float, float, float, float]] = OrderedDict()
+        self._pose: OrderedDict[int, tuple[float, float, float]] = OrderedDict()
+
+    def clear(self) -> None:
+        self._angles.clear()
+        self._disp.clear()
+        self._pose.clear()
+        self.latest = None
+
+    def _put(self, buffer: OrderedDict, key: int, value) -> None:
+        buffer[key] = value
+        buffer.move_to_end(key)
+        while len(buffer) > self.capacity:
+            buffer.popitem(last=False)
+
+    def angles_at(self, stamp_ns: int) -> tuple[float, float] | None:
+        return self._angles.get(stamp_ns)
+
+    def add_joint_state(self, msg: JointState) -> JoinedSample | None:
+        try:
+            angles = self.mapping.angles(msg)
+        except InputError:
+            return None
+        key = stamp_to_ns(msg.header.stamp)
+        self._put(self._angles, key, angles)
+        return self._try(key)
+
+    def add_displacements(self, msg: JointState) -> JoinedSample | None:
+        try:
+            i_r, i_l = msg.name.index(FINGERTIP_NAMES[0]), msg.name.index(FINGERTIP_NAMES[1])
+            value = (float(msg.position[i_r]), float(msg.position[i_l]),
+                     float(msg.effort[i_r]), float(msg.effort[i_l]))
+        except (ValueError, IndexError):
+            return None
+        key = stamp_to_ns(msg.header.stamp)
+        self._put(self._disp, key, value)
+        return self._try(key)
+
+    def add_pose(self, msg) -> JoinedSample | None:
+        p, q = msg.pose.position, msg.pose.orientation
+        key = stamp_to_ns(msg.header.stamp)
+        self._put(self._pose, key, (float(p.x), float(p.y), yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        return self._try(key)
+
+    def _try(self, key: int) -> JoinedSample | None:
+        angles = self._angles.get(key)
+        disp = self._disp.get(key)
+        if angles is None or disp is None:
+            return None
+        contact = disp[0] != 0.0 or disp[1] != 0.0
+        pose = self._pose.get(key) if contact else None
+        if contact and pose is None:
+            return None
+        sample = JoinedSample(key, angles[0], angles[1], *disp, pose)
+        del self._angles[key]
+        del self._disp[key]
+        self._pose.pop(key, None)
+        self.latest = sample
+        self.completed += 1
+        return sample

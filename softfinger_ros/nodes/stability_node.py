@@ -1,0 +1,173 @@
+"""stability_node: the grasp's stability as diagnostic_msgs/DiagnosticArray on /diagnostics.
+
+    ros2 run softfinger_ros stability_node --ros-args --params-file config/softfinger.yaml
+
+Subscribes ``joint_states`` (best effort), ``fingertip_displacements``, ``object_pose`` and
+``solver_status`` (solver_node's outputs) and joins them by header.stamp into exactly the state
+the solver published (:class:`~softfinger_ros.nodes.pipeline.StateJoiner`); it never re-solves.
+Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status per task, named
+``"<node name>: <task>"``. Tasks of this issue: ``energy well`` and ``solver``. More status
+families plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState
+
+from ..gripper import GraspState, GraspStatus
+from . import parameters
+from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
+from .pipeline import INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature
+from .solver_node import STATUS_QOS, executor_from_args, input_qos, spin
+from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
+                    SolverTask, energy_well_task, parse_stamp)
+
+SOLVER_OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+_PLACEHOLDER = {InputCase.OUT_OF_DOMAIN.name: GraspStatus.OUT_OF_DOMAIN,
+                InputCase.NO_MINIMUM.name: GraspStatus.NO_MINIMUM}
+
+
+class StabilityNode(Node):
+    def __init__(self, node_name: str = "stability_node", **kwargs):
+        super().__init__(node_name, **kwargs)
+        parameters.declare(self, parameters.STABILITY)
+        self._configure(parameters.values(self, parameters.STABILITY))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.joiner = StateJoiner(self.mapping)
+        self.solver_values: dict[str, str] = {}
+        self._last_life = -float("inf")     # monotonic time the solver last showed progress
+        self._inputs_seen: int | None = None
+        self.updater = DiagnosticUpdater(self.get_name(), self.hardware_id)
+        self._solver_task = SolverTask(model_signature(self.gripper, self.mapping))
+        self.add_task(DiagnosticTask(ENERGY_WELL, energy_well_task))
+        self.add_task(DiagnosticTask(SOLVER, self._solver_task, needs_state=False))
+
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_joint_state,
+                                 input_qos(100))
+        self.create_subscription(JointState, "fingertip_displacements", self._on_displacements,
+                                 SOLVER_OUTPUT_QOS)
+        self.create_subscription(PoseStamped, "object_pose", self._on_pose, SOLVER_OUTPUT_QOS)
+        self.create_subscription(DiagnosticArray, "solver_status", self._on_solver_status,
+                                 STATUS_QOS)
+        self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
+
+    # -- configuration ----------------------------------------------------------------------
+    def _configure(self, values) -> None:
+        self.gripper, self.mapping = parameters.model_from_values(values)
+        self.hardware_id = values["hardware_id"]
+        self.stale_timeout = float(values["stale_timeout"])
+        self._rate = float(values["publish_rate"])
+        self.thresholds = EnergyWellThresholds(values["warn_depth_margin_ratio"],
+                                               values["warn_tilt_margin"],
+                                               values["warn_rotational_stiffness"])
+
+    def _on_set_parameters(self, changes) -> SetParametersResult:
+        values = parameters.merged(self, parameters.STABILITY, changes)
+        try:
+            parameters.model_from_values(values)
+        except (ValueError, TypeError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._configure(values)
+        self.joiner.mapping = self.mapping
+        self.joiner.clear()
+        self.updater.hardware_id = self.hardware_id
+        self._solver_task.signature = model_signature(self.gripper, self.mapping)
+        if any(p.name == "publish_rate" for p in changes):
+            self._timer.cancel()
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
+        return SetParametersResult(successful=True)
+
+    def add_task(self, task: DiagnosticTask) -> None:
+        """Plug in a status family: ``task.run(ctx: EvaluationContext) -> TaskReport``."""
+        self.updater.add(task)
+
+    # -- input ------------------------------------------------------------------------------
+    def _alive(self) -> None:
+        self._last_life = time.monotonic()
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        if self.joiner.add_joint_state(msg) is not None:
+            self._alive()
+
+    def _on_displacements(self, msg: JointState) -> None:
+        if self.joiner.add_displacements(msg) is not None:
+            self._alive()
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        if self.joiner.add_pose(msg) is not None:
+            self._alive()
+
+    def _on_solver_status(self, msg: DiagnosticArray) -> None:
+        if not msg.status:
+            return
+        values = {kv.key: kv.value for kv in msg.status[0].values}
+        self.solver_values = values
+        try:
+            inputs = int(values.get(INPUTS_KEY, "0"))
+        except ValueError:
+            return
+        if self._inputs_seen is not None and inputs != self._inputs_seen:
+            self._alive()    # inputs arrive even if none of them gives an output
+        self._inputs_seen = inputs
+
+    # -- evaluation -------------------------------------------------------------------------
+    def current_state(self) -> tuple[GraspState | None, int | None]:
+        """The state to evaluate: the latest joined one, unless the solver reported a later input
+        that had no valid minimum (no output to join), then that case with its angles."""
+        sample = self.joiner.latest
+        case = self.solver_values.get(LAST_CASE)
+        solver_stamp = parse_stamp(self.solver_values.get(LAST_STAMP, "none"))
+        if case in _PLACEHOLDER and solver_stamp is not None and (
+                sample is None or solver_stamp > sample.stamp_ns):
+            angles = self.joiner.angles_at(solver_stamp) or (float("nan"), float("nan"))
+            return GraspState(angles[0], angles[1], _PLACEHOLDER[case]), solver_stamp
+        if sample is None:
+            return None, None
+        return sample.state(self.gripper), sample.stamp_ns
+
+    def context(self) -> EvaluationContext:
+        state, stamp_ns = self.current_state()
+        silence = time.monotonic() - self._last_life
+        return EvaluationContext(gripper=self.gripper, state=state, stamp_ns=stamp_ns,
+                                 solver=dict(self.solver_values),
+                                 stale=silence > self.stale_timeout, silence=silence,
+                                 thresholds=self.thresholds)
+
+    def evaluate(self) -> DiagnosticArray:
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = self.updater.evaluate(self.context())
+        return msg
+
+    def publish_diagnostics(self) -> None:
+        self.diag_pub.publish(self.evaluate())
+
+
+def main(args=None) -> None:
+    argv = sys.argv if args is None else args
+    executor_name = executor_from_args(argv)
+    rclpy.init(args=argv)
+    try:
+        node = StabilityNode()
+    except Exception:
+        rclpy.try_shutdown()
+        raise
+    spin(node, executor_name)
+
+
+if __name__ == "__main__":
+    main()
