@@ -1,0 +1,265 @@
+"""Bags written by the package, read back by rosbags and mcap; process vs the core; bad inputs."""
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from softfinger_ros.bag import cdr, schemas
+from softfinger_ros.bag.process import process_bag
+from softfinger_ros.bag.qos import QosProfile, dump_profiles, parse_profiles
+from softfinger_ros.bag.reader import BagReader
+from softfinger_ros.bag.swing_bag import DEFAULT_START_NS, make_swing_bag
+from softfinger_ros.bag.writer import BagWriter
+from softfinger_ros.cli import main
+from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.params import paper_gripper
+from softfinger_ros.swing import swing_sequence
+
+ROOT = Path(__file__).resolve().parents[1]
+BUNDLED = ROOT / "bags" / "swing_sequence.mcap"
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+JOINTS = ("right_finger_joint", "left_finger_joint")
+
+
+def rosbags_messages(path):
+    """(topic, log time, message) of every message, read by rosbags."""
+    with AnyReader([Path(path)], default_typestore=TYPESTORE) as reader:
+        return [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+
+
+def mcap_decoded(path):
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        header, summary = reader.get_header(), reader.get_summary()
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        messages = [(ch.topic, sch.name, msg.log_time, msg.publish_time, dec)
+                    for sch, ch, msg, dec in reader.iter_decoded_messages()]
+    return header, summary, metadata, messages
+
+
+def test_bundled_bag_is_the_output_of_make_bag(tmp_path):
+    assert main(["make-bag", str(tmp_path / "swing_sequence.mcap")]) == 0
+    assert (tmp_path / "swing_sequence.mcap").read_bytes() == BUNDLED.read_bytes()
+
+
+def test_make_bag_is_reproducible_and_takes_rate_and_swings(tmp_path):
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
+    a, b = tmp_path / "a" / "swing.mcap", tmp_path / "b" / "swing.mcap"   # the name is in the metadata
+    assert make_swing_bag(a, rate_hz=50, swings=1) == make_swing_bag(b, rate_hz=50, swings=1)
+    assert a.read_bytes() == b.read_bytes()
+    assert len(rosbags_messages(a)) == len(swing_sequence(rate_hz=50, swings=1))
+
+
+def test_bundled_bag_read_by_rosbags_has_the_swing_sequence():
+    seq = swing_sequence(rate_hz=100, swings=3)
+    messages = rosbags_messages(BUNDLED)
+    assert len(messages) == len(seq) > 1000
+    for i, (topic, log_time, msg) in enumerate(messages):
+        stamp = DEFAULT_START_NS + round(seq.t[i] * 1e9)
+        assert topic == "/joint_states" and log_time == stamp
+        assert msg.__msgtype__ == schemas.JOINT_STATE
+        assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamp
+        assert list(msg.name) == list(JOINTS)
+        assert list(msg.position) == [seq.theta_r[i], seq.theta_l[i]]
+
+
+def test_bundled_bag_read_by_mcap_has_rosbag2s_records():
+    header, summary, metadata, messages = mcap_decoded(BUNDLED)
+    assert header.profile == "ros2"
+    [schema] = summary.schemas.values()
+    assert (schema.name, schema.encoding) == (schemas.JOINT_STATE, "ros2msg")
+    assert schema.data.decode() == schemas.definition(schemas.JOINT_STATE)
+    [channel] = summary.channels.values()
+    assert (channel.topic, channel.message_encoding) == ("/joint_states", "cdr")
+    assert parse_profiles(channel.metadata["offered_qos_profiles"]) == [QosProfile()]
+    assert channel.metadata["topic_type_hash"] == schemas.TYPE_HASHES[schemas.JOINT_STATE]
+    assert summary.statistics.message_count == len(messages)
+    assert all(log == pub for _, _, log, pub, _ in messages)
+    assert messages[5][4].position[0] == pytest.approx(messages[5][4].position[1])
+    meta = yaml.safe_load(metadata["rosbag2"]["serialized_metadata"])
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    assert meta["ros_distro"] == "jazzy" and meta["relative_file_paths"] == ["swing_sequence.mcap"]
+    assert meta["message_count"] == len(messages)
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == messages[0][2]
+    assert meta["duration"]["nanoseconds"] == messages[-1][2] - messages[0][2]
+    [topic] = meta["topics_with_message_count"]
+    assert topic["message_count"] == len(messages)
+    assert topic["topic_metadata"]["offered_qos_profiles"] == yaml.safe_load(
+        channel.metadata["offered_qos_profiles"])
+    assert meta["files"][0]["message_count"] == len(messages)
+
+
+def test_qos_yaml_round_trip_and_jazzy_layout():
+    profile = QosProfile(history="keep_last", depth=7, reliability="best_effort",
+                         durability="transient_local", deadline=(1, 5))
+    text = dump_profiles([profile, QosProfile()])
+    assert text.splitlines()[:5] == ["- history: keep_last", "  depth: 7",
+                                     "  reliability: best_effort", "  durability: transient_local",
+                                     "  deadline:"]
+    assert parse_profiles(text) == [profile, QosProfile()]
+    # metadata version <= 8 stored rmw enum values
+    old = [{"history": 1, "depth": 3, "reliability": 2, "durability": 1, "liveliness": 1,
+            "deadline": {"sec": 0, "nsec": 0}}]
+    assert parse_profiles(old)[0].reliability == "best_effort"
+
+
+def test_process_of_the_bundled_bag_matches_the_core_solver(tmp_path):
+    out = tmp_path / "outputs.mcap"
+    summary = process_bag(BUNDLED, out)
+    seq = swing_sequence(rate_hz=100, swings=3)
+    solver = QuasiStaticSolver(paper_gripper())
+    states = [solver.solve(r, l) for r, l in zip(seq.theta_r.tolist(), seq.theta_l.tolist())]
+    stamps = [DEFAULT_START_NS + round(t * 1e9) for t in seq.t]
+    by_topic = {}
+    for topic, log_time, msg in rosbags_messages(out):
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec if hasattr(msg, "header") else log_time
+        assert stamp == log_time
+        by_topic.setdefault(topic, []).append((stamp, msg))
+    ok = [(s, st) for s, st in zip(stamps, states) if st.status is GraspStatus.OK]
+    assert len(ok) > 1000 and summary.solved == len(seq)
+    poses = by_topic["/object_pose"]
+    assert [s for s, _ in poses] == [s for s, _ in ok]
+    for (_, msg), (_, st) in zip(poses, ok):
+        assert msg.header.frame_id == "gripper_base"
+        assert (msg.pose.position.x, msg.pose.position.y) == (st.x, st.y)
+        assert 2 * math.atan2(msg.pose.orientation.z, msg.pose.orientation.w) == pytest.approx(st.theta_obj, abs=1e-15)
+    shown = [(s, st) for s, st in zip(stamps, states) if st.status in (GraspStatus.OK, GraspStatus.NO_CONTACT)]
+    disp = by_topic["/fingertip_displacements"]
+    energy = by_topic["/potential_energy"]
+    assert [s for s, _ in disp] == [s for s, _ in shown] == [s for s, _ in energy]
+    for (_, d), (_, e), (_, st) in zip(disp, energy, shown):
+        assert list(d.name) == ["right_fingertip", "left_fingertip"]
+        assert list(d.position) == [st.d_r, st.d_l]
+        assert e.data == st.energy
+        if st.status is GraspStatus.OK:
+            assert list(d.effort) == [st.force_r, st.force_l]
+    assert max(e.data for _, e in energy) > 0
+    # deterministic
+    (tmp_path / "again").mkdir()
+    process_bag(BUNDLED, tmp_path / "again" / out.name)
+    assert (tmp_path / "again" / out.name).read_bytes() == out.read_bytes()
+
+
+def test_process_output_read_by_mcap_has_types_and_metadata(tmp_path):
+    out = tmp_path / "outputs.mcap"
+    process_bag(BUNDLED, out)
+    _, summary, metadata, messages = mcap_decoded(out)
+    types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
+    assert types == {"/object_pose": schemas.POSE_STAMPED, "/fingertip_displacements": schemas.JOINT_STATE,
+                     "/potential_energy": schemas.FLOAT64}
+    meta = yaml.safe_load(metadata["rosbag2"]["serialized_metadata"])
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts == {t: sum(1 for m in messages if m[0] == t) for t in types}
+
+
+def test_console_script_runs(tmp_path):
+    result = subprocess.run([str(Path(sys.executable).parent / "softfinger"), "info", str(BUNDLED)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert "/joint_states" in result.stdout and "sensor_msgs/msg/JointState" in result.stdout
+    assert "Count: 1191" in result.stdout
+
+
+# ---- bad input -------------------------------------------------------------------------------
+
+def _joint_bag(path, messages, type_name=schemas.JOINT_STATE, chunk_size=1 << 20, compression="zstd",
+               definition=None):
+    """messages: (log_time, names, positions)."""
+    with BagWriter(path, compression=compression, chunk_size=chunk_size) as bag:
+        bag.add_topic("/joint_states", type_name, definition=definition)
+        for t, names, pos in messages:
+            bag.write("/joint_states", cdr.encode_joint_state(*divmod(t, 10**9), "", names, pos), t)
+
+
+def _run(capsys, *args):
+    status = main([str(a) for a in args])
+    captured = capsys.readouterr()
+    return status, captured.err.strip()
+
+
+def test_not_mcap(tmp_path, capsys):
+    bad = tmp_path / "notes.mcap"
+    bad.write_text("this is not a bag\n")
+    status, err = _run(capsys, "process", bad, tmp_path / "out.mcap")
+    assert status == 1 and err.count("\n") == 0
+    assert str(bad) in err and "not an MCAP file" in err
+
+
+@pytest.mark.parametrize("compression", ["none", "zstd"])
+def test_truncated_mid_chunk_processes_everything_before_the_damage(tmp_path, capsys, compression):
+    full = tmp_path / "full.mcap"
+    seq = swing_sequence(rate_hz=100, swings=1)
+    _joint_bag(full, [(10**9 + i * 10**7, JOINTS, (r, l)) for i, (r, l) in
+                      enumerate(zip(seq.theta_r.tolist(), seq.theta_l.tolist()))],
+               chunk_size=8192, compression=compression)
+    with open(full, "rb") as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 3
+    third = chunks[2]
+    cut = third.chunk_start_offset + third.chunk_length // 2
+    cut_bag = tmp_path / "cut.mcap"
+    cut_bag.write_bytes(full.read_bytes()[:cut])
+    status, err = _run(capsys, "process", cut_bag, tmp_path / "out.mcap")
+    assert status == 1 and err.count("\n") == 0
+    assert str(cut_bag) in err and "truncated" in err and "chunk" in err
+    energies = [m for m in rosbags_messages(tmp_path / "out.mcap") if m[0] == "/potential_energy"]
+    with open(full, "rb") as f:
+        before = sum(1 for _, _, msg in make_reader(f).iter_messages()
+                     if msg.log_time <= chunks[1].message_end_time)
+    assert before <= len(energies) < len(seq)
+    if compression == "none":      # the readable half of the cut chunk is processed too
+        assert len(energies) > before
+    # each one equals the solver's, in order
+    solver = QuasiStaticSolver(paper_gripper())
+    expect = [solver.solve(r, l).energy for r, l in zip(seq.theta_r.tolist(), seq.theta_l.tolist())]
+    assert [m[2].data for m in energies] == expect[:len(energies)]
+
+
+def test_unknown_schema(tmp_path, capsys):
+    bag = tmp_path / "weird.mcap"
+    _joint_bag(bag, [(1, JOINTS, (0.1, 0.1))], type_name="my_msgs/msg/FingerAngles",
+               definition="float64 right\nfloat64 left\n")
+    status, err = _run(capsys, "process", bag, tmp_path / "out.mcap")
+    assert status == 1 and str(bag) in err and "unknown schema 'my_msgs/msg/FingerAngles'" in err
+
+
+def test_joint_state_with_a_different_definition_is_an_unknown_schema(tmp_path, capsys):
+    bag = tmp_path / "other.mcap"
+    _joint_bag(bag, [(1, JOINTS, (0.1, 0.1))], definition="float64[] position\n")
+    status, err = _run(capsys, "process", bag, tmp_path / "out.mcap")
+    assert status == 1 and str(bag) in err and "unknown schema" in err
+
+
+def test_no_finger_joints(tmp_path, capsys):
+    bag = tmp_path / "arm.mcap"
+    _joint_bag(bag, [(i, ("shoulder", "elbow"), (0.1, 0.2)) for i in range(1, 5)])
+    status, err = _run(capsys, "process", bag, tmp_path / "out.mcap")
+    assert status == 1 and str(bag) in err and "no finger joints" in err
+
+
+def test_out_of_order_messages(tmp_path, capsys):
+    bag = tmp_path / "shuffled.mcap"
+    times = [10, 20, 30, 25, 40]
+    _joint_bag(bag, [(t * 10**6, JOINTS, (0.1, 0.1)) for t in times])
+    status, err = _run(capsys, "process", bag, tmp_path / "out.mcap")
+    assert status == 1 and err.count("\n") == 0 and str(bag) in err and "out of order" in err
+
+
+def test_reader_salvages_and_reports_a_file_cut_after_the_data(tmp_path):
+    full = tmp_path / "full.mcap"
+    _joint_bag(full, [(i, JOINTS, (0.1, 0.1)) for i in range(1, 11)])
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(full.read_bytes()[:-30])
+    with BagReader(cut) as reader:
+        got = []
+        with pytest.raises(Exception, match="truncated"):
+            for msg in reader.messages():
+                got.append(msg.log_time)
+    assert got == list(range(1, 11))
