@@ -109,7 +109,10 @@ class SolverNode(Node):
         if now - self._last_log.get(key, -float("inf")) < LOG_THROTTLE:
             return
         self._last_log[key] = now
-        (self.get_logger().warning if warn else self.get_logger().info)(text)
+        if warn:
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
     def publish_status(self) -> None:
         self.status_pub.publish(solver_status_message(

@@ -139,7 +139,7 @@ class StabilityNode(Node):
             return None, None
         return sample.state(self.gripper), sample.stamp_ns
 
-    def context(self) -> EvaluationContext:
+    def evaluation_context(self) -> EvaluationContext:
         state, stamp_ns = self.current_state()
         silence = time.monotonic() - self._last_life
         return EvaluationContext(gripper=self.gripper, state=state, stamp_ns=stamp_ns,
@@ -150,7 +150,7 @@ class StabilityNode(Node):
     def evaluate(self) -> DiagnosticArray:
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = self.updater.evaluate(self.context())
+        msg.status = self.updater.evaluate(self.evaluation_context())
         return msg
 
     def publish_diagnostics(self) -> None:
