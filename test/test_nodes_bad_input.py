@@ -33,7 +33,7 @@ class Rig:
                                                    self.diagnostics.append, 50)
         ros.wait_matched(self.pub, *self.rec.subs, diag_sub, self.solver.pose_pub,
                          self.solver.disp_pub, self.solver.status_pub)
-        ros.wait_matched(*self.stability.subscriptions)
+        ros.wait_matched(*self.stability.subscriptions, *self.solver.subscriptions)
 
     def status(self, task):
         name = f"stability_node: {task}"

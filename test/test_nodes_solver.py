@@ -41,7 +41,8 @@ def test_swing_sequence_matches_core(ros):
     driver = ros.node("driver")
     pub = driver.create_publisher(JointState, "joint_states", 10)   # default QoS: reliable, 10
     rec = Recorder(driver)
-    ros.wait_matched(pub, *rec.subs, solver.pose_pub, solver.disp_pub, solver.energy_pub)
+    ros.wait_matched(pub, *rec.subs, solver.pose_pub, solver.disp_pub, solver.energy_pub,
+                     *solver.subscriptions)
 
     base_ns = 1_700_000_000_000_000_000
     stamps = [base_ns + int(round(t * 1e9)) for t in seq.t]
@@ -99,7 +100,7 @@ def test_whole_robot_joint_states_sign_and_offset(ros):
     driver = ros.node("driver")
     pub = driver.create_publisher(JointState, "joint_states", 10)
     rec = Recorder(driver)
-    ros.wait_matched(pub, *rec.subs, solver.pose_pub)
+    ros.wait_matched(pub, *rec.subs, solver.pose_pub, *solver.subscriptions)
     theta_r, theta_l = math.radians(10.0), math.radians(6.0)
     msg = JointState()
     msg.header.stamp = ns_to_stamp(5_000_000_123)

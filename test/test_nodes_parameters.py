@@ -1,0 +1,131 @@
+"""Parameters: the shipped YAML loads into both nodes, invalid values are rejected with a reason,
+valid changes take effect atomically."""
+import math
+from pathlib import Path
+
+import pytest
+from rcl_interfaces.msg import ParameterType
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from softfinger_ros import params
+from softfinger_ros.fingertip import HemisphericalFingertip
+from softfinger_ros.gripper import QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.nodes import parameters
+from softfinger_ros.nodes.messages import stamp_to_ns
+from softfinger_ros.nodes.solver_node import SolverNode
+from softfinger_ros.nodes.stability_node import StabilityNode
+from softfinger_ros.params import paper_gripper
+from test_nodes_solver import Recorder, joint_state
+
+YAML = Path(__file__).resolve().parents[1] / "config" / "softfinger.yaml"
+R = math.radians
+
+
+def test_shipped_yaml_loads_the_papers_values_into_both_nodes(ros_factory):
+    ros = ros_factory(["--ros-args", "--params-file", str(YAML)])
+    solver = ros.add(SolverNode(context=ros.context))
+    stability = ros.add(StabilityNode(context=ros.context))
+    for node in (solver, stability):
+        got = {n: node.get_parameter(n).value for n in
+               ("young_modulus", "fingertip_radius", "finger_length", "finger_spacing",
+                "object_width", "right_joint", "left_joint", "right_sign", "left_sign")}
+        assert got == {"young_modulus": params.PAPER_YOUNG_MODULUS,
+                       "fingertip_radius": params.PAPER_FINGERTIP_RADIUS,
+                       "finger_length": params.PAPER_FINGER_LENGTH,
+                       "finger_spacing": pytest.approx(params.DEFAULT_FINGER_SPACING),
+                       "object_width": params.DEFAULT_OBJECT_WIDTH,
+                       "right_joint": "right_finger_joint", "left_joint": "left_finger_joint",
+                       "right_sign": 1, "left_sign": 1}
+    assert solver.pipeline.gripper.fingertip == paper_gripper().fingertip
+    assert solver.pipeline.gripper.object_offset == paper_gripper().object_offset
+    assert solver.get_parameter("frame_id").value == "gripper_base"
+    assert stability.get_parameter("publish_rate").value == 1.0
+    assert stability.get_parameter("stale_timeout").value == 3.0
+
+
+def test_a_yaml_file_with_other_values_takes_effect(ros_factory, tmp_path):
+    text = YAML.read_text().replace("young_modulus: 304000.0", "young_modulus: 500000.0")
+    text = text.replace("frame_id: gripper_base", "frame_id: left_hand_base")
+    assert "500000.0" in text and "left_hand_base" in text
+    path = tmp_path / "custom.yaml"
+    path.write_text(text)
+    ros = ros_factory(["--ros-args", "--params-file", str(path)])
+    solver = ros.add(SolverNode(context=ros.context))
+    assert solver.pipeline.gripper.fingertip.young_modulus == 500000.0
+    assert solver.pipeline.frame_id == "left_hand_base"
+
+
+def test_descriptors_have_units_and_ranges(ros):
+    solver = ros.add(SolverNode(context=ros.context))
+    for spec in parameters.SOLVER:
+        d = solver.describe_parameter(spec.name)
+        assert d.description
+        if d.type == ParameterType.PARAMETER_DOUBLE:
+            assert "[" in d.description and "]" in d.description, spec.name
+    e = solver.describe_parameter("young_modulus")
+    assert e.floating_point_range[0].from_value > 0
+    assert solver.describe_parameter("right_sign").integer_range[0].step == 2
+    assert solver.describe_parameter("input_queue_depth").read_only
+
+
+@pytest.mark.parametrize("param, reason", [
+    (Parameter("young_modulus", value=-5.0), ""),                  # range of the descriptor
+    (Parameter("fingertip_radius", value=0.0), ""),
+    (Parameter("right_sign", value=0), ""),
+    (Parameter("object_offset", value=[0.0, 0.0, 1.0]), "2 elements"),
+    (Parameter("left_joint", value="right_finger_joint"), "both"),
+    (Parameter("right_joint", value=""), "empty"),
+    (Parameter("frame_id", value=""), "frame_id"),
+    (Parameter("finger_length", value="long"), ""),                  # wrong type
+])
+def test_invalid_value_is_rejected_with_a_reason(ros, param, reason):
+    solver = ros.add(SolverNode(context=ros.context))
+    before = solver.get_parameter(param.name).value
+    gripper_before = solver.pipeline.gripper
+    result = solver.set_parameters([param])[0]
+    assert not result.successful
+    assert result.reason and reason in result.reason
+    after = solver.get_parameter(param.name).value
+    assert after == before or list(after) == list(before)
+    assert solver.pipeline.gripper is gripper_before
+
+
+def test_stability_node_rejects_invalid_values_too(ros):
+    stability = ros.add(StabilityNode(context=ros.context))
+    result = stability.set_parameters([Parameter("object_offset", value=[1.0])])[0]
+    assert not result.successful and "2 elements" in result.reason
+    assert not stability.set_parameters([Parameter("publish_rate", value=0.0)])[0].successful
+
+
+def test_valid_change_takes_effect_and_restarts_tracking(ros):
+    solver = ros.add(SolverNode(context=ros.context))
+    driver = ros.node("driver")
+    pub = driver.create_publisher(JointState, "joint_states", 10)
+    rec = Recorder(driver)
+    ros.wait_matched(pub, *rec.subs, solver.pose_pub, solver.disp_pub, *solver.subscriptions)
+    angles = (R(9.0), R(7.0))
+    pub.publish(joint_state(1, *angles))
+    assert ros.spin_until(lambda: len(rec.poses) == 1)
+    assert solver.pipeline.solver.tracked_theta_obj is not None
+
+    # two parameters changed together, applied atomically
+    result = solver.set_parameters_atomically([Parameter("object_width", value=0.028),
+                                               Parameter("young_modulus", value=0.6e6),
+                                               Parameter("object_offset", value=[-0.014, 0.001])])
+    assert result.successful, result.reason
+    assert solver.pipeline.solver.tracked_theta_obj is None      # tracking restarts cleanly
+    gripper = TwoFingerGripper(HemisphericalFingertip(params.PAPER_FINGERTIP_RADIUS, 0.6e6),
+                               params.PAPER_FINGER_LENGTH, params.DEFAULT_FINGER_SPACING, 0.028,
+                               object_offset=(0.0, 0.001))
+    expected = QuasiStaticSolver(gripper).solve(*angles)
+    old = QuasiStaticSolver(paper_gripper()).solve(*angles)
+    pub.publish(joint_state(2, *angles))
+    assert ros.spin_until(lambda: len(rec.poses) == 2 and len(rec.disps) == 2)
+    pose, disp = rec.poses[1], rec.disps[1]
+    assert stamp_to_ns(pose.header.stamp) == 2
+    assert (pose.pose.position.x, pose.pose.position.y) == pytest.approx((expected.x, expected.y),
+                                                                         rel=1e-12)
+    assert list(disp.effort) == pytest.approx([expected.force_r, expected.force_l], rel=1e-12)
+    assert disp.effort[0] != pytest.approx(old.force_r, rel=1e-3)   # the change did something
+    assert solver.pipeline.counters["inputs received"] == 2          # counters survive
