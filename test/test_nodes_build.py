@@ -1,0 +1,94 @@
+"""colcon builds the package into a temporary directory and `ros2 run` would find what it installed;
+an installed executable starts, joins the graph and stops cleanly on SIGINT."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = "softfinger_ros"
+IGNORE = shutil.ignore_patterns(".venv", ".git", "out", "build", "install", "log", "__pycache__",
+                                "*.egg-info", ".pytest_cache")
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    colcon = Path(sys.executable).parent / "colcon"
+    if not colcon.exists():
+        colcon = shutil.which("colcon")
+    assert colcon, "colcon (colcon-common-extensions, requirements.txt) is not installed"
+    work = tmp_path_factory.mktemp("colcon")
+    shutil.copytree(ROOT, work / "src" / PACKAGE, ignore=IGNORE)
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    done = subprocess.run([str(colcon), "--log-base", str(work / "log"), "build",
+                           "--base-paths", str(work / "src"), "--build-base", str(work / "build"),
+                           "--install-base", str(work / "install"), "--event-handlers",
+                           "console_direct-"], cwd=work, env=env, capture_output=True, text=True,
+                          timeout=240)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return work / "install"
+
+
+def _site_packages(prefix: Path) -> Path:
+    found = sorted(prefix.glob("lib/python3*/site-packages"))
+    assert found, f"no site-packages under {prefix}"
+    return found[0]
+
+
+def _env(prefix: Path) -> dict:
+    env = dict(os.environ)
+    env["AMENT_PREFIX_PATH"] = f"{prefix}{os.pathsep}{env.get('AMENT_PREFIX_PATH', '')}".rstrip(os.pathsep)
+    env["PYTHONPATH"] = f"{_site_packages(prefix)}{os.pathsep}{env.get('PYTHONPATH', '')}".rstrip(os.pathsep)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def test_install_layout_is_what_ros2_run_expects(installed):
+    prefix = installed / PACKAGE
+    marker = prefix / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE
+    assert marker.is_file()
+    assert (prefix / "share" / PACKAGE / "package.xml").is_file()
+    assert "<name>softfinger_ros</name>" in (prefix / "share" / PACKAGE / "package.xml").read_text()
+    assert (prefix / "share" / PACKAGE / "config" / "softfinger.yaml").is_file()
+    for exe in ("solver_node", "stability_node"):
+        path = prefix / "lib" / PACKAGE / exe
+        assert path.is_file() and os.access(path, os.X_OK), path
+    # ros2 run resolves the package prefix through the ament index
+    out = subprocess.run([sys.executable, "-c",
+                          "from ament_index_python.packages import get_package_prefix as g;"
+                          "import softfinger_ros; print(g('softfinger_ros')); print(softfinger_ros.__file__)"],
+                         env=_env(prefix), cwd=installed, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    found_prefix, module = out.stdout.split()
+    assert Path(found_prefix) == prefix
+    assert Path(module).is_relative_to(prefix)          # the installed copy, not the source tree
+
+
+@pytest.mark.parametrize("exe, node_name", [("solver_node", "solver_node"),
+                                            ("stability_node", "stability_node")])
+def test_installed_executable_starts_and_stops_on_sigint(installed, ros, exe, node_name):
+    prefix = installed / PACKAGE
+    config = prefix / "share" / PACKAGE / "config" / "softfinger.yaml"
+    name = f"{node_name}_{os.getpid()}"
+    proc = subprocess.Popen([str(prefix / "lib" / PACKAGE / exe), "--ros-args", "--params-file",
+                             str(config), "-r", f"__node:={name}"],
+                            env=_env(prefix), cwd=installed, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        probe = ros.node("probe")
+        up = ros.spin_until(lambda: name in probe.get_node_names() or proc.poll() is not None,
+                            timeout=30.0)
+        assert up and proc.poll() is None, proc.communicate(timeout=5)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err, err
