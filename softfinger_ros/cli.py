@@ -33,8 +33,7 @@ def _process(args) -> int:
     from .bag.reader import BagTruncated
     try:
         summary = process_bag(args.input, args.output, topic=args.topic,
-                              right_joint=args.right_joint, left_joint=args.left_joint,
-                              compression=args.compression)
+                              params_file=args.params_file, compression=args.compression)
     except BagTruncated as exc:
         _print_summary(exc.summary, args.output)
         raise
@@ -44,8 +43,9 @@ def _process(args) -> int:
 
 def _print_summary(summary, output) -> None:
     print(f"read {summary.input_messages} JointState messages, solved {summary.solved}")
-    for reason, count in sorted(summary.skipped.items()):
-        print(f"  not published ({reason}): {count}")
+    for case, count in summary.cases.items():
+        print(f"  {case}: {count}")
+    print("wrote:")
     for topic, count in summary.written.items():
         print(f"  {topic}: {count}")
     print(f"wrote {output}")
@@ -97,8 +97,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("input", type=Path)
     p.add_argument("output", type=Path)
     p.add_argument("--topic", default="/joint_states", help="input topic (default /joint_states)")
-    p.add_argument("--right-joint", default="right_finger_joint")
-    p.add_argument("--left-joint", default="left_finger_joint")
+    p.add_argument("--params-file", type=Path, default=None,
+                   help="ROS 2 params file of the nodes (e.g. config/softfinger.yaml); "
+                        "default: the nodes' defaults")
     p.add_argument("--compression", **compression)
     p.set_defaults(run=_process)
 

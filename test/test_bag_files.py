@@ -153,10 +153,35 @@ def test_process_output_read_by_mcap_has_types_and_metadata(tmp_path):
     _, summary, metadata, messages = mcap_decoded(out)
     types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
     assert types == {"/object_pose": schemas.POSE_STAMPED, "/fingertip_displacements": schemas.JOINT_STATE,
-                     "/potential_energy": schemas.FLOAT64}
+                     "/potential_energy": schemas.FLOAT64, "/solver_status": schemas.DIAGNOSTIC_ARRAY,
+                     "/diagnostics": schemas.DIAGNOSTIC_ARRAY}
     meta = yaml.safe_load(metadata["rosbag2"]["serialized_metadata"])
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
     assert counts == {t: sum(1 for m in messages if m[0] == t) for t in types}
+
+
+def test_process_diagnostics_report_the_solver_state_at_their_stamp(tmp_path):
+    out = tmp_path / "outputs.mcap"
+    process_bag(BUNDLED, out, params_file=ROOT / "config" / "softfinger.yaml")
+    seq = swing_sequence(rate_hz=100, swings=3)
+    solver = QuasiStaticSolver(paper_gripper())
+    energy_at = {DEFAULT_START_NS + round(t * 1e9): solver.solve(r, l).energy
+                 for t, r, l in zip(seq.t, seq.theta_r.tolist(), seq.theta_l.tolist())}
+    diagnostics = [(t, m) for topic, t, m in rosbags_messages(out) if topic == "/diagnostics"]
+    # publish_rate 1 Hz of bag time over 11.9 s
+    assert len(diagnostics) == 12
+    assert [t for t, _ in diagnostics] == [DEFAULT_START_NS + k * 10**9 for k in range(12)]
+    levels = []
+    for t, msg in diagnostics:
+        well, solver_status = msg.status
+        assert well.name == "stability_node: energy well" and solver_status.name == "stability_node: solver"
+        assert well.hardware_id == "softfinger_gripper"
+        values = {kv.key: kv.value for kv in well.values}
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        assert stamp == t and float(values["energy [J]"]) == energy_at[stamp]
+        assert "evaluation time [ms]" not in values      # wall clock: left out offline
+        levels.append(well.level)
+    assert levels[0] == 1 and set(levels[1:]) == {0}     # no contact at t = 0, then stable
 
 
 def test_console_script_runs(tmp_path):
@@ -175,7 +200,8 @@ def _joint_bag(path, messages, type_name=schemas.JOINT_STATE, chunk_size=1 << 20
     with BagWriter(path, compression=compression, chunk_size=chunk_size) as bag:
         bag.add_topic("/joint_states", type_name, definition=definition)
         for t, names, pos in messages:
-            bag.write("/joint_states", cdr.encode_joint_state(*divmod(t, 10**9), "", names, pos), t)
+            header = cdr.Header(cdr.Time(*divmod(t, 10**9)), "")
+            bag.write("/joint_states", cdr.encode_joint_state(cdr.JointState(header, names, pos, (), ())), t)
 
 
 def _run(capsys, *args):

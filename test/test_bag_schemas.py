@@ -55,24 +55,28 @@ def test_joint_state_matches_generic_codec():
     encode, decode = _generic(schemas.JOINT_STATE)
     for names, pos, vel, eff in [(["right_finger_joint", "left_finger_joint"], [0.1, -0.2], [], []),
                                  (["a"], [1.5], [2.5], [3.5]), ([], [], [], [])]:
-        ours = cdr.encode_joint_state(1765000003, 999_999_999, "gripper_base", names, pos, vel, eff)
+        ours = cdr.encode_joint_state(cdr.JointState(
+            cdr.Header(cdr.Time(1765000003, 999_999_999), "gripper_base"), names, pos, vel, eff))
         assert ours == encode({"header": HEADER, "name": names, "position": pos,
                                "velocity": vel, "effort": eff})
-        back = cdr.decode_joint_state(ours)
-        assert (back.name, back.position, back.velocity, back.effort) == (
-            tuple(names), tuple(pos), tuple(vel), tuple(eff))
+        for _ in range(2):      # the generic path, then the cached layout
+            back = cdr.decode_joint_state(ours)
+            assert back == cdr.JointState(cdr.Header(cdr.Time(1765000003, 999_999_999), "gripper_base"),
+                                          tuple(names), tuple(pos), tuple(vel), tuple(eff))
         generic = decode(ours)
         assert list(generic.position) == pos and generic.header.stamp.nanosec == 999_999_999
 
 
 def test_pose_float_clock_match_generic_codec():
     encode, decode = _generic(schemas.POSE_STAMPED)
-    ours = cdr.encode_pose_stamped(5, 6, "gripper_base", (0.035, 0.07, 0.0), (0.0, 0.0, 0.1, 0.995))
+    ours = cdr.encode_pose_stamped(cdr.PoseStamped(cdr.Header(cdr.Time(5, 6), "gripper_base"), cdr.Pose(
+        cdr.Point(0.035, 0.07, 0.0), cdr.Quaternion(0.0, 0.0, 0.1, 0.995))))
     assert ours == encode({"header": {"stamp": {"sec": 5, "nanosec": 6}, "frame_id": "gripper_base"},
                            "pose": {"position": {"x": 0.035, "y": 0.07, "z": 0.0},
                                     "orientation": {"x": 0.0, "y": 0.0, "z": 0.1, "w": 0.995}}})
     back = cdr.decode_pose_stamped(ours)
-    assert back.position == (0.035, 0.07, 0.0) and back.orientation[3] == 0.995
+    assert back.pose.position == (0.035, 0.07, 0.0) and back.pose.orientation.w == 0.995
+    assert back.header == cdr.Header(cdr.Time(5, 6), "gripper_base")
     encode, _ = _generic(schemas.FLOAT64)
     assert cdr.encode_float64(math.pi) == encode({"data": math.pi})
     assert cdr.decode_float64(cdr.encode_float64(math.pi)) == math.pi
@@ -86,7 +90,7 @@ def test_diagnostic_array_matches_generic_codec():
     status = (cdr.DiagnosticStatus(1, "softfinger: energy well", "shallow", "gripper",
                                    (cdr.KeyValue("stiffness", "1.5e-3"), cdr.KeyValue("ünï", "x"))),
               cdr.DiagnosticStatus(0, "b", "", "", ()))
-    ours = cdr.encode_diagnostic_array(1, 2, "", status)
+    ours = cdr.encode_diagnostic_array(cdr.DiagnosticArray(cdr.Header(cdr.Time(1, 2), ""), status))
     assert ours == encode({"header": {"stamp": {"sec": 1, "nanosec": 2}, "frame_id": ""},
                            "status": [{"level": s.level, "name": s.name, "message": s.message,
                                        "hardware_id": s.hardware_id,
@@ -105,14 +109,17 @@ def test_decoders_read_rclpy_serialised_messages_and_rclpy_reads_ours():
     msg.header.frame_id = "ab"            # rclpy leaves padding bytes uninitialised: decode anyway
     msg.name = ["right_finger_joint", "left_finger_joint"]
     msg.position = [0.1, 0.2]
-    decoded = cdr.decode_joint_state(serialize_message(msg))
-    assert decoded == cdr.JointState(12, 34, "ab", tuple(msg.name), (0.1, 0.2), (), ())
-    back = deserialize_message(cdr.encode_joint_state(*decoded), JointState)
-    assert back == msg
+    for _ in range(3):      # the generic path, then the cached layout
+        decoded = cdr.decode_joint_state(serialize_message(msg))
+        assert decoded == cdr.JointState(cdr.Header(cdr.Time(12, 34), "ab"), tuple(msg.name),
+                                         (0.1, 0.2), (), ())
+    assert deserialize_message(cdr.encode_joint_state(decoded), JointState) == msg
+    assert cdr.encode_joint_state(msg) == cdr.encode_joint_state(decoded)     # rclpy objects too
 
 
 def test_malformed_cdr_is_a_clear_error():
-    data = cdr.encode_joint_state(1, 2, "x", ["a", "b"], [1.0, 2.0])
+    data = cdr.encode_joint_state(cdr.JointState(cdr.Header(cdr.Time(1, 2), "x"), ("a", "b"),
+                                                 (1.0, 2.0), (), ()))
     with pytest.raises(cdr.CdrError, match="malformed sensor_msgs/msg/JointState"):
         cdr.decode_joint_state(data[:30])
     with pytest.raises(cdr.CdrError, match="not a little-endian CDR"):

@@ -1,41 +1,70 @@
 """Hand-written little-endian CDR (XCDR1, ROS 2's 'cdr') for the few fixed message types.
 
-Much faster than a generic decoder; the tests check every function against mcap-ros2-support's
-generic encoder/decoder and against rclpy's serialisation. Alignment is relative to the byte after
-the 4-byte encapsulation header. Stamps are (sec: int32, nanosec: uint32) pairs.
+Much faster than a generic codec: a message's layout depends only on its strings and sequence
+lengths, so each distinct layout is compiled once into a ``struct.Struct``. The tests check every
+function against mcap-ros2-support's generic encoder/decoder and rclpy's serialisation.
+
+Encoders take any object with the ROS message attribute layout (rclpy messages, rosbags
+messages, or the NamedTuples below: ``msg.header.stamp.sec``, ``msg.pose.position.x`` ...);
+decoders return the NamedTuples. Alignment is relative to the byte after the 4-byte
+encapsulation header.
 """
 from __future__ import annotations
 
 import struct
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR_LE, no options
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
-_F64 = struct.Struct("<d")
-_POSE = struct.Struct("<7d")
+_F64 = struct.Struct("<4sd")
+_CLOCK = struct.Struct("<4siI")
+_CACHE_LIMIT = 256
 
 
 class CdrError(ValueError):
     """A message that does not decode as the expected type."""
 
 
-class JointState(NamedTuple):
+class Time(NamedTuple):
     sec: int
     nanosec: int
+
+
+class Header(NamedTuple):
+    stamp: Time
     frame_id: str
+
+
+class JointState(NamedTuple):
+    header: Header
     name: tuple[str, ...]
     position: tuple[float, ...]
     velocity: tuple[float, ...]
     effort: tuple[float, ...]
 
 
+class Point(NamedTuple):
+    x: float
+    y: float
+    z: float
+
+
+class Quaternion(NamedTuple):
+    x: float
+    y: float
+    z: float
+    w: float
+
+
+class Pose(NamedTuple):
+    position: Point
+    orientation: Quaternion
+
+
 class PoseStamped(NamedTuple):
-    sec: int
-    nanosec: int
-    frame_id: str
-    position: tuple[float, float, float]
-    orientation: tuple[float, float, float, float]   # x, y, z, w
+    header: Header
+    pose: Pose
 
 
 class KeyValue(NamedTuple):
@@ -44,7 +73,7 @@ class KeyValue(NamedTuple):
 
 
 class DiagnosticStatus(NamedTuple):
-    level: int          # OK=0, WARN=1, ERROR=2, STALE=3
+    level: int          # OK=0, WARN=1, ERROR=2, STALE=3 (rclpy holds it as a 1-byte bytes)
     name: str
     message: str
     hardware_id: str
@@ -52,27 +81,132 @@ class DiagnosticStatus(NamedTuple):
 
 
 class DiagnosticArray(NamedTuple):
-    sec: int
-    nanosec: int
-    frame_id: str
+    header: Header
     status: tuple[DiagnosticStatus, ...]
 
 
+class _Layout:
+    """Compiles one JointState shape into a struct and a plan: constant byte blocks (``bytes``:
+    strings, counts, padding) and double runs (``int``: 0 position, 1 velocity, 2 effort), in
+    wire order after the stamp."""
+
+    def __init__(self) -> None:
+        self.fmt = ["<4siI"]
+        self.plan: list[bytes | int] = []
+        self.size = 8                       # bytes after the encapsulation header
+        self._block = bytearray()
+
+    def _pad(self, size: int) -> None:
+        pad = -self.size % size
+        self._block += bytes(pad)
+        self.size += pad
+
+    def u32(self, value: int) -> None:
+        self._pad(4)
+        self._block += _U32.pack(value)
+        self.size += 4
+
+    def string(self, text: str) -> None:
+        raw = text.encode() + b"\x00"
+        self.u32(len(raw))
+        self._block += raw
+        self.size += len(raw)
+
+    def doubles(self, index: int, count: int) -> None:
+        self.u32(count)
+        if count:
+            self._pad(8)
+            self._flush()
+            self.fmt.append(f"{count}d")
+            self.plan.append(index)
+            self.size += 8 * count
+
+    def _flush(self) -> None:
+        if self._block:
+            self.fmt.append(f"{len(self._block)}s")
+            self.plan.append(bytes(self._block))
+            self._block = bytearray()
+
+    def compile(self) -> tuple[struct.Struct, tuple]:
+        self._flush()
+        return struct.Struct("".join(self.fmt)), tuple(self.plan)
+
+
+_joint_state_layouts: dict[tuple, tuple[struct.Struct, tuple]] = {}
+_pose_layouts: dict[str, tuple[struct.Struct, bytes]] = {}
+
+
+def _joint_state_layout(frame_id: str, names: tuple[str, ...], counts: tuple[int, int, int]):
+    key = (frame_id, names, counts)
+    layout = _joint_state_layouts.get(key)
+    if layout is None:
+        build = _Layout()
+        build.string(frame_id)
+        build.u32(len(names))
+        for name in names:
+            build.string(name)
+        for index, count in enumerate(counts):
+            build.doubles(index, count)
+        layout = build.compile()
+        if len(_joint_state_layouts) >= _CACHE_LIMIT:
+            _joint_state_layouts.clear()
+        _joint_state_layouts[key] = layout
+    return layout
+
+
+def encode_joint_state(msg) -> bytes:
+    """sensor_msgs/msg/JointState."""
+    header = msg.header
+    values = (msg.position, msg.velocity, msg.effort)
+    layout, plan = _joint_state_layout(header.frame_id, tuple(msg.name), tuple(map(len, values)))
+    args = [ENCAPSULATION, header.stamp.sec, header.stamp.nanosec]
+    for item in plan:
+        if item.__class__ is int:
+            args.extend(values[item])
+        else:
+            args.append(item)
+    return layout.pack(*args)
+
+
+def encode_pose_stamped(msg) -> bytes:
+    """geometry_msgs/msg/PoseStamped."""
+    header = msg.header
+    cached = _pose_layouts.get(header.frame_id)
+    if cached is None:
+        raw = header.frame_id.encode() + b"\x00"
+        block = _U32.pack(len(raw)) + raw
+        block += bytes(-(8 + len(block)) % 8)
+        if len(_pose_layouts) >= _CACHE_LIMIT:
+            _pose_layouts.clear()
+        cached = _pose_layouts[header.frame_id] = (struct.Struct(f"<4siI{len(block)}s7d"), block)
+    layout, block = cached
+    p, q = msg.pose.position, msg.pose.orientation
+    return layout.pack(ENCAPSULATION, header.stamp.sec, header.stamp.nanosec, block,
+                       p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+
+
+def encode_float64(value: float) -> bytes:
+    """std_msgs/msg/Float64 of ``value``."""
+    return _F64.pack(ENCAPSULATION, value)
+
+
+def encode_clock(sec: int, nanosec: int) -> bytes:
+    """rosgraph_msgs/msg/Clock."""
+    return _CLOCK.pack(ENCAPSULATION, sec, nanosec)
+
+
 class _Out:
-    """Append-only CDR buffer (``pos`` counts from after the encapsulation header)."""
+    """Append-only CDR buffer for the variable-layout DiagnosticArray."""
 
     __slots__ = ("buf",)
 
     def __init__(self) -> None:
         self.buf = bytearray(ENCAPSULATION)
 
-    def align(self, size: int) -> None:
-        pad = -(len(self.buf) - 4) % size
+    def u32(self, value: int) -> None:
+        pad = -(len(self.buf) - 4) % 4
         if pad:
             self.buf += bytes(pad)
-
-    def u32(self, value: int) -> None:
-        self.align(4)
         self.buf += _U32.pack(value)
 
     def string(self, text: str) -> None:
@@ -81,67 +215,23 @@ class _Out:
         self.buf += raw
         self.buf.append(0)
 
-    def header(self, sec: int, nanosec: int, frame_id: str) -> None:
-        self.buf += _STAMP.pack(sec, nanosec)
-        self.string(frame_id)
 
-    def doubles(self, values: Sequence[float]) -> None:
-        self.u32(len(values))
-        if values:
-            self.align(8)
-            self.buf += struct.pack(f"<{len(values)}d", *values)
-
-
-def encode_joint_state(sec: int, nanosec: int, frame_id: str, name: Sequence[str],
-                       position: Sequence[float], velocity: Sequence[float] = (),
-                       effort: Sequence[float] = ()) -> bytes:
-    """sensor_msgs/msg/JointState."""
+def encode_diagnostic_array(msg) -> bytes:
+    """diagnostic_msgs/msg/DiagnosticArray (``level`` may be an int or rclpy's 1-byte bytes)."""
     out = _Out()
-    out.header(sec, nanosec, frame_id)
-    out.u32(len(name))
-    for item in name:
-        out.string(item)
-    out.doubles(position)
-    out.doubles(velocity)
-    out.doubles(effort)
-    return bytes(out.buf)
-
-
-def encode_pose_stamped(sec: int, nanosec: int, frame_id: str,
-                        position: Sequence[float], orientation: Sequence[float]) -> bytes:
-    """geometry_msgs/msg/PoseStamped; ``orientation`` is (x, y, z, w)."""
-    out = _Out()
-    out.header(sec, nanosec, frame_id)
-    out.align(8)
-    out.buf += _POSE.pack(*position, *orientation)
-    return bytes(out.buf)
-
-
-def encode_float64(value: float) -> bytes:
-    """std_msgs/msg/Float64."""
-    return ENCAPSULATION + _F64.pack(value)
-
-
-def encode_clock(sec: int, nanosec: int) -> bytes:
-    """rosgraph_msgs/msg/Clock."""
-    return ENCAPSULATION + _STAMP.pack(sec, nanosec)
-
-
-def encode_diagnostic_array(sec: int, nanosec: int, frame_id: str,
-                            status: Sequence[DiagnosticStatus]) -> bytes:
-    """diagnostic_msgs/msg/DiagnosticArray."""
-    out = _Out()
-    out.header(sec, nanosec, frame_id)
-    out.u32(len(status))
-    for item in status:
-        out.buf.append(item.level)          # byte: no alignment
+    out.buf += _STAMP.pack(msg.header.stamp.sec, msg.header.stamp.nanosec)
+    out.string(msg.header.frame_id)
+    out.u32(len(msg.status))
+    for item in msg.status:
+        level = item.level
+        out.buf.append(level[0] if isinstance(level, bytes) else level)   # byte: no alignment
         out.string(item.name)
         out.string(item.message)
         out.string(item.hardware_id)
         out.u32(len(item.values))
-        for key, value in item.values:
-            out.string(key)
-            out.string(value)
+        for kv in item.values:
+            out.string(kv.key)
+            out.string(kv.value)
     return bytes(out.buf)
 
 
@@ -150,7 +240,7 @@ class _In:
 
     __slots__ = ("data", "pos")
 
-    def __init__(self, data: bytes | memoryview, type_name: str) -> None:
+    def __init__(self, data, type_name: str) -> None:
         if len(data) < 4 or data[1] != 1:
             raise CdrError(f"not a little-endian CDR {type_name} (encapsulation {bytes(data[:4])!r})")
         self.data = data
@@ -173,10 +263,10 @@ class _In:
             raise CdrError("string runs past the end of the message")
         return bytes(self.data[start:self.pos - 1]).decode()
 
-    def header(self) -> tuple[int, int, str]:
+    def header(self) -> Header:
         sec, nanosec = _STAMP.unpack_from(self.data, self.pos)
         self.pos += 8
-        return sec, nanosec, self.string()
+        return Header(Time(sec, nanosec), self.string())
 
     def doubles(self) -> tuple[float, ...]:
         count = self.u32()
@@ -188,47 +278,79 @@ class _In:
         return values
 
 
-def _decoding(type_name: str):
-    def wrap(function):
-        def decode(data: bytes | memoryview):
-            try:
-                return function(_In(data, type_name))
-            except (struct.error, UnicodeDecodeError, IndexError) as exc:
-                raise CdrError(f"malformed {type_name}: {exc}") from None
-        decode.__name__ = function.__name__
-        decode.__doc__ = f"{type_name} from CDR bytes."
-        return decode
-    return wrap
+def _decode(type_name: str, parse, data):
+    try:
+        return parse(_In(data, type_name))
+    except (struct.error, UnicodeDecodeError, IndexError) as exc:
+        raise CdrError(f"malformed {type_name}: {exc}") from None
 
 
-@_decoding("sensor_msgs/msg/JointState")
-def decode_joint_state(cur: _In) -> JointState:
-    sec, nanosec, frame_id = cur.header()
+def _parse_joint_state(cur: _In) -> JointState:
+    header = cur.header()
     name = tuple(cur.string() for _ in range(cur.u32()))
-    return JointState(sec, nanosec, frame_id, name, cur.doubles(), cur.doubles(), cur.doubles())
+    return JointState(header, name, cur.doubles(), cur.doubles(), cur.doubles())
 
 
-@_decoding("geometry_msgs/msg/PoseStamped")
-def decode_pose_stamped(cur: _In) -> PoseStamped:
-    sec, nanosec, frame_id = cur.header()
+# message size -> [(struct, constant fields to check, slices of the three runs, frame_id, names)]
+_joint_state_decoders: dict[int, list] = {}
+
+
+def decode_joint_state(data) -> JointState:
+    """sensor_msgs/msg/JointState from CDR bytes (a shape seen before decodes in one unpack)."""
+    for layout, checks, (p, v, e), frame_id, names in _joint_state_decoders.get(len(data), ()):
+        fields = layout.unpack(data)
+        if fields[0][1] == 1 and all(fields[i] == const for i, const in checks):
+            return JointState(Header(Time(fields[1], fields[2]), frame_id), names,
+                              fields[p], fields[v], fields[e])
+    msg = _decode("sensor_msgs/msg/JointState", _parse_joint_state, data)
+    _learn_joint_state(msg, data)
+    return msg
+
+
+def _learn_joint_state(msg: JointState, data) -> None:
+    """Cache the shape of ``msg`` if ``data`` is exactly what we encode (zero padding)."""
+    counts = (len(msg.position), len(msg.velocity), len(msg.effort))
+    layout, plan = _joint_state_layout(msg.header.frame_id, msg.name, counts)
+    if layout.size != len(data) or encode_joint_state(msg)[4:] != bytes(data[4:]):
+        return
+    checks, slices, index = [], [slice(0, 0)] * 3, 3
+    for item in plan:
+        if item.__class__ is int:
+            slices[item] = slice(index, index + counts[item])
+            index += counts[item]
+        else:
+            checks.append((index, item))
+            index += 1
+    if sum(len(v) for v in _joint_state_decoders.values()) >= _CACHE_LIMIT:
+        _joint_state_decoders.clear()
+    _joint_state_decoders.setdefault(len(data), []).append(
+        (layout, tuple(checks), tuple(slices), msg.header.frame_id, msg.name))
+
+
+def _parse_pose_stamped(cur: _In) -> PoseStamped:
+    header = cur.header()
     cur.align(8)
-    values = _POSE.unpack_from(cur.data, cur.pos)
-    return PoseStamped(sec, nanosec, frame_id, values[:3], values[3:])
+    v = struct.unpack_from("<7d", cur.data, cur.pos)
+    return PoseStamped(header, Pose(Point(*v[:3]), Quaternion(*v[3:])))
 
 
-@_decoding("std_msgs/msg/Float64")
-def decode_float64(cur: _In) -> float:
-    return _F64.unpack_from(cur.data, 4)[0]
+def decode_pose_stamped(data) -> PoseStamped:
+    """geometry_msgs/msg/PoseStamped from CDR bytes."""
+    return _decode("geometry_msgs/msg/PoseStamped", _parse_pose_stamped, data)
 
 
-@_decoding("rosgraph_msgs/msg/Clock")
-def decode_clock(cur: _In) -> tuple[int, int]:
-    return _STAMP.unpack_from(cur.data, 4)
+def decode_float64(data) -> float:
+    """std_msgs/msg/Float64 from CDR bytes: the value."""
+    return _decode("std_msgs/msg/Float64", lambda cur: struct.unpack_from("<d", cur.data, 4)[0], data)
 
 
-@_decoding("diagnostic_msgs/msg/DiagnosticArray")
-def decode_diagnostic_array(cur: _In) -> DiagnosticArray:
-    sec, nanosec, frame_id = cur.header()
+def decode_clock(data) -> Time:
+    """rosgraph_msgs/msg/Clock from CDR bytes."""
+    return _decode("rosgraph_msgs/msg/Clock", lambda cur: Time(*_STAMP.unpack_from(cur.data, 4)), data)
+
+
+def _parse_diagnostic_array(cur: _In) -> DiagnosticArray:
+    header = cur.header()
     status = []
     for _ in range(cur.u32()):
         level = cur.data[cur.pos]
@@ -236,4 +358,9 @@ def decode_diagnostic_array(cur: _In) -> DiagnosticArray:
         name, message, hardware_id = cur.string(), cur.string(), cur.string()
         values = tuple(KeyValue(cur.string(), cur.string()) for _ in range(cur.u32()))
         status.append(DiagnosticStatus(level, name, message, hardware_id, values))
-    return DiagnosticArray(sec, nanosec, frame_id, tuple(status))
+    return DiagnosticArray(header, tuple(status))
+
+
+def decode_diagnostic_array(data) -> DiagnosticArray:
+    """diagnostic_msgs/msg/DiagnosticArray from CDR bytes."""
+    return _decode("diagnostic_msgs/msg/DiagnosticArray", _parse_diagnostic_array, data)

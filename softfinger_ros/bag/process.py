@@ -1,50 +1,129 @@
-"""Offline processing: the solver over a bag's JointState, writing the nodes' output topics.
+"""Offline processing: what solver_node and stability_node publish, computed from a bag.
 
-Streams the input (one chunk in memory), solves each sample in file order with the quasi-static
-solver, and writes to the output bag, each message stamped with its input's header stamp and
-logged at its input's log time:
+Streams the input (one chunk in memory) and feeds each JointState, in file order, to
+:class:`OfflinePipeline`: the solver node's :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`
+(same mapping, input checks, counters, restarts and statuses) except that it encodes the outputs
+straight to CDR instead of building rclpy message objects first (which costs more than solving);
+the tests check its bytes against ``solver_outputs`` and its counters against ``SolverPipeline``.
+Every output is stamped with its input's header stamp and logged at its input's log time:
 
-- ``/object_pose`` (geometry_msgs/PoseStamped, frame ``gripper_base``): only when the grasp is valid;
-- ``/fingertip_displacements`` (sensor_msgs/JointState ``right_fingertip``/``left_fingertip``:
-  position d_r, d_l [m], effort the normal forces [N]);
-- ``/potential_energy`` (std_msgs/Float64) [J].
+- ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
+  (sensor_msgs/JointState), ``/potential_energy`` (std_msgs/Float64): per input, as the node;
+- ``/solver_status`` (diagnostic_msgs/DiagnosticArray): when the input case changes and every
+  ``status_period`` of bag time, as the node does in wall time;
+- ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``) of the latest state
+  every 1/``publish_rate`` of bag time, stamped with that input's stamp. Offline the state is the
+  solver's own (no stamp join needed) and the updater's wall-clock keys (evaluation time, report
+  age) are left out, so the output is deterministic: same input, same bytes.
 
-Deterministic (same input, same output bytes) and no middleware: no rclpy import.
+No middleware: no rclpy import.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any
 
-from ..gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from ..params import paper_gripper
+import yaml
+
+from ..nodes import parameters
+from ..nodes.diagnostics import EvaluationContext, make_status
+from ..gripper import GraspState, GraspStatus
+from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z, stamp_to_ns
+from ..nodes.pipeline import (_CASE_OF_STATUS, INPUTS_RECEIVED, STAMP_BACKWARDS, HandleResult,
+                              InputCase, InputError, SolverPipeline, model_signature)
+from ..nodes.tasks import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
+                           energy_well_task, solver_status_message)
 from . import cdr, schemas
 from .reader import BagError, BagReader, BagTruncated, Channel
 from .writer import BagWriter
 
 INPUT_TOPIC = "/joint_states"
 RIGHT_JOINT, LEFT_JOINT = "right_finger_joint", "left_finger_joint"
-FRAME_ID = "gripper_base"
-FINGERTIP_NAMES = ("right_fingertip", "left_fingertip")
+SOLVER_NODE, STABILITY_NODE = "solver_node", "stability_node"
 OUTPUT_TOPICS = {"/object_pose": schemas.POSE_STAMPED,
                  "/fingertip_displacements": schemas.JOINT_STATE,
-                 "/potential_energy": schemas.FLOAT64}
+                 "/potential_energy": schemas.FLOAT64,
+                 "/solver_status": schemas.DIAGNOSTIC_ARRAY,
+                 "/diagnostics": schemas.DIAGNOSTIC_ARRAY}
 
 
 @dataclass
 class ProcessSummary:
-    """What one run read and wrote."""
+    """What one run read and wrote; ``cases`` counts inputs per :class:`InputCase` value."""
 
     input_messages: int = 0
-    solved: int = 0
-    skipped: dict[str, int] = field(default_factory=dict)
+    cases: dict[str, int] = field(default_factory=dict)
     written: dict[str, int] = field(default_factory=dict)
     truncated: str = ""
 
-    def skip(self, reason: str) -> None:
-        self.skipped[reason] = self.skipped.get(reason, 0) + 1
+    @property
+    def solved(self) -> int:
+        return sum(n for case, n in self.cases.items() if not InputCase(case).rejected)
+
+
+def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(solver_node, stability_node) parameter values: the defaults, overridden by a ROS 2 params
+    file's ``/**`` and node sections (e.g. config/softfinger.yaml)."""
+    solver = {spec.name: spec.default for spec in parameters.SOLVER}
+    stability = {spec.name: spec.default for spec in parameters.STABILITY}
+    if params_file is not None:
+        content = yaml.safe_load(Path(params_file).read_text()) or {}
+        for section, targets in (("/**", (solver, stability)), (SOLVER_NODE, (solver,)),
+                                 (STABILITY_NODE, (stability,))):
+            values = (content.get(section) or {}).get("ros__parameters") or {}
+            for target in targets:
+                target.update({k: v for k, v in values.items() if k in target})
+    return solver, stability
+
+
+def encoded_outputs(state: GraspState, stamp: cdr.Time, frame_id: str
+                    ) -> tuple[bytes | None, bytes | None, bytes | None]:
+    """CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
+    potential_energy), None where the node publishes nothing."""
+    status = state.status
+    if status is GraspStatus.OK:
+        header = cdr.Header(stamp, frame_id)
+        pose = cdr.encode_pose_stamped(cdr.PoseStamped(header, cdr.Pose(
+            cdr.Point(state.x, state.y, 0.0), cdr.Quaternion(*quaternion_about_z(state.theta_obj)))))
+        disp = cdr.encode_joint_state(cdr.JointState(header, FINGERTIP_NAMES, (state.d_r, state.d_l),
+                                                     (), (state.force_r, state.force_l)))
+        return pose, disp, cdr.encode_float64(state.energy)
+    if status is GraspStatus.NO_CONTACT:
+        disp = cdr.encode_joint_state(cdr.JointState(cdr.Header(stamp, frame_id), FINGERTIP_NAMES,
+                                                     (state.d_r, state.d_l), (),
+                                                     (state.force_r, state.force_l)))
+        return None, disp, cdr.encode_float64(0.0)
+    return None, None, None
+
+
+class OfflinePipeline(SolverPipeline):
+    """``SolverPipeline.handle`` with CDR outputs (:func:`encoded_outputs`) in ``result.outputs``."""
+
+    def handle(self, msg) -> HandleResult:
+        self.counters[INPUTS_RECEIVED] += 1
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        try:
+            theta_r, theta_l = self.mapping.angles(msg)
+        except InputError as error:
+            return self._finish(HandleResult(error.case, stamp_ns, reason=str(error)))
+        restarted = self.last_stamp_ns is not None and stamp_ns < self.last_stamp_ns
+        if restarted:
+            self.counters[STAMP_BACKWARDS] += 1
+            self.solver.reset()
+        self.last_stamp_ns = stamp_ns
+        state = self.solver.solve(theta_r, theta_l)
+        case = _CASE_OF_STATUS[state.status]
+        reason = ""
+        if case is InputCase.OUT_OF_DOMAIN:
+            reason = (f"fingertip outside the model's validity domain (d_r={state.d_r:.6g} m, "
+                      f"d_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)")
+        elif case is InputCase.NO_MINIMUM:
+            reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
+                      f"theta_l={theta_l:.6g} rad: the object is squeezed out")
+        return self._finish(HandleResult(case, stamp_ns, state,
+                                         encoded_outputs(state, msg.header.stamp, self.frame_id),
+                                         restarted=restarted, reason=reason))
 
 
 def _field_lines(definition: str) -> list[str]:
@@ -67,82 +146,110 @@ def check_joint_state_channel(path: Path, channel: Channel) -> None:
         theirs = _field_lines(schema.data.decode(errors="replace"))
         if theirs != _field_lines(schemas.definition(schemas.JOINT_STATE)):
             raise BagError(f"{path}: unknown schema: {channel.topic}'s {schema.name} definition "
-                           f"differs from ROS 2 Jazzy's ({theirs[:3]}...)")
+                           f"differs from ROS 2 Jazzy's (fields {theirs})")
+
+
+class _Stability:
+    """stability_node's evaluation in bag time (see the module doc)."""
+
+    def __init__(self, values: dict[str, Any]):
+        self.gripper, self.mapping = parameters.model_from_values(values)
+        self.hardware_id = values["hardware_id"]
+        self.period_ns = round(1e9 / float(values["publish_rate"]))
+        self.stale_ns = round(float(values["stale_timeout"]) * 1e9)
+        self.thresholds = EnergyWellThresholds(values["warn_depth_margin_ratio"],
+                                               values["warn_tilt_margin"],
+                                               values["warn_rotational_stiffness"])
+        self.solver_task = SolverTask(model_signature(self.gripper, self.mapping))
+
+    def statuses(self, state, stamp_ns, solver_values: dict[str, str], silence_ns: int) -> list:
+        stale = silence_ns > self.stale_ns
+        ctx = EvaluationContext(gripper=self.gripper, state=state, stamp_ns=stamp_ns,
+                                solver=solver_values, stale=stale, silence=silence_ns / 1e9,
+                                thresholds=self.thresholds)
+        return [make_status(f"{STABILITY_NODE}: {ENERGY_WELL}", self.hardware_id, energy_well_task(ctx)),
+                make_status(f"{STABILITY_NODE}: {SOLVER}", self.hardware_id, self.solver_task(ctx))]
 
 
 def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT_TOPIC,
-                right_joint: str = RIGHT_JOINT, left_joint: str = LEFT_JOINT,
-                gripper: TwoFingerGripper | None = None, compression: str = "zstd",
-                progress: Callable[[int], None] | None = None) -> ProcessSummary:
-    """Process ``in_path`` into ``out_path``; BagError on bad input (after writing what was read).
-
-    A truncated input is processed up to the damage, the output closed properly, then
-    :class:`BagTruncated` is raised with the summary in ``.summary``.
+                params_file: str | Path | None = None, compression: str = "zstd"
+                ) -> ProcessSummary:
+    """Process ``in_path`` into ``out_path``; BagError on bad input (the output is still closed
+    properly with everything processed before the error). A truncated input raises
+    :class:`BagTruncated` after processing everything readable, with the summary in ``.summary``.
     """
     in_path = Path(in_path)
-    solver = QuasiStaticSolver(gripper or paper_gripper())
-    summary = ProcessSummary(written={t: 0 for t in OUTPUT_TOPICS})
+    solver_values, stability_values = load_parameters(params_file)
+    gripper, mapping = parameters.model_from_values(solver_values)
+    pipeline = OfflinePipeline(gripper, mapping, solver_values["frame_id"])
+    stability = _Stability(stability_values)
+    status_name = f"{SOLVER_NODE}: {SOLVER}"
+    hardware_id = solver_values["hardware_id"]
+    status_period_ns = round(float(solver_values["status_period"]) * 1e9)
+    summary = ProcessSummary()
     checked: set[int] = set()
-    encode_pose, encode_joints, encode_f64 = (cdr.encode_pose_stamped, cdr.encode_joint_state,
-                                             cdr.encode_float64)
-    sin, cos = math.sin, math.cos
+    next_status = next_diagnostics = None
+    state = state_stamp = None
+    last_input_ns = 0
+    solver_values_seen: dict[str, str] = {}
+
     with BagReader(in_path) as reader, BagWriter(out_path, compression=compression) as out:
         for name, type_name in OUTPUT_TOPICS.items():
             out.add_topic(name, type_name)
         write = out.write
-        written = summary.written
+        decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
+
+        def publish_status(log_time: int) -> None:
+            msg = solver_status_message(pipeline, status_name, hardware_id, log_time)
+            solver_values_seen.clear()
+            solver_values_seen.update({kv.key: kv.value for kv in msg.status[0].values})
+            write("/solver_status", encode_diagnostic_array(msg), log_time)
+
         try:
-            for msg in reader.messages({topic}):
-                if msg.channel.id not in checked:
-                    check_joint_state_channel(in_path, msg.channel)
-                    checked.add(msg.channel.id)
+            for raw in reader.messages({topic}):
+                if raw.channel.id not in checked:
+                    check_joint_state_channel(in_path, raw.channel)
+                    checked.add(raw.channel.id)
+                t = raw.log_time
                 summary.input_messages += 1
-                joints = cdr.decode_joint_state(msg.data)
-                names = joints.name
-                if right_joint not in names or left_joint not in names:
-                    summary.skip("missing finger joint")
-                    continue
-                if len(joints.position) != len(names):
-                    summary.skip("length mismatch")
-                    continue
-                theta_r = joints.position[names.index(right_joint)]
-                theta_l = joints.position[names.index(left_joint)]
-                if not (math.isfinite(theta_r) and math.isfinite(theta_l)):
-                    summary.skip("non-finite angle")
-                    continue
-                state = solver.solve(theta_r, theta_l)
-                summary.solved += 1
-                sec, nanosec, t = joints.sec, joints.nanosec, msg.log_time
-                if state.status is GraspStatus.OK:
-                    half = 0.5 * state.theta_obj
-                    write("/object_pose", encode_pose(sec, nanosec, FRAME_ID, (state.x, state.y, 0.0),
-                                                      (0.0, 0.0, sin(half), cos(half))), t)
-                    written["/object_pose"] += 1
-                    forces = (state.force_r, state.force_l)
-                    energy = state.energy
-                elif state.status is GraspStatus.NO_CONTACT:
-                    forces, energy = (0.0, 0.0), 0.0
-                else:
-                    summary.skip(state.status.value)
-                    continue
-                write("/fingertip_displacements",
-                      encode_joints(sec, nanosec, FRAME_ID, FINGERTIP_NAMES,
-                                    (state.d_r, state.d_l), (), forces), t)
-                write("/potential_energy", encode_f64(energy), t)
-                written["/fingertip_displacements"] += 1
-                written["/potential_energy"] += 1
-                if progress is not None and summary.input_messages % 10000 == 0:
-                    progress(summary.input_messages)
+                result = pipeline.handle(decode_joint_state(raw.data))
+                pose, disp, energy = result.outputs
+                if pose is not None:
+                    write("/object_pose", pose, t)
+                if disp is not None:
+                    write("/fingertip_displacements", disp, t)
+                if energy is not None:
+                    write("/potential_energy", energy, t)
+                if result.state is not None:
+                    state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
+                if next_status is None or result.new_episode or result.restarted or t >= next_status:
+                    publish_status(t)
+                    next_status = t + status_period_ns
+                if next_diagnostics is None or t >= next_diagnostics:
+                    statuses = stability.statuses(state, state_stamp, dict(solver_values_seen),
+                                                  t - last_input_ns)
+                    stamp = cdr.Time(*divmod(state_stamp if state_stamp is not None else t,
+                                             1_000_000_000))
+                    write("/diagnostics", encode_diagnostic_array(
+                        cdr.DiagnosticArray(cdr.Header(stamp, ""), statuses)), t)
+                    next_diagnostics = (t if next_diagnostics is None else next_diagnostics) \
+                        + stability.period_ns
+                    while next_diagnostics <= t:
+                        next_diagnostics += stability.period_ns
         except BagTruncated as exc:
             summary.truncated = str(exc)
+        summary.cases = {case: n for case, n in pipeline.counters.items()
+                         if case in {c.value for c in InputCase} and n}
+        summary.written = {name: out.count(name) for name in OUTPUT_TOPICS}
     if summary.truncated:
         error = BagTruncated(summary.truncated)
         error.summary = summary
         raise error
     if summary.input_messages == 0:
         topics = sorted({f"{c.topic} ({c.type_name})" for c in reader.channels.values()})
-        raise BagError(f"{in_path}: no messages on {topic}; the bag has {', '.join(topics) or 'no topics'}")
+        raise BagError(f"{in_path}: no messages on {topic}; the bag has "
+                       f"{', '.join(topics) or 'no topics'}")
     if summary.solved == 0:
         raise BagError(f"{in_path}: no finger joints: no message on {topic} names both "
-                       f"{right_joint!r} and {left_joint!r}")
+                       f"{mapping.right_joint!r} and {mapping.left_joint!r} with finite positions")
     return summary

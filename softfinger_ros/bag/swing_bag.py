@@ -21,7 +21,7 @@ def make_swing_bag(path: str | Path, rate_hz: float = 100.0, swings: int = 3,
         bag.add_topic(INPUT_TOPIC, schemas.JOINT_STATE)
         for t, theta_r, theta_l in zip(seq.t.tolist(), seq.theta_r.tolist(), seq.theta_l.tolist()):
             stamp = start_ns + round(t * 1e9)
-            sec, nanosec = divmod(stamp, 1_000_000_000)
-            bag.write(INPUT_TOPIC, cdr.encode_joint_state(sec, nanosec, "", names,
-                                                          (theta_r, theta_l)), stamp)
+            header = cdr.Header(cdr.Time(*divmod(stamp, 1_000_000_000)), "")
+            msg = cdr.JointState(header, names, (theta_r, theta_l), (), ())
+            bag.write(INPUT_TOPIC, cdr.encode_joint_state(msg), stamp)
         return bag.message_count

@@ -104,6 +104,10 @@ class BagWriter:
     def has_topic(self, topic: str) -> bool:
         return topic in self._topics
 
+    def count(self, topic: str) -> int:
+        """Messages written on ``topic`` so far."""
+        return self._topics[topic].count
+
     def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None) -> None:
         """One CDR message on ``topic``."""
         entry = self._topics[topic]
