@@ -1,0 +1,109 @@
+"""process against the nodes' own node-free code: OfflinePipeline must behave exactly like
+SolverPipeline (cases, counters, reasons, restarts) and encode exactly solver_outputs' messages."""
+import math
+
+import pytest
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState
+
+from softfinger_ros.bag import cdr, schemas
+from softfinger_ros.bag.process import OUTPUT_TOPICS, OfflinePipeline, process_bag
+from softfinger_ros.bag.reader import BagReader
+from softfinger_ros.bag.writer import BagWriter
+from softfinger_ros.nodes.pipeline import InputCase, SolverPipeline
+from softfinger_ros.nodes.tasks import solver_status_message
+from softfinger_ros.params import paper_gripper
+
+R = math.radians
+JOINTS = ("right_finger_joint", "left_finger_joint")
+# (stamp offset [ms], names, positions): every input case, a stamp that goes backwards, recovery
+INPUTS = ([(i, JOINTS, (R(0.1 * i), R(0.1 * i))) for i in range(0, 60)]
+          + [(60, JOINTS, (R(20.0), R(20.0))),            # out of the validity domain
+             (61, JOINTS, (R(20.0), R(20.0))),
+             (62, JOINTS, (R(5.0), R(5.0))),
+             (63, JOINTS, (0.0, 0.0)),
+             (64, JOINTS, (0.0, R(56.0))),                 # squeezed out: no local minimum
+             (65, JOINTS, (R(-5.0), R(-5.0))),             # open: no contact
+             (66, ("right_finger_joint", "wrist"), (0.1, 0.1)),
+             (67, JOINTS, (0.1,)),                         # length mismatch
+             (68, JOINTS, (float("nan"), 0.1)),
+             (30, JOINTS, (R(4.0), R(4.0))),               # stamp backwards: tracking restarts
+             (69, JOINTS, (R(5.0), R(3.0)))]
+          + [(70 + i, JOINTS, (R(6.0 + 0.5 * i), R(6.0 - 0.5 * i))) for i in range(20)])
+BASE = 1_765_000_000 * 10**9
+
+
+def _ros_msg(stamp_ns, names, positions):
+    msg = JointState()
+    msg.header.stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
+    msg.name = list(names)
+    msg.position = [float(p) for p in positions]
+    return msg
+
+
+def _cdr_msg(stamp_ns, names, positions):
+    return cdr.JointState(cdr.Header(cdr.Time(*divmod(stamp_ns, 10**9)), ""), tuple(names),
+                          tuple(float(p) for p in positions), (), ())
+
+
+def _encode(msg):
+    if msg is None:
+        return None
+    if hasattr(msg, "pose"):
+        return cdr.encode_pose_stamped(msg)
+    if hasattr(msg, "name"):
+        return cdr.encode_joint_state(msg)
+    return cdr.encode_float64(msg.data)
+
+
+def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
+    reference, offline = SolverPipeline(paper_gripper()), OfflinePipeline(paper_gripper())
+    seen = set()
+    for offset, names, positions in INPUTS:
+        stamp = BASE + offset * 10**6
+        expected = reference.handle(_ros_msg(stamp, names, positions))
+        got = offline.handle(cdr.decode_joint_state(cdr.encode_joint_state(
+            _cdr_msg(stamp, names, positions))))
+        seen.add(got.case)
+        assert (got.case, got.stamp_ns, got.new_episode, got.restarted, got.reason) == (
+            expected.case, expected.stamp_ns, expected.new_episode, expected.restarted, expected.reason)
+        assert repr(got.state) == repr(expected.state)
+        assert got.outputs == tuple(_encode(m) for m in expected.outputs)
+        assert offline.counters == reference.counters
+        assert cdr.encode_diagnostic_array(solver_status_message(offline, "s", "h", stamp)) == \
+            cdr.encode_diagnostic_array(solver_status_message(reference, "s", "h", stamp))
+    assert seen == set(InputCase)
+    assert reference.counters["stamp went backwards"] == 1
+
+
+def test_process_writes_exactly_the_nodes_outputs(tmp_path):
+    bag, out = tmp_path / "cases.mcap", tmp_path / "out.mcap"
+    with BagWriter(bag) as writer:
+        writer.add_topic("/joint_states", schemas.JOINT_STATE)
+        for i, (offset, names, positions) in enumerate(INPUTS):
+            writer.write("/joint_states", cdr.encode_joint_state(
+                _cdr_msg(BASE + offset * 10**6, names, positions)), BASE + i * 10**6)
+    summary = process_bag(bag, out)
+    reference = SolverPipeline(paper_gripper())
+    expected = {topic: [] for topic in OUTPUT_TOPICS}
+    for i, (offset, names, positions) in enumerate(INPUTS):
+        result = reference.handle(_ros_msg(BASE + offset * 10**6, names, positions))
+        for topic, msg in zip(["/object_pose", "/fingertip_displacements", "/potential_energy"],
+                              result.outputs):
+            if msg is not None:
+                expected[topic].append((BASE + i * 10**6, _encode(msg)))
+    got = {topic: [] for topic in OUTPUT_TOPICS}
+    with BagReader(out) as reader:
+        for msg in reader.messages():
+            got[msg.channel.topic].append((msg.log_time, bytes(msg.data)))
+    for topic in ["/object_pose", "/fingertip_displacements", "/potential_energy"]:
+        assert got[topic] == expected[topic] and got[topic]
+    assert summary.cases == {k: v for k, v in reference.counters.items()
+                             if k in {c.value for c in InputCase} and v}
+    # a solver status at once on every change of case
+    statuses = [cdr.decode_diagnostic_array(data).status[0] for _, data in got["/solver_status"]]
+    assert [s.name for s in statuses] == ["solver_node: solver"] * len(statuses)
+    cases = [dict(s.values)["last input case"] for s in statuses]
+    assert {"OUT_OF_DOMAIN", "NO_MINIMUM", "NO_CONTACT", "MISSING_JOINT", "LENGTH_MISMATCH",
+            "NON_FINITE", "OK"} <= set(cases)
+    assert int(dict(statuses[-1].values)["stamp went backwards"]) == 1
