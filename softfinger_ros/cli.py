@@ -61,7 +61,8 @@ def _plot(args) -> int:
 def _play(args) -> int:
     from .bag.play import play_bag
     count = play_bag(args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
-                     clock=args.clock, start_delay=args.delay)
+                     clock=args.clock, wait_subscribers=args.wait_subscribers,
+                     min_subscribers=args.min_subscribers)
     print(f"published {count} messages")
     return 0
 
@@ -114,8 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics")
     p.add_argument("--clock", action="store_true", help="publish /clock from the log times")
-    p.add_argument("--delay", type=float, default=0.5,
-                   help="seconds to wait for subscribers before the first message (default 0.5)")
+    p.add_argument("--wait-subscribers", type=float, default=2.0, metavar="SECONDS",
+                   help="wait at most this long for every topic to have --min-subscribers "
+                        "subscribers before the first message (default 2)")
+    p.add_argument("--min-subscribers", type=int, default=1, metavar="N",
+                   help="subscribers to wait for on every topic (default 1)")
     p.set_defaults(run=_play)
 
     p = sub.add_parser("record", help="record topics into a bag until Ctrl-C")

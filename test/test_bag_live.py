@@ -1,0 +1,166 @@
+"""play and record over live rclpy topics (subprocesses of the console script), and the full
+pipeline play -> solver_node + stability_node -> record against offline process."""
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from softfinger_ros.bag import cdr
+from softfinger_ros.bag.process import process_bag
+from softfinger_ros.bag.reader import BagReader
+
+ROOT = Path(__file__).resolve().parents[1]
+BUNDLED = ROOT / "bags" / "swing_sequence.mcap"
+BIN = Path(sys.executable).parent
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+class Proc:
+    """A subprocess whose stderr lines are collected by a thread, so tests can wait on them."""
+
+    def __init__(self, *args):
+        self.popen = subprocess.Popen([str(a) for a in args], stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+        self.lines: queue.Queue = queue.Queue()
+        self.seen: list[str] = []
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self):
+        for line in self.popen.stderr:
+            self.lines.put(line.rstrip("\n"))
+
+    def wait_line(self, predicate, timeout=30.0):
+        """The first stderr line (seen before or arriving within ``timeout``) that matches."""
+        for line in self.seen:
+            if predicate(line):
+                return line
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                line = self.lines.get(timeout=0.1)
+            except queue.Empty:
+                if self.popen.poll() is not None and self.lines.empty():
+                    break
+                continue
+            self.seen.append(line)
+            if predicate(line):
+                return line
+        raise AssertionError(f"no matching line within {timeout} s; stderr: {self.seen[-10:]}")
+
+    def stop(self, sig=signal.SIGINT, timeout=20.0):
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+        return self.popen.wait(timeout=timeout)
+
+    def kill(self):
+        if self.popen.poll() is None:
+            self.popen.kill()
+            self.popen.wait()
+
+
+def progress_at_least(count):
+    def check(line):
+        parts = line.split()
+        return line.startswith("softfinger record:") and parts[-1] == "messages" and int(parts[-2]) >= count
+    return check
+
+
+def bag_payloads(path, topic):
+    with BagReader(path) as reader:
+        return [(m.log_time, bytes(m.data)) for m in reader.messages({topic})]
+
+
+def read_by_rosbags(path):
+    with AnyReader([Path(path)], default_typestore=TYPESTORE) as reader:
+        return [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+
+
+@pytest.fixture
+def procs():
+    started = []
+    yield lambda *args: started.append(Proc(*args)) or started[-1]
+    for proc in started:
+        proc.kill()
+
+
+def test_play_into_record_round_trip_with_clock(tmp_path, procs):
+    out = tmp_path / "recorded.mcap"
+    recorder = procs(BIN / "softfinger", "record", out, "--topics", "/joint_states", "/clock")
+    player = procs(BIN / "softfinger", "play", BUNDLED, "--rate", "4", "--clock")
+    assert player.popen.wait(timeout=60) == 0
+    recorder.wait_line(progress_at_least(2 * 1191))
+    assert recorder.stop() == 0
+    original = bag_payloads(BUNDLED, "/joint_states")
+    recorded = bag_payloads(out, "/joint_states")
+    assert [data for _, data in recorded] == [data for _, data in original]     # none lost, in order
+    # recorded timing: the bag's spacing divided by the rate
+    span = (recorded[-1][0] - recorded[0][0]) / 1e9
+    assert span == pytest.approx((original[-1][0] - original[0][0]) / 1e9 / 4, abs=0.5)
+    clocks = [cdr.decode_clock(data) for _, data in bag_payloads(out, "/clock")]
+    assert [c.sec * 10**9 + c.nanosec for c in clocks] == [t for t, _ in original]
+    messages = read_by_rosbags(out)     # an independent reader agrees
+    assert sum(1 for topic, _, _ in messages if topic == "/joint_states") == 1191
+    with open(out, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary.statistics.message_count == 2 * 1191
+
+
+def test_record_stopped_by_sigint_leaves_a_valid_bag(tmp_path, procs):
+    out = tmp_path / "stopped.mcap"
+    recorder = procs(BIN / "softfinger", "record", out, "--topics", "/joint_states")
+    player = procs(BIN / "softfinger", "play", BUNDLED, "--rate", "5", "--loop")
+    recorder.wait_line(progress_at_least(200))
+    assert recorder.stop(signal.SIGINT) == 0            # mid-stream
+    assert player.stop(signal.SIGINT) == 0
+    recorded = bag_payloads(out, "/joint_states")
+    assert len(recorded) >= 200
+    known = {data for _, data in bag_payloads(BUNDLED, "/joint_states")}
+    assert all(data in known for _, data in recorded)
+    with open(out, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert summary.statistics.message_count == len(recorded)
+    assert f"message_count: {len(recorded)}" in metadata["rosbag2"]["serialized_metadata"]
+    assert len(read_by_rosbags(out)) == len(recorded)
+
+
+def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
+    """play -> solver_node, stability_node -> record, against process of the same bag."""
+    params = ROOT / "config" / "softfinger.yaml"
+    outputs = ["/object_pose", "/fingertip_displacements", "/potential_energy"]
+    procs(BIN / "solver_node", "--ros-args", "--params-file", params)
+    procs(BIN / "stability_node", "--ros-args", "--params-file", params)
+    live = tmp_path / "live.mcap"
+    recorder = procs(BIN / "softfinger", "record", live, "--topics", *outputs, "/diagnostics")
+    for topic in outputs + ["/diagnostics"]:      # the nodes are up and matched to the recorder
+        recorder.wait_line(lambda line, t=topic: f"{t} matched 1 publisher" in line, timeout=30)
+    # both nodes subscribe to /joint_states
+    player = procs(BIN / "softfinger", "play", BUNDLED, "--rate", "2", "--min-subscribers", "2",
+                   "--wait-subscribers", "20")
+    assert player.popen.wait(timeout=60) == 0
+    offline = tmp_path / "offline.mcap"
+    summary = process_bag(BUNDLED, offline, params_file=params)
+    expected_total = sum(summary.written[t] for t in outputs)
+    recorder.wait_line(progress_at_least(expected_total), timeout=30)
+    assert recorder.stop() == 0
+    for topic in outputs:
+        live_msgs = [data for _, data in bag_payloads(live, topic)]
+        offline_msgs = [data for _, data in bag_payloads(offline, topic)]
+        assert len(live_msgs) == len(offline_msgs) == summary.written[topic]     # none lost
+        # same values for the same stamps (rclpy may leave padding bytes uninitialised: decode)
+        decode = cdr.decode_pose_stamped if topic == "/object_pose" else (
+            cdr.decode_joint_state if topic == "/fingertip_displacements" else cdr.decode_float64)
+        assert [decode(d) for d in live_msgs] == [decode(d) for d in offline_msgs]
+    diagnostics = [cdr.decode_diagnostic_array(d) for _, d in bag_payloads(live, "/diagnostics")]
+    assert diagnostics and {s.name for d in diagnostics for s in d.status} == {
+        "stability_node: energy well", "stability_node: solver"}
