@@ -1,0 +1,52 @@
+"""plot: the series it reads from an outputs bag, and the PNGs it writes."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from softfinger_ros.bag.plot import plot_outputs, read_series
+from softfinger_ros.bag.process import process_bag
+from softfinger_ros.cli import main
+from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.params import paper_gripper
+from softfinger_ros.swing import swing_sequence
+
+BUNDLED = Path(__file__).resolve().parents[1] / "bags" / "swing_sequence.mcap"
+
+
+@pytest.fixture(scope="module")
+def outputs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("plot") / "outputs.mcap"
+    process_bag(BUNDLED, out)
+    return out
+
+
+def test_series_are_the_solver_values_at_their_stamps(outputs):
+    series = read_series(outputs)
+    seq = swing_sequence()
+    solver = QuasiStaticSolver(paper_gripper())
+    states = [solver.solve(r, l) for r, l in zip(seq.theta_r.tolist(), seq.theta_l.tolist())]
+    ok = np.array([s.status is GraspStatus.OK for s in states])
+    t_theta, theta = series["theta_obj"]
+    np.testing.assert_allclose(t_theta, seq.t[ok], atol=1e-9)
+    np.testing.assert_allclose(theta, [s.theta_obj for s in states if s.status is GraspStatus.OK],
+                               atol=1e-15)
+    for name, attr in (("d_r", "d_r"), ("d_l", "d_l"), ("U", "energy")):
+        t, values = series[name]
+        np.testing.assert_allclose(t, seq.t, atol=1e-9)
+        np.testing.assert_array_equal(values, [getattr(s, attr) for s in states])
+    assert len(series["I_f"][0]) == 0          # no generable-wrench index in these diagnostics
+
+
+def test_plot_writes_two_pngs(outputs, tmp_path, capsys):
+    assert main(["plot", str(outputs), "--out", str(tmp_path)]) == 0
+    for name in ("fig10.png", "timeseries.png"):
+        data = (tmp_path / name).read_bytes()
+        assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 20_000
+    assert "fig10.png" in capsys.readouterr().out
+
+
+def test_plot_of_an_input_bag_is_a_clear_error(tmp_path, capsys):
+    assert main(["plot", str(BUNDLED), "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert str(BUNDLED) in err and "not an outputs bag" in err
