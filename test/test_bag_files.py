@@ -289,3 +289,26 @@ def test_reader_salvages_and_reports_a_file_cut_after_the_data(tmp_path):
             for msg in reader.messages():
                 got.append(msg.log_time)
     assert got == list(range(1, 11))
+
+
+@pytest.mark.parametrize("compression", ["none", "zstd", "lz4"])
+def test_lean_add_message_writes_what_mcaps_writer_writes(tmp_path, compression):
+    import io
+
+    from mcap.writer import Writer
+
+    from softfinger_ros.bag.writer import COMPRESSIONS, _McapWriter
+
+    def write(cls):
+        buf = io.BytesIO()
+        w = cls(buf, chunk_size=2000, compression=COMPRESSIONS[compression])
+        w.start(profile="ros2", library="test")
+        schema = w.register_schema("a/msg/B", "ros2msg", b"float64 x\n")
+        channels = [w.register_channel(f"/t{i}", "cdr", schema, {"k": "v"}) for i in range(3)]
+        for i in range(500):    # several chunks, interleaved channels, a log time going back
+            t = 1000 + i * 7 - (50 if i == 300 else 0)
+            w.add_message(channels[i % 3], t, bytes([i % 256]) * (i % 40), t + 1, sequence=i)
+        w.finish()
+        return buf.getvalue()
+
+    assert write(_McapWriter) == write(Writer)

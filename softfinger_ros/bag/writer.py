@@ -15,8 +15,11 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import struct
+
 import mcap
 import yaml
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from . import schemas
@@ -27,6 +30,49 @@ COMPRESSIONS = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD,
                 "lz4": CompressionType.LZ4}
 METADATA_VERSION = 9
 ROS_DISTRO = "jazzy"
+
+
+_MESSAGE_RECORD = struct.Struct("<BQHIQQ")     # opcode, length, channel, sequence, log, publish
+
+
+class _McapWriter(Writer):
+    """mcap's Writer with a leaner ``add_message`` for chunked files.
+
+    The stock one costs about 4.5 us per message (a record object and ten small writes), which
+    was half of ``process``'s time. This one does exactly the same bookkeeping (statistics, the
+    chunk's time range and message index) and appends the record in one write; a test checks
+    that both produce the same bytes. It relies on the Writer's private state of the pinned mcap
+    version (requirements.txt); anything else is the stock Writer.
+    """
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
+                    sequence: int = 0) -> None:
+        builder = self._Writer__chunk_builder
+        if builder is None:
+            return super().add_message(channel_id, log_time, data, publish_time, sequence)
+        stats = self._Writer__statistics
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        if builder.num_messages == 0 or log_time < builder.message_start_time:
+            builder.message_start_time = log_time
+        if log_time > builder.message_end_time:
+            builder.message_end_time = log_time
+        index = builder.message_indices.get(channel_id)
+        if index is None:
+            index = builder.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                      records=[])
+        buffer = builder.record_writer._buffer
+        index.records.append((log_time, buffer.tell()))
+        builder.num_messages += 1
+        buffer.write(_MESSAGE_RECORD.pack(0x05, 22 + len(data), channel_id, sequence, log_time,
+                                          publish_time))
+        buffer.write(data)
+        if buffer.tell() > self._Writer__chunk_size:
+            self._Writer__finalize_chunk()
 
 
 def _scalar(text: str) -> str:
@@ -60,7 +106,7 @@ class BagWriter:
                              f"got {compression!r}")
         self.path = Path(path)
         self._file = open(self.path, "wb")
-        self._mcap = Writer(self._file, chunk_size=chunk_size,
+        self._mcap = _McapWriter(self._file, chunk_size=chunk_size,
                             compression=COMPRESSIONS[compression])
         self._mcap.start(profile="ros2", library=LIBRARY)
         self._schema_ids: dict[str, int] = {}
