@@ -120,7 +120,7 @@ class SolverNode(Node):
             self.get_clock().now().nanoseconds))
 
 
-def spin(node: Node, executor_name: str = "single") -> None:
+def spin(node: Node, executor_name: str = "events") -> None:
     """Spin ``node`` until shutdown (SIGINT) with the chosen executor."""
     if executor_name == "events":
         from rclpy.experimental import EventsExecutor
@@ -129,7 +129,12 @@ def spin(node: Node, executor_name: str = "single") -> None:
         executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
-        executor.spin()
+        if executor_name == "events":
+            # EventsExecutor.spin() of rclpy 7.1 does not return when the context shuts down
+            while node.context.ok():
+                executor.spin_once(timeout_sec=0.1)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -139,14 +144,19 @@ def spin(node: Node, executor_name: str = "single") -> None:
 
 
 def executor_from_args(argv) -> str:
-    """``--executor single|events`` among the non-ROS arguments (default: single)."""
+    """``--executor events|single`` among the non-ROS arguments.
+
+    Default ``events`` (rclpy.experimental.EventsExecutor): bench/bench_nodes.py measured it
+    lossless at 1 kHz with a latency close to a trivial relay, where SingleThreadedExecutor
+    falls behind and drops input (docs/nodes.md).
+    """
     args = rclpy.utilities.remove_ros_args(argv)
     if "--executor" in args:
         i = args.index("--executor")
         if i + 1 < len(args) and args[i + 1] in ("single", "events"):
             return args[i + 1]
         raise SystemExit("--executor must be 'single' or 'events'")
-    return "single"
+    return "events"
 
 
 def main(args=None) -> None:
