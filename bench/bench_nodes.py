@@ -247,14 +247,15 @@ def main(argv=None) -> None:
 
     results = {"main": [], "sweep": []}
     print(f"solver_node vs relay, fed at {args.rate:.0f} Hz for {args.duration:.0f} s "
-          f"({os.cpu_count()} CPUs)")
+          f"({os.cpu_count()} CPUs, load average before: {os.getloadavg()[0]:.2f})")
+    results["cpus"], results["loadavg_before"] = os.cpu_count(), os.getloadavg()[0]
     print(HEADER)
     for ex in args.executors.split(","):
         r = one_run(args.rate, args.duration, ex)
         results["main"].append(r)
         print(_row(r), flush=True)
     if not args.no_sweep:
-        best = min(results["main"], key=lambda r: r["solver"]["p99_ms"])["executor"]
+        best = min(results["main"], key=lambda r: (r["solver"]["lost"], r["solver"]["p50_ms"]))["executor"]
         print(f"\nrate sweep ({best} executor, {args.sweep_duration:.0f} s per rate)")
         print(HEADER)
         for rate in (float(x) for x in args.sweep.split(",")):
@@ -266,8 +267,6 @@ def main(argv=None) -> None:
         results["max_lossless_rate"] = max(lossless) if lossless else None
         print(f"\nhighest rate without loss: {results['max_lossless_rate']}")
     if args.json:
-        for r in results["main"] + results["sweep"]:
-            pass
         args.json.write_text(json.dumps(results, indent=1))
 
 
