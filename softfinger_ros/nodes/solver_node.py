@@ -35,6 +35,7 @@ OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
+STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
 
 
 def input_qos(depth: int) -> QoSProfile:
@@ -62,6 +63,9 @@ class SolverNode(Node):
         self.create_subscription(JointState, "joint_states", self._on_joint_state,
                                  input_qos(values["input_queue_depth"]))
         self._status_timer = self.create_timer(values["status_period"], self.publish_status)
+        self._status_pending = False
+        self._last_status = -float("inf")
+        self.create_timer(STATUS_MIN_INTERVAL, self._flush_status)
         self.publish_status()
 
     # -- parameters -------------------------------------------------------------------------
@@ -100,8 +104,18 @@ class SolverNode(Node):
                 self._log(result.case, f"{result.case.value}: {result.reason}")
             elif result.case is InputCase.OK and self._last_log:
                 self._log("recovered", "solving again", warn=False)
-            self.publish_status()
+            self._status_soon()
         elif result.restarted:
+            self._status_soon()
+
+    def _status_soon(self) -> None:
+        if time.monotonic() - self._last_status >= STATUS_MIN_INTERVAL:
+            self.publish_status()
+        else:
+            self._status_pending = True     # flapping input: _flush_status reports it shortly
+
+    def _flush_status(self) -> None:
+        if self._status_pending:
             self.publish_status()
 
     def _log(self, key, text: str, warn: bool = True) -> None:
@@ -115,6 +129,8 @@ class SolverNode(Node):
             self.get_logger().info(text)
 
     def publish_status(self) -> None:
+        self._status_pending = False
+        self._last_status = time.monotonic()
         self.status_pub.publish(solver_status_message(
             self.pipeline, self._status_name, self._hardware_id,
             self.get_clock().now().nanoseconds))
