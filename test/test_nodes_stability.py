@@ -185,3 +185,33 @@ def test_task_plugins_rate_limit_timing_and_isolation():
     statuses = {s.name: s for s in updater.evaluate(ctx)}
     assert statuses["stability_node: heavy"].level == STALE
     assert statuses["stability_node: independent"].level == OK
+
+
+def test_joiner_rebuilds_the_published_state_in_any_arrival_order():
+    """Node-free: the joined state is the solver's state for that stamp, whatever arrives first."""
+    from softfinger_ros.nodes.messages import ns_to_stamp, solver_outputs
+    from softfinger_ros.nodes.pipeline import JointMapping, StateJoiner
+    g = paper_gripper()
+    core = QuasiStaticSolver(g)
+    a = core.solve(R(12.0), R(4.0))
+    b = core.solve(R(14.0), R(2.0))
+    joiner = StateJoiner(JointMapping())
+    pose_a, disp_a, _ = solver_outputs(a, ns_to_stamp(10), "gripper_base")
+    pose_b, disp_b, _ = solver_outputs(b, ns_to_stamp(20), "gripper_base")
+    assert joiner.add_pose(pose_b) is None
+    assert joiner.add_displacements(disp_a) is None
+    assert joiner.add_joint_state(joint_state(20, R(14.0), R(2.0))) is None   # b lacks displacements
+    assert joiner.add_joint_state(joint_state(10, R(12.0), R(4.0))) is None   # a lacks its pose
+    done = joiner.add_pose(pose_a)
+    assert done is not None and done.stamp_ns == 10
+    state = done.state(g)
+    assert (state.theta_obj, state.d_r, state.d_l, state.x, state.y) == pytest.approx(
+        (a.theta_obj, a.d_r, a.d_l, a.x, a.y), rel=1e-12, abs=1e-15)
+    assert state.rotational_stiffness == pytest.approx(a.rotational_stiffness, rel=1e-9)
+    assert state.energy == pytest.approx(a.energy, rel=1e-12)
+    assert joiner.add_displacements(disp_b).stamp_ns == 20 and joiner.latest.stamp_ns == 20
+    # no contact: zero displacements complete without a pose
+    open_state = core.solve(0.0, R(-3.0))
+    _, disp_open, _ = solver_outputs(open_state, ns_to_stamp(30), "gripper_base")
+    joiner.add_displacements(disp_open)
+    assert joiner.add_joint_state(joint_state(30, 0.0, R(-3.0))).state(g).status is GraspStatus.NO_CONTACT
