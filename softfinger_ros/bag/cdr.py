@@ -157,9 +157,16 @@ def _joint_state_layout(frame_id: str, names: tuple[str, ...], counts: tuple[int
 def encode_joint_state(msg) -> bytes:
     """sensor_msgs/msg/JointState."""
     header = msg.header
-    values = (msg.position, msg.velocity, msg.effort)
-    layout, plan = _joint_state_layout(header.frame_id, tuple(msg.name), tuple(map(len, values)))
-    args = [ENCAPSULATION, header.stamp.sec, header.stamp.nanosec]
+    return joint_state_bytes(header.stamp.sec, header.stamp.nanosec, header.frame_id,
+                             tuple(msg.name), msg.position, msg.velocity, msg.effort)
+
+
+def joint_state_bytes(sec: int, nanosec: int, frame_id: str, names: tuple[str, ...],
+                      position, velocity=(), effort=()) -> bytes:
+    """sensor_msgs/msg/JointState from its fields (``names`` a tuple)."""
+    values = (position, velocity, effort)
+    layout, plan = _joint_state_layout(frame_id, names, (len(position), len(velocity), len(effort)))
+    args = [ENCAPSULATION, sec, nanosec]
     for item in plan:
         if item.__class__ is int:
             args.extend(values[item])
@@ -171,18 +178,24 @@ def encode_joint_state(msg) -> bytes:
 def encode_pose_stamped(msg) -> bytes:
     """geometry_msgs/msg/PoseStamped."""
     header = msg.header
-    cached = _pose_layouts.get(header.frame_id)
+    p, q = msg.pose.position, msg.pose.orientation
+    return pose_stamped_bytes(header.stamp.sec, header.stamp.nanosec, header.frame_id,
+                              p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+
+
+def pose_stamped_bytes(sec: int, nanosec: int, frame_id: str, x: float, y: float, z: float,
+                       qx: float, qy: float, qz: float, qw: float) -> bytes:
+    """geometry_msgs/msg/PoseStamped from its fields."""
+    cached = _pose_layouts.get(frame_id)
     if cached is None:
-        raw = header.frame_id.encode() + b"\x00"
+        raw = frame_id.encode() + b"\x00"
         block = _U32.pack(len(raw)) + raw
         block += bytes(-(8 + len(block)) % 8)
         if len(_pose_layouts) >= _CACHE_LIMIT:
             _pose_layouts.clear()
-        cached = _pose_layouts[header.frame_id] = (struct.Struct(f"<4siI{len(block)}s7d"), block)
+        cached = _pose_layouts[frame_id] = (struct.Struct(f"<4siI{len(block)}s7d"), block)
     layout, block = cached
-    p, q = msg.pose.position, msg.pose.orientation
-    return layout.pack(ENCAPSULATION, header.stamp.sec, header.stamp.nanosec, block,
-                       p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    return layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)
 
 
 def encode_float64(value: float) -> bytes:

@@ -77,22 +77,21 @@ def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dic
     return solver, stability
 
 
-def encoded_outputs(state: GraspState, stamp: cdr.Time, frame_id: str
+def encoded_outputs(state: GraspState, stamp, frame_id: str
                     ) -> tuple[bytes | None, bytes | None, bytes | None]:
     """CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
     potential_energy), None where the node publishes nothing."""
     status = state.status
     if status is GraspStatus.OK:
-        header = cdr.Header(stamp, frame_id)
-        pose = cdr.encode_pose_stamped(cdr.PoseStamped(header, cdr.Pose(
-            cdr.Point(state.x, state.y, 0.0), cdr.Quaternion(*quaternion_about_z(state.theta_obj)))))
-        disp = cdr.encode_joint_state(cdr.JointState(header, FINGERTIP_NAMES, (state.d_r, state.d_l),
-                                                     (), (state.force_r, state.force_l)))
+        sec, nanosec = stamp.sec, stamp.nanosec
+        pose = cdr.pose_stamped_bytes(sec, nanosec, frame_id, state.x, state.y, 0.0,
+                                      *quaternion_about_z(state.theta_obj))
+        disp = cdr.joint_state_bytes(sec, nanosec, frame_id, FINGERTIP_NAMES, (state.d_r, state.d_l),
+                                     (), (state.force_r, state.force_l))
         return pose, disp, cdr.encode_float64(state.energy)
     if status is GraspStatus.NO_CONTACT:
-        disp = cdr.encode_joint_state(cdr.JointState(cdr.Header(stamp, frame_id), FINGERTIP_NAMES,
-                                                     (state.d_r, state.d_l), (),
-                                                     (state.force_r, state.force_l)))
+        disp = cdr.joint_state_bytes(stamp.sec, stamp.nanosec, frame_id, FINGERTIP_NAMES,
+                                     (state.d_r, state.d_l), (), (state.force_r, state.force_l))
         return None, disp, cdr.encode_float64(0.0)
     return None, None, None
 
