@@ -1,0 +1,333 @@
+"""Generable object wrench and the index I_f (Watanabe, eqs. 22-35).
+
+Soft-finger friction (eqs. 22-27): tangential force up to ``mu f_n`` with ``mu_soft = Q(1 - nu^2)
+tau_shearing / E`` (eq. 24) and a moment about the normal up to ``mu_m f_n^(1 + gamma)`` (eq. 27),
+``mu_m = alpha_i alpha_ci mu`` with the contact-radius law ``a_c = alpha_c f_n^gamma``,
+``alpha_c^2 = 2 r / k^(2 gamma)``, ``gamma = 1 / (2 zeta)`` (eq. 26).
+
+The moment limit is replaced by its tangent at ``f_n = xi / 2`` (Fig. 3), ``mu_mm (f_n - xi_0)``,
+and the friction set at ``f_n = xi`` by the polyhedron of eq. 29 (``L (K - 1) + 2`` vertices), to
+which eq. 31 adds the vertex ``xi_0 n``: ``L (K - 1) + 3`` vertices per contact. Eq. 32 is the
+convex hull of all contacts' vertices in the object frame; I_f (eq. 35) is the smallest facet
+offset ``min_i b_i / |a_i|`` of that hull: positive (the radius of the largest origin-centred ball
+inside it) exactly when the grasp is force closure.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, QhullError
+
+from .contact import SoftContact
+
+
+def soft_friction_coefficient(roughness_shear_product: float, young_modulus: float) -> float:
+    """mu_soft = Q (1 - nu^2) tau_shearing / E (eq. 24); ``roughness_shear_product`` [Pa], E [Pa]."""
+    return roughness_shear_product / young_modulus
+
+
+def contact_radius_coefficient(fingertip_radius: float, stiffness: float, exponent: float) -> float:
+    """alpha_c = sqrt(2 r / k^(2 gamma)) with gamma = 1 / (2 zeta) (eq. 26)."""
+    gamma = 1.0 / (2.0 * exponent)
+    return math.sqrt(2.0 * fingertip_radius / stiffness ** (2.0 * gamma))
+
+
+def contact_radius(normal_force: float, fingertip_radius: float, stiffness: float,
+                   exponent: float) -> float:
+    """a_c = alpha_c f_n^gamma (eq. 26) [m]."""
+    gamma = 1.0 / (2.0 * exponent)
+    return contact_radius_coefficient(fingertip_radius, stiffness, exponent) * normal_force ** gamma
+
+
+def moment_friction_coefficient(mu: float, shape_constant: float, fingertip_radius: float,
+                                stiffness: float, exponent: float) -> float:
+    """mu_m = alpha_i alpha_ci mu (eq. 27), the moment limit being mu_m f_n^(1 + gamma)."""
+    return shape_constant * contact_radius_coefficient(fingertip_radius, stiffness, exponent) * mu
+
+
+def linearised_moment_limit(mu_m: float, exponent: float, max_force: float) -> tuple[float, float]:
+    """(mu_mm, xi_0): the tangent at f_n = xi / 2 of mu_m f_n^(1 + gamma) is mu_mm (f_n - xi_0) (Fig. 3).
+
+    mu_mm = mu_m (1 + gamma) (xi / 2)^gamma and xi_0 = xi gamma / (2 (1 + gamma)).
+    """
+    gamma = 1.0 / (2.0 * exponent)
+    half = 0.5 * max_force
+    return mu_m * (1.0 + gamma) * half ** gamma, max_force * gamma / (2.0 * (1.0 + gamma))
+
+
+def friction_polyhedron(mu: float, mu_mm: float, max_force: float, xi_0: float,
+                        tangential_segments: int = 8, moment_segments: int = 9) -> np.ndarray:
+    """The ``L (K - 1) + 3`` vertices (eqs. 29-31) in contact coordinates (f_n, f_t1, f_t2, m).
+
+    Order: kappa = 0, then kappa = 1..K-1 with k = 1..L each, then kappa = K, then xi_0 n (eq. 31).
+    """
+    L, K = int(tangential_segments), int(moment_segments)
+    if L < 3 or K < 2:
+        raise ValueError(f"need L >= 3 and K >= 2, got L={L}, K={K}")
+    kappa = np.concatenate(([0], np.repeat(np.arange(1, K), L), [K]))
+    k = np.concatenate(([1], np.tile(np.arange(1, L + 1), K - 1), [1]))
+    s, c = np.sin(math.pi * kappa / K), np.cos(math.pi * kappa / K)
+    top = np.column_stack((np.full(kappa.shape, max_force),
+                           mu * max_force * np.cos(2 * math.pi * k / L) * s,
+                           mu * max_force * np.sin(2 * math.pi * k / L) * s,
+                           mu_mm * (max_force - xi_0) * c))
+    return np.vstack((top, [[xi_0, 0.0, 0.0, 0.0]]))
+
+
+def contact_wrench_basis(contact: SoftContact, object_position) -> np.ndarray:
+    """G_oi (6 x 4): object wrench [f; (p_ci - p_o) x f + n m] of contact coordinates (f_n, f_t1, f_t2, m)."""
+    lever = contact.position - np.asarray(object_position, dtype=float)
+    n, t1, t2 = contact.normal, contact.tangent, contact.binormal
+    forces = np.column_stack((n, t1, t2, np.zeros(3)))
+    moments = np.column_stack((np.cross(lever, n), np.cross(lever, t1), np.cross(lever, t2), n))
+    return np.vstack((forces, moments))
+
+
+@dataclass(frozen=True)
+class FrictionModel:
+    """Parameters of the soft-finger friction set shared by the contacts (Table I for the paper).
+
+    ``roughness_shear_product`` Q (1 - nu^2) tau_shearing [Pa] (eq. 24); ``shape_constant`` alpha_i
+    of eq. 25; ``tangential_segments`` L and ``moment_segments`` K of eq. 29.
+    """
+
+    roughness_shear_product: float
+    shape_constant: float = 0.6
+    tangential_segments: int = 8
+    moment_segments: int = 9
+
+
+def object_wrench_vertices(contacts: Sequence[SoftContact], object_position, friction: FrictionModel,
+                           young_modulus: float | Sequence[float], max_forces: Sequence[float],
+                           moment_length: float) -> np.ndarray:
+    """All contacts' vertices w_voik = M_fo G_oi w_vik in the object frame (eq. 32's point set).
+
+    ``young_modulus`` E [Pa] of each fingertip (eq. 24), ``max_forces`` xi_i [N] (eq. 29);
+    M_fo = diag(1, 1, 1, 1/rho, 1/rho, 1/rho) with ``moment_length`` rho [m], so that every
+    coordinate is in newtons. Rows are grouped by contact, ``L (K - 1) + 3`` each.
+    """
+    moduli = np.broadcast_to(np.asarray(young_modulus, dtype=float), (len(contacts),))
+    scale = np.array([1.0, 1.0, 1.0, 1.0 / moment_length, 1.0 / moment_length, 1.0 / moment_length])
+    blocks = []
+    for contact, modulus, xi in zip(contacts, moduli, max_forces, strict=True):
+        mu = soft_friction_coefficient(friction.roughness_shear_product, modulus)
+        mu_m = moment_friction_coefficient(mu, friction.shape_constant, contact.radius,
+                                           contact.stiffness, contact.exponent)
+        mu_mm, xi_0 = linearised_moment_limit(mu_m, contact.exponent, xi)
+        local = friction_polyhedron(mu, mu_mm, xi, xi_0, friction.tangential_segments,
+                                    friction.moment_segments)
+        blocks.append(local @ (scale[:, None] * contact_wrench_basis(contact, object_position)).T)
+    return np.vstack(blocks)
+
+
+def polyhedron_seed(tangential_segments: int, moment_segments: int, contacts: int) -> np.ndarray:
+    """Rows of :func:`object_wrench_vertices` that outline each contact's polyhedron.
+
+    Both poles, xi_0 n, every other vertex of the rings kappa = K // 2 and kappa = K - 2: a start
+    for :func:`wrench_index` that only affects its speed, never its result.
+    """
+    L, K = int(tangential_segments), int(moment_segments)
+    per_contact = L * (K - 1) + 3
+
+    def ring(kappa: int, first: int) -> np.ndarray:
+        return 1 + (kappa - 1) * L + np.arange(first, L, 2)
+
+    rings = [ring(K // 2, 0)] + ([ring(K - 2, 1)] if K - 2 > K // 2 else [])
+    local = np.concatenate([[0, 1 + L * (K - 1), per_contact - 1], *rings])
+    return np.concatenate([local + i * per_contact for i in range(contacts)])
+
+
+@dataclass(frozen=True)
+class WrenchIndex:
+    """I_f (eq. 35) [N in the M_fo-weighted wrench space] and what it means.
+
+    ``force_closure`` is True when the origin is strictly inside the hull (I_f > 0). ``facet_normal``
+    is the unit normal of the nearest facet (the weakest wrench direction), None if there is none.
+    ``degenerate`` says the wrenches span fewer than 6 dimensions (e.g. two point contacts cannot
+    resist a torque about the line through them): the hull has no interior and I_f = 0.
+    """
+
+    index: float
+    force_closure: bool
+    facet_normal: np.ndarray | None
+    dimension: int
+    degenerate: bool
+    hull_points: int
+
+    @classmethod
+    def empty(cls) -> "WrenchIndex":
+        """No contact: nothing can be balanced."""
+        return cls(0.0, False, None, 0, True, 0)
+
+
+def _span_dimension(points: np.ndarray) -> int:
+    if len(points) < 2:
+        return 0
+    centred = points - points.mean(axis=0)
+    singular = np.linalg.svd(centred, compute_uv=False)
+    return int(np.sum(singular > 1e-10 * max(singular[0], np.abs(points).max())))
+
+
+def _degenerate_or_none(points: np.ndarray) -> WrenchIndex | None:
+    if len(points) == 0:
+        return WrenchIndex.empty()
+    dimension = _span_dimension(points)
+    if dimension < points.shape[1]:
+        return WrenchIndex(0.0, False, None, dimension, True, 0)
+    return None
+
+
+def wrench_index_qhull(points: np.ndarray) -> WrenchIndex:
+    """Eq. 35 from one ``scipy.spatial.ConvexHull`` of every point (the plain reference method).
+
+    Qhull's default options fail on a few near-degenerate point sets; those are retried with
+    'Q12', which lets qhull keep the wide merged facets it produces there.
+    """
+    points = np.asarray(points, dtype=float)
+    degenerate = _degenerate_or_none(points)
+    if degenerate is not None:
+        return degenerate
+    try:
+        hull = ConvexHull(points)
+    except QhullError:         # near-degenerate input (coplanar rings): accept qhull's wide merges
+        hull = ConvexHull(points, qhull_options="Qt Qx Q12")
+    offsets = -hull.equations[:, -1]
+    nearest = int(np.argmin(offsets))
+    index = float(offsets[nearest])
+    return WrenchIndex(index, index > 0.0, hull.equations[nearest, :-1].copy(), points.shape[1],
+                       False, len(points))
+
+
+NEAREST_FACETS_REFINED = 32   # facets refined per rebuild when qhull cannot run incrementally
+
+
+def wrench_index(points: np.ndarray, seed: np.ndarray | None = None,
+                 relative_tolerance: float = 1e-12) -> WrenchIndex:
+    """Eq. 35, equal to :func:`wrench_index_qhull` but from the hull of a small subset (fast).
+
+    Cutting-plane method: take a subset S (``seed`` indices plus the extreme points along the
+    coordinate axes), hull it, and test its facets against the support function of all points,
+    ``h(a) = max_v a.v``. A facet of hull(S) with ``h(a) > b`` is not a facet of the full hull; the
+    point attaining h(a) for the nearest such facet joins S (qhull's incremental mode; when
+    rebuilding, those of the nearest ``NEAREST_FACETS_REFINED`` facets). Once the
+    nearest facet of hull(S) satisfies ``h(a) = b`` it is a facet of the full hull, and since
+    hull(S) lies inside the full hull no facet of the full hull is nearer to an interior origin:
+    I_f(S) = I_f. If the origin lies outside, the full hull is used, as eq. 35's value then depends
+    on every facet; so it is when S outgrows half of the points. If incremental qhull meets a
+    precision problem, hulls are rebuilt from scratch.
+    """
+    points = np.asarray(points, dtype=float)
+    degenerate = _degenerate_or_none(points)
+    if degenerate is not None:
+        return degenerate
+    dimension = points.shape[1]
+    chosen = np.zeros(len(points), dtype=bool)
+    axes = np.vstack((np.eye(dimension), -np.eye(dimension)))
+    chosen[np.argmax(points @ axes.T, axis=0)] = True
+    if seed is not None:
+        chosen[np.asarray(seed)] = True
+    tolerance = relative_tolerance * float(np.abs(points).max())
+    try:
+        result = _cutting_planes(points, chosen.copy(), tolerance, incremental=True)
+    except QhullError:
+        try:
+            result = _cutting_planes(points, chosen, tolerance, incremental=False)
+        except QhullError:
+            result = None
+    return wrench_index_qhull(points) if result is None else result
+
+
+def _cutting_planes(points: np.ndarray, chosen: np.ndarray, tolerance: float,
+                    incremental: bool) -> WrenchIndex | None:
+    """The loop of :func:`wrench_index`; None when the full hull is needed (origin outside it,
+    or the subset grew past half of the points, where a full hull is cheaper)."""
+    hull = None
+    try:
+        while 2 * int(chosen.sum()) <= len(points):
+            if hull is None or not incremental:
+                hull = _subset_hull(points, chosen, incremental)
+            normals, offsets = hull.equations[:, :-1], -hull.equations[:, -1]
+            nearest = np.argsort(offsets)[:1 if incremental else NEAREST_FACETS_REFINED]
+            projections = points @ normals[nearest].T
+            violation = projections.max(axis=0) - offsets[nearest]
+            if violation[0] <= tolerance:
+                index = float(offsets[nearest[0]])
+                if index <= 0.0:
+                    return None
+                return WrenchIndex(index, True, normals[nearest[0]].copy(), points.shape[1],
+                                   False, int(chosen.sum()))
+            violated = np.flatnonzero(violation > tolerance)
+            new = np.unique(np.argmax(projections[:, violated], axis=0))
+            new = new[~chosen[new]]
+            if new.size == 0:        # a chosen point violates its own hull: qhull precision
+                raise QhullError("subset hull inconsistent with its points")
+            chosen[new] = True
+            if incremental:
+                hull.add_points(points[new])
+        return None
+    finally:
+        if hull is not None and incremental:
+            hull.close()
+
+
+def _subset_hull(points: np.ndarray, chosen: np.ndarray, incremental: bool) -> ConvexHull:
+    """Hull of the chosen points, growing the subset while it is flat."""
+    while True:
+        try:
+            return ConvexHull(points[chosen], incremental=incremental)
+        except QhullError:
+            if chosen.all():
+                raise
+            missing = np.flatnonzero(~chosen)
+            chosen[missing[: max(points.shape[1] + 1, missing.size // 4)]] = True
+
+
+def support_function(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """h(u) = max_v u.v of the hull of ``points`` for every row u of ``directions``."""
+    return (np.asarray(points, float) @ np.asarray(directions, float).T).max(axis=0)
+
+
+def minkowski_wrench_bounds(contact_points: Sequence[np.ndarray], directions: np.ndarray
+                            ) -> tuple[float, float]:
+    """Lower and upper bounds of I_f for eq. 33, the Minkowski sum of the contacts' polyhedra.
+
+    The sum has ``l^n`` vertices, too many for a hull in 6-D, but its support function is the sum
+    of the contacts' ones. Upper bound: ``min_u h(u)`` over the unit ``directions``. Lower bound:
+    the radial extent ``rho(e)`` of the sum along each +-axis e (a linear programme over the convex
+    weights of each contact, eqs. 29-31) gives an inscribed cross-polytope, whose inscribed radius
+    ``1 / sqrt(sum_j 1 / min(rho(+e_j), rho(-e_j))^2)`` bounds I_f from below (0 if any rho <= 0).
+    """
+    directions = np.asarray(directions, dtype=float)
+    directions = directions / np.linalg.norm(directions, axis=1)[:, None]
+    upper = float(sum(support_function(p, directions) for p in contact_points).min())
+    dimension = contact_points[0].shape[1]
+    radial = []
+    for axis in np.vstack((np.eye(dimension), -np.eye(dimension))):
+        radial.append(_minkowski_radial_extent(contact_points, axis))
+    radial = np.minimum(radial[:dimension], radial[dimension:])
+    lower = 0.0 if np.any(radial <= 0.0) else float(1.0 / math.sqrt(np.sum(1.0 / radial ** 2)))
+    return lower, upper
+
+
+def _minkowski_radial_extent(contact_points: Sequence[np.ndarray], direction: np.ndarray) -> float:
+    """max t such that t u = sum_i sum_k lambda_ik v_ik, sum_k lambda_ik = 1, lambda >= 0 (LP)."""
+    dimension = len(direction)
+    counts = [len(p) for p in contact_points]
+    n_lambda = sum(counts)
+    cost = np.zeros(n_lambda + 1)
+    cost[-1] = -1.0
+    equality = np.zeros((dimension + len(counts), n_lambda + 1))
+    equality[:dimension, :n_lambda] = np.vstack(contact_points).T
+    equality[:dimension, -1] = -direction
+    start = 0
+    for row, count in enumerate(counts):
+        equality[dimension + row, start:start + count] = 1.0
+        start += count
+    rhs = np.concatenate((np.zeros(dimension), np.ones(len(counts))))
+    bounds = [(0, None)] * n_lambda + [(None, None)]
+    result = linprog(cost, A_eq=equality, b_eq=rhs, bounds=bounds, method="highs")
+    return float(-result.fun) if result.status == 0 else 0.0
