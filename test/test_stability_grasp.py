@@ -1,0 +1,156 @@
+"""Stability of the live two-finger grasp: contacts from the solver's state and every index family."""
+import math
+
+import numpy as np
+import pytest
+
+from softfinger_ros.gripper import GraspState, GraspStatus, QuasiStaticSolver
+from softfinger_ros.params import paper_gripper
+from softfinger_ros.stability.contact_stiffness import FingerStiffness
+from softfinger_ros.stability.grasp import (
+    ALL_FAMILIES, CHEAP_FAMILIES, Family, StabilityParams, evaluate_grasp, evaluate_slip_roll,
+    evaluate_stiffness, evaluate_wrench, grasp_contacts, wrench_vertices)
+from softfinger_ros.stability.wrench_space import wrench_index_qhull
+
+CLOSE, SWING = math.radians(8.0), math.radians(20.0)
+
+
+def swing_states(steps=(0.0, 0.25, 0.5, 0.75, 1.0)):
+    """Phase-1 end (symmetric) then phase-2 states, tracked by one solver as in the node."""
+    gripper = paper_gripper()
+    solver = QuasiStaticSolver(gripper)
+    states = [solver.solve(CLOSE * s, CLOSE * s) for s in np.linspace(0.05, 1.0, 20)][-1:]
+    for s in np.linspace(0.0, 1.0, 41)[1:]:
+        state = solver.solve(CLOSE + SWING * s, CLOSE - SWING * s)
+        if any(abs(s - t) < 1e-9 for t in steps[1:]):
+            states.append(state)
+    return gripper, states
+
+
+GRIPPER, STATES = swing_states()
+SYMMETRIC, PHASE2 = STATES[0], STATES[2]
+
+
+def test_states_are_the_swing_ones():
+    assert SYMMETRIC.valid and SYMMETRIC.theta_obj == pytest.approx(0.0, abs=1e-12)
+    assert PHASE2.valid and PHASE2.theta_obj < 0 and PHASE2.d_l > PHASE2.d_r   # DESIGN Sec. 2
+
+
+@pytest.mark.parametrize("state", STATES)
+def test_contacts_follow_the_solver_geometry(state):
+    c = grasp_contacts(GRIPPER, state)
+    o_r, o_l = GRIPPER.fingertip_centres(state.theta_r, state.theta_l)
+    a, E = GRIPPER.fingertip.radius, GRIPPER.fingertip.young_modulus
+    np.testing.assert_allclose(c.left.fingertip_centre[:2], o_l, atol=1e-15)
+    np.testing.assert_allclose(c.right.fingertip_centre[:2], o_r, atol=1e-15)
+    n = np.array([math.cos(state.theta_obj), math.sin(state.theta_obj), 0.0])
+    np.testing.assert_allclose(c.left.normal, n)
+    np.testing.assert_allclose(c.right.normal, -n)
+    assert (c.right.position - c.left.position) @ n == pytest.approx(GRIPPER.object_width)
+    np.testing.assert_allclose(c.object_position[:2], [state.x, state.y], atol=1e-15)
+    for contact, d, f in ((c.right, state.d_r, state.force_r), (c.left, state.d_l, state.force_l)):
+        assert contact.radius == a and contact.deformation == d and contact.normal_force == f
+        assert contact.stiffness * d ** contact.exponent == pytest.approx(f, rel=1e-12)  # eq. 1
+        assert contact.stiffness >= math.pi * E
+
+
+def test_full_evaluation_of_a_phase_2_state():
+    result = evaluate_grasp(GRIPPER, PHASE2)
+    assert result.valid and not result.reason
+    assert result.stiffness.stiffness.stable
+    assert result.slip_roll.slip_margin > 1.0 and result.slip_roll.roll_margin > 1.0
+    assert result.manipulability.index > 0.0
+    assert result.wrench.force_closure and result.wrench.index > 0.0
+    for report in (result.stiffness, result.slip_roll, result.manipulability, result.wrench):
+        assert 0.0 < report.elapsed < 5.0
+
+
+def test_families_can_be_evaluated_separately():
+    cheap = evaluate_grasp(GRIPPER, PHASE2, families=CHEAP_FAMILIES)
+    assert cheap.wrench is None and cheap.stiffness is not None and cheap.manipulability is not None
+    heavy = evaluate_grasp(GRIPPER, PHASE2, families={Family.WRENCH})
+    assert heavy.stiffness is None and heavy.wrench.index == pytest.approx(
+        evaluate_wrench(GRIPPER, PHASE2).index)
+    assert set(ALL_FAMILIES) == set(CHEAP_FAMILIES) | {Family.WRENCH}
+
+
+@pytest.mark.parametrize("status", [GraspStatus.NO_CONTACT, GraspStatus.NO_MINIMUM])
+def test_no_grasp_is_answered_for_every_family(status):
+    result = evaluate_grasp(GRIPPER, GraspState(0.0, 0.0, status))
+    assert not result.valid and status.value in result.reason
+    assert result.wrench.index == 0.0 and not result.wrench.force_closure
+    assert result.slip_roll.slip_margin == 0.0 and result.manipulability.index == 0.0
+    assert result.stiffness.stiffness is None
+    for report in (result.stiffness, result.slip_roll, result.manipulability, result.wrench):
+        assert report.reason
+
+
+@pytest.mark.parametrize("state", STATES[::2])
+def test_live_wrench_index_equals_plain_convex_hull(state):
+    fast = evaluate_wrench(GRIPPER, state)
+    plain = wrench_index_qhull(wrench_vertices(GRIPPER, state))
+    assert fast.index == pytest.approx(plain.index, rel=1e-9)
+    assert len(wrench_vertices(GRIPPER, state)) == 2 * (8 * (9 - 1) + 3)
+
+
+def test_symmetric_grasp_gives_symmetric_stiffness_equal_to_the_energy_model():
+    report = evaluate_stiffness(GRIPPER, SYMMETRIC)
+    k = report.stiffness.matrix
+    assert abs(k[0, 1]) < 1e-9 * k[0, 0] and abs(k[0, 2]) < 1e-9 * k[0, 0]
+    assert abs(k[1, 2]) < 1e-9 * k[1, 1]
+    # rigid fingers: K_xx is both fingertips' normal stiffness, the energy Hessian's d^2U/dd_r^2
+    hessian = GRIPPER.energy_hessian(SYMMETRIC)
+    assert k[0, 0] == pytest.approx(hessian[0, 0], rel=1e-12)
+    assert k[1, 1] == pytest.approx(k[0, 0] / 3.0, rel=1e-12)           # G = E / 3 (Sec. 5.3)
+    # K_gamma = 2 d^2U/dphi^2 + k_s w^2 / 2 - f w, by hand from the energy model
+    d, phi, E = SYMMETRIC.d_l, SYMMETRIC.theta_l, GRIPPER.fingertip.young_modulus
+    sec2, tan = 1 / math.cos(phi) ** 2, math.tan(phi)
+    bending = 2 * math.pi * E / 3 * d ** 3 * sec2 * (2 * tan * tan + sec2)
+    w, f = GRIPPER.object_width, SYMMETRIC.force_l
+    assert k[2, 2] == pytest.approx(2 * bending + k[1, 1] / 2 * w * w / 2 - f * w, rel=1e-12)
+
+
+def test_yielding_fingers_lower_the_grasp_stiffness():
+    rigid = evaluate_stiffness(GRIPPER, PHASE2).stiffness
+    params = StabilityParams(finger_stiffness=FingerStiffness(5e3, 5e3, 2.0))
+    soft = evaluate_stiffness(GRIPPER, PHASE2, params).stiffness
+    assert np.all(soft.eigenvalues < rigid.eigenvalues)
+
+
+def test_slip_margin_of_the_weight_by_hand():
+    """Gravity along z (out of the fingers' plane): each contact carries m g / 2 in shear."""
+    params = StabilityParams(object_mass=0.2, tau_slip=3e4)
+    report = evaluate_slip_roll(GRIPPER, SYMMETRIC, params)
+    a, d = GRIPPER.fingertip.radius, SYMMETRIC.d_l
+    capacity = math.pi * (2 * a * d - d * d) * 3e4
+    assert report.shear_capacity == pytest.approx((capacity, capacity), rel=1e-12)
+    assert report.tangential_load == pytest.approx((0.2 * 9.81 / 2,) * 2, rel=1e-9)
+    assert report.torsion_load == pytest.approx((0.0, 0.0), abs=1e-12)
+    assert report.slip_margin == pytest.approx(capacity / (0.2 * 9.81 / 2), rel=1e-9)
+
+
+def test_slip_margin_falls_with_load_and_external_wrench():
+    margins = [evaluate_slip_roll(GRIPPER, PHASE2, StabilityParams(object_mass=m)).slip_margin
+               for m in (0.05, 0.1, 0.2, 0.4)]
+    assert all(b < a for a, b in zip(margins, margins[1:]))
+    assert margins[0] / margins[1] == pytest.approx(2.0, rel=1e-9)       # linear in the load
+    twisted = StabilityParams(external_wrench=(0.0, 0.0, 0.0, 0.05, 0.0, 0.0))
+    assert evaluate_slip_roll(GRIPPER, PHASE2, twisted).slip_margin < margins[0]
+    assert math.isinf(evaluate_slip_roll(GRIPPER, PHASE2, StabilityParams(object_mass=0.0))
+                      .slip_margin)
+
+
+def test_roll_margin_by_hand():
+    """(f_n a_c / 4) / |dU/dphi| for each fingertip; the tilted phase-1 faces transmit a moment."""
+    report = evaluate_slip_roll(GRIPPER, SYMMETRIC)
+    tip, s = GRIPPER.fingertip, SYMMETRIC
+    a_c = math.sqrt(2 * tip.radius * s.d_l - s.d_l ** 2)
+    moment = abs(tip.elastic_moment(s.d_l, s.theta_l))
+    assert report.roll_margin == pytest.approx(s.force_l * a_c / 4 / moment, rel=1e-12)
+    assert report.bending_moment[0] == pytest.approx(report.bending_moment[1], rel=1e-12)
+
+
+def test_stronger_friction_enlarges_the_generable_wrench():
+    low = evaluate_wrench(GRIPPER, PHASE2, StabilityParams(roughness_shear_product=1e5)).index
+    high = evaluate_wrench(GRIPPER, PHASE2, StabilityParams(roughness_shear_product=4e5)).index
+    assert high > low > 0.0
