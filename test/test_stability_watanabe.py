@@ -161,6 +161,15 @@ def test_fast_wrench_index_equals_plain_convex_hull(reading):
         assert fast.force_closure == plain.force_closure
 
 
+def test_near_degenerate_set_that_breaks_incremental_qhull_is_answered():
+    """This Table I point set makes scipy's incremental qhull end the process; the rebuild path
+    (and plain qhull's 'Q12' retry for near-degenerate sets) must answer it."""
+    points = table_one_wrench_vertices(9e4, 1.5 + 1 / 3, SECOND_CONTACT_AS_PRINTED)
+    assert wrench_index(points).index == pytest.approx(wrench_index_qhull(points).index, rel=1e-9)
+    tricky = table_one_wrench_vertices(4e4, 2.0, SECOND_CONTACT_BALANCED)  # default qhull fails
+    assert wrench_index_qhull(tricky).force_closure
+
+
 def test_indices_do_not_depend_on_the_object_frame_orientation():
     rotation = Rotation.from_euler("xyz", [0.3, -1.1, 2.0]).as_matrix()
     offset = np.array([0.01, -0.02, 0.03])

@@ -202,7 +202,7 @@ def wrench_index_qhull(points: np.ndarray) -> WrenchIndex:
                        False, len(points))
 
 
-NEAREST_FACETS_REFINED = 32   # facets refined per rebuild when qhull cannot run incrementally
+NEAREST_FACETS_REFINED = 32   # facets of hull(S) checked and refined per rebuild
 
 
 def wrench_index(points: np.ndarray, seed: np.ndarray | None = None,
@@ -211,14 +211,12 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None,
 
     Cutting-plane method: take a subset S (``seed`` indices plus the extreme points along the
     coordinate axes), hull it, and test its facets against the support function of all points,
-    ``h(a) = max_v a.v``. A facet of hull(S) with ``h(a) > b`` is not a facet of the full hull; the
-    point attaining h(a) for the nearest such facet joins S (qhull's incremental mode; when
-    rebuilding, those of the nearest ``NEAREST_FACETS_REFINED`` facets). Once the
+    ``h(a) = max_v a.v``. A facet of hull(S) with ``h(a) > b`` is not a facet of the full hull;
+    the points attaining h(a) for the nearest ``NEAREST_FACETS_REFINED`` facets join S. Once the
     nearest facet of hull(S) satisfies ``h(a) = b`` it is a facet of the full hull, and since
     hull(S) lies inside the full hull no facet of the full hull is nearer to an interior origin:
     I_f(S) = I_f. If the origin lies outside, the full hull is used, as eq. 35's value then depends
-    on every facet; so it is when S outgrows half of the points. If incremental qhull meets a
-    precision problem, hulls are rebuilt from scratch.
+    on every facet; so it is when S outgrows half of the points or qhull meets a precision problem.
     """
     points = np.asarray(points, dtype=float)
     degenerate = _degenerate_or_none(points)
@@ -232,53 +230,45 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None,
         chosen[np.asarray(seed)] = True
     tolerance = relative_tolerance * float(np.abs(points).max())
     try:
-        result = _cutting_planes(points, chosen.copy(), tolerance, incremental=True)
+        result = _cutting_planes(points, chosen, tolerance)
     except QhullError:
-        try:
-            result = _cutting_planes(points, chosen, tolerance, incremental=False)
-        except QhullError:
-            result = None
+        result = None
     return wrench_index_qhull(points) if result is None else result
 
 
-def _cutting_planes(points: np.ndarray, chosen: np.ndarray, tolerance: float,
-                    incremental: bool) -> WrenchIndex | None:
+def _cutting_planes(points: np.ndarray, chosen: np.ndarray, tolerance: float
+                    ) -> WrenchIndex | None:
     """The loop of :func:`wrench_index`; None when the full hull is needed (origin outside it,
-    or the subset grew past half of the points, where a full hull is cheaper)."""
-    hull = None
-    try:
-        while 2 * int(chosen.sum()) <= len(points):
-            if hull is None or not incremental:
-                hull = _subset_hull(points, chosen, incremental)
-            normals, offsets = hull.equations[:, :-1], -hull.equations[:, -1]
-            nearest = np.argsort(offsets)[:1 if incremental else NEAREST_FACETS_REFINED]
-            projections = points @ normals[nearest].T
-            violation = projections.max(axis=0) - offsets[nearest]
-            if violation[0] <= tolerance:
-                index = float(offsets[nearest[0]])
-                if index <= 0.0:
-                    return None
-                return WrenchIndex(index, True, normals[nearest[0]].copy(), points.shape[1],
-                                   False, int(chosen.sum()))
-            violated = np.flatnonzero(violation > tolerance)
-            new = np.unique(np.argmax(projections[:, violated], axis=0))
-            new = new[~chosen[new]]
-            if new.size == 0:        # a chosen point violates its own hull: qhull precision
-                raise QhullError("subset hull inconsistent with its points")
-            chosen[new] = True
-            if incremental:
-                hull.add_points(points[new])
-        return None
-    finally:
-        if hull is not None and incremental:
-            hull.close()
+    or the subset grew past half of the points, where a full hull is cheaper).
+
+    Qhull's incremental mode is not used: a precision error inside ``add_points`` ends the whole
+    process (scipy 1.17), which a node must never risk.
+    """
+    while 2 * int(chosen.sum()) <= len(points):
+        hull = _subset_hull(points, chosen)
+        normals, offsets = hull.equations[:, :-1], -hull.equations[:, -1]
+        nearest = np.argsort(offsets)[:NEAREST_FACETS_REFINED]
+        projections = points @ normals[nearest].T
+        violation = projections.max(axis=0) - offsets[nearest]
+        if violation[0] <= tolerance:
+            index = float(offsets[nearest[0]])
+            if index <= 0.0:
+                return None
+            return WrenchIndex(index, True, normals[nearest[0]].copy(), points.shape[1], False,
+                               int(chosen.sum()))
+        new = np.unique(np.argmax(projections[:, violation > tolerance], axis=0))
+        new = new[~chosen[new]]
+        if new.size == 0:            # a chosen point violates its own hull: qhull precision
+            return None
+        chosen[new] = True
+    return None
 
 
-def _subset_hull(points: np.ndarray, chosen: np.ndarray, incremental: bool) -> ConvexHull:
+def _subset_hull(points: np.ndarray, chosen: np.ndarray) -> ConvexHull:
     """Hull of the chosen points, growing the subset while it is flat."""
     while True:
         try:
-            return ConvexHull(points[chosen], incremental=incremental)
+            return ConvexHull(points[chosen])
         except QhullError:
             if chosen.all():
                 raise
