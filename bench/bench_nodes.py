@@ -52,7 +52,7 @@ def run_relay(executor_name: str) -> None:
         def __init__(self):
             super().__init__("relay")
             self.pub = self.create_publisher(PoseStamped, "relay_pose", OUTPUT_QOS)
-            self.create_subscription(JointState, "joint_states", self.on_msg, input_qos(100))
+            self.create_subscription(JointState, "joint_states", self.on_msg, input_qos(1000))
 
         def on_msg(self, msg):
             out = PoseStamped()

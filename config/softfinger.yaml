@@ -27,7 +27,7 @@ solver_node:
   ros__parameters:
     frame_id: gripper_base
     status_period: 1.0             # [s] solver_status heartbeat
-    input_queue_depth: 100         # joint_states queue [messages]
+    input_queue_depth: 1000        # joint_states queue [messages]: 1 s at 1 kHz; every sample is solved in order
 
 stability_node:
   ros__parameters:

@@ -82,7 +82,7 @@ SOLVER = MODEL + MAPPING + (
     ParamSpec("frame_id", "gripper_base", "frame_id of all outputs: the gripper base frame"),
     ParamSpec("status_period", 1.0, "period of the solver_status heartbeat; it is also "
               "published at once when the input case changes [s]", (0.01, 60.0)),
-    ParamSpec("input_queue_depth", 100, "depth of the joint_states subscription queue [messages]",
+    ParamSpec("input_queue_depth", 1000, "depth of the joint_states subscription queue [messages]",
               (1, 10000), read_only=True),
 )
 
