@@ -1,1 +1,29 @@
-"""Grasp stability indices (Cutkosky & Wright 1986; Watanabe), ROS-agnostic, SI units."""
+"""Grasp stability indices (Cutkosky & Wright 1986; Watanabe), ROS-agnostic, SI units.
+
+Entry point for the live grasp: :func:`evaluate_grasp` (all families, or a subset so that a node
+can rate-limit the expensive generable-wrench index), with :class:`StabilityParams`.
+"""
+from .contact import SoftContact, deformation_from_force
+from .contact_stiffness import (FingerStiffness, GraspStiffness, PadStiffness,
+                                curved_grasp_stiffness, pointed_grasp_stiffness,
+                                soft_grasp_stiffness, soft_pad_stiffness)
+from .grasp import (ALL_FAMILIES, CHEAP_FAMILIES, Family, GraspContacts, GraspStability,
+                    ManipulabilityReport, SlipRollReport, StabilityParams, StiffnessReport,
+                    WrenchReport, evaluate_grasp, evaluate_manipulability, evaluate_slip_roll,
+                    evaluate_stiffness, evaluate_wrench, grasp_contacts, wrench_vertices)
+from .manipulability import manipulability_index, manipulability_matrix
+from .soft_pad import SoftPad
+from .wrench_space import (FrictionModel, WrenchIndex, minkowski_wrench_bounds,
+                           object_wrench_vertices, wrench_index, wrench_index_qhull)
+
+__all__ = [
+    "ALL_FAMILIES", "CHEAP_FAMILIES", "Family", "FingerStiffness", "FrictionModel",
+    "GraspContacts", "GraspStability", "GraspStiffness", "ManipulabilityReport", "PadStiffness",
+    "SlipRollReport", "SoftContact", "SoftPad", "StabilityParams", "StiffnessReport",
+    "WrenchIndex", "WrenchReport", "curved_grasp_stiffness", "deformation_from_force",
+    "evaluate_grasp", "evaluate_manipulability", "evaluate_slip_roll", "evaluate_stiffness",
+    "evaluate_wrench", "grasp_contacts", "manipulability_index", "manipulability_matrix",
+    "minkowski_wrench_bounds", "object_wrench_vertices", "pointed_grasp_stiffness",
+    "soft_grasp_stiffness", "soft_pad_stiffness", "wrench_index", "wrench_index_qhull",
+    "wrench_vertices",
+]

@@ -27,7 +27,7 @@ import enum
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Iterable
+from typing import Iterable
 
 import numpy as np
 
@@ -210,21 +210,20 @@ class GraspStability:
     reason: str = ""
 
 
-def _no_grasp_reason(state: GraspState) -> str:
-    return "" if state.converged else f"no grasp: {state.status.value}"
-
-
-def _timed(fn: Callable[[], object]) -> tuple[object, float]:
-    start = time.perf_counter()
-    value = fn()
-    return value, time.perf_counter() - start
+def _no_grasp_reason(state: GraspState, gripper: TwoFingerGripper | None = None) -> str:
+    """Why the indices cannot be evaluated ("" when they can)."""
+    if not state.converged:
+        return f"no grasp: {state.status.value}"
+    if gripper is not None and max(state.d_r, state.d_l) >= gripper.fingertip.radius:
+        return "no grasp: a fingertip is compressed beyond its radius"
+    return ""
 
 
 def evaluate_stiffness(gripper: TwoFingerGripper, state: GraspState,
                        params: StabilityParams = StabilityParams()) -> StiffnessReport:
     """Cutkosky's soft-finger grasp stiffness with the hemispheres' own stiffness (Sec. 5.3)."""
     start = time.perf_counter()
-    reason = _no_grasp_reason(state)
+    reason = _no_grasp_reason(state, gripper)
     if reason:
         return StiffnessReport(None, math.nan, time.perf_counter() - start, reason)
     contacts = grasp_contacts(gripper, state)
@@ -251,7 +250,7 @@ def evaluate_slip_roll(gripper: TwoFingerGripper, state: GraspState,
                        params: StabilityParams = StabilityParams()) -> SlipRollReport:
     """Slip margin (shearing model) and roll margin of the live grasp."""
     start = time.perf_counter()
-    reason = _no_grasp_reason(state)
+    reason = _no_grasp_reason(state, gripper)
     zeros = (0.0, 0.0)
     if reason:
         return SlipRollReport(0.0, 0.0, zeros, zeros, zeros, zeros, zeros, zeros, zeros,
@@ -282,7 +281,7 @@ def evaluate_slip_roll(gripper: TwoFingerGripper, state: GraspState,
     roll_limit = [circular_roll_moment_limit(c.normal_force, r)
                   for c, r in zip(contacts.contacts, radii)]
     roll = [math.inf if m == 0.0 else lim / m for lim, m in zip(roll_limit, bending)]
-    return SlipRollReport(min(slip), min(roll), tuple(shear), tuple(tangential), tuple(torsion),
+    return SlipRollReport(float(min(slip)), float(min(roll)), tuple(shear), tuple(tangential), tuple(torsion),
                           tuple(torsion_load), tuple(normal_change), tuple(roll_limit),
                           tuple(bending), time.perf_counter() - start)
 
@@ -297,7 +296,7 @@ def evaluate_manipulability(gripper: TwoFingerGripper, state: GraspState,
                             params: StabilityParams = StabilityParams()) -> ManipulabilityReport:
     """Watanabe's I_m (eq. 21) with Δr_i = d_i."""
     start = time.perf_counter()
-    reason = _no_grasp_reason(state)
+    reason = _no_grasp_reason(state, gripper)
     if reason:
         return ManipulabilityReport(0.0, time.perf_counter() - start, reason)
     contacts = grasp_contacts(gripper, state)
@@ -321,7 +320,7 @@ def evaluate_wrench(gripper: TwoFingerGripper, state: GraspState,
                     params: StabilityParams = StabilityParams()) -> WrenchReport:
     """Watanabe's I_f (eq. 35 of eq. 32) and force closure for the live grasp."""
     start = time.perf_counter()
-    reason = _no_grasp_reason(state)
+    reason = _no_grasp_reason(state, gripper)
     if reason:
         empty = WrenchIndex.empty()
         return WrenchReport(empty.index, False, True, None, 0, time.perf_counter() - start, reason)
@@ -348,4 +347,4 @@ def evaluate_grasp(gripper: TwoFingerGripper, state: GraspState,
     for family in families:
         name, evaluator = _EVALUATORS[family]
         reports[name] = evaluator(gripper, state, params)
-    return GraspStability(**reports, valid=state.valid, reason=_no_grasp_reason(state))
+    return GraspStability(**reports, valid=state.valid, reason=_no_grasp_reason(state, gripper))
