@@ -157,10 +157,9 @@ def test_stronger_friction_enlarges_the_generable_wrench():
 
 
 def test_out_of_domain_states_are_flagged():
-    from dataclasses import replace
-    tilted = replace(PHASE2, status=GraspStatus.OUT_OF_DOMAIN)
+    tilted = PHASE2._replace(status=GraspStatus.OUT_OF_DOMAIN)
     result = evaluate_grasp(GRIPPER, tilted)
     assert not result.valid and result.wrench.force_closure     # still evaluated, flagged invalid
-    crushed = replace(PHASE2, status=GraspStatus.OUT_OF_DOMAIN, d_r=0.021)
+    crushed = PHASE2._replace(status=GraspStatus.OUT_OF_DOMAIN, d_r=0.021)
     result = evaluate_grasp(GRIPPER, crushed)
     assert "beyond its radius" in result.reason and result.wrench.index == 0.0
