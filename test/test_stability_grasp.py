@@ -163,3 +163,15 @@ def test_out_of_domain_states_are_flagged():
     crushed = PHASE2._replace(status=GraspStatus.OUT_OF_DOMAIN, d_r=0.021)
     result = evaluate_grasp(GRIPPER, crushed)
     assert "beyond its radius" in result.reason and result.wrench.index == 0.0
+
+
+def test_a_qhull_failure_is_reported_not_raised(monkeypatch):
+    from scipy.spatial import QhullError
+
+    import softfinger_ros.stability.grasp as grasp
+
+    def failing(*_):
+        raise QhullError("QH6154 Qhull precision error: initial simplex is flat")
+    monkeypatch.setattr(grasp, "wrench_index", failing)
+    report = evaluate_wrench(GRIPPER, PHASE2)
+    assert math.isnan(report.index) and not report.force_closure and "qhull failed" in report.reason

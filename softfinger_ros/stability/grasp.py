@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from typing import Iterable
 
 import numpy as np
+from scipy.spatial import QhullError
 
 from ..gripper import GraspState, TwoFingerGripper
 from .contact import SoftContact
@@ -325,7 +326,11 @@ def evaluate_wrench(gripper: TwoFingerGripper, state: GraspState,
         empty = WrenchIndex.empty()
         return WrenchReport(empty.index, False, True, None, 0, time.perf_counter() - start, reason)
     seed = polyhedron_seed(params.tangential_segments, params.moment_segments, 2)
-    result = wrench_index(wrench_vertices(gripper, state, params), seed)
+    try:
+        result = wrench_index(wrench_vertices(gripper, state, params), seed)
+    except QhullError as error:      # not seen on the swing; never let it reach a node
+        return WrenchReport(math.nan, False, False, None, 0, time.perf_counter() - start,
+                            f"qhull failed: {str(error).splitlines()[0]}")
     return WrenchReport(result.index, result.force_closure, result.degenerate,
                         result.facet_normal, result.hull_points, time.perf_counter() - start,
                         "" if result.force_closure else "no force closure")
