@@ -76,7 +76,8 @@ def _record(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="softfinger", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="softfinger", description="Bag tools for the swing sequence and the nodes' topics.")
     sub = parser.add_subparsers(dest="command", required=True)
     compression = dict(choices=("zstd", "lz4", "none"), default="zstd",
                        help="chunk compression (default zstd)")
@@ -94,7 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag", type=Path)
     p.set_defaults(run=_info)
 
-    p = sub.add_parser("process", help="run the solver over a bag's JointState offline")
+    p = sub.add_parser("process", help="the nodes offline: solver and stability outputs of a "
+                                       "bag's JointState")
     p.add_argument("input", type=Path)
     p.add_argument("output", type=Path)
     p.add_argument("--topic", default="/joint_states", help="input topic (default /joint_states)")

@@ -2,6 +2,7 @@
 pipeline play -> solver_node + stability_node -> record against offline process."""
 import os
 import queue
+import re
 import signal
 import subprocess
 import sys
@@ -67,10 +68,16 @@ class Proc:
             self.popen.wait()
 
 
-def progress_at_least(count):
+def progress_at_least(count, topic=None):
+    """A recorder progress line with at least ``count`` messages (on ``topic`` if given)."""
     def check(line):
-        parts = line.split()
-        return line.startswith("softfinger record:") and parts[-1] == "messages" and int(parts[-2]) >= count
+        match = re.match(r"softfinger record: (\d+) messages \((.*)\)$", line)
+        if not match:
+            return False
+        if topic is None:
+            return int(match.group(1)) >= count
+        counts = dict(item.rsplit(" ", 1) for item in match.group(2).split(", "))
+        return int(counts.get(topic, 0)) >= count
     return check
 
 
@@ -150,8 +157,8 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
     assert player.popen.wait(timeout=60) == 0
     offline = tmp_path / "offline.mcap"
     summary = process_bag(BUNDLED, offline, params_file=params)
-    expected_total = sum(summary.written[t] for t in outputs)
-    recorder.wait_line(progress_at_least(expected_total), timeout=30)
+    for topic in outputs:
+        recorder.wait_line(progress_at_least(summary.written[topic], topic), timeout=30)
     assert recorder.stop() == 0
     for topic in outputs:
         live_msgs = [data for _, data in bag_payloads(live, topic)]

@@ -5,9 +5,11 @@ matches all of them (:func:`.live.recording_qos`); the bag's ``offered_qos_profi
 those publishers offer. Each message is written serialized, logged at the node clock's receive
 time (ROS time: /clock if ``use_sim_time``) and with the publisher's source timestamp as publish
 time, as rosbag2 does. Progress goes to stderr: ``subscribed to TOPIC (TYPE)``, ``TOPIC matched N
-publisher(s)`` and the message count after each flush. The chunk in progress is flushed every ``flush_period`` s, and SIGINT or
-SIGTERM closes the bag properly (summary and ``rosbag2`` metadata), so a stopped recording is
-always a complete bag and a killed one loses at most the last ``flush_period``.
+publisher(s)`` and, after each flush, ``N messages (TOPIC N, ...)``.
+
+The chunk in progress is flushed every ``flush_period`` s, and SIGINT or SIGTERM closes the bag
+properly (summary and ``rosbag2`` metadata), so a stopped recording is always a complete bag and
+a killed one loses at most the last ``flush_period``.
 """
 from __future__ import annotations
 
@@ -87,8 +89,10 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
                 last_flush = now
                 if writer.message_count != flushed_count:
                     flushed_count = writer.message_count
-                    print(f"softfinger record: {flushed_count} messages", file=sys.stderr,
-                          flush=True)
+                    per_topic = ", ".join(f"{t} {writer.count(t)}" for t in subscriptions
+                                          if subscriptions[t] is not None)
+                    print(f"softfinger record: {flushed_count} messages ({per_topic})",
+                          file=sys.stderr, flush=True)
     finally:
         writer.close()
         for sig, handler in handlers.items():

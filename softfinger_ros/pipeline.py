@@ -1,0 +1,233 @@
+"""The full pipeline on this machine: nodes, bag replay, recording, table and plots.
+
+    python -m softfinger_ros.pipeline [--bag BAG] [--out DIR] [--params-file YAML] [--rate R]
+
+1. ``softfinger process`` of the bag offline (the reference, and the counts to wait for);
+2. starts solver_node and stability_node, and ``softfinger record`` of their outputs;
+3. plays the bag (default: the bundled swing sequence) into the nodes once all have matched;
+4. when every expected output has been recorded, stops everything with SIGINT;
+5. prints the state at the end of every phase (or at ten instants for a bag that is not the
+   swing sequence) from the live recording, checks it against the offline outputs, and writes
+   the plots of the recording (``fig10.png``, ``timeseries.png``) into DIR.
+
+Exit status 0 when the live outputs equal the offline ones for every stamp, 1 otherwise.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import queue
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .bag import cdr
+from .bag.plot import plot_outputs
+from .bag.process import load_parameters, process_bag
+from .bag.reader import BagReader
+from .bag.schemas import schema_dir
+from .swing import PHASE_NAMES, swing_sequence
+
+OUTPUTS = ("/object_pose", "/fingertip_displacements", "/potential_energy")
+RECORDED = OUTPUTS + ("/diagnostics", "/solver_status")
+_DECODE = {"/object_pose": cdr.decode_pose_stamped,
+           "/fingertip_displacements": cdr.decode_joint_state,
+           "/potential_energy": cdr.decode_float64}
+
+
+def _share_file(*parts: str) -> Path:
+    """A file of the package's share directory (next to msg_schemas/)."""
+    return schema_dir().parent.joinpath(*parts)
+
+
+class _Child:
+    """A subprocess whose stderr lines are collected, so we can wait for what it reports."""
+
+    def __init__(self, name: str, args: list[str]):
+        self.name = name
+        self.popen = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                      text=True)
+        self.lines: queue.Queue = queue.Queue()
+        self.seen: list[str] = []
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self) -> None:
+        for line in self.popen.stderr:
+            self.lines.put(line.rstrip("\n"))
+
+    def wait_for(self, predicate, timeout: float, what: str) -> None:
+        if any(predicate(line) for line in self.seen):
+            return
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                line = self.lines.get(timeout=0.1)
+            except queue.Empty:
+                if self.popen.poll() is not None:
+                    raise RuntimeError(f"{self.name} exited ({self.popen.returncode}) before {what}; "
+                                       f"last output: {self.seen[-5:]}") from None
+                continue
+            self.seen.append(line)
+            if predicate(line):
+                return
+        raise RuntimeError(f"{self.name}: no {what} within {timeout:g} s; last output: {self.seen[-5:]}")
+
+    def stop(self, timeout: float = 15.0) -> int:
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        return self.popen.returncode
+
+
+def _recorded_at_least(topic: str, count: int):
+    def check(line: str) -> bool:
+        match = re.match(r"softfinger record: \d+ messages \((.*)\)$", line)
+        if not match:
+            return False
+        counts = dict(item.rsplit(" ", 1) for item in match.group(1).split(", "))
+        return int(counts.get(topic, 0)) >= count
+    return check
+
+
+def _by_stamp(path: Path, topic: str) -> dict[int, object]:
+    """Decoded messages of ``topic`` by header stamp (Float64: by the stamps of the displacements
+    they were published with, in order)."""
+    with BagReader(path) as reader:
+        messages = [(m.log_time, _DECODE[topic](m.data)) for m in reader.messages({topic})]
+    if topic != "/potential_energy":
+        return {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m for _, m in messages}
+    stamps = list(_by_stamp(path, "/fingertip_displacements"))
+    if len(stamps) != len(messages):
+        raise RuntimeError(f"{path}: {len(messages)} energies but {len(stamps)} displacements")
+    return dict(zip(stamps, (m for _, m in messages)))
+
+
+def _inputs(path: Path) -> list[tuple[int, dict[str, float]]]:
+    with BagReader(path) as reader:
+        out = []
+        for m in reader.messages({"/joint_states"}):
+            js = cdr.decode_joint_state(m.data)
+            out.append((js.header.stamp.sec * 10**9 + js.header.stamp.nanosec,
+                        dict(zip(js.name, js.position))))
+    return out
+
+
+def _phases(stamps: list[int]):
+    """(phase, swing) per sample if the stamps are the swing sequence's, else None."""
+    if len(stamps) < 2:
+        return None
+    rate = 1e9 / (stamps[1] - stamps[0])
+    rel = (np.array(stamps) - stamps[0]) / 1e9
+    for swings in range(1, 1000):
+        seq = swing_sequence(rate_hz=rate, swings=swings)
+        if len(seq) > len(stamps):
+            return None
+        if len(seq) == len(stamps) and np.allclose(seq.t, rel, atol=1e-6):
+            return seq.phase, seq.swing
+    return None
+
+
+def state_table(inputs, live: dict[str, dict[int, object]], right: str, left: str) -> str:
+    """Rows at the end of every phase (swing sequence) or at ten instants: the live outputs."""
+    stamps = [s for s, _ in inputs]
+    phases = _phases(stamps)
+    if phases is not None:
+        phase, swing = phases
+        rows = np.flatnonzero(np.r_[(np.diff(phase) != 0) | (np.diff(swing) != 0), True])
+    else:
+        rows = np.unique(np.linspace(0, len(stamps) - 1, 10).round().astype(int))
+    header = (f"{'t [s]':>7} {'phase':<20} {'θ_r [deg]':>9} {'θ_l [deg]':>9} {'θ_obj [deg]':>11} "
+              f"{'d_r [mm]':>8} {'d_l [mm]':>8} {'U [mJ]':>8}")
+    lines = [header, "-" * len(header)]
+    for i in rows:
+        stamp, angles = inputs[i]
+        label = ""
+        if phases is not None:
+            p = int(phases[0][i])
+            label = f"{p} {PHASE_NAMES[p]}" + (f" #{phases[1][i] + 1}" if p >= 2 else "")
+        pose = live["/object_pose"].get(stamp)
+        disp = live["/fingertip_displacements"].get(stamp)
+        energy = live["/potential_energy"].get(stamp)
+        theta = (f"{math.degrees(2 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w)):11.3f}"
+                 if pose else f"{'-':>11}")
+        d = (f"{disp.position[0] * 1e3:8.3f} {disp.position[1] * 1e3:8.3f}" if disp
+             else f"{'no output':>17}")
+        u = f"{energy * 1e3:8.2f}" if energy is not None else f"{'-':>8}"
+        lines.append(f"{(stamp - stamps[0]) / 1e9:7.2f} {label:<20} "
+                     f"{math.degrees(angles.get(right, math.nan)):9.2f} "
+                     f"{math.degrees(angles.get(left, math.nan)):9.2f} {theta} {d} {u}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--bag", type=Path, default=_share_file("bags", "swing_sequence.mcap"),
+                        help="input bag with /joint_states (default: the bundled swing sequence)")
+    parser.add_argument("--out", type=Path, default=Path("out") / "pipeline",
+                        help="directory for the bags and plots (default out/pipeline)")
+    parser.add_argument("--params-file", type=Path, default=_share_file("config", "softfinger.yaml"),
+                        help="the nodes' parameters (default: config/softfinger.yaml)")
+    parser.add_argument("--rate", type=float, default=1.0, help="replay speed factor (default 1)")
+    parser.add_argument("--timeout", type=float, default=60.0,
+                        help="seconds to wait for each stage (default 60)")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    live_bag, offline_bag = args.out / "live_outputs.mcap", args.out / "offline_outputs.mcap"
+    python = sys.executable
+
+    summary = process_bag(args.bag, offline_bag, params_file=args.params_file)
+    print(f"offline: {summary.input_messages} inputs -> "
+          + ", ".join(f"{t} {summary.written[t]}" for t in OUTPUTS))
+
+    ros_args = ["--ros-args", "--params-file", str(args.params_file)]
+    children = [_Child("solver_node", [python, "-m", "softfinger_ros.nodes.solver_node", *ros_args]),
+                _Child("stability_node", [python, "-m", "softfinger_ros.nodes.stability_node",
+                                          *ros_args])]
+    try:
+        recorder = _Child("recorder", [python, "-m", "softfinger_ros.cli", "record", str(live_bag),
+                                       "--topics", *RECORDED])
+        children.append(recorder)
+        for topic in OUTPUTS + ("/diagnostics",):
+            recorder.wait_for(lambda line, t=topic: line.startswith(f"softfinger record: {t} matched"),
+                              args.timeout, f"publisher of {topic}")
+        print(f"nodes up; playing {args.bag} at rate {args.rate:g}")
+        player = subprocess.run([python, "-m", "softfinger_ros.cli", "play", str(args.bag),
+                                 "--rate", str(args.rate), "--min-subscribers", "2",
+                                 "--wait-subscribers", str(args.timeout)],
+                                capture_output=True, text=True, timeout=None)
+        if player.returncode != 0:
+            raise RuntimeError(f"play failed: {player.stderr.strip()}")
+        for topic in OUTPUTS:
+            recorder.wait_for(_recorded_at_least(topic, summary.written[topic]), args.timeout,
+                              f"{summary.written[topic]} messages on {topic}")
+    finally:
+        for child in reversed(children):
+            child.stop()
+    print(f"recorded {live_bag}")
+
+    live = {topic: _by_stamp(live_bag, topic) for topic in OUTPUTS}
+    offline = {topic: _by_stamp(offline_bag, topic) for topic in OUTPUTS}
+    solver_values, _ = load_parameters(args.params_file)
+    print(state_table(_inputs(args.bag), live, solver_values["right_joint"],
+                      solver_values["left_joint"]))
+    same = all(live[t] == offline[t] for t in OUTPUTS)
+    for topic in OUTPUTS:
+        print(f"{topic}: live {len(live[topic])}, offline {len(offline[topic])}, "
+              f"{'identical' if live[topic] == offline[topic] else 'DIFFERENT'}")
+    for path in plot_outputs(live_bag, args.out):
+        print(f"wrote {path}")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
