@@ -157,7 +157,7 @@ def test_longer_block_is_more_stable():
 
 @pytest.mark.parametrize("k_b", [1e-3, 1e-6, 0.0])
 def test_curved_tip_larger_than_half_block_is_rotationally_stable_without_finger_stiffness(k_b):
-    """Sec. 5.2: with fingers that do not turn (k_alpha >> k_b) and k_b -> 0, K_gamma = f_a (2 r_f - w)."""
+    """Sec. 5.2: fingers that do not turn (k_alpha >> k_b), k_b -> 0: K_gamma = f_a (2 r_f - w)."""
     finger = FingerStiffness(2000.0, k_b, math.inf)
     above = curved_grasp_stiffness(finger, F, W, 0.6 * W).rotational
     below = curved_grasp_stiffness(finger, F, W, 0.4 * W).rotational

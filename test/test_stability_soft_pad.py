@@ -85,7 +85,7 @@ def test_torsion_torque_is_elastic_then_spreads_slip_towards_four_thirds():
 
 
 def test_round_patch_roll_limit_is_its_kern():
-    """Uniform load f on a disc of radius a goes tensile at the rim once M a / I > f / A: M = f a / 4."""
+    """Uniform load f on a disc of radius a: tension at the rim once M a / I > f / A, M = f a / 4."""
     a, f = 0.004, 10.0
     inertia, area = math.pi * a ** 4 / 4, math.pi * a ** 2
     assert circular_roll_moment_limit(f, a) == pytest.approx(f / area * inertia / a)

@@ -33,7 +33,7 @@ def test_soft_friction_coefficient_is_eq_24():
 
 @pytest.mark.parametrize("zeta", EXPONENTS)
 def test_contact_radius_law_is_the_geometry_of_eq_1(zeta):
-    """Trap (a): eq. 26 with zeta = 1/(2 gamma) is a_c^2 = 2 r Δr with Δr from eq. 1 (a sphere's chord)."""
+    """Trap (a): eq. 26 with zeta = 1/(2 gamma) is a_c^2 = 2 r Δr with Δr from eq. 1 (the chord)."""
     r, k = 0.01, 3e4
     for f_n in (0.1, 0.5, 1.0):
         dr = deformation_from_force(f_n, k, zeta)
@@ -206,7 +206,8 @@ def test_minkowski_bounds_bracket_the_exact_minkowski_sum():
 # ---------------------------------------------------------------- I_m (eqs. 8-21)
 
 def test_manipulability_of_one_contact_by_hand():
-    """One contact at the object origin, W_fi = diag(1,1,1,r^2..), W_o = I: I_m = sqrt(1 + (1 - Δr/r)^2).
+    """One contact at the object origin, W_fi = diag(1,1,1,r^2..), W_o = I:
+    I_m = sqrt(1 + (1 - Δr/r)^2).
 
     By hand: G_fi^T W_fi^-1 G_fi = diag(I + (rho/r)^2 (I - n n^T), 1/r^2) with rho = r - Δr; after
     eliminating Δr', A_3 = diag((I - n n^T) / (1 + (rho/r)^2), r^2 n n^T), so for r < 1 m the

@@ -24,7 +24,8 @@ class SoftContact:
 
     ``position`` p_ci [m]: centre of the contact patch; ``normal`` n_i: unit normal pointing into
     the object; ``tangent`` t_1i: a unit vector in the face (t_2i = n_i x t_1i completes the frame);
-    ``radius`` r_i [m] of the hemisphere; ``deformation`` Δr_i [m] (eq. 2: p_ci = p_i + (r_i - Δr_i) n_i);
+    ``radius`` r_i [m] of the hemisphere; ``deformation`` Δr_i [m]
+    (eq. 2: p_ci = p_i + (r_i - Δr_i) n_i);
     ``normal_force`` f_ni [N]; ``stiffness`` k_i [N/m^ζ] and ``exponent`` ζ of eq. 1, f_n = k Δr^ζ.
     """
 

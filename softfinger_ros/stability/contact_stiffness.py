@@ -54,7 +54,7 @@ class FingerStiffness:
 
 @dataclass(frozen=True)
 class PadStiffness:
-    """A soft contact's own stiffness in the plane: ``normal`` and ``shear`` [N/m], ``bending`` [N m/rad]."""
+    """A soft contact's own in-plane stiffness: ``normal``, ``shear`` [N/m], ``bending`` [N m/rad]."""
 
     normal: float
     shear: float
@@ -150,7 +150,7 @@ def pointed_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_l
 
 def curved_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
                            tip_radius: float) -> GraspStiffness:
-    """Hard curved fingertips of radius r_f rolling on the faces (Sec. 5.2); axis at the arc's centre."""
+    """Hard curved tips of radius r_f rolling on the faces (Sec. 5.2); axis at the arc's centre."""
     _check(grasp_force, block_length)
     k_a, k_b = _finite("k_a", finger.k_a), _finite("k_b", finger.k_b)
     w, f, r = block_length, grasp_force, tip_radius

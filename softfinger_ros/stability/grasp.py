@@ -282,7 +282,8 @@ def evaluate_slip_roll(gripper: TwoFingerGripper, state: GraspState,
     roll_limit = [circular_roll_moment_limit(c.normal_force, r)
                   for c, r in zip(contacts.contacts, radii)]
     roll = [math.inf if m == 0.0 else lim / m for lim, m in zip(roll_limit, bending)]
-    return SlipRollReport(float(min(slip)), float(min(roll)), tuple(shear), tuple(tangential), tuple(torsion),
+    return SlipRollReport(float(min(slip)), float(min(roll)), tuple(shear), tuple(tangential),
+                          tuple(torsion),
                           tuple(torsion_load), tuple(normal_change), tuple(roll_limit),
                           tuple(bending), time.perf_counter() - start)
 

@@ -63,7 +63,7 @@ def manipulability_matrix(contacts: Sequence[SoftContact], object_position,
 def manipulability_index(contacts: Sequence[SoftContact], object_position,
                          fingertip_weights: Sequence[np.ndarray], object_weights: np.ndarray
                          ) -> float:
-    """I_m = 1 / sqrt(lambda_max(M)) (eq. 21) [m/s per unit weighted fingertip speed]; 0 without contact."""
+    """I_m = 1 / sqrt(lambda_max(M)) (eq. 21) [m/s per unit weighted fingertip speed]; 0: no contact."""
     if len(contacts) == 0:
         return 0.0
     m = manipulability_matrix(contacts, object_position, fingertip_weights, object_weights)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class SoftPad:
-    """Rectangular pad: ``width``, ``height``, ``thickness`` [m], ``young_modulus`` [Pa], ``poisson_ratio``."""
+    """Rectangular pad: ``width``, ``height``, ``thickness`` [m], ``young_modulus`` [Pa], nu."""
 
     width: float
     height: float
@@ -66,7 +66,7 @@ class SoftPad:
 
     @property
     def torsional_stiffness(self) -> float:
-        """G J / t [N m/rad] with J = A (w^2 + h^2) / 12 (Sec. 4.3.4; warping neglected for thin pads)."""
+        """G J / t [N m/rad], J = A (w^2 + h^2) / 12 (Sec. 4.3.4; warping neglected: thin pad)."""
         polar = self.area * (self.width ** 2 + self.height ** 2) / 12.0
         return self.shear_modulus * polar / self.thickness
 

@@ -50,7 +50,7 @@ def moment_friction_coefficient(mu: float, shape_constant: float, fingertip_radi
 
 
 def linearised_moment_limit(mu_m: float, exponent: float, max_force: float) -> tuple[float, float]:
-    """(mu_mm, xi_0): the tangent at f_n = xi / 2 of mu_m f_n^(1 + gamma) is mu_mm (f_n - xi_0) (Fig. 3).
+    """(mu_mm, xi_0): mu_mm (f_n - xi_0) is the tangent of mu_m f_n^(1 + gamma) at xi / 2 (Fig. 3).
 
     mu_mm = mu_m (1 + gamma) (xi / 2)^gamma and xi_0 = xi gamma / (2 (1 + gamma)).
     """
@@ -79,7 +79,7 @@ def friction_polyhedron(mu: float, mu_mm: float, max_force: float, xi_0: float,
 
 
 def contact_wrench_basis(contact: SoftContact, object_position) -> np.ndarray:
-    """G_oi (6 x 4): object wrench [f; (p_ci - p_o) x f + n m] of contact coordinates (f_n, f_t1, f_t2, m)."""
+    """G_oi (6 x 4): object wrench [f; (p_ci - p_o) x f + n m] of contact (f_n, f_t1, f_t2, m)."""
     lever = contact.position - np.asarray(object_position, dtype=float)
     n, t1, t2 = contact.normal, contact.tangent, contact.binormal
     forces = np.column_stack((n, t1, t2, np.zeros(3)))
