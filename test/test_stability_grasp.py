@@ -175,3 +175,15 @@ def test_a_qhull_failure_is_reported_not_raised(monkeypatch):
     monkeypatch.setattr(grasp, "wrench_index", failing)
     report = evaluate_wrench(GRIPPER, PHASE2)
     assert math.isnan(report.index) and not report.force_closure and "qhull failed" in report.reason
+
+
+def test_a_load_that_lifts_a_fingertip_off_leaves_no_slip_margin():
+    """Pushing the block along n with more than twice the grip force unloads the left fingertip."""
+    n = np.array([math.cos(PHASE2.theta_obj), math.sin(PHASE2.theta_obj)])
+    push = 3.0 * PHASE2.force_l * n
+    report = evaluate_slip_roll(GRIPPER, PHASE2,
+                                StabilityParams(external_wrench=(*push, 0.0, 0.0, 0.0, 0.0)))
+    assert report.slip_margin == 0.0 and "lift" in report.reason
+    assert report.normal_force_change[1] < -PHASE2.force_l            # left = index 1
+    gentle = StabilityParams(external_wrench=(*(0.5 * PHASE2.force_l * n), 0.0, 0.0, 0.0, 0.0))
+    assert evaluate_slip_roll(GRIPPER, PHASE2, gentle).slip_margin > 0.0

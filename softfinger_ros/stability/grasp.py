@@ -16,7 +16,8 @@ long it took, so a node can rate-limit the expensive one, the generable wrench I
   shear capacity pi a_c^2 tau_slip (eq. 2), torsion capacity 2 pi a_c^3 tau_slip / 3 (eq. 15). The
   contact wrenches that hold the object's weight and the external wrench are the least-squares
   distribution in capacity-normalised units; slip margin = 1 / sqrt((f_t / F_max)^2 + (m / M_max)^2)
-  of the worst contact. Roll margin = (f_n a_c / 4) / |dU/dphi|, the circular patch's analogue of
+  of the worst contact, 0 if the load would lift a fingertip off (take more than its present
+  normal force). Roll margin = (f_n a_c / 4) / |dU/dphi|, the circular patch's analogue of
   Cutkosky's f_n w / 6, against the bending moment the tilted fingertip transmits.
 - ``MANIPULABILITY``: Watanabe's I_m (eq. 21).
 - ``WRENCH``: Watanabe's I_f (eq. 35) of eq. 32 and the force-closure verdict.
@@ -282,10 +283,12 @@ def evaluate_slip_roll(gripper: TwoFingerGripper, state: GraspState,
     roll_limit = [circular_roll_moment_limit(c.normal_force, r)
                   for c, r in zip(contacts.contacts, radii)]
     roll = [math.inf if m == 0.0 else lim / m for lim, m in zip(roll_limit, bending)]
-    return SlipRollReport(float(min(slip)), float(min(roll)), tuple(shear), tuple(tangential),
-                          tuple(torsion),
-                          tuple(torsion_load), tuple(normal_change), tuple(roll_limit),
-                          tuple(bending), time.perf_counter() - start)
+    unloaded = bool(np.any(loads[:, 0] <= -1.0))     # a fingertip would have to pull
+    return SlipRollReport(0.0 if unloaded else float(min(slip)), float(min(roll)), tuple(shear),
+                          tuple(tangential), tuple(torsion), tuple(torsion_load),
+                          tuple(normal_change), tuple(roll_limit), tuple(bending),
+                          time.perf_counter() - start,
+                          "the load would lift a fingertip off" if unloaded else "")
 
 
 def _weights(gripper: TwoFingerGripper, params: StabilityParams) -> tuple[float, float]:
