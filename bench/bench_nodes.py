@@ -130,6 +130,14 @@ def run_receiver(expected: int, timeout: float) -> None:
     from rclpy.experimental import EventsExecutor
     executor = EventsExecutor()      # the lightest way to take 2 kHz in Python
     executor.add_node(node)
+    deadline = time.monotonic() + 60.0
+    while any(sub.get_publisher_count() < 1 for sub in subs):   # both producers discovered
+        if time.monotonic() > deadline:
+            raise SystemExit("receiver: publishers never matched")
+        executor.spin_once(timeout_sec=0.05)
+    settle = time.monotonic() + 1.0          # and the publishers' side of the match
+    while time.monotonic() < settle:
+        executor.spin_once(timeout_sec=0.05)
     print("ready", flush=True)
     first = None
     end = time.monotonic() + 60.0 + timeout
@@ -141,7 +149,6 @@ def run_receiver(expected: int, timeout: float) -> None:
             end = first + timeout
         if got >= expected:
             break
-    del subs
     print(json.dumps({t: {"received": len(v), "unique": len(stamps[t]), "latency_ns": v}
                       for t, v in lat.items()}), flush=True)
     node.destroy_node()
@@ -233,6 +240,7 @@ def main(argv=None) -> None:
     parser.add_argument("--rate", type=float, default=1000.0)
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--executors", default="single,events")
+    parser.add_argument("--repeat", type=int, default=1, help="repeat the main comparison")
     parser.add_argument("--no-sweep", action="store_true")
     parser.add_argument("--sweep", default="1000,1500,2000,3000,4000")
     parser.add_argument("--sweep-duration", type=float, default=5.0)
@@ -250,10 +258,11 @@ def main(argv=None) -> None:
           f"({os.cpu_count()} CPUs, load average before: {os.getloadavg()[0]:.2f})")
     results["cpus"], results["loadavg_before"] = os.cpu_count(), os.getloadavg()[0]
     print(HEADER)
-    for ex in args.executors.split(","):
-        r = one_run(args.rate, args.duration, ex)
-        results["main"].append(r)
-        print(_row(r), flush=True)
+    for _ in range(args.repeat):
+        for ex in args.executors.split(","):
+            r = one_run(args.rate, args.duration, ex)
+            results["main"].append(r)
+            print(_row(r), flush=True)
     if not args.no_sweep:
         best = min(results["main"], key=lambda r: (r["solver"]["lost"], r["solver"]["p50_ms"]))["executor"]
         print(f"\nrate sweep ({best} executor, {args.sweep_duration:.0f} s per rate)")
