@@ -115,3 +115,38 @@ def test_whole_robot_joint_states_sign_and_offset(ros):
     assert stamp_to_ns(pose.header.stamp) == 5_000_000_123
     assert (pose.pose.position.x, pose.pose.position.y) == pytest.approx((state.x, state.y), rel=1e-9)
     assert list(rec.disps[0].position) == pytest.approx([state.d_r, state.d_l], rel=1e-9)
+
+
+def test_best_effort_sensor_data_publisher_is_heard(ros):
+    """joint_states QoS matches a sensor-data (best effort) driver as well as a reliable one."""
+    from rclpy.qos import qos_profile_sensor_data
+    solver = ros.add(SolverNode(context=ros.context))
+    driver = ros.node("driver")
+    pub = driver.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+    rec = Recorder(driver)
+    ros.wait_matched(pub, *rec.subs, solver.pose_pub, *solver.subscriptions)
+    stamps = []
+    # best effort may drop the very first samples while the match settles: publish until heard
+    assert ros.spin_until(lambda: rec.poses or (stamps.append(len(stamps) + 1) or
+                                                pub.publish(joint_state(stamps[-1], R10, R10))),
+                          timeout=10.0)
+    assert stamp_to_ns(rec.poses[0].header.stamp) in stamps
+
+
+R10 = math.radians(10.0)
+
+
+def test_namespace_and_remapping(ros):
+    from softfinger_ros.nodes.stability_node import StabilityNode
+    solver = ros.add(SolverNode(context=ros.context, namespace="/gripper", cli_args=[
+        "--ros-args", "-r", "joint_states:=/robot/joint_states"]))
+    stability = ros.add(StabilityNode(context=ros.context, namespace="/gripper"))
+    assert {s.topic_name for s in solver.subscriptions} == {"/robot/joint_states"}
+    assert solver.pose_pub.topic_name == "/gripper/object_pose"
+    assert solver.disp_pub.topic_name == "/gripper/fingertip_displacements"
+    assert solver.energy_pub.topic_name == "/gripper/potential_energy"
+    assert solver.status_pub.topic_name == "/gripper/solver_status"
+    assert {s.topic_name for s in stability.subscriptions} == {
+        "/gripper/joint_states", "/gripper/fingertip_displacements", "/gripper/object_pose",
+        "/gripper/solver_status"}
+    assert stability.diag_pub.topic_name == "/diagnostics"           # REP-107: absolute
