@@ -8,7 +8,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.nodes.messages import ns_to_stamp, stamp_to_ns
+from softfinger_ros.nodes.messages import stamp_to_ns
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
 from softfinger_ros.params import paper_gripper
