@@ -9,7 +9,8 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
 
 from .qos import INFINITE, QosProfile
 
-PLAYBACK_DEPTH = 100     # keep_last depth of the player's publishers (it never affects matching)
+PLAYBACK_DEPTH = 1000    # keep_last depth of the player's publishers (it never affects matching):
+                         # reliable subscribers may lag this far behind without losing a message
 
 
 def message_class(type_name: str):

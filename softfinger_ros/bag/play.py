@@ -1,7 +1,8 @@
 """``softfinger play``: publish a bag's messages on live topics with their recorded timing.
 
 Messages go out in file order as serialized CDR (no decoding), message k at
-``start + (log_time_k - log_time_0) / rate`` of the wall clock; ``--clock`` also publishes
+``start + (log_time_k - log_time_0) / rate`` of the wall clock (at the end it waits up to
+``ACK_TIMEOUT`` for reliable subscribers to acknowledge everything); ``--clock`` also publishes
 rosgraph_msgs/Clock with each message's log time on /clock first (for ``use_sim_time``). Each
 topic is published with the QoS its recorded publishers offered (``offered_qos_profiles``),
 adapted as rosbag2's player does (:func:`.live.playback_qos`). SIGINT stops cleanly.
@@ -13,6 +14,7 @@ import time
 from pathlib import Path
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
@@ -21,8 +23,9 @@ from .live import message_class, playback_qos
 from .qos import parse_profiles
 from .reader import BagError, BagReader, Channel
 
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+ACK_TIMEOUT = 5.0    # [s] at the end, for reliable subscribers to acknowledge what they lag behind
 
 
 class _Player:
@@ -103,6 +106,9 @@ def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,
             count += _play_once(path, player, rate, selected, stop)
             if not loop:
                 break
+        # reliable subscribers that lag still get everything before the publishers go away
+        for pub in list(player.publishers.values()) + ([player.clock] if clock else []):
+            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
     finally:
         signal.signal(signal.SIGINT, previous)
         rclpy.try_shutdown()

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from . import schemas
@@ -77,8 +78,10 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
         last_flush, flushed_count = start, 0
         discover()
         node.create_timer(0.1, discover)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
         while not stop:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
             now = time.monotonic()
             if duration is not None and now - start >= duration:
                 break
