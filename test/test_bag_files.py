@@ -312,3 +312,20 @@ def test_lean_add_message_writes_what_mcaps_writer_writes(tmp_path, compression)
         return buf.getvalue()
 
     assert write(_McapWriter) == write(Writer)
+
+
+def test_info_of_a_cut_bag_reports_what_it_read_and_fails(tmp_path, capsys):
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(BUNDLED.read_bytes()[:20_000])
+    status = main(["info", str(cut)])
+    captured = capsys.readouterr()
+    assert status == 1 and str(cut) in captured.err and "truncated" in captured.err
+    assert "/joint_states" in captured.out
+
+
+def test_reading_writing_and_processing_never_import_rclpy():
+    code = ("import sys\n"
+            "import softfinger_ros.bag.process, softfinger_ros.bag.info, softfinger_ros.bag.plot\n"
+            "import softfinger_ros.bag.swing_bag, softfinger_ros.cli\n"
+            "assert 'rclpy' not in sys.modules, sorted(m for m in sys.modules if 'rclpy' in m)\n")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

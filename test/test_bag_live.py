@@ -171,3 +171,42 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
     diagnostics = [cdr.decode_diagnostic_array(d) for _, d in bag_payloads(live, "/diagnostics")]
     assert diagnostics and {s.name for d in diagnostics for s in d.status} == {
         "stability_node: energy well", "stability_node: solver"}
+
+
+def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs):
+    from softfinger_ros.bag import schemas
+    from softfinger_ros.bag.qos import QosProfile, parse_profiles
+    from softfinger_ros.bag.writer import BagWriter
+
+    bag = tmp_path / "latched.mcap"
+    latched = QosProfile(history="keep_last", depth=1, reliability="reliable",
+                         durability="transient_local")
+    with BagWriter(bag) as writer:
+        writer.add_topic("/latched", schemas.FLOAT64, [latched])
+        writer.add_topic("/other", schemas.FLOAT64)
+        for i in range(20):
+            writer.write("/latched", cdr.encode_float64(float(i)), 10**9 + i * 10**7)
+            writer.write("/other", cdr.encode_float64(-1.0), 10**9 + i * 10**7 + 1)
+    out = tmp_path / "replayed.mcap"
+    recorder = procs(BIN / "softfinger", "record", out, "--topics", "/latched", "/other")
+    player = procs(BIN / "softfinger", "play", bag, "--topics", "/latched")
+    recorder.wait_line(progress_at_least(20, "/latched"))
+    assert player.popen.wait(timeout=60) == 0
+    assert recorder.stop() == 0
+    with BagReader(out) as reader:
+        values = [cdr.decode_float64(m.data) for m in reader.messages()]
+        [channel] = reader.channels.values()
+    assert values == [float(i) for i in range(20)]            # /other was not played
+    [offer] = parse_profiles(channel.metadata["offered_qos_profiles"])
+    assert (offer.reliability, offer.durability) == ("reliable", "transient_local")
+
+
+def test_pipeline_main_command(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "softfinger_ros.pipeline", "--out", str(tmp_path),
+                             "--rate", "4"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    out = result.stdout
+    assert out.count("identical") == 3 and "DIFFERENT" not in out
+    assert "3 clockwise #3" in out and "1 close" in out
+    for name in ("fig10.png", "timeseries.png", "live_outputs.mcap", "offline_outputs.mcap"):
+        assert (tmp_path / name).stat().st_size > 10_000
