@@ -240,7 +240,7 @@ def test_truncated_mid_chunk_processes_everything_before_the_damage(tmp_path, ca
         before = sum(1 for _, _, msg in make_reader(f).iter_messages()
                      if msg.log_time <= chunks[1].message_end_time)
     assert before <= len(energies) < len(seq)
-    if compression == "none":      # the readable half of the cut chunk is processed too
+    if compression == "none":   # the complete records at the start of the cut chunk too
         assert len(energies) > before
     # each one equals the solver's, in order
     solver = QuasiStaticSolver(paper_gripper())

@@ -5,7 +5,8 @@ zstd or lz4. Failures raise :class:`BagError` with a one-line message:
 
 - not an MCAP file (bad magic);
 - truncated (including mid-chunk): every complete message before the damage is yielded first,
-  the readable prefix of a cut chunk included, then the error is raised;
+  with whatever complete records the start of a cut chunk decompresses to (all of them for an
+  uncompressed chunk; usually none for zstd/lz4, whose block is cut), then the error is raised;
 - a chunk whose CRC does not match (corrupted);
 - messages out of order (a log time earlier than the previous message's on the selected topics).
 
