@@ -210,3 +210,34 @@ def test_pipeline_main_command(tmp_path):
     assert "3 clockwise #3" in out and "1 close" in out
     for name in ("fig10.png", "timeseries.png", "live_outputs.mcap", "offline_outputs.mcap"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from softfinger_ros.bag import schemas
+    from softfinger_ros.bag.writer import BagWriter
+
+    imu = "sensor_msgs/msg/Imu"
+    definition, type_hash = schemas.installed_schema(imu)
+    assert type_hash.startswith("RIHS01_") and definition.count("\nMSG: ") == 4
+    encode = serialize_dynamic(imu, definition)[imu]
+    bag = tmp_path / "imu.mcap"
+    with BagWriter(bag) as writer:
+        writer.add_topic("/imu", imu, definition=definition, type_hash=type_hash)
+        for i in range(10):
+            writer.write("/imu", encode({"header": {"stamp": {"sec": 1, "nanosec": i}, "frame_id": "imu"},
+                                         "linear_acceleration": {"x": float(i), "y": 0.0, "z": 9.8}}),
+                         10**9 + i * 10**7)
+    out = tmp_path / "recorded.mcap"
+    recorder = procs(BIN / "softfinger", "record", out, "--topics", "/imu")
+    player = procs(BIN / "softfinger", "play", bag)
+    recorder.wait_line(progress_at_least(10, "/imu"))
+    assert player.popen.wait(timeout=60) == 0 and recorder.stop() == 0
+    messages = read_by_rosbags(out)
+    assert [m.linear_acceleration.x for _, _, m in messages] == [float(i) for i in range(10)]
+    with BagReader(out) as reader:
+        list(reader.messages())
+        [channel] = reader.channels.values()
+    assert channel.schema.data.decode() == definition
+    assert channel.metadata["topic_type_hash"] == type_hash

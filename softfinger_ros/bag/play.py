@@ -108,7 +108,8 @@ def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,
                 break
         # reliable subscribers that lag still get everything before the publishers go away
         for pub in list(player.publishers.values()) + ([player.clock] if clock else []):
-            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+            if not stop:
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
     finally:
         signal.signal(signal.SIGINT, previous)
         rclpy.try_shutdown()

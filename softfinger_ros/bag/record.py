@@ -1,8 +1,9 @@
 """``softfinger record``: subscribe to topics and write a rosbag2-compatible bag.
 
-A topic is subscribed as soon as it is discovered (with its publishers' type), with the QoS that
-matches all of them (:func:`.live.recording_qos`); the bag's ``offered_qos_profiles`` are what
-those publishers offer. Each message is written serialized, logged at the node clock's receive
+A topic is subscribed as soon as it is discovered (with its publishers' type; the schema is the
+bundled one for the package's types, else built from the installed .msg files as rosbag2 does),
+with the QoS that matches all of them (:func:`.live.recording_qos`); the bag's
+``offered_qos_profiles`` are what those publishers offer. Each message is written serialized, logged at the node clock's receive
 time (ROS time: /clock if ``use_sim_time``) and with the publisher's source timestamp as publish
 time, as rosbag2 does. Progress goes to stderr: ``subscribed to TOPIC (TYPE)``, ``TOPIC matched N
 publisher(s)`` and, after each flush, ``N messages (TOPIC N, ...)``.
@@ -61,13 +62,19 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
                 if topic in subscriptions or topic not in types:
                     continue
                 type_name = types[topic][0]
+                definition = type_hash = None          # the bundled ones for KNOWN_TYPES
                 if type_name not in schemas.KNOWN_TYPES:
-                    print(f"softfinger record: skipping {topic}: no schema for {type_name}",
-                          file=sys.stderr)
-                    subscriptions[topic] = None
-                    continue
+                    try:
+                        definition, type_hash = schemas.installed_schema(type_name)
+                        msg_type = message_class(type_name)
+                    except (OSError, LookupError, ImportError, AttributeError, ValueError) as exc:
+                        print(f"softfinger record: skipping {topic}: {type_name} is not "
+                              f"installed ({exc})", file=sys.stderr)
+                        subscriptions[topic] = None
+                        continue
                 offers = [info.qos_profile for info in node.get_publishers_info_by_topic(topic)]
-                writer.add_topic(topic, type_name, [offered_profile(q) for q in offers])
+                writer.add_topic(topic, type_name, [offered_profile(q) for q in offers],
+                                 definition=definition, type_hash=type_hash)
                 subscriptions[topic] = node.create_subscription(
                     message_class(type_name), topic, on_message(topic), recording_qos(offers),
                     raw=True, event_callbacks=SubscriptionEventCallbacks(matched=on_matched(topic)))

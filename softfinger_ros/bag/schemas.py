@@ -51,13 +51,15 @@ def _dependencies(text: str, package: str) -> list[str]:
     return sorted(found)
 
 
-def complete_definition(type_name: str, share_dir: Path) -> str:
-    """The complete ros2msg definition of ``type_name`` from ``share_dir/<pkg>/msg/*.msg``."""
+def complete_definition(type_name: str, share_dir: Path | None = None) -> str:
+    """The complete ros2msg definition of ``type_name`` from the .msg files of
+    ``share_dir/<pkg>/msg/``, or of each package's installed share directory (ament index)."""
     seen: set[str] = set()
 
     def text_of(name: str) -> str:
         package, _, msg = name.replace("/msg/", "/").partition("/")
-        text = (Path(share_dir) / package / "msg" / f"{msg}.msg").read_text()
+        share = Path(share_dir) / package if share_dir is not None else _package_share(package)
+        text = (share / "msg" / f"{msg}.msg").read_text()
         for dep in _dependencies(text, package):
             if dep not in seen:
                 seen.add(dep)
@@ -65,6 +67,32 @@ def complete_definition(type_name: str, share_dir: Path) -> str:
         return text
 
     return text_of(type_name)
+
+
+def _package_share(package: str) -> Path:
+    """A package's share directory: from the ament index, else this environment's share/."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory(package))
+    except (ImportError, OSError, LookupError):
+        share = Path(sys.prefix) / "share" / package
+        if (share / "msg").is_dir():
+            return share
+        raise LookupError(f"package {package!r} is not installed") from None
+
+
+def installed_schema(type_name: str) -> tuple[str, str]:
+    """(complete definition, RIHS01 type hash or "") of any installed message type, as rosbag2
+    builds them; OSError/LookupError if the type is not installed."""
+    package, _, name = type_name.split("/")
+    text = complete_definition(type_name)
+    description = _package_share(package) / "msg" / f"{name}.json"
+    type_hash = ""
+    if description.is_file():
+        import json
+        hashes = json.loads(description.read_text()).get("type_hashes", [])
+        type_hash = next((h["hash_string"] for h in hashes if h["type_name"] == type_name), "")
+    return text, type_hash
 
 
 def schema_dir() -> Path:
