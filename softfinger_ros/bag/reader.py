@@ -187,9 +187,9 @@ class BagReader:
             if len(body) < length:
                 if opcode == OP_CHUNK:
                     yield from self._cut_chunk(body)
-                raise self._fail(f"truncated at byte {self._offset} inside a "
-                                 f"{'chunk' if opcode == OP_CHUNK else f'record (opcode {opcode:#x})'} "
-                                 f"that starts at byte {start}", truncated=True)
+                what = "chunk" if opcode == OP_CHUNK else f"record (opcode {opcode:#x})"
+                raise self._fail(f"truncated at byte {self._offset} inside a {what} that starts "
+                                 f"at byte {start}", truncated=True)
             try:
                 if opcode == OP_CHUNK:
                     yield from self._records(self._chunk_records(body, start))

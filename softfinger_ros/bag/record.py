@@ -3,10 +3,11 @@
 A topic is subscribed as soon as it is discovered (with its publishers' type; the schema is the
 bundled one for the package's types, else built from the installed .msg files as rosbag2 does),
 with the QoS that matches all of them (:func:`.live.recording_qos`); the bag's
-``offered_qos_profiles`` are what those publishers offer. Each message is written serialized, logged at the node clock's receive
-time (ROS time: /clock if ``use_sim_time``) and with the publisher's source timestamp as publish
-time, as rosbag2 does. Progress goes to stderr: ``subscribed to TOPIC (TYPE)``, ``TOPIC matched N
-publisher(s)`` and, after each flush, ``N messages (TOPIC N, ...)``.
+``offered_qos_profiles`` are what those publishers offer. Each message is written serialized,
+logged at the node clock's receive time (ROS time: /clock if ``use_sim_time``) and with the
+publisher's source timestamp as publish time, as rosbag2 does. Progress goes to stderr:
+``subscribed to TOPIC (TYPE)``, ``TOPIC matched N publisher(s)`` and, after each flush,
+``N messages (TOPIC N, ...)``.
 
 The chunk in progress is flushed every ``flush_period`` s, and SIGINT or SIGTERM closes the bag
 properly (summary and ``rosbag2`` metadata), so a stopped recording is always a complete bag and
