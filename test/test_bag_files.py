@@ -329,3 +329,18 @@ def test_reading_writing_and_processing_never_import_rclpy():
             "import softfinger_ros.bag.swing_bag, softfinger_ros.cli\n"
             "assert 'rclpy' not in sys.modules, sorted(m for m in sys.modules if 'rclpy' in m)\n")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_process_streams_in_bounded_memory(tmp_path):
+    import tracemalloc
+
+    peaks = []
+    for swings in (1, 6):       # ~4k and ~24k messages at 1 kHz
+        bag = tmp_path / f"swing_{swings}.mcap"
+        make_swing_bag(bag, rate_hz=1000, swings=swings)
+        tracemalloc.start()
+        process_bag(bag, tmp_path / f"out_{swings}.mcap")
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    assert (tmp_path / "out_6.mcap").stat().st_size > 2 * 2**20       # more than is held
+    assert peaks[1] < peaks[0] + 2 * 2**20 and peaks[1] < 16 * 2**20
