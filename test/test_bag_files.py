@@ -180,6 +180,7 @@ def test_process_diagnostics_report_the_solver_state_at_their_stamp(tmp_path):
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         assert stamp == t and float(values["energy [J]"]) == energy_at[stamp]
         assert "evaluation time [ms]" not in values      # wall clock: left out offline
+        assert values["report age [s]"] == "0.0"          # evaluated at every publication
         levels.append(well.level)
     assert levels[0] == 1 and set(levels[1:]) == {0}     # no contact at t = 0, then stable
 

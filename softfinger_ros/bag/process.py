@@ -12,9 +12,10 @@ Every output is stamped with its input's header stamp and logged at its input's 
 - ``/solver_status`` (diagnostic_msgs/DiagnosticArray): when the input case changes and every
   ``status_period`` of bag time, as the node does in wall time;
 - ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``) of the latest state
-  every 1/``publish_rate`` of bag time, stamped with that input's stamp. Offline the state is the
-  solver's own (no stamp join needed) and the updater's wall-clock keys (evaluation time, report
-  age) are left out, so the output is deterministic: same input, same bytes.
+  every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
+  DiagnosticUpdater on a bag-time clock. Offline the state is the solver's own (no stamp join
+  needed) and the updater's wall-clock key (evaluation time) is left out, so the output is
+  deterministic: same input, same bytes.
 
 No middleware: no rclpy import.
 """
@@ -27,7 +28,7 @@ from typing import Any
 import yaml
 
 from ..nodes import parameters
-from ..nodes.diagnostics import EvaluationContext, make_status
+from ..nodes.diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from ..gripper import GraspState, GraspStatus
 from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z, stamp_to_ns
 from ..nodes.pipeline import (_CASE_OF_STATUS, INPUTS_RECEIVED, STAMP_BACKWARDS, HandleResult,
@@ -41,6 +42,7 @@ from .writer import BagWriter
 INPUT_TOPIC = "/joint_states"
 RIGHT_JOINT, LEFT_JOINT = "right_finger_joint", "left_finger_joint"
 SOLVER_NODE, STABILITY_NODE = "solver_node", "stability_node"
+WALL_CLOCK_KEY = "evaluation time [ms]"
 OUTPUT_TOPICS = {"/object_pose": schemas.POSE_STAMPED,
                  "/fingertip_displacements": schemas.JOINT_STATE,
                  "/potential_energy": schemas.FLOAT64,
@@ -149,25 +151,35 @@ def check_joint_state_channel(path: Path, channel: Channel) -> None:
 
 
 class _Stability:
-    """stability_node's evaluation in bag time (see the module doc)."""
+    """stability_node's evaluation in bag time: its tasks run by its DiagnosticUpdater on a clock
+    that reads the bag's log time (so rate limits, report ages and STALE follow the bag), with
+    the updater's ``evaluation time [ms]`` (wall clock) left out."""
 
     def __init__(self, values: dict[str, Any]):
         self.gripper, self.mapping = parameters.model_from_values(values)
-        self.hardware_id = values["hardware_id"]
         self.period_ns = round(1e9 / float(values["publish_rate"]))
         self.stale_ns = round(float(values["stale_timeout"]) * 1e9)
         self.thresholds = EnergyWellThresholds(values["warn_depth_margin_ratio"],
                                                values["warn_tilt_margin"],
                                                values["warn_rotational_stiffness"])
-        self.solver_task = SolverTask(model_signature(self.gripper, self.mapping))
+        self.now_ns = 0
+        self.updater = DiagnosticUpdater(STABILITY_NODE, values["hardware_id"],
+                                         clock=lambda: self.now_ns / 1e9)
+        self.updater.add(DiagnosticTask(ENERGY_WELL, energy_well_task))
+        self.updater.add(DiagnosticTask(SOLVER, SolverTask(model_signature(self.gripper,
+                                                                           self.mapping)),
+                                        needs_state=False))
 
-    def statuses(self, state, stamp_ns, solver_values: dict[str, str], silence_ns: int) -> list:
-        stale = silence_ns > self.stale_ns
+    def statuses(self, now_ns: int, state, stamp_ns, solver_values: dict[str, str],
+                 silence_ns: int) -> list:
+        self.now_ns = now_ns
         ctx = EvaluationContext(gripper=self.gripper, state=state, stamp_ns=stamp_ns,
-                                solver=solver_values, stale=stale, silence=silence_ns / 1e9,
-                                thresholds=self.thresholds)
-        return [make_status(f"{STABILITY_NODE}: {ENERGY_WELL}", self.hardware_id, energy_well_task(ctx)),
-                make_status(f"{STABILITY_NODE}: {SOLVER}", self.hardware_id, self.solver_task(ctx))]
+                                solver=solver_values, stale=silence_ns > self.stale_ns,
+                                silence=silence_ns / 1e9, thresholds=self.thresholds)
+        statuses = self.updater.evaluate(ctx)
+        for status in statuses:
+            status.values = [kv for kv in status.values if kv.key != WALL_CLOCK_KEY]
+        return statuses
 
 
 def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT_TOPIC,
@@ -225,7 +237,7 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                     publish_status(t)
                     next_status = t + status_period_ns
                 if next_diagnostics is None or t >= next_diagnostics:
-                    statuses = stability.statuses(state, state_stamp, dict(solver_values_seen),
+                    statuses = stability.statuses(t, state, state_stamp, dict(solver_values_seen),
                                                   t - last_input_ns)
                     stamp = cdr.Time(*divmod(state_stamp if state_stamp is not None else t,
                                              1_000_000_000))
