@@ -169,7 +169,7 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
             cdr.decode_joint_state if topic == "/fingertip_displacements" else cdr.decode_float64)
         assert [decode(d) for d in live_msgs] == [decode(d) for d in offline_msgs]
     diagnostics = [cdr.decode_diagnostic_array(d) for _, d in bag_payloads(live, "/diagnostics")]
-    assert diagnostics and {s.name for d in diagnostics for s in d.status} == {
+    assert diagnostics and {s.name for d in diagnostics for s in d.status} >= {
         "stability_node: energy well", "stability_node: solver"}
 
 

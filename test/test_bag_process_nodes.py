@@ -100,10 +100,33 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
         assert got[topic] == expected[topic] and got[topic]
     assert summary.cases == {k: v for k, v in reference.counters.items()
                              if k in {c.value for c in InputCase} and v}
-    # a solver status at once on every change of case
+    # solver statuses: every case change (inputs are 1 ms apart: at most one per 50 ms)
+    times = [t for t, _ in got["/solver_status"]]
+    assert all(b - a >= 50_000_000 for a, b in zip(times, times[1:]))
     statuses = [cdr.decode_diagnostic_array(data).status[0] for _, data in got["/solver_status"]]
     assert [s.name for s in statuses] == ["solver_node: solver"] * len(statuses)
     cases = [dict(s.values)["last input case"] for s in statuses]
+    assert cases[0] == "NO_CONTACT" and cases[-1] == "OK"
+    assert int(dict(statuses[-1].values)["stamp went backwards"]) == 1
+
+
+def test_status_rate_limit_is_the_solver_nodes():
+    from softfinger_ros.bag.process import STATUS_MIN_INTERVAL_NS
+    from softfinger_ros.nodes.solver_node import STATUS_MIN_INTERVAL
+    assert STATUS_MIN_INTERVAL_NS == round(STATUS_MIN_INTERVAL * 1e9)
+
+
+def test_solver_status_reports_each_case_change_when_inputs_are_slow(tmp_path):
+    bag, out = tmp_path / "slow.mcap", tmp_path / "out.mcap"
+    with BagWriter(bag) as writer:      # 100 ms apart: every change of case is reported at once
+        writer.add_topic("/joint_states", schemas.JOINT_STATE)
+        for i, (offset, names, positions) in enumerate(INPUTS[58:72]):
+            stamp = BASE + i * 10**8
+            writer.write("/joint_states", cdr.encode_joint_state(_cdr_msg(stamp, names, positions)), stamp)
+    process_bag(bag, out)
+    with BagReader(out) as reader:
+        statuses = [cdr.decode_diagnostic_array(m.data).status[0]
+                    for m in reader.messages({"/solver_status"})]
+    cases = [dict(s.values)["last input case"] for s in statuses]
     assert {"OUT_OF_DOMAIN", "NO_MINIMUM", "NO_CONTACT", "MISSING_JOINT", "LENGTH_MISMATCH",
             "NON_FINITE", "OK"} <= set(cases)
-    assert int(dict(statuses[-1].values)["stamp went backwards"]) == 1

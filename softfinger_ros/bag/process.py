@@ -9,8 +9,9 @@ Every output is stamped with its input's header stamp and logged at its input's 
 
 - ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
   (sensor_msgs/JointState), ``/potential_energy`` (std_msgs/Float64): per input, as the node;
-- ``/solver_status`` (diagnostic_msgs/DiagnosticArray): when the input case changes and every
-  ``status_period`` of bag time, as the node does in wall time;
+- ``/solver_status`` (diagnostic_msgs/DiagnosticArray): every ``status_period`` of bag time, and
+  when the input case changes or tracking restarts, at most every 50 ms (a change within that
+  interval is reported 50 ms after the previous report), as the node does in wall time;
 - ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``) of the latest state
   every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
   DiagnosticUpdater on a bag-time clock. Offline the state is the solver's own (no stamp join
@@ -43,6 +44,7 @@ INPUT_TOPIC = "/joint_states"
 RIGHT_JOINT, LEFT_JOINT = "right_finger_joint", "left_finger_joint"
 SOLVER_NODE, STABILITY_NODE = "solver_node", "stability_node"
 WALL_CLOCK_KEY = "evaluation time [ms]"
+STATUS_MIN_INTERVAL_NS = 50_000_000   # solver_node.STATUS_MIN_INTERVAL (a test keeps them equal)
 OUTPUT_TOPICS = {"/object_pose": schemas.POSE_STAMPED,
                  "/fingertip_displacements": schemas.JOINT_STATE,
                  "/potential_energy": schemas.FLOAT64,
@@ -199,7 +201,9 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     status_period_ns = round(float(solver_values["status_period"]) * 1e9)
     summary = ProcessSummary()
     checked: set[int] = set()
-    next_status = next_diagnostics = None
+    next_heartbeat = next_diagnostics = None
+    last_status = None
+    status_pending = False
     state = state_stamp = None
     last_input_ns = 0
     solver_values_seen: dict[str, str] = {}
@@ -211,6 +215,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
         decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
 
         def publish_status(log_time: int) -> None:
+            nonlocal last_status, status_pending
+            last_status, status_pending = log_time, False
             msg = solver_status_message(pipeline, status_name, hardware_id, log_time)
             solver_values_seen.clear()
             solver_values_seen.update({kv.key: kv.value for kv in msg.status[0].values})
@@ -222,6 +228,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                     check_joint_state_channel(in_path, raw.channel)
                     checked.add(raw.channel.id)
                 t = raw.log_time
+                if status_pending and t >= last_status + STATUS_MIN_INTERVAL_NS:
+                    publish_status(last_status + STATUS_MIN_INTERVAL_NS)   # the node's flush timer
                 summary.input_messages += 1
                 result = pipeline.handle(decode_joint_state(raw.data))
                 pose, disp, energy = result.outputs
@@ -233,9 +241,17 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                     write("/potential_energy", energy, t)
                 if result.state is not None:
                     state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
-                if next_status is None or result.new_episode or result.restarted or t >= next_status:
+                if next_heartbeat is None or t >= next_heartbeat:
                     publish_status(t)
-                    next_status = t + status_period_ns
+                    next_heartbeat = (t if next_heartbeat is None else next_heartbeat) \
+                        + status_period_ns
+                    while next_heartbeat <= t:
+                        next_heartbeat += status_period_ns
+                elif result.new_episode or result.restarted:
+                    if t - last_status >= STATUS_MIN_INTERVAL_NS:
+                        publish_status(t)
+                    else:
+                        status_pending = True
                 if next_diagnostics is None or t >= next_diagnostics:
                     statuses = stability.statuses(t, state, state_stamp, dict(solver_values_seen),
                                                   t - last_input_ns)
@@ -249,6 +265,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                         next_diagnostics += stability.period_ns
         except BagTruncated as exc:
             summary.truncated = str(exc)
+        if status_pending:
+            publish_status(last_status + STATUS_MIN_INTERVAL_NS)
         summary.cases = {case: n for case, n in pipeline.counters.items()
                          if case in {c.value for c in InputCase} and n}
         summary.written = {name: out.count(name) for name in OUTPUT_TOPICS}
