@@ -216,6 +216,9 @@ def _no_grasp_reason(state: GraspState, gripper: TwoFingerGripper | None = None)
     """Why the indices cannot be evaluated ("" when they can)."""
     if not state.converged:
         return f"no grasp: {state.status.value}"
+    if not all(math.isfinite(v) for v in (state.theta_obj, state.d_r, state.d_l, state.force_r,
+                                          state.force_l)):
+        return f"no grasp: the {state.status.value} state has no pose"
     if gripper is not None and max(state.d_r, state.d_l) >= gripper.fingertip.radius:
         return "no grasp: a fingertip is compressed beyond its radius"
     return ""
