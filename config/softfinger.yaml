@@ -36,3 +36,21 @@ stability_node:
     warn_depth_margin_ratio: 0.25  # WARN when a - d < 0.25 a
     warn_tilt_margin: 0.1          # [rad] WARN when the tilt is within this of the model's limit
     warn_rotational_stiffness: 0.0 # [N m/rad] WARN below this; 0 = off
+    # stability indices (contact stiffness, slip/roll, manipulability, generable wrench) [SI]
+    object_mass: 0.05              # [kg] weight the contacts must hold
+    gravity: [0.0, 0.0, -9.81]     # [m/s^2] in gripper_base: fingers' plane horizontal
+    external_force: [0.0, 0.0, 0.0]   # [N] extra force on the object's centre, gripper_base
+    external_torque: [0.0, 0.0, 0.0]  # [N m] extra torque about the object's centre
+    tau_slip: 40000.0              # [Pa] interface shear strength (Cutkosky eq. 2)
+    roughness_shear_product: 304000.0  # [Pa] Q (1 - nu^2) tau (Watanabe eq. 24): mu_soft = 1.0 at E = 0.304 MPa
+    torsion_shape_constant: 0.6    # alpha_i (Watanabe eq. 25)
+    tangential_segments: 8         # L of the friction polyhedron (eq. 29)
+    moment_segments: 9             # K of the friction polyhedron (eq. 29)
+    finger_stiffness_a: .inf       # [N/m] k_a; .inf = rigid (position-controlled joints)
+    finger_stiffness_b: .inf       # [N/m] k_b
+    finger_stiffness_alpha: .inf   # [N m/rad] k_alpha
+    warn_slip_margin: 2.0          # slip/roll WARN below (ERROR below 1)
+    warn_roll_margin: 1.5          # slip/roll WARN below (ERROR below 1)
+    warn_manipulability: 0.25      # manipulability WARN when I_m is below
+    warn_wrench_load_ratio: 1.0    # generable wrench WARN when I_f < ratio * (m |g| + |F_ext|)
+    wrench_period: 0.5             # [s] I_f evaluated at most once per period

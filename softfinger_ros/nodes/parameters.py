@@ -86,6 +86,44 @@ SOLVER = MODEL + MAPPING + (
               (1, 10000), read_only=True),
 )
 
+_RIGID = "; .inf (the default) = rigid, e.g. a position-controlled joint"
+FAMILIES = (       # the four stability-index statuses (nodes/stability_tasks.py)
+    ParamSpec("object_mass", 0.05, "mass of the grasped object, whose weight the contacts hold "
+              "[kg]", (0.0, 1.0e3)),
+    ParamSpec("gravity", [0.0, 0.0, -9.81], "gravity in gripper_base, 3 elements [m/s^2]; the "
+              "default has the fingers' plane horizontal"),
+    ParamSpec("external_force", [0.0, 0.0, 0.0], "external force on the object's centre that the "
+              "grasp must resist as well, in gripper_base, 3 elements [N]"),
+    ParamSpec("external_torque", [0.0, 0.0, 0.0], "external torque on the object about its "
+              "centre, in gripper_base, 3 elements [N m]"),
+    ParamSpec("tau_slip", 4.0e4, "interface shear strength of the shearing friction model "
+              "(Cutkosky eq. 2) [Pa]", (1.0, 1.0e9)),
+    ParamSpec("roughness_shear_product", 3.04e5, "Q (1 - nu^2) tau_shearing of Watanabe eq. 24: "
+              "mu_soft = this / E [Pa]", (1.0e-3, 1.0e12)),
+    ParamSpec("torsion_shape_constant", 0.6, "alpha_i of Watanabe eq. 25: torsion limit "
+              "alpha_i a_c mu f_n [1]", (1.0e-3, 10.0)),
+    ParamSpec("tangential_segments", 8, "L of the friction polyhedron (Watanabe eq. 29) "
+              "[segments]", (3, 16)),
+    ParamSpec("moment_segments", 9, "K of the friction polyhedron (Watanabe eq. 29); "
+              "L (K - 1) + 3 vertices per contact [segments]", (2, 16)),
+    ParamSpec("finger_stiffness_a", math.inf, "finger stiffness k_a along the grasp force behind "
+              "each fingertip (Cutkosky Sec. 5) [N/m]" + _RIGID, (0.0, math.inf)),
+    ParamSpec("finger_stiffness_b", math.inf, "finger stiffness k_b along the object's faces "
+              "[N/m]" + _RIGID, (0.0, math.inf)),
+    ParamSpec("finger_stiffness_alpha", math.inf, "finger rotational stiffness k_alpha "
+              "[N m/rad]" + _RIGID, (0.0, math.inf)),
+    ParamSpec("warn_slip_margin", 2.0, "slip/roll WARN when the slip margin is below this "
+              "(ERROR below 1) [1]", (1.0, 1.0e3)),
+    ParamSpec("warn_roll_margin", 1.5, "slip/roll WARN when the roll margin is below this "
+              "(ERROR below 1) [1]", (1.0, 1.0e3)),
+    ParamSpec("warn_manipulability", 0.25, "manipulability WARN when I_m (Watanabe eq. 21) is "
+              "below this [1]", (0.0, 1.0e3)),
+    ParamSpec("warn_wrench_load_ratio", 1.0, "generable wrench WARN when I_f (Watanabe eq. 35) "
+              "< this * (object weight + |external_force|); 0 disables [1]", (0.0, 1.0e3)),
+    ParamSpec("wrench_period", 0.5, "the generable wrench (a 6-D convex hull, 5-200 ms) is "
+              "evaluated at most once per this; 0 = every publish [s]", (0.0, 3600.0)),
+)
+
 STABILITY = MODEL + MAPPING + (
     HARDWARE_ID,
     ParamSpec("publish_rate", 1.0, "rate of the DiagnosticArray on /diagnostics [Hz]", (0.01, 100.0)),
@@ -98,7 +136,7 @@ STABILITY = MODEL + MAPPING + (
     ParamSpec("warn_rotational_stiffness", 0.0, "energy well WARN when the rotational stiffness is "
               "below this; 0 disables (it scales with d^3 and depends on the grasp) [N m/rad]",
               (0.0, 1.0e6)),
-)
+) + FAMILIES
 
 
 def declare(node, specs) -> None:
