@@ -40,7 +40,7 @@ def test_status_names_levels_hardware_id_and_hessian_values(ros):
 
     array = rig.diagnostics[-1]
     names = [s.name for s in array.status]
-    assert names == ["stability_node: energy well", "stability_node: solver"]
+    assert names[:2] == ["stability_node: energy well", "stability_node: solver"]
     for s in array.status:
         assert isinstance(s.level, bytes) and s.hardware_id == "softfinger_gripper"
         assert all(isinstance(kv.value, str) for kv in s.values)

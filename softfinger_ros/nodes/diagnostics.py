@@ -116,6 +116,16 @@ class DiagnosticUpdater:
             raise ValueError(f"a diagnostic task named {task.name!r} exists already")
         self._records.append(_TaskRecord(task))
 
+    def replace(self, tasks) -> None:
+        """Swap the tasks of the same names in one step (e.g. after a parameter change); their
+        last reports are dropped, so they are evaluated at the next update."""
+        new = {task.name: task for task in tasks}
+        unknown = set(new) - set(self.task_names)
+        if unknown:
+            raise KeyError(f"no diagnostic tasks named {sorted(unknown)!r}")
+        self._records = [_TaskRecord(new[r.task.name]) if r.task.name in new else r
+                         for r in self._records]
+
     @property
     def task_names(self) -> list[str]:
         return [r.task.name for r in self._records]

@@ -6,8 +6,10 @@ Subscribes ``joint_states`` (best effort), ``fingertip_displacements``, ``object
 ``solver_status`` (solver_node's outputs) and joins them by header.stamp into exactly the state
 the solver published (:class:`~softfinger_ros.nodes.pipeline.StateJoiner`); it never re-solves.
 Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status per task, named
-``"<node name>: <task>"``. Tasks of this issue: ``energy well`` and ``solver``. More status
-families plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
+``"<node name>: <task>"``: ``energy well``, ``solver`` and the four stability-index families
+``contact stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``
+(:mod:`.stability_tasks`; the last one rate-limited by ``wrench_period``). More status families
+plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
 """
 from __future__ import annotations
 
@@ -27,6 +29,7 @@ from . import parameters
 from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from .pipeline import INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature
 from .solver_node import STATUS_QOS, executor_from_args, input_qos, spin
+from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
 
@@ -53,6 +56,8 @@ class StabilityNode(Node):
         self._solver_task = SolverTask(model_signature(self.gripper, self.mapping))
         self.add_task(DiagnosticTask(ENERGY_WELL, energy_well_task))
         self.add_task(DiagnosticTask(SOLVER, self._solver_task, needs_state=False))
+        for task in stability_family_tasks(self.family_config):
+            self.add_task(task)
 
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self.create_subscription(JointState, "joint_states", self._on_joint_state,
@@ -73,14 +78,17 @@ class StabilityNode(Node):
         self.thresholds = EnergyWellThresholds(values["warn_depth_margin_ratio"],
                                                values["warn_tilt_margin"],
                                                values["warn_rotational_stiffness"])
+        self.family_config = family_config_from_values(values)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         values = parameters.merged(self, parameters.STABILITY, changes)
         try:
             parameters.model_from_values(values)
+            family_config_from_values(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         self._configure(values)
+        self.updater.replace(stability_family_tasks(self.family_config))
         self.joiner.mapping = self.mapping
         self.joiner.clear()
         self.updater.hardware_id = self.hardware_id
