@@ -4,7 +4,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from softfinger_ros.bag import cdr
 from softfinger_ros.bag.plot import plot_outputs, read_series
+from softfinger_ros.bag.reader import BagReader
 from softfinger_ros.bag.process import process_bag
 from softfinger_ros.cli import main
 from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
@@ -35,7 +37,11 @@ def test_series_are_the_solver_values_at_their_stamps(outputs):
         t, values = series[name]
         np.testing.assert_allclose(t, seq.t, atol=1e-9)
         np.testing.assert_array_equal(values, [getattr(s, attr) for s in states])
-    assert len(series["I_f"][0]) == 0          # no generable-wrench index in these diagnostics
+    with BagReader(outputs) as reader:        # I_f: from every /diagnostics that reports it
+        reported = [kv.value for m in reader.messages({"/diagnostics"})
+                    for s in cdr.decode_diagnostic_array(m.data).status for kv in s.values
+                    if "I_f" in kv.key]
+    assert list(series["I_f"][1]) == [float(v) for v in reported]
 
 
 def test_plot_writes_two_pngs(outputs, tmp_path, capsys):

@@ -4,8 +4,8 @@
   samples coloured by time (an outputs bag carries no phase);
 - ``timeseries.png``: theta_obj, d_r, d_l, U and I_f against their header stamps (U, which has
   no header, takes the stamps of the displacements it was published with; the log time if the
-  counts differ). I_f is the value of the first
-  /diagnostics key named ``I_f ...`` (the stability node's generable-wrench index); the panel says
+  counts differ). I_f is the value of the first /diagnostics key naming ``I_f`` (the stability
+  node's generable-wrench index, e.g. ``generable wrench I_f [N]``); the panel says
   so when the bag has none.
 
 Streams the bag once; keeps one float per sample and series. No rclpy.
@@ -13,6 +13,7 @@ Streams the bag once; keeps one float per sample and series. No rclpy.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import matplotlib
@@ -25,6 +26,7 @@ from . import cdr  # noqa: E402
 from .reader import BagError, BagReader  # noqa: E402
 
 TOPICS = {"/object_pose", "/fingertip_displacements", "/potential_energy", "/diagnostics"}
+_I_F = re.compile(r"\bI_f\b")      # e.g. "generable wrench I_f [N]" of the stability node
 
 
 def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -51,7 +53,7 @@ def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
             else:
                 diag = cdr.decode_diagnostic_array(msg.data)
                 value = next((kv.value for s in diag.status for kv in s.values
-                              if kv.key.startswith("I_f")), None)
+                              if _I_F.search(kv.key)), None)
                 if value is not None:
                     add("I_f", _ns(diag.header), float(value))
     if not series["U"][0]:
