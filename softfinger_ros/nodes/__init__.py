@@ -11,5 +11,6 @@ produce exactly the same outputs:
 - :mod:`.diagnostics`: REP-107 levels, ``TaskReport``, ``DiagnosticTask`` and ``DiagnosticUpdater``
   (the useful part of diagnostic_updater: named tasks, rate limits, timing, STALE);
 - :mod:`.tasks`: the energy-well and solver statuses (``energy_well_status``, ...);
+- :mod:`.stability_tasks`: the four stability-index statuses (``stability_family_tasks``);
 - :mod:`.parameters`: parameter descriptors, defaults and validation shared by both nodes.
 """
