@@ -173,9 +173,14 @@ def test_process_diagnostics_report_the_solver_state_at_their_stamp(tmp_path):
     assert [t for t, _ in diagnostics] == [DEFAULT_START_NS + k * 10**9 for k in range(12)]
     levels = []
     for t, msg in diagnostics:
-        well, solver_status = msg.status
-        assert well.name == "stability_node: energy well" and solver_status.name == "stability_node: solver"
-        assert well.hardware_id == "softfinger_gripper"
+        by_name = {s.name: s for s in msg.status}
+        assert list(by_name) == ["stability_node: energy well", "stability_node: solver",
+                                 "stability_node: contact stiffness", "stability_node: slip/roll",
+                                 "stability_node: manipulability",
+                                 "stability_node: generable wrench"]     # the node's order
+        well = by_name["stability_node: energy well"]
+        assert {s.hardware_id for s in msg.status} == {"softfinger_gripper"}
+        assert not any("time [ms]" in kv.key for s in msg.status for kv in s.values)
         values = {kv.key: kv.value for kv in well.values}
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         assert stamp == t and float(values["energy [J]"]) == energy_at[stamp]

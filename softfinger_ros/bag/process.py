@@ -12,11 +12,12 @@ Every output is stamped with its input's header stamp and logged at its input's 
 - ``/solver_status`` (diagnostic_msgs/DiagnosticArray): every ``status_period`` of bag time, and
   when the input case changes or tracking restarts, at most every 50 ms (a change within that
   interval is reported 50 ms after the previous report), as the node does in wall time;
-- ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``) of the latest state
+- ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``, ``contact
+  stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``) of the latest state
   every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
   DiagnosticUpdater on a bag-time clock. Offline the state is the solver's own (no stamp join
-  needed) and the updater's wall-clock key (evaluation time) is left out, so the output is
-  deterministic: same input, same bytes.
+  needed) and the wall-clock measurements (evaluation and index computation times) are left out,
+  so the output is deterministic: same input, same bytes.
 
 No middleware: no rclpy import.
 """
@@ -34,6 +35,8 @@ from ..gripper import GraspState, GraspStatus
 from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z, stamp_to_ns
 from ..nodes.pipeline import (_CASE_OF_STATUS, INPUTS_RECEIVED, STAMP_BACKWARDS, HandleResult,
                               InputCase, InputError, SolverPipeline, model_signature)
+from ..nodes.stability_tasks import (INDEX_TIME_KEY, family_config_from_values,
+                                     stability_family_tasks)
 from ..nodes.tasks import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
                            energy_well_task, solver_status_message)
 from . import cdr, schemas
@@ -43,7 +46,7 @@ from .writer import BagWriter
 INPUT_TOPIC = "/joint_states"
 RIGHT_JOINT, LEFT_JOINT = "right_finger_joint", "left_finger_joint"
 SOLVER_NODE, STABILITY_NODE = "solver_node", "stability_node"
-WALL_CLOCK_KEY = "evaluation time [ms]"
+WALL_CLOCK_KEYS = {"evaluation time [ms]", INDEX_TIME_KEY}   # measured, so not reproducible
 STATUS_MIN_INTERVAL_NS = 50_000_000   # solver_node.STATUS_MIN_INTERVAL (a test keeps them equal)
 OUTPUT_TOPICS = {"/object_pose": schemas.POSE_STAMPED,
                  "/fingertip_displacements": schemas.JOINT_STATE,
@@ -153,9 +156,10 @@ def check_joint_state_channel(path: Path, channel: Channel) -> None:
 
 
 class _Stability:
-    """stability_node's evaluation in bag time: its tasks run by its DiagnosticUpdater on a clock
-    that reads the bag's log time (so rate limits, report ages and STALE follow the bag), with
-    the updater's ``evaluation time [ms]`` (wall clock) left out."""
+    """stability_node's evaluation in bag time: its tasks (energy well, solver and the four
+    stability families) run by its DiagnosticUpdater on a clock that reads the bag's log time
+    (so rate limits such as the generable wrench's, report ages and STALE follow the bag), with
+    the wall-clock measurements (:data:`WALL_CLOCK_KEYS`) left out."""
 
     def __init__(self, values: dict[str, Any]):
         self.gripper, self.mapping = parameters.model_from_values(values)
@@ -171,6 +175,8 @@ class _Stability:
         self.updater.add(DiagnosticTask(SOLVER, SolverTask(model_signature(self.gripper,
                                                                            self.mapping)),
                                         needs_state=False))
+        for task in stability_family_tasks(family_config_from_values(values)):
+            self.updater.add(task)
 
     def statuses(self, now_ns: int, state, stamp_ns, solver_values: dict[str, str],
                  silence_ns: int) -> list:
@@ -180,7 +186,7 @@ class _Stability:
                                 silence=silence_ns / 1e9, thresholds=self.thresholds)
         statuses = self.updater.evaluate(ctx)
         for status in statuses:
-            status.values = [kv for kv in status.values if kv.key != WALL_CLOCK_KEY]
+            status.values = [kv for kv in status.values if kv.key not in WALL_CLOCK_KEYS]
         return statuses
 
 
