@@ -1,8 +1,8 @@
 """The four stability-index statuses (contact stiffness, slip/roll, manipulability, generable
 wrench): values equal to the library's for the same state, levels for crafted states, the wrench
 task's rate limit, parameters, and the live stability_node publishing all six statuses."""
-import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,13 +12,14 @@ from softfinger_ros.gripper import GraspState, GraspStatus, QuasiStaticSolver
 from softfinger_ros.nodes import parameters
 from softfinger_ros.nodes.diagnostics import (ERROR, OK, STALE, WARN, DiagnosticUpdater,
                                               EvaluationContext)
+from softfinger_ros.nodes.stability_node import StabilityNode
 from softfinger_ros.nodes.stability_tasks import (FAMILY_TASK_NAMES, FamilyConfig,
                                                   FamilyThresholds, family_config_from_values,
                                                   load_force, manipulability_report,
                                                   slip_roll_report, stability_family_tasks,
                                                   stiffness_report, wrench_report)
 from softfinger_ros.params import paper_gripper
-from softfinger_ros.stability import (FingerStiffness, StabilityParams, evaluate_manipulability,
+from softfinger_ros.stability import (StabilityParams, evaluate_manipulability,
                                       evaluate_slip_roll, evaluate_stiffness, evaluate_wrench)
 from softfinger_ros.swing import swing_sequence
 from test_nodes_bad_input import Rig
@@ -73,7 +74,7 @@ def test_each_report_carries_the_librarys_values_for_the_state():
         == [k.matrix[0, 0], k.matrix[1, 1], k.matrix[2, 2], k.matrix[0, 1], k.matrix[0, 2],
             k.matrix[1, 2]]
     assert float(v["stiffness eigenvalue min [SI]"]) == k.eigenvalues[0]
-    assert float(v["hessian eigenvalue min [SI]"]) == pytest.approx(np.linalg.eigvalsh(k.hessian)[0])
+    assert float(v["grasp hessian eigenvalue min [SI]"]) == pytest.approx(np.linalg.eigvalsh(k.hessian)[0])
     assert float(v["energy rotational stiffness [N m/rad]"]) == PHASE2.rotational_stiffness
     assert v["stable"] == "true"
 
@@ -254,3 +255,16 @@ def test_the_live_node_publishes_all_six_statuses(ros):
     rig.send_good(3 * 10**9, (float(seq.theta_r[k]), float(seq.theta_l[k])))
     rig.wait_status("slip/roll", lambda s, v: v.get("state stamp [s]") == _stamp(3 * 10**9)
                     and s.level == ERROR)
+
+
+def test_the_shipped_yaml_gives_the_default_config_rigid_fingers_included(ros_factory):
+    yaml = Path(__file__).resolve().parents[1] / "config" / "softfinger.yaml"
+    ros = ros_factory(["--ros-args", "--params-file", str(yaml)])
+    node = ros.add(StabilityNode(context=ros.context))
+    assert node.get_parameter("finger_stiffness_alpha").value == math.inf
+    assert node.get_parameter("moment_segments").value == 9
+    assert node.family_config == FamilyConfig()
+    d = node.describe_parameter("tangential_segments")
+    assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (3, 16)
+    for spec in parameters.FAMILIES:
+        assert "[" in node.describe_parameter(spec.name).description, spec.name

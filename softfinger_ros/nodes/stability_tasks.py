@@ -154,7 +154,7 @@ def stiffness_report(gripper: TwoFingerGripper, state: GraspState | None,
     eig = k.eigenvalues if k is not None else [math.nan] * 3
     report.add("stiffness eigenvalue min [SI]", float(eig[0]))
     report.add("stiffness eigenvalue max [SI]", float(eig[-1]))
-    report.add("hessian eigenvalue min [SI]",
+    report.add("grasp hessian eigenvalue min [SI]",
                float(np.linalg.eigvalsh(k.hessian)[0]) if k is not None else math.nan)
     report.add("energy rotational stiffness [N m/rad]", float(result.energy_rotational_stiffness))
     report.add(INDEX_TIME_KEY, result.elapsed * 1e3)
