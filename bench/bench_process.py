@@ -2,8 +2,8 @@
 
     python bench/bench_process.py [--minutes 10] [--rate 1000] [--workdir DIR]
 
-Writes a swing-sequence bag of JointState at ``--rate`` Hz for ``--minutes`` (600,001 messages by
-default), then, each in a fresh subprocess so peak RSS is its own:
+Writes a swing-sequence bag of JointState at ``--rate`` Hz for ``--minutes`` (603,901 messages by
+default: whole swings), then, each in a fresh subprocess so peak RSS is its own:
 
 1. ``process`` end to end (read, solve, write /object_pose, /fingertip_displacements,
    /potential_energy, /solver_status, /diagnostics): input messages per second and peak RSS;
