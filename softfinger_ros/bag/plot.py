@@ -102,7 +102,7 @@ def plot_outputs(path: str | Path, out_dir: str | Path = ".") -> list[Path]:
 
     panels = [("theta_obj", "θ_obj [deg]", np.degrees), ("d_r", "d_r [mm]", lambda v: v * 1e3),
               ("d_l", "d_l [mm]", lambda v: v * 1e3), ("U", "U [N mm]", lambda v: v * 1e3),
-              ("I_f", "I_f", lambda v: v)]
+              ("I_f", "I_f [N]", lambda v: v)]
     fig, axes = plt.subplots(len(panels), 1, figsize=(9.0, 10.0), sharex=True)
     for ax, (name, label, scale) in zip(axes, panels):
         t, v = series[name]
