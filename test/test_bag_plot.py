@@ -56,3 +56,26 @@ def test_plot_of_an_input_bag_is_a_clear_error(tmp_path, capsys):
     assert main(["plot", str(BUNDLED), "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert str(BUNDLED) in err and "not an outputs bag" in err
+
+
+def test_i_f_is_placed_at_the_evaluated_state_stamp_not_the_diagnostics_header(outputs, tmp_path):
+    """A live stability node stamps /diagnostics with its own (wall) clock; the plot must not."""
+    from softfinger_ros.bag.writer import BagWriter
+
+    shifted = tmp_path / "wall_clock_diagnostics.mcap"
+    with BagReader(outputs) as reader, BagWriter(shifted) as writer:
+        for msg in reader.messages(check_order=False):
+            topic, data = msg.channel.topic, msg.data
+            if not writer.has_topic(topic):
+                writer.add_topic(topic, msg.channel.type_name)
+            if topic == "/diagnostics":
+                diag = cdr.decode_diagnostic_array(data)
+                stamp = diag.header.stamp._replace(sec=diag.header.stamp.sec + 100_000)
+                diag = diag._replace(header=diag.header._replace(stamp=stamp))
+                data = cdr.encode_diagnostic_array(diag)
+            writer.write(topic, data, msg.log_time)
+    expected, moved = read_series(outputs)["I_f"], read_series(shifted)["I_f"]
+    assert len(expected[0]) > 3
+    np.testing.assert_array_equal(moved[0], expected[0])
+    np.testing.assert_array_equal(moved[1], expected[1])
+    assert moved[0].max() < 20.0   # seconds since the first stamp, as the other series

@@ -6,7 +6,8 @@
   no header, takes the stamps of the displacements it was published with; the log time if the
   counts differ). I_f is the value of the first /diagnostics key naming ``I_f`` (the stability
   node's generable-wrench index, e.g. ``generable wrench I_f [N]``); the panel says
-  so when the bag has none.
+  so when the bag has none. I_f is placed at its status's ``state stamp [s]``: a live
+  stability node stamps /diagnostics with its own clock.
 
 Streams the bag once; keeps one float per sample and series. No rclpy.
 """
@@ -23,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import cdr  # noqa: E402
+from ..nodes.tasks import STATE_STAMP_KEY, parse_stamp  # noqa: E402
 from .reader import BagError, BagReader  # noqa: E402
 
 TOPICS = {"/object_pose", "/fingertip_displacements", "/potential_energy", "/diagnostics"}
@@ -52,10 +54,15 @@ def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
                 add("U", msg.log_time, cdr.decode_float64(msg.data))
             else:
                 diag = cdr.decode_diagnostic_array(msg.data)
-                value = next((kv.value for s in diag.status for kv in s.values
-                              if _I_F.search(kv.key)), None)
-                if value is not None:
-                    add("I_f", _ns(diag.header), float(value))
+                for status in diag.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    value = next((v for k, v in values.items() if _I_F.search(k)), None)
+                    if value is None:
+                        continue
+                    # the stamp of the evaluated state, not the header's (the live node's wall clock)
+                    stamp = parse_stamp(values.get(STATE_STAMP_KEY, "none"))
+                    add("I_f", _ns(diag.header) if stamp is None else stamp, float(value))
+                    break
     if not series["U"][0]:
         raise BagError(f"{path}: no /potential_energy: not an outputs bag (run softfinger process)")
     if len(series["U"][0]) == len(series["d_r"][0]):
@@ -107,7 +114,7 @@ def plot_outputs(path: str | Path, out_dir: str | Path = ".") -> list[Path]:
     for ax, (name, label, scale) in zip(axes, panels):
         t, v = series[name]
         if len(t):
-            ax.plot(t, scale(v), lw=1.2)
+            ax.plot(t, scale(v), lw=1.2, marker="." if len(t) < 100 else None)
         else:
             ax.text(0.5, 0.5, f"no {name} in {Path(path).name}", ha="center", va="center",
                     transform=ax.transAxes, color="grey")

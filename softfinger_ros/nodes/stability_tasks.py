@@ -28,7 +28,7 @@ from ..gripper import GraspState, GraspStatus, TwoFingerGripper
 from ..stability import (Family, FingerStiffness, StabilityParams, evaluate_manipulability,
                          evaluate_slip_roll, evaluate_stiffness, evaluate_wrench)
 from .diagnostics import ERROR, OK, STALE, WARN, DiagnosticTask, EvaluationContext, TaskReport
-from .tasks import _stamp_seconds
+from .tasks import STATE_STAMP_KEY, _stamp_seconds
 
 CONTACT_STIFFNESS = Family.STIFFNESS.value
 SLIP_ROLL = Family.SLIP_ROLL.value
@@ -121,7 +121,7 @@ def _start(state: GraspState | None, stamp_ns: int | None) -> tuple[TaskReport, 
         report.summary(ERROR, "a fingertip is outside the model's validity domain: "
                               "the indices do not hold")
     report.add("grasp status", status.value)
-    report.add("state stamp [s]", _stamp_seconds(stamp_ns))
+    report.add(STATE_STAMP_KEY, _stamp_seconds(stamp_ns))
     return report, state.valid
 
 

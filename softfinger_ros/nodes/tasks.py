@@ -22,6 +22,7 @@ LAST_CASE = "last input case"
 LAST_STAMP = "last input stamp [s]"
 LAST_REASON = "last problem"
 MODEL = "model"
+STATE_STAMP_KEY = "state stamp [s]"   # header.stamp of the evaluated solver state
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,7 @@ def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
             report.summary(OK, "stable local minimum")
         h = well.hessian
         report.add("grasp status", status.value)
-        report.add("state stamp [s]", _stamp_seconds(stamp_ns))
+        report.add(STATE_STAMP_KEY, _stamp_seconds(stamp_ns))
         report.add("minimum exists", well.minimum_exists)
         report.add("theta_r [rad]", float(state.theta_r))
         report.add("theta_l [rad]", float(state.theta_l))
