@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The main job: the swing sequence through the solver; prints a per-phase table, writes PNG plots.
-# Sets up ./.venv on first use. Extra arguments go to `python -m softfinger_ros.demo` (see --help).
+# The main job: starts solver_node and stability_node, plays the bundled swing-sequence bag into
+# them, records their outputs, prints the per-phase table and writes the plots (out/pipeline/).
+# Sets up ./.venv on first use. Extra arguments go to `python -m softfinger_ros.pipeline`
+# (--bag BAG for your own bag, --out DIR, --params-file YAML, --rate R; see --help).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
 cd "$ROOT"
-exec python -m softfinger_ros.demo "$@"
+exec python -m softfinger_ros.pipeline "$@"

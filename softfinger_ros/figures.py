@@ -1,4 +1,5 @@
-"""PNG figures reproducing the paper's Fig. 5 and Fig. 10 (Inoue & Hirai 2005)."""
+"""PNG of the fingertip model's Fig. 5 (Inoue & Hirai 2005); Fig. 10 comes from an outputs bag
+(:mod:`softfinger_ros.bag.plot`)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,9 +12,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .fingertip import HemisphericalFingertip  # noqa: E402
-
-# phase -> (colour, line width): phase 3 retraces phase 2's path, so phase 2 is drawn wider below it
-PHASE_STYLES = {1: ("tab:blue", 2.0), 2: ("tab:orange", 5.0), 3: ("tab:green", 1.5)}
 
 
 def plot_fig5(fingertip: HemisphericalFingertip, path: Path,
@@ -29,32 +27,6 @@ def plot_fig5(fingertip: HemisphericalFingertip, path: Path,
     ax.set_title(f"Fig. 5: local minimum of U (a = {fingertip.radius * 1e3:g} mm)")
     ax.legend()
     ax.grid(alpha=0.3)
-    return _save(fig, path)
-
-
-def plot_fig10(theta_obj: np.ndarray, energy: np.ndarray, d_r: np.ndarray, d_l: np.ndarray,
-               phase: np.ndarray, path: Path) -> Path:
-    """Fig. 10: (a) U [N mm] against theta_obj [deg], (b) d_l against d_r [mm], by phase."""
-    fig, (ax_u, ax_d) = plt.subplots(1, 2, figsize=(10.0, 4.0))
-    for p, (colour, width) in PHASE_STYLES.items():
-        # NaN between segments so a repeated phase is not joined to its previous occurrence
-        mask = phase == p
-        if not np.any(mask):
-            continue
-        breaks = np.where(mask, 0.0, np.nan)
-        style = dict(color=colour, lw=width, label=f"phase {p}")
-        ax_u.plot(np.degrees(theta_obj) + breaks, energy * 1e3 + breaks, **style)
-        ax_d.plot(d_r * 1e3 + breaks, d_l * 1e3 + breaks, **style)
-    ax_u.set_xlabel("θ_obj [deg]")
-    ax_u.set_ylabel("potential energy [N mm]")
-    ax_u.set_title("Fig. 10(a): potential energy")
-    ax_d.set_xlabel("d_r [mm]")
-    ax_d.set_ylabel("d_l [mm]")
-    ax_d.set_title("Fig. 10(b): both displacements")
-    ax_d.set_aspect("equal", adjustable="datalim")
-    for ax in (ax_u, ax_d):
-        ax.legend()
-        ax.grid(alpha=0.3)
     return _save(fig, path)
 
 

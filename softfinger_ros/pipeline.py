@@ -8,7 +8,8 @@
 4. when every expected output has been recorded, stops everything with SIGINT;
 5. prints the state at the end of every phase (or at ten instants for a bag that is not the
    swing sequence) from the live recording, checks it against the offline outputs, and writes
-   the plots of the recording (``fig10.png``, ``timeseries.png``) into DIR.
+   the plots of the recording (``fig10.png``, ``timeseries.png``) and the model's Fig. 5
+   (``fig5_energy_vs_orientation.png``, for the fingertip of the parameters) into DIR.
 
 Exit status 0 when the live outputs equal the offline ones for every stamp, 1 otherwise.
 """
@@ -32,6 +33,8 @@ from .bag.plot import plot_outputs
 from .bag.process import load_parameters, process_bag
 from .bag.reader import BagReader
 from .bag.schemas import schema_dir
+from .figures import plot_fig5
+from .nodes.parameters import model_from_values
 from .swing import PHASE_NAMES, swing_sequence
 
 OUTPUTS = ("/object_pose", "/fingertip_displacements", "/potential_energy")
@@ -224,7 +227,9 @@ def main(argv: list[str] | None = None) -> int:
     for topic in OUTPUTS:
         print(f"{topic}: live {len(live[topic])}, offline {len(offline[topic])}, "
               f"{'identical' if live[topic] == offline[topic] else 'DIFFERENT'}")
-    for path in plot_outputs(live_bag, args.out):
+    gripper, _ = model_from_values(solver_values)
+    for path in [*plot_outputs(live_bag, args.out),
+                 plot_fig5(gripper.fingertip, args.out / "fig5_energy_vs_orientation.png")]:
         print(f"wrote {path}")
     return 0 if same else 1
 

@@ -208,7 +208,8 @@ def test_pipeline_main_command(tmp_path):
     out = result.stdout
     assert out.count("identical") == 3 and "DIFFERENT" not in out
     assert "3 clockwise #3" in out and "1 close" in out
-    for name in ("fig10.png", "timeseries.png", "live_outputs.mcap", "offline_outputs.mcap"):
+    for name in ("fig10.png", "timeseries.png", "fig5_energy_vs_orientation.png",
+                 "live_outputs.mcap", "offline_outputs.mcap"):
         assert (tmp_path / name).stat().st_size > 10_000
 
 

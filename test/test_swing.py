@@ -1,10 +1,11 @@
-"""The swing sequence generator (paper Sec. V-B and VI) and the main job's outputs."""
+"""The swing sequence generator (paper Sec. V-B and VI) and the Fig. 5 plot."""
 import math
 
 import numpy as np
 import pytest
 
-from softfinger_ros import demo
+from softfinger_ros.figures import plot_fig5
+from softfinger_ros.params import paper_gripper
 from softfinger_ros.swing import swing_sequence
 
 DEG = math.pi / 180
@@ -35,15 +36,7 @@ def test_swing_sequence_rejects_bad_options(kwargs):
         swing_sequence(**kwargs)
 
 
-def test_main_job_prints_the_phase_table_and_writes_the_figures(tmp_path, capsys):
-    assert demo.main(["--out", str(tmp_path), "--swings", "1"]) == 0
-    out = capsys.readouterr().out
-    rows = [line.split() for line in out.splitlines() if line[:6].strip().replace(".", "").isdigit()]
-    assert [r[1] for r in rows] == ["0", "1", "2", "3"]
-    closed = rows[1]   # end of phase 1: symmetric, theta_obj = 0, d_r = d_l
-    assert float(closed[5]) == 0.0 and closed[6] == closed[7]
-    ccw = rows[2]      # t, phase, name, #, theta_r, theta_l, theta_obj, d_r, d_l, U, status
-    assert float(ccw[6]) < 0 and float(ccw[8]) > float(ccw[7])
-    for name in ("fig5_energy_vs_orientation.png", "fig10_swing_sequence.png"):
-        data = (tmp_path / name).read_bytes()
-        assert data.startswith(b"\x89PNG") and len(data) > 10_000
+def test_fig5_png_is_written(tmp_path):
+    path = plot_fig5(paper_gripper().fingertip, tmp_path / "sub" / "fig5.png")
+    data = path.read_bytes()
+    assert data.startswith(b"\x89PNG") and len(data) > 10_000
