@@ -51,7 +51,7 @@ def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
                        counters: dict | None = None,
                        thresholds: EnergyWellThresholds = EnergyWellThresholds(),
                        stamp_ns: int | None = None) -> TaskReport:
-    """The energy-well report of ``state`` (see the module doc of energy_well and docs/nodes.md)."""
+    """The energy-well report of ``state`` (see the module doc of energy_well and README.md (Diagnostics))."""
     report = TaskReport()
     if state is None:
         report.summary(STALE, "no solver output yet")
