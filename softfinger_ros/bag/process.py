@@ -32,9 +32,8 @@ import yaml
 from ..nodes import parameters
 from ..nodes.diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from ..gripper import GraspState, GraspStatus
-from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z, stamp_to_ns
-from ..nodes.pipeline import (_CASE_OF_STATUS, INPUTS_RECEIVED, STAMP_BACKWARDS, HandleResult,
-                              InputCase, InputError, SolverPipeline, model_signature)
+from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z
+from ..nodes.pipeline import InputCase, SolverPipeline, model_signature
 from ..nodes.stability_tasks import (INDEX_TIME_KEY, family_config_from_values,
                                      stability_family_tasks)
 from ..nodes.tasks import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
@@ -104,32 +103,10 @@ def encoded_outputs(state: GraspState, stamp, frame_id: str
 
 
 class OfflinePipeline(SolverPipeline):
-    """``SolverPipeline.handle`` with CDR outputs (:func:`encoded_outputs`) in ``result.outputs``."""
+    """``SolverPipeline`` with CDR outputs (:func:`encoded_outputs`) in ``result.outputs``."""
 
-    def handle(self, msg) -> HandleResult:
-        self.counters[INPUTS_RECEIVED] += 1
-        stamp_ns = stamp_to_ns(msg.header.stamp)
-        try:
-            theta_r, theta_l = self.mapping.angles(msg)
-        except InputError as error:
-            return self._finish(HandleResult(error.case, stamp_ns, reason=str(error)))
-        restarted = self.last_stamp_ns is not None and stamp_ns < self.last_stamp_ns
-        if restarted:
-            self.counters[STAMP_BACKWARDS] += 1
-            self.solver.reset()
-        self.last_stamp_ns = stamp_ns
-        state = self.solver.solve(theta_r, theta_l)
-        case = _CASE_OF_STATUS[state.status]
-        reason = ""
-        if case is InputCase.OUT_OF_DOMAIN:
-            reason = (f"fingertip outside the model's validity domain (d_r={state.d_r:.6g} m, "
-                      f"d_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)")
-        elif case is InputCase.NO_MINIMUM:
-            reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
-                      f"theta_l={theta_l:.6g} rad: the object is squeezed out")
-        return self._finish(HandleResult(case, stamp_ns, state,
-                                         encoded_outputs(state, msg.header.stamp, self.frame_id),
-                                         restarted=restarted, reason=reason))
+    def outputs(self, state: GraspState, stamp):
+        return encoded_outputs(state, stamp, self.frame_id)
 
 
 def _field_lines(definition: str) -> list[str]:

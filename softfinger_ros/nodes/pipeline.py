@@ -181,10 +181,14 @@ class SolverPipeline:
         elif case is InputCase.NO_MINIMUM:
             reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
                       f"theta_l={theta_l:.6g} rad: the object is squeezed out")
-        result = HandleResult(case, stamp_ns, state,
-                              solver_outputs(state, msg.header.stamp, self.frame_id),
+        result = HandleResult(case, stamp_ns, state, self.outputs(state, msg.header.stamp),
                               restarted=restarted, reason=reason)
         return self._finish(result)
+
+    def outputs(self, state: GraspState, stamp):
+        """The published form of ``state``: rclpy messages (:func:`solver_outputs`) here; the
+        offline ``process`` overrides it with CDR bytes of the same messages."""
+        return solver_outputs(state, stamp, self.frame_id)
 
     def _finish(self, result: HandleResult) -> HandleResult:
         self.counters[result.case.value] += 1
