@@ -175,16 +175,21 @@ def executor_from_args(argv) -> str:
     return "events"
 
 
-def main(args=None) -> None:
+def run_node(node_class, args=None) -> None:
+    """Console-script body: init rclpy, build ``node_class()``, spin until shutdown or SIGINT."""
     argv = sys.argv if args is None else args
     executor_name = executor_from_args(argv)
     rclpy.init(args=argv)
     try:
-        node = SolverNode()
+        node = node_class()
     except Exception:
         rclpy.try_shutdown()
         raise
     spin(node, executor_name)
+
+
+def main(args=None) -> None:
+    run_node(SolverNode, args)
 
 
 if __name__ == "__main__":

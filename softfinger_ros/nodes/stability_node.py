@@ -13,10 +13,8 @@ plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
 """
 from __future__ import annotations
 
-import sys
 import time
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -28,7 +26,7 @@ from ..gripper import GraspState, GraspStatus
 from . import parameters
 from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from .pipeline import INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature
-from .solver_node import STATUS_QOS, executor_from_args, input_qos, spin
+from .solver_node import STATUS_QOS, input_qos, run_node
 from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
@@ -166,15 +164,7 @@ class StabilityNode(Node):
 
 
 def main(args=None) -> None:
-    argv = sys.argv if args is None else args
-    executor_name = executor_from_args(argv)
-    rclpy.init(args=argv)
-    try:
-        node = StabilityNode()
-    except Exception:
-        rclpy.try_shutdown()
-        raise
-    spin(node, executor_name)
+    run_node(StabilityNode, args)
 
 
 if __name__ == "__main__":
