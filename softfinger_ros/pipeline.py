@@ -34,6 +34,7 @@ from .bag.process import load_parameters, process_bag
 from .bag.reader import BagReader
 from .bag.schemas import schema_dir
 from .figures import plot_fig5
+from .nodes.diagnostics import LEVEL_NAMES
 from .nodes.parameters import model_from_values
 from .swing import PHASE_NAMES, swing_sequence
 
@@ -113,6 +114,25 @@ def _by_stamp(path: Path, topic: str) -> dict[int, object]:
     if len(stamps) != len(messages):
         raise RuntimeError(f"{path}: {len(messages)} energies but {len(stamps)} displacements")
     return dict(zip(stamps, (m for _, m in messages)))
+
+
+def diagnostics_summary(path: Path) -> str:
+    """Per /diagnostics status name: how often each level was published, and the last message."""
+    levels: dict[str, dict[str, int]] = {}
+    last: dict[str, str] = {}
+    with BagReader(path) as reader:
+        for m in reader.messages({"/diagnostics"}):
+            for status in cdr.decode_diagnostic_array(m.data).status:
+                level = LEVEL_NAMES.get(bytes([status.level]) if isinstance(status.level, int)
+                                        else status.level, str(status.level))
+                counts = levels.setdefault(status.name, {})
+                counts[level] = counts.get(level, 0) + 1
+                last[status.name] = f"{level}: {status.message}"
+    width = max((len(name) for name in levels), default=0)
+    lines = ["/diagnostics (levels over the run; last message):"]
+    lines += [f"  {name:<{width}}  " + ", ".join(f"{k} {v}" for k, v in counts.items())
+              + f"  | {last[name]}" for name, counts in levels.items()]
+    return "\n".join(lines)
 
 
 def _inputs(path: Path) -> list[tuple[int, dict[str, float]]]:
@@ -223,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     solver_values, _ = load_parameters(args.params_file)
     print(state_table(_inputs(args.bag), live, solver_values["right_joint"],
                       solver_values["left_joint"]))
+    print(diagnostics_summary(live_bag))
     same = all(live[t] == offline[t] for t in OUTPUTS)
     for topic in OUTPUTS:
         print(f"{topic}: live {len(live[topic])}, offline {len(offline[topic])}, "

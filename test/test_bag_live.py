@@ -208,6 +208,9 @@ def test_pipeline_main_command(tmp_path):
     out = result.stdout
     assert out.count("identical") == 3 and "DIFFERENT" not in out
     assert "3 clockwise #3" in out and "1 close" in out
+    for task in ("energy well", "solver", "contact stiffness", "slip/roll", "manipulability",
+                 "generable wrench"):   # the swing stays a valid, stable grasp: last level OK
+        assert re.search(rf"stability_node: {re.escape(task)} .*\| OK: ", out), task
     for name in ("fig10.png", "timeseries.png", "fig5_energy_vs_orientation.png",
                  "live_outputs.mcap", "offline_outputs.mcap"):
         assert (tmp_path / name).stat().st_size > 10_000
