@@ -284,6 +284,33 @@ def test_out_of_order_messages(tmp_path, capsys):
     assert status == 1 and err.count("\n") == 0 and str(bag) in err and "out of order" in err
 
 
+def test_malformed_message_names_the_file_and_keeps_what_precedes_it(tmp_path, capsys):
+    bag, out = tmp_path / "garbled.mcap", tmp_path / "out.mcap"
+    with BagWriter(bag) as writer:
+        writer.add_topic("/joint_states", schemas.JOINT_STATE)
+        for i in range(3):
+            header = cdr.Header(cdr.Time(1, i), "")
+            writer.write("/joint_states", cdr.encode_joint_state(
+                cdr.JointState(header, JOINTS, (0.1, 0.1), (), ())), 10 + i)
+        writer.write("/joint_states", b"\x00\x01\x00\x00\x01\x02", 20)
+    status, err = _run(capsys, "process", bag, out)
+    assert status == 1 and err.count("\n") == 0
+    assert str(bag) in err and "malformed sensor_msgs/msg/JointState" in err and "20 ns" in err
+    assert sum(1 for m in rosbags_messages(out) if m[0] == "/potential_energy") == 3
+
+
+@pytest.mark.parametrize("text, what", [("solver_node:\n  ros__parameters:\n    right_sign: 3\n",
+                                         "right_sign must be 1 or -1"),
+                                        ("solver_node: [\n", "not a ROS 2 params file"),
+                                        ("- 1\n", "not a ROS 2 params file")])
+def test_bad_params_file_names_the_file(tmp_path, capsys, text, what):
+    params = tmp_path / "params.yaml"
+    params.write_text(text)
+    status, err = _run(capsys, "process", BUNDLED, tmp_path / "out.mcap", "--params-file", params)
+    assert status == 1 and err.count("\n") == 0
+    assert err.startswith(f"softfinger: error: {params}: ") and what in err
+
+
 def test_reader_salvages_and_reports_a_file_cut_after_the_data(tmp_path):
     full = tmp_path / "full.mcap"
     _joint_bag(full, [(i, JOINTS, (0.1, 0.1)) for i in range(1, 11)])

@@ -74,7 +74,13 @@ def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dic
     solver = {spec.name: spec.default for spec in parameters.SOLVER}
     stability = {spec.name: spec.default for spec in parameters.STABILITY}
     if params_file is not None:
-        content = yaml.safe_load(Path(params_file).read_text()) or {}
+        try:
+            content = yaml.safe_load(Path(params_file).read_text()) or {}
+        except yaml.YAMLError as exc:       # its message spans lines: keep the error one line
+            raise ValueError(f"{params_file}: not a ROS 2 params file: "
+                             f"{' '.join(str(exc).split())}") from None
+        if not isinstance(content, dict):
+            raise ValueError(f"{params_file}: not a ROS 2 params file (no map of node sections)")
         for section, targets in (("/**", (solver, stability)), (SOLVER_NODE, (solver,)),
                                  (STABILITY_NODE, (stability,))):
             values = (content.get(section) or {}).get("ros__parameters") or {}
@@ -176,9 +182,12 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     """
     in_path = Path(in_path)
     solver_values, stability_values = load_parameters(params_file)
-    gripper, mapping = parameters.model_from_values(solver_values)
+    try:
+        gripper, mapping = parameters.model_from_values(solver_values)
+        stability = _Stability(stability_values)
+    except ValueError as exc:   # a value the nodes would refuse: say where it comes from
+        raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
     pipeline = OfflinePipeline(gripper, mapping, solver_values["frame_id"])
-    stability = _Stability(stability_values)
     status_name = f"{SOLVER_NODE}: {SOLVER}"
     hardware_id = solver_values["hardware_id"]
     status_period_ns = round(float(solver_values["status_period"]) * 1e9)
@@ -214,7 +223,12 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                 if status_pending and t >= last_status + STATUS_MIN_INTERVAL_NS:
                     publish_status(last_status + STATUS_MIN_INTERVAL_NS)   # the node's flush timer
                 summary.input_messages += 1
-                result = pipeline.handle(decode_joint_state(raw.data))
+                try:
+                    msg = decode_joint_state(raw.data)
+                except cdr.CdrError as exc:
+                    raise BagError(f"{in_path}: message on {topic} at log time {t} ns: "
+                                   f"{exc}") from None
+                result = pipeline.handle(msg)
                 pose, disp, energy = result.outputs
                 if pose is not None:
                     write("/object_pose", pose, t)
