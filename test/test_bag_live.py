@@ -102,7 +102,9 @@ def procs():
 def test_play_into_record_round_trip_with_clock(tmp_path, procs):
     out = tmp_path / "recorded.mcap"
     recorder = procs(BIN / "softfinger", "record", out, "--topics", "/joint_states", "/clock")
-    player = procs(BIN / "softfinger", "play", BUNDLED, "--rate", "4", "--clock")
+    # play waits (up to 30 s) for the recorder to subscribe to both topics: none lost
+    player = procs(BIN / "softfinger", "play", BUNDLED, "--rate", "4", "--clock",
+                   "--wait-subscribers", "30")
     assert player.popen.wait(timeout=60) == 0
     recorder.wait_line(progress_at_least(2 * 1191))
     assert recorder.stop() == 0
@@ -189,7 +191,8 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
             writer.write("/other", cdr.encode_float64(-1.0), 10**9 + i * 10**7 + 1)
     out = tmp_path / "replayed.mcap"
     recorder = procs(BIN / "softfinger", "record", out, "--topics", "/latched", "/other")
-    player = procs(BIN / "softfinger", "play", bag, "--topics", "/latched")
+    player = procs(BIN / "softfinger", "play", bag, "--topics", "/latched",
+                   "--wait-subscribers", "30")
     recorder.wait_line(progress_at_least(20, "/latched"))
     assert player.popen.wait(timeout=60) == 0
     assert recorder.stop() == 0
@@ -235,7 +238,7 @@ def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
                          10**9 + i * 10**7)
     out = tmp_path / "recorded.mcap"
     recorder = procs(BIN / "softfinger", "record", out, "--topics", "/imu")
-    player = procs(BIN / "softfinger", "play", bag)
+    player = procs(BIN / "softfinger", "play", bag, "--wait-subscribers", "30")
     recorder.wait_line(progress_at_least(10, "/imu"))
     assert player.popen.wait(timeout=60) == 0 and recorder.stop() == 0
     messages = read_by_rosbags(out)
