@@ -154,22 +154,16 @@ class TwoFingerGripper:
         """
         if not state.converged:
             raise ValueError(f"no minimum to evaluate: the grasp is {state.status.value}")
-        k = math.pi * self.fingertip.young_modulus / 3.0
+        tip = self.fingertip
         o_r, o_l = self.fingertip_centres(state.theta_r, state.theta_l)
         dx, dy = o_r - o_l
         th = state.theta_obj
         d_prime = dx * math.sin(th) - dy * math.cos(th)
         d_second = dx * math.cos(th) + dy * math.sin(th)
-
-        def derivatives(d: float, phi: float) -> tuple[float, float, float, float]:
-            sec2, tan = 1.0 / math.cos(phi) ** 2, math.tan(phi)
-            return (3 * k * d * d * sec2,                                   # f_d
-                    6 * k * d * sec2,                                       # f_dd
-                    6 * k * d * d * sec2 * tan,                             # f_dphi
-                    2 * k * d ** 3 * sec2 * (2 * tan * tan + sec2))          # f_phiphi
-
-        _, r_dd, r_dp, r_pp = derivatives(state.d_r, th - state.theta_r)
-        l_d, l_dd, l_dp, l_pp = derivatives(state.d_l, th + state.theta_l)
+        phi_r, phi_l = th - state.theta_r, th + state.theta_l
+        r_dd, r_dp, r_pp = tip.energy_second_derivatives(state.d_r, phi_r)
+        l_dd, l_dp, l_pp = tip.energy_second_derivatives(state.d_l, phi_l)
+        l_d = tip.normal_force(state.d_l, phi_l)
         h_dd = r_dd + l_dd
         h_dt = r_dp - l_dd * d_prime - l_dp
         h_tt = r_pp + l_dd * d_prime ** 2 + 2 * l_dp * d_prime + l_pp + l_d * d_second

@@ -58,6 +58,20 @@ def test_force_and_moment_are_derivatives_of_the_quadrature(d, theta):
     assert np.sign(PAPER_TIP.elastic_moment(d, theta)) == -np.sign(theta)
 
 
+@pytest.mark.parametrize("d, theta", [(0.003, 0.1), (0.007, -0.3), (0.012, 0.2)])
+def test_second_derivatives_are_those_of_force_and_moment(d, theta):
+    h_d, h_t = 1e-8, 1e-6
+    u_dd, u_dt, u_tt = PAPER_TIP.energy_second_derivatives(d, theta)
+    force, moment = PAPER_TIP.normal_force, PAPER_TIP.elastic_moment
+    assert u_dd == pytest.approx((force(d + h_d, theta) - force(d - h_d, theta)) / (2 * h_d),
+                                 rel=1e-6)
+    assert u_dt == pytest.approx((force(d, theta + h_t) - force(d, theta - h_t)) / (2 * h_t),
+                                 rel=1e-6)
+    assert u_tt == pytest.approx(-(moment(d, theta + h_t) - moment(d, theta - h_t)) / (2 * h_t),
+                                 rel=1e-6)
+    assert PAPER_TIP.energy_second_derivatives(-0.001, theta) == (0.0, 0.0, 0.0)
+
+
 def test_validity_domain_is_where_the_cap_stays_above_the_base():
     a = PAPER_TIP.radius
     assert PAPER_TIP.max_tilt(0.0) == pytest.approx(math.pi / 2)

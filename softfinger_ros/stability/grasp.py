@@ -232,13 +232,11 @@ def evaluate_stiffness(gripper: TwoFingerGripper, state: GraspState,
     if reason:
         return StiffnessReport(None, math.nan, time.perf_counter() - start, reason)
     contacts = grasp_contacts(gripper, state)
-    k = math.pi * gripper.fingertip.young_modulus / 3.0
     pads, levers = [], []
     for contact, phi in zip(contacts.contacts, contacts.tilts):
-        d, sec2, tan = contact.deformation, 1.0 / math.cos(phi) ** 2, math.tan(phi)
-        normal = 6.0 * k * d * sec2                                  # d^2U/dd^2
-        bending = 2.0 * k * d ** 3 * sec2 * (2.0 * tan * tan + sec2)  # d^2U/dphi^2
-        pads.append(PadStiffness(normal, normal / 3.0, bending))
+        d = contact.deformation
+        normal, _, bending = gripper.fingertip.energy_second_derivatives(d, phi)
+        pads.append(PadStiffness(float(normal), float(normal) / 3.0, float(bending)))
         levers.append(contact.radius - d)
     force = 0.5 * (state.force_r + state.force_l)
     stiffness = soft_grasp_stiffness(params.finger_stiffness, force, gripper.object_width,
