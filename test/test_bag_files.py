@@ -14,7 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 from softfinger_ros.bag import cdr, schemas
 from softfinger_ros.bag.process import process_bag
 from softfinger_ros.bag.qos import QosProfile, dump_profiles, parse_profiles
-from softfinger_ros.bag.reader import BagReader
+from softfinger_ros.bag.reader import BagReader, BagTruncated
 from softfinger_ros.bag.swing_bag import DEFAULT_START_NS, make_swing_bag
 from softfinger_ros.bag.writer import BagWriter
 from softfinger_ros.cli import main
@@ -252,6 +252,26 @@ def test_truncated_mid_chunk_processes_everything_before_the_damage(tmp_path, ca
     solver = QuasiStaticSolver(paper_gripper())
     expect = [solver.solve(r, l).energy for r, l in zip(seq.theta_r.tolist(), seq.theta_l.tolist())]
     assert [m[2].data for m in energies] == expect[:len(energies)]
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_cut_compressed_chunk_yields_its_complete_blocks(tmp_path, compression):
+    """A 1 MiB chunk is several zstd (128 KiB) or lz4 (64 KiB) blocks: those before the cut are read."""
+    full = tmp_path / "full.mcap"
+    make_swing_bag(full, rate_hz=1000, swings=3, compression=compression)
+    with open(full, "rb") as f:
+        reader = make_reader(f)
+        chunks = sorted(reader.get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+        times = [msg.log_time for _, _, msg in reader.iter_messages()]
+    assert len(chunks) >= 2 and chunks[0].uncompressed_size > 4 * 128 * 1024
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(full.read_bytes()[:chunks[0].chunk_start_offset + chunks[0].chunk_length * 3 // 4])
+    got = []
+    with BagReader(cut) as reader, pytest.raises(BagTruncated, match="inside a chunk"):
+        for msg in reader.messages():
+            got.append(msg.log_time)
+    assert 0 < len(got) and got == times[:len(got)]
+    assert times[len(got) - 1] < chunks[0].message_end_time       # only part of the cut chunk
 
 
 def test_unknown_schema(tmp_path, capsys):

@@ -6,7 +6,8 @@ zstd or lz4. Failures raise :class:`BagError` with a one-line message:
 - not an MCAP file (bad magic);
 - truncated (including mid-chunk): every complete message before the damage is yielded first,
   with whatever complete records the start of a cut chunk decompresses to (all of them for an
-  uncompressed chunk; usually none for zstd/lz4, whose block is cut), then the error is raised;
+  uncompressed chunk; for zstd/lz4 those of its complete compressed blocks, none if the chunk
+  is a single block), then the error is raised;
 - a chunk whose CRC does not match (corrupted);
 - messages out of order (a log time earlier than the previous message's on the selected topics).
 
@@ -88,7 +89,7 @@ def _string_map(buf, pos: int) -> tuple[dict[str, str], int]:
 
 
 def _decompress_prefix(compression: str, data: bytes) -> bytes:
-    """As much of a cut chunk's records as can be decompressed."""
+    """As much of a cut chunk's records as can be decompressed (its complete blocks)."""
     try:
         if compression == "zstd":
             import zstandard
