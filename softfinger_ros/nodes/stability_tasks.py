@@ -27,8 +27,8 @@ import numpy as np
 from ..gripper import GraspState, GraspStatus, TwoFingerGripper
 from ..stability import (Family, FingerStiffness, StabilityParams, evaluate_manipulability,
                          evaluate_slip_roll, evaluate_stiffness, evaluate_wrench)
-from .diagnostics import ERROR, OK, STALE, WARN, DiagnosticTask, EvaluationContext, TaskReport
-from .tasks import STATE_STAMP_KEY, _stamp_seconds
+from .diagnostics import ERROR, OK, WARN, DiagnosticTask, EvaluationContext, TaskReport
+from .tasks import grasp_report
 
 CONTACT_STIFFNESS = Family.STIFFNESS.value
 SLIP_ROLL = Family.SLIP_ROLL.value
@@ -107,22 +107,16 @@ def family_config_from_values(values: Mapping[str, Any]) -> FamilyConfig:
     return FamilyConfig(params, thresholds, period)
 
 
+_FAMILY_MESSAGES = {
+    GraspStatus.NO_CONTACT: "no contact: nothing grasped",
+    GraspStatus.NO_MINIMUM: "no local minimum: no grasp to evaluate",
+    GraspStatus.OUT_OF_DOMAIN: "a fingertip is outside the model's validity domain: "
+                               "the indices do not hold"}
+
+
 def _start(state: GraspState | None, stamp_ns: int | None) -> tuple[TaskReport, bool]:
     """The report's level for the grasp's status; True when the family's thresholds apply."""
-    report = TaskReport()
-    if state is None:
-        return report.summary(STALE, "no solver output yet"), False
-    status = state.status
-    if status is GraspStatus.NO_CONTACT:
-        report.summary(WARN, "no contact: nothing grasped")
-    elif status is GraspStatus.NO_MINIMUM:
-        report.summary(ERROR, "no local minimum: no grasp to evaluate")
-    elif status is GraspStatus.OUT_OF_DOMAIN:
-        report.summary(ERROR, "a fingertip is outside the model's validity domain: "
-                              "the indices do not hold")
-    report.add("grasp status", status.value)
-    report.add(STATE_STAMP_KEY, _stamp_seconds(stamp_ns))
-    return report, state.valid
+    return grasp_report(state, stamp_ns, _FAMILY_MESSAGES)
 
 
 def _pair(report: TaskReport, key: str, unit: str, values: tuple[float, float]) -> None:

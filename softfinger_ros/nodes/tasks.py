@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray
 
@@ -47,26 +48,43 @@ def _stamp_seconds(stamp_ns: int | None) -> str:
     return "none" if stamp_ns is None else f"{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d}"
 
 
+_NO_GRASP_LEVELS = {GraspStatus.NO_CONTACT: WARN, GraspStatus.NO_MINIMUM: ERROR,
+                    GraspStatus.OUT_OF_DOMAIN: ERROR}
+
+
+def grasp_report(state: GraspState | None, stamp_ns: int | None,
+                 messages: Mapping[GraspStatus, str]) -> tuple[TaskReport, bool]:
+    """The start of every task that evaluates a solver state: STALE without one; WARN for open
+    fingers, ERROR without a minimum or outside the model (``messages[status]``); then the values
+    ``grasp status`` and ``state stamp [s]``. True when the state is a valid grasp, i.e. the
+    task's own thresholds apply."""
+    report = TaskReport()
+    if state is None:
+        return report.summary(STALE, "no solver output yet"), False
+    if state.status in _NO_GRASP_LEVELS:
+        report.summary(_NO_GRASP_LEVELS[state.status], messages[state.status])
+    report.add("grasp status", state.status.value)
+    report.add(STATE_STAMP_KEY, _stamp_seconds(stamp_ns))
+    return report, state.valid
+
+
+_WELL_MESSAGES = {
+    GraspStatus.NO_CONTACT: "no contact: fingers open, nothing grasped",
+    GraspStatus.NO_MINIMUM: "no local minimum: the object is squeezed out of the grasp",
+    GraspStatus.OUT_OF_DOMAIN: "a fingertip is outside the model's validity domain"}
+
+
 def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
                        counters: dict | None = None,
                        thresholds: EnergyWellThresholds = EnergyWellThresholds(),
                        stamp_ns: int | None = None) -> TaskReport:
     """The energy-well report of ``state`` (see the module doc of energy_well and README.md (Diagnostics))."""
-    report = TaskReport()
-    if state is None:
-        report.summary(STALE, "no solver output yet")
-    else:
+    report, valid = grasp_report(state, stamp_ns, _WELL_MESSAGES)
+    if state is not None:
         well = energy_well(gripper, state)
-        status = state.status
-        if status is GraspStatus.NO_CONTACT:
-            report.summary(WARN, "no contact: fingers open, nothing grasped")
-        elif status is GraspStatus.NO_MINIMUM:
-            report.summary(ERROR, "no local minimum: the object is squeezed out of the grasp")
-        elif status is GraspStatus.OUT_OF_DOMAIN:
-            report.summary(ERROR, "a fingertip is outside the model's validity domain")
-        elif not well.minimum_exists:
+        if valid and not well.minimum_exists:
             report.summary(ERROR, "the energy Hessian is not positive definite: no strict minimum")
-        else:
+        elif valid:
             a = gripper.fingertip.radius
             if well.depth_margin < thresholds.depth_margin_ratio * a:
                 report.summary(WARN, f"fingertip compressed close to its radius "
@@ -79,8 +97,6 @@ def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
                                      f"({well.rotational_stiffness:.3g} N m/rad)")
             report.summary(OK, "stable local minimum")
         h = well.hessian
-        report.add("grasp status", status.value)
-        report.add(STATE_STAMP_KEY, _stamp_seconds(stamp_ns))
         report.add("minimum exists", well.minimum_exists)
         report.add("theta_r [rad]", float(state.theta_r))
         report.add("theta_l [rad]", float(state.theta_l))
@@ -198,6 +214,6 @@ def energy_well_task(ctx: EvaluationContext) -> TaskReport:
                               ctx.stamp_ns)
 
 
-__all__ = ["EnergyWellThresholds", "energy_well_report", "energy_well_status",
+__all__ = ["EnergyWellThresholds", "grasp_report", "energy_well_report", "energy_well_status",
            "solver_status_message", "SolverTask", "energy_well_task", "format_value",
            "parse_stamp", "solver_counters", "ENERGY_WELL", "SOLVER"]
