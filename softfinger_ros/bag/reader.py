@@ -90,6 +90,8 @@ def _string_map(buf, pos: int) -> tuple[dict[str, str], int]:
 
 def _decompress_prefix(compression: str, data: bytes) -> bytes:
     """As much of a cut chunk's records as can be decompressed (its complete blocks)."""
+    if compression == "":
+        return data
     try:
         if compression == "zstd":
             import zstandard
@@ -98,8 +100,8 @@ def _decompress_prefix(compression: str, data: bytes) -> bytes:
             import lz4.frame
             return lz4.frame.LZ4FrameDecompressor().decompress(data)
     except Exception:       # a cut stream: keep nothing of this chunk
-        return b""
-    return data
+        pass
+    return b""              # an unknown compression is never parsed as records
 
 
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
