@@ -241,7 +241,6 @@ class StateJoiner:
         self.mapping = mapping
         self.capacity = capacity
         self.latest: JoinedSample | None = None
-        self.completed = 0
         self._angles: OrderedDict[int, tuple[float, float]] = OrderedDict()
         self._disp: OrderedDict[int, tuple[float, float, float, float]] = OrderedDict()
         self._pose: OrderedDict[int, tuple[float, float, float]] = OrderedDict()
@@ -301,5 +300,4 @@ class StateJoiner:
         del self._disp[key]
         self._pose.pop(key, None)
         self.latest = sample
-        self.completed += 1
         return sample

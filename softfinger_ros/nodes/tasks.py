@@ -12,8 +12,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from ..energy_well import energy_well
 from ..gripper import GraspState, GraspStatus, TwoFingerGripper
-from .diagnostics import (ERROR, OK, STALE, WARN, EvaluationContext, TaskReport, format_value,
-                          make_status)
+from .diagnostics import ERROR, OK, STALE, WARN, EvaluationContext, TaskReport, make_status
 from .messages import ns_to_stamp
 from .pipeline import COUNTER_KEYS, InputCase, SolverPipeline
 
@@ -215,5 +214,5 @@ def energy_well_task(ctx: EvaluationContext) -> TaskReport:
 
 
 __all__ = ["EnergyWellThresholds", "grasp_report", "energy_well_report", "energy_well_status",
-           "solver_status_message", "SolverTask", "energy_well_task", "format_value",
+           "solver_status_message", "SolverTask", "energy_well_task",
            "parse_stamp", "solver_counters", "ENERGY_WELL", "SOLVER"]
