@@ -35,6 +35,7 @@ from .bag.reader import BagReader
 from .bag.schemas import schema_dir
 from .figures import plot_fig5
 from .nodes.diagnostics import LEVEL_NAMES
+from .nodes.messages import stamp_to_ns
 from .nodes.parameters import model_from_values
 from .swing import PHASE_NAMES, swing_sequence
 
@@ -103,17 +104,21 @@ def _recorded_at_least(topic: str, count: int):
     return check
 
 
-def _by_stamp(path: Path, topic: str) -> dict[int, object]:
-    """Decoded messages of ``topic`` by header stamp (Float64: by the stamps of the displacements
-    they were published with, in order)."""
+def _by_stamp(path: Path) -> dict[str, dict[int, object]]:
+    """Per topic of :data:`OUTPUTS`, its decoded messages by header stamp (Float64: by the stamps
+    of the displacements they were published with, in order); one pass over the bag."""
+    messages: dict[str, list] = {topic: [] for topic in OUTPUTS}
     with BagReader(path) as reader:
-        messages = [(m.log_time, _DECODE[topic](m.data)) for m in reader.messages({topic})]
-    if topic != "/potential_energy":
-        return {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m for _, m in messages}
-    stamps = list(_by_stamp(path, "/fingertip_displacements"))
-    if len(stamps) != len(messages):
-        raise RuntimeError(f"{path}: {len(messages)} energies but {len(stamps)} displacements")
-    return dict(zip(stamps, (m for _, m in messages)))
+        for m in reader.messages(set(OUTPUTS)):
+            messages[m.channel.topic].append(_DECODE[m.channel.topic](m.data))
+    by_stamp = {topic: {stamp_to_ns(m.header.stamp): m for m in messages[topic]}
+                for topic in OUTPUTS if topic != "/potential_energy"}
+    stamps = [stamp_to_ns(m.header.stamp) for m in messages["/fingertip_displacements"]]
+    energies = messages["/potential_energy"]
+    if len(stamps) != len(energies):
+        raise RuntimeError(f"{path}: {len(energies)} energies but {len(stamps)} displacements")
+    by_stamp["/potential_energy"] = dict(zip(stamps, energies))
+    return by_stamp
 
 
 def diagnostics_summary(path: Path) -> str:
@@ -140,8 +145,7 @@ def _inputs(path: Path) -> list[tuple[int, dict[str, float]]]:
         out = []
         for m in reader.messages({"/joint_states"}):
             js = cdr.decode_joint_state(m.data)
-            out.append((js.header.stamp.sec * 10**9 + js.header.stamp.nanosec,
-                        dict(zip(js.name, js.position))))
+            out.append((stamp_to_ns(js.header.stamp), dict(zip(js.name, js.position))))
     return out
 
 
@@ -238,8 +242,7 @@ def main(argv: list[str] | None = None) -> int:
             child.stop()
     print(f"recorded {live_bag}")
 
-    live = {topic: _by_stamp(live_bag, topic) for topic in OUTPUTS}
-    offline = {topic: _by_stamp(offline_bag, topic) for topic in OUTPUTS}
+    live, offline = _by_stamp(live_bag), _by_stamp(offline_bag)
     solver_values, _ = load_parameters(args.params_file)
     print(state_table(_inputs(args.bag), live, solver_values["right_joint"],
                       solver_values["left_joint"]))
