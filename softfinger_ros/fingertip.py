@@ -15,6 +15,13 @@ import numpy as np
 from scipy import integrate
 
 
+def require_positive(**values: float) -> None:
+    """ValueError naming the first value that is not a finite positive int or float."""
+    for name, value in values.items():
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+
+
 @dataclass(frozen=True)
 class HemisphericalFingertip:
     """Virtual-spring model of a hemispherical soft fingertip.
@@ -28,10 +35,7 @@ class HemisphericalFingertip:
     young_modulus: float
 
     def __post_init__(self) -> None:
-        for name in ("radius", "young_modulus"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+        require_positive(radius=self.radius, young_modulus=self.young_modulus)
 
     def energy(self, d, theta):
         """Elastic potential energy U(d, theta) [J] (eq. 6, closed form); 0 for d <= 0."""

@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .fingertip import HemisphericalFingertip
+from .fingertip import HemisphericalFingertip, require_positive
 
 NAN = float("nan")
 
@@ -81,12 +81,6 @@ class GraspState(NamedTuple):
         return self.converged
 
 
-def _require_positive(**values: float) -> None:
-    for name, value in values.items():
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a finite positive number, got {value!r}")
-
-
 @dataclass(frozen=True)
 class TwoFingerGripper:
     """Geometry of the two-finger gripper (eqs. 10-22) in DESIGN.md's conventions.
@@ -104,7 +98,7 @@ class TwoFingerGripper:
     object_offset: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        _require_positive(finger_length=self.finger_length, finger_spacing=self.finger_spacing,
+        require_positive(finger_length=self.finger_length, finger_spacing=self.finger_spacing,
                           object_width=self.object_width)
         if self.object_offset is None:
             object.__setattr__(self, "object_offset", (0.5 * self.object_width, 0.0))

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..fingertip import require_positive
+
 
 @dataclass(frozen=True)
 class SoftPad:
@@ -25,10 +27,8 @@ class SoftPad:
     poisson_ratio: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("width", "height", "thickness", "young_modulus"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+        require_positive(width=self.width, height=self.height, thickness=self.thickness,
+                         young_modulus=self.young_modulus)
         if not 0.0 <= self.poisson_ratio <= 0.5:
             raise ValueError(f"poisson_ratio must lie in [0, 0.5], got {self.poisson_ratio!r}")
 
