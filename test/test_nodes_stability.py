@@ -85,20 +85,26 @@ def test_stale_before_data_and_after_the_timeout(ros):
     sub = driver.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 50)
     ros.wait_matched(pub, sub, solver.disp_pub, *stability.subscriptions, *solver.subscriptions)
 
-    def level(task):
+    def status(task):
         for a in reversed(diags):
             for s in a.status:
                 if s.name == f"stability_node: {task}":
-                    return s.level
+                    return s
         return None
+
+    def level(task):
+        s = status(task)
+        return None if s is None else s.level
 
     assert ros.spin_until(lambda: level("energy well") is not None)
     assert level("energy well") == STALE              # nothing solved yet
+    assert status("energy well").message == "no solver output yet"
     pub.publish(joint_state(1, R(10.0), R(10.0)))
     assert ros.spin_until(lambda: level("energy well") == OK and level("solver") == OK)
     # the driver stops: after stale_timeout both statuses go STALE
     assert ros.spin_until(lambda: level("energy well") == STALE and level("solver") == STALE,
                           timeout=5.0)
+    assert status("energy well").message.startswith("no solver output for ")
     pub.publish(joint_state(2, R(10.0), R(10.0)))
     assert ros.spin_until(lambda: level("energy well") == OK)
 

@@ -14,6 +14,7 @@ Adding a status family: write ``def my_task(ctx: EvaluationContext) -> TaskRepor
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -59,6 +60,11 @@ class TaskReport:
         if _ORDER[level] > _ORDER[self.level] or not self.message:
             self.level, self.message = worst(self.level, level), message
         return self
+
+
+def silence_text(seconds: float) -> str:
+    """How long the solver has been silent, for STALE messages: ``yet`` if it never showed life."""
+    return "yet" if math.isinf(seconds) else f"for {seconds:.1f} s"
 
 
 def make_status(name: str, hardware_id: str, report: TaskReport) -> DiagnosticStatus:
@@ -139,7 +145,7 @@ class DiagnosticUpdater:
             task = record.task
             now = self.clock()
             if task.needs_state and context.stale:
-                report = TaskReport(STALE, f"no solver output for {context.silence:.1f} s")
+                report = TaskReport(STALE, f"no solver output {silence_text(context.silence)}")
                 record.report, record.evaluated_at, record.duration = None, -float("inf"), 0.0
             else:
                 if record.report is None or now - record.evaluated_at >= task.min_period:

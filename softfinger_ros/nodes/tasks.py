@@ -12,7 +12,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from ..energy_well import energy_well
 from ..gripper import GraspState, GraspStatus, TwoFingerGripper
-from .diagnostics import ERROR, OK, STALE, WARN, EvaluationContext, TaskReport, make_status
+from .diagnostics import (ERROR, OK, STALE, WARN, EvaluationContext, TaskReport, make_status,
+                          silence_text)
 from .messages import ns_to_stamp
 from .pipeline import COUNTER_KEYS, InputCase, SolverPipeline
 
@@ -203,7 +204,7 @@ class SolverTask:
         report.add("model matches solver", matches)
         report.add("solver model", solver.get(MODEL, ""))
         if ctx.stale:
-            report.summary(STALE, f"no solver progress for {ctx.silence:.1f} s")
+            report.summary(STALE, f"no solver progress {silence_text(ctx.silence)}")
         return report
 
 
