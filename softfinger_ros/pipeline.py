@@ -151,16 +151,18 @@ def _inputs(path: Path) -> list[tuple[int, dict[str, float]]]:
 
 def _phases(stamps: list[int]):
     """(phase, swing) per sample if the stamps are the swing sequence's, else None."""
-    if len(stamps) < 2:
+    if len(stamps) < 2 or stamps[1] <= stamps[0]:
         return None
-    rate = 1e9 / (stamps[1] - stamps[0])
     rel = (np.array(stamps) - stamps[0]) / 1e9
     for swings in range(1, 1000):
-        seq = swing_sequence(rate_hz=rate, swings=swings)
-        if len(seq) > len(stamps):
+        end = swing_sequence(rate_hz=1.0, swings=swings).t[-1]   # its duration, cheaply
+        if end > rel[-1] + 1e-6:
             return None
-        if len(seq) == len(stamps) and np.allclose(seq.t, rel, atol=1e-6):
-            return seq.phase, seq.swing
+        if end >= rel[-1] - 1e-6:       # the only candidate: sample it at the bag's rate
+            seq = swing_sequence(rate_hz=1e9 / (stamps[1] - stamps[0]), swings=swings)
+            if len(seq) == len(stamps) and np.allclose(seq.t, rel, atol=1e-6):
+                return seq.phase, seq.swing
+            return None
     return None
 
 
