@@ -133,34 +133,36 @@ def _check(grasp_force: float, block_length: float) -> None:
         raise ValueError(f"block_length must be finite and > 0, got {block_length!r}")
 
 
-def pointed_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
-                            lever: float) -> GraspStiffness:
-    """Pointed fingertips (Sec. 5.1); ``lever`` [m] from the finger's rotation axis to its tip."""
+def _hard_tip_stiffness(model: str, finger: FingerStiffness, grasp_force: float,
+                        block_length: float, lever: float, geometric: dict) -> GraspStiffness:
+    """Pointed and curved tips in (x, y, gamma, alpha_l, alpha_r): springs k_a x (twice),
+    k_b (y -+ w gamma / 2 -+ lever alpha), k_alpha alpha, plus the model's ``geometric`` terms;
+    an infinite k_alpha holds alpha fixed."""
     _check(grasp_force, block_length)
     k_a, k_b = _finite("k_a", finger.k_a), _finite("k_b", finger.k_b)
-    w, f, l = block_length, grasp_force, lever
+    w, l = block_length, lever
     springs = [(k_a, [1, 0, 0, 0, 0]), (k_a, [1, 0, 0, 0, 0]),
                (k_b, [0, 1, -w / 2, -l, 0]), (k_b, [0, 1, w / 2, 0, l])]
     if math.isfinite(finger.k_alpha):
         springs += [(finger.k_alpha, [0, 0, 0, 1, 0]), (finger.k_alpha, [0, 0, 0, 0, 1])]
-    geometric = {(2, 2): -f * w, (3, 3): -f * l, (4, 4): -f * l}
     fixed = set() if math.isfinite(finger.k_alpha) else {3, 4}
-    return _reduce("pointed", _hessian(springs, geometric, 5), fixed)
+    return _reduce(model, _hessian(springs, geometric, 5), fixed)
+
+
+def pointed_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
+                            lever: float) -> GraspStiffness:
+    """Pointed fingertips (Sec. 5.1); ``lever`` [m] from the finger's rotation axis to its tip."""
+    w, f, l = block_length, grasp_force, lever
+    return _hard_tip_stiffness("pointed", finger, f, w, l,
+                               {(2, 2): -f * w, (3, 3): -f * l, (4, 4): -f * l})
 
 
 def curved_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
                            tip_radius: float) -> GraspStiffness:
     """Hard curved tips of radius r_f rolling on the faces (Sec. 5.2); axis at the arc's centre."""
-    _check(grasp_force, block_length)
-    k_a, k_b = _finite("k_a", finger.k_a), _finite("k_b", finger.k_b)
     w, f, r = block_length, grasp_force, tip_radius
-    springs = [(k_a, [1, 0, 0, 0, 0]), (k_a, [1, 0, 0, 0, 0]),
-               (k_b, [0, 1, -w / 2, -r, 0]), (k_b, [0, 1, w / 2, 0, r])]
-    if math.isfinite(finger.k_alpha):
-        springs += [(finger.k_alpha, [0, 0, 0, 1, 0]), (finger.k_alpha, [0, 0, 0, 0, 1])]
-    geometric = {(2, 2): -f * (w - 2 * r), (2, 3): -f * r, (2, 4): -f * r}
-    fixed = set() if math.isfinite(finger.k_alpha) else {3, 4}
-    return _reduce("curved", _hessian(springs, geometric, 5), fixed)
+    return _hard_tip_stiffness("curved", finger, f, w, r,
+                               {(2, 2): -f * (w - 2 * r), (2, 3): -f * r, (2, 4): -f * r})
 
 
 def soft_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
