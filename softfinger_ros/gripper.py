@@ -131,15 +131,6 @@ class TwoFingerGripper:
         tip = self.fingertip
         return tip.energy(d_r, theta_obj - theta_r) + tip.energy(d_l, theta_obj + theta_l)
 
-    def object_point(self, theta_obj: float, d_l: float, theta_l: float) -> np.ndarray:
-        """A + R(theta_obj) (w, h), with A = O_l + (a - d_l) n (eqs. 21-22) [m]."""
-        n = np.array([math.cos(theta_obj), math.sin(theta_obj)])
-        t = np.array([-n[1], n[0]])
-        L, a = self.finger_length, self.fingertip.radius
-        o_l = np.array([L * math.sin(theta_l), L * math.cos(theta_l)])
-        w, h = self.object_offset
-        return o_l + (a - d_l + w) * n + h * t
-
     def energy_hessian(self, state: GraspState) -> np.ndarray:
         """Hessian of eq. 27 in (d_r [m], theta_obj [rad]) at ``state`` (analytic).
 
