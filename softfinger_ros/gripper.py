@@ -76,10 +76,6 @@ class GraspState(NamedTuple):
         """The state is a minimum and the model holds for both fingertips."""
         return self.status is GraspStatus.OK
 
-    @property
-    def has_pose(self) -> bool:
-        return self.converged
-
 
 @dataclass(frozen=True)
 class TwoFingerGripper:

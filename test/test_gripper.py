@@ -157,7 +157,7 @@ def test_fingers_open_is_no_contact_with_zero_displacement_and_no_pose():
     state = solver.solve(math.radians(-5.0), math.radians(-5.0))
     assert state.status is GraspStatus.NO_CONTACT and not state.in_contact
     assert (state.d_r, state.d_l, state.energy, state.force_r) == (0.0, 0.0, 0.0, 0.0)
-    assert math.isnan(state.x) and math.isnan(state.theta_obj) and not state.has_pose
+    assert math.isnan(state.x) and math.isnan(state.theta_obj) and not state.converged
     assert solver.tracked_theta_obj is None   # the next contact starts afresh
 
 
