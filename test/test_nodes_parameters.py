@@ -129,3 +129,29 @@ def test_valid_change_takes_effect_and_restarts_tracking(ros):
     assert list(disp.effort) == pytest.approx([expected.force_r, expected.force_l], rel=1e-12)
     assert disp.effort[0] != pytest.approx(old.force_r, rel=1e-3)   # the change did something
     assert solver.pipeline.counters["inputs received"] == 2          # counters survive
+
+
+def test_an_empty_frame_id_in_the_startup_parameters_fails_loudly(ros):
+    with pytest.raises(ValueError, match="frame_id"):
+        SolverNode(context=ros.context, parameter_overrides=[Parameter("frame_id", value="")])
+
+
+def test_a_change_outside_the_model_keeps_the_tracked_minimum(ros):
+    solver = ros.add(SolverNode(context=ros.context))
+    driver = ros.node("driver")
+    pub = driver.create_publisher(JointState, "joint_states", 10)
+    rec = Recorder(driver)
+    ros.wait_matched(pub, *rec.subs, solver.pose_pub, *solver.subscriptions)
+    pub.publish(joint_state(1, R(9.0), R(7.0)))
+    assert ros.spin_until(lambda: len(rec.poses) == 1)
+    solver_before = solver.pipeline.solver
+    tracked = solver_before.tracked_theta_obj
+    assert tracked is not None
+    result = solver.set_parameters_atomically([Parameter("status_period", value=0.5),
+                                               Parameter("hardware_id", value="other_gripper"),
+                                               Parameter("frame_id", value="other_base")])
+    assert result.successful, result.reason
+    assert solver.pipeline.solver is solver_before and solver_before.tracked_theta_obj == tracked
+    pub.publish(joint_state(2, R(9.5), R(7.0)))
+    assert ros.spin_until(lambda: len(rec.poses) == 2)
+    assert rec.poses[1].header.frame_id == "other_base"

@@ -38,6 +38,14 @@ LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if epis
 STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
 
 
+def _model(values) -> tuple:
+    """(gripper, mapping, frame_id) for the parameter values; ValueError with a reason."""
+    gripper, mapping = parameters.model_from_values(values)
+    if not values["frame_id"]:
+        raise ValueError("frame_id must not be empty")
+    return gripper, mapping, values["frame_id"]
+
+
 def input_qos(depth: int) -> QoSProfile:
     """Best effort: matches both reliable (joint_state_broadcaster) and best-effort publishers."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -49,8 +57,7 @@ class SolverNode(Node):
         super().__init__(node_name, **kwargs)
         parameters.declare(self, parameters.SOLVER)
         values = parameters.values(self, parameters.SOLVER)
-        gripper, mapping = parameters.model_from_values(values)   # a bad YAML fails loudly here
-        self.pipeline = SolverPipeline(gripper, mapping, values["frame_id"])
+        self.pipeline = SolverPipeline(*_model(values))   # a bad YAML fails loudly here
         self._hardware_id = values["hardware_id"]
         self._status_name = f"{self.get_name()}: solver"
         self._last_log: dict[object, float] = {}
@@ -72,19 +79,20 @@ class SolverNode(Node):
     def _on_set_parameters(self, changes) -> SetParametersResult:
         values = parameters.merged(self, parameters.SOLVER, changes)
         try:
-            gripper, mapping = parameters.model_from_values(values)
-            if not values["frame_id"]:
-                raise ValueError("frame_id must not be empty")
+            gripper, mapping, frame_id = _model(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         # single-threaded executor: no input is handled between this swap and the next message
-        self.pipeline.reconfigure(gripper, mapping, values["frame_id"])
+        if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
+            self.pipeline.reconfigure(gripper, mapping, frame_id)
+            self.get_logger().info("parameters changed: model reloaded, tracking restarts")
+        else:    # frame_id, hardware_id, status_period: the tracked minimum stays
+            self.pipeline.frame_id = frame_id
         self._hardware_id = values["hardware_id"]
         if any(p.name == "status_period" for p in changes):
             self._status_timer.cancel()
             self.destroy_timer(self._status_timer)
             self._status_timer = self.create_timer(values["status_period"], self.publish_status)
-        self.get_logger().info("parameters changed: model reloaded, tracking restarts")
         return SetParametersResult(successful=True)
 
     # -- input ------------------------------------------------------------------------------
