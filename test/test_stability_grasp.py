@@ -187,3 +187,13 @@ def test_a_load_that_lifts_a_fingertip_off_leaves_no_slip_margin():
     assert report.normal_force_change[1] < -PHASE2.force_l            # left = index 1
     gentle = StabilityParams(external_wrench=(*(0.5 * PHASE2.force_l * n), 0.0, 0.0, 0.0, 0.0))
     assert evaluate_slip_roll(GRIPPER, PHASE2, gentle).slip_margin > 0.0
+
+
+@pytest.mark.parametrize("name", ["max_normal_force", "fingertip_weight_length", "object_length"])
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+def test_optional_lengths_and_force_must_be_positive(name, value):
+    """A negative xi made eq. 29's (xi / 2)^gamma complex and I_f silently wrong; NaN raised
+    LinAlgError from deep inside; 0 fell back to the default unannounced."""
+    with pytest.raises(ValueError, match=name):
+        StabilityParams(**{name: value})
+    assert getattr(StabilityParams(**{name: 0.01}), name) == 0.01

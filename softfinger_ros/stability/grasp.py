@@ -33,6 +33,7 @@ from typing import Iterable
 import numpy as np
 from scipy.spatial import QhullError
 
+from ..fingertip import require_positive
 from ..gripper import GraspState, TwoFingerGripper
 from .contact import SoftContact
 from .contact_stiffness import FingerStiffness, GraspStiffness, PadStiffness, soft_grasp_stiffness
@@ -72,7 +73,7 @@ class StabilityParams:
     fingertip; inf for position-controlled joints that do not yield.
     fingertip_weight_length [None]: r in W_fi = diag(1,1,1,r^2,r^2,r^2) [m]; None = fingertip radius.
     object_length [None]: rho in W_o = diag(1,1,1,rho,rho,rho) and M_fo = diag(1,1,1,1/rho,...)
-    [m]; None = half the object's width.
+    [m]; None = half the object's width. Each of these three is None or finite and > 0.
     """
 
     object_mass: float = 0.05
@@ -98,6 +99,10 @@ class StabilityParams:
             raise ValueError("gravity is a 3-vector and external_wrench a 6-vector")
         if self.tangential_segments < 3 or self.moment_segments < 2:
             raise ValueError("need tangential_segments >= 3 and moment_segments >= 2")
+        optional = {"max_normal_force": self.max_normal_force,
+                    "fingertip_weight_length": self.fingertip_weight_length,
+                    "object_length": self.object_length}
+        require_positive(**{name: v for name, v in optional.items() if v is not None})
 
     @property
     def friction(self) -> FrictionModel:
