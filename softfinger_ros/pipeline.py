@@ -11,7 +11,8 @@
    the plots of the recording (``fig10.png``, ``timeseries.png``) and the model's Fig. 5
    (``fig5_energy_vs_orientation.png``, for the fingertip of the parameters) into DIR.
 
-Exit status 0 when the live outputs equal the offline ones for every stamp, 1 otherwise.
+Exit status 0 when the live outputs equal the offline ones for every stamp, 1 otherwise or
+on an error (one line: a bag that cannot be processed, a node or stage that fails or times out).
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ import numpy as np
 from .bag import cdr
 from .bag.plot import plot_outputs
 from .bag.process import load_parameters, process_bag
-from .bag.reader import BagReader
+from .bag.reader import BagError, BagReader
 from .bag.schemas import schema_dir
 from .figures import plot_fig5
 from .nodes.diagnostics import LEVEL_NAMES
@@ -199,7 +200,8 @@ def state_table(inputs, live: dict[str, dict[int, object]], right: str, left: st
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m softfinger_ros.pipeline",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--bag", type=Path, default=_share_file("bags", "swing_sequence.mcap"),
                         help="input bag with /joint_states (default: the bundled swing sequence)")
     parser.add_argument("--out", type=Path, default=Path("out") / "pipeline",
@@ -210,6 +212,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=60.0,
                         help="seconds to wait for each stage (default 60)")
     args = parser.parse_args(argv)
+    try:
+        return _run(args)
+    except (BagError, RuntimeError, ValueError, OSError) as exc:
+        print(f"softfinger_ros.pipeline: error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _run(args) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     live_bag, offline_bag = args.out / "live_outputs.mcap", args.out / "offline_outputs.mcap"
     python = sys.executable

@@ -219,6 +219,16 @@ def test_pipeline_main_command(tmp_path):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
+def test_pipeline_main_command_fails_in_one_line_on_a_bad_bag(tmp_path, capsys):
+    from softfinger_ros.pipeline import main
+
+    missing = tmp_path / "missing.mcap"
+    assert main(["--bag", str(missing), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("softfinger_ros.pipeline: error: ")
+    assert str(missing) in err and "cannot open" in err
+
+
 def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
     from mcap_ros2._dynamic import serialize_dynamic
 
