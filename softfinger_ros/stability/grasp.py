@@ -73,7 +73,8 @@ class StabilityParams:
     fingertip; inf for position-controlled joints that do not yield.
     fingertip_weight_length [None]: r in W_fi = diag(1,1,1,r^2,r^2,r^2) [m]; None = fingertip radius.
     object_length [None]: rho in W_o = diag(1,1,1,rho,rho,rho) and M_fo = diag(1,1,1,1/rho,...)
-    [m]; None = half the object's width. Each of these three is None or finite and > 0.
+    [m]; None = half the object's width.
+    max_normal_force, fingertip_weight_length and object_length are None or finite and > 0.
     """
 
     object_mass: float = 0.05
@@ -217,14 +218,14 @@ class GraspStability:
     reason: str = ""
 
 
-def _no_grasp_reason(state: GraspState, gripper: TwoFingerGripper | None = None) -> str:
+def _no_grasp_reason(state: GraspState, gripper: TwoFingerGripper) -> str:
     """Why the indices cannot be evaluated ("" when they can)."""
     if not state.converged:
         return f"no grasp: {state.status.value}"
     if not all(math.isfinite(v) for v in (state.theta_obj, state.d_r, state.d_l, state.force_r,
                                           state.force_l)):
         return f"no grasp: the {state.status.value} state has no pose"
-    if gripper is not None and max(state.d_r, state.d_l) >= gripper.fingertip.radius:
+    if max(state.d_r, state.d_l) >= gripper.fingertip.radius:
         return "no grasp: a fingertip is compressed beyond its radius"
     return ""
 
