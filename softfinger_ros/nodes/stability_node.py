@@ -69,23 +69,24 @@ class StabilityNode(Node):
 
     # -- configuration ----------------------------------------------------------------------
     def _configure(self, values) -> None:
-        self.gripper, self.mapping = parameters.model_from_values(values)
+        """Build everything from ``values`` first (ValueError/TypeError with a reason, nothing
+        changed), then swap it in."""
+        gripper, mapping = parameters.model_from_values(values)
+        family_config = family_config_from_values(values)
+        self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
         self.hardware_id = values["hardware_id"]
         self.stale_timeout = float(values["stale_timeout"])
         self._rate = float(values["publish_rate"])
         self.thresholds = EnergyWellThresholds(values["warn_depth_margin_ratio"],
                                                values["warn_tilt_margin"],
                                                values["warn_rotational_stiffness"])
-        self.family_config = family_config_from_values(values)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         values = parameters.merged(self, parameters.STABILITY, changes)
         try:
-            parameters.model_from_values(values)
-            family_config_from_values(values)
+            self._configure(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
-        self._configure(values)
         self.updater.replace(stability_family_tasks(self.family_config))
         self.joiner.mapping = self.mapping
         self.joiner.clear()
