@@ -113,7 +113,7 @@ def test_model_mismatch_between_nodes_is_an_error(ros):
     solver = ros.add(SolverNode(context=ros.context, parameter_overrides=[
         Parameter("young_modulus", value=0.5e6)]))
     stability = ros.add(StabilityNode(context=ros.context, parameter_overrides=[
-        Parameter("publish_rate", value=20.0)]))
+        Parameter("publish_rate", value=20.0), Parameter("stale_timeout", value=60.0)]))
     driver = ros.node("driver")
     diags = []
     sub = driver.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 50)
@@ -129,9 +129,10 @@ def test_model_mismatch_between_nodes_is_an_error(ros):
                     return s
     assert ros.spin_until(lambda: solver_status() is not None and solver_status().level == ERROR), (solver_status(), len(diags))
     assert "different model" in solver_status().message
-    # fixing the stability node's parameter clears it
+    # fixing the stability node's parameter clears it (no STALE either: stale_timeout is long)
     assert stability.set_parameters([Parameter("young_modulus", value=0.5e6)])[0].successful
-    assert ros.spin_until(lambda: solver_status().level != ERROR)
+    assert ros.spin_until(lambda: solver_status().level == OK), solver_status()
+    assert {kv.key: kv.value for kv in solver_status().values}["model matches solver"] == "true"
 
 
 def test_energy_well_levels_node_free():
