@@ -95,7 +95,7 @@ def quadrature_energy(fingertip: HemisphericalFingertip, d: float, theta: float,
     projected contact ellipse x in [A, B] (eqs. 7-8), |y| <= b(x) (eq. 9).
     """
     a, young = fingertip.radius, fingertip.young_modulus
-    if not (0.0 <= d < a) or not fingertip.is_valid(d, theta):
+    if not fingertip.is_valid(d, theta):       # also 0 <= d < a
         raise ValueError(f"(d={d!r}, theta={theta!r}) is outside the model's validity domain")
     if d == 0.0:
         return 0.0
