@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gripper import GraspState, TwoFingerGripper
+from .gripper import GraspState, GraspStatus, TwoFingerGripper
 
 NAN = float("nan")
 
@@ -67,7 +67,7 @@ def energy_well(gripper: TwoFingerGripper, state: GraspState) -> EnergyWell:
     defined = all(math.isfinite(v) for v in (state.theta_obj, state.d_r, state.d_l))
     if not (state.converged and defined):
         a = tip.radius
-        margins = (a, a, NAN, NAN) if state.status.value == "no_contact" else (NAN,) * 4
+        margins = (a, a, NAN, NAN) if state.status is GraspStatus.NO_CONTACT else (NAN,) * 4
         return EnergyWell(np.full((2, 2), NAN), (NAN, NAN), NAN, NAN, *margins,
                           minimum_exists=False)
     hessian = gripper.energy_hessian(state)
