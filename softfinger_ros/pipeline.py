@@ -36,7 +36,7 @@ from .bag.reader import BagError, BagReader
 from .bag.schemas import schema_dir
 from .figures import plot_fig5
 from .nodes.diagnostics import LEVEL_NAMES
-from .nodes.messages import stamp_to_ns
+from .nodes.messages import stamp_to_ns, yaw_from_quaternion
 from .nodes.parameters import model_from_values
 from .swing import PHASE_NAMES, swing_sequence
 
@@ -188,7 +188,7 @@ def state_table(inputs, live: dict[str, dict[int, object]], right: str, left: st
         pose = live["/object_pose"].get(stamp)
         disp = live["/fingertip_displacements"].get(stamp)
         energy = live["/potential_energy"].get(stamp)
-        theta = (f"{math.degrees(2 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w)):11.3f}"
+        theta = (f"{math.degrees(yaw_from_quaternion(*pose.pose.orientation)):11.3f}"
                  if pose else f"{'-':>11}")
         d = (f"{disp.position[0] * 1e3:8.3f} {disp.position[1] * 1e3:8.3f}" if disp
              else f"{'no output':>17}")

@@ -13,7 +13,6 @@ Streams the bag once; keeps one float per sample and series. No rclpy.
 """
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import cdr  # noqa: E402
+from ..nodes.messages import stamp_to_ns, yaw_from_quaternion  # noqa: E402
 from ..nodes.tasks import STATE_STAMP_KEY, parse_stamp  # noqa: E402
 from .reader import BagError, BagReader  # noqa: E402
 
@@ -44,12 +44,12 @@ def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
             topic = msg.channel.topic
             if topic == "/object_pose":
                 pose = cdr.decode_pose_stamped(msg.data)
-                q = pose.pose.orientation
-                add("theta_obj", _ns(pose.header), 2.0 * math.atan2(q.z, q.w))
+                add("theta_obj", stamp_to_ns(pose.header.stamp),
+                    yaw_from_quaternion(*pose.pose.orientation))
             elif topic == "/fingertip_displacements":
                 disp = cdr.decode_joint_state(msg.data)
-                add("d_r", _ns(disp.header), disp.position[0])
-                add("d_l", _ns(disp.header), disp.position[1])
+                add("d_r", stamp_to_ns(disp.header.stamp), disp.position[0])
+                add("d_l", stamp_to_ns(disp.header.stamp), disp.position[1])
             elif topic == "/potential_energy":
                 add("U", msg.log_time, cdr.decode_float64(msg.data))
             else:
@@ -61,7 +61,7 @@ def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
                         continue
                     # the stamp of the evaluated state, not the header's (the live node's wall clock)
                     stamp = parse_stamp(values.get(STATE_STAMP_KEY, "none"))
-                    add("I_f", _ns(diag.header) if stamp is None else stamp, float(value))
+                    add("I_f", stamp_to_ns(diag.header.stamp) if stamp is None else stamp, float(value))
                     break
     if not series["U"][0]:
         raise BagError(f"{path}: no /potential_energy: not an outputs bag (run softfinger process)")
@@ -71,10 +71,6 @@ def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         series["U"] = (list(series["d_r"][0]), series["U"][1])
     start = min(min(t) for t, _ in series.values() if t)
     return {k: ((np.array(t, dtype=np.int64) - start) / 1e9, np.array(v)) for k, (t, v) in series.items()}
-
-
-def _ns(header) -> int:
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 def _matched(series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
