@@ -79,3 +79,16 @@ def test_i_f_is_placed_at_the_evaluated_state_stamp_not_the_diagnostics_header(o
     np.testing.assert_array_equal(moved[0], expected[0])
     np.testing.assert_array_equal(moved[1], expected[1])
     assert moved[0].max() < 20.0   # seconds since the first stamp, as the other series
+
+
+def test_plot_of_a_garbled_message_names_the_file(tmp_path, capsys):
+    from softfinger_ros.bag import schemas
+    from softfinger_ros.bag.writer import BagWriter
+
+    bag = tmp_path / "garbled.mcap"
+    with BagWriter(bag) as writer:
+        writer.add_topic("/potential_energy", schemas.FLOAT64)
+        writer.write("/potential_energy", b"\x00\x01\x00\x00\x01", 1)
+    assert main(["plot", str(bag), "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(bag) in err and "malformed std_msgs/msg/Float64" in err

@@ -39,30 +39,33 @@ def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         series[name][0].append(stamp_ns)
         series[name][1].append(value)
 
-    with BagReader(path) as reader:
-        for msg in reader.messages(TOPICS, check_order=False):
-            topic = msg.channel.topic
-            if topic == "/object_pose":
-                pose = cdr.decode_pose_stamped(msg.data)
-                add("theta_obj", stamp_to_ns(pose.header.stamp),
-                    yaw_from_quaternion(*pose.pose.orientation))
-            elif topic == "/fingertip_displacements":
-                disp = cdr.decode_joint_state(msg.data)
-                add("d_r", stamp_to_ns(disp.header.stamp), disp.position[0])
-                add("d_l", stamp_to_ns(disp.header.stamp), disp.position[1])
-            elif topic == "/potential_energy":
-                add("U", msg.log_time, cdr.decode_float64(msg.data))
-            else:
-                diag = cdr.decode_diagnostic_array(msg.data)
-                for status in diag.status:
-                    values = {kv.key: kv.value for kv in status.values}
-                    value = next((v for k, v in values.items() if _I_F.search(k)), None)
-                    if value is None:
-                        continue
-                    # the stamp of the evaluated state, not the header's (the live node's wall clock)
-                    stamp = parse_stamp(values.get(STATE_STAMP_KEY, "none"))
-                    add("I_f", stamp_to_ns(diag.header.stamp) if stamp is None else stamp, float(value))
-                    break
+    try:
+        with BagReader(path) as reader:
+            for msg in reader.messages(TOPICS, check_order=False):
+                topic = msg.channel.topic
+                if topic == "/object_pose":
+                    pose = cdr.decode_pose_stamped(msg.data)
+                    add("theta_obj", stamp_to_ns(pose.header.stamp),
+                        yaw_from_quaternion(*pose.pose.orientation))
+                elif topic == "/fingertip_displacements":
+                    disp = cdr.decode_joint_state(msg.data)
+                    add("d_r", stamp_to_ns(disp.header.stamp), disp.position[0])
+                    add("d_l", stamp_to_ns(disp.header.stamp), disp.position[1])
+                elif topic == "/potential_energy":
+                    add("U", msg.log_time, cdr.decode_float64(msg.data))
+                else:
+                    diag = cdr.decode_diagnostic_array(msg.data)
+                    for status in diag.status:
+                        values = {kv.key: kv.value for kv in status.values}
+                        value = next((v for k, v in values.items() if _I_F.search(k)), None)
+                        if value is None:
+                            continue
+                        # the stamp of the evaluated state, not the header's (the live node's wall clock)
+                        stamp = parse_stamp(values.get(STATE_STAMP_KEY, "none"))
+                        add("I_f", stamp_to_ns(diag.header.stamp) if stamp is None else stamp, float(value))
+                        break
+    except cdr.CdrError as exc:     # a message that is not the type its channel says
+        raise BagError(f"{path}: {exc}") from None
     if not series["U"][0]:
         raise BagError(f"{path}: no /potential_energy: not an outputs bag (run softfinger process)")
     if len(series["U"][0]) == len(series["d_r"][0]):
