@@ -11,9 +11,10 @@ from pathlib import Path
 
 
 def _make_bag(args) -> int:
-    from .bag.swing_bag import make_swing_bag
+    from .bag.swing_bag import DEFAULT_START_NS, make_swing_bag
+    start_ns = DEFAULT_START_NS if args.start_ns is None else args.start_ns
     count = make_swing_bag(args.out, rate_hz=args.rate, swings=args.swings,
-                           start_ns=args.start_ns, compression=args.compression)
+                           start_ns=start_ns, compression=args.compression)
     print(f"wrote {count} JointState messages on /joint_states to {args.out}")
     return 0
 
@@ -136,9 +137,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if getattr(args, "start_ns", 0) is None:
-        from .bag.swing_bag import DEFAULT_START_NS
-        args.start_ns = DEFAULT_START_NS
     from .bag.reader import BagError
     try:
         return args.run(args)
