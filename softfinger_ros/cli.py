@@ -141,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.run(args)
     except (BagError, ValueError, OSError) as exc:
+        if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+            exc = f"{exc.filename}: {exc.strerror}"      # '<file>: <what>' like the others
         print(f"softfinger: error: {exc}", file=sys.stderr)
         return 1
 

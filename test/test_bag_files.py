@@ -216,6 +216,12 @@ def _run(capsys, *args):
     return status, captured.err.strip()
 
 
+def test_unwritable_output_is_file_colon_reason(tmp_path, capsys):
+    out = tmp_path / "no_such_dir" / "out.mcap"
+    status, err = _run(capsys, "process", BUNDLED, out)
+    assert status == 1 and err == f"softfinger: error: {out}: No such file or directory"
+
+
 def test_not_mcap(tmp_path, capsys):
     bad = tmp_path / "notes.mcap"
     bad.write_text("this is not a bag\n")
