@@ -226,7 +226,8 @@ class QuasiStaticSolver:
                                    curvature, olx, oly, iteration)
             th += max(-max_step, min(max_step, step))
         self._theta = None
-        return GraspState(theta_r, theta_l, GraspStatus.NO_MINIMUM, iterations=iteration)
+        return GraspState(theta_r, theta_l, GraspStatus.NO_MINIMUM, d_r=NAN, d_l=NAN, energy=NAN,
+                          force_r=NAN, force_l=NAN, iterations=iteration)
 
     def _state(self, theta_r, theta_l, th, total, cos_r, cos_l, c_sum, curvature,
                olx, oly, iterations) -> GraspState:

@@ -181,6 +181,7 @@ def test_no_local_minimum_left_when_the_object_is_squeezed_out():
         statuses.append(solver.solve(math.radians(8.0) + rotation, math.radians(8.0) - rotation))
     lost = next(s for s in statuses if s.status is GraspStatus.NO_MINIMUM)
     assert not lost.converged and math.isnan(lost.theta_obj) and math.isnan(lost.x)
+    assert all(math.isnan(v) for v in (lost.d_r, lost.d_l, lost.energy, lost.force_r, lost.force_l))
     assert solver.tracked_theta_obj is None
     # just before, the right fingertip's displacement had shrunk towards zero: it was rolling off
     before = statuses[statuses.index(lost) - 1]
