@@ -35,12 +35,13 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
                flush_period: float = 0.5, node_name: str = "softfinger_recorder") -> int:
     """Record until SIGINT/SIGTERM, ``duration`` seconds or ``max_messages``; returns the count."""
     wanted = list(dict.fromkeys(topics))
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    writer = BagWriter(path, compression=compression)   # a path that cannot be written fails first
     stop: list[bool] = []
-    handlers = {sig: signal.signal(sig, lambda *_: stop.append(True))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
-    writer = BagWriter(path, compression=compression)
+    handlers = {}
     try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            handlers[sig] = signal.signal(sig, lambda *_: stop.append(True))
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = rclpy.create_node(node_name)
         clock = node.get_clock()
         subscriptions = {}
