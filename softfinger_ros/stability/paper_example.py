@@ -2,8 +2,9 @@
 
 Trap (b) (README, "Watanabe's Table I example and the two traps"): Table I puts p_c2 at 120 deg,
 but the grasping force it gives for I_m, [-0.433 -0.75 0 | 0.866 0 0 | -0.433 0.75 0] N,
-balances (and is normal to the faces) only with the second contact at 180 deg. This package's reading is **180 deg** (``SECOND_CONTACT_BALANCED``):
-all three contacts push with 0.866 N along their normals. The literal reading (``SECOND_CONTACT_
+balances (and is normal to the faces) only with the second contact at 180 deg. This package's
+reading is **180 deg** (``SECOND_CONTACT_BALANCED``): all three contacts push with 0.866 N along
+their normals. The literal reading (``SECOND_CONTACT_
 AS_PRINTED`` = 120 deg) is also available: the second force then has a normal component of
 0.433 N (which sets Δr_2 through eq. 1) and a tangential 0.75 N, and the three forces do not sum
 to zero. Both readings give the trends of Figs. 7-8.
