@@ -65,20 +65,20 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
                     continue
                 type_name = types[topic][0]
                 definition = type_hash = None          # the bundled ones for KNOWN_TYPES
-                if type_name not in schemas.KNOWN_TYPES:
-                    try:
+                try:
+                    msg_type = message_class(type_name)
+                    if type_name not in schemas.KNOWN_TYPES:
                         definition, type_hash = schemas.installed_schema(type_name)
-                        msg_type = message_class(type_name)
-                    except (OSError, LookupError, ImportError, AttributeError, ValueError) as exc:
-                        print(f"softfinger record: skipping {topic}: {type_name} is not "
-                              f"installed ({exc})", file=sys.stderr)
-                        subscriptions[topic] = None
-                        continue
+                except (OSError, LookupError, ImportError, AttributeError, ValueError) as exc:
+                    print(f"softfinger record: skipping {topic}: {type_name} is not "
+                          f"installed ({exc})", file=sys.stderr)
+                    subscriptions[topic] = None
+                    continue
                 offers = [info.qos_profile for info in node.get_publishers_info_by_topic(topic)]
                 writer.add_topic(topic, type_name, [offered_profile(q) for q in offers],
                                  definition=definition, type_hash=type_hash)
                 subscriptions[topic] = node.create_subscription(
-                    message_class(type_name), topic, on_message(topic), recording_qos(offers),
+                    msg_type, topic, on_message(topic), recording_qos(offers),
                     raw=True, event_callbacks=SubscriptionEventCallbacks(matched=on_matched(topic)))
                 print(f"softfinger record: subscribed to {topic} ({type_name})", file=sys.stderr,
                       flush=True)
