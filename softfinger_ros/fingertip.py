@@ -54,9 +54,10 @@ class HemisphericalFingertip:
         return -2.0 * math.pi * self.young_modulus * d ** 3 * np.sin(theta) / (3.0 * c ** 3)
 
     def energy_second_derivatives(self, d, theta):
-        """(d^2U/dd^2 [N/m], d^2U/dd dtheta [N], d^2U/dtheta^2 [N m/rad]) of the closed form (eq. 6).
+        """(d^2U/dd^2 [N/m], d^2U/dd dtheta [N], d^2U/dtheta^2 [N m/rad]) of eq. 6's closed form.
 
-        With k = pi E / 3: 6 k d sec^2, 6 k d^2 sec^2 tan, 2 k d^3 sec^2 (2 tan^2 + sec^2); 0 for d <= 0.
+        With k = pi E / 3: 6 k d sec^2, 6 k d^2 sec^2 tan and 2 k d^3 sec^2 (2 tan^2 + sec^2);
+        0 for d <= 0.
         """
         d = np.maximum(d, 0.0)
         k = math.pi * self.young_modulus / 3.0
