@@ -7,7 +7,7 @@ from rclpy.duration import Duration, Infinite
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from .qos import INFINITE, QosProfile
+from .qos import INFINITE, UNSPECIFIED, QosProfile
 
 PLAYBACK_DEPTH = 1000    # keep_last depth of the player's publishers (it never affects matching):
                          # reliable subscribers may lag this far behind without losing a message
@@ -37,7 +37,7 @@ def offered_profile(qos: QoSProfile) -> QosProfile:
 
 def _duration(pair: tuple[int, int]) -> Duration | None:
     """None for 'infinite' or 'unspecified' (leave the rmw default)."""
-    if pair == INFINITE or pair == (0, 0):
+    if pair in (INFINITE, UNSPECIFIED):
         return None
     return Duration(seconds=pair[0], nanoseconds=pair[1])
 

@@ -23,7 +23,7 @@ from typing import Iterator, NamedTuple
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_METADATA, OP_DATA_END = 0x0C, 0x0F
+OP_METADATA = 0x0C
 MAX_RECORD = 1 << 31
 
 _OP_LEN = struct.Struct("<BQ")
