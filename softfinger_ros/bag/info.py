@@ -16,7 +16,7 @@ class BagInfo:
     message_count: int = 0
     start_ns: int = 0
     end_ns: int = 0
-    topics: dict[str, list] = field(default_factory=dict)   # topic -> [type, count, encoding, qos]
+    topics: dict[str, list] = field(default_factory=dict)   # topic -> [type, count, encoding]
     has_rosbag2_metadata: bool = False
     compression: set[str] = field(default_factory=set)
     truncated: str = ""
@@ -37,7 +37,7 @@ class BagInfo:
                  f"End:               {self.end_ns / 1e9:.9f} s",
                  f"Messages:          {self.message_count}",
                  "Topic information:"]
-        for topic, (type_name, count, encoding, _) in sorted(self.topics.items()):
+        for topic, (type_name, count, encoding) in sorted(self.topics.items()):
             lines.append(f"  Topic: {topic:<{width}} | Type: {type_name} | Count: {count} | "
                          f"Serialization Format: {encoding}")
         if self.truncated:
@@ -65,7 +65,6 @@ def bag_info(path: str | Path) -> BagInfo:
         info.has_rosbag2_metadata = "rosbag2" in reader.metadata
         for channel in reader.channels.values():
             entry = info.topics.setdefault(channel.topic, [channel.type_name, 0,
-                                                           channel.message_encoding,
-                                                           channel.metadata.get("offered_qos_profiles", "")])
+                                                           channel.message_encoding])
             entry[1] += counts.get(channel.id, 0)
         return info
