@@ -129,8 +129,8 @@ def diagnostics_summary(path: Path) -> str:
     with BagReader(path) as reader:
         for m in reader.messages({"/diagnostics"}):
             for status in cdr.decode_diagnostic_array(m.data).status:
-                level = LEVEL_NAMES.get(bytes([status.level]) if isinstance(status.level, int)
-                                        else status.level, str(status.level))
+                # cdr decodes the level as an int; LEVEL_NAMES has rclpy's 1-byte bytes keys
+                level = LEVEL_NAMES.get(bytes([status.level]), str(status.level))
                 counts = levels.setdefault(status.name, {})
                 counts[level] = counts.get(level, 0) + 1
                 last[status.name] = f"{level}: {status.message}"
