@@ -197,3 +197,14 @@ def test_optional_lengths_and_force_must_be_positive(name, value):
     with pytest.raises(ValueError, match=name):
         StabilityParams(**{name: value})
     assert getattr(StabilityParams(**{name: 0.01}), name) == 0.01
+
+
+@pytest.mark.parametrize("kwargs", [dict(object_mass=math.inf), dict(tau_slip=math.inf),
+                                    dict(roughness_shear_product=math.inf),
+                                    dict(torsion_shape_constant=math.inf),
+                                    dict(gravity=(math.nan, 0.0, -9.81)),
+                                    dict(external_wrench=(0.0, 0.0, 0.0, math.inf, 0.0, 0.0))])
+def test_non_finite_parameters_are_rejected(kwargs):
+    """They gave NaN slip margins or a LinAlgError from the least squares / the hull's SVD."""
+    with pytest.raises(ValueError, match="finite"):
+        StabilityParams(**kwargs)

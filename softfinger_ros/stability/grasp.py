@@ -100,6 +100,12 @@ class StabilityParams:
             raise ValueError("gravity is a 3-vector and external_wrench a 6-vector")
         if self.tangential_segments < 3 or self.moment_segments < 2:
             raise ValueError("need tangential_segments >= 3 and moment_segments >= 2")
+        if not all(math.isfinite(v) for v in (self.object_mass, self.tau_slip,
+                                              self.roughness_shear_product,
+                                              self.torsion_shape_constant, *self.gravity,
+                                              *self.external_wrench)):
+            raise ValueError("object_mass, tau_slip, roughness_shear_product, "
+                             "torsion_shape_constant, gravity and external_wrench must be finite")
         optional = {"max_normal_force": self.max_normal_force,
                     "fingertip_weight_length": self.fingertip_weight_length,
                     "object_length": self.object_length}
