@@ -222,3 +222,18 @@ def test_joiner_rebuilds_the_published_state_in_any_arrival_order():
     _, disp_open, _ = solver_outputs(open_state, ns_to_stamp(30), "gripper_base")
     joiner.add_displacements(disp_open)
     assert joiner.add_joint_state(joint_state(30, 0.0, R(-3.0))).state(g).status is GraspStatus.NO_CONTACT
+
+
+def test_a_change_outside_the_model_keeps_the_joined_state(ros):
+    """A threshold or rate change re-evaluates the state already joined; a model change drops it."""
+    rig = Rig(ros)
+    rig.send_good(10**9)
+    rig.wait_status("energy well", lambda s, v: s.level == OK)
+    assert rig.stability.joiner.latest is not None
+    assert rig.stability.set_parameters([Parameter("publish_rate", value=25.0),
+                                         Parameter("warn_depth_margin_ratio", value=0.99)])[0].successful
+    assert rig.stability.joiner.latest is not None
+    rig.wait_status("energy well", lambda s, v: s.level == WARN and "compressed" in s.message
+                    and v.get("state stamp [s]") == "1.000000000")
+    assert rig.stability.set_parameters([Parameter("finger_length", value=0.052)])[0].successful
+    assert rig.stability.joiner.latest is None

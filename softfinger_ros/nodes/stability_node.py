@@ -83,15 +83,17 @@ class StabilityNode(Node):
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         values = parameters.merged(self, parameters.STABILITY, changes)
+        model_before = (self.gripper, self.mapping)
         try:
             self._configure(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         self.updater.replace(stability_family_tasks(self.family_config))
-        self.joiner.mapping = self.mapping
-        self.joiner.clear()
+        if (self.gripper, self.mapping) != model_before:   # joined samples belong to the old model
+            self.joiner.mapping = self.mapping
+            self.joiner.clear()
+            self._solver_task.signature = model_signature(self.gripper, self.mapping)
         self.updater.hardware_id = self.hardware_id
-        self._solver_task.signature = model_signature(self.gripper, self.mapping)
         if any(p.name == "publish_rate" for p in changes):
             self._timer.cancel()
             self.destroy_timer(self._timer)
