@@ -308,6 +308,33 @@ def test_out_of_order_messages(tmp_path, capsys):
     _joint_bag(bag, [(t * 10**6, JOINTS, (0.1, 0.1)) for t in times])
     status, err = _run(capsys, "process", bag, tmp_path / "out.mcap")
     assert status == 1 and err.count("\n") == 0 and str(bag) in err and "out of order" in err
+    assert "at log time 25000000 ns comes after /joint_states at 30000000 ns" in err
+    # the messages before it are processed, into a complete bag
+    energies = [t for topic, t, _ in rosbags_messages(tmp_path / "out.mcap")
+                if topic == "/potential_energy"]
+    assert energies == [t * 10**6 for t in times[:3]]
+
+
+def test_corrupted_chunk_is_reported_and_the_chunks_before_it_processed(tmp_path, capsys):
+    full = tmp_path / "full.mcap"
+    seq = swing_sequence(rate_hz=100, swings=1)
+    _joint_bag(full, [(10**9 + i * 10**7, JOINTS, (r, l)) for i, (r, l) in
+                      enumerate(zip(seq.theta_r.tolist(), seq.theta_l.tolist()))],
+               chunk_size=8192, compression="none")
+    with open(full, "rb") as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    data = bytearray(full.read_bytes())
+    second = chunks[1]
+    data[second.chunk_start_offset + second.chunk_length // 2] ^= 0xFF    # one byte of a position
+    bad = tmp_path / "corrupted.mcap"
+    bad.write_bytes(bytes(data))
+    status, err = _run(capsys, "process", bad, tmp_path / "out.mcap")
+    assert status == 1 and err.count("\n") == 0
+    assert err == (f"softfinger: error: {bad}: chunk at byte {second.chunk_start_offset} is "
+                   f"corrupted (size or CRC mismatch)")
+    energies = [t for topic, t, _ in rosbags_messages(tmp_path / "out.mcap")
+                if topic == "/potential_energy"]
+    assert energies and energies[-1] == chunks[0].message_end_time
 
 
 def test_malformed_message_names_the_file_and_keeps_what_precedes_it(tmp_path, capsys):
