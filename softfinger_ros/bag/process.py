@@ -173,6 +173,15 @@ class _Stability:
         return statuses
 
 
+def _next_tick(due: int | None, t: int, period: int) -> int:
+    """When a periodic timer that fired at ``t`` is due next: a ``period`` after its previous
+    due time (after ``t`` the first time), skipping the periods the bag's time has jumped."""
+    due = (t if due is None else due) + period
+    while due <= t:
+        due += period
+    return due
+
+
 def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT_TOPIC,
                 params_file: str | Path | None = None, compression: str = "zstd"
                 ) -> ProcessSummary:
@@ -240,10 +249,7 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                     state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
                 if next_heartbeat is None or t >= next_heartbeat:
                     publish_status(t)
-                    next_heartbeat = (t if next_heartbeat is None else next_heartbeat) \
-                        + status_period_ns
-                    while next_heartbeat <= t:
-                        next_heartbeat += status_period_ns
+                    next_heartbeat = _next_tick(next_heartbeat, t, status_period_ns)
                 elif result.new_episode or result.restarted:
                     if t - last_status >= STATUS_MIN_INTERVAL_NS:
                         publish_status(t)
@@ -256,10 +262,7 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                                              1_000_000_000))
                     write("/diagnostics", encode_diagnostic_array(
                         cdr.DiagnosticArray(cdr.Header(stamp, ""), statuses)), t)
-                    next_diagnostics = (t if next_diagnostics is None else next_diagnostics) \
-                        + stability.period_ns
-                    while next_diagnostics <= t:
-                        next_diagnostics += stability.period_ns
+                    next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
         except BagTruncated as exc:
             summary.truncated = str(exc)
         if status_pending:
