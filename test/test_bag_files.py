@@ -371,10 +371,11 @@ def test_reader_salvages_and_reports_a_file_cut_after_the_data(tmp_path):
     cut.write_bytes(full.read_bytes()[:-30])
     with BagReader(cut) as reader:
         got = []
-        with pytest.raises(Exception, match="truncated"):
+        with pytest.raises(BagTruncated, match="truncated") as error:
             for msg in reader.messages():
                 got.append(msg.log_time)
     assert got == list(range(1, 11))
+    assert str(error.value).startswith(f"{cut}: ")
 
 
 @pytest.mark.parametrize("compression", ["none", "zstd", "lz4"])
