@@ -85,6 +85,8 @@ class TwoFingerGripper:
     ``object_width`` W_obj (between the two contacted faces) [m]. ``object_offset = (w, h)`` is a
     point fixed in the object, offsets along (n, along the face) from the foot of the perpendicular
     from O_l to the left face (eqs. 21-22); the default is the object's centre (W_obj/2, 0).
+    The paper's own w, h (eq. 22) are measured from the object's centre, so its simulation's
+    w = h = 0 is this default, not (0, 0).
     """
 
     fingertip: HemisphericalFingertip
