@@ -16,11 +16,18 @@ from .fingertip import HemisphericalFingertip  # noqa: E402
 
 def plot_fig5(fingertip: HemisphericalFingertip, path: Path,
               displacements_mm: Sequence[float] = (2.0, 4.0, 6.0, 8.0)) -> Path:
-    """Fig. 5: U [1e-3 N m] against the orientation theta_obj in [-25, 25] deg for several d."""
+    """Fig. 5: U [1e-3 N m] against the orientation theta_obj in [-25, 25] deg for several d.
+
+    Points outside the model's validity domain (d >= a, or |theta| > max_tilt(d)) are left out.
+    """
     thetas_deg = np.linspace(-25.0, 25.0, 201)
+    thetas = np.radians(thetas_deg)
     fig, ax = plt.subplots(figsize=(5.5, 4.0))
     for d_mm in displacements_mm:
-        energy = fingertip.energy(d_mm * 1e-3, np.radians(thetas_deg))
+        d = d_mm * 1e-3
+        depth_margin, tilt_margin = fingertip.validity_margin(d, thetas)
+        valid = (depth_margin > 0) & (tilt_margin >= 0)
+        energy = np.where(valid, fingertip.energy(d, thetas), np.nan)
         ax.plot(thetas_deg, energy * 1e3, label=f"d = {d_mm:.1f} mm")
     ax.set_xlabel("orientation angle θ_obj [deg]")
     ax.set_ylabel("potential energy [1e-3 N m]")

@@ -40,3 +40,24 @@ def test_fig5_png_is_written(tmp_path):
     path = plot_fig5(paper_gripper().fingertip, tmp_path / "sub" / "fig5.png")
     data = path.read_bytes()
     assert data.startswith(b"\x89PNG") and len(data) > 10_000
+
+
+def test_fig5_leaves_out_what_the_model_does_not_cover(tmp_path, monkeypatch):
+    """A 10 mm fingertip at d = 8 mm holds only for |theta| <= 11.5 deg; d = 12 mm not at all."""
+    import matplotlib.axes
+
+    from softfinger_ros.fingertip import HemisphericalFingertip
+    curves, plot = [], matplotlib.axes.Axes.plot
+
+    def spy(self, x, y, *args, **kwargs):
+        curves.append((np.asarray(x), np.asarray(y)))
+        return plot(self, x, y, *args, **kwargs)
+    monkeypatch.setattr(matplotlib.axes.Axes, "plot", spy)
+    tip = HemisphericalFingertip(0.010, 0.304e6)
+    plot_fig5(tip, tmp_path / "fig5.png", displacements_mm=(2.0, 8.0, 12.0))
+    (x2, y2), (x8, y8), (_, y12) = curves
+    assert np.all(np.isfinite(y2))                      # max_tilt(2 mm) = 53 deg > 25 deg
+    limit = math.degrees(float(tip.max_tilt(0.008)))
+    np.testing.assert_array_equal(np.isfinite(y8), np.abs(x8) <= limit)
+    assert np.isfinite(y8).any() and not np.isfinite(y8).all()
+    assert not np.isfinite(y12).any()
