@@ -25,9 +25,7 @@ def plot_fig5(fingertip: HemisphericalFingertip, path: Path,
     fig, ax = plt.subplots(figsize=(5.5, 4.0))
     for d_mm in displacements_mm:
         d = d_mm * 1e-3
-        depth_margin, tilt_margin = fingertip.validity_margin(d, thetas)
-        valid = (depth_margin > 0) & (tilt_margin >= 0)
-        energy = np.where(valid, fingertip.energy(d, thetas), np.nan)
+        energy = np.where(fingertip.in_domain(d, thetas), fingertip.energy(d, thetas), np.nan)
         ax.plot(thetas_deg, energy * 1e3, label=f"d = {d_mm:.1f} mm")
     ax.set_xlabel("orientation angle θ_obj [deg]")
     ax.set_ylabel("potential energy [1e-3 N m]")

@@ -81,10 +81,14 @@ class HemisphericalFingertip:
         """
         return self.radius - np.asarray(d, dtype=float), self.max_tilt(d) - np.abs(theta)
 
-    def is_valid(self, d, theta) -> bool:
-        """True where 0 <= d < a and |theta| <= max_tilt(d)."""
+    def in_domain(self, d, theta):
+        """Elementwise: 0 <= d < a and |theta| <= max_tilt(d)."""
         depth_margin, tilt_margin = self.validity_margin(d, theta)
-        return bool(np.all((np.asarray(d) >= 0) & (depth_margin > 0) & (tilt_margin >= 0)))
+        return (np.asarray(d) >= 0) & (depth_margin > 0) & (tilt_margin >= 0)
+
+    def is_valid(self, d, theta) -> bool:
+        """True if every (d, theta) is in the domain (:meth:`in_domain`)."""
+        return bool(np.all(self.in_domain(d, theta)))
 
 
 def quadrature_energy(fingertip: HemisphericalFingertip, d: float, theta: float,
