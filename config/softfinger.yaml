@@ -23,13 +23,13 @@
     left_offset: 0.0
     hardware_id: softfinger_gripper
 
-solver_node:
+/**/solver_node:                  # any namespace: also a node started with __ns:=/gripper
   ros__parameters:
     frame_id: gripper_base
     status_period: 1.0             # [s] solver_status heartbeat
     input_queue_depth: 1000        # joint_states queue [messages]: 1 s at 1 kHz; every sample is solved in order
 
-stability_node:
+/**/stability_node:
   ros__parameters:
     publish_rate: 1.0              # /diagnostics [Hz]
     stale_timeout: 3.0             # [s] without solver output -> STALE

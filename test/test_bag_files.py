@@ -431,3 +431,28 @@ def test_process_streams_in_bounded_memory(tmp_path):
         tracemalloc.stop()
     assert (tmp_path / "out_6.mcap").stat().st_size > 2 * 2**20       # more than is held
     assert peaks[1] < peaks[0] + 2 * 2**20 and peaks[1] < 16 * 2**20
+
+
+def test_params_file_sections_match_nodes_as_ros_does(tmp_path):
+    """process reads a params file's sections the way rcl matches them to /solver_node and
+    /stability_node: wildcards, plain names in the root namespace, later sections win."""
+    from softfinger_ros.bag.process import load_parameters, section_matches
+
+    assert section_matches("/**", "/solver_node") and section_matches("solver_node", "/solver_node")
+    assert section_matches("/**/solver_node", "/solver_node")
+    assert section_matches("/*/solver_node", "/gripper/solver_node")
+    assert not section_matches("/gripper/solver_node", "/solver_node")
+    assert not section_matches("/**/stability_node", "/solver_node")
+    path = tmp_path / "p.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    frame_id: a\n    publish_rate: 2.0\n"
+                    "/**/solver_node:\n  ros__parameters:\n    frame_id: b\n"
+                    "/gripper/stability_node:\n  ros__parameters:\n    publish_rate: 9.0\n"
+                    "stability_node:\n  ros__parameters:\n    stale_timeout: 7.0\n")
+    solver, stability = load_parameters(path)
+    assert solver["frame_id"] == "b"
+    assert stability["publish_rate"] == 2.0 and stability["stale_timeout"] == 7.0
+    shipped = (ROOT / "config" / "softfinger.yaml").read_text()
+    edited = shipped.replace("frame_id: gripper_base", "frame_id: left_hand_base")
+    path.write_text(edited.replace("publish_rate: 1.0", "publish_rate: 4.0"))
+    solver, stability = load_parameters(path)
+    assert solver["frame_id"] == "left_hand_base" and stability["publish_rate"] == 4.0

@@ -44,6 +44,20 @@ def test_shipped_yaml_loads_the_papers_values_into_both_nodes(ros_factory):
     assert stability.get_parameter("stale_timeout").value == 3.0
 
 
+def test_node_sections_of_the_shipped_yaml_apply_in_a_namespace(ros_factory, tmp_path):
+    text = YAML.read_text().replace("frame_id: gripper_base", "frame_id: left_hand_base")
+    text = text.replace("publish_rate: 1.0", "publish_rate: 4.0")
+    assert "left_hand_base" in text and "publish_rate: 4.0" in text
+    path = tmp_path / "namespaced.yaml"
+    path.write_text(text)
+    ros = ros_factory(["--ros-args", "--params-file", str(path)])
+    solver = ros.add(SolverNode(context=ros.context, namespace="/gripper"))
+    stability = ros.add(StabilityNode(context=ros.context, namespace="/gripper"))
+    assert solver.get_fully_qualified_name() == "/gripper/solver_node"
+    assert solver.pipeline.frame_id == "left_hand_base"
+    assert stability.get_parameter("publish_rate").value == 4.0
+
+
 def test_a_yaml_file_with_other_values_takes_effect(ros_factory, tmp_path):
     text = YAML.read_text().replace("young_modulus: 304000.0", "young_modulus: 500000.0")
     text = text.replace("frame_id: gripper_base", "frame_id: left_hand_base")

@@ -23,6 +23,7 @@ No middleware: no rclpy import.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -81,12 +82,21 @@ def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dic
                              f"{' '.join(str(exc).split())}") from None
         if not isinstance(content, dict):
             raise ValueError(f"{params_file}: not a ROS 2 params file (no map of node sections)")
-        for section, targets in (("/**", (solver, stability)), (SOLVER_NODE, (solver,)),
-                                 (STABILITY_NODE, (stability,))):
-            values = (content.get(section) or {}).get("ros__parameters") or {}
-            for target in targets:
-                target.update({k: v for k, v in values.items() if k in target})
+        for section, body in content.items():   # in file order: later sections win, as in rcl
+            values = (body or {}).get("ros__parameters") or {} if isinstance(body, dict) else {}
+            for node, target in ((SOLVER_NODE, solver), (STABILITY_NODE, stability)):
+                if section_matches(str(section), f"/{node}"):
+                    target.update({k: v for k, v in values.items() if k in target})
     return solver, stability
+
+
+def section_matches(section: str, node_fqn: str) -> bool:
+    """Whether a params-file section applies to the node ``node_fqn`` (e.g. ``/solver_node``), as
+    rcl matches them: a name without a leading slash is in the root namespace, ``/**`` stands for
+    any number of namespace tokens, ``*`` for one token."""
+    pattern = section if section.startswith("/") else "/" + section
+    regex = re.escape(pattern).replace(r"/\*\*", "(/[^/]+)*").replace(r"\*", "[^/]+")
+    return re.fullmatch(regex, node_fqn) is not None
 
 
 def encoded_outputs(state: GraspState, stamp, frame_id: str
