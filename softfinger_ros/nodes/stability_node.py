@@ -143,7 +143,9 @@ class StabilityNode(Node):
         if case in _PLACEHOLDER and solver_stamp is not None and (
                 sample is None or solver_stamp > sample.stamp_ns):
             angles = self.joiner.angles_at(solver_stamp) or (float("nan"), float("nan"))
-            return GraspState(angles[0], angles[1], _PLACEHOLDER[case]), solver_stamp
+            unknown = float("nan")   # the solver published no values for this case
+            return GraspState(angles[0], angles[1], _PLACEHOLDER[case], d_r=unknown, d_l=unknown,
+                              energy=unknown, force_r=unknown, force_l=unknown), solver_stamp
         if sample is None:
             return None, None
         return sample.state(self.gripper), sample.stamp_ns
