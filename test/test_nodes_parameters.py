@@ -44,13 +44,20 @@ def test_shipped_yaml_loads_the_papers_values_into_both_nodes(ros_factory):
     assert stability.get_parameter("stale_timeout").value == 3.0
 
 
-def test_node_sections_of_the_shipped_yaml_apply_in_a_namespace(ros_factory, tmp_path):
-    text = YAML.read_text().replace("frame_id: gripper_base", "frame_id: left_hand_base")
-    text = text.replace("publish_rate: 1.0", "publish_rate: 4.0")
-    assert "left_hand_base" in text and "publish_rate: 4.0" in text
-    path = tmp_path / "namespaced.yaml"
+def edited_yaml(tmp_path, *replacements):
+    """The shipped YAML with each (old, new) text replaced; every old text must be there."""
+    text = YAML.read_text()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / "edited.yaml"
     path.write_text(text)
-    ros = ros_factory(["--ros-args", "--params-file", str(path)])
+    return ["--ros-args", "--params-file", str(path)]
+
+
+def test_node_sections_of_the_shipped_yaml_apply_in_a_namespace(ros_factory, tmp_path):
+    ros = ros_factory(edited_yaml(tmp_path, ("frame_id: gripper_base", "frame_id: left_hand_base"),
+                                  ("publish_rate: 1.0", "publish_rate: 4.0")))
     solver = ros.add(SolverNode(context=ros.context, namespace="/gripper"))
     stability = ros.add(StabilityNode(context=ros.context, namespace="/gripper"))
     assert solver.get_fully_qualified_name() == "/gripper/solver_node"
@@ -59,12 +66,8 @@ def test_node_sections_of_the_shipped_yaml_apply_in_a_namespace(ros_factory, tmp
 
 
 def test_a_yaml_file_with_other_values_takes_effect(ros_factory, tmp_path):
-    text = YAML.read_text().replace("young_modulus: 304000.0", "young_modulus: 500000.0")
-    text = text.replace("frame_id: gripper_base", "frame_id: left_hand_base")
-    assert "500000.0" in text and "left_hand_base" in text
-    path = tmp_path / "custom.yaml"
-    path.write_text(text)
-    ros = ros_factory(["--ros-args", "--params-file", str(path)])
+    ros = ros_factory(edited_yaml(tmp_path, ("young_modulus: 304000.0", "young_modulus: 500000.0"),
+                                  ("frame_id: gripper_base", "frame_id: left_hand_base")))
     solver = ros.add(SolverNode(context=ros.context))
     assert solver.pipeline.gripper.fingertip.young_modulus == 500000.0
     assert solver.pipeline.frame_id == "left_hand_base"
