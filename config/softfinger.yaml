@@ -49,6 +49,7 @@
     finger_stiffness_a: .inf       # [N/m] k_a; .inf = rigid (position-controlled joints)
     finger_stiffness_b: .inf       # [N/m] k_b
     finger_stiffness_alpha: .inf   # [N m/rad] k_alpha
+    tangential_stiffness_ratio: 0.3333333333333333  # k_t = ratio * d^2U/dd^2 (Cutkosky Sec. 5.3)
     warn_slip_margin: 2.0          # slip/roll WARN below (ERROR below 1)
     warn_roll_margin: 1.5          # slip/roll WARN below (ERROR below 1)
     warn_manipulability: 0.25      # manipulability WARN when I_m is below

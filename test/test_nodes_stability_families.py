@@ -148,11 +148,12 @@ def test_roll_margin_levels_over_a_swing_beyond_the_papers():
 
 
 def test_soft_fingers_make_the_grasp_stiffness_an_error():
-    weak = _config(finger_stiffness_alpha=1e-3)
+    """A laterally compliant finger lets the preload turn the object (grasp_stiffness module)."""
+    weak = _config(finger_stiffness_b=100.0)
     assert not evaluate_stiffness(GRIPPER, PHASE2, weak.params).stiffness.stable
     report = stiffness_report(GRIPPER, PHASE2, weak)
     assert report.level == ERROR and _values(report)["stable"] == "false"
-    assert stiffness_report(GRIPPER, PHASE2, _config(finger_stiffness_alpha=10.0)).level == OK
+    assert stiffness_report(GRIPPER, PHASE2, _config(finger_stiffness_b=1e4)).level == OK
 
 
 def test_no_force_closure_is_an_error_and_a_weak_grasp_a_warning():

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull
 
 from softfinger_ros.gripper import GraspState, GraspStatus, QuasiStaticSolver
 from softfinger_ros.params import paper_gripper
@@ -51,7 +52,9 @@ def test_contacts_follow_the_solver_geometry(state):
     for contact, d, f in ((c.right, state.d_r, state.force_r), (c.left, state.d_l, state.force_l)):
         assert contact.radius == a and contact.deformation == d and contact.normal_force == f
         assert contact.stiffness * d ** contact.exponent == pytest.approx(f, rel=1e-12)  # eq. 1
-        assert contact.stiffness >= math.pi * E
+    for contact, tilt in ((c.right, state.theta_obj - state.theta_r),
+                          (c.left, state.theta_obj + state.theta_l)):        # eqs. 25-26
+        assert contact.stiffness == pytest.approx(math.pi * E / math.cos(tilt) ** 2, rel=1e-12)
 
 
 def test_full_evaluation_of_a_phase_2_state():
@@ -69,8 +72,8 @@ def test_families_can_be_evaluated_separately():
     cheap = evaluate_grasp(GRIPPER, PHASE2, families=CHEAP_FAMILIES)
     assert cheap.wrench is None and cheap.stiffness is not None and cheap.manipulability is not None
     heavy = evaluate_grasp(GRIPPER, PHASE2, families={Family.WRENCH})
-    assert heavy.stiffness is None and heavy.wrench.index == pytest.approx(
-        evaluate_wrench(GRIPPER, PHASE2).index)
+    plain = (-ConvexHull(wrench_vertices(GRIPPER, PHASE2)).equations[:, -1]).min()   # eq. 35
+    assert heavy.stiffness is None and heavy.wrench.index == pytest.approx(plain, rel=1e-9)
     assert set(ALL_FAMILIES) == set(CHEAP_FAMILIES) | {Family.WRENCH}
 
 
@@ -93,21 +96,25 @@ def test_live_wrench_index_equals_plain_convex_hull(state):
     assert len(wrench_vertices(GRIPPER, state)) == 2 * (8 * (9 - 1) + 3)
 
 
-def test_symmetric_grasp_gives_symmetric_stiffness_equal_to_the_energy_model():
-    report = evaluate_stiffness(GRIPPER, SYMMETRIC)
-    k = report.stiffness.matrix
-    assert abs(k[0, 1]) < 1e-9 * k[0, 0] and abs(k[0, 2]) < 1e-9 * k[0, 0]
-    assert abs(k[1, 2]) < 1e-9 * k[1, 1]
-    # rigid fingers: K_xx is both fingertips' normal stiffness, the energy Hessian's d^2U/dd_r^2
-    hessian = GRIPPER.energy_hessian(SYMMETRIC)
-    assert k[0, 0] == pytest.approx(hessian[0, 0], rel=1e-12)
-    assert k[1, 1] == pytest.approx(k[0, 0] / 3.0, rel=1e-12)           # G = E / 3 (Sec. 5.3)
-    # K_gamma = 2 d^2U/dphi^2 + k_s w^2 / 2 - f w, by hand from the energy model
-    d, phi, E = SYMMETRIC.d_l, SYMMETRIC.theta_l, GRIPPER.fingertip.young_modulus
-    sec2, tan = 1 / math.cos(phi) ** 2, math.tan(phi)
-    bending = 2 * math.pi * E / 3 * d ** 3 * sec2 * (2 * tan * tan + sec2)
-    w, f = GRIPPER.object_width, SYMMETRIC.force_l
-    assert k[2, 2] == pytest.approx(2 * bending + k[1, 1] / 2 * w * w / 2 - f * w, rel=1e-12)
+def test_live_stiffness_of_the_symmetric_grasp_by_hand():
+    """Rigid fingers, theta_obj = 0: K_xx = 2 U_dd, K_yy = 2 k_t with k_t = ratio U_dd (the
+    tangential model alone), K_gamma gamma = 2 (U_phiphi + F (a - d + W/2)) + 2 k_t W^2 / 4,
+    K_x gamma = -2 U_dphi, K_xy = K_y gamma = 0 (the mirror x -> -x, gamma -> -gamma keeps x gamma)."""
+    ratio = 0.45
+    k = evaluate_stiffness(GRIPPER, SYMMETRIC,
+                           StabilityParams(tangential_stiffness_ratio=ratio)).stiffness.matrix
+    E, a, w = GRIPPER.fingertip.young_modulus, GRIPPER.fingertip.radius, GRIPPER.object_width
+    d, phi, f = SYMMETRIC.d_l, SYMMETRIC.theta_l, SYMMETRIC.force_l
+    c2 = math.cos(phi) ** 2
+    u_dd = 2 * math.pi * E * d / c2
+    u_dphi = 2 * math.pi * E * d * d * math.tan(phi) / c2
+    u_phiphi = 2 * math.pi * E * d ** 3 / 3 / c2 * (2 * math.tan(phi) ** 2 + 1 / c2)
+    assert k[0, 0] == pytest.approx(2 * u_dd, rel=1e-12)
+    assert k[1, 1] == pytest.approx(2 * ratio * u_dd, rel=1e-12)
+    assert k[2, 2] == pytest.approx(2 * (u_phiphi + f * (a - d + w / 2)) + 2 * ratio * u_dd * w * w / 4,
+                                    rel=1e-9)
+    assert k[0, 2] == pytest.approx(-2 * u_dphi, rel=1e-9)
+    assert abs(k[0, 1]) < 1e-12 * k[0, 0] and abs(k[1, 2]) < 1e-9 * k[2, 2]
 
 
 def test_yielding_fingers_lower_the_grasp_stiffness():

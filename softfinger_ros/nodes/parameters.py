@@ -112,6 +112,9 @@ FAMILIES = (       # the four stability-index statuses (nodes/stability_tasks.py
               "[N/m]" + _RIGID, (0.0, math.inf)),
     ParamSpec("finger_stiffness_alpha", math.inf, "finger rotational stiffness k_alpha "
               "[N m/rad]" + _RIGID, (0.0, math.inf)),
+    ParamSpec("tangential_stiffness_ratio", 1.0 / 3.0, "tangential model of the grasp stiffness: "
+              "k_t = this * d^2U/dd^2 per fingertip, the only source of K_yy (Cutkosky & Wright "
+              "Sec. 5.3 pad shear, G = E / 3) [1]", (0.0, 100.0)),
     ParamSpec("warn_slip_margin", 2.0, "slip/roll WARN when the slip margin is below this "
               "(ERROR below 1) [1]", (1.0, 1.0e3)),
     ParamSpec("warn_roll_margin", 1.5, "slip/roll WARN when the roll margin is below this "

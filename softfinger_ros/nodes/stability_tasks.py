@@ -27,6 +27,7 @@ import numpy as np
 from ..gripper import GraspState, GraspStatus, TwoFingerGripper
 from ..stability import (Family, FingerStiffness, StabilityParams, evaluate_manipulability,
                          evaluate_slip_roll, evaluate_stiffness, evaluate_wrench)
+from ..stability.grasp_stiffness import TANGENTIAL_MODEL
 from .diagnostics import ERROR, OK, WARN, DiagnosticTask, EvaluationContext, TaskReport
 from .tasks import grasp_report
 
@@ -96,7 +97,8 @@ def family_config_from_values(values: Mapping[str, Any]) -> FamilyConfig:
         moment_segments=values["moment_segments"],
         finger_stiffness=FingerStiffness(float(values["finger_stiffness_a"]),
                                          float(values["finger_stiffness_b"]),
-                                         float(values["finger_stiffness_alpha"])))
+                                         float(values["finger_stiffness_alpha"])),
+        tangential_stiffness_ratio=float(values["tangential_stiffness_ratio"]))
     thresholds = FamilyThresholds(float(values["warn_slip_margin"]),
                                   float(values["warn_roll_margin"]),
                                   float(values["warn_manipulability"]),
@@ -127,12 +129,14 @@ def _pair(report: TaskReport, key: str, unit: str, values: tuple[float, float]) 
 def stiffness_report(gripper: TwoFingerGripper, state: GraspState | None,
                      config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
                      ) -> TaskReport:
-    """Cutkosky & Wright's soft-finger grasp stiffness (Sec. 5.3): ERROR if not positive definite."""
+    """The Hessian of the grasp's total potential (eq. 27 with the fingers in series and the
+    tangential model): ERROR if not positive definite. The ``energy`` keys are eq. 27's own
+    (x, gamma) block, whose Schur complement is the energy rotational stiffness."""
     report, applies = _start(state, stamp_ns)
     if state is None:
         return report
     result = evaluate_stiffness(gripper, state, config.params)
-    k = result.stiffness
+    k = live = result.stiffness
     if applies and not k.stable:
         report.summary(ERROR, "grasp stiffness not positive definite: the grasp is unstable")
     elif applies:
@@ -150,7 +154,15 @@ def stiffness_report(gripper: TwoFingerGripper, state: GraspState | None,
     report.add("stiffness eigenvalue max [SI]", float(eig[-1]))
     report.add("grasp hessian eigenvalue min [SI]",
                float(np.linalg.eigvalsh(k.hessian)[0]) if k is not None else math.nan)
+    block = live.energy_block if live is not None else [[math.nan] * 2] * 2
+    report.add("energy stiffness x x [N/m]", float(block[0][0]))
+    report.add("energy stiffness x gamma [N/rad]", float(block[0][1]))
+    report.add("energy stiffness gamma gamma [N m/rad]", float(block[1][1]))
     report.add("energy rotational stiffness [N m/rad]", float(result.energy_rotational_stiffness))
+    _pair(report, "tangential stiffness", "N/m",
+          live.tangential_stiffness if live is not None else (math.nan, math.nan))
+    report.add("tangential model", f"{TANGENTIAL_MODEL}, ratio "
+               f"{config.params.tangential_stiffness_ratio:.6g}")
     report.add(INDEX_TIME_KEY, result.elapsed * 1e3)
     return report
 

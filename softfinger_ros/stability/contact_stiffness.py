@@ -104,7 +104,9 @@ def _hessian(springs, geometric, size) -> np.ndarray:
     return hessian
 
 
-def _reduce(model: str, hessian: np.ndarray, fixed: set[int]) -> GraspStiffness:
+def reduce_hessian(model: str, hessian: np.ndarray, fixed: set[int]) -> GraspStiffness:
+    """K: the Schur complement of ``hessian`` onto its first three (object) coordinates, the
+    ``fixed`` ones removed first; ``stable`` iff the remaining Hessian is positive definite."""
     keep = [i for i in range(hessian.shape[0]) if i not in fixed]
     hessian = hessian[np.ix_(keep, keep)]
     matrix = hessian[:OBJECT_DOFS, :OBJECT_DOFS].copy()
@@ -146,7 +148,7 @@ def _hard_tip_stiffness(model: str, finger: FingerStiffness, grasp_force: float,
     if math.isfinite(finger.k_alpha):
         springs += [(finger.k_alpha, [0, 0, 0, 1, 0]), (finger.k_alpha, [0, 0, 0, 0, 1])]
     fixed = set() if math.isfinite(finger.k_alpha) else {3, 4}
-    return _reduce(model, _hessian(springs, geometric, 5), fixed)
+    return reduce_hessian(model, _hessian(springs, geometric, 5), fixed)
 
 
 def pointed_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
@@ -188,7 +190,7 @@ def soft_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_leng
         else:
             fixed.update(dofs)
     geometric = {(2, 2): -f * w, (5, 5): -f * l_l, (8, 8): -f * l_r}
-    return _reduce("soft", _hessian(springs, geometric, 9), fixed)
+    return reduce_hessian("soft", _hessian(springs, geometric, 9), fixed)
 
 
 def soft_pad_stiffness(compressive: float, bending_fraction: float) -> PadStiffness:

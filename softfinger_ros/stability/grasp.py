@@ -9,9 +9,10 @@ The object frame is the block's centre, A + (W_obj / 2) n.
 Families (evaluate them together with :func:`evaluate_grasp`, or one at a time; each records how
 long it took, so a node can rate-limit the expensive one, the generable wrench I_f):
 
-- ``STIFFNESS``: Cutkosky's soft-finger grasp stiffness of the block, each pad being the
-  hemisphere itself (normal d^2U/dd^2, bending d^2U/dphi^2 of the energy model, shear one third
-  of the normal, Sec. 5.3), the finger stiffness of the parameters behind it, lever a - d.
+- ``STIFFNESS``: the Hessian of the grasp's total potential (:mod:`.grasp_stiffness`): eq. 27's
+  fingertip energy under a small displacement of the object about its centre, the fingers' springs
+  in series, and the tangential model (Cutkosky's pad shear, ``tangential_stiffness_ratio``) that
+  alone gives K_yy.
 - ``SLIP_ROLL``: the shearing model on the circular patch of radius a_c = sqrt(2 a d - d^2):
   shear capacity pi a_c^2 tau_slip (eq. 2), torsion capacity 2 pi a_c^3 tau_slip / 3 (eq. 15). The
   contact wrenches that hold the object's weight and the external wrench are the least-squares
@@ -36,7 +37,8 @@ from scipy.spatial import QhullError
 from ..fingertip import require_positive
 from ..gripper import GraspState, TwoFingerGripper
 from .contact import SoftContact
-from .contact_stiffness import FingerStiffness, GraspStiffness, PadStiffness, soft_grasp_stiffness
+from .contact_stiffness import FingerStiffness
+from .grasp_stiffness import CUTKOSKY_PAD_SHEAR_RATIO, LiveGraspStiffness, live_grasp_stiffness
 from .manipulability import fingertip_weight, manipulability_index, object_weight
 from .soft_pad import circular_roll_moment_limit, torsion_full_slip_torque
 from .wrench_space import (FrictionModel, WrenchIndex, contact_wrench_basis,
@@ -71,6 +73,8 @@ class StabilityParams:
     max_normal_force [None]: xi_i of eq. 29 [N]; None uses each contact's present normal force.
     finger_stiffness [rigid]: k_a, k_b [N/m], k_alpha [N m/rad] of each finger behind its
     fingertip; inf for position-controlled joints that do not yield.
+    tangential_stiffness_ratio [1/3]: the tangential model of the grasp stiffness, k_t = ratio *
+    d^2U/dd^2 per fingertip (Cutkosky & Wright Sec. 5.3 pad shear, G = E / 3); eq. 27 has none.
     fingertip_weight_length [None]: r in W_fi = diag(1,1,1,r^2,r^2,r^2) [m]; None = fingertip radius.
     object_length [None]: rho in W_o = diag(1,1,1,rho,rho,rho) and M_fo = diag(1,1,1,1/rho,...)
     [m]; None = half the object's width.
@@ -88,6 +92,7 @@ class StabilityParams:
     max_normal_force: float | None = None
     finger_stiffness: FingerStiffness = field(
         default_factory=lambda: FingerStiffness(math.inf, math.inf, math.inf))
+    tangential_stiffness_ratio: float = CUTKOSKY_PAD_SHEAR_RATIO
     fingertip_weight_length: float | None = None
     object_length: float | None = None
 
@@ -106,6 +111,10 @@ class StabilityParams:
                                               *self.external_wrench)):
             raise ValueError("object_mass, tau_slip, roughness_shear_product, "
                              "torsion_shape_constant, gravity and external_wrench must be finite")
+        if not (math.isfinite(self.tangential_stiffness_ratio)
+                and self.tangential_stiffness_ratio >= 0.0):
+            raise ValueError(f"tangential_stiffness_ratio must be finite and >= 0, got "
+                             f"{self.tangential_stiffness_ratio!r}")
         optional = {"max_normal_force": self.max_normal_force,
                     "fingertip_weight_length": self.fingertip_weight_length,
                     "object_length": self.object_length}
@@ -157,13 +166,14 @@ def grasp_contacts(gripper: TwoFingerGripper, state: GraspState) -> GraspContact
 
 @dataclass(frozen=True)
 class StiffnessReport:
-    """Cutkosky grasp stiffness of the live grasp; ``elapsed`` [s] of the evaluation.
+    """Stiffness of the live grasp (:mod:`.grasp_stiffness`); ``elapsed`` [s] of the evaluation.
 
-    ``stiffness.matrix`` is in the object's frame: x along n (the grasp force), y along the faces,
-    gamma about z. ``energy_rotational_stiffness`` is the solver's d^2U*/dth_obj^2 [N m/rad].
+    ``stiffness.stiffness.matrix`` is K in the object's frame: x along n (the grasp force), y along
+    the faces, gamma about z through the object's centre. ``energy_rotational_stiffness`` is the
+    solver's d^2U*/dth_obj^2 [N m/rad], the Schur complement of ``stiffness.energy_block``.
     """
 
-    stiffness: GraspStiffness | None
+    stiffness: LiveGraspStiffness | None
     energy_rotational_stiffness: float
     elapsed: float
     reason: str = ""
@@ -238,21 +248,13 @@ def _no_grasp_reason(state: GraspState, gripper: TwoFingerGripper) -> str:
 
 def evaluate_stiffness(gripper: TwoFingerGripper, state: GraspState,
                        params: StabilityParams = StabilityParams()) -> StiffnessReport:
-    """Cutkosky's soft-finger grasp stiffness with the hemispheres' own stiffness (Sec. 5.3)."""
+    """The Hessian of the grasp's total potential (eq. 27, fingers in series, tangential model)."""
     start = time.perf_counter()
     reason = _no_grasp_reason(state, gripper)
     if reason:
         return StiffnessReport(None, math.nan, time.perf_counter() - start, reason)
-    contacts = grasp_contacts(gripper, state)
-    pads, levers = [], []
-    for contact, phi in zip(contacts.contacts, contacts.tilts):
-        d = contact.deformation
-        normal, _, bending = gripper.fingertip.energy_second_derivatives(d, phi)
-        pads.append(PadStiffness(float(normal), float(normal) / 3.0, float(bending)))
-        levers.append(contact.radius - d)
-    force = 0.5 * (state.force_r + state.force_l)
-    stiffness = soft_grasp_stiffness(params.finger_stiffness, force, gripper.object_width,
-                                     (pads[1], pads[0]), (levers[1], levers[0]))
+    stiffness = live_grasp_stiffness(gripper, state, params.finger_stiffness,
+                                     params.tangential_stiffness_ratio)
     return StiffnessReport(stiffness, state.rotational_stiffness, time.perf_counter() - start)
 
 
