@@ -149,6 +149,9 @@ class WrenchIndex:
     is the unit normal of the nearest facet (the weakest wrench direction), None if there is none.
     ``degenerate`` says the wrenches span fewer than 6 dimensions (e.g. two point contacts cannot
     resist a torque about the line through them): the hull has no interior and I_f = 0.
+    ``exact`` is True only when the reported facet was verified against every point: all of them
+    lie on its inner side and it passes through the hull (its offset is the support function in
+    its normal's direction), to ``VERIFY_RELATIVE_TOLERANCE`` of the wrench scale.
     """
 
     index: float
@@ -157,6 +160,7 @@ class WrenchIndex:
     dimension: int
     degenerate: bool
     hull_points: int
+    exact: bool = True
 
     @classmethod
     def empty(cls) -> "WrenchIndex":
@@ -164,12 +168,30 @@ class WrenchIndex:
         return cls(0.0, False, None, 0, True, 0)
 
 
+DEGENERACY_RELATIVE_WIDTH = 1e-13   # a direction thinner than this x the wrench scale is flat
+VERIFY_RELATIVE_TOLERANCE = 1e-12   # facet verification, relative to the wrench scale
+JOGGLE_MARGIN = 1e-6                # joggled facets this close (x scale) to the nearest are refined
+NEAREST_FACETS_REFINED = 32         # facets of hull(S) checked against every point per rebuild
+
+
+def wrench_scale(points: np.ndarray) -> float:
+    """max |coordinate| [N] of the point set: the scale every tolerance here is relative to."""
+    return float(np.abs(points).max()) if points.size else 0.0
+
+
 def _span_dimension(points: np.ndarray) -> int:
+    """Directions in which the set is wider than DEGENERACY_RELATIVE_WIDTH x its wrench scale.
+
+    The widths are the extents along the principal axes, so a genuinely force-closed state whose
+    hull is thin (I_f ~ 1e-9 N on a 64 N scale) keeps its dimension; only a flatness at the level
+    of rounding (~1e-16 relative) is a degeneracy.
+    """
     if len(points) < 2:
         return 0
     centred = points - points.mean(axis=0)
-    singular = np.linalg.svd(centred, compute_uv=False)
-    return int(np.sum(singular > 1e-10 * max(singular[0], np.abs(points).max())))
+    axes = np.linalg.svd(centred, full_matrices=False)[2]
+    widths = np.ptp(centred @ axes.T, axis=0)
+    return int(np.sum(widths > DEGENERACY_RELATIVE_WIDTH * wrench_scale(points)))
 
 
 def _degenerate_or_none(points: np.ndarray) -> WrenchIndex | None:
@@ -181,99 +203,152 @@ def _degenerate_or_none(points: np.ndarray) -> WrenchIndex | None:
     return None
 
 
-def wrench_index_qhull(points: np.ndarray) -> WrenchIndex:
-    """Eq. 35 from one ``scipy.spatial.ConvexHull`` of every point (the plain reference method).
+def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(unit normals, offsets, joggled) of the hull of ``points`` in their own coordinates.
 
-    Qhull's default options fail on a few near-degenerate point sets; those are retried with
-    'Q12', which lets qhull keep the wide merged facets it produces there.
+    Qhull runs on the points in their principal axes scaled to unit extent (an affine map keeps
+    the facets, and a thin set stops being near-degenerate for qhull); its facets are mapped back.
+    Default options first; on a precision error, joggled input ('QJ'), whose facets belong to a
+    perturbed set and must be refined (:func:`_refine_facet`) before they count.
+    """
+    centre = points.mean(axis=0)
+    axes = np.linalg.svd(points - centre, full_matrices=False)[2]
+    coordinates = (points - centre) @ axes.T
+    extent = np.ptp(coordinates, axis=0)
+    try:
+        hull, joggled = ConvexHull(coordinates / extent), False
+    except QhullError:
+        hull, joggled = ConvexHull(coordinates / extent, qhull_options="QJ"), True
+    normals = (hull.equations[:, :-1] / extent) @ axes          # a_z . z + c = 0 in p
+    offsets = normals @ centre - hull.equations[:, -1]
+    norms = np.linalg.norm(normals, axis=1)
+    return normals / norms[:, None], offsets / norms, joggled
+
+
+def _refine_facet(points: np.ndarray, normal: np.ndarray, tolerance: float
+                  ) -> tuple[np.ndarray, float] | None:
+    """The facet of hull(points) near ``normal``, fitted through the points that attain it.
+
+    The points within ``delta`` of the support plane in direction ``normal`` are fitted by a
+    hyperplane (the last singular vector of the centred set); it counts when they span a facet
+    (rank d - 1), lie on it within ``tolerance`` and every point lies on its inner side. ``delta``
+    shrinks until that holds; None if it never does.
+    """
+    dimension = points.shape[1]
+    projection = points @ normal
+    top = float(projection.max())
+    for delta in (1e4, 1e2, 1.0, 1e-2) * np.array(tolerance) * 1e3:
+        active = points[projection >= top - delta]
+        if len(active) < dimension:
+            continue
+        centre = active.mean(axis=0)
+        _, singular, axes = np.linalg.svd(active - centre, full_matrices=False)
+        if singular[dimension - 2] <= tolerance:          # the points span less than a facet
+            continue
+        fitted = axes[dimension - 1] if axes[dimension - 1] @ normal > 0 else -axes[dimension - 1]
+        offset = float(fitted @ centre)
+        if (np.abs(active @ fitted - offset).max() <= tolerance
+                and float((points @ fitted).max()) <= offset + tolerance):
+            return fitted, offset
+    return None
+
+
+def _nearest_verified(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
+                      joggled: bool, tolerance: float) -> tuple[np.ndarray, float, bool]:
+    """The nearest facet among (normals, offsets) after verification against all ``points``:
+    (normal, offset, verified). Unjoggled: the nearest facet, verified if no point is beyond it.
+    Joggled: every facet within JOGGLE_MARGIN of the nearest is refined on the real points and the
+    nearest refined one is taken."""
+    nearest = int(np.argmin(offsets))
+    if not joggled:
+        support = float((points @ normals[nearest]).max())
+        return normals[nearest], offsets[nearest], abs(support - offsets[nearest]) <= tolerance
+    scale = wrench_scale(points)
+    candidates = np.flatnonzero(offsets <= offsets[nearest] + JOGGLE_MARGIN * scale)
+    best = None
+    for normal in np.unique(np.round(normals[candidates], 9), axis=0):
+        refined = _refine_facet(points, normal / np.linalg.norm(normal), tolerance)
+        if refined is not None and (best is None or refined[1] < best[1]):
+            best = refined
+    if best is None:
+        return normals[nearest], offsets[nearest], False
+    return best[0], best[1], True
+
+
+def _result(points: np.ndarray, normal: np.ndarray, offset: float, verified: bool,
+            hull_points: int) -> WrenchIndex:
+    index = float(offset)
+    return WrenchIndex(index, index > 0.0, np.array(normal, dtype=float), points.shape[1], False,
+                       hull_points, bool(verified))
+
+
+def wrench_index_qhull(points: np.ndarray) -> WrenchIndex:
+    """Eq. 35 from one hull of every point (the plain reference method), verified.
+
+    The nearest facet is checked against every point; where qhull needs joggled input (a
+    precision error on near-degenerate sets), the joggled facets near the nearest are refined on
+    the real points (:func:`_nearest_verified`), so the reported facet bounds every point.
     """
     points = np.asarray(points, dtype=float)
     degenerate = _degenerate_or_none(points)
     if degenerate is not None:
         return degenerate
-    try:
-        hull = ConvexHull(points)
-    except QhullError:         # near-degenerate input (coplanar rings): accept qhull's wide merges
-        hull = ConvexHull(points, qhull_options="Qt Qx Q12")
-    offsets = -hull.equations[:, -1]
-    nearest = int(np.argmin(offsets))
-    index = float(offsets[nearest])
-    return WrenchIndex(index, index > 0.0, hull.equations[nearest, :-1].copy(), points.shape[1],
-                       False, len(points))
+    tolerance = VERIFY_RELATIVE_TOLERANCE * wrench_scale(points)
+    normals, offsets, joggled = _hull_facets(points)
+    normal, offset, verified = _nearest_verified(points, normals, offsets, joggled, tolerance)
+    return _result(points, normal, offset, verified, len(points))
 
 
-NEAREST_FACETS_REFINED = 32   # facets of hull(S) checked and refined per rebuild
+def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIndex:
+    """Eq. 35, equal to :func:`wrench_index_qhull` but from the hull of a subset (fast).
 
-
-def wrench_index(points: np.ndarray, seed: np.ndarray | None = None,
-                 relative_tolerance: float = 1e-12) -> WrenchIndex:
-    """Eq. 35, equal to :func:`wrench_index_qhull` but from the hull of a small subset (fast).
-
-    Cutting-plane method: take a subset S (``seed`` indices plus the extreme points along the
-    coordinate axes), hull it, and test its facets against the support function of all points,
-    ``h(a) = max_v a.v``. A facet of hull(S) with ``h(a) > b`` is not a facet of the full hull;
-    the points attaining h(a) for the nearest ``NEAREST_FACETS_REFINED`` facets join S. Once the
-    nearest facet of hull(S) satisfies ``h(a) = b`` it is a facet of the full hull, and since
-    hull(S) lies inside the full hull no facet of the full hull is nearer to an interior origin:
-    I_f(S) = I_f. If the origin lies outside, the full hull is used, as eq. 35's value then depends
-    on every facet; so it is when S outgrows half of the points or qhull meets a precision problem.
+    Cutting planes: take a subset S (``seed`` indices plus the extreme points along the coordinate
+    axes), hull it, and test its ``NEAREST_FACETS_REFINED`` nearest facets against the support
+    function of all points, ``h(a) = max_v a.v``. A facet with ``h(a) > b`` is not a facet of the
+    full hull; the points attaining h(a) join S and S is hulled again, however large it grows.
+    Once the nearest facet of hull(S) has ``h(a) = b`` it is a facet of the full hull, and since
+    hull(S) lies inside the full hull, no facet of the full hull is nearer to an interior origin:
+    I_f(S) = I_f. With the origin outside every facet of hull(S) that the points do not violate,
+    the origin is outside the full hull, whose eq. 35 value depends on every facet: the full hull
+    is used then.
     """
     points = np.asarray(points, dtype=float)
     degenerate = _degenerate_or_none(points)
     if degenerate is not None:
         return degenerate
     dimension = points.shape[1]
+    tolerance = VERIFY_RELATIVE_TOLERANCE * wrench_scale(points)
     chosen = np.zeros(len(points), dtype=bool)
     axes = np.vstack((np.eye(dimension), -np.eye(dimension)))
     chosen[np.argmax(points @ axes.T, axis=0)] = True
     if seed is not None:
         chosen[np.asarray(seed)] = True
-    tolerance = relative_tolerance * float(np.abs(points).max())
-    try:
-        result = _cutting_planes(points, chosen, tolerance)
-    except QhullError:
-        result = None
-    return wrench_index_qhull(points) if result is None else result
-
-
-def _cutting_planes(points: np.ndarray, chosen: np.ndarray, tolerance: float
-                    ) -> WrenchIndex | None:
-    """The loop of :func:`wrench_index`; None when the full hull is needed (origin outside it,
-    or the subset grew past half of the points, where a full hull is cheaper).
-
-    Qhull's incremental mode is not used: a precision error inside ``add_points`` ends the whole
-    process (scipy 1.17), which a node must never risk.
-    """
-    while 2 * int(chosen.sum()) <= len(points):
-        hull = _subset_hull(points, chosen)
-        normals, offsets = hull.equations[:, :-1], -hull.equations[:, -1]
-        nearest = np.argsort(offsets)[:NEAREST_FACETS_REFINED]
+    while not chosen.all():
+        try:
+            normals, offsets, joggled = _hull_facets(points[chosen])
+        except QhullError:                   # the subset is flat: grow it
+            missing = np.flatnonzero(~chosen)
+            chosen[missing[: max(dimension + 1, missing.size // 4)]] = True
+            continue
+        order = np.argsort(offsets)
+        nearest = order[:NEAREST_FACETS_REFINED]
+        if offsets[order[0]] <= 0.0:        # origin outside hull(S): all such facets are checked
+            nearest = order[offsets[order] <= 0.0]
         projections = points @ normals[nearest].T
         violation = projections.max(axis=0) - offsets[nearest]
-        if violation[0] <= tolerance:
-            index = float(offsets[nearest[0]])
-            if index <= 0.0:
-                return None
-            return WrenchIndex(index, True, normals[nearest[0]].copy(), points.shape[1], False,
-                               int(chosen.sum()))
-        new = np.unique(np.argmax(projections[:, violation > tolerance], axis=0))
+        if violation[0] <= tolerance and offsets[order[0]] > 0.0:
+            normal, offset, verified = _nearest_verified(points, normals, offsets, joggled,
+                                                         tolerance)
+            if verified:
+                return _result(points, normal, offset, True, int(chosen.sum()))
+        violated = violation > tolerance
+        new = np.unique(np.argmax(projections[:, violated], axis=0)) if violated.any() else []
+        new = np.asarray(new, dtype=int)
         new = new[~chosen[new]]
-        if new.size == 0:            # a chosen point violates its own hull: qhull precision
-            return None
+        if new.size == 0:        # origin outside the full hull, or qhull's precision: hull all
+            break
         chosen[new] = True
-    return None
-
-
-def _subset_hull(points: np.ndarray, chosen: np.ndarray) -> ConvexHull:
-    """Hull of the chosen points, growing the subset while it is flat."""
-    while True:
-        try:
-            return ConvexHull(points[chosen])
-        except QhullError:
-            if chosen.all():
-                raise
-            missing = np.flatnonzero(~chosen)
-            chosen[missing[: max(points.shape[1] + 1, missing.size // 4)]] = True
+    return wrench_index_qhull(points)
 
 
 def support_function(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
