@@ -59,6 +59,25 @@ def soft_potential(z, finger, pad, f, w, lever):
     return fingers + pads
 
 
+def soft_potential_object_frame(z, finger, pad, f, w, lever):
+    """The other reading of Sec. 5.3: the pad's compression and shear measured along the object's
+    rotated face normal and face (the pad turns with the object), not along the finger's axes."""
+    x, y, g, ul, vl, al, ur, vr, ar = z
+    p, n = np.array([x, y]), rot(g)
+    t = np.array([-n[1], n[0]])
+    q_l, q_r = p - 0.5 * w * n, p + 0.5 * w * n
+    tip_l = np.array([-w / 2 - lever + ul, vl]) + lever * rot(al)
+    tip_r = np.array([w / 2 + lever - ur, vr]) - lever * rot(ar)
+    dn_l, dt_l = (q_l - tip_l) @ n, (q_l - tip_l) @ t
+    dn_r, dt_r = (tip_r - q_r) @ n, (q_r - tip_r) @ t
+    fingers = (0.5 * finger.k_a * (ul ** 2 + ur ** 2) + 0.5 * finger.k_b * (vl ** 2 + vr ** 2)
+               + 0.5 * finger.k_alpha * (al ** 2 + ar ** 2) - f * (ul + ur))
+    pads = (0.5 * pad.normal * (dn_l ** 2 + dn_r ** 2) - f * (dn_l + dn_r)
+            + 0.5 * pad.shear * (dt_l ** 2 + dt_r ** 2)
+            + 0.5 * pad.bending * ((g - al) ** 2 + (g - ar) ** 2))
+    return fingers + pads
+
+
 def glued_potential(q, finger, f, w, lever):
     """A flat finger glued to the face: the finger turns with the object, its tip is the face point."""
     x, y, g = q
@@ -107,12 +126,20 @@ def test_pointed_closed_form_with_rigid_rotation():
     np.testing.assert_allclose(k, np.diag([4000.0, 3000.0, 1500.0 * W ** 2 / 2 - F * W]), atol=1e-12)
 
 
-def test_symmetric_grasp_gives_symmetric_stiffness():
-    for result in (pointed_grasp_stiffness(FINGER, F, W, LEVER),
-                   curved_grasp_stiffness(FINGER, F, W, 0.01),
-                   soft_grasp_stiffness(FINGER, F, W, PadStiffness(8000.0, 2500.0, 0.7), LEVER)):
-        np.testing.assert_allclose(result.matrix, result.matrix.T, atol=1e-9)
-        # the mirror x -> -x (gamma -> -gamma) leaves a symmetric grasp unchanged: no x coupling
+def test_symmetric_grasp_has_no_x_coupling_in_the_exact_potentials_either():
+    """Cutkosky's three models couple x to nothing; the reduced K agrees with the Schur complement
+    of the finite-difference Hessians of the exact potentials written out above."""
+    pad = PadStiffness(8000.0, 2500.0, 0.7)
+    for result, exact in (
+            (pointed_grasp_stiffness(FINGER, F, W, LEVER),
+             fd_hessian(lambda z: pointed_potential(z, FINGER, F, W, LEVER), 5)),
+            (curved_grasp_stiffness(FINGER, F, W, 0.01),
+             fd_hessian(lambda z: curved_potential(z, FINGER, F, W, 0.01), 5)),
+            (soft_grasp_stiffness(FINGER, F, W, pad, LEVER),
+             fd_hessian(lambda z: soft_potential(z, FINGER, pad, F, W, LEVER), 9))):
+        reference = schur(exact)
+        np.testing.assert_allclose(result.matrix, reference, rtol=1e-4, atol=1e-3)
+        assert abs(reference[0, 1]) < 1e-3 and abs(reference[0, 2]) < 1e-3
         assert abs(result.matrix[0, 1]) < 1e-9 and abs(result.matrix[0, 2]) < 1e-9
 
 
@@ -167,10 +194,14 @@ def test_curved_tip_larger_than_half_block_is_rotationally_stable_without_finger
     assert above == pytest.approx(0.5 * k_b * W ** 2 + F * (1.2 * W - W), rel=1e-12)
 
 
-def test_curved_with_vanishing_radius_is_the_pointed_finger():
-    finger = FingerStiffness(2000.0, 1500.0, math.inf)
-    np.testing.assert_allclose(curved_grasp_stiffness(finger, F, W, 0.0).matrix,
-                               pointed_grasp_stiffness(finger, F, W, 0.0).matrix, atol=1e-12)
+def test_curved_with_vanishing_radius_is_a_pointed_finger_turning_about_its_tip():
+    """r_f -> 0: rolling on a vanishing arc is the pointed tip with its axis at the tip (lever 0),
+    checked against the finite-difference Hessian of the exact pointed potential."""
+    exact = fd_hessian(lambda z: pointed_potential(z, FINGER, F, W, 0.0), 5)
+    np.testing.assert_allclose(curved_grasp_stiffness(FINGER, F, W, 1e-9).hessian, exact,
+                               rtol=1e-5, atol=1e-4)
+    assert curved_grasp_stiffness(FINGER, F, W, 1e-9).rotational == pytest.approx(
+        schur(exact)[2, 2], rel=1e-5)
 
 
 def test_soft_small_contact_area_tends_to_point_contact():
@@ -198,3 +229,24 @@ def test_rigid_fingers_leave_only_the_pads():
     k = soft_grasp_stiffness(FingerStiffness(math.inf, math.inf, math.inf), F, W, pad, LEVER).matrix
     np.testing.assert_allclose(k, np.diag([16000.0, 5000.0, 1.4 + 2500.0 * W ** 2 / 2 - F * W]),
                                atol=1e-9)
+
+
+def test_soft_pad_preload_frame_is_a_reading_and_the_other_one_is_computed_beside_it():
+    """Sec. 5.3 does not say in which frame the pad carries the preload. Chosen: along the
+    finger's axes (the glued-pad -f_a w on gamma gamma, as for the pointed finger). Other reading:
+    along the object's face, which turns with it: +f_a w instead, i.e. K_gamma gamma larger by
+    2 f_a w with rigid fingers (by hand: the face point's lever w / 2 turns the preload with it).
+    With the pad of these tests: 3.2 (chosen) vs 3.6 N m/rad."""
+    pad = PadStiffness(8000.0, 2500.0, 0.7)
+    rigid = FingerStiffness(math.inf, math.inf, math.inf)
+    chosen = soft_grasp_stiffness(rigid, F, W, pad, LEVER).rotational
+    held = [0.0] * 6                                       # rigid fingers: only (x, y, gamma) move
+    other = fd_hessian(lambda q: soft_potential_object_frame([*q, *held], FINGER, pad, F, W, LEVER),
+                       3)[2, 2]
+    assert chosen == pytest.approx(2 * 0.7 + 2500.0 * W ** 2 / 2 - F * W, rel=1e-12)   # 3.2
+    assert chosen == pytest.approx(3.2, rel=1e-12)
+    assert other == pytest.approx(chosen + 2 * F * W, rel=1e-5)
+    assert other == pytest.approx(3.6, rel=1e-5)
+    finger_frame = fd_hessian(lambda z: soft_potential(z, FINGER, pad, F, W, LEVER), 9)
+    np.testing.assert_allclose(soft_grasp_stiffness(FINGER, F, W, pad, LEVER).hessian,
+                               finger_frame, rtol=1e-5, atol=1e-3)

@@ -11,7 +11,6 @@ from softfinger_ros.stability.contact_stiffness import FingerStiffness
 from softfinger_ros.stability.grasp import (
     ALL_FAMILIES, CHEAP_FAMILIES, Family, StabilityParams, evaluate_grasp, evaluate_slip_roll,
     evaluate_stiffness, evaluate_wrench, grasp_contacts, wrench_vertices)
-from softfinger_ros.stability.wrench_space import wrench_index_qhull
 
 CLOSE, SWING = math.radians(8.0), math.radians(20.0)
 
@@ -91,8 +90,8 @@ def test_no_grasp_is_answered_for_every_family(status):
 @pytest.mark.parametrize("state", STATES[::2])
 def test_live_wrench_index_equals_plain_convex_hull(state):
     fast = evaluate_wrench(GRIPPER, state)
-    plain = wrench_index_qhull(wrench_vertices(GRIPPER, state))
-    assert fast.index == pytest.approx(plain.index, rel=1e-9)
+    plain = (-ConvexHull(wrench_vertices(GRIPPER, state)).equations[:, -1]).min()
+    assert fast.index == pytest.approx(plain, rel=1e-9)
     assert len(wrench_vertices(GRIPPER, state)) == 2 * (8 * (9 - 1) + 3)
 
 
@@ -215,3 +214,24 @@ def test_non_finite_parameters_are_rejected(kwargs):
     """They gave NaN slip margins or a LinAlgError from the least squares / the hull's SVD."""
     with pytest.raises(ValueError, match="finite"):
         StabilityParams(**kwargs)
+
+
+def light_and_symmetric_states():
+    """Near first touch and the symmetric closing: the states that made the subset hull fall back."""
+    states = []
+    for close_deg in (0.05, 0.5, 2.0, 4.0):
+        solver = QuasiStaticSolver(GRIPPER)
+        for s in np.linspace(0.1, 1.0, 10):
+            state = solver.solve(math.radians(close_deg) * s, math.radians(close_deg) * s)
+        states.append(state)
+        states.append(solver.solve(math.radians(close_deg) * 1.3, math.radians(close_deg) * 0.7))
+    return states
+
+
+@pytest.mark.parametrize("state", light_and_symmetric_states())
+def test_wrench_index_of_light_and_symmetric_states_is_scipys_and_verified(state):
+    vertices = wrench_vertices(GRIPPER, state)
+    result = evaluate_wrench(GRIPPER, state)
+    plain = (-ConvexHull(vertices).equations[:, -1]).min()
+    assert result.force_closure and result.index == pytest.approx(plain, rel=1e-9)
+    assert (vertices @ result.weakest_direction).max() <= result.index * (1 + 1e-9)

@@ -64,6 +64,33 @@ def test_maximum_torques_of_section_435():
     assert large > 2.5 * small
 
 
+def square_full_slip_torque(side, tau):
+    """tau_slip times the polar first moment of a square, by 2-D quadrature: int int r dA."""
+    from scipy import integrate
+    half = side / 2
+    value, _ = integrate.dblquad(lambda y, x: math.hypot(x, y), -half, half, -half, half,
+                                 epsabs=0, epsrel=1e-12)
+    return tau * value
+
+
+def test_full_slip_torque_square_pad_versus_the_round_pad_of_equal_area():
+    """A reading: the paper's square pads (Sec. 4.3.5) are given the round pad's eq. 15 through
+    r_o = sqrt(A / pi) (chosen). The square itself: tau s^3 (sqrt 2 + ln(1 + sqrt 2)) / 6 (hand,
+    checked by quadrature), 1.7 % more: 0.015304 vs 0.015045 N m (100 mm^2, 4.0e4 Pa) and 0.045912 vs
+    0.045135 N m (400 mm^2, 1.5e4 Pa); both readings print as the paper's 0.02 and 0.05 N m."""
+    closed = (math.sqrt(2) + math.log(1 + math.sqrt(2))) / 6
+    for pad, tau, printed, square_value, round_value in ((SMALL, 4.0e4, 0.02, 0.015304, 0.015045),
+                                                         (LARGE, 1.5e4, 0.05, 0.045912, 0.045135)):
+        side = pad.width
+        square = square_full_slip_torque(side, tau)
+        assert square == pytest.approx(tau * side ** 3 * closed, rel=1e-9)
+        chosen = pad.torsion_full_slip_torque(tau)
+        assert chosen == pytest.approx(round_value, abs=5e-7)
+        assert square == pytest.approx(square_value, abs=5e-7)
+        assert square / chosen == pytest.approx(1.0172, abs=1e-4)
+        assert float(f"{square:.1g}") == float(f"{chosen:.1g}") == printed
+
+
 def test_full_slip_needs_four_thirds_of_the_torque_that_starts_it():
     for radius, tau in ((0.005, 4e4), (0.011, 1.5e4)):
         assert torsion_full_slip_torque(radius, tau) / torsion_slip_start_torque(radius, tau) == \

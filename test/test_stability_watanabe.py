@@ -83,10 +83,25 @@ def test_wrench_index_of_hand_derived_polytopes():
 
 
 def test_origin_outside_is_reported_as_no_force_closure():
+    """Facets of the cross-polytope sum |x_i| <= 1 have normals s / sqrt(6), s in {+-1}^6; shifted by
+    3 e_1 their offsets are (1 + 3 s_1) / sqrt(6): eq. 35's minimum is -2 / sqrt(6), by hand."""
     shifted = cross_polytope(1.0) + np.array([3.0, 0, 0, 0, 0, 0])
     result = wrench_index(shifted)
-    assert result.index <= 0.0 and not result.force_closure
-    assert result.index == pytest.approx(wrench_index_qhull(shifted).index)
+    assert not result.force_closure and result.exact
+    assert result.index == pytest.approx(-2.0 / math.sqrt(6.0), rel=1e-12)
+
+
+def test_a_thin_but_force_closed_set_is_not_called_degenerate():
+    """Issue 11.3: semi-axes r_i give I_f = 1 / sqrt(sum 1 / r_i^2) (hand); with one axis 1e-11
+    of a 64 N scale the set is thin, not flat. A width at rounding level (1e-17) is flat."""
+    radii = np.array([64.0] * 5 + [64e-11])
+    thin = np.vstack((np.diag(radii), -np.diag(radii)))
+    result = wrench_index(thin)
+    assert not result.degenerate and result.force_closure and result.exact
+    assert result.index == pytest.approx(1.0 / math.sqrt(np.sum(1.0 / radii ** 2)), rel=1e-9)
+    flat = thin.copy()
+    flat[:, 5] *= 1e-6
+    assert wrench_index(flat).degenerate and wrench_index(flat).index == 0.0
 
 
 def test_no_contact_and_flat_sets_are_answered_not_crashed():
@@ -153,21 +168,38 @@ def test_wrench_index_agrees_with_linear_programmes_bounding_the_inscribed_radiu
 
 
 @pytest.mark.parametrize("reading", READINGS)
-def test_fast_wrench_index_equals_plain_convex_hull(reading):
+def test_fast_wrench_index_equals_scipys_convex_hull_and_its_facet_is_a_support_plane(reading):
+    """Against scipy's ConvexHull over all points (eq. 35 as the minimum facet offset) and a
+    linear programme for the support function in the reported direction (no qhull at all)."""
     for k in (1e4, 6e4):
         points = table_one_wrench_vertices(k, 1.5 + 1 / 6, reading)
-        fast, plain = wrench_index(points), wrench_index_qhull(points)
-        assert fast.index == pytest.approx(plain.index, rel=1e-9)
-        assert fast.force_closure == plain.force_closure
+        fast = wrench_index(points)
+        plain = (-ConvexHull(points).equations[:, -1]).min()
+        assert fast.exact and fast.index == pytest.approx(plain, rel=1e-9)
+        assert linprog_support(points, fast.facet_normal) == pytest.approx(fast.index, rel=1e-9)
 
 
 def test_near_degenerate_set_that_breaks_incremental_qhull_is_answered():
-    """This Table I point set makes scipy's incremental qhull end the process; the rebuild path
-    (and plain qhull's 'Q12' retry for near-degenerate sets) must answer it."""
+    """This Table I point set makes scipy's incremental qhull end the process."""
     points = table_one_wrench_vertices(9e4, 1.5 + 1 / 3, SECOND_CONTACT_AS_PRINTED)
-    assert wrench_index(points).index == pytest.approx(wrench_index_qhull(points).index, rel=1e-9)
-    tricky = table_one_wrench_vertices(4e4, 2.0, SECOND_CONTACT_BALANCED)  # default qhull fails
-    assert wrench_index_qhull(tricky).force_closure
+    plain = (-ConvexHull(points).equations[:, -1]).min()
+    assert wrench_index(points).index == pytest.approx(plain, rel=1e-9)
+
+
+@pytest.mark.parametrize("method", [wrench_index, wrench_index_qhull])
+def test_the_set_where_default_qhull_fails_gets_a_facet_that_bounds_every_point(method):
+    """Issue 11.2: 180 deg, zeta = 2, k = 4e4. Default qhull raises; its 'Q12' retry returned
+    0.466947 with a facet that 4e-3 N of the points lie beyond. The joggled hull ('QJ', accurate to
+    its joggle) gives 0.4672679; the reported facet must be a support plane of every point (an LP
+    computes the support independently of qhull) and the value agree with the joggled hull."""
+    tricky = table_one_wrench_vertices(4e4, 2.0, SECOND_CONTACT_BALANCED)
+    result = method(tricky)
+    assert result.exact and result.force_closure
+    assert (tricky @ result.facet_normal).max() <= result.index + 1e-12 * np.abs(tricky).max()
+    assert linprog_support(tricky, result.facet_normal) == pytest.approx(result.index, rel=1e-10)
+    joggled = (-ConvexHull(tricky, qhull_options="QJ").equations[:, -1]).min()
+    assert result.index == pytest.approx(joggled, rel=1e-7)
+    assert abs(result.index - 0.466947) > 3e-4
 
 
 def test_indices_do_not_depend_on_the_object_frame_orientation():
@@ -260,8 +292,6 @@ def test_manipulability_falls_with_zeta_so_rises_with_gamma(reading):
     for k in STIFFNESS_RANGE:
         by_zeta = [table_one_manipulability(k, zeta, reading) for zeta in EXPONENTS]
         assert all(b < a for a, b in zip(by_zeta, by_zeta[1:]))          # falls with zeta
-        by_gamma = by_zeta[::-1]                                           # gamma = 1 / (2 zeta)
-        assert all(b > a for a, b in zip(by_gamma, by_gamma[1:]))          # rises with gamma
 
 
 @pytest.fixture(scope="module")

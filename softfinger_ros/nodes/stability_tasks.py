@@ -9,8 +9,8 @@ the same tasks from the same parameter values::
     tasks = stability_family_tasks(values)          # values: dict of parameters.STABILITY
     updater = DiagnosticUpdater(node_name, hardware_id, tasks, clock=...)
 
-The generable wrench (I_f, a convex hull in 6-D: 5 ms typically, up to ~0.2 s near symmetric
-light-contact states) is rate-limited by ``min_period = wrench_period``; between evaluations the
+The generable wrench (I_f, a convex hull in 6-D: ~4 ms on firm asymmetric grasps, up to ~0.1 s
+on light-contact and symmetric states, docs/benchmarks.md) is rate-limited by ``min_period = wrench_period``; between evaluations the
 updater republishes its last report with ``report age [s]``. Every report also carries the
 library's own ``elapsed`` as ``INDEX_TIME_KEY`` (wall clock: leave it out where the output must be
 deterministic, as offline processing does with ``evaluation time [ms]``). Levels and thresholds:
@@ -251,6 +251,7 @@ def wrench_report(gripper: TwoFingerGripper, state: GraspState | None,
     report.add("weakest direction (F, T/rho) [1]",
                "none" if direction is None else " ".join(repr(float(x)) for x in direction))
     report.add("hull points", int(result.hull_points))
+    report.add("exact", bool(result.exact))
     report.add("reason", result.reason or "none")
     report.add(INDEX_TIME_KEY, result.elapsed * 1e3)
     return report

@@ -211,7 +211,8 @@ class ManipulabilityReport:
 
 @dataclass(frozen=True)
 class WrenchReport:
-    """I_f (eq. 35) [N, torques weighted by 1/rho], force closure, weakest direction (unit 6-vector)."""
+    """I_f (eq. 35) [N, torques weighted by 1/rho], force closure, weakest direction (unit 6-vector);
+    ``exact``: the nearest facet was verified against every vertex (``WrenchIndex.exact``)."""
 
     index: float
     force_closure: bool
@@ -220,6 +221,7 @@ class WrenchReport:
     hull_points: int
     elapsed: float
     reason: str = ""
+    exact: bool = False
 
 
 @dataclass(frozen=True)
@@ -352,7 +354,7 @@ def evaluate_wrench(gripper: TwoFingerGripper, state: GraspState,
                             f"qhull failed: {str(error).splitlines()[0]}")
     return WrenchReport(result.index, result.force_closure, result.degenerate,
                         result.facet_normal, result.hull_points, time.perf_counter() - start,
-                        "" if result.force_closure else "no force closure")
+                        "" if result.force_closure else "no force closure", result.exact)
 
 
 _EVALUATORS = {
