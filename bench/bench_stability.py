@@ -1,34 +1,36 @@
-"""Benchmark: one full stability evaluation of the live grasp against a plain qhull I_f.
+"""Benchmark: the stability evaluation of the live grasp and I_f over an adversarial set of states.
 
-The state is the middle of the first phase 2 of the swing (paper gripper, tracked at 100 Hz),
-L = 8, K = 9: every family of ``evaluate_grasp`` (Cutkosky stiffness, slip/roll margins, I_m, I_f).
-Baseline, measured in the same run and interleaved with it: ``scipy.spatial.ConvexHull`` over all
-2 (L (K - 1) + 3) = 134 wrench vertices, I_f = the smallest facet offset (eq. 35). The two I_f must
-agree within 1e-9 relative. A second pass sweeps every tenth phase-2 state. Run:
-    .venv/bin/python bench/bench_stability.py [--repeats 40]
+1. Full evaluation (every family of ``evaluate_grasp``) at the middle of the first phase 2 of the
+   swing (paper gripper, L = 8, K = 9), with a plain ``scipy.spatial.ConvexHull`` I_f over all
+   2 (L (K - 1) + 3) = 134 wrench vertices as the baseline, interleaved in the same run.
+2. I_f (``wrench_index``) over an adversarial set of 200 live states at L = 8, K = 9: light
+   contacts near first touch, strongly asymmetric swings, near-degenerate symmetric states, with
+   the friction parameters varied; baseline: scipy's ConvexHull over all points (default options,
+   'QJ' where qhull raises), computed in the same run. Every I_f must agree within 1e-9 relative
+   and carry a verified facet (``exact``).
+3. The same for L, K up to 16 (a few states each) and Watanabe's Table I, both readings.
+Run (it takes a minute or two on a quiet machine)::
+
+    .venv/bin/python bench/bench_stability.py [--repeats 20] [--states 200]
 """
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import time
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from softfinger_ros.gripper import QuasiStaticSolver
 from softfinger_ros.params import paper_gripper
 from softfinger_ros.stability.grasp import StabilityParams, evaluate_grasp, wrench_vertices
-from softfinger_ros.stability.wrench_space import wrench_index_qhull
+from softfinger_ros.stability.paper_example import (EXPONENTS, SECOND_CONTACT_AS_PRINTED,
+                                                    SECOND_CONTACT_BALANCED,
+                                                    table_one_wrench_vertices)
+from softfinger_ros.stability.wrench_space import polyhedron_seed, wrench_index
 from softfinger_ros.swing import swing_sequence
-
-
-def phase_two_states(gripper):
-    seq = swing_sequence(rate_hz=100.0, swings=1)
-    solver = QuasiStaticSolver(gripper)
-    states = []
-    for theta_r, theta_l, phase in zip(seq.theta_r, seq.theta_l, seq.phase):
-        state = solver.solve(float(theta_r), float(theta_l))
-        if phase == 2:
-            states.append(state)
-    return states
 
 
 def timed(fn):
@@ -37,57 +39,128 @@ def timed(fn):
     return value, time.perf_counter() - start
 
 
+def plain_hull_index(points: np.ndarray) -> float:
+    """Eq. 35 from scipy's ConvexHull over all points: the smallest facet offset."""
+    try:
+        hull = ConvexHull(points)
+    except QhullError:
+        hull = ConvexHull(points, qhull_options="QJ")
+    return float((-hull.equations[:, -1]).min())
+
+
+def phase_two_states(gripper):
+    seq = swing_sequence(rate_hz=100.0, swings=1)
+    solver = QuasiStaticSolver(gripper)
+    return [state for theta_r, theta_l, phase in zip(seq.theta_r, seq.theta_l, seq.phase)
+            for state in [solver.solve(float(theta_r), float(theta_l))] if phase == 2]
+
+
+def tracked(gripper, close_deg: float, swing_deg: float = 0.0, steps: int = 12):
+    """Close both fingers to ``close_deg``, then swing by ``swing_deg`` (tracked, as the node)."""
+    solver = QuasiStaticSolver(gripper)
+    close, swing = math.radians(close_deg), math.radians(swing_deg)
+    for s in np.linspace(1.0 / steps, 1.0, steps):
+        state = solver.solve(close * s, close * s)
+    for s in np.linspace(1.0 / steps, 1.0, steps if swing_deg else 0):
+        state = solver.solve(close + swing * s, close - swing * s)
+    return state
+
+
+def adversarial_states(gripper, count: int, seed: int = 12):
+    """(kind, state, params) with a quarter each: light contacts (0.005-1 deg closing, some a
+    little asymmetric), asymmetric swings (up to the last existing minimum), symmetric closes
+    (theta_obj = 0 exactly, the coplanar-ring sets), and random mixtures; friction varied."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    while len(cases) < count:
+        kind = ("light", "swing", "symmetric", "mixed")[len(cases) % 4]
+        if kind == "light":
+            close = 10 ** rng.uniform(-2.3, 0.0)
+            state = tracked(gripper, close, rng.choice([0.0, 0.3 * close]))
+        elif kind == "swing":
+            state = tracked(gripper, rng.uniform(3.0, 14.0), rng.choice([-1, 1]) * rng.uniform(
+                10.0, 26.0))
+        elif kind == "symmetric":
+            state = tracked(gripper, rng.uniform(0.5, 14.0))
+        else:
+            state = tracked(gripper, rng.uniform(0.05, 14.0), rng.uniform(-20.0, 20.0))
+        if not state.converged or max(state.d_r, state.d_l) >= gripper.fingertip.radius:
+            continue
+        params = StabilityParams(roughness_shear_product=10 ** rng.uniform(4.3, 6.3),
+                                 torsion_shape_constant=rng.uniform(0.1, 2.0),
+                                 max_normal_force=rng.choice([None, None, rng.uniform(1.0, 80.0)]))
+        cases.append((kind, state, params))
+    return cases
+
+
+def run_set(label, point_sets, seeds):
+    """Time wrench_index and the plain hull on each point set; check agreement and exactness."""
+    fast, plain, worst_rel, full_subsets, inexact = [], [], 0.0, 0, 0
+    for points, seed in zip(point_sets, seeds):
+        result, elapsed = timed(lambda: wrench_index(points, seed))
+        reference, base = timed(lambda: plain_hull_index(points))
+        fast.append(elapsed)
+        plain.append(base)
+        relative = abs(result.index - reference) / max(abs(reference), 1e-300)
+        worst_rel = max(worst_rel, relative)
+        assert relative <= 1e-9, f"{label}: I_f {result.index!r} vs plain {reference!r}"
+        full_subsets += result.hull_points == len(points)
+        inexact += not result.exact
+    print(f"{label}: {len(fast)} sets; wrench_index median {statistics.median(fast) * 1e3:.1f} ms, "
+          f"max {max(fast) * 1e3:.1f} ms; plain hull median {statistics.median(plain) * 1e3:.1f} ms,"
+          f" max {max(plain) * 1e3:.1f} ms; ratio of medians {statistics.median(plain) / statistics.median(fast):.1f}x; "
+          f"largest relative difference {worst_rel:.1e}; subset = all points in {full_subsets}; "
+          f"not exact {inexact}")
+    return fast, plain
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=40)
-    parser.add_argument("--baseline-every", type=int, default=4,
-                        help="one baseline hull per this many evaluations (it is ~10x slower)")
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--states", type=int, default=200)
     args = parser.parse_args()
 
     gripper = paper_gripper()
     params = StabilityParams(tangential_segments=8, moment_segments=9)
     states = phase_two_states(gripper)
     state = states[len(states) // 2]
-    print(f"state: theta_r={state.theta_r:.4f} theta_l={state.theta_l:.4f} rad, "
-          f"theta_obj={state.theta_obj:.5f} rad, d_r={state.d_r * 1e3:.3f} d_l={state.d_l * 1e3:.3f}"
-          f" mm, {state.status.value}")
-
-    full, baseline, families = [], [], {"stiffness": [], "slip_roll": [], "manipulability": [],
-                                        "wrench": []}
-    for i in range(args.repeats):
+    full, baseline = [], []
+    for _ in range(args.repeats):
         result, elapsed = timed(lambda: evaluate_grasp(gripper, state, params))
         full.append(elapsed)
-        for name in families:
-            families[name].append(getattr(result, name).elapsed)
-        if i % args.baseline_every == 0:
-            vertices = wrench_vertices(gripper, state, params)
-            plain, elapsed = timed(lambda: wrench_index_qhull(vertices))
-            baseline.append(elapsed)
-            relative = abs(result.wrench.index - plain.index) / abs(plain.index)
-            assert relative <= 1e-9, f"I_f differs: {result.wrench.index!r} vs {plain.index!r}"
+        reference, base = timed(lambda: plain_hull_index(wrench_vertices(gripper, state, params)))
+        baseline.append(base)
+        assert abs(result.wrench.index - reference) <= 1e-9 * abs(reference)
+    print(f"1. full evaluation of a phase-2 state: median {statistics.median(full) * 1e3:.2f} ms "
+          f"(stiffness {result.stiffness.elapsed * 1e3:.2f}, slip/roll "
+          f"{result.slip_roll.elapsed * 1e3:.2f}, I_m {result.manipulability.elapsed * 1e3:.2f}, "
+          f"I_f {result.wrench.elapsed * 1e3:.2f} ms); plain hull I_f median "
+          f"{statistics.median(baseline) * 1e3:.2f} ms; ratio "
+          f"{statistics.median(baseline) / statistics.median(full):.1f}x")
 
-    median_full, median_base = statistics.median(full), statistics.median(baseline)
-    print(f"I_f = {result.wrench.index:.12g} N (plain hull {plain.index:.12g} N, "
-          f"hull of {result.wrench.hull_points} of {len(vertices)} vertices), "
-          f"force closure {result.wrench.force_closure}")
-    print(f"full evaluation: median {median_full * 1e3:.2f} ms over {len(full)} "
-          f"(target <= 10 ms)")
-    for name, values in families.items():
-        print(f"  {name:15s} median {statistics.median(values) * 1e3:.3f} ms")
-    print(f"baseline ConvexHull I_f: median {median_base * 1e3:.2f} ms over {len(baseline)}")
-    print(f"ratio baseline / full evaluation: {median_base / median_full:.1f}x")
+    cases = adversarial_states(gripper, args.states)
+    seed = polyhedron_seed(8, 9, 2)
+    by_kind: dict[str, list[float]] = {}
+    fast, _ = run_set("2. adversarial live states, L = 8, K = 9",
+                      [wrench_vertices(gripper, st, p) for _, st, p in cases], [seed] * len(cases))
+    for (kind, _, _), elapsed in zip(cases, fast):
+        by_kind.setdefault(kind, []).append(elapsed)
+    for kind, values in by_kind.items():
+        print(f"   {kind:9s} {len(values):3d} states: median {statistics.median(values) * 1e3:.1f} ms,"
+              f" max {max(values) * 1e3:.1f} ms")
 
-    sweep, sweep_base = [], []
-    for other in states[::10]:
-        result, elapsed = timed(lambda: evaluate_grasp(gripper, other, params))
-        vertices = wrench_vertices(gripper, other, params)
-        plain, base = timed(lambda: wrench_index_qhull(vertices))
-        assert abs(result.wrench.index - plain.index) <= 1e-9 * abs(plain.index)
-        sweep.append(elapsed)
-        sweep_base.append(base)
-    print(f"sweep of {len(sweep)} phase-2 states: median {statistics.median(sweep) * 1e3:.2f} ms, "
-          f"max {max(sweep) * 1e3:.2f} ms; baseline median "
-          f"{statistics.median(sweep_base) * 1e3:.2f} ms; I_f equal within 1e-9 everywhere")
+    for L, K in ((3, 2), (4, 4), (12, 12), (16, 16)):
+        sized = [(st, StabilityParams(tangential_segments=L, moment_segments=K,
+                                      roughness_shear_product=p.roughness_shear_product,
+                                      torsion_shape_constant=p.torsion_shape_constant))
+                 for _, st, p in cases[:8]]
+        run_set(f"3. L = {L}, K = {K}", [wrench_vertices(gripper, st, p) for st, p in sized],
+                [polyhedron_seed(L, K, 2)] * len(sized))
+
+    table = [table_one_wrench_vertices(k, zeta, reading)
+             for reading in (SECOND_CONTACT_BALANCED, SECOND_CONTACT_AS_PRINTED)
+             for zeta in (EXPONENTS[0], EXPONENTS[-1]) for k in (1e4, 4e4, 1e5)]
+    run_set("4. Table I, both readings", table, [polyhedron_seed(8, 9, 3)] * len(table))
 
 
 if __name__ == "__main__":

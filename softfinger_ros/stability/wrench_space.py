@@ -172,6 +172,8 @@ DEGENERACY_RELATIVE_WIDTH = 1e-13   # a direction thinner than this x the wrench
 VERIFY_RELATIVE_TOLERANCE = 1e-12   # facet verification, relative to the wrench scale
 JOGGLE_MARGIN = 1e-6                # joggled facets this close (x scale) to the nearest are refined
 NEAREST_FACETS_REFINED = 32         # facets of hull(S) checked against every point per rebuild
+POINTS_PER_VIOLATED_FACET = 3       # the points furthest beyond each violated facet join S
+FULL_HULL_FRACTION = 0.7            # a subset past this fraction of the points: hull them all
 
 
 def wrench_scale(points: np.ndarray) -> float:
@@ -305,12 +307,14 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
     Cutting planes: take a subset S (``seed`` indices plus the extreme points along the coordinate
     axes), hull it, and test its ``NEAREST_FACETS_REFINED`` nearest facets against the support
     function of all points, ``h(a) = max_v a.v``. A facet with ``h(a) > b`` is not a facet of the
-    full hull; the points attaining h(a) join S and S is hulled again, however large it grows.
-    Once the nearest facet of hull(S) has ``h(a) = b`` it is a facet of the full hull, and since
-    hull(S) lies inside the full hull, no facet of the full hull is nearer to an interior origin:
-    I_f(S) = I_f. With the origin outside every facet of hull(S) that the points do not violate,
-    the origin is outside the full hull, whose eq. 35 value depends on every facet: the full hull
-    is used then.
+    full hull; the ``POINTS_PER_VIOLATED_FACET`` points furthest beyond it join S and S is hulled
+    again. Once the nearest facet of hull(S) has ``h(a) = b`` (checked against every point) it is
+    a facet of the full hull, and since hull(S) lies inside the full hull, no facet of the full
+    hull is nearer to an interior origin: I_f(S) = I_f. The full hull (also verified,
+    :func:`wrench_index_qhull`) is used when S outgrows ``FULL_HULL_FRACTION`` of the points (one
+    hull of all is then cheaper than more rebuilds) and when the origin lies outside every facet
+    of hull(S) that the points do not violate: it is then outside the full hull too, whose eq. 35
+    value depends on every facet.
     """
     points = np.asarray(points, dtype=float)
     degenerate = _degenerate_or_none(points)
@@ -323,7 +327,7 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
     chosen[np.argmax(points @ axes.T, axis=0)] = True
     if seed is not None:
         chosen[np.asarray(seed)] = True
-    while not chosen.all():
+    while chosen.sum() <= FULL_HULL_FRACTION * len(points):
         try:
             normals, offsets, joggled = _hull_facets(points[chosen])
         except QhullError:                   # the subset is flat: grow it
@@ -342,9 +346,13 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
             if verified:
                 return _result(points, normal, offset, True, int(chosen.sum()))
         violated = violation > tolerance
-        new = np.unique(np.argmax(projections[:, violated], axis=0)) if violated.any() else []
-        new = np.asarray(new, dtype=int)
+        beyond = projections[:, violated] - offsets[nearest][violated]
+        beyond[chosen] = -np.inf
+        count = min(POINTS_PER_VIOLATED_FACET, len(points))
+        top = np.argpartition(-beyond, count - 1, axis=0)[:count] if violated.any() else []
+        new = np.unique(np.asarray(top, dtype=int))
         new = new[~chosen[new]]
+        new = new[(beyond[new] > tolerance).any(axis=1)] if new.size else new
         if new.size == 0:        # origin outside the full hull, or qhull's precision: hull all
             break
         chosen[new] = True
