@@ -172,7 +172,7 @@ def executor_from_args(argv) -> str:
 
     Default ``events`` (rclpy.experimental.EventsExecutor): bench/bench_nodes.py measured it
     lossless at 1 kHz with a latency close to a trivial relay, where SingleThreadedExecutor
-    falls behind and drops input (README.md, Benchmark of bench_nodes.py).
+    falls behind and drops input (docs/benchmarks.md, bench_nodes.py).
     """
     args = rclpy.utilities.remove_ros_args(argv)
     if "--executor" in args:

@@ -14,7 +14,7 @@ light-contact states) is rate-limited by ``min_period = wrench_period``; between
 updater republishes its last report with ``report age [s]``. Every report also carries the
 library's own ``elapsed`` as ``INDEX_TIME_KEY`` (wall clock: leave it out where the output must be
 deterministic, as offline processing does with ``evaluation time [ms]``). Levels and thresholds:
-README.md (Diagnostics).
+docs/stability.md (Diagnostics).
 """
 from __future__ import annotations
 

@@ -78,7 +78,7 @@ def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
                        counters: dict | None = None,
                        thresholds: EnergyWellThresholds = EnergyWellThresholds(),
                        stamp_ns: int | None = None) -> TaskReport:
-    """The energy-well report of ``state`` (see the module doc of energy_well and README.md (Diagnostics))."""
+    """The energy-well report of ``state`` (see the module doc of energy_well and docs/stability.md (Diagnostics))."""
     report, valid = grasp_report(state, stamp_ns, _WELL_MESSAGES)
     if state is not None:
         well = energy_well(gripper, state)

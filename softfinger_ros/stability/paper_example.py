@@ -1,6 +1,6 @@
 """Watanabe's numerical example (Table I, Figs. 6-8): a hexagonal prism held by three fingertips.
 
-Trap (b) (README, "Watanabe's Table I example and the two traps"): Table I puts p_c2 at 120 deg,
+Trap (b) (docs/stability.md, "Watanabe's Table I example and the two traps"): Table I puts p_c2 at 120 deg,
 but the grasping force it gives for I_m, [-0.433 -0.75 0 | 0.866 0 0 | -0.433 0.75 0] N,
 balances (and is normal to the faces) only with the second contact at 180 deg. This package's
 reading is **180 deg** (``SECOND_CONTACT_BALANCED``): all three contacts push with 0.866 N along
