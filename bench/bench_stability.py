@@ -106,9 +106,10 @@ def run_set(label, point_sets, seeds):
         assert relative <= 1e-9, f"{label}: I_f {result.index!r} vs plain {reference!r}"
         full_subsets += result.hull_points == len(points)
         inexact += not result.exact
-    print(f"{label}: {len(fast)} sets; wrench_index median {statistics.median(fast) * 1e3:.1f} ms, "
-          f"max {max(fast) * 1e3:.1f} ms; plain hull median {statistics.median(plain) * 1e3:.1f} ms,"
-          f" max {max(plain) * 1e3:.1f} ms; ratio of medians {statistics.median(plain) / statistics.median(fast):.1f}x; "
+    median_fast, median_plain = statistics.median(fast), statistics.median(plain)
+    print(f"{label}: {len(fast)} sets; wrench_index median {median_fast * 1e3:.1f} ms, "
+          f"max {max(fast) * 1e3:.1f} ms; plain hull median {median_plain * 1e3:.1f} ms, "
+          f"max {max(plain) * 1e3:.1f} ms; ratio of medians {median_plain / median_fast:.1f}x; "
           f"largest relative difference {worst_rel:.1e}; subset = all points in {full_subsets}; "
           f"not exact {inexact}")
     return fast, plain
@@ -146,14 +147,14 @@ def main() -> None:
     for (kind, _, _), elapsed in zip(cases, fast):
         by_kind.setdefault(kind, []).append(elapsed)
     for kind, values in by_kind.items():
-        print(f"   {kind:9s} {len(values):3d} states: median {statistics.median(values) * 1e3:.1f} ms,"
-              f" max {max(values) * 1e3:.1f} ms")
+        print(f"   {kind:9s} {len(values):3d} states: median "
+              f"{statistics.median(values) * 1e3:.1f} ms, max {max(values) * 1e3:.1f} ms")
 
     for L, K in ((3, 2), (4, 4), (12, 12), (16, 16)):
         sized = [(st, StabilityParams(tangential_segments=L, moment_segments=K,
                                       roughness_shear_product=p.roughness_shear_product,
                                       torsion_shape_constant=p.torsion_shape_constant))
-                 for _, st, p in cases[:8]]
+                 for _, st, p in cases[:8 if L * K < 100 else 4]]   # the plain hull takes ~10 s
         run_set(f"3. L = {L}, K = {K}", [wrench_vertices(gripper, st, p) for st, p in sized],
                 [polyhedron_seed(L, K, 2)] * len(sized))
 

@@ -43,31 +43,17 @@ def curved_potential(z, finger, f, w, r):
             + 0.5 * finger.k_alpha * (al ** 2 + ar ** 2) - f * (u_l + u_r))
 
 
-def soft_potential(z, finger, pad, f, w, lever):
+def soft_potential(z, finger, pad, f, w, lever, object_frame=False):
+    """The glued pad: compression and shear along the finger's axes (the library's reading), or
+    with ``object_frame`` along the object's rotated face normal and face (the pad turns with the
+    object): the two readings of Sec. 5.3's preload frame."""
     x, y, g, ul, vl, al, ur, vr, ar = z
     p = np.array([x, y])
     q_l, q_r = p - 0.5 * w * rot(g), p + 0.5 * w * rot(g)
     tip_l = np.array([-w / 2 - lever + ul, vl]) + lever * rot(al)
     tip_r = np.array([w / 2 + lever - ur, vr]) - lever * rot(ar)
-    dn_l, dt_l = q_l[0] - tip_l[0], q_l[1] - tip_l[1]
-    dn_r, dt_r = tip_r[0] - q_r[0], q_r[1] - tip_r[1]
-    fingers = (0.5 * finger.k_a * (ul ** 2 + ur ** 2) + 0.5 * finger.k_b * (vl ** 2 + vr ** 2)
-               + 0.5 * finger.k_alpha * (al ** 2 + ar ** 2) - f * (ul + ur))
-    pads = (0.5 * pad.normal * (dn_l ** 2 + dn_r ** 2) - f * (dn_l + dn_r)
-            + 0.5 * pad.shear * (dt_l ** 2 + dt_r ** 2)
-            + 0.5 * pad.bending * ((g - al) ** 2 + (g - ar) ** 2))
-    return fingers + pads
-
-
-def soft_potential_object_frame(z, finger, pad, f, w, lever):
-    """The other reading of Sec. 5.3: the pad's compression and shear measured along the object's
-    rotated face normal and face (the pad turns with the object), not along the finger's axes."""
-    x, y, g, ul, vl, al, ur, vr, ar = z
-    p, n = np.array([x, y]), rot(g)
+    n = rot(g) if object_frame else np.array([1.0, 0.0])
     t = np.array([-n[1], n[0]])
-    q_l, q_r = p - 0.5 * w * n, p + 0.5 * w * n
-    tip_l = np.array([-w / 2 - lever + ul, vl]) + lever * rot(al)
-    tip_r = np.array([w / 2 + lever - ur, vr]) - lever * rot(ar)
     dn_l, dt_l = (q_l - tip_l) @ n, (q_l - tip_l) @ t
     dn_r, dt_r = (tip_r - q_r) @ n, (q_r - tip_r) @ t
     fingers = (0.5 * finger.k_a * (ul ** 2 + ur ** 2) + 0.5 * finger.k_b * (vl ** 2 + vr ** 2)
@@ -241,8 +227,8 @@ def test_soft_pad_preload_frame_is_a_reading_and_the_other_one_is_computed_besid
     rigid = FingerStiffness(math.inf, math.inf, math.inf)
     chosen = soft_grasp_stiffness(rigid, F, W, pad, LEVER).rotational
     held = [0.0] * 6                                       # rigid fingers: only (x, y, gamma) move
-    other = fd_hessian(lambda q: soft_potential_object_frame([*q, *held], FINGER, pad, F, W, LEVER),
-                       3)[2, 2]
+    other = fd_hessian(lambda q: soft_potential([*q, *held], FINGER, pad, F, W, LEVER,
+                                                object_frame=True), 3)[2, 2]
     assert chosen == pytest.approx(2 * 0.7 + 2500.0 * W ** 2 / 2 - F * W, rel=1e-12)   # 3.2
     assert chosen == pytest.approx(3.2, rel=1e-12)
     assert other == pytest.approx(chosen + 2 * F * W, rel=1e-5)

@@ -224,6 +224,6 @@ def test_finger_stiffness_in_series_only_softens_and_lateral_compliance_destabil
     k_a = 3e3
     u_dd = live_grasp_stiffness(gripper, state, RIGID, 0.0).energy_block[0, 0] / 2
     series = live_grasp_stiffness(gripper, state, FingerStiffness(k_a, math.inf, math.inf), 0.0)
-    x_only = series.hessian[np.ix_((0, 3, 4), (0, 3, 4))]   # (x, u_l, u_r); v, alpha held, gamma fixed
+    x_only = series.hessian[np.ix_((0, 3, 4), (0, 3, 4))]   # (x, u_l, u_r), gamma fixed
     assert x_only[0, 0] - x_only[0, 1:] @ np.linalg.solve(x_only[1:, 1:], x_only[1:, 0]) == \
         pytest.approx(2 * u_dd * k_a / (u_dd + k_a), rel=1e-9)

@@ -10,7 +10,8 @@ the same tasks from the same parameter values::
     updater = DiagnosticUpdater(node_name, hardware_id, tasks, clock=...)
 
 The generable wrench (I_f, a convex hull in 6-D: ~4 ms on firm asymmetric grasps, up to ~0.1 s
-on light-contact and symmetric states, docs/benchmarks.md) is rate-limited by ``min_period = wrench_period``; between evaluations the
+on light-contact and symmetric states, docs/benchmarks.md) is rate-limited by
+``min_period = wrench_period``; between evaluations the
 updater republishes its last report with ``report age [s]``. Every report also carries the
 library's own ``elapsed`` as ``INDEX_TIME_KEY`` (wall clock: leave it out where the output must be
 deterministic, as offline processing does with ``evaluation time [ms]``). Levels and thresholds:
