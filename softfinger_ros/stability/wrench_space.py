@@ -127,8 +127,10 @@ def object_wrench_vertices(contacts: Sequence[SoftContact], object_position, fri
 def polyhedron_seed(tangential_segments: int, moment_segments: int, contacts: int) -> np.ndarray:
     """Rows of :func:`object_wrench_vertices` that outline each contact's polyhedron.
 
-    Both poles, xi_0 n, every other vertex of the rings kappa = K // 2 and kappa = K - 2: a start
-    for :func:`wrench_index` that only affects its speed, never its result.
+    Both moment poles, xi_0 n, every other vertex of the rings next to the poles (kappa = 1 and
+    K - 1, staggered) and of the equator ring kappa = K // 2: a start for :func:`wrench_index`
+    that only affects its speed, never its result. The rings next to the poles carry the
+    torsion-limited facets of light and symmetric grasps, the equator the friction-limited ones.
     """
     L, K = int(tangential_segments), int(moment_segments)
     per_contact = L * (K - 1) + 3
@@ -136,8 +138,8 @@ def polyhedron_seed(tangential_segments: int, moment_segments: int, contacts: in
     def ring(kappa: int, first: int) -> np.ndarray:
         return 1 + (kappa - 1) * L + np.arange(first, L, 2)
 
-    rings = [ring(K // 2, 0)] + ([ring(K - 2, 1)] if K - 2 > K // 2 else [])
-    local = np.concatenate([[0, 1 + L * (K - 1), per_contact - 1], *rings])
+    rings = [ring(1, 0), ring(K - 1, 1), ring(max(K // 2, 1), 0)]
+    local = np.unique(np.concatenate([[0, 1 + L * (K - 1), per_contact - 1], *rings]))
     return np.concatenate([local + i * per_contact for i in range(contacts)])
 
 
