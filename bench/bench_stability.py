@@ -95,12 +95,13 @@ def adversarial_states(gripper, count: int, seed: int = 12):
 
 def run_set(label, point_sets, seeds):
     """Time wrench_index and the plain hull on each point set; check agreement and exactness."""
-    fast, plain, worst_rel, full_subsets, inexact = [], [], 0.0, 0, 0
+    fast, plain, closure, worst_rel, full_subsets, inexact = [], [], [], 0.0, 0, 0
     for points, seed in zip(point_sets, seeds):
         result, elapsed = timed(lambda: wrench_index(points, seed))
         reference, base = timed(lambda: plain_hull_index(points))
         fast.append(elapsed)
         plain.append(base)
+        closure.append(result.force_closure)
         relative = abs(result.index - reference) / max(abs(reference), 1e-300)
         worst_rel = max(worst_rel, relative)
         assert relative <= 1e-9, f"{label}: I_f {result.index!r} vs plain {reference!r}"
@@ -112,7 +113,7 @@ def run_set(label, point_sets, seeds):
           f"max {max(plain) * 1e3:.1f} ms; ratio of medians {median_plain / median_fast:.1f}x; "
           f"largest relative difference {worst_rel:.1e}; subset = all points in {full_subsets}; "
           f"not exact {inexact}")
-    return fast, plain
+    return fast, plain, closure
 
 
 def main() -> None:
@@ -142,10 +143,12 @@ def main() -> None:
     cases = adversarial_states(gripper, args.states)
     seed = polyhedron_seed(8, 9, 2)
     by_kind: dict[str, list[float]] = {}
-    fast, _ = run_set("2. adversarial live states, L = 8, K = 9",
-                      [wrench_vertices(gripper, st, p) for _, st, p in cases], [seed] * len(cases))
-    for (kind, _, _), elapsed in zip(cases, fast):
+    fast, plain, closure = run_set("2. adversarial live states, L = 8, K = 9",
+                                   [wrench_vertices(gripper, st, p) for _, st, p in cases],
+                                   [seed] * len(cases))
+    for (kind, _, _), elapsed, closed in zip(cases, fast, closure):
         by_kind.setdefault(kind, []).append(elapsed)
+        by_kind.setdefault("force closure" if closed else "no closure", []).append(elapsed)
     for kind, values in by_kind.items():
         print(f"   {kind:9s} {len(values):3d} states: median "
               f"{statistics.median(values) * 1e3:.1f} ms, max {max(values) * 1e3:.1f} ms")
