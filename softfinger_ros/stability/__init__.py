@@ -7,6 +7,7 @@ from .contact import SoftContact, deformation_from_force
 from .contact_stiffness import (FingerStiffness, GraspStiffness, PadStiffness,
                                 curved_grasp_stiffness, pointed_grasp_stiffness,
                                 soft_grasp_stiffness, soft_pad_stiffness)
+from .grasp_stiffness import CUTKOSKY_PAD_SHEAR_RATIO, LiveGraspStiffness, live_grasp_stiffness
 from .grasp import (ALL_FAMILIES, CHEAP_FAMILIES, Family, GraspContacts, GraspStability,
                     ManipulabilityReport, SlipRollReport, StabilityParams, StiffnessReport,
                     WrenchReport, evaluate_grasp, evaluate_manipulability, evaluate_slip_roll,
@@ -17,13 +18,13 @@ from .wrench_space import (FrictionModel, WrenchIndex, minkowski_wrench_bounds,
                            object_wrench_vertices, wrench_index, wrench_index_qhull)
 
 __all__ = [
-    "ALL_FAMILIES", "CHEAP_FAMILIES", "Family", "FingerStiffness", "FrictionModel",
-    "GraspContacts", "GraspStability", "GraspStiffness", "ManipulabilityReport", "PadStiffness",
-    "SlipRollReport", "SoftContact", "SoftPad", "StabilityParams", "StiffnessReport",
-    "WrenchIndex", "WrenchReport", "curved_grasp_stiffness", "deformation_from_force",
-    "evaluate_grasp", "evaluate_manipulability", "evaluate_slip_roll", "evaluate_stiffness",
-    "evaluate_wrench", "grasp_contacts", "manipulability_index", "manipulability_matrix",
-    "minkowski_wrench_bounds", "object_wrench_vertices", "pointed_grasp_stiffness",
-    "soft_grasp_stiffness", "soft_pad_stiffness", "wrench_index", "wrench_index_qhull",
-    "wrench_vertices",
+    "ALL_FAMILIES", "CHEAP_FAMILIES", "CUTKOSKY_PAD_SHEAR_RATIO", "Family", "FingerStiffness",
+    "FrictionModel", "GraspContacts", "GraspStability", "GraspStiffness", "LiveGraspStiffness",
+    "ManipulabilityReport", "PadStiffness", "SlipRollReport", "SoftContact", "SoftPad",
+    "StabilityParams", "StiffnessReport", "WrenchIndex", "WrenchReport", "curved_grasp_stiffness",
+    "deformation_from_force", "evaluate_grasp", "evaluate_manipulability", "evaluate_slip_roll",
+    "evaluate_stiffness", "evaluate_wrench", "grasp_contacts", "live_grasp_stiffness",
+    "manipulability_index", "manipulability_matrix", "minkowski_wrench_bounds",
+    "object_wrench_vertices", "pointed_grasp_stiffness", "soft_grasp_stiffness",
+    "soft_pad_stiffness", "wrench_index", "wrench_index_qhull", "wrench_vertices",
 ]
