@@ -42,16 +42,13 @@ def _duration(pair: tuple[int, int]) -> Duration | None:
     return Duration(seconds=pair[0], nanoseconds=pair[1])
 
 
-def playback_qos(profiles: list[QosProfile]) -> QoSProfile:
-    """The publisher QoS for replaying a topic, as rosbag2's player adapts it: the recorded
-    offer when all recorded publishers offered the same compatibility policies, else the
-    default (reliable, volatile); keep_last history either way."""
-    qos = QoSProfile(depth=PLAYBACK_DEPTH, history=HistoryPolicy.KEEP_LAST)
-    compat = {(p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
-              for p in profiles}
-    if len(compat) != 1:
-        return qos
-    p = profiles[0]
+def rclpy_qos(profile: QosProfile, depth: int | None = None) -> QoSProfile:
+    """The rclpy QoS of a bag profile (keep_last, ``depth`` or the profile's); policies that
+    rclpy cannot request ('unknown', 'system_default', infinite or unspecified durations) are
+    left at rclpy's defaults."""
+    qos = QoSProfile(depth=profile.depth if depth is None else depth,
+                     history=HistoryPolicy.KEEP_LAST)
+    p = profile
     if p.reliability in ("reliable", "best_effort"):
         qos.reliability = ReliabilityPolicy[p.reliability.upper()]
     if p.durability in ("volatile", "transient_local"):
@@ -63,6 +60,17 @@ def playback_qos(profiles: list[QosProfile]) -> QoSProfile:
         if value is not None:
             setattr(qos, name, value)
     return qos
+
+
+def playback_qos(profiles: list[QosProfile]) -> QoSProfile:
+    """The publisher QoS for replaying a topic, as rosbag2's player adapts it: the recorded
+    offer when all recorded publishers offered the same compatibility policies, else the
+    default (reliable, volatile); keep_last history either way."""
+    compat = {(p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
+              for p in profiles}
+    if len(compat) != 1:
+        return QoSProfile(depth=PLAYBACK_DEPTH, history=HistoryPolicy.KEEP_LAST)
+    return rclpy_qos(profiles[0], depth=PLAYBACK_DEPTH)
 
 
 def recording_qos(offers: list[QoSProfile], depth: int = 1000) -> QoSProfile:

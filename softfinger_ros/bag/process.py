@@ -40,6 +40,7 @@ from ..nodes.stability_tasks import (INDEX_TIME_KEY, family_config_from_values,
 from ..nodes.tasks import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
                            energy_well_task, solver_status_message)
 from . import cdr, schemas
+from .qos import DEFAULT_OFFER, SOLVER_STATUS
 from .reader import BagError, BagReader, BagTruncated, Channel
 from .writer import BagWriter
 
@@ -53,6 +54,8 @@ OUTPUT_TOPICS = {"/object_pose": schemas.POSE_STAMPED,
                  "/potential_energy": schemas.FLOAT64,
                  "/solver_status": schemas.DIAGNOSTIC_ARRAY,
                  "/diagnostics": schemas.DIAGNOSTIC_ARRAY}
+# what the live nodes offer, as a recorder sees it; the other topics are reliable and volatile
+OFFERED_QOS = {"/solver_status": SOLVER_STATUS.as_discovered()}
 
 
 @dataclass
@@ -221,7 +224,7 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
 
     with BagReader(in_path) as reader, BagWriter(out_path, compression=compression) as out:
         for name, type_name in OUTPUT_TOPICS.items():
-            out.add_topic(name, type_name)
+            out.add_topic(name, type_name, [OFFERED_QOS.get(name, DEFAULT_OFFER)])
         write = out.write
         decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
 

@@ -18,7 +18,7 @@ Policies are the lower-case names of rmw's ``*_to_str`` (``keep_last``, ``best_e
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import yaml
 
@@ -60,8 +60,16 @@ class QosProfile:
                   f"avoid_ros_namespace_conventions: {str(self.avoid_ros_namespace_conventions).lower()}"]
         return [indent + ("- " if i == 0 else "  ") + line for i, line in enumerate(lines)]
 
+    def as_discovered(self) -> "QosProfile":
+        """What a recorder sees this publisher offer: discovery carries no history or depth."""
+        return replace(self, history="unknown", depth=0)
+
 
 DEFAULT_OFFER = QosProfile()
+SOLVER_STATUS = QosProfile(history="keep_last", depth=1, reliability="reliable",
+                           durability="transient_local")
+"""solver_node's ``solver_status`` publisher (latched: a late subscriber reads the last status);
+the node creates it from this, and ``process`` records ``SOLVER_STATUS.as_discovered()``."""
 
 
 def dump_profiles(profiles: list[QosProfile], indent: str = "") -> str:

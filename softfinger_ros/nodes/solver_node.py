@@ -26,14 +26,15 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from ..bag.live import rclpy_qos
+from ..bag.qos import SOLVER_STATUS
 from . import parameters
 from .pipeline import InputCase, SolverPipeline
 from .tasks import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+STATUS_QOS = rclpy_qos(SOLVER_STATUS)     # one definition, shared with the bags process writes
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
 STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
 
