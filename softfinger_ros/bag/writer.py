@@ -33,6 +33,9 @@ ROS_DISTRO = "jazzy"
 
 
 _MESSAGE_RECORD = struct.Struct("<BQHIQQ")     # opcode, length, channel, sequence, log, publish
+LEAN_MCAP_VERSIONS = ("1.6.0",)   # mcap versions whose Writer internals _McapWriter was checked on
+_PRIVATE_STATE = ("_Writer__chunk_builder", "_Writer__statistics", "_Writer__chunk_size",
+                  "_Writer__finalize_chunk")
 
 
 class _McapWriter(Writer):
@@ -41,13 +44,22 @@ class _McapWriter(Writer):
     The stock one costs about 4.5 us per message (a record object and ten small writes), which
     was half of ``process``'s time. This one does exactly the same bookkeeping (statistics, the
     chunk's time range and message index) and appends the record in one write; a test checks
-    that both produce the same bytes. It relies on the Writer's private state of the pinned mcap
-    version (requirements.txt); anything else is the stock Writer.
+    that both produce the same bytes. It relies on the Writer's private state, so it is used only
+    with the mcap versions of :data:`LEAN_MCAP_VERSIONS` (``lean`` is False otherwise, e.g. with
+    an apt or rosdep mcap): any other version gets the stock, public ``Writer.add_message``.
     """
+
+    lean = mcap.__version__ in LEAN_MCAP_VERSIONS
+
+    def start(self, *args, **kwargs) -> None:
+        super().start(*args, **kwargs)
+        builder = getattr(self, "_Writer__chunk_builder", None)
+        self.lean = (type(self).lean and all(hasattr(self, name) for name in _PRIVATE_STATE)
+                     and hasattr(getattr(builder, "record_writer", None), "_buffer"))
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
-        builder = self._Writer__chunk_builder
+        builder = self._Writer__chunk_builder if self.lean else None
         if builder is None:
             return super().add_message(channel_id, log_time, data, publish_time, sequence)
         stats = self._Writer__statistics
