@@ -23,20 +23,23 @@ def _info(args) -> int:
     from .bag.info import bag_info
     info = bag_info(args.bag)
     print(info.format())
-    if info.truncated:
-        print(f"softfinger: error: {info.truncated}", file=sys.stderr)
+    if info.error:
+        print(f"softfinger: error: {info.error}", file=sys.stderr)
         return 1
     return 0
 
 
 def _process(args) -> int:
     from .bag.process import process_bag
-    from .bag.reader import BagTruncated
+    from .bag.reader import BagError
     try:
         summary = process_bag(args.input, args.output, topic=args.topic,
                               params_file=args.params_file, compression=args.compression)
-    except BagTruncated as exc:
-        _print_summary(exc.summary, args.output)
+    except BagError as exc:     # OUT is not written; what precedes the damage may be kept
+        if getattr(exc, "summary", None) is not None:
+            _print_summary(exc.summary, exc.partial)
+        elif getattr(exc, "partial", None) is not None:
+            print(f"wrote {exc.partial} (the outputs before the error)")
         raise
     _print_summary(summary, args.output)
     return 0
@@ -49,7 +52,8 @@ def _print_summary(summary, output) -> None:
     print("wrote:")
     for topic, count in summary.written.items():
         print(f"  {topic}: {count}")
-    print(f"wrote {output}")
+    if output is not None:
+        print(f"wrote {output}")
 
 
 def _plot(args) -> int:

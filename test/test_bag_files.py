@@ -247,7 +247,9 @@ def test_truncated_mid_chunk_processes_everything_before_the_damage(tmp_path, ca
     status, err = _run(capsys, "process", cut_bag, tmp_path / "out.mcap")
     assert status == 1 and err.count("\n") == 0
     assert str(cut_bag) in err and "truncated" in err and "chunk" in err
-    energies = [m for m in rosbags_messages(tmp_path / "out.mcap") if m[0] == "/potential_energy"]
+    assert not (tmp_path / "out.mcap").exists()         # a failed run writes no OUT ...
+    energies = [m for m in rosbags_messages(tmp_path / "out.partial.mcap")    # ... but keeps this
+                if m[0] == "/potential_energy"]
     with open(full, "rb") as f:
         before = sum(1 for _, _, msg in make_reader(f).iter_messages()
                      if msg.log_time <= chunks[1].message_end_time)
@@ -309,8 +311,9 @@ def test_out_of_order_messages(tmp_path, capsys):
     status, err = _run(capsys, "process", bag, tmp_path / "out.mcap")
     assert status == 1 and err.count("\n") == 0 and str(bag) in err and "out of order" in err
     assert "at log time 25000000 ns comes after /joint_states at 30000000 ns" in err
-    # the messages before it are processed, into a complete bag
-    energies = [t for topic, t, _ in rosbags_messages(tmp_path / "out.mcap")
+    # the messages before it are processed, into a complete bag beside OUT, not OUT
+    assert not (tmp_path / "out.mcap").exists()
+    energies = [t for topic, t, _ in rosbags_messages(tmp_path / "out.partial.mcap")
                 if topic == "/potential_energy"]
     assert energies == [t * 10**6 for t in times[:3]]
 
@@ -332,7 +335,8 @@ def test_corrupted_chunk_is_reported_and_the_chunks_before_it_processed(tmp_path
     assert status == 1 and err.count("\n") == 0
     assert err == (f"softfinger: error: {bad}: chunk at byte {second.chunk_start_offset} is "
                    f"corrupted (size or CRC mismatch)")
-    energies = [t for topic, t, _ in rosbags_messages(tmp_path / "out.mcap")
+    assert not (tmp_path / "out.mcap").exists()
+    energies = [t for topic, t, _ in rosbags_messages(tmp_path / "out.partial.mcap")
                 if topic == "/potential_energy"]
     assert energies and energies[-1] == chunks[0].message_end_time
 
@@ -349,7 +353,9 @@ def test_malformed_message_names_the_file_and_keeps_what_precedes_it(tmp_path, c
     status, err = _run(capsys, "process", bag, out)
     assert status == 1 and err.count("\n") == 0
     assert str(bag) in err and "malformed sensor_msgs/msg/JointState" in err and "20 ns" in err
-    assert sum(1 for m in rosbags_messages(out) if m[0] == "/potential_energy") == 3
+    assert not out.exists()
+    partial = tmp_path / "out.partial.mcap"
+    assert sum(1 for m in rosbags_messages(partial) if m[0] == "/potential_energy") == 3
 
 
 @pytest.mark.parametrize("text, what", [("solver_node:\n  ros__parameters:\n    right_sign: 3\n",

@@ -102,3 +102,140 @@ def test_writer_falls_back_when_mcaps_private_state_is_missing(tmp_path, monkeyp
     w = writer._McapWriter(buf)
     w.start(profile="ros2", library="test")
     assert w.lean is False
+
+
+# ---- item 16: hostile files ------------------------------------------------------------------
+
+def _joint_bag(path, count=30, chunk_size=1 << 20, compression="none", start=10**9):
+    with BagWriter(path, compression=compression, chunk_size=chunk_size) as bag:
+        bag.add_topic("/joint_states", schemas.JOINT_STATE)
+        for i in range(count):
+            t = start + i * 10**7
+            header = cdr.Header(cdr.Time(*divmod(t, 10**9)), "")
+            bag.write("/joint_states", cdr.encode_joint_state(
+                cdr.JointState(header, JOINTS, (0.05 + 0.001 * i, 0.05), (), ())), t)
+    return path
+
+
+def _with_chunk_crcs(data: bytes) -> bytes:
+    """``data`` with the CRC of every uncompressed chunk recomputed (after an edit inside one)."""
+    import struct
+    import zlib
+    out, pos = bytearray(data), 8
+    while pos + 9 <= len(out):
+        opcode, length = struct.unpack_from("<BQ", out, pos)
+        if opcode == 0x02:          # footer
+            break
+        if opcode == 0x06:
+            body = pos + 9
+            (size,) = struct.unpack_from("<I", out, body + 28)
+            assert size == 0, "only uncompressed chunks"
+            (records_length,) = struct.unpack_from("<Q", out, body + 32)
+            records = bytes(out[body + 40:body + 40 + records_length])
+            struct.pack_into("<I", out, body + 24, zlib.crc32(records))
+        pos += 9 + length
+    return bytes(out)
+
+
+def _summary(path):
+    from mcap.reader import make_reader
+    with open(path, "rb") as f:
+        return make_reader(f).get_summary()
+
+
+def _summary_start(data: bytes) -> int:
+    import struct
+    return struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]
+
+
+@pytest.mark.parametrize("command", ["info", "process", "plot"])
+def test_a_record_that_is_not_utf8_names_the_file_and_the_record(tmp_path, capsys, command):
+    bag = _joint_bag(tmp_path / "latin1.mcap")
+    data = bytearray(bag.read_bytes())
+    at = data.index(b"/joint_states")        # the data section's channel record
+    data[at + 1] = 0xE9                      # 'é' in Latin-1: not UTF-8
+    bag.write_bytes(_with_chunk_crcs(bytes(data)))
+    args = [command, bag] + ([tmp_path / "out.mcap"] if command == "process" else []) + (
+        ["--out", tmp_path] if command == "plot" else [])
+    status, _, err = _run(capsys, *args)
+    assert status == 1 and err.count("\n") == 0
+    assert err.startswith(f"softfinger: error: {bag}: malformed channel record")
+    assert "not UTF-8" in err and "codec" not in err
+
+
+def test_info_detects_a_duplicated_chunk_like_process(tmp_path, capsys):
+    bag = _joint_bag(tmp_path / "full.mcap", count=100, chunk_size=800)
+    chunks = sorted(_summary(bag).chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 4
+    second = chunks[1]
+    data = bag.read_bytes()
+    copy = data[second.chunk_start_offset:second.chunk_start_offset + second.chunk_length]
+    end = second.chunk_start_offset + second.chunk_length
+    # the chunk written twice (its message index records follow the copy: skip them too)
+    doubled = tmp_path / "doubled.mcap"
+    doubled.write_bytes(data[:end] + copy + data[end:])
+    status, out, err = _run(capsys, "info", doubled)
+    assert status == 1 and err.count("\n") == 0 and "out of order" in err and str(doubled) in err
+    with BagReader(bag) as reader:
+        before = sum(1 for m in reader.messages() if m.log_time <= second.message_end_time)
+    assert f"Count: {before} " in out          # what precedes the damage, never a message twice
+    status, _, process_err = _run(capsys, "process", doubled, tmp_path / "out.mcap")
+    assert status == 1 and "out of order" in process_err
+
+
+def test_a_corrupted_summary_is_not_trusted(tmp_path, capsys):
+    bag = _joint_bag(tmp_path / "bag.mcap")
+    data = bytearray(bag.read_bytes())
+    at = data.index(b"sensor_msgs/msg/JointState", _summary_start(bytes(data)))
+    data[at + 24:at + 26] = b"\0\0"           # the summary's schema name ends in NULs
+    bad = tmp_path / "zeroed_summary.mcap"
+    bad.write_bytes(bytes(data))
+    status, out, err = _run(capsys, "info", bad)
+    assert status == 0 and err == ""
+    assert "Type: sensor_msgs/msg/JointState |" in out and "\0" not in out
+    assert "Count: 30 " in out and "summary section" in out and "CRC mismatch" in out
+    with BagReader(bad) as reader:
+        assert reader.summary_channels() is None         # play falls back to the data
+    with BagReader(bag) as reader:
+        [channel] = reader.summary_channels()
+        assert (channel.topic, channel.type_name) == ("/joint_states", schemas.JOINT_STATE)
+
+
+def test_cdr_string_overflow_has_the_malformed_type_prefix():
+    good = cdr.encode_joint_state(cdr.JointState(cdr.Header(cdr.Time(1, 2), "base"), JOINTS,
+                                                 (0.1, 0.1), (), ()))
+    bad = bytearray(good)
+    bad[12:16] = (10**6).to_bytes(4, "little")       # frame_id claims a megabyte
+    with pytest.raises(cdr.CdrError, match=r"^malformed sensor_msgs/msg/JointState: string of "
+                                           r"1000000 bytes .* runs past the end"):
+        cdr.decode_joint_state(bytes(bad))
+    with pytest.raises(cdr.CdrError, match=r"^malformed diagnostic_msgs/msg/DiagnosticArray: "):
+        cdr.decode_diagnostic_array(bytes(bad))
+
+
+def test_a_failed_process_leaves_no_output_and_keeps_an_earlier_one(tmp_path, capsys):
+    bag = _joint_bag(tmp_path / "in.mcap", count=50)
+    data = bytearray(bag.read_bytes())
+    bad = bytearray(data)
+    at = data.rindex(b"right_finger_joint", 0, _summary_start(bytes(data)))   # the last message
+    bad[at - 4:at] = (10**6).to_bytes(4, "little")
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(_with_chunk_crcs(bytes(bad)))
+    out = tmp_path / "out.mcap"
+    out.write_bytes(b"an earlier result")
+    status, stdout, err = _run(capsys, "process", broken, out)
+    assert status == 1 and err.count("\n") == 0
+    assert f"{broken}: message on /joint_states at log time" in err
+    assert "malformed sensor_msgs/msg/JointState: string of 1000000 bytes" in err
+    assert out.read_bytes() == b"an earlier result"          # not clobbered by a partial
+    partial = tmp_path / "out.partial.mcap"
+    assert f"wrote {partial}" in stdout
+    with BagReader(partial) as reader:
+        assert sum(1 for m in reader.messages({"/potential_energy"})) == 49
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.mcap", "in.mcap", "out.mcap",
+                                                         "out.partial.mcap"]   # no temporary
+    # bad input that yields nothing: no partial either
+    status, _, err = _run(capsys, "process", BUNDLED, tmp_path / "none.mcap", "--topic", "/nope")
+    assert status == 1 and "no messages on /nope" in err
+    assert not list(tmp_path.glob("none*")) and not list(tmp_path.glob(".none*"))
+    assert main(["process", str(bag), str(out)]) == 0 and out.read_bytes()[:8] == b"\x89MCAP0\r\n"

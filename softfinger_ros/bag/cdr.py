@@ -272,8 +272,9 @@ class _In:
         size = self.u32()
         start = self.pos
         self.pos += size
-        if size == 0 or self.pos > len(self.data):
-            raise CdrError("string runs past the end of the message")
+        if size == 0 or self.pos > len(self.data):     # struct.error: _decode names the type
+            raise struct.error(f"string of {size} bytes at byte {start - 4} runs past the end "
+                               f"of the message ({len(self.data)} bytes)")
         return bytes(self.data[start:self.pos - 1]).decode()
 
     def header(self) -> Header:

@@ -32,11 +32,11 @@ class _Player:
     def __init__(self, node, topics: set[str] | None):
         self.node = node
         self.topics = topics
-        self.publishers: dict[int, object] = {}
+        self.publishers: dict[str, object] = {}     # topic -> publisher
         self.clock = None
 
     def publisher(self, path: Path, channel: Channel):
-        pub = self.publishers.get(channel.id)
+        pub = self.publishers.get(channel.topic)
         if pub is None:
             if channel.message_encoding != "cdr":
                 raise BagError(f"{path}: cannot play {channel.topic}: encoding "
@@ -48,28 +48,25 @@ class _Player:
                                f"{channel.type_name!r} (not installed)") from None
             profiles = parse_profiles(channel.metadata.get("offered_qos_profiles", "") or "[]")
             pub = self.node.create_publisher(msg_type, channel.topic, playback_qos(profiles))
-            self.publishers[channel.id] = pub
+            self.publishers[channel.topic] = pub
         return pub
 
 
 def _announce(player: _Player, path: Path) -> None:
-    """Create every publisher up front from the summary (so subscribers can match early)."""
-    try:
-        from mcap.reader import make_reader
-        with open(path, "rb") as f:
-            summary = make_reader(f).get_summary()
-    except Exception:       # no summary (e.g. a truncated bag): publishers appear lazily
-        return
-    if summary is None:
-        return
-    from .reader import Schema
-    for channel in summary.channels.values():
-        if player.topics is not None and channel.topic not in player.topics:
-            continue
-        schema = summary.schemas.get(channel.schema_id)
-        player.publisher(path, Channel(channel.id, channel.topic, channel.message_encoding,
-                                       Schema(schema.id, schema.name, schema.encoding, schema.data)
-                                       if schema else None, dict(channel.metadata)))
+    """Create every publisher up front (so subscribers can match early), from the summary when
+    its CRC holds, else from a scan of the data (a bag without a valid summary)."""
+    with BagReader(path) as reader:
+        channels = reader.summary_channels()
+        if channels is None:
+            try:
+                for _ in reader.messages(check_order=False):
+                    pass
+            except BagError:        # a damaged bag: the channels before the damage
+                pass
+            channels = reader.channels.values()
+    for channel in channels:
+        if player.topics is None or channel.topic in player.topics:
+            player.publisher(path, channel)
 
 
 def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,

@@ -23,6 +23,7 @@ No middleware: no rclpy import.
 """
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -186,6 +187,14 @@ class _Stability:
         return statuses
 
 
+def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
+    """The output's writer, on ``temporary``; an OSError names ``out_path``."""
+    try:
+        return BagWriter(temporary, compression=compression, file_name=out_path.name)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(out_path)) from None
+
+
 def _next_tick(due: int | None, t: int, period: int) -> int:
     """When a periodic timer that fired at ``t`` is due next: a ``period`` after its previous
     due time (after ``t`` the first time), skipping the periods the bag's time has jumped."""
@@ -195,14 +204,39 @@ def _next_tick(due: int | None, t: int, period: int) -> int:
     return due
 
 
+def partial_path(out_path: Path) -> Path:
+    """Where a failed ``process`` keeps what it wrote before the error: ``out.partial.mcap``."""
+    return out_path.with_name(f"{out_path.stem}.partial{out_path.suffix}")
+
+
 def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT_TOPIC,
                 params_file: str | Path | None = None, compression: str = "zstd"
                 ) -> ProcessSummary:
-    """Process ``in_path`` into ``out_path``; BagError on bad input (the output is still closed
-    properly with everything processed before the error). A truncated input raises
-    :class:`BagTruncated` after processing everything readable, with the summary in ``.summary``.
+    """Process ``in_path`` (a file or a rosbag2 directory) into ``out_path``.
+
+    The output is written to a temporary file next to ``out_path`` and renamed to it only on
+    success, so a failed run never leaves a partial (or clobbers an earlier) ``out_path``.
+    BagError on bad input; when the input fails part way (damaged, out of order, a malformed
+    message), what was processed before the error is a complete bag at :func:`partial_path`,
+    named in the error's ``.partial``. A truncated input raises :class:`BagTruncated` after
+    processing everything readable, with the summary in ``.summary``.
     """
-    in_path = Path(in_path)
+    in_path, out_path = Path(in_path), Path(out_path)
+    temporary = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
+    try:
+        summary = _process(in_path, out_path, temporary, topic, params_file, compression)
+        os.replace(temporary, out_path)
+        return summary
+    except BagError as exc:
+        if getattr(exc, "partial", None) is not None:
+            os.replace(temporary, exc.partial)
+        raise
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_file,
+             compression: str) -> ProcessSummary:
     solver_values, stability_values = load_parameters(params_file)
     try:
         gripper, mapping = parameters.model_from_values(solver_values)
@@ -222,7 +256,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     last_input_ns = 0
     solver_values_seen: dict[str, str] = {}
 
-    with BagReader(in_path) as reader, BagWriter(out_path, compression=compression) as out:
+    read_error = None
+    with BagReader(in_path) as reader, _writer(temporary, out_path, compression) as out:
         for name, type_name in OUTPUT_TOPICS.items():
             out.add_topic(name, type_name, [OFFERED_QOS.get(name, DEFAULT_OFFER)])
         write = out.write
@@ -278,14 +313,20 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                     next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
         except BagTruncated as exc:
             summary.truncated = str(exc)
+        except BagError as exc:         # the outputs so far are kept, as for a truncated bag
+            read_error = exc
         if status_pending:
             publish_status(last_status + STATUS_MIN_INTERVAL_NS)
         summary.cases = {case: n for case, n in pipeline.counters.items()
                          if case in {c.value for c in InputCase} and n}
         summary.written = {name: out.count(name) for name in OUTPUT_TOPICS}
+    partial = partial_path(out_path) if summary.input_messages else None
+    if read_error is not None:
+        read_error.partial = partial
+        raise read_error
     if summary.truncated:
         error = BagTruncated(summary.truncated)
-        error.summary = summary
+        error.summary, error.partial = summary, partial
         raise error
     if summary.input_messages == 0:
         topics = sorted({f"{c.topic} ({c.type_name})" for c in reader.channels.values()})

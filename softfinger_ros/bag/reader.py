@@ -1,20 +1,26 @@
 """Streaming MCAP reader: file order, one chunk in memory at a time, errors naming the file.
 
 Reads what any MCAP writer produces (rosbag2, Foxglove, ours): chunked or not, uncompressed,
-zstd or lz4. Failures raise :class:`BagError` with a one-line message:
+zstd or lz4; a bag is one file or a ``ros2 bag record`` directory (:func:`bag_files`: its
+``metadata.yaml`` and one or more split ``*.mcap`` files, read in turn as one bag). Only the data
+section is read: the summary's copies of schemas and channels are skipped, and its CRC checked
+(:attr:`BagReader.summary_problem`). Failures raise :class:`BagError` with a one-line message
+naming the file (and the record and byte offset where it applies):
 
 - not an MCAP file (bad magic);
 - truncated (including mid-chunk): every complete message before the damage is yielded first,
   with whatever complete records the start of a cut chunk decompresses to (all of them for an
   uncompressed chunk; for zstd/lz4 those of its complete compressed blocks, none if the chunk
   is a single block), then the error is raised;
-- a chunk whose CRC does not match (corrupted);
+- a chunk whose CRC does not match (corrupted); a malformed record (e.g. a string that is not
+  UTF-8);
 - messages out of order (a log time earlier than the previous message's on the selected topics).
 
 No rclpy.
 """
 from __future__ import annotations
 
+import re
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -23,7 +29,10 @@ from typing import Iterator, NamedTuple
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_METADATA = 0x0C
+OP_METADATA, OP_DATA_END = 0x0C, 0x0F
+RECORD_KINDS = {OP_HEADER: "header", OP_FOOTER: "footer", OP_SCHEMA: "schema",
+                OP_CHANNEL: "channel", OP_MESSAGE: "message", OP_CHUNK: "chunk",
+                OP_METADATA: "metadata", OP_DATA_END: "data end"}
 MAX_RECORD = 1 << 31
 
 _OP_LEN = struct.Struct("<BQ")
@@ -69,12 +78,64 @@ class Message(NamedTuple):
     data: memoryview
 
 
+class _Malformed(struct.error):
+    """A record that does not parse; ``kind`` names it (e.g. 'channel record')."""
+
+    def __init__(self, kind: str, reason: str):
+        super().__init__(reason)
+        self.kind = kind
+
+
 def _string(buf, pos: int) -> tuple[str, int]:
     (size,) = _U32.unpack_from(buf, pos)
     end = pos + 4 + size
     if end > len(buf):
         raise struct.error("string past end of record")
-    return bytes(buf[pos + 4:end]).decode(), end
+    try:
+        return bytes(buf[pos + 4:end]).decode(), end
+    except UnicodeDecodeError as exc:
+        raise struct.error(f"string at offset {pos} is not UTF-8 ({exc.reason} at its byte "
+                           f"{exc.start})") from None
+
+
+def _natural_key(path: Path):
+    """``bag_2.mcap`` before ``bag_10.mcap``, as rosbag2 numbers its split files."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", path.name)]
+
+
+def bag_files(path: str | Path) -> list[Path]:
+    """The MCAP files of a bag: ``path`` itself, or those of a ``ros2 bag record`` directory --
+    its ``metadata.yaml``'s ``relative_file_paths`` in order, or without one (a recording killed
+    before writing it) its ``*.mcap`` files in split order. BagError when there are none."""
+    path = Path(path)
+    if not path.is_dir():
+        return [path]
+    metadata = path / "metadata.yaml"
+    if not metadata.is_file():
+        files = sorted(path.glob("*.mcap"), key=_natural_key)
+        if not files:
+            raise BagError(f"{path}: a directory with neither metadata.yaml nor *.mcap files")
+        return files
+    import yaml
+    try:
+        info = yaml.safe_load(metadata.read_text(errors="replace"))["rosbag2_bagfile_information"]
+        storage, names = info.get("storage_identifier"), info["relative_file_paths"]
+        if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+            raise TypeError("relative_file_paths is not a list of file names")
+    except (yaml.YAMLError, OSError, LookupError, TypeError, AttributeError) as exc:
+        reason = " ".join(str(exc).split())
+        raise BagError(f"{metadata}: not a rosbag2 metadata.yaml ({reason})") from None
+    if storage != "mcap":
+        raise BagError(f"{path}: storage {storage!r}, not mcap (only MCAP bags are read)")
+    files = []
+    for name in names:
+        file = path / name
+        if not file.is_file() and (path.parent / name).is_file():
+            file = path.parent / name           # old rosbag2 wrote paths with the directory
+        if not file.is_file():
+            raise BagError(f"{metadata}: lists {name}, which is missing")
+        files.append(file)
+    return files
 
 
 def _string_map(buf, pos: int) -> tuple[dict[str, str], int]:
@@ -117,27 +178,44 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
 
 
 class BagReader:
-    """Reads one MCAP file sequentially. ``messages()`` streams; the other attributes fill as it goes.
+    """Reads one bag (a file or a rosbag2 directory) sequentially. ``messages()`` streams; the
+    other attributes fill as it goes.
 
-    ``channels`` and ``schemas`` hold the records seen so far, ``metadata`` the Metadata records
-    (name -> key/value map), ``profile`` and ``library`` the header's.
+    ``channels`` holds the channels seen so far (a topic's channel in several split files is one
+    channel, with the first file's id), ``metadata`` the Metadata records (name -> key/value map),
+    ``profile`` and ``library`` the first header's, ``files`` the bag's MCAP files and ``file``
+    the one being read. ``summary_problem`` says why a file's summary section was not trusted.
     """
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.schemas: dict[int, Schema] = {}
+        self.files = bag_files(self.path)
+        self.file = self.files[0]
+        self.schemas: dict[int, Schema] = {}         # of the file being read, by its ids
         self.channels: dict[int, Channel] = {}
         self.metadata: dict[str, dict[str, str]] = {}
         self.profile = ""
         self.library = ""
+        self.summary_problem = ""
+        self._file_channels: dict[int, Channel] = {}   # the file's channel id -> channel
+        self._by_key: dict[tuple, Channel] = {}
+        self._file = None
+        for file in self.files:                         # fail early on a file that is not a bag
+            self._open(file)
+            self._file.close()
+        self._open(self.files[0])
+
+    def _open(self, file: Path) -> None:
+        self.file = file
         try:
-            self._file = open(self.path, "rb")
+            self._file = open(file, "rb")
         except OSError as exc:
-            raise BagError(f"{self.path}: cannot open: {exc.strerror}") from None
+            raise BagError(f"{file}: cannot open: {exc.strerror}") from None
         if self._file.read(8) != MAGIC:
             self._file.close()
-            raise BagError(f"{self.path}: not an MCAP file (bad magic)")
+            raise BagError(f"{file}: not an MCAP file (bad magic)")
         self._offset = 8
+        self.schemas, self._file_channels = {}, {}
 
     def __enter__(self) -> "BagReader":
         return self
@@ -148,9 +226,14 @@ class BagReader:
     def close(self) -> None:
         self._file.close()
 
+    @property
+    def size(self) -> int:
+        """Bytes of all the bag's files."""
+        return sum(file.stat().st_size for file in self.files)
+
     def _fail(self, message: str, truncated: bool = False) -> BagError:
         cls = BagTruncated if truncated else BagError
-        return cls(f"{self.path}: {message}")
+        return cls(f"{self.file}: {message}")
 
     def messages(self, topics: set[str] | None = None, check_order: bool = True
                  ) -> Iterator[Message]:
@@ -174,7 +257,15 @@ class BagReader:
             yield message
 
     def _all_messages(self) -> Iterator[Message]:
+        for index, file in enumerate(self.files):
+            if index:
+                self._file.close()
+                self._open(file)
+            yield from self._file_messages()
+
+    def _file_messages(self) -> Iterator[Message]:
         read = self._file.read
+        summary_crc = None        # after the data end record: the CRC of the summary so far
         while True:
             head = read(9)
             if len(head) < 9:
@@ -188,23 +279,67 @@ class BagReader:
             start = self._offset
             self._offset += 9 + len(body)
             if len(body) < length:
-                if opcode == OP_CHUNK:
+                if opcode == OP_CHUNK and summary_crc is None:
                     yield from self._cut_chunk(body)
                 what = "chunk" if opcode == OP_CHUNK else f"record (opcode {opcode:#x})"
                 raise self._fail(f"truncated at byte {self._offset} inside a {what} that starts "
                                  f"at byte {start}", truncated=True)
             try:
-                if opcode == OP_CHUNK:
-                    yield from self._records(self._chunk_records(body, start))
-                elif opcode == OP_FOOTER:
+                if opcode == OP_FOOTER:
+                    self._check_summary(summary_crc, head, body)
                     if read(8) != MAGIC:
                         raise self._fail("truncated after the footer (no closing magic)",
                                          truncated=True)
                     return
+                if summary_crc is not None:         # the summary's copies: not needed
+                    summary_crc = zlib.crc32(body, zlib.crc32(head, summary_crc))
+                elif opcode == OP_DATA_END:
+                    summary_crc = 0
+                elif opcode == OP_CHUNK:
+                    yield from self._records(self._chunk_records(body, start))
                 else:
                     yield from self._records(((opcode, memoryview(body)),))
             except struct.error as exc:
-                raise self._fail(f"malformed record at byte {start}: {exc}") from None
+                kind = getattr(exc, "kind", "record")
+                where = f"{kind} in the chunk at byte" if opcode == OP_CHUNK else f"{kind} at byte"
+                raise self._fail(f"malformed {where} {start}: {exc}") from None
+
+    def _check_summary(self, summary_crc: int | None, head: bytes, body: bytes) -> None:
+        """Note a summary section whose CRC (the footer's) does not match what was read."""
+        summary_start, _, expected = struct.unpack_from("<QQI", body, 0)
+        if summary_crc is None or not summary_start or not expected:
+            return
+        if zlib.crc32(body[:16], zlib.crc32(head, summary_crc)) != expected:
+            self.summary_problem = (f"{self.file}: the summary section at byte {summary_start} "
+                                    f"is corrupted (CRC mismatch): ignored, the data section "
+                                    f"was read instead")
+
+    def summary_channels(self) -> list[Channel] | None:
+        """Every file's channels from its summary section, without reading the data; None when
+        a file has no summary or one whose CRC does not match (then read the data instead)."""
+        found: dict[int, Channel] = {}
+        for file in self.files:
+            try:
+                with open(file, "rb") as f:
+                    size = f.seek(0, 2)
+                    f.seek(size - (9 + 20 + 8))
+                    footer = f.read(9 + 20 + 8)
+                    opcode, length = _OP_LEN.unpack_from(footer, 0)
+                    summary_start, _, crc = struct.unpack_from("<QQI", footer, 9)
+                    if (opcode, length, footer[-8:]) != (OP_FOOTER, 20, MAGIC) or not summary_start:
+                        return None
+                    f.seek(summary_start)
+                    section = f.read(size - summary_start - len(footer))
+                if crc and zlib.crc32(footer[:25], zlib.crc32(section)) != crc:
+                    return None
+                self.schemas, self._file_channels = {}, {}
+                for _ in self._records(self._split(memoryview(section))):
+                    pass
+            except (OSError, struct.error, ValueError):
+                return None
+            found.update((c.id, c) for c in self._file_channels.values())
+        self.schemas, self._file_channels = {}, {}
+        return list(found.values())
 
     def _chunk_records(self, body: bytes, start: int) -> Iterator[tuple[int, memoryview]]:
         _, _, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
@@ -243,33 +378,59 @@ class BagReader:
             return
 
     def _records(self, records) -> Iterator[Message]:
-        channels = self.channels
         for opcode, rec in records:
-            if opcode == OP_MESSAGE:
-                channel_id, _, log_time, publish_time = _MSG_HEAD.unpack_from(rec, 0)
-                channel = channels.get(channel_id)
-                if channel is None:
-                    raise struct.error(f"message on unknown channel {channel_id}")
-                yield Message(channel, log_time, publish_time, rec[22:])
-            elif opcode == OP_SCHEMA:
-                (schema_id,) = _U16.unpack_from(rec, 0)
-                name, pos = _string(rec, 2)
-                encoding, pos = _string(rec, pos)
-                (size,) = _U32.unpack_from(rec, pos)
-                self.schemas[schema_id] = Schema(schema_id, name, encoding,
-                                                 bytes(rec[pos + 4:pos + 4 + size]))
-            elif opcode == OP_CHANNEL:
-                channel_id, schema_id = struct.unpack_from("<HH", rec, 0)
-                topic, pos = _string(rec, 4)
-                encoding, pos = _string(rec, pos)
-                metadata, _ = _string_map(rec, pos)
-                schema = self.schemas.get(schema_id) if schema_id else None
-                if schema_id and schema is None:
-                    raise struct.error(f"channel {topic} refers to unknown schema {schema_id}")
-                self.channels[channel_id] = Channel(channel_id, topic, encoding, schema, metadata)
-            elif opcode == OP_METADATA:
-                name, pos = _string(rec, 0)
-                self.metadata[name], _ = _string_map(rec, pos)
-            elif opcode == OP_HEADER:
-                self.profile, pos = _string(rec, 0)
-                self.library, _ = _string(rec, pos)
+            try:
+                if opcode == OP_MESSAGE:
+                    channel_id, _, log_time, publish_time = _MSG_HEAD.unpack_from(rec, 0)
+                    channel = self._file_channels.get(channel_id)
+                    if channel is None:
+                        raise struct.error(f"message on unknown channel {channel_id}")
+                    yield Message(channel, log_time, publish_time, rec[22:])
+                else:
+                    self._parse_record(opcode, rec)
+            except _Malformed:
+                raise
+            except struct.error as exc:
+                raise _Malformed(f"{RECORD_KINDS.get(opcode, f'opcode {opcode:#x}')} record",
+                                 str(exc)) from None
+
+    def _parse_record(self, opcode: int, rec: memoryview) -> None:
+        if opcode == OP_SCHEMA:
+            (schema_id,) = _U16.unpack_from(rec, 0)
+            name, pos = _string(rec, 2)
+            encoding, pos = _string(rec, pos)
+            (size,) = _U32.unpack_from(rec, pos)
+            self.schemas[schema_id] = Schema(schema_id, name, encoding,
+                                             bytes(rec[pos + 4:pos + 4 + size]))
+        elif opcode == OP_CHANNEL:
+            channel_id, schema_id = struct.unpack_from("<HH", rec, 0)
+            topic, pos = _string(rec, 4)
+            encoding, pos = _string(rec, pos)
+            metadata, _ = _string_map(rec, pos)
+            schema = self.schemas.get(schema_id) if schema_id else None
+            if schema_id and schema is None:
+                raise struct.error(f"channel {topic} refers to unknown schema {schema_id}")
+            self._file_channels[channel_id] = self._channel(channel_id, topic, encoding, schema,
+                                                            metadata)
+        elif opcode == OP_METADATA:
+            name, pos = _string(rec, 0)
+            self.metadata[name], _ = _string_map(rec, pos)
+        elif opcode == OP_HEADER:
+            profile, pos = _string(rec, 0)
+            library, _ = _string(rec, pos)
+            if not self.profile and not self.library:
+                self.profile, self.library = profile, library
+
+    def _channel(self, file_id: int, topic: str, encoding: str, schema: Schema | None,
+                 metadata: dict[str, str]) -> Channel:
+        """The bag's channel for a file's channel record: the same one for the same topic, type
+        and metadata in another split file; a fresh id when the file's id is taken."""
+        key = (topic, encoding, schema and (schema.name, schema.encoding, schema.data),
+               tuple(sorted(metadata.items())))
+        channel = self._by_key.get(key)
+        if channel is None:
+            channel_id = file_id if file_id not in self.channels else max(self.channels) + 1
+            channel = Channel(channel_id, topic, encoding, schema, metadata)
+            self._by_key[key] = channel
+            self.channels[channel_id] = channel
+        return channel

@@ -108,15 +108,17 @@ class BagWriter:
     """Writes one MCAP file; use as a context manager or call :meth:`close`.
 
     Topics are added with :meth:`add_topic` (any time before their first message). Times are
-    integer nanoseconds; ``publish_time`` defaults to ``log_time``.
+    integer nanoseconds; ``publish_time`` defaults to ``log_time``. ``file_name`` is the name the
+    rosbag2 metadata gives the file (default: ``path``'s; another when writing to a temporary).
     """
 
     def __init__(self, path: str | Path, compression: str = "zstd",
-                 chunk_size: int = 1 << 20):
+                 chunk_size: int = 1 << 20, file_name: str | None = None):
         if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}, "
                              f"got {compression!r}")
         self.path = Path(path)
+        self.file_name = self.path.name if file_name is None else file_name
         self._file = open(self.path, "wb")
         self._mcap = _McapWriter(self._file, chunk_size=chunk_size,
                             compression=COMPRESSIONS[compression])
@@ -196,7 +198,7 @@ class BagWriter:
         """The bag's metadata.yaml content (rosbag2 ``BagMetadata``, version 9) as yaml-cpp emits it."""
         start = self._start or 0
         duration = self._end - start if self._count else 0
-        name = self.path.name
+        name = self.file_name
         lines = [f"version: {METADATA_VERSION}", "storage_identifier: mcap",
                  "duration:", f"  nanoseconds: {duration}",
                  "starting_time:", f"  nanoseconds_since_epoch: {start}",
