@@ -239,3 +239,116 @@ def test_a_failed_process_leaves_no_output_and_keeps_an_earlier_one(tmp_path, ca
     assert status == 1 and "no messages on /nope" in err
     assert not list(tmp_path.glob("none*")) and not list(tmp_path.glob(".none*"))
     assert main(["process", str(bag), str(out)]) == 0 and out.read_bytes()[:8] == b"\x89MCAP0\r\n"
+
+
+# ---- item 5: `ros2 bag record` directories -------------------------------------------------
+
+def _rosbag2_directory(directory, source, splits=3, with_metadata=True):
+    """``source``'s messages split into ``splits`` files laid out as ``ros2 bag record -s mcap``
+    does: ``<dir>/<dir>_0.mcap`` ... and ``metadata.yaml`` (rosbag2_bagfile_information, v9)."""
+    import yaml
+
+    directory.mkdir()
+    with BagReader(source) as reader:
+        messages = list((m.channel, m.log_time, m.publish_time, bytes(m.data))
+                        for m in reader.messages())
+    size = -(-len(messages) // splits)
+    files, names = [], []
+    for k in range(splits):
+        name = f"{directory.name}_{k}.mcap"
+        with BagWriter(directory / name, chunk_size=1 << 14) as bag:
+            for channel, log_time, publish_time, data in messages[k * size:(k + 1) * size]:
+                if not bag.has_topic(channel.topic):
+                    bag.add_topic(channel.topic, channel.type_name)
+                bag.write(channel.topic, data, log_time, publish_time)
+            files.append(yaml.safe_load(bag.serialized_metadata()))
+        names.append(name)
+    if with_metadata:
+        info = files[0]
+        info["relative_file_paths"] = names
+        info["files"] = [f["files"][0] for f in files]
+        info["message_count"] = len(messages)
+        info["starting_time"] = files[0]["starting_time"]
+        info["duration"] = {"nanoseconds": messages[-1][1] - messages[0][1]}
+        counts = {}
+        for channel, *_ in messages:
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        for entry in info["topics_with_message_count"]:
+            entry["message_count"] = counts[entry["topic_metadata"]["name"]]
+        (directory / "metadata.yaml").write_text(
+            yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+    return directory
+
+
+def _payloads(path, topics=None):
+    with BagReader(path) as reader:
+        return [(m.channel.topic, m.log_time, bytes(m.data)) for m in reader.messages(topics)]
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """The bundled swing as a rosbag2 directory of three files, and process's outputs of it."""
+    root = tmp_path_factory.mktemp("recorded")
+    directory = _rosbag2_directory(root / "rosbag2_2025_12_06-05_33_20", BUNDLED)
+    outputs = root / "outputs.mcap"
+    process_bag(BUNDLED, outputs)
+    return directory, outputs
+
+
+def test_test_directory_is_what_rosbag2_readers_accept(recorded):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    directory, _ = recorded
+    with AnyReader([directory], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        assert reader.message_count == 1191
+        assert sum(1 for _ in reader.messages()) == 1191
+
+
+def test_process_info_and_plot_take_a_rosbag2_directory(recorded, tmp_path, capsys):
+    directory, outputs = recorded
+    assert _payloads(directory) == _payloads(BUNDLED)       # three files, one bag, in order
+    out = tmp_path / "from_directory.mcap"
+    status, stdout, err = _run(capsys, "process", directory, out)
+    assert status == 0, err
+    assert "read 1191 JointState messages" in stdout
+    assert _payloads(out) == _payloads(outputs)             # the same outputs as the single file
+    status, stdout, err = _run(capsys, "info", directory)
+    assert status == 0, err
+    assert "Count: 1191 " in stdout and "Messages:          1191" in stdout
+    assert "rosbag2 metadata:  yes" in stdout
+    for k in range(3):
+        assert f"{directory.name}_{k}.mcap" in stdout
+    # an outputs bag recorded as a directory plots like the file
+    outputs_dir = _rosbag2_directory(tmp_path / "outputs_dir", outputs, splits=2)
+    status, stdout, err = _run(capsys, "plot", outputs_dir, "--out", tmp_path / "png")
+    assert status == 0, err
+    assert (tmp_path / "png" / "fig10.png").stat().st_size > 10_000
+
+
+def test_directory_without_metadata_is_read_in_split_order(tmp_path, capsys):
+    source = _joint_bag(tmp_path / "src.mcap", count=120)
+    directory = _rosbag2_directory(tmp_path / "killed", source, splits=12, with_metadata=False)
+    assert _payloads(directory) == _payloads(source)        # killed_2 before killed_10
+    status, stdout, _ = _run(capsys, "info", directory)
+    assert status == 0 and "Count: 120 " in stdout and "rosbag2 metadata:  yes" in stdout
+
+
+def test_bad_directories_are_one_line_errors(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    status, _, err = _run(capsys, "info", empty)
+    assert status == 1 and err == f"softfinger: error: {empty}: a directory with neither " \
+                                  f"metadata.yaml nor *.mcap files"
+    source = _joint_bag(tmp_path / "src.mcap")
+    directory = _rosbag2_directory(tmp_path / "lost", source, splits=2)
+    (directory / "lost_1.mcap").unlink()
+    status, _, err = _run(capsys, "process", directory, tmp_path / "out.mcap")
+    assert status == 1 and err == (f"softfinger: error: {directory / 'metadata.yaml'}: lists "
+                                   f"lost_1.mcap, which is missing")
+    sqlite = tmp_path / "sqlite"
+    sqlite.mkdir()
+    (sqlite / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  storage_identifier: "
+                                          "sqlite3\n  relative_file_paths: [sqlite_0.db3]\n")
+    status, _, err = _run(capsys, "info", sqlite)
+    assert status == 1 and "storage 'sqlite3', not mcap" in err
