@@ -1,6 +1,7 @@
 """``softfinger``: bag tools for the swing sequence and the nodes' topics.
 
-Subcommands: make-bag, info, process, plot (no middleware), play, record (rclpy). Errors print
+Subcommands: make-bag, info, process, plot (no middleware), play, record (rclpy). A BAG is an
+MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors print
 one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
 """
 from __future__ import annotations
@@ -58,7 +59,7 @@ def _print_summary(summary, output) -> None:
 
 def _plot(args) -> int:
     from .bag.plot import plot_outputs
-    for path in plot_outputs(args.bag, args.out):
+    for path in plot_outputs(args.bag, args.out, namespace=args.namespace):
         print(f"wrote {path}")
     return 0
 
@@ -67,7 +68,8 @@ def _play(args) -> int:
     from .bag.play import play_bag
     count = play_bag(args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
                      clock=args.clock, wait_subscribers=args.wait_subscribers,
-                     min_subscribers=args.min_subscribers)
+                     min_subscribers=args.min_subscribers, remap=args.remap,
+                     settle=args.settle)
     print(f"published {count} messages")
     return 0
 
@@ -78,6 +80,13 @@ def _record(args) -> int:
                        compression=args.compression, max_messages=args.max_messages)
     print(f"recorded {count} messages to {args.bag}")
     return 0
+
+
+def _remap_rule(text: str) -> tuple[str, str]:
+    source, sep, target = text.partition(":=")
+    if not sep or not source or not target or ":=" in target:
+        raise argparse.ArgumentTypeError(f"expected FROM:=TO, got {text!r}")
+    return source, target
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -114,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plot", help="PNG figures from an outputs bag")
     p.add_argument("bag", type=Path)
     p.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
+    p.add_argument("--namespace", default=None, metavar="NS",
+                   help="the solver's namespace in the bag, e.g. /gripper (default: the one "
+                        "namespace whose topics have the solver's names and types)")
     p.set_defaults(run=_plot)
 
     p = sub.add_parser("play", help="publish a bag's messages with their recorded timing")
@@ -122,11 +134,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics")
     p.add_argument("--clock", action="store_true", help="publish /clock from the log times")
+    p.add_argument("--remap", action="append", default=[], type=_remap_rule, metavar="FROM:=TO",
+                   help="publish the bag's topic FROM on TO (repeatable), e.g. "
+                        "/gripper/joint_states:=/joint_states")
     p.add_argument("--wait-subscribers", type=float, default=2.0, metavar="SECONDS",
                    help="wait at most this long for every topic to have --min-subscribers "
                         "subscribers before the first message (default 2)")
     p.add_argument("--min-subscribers", type=int, default=1, metavar="N",
                    help="subscribers to wait for on every topic (default 1)")
+    p.add_argument("--settle", type=float, default=None, metavar="SECONDS",
+                   help="then wait this long for the subscribers' side of discovery, and as "
+                        "long at the end (best-effort subscribers drop what comes earlier; "
+                        "default 1)")
     p.set_defaults(run=_play)
 
     p = sub.add_parser("record", help="record topics into a bag until Ctrl-C")

@@ -352,3 +352,73 @@ def test_bad_directories_are_one_line_errors(tmp_path, capsys):
                                           "sqlite3\n  relative_file_paths: [sqlite_0.db3]\n")
     status, _, err = _run(capsys, "info", sqlite)
     assert status == 1 and "storage 'sqlite3', not mcap" in err
+
+
+# ---- item 4: recordings of namespaced set-ups --------------------------------------------------
+
+def _namespaced(path, outputs, namespaces):
+    """``outputs`` as recorded from solver nodes in ``namespaces`` (``__ns:=/gripper``): their
+    relative topics under each namespace, /diagnostics global, /joint_states remapped global."""
+    with BagReader(outputs) as reader, BagWriter(path) as writer:
+        for msg in reader.messages():
+            for namespace in namespaces:
+                topic = msg.channel.topic
+                if topic != "/diagnostics":
+                    topic = namespace + topic
+                elif namespace != namespaces[0]:
+                    continue
+                if not writer.has_topic(topic):
+                    writer.add_topic(topic, msg.channel.type_name)
+                writer.write(topic, bytes(msg.data), msg.log_time)
+        return path
+
+
+def test_plot_and_info_find_the_solver_topics_in_a_namespace(recorded, tmp_path, capsys):
+    import numpy as np
+
+    from softfinger_ros.bag.plot import read_series
+
+    _, outputs = recorded
+    gripper = _namespaced(tmp_path / "gripper.mcap", outputs, ["/gripper"])
+    root, namespaced = read_series(outputs), read_series(gripper)
+    for name in ("theta_obj", "d_r", "d_l", "U", "I_f"):
+        assert len(root[name][0]) > 10, name
+        np.testing.assert_array_equal(namespaced[name][0], root[name][0])
+        np.testing.assert_array_equal(namespaced[name][1], root[name][1])
+    status, stdout, err = _run(capsys, "plot", gripper, "--out", tmp_path / "png")
+    assert status == 0, err
+    assert (tmp_path / "png" / "fig10.png").stat().st_size > 10_000
+    status, stdout, _ = _run(capsys, "info", gripper)
+    assert status == 0 and "Solver topics in:  /gripper/\n" in stdout
+    status, stdout, _ = _run(capsys, "info", outputs)
+    assert status == 0 and "Solver topics in:  /\n" in stdout
+
+
+def test_two_grippers_need_a_namespace(recorded, tmp_path, capsys):
+    import numpy as np
+
+    from softfinger_ros.bag.plot import read_series
+    from softfinger_ros.bag.topics import solver_topics
+
+    _, outputs = recorded
+    both = _namespaced(tmp_path / "two.mcap", outputs, ["/left_hand", "/right_hand"])
+    status, _, err = _run(capsys, "plot", both, "--out", tmp_path)
+    assert status == 1 and err == (f"softfinger: error: {both}: solver topics in several "
+                                   f"namespaces (/left_hand/, /right_hand/): choose one with "
+                                   f"--namespace")
+    status, _, err = _run(capsys, "plot", both, "--out", tmp_path / "png", "--namespace",
+                          "right_hand")
+    assert status == 0, err
+    np.testing.assert_array_equal(read_series(both, "/left_hand/")["d_r"][1],
+                                  read_series(outputs)["d_r"][1])
+    with BagReader(both) as reader:
+        prefix, topics = solver_topics(reader.all_channels(), "/right_hand")
+    assert prefix == "/right_hand/" and topics == {
+        "object_pose": "/right_hand/object_pose",
+        "fingertip_displacements": "/right_hand/fingertip_displacements",
+        "potential_energy": "/right_hand/potential_energy",
+        "solver_status": "/right_hand/solver_status", "diagnostics": "/diagnostics"}
+    status, _, err = _run(capsys, "plot", both, "--out", tmp_path, "--namespace", "/nobody")
+    assert status == 1 and "no /nobody/potential_energy: not an outputs bag" in err
+    status, stdout, _ = _run(capsys, "info", both)
+    assert "Solver topics in:  /left_hand/, /right_hand/\n" in stdout

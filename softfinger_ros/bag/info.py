@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .reader import BagError, BagReader
+from .topics import solver_namespaces
 
 
 @dataclass
@@ -20,6 +21,7 @@ class BagInfo:
     start_ns: int = 0
     end_ns: int = 0
     topics: dict[str, list] = field(default_factory=dict)   # topic -> [type, count, encoding]
+    solver_namespaces: list[str] = field(default_factory=list)   # where solver topics are
     has_rosbag2_metadata: bool = False
     compression: set[str] = field(default_factory=set)
     error: str = ""          # why the bag could not be read to its end
@@ -43,6 +45,7 @@ class BagInfo:
                  f"Start:             {self.start_ns / 1e9:.9f} s",
                  f"End:               {self.end_ns / 1e9:.9f} s",
                  f"Messages:          {self.message_count}",
+                 f"Solver topics in:  {', '.join(self.solver_namespaces) or 'none'}",
                  "Topic information:"]
         for topic, (type_name, count, encoding) in sorted(self.topics.items()):
             lines.append(f"  Topic: {topic:<{width}} | Type: {type_name} | Count: {count} | "
@@ -73,6 +76,7 @@ def bag_info(path: str | Path) -> BagInfo:
         info.warning = reader.summary_problem
         info.has_rosbag2_metadata = ("rosbag2" in reader.metadata
                                      or (path.is_dir() and (path / "metadata.yaml").is_file()))
+        info.solver_namespaces = list(solver_namespaces(reader.channels.values()))
         for channel in reader.channels.values():
             entry = info.topics.setdefault(channel.topic, [channel.type_name, 0,
                                                            channel.message_encoding])

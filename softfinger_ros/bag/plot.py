@@ -9,6 +9,8 @@
   so when the bag has none. I_f is placed at its status's ``state stamp [s]``: a live
   stability node stamps /diagnostics with its own clock.
 
+The topics are found by type and name (:func:`.topics.solver_topics`), so a recording of a
+namespaced set-up (``/gripper/object_pose`` ...) plots too; ``namespace`` picks one of several.
 Streams the bag once; keeps one float per sample and series. No rclpy.
 """
 from __future__ import annotations
@@ -26,12 +28,13 @@ from . import cdr  # noqa: E402
 from ..nodes.messages import stamp_to_ns, yaw_from_quaternion  # noqa: E402
 from ..nodes.tasks import STATE_STAMP_KEY, parse_stamp  # noqa: E402
 from .reader import BagError, BagReader  # noqa: E402
+from .topics import solver_topics  # noqa: E402
 
-TOPICS = {"/object_pose", "/fingertip_displacements", "/potential_energy", "/diagnostics"}
 _I_F = re.compile(r"\bI_f\b")      # e.g. "generable wrench I_f [N]" of the stability node
 
 
-def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def read_series(path: str | Path, namespace: str | None = None
+                ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """name -> (stamp [s since the first stamp], value) for theta_obj, d_r, d_l, U, I_f."""
     series: dict[str, tuple[list, list]] = {k: ([], []) for k in ("theta_obj", "d_r", "d_l", "U", "I_f")}
 
@@ -41,17 +44,19 @@ def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
     try:
         with BagReader(path) as reader:
-            for msg in reader.messages(TOPICS, check_order=False):
-                topic = msg.channel.topic
-                if topic == "/object_pose":
+            prefix, topics = solver_topics(reader.all_channels(), namespace, path)
+            role = {topic: name for name, topic in topics.items() if name != "solver_status"}
+            for msg in reader.messages(set(role), check_order=False):
+                topic = role[msg.channel.topic]
+                if topic == "object_pose":
                     pose = cdr.decode_pose_stamped(msg.data)
                     add("theta_obj", stamp_to_ns(pose.header.stamp),
                         yaw_from_quaternion(*pose.pose.orientation))
-                elif topic == "/fingertip_displacements":
+                elif topic == "fingertip_displacements":
                     disp = cdr.decode_joint_state(msg.data)
                     add("d_r", stamp_to_ns(disp.header.stamp), disp.position[0])
                     add("d_l", stamp_to_ns(disp.header.stamp), disp.position[1])
-                elif topic == "/potential_energy":
+                elif topic == "potential_energy":
                     add("U", msg.log_time, cdr.decode_float64(msg.data))
                 else:
                     diag = cdr.decode_diagnostic_array(msg.data)
@@ -67,7 +72,8 @@ def read_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     except cdr.CdrError as exc:     # a message that is not the type its channel says
         raise BagError(f"{path}: {exc}") from None
     if not series["U"][0]:
-        raise BagError(f"{path}: no /potential_energy: not an outputs bag (run softfinger process)")
+        raise BagError(f"{path}: no {prefix}potential_energy: not an outputs bag (run softfinger "
+                       f"process)")
     if len(series["U"][0]) == len(series["d_r"][0]):
         # Float64 has no header: the solver publishes energy and displacements for the same
         # inputs in the same order, so the k-th energy has the k-th displacement's stamp
@@ -84,9 +90,10 @@ def _matched(series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return common, va[ia], vb[ib]
 
 
-def plot_outputs(path: str | Path, out_dir: str | Path = ".") -> list[Path]:
+def plot_outputs(path: str | Path, out_dir: str | Path = ".", namespace: str | None = None
+                 ) -> list[Path]:
     """Write fig10.png and timeseries.png into ``out_dir``; returns their paths."""
-    series = read_series(path)
+    series = read_series(path, namespace)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 

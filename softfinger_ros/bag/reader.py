@@ -341,6 +341,22 @@ class BagReader:
         self.schemas, self._file_channels = {}, {}
         return list(found.values())
 
+    def all_channels(self) -> list[Channel]:
+        """The bag's channels before reading its messages: from the summaries, or when one is
+        missing or corrupted from a scan of the data (of what precedes any damage)."""
+        channels = self.summary_channels()
+        if channels is None:
+            scan = BagReader(self.path)
+            try:
+                for _ in scan.messages(check_order=False):
+                    pass
+            except BagError:
+                pass
+            finally:
+                scan.close()
+            channels = list(scan.channels.values())
+        return channels
+
     def _chunk_records(self, body: bytes, start: int) -> Iterator[tuple[int, memoryview]]:
         _, _, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
         compression, pos = _string(body, 28)
