@@ -196,6 +196,8 @@ def test_a_corrupted_summary_is_not_trusted(tmp_path, capsys):
     assert "Count: 30 " in out and "summary section" in out and "CRC mismatch" in out
     with BagReader(bad) as reader:
         assert reader.summary_channels() is None         # play falls back to the data
+        [channel] = reader.all_channels()
+        assert (channel.topic, channel.type_name) == ("/joint_states", schemas.JOINT_STATE)
     with BagReader(bag) as reader:
         [channel] = reader.summary_channels()
         assert (channel.topic, channel.type_name) == ("/joint_states", schemas.JOINT_STATE)
