@@ -66,7 +66,7 @@ class ProcessSummary:
 
     @property
     def solved(self) -> int:
-        return sum(n for case, n in self.cases.items() if not InputCase(case).rejected)
+        return sum(n for case, n in self.cases.items() if InputCase(case).solved)
 
 
 def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dict[str, Any]]:

@@ -16,7 +16,9 @@ from ..fingertip import HemisphericalFingertip
 from ..gripper import TwoFingerGripper
 from ..params import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH, PAPER_FINGER_LENGTH,
                       PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS)
-from .pipeline import JointMapping
+from .pipeline import JointMapping, bounded
+
+MAX_OFFSET = 5.0   # [m] |object_offset| per element: the largest length of the model (W_fi, L)
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
@@ -58,7 +60,8 @@ MODEL = (
     ParamSpec("object_offset", [0.0, 0.0],
               "point reported as object_pose, offset from the object's centre [m]: "
               "[along the left face's inward normal, along the face]; "
-              "[-object_width/2, 0] is the paper's reference point on the left face"),
+              "[-object_width/2, 0] is the paper's reference point on the left face; each element "
+              "within +-5 m"),
 )
 
 MAPPING = (
@@ -72,6 +75,11 @@ MAPPING = (
               "(model angle = sign * (position - offset)) [rad]", (-2 * math.pi, 2 * math.pi)),
     ParamSpec("left_offset", 0.0, "driver position of the left joint with the finger parallel "
               "(model angle = sign * (position - offset)) [rad]", (-2 * math.pi, 2 * math.pi)),
+    ParamSpec("min_angle", -0.5 * math.pi, "smallest closing angle of either finger (after the "
+              "mapping) that is solved; a JointState outside [min_angle, max_angle] is refused "
+              "as 'angle out of range' [rad]", (-math.pi, math.pi)),
+    ParamSpec("max_angle", 0.5 * math.pi, "largest closing angle of either finger (after the "
+              "mapping) that is solved [rad]", (-math.pi, math.pi)),
 )
 
 HARDWARE_ID = ParamSpec("hardware_id", "softfinger_gripper",
@@ -139,6 +147,63 @@ STABILITY = MODEL + MAPPING + (
 ) + FAMILIES
 
 
+_TYPE_NAMES = {float: "a double (written with a decimal point)", int: "an integer",
+               str: "a string", bool: "a bool", list: "a list of doubles"}
+
+
+def _preview(value: Any) -> str:
+    return bounded(repr(value), 60)
+
+
+def check_value(spec: ParamSpec, value: Any) -> None:
+    """ValueError unless ``value`` has the type of ``spec``'s descriptor and lies in its range,
+    as rclpy enforces them (an int or a bool is not a double, a bool is not an integer)."""
+    kind = type(spec.default)
+    if kind is list:
+        ok = isinstance(value, list) and all(type(v) is float for v in value)
+    else:
+        ok = type(value) is kind
+    if not ok:
+        raise ValueError(f"{spec.name} must be {_TYPE_NAMES[kind]}, got {_preview(value)}")
+    if spec.range is None:
+        return
+    lo, hi, *step = spec.range
+    if kind is int:
+        inside = lo <= value <= hi and (value - lo) % (step[0] if step else 1) == 0
+        allowed = f"{lo}..{hi}" + (f" in steps of {step[0]}" if step else "")
+    else:
+        inside = lo <= value <= hi          # False for NaN, as in rclpy
+        allowed = f"[{lo:g}, {hi:g}]"
+    if not inside:
+        raise ValueError(f"{spec.name} must be in {allowed}, got {_preview(value)}")
+
+
+def check_values(values: dict[str, Any], specs) -> None:
+    """:func:`check_value` for every spec (ValueError naming the first bad parameter)."""
+    for spec in specs:
+        check_value(spec, values[spec.name])
+
+
+def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping, str]:
+    """(gripper, mapping, frame_id) of solver_node's parameter values, checked as solver_node
+    checks them (start-up, run-time changes and ``softfinger process``); ValueError."""
+    check_values(values, SOLVER)
+    gripper, mapping = model_from_values(values)
+    if not values["frame_id"]:
+        raise ValueError("frame_id must not be empty")
+    return gripper, mapping, values["frame_id"]
+
+
+def describe_model(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
+    """One line: the model's parameters and the joint mapping (for the start-up log line)."""
+    tip, (w, h), m = gripper.fingertip, gripper.object_offset, mapping
+    return (f"model E={tip.young_modulus:g} Pa, a={tip.radius:g} m, L={gripper.finger_length:g} m, "
+            f"W_fi={gripper.finger_spacing:g} m, W_obj={gripper.object_width:g} m, object point "
+            f"({w:g}, {h:g}) m; joints theta_r = {m.right_sign:+d} * ({m.right_joint!r} - "
+            f"{m.right_offset:g}), theta_l = {m.left_sign:+d} * ({m.left_joint!r} - "
+            f"{m.left_offset:g}) rad, accepted in [{m.min_angle:.4g}, {m.max_angle:.4g}] rad")
+
+
 def declare(node, specs) -> None:
     """Declare ``specs`` on ``node`` (values from overrides / --params-file take precedence)."""
     for spec in specs:
@@ -152,8 +217,9 @@ def values(node, specs) -> dict[str, Any]:
 def model_from_values(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping]:
     """The gripper and the joint mapping for a parameter dict; ValueError with a reason."""
     offset = list(values["object_offset"])
-    if len(offset) != 2:
-        raise ValueError(f"object_offset must have 2 elements [m, m], got {offset!r}")
+    if len(offset) != 2 or not all(abs(float(x)) <= MAX_OFFSET for x in offset):
+        raise ValueError(bounded(f"object_offset must have 2 elements within +-{MAX_OFFSET:g} m, "
+                                 f"got {offset!r}"))
     width = float(values["object_width"])
     tip = HemisphericalFingertip(radius=float(values["fingertip_radius"]),
                                  young_modulus=float(values["young_modulus"]))
@@ -164,7 +230,8 @@ def model_from_values(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMa
     mapping = JointMapping(right_joint=str(values["right_joint"]), left_joint=str(values["left_joint"]),
                            right_sign=int(values["right_sign"]), left_sign=int(values["left_sign"]),
                            right_offset=float(values["right_offset"]),
-                           left_offset=float(values["left_offset"]))
+                           left_offset=float(values["left_offset"]),
+                           min_angle=float(values["min_angle"]), max_angle=float(values["max_angle"]))
     return gripper, mapping
 
 

@@ -28,19 +28,35 @@ class InputCase(enum.Enum):
     NO_CONTACT = "no contact"
     OUT_OF_DOMAIN = "out of validity domain"
     NO_MINIMUM = "no local minimum"
+    NON_FINITE_OUTPUT = "non-finite output"
+    OTHER_JOINTS = "other joints only"
     MISSING_JOINT = "missing finger joint"
     LENGTH_MISMATCH = "length mismatch"
+    DUPLICATE_JOINT = "duplicate joint name"
     NON_FINITE = "non-finite angle"
+    ANGLE_OUT_OF_RANGE = "angle out of range"
+
+    @property
+    def skipped(self) -> bool:
+        """The message is not for this node (e.g. an arm's joint_state_broadcaster): counted only."""
+        return self is InputCase.OTHER_JOINTS
 
     @property
     def rejected(self) -> bool:
-        """The message was malformed and not solved at all."""
-        return self in (InputCase.MISSING_JOINT, InputCase.LENGTH_MISMATCH, InputCase.NON_FINITE)
+        """The message names a finger joint but is malformed: not solved at all."""
+        return self in (InputCase.MISSING_JOINT, InputCase.LENGTH_MISMATCH,
+                        InputCase.DUPLICATE_JOINT, InputCase.NON_FINITE,
+                        InputCase.ANGLE_OUT_OF_RANGE)
+
+    @property
+    def solved(self) -> bool:
+        """The solver ran on the message's angles (whatever it found)."""
+        return not (self.skipped or self.rejected)
 
     @property
     def problem(self) -> bool:
-        """Anything but a solved, valid grasp or open fingers."""
-        return self not in (InputCase.OK, InputCase.NO_CONTACT)
+        """Anything but a solved, valid grasp, open fingers or a message for other joints."""
+        return self not in (InputCase.OK, InputCase.NO_CONTACT, InputCase.OTHER_JOINTS)
 
 
 _CASE_OF_STATUS = {GraspStatus.OK: InputCase.OK, GraspStatus.NO_CONTACT: InputCase.NO_CONTACT,
@@ -50,6 +66,22 @@ _CASE_OF_STATUS = {GraspStatus.OK: InputCase.OK, GraspStatus.NO_CONTACT: InputCa
 STAMP_BACKWARDS = "stamp went backwards"
 INPUTS_RECEIVED = "inputs received"
 COUNTER_KEYS = (INPUTS_RECEIVED, *(case.value for case in InputCase), STAMP_BACKWARDS)
+
+
+REASON_LIMIT = 200   # [characters] of a reason in logs, solver_status and /diagnostics
+
+
+def bounded(text: str, limit: int = REASON_LIMIT) -> str:
+    """``text`` cut to ``limit`` characters, saying how many were cut (reasons can quote input)."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... [{len(text) - limit} more characters cut]"
+
+
+def _names_preview(names, shown: int = 4) -> str:
+    """The first few of a JointState's names and how many there are, without copying them all."""
+    head = ", ".join(repr(str(n)[:40]) for n in names[:shown])
+    return f"[{head}{', ...' if len(names) > shown else ''}] ({len(names)} names)"
 
 
 class InputError(ValueError):
@@ -66,7 +98,7 @@ class JointMapping:
 
     ``offset`` is the driver's position at which the finger is parallel (the model's zero);
     ``sign`` is +1 if the driver's positive direction closes the finger, -1 if it opens it
-    (a mirrored mimic joint).
+    (a mirrored mimic joint). A model angle outside [``min_angle``, ``max_angle``] is refused.
     """
 
     right_joint: str = "right_finger_joint"
@@ -75,6 +107,8 @@ class JointMapping:
     left_sign: int = 1
     right_offset: float = 0.0
     left_offset: float = 0.0
+    min_angle: float = -0.5 * math.pi
+    max_angle: float = 0.5 * math.pi
 
     def __post_init__(self) -> None:
         for side in ("right", "left"):
@@ -86,27 +120,46 @@ class JointMapping:
             if not getattr(self, f"{side}_joint"):
                 raise ValueError(f"{side}_joint must not be empty")
         if self.right_joint == self.left_joint:
-            raise ValueError(f"right_joint and left_joint are both {self.right_joint!r}")
+            raise ValueError(bounded(f"right_joint and left_joint are both {self.right_joint!r}"))
+        if not (-math.pi <= self.min_angle < self.max_angle <= math.pi):
+            raise ValueError(f"min_angle < max_angle within [-pi, pi] [rad] required, got "
+                             f"{self.min_angle!r} and {self.max_angle!r}")
 
     def angles(self, msg: JointState) -> tuple[float, float]:
-        """(theta_r, theta_l) [rad] from a JointState, or InputError."""
+        """(theta_r, theta_l) [rad] from a JointState, or InputError: the single place where
+        solver_node and stability_node validate a JointState."""
         names = msg.name
+        has_r, has_l = self.right_joint in names, self.left_joint in names
+        if not (has_r or has_l):
+            raise InputError(InputCase.OTHER_JOINTS, "names neither finger joint")
         if len(msg.position) != len(names):
             raise InputError(InputCase.LENGTH_MISMATCH,
                              f"JointState has {len(names)} names but {len(msg.position)} positions")
-        try:
-            i_r = names.index(self.right_joint)
-            i_l = names.index(self.left_joint)
-        except ValueError:
-            missing = [j for j in (self.right_joint, self.left_joint) if j not in names]
-            raise InputError(InputCase.MISSING_JOINT,
-                             f"JointState lacks finger joint(s) {missing} (has {list(names)})") from None
-        p_r, p_l = float(msg.position[i_r]), float(msg.position[i_l])
+        if not (has_r and has_l):
+            missing = self.left_joint if has_r else self.right_joint
+            raise InputError(InputCase.MISSING_JOINT, bounded(
+                f"JointState lacks finger joint {missing!r} (has {_names_preview(names)})"))
+        if len(set(names)) != len(names):
+            seen, duplicates = set(), []
+            for n in names:
+                if n in seen and n not in duplicates:
+                    duplicates.append(n)
+                seen.add(n)
+            raise InputError(InputCase.DUPLICATE_JOINT, bounded(
+                f"JointState names {_names_preview(duplicates)} more than once"))
+        p_r, p_l = float(msg.position[names.index(self.right_joint)]), float(
+            msg.position[names.index(self.left_joint)])
         if not (math.isfinite(p_r) and math.isfinite(p_l)):
             raise InputError(InputCase.NON_FINITE,
-                             f"non-finite finger position(s): {self.right_joint}={p_r}, "
-                             f"{self.left_joint}={p_l}")
-        return self.right_sign * (p_r - self.right_offset), self.left_sign * (p_l - self.left_offset)
+                             f"non-finite finger position(s): right={p_r}, left={p_l}")
+        theta_r = self.right_sign * (p_r - self.right_offset)
+        theta_l = self.left_sign * (p_l - self.left_offset)
+        if not (self.min_angle <= theta_r <= self.max_angle
+                and self.min_angle <= theta_l <= self.max_angle):
+            raise InputError(InputCase.ANGLE_OUT_OF_RANGE,
+                             f"closing angle(s) theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad "
+                             f"outside [{self.min_angle:.6g}, {self.max_angle:.6g}] rad")
+        return theta_r, theta_l
 
 
 def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
@@ -161,11 +214,16 @@ class SolverPipeline:
         return model_signature(self.gripper, self.mapping)
 
     def handle(self, msg: JointState) -> HandleResult:
+        """One input: every check (``JointMapping.angles``), the solve, and a guard that nothing
+        non-finite is published (then the case is ``NON_FINITE_OUTPUT`` and nothing is)."""
         self.counters[INPUTS_RECEIVED] += 1
         stamp_ns = stamp_to_ns(msg.header.stamp)
         try:
             theta_r, theta_l = self.mapping.angles(msg)
         except InputError as error:
+            if error.case.skipped:    # not for this node: no episode, no stamp, no status change
+                self.counters[error.case.value] += 1
+                return HandleResult(error.case, stamp_ns)
             return self._finish(HandleResult(error.case, stamp_ns, reason=str(error)))
         restarted = self.last_stamp_ns is not None and stamp_ns < self.last_stamp_ns
         if restarted:
@@ -181,6 +239,12 @@ class SolverPipeline:
         elif case is InputCase.NO_MINIMUM:
             reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
                       f"theta_l={theta_l:.6g} rad: the object is squeezed out")
+        elif case is InputCase.OK and not _finite_outputs(state):
+            return self._finish(HandleResult(
+                InputCase.NON_FINITE_OUTPUT, stamp_ns, restarted=restarted,
+                reason=f"the solution at theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad is not "
+                       f"finite (x={state.x!r}, y={state.y!r}, energy={state.energy!r}): "
+                       "nothing published"))
         result = HandleResult(case, stamp_ns, state, self.outputs(state, msg.header.stamp),
                               restarted=restarted, reason=reason)
         return self._finish(result)
@@ -195,8 +259,15 @@ class SolverPipeline:
         result.new_episode = result.case is not self.last_case
         self.last_case = result.case
         if result.reason:
+            result.reason = bounded(result.reason)
             self.last_reason = result.reason
         return result
+
+
+def _finite_outputs(state: GraspState) -> bool:
+    """Whether every value solver_outputs would publish for a solved ``state`` is finite."""
+    return all(math.isfinite(v) for v in (state.x, state.y, state.theta_obj, state.d_r, state.d_l,
+                                          state.energy, state.force_r, state.force_l))
 
 
 @dataclass(frozen=True)

@@ -13,15 +13,22 @@ All the work is done by :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`.
 """
 from __future__ import annotations
 
+import argparse
+import re
+import signal
 import sys
 import time
+from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -32,18 +39,17 @@ from .tasks import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
 STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
 
 
-def _model(values) -> tuple:
-    """(gripper, mapping, frame_id) for the parameter values; ValueError with a reason."""
-    gripper, mapping = parameters.model_from_values(values)
-    if not values["frame_id"]:
-        raise ValueError("frame_id must not be empty")
-    return gripper, mapping, values["frame_id"]
+def node_label(node: Node) -> str:
+    """The node's fully qualified name without the leading slash, the first part of its status
+    names: ``solver_node`` in the root namespace, ``gripper/solver_node`` in ``/gripper``, so the
+    statuses of several grippers differ."""
+    return node.get_fully_qualified_name().lstrip("/")
 
 
 def input_qos(depth: int) -> QoSProfile:
@@ -57,9 +63,9 @@ class SolverNode(Node):
         super().__init__(node_name, **kwargs)
         parameters.declare(self, parameters.SOLVER)
         values = parameters.values(self, parameters.SOLVER)
-        self.pipeline = SolverPipeline(*_model(values))   # a bad YAML fails loudly here
+        self.pipeline = SolverPipeline(*parameters.solver_config(values))  # bad YAML: ValueError
         self._hardware_id = values["hardware_id"]
-        self._status_name = f"{self.get_name()}: solver"
+        self._status_name = f"{node_label(self)}: solver"
         self._last_log: dict[object, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -67,19 +73,22 @@ class SolverNode(Node):
         self.disp_pub = self.create_publisher(JointState, "fingertip_displacements", OUTPUT_QOS)
         self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, "solver_status", STATUS_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                 input_qos(values["input_queue_depth"]))
+        self.joint_sub = self.create_subscription(JointState, "joint_states", self._on_joint_state,
+                                                  input_qos(values["input_queue_depth"]))
         self._status_timer = self.create_timer(values["status_period"], self.publish_status)
         self._status_pending = False
         self._last_status = -float("inf")
         self.create_timer(STATUS_MIN_INTERVAL, self._flush_status)
         self.publish_status()
+        self.get_logger().info(startup_line(
+            parameters.describe_model(self.pipeline.gripper, self.pipeline.mapping),
+            [self.joint_sub], [self.pose_pub, self.disp_pub, self.energy_pub, self.status_pub]))
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, changes) -> SetParametersResult:
         values = parameters.merged(self, parameters.SOLVER, changes)
         try:
-            gripper, mapping, frame_id = _model(values)
+            gripper, mapping, frame_id = parameters.solver_config(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         # single-threaded executor: no input is handled between this swap and the next message
@@ -144,8 +153,29 @@ class SolverNode(Node):
             self.get_clock().now().nanoseconds))
 
 
-def spin(node: Node, executor_name: str = "events") -> None:
-    """Spin ``node`` until shutdown (SIGINT) with the chosen executor."""
+def startup_line(model: str, subscriptions, publishers) -> str:
+    """The one start-up log line: the model, the joint mapping and the resolved topics."""
+    return (f"{model}; subscribes {', '.join(s.topic_name for s in subscriptions)}; "
+            f"publishes {', '.join(p.topic_name for p in publishers)}")
+
+
+class _StopRequest:
+    """SIGINT and SIGTERM only set a flag that the spin loop checks between callbacks, so no
+    callback is interrupted (no KeyboardInterrupt inside rclpy, no publish on a shut-down
+    context) and the node exits with status 0."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._request)
+
+    def _request(self, signum, frame) -> None:
+        self.requested = True
+
+
+def spin(node: Node, executor_name: str = "events", stop: _StopRequest | None = None) -> None:
+    """Spin ``node`` with the chosen executor until ``stop`` is requested or the context shuts
+    down, then destroy it and shut the context down."""
     if executor_name == "events":
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor(context=node.context)
@@ -153,12 +183,10 @@ def spin(node: Node, executor_name: str = "events") -> None:
         executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
-        if executor_name == "events":
-            # EventsExecutor.spin() of rclpy 7.1 does not return when the context shuts down
-            while node.context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        else:
-            executor.spin()
+        # spin_once in a loop: EventsExecutor.spin() of rclpy 7.1 does not return when the
+        # context shuts down, and the loop checks the stop flag every 0.1 s at most
+        while node.context.ok() and not (stop is not None and stop.requested):
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -167,33 +195,49 @@ def spin(node: Node, executor_name: str = "events") -> None:
         rclpy.try_shutdown(context=node.context)
 
 
-def executor_from_args(argv) -> str:
-    """``--executor events|single`` among the non-ROS arguments.
+def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=prog, description=description,
+        usage=f"{prog} [-h] [--executor {{events,single}}] [--ros-args ...]",
+        epilog="ROS arguments follow --ros-args, e.g. --ros-args --params-file "
+               "config/softfinger.yaml -p frame_id:=my_base -r __ns:=/gripper")
+    parser.add_argument("--executor", choices=("events", "single"), default="events",
+                        help="events (default: rclpy.experimental.EventsExecutor, lossless at "
+                             "1 kHz in bench/bench_nodes.py) or single (SingleThreadedExecutor)")
+    return parser
 
-    Default ``events`` (rclpy.experimental.EventsExecutor): bench/bench_nodes.py measured it
-    lossless at 1 kHz with a latency close to a trivial relay, where SingleThreadedExecutor
-    falls behind and drops input (README.md, Benchmark of bench_nodes.py).
-    """
-    args = rclpy.utilities.remove_ros_args(argv)
-    if "--executor" in args:
-        i = args.index("--executor")
-        if i + 1 < len(args) and args[i + 1] in ("single", "events"):
-            return args[i + 1]
-        raise SystemExit("--executor must be 'single' or 'events'")
-    return "events"
+
+def executor_from_args(argv, prog: str = "solver_node", description: str = "") -> str:
+    """``--executor events|single`` among the non-ROS arguments; ``-h`` prints the usage and
+    exits 0, an unknown argument prints it and exits 2."""
+    args = rclpy.utilities.remove_ros_args(argv)[1:]
+    return _argument_parser(prog, description).parse_args(args).executor
+
+
+def one_line(error: BaseException) -> str:
+    """An exception as one line, without rcl's source locations (``, at /src/x.c:12``)."""
+    text = re.sub(r",? at \S+\.(?:c|cpp):\d+", "", str(error))
+    return " ".join(text.split()) or type(error).__name__
+
+
+START_UP_ERRORS = (RCLError, ParameterException, NameValidationException, ValueError, TypeError)
 
 
 def run_node(node_class, args=None) -> None:
-    """Console-script body: init rclpy, build ``node_class()``, spin until shutdown or SIGINT."""
-    argv = sys.argv if args is None else args
-    executor_name = executor_from_args(argv)
-    rclpy.init(args=argv)
+    """Console-script body: parse the arguments, init rclpy, build ``node_class()``, spin until
+    SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1."""
+    argv = sys.argv if args is None else list(args)
+    prog = Path(argv[0]).name if argv else node_class.__name__
+    description = (sys.modules[node_class.__module__].__doc__ or "").strip().splitlines()[0]
+    executor_name = executor_from_args(argv, prog, description)
+    stop = _StopRequest()
     try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         node = node_class()
-    except Exception:
+    except START_UP_ERRORS as error:
         rclpy.try_shutdown()
-        raise
-    spin(node, executor_name)
+        raise SystemExit(f"{prog}: error: {one_line(error)}") from None
+    spin(node, executor_name, stop)
 
 
 def main(args=None) -> None:

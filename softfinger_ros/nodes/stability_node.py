@@ -6,7 +6,8 @@ Subscribes ``joint_states`` (best effort), ``fingertip_displacements``, ``object
 ``solver_status`` (solver_node's outputs) and joins them by header.stamp into exactly the state
 the solver published (:class:`~softfinger_ros.nodes.pipeline.StateJoiner`); it never re-solves.
 Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status per task, named
-``"<node name>: <task>"``: ``energy well``, ``solver`` and the four stability-index families
+``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
+``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``, ``solver`` and the four stability-index families
 ``contact stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``
 (:mod:`.stability_tasks`; the last one rate-limited by ``wrench_period``). More status families
 plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
@@ -26,7 +27,7 @@ from ..gripper import GraspState, GraspStatus
 from . import parameters
 from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from .pipeline import INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature
-from .solver_node import STATUS_QOS, input_qos, run_node
+from .solver_node import STATUS_QOS, input_qos, node_label, run_node, startup_line
 from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
@@ -35,6 +36,7 @@ SOLVER_OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE
                                durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+OTHER_JOINTS_KEY = InputCase.OTHER_JOINTS.value
 _PLACEHOLDER = {InputCase.OUT_OF_DOMAIN.name: GraspStatus.OUT_OF_DOMAIN,
                 InputCase.NO_MINIMUM.name: GraspStatus.NO_MINIMUM}
 
@@ -50,7 +52,7 @@ class StabilityNode(Node):
         self.solver_values: dict[str, str] = {}
         self._last_life = -float("inf")     # monotonic time the solver last showed progress
         self._inputs_seen: int | None = None
-        self.updater = DiagnosticUpdater(self.get_name(), self.hardware_id)
+        self.updater = DiagnosticUpdater(node_label(self), self.hardware_id)
         self._solver_task = SolverTask(model_signature(self.gripper, self.mapping))
         self.add_task(DiagnosticTask(ENERGY_WELL, energy_well_task))
         self.add_task(DiagnosticTask(SOLVER, self._solver_task, needs_state=False))
@@ -58,19 +60,23 @@ class StabilityNode(Node):
             self.add_task(task)
 
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                 input_qos(100))
-        self.create_subscription(JointState, "fingertip_displacements", self._on_displacements,
-                                 SOLVER_OUTPUT_QOS)
-        self.create_subscription(PoseStamped, "object_pose", self._on_pose, SOLVER_OUTPUT_QOS)
-        self.create_subscription(DiagnosticArray, "solver_status", self._on_solver_status,
-                                 STATUS_QOS)
+        subscriptions = [
+            self.create_subscription(JointState, "joint_states", self._on_joint_state,
+                                     input_qos(100)),
+            self.create_subscription(JointState, "fingertip_displacements",
+                                     self._on_displacements, SOLVER_OUTPUT_QOS),
+            self.create_subscription(PoseStamped, "object_pose", self._on_pose, SOLVER_OUTPUT_QOS),
+            self.create_subscription(DiagnosticArray, "solver_status", self._on_solver_status,
+                                     STATUS_QOS)]
         self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
+        self.get_logger().info(startup_line(
+            parameters.describe_model(self.gripper, self.mapping), subscriptions, [self.diag_pub]))
 
     # -- configuration ----------------------------------------------------------------------
     def _configure(self, values) -> None:
         """Build everything from ``values`` first (ValueError/TypeError with a reason, nothing
         changed), then swap it in."""
+        parameters.check_values(values, parameters.STABILITY)
         gripper, mapping = parameters.model_from_values(values)
         family_config = family_config_from_values(values)
         self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
@@ -125,8 +131,8 @@ class StabilityNode(Node):
             return
         values = {kv.key: kv.value for kv in msg.status[0].values}
         self.solver_values = values
-        try:
-            inputs = int(values.get(INPUTS_KEY, "0"))
+        try:    # messages for other joints only are no sign that the gripper's driver is alive
+            inputs = int(values.get(INPUTS_KEY, "0")) - int(values.get(OTHER_JOINTS_KEY, "0"))
         except ValueError:
             return
         if self._inputs_seen is not None and inputs != self._inputs_seen:

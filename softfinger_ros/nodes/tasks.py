@@ -133,6 +133,8 @@ def _solver_level(case: InputCase | None) -> tuple[bytes, str]:
         return OK, "waiting for input"
     if case.rejected:
         return ERROR, f"input rejected: {case.value}"
+    if case is InputCase.NON_FINITE_OUTPUT:
+        return ERROR, f"nothing published: {case.value}"
     if case.problem:
         return WARN, f"no valid grasp: {case.value}"
     return OK, case.value
