@@ -2,8 +2,11 @@
 # package's default widths. ROS 2 params file; load it into both nodes with
 #   ros2 run softfinger_ros solver_node --ros-args --params-file <this file>
 #   ros2 run softfinger_ros stability_node --ros-args --params-file <this file>
-# The model and the joint mapping are shared ("/**" matches every node): both nodes must use the
-# same values, or stability_node reports ERROR ("model matches solver": false).
+# One "/**" section (it matches every node, in any namespace): each node takes the parameters it
+# declares and ignores the others. The model and the joint mapping are shared: both nodes must
+# use the same values, or stability_node reports ERROR ("model matches solver": false).
+# Everything is in "/**" so that -p on the command line wins over this file: rcl applies a
+# node-specific section (e.g. "/**/solver_node") after "/**", where -p values go.
 # Doubles must be written with a decimal point (304000.0, not 304000).
 /**:
   ros__parameters:
@@ -21,16 +24,16 @@
     left_sign: 1
     right_offset: 0.0
     left_offset: 0.0
+    min_angle: -1.5707963267948966 # [rad] closing angles outside [min_angle, max_angle] are refused
+    max_angle: 1.5707963267948966
     hardware_id: softfinger_gripper
 
-/**/solver_node:                  # any namespace: also a node started with __ns:=/gripper
-  ros__parameters:
+    # solver_node
     frame_id: gripper_base
     status_period: 1.0             # [s] solver_status heartbeat
     input_queue_depth: 1000        # joint_states queue [messages]: 1 s at 1 kHz; every sample is solved in order
 
-/**/stability_node:
-  ros__parameters:
+    # stability_node
     publish_rate: 1.0              # /diagnostics [Hz]
     stale_timeout: 3.0             # [s] without solver output -> STALE
     warn_depth_margin_ratio: 0.25  # WARN when a - d < 0.25 a

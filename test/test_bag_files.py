@@ -353,7 +353,7 @@ def test_malformed_message_names_the_file_and_keeps_what_precedes_it(tmp_path, c
 
 
 @pytest.mark.parametrize("text, what", [("solver_node:\n  ros__parameters:\n    right_sign: 3\n",
-                                         "right_sign must be 1 or -1"),
+                                         "right_sign must be in -1..1 in steps of 2"),
                                         ("solver_node: [\n", "not a ROS 2 params file"),
                                         ("- 1\n", "not a ROS 2 params file")])
 def test_bad_params_file_names_the_file(tmp_path, capsys, text, what):

@@ -23,14 +23,12 @@ No middleware: no rclpy import.
 """
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ..nodes import parameters
+from ..nodes.params_file import node_values, read_params_file, section_matches  # noqa: F401
 from ..nodes.diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from ..gripper import GraspState, GraspStatus
 from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z
@@ -71,32 +69,13 @@ class ProcessSummary:
 
 def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
     """(solver_node, stability_node) parameter values: the defaults, overridden by a ROS 2 params
-    file's ``/**`` and node sections (e.g. config/softfinger.yaml)."""
-    solver = {spec.name: spec.default for spec in parameters.SOLVER}
-    stability = {spec.name: spec.default for spec in parameters.STABILITY}
-    if params_file is not None:
-        try:
-            content = yaml.safe_load(Path(params_file).read_text()) or {}
-        except yaml.YAMLError as exc:       # its message spans lines: keep the error one line
-            raise ValueError(f"{params_file}: not a ROS 2 params file: "
-                             f"{' '.join(str(exc).split())}") from None
-        if not isinstance(content, dict):
-            raise ValueError(f"{params_file}: not a ROS 2 params file (no map of node sections)")
-        for section, body in content.items():   # in file order: later sections win, as in rcl
-            values = (body or {}).get("ros__parameters") or {} if isinstance(body, dict) else {}
-            for node, target in ((SOLVER_NODE, solver), (STABILITY_NODE, stability)):
-                if section_matches(str(section), f"/{node}"):
-                    target.update({k: v for k, v in values.items() if k in target})
-    return solver, stability
-
-
-def section_matches(section: str, node_fqn: str) -> bool:
-    """Whether a params-file section applies to the node ``node_fqn`` (e.g. ``/solver_node``), as
-    rcl matches them: a name without a leading slash is in the root namespace, ``/**`` stands for
-    any number of namespace tokens, ``*`` for one token."""
-    pattern = section if section.startswith("/") else "/" + section
-    regex = re.escape(pattern).replace(r"/\*\*", "(/[^/]+)*").replace(r"\*", "[^/]+")
-    return re.fullmatch(regex, node_fqn) is not None
+    file's sections that match ``/solver_node`` and ``/stability_node`` as rcl matches them
+    (:mod:`~softfinger_ros.nodes.params_file`: bounded YAML, one-line ValueError). The values are
+    checked by the nodes' own code when they are used (``parameters.solver_config``,
+    ``parameters.check_values``)."""
+    sections = [] if params_file is None else read_params_file(params_file)
+    return (node_values(sections, f"/{SOLVER_NODE}", parameters.SOLVER),
+            node_values(sections, f"/{STABILITY_NODE}", parameters.STABILITY))
 
 
 def encoded_outputs(state: GraspState, stamp, frame_id: str
@@ -155,6 +134,7 @@ class _Stability:
     the wall-clock measurements (:data:`WALL_CLOCK_KEYS`) left out."""
 
     def __init__(self, values: dict[str, Any]):
+        parameters.check_values(values, parameters.STABILITY)    # as stability_node does
         self.gripper, self.mapping = parameters.model_from_values(values)
         self.period_ns = round(1e9 / float(values["publish_rate"]))
         self.stale_ns = round(float(values["stale_timeout"]) * 1e9)
@@ -186,6 +166,8 @@ class _Stability:
 def _next_tick(due: int | None, t: int, period: int) -> int:
     """When a periodic timer that fired at ``t`` is due next: a ``period`` after its previous
     due time (after ``t`` the first time), skipping the periods the bag's time has jumped."""
+    if period <= 0:
+        raise ValueError(f"a timer period must be > 0 ns, got {period}")
     due = (t if due is None else due) + period
     while due <= t:
         due += period
@@ -202,7 +184,7 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     in_path = Path(in_path)
     solver_values, stability_values = load_parameters(params_file)
     try:
-        gripper, mapping = parameters.model_from_values(solver_values)
+        gripper, mapping, _ = parameters.solver_config(solver_values)   # as solver_node does
         stability = _Stability(stability_values)
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
