@@ -1,13 +1,32 @@
-"""Test isolation: every test run gets its own ROS_DOMAIN_ID and localhost-only discovery.
+"""Test isolation: every test run gets a ROS domain of its own and localhost-only discovery.
 
-Set before rclpy is imported anywhere, so DDS traffic never leaves this machine and concurrent
-runs (developers, CI) do not see each other's nodes.
+Set before rclpy is imported anywhere, so the suite never touches the user's ROS graph (their
+ROS_DOMAIN_ID is never used, even next to a live system), DDS traffic never leaves this machine
+and concurrent runs (developers, CI, parallel sessions) do not see each other's nodes.
 """
 import os
 
-# Domain IDs 1..100 are safe for any participant count on Linux; derive one from the PID.
-os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+USER_ROS_DOMAIN_ID = os.environ.get("ROS_DOMAIN_ID")
+SAFE_DOMAINS = range(1, 102)   # 0..101 are safe for any participant count on Linux; 0 is default
+
+
+def suite_domain_id(environ, pid: int) -> int:
+    """``SOFTFINGER_TEST_DOMAIN_ID`` if set (separates concurrent runs on purpose), else one
+    derived from the PID in 1..101 that is not the user's ROS_DOMAIN_ID (nor the default 0)."""
+    explicit = environ.get("SOFTFINGER_TEST_DOMAIN_ID", "").strip()
+    if explicit:
+        domain = int(explicit)
+        if not 0 <= domain <= 232:
+            raise ValueError(f"SOFTFINGER_TEST_DOMAIN_ID must be in 0..232, got {explicit!r}")
+        return domain
+    user = environ.get("ROS_DOMAIN_ID", "").strip()
+    candidates = [d for d in SAFE_DOMAINS if str(d) != user]
+    return candidates[pid % len(candidates)]
+
+
+os.environ["ROS_DOMAIN_ID"] = str(suite_domain_id(os.environ, os.getpid()))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_STATIC_PEERS", None)      # no unicast peers of the user's set-up either
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
