@@ -186,8 +186,9 @@ def test_process_diagnostics_report_the_solver_state_at_their_stamp(tmp_path):
         assert stamp == t and float(values["energy [J]"]) == energy_at[stamp]
         assert "evaluation time [ms]" not in values      # wall clock: left out offline
         assert values["report age [s]"] == "0.0"          # evaluated at every publication
-        levels.append(well.level)
-    assert levels[0] == 1 and set(levels[1:]) == {0}     # no contact at t = 0, then stable
+        levels.append((well.level, values["grasp status"]))
+    # no contact at t = 0 (an open gripper is OK, not a warning), then stable
+    assert levels[0] == (0, "no_contact") and set(levels[1:]) == {(0, "ok")}
 
 
 def test_console_script_runs(tmp_path):

@@ -136,7 +136,11 @@ def test_fingers_open_no_contact(ros):
     disp = rig.rec.disps[-1]
     assert list(disp.position) == [0.0, 0.0] and list(disp.effort) == [0.0, 0.0]
     assert rig.rec.energies[-1].data == 0.0
-    rig.wait_status("energy well", lambda s, v: s.level == WARN and v["grasp status"] == "no_contact")
+    # an open, idle gripper is not a warning, for every family that needs a grasp
+    for task in ("energy well", "contact stiffness", "slip/roll", "manipulability",
+                 "generable wrench"):
+        rig.wait_status(task, lambda s, v: s.level == OK and v["grasp status"] == "no_contact")
+        assert "no contact" in rig.status(task).message
     assert 2_000_000_000 not in rig.stamps(rig.rec.poses)
     assert rig.solver.pipeline.counters["no contact"] == 1
     rig.wait_status("solver", lambda s, v: v.get("no contact") == "1" and s.level == OK)

@@ -48,14 +48,15 @@ def _stamp_seconds(stamp_ns: int | None) -> str:
     return "none" if stamp_ns is None else f"{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d}"
 
 
-_NO_GRASP_LEVELS = {GraspStatus.NO_CONTACT: WARN, GraspStatus.NO_MINIMUM: ERROR,
+# an open, idle gripper is normal (OK); a grasp lost without a minimum or outside the model is not
+_NO_GRASP_LEVELS = {GraspStatus.NO_CONTACT: OK, GraspStatus.NO_MINIMUM: ERROR,
                     GraspStatus.OUT_OF_DOMAIN: ERROR}
 
 
 def grasp_report(state: GraspState | None, stamp_ns: int | None,
                  messages: Mapping[GraspStatus, str]) -> tuple[TaskReport, bool]:
-    """The start of every task that evaluates a solver state: STALE without one; WARN for open
-    fingers, ERROR without a minimum or outside the model (``messages[status]``); then the values
+    """The start of every task that evaluates a solver state: STALE without one; OK for open
+    fingers (no grasp, nothing to evaluate, not a warning), ERROR without a minimum or outside the model (``messages[status]``); then the values
     ``grasp status`` and ``state stamp [s]``. True when the state is a valid grasp, i.e. the
     task's own thresholds apply."""
     report = TaskReport()
