@@ -14,9 +14,12 @@ All the work is done by :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import re
 import signal
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -210,7 +213,11 @@ def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
 def executor_from_args(argv, prog: str = "solver_node", description: str = "") -> str:
     """``--executor events|single`` among the non-ROS arguments; ``-h`` prints the usage and
     exits 0, an unknown argument prints it and exits 2."""
-    args = rclpy.utilities.remove_ros_args(argv)[1:]
+    try:
+        with _rcl_stderr_held():
+            args = rclpy.utilities.remove_ros_args(argv)[1:]
+    except RCLError:     # bad ROS arguments: rclpy.init reports them below, in one line
+        args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     return _argument_parser(prog, description).parse_args(args).executor
 
 
@@ -223,6 +230,24 @@ def one_line(error: BaseException) -> str:
 START_UP_ERRORS = (RCLError, ParameterException, NameValidationException, ValueError, TypeError)
 
 
+@contextlib.contextmanager
+def _rcl_stderr_held():
+    """Hold back what rcl writes to stderr (fd 2) inside the block: passed on if the block
+    succeeds, dropped if it raises (e.g. a params file rcl cannot parse), so that only our
+    one-line error is printed."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        held.seek(0)
+        sys.stderr.write(held.read().decode(errors="replace"))
+
+
 def run_node(node_class, args=None) -> None:
     """Console-script body: parse the arguments, init rclpy, build ``node_class()``, spin until
     SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1."""
@@ -232,7 +257,8 @@ def run_node(node_class, args=None) -> None:
     executor_name = executor_from_args(argv, prog, description)
     stop = _StopRequest()
     try:
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        with _rcl_stderr_held():
+            rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         node = node_class()
     except START_UP_ERRORS as error:
         rclpy.try_shutdown()
