@@ -222,3 +222,14 @@ def test_node_specific_command_line_parameters_win_too(ros_factory):
     stability = ros.add(StabilityNode(context=ros.context))
     assert solver.pipeline.frame_id == "node_frame"
     assert stability.family_config.params.gravity == (0.0, -9.81, 0.0)
+
+
+def test_a_foreign_huge_reason_and_a_huge_parameter_are_bounded_too(ros):
+    from softfinger_ros.nodes.diagnostics import EvaluationContext
+    from softfinger_ros.nodes.tasks import LAST_REASON, SolverTask
+    report = SolverTask("sig")(EvaluationContext(gripper=paper_gripper(),
+                                                 solver={LAST_REASON: "z" * 10**6}))
+    assert len(dict(report.values)[LAST_REASON]) < REASON_LIMIT + 40
+    solver = ros.add(SolverNode(context=ros.context))
+    result = solver.set_parameters([Parameter("object_offset", value=[0.0] * 100000)])[0]
+    assert not result.successful and len(result.reason) < REASON_LIMIT + 40

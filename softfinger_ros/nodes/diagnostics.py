@@ -21,6 +21,8 @@ from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
+from .pipeline import bounded
+
 OK = DiagnosticStatus.OK
 WARN = DiagnosticStatus.WARN
 ERROR = DiagnosticStatus.ERROR
@@ -68,7 +70,8 @@ def silence_text(seconds: float) -> str:
 
 
 def make_status(name: str, hardware_id: str, report: TaskReport) -> DiagnosticStatus:
-    return DiagnosticStatus(level=report.level, name=name, message=report.message,
+    """The REP-107 status of ``report``; its message is bounded (:func:`~.pipeline.bounded`)."""
+    return DiagnosticStatus(level=report.level, name=name, message=bounded(report.message),
                             hardware_id=hardware_id,
                             values=[KeyValue(key=k, value=v) for k, v in report.values])
 

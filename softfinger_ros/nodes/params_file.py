@@ -22,6 +22,15 @@ import yaml
 
 from .pipeline import bounded
 
+class _RclLoader(yaml.SafeLoader):
+    """SafeLoader that reads a number as rcl does (strtod): ``1e15`` and ``1.0e15`` are doubles,
+    where YAML 1.1 (PyYAML) wants an exponent sign and would read a string."""
+
+
+_RclLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$"), list("-+0123456789."))
+
 MAX_BYTES = 1 << 20   # [bytes] the shipped file is 4 KiB
 MAX_DEPTH = 16        # [levels of maps and lists] the shipped file needs 3
 PARAMETERS_KEY = "ros__parameters"
@@ -31,7 +40,7 @@ def _bounded_events(text: str, where: str) -> None:
     """ValueError for an alias or nesting deeper than MAX_DEPTH, before anything is composed."""
     depth = 0
     try:
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        for event in yaml.parse(text, Loader=_RclLoader):
             if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
                 depth += 1
                 if depth > MAX_DEPTH:
@@ -83,7 +92,7 @@ def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
     text = path.read_text(errors="replace")
     _bounded_events(text, where)
     try:
-        content = yaml.safe_load(text)
+        content = yaml.load(text, Loader=_RclLoader)   # noqa: S506 (a SafeLoader)
     except (yaml.YAMLError, ValueError) as exc:  # ValueError: e.g. an integer of 5000 digits
         raise ValueError(bounded(f"{where}: not a ROS 2 params file: "
                                  f"{' '.join(str(exc).split())}")) from None

@@ -37,7 +37,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from . import parameters
-from .pipeline import InputCase, SolverPipeline
+from .pipeline import InputCase, SolverPipeline, bounded
 from .tasks import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -93,7 +93,7 @@ class SolverNode(Node):
         try:
             gripper, mapping, frame_id = parameters.solver_config(values)
         except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
+            return SetParametersResult(successful=False, reason=bounded(str(error)))
         # single-threaded executor: no input is handled between this swap and the next message
         if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
             self.pipeline.reconfigure(gripper, mapping, frame_id)

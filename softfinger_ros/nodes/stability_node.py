@@ -26,7 +26,8 @@ from sensor_msgs.msg import JointState
 from ..gripper import GraspState, GraspStatus
 from . import parameters
 from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
-from .pipeline import INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature
+from .pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, bounded,
+                       model_signature)
 from .solver_node import STATUS_QOS, input_qos, node_label, run_node, startup_line
 from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
@@ -93,7 +94,7 @@ class StabilityNode(Node):
         try:
             self._configure(values)
         except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
+            return SetParametersResult(successful=False, reason=bounded(str(error)))
         self.updater.replace(stability_family_tasks(self.family_config))
         if (self.gripper, self.mapping) != model_before:   # joined samples belong to the old model
             self.joiner.mapping = self.mapping

@@ -15,7 +15,7 @@ from ..gripper import GraspState, GraspStatus, TwoFingerGripper
 from .diagnostics import (ERROR, OK, STALE, WARN, EvaluationContext, TaskReport, make_status,
                           silence_text)
 from .messages import ns_to_stamp
-from .pipeline import COUNTER_KEYS, InputCase, SolverPipeline
+from .pipeline import COUNTER_KEYS, InputCase, SolverPipeline, bounded
 
 ENERGY_WELL = "energy well"
 SOLVER = "solver"
@@ -203,7 +203,7 @@ class SolverTask:
         for key in COUNTER_KEYS:
             if key in counters:
                 report.add(key, counters[key])
-        report.add(LAST_REASON, solver.get(LAST_REASON, "none"))
+        report.add(LAST_REASON, bounded(solver.get(LAST_REASON, "none")))
         report.add("model matches solver", matches)
         report.add("solver model", solver.get(MODEL, ""))
         if ctx.stale:
