@@ -206,7 +206,8 @@ def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
                "config/softfinger.yaml -p frame_id:=my_base -r __ns:=/gripper")
     parser.add_argument("--executor", choices=("events", "single"), default="events",
                         help="events (default: rclpy.experimental.EventsExecutor, lossless at "
-                             "1 kHz in bench/bench_nodes.py) or single (SingleThreadedExecutor)")
+                             "1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single "
+                             "(SingleThreadedExecutor)")
     return parser
 
 
