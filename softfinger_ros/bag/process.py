@@ -23,14 +23,13 @@ No middleware: no rclpy import.
 """
 from __future__ import annotations
 
-import re
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ..nodes import parameters
+from ..nodes.params_file import node_values, read_params_file, section_matches  # noqa: F401
 from ..nodes.diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from ..gripper import GraspState, GraspStatus
 from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z
@@ -40,6 +39,7 @@ from ..nodes.stability_tasks import (INDEX_TIME_KEY, family_config_from_values,
 from ..nodes.tasks import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
                            energy_well_task, solver_status_message)
 from . import cdr, schemas
+from .qos import DEFAULT_OFFER, SOLVER_STATUS
 from .reader import BagError, BagReader, BagTruncated, Channel
 from .writer import BagWriter
 
@@ -53,6 +53,8 @@ OUTPUT_TOPICS = {"/object_pose": schemas.POSE_STAMPED,
                  "/potential_energy": schemas.FLOAT64,
                  "/solver_status": schemas.DIAGNOSTIC_ARRAY,
                  "/diagnostics": schemas.DIAGNOSTIC_ARRAY}
+# what the live nodes offer, as a recorder sees it; the other topics are reliable and volatile
+OFFERED_QOS = {"/solver_status": SOLVER_STATUS.as_discovered()}
 
 
 @dataclass
@@ -66,37 +68,18 @@ class ProcessSummary:
 
     @property
     def solved(self) -> int:
-        return sum(n for case, n in self.cases.items() if not InputCase(case).rejected)
+        return sum(n for case, n in self.cases.items() if InputCase(case).solved)
 
 
 def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
     """(solver_node, stability_node) parameter values: the defaults, overridden by a ROS 2 params
-    file's ``/**`` and node sections (e.g. config/softfinger.yaml)."""
-    solver = {spec.name: spec.default for spec in parameters.SOLVER}
-    stability = {spec.name: spec.default for spec in parameters.STABILITY}
-    if params_file is not None:
-        try:
-            content = yaml.safe_load(Path(params_file).read_text()) or {}
-        except yaml.YAMLError as exc:       # its message spans lines: keep the error one line
-            raise ValueError(f"{params_file}: not a ROS 2 params file: "
-                             f"{' '.join(str(exc).split())}") from None
-        if not isinstance(content, dict):
-            raise ValueError(f"{params_file}: not a ROS 2 params file (no map of node sections)")
-        for section, body in content.items():   # in file order: later sections win, as in rcl
-            values = (body or {}).get("ros__parameters") or {} if isinstance(body, dict) else {}
-            for node, target in ((SOLVER_NODE, solver), (STABILITY_NODE, stability)):
-                if section_matches(str(section), f"/{node}"):
-                    target.update({k: v for k, v in values.items() if k in target})
-    return solver, stability
-
-
-def section_matches(section: str, node_fqn: str) -> bool:
-    """Whether a params-file section applies to the node ``node_fqn`` (e.g. ``/solver_node``), as
-    rcl matches them: a name without a leading slash is in the root namespace, ``/**`` stands for
-    any number of namespace tokens, ``*`` for one token."""
-    pattern = section if section.startswith("/") else "/" + section
-    regex = re.escape(pattern).replace(r"/\*\*", "(/[^/]+)*").replace(r"\*", "[^/]+")
-    return re.fullmatch(regex, node_fqn) is not None
+    file's sections that match ``/solver_node`` and ``/stability_node`` as rcl matches them
+    (:mod:`~softfinger_ros.nodes.params_file`: bounded YAML, one-line ValueError). The values are
+    checked by the nodes' own code when they are used (``parameters.solver_config``,
+    ``parameters.check_values``)."""
+    sections = [] if params_file is None else read_params_file(params_file)
+    return (node_values(sections, f"/{SOLVER_NODE}", parameters.SOLVER),
+            node_values(sections, f"/{STABILITY_NODE}", parameters.STABILITY))
 
 
 def encoded_outputs(state: GraspState, stamp, frame_id: str
@@ -155,6 +138,7 @@ class _Stability:
     the wall-clock measurements (:data:`WALL_CLOCK_KEYS`) left out."""
 
     def __init__(self, values: dict[str, Any]):
+        parameters.check_values(values, parameters.STABILITY)    # as stability_node does
         self.gripper, self.mapping = parameters.model_from_values(values)
         self.period_ns = round(1e9 / float(values["publish_rate"]))
         self.stale_ns = round(float(values["stale_timeout"]) * 1e9)
@@ -183,26 +167,61 @@ class _Stability:
         return statuses
 
 
+def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
+    """The output's writer, on ``temporary``; an OSError names ``out_path``."""
+    try:
+        return BagWriter(temporary, compression=compression, file_name=out_path.name)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(out_path)) from None
+
+
 def _next_tick(due: int | None, t: int, period: int) -> int:
     """When a periodic timer that fired at ``t`` is due next: a ``period`` after its previous
     due time (after ``t`` the first time), skipping the periods the bag's time has jumped."""
+    if period <= 0:
+        raise ValueError(f"a timer period must be > 0 ns, got {period}")
     due = (t if due is None else due) + period
     while due <= t:
         due += period
     return due
 
 
+def partial_path(out_path: Path) -> Path:
+    """Where a failed ``process`` keeps what it wrote before the error: ``out.partial.mcap``."""
+    return out_path.with_name(f"{out_path.stem}.partial{out_path.suffix}")
+
+
 def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT_TOPIC,
                 params_file: str | Path | None = None, compression: str = "zstd"
                 ) -> ProcessSummary:
-    """Process ``in_path`` into ``out_path``; BagError on bad input (the output is still closed
-    properly with everything processed before the error). A truncated input raises
-    :class:`BagTruncated` after processing everything readable, with the summary in ``.summary``.
+    """Process ``in_path`` (a file or a rosbag2 directory) into ``out_path``.
+
+    The output is written to a temporary file next to ``out_path`` and renamed to it only on
+    success, so a failed run never leaves a partial (or clobbers an earlier) ``out_path``.
+    BagError on bad input; when the input fails part way (damaged, out of order, a malformed
+    message), what was processed before the error is a complete bag at :func:`partial_path`,
+    named in the error's ``.partial``. A truncated input raises :class:`BagTruncated` after
+    processing everything readable, with the summary in ``.summary``.
     """
-    in_path = Path(in_path)
+    in_path, out_path = Path(in_path), Path(out_path)
+    temporary = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
+    try:
+        summary = _process(in_path, out_path, temporary, topic, params_file, compression)
+        os.replace(temporary, out_path)
+        return summary
+    except BagError as exc:
+        if getattr(exc, "partial", None) is not None:
+            os.replace(temporary, exc.partial)
+        raise
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_file,
+             compression: str) -> ProcessSummary:
     solver_values, stability_values = load_parameters(params_file)
     try:
-        gripper, mapping = parameters.model_from_values(solver_values)
+        gripper, mapping, _ = parameters.solver_config(solver_values)   # as solver_node does
         stability = _Stability(stability_values)
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
@@ -219,9 +238,10 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     last_input_ns = 0
     solver_values_seen: dict[str, str] = {}
 
-    with BagReader(in_path) as reader, BagWriter(out_path, compression=compression) as out:
+    read_error = None
+    with BagReader(in_path) as reader, _writer(temporary, out_path, compression) as out:
         for name, type_name in OUTPUT_TOPICS.items():
-            out.add_topic(name, type_name)
+            out.add_topic(name, type_name, [OFFERED_QOS.get(name, DEFAULT_OFFER)])
         write = out.write
         decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
 
@@ -275,14 +295,20 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                     next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
         except BagTruncated as exc:
             summary.truncated = str(exc)
+        except BagError as exc:         # the outputs so far are kept, as for a truncated bag
+            read_error = exc
         if status_pending:
             publish_status(last_status + STATUS_MIN_INTERVAL_NS)
         summary.cases = {case: n for case, n in pipeline.counters.items()
                          if case in {c.value for c in InputCase} and n}
         summary.written = {name: out.count(name) for name in OUTPUT_TOPICS}
+    partial = partial_path(out_path) if summary.input_messages else None
+    if read_error is not None:
+        read_error.partial = partial
+        raise read_error
     if summary.truncated:
         error = BagTruncated(summary.truncated)
-        error.summary = summary
+        error.summary, error.partial = summary, partial
         raise error
     if summary.input_messages == 0:
         topics = sorted({f"{c.topic} ({c.type_name})" for c in reader.channels.values()})
