@@ -65,12 +65,13 @@ def test_maximum_torques_of_section_435():
 
 
 def square_full_slip_torque(side, tau):
-    """tau_slip times the polar first moment of a square, by 2-D quadrature: int int r dA."""
+    """tau_slip times the polar first moment of a square, int int r dA, by quadrature in polar
+    coordinates over its eight triangles: 8 int_0^(pi/4) (h / cos t)^3 / 3 dt, h = side / 2."""
     from scipy import integrate
     half = side / 2
-    value, _ = integrate.dblquad(lambda y, x: math.hypot(x, y), -half, half, -half, half,
-                                 epsabs=0, epsrel=1e-12)
-    return tau * value
+    value, _ = integrate.quad(lambda t: (half / math.cos(t)) ** 3 / 3, 0.0, math.pi / 4,
+                              epsabs=0, epsrel=1e-13)
+    return 8 * tau * value
 
 
 def test_full_slip_torque_square_pad_versus_the_round_pad_of_equal_area():
