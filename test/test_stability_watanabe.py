@@ -104,6 +104,15 @@ def test_a_thin_but_force_closed_set_is_not_called_degenerate():
     assert wrench_index(flat).degenerate and wrench_index(flat).index == 0.0
 
 
+def test_a_flat_starting_subset_grows_until_it_has_an_interior():
+    """Two points are the extremes along every axis: the first subset is a segment."""
+    cloud = np.random.default_rng(4).normal(size=(60, 6))
+    points = np.vstack((cloud, 10.0 * np.ones(6), -10.0 * np.ones(6)))
+    result = wrench_index(points)
+    assert result.exact
+    assert result.index == pytest.approx((-ConvexHull(points).equations[:, -1]).min(), rel=1e-12)
+
+
 def test_no_contact_and_flat_sets_are_answered_not_crashed():
     assert wrench_index(np.zeros((0, 6))).index == 0.0
     flat = cross_polytope(1.0)

@@ -219,6 +219,8 @@ def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     axes = np.linalg.svd(points - centre, full_matrices=False)[2]
     coordinates = (points - centre) @ axes.T
     extent = np.ptp(coordinates, axis=0)
+    if not extent.min() > DEGENERACY_RELATIVE_WIDTH * wrench_scale(points):
+        raise QhullError("the points are flat: no hull with an interior")
     try:
         hull, joggled = ConvexHull(coordinates / extent), False
     except QhullError:
