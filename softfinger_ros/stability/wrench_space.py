@@ -175,6 +175,7 @@ VERIFY_RELATIVE_TOLERANCE = 1e-12   # facet verification, relative to the wrench
 JOGGLE_MARGIN = 1e-6                # joggled facets this close (x scale) to the nearest are refined
 NEAREST_FACETS_REFINED = 32         # facets of hull(S) checked against every point per rebuild
 POINTS_PER_VIOLATED_FACET = 3       # the points furthest beyond each violated facet join S
+UNMERGED_TOLERANCE = 1e-12          # a point this far beyond an unmerged facet (unit-scaled set)
 FULL_HULL_FRACTION = 0.7            # a subset past this fraction of the points: hull them all
 
 
@@ -210,25 +211,54 @@ def _degenerate_or_none(points: np.ndarray) -> WrenchIndex | None:
 def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     """(unit normals, offsets, joggled) of the hull of ``points`` in their own coordinates.
 
-    Qhull runs on the points in their principal axes scaled to unit extent (an affine map keeps
-    the facets, and a thin set stops being near-degenerate for qhull); its facets are mapped back.
-    Default options first; on a precision error, joggled input ('QJ'), whose facets belong to a
-    perturbed set and must be refined (:func:`_refine_facet`) before they count.
+    Qhull runs on an affine image of the points (an affine map keeps the facets), whose facets are
+    mapped back. Unmerged ('Q0', :func:`_unmerged_hull`, several times faster) first, in three
+    frames: the points as given (their exact zeros and symmetries keep qhull's coplanarity tests
+    exact), centred, and in their principal axes scaled to unit extent (a thin set stops being
+    near-degenerate for qhull); then qhull's default options in the last frame; on a precision
+    error, joggled input ('QJ'), whose facets belong to a perturbed set and must be refined
+    (:func:`_refine_facet`) before they count.
     """
+    dimension, scale = points.shape[1], wrench_scale(points)
     centre = points.mean(axis=0)
     axes = np.linalg.svd(points - centre, full_matrices=False)[2]
-    coordinates = (points - centre) @ axes.T
-    extent = np.ptp(coordinates, axis=0)
-    if not extent.min() > DEGENERACY_RELATIVE_WIDTH * wrench_scale(points):
+    extent = np.ptp((points - centre) @ axes.T, axis=0)
+    if not extent.min() > DEGENERACY_RELATIVE_WIDTH * scale:
         raise QhullError("the points are flat: no hull with an interior")
-    try:
-        hull, joggled = ConvexHull(coordinates / extent), False
-    except QhullError:
-        hull, joggled = ConvexHull(coordinates / extent, qhull_options="QJ"), True
-    normals = (hull.equations[:, :-1] / extent) @ axes          # a_z . z + c = 0 in p
-    offsets = normals @ centre - hull.equations[:, -1]
+    identity, uniform = np.eye(dimension), np.full(dimension, scale)
+    frames = ((np.zeros(dimension), identity, uniform), (centre, identity, uniform),
+              (centre, axes, extent))
+    hull, joggled = None, False
+    for origin, basis, size in frames:
+        coordinates = (points - origin) @ basis.T / size
+        hull = _unmerged_hull(coordinates)
+        if hull is not None:
+            break
+    if hull is None:
+        try:
+            hull = ConvexHull(coordinates)
+        except QhullError:
+            hull, joggled = ConvexHull(coordinates, qhull_options="QJ"), True
+    normals = (hull.equations[:, :-1] / size) @ basis          # a_z . z + c = 0 in p
+    offsets = normals @ origin - hull.equations[:, -1]
     norms = np.linalg.norm(normals, axis=1)
     return normals / norms[:, None], offsets / norms, joggled
+
+
+def _unmerged_hull(coordinates: np.ndarray) -> ConvexHull | None:
+    """Qhull without pre-merging ('Q0') of unit-scaled ``coordinates``, or None.
+
+    Unmerged facets may be slightly non-convex where points are nearly coplanar; qhull raises on
+    many such sets, and a hull with a point beyond any facet by more than UNMERGED_TOLERANCE is
+    refused too, so that the facets returned bound every point of the set (the completeness that
+    the subset certificate of :func:`wrench_index` relies on).
+    """
+    try:
+        hull = ConvexHull(coordinates, qhull_options="Q0")
+    except QhullError:
+        return None
+    beyond = coordinates @ hull.equations[:, :-1].T + hull.equations[:, -1]
+    return hull if beyond.max() <= UNMERGED_TOLERANCE else None
 
 
 def _refine_facet(points: np.ndarray, normal: np.ndarray, tolerance: float
