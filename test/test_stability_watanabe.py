@@ -14,6 +14,7 @@ from softfinger_ros.stability.paper_example import (
     EXPONENTS, GRASP_FORCE, SECOND_CONTACT_AS_PRINTED, SECOND_CONTACT_BALANCED, STIFFNESS_RANGE,
     contact_angles, table_one_contacts, table_one_manipulability, table_one_wrench_index,
     table_one_wrench_vertices)
+from softfinger_ros.stability import wrench_space
 from softfinger_ros.stability.wrench_space import (
     FrictionModel, contact_radius, friction_polyhedron, linearised_moment_limit,
     minkowski_wrench_bounds, moment_friction_coefficient, object_wrench_vertices,
@@ -209,6 +210,39 @@ def test_the_set_where_default_qhull_fails_gets_a_facet_that_bounds_every_point(
     joggled = (-ConvexHull(tricky, qhull_options="QJ").equations[:, -1]).min()
     assert result.index == pytest.approx(joggled, rel=1e-7)
     assert abs(result.index - 0.466947) > 3e-4
+
+
+@pytest.mark.parametrize("k, zeta, reading", [(1e4, 1.5, SECOND_CONTACT_BALANCED),
+                                               (4e4, 2.0, SECOND_CONTACT_BALANCED),
+                                               (1e5, 2.0, SECOND_CONTACT_AS_PRINTED)])
+def test_hull_facets_bound_every_point_and_reach_the_default_hulls_minimum(k, zeta, reading):
+    """Issue 12.2: _hull_facets tries unmerged qhull ('Q0') first. Whatever path it takes, every
+    facet it returns must bound every point (the completeness the subset certificate needs) and
+    the nearest one match the default-option hull over the same points."""
+    points = table_one_wrench_vertices(k, zeta, reading)
+    normals, offsets, joggled = wrench_space._hull_facets(points)
+    scale = np.abs(points).max()
+    if not joggled:
+        assert (points @ normals.T - offsets).max() <= 1e-11 * scale
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+    nearest = wrench_space._nearest_verified(points, normals, offsets, joggled, 1e-12 * scale)
+    assert nearest[2]
+    assert nearest[1] == pytest.approx(wrench_index_qhull(points).index, rel=1e-9)
+
+
+def test_an_unmerged_hull_with_a_point_beyond_a_facet_is_refused(monkeypatch):
+    """A non-convex unmerged hull (a facet that some point lies beyond) must not be used: the
+    subset certificate needs every facet of hull(S). Simulated by pushing one facet inward."""
+    cube = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)])
+    assert wrench_space._unmerged_hull(cube) is not None
+
+    class Dented:
+        def __init__(self, points, qhull_options=None):
+            self.equations = ConvexHull(points).equations.copy()
+            self.equations[0, -1] += 1e-9             # offset 1 - 1e-9: a vertex lies beyond
+
+    monkeypatch.setattr(wrench_space, "ConvexHull", Dented)
+    assert wrench_space._unmerged_hull(cube) is None
 
 
 def test_indices_do_not_depend_on_the_object_frame_orientation():
