@@ -14,6 +14,8 @@ from __future__ import annotations
 import struct
 from typing import NamedTuple
 
+import numpy as np
+
 ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR_LE, no options
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
@@ -209,18 +211,25 @@ def encode_clock(sec: int, nanosec: int) -> bytes:
 
 
 class _Out:
-    """Append-only CDR buffer for the variable-layout DiagnosticArray."""
+    """Append-only CDR buffer for the variable-layout DiagnosticArray and MarkerArray."""
 
     __slots__ = ("buf",)
 
     def __init__(self) -> None:
         self.buf = bytearray(ENCAPSULATION)
 
-    def u32(self, value: int) -> None:
-        pad = -(len(self.buf) - 4) % 4
+    def align(self, size: int) -> None:
+        pad = -(len(self.buf) - 4) % size
         if pad:
             self.buf += bytes(pad)
+
+    def u32(self, value: int) -> None:
+        self.align(4)
         self.buf += _U32.pack(value)
+
+    def pack(self, layout: struct.Struct, alignment: int, *values) -> None:
+        self.align(alignment)
+        self.buf += layout.pack(*values)
 
     def string(self, text: str) -> None:
         raw = text.encode()
@@ -245,6 +254,43 @@ def encode_diagnostic_array(msg) -> bytes:
         for kv in item.values:
             out.string(kv.key)
             out.string(kv.value)
+    return bytes(out.buf)
+
+
+_MARKER_HEAD = struct.Struct("<3i")          # id, type, action
+_MARKER_BODY = struct.Struct("<10d4fiIB")     # pose, scale, color, lifetime, frame_locked
+_EMPTY_TEXTURE = struct.Struct("<2I")         # texture header stamp (frame_id, format follow)
+
+
+def encode_marker_array(sec: int, nanosec: int, frame_id: str, markers) -> bytes:
+    """visualization_msgs/msg/MarkerArray of ``markers`` (objects with the fields of
+    :class:`softfinger_ros.grasp_markers.Marker`), every header stamped ``sec.nanosec`` in
+    ``frame_id``; lifetime 0 (forever), no per-point colours, textures or meshes."""
+    out = _Out()
+    out.u32(len(markers))
+    for m in markers:
+        out.pack(_STAMP, 4, sec, nanosec)
+        out.string(frame_id)
+        out.string(m.ns)
+        out.pack(_MARKER_HEAD, 4, m.id, m.type, m.action)
+        out.pack(_MARKER_BODY, 8, *m.position, *m.orientation, *m.scale, *m.color, 0, 0, 0)
+        points = m.points
+        out.u32(len(points))
+        if len(points):
+            out.align(8)
+            out.buf += memoryview(np.ascontiguousarray(points, dtype="<f8")).cast("B")
+        out.u32(0)                                  # colors
+        out.string("")                              # texture_resource
+        out.pack(_EMPTY_TEXTURE, 4, 0, 0)           # texture: header stamp, frame_id, format, data
+        out.string("")
+        out.string("")
+        out.u32(0)
+        out.u32(0)                                  # uv_coordinates
+        out.string(m.text)
+        out.string("")                              # mesh_resource
+        out.string("")                              # mesh_file: filename, data
+        out.u32(0)
+        out.buf.append(0)                           # mesh_use_embedded_materials
     return bytes(out.buf)
 
 

@@ -17,7 +17,11 @@ Every output is stamped with its input's header stamp and logged at its input's 
   every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
   DiagnosticUpdater on a bag-time clock. Offline the state is the solver's own (no stamp join
   needed) and the wall-clock measurements (evaluation and index computation times) are left out,
-  so the output is deterministic: same input, same bytes.
+  so the output is deterministic: same input, same bytes;
+- ``/grasp_markers`` (visualization_msgs/MarkerArray): the node's marker timer in bag time --
+  every 1/``marker_rate`` of bag time the latest solved state, if it changed, drawn by
+  :func:`~softfinger_ros.nodes.messages.grasp_marker_bytes` and stamped with its input's stamp
+  (none when ``marker_rate`` is 0).
 
 No middleware: no rclpy import.
 """
@@ -33,7 +37,7 @@ import yaml
 from ..nodes import parameters
 from ..nodes.diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from ..gripper import GraspState, GraspStatus
-from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z
+from ..nodes.messages import FINGERTIP_NAMES, grasp_marker_bytes, quaternion_about_z
 from ..nodes.pipeline import InputCase, SolverPipeline, model_signature
 from ..nodes.stability_tasks import (INDEX_TIME_KEY, family_config_from_values,
                                      stability_family_tasks)
@@ -53,6 +57,7 @@ OUTPUT_TOPICS = {"/object_pose": schemas.POSE_STAMPED,
                  "/potential_energy": schemas.FLOAT64,
                  "/solver_status": schemas.DIAGNOSTIC_ARRAY,
                  "/diagnostics": schemas.DIAGNOSTIC_ARRAY}
+MARKER_TOPIC = "/grasp_markers"     # when marker_rate > 0
 
 
 @dataclass
@@ -203,6 +208,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     solver_values, stability_values = load_parameters(params_file)
     try:
         gripper, mapping = parameters.model_from_values(solver_values)
+        marker_style = parameters.marker_style_from_values(solver_values)
+        marker_period_ns = parameters.marker_period_ns(solver_values)
         stability = _Stability(stability_values)
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
@@ -212,7 +219,9 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     status_period_ns = round(float(solver_values["status_period"]) * 1e9)
     summary = ProcessSummary()
     checked: set[int] = set()
-    next_heartbeat = next_diagnostics = None
+    next_heartbeat = next_diagnostics = next_markers = None
+    drawn = None
+    topics = dict(OUTPUT_TOPICS, **({MARKER_TOPIC: schemas.MARKER_ARRAY} if marker_period_ns else {}))
     last_status = None
     status_pending = False
     state = state_stamp = None
@@ -220,7 +229,7 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     solver_values_seen: dict[str, str] = {}
 
     with BagReader(in_path) as reader, BagWriter(out_path, compression=compression) as out:
-        for name, type_name in OUTPUT_TOPICS.items():
+        for name, type_name in topics.items():
             out.add_topic(name, type_name)
         write = out.write
         decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
@@ -273,13 +282,19 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
                     write("/diagnostics", encode_diagnostic_array(
                         cdr.DiagnosticArray(cdr.Header(stamp, ""), statuses)), t)
                     next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
+                if marker_period_ns and (next_markers is None or t >= next_markers):
+                    if state is not drawn:
+                        drawn = state
+                        write(MARKER_TOPIC, grasp_marker_bytes(gripper, state, state_stamp,
+                                                               pipeline.frame_id, marker_style), t)
+                    next_markers = _next_tick(next_markers, t, marker_period_ns)
         except BagTruncated as exc:
             summary.truncated = str(exc)
         if status_pending:
             publish_status(last_status + STATUS_MIN_INTERVAL_NS)
         summary.cases = {case: n for case, n in pipeline.counters.items()
                          if case in {c.value for c in InputCase} and n}
-        summary.written = {name: out.count(name) for name in OUTPUT_TOPICS}
+        summary.written = {name: out.count(name) for name in topics}
     if summary.truncated:
         error = BagTruncated(summary.truncated)
         error.summary = summary

@@ -12,7 +12,9 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from ..gripper import GraspState, GraspStatus
+from ..bag.cdr import encode_marker_array
+from ..grasp_markers import MarkerStyle, grasp_markers
+from ..gripper import GraspState, GraspStatus, TwoFingerGripper
 
 FINGERTIP_NAMES = ("right_fingertip", "left_fingertip")
 
@@ -83,3 +85,12 @@ def solver_outputs(state: GraspState, stamp: Time, frame_id: str
     if state.status is GraspStatus.NO_CONTACT:
         return None, displacement_message(state, stamp, frame_id), Float64(data=0.0)
     return None, None, None
+
+
+def grasp_marker_bytes(gripper: TwoFingerGripper, state: GraspState | None, stamp_ns: int,
+                       frame_id: str, style: MarkerStyle) -> bytes:
+    """grasp_markers: CDR visualization_msgs/MarkerArray of :func:`grasp_markers` (None: one
+    DELETEALL), every marker stamped ``stamp_ns`` in ``frame_id``. solver_node publishes these
+    bytes as they are and the offline ``process`` writes them, so both carry the same markers."""
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return encode_marker_array(sec, nanosec, frame_id, grasp_markers(gripper, state, style))

@@ -13,6 +13,7 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from ..fingertip import HemisphericalFingertip
+from ..grasp_markers import MarkerStyle
 from ..gripper import TwoFingerGripper
 from ..params import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH, PAPER_FINGER_LENGTH,
                       PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS)
@@ -84,6 +85,13 @@ SOLVER = MODEL + MAPPING + (
               "published at once when the input case changes [s]", (0.01, 60.0)),
     ParamSpec("input_queue_depth", 1000, "depth of the joint_states subscription queue [messages]",
               (1, 10000), read_only=True),
+    ParamSpec("marker_rate", 30.0, "grasp_markers (visualization_msgs/MarkerArray) are published "
+              "at most this often, from the latest solved state; 0 = off [Hz]", (0.0, 1000.0)),
+    ParamSpec("object_height", MarkerStyle.object_height, "display only: the object's extent "
+              "along its grasped faces in grasp_markers (its width is object_width) [m]",
+              (1.0e-4, 5.0)),
+    ParamSpec("object_depth", MarkerStyle.object_depth, "display only: the object's extent out "
+              "of the fingers' plane in grasp_markers [m]", (1.0e-4, 5.0)),
 )
 
 _RIGID = "; .inf (the default) = rigid, e.g. a position-controlled joint"
@@ -166,6 +174,20 @@ def model_from_values(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMa
                            right_offset=float(values["right_offset"]),
                            left_offset=float(values["left_offset"]))
     return gripper, mapping
+
+
+def marker_style_from_values(values: dict[str, Any]) -> MarkerStyle:
+    """The display sizes of grasp_markers; ValueError with a reason."""
+    return MarkerStyle(object_height=float(values["object_height"]),
+                       object_depth=float(values["object_depth"]))
+
+
+def marker_period_ns(values: dict[str, Any]) -> int:
+    """1 / marker_rate [ns]; 0 = markers off; ValueError for a negative or non-finite rate."""
+    rate = float(values["marker_rate"])
+    if not (math.isfinite(rate) and rate >= 0.0):
+        raise ValueError(f"marker_rate must be a finite rate >= 0 [Hz], got {rate!r}")
+    return round(1e9 / rate) if rate > 0.0 else 0
 
 
 def merged(node, specs, changes) -> dict[str, Any]:

@@ -148,6 +148,7 @@ class SolverPipeline:
         self.last_case: InputCase | None = None
         self.last_stamp_ns: int | None = None
         self.last_reason = ""
+        self.last_state: GraspState | None = None    # of the input at last_stamp_ns (markers)
 
     def reconfigure(self, gripper: TwoFingerGripper, mapping: JointMapping, frame_id: str) -> None:
         """Swap the model atomically; tracking restarts from first contact."""
@@ -155,6 +156,7 @@ class SolverPipeline:
         self.solver = QuasiStaticSolver(gripper)
         self.last_stamp_ns = None
         self.last_case = None
+        self.last_state = None
 
     @property
     def signature(self) -> str:
@@ -172,7 +174,7 @@ class SolverPipeline:
             self.counters[STAMP_BACKWARDS] += 1
             self.solver.reset()
         self.last_stamp_ns = stamp_ns
-        state = self.solver.solve(theta_r, theta_l)
+        state = self.last_state = self.solver.solve(theta_r, theta_l)
         case = _CASE_OF_STATUS[state.status]
         reason = ""
         if case is InputCase.OUT_OF_DOMAIN:

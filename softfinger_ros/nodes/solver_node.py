@@ -8,7 +8,10 @@ Publishes (reliable, depth 10, every output stamped with the input's header.stam
 ``object_pose`` (geometry_msgs/PoseStamped), ``fingertip_displacements`` (sensor_msgs/JointState:
 position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Float64 [J]) and
 ``solver_status`` (diagnostic_msgs/DiagnosticArray, reliable + transient local: last input case,
-counters, model signature; at once when the case changes, otherwise every ``status_period``).
+counters, model signature; at once when the case changes, otherwise every ``status_period``) and
+``grasp_markers`` (visualization_msgs/MarkerArray, reliable + transient local, depth 1: the
+latest solved state drawn by :mod:`softfinger_ros.grasp_markers`, on a ``marker_rate`` timer and
+only when the state changed, so the per-input path does no drawing).
 All the work is done by :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`.
 """
 from __future__ import annotations
@@ -25,14 +28,18 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from visualization_msgs.msg import MarkerArray
 
 from . import parameters
+from .messages import grasp_marker_bytes
 from .pipeline import InputCase, SolverPipeline
 from .tasks import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+MARKER_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
 STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
@@ -43,6 +50,8 @@ def _model(values) -> tuple:
     gripper, mapping = parameters.model_from_values(values)
     if not values["frame_id"]:
         raise ValueError("frame_id must not be empty")
+    parameters.marker_style_from_values(values)
+    parameters.marker_period_ns(values)
     return gripper, mapping, values["frame_id"]
 
 
@@ -73,6 +82,10 @@ class SolverNode(Node):
         self._status_pending = False
         self._last_status = -float("inf")
         self.create_timer(STATUS_MIN_INTERVAL, self._flush_status)
+        self.marker_pub = self.create_publisher(MarkerArray, "grasp_markers", MARKER_QOS)
+        self._marker_style = parameters.marker_style_from_values(values)
+        self._marker_timer = None
+        self._start_marker_timer(values)
         self.publish_status()
 
     # -- parameters -------------------------------------------------------------------------
@@ -93,7 +106,34 @@ class SolverNode(Node):
             self._status_timer.cancel()
             self.destroy_timer(self._status_timer)
             self._status_timer = self.create_timer(values["status_period"], self.publish_status)
+        self._marker_style = parameters.marker_style_from_values(values)
+        self._drawn = None          # redraw: the frame, the model or the sizes may have changed
+        if any(p.name == "marker_rate" for p in changes):
+            self._start_marker_timer(values)
         return SetParametersResult(successful=True)
+
+    # -- markers ----------------------------------------------------------------------------
+    def _start_marker_timer(self, values) -> None:
+        if self._marker_timer is not None:
+            self._marker_timer.cancel()
+            self.destroy_timer(self._marker_timer)
+            self._marker_timer = None
+        self._drawn = None          # (state, gripper) of the last published markers
+        period_ns = parameters.marker_period_ns(values)
+        if period_ns:
+            self._marker_timer = self.create_timer(period_ns / 1e9, self.publish_markers)
+
+    def publish_markers(self) -> None:
+        """The latest solved state as grasp_markers, if it changed since the last ones."""
+        pipeline = self.pipeline
+        drawn = (pipeline.last_state, pipeline.gripper)
+        if self._drawn is not None and drawn[0] is self._drawn[0] and drawn[1] is self._drawn[1]:
+            return
+        self._drawn = drawn
+        stamp_ns = (pipeline.last_stamp_ns if pipeline.last_state is not None
+                    else self.get_clock().now().nanoseconds)
+        self.marker_pub.publish(grasp_marker_bytes(pipeline.gripper, pipeline.last_state,
+                                                   stamp_ns, pipeline.frame_id, self._marker_style))
 
     # -- input ------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
