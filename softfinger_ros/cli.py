@@ -1,6 +1,6 @@
 """``softfinger``: bag tools for the swing sequence and the nodes' topics.
 
-Subcommands: make-bag, info, process, plot (no middleware), play, record (rclpy). Errors print
+Subcommands: make-bag, info, process, plot, animate (no middleware), play, record (rclpy). Errors print
 one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
 """
 from __future__ import annotations
@@ -59,6 +59,13 @@ def _plot(args) -> int:
     return 0
 
 
+def _animate(args) -> int:
+    from .bag.animate import animate_bag
+    for path in animate_bag(args.bag, args.out, topic=args.topic, fps=args.fps, every=args.every):
+        print(f"wrote {path}")
+    return 0
+
+
 def _play(args) -> int:
     from .bag.play import play_bag
     count = play_bag(args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
@@ -111,6 +118,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag", type=Path)
     p.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
     p.set_defaults(run=_plot)
+
+    p = sub.add_parser("animate", help="swing.gif and grasp.png from a bag's grasp_markers, "
+                                       "drawn top-down")
+    p.add_argument("bag", type=Path)
+    p.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
+    p.add_argument("--topic", default=None, help="MarkerArray topic (default: the one whose "
+                                                 "name ends in grasp_markers)")
+    p.add_argument("--fps", type=float, default=30.0, help="GIF frame rate (default 30)")
+    p.add_argument("--every", type=int, default=1, help="draw every N-th message (default 1)")
+    p.set_defaults(run=_animate)
 
     p = sub.add_parser("play", help="publish a bag's messages with their recorded timing")
     p.add_argument("bag", type=Path)

@@ -76,7 +76,7 @@ class MarkerStyle:
 
     object_height: float = 0.05
     object_depth: float = 0.03
-    force_scale: float = 0.0005
+    force_scale: float = 0.0002
     line_width: float = 0.003
     text_height: float = 0.006
     rings: int = 8
