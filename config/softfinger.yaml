@@ -28,6 +28,9 @@
     frame_id: gripper_base
     status_period: 1.0             # [s] solver_status heartbeat
     input_queue_depth: 1000        # joint_states queue [messages]: 1 s at 1 kHz; every sample is solved in order
+    marker_rate: 30.0              # [Hz] grasp_markers (MarkerArray) at most this often; 0 = off
+    object_height: 0.05            # [m] display only: the object's extent along its faces
+    object_depth: 0.03             # [m] display only: out of the fingers' plane
 
 /**/stability_node:
   ros__parameters:
