@@ -1,0 +1,126 @@
+"""softfinger animate: the figure drawn from a bag's markers holds the solver's geometry, written
+out here from the gripper (DESIGN.md Sec. 2) -- not from the marker builder."""
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from softfinger_ros.bag import animate, schemas
+from softfinger_ros.bag.writer import BagWriter
+from softfinger_ros.cli import main
+from softfinger_ros.grasp_markers import MarkerStyle
+from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.nodes.messages import grasp_marker_bytes
+from softfinger_ros.params import paper_gripper
+
+GRIPPER = paper_gripper()
+A, L = GRIPPER.fingertip.radius, GRIPPER.finger_length
+W_FI, W_OBJ = GRIPPER.finger_spacing, GRIPPER.object_width
+STYLE = MarkerStyle(object_height=0.045, object_depth=0.02)
+R = math.radians
+
+
+def swing_states():
+    """Tracked states along phase 1 then phase 2 of the swing, ending tilted; and open fingers."""
+    solver = QuasiStaticSolver(GRIPPER)
+    path = [(R(8.0 * k / 10), R(8.0 * k / 10)) for k in range(11)]
+    path += [(R(8.0 + 20.0 * k / 20), R(8.0 - 20.0 * k / 20)) for k in range(1, 21)]
+    states = [solver.solve(r, l) for r, l in path]
+    return [states[5], states[10], states[20], states[-1],
+            QuasiStaticSolver(GRIPPER).solve(R(-5.0), R(-5.0))]
+
+
+def write_marker_bag(path, states, topics=("/gripper/grasp_markers",)):
+    with BagWriter(path) as bag:
+        bag.add_topic("/joint_states", schemas.JOINT_STATE)
+        for topic in topics:
+            bag.add_topic(topic, schemas.MARKER_ARRAY)
+        for k, state in enumerate(states):
+            for topic in topics:
+                bag.write(topic, grasp_marker_bytes(GRIPPER, state, 1000 + k, "gripper_base", STYLE),
+                          1000 + k)
+
+
+def expected_geometry(state):
+    """Fingertip centres (eqs. 10-11) and the block's corners (eqs. 21-22), by hand."""
+    o_r = np.array([W_FI - L * math.sin(state.theta_r), L * math.cos(state.theta_r)])
+    o_l = np.array([L * math.sin(state.theta_l), L * math.cos(state.theta_l)])
+    n = np.array([math.cos(state.theta_obj), math.sin(state.theta_obj)])
+    t = np.array([-n[1], n[0]])
+    centre = o_l + (A - state.d_l + 0.5 * W_OBJ) * n
+    corners = [centre + sn * 0.5 * W_OBJ * n + st * 0.5 * STYLE.object_height * t
+               for sn in (1, -1) for st in (1, -1)]
+    return o_r, o_l, np.array(corners)
+
+
+def drawn(ax, markers):
+    artists = animate.draw_scene(ax, markers)
+    return {a.get_gid(): a for a in artists}
+
+
+def test_drawn_corners_and_fingertip_centres_are_the_solvers_geometry(tmp_path):
+    import matplotlib.pyplot as plt
+    states = swing_states()
+    assert [s.status for s in states] == [GraspStatus.OK] * 4 + [GraspStatus.NO_CONTACT]
+    assert abs(states[3].theta_obj) > R(1.0)            # the last grasp is visibly tilted
+    bag = tmp_path / "markers.mcap"
+    write_marker_bag(bag, states)
+    topic, arrays = animate.read_marker_arrays(bag)
+    assert topic == "/gripper/grasp_markers" and len(arrays) == len(states)
+    scene = animate.MarkerScene()
+    for state, array in zip(states, arrays):
+        scene.apply(array)
+        fig, ax = plt.subplots()
+        artists = drawn(ax, scene.markers.values())
+        o_r, o_l, corners = expected_geometry(state)
+        for gid, centre in (("fingertips/0/centre", o_r), ("fingertips/1/centre", o_l)):
+            line = artists[gid]
+            np.testing.assert_allclose([line.get_xdata()[0], line.get_ydata()[0]], centre,
+                                       atol=1e-15)
+        fingers = artists["fingers/0"].get_segments()
+        np.testing.assert_allclose(fingers, [[[W_FI, 0.0], o_r], [[0.0, 0.0], o_l]], atol=1e-15)
+        if state.status is GraspStatus.OK:
+            xy = artists["object/0"].get_xy()[:4]            # the closed ring repeats the first
+            for corner in corners:
+                assert np.min(np.linalg.norm(xy - corner, axis=1)) < 1e-12, (corner, xy)
+            # the flattened fingertip reaches the block's face and no further
+            n = np.array([math.cos(state.theta_obj), math.sin(state.theta_obj)])
+            centre = corners.mean(axis=0)
+            left = np.concatenate([p.vertices for p in artists["fingertips/1"].get_paths()])
+            assert ((left - centre) @ n).max() == pytest.approx(-0.5 * W_OBJ, abs=1e-9)
+            assert "summary/0" in artists and "normal_forces/1" in artists
+        else:                   # open fingers: the object and the arrows were deleted
+            assert "object/0" not in artists and "normal_forces/0" not in artists
+        plt.close(fig)
+
+
+def test_cli_writes_the_gif_and_the_most_tilted_still(tmp_path, capsys):
+    states = swing_states()
+    bag = tmp_path / "markers.mcap"
+    write_marker_bag(bag, states)
+    assert main(["animate", str(bag), "--out", str(tmp_path / "pics")]) == 0
+    gif, png = tmp_path / "pics" / "swing.gif", tmp_path / "pics" / "grasp.png"
+    assert f"wrote {gif}" in capsys.readouterr().out
+    with Image.open(gif) as image:
+        assert image.n_frames == len(states)
+    with Image.open(png) as image:
+        assert image.size[0] > 300
+    frames = animate._scenes(animate.read_marker_arrays(bag)[1])
+    still = max(frames, key=animate._tilt)
+    assert animate._tilt(still) == pytest.approx(abs(states[3].theta_obj), abs=1e-12)
+
+
+def test_marker_topic_by_type_and_suffix(tmp_path, capsys):
+    states = swing_states()[:2]
+    two = tmp_path / "two.mcap"
+    write_marker_bag(two, states, topics=("/a/grasp_markers", "/b/grasp_markers"))
+    assert main(["animate", str(two), "--out", str(tmp_path)]) == 1
+    assert "several (/a/grasp_markers, /b/grasp_markers): pass --topic" in capsys.readouterr().err
+    topic, arrays = animate.read_marker_arrays(two, "/b/grasp_markers")
+    assert topic == "/b/grasp_markers" and len(arrays) == 2
+    other = tmp_path / "other.mcap"
+    write_marker_bag(other, states, topics=("/grasp_markers_debug",))   # suffix must be exact
+    assert main(["animate", str(other), "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("softfinger: error: grasp markers: none") and err.count("\n") == 1
