@@ -12,7 +12,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml", "README.md"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")
+         + glob("config/*.foxglove.json")),
         (f"share/{PACKAGE}/msg_schemas", glob("msg_schemas/*.msg")),
         (f"share/{PACKAGE}/bags", glob("bags/*.mcap")),
     ],

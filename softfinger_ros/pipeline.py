@@ -8,8 +8,10 @@
 4. when every expected output has been recorded, stops everything with SIGINT;
 5. prints the state at the end of every phase (or at ten instants for a bag that is not the
    swing sequence) from the live recording, checks it against the offline outputs, and writes
-   the plots of the recording (``fig10.png``, ``timeseries.png``) and the model's Fig. 5
-   (``fig5_energy_vs_orientation.png``, for the fingertip of the parameters) into DIR.
+   the plots of the recording (``fig10.png``, ``timeseries.png``), the model's Fig. 5
+   (``fig5_energy_vs_orientation.png``, for the fingertip of the parameters) and the grasp drawn
+   from the offline bag's ``/grasp_markers`` (``swing.gif``, ``grasp.png``; none when the
+   parameters set ``marker_rate`` to 0) into DIR.
 
 Exit status 0 when the live outputs equal the offline ones for every stamp, 1 otherwise or
 on an error (one line: a bag that cannot be processed, a node or stage that fails or times out).
@@ -30,8 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from .bag import cdr
+from .bag.animate import animate_bag
 from .bag.plot import plot_outputs
-from .bag.process import load_parameters, process_bag
+from .bag.process import MARKER_TOPIC, load_parameters, process_bag
 from .bag.reader import BagError, BagReader
 from .bag.schemas import schema_dir
 from .figures import plot_fig5
@@ -264,8 +267,11 @@ def _run(args) -> int:
         print(f"{topic}: live {len(live[topic])}, offline {len(offline[topic])}, "
               f"{'identical' if live[topic] == offline[topic] else 'DIFFERENT'}")
     gripper, _ = model_from_values(solver_values)
-    for path in [*plot_outputs(live_bag, args.out),
-                 plot_fig5(gripper.fingertip, args.out / "fig5_energy_vs_orientation.png")]:
+    pictures = [*plot_outputs(live_bag, args.out),
+                plot_fig5(gripper.fingertip, args.out / "fig5_energy_vs_orientation.png")]
+    if summary.written.get(MARKER_TOPIC):
+        pictures += animate_bag(offline_bag, args.out)
+    for path in pictures:
         print(f"wrote {path}")
     return 0 if same else 1
 

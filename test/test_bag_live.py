@@ -215,7 +215,7 @@ def test_pipeline_main_command(tmp_path):
                  "generable wrench"):   # the swing stays a valid, stable grasp: last level OK
         assert re.search(rf"stability_node: {re.escape(task)} .*\| OK: ", out), task
     for name in ("fig10.png", "timeseries.png", "fig5_energy_vs_orientation.png",
-                 "live_outputs.mcap", "offline_outputs.mcap"):
+                 "live_outputs.mcap", "offline_outputs.mcap", "swing.gif", "grasp.png"):
         assert (tmp_path / name).stat().st_size > 10_000
 
 

@@ -53,7 +53,8 @@ def test_install_layout_is_what_ros2_run_expects(installed):
     assert marker.is_file()
     assert (prefix / "share" / PACKAGE / "package.xml").is_file()
     assert "<name>softfinger_ros</name>" in (prefix / "share" / PACKAGE / "package.xml").read_text()
-    assert (prefix / "share" / PACKAGE / "config" / "softfinger.yaml").is_file()
+    for name in ("softfinger.yaml", "softfinger.rviz", "softfinger.foxglove.json"):
+        assert (prefix / "share" / PACKAGE / "config" / name).is_file(), name
     for exe in ("solver_node", "stability_node"):
         path = prefix / "lib" / PACKAGE / exe
         assert path.is_file() and os.access(path, os.X_OK), path
