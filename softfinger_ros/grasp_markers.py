@@ -180,7 +180,7 @@ def grasp_markers(gripper: TwoFingerGripper, state: GraspState | None,
     else:
         markers += [Marker(OBJECT, 0, CUBE, DELETE), Marker(NORMAL_FORCES, RIGHT, ARROW, DELETE),
                     Marker(NORMAL_FORCES, LEFT, ARROW, DELETE)]
-    top = max(o_r[1], o_l[1]) + a + 0.5 * style.object_height
+    top = max(o_r[1], o_l[1]) + 0.5 * style.object_height      # just above the object
     markers.append(Marker(SUMMARY, 0, TEXT_VIEW_FACING,
                           position=(0.5 * gripper.finger_spacing, top + style.text_height, 0.0),
                           scale=(0.0, 0.0, style.text_height), color=TEXT_COLOUR,
