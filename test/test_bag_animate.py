@@ -123,4 +123,5 @@ def test_marker_topic_by_type_and_suffix(tmp_path, capsys):
     write_marker_bag(other, states, topics=("/grasp_markers_debug",))   # suffix must be exact
     assert main(["animate", str(other), "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err
-    assert err.startswith("softfinger: error: grasp markers: none") and err.count("\n") == 1
+    assert err.startswith(f"softfinger: error: {other}: grasp markers: none")
+    assert err.count("\n") == 1

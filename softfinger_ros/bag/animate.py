@@ -125,13 +125,13 @@ def draw_scene(ax, markers) -> list:
     return artists
 
 
-def marker_topic(channels) -> str:
+def marker_topic(path, channels) -> str:
     """The one MarkerArray topic whose name ends in ``grasp_markers``; BagError otherwise."""
     found = sorted({c.topic for c in channels if c.type_name == schemas.MARKER_ARRAY
                     and c.topic.rsplit("/", 1)[-1] == MARKER_SUFFIX})
     if len(found) != 1:
         what = f"several ({', '.join(found)}): pass --topic" if found else "none"
-        raise BagError(f"grasp markers: {what} -- a {schemas.MARKER_ARRAY} topic named "
+        raise BagError(f"{path}: grasp markers: {what} -- a {schemas.MARKER_ARRAY} topic named "
                        f"'.../{MARKER_SUFFIX}' is needed (record it, or run softfinger process)")
     return found[0]
 
@@ -159,7 +159,7 @@ def read_marker_arrays(path: str | Path, topic: str | None = None) -> tuple[str,
                 raise BagError(f"{path}: {channel.topic} at log time {msg.log_time} ns: "
                                f"not a {schemas.MARKER_ARRAY}: {exc}") from None
     if topic is None:
-        topic = marker_topic(channels.values())
+        topic = marker_topic(path, channels.values())
     elif topic not in arrays:
         raise BagError(f"{path}: no {schemas.MARKER_ARRAY} messages on {topic}")
     return topic, arrays.get(topic, [])
