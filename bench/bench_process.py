@@ -6,7 +6,9 @@ Writes a swing-sequence bag of JointState at ``--rate`` Hz for ``--minutes`` (60
 default: whole swings), then, each in a fresh subprocess so peak RSS is its own:
 
 1. ``process`` end to end (read, solve, write /object_pose, /fingertip_displacements,
-   /potential_energy, /solver_status, /diagnostics): input messages per second and peak RSS;
+   /potential_energy, /solver_status, /diagnostics, /grasp_markers at 30 Hz of bag time): input
+   messages per second and peak RSS; and the same with ``marker_rate: 0.0`` (no markers), so the
+   report gives the markers' cost as a ratio;
 2. the same with tracemalloc: peak traced Python memory while streaming;
 3. a read-only pass of rosbags over the same bag (AnyReader, deserialising every JointState):
    messages per second -- the baseline; the report gives process / baseline.
@@ -40,16 +42,17 @@ def _make(path: Path, minutes: float, rate: float) -> tuple[int, float]:
     return count, duration
 
 
-def _phase_process(bag: Path, out: Path, trace: bool) -> dict:
+def _phase_process(bag: Path, out: Path, trace: bool, params: Path | None = None) -> dict:
     from softfinger_ros.bag.process import process_bag
     if trace:
         import tracemalloc
         tracemalloc.start()
     start = time.perf_counter()
-    summary = process_bag(bag, out)
+    summary = process_bag(bag, out, params_file=params)
     elapsed = time.perf_counter() - start
     result = {"inputs": summary.input_messages, "seconds": elapsed,
-              "rate": summary.input_messages / elapsed, "written": summary.written}
+              "rate": summary.input_messages / elapsed, "written": summary.written,
+              "out_mib": out.stat().st_size / 2**20}
     if trace:
         import tracemalloc
         result["traced_peak_mib"] = tracemalloc.get_traced_memory()[1] / 2**20
@@ -106,6 +109,8 @@ def main() -> None:
             result = {"inputs": count, "duration": duration}
         elif kind == "rosbags":
             result = _phase_rosbags(Path(paths[0]))
+        elif kind == "nomarkers":
+            result = _phase_process(Path(paths[0]), Path(paths[1]), False, Path(paths[2]))
         else:
             result = _phase_process(Path(paths[0]), Path(paths[1]), trace=(kind == "trace"))
         result["peak_rss_mib"] = _peak_rss_mib()
@@ -114,30 +119,37 @@ def main() -> None:
 
     workdir = args.workdir or Path(tempfile.mkdtemp(prefix="bench_process_"))
     workdir.mkdir(parents=True, exist_ok=True)
+    no_markers = workdir / "no_markers.yaml"
+    no_markers.write_text("/**:\n  ros__parameters:\n    marker_rate: 0.0\n")
     rows = []
     for minutes in (args.minutes / 10.0, args.minutes):
         bag = workdir / f"swing_{minutes:g}min_{args.rate:g}Hz.mcap"
         made = _run_phase("make", str(bag), str(minutes), str(args.rate))
         out = workdir / f"outputs_{minutes:g}min.mcap"
-        runs, baselines = [], []
+        runs, bare, baselines = [], [], []
         for _ in range(args.repeat):
             runs.append(_run_phase("process", str(bag), str(out)))
+            bare.append(_run_phase("nomarkers", str(bag), str(out), str(no_markers)))
             baselines.append(_run_phase("rosbags", str(bag)))
         traced = _run_phase("trace", str(bag), str(out))
-        rows.append((made, bag.stat().st_size, runs, traced, baselines))
+        rows.append((made, bag.stat().st_size, runs, traced, baselines, bare))
 
     print(f"softfinger process benchmark (Python {sys.version.split()[0]}, {args.rate:g} Hz "
           f"JointState, best of {args.repeat} interleaved runs)")
-    for made, size, runs, traced, baselines in rows:
+    for made, size, runs, traced, baselines, bare in rows:
         run = max(runs, key=lambda r: r["rate"])
         baseline = max(baselines, key=lambda r: r["rate"])
+        without = max(bare, key=lambda r: r["rate"])
         print(f"\nbag: {made['inputs']} JointState messages, {made['duration']:.1f} s, "
               f"{size / 2**20:.1f} MiB")
         print(f"  process:  {run['rate']:9.0f} msgs/s ({run['seconds']:.2f} s; all runs "
               f"{_rates(runs)}), peak RSS "
               f"{max(r['peak_rss_mib'] for r in runs):.0f} MiB, tracemalloc peak "
               f"{traced['traced_peak_mib']:.1f} MiB")
-        print(f"            wrote {run['written']}")
+        print(f"            wrote {run['written']}, {run['out_mib']:.1f} MiB")
+        print(f"  process without markers: {without['rate']:9.0f} msgs/s (all runs "
+              f"{_rates(bare)}), {without['out_mib']:.1f} MiB; with / without "
+              f"{run['rate'] / without['rate']:.2f}")
         print(f"  rosbags read-only pass (deserialising): {baseline['rate']:9.0f} msgs/s (all runs "
               f"{_rates(baselines)}), peak RSS "
               f"{max(r['peak_rss_mib'] for r in baselines):.0f} MiB")

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -79,8 +80,8 @@ class MarkerStyle:
     force_scale: float = 0.0002
     line_width: float = 0.003
     text_height: float = 0.006
-    rings: int = 8
-    segments: int = 20
+    rings: int = 6
+    segments: int = 16
 
     def __post_init__(self) -> None:
         for name in ("object_height", "object_depth", "force_scale", "line_width", "text_height"):
@@ -94,19 +95,15 @@ def about_z(angle: float) -> tuple[float, float, float, float]:
     return 0.0, 0.0, math.sin(0.5 * angle), math.cos(0.5 * angle)
 
 
-def fingertip_mesh(radius: float, depth: float, tilt: float, rings: int = 8,
-                   segments: int = 20) -> np.ndarray:
-    """Triangles (3k x 3 vertices) of the fingertip in its own frame (x: axis toward the object,
-    z: out of the fingers' plane): the hemisphere x >= 0 and its base disc, with every vertex
-    beyond the face ``x cos(tilt) + y sin(tilt) = a - d`` moved radially onto it (eqs. 6-9: the
-    face at its maximum displacement d along its normal). ``depth`` 0 is the round fingertip."""
-    a = radius
-    offset = a - min(max(depth, 0.0), 0.999 * a)   # a face through the centre has no shape
+@lru_cache(maxsize=8)
+def _hemisphere(radius: float, rings: int, segments: int) -> np.ndarray:
+    """Triangles (3k x 3 vertices, read-only) of the hemisphere x >= 0 of ``radius`` and its
+    base disc: ``rings`` bands of polar angle from the pole (x axis), ``segments`` around it."""
     beta = np.linspace(0.0, 0.5 * np.pi, rings + 1)             # polar angle from the axis
     gamma = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
     b, g = np.meshgrid(beta[1:], gamma, indexing="ij")          # rings x segments
-    grid = a * np.stack([np.cos(b), np.sin(b) * np.cos(g), np.sin(b) * np.sin(g)], axis=-1)
-    pole, centre = np.array([a, 0.0, 0.0]), np.zeros(3)
+    grid = radius * np.stack([np.cos(b), np.sin(b) * np.cos(g), np.sin(b) * np.sin(g)], axis=-1)
+    pole, centre = np.array([radius, 0.0, 0.0]), np.zeros(3)
     nxt = np.roll(np.arange(segments), -1)
     tris = [np.stack([np.broadcast_to(pole, grid[0].shape), grid[0], grid[0][nxt]], axis=1)]
     for k in range(rings - 1):
@@ -116,18 +113,22 @@ def fingertip_mesh(radius: float, depth: float, tilt: float, rings: int = 8,
     rim = grid[-1]
     tris.append(np.stack([np.broadcast_to(centre, rim.shape), rim[nxt], rim], axis=1))  # base
     vertices = np.concatenate(tris).reshape(-1, 3)
-    normal = np.array([math.cos(tilt), math.sin(tilt), 0.0])
-    reach = vertices @ normal
-    beyond = reach > offset
-    vertices[beyond] *= (offset / reach[beyond])[:, None]
+    vertices.flags.writeable = False
     return vertices
 
 
-def object_centre(gripper: TwoFingerGripper, state: GraspState) -> np.ndarray:
-    """O_l + (a - d_l + W_obj/2) n: the block's centre (eqs. 21-22 with w = W_obj/2, h = 0)."""
-    _, o_l = gripper.fingertip_centres(state.theta_r, state.theta_l)
-    n = np.array([math.cos(state.theta_obj), math.sin(state.theta_obj)])
-    return o_l + (gripper.fingertip.radius - state.d_l + 0.5 * gripper.object_width) * n
+def fingertip_mesh(radius: float, depth: float, tilt: float, rings: int = 6,
+                   segments: int = 16) -> np.ndarray:
+    """Triangles (3k x 3 vertices) of the fingertip in its own frame (x: axis toward the object,
+    z: out of the fingers' plane): the hemisphere x >= 0 and its base disc, with every vertex
+    beyond the face ``x cos(tilt) + y sin(tilt) = a - d`` moved radially onto it (eqs. 6-9: the
+    face at its maximum displacement d along its normal). ``depth`` 0 is the round fingertip."""
+    offset = radius - min(max(depth, 0.0), 0.999 * radius)   # a face through the centre has no shape
+    vertices = _hemisphere(radius, rings, segments).copy()
+    reach = vertices[:, 0] * math.cos(tilt) + vertices[:, 1] * math.sin(tilt)
+    beyond = reach > offset
+    vertices[beyond] *= (offset / reach[beyond])[:, None]
+    return vertices
 
 
 def _summary_text(state: GraspState) -> str:
@@ -144,49 +145,49 @@ def grasp_markers(gripper: TwoFingerGripper, state: GraspState | None,
     if state is None:
         return [Marker("", 0, ARROW, DELETEALL)]
     a = gripper.fingertip.radius
-    theta_r, theta_l = state.theta_r, state.theta_l
-    o_r, o_l = gripper.fingertip_centres(theta_r, theta_l)
-    pivots = (np.array([gripper.finger_spacing, 0.0]), np.zeros(2))
+    theta_r, theta_l, theta = state.theta_r, state.theta_l, state.theta_obj
+    (rx, ry), (lx, ly) = (map(float, o) for o in gripper.fingertip_centres(theta_r, theta_l))
     colour = CASE_COLOURS[state.status]
-    lines = np.array([[*pivots[0], 0.0], [*o_r, 0.0], [*pivots[1], 0.0], [*o_l, 0.0]])
+    lines = np.array([[gripper.finger_spacing, 0.0, 0.0], [rx, ry, 0.0], [0.0, 0.0, 0.0],
+                      [lx, ly, 0.0]])
     markers = [Marker(FINGERS, 0, LINE_LIST, scale=(style.line_width, 0.0, 0.0),
                       color=FINGER_COLOUR, points=lines)]
     solved = state.converged
     # fingertip axes toward the object turn with the fingers: pi + theta_r (right), -theta_l (left)
-    for tip_id, centre, axis, depth, tilt in (
-            (RIGHT, o_r, math.pi + theta_r, state.d_r, state.theta_obj - theta_r),
-            (LEFT, o_l, -theta_l, state.d_l, state.theta_obj + theta_l)):
+    for tip_id, x, y, axis, depth, tilt in (
+            (RIGHT, rx, ry, math.pi + theta_r, state.d_r, theta - theta_r),
+            (LEFT, lx, ly, -theta_l, state.d_l, theta + theta_l)):
         if not solved:
             depth, tilt = 0.0, 0.0
         mesh = fingertip_mesh(a, depth, tilt, style.rings, style.segments)
-        markers.append(Marker(FINGERTIPS, tip_id, TRIANGLE_LIST, position=(*centre, 0.0),
+        markers.append(Marker(FINGERTIPS, tip_id, TRIANGLE_LIST, position=(x, y, 0.0),
                               orientation=about_z(axis), color=colour, points=mesh))
     if solved:
-        centre = object_centre(gripper, state)
-        markers.append(Marker(OBJECT, 0, CUBE, position=(*centre, 0.0),
-                              orientation=about_z(state.theta_obj),
+        nx, ny = math.cos(theta), math.sin(theta)      # inward normal of the left face
+        along = a - state.d_l + 0.5 * gripper.object_width   # O_l to the centre (eqs. 21-22)
+        markers.append(Marker(OBJECT, 0, CUBE, position=(lx + along * nx, ly + along * ny, 0.0),
+                              orientation=about_z(theta),
                               scale=(gripper.object_width, style.object_height, style.object_depth),
                               color=(*colour[:3], OBJECT_ALPHA)))
-        n = np.array([math.cos(state.theta_obj), math.sin(state.theta_obj)])
-        for arrow_id, contact, direction, force in (
-                (RIGHT, o_r - (a - state.d_r) * n, -n, state.force_r),
-                (LEFT, o_l + (a - state.d_l) * n, n, state.force_l)):
-            tip = contact + style.force_scale * force * direction
+        width = style.line_width
+        for arrow_id, cx, cy, sign, force in (
+                (RIGHT, rx - (a - state.d_r) * nx, ry - (a - state.d_r) * ny, -1.0, state.force_r),
+                (LEFT, lx + (a - state.d_l) * nx, ly + (a - state.d_l) * ny, 1.0, state.force_l)):
+            length = sign * style.force_scale * force
             markers.append(Marker(NORMAL_FORCES, arrow_id, ARROW,
-                                  scale=(0.4 * style.line_width, 0.8 * style.line_width,
-                                         0.8 * style.line_width),
-                                  color=ARROW_COLOUR,
-                                  points=np.array([[*contact, 0.0], [*tip, 0.0]])))
+                                  scale=(0.4 * width, 0.8 * width, 0.8 * width), color=ARROW_COLOUR,
+                                  points=np.array([[cx, cy, 0.0],
+                                                   [cx + length * nx, cy + length * ny, 0.0]])))
     else:
         markers += [Marker(OBJECT, 0, CUBE, DELETE), Marker(NORMAL_FORCES, RIGHT, ARROW, DELETE),
                     Marker(NORMAL_FORCES, LEFT, ARROW, DELETE)]
-    top = max(o_r[1], o_l[1]) + 0.5 * style.object_height      # just above the object
+    top = max(ry, ly) + 0.5 * style.object_height      # just above the object
     markers.append(Marker(SUMMARY, 0, TEXT_VIEW_FACING,
                           position=(0.5 * gripper.finger_spacing, top + style.text_height, 0.0),
                           scale=(0.0, 0.0, style.text_height), color=TEXT_COLOUR,
                           text=_summary_text(state)))
-    for marker in markers:
-        if not (all(math.isfinite(v) for v in (*marker.position, *marker.orientation,
-                                               *marker.scale)) and np.isfinite(marker.points).all()):
-            raise ValueError(f"marker {marker.ns}/{marker.id} is not finite for {state!r}")
+    if not (all(map(math.isfinite, [v for m in markers
+                                    for v in (*m.position, *m.orientation, *m.scale)]))
+            and all(np.isfinite(m.points).all() for m in markers)):
+        raise ValueError(f"a marker is not finite for {state!r}")
     return markers

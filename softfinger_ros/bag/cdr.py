@@ -262,15 +262,35 @@ _MARKER_BODY = struct.Struct("<10d4fiIB")     # pose, scale, color, lifetime, fr
 _EMPTY_TEXTURE = struct.Struct("<2I")         # texture header stamp (frame_id, format follow)
 
 
+def _marker_middle() -> bytes:
+    """A Marker's fields from ``colors`` to ``uv_coordinates``, all empty: the same bytes for
+    every marker, as they always start 4-aligned (after a u32 count or 8-aligned points)."""
+    out = _Out()
+    out.u32(0)                                  # colors
+    out.string("")                              # texture_resource
+    out.pack(_EMPTY_TEXTURE, 4, 0, 0)           # texture: header stamp, frame_id, format, data
+    out.string("")
+    out.string("")
+    out.u32(0)
+    out.u32(0)                                  # uv_coordinates
+    return bytes(out.buf[len(ENCAPSULATION):])
+
+
+_MARKER_MIDDLE = _marker_middle()
+
+
 def encode_marker_array(sec: int, nanosec: int, frame_id: str, markers) -> bytes:
     """visualization_msgs/msg/MarkerArray of ``markers`` (objects with the fields of
     :class:`softfinger_ros.grasp_markers.Marker`), every header stamped ``sec.nanosec`` in
     ``frame_id``; lifetime 0 (forever), no per-point colours, textures or meshes."""
     out = _Out()
     out.u32(len(markers))
+    frame = frame_id.encode()
+    header = _STAMP.pack(sec, nanosec) + _U32.pack(len(frame) + 1) + frame + b"\0"
+    buf = out.buf
     for m in markers:
-        out.pack(_STAMP, 4, sec, nanosec)
-        out.string(frame_id)
+        out.align(4)
+        buf += header
         out.string(m.ns)
         out.pack(_MARKER_HEAD, 4, m.id, m.type, m.action)
         out.pack(_MARKER_BODY, 8, *m.position, *m.orientation, *m.scale, *m.color, 0, 0, 0)
@@ -278,20 +298,14 @@ def encode_marker_array(sec: int, nanosec: int, frame_id: str, markers) -> bytes
         out.u32(len(points))
         if len(points):
             out.align(8)
-            out.buf += memoryview(np.ascontiguousarray(points, dtype="<f8")).cast("B")
-        out.u32(0)                                  # colors
-        out.string("")                              # texture_resource
-        out.pack(_EMPTY_TEXTURE, 4, 0, 0)           # texture: header stamp, frame_id, format, data
-        out.string("")
-        out.string("")
-        out.u32(0)
-        out.u32(0)                                  # uv_coordinates
+            buf += memoryview(np.ascontiguousarray(points, dtype="<f8")).cast("B")
+        buf += _MARKER_MIDDLE
         out.string(m.text)
         out.string("")                              # mesh_resource
         out.string("")                              # mesh_file: filename, data
         out.u32(0)
-        out.buf.append(0)                           # mesh_use_embedded_materials
-    return bytes(out.buf)
+        buf.append(0)                               # mesh_use_embedded_materials
+    return bytes(buf)
 
 
 class _In:

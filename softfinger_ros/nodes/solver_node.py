@@ -132,8 +132,13 @@ class SolverNode(Node):
         self._drawn = drawn
         stamp_ns = (pipeline.last_stamp_ns if pipeline.last_state is not None
                     else self.get_clock().now().nanoseconds)
-        self.marker_pub.publish(grasp_marker_bytes(pipeline.gripper, pipeline.last_state,
-                                                   stamp_ns, pipeline.frame_id, self._marker_style))
+        try:
+            data = grasp_marker_bytes(pipeline.gripper, pipeline.last_state, stamp_ns,
+                                      pipeline.frame_id, self._marker_style)
+        except ValueError as error:     # a non-finite marker: never published, never fatal
+            self._log("markers", f"grasp_markers not published: {error}")
+            return
+        self.marker_pub.publish(data)
 
     # -- input ------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
