@@ -154,7 +154,7 @@ def test_process_output_read_by_mcap_has_types_and_metadata(tmp_path):
     types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
     assert types == {"/object_pose": schemas.POSE_STAMPED, "/fingertip_displacements": schemas.JOINT_STATE,
                      "/potential_energy": schemas.FLOAT64, "/solver_status": schemas.DIAGNOSTIC_ARRAY,
-                     "/diagnostics": schemas.DIAGNOSTIC_ARRAY}
+                     "/diagnostics": schemas.DIAGNOSTIC_ARRAY, "/grasp_markers": schemas.MARKER_ARRAY}
     meta = yaml.safe_load(metadata["rosbag2"]["serialized_metadata"])
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
     assert counts == {t: sum(1 for m in messages if m[0] == t) for t in types}

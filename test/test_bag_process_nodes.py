@@ -7,7 +7,9 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
 from softfinger_ros.bag import cdr, schemas
-from softfinger_ros.bag.process import OUTPUT_TOPICS, OfflinePipeline, process_bag
+from softfinger_ros.bag.process import MARKER_TOPIC, OUTPUT_TOPICS, OfflinePipeline, process_bag
+from softfinger_ros.grasp_markers import MarkerStyle
+from softfinger_ros.nodes.messages import grasp_marker_bytes
 from softfinger_ros.bag.reader import BagReader
 from softfinger_ros.bag.writer import BagWriter
 from softfinger_ros.nodes.pipeline import InputCase, SolverPipeline
@@ -86,18 +88,27 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
     summary = process_bag(bag, out)
     reference = SolverPipeline(paper_gripper())
     expected = {topic: [] for topic in OUTPUT_TOPICS}
+    solved = []             # (log time, state, stamp) of every solved input
     for i, (offset, names, positions) in enumerate(INPUTS):
         result = reference.handle(_ros_msg(BASE + offset * 10**6, names, positions))
+        if result.state is not None:
+            solved.append((BASE + i * 10**6, result.state, result.stamp_ns))
         for topic, msg in zip(["/object_pose", "/fingertip_displacements", "/potential_energy"],
                               result.outputs):
             if msg is not None:
                 expected[topic].append((BASE + i * 10**6, _encode(msg)))
-    got = {topic: [] for topic in OUTPUT_TOPICS}
+    got = {topic: [] for topic in (*OUTPUT_TOPICS, MARKER_TOPIC)}
     with BagReader(out) as reader:
         for msg in reader.messages():
             got[msg.channel.topic].append((msg.log_time, bytes(msg.data)))
     for topic in ["/object_pose", "/fingertip_displacements", "/potential_energy"]:
         assert got[topic] == expected[topic] and got[topic]
+    # markers: the node's drawing of the latest solved state at each 30 Hz tick of bag time
+    assert got[MARKER_TOPIC]
+    for log_time, data in got[MARKER_TOPIC]:
+        _, state, stamp = [s for s in solved if s[0] <= log_time][-1]
+        assert data == grasp_marker_bytes(paper_gripper(), state, stamp, "gripper_base",
+                                          MarkerStyle())
     assert summary.cases == {k: v for k, v in reference.counters.items()
                              if k in {c.value for c in InputCase} and v}
     # solver statuses: every case change (inputs are 1 ms apart: at most one per 50 ms)
