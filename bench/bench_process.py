@@ -47,12 +47,12 @@ def _phase_process(bag: Path, out: Path, trace: bool, params: Path | None = None
     if trace:
         import tracemalloc
         tracemalloc.start()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     summary = process_bag(bag, out, params_file=params)
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     result = {"inputs": summary.input_messages, "seconds": elapsed,
               "rate": summary.input_messages / elapsed, "written": summary.written,
-              "out_mib": out.stat().st_size / 2**20}
+              "out_mib": out.stat().st_size / 2**20, "cpu_seconds": cpu}
     if trace:
         import tracemalloc
         result["traced_peak_mib"] = tracemalloc.get_traced_memory()[1] / 2**20
@@ -147,9 +147,13 @@ def main() -> None:
               f"{max(r['peak_rss_mib'] for r in runs):.0f} MiB, tracemalloc peak "
               f"{traced['traced_peak_mib']:.1f} MiB")
         print(f"            wrote {run['written']}, {run['out_mib']:.1f} MiB")
+        cpu_with = min(r["cpu_seconds"] for r in runs)
+        cpu_without = min(r["cpu_seconds"] for r in bare)
         print(f"  process without markers: {without['rate']:9.0f} msgs/s (all runs "
-              f"{_rates(bare)}), {without['out_mib']:.1f} MiB; with / without "
-              f"{run['rate'] / without['rate']:.2f}")
+              f"{_rates(bare)}), {without['out_mib']:.1f} MiB; rate with / without "
+              f"{run['rate'] / without['rate']:.2f}; CPU time {cpu_with:.2f} s / "
+              f"{cpu_without:.2f} s = {cpu_with / cpu_without:.2f} (less sensitive to the "
+              f"machine's load)")
         print(f"  rosbags read-only pass (deserialising): {baseline['rate']:9.0f} msgs/s (all runs "
               f"{_rates(baselines)}), peak RSS "
               f"{max(r['peak_rss_mib'] for r in baselines):.0f} MiB")
