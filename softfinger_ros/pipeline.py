@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import cdr
+from . import cdr
 from .bag.plot import plot_outputs
 from .bag.process import load_parameters, process_bag
 from .bag.reader import BagError, BagReader

@@ -11,7 +11,8 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from softfinger_ros.bag import cdr, schemas
+from softfinger_ros import cdr
+from softfinger_ros.bag import schemas
 from softfinger_ros.bag.process import process_bag
 from softfinger_ros.bag.qos import QosProfile, dump_profiles, parse_profiles
 from softfinger_ros.bag.reader import BagReader, BagTruncated

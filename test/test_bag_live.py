@@ -15,7 +15,7 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from softfinger_ros.bag import cdr
+from softfinger_ros import cdr
 from softfinger_ros.bag.process import process_bag
 from softfinger_ros.bag.reader import BagReader
 

@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softfinger_ros.bag import cdr
+from softfinger_ros import cdr
 from softfinger_ros.bag.plot import plot_outputs, read_series
 from softfinger_ros.bag.reader import BagReader
 from softfinger_ros.bag.process import process_bag

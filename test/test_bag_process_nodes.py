@@ -1,4 +1,4 @@
-"""process against the nodes' own node-free code: OfflinePipeline must behave exactly like
+"""process against the nodes' own node-free code: SerializedPipeline must behave exactly like
 SolverPipeline (cases, counters, reasons, restarts) and encode exactly solver_outputs' messages."""
 import math
 
@@ -6,11 +6,12 @@ import pytest
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
-from softfinger_ros.bag import cdr, schemas
-from softfinger_ros.bag.process import OUTPUT_TOPICS, OfflinePipeline, process_bag
+from softfinger_ros import cdr
+from softfinger_ros.bag import schemas
+from softfinger_ros.bag.process import OUTPUT_TOPICS, process_bag
 from softfinger_ros.bag.reader import BagReader
 from softfinger_ros.bag.writer import BagWriter
-from softfinger_ros.nodes.pipeline import InputCase, SolverPipeline
+from softfinger_ros.nodes.pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.nodes.tasks import solver_status_message
 from softfinger_ros.params import paper_gripper
 
@@ -57,7 +58,7 @@ def _encode(msg):
 
 
 def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
-    reference, offline = SolverPipeline(paper_gripper()), OfflinePipeline(paper_gripper())
+    reference, offline = SolverPipeline(paper_gripper()), SerializedPipeline(paper_gripper())
     seen = set()
     for offset, names, positions in INPUTS:
         stamp = BASE + offset * 10**6

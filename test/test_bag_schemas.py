@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
-from softfinger_ros.bag import cdr, schemas
+from softfinger_ros import cdr
+from softfinger_ros.bag import schemas
 
 SHARE = Path(sys.prefix) / "share"
 

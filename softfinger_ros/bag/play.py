@@ -18,7 +18,7 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from . import cdr
+from .. import cdr
 from .live import message_class, playback_qos
 from .qos import parse_profiles
 from .reader import BagError, BagReader, Channel

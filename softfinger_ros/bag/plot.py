@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from . import cdr  # noqa: E402
+from .. import cdr  # noqa: E402
 from ..nodes.messages import stamp_to_ns, yaw_from_quaternion  # noqa: E402
 from ..nodes.tasks import STATE_STAMP_KEY, parse_stamp  # noqa: E402
 from .reader import BagError, BagReader  # noqa: E402

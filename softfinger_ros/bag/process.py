@@ -1,10 +1,11 @@
 """Offline processing: what solver_node and stability_node publish, computed from a bag.
 
 Streams the input (one chunk in memory) and feeds each JointState, in file order, to
-:class:`OfflinePipeline`: the solver node's :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`
-(same mapping, input checks, counters, restarts and statuses) except that it encodes the outputs
-straight to CDR instead of building rclpy message objects first (which costs more than solving);
-the tests check its bytes against ``solver_outputs`` and its counters against ``SolverPipeline``.
+:class:`~softfinger_ros.nodes.pipeline.SerializedPipeline`, the one solver_node runs on its
+serialized I/O: :class:`~softfinger_ros.nodes.pipeline.SolverPipeline` (same mapping, input checks,
+counters, restarts and statuses) with the outputs encoded straight to CDR instead of built as rclpy
+message objects first (which costs more than solving); the tests check its bytes against
+``solver_outputs`` and its counters against ``SolverPipeline``.
 Every output is stamped with its input's header stamp and logged at its input's log time:
 
 - ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
@@ -32,14 +33,13 @@ import yaml
 
 from ..nodes import parameters
 from ..nodes.diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
-from ..gripper import GraspState, GraspStatus
-from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z
-from ..nodes.pipeline import InputCase, SolverPipeline, model_signature
+from ..nodes.pipeline import InputCase, SerializedPipeline, model_signature
 from ..nodes.stability_tasks import (INDEX_TIME_KEY, family_config_from_values,
                                      stability_family_tasks)
 from ..nodes.tasks import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
                            energy_well_task, solver_status_message)
-from . import cdr, schemas
+from .. import cdr
+from . import schemas
 from .reader import BagError, BagReader, BagTruncated, Channel
 from .writer import BagWriter
 
@@ -97,32 +97,6 @@ def section_matches(section: str, node_fqn: str) -> bool:
     pattern = section if section.startswith("/") else "/" + section
     regex = re.escape(pattern).replace(r"/\*\*", "(/[^/]+)*").replace(r"\*", "[^/]+")
     return re.fullmatch(regex, node_fqn) is not None
-
-
-def encoded_outputs(state: GraspState, stamp, frame_id: str
-                    ) -> tuple[bytes | None, bytes | None, bytes | None]:
-    """CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
-    potential_energy), None where the node publishes nothing."""
-    status = state.status
-    if status is GraspStatus.OK:
-        sec, nanosec = stamp.sec, stamp.nanosec
-        pose = cdr.pose_stamped_bytes(sec, nanosec, frame_id, state.x, state.y, 0.0,
-                                      *quaternion_about_z(state.theta_obj))
-        disp = cdr.joint_state_bytes(sec, nanosec, frame_id, FINGERTIP_NAMES, (state.d_r, state.d_l),
-                                     (), (state.force_r, state.force_l))
-        return pose, disp, cdr.encode_float64(state.energy)
-    if status is GraspStatus.NO_CONTACT:
-        disp = cdr.joint_state_bytes(stamp.sec, stamp.nanosec, frame_id, FINGERTIP_NAMES,
-                                     (state.d_r, state.d_l), (), (state.force_r, state.force_l))
-        return None, disp, cdr.encode_float64(0.0)
-    return None, None, None
-
-
-class OfflinePipeline(SolverPipeline):
-    """``SolverPipeline`` with CDR outputs (:func:`encoded_outputs`) in ``result.outputs``."""
-
-    def outputs(self, state: GraspState, stamp):
-        return encoded_outputs(state, stamp, self.frame_id)
 
 
 def _field_lines(definition: str) -> list[str]:
@@ -206,7 +180,7 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
         stability = _Stability(stability_values)
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
-    pipeline = OfflinePipeline(gripper, mapping, solver_values["frame_id"])
+    pipeline = SerializedPipeline(gripper, mapping, solver_values["frame_id"])
     status_name = f"{SOLVER_NODE}: {SOLVER}"
     hardware_id = solver_values["hardware_id"]
     status_period_ns = round(float(solver_values["status_period"]) * 1e9)

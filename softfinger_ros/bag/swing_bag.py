@@ -4,7 +4,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..swing import swing_sequence
-from . import cdr, schemas
+from .. import cdr
+from . import schemas
 from .process import INPUT_TOPIC, LEFT_JOINT, RIGHT_JOINT
 from .writer import BagWriter
 

@@ -1,7 +1,8 @@
 """Node-free translation between core objects and ROS messages (REP-103 units: m, rad, N, J).
 
-``solver_outputs`` is what solver_node publishes for one solved input; the offline bag processing
-calls the same function so both write identical messages.
+``solver_outputs`` is what solver_node publishes for one solved input; ``solver_output_bytes`` is
+the same as CDR bytes, built without message objects, for the node's serialized I/O and the
+offline bag processing (the tests check the two are byte-identical).
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from .. import cdr
 from ..gripper import GraspState, GraspStatus
 
 FINGERTIP_NAMES = ("right_fingertip", "left_fingertip")
@@ -82,4 +84,23 @@ def solver_outputs(state: GraspState, stamp: Time, frame_id: str
                 energy)
     if state.status is GraspStatus.NO_CONTACT:
         return None, displacement_message(state, stamp, frame_id), Float64(data=0.0)
+    return None, None, None
+
+
+def solver_output_bytes(state: GraspState, stamp, frame_id: str
+                        ) -> tuple[bytes | None, bytes | None, bytes | None]:
+    """CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
+    potential_energy), None where the node publishes nothing."""
+    status = state.status
+    if status is GraspStatus.OK:
+        sec, nanosec = stamp.sec, stamp.nanosec
+        pose = cdr.pose_stamped_bytes(sec, nanosec, frame_id, state.x, state.y, 0.0,
+                                      *quaternion_about_z(state.theta_obj))
+        disp = cdr.joint_state_bytes(sec, nanosec, frame_id, FINGERTIP_NAMES, (state.d_r, state.d_l),
+                                     (), (state.force_r, state.force_l))
+        return pose, disp, cdr.encode_float64(state.energy)
+    if status is GraspStatus.NO_CONTACT:
+        disp = cdr.joint_state_bytes(stamp.sec, stamp.nanosec, frame_id, FINGERTIP_NAMES,
+                                     (state.d_r, state.d_l), (), (state.force_r, state.force_l))
+        return None, disp, cdr.encode_float64(0.0)
     return None, None, None

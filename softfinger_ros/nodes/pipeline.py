@@ -3,7 +3,9 @@
 ``SolverPipeline.handle(joint_state)`` does everything solver_node does with one message except
 publishing and logging: map the driver's joints to the model's closing angles, reject malformed
 input, restart tracking when the stamp goes backwards, solve, build the outputs, count every case
-and tell when a new episode of a case starts (for logging once per episode).
+and tell when a new episode of a case starts (for logging once per episode). On the node's
+serialized I/O, :class:`SerializedPipeline` does the same with the decoded message and returns
+the outputs as CDR bytes.
 
 ``StateJoiner`` rebuilds, from solver_node's own outputs and the joint angles, exactly the
 GraspState the solver published for a stamp -- the stability node never re-solves.
@@ -18,7 +20,8 @@ from dataclasses import dataclass, field
 from sensor_msgs.msg import JointState
 
 from ..gripper import GraspState, GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from .messages import FINGERTIP_NAMES, solver_outputs, stamp_to_ns, yaw_from_quaternion
+from .messages import (FINGERTIP_NAMES, solver_output_bytes, solver_outputs, stamp_to_ns,
+                       yaw_from_quaternion)
 
 
 class InputCase(enum.Enum):
@@ -186,8 +189,8 @@ class SolverPipeline:
         return self._finish(result)
 
     def outputs(self, state: GraspState, stamp):
-        """The published form of ``state``: rclpy messages (:func:`solver_outputs`) here; the
-        offline ``process`` overrides it with CDR bytes of the same messages."""
+        """The published form of ``state``: rclpy messages (:func:`solver_outputs`) here, CDR
+        bytes of the same messages in :class:`SerializedPipeline`."""
         return solver_outputs(state, stamp, self.frame_id)
 
     def _finish(self, result: HandleResult) -> HandleResult:
@@ -197,6 +200,15 @@ class SolverPipeline:
         if result.reason:
             self.last_reason = result.reason
         return result
+
+
+class SerializedPipeline(SolverPipeline):
+    """``SolverPipeline`` with CDR outputs (:func:`solver_output_bytes`) in ``result.outputs``:
+    solver_node's serialized I/O and the offline ``process``. It takes the decoded message
+    (:func:`softfinger_ros.cdr.decode_joint_state`), which has the attributes of a JointState."""
+
+    def outputs(self, state: GraspState, stamp):
+        return solver_output_bytes(state, stamp, self.frame_id)
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,14 @@ position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Flo
 ``solver_status`` (diagnostic_msgs/DiagnosticArray, reliable + transient local: last input case,
 counters, model signature; at once when the case changes, otherwise every ``status_period``).
 All the work is done by :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`.
+
+I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
+CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.cdr` and
+publishes the three outputs as CDR bytes (:class:`~softfinger_ros.nodes.pipeline.SerializedPipeline`),
+which costs a fraction of rclpy's message conversion; ``messages`` uses rclpy message objects. Both
+run the same ``SolverPipeline.handle`` and publish byte-identical outputs (tested). A message that
+does not decode is dropped with a (throttled) warning, as the middleware drops it silently on
+``messages``.
 """
 from __future__ import annotations
 
@@ -26,8 +34,9 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from .. import cdr
 from . import parameters
-from .pipeline import InputCase, SolverPipeline
+from .pipeline import InputCase, SerializedPipeline, SolverPipeline
 from .tasks import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -36,6 +45,10 @@ STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
 STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
+IO_MODES = ("serialized", "messages")   # --io; the first is the default
+# --executor; default rclpy.experimental.EventsExecutor: bench/bench_nodes.py measured it lossless at
+# 1 kHz with a latency close to a trivial relay, where SingleThreadedExecutor falls behind
+EXECUTORS = ("events", "single")
 
 
 def _model(values) -> tuple:
@@ -53,11 +66,15 @@ def input_qos(depth: int) -> QoSProfile:
 
 
 class SolverNode(Node):
-    def __init__(self, node_name: str = "solver_node", **kwargs):
+    def __init__(self, node_name: str = "solver_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
+        if io not in IO_MODES:
+            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
         parameters.declare(self, parameters.SOLVER)
         values = parameters.values(self, parameters.SOLVER)
-        self.pipeline = SolverPipeline(*_model(values))   # a bad YAML fails loudly here
+        serialized = io == "serialized"
+        pipeline_class = SerializedPipeline if serialized else SolverPipeline
+        self.pipeline = pipeline_class(*_model(values))   # a bad YAML fails loudly here
         self._hardware_id = values["hardware_id"]
         self._status_name = f"{self.get_name()}: solver"
         self._last_log: dict[object, float] = {}
@@ -67,8 +84,10 @@ class SolverNode(Node):
         self.disp_pub = self.create_publisher(JointState, "fingertip_displacements", OUTPUT_QOS)
         self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, "solver_status", STATUS_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                 input_qos(values["input_queue_depth"]))
+        self.create_subscription(
+            JointState, "joint_states",
+            self._on_serialized_joint_state if serialized else self._on_joint_state,
+            input_qos(values["input_queue_depth"]), raw=serialized)
         self._status_timer = self.create_timer(values["status_period"], self.publish_status)
         self._status_pending = False
         self._last_status = -float("inf")
@@ -96,7 +115,16 @@ class SolverNode(Node):
         return SetParametersResult(successful=True)
 
     # -- input ------------------------------------------------------------------------------
+    def _on_serialized_joint_state(self, data: bytes) -> None:
+        try:
+            msg = cdr.decode_joint_state(data)
+        except cdr.CdrError as error:
+            self._log("undecodable", f"dropped a joint_states message: {error}")
+            return
+        self._on_joint_state(msg)
+
     def _on_joint_state(self, msg: JointState) -> None:
+        """One input (a JointState, or its decoded form on serialized I/O): solve and publish."""
         result = self.pipeline.handle(msg)
         pose, disp, energy = result.outputs
         if pose is not None:
@@ -167,29 +195,27 @@ def spin(node: Node, executor_name: str = "events") -> None:
         rclpy.try_shutdown(context=node.context)
 
 
-def executor_from_args(argv) -> str:
-    """``--executor events|single`` among the non-ROS arguments.
-
-    Default ``events`` (rclpy.experimental.EventsExecutor): bench/bench_nodes.py measured it
-    lossless at 1 kHz with a latency close to a trivial relay, where SingleThreadedExecutor
-    falls behind and drops input (README.md, Benchmark of bench_nodes.py).
-    """
+def option_from_args(argv, option: str, choices: tuple[str, ...]) -> str:
+    """``option`` (e.g. ``--executor``) among the non-ROS arguments: one of ``choices``, the
+    first by default."""
     args = rclpy.utilities.remove_ros_args(argv)
-    if "--executor" in args:
-        i = args.index("--executor")
-        if i + 1 < len(args) and args[i + 1] in ("single", "events"):
+    if option in args:
+        i = args.index(option)
+        if i + 1 < len(args) and args[i + 1] in choices:
             return args[i + 1]
-        raise SystemExit("--executor must be 'single' or 'events'")
-    return "events"
+        raise SystemExit(f"{option} must be one of {', '.join(repr(c) for c in choices)}")
+    return choices[0]
 
 
 def run_node(node_class, args=None) -> None:
-    """Console-script body: init rclpy, build ``node_class()``, spin until shutdown or SIGINT."""
+    """Console-script body: init rclpy, build ``node_class(io=...)`` (``--io serialized|messages``),
+    spin until shutdown or SIGINT."""
     argv = sys.argv if args is None else args
-    executor_name = executor_from_args(argv)
+    executor_name = option_from_args(argv, "--executor", EXECUTORS)
+    io = option_from_args(argv, "--io", IO_MODES)
     rclpy.init(args=argv)
     try:
-        node = node_class()
+        node = node_class(io=io)
     except Exception:
         rclpy.try_shutdown()
         raise

@@ -10,6 +10,11 @@ Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status
 ``contact stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``
 (:mod:`.stability_tasks`; the last one rate-limited by ``wrench_period``). More status families
 plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
+
+I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the three per-input topics
+(``joint_states``, ``fingertip_displacements``, ``object_pose``) are taken as CDR bytes and decoded
+with :mod:`softfinger_ros.cdr`, so the node keeps up with the solver at its highest rate;
+``solver_status`` (at most 20 Hz) stays a message subscription.
 """
 from __future__ import annotations
 
@@ -22,11 +27,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 
+from .. import cdr
 from ..gripper import GraspState, GraspStatus
 from . import parameters
 from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from .pipeline import INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature
-from .solver_node import STATUS_QOS, input_qos, run_node
+from .solver_node import IO_MODES, STATUS_QOS, input_qos, run_node
 from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
@@ -39,9 +45,23 @@ _PLACEHOLDER = {InputCase.OUT_OF_DOMAIN.name: GraspStatus.OUT_OF_DOMAIN,
                 InputCase.NO_MINIMUM.name: GraspStatus.NO_MINIMUM}
 
 
+def _decoding(decode, on_msg):
+    """A raw-subscription callback: ``on_msg(decode(data))``; undecodable data is dropped, as the
+    middleware drops it on a message subscription."""
+    def on_data(data: bytes) -> None:
+        try:
+            msg = decode(data)
+        except cdr.CdrError:
+            return
+        on_msg(msg)
+    return on_data
+
+
 class StabilityNode(Node):
-    def __init__(self, node_name: str = "stability_node", **kwargs):
+    def __init__(self, node_name: str = "stability_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
+        if io not in IO_MODES:
+            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
         parameters.declare(self, parameters.STABILITY)
         self._configure(parameters.values(self, parameters.STABILITY))
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -58,11 +78,16 @@ class StabilityNode(Node):
             self.add_task(task)
 
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                 input_qos(100))
-        self.create_subscription(JointState, "fingertip_displacements", self._on_displacements,
-                                 SOLVER_OUTPUT_QOS)
-        self.create_subscription(PoseStamped, "object_pose", self._on_pose, SOLVER_OUTPUT_QOS)
+        raw = io == "serialized"
+        for msg_type, topic, on_msg, decode, qos in (
+                (JointState, "joint_states", self._on_joint_state, cdr.decode_joint_state,
+                 input_qos(100)),
+                (JointState, "fingertip_displacements", self._on_displacements,
+                 cdr.decode_joint_state, SOLVER_OUTPUT_QOS),
+                (PoseStamped, "object_pose", self._on_pose, cdr.decode_pose_stamped,
+                 SOLVER_OUTPUT_QOS)):
+            self.create_subscription(msg_type, topic, _decoding(decode, on_msg) if raw else on_msg,
+                                     qos, raw=raw)
         self.create_subscription(DiagnosticArray, "solver_status", self._on_solver_status,
                                  STATUS_QOS)
         self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)

@@ -1,5 +1,8 @@
 """Hand-written little-endian CDR (XCDR1, ROS 2's 'cdr') for the few fixed message types.
 
+Shared by the bag tools (reading and writing bags) and the nodes' serialized I/O (solver_node and
+stability_node take and publish CDR bytes); no ROS import.
+
 Much faster than a generic codec: a message's layout depends only on its strings and sequence
 lengths, so each distinct layout is compiled once into a ``struct.Struct``. The tests check every
 function against mcap-ros2-support's generic encoder/decoder and rclpy's serialisation.
@@ -12,6 +15,7 @@ encapsulation header.
 from __future__ import annotations
 
 import struct
+from operator import itemgetter
 from typing import NamedTuple
 
 ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR_LE, no options
@@ -86,39 +90,57 @@ class DiagnosticArray(NamedTuple):
 
 
 class _Layout:
-    """Compiles one JointState shape into a struct and a plan: constant byte blocks (``bytes``:
-    strings, counts, padding) and double runs (``int``: 0 position, 1 velocity, 2 effort), in
-    wire order after the stamp."""
+    """Compiles one JointState shape, in wire order after the stamp, into
+
+    - an encoder: a struct and a plan of constant byte blocks (``bytes``: strings, counts, zero
+      padding) and double runs (``int``: 0 position, 1 velocity, 2 effort);
+    - a decoder: a struct that skips the padding (``x``: writers leave it uninitialised, so it
+      must not be compared) and the constant fields to check (``(field index, bytes)``)."""
 
     def __init__(self) -> None:
         self.fmt = ["<4siI"]
         self.plan: list[bytes | int] = []
+        self.decode_fmt = ["<4siI"]
+        self.checks: list[tuple[int, bytes]] = []
+        self.runs: list[slice] = [slice(0, 0)] * 3
+        self._fields = 3                    # decoded fields so far
         self.size = 8                       # bytes after the encapsulation header
-        self._block = bytearray()
+        self._block = bytearray()           # encoder: pending constant bytes and padding
+        self._const = bytearray()           # decoder: pending constant bytes
 
     def _pad(self, size: int) -> None:
         pad = -self.size % size
-        self._block += bytes(pad)
-        self.size += pad
+        if pad:
+            self._block += bytes(pad)
+            self._flush_const()
+            self.decode_fmt.append(f"{pad}x")
+            self.size += pad
+
+    def _bytes(self, raw: bytes) -> None:
+        self._block += raw
+        self._const += raw
+        self.size += len(raw)
 
     def u32(self, value: int) -> None:
         self._pad(4)
-        self._block += _U32.pack(value)
-        self.size += 4
+        self._bytes(_U32.pack(value))
 
     def string(self, text: str) -> None:
         raw = text.encode() + b"\x00"
         self.u32(len(raw))
-        self._block += raw
-        self.size += len(raw)
+        self._bytes(raw)
 
     def doubles(self, index: int, count: int) -> None:
         self.u32(count)
         if count:
             self._pad(8)
             self._flush()
+            self._flush_const()
             self.fmt.append(f"{count}d")
             self.plan.append(index)
+            self.decode_fmt.append(f"{count}d")
+            self.runs[index] = slice(self._fields, self._fields + count)
+            self._fields += count
             self.size += 8 * count
 
     def _flush(self) -> None:
@@ -127,12 +149,25 @@ class _Layout:
             self.plan.append(bytes(self._block))
             self._block = bytearray()
 
-    def compile(self) -> tuple[struct.Struct, tuple]:
+    def _flush_const(self) -> None:
+        if self._const:
+            self.decode_fmt.append(f"{len(self._const)}s")
+            self.checks.append((self._fields, bytes(self._const)))
+            self._fields += 1
+            self._const = bytearray()
+
+    def compile(self) -> tuple:
+        """(encoder struct, plan, decoder struct, constant fields as a getter and their expected
+        value, slices of the three double runs)."""
         self._flush()
-        return struct.Struct("".join(self.fmt)), tuple(self.plan)
+        self._flush_const()
+        indices, consts = zip(*self.checks)         # the frame_id at least: never empty
+        return (struct.Struct("".join(self.fmt)), tuple(self.plan),
+                struct.Struct("".join(self.decode_fmt)), itemgetter(*indices),
+                consts if len(consts) > 1 else consts[0], tuple(self.runs))
 
 
-_joint_state_layouts: dict[tuple, tuple[struct.Struct, tuple]] = {}
+_joint_state_layouts: dict[tuple, tuple] = {}
 _pose_layouts: dict[str, tuple[struct.Struct, bytes]] = {}
 
 
@@ -165,7 +200,8 @@ def joint_state_bytes(sec: int, nanosec: int, frame_id: str, names: tuple[str, .
                       position, velocity=(), effort=()) -> bytes:
     """sensor_msgs/msg/JointState from its fields (``names`` a tuple)."""
     values = (position, velocity, effort)
-    layout, plan = _joint_state_layout(frame_id, names, (len(position), len(velocity), len(effort)))
+    layout, plan, *_ = _joint_state_layout(frame_id, names,
+                                           (len(position), len(velocity), len(effort)))
     args = [ENCAPSULATION, sec, nanosec]
     for item in plan:
         if item.__class__ is int:
@@ -269,12 +305,16 @@ class _In:
         return value
 
     def string(self) -> str:
+        """As rmw_fastrtps reads it: the text up to the first NUL (a length of 0 is ''), invalid
+        UTF-8 replaced as rclpy does, so a raw subscriber sees what a message subscriber sees."""
         size = self.u32()
         start = self.pos
         self.pos += size
-        if size == 0 or self.pos > len(self.data):
+        if self.pos > len(self.data):
             raise CdrError("string runs past the end of the message")
-        return bytes(self.data[start:self.pos - 1]).decode()
+        raw = bytes(self.data[start:self.pos])
+        end = raw.find(0)
+        return (raw if end < 0 else raw[:end]).decode("utf-8", "replace")
 
     def header(self) -> Header:
         sec, nanosec = _STAMP.unpack_from(self.data, self.pos)
@@ -294,7 +334,7 @@ class _In:
 def _decode(type_name: str, parse, data):
     try:
         return parse(_In(data, type_name))
-    except (struct.error, UnicodeDecodeError, IndexError) as exc:
+    except (struct.error, IndexError) as exc:
         raise CdrError(f"malformed {type_name}: {exc}") from None
 
 
@@ -304,15 +344,18 @@ def _parse_joint_state(cur: _In) -> JointState:
     return JointState(header, name, cur.doubles(), cur.doubles(), cur.doubles())
 
 
-# message size -> [(struct, constant fields to check, slices of the three runs, frame_id, names)]
+# message size -> [(decoder struct, getter of the constant fields, their value, slices of the three
+# runs, frame_id, names)]
 _joint_state_decoders: dict[int, list] = {}
 
 
 def decode_joint_state(data) -> JointState:
-    """sensor_msgs/msg/JointState from CDR bytes (a shape seen before decodes in one unpack)."""
-    for layout, checks, (p, v, e), frame_id, names in _joint_state_decoders.get(len(data), ()):
+    """sensor_msgs/msg/JointState from CDR bytes (a shape seen before decodes in one unpack,
+    whatever its padding bytes hold)."""
+    for layout, constants, expected, (p, v, e), frame_id, names in _joint_state_decoders.get(
+            len(data), ()):
         fields = layout.unpack(data)
-        if fields[0][1] == 1 and all(fields[i] == const for i, const in checks):
+        if fields[0][1] == 1 and constants(fields) == expected:
             return JointState(Header(Time(fields[1], fields[2]), frame_id), names,
                               fields[p], fields[v], fields[e])
     msg = _decode("sensor_msgs/msg/JointState", _parse_joint_state, data)
@@ -321,23 +364,17 @@ def decode_joint_state(data) -> JointState:
 
 
 def _learn_joint_state(msg: JointState, data) -> None:
-    """Cache the shape of ``msg`` if ``data`` is exactly what we encode (zero padding)."""
+    """Cache the shape of ``msg`` if its decoder reads ``data`` back as ``msg`` (not so for a
+    string the generic path had to repair, or trailing bytes)."""
     counts = (len(msg.position), len(msg.velocity), len(msg.effort))
-    layout, plan = _joint_state_layout(msg.header.frame_id, msg.name, counts)
-    if layout.size != len(data) or encode_joint_state(msg)[4:] != bytes(data[4:]):
+    *_, layout, constants, expected, slices = _joint_state_layout(msg.header.frame_id, msg.name,
+                                                                  counts)
+    if layout.size != len(data) or constants(layout.unpack(data)) != expected:
         return
-    checks, slices, index = [], [slice(0, 0)] * 3, 3
-    for item in plan:
-        if item.__class__ is int:
-            slices[item] = slice(index, index + counts[item])
-            index += counts[item]
-        else:
-            checks.append((index, item))
-            index += 1
     if sum(len(v) for v in _joint_state_decoders.values()) >= _CACHE_LIMIT:
         _joint_state_decoders.clear()
     _joint_state_decoders.setdefault(len(data), []).append(
-        (layout, tuple(checks), tuple(slices), msg.header.frame_id, msg.name))
+        (layout, constants, expected, slices, msg.header.frame_id, msg.name))
 
 
 def _parse_pose_stamped(cur: _In) -> PoseStamped:
