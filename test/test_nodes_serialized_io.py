@@ -1,0 +1,140 @@
+"""solver_node and stability_node on serialized I/O (``io="serialized"``, the default) against the
+message-object path (``io="messages"``): fed the same bytes, every input case (test_bag_process_nodes'
+INPUTS, which must cover every InputCase) plus odd and undecodable bytes only a raw publisher sends,
+both publish the same outputs byte for byte and end in the same status and joined state.
+
+Byte for byte up to the padding: the message path's bytes come from rmw_fastrtps, which leaves the
+alignment padding uninitialised (it differs between two publications of one message), so its bytes
+are compared with their padding zeroed, i.e. re-encoded from their exact decoding. The lengths and
+every other byte must be equal.
+"""
+import pytest
+
+from softfinger_ros import cdr
+from softfinger_ros.nodes.pipeline import INPUTS_RECEIVED, InputCase
+from softfinger_ros.nodes.solver_node import STATUS_QOS, SolverNode
+from softfinger_ros.nodes.stability_node import StabilityNode
+from test_bag_process_nodes import BASE, INPUTS, _cdr_msg
+from test_cdr_as_rmw_reads import _wire
+
+IO_MODES = ("messages", "serialized")
+OUTPUTS = {"object_pose": (cdr.decode_pose_stamped, cdr.encode_pose_stamped),
+           "fingertip_displacements": (cdr.decode_joint_state, cdr.encode_joint_state),
+           "potential_energy": (cdr.decode_float64, cdr.encode_float64)}
+FINGERS = (b"right_finger_joint\x00", b"left_finger_joint\x00")
+
+
+def _inputs():
+    """(bytes, counted): the shared cases as the codec encodes them, then bytes a raw publisher
+    may send; ``counted`` False for bytes the middleware cannot deserialise (no input at all)."""
+    wire = [(cdr.encode_joint_state(_cdr_msg(BASE + offset * 10**6, names, positions)), True)
+            for offset, names, positions in INPUTS]
+    return wire + [
+        (_wire(pad=b"\xa5", position=(0.1, 0.1)), True),                    # dirty padding
+        (_wire(names=(b"\xff\xfe_joint\x00", FINGERS[1])), True),            # invalid UTF-8 name
+        (_wire(frame_id=b"", names=(b"right_finger_joint", FINGERS[1])), True),  # no NUL
+        (_wire(names=(b"right_finger_joint\x00x", FINGERS[1])), True),       # embedded NUL
+        (_wire()[:40], False),                                              # truncated
+        (b"\x00\x00\x00\x00" + _wire()[4:], False),                         # big-endian header
+        (_wire(position=(0.12, 0.12)), True),
+    ]
+
+
+class Probe:
+    """Raw subscriptions to one namespace's solver outputs and solver_status."""
+
+    def __init__(self, node, ns):
+        self.data = {topic: [] for topic in (*OUTPUTS, "solver_status")}
+        self.subs = [node.create_subscription(
+            cdr_type, f"/{ns}/{topic}", self.data[topic].append,
+            STATUS_QOS if topic == "solver_status" else 1000, raw=True)
+            for topic, cdr_type in _types().items()]
+
+
+def _types():
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+    return {"object_pose": PoseStamped, "fingertip_displacements": JointState,
+            "potential_energy": Float64, "solver_status": DiagnosticArray}
+
+
+def _canonical(topic, data):
+    decode, encode = OUTPUTS[topic]
+    return encode(decode(data))
+
+
+def _status_values(data):
+    status = cdr.decode_diagnostic_array(data).status[0]
+    return status.level, status.message, status.values
+
+
+def test_both_io_modes_publish_the_same_bytes_for_every_input(ros):
+    from sensor_msgs.msg import JointState
+    solvers = {io: ros.add(SolverNode(context=ros.context, namespace=io, io=io)) for io in IO_MODES}
+    stabilities = {io: ros.add(StabilityNode(context=ros.context, namespace=io, io=io))
+                   for io in IO_MODES}
+    driver = ros.node("driver")
+    pubs = [driver.create_publisher(JointState, f"/{io}/joint_states", 1000) for io in IO_MODES]
+    probes = {io: Probe(driver, io) for io in IO_MODES}
+    ros.wait_matched(*pubs, *(s for p in probes.values() for s in p.subs),
+                     *(s for n in stabilities.values() for s in n.subscriptions))
+
+    def received():
+        return [solvers[io].pipeline.counters[INPUTS_RECEIVED] for io in IO_MODES]
+
+    counted = 0
+    for data, is_input in _inputs():
+        for pub in pubs:
+            pub.publish(data)
+        counted += is_input
+        if is_input:        # an undecodable one is shown dropped by the count of the next input
+            assert ros.spin_until(lambda: min(received()) >= counted, timeout=20.0), received()
+            assert received() == [counted, counted]
+
+    counters = solvers["messages"].pipeline.counters
+    assert all(counters[case.value] > 0 for case in InputCase), counters
+    assert solvers["serialized"].pipeline.counters == counters
+    expected = {"object_pose": counters[InputCase.OK.value],
+                "fingertip_displacements": counters[InputCase.OK.value]
+                + counters[InputCase.NO_CONTACT.value]}
+    expected["potential_energy"] = expected["fingertip_displacements"]
+
+    def all_outputs_in():
+        return all(len(probes[io].data[t]) >= n for io in IO_MODES for t, n in expected.items())
+    assert ros.spin_until(all_outputs_in, timeout=30.0)
+    for topic, n in expected.items():
+        by_messages, by_serialized = probes["messages"].data[topic], probes["serialized"].data[topic]
+        assert len(by_messages) == len(by_serialized) == n
+        assert [len(d) for d in by_messages] == [len(d) for d in by_serialized]
+        assert [_canonical(topic, d) for d in by_messages] == by_serialized
+        assert [_canonical(topic, d) for d in by_serialized] == by_serialized   # zero padding
+
+    # solver_status: same counters, last case and reason once both reported the last input
+    for node in solvers.values():
+        node.publish_status()
+
+    def final_statuses():
+        return [_status_values(p.data["solver_status"][-1]) if p.data["solver_status"] else None
+                for p in probes.values()]
+    assert ros.spin_until(lambda: all(
+        s and dict(s[2]).get(INPUTS_RECEIVED) == str(counted) for s in final_statuses()), 20.0)
+    by_messages, by_serialized = final_statuses()
+    assert by_messages == by_serialized
+
+    # stability_node: the same joined state on both I/O modes (the last solved input's)
+    last_ok = cdr.decode_pose_stamped(probes["messages"].data["object_pose"][-1]).header.stamp
+    last_ok_ns = last_ok.sec * 10**9 + last_ok.nanosec
+    assert ros.spin_until(lambda: all(
+        n.joiner.latest is not None and n.joiner.latest.stamp_ns == last_ok_ns
+        for n in stabilities.values()), timeout=20.0)
+    assert stabilities["messages"].joiner.latest == stabilities["serialized"].joiner.latest
+
+
+@pytest.mark.parametrize("io", ["bytes", ""])
+def test_unknown_io_mode_is_refused(ros, io):
+    with pytest.raises(ValueError, match="io must be one of"):
+        SolverNode(context=ros.context, io=io)
+    with pytest.raises(ValueError, match="io must be one of"):
+        StabilityNode(context=ros.context, io=io)
