@@ -1,21 +1,36 @@
-"""solver_node under load: lost messages and input-to-object_pose latency vs a trivial relay node.
+"""solver_node under load against relays measured in the same runs: loss, latency, CPU per message.
 
-    python bench/bench_nodes.py                      # 1 kHz for 10 s, both executors, rate sweep
-    python bench/bench_nodes.py --rate 1000 --duration 10 --executors single --no-sweep
+    python bench/bench_nodes.py                        # every section below, about 8 minutes
+    python bench/bench_nodes.py --sections cpu --repeat 3 --json out.json
 
-Four processes on a private ROS_DOMAIN_ID (localhost only):
-- feeder: publishes JointState (reliable, depth 10, like joint_state_broadcaster) at ``--rate``,
-  header.stamp = wall clock at publish time; the angles swing smoothly (8 deg +- 20 deg at 0.25 Hz,
-  always a valid grasp, so every input yields an object_pose);
-- solver_node (``python -m softfinger_ros.nodes.solver_node --executor X``);
-- relay: a trivial rclpy node, JointState in -> PoseStamped out with the same stamp and the same
-  QoS as solver_node, on the same executor type;
-- receiver: subscribes object_pose and relay_pose (reliable, depth 1000) and records, per message,
-  wall clock at reception minus header.stamp.
+Every run is a set of processes on a private ROS_DOMAIN_ID (localhost only), all nodes on the same
+executor (``--executor``, default events) with solver_node's QoS (best-effort input of depth 1000,
+reliable outputs of depth 10):
 
-Both nodes are fed by the same messages at the same time, so they share the machine's load; the
-latency ratio solver/relay is the solver node's overhead. Results are printed as a table and
-written as JSON (``--json``).
+- feeder: publishes /joint_states (reliable, depth 10, like joint_state_broadcaster) at ``rate``,
+  header.stamp = wall clock at publish; the angles swing (8 deg +- 20 deg at 0.25 Hz, always a
+  valid grasp, so every input yields an object_pose). It publishes pre-built CDR bytes so that
+  the feeder's own cost does not decide the result;
+- members, each in its own namespace and process, all fed by the same messages:
+  ``solver`` (solver_node ``--io serialized``, the default), ``solver_messages`` (``--io
+  messages``), ``relay`` (JointState in -> PoseStamped out, rclpy messages: the latency baseline),
+  ``relay3`` (the naive message relay that publishes the solver's three outputs -- PoseStamped,
+  JointState, Float64 -- without solving: the CPU baseline), ``rawrelay`` (raw JointState bytes
+  in -> PoseStamped bytes out: the lightest relay rclpy allows), ``rawrelay3`` (the same with the
+  three outputs: solver_node's messaging without the solve) and ``stability`` (stability_node on
+  solver's outputs, counting the stamps it joins);
+- receiver: raw subscriptions to every member's object_pose (reliable, depth 1000), latency =
+  wall clock at reception - header.stamp;
+- with ``load``: one busy process per core at normal priority for the whole run.
+
+CPU per input message = user + sys time of a member's process (all threads, /proc/PID/stat) from
+the feeder's first message until the receiver has every output, over the messages fed.
+
+Sections: ``sweep`` (rates up to the loss limit: the highest loss-free rate of solver, relay and
+rawrelay), ``stability`` (stability_node joining solver's outputs at solver's highest loss-free
+rate: does it keep up?), ``3k`` (3 kHz latency, solver vs relay and rawrelay), ``loaded`` (the same
+at 1 kHz with both cores busy), ``cpu`` (1 kHz, CPU per message of solver, solver_messages,
+relay3 and rawrelay3 in the same runs).
 """
 from __future__ import annotations
 
@@ -24,56 +39,124 @@ import json
 import math
 import os
 import random
+import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+POSE_TOPICS = {"solver": "/solver/object_pose", "solver_messages": "/solver_messages/object_pose",
+               "relay": "/relay/object_pose", "relay3": "/relay3/object_pose",
+               "rawrelay": "/rawrelay/object_pose", "rawrelay3": "/rawrelay3/object_pose"}
+CLOCK_TICK = os.sysconf("SC_CLK_TCK")
+FINGERTIPS = ("right_fingertip", "left_fingertip")
 
 
 # ---------------------------------------------------------------------------------------------
 # roles (each runs in its own process)
 # ---------------------------------------------------------------------------------------------
-def _qos():
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    return QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def run_relay(executor_name: str) -> None:
+def run_relay(kind: str, executor_name: str) -> None:
+    """``relay``: JointState -> PoseStamped; ``relay3``: -> PoseStamped, JointState, Float64;
+    ``rawrelay``: CDR bytes -> PoseStamped CDR bytes; ``rawrelay3``: CDR bytes -> the three
+    outputs' CDR bytes. Same QoS and executor as solver_node."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
 
+    from softfinger_ros import cdr
     from softfinger_ros.nodes.solver_node import OUTPUT_QOS, input_qos, spin
 
     class Relay(Node):
         def __init__(self):
-            super().__init__("relay")
-            self.pub = self.create_publisher(PoseStamped, "relay_pose", OUTPUT_QOS)
-            self.create_subscription(JointState, "joint_states", self.on_msg, input_qos(1000))
+            super().__init__(kind, namespace=f"/{kind}")
+            self.pose_pub = self.create_publisher(PoseStamped, "object_pose", OUTPUT_QOS)
+            if kind in ("relay3", "rawrelay3"):
+                self.disp_pub = self.create_publisher(JointState, "fingertip_displacements",
+                                                      OUTPUT_QOS)
+                self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
+            callback = {"relay": self.on_msg, "relay3": self.on_msg3, "rawrelay": self.on_raw,
+                        "rawrelay3": self.on_raw3}[kind]
+            self.create_subscription(JointState, "/joint_states", callback, input_qos(1000),
+                                     raw=kind.startswith("raw"))
 
-        def on_msg(self, msg):
+        def _pose(self, msg):
             out = PoseStamped()
             out.header.stamp = msg.header.stamp
             out.header.frame_id = "gripper_base"
             out.pose.position.x = msg.position[0]
             out.pose.orientation.w = 1.0
-            self.pub.publish(out)
+            return out
+
+        def on_msg(self, msg):
+            self.pose_pub.publish(self._pose(msg))
+
+        def on_msg3(self, msg):
+            self.pose_pub.publish(self._pose(msg))
+            disp = JointState()
+            disp.header.stamp = msg.header.stamp
+            disp.header.frame_id = "gripper_base"
+            disp.name = list(FINGERTIPS)
+            disp.position = [msg.position[0], msg.position[1]]
+            disp.effort = [msg.position[0], msg.position[1]]
+            self.disp_pub.publish(disp)
+            self.energy_pub.publish(Float64(data=msg.position[0]))
+
+        def on_raw(self, data):
+            msg = cdr.decode_joint_state(data)
+            stamp = msg.header.stamp
+            self.pose_pub.publish(cdr.pose_stamped_bytes(stamp.sec, stamp.nanosec, "gripper_base",
+                                                         msg.position[0], 0.0, 0.0,
+                                                         0.0, 0.0, 0.0, 1.0))
+
+        def on_raw3(self, data):
+            msg = cdr.decode_joint_state(data)
+            sec, nanosec = msg.header.stamp
+            p = msg.position
+            self.pose_pub.publish(cdr.pose_stamped_bytes(sec, nanosec, "gripper_base", p[0], 0.0,
+                                                         0.0, 0.0, 0.0, 0.0, 1.0))
+            self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, "gripper_base", FINGERTIPS,
+                                                        (p[0], p[1]), (), (p[0], p[1])))
+            self.energy_pub.publish(cdr.encode_float64(p[0]))
 
     rclpy.init()
     spin(Relay(), executor_name)
+
+
+def run_stability(io: str, executor_name: str) -> None:
+    """stability_node on /solver's outputs; prints the number of stamps it joined at exit."""
+    import rclpy
+
+    from softfinger_ros.nodes.solver_node import spin
+    from softfinger_ros.nodes.stability_node import StabilityNode
+
+    rclpy.init(args=["x", "--ros-args", "-r", "joint_states:=/joint_states"])
+    node = StabilityNode(namespace="/solver", io=io)
+    joined = [0]
+    try_join = node.joiner._try
+
+    def counting(key):
+        sample = try_join(key)
+        if sample is not None:
+            joined[0] += 1
+        return sample
+    node.joiner._try = counting
+    spin(node, executor_name)
+    print(json.dumps({"joined": joined[0]}), flush=True)
 
 
 def run_feeder(rate: float, duration: float, subscribers: int) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
 
+    from softfinger_ros import cdr
+
     rclpy.init()
     node = rclpy.create_node("feeder")
-    pub = node.create_publisher(JointState, "joint_states", 10)
-    deadline = time.monotonic() + 30.0
+    pub = node.create_publisher(JointState, "/joint_states", 10)
+    deadline = time.monotonic() + 60.0
     while pub.get_subscription_count() < subscribers:
         if time.monotonic() > deadline:
             raise SystemExit("feeder: subscribers never matched")
@@ -81,9 +164,9 @@ def run_feeder(rate: float, duration: float, subscribers: int) -> None:
     time.sleep(1.0)           # let the other side of every match settle as well
     n = int(round(rate * duration))
     period = 1.0 / rate
-    msg = JointState()
-    msg.name = ["right_finger_joint", "left_finger_joint"]
+    names = ("right_finger_joint", "left_finger_joint")
     close, amp, w = math.radians(8.0), math.radians(20.0), 2 * math.pi * 0.25
+    print("start", flush=True)
     start = time.perf_counter()
     late = 0
     for i in range(n):
@@ -97,10 +180,8 @@ def run_feeder(rate: float, duration: float, subscribers: int) -> None:
         if now - target > period:
             late += 1
         a = amp * math.sin(w * i * period)
-        msg.position = [close + a, close - a]
-        ns = time.time_ns()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
-        pub.publish(msg)
+        sec, nanosec = divmod(time.time_ns(), 1_000_000_000)
+        pub.publish(cdr.joint_state_bytes(sec, nanosec, "", names, (close + a, close - a)))
     elapsed = time.perf_counter() - start
     pub.wait_for_all_acked()
     print(json.dumps({"sent": n, "elapsed": elapsed, "achieved_rate": n / elapsed,
@@ -109,29 +190,38 @@ def run_feeder(rate: float, duration: float, subscribers: int) -> None:
     rclpy.shutdown()
 
 
-def run_receiver(expected: int, timeout: float) -> None:
+def run_receiver(members: list[str], expected: int, timeout: float) -> None:
+    import struct
+
     import rclpy
     from geometry_msgs.msg import PoseStamped
+    from rclpy.experimental import EventsExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     rclpy.init()
     node = rclpy.create_node("receiver")
-    lat = {"object_pose": [], "relay_pose": []}
-    stamps = {"object_pose": set(), "relay_pose": set()}
+    lat = {m: [] for m in members}
+    stamps = {m: set() for m in members}
+    unpack_stamp = struct.Struct("<iI").unpack_from
 
-    def make(topic):
-        def cb(msg):
+    def make(member):
+        lat_m, stamps_m = lat[member], stamps[member]
+
+        def cb(data):
             now = time.time_ns()
-            s = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            lat[topic].append(now - s)
-            stamps[topic].add(s)
+            sec, nanosec = unpack_stamp(data, 4)
+            s = sec * 1_000_000_000 + nanosec
+            lat_m.append(now - s)
+            stamps_m.add(s)
         return cb
 
-    subs = [node.create_subscription(PoseStamped, t, make(t), _qos()) for t in lat]
-    from rclpy.experimental import EventsExecutor
-    executor = EventsExecutor()      # the lightest way to take 2 kHz in Python
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    subs = [node.create_subscription(PoseStamped, POSE_TOPICS[m], make(m), qos, raw=True)
+            for m in members]
+    executor = EventsExecutor()      # the lightest way to take several kHz in Python
     executor.add_node(node)
     deadline = time.monotonic() + 60.0
-    while any(sub.get_publisher_count() < 1 for sub in subs):   # both producers discovered
+    while any(sub.get_publisher_count() < 1 for sub in subs):   # every producer discovered
         if time.monotonic() > deadline:
             raise SystemExit("receiver: publishers never matched")
         executor.spin_once(timeout_sec=0.05)
@@ -139,20 +229,24 @@ def run_receiver(expected: int, timeout: float) -> None:
     while time.monotonic() < settle:
         executor.spin_once(timeout_sec=0.05)
     print("ready", flush=True)
+    end = time.monotonic() + 120.0 + timeout
     first = None
-    end = time.monotonic() + 60.0 + timeout
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.05)
-        got = min(len(v) for v in lat.values())
-        if first is None and max(len(v) for v in lat.values()) > 0:
+        if first is None and any(lat.values()):
             first = time.monotonic()
             end = first + timeout
-        if got >= expected:
+        if all(len(v) >= expected for v in stamps.values()):
             break
-    print(json.dumps({t: {"received": len(v), "unique": len(stamps[t]), "latency_ns": v}
-                      for t, v in lat.items()}), flush=True)
+    print(json.dumps({m: {"received": len(v), "unique": len(stamps[m]), "latency_ns": v}
+                      for m, v in lat.items()}), flush=True)
     node.destroy_node()
     rclpy.shutdown()
+
+
+def run_busy() -> None:
+    while True:
+        pass
 
 
 # ---------------------------------------------------------------------------------------------
@@ -167,114 +261,192 @@ def _percentile(values, q):
     return s[lo] + (s[hi] - s[lo]) * (k - lo)
 
 
-def one_run(rate: float, duration: float, executor_name: str) -> dict:
+def _cpu_seconds(pid: int) -> float:
+    """user + sys time of the process and all its threads [s]."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICK
+
+
+def _member_command(member: str, executor_name: str, me: str) -> list[str]:
+    py = sys.executable
+    if member in ("solver", "solver_messages"):
+        return [py, "-m", "softfinger_ros.nodes.solver_node", "--executor", executor_name,
+                "--io", "serialized" if member == "solver" else "messages", "--ros-args",
+                "--log-level", "error", "-r", f"__ns:=/{member}", "-r", "joint_states:=/joint_states"]
+    if member == "stability":
+        return [py, me, "stability", "--executor", executor_name]
+    return [py, me, "relay", "--kind", member, "--executor", executor_name]
+
+
+def one_run(rate: float, duration: float, members: list[str], executor_name: str = "events",
+            load: bool = False) -> dict:
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                RMW_IMPLEMENTATION=os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
                PYTHONUNBUFFERED="1")
-    py, me = sys.executable, str(Path(__file__).resolve())
-    procs = []
+    me = str(Path(__file__).resolve())
+    pose_members = [m for m in members if m in POSE_TOPICS]
+    n = int(round(rate * duration))
+    busy, procs = [], {}
     try:
-        solver = subprocess.Popen([py, "-m", "softfinger_ros.nodes.solver_node", "--executor",
-                                   executor_name, "--ros-args", "--log-level", "error"],
-                                  env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
-        relay = subprocess.Popen([py, me, "relay", "--executor", executor_name], env=env, cwd=ROOT,
-                                 stdout=subprocess.DEVNULL)
-        receiver = subprocess.Popen([py, me, "receiver", "--expected", str(int(round(rate * duration))),
-                                     "--timeout", str(duration + 10.0)], env=env, cwd=ROOT,
-                                    stdout=subprocess.PIPE, text=True)
-        procs = [solver, relay, receiver]
+        if load:
+            busy = [subprocess.Popen([sys.executable, me, "busy"]) for _ in range(os.cpu_count())]
+        for m in members:
+            procs[m] = subprocess.Popen(_member_command(m, executor_name, me), env=env, cwd=ROOT,
+                                        stdout=subprocess.PIPE if m == "stability"
+                                        else subprocess.DEVNULL, text=True)
+        receiver = subprocess.Popen([sys.executable, me, "receiver", "--members",
+                                     ",".join(pose_members), "--expected", str(n),
+                                     "--timeout", str(duration + 10.0)],
+                                    env=env, cwd=ROOT, stdout=subprocess.PIPE, text=True)
+        procs["receiver"] = receiver
         assert receiver.stdout.readline().strip() == "ready"
-        feeder = subprocess.run([py, me, "feeder", "--rate", str(rate), "--duration", str(duration),
-                                 "--subscribers", "2"], env=env, cwd=ROOT, capture_output=True,
-                                text=True, timeout=duration + 120)
-        if feeder.returncode != 0:
-            raise RuntimeError(feeder.stderr)
-        fed = json.loads(feeder.stdout.strip().splitlines()[-1])
+        feeder = subprocess.Popen([sys.executable, me, "feeder", "--rate", str(rate), "--duration",
+                                   str(duration), "--subscribers", str(len(members))],
+                                  env=env, cwd=ROOT, stdout=subprocess.PIPE, text=True)
+        procs["feeder"] = feeder
+        assert feeder.stdout.readline().strip() == "start", "feeder did not start"
+        cpu0 = {m: _cpu_seconds(procs[m].pid) for m in members}
+        loadavg = os.getloadavg()[0]
+        fed = json.loads(feeder.stdout.readline())
+        feeder.wait(timeout=60)
         received = json.loads(receiver.stdout.readline())
+        cpu1 = {m: _cpu_seconds(procs[m].pid) for m in members}
         receiver.wait(timeout=30)
+        joined = None
+        if "stability" in procs:
+            procs["stability"].send_signal(signal.SIGINT)
+            joined = json.loads(procs["stability"].stdout.readline() or "{}").get("joined")
+            procs["stability"].wait(timeout=30)
     finally:
-        for p in procs:
+        for p in list(procs.values()) + busy:
             if p.poll() is None:
-                p.send_signal(2)
-        for p in procs:
+                p.send_signal(signal.SIGINT if p not in busy else signal.SIGKILL)
+        for p in list(procs.values()) + busy:
             try:
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
-    out = {"rate": rate, "duration": duration, "executor": executor_name, "feeder": fed}
-    for topic, name in (("object_pose", "solver"), ("relay_pose", "relay")):
-        r = received[topic]
-        lat_ms = [v / 1e6 for v in r["latency_ns"]]
-        out[name] = {"received": r["received"], "lost": fed["sent"] - r["unique"],
-                     "p50_ms": _percentile(lat_ms, 0.5), "p99_ms": _percentile(lat_ms, 0.99),
-                     "max_ms": max(lat_ms) if lat_ms else float("nan")}
-    out["p50_ratio"] = out["solver"]["p50_ms"] / out["relay"]["p50_ms"]
-    out["p99_ratio"] = out["solver"]["p99_ms"] / out["relay"]["p99_ms"]
+    out = {"rate": rate, "duration": duration, "executor": executor_name, "load": load,
+           "loadavg": loadavg, "feeder": fed, "members": {}}
+    for m in members:
+        row = {"cpu_us_per_msg": (cpu1[m] - cpu0[m]) / fed["sent"] * 1e6}
+        if m in received:
+            r = received[m]
+            lat_ms = [v / 1e6 for v in r["latency_ns"]]
+            row.update(received=r["received"], lost=fed["sent"] - r["unique"],
+                       p50_ms=_percentile(lat_ms, 0.5), p99_ms=_percentile(lat_ms, 0.99),
+                       max_ms=max(lat_ms) if lat_ms else float("nan"))
+        if m == "stability":
+            row.update(joined=joined, lost=fed["sent"] - (joined or 0))
+        out["members"][m] = row
     return out
 
 
-def _row(r: dict) -> str:
-    s, q = r["solver"], r["relay"]
-    return (f"{r['executor']:>7} {r['rate']:7.0f} {r['duration']:5.1f} {r['feeder']['achieved_rate']:8.0f} "
-            f"{s['lost']:6d} {q['lost']:6d} {s['p50_ms']:8.3f} {q['p50_ms']:8.3f} {r['p50_ratio']:6.2f} "
-            f"{s['p99_ms']:8.3f} {q['p99_ms']:8.3f} {r['p99_ratio']:6.2f}")
+def _print_run(r: dict) -> None:
+    f = r["feeder"]
+    print(f"  {r['rate']:.0f} Hz x {r['duration']:.0f} s{' LOADED' if r['load'] else ''}: "
+          f"sent {f['sent']} at {f['achieved_rate']:.0f} Hz, load avg {r['loadavg']:.2f}")
+    for m, row in r["members"].items():
+        text = f"    {m:>16}: lost {row.get('lost', '-'):>6}  cpu {row['cpu_us_per_msg']:7.1f} us/msg"
+        if "p50_ms" in row:
+            text += f"  p50 {row['p50_ms']:8.3f} ms  p99 {row['p99_ms']:8.3f} ms"
+        print(text, flush=True)
 
 
-HEADER = (f"{'exec':>7} {'rate':>7} {'dur':>5} {'achieved':>8} {'lost':>6} {'lostR':>6} "
-          f"{'p50[ms]':>8} {'p50R':>8} {'ratio':>6} {'p99[ms]':>8} {'p99R':>8} {'ratio':>6}")
+def _ratio(r: dict, member: str, base: str, key: str) -> float:
+    return r["members"][member][key] / r["members"][base][key]
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="role")
     p = sub.add_parser("relay")
-    p.add_argument("--executor", default="single")
+    p.add_argument("--kind", default="relay", choices=("relay", "relay3", "rawrelay", "rawrelay3"))
+    p.add_argument("--executor", default="events")
+    p = sub.add_parser("stability")
+    p.add_argument("--executor", default="events")
+    p.add_argument("--io", default="serialized")
     p = sub.add_parser("feeder")
     p.add_argument("--rate", type=float)
     p.add_argument("--duration", type=float)
-    p.add_argument("--subscribers", type=int, default=2)
+    p.add_argument("--subscribers", type=int)
     p = sub.add_parser("receiver")
+    p.add_argument("--members")
     p.add_argument("--expected", type=int)
     p.add_argument("--timeout", type=float)
-    parser.add_argument("--rate", type=float, default=1000.0)
-    parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--executors", default="single,events")
-    parser.add_argument("--repeat", type=int, default=1, help="repeat the main comparison")
-    parser.add_argument("--no-sweep", action="store_true")
-    parser.add_argument("--sweep", default="1000,1500,2000,3000,4000")
-    parser.add_argument("--sweep-duration", type=float, default=5.0)
+    sub.add_parser("busy")
+    parser.add_argument("--sections", default="sweep,stability,3k,loaded,cpu")
+    parser.add_argument("--stability-rate", type=float, default=None,
+                        help="[Hz] of the stability section (default: solver's loss-free limit)")
+    parser.add_argument("--executor", default="events", choices=("events", "single"))
+    parser.add_argument("--repeat", type=int, default=3, help="runs of 3k, loaded and cpu")
+    parser.add_argument("--duration", type=float, default=5.0, help="[s] of 3k and loaded runs")
+    parser.add_argument("--cpu-duration", type=float, default=10.0)
+    parser.add_argument("--sweep", default="1000,2000,3000,4000,5000,6000")
+    parser.add_argument("--sweep-duration", type=float, default=4.0)
     parser.add_argument("--json", type=Path, default=None)
-    args, ros_args = parser.parse_known_args(argv)
+    args = parser.parse_args(argv)
     if args.role == "relay":
-        return run_relay(args.executor)
+        return run_relay(args.kind, args.executor)
+    if args.role == "stability":
+        return run_stability(args.io, args.executor)
     if args.role == "feeder":
         return run_feeder(args.rate, args.duration, args.subscribers)
     if args.role == "receiver":
-        return run_receiver(args.expected, args.timeout)
+        return run_receiver(args.members.split(","), args.expected, args.timeout)
+    if args.role == "busy":
+        return run_busy()
 
-    results = {"main": [], "sweep": []}
-    print(f"solver_node vs relay, fed at {args.rate:.0f} Hz for {args.duration:.0f} s "
-          f"({os.cpu_count()} CPUs, load average before: {os.getloadavg()[0]:.2f})")
-    results["cpus"], results["loadavg_before"] = os.cpu_count(), os.getloadavg()[0]
-    print(HEADER)
-    for _ in range(args.repeat):
-        for ex in args.executors.split(","):
-            r = one_run(args.rate, args.duration, ex)
-            results["main"].append(r)
-            print(_row(r), flush=True)
-    if not args.no_sweep:
-        best = min(results["main"], key=lambda r: (r["solver"]["lost"], r["solver"]["p50_ms"]))["executor"]
-        print(f"\nrate sweep ({best} executor, {args.sweep_duration:.0f} s per rate)")
-        print(HEADER)
+    sections = args.sections.split(",")
+    results = {"cpus": os.cpu_count(), "executor": args.executor}
+    print(f"{os.cpu_count()} CPUs, load average before: {os.getloadavg()[0]:.2f}, "
+          f"executor {args.executor}")
+    if "sweep" in sections:
+        print("\nrate sweep: solver, relay, rawrelay")
+        runs = results["sweep"] = []
         for rate in (float(x) for x in args.sweep.split(",")):
-            r = one_run(rate, args.sweep_duration, best)
-            results["sweep"].append(r)
-            print(_row(r), flush=True)
-        lossless = [r["rate"] for r in results["sweep"]
-                    if r["solver"]["lost"] == 0 and r["feeder"]["achieved_rate"] > 0.95 * r["rate"]]
-        results["max_lossless_rate"] = max(lossless) if lossless else None
-        print(f"\nhighest rate without loss: {results['max_lossless_rate']}")
+            r = one_run(rate, args.sweep_duration, ["solver", "relay", "rawrelay"], args.executor)
+            runs.append(r)
+            _print_run(r)
+        results["max_lossless_rate"] = {
+            m: max((r["rate"] for r in runs if r["members"][m]["lost"] == 0
+                    and r["feeder"]["achieved_rate"] > 0.95 * r["rate"]), default=None)
+            for m in ("solver", "relay", "rawrelay")}
+        print(f"  highest loss-free rate: {results['max_lossless_rate']}")
+    if "stability" in sections:
+        rate = args.stability_rate or results.get("max_lossless_rate", {}).get("solver") or 3000.0
+        print(f"\nstability: stability_node joining solver's outputs at {rate:.0f} Hz")
+        runs = results["stability"] = []
+        for _ in range(args.repeat):
+            r = one_run(rate, args.sweep_duration, ["solver", "stability"], args.executor)
+            runs.append(r)
+            _print_run(r)
+    for name, rate, load in (("3k", 3000.0, False), ("loaded", 1000.0, True)):
+        if name not in sections:
+            continue
+        print(f"\n{name}: solver vs relay and rawrelay at {rate:.0f} Hz"
+              f"{', one busy process per core' if load else ''}")
+        runs = results[name] = []
+        for _ in range(args.repeat):
+            r = one_run(rate, args.duration, ["solver", "relay", "rawrelay"], args.executor, load)
+            runs.append(r)
+            _print_run(r)
+            print(f"    solver/relay: p50 {_ratio(r, 'solver', 'relay', 'p50_ms'):.2f}  "
+                  f"p99 {_ratio(r, 'solver', 'relay', 'p99_ms'):.2f}   solver/rawrelay: "
+                  f"p50 {_ratio(r, 'solver', 'rawrelay', 'p50_ms'):.2f}  "
+                  f"p99 {_ratio(r, 'solver', 'rawrelay', 'p99_ms'):.2f}")
+    if "cpu" in sections:
+        print("\ncpu: CPU per input message at 1 kHz, solver, solver_messages, relay3, rawrelay3")
+        runs = results["cpu"] = []
+        for _ in range(args.repeat):
+            r = one_run(1000.0, args.cpu_duration,
+                        ["solver", "solver_messages", "relay3", "rawrelay3"], args.executor)
+            runs.append(r)
+            _print_run(r)
+            print("    /relay3: " + "  ".join(
+                f"{m} {_ratio(r, m, 'relay3', 'cpu_us_per_msg'):.2f}"
+                for m in ("solver", "solver_messages", "rawrelay3")))
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
 

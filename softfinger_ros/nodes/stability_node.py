@@ -37,7 +37,8 @@ from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
 
-SOLVER_OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
+SOLVER_OUTPUT_QOS = QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
@@ -81,7 +82,7 @@ class StabilityNode(Node):
         raw = io == "serialized"
         for msg_type, topic, on_msg, decode, qos in (
                 (JointState, "joint_states", self._on_joint_state, cdr.decode_joint_state,
-                 input_qos(100)),
+                 input_qos(INPUT_DEPTH)),
                 (JointState, "fingertip_displacements", self._on_displacements,
                  cdr.decode_joint_state, SOLVER_OUTPUT_QOS),
                 (PoseStamped, "object_pose", self._on_pose, cdr.decode_pose_stamped,
