@@ -354,6 +354,17 @@ def _print_run(r: dict) -> None:
         print(text, flush=True)
 
 
+def _loss_free_limit(runs: list[dict], member: str) -> float | None:
+    """The highest swept rate at which ``member`` lost nothing, nor at any lower rate (and the
+    feeder reached 95 % of the rate)."""
+    limit = None
+    for r in sorted(runs, key=lambda r: r["rate"]):
+        if r["members"][member]["lost"] or r["feeder"]["achieved_rate"] < 0.95 * r["rate"]:
+            break
+        limit = r["rate"]
+    return limit
+
+
 def _ratio(r: dict, member: str, base: str, key: str) -> float:
     return r["members"][member][key] / r["members"][base][key]
 
@@ -409,11 +420,10 @@ def main(argv=None) -> None:
             r = one_run(rate, args.sweep_duration, ["solver", "relay", "rawrelay"], args.executor)
             runs.append(r)
             _print_run(r)
-        results["max_lossless_rate"] = {
-            m: max((r["rate"] for r in runs if r["members"][m]["lost"] == 0
-                    and r["feeder"]["achieved_rate"] > 0.95 * r["rate"]), default=None)
-            for m in ("solver", "relay", "rawrelay")}
-        print(f"  highest loss-free rate: {results['max_lossless_rate']}")
+        results["max_lossless_rate"] = {m: _loss_free_limit(runs, m)
+                                        for m in ("solver", "relay", "rawrelay")}
+        print(f"  highest loss-free rate (that rate and every lower one without loss): "
+              f"{results['max_lossless_rate']}")
     if "stability" in sections:
         rate = args.stability_rate or results.get("max_lossless_rate", {}).get("solver") or 3000.0
         print(f"\nstability: stability_node joining solver's outputs at {rate:.0f} Hz")
