@@ -126,7 +126,8 @@ def run_relay(kind: str, executor_name: str) -> None:
 
 
 def run_stability(io: str, executor_name: str) -> None:
-    """stability_node on /solver's outputs; prints the number of stamps it joined at exit."""
+    """stability_node on /solver's outputs; prints at exit the stamps it joined and the messages
+    it received per topic."""
     import rclpy
 
     from softfinger_ros.nodes.solver_node import spin
@@ -134,17 +135,21 @@ def run_stability(io: str, executor_name: str) -> None:
 
     rclpy.init(args=["x", "--ros-args", "-r", "joint_states:=/joint_states"])
     node = StabilityNode(namespace="/solver", io=io)
-    joined = [0]
-    try_join = node.joiner._try
+    counts = {"joined": 0, "joint_states": 0, "fingertip_displacements": 0, "object_pose": 0}
+    joiner = node.joiner
 
-    def counting(key):
-        sample = try_join(key)
-        if sample is not None:
-            joined[0] += 1
-        return sample
-    node.joiner._try = counting
+    def counting(method, key):
+        def counted(*args):
+            sample = method(*args)
+            counts[key] += 1
+            counts["joined"] += sample is not None
+            return sample
+        return counted
+    joiner.add_joint_state = counting(joiner.add_joint_state, "joint_states")
+    joiner.add_displacements = counting(joiner.add_displacements, "fingertip_displacements")
+    joiner.add_pose = counting(joiner.add_pose, "object_pose")
     spin(node, executor_name)
-    print(json.dumps({"joined": joined[0]}), flush=True)
+    print(json.dumps(counts), flush=True)
 
 
 def run_feeder(rate: float, duration: float, subscribers: int) -> None:
@@ -316,7 +321,7 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
         joined = None
         if "stability" in procs:
             procs["stability"].send_signal(signal.SIGINT)
-            joined = json.loads(procs["stability"].stdout.readline() or "{}").get("joined")
+            joined = json.loads(procs["stability"].stdout.readline() or "{}")
             procs["stability"].wait(timeout=30)
     finally:
         for p in list(procs.values()) + busy:
@@ -337,8 +342,8 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
             row.update(received=r["received"], lost=fed["sent"] - r["unique"],
                        p50_ms=_percentile(lat_ms, 0.5), p99_ms=_percentile(lat_ms, 0.99),
                        max_ms=max(lat_ms) if lat_ms else float("nan"))
-        if m == "stability":
-            row.update(joined=joined, lost=fed["sent"] - (joined or 0))
+        if m == "stability":      # lost: stamps not joined; per topic: messages received
+            row.update(joined, lost=fed["sent"] - joined.get("joined", 0))
         out["members"][m] = row
     return out
 
@@ -349,6 +354,9 @@ def _print_run(r: dict) -> None:
           f"sent {f['sent']} at {f['achieved_rate']:.0f} Hz, load avg {r['loadavg']:.2f}")
     for m, row in r["members"].items():
         text = f"    {m:>16}: lost {row.get('lost', '-'):>6}  cpu {row['cpu_us_per_msg']:7.1f} us/msg"
+        if m == "stability":
+            text += "  received " + ", ".join(
+                f"{t} {row.get(t)}" for t in ("joint_states", "fingertip_displacements", "object_pose"))
         if "p50_ms" in row:
             text += f"  p50 {row['p50_ms']:8.3f} ms  p99 {row['p99_ms']:8.3f} ms"
         print(text, flush=True)

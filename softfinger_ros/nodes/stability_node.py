@@ -38,6 +38,9 @@ from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresh
                     SolverTask, energy_well_task, parse_stamp)
 
 INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
+# partial stamps kept per topic: joint_states arrive at once, the solver's outputs up to its latency
+# later; 5000 covers 1.7 s at 3 kHz (the solver's p99 under load reaches 0.5 s)
+JOIN_CAPACITY = 5000
 SOLVER_OUTPUT_QOS = QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -67,7 +70,7 @@ class StabilityNode(Node):
         self._configure(parameters.values(self, parameters.STABILITY))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.joiner = StateJoiner(self.mapping)
+        self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
         self.solver_values: dict[str, str] = {}
         self._last_life = -float("inf")     # monotonic time the solver last showed progress
         self._inputs_seen: int | None = None
