@@ -277,7 +277,8 @@ def _member_command(member: str, executor_name: str, me: str) -> list[str]:
     if member in ("solver", "solver_messages"):
         return [py, "-m", "softfinger_ros.nodes.solver_node", "--executor", executor_name,
                 "--io", "serialized" if member == "solver" else "messages", "--ros-args",
-                "--log-level", "error", "-r", f"__ns:=/{member}", "-r", "joint_states:=/joint_states"]
+                "--log-level", "error", "-r", f"__ns:=/{member}",
+                "-r", "joint_states:=/joint_states"]
     if member == "stability":
         return [py, me, "stability", "--executor", executor_name]
     return [py, me, "relay", "--kind", member, "--executor", executor_name]
@@ -353,10 +354,11 @@ def _print_run(r: dict) -> None:
     print(f"  {r['rate']:.0f} Hz x {r['duration']:.0f} s{' LOADED' if r['load'] else ''}: "
           f"sent {f['sent']} at {f['achieved_rate']:.0f} Hz, load avg {r['loadavg']:.2f}")
     for m, row in r["members"].items():
-        text = f"    {m:>16}: lost {row.get('lost', '-'):>6}  cpu {row['cpu_us_per_msg']:7.1f} us/msg"
+        text = (f"    {m:>16}: lost {row.get('lost', '-'):>6}  "
+                f"cpu {row['cpu_us_per_msg']:7.1f} us/msg")
         if m == "stability":
-            text += "  received " + ", ".join(
-                f"{t} {row.get(t)}" for t in ("joint_states", "fingertip_displacements", "object_pose"))
+            text += "  received " + ", ".join(f"{t} {row.get(t)}" for t in (
+                "joint_states", "fingertip_displacements", "object_pose"))
         if "p50_ms" in row:
             text += f"  p50 {row['p50_ms']:8.3f} ms  p99 {row['p99_ms']:8.3f} ms"
         print(text, flush=True)

@@ -1,13 +1,16 @@
 """solver_node and stability_node on serialized I/O (``io="serialized"``, the default) against the
-message-object path (``io="messages"``): fed the same bytes, every input case (test_bag_process_nodes'
-INPUTS, which must cover every InputCase) plus odd and undecodable bytes only a raw publisher sends,
-both publish the same outputs byte for byte and end in the same status and joined state.
+message-object path (``io="messages"``): fed the same bytes, every input case
+(test_bag_process_nodes' INPUTS, which must cover every InputCase) plus odd and undecodable bytes
+only a raw publisher sends, both publish the same outputs byte for byte and end in the same status
+and joined state.
 
 Byte for byte up to the padding: the message path's bytes come from rmw_fastrtps, which leaves the
 alignment padding uninitialised (it differs between two publications of one message), so its bytes
 are compared with their padding zeroed, i.e. re-encoded from their exact decoding. The lengths and
 every other byte must be equal.
 """
+import math
+
 import pytest
 
 from softfinger_ros import cdr
@@ -22,6 +25,7 @@ OUTPUTS = {"object_pose": (cdr.decode_pose_stamped, cdr.encode_pose_stamped),
            "fingertip_displacements": (cdr.decode_joint_state, cdr.encode_joint_state),
            "potential_energy": (cdr.decode_float64, cdr.encode_float64)}
 FINGERS = (b"right_finger_joint\x00", b"left_finger_joint\x00")
+NON_FINITE_AT = (0.1234, 0.1234)   # [rad] the solvers are made to return a non-finite state here
 
 
 def _inputs():
@@ -36,8 +40,21 @@ def _inputs():
         (_wire(names=(b"right_finger_joint\x00x", FINGERS[1])), True),       # embedded NUL
         (_wire()[:40], False),                                              # truncated
         (b"\x00\x00\x00\x00" + _wire()[4:], False),                         # big-endian header
+        (_wire(position=NON_FINITE_AT), True),                              # non-finite output
         (_wire(position=(0.12, 0.12)), True),
     ]
+
+
+def _non_finite_at(solver):
+    """Make ``solver`` return a non-finite solution at NON_FINITE_AT (the model gives none)."""
+    solve = solver.solve
+
+    def patched(theta_r, theta_l):
+        state = solve(theta_r, theta_l)
+        if (theta_r, theta_l) == NON_FINITE_AT:
+            return state._replace(x=math.inf, energy=math.nan)
+        return state
+    solver.solve = patched
 
 
 class Probe:
@@ -73,6 +90,8 @@ def _status_values(data):
 def test_both_io_modes_publish_the_same_bytes_for_every_input(ros):
     from sensor_msgs.msg import JointState
     solvers = {io: ros.add(SolverNode(context=ros.context, namespace=io, io=io)) for io in IO_MODES}
+    for node in solvers.values():
+        _non_finite_at(node.pipeline.solver)
     stabilities = {io: ros.add(StabilityNode(context=ros.context, namespace=io, io=io))
                    for io in IO_MODES}
     driver = ros.node("driver")
@@ -105,7 +124,8 @@ def test_both_io_modes_publish_the_same_bytes_for_every_input(ros):
         return all(len(probes[io].data[t]) >= n for io in IO_MODES for t, n in expected.items())
     assert ros.spin_until(all_outputs_in, timeout=30.0)
     for topic, n in expected.items():
-        by_messages, by_serialized = probes["messages"].data[topic], probes["serialized"].data[topic]
+        by_messages = probes["messages"].data[topic]
+        by_serialized = probes["serialized"].data[topic]
         assert len(by_messages) == len(by_serialized) == n
         assert [len(d) for d in by_messages] == [len(d) for d in by_serialized]
         assert [_canonical(topic, d) for d in by_messages] == by_serialized

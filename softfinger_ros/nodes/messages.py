@@ -96,8 +96,8 @@ def solver_output_bytes(state: GraspState, stamp, frame_id: str
         sec, nanosec = stamp.sec, stamp.nanosec
         pose = cdr.pose_stamped_bytes(sec, nanosec, frame_id, state.x, state.y, 0.0,
                                       *quaternion_about_z(state.theta_obj))
-        disp = cdr.joint_state_bytes(sec, nanosec, frame_id, FINGERTIP_NAMES, (state.d_r, state.d_l),
-                                     (), (state.force_r, state.force_l))
+        disp = cdr.joint_state_bytes(sec, nanosec, frame_id, FINGERTIP_NAMES,
+                                     (state.d_r, state.d_l), (), (state.force_r, state.force_l))
         return pose, disp, cdr.encode_float64(state.energy)
     if status is GraspStatus.NO_CONTACT:
         disp = cdr.joint_state_bytes(stamp.sec, stamp.nanosec, frame_id, FINGERTIP_NAMES,
