@@ -158,3 +158,11 @@ def test_unknown_io_mode_is_refused(ros, io):
         SolverNode(context=ros.context, io=io)
     with pytest.raises(ValueError, match="io must be one of"):
         StabilityNode(context=ros.context, io=io)
+
+
+@pytest.mark.parametrize("node", ["solver_node", "stability_node"])
+def test_console_scripts_take_io_and_refuse_an_unknown_mode(node):
+    from test_nodes_processes import _run
+    assert "--io {serialized,messages}" in _run(node, "-h").stdout
+    bad = _run(node, "--io", "bytes")
+    assert bad.returncode == 2 and "--io: invalid choice: 'bytes'" in bad.stderr

@@ -235,6 +235,10 @@ def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
                         help="events (default: rclpy.experimental.EventsExecutor, lossless at "
                              "1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single "
                              "(SingleThreadedExecutor)")
+    parser.add_argument("--io", choices=IO_MODES, default=IO_MODES[0],
+                        help="serialized (default: CDR bytes in and out, decoded and encoded by "
+                             "softfinger_ros.cdr) or messages (rclpy message objects); both "
+                             "publish the same bytes")
     return parser
 
 
