@@ -133,7 +133,8 @@ def run_stability(io: str, executor_name: str) -> None:
     from softfinger_ros.nodes.solver_node import spin
     from softfinger_ros.nodes.stability_node import StabilityNode
 
-    rclpy.init(args=["x", "--ros-args", "-r", "joint_states:=/joint_states"])
+    rclpy.init(args=["x", "--ros-args", "--log-level", "error",
+                     "-r", "joint_states:=/joint_states"])
     node = StabilityNode(namespace="/solver", io=io)
     counts = {"joined": 0, "joint_states": 0, "fingertip_displacements": 0, "object_pose": 0}
     joiner = node.joiner
