@@ -310,8 +310,9 @@ class _In:
         size = self.u32()
         start = self.pos
         self.pos += size
-        if self.pos > len(self.data):
-            raise CdrError("string runs past the end of the message")
+        if self.pos > len(self.data):     # struct.error: _decode names the type
+            raise struct.error(f"string of {size} bytes at byte {start - 4} runs past the end "
+                               f"of the message ({len(self.data)} bytes)")
         raw = bytes(self.data[start:self.pos])
         end = raw.find(0)
         return (raw if end < 0 else raw[:end]).decode("utf-8", "replace")

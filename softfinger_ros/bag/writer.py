@@ -33,6 +33,9 @@ ROS_DISTRO = "jazzy"
 
 
 _MESSAGE_RECORD = struct.Struct("<BQHIQQ")     # opcode, length, channel, sequence, log, publish
+LEAN_MCAP_VERSIONS = ("1.6.0",)   # mcap versions whose Writer internals _McapWriter was checked on
+_PRIVATE_STATE = ("_Writer__chunk_builder", "_Writer__statistics", "_Writer__chunk_size",
+                  "_Writer__finalize_chunk")
 
 
 class _McapWriter(Writer):
@@ -41,13 +44,22 @@ class _McapWriter(Writer):
     The stock one costs about 4.5 us per message (a record object and ten small writes), which
     was half of ``process``'s time. This one does exactly the same bookkeeping (statistics, the
     chunk's time range and message index) and appends the record in one write; a test checks
-    that both produce the same bytes. It relies on the Writer's private state of the pinned mcap
-    version (requirements.txt); anything else is the stock Writer.
+    that both produce the same bytes. It relies on the Writer's private state, so it is used only
+    with the mcap versions of :data:`LEAN_MCAP_VERSIONS` (``lean`` is False otherwise, e.g. with
+    an apt or rosdep mcap): any other version gets the stock, public ``Writer.add_message``.
     """
+
+    lean = mcap.__version__ in LEAN_MCAP_VERSIONS
+
+    def start(self, *args, **kwargs) -> None:
+        super().start(*args, **kwargs)
+        builder = getattr(self, "_Writer__chunk_builder", None)
+        self.lean = (type(self).lean and all(hasattr(self, name) for name in _PRIVATE_STATE)
+                     and hasattr(getattr(builder, "record_writer", None), "_buffer"))
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
-        builder = self._Writer__chunk_builder
+        builder = self._Writer__chunk_builder if self.lean else None
         if builder is None:
             return super().add_message(channel_id, log_time, data, publish_time, sequence)
         stats = self._Writer__statistics
@@ -96,15 +108,17 @@ class BagWriter:
     """Writes one MCAP file; use as a context manager or call :meth:`close`.
 
     Topics are added with :meth:`add_topic` (any time before their first message). Times are
-    integer nanoseconds; ``publish_time`` defaults to ``log_time``.
+    integer nanoseconds; ``publish_time`` defaults to ``log_time``. ``file_name`` is the name the
+    rosbag2 metadata gives the file (default: ``path``'s; another when writing to a temporary).
     """
 
     def __init__(self, path: str | Path, compression: str = "zstd",
-                 chunk_size: int = 1 << 20):
+                 chunk_size: int = 1 << 20, file_name: str | None = None):
         if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}, "
                              f"got {compression!r}")
         self.path = Path(path)
+        self.file_name = self.path.name if file_name is None else file_name
         self._file = open(self.path, "wb")
         self._mcap = _McapWriter(self._file, chunk_size=chunk_size,
                             compression=COMPRESSIONS[compression])
@@ -184,7 +198,7 @@ class BagWriter:
         """The bag's metadata.yaml content (rosbag2 ``BagMetadata``, version 9) as yaml-cpp emits it."""
         start = self._start or 0
         duration = self._end - start if self._count else 0
-        name = self.path.name
+        name = self.file_name
         lines = [f"version: {METADATA_VERSION}", "storage_identifier: mcap",
                  "duration:", f"  nanoseconds: {duration}",
                  "starting_time:", f"  nanoseconds_since_epoch: {start}",
