@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import cdr
+from . import cdr
 from .bag.animate import animate_bag
 from .bag.plot import plot_outputs
 from .bag.process import MARKER_TOPIC, load_parameters, process_bag

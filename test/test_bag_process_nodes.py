@@ -1,4 +1,4 @@
-"""process against the nodes' own node-free code: OfflinePipeline must behave exactly like
+"""process against the nodes' own node-free code: SerializedPipeline must behave exactly like
 SolverPipeline (cases, counters, reasons, restarts) and encode exactly solver_outputs' messages."""
 import math
 
@@ -6,13 +6,14 @@ import pytest
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
-from softfinger_ros.bag import cdr, schemas
-from softfinger_ros.bag.process import MARKER_TOPIC, OUTPUT_TOPICS, OfflinePipeline, process_bag
+from softfinger_ros import cdr
+from softfinger_ros.bag import schemas
+from softfinger_ros.bag.process import MARKER_TOPIC, OUTPUT_TOPICS, process_bag
 from softfinger_ros.grasp_markers import MarkerStyle
 from softfinger_ros.nodes.messages import grasp_marker_bytes
 from softfinger_ros.bag.reader import BagReader
 from softfinger_ros.bag.writer import BagWriter
-from softfinger_ros.nodes.pipeline import InputCase, SolverPipeline
+from softfinger_ros.nodes.pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.nodes.tasks import solver_status_message
 from softfinger_ros.params import paper_gripper
 
@@ -29,6 +30,9 @@ INPUTS = ([(i, JOINTS, (R(0.1 * i), R(0.1 * i))) for i in range(0, 60)]
              (66, ("right_finger_joint", "wrist"), (0.1, 0.1)),
              (67, JOINTS, (0.1,)),                         # length mismatch
              (68, JOINTS, (float("nan"), 0.1)),
+             (68, ("shoulder", "elbow"), (0.1, 0.2)),       # another driver's joints: skipped
+             (68, JOINTS + ("right_finger_joint",), (0.1, 0.1, 0.2)),   # duplicate name
+             (68, JOINTS, (2.0, 0.1)),                     # beyond +-pi/2: angle out of range
              (30, JOINTS, (R(4.0), R(4.0))),               # stamp backwards: tracking restarts
              (69, JOINTS, (R(5.0), R(3.0)))]
           + [(70 + i, JOINTS, (R(6.0 + 0.5 * i), R(6.0 - 0.5 * i))) for i in range(20)])
@@ -59,7 +63,7 @@ def _encode(msg):
 
 
 def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
-    reference, offline = SolverPipeline(paper_gripper()), OfflinePipeline(paper_gripper())
+    reference, offline = SolverPipeline(paper_gripper()), SerializedPipeline(paper_gripper())
     seen = set()
     for offset, names, positions in INPUTS:
         stamp = BASE + offset * 10**6
@@ -74,7 +78,8 @@ def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
         assert offline.counters == reference.counters
         assert cdr.encode_diagnostic_array(solver_status_message(offline, "s", "h", stamp)) == \
             cdr.encode_diagnostic_array(solver_status_message(reference, "s", "h", stamp))
-    assert seen == set(InputCase)
+    # a non-finite solution is guarded against but the paper's gripper never produces one
+    assert seen == set(InputCase) - {InputCase.NON_FINITE_OUTPUT}
     assert reference.counters["stamp went backwards"] == 1
 
 

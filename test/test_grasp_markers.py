@@ -10,7 +10,8 @@ from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from softfinger_ros.bag import cdr, schemas
+from softfinger_ros import cdr
+from softfinger_ros.bag import schemas
 from softfinger_ros.bag.process import MARKER_TOPIC, process_bag
 from softfinger_ros.bag.swing_bag import make_swing_bag
 from softfinger_ros.grasp_markers import (ADD, ARROW, CUBE, DELETE, DELETEALL, LINE_LIST,

@@ -13,46 +13,65 @@ counters, model signature; at once when the case changes, otherwise every ``stat
 latest solved state drawn by :mod:`softfinger_ros.grasp_markers`, on a ``marker_rate`` timer and
 only when the state changed, so the per-input path does no drawing).
 All the work is done by :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`.
+
+I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
+CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.cdr`
+and publishes the three outputs as CDR bytes
+(:class:`~softfinger_ros.nodes.pipeline.SerializedPipeline`), which costs a fraction of rclpy's
+message conversion; ``messages`` uses rclpy message objects. Both
+run the same ``SolverPipeline.handle`` and publish byte-identical outputs (tested). A message that
+does not decode is dropped with a (throttled) warning, as the middleware drops it silently on
+``messages``.
 """
 from __future__ import annotations
 
+import argparse
+import contextlib
+import os
+import re
+import signal
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
 
+from .. import cdr
+from ..bag.live import rclpy_qos
+from ..bag.qos import SOLVER_STATUS
 from . import parameters
 from .messages import grasp_marker_bytes
-from .pipeline import InputCase, SolverPipeline
+from .pipeline import InputCase, SerializedPipeline, SolverPipeline, bounded
 from .tasks import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+STATUS_QOS = rclpy_qos(SOLVER_STATUS)     # depth 1, latched; shared with the bags process writes
 MARKER_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
 STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
+IO_MODES = ("serialized", "messages")   # --io; the first is the default
 
 
-def _model(values) -> tuple:
-    """(gripper, mapping, frame_id) for the parameter values; ValueError with a reason."""
-    gripper, mapping = parameters.model_from_values(values)
-    if not values["frame_id"]:
-        raise ValueError("frame_id must not be empty")
-    parameters.marker_style_from_values(values)
-    parameters.marker_period_ns(values)
-    return gripper, mapping, values["frame_id"]
+def node_label(node: Node) -> str:
+    """The node's fully qualified name without the leading slash, the first part of its status
+    names: ``solver_node`` in the root namespace, ``gripper/solver_node`` in ``/gripper``, so the
+    statuses of several grippers differ."""
+    return node.get_fully_qualified_name().lstrip("/")
 
 
 def input_qos(depth: int) -> QoSProfile:
@@ -62,13 +81,17 @@ def input_qos(depth: int) -> QoSProfile:
 
 
 class SolverNode(Node):
-    def __init__(self, node_name: str = "solver_node", **kwargs):
+    def __init__(self, node_name: str = "solver_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
+        if io not in IO_MODES:
+            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
         parameters.declare(self, parameters.SOLVER)
         values = parameters.values(self, parameters.SOLVER)
-        self.pipeline = SolverPipeline(*_model(values))   # a bad YAML fails loudly here
+        serialized = io == "serialized"
+        pipeline_class = SerializedPipeline if serialized else SolverPipeline
+        self.pipeline = pipeline_class(*parameters.solver_config(values))  # bad YAML: ValueError
         self._hardware_id = values["hardware_id"]
-        self._status_name = f"{self.get_name()}: solver"
+        self._status_name = f"{node_label(self)}: solver"
         self._last_log: dict[object, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -76,8 +99,10 @@ class SolverNode(Node):
         self.disp_pub = self.create_publisher(JointState, "fingertip_displacements", OUTPUT_QOS)
         self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, "solver_status", STATUS_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                 input_qos(values["input_queue_depth"]))
+        self.joint_sub = self.create_subscription(
+            JointState, "joint_states",
+            self._on_serialized_joint_state if serialized else self._on_joint_state,
+            input_qos(values["input_queue_depth"]), raw=serialized)
         self._status_timer = self.create_timer(values["status_period"], self.publish_status)
         self._status_pending = False
         self._last_status = -float("inf")
@@ -87,14 +112,17 @@ class SolverNode(Node):
         self._marker_timer = None
         self._start_marker_timer(values)
         self.publish_status()
+        self.get_logger().info(startup_line(
+            parameters.describe_model(self.pipeline.gripper, self.pipeline.mapping),
+            [self.joint_sub], [self.pose_pub, self.disp_pub, self.energy_pub, self.status_pub]))
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, changes) -> SetParametersResult:
         values = parameters.merged(self, parameters.SOLVER, changes)
         try:
-            gripper, mapping, frame_id = _model(values)
+            gripper, mapping, frame_id = parameters.solver_config(values)
         except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
+            return SetParametersResult(successful=False, reason=bounded(str(error)))
         # single-threaded executor: no input is handled between this swap and the next message
         if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
             self.pipeline.reconfigure(gripper, mapping, frame_id)
@@ -141,7 +169,16 @@ class SolverNode(Node):
         self.marker_pub.publish(data)
 
     # -- input ------------------------------------------------------------------------------
+    def _on_serialized_joint_state(self, data: bytes) -> None:
+        try:
+            msg = cdr.decode_joint_state(data)
+        except cdr.CdrError as error:
+            self._log("undecodable", bounded(f"dropped a joint_states message: {error}"))
+            return
+        self._on_joint_state(msg)
+
     def _on_joint_state(self, msg: JointState) -> None:
+        """One input (a JointState, or its decoded form on serialized I/O): solve and publish."""
         result = self.pipeline.handle(msg)
         pose, disp, energy = result.outputs
         if pose is not None:
@@ -189,8 +226,29 @@ class SolverNode(Node):
             self.get_clock().now().nanoseconds))
 
 
-def spin(node: Node, executor_name: str = "events") -> None:
-    """Spin ``node`` until shutdown (SIGINT) with the chosen executor."""
+def startup_line(model: str, subscriptions, publishers) -> str:
+    """The one start-up log line: the model, the joint mapping and the resolved topics."""
+    return (f"{model}; subscribes {', '.join(s.topic_name for s in subscriptions)}; "
+            f"publishes {', '.join(p.topic_name for p in publishers)}")
+
+
+class _StopRequest:
+    """SIGINT and SIGTERM only set a flag that the spin loop checks between callbacks, so no
+    callback is interrupted (no KeyboardInterrupt inside rclpy, no publish on a shut-down
+    context) and the node exits with status 0."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._request)
+
+    def _request(self, signum, frame) -> None:
+        self.requested = True
+
+
+def spin(node: Node, executor_name: str = "events", stop: _StopRequest | None = None) -> None:
+    """Spin ``node`` with the chosen executor until ``stop`` is requested or the context shuts
+    down, then destroy it and shut the context down."""
     if executor_name == "events":
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor(context=node.context)
@@ -198,12 +256,10 @@ def spin(node: Node, executor_name: str = "events") -> None:
         executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
-        if executor_name == "events":
-            # EventsExecutor.spin() of rclpy 7.1 does not return when the context shuts down
-            while node.context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        else:
-            executor.spin()
+        # spin_once in a loop: EventsExecutor.spin() of rclpy 7.1 does not return when the
+        # context shuts down, and the loop checks the stop flag every 0.1 s at most
+        while node.context.ok() and not (stop is not None and stop.requested):
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -212,33 +268,79 @@ def spin(node: Node, executor_name: str = "events") -> None:
         rclpy.try_shutdown(context=node.context)
 
 
-def executor_from_args(argv) -> str:
-    """``--executor events|single`` among the non-ROS arguments.
+def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=prog, description=description,
+        usage=f"{prog} [-h] [--executor {{events,single}}] [--io {{serialized,messages}}] "
+              "[--ros-args ...]",
+        epilog="ROS arguments follow --ros-args, e.g. --ros-args --params-file "
+               "config/softfinger.yaml -p frame_id:=my_base -r __ns:=/gripper")
+    parser.add_argument("--executor", choices=("events", "single"), default="events",
+                        help="events (default: rclpy.experimental.EventsExecutor, lossless at "
+                             "1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single "
+                             "(SingleThreadedExecutor)")
+    parser.add_argument("--io", choices=IO_MODES, default=IO_MODES[0],
+                        help="serialized (default: CDR bytes in and out, decoded and encoded by "
+                             "softfinger_ros.cdr) or messages (rclpy message objects); both "
+                             "publish the same bytes")
+    return parser
 
-    Default ``events`` (rclpy.experimental.EventsExecutor): bench/bench_nodes.py measured it
-    lossless at 1 kHz with a latency close to a trivial relay, where SingleThreadedExecutor
-    falls behind and drops input (docs/benchmarks.md, bench_nodes.py).
-    """
-    args = rclpy.utilities.remove_ros_args(argv)
-    if "--executor" in args:
-        i = args.index("--executor")
-        if i + 1 < len(args) and args[i + 1] in ("single", "events"):
-            return args[i + 1]
-        raise SystemExit("--executor must be 'single' or 'events'")
-    return "events"
+
+def arguments_from_argv(argv, prog: str = "solver_node", description: str = ""
+                        ) -> argparse.Namespace:
+    """``--executor events|single`` and ``--io serialized|messages`` among the non-ROS arguments;
+    ``-h`` prints the usage and exits 0, an unknown argument prints it and exits 2."""
+    try:
+        with _rcl_stderr_held():
+            args = rclpy.utilities.remove_ros_args(argv)[1:]
+    except RCLError:     # bad ROS arguments: rclpy.init reports them below, in one line
+        args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    return _argument_parser(prog, description).parse_args(args)
+
+
+def one_line(error: BaseException) -> str:
+    """An exception as one line, without rcl's source locations (``, at /src/x.c:12``)."""
+    text = re.sub(r",? at \S+\.(?:c|cpp):\d+", "", str(error))
+    return " ".join(text.split()) or type(error).__name__
+
+
+START_UP_ERRORS = (RCLError, ParameterException, NameValidationException, ValueError, TypeError)
+
+
+@contextlib.contextmanager
+def _rcl_stderr_held():
+    """Hold back what rcl writes to stderr (fd 2) inside the block: passed on if the block
+    succeeds, dropped if it raises (e.g. a params file rcl cannot parse), so that only our
+    one-line error is printed."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        held.seek(0)
+        sys.stderr.write(held.read().decode(errors="replace"))
 
 
 def run_node(node_class, args=None) -> None:
-    """Console-script body: init rclpy, build ``node_class()``, spin until shutdown or SIGINT."""
-    argv = sys.argv if args is None else args
-    executor_name = executor_from_args(argv)
-    rclpy.init(args=argv)
+    """Console-script body: parse the arguments, init rclpy, build ``node_class(io=...)``, spin
+    until SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1."""
+    argv = sys.argv if args is None else list(args)
+    prog = Path(argv[0]).name if argv else node_class.__name__
+    description = (sys.modules[node_class.__module__].__doc__ or "").strip().splitlines()[0]
+    arguments = arguments_from_argv(argv, prog, description)
+    stop = _StopRequest()
     try:
-        node = node_class()
-    except Exception:
+        with _rcl_stderr_held():
+            rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        node = node_class(io=arguments.io)
+    except START_UP_ERRORS as error:
         rclpy.try_shutdown()
-        raise
-    spin(node, executor_name)
+        raise SystemExit(f"{prog}: error: {one_line(error)}") from None
+    spin(node, arguments.executor, stop)
 
 
 def main(args=None) -> None:

@@ -6,10 +6,16 @@ Subscribes ``joint_states`` (best effort), ``fingertip_displacements``, ``object
 ``solver_status`` (solver_node's outputs) and joins them by header.stamp into exactly the state
 the solver published (:class:`~softfinger_ros.nodes.pipeline.StateJoiner`); it never re-solves.
 Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status per task, named
-``"<node name>: <task>"``: ``energy well``, ``solver`` and the four stability-index families
+``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
+``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``, ``solver`` and the four stability-index families
 ``contact stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``
 (:mod:`.stability_tasks`; the last one rate-limited by ``wrench_period``). More status families
 plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
+
+I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the three per-input topics
+(``joint_states``, ``fingertip_displacements``, ``object_pose``) are taken as CDR bytes and decoded
+with :mod:`softfinger_ros.cdr`, so the node keeps up with the solver at its highest rate;
+``solver_status`` (at most 20 Hz) stays a message subscription.
 """
 from __future__ import annotations
 
@@ -22,35 +28,56 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 
+from .. import cdr
 from ..gripper import GraspState, GraspStatus
 from . import parameters
 from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
-from .pipeline import INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature
-from .solver_node import STATUS_QOS, input_qos, run_node
+from .pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, bounded,
+                       model_signature)
+from .solver_node import IO_MODES, STATUS_QOS, input_qos, node_label, run_node, startup_line
 from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
 
-SOLVER_OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
+# partial stamps kept per topic: joint_states arrive at once, the solver's outputs up to its latency
+# later; 5000 covers 1.7 s at 3 kHz (the solver's p99 under load reaches 0.5 s)
+JOIN_CAPACITY = 5000
+SOLVER_OUTPUT_QOS = QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+OTHER_JOINTS_KEY = InputCase.OTHER_JOINTS.value
 _PLACEHOLDER = {InputCase.OUT_OF_DOMAIN.name: GraspStatus.OUT_OF_DOMAIN,
                 InputCase.NO_MINIMUM.name: GraspStatus.NO_MINIMUM}
 
 
+def _decoding(decode, on_msg):
+    """A raw-subscription callback: ``on_msg(decode(data))``; undecodable data is dropped, as the
+    middleware drops it on a message subscription."""
+    def on_data(data: bytes) -> None:
+        try:
+            msg = decode(data)
+        except cdr.CdrError:
+            return
+        on_msg(msg)
+    return on_data
+
+
 class StabilityNode(Node):
-    def __init__(self, node_name: str = "stability_node", **kwargs):
+    def __init__(self, node_name: str = "stability_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
+        if io not in IO_MODES:
+            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
         parameters.declare(self, parameters.STABILITY)
         self._configure(parameters.values(self, parameters.STABILITY))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.joiner = StateJoiner(self.mapping)
+        self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
         self.solver_values: dict[str, str] = {}
         self._last_life = -float("inf")     # monotonic time the solver last showed progress
         self._inputs_seen: int | None = None
-        self.updater = DiagnosticUpdater(self.get_name(), self.hardware_id)
+        self.updater = DiagnosticUpdater(node_label(self), self.hardware_id)
         self._solver_task = SolverTask(model_signature(self.gripper, self.mapping))
         self.add_task(DiagnosticTask(ENERGY_WELL, energy_well_task))
         self.add_task(DiagnosticTask(SOLVER, self._solver_task, needs_state=False))
@@ -58,19 +85,28 @@ class StabilityNode(Node):
             self.add_task(task)
 
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                 input_qos(100))
-        self.create_subscription(JointState, "fingertip_displacements", self._on_displacements,
-                                 SOLVER_OUTPUT_QOS)
-        self.create_subscription(PoseStamped, "object_pose", self._on_pose, SOLVER_OUTPUT_QOS)
-        self.create_subscription(DiagnosticArray, "solver_status", self._on_solver_status,
-                                 STATUS_QOS)
+        raw = io == "serialized"
+        subscriptions = [
+            self.create_subscription(msg_type, topic, _decoding(decode, on_msg) if raw else on_msg,
+                                     qos, raw=raw)
+            for msg_type, topic, on_msg, decode, qos in (
+                (JointState, "joint_states", self._on_joint_state, cdr.decode_joint_state,
+                 input_qos(INPUT_DEPTH)),
+                (JointState, "fingertip_displacements", self._on_displacements,
+                 cdr.decode_joint_state, SOLVER_OUTPUT_QOS),
+                (PoseStamped, "object_pose", self._on_pose, cdr.decode_pose_stamped,
+                 SOLVER_OUTPUT_QOS))]
+        subscriptions.append(self.create_subscription(
+            DiagnosticArray, "solver_status", self._on_solver_status, STATUS_QOS))
         self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
+        self.get_logger().info(startup_line(
+            parameters.describe_model(self.gripper, self.mapping), subscriptions, [self.diag_pub]))
 
     # -- configuration ----------------------------------------------------------------------
     def _configure(self, values) -> None:
         """Build everything from ``values`` first (ValueError/TypeError with a reason, nothing
         changed), then swap it in."""
+        parameters.check_values(values, parameters.STABILITY)
         gripper, mapping = parameters.model_from_values(values)
         family_config = family_config_from_values(values)
         self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
@@ -87,7 +123,7 @@ class StabilityNode(Node):
         try:
             self._configure(values)
         except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
+            return SetParametersResult(successful=False, reason=bounded(str(error)))
         self.updater.replace(stability_family_tasks(self.family_config))
         if (self.gripper, self.mapping) != model_before:   # joined samples belong to the old model
             self.joiner.mapping = self.mapping
@@ -125,8 +161,8 @@ class StabilityNode(Node):
             return
         values = {kv.key: kv.value for kv in msg.status[0].values}
         self.solver_values = values
-        try:
-            inputs = int(values.get(INPUTS_KEY, "0"))
+        try:    # messages for other joints only are no sign that the gripper's driver is alive
+            inputs = int(values.get(INPUTS_KEY, "0")) - int(values.get(OTHER_JOINTS_KEY, "0"))
         except ValueError:
             return
         if self._inputs_seen is not None and inputs != self._inputs_seen:
