@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from softfinger_ros.bag import cdr, schemas
+from softfinger_ros import cdr
+from softfinger_ros.bag import schemas
 from softfinger_ros.bag.writer import BagWriter
 
 BIN = Path(sys.executable).parent

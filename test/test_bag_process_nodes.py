@@ -1,4 +1,4 @@
-"""process against the nodes' own node-free code: OfflinePipeline must behave exactly like
+"""process against the nodes' own node-free code: SerializedPipeline must behave exactly like
 SolverPipeline (cases, counters, reasons, restarts) and encode exactly solver_outputs' messages."""
 import math
 
@@ -6,11 +6,14 @@ import pytest
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
-from softfinger_ros.bag import cdr, schemas
-from softfinger_ros.bag.process import OUTPUT_TOPICS, OfflinePipeline, process_bag
+from softfinger_ros import cdr
+from softfinger_ros.bag import schemas
+from softfinger_ros.bag.process import MARKER_TOPIC, OUTPUT_TOPICS, process_bag
+from softfinger_ros.grasp_markers import MarkerStyle
+from softfinger_ros.nodes.messages import grasp_marker_bytes
 from softfinger_ros.bag.reader import BagReader
 from softfinger_ros.bag.writer import BagWriter
-from softfinger_ros.nodes.pipeline import InputCase, SolverPipeline
+from softfinger_ros.nodes.pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.nodes.tasks import solver_status_message
 from softfinger_ros.params import paper_gripper
 
@@ -60,7 +63,7 @@ def _encode(msg):
 
 
 def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
-    reference, offline = SolverPipeline(paper_gripper()), OfflinePipeline(paper_gripper())
+    reference, offline = SolverPipeline(paper_gripper()), SerializedPipeline(paper_gripper())
     seen = set()
     for offset, names, positions in INPUTS:
         stamp = BASE + offset * 10**6
@@ -90,18 +93,27 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
     summary = process_bag(bag, out)
     reference = SolverPipeline(paper_gripper())
     expected = {topic: [] for topic in OUTPUT_TOPICS}
+    solved = []             # (log time, state, stamp) of every solved input
     for i, (offset, names, positions) in enumerate(INPUTS):
         result = reference.handle(_ros_msg(BASE + offset * 10**6, names, positions))
+        if result.state is not None:
+            solved.append((BASE + i * 10**6, result.state, result.stamp_ns))
         for topic, msg in zip(["/object_pose", "/fingertip_displacements", "/potential_energy"],
                               result.outputs):
             if msg is not None:
                 expected[topic].append((BASE + i * 10**6, _encode(msg)))
-    got = {topic: [] for topic in OUTPUT_TOPICS}
+    got = {topic: [] for topic in (*OUTPUT_TOPICS, MARKER_TOPIC)}
     with BagReader(out) as reader:
         for msg in reader.messages():
             got[msg.channel.topic].append((msg.log_time, bytes(msg.data)))
     for topic in ["/object_pose", "/fingertip_displacements", "/potential_energy"]:
         assert got[topic] == expected[topic] and got[topic]
+    # markers: the node's drawing of the latest solved state at each 30 Hz tick of bag time
+    assert got[MARKER_TOPIC]
+    for log_time, data in got[MARKER_TOPIC]:
+        _, state, stamp = [s for s in solved if s[0] <= log_time][-1]
+        assert data == grasp_marker_bytes(paper_gripper(), state, stamp, "gripper_base",
+                                          MarkerStyle())
     assert summary.cases == {k: v for k, v in reference.counters.items()
                              if k in {c.value for c in InputCase} and v}
     # solver statuses: every case change (inputs are 1 ms apart: at most one per 50 ms)

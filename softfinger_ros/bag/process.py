@@ -1,10 +1,11 @@
 """Offline processing: what solver_node and stability_node publish, computed from a bag.
 
 Streams the input (one chunk in memory) and feeds each JointState, in file order, to
-:class:`OfflinePipeline`: the solver node's :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`
-(same mapping, input checks, counters, restarts and statuses) except that it encodes the outputs
-straight to CDR instead of building rclpy message objects first (which costs more than solving);
-the tests check its bytes against ``solver_outputs`` and its counters against ``SolverPipeline``.
+:class:`~softfinger_ros.nodes.pipeline.SerializedPipeline`, the one solver_node runs on its
+serialized I/O: :class:`~softfinger_ros.nodes.pipeline.SolverPipeline` (same mapping, input checks,
+counters, restarts and statuses) with the outputs encoded straight to CDR instead of built as rclpy
+message objects first (which costs more than solving); the tests check its bytes against
+``solver_outputs`` and its counters against ``SolverPipeline``.
 Every output is stamped with its input's header stamp and logged at its input's log time:
 
 - ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
@@ -17,7 +18,11 @@ Every output is stamped with its input's header stamp and logged at its input's 
   every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
   DiagnosticUpdater on a bag-time clock. Offline the state is the solver's own (no stamp join
   needed) and the wall-clock measurements (evaluation and index computation times) are left out,
-  so the output is deterministic: same input, same bytes.
+  so the output is deterministic: same input, same bytes;
+- ``/grasp_markers`` (visualization_msgs/MarkerArray): the node's marker timer in bag time --
+  every 1/``marker_rate`` of bag time the latest solved state, if it changed, drawn by
+  :func:`~softfinger_ros.nodes.messages.grasp_marker_bytes` and stamped with its input's stamp
+  (none when ``marker_rate`` is 0).
 
 No middleware: no rclpy import.
 """
@@ -31,14 +36,14 @@ from typing import Any
 from ..nodes import parameters
 from ..nodes.params_file import node_values, read_params_file, section_matches  # noqa: F401
 from ..nodes.diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
-from ..gripper import GraspState, GraspStatus
-from ..nodes.messages import FINGERTIP_NAMES, quaternion_about_z
-from ..nodes.pipeline import InputCase, SolverPipeline, model_signature
+from ..nodes.messages import grasp_marker_bytes
+from ..nodes.pipeline import InputCase, SerializedPipeline, model_signature
 from ..nodes.stability_tasks import (INDEX_TIME_KEY, family_config_from_values,
                                      stability_family_tasks)
 from ..nodes.tasks import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
                            energy_well_task, solver_status_message)
-from . import cdr, schemas
+from .. import cdr
+from . import schemas
 from .qos import DEFAULT_OFFER, SOLVER_STATUS
 from .reader import BagError, BagReader, BagTruncated, Channel
 from .writer import BagWriter
@@ -53,6 +58,7 @@ OUTPUT_TOPICS = {"/object_pose": schemas.POSE_STAMPED,
                  "/potential_energy": schemas.FLOAT64,
                  "/solver_status": schemas.DIAGNOSTIC_ARRAY,
                  "/diagnostics": schemas.DIAGNOSTIC_ARRAY}
+MARKER_TOPIC = "/grasp_markers"     # when marker_rate > 0
 # what the live nodes offer, as a recorder sees it; the other topics are reliable and volatile
 OFFERED_QOS = {"/solver_status": SOLVER_STATUS.as_discovered()}
 
@@ -80,32 +86,6 @@ def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dic
     sections = [] if params_file is None else read_params_file(params_file)
     return (node_values(sections, f"/{SOLVER_NODE}", parameters.SOLVER),
             node_values(sections, f"/{STABILITY_NODE}", parameters.STABILITY))
-
-
-def encoded_outputs(state: GraspState, stamp, frame_id: str
-                    ) -> tuple[bytes | None, bytes | None, bytes | None]:
-    """CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
-    potential_energy), None where the node publishes nothing."""
-    status = state.status
-    if status is GraspStatus.OK:
-        sec, nanosec = stamp.sec, stamp.nanosec
-        pose = cdr.pose_stamped_bytes(sec, nanosec, frame_id, state.x, state.y, 0.0,
-                                      *quaternion_about_z(state.theta_obj))
-        disp = cdr.joint_state_bytes(sec, nanosec, frame_id, FINGERTIP_NAMES, (state.d_r, state.d_l),
-                                     (), (state.force_r, state.force_l))
-        return pose, disp, cdr.encode_float64(state.energy)
-    if status is GraspStatus.NO_CONTACT:
-        disp = cdr.joint_state_bytes(stamp.sec, stamp.nanosec, frame_id, FINGERTIP_NAMES,
-                                     (state.d_r, state.d_l), (), (state.force_r, state.force_l))
-        return None, disp, cdr.encode_float64(0.0)
-    return None, None, None
-
-
-class OfflinePipeline(SolverPipeline):
-    """``SolverPipeline`` with CDR outputs (:func:`encoded_outputs`) in ``result.outputs``."""
-
-    def outputs(self, state: GraspState, stamp):
-        return encoded_outputs(state, stamp, self.frame_id)
 
 
 def _field_lines(definition: str) -> list[str]:
@@ -222,16 +202,20 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
     solver_values, stability_values = load_parameters(params_file)
     try:
         gripper, mapping, _ = parameters.solver_config(solver_values)   # as solver_node does
+        marker_style = parameters.marker_style_from_values(solver_values)
+        marker_period_ns = parameters.marker_period_ns(solver_values)
         stability = _Stability(stability_values)
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
-    pipeline = OfflinePipeline(gripper, mapping, solver_values["frame_id"])
+    pipeline = SerializedPipeline(gripper, mapping, solver_values["frame_id"])
     status_name = f"{SOLVER_NODE}: {SOLVER}"
     hardware_id = solver_values["hardware_id"]
     status_period_ns = round(float(solver_values["status_period"]) * 1e9)
     summary = ProcessSummary()
     checked: set[int] = set()
-    next_heartbeat = next_diagnostics = None
+    next_heartbeat = next_diagnostics = next_markers = None
+    drawn = None
+    output_topics = dict(OUTPUT_TOPICS, **({MARKER_TOPIC: schemas.MARKER_ARRAY} if marker_period_ns else {}))
     last_status = None
     status_pending = False
     state = state_stamp = None
@@ -240,7 +224,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
 
     read_error = None
     with BagReader(in_path) as reader, _writer(temporary, out_path, compression) as out:
-        for name, type_name in OUTPUT_TOPICS.items():
+        for name, type_name in output_topics.items():
             out.add_topic(name, type_name, [OFFERED_QOS.get(name, DEFAULT_OFFER)])
         write = out.write
         decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
@@ -293,6 +277,12 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                     write("/diagnostics", encode_diagnostic_array(
                         cdr.DiagnosticArray(cdr.Header(stamp, ""), statuses)), t)
                     next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
+                if marker_period_ns and (next_markers is None or t >= next_markers):
+                    if state is not drawn:
+                        drawn = state
+                        write(MARKER_TOPIC, grasp_marker_bytes(gripper, state, state_stamp,
+                                                               pipeline.frame_id, marker_style), t)
+                    next_markers = _next_tick(next_markers, t, marker_period_ns)
         except BagTruncated as exc:
             summary.truncated = str(exc)
         except BagError as exc:         # the outputs so far are kept, as for a truncated bag
@@ -301,7 +291,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
             publish_status(last_status + STATUS_MIN_INTERVAL_NS)
         summary.cases = {case: n for case, n in pipeline.counters.items()
                          if case in {c.value for c in InputCase} and n}
-        summary.written = {name: out.count(name) for name in OUTPUT_TOPICS}
+        summary.written = {name: out.count(name) for name in output_topics}
     partial = partial_path(out_path) if summary.input_messages else None
     if read_error is not None:
         read_error.partial = partial

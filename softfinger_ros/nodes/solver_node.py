@@ -8,8 +8,20 @@ Publishes (reliable, depth 10, every output stamped with the input's header.stam
 ``object_pose`` (geometry_msgs/PoseStamped), ``fingertip_displacements`` (sensor_msgs/JointState:
 position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Float64 [J]) and
 ``solver_status`` (diagnostic_msgs/DiagnosticArray, reliable + transient local: last input case,
-counters, model signature; at once when the case changes, otherwise every ``status_period``).
+counters, model signature; at once when the case changes, otherwise every ``status_period``) and
+``grasp_markers`` (visualization_msgs/MarkerArray, reliable + transient local, depth 1: the
+latest solved state drawn by :mod:`softfinger_ros.grasp_markers`, on a ``marker_rate`` timer and
+only when the state changed, so the per-input path does no drawing).
 All the work is done by :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`.
+
+I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
+CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.cdr`
+and publishes the three outputs as CDR bytes
+(:class:`~softfinger_ros.nodes.pipeline.SerializedPipeline`), which costs a fraction of rclpy's
+message conversion; ``messages`` uses rclpy message objects. Both
+run the same ``SolverPipeline.handle`` and publish byte-identical outputs (tested). A message that
+does not decode is dropped with a (throttled) warning, as the middleware drops it silently on
+``messages``.
 """
 from __future__ import annotations
 
@@ -35,18 +47,24 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from visualization_msgs.msg import MarkerArray
 
+from .. import cdr
 from ..bag.live import rclpy_qos
 from ..bag.qos import SOLVER_STATUS
 from . import parameters
-from .pipeline import InputCase, SolverPipeline, bounded
+from .messages import grasp_marker_bytes
+from .pipeline import InputCase, SerializedPipeline, SolverPipeline, bounded
 from .tasks import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 STATUS_QOS = rclpy_qos(SOLVER_STATUS)     # depth 1, latched; shared with the bags process writes
+MARKER_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
 STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
+IO_MODES = ("serialized", "messages")   # --io; the first is the default
 
 
 def node_label(node: Node) -> str:
@@ -63,11 +81,15 @@ def input_qos(depth: int) -> QoSProfile:
 
 
 class SolverNode(Node):
-    def __init__(self, node_name: str = "solver_node", **kwargs):
+    def __init__(self, node_name: str = "solver_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
+        if io not in IO_MODES:
+            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
         parameters.declare(self, parameters.SOLVER)
         values = parameters.values(self, parameters.SOLVER)
-        self.pipeline = SolverPipeline(*parameters.solver_config(values))  # bad YAML: ValueError
+        serialized = io == "serialized"
+        pipeline_class = SerializedPipeline if serialized else SolverPipeline
+        self.pipeline = pipeline_class(*parameters.solver_config(values))  # bad YAML: ValueError
         self._hardware_id = values["hardware_id"]
         self._status_name = f"{node_label(self)}: solver"
         self._last_log: dict[object, float] = {}
@@ -77,12 +99,18 @@ class SolverNode(Node):
         self.disp_pub = self.create_publisher(JointState, "fingertip_displacements", OUTPUT_QOS)
         self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, "solver_status", STATUS_QOS)
-        self.joint_sub = self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                                  input_qos(values["input_queue_depth"]))
+        self.joint_sub = self.create_subscription(
+            JointState, "joint_states",
+            self._on_serialized_joint_state if serialized else self._on_joint_state,
+            input_qos(values["input_queue_depth"]), raw=serialized)
         self._status_timer = self.create_timer(values["status_period"], self.publish_status)
         self._status_pending = False
         self._last_status = -float("inf")
         self.create_timer(STATUS_MIN_INTERVAL, self._flush_status)
+        self.marker_pub = self.create_publisher(MarkerArray, "grasp_markers", MARKER_QOS)
+        self._marker_style = parameters.marker_style_from_values(values)
+        self._marker_timer = None
+        self._start_marker_timer(values)
         self.publish_status()
         self.get_logger().info(startup_line(
             parameters.describe_model(self.pipeline.gripper, self.pipeline.mapping),
@@ -106,10 +134,51 @@ class SolverNode(Node):
             self._status_timer.cancel()
             self.destroy_timer(self._status_timer)
             self._status_timer = self.create_timer(values["status_period"], self.publish_status)
+        self._marker_style = parameters.marker_style_from_values(values)
+        self._drawn = None          # redraw: the frame, the model or the sizes may have changed
+        if any(p.name == "marker_rate" for p in changes):
+            self._start_marker_timer(values)
         return SetParametersResult(successful=True)
 
+    # -- markers ----------------------------------------------------------------------------
+    def _start_marker_timer(self, values) -> None:
+        if self._marker_timer is not None:
+            self._marker_timer.cancel()
+            self.destroy_timer(self._marker_timer)
+            self._marker_timer = None
+        self._drawn = None          # (state, gripper) of the last published markers
+        period_ns = parameters.marker_period_ns(values)
+        if period_ns:
+            self._marker_timer = self.create_timer(period_ns / 1e9, self.publish_markers)
+
+    def publish_markers(self) -> None:
+        """The latest solved state as grasp_markers, if it changed since the last ones."""
+        pipeline = self.pipeline
+        drawn = (pipeline.last_state, pipeline.gripper)
+        if self._drawn is not None and drawn[0] is self._drawn[0] and drawn[1] is self._drawn[1]:
+            return
+        self._drawn = drawn
+        stamp_ns = (pipeline.last_stamp_ns if pipeline.last_state is not None
+                    else self.get_clock().now().nanoseconds)
+        try:
+            data = grasp_marker_bytes(pipeline.gripper, pipeline.last_state, stamp_ns,
+                                      pipeline.frame_id, self._marker_style)
+        except ValueError as error:     # a non-finite marker: never published, never fatal
+            self._log("markers", f"grasp_markers not published: {error}")
+            return
+        self.marker_pub.publish(data)
+
     # -- input ------------------------------------------------------------------------------
+    def _on_serialized_joint_state(self, data: bytes) -> None:
+        try:
+            msg = cdr.decode_joint_state(data)
+        except cdr.CdrError as error:
+            self._log("undecodable", bounded(f"dropped a joint_states message: {error}"))
+            return
+        self._on_joint_state(msg)
+
     def _on_joint_state(self, msg: JointState) -> None:
+        """One input (a JointState, or its decoded form on serialized I/O): solve and publish."""
         result = self.pipeline.handle(msg)
         pose, disp, energy = result.outputs
         if pose is not None:
@@ -202,25 +271,31 @@ def spin(node: Node, executor_name: str = "events", stop: _StopRequest | None = 
 def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=prog, description=description,
-        usage=f"{prog} [-h] [--executor {{events,single}}] [--ros-args ...]",
+        usage=f"{prog} [-h] [--executor {{events,single}}] [--io {{serialized,messages}}] "
+              "[--ros-args ...]",
         epilog="ROS arguments follow --ros-args, e.g. --ros-args --params-file "
                "config/softfinger.yaml -p frame_id:=my_base -r __ns:=/gripper")
     parser.add_argument("--executor", choices=("events", "single"), default="events",
                         help="events (default: rclpy.experimental.EventsExecutor, lossless at "
                              "1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single "
                              "(SingleThreadedExecutor)")
+    parser.add_argument("--io", choices=IO_MODES, default=IO_MODES[0],
+                        help="serialized (default: CDR bytes in and out, decoded and encoded by "
+                             "softfinger_ros.cdr) or messages (rclpy message objects); both "
+                             "publish the same bytes")
     return parser
 
 
-def executor_from_args(argv, prog: str = "solver_node", description: str = "") -> str:
-    """``--executor events|single`` among the non-ROS arguments; ``-h`` prints the usage and
-    exits 0, an unknown argument prints it and exits 2."""
+def arguments_from_argv(argv, prog: str = "solver_node", description: str = ""
+                        ) -> argparse.Namespace:
+    """``--executor events|single`` and ``--io serialized|messages`` among the non-ROS arguments;
+    ``-h`` prints the usage and exits 0, an unknown argument prints it and exits 2."""
     try:
         with _rcl_stderr_held():
             args = rclpy.utilities.remove_ros_args(argv)[1:]
     except RCLError:     # bad ROS arguments: rclpy.init reports them below, in one line
         args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
-    return _argument_parser(prog, description).parse_args(args).executor
+    return _argument_parser(prog, description).parse_args(args)
 
 
 def one_line(error: BaseException) -> str:
@@ -251,21 +326,21 @@ def _rcl_stderr_held():
 
 
 def run_node(node_class, args=None) -> None:
-    """Console-script body: parse the arguments, init rclpy, build ``node_class()``, spin until
-    SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1."""
+    """Console-script body: parse the arguments, init rclpy, build ``node_class(io=...)``, spin
+    until SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1."""
     argv = sys.argv if args is None else list(args)
     prog = Path(argv[0]).name if argv else node_class.__name__
     description = (sys.modules[node_class.__module__].__doc__ or "").strip().splitlines()[0]
-    executor_name = executor_from_args(argv, prog, description)
+    arguments = arguments_from_argv(argv, prog, description)
     stop = _StopRequest()
     try:
         with _rcl_stderr_held():
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        node = node_class()
+        node = node_class(io=arguments.io)
     except START_UP_ERRORS as error:
         rclpy.try_shutdown()
         raise SystemExit(f"{prog}: error: {one_line(error)}") from None
-    spin(node, executor_name, stop)
+    spin(node, arguments.executor, stop)
 
 
 def main(args=None) -> None:
