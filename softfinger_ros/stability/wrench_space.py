@@ -215,8 +215,10 @@ def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     mapped back. Unmerged ('Q0', :func:`_unmerged_hull`, several times faster) first, in three
     frames: the points as given (their exact zeros and symmetries keep qhull's coplanarity tests
     exact), centred, and in their principal axes scaled to unit extent (a thin set stops being
-    near-degenerate for qhull); then qhull's default options in the last frame; on a precision
-    error, joggled input ('QJ'), whose facets belong to a perturbed set and must be refined
+    near-degenerate for qhull); then as given with another initial simplex ('Qs') and in sorted
+    order (each rescues about a third of the sets the others fail on). Then qhull's default
+    options in the last frame; on a precision error, joggled input ('QJ'), whose facets belong to
+    a perturbed set and must be refined
     (:func:`_refine_facet`) before they count.
     """
     dimension, scale = points.shape[1], wrench_scale(points)
@@ -225,13 +227,15 @@ def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     extent = np.ptp((points - centre) @ axes.T, axis=0)
     if not extent.min() > DEGENERACY_RELATIVE_WIDTH * scale:
         raise QhullError("the points are flat: no hull with an interior")
-    identity, uniform = np.eye(dimension), np.full(dimension, scale)
-    frames = ((np.zeros(dimension), identity, uniform), (centre, identity, uniform),
-              (centre, axes, extent))
+    given, identity, uniform = np.zeros(dimension), np.eye(dimension), np.full(dimension, scale)
+    sorted_order = np.lexsort(points.T)
+    attempts = ((given, identity, uniform, "Q0", None), (centre, identity, uniform, "Q0", None),
+                (centre, axes, extent, "Q0", None), (given, identity, uniform, "Q0 Qs", None),
+                (given, identity, uniform, "Q0", sorted_order))
     hull, joggled = None, False
-    for origin, basis, size in frames:
+    for origin, basis, size, options, order in attempts:
         coordinates = (points - origin) @ basis.T / size
-        hull = _unmerged_hull(coordinates)
+        hull = _unmerged_hull(coordinates if order is None else coordinates[order], options)
         if hull is not None:
             break
     if hull is None:
@@ -245,8 +249,8 @@ def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     return normals / norms[:, None], offsets / norms, joggled
 
 
-def _unmerged_hull(coordinates: np.ndarray) -> ConvexHull | None:
-    """Qhull without pre-merging ('Q0') of unit-scaled ``coordinates``, or None.
+def _unmerged_hull(coordinates: np.ndarray, options: str = "Q0") -> ConvexHull | None:
+    """Qhull without pre-merging (``options`` with 'Q0') of unit-scaled ``coordinates``, or None.
 
     Unmerged facets may be slightly non-convex where points are nearly coplanar; qhull raises on
     many such sets, and a hull with a point beyond any facet by more than UNMERGED_TOLERANCE is
@@ -254,7 +258,7 @@ def _unmerged_hull(coordinates: np.ndarray) -> ConvexHull | None:
     the subset certificate of :func:`wrench_index` relies on).
     """
     try:
-        hull = ConvexHull(coordinates, qhull_options="Q0")
+        hull = ConvexHull(coordinates, qhull_options=options)
     except QhullError:
         return None
     beyond = coordinates @ hull.equations[:, :-1].T + hull.equations[:, -1]
