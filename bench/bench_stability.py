@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import time
 
@@ -121,6 +122,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--states", type=int, default=200)
     args = parser.parse_args()
+    print("load average (1, 5, 15 min) at the start: "
+          + ", ".join(f"{v:.1f}" for v in os.getloadavg()))
 
     gripper = paper_gripper()
     params = StabilityParams(tangential_segments=8, moment_segments=9)
@@ -165,6 +168,7 @@ def main() -> None:
              for reading in (SECOND_CONTACT_BALANCED, SECOND_CONTACT_AS_PRINTED)
              for zeta in (EXPONENTS[0], EXPONENTS[-1]) for k in (1e4, 4e4, 1e5)]
     run_set("4. Table I, both readings", table, [polyhedron_seed(8, 9, 3)] * len(table))
+    print("load average (1, 5, 15 min) at the end: " + ", ".join(f"{v:.1f}" for v in os.getloadavg()))
 
 
 if __name__ == "__main__":
