@@ -186,6 +186,11 @@ class QuasiStaticSolver:
         """Forget the tracked minimum; the next call starts from first contact."""
         self._theta = None
 
+    def track_from(self, theta_obj: float | None) -> None:
+        """Start the next call from the minimum at ``theta_obj`` [rad] (None: from first contact),
+        e.g. to evaluate a neighbour of a tracked state without following it."""
+        self._theta = None if theta_obj is None else float(theta_obj)
+
     def solve(self, theta_r: float, theta_l: float) -> GraspState:
         """The quasi-static grasp for finger angles ``theta_r, theta_l`` [rad] (closing positive)."""
         if not (isinstance(theta_r, (int, float)) and isinstance(theta_l, (int, float))
