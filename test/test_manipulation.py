@@ -1,0 +1,150 @@
+"""OrientationPlanner: inverse accuracy against the forward solver and an independent 2-D
+minimisation of eq. 27, branch following, the reachable range and refusals."""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from softfinger_ros.fingertip import HemisphericalFingertip
+from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.manipulation import OrientationPlanner, PlanRefused
+from softfinger_ros.params import paper_gripper
+
+GRIPPERS = {
+    "paper": paper_gripper(),
+    # stiffer, smaller tips on longer fingers; the tips press into the object at zero angles
+    "long fingers": TwoFingerGripper(HemisphericalFingertip(0.015, 1.0e6), finger_length=0.080,
+                                     finger_spacing=0.076, object_width=0.050,
+                                     object_offset=(0.02, 0.004)),
+    # softer, small tips, a gap to close before contact
+    "small soft": TwoFingerGripper(HemisphericalFingertip(0.010, 0.1e6), finger_length=0.040,
+                                   finger_spacing=0.044, object_width=0.020),
+}
+FORCE = {"paper": 30.0, "long fingers": 40.0, "small soft": 3.0}
+
+
+def minimise_eq27(gripper, theta_r, theta_l):
+    """(theta_obj, F) by direct minimisation of eq. 27 over (d_r, theta_obj), started from
+    the symmetric guess theta_obj = 0, d_r = D/2: nothing of the solver's reduction is used."""
+    d0 = float(gripper.total_displacement(0.0, theta_r, theta_l)) / 2
+    scale = np.array([1e-3, 1e-2])          # mm-ish and 10 mrad-ish unknowns
+
+    def energy(x):
+        d_r, th = x * scale
+        return float(gripper.total_energy(d_r, th, theta_r, theta_l))
+
+    x = np.array([d0, 0.0]) / scale
+    for method in ("Nelder-Mead", "BFGS"):
+        res = minimize(energy, x, method=method,
+                       options={"xatol": 1e-12, "fatol": 0.0, "maxiter": 20000} if method == "Nelder-Mead"
+                       else {"gtol": 1e-14})
+        x = res.x
+    d_r, th = x * scale
+    return th, float(gripper.fingertip.normal_force(d_r, th - theta_r))
+
+
+@pytest.fixture(scope="module", params=sorted(GRIPPERS))
+def grasped(request):
+    """(name, gripper, planner, plan of the grasp from open fingers to its force)."""
+    gripper = GRIPPERS[request.param]
+    planner = OrientationPlanner(gripper)
+    opening = {"paper": -0.05, "long fingers": -0.1, "small soft": 0.0}[request.param]
+    return request.param, gripper, planner, planner.plan(opening, opening, None, FORCE[request.param])
+
+
+def test_grasp_from_open_fingers_closes_symmetrically_to_the_force(grasped):
+    name, gripper, _, plan = grasped
+    assert plan.states[0].status is GraspStatus.NO_CONTACT
+    final = plan.final
+    assert final.theta_obj == pytest.approx(0.0, abs=1e-9)
+    assert final.force_r == pytest.approx(FORCE[name], rel=1e-6)
+    assert plan.angles[-1][0] == pytest.approx(plan.angles[-1][1], abs=1e-9)
+    if name == "paper":
+        # hand-derived: symmetric closing by c gives D = 2 L sin c, F = pi E D^2 / (2 cos c)^2
+        c = plan.angles[-1][0]
+        tip = gripper.fingertip
+        D = 2 * gripper.finger_length * math.sin(c)
+        assert math.pi * tip.young_modulus * D ** 2 / (2 * math.cos(c)) ** 2 == pytest.approx(30.0, rel=1e-9)
+
+
+def test_inverse_accuracy_over_random_goals(grasped):
+    name, gripper, planner, grasp = grasped
+    q0, s0 = grasp.angles[-1], grasp.final
+    rng = np.random.default_rng(8)
+    for force in FORCE[name] * rng.uniform(0.7, 1.2, 4):
+        low, high = planner.reachable_orientations(*q0, force, theta_obj_seed=s0.theta_obj)
+        assert low < -math.radians(0.3) and high > math.radians(0.3)
+        goal = rng.uniform(low, high)
+        plan = planner.plan(*q0, goal, force, theta_obj_seed=s0.theta_obj)
+        final_angles = plan.angles[-1]
+        fresh = QuasiStaticSolver(gripper).solve(*final_angles)     # from first contact
+        assert fresh.status is GraspStatus.OK
+        assert math.degrees(abs(fresh.theta_obj - goal)) < 1e-4
+        assert fresh.force_r == pytest.approx(force, rel=1e-3)
+        theta_2d, force_2d = minimise_eq27(gripper, *final_angles)
+        assert math.degrees(abs(theta_2d - goal)) < 1e-4
+        assert force_2d == pytest.approx(force, rel=1e-3)
+
+
+def test_plan_follows_one_branch_in_small_steps(grasped):
+    _, gripper, planner, grasp = grasped
+    q0, s0 = grasp.angles[-1], grasp.final
+    max_step = math.radians(0.3)
+    plan = planner.plan(*q0, math.radians(0.8) if grasped[0] != "small soft" else math.radians(0.3),
+                        max_step=max_step, theta_obj_seed=s0.theta_obj)
+    assert np.abs(np.diff(plan.angles, axis=0)).max() <= max_step * (1 + 1e-9)
+    tracker = QuasiStaticSolver(gripper)
+    tracker.solve(*q0)
+    for angles, predicted in zip(plan.angles[1:], plan.states[1:]):
+        state = tracker.solve(*angles)              # what the gripper will follow
+        assert state.status is GraspStatus.OK
+        assert state.theta_obj == pytest.approx(predicted.theta_obj, abs=1e-12)
+    thetas = np.array([s.theta_obj for s in plan.states])
+    assert np.abs(np.diff(thetas)).max() < math.radians(0.1)     # no jump between minima
+
+
+def test_paper_gripper_range_and_rotation_against_the_fingers():
+    planner = OrientationPlanner(paper_gripper())
+    grasp = planner.plan(0.0, 0.0, None, 49.0)
+    c = grasp.angles[-1][0]
+    low, high = planner.reachable_orientations(c, c, None)
+    # DESIGN.md Sec. 3a: a few degrees, about +-2 deg at 49 N; symmetric by the mirror symmetry
+    assert math.radians(1.5) < high < math.radians(3.5)
+    assert low == pytest.approx(-high, abs=1e-5)
+    # at the end the model is about to fail: just beyond it the tracked state is not OK
+    plan = planner.plan(c, c, high - 1e-5)
+    assert plan.final.status is GraspStatus.OK
+    # rotating the fingers counter-clockwise (s > 0: theta_r up, theta_l down) turns the object
+    # clockwise, about -0.07 deg per deg of s at 49 N (DESIGN.md Sec. 3a)
+    plan = planner.plan(c, c, math.radians(-1.0))
+    s = 0.5 * (plan.angles[-1][0] - plan.angles[-1][1])
+    assert s > 0
+    assert -1.0 / math.degrees(s) == pytest.approx(-0.07, abs=0.02)
+
+
+def test_refusals_are_one_line_reasons_with_the_range():
+    planner = OrientationPlanner(paper_gripper())
+    grasp = planner.plan(0.0, 0.0, None, 30.0)
+    q = grasp.angles[-1]
+    with pytest.raises(PlanRefused) as refused:
+        planner.plan(*q, math.radians(10.0))
+    low, high = refused.value.reachable
+    assert low < 0 < high
+    reason = refused.value.reason
+    assert "\n" not in reason and "+10.000 deg" in reason
+    assert f"[{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg" in reason
+    for goal, force, text in ((math.nan, None, "finite angle"), (None, 0.0, "> 0 N"),
+                              (None, -3.0, "> 0 N"), (None, math.inf, "> 0 N"),
+                              (None, 1e5, "beyond the model's validity domain")):
+        with pytest.raises(PlanRefused, match=text):
+            planner.plan(*q, goal, force)
+    with pytest.raises(PlanRefused, match="no contact and no force goal"):
+        planner.plan(-0.1, -0.1, 0.0)
+
+
+def test_goal_at_the_current_state_is_an_empty_plan():
+    planner = OrientationPlanner(paper_gripper())
+    q = planner.plan(0.0, 0.0, None, 30.0).angles[-1]
+    plan = planner.plan(*q, 0.0, 30.0)
+    assert len(plan.angles) <= 2 and plan.joint_travel < 1e-6
