@@ -27,6 +27,8 @@ setup(
         "console_scripts": [
             "solver_node = softfinger_ros.nodes.solver_node:main",
             "stability_node = softfinger_ros.nodes.stability_node:main",
+            "manipulation_node = softfinger_ros.nodes.manipulation_node:main",
+            "gripper_sim = softfinger_ros.nodes.gripper_sim:main",
             "softfinger = softfinger_ros.cli:main",
         ],
     },

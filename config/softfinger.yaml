@@ -54,3 +54,17 @@
     warn_manipulability: 0.25      # manipulability WARN when I_m is below
     warn_wrench_load_ratio: 1.0    # generable wrench WARN when I_f < ratio * (m |g| + |F_ext|)
     wrench_period: 0.5             # [s] I_f evaluated at most once per period
+
+/**/manipulation_node:
+  ros__parameters:
+    frame_id: gripper_base         # frame of the orientation goals
+    max_joint_velocity: 0.5        # [rad/s] fastest joint motion of the published trajectories
+    max_step: 0.008726646259971648 # [rad] (0.5 deg) largest joint motion between trajectory points
+    joint_tolerance: 0.02          # [rad] following / reached tolerance
+    divergence_timeout: 1.0        # [s] off the plan (or silent) this long -> diverged
+    publish_rate: 1.0              # [Hz] manipulation status on /diagnostics
+
+/**/gripper_sim:
+  ros__parameters:
+    initial_positions: [0.0, 0.0]  # driver positions [rad] at start: open, the tips just touching
+    publish_rate: 100.0            # [Hz] joint_states (1 kHz works)

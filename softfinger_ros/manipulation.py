@@ -83,6 +83,7 @@ class OrientationPlanner:
     log_force_substep = 0.25     # [1] goal step of the force continuation (about 28 %)
     fd_step = 1e-7               # [rad] finite-difference step of the Jacobian
     newton_iterations = 12
+    min_motion = 1e-7            # [rad] waypoints closer than this to the previous are dropped
     boundary_tolerance = 1e-6    # [rad] ends of the reachable interval; [1] in log F
     sweep_limit = math.radians(45.0)     # [rad] the reachable interval is searched this far
 
@@ -293,7 +294,13 @@ class OrientationPlanner:
                               f"{s.force_r:.4g} N from this grasp ({failure})", (low, high))
         angles += a
         states += st
-        return Plan(np.array(angles), tuple(states), goal, s.force_r)
+        keep = [0] + [k for k in range(1, len(angles))            # drop steps that do not move
+                      if np.abs(angles[k] - angles[k - 1]).max() > self.min_motion]
+        if len(keep) == 1:                  # no motion: the start is the end
+            return Plan(np.array(angles[:1]), (states[-1],), goal, s.force_r)
+        keep[-1] = len(angles) - 1          # the end is the solved one (within min_motion)
+        return Plan(np.array([angles[k] for k in keep]), tuple(states[k] for k in keep), goal,
+                    s.force_r)
 
     def reachable_orientations(self, theta_r: float, theta_l: float, normal_force: float | None = None,
                                max_step: float = DEFAULT_MAX_STEP,

@@ -93,7 +93,7 @@ def test_plan_follows_one_branch_in_small_steps(grasped):
     max_step = math.radians(0.3)
     plan = planner.plan(*q0, math.radians(0.8) if grasped[0] != "small soft" else math.radians(0.3),
                         max_step=max_step, theta_obj_seed=s0.theta_obj)
-    assert np.abs(np.diff(plan.angles, axis=0)).max() <= max_step * (1 + 1e-9)
+    assert np.abs(np.diff(plan.angles, axis=0)).max() <= max_step + planner.min_motion
     tracker = QuasiStaticSolver(gripper)
     tracker.solve(*q0)
     for angles, predicted in zip(plan.angles[1:], plan.states[1:]):
@@ -147,4 +147,4 @@ def test_goal_at_the_current_state_is_an_empty_plan():
     planner = OrientationPlanner(paper_gripper())
     q = planner.plan(0.0, 0.0, None, 30.0).angles[-1]
     plan = planner.plan(*q, 0.0, 30.0)
-    assert len(plan.angles) <= 2 and plan.joint_travel < 1e-6
+    assert len(plan.angles) == 1 and plan.final.force_r == pytest.approx(30.0, rel=1e-9)

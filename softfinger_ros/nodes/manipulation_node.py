@@ -1,0 +1,297 @@
+"""manipulation_node: orientation and grasp-force goals in; a JointTrajectory for the driver out.
+
+    ros2 run softfinger_ros manipulation_node --ros-args --params-file config/softfinger.yaml \
+        -r joint_trajectory:=/gripper_controller/joint_trajectory
+
+Subscribes ``joint_states`` (best effort; the joint mapping of solver_node), ``orientation_goal``
+(geometry_msgs/QuaternionStamped: the object's yaw about z in ``frame_id``; an empty frame_id
+means ``frame_id``) and ``grasp_force_goal`` (std_msgs/Float64, normal force per fingertip [N]).
+A goal sets one of the two targets; the other keeps its last goal (or, if none was given, the
+current orientation -- 0 from open fingers -- or the current force). The plan
+(:class:`~softfinger_ros.manipulation.OrientationPlanner`) starts at the latest joint state and
+the minimum tracked from the joint states, as solver_node tracks it; a new goal pre-empts the
+running plan. A refused goal changes nothing that runs.
+
+Publishes ``joint_trajectory`` (trajectory_msgs/JointTrajectory, reliable) in the driver's joint
+names and positions (``position = offset + sign * theta``, the inverse of solver_node's mapping),
+``header.stamp`` zero (start on arrival), each point timed so that no joint is faster than
+``max_joint_velocity``. On ``/diagnostics`` (REP-107) the status ``<node>: manipulation``: idle,
+executing, reached (OK), refused (WARN, with the reason and the reachable range) or diverged
+(ERROR: the joints were further than ``joint_tolerance`` from the plan for ``divergence_timeout``).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import QuaternionStamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+import numpy as np
+
+from ..gripper import QuasiStaticSolver
+from ..manipulation import OrientationPlanner, Plan, PlanRefused
+from . import parameters
+from .diagnostics import ERROR, OK, WARN, TaskReport, make_status
+from .pipeline import InputError, JointMapping
+from .gripper_sim import TRAJECTORY_QOS
+from .solver_node import input_qos, run_node
+from .stability_node import DIAGNOSTICS_QOS
+
+MANIPULATION = "manipulation"
+
+NODE = parameters.MODEL + parameters.MAPPING + (
+    parameters.HARDWARE_ID,
+    parameters.ParamSpec("frame_id", "gripper_base", "frame of the orientation goals: the "
+                         "gripper base frame"),
+    parameters.ParamSpec("max_joint_velocity", 0.5, "fastest joint motion of the published "
+                         "trajectories [rad/s]", (1.0e-3, 10.0)),
+    parameters.ParamSpec("max_step", math.radians(0.5), "largest joint motion between two "
+                         "trajectory points, each solved warm-started from the previous [rad]",
+                         (1.0e-4, 0.1)),
+    parameters.ParamSpec("joint_tolerance", 0.02, "the joints follow the plan while they are "
+                         "within this of it, and have reached it within this of its end [rad]",
+                         (1.0e-5, 1.0)),
+    parameters.ParamSpec("divergence_timeout", 1.0, "diverged when the joints are off the plan, "
+                         "or silent, for this long [s]", (0.01, 3600.0)),
+    parameters.ParamSpec("publish_rate", 1.0, "rate of the manipulation status on /diagnostics; "
+                         "it is also published at once when the state changes [Hz]",
+                         (0.01, 100.0)),
+)
+
+IDLE, EXECUTING, REACHED, REFUSED, DIVERGED = "idle", "executing", "reached", "refused", "diverged"
+_LEVELS = {IDLE: OK, EXECUTING: OK, REACHED: OK, REFUSED: WARN, DIVERGED: ERROR}
+
+
+def plan_times(plan: Plan, max_joint_velocity: float) -> np.ndarray:
+    """time_from_start [s] of every waypoint (the first is 0): no joint faster than the limit,
+    and at least a microsecond between two points, so the times increase after rounding."""
+    steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1) / max_joint_velocity
+    return np.concatenate(([0.0], np.cumsum(np.maximum(steps, 1e-6))))
+
+
+def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> JointTrajectory:
+    """The plan in the driver's joint names and positions, position = offset + sign * theta."""
+    msg = JointTrajectory()
+    msg.joint_names = [mapping.right_joint, mapping.left_joint]
+    for (theta_r, theta_l), t in zip(plan.angles[1:], times[1:]):
+        point = JointTrajectoryPoint()
+        point.positions = [mapping.right_offset + mapping.right_sign * float(theta_r),
+                           mapping.left_offset + mapping.left_sign * float(theta_l)]
+        sec = int(t)
+        point.time_from_start = Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+        msg.points.append(point)
+    return msg
+
+
+def _model(values):
+    gripper, mapping = parameters.model_from_values(values)
+    if not values["frame_id"]:
+        raise ValueError("frame_id must not be empty")
+    return gripper, mapping
+
+
+class ManipulationNode(Node):
+    def __init__(self, node_name: str = "manipulation_node", **kwargs):
+        super().__init__(node_name, **kwargs)
+        parameters.declare(self, NODE)
+        self._values = parameters.values(self, NODE)
+        gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
+        self._set_model(gripper)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._status_name = f"{self.get_name()}: {MANIPULATION}"
+        self.state = IDLE
+        self.reason = ""
+        self.theta_goal: float | None = None
+        self.force_goal: float | None = None
+        self.plan: Plan | None = None
+        self.reachable: tuple[float, float] | None = None
+        self.angles: tuple[float, float] | None = None
+        self.current = None
+        self.joint_error = math.nan
+        self._last_input = -math.inf
+        self._off_since: float | None = None
+
+        self.traj_pub = self.create_publisher(JointTrajectory, "joint_trajectory", TRAJECTORY_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_joint_state, input_qos(100))
+        self.create_subscription(QuaternionStamped, "orientation_goal", self._on_orientation_goal, 10)
+        self.create_subscription(Float64, "grasp_force_goal", self._on_force_goal, 10)
+        self._diag_timer = self.create_timer(1.0 / self._values["publish_rate"], self.publish_status)
+        self.create_timer(0.1, self._watchdog)
+        self.publish_status()
+
+    def _set_model(self, gripper) -> None:
+        self.gripper = gripper
+        self.planner = OrientationPlanner(gripper)
+        self.tracker = QuasiStaticSolver(gripper)
+
+    def _on_set_parameters(self, changes) -> SetParametersResult:
+        values = parameters.merged(self, NODE, changes)
+        try:
+            gripper, mapping = _model(values)
+        except (ValueError, TypeError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        if (gripper, mapping) != (self.gripper, self.mapping):
+            self._set_model(gripper)
+            self.mapping = mapping
+        if values["publish_rate"] != self._values["publish_rate"]:
+            self.destroy_timer(self._diag_timer)
+            self._diag_timer = self.create_timer(1.0 / values["publish_rate"], self.publish_status)
+        self._values = values
+        return SetParametersResult(successful=True)
+
+    # -- input ------------------------------------------------------------------------------
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            self.angles = self.mapping.angles(msg)
+        except InputError:
+            return                      # solver_node reports malformed input; not ours
+        self.current = self.tracker.solve(*self.angles)
+        self._last_input = time.monotonic()
+        if self.state == EXECUTING:
+            self._monitor()
+
+    def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
+        frame = msg.header.frame_id
+        q = msg.quaternion
+        norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+        if frame and frame != self._values["frame_id"]:
+            return self._refuse(f"orientation goal in frame {frame!r}, expected "
+                                f"{self._values['frame_id']!r}")
+        if not (math.isfinite(norm) and norm > 0.0):
+            return self._refuse(f"orientation goal is not a rotation (quaternion norm {norm!r})")
+        if math.hypot(q.x, q.y) > 1e-6 * norm:
+            return self._refuse("orientation goal rotates about an axis other than z "
+                                f"(x={q.x:.3g}, y={q.y:.3g})")
+        yaw = 2.0 * math.atan2(q.z, q.w)
+        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+        self._new_goal(yaw, self.force_goal, "orientation")
+
+    def _on_force_goal(self, msg: Float64) -> None:
+        self._new_goal(self.theta_goal, float(msg.data), "force")
+
+    # -- planning ---------------------------------------------------------------------------
+    def _refuse(self, reason: str, reachable=None) -> None:
+        self.reason = reason
+        self.reachable = reachable
+        self.get_logger().warning(f"goal refused: {reason}")
+        self._set_state(REFUSED)
+
+    def _new_goal(self, theta_goal, force_goal, kind: str) -> None:
+        if self.angles is None:
+            return self._refuse(f"{kind} goal before any joint state")
+        seed = self.current.theta_obj if self.current is not None and self.current.converged else None
+        try:
+            plan = self.planner.plan(*self.angles, theta_goal, force_goal,
+                                     max_step=self._values["max_step"], theta_obj_seed=seed)
+            reachable = self.planner.reachable_orientations(
+                *plan.angles[-1], None, max_step=self._values["max_step"],
+                theta_obj_seed=plan.final.theta_obj)
+        except PlanRefused as refused:
+            return self._refuse(refused.reason, refused.reachable)
+        except Exception as error:       # never die on input
+            return self._refuse(f"planning failed: {error!r}")
+        self.theta_goal, self.force_goal = plan.theta_obj_goal, plan.normal_force_goal
+        self.plan, self.reachable, self.reason = plan, reachable, ""
+        self.times = plan_times(plan, self._values["max_joint_velocity"])
+        self._start = time.monotonic()
+        self._off_since = None
+        if len(plan.angles) > 1:
+            self.traj_pub.publish(trajectory_message(plan, self.times, self.mapping))
+        self.get_logger().info(
+            f"{kind} goal: theta_obj {math.degrees(plan.theta_obj_goal):+.3f} deg, force "
+            f"{plan.normal_force_goal:.4g} N; {len(plan.angles) - 1} points over "
+            f"{self.times[-1]:.3f} s")
+        self._set_state(EXECUTING)
+        self._monitor()
+
+    def _expected(self, elapsed: float) -> np.ndarray:
+        times, angles = self.times, self.plan.angles
+        return np.array([np.interp(elapsed, times, angles[:, 0]), np.interp(elapsed, times, angles[:, 1])])
+
+    def _monitor(self) -> None:
+        if self.angles is None:
+            return
+        now = time.monotonic()
+        elapsed = now - self._start
+        measured = np.array(self.angles)
+        tolerance = self._values["joint_tolerance"]
+        final_error = float(np.abs(measured - self.plan.angles[-1]).max())
+        self.joint_error = float(np.abs(measured - self._expected(elapsed)).max())
+        if elapsed >= self.times[-1] and final_error <= tolerance:
+            self.joint_error = final_error
+            return self._set_state(REACHED)
+        if self.joint_error <= tolerance:
+            self._off_since = None
+            return
+        self._off_since = now if self._off_since is None else self._off_since
+        if now - self._off_since >= self._values["divergence_timeout"]:
+            self.reason = (f"the joints did not follow the plan: {self.joint_error:.4g} rad off "
+                           f"for {now - self._off_since:.2f} s (tolerance {tolerance:g} rad)")
+            self.get_logger().error(self.reason)
+            self._set_state(DIVERGED)
+
+    def _watchdog(self) -> None:
+        if self.state != EXECUTING:
+            return
+        silence = time.monotonic() - self._last_input
+        if silence >= self._values["divergence_timeout"]:
+            self.reason = f"no joint states for {silence:.2f} s while executing"
+            self.get_logger().error(self.reason)
+            self._set_state(DIVERGED)
+        else:
+            self._monitor()
+
+    # -- diagnostics ------------------------------------------------------------------------
+    def _set_state(self, state: str) -> None:
+        changed = state != self.state
+        self.state = state
+        if changed or state == REFUSED:
+            self.publish_status()
+
+    def report(self) -> TaskReport:
+        report = TaskReport()
+        plan = self.plan
+        message = {IDLE: "idle: no goal yet", EXECUTING: "executing the plan",
+                   REACHED: "goal reached", REFUSED: f"goal refused: {self.reason}",
+                   DIVERGED: f"diverged: {self.reason}"}[self.state]
+        report.summary(_LEVELS[self.state], message)
+        report.add("state", self.state)
+        report.add("goal theta_obj [rad]", self.theta_goal if self.theta_goal is not None else math.nan)
+        report.add("goal force [N]", self.force_goal if self.force_goal is not None else math.nan)
+        report.add("predicted theta_obj [rad]", plan.final.theta_obj if plan else math.nan)
+        report.add("predicted force [N]", plan.final.force_r if plan else math.nan)
+        current = self.current
+        ok = current is not None and current.valid
+        report.add("theta_obj [rad]", float(current.theta_obj) if ok else math.nan)
+        report.add("force [N]", float(current.force_r) if ok else math.nan)
+        report.add("error theta_obj [rad]", float(current.theta_obj - self.theta_goal)
+                   if ok and self.theta_goal is not None else math.nan)
+        report.add("joint error [rad]", self.joint_error)
+        low, high = self.reachable if self.reachable else (math.nan, math.nan)
+        report.add("reachable theta_obj min [rad]", low)
+        report.add("reachable theta_obj max [rad]", high)
+        report.add("trajectory duration [s]", float(self.times[-1]) if plan else 0.0)
+        report.add("reason", self.reason or "none")
+        return report
+
+    def publish_status(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [make_status(self._status_name, self._values["hardware_id"], self.report())]
+        self.diag_pub.publish(msg)
+
+
+def main(args=None) -> None:
+    run_node(ManipulationNode, args)
+
+
+if __name__ == "__main__":
+    main()
