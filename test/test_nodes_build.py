@@ -69,7 +69,9 @@ def test_install_layout_is_what_ros2_run_expects(installed):
 
 
 @pytest.mark.parametrize("exe, node_name", [("solver_node", "solver_node"),
-                                            ("stability_node", "stability_node")])
+                                            ("stability_node", "stability_node"),
+                                            ("manipulation_node", "manipulation_node"),
+                                            ("gripper_sim", "gripper_sim")])
 def test_installed_executable_starts_and_stops_on_sigint(installed, ros, exe, node_name):
     prefix = installed / PACKAGE
     config = prefix / "share" / PACKAGE / "config" / "softfinger.yaml"

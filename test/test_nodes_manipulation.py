@@ -3,6 +3,7 @@
 What is checked comes from solver_node's outputs (what the gripper really did), not the planner's
 prediction: the achieved orientation and force, against the goals."""
 import math
+from pathlib import Path
 
 import pytest
 from builtin_interfaces.msg import Duration
@@ -16,7 +17,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from softfinger_ros.nodes.gripper_sim import GripperSim
 from softfinger_ros.nodes.manipulation_node import ManipulationNode
 from softfinger_ros.nodes.messages import quaternion_about_z, yaw_from_quaternion
+from softfinger_ros.nodes.pipeline import JointMapping
 from softfinger_ros.nodes.solver_node import SolverNode
+from softfinger_ros.params import paper_gripper
 
 STATUS = "manipulation_node: manipulation"
 TIMEOUT = 60.0
@@ -221,3 +224,26 @@ def test_gripper_sim_refuses_bad_trajectories_and_goes_on(ros):
     # at 1 kHz the stamps advance by about a millisecond
     n = len(states)
     assert ros.spin_until(lambda: len(states) >= n + 50, TIMEOUT)
+
+
+def test_shipped_yaml_configures_both_new_nodes(ros_factory):
+    yaml = Path(__file__).resolve().parents[1] / "config" / "softfinger.yaml"
+    ros = ros_factory(["--ros-args", "--params-file", str(yaml)])
+    manip = ros.add(ManipulationNode(context=ros.context))
+    sim = ros.add(GripperSim(context=ros.context))
+    assert manip.get_parameter("max_step").value == pytest.approx(math.radians(0.5))
+    assert manip.get_parameter("max_joint_velocity").value == 0.5
+    assert manip.gripper == paper_gripper() and manip.mapping == JointMapping()
+    assert sim.get_parameter("publish_rate").value == 100.0
+    assert sim.joints == ["right_finger_joint", "left_finger_joint"]
+
+
+def test_bad_parameter_changes_are_rejected_with_a_reason(ros):
+    manip = ros.add(ManipulationNode(context=ros.context))
+    result = manip.set_parameters([Parameter("right_joint", value="left_finger_joint")])[0]
+    assert not result.successful and "right_joint and left_joint are both" in result.reason
+    result = manip.set_parameters([Parameter("frame_id", value="")])[0]
+    assert not result.successful and "frame_id must not be empty" in result.reason
+    result = manip.set_parameters([Parameter("max_joint_velocity", value=-1.0)])[0]
+    assert not result.successful
+    assert manip.set_parameters([Parameter("max_joint_velocity", value=1.5)])[0].successful
