@@ -11,7 +11,13 @@
    the plots of the recording (``fig10.png``, ``timeseries.png``) and the model's Fig. 5
    (``fig5_energy_vs_orientation.png``, for the fingertip of the parameters) into DIR.
 
-Exit status 0 when the live outputs equal the offline ones for every stamp, 1 otherwise or
+6. the manipulation part (skip it with ``--no-manipulation``): starts gripper_sim, solver_node,
+   stability_node and manipulation_node, grasps with 30 N, turns the object to +1, -1 and 0 deg,
+   sends one unreachable goal, prints goal against the theta_obj and force solver_node reports,
+   and the refusal, and writes ``manipulation.png``.
+
+Exit status 0 when the live outputs equal the offline ones for every stamp and every reachable
+manipulation goal was reached (within 1e-3 deg and 0.5 %) and the unreachable one refused; 1 otherwise or
 on an error (one line: a bag that cannot be processed, a node or stage that fails or times out).
 """
 from __future__ import annotations
@@ -211,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=1.0, help="replay speed factor (default 1)")
     parser.add_argument("--timeout", type=float, default=60.0,
                         help="seconds to wait for each stage (default 60)")
+    parser.add_argument("--no-manipulation", action="store_true",
+                        help="skip the manipulation part (gripper_sim + manipulation_node)")
     args = parser.parse_args(argv)
     try:
         return _run(args)
@@ -267,7 +275,51 @@ def _run(args) -> int:
     for path in [*plot_outputs(live_bag, args.out),
                  plot_fig5(gripper.fingertip, args.out / "fig5_energy_vs_orientation.png")]:
         print(f"wrote {path}")
-    return 0 if same else 1
+    manipulated = True if args.no_manipulation else _manipulation(args)
+    return 0 if same and manipulated else 1
+
+
+MANIPULATION_FORCE = 30.0                 # [N]
+MANIPULATION_GOALS = (1.0, -1.0, 0.0)     # [deg], then one out of reach
+UNREACHABLE_GOAL = 5.0                    # [deg]
+
+
+def _manipulation(args) -> bool:
+    """Step 6 of the module doc; True if every goal ended as it should."""
+    from .nodes.manipulation_demo import plot_manipulation, run_goals
+
+    python = sys.executable
+    ros_args = ["--ros-args", "--params-file", str(args.params_file)]
+    names = ("gripper_sim", "solver_node", "stability_node", "manipulation_node")
+    children = [_Child(name, [python, "-m", f"softfinger_ros.nodes.{name}", *ros_args])
+                for name in names]
+    goals = [("force", MANIPULATION_FORCE)] + [("orientation", math.radians(g))
+                                               for g in (*MANIPULATION_GOALS, UNREACHABLE_GOAL)]
+    print(f"manipulation: {', '.join(names)}; grasp {MANIPULATION_FORCE:g} N, goals "
+          + ", ".join(f"{g:+.1f}" for g in (*MANIPULATION_GOALS, UNREACHABLE_GOAL)) + " deg")
+    try:
+        recording = run_goals(goals, timeout=args.timeout)
+    finally:
+        for child in reversed(children):
+            child.stop()
+    header = (f"{'goal':>18} {'state':>9} {'θ_obj [deg]':>12} {'force [N]':>10}   "
+              "(achieved: from solver_node)")
+    lines, good = [header, "-" * len(header)], True
+    for r in recording.results:
+        goal = f"F {r.goal:g} N" if r.kind == "force" else f"θ_obj {math.degrees(r.goal):+.3f}°"
+        lines.append(f"{goal:>18} {r.state:>9} {math.degrees(r.theta_obj):12.4f} {r.force:10.4f}")
+        if r.kind == "orientation" and abs(math.degrees(r.goal)) >= UNREACHABLE_GOAL:
+            good &= r.state == "refused"
+            lines.append(f"{'':>18} {r.message}")
+        else:
+            theta_goal = 0.0 if r.kind == "force" else math.degrees(r.goal)
+            good &= (r.state == "reached" and abs(math.degrees(r.theta_obj) - theta_goal) < 1e-3
+                     and abs(r.force / MANIPULATION_FORCE - 1.0) < 5e-3)
+    print("\n".join(lines))
+    print(f"wrote {plot_manipulation(recording, args.out / 'manipulation.png')}")
+    if not good:
+        print("manipulation: a goal did not end as expected", file=sys.stderr)
+    return good
 
 
 if __name__ == "__main__":
