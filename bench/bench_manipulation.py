@@ -4,7 +4,9 @@ Both start from the paper's gripper grasping with 30 N at theta_obj = 0 and look
 whose minimum has theta_obj = +1 deg (alternating with -1 deg) at 30 N. Baseline (same run):
 ``scipy.optimize.root`` (MINPACK hybr) on the residual (theta_obj - goal, F / F_goal - 1) of the
 forward QuasiStaticSolver, each evaluation solved from the current grasp's minimum; it returns
-only the final angles, where the planner also gives the waypoints on the tracked branch. Run:
+only the final angles, where the planner also gives the waypoints on the tracked branch, so a
+second baseline adds them: the straight line from the start to the root's angles, tracked in
+``max_step`` waypoints (nothing guarantees that line stays valid or on the branch). Run:
     .venv/bin/python bench/bench_manipulation.py [--repeats 50]
 """
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 from scipy import optimize
 
 from softfinger_ros.gripper import QuasiStaticSolver
-from softfinger_ros.manipulation import OrientationPlanner
+from softfinger_ros.manipulation import DEFAULT_MAX_STEP, OrientationPlanner
 from softfinger_ros.params import paper_gripper
 
 FORCE = 30.0
@@ -40,6 +42,15 @@ def root_finder_plan(gripper, start, seed, goal, force):
     return result.x
 
 
+def straight_waypoints(gripper, start, seed, final, max_step=DEFAULT_MAX_STEP):
+    """The tracked states along the straight joint-space line start -> final."""
+    solver = QuasiStaticSolver(gripper)
+    solver.track_from(seed)
+    start, final = np.asarray(start, float), np.asarray(final, float)
+    n = max(1, math.ceil(float(np.abs(final - start).max()) / max_step))
+    return [solver.solve(*map(float, start + (final - start) * k / n)) for k in range(1, n + 1)]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=50)
@@ -49,7 +60,7 @@ def main() -> None:
     grasp = planner.plan(0.0, 0.0, None, FORCE)
     start, seed = grasp.angles[-1], grasp.final.theta_obj
     clock = time.perf_counter_ns
-    fast, slow, err_fast, err_slow, points = [], [], 0.0, 0.0, 0
+    fast, slow, slow_waypoints, err_fast, err_slow, points = [], [], [], 0.0, 0.0, 0
     for i in range(args.repeats):
         goal = math.radians(1.0 if i % 2 == 0 else -1.0)
         t0 = clock()
@@ -59,6 +70,8 @@ def main() -> None:
         t0 = clock()
         final = root_finder_plan(gripper, start, seed, goal, FORCE)
         slow.append(clock() - t0)
+        straight_waypoints(gripper, start, seed, final)
+        slow_waypoints.append(clock() - t0)
         for angles, errors in ((plan.angles[-1], "fast"), (final, "slow")):
             s = QuasiStaticSolver(gripper).solve(*map(float, angles))
             e = max(abs(math.degrees(s.theta_obj - goal)), abs(s.force_r / FORCE - 1.0) * 100)
@@ -67,11 +80,13 @@ def main() -> None:
             else:
                 err_slow = max(err_slow, e)
     f, s = statistics.median(fast) * 1e-6, statistics.median(slow) * 1e-6
+    w = statistics.median(slow_waypoints) * 1e-6
     print(f"OrientationPlanner.plan, 1 deg at {FORCE:g} N: median {f:7.3f} ms over {len(fast)} plans "
           f"({points} waypoints); worst error {err_fast:.1e} (deg or %)")
     print(f"scipy.optimize.root on the solver:     median {s:7.3f} ms over {len(slow)} solves "
           f"(final angles only); worst error {err_slow:.1e} (deg or %)")
-    print(f"ratio (baseline / planner): {s / f:.2f}")
+    print(f"  + straight-line waypoints tracked:   median {w:7.3f} ms")
+    print(f"ratio (baseline / planner): {s / f:.2f} (final angles only), {w / f:.2f} (with waypoints)")
 
 
 if __name__ == "__main__":
