@@ -16,7 +16,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from softfinger_ros.nodes.gripper_sim import GripperSim
 from softfinger_ros.nodes.manipulation_node import ManipulationNode
-from softfinger_ros.nodes.messages import quaternion_about_z, yaw_from_quaternion
+from softfinger_ros.nodes.messages import quaternion_about_z, stamp_to_ns, yaw_from_quaternion
 from softfinger_ros.nodes.pipeline import JointMapping
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.params import paper_gripper
@@ -58,10 +58,14 @@ class Loop:
         status = status or self.statuses[-1]
         return next(kv.value for kv in status.values if kv.key == key)
 
+    manip_goals_sent = 0
+
     def send_force(self, newtons):
+        self.manip_goals_sent += 1
         self.force.publish(Float64(data=float(newtons)))
 
     def send_orientation(self, degrees, frame="gripper_base"):
+        self.manip_goals_sent += 1
         msg = QuaternionStamped()
         msg.header.frame_id = frame
         q = msg.quaternion
@@ -69,20 +73,29 @@ class Loop:
         self.orientation.publish(msg)
 
     def wait_state(self, state, after=0):
+        """Wait for ``state`` in a status about the goal sent last (goals received counts them)."""
+        number = str(self.manip_goals_sent)
         ok = self.ros.spin_until(lambda: any(self.value("state", s) == state
+                                             and self.value("goals received", s) == number
                                              for s in self.statuses[after:]), TIMEOUT)
         assert ok, f"never {state}; last: {self.statuses[-1].message if self.statuses else None}"
 
     def wait_message(self, text, after=0):
-        ok = self.ros.spin_until(lambda: any(text in s.message for s in self.statuses[after:]),
-                                 TIMEOUT)
+        number = str(self.manip_goals_sent)
+        ok = self.ros.spin_until(lambda: any(text in s.message and self.value("goals received", s) == number
+                                             for s in self.statuses[after:]), TIMEOUT)
         assert ok, f"never {text!r}; last: {self.statuses[-1].message if self.statuses else None}"
 
     def settle(self):
-        """Spin until solver_node has published outputs for a few more samples, then return the
-        achieved (theta_obj [deg], force [N]) from its latest outputs."""
-        n = len(self.disps)
-        assert self.ros.spin_until(lambda: len(self.disps) >= n + 5 and self.poses, TIMEOUT)
+        """Wait until the driver has stopped, then until solver_node has published the outputs of
+        a joint state sampled after that; the achieved (theta_obj [deg], force [N]) from them."""
+        if self.sim is not None:
+            assert self.ros.spin_until(lambda: self.sim.trajectory is None, TIMEOUT)
+        after = self.probe.get_clock().now().nanoseconds
+        assert self.ros.spin_until(lambda: self.poses and self.disps
+                                   and stamp_to_ns(self.poses[-1].header.stamp) > after
+                                   and self.disps[-1].header.stamp == self.poses[-1].header.stamp,
+                                   TIMEOUT)
         pose, disp = self.poses[-1], self.disps[-1]
         return (math.degrees(yaw_from_quaternion(*[getattr(pose.pose.orientation, a) for a in "xyzw"])),
                 disp.effort[0])
@@ -126,7 +139,8 @@ def test_unreachable_goal_and_other_frame_are_refused_and_change_nothing(ros):
     m = loop.mark()
     loop.send_orientation(10.0)
     loop.wait_state("refused", m)
-    status = next(s for s in loop.statuses[m:] if loop.value("state", s) == "refused")
+    status = next(s for s in loop.statuses[m:] if loop.value("state", s) == "refused"
+                  and loop.value("goals received", s) == str(loop.manip_goals_sent))
     assert status.level == b"\x01"
     assert "outside the reachable range" in status.message and "+10.000 deg" in status.message
     high = float(loop.value("reachable theta_obj max [rad]", status))

@@ -20,7 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from .messages import quaternion_about_z, yaw_from_quaternion
+from .messages import quaternion_about_z, stamp_to_ns, yaw_from_quaternion
 
 STATUS_SUFFIX = ": manipulation"
 
@@ -55,6 +55,7 @@ class _Probe:
         self.recording = Recording()
         self.theta = math.nan
         self.outputs = 0
+        self.last_stamp_ns = 0
         self.statuses: list[tuple[float, object]] = []
         self.node.create_subscription(PoseStamped, "object_pose", self._on_pose, 100)
         self.node.create_subscription(JointState, "fingertip_displacements", self._on_disp, 100)
@@ -69,6 +70,7 @@ class _Probe:
 
     def _on_disp(self, msg) -> None:
         contact = msg.position[0] != 0.0 or msg.position[1] != 0.0
+        self.last_stamp_ns = stamp_to_ns(msg.header.stamp)
         rec = self.recording
         rec.t.append(self.now())
         rec.theta_obj.append(self.theta if contact else math.nan)
@@ -94,8 +96,12 @@ class _Probe:
         self.executor.shutdown()
 
 
+def _value(status, key: str) -> str:
+    return next((kv.value for kv in status.values if kv.key == key), "")
+
+
 def _state(status) -> str:
-    return next((kv.value for kv in status.values if kv.key == "state"), "")
+    return _value(status, "state")
 
 
 def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
@@ -111,6 +117,7 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
         if not ready:
             raise RuntimeError(f"manipulation loop not up within {timeout:g} s (solver outputs "
                                f"{probe.outputs}, manipulation statuses {len(probe.statuses)})")
+        number = int(_value(probe.statuses[-1][1], "goals received") or 0)
         for kind, value in goals:
             sent = probe.now()
             if kind == "force":
@@ -122,19 +129,19 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
                 q = msg.quaternion
                 q.x, q.y, q.z, q.w = quaternion_about_z(value)
                 probe.orientation.publish(msg)
-            n = len(probe.statuses)
+            number += 1
 
-            def done():
-                return any(_state(s) in ("reached", "refused", "diverged")
-                           for _, s in probe.statuses[n:])
+            def final_status():       # the first status about this goal that says how it ended
+                return next((s for _, s in probe.statuses if _value(s, "goals received") == str(number)
+                             and _state(s) in ("reached", "refused", "diverged")), None)
             result = GoalResult(kind, value, "timeout", sent)
-            if probe.spin_until(done, timeout):
-                status = next(s for _, s in probe.statuses[n:]
-                              if _state(s) in ("reached", "refused", "diverged"))
+            if probe.spin_until(lambda: final_status() is not None, timeout):
+                status = final_status()
                 result.state, result.message = _state(status), status.message
-            outputs = probe.outputs
-            end = probe.now() + settle
-            probe.spin_until(lambda: probe.now() >= end and probe.outputs > outputs, timeout)
+            # the outputs of a joint state sampled ``settle`` after the goal ended
+            after = probe.node.get_clock().now().nanoseconds + int(settle * 1e9)
+            if not probe.spin_until(lambda: probe.last_stamp_ns > after, timeout):
+                raise RuntimeError(f"no solver output within {timeout:g} s after the {kind} goal")
             result.theta_obj, result.force = probe.recording.theta_obj[-1], probe.recording.force[-1]
             probe.recording.results.append(result)
         return probe.recording

@@ -107,6 +107,7 @@ class ManipulationNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._status_name = f"{self.get_name()}: {MANIPULATION}"
         self.state = IDLE
+        self.goals_received = 0
         self.reason = ""
         self.theta_goal: float | None = None
         self.force_goal: float | None = None
@@ -159,6 +160,7 @@ class ManipulationNode(Node):
             self._monitor()
 
     def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
+        self.goals_received += 1
         frame = msg.header.frame_id
         q = msg.quaternion
         norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
@@ -175,6 +177,7 @@ class ManipulationNode(Node):
         self._new_goal(yaw, self.force_goal, "orientation")
 
     def _on_force_goal(self, msg: Float64) -> None:
+        self.goals_received += 1
         self._new_goal(self.theta_goal, float(msg.data), "force")
 
     # -- planning ---------------------------------------------------------------------------
@@ -264,6 +267,7 @@ class ManipulationNode(Node):
                    DIVERGED: f"diverged: {self.reason}"}[self.state]
         report.summary(_LEVELS[self.state], message)
         report.add("state", self.state)
+        report.add("goals received", self.goals_received)
         report.add("goal theta_obj [rad]", self.theta_goal if self.theta_goal is not None else math.nan)
         report.add("goal force [N]", self.force_goal if self.force_goal is not None else math.nan)
         report.add("predicted theta_obj [rad]", plan.final.theta_obj if plan else math.nan)
