@@ -206,7 +206,7 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
 
 def test_pipeline_main_command(tmp_path):
     result = subprocess.run([sys.executable, "-m", "softfinger_ros.pipeline", "--out", str(tmp_path),
-                             "--rate", "4"], capture_output=True, text=True, timeout=120)
+                             "--rate", "4"], capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-2000:]
     out = result.stdout
     assert out.count("identical") == 3 and "DIFFERENT" not in out
@@ -214,8 +214,14 @@ def test_pipeline_main_command(tmp_path):
     for task in ("energy well", "solver", "contact stiffness", "slip/roll", "manipulability",
                  "generable wrench"):   # the swing stays a valid, stable grasp: last level OK
         assert re.search(rf"stability_node: {re.escape(task)} .*\| OK: ", out), task
+    # the manipulation part: achieved values (from solver_node) equal to the goals, the refusal
+    for goal, theta in (("F 30 N", "0.0000"), ("θ_obj +1.000°", "1.0000"),
+                        ("θ_obj -1.000°", "-1.0000"), ("θ_obj +0.000°", "0.0000")):
+        assert re.search(rf"{re.escape(goal)} +reached +-?{re.escape(theta)} +30\.0000", out), goal
+    assert re.search(r"θ_obj \+5\.000° +refused", out)
+    assert "outside the reachable range [-2.349, +2.349] deg at 30 N" in out
     for name in ("fig10.png", "timeseries.png", "fig5_energy_vs_orientation.png",
-                 "live_outputs.mcap", "offline_outputs.mcap"):
+                 "manipulation.png", "live_outputs.mcap", "offline_outputs.mcap"):
         assert (tmp_path / name).stat().st_size > 10_000
 
 

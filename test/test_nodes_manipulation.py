@@ -149,6 +149,13 @@ def test_unreachable_goal_and_other_frame_are_refused_and_change_nothing(ros):
     loop.send_orientation(1.0, frame="world")
     loop.wait_message("orientation goal in frame 'world', expected 'gripper_base'", m)
     m = loop.mark()
+    loop.manip_goals_sent += 1
+    tilted = QuaternionStamped()
+    tilted.header.frame_id = "gripper_base"
+    tilted.quaternion.x, tilted.quaternion.w = 0.1, math.sqrt(1 - 0.01)
+    loop.orientation.publish(tilted)
+    loop.wait_message("orientation goal rotates about an axis other than z", m)
+    m = loop.mark()
     loop.send_force(-1.0)
     loop.wait_message("force goal must be a finite force > 0 N", m)
     theta, f = loop.settle()
@@ -235,7 +242,7 @@ def test_gripper_sim_refuses_bad_trajectories_and_goes_on(ros):
     pub.publish(trajectory(joints[:1], (0.05, (0.02,)), (0.1, (0.04,))))
     assert ros.spin_until(lambda: states and states[-1].position[0] == pytest.approx(0.04), TIMEOUT)
     assert states[-1].position[1] == 0.0 and list(states[-1].name) == list(joints)
-    # at 1 kHz the stamps advance by about a millisecond
+    # and at 1 kHz it keeps publishing
     n = len(states)
     assert ros.spin_until(lambda: len(states) >= n + 50, TIMEOUT)
 
