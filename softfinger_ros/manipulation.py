@@ -56,17 +56,12 @@ class Plan:
     def final(self) -> GraspState:
         return self.states[-1]
 
-    @property
-    def joint_travel(self) -> float:
-        """Largest total motion of one joint along the plan [rad]."""
-        return float(np.abs(np.diff(self.angles, axis=0)).sum(axis=0).max()) if len(self.angles) > 1 else 0.0
-
 
 def _usable(state: GraspState) -> bool:
     """A valid grasp with an energy well: model valid for both fingertips, H positive definite.
 
-    A converged state has a positive reduced curvature, hence positive rotational stiffness; the
-    normal stiffness 2 pi E (d_r + d_l) / cos^2 is positive in contact: both are tested anyway."""
+    The normal stiffness (sum of 2 pi E d / cos^2 phi) is positive exactly when the fingertips
+    push (F > 0); a converged state has a positive rotational stiffness; both are tested."""
     return state.status is GraspStatus.OK and state.rotational_stiffness > 0.0 and state.force_r > 0.0
 
 

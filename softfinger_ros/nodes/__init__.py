@@ -12,5 +12,8 @@ produce exactly the same outputs:
   (the useful part of diagnostic_updater: named tasks, rate limits, timing, STALE);
 - :mod:`.tasks`: the energy-well and solver statuses (``energy_well_status``, ...);
 - :mod:`.stability_tasks`: the four stability-index statuses (``stability_family_tasks``);
-- :mod:`.parameters`: parameter descriptors, defaults and validation shared by both nodes.
+- :mod:`.parameters`: parameter descriptors, defaults and validation shared by both nodes;
+- :mod:`.manipulation_node` and :mod:`.gripper_sim`: orientation / force goals to a
+  JointTrajectory (:mod:`softfinger_ros.manipulation`), and a stand-in driver that executes it;
+  :mod:`.manipulation_demo` runs the loop for the main job.
 """

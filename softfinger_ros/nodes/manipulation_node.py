@@ -279,10 +279,14 @@ class ManipulationNode(Node):
         report.add("error theta_obj [rad]", float(current.theta_obj - self.theta_goal)
                    if ok and self.theta_goal is not None else math.nan)
         report.add("joint error [rad]", self.joint_error)
+        duration = float(self.times[-1]) if plan else 0.0
+        elapsed = time.monotonic() - self._start if plan else 0.0
+        report.add("progress [1]", 1.0 if self.state == REACHED or duration == 0.0
+                   else round(min(1.0, elapsed / duration), 3))
         low, high = self.reachable if self.reachable else (math.nan, math.nan)
         report.add("reachable theta_obj min [rad]", low)
         report.add("reachable theta_obj max [rad]", high)
-        report.add("trajectory duration [s]", float(self.times[-1]) if plan else 0.0)
+        report.add("trajectory duration [s]", duration)
         report.add("reason", self.reason or "none")
         return report
 
