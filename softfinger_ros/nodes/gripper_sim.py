@@ -30,6 +30,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from . import parameters
 from .messages import ns_to_stamp, stamp_to_ns
+from .pipeline import bounded
 from .solver_node import run_node
 
 TRAJECTORY_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -124,6 +125,7 @@ class GripperSim(Node):
             description="further joints published at position 0, to imitate a whole-robot "
                         "/joint_states (default none)"))
         values = parameters.values(self, SIM)
+        parameters.check_values(values, SIM)
         extra = self.get_parameter_or("extra_joints", None).value or []
         self.joints = [values["right_joint"], values["left_joint"], *extra]
         if len(set(self.joints)) != len(self.joints) or not all(self.joints):
@@ -158,7 +160,7 @@ class GripperSim(Node):
             self.trajectory = parse_trajectory(msg, self.joints, self.positions, now)
         except TrajectoryError as error:
             self.refused += 1
-            self.get_logger().warning(f"trajectory refused: {error}")
+            self.get_logger().warning(bounded(f"trajectory refused: {error}"))
             return
         except Exception as error:        # never die on input
             self.refused += 1

@@ -39,9 +39,9 @@ from ..gripper import QuasiStaticSolver
 from ..manipulation import OrientationPlanner, Plan, PlanRefused
 from . import parameters
 from .diagnostics import ERROR, OK, WARN, TaskReport, make_status
-from .pipeline import InputError, JointMapping
 from .gripper_sim import TRAJECTORY_QOS
-from .solver_node import input_qos, run_node
+from .pipeline import InputError, JointMapping, bounded
+from .solver_node import input_qos, node_label, run_node, startup_line
 from .stability_node import DIAGNOSTICS_QOS
 
 MANIPULATION = "manipulation"
@@ -91,6 +91,8 @@ def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> 
 
 
 def _model(values):
+    """(gripper, mapping), checked as solver_node checks its parameters; ValueError."""
+    parameters.check_values(values, NODE)
     gripper, mapping = parameters.model_from_values(values)
     if not values["frame_id"]:
         raise ValueError("frame_id must not be empty")
@@ -105,7 +107,7 @@ class ManipulationNode(Node):
         gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
         self._set_model(gripper)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._status_name = f"{self.get_name()}: {MANIPULATION}"
+        self._status_name = f"{node_label(self)}: {MANIPULATION}"
         self.state = IDLE
         self.goals_received = 0
         self.reason = ""
@@ -121,12 +123,16 @@ class ManipulationNode(Node):
 
         self.traj_pub = self.create_publisher(JointTrajectory, "joint_trajectory", TRAJECTORY_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_state, input_qos(100))
-        self.create_subscription(QuaternionStamped, "orientation_goal", self._on_orientation_goal, 10)
-        self.create_subscription(Float64, "grasp_force_goal", self._on_force_goal, 10)
+        subs = [self.create_subscription(JointState, "joint_states", self._on_joint_state,
+                                         input_qos(100)),
+                self.create_subscription(QuaternionStamped, "orientation_goal",
+                                         self._on_orientation_goal, 10),
+                self.create_subscription(Float64, "grasp_force_goal", self._on_force_goal, 10)]
         self._diag_timer = self.create_timer(1.0 / self._values["publish_rate"], self.publish_status)
         self.create_timer(0.1, self._watchdog)
         self.publish_status()
+        self.get_logger().info(startup_line(parameters.describe_model(gripper, self.mapping), subs,
+                                            [self.traj_pub, self.diag_pub]))
 
     def _set_model(self, gripper) -> None:
         self.gripper = gripper
@@ -138,7 +144,7 @@ class ManipulationNode(Node):
         try:
             gripper, mapping = _model(values)
         except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
+            return SetParametersResult(successful=False, reason=bounded(str(error)))
         if (gripper, mapping) != (self.gripper, self.mapping):
             self._set_model(gripper)
             self.mapping = mapping
@@ -182,6 +188,7 @@ class ManipulationNode(Node):
 
     # -- planning ---------------------------------------------------------------------------
     def _refuse(self, reason: str, reachable=None) -> None:
+        reason = bounded(reason)
         self.reason = reason
         self.reachable = reachable
         self.get_logger().warning(f"goal refused: {reason}")

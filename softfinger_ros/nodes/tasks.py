@@ -15,7 +15,7 @@ from ..gripper import GraspState, GraspStatus, TwoFingerGripper
 from .diagnostics import (ERROR, OK, STALE, WARN, EvaluationContext, TaskReport, make_status,
                           silence_text)
 from .messages import ns_to_stamp
-from .pipeline import COUNTER_KEYS, InputCase, SolverPipeline
+from .pipeline import COUNTER_KEYS, InputCase, SolverPipeline, bounded
 
 ENERGY_WELL = "energy well"
 SOLVER = "solver"
@@ -48,14 +48,15 @@ def _stamp_seconds(stamp_ns: int | None) -> str:
     return "none" if stamp_ns is None else f"{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d}"
 
 
-_NO_GRASP_LEVELS = {GraspStatus.NO_CONTACT: WARN, GraspStatus.NO_MINIMUM: ERROR,
+# an open, idle gripper is normal (OK); a grasp lost without a minimum or outside the model is not
+_NO_GRASP_LEVELS = {GraspStatus.NO_CONTACT: OK, GraspStatus.NO_MINIMUM: ERROR,
                     GraspStatus.OUT_OF_DOMAIN: ERROR}
 
 
 def grasp_report(state: GraspState | None, stamp_ns: int | None,
                  messages: Mapping[GraspStatus, str]) -> tuple[TaskReport, bool]:
-    """The start of every task that evaluates a solver state: STALE without one; WARN for open
-    fingers, ERROR without a minimum or outside the model (``messages[status]``); then the values
+    """The start of every task that evaluates a solver state: STALE without one; OK for open
+    fingers (no grasp, nothing to evaluate, not a warning), ERROR without a minimum or outside the model (``messages[status]``); then the values
     ``grasp status`` and ``state stamp [s]``. True when the state is a valid grasp, i.e. the
     task's own thresholds apply."""
     report = TaskReport()
@@ -133,6 +134,8 @@ def _solver_level(case: InputCase | None) -> tuple[bytes, str]:
         return OK, "waiting for input"
     if case.rejected:
         return ERROR, f"input rejected: {case.value}"
+    if case is InputCase.NON_FINITE_OUTPUT:
+        return ERROR, f"nothing published: {case.value}"
     if case.problem:
         return WARN, f"no valid grasp: {case.value}"
     return OK, case.value
@@ -200,7 +203,7 @@ class SolverTask:
         for key in COUNTER_KEYS:
             if key in counters:
                 report.add(key, counters[key])
-        report.add(LAST_REASON, solver.get(LAST_REASON, "none"))
+        report.add(LAST_REASON, bounded(solver.get(LAST_REASON, "none")))
         report.add("model matches solver", matches)
         report.add("solver model", solver.get(MODEL, ""))
         if ctx.stale:
