@@ -28,7 +28,7 @@ TIMEOUT = 60.0
 class Loop:
     """The three nodes and a probe that sends goals and records solver outputs and statuses."""
 
-    def __init__(self, ros, mapping=(), sim=True, sim_params=()):
+    def __init__(self, ros, mapping=(), sim=True, sim_params=(), divergence_timeout=0.5):
         params = [Parameter(k, value=v) for k, v in mapping]
         self.ros = ros
         self.sim = ros.add(GripperSim(context=ros.context, parameter_overrides=params + [
@@ -36,7 +36,7 @@ class Loop:
         self.solver = ros.add(SolverNode(context=ros.context, parameter_overrides=params))
         self.manip = ros.add(ManipulationNode(context=ros.context, parameter_overrides=params + [
             Parameter("max_joint_velocity", value=2.0), Parameter("publish_rate", value=20.0),
-            Parameter("divergence_timeout", value=0.5)]))
+            Parameter("divergence_timeout", value=divergence_timeout)]))
         probe = ros.node("probe")
         self.orientation = probe.create_publisher(QuaternionStamped, "orientation_goal", 10)
         self.force = probe.create_publisher(Float64, "grasp_force_goal", 10)
@@ -130,6 +130,13 @@ def test_grasp_then_orientation_goals_are_reached(ros):
     assert float(loop.value("predicted theta_obj [rad]", last)) == pytest.approx(math.radians(-1.0), abs=1e-9)
     low, high = (float(loop.value(f"reachable theta_obj {k} [rad]", last)) for k in ("min", "max"))
     assert low < math.radians(-2.0) and high > math.radians(2.0)   # about +-2 deg (DESIGN Sec. 3a)
+
+
+def test_loop_with_the_driver_at_1_khz(ros):
+    # generous timeout: one single-threaded executor runs all nodes and the 1 kHz stream
+    loop = Loop(ros, sim_params=(("publish_rate", 1000.0),), divergence_timeout=10.0)
+    _grasp_and_turn(loop, -1.5)
+    assert all(loop.value("state", s) != "diverged" for s in loop.statuses)
 
 
 def test_unreachable_goal_and_other_frame_are_refused_and_change_nothing(ros):
