@@ -17,7 +17,8 @@ both fingers by the same angle until they touch the object.
 What is reachable is limited by the model (0 <= d < a, the tilt limits of DESIGN.md Sec. 1) and
 by the existence of the energy well (positive rotational stiffness, i.e. a positive definite
 Hessian of eq. 27): :meth:`OrientationPlanner.reachable_orientations` finds that interval by the
-same continuation, bisecting its ends. ROS-agnostic; SI units (rad, N).
+same continuation, bisecting its ends. :class:`PlanExecution` follows a plan's execution from
+measured joint angles (reached / diverged). ROS-agnostic; SI units (rad, N, s).
 """
 from __future__ import annotations
 
@@ -55,6 +56,69 @@ class Plan:
     @property
     def final(self) -> GraspState:
         return self.states[-1]
+
+
+EXECUTING, REACHED, DIVERGED = "executing", "reached", "diverged"
+
+
+@dataclass
+class PlanExecution:
+    """Follows the execution of a plan timed by ``times`` [s] (one per waypoint, the first 0)
+    from ``start`` [s, any monotonic clock]: :meth:`update` compares measured angles with the
+    plan at the elapsed time. ``reached`` once the plan's time is over and the joints are within
+    ``tolerance`` [rad] of its end; ``diverged`` once they have been further than ``tolerance``
+    from the plan for ``timeout`` [s] (or :meth:`silent` for that long)."""
+
+    plan: Plan
+    times: np.ndarray
+    start: float
+    tolerance: float
+    timeout: float
+    joint_error: float = math.nan    # [rad] the latest distance to the plan
+    reason: str = ""
+    _off_since: float | None = None
+
+    @staticmethod
+    def timing(plan: Plan, max_joint_velocity: float) -> np.ndarray:
+        """time_from_start [s] of every waypoint (the first is 0): no joint faster than
+        ``max_joint_velocity`` [rad/s], and at least a microsecond between two points."""
+        steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1) / max_joint_velocity
+        return np.concatenate(([0.0], np.cumsum(np.maximum(steps, 1e-6))))
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def expected(self, now: float) -> np.ndarray:
+        """The plan's angles at ``now`` (linear between waypoints, as the driver moves)."""
+        elapsed, angles = now - self.start, self.plan.angles
+        return np.array([np.interp(elapsed, self.times, angles[:, 0]),
+                         np.interp(elapsed, self.times, angles[:, 1])])
+
+    def update(self, measured, now: float) -> str:
+        """EXECUTING, REACHED or DIVERGED for the measured (theta_r, theta_l) [rad] at ``now``."""
+        measured = np.asarray(measured, float)
+        final_error = float(np.abs(measured - self.plan.angles[-1]).max())
+        self.joint_error = float(np.abs(measured - self.expected(now)).max())
+        if now - self.start >= self.duration and final_error <= self.tolerance:
+            self.joint_error, self._off_since = final_error, None
+            return REACHED
+        if self.joint_error <= self.tolerance:
+            self._off_since = None
+            return EXECUTING
+        self._off_since = now if self._off_since is None else self._off_since
+        if now - self._off_since >= self.timeout:
+            self.reason = (f"the joints did not follow the plan: {self.joint_error:.4g} rad off "
+                           f"for {now - self._off_since:.2f} s (tolerance {self.tolerance:g} rad)")
+            return DIVERGED
+        return EXECUTING
+
+    def silent(self, last_input: float, now: float) -> str:
+        """DIVERGED if no angles were measured since ``last_input`` for ``timeout``, else EXECUTING."""
+        if now - last_input >= self.timeout:
+            self.reason = f"no joint states for {now - last_input:.2f} s while executing"
+            return DIVERGED
+        return EXECUTING
 
 
 def _usable(state: GraspState) -> bool:

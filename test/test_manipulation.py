@@ -8,7 +8,8 @@ from scipy.optimize import minimize
 
 from softfinger_ros.fingertip import HemisphericalFingertip
 from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from softfinger_ros.manipulation import OrientationPlanner, PlanRefused
+from softfinger_ros.manipulation import (DIVERGED, EXECUTING, REACHED, OrientationPlanner,
+                                         PlanExecution, PlanRefused)
 from softfinger_ros.params import paper_gripper
 
 GRIPPERS = {
@@ -148,3 +149,32 @@ def test_goal_at_the_current_state_is_an_empty_plan():
     q = planner.plan(0.0, 0.0, None, 30.0).angles[-1]
     plan = planner.plan(*q, 0.0, 30.0)
     assert len(plan.angles) == 1 and plan.final.force_r == pytest.approx(30.0, rel=1e-9)
+
+
+def test_execution_is_reached_when_followed_and_diverged_when_stuck():
+    planner = OrientationPlanner(paper_gripper())
+    plan = planner.plan(0.0, 0.0, None, 30.0)
+    times = PlanExecution.timing(plan, 0.05)      # about 2.2 s
+    steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1)
+    assert np.all(np.diff(times) >= steps / 0.05 - 1e-15) and times[0] == 0.0
+    # both joints close by c: at least c / 0.05 s, hardly more (Newton's tail moves back a little)
+    c = plan.angles[-1][0] - plan.angles[0][0]
+    assert c / 0.05 <= times[-1] < c / 0.05 * 1.001
+    followed = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    for t in np.linspace(100.0, 100.0 + times[-1], 50)[:-1]:
+        assert followed.update(followed.expected(t), t) == EXECUTING
+    assert followed.update(plan.angles[-1], 100.0 + times[-1] + 1e-9) == REACHED
+    stuck = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    start = plan.angles[0]
+    t_off = next(t for t in np.linspace(100.0, 101.0, 1001)
+                 if np.abs(stuck.expected(t) - start).max() > 0.01)
+    assert stuck.update(start, t_off) == EXECUTING             # off, but not for long yet
+    assert stuck.update(start, t_off + 0.49) == EXECUTING
+    assert stuck.update(start, t_off + 0.5) == DIVERGED
+    assert "did not follow the plan" in stuck.reason
+    back = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    back.update(start, t_off)
+    back.update(back.expected(t_off + 0.3), t_off + 0.3)      # caught up: the clock restarts
+    assert back.update(start, t_off + 0.6) == EXECUTING
+    assert back.silent(last_input=t_off, now=t_off + 0.5) == DIVERGED
+    assert "no joint states" in back.reason

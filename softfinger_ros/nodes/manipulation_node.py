@@ -36,7 +36,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 import numpy as np
 
 from ..gripper import QuasiStaticSolver
-from ..manipulation import OrientationPlanner, Plan, PlanRefused
+from ..manipulation import (DIVERGED, EXECUTING, REACHED, OrientationPlanner, Plan,
+                            PlanExecution, PlanRefused)
 from . import parameters
 from .diagnostics import ERROR, OK, WARN, TaskReport, make_status
 from .gripper_sim import TRAJECTORY_QOS
@@ -65,15 +66,8 @@ NODE = parameters.MODEL + parameters.MAPPING + (
                          (0.01, 100.0)),
 )
 
-IDLE, EXECUTING, REACHED, REFUSED, DIVERGED = "idle", "executing", "reached", "refused", "diverged"
+IDLE, REFUSED = "idle", "refused"
 _LEVELS = {IDLE: OK, EXECUTING: OK, REACHED: OK, REFUSED: WARN, DIVERGED: ERROR}
-
-
-def plan_times(plan: Plan, max_joint_velocity: float) -> np.ndarray:
-    """time_from_start [s] of every waypoint (the first is 0): no joint faster than the limit,
-    and at least a microsecond between two points, so the times increase after rounding."""
-    steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1) / max_joint_velocity
-    return np.concatenate(([0.0], np.cumsum(np.maximum(steps, 1e-6))))
 
 
 def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> JointTrajectory:
@@ -84,8 +78,8 @@ def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> 
         point = JointTrajectoryPoint()
         point.positions = [mapping.right_offset + mapping.right_sign * float(theta_r),
                            mapping.left_offset + mapping.left_sign * float(theta_l)]
-        sec = int(t)
-        point.time_from_start = Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+        sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+        point.time_from_start = Duration(sec=sec, nanosec=nanosec)
         msg.points.append(point)
     return msg
 
@@ -117,9 +111,8 @@ class ManipulationNode(Node):
         self.reachable: tuple[float, float] | None = None
         self.angles: tuple[float, float] | None = None
         self.current = None
-        self.joint_error = math.nan
+        self.execution: PlanExecution | None = None
         self._last_input = -math.inf
-        self._off_since: float | None = None
 
         self.traj_pub = self.create_publisher(JointTrajectory, "joint_trajectory", TRAJECTORY_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
@@ -210,54 +203,36 @@ class ManipulationNode(Node):
             return self._refuse(f"planning failed: {error!r}")
         self.theta_goal, self.force_goal = plan.theta_obj_goal, plan.normal_force_goal
         self.plan, self.reachable, self.reason = plan, reachable, ""
-        self.times = plan_times(plan, self._values["max_joint_velocity"])
-        self._start = time.monotonic()
-        self._off_since = None
+        self.execution = PlanExecution(
+            plan, PlanExecution.timing(plan, self._values["max_joint_velocity"]), time.monotonic(),
+            self._values["joint_tolerance"], self._values["divergence_timeout"])
         if len(plan.angles) > 1:
-            self.traj_pub.publish(trajectory_message(plan, self.times, self.mapping))
+            self.traj_pub.publish(trajectory_message(plan, self.execution.times, self.mapping))
         self.get_logger().info(
             f"{kind} goal: theta_obj {math.degrees(plan.theta_obj_goal):+.3f} deg, force "
             f"{plan.normal_force_goal:.4g} N; {len(plan.angles) - 1} points over "
-            f"{self.times[-1]:.3f} s")
+            f"{self.execution.duration:.3f} s")
         self._set_state(EXECUTING)
         self._monitor()
 
-    def _expected(self, elapsed: float) -> np.ndarray:
-        times, angles = self.times, self.plan.angles
-        return np.array([np.interp(elapsed, times, angles[:, 0]), np.interp(elapsed, times, angles[:, 1])])
-
     def _monitor(self) -> None:
-        if self.angles is None:
-            return
-        now = time.monotonic()
-        elapsed = now - self._start
-        measured = np.array(self.angles)
-        tolerance = self._values["joint_tolerance"]
-        final_error = float(np.abs(measured - self.plan.angles[-1]).max())
-        self.joint_error = float(np.abs(measured - self._expected(elapsed)).max())
-        if elapsed >= self.times[-1] and final_error <= tolerance:
-            self.joint_error = final_error
-            return self._set_state(REACHED)
-        if self.joint_error <= tolerance:
-            self._off_since = None
-            return
-        self._off_since = now if self._off_since is None else self._off_since
-        if now - self._off_since >= self._values["divergence_timeout"]:
-            self.reason = (f"the joints did not follow the plan: {self.joint_error:.4g} rad off "
-                           f"for {now - self._off_since:.2f} s (tolerance {tolerance:g} rad)")
-            self.get_logger().error(self.reason)
-            self._set_state(DIVERGED)
+        if self.angles is not None:
+            self._follow(self.execution.update(self.angles, time.monotonic()))
 
     def _watchdog(self) -> None:
         if self.state != EXECUTING:
             return
-        silence = time.monotonic() - self._last_input
-        if silence >= self._values["divergence_timeout"]:
-            self.reason = f"no joint states for {silence:.2f} s while executing"
-            self.get_logger().error(self.reason)
-            self._set_state(DIVERGED)
-        else:
+        state = self.execution.silent(self._last_input, time.monotonic())
+        if state == EXECUTING:
             self._monitor()
+        else:
+            self._follow(state)
+
+    def _follow(self, state: str) -> None:
+        if state == DIVERGED:
+            self.reason = self.execution.reason
+            self.get_logger().error(self.reason)
+        self._set_state(state)
 
     # -- diagnostics ------------------------------------------------------------------------
     def _set_state(self, state: str) -> None:
@@ -285,9 +260,10 @@ class ManipulationNode(Node):
         report.add("force [N]", float(current.force_r) if ok else math.nan)
         report.add("error theta_obj [rad]", float(current.theta_obj - self.theta_goal)
                    if ok and self.theta_goal is not None else math.nan)
-        report.add("joint error [rad]", self.joint_error)
-        duration = float(self.times[-1]) if plan else 0.0
-        elapsed = time.monotonic() - self._start if plan else 0.0
+        execution = self.execution
+        report.add("joint error [rad]", execution.joint_error if execution else math.nan)
+        duration = execution.duration if execution else 0.0
+        elapsed = time.monotonic() - execution.start if execution else 0.0
         report.add("progress [1]", 1.0 if self.state == REACHED or duration == 0.0
                    else round(min(1.0, elapsed / duration), 3))
         low, high = self.reachable if self.reachable else (math.nan, math.nan)
