@@ -335,7 +335,27 @@ class OrientationPlanner:
              theta_obj_seed: float | None = None) -> Plan:
         """Waypoints from (theta_r, theta_l) [rad] to angles whose tracked minimum has
         ``theta_obj_goal`` [rad] (None: keep the current orientation, 0 from open fingers) and
-        ``normal_force_goal`` [N] (None: keep the current force). :class:`PlanRefused` otherwise."""
+        ``normal_force_goal`` [N] (None: keep the current force). :class:`PlanRefused` otherwise;
+        its reason always says what is reachable (at the current force if the force goal is bad)."""
+        try:
+            return self._plan(theta_r, theta_l, theta_obj_goal, normal_force_goal, max_step,
+                              theta_obj_seed)
+        except PlanRefused as refused:
+            if refused.reachable is not None:
+                raise
+            raise self._with_range(refused, theta_r, theta_l, max_step, theta_obj_seed) from None
+
+    def _with_range(self, refused: PlanRefused, theta_r, theta_l, max_step, seed) -> PlanRefused:
+        """``refused`` with the range reachable at the current force added to its reason."""
+        try:
+            low, high = self.reachable_orientations(theta_r, theta_l, None, max_step, seed)
+        except PlanRefused:        # no usable grasp now: nothing reachable until one is made
+            return PlanRefused(f"{refused.reason}; no grasp now, so no reachable orientation")
+        s = self.current_state(theta_r, theta_l, seed)
+        return PlanRefused(f"{refused.reason}; reachable now: [{math.degrees(low):+.3f}, "
+                           f"{math.degrees(high):+.3f}] deg at {s.force_r:.4g} N", (low, high))
+
+    def _plan(self, theta_r, theta_l, theta_obj_goal, normal_force_goal, max_step, theta_obj_seed):
         if theta_obj_goal is not None and not (isinstance(theta_obj_goal, (int, float))
                                                and math.isfinite(theta_obj_goal)):
             raise PlanRefused(f"orientation goal must be a finite angle, got {theta_obj_goal!r}")

@@ -138,9 +138,12 @@ def test_refusals_are_one_line_reasons_with_the_range():
     for goal, force, text in ((math.nan, None, "finite angle"), (None, 0.0, "> 0 N"),
                               (None, -3.0, "> 0 N"), (None, math.inf, "> 0 N"),
                               (None, 1e5, "beyond the model's validity domain")):
-        with pytest.raises(PlanRefused, match=text):
+        with pytest.raises(PlanRefused, match=text) as refused:
             planner.plan(*q, goal, force)
-    with pytest.raises(PlanRefused, match="no contact and no force goal"):
+        assert refused.value.reachable == pytest.approx((low, high), abs=1e-12)   # at 30 N
+        assert f"reachable now: [{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg at 30 N" \
+            in refused.value.reason and "\n" not in refused.value.reason
+    with pytest.raises(PlanRefused, match="no contact and no force goal.*no reachable orientation"):
         planner.plan(-0.1, -0.1, 0.0)
 
 
