@@ -64,17 +64,23 @@ EXECUTING, REACHED, DIVERGED = "executing", "reached", "diverged"
 @dataclass
 class PlanExecution:
     """Follows the execution of a plan timed by ``times`` [s] (one per waypoint, the first 0)
-    from ``start`` [s, any monotonic clock]: :meth:`update` compares measured angles with the
-    plan at the elapsed time. ``reached`` once the plan's time is over and the joints are within
-    ``tolerance`` [rad] of its end; ``diverged`` once they have been further than ``tolerance``
-    from the plan for ``timeout`` [s] (or :meth:`silent` for that long)."""
+    from ``start`` [s, any monotonic clock] with measured joint angles (:meth:`update`):
+
+    - ``reached`` once the plan's time is over and the joints are within ``tolerance`` [rad]
+      of its end;
+    - ``diverged`` once they have been further than ``tolerance`` from the plan's path for
+      ``timeout`` [s], or are still short of its end ``timeout`` after its planned end, or
+      nothing was measured for ``timeout`` (:meth:`silent`).
+
+    The distance is to the path, not to the point the clock says: a driver that starts late or
+    lags (transport, its own controller) follows the plan all the same."""
 
     plan: Plan
     times: np.ndarray
     start: float
     tolerance: float
     timeout: float
-    joint_error: float = math.nan    # [rad] the latest distance to the plan
+    joint_error: float = math.nan    # [rad] the latest distance to the plan's path
     reason: str = ""
     _off_since: float | None = None
 
@@ -89,27 +95,39 @@ class PlanExecution:
     def duration(self) -> float:
         return float(self.times[-1])
 
-    def expected(self, now: float) -> np.ndarray:
-        """The plan's angles at ``now`` (linear between waypoints, as the driver moves)."""
-        elapsed, angles = now - self.start, self.plan.angles
-        return np.array([np.interp(elapsed, self.times, angles[:, 0]),
-                         np.interp(elapsed, self.times, angles[:, 1])])
+    def path_distance(self, measured) -> float:
+        """Largest joint deviation [rad] from the nearest point of the plan's polyline."""
+        q = np.asarray(measured, float)
+        a, b = self.plan.angles[:-1], self.plan.angles[1:]
+        if len(a) == 0:
+            return float(np.abs(q - self.plan.angles[0]).max())
+        ab = b - a
+        length2 = np.einsum("ij,ij->i", ab, ab)
+        f = np.clip(np.einsum("ij,ij->i", q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
+        return float(np.abs(a + ab * f[:, None] - q).max(axis=1).min())
 
     def update(self, measured, now: float) -> str:
         """EXECUTING, REACHED or DIVERGED for the measured (theta_r, theta_l) [rad] at ``now``."""
         measured = np.asarray(measured, float)
         final_error = float(np.abs(measured - self.plan.angles[-1]).max())
-        self.joint_error = float(np.abs(measured - self.expected(now)).max())
-        if now - self.start >= self.duration and final_error <= self.tolerance:
+        self.joint_error = self.path_distance(measured)
+        late = now - self.start - self.duration
+        if late >= 0.0 and final_error <= self.tolerance:
             self.joint_error, self._off_since = final_error, None
             return REACHED
-        if self.joint_error <= self.tolerance:
+        if self.joint_error > self.tolerance:
+            self._off_since = now if self._off_since is None else self._off_since
+            if now - self._off_since >= self.timeout:
+                self.reason = (f"the joints did not follow the plan: {self.joint_error:.4g} rad off "
+                               f"its path for {now - self._off_since:.2f} s (tolerance "
+                               f"{self.tolerance:g} rad)")
+                return DIVERGED
+        else:
             self._off_since = None
-            return EXECUTING
-        self._off_since = now if self._off_since is None else self._off_since
-        if now - self._off_since >= self.timeout:
-            self.reason = (f"the joints did not follow the plan: {self.joint_error:.4g} rad off "
-                           f"for {now - self._off_since:.2f} s (tolerance {self.tolerance:g} rad)")
+        if late >= self.timeout:
+            self.reason = (f"the joints did not follow the plan: still {final_error:.4g} rad from "
+                           f"its end {late:.2f} s after its planned end (tolerance "
+                           f"{self.tolerance:g} rad)")
             return DIVERGED
         return EXECUTING
 

@@ -207,7 +207,7 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
 def test_pipeline_main_command(tmp_path):
     result = subprocess.run([sys.executable, "-m", "softfinger_ros.pipeline", "--out", str(tmp_path),
                              "--rate", "4"], capture_output=True, text=True, timeout=240)
-    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.returncode == 0, result.stderr[-2000:] + result.stdout[-1500:]
     out = result.stdout
     assert out.count("identical") == 3 and "DIFFERENT" not in out
     assert "3 clockwise #3" in out and "1 close" in out

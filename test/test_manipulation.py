@@ -163,21 +163,32 @@ def test_execution_is_reached_when_followed_and_diverged_when_stuck():
     # both joints close by c: at least c / 0.05 s, hardly more (Newton's tail moves back a little)
     c = plan.angles[-1][0] - plan.angles[0][0]
     assert c / 0.05 <= times[-1] < c / 0.05 * 1.001
+    def on_plan(t):          # where a driver that follows the plan is at time t
+        return np.array([np.interp(t - 100.0, times, plan.angles[:, j]) for j in (0, 1)])
+
     followed = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
     for t in np.linspace(100.0, 100.0 + times[-1], 50)[:-1]:
-        assert followed.update(followed.expected(t), t) == EXECUTING
+        assert followed.update(on_plan(t), t) == EXECUTING
+        assert followed.joint_error < 1e-12
     assert followed.update(plan.angles[-1], 100.0 + times[-1] + 1e-9) == REACHED
+    # a driver 0.3 s late is on the path all the time: it follows, and reaches the end late
+    late = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    for t in [*np.linspace(100.0, 100.0 + times[-1], 60), 100.05 + times[-1]]:
+        assert late.update(on_plan(t - 0.3), t) == EXECUTING     # 0.0125 rad short at the end
+    assert late.update(plan.angles[-1], 100.4 + times[-1]) == REACHED
+    # a driver that stays where it is: on the path (its start), but never at the end
     stuck = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
     start = plan.angles[0]
-    t_off = next(t for t in np.linspace(100.0, 101.0, 1001)
-                 if np.abs(stuck.expected(t) - start).max() > 0.01)
-    assert stuck.update(start, t_off) == EXECUTING             # off, but not for long yet
-    assert stuck.update(start, t_off + 0.49) == EXECUTING
-    assert stuck.update(start, t_off + 0.5) == DIVERGED
-    assert "did not follow the plan" in stuck.reason
-    back = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
-    back.update(start, t_off)
-    back.update(back.expected(t_off + 0.3), t_off + 0.3)      # caught up: the clock restarts
-    assert back.update(start, t_off + 0.6) == EXECUTING
-    assert back.silent(last_input=t_off, now=t_off + 0.5) == DIVERGED
-    assert "no joint states" in back.reason
+    end = 100.0 + times[-1]
+    assert stuck.update(start, end + 0.49) == EXECUTING
+    assert stuck.update(start, end + 0.5) == DIVERGED
+    assert "did not follow the plan: still" in stuck.reason
+    # a driver off the path: diverged after the timeout, unless it comes back in time
+    off = start + np.array([0.05, -0.05])
+    away = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    assert away.update(off, 100.1) == EXECUTING and away.joint_error == pytest.approx(0.05, rel=0.2)
+    assert away.update(on_plan(100.4), 100.4) == EXECUTING         # back: the clock restarts
+    assert away.update(off, 100.7) == EXECUTING
+    assert away.update(off, 101.2) == DIVERGED and "off its path" in away.reason
+    assert away.silent(last_input=100.0, now=100.5) == DIVERGED
+    assert "no joint states" in away.reason
