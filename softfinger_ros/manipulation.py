@@ -73,7 +73,9 @@ class PlanExecution:
       nothing was measured for ``timeout`` (:meth:`silent`).
 
     The distance is to the path, not to the point the clock says: a driver that starts late or
-    lags (transport, its own controller) follows the plan all the same."""
+    lags (transport, its own controller) follows the plan all the same. Being off the path counts
+    only once the joints have joined it: after a pre-emption the driver still moves on the old
+    trajectory until the new one arrives (a driver that never joins is overdue at the end)."""
 
     plan: Plan
     times: np.ndarray
@@ -83,6 +85,7 @@ class PlanExecution:
     joint_error: float = math.nan    # [rad] the latest distance to the plan's path
     reason: str = ""
     _off_since: float | None = None
+    _joined: bool = False            # the joints have been on the path once
 
     @staticmethod
     def timing(plan: Plan, max_joint_velocity: float) -> np.ndarray:
@@ -115,7 +118,9 @@ class PlanExecution:
         if late >= 0.0 and final_error <= self.tolerance:
             self.joint_error, self._off_since = final_error, None
             return REACHED
-        if self.joint_error > self.tolerance:
+        if self.joint_error <= self.tolerance:
+            self._joined = True
+        if self.joint_error > self.tolerance and self._joined:
             self._off_since = now if self._off_since is None else self._off_since
             if now - self._off_since >= self.timeout:
                 self.reason = (f"the joints did not follow the plan: {self.joint_error:.4g} rad off "

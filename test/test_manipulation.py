@@ -186,9 +186,13 @@ def test_execution_is_reached_when_followed_and_diverged_when_stuck():
     # a driver off the path: diverged after the timeout, unless it comes back in time
     off = start + np.array([0.05, -0.05])
     away = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    assert away.update(on_plan(100.05), 100.05) == EXECUTING       # on the path: joined
     assert away.update(off, 100.1) == EXECUTING and away.joint_error == pytest.approx(0.05, rel=0.2)
     assert away.update(on_plan(100.4), 100.4) == EXECUTING         # back: the clock restarts
     assert away.update(off, 100.7) == EXECUTING
     assert away.update(off, 101.2) == DIVERGED and "off its path" in away.reason
+    never = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)   # never joins the path
+    assert never.update(off, end + 0.49) == EXECUTING
+    assert never.update(off, end + 0.5) == DIVERGED and "still" in never.reason
     assert away.silent(last_input=100.0, now=100.5) == DIVERGED
     assert "no joint states" in away.reason

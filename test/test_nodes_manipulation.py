@@ -35,7 +35,7 @@ class Loop:
             Parameter(k, value=v) for k, v in sim_params])) if sim else None
         self.solver = ros.add(SolverNode(context=ros.context, parameter_overrides=params))
         self.manip = ros.add(ManipulationNode(context=ros.context, parameter_overrides=params + [
-            Parameter("max_joint_velocity", value=2.0), Parameter("publish_rate", value=20.0),
+            Parameter("max_joint_velocity", value=1.0), Parameter("publish_rate", value=20.0),
             Parameter("divergence_timeout", value=divergence_timeout)]))
         probe = ros.node("probe")
         self.orientation = probe.create_publisher(QuaternionStamped, "orientation_goal", 10)
