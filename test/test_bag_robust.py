@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from softfinger_ros.bag import cdr, schemas
+from softfinger_ros import cdr
+from softfinger_ros.bag import schemas
 from softfinger_ros.bag.process import process_bag
 from softfinger_ros.bag.qos import parse_profiles
 from softfinger_ros.bag.reader import BagReader

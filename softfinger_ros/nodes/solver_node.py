@@ -10,6 +10,15 @@ position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Flo
 ``solver_status`` (diagnostic_msgs/DiagnosticArray, reliable + transient local: last input case,
 counters, model signature; at once when the case changes, otherwise every ``status_period``).
 All the work is done by :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`.
+
+I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
+CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.cdr`
+and publishes the three outputs as CDR bytes
+(:class:`~softfinger_ros.nodes.pipeline.SerializedPipeline`), which costs a fraction of rclpy's
+message conversion; ``messages`` uses rclpy message objects. Both
+run the same ``SolverPipeline.handle`` and publish byte-identical outputs (tested). A message that
+does not decode is dropped with a (throttled) warning, as the middleware drops it silently on
+``messages``.
 """
 from __future__ import annotations
 
@@ -36,10 +45,11 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from .. import cdr
 from ..bag.live import rclpy_qos
 from ..bag.qos import SOLVER_STATUS
 from . import parameters
-from .pipeline import InputCase, SolverPipeline, bounded
+from .pipeline import InputCase, SerializedPipeline, SolverPipeline, bounded
 from .tasks import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -47,6 +57,7 @@ OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 STATUS_QOS = rclpy_qos(SOLVER_STATUS)     # depth 1, latched; shared with the bags process writes
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
 STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
+IO_MODES = ("serialized", "messages")   # --io; the first is the default
 
 
 def node_label(node: Node) -> str:
@@ -63,11 +74,15 @@ def input_qos(depth: int) -> QoSProfile:
 
 
 class SolverNode(Node):
-    def __init__(self, node_name: str = "solver_node", **kwargs):
+    def __init__(self, node_name: str = "solver_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
+        if io not in IO_MODES:
+            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
         parameters.declare(self, parameters.SOLVER)
         values = parameters.values(self, parameters.SOLVER)
-        self.pipeline = SolverPipeline(*parameters.solver_config(values))  # bad YAML: ValueError
+        serialized = io == "serialized"
+        pipeline_class = SerializedPipeline if serialized else SolverPipeline
+        self.pipeline = pipeline_class(*parameters.solver_config(values))  # bad YAML: ValueError
         self._hardware_id = values["hardware_id"]
         self._status_name = f"{node_label(self)}: solver"
         self._last_log: dict[object, float] = {}
@@ -77,8 +92,10 @@ class SolverNode(Node):
         self.disp_pub = self.create_publisher(JointState, "fingertip_displacements", OUTPUT_QOS)
         self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, "solver_status", STATUS_QOS)
-        self.joint_sub = self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                                  input_qos(values["input_queue_depth"]))
+        self.joint_sub = self.create_subscription(
+            JointState, "joint_states",
+            self._on_serialized_joint_state if serialized else self._on_joint_state,
+            input_qos(values["input_queue_depth"]), raw=serialized)
         self._status_timer = self.create_timer(values["status_period"], self.publish_status)
         self._status_pending = False
         self._last_status = -float("inf")
@@ -109,7 +126,16 @@ class SolverNode(Node):
         return SetParametersResult(successful=True)
 
     # -- input ------------------------------------------------------------------------------
+    def _on_serialized_joint_state(self, data: bytes) -> None:
+        try:
+            msg = cdr.decode_joint_state(data)
+        except cdr.CdrError as error:
+            self._log("undecodable", bounded(f"dropped a joint_states message: {error}"))
+            return
+        self._on_joint_state(msg)
+
     def _on_joint_state(self, msg: JointState) -> None:
+        """One input (a JointState, or its decoded form on serialized I/O): solve and publish."""
         result = self.pipeline.handle(msg)
         pose, disp, energy = result.outputs
         if pose is not None:
@@ -202,25 +228,31 @@ def spin(node: Node, executor_name: str = "events", stop: _StopRequest | None = 
 def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=prog, description=description,
-        usage=f"{prog} [-h] [--executor {{events,single}}] [--ros-args ...]",
+        usage=f"{prog} [-h] [--executor {{events,single}}] [--io {{serialized,messages}}] "
+              "[--ros-args ...]",
         epilog="ROS arguments follow --ros-args, e.g. --ros-args --params-file "
                "config/softfinger.yaml -p frame_id:=my_base -r __ns:=/gripper")
     parser.add_argument("--executor", choices=("events", "single"), default="events",
                         help="events (default: rclpy.experimental.EventsExecutor, lossless at "
                              "1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single "
                              "(SingleThreadedExecutor)")
+    parser.add_argument("--io", choices=IO_MODES, default=IO_MODES[0],
+                        help="serialized (default: CDR bytes in and out, decoded and encoded by "
+                             "softfinger_ros.cdr) or messages (rclpy message objects); both "
+                             "publish the same bytes")
     return parser
 
 
-def executor_from_args(argv, prog: str = "solver_node", description: str = "") -> str:
-    """``--executor events|single`` among the non-ROS arguments; ``-h`` prints the usage and
-    exits 0, an unknown argument prints it and exits 2."""
+def arguments_from_argv(argv, prog: str = "solver_node", description: str = ""
+                        ) -> argparse.Namespace:
+    """``--executor events|single`` and ``--io serialized|messages`` among the non-ROS arguments;
+    ``-h`` prints the usage and exits 0, an unknown argument prints it and exits 2."""
     try:
         with _rcl_stderr_held():
             args = rclpy.utilities.remove_ros_args(argv)[1:]
     except RCLError:     # bad ROS arguments: rclpy.init reports them below, in one line
         args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
-    return _argument_parser(prog, description).parse_args(args).executor
+    return _argument_parser(prog, description).parse_args(args)
 
 
 def one_line(error: BaseException) -> str:
@@ -251,21 +283,21 @@ def _rcl_stderr_held():
 
 
 def run_node(node_class, args=None) -> None:
-    """Console-script body: parse the arguments, init rclpy, build ``node_class()``, spin until
-    SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1."""
+    """Console-script body: parse the arguments, init rclpy, build ``node_class(io=...)``, spin
+    until SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1."""
     argv = sys.argv if args is None else list(args)
     prog = Path(argv[0]).name if argv else node_class.__name__
     description = (sys.modules[node_class.__module__].__doc__ or "").strip().splitlines()[0]
-    executor_name = executor_from_args(argv, prog, description)
+    arguments = arguments_from_argv(argv, prog, description)
     stop = _StopRequest()
     try:
         with _rcl_stderr_held():
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        node = node_class()
+        node = node_class(io=arguments.io)
     except START_UP_ERRORS as error:
         rclpy.try_shutdown()
         raise SystemExit(f"{prog}: error: {one_line(error)}") from None
-    spin(node, executor_name, stop)
+    spin(node, arguments.executor, stop)
 
 
 def main(args=None) -> None:
