@@ -1,7 +1,7 @@
 """``softfinger``: bag tools for the swing sequence and the nodes' topics.
 
-Subcommands: make-bag, info, process, plot (no middleware), play, record (rclpy). A BAG is an
-MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors print
+Subcommands: make-bag, info, process, plot, animate (no middleware), play, record (rclpy). A BAG
+is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors print
 one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
 """
 from __future__ import annotations
@@ -60,6 +60,13 @@ def _print_summary(summary, output) -> None:
 def _plot(args) -> int:
     from .bag.plot import plot_outputs
     for path in plot_outputs(args.bag, args.out, namespace=args.namespace):
+        print(f"wrote {path}")
+    return 0
+
+
+def _animate(args) -> int:
+    from .bag.animate import animate_bag
+    for path in animate_bag(args.bag, args.out, topic=args.topic, fps=args.fps, every=args.every):
         print(f"wrote {path}")
     return 0
 
@@ -127,6 +134,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the solver's namespace in the bag, e.g. /gripper (default: the one "
                         "namespace whose topics have the solver's names and types)")
     p.set_defaults(run=_plot)
+
+    p = sub.add_parser("animate", help="swing.gif and grasp.png from a bag's grasp_markers, "
+                                       "drawn top-down")
+    p.add_argument("bag", type=Path)
+    p.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
+    p.add_argument("--topic", default=None, help="MarkerArray topic (default: the one whose "
+                                                 "name ends in grasp_markers)")
+    p.add_argument("--fps", type=float, default=30.0, help="GIF frame rate (default 30)")
+    p.add_argument("--every", type=int, default=1, help="draw every N-th message (default 1)")
+    p.set_defaults(run=_animate)
 
     p = sub.add_parser("play", help="publish a bag's messages with their recorded timing")
     p.add_argument("bag", type=Path)

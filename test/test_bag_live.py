@@ -221,7 +221,8 @@ def test_pipeline_main_command(tmp_path):
     assert re.search(r"θ_obj \+5\.000° +refused", out)
     assert "outside the reachable range [-2.349, +2.349] deg at 30 N" in out
     for name in ("fig10.png", "timeseries.png", "fig5_energy_vs_orientation.png",
-                 "manipulation.png", "live_outputs.mcap", "offline_outputs.mcap"):
+                 "manipulation.png", "live_outputs.mcap", "offline_outputs.mcap", "swing.gif",
+                 "grasp.png"):
         assert (tmp_path / name).stat().st_size > 10_000
 
 

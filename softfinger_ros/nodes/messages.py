@@ -14,7 +14,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .. import cdr
-from ..gripper import GraspState, GraspStatus
+from ..grasp_markers import MarkerStyle, grasp_markers
+from ..gripper import GraspState, GraspStatus, TwoFingerGripper
 
 FINGERTIP_NAMES = ("right_fingertip", "left_fingertip")
 
@@ -104,3 +105,12 @@ def solver_output_bytes(state: GraspState, stamp, frame_id: str
                                      (state.d_r, state.d_l), (), (state.force_r, state.force_l))
         return None, disp, cdr.encode_float64(0.0)
     return None, None, None
+
+
+def grasp_marker_bytes(gripper: TwoFingerGripper, state: GraspState | None, stamp_ns: int,
+                       frame_id: str, style: MarkerStyle) -> bytes:
+    """grasp_markers: CDR visualization_msgs/MarkerArray of :func:`grasp_markers` (None: one
+    DELETEALL), every marker stamped ``stamp_ns`` in ``frame_id``. solver_node publishes these
+    bytes as they are and the offline ``process`` writes them, so both carry the same markers."""
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return cdr.encode_marker_array(sec, nanosec, frame_id, grasp_markers(gripper, state, style))
