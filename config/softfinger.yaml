@@ -28,7 +28,7 @@
     max_angle: 1.5707963267948966
     hardware_id: softfinger_gripper
 
-    # solver_node
+    # solver_node (frame_id: also manipulation_node's frame of the orientation goals)
     frame_id: gripper_base
     status_period: 1.0             # [s] solver_status heartbeat
     input_queue_depth: 1000        # joint_states queue [messages]: 1 s at 1 kHz; every sample is solved in order
@@ -36,7 +36,7 @@
     object_height: 0.05            # [m] display only: the object's extent along its faces
     object_depth: 0.03             # [m] display only: out of the fingers' plane
 
-    # stability_node
+    # stability_node (publish_rate: also manipulation_node's status rate)
     publish_rate: 1.0              # /diagnostics [Hz]
     stale_timeout: 3.0             # [s] without solver output -> STALE
     warn_depth_margin_ratio: 0.25  # WARN when a - d < 0.25 a
@@ -61,3 +61,19 @@
     warn_manipulability: 0.25      # manipulability WARN when I_m is below
     warn_wrench_load_ratio: 1.0    # generable wrench WARN when I_f < ratio * (m |g| + |F_ext|)
     wrench_period: 0.5             # [s] I_f evaluated at most once per period
+
+    # manipulation_node (docs/manipulation.md)
+    max_joint_velocity: 0.5        # [rad/s] fastest joint motion of the published trajectories
+    max_step: 0.008726646259971648 # [rad] (0.5 deg) largest joint motion between trajectory points
+    joint_tolerance: 0.02          # [rad] following / reached tolerance
+    divergence_timeout: 1.0        # [s] off the plan (or silent) this long -> diverged
+
+    # gripper_sim (the stand-in driver; joint names above)
+    initial_positions: [0.0, 0.0]  # driver positions [rad] at start: open, the tips just touching
+
+# gripper_sim's publish_rate is joint_states' rate, not the /diagnostics rate above, so it needs
+# its own section; override it with -p gripper_sim:publish_rate:=1000.0 (the node-specific
+# section wins over a plain -p publish_rate:=...).
+/**/gripper_sim:
+  ros__parameters:
+    publish_rate: 100.0            # [Hz] joint_states (1 kHz works)
