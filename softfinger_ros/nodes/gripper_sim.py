@@ -31,7 +31,7 @@ from trajectory_msgs.msg import JointTrajectory
 from . import parameters
 from .messages import ns_to_stamp, stamp_to_ns
 from .pipeline import bounded
-from .solver_node import IO_MODES, run_node
+from .solver_node import check_io, run_node
 
 TRAJECTORY_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
@@ -118,8 +118,7 @@ def parse_trajectory(msg: JointTrajectory, joints: list[str], current: list[floa
 
 class GripperSim(Node):
     def __init__(self, node_name: str = "gripper_sim", *, io: str = "messages", **kwargs):
-        if io not in IO_MODES:         # --io of run_node: accepted, but this node's traffic is
-            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")  # light: messages
+        check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
         parameters.declare(self, SIM)
         self.declare_parameter("extra_joints", Parameter.Type.STRING_ARRAY, ParameterDescriptor(

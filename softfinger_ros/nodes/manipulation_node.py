@@ -42,7 +42,7 @@ from . import parameters
 from .diagnostics import ERROR, OK, WARN, TaskReport, make_status
 from .gripper_sim import TRAJECTORY_QOS
 from .pipeline import InputError, JointMapping, bounded
-from .solver_node import IO_MODES, input_qos, node_label, run_node, startup_line
+from .solver_node import check_io, input_qos, node_label, run_node, startup_line
 from .stability_node import DIAGNOSTICS_QOS
 
 MANIPULATION = "manipulation"
@@ -95,8 +95,7 @@ def _model(values):
 
 class ManipulationNode(Node):
     def __init__(self, node_name: str = "manipulation_node", *, io: str = "messages", **kwargs):
-        if io not in IO_MODES:         # --io of run_node: accepted, but this node's traffic is
-            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")  # light: messages
+        check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
         parameters.declare(self, NODE)
         self._values = parameters.values(self, NODE)

@@ -67,6 +67,12 @@ STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most
 IO_MODES = ("serialized", "messages")   # --io; the first is the default
 
 
+def check_io(io: str) -> None:
+    """ValueError unless ``io`` is one of IO_MODES (run_node's ``--io``, given to every node)."""
+    if io not in IO_MODES:
+        raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
+
+
 def node_label(node: Node) -> str:
     """The node's fully qualified name without the leading slash, the first part of its status
     names: ``solver_node`` in the root namespace, ``gripper/solver_node`` in ``/gripper``, so the
@@ -83,8 +89,7 @@ def input_qos(depth: int) -> QoSProfile:
 class SolverNode(Node):
     def __init__(self, node_name: str = "solver_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
-        if io not in IO_MODES:
-            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
+        check_io(io)
         parameters.declare(self, parameters.SOLVER)
         values = parameters.values(self, parameters.SOLVER)
         serialized = io == "serialized"

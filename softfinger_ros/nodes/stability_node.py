@@ -34,7 +34,7 @@ from . import parameters
 from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from .pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, bounded,
                        model_signature)
-from .solver_node import IO_MODES, STATUS_QOS, input_qos, node_label, run_node, startup_line
+from .solver_node import STATUS_QOS, check_io, input_qos, node_label, run_node, startup_line
 from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
@@ -67,8 +67,7 @@ def _decoding(decode, on_msg):
 class StabilityNode(Node):
     def __init__(self, node_name: str = "stability_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
-        if io not in IO_MODES:
-            raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
+        check_io(io)
         parameters.declare(self, parameters.STABILITY)
         self._configure(parameters.values(self, parameters.STABILITY))
         self.add_on_set_parameters_callback(self._on_set_parameters)
