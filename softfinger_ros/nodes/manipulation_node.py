@@ -86,10 +86,7 @@ def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> 
 
 def _model(values):
     """(gripper, mapping), checked as solver_node checks its parameters; ValueError."""
-    parameters.check_values(values, NODE)
-    gripper, mapping = parameters.model_from_values(values)
-    if not values["frame_id"]:
-        raise ValueError("frame_id must not be empty")
+    gripper, mapping, _ = parameters.framed_model_config(values, NODE)
     return gripper, mapping
 
 

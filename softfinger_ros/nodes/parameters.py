@@ -195,16 +195,23 @@ def check_values(values: dict[str, Any], specs) -> None:
         check_value(spec, values[spec.name])
 
 
-def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping, str]:
-    """(gripper, mapping, frame_id) of solver_node's parameter values, checked as solver_node
-    checks them (start-up, run-time changes and ``softfinger process``); ValueError."""
-    check_values(values, SOLVER)
+def framed_model_config(values: dict[str, Any], specs) -> tuple[TwoFingerGripper, JointMapping, str]:
+    """(gripper, mapping, frame_id) of a node's parameter values, checked against ``specs`` (the
+    node's declarations) with a non-empty ``frame_id``; ValueError."""
+    check_values(values, specs)
     gripper, mapping = model_from_values(values)
     if not values["frame_id"]:
         raise ValueError("frame_id must not be empty")
+    return gripper, mapping, values["frame_id"]
+
+
+def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping, str]:
+    """(gripper, mapping, frame_id) of solver_node's parameter values, checked as solver_node
+    checks them (start-up, run-time changes and ``softfinger process``); ValueError."""
+    config = framed_model_config(values, SOLVER)
     marker_style_from_values(values)
     marker_period_ns(values)
-    return gripper, mapping, values["frame_id"]
+    return config
 
 
 def describe_model(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
