@@ -67,7 +67,8 @@ def run_relay(kind: str, executor_name: str) -> None:
     from std_msgs.msg import Float64
 
     from softfinger_ros import cdr
-    from softfinger_ros.nodes.solver_node import OUTPUT_QOS, input_qos, spin
+    from softfinger_ros.nodes.runtime import spin
+    from softfinger_ros.nodes.solver_node import OUTPUT_QOS, input_qos
 
     class Relay(Node):
         def __init__(self):
@@ -130,7 +131,7 @@ def run_stability(io: str, executor_name: str) -> None:
     it received per topic."""
     import rclpy
 
-    from softfinger_ros.nodes.solver_node import spin
+    from softfinger_ros.nodes.runtime import spin
     from softfinger_ros.nodes.stability_node import StabilityNode
 
     rclpy.init(args=["x", "--ros-args", "--log-level", "error",

@@ -9,7 +9,8 @@ from softfinger_ros.bag.process import load_parameters
 from softfinger_ros.cli import main
 from softfinger_ros.nodes import parameters
 from softfinger_ros.nodes.params_file import MAX_BYTES, read_params_file
-from softfinger_ros.nodes.solver_node import START_UP_ERRORS, SolverNode
+from softfinger_ros.nodes.runtime import START_UP_ERRORS
+from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -31,7 +31,7 @@ from trajectory_msgs.msg import JointTrajectory
 from . import parameters
 from .messages import ns_to_stamp, stamp_to_ns
 from .pipeline import bounded
-from .solver_node import check_io, run_node
+from .runtime import check_io, run_node
 
 TRAJECTORY_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)

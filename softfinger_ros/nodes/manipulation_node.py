@@ -42,7 +42,8 @@ from . import parameters
 from .diagnostics import ERROR, OK, WARN, TaskReport, make_status
 from .gripper_sim import TRAJECTORY_QOS
 from .pipeline import InputError, JointMapping, bounded
-from .solver_node import check_io, input_qos, node_label, run_node, startup_line
+from .runtime import check_io, node_label, run_node, startup_line
+from .solver_node import input_qos
 from .stability_node import DIAGNOSTICS_QOS
 
 MANIPULATION = "manipulation"

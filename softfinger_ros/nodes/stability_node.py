@@ -34,7 +34,8 @@ from . import parameters
 from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from .pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, bounded,
                        model_signature)
-from .solver_node import STATUS_QOS, check_io, input_qos, node_label, run_node, startup_line
+from .runtime import check_io, node_label, run_node, startup_line
+from .solver_node import STATUS_QOS, input_qos
 from .stability_tasks import family_config_from_values, stability_family_tasks
 from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
