@@ -444,7 +444,8 @@ def test_process_streams_in_bounded_memory(tmp_path):
 def test_params_file_sections_match_nodes_as_ros_does(tmp_path):
     """process reads a params file's sections the way rcl matches them to /solver_node and
     /stability_node: wildcards, plain names in the root namespace, later sections win."""
-    from softfinger_ros.bag.process import load_parameters, section_matches
+    from softfinger_ros.bag.process import load_parameters
+    from softfinger_ros.nodes.params_file import section_matches
 
     assert section_matches("/**", "/solver_node") and section_matches("solver_node", "/solver_node")
     assert section_matches("/**/solver_node", "/solver_node")

@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from softfinger_ros.gripper import GraspState, GraspStatus, QuasiStaticSolver
+from softfinger_ros.gripper import QuasiStaticSolver
 from softfinger_ros.nodes.pipeline import (REASON_LIMIT, InputCase, JointMapping, SolverPipeline,
                                            bounded)
 from softfinger_ros.nodes.solver_node import SolverNode

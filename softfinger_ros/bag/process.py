@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ..nodes import parameters
-from ..nodes.params_file import node_values, read_params_file, section_matches  # noqa: F401
+from ..nodes.params_file import node_values, read_params_file
 from ..nodes.diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
 from ..nodes.messages import grasp_marker_bytes
 from ..nodes.pipeline import InputCase, SerializedPipeline, model_signature
