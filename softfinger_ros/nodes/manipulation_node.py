@@ -77,8 +77,7 @@ def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> 
     msg.joint_names = [mapping.right_joint, mapping.left_joint]
     for (theta_r, theta_l), t in zip(plan.angles[1:], times[1:]):
         point = JointTrajectoryPoint()
-        point.positions = [mapping.right_offset + mapping.right_sign * float(theta_r),
-                           mapping.left_offset + mapping.left_sign * float(theta_l)]
+        point.positions = mapping.positions(theta_r, theta_l)
         sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
         point.time_from_start = Duration(sec=sec, nanosec=nanosec)
         msg.points.append(point)

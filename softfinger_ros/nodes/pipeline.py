@@ -164,6 +164,12 @@ class JointMapping:
                              f"outside [{self.min_angle:.6g}, {self.max_angle:.6g}] rad")
         return theta_r, theta_l
 
+    def positions(self, theta_r: float, theta_l: float) -> list[float]:
+        """[right, left] driver positions of model closing angles: the inverse of :meth:`angles`,
+        ``position = offset + sign * theta``."""
+        return [self.right_offset + self.right_sign * float(theta_r),
+                self.left_offset + self.left_sign * float(theta_l)]
+
 
 def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
     """A string that is equal for two nodes exactly when they use the same model and mapping."""
