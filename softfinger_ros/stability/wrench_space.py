@@ -173,10 +173,14 @@ class WrenchIndex:
 DEGENERACY_RELATIVE_WIDTH = 1e-13   # a direction thinner than this x the wrench scale is flat
 VERIFY_RELATIVE_TOLERANCE = 1e-12   # facet verification, relative to the wrench scale
 JOGGLE_MARGIN = 1e-6                # joggled facets this close (x scale) to the nearest are refined
-NEAREST_FACETS_REFINED = 32         # facets of hull(S) checked against every point per rebuild
-POINTS_PER_VIOLATED_FACET = 3       # the points furthest beyond each violated facet join S
+NEAREST_FACETS_REFINED = 64         # facets of hull(S) checked against every point per rebuild
+SUPPORT_TIE = 1e-9                  # points this close (x scale) to a violated facet's support join S
 UNMERGED_TOLERANCE = 1e-12          # a point this far beyond an unmerged facet (unit-scaled set)
-FULL_HULL_FRACTION = 0.7            # a subset past this fraction of the points: hull them all
+FULL_HULL_FRACTION = 0.85           # a subset past this fraction of the points: hull them all
+SHRINK = 5e-10                      # the largest inward shrink of a point of S (relative)
+SHRINK_PATTERNS = 3                 # shrink patterns tried before qhull's other options
+CERTIFICATE_RELATIVE = 1e-9         # a shrunk hull's certificate: I_f to this fraction of itself
+SHRUNK_VIOLATION = 1e-7             # a point this far (x scale) beyond a shrunk facet joins S
 
 
 def wrench_scale(points: np.ndarray) -> float:
@@ -254,15 +258,46 @@ def _unmerged_hull(coordinates: np.ndarray, options: str = "Q0") -> ConvexHull |
 
     Unmerged facets may be slightly non-convex where points are nearly coplanar; qhull raises on
     many such sets, and a hull with a point beyond any facet by more than UNMERGED_TOLERANCE is
-    refused too, so that the facets returned bound every point of the set (the completeness that
-    the subset certificate of :func:`wrench_index` relies on).
+    refused too. What is returned is qhull's closed surface of simplices with vertices in the set
+    and every point on the inner side of each of them: the boundary of the hull, whose smallest
+    offset the subset certificate of :func:`wrench_index` takes as I_f of the subset.
     """
     try:
         hull = ConvexHull(coordinates, qhull_options=options)
     except QhullError:
         return None
-    beyond = coordinates @ hull.equations[:, :-1].T + hull.equations[:, -1]
+    beyond = (hull.equations[:, :-1] @ coordinates.T).max(axis=1) + hull.equations[:, -1]
     return hull if beyond.max() <= UNMERGED_TOLERANCE else None
+
+
+_SHRINK_CACHE: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _shrink_factors(count: int, pattern: int) -> np.ndarray:
+    """Per-point factors in [1 - SHRINK, 1 - SHRINK / 2], the same for every (count, pattern)."""
+    key = (count, pattern)
+    if key not in _SHRINK_CACHE:
+        generator = np.random.default_rng(1216 + pattern)
+        _SHRINK_CACHE[key] = 1.0 - SHRINK * generator.uniform(0.5, 1.0, (count, 1))
+    return _SHRINK_CACHE[key]
+
+
+def _shrunk_facets(subset: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(unit normals, offsets) of hull(S') for a subset S whose hull holds the origin, or None.
+
+    S' = {c_i p_i}: every point moved towards the origin by a factor c_i in [1 - SHRINK, 1), fixed
+    per pattern. S' is generic, so unmerged qhull works where the exact coplanarities of S (the
+    rings of the friction polyhedra, symmetric grasps) make it fail or need slow merging, and
+    hull(S') lies inside hull(S) (c_i p_i is on the segment from the origin to p_i) and contains
+    (1 - SHRINK) hull(S) (in every direction u with h_S(u) > 0 the point attaining it keeps at
+    least that fraction), so (1 - SHRINK) I_f(S) <= I_f(S') <= I_f(S).
+    """
+    coordinates = subset / scale
+    for pattern in range(SHRINK_PATTERNS):
+        hull = _unmerged_hull(coordinates * _shrink_factors(len(subset), pattern))
+        if hull is not None:
+            return hull.equations[:, :-1], -hull.equations[:, -1] * scale
+    return None
 
 
 def _refine_facet(points: np.ndarray, normal: np.ndarray, tolerance: float
@@ -343,58 +378,96 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
     """Eq. 35, equal to :func:`wrench_index_qhull` but from the hull of a subset (fast).
 
     Cutting planes: take a subset S (``seed`` indices plus the extreme points along the coordinate
-    axes), hull it, and test its ``NEAREST_FACETS_REFINED`` nearest facets against the support
-    function of all points, ``h(a) = max_v a.v``. A facet with ``h(a) > b`` is not a facet of the
-    full hull; the ``POINTS_PER_VIOLATED_FACET`` points furthest beyond it join S and S is hulled
-    again. Once the nearest facet of hull(S) has ``h(a) = b`` (checked against every point) it is
-    a facet of the full hull, and since hull(S) lies inside the full hull, no facet of the full
-    hull is nearer to an interior origin: I_f(S) = I_f. The full hull (also verified,
-    :func:`wrench_index_qhull`) is used when S outgrows ``FULL_HULL_FRACTION`` of the points (one
-    hull of all is then cheaper than more rebuilds) and when the origin lies outside every facet
-    of hull(S) that the points do not violate: it is then outside the full hull too, whose eq. 35
-    value depends on every facet.
+    axes), hull it, and test its ``NEAREST_FACETS_REFINED`` nearest facets against every point;
+    the points that attain the support of a violated facet (to ``SUPPORT_TIE``, so that all of a
+    symmetric grasp's tied vertices come at once) join S, and S is hulled again. hull(S) lies
+    inside the full hull, so I_f(S) <= I_f, and a facet of hull(S) with no point beyond it is a
+    facet of the full hull: once the nearest one is, I_f(S) = I_f.
+
+    The first hull is :func:`_hull_facets` of S. Once the origin is inside hull(S), S is hulled
+    shrunk towards the origin (:func:`_shrunk_facets`, always unmerged): the smallest offset b'
+    of hull(S') bounds I_f from below, the facet of the full hull fitted through the points that
+    attain the support in the direction of its nearest facet (:func:`_refine_facet`, checked
+    against every point) bounds it from above with its offset b, and b is reported once
+    b - b' <= CERTIFICATE_RELATIVE b': I_f to 1e-9 of itself, from a facet of the full hull.
+    With the origin outside hull(S), a linear programme decides whether it is inside the full
+    hull; if not, there is no force closure and eq. 35's value depends on every facet. The full
+    hull (verified, :func:`wrench_index_qhull`) is used then, and when S outgrows
+    ``FULL_HULL_FRACTION`` of the points with the origin outside hull(S) or no certificate is
+    reached.
     """
     points = np.asarray(points, dtype=float)
     degenerate = _degenerate_or_none(points)
     if degenerate is not None:
         return degenerate
-    dimension = points.shape[1]
-    tolerance = VERIFY_RELATIVE_TOLERANCE * wrench_scale(points)
-    chosen = np.zeros(len(points), dtype=bool)
+    count, dimension = points.shape
+    scale = wrench_scale(points)
+    tolerance = VERIFY_RELATIVE_TOLERANCE * scale
+    chosen = np.zeros(count, dtype=bool)
     axes = np.vstack((np.eye(dimension), -np.eye(dimension)))
     chosen[np.argmax(points @ axes.T, axis=0)] = True
     if seed is not None:
         chosen[np.asarray(seed)] = True
-    while chosen.sum() <= FULL_HULL_FRACTION * len(points):
-        try:
-            normals, offsets, joggled = _hull_facets(points[chosen])
-        except QhullError:                   # the subset is flat: grow it
-            missing = np.flatnonzero(~chosen)
-            chosen[missing[: max(dimension + 1, missing.size // 4)]] = True
-            continue
+    origin_inside, origin_tested = False, False
+    while True:
+        if chosen.sum() > FULL_HULL_FRACTION * count:
+            if not origin_inside:
+                break
+            chosen[:] = True
+        facets = _shrunk_facets(points[chosen], scale) if origin_inside else None
+        shrunk, joggled = facets is not None, False
+        if shrunk:
+            normals, offsets = facets
+        else:
+            try:
+                normals, offsets, joggled = _hull_facets(points[chosen])
+            except QhullError:               # the subset is flat: grow it
+                missing = np.flatnonzero(~chosen)
+                chosen[missing[: max(dimension + 1, missing.size // 4)]] = True
+                continue
         order = np.argsort(offsets)
-        nearest = order[:NEAREST_FACETS_REFINED]
-        if offsets[order[0]] <= 0.0:        # origin outside hull(S): all such facets are checked
-            nearest = order[offsets[order] <= 0.0]
-        projections = points @ normals[nearest].T
-        violation = projections.max(axis=0) - offsets[nearest]
-        if violation[0] <= tolerance and offsets[order[0]] > 0.0:
-            normal, offset, verified = _nearest_verified(points, normals, offsets, joggled,
-                                                         tolerance)
-            if verified:
-                return _result(points, normal, offset, True, int(chosen.sum()))
-        violated = violation > tolerance
-        beyond = projections[:, violated] - offsets[nearest][violated]
+        closest = float(offsets[order[0]])
+        if closest <= 0.0:
+            if not (origin_tested or _origin_in_hull(points)):
+                break                        # no force closure: eq. 35 needs every facet
+            origin_tested = True
+            nearest = order[offsets[order] <= 0.0]     # all facets the origin is beyond
+        else:
+            origin_inside = True
+            nearest = order[:NEAREST_FACETS_REFINED]
+        excess = points @ normals[nearest].T - offsets[nearest]
+        threshold = tolerance
+        if shrunk:          # S lies up to SHRINK |p| beyond hull(S'), whose facets are tilted
+            excess[chosen] = -np.inf
+            threshold = SHRUNK_VIOLATION * scale
+        if closest > 0.0 and excess[:, 0].max() <= threshold:
+            if shrunk:
+                refined = _refine_facet(points, normals[nearest[0]], tolerance)
+                if refined is not None and refined[1] - closest <= max(
+                        tolerance, CERTIFICATE_RELATIVE * closest):
+                    return _result(points, refined[0], refined[1], True, int(chosen.sum()))
+            else:
+                normal, offset, verified = _nearest_verified(points, normals, offsets, joggled,
+                                                             tolerance)
+                if verified:
+                    return _result(points, normal, offset, True, int(chosen.sum()))
+        beyond = excess[:, excess.max(axis=0) > threshold]
         beyond[chosen] = -np.inf
-        count = min(POINTS_PER_VIOLATED_FACET, len(points))
-        top = np.argpartition(-beyond, count - 1, axis=0)[:count] if violated.any() else []
-        new = np.unique(np.asarray(top, dtype=int))
-        new = new[~chosen[new]]
-        new = new[(beyond[new] > tolerance).any(axis=1)] if new.size else new
-        if new.size == 0:        # origin outside the full hull, or qhull's precision: hull all
+        attaining = beyond >= beyond.max(axis=0) - SUPPORT_TIE * scale
+        new = np.flatnonzero((attaining & (beyond > threshold)).any(axis=1))
+        if new.size == 0:        # no point to add (qhull's precision): hull all
             break
         chosen[new] = True
     return wrench_index_qhull(points)
+
+
+def _origin_in_hull(points: np.ndarray) -> bool:
+    """Whether a convex combination of ``points`` is the origin (a linear programme)."""
+    count = len(points)
+    result = linprog(np.zeros(count), A_eq=np.vstack((points.T, np.ones(count))),
+                     b_eq=np.r_[np.zeros(points.shape[1]), 1.0], bounds=(0, None),
+                     method="highs")
+    return result.status != 2
 
 
 def support_function(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
