@@ -245,6 +245,63 @@ def test_an_unmerged_hull_with_a_point_beyond_a_facet_is_refused(monkeypatch):
     assert wrench_space._unmerged_hull(cube) is None
 
 
+def test_a_shrunk_hull_bounds_the_inscribed_radius_from_below_by_its_shrink():
+    """Issue 12.2: S' = {c_i p_i}, c_i in [1 - SHRINK, 1), lies inside hull(S) and contains
+    (1 - SHRINK) hull(S), so (1 - SHRINK) I_f(S) <= I_f(S') <= I_f(S); I_f(S) here from the
+    default-option hull. Table I at 180 deg (exactly coplanar rings, three-fold symmetric) and a
+    random set around the origin."""
+    random = np.random.default_rng(4).normal(size=(60, 6))
+    for points in (table_one_wrench_vertices(1e5, 2.0, SECOND_CONTACT_BALANCED), random):
+        plain = (-ConvexHull(points).equations[:, -1]).min()
+        normals, offsets = wrench_space._shrunk_facets(points, np.abs(points).max())
+        assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+        assert (1.0 - wrench_space.SHRINK) * plain - 1e-15 <= offsets.min() <= plain + 1e-15
+        assert offsets.min() < plain        # the shrink is real: the bound is not the value
+
+
+@pytest.mark.parametrize("k, zeta", [(1e5, 2.0), (4e4, 2.0), (1e5, 1.5)])
+def test_symmetric_table_one_sets_are_certified_from_a_shrunk_subset(monkeypatch, k, zeta):
+    """Issue 12.2: the 180 deg sets where unmerged qhull fails on the exact points. wrench_index
+    hulls a shrunk subset and reports the facet of the full hull refitted through the real points:
+    equal to the default-option hull over all points (1e-9), a support plane by a linear
+    programme (no qhull), from fewer points than all."""
+    calls = []
+    shrunk = wrench_space._shrunk_facets
+    monkeypatch.setattr(wrench_space, "_shrunk_facets",
+                        lambda subset, scale: calls.append(len(subset)) or shrunk(subset, scale))
+    points = table_one_wrench_vertices(k, zeta, SECOND_CONTACT_BALANCED)
+    result = table_one_wrench_index(k, zeta, SECOND_CONTACT_BALANCED)
+    assert calls and result.exact and result.hull_points < len(points)
+    plain = (-ConvexHull(points, qhull_options="QJ" if (k, zeta) == (4e4, 2.0) else None)
+             .equations[:, -1]).min()
+    assert result.index == pytest.approx(plain, rel=1e-9)
+    assert linprog_support(points, result.facet_normal) == pytest.approx(result.index, rel=1e-10)
+
+
+def test_a_refined_facet_outside_the_certificate_is_not_reported(monkeypatch):
+    """The shrunk hull's smallest offset b' bounds I_f from below; a refined facet whose offset b
+    exceeds b' by more than CERTIFICATE_RELATIVE b' proves nothing and must not be reported
+    (simulated: every refined offset moved out by 1e-6 of itself)."""
+    refine = wrench_space._refine_facet
+
+    def loose(points, normal, tolerance):
+        refined = refine(points, normal, tolerance)
+        return None if refined is None else (refined[0], refined[1] * (1.0 + 1e-6))
+
+    monkeypatch.setattr(wrench_space, "_refine_facet", loose)
+    points = table_one_wrench_vertices(1e5, 2.0, SECOND_CONTACT_BALANCED)
+    plain = (-ConvexHull(points).equations[:, -1]).min()
+    result = wrench_index(points, wrench_space.polyhedron_seed(8, 9, 3))
+    assert result.index == pytest.approx(plain, rel=1e-9)
+
+
+def test_the_origin_test_decides_force_closure_by_a_linear_programme():
+    cube = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6)).reshape(6, -1).T
+    assert wrench_space._origin_in_hull(cube)
+    assert wrench_space._origin_in_hull(cube + np.r_[1.0, 0, 0, 0, 0, 0])     # on a facet
+    assert not wrench_space._origin_in_hull(cube + np.r_[1.0 + 1e-3, 0, 0, 0, 0, 0])
+
+
 def test_indices_do_not_depend_on_the_object_frame_orientation():
     rotation = Rotation.from_euler("xyz", [0.3, -1.1, 2.0]).as_matrix()
     offset = np.array([0.01, -0.02, 0.03])
