@@ -9,9 +9,9 @@
    'QJ' where qhull raises), computed in the same run. Every I_f must agree within 1e-9 relative
    and carry a verified facet (``exact``).
 3. The same for L, K up to 16 (a few states each) and Watanabe's Table I, both readings.
-Run (it takes a minute or two on a quiet machine)::
+Run (it takes a few minutes on a quiet machine)::
 
-    .venv/bin/python bench/bench_stability.py [--repeats 20] [--states 200]
+    .venv/bin/python bench/bench_stability.py [--repeats 20] [--states 200] [--set-repeats 3]
 """
 from __future__ import annotations
 
@@ -94,14 +94,16 @@ def adversarial_states(gripper, count: int, seed: int = 12):
     return cases
 
 
-def run_set(label, point_sets, seeds):
-    """Time wrench_index and the plain hull on each point set; check agreement and exactness."""
+def run_set(label, point_sets, seeds, repeats=1):
+    """Time wrench_index and the plain hull on each point set (the median of ``repeats``
+    interleaved runs each); check agreement and exactness."""
     fast, plain, closure, worst_rel, full_subsets, inexact = [], [], [], 0.0, 0, 0
     for points, seed in zip(point_sets, seeds):
-        result, elapsed = timed(lambda: wrench_index(points, seed))
-        reference, base = timed(lambda: plain_hull_index(points))
-        fast.append(elapsed)
-        plain.append(base)
+        runs = [(timed(lambda: wrench_index(points, seed)), timed(lambda: plain_hull_index(points)))
+                for _ in range(repeats)]
+        (result, _), (reference, _) = runs[0]
+        fast.append(statistics.median(f[1] for f, _ in runs))
+        plain.append(statistics.median(b[1] for _, b in runs))
         closure.append(result.force_closure)
         relative = abs(result.index - reference) / max(abs(reference), 1e-300)
         worst_rel = max(worst_rel, relative)
@@ -121,6 +123,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--states", type=int, default=200)
+    parser.add_argument("--set-repeats", type=int, default=3,
+                        help="runs per point set in parts 2 and 4 (their median is its time)")
     args = parser.parse_args()
     print("load average (1, 5, 15 min) at the start: "
           + ", ".join(f"{v:.1f}" for v in os.getloadavg()))
@@ -148,7 +152,7 @@ def main() -> None:
     by_kind: dict[str, list[float]] = {}
     fast, plain, closure = run_set("2. adversarial live states, L = 8, K = 9",
                                    [wrench_vertices(gripper, st, p) for _, st, p in cases],
-                                   [seed] * len(cases))
+                                   [seed] * len(cases), args.set_repeats)
     for (kind, _, _), elapsed, closed in zip(cases, fast, closure):
         by_kind.setdefault(kind, []).append(elapsed)
         by_kind.setdefault("force closure" if closed else "no closure", []).append(elapsed)
@@ -167,7 +171,8 @@ def main() -> None:
     table = [table_one_wrench_vertices(k, zeta, reading)
              for reading in (SECOND_CONTACT_BALANCED, SECOND_CONTACT_AS_PRINTED)
              for zeta in (EXPONENTS[0], EXPONENTS[-1]) for k in (1e4, 4e4, 1e5)]
-    run_set("4. Table I, both readings", table, [polyhedron_seed(8, 9, 3)] * len(table))
+    run_set("4. Table I, both readings", table, [polyhedron_seed(8, 9, 3)] * len(table),
+            args.set_repeats)
     print("load average (1, 5, 15 min) at the end: " + ", ".join(f"{v:.1f}" for v in os.getloadavg()))
 
 

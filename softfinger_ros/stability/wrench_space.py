@@ -425,16 +425,17 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
                 missing = np.flatnonzero(~chosen)
                 chosen[missing[: max(dimension + 1, missing.size // 4)]] = True
                 continue
-        order = np.argsort(offsets)
-        closest = float(offsets[order[0]])
+        closest = float(offsets.min())
         if closest <= 0.0:
             if not (origin_tested or _origin_in_hull(points)):
                 break                        # no force closure: eq. 35 needs every facet
             origin_tested = True
-            nearest = order[offsets[order] <= 0.0]     # all facets the origin is beyond
+            nearest = np.flatnonzero(offsets <= 0.0)   # all facets the origin is beyond
         else:
             origin_inside = True
-            nearest = order[:NEAREST_FACETS_REFINED]
+            nearest = np.argpartition(offsets, min(NEAREST_FACETS_REFINED, len(offsets)) - 1
+                                      )[:NEAREST_FACETS_REFINED]
+        nearest = nearest[np.argsort(offsets[nearest])]
         excess = points @ normals[nearest].T - offsets[nearest]
         threshold = tolerance
         if shrunk:          # S lies up to SHRINK |p| beyond hull(S'), whose facets are tilted
