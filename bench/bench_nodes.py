@@ -47,6 +47,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 POSE_TOPICS = {"solver": "/solver/object_pose", "solver_messages": "/solver_messages/object_pose",
+               "solver_nomarkers": "/solver_nomarkers/object_pose",
                "relay": "/relay/object_pose", "relay3": "/relay3/object_pose",
                "rawrelay": "/rawrelay/object_pose", "rawrelay3": "/rawrelay3/object_pose"}
 CLOCK_TICK = os.sysconf("SC_CLK_TCK")
@@ -56,18 +57,16 @@ FINGERTIPS = ("right_fingertip", "left_fingertip")
 # ---------------------------------------------------------------------------------------------
 # roles (each runs in its own process)
 # ---------------------------------------------------------------------------------------------
-def run_relay(kind: str, executor_name: str) -> None:
+def relay_node(kind: str):
     """``relay``: JointState -> PoseStamped; ``relay3``: -> PoseStamped, JointState, Float64;
     ``rawrelay``: CDR bytes -> PoseStamped CDR bytes; ``rawrelay3``: CDR bytes -> the three
-    outputs' CDR bytes. Same QoS and executor as solver_node."""
-    import rclpy
+    outputs' CDR bytes. Same QoS as solver_node (rclpy must be initialised)."""
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
     from softfinger_ros import cdr
-    from softfinger_ros.nodes.runtime import spin
     from softfinger_ros.nodes.solver_node import OUTPUT_QOS, input_qos
 
     class Relay(Node):
@@ -122,8 +121,16 @@ def run_relay(kind: str, executor_name: str) -> None:
                                                         (p[0], p[1]), (), (p[0], p[1])))
             self.energy_pub.publish(cdr.encode_float64(p[0]))
 
+    return Relay()
+
+
+def run_relay(kind: str, executor_name: str) -> None:
+    import rclpy
+
+    from softfinger_ros.nodes.runtime import spin
+
     rclpy.init()
-    spin(Relay(), executor_name)
+    spin(relay_node(kind), executor_name)
 
 
 def run_stability(io: str, executor_name: str) -> None:
@@ -256,6 +263,101 @@ def run_busy() -> None:
         pass
 
 
+def _swing_messages(count: int, first: int) -> list[bytes]:
+    """The feeder's CDR JointStates (its swing at 1 kHz), stamps 1 ms apart from message ``first``."""
+    from softfinger_ros import cdr
+
+    names = ("right_finger_joint", "left_finger_joint")
+    close, amp, w = math.radians(8.0), math.radians(20.0), 2 * math.pi * 0.25
+    out = []
+    for i in range(first, first + count):
+        a = amp * math.sin(w * i * 1e-3)
+        sec, nanosec = divmod(1_700_000_000 * 10**9 + i * 10**6, 10**9)
+        out.append(cdr.joint_state_bytes(sec, nanosec, "", names, (close + a, close - a)))
+    return out
+
+
+def run_callback(messages: int, passes: int) -> None:
+    """Section ``callback``, in one process: the per-message work of solver_node's serialized
+    callback (``SolverNode._on_serialized_joint_state``, its real publishers, no subscriber) and
+    of rawrelay3's (``on_raw3``) on the same messages, passes interleaved; ``warm``: back to back,
+    ``cold``: the caches evicted (8 MiB written) before every call, as between the messages of a
+    1 kHz stream on a busy machine. Then solver_node's parts, each in a warm loop. Prints JSON
+    (medians over passes, us per message)."""
+    import statistics
+
+    import rclpy
+
+    from softfinger_ros import cdr
+    from softfinger_ros.nodes.pipeline import SerializedPipeline
+    from softfinger_ros.nodes.solver_node import SolverNode
+
+    rclpy.init(args=["x", "--ros-args", "--log-level", "error"])
+    solver = SolverNode(namespace="/callback_solver")
+    relay = relay_node("rawrelay3")
+    callbacks = {"solver": solver._on_serialized_joint_state, "rawrelay3": relay.on_raw3}
+    clock = time.perf_counter_ns
+    evict = bytearray(8 << 20)
+    line = bytes(len(evict[::64]))
+    times = {(m, mode): [] for m in callbacks for mode in ("warm", "cold")}
+    first = 0
+    for k in range(passes):
+        order = list(callbacks) if k % 2 == 0 else list(callbacks)[::-1]
+        for mode in ("warm", "cold"):
+            for member in order:
+                data, callback = _swing_messages(messages, first), callbacks[member]
+                first += messages
+                if mode == "warm":
+                    t0 = clock()
+                    for d in data:
+                        callback(d)
+                    total = clock() - t0
+                else:
+                    total = 0
+                    for d in data:
+                        evict[::64] = line
+                        t0 = clock()
+                        callback(d)
+                        total += clock() - t0
+                times[member, mode].append(total / messages / 1e3)
+    out = {f"{m}_{mode}": statistics.median(v) for (m, mode), v in times.items()}
+    for mode in ("warm", "cold"):
+        out[f"ratio_{mode}"] = out[f"solver_{mode}"] / out[f"rawrelay3_{mode}"]
+        out[f"extra_{mode}"] = out[f"solver_{mode}"] - out[f"rawrelay3_{mode}"]
+
+    # solver_node's parts, warm, on a pipeline of its own
+    pipeline = SerializedPipeline(solver.pipeline.gripper, solver.pipeline.mapping,
+                                  solver.pipeline.frame_id)
+    parts = {name: [] for name in ("decode", "angles", "solve", "encode", "handle", "publish")}
+    publishers = (solver.pose_pub, solver.disp_pub, solver.energy_pub)
+    for _ in range(passes):
+        data = _swing_messages(messages, first)
+        first += messages
+        t0 = clock()
+        decoded = [cdr.decode_joint_state(d) for d in data]
+        t1 = clock()
+        angles = [pipeline.mapping.angles(m) for m in decoded]
+        t2 = clock()
+        states = [pipeline.solver.solve(*a) for a in angles]
+        t3 = clock()
+        outputs = [pipeline.outputs(s, m.header.stamp) for s, m in zip(states, decoded)]
+        t4 = clock()
+        for m in decoded:
+            pipeline.handle(m)
+        t5 = clock()
+        for triple in outputs:
+            for pub, d in zip(publishers, triple):
+                pub.publish(d)
+        t6 = clock()
+        for name, (a, b) in zip(parts, ((t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6))):
+            parts[name].append((b - a) / messages / 1e3)
+    out["solver_parts_warm"] = {name: statistics.median(v) for name, v in parts.items()}
+    print(json.dumps(out), flush=True)
+    solver.destroy_node()
+    relay.destroy_node()
+    rclpy.shutdown()
+
+
 # ---------------------------------------------------------------------------------------------
 # orchestration
 # ---------------------------------------------------------------------------------------------
@@ -276,11 +378,12 @@ def _cpu_seconds(pid: int) -> float:
 
 def _member_command(member: str, executor_name: str, me: str) -> list[str]:
     py = sys.executable
-    if member in ("solver", "solver_messages"):
+    if member in ("solver", "solver_messages", "solver_nomarkers"):
         return [py, "-m", "softfinger_ros.nodes.solver_node", "--executor", executor_name,
-                "--io", "serialized" if member == "solver" else "messages", "--ros-args",
+                "--io", "messages" if member == "solver_messages" else "serialized", "--ros-args",
                 "--log-level", "error", "-r", f"__ns:=/{member}",
-                "-r", "joint_states:=/joint_states"]
+                "-r", "joint_states:=/joint_states",
+                *(["-p", "marker_rate:=0.0"] if member == "solver_nomarkers" else [])]
     if member == "stability":
         return [py, me, "stability", "--executor", executor_name]
     return [py, me, "relay", "--kind", member, "--executor", executor_name]
@@ -351,6 +454,16 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
     return out
 
 
+def _callback_run(messages: int, passes: int) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               RMW_IMPLEMENTATION=os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"))
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "callback", "--messages",
+                          str(messages), "--passes", str(passes)], env=env, cwd=ROOT,
+                         stdout=subprocess.PIPE, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def _print_run(r: dict) -> None:
     f = r["feeder"]
     print(f"  {r['rate']:.0f} Hz x {r['duration']:.0f} s{' LOADED' if r['load'] else ''}: "
@@ -399,15 +512,24 @@ def main(argv=None) -> None:
     p.add_argument("--expected", type=int)
     p.add_argument("--timeout", type=float)
     sub.add_parser("busy")
-    parser.add_argument("--sections", default="sweep,stability,3k,loaded,cpu")
+    p = sub.add_parser("callback")
+    p.add_argument("--messages", type=int)
+    p.add_argument("--passes", type=int)
+    parser.add_argument("--sections", default="sweep,stability,3k,loaded,cpu,callback")
     parser.add_argument("--stability-rate", type=float, default=None,
                         help="[Hz] of the stability section (default: solver's loss-free limit)")
     parser.add_argument("--executor", default="events", choices=("events", "single"))
     parser.add_argument("--repeat", type=int, default=3, help="runs of 3k, loaded and cpu")
     parser.add_argument("--duration", type=float, default=5.0, help="[s] of 3k and loaded runs")
     parser.add_argument("--cpu-duration", type=float, default=10.0)
+    parser.add_argument("--cpu-members", default="solver,solver_messages,relay3,rawrelay3",
+                        help="members of the cpu section (relay3 among them); also "
+                             "solver_nomarkers: solver_node with marker_rate 0")
     parser.add_argument("--sweep", default="1000,2000,3000,4000,5000,6000")
     parser.add_argument("--sweep-duration", type=float, default=4.0)
+    parser.add_argument("--callback-messages", type=int, default=2000,
+                        help="messages per pass of the callback section")
+    parser.add_argument("--callback-passes", type=int, default=7)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
     if args.role == "relay":
@@ -420,6 +542,8 @@ def main(argv=None) -> None:
         return run_receiver(args.members.split(","), args.expected, args.timeout)
     if args.role == "busy":
         return run_busy()
+    if args.role == "callback":
+        return run_callback(args.messages, args.passes)
 
     sections = args.sections.split(",")
     results = {"cpus": os.cpu_count(), "executor": args.executor}
@@ -459,16 +583,28 @@ def main(argv=None) -> None:
                   f"p50 {_ratio(r, 'solver', 'rawrelay', 'p50_ms'):.2f}  "
                   f"p99 {_ratio(r, 'solver', 'rawrelay', 'p99_ms'):.2f}")
     if "cpu" in sections:
-        print("\ncpu: CPU per input message at 1 kHz, solver, solver_messages, relay3, rawrelay3")
+        members = args.cpu_members.split(",")
+        print(f"\ncpu: CPU per input message at 1 kHz, {', '.join(members)}")
         runs = results["cpu"] = []
         for _ in range(args.repeat):
-            r = one_run(1000.0, args.cpu_duration,
-                        ["solver", "solver_messages", "relay3", "rawrelay3"], args.executor)
+            r = one_run(1000.0, args.cpu_duration, members, args.executor)
             runs.append(r)
             _print_run(r)
-            print("    /relay3: " + "  ".join(
-                f"{m} {_ratio(r, m, 'relay3', 'cpu_us_per_msg'):.2f}"
-                for m in ("solver", "solver_messages", "rawrelay3")))
+            for base in ("relay3", "rawrelay3"):
+                if base in members:
+                    print(f"    /{base}: " + "  ".join(
+                        f"{m} {_ratio(r, m, base, 'cpu_us_per_msg'):.2f}"
+                        for m in members if m != base))
+    if "callback" in sections:
+        print("\ncallback: per-message work of solver_node's serialized callback vs rawrelay3's, "
+              "one process, no subscriber")
+        results["callback"] = r = _callback_run(args.callback_messages, args.callback_passes)
+        for mode in ("warm", "cold"):
+            print(f"  {mode}: solver {r[f'solver_{mode}']:.2f} us/msg, rawrelay3 "
+                  f"{r[f'rawrelay3_{mode}']:.2f} us/msg: ratio {r[f'ratio_{mode}']:.2f}, "
+                  f"extra {r[f'extra_{mode}']:.2f} us/msg")
+        print("  solver's parts (warm): " + ", ".join(
+            f"{name} {v:.2f}" for name, v in r["solver_parts_warm"].items()) + " us/msg")
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
 
