@@ -198,6 +198,17 @@ def encode_joint_state(msg) -> bytes:
                              tuple(msg.name), msg.position, msg.velocity, msg.effort)
 
 
+def joint_state_layout(frame_id: str, names: tuple[str, ...], counts: tuple[int, int, int]
+                       ) -> tuple[struct.Struct, tuple[bytes | int, ...]]:
+    """The compiled form of one JointState shape (``counts``: of position, velocity, effort):
+    the message is ``layout.pack(ENCAPSULATION, sec, nanosec, *args)`` where ``args`` follows
+    ``plan``, a ``bytes`` item standing for itself and an ``int`` for the values of position (0),
+    velocity (1) or effort (2). For encoders of a fixed shape (:func:`joint_state_bytes` finds
+    it per message)."""
+    layout, plan, *_ = _joint_state_layout(frame_id, tuple(names), tuple(counts))
+    return layout, plan
+
+
 def joint_state_bytes(sec: int, nanosec: int, frame_id: str, names: tuple[str, ...],
                       position, velocity=(), effort=()) -> bytes:
     """sensor_msgs/msg/JointState from its fields (``names`` a tuple)."""
@@ -221,9 +232,9 @@ def encode_pose_stamped(msg) -> bytes:
                               p.x, p.y, p.z, q.x, q.y, q.z, q.w)
 
 
-def pose_stamped_bytes(sec: int, nanosec: int, frame_id: str, x: float, y: float, z: float,
-                       qx: float, qy: float, qz: float, qw: float) -> bytes:
-    """geometry_msgs/msg/PoseStamped from its fields."""
+def pose_stamped_layout(frame_id: str) -> tuple[struct.Struct, bytes]:
+    """The compiled form of a PoseStamped in ``frame_id``: the message is
+    ``layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)``."""
     cached = _pose_layouts.get(frame_id)
     if cached is None:
         raw = frame_id.encode() + b"\x00"
@@ -232,7 +243,13 @@ def pose_stamped_bytes(sec: int, nanosec: int, frame_id: str, x: float, y: float
         if len(_pose_layouts) >= _CACHE_LIMIT:
             _pose_layouts.clear()
         cached = _pose_layouts[frame_id] = (struct.Struct(f"<4siI{len(block)}s7d"), block)
-    layout, block = cached
+    return cached
+
+
+def pose_stamped_bytes(sec: int, nanosec: int, frame_id: str, x: float, y: float, z: float,
+                       qx: float, qy: float, qz: float, qw: float) -> bytes:
+    """geometry_msgs/msg/PoseStamped from its fields."""
+    layout, block = _pose_layouts.get(frame_id) or pose_stamped_layout(frame_id)
     return layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)
 
 
@@ -408,6 +425,7 @@ def _parse_joint_state(cur: _In) -> JointState:
 # message size -> [(decoder struct, getter of the constant fields, their value, slices of the three
 # runs, frame_id, names)]
 _joint_state_decoders: dict[int, list] = {}
+_new = tuple.__new__
 
 
 def decode_joint_state(data) -> JointState:
@@ -417,8 +435,10 @@ def decode_joint_state(data) -> JointState:
             len(data), ()):
         fields = layout.unpack(data)
         if fields[0][1] == 1 and constants(fields) == expected:
-            return JointState(Header(Time(fields[1], fields[2]), frame_id), names,
-                              fields[p], fields[v], fields[e])
+            # JointState(Header(Time(sec, nanosec), frame_id), names, ...) without the
+            # NamedTuples' Python-level __new__ (tuple.__new__ is what they call)
+            return _new(JointState, (_new(Header, (_new(Time, fields[1:3]), frame_id)), names,
+                                     fields[p], fields[v], fields[e]))
     msg = _decode("sensor_msgs/msg/JointState", _parse_joint_state, data)
     _learn_joint_state(msg, data)
     return msg

@@ -250,8 +250,10 @@ class QuasiStaticSolver:
         ct, st = math.cos(th), math.sin(th)
         w, h = self._offset
         along_n = a - d_l + w
-        return GraspState(  # positional: this is the hot path
+        # GraspState(...) without its Python-level __new__ (tuple.__new__ is what it calls): the
+        # hot path, so every field is given, in order
+        return tuple.__new__(GraspState, (
             theta_r, theta_l, GraspStatus.OK if valid else GraspStatus.OUT_OF_DOMAIN,
             th, d_r, d_l, energy, force, force,
             olx + along_n * ct - h * st, oly + along_n * st + h * ct,
-            energy * curvature, iterations)
+            energy * curvature, iterations))

@@ -88,23 +88,51 @@ def solver_outputs(state: GraspState, stamp: Time, frame_id: str
     return None, None, None
 
 
+class _OutputEncoder:
+    """``solver_output_bytes`` for one frame_id: the constant parts of the three messages (header
+    frame_id, fingertip names, counts, padding) are encoded once, so a message is one ``pack``."""
+
+    __slots__ = ("pose", "pose_block", "disp", "disp_head", "disp_middle")
+
+    def __init__(self, frame_id: str) -> None:
+        self.pose, self.pose_block = cdr.pose_stamped_layout(frame_id)
+        layout, plan = cdr.joint_state_layout(frame_id, FINGERTIP_NAMES, (2, 0, 2))
+        head, position, middle, effort = plan     # up to position, its run, the counts, effort
+        if (position, effort) != (0, 2):
+            raise AssertionError(f"unexpected JointState plan {plan!r}")
+        self.disp, self.disp_head, self.disp_middle = layout, head, middle
+
+    def encode(self, state: GraspState, sec: int, nanosec: int):
+        status = state.status
+        if status is _OK:
+            half = 0.5 * state.theta_obj                 # quaternion_about_z(theta_obj)
+            return (self.pose.pack(cdr.ENCAPSULATION, sec, nanosec, self.pose_block, state.x,
+                                   state.y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)),
+                    self.disp.pack(cdr.ENCAPSULATION, sec, nanosec, self.disp_head, state.d_r,
+                                   state.d_l, self.disp_middle, state.force_r, state.force_l),
+                    cdr.encode_float64(state.energy))
+        if status is _NO_CONTACT:
+            return (None, self.disp.pack(cdr.ENCAPSULATION, sec, nanosec, self.disp_head,
+                                         state.d_r, state.d_l, self.disp_middle, state.force_r,
+                                         state.force_l),
+                    cdr.encode_float64(0.0))
+        return None, None, None
+
+
+_OK, _NO_CONTACT = GraspStatus.OK, GraspStatus.NO_CONTACT
+_output_encoders: dict[str, _OutputEncoder] = {}
+
+
 def solver_output_bytes(state: GraspState, stamp, frame_id: str
                         ) -> tuple[bytes | None, bytes | None, bytes | None]:
     """CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
     potential_energy), None where the node publishes nothing."""
-    status = state.status
-    if status is GraspStatus.OK:
-        sec, nanosec = stamp.sec, stamp.nanosec
-        pose = cdr.pose_stamped_bytes(sec, nanosec, frame_id, state.x, state.y, 0.0,
-                                      *quaternion_about_z(state.theta_obj))
-        disp = cdr.joint_state_bytes(sec, nanosec, frame_id, FINGERTIP_NAMES,
-                                     (state.d_r, state.d_l), (), (state.force_r, state.force_l))
-        return pose, disp, cdr.encode_float64(state.energy)
-    if status is GraspStatus.NO_CONTACT:
-        disp = cdr.joint_state_bytes(stamp.sec, stamp.nanosec, frame_id, FINGERTIP_NAMES,
-                                     (state.d_r, state.d_l), (), (state.force_r, state.force_l))
-        return None, disp, cdr.encode_float64(0.0)
-    return None, None, None
+    encoder = _output_encoders.get(frame_id)
+    if encoder is None:
+        if len(_output_encoders) >= 64:
+            _output_encoders.clear()
+        encoder = _output_encoders[frame_id] = _OutputEncoder(frame_id)
+    return encoder.encode(state, stamp.sec, stamp.nanosec)
 
 
 def grasp_marker_bytes(gripper: TwoFingerGripper, state: GraspState | None, stamp_ns: int,

@@ -62,9 +62,11 @@ class InputCase(enum.Enum):
         return self not in (InputCase.OK, InputCase.NO_CONTACT, InputCase.OTHER_JOINTS)
 
 
-_CASE_OF_STATUS = {GraspStatus.OK: InputCase.OK, GraspStatus.NO_CONTACT: InputCase.NO_CONTACT,
-                   GraspStatus.OUT_OF_DOMAIN: InputCase.OUT_OF_DOMAIN,
-                   GraspStatus.NO_MINIMUM: InputCase.NO_MINIMUM}
+# The per-message path compares members by identity (``is``) with these: a dict keyed by an Enum
+# calls its Python-level __hash__, and ``.value`` is a Python-level property (``_value_`` is the
+# plain attribute behind it).
+_OK, _NO_CONTACT, _OUT_OF_DOMAIN = GraspStatus.OK, GraspStatus.NO_CONTACT, GraspStatus.OUT_OF_DOMAIN
+_CASE_OK, _CASE_NO_CONTACT = InputCase.OK, InputCase.NO_CONTACT
 
 STAMP_BACKWARDS = "stamp went backwards"
 INPUTS_RECEIVED = "inputs received"
@@ -85,6 +87,18 @@ def _names_preview(names, shown: int = 4) -> str:
     """The first few of a JointState's names and how many there are, without copying them all."""
     head = ", ".join(repr(str(n)[:40]) for n in names[:shown])
     return f"[{head}{', ...' if len(names) > shown else ''}] ({len(names)} names)"
+
+
+class _AcceptedNames:
+    """The names of the last JointState that :meth:`JointMapping.angles` found both finger joints
+    in, once each, and where they are: a stream repeats one names list (the decoder even returns
+    the same tuple), so its checks are not redone for every message."""
+
+    __slots__ = ("names", "right", "left")
+
+    def __init__(self) -> None:
+        self.names: tuple | None = None
+        self.right = self.left = 0
 
 
 class InputError(ValueError):
@@ -112,6 +126,8 @@ class JointMapping:
     left_offset: float = 0.0
     min_angle: float = -0.5 * math.pi
     max_angle: float = 0.5 * math.pi
+    _accepted: _AcceptedNames = field(default_factory=_AcceptedNames, init=False, repr=False,
+                                      compare=False)
 
     def __post_init__(self) -> None:
         for side in ("right", "left"):
@@ -131,13 +147,38 @@ class JointMapping:
     def angles(self, msg: JointState) -> tuple[float, float]:
         """(theta_r, theta_l) [rad] from a JointState, or InputError: the single place where
         solver_node and stability_node validate a JointState."""
-        names = msg.name
+        names, position = msg.name, msg.position
+        accepted = self._accepted
+        if names is accepted.names or names == accepted.names:
+            # both finger joints, once each (_finger_indices found so for these names)
+            if len(position) != len(names):
+                raise InputError(InputCase.LENGTH_MISMATCH,
+                                 f"JointState has {len(names)} names but {len(position)} positions")
+            i_r, i_l = accepted.right, accepted.left
+        else:
+            i_r, i_l = self._finger_indices(names, position)
+        p_r, p_l = float(position[i_r]), float(position[i_l])
+        if not (math.isfinite(p_r) and math.isfinite(p_l)):
+            raise InputError(InputCase.NON_FINITE,
+                             f"non-finite finger position(s): right={p_r}, left={p_l}")
+        theta_r = self.right_sign * (p_r - self.right_offset)
+        theta_l = self.left_sign * (p_l - self.left_offset)
+        if not (self.min_angle <= theta_r <= self.max_angle
+                and self.min_angle <= theta_l <= self.max_angle):
+            raise InputError(InputCase.ANGLE_OUT_OF_RANGE,
+                             f"closing angle(s) theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad "
+                             f"outside [{self.min_angle:.6g}, {self.max_angle:.6g}] rad")
+        return theta_r, theta_l
+
+    def _finger_indices(self, names, position) -> tuple[int, int]:
+        """Where the finger joints are in ``names``, or InputError (in the order of the checks:
+        neither finger joint, lengths, one missing, duplicates). Remembers names that pass."""
         has_r, has_l = self.right_joint in names, self.left_joint in names
         if not (has_r or has_l):
             raise InputError(InputCase.OTHER_JOINTS, "names neither finger joint")
-        if len(msg.position) != len(names):
+        if len(position) != len(names):
             raise InputError(InputCase.LENGTH_MISMATCH,
-                             f"JointState has {len(names)} names but {len(msg.position)} positions")
+                             f"JointState has {len(names)} names but {len(position)} positions")
         if not (has_r and has_l):
             missing = self.left_joint if has_r else self.right_joint
             raise InputError(InputCase.MISSING_JOINT, bounded(
@@ -150,19 +191,10 @@ class JointMapping:
                 seen.add(n)
             raise InputError(InputCase.DUPLICATE_JOINT, bounded(
                 f"JointState names {_names_preview(duplicates)} more than once"))
-        p_r, p_l = float(msg.position[names.index(self.right_joint)]), float(
-            msg.position[names.index(self.left_joint)])
-        if not (math.isfinite(p_r) and math.isfinite(p_l)):
-            raise InputError(InputCase.NON_FINITE,
-                             f"non-finite finger position(s): right={p_r}, left={p_l}")
-        theta_r = self.right_sign * (p_r - self.right_offset)
-        theta_l = self.left_sign * (p_l - self.left_offset)
-        if not (self.min_angle <= theta_r <= self.max_angle
-                and self.min_angle <= theta_l <= self.max_angle):
-            raise InputError(InputCase.ANGLE_OUT_OF_RANGE,
-                             f"closing angle(s) theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad "
-                             f"outside [{self.min_angle:.6g}, {self.max_angle:.6g}] rad")
-        return theta_r, theta_l
+        i_r, i_l = names.index(self.right_joint), names.index(self.left_joint)
+        accepted = self._accepted
+        accepted.names, accepted.right, accepted.left = tuple(names), i_r, i_l
+        return i_r, i_l
 
     def positions(self, theta_r: float, theta_l: float) -> list[float]:
         """[right, left] driver positions of model closing angles: the inverse of :meth:`angles`,
@@ -181,7 +213,7 @@ def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
             f"left={mapping.left_joint}:{mapping.left_sign}:{mapping.left_offset!r}")
 
 
-@dataclass
+@dataclass(slots=True)
 class HandleResult:
     """The outcome of one input: its case, the solved state (None if rejected), the messages to
     publish (``solver_outputs``; all None if rejected), whether the case starts a new episode,
@@ -228,7 +260,8 @@ class SolverPipeline:
         """One input: every check (``JointMapping.angles``), the solve, and a guard that nothing
         non-finite is published (then the case is ``NON_FINITE_OUTPUT`` and nothing is)."""
         self.counters[INPUTS_RECEIVED] += 1
-        stamp_ns = stamp_to_ns(msg.header.stamp)
+        stamp = msg.header.stamp
+        stamp_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)     # stamp_to_ns
         try:
             theta_r, theta_l = self.mapping.angles(msg)
         except InputError as error:
@@ -236,29 +269,35 @@ class SolverPipeline:
                 self.counters[error.case.value] += 1
                 return HandleResult(error.case, stamp_ns)
             return self._finish(HandleResult(error.case, stamp_ns, reason=str(error)))
-        restarted = self.last_stamp_ns is not None and stamp_ns < self.last_stamp_ns
+        last_stamp_ns = self.last_stamp_ns
+        restarted = last_stamp_ns is not None and stamp_ns < last_stamp_ns
         if restarted:
             self.counters[STAMP_BACKWARDS] += 1
             self.solver.reset()
         self.last_stamp_ns = stamp_ns
         state = self.last_state = self.solver.solve(theta_r, theta_l)
-        case = _CASE_OF_STATUS[state.status]
+        status = state.status
         reason = ""
-        if case is InputCase.OUT_OF_DOMAIN:
+        if status is _OK:
+            if not _finite_outputs(state):
+                return self._finish(HandleResult(
+                    InputCase.NON_FINITE_OUTPUT, stamp_ns, restarted=restarted,
+                    reason=f"the solution at theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad is "
+                           f"not finite (x={state.x!r}, y={state.y!r}, energy={state.energy!r}): "
+                           "nothing published"))
+            case = _CASE_OK
+        elif status is _NO_CONTACT:
+            case = _CASE_NO_CONTACT
+        elif status is _OUT_OF_DOMAIN:
+            case = InputCase.OUT_OF_DOMAIN
             reason = (f"fingertip outside the model's validity domain (d_r={state.d_r:.6g} m, "
                       f"d_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)")
-        elif case is InputCase.NO_MINIMUM:
+        else:
+            case = InputCase.NO_MINIMUM
             reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
                       f"theta_l={theta_l:.6g} rad: the object is squeezed out")
-        elif case is InputCase.OK and not _finite_outputs(state):
-            return self._finish(HandleResult(
-                InputCase.NON_FINITE_OUTPUT, stamp_ns, restarted=restarted,
-                reason=f"the solution at theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad is not "
-                       f"finite (x={state.x!r}, y={state.y!r}, energy={state.energy!r}): "
-                       "nothing published"))
-        result = HandleResult(case, stamp_ns, state, self.outputs(state, msg.header.stamp),
-                              restarted=restarted, reason=reason)
-        return self._finish(result)
+        return self._finish(HandleResult(case, stamp_ns, state, self.outputs(state, stamp),
+                                         False, restarted, reason))
 
     def outputs(self, state: GraspState, stamp):
         """The published form of ``state``: rclpy messages (:func:`solver_outputs`) here, CDR
@@ -266,9 +305,11 @@ class SolverPipeline:
         return solver_outputs(state, stamp, self.frame_id)
 
     def _finish(self, result: HandleResult) -> HandleResult:
-        self.counters[result.case.value] += 1
-        result.new_episode = result.case is not self.last_case
-        self.last_case = result.case
+        case = result.case
+        self.counters[case._value_] += 1
+        if case is not self.last_case:
+            result.new_episode = True
+            self.last_case = case
         if result.reason:
             result.reason = bounded(result.reason)
             self.last_reason = result.reason
@@ -286,8 +327,11 @@ class SerializedPipeline(SolverPipeline):
 
 def _finite_outputs(state: GraspState) -> bool:
     """Whether every value solver_outputs would publish for a solved ``state`` is finite."""
-    return all(math.isfinite(v) for v in (state.x, state.y, state.theta_obj, state.d_r, state.d_l,
-                                          state.energy, state.force_r, state.force_l))
+    values = (state.x, state.y, state.theta_obj, state.d_r, state.d_l, state.energy,
+              state.force_r, state.force_l)
+    # a NaN or infinite term makes the sum non-finite, so a finite sum settles it in one call;
+    # only a non-finite one (or an overflow of finite terms) needs the terms checked one by one
+    return math.isfinite(sum(values)) or all(math.isfinite(v) for v in values)
 
 
 @dataclass(frozen=True)
