@@ -193,7 +193,11 @@ class QuasiStaticSolver:
 
     def solve(self, theta_r: float, theta_l: float) -> GraspState:
         """The quasi-static grasp for finger angles ``theta_r, theta_l`` [rad] (closing positive)."""
-        if not (isinstance(theta_r, (int, float)) and isinstance(theta_l, (int, float))
+        # This runs for every solver_node input, mostly on a cold cache, where each builtin it
+        # calls costs about a microsecond: so the class test before isinstance, comparisons
+        # instead of abs, min and max, and no range object.
+        if not ((theta_r.__class__ is float or isinstance(theta_r, (int, float)))
+                and (theta_l.__class__ is float or isinstance(theta_l, (int, float)))
                 and math.isfinite(theta_r) and math.isfinite(theta_l)):
             raise ValueError(f"finger angles must be finite numbers, got "
                              f"theta_r={theta_r!r}, theta_l={theta_l!r}")
@@ -211,8 +215,10 @@ class QuasiStaticSolver:
         warm = self._theta is not None
         start = self._theta if warm else math.atan2(dy, dx)
         th = start
-        max_step = self.max_step
-        for iteration in range(1, self.max_iterations + 1):
+        max_step, tolerance, max_iterations = self.max_step, self.tolerance, self.max_iterations
+        iteration = 0
+        while iteration < max_iterations:
+            iteration += 1
             ct, st = cos(th), sin(th)
             dxc, dys = dx * ct, dy * st
             total = span - dxc - dys
@@ -226,28 +232,36 @@ class QuasiStaticSolver:
             slope = 3.0 * u - 2.0 * v                                   # d log U* / d theta
             curvature = 3.0 * ((dxc + dys) / total - u * u) + 2.0 + 2.0 * v * v
             step = -slope / curvature if curvature > 0.0 else -math.copysign(max_step, slope)
-            if abs(step) < self.tolerance and curvature > 0.0:
-                if warm and abs(th - start) > self.max_tracking_jump:
+            if -tolerance < step < tolerance and curvature > 0.0:      # abs(step) < tolerance
+                jump = th - start
+                if warm and (jump > self.max_tracking_jump or jump < -self.max_tracking_jump):
                     break
-                return self._state(theta_r, theta_l, th, total, cos_r, cos_l, c_sum,
+                return self._state(theta_r, theta_l, th, ct, st, total, cos_r, cos_l, c_sum,
                                    curvature, olx, oly, iteration)
-            th += max(-max_step, min(max_step, step))
+            if not step < max_step:          # th += max(-max_step, min(max_step, step))
+                step = max_step
+            if not step > -max_step:
+                step = -max_step
+            th += step
         self._theta = None
         return GraspState(theta_r, theta_l, GraspStatus.NO_MINIMUM, d_r=NAN, d_l=NAN, energy=NAN,
                           force_r=NAN, force_l=NAN, iterations=iteration)
 
-    def _state(self, theta_r, theta_l, th, total, cos_r, cos_l, c_sum, curvature,
+    def _state(self, theta_r, theta_l, th, ct, st, total, cos_r, cos_l, c_sum, curvature,
                olx, oly, iterations) -> GraspState:
+        """The state at the minimum ``th`` (``ct, st``: its cos and sin)."""
         self._theta = th
         a = self._radius
         d_r = total * cos_r / c_sum
         d_l = total * cos_l / c_sum
         force = self._stiffness * total * total / (c_sum * c_sum)
         energy = force * total / 3.0
-        valid = (d_r < a and d_l < a
-                 and abs(th - theta_r) <= math.atan2(a - d_r, math.sqrt(2.0 * a * d_r - d_r * d_r))
-                 and abs(th + theta_l) <= math.atan2(a - d_l, math.sqrt(2.0 * a * d_l - d_l * d_l)))
-        ct, st = math.cos(th), math.sin(th)
+        valid = d_r < a and d_l < a
+        if valid:       # each face tilt |phi| within atan2(a - d, sqrt(2ad - d^2))
+            limit_r = math.atan2(a - d_r, math.sqrt(2.0 * a * d_r - d_r * d_r))
+            limit_l = math.atan2(a - d_l, math.sqrt(2.0 * a * d_l - d_l * d_l))
+            phi_r, phi_l = th - theta_r, th + theta_l
+            valid = -limit_r <= phi_r <= limit_r and -limit_l <= phi_l <= limit_l
         w, h = self._offset
         along_n = a - d_l + w
         # GraspState(...) without its Python-level __new__ (tuple.__new__ is what it calls): the

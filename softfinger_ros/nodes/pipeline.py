@@ -157,7 +157,9 @@ class JointMapping:
             i_r, i_l = accepted.right, accepted.left
         else:
             i_r, i_l = self._finger_indices(names, position)
-        p_r, p_l = float(position[i_r]), float(position[i_l])
+        p_r, p_l = position[i_r], position[i_l]
+        if not (p_r.__class__ is float and p_l.__class__ is float):    # float() only if needed
+            p_r, p_l = float(p_r), float(p_l)
         if not (math.isfinite(p_r) and math.isfinite(p_l)):
             raise InputError(InputCase.NON_FINITE,
                              f"non-finite finger position(s): right={p_r}, left={p_l}")
@@ -261,7 +263,10 @@ class SolverPipeline:
         non-finite is published (then the case is ``NON_FINITE_OUTPUT`` and nothing is)."""
         self.counters[INPUTS_RECEIVED] += 1
         stamp = msg.header.stamp
-        stamp_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)     # stamp_to_ns
+        sec, nanosec = stamp.sec, stamp.nanosec
+        stamp_ns = sec * 1_000_000_000 + nanosec                            # stamp_to_ns ...
+        if stamp_ns.__class__ is not int:                                   # ... int() if needed
+            stamp_ns = int(sec) * 1_000_000_000 + int(nanosec)
         try:
             theta_r, theta_l = self.mapping.angles(msg)
         except InputError as error:
@@ -327,11 +332,13 @@ class SerializedPipeline(SolverPipeline):
 
 def _finite_outputs(state: GraspState) -> bool:
     """Whether every value solver_outputs would publish for a solved ``state`` is finite."""
-    values = (state.x, state.y, state.theta_obj, state.d_r, state.d_l, state.energy,
-              state.force_r, state.force_l)
-    # a NaN or infinite term makes the sum non-finite, so a finite sum settles it in one call;
-    # only a non-finite one (or an overflow of finite terms) needs the terms checked one by one
-    return math.isfinite(sum(values)) or all(math.isfinite(v) for v in values)
+    # A NaN or infinite term makes the sum non-finite, so a finite sum settles it in one call;
+    # only a non-finite one (or an overflow of finite terms) needs the terms checked one by one.
+    if math.isfinite(state.x + state.y + state.theta_obj + state.d_r + state.d_l + state.energy
+                     + state.force_r + state.force_l):
+        return True
+    return all(math.isfinite(v) for v in (state.x, state.y, state.theta_obj, state.d_r,
+                                          state.d_l, state.energy, state.force_r, state.force_l))
 
 
 @dataclass(frozen=True)
