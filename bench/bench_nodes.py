@@ -49,7 +49,8 @@ ROOT = Path(__file__).resolve().parents[1]
 POSE_TOPICS = {"solver": "/solver/object_pose", "solver_messages": "/solver_messages/object_pose",
                "solver_nomarkers": "/solver_nomarkers/object_pose",
                "relay": "/relay/object_pose", "relay3": "/relay3/object_pose",
-               "rawrelay": "/rawrelay/object_pose", "rawrelay3": "/rawrelay3/object_pose"}
+               "rawrelay": "/rawrelay/object_pose", "rawrelay3": "/rawrelay3/object_pose",
+               "rawsolve3": "/rawsolve3/object_pose"}
 CLOCK_TICK = os.sysconf("SC_CLK_TCK")
 FINGERTIPS = ("right_fingertip", "left_fingertip")
 
@@ -60,25 +61,30 @@ FINGERTIPS = ("right_fingertip", "left_fingertip")
 def relay_node(kind: str):
     """``relay``: JointState -> PoseStamped; ``relay3``: -> PoseStamped, JointState, Float64;
     ``rawrelay``: CDR bytes -> PoseStamped CDR bytes; ``rawrelay3``: CDR bytes -> the three
-    outputs' CDR bytes. Same QoS as solver_node (rclpy must be initialised)."""
+    outputs' CDR bytes; ``rawsolve3``: rawrelay3 that publishes the bare solve of the angles
+    (``QuasiStaticSolver.solve`` on position[0], position[1]: no checks, counters, status or
+    markers). Same QoS as solver_node (rclpy must be initialised)."""
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
     from softfinger_ros import cdr
+    from softfinger_ros.gripper import QuasiStaticSolver
     from softfinger_ros.nodes.solver_node import OUTPUT_QOS, input_qos
+    from softfinger_ros.params import paper_gripper
 
     class Relay(Node):
         def __init__(self):
             super().__init__(kind, namespace=f"/{kind}")
             self.pose_pub = self.create_publisher(PoseStamped, "object_pose", OUTPUT_QOS)
-            if kind in ("relay3", "rawrelay3"):
+            if kind in ("relay3", "rawrelay3", "rawsolve3"):
                 self.disp_pub = self.create_publisher(JointState, "fingertip_displacements",
                                                       OUTPUT_QOS)
                 self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
             callback = {"relay": self.on_msg, "relay3": self.on_msg3, "rawrelay": self.on_raw,
-                        "rawrelay3": self.on_raw3}[kind]
+                        "rawrelay3": self.on_raw3, "rawsolve3": self.on_rawsolve3}[kind]
+            self.solve = QuasiStaticSolver(paper_gripper()).solve
             self.create_subscription(JointState, "/joint_states", callback, input_qos(1000),
                                      raw=kind.startswith("raw"))
 
@@ -120,6 +126,17 @@ def relay_node(kind: str):
             self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, "gripper_base", FINGERTIPS,
                                                         (p[0], p[1]), (), (p[0], p[1])))
             self.energy_pub.publish(cdr.encode_float64(p[0]))
+
+        def on_rawsolve3(self, data):
+            msg = cdr.decode_joint_state(data)
+            sec, nanosec = msg.header.stamp
+            p = msg.position
+            s = self.solve(p[0], p[1])
+            self.pose_pub.publish(cdr.pose_stamped_bytes(sec, nanosec, "gripper_base", s.x, s.y,
+                                                         0.0, 0.0, 0.0, s.theta_obj, 1.0))
+            self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, "gripper_base", FINGERTIPS,
+                                                        (s.d_r, s.d_l), (), (s.force_r, s.force_l)))
+            self.energy_pub.publish(cdr.encode_float64(s.energy))
 
     return Relay()
 
@@ -498,7 +515,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="role")
     p = sub.add_parser("relay")
-    p.add_argument("--kind", default="relay", choices=("relay", "relay3", "rawrelay", "rawrelay3"))
+    p.add_argument("--kind", default="relay", choices=("relay", "relay3", "rawrelay", "rawrelay3", "rawsolve3"))
     p.add_argument("--executor", default="events")
     p = sub.add_parser("stability")
     p.add_argument("--executor", default="events")
@@ -523,8 +540,8 @@ def main(argv=None) -> None:
     parser.add_argument("--duration", type=float, default=5.0, help="[s] of 3k and loaded runs")
     parser.add_argument("--cpu-duration", type=float, default=10.0)
     parser.add_argument("--cpu-members", default="solver,solver_messages,relay3,rawrelay3",
-                        help="members of the cpu section (relay3 among them); also "
-                             "solver_nomarkers: solver_node with marker_rate 0")
+                        help="members of the cpu section; also solver_nomarkers (solver_node "
+                             "with marker_rate 0) and rawsolve3 (rawrelay3 + the bare solve)")
     parser.add_argument("--sweep", default="1000,2000,3000,4000,5000,6000")
     parser.add_argument("--sweep-duration", type=float, default=4.0)
     parser.add_argument("--callback-messages", type=int, default=2000,
