@@ -90,15 +90,15 @@ def _names_preview(names, shown: int = 4) -> str:
 
 
 class _AcceptedNames:
-    """The names of the last JointState that :meth:`JointMapping.angles` found both finger joints
-    in, once each, and where they are: a stream repeats one names list (the decoder even returns
-    the same tuple), so its checks are not redone for every message."""
+    """``last``: (names, index of the right finger joint, of the left one) of the last JointState
+    in which :meth:`JointMapping.angles` found both finger joints, once each. A stream repeats one
+    names list (the decoder even returns the same tuple), so its checks are not redone for every
+    message. One attribute, replaced whole, so a reader never sees names with other indices."""
 
-    __slots__ = ("names", "right", "left")
+    __slots__ = ("last",)
 
     def __init__(self) -> None:
-        self.names: tuple | None = None
-        self.right = self.left = 0
+        self.last: tuple = (None, 0, 0)
 
 
 class InputError(ValueError):
@@ -148,13 +148,12 @@ class JointMapping:
         """(theta_r, theta_l) [rad] from a JointState, or InputError: the single place where
         solver_node and stability_node validate a JointState."""
         names, position = msg.name, msg.position
-        accepted = self._accepted
-        if names is accepted.names or names == accepted.names:
+        accepted, i_r, i_l = self._accepted.last
+        if names is accepted or names == accepted:
             # both finger joints, once each (_finger_indices found so for these names)
             if len(position) != len(names):
                 raise InputError(InputCase.LENGTH_MISMATCH,
                                  f"JointState has {len(names)} names but {len(position)} positions")
-            i_r, i_l = accepted.right, accepted.left
         else:
             i_r, i_l = self._finger_indices(names, position)
         p_r, p_l = position[i_r], position[i_l]
@@ -194,8 +193,7 @@ class JointMapping:
             raise InputError(InputCase.DUPLICATE_JOINT, bounded(
                 f"JointState names {_names_preview(duplicates)} more than once"))
         i_r, i_l = names.index(self.right_joint), names.index(self.left_joint)
-        accepted = self._accepted
-        accepted.names, accepted.right, accepted.left = tuple(names), i_r, i_l
+        self._accepted.last = (tuple(names), i_r, i_l)
         return i_r, i_l
 
     def positions(self, theta_r: float, theta_l: float) -> list[float]:
@@ -264,9 +262,9 @@ class SolverPipeline:
         self.counters[INPUTS_RECEIVED] += 1
         stamp = msg.header.stamp
         sec, nanosec = stamp.sec, stamp.nanosec
-        stamp_ns = sec * 1_000_000_000 + nanosec                            # stamp_to_ns ...
-        if stamp_ns.__class__ is not int:                                   # ... int() if needed
-            stamp_ns = int(sec) * 1_000_000_000 + int(nanosec)
+        if not (sec.__class__ is int and nanosec.__class__ is int):        # int() only if needed
+            sec, nanosec = int(sec), int(nanosec)
+        stamp_ns = sec * 1_000_000_000 + nanosec                            # stamp_to_ns
         try:
             theta_r, theta_l = self.mapping.angles(msg)
         except InputError as error:
@@ -297,7 +295,7 @@ class SolverPipeline:
             case = InputCase.OUT_OF_DOMAIN
             reason = (f"fingertip outside the model's validity domain (d_r={state.d_r:.6g} m, "
                       f"d_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)")
-        else:
+        else:                                   # GraspStatus.NO_MINIMUM, the last one
             case = InputCase.NO_MINIMUM
             reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
                       f"theta_l={theta_l:.6g} rad: the object is squeezed out")
