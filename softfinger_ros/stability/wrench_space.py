@@ -266,8 +266,11 @@ def _unmerged_hull(coordinates: np.ndarray, options: str = "Q0") -> ConvexHull |
         hull = ConvexHull(coordinates, qhull_options=options)
     except QhullError:
         return None
-    beyond = (hull.equations[:, :-1] @ coordinates.T).max(axis=1) + hull.equations[:, -1]
-    return hull if beyond.max() <= UNMERGED_TOLERANCE else None
+    for start in range(0, len(hull.equations), 2048):     # blocks: no 20 MB temporaries
+        block = hull.equations[start:start + 2048]
+        if ((block[:, :-1] @ coordinates.T).max(axis=1) + block[:, -1]).max() > UNMERGED_TOLERANCE:
+            return None
+    return hull
 
 
 _SHRINK_CACHE: dict[tuple[int, int], np.ndarray] = {}
