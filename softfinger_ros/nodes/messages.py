@@ -104,19 +104,15 @@ class _OutputEncoder:
 
     def encode(self, state: GraspState, sec: int, nanosec: int):
         status = state.status
-        if status is _OK:
-            half = 0.5 * state.theta_obj                 # quaternion_about_z(theta_obj)
-            return (self.pose.pack(cdr.ENCAPSULATION, sec, nanosec, self.pose_block, state.x,
-                                   state.y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)),
-                    self.disp.pack(cdr.ENCAPSULATION, sec, nanosec, self.disp_head, state.d_r,
-                                   state.d_l, self.disp_middle, state.force_r, state.force_l),
-                    cdr.encode_float64(state.energy))
+        if status is not _OK and status is not _NO_CONTACT:
+            return None, None, None
+        disp = self.disp.pack(cdr.ENCAPSULATION, sec, nanosec, self.disp_head, state.d_r,
+                              state.d_l, self.disp_middle, state.force_r, state.force_l)
         if status is _NO_CONTACT:
-            return (None, self.disp.pack(cdr.ENCAPSULATION, sec, nanosec, self.disp_head,
-                                         state.d_r, state.d_l, self.disp_middle, state.force_r,
-                                         state.force_l),
-                    cdr.encode_float64(0.0))
-        return None, None, None
+            return None, disp, cdr.encode_float64(0.0)
+        pose = self.pose.pack(cdr.ENCAPSULATION, sec, nanosec, self.pose_block, state.x, state.y,
+                              0.0, *quaternion_about_z(state.theta_obj))
+        return pose, disp, cdr.encode_float64(state.energy)
 
 
 _OK, _NO_CONTACT = GraspStatus.OK, GraspStatus.NO_CONTACT
