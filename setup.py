@@ -30,7 +30,7 @@ setup(
             "stability_node = softfinger_ros.nodes.stability_node:main",
             "manipulation_node = softfinger_ros.nodes.manipulation_node:main",
             "gripper_sim = softfinger_ros.nodes.gripper_sim:main",
-            "softfinger = softfinger_ros.cli:main",
+            "softfinger = softfinger_ros.tools.cli:main",
         ],
     },
 )

@@ -19,9 +19,9 @@ import time
 import numpy as np
 from scipy import optimize
 
-from softfinger_ros.gripper import QuasiStaticSolver
-from softfinger_ros.manipulation import DEFAULT_MAX_STEP, OrientationPlanner
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.core.orientation_planner import DEFAULT_MAX_STEP, OrientationPlanner
+from softfinger_ros.core.paper_parameters import paper_gripper
 
 FORCE = 30.0
 

@@ -69,10 +69,10 @@ def relay_node(kind: str):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
-    from softfinger_ros import cdr
-    from softfinger_ros.gripper import QuasiStaticSolver
+    from softfinger_ros.io import cdr
+    from softfinger_ros.core.gripper import QuasiStaticSolver
     from softfinger_ros.nodes.solver_node import OUTPUT_QOS, input_qos
-    from softfinger_ros.params import paper_gripper
+    from softfinger_ros.core.paper_parameters import paper_gripper
 
     class Relay(Node):
         def __init__(self):
@@ -182,7 +182,7 @@ def run_feeder(rate: float, duration: float, subscribers: int) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from softfinger_ros import cdr
+    from softfinger_ros.io import cdr
 
     rclpy.init()
     node = rclpy.create_node("feeder")
@@ -282,7 +282,7 @@ def run_busy() -> None:
 
 def _swing_messages(count: int, first: int) -> list[bytes]:
     """The feeder's CDR JointStates (its swing at 1 kHz), stamps 1 ms apart from message ``first``."""
-    from softfinger_ros import cdr
+    from softfinger_ros.io import cdr
 
     names = ("right_finger_joint", "left_finger_joint")
     close, amp, w = math.radians(8.0), math.radians(20.0), 2 * math.pi * 0.25
@@ -305,8 +305,8 @@ def run_callback(messages: int, passes: int) -> None:
 
     import rclpy
 
-    from softfinger_ros import cdr
-    from softfinger_ros.nodes.pipeline import SerializedPipeline
+    from softfinger_ros.io import cdr
+    from softfinger_ros.logic.solver_pipeline import SerializedPipeline
     from softfinger_ros.nodes.solver_node import SolverNode
 
     rclpy.init(args=["x", "--ros-args", "--log-level", "error"])

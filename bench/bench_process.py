@@ -33,8 +33,8 @@ TARGET = 20_000     # input JointState messages per second (issue 4)
 
 
 def _make(path: Path, minutes: float, rate: float) -> tuple[int, float]:
-    from softfinger_ros.bag.swing_bag import make_swing_bag
-    from softfinger_ros.swing import swing_sequence
+    from softfinger_ros.tools.make_bag import make_swing_bag
+    from softfinger_ros.core.swing import swing_sequence
     # the first swing takes 3 s after the 0.9 s hold and close, every further one 4 s
     swings = max(1, math.ceil((minutes * 60.0 - 3.9) / 4.0) + 1)
     count = make_swing_bag(path, rate_hz=rate, swings=swings)
@@ -43,7 +43,7 @@ def _make(path: Path, minutes: float, rate: float) -> tuple[int, float]:
 
 
 def _phase_process(bag: Path, out: Path, trace: bool, params: Path | None = None) -> dict:
-    from softfinger_ros.bag.process import process_bag
+    from softfinger_ros.tools.process import process_bag
     if trace:
         import tracemalloc
         tracemalloc.start()

@@ -14,10 +14,10 @@ import time
 
 from scipy import optimize
 
-from softfinger_ros.fingertip import quadrature_energy
-from softfinger_ros.gripper import QuasiStaticSolver
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.swing import swing_sequence
+from softfinger_ros.core.fingertip import quadrature_energy
+from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.swing import swing_sequence
 
 
 def paper_style_step(gripper, theta_r, theta_l, start):

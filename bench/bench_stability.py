@@ -24,14 +24,14 @@ import time
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from softfinger_ros.gripper import QuasiStaticSolver
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.stability.grasp import StabilityParams, evaluate_grasp, wrench_vertices
-from softfinger_ros.stability.paper_example import (EXPONENTS, SECOND_CONTACT_AS_PRINTED,
+from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.stability.grasp import StabilityParams, evaluate_grasp, wrench_vertices
+from softfinger_ros.core.stability.paper_example import (EXPONENTS, SECOND_CONTACT_AS_PRINTED,
                                                     SECOND_CONTACT_BALANCED,
                                                     table_one_wrench_vertices)
-from softfinger_ros.stability.wrench_space import polyhedron_seed, wrench_index
-from softfinger_ros.swing import swing_sequence
+from softfinger_ros.core.stability.wrench_space import polyhedron_seed, wrench_index
+from softfinger_ros.core.swing import swing_sequence
 
 
 def timed(fn):

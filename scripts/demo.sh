@@ -3,10 +3,10 @@
 # them, records their outputs, prints the per-phase table and writes the plots (out/pipeline/);
 # then closes the loop with gripper_sim + manipulation_node: a 30 N grasp and orientation goals
 # (goal against achieved, manipulation.png).
-# Sets up ./.venv on first use. Extra arguments go to `python -m softfinger_ros.pipeline`
+# Sets up ./.venv on first use. Extra arguments go to `python -m softfinger_ros.tools.demo`
 # (--bag BAG for your own bag, --out DIR, --params-file YAML, --rate R, --no-manipulation; see --help).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
 cd "$ROOT"
-exec python -m softfinger_ros.pipeline "$@"
+exec python -m softfinger_ros.tools.demo "$@"

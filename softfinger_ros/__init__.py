@@ -2,10 +2,10 @@
 
 The core (``fingertip``, ``gripper``, ``params``, ``swing``) is ROS-agnostic and SI throughout.
 """
-from .fingertip import HemisphericalFingertip, quadrature_energy
-from .gripper import GraspState, GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from .params import paper_gripper
-from .swing import SwingSequence, swing_sequence
+from softfinger_ros.core.fingertip import HemisphericalFingertip, quadrature_energy
+from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.swing import SwingSequence, swing_sequence
 
 __all__ = ["HemisphericalFingertip", "quadrature_energy", "GraspState", "GraspStatus",
            "QuasiStaticSolver", "TwoFingerGripper", "paper_gripper", "SwingSequence",

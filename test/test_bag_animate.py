@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from softfinger_ros.bag import animate, schemas
-from softfinger_ros.bag.writer import BagWriter
-from softfinger_ros.cli import main
-from softfinger_ros.grasp_markers import MarkerStyle
-from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.nodes.messages import grasp_marker_bytes
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.tools import animate
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.tools.cli import main
+from softfinger_ros.core.grasp_markers import MarkerStyle
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.core.paper_parameters import paper_gripper
 
 GRIPPER = paper_gripper()
 A, L = GRIPPER.fingertip.radius, GRIPPER.finger_length
@@ -33,9 +34,9 @@ def swing_states():
 
 def write_marker_bag(path, states, topics=("/gripper/grasp_markers",)):
     with BagWriter(path) as bag:
-        bag.add_topic("/joint_states", schemas.JOINT_STATE)
+        bag.add_topic("/joint_states", msg_schemas.JOINT_STATE)
         for topic in topics:
-            bag.add_topic(topic, schemas.MARKER_ARRAY)
+            bag.add_topic(topic, msg_schemas.MARKER_ARRAY)
         for k, state in enumerate(states):
             for topic in topics:
                 bag.write(topic, grasp_marker_bytes(GRIPPER, state, 1000 + k, "gripper_base", STYLE),

@@ -11,17 +11,17 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from softfinger_ros import cdr
-from softfinger_ros.bag import schemas
-from softfinger_ros.bag.process import process_bag
-from softfinger_ros.bag.qos import QosProfile, dump_profiles, parse_profiles
-from softfinger_ros.bag.reader import BagReader, BagTruncated
-from softfinger_ros.bag.swing_bag import DEFAULT_START_NS, make_swing_bag
-from softfinger_ros.bag.writer import BagWriter
-from softfinger_ros.cli import main
-from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.swing import swing_sequence
+from softfinger_ros.io import cdr
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.tools.process import process_bag
+from softfinger_ros.io.qos_yaml import QosProfile, dump_profiles, parse_profiles
+from softfinger_ros.io.bag_reader import BagReader, BagTruncated
+from softfinger_ros.tools.make_bag import DEFAULT_START_NS, make_swing_bag
+from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.tools.cli import main
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.swing import swing_sequence
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = ROOT / "bags" / "swing_sequence.mcap"
@@ -65,7 +65,7 @@ def test_bundled_bag_read_by_rosbags_has_the_swing_sequence():
     for i, (topic, log_time, msg) in enumerate(messages):
         stamp = DEFAULT_START_NS + round(seq.t[i] * 1e9)
         assert topic == "/joint_states" and log_time == stamp
-        assert msg.__msgtype__ == schemas.JOINT_STATE
+        assert msg.__msgtype__ == msg_schemas.JOINT_STATE
         assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamp
         assert list(msg.name) == list(JOINTS)
         assert list(msg.position) == [seq.theta_r[i], seq.theta_l[i]]
@@ -75,12 +75,12 @@ def test_bundled_bag_read_by_mcap_has_rosbag2s_records():
     header, summary, metadata, messages = mcap_decoded(BUNDLED)
     assert header.profile == "ros2"
     [schema] = summary.schemas.values()
-    assert (schema.name, schema.encoding) == (schemas.JOINT_STATE, "ros2msg")
-    assert schema.data.decode() == schemas.definition(schemas.JOINT_STATE)
+    assert (schema.name, schema.encoding) == (msg_schemas.JOINT_STATE, "ros2msg")
+    assert schema.data.decode() == msg_schemas.definition(msg_schemas.JOINT_STATE)
     [channel] = summary.channels.values()
     assert (channel.topic, channel.message_encoding) == ("/joint_states", "cdr")
     assert parse_profiles(channel.metadata["offered_qos_profiles"]) == [QosProfile()]
-    assert channel.metadata["topic_type_hash"] == schemas.TYPE_HASHES[schemas.JOINT_STATE]
+    assert channel.metadata["topic_type_hash"] == msg_schemas.TYPE_HASHES[msg_schemas.JOINT_STATE]
     assert summary.statistics.message_count == len(messages)
     assert all(log == pub for _, _, log, pub, _ in messages)
     assert messages[5][4].position[0] == pytest.approx(messages[5][4].position[1])
@@ -153,9 +153,9 @@ def test_process_output_read_by_mcap_has_types_and_metadata(tmp_path):
     process_bag(BUNDLED, out)
     _, summary, metadata, messages = mcap_decoded(out)
     types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
-    assert types == {"/object_pose": schemas.POSE_STAMPED, "/fingertip_displacements": schemas.JOINT_STATE,
-                     "/potential_energy": schemas.FLOAT64, "/solver_status": schemas.DIAGNOSTIC_ARRAY,
-                     "/diagnostics": schemas.DIAGNOSTIC_ARRAY, "/grasp_markers": schemas.MARKER_ARRAY}
+    assert types == {"/object_pose": msg_schemas.POSE_STAMPED, "/fingertip_displacements": msg_schemas.JOINT_STATE,
+                     "/potential_energy": msg_schemas.FLOAT64, "/solver_status": msg_schemas.DIAGNOSTIC_ARRAY,
+                     "/diagnostics": msg_schemas.DIAGNOSTIC_ARRAY, "/grasp_markers": msg_schemas.MARKER_ARRAY}
     meta = yaml.safe_load(metadata["rosbag2"]["serialized_metadata"])
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
     assert counts == {t: sum(1 for m in messages if m[0] == t) for t in types}
@@ -202,7 +202,7 @@ def test_console_script_runs(tmp_path):
 
 # ---- bad input -------------------------------------------------------------------------------
 
-def _joint_bag(path, messages, type_name=schemas.JOINT_STATE, chunk_size=1 << 20, compression="zstd",
+def _joint_bag(path, messages, type_name=msg_schemas.JOINT_STATE, chunk_size=1 << 20, compression="zstd",
                definition=None):
     """messages: (log_time, names, positions)."""
     with BagWriter(path, compression=compression, chunk_size=chunk_size) as bag:
@@ -346,7 +346,7 @@ def test_corrupted_chunk_is_reported_and_the_chunks_before_it_processed(tmp_path
 def test_malformed_message_names_the_file_and_keeps_what_precedes_it(tmp_path, capsys):
     bag, out = tmp_path / "garbled.mcap", tmp_path / "out.mcap"
     with BagWriter(bag) as writer:
-        writer.add_topic("/joint_states", schemas.JOINT_STATE)
+        writer.add_topic("/joint_states", msg_schemas.JOINT_STATE)
         for i in range(3):
             header = cdr.Header(cdr.Time(1, i), "")
             writer.write("/joint_states", cdr.encode_joint_state(
@@ -392,7 +392,7 @@ def test_lean_add_message_writes_what_mcaps_writer_writes(tmp_path, compression)
 
     from mcap.writer import Writer
 
-    from softfinger_ros.bag.writer import COMPRESSIONS, _McapWriter
+    from softfinger_ros.io.bag_writer import COMPRESSIONS, _McapWriter
 
     def write(cls):
         buf = io.BytesIO()
@@ -420,8 +420,8 @@ def test_info_of_a_cut_bag_reports_what_it_read_and_fails(tmp_path, capsys):
 
 def test_reading_writing_and_processing_never_import_rclpy():
     code = ("import sys\n"
-            "import softfinger_ros.bag.process, softfinger_ros.bag.info, softfinger_ros.bag.plot\n"
-            "import softfinger_ros.bag.swing_bag, softfinger_ros.cli\n"
+            "import softfinger_ros.tools.process, softfinger_ros.tools.info, softfinger_ros.tools.plot\n"
+            "import softfinger_ros.tools.make_bag, softfinger_ros.tools.cli\n"
             "assert 'rclpy' not in sys.modules, sorted(m for m in sys.modules if 'rclpy' in m)\n")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 
@@ -444,8 +444,8 @@ def test_process_streams_in_bounded_memory(tmp_path):
 def test_params_file_sections_match_nodes_as_ros_does(tmp_path):
     """process reads a params file's sections the way rcl matches them to /solver_node and
     /stability_node: wildcards, plain names in the root namespace, later sections win."""
-    from softfinger_ros.bag.process import load_parameters
-    from softfinger_ros.nodes.params_file import section_matches
+    from softfinger_ros.tools.process import load_parameters
+    from softfinger_ros.logic.params_file import section_matches
 
     assert section_matches("/**", "/solver_node") and section_matches("solver_node", "/solver_node")
     assert section_matches("/**/solver_node", "/solver_node")

@@ -15,9 +15,9 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from softfinger_ros import cdr
-from softfinger_ros.bag.process import process_bag
-from softfinger_ros.bag.reader import BagReader
+from softfinger_ros.io import cdr
+from softfinger_ros.tools.process import process_bag
+from softfinger_ros.io.bag_reader import BagReader
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = ROOT / "bags" / "swing_sequence.mcap"
@@ -176,16 +176,16 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
 
 
 def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs):
-    from softfinger_ros.bag import schemas
-    from softfinger_ros.bag.qos import QosProfile, parse_profiles
-    from softfinger_ros.bag.writer import BagWriter
+    from softfinger_ros.io import msg_schemas
+    from softfinger_ros.io.qos_yaml import QosProfile, parse_profiles
+    from softfinger_ros.io.bag_writer import BagWriter
 
     bag = tmp_path / "latched.mcap"
     latched = QosProfile(history="keep_last", depth=1, reliability="reliable",
                          durability="transient_local")
     with BagWriter(bag) as writer:
-        writer.add_topic("/latched", schemas.FLOAT64, [latched])
-        writer.add_topic("/other", schemas.FLOAT64)
+        writer.add_topic("/latched", msg_schemas.FLOAT64, [latched])
+        writer.add_topic("/other", msg_schemas.FLOAT64)
         for i in range(20):
             writer.write("/latched", cdr.encode_float64(float(i)), 10**9 + i * 10**7)
             writer.write("/other", cdr.encode_float64(-1.0), 10**9 + i * 10**7 + 1)
@@ -205,7 +205,7 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
 
 
 def test_pipeline_main_command(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "softfinger_ros.pipeline", "--out", str(tmp_path),
+    result = subprocess.run([sys.executable, "-m", "softfinger_ros.tools.demo", "--out", str(tmp_path),
                              "--rate", "4"], capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-2000:] + result.stdout[-1500:]
     out = result.stdout
@@ -227,23 +227,23 @@ def test_pipeline_main_command(tmp_path):
 
 
 def test_pipeline_main_command_fails_in_one_line_on_a_bad_bag(tmp_path, capsys):
-    from softfinger_ros.pipeline import main
+    from softfinger_ros.tools.demo import main
 
     missing = tmp_path / "missing.mcap"
     assert main(["--bag", str(missing), "--out", str(tmp_path / "out")]) == 1
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and err.startswith("softfinger_ros.pipeline: error: ")
+    assert err.count("\n") == 0 and err.startswith("softfinger_ros.tools.demo: error: ")
     assert str(missing) in err and "cannot open" in err
 
 
 def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
     from mcap_ros2._dynamic import serialize_dynamic
 
-    from softfinger_ros.bag import schemas
-    from softfinger_ros.bag.writer import BagWriter
+    from softfinger_ros.io import msg_schemas
+    from softfinger_ros.io.bag_writer import BagWriter
 
     imu = "sensor_msgs/msg/Imu"
-    definition, type_hash = schemas.installed_schema(imu)
+    definition, type_hash = msg_schemas.installed_schema(imu)
     assert type_hash.startswith("RIHS01_") and definition.count("\nMSG: ") == 4
     encode = serialize_dynamic(imu, definition)[imu]
     bag = tmp_path / "imu.mcap"

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from softfinger_ros import cdr
-from softfinger_ros.bag import schemas
-from softfinger_ros.bag.writer import BagWriter
+from softfinger_ros.io import cdr
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.io.bag_writer import BagWriter
 
 BIN = Path(sys.executable).parent
 JOINTS = ("right_finger_joint", "left_finger_joint")
@@ -76,7 +76,7 @@ def counter(ros):
 def _bag(path, count, topic="/joint_states", rate_hz=200.0):
     """``count`` JointStates on ``topic``; header.stamp.nanosec is the message's index."""
     with BagWriter(path) as bag:
-        bag.add_topic(topic, schemas.JOINT_STATE)
+        bag.add_topic(topic, msg_schemas.JOINT_STATE)
         for i in range(count):
             t = 10**9 + round(i * 1e9 / rate_hz)
             bag.write(topic, cdr.encode_joint_state(cdr.JointState(
@@ -111,7 +111,7 @@ def test_ten_plays_into_a_running_solver_node_lose_nothing(tmp_path, ros, counte
     from sensor_msgs.msg import JointState
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from softfinger_ros.bag.process import process_bag
+    from softfinger_ros.tools.process import process_bag
 
     expected_outputs = process_bag(BUNDLED, tmp_path / "offline.mcap").written[
         "/fingertip_displacements"]

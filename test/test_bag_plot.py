@@ -4,14 +4,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softfinger_ros import cdr
-from softfinger_ros.bag.plot import plot_outputs, read_series
-from softfinger_ros.bag.reader import BagReader
-from softfinger_ros.bag.process import process_bag
-from softfinger_ros.cli import main
-from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.swing import swing_sequence
+from softfinger_ros.io import cdr
+from softfinger_ros.tools.plot import plot_outputs, read_series
+from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.tools.process import process_bag
+from softfinger_ros.tools.cli import main
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.swing import swing_sequence
 
 BUNDLED = Path(__file__).resolve().parents[1] / "bags" / "swing_sequence.mcap"
 
@@ -60,7 +60,7 @@ def test_plot_of_an_input_bag_is_a_clear_error(tmp_path, capsys):
 
 def test_i_f_is_placed_at_the_evaluated_state_stamp_not_the_diagnostics_header(outputs, tmp_path):
     """A live stability node stamps /diagnostics with its own (wall) clock; the plot must not."""
-    from softfinger_ros.bag.writer import BagWriter
+    from softfinger_ros.io.bag_writer import BagWriter
 
     shifted = tmp_path / "wall_clock_diagnostics.mcap"
     with BagReader(outputs) as reader, BagWriter(shifted) as writer:
@@ -82,12 +82,12 @@ def test_i_f_is_placed_at_the_evaluated_state_stamp_not_the_diagnostics_header(o
 
 
 def test_plot_of_a_garbled_message_names_the_file(tmp_path, capsys):
-    from softfinger_ros.bag import schemas
-    from softfinger_ros.bag.writer import BagWriter
+    from softfinger_ros.io import msg_schemas
+    from softfinger_ros.io.bag_writer import BagWriter
 
     bag = tmp_path / "garbled.mcap"
     with BagWriter(bag) as writer:
-        writer.add_topic("/potential_energy", schemas.FLOAT64)
+        writer.add_topic("/potential_energy", msg_schemas.FLOAT64)
         writer.write("/potential_energy", b"\x00\x01\x00\x00\x01", 1)
     assert main(["plot", str(bag), "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip()

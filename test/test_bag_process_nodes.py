@@ -6,16 +6,16 @@ import pytest
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
-from softfinger_ros import cdr
-from softfinger_ros.bag import schemas
-from softfinger_ros.bag.process import MARKER_TOPIC, OUTPUT_TOPICS, process_bag
-from softfinger_ros.grasp_markers import MarkerStyle
-from softfinger_ros.nodes.messages import grasp_marker_bytes
-from softfinger_ros.bag.reader import BagReader
-from softfinger_ros.bag.writer import BagWriter
-from softfinger_ros.nodes.pipeline import InputCase, SerializedPipeline, SolverPipeline
-from softfinger_ros.nodes.tasks import solver_status_message
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.io import cdr
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.tools.process import MARKER_TOPIC, OUTPUT_TOPICS, process_bag
+from softfinger_ros.core.grasp_markers import MarkerStyle
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
+from softfinger_ros.logic.solver_statuses import solver_status_message
+from softfinger_ros.core.paper_parameters import paper_gripper
 
 R = math.radians
 JOINTS = ("right_finger_joint", "left_finger_joint")
@@ -86,7 +86,7 @@ def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
 def test_process_writes_exactly_the_nodes_outputs(tmp_path):
     bag, out = tmp_path / "cases.mcap", tmp_path / "out.mcap"
     with BagWriter(bag) as writer:
-        writer.add_topic("/joint_states", schemas.JOINT_STATE)
+        writer.add_topic("/joint_states", msg_schemas.JOINT_STATE)
         for i, (offset, names, positions) in enumerate(INPUTS):
             writer.write("/joint_states", cdr.encode_joint_state(
                 _cdr_msg(BASE + offset * 10**6, names, positions)), BASE + i * 10**6)
@@ -127,7 +127,7 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
 
 
 def test_status_rate_limit_is_the_solver_nodes():
-    from softfinger_ros.bag.process import STATUS_MIN_INTERVAL_NS
+    from softfinger_ros.tools.process import STATUS_MIN_INTERVAL_NS
     from softfinger_ros.nodes.solver_node import STATUS_MIN_INTERVAL
     assert STATUS_MIN_INTERVAL_NS == round(STATUS_MIN_INTERVAL * 1e9)
 
@@ -135,7 +135,7 @@ def test_status_rate_limit_is_the_solver_nodes():
 def test_solver_status_reports_each_case_change_when_inputs_are_slow(tmp_path):
     bag, out = tmp_path / "slow.mcap", tmp_path / "out.mcap"
     with BagWriter(bag) as writer:      # 100 ms apart: every change of case is reported at once
-        writer.add_topic("/joint_states", schemas.JOINT_STATE)
+        writer.add_topic("/joint_states", msg_schemas.JOINT_STATE)
         for i, (offset, names, positions) in enumerate(INPUTS[58:72]):
             stamp = BASE + i * 10**8
             writer.write("/joint_states", cdr.encode_joint_state(_cdr_msg(stamp, names, positions)), stamp)

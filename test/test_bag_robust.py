@@ -5,13 +5,13 @@ from pathlib import Path
 
 import pytest
 
-from softfinger_ros import cdr
-from softfinger_ros.bag import schemas
-from softfinger_ros.bag.process import process_bag
-from softfinger_ros.bag.qos import parse_profiles
-from softfinger_ros.bag.reader import BagReader
-from softfinger_ros.bag.writer import BagWriter
-from softfinger_ros.cli import main
+from softfinger_ros.io import cdr
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.tools.process import process_bag
+from softfinger_ros.io.qos_yaml import parse_profiles
+from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.tools.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = ROOT / "bags" / "swing_sequence.mcap"
@@ -34,7 +34,7 @@ def _channels(path):
 # ---- item 17: process records what the live nodes offer --------------------------------------
 
 def test_process_records_solver_status_with_the_qos_the_live_node_offers(tmp_path, ros):
-    from softfinger_ros.bag.live import offered_profile
+    from softfinger_ros.nodes.rclpy_qos import offered_profile
     from softfinger_ros.nodes.solver_node import SolverNode
 
     ros.add(SolverNode(context=ros.context))
@@ -60,8 +60,8 @@ def _bag_bytes(tmp_path, name, compression):
     path = tmp_path / name / "same_name.mcap"      # the file name is in the rosbag2 metadata
     path.parent.mkdir()
     with BagWriter(path, compression=compression, chunk_size=4000) as bag:
-        bag.add_topic("/joint_states", schemas.JOINT_STATE)
-        bag.add_topic("/energy", schemas.FLOAT64)
+        bag.add_topic("/joint_states", msg_schemas.JOINT_STATE)
+        bag.add_topic("/energy", msg_schemas.FLOAT64)
         for i in range(600):
             header = cdr.Header(cdr.Time(1, i), "")
             bag.write("/joint_states", cdr.encode_joint_state(
@@ -76,9 +76,9 @@ def test_stock_mcap_writer_fallback_writes_the_same_bytes(tmp_path, monkeypatch,
     import mcap
     from mcap.writer import Writer
 
-    from softfinger_ros.bag import writer
+    from softfinger_ros.io import bag_writer
 
-    assert writer._McapWriter.lean == (mcap.__version__ in writer.LEAN_MCAP_VERSIONS)
+    assert bag_writer._McapWriter.lean == (mcap.__version__ in bag_writer.LEAN_MCAP_VERSIONS)
     stock_calls = []
     stock = Writer.add_message
 
@@ -88,19 +88,19 @@ def test_stock_mcap_writer_fallback_writes_the_same_bytes(tmp_path, monkeypatch,
 
     monkeypatch.setattr(Writer, "add_message", counting)
     lean = _bag_bytes(tmp_path, "lean", compression)
-    assert stock_calls == [] or not writer._McapWriter.lean    # the pinned mcap: lean path
-    monkeypatch.setattr(writer._McapWriter, "lean", False)     # e.g. an apt mcap of another version
+    assert stock_calls == [] or not bag_writer._McapWriter.lean    # the pinned mcap: lean path
+    monkeypatch.setattr(bag_writer._McapWriter, "lean", False)     # e.g. an apt mcap of another version
     fallback = _bag_bytes(tmp_path, "fallback", compression)
     assert len(stock_calls) == 800
     assert fallback == lean
 
 
 def test_writer_falls_back_when_mcaps_private_state_is_missing(tmp_path, monkeypatch):
-    from softfinger_ros.bag import writer
+    from softfinger_ros.io import bag_writer
 
-    monkeypatch.setattr(writer, "_PRIVATE_STATE", writer._PRIVATE_STATE + ("_Writer__gone",))
+    monkeypatch.setattr(bag_writer, "_PRIVATE_STATE", bag_writer._PRIVATE_STATE + ("_Writer__gone",))
     buf = io.BytesIO()
-    w = writer._McapWriter(buf)
+    w = bag_writer._McapWriter(buf)
     w.start(profile="ros2", library="test")
     assert w.lean is False
 
@@ -109,7 +109,7 @@ def test_writer_falls_back_when_mcaps_private_state_is_missing(tmp_path, monkeyp
 
 def _joint_bag(path, count=30, chunk_size=1 << 20, compression="none", start=10**9):
     with BagWriter(path, compression=compression, chunk_size=chunk_size) as bag:
-        bag.add_topic("/joint_states", schemas.JOINT_STATE)
+        bag.add_topic("/joint_states", msg_schemas.JOINT_STATE)
         for i in range(count):
             t = start + i * 10**7
             header = cdr.Header(cdr.Time(*divmod(t, 10**9)), "")
@@ -198,10 +198,10 @@ def test_a_corrupted_summary_is_not_trusted(tmp_path, capsys):
     with BagReader(bad) as reader:
         assert reader.summary_channels() is None         # play falls back to the data
         [channel] = reader.all_channels()
-        assert (channel.topic, channel.type_name) == ("/joint_states", schemas.JOINT_STATE)
+        assert (channel.topic, channel.type_name) == ("/joint_states", msg_schemas.JOINT_STATE)
     with BagReader(bag) as reader:
         [channel] = reader.summary_channels()
-        assert (channel.topic, channel.type_name) == ("/joint_states", schemas.JOINT_STATE)
+        assert (channel.topic, channel.type_name) == ("/joint_states", msg_schemas.JOINT_STATE)
 
 
 def test_cdr_string_overflow_has_the_malformed_type_prefix():
@@ -379,7 +379,7 @@ def _namespaced(path, outputs, namespaces):
 def test_plot_and_info_find_the_solver_topics_in_a_namespace(recorded, tmp_path, capsys):
     import numpy as np
 
-    from softfinger_ros.bag.plot import read_series
+    from softfinger_ros.tools.plot import read_series
 
     _, outputs = recorded
     gripper = _namespaced(tmp_path / "gripper.mcap", outputs, ["/gripper"])
@@ -400,8 +400,8 @@ def test_plot_and_info_find_the_solver_topics_in_a_namespace(recorded, tmp_path,
 def test_two_grippers_need_a_namespace(recorded, tmp_path, capsys):
     import numpy as np
 
-    from softfinger_ros.bag.plot import read_series
-    from softfinger_ros.bag.topics import solver_topics
+    from softfinger_ros.tools.plot import read_series
+    from softfinger_ros.io.bag_topics import solver_topics
 
     _, outputs = recorded
     both = _namespaced(tmp_path / "two.mcap", outputs, ["/left_hand", "/right_hand"])

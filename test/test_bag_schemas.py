@@ -8,22 +8,22 @@ from pathlib import Path
 import pytest
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
-from softfinger_ros import cdr
-from softfinger_ros.bag import schemas
+from softfinger_ros.io import cdr
+from softfinger_ros.io import msg_schemas
 
 SHARE = Path(sys.prefix) / "share"
 
 
-@pytest.mark.parametrize("type_name", schemas.KNOWN_TYPES)
+@pytest.mark.parametrize("type_name", msg_schemas.KNOWN_TYPES)
 def test_bundled_schema_is_rosbag2s_concatenation_of_the_installed_msg_files(type_name):
-    bundled = (schemas.schema_dir() / schemas.schema_file_name(type_name)).read_text()
-    assert bundled == schemas.complete_definition(type_name, SHARE)
+    bundled = (msg_schemas.schema_dir() / msg_schemas.schema_file_name(type_name)).read_text()
+    assert bundled == msg_schemas.complete_definition(type_name, SHARE)
     package, _, name = type_name.split("/")
     assert bundled.startswith((SHARE / package / "msg" / f"{name}.msg").read_text())
 
 
 def test_joint_state_schema_has_rosbag2s_layout():
-    text = schemas.definition(schemas.JOINT_STATE)
+    text = msg_schemas.definition(msg_schemas.JOINT_STATE)
     blocks = text.split("\n" + "=" * 80 + "\n")
     assert [b.splitlines()[0] for b in blocks[1:]] == ["MSG: std_msgs/Header",
                                                       "MSG: builtin_interfaces/Time"]
@@ -31,21 +31,21 @@ def test_joint_state_schema_has_rosbag2s_layout():
 
 
 def test_every_dependency_of_the_diagnostic_array_is_embedded_once():
-    text = schemas.definition(schemas.DIAGNOSTIC_ARRAY)
+    text = msg_schemas.definition(msg_schemas.DIAGNOSTIC_ARRAY)
     heads = [line for line in text.splitlines() if line.startswith("MSG: ")]
     assert heads == ["MSG: diagnostic_msgs/DiagnosticStatus", "MSG: diagnostic_msgs/KeyValue",
                      "MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
 
 
-@pytest.mark.parametrize("type_name", schemas.KNOWN_TYPES)
+@pytest.mark.parametrize("type_name", msg_schemas.KNOWN_TYPES)
 def test_type_hashes_match_the_installed_type_descriptions(type_name):
     package, _, name = type_name.split("/")
     hashes = json.loads((SHARE / package / "msg" / f"{name}.json").read_text())["type_hashes"]
-    assert {h["type_name"]: h["hash_string"] for h in hashes}[type_name] == schemas.TYPE_HASHES[type_name]
+    assert {h["type_name"]: h["hash_string"] for h in hashes}[type_name] == msg_schemas.TYPE_HASHES[type_name]
 
 
 def _generic(type_name):
-    text = schemas.definition(type_name)
+    text = msg_schemas.definition(type_name)
     return serialize_dynamic(type_name, text)[type_name], generate_dynamic(type_name, text)[type_name]
 
 
@@ -53,7 +53,7 @@ HEADER = {"stamp": {"sec": 1765000003, "nanosec": 999_999_999}, "frame_id": "gri
 
 
 def test_joint_state_matches_generic_codec():
-    encode, decode = _generic(schemas.JOINT_STATE)
+    encode, decode = _generic(msg_schemas.JOINT_STATE)
     for names, pos, vel, eff in [(["right_finger_joint", "left_finger_joint"], [0.1, -0.2], [], []),
                                  (["a"], [1.5], [2.5], [3.5]), ([], [], [], [])]:
         ours = cdr.encode_joint_state(cdr.JointState(
@@ -69,7 +69,7 @@ def test_joint_state_matches_generic_codec():
 
 
 def test_pose_float_clock_match_generic_codec():
-    encode, decode = _generic(schemas.POSE_STAMPED)
+    encode, decode = _generic(msg_schemas.POSE_STAMPED)
     ours = cdr.encode_pose_stamped(cdr.PoseStamped(cdr.Header(cdr.Time(5, 6), "gripper_base"), cdr.Pose(
         cdr.Point(0.035, 0.07, 0.0), cdr.Quaternion(0.0, 0.0, 0.1, 0.995))))
     assert ours == encode({"header": {"stamp": {"sec": 5, "nanosec": 6}, "frame_id": "gripper_base"},
@@ -78,16 +78,16 @@ def test_pose_float_clock_match_generic_codec():
     back = cdr.decode_pose_stamped(ours)
     assert back.pose.position == (0.035, 0.07, 0.0) and back.pose.orientation.w == 0.995
     assert back.header == cdr.Header(cdr.Time(5, 6), "gripper_base")
-    encode, _ = _generic(schemas.FLOAT64)
+    encode, _ = _generic(msg_schemas.FLOAT64)
     assert cdr.encode_float64(math.pi) == encode({"data": math.pi})
     assert cdr.decode_float64(cdr.encode_float64(math.pi)) == math.pi
-    encode, _ = _generic(schemas.CLOCK)
+    encode, _ = _generic(msg_schemas.CLOCK)
     assert cdr.encode_clock(7, 8) == encode({"clock": {"sec": 7, "nanosec": 8}})
     assert cdr.decode_clock(cdr.encode_clock(7, 8)) == (7, 8)
 
 
 def test_diagnostic_array_matches_generic_codec():
-    encode, decode = _generic(schemas.DIAGNOSTIC_ARRAY)
+    encode, decode = _generic(msg_schemas.DIAGNOSTIC_ARRAY)
     status = (cdr.DiagnosticStatus(1, "softfinger: energy well", "shallow", "gripper",
                                    (cdr.KeyValue("stiffness", "1.5e-3"), cdr.KeyValue("ünï", "x"))),
               cdr.DiagnosticStatus(0, "b", "", "", ()))

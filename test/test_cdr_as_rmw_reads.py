@@ -10,7 +10,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
-from softfinger_ros import cdr
+from softfinger_ros.io import cdr
 
 JOINTS = ("right_finger_joint", "left_finger_joint")
 

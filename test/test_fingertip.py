@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from softfinger_ros.fingertip import HemisphericalFingertip, quadrature_energy
-from softfinger_ros.params import PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS
+from softfinger_ros.core.fingertip import HemisphericalFingertip, quadrature_energy
+from softfinger_ros.core.paper_parameters import PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS
 
 PAPER_TIP = HemisphericalFingertip(PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS)
 

@@ -15,10 +15,10 @@ from pathlib import Path
 import pytest
 from mcap_ros2._dynamic import generate_dynamic
 
-from softfinger_ros.bag import schemas
-from softfinger_ros.bag.process import MARKER_TOPIC, process_bag
-from softfinger_ros.bag.reader import BagReader
-from softfinger_ros.bag.swing_bag import make_swing_bag
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.tools.process import MARKER_TOPIC, process_bag
+from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.tools.make_bag import make_swing_bag
 
 HERE = Path(__file__).resolve().parent / "foxglove"
 
@@ -64,10 +64,10 @@ def test_foxglove_decodes_every_message_and_the_same_markers(tmp_path, foxglove_
                 last = bytes(m.data)
     assert {t: v["count"] for t, v in seen["topics"].items()} == counts == summary.written
     assert all(v["exact"] and v["encoding"] == "ros2msg/cdr" for v in seen["topics"].values())
-    assert seen["topics"][MARKER_TOPIC]["schema"] == schemas.MARKER_ARRAY
+    assert seen["topics"][MARKER_TOPIC]["schema"] == msg_schemas.MARKER_ARRAY
 
-    decode = generate_dynamic(schemas.MARKER_ARRAY,
-                              schemas.definition(schemas.MARKER_ARRAY))[schemas.MARKER_ARRAY]
+    decode = generate_dynamic(msg_schemas.MARKER_ARRAY,
+                              msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
     ours = decode(last).markers
     assert len(seen["lastMarkers"]) == len(ours) == 7
     for theirs, m in zip(seen["lastMarkers"], ours):

@@ -10,16 +10,16 @@ from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from softfinger_ros import cdr
-from softfinger_ros.bag import schemas
-from softfinger_ros.bag.process import MARKER_TOPIC, process_bag
-from softfinger_ros.bag.swing_bag import make_swing_bag
-from softfinger_ros.grasp_markers import (ADD, ARROW, CUBE, DELETE, DELETEALL, LINE_LIST,
+from softfinger_ros.io import cdr
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.tools.process import MARKER_TOPIC, process_bag
+from softfinger_ros.tools.make_bag import make_swing_bag
+from softfinger_ros.core.grasp_markers import (ADD, ARROW, CUBE, DELETE, DELETEALL, LINE_LIST,
                                           TEXT_VIEW_FACING, TRIANGLE_LIST, MarkerStyle,
                                           fingertip_mesh, grasp_markers)
-from softfinger_ros.gripper import GraspState, GraspStatus, QuasiStaticSolver
-from softfinger_ros.nodes.messages import grasp_marker_bytes
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.core.paper_parameters import paper_gripper
 
 GRIPPER = paper_gripper()
 A = GRIPPER.fingertip.radius
@@ -133,8 +133,8 @@ def test_cases_colours_deletions_and_never_nan():
                           force_r=nan, force_l=nan)
     beyond = ok._replace(status=GraspStatus.OUT_OF_DOMAIN, d_r=1.2 * A, d_l=1.2 * A)
     assert open_fingers.status is GraspStatus.NO_CONTACT
-    decode = generate_dynamic(schemas.MARKER_ARRAY,
-                              schemas.definition(schemas.MARKER_ARRAY))[schemas.MARKER_ARRAY]
+    decode = generate_dynamic(msg_schemas.MARKER_ARRAY,
+                              msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
     colours, keys = set(), set()
     for state in (ok, open_fingers, squeezed, beyond):
         markers = grasp_markers(GRIPPER, state)
@@ -183,8 +183,8 @@ def test_marker_array_cdr_matches_the_generic_encoder_and_rclpy(which):
              "no_contact": QuasiStaticSolver(GRIPPER).solve(-0.2, 0.0)}[which]
     markers = grasp_markers(GRIPPER, state)
     ours = cdr.encode_marker_array(1765000003, 999_999_999, "gripper_base", markers)
-    encode = serialize_dynamic(schemas.MARKER_ARRAY,
-                               schemas.definition(schemas.MARKER_ARRAY))[schemas.MARKER_ARRAY]
+    encode = serialize_dynamic(msg_schemas.MARKER_ARRAY,
+                               msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
     assert ours == encode({"markers": [_as_dict(m, 1765000003, 999_999_999, "gripper_base")
                                        for m in markers]})
     msg = deserialize_message(ours, MarkerArray)
@@ -207,7 +207,7 @@ def test_process_writes_the_markers_at_marker_rate_in_bag_time(tmp_path):
         rows = [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()
                 if c.topic in (MARKER_TOPIC, "/object_pose")]
         (marker_conn,) = [c for c in reader.connections if c.topic == MARKER_TOPIC]
-        assert marker_conn.msgtype == schemas.MARKER_ARRAY
+        assert marker_conn.msgtype == msg_schemas.MARKER_ARRAY
     markers = [(t, m) for topic, t, m in rows if topic == MARKER_TOPIC]
     poses = {(m.header.stamp.sec, m.header.stamp.nanosec): m for topic, _, m in rows
              if topic == "/object_pose"}

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy import optimize
 
-from softfinger_ros.fingertip import HemisphericalFingertip
-from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.swing import SWING_ANGLE, swing_sequence
+from softfinger_ros.core.fingertip import HemisphericalFingertip
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.swing import SWING_ANGLE, swing_sequence
 
 GRIPPER = paper_gripper()
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from softfinger_ros.fingertip import HemisphericalFingertip
-from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from softfinger_ros.manipulation import (DIVERGED, EXECUTING, REACHED, OrientationPlanner,
+from softfinger_ros.core.fingertip import HemisphericalFingertip
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, REACHED, OrientationPlanner,
                                          PlanExecution, PlanRefused)
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.core.paper_parameters import paper_gripper
 
 GRIPPERS = {
     "paper": paper_gripper(),

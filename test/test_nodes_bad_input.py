@@ -7,11 +7,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.nodes.messages import stamp_to_ns
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.core.paper_parameters import paper_gripper
 from test_nodes_solver import Recorder, joint_state
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -183,7 +183,7 @@ def test_no_local_minimum(ros):
 
 def test_pipeline_counts_every_message_and_flags_episodes_once():
     """Node-free: a run of the same bad case is one episode (logged once) but every message counts."""
-    from softfinger_ros.nodes.pipeline import InputCase, SolverPipeline
+    from softfinger_ros.logic.solver_pipeline import InputCase, SolverPipeline
     pipeline = SolverPipeline(paper_gripper())
     bad = joint_state(1, *GOOD, names=("right_finger_joint", "x"))
     results = [pipeline.handle(bad) for _ in range(3)]

@@ -16,10 +16,10 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from softfinger_ros.nodes.gripper_sim import GripperSim
 from softfinger_ros.nodes.manipulation_node import ManipulationNode
-from softfinger_ros.nodes.messages import quaternion_about_z, stamp_to_ns, yaw_from_quaternion
-from softfinger_ros.nodes.pipeline import JointMapping
+from softfinger_ros.logic.message_conversion import quaternion_about_z, stamp_to_ns, yaw_from_quaternion
+from softfinger_ros.logic.solver_pipeline import JointMapping
 from softfinger_ros.nodes.solver_node import SolverNode
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.core.paper_parameters import paper_gripper
 
 STATUS = "manipulation_node: manipulation"
 TIMEOUT = 60.0

@@ -9,11 +9,11 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from softfinger_ros.grasp_markers import MarkerStyle
-from softfinger_ros.gripper import QuasiStaticSolver
-from softfinger_ros.nodes.messages import grasp_marker_bytes, ns_to_stamp
+from softfinger_ros.core.grasp_markers import MarkerStyle
+from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes, ns_to_stamp
 from softfinger_ros.nodes.solver_node import SolverNode
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.core.paper_parameters import paper_gripper
 
 R = math.radians
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -8,14 +8,14 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from softfinger_ros import params
-from softfinger_ros.fingertip import HemisphericalFingertip
-from softfinger_ros.gripper import QuasiStaticSolver, TwoFingerGripper
-from softfinger_ros.nodes import parameters
-from softfinger_ros.nodes.messages import stamp_to_ns
+from softfinger_ros.core import paper_parameters
+from softfinger_ros.core.fingertip import HemisphericalFingertip
+from softfinger_ros.core.gripper import QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.core.paper_parameters import paper_gripper
 from test_nodes_solver import Recorder, joint_state
 
 YAML = Path(__file__).resolve().parents[1] / "config" / "softfinger.yaml"
@@ -30,11 +30,11 @@ def test_shipped_yaml_loads_the_papers_values_into_both_nodes(ros_factory):
         got = {n: node.get_parameter(n).value for n in
                ("young_modulus", "fingertip_radius", "finger_length", "finger_spacing",
                 "object_width", "right_joint", "left_joint", "right_sign", "left_sign")}
-        assert got == {"young_modulus": params.PAPER_YOUNG_MODULUS,
-                       "fingertip_radius": params.PAPER_FINGERTIP_RADIUS,
-                       "finger_length": params.PAPER_FINGER_LENGTH,
-                       "finger_spacing": pytest.approx(params.DEFAULT_FINGER_SPACING),
-                       "object_width": params.DEFAULT_OBJECT_WIDTH,
+        assert got == {"young_modulus": paper_parameters.PAPER_YOUNG_MODULUS,
+                       "fingertip_radius": paper_parameters.PAPER_FINGERTIP_RADIUS,
+                       "finger_length": paper_parameters.PAPER_FINGER_LENGTH,
+                       "finger_spacing": pytest.approx(paper_parameters.DEFAULT_FINGER_SPACING),
+                       "object_width": paper_parameters.DEFAULT_OBJECT_WIDTH,
                        "right_joint": "right_finger_joint", "left_joint": "left_finger_joint",
                        "right_sign": 1, "left_sign": 1}
     assert solver.pipeline.gripper.fingertip == paper_gripper().fingertip
@@ -75,7 +75,7 @@ def test_a_yaml_file_with_other_values_takes_effect(ros_factory, tmp_path):
 
 def test_descriptors_have_units_and_ranges(ros):
     solver = ros.add(SolverNode(context=ros.context))
-    for spec in parameters.SOLVER:
+    for spec in parameter_specs.SOLVER:
         d = solver.describe_parameter(spec.name)
         assert d.description
         if d.type == ParameterType.PARAMETER_DOUBLE:
@@ -132,8 +132,8 @@ def test_valid_change_takes_effect_and_restarts_tracking(ros):
                                                Parameter("object_offset", value=[-0.014, 0.001])])
     assert result.successful, result.reason
     assert solver.pipeline.solver.tracked_theta_obj is None      # tracking restarts cleanly
-    gripper = TwoFingerGripper(HemisphericalFingertip(params.PAPER_FINGERTIP_RADIUS, 0.6e6),
-                               params.PAPER_FINGER_LENGTH, params.DEFAULT_FINGER_SPACING, 0.028,
+    gripper = TwoFingerGripper(HemisphericalFingertip(paper_parameters.PAPER_FINGERTIP_RADIUS, 0.6e6),
+                               paper_parameters.PAPER_FINGER_LENGTH, paper_parameters.DEFAULT_FINGER_SPACING, 0.028,
                                object_offset=(0.0, 0.001))
     expected = QuasiStaticSolver(gripper).solve(*angles)
     old = QuasiStaticSolver(paper_gripper()).solve(*angles)

@@ -10,13 +10,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from softfinger_ros.gripper import QuasiStaticSolver
-from softfinger_ros.nodes.pipeline import (REASON_LIMIT, InputCase, JointMapping, SolverPipeline,
+from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.logic.solver_pipeline import (REASON_LIMIT, InputCase, JointMapping, SolverPipeline,
                                            bounded)
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
-from softfinger_ros.nodes.tasks import solver_status_message
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.logic.solver_statuses import solver_status_message
+from softfinger_ros.core.paper_parameters import paper_gripper
 from test_nodes_bad_input import GOOD, Rig, _baseline, _malformed
 from test_nodes_solver import joint_state
 
@@ -225,8 +225,8 @@ def test_node_specific_command_line_parameters_win_too(ros_factory):
 
 
 def test_a_foreign_huge_reason_and_a_huge_parameter_are_bounded_too(ros):
-    from softfinger_ros.nodes.diagnostics import EvaluationContext
-    from softfinger_ros.nodes.tasks import LAST_REASON, SolverTask
+    from softfinger_ros.logic.status_reporting import EvaluationContext
+    from softfinger_ros.logic.solver_statuses import LAST_REASON, SolverTask
     report = SolverTask("sig")(EvaluationContext(gripper=paper_gripper(),
                                                  solver={LAST_REASON: "z" * 10**6}))
     assert len(dict(report.values)[LAST_REASON]) < REASON_LIMIT + 40

@@ -13,8 +13,8 @@ import math
 
 import pytest
 
-from softfinger_ros import cdr
-from softfinger_ros.nodes.pipeline import INPUTS_RECEIVED, InputCase
+from softfinger_ros.io import cdr
+from softfinger_ros.logic.solver_pipeline import INPUTS_RECEIVED, InputCase
 from softfinger_ros.nodes.solver_node import STATUS_QOS, SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
 from test_bag_process_nodes import BASE, INPUTS, _cdr_msg

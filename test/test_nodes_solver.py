@@ -6,11 +6,11 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.nodes.messages import ns_to_stamp, stamp_to_ns, yaw_from_quaternion
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns, yaw_from_quaternion
 from softfinger_ros.nodes.solver_node import SolverNode
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.swing import swing_sequence
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.swing import swing_sequence
 
 RATE = 100.0
 

@@ -7,15 +7,15 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 
-from softfinger_ros.energy_well import energy_well
-from softfinger_ros.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.nodes.diagnostics import (ERROR, OK, STALE, WARN, DiagnosticTask,
+from softfinger_ros.core.energy_well import energy_well
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
+from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, DiagnosticTask,
                                               DiagnosticUpdater, EvaluationContext, TaskReport)
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
-from softfinger_ros.nodes.tasks import EnergyWellThresholds, energy_well_status
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.swing import swing_sequence
+from softfinger_ros.logic.solver_statuses import EnergyWellThresholds, energy_well_status
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.swing import swing_sequence
 from test_nodes_bad_input import Rig
 from test_nodes_solver import joint_state
 
@@ -196,8 +196,8 @@ def test_task_plugins_rate_limit_timing_and_isolation():
 
 def test_joiner_rebuilds_the_published_state_in_any_arrival_order():
     """Node-free: the joined state is the solver's state for that stamp, whatever arrives first."""
-    from softfinger_ros.nodes.messages import ns_to_stamp, solver_outputs
-    from softfinger_ros.nodes.pipeline import JointMapping, StateJoiner
+    from softfinger_ros.logic.message_conversion import ns_to_stamp, solver_outputs
+    from softfinger_ros.logic.solver_pipeline import JointMapping, StateJoiner
     g = paper_gripper()
     core = QuasiStaticSolver(g)
     a = core.solve(R(12.0), R(4.0))

@@ -8,26 +8,26 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from softfinger_ros.gripper import GraspState, GraspStatus, QuasiStaticSolver
-from softfinger_ros.nodes import parameters
-from softfinger_ros.nodes.diagnostics import (ERROR, OK, STALE, WARN, DiagnosticUpdater,
+from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, DiagnosticUpdater,
                                               EvaluationContext)
 from softfinger_ros.nodes.stability_node import StabilityNode
-from softfinger_ros.nodes.stability_tasks import (FAMILY_TASK_NAMES, FamilyConfig,
+from softfinger_ros.logic.stability_statuses import (FAMILY_TASK_NAMES, FamilyConfig,
                                                   FamilyThresholds, family_config_from_values,
                                                   load_force, manipulability_report,
                                                   slip_roll_report, stability_family_tasks,
                                                   stiffness_report, wrench_report)
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.stability import (StabilityParams, evaluate_manipulability,
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.stability import (StabilityParams, evaluate_manipulability,
                                       evaluate_slip_roll, evaluate_stiffness, evaluate_wrench)
-from softfinger_ros.swing import swing_sequence
+from softfinger_ros.core.swing import swing_sequence
 from test_nodes_bad_input import Rig
 from test_nodes_solver import joint_state
 
 R = math.radians
 GRIPPER = paper_gripper()
-DEFAULTS = {spec.name: spec.default for spec in parameters.STABILITY}
+DEFAULTS = {spec.name: spec.default for spec in parameter_specs.STABILITY}
 REPORTS = (stiffness_report, slip_roll_report, manipulability_report, wrench_report)
 
 
@@ -267,5 +267,5 @@ def test_the_shipped_yaml_gives_the_default_config_rigid_fingers_included(ros_fa
     assert node.family_config == FamilyConfig()
     d = node.describe_parameter("tangential_segments")
     assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (3, 16)
-    for spec in parameters.FAMILIES:
+    for spec in parameter_specs.FAMILIES:
         assert "[" in node.describe_parameter(spec.name).description, spec.name

@@ -5,10 +5,10 @@ from pathlib import Path
 
 import pytest
 
-from softfinger_ros.bag.process import load_parameters
-from softfinger_ros.cli import main
-from softfinger_ros.nodes import parameters
-from softfinger_ros.nodes.params_file import MAX_BYTES, read_params_file
+from softfinger_ros.tools.process import load_parameters
+from softfinger_ros.tools.cli import main
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.params_file import MAX_BYTES, read_params_file
 from softfinger_ros.nodes.runtime import START_UP_ERRORS
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
@@ -107,14 +107,14 @@ def test_offline_values_are_the_nodes_values(tmp_path, ros_factory, text, expect
     if expected is None:
         assert _node_refuses(ros_factory, path, SolverNode)
         with pytest.raises(ValueError, match="young_modulus must be in"):
-            parameters.solver_config(load_parameters(path)[0])
+            parameter_specs.solver_config(load_parameters(path)[0])
         return
     solver, _ = load_parameters(path)
-    parameters.solver_config(solver)
+    parameter_specs.solver_config(solver)
     ros = ros_factory(["--ros-args", "--params-file", str(path)])
     node = ros.add(SolverNode(context=ros.context))
-    assert solver == parameters.values(node, parameters.SOLVER)
-    defaults = {s.name: s.default for s in parameters.SOLVER}
+    assert solver == parameter_specs.values(node, parameter_specs.SOLVER)
+    defaults = {s.name: s.default for s in parameter_specs.SOLVER}
     assert {k: v for k, v in solver.items() if defaults[k] != v} == expected
 
 
@@ -127,7 +127,7 @@ def test_an_oversized_params_file_is_refused_unread(tmp_path):
 
 def test_the_shipped_file_gives_every_node_its_own_values():
     solver, stability = load_parameters(ROOT / "config" / "softfinger.yaml")
-    assert solver == {s.name: s.default for s in parameters.SOLVER}
-    assert stability == {s.name: s.default for s in parameters.STABILITY}
-    parameters.solver_config(solver)
-    parameters.check_values(stability, parameters.STABILITY)
+    assert solver == {s.name: s.default for s in parameter_specs.SOLVER}
+    assert stability == {s.name: s.default for s in parameter_specs.STABILITY}
+    parameter_specs.solver_config(solver)
+    parameter_specs.check_values(stability, parameter_specs.STABILITY)

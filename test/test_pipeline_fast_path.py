@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from softfinger_ros import cdr
-from softfinger_ros.gripper import GraspState, GraspStatus, QuasiStaticSolver
-from softfinger_ros.nodes.messages import stamp_to_ns
-from softfinger_ros.nodes.pipeline import (InputCase, InputError, JointMapping, SerializedPipeline,
+from softfinger_ros.io import cdr
+from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver
+from softfinger_ros.logic.message_conversion import stamp_to_ns
+from softfinger_ros.logic.solver_pipeline import (InputCase, InputError, JointMapping, SerializedPipeline,
                                            _finite_outputs)
-from softfinger_ros.params import paper_gripper
+from softfinger_ros.core.paper_parameters import paper_gripper
 
 R, L = "right_finger_joint", "left_finger_joint"
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from softfinger_ros.stability.contact_stiffness import (
+from softfinger_ros.core.stability.contact_stiffness import (
     FingerStiffness, PadStiffness, curved_grasp_stiffness, pointed_grasp_stiffness,
     soft_grasp_stiffness, soft_pad_stiffness)
 

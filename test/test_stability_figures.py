@@ -1,8 +1,8 @@
 """Figs. 7-8 of Watanabe are written as PNG files."""
 import numpy as np
 
-from softfinger_ros.stability.figures import write_figures
-from softfinger_ros.stability.paper_example import SECOND_CONTACT_AS_PRINTED
+from softfinger_ros.tools.stability_figures import write_figures
+from softfinger_ros.core.stability.paper_example import SECOND_CONTACT_AS_PRINTED
 
 
 def test_figures_are_written_as_png(tmp_path):

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from softfinger_ros.gripper import GraspState, GraspStatus, QuasiStaticSolver
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.stability.contact_stiffness import FingerStiffness
-from softfinger_ros.stability.grasp import (
+from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.stability.contact_stiffness import FingerStiffness
+from softfinger_ros.core.stability.grasp import (
     ALL_FAMILIES, CHEAP_FAMILIES, Family, StabilityParams, evaluate_grasp, evaluate_slip_roll,
     evaluate_stiffness, evaluate_wrench, grasp_contacts, wrench_vertices)
 
@@ -174,7 +174,7 @@ def test_out_of_domain_states_are_flagged():
 def test_a_qhull_failure_is_reported_not_raised(monkeypatch):
     from scipy.spatial import QhullError
 
-    import softfinger_ros.stability.grasp as grasp
+    import softfinger_ros.core.stability.grasp as grasp
 
     def failing(*_):
         raise QhullError("QH6154 Qhull precision error: initial simplex is flat")

@@ -10,11 +10,11 @@ import math
 import numpy as np
 import pytest
 
-from softfinger_ros.fingertip import HemisphericalFingertip
-from softfinger_ros.gripper import QuasiStaticSolver, TwoFingerGripper
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.stability.contact_stiffness import FingerStiffness
-from softfinger_ros.stability.grasp_stiffness import CUTKOSKY_PAD_SHEAR_RATIO, live_grasp_stiffness
+from softfinger_ros.core.fingertip import HemisphericalFingertip
+from softfinger_ros.core.gripper import QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.stability.contact_stiffness import FingerStiffness
+from softfinger_ros.core.stability.grasp_stiffness import CUTKOSKY_PAD_SHEAR_RATIO, live_grasp_stiffness
 
 CLOSE, SWING = math.radians(8.0), math.radians(20.0)
 RIGID = FingerStiffness(math.inf, math.inf, math.inf)

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from softfinger_ros.stability.soft_pad import (
+from softfinger_ros.core.stability.soft_pad import (
     SoftPad, circular_roll_moment_limit, round_pad_torsion_torque, torsion_full_slip_torque,
     torsion_slip_start_torque)
 

@@ -7,15 +7,15 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
-from softfinger_ros.stability.contact import SoftContact, deformation_from_force
-from softfinger_ros.stability.manipulability import (
+from softfinger_ros.core.stability.contact import SoftContact, deformation_from_force
+from softfinger_ros.core.stability.manipulability import (
     fingertip_weight, manipulability_index, object_weight)
-from softfinger_ros.stability.paper_example import (
+from softfinger_ros.core.stability.paper_example import (
     EXPONENTS, GRASP_FORCE, SECOND_CONTACT_AS_PRINTED, SECOND_CONTACT_BALANCED, STIFFNESS_RANGE,
     contact_angles, table_one_contacts, table_one_manipulability, table_one_wrench_index,
     table_one_wrench_vertices)
-from softfinger_ros.stability import wrench_space
-from softfinger_ros.stability.wrench_space import (
+from softfinger_ros.core.stability import wrench_space
+from softfinger_ros.core.stability.wrench_space import (
     FrictionModel, contact_radius, friction_polyhedron, linearised_moment_limit,
     minkowski_wrench_bounds, moment_friction_coefficient, object_wrench_vertices,
     soft_friction_coefficient, support_function, wrench_index, wrench_index_qhull)

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from softfinger_ros.figures import plot_fig5
-from softfinger_ros.params import paper_gripper
-from softfinger_ros.swing import swing_sequence
+from softfinger_ros.tools.fingertip_figure import plot_fig5
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.swing import swing_sequence
 
 DEG = math.pi / 180
 
@@ -46,7 +46,7 @@ def test_fig5_leaves_out_what_the_model_does_not_cover(tmp_path, monkeypatch):
     """A 10 mm fingertip at d = 8 mm holds only for |theta| <= 11.5 deg; d = 12 mm not at all."""
     import matplotlib.axes
 
-    from softfinger_ros.fingertip import HemisphericalFingertip
+    from softfinger_ros.core.fingertip import HemisphericalFingertip
     curves, plot = [], matplotlib.axes.Axes.plot
 
     def spy(self, x, y, *args, **kwargs):

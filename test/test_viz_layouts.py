@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from softfinger_ros.nodes import parameters
+from softfinger_ros.logic import parameter_specs
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 RVIZ_TYPES = {"rviz_default_plugins/MarkerArray": "visualization_msgs/msg/MarkerArray",
@@ -74,7 +74,7 @@ def check_path(path: str, published) -> str:
 def test_rviz_config_shows_the_markers_and_the_pose_in_the_nodes_frame(published):
     config = yaml.safe_load((CONFIG / "softfinger.rviz").read_text())
     manager = config["Visualization Manager"]
-    frame_id = next(s.default for s in parameters.SOLVER if s.name == "frame_id")
+    frame_id = next(s.default for s in parameter_specs.SOLVER if s.name == "frame_id")
     assert manager["Global Options"]["Fixed Frame"] == frame_id == "gripper_base"
     shown = {}
     for display in manager["Displays"]:
@@ -87,7 +87,7 @@ def test_rviz_config_shows_the_markers_and_the_pose_in_the_nodes_frame(published
                      "rviz_default_plugins/Pose": "/object_pose"}
     markers = next(d for d in manager["Displays"]
                    if d["Class"] == "rviz_default_plugins/MarkerArray")
-    from softfinger_ros.grasp_markers import FINGERS, FINGERTIPS, NORMAL_FORCES, OBJECT, SUMMARY
+    from softfinger_ros.core.grasp_markers import FINGERS, FINGERTIPS, NORMAL_FORCES, OBJECT, SUMMARY
     assert set(markers["Namespaces"]) == {FINGERS, FINGERTIPS, NORMAL_FORCES, OBJECT, SUMMARY}
     # a latched (transient local) subscription gets the last markers at once
     assert markers["Topic"]["Durability Policy"] == "Transient Local"

@@ -28,22 +28,22 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from . import parameters
-from .messages import ns_to_stamp, stamp_to_ns
-from .pipeline import bounded
-from .runtime import check_io, run_node
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
+from softfinger_ros.logic.solver_pipeline import bounded
+from softfinger_ros.nodes.runtime import check_io, run_node
 
 TRAJECTORY_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 JOINT_STATE_QOS = TRAJECTORY_QOS
 
 SIM = (
-    parameters.MAPPING[0], parameters.MAPPING[1],     # right_joint, left_joint
-    parameters.ParamSpec("initial_positions", [0.0, 0.0], "driver positions of [right_joint, "
+    parameter_specs.MAPPING[0], parameter_specs.MAPPING[1],     # right_joint, left_joint
+    parameter_specs.ParamSpec("initial_positions", [0.0, 0.0], "driver positions of [right_joint, "
                          "left_joint] at start, in the driver's units [rad]; with the default "
                          "mapping and widths 0 is open, the fingertips just touching the object",
                          read_only=True),
-    parameters.ParamSpec("publish_rate", 100.0, "rate of joint_states [Hz]", (1.0, 2000.0)),
+    parameter_specs.ParamSpec("publish_rate", 100.0, "rate of joint_states [Hz]", (1.0, 2000.0)),
 )
 
 
@@ -120,13 +120,13 @@ class GripperSim(Node):
     def __init__(self, node_name: str = "gripper_sim", *, io: str = "messages", **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
-        parameters.declare(self, SIM)
+        parameter_specs.declare(self, SIM)
         self.declare_parameter("extra_joints", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             name="extra_joints", type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
             description="further joints published at position 0, to imitate a whole-robot "
                         "/joint_states (default none)"))
-        values = parameters.values(self, SIM)
-        parameters.check_values(values, SIM)
+        values = parameter_specs.values(self, SIM)
+        parameter_specs.check_values(values, SIM)
         extra = self.get_parameter_or("extra_joints", None).value or []
         self.joints = [values["right_joint"], values["left_joint"], *extra]
         if len(set(self.joints)) != len(self.joints) or not all(self.joints):

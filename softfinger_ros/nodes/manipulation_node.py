@@ -8,7 +8,7 @@ Subscribes ``joint_states`` (best effort; the joint mapping of solver_node), ``o
 means ``frame_id``) and ``grasp_force_goal`` (std_msgs/Float64, normal force per fingertip [N]).
 A goal sets one of the two targets; the other keeps its last goal (or, if none was given, the
 current orientation -- 0 from open fingers -- or the current force). The plan
-(:class:`~softfinger_ros.manipulation.OrientationPlanner`) starts at the latest joint state and
+(:class:`~softfinger_ros.core.orientation_planner.OrientationPlanner`) starts at the latest joint state and
 the minimum tracked from the joint states, as solver_node tracks it; a new goal pre-empts the
 running plan. A refused goal changes nothing that runs.
 
@@ -35,34 +35,34 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 import numpy as np
 
-from ..gripper import QuasiStaticSolver
-from ..manipulation import (DIVERGED, EXECUTING, REACHED, OrientationPlanner, Plan,
+from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, REACHED, OrientationPlanner, Plan,
                             PlanExecution, PlanRefused)
-from . import parameters
-from .diagnostics import ERROR, OK, WARN, TaskReport, make_status
-from .gripper_sim import TRAJECTORY_QOS
-from .pipeline import InputError, JointMapping, bounded
-from .runtime import check_io, node_label, run_node, startup_line
-from .solver_node import input_qos
-from .stability_node import DIAGNOSTICS_QOS
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.status_reporting import ERROR, OK, WARN, TaskReport, make_status
+from softfinger_ros.nodes.gripper_sim import TRAJECTORY_QOS
+from softfinger_ros.logic.solver_pipeline import InputError, JointMapping, bounded
+from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
+from softfinger_ros.nodes.solver_node import input_qos
+from softfinger_ros.nodes.stability_node import DIAGNOSTICS_QOS
 
 MANIPULATION = "manipulation"
 
-NODE = parameters.MODEL + parameters.MAPPING + (
-    parameters.HARDWARE_ID,
-    parameters.ParamSpec("frame_id", "gripper_base", "frame of the orientation goals: the "
+NODE = parameter_specs.MODEL + parameter_specs.MAPPING + (
+    parameter_specs.HARDWARE_ID,
+    parameter_specs.ParamSpec("frame_id", "gripper_base", "frame of the orientation goals: the "
                          "gripper base frame"),
-    parameters.ParamSpec("max_joint_velocity", 0.5, "fastest joint motion of the published "
+    parameter_specs.ParamSpec("max_joint_velocity", 0.5, "fastest joint motion of the published "
                          "trajectories [rad/s]", (1.0e-3, 10.0)),
-    parameters.ParamSpec("max_step", math.radians(0.5), "largest joint motion between two "
+    parameter_specs.ParamSpec("max_step", math.radians(0.5), "largest joint motion between two "
                          "trajectory points, each solved warm-started from the previous [rad]",
                          (1.0e-4, 0.1)),
-    parameters.ParamSpec("joint_tolerance", 0.02, "the joints follow the plan while they are "
+    parameter_specs.ParamSpec("joint_tolerance", 0.02, "the joints follow the plan while they are "
                          "within this of it, and have reached it within this of its end [rad]",
                          (1.0e-5, 1.0)),
-    parameters.ParamSpec("divergence_timeout", 1.0, "diverged when the joints are off the plan, "
+    parameter_specs.ParamSpec("divergence_timeout", 1.0, "diverged when the joints are off the plan, "
                          "or silent, for this long [s]", (0.01, 3600.0)),
-    parameters.ParamSpec("publish_rate", 1.0, "rate of the manipulation status on /diagnostics; "
+    parameter_specs.ParamSpec("publish_rate", 1.0, "rate of the manipulation status on /diagnostics; "
                          "it is also published at once when the state changes [Hz]",
                          (0.01, 100.0)),
 )
@@ -86,7 +86,7 @@ def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> 
 
 def _model(values):
     """(gripper, mapping), checked as solver_node checks its parameters; ValueError."""
-    gripper, mapping, _ = parameters.framed_model_config(values, NODE)
+    gripper, mapping, _ = parameter_specs.framed_model_config(values, NODE)
     return gripper, mapping
 
 
@@ -94,8 +94,8 @@ class ManipulationNode(Node):
     def __init__(self, node_name: str = "manipulation_node", *, io: str = "messages", **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
-        parameters.declare(self, NODE)
-        self._values = parameters.values(self, NODE)
+        parameter_specs.declare(self, NODE)
+        self._values = parameter_specs.values(self, NODE)
         gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
         self._set_model(gripper)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -122,7 +122,7 @@ class ManipulationNode(Node):
         self._diag_timer = self.create_timer(1.0 / self._values["publish_rate"], self.publish_status)
         self.create_timer(0.1, self._watchdog)
         self.publish_status()
-        self.get_logger().info(startup_line(parameters.describe_model(gripper, self.mapping), subs,
+        self.get_logger().info(startup_line(parameter_specs.describe_model(gripper, self.mapping), subs,
                                             [self.traj_pub, self.diag_pub]))
 
     def _set_model(self, gripper) -> None:
@@ -131,7 +131,7 @@ class ManipulationNode(Node):
         self.tracker = QuasiStaticSolver(gripper)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        values = parameters.merged(self, NODE, changes)
+        values = parameter_specs.merged(self, NODE, changes)
         try:
             gripper, mapping = _model(values)
         except (ValueError, TypeError) as error:

@@ -90,7 +90,7 @@ def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
                              "(SingleThreadedExecutor)")
     parser.add_argument("--io", choices=IO_MODES, default=IO_MODES[0],
                         help="serialized (default: CDR bytes in and out, decoded and encoded by "
-                             "softfinger_ros.cdr) or messages (rclpy message objects); both "
+                             "softfinger_ros.io.cdr) or messages (rclpy message objects); both "
                              "publish the same bytes")
     return parser
 

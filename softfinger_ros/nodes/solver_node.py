@@ -10,14 +10,14 @@ position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Flo
 ``solver_status`` (diagnostic_msgs/DiagnosticArray, reliable + transient local: last input case,
 counters, model signature; at once when the case changes, otherwise every ``status_period``) and
 ``grasp_markers`` (visualization_msgs/MarkerArray, reliable + transient local, depth 1: the
-latest solved state drawn by :mod:`softfinger_ros.grasp_markers`, on a ``marker_rate`` timer and
+latest solved state drawn by :mod:`softfinger_ros.core.grasp_markers`, on a ``marker_rate`` timer and
 only when the state changed, so the per-input path does no drawing).
-All the work is done by :class:`~softfinger_ros.nodes.pipeline.SolverPipeline`.
+All the work is done by :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline`.
 
 I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
-CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.cdr`
+CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.io.cdr`
 and publishes the three outputs as CDR bytes
-(:class:`~softfinger_ros.nodes.pipeline.SerializedPipeline`), which costs a fraction of rclpy's
+(:class:`~softfinger_ros.logic.solver_pipeline.SerializedPipeline`), which costs a fraction of rclpy's
 message conversion; ``messages`` uses rclpy message objects. Both
 run the same ``SolverPipeline.handle`` and publish byte-identical outputs (tested). A message that
 does not decode is dropped with a (throttled) warning, as the middleware drops it silently on
@@ -36,14 +36,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
 
-from .. import cdr
-from ..bag.live import rclpy_qos
-from ..bag.qos import SOLVER_STATUS
-from . import parameters
-from .messages import grasp_marker_bytes
-from .pipeline import InputCase, SerializedPipeline, SolverPipeline, bounded
-from .runtime import check_io, node_label, run_node, startup_line
-from .tasks import solver_status_message
+from softfinger_ros.io import cdr
+from softfinger_ros.nodes.rclpy_qos import rclpy_qos
+from softfinger_ros.io.qos_yaml import SOLVER_STATUS
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline, bounded
+from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
+from softfinger_ros.logic.solver_statuses import solver_status_message
 
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
@@ -62,11 +62,11 @@ class SolverNode(Node):
     def __init__(self, node_name: str = "solver_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
         check_io(io)
-        parameters.declare(self, parameters.SOLVER)
-        values = parameters.values(self, parameters.SOLVER)
+        parameter_specs.declare(self, parameter_specs.SOLVER)
+        values = parameter_specs.values(self, parameter_specs.SOLVER)
         serialized = io == "serialized"
         pipeline_class = SerializedPipeline if serialized else SolverPipeline
-        self.pipeline = pipeline_class(*parameters.solver_config(values))  # bad YAML: ValueError
+        self.pipeline = pipeline_class(*parameter_specs.solver_config(values))  # bad YAML: ValueError
         self._hardware_id = values["hardware_id"]
         self._status_name = f"{node_label(self)}: solver"
         self._last_log: dict[object, float] = {}
@@ -85,19 +85,19 @@ class SolverNode(Node):
         self._last_status = -float("inf")
         self.create_timer(STATUS_MIN_INTERVAL, self._flush_status)
         self.marker_pub = self.create_publisher(MarkerArray, "grasp_markers", MARKER_QOS)
-        self._marker_style = parameters.marker_style_from_values(values)
+        self._marker_style = parameter_specs.marker_style_from_values(values)
         self._marker_timer = None
         self._start_marker_timer(values)
         self.publish_status()
         self.get_logger().info(startup_line(
-            parameters.describe_model(self.pipeline.gripper, self.pipeline.mapping),
+            parameter_specs.describe_model(self.pipeline.gripper, self.pipeline.mapping),
             [self.joint_sub], [self.pose_pub, self.disp_pub, self.energy_pub, self.status_pub]))
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        values = parameters.merged(self, parameters.SOLVER, changes)
+        values = parameter_specs.merged(self, parameter_specs.SOLVER, changes)
         try:
-            gripper, mapping, frame_id = parameters.solver_config(values)
+            gripper, mapping, frame_id = parameter_specs.solver_config(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=bounded(str(error)))
         # single-threaded executor: no input is handled between this swap and the next message
@@ -111,7 +111,7 @@ class SolverNode(Node):
             self._status_timer.cancel()
             self.destroy_timer(self._status_timer)
             self._status_timer = self.create_timer(values["status_period"], self.publish_status)
-        self._marker_style = parameters.marker_style_from_values(values)
+        self._marker_style = parameter_specs.marker_style_from_values(values)
         self._drawn = None          # redraw: the frame, the model or the sizes may have changed
         if any(p.name == "marker_rate" for p in changes):
             self._start_marker_timer(values)
@@ -124,7 +124,7 @@ class SolverNode(Node):
             self.destroy_timer(self._marker_timer)
             self._marker_timer = None
         self._drawn = None          # (state, gripper) of the last published markers
-        period_ns = parameters.marker_period_ns(values)
+        period_ns = parameter_specs.marker_period_ns(values)
         if period_ns:
             self._marker_timer = self.create_timer(period_ns / 1e9, self.publish_markers)
 

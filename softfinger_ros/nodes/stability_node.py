@@ -4,7 +4,7 @@
 
 Subscribes ``joint_states`` (best effort), ``fingertip_displacements``, ``object_pose`` and
 ``solver_status`` (solver_node's outputs) and joins them by header.stamp into exactly the state
-the solver published (:class:`~softfinger_ros.nodes.pipeline.StateJoiner`); it never re-solves.
+the solver published (:class:`~softfinger_ros.logic.solver_pipeline.StateJoiner`); it never re-solves.
 Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status per task, named
 ``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
 ``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``, ``solver`` and the four stability-index families
@@ -14,7 +14,7 @@ plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
 
 I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the three per-input topics
 (``joint_states``, ``fingertip_displacements``, ``object_pose``) are taken as CDR bytes and decoded
-with :mod:`softfinger_ros.cdr`, so the node keeps up with the solver at its highest rate;
+with :mod:`softfinger_ros.io.cdr`, so the node keeps up with the solver at its highest rate;
 ``solver_status`` (at most 20 Hz) stays a message subscription.
 """
 from __future__ import annotations
@@ -28,16 +28,16 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 
-from .. import cdr
-from ..gripper import GraspState, GraspStatus
-from . import parameters
-from .diagnostics import DiagnosticTask, DiagnosticUpdater, EvaluationContext
-from .pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, bounded,
+from softfinger_ros.io import cdr
+from softfinger_ros.core.gripper import GraspState, GraspStatus
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.status_reporting import DiagnosticTask, DiagnosticUpdater, EvaluationContext
+from softfinger_ros.logic.solver_pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, bounded,
                        model_signature)
-from .runtime import check_io, node_label, run_node, startup_line
-from .solver_node import STATUS_QOS, input_qos
-from .stability_tasks import family_config_from_values, stability_family_tasks
-from .tasks import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
+from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
+from softfinger_ros.nodes.solver_node import STATUS_QOS, input_qos
+from softfinger_ros.logic.stability_statuses import family_config_from_values, stability_family_tasks
+from softfinger_ros.logic.solver_statuses import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
                     SolverTask, energy_well_task, parse_stamp)
 
 INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
@@ -69,8 +69,8 @@ class StabilityNode(Node):
     def __init__(self, node_name: str = "stability_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
         check_io(io)
-        parameters.declare(self, parameters.STABILITY)
-        self._configure(parameters.values(self, parameters.STABILITY))
+        parameter_specs.declare(self, parameter_specs.STABILITY)
+        self._configure(parameter_specs.values(self, parameter_specs.STABILITY))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
@@ -100,14 +100,14 @@ class StabilityNode(Node):
             DiagnosticArray, "solver_status", self._on_solver_status, STATUS_QOS))
         self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
         self.get_logger().info(startup_line(
-            parameters.describe_model(self.gripper, self.mapping), subscriptions, [self.diag_pub]))
+            parameter_specs.describe_model(self.gripper, self.mapping), subscriptions, [self.diag_pub]))
 
     # -- configuration ----------------------------------------------------------------------
     def _configure(self, values) -> None:
         """Build everything from ``values`` first (ValueError/TypeError with a reason, nothing
         changed), then swap it in."""
-        parameters.check_values(values, parameters.STABILITY)
-        gripper, mapping = parameters.model_from_values(values)
+        parameter_specs.check_values(values, parameter_specs.STABILITY)
+        gripper, mapping = parameter_specs.model_from_values(values)
         family_config = family_config_from_values(values)
         self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
         self.hardware_id = values["hardware_id"]
@@ -118,7 +118,7 @@ class StabilityNode(Node):
                                                values["warn_rotational_stiffness"])
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        values = parameters.merged(self, parameters.STABILITY, changes)
+        values = parameter_specs.merged(self, parameter_specs.STABILITY, changes)
         model_before = (self.gripper, self.mapping)
         try:
             self._configure(values)

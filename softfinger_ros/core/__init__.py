@@ -1,0 +1,8 @@
+"""The ROS-free core: the papers' models, pure functions and classes in SI units.
+
+Nothing here imports rclpy, a message package or any other layer of this package: the fingertip
+model (:mod:`.fingertip`), the two-finger solver (:mod:`.gripper`), the paper's parameters
+(:mod:`.paper_parameters`), the swing sequence (:mod:`.swing`), the energy well
+(:mod:`.energy_well`), the orientation planner (:mod:`.orientation_planner`), the grasp's marker
+geometry (:mod:`.grasp_markers`) and the stability indices (:mod:`.stability`).
+"""

@@ -1,0 +1,140 @@
+"""Node-free translation between core objects and ROS messages (REP-103 units: m, rad, N, J).
+
+``solver_outputs`` is what solver_node publishes for one solved input; ``solver_output_bytes`` is
+the same as CDR bytes, built without message objects, for the node's serialized I/O and the
+offline bag processing (the tests check the two are byte-identical).
+"""
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from softfinger_ros.io import cdr
+from softfinger_ros.core.grasp_markers import MarkerStyle, grasp_markers
+from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
+
+FINGERTIP_NAMES = ("right_fingertip", "left_fingertip")
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds (the join key)."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def copy_stamp(stamp: Time) -> Time:
+    return Time(sec=stamp.sec, nanosec=stamp.nanosec)
+
+
+def quaternion_about_z(theta: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation by ``theta`` [rad] about z."""
+    return 0.0, 0.0, math.sin(0.5 * theta), math.cos(0.5 * theta)
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Rotation about z [rad] of a quaternion that rotates about z only."""
+    return 2.0 * math.atan2(z, w)
+
+
+def pose_message(state: GraspState, stamp: Time, frame_id: str) -> PoseStamped:
+    """object_pose: the object point (x, y, 0) [m] and orientation theta_obj about z."""
+    msg = PoseStamped()
+    msg.header.stamp = copy_stamp(stamp)
+    msg.header.frame_id = frame_id
+    msg.pose.position.x = float(state.x)
+    msg.pose.position.y = float(state.y)
+    msg.pose.position.z = 0.0
+    q = msg.pose.orientation
+    q.x, q.y, q.z, q.w = quaternion_about_z(state.theta_obj)
+    return msg
+
+
+def displacement_message(state: GraspState, stamp: Time, frame_id: str) -> JointState:
+    """fingertip_displacements: position = (d_r, d_l) [m], effort = normal forces [N]."""
+    msg = JointState()
+    msg.header.stamp = copy_stamp(stamp)
+    msg.header.frame_id = frame_id
+    msg.name = list(FINGERTIP_NAMES)
+    msg.position = [float(state.d_r), float(state.d_l)]
+    msg.effort = [float(state.force_r), float(state.force_l)]
+    return msg
+
+
+def solver_outputs(state: GraspState, stamp: Time, frame_id: str
+                   ) -> tuple[PoseStamped | None, JointState | None, Float64 | None]:
+    """The messages solver_node publishes for one solved input, each stamped with ``stamp``.
+
+    - ``OK``: (object_pose, fingertip_displacements, potential_energy);
+    - ``NO_CONTACT`` (fingers open): (None, zero displacements and forces, energy 0.0);
+    - ``OUT_OF_DOMAIN`` / ``NO_MINIMUM``: (None, None, None) -- the model does not hold or there is
+      no minimum, so nothing it says about the grasp is right; the case is counted and reported
+      in the solver status instead.
+    """
+    if state.status is GraspStatus.OK:
+        energy = Float64(data=float(state.energy))
+        return (pose_message(state, stamp, frame_id), displacement_message(state, stamp, frame_id),
+                energy)
+    if state.status is GraspStatus.NO_CONTACT:
+        return None, displacement_message(state, stamp, frame_id), Float64(data=0.0)
+    return None, None, None
+
+
+class _OutputEncoder:
+    """``solver_output_bytes`` for one frame_id: the constant parts of the three messages (header
+    frame_id, fingertip names, counts, padding) are encoded once, so a message is one ``pack``."""
+
+    __slots__ = ("pose", "pose_block", "disp", "disp_head", "disp_middle")
+
+    def __init__(self, frame_id: str) -> None:
+        self.pose, self.pose_block = cdr.pose_stamped_layout(frame_id)
+        layout, plan = cdr.joint_state_layout(frame_id, FINGERTIP_NAMES, (2, 0, 2))
+        head, position, middle, effort = plan     # up to position, its run, the counts, effort
+        if (position, effort) != (0, 2):
+            raise AssertionError(f"unexpected JointState plan {plan!r}")
+        self.disp, self.disp_head, self.disp_middle = layout, head, middle
+
+    def encode(self, state: GraspState, sec: int, nanosec: int):
+        status = state.status
+        if status is not _OK and status is not _NO_CONTACT:
+            return None, None, None
+        disp = self.disp.pack(cdr.ENCAPSULATION, sec, nanosec, self.disp_head, state.d_r,
+                              state.d_l, self.disp_middle, state.force_r, state.force_l)
+        if status is _NO_CONTACT:
+            return None, disp, cdr.encode_float64(0.0)
+        pose = self.pose.pack(cdr.ENCAPSULATION, sec, nanosec, self.pose_block, state.x, state.y,
+                              0.0, *quaternion_about_z(state.theta_obj))
+        return pose, disp, cdr.encode_float64(state.energy)
+
+
+_OK, _NO_CONTACT = GraspStatus.OK, GraspStatus.NO_CONTACT
+_output_encoders: dict[str, _OutputEncoder] = {}
+
+
+def solver_output_bytes(state: GraspState, stamp, frame_id: str
+                        ) -> tuple[bytes | None, bytes | None, bytes | None]:
+    """CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
+    potential_energy), None where the node publishes nothing."""
+    encoder = _output_encoders.get(frame_id)
+    if encoder is None:
+        if len(_output_encoders) >= 64:
+            _output_encoders.clear()
+        encoder = _output_encoders[frame_id] = _OutputEncoder(frame_id)
+    return encoder.encode(state, stamp.sec, stamp.nanosec)
+
+
+def grasp_marker_bytes(gripper: TwoFingerGripper, state: GraspState | None, stamp_ns: int,
+                       frame_id: str, style: MarkerStyle) -> bytes:
+    """grasp_markers: CDR visualization_msgs/MarkerArray of :func:`grasp_markers` (None: one
+    DELETEALL), every marker stamped ``stamp_ns`` in ``frame_id``. solver_node publishes these
+    bytes as they are and the offline ``process`` writes them, so both carry the same markers."""
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return cdr.encode_marker_array(sec, nanosec, frame_id, grasp_markers(gripper, state, style))

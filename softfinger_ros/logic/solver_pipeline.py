@@ -1,0 +1,443 @@
+"""Node-free input handling of solver_node and the stamp join of stability_node.
+
+``SolverPipeline.handle(joint_state)`` does everything solver_node does with one message except
+publishing and logging: map the driver's joints to the model's closing angles, reject malformed
+input, restart tracking when the stamp goes backwards, solve, build the outputs, count every case
+and tell when a new episode of a case starts (for logging once per episode). On the node's
+serialized I/O, :class:`SerializedPipeline` does the same with the decoded message and returns
+the outputs as CDR bytes.
+
+``StateJoiner`` rebuilds, from solver_node's own outputs and the joint angles, exactly the
+GraspState the solver published for a stamp -- the stability node never re-solves.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+from sensor_msgs.msg import JointState
+
+from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, solver_output_bytes, solver_outputs, stamp_to_ns,
+                       yaw_from_quaternion)
+
+
+class InputCase(enum.Enum):
+    """What happened to one JointState message (the value is the counter's key)."""
+
+    OK = "solved ok"
+    NO_CONTACT = "no contact"
+    OUT_OF_DOMAIN = "out of validity domain"
+    NO_MINIMUM = "no local minimum"
+    NON_FINITE_OUTPUT = "non-finite output"
+    OTHER_JOINTS = "other joints only"
+    MISSING_JOINT = "missing finger joint"
+    LENGTH_MISMATCH = "length mismatch"
+    DUPLICATE_JOINT = "duplicate joint name"
+    NON_FINITE = "non-finite angle"
+    ANGLE_OUT_OF_RANGE = "angle out of range"
+
+    @property
+    def skipped(self) -> bool:
+        """The message is not for this node (e.g. an arm's joint_state_broadcaster): counted only."""
+        return self is InputCase.OTHER_JOINTS
+
+    @property
+    def rejected(self) -> bool:
+        """The message names a finger joint but is malformed: not solved at all."""
+        return self in (InputCase.MISSING_JOINT, InputCase.LENGTH_MISMATCH,
+                        InputCase.DUPLICATE_JOINT, InputCase.NON_FINITE,
+                        InputCase.ANGLE_OUT_OF_RANGE)
+
+    @property
+    def solved(self) -> bool:
+        """The solver ran on the message's angles (whatever it found)."""
+        return not (self.skipped or self.rejected)
+
+    @property
+    def problem(self) -> bool:
+        """Anything but a solved, valid grasp, open fingers or a message for other joints."""
+        return self not in (InputCase.OK, InputCase.NO_CONTACT, InputCase.OTHER_JOINTS)
+
+
+# The per-message path compares members by identity (``is``) with these: a dict keyed by an Enum
+# calls its Python-level __hash__, and ``.value`` is a Python-level property (``_value_`` is the
+# plain attribute behind it).
+_OK, _NO_CONTACT, _OUT_OF_DOMAIN = GraspStatus.OK, GraspStatus.NO_CONTACT, GraspStatus.OUT_OF_DOMAIN
+_CASE_OK, _CASE_NO_CONTACT = InputCase.OK, InputCase.NO_CONTACT
+
+STAMP_BACKWARDS = "stamp went backwards"
+INPUTS_RECEIVED = "inputs received"
+COUNTER_KEYS = (INPUTS_RECEIVED, *(case.value for case in InputCase), STAMP_BACKWARDS)
+
+
+REASON_LIMIT = 200   # [characters] of a reason in logs, solver_status and /diagnostics
+
+
+def bounded(text: str, limit: int = REASON_LIMIT) -> str:
+    """``text`` cut to ``limit`` characters, saying how many were cut (reasons can quote input)."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... [{len(text) - limit} more characters cut]"
+
+
+def _names_preview(names, shown: int = 4) -> str:
+    """The first few of a JointState's names and how many there are, without copying them all."""
+    head = ", ".join(repr(str(n)[:40]) for n in names[:shown])
+    return f"[{head}{', ...' if len(names) > shown else ''}] ({len(names)} names)"
+
+
+class _AcceptedNames:
+    """``last``: (names, index of the right finger joint, of the left one) of the last JointState
+    in which :meth:`JointMapping.angles` found both finger joints, once each. A stream repeats one
+    names list (the decoder even returns the same tuple), so its checks are not redone for every
+    message. One attribute, replaced whole, so a reader never sees names with other indices."""
+
+    __slots__ = ("last",)
+
+    def __init__(self) -> None:
+        self.last: tuple = (None, 0, 0)
+
+
+class InputError(ValueError):
+    """A JointState the solver cannot use; ``case`` says why."""
+
+    def __init__(self, case: InputCase, reason: str):
+        super().__init__(reason)
+        self.case = case
+
+
+@dataclass(frozen=True)
+class JointMapping:
+    """Driver joint -> model closing angle: ``theta = sign * (position - offset)`` [rad].
+
+    ``offset`` is the driver's position at which the finger is parallel (the model's zero);
+    ``sign`` is +1 if the driver's positive direction closes the finger, -1 if it opens it
+    (a mirrored mimic joint). A model angle outside [``min_angle``, ``max_angle``] is refused.
+    """
+
+    right_joint: str = "right_finger_joint"
+    left_joint: str = "left_finger_joint"
+    right_sign: int = 1
+    left_sign: int = 1
+    right_offset: float = 0.0
+    left_offset: float = 0.0
+    min_angle: float = -0.5 * math.pi
+    max_angle: float = 0.5 * math.pi
+    _accepted: _AcceptedNames = field(default_factory=_AcceptedNames, init=False, repr=False,
+                                      compare=False)
+
+    def __post_init__(self) -> None:
+        for side in ("right", "left"):
+            if getattr(self, f"{side}_sign") not in (1, -1):
+                raise ValueError(f"{side}_sign must be 1 or -1, got {getattr(self, f'{side}_sign')!r}")
+            offset = getattr(self, f"{side}_offset")
+            if not math.isfinite(offset):
+                raise ValueError(f"{side}_offset must be finite, got {offset!r}")
+            if not getattr(self, f"{side}_joint"):
+                raise ValueError(f"{side}_joint must not be empty")
+        if self.right_joint == self.left_joint:
+            raise ValueError(bounded(f"right_joint and left_joint are both {self.right_joint!r}"))
+        if not (-math.pi <= self.min_angle < self.max_angle <= math.pi):
+            raise ValueError(f"min_angle < max_angle within [-pi, pi] [rad] required, got "
+                             f"{self.min_angle!r} and {self.max_angle!r}")
+
+    def angles(self, msg: JointState) -> tuple[float, float]:
+        """(theta_r, theta_l) [rad] from a JointState, or InputError: the single place where
+        solver_node and stability_node validate a JointState."""
+        names, position = msg.name, msg.position
+        accepted, i_r, i_l = self._accepted.last
+        if names is accepted or names == accepted:
+            # both finger joints, once each (_finger_indices found so for these names)
+            if len(position) != len(names):
+                raise InputError(InputCase.LENGTH_MISMATCH,
+                                 f"JointState has {len(names)} names but {len(position)} positions")
+        else:
+            i_r, i_l = self._finger_indices(names, position)
+        p_r, p_l = position[i_r], position[i_l]
+        if not (p_r.__class__ is float and p_l.__class__ is float):    # float() only if needed
+            p_r, p_l = float(p_r), float(p_l)
+        if not (math.isfinite(p_r) and math.isfinite(p_l)):
+            raise InputError(InputCase.NON_FINITE,
+                             f"non-finite finger position(s): right={p_r}, left={p_l}")
+        theta_r = self.right_sign * (p_r - self.right_offset)
+        theta_l = self.left_sign * (p_l - self.left_offset)
+        if not (self.min_angle <= theta_r <= self.max_angle
+                and self.min_angle <= theta_l <= self.max_angle):
+            raise InputError(InputCase.ANGLE_OUT_OF_RANGE,
+                             f"closing angle(s) theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad "
+                             f"outside [{self.min_angle:.6g}, {self.max_angle:.6g}] rad")
+        return theta_r, theta_l
+
+    def _finger_indices(self, names, position) -> tuple[int, int]:
+        """Where the finger joints are in ``names``, or InputError (in the order of the checks:
+        neither finger joint, lengths, one missing, duplicates). Remembers names that pass."""
+        has_r, has_l = self.right_joint in names, self.left_joint in names
+        if not (has_r or has_l):
+            raise InputError(InputCase.OTHER_JOINTS, "names neither finger joint")
+        if len(position) != len(names):
+            raise InputError(InputCase.LENGTH_MISMATCH,
+                             f"JointState has {len(names)} names but {len(position)} positions")
+        if not (has_r and has_l):
+            missing = self.left_joint if has_r else self.right_joint
+            raise InputError(InputCase.MISSING_JOINT, bounded(
+                f"JointState lacks finger joint {missing!r} (has {_names_preview(names)})"))
+        if len(set(names)) != len(names):
+            seen, duplicates = set(), []
+            for n in names:
+                if n in seen and n not in duplicates:
+                    duplicates.append(n)
+                seen.add(n)
+            raise InputError(InputCase.DUPLICATE_JOINT, bounded(
+                f"JointState names {_names_preview(duplicates)} more than once"))
+        i_r, i_l = names.index(self.right_joint), names.index(self.left_joint)
+        self._accepted.last = (tuple(names), i_r, i_l)
+        return i_r, i_l
+
+    def positions(self, theta_r: float, theta_l: float) -> list[float]:
+        """[right, left] driver positions of model closing angles: the inverse of :meth:`angles`,
+        ``position = offset + sign * theta``."""
+        return [self.right_offset + self.right_sign * float(theta_r),
+                self.left_offset + self.left_sign * float(theta_l)]
+
+
+def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
+    """A string that is equal for two nodes exactly when they use the same model and mapping."""
+    tip = gripper.fingertip
+    w, h = gripper.object_offset
+    return (f"E={tip.young_modulus!r} a={tip.radius!r} L={gripper.finger_length!r} "
+            f"W_fi={gripper.finger_spacing!r} W_obj={gripper.object_width!r} w={w!r} h={h!r} "
+            f"right={mapping.right_joint}:{mapping.right_sign}:{mapping.right_offset!r} "
+            f"left={mapping.left_joint}:{mapping.left_sign}:{mapping.left_offset!r}")
+
+
+@dataclass(slots=True)
+class HandleResult:
+    """The outcome of one input: its case, the solved state (None if rejected), the messages to
+    publish (``solver_outputs``; all None if rejected), whether the case starts a new episode,
+    whether tracking was restarted because the stamp went backwards, and a reason for problems."""
+
+    case: InputCase
+    stamp_ns: int
+    state: GraspState | None = None
+    outputs: tuple = (None, None, None)
+    new_episode: bool = False
+    restarted: bool = False
+    reason: str = ""
+
+
+@dataclass
+class SolverPipeline:
+    """solver_node without the middleware (see the module doc). Counters survive reconfiguration."""
+
+    gripper: TwoFingerGripper
+    mapping: JointMapping = field(default_factory=JointMapping)
+    frame_id: str = "gripper_base"
+
+    def __post_init__(self) -> None:
+        self.solver = QuasiStaticSolver(self.gripper)
+        self.counters: dict[str, int] = {key: 0 for key in COUNTER_KEYS}
+        self.last_case: InputCase | None = None
+        self.last_stamp_ns: int | None = None
+        self.last_reason = ""
+        self.last_state: GraspState | None = None    # of the input at last_stamp_ns (markers)
+
+    def reconfigure(self, gripper: TwoFingerGripper, mapping: JointMapping, frame_id: str) -> None:
+        """Swap the model atomically; tracking restarts from first contact."""
+        self.gripper, self.mapping, self.frame_id = gripper, mapping, frame_id
+        self.solver = QuasiStaticSolver(gripper)
+        self.last_stamp_ns = None
+        self.last_case = None
+        self.last_state = None
+
+    @property
+    def signature(self) -> str:
+        return model_signature(self.gripper, self.mapping)
+
+    def handle(self, msg: JointState) -> HandleResult:
+        """One input: every check (``JointMapping.angles``), the solve, and a guard that nothing
+        non-finite is published (then the case is ``NON_FINITE_OUTPUT`` and nothing is)."""
+        self.counters[INPUTS_RECEIVED] += 1
+        stamp = msg.header.stamp
+        sec, nanosec = stamp.sec, stamp.nanosec
+        if not (sec.__class__ is int and nanosec.__class__ is int):        # int() only if needed
+            sec, nanosec = int(sec), int(nanosec)
+        stamp_ns = sec * 1_000_000_000 + nanosec                            # stamp_to_ns
+        try:
+            theta_r, theta_l = self.mapping.angles(msg)
+        except InputError as error:
+            if error.case.skipped:    # not for this node: no episode, no stamp, no status change
+                self.counters[error.case.value] += 1
+                return HandleResult(error.case, stamp_ns)
+            return self._finish(HandleResult(error.case, stamp_ns, reason=str(error)))
+        last_stamp_ns = self.last_stamp_ns
+        restarted = last_stamp_ns is not None and stamp_ns < last_stamp_ns
+        if restarted:
+            self.counters[STAMP_BACKWARDS] += 1
+            self.solver.reset()
+        self.last_stamp_ns = stamp_ns
+        state = self.last_state = self.solver.solve(theta_r, theta_l)
+        status = state.status
+        reason = ""
+        if status is _OK:
+            if not _finite_outputs(state):
+                return self._finish(HandleResult(
+                    InputCase.NON_FINITE_OUTPUT, stamp_ns, restarted=restarted,
+                    reason=f"the solution at theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad is "
+                           f"not finite (x={state.x!r}, y={state.y!r}, energy={state.energy!r}): "
+                           "nothing published"))
+            case = _CASE_OK
+        elif status is _NO_CONTACT:
+            case = _CASE_NO_CONTACT
+        elif status is _OUT_OF_DOMAIN:
+            case = InputCase.OUT_OF_DOMAIN
+            reason = (f"fingertip outside the model's validity domain (d_r={state.d_r:.6g} m, "
+                      f"d_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)")
+        else:                                   # GraspStatus.NO_MINIMUM, the last one
+            case = InputCase.NO_MINIMUM
+            reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
+                      f"theta_l={theta_l:.6g} rad: the object is squeezed out")
+        return self._finish(HandleResult(case, stamp_ns, state, self.outputs(state, stamp),
+                                         False, restarted, reason))
+
+    def outputs(self, state: GraspState, stamp):
+        """The published form of ``state``: rclpy messages (:func:`solver_outputs`) here, CDR
+        bytes of the same messages in :class:`SerializedPipeline`."""
+        return solver_outputs(state, stamp, self.frame_id)
+
+    def _finish(self, result: HandleResult) -> HandleResult:
+        case = result.case
+        self.counters[case._value_] += 1
+        if case is not self.last_case:
+            result.new_episode = True
+            self.last_case = case
+        if result.reason:
+            result.reason = bounded(result.reason)
+            self.last_reason = result.reason
+        return result
+
+
+class SerializedPipeline(SolverPipeline):
+    """``SolverPipeline`` with CDR outputs (:func:`solver_output_bytes`) in ``result.outputs``:
+    solver_node's serialized I/O and the offline ``process``. It takes the decoded message
+    (:func:`softfinger_ros.io.cdr.decode_joint_state`), which has the attributes of a JointState."""
+
+    def outputs(self, state: GraspState, stamp):
+        return solver_output_bytes(state, stamp, self.frame_id)
+
+
+def _finite_outputs(state: GraspState) -> bool:
+    """Whether every value solver_outputs would publish for a solved ``state`` is finite."""
+    # A NaN or infinite term makes the sum non-finite, so a finite sum settles it in one call;
+    # only a non-finite one (or an overflow of finite terms) needs the terms checked one by one.
+    if math.isfinite(state.x + state.y + state.theta_obj + state.d_r + state.d_l + state.energy
+                     + state.force_r + state.force_l):
+        return True
+    return all(math.isfinite(v) for v in (state.x, state.y, state.theta_obj, state.d_r,
+                                          state.d_l, state.energy, state.force_r, state.force_l))
+
+
+@dataclass(frozen=True)
+class JoinedSample:
+    """The pieces of one published solver state, joined by stamp."""
+
+    stamp_ns: int
+    theta_r: float
+    theta_l: float
+    d_r: float
+    d_l: float
+    force_r: float
+    force_l: float
+    pose: tuple[float, float, float] | None    # (x, y, theta_obj) or None for no contact
+
+    def state(self, gripper: TwoFingerGripper) -> GraspState:
+        """The GraspState the solver published (energy from eq. 27 at the same point)."""
+        if self.pose is None:
+            return GraspState(self.theta_r, self.theta_l, GraspStatus.NO_CONTACT)
+        x, y, theta_obj = self.pose
+        energy = float(gripper.total_energy(self.d_r, theta_obj, self.theta_r, self.theta_l))
+        partial = GraspState(self.theta_r, self.theta_l, GraspStatus.OK, theta_obj=theta_obj,
+                             d_r=self.d_r, d_l=self.d_l, energy=energy, force_r=self.force_r,
+                             force_l=self.force_l, x=x, y=y)
+        h = gripper.energy_hessian(partial)
+        rot = float(h[1, 1] - h[0, 1] ** 2 / h[0, 0])
+        return GraspState(self.theta_r, self.theta_l, GraspStatus.OK, theta_obj=theta_obj,
+                          d_r=self.d_r, d_l=self.d_l, energy=energy, force_r=self.force_r,
+                          force_l=self.force_l, x=x, y=y, rotational_stiffness=rot)
+
+
+class StateJoiner:
+    """Joins joint_states, fingertip_displacements and object_pose by header.stamp.
+
+    A stamp is complete when its joint angles and displacements are known and, unless the
+    displacements are zero (no contact: the solver publishes no pose), its pose. Every complete
+    stamp replaces :attr:`latest` (arrival order, so a bag that restarts is followed). Partial
+    stamps are kept in bounded FIFO buffers.
+    """
+
+    def __init__(self, mapping: JointMapping, capacity: int = 1000):
+        self.mapping = mapping
+        self.capacity = capacity
+        self.latest: JoinedSample | None = None
+        self._angles: OrderedDict[int, tuple[float, float]] = OrderedDict()
+        self._disp: OrderedDict[int, tuple[float, float, float, float]] = OrderedDict()
+        self._pose: OrderedDict[int, tuple[float, float, float]] = OrderedDict()
+
+    def clear(self) -> None:
+        self._angles.clear()
+        self._disp.clear()
+        self._pose.clear()
+        self.latest = None
+
+    def _put(self, buffer: OrderedDict, key: int, value) -> None:
+        buffer[key] = value
+        buffer.move_to_end(key)
+        while len(buffer) > self.capacity:
+            buffer.popitem(last=False)
+
+    def angles_at(self, stamp_ns: int) -> tuple[float, float] | None:
+        return self._angles.get(stamp_ns)
+
+    def add_joint_state(self, msg: JointState) -> JoinedSample | None:
+        try:
+            angles = self.mapping.angles(msg)
+        except InputError:
+            return None
+        key = stamp_to_ns(msg.header.stamp)
+        self._put(self._angles, key, angles)
+        return self._try(key)
+
+    def add_displacements(self, msg: JointState) -> JoinedSample | None:
+        try:
+            i_r, i_l = msg.name.index(FINGERTIP_NAMES[0]), msg.name.index(FINGERTIP_NAMES[1])
+            value = (float(msg.position[i_r]), float(msg.position[i_l]),
+                     float(msg.effort[i_r]), float(msg.effort[i_l]))
+        except (ValueError, IndexError):
+            return None
+        key = stamp_to_ns(msg.header.stamp)
+        self._put(self._disp, key, value)
+        return self._try(key)
+
+    def add_pose(self, msg) -> JoinedSample | None:
+        p, q = msg.pose.position, msg.pose.orientation
+        key = stamp_to_ns(msg.header.stamp)
+        self._put(self._pose, key, (float(p.x), float(p.y), yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        return self._try(key)
+
+    def _try(self, key: int) -> JoinedSample | None:
+        angles = self._angles.get(key)
+        disp = self._disp.get(key)
+        if angles is None or disp is None:
+            return None
+        contact = disp[0] != 0.0 or disp[1] != 0.0
+        pose = self._pose.get(key) if contact else None
+        if contact and pose is None:
+            return None
+        sample = JoinedSample(key, angles[0], angles[1], *disp, pose)
+        del self._angles[key]
+        del self._disp[key]
+        self._pose.pop(key, None)
+        self.latest = sample
+        return sample

@@ -1,0 +1,167 @@
+"""A small, node-free equivalent of diagnostic_updater's useful part (REP-107).
+
+- Levels are the ``DiagnosticStatus`` bytes: OK, WARN, ERROR, STALE.
+- A :class:`DiagnosticTask` is a name, a callable ``run(context) -> TaskReport`` and a minimum
+  period: a heavy task is evaluated at most once per ``min_period`` seconds and its last report
+  is republished in between. Tasks with ``needs_state`` report STALE (without being called) while
+  the context says the solver's output is stale.
+- :class:`DiagnosticUpdater` turns the reports into ``DiagnosticStatus`` messages named
+  ``"<node name>: <task name>"`` with the ``hardware_id``, and adds how long the evaluation took
+  (``evaluation time [ms]``) and how old the report is (``report age [s]``).
+
+Adding a status family: write ``def my_task(ctx: EvaluationContext) -> TaskReport`` and
+``updater.add(DiagnosticTask("my family", my_task, min_period=0.5))``.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from softfinger_ros.logic.solver_pipeline import bounded
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+STALE = DiagnosticStatus.STALE
+_ORDER = {OK: 0, WARN: 1, ERROR: 2, STALE: 3}
+LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
+
+
+def worst(*levels: bytes) -> bytes:
+    """The most severe level (STALE counts as the most severe, as in diagnostic_aggregator)."""
+    return max(levels, key=_ORDER.__getitem__)
+
+
+def format_value(value: Any) -> str:
+    """Value strings: floats with repr (exact round trip), bools as true/false."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+@dataclass
+class TaskReport:
+    """Level, summary message and ordered key/value pairs (units in the keys, e.g. ``d_r [m]``)."""
+
+    level: bytes = OK
+    message: str = ""
+    values: list[tuple[str, str]] = field(default_factory=list)
+
+    def add(self, key: str, value: Any) -> "TaskReport":
+        self.values.append((key, format_value(value)))
+        return self
+
+    def summary(self, level: bytes, message: str) -> "TaskReport":
+        """Raise the level to ``level`` if more severe; the most severe message wins."""
+        if _ORDER[level] > _ORDER[self.level] or not self.message:
+            self.level, self.message = worst(self.level, level), message
+        return self
+
+
+def silence_text(seconds: float) -> str:
+    """How long the solver has been silent, for STALE messages: ``yet`` if it never showed life."""
+    return "yet" if math.isinf(seconds) else f"for {seconds:.1f} s"
+
+
+def make_status(name: str, hardware_id: str, report: TaskReport) -> DiagnosticStatus:
+    """The REP-107 status of ``report``; its message is bounded (:func:`~.pipeline.bounded`)."""
+    return DiagnosticStatus(level=report.level, name=name, message=bounded(report.message),
+                            hardware_id=hardware_id,
+                            values=[KeyValue(key=k, value=v) for k, v in report.values])
+
+
+@dataclass
+class EvaluationContext:
+    """What every task gets. ``state`` is the GraspState the solver published last (None before
+    the first one); ``solver`` the latest solver status values (key -> string); ``stale`` whether
+    the solver has been silent for longer than the timeout; ``extra`` is free for plug-ins."""
+
+    gripper: Any
+    state: Any = None
+    stamp_ns: int | None = None
+    solver: dict[str, str] = field(default_factory=dict)
+    stale: bool = False
+    silence: float = float("inf")     # seconds since the solver last showed life
+    thresholds: Any = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class DiagnosticTask:
+    name: str
+    run: Callable[[EvaluationContext], TaskReport]
+    min_period: float = 0.0
+    needs_state: bool = True
+
+
+@dataclass
+class _TaskRecord:
+    task: DiagnosticTask
+    report: TaskReport | None = None
+    evaluated_at: float = -float("inf")
+    duration: float = 0.0
+
+
+class DiagnosticUpdater:
+    """Evaluates tasks (see the module doc). ``clock`` returns monotonic seconds."""
+
+    def __init__(self, node_name: str, hardware_id: str, tasks=(),
+                 clock: Callable[[], float] = time.monotonic):
+        self.node_name = node_name
+        self.hardware_id = hardware_id
+        self.clock = clock
+        self._records: list[_TaskRecord] = []
+        for task in tasks:
+            self.add(task)
+
+    def add(self, task: DiagnosticTask) -> None:
+        if any(r.task.name == task.name for r in self._records):
+            raise ValueError(f"a diagnostic task named {task.name!r} exists already")
+        self._records.append(_TaskRecord(task))
+
+    def replace(self, tasks) -> None:
+        """Swap the tasks of the same names in one step (e.g. after a parameter change); their
+        last reports are dropped, so they are evaluated at the next update."""
+        new = {task.name: task for task in tasks}
+        unknown = set(new) - set(self.task_names)
+        if unknown:
+            raise KeyError(f"no diagnostic tasks named {sorted(unknown)!r}")
+        self._records = [_TaskRecord(new[r.task.name]) if r.task.name in new else r
+                         for r in self._records]
+
+    @property
+    def task_names(self) -> list[str]:
+        return [r.task.name for r in self._records]
+
+    def status_name(self, task_name: str) -> str:
+        return f"{self.node_name}: {task_name}"
+
+    def evaluate(self, context: EvaluationContext) -> list[DiagnosticStatus]:
+        statuses = []
+        for record in self._records:
+            task = record.task
+            now = self.clock()
+            if task.needs_state and context.stale:
+                report = TaskReport(STALE, f"no solver output {silence_text(context.silence)}")
+                record.report, record.evaluated_at, record.duration = None, -float("inf"), 0.0
+            else:
+                if record.report is None or now - record.evaluated_at >= task.min_period:
+                    start = time.perf_counter()
+                    try:
+                        record.report = task.run(context)
+                    except Exception as error:   # a broken plug-in must not stop the others
+                        record.report = TaskReport(ERROR, f"evaluation failed: {error!r}")
+                    record.duration = time.perf_counter() - start
+                    record.evaluated_at = now
+                report = TaskReport(record.report.level, record.report.message,
+                                    list(record.report.values))
+                report.add("evaluation time [ms]", round(record.duration * 1e3, 3))
+                report.add("report age [s]", round(now - record.evaluated_at, 3))
+            statuses.append(make_status(self.status_name(task.name), self.hardware_id, report))
+        return statuses

@@ -1,0 +1,6 @@
+"""The command-line tools: ``softfinger`` (:mod:`.cli`) and the main job (:mod:`.demo`).
+
+The offline tools (:mod:`.make_bag`, :mod:`.info`, :mod:`.process`, :mod:`.plot`,
+:mod:`.animate`, :mod:`.fingertip_figure`, :mod:`.stability_figures`) never load rclpy; ``play``,
+``record`` and the demo use :mod:`softfinger_ros.nodes`.
+"""

@@ -1,0 +1,310 @@
+"""Offline processing: what solver_node and stability_node publish, computed from a bag.
+
+Streams the input (one chunk in memory) and feeds each JointState, in file order, to
+:class:`~softfinger_ros.logic.solver_pipeline.SerializedPipeline`, the one solver_node runs on its
+serialized I/O: :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline` (same mapping, input checks,
+counters, restarts and statuses) with the outputs encoded straight to CDR instead of built as rclpy
+message objects first (which costs more than solving); the tests check its bytes against
+``solver_outputs`` and its counters against ``SolverPipeline``.
+Every output is stamped with its input's header stamp and logged at its input's log time:
+
+- ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
+  (sensor_msgs/JointState), ``/potential_energy`` (std_msgs/Float64): per input, as the node;
+- ``/solver_status`` (diagnostic_msgs/DiagnosticArray): every ``status_period`` of bag time, and
+  when the input case changes or tracking restarts, at most every 50 ms (a change within that
+  interval is reported 50 ms after the previous report), as the node does in wall time;
+- ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``, ``contact
+  stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``) of the latest state
+  every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
+  DiagnosticUpdater on a bag-time clock. Offline the state is the solver's own (no stamp join
+  needed) and the wall-clock measurements (evaluation and index computation times) are left out,
+  so the output is deterministic: same input, same bytes;
+- ``/grasp_markers`` (visualization_msgs/MarkerArray): the node's marker timer in bag time --
+  every 1/``marker_rate`` of bag time the latest solved state, if it changed, drawn by
+  :func:`~softfinger_ros.logic.message_conversion.grasp_marker_bytes` and stamped with its input's stamp
+  (none when ``marker_rate`` is 0).
+
+No middleware: no rclpy import.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.params_file import node_values, read_params_file
+from softfinger_ros.logic.status_reporting import DiagnosticTask, DiagnosticUpdater, EvaluationContext
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, model_signature
+from softfinger_ros.logic.stability_statuses import (INDEX_TIME_KEY, family_config_from_values,
+                                     stability_family_tasks)
+from softfinger_ros.logic.solver_statuses import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
+                           energy_well_task, solver_status_message)
+from softfinger_ros.io import cdr
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.io.qos_yaml import DEFAULT_OFFER, SOLVER_STATUS
+from softfinger_ros.io.bag_reader import BagError, BagReader, BagTruncated, Channel
+from softfinger_ros.io.bag_writer import BagWriter
+
+INPUT_TOPIC = "/joint_states"
+RIGHT_JOINT, LEFT_JOINT = "right_finger_joint", "left_finger_joint"
+SOLVER_NODE, STABILITY_NODE = "solver_node", "stability_node"
+WALL_CLOCK_KEYS = {"evaluation time [ms]", INDEX_TIME_KEY}   # measured, so not reproducible
+STATUS_MIN_INTERVAL_NS = 50_000_000   # solver_node.STATUS_MIN_INTERVAL (a test keeps them equal)
+OUTPUT_TOPICS = {"/object_pose": msg_schemas.POSE_STAMPED,
+                 "/fingertip_displacements": msg_schemas.JOINT_STATE,
+                 "/potential_energy": msg_schemas.FLOAT64,
+                 "/solver_status": msg_schemas.DIAGNOSTIC_ARRAY,
+                 "/diagnostics": msg_schemas.DIAGNOSTIC_ARRAY}
+MARKER_TOPIC = "/grasp_markers"     # when marker_rate > 0
+# what the live nodes offer, as a recorder sees it; the other topics are reliable and volatile
+OFFERED_QOS = {"/solver_status": SOLVER_STATUS.as_discovered()}
+
+
+@dataclass
+class ProcessSummary:
+    """What one run read and wrote; ``cases`` counts inputs per :class:`InputCase` value."""
+
+    input_messages: int = 0
+    cases: dict[str, int] = field(default_factory=dict)
+    written: dict[str, int] = field(default_factory=dict)
+    truncated: str = ""
+
+    @property
+    def solved(self) -> int:
+        return sum(n for case, n in self.cases.items() if InputCase(case).solved)
+
+
+def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(solver_node, stability_node) parameter values: the defaults, overridden by a ROS 2 params
+    file's sections that match ``/solver_node`` and ``/stability_node`` as rcl matches them
+    (:mod:`~softfinger_ros.logic.params_file`: bounded YAML, one-line ValueError). The values are
+    checked by the nodes' own code when they are used (``parameter_specs.solver_config``,
+    ``parameter_specs.check_values``)."""
+    sections = [] if params_file is None else read_params_file(params_file)
+    return (node_values(sections, f"/{SOLVER_NODE}", parameter_specs.SOLVER),
+            node_values(sections, f"/{STABILITY_NODE}", parameter_specs.STABILITY))
+
+
+def _field_lines(definition: str) -> list[str]:
+    """The top-level type's field and constant lines, comments and blanks removed."""
+    top = definition.split("\n" + msg_schemas.SEPARATOR + "\n", 1)[0]
+    lines = (line.split("#", 1)[0].strip() for line in top.splitlines())
+    return [" ".join(line.split()) for line in lines if line]
+
+
+def check_joint_state_channel(path: Path, channel: Channel) -> None:
+    """BagError unless ``channel`` carries CDR sensor_msgs/msg/JointState as Jazzy defines it."""
+    if channel.type_name != msg_schemas.JOINT_STATE:
+        raise BagError(f"{path}: unknown schema {channel.type_name or '(none)'!r} on "
+                       f"{channel.topic} (expected {msg_schemas.JOINT_STATE})")
+    if channel.message_encoding != "cdr":
+        raise BagError(f"{path}: {channel.topic} is encoded as {channel.message_encoding!r}, "
+                       f"not cdr")
+    schema = channel.schema
+    if schema.encoding == "ros2msg" and schema.data:
+        theirs = _field_lines(schema.data.decode(errors="replace"))
+        if theirs != _field_lines(msg_schemas.definition(msg_schemas.JOINT_STATE)):
+            raise BagError(f"{path}: unknown schema: {channel.topic}'s {schema.name} definition "
+                           f"differs from ROS 2 Jazzy's (fields {theirs})")
+
+
+class _Stability:
+    """stability_node's evaluation in bag time: its tasks (energy well, solver and the four
+    stability families) run by its DiagnosticUpdater on a clock that reads the bag's log time
+    (so rate limits such as the generable wrench's, report ages and STALE follow the bag), with
+    the wall-clock measurements (:data:`WALL_CLOCK_KEYS`) left out."""
+
+    def __init__(self, values: dict[str, Any]):
+        parameter_specs.check_values(values, parameter_specs.STABILITY)    # as stability_node does
+        self.gripper, self.mapping = parameter_specs.model_from_values(values)
+        self.period_ns = round(1e9 / float(values["publish_rate"]))
+        self.stale_ns = round(float(values["stale_timeout"]) * 1e9)
+        self.thresholds = EnergyWellThresholds(values["warn_depth_margin_ratio"],
+                                               values["warn_tilt_margin"],
+                                               values["warn_rotational_stiffness"])
+        self.now_ns = 0
+        self.updater = DiagnosticUpdater(STABILITY_NODE, values["hardware_id"],
+                                         clock=lambda: self.now_ns / 1e9)
+        self.updater.add(DiagnosticTask(ENERGY_WELL, energy_well_task))
+        self.updater.add(DiagnosticTask(SOLVER, SolverTask(model_signature(self.gripper,
+                                                                           self.mapping)),
+                                        needs_state=False))
+        for task in stability_family_tasks(family_config_from_values(values)):
+            self.updater.add(task)
+
+    def statuses(self, now_ns: int, state, stamp_ns, solver_values: dict[str, str],
+                 silence_ns: int) -> list:
+        self.now_ns = now_ns
+        ctx = EvaluationContext(gripper=self.gripper, state=state, stamp_ns=stamp_ns,
+                                solver=solver_values, stale=silence_ns > self.stale_ns,
+                                silence=silence_ns / 1e9, thresholds=self.thresholds)
+        statuses = self.updater.evaluate(ctx)
+        for status in statuses:
+            status.values = [kv for kv in status.values if kv.key not in WALL_CLOCK_KEYS]
+        return statuses
+
+
+def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
+    """The output's writer, on ``temporary``; an OSError names ``out_path``."""
+    try:
+        return BagWriter(temporary, compression=compression, file_name=out_path.name)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(out_path)) from None
+
+
+def _next_tick(due: int | None, t: int, period: int) -> int:
+    """When a periodic timer that fired at ``t`` is due next: a ``period`` after its previous
+    due time (after ``t`` the first time), skipping the periods the bag's time has jumped."""
+    if period <= 0:
+        raise ValueError(f"a timer period must be > 0 ns, got {period}")
+    due = (t if due is None else due) + period
+    while due <= t:
+        due += period
+    return due
+
+
+def partial_path(out_path: Path) -> Path:
+    """Where a failed ``process`` keeps what it wrote before the error: ``out.partial.mcap``."""
+    return out_path.with_name(f"{out_path.stem}.partial{out_path.suffix}")
+
+
+def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT_TOPIC,
+                params_file: str | Path | None = None, compression: str = "zstd"
+                ) -> ProcessSummary:
+    """Process ``in_path`` (a file or a rosbag2 directory) into ``out_path``.
+
+    The output is written to a temporary file next to ``out_path`` and renamed to it only on
+    success, so a failed run never leaves a partial (or clobbers an earlier) ``out_path``.
+    BagError on bad input; when the input fails part way (damaged, out of order, a malformed
+    message), what was processed before the error is a complete bag at :func:`partial_path`,
+    named in the error's ``.partial``. A truncated input raises :class:`BagTruncated` after
+    processing everything readable, with the summary in ``.summary``.
+    """
+    in_path, out_path = Path(in_path), Path(out_path)
+    temporary = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
+    try:
+        summary = _process(in_path, out_path, temporary, topic, params_file, compression)
+        os.replace(temporary, out_path)
+        return summary
+    except BagError as exc:
+        if getattr(exc, "partial", None) is not None:
+            os.replace(temporary, exc.partial)
+        raise
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_file,
+             compression: str) -> ProcessSummary:
+    solver_values, stability_values = load_parameters(params_file)
+    try:
+        gripper, mapping, _ = parameter_specs.solver_config(solver_values)   # as solver_node does
+        marker_style = parameter_specs.marker_style_from_values(solver_values)
+        marker_period_ns = parameter_specs.marker_period_ns(solver_values)
+        stability = _Stability(stability_values)
+    except ValueError as exc:   # a value the nodes would refuse: say where it comes from
+        raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
+    pipeline = SerializedPipeline(gripper, mapping, solver_values["frame_id"])
+    status_name = f"{SOLVER_NODE}: {SOLVER}"
+    hardware_id = solver_values["hardware_id"]
+    status_period_ns = round(float(solver_values["status_period"]) * 1e9)
+    summary = ProcessSummary()
+    checked: set[int] = set()
+    next_heartbeat = next_diagnostics = next_markers = None
+    drawn = None
+    output_topics = dict(OUTPUT_TOPICS, **({MARKER_TOPIC: msg_schemas.MARKER_ARRAY} if marker_period_ns else {}))
+    last_status = None
+    status_pending = False
+    state = state_stamp = None
+    last_input_ns = 0
+    solver_values_seen: dict[str, str] = {}
+
+    read_error = None
+    with BagReader(in_path) as reader, _writer(temporary, out_path, compression) as out:
+        for name, type_name in output_topics.items():
+            out.add_topic(name, type_name, [OFFERED_QOS.get(name, DEFAULT_OFFER)])
+        write = out.write
+        decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
+
+        def publish_status(log_time: int) -> None:
+            nonlocal last_status, status_pending
+            last_status, status_pending = log_time, False
+            msg = solver_status_message(pipeline, status_name, hardware_id, log_time)
+            solver_values_seen.clear()
+            solver_values_seen.update({kv.key: kv.value for kv in msg.status[0].values})
+            write("/solver_status", encode_diagnostic_array(msg), log_time)
+
+        try:
+            for raw in reader.messages({topic}):
+                if raw.channel.id not in checked:
+                    check_joint_state_channel(in_path, raw.channel)
+                    checked.add(raw.channel.id)
+                t = raw.log_time
+                if status_pending and t >= last_status + STATUS_MIN_INTERVAL_NS:
+                    publish_status(last_status + STATUS_MIN_INTERVAL_NS)   # the node's flush timer
+                summary.input_messages += 1
+                try:
+                    msg = decode_joint_state(raw.data)
+                except cdr.CdrError as exc:
+                    raise BagError(f"{in_path}: message on {topic} at log time {t} ns: "
+                                   f"{exc}") from None
+                result = pipeline.handle(msg)
+                pose, disp, energy = result.outputs
+                if pose is not None:
+                    write("/object_pose", pose, t)
+                if disp is not None:
+                    write("/fingertip_displacements", disp, t)
+                if energy is not None:
+                    write("/potential_energy", energy, t)
+                if result.state is not None:
+                    state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
+                if next_heartbeat is None or t >= next_heartbeat:
+                    publish_status(t)
+                    next_heartbeat = _next_tick(next_heartbeat, t, status_period_ns)
+                elif result.new_episode or result.restarted:
+                    if t - last_status >= STATUS_MIN_INTERVAL_NS:
+                        publish_status(t)
+                    else:
+                        status_pending = True
+                if next_diagnostics is None or t >= next_diagnostics:
+                    statuses = stability.statuses(t, state, state_stamp, dict(solver_values_seen),
+                                                  t - last_input_ns)
+                    stamp = cdr.Time(*divmod(state_stamp if state_stamp is not None else t,
+                                             1_000_000_000))
+                    write("/diagnostics", encode_diagnostic_array(
+                        cdr.DiagnosticArray(cdr.Header(stamp, ""), statuses)), t)
+                    next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
+                if marker_period_ns and (next_markers is None or t >= next_markers):
+                    if state is not drawn:
+                        drawn = state
+                        write(MARKER_TOPIC, grasp_marker_bytes(gripper, state, state_stamp,
+                                                               pipeline.frame_id, marker_style), t)
+                    next_markers = _next_tick(next_markers, t, marker_period_ns)
+        except BagTruncated as exc:
+            summary.truncated = str(exc)
+        except BagError as exc:         # the outputs so far are kept, as for a truncated bag
+            read_error = exc
+        if status_pending:
+            publish_status(last_status + STATUS_MIN_INTERVAL_NS)
+        summary.cases = {case: n for case, n in pipeline.counters.items()
+                         if case in {c.value for c in InputCase} and n}
+        summary.written = {name: out.count(name) for name in output_topics}
+    partial = partial_path(out_path) if summary.input_messages else None
+    if read_error is not None:
+        read_error.partial = partial
+        raise read_error
+    if summary.truncated:
+        error = BagTruncated(summary.truncated)
+        error.summary, error.partial = summary, partial
+        raise error
+    if summary.input_messages == 0:
+        topics = sorted({f"{c.topic} ({c.type_name})" for c in reader.channels.values()})
+        raise BagError(f"{in_path}: no messages on {topic}; the bag has "
+                       f"{', '.join(topics) or 'no topics'}")
+    if summary.solved == 0:
+        raise BagError(f"{in_path}: no finger joints: no message on {topic} names both "
+                       f"{mapping.right_joint!r} and {mapping.left_joint!r} with finite positions")
+    return summary
