@@ -71,7 +71,9 @@ def relay_node(kind: str):
 
     from softfinger_ros.io import cdr
     from softfinger_ros.core.gripper import QuasiStaticSolver
-    from softfinger_ros.nodes.solver_node import OUTPUT_QOS, input_qos
+    from softfinger_ros import contract
+    from softfinger_ros.nodes.rclpy_qos import rclpy_qos
+    from softfinger_ros.nodes.solver_node import OUTPUT_QOS
     from softfinger_ros.core.paper_parameters import paper_gripper
 
     class Relay(Node):
@@ -85,7 +87,8 @@ def relay_node(kind: str):
             callback = {"relay": self.on_msg, "relay3": self.on_msg3, "rawrelay": self.on_raw,
                         "rawrelay3": self.on_raw3, "rawsolve3": self.on_rawsolve3}[kind]
             self.solve = QuasiStaticSolver(paper_gripper()).solve
-            self.create_subscription(JointState, "/joint_states", callback, input_qos(1000),
+            self.create_subscription(JointState, "/joint_states", callback,
+                                     rclpy_qos(contract.JOINT_STATES_IN),
                                      raw=kind.startswith("raw"))
 
         def _pose(self, msg):

@@ -1,5 +1,5 @@
 """softfinger animate: the figure drawn from a bag's markers holds the solver's geometry, written
-out here from the gripper (DESIGN.md Sec. 2) -- not from the marker builder."""
+out here from the gripper (docs/model.md, "Frames and signs") -- not from the marker builder."""
 import math
 
 import numpy as np

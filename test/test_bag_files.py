@@ -14,7 +14,8 @@ from rosbags.typesys import Stores, get_typestore
 from softfinger_ros.io import cdr
 from softfinger_ros.io import msg_schemas
 from softfinger_ros.tools.process import process_bag
-from softfinger_ros.io.qos_yaml import QosProfile, dump_profiles, parse_profiles
+from softfinger_ros.contract import QosSpec
+from softfinger_ros.io.qos_yaml import dump_profiles, parse_profiles
 from softfinger_ros.io.bag_reader import BagReader, BagTruncated
 from softfinger_ros.tools.make_bag import DEFAULT_START_NS, make_swing_bag
 from softfinger_ros.io.bag_writer import BagWriter
@@ -79,7 +80,7 @@ def test_bundled_bag_read_by_mcap_has_rosbag2s_records():
     assert schema.data.decode() == msg_schemas.definition(msg_schemas.JOINT_STATE)
     [channel] = summary.channels.values()
     assert (channel.topic, channel.message_encoding) == ("/joint_states", "cdr")
-    assert parse_profiles(channel.metadata["offered_qos_profiles"]) == [QosProfile()]
+    assert parse_profiles(channel.metadata["offered_qos_profiles"]) == [QosSpec()]
     assert channel.metadata["topic_type_hash"] == msg_schemas.TYPE_HASHES[msg_schemas.JOINT_STATE]
     assert summary.statistics.message_count == len(messages)
     assert all(log == pub for _, _, log, pub, _ in messages)
@@ -98,13 +99,13 @@ def test_bundled_bag_read_by_mcap_has_rosbag2s_records():
 
 
 def test_qos_yaml_round_trip_and_jazzy_layout():
-    profile = QosProfile(history="keep_last", depth=7, reliability="best_effort",
+    profile = QosSpec(history="keep_last", depth=7, reliability="best_effort",
                          durability="transient_local", deadline=(1, 5))
-    text = dump_profiles([profile, QosProfile()])
+    text = dump_profiles([profile, QosSpec()])
     assert text.splitlines()[:5] == ["- history: keep_last", "  depth: 7",
                                      "  reliability: best_effort", "  durability: transient_local",
                                      "  deadline:"]
-    assert parse_profiles(text) == [profile, QosProfile()]
+    assert parse_profiles(text) == [profile, QosSpec()]
     # metadata version <= 8 stored rmw enum values
     old = [{"history": 1, "depth": 3, "reliability": 2, "durability": 1, "liveliness": 1,
             "deadline": {"sec": 0, "nsec": 0}}]

@@ -177,11 +177,12 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
 
 def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs):
     from softfinger_ros.io import msg_schemas
-    from softfinger_ros.io.qos_yaml import QosProfile, parse_profiles
+    from softfinger_ros.contract import QosSpec
+    from softfinger_ros.io.qos_yaml import parse_profiles
     from softfinger_ros.io.bag_writer import BagWriter
 
     bag = tmp_path / "latched.mcap"
-    latched = QosProfile(history="keep_last", depth=1, reliability="reliable",
+    latched = QosSpec(history="keep_last", depth=1, reliability="reliable",
                          durability="transient_local")
     with BagWriter(bag) as writer:
         writer.add_topic("/latched", msg_schemas.FLOAT64, [latched])

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from softfinger_ros.io import cdr
-from softfinger_ros.tools.plot import plot_outputs, read_series
 from softfinger_ros.io.bag_reader import BagReader
 from softfinger_ros.tools.process import process_bag
 from softfinger_ros.tools.cli import main

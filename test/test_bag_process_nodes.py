@@ -2,7 +2,6 @@
 SolverPipeline (cases, counters, reasons, restarts) and encode exactly solver_outputs' messages."""
 import math
 
-import pytest
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
@@ -124,12 +123,6 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
     cases = [dict(s.values)["last input case"] for s in statuses]
     assert cases[0] == "NO_CONTACT" and cases[-1] == "OK"
     assert int(dict(statuses[-1].values)["stamp went backwards"]) == 1
-
-
-def test_status_rate_limit_is_the_solver_nodes():
-    from softfinger_ros.tools.process import STATUS_MIN_INTERVAL_NS
-    from softfinger_ros.nodes.solver_node import STATUS_MIN_INTERVAL
-    assert STATUS_MIN_INTERVAL_NS == round(STATUS_MIN_INTERVAL * 1e9)
 
 
 def test_solver_status_reports_each_case_change_when_inputs_are_slow(tmp_path):

@@ -1,4 +1,4 @@
-"""grasp_markers: the geometry against the gripper written out by hand (DESIGN.md Sec. 2), the
+"""grasp_markers: the geometry against the gripper written out by hand (docs/model.md, "Frames and signs"), the
 CDR against mcap-ros2-support's generic encoder and rclpy, and process's markers in bag time,
 read back by rosbags."""
 import math

@@ -110,14 +110,14 @@ def test_paper_gripper_range_and_rotation_against_the_fingers():
     grasp = planner.plan(0.0, 0.0, None, 49.0)
     c = grasp.angles[-1][0]
     low, high = planner.reachable_orientations(c, c, None)
-    # DESIGN.md Sec. 3a: a few degrees, about +-2 deg at 49 N; symmetric by the mirror symmetry
+    # docs/model.md, "Manipulation range": a few degrees, about +-2 deg at 49 N; symmetric by the mirror symmetry
     assert math.radians(1.5) < high < math.radians(3.5)
     assert low == pytest.approx(-high, abs=1e-5)
     # at the end the model is about to fail: just beyond it the tracked state is not OK
     plan = planner.plan(c, c, high - 1e-5)
     assert plan.final.status is GraspStatus.OK
     # rotating the fingers counter-clockwise (s > 0: theta_r up, theta_l down) turns the object
-    # clockwise, about -0.07 deg per deg of s at 49 N (DESIGN.md Sec. 3a)
+    # clockwise, about -0.07 deg per deg of s at 49 N (docs/model.md, "Manipulation range")
     plan = planner.plan(c, c, math.radians(-1.0))
     s = 0.5 * (plan.angles[-1][0] - plan.angles[-1][1])
     assert s > 0

@@ -129,7 +129,7 @@ def test_grasp_then_orientation_goals_are_reached(ros):
     last = loop.statuses[-1]
     assert float(loop.value("predicted theta_obj [rad]", last)) == pytest.approx(math.radians(-1.0), abs=1e-9)
     low, high = (float(loop.value(f"reachable theta_obj {k} [rad]", last)) for k in ("min", "max"))
-    assert low < math.radians(-2.0) and high > math.radians(2.0)   # about +-2 deg (DESIGN Sec. 3a)
+    assert low < math.radians(-2.0) and high > math.radians(2.0)   # about +-2 deg (docs/model.md, "Manipulation range")
 
 
 def test_loop_with_the_driver_at_1_khz(ros):

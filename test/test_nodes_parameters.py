@@ -75,7 +75,7 @@ def test_a_yaml_file_with_other_values_takes_effect(ros_factory, tmp_path):
 
 def test_descriptors_have_units_and_ranges(ros):
     solver = ros.add(SolverNode(context=ros.context))
-    for spec in parameter_specs.SOLVER:
+    for spec in parameter_specs.SOLVER_PARAMETERS:
         d = solver.describe_parameter(spec.name)
         assert d.description
         if d.type == ParameterType.PARAMETER_DOUBLE:

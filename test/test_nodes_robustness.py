@@ -11,8 +11,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from softfinger_ros.core.gripper import QuasiStaticSolver
-from softfinger_ros.logic.solver_pipeline import (REASON_LIMIT, InputCase, JointMapping, SolverPipeline,
-                                           bounded)
+from softfinger_ros.logic.solver_pipeline import InputCase, JointMapping, SolverPipeline
+from softfinger_ros.logic.text_limits import REASON_LIMIT
+from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
 from softfinger_ros.logic.solver_statuses import solver_status_message
@@ -111,8 +112,8 @@ def test_the_angle_range_applies_after_the_mapping_and_is_a_parameter(ros):
 
 # ---- 12: bounded reasons ---------------------------------------------------------------------
 def test_bounded_reasons_say_how_much_was_cut():
-    assert bounded("x" * 10) == "x" * 10
-    text = bounded("y" * 1000)
+    assert truncate("x" * 10) == "x" * 10
+    text = truncate("y" * 1000)
     assert text.startswith("y" * REASON_LIMIT) and "800 more characters cut" in text
     assert len(text) < REASON_LIMIT + 40
 
@@ -226,8 +227,8 @@ def test_node_specific_command_line_parameters_win_too(ros_factory):
 
 def test_a_foreign_huge_reason_and_a_huge_parameter_are_bounded_too(ros):
     from softfinger_ros.logic.status_reporting import EvaluationContext
-    from softfinger_ros.logic.solver_statuses import LAST_REASON, SolverTask
-    report = SolverTask("sig")(EvaluationContext(gripper=paper_gripper(),
+    from softfinger_ros.logic.solver_statuses import LAST_REASON, SolverStatusCheck
+    report = SolverStatusCheck("sig")(EvaluationContext(gripper=paper_gripper(),
                                                  solver={LAST_REASON: "z" * 10**6}))
     assert len(dict(report.values)[LAST_REASON]) < REASON_LIMIT + 40
     solver = ros.add(SolverNode(context=ros.context))

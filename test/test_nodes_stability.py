@@ -9,8 +9,8 @@ from rclpy.parameter import Parameter
 
 from softfinger_ros.core.energy_well import energy_well
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, DiagnosticTask,
-                                              DiagnosticUpdater, EvaluationContext, TaskReport)
+from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, StatusCheck,
+                                              StatusReporter, EvaluationContext, CheckReport)
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
 from softfinger_ros.logic.solver_statuses import EnergyWellThresholds, energy_well_status
@@ -165,17 +165,17 @@ def test_task_plugins_rate_limit_timing_and_isolation():
 
     def heavy(ctx):
         calls.append(now[0])
-        return TaskReport(WARN, "heavy").add("value [m]", 0.5)
+        return CheckReport(WARN, "heavy").add("value [m]", 0.5)
 
     def broken(ctx):
         raise RuntimeError("boom")
 
-    updater = DiagnosticUpdater("stability_node", "hw", clock=lambda: now[0])
-    updater.add(DiagnosticTask("heavy", heavy, min_period=1.0))
-    updater.add(DiagnosticTask("broken", broken))
-    updater.add(DiagnosticTask("independent", lambda ctx: TaskReport(OK, "fine"), needs_state=False))
+    updater = StatusReporter("stability_node", "hw", clock=lambda: now[0])
+    updater.add(StatusCheck("heavy", heavy, min_period=1.0))
+    updater.add(StatusCheck("broken", broken))
+    updater.add(StatusCheck("independent", lambda ctx: CheckReport(OK, "fine"), needs_state=False))
     with pytest.raises(ValueError):
-        updater.add(DiagnosticTask("heavy", heavy))
+        updater.add(StatusCheck("heavy", heavy))
     ctx = EvaluationContext(gripper=paper_gripper())
     for t in (0.0, 0.3, 0.6, 1.0, 1.5, 2.1):
         now[0] = t

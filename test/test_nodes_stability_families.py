@@ -10,13 +10,13 @@ from rclpy.parameter import Parameter
 
 from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, DiagnosticUpdater,
+from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, StatusReporter,
                                               EvaluationContext)
 from softfinger_ros.nodes.stability_node import StabilityNode
-from softfinger_ros.logic.stability_statuses import (FAMILY_TASK_NAMES, FamilyConfig,
+from softfinger_ros.logic.stability_statuses import (FAMILY_STATUS_NAMES, FamilyConfig,
                                                   FamilyThresholds, family_config_from_values,
                                                   load_force, manipulability_report,
-                                                  slip_roll_report, stability_family_tasks,
+                                                  slip_roll_report, stability_family_checks,
                                                   stiffness_report, wrench_report)
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.stability import (StabilityParams, evaluate_manipulability,
@@ -27,7 +27,7 @@ from test_nodes_solver import joint_state
 
 R = math.radians
 GRIPPER = paper_gripper()
-DEFAULTS = {spec.name: spec.default for spec in parameter_specs.STABILITY}
+DEFAULTS = {spec.name: spec.default for spec in parameter_specs.STABILITY_PARAMETERS}
 REPORTS = (stiffness_report, slip_roll_report, manipulability_report, wrench_report)
 
 
@@ -190,14 +190,14 @@ def test_manipulability_threshold():
 ])
 def test_bad_family_values_are_rejected_with_a_reason(name, value, reason):
     with pytest.raises(ValueError, match=reason):
-        stability_family_tasks({**DEFAULTS, name: value})
+        stability_family_checks({**DEFAULTS, name: value})
 
 
 def test_the_wrench_task_is_rate_limited_and_its_older_report_republished():
     now = [0.0]
-    tasks = stability_family_tasks({**DEFAULTS, "wrench_period": 1.0})
-    assert [t.name for t in tasks] == list(FAMILY_TASK_NAMES)
-    updater = DiagnosticUpdater("stability_node", "hw", tasks, clock=lambda: now[0])
+    tasks = stability_family_checks({**DEFAULTS, "wrench_period": 1.0})
+    assert [t.name for t in tasks] == list(FAMILY_STATUS_NAMES)
+    updater = StatusReporter("stability_node", "hw", tasks, clock=lambda: now[0])
     later = _rotated(10.0)
 
     def publish(t, state, stamp_ns):
@@ -212,7 +212,7 @@ def test_the_wrench_task_is_rate_limited_and_its_older_report_republished():
     wrench = second["generable wrench"]
     assert wrench["state stamp [s]"] == _stamp(1) and wrench["report age [s]"] == "0.4"
     assert wrench["generable wrench I_f [N]"] == first["generable wrench"]["generable wrench I_f [N]"]
-    for name in FAMILY_TASK_NAMES[:3]:                    # the cheap ones follow every state
+    for name in FAMILY_STATUS_NAMES[:3]:                    # the cheap ones follow every state
         assert second[name]["state stamp [s]"] == _stamp(2) and second[name]["report age [s]"] == "0.0"
     assert publish(0.9, later, 3)["generable wrench"]["state stamp [s]"] == _stamp(1)
     third = publish(1.0, later, 3)["generable wrench"]
@@ -229,11 +229,11 @@ def test_the_live_node_publishes_all_six_statuses(ros):
         state = core.solve(float(seq.theta_r[i]), float(seq.theta_l[i]))
         rig.send(joint_state(10**9 + i * 20_000_000, seq.theta_r[i], seq.theta_l[i]))
     stamp = _stamp(10**9 + k * 20_000_000)
-    for name in FAMILY_TASK_NAMES:
+    for name in FAMILY_STATUS_NAMES:
         rig.wait_status(name, lambda s, v: v.get("state stamp [s]") == stamp)
     names = [s.name for s in rig.diagnostics[-1].status]
-    assert names == [f"stability_node: {n}" for n in ("energy well", "solver", *FAMILY_TASK_NAMES)]
-    for name in ("energy well", "solver", *FAMILY_TASK_NAMES):
+    assert names == [f"stability_node: {n}" for n in ("energy well", "solver", *FAMILY_STATUS_NAMES)]
+    for name in ("energy well", "solver", *FAMILY_STATUS_NAMES):
         assert rig.status(name).level == OK, (name, rig.status(name).message)
     assert float(rig.values("slip/roll")["slip margin [1]"]) == pytest.approx(
         evaluate_slip_roll(GRIPPER, state).slip_margin, rel=1e-9)
@@ -267,5 +267,5 @@ def test_the_shipped_yaml_gives_the_default_config_rigid_fingers_included(ros_fa
     assert node.family_config == FamilyConfig()
     d = node.describe_parameter("tangential_segments")
     assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (3, 16)
-    for spec in parameter_specs.FAMILIES:
+    for spec in parameter_specs.STABILITY_INDEX_PARAMETERS:
         assert "[" in node.describe_parameter(spec.name).description, spec.name

@@ -113,8 +113,8 @@ def test_offline_values_are_the_nodes_values(tmp_path, ros_factory, text, expect
     parameter_specs.solver_config(solver)
     ros = ros_factory(["--ros-args", "--params-file", str(path)])
     node = ros.add(SolverNode(context=ros.context))
-    assert solver == parameter_specs.values(node, parameter_specs.SOLVER)
-    defaults = {s.name: s.default for s in parameter_specs.SOLVER}
+    assert solver == parameter_specs.values(node, parameter_specs.SOLVER_PARAMETERS)
+    defaults = {s.name: s.default for s in parameter_specs.SOLVER_PARAMETERS}
     assert {k: v for k, v in solver.items() if defaults[k] != v} == expected
 
 
@@ -127,7 +127,7 @@ def test_an_oversized_params_file_is_refused_unread(tmp_path):
 
 def test_the_shipped_file_gives_every_node_its_own_values():
     solver, stability = load_parameters(ROOT / "config" / "softfinger.yaml")
-    assert solver == {s.name: s.default for s in parameter_specs.SOLVER}
-    assert stability == {s.name: s.default for s in parameter_specs.STABILITY}
+    assert solver == {s.name: s.default for s in parameter_specs.SOLVER_PARAMETERS}
+    assert stability == {s.name: s.default for s in parameter_specs.STABILITY_PARAMETERS}
     parameter_specs.solver_config(solver)
-    parameter_specs.check_values(stability, parameter_specs.STABILITY)
+    parameter_specs.check_values(stability, parameter_specs.STABILITY_PARAMETERS)

@@ -33,7 +33,7 @@ SYMMETRIC, PHASE2 = STATES[0], STATES[2]
 
 def test_states_are_the_swing_ones():
     assert SYMMETRIC.valid and SYMMETRIC.theta_obj == pytest.approx(0.0, abs=1e-12)
-    assert PHASE2.valid and PHASE2.theta_obj < 0 and PHASE2.d_l > PHASE2.d_r   # DESIGN Sec. 2
+    assert PHASE2.valid and PHASE2.theta_obj < 0 and PHASE2.d_l > PHASE2.d_r   # docs/model.md, "The swing sequence"
 
 
 @pytest.mark.parametrize("state", STATES)

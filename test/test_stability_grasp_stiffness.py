@@ -21,7 +21,7 @@ RIGID = FingerStiffness(math.inf, math.inf, math.inf)
 
 
 def swing_states():
-    """Phase-1 end, then phase 2 and phase 3 (DESIGN Sec. 2) tracked by one solver."""
+    """Phase-1 end, then phase 2 and phase 3 (docs/model.md, "The swing sequence") tracked by one solver."""
     gripper = paper_gripper()
     solver = QuasiStaticSolver(gripper)
     for s in np.linspace(0.05, 1.0, 20):

@@ -74,7 +74,7 @@ def check_path(path: str, published) -> str:
 def test_rviz_config_shows_the_markers_and_the_pose_in_the_nodes_frame(published):
     config = yaml.safe_load((CONFIG / "softfinger.rviz").read_text())
     manager = config["Visualization Manager"]
-    frame_id = next(s.default for s in parameter_specs.SOLVER if s.name == "frame_id")
+    frame_id = next(s.default for s in parameter_specs.SOLVER_PARAMETERS if s.name == "frame_id")
     assert manager["Global Options"]["Fixed Frame"] == frame_id == "gripper_base"
     shown = {}
     for display in manager["Displays"]:

@@ -66,7 +66,7 @@ class HemisphericalFingertip:
                 2.0 * k * d ** 3 * sec2 * (2.0 * tan * tan + sec2))
 
     def max_tilt(self, d):
-        """Largest |theta| [rad] for which the face does not cut below the base (Sec. 1 of DESIGN).
+        """Largest |theta| [rad] for which the face does not cut below the base (docs/model.md, "Validity domain").
 
         ``atan((a - d) / sqrt(2 a d - d^2))``; pi/2 at d = 0, 0 at d = a.
         """

@@ -2,7 +2,7 @@
 
 :func:`grasp_markers` turns a solved state and the gripper into a list of :class:`Marker` (the
 fields of visualization_msgs/Marker that matter here, in SI units and the ``gripper_base`` frame of
-DESIGN.md Sec. 2); ``cdr.py`` encodes them as a MarkerArray, which solver_node publishes and
+docs/model.md, "Frames and signs"); ``cdr.py`` encodes them as a MarkerArray, which solver_node publishes and
 ``softfinger process`` writes, and ``softfinger animate`` draws them back. Namespaces and ids are
 fixed, so every message replaces the previous one:
 

@@ -1,6 +1,6 @@
 """Two rotational fingers with soft fingertips grasping a block (Inoue & Hirai 2005, eqs. 10-28).
 
-Conventions (DESIGN.md Sec. 2): frame ``gripper_base`` with its origin at the left finger's pivot,
+Conventions (docs/model.md, "Frames and signs"): frame ``gripper_base`` with its origin at the left finger's pivot,
 x toward the right pivot at (W_fi, 0), y along the fingers at zero angle. Joint angles are
 positive when the finger closes. The object's orientation ``theta_obj`` is about z
 (counter-clockwise positive); ``n = (cos theta_obj, sin theta_obj)`` is the inward normal of its
@@ -79,7 +79,7 @@ class GraspState(NamedTuple):
 
 @dataclass(frozen=True)
 class TwoFingerGripper:
-    """Geometry of the two-finger gripper (eqs. 10-22) in DESIGN.md's conventions.
+    """Geometry of the two-finger gripper (eqs. 10-22) in the conventions of docs/model.md ("Frames and signs").
 
     ``finger_length`` L (pivot to fingertip centre), ``finger_spacing`` W_fi (pivot to pivot),
     ``object_width`` W_obj (between the two contacted faces) [m]. ``object_offset = (w, h)`` is a

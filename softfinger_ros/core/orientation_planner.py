@@ -14,7 +14,7 @@ solved by the forward solver warm-started from the previous one, so the plan sta
 the gripper follows and never jumps to another minimum. A plan from open fingers first closes
 both fingers by the same angle until they touch the object.
 
-What is reachable is limited by the model (0 <= d < a, the tilt limits of DESIGN.md Sec. 1) and
+What is reachable is limited by the model (0 <= d < a, the tilt limit of docs/model.md, "Validity domain") and
 by the existence of the energy well (positive rotational stiffness, i.e. a positive definite
 Hessian of eq. 27): :meth:`OrientationPlanner.reachable_orientations` finds that interval by the
 same continuation, bisecting its ends. :class:`PlanExecution` follows a plan's execution from

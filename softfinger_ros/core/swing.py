@@ -4,7 +4,7 @@ Phase 0: fingers parallel. Phase 1: both close by 8 deg. Phase 2: both rotate co
 by 20 deg (theta_l 8 -> -12 deg, theta_r 8 -> 28 deg). Phase 3: both rotate clockwise to 20 deg
 past the phase-1 pose (theta_l -> 28 deg, theta_r -> -12 deg). As in the experiment the swing
 (phase 2 then phase 3) is repeated; a repeated phase 2 starts from the phase-3 pose.
-Angles follow DESIGN.md: radians, positive = closing.
+Angles follow docs/model.md ("Frames and signs"): radians, positive = closing.
 """
 from __future__ import annotations
 

@@ -9,14 +9,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterable
 
+from softfinger_ros import contract
 from softfinger_ros.io import msg_schemas
 from softfinger_ros.io.bag_reader import BagError, Channel
 
-SOLVER_TOPICS = {"object_pose": msg_schemas.POSE_STAMPED,
-                 "fingertip_displacements": msg_schemas.JOINT_STATE,
-                 "potential_energy": msg_schemas.FLOAT64,
-                 "solver_status": msg_schemas.DIAGNOSTIC_ARRAY}
-DIAGNOSTICS = "/diagnostics"
+SOLVER_TOPICS = {contract.OBJECT_POSE: msg_schemas.POSE_STAMPED,
+                 contract.FINGERTIP_DISPLACEMENTS: msg_schemas.JOINT_STATE,
+                 contract.POTENTIAL_ENERGY: msg_schemas.FLOAT64,
+                 contract.SOLVER_STATUS: msg_schemas.DIAGNOSTIC_ARRAY}
+DIAGNOSTICS = contract.DIAGNOSTICS
 
 
 def namespace_prefix(namespace: str) -> str:

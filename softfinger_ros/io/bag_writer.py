@@ -23,7 +23,8 @@ from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from softfinger_ros.io import msg_schemas
-from softfinger_ros.io.qos_yaml import DEFAULT_OFFER, QosProfile, dump_profiles
+from softfinger_ros.contract import DEFAULT_OFFER, QosSpec
+from softfinger_ros.io.qos_yaml import dump_profiles
 
 LIBRARY = f"softfinger_ros; mcap {mcap.__version__}"
 COMPRESSIONS = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD,
@@ -99,7 +100,7 @@ class _Topic:
     name: str
     type_name: str
     channel_id: int
-    profiles: tuple[QosProfile, ...]
+    profiles: tuple[QosSpec, ...]
     type_hash: str
     count: int = 0
 
@@ -141,7 +142,7 @@ class BagWriter:
         return self._count
 
     def add_topic(self, topic: str, type_name: str,
-                  profiles: tuple[QosProfile, ...] | list[QosProfile] = (DEFAULT_OFFER,),
+                  profiles: tuple[QosSpec, ...] | list[QosSpec] = (DEFAULT_OFFER,),
                   definition: str | None = None, type_hash: str | None = None) -> int:
         """Register ``topic`` of ``type_name``; returns the channel id.
 

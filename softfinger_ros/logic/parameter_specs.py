@@ -12,12 +12,14 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
+from softfinger_ros import contract
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.grasp_markers import MarkerStyle
 from softfinger_ros.core.gripper import TwoFingerGripper
 from softfinger_ros.core.paper_parameters import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH, PAPER_FINGER_LENGTH,
                       PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS)
-from softfinger_ros.logic.solver_pipeline import JointMapping, bounded
+from softfinger_ros.logic.solver_pipeline import JointMapping
+from softfinger_ros.logic.text_limits import truncate
 
 MAX_OFFSET = 5.0   # [m] |object_offset| per element: the largest length of the model (W_fi, L)
 
@@ -47,7 +49,7 @@ class ParamSpec:
         return d
 
 
-MODEL = (
+MODEL_PARAMETERS = (
     ParamSpec("young_modulus", PAPER_YOUNG_MODULUS,
               "Young's modulus E of the fingertip material [Pa]", (1.0e2, 1.0e11)),
     ParamSpec("fingertip_radius", PAPER_FINGERTIP_RADIUS,
@@ -65,9 +67,9 @@ MODEL = (
               "within +-5 m"),
 )
 
-MAPPING = (
-    ParamSpec("right_joint", "right_finger_joint", "JointState name of the right finger joint"),
-    ParamSpec("left_joint", "left_finger_joint", "JointState name of the left finger joint"),
+MAPPING_PARAMETERS = (
+    ParamSpec("right_joint", contract.RIGHT_JOINT, "JointState name of the right finger joint"),
+    ParamSpec("left_joint", contract.LEFT_JOINT, "JointState name of the left finger joint"),
     ParamSpec("right_sign", 1, "+1 if the driver's positive right position closes the finger, "
               "-1 if it opens it [1]", (-1, 1, 2)),
     ParamSpec("left_sign", 1, "+1 if the driver's positive left position closes the finger, "
@@ -83,12 +85,12 @@ MAPPING = (
               "mapping) that is solved [rad]", (-math.pi, math.pi)),
 )
 
-HARDWARE_ID = ParamSpec("hardware_id", "softfinger_gripper",
+HARDWARE_ID_PARAMETER = ParamSpec("hardware_id", "softfinger_gripper",
                         "hardware_id of the diagnostic statuses (REP-107)")
 
-SOLVER = MODEL + MAPPING + (
-    HARDWARE_ID,
-    ParamSpec("frame_id", "gripper_base", "frame_id of all outputs: the gripper base frame"),
+SOLVER_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
+    HARDWARE_ID_PARAMETER,
+    ParamSpec("frame_id", contract.FRAME_ID, "frame_id of all outputs: the gripper base frame"),
     ParamSpec("status_period", 1.0, "period of the solver_status heartbeat; it is also "
               "published at once when the input case changes [s]", (0.01, 60.0)),
     ParamSpec("input_queue_depth", 1000, "depth of the joint_states subscription queue [messages]",
@@ -103,7 +105,7 @@ SOLVER = MODEL + MAPPING + (
 )
 
 _RIGID = "; .inf (the default) = rigid, e.g. a position-controlled joint"
-FAMILIES = (       # the four stability-index statuses (nodes/stability_tasks.py)
+STABILITY_INDEX_PARAMETERS = (       # the four stability-index statuses (nodes/stability_tasks.py)
     ParamSpec("object_mass", 0.05, "mass of the grasped object, whose weight the contacts hold "
               "[kg]", (0.0, 1.0e3)),
     ParamSpec("gravity", [0.0, 0.0, -9.81], "gravity in gripper_base, 3 elements [m/s^2]; the "
@@ -143,8 +145,8 @@ FAMILIES = (       # the four stability-index statuses (nodes/stability_tasks.py
               "evaluated at most once per this; 0 = every publish [s]", (0.0, 3600.0)),
 )
 
-STABILITY = MODEL + MAPPING + (
-    HARDWARE_ID,
+STABILITY_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
+    HARDWARE_ID_PARAMETER,
     ParamSpec("publish_rate", 1.0, "rate of the DiagnosticArray on /diagnostics [Hz]", (0.01, 100.0)),
     ParamSpec("stale_timeout", 3.0, "statuses are STALE after this long without solver output "
               "[s]", (0.01, 3600.0)),
@@ -155,7 +157,36 @@ STABILITY = MODEL + MAPPING + (
     ParamSpec("warn_rotational_stiffness", 0.0, "energy well WARN when the rotational stiffness is "
               "below this; 0 disables (it scales with d^3 and depends on the grasp) [N m/rad]",
               (0.0, 1.0e6)),
-) + FAMILIES
+) + STABILITY_INDEX_PARAMETERS
+
+
+MANIPULATION_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
+    HARDWARE_ID_PARAMETER,
+    ParamSpec("frame_id", contract.FRAME_ID, "frame of the orientation goals: the "
+              "gripper base frame"),
+    ParamSpec("max_joint_velocity", 0.5, "fastest joint motion of the published "
+              "trajectories [rad/s]", (1.0e-3, 10.0)),
+    ParamSpec("max_step", math.radians(0.5), "largest joint motion between two "
+              "trajectory points, each solved warm-started from the previous [rad]",
+              (1.0e-4, 0.1)),
+    ParamSpec("joint_tolerance", 0.02, "the joints follow the plan while they are "
+              "within this of it, and have reached it within this of its end [rad]",
+              (1.0e-5, 1.0)),
+    ParamSpec("divergence_timeout", 1.0, "diverged when the joints are off the plan, "
+              "or silent, for this long [s]", (0.01, 3600.0)),
+    ParamSpec("publish_rate", 1.0, "rate of the manipulation status on /diagnostics; "
+              "it is also published at once when the state changes [Hz]",
+              (0.01, 100.0)),
+)
+
+GRIPPER_SIM_PARAMETERS = (
+    MAPPING_PARAMETERS[0], MAPPING_PARAMETERS[1],     # right_joint, left_joint
+    ParamSpec("initial_positions", [0.0, 0.0], "driver positions of [right_joint, "
+              "left_joint] at start, in the driver's units [rad]; with the default "
+              "mapping and widths 0 is open, the fingertips just touching the object",
+              read_only=True),
+    ParamSpec("publish_rate", 100.0, "rate of joint_states [Hz]", (1.0, 2000.0)),
+)
 
 
 _TYPE_NAMES = {float: "a double (written with a decimal point)", int: "an integer",
@@ -163,7 +194,7 @@ _TYPE_NAMES = {float: "a double (written with a decimal point)", int: "an intege
 
 
 def _preview(value: Any) -> str:
-    return bounded(repr(value), 60)
+    return truncate(repr(value), 60)
 
 
 def check_value(spec: ParamSpec, value: Any) -> None:
@@ -208,7 +239,7 @@ def framed_model_config(values: dict[str, Any], specs) -> tuple[TwoFingerGripper
 def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping, str]:
     """(gripper, mapping, frame_id) of solver_node's parameter values, checked as solver_node
     checks them (start-up, run-time changes and ``softfinger process``); ValueError."""
-    config = framed_model_config(values, SOLVER)
+    config = framed_model_config(values, SOLVER_PARAMETERS)
     marker_style_from_values(values)
     marker_period_ns(values)
     return config
@@ -238,7 +269,7 @@ def model_from_values(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMa
     """The gripper and the joint mapping for a parameter dict; ValueError with a reason."""
     offset = list(values["object_offset"])
     if len(offset) != 2 or not all(abs(float(x)) <= MAX_OFFSET for x in offset):
-        raise ValueError(bounded(f"object_offset must have 2 elements within +-{MAX_OFFSET:g} m, "
+        raise ValueError(truncate(f"object_offset must have 2 elements within +-{MAX_OFFSET:g} m, "
                                  f"got {offset!r}"))
     width = float(values["object_width"])
     tip = HemisphericalFingertip(radius=float(values["fingertip_radius"]),

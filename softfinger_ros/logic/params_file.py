@@ -20,7 +20,7 @@ from typing import Any
 
 import yaml
 
-from softfinger_ros.logic.solver_pipeline import bounded
+from softfinger_ros.logic.text_limits import truncate
 
 class _RclLoader(yaml.SafeLoader):
     """SafeLoader that reads a number as rcl does (strtod): ``1e15`` and ``1.0e15`` are doubles,
@@ -52,7 +52,7 @@ def _bounded_events(text: str, where: str) -> None:
                 raise ValueError(f"{where}: YAML aliases are not supported (nor by rcl) at line "
                                  f"{event.start_mark.line + 1}")
     except yaml.YAMLError as exc:       # its message spans lines: keep the error one line
-        raise ValueError(bounded(f"{where}: not a ROS 2 params file: "
+        raise ValueError(truncate(f"{where}: not a ROS 2 params file: "
                                  f"{' '.join(str(exc).split())}")) from None
 
 
@@ -67,12 +67,12 @@ def _flatten(params: dict, prefix: str, out: dict[str, Any], where: str) -> None
 
 def _sections(body: Any, name: str, out: list[tuple[str, dict[str, Any]]], where: str) -> None:
     if not isinstance(body, dict):
-        raise ValueError(bounded(f"{where}: section {name!r} must be a map with "
+        raise ValueError(truncate(f"{where}: section {name!r} must be a map with "
                                  f"{PARAMETERS_KEY}, got {type(body).__name__}"))
     for key, value in body.items():
         if key == PARAMETERS_KEY:
             if not isinstance(value, dict):
-                raise ValueError(bounded(f"{where}: {name}: {PARAMETERS_KEY} must be a map of "
+                raise ValueError(truncate(f"{where}: {name}: {PARAMETERS_KEY} must be a map of "
                                          f"parameters, got {type(value).__name__}"))
             params: dict[str, Any] = {}
             _flatten(value, "", params, where)
@@ -94,7 +94,7 @@ def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
     try:
         content = yaml.load(text, Loader=_RclLoader)   # noqa: S506 (a SafeLoader)
     except (yaml.YAMLError, ValueError) as exc:  # ValueError: e.g. an integer of 5000 digits
-        raise ValueError(bounded(f"{where}: not a ROS 2 params file: "
+        raise ValueError(truncate(f"{where}: not a ROS 2 params file: "
                                  f"{' '.join(str(exc).split())}")) from None
     if content is None:
         return []

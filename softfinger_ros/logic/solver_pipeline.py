@@ -19,7 +19,9 @@ from dataclasses import dataclass, field
 
 from sensor_msgs.msg import JointState
 
+from softfinger_ros import contract
 from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, solver_output_bytes, solver_outputs, stamp_to_ns,
                        yaw_from_quaternion)
 
@@ -73,16 +75,6 @@ INPUTS_RECEIVED = "inputs received"
 COUNTER_KEYS = (INPUTS_RECEIVED, *(case.value for case in InputCase), STAMP_BACKWARDS)
 
 
-REASON_LIMIT = 200   # [characters] of a reason in logs, solver_status and /diagnostics
-
-
-def bounded(text: str, limit: int = REASON_LIMIT) -> str:
-    """``text`` cut to ``limit`` characters, saying how many were cut (reasons can quote input)."""
-    if len(text) <= limit:
-        return text
-    return f"{text[:limit]}... [{len(text) - limit} more characters cut]"
-
-
 def _names_preview(names, shown: int = 4) -> str:
     """The first few of a JointState's names and how many there are, without copying them all."""
     head = ", ".join(repr(str(n)[:40]) for n in names[:shown])
@@ -118,8 +110,8 @@ class JointMapping:
     (a mirrored mimic joint). A model angle outside [``min_angle``, ``max_angle``] is refused.
     """
 
-    right_joint: str = "right_finger_joint"
-    left_joint: str = "left_finger_joint"
+    right_joint: str = contract.RIGHT_JOINT
+    left_joint: str = contract.LEFT_JOINT
     right_sign: int = 1
     left_sign: int = 1
     right_offset: float = 0.0
@@ -139,7 +131,7 @@ class JointMapping:
             if not getattr(self, f"{side}_joint"):
                 raise ValueError(f"{side}_joint must not be empty")
         if self.right_joint == self.left_joint:
-            raise ValueError(bounded(f"right_joint and left_joint are both {self.right_joint!r}"))
+            raise ValueError(truncate(f"right_joint and left_joint are both {self.right_joint!r}"))
         if not (-math.pi <= self.min_angle < self.max_angle <= math.pi):
             raise ValueError(f"min_angle < max_angle within [-pi, pi] [rad] required, got "
                              f"{self.min_angle!r} and {self.max_angle!r}")
@@ -182,7 +174,7 @@ class JointMapping:
                              f"JointState has {len(names)} names but {len(position)} positions")
         if not (has_r and has_l):
             missing = self.left_joint if has_r else self.right_joint
-            raise InputError(InputCase.MISSING_JOINT, bounded(
+            raise InputError(InputCase.MISSING_JOINT, truncate(
                 f"JointState lacks finger joint {missing!r} (has {_names_preview(names)})"))
         if len(set(names)) != len(names):
             seen, duplicates = set(), []
@@ -190,7 +182,7 @@ class JointMapping:
                 if n in seen and n not in duplicates:
                     duplicates.append(n)
                 seen.add(n)
-            raise InputError(InputCase.DUPLICATE_JOINT, bounded(
+            raise InputError(InputCase.DUPLICATE_JOINT, truncate(
                 f"JointState names {_names_preview(duplicates)} more than once"))
         i_r, i_l = names.index(self.right_joint), names.index(self.left_joint)
         self._accepted.last = (tuple(names), i_r, i_l)
@@ -234,7 +226,7 @@ class SolverPipeline:
 
     gripper: TwoFingerGripper
     mapping: JointMapping = field(default_factory=JointMapping)
-    frame_id: str = "gripper_base"
+    frame_id: str = contract.FRAME_ID
 
     def __post_init__(self) -> None:
         self.solver = QuasiStaticSolver(self.gripper)
@@ -314,7 +306,7 @@ class SolverPipeline:
             result.new_episode = True
             self.last_case = case
         if result.reason:
-            result.reason = bounded(result.reason)
+            result.reason = truncate(result.reason)
             self.last_reason = result.reason
         return result
 

@@ -12,17 +12,19 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from softfinger_ros.core.energy_well import energy_well
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
-from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, EvaluationContext, TaskReport, make_status,
+from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, EvaluationContext, CheckReport, make_status,
                           silence_text)
 from softfinger_ros.logic.message_conversion import ns_to_stamp
-from softfinger_ros.logic.solver_pipeline import COUNTER_KEYS, InputCase, SolverPipeline, bounded
+from softfinger_ros.logic.solver_pipeline import (COUNTER_KEYS, InputCase, SolverPipeline)
+from softfinger_ros.logic.text_limits import truncate
 
-ENERGY_WELL = "energy well"
-SOLVER = "solver"
+ENERGY_WELL_STATUS_NAME = "energy well"
+SOLVER_STATUS_NAME = "solver"
 LAST_CASE = "last input case"
 LAST_STAMP = "last input stamp [s]"
 LAST_REASON = "last problem"
-MODEL = "model"
+MODEL_KEY = "model"
+STATUS_MIN_INTERVAL = 0.05   # [s] solver_status: a case change at once, but at most at 20 Hz
 STATE_STAMP_KEY = "state stamp [s]"   # header.stamp of the evaluated solver state
 
 
@@ -54,12 +56,12 @@ _NO_GRASP_LEVELS = {GraspStatus.NO_CONTACT: OK, GraspStatus.NO_MINIMUM: ERROR,
 
 
 def grasp_report(state: GraspState | None, stamp_ns: int | None,
-                 messages: Mapping[GraspStatus, str]) -> tuple[TaskReport, bool]:
+                 messages: Mapping[GraspStatus, str]) -> tuple[CheckReport, bool]:
     """The start of every task that evaluates a solver state: STALE without one; OK for open
     fingers (no grasp, nothing to evaluate, not a warning), ERROR without a minimum or outside the model (``messages[status]``); then the values
     ``grasp status`` and ``state stamp [s]``. True when the state is a valid grasp, i.e. the
     task's own thresholds apply."""
-    report = TaskReport()
+    report = CheckReport()
     if state is None:
         return report.summary(STALE, "no solver output yet"), False
     if state.status in _NO_GRASP_LEVELS:
@@ -78,7 +80,7 @@ _WELL_MESSAGES = {
 def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
                        counters: dict | None = None,
                        thresholds: EnergyWellThresholds = EnergyWellThresholds(),
-                       stamp_ns: int | None = None) -> TaskReport:
+                       stamp_ns: int | None = None) -> CheckReport:
     """The energy-well report of ``state`` (see the module doc of energy_well and docs/stability.md (Diagnostics))."""
     report, valid = grasp_report(state, stamp_ns, _WELL_MESSAGES)
     if state is not None:
@@ -144,14 +146,14 @@ def _solver_level(case: InputCase | None) -> tuple[bytes, str]:
 def solver_status_message(pipeline: SolverPipeline, name: str, hardware_id: str,
                           stamp_ns: int) -> DiagnosticArray:
     """The solver's own status (topic ``solver_status``): last case, counters, model signature."""
-    report = TaskReport()
+    report = CheckReport()
     report.summary(*_solver_level(pipeline.last_case))
     report.add(LAST_CASE, pipeline.last_case.name if pipeline.last_case else "none")
     report.add(LAST_STAMP, _stamp_seconds(pipeline.last_stamp_ns))
     for key in COUNTER_KEYS:
         report.add(key, pipeline.counters[key])
     report.add(LAST_REASON, pipeline.last_reason or "none")
-    report.add(MODEL, pipeline.signature)
+    report.add(MODEL_KEY, pipeline.signature)
     msg = DiagnosticArray()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.status = [make_status(name, hardware_id, report)]
@@ -170,7 +172,7 @@ def solver_counters(solver: dict[str, str]) -> dict[str, int]:
     return {key: int(solver[key]) for key in COUNTER_KEYS if key in solver}
 
 
-class SolverTask:
+class SolverStatusCheck:
     """The stability node's view of the solver: its counters and input health, and whether both
     nodes use the same model. WARN when an input problem or a restart happened since the last
     evaluation even if the last input was fine."""
@@ -179,9 +181,9 @@ class SolverTask:
         self.signature = signature
         self._previous: dict[str, int] = {}
 
-    def __call__(self, ctx: EvaluationContext) -> TaskReport:
+    def __call__(self, ctx: EvaluationContext) -> CheckReport:
         solver = ctx.solver
-        report = TaskReport()
+        report = CheckReport()
         if not solver:
             return report.summary(STALE, "no solver status received yet")
         counters = solver_counters(solver)
@@ -194,7 +196,7 @@ class SolverTask:
                 report.summary(WARN, f"{new[c.value]} input(s) with {c.value} since the last report")
         if new.get("stamp went backwards", 0) > 0 and self._previous:
             report.summary(WARN, "tracking restarted: the input stamp went backwards")
-        matches = solver.get(MODEL) == self.signature
+        matches = solver.get(MODEL_KEY) == self.signature
         if not matches:
             report.summary(ERROR, "the solver uses different model parameters than this node")
         self._previous = counters
@@ -203,20 +205,20 @@ class SolverTask:
         for key in COUNTER_KEYS:
             if key in counters:
                 report.add(key, counters[key])
-        report.add(LAST_REASON, bounded(solver.get(LAST_REASON, "none")))
+        report.add(LAST_REASON, truncate(solver.get(LAST_REASON, "none")))
         report.add("model matches solver", matches)
-        report.add("solver model", solver.get(MODEL, ""))
+        report.add("solver model", solver.get(MODEL_KEY, ""))
         if ctx.stale:
             report.summary(STALE, f"no solver progress {silence_text(ctx.silence)}")
         return report
 
 
-def energy_well_task(ctx: EvaluationContext) -> TaskReport:
+def energy_well_check(ctx: EvaluationContext) -> CheckReport:
     thresholds = ctx.thresholds or EnergyWellThresholds()
     return energy_well_report(ctx.gripper, ctx.state, solver_counters(ctx.solver), thresholds,
                               ctx.stamp_ns)
 
 
 __all__ = ["EnergyWellThresholds", "grasp_report", "energy_well_report", "energy_well_status",
-           "solver_status_message", "SolverTask", "energy_well_task",
-           "parse_stamp", "solver_counters", "ENERGY_WELL", "SOLVER"]
+           "solver_status_message", "SolverStatusCheck", "energy_well_check",
+           "parse_stamp", "solver_counters", "ENERGY_WELL_STATUS_NAME", "SOLVER_STATUS_NAME"]

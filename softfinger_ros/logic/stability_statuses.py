@@ -1,13 +1,13 @@
 """The four stability-index statuses (issue 5), node-free: contact stiffness, slip/roll,
 manipulability, generable wrench.
 
-Each is a :class:`~.diagnostics.DiagnosticTask` whose ``run(ctx)`` calls the stability library for
+Each is a :class:`~.diagnostics.StatusCheck` whose ``run(ctx)`` calls the stability library for
 ``ctx.state`` (the state the solver published; never a re-solve) and translates the report into
 REP-107 key/value strings with units in the keys. stability_node and the offline processing build
 the same tasks from the same parameter values::
 
-    tasks = stability_family_tasks(values)          # values: dict of parameters.STABILITY
-    updater = DiagnosticUpdater(node_name, hardware_id, tasks, clock=...)
+    tasks = stability_family_checks(values)          # values: dict of parameters.STABILITY_PARAMETERS
+    updater = StatusReporter(node_name, hardware_id, tasks, clock=...)
 
 The generable wrench (I_f, a convex hull in 6-D: ~4 ms on firm asymmetric grasps, up to ~0.1 s
 on light-contact and symmetric states, docs/benchmarks.md) is rate-limited by
@@ -29,14 +29,14 @@ from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGrippe
 from softfinger_ros.core.stability import (Family, FingerStiffness, StabilityParams, evaluate_manipulability,
                          evaluate_slip_roll, evaluate_stiffness, evaluate_wrench)
 from softfinger_ros.core.stability.grasp_stiffness import TANGENTIAL_MODEL
-from softfinger_ros.logic.status_reporting import ERROR, OK, WARN, DiagnosticTask, EvaluationContext, TaskReport
+from softfinger_ros.logic.status_reporting import ERROR, OK, WARN, StatusCheck, EvaluationContext, CheckReport
 from softfinger_ros.logic.solver_statuses import grasp_report
 
 CONTACT_STIFFNESS = Family.STIFFNESS.value
 SLIP_ROLL = Family.SLIP_ROLL.value
 MANIPULABILITY = Family.MANIPULABILITY.value
 GENERABLE_WRENCH = Family.WRENCH.value
-FAMILY_TASK_NAMES = (CONTACT_STIFFNESS, SLIP_ROLL, MANIPULABILITY, GENERABLE_WRENCH)
+FAMILY_STATUS_NAMES = (CONTACT_STIFFNESS, SLIP_ROLL, MANIPULABILITY, GENERABLE_WRENCH)
 INDEX_TIME_KEY = "index computation time [ms]"   # the library's own ``elapsed`` (wall clock)
 
 
@@ -81,7 +81,7 @@ def _vector(values: Mapping[str, Any], name: str, unit: str) -> tuple[float, flo
 
 
 def family_config_from_values(values: Mapping[str, Any]) -> FamilyConfig:
-    """The config of the four tasks from parameter values (names of ``parameters.STABILITY``);
+    """The config of the four tasks from parameter values (names of ``parameters.STABILITY_PARAMETERS``);
     ValueError with a reason for anything the library or the mapping rejects."""
     for name in ("tangential_segments", "moment_segments"):
         if isinstance(values[name], bool) or not isinstance(values[name], int):
@@ -117,19 +117,19 @@ _FAMILY_MESSAGES = {
                                "the indices do not hold"}
 
 
-def _start(state: GraspState | None, stamp_ns: int | None) -> tuple[TaskReport, bool]:
+def _start(state: GraspState | None, stamp_ns: int | None) -> tuple[CheckReport, bool]:
     """The report's level for the grasp's status; True when the family's thresholds apply."""
     return grasp_report(state, stamp_ns, _FAMILY_MESSAGES)
 
 
-def _pair(report: TaskReport, key: str, unit: str, values: tuple[float, float]) -> None:
+def _pair(report: CheckReport, key: str, unit: str, values: tuple[float, float]) -> None:
     report.add(f"{key} right [{unit}]", float(values[0]))
     report.add(f"{key} left [{unit}]", float(values[1]))
 
 
 def stiffness_report(gripper: TwoFingerGripper, state: GraspState | None,
                      config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
-                     ) -> TaskReport:
+                     ) -> CheckReport:
     """The Hessian of the grasp's total potential (eq. 27 with the fingers in series and the
     tangential model): ERROR if not positive definite. The ``energy`` keys are eq. 27's own
     (x, gamma) block, whose Schur complement is the energy rotational stiffness."""
@@ -170,7 +170,7 @@ def stiffness_report(gripper: TwoFingerGripper, state: GraspState | None,
 
 def slip_roll_report(gripper: TwoFingerGripper, state: GraspState | None,
                      config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
-                     ) -> TaskReport:
+                     ) -> CheckReport:
     """Slip margin (shearing model, Cutkosky eq. 2, torsion eq. 15) and roll margin (eq. 8's
     analogue for the circular patch): ERROR below 1, WARN below the thresholds."""
     report, applies = _start(state, stamp_ns)
@@ -206,7 +206,7 @@ def slip_roll_report(gripper: TwoFingerGripper, state: GraspState | None,
 
 def manipulability_report(gripper: TwoFingerGripper, state: GraspState | None,
                           config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
-                          ) -> TaskReport:
+                          ) -> CheckReport:
     """Watanabe's I_m (eq. 21): WARN below the threshold."""
     report, applies = _start(state, stamp_ns)
     if state is None:
@@ -230,7 +230,7 @@ def load_force(params: StabilityParams) -> float:
 
 def wrench_report(gripper: TwoFingerGripper, state: GraspState | None,
                   config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
-                  ) -> TaskReport:
+                  ) -> CheckReport:
     """Watanabe's I_f (eq. 35 of eq. 32): ERROR without force closure, WARN below the load."""
     report, applies = _start(state, stamp_ns)
     if state is None:
@@ -258,20 +258,20 @@ def wrench_report(gripper: TwoFingerGripper, state: GraspState | None,
     return report
 
 
-_REPORTS: tuple[tuple[str, Callable[..., TaskReport]], ...] = (
+_REPORTS: tuple[tuple[str, Callable[..., CheckReport]], ...] = (
     (CONTACT_STIFFNESS, stiffness_report), (SLIP_ROLL, slip_roll_report),
     (MANIPULABILITY, manipulability_report), (GENERABLE_WRENCH, wrench_report))
 
 
-def _task(name: str, build: Callable[..., TaskReport], config: FamilyConfig) -> DiagnosticTask:
-    def run(ctx: EvaluationContext) -> TaskReport:
+def _task(name: str, build: Callable[..., CheckReport], config: FamilyConfig) -> StatusCheck:
+    def run(ctx: EvaluationContext) -> CheckReport:
         return build(ctx.gripper, ctx.state, config, ctx.stamp_ns)
 
     period = config.wrench_period if name == GENERABLE_WRENCH else 0.0
-    return DiagnosticTask(name, run, min_period=period, needs_state=True)
+    return StatusCheck(name, run, min_period=period, needs_state=True)
 
 
-def stability_family_tasks(config: FamilyConfig | Mapping[str, Any]) -> list[DiagnosticTask]:
+def stability_family_checks(config: FamilyConfig | Mapping[str, Any]) -> list[StatusCheck]:
     """The four tasks in publishing order, the generable wrench last and rate-limited.
     ``config``: a :class:`FamilyConfig` or the parameter values (see
     :func:`family_config_from_values`, which raises ValueError for bad values)."""
@@ -281,6 +281,6 @@ def stability_family_tasks(config: FamilyConfig | Mapping[str, Any]) -> list[Dia
 
 
 __all__ = ["CONTACT_STIFFNESS", "SLIP_ROLL", "MANIPULABILITY", "GENERABLE_WRENCH",
-           "FAMILY_TASK_NAMES", "INDEX_TIME_KEY", "FamilyConfig", "FamilyThresholds",
+           "FAMILY_STATUS_NAMES", "INDEX_TIME_KEY", "FamilyConfig", "FamilyThresholds",
            "family_config_from_values", "stiffness_report", "slip_roll_report",
-           "manipulability_report", "wrench_report", "load_force", "stability_family_tasks"]
+           "manipulability_report", "wrench_report", "load_force", "stability_family_checks"]

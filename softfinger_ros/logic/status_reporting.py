@@ -1,16 +1,16 @@
 """A small, node-free equivalent of diagnostic_updater's useful part (REP-107).
 
 - Levels are the ``DiagnosticStatus`` bytes: OK, WARN, ERROR, STALE.
-- A :class:`DiagnosticTask` is a name, a callable ``run(context) -> TaskReport`` and a minimum
+- A :class:`StatusCheck` is a name, a callable ``run(context) -> CheckReport`` and a minimum
   period: a heavy task is evaluated at most once per ``min_period`` seconds and its last report
   is republished in between. Tasks with ``needs_state`` report STALE (without being called) while
   the context says the solver's output is stale.
-- :class:`DiagnosticUpdater` turns the reports into ``DiagnosticStatus`` messages named
+- :class:`StatusReporter` turns the reports into ``DiagnosticStatus`` messages named
   ``"<node name>: <task name>"`` with the ``hardware_id``, and adds how long the evaluation took
   (``evaluation time [ms]``) and how old the report is (``report age [s]``).
 
-Adding a status family: write ``def my_task(ctx: EvaluationContext) -> TaskReport`` and
-``updater.add(DiagnosticTask("my family", my_task, min_period=0.5))``.
+Adding a status family: write ``def my_task(ctx: EvaluationContext) -> CheckReport`` and
+``updater.add(StatusCheck("my family", my_task, min_period=0.5))``.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-from softfinger_ros.logic.solver_pipeline import bounded
+from softfinger_ros.logic.text_limits import truncate
 
 OK = DiagnosticStatus.OK
 WARN = DiagnosticStatus.WARN
@@ -46,18 +46,18 @@ def format_value(value: Any) -> str:
 
 
 @dataclass
-class TaskReport:
+class CheckReport:
     """Level, summary message and ordered key/value pairs (units in the keys, e.g. ``d_r [m]``)."""
 
     level: bytes = OK
     message: str = ""
     values: list[tuple[str, str]] = field(default_factory=list)
 
-    def add(self, key: str, value: Any) -> "TaskReport":
+    def add(self, key: str, value: Any) -> "CheckReport":
         self.values.append((key, format_value(value)))
         return self
 
-    def summary(self, level: bytes, message: str) -> "TaskReport":
+    def summary(self, level: bytes, message: str) -> "CheckReport":
         """Raise the level to ``level`` if more severe; the most severe message wins."""
         if _ORDER[level] > _ORDER[self.level] or not self.message:
             self.level, self.message = worst(self.level, level), message
@@ -69,9 +69,9 @@ def silence_text(seconds: float) -> str:
     return "yet" if math.isinf(seconds) else f"for {seconds:.1f} s"
 
 
-def make_status(name: str, hardware_id: str, report: TaskReport) -> DiagnosticStatus:
-    """The REP-107 status of ``report``; its message is bounded (:func:`~.pipeline.bounded`)."""
-    return DiagnosticStatus(level=report.level, name=name, message=bounded(report.message),
+def make_status(name: str, hardware_id: str, report: CheckReport) -> DiagnosticStatus:
+    """The REP-107 status of ``report``; its message is bounded (:func:`~softfinger_ros.logic.text_limits.truncate`)."""
+    return DiagnosticStatus(level=report.level, name=name, message=truncate(report.message),
                             hardware_id=hardware_id,
                             values=[KeyValue(key=k, value=v) for k, v in report.values])
 
@@ -93,22 +93,22 @@ class EvaluationContext:
 
 
 @dataclass
-class DiagnosticTask:
+class StatusCheck:
     name: str
-    run: Callable[[EvaluationContext], TaskReport]
+    run: Callable[[EvaluationContext], CheckReport]
     min_period: float = 0.0
     needs_state: bool = True
 
 
 @dataclass
-class _TaskRecord:
-    task: DiagnosticTask
-    report: TaskReport | None = None
+class _CheckRecord:
+    task: StatusCheck
+    report: CheckReport | None = None
     evaluated_at: float = -float("inf")
     duration: float = 0.0
 
 
-class DiagnosticUpdater:
+class StatusReporter:
     """Evaluates tasks (see the module doc). ``clock`` returns monotonic seconds."""
 
     def __init__(self, node_name: str, hardware_id: str, tasks=(),
@@ -116,14 +116,14 @@ class DiagnosticUpdater:
         self.node_name = node_name
         self.hardware_id = hardware_id
         self.clock = clock
-        self._records: list[_TaskRecord] = []
+        self._records: list[_CheckRecord] = []
         for task in tasks:
             self.add(task)
 
-    def add(self, task: DiagnosticTask) -> None:
+    def add(self, task: StatusCheck) -> None:
         if any(r.task.name == task.name for r in self._records):
             raise ValueError(f"a diagnostic task named {task.name!r} exists already")
-        self._records.append(_TaskRecord(task))
+        self._records.append(_CheckRecord(task))
 
     def replace(self, tasks) -> None:
         """Swap the tasks of the same names in one step (e.g. after a parameter change); their
@@ -132,7 +132,7 @@ class DiagnosticUpdater:
         unknown = set(new) - set(self.task_names)
         if unknown:
             raise KeyError(f"no diagnostic tasks named {sorted(unknown)!r}")
-        self._records = [_TaskRecord(new[r.task.name]) if r.task.name in new else r
+        self._records = [_CheckRecord(new[r.task.name]) if r.task.name in new else r
                          for r in self._records]
 
     @property
@@ -148,7 +148,7 @@ class DiagnosticUpdater:
             task = record.task
             now = self.clock()
             if task.needs_state and context.stale:
-                report = TaskReport(STALE, f"no solver output {silence_text(context.silence)}")
+                report = CheckReport(STALE, f"no solver output {silence_text(context.silence)}")
                 record.report, record.evaluated_at, record.duration = None, -float("inf"), 0.0
             else:
                 if record.report is None or now - record.evaluated_at >= task.min_period:
@@ -156,10 +156,10 @@ class DiagnosticUpdater:
                     try:
                         record.report = task.run(context)
                     except Exception as error:   # a broken plug-in must not stop the others
-                        record.report = TaskReport(ERROR, f"evaluation failed: {error!r}")
+                        record.report = CheckReport(ERROR, f"evaluation failed: {error!r}")
                     record.duration = time.perf_counter() - start
                     record.evaluated_at = now
-                report = TaskReport(record.report.level, record.report.message,
+                report = CheckReport(record.report.level, record.report.message,
                                     list(record.report.values))
                 report.add("evaluation time [ms]", round(record.duration * 1e3, 3))
                 report.add("report age [s]", round(now - record.evaluated_at, 3))

@@ -5,7 +5,7 @@ Messages go out in file order as serialized CDR (no decoding), message k at
 ``ACK_TIMEOUT`` for reliable subscribers to acknowledge everything); ``--clock`` also publishes
 rosgraph_msgs/Clock with each message's log time on /clock first (for ``use_sim_time``). Each
 topic is published with the QoS its recorded publishers offered (``offered_qos_profiles``),
-adapted as rosbag2's player does (:func:`.live.playback_qos`); ``remap`` publishes a topic under
+adapted as rosbag2's player does (:func:`~softfinger_ros.nodes.rclpy_qos.playback_qos`); ``remap`` publishes a topic under
 another name. SIGINT stops cleanly.
 
 Before the first message it waits until every topic has the subscribers asked for, as the
@@ -24,16 +24,15 @@ from pathlib import Path
 
 import rclpy
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from softfinger_ros import contract
 from softfinger_ros.io import cdr
-from softfinger_ros.nodes.rclpy_qos import message_class, playback_qos
+from softfinger_ros.nodes.rclpy_qos import message_class, playback_qos, rclpy_qos
 from softfinger_ros.io.qos_yaml import parse_profiles
 from softfinger_ros.io.bag_reader import BagError, BagReader, Channel
 
-CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = rclpy_qos(contract.CLOCK_QOS)
 ACK_TIMEOUT = 5.0    # [s] at the end, for reliable subscribers to acknowledge what they lag behind
 SETTLE = 1.0         # [s] default: after the publishers matched, for the subscribers' side
 
@@ -127,7 +126,7 @@ def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,
         _announce(player, path)
         if clock:
             from rosgraph_msgs.msg import Clock
-            player.clock = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+            player.clock = node.create_publisher(Clock, contract.CLOCK, CLOCK_QOS)
         deadline = time.monotonic() + wait_subscribers
         waiting = list(player.publishers.values()) + ([player.clock] if clock else [])
         while (not stop and time.monotonic() < deadline

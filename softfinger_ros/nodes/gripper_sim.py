@@ -24,27 +24,18 @@ import math
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
-from softfinger_ros.logic.solver_pipeline import bounded
+from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.runtime import check_io, run_node
 
-TRAJECTORY_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-JOINT_STATE_QOS = TRAJECTORY_QOS
+TRAJECTORY_QOS = rclpy_qos(contract.TRAJECTORY_QOS)
 
-SIM = (
-    parameter_specs.MAPPING[0], parameter_specs.MAPPING[1],     # right_joint, left_joint
-    parameter_specs.ParamSpec("initial_positions", [0.0, 0.0], "driver positions of [right_joint, "
-                         "left_joint] at start, in the driver's units [rad]; with the default "
-                         "mapping and widths 0 is open, the fingertips just touching the object",
-                         read_only=True),
-    parameter_specs.ParamSpec("publish_rate", 100.0, "rate of joint_states [Hz]", (1.0, 2000.0)),
-)
 
 
 class TrajectoryError(ValueError):
@@ -120,13 +111,13 @@ class GripperSim(Node):
     def __init__(self, node_name: str = "gripper_sim", *, io: str = "messages", **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
-        parameter_specs.declare(self, SIM)
+        parameter_specs.declare(self, parameter_specs.GRIPPER_SIM_PARAMETERS)
         self.declare_parameter("extra_joints", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             name="extra_joints", type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
             description="further joints published at position 0, to imitate a whole-robot "
                         "/joint_states (default none)"))
-        values = parameter_specs.values(self, SIM)
-        parameter_specs.check_values(values, SIM)
+        values = parameter_specs.values(self, parameter_specs.GRIPPER_SIM_PARAMETERS)
+        parameter_specs.check_values(values, parameter_specs.GRIPPER_SIM_PARAMETERS)
         extra = self.get_parameter_or("extra_joints", None).value or []
         self.joints = [values["right_joint"], values["left_joint"], *extra]
         if len(set(self.joints)) != len(self.joints) or not all(self.joints):
@@ -139,8 +130,8 @@ class GripperSim(Node):
         self.trajectory: Trajectory | None = None
         self.refused = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.pub = self.create_publisher(JointState, "joint_states", JOINT_STATE_QOS)
-        self.create_subscription(JointTrajectory, "joint_trajectory", self._on_trajectory,
+        self.pub = self.create_publisher(JointState, contract.JOINT_STATES, TRAJECTORY_QOS)
+        self.create_subscription(JointTrajectory, contract.JOINT_TRAJECTORY, self._on_trajectory,
                                  TRAJECTORY_QOS)
         self._timer = self.create_timer(1.0 / values["publish_rate"], self._tick)
 
@@ -161,7 +152,7 @@ class GripperSim(Node):
             self.trajectory = parse_trajectory(msg, self.joints, self.positions, now)
         except TrajectoryError as error:
             self.refused += 1
-            self.get_logger().warning(bounded(f"trajectory refused: {error}"))
+            self.get_logger().warning(truncate(f"trajectory refused: {error}"))
             return
         except Exception as error:        # never die on input
             self.refused += 1

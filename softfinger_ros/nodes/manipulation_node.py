@@ -35,37 +35,19 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 import numpy as np
 
+from softfinger_ros import contract
 from softfinger_ros.core.gripper import QuasiStaticSolver
 from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, REACHED, OrientationPlanner, Plan,
                             PlanExecution, PlanRefused)
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.status_reporting import ERROR, OK, WARN, TaskReport, make_status
-from softfinger_ros.nodes.gripper_sim import TRAJECTORY_QOS
-from softfinger_ros.logic.solver_pipeline import InputError, JointMapping, bounded
+from softfinger_ros.logic.status_reporting import ERROR, OK, WARN, CheckReport, make_status
+from softfinger_ros.logic.solver_pipeline import (InputError, JointMapping)
+from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
-from softfinger_ros.nodes.solver_node import input_qos
-from softfinger_ros.nodes.stability_node import DIAGNOSTICS_QOS
+from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 
-MANIPULATION = "manipulation"
+MANIPULATION_STATUS_NAME = "manipulation"
 
-NODE = parameter_specs.MODEL + parameter_specs.MAPPING + (
-    parameter_specs.HARDWARE_ID,
-    parameter_specs.ParamSpec("frame_id", "gripper_base", "frame of the orientation goals: the "
-                         "gripper base frame"),
-    parameter_specs.ParamSpec("max_joint_velocity", 0.5, "fastest joint motion of the published "
-                         "trajectories [rad/s]", (1.0e-3, 10.0)),
-    parameter_specs.ParamSpec("max_step", math.radians(0.5), "largest joint motion between two "
-                         "trajectory points, each solved warm-started from the previous [rad]",
-                         (1.0e-4, 0.1)),
-    parameter_specs.ParamSpec("joint_tolerance", 0.02, "the joints follow the plan while they are "
-                         "within this of it, and have reached it within this of its end [rad]",
-                         (1.0e-5, 1.0)),
-    parameter_specs.ParamSpec("divergence_timeout", 1.0, "diverged when the joints are off the plan, "
-                         "or silent, for this long [s]", (0.01, 3600.0)),
-    parameter_specs.ParamSpec("publish_rate", 1.0, "rate of the manipulation status on /diagnostics; "
-                         "it is also published at once when the state changes [Hz]",
-                         (0.01, 100.0)),
-)
 
 IDLE, REFUSED = "idle", "refused"
 _LEVELS = {IDLE: OK, EXECUTING: OK, REACHED: OK, REFUSED: WARN, DIVERGED: ERROR}
@@ -86,7 +68,7 @@ def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> 
 
 def _model(values):
     """(gripper, mapping), checked as solver_node checks its parameters; ValueError."""
-    gripper, mapping, _ = parameter_specs.framed_model_config(values, NODE)
+    gripper, mapping, _ = parameter_specs.framed_model_config(values, parameter_specs.MANIPULATION_PARAMETERS)
     return gripper, mapping
 
 
@@ -94,12 +76,12 @@ class ManipulationNode(Node):
     def __init__(self, node_name: str = "manipulation_node", *, io: str = "messages", **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
-        parameter_specs.declare(self, NODE)
-        self._values = parameter_specs.values(self, NODE)
+        parameter_specs.declare(self, parameter_specs.MANIPULATION_PARAMETERS)
+        self._values = parameter_specs.values(self, parameter_specs.MANIPULATION_PARAMETERS)
         gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
         self._set_model(gripper)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._status_name = f"{node_label(self)}: {MANIPULATION}"
+        self._status_name = f"{node_label(self)}: {MANIPULATION_STATUS_NAME}"
         self.state = IDLE
         self.goals_received = 0
         self.reason = ""
@@ -112,13 +94,16 @@ class ManipulationNode(Node):
         self.execution: PlanExecution | None = None
         self._last_input = -math.inf
 
-        self.traj_pub = self.create_publisher(JointTrajectory, "joint_trajectory", TRAJECTORY_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        subs = [self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                         input_qos(100)),
-                self.create_subscription(QuaternionStamped, "orientation_goal",
-                                         self._on_orientation_goal, 10),
-                self.create_subscription(Float64, "grasp_force_goal", self._on_force_goal, 10)]
+        self.traj_pub = self.create_publisher(JointTrajectory, contract.JOINT_TRAJECTORY,
+                                              rclpy_qos(contract.TRAJECTORY_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
+                                              rclpy_qos(contract.DIAGNOSTICS_QOS))
+        subs = [self.create_subscription(JointState, contract.JOINT_STATES, self._on_joint_state,
+                                         rclpy_qos(contract.JOINT_STATES_IN.with_depth(100))),
+                self.create_subscription(QuaternionStamped, contract.ORIENTATION_GOAL,
+                                         self._on_orientation_goal, rclpy_qos(contract.GOAL_QOS)),
+                self.create_subscription(Float64, contract.GRASP_FORCE_GOAL, self._on_force_goal,
+                                         rclpy_qos(contract.GOAL_QOS))]
         self._diag_timer = self.create_timer(1.0 / self._values["publish_rate"], self.publish_status)
         self.create_timer(0.1, self._watchdog)
         self.publish_status()
@@ -131,11 +116,11 @@ class ManipulationNode(Node):
         self.tracker = QuasiStaticSolver(gripper)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        values = parameter_specs.merged(self, NODE, changes)
+        values = parameter_specs.merged(self, parameter_specs.MANIPULATION_PARAMETERS, changes)
         try:
             gripper, mapping = _model(values)
         except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=bounded(str(error)))
+            return SetParametersResult(successful=False, reason=truncate(str(error)))
         if (gripper, mapping) != (self.gripper, self.mapping):
             self._set_model(gripper)
             self.mapping = mapping
@@ -179,7 +164,7 @@ class ManipulationNode(Node):
 
     # -- planning ---------------------------------------------------------------------------
     def _refuse(self, reason: str, reachable=None) -> None:
-        reason = bounded(reason)
+        reason = truncate(reason)
         self.reason = reason
         self.reachable = reachable
         self.get_logger().warning(f"goal refused: {reason}")
@@ -239,8 +224,8 @@ class ManipulationNode(Node):
         if changed or state == REFUSED:
             self.publish_status()
 
-    def report(self) -> TaskReport:
-        report = TaskReport()
+    def report(self) -> CheckReport:
+        report = CheckReport()
         plan = self.plan
         message = {IDLE: "idle: no goal yet", EXECUTING: "executing the plan",
                    REACHED: "goal reached", REFUSED: f"goal refused: {self.reason}",

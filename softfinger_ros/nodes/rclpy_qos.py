@@ -1,4 +1,4 @@
-"""What play and record share: rclpy message classes, and QoS between rclpy and bag metadata."""
+"""rclpy QoS from the contract's data and back (for the nodes, play and record); message classes."""
 from __future__ import annotations
 
 import importlib
@@ -7,7 +7,7 @@ from rclpy.duration import Duration, Infinite
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from softfinger_ros.io.qos_yaml import INFINITE, UNSPECIFIED, QosProfile
+from softfinger_ros.contract import INFINITE, UNSPECIFIED, QosSpec
 
 PLAYBACK_DEPTH = 1000    # keep_last depth of the player's publishers (it never affects matching):
                          # reliable subscribers may lag this far behind without losing a message
@@ -24,9 +24,9 @@ def _pair(duration: Duration) -> tuple[int, int]:
     return INFINITE if ns >= Infinite.nanoseconds else divmod(ns, 1_000_000_000)
 
 
-def offered_profile(qos: QoSProfile) -> QosProfile:
+def offered_profile(qos: QoSProfile) -> QosSpec:
     """A discovered publisher's QoS (``TopicEndpointInfo.qos_profile``) as bag metadata."""
-    return QosProfile(history=qos.history.name.lower(), depth=qos.depth,
+    return QosSpec(history=qos.history.name.lower(), depth=qos.depth,
                       reliability=qos.reliability.name.lower(),
                       durability=qos.durability.name.lower(),
                       deadline=_pair(qos.deadline), lifespan=_pair(qos.lifespan),
@@ -42,7 +42,7 @@ def _duration(pair: tuple[int, int]) -> Duration | None:
     return Duration(seconds=pair[0], nanoseconds=pair[1])
 
 
-def rclpy_qos(profile: QosProfile, depth: int | None = None) -> QoSProfile:
+def rclpy_qos(profile: QosSpec, depth: int | None = None) -> QoSProfile:
     """The rclpy QoS of a bag profile (keep_last, ``depth`` or the profile's); policies that
     rclpy cannot request ('unknown', 'system_default', infinite or unspecified durations) are
     left at rclpy's defaults."""
@@ -62,7 +62,7 @@ def rclpy_qos(profile: QosProfile, depth: int | None = None) -> QoSProfile:
     return qos
 
 
-def playback_qos(profiles: list[QosProfile]) -> QoSProfile:
+def playback_qos(profiles: list[QosSpec]) -> QoSProfile:
     """The publisher QoS for replaying a topic, as rosbag2's player adapts it: the recorded
     offer when all recorded publishers offered the same compatibility policies, else the
     default (reliable, volatile); keep_last history either way."""

@@ -31,39 +31,30 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
 
 from softfinger_ros.io import cdr
+from softfinger_ros import contract
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.io.qos_yaml import SOLVER_STATUS
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
-from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline, bounded
+from softfinger_ros.logic.solver_pipeline import (InputCase, SerializedPipeline, SolverPipeline)
+from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
-from softfinger_ros.logic.solver_statuses import solver_status_message
+from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL, solver_status_message
 
-OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-STATUS_QOS = rclpy_qos(SOLVER_STATUS)     # depth 1, latched; shared with the bags process writes
-MARKER_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT)
+STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)     # depth 1, latched
+MARKER_QOS = rclpy_qos(contract.GRASP_MARKERS_QOS)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
-STATUS_MIN_INTERVAL = 0.05  # [s] case changes are reported at once, but at most at 20 Hz
-def input_qos(depth: int) -> QoSProfile:
-    """Best effort: matches both reliable (joint_state_broadcaster) and best-effort publishers."""
-    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-
-
 class SolverNode(Node):
-    def __init__(self, node_name: str = "solver_node", *, io: str = "serialized", **kwargs):
+    def __init__(self, node_name: str = contract.SOLVER_NODE, *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
         check_io(io)
-        parameter_specs.declare(self, parameter_specs.SOLVER)
-        values = parameter_specs.values(self, parameter_specs.SOLVER)
+        parameter_specs.declare(self, parameter_specs.SOLVER_PARAMETERS)
+        values = parameter_specs.values(self, parameter_specs.SOLVER_PARAMETERS)
         serialized = io == "serialized"
         pipeline_class = SerializedPipeline if serialized else SolverPipeline
         self.pipeline = pipeline_class(*parameter_specs.solver_config(values))  # bad YAML: ValueError
@@ -72,19 +63,21 @@ class SolverNode(Node):
         self._last_log: dict[object, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.pose_pub = self.create_publisher(PoseStamped, "object_pose", OUTPUT_QOS)
-        self.disp_pub = self.create_publisher(JointState, "fingertip_displacements", OUTPUT_QOS)
-        self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
-        self.status_pub = self.create_publisher(DiagnosticArray, "solver_status", STATUS_QOS)
+        self.pose_pub = self.create_publisher(PoseStamped, contract.OBJECT_POSE, OUTPUT_QOS)
+        self.disp_pub = self.create_publisher(JointState, contract.FINGERTIP_DISPLACEMENTS,
+                                              OUTPUT_QOS)
+        self.energy_pub = self.create_publisher(Float64, contract.POTENTIAL_ENERGY, OUTPUT_QOS)
+        self.status_pub = self.create_publisher(DiagnosticArray, contract.SOLVER_STATUS,
+                                                STATUS_QOS)
         self.joint_sub = self.create_subscription(
-            JointState, "joint_states",
+            JointState, contract.JOINT_STATES,
             self._on_serialized_joint_state if serialized else self._on_joint_state,
-            input_qos(values["input_queue_depth"]), raw=serialized)
+            rclpy_qos(contract.JOINT_STATES_IN, depth=values["input_queue_depth"]), raw=serialized)
         self._status_timer = self.create_timer(values["status_period"], self.publish_status)
         self._status_pending = False
         self._last_status = -float("inf")
         self.create_timer(STATUS_MIN_INTERVAL, self._flush_status)
-        self.marker_pub = self.create_publisher(MarkerArray, "grasp_markers", MARKER_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, contract.GRASP_MARKERS, MARKER_QOS)
         self._marker_style = parameter_specs.marker_style_from_values(values)
         self._marker_timer = None
         self._start_marker_timer(values)
@@ -95,11 +88,11 @@ class SolverNode(Node):
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        values = parameter_specs.merged(self, parameter_specs.SOLVER, changes)
+        values = parameter_specs.merged(self, parameter_specs.SOLVER_PARAMETERS, changes)
         try:
             gripper, mapping, frame_id = parameter_specs.solver_config(values)
         except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=bounded(str(error)))
+            return SetParametersResult(successful=False, reason=truncate(str(error)))
         # single-threaded executor: no input is handled between this swap and the next message
         if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
             self.pipeline.reconfigure(gripper, mapping, frame_id)
@@ -150,7 +143,7 @@ class SolverNode(Node):
         try:
             msg = cdr.decode_joint_state(data)
         except cdr.CdrError as error:
-            self._log("undecodable", bounded(f"dropped a joint_states message: {error}"))
+            self._log("undecodable", truncate(f"dropped a joint_states message: {error}"))
             return
         self._on_joint_state(msg)
 

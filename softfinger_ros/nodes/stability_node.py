@@ -24,30 +24,29 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 
+from softfinger_ros import contract
 from softfinger_ros.io import cdr
 from softfinger_ros.core.gripper import GraspState, GraspStatus
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.status_reporting import DiagnosticTask, DiagnosticUpdater, EvaluationContext
-from softfinger_ros.logic.solver_pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, bounded,
-                       model_signature)
+from softfinger_ros.logic.status_reporting import StatusCheck, StatusReporter, EvaluationContext
+from softfinger_ros.logic.solver_pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature)
+from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
-from softfinger_ros.nodes.solver_node import STATUS_QOS, input_qos
-from softfinger_ros.logic.stability_statuses import family_config_from_values, stability_family_tasks
-from softfinger_ros.logic.solver_statuses import (ENERGY_WELL, LAST_CASE, LAST_STAMP, SOLVER, EnergyWellThresholds,
-                    SolverTask, energy_well_task, parse_stamp)
+from softfinger_ros.nodes.rclpy_qos import rclpy_qos
+from softfinger_ros.logic.stability_statuses import family_config_from_values, stability_family_checks
+from softfinger_ros.logic.solver_statuses import (ENERGY_WELL_STATUS_NAME, LAST_CASE, LAST_STAMP, SOLVER_STATUS_NAME, EnergyWellThresholds,
+                    SolverStatusCheck, energy_well_check, parse_stamp)
 
 INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
 # partial stamps kept per topic: joint_states arrive at once, the solver's outputs up to its latency
 # later; 5000 covers 1.7 s at 3 kHz (the solver's p99 under load reaches 0.5 s)
 JOIN_CAPACITY = 5000
-SOLVER_OUTPUT_QOS = QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+SOLVER_OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT_IN.with_depth(INPUT_DEPTH))
+DIAGNOSTICS_QOS = rclpy_qos(contract.DIAGNOSTICS_QOS)
+STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)
 OTHER_JOINTS_KEY = InputCase.OTHER_JOINTS.value
 _PLACEHOLDER = {InputCase.OUT_OF_DOMAIN.name: GraspStatus.OUT_OF_DOMAIN,
                 InputCase.NO_MINIMUM.name: GraspStatus.NO_MINIMUM}
@@ -69,35 +68,35 @@ class StabilityNode(Node):
     def __init__(self, node_name: str = "stability_node", *, io: str = "serialized", **kwargs):
         super().__init__(node_name, **kwargs)
         check_io(io)
-        parameter_specs.declare(self, parameter_specs.STABILITY)
-        self._configure(parameter_specs.values(self, parameter_specs.STABILITY))
+        parameter_specs.declare(self, parameter_specs.STABILITY_PARAMETERS)
+        self._configure(parameter_specs.values(self, parameter_specs.STABILITY_PARAMETERS))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
         self.solver_values: dict[str, str] = {}
         self._last_life = -float("inf")     # monotonic time the solver last showed progress
         self._inputs_seen: int | None = None
-        self.updater = DiagnosticUpdater(node_label(self), self.hardware_id)
-        self._solver_task = SolverTask(model_signature(self.gripper, self.mapping))
-        self.add_task(DiagnosticTask(ENERGY_WELL, energy_well_task))
-        self.add_task(DiagnosticTask(SOLVER, self._solver_task, needs_state=False))
-        for task in stability_family_tasks(self.family_config):
+        self.updater = StatusReporter(node_label(self), self.hardware_id)
+        self._solver_task = SolverStatusCheck(model_signature(self.gripper, self.mapping))
+        self.add_task(StatusCheck(ENERGY_WELL_STATUS_NAME, energy_well_check))
+        self.add_task(StatusCheck(SOLVER_STATUS_NAME, self._solver_task, needs_state=False))
+        for task in stability_family_checks(self.family_config):
             self.add_task(task)
 
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, DIAGNOSTICS_QOS)
         raw = io == "serialized"
         subscriptions = [
             self.create_subscription(msg_type, topic, _decoding(decode, on_msg) if raw else on_msg,
                                      qos, raw=raw)
             for msg_type, topic, on_msg, decode, qos in (
-                (JointState, "joint_states", self._on_joint_state, cdr.decode_joint_state,
-                 input_qos(INPUT_DEPTH)),
-                (JointState, "fingertip_displacements", self._on_displacements,
+                (JointState, contract.JOINT_STATES, self._on_joint_state, cdr.decode_joint_state,
+                 rclpy_qos(contract.JOINT_STATES_IN.with_depth(INPUT_DEPTH))),
+                (JointState, contract.FINGERTIP_DISPLACEMENTS, self._on_displacements,
                  cdr.decode_joint_state, SOLVER_OUTPUT_QOS),
-                (PoseStamped, "object_pose", self._on_pose, cdr.decode_pose_stamped,
+                (PoseStamped, contract.OBJECT_POSE, self._on_pose, cdr.decode_pose_stamped,
                  SOLVER_OUTPUT_QOS))]
         subscriptions.append(self.create_subscription(
-            DiagnosticArray, "solver_status", self._on_solver_status, STATUS_QOS))
+            DiagnosticArray, contract.SOLVER_STATUS, self._on_solver_status, STATUS_QOS))
         self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.gripper, self.mapping), subscriptions, [self.diag_pub]))
@@ -106,7 +105,7 @@ class StabilityNode(Node):
     def _configure(self, values) -> None:
         """Build everything from ``values`` first (ValueError/TypeError with a reason, nothing
         changed), then swap it in."""
-        parameter_specs.check_values(values, parameter_specs.STABILITY)
+        parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)
         gripper, mapping = parameter_specs.model_from_values(values)
         family_config = family_config_from_values(values)
         self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
@@ -118,13 +117,13 @@ class StabilityNode(Node):
                                                values["warn_rotational_stiffness"])
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        values = parameter_specs.merged(self, parameter_specs.STABILITY, changes)
+        values = parameter_specs.merged(self, parameter_specs.STABILITY_PARAMETERS, changes)
         model_before = (self.gripper, self.mapping)
         try:
             self._configure(values)
         except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=bounded(str(error)))
-        self.updater.replace(stability_family_tasks(self.family_config))
+            return SetParametersResult(successful=False, reason=truncate(str(error)))
+        self.updater.replace(stability_family_checks(self.family_config))
         if (self.gripper, self.mapping) != model_before:   # joined samples belong to the old model
             self.joiner.mapping = self.mapping
             self.joiner.clear()
@@ -136,8 +135,8 @@ class StabilityNode(Node):
             self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
         return SetParametersResult(successful=True)
 
-    def add_task(self, task: DiagnosticTask) -> None:
-        """Plug in a status family: ``task.run(ctx: EvaluationContext) -> TaskReport``."""
+    def add_task(self, task: StatusCheck) -> None:
+        """Plug in a status family: ``task.run(ctx: EvaluationContext) -> CheckReport``."""
         self.updater.add(task)
 
     # -- input ------------------------------------------------------------------------------

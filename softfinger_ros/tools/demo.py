@@ -36,10 +36,13 @@ from pathlib import Path
 
 import numpy as np
 
+from softfinger_ros import contract
 from softfinger_ros.io import cdr
 from softfinger_ros.tools.animate import animate_bag
 from softfinger_ros.tools.plot import plot_outputs
-from softfinger_ros.tools.process import MARKER_TOPIC, load_parameters, process_bag
+from softfinger_ros.tools.process import (DISPLACEMENTS_TOPIC, ENERGY_TOPIC, INPUT_TOPIC, MARKER_TOPIC,
+                                          POSE_TOPIC, SOLVER_STATUS_TOPIC, load_parameters,
+                                          process_bag)
 from softfinger_ros.io.bag_reader import BagError, BagReader
 from softfinger_ros.io.msg_schemas import schema_dir
 from softfinger_ros.tools.fingertip_figure import plot_fig5
@@ -48,11 +51,11 @@ from softfinger_ros.logic.message_conversion import stamp_to_ns, yaw_from_quater
 from softfinger_ros.logic.parameter_specs import model_from_values
 from softfinger_ros.core.swing import PHASE_NAMES, swing_sequence
 
-OUTPUTS = ("/object_pose", "/fingertip_displacements", "/potential_energy")
-RECORDED = OUTPUTS + ("/diagnostics", "/solver_status")
-_DECODE = {"/object_pose": cdr.decode_pose_stamped,
-           "/fingertip_displacements": cdr.decode_joint_state,
-           "/potential_energy": cdr.decode_float64}
+OUTPUTS = (POSE_TOPIC, DISPLACEMENTS_TOPIC, ENERGY_TOPIC)
+RECORDED = OUTPUTS + (contract.DIAGNOSTICS, SOLVER_STATUS_TOPIC)
+_DECODE = {POSE_TOPIC: cdr.decode_pose_stamped,
+           DISPLACEMENTS_TOPIC: cdr.decode_joint_state,
+           ENERGY_TOPIC: cdr.decode_float64}
 
 
 def _share_file(*parts: str) -> Path:
@@ -121,12 +124,12 @@ def _by_stamp(path: Path) -> dict[str, dict[int, object]]:
         for m in reader.messages(set(OUTPUTS)):
             messages[m.channel.topic].append(_DECODE[m.channel.topic](m.data))
     by_stamp = {topic: {stamp_to_ns(m.header.stamp): m for m in messages[topic]}
-                for topic in OUTPUTS if topic != "/potential_energy"}
-    stamps = [stamp_to_ns(m.header.stamp) for m in messages["/fingertip_displacements"]]
-    energies = messages["/potential_energy"]
+                for topic in OUTPUTS if topic != ENERGY_TOPIC}
+    stamps = [stamp_to_ns(m.header.stamp) for m in messages[DISPLACEMENTS_TOPIC]]
+    energies = messages[ENERGY_TOPIC]
     if len(stamps) != len(energies):
         raise RuntimeError(f"{path}: {len(energies)} energies but {len(stamps)} displacements")
-    by_stamp["/potential_energy"] = dict(zip(stamps, energies))
+    by_stamp[ENERGY_TOPIC] = dict(zip(stamps, energies))
     return by_stamp
 
 
@@ -135,7 +138,7 @@ def diagnostics_summary(path: Path) -> str:
     levels: dict[str, dict[str, int]] = {}
     last: dict[str, str] = {}
     with BagReader(path) as reader:
-        for m in reader.messages({"/diagnostics"}):
+        for m in reader.messages({contract.DIAGNOSTICS}):
             for status in cdr.decode_diagnostic_array(m.data).status:
                 # cdr decodes the level as an int; LEVEL_NAMES has rclpy's 1-byte bytes keys
                 level = LEVEL_NAMES.get(bytes([status.level]), str(status.level))
@@ -152,7 +155,7 @@ def diagnostics_summary(path: Path) -> str:
 def _inputs(path: Path) -> list[tuple[int, dict[str, float]]]:
     with BagReader(path) as reader:
         out = []
-        for m in reader.messages({"/joint_states"}):
+        for m in reader.messages({INPUT_TOPIC}):
             js = cdr.decode_joint_state(m.data)
             out.append((stamp_to_ns(js.header.stamp), dict(zip(js.name, js.position))))
     return out
@@ -193,9 +196,9 @@ def state_table(inputs, live: dict[str, dict[int, object]], right: str, left: st
         if phases is not None:
             p = int(phases[0][i])
             label = f"{p} {PHASE_NAMES[p]}" + (f" #{phases[1][i] + 1}" if p >= 2 else "")
-        pose = live["/object_pose"].get(stamp)
-        disp = live["/fingertip_displacements"].get(stamp)
-        energy = live["/potential_energy"].get(stamp)
+        pose = live[POSE_TOPIC].get(stamp)
+        disp = live[DISPLACEMENTS_TOPIC].get(stamp)
+        energy = live[ENERGY_TOPIC].get(stamp)
         theta = (f"{math.degrees(yaw_from_quaternion(*pose.pose.orientation)):11.3f}"
                  if pose else f"{'-':>11}")
         d = (f"{disp.position[0] * 1e3:8.3f} {disp.position[1] * 1e3:8.3f}" if disp
@@ -246,7 +249,7 @@ def _run(args) -> int:
         recorder = _Child("recorder", [python, "-m", "softfinger_ros.tools.cli", "record", str(live_bag),
                                        "--topics", *RECORDED])
         children.append(recorder)
-        for topic in OUTPUTS + ("/diagnostics",):
+        for topic in OUTPUTS + (contract.DIAGNOSTICS,):
             recorder.wait_for(lambda line, t=topic: line.startswith(f"softfinger record: {t} matched"),
                               args.timeout, f"publisher of {topic}")
         print(f"nodes up; playing {args.bag} at rate {args.rate:g}")

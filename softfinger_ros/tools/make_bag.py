@@ -3,10 +3,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from softfinger_ros import contract
 from softfinger_ros.core.swing import swing_sequence
 from softfinger_ros.io import cdr
 from softfinger_ros.io import msg_schemas
-from softfinger_ros.tools.process import INPUT_TOPIC, LEFT_JOINT, RIGHT_JOINT
+from softfinger_ros.tools.process import INPUT_TOPIC
 from softfinger_ros.io.bag_writer import BagWriter
 
 # 2025-12-06T05:33:20Z: a fixed, realistic epoch so stamps are neither zero nor the wall clock
@@ -17,7 +18,7 @@ def make_swing_bag(path: str | Path, rate_hz: float = 100.0, swings: int = 3,
                    start_ns: int = DEFAULT_START_NS, compression: str = "zstd") -> int:
     """Write the sequence; header stamp = log time = publish time = start + t. Returns the count."""
     seq = swing_sequence(rate_hz=rate_hz, swings=swings)
-    names = (RIGHT_JOINT, LEFT_JOINT)
+    names = (contract.RIGHT_JOINT, contract.LEFT_JOINT)
     with BagWriter(path, compression=compression) as bag:
         bag.add_topic(INPUT_TOPIC, msg_schemas.JOINT_STATE)
         for t, theta_r, theta_l in zip(seq.t.tolist(), seq.theta_r.tolist(), seq.theta_l.tolist()):

@@ -20,6 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from softfinger_ros import contract
 from softfinger_ros.logic.message_conversion import quaternion_about_z, stamp_to_ns, yaw_from_quaternion
 
 STATUS_SUFFIX = ": manipulation"
@@ -50,16 +51,16 @@ class _Probe:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.start = time.monotonic()
-        self.orientation = self.node.create_publisher(QuaternionStamped, "orientation_goal", 10)
-        self.force = self.node.create_publisher(Float64, "grasp_force_goal", 10)
+        self.orientation = self.node.create_publisher(QuaternionStamped, contract.ORIENTATION_GOAL, 10)
+        self.force = self.node.create_publisher(Float64, contract.GRASP_FORCE_GOAL, 10)
         self.recording = Recording()
         self.theta = math.nan
         self.outputs = 0
         self.last_stamp_ns = 0
         self.statuses: list[tuple[float, object]] = []
-        self.node.create_subscription(PoseStamped, "object_pose", self._on_pose, 100)
-        self.node.create_subscription(JointState, "fingertip_displacements", self._on_disp, 100)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 100)
+        self.node.create_subscription(PoseStamped, contract.OBJECT_POSE, self._on_pose, 100)
+        self.node.create_subscription(JointState, contract.FINGERTIP_DISPLACEMENTS, self._on_disp, 100)
+        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, 100)
 
     def now(self) -> float:
         return time.monotonic() - self.start
@@ -124,7 +125,7 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
                 probe.force.publish(Float64(data=float(value)))
             else:
                 msg = QuaternionStamped()
-                msg.header.frame_id = "gripper_base"
+                msg.header.frame_id = contract.FRAME_ID
                 msg.header.stamp = probe.node.get_clock().now().to_msg()
                 q = msg.quaternion
                 q.x, q.y, q.z, q.w = quaternion_about_z(value)

@@ -16,7 +16,7 @@ Every output is stamped with its input's header stamp and logged at its input's 
 - ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``, ``contact
   stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``) of the latest state
   every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
-  DiagnosticUpdater on a bag-time clock. Offline the state is the solver's own (no stamp join
+  StatusReporter on a bag-time clock. Offline the state is the solver's own (no stamp join
   needed) and the wall-clock measurements (evaluation and index computation times) are left out,
   so the output is deterministic: same input, same bytes;
 - ``/grasp_markers`` (visualization_msgs/MarkerArray): the node's marker timer in bag time --
@@ -33,34 +33,36 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.params_file import node_values, read_params_file
-from softfinger_ros.logic.status_reporting import DiagnosticTask, DiagnosticUpdater, EvaluationContext
+from softfinger_ros.logic.status_reporting import StatusCheck, StatusReporter, EvaluationContext
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, model_signature
 from softfinger_ros.logic.stability_statuses import (INDEX_TIME_KEY, family_config_from_values,
-                                     stability_family_tasks)
-from softfinger_ros.logic.solver_statuses import (ENERGY_WELL, SOLVER, EnergyWellThresholds, SolverTask,
-                           energy_well_task, solver_status_message)
+                                     stability_family_checks)
+from softfinger_ros.logic.solver_statuses import (ENERGY_WELL_STATUS_NAME, SOLVER_STATUS_NAME, STATUS_MIN_INTERVAL, EnergyWellThresholds, SolverStatusCheck,
+                           energy_well_check, solver_status_message)
 from softfinger_ros.io import cdr
 from softfinger_ros.io import msg_schemas
-from softfinger_ros.io.qos_yaml import DEFAULT_OFFER, SOLVER_STATUS
 from softfinger_ros.io.bag_reader import BagError, BagReader, BagTruncated, Channel
 from softfinger_ros.io.bag_writer import BagWriter
 
-INPUT_TOPIC = "/joint_states"
-RIGHT_JOINT, LEFT_JOINT = "right_finger_joint", "left_finger_joint"
-SOLVER_NODE, STABILITY_NODE = "solver_node", "stability_node"
+INPUT_TOPIC = "/" + contract.JOINT_STATES
+POSE_TOPIC = "/" + contract.OBJECT_POSE
+DISPLACEMENTS_TOPIC = "/" + contract.FINGERTIP_DISPLACEMENTS
+ENERGY_TOPIC = "/" + contract.POTENTIAL_ENERGY
+SOLVER_STATUS_TOPIC = "/" + contract.SOLVER_STATUS
+MARKER_TOPIC = "/" + contract.GRASP_MARKERS     # when marker_rate > 0
 WALL_CLOCK_KEYS = {"evaluation time [ms]", INDEX_TIME_KEY}   # measured, so not reproducible
-STATUS_MIN_INTERVAL_NS = 50_000_000   # solver_node.STATUS_MIN_INTERVAL (a test keeps them equal)
-OUTPUT_TOPICS = {"/object_pose": msg_schemas.POSE_STAMPED,
-                 "/fingertip_displacements": msg_schemas.JOINT_STATE,
-                 "/potential_energy": msg_schemas.FLOAT64,
-                 "/solver_status": msg_schemas.DIAGNOSTIC_ARRAY,
-                 "/diagnostics": msg_schemas.DIAGNOSTIC_ARRAY}
-MARKER_TOPIC = "/grasp_markers"     # when marker_rate > 0
+STATUS_MIN_INTERVAL_NS = round(STATUS_MIN_INTERVAL * 1e9)
+OUTPUT_TOPICS = {POSE_TOPIC: msg_schemas.POSE_STAMPED,
+                 DISPLACEMENTS_TOPIC: msg_schemas.JOINT_STATE,
+                 ENERGY_TOPIC: msg_schemas.FLOAT64,
+                 SOLVER_STATUS_TOPIC: msg_schemas.DIAGNOSTIC_ARRAY,
+                 contract.DIAGNOSTICS: msg_schemas.DIAGNOSTIC_ARRAY}
 # what the live nodes offer, as a recorder sees it; the other topics are reliable and volatile
-OFFERED_QOS = {"/solver_status": SOLVER_STATUS.as_discovered()}
+OFFERED_QOS = {SOLVER_STATUS_TOPIC: contract.SOLVER_STATUS_QOS.as_discovered()}
 
 
 @dataclass
@@ -84,8 +86,8 @@ def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dic
     checked by the nodes' own code when they are used (``parameter_specs.solver_config``,
     ``parameter_specs.check_values``)."""
     sections = [] if params_file is None else read_params_file(params_file)
-    return (node_values(sections, f"/{SOLVER_NODE}", parameter_specs.SOLVER),
-            node_values(sections, f"/{STABILITY_NODE}", parameter_specs.STABILITY))
+    return (node_values(sections, f"/{contract.SOLVER_NODE}", parameter_specs.SOLVER_PARAMETERS),
+            node_values(sections, f"/{contract.STABILITY_NODE}", parameter_specs.STABILITY_PARAMETERS))
 
 
 def _field_lines(definition: str) -> list[str]:
@@ -113,12 +115,12 @@ def check_joint_state_channel(path: Path, channel: Channel) -> None:
 
 class _Stability:
     """stability_node's evaluation in bag time: its tasks (energy well, solver and the four
-    stability families) run by its DiagnosticUpdater on a clock that reads the bag's log time
+    stability families) run by its StatusReporter on a clock that reads the bag's log time
     (so rate limits such as the generable wrench's, report ages and STALE follow the bag), with
     the wall-clock measurements (:data:`WALL_CLOCK_KEYS`) left out."""
 
     def __init__(self, values: dict[str, Any]):
-        parameter_specs.check_values(values, parameter_specs.STABILITY)    # as stability_node does
+        parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)    # as stability_node does
         self.gripper, self.mapping = parameter_specs.model_from_values(values)
         self.period_ns = round(1e9 / float(values["publish_rate"]))
         self.stale_ns = round(float(values["stale_timeout"]) * 1e9)
@@ -126,13 +128,13 @@ class _Stability:
                                                values["warn_tilt_margin"],
                                                values["warn_rotational_stiffness"])
         self.now_ns = 0
-        self.updater = DiagnosticUpdater(STABILITY_NODE, values["hardware_id"],
+        self.updater = StatusReporter(contract.STABILITY_NODE, values["hardware_id"],
                                          clock=lambda: self.now_ns / 1e9)
-        self.updater.add(DiagnosticTask(ENERGY_WELL, energy_well_task))
-        self.updater.add(DiagnosticTask(SOLVER, SolverTask(model_signature(self.gripper,
+        self.updater.add(StatusCheck(ENERGY_WELL_STATUS_NAME, energy_well_check))
+        self.updater.add(StatusCheck(SOLVER_STATUS_NAME, SolverStatusCheck(model_signature(self.gripper,
                                                                            self.mapping)),
                                         needs_state=False))
-        for task in stability_family_tasks(family_config_from_values(values)):
+        for task in stability_family_checks(family_config_from_values(values)):
             self.updater.add(task)
 
     def statuses(self, now_ns: int, state, stamp_ns, solver_values: dict[str, str],
@@ -208,7 +210,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
     pipeline = SerializedPipeline(gripper, mapping, solver_values["frame_id"])
-    status_name = f"{SOLVER_NODE}: {SOLVER}"
+    status_name = f"{contract.SOLVER_NODE}: {SOLVER_STATUS_NAME}"
     hardware_id = solver_values["hardware_id"]
     status_period_ns = round(float(solver_values["status_period"]) * 1e9)
     summary = ProcessSummary()
@@ -225,7 +227,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
     read_error = None
     with BagReader(in_path) as reader, _writer(temporary, out_path, compression) as out:
         for name, type_name in output_topics.items():
-            out.add_topic(name, type_name, [OFFERED_QOS.get(name, DEFAULT_OFFER)])
+            out.add_topic(name, type_name, [OFFERED_QOS.get(name, contract.DEFAULT_OFFER)])
         write = out.write
         decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
 
@@ -235,7 +237,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
             msg = solver_status_message(pipeline, status_name, hardware_id, log_time)
             solver_values_seen.clear()
             solver_values_seen.update({kv.key: kv.value for kv in msg.status[0].values})
-            write("/solver_status", encode_diagnostic_array(msg), log_time)
+            write(SOLVER_STATUS_TOPIC, encode_diagnostic_array(msg), log_time)
 
         try:
             for raw in reader.messages({topic}):
@@ -254,11 +256,11 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                 result = pipeline.handle(msg)
                 pose, disp, energy = result.outputs
                 if pose is not None:
-                    write("/object_pose", pose, t)
+                    write(POSE_TOPIC, pose, t)
                 if disp is not None:
-                    write("/fingertip_displacements", disp, t)
+                    write(DISPLACEMENTS_TOPIC, disp, t)
                 if energy is not None:
-                    write("/potential_energy", energy, t)
+                    write(ENERGY_TOPIC, energy, t)
                 if result.state is not None:
                     state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
                 if next_heartbeat is None or t >= next_heartbeat:
@@ -274,7 +276,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                                                   t - last_input_ns)
                     stamp = cdr.Time(*divmod(state_stamp if state_stamp is not None else t,
                                              1_000_000_000))
-                    write("/diagnostics", encode_diagnostic_array(
+                    write(contract.DIAGNOSTICS, encode_diagnostic_array(
                         cdr.DiagnosticArray(cdr.Header(stamp, ""), statuses)), t)
                     next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
                 if marker_period_ns and (next_markers is None or t >= next_markers):

@@ -1,6 +1,6 @@
 """Every stability index for the live two-finger grasp (the solver's GraspState), one entry point.
 
-Contacts come from the quasi-static state (DESIGN.md Sec. 2, embedded in 3-D with z out of the
+Contacts come from the quasi-static state (docs/model.md, "Frames and signs"; embedded in 3-D with z out of the
 plane): the left contact is A = O_l + (a - d_l) n with normal n = (cos th_obj, sin th_obj, 0) into
 the object, the right one O_r - (a - d_r) n with normal -n; Δr = d (Watanabe eq. 2), r = a, the
 normal force is the fingertip's, and eq. 1 holds exactly with zeta = 2, k = pi E / cos^2 phi.

@@ -1,0 +1,103 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The topic contract: the names, frame and QoS that the nodes, the tools and the bags share.
+
+A leaf module: it imports nothing of this package and nothing of ROS, so that every layer can
+read it. Topic names are relative (they follow the node's namespace: ``__ns:=/gripper`` gives
+``/gripper/object_pose``) except ``/diagnostics`` and ``/clock``, which are global by REP-107
+and by ROS time. QoS profiles are plain data (:class:`QosSpec`); ``softfinger_ros.nodes.rclpy_qos``
+turns them into rclpy profiles, ``softfinger_ros.io.qos_yaml`` into the ``offered_qos_profiles``
+text of a bag. docs/nodes.md lists the same table for users.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+FRAME_ID = 'gripper_base'
+"""The gripper's base frame (docs/model.md, "Frames and signs"): origin at the left finger's
+pivot, x towards the right pivot, y along the fingers at zero angle, z = x cross y."""
+
+RIGHT_JOINT = 'right_finger_joint'
+LEFT_JOINT = 'left_finger_joint'
+"""Default JointState names of the finger joints (parameters ``right_joint``, ``left_joint``)."""
+
+SOLVER_NODE = 'solver_node'
+STABILITY_NODE = 'stability_node'
+MANIPULATION_NODE = 'manipulation_node'
+GRIPPER_SIM = 'gripper_sim'
+"""Default node names."""
+
+JOINT_STATES = 'joint_states'
+OBJECT_POSE = 'object_pose'
+FINGERTIP_DISPLACEMENTS = 'fingertip_displacements'
+POTENTIAL_ENERGY = 'potential_energy'
+SOLVER_STATUS = 'solver_status'
+GRASP_MARKERS = 'grasp_markers'
+DIAGNOSTICS = '/diagnostics'
+ORIENTATION_GOAL = 'orientation_goal'
+GRASP_FORCE_GOAL = 'grasp_force_goal'
+JOINT_TRAJECTORY = 'joint_trajectory'
+CLOCK = '/clock'
+
+SOLVER_OUTPUTS = (OBJECT_POSE, FINGERTIP_DISPLACEMENTS, POTENTIAL_ENERGY)
+"""What solver_node publishes for every solved JointState, each with the input's stamp."""
+
+INFINITE = (9223372036, 854775807)
+"""RMW_DURATION_INFINITE as (sec, nsec)."""
+UNSPECIFIED = (0, 0)
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """One QoS profile as data, in rosbag2's (Jazzy) names of the policies.
+
+    The defaults are what a recorder sees a default rclpy publisher offer (discovery carries no
+    history or depth).
+    """
+
+    history: str = 'unknown'
+    depth: int = 0
+    reliability: str = 'reliable'
+    durability: str = 'volatile'
+    deadline: tuple[int, int] = INFINITE
+    lifespan: tuple[int, int] = INFINITE
+    liveliness: str = 'automatic'
+    liveliness_lease_duration: tuple[int, int] = INFINITE
+    avoid_ros_namespace_conventions: bool = False
+
+    def as_discovered(self) -> QosSpec:
+        """Return what a recorder sees this publisher offer: no history or depth."""
+        return replace(self, history='unknown', depth=0)
+
+    def with_depth(self, depth: int) -> QosSpec:
+        """Return this profile with another keep_last depth."""
+        return replace(self, history='keep_last', depth=depth)
+
+
+def _keep_last(depth: int, reliability: str, durability: str = 'volatile') -> QosSpec:
+    return QosSpec(history='keep_last', depth=depth, reliability=reliability,
+                   durability=durability)
+
+
+JOINT_STATES_IN = _keep_last(1000, 'best_effort')
+"""Subscriptions to ``joint_states``: best effort matches both reliable publishers
+(joint_state_broadcaster) and sensor-data ones; solver_node sets the depth from
+``input_queue_depth``."""
+SOLVER_OUTPUT = _keep_last(10, 'reliable')
+"""solver_node's ``object_pose``, ``fingertip_displacements`` and ``potential_energy``."""
+SOLVER_OUTPUT_IN = _keep_last(1000, 'reliable')
+"""stability_node's subscriptions to the solver's outputs: a burst waits here."""
+SOLVER_STATUS_QOS = _keep_last(1, 'reliable', 'transient_local')
+"""``solver_status``, latched: a late subscriber reads the last status."""
+GRASP_MARKERS_QOS = _keep_last(1, 'reliable', 'transient_local')
+"""``grasp_markers``, latched: RViz shows the last grasp at once."""
+DIAGNOSTICS_QOS = _keep_last(10, 'reliable')
+"""``/diagnostics``, as diagnostic_updater publishes it."""
+TRAJECTORY_QOS = _keep_last(10, 'reliable')
+"""``joint_trajectory`` (manipulation_node to the driver) and gripper_sim's ``joint_states``."""
+GOAL_QOS = _keep_last(10, 'reliable')
+"""``orientation_goal`` and ``grasp_force_goal`` subscriptions."""
+CLOCK_QOS = _keep_last(100, 'reliable')
+"""``/clock`` while ``softfinger play --clock`` runs."""
+DEFAULT_OFFER = QosSpec()
+"""What a recorder sees a default publisher offer; the offline tools record their outputs so."""
