@@ -1,36 +1,40 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """ament_python package setup: `colcon build` with ROS 2 Jazzy, or `pip install` without ROS."""
 from glob import glob
 
 from setuptools import find_packages, setup
 
-PACKAGE = "softfinger_ros"
+
+PACKAGE = 'softfinger_ros'
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
-    packages=find_packages(exclude=["test", "test.*", "bench", "bench.*"]),
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'bench', 'bench.*']),
     data_files=[
-        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
-        (f"share/{PACKAGE}", ["package.xml", "README.md"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")
-         + glob("config/*.foxglove.json")),
-        (f"share/{PACKAGE}/msg_schemas", glob("msg_schemas/*.msg")),
-        (f"share/{PACKAGE}/bags", glob("bags/*.mcap")),
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml', 'README.md']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml') + glob('config/*.rviz')
+         + glob('config/*.foxglove.json')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
+        (f'share/{PACKAGE}/msg_schemas', glob('msg_schemas/*.msg')),
+        (f'share/{PACKAGE}/bags', glob('bags/*.mcap')),
     ],
-    install_requires=["setuptools"],
+    install_requires=['setuptools'],
     zip_safe=True,
-    maintainer="softfinger_ros developers",
-    maintainer_email="dev@softfinger.invalid",
-    description="Quasi-static soft-fingertip grasp prediction and stability diagnostics.",
-    license="Apache-2.0",
-    tests_require=["pytest"],
+    maintainer='softfinger_ros developers',
+    maintainer_email='dev@softfinger.invalid',
+    description='Quasi-static soft-fingertip grasp prediction and stability diagnostics.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
     entry_points={
-        "console_scripts": [
-            "solver_node = softfinger_ros.nodes.solver_node:main",
-            "stability_node = softfinger_ros.nodes.stability_node:main",
-            "manipulation_node = softfinger_ros.nodes.manipulation_node:main",
-            "gripper_sim = softfinger_ros.nodes.gripper_sim:main",
-            "softfinger = softfinger_ros.tools.cli:main",
+        'console_scripts': [
+            'solver_node = softfinger_ros.nodes.solver_node:main',
+            'stability_node = softfinger_ros.nodes.stability_node:main',
+            'manipulation_node = softfinger_ros.nodes.manipulation_node:main',
+            'gripper_sim = softfinger_ros.nodes.gripper_sim:main',
+            'softfinger = softfinger_ros.tools.cli:main',
         ],
     },
 )

@@ -1,4 +1,7 @@
-"""Benchmark: one OrientationPlanner.plan for a 1 deg goal against a scipy root finder.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Benchmark: one OrientationPlanner.plan for a 1 deg goal against a scipy root finder.
 
 Both start from the paper's gripper grasping with 30 N at theta_obj = 0 and look for finger angles
 whose minimum has theta_obj = +1 deg (alternating with -1 deg) at 30 N. Baseline (same run):
@@ -18,10 +21,10 @@ import time
 
 import numpy as np
 from scipy import optimize
-
 from softfinger_ros.core.gripper import QuasiStaticSolver
 from softfinger_ros.core.orientation_planner import DEFAULT_MAX_STEP, OrientationPlanner
 from softfinger_ros.core.paper_parameters import paper_gripper
+
 
 FORCE = 30.0
 
@@ -37,13 +40,13 @@ def root_finder_plan(gripper, start, seed, goal, force):
             return [1.0, 1.0]
         return [s.theta_obj - goal, s.force_r / force - 1.0]
 
-    result = optimize.root(residual, np.asarray(start, float), method="hybr",
-                           options={"xtol": 1e-13})
+    result = optimize.root(residual, np.asarray(start, float), method='hybr',
+                           options={'xtol': 1e-13})
     return result.x
 
 
 def straight_waypoints(gripper, start, seed, final, max_step=DEFAULT_MAX_STEP):
-    """The tracked states along the straight joint-space line start -> final."""
+    """Return the tracked states along the straight joint-space line start -> final."""
     solver = QuasiStaticSolver(gripper)
     solver.track_from(seed)
     start, final = np.asarray(start, float), np.asarray(final, float)
@@ -53,7 +56,7 @@ def straight_waypoints(gripper, start, seed, final, max_step=DEFAULT_MAX_STEP):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=50)
+    parser.add_argument('--repeats', type=int, default=50)
     args = parser.parse_args()
     gripper = paper_gripper()
     planner = OrientationPlanner(gripper)
@@ -72,22 +75,23 @@ def main() -> None:
         slow.append(clock() - t0)
         straight_waypoints(gripper, start, seed, final)
         slow_waypoints.append(clock() - t0)
-        for angles, errors in ((plan.angles[-1], "fast"), (final, "slow")):
+        for angles, errors in ((plan.angles[-1], 'fast'), (final, 'slow')):
             s = QuasiStaticSolver(gripper).solve(*map(float, angles))
             e = max(abs(math.degrees(s.theta_obj - goal)), abs(s.force_r / FORCE - 1.0) * 100)
-            if errors == "fast":
+            if errors == 'fast':
                 err_fast = max(err_fast, e)
             else:
                 err_slow = max(err_slow, e)
     f, s = statistics.median(fast) * 1e-6, statistics.median(slow) * 1e-6
     w = statistics.median(slow_waypoints) * 1e-6
-    print(f"OrientationPlanner.plan, 1 deg at {FORCE:g} N: median {f:7.3f} ms over {len(fast)} plans "
-          f"({points} waypoints); worst error {err_fast:.1e} (deg or %)")
-    print(f"scipy.optimize.root on the solver:     median {s:7.3f} ms over {len(slow)} solves "
-          f"(final angles only); worst error {err_slow:.1e} (deg or %)")
-    print(f"  + straight-line waypoints tracked:   median {w:7.3f} ms")
-    print(f"ratio (baseline / planner): {s / f:.2f} (final angles only), {w / f:.2f} (with waypoints)")
+    print(f'OrientationPlanner.plan, 1 deg at {FORCE:g} N: median {f:7.3f} ms over {len(fast)} plans '
+          f'({points} waypoints); worst error {err_fast:.1e} (deg or %)')
+    print(f'scipy.optimize.root on the solver:     median {s:7.3f} ms over {len(slow)} solves '
+          f'(final angles only); worst error {err_slow:.1e} (deg or %)')
+    print(f'  + straight-line waypoints tracked:   median {w:7.3f} ms')
+    print(
+        f'ratio (baseline / planner): {s / f:.2f} (final angles only), {w / f:.2f} (with waypoints)')
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

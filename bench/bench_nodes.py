@@ -1,4 +1,7 @@
-"""solver_node under load against relays measured in the same runs: loss, latency, CPU per message.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+solver_node under load against relays measured in the same runs: loss, latency, CPU per message.
 
     python bench/bench_nodes.py                        # every section below, about 8 minutes
     python bench/bench_nodes.py --sections cpu --repeat 3 --json out.json
@@ -38,63 +41,65 @@ import argparse
 import json
 import math
 import os
+from pathlib import Path
 import random
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
+
 
 ROOT = Path(__file__).resolve().parents[1]
-POSE_TOPICS = {"solver": "/solver/object_pose", "solver_messages": "/solver_messages/object_pose",
-               "solver_nomarkers": "/solver_nomarkers/object_pose",
-               "relay": "/relay/object_pose", "relay3": "/relay3/object_pose",
-               "rawrelay": "/rawrelay/object_pose", "rawrelay3": "/rawrelay3/object_pose",
-               "rawsolve3": "/rawsolve3/object_pose"}
-CLOCK_TICK = os.sysconf("SC_CLK_TCK")
-FINGERTIPS = ("right_fingertip", "left_fingertip")
+POSE_TOPICS = {'solver': '/solver/object_pose', 'solver_messages': '/solver_messages/object_pose',
+               'solver_nomarkers': '/solver_nomarkers/object_pose',
+               'relay': '/relay/object_pose', 'relay3': '/relay3/object_pose',
+               'rawrelay': '/rawrelay/object_pose', 'rawrelay3': '/rawrelay3/object_pose',
+               'rawsolve3': '/rawsolve3/object_pose'}
+CLOCK_TICK = os.sysconf('SC_CLK_TCK')
+FINGERTIPS = ('right_fingertip', 'left_fingertip')
 
 
 # ---------------------------------------------------------------------------------------------
 # roles (each runs in its own process)
 # ---------------------------------------------------------------------------------------------
 def relay_node(kind: str):
-    """``relay``: JointState -> PoseStamped; ``relay3``: -> PoseStamped, JointState, Float64;
+    """
+    ``relay``: JointState -> PoseStamped; ``relay3``: -> PoseStamped, JointState, Float64;
     ``rawrelay``: CDR bytes -> PoseStamped CDR bytes; ``rawrelay3``: CDR bytes -> the three
     outputs' CDR bytes; ``rawsolve3``: rawrelay3 that publishes the bare solve of the angles
     (``QuasiStaticSolver.solve`` on position[0], position[1]: no checks, counters, status or
-    markers). Same QoS as solver_node (rclpy must be initialised)."""
+    markers). Same QoS as solver_node (rclpy must be initialised).
+    """
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64
-
-    from softfinger_ros.io import cdr
-    from softfinger_ros.core.gripper import QuasiStaticSolver
     from softfinger_ros import contract
+    from softfinger_ros.core.gripper import QuasiStaticSolver
+    from softfinger_ros.core.paper_parameters import paper_gripper
+    from softfinger_ros.io import cdr
     from softfinger_ros.nodes.rclpy_qos import rclpy_qos
     from softfinger_ros.nodes.solver_node import OUTPUT_QOS
-    from softfinger_ros.core.paper_parameters import paper_gripper
+    from std_msgs.msg import Float64
 
     class Relay(Node):
         def __init__(self):
-            super().__init__(kind, namespace=f"/{kind}")
-            self.pose_pub = self.create_publisher(PoseStamped, "object_pose", OUTPUT_QOS)
-            if kind in ("relay3", "rawrelay3", "rawsolve3"):
-                self.disp_pub = self.create_publisher(JointState, "fingertip_displacements",
+            super().__init__(kind, namespace=f'/{kind}')
+            self.pose_pub = self.create_publisher(PoseStamped, 'object_pose', OUTPUT_QOS)
+            if kind in ('relay3', 'rawrelay3', 'rawsolve3'):
+                self.disp_pub = self.create_publisher(JointState, 'fingertip_displacements',
                                                       OUTPUT_QOS)
-                self.energy_pub = self.create_publisher(Float64, "potential_energy", OUTPUT_QOS)
-            callback = {"relay": self.on_msg, "relay3": self.on_msg3, "rawrelay": self.on_raw,
-                        "rawrelay3": self.on_raw3, "rawsolve3": self.on_rawsolve3}[kind]
+                self.energy_pub = self.create_publisher(Float64, 'potential_energy', OUTPUT_QOS)
+            callback = {'relay': self.on_msg, 'relay3': self.on_msg3, 'rawrelay': self.on_raw,
+                        'rawrelay3': self.on_raw3, 'rawsolve3': self.on_rawsolve3}[kind]
             self.solve = QuasiStaticSolver(paper_gripper()).solve
-            self.create_subscription(JointState, "/joint_states", callback,
+            self.create_subscription(JointState, '/joint_states', callback,
                                      rclpy_qos(contract.JOINT_STATES_IN),
-                                     raw=kind.startswith("raw"))
+                                     raw=kind.startswith('raw'))
 
         def _pose(self, msg):
             out = PoseStamped()
             out.header.stamp = msg.header.stamp
-            out.header.frame_id = "gripper_base"
+            out.header.frame_id = 'gripper_base'
             out.pose.position.x = msg.position[0]
             out.pose.orientation.w = 1.0
             return out
@@ -106,7 +111,7 @@ def relay_node(kind: str):
             self.pose_pub.publish(self._pose(msg))
             disp = JointState()
             disp.header.stamp = msg.header.stamp
-            disp.header.frame_id = "gripper_base"
+            disp.header.frame_id = 'gripper_base'
             disp.name = list(FINGERTIPS)
             disp.position = [msg.position[0], msg.position[1]]
             disp.effort = [msg.position[0], msg.position[1]]
@@ -116,7 +121,7 @@ def relay_node(kind: str):
         def on_raw(self, data):
             msg = cdr.decode_joint_state(data)
             stamp = msg.header.stamp
-            self.pose_pub.publish(cdr.pose_stamped_bytes(stamp.sec, stamp.nanosec, "gripper_base",
+            self.pose_pub.publish(cdr.pose_stamped_bytes(stamp.sec, stamp.nanosec, 'gripper_base',
                                                          msg.position[0], 0.0, 0.0,
                                                          0.0, 0.0, 0.0, 1.0))
 
@@ -124,9 +129,9 @@ def relay_node(kind: str):
             msg = cdr.decode_joint_state(data)
             sec, nanosec = msg.header.stamp
             p = msg.position
-            self.pose_pub.publish(cdr.pose_stamped_bytes(sec, nanosec, "gripper_base", p[0], 0.0,
+            self.pose_pub.publish(cdr.pose_stamped_bytes(sec, nanosec, 'gripper_base', p[0], 0.0,
                                                          0.0, 0.0, 0.0, 0.0, 1.0))
-            self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, "gripper_base", FINGERTIPS,
+            self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, 'gripper_base', FINGERTIPS,
                                                         (p[0], p[1]), (), (p[0], p[1])))
             self.energy_pub.publish(cdr.encode_float64(p[0]))
 
@@ -135,9 +140,9 @@ def relay_node(kind: str):
             sec, nanosec = msg.header.stamp
             p = msg.position
             s = self.solve(p[0], p[1])
-            self.pose_pub.publish(cdr.pose_stamped_bytes(sec, nanosec, "gripper_base", s.x, s.y,
+            self.pose_pub.publish(cdr.pose_stamped_bytes(sec, nanosec, 'gripper_base', s.x, s.y,
                                                          0.0, 0.0, 0.0, s.theta_obj, 1.0))
-            self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, "gripper_base", FINGERTIPS,
+            self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, 'gripper_base', FINGERTIPS,
                                                         (s.d_r, s.d_l), (), (s.force_r, s.force_l)))
             self.energy_pub.publish(cdr.encode_float64(s.energy))
 
@@ -146,7 +151,6 @@ def relay_node(kind: str):
 
 def run_relay(kind: str, executor_name: str) -> None:
     import rclpy
-
     from softfinger_ros.nodes.runtime import spin
 
     rclpy.init()
@@ -154,29 +158,30 @@ def run_relay(kind: str, executor_name: str) -> None:
 
 
 def run_stability(io: str, executor_name: str) -> None:
-    """stability_node on /solver's outputs; prints at exit the stamps it joined and the messages
-    it received per topic."""
+    """
+    stability_node on /solver's outputs; prints at exit the stamps it joined and the messages
+    it received per topic.
+    """
     import rclpy
-
     from softfinger_ros.nodes.runtime import spin
     from softfinger_ros.nodes.stability_node import StabilityNode
 
-    rclpy.init(args=["x", "--ros-args", "--log-level", "error",
-                     "-r", "joint_states:=/joint_states"])
-    node = StabilityNode(namespace="/solver", io=io)
-    counts = {"joined": 0, "joint_states": 0, "fingertip_displacements": 0, "object_pose": 0}
+    rclpy.init(args=['x', '--ros-args', '--log-level', 'error',
+                     '-r', 'joint_states:=/joint_states'])
+    node = StabilityNode(namespace='/solver', io=io)
+    counts = {'joined': 0, 'joint_states': 0, 'fingertip_displacements': 0, 'object_pose': 0}
     joiner = node.joiner
 
     def counting(method, key):
         def counted(*args):
             sample = method(*args)
             counts[key] += 1
-            counts["joined"] += sample is not None
+            counts['joined'] += sample is not None
             return sample
         return counted
-    joiner.add_joint_state = counting(joiner.add_joint_state, "joint_states")
-    joiner.add_displacements = counting(joiner.add_displacements, "fingertip_displacements")
-    joiner.add_pose = counting(joiner.add_pose, "object_pose")
+    joiner.add_joint_state = counting(joiner.add_joint_state, 'joint_states')
+    joiner.add_displacements = counting(joiner.add_displacements, 'fingertip_displacements')
+    joiner.add_pose = counting(joiner.add_pose, 'object_pose')
     spin(node, executor_name)
     print(json.dumps(counts), flush=True)
 
@@ -184,23 +189,22 @@ def run_stability(io: str, executor_name: str) -> None:
 def run_feeder(rate: float, duration: float, subscribers: int) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
-
     from softfinger_ros.io import cdr
 
     rclpy.init()
-    node = rclpy.create_node("feeder")
-    pub = node.create_publisher(JointState, "/joint_states", 10)
+    node = rclpy.create_node('feeder')
+    pub = node.create_publisher(JointState, '/joint_states', 10)
     deadline = time.monotonic() + 60.0
     while pub.get_subscription_count() < subscribers:
         if time.monotonic() > deadline:
-            raise SystemExit("feeder: subscribers never matched")
+            raise SystemExit('feeder: subscribers never matched')
         time.sleep(0.01)
     time.sleep(1.0)           # let the other side of every match settle as well
     n = int(round(rate * duration))
     period = 1.0 / rate
-    names = ("right_finger_joint", "left_finger_joint")
+    names = ('right_finger_joint', 'left_finger_joint')
     close, amp, w = math.radians(8.0), math.radians(20.0), 2 * math.pi * 0.25
-    print("start", flush=True)
+    print('start', flush=True)
     start = time.perf_counter()
     late = 0
     for i in range(n):
@@ -215,11 +219,11 @@ def run_feeder(rate: float, duration: float, subscribers: int) -> None:
             late += 1
         a = amp * math.sin(w * i * period)
         sec, nanosec = divmod(time.time_ns(), 1_000_000_000)
-        pub.publish(cdr.joint_state_bytes(sec, nanosec, "", names, (close + a, close - a)))
+        pub.publish(cdr.joint_state_bytes(sec, nanosec, '', names, (close + a, close - a)))
     elapsed = time.perf_counter() - start
     pub.wait_for_all_acked()
-    print(json.dumps({"sent": n, "elapsed": elapsed, "achieved_rate": n / elapsed,
-                      "late": late}), flush=True)
+    print(json.dumps({'sent': n, 'elapsed': elapsed, 'achieved_rate': n / elapsed,
+                      'late': late}), flush=True)
     node.destroy_node()
     rclpy.shutdown()
 
@@ -227,16 +231,16 @@ def run_feeder(rate: float, duration: float, subscribers: int) -> None:
 def run_receiver(members: list[str], expected: int, timeout: float) -> None:
     import struct
 
-    import rclpy
     from geometry_msgs.msg import PoseStamped
+    import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     rclpy.init()
-    node = rclpy.create_node("receiver")
+    node = rclpy.create_node('receiver')
     lat = {m: [] for m in members}
     stamps = {m: set() for m in members}
-    unpack_stamp = struct.Struct("<iI").unpack_from
+    unpack_stamp = struct.Struct('<iI').unpack_from
 
     def make(member):
         lat_m, stamps_m = lat[member], stamps[member]
@@ -257,12 +261,12 @@ def run_receiver(members: list[str], expected: int, timeout: float) -> None:
     deadline = time.monotonic() + 60.0
     while any(sub.get_publisher_count() < 1 for sub in subs):   # every producer discovered
         if time.monotonic() > deadline:
-            raise SystemExit("receiver: publishers never matched")
+            raise SystemExit('receiver: publishers never matched')
         executor.spin_once(timeout_sec=0.05)
     settle = time.monotonic() + 1.0          # and the publishers' side of the match
     while time.monotonic() < settle:
         executor.spin_once(timeout_sec=0.05)
-    print("ready", flush=True)
+    print('ready', flush=True)
     end = time.monotonic() + 120.0 + timeout
     first = None
     while time.monotonic() < end:
@@ -272,7 +276,7 @@ def run_receiver(members: list[str], expected: int, timeout: float) -> None:
             end = first + timeout
         if all(len(v) >= expected for v in stamps.values()):
             break
-    print(json.dumps({m: {"received": len(v), "unique": len(stamps[m]), "latency_ns": v}
+    print(json.dumps({m: {'received': len(v), 'unique': len(stamps[m]), 'latency_ns': v}
                       for m, v in lat.items()}), flush=True)
     node.destroy_node()
     rclpy.shutdown()
@@ -284,50 +288,53 @@ def run_busy() -> None:
 
 
 def _swing_messages(count: int, first: int) -> list[bytes]:
-    """The feeder's CDR JointStates (its swing at 1 kHz), stamps 1 ms apart from message ``first``."""
+    """
+    Return the feeder's CDR JointStates (its swing at 1 kHz), stamps 1 ms apart from message ``first``.
+    """
     from softfinger_ros.io import cdr
 
-    names = ("right_finger_joint", "left_finger_joint")
+    names = ('right_finger_joint', 'left_finger_joint')
     close, amp, w = math.radians(8.0), math.radians(20.0), 2 * math.pi * 0.25
     out = []
     for i in range(first, first + count):
         a = amp * math.sin(w * i * 1e-3)
         sec, nanosec = divmod(1_700_000_000 * 10**9 + i * 10**6, 10**9)
-        out.append(cdr.joint_state_bytes(sec, nanosec, "", names, (close + a, close - a)))
+        out.append(cdr.joint_state_bytes(sec, nanosec, '', names, (close + a, close - a)))
     return out
 
 
 def run_callback(messages: int, passes: int) -> None:
-    """Section ``callback``, in one process: the per-message work of solver_node's serialized
+    """
+    Section ``callback``, in one process: the per-message work of solver_node's serialized
     callback (``SolverNode._on_serialized_joint_state``, its real publishers, no subscriber) and
     of rawrelay3's (``on_raw3``) on the same messages, passes interleaved; ``warm``: back to back,
     ``cold``: the caches evicted (8 MiB written) before every call, as between the messages of a
     1 kHz stream on a busy machine. Then solver_node's parts, each in a warm loop. Prints JSON
-    (medians over passes, us per message)."""
+    (medians over passes, us per message).
+    """
     import statistics
 
     import rclpy
-
     from softfinger_ros.io import cdr
     from softfinger_ros.logic.solver_pipeline import SerializedPipeline
     from softfinger_ros.nodes.solver_node import SolverNode
 
-    rclpy.init(args=["x", "--ros-args", "--log-level", "error"])
-    solver = SolverNode(namespace="/callback_solver")
-    relay = relay_node("rawrelay3")
-    callbacks = {"solver": solver._on_serialized_joint_state, "rawrelay3": relay.on_raw3}
+    rclpy.init(args=['x', '--ros-args', '--log-level', 'error'])
+    solver = SolverNode(namespace='/callback_solver')
+    relay = relay_node('rawrelay3')
+    callbacks = {'solver': solver._on_serialized_joint_state, 'rawrelay3': relay.on_raw3}
     clock = time.perf_counter_ns
     evict = bytearray(8 << 20)
     line = bytes(len(evict[::64]))
-    times = {(m, mode): [] for m in callbacks for mode in ("warm", "cold")}
+    times = {(m, mode): [] for m in callbacks for mode in ('warm', 'cold')}
     first = 0
     for k in range(passes):
         order = list(callbacks) if k % 2 == 0 else list(callbacks)[::-1]
-        for mode in ("warm", "cold"):
+        for mode in ('warm', 'cold'):
             for member in order:
                 data, callback = _swing_messages(messages, first), callbacks[member]
                 first += messages
-                if mode == "warm":
+                if mode == 'warm':
                     t0 = clock()
                     for d in data:
                         callback(d)
@@ -340,15 +347,15 @@ def run_callback(messages: int, passes: int) -> None:
                         callback(d)
                         total += clock() - t0
                 times[member, mode].append(total / messages / 1e3)
-    out = {f"{m}_{mode}": statistics.median(v) for (m, mode), v in times.items()}
-    for mode in ("warm", "cold"):
-        out[f"ratio_{mode}"] = out[f"solver_{mode}"] / out[f"rawrelay3_{mode}"]
-        out[f"extra_{mode}"] = out[f"solver_{mode}"] - out[f"rawrelay3_{mode}"]
+    out = {f'{m}_{mode}': statistics.median(v) for (m, mode), v in times.items()}
+    for mode in ('warm', 'cold'):
+        out[f'ratio_{mode}'] = out[f'solver_{mode}'] / out[f'rawrelay3_{mode}']
+        out[f'extra_{mode}'] = out[f'solver_{mode}'] - out[f'rawrelay3_{mode}']
 
     # solver_node's parts, warm, on a pipeline of its own
     pipeline = SerializedPipeline(solver.pipeline.gripper, solver.pipeline.mapping,
                                   solver.pipeline.frame_id)
-    parts = {name: [] for name in ("decode", "angles", "solve", "encode", "handle", "publish")}
+    parts = {name: [] for name in ('decode', 'angles', 'solve', 'encode', 'handle', 'publish')}
     publishers = (solver.pose_pub, solver.disp_pub, solver.energy_pub)
     for _ in range(passes):
         data = _swing_messages(messages, first)
@@ -371,7 +378,7 @@ def run_callback(messages: int, passes: int) -> None:
         t6 = clock()
         for name, (a, b) in zip(parts, ((t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6))):
             parts[name].append((b - a) / messages / 1e3)
-    out["solver_parts_warm"] = {name: statistics.median(v) for name, v in parts.items()}
+    out['solver_parts_warm'] = {name: statistics.median(v) for name, v in parts.items()}
     print(json.dumps(out), flush=True)
     solver.destroy_node()
     relay.destroy_node()
@@ -383,7 +390,7 @@ def run_callback(messages: int, passes: int) -> None:
 # ---------------------------------------------------------------------------------------------
 def _percentile(values, q):
     if not values:
-        return float("nan")
+        return float('nan')
     s = sorted(values)
     k = (len(s) - 1) * q
     lo, hi = math.floor(k), math.ceil(k)
@@ -391,52 +398,52 @@ def _percentile(values, q):
 
 
 def _cpu_seconds(pid: int) -> float:
-    """user + sys time of the process and all its threads [s]."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    """User + sys time of the process and all its threads [s]."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICK
 
 
 def _member_command(member: str, executor_name: str, me: str) -> list[str]:
     py = sys.executable
-    if member in ("solver", "solver_messages", "solver_nomarkers"):
-        return [py, "-m", "softfinger_ros.nodes.solver_node", "--executor", executor_name,
-                "--io", "messages" if member == "solver_messages" else "serialized", "--ros-args",
-                "--log-level", "error", "-r", f"__ns:=/{member}",
-                "-r", "joint_states:=/joint_states",
-                *(["-p", "marker_rate:=0.0"] if member == "solver_nomarkers" else [])]
-    if member == "stability":
-        return [py, me, "stability", "--executor", executor_name]
-    return [py, me, "relay", "--kind", member, "--executor", executor_name]
+    if member in ('solver', 'solver_messages', 'solver_nomarkers'):
+        return [py, '-m', 'softfinger_ros.nodes.solver_node', '--executor', executor_name,
+                '--io', 'messages' if member == 'solver_messages' else 'serialized', '--ros-args',
+                '--log-level', 'error', '-r', f'__ns:=/{member}',
+                '-r', 'joint_states:=/joint_states',
+                *(['-p', 'marker_rate:=0.0'] if member == 'solver_nomarkers' else [])]
+    if member == 'stability':
+        return [py, me, 'stability', '--executor', executor_name]
+    return [py, me, 'relay', '--kind', member, '--executor', executor_name]
 
 
-def one_run(rate: float, duration: float, members: list[str], executor_name: str = "events",
+def one_run(rate: float, duration: float, members: list[str], executor_name: str = 'events',
             load: bool = False) -> dict:
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               RMW_IMPLEMENTATION=os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
-               PYTHONUNBUFFERED="1")
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               RMW_IMPLEMENTATION=os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp'),
+               PYTHONUNBUFFERED='1')
     me = str(Path(__file__).resolve())
     pose_members = [m for m in members if m in POSE_TOPICS]
     n = int(round(rate * duration))
     busy, procs = [], {}
     try:
         if load:
-            busy = [subprocess.Popen([sys.executable, me, "busy"]) for _ in range(os.cpu_count())]
+            busy = [subprocess.Popen([sys.executable, me, 'busy']) for _ in range(os.cpu_count())]
         for m in members:
             procs[m] = subprocess.Popen(_member_command(m, executor_name, me), env=env, cwd=ROOT,
-                                        stdout=subprocess.PIPE if m == "stability"
+                                        stdout=subprocess.PIPE if m == 'stability'
                                         else subprocess.DEVNULL, text=True)
-        receiver = subprocess.Popen([sys.executable, me, "receiver", "--members",
-                                     ",".join(pose_members), "--expected", str(n),
-                                     "--timeout", str(duration + 10.0)],
+        receiver = subprocess.Popen([sys.executable, me, 'receiver', '--members',
+                                     ','.join(pose_members), '--expected', str(n),
+                                     '--timeout', str(duration + 10.0)],
                                     env=env, cwd=ROOT, stdout=subprocess.PIPE, text=True)
-        procs["receiver"] = receiver
-        assert receiver.stdout.readline().strip() == "ready"
-        feeder = subprocess.Popen([sys.executable, me, "feeder", "--rate", str(rate), "--duration",
-                                   str(duration), "--subscribers", str(len(members))],
+        procs['receiver'] = receiver
+        assert receiver.stdout.readline().strip() == 'ready'
+        feeder = subprocess.Popen([sys.executable, me, 'feeder', '--rate', str(rate), '--duration',
+                                   str(duration), '--subscribers', str(len(members))],
                                   env=env, cwd=ROOT, stdout=subprocess.PIPE, text=True)
-        procs["feeder"] = feeder
-        assert feeder.stdout.readline().strip() == "start", "feeder did not start"
+        procs['feeder'] = feeder
+        assert feeder.stdout.readline().strip() == 'start', 'feeder did not start'
         cpu0 = {m: _cpu_seconds(procs[m].pid) for m in members}
         loadavg = os.getloadavg()[0]
         fed = json.loads(feeder.stdout.readline())
@@ -445,10 +452,10 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
         cpu1 = {m: _cpu_seconds(procs[m].pid) for m in members}
         receiver.wait(timeout=30)
         joined = None
-        if "stability" in procs:
-            procs["stability"].send_signal(signal.SIGINT)
-            joined = json.loads(procs["stability"].stdout.readline() or "{}")
-            procs["stability"].wait(timeout=30)
+        if 'stability' in procs:
+            procs['stability'].send_signal(signal.SIGINT)
+            joined = json.loads(procs['stability'].stdout.readline() or '{}')
+            procs['stability'].wait(timeout=30)
     finally:
         for p in list(procs.values()) + busy:
             if p.poll() is None:
@@ -458,176 +465,179 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
-    out = {"rate": rate, "duration": duration, "executor": executor_name, "load": load,
-           "loadavg": loadavg, "feeder": fed, "members": {}}
+    out = {'rate': rate, 'duration': duration, 'executor': executor_name, 'load': load,
+           'loadavg': loadavg, 'feeder': fed, 'members': {}}
     for m in members:
-        row = {"cpu_us_per_msg": (cpu1[m] - cpu0[m]) / fed["sent"] * 1e6}
+        row = {'cpu_us_per_msg': (cpu1[m] - cpu0[m]) / fed['sent'] * 1e6}
         if m in received:
             r = received[m]
-            lat_ms = [v / 1e6 for v in r["latency_ns"]]
-            row.update(received=r["received"], lost=fed["sent"] - r["unique"],
+            lat_ms = [v / 1e6 for v in r['latency_ns']]
+            row.update(received=r['received'], lost=fed['sent'] - r['unique'],
                        p50_ms=_percentile(lat_ms, 0.5), p99_ms=_percentile(lat_ms, 0.99),
-                       max_ms=max(lat_ms) if lat_ms else float("nan"))
-        if m == "stability":      # lost: stamps not joined; per topic: messages received
-            row.update(joined, lost=fed["sent"] - joined.get("joined", 0))
-        out["members"][m] = row
+                       max_ms=max(lat_ms) if lat_ms else float('nan'))
+        if m == 'stability':      # lost: stamps not joined; per topic: messages received
+            row.update(joined, lost=fed['sent'] - joined.get('joined', 0))
+        out['members'][m] = row
     return out
 
 
 def _callback_run(messages: int, passes: int) -> dict:
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               RMW_IMPLEMENTATION=os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"))
-    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "callback", "--messages",
-                          str(messages), "--passes", str(passes)], env=env, cwd=ROOT,
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               RMW_IMPLEMENTATION=os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp'))
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), 'callback', '--messages',
+                          str(messages), '--passes', str(passes)], env=env, cwd=ROOT,
                          stdout=subprocess.PIPE, text=True, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
 def _print_run(r: dict) -> None:
-    f = r["feeder"]
+    f = r['feeder']
     print(f"  {r['rate']:.0f} Hz x {r['duration']:.0f} s{' LOADED' if r['load'] else ''}: "
           f"sent {f['sent']} at {f['achieved_rate']:.0f} Hz, load avg {r['loadavg']:.2f}")
-    for m, row in r["members"].items():
+    for m, row in r['members'].items():
         text = (f"    {m:>16}: lost {row.get('lost', '-'):>6}  "
                 f"cpu {row['cpu_us_per_msg']:7.1f} us/msg")
-        if m == "stability":
-            text += "  received " + ", ".join(f"{t} {row.get(t)}" for t in (
-                "joint_states", "fingertip_displacements", "object_pose"))
-        if "p50_ms" in row:
+        if m == 'stability':
+            text += '  received ' + ', '.join(f'{t} {row.get(t)}' for t in (
+                'joint_states', 'fingertip_displacements', 'object_pose'))
+        if 'p50_ms' in row:
             text += f"  p50 {row['p50_ms']:8.3f} ms  p99 {row['p99_ms']:8.3f} ms"
         print(text, flush=True)
 
 
 def _loss_free_limit(runs: list[dict], member: str) -> float | None:
-    """The highest swept rate at which ``member`` lost nothing, nor at any lower rate (and the
-    feeder reached 95 % of the rate)."""
+    """
+    The highest swept rate at which ``member`` lost nothing, nor at any lower rate (and the
+    feeder reached 95 % of the rate).
+    """
     limit = None
-    for r in sorted(runs, key=lambda r: r["rate"]):
-        if r["members"][member]["lost"] or r["feeder"]["achieved_rate"] < 0.95 * r["rate"]:
+    for r in sorted(runs, key=lambda r: r['rate']):
+        if r['members'][member]['lost'] or r['feeder']['achieved_rate'] < 0.95 * r['rate']:
             break
-        limit = r["rate"]
+        limit = r['rate']
     return limit
 
 
 def _ratio(r: dict, member: str, base: str, key: str) -> float:
-    return r["members"][member][key] / r["members"][base][key]
+    return r['members'][member][key] / r['members'][base][key]
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="role")
-    p = sub.add_parser("relay")
-    p.add_argument("--kind", default="relay", choices=("relay", "relay3", "rawrelay", "rawrelay3", "rawsolve3"))
-    p.add_argument("--executor", default="events")
-    p = sub.add_parser("stability")
-    p.add_argument("--executor", default="events")
-    p.add_argument("--io", default="serialized")
-    p = sub.add_parser("feeder")
-    p.add_argument("--rate", type=float)
-    p.add_argument("--duration", type=float)
-    p.add_argument("--subscribers", type=int)
-    p = sub.add_parser("receiver")
-    p.add_argument("--members")
-    p.add_argument("--expected", type=int)
-    p.add_argument("--timeout", type=float)
-    sub.add_parser("busy")
-    p = sub.add_parser("callback")
-    p.add_argument("--messages", type=int)
-    p.add_argument("--passes", type=int)
-    parser.add_argument("--sections", default="sweep,stability,3k,loaded,cpu,callback")
-    parser.add_argument("--stability-rate", type=float, default=None,
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    sub = parser.add_subparsers(dest='role')
+    p = sub.add_parser('relay')
+    p.add_argument('--kind', default='relay', choices=('relay',
+                   'relay3', 'rawrelay', 'rawrelay3', 'rawsolve3'))
+    p.add_argument('--executor', default='events')
+    p = sub.add_parser('stability')
+    p.add_argument('--executor', default='events')
+    p.add_argument('--io', default='serialized')
+    p = sub.add_parser('feeder')
+    p.add_argument('--rate', type=float)
+    p.add_argument('--duration', type=float)
+    p.add_argument('--subscribers', type=int)
+    p = sub.add_parser('receiver')
+    p.add_argument('--members')
+    p.add_argument('--expected', type=int)
+    p.add_argument('--timeout', type=float)
+    sub.add_parser('busy')
+    p = sub.add_parser('callback')
+    p.add_argument('--messages', type=int)
+    p.add_argument('--passes', type=int)
+    parser.add_argument('--sections', default='sweep,stability,3k,loaded,cpu,callback')
+    parser.add_argument('--stability-rate', type=float, default=None,
                         help="[Hz] of the stability section (default: solver's loss-free limit)")
-    parser.add_argument("--executor", default="events", choices=("events", "single"))
-    parser.add_argument("--repeat", type=int, default=3, help="runs of 3k, loaded and cpu")
-    parser.add_argument("--duration", type=float, default=5.0, help="[s] of 3k and loaded runs")
-    parser.add_argument("--cpu-duration", type=float, default=10.0)
-    parser.add_argument("--cpu-members", default="solver,solver_messages,relay3,rawrelay3",
-                        help="members of the cpu section; also solver_nomarkers (solver_node "
-                             "with marker_rate 0) and rawsolve3 (rawrelay3 + the bare solve)")
-    parser.add_argument("--sweep", default="1000,2000,3000,4000,5000,6000")
-    parser.add_argument("--sweep-duration", type=float, default=4.0)
-    parser.add_argument("--callback-messages", type=int, default=2000,
-                        help="messages per pass of the callback section")
-    parser.add_argument("--callback-passes", type=int, default=7)
-    parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument('--executor', default='events', choices=('events', 'single'))
+    parser.add_argument('--repeat', type=int, default=3, help='runs of 3k, loaded and cpu')
+    parser.add_argument('--duration', type=float, default=5.0, help='[s] of 3k and loaded runs')
+    parser.add_argument('--cpu-duration', type=float, default=10.0)
+    parser.add_argument('--cpu-members', default='solver,solver_messages,relay3,rawrelay3',
+                        help='members of the cpu section; also solver_nomarkers (solver_node '
+                             'with marker_rate 0) and rawsolve3 (rawrelay3 + the bare solve)')
+    parser.add_argument('--sweep', default='1000,2000,3000,4000,5000,6000')
+    parser.add_argument('--sweep-duration', type=float, default=4.0)
+    parser.add_argument('--callback-messages', type=int, default=2000,
+                        help='messages per pass of the callback section')
+    parser.add_argument('--callback-passes', type=int, default=7)
+    parser.add_argument('--json', type=Path, default=None)
     args = parser.parse_args(argv)
-    if args.role == "relay":
+    if args.role == 'relay':
         return run_relay(args.kind, args.executor)
-    if args.role == "stability":
+    if args.role == 'stability':
         return run_stability(args.io, args.executor)
-    if args.role == "feeder":
+    if args.role == 'feeder':
         return run_feeder(args.rate, args.duration, args.subscribers)
-    if args.role == "receiver":
-        return run_receiver(args.members.split(","), args.expected, args.timeout)
-    if args.role == "busy":
+    if args.role == 'receiver':
+        return run_receiver(args.members.split(','), args.expected, args.timeout)
+    if args.role == 'busy':
         return run_busy()
-    if args.role == "callback":
+    if args.role == 'callback':
         return run_callback(args.messages, args.passes)
 
-    sections = args.sections.split(",")
-    results = {"cpus": os.cpu_count(), "executor": args.executor}
-    print(f"{os.cpu_count()} CPUs, load average before: {os.getloadavg()[0]:.2f}, "
-          f"executor {args.executor}")
-    if "sweep" in sections:
-        print("\nrate sweep: solver, relay, rawrelay")
-        runs = results["sweep"] = []
-        for rate in (float(x) for x in args.sweep.split(",")):
-            r = one_run(rate, args.sweep_duration, ["solver", "relay", "rawrelay"], args.executor)
+    sections = args.sections.split(',')
+    results = {'cpus': os.cpu_count(), 'executor': args.executor}
+    print(f'{os.cpu_count()} CPUs, load average before: {os.getloadavg()[0]:.2f}, '
+          f'executor {args.executor}')
+    if 'sweep' in sections:
+        print('\nrate sweep: solver, relay, rawrelay')
+        runs = results['sweep'] = []
+        for rate in (float(x) for x in args.sweep.split(',')):
+            r = one_run(rate, args.sweep_duration, ['solver', 'relay', 'rawrelay'], args.executor)
             runs.append(r)
             _print_run(r)
-        results["max_lossless_rate"] = {m: _loss_free_limit(runs, m)
-                                        for m in ("solver", "relay", "rawrelay")}
-        print(f"  highest loss-free rate (that rate and every lower one without loss): "
+        results['max_lossless_rate'] = {m: _loss_free_limit(runs, m)
+                                        for m in ('solver', 'relay', 'rawrelay')}
+        print(f'  highest loss-free rate (that rate and every lower one without loss): '
               f"{results['max_lossless_rate']}")
-    if "stability" in sections:
-        rate = args.stability_rate or results.get("max_lossless_rate", {}).get("solver") or 3000.0
+    if 'stability' in sections:
+        rate = args.stability_rate or results.get('max_lossless_rate', {}).get('solver') or 3000.0
         print(f"\nstability: stability_node joining solver's outputs at {rate:.0f} Hz")
-        runs = results["stability"] = []
+        runs = results['stability'] = []
         for _ in range(args.repeat):
-            r = one_run(rate, args.sweep_duration, ["solver", "stability"], args.executor)
+            r = one_run(rate, args.sweep_duration, ['solver', 'stability'], args.executor)
             runs.append(r)
             _print_run(r)
-    for name, rate, load in (("3k", 3000.0, False), ("loaded", 1000.0, True)):
+    for name, rate, load in (('3k', 3000.0, False), ('loaded', 1000.0, True)):
         if name not in sections:
             continue
-        print(f"\n{name}: solver vs relay and rawrelay at {rate:.0f} Hz"
+        print(f'\n{name}: solver vs relay and rawrelay at {rate:.0f} Hz'
               f"{', one busy process per core' if load else ''}")
         runs = results[name] = []
         for _ in range(args.repeat):
-            r = one_run(rate, args.duration, ["solver", "relay", "rawrelay"], args.executor, load)
+            r = one_run(rate, args.duration, ['solver', 'relay', 'rawrelay'], args.executor, load)
             runs.append(r)
             _print_run(r)
             print(f"    solver/relay: p50 {_ratio(r, 'solver', 'relay', 'p50_ms'):.2f}  "
                   f"p99 {_ratio(r, 'solver', 'relay', 'p99_ms'):.2f}   solver/rawrelay: "
                   f"p50 {_ratio(r, 'solver', 'rawrelay', 'p50_ms'):.2f}  "
                   f"p99 {_ratio(r, 'solver', 'rawrelay', 'p99_ms'):.2f}")
-    if "cpu" in sections:
-        members = args.cpu_members.split(",")
+    if 'cpu' in sections:
+        members = args.cpu_members.split(',')
         print(f"\ncpu: CPU per input message at 1 kHz, {', '.join(members)}")
-        runs = results["cpu"] = []
+        runs = results['cpu'] = []
         for _ in range(args.repeat):
             r = one_run(1000.0, args.cpu_duration, members, args.executor)
             runs.append(r)
             _print_run(r)
-            for base in ("relay3", "rawrelay3"):
+            for base in ('relay3', 'rawrelay3'):
                 if base in members:
-                    print(f"    /{base}: " + "  ".join(
+                    print(f'    /{base}: ' + '  '.join(
                         f"{m} {_ratio(r, m, base, 'cpu_us_per_msg'):.2f}"
                         for m in members if m != base))
-    if "callback" in sections:
+    if 'callback' in sections:
         print("\ncallback: per-message work of solver_node's serialized callback vs rawrelay3's, "
-              "one process, no subscriber")
-        results["callback"] = r = _callback_run(args.callback_messages, args.callback_passes)
-        for mode in ("warm", "cold"):
+              'one process, no subscriber')
+        results['callback'] = r = _callback_run(args.callback_messages, args.callback_passes)
+        for mode in ('warm', 'cold'):
             print(f"  {mode}: solver {r[f'solver_{mode}']:.2f} us/msg, rawrelay3 "
                   f"{r[f'rawrelay3_{mode}']:.2f} us/msg: ratio {r[f'ratio_{mode}']:.2f}, "
                   f"extra {r[f'extra_{mode}']:.2f} us/msg")
-        print("  solver's parts (warm): " + ", ".join(
-            f"{name} {v:.2f}" for name, v in r["solver_parts_warm"].items()) + " us/msg")
+        print("  solver's parts (warm): " + ', '.join(
+            f'{name} {v:.2f}' for name, v in r['solver_parts_warm'].items()) + ' us/msg')
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

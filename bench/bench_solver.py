@@ -1,4 +1,7 @@
-"""Benchmark: one warm-started QuasiStaticSolver.solve step against the paper-style approach.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Benchmark: one warm-started QuasiStaticSolver.solve step against the paper-style approach.
 
 Baseline (measured in the same run): the quadrature of eq. 6 inside a 2-D Nelder-Mead
 minimisation of eq. 27 over (d_r, theta_obj), warm-started from the previous minimum as well.
@@ -13,7 +16,6 @@ import statistics
 import time
 
 from scipy import optimize
-
 from softfinger_ros.core.fingertip import quadrature_energy
 from softfinger_ros.core.gripper import QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
@@ -32,22 +34,23 @@ def paper_style_step(gripper, theta_r, theta_l, start):
             return math.inf
         return quadrature_energy(tip, d_r, phi_r, 1e-8) + quadrature_energy(tip, d_l, phi_l, 1e-8)
 
-    result = optimize.minimize(energy, start, method="Nelder-Mead",
-                               options={"xatol": 1e-9, "fatol": 1e-12,
-                                        "initial_simplex": [start, (start[0] + 2e-5, start[1]),
+    result = optimize.minimize(energy, start, method='Nelder-Mead',
+                               options={'xatol': 1e-9, 'fatol': 1e-12,
+                                        'initial_simplex': [start, (start[0] + 2e-5, start[1]),
                                                             (start[0], start[1] + 1e-3)]})
     return result.x
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--baseline-steps", type=int, default=5)
-    parser.add_argument("--repeats", type=int, default=20, help="passes over the sequence")
+    parser.add_argument('--baseline-steps', type=int, default=5)
+    parser.add_argument('--repeats', type=int, default=20, help='passes over the sequence')
     args = parser.parse_args()
 
     gripper = paper_gripper()
     seq = swing_sequence(rate_hz=100.0, swings=3)
-    angles = [(float(r), float(l)) for r, l, p in zip(seq.theta_r, seq.theta_l, seq.phase) if p >= 2]
+    angles = [(float(r), float(l))
+              for r, l, p in zip(seq.theta_r, seq.theta_l, seq.phase) if p >= 2]
     first_swing_pose = (math.radians(8.0), math.radians(8.0))
 
     solver = QuasiStaticSolver(gripper)
@@ -73,12 +76,12 @@ def main() -> None:
         worst_gap = max(worst_gap, abs(start[1] - check.solve(theta_r, theta_l).theta_obj))
     slow = statistics.median(baseline) * 1e-9
 
-    print(f"warm solve step:     median {fast * 1e6:8.2f} us over {len(timings)} steps")
-    print(f"paper-style step:    median {slow * 1e3:8.1f} ms over {len(baseline)} steps "
-          f"(quadrature of eq. 6 in 2-D Nelder-Mead)")
-    print(f"speed-up:            {slow / fast:,.0f}x   (largest theta_obj difference "
-          f"{worst_gap:.1e} rad)")
+    print(f'warm solve step:     median {fast * 1e6:8.2f} us over {len(timings)} steps')
+    print(f'paper-style step:    median {slow * 1e3:8.1f} ms over {len(baseline)} steps '
+          f'(quadrature of eq. 6 in 2-D Nelder-Mead)')
+    print(f'speed-up:            {slow / fast:,.0f}x   (largest theta_obj difference '
+          f'{worst_gap:.1e} rad)')
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -1,4 +1,7 @@
-"""Benchmark: the stability evaluation of the live grasp and I_f over an adversarial set of states.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Benchmark: the stability evaluation of the live grasp and I_f over an adversarial set of states.
 
 1. Full evaluation (every family of ``evaluate_grasp``) at the middle of the first phase 2 of the
    swing (paper gripper, L = 8, K = 9), with a plain ``scipy.spatial.ConvexHull`` I_f over all
@@ -23,13 +26,12 @@ import time
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
-
 from softfinger_ros.core.gripper import QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
-from softfinger_ros.core.stability.grasp import StabilityParams, evaluate_grasp, wrench_vertices
+from softfinger_ros.core.stability.grasp import evaluate_grasp, StabilityParams, wrench_vertices
 from softfinger_ros.core.stability.paper_example import (EXPONENTS, SECOND_CONTACT_AS_PRINTED,
-                                                    SECOND_CONTACT_BALANCED,
-                                                    table_one_wrench_vertices)
+                                                         SECOND_CONTACT_BALANCED,
+                                                         table_one_wrench_vertices)
 from softfinger_ros.core.stability.wrench_space import polyhedron_seed, wrench_index
 from softfinger_ros.core.swing import swing_sequence
 
@@ -45,7 +47,7 @@ def plain_hull_index(points: np.ndarray) -> float:
     try:
         hull = ConvexHull(points)
     except QhullError:
-        hull = ConvexHull(points, qhull_options="QJ")
+        hull = ConvexHull(points, qhull_options='QJ')
     return float((-hull.equations[:, -1]).min())
 
 
@@ -68,20 +70,22 @@ def tracked(gripper, close_deg: float, swing_deg: float = 0.0, steps: int = 12):
 
 
 def adversarial_states(gripper, count: int, seed: int = 12):
-    """(kind, state, params) with a quarter each: light contacts (0.005-1 deg closing, some a
+    """
+    (kind, state, params) with a quarter each: light contacts (0.005-1 deg closing, some a
     little asymmetric), asymmetric swings (up to the last existing minimum), symmetric closes
-    (theta_obj = 0 exactly, the coplanar-ring sets), and random mixtures; friction varied."""
+    (theta_obj = 0 exactly, the coplanar-ring sets), and random mixtures; friction varied.
+    """
     rng = np.random.default_rng(seed)
     cases = []
     while len(cases) < count:
-        kind = ("light", "swing", "symmetric", "mixed")[len(cases) % 4]
-        if kind == "light":
+        kind = ('light', 'swing', 'symmetric', 'mixed')[len(cases) % 4]
+        if kind == 'light':
             close = 10 ** rng.uniform(-2.3, 0.0)
             state = tracked(gripper, close, rng.choice([0.0, 0.3 * close]))
-        elif kind == "swing":
+        elif kind == 'swing':
             state = tracked(gripper, rng.uniform(3.0, 14.0), rng.choice([-1, 1]) * rng.uniform(
                 10.0, 26.0))
-        elif kind == "symmetric":
+        elif kind == 'symmetric':
             state = tracked(gripper, rng.uniform(0.5, 14.0))
         else:
             state = tracked(gripper, rng.uniform(0.05, 14.0), rng.uniform(-20.0, 20.0))
@@ -95,8 +99,10 @@ def adversarial_states(gripper, count: int, seed: int = 12):
 
 
 def run_set(label, point_sets, seeds, repeats=1):
-    """Time wrench_index and the plain hull on each point set (the median of ``repeats``
-    interleaved runs each); check agreement and exactness."""
+    """
+    Time wrench_index and the plain hull on each point set (the median of ``repeats``
+    interleaved runs each); check agreement and exactness.
+    """
     fast, plain, closure, worst_rel, full_subsets, inexact = [], [], [], 0.0, 0, 0
     for points, seed in zip(point_sets, seeds):
         runs = [(timed(lambda: wrench_index(points, seed)), timed(lambda: plain_hull_index(points)))
@@ -107,27 +113,27 @@ def run_set(label, point_sets, seeds, repeats=1):
         closure.append(result.force_closure)
         relative = abs(result.index - reference) / max(abs(reference), 1e-300)
         worst_rel = max(worst_rel, relative)
-        assert relative <= 1e-9, f"{label}: I_f {result.index!r} vs plain {reference!r}"
+        assert relative <= 1e-9, f'{label}: I_f {result.index!r} vs plain {reference!r}'
         full_subsets += result.hull_points == len(points)
         inexact += not result.exact
     median_fast, median_plain = statistics.median(fast), statistics.median(plain)
-    print(f"{label}: {len(fast)} sets; wrench_index median {median_fast * 1e3:.1f} ms, "
-          f"max {max(fast) * 1e3:.1f} ms; plain hull median {median_plain * 1e3:.1f} ms, "
-          f"max {max(plain) * 1e3:.1f} ms; ratio of medians {median_plain / median_fast:.1f}x; "
-          f"largest relative difference {worst_rel:.1e}; subset = all points in {full_subsets}; "
-          f"not exact {inexact}")
+    print(f'{label}: {len(fast)} sets; wrench_index median {median_fast * 1e3:.1f} ms, '
+          f'max {max(fast) * 1e3:.1f} ms; plain hull median {median_plain * 1e3:.1f} ms, '
+          f'max {max(plain) * 1e3:.1f} ms; ratio of medians {median_plain / median_fast:.1f}x; '
+          f'largest relative difference {worst_rel:.1e}; subset = all points in {full_subsets}; '
+          f'not exact {inexact}')
     return fast, plain, closure
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=20)
-    parser.add_argument("--states", type=int, default=200)
-    parser.add_argument("--set-repeats", type=int, default=3,
-                        help="runs per point set in parts 2 and 4 (their median is its time)")
+    parser.add_argument('--repeats', type=int, default=20)
+    parser.add_argument('--states', type=int, default=200)
+    parser.add_argument('--set-repeats', type=int, default=3,
+                        help='runs per point set in parts 2 and 4 (their median is its time)')
     args = parser.parse_args()
-    print("load average (1, 5, 15 min) at the start: "
-          + ", ".join(f"{v:.1f}" for v in os.getloadavg()))
+    print('load average (1, 5, 15 min) at the start: '
+          + ', '.join(f'{v:.1f}' for v in os.getloadavg()))
 
     gripper = paper_gripper()
     params = StabilityParams(tangential_segments=8, moment_segments=9)
@@ -140,41 +146,42 @@ def main() -> None:
         reference, base = timed(lambda: plain_hull_index(wrench_vertices(gripper, state, params)))
         baseline.append(base)
         assert abs(result.wrench.index - reference) <= 1e-9 * abs(reference)
-    print(f"1. full evaluation of a phase-2 state: median {statistics.median(full) * 1e3:.2f} ms "
-          f"(stiffness {result.stiffness.elapsed * 1e3:.2f}, slip/roll "
-          f"{result.slip_roll.elapsed * 1e3:.2f}, I_m {result.manipulability.elapsed * 1e3:.2f}, "
-          f"I_f {result.wrench.elapsed * 1e3:.2f} ms); plain hull I_f median "
-          f"{statistics.median(baseline) * 1e3:.2f} ms; ratio "
-          f"{statistics.median(baseline) / statistics.median(full):.1f}x")
+    print(f'1. full evaluation of a phase-2 state: median {statistics.median(full) * 1e3:.2f} ms '
+          f'(stiffness {result.stiffness.elapsed * 1e3:.2f}, slip/roll '
+          f'{result.slip_roll.elapsed * 1e3:.2f}, I_m {result.manipulability.elapsed * 1e3:.2f}, '
+          f'I_f {result.wrench.elapsed * 1e3:.2f} ms); plain hull I_f median '
+          f'{statistics.median(baseline) * 1e3:.2f} ms; ratio '
+          f'{statistics.median(baseline) / statistics.median(full):.1f}x')
 
     cases = adversarial_states(gripper, args.states)
     seed = polyhedron_seed(8, 9, 2)
     by_kind: dict[str, list[float]] = {}
-    fast, plain, closure = run_set("2. adversarial live states, L = 8, K = 9",
+    fast, plain, closure = run_set('2. adversarial live states, L = 8, K = 9',
                                    [wrench_vertices(gripper, st, p) for _, st, p in cases],
                                    [seed] * len(cases), args.set_repeats)
     for (kind, _, _), elapsed, closed in zip(cases, fast, closure):
         by_kind.setdefault(kind, []).append(elapsed)
-        by_kind.setdefault("force closure" if closed else "no closure", []).append(elapsed)
+        by_kind.setdefault('force closure' if closed else 'no closure', []).append(elapsed)
     for kind, values in by_kind.items():
-        print(f"   {kind:9s} {len(values):3d} states: median "
-              f"{statistics.median(values) * 1e3:.1f} ms, max {max(values) * 1e3:.1f} ms")
+        print(f'   {kind:9s} {len(values):3d} states: median '
+              f'{statistics.median(values) * 1e3:.1f} ms, max {max(values) * 1e3:.1f} ms')
 
     for L, K in ((3, 2), (4, 4), (12, 12), (16, 16)):
         sized = [(st, StabilityParams(tangential_segments=L, moment_segments=K,
                                       roughness_shear_product=p.roughness_shear_product,
                                       torsion_shape_constant=p.torsion_shape_constant))
                  for _, st, p in cases[:8 if L * K < 100 else 4]]   # the plain hull takes ~10 s
-        run_set(f"3. L = {L}, K = {K}", [wrench_vertices(gripper, st, p) for st, p in sized],
+        run_set(f'3. L = {L}, K = {K}', [wrench_vertices(gripper, st, p) for st, p in sized],
                 [polyhedron_seed(L, K, 2)] * len(sized))
 
     table = [table_one_wrench_vertices(k, zeta, reading)
              for reading in (SECOND_CONTACT_BALANCED, SECOND_CONTACT_AS_PRINTED)
              for zeta in (EXPONENTS[0], EXPONENTS[-1]) for k in (1e4, 4e4, 1e5)]
-    run_set("4. Table I, both readings", table, [polyhedron_seed(8, 9, 3)] * len(table),
+    run_set('4. Table I, both readings', table, [polyhedron_seed(8, 9, 3)] * len(table),
             args.set_repeats)
-    print("load average (1, 5, 15 min) at the end: " + ", ".join(f"{v:.1f}" for v in os.getloadavg()))
+    print('load average (1, 5, 15 min) at the end: ' + \
+          ', '.join(f'{v:.1f}' for v in os.getloadavg()))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -1,4 +1,6 @@
 #!/usr/bin/env bash
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
 # The main job: starts solver_node and stability_node, plays the bundled swing-sequence bag into
 # them, records their outputs, prints the per-phase table and writes the plots (out/pipeline/);
 # then closes the loop with gripper_sim + manipulation_node: a 30 N grasp and orientation goals

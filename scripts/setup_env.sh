@@ -1,4 +1,6 @@
 #!/usr/bin/env bash
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
 # Creates ./.venv (Python 3.11) with the pinned requirements if missing or out of date.
 # Sourced by demo.sh and test.sh; a machine with apt-installed ROS 2 Jazzy can use colcon instead.
 set -euo pipefail

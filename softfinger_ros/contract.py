@@ -1,5 +1,7 @@
+# Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The topic contract: the names, frame and QoS that the nodes, the tools and the bags share.
+"""
+The topic contract: the names, frame and QoS that the nodes, the tools and the bags share.
 
 A leaf module: it imports nothing of this package and nothing of ROS, so that every layer can
 read it. Topic names are relative (they follow the node's namespace: ``__ns:=/gripper`` gives
@@ -12,6 +14,7 @@ text of a bag. docs/nodes.md lists the same table for users.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+
 
 FRAME_ID = 'gripper_base'
 """The gripper's base frame (docs/model.md, "Frames and signs"): origin at the left finger's
@@ -49,7 +52,8 @@ UNSPECIFIED = (0, 0)
 
 @dataclass(frozen=True)
 class QosSpec:
-    """One QoS profile as data, in rosbag2's (Jazzy) names of the policies.
+    """
+    One QoS profile as data, in rosbag2's (Jazzy) names of the policies.
 
     The defaults are what a recorder sees a default rclpy publisher offer (discovery carries no
     history or depth).

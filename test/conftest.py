@@ -1,4 +1,7 @@
-"""Test isolation: every test run gets a ROS domain of its own and localhost-only discovery.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Test isolation: every test run gets a ROS domain of its own and localhost-only discovery.
 
 Set before rclpy is imported anywhere, so the suite never touches the user's ROS graph (their
 ROS_DOMAIN_ID is never used, even next to a live system), DDS traffic never leaves this machine
@@ -6,29 +9,32 @@ and concurrent runs (developers, CI, parallel sessions) do not see each other's 
 """
 import os
 
-USER_ROS_DOMAIN_ID = os.environ.get("ROS_DOMAIN_ID")
+
+USER_ROS_DOMAIN_ID = os.environ.get('ROS_DOMAIN_ID')
 SAFE_DOMAINS = range(1, 102)   # 0..101 are safe for any participant count on Linux; 0 is default
 
 
 def suite_domain_id(environ, pid: int) -> int:
-    """``SOFTFINGER_TEST_DOMAIN_ID`` if set (separates concurrent runs on purpose), else one
-    derived from the PID in 1..101 that is not the user's ROS_DOMAIN_ID (nor the default 0)."""
-    explicit = environ.get("SOFTFINGER_TEST_DOMAIN_ID", "").strip()
+    """
+    ``SOFTFINGER_TEST_DOMAIN_ID`` if set (separates concurrent runs on purpose), else one
+    derived from the PID in 1..101 that is not the user's ROS_DOMAIN_ID (nor the default 0).
+    """
+    explicit = environ.get('SOFTFINGER_TEST_DOMAIN_ID', '').strip()
     if explicit:
         domain = int(explicit)
         if not 0 <= domain <= 232:
-            raise ValueError(f"SOFTFINGER_TEST_DOMAIN_ID must be in 0..232, got {explicit!r}")
+            raise ValueError(f'SOFTFINGER_TEST_DOMAIN_ID must be in 0..232, got {explicit!r}')
         return domain
-    user = environ.get("ROS_DOMAIN_ID", "").strip()
+    user = environ.get('ROS_DOMAIN_ID', '').strip()
     candidates = [d for d in SAFE_DOMAINS if str(d) != user]
     return candidates[pid % len(candidates)]
 
 
-os.environ["ROS_DOMAIN_ID"] = str(suite_domain_id(os.environ, os.getpid()))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.pop("ROS_STATIC_PEERS", None)      # no unicast peers of the user's set-up either
-os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ['ROS_DOMAIN_ID'] = str(suite_domain_id(os.environ, os.getpid()))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_STATIC_PEERS', None)      # no unicast peers of the user's set-up either
+os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
 # ---- ROS fixtures of the node tests (test_nodes_*.py) -------------------------------------------
@@ -72,12 +78,12 @@ class RosHarness:
         """Wait until every publisher has a subscription and every subscription a publisher."""
         def matched():
             for e in endpoints:
-                count = (e.get_subscription_count() if hasattr(e, "get_subscription_count")
+                count = (e.get_subscription_count() if hasattr(e, 'get_subscription_count')
                          else e.get_publisher_count())
                 if count < 1:
                     return False
             return True
-        assert self.spin_until(matched, timeout), "endpoints never matched"
+        assert self.spin_until(matched, timeout), 'endpoints never matched'
 
     def close(self):
         for node in self.nodes:

@@ -1,5 +1,9 @@
-"""A separate process that floods joint_states with valid finger JointStates (~3 kHz) until
-killed: the load of the shutdown tests (test_nodes_processes.py)."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A separate process that floods joint_states with valid finger JointStates (~3 kHz) until
+killed: the load of the shutdown tests (test_nodes_processes.py).
+"""
 import math
 import sys
 import time
@@ -11,13 +15,13 @@ from sensor_msgs.msg import JointState
 
 def main(rate: float) -> None:
     rclpy.init()
-    node = rclpy.create_node("joint_state_flood")
-    pub = node.create_publisher(JointState, "joint_states",
+    node = rclpy.create_node('joint_state_flood')
+    pub = node.create_publisher(JointState, 'joint_states',
                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
     msg = JointState()
-    msg.name = ["right_finger_joint", "left_finger_joint"]
+    msg.name = ['right_finger_joint', 'left_finger_joint']
     period, next_t, i = 1.0 / rate, time.monotonic(), 0
-    print("flooding", flush=True)
+    print('flooding', flush=True)
     while True:
         i += 1
         angle = math.radians(8.0 + 4.0 * math.sin(i * 1e-3))
@@ -30,5 +34,5 @@ def main(rate: float) -> None:
             time.sleep(delay)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main(float(sys.argv[1]) if len(sys.argv) > 1 else 3000.0)

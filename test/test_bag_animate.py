@@ -1,19 +1,23 @@
-"""softfinger animate: the figure drawn from a bag's markers holds the solver's geometry, written
-out here from the gripper (docs/model.md, "Frames and signs") -- not from the marker builder."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+softfinger animate: the figure drawn from a bag's markers holds the solver's geometry, written
+out here from the gripper (docs/model.md, "Frames and signs") -- not from the marker builder.
+"""
 import math
 
 import numpy as np
-import pytest
 from PIL import Image
-
-from softfinger_ros.tools import animate
-from softfinger_ros.io import msg_schemas
-from softfinger_ros.io.bag_writer import BagWriter
-from softfinger_ros.tools.cli import main
+import pytest
 from softfinger_ros.core.grasp_markers import MarkerStyle
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.logic.message_conversion import grasp_marker_bytes
 from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.tools import animate
+from softfinger_ros.tools.cli import main
+
 
 GRIPPER = paper_gripper()
 A, L = GRIPPER.fingertip.radius, GRIPPER.finger_length
@@ -32,14 +36,14 @@ def swing_states():
             QuasiStaticSolver(GRIPPER).solve(R(-5.0), R(-5.0))]
 
 
-def write_marker_bag(path, states, topics=("/gripper/grasp_markers",)):
+def write_marker_bag(path, states, topics=('/gripper/grasp_markers',)):
     with BagWriter(path) as bag:
-        bag.add_topic("/joint_states", msg_schemas.JOINT_STATE)
+        bag.add_topic('/joint_states', msg_schemas.JOINT_STATE)
         for topic in topics:
             bag.add_topic(topic, msg_schemas.MARKER_ARRAY)
         for k, state in enumerate(states):
             for topic in topics:
-                bag.write(topic, grasp_marker_bytes(GRIPPER, state, 1000 + k, "gripper_base", STYLE),
+                bag.write(topic, grasp_marker_bytes(GRIPPER, state, 1000 + k, 'gripper_base', STYLE),
                           1000 + k)
 
 
@@ -65,44 +69,44 @@ def test_drawn_corners_and_fingertip_centres_are_the_solvers_geometry(tmp_path):
     states = swing_states()
     assert [s.status for s in states] == [GraspStatus.OK] * 4 + [GraspStatus.NO_CONTACT]
     assert abs(states[3].theta_obj) > R(1.0)            # the last grasp is visibly tilted
-    bag = tmp_path / "markers.mcap"
+    bag = tmp_path / 'markers.mcap'
     write_marker_bag(bag, states)
     topic, arrays = animate.read_marker_arrays(bag)
-    assert topic == "/gripper/grasp_markers" and len(arrays) == len(states)
+    assert topic == '/gripper/grasp_markers' and len(arrays) == len(states)
     scene = animate.MarkerScene()
     for state, array in zip(states, arrays):
         scene.apply(array)
         fig, ax = plt.subplots()
         artists = drawn(ax, scene.markers.values())
         o_r, o_l, corners = expected_geometry(state)
-        for gid, centre in (("fingertips/0/centre", o_r), ("fingertips/1/centre", o_l)):
+        for gid, centre in (('fingertips/0/centre', o_r), ('fingertips/1/centre', o_l)):
             line = artists[gid]
             np.testing.assert_allclose([line.get_xdata()[0], line.get_ydata()[0]], centre,
                                        atol=1e-15)
-        fingers = artists["fingers/0"].get_segments()
+        fingers = artists['fingers/0'].get_segments()
         np.testing.assert_allclose(fingers, [[[W_FI, 0.0], o_r], [[0.0, 0.0], o_l]], atol=1e-15)
         if state.status is GraspStatus.OK:
-            xy = artists["object/0"].get_xy()[:4]            # the closed ring repeats the first
+            xy = artists['object/0'].get_xy()[:4]            # the closed ring repeats the first
             for corner in corners:
                 assert np.min(np.linalg.norm(xy - corner, axis=1)) < 1e-12, (corner, xy)
             # the flattened fingertip reaches the block's face and no further
             n = np.array([math.cos(state.theta_obj), math.sin(state.theta_obj)])
             centre = corners.mean(axis=0)
-            left = np.concatenate([p.vertices for p in artists["fingertips/1"].get_paths()])
+            left = np.concatenate([p.vertices for p in artists['fingertips/1'].get_paths()])
             assert ((left - centre) @ n).max() == pytest.approx(-0.5 * W_OBJ, abs=1e-9)
-            assert "summary/0" in artists and "normal_forces/1" in artists
+            assert 'summary/0' in artists and 'normal_forces/1' in artists
         else:                   # open fingers: the object and the arrows were deleted
-            assert "object/0" not in artists and "normal_forces/0" not in artists
+            assert 'object/0' not in artists and 'normal_forces/0' not in artists
         plt.close(fig)
 
 
 def test_cli_writes_the_gif_and_the_most_tilted_still(tmp_path, capsys):
     states = swing_states()
-    bag = tmp_path / "markers.mcap"
+    bag = tmp_path / 'markers.mcap'
     write_marker_bag(bag, states)
-    assert main(["animate", str(bag), "--out", str(tmp_path / "pics")]) == 0
-    gif, png = tmp_path / "pics" / "swing.gif", tmp_path / "pics" / "grasp.png"
-    assert f"wrote {gif}" in capsys.readouterr().out
+    assert main(['animate', str(bag), '--out', str(tmp_path / 'pics')]) == 0
+    gif, png = tmp_path / 'pics' / 'swing.gif', tmp_path / 'pics' / 'grasp.png'
+    assert f'wrote {gif}' in capsys.readouterr().out
     with Image.open(gif) as image:
         assert image.n_frames == len(states)
     with Image.open(png) as image:
@@ -114,15 +118,15 @@ def test_cli_writes_the_gif_and_the_most_tilted_still(tmp_path, capsys):
 
 def test_marker_topic_by_type_and_suffix(tmp_path, capsys):
     states = swing_states()[:2]
-    two = tmp_path / "two.mcap"
-    write_marker_bag(two, states, topics=("/a/grasp_markers", "/b/grasp_markers"))
-    assert main(["animate", str(two), "--out", str(tmp_path)]) == 1
-    assert "several (/a/grasp_markers, /b/grasp_markers): pass --topic" in capsys.readouterr().err
-    topic, arrays = animate.read_marker_arrays(two, "/b/grasp_markers")
-    assert topic == "/b/grasp_markers" and len(arrays) == 2
-    other = tmp_path / "other.mcap"
-    write_marker_bag(other, states, topics=("/grasp_markers_debug",))   # suffix must be exact
-    assert main(["animate", str(other), "--out", str(tmp_path)]) == 1
+    two = tmp_path / 'two.mcap'
+    write_marker_bag(two, states, topics=('/a/grasp_markers', '/b/grasp_markers'))
+    assert main(['animate', str(two), '--out', str(tmp_path)]) == 1
+    assert 'several (/a/grasp_markers, /b/grasp_markers): pass --topic' in capsys.readouterr().err
+    topic, arrays = animate.read_marker_arrays(two, '/b/grasp_markers')
+    assert topic == '/b/grasp_markers' and len(arrays) == 2
+    other = tmp_path / 'other.mcap'
+    write_marker_bag(other, states, topics=('/grasp_markers_debug',))   # suffix must be exact
+    assert main(['animate', str(other), '--out', str(tmp_path)]) == 1
     err = capsys.readouterr().err
-    assert err.startswith(f"softfinger: error: {other}: grasp markers: none")
-    assert err.count("\n") == 1
+    assert err.startswith(f'softfinger: error: {other}: grasp markers: none')
+    assert err.count('\n') == 1

@@ -1,6 +1,11 @@
-"""play and record over live rclpy topics (subprocesses of the console script), and the full
-pipeline play -> solver_node + stability_node -> record against offline process."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+play and record over live rclpy topics (subprocesses of the console script), and the full
+pipeline play -> solver_node + stability_node -> record against offline process.
+"""
 import os
+from pathlib import Path
 import queue
 import re
 import signal
@@ -8,19 +13,18 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
-import pytest
 from mcap.reader import make_reader
+import pytest
 from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
-
+from rosbags.typesys import get_typestore, Stores
 from softfinger_ros.io import cdr
-from softfinger_ros.tools.process import process_bag
 from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.tools.process import process_bag
+
 
 ROOT = Path(__file__).resolve().parents[1]
-BUNDLED = ROOT / "bags" / "swing_sequence.mcap"
+BUNDLED = ROOT / 'bags' / 'swing_sequence.mcap'
 BIN = Path(sys.executable).parent
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -37,10 +41,12 @@ class Proc:
 
     def _pump(self):
         for line in self.popen.stderr:
-            self.lines.put(line.rstrip("\n"))
+            self.lines.put(line.rstrip('\n'))
 
     def wait_line(self, predicate, timeout=30.0):
-        """The first stderr line (seen before or arriving within ``timeout``) that matches."""
+        """
+        Return the first stderr line (seen before or arriving within ``timeout``) that matches.
+        """
         for line in self.seen:
             if predicate(line):
                 return line
@@ -55,7 +61,7 @@ class Proc:
             self.seen.append(line)
             if predicate(line):
                 return line
-        raise AssertionError(f"no matching line within {timeout} s; stderr: {self.seen[-10:]}")
+        raise AssertionError(f'no matching line within {timeout} s; stderr: {self.seen[-10:]}')
 
     def stop(self, sig=signal.SIGINT, timeout=20.0):
         if self.popen.poll() is None:
@@ -69,14 +75,14 @@ class Proc:
 
 
 def progress_at_least(count, topic=None):
-    """A recorder progress line with at least ``count`` messages (on ``topic`` if given)."""
+    """Return a recorder progress line with at least ``count`` messages (on ``topic`` if given)."""
     def check(line):
-        match = re.match(r"softfinger record: (\d+) messages \((.*)\)$", line)
+        match = re.match(r'softfinger record: (\d+) messages \((.*)\)$', line)
         if not match:
             return False
         if topic is None:
             return int(match.group(1)) >= count
-        counts = dict(item.rsplit(" ", 1) for item in match.group(2).split(", "))
+        counts = dict(item.rsplit(' ', 1) for item in match.group(2).split(', '))
         return int(counts.get(topic, 0)) >= count
     return check
 
@@ -100,64 +106,65 @@ def procs():
 
 
 def test_play_into_record_round_trip_with_clock(tmp_path, procs):
-    out = tmp_path / "recorded.mcap"
-    recorder = procs(BIN / "softfinger", "record", out, "--topics", "/joint_states", "/clock")
+    out = tmp_path / 'recorded.mcap'
+    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/joint_states', '/clock')
     # play waits (up to 30 s) for the recorder to subscribe to both topics: none lost
-    player = procs(BIN / "softfinger", "play", BUNDLED, "--rate", "4", "--clock",
-                   "--wait-subscribers", "30")
+    player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '4', '--clock',
+                   '--wait-subscribers', '30')
     assert player.popen.wait(timeout=60) == 0
     recorder.wait_line(progress_at_least(2 * 1191))
     assert recorder.stop() == 0
-    original = bag_payloads(BUNDLED, "/joint_states")
-    recorded = bag_payloads(out, "/joint_states")
-    assert [data for _, data in recorded] == [data for _, data in original]     # none lost, in order
+    original = bag_payloads(BUNDLED, '/joint_states')
+    recorded = bag_payloads(out, '/joint_states')
+    assert [data for _, data in recorded] == [
+        data for _, data in original]     # none lost, in order
     # recorded timing: the bag's spacing divided by the rate
     span = (recorded[-1][0] - recorded[0][0]) / 1e9
     assert span == pytest.approx((original[-1][0] - original[0][0]) / 1e9 / 4, abs=0.5)
-    clocks = [cdr.decode_clock(data) for _, data in bag_payloads(out, "/clock")]
+    clocks = [cdr.decode_clock(data) for _, data in bag_payloads(out, '/clock')]
     assert [c.sec * 10**9 + c.nanosec for c in clocks] == [t for t, _ in original]
     messages = read_by_rosbags(out)     # an independent reader agrees
-    assert sum(1 for topic, _, _ in messages if topic == "/joint_states") == 1191
-    with open(out, "rb") as f:
+    assert sum(1 for topic, _, _ in messages if topic == '/joint_states') == 1191
+    with open(out, 'rb') as f:
         summary = make_reader(f).get_summary()
     assert summary.statistics.message_count == 2 * 1191
 
 
 def test_record_stopped_by_sigint_leaves_a_valid_bag(tmp_path, procs):
-    out = tmp_path / "stopped.mcap"
-    recorder = procs(BIN / "softfinger", "record", out, "--topics", "/joint_states")
-    player = procs(BIN / "softfinger", "play", BUNDLED, "--rate", "5", "--loop")
+    out = tmp_path / 'stopped.mcap'
+    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/joint_states')
+    player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '5', '--loop')
     recorder.wait_line(progress_at_least(200))
     assert recorder.stop(signal.SIGINT) == 0            # mid-stream
     assert player.stop(signal.SIGINT) == 0
-    recorded = bag_payloads(out, "/joint_states")
+    recorded = bag_payloads(out, '/joint_states')
     assert len(recorded) >= 200
-    known = {data for _, data in bag_payloads(BUNDLED, "/joint_states")}
+    known = {data for _, data in bag_payloads(BUNDLED, '/joint_states')}
     assert all(data in known for _, data in recorded)
-    with open(out, "rb") as f:
+    with open(out, 'rb') as f:
         reader = make_reader(f)
         summary = reader.get_summary()
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert summary.statistics.message_count == len(recorded)
-    assert f"message_count: {len(recorded)}" in metadata["rosbag2"]["serialized_metadata"]
+    assert f'message_count: {len(recorded)}' in metadata['rosbag2']['serialized_metadata']
     assert len(read_by_rosbags(out)) == len(recorded)
 
 
 def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
-    """play -> solver_node, stability_node -> record, against process of the same bag."""
-    params = ROOT / "config" / "softfinger.yaml"
-    outputs = ["/object_pose", "/fingertip_displacements", "/potential_energy"]
-    procs(BIN / "solver_node", "--ros-args", "--params-file", params)
-    procs(BIN / "stability_node", "--ros-args", "--params-file", params)
-    live = tmp_path / "live.mcap"
-    recorder = procs(BIN / "softfinger", "record", live, "--topics", *outputs, "/diagnostics")
-    for topic in outputs + ["/diagnostics"]:      # the nodes are up and matched to the recorder
-        recorder.wait_line(lambda line, t=topic: f"{t} matched 1 publisher" in line, timeout=30)
+    """Play -> solver_node, stability_node -> record, against process of the same bag."""
+    params = ROOT / 'config' / 'softfinger.yaml'
+    outputs = ['/object_pose', '/fingertip_displacements', '/potential_energy']
+    procs(BIN / 'solver_node', '--ros-args', '--params-file', params)
+    procs(BIN / 'stability_node', '--ros-args', '--params-file', params)
+    live = tmp_path / 'live.mcap'
+    recorder = procs(BIN / 'softfinger', 'record', live, '--topics', *outputs, '/diagnostics')
+    for topic in outputs + ['/diagnostics']:      # the nodes are up and matched to the recorder
+        recorder.wait_line(lambda line, t=topic: f'{t} matched 1 publisher' in line, timeout=30)
     # both nodes subscribe to /joint_states
-    player = procs(BIN / "softfinger", "play", BUNDLED, "--rate", "2", "--min-subscribers", "2",
-                   "--wait-subscribers", "20")
+    player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '2', '--min-subscribers', '2',
+                   '--wait-subscribers', '20')
     assert player.popen.wait(timeout=60) == 0
-    offline = tmp_path / "offline.mcap"
+    offline = tmp_path / 'offline.mcap'
     summary = process_bag(BUNDLED, offline, params_file=params)
     for topic in outputs:
         recorder.wait_line(progress_at_least(summary.written[topic], topic), timeout=30)
@@ -167,97 +174,96 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
         offline_msgs = [data for _, data in bag_payloads(offline, topic)]
         assert len(live_msgs) == len(offline_msgs) == summary.written[topic]     # none lost
         # same values for the same stamps (rclpy may leave padding bytes uninitialised: decode)
-        decode = cdr.decode_pose_stamped if topic == "/object_pose" else (
-            cdr.decode_joint_state if topic == "/fingertip_displacements" else cdr.decode_float64)
+        decode = cdr.decode_pose_stamped if topic == '/object_pose' else (
+            cdr.decode_joint_state if topic == '/fingertip_displacements' else cdr.decode_float64)
         assert [decode(d) for d in live_msgs] == [decode(d) for d in offline_msgs]
-    diagnostics = [cdr.decode_diagnostic_array(d) for _, d in bag_payloads(live, "/diagnostics")]
+    diagnostics = [cdr.decode_diagnostic_array(d) for _, d in bag_payloads(live, '/diagnostics')]
     assert diagnostics and {s.name for d in diagnostics for s in d.status} >= {
-        "stability_node: energy well", "stability_node: solver"}
+        'stability_node: energy well', 'stability_node: solver'}
 
 
 def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs):
-    from softfinger_ros.io import msg_schemas
     from softfinger_ros.contract import QosSpec
-    from softfinger_ros.io.qos_yaml import parse_profiles
+    from softfinger_ros.io import msg_schemas
     from softfinger_ros.io.bag_writer import BagWriter
+    from softfinger_ros.io.qos_yaml import parse_profiles
 
-    bag = tmp_path / "latched.mcap"
-    latched = QosSpec(history="keep_last", depth=1, reliability="reliable",
-                         durability="transient_local")
+    bag = tmp_path / 'latched.mcap'
+    latched = QosSpec(history='keep_last', depth=1, reliability='reliable',
+                      durability='transient_local')
     with BagWriter(bag) as writer:
-        writer.add_topic("/latched", msg_schemas.FLOAT64, [latched])
-        writer.add_topic("/other", msg_schemas.FLOAT64)
+        writer.add_topic('/latched', msg_schemas.FLOAT64, [latched])
+        writer.add_topic('/other', msg_schemas.FLOAT64)
         for i in range(20):
-            writer.write("/latched", cdr.encode_float64(float(i)), 10**9 + i * 10**7)
-            writer.write("/other", cdr.encode_float64(-1.0), 10**9 + i * 10**7 + 1)
-    out = tmp_path / "replayed.mcap"
-    recorder = procs(BIN / "softfinger", "record", out, "--topics", "/latched", "/other")
-    player = procs(BIN / "softfinger", "play", bag, "--topics", "/latched",
-                   "--wait-subscribers", "30")
-    recorder.wait_line(progress_at_least(20, "/latched"))
+            writer.write('/latched', cdr.encode_float64(float(i)), 10**9 + i * 10**7)
+            writer.write('/other', cdr.encode_float64(-1.0), 10**9 + i * 10**7 + 1)
+    out = tmp_path / 'replayed.mcap'
+    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/latched', '/other')
+    player = procs(BIN / 'softfinger', 'play', bag, '--topics', '/latched',
+                   '--wait-subscribers', '30')
+    recorder.wait_line(progress_at_least(20, '/latched'))
     assert player.popen.wait(timeout=60) == 0
     assert recorder.stop() == 0
     with BagReader(out) as reader:
         values = [cdr.decode_float64(m.data) for m in reader.messages()]
         [channel] = reader.channels.values()
     assert values == [float(i) for i in range(20)]            # /other was not played
-    [offer] = parse_profiles(channel.metadata["offered_qos_profiles"])
-    assert (offer.reliability, offer.durability) == ("reliable", "transient_local")
+    [offer] = parse_profiles(channel.metadata['offered_qos_profiles'])
+    assert (offer.reliability, offer.durability) == ('reliable', 'transient_local')
 
 
 def test_pipeline_main_command(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "softfinger_ros.tools.demo", "--out", str(tmp_path),
-                             "--rate", "4"], capture_output=True, text=True, timeout=240)
+    result = subprocess.run([sys.executable, '-m', 'softfinger_ros.tools.demo', '--out', str(tmp_path),
+                             '--rate', '4'], capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-2000:] + result.stdout[-1500:]
     out = result.stdout
-    assert out.count("identical") == 3 and "DIFFERENT" not in out
-    assert "3 clockwise #3" in out and "1 close" in out
-    for task in ("energy well", "solver", "contact stiffness", "slip/roll", "manipulability",
-                 "generable wrench"):   # the swing stays a valid, stable grasp: last level OK
-        assert re.search(rf"stability_node: {re.escape(task)} .*\| OK: ", out), task
+    assert out.count('identical') == 3 and 'DIFFERENT' not in out
+    assert '3 clockwise #3' in out and '1 close' in out
+    for task in ('energy well', 'solver', 'contact stiffness', 'slip/roll', 'manipulability',
+                 'generable wrench'):   # the swing stays a valid, stable grasp: last level OK
+        assert re.search(rf'stability_node: {re.escape(task)} .*\| OK: ', out), task
     # the manipulation part: achieved values (from solver_node) equal to the goals, the refusal
-    for goal, theta in (("F 30 N", "0.0000"), ("θ_obj +1.000°", "1.0000"),
-                        ("θ_obj -1.000°", "-1.0000"), ("θ_obj +0.000°", "0.0000")):
-        assert re.search(rf"{re.escape(goal)} +reached +-?{re.escape(theta)} +30\.0000", out), goal
-    assert re.search(r"θ_obj \+5\.000° +refused", out)
-    assert "outside the reachable range [-2.349, +2.349] deg at 30 N" in out
-    for name in ("fig10.png", "timeseries.png", "fig5_energy_vs_orientation.png",
-                 "manipulation.png", "live_outputs.mcap", "offline_outputs.mcap", "swing.gif",
-                 "grasp.png"):
+    for goal, theta in (('F 30 N', '0.0000'), ('θ_obj +1.000°', '1.0000'),
+                        ('θ_obj -1.000°', '-1.0000'), ('θ_obj +0.000°', '0.0000')):
+        assert re.search(rf'{re.escape(goal)} +reached +-?{re.escape(theta)} +30\.0000', out), goal
+    assert re.search(r'θ_obj \+5\.000° +refused', out)
+    assert 'outside the reachable range [-2.349, +2.349] deg at 30 N' in out
+    for name in ('fig10.png', 'timeseries.png', 'fig5_energy_vs_orientation.png',
+                 'manipulation.png', 'live_outputs.mcap', 'offline_outputs.mcap', 'swing.gif',
+                 'grasp.png'):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
 def test_pipeline_main_command_fails_in_one_line_on_a_bad_bag(tmp_path, capsys):
     from softfinger_ros.tools.demo import main
 
-    missing = tmp_path / "missing.mcap"
-    assert main(["--bag", str(missing), "--out", str(tmp_path / "out")]) == 1
+    missing = tmp_path / 'missing.mcap'
+    assert main(['--bag', str(missing), '--out', str(tmp_path / 'out')]) == 1
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and err.startswith("softfinger_ros.tools.demo: error: ")
-    assert str(missing) in err and "cannot open" in err
+    assert err.count('\n') == 0 and err.startswith('softfinger_ros.tools.demo: error: ')
+    assert str(missing) in err and 'cannot open' in err
 
 
 def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
     from mcap_ros2._dynamic import serialize_dynamic
-
     from softfinger_ros.io import msg_schemas
     from softfinger_ros.io.bag_writer import BagWriter
 
-    imu = "sensor_msgs/msg/Imu"
+    imu = 'sensor_msgs/msg/Imu'
     definition, type_hash = msg_schemas.installed_schema(imu)
-    assert type_hash.startswith("RIHS01_") and definition.count("\nMSG: ") == 4
+    assert type_hash.startswith('RIHS01_') and definition.count('\nMSG: ') == 4
     encode = serialize_dynamic(imu, definition)[imu]
-    bag = tmp_path / "imu.mcap"
+    bag = tmp_path / 'imu.mcap'
     with BagWriter(bag) as writer:
-        writer.add_topic("/imu", imu, definition=definition, type_hash=type_hash)
+        writer.add_topic('/imu', imu, definition=definition, type_hash=type_hash)
         for i in range(10):
-            writer.write("/imu", encode({"header": {"stamp": {"sec": 1, "nanosec": i}, "frame_id": "imu"},
-                                         "linear_acceleration": {"x": float(i), "y": 0.0, "z": 9.8}}),
+            writer.write('/imu', encode({'header': {'stamp': {'sec': 1, 'nanosec': i}, 'frame_id': 'imu'},
+                                         'linear_acceleration': {'x': float(i), 'y': 0.0, 'z': 9.8}}),
                          10**9 + i * 10**7)
-    out = tmp_path / "recorded.mcap"
-    recorder = procs(BIN / "softfinger", "record", out, "--topics", "/imu")
-    player = procs(BIN / "softfinger", "play", bag, "--wait-subscribers", "30")
-    recorder.wait_line(progress_at_least(10, "/imu"))
+    out = tmp_path / 'recorded.mcap'
+    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/imu')
+    player = procs(BIN / 'softfinger', 'play', bag, '--wait-subscribers', '30')
+    recorder.wait_line(progress_at_least(10, '/imu'))
     assert player.popen.wait(timeout=60) == 0 and recorder.stop() == 0
     messages = read_by_rosbags(out)
     assert [m.linear_acceleration.x for _, _, m in messages] == [float(i) for i in range(10)]
@@ -265,4 +271,4 @@ def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
         list(reader.messages())
         [channel] = reader.channels.values()
     assert channel.schema.data.decode() == definition
-    assert channel.metadata["topic_type_hash"] == type_hash
+    assert channel.metadata['topic_type_hash'] == type_hash

@@ -1,23 +1,26 @@
-"""plot: the series it reads from an outputs bag, and the PNGs it writes."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Plot: the series it reads from an outputs bag, and the PNGs it writes."""
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from softfinger_ros.io import cdr
-from softfinger_ros.io.bag_reader import BagReader
-from softfinger_ros.tools.process import process_bag
-from softfinger_ros.tools.cli import main
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.swing import swing_sequence
+from softfinger_ros.io import cdr
+from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.tools.cli import main
+from softfinger_ros.tools.plot import read_series
+from softfinger_ros.tools.process import process_bag
 
-BUNDLED = Path(__file__).resolve().parents[1] / "bags" / "swing_sequence.mcap"
+
+BUNDLED = Path(__file__).resolve().parents[1] / 'bags' / 'swing_sequence.mcap'
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def outputs(tmp_path_factory):
-    out = tmp_path_factory.mktemp("plot") / "outputs.mcap"
+    out = tmp_path_factory.mktemp('plot') / 'outputs.mcap'
     process_bag(BUNDLED, out)
     return out
 
@@ -28,52 +31,52 @@ def test_series_are_the_solver_values_at_their_stamps(outputs):
     solver = QuasiStaticSolver(paper_gripper())
     states = [solver.solve(r, l) for r, l in zip(seq.theta_r.tolist(), seq.theta_l.tolist())]
     ok = np.array([s.status is GraspStatus.OK for s in states])
-    t_theta, theta = series["theta_obj"]
+    t_theta, theta = series['theta_obj']
     np.testing.assert_allclose(t_theta, seq.t[ok], atol=1e-9)
     np.testing.assert_allclose(theta, [s.theta_obj for s in states if s.status is GraspStatus.OK],
                                atol=1e-15)
-    for name, attr in (("d_r", "d_r"), ("d_l", "d_l"), ("U", "energy")):
+    for name, attr in (('d_r', 'd_r'), ('d_l', 'd_l'), ('U', 'energy')):
         t, values = series[name]
         np.testing.assert_allclose(t, seq.t, atol=1e-9)
         np.testing.assert_array_equal(values, [getattr(s, attr) for s in states])
     with BagReader(outputs) as reader:        # I_f: from every /diagnostics that reports it
-        reported = [kv.value for m in reader.messages({"/diagnostics"})
+        reported = [kv.value for m in reader.messages({'/diagnostics'})
                     for s in cdr.decode_diagnostic_array(m.data).status for kv in s.values
-                    if "I_f" in kv.key]
-    assert list(series["I_f"][1]) == [float(v) for v in reported]
+                    if 'I_f' in kv.key]
+    assert list(series['I_f'][1]) == [float(v) for v in reported]
 
 
 def test_plot_writes_two_pngs(outputs, tmp_path, capsys):
-    assert main(["plot", str(outputs), "--out", str(tmp_path)]) == 0
-    for name in ("fig10.png", "timeseries.png"):
+    assert main(['plot', str(outputs), '--out', str(tmp_path)]) == 0
+    for name in ('fig10.png', 'timeseries.png'):
         data = (tmp_path / name).read_bytes()
-        assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 20_000
-    assert "fig10.png" in capsys.readouterr().out
+        assert data.startswith(b'\x89PNG\r\n\x1a\n') and len(data) > 20_000
+    assert 'fig10.png' in capsys.readouterr().out
 
 
 def test_plot_of_an_input_bag_is_a_clear_error(tmp_path, capsys):
-    assert main(["plot", str(BUNDLED), "--out", str(tmp_path)]) == 1
+    assert main(['plot', str(BUNDLED), '--out', str(tmp_path)]) == 1
     err = capsys.readouterr().err
-    assert str(BUNDLED) in err and "not an outputs bag" in err
+    assert str(BUNDLED) in err and 'not an outputs bag' in err
 
 
 def test_i_f_is_placed_at_the_evaluated_state_stamp_not_the_diagnostics_header(outputs, tmp_path):
     """A live stability node stamps /diagnostics with its own (wall) clock; the plot must not."""
     from softfinger_ros.io.bag_writer import BagWriter
 
-    shifted = tmp_path / "wall_clock_diagnostics.mcap"
+    shifted = tmp_path / 'wall_clock_diagnostics.mcap'
     with BagReader(outputs) as reader, BagWriter(shifted) as writer:
         for msg in reader.messages(check_order=False):
             topic, data = msg.channel.topic, msg.data
             if not writer.has_topic(topic):
                 writer.add_topic(topic, msg.channel.type_name)
-            if topic == "/diagnostics":
+            if topic == '/diagnostics':
                 diag = cdr.decode_diagnostic_array(data)
                 stamp = diag.header.stamp._replace(sec=diag.header.stamp.sec + 100_000)
                 diag = diag._replace(header=diag.header._replace(stamp=stamp))
                 data = cdr.encode_diagnostic_array(diag)
             writer.write(topic, data, msg.log_time)
-    expected, moved = read_series(outputs)["I_f"], read_series(shifted)["I_f"]
+    expected, moved = read_series(outputs)['I_f'], read_series(shifted)['I_f']
     assert len(expected[0]) > 3
     np.testing.assert_array_equal(moved[0], expected[0])
     np.testing.assert_array_equal(moved[1], expected[1])
@@ -84,10 +87,10 @@ def test_plot_of_a_garbled_message_names_the_file(tmp_path, capsys):
     from softfinger_ros.io import msg_schemas
     from softfinger_ros.io.bag_writer import BagWriter
 
-    bag = tmp_path / "garbled.mcap"
+    bag = tmp_path / 'garbled.mcap'
     with BagWriter(bag) as writer:
-        writer.add_topic("/potential_energy", msg_schemas.FLOAT64)
-        writer.write("/potential_energy", b"\x00\x01\x00\x00\x01", 1)
-    assert main(["plot", str(bag), "--out", str(tmp_path)]) == 1
+        writer.add_topic('/potential_energy', msg_schemas.FLOAT64)
+        writer.write('/potential_energy', b'\x00\x01\x00\x00\x01', 1)
+    assert main(['plot', str(bag), '--out', str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and str(bag) in err and "malformed std_msgs/msg/Float64" in err
+    assert err.count('\n') == 0 and str(bag) in err and 'malformed std_msgs/msg/Float64' in err

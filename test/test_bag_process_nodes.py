@@ -1,23 +1,26 @@
-"""process against the nodes' own node-free code: SerializedPipeline must behave exactly like
-SolverPipeline (cases, counters, reasons, restarts) and encode exactly solver_outputs' messages."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+process against the nodes' own node-free code: SerializedPipeline must behave exactly like
+SolverPipeline (cases, counters, reasons, restarts) and encode exactly solver_outputs' messages.
+"""
 import math
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
-
-from softfinger_ros.io import cdr
-from softfinger_ros.io import msg_schemas
-from softfinger_ros.tools.process import MARKER_TOPIC, OUTPUT_TOPICS, process_bag
 from softfinger_ros.core.grasp_markers import MarkerStyle
-from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import BagReader
 from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message
-from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.tools.process import MARKER_TOPIC, OUTPUT_TOPICS, process_bag
+
 
 R = math.radians
-JOINTS = ("right_finger_joint", "left_finger_joint")
+JOINTS = ('right_finger_joint', 'left_finger_joint')
 # (stamp offset [ms], names, positions): every input case, a stamp that goes backwards, recovery
 INPUTS = ([(i, JOINTS, (R(0.1 * i), R(0.1 * i))) for i in range(0, 60)]
           + [(60, JOINTS, (R(20.0), R(20.0))),            # out of the validity domain
@@ -26,11 +29,11 @@ INPUTS = ([(i, JOINTS, (R(0.1 * i), R(0.1 * i))) for i in range(0, 60)]
              (63, JOINTS, (0.0, 0.0)),
              (64, JOINTS, (0.0, R(56.0))),                 # squeezed out: no local minimum
              (65, JOINTS, (R(-5.0), R(-5.0))),             # open: no contact
-             (66, ("right_finger_joint", "wrist"), (0.1, 0.1)),
+             (66, ('right_finger_joint', 'wrist'), (0.1, 0.1)),
              (67, JOINTS, (0.1,)),                         # length mismatch
-             (68, JOINTS, (float("nan"), 0.1)),
-             (68, ("shoulder", "elbow"), (0.1, 0.2)),       # another driver's joints: skipped
-             (68, JOINTS + ("right_finger_joint",), (0.1, 0.1, 0.2)),   # duplicate name
+             (68, JOINTS, (float('nan'), 0.1)),
+             (68, ('shoulder', 'elbow'), (0.1, 0.2)),       # another driver's joints: skipped
+             (68, JOINTS + ('right_finger_joint',), (0.1, 0.1, 0.2)),   # duplicate name
              (68, JOINTS, (2.0, 0.1)),                     # beyond +-pi/2: angle out of range
              (30, JOINTS, (R(4.0), R(4.0))),               # stamp backwards: tracking restarts
              (69, JOINTS, (R(5.0), R(3.0)))]
@@ -47,16 +50,16 @@ def _ros_msg(stamp_ns, names, positions):
 
 
 def _cdr_msg(stamp_ns, names, positions):
-    return cdr.JointState(cdr.Header(cdr.Time(*divmod(stamp_ns, 10**9)), ""), tuple(names),
+    return cdr.JointState(cdr.Header(cdr.Time(*divmod(stamp_ns, 10**9)), ''), tuple(names),
                           tuple(float(p) for p in positions), (), ())
 
 
 def _encode(msg):
     if msg is None:
         return None
-    if hasattr(msg, "pose"):
+    if hasattr(msg, 'pose'):
         return cdr.encode_pose_stamped(msg)
-    if hasattr(msg, "name"):
+    if hasattr(msg, 'name'):
         return cdr.encode_joint_state(msg)
     return cdr.encode_float64(msg.data)
 
@@ -75,19 +78,19 @@ def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
         assert repr(got.state) == repr(expected.state)
         assert got.outputs == tuple(_encode(m) for m in expected.outputs)
         assert offline.counters == reference.counters
-        assert cdr.encode_diagnostic_array(solver_status_message(offline, "s", "h", stamp)) == \
-            cdr.encode_diagnostic_array(solver_status_message(reference, "s", "h", stamp))
+        assert cdr.encode_diagnostic_array(solver_status_message(offline, 's', 'h', stamp)) == \
+            cdr.encode_diagnostic_array(solver_status_message(reference, 's', 'h', stamp))
     # a non-finite solution is guarded against but the paper's gripper never produces one
     assert seen == set(InputCase) - {InputCase.NON_FINITE_OUTPUT}
-    assert reference.counters["stamp went backwards"] == 1
+    assert reference.counters['stamp went backwards'] == 1
 
 
 def test_process_writes_exactly_the_nodes_outputs(tmp_path):
-    bag, out = tmp_path / "cases.mcap", tmp_path / "out.mcap"
+    bag, out = tmp_path / 'cases.mcap', tmp_path / 'out.mcap'
     with BagWriter(bag) as writer:
-        writer.add_topic("/joint_states", msg_schemas.JOINT_STATE)
+        writer.add_topic('/joint_states', msg_schemas.JOINT_STATE)
         for i, (offset, names, positions) in enumerate(INPUTS):
-            writer.write("/joint_states", cdr.encode_joint_state(
+            writer.write('/joint_states', cdr.encode_joint_state(
                 _cdr_msg(BASE + offset * 10**6, names, positions)), BASE + i * 10**6)
     summary = process_bag(bag, out)
     reference = SolverPipeline(paper_gripper())
@@ -97,7 +100,7 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
         result = reference.handle(_ros_msg(BASE + offset * 10**6, names, positions))
         if result.state is not None:
             solved.append((BASE + i * 10**6, result.state, result.stamp_ns))
-        for topic, msg in zip(["/object_pose", "/fingertip_displacements", "/potential_energy"],
+        for topic, msg in zip(['/object_pose', '/fingertip_displacements', '/potential_energy'],
                               result.outputs):
             if msg is not None:
                 expected[topic].append((BASE + i * 10**6, _encode(msg)))
@@ -105,37 +108,38 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
     with BagReader(out) as reader:
         for msg in reader.messages():
             got[msg.channel.topic].append((msg.log_time, bytes(msg.data)))
-    for topic in ["/object_pose", "/fingertip_displacements", "/potential_energy"]:
+    for topic in ['/object_pose', '/fingertip_displacements', '/potential_energy']:
         assert got[topic] == expected[topic] and got[topic]
     # markers: the node's drawing of the latest solved state at each 30 Hz tick of bag time
     assert got[MARKER_TOPIC]
     for log_time, data in got[MARKER_TOPIC]:
         _, state, stamp = [s for s in solved if s[0] <= log_time][-1]
-        assert data == grasp_marker_bytes(paper_gripper(), state, stamp, "gripper_base",
+        assert data == grasp_marker_bytes(paper_gripper(), state, stamp, 'gripper_base',
                                           MarkerStyle())
     assert summary.cases == {k: v for k, v in reference.counters.items()
                              if k in {c.value for c in InputCase} and v}
     # solver statuses: every case change (inputs are 1 ms apart: at most one per 50 ms)
-    times = [t for t, _ in got["/solver_status"]]
+    times = [t for t, _ in got['/solver_status']]
     assert all(b - a >= 50_000_000 for a, b in zip(times, times[1:]))
-    statuses = [cdr.decode_diagnostic_array(data).status[0] for _, data in got["/solver_status"]]
-    assert [s.name for s in statuses] == ["solver_node: solver"] * len(statuses)
-    cases = [dict(s.values)["last input case"] for s in statuses]
-    assert cases[0] == "NO_CONTACT" and cases[-1] == "OK"
-    assert int(dict(statuses[-1].values)["stamp went backwards"]) == 1
+    statuses = [cdr.decode_diagnostic_array(data).status[0] for _, data in got['/solver_status']]
+    assert [s.name for s in statuses] == ['solver_node: solver'] * len(statuses)
+    cases = [dict(s.values)['last input case'] for s in statuses]
+    assert cases[0] == 'NO_CONTACT' and cases[-1] == 'OK'
+    assert int(dict(statuses[-1].values)['stamp went backwards']) == 1
 
 
 def test_solver_status_reports_each_case_change_when_inputs_are_slow(tmp_path):
-    bag, out = tmp_path / "slow.mcap", tmp_path / "out.mcap"
+    bag, out = tmp_path / 'slow.mcap', tmp_path / 'out.mcap'
     with BagWriter(bag) as writer:      # 100 ms apart: every change of case is reported at once
-        writer.add_topic("/joint_states", msg_schemas.JOINT_STATE)
+        writer.add_topic('/joint_states', msg_schemas.JOINT_STATE)
         for i, (offset, names, positions) in enumerate(INPUTS[58:72]):
             stamp = BASE + i * 10**8
-            writer.write("/joint_states", cdr.encode_joint_state(_cdr_msg(stamp, names, positions)), stamp)
+            writer.write('/joint_states',
+                         cdr.encode_joint_state(_cdr_msg(stamp, names, positions)), stamp)
     process_bag(bag, out)
     with BagReader(out) as reader:
         statuses = [cdr.decode_diagnostic_array(m.data).status[0]
-                    for m in reader.messages({"/solver_status"})]
-    cases = [dict(s.values)["last input case"] for s in statuses]
-    assert {"OUT_OF_DOMAIN", "NO_MINIMUM", "NO_CONTACT", "MISSING_JOINT", "LENGTH_MISMATCH",
-            "NON_FINITE", "OK"} <= set(cases)
+                    for m in reader.messages({'/solver_status'})]
+    cases = [dict(s.values)['last input case'] for s in statuses]
+    assert {'OUT_OF_DOMAIN', 'NO_MINIMUM', 'NO_CONTACT', 'MISSING_JOINT', 'LENGTH_MISMATCH',
+            'NON_FINITE', 'OK'} <= set(cases)

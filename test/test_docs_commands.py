@@ -1,4 +1,7 @@
-"""Every ```bash block of README.md and docs/*.md runs, so the docs cannot rot.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Every ```bash block of README.md and docs/*.md runs, so the docs cannot rot.
 
 The convention (also in docs/index.md):
 
@@ -18,24 +21,25 @@ The convention (also in docs/index.md):
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import os
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
-from dataclasses import dataclass
-from pathlib import Path
 
 import pytest
 
+
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-SUITE = "bash scripts/test.sh"
+PAGES = [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))]
+SUITE = 'bash scripts/test.sh'
 DEFAULT_TIMEOUT = 600.0
-NODE_COMMAND = re.compile(r"^(?:(solver_node|stability_node)\b|python3? -m "
-                          r"softfinger_ros\.nodes\.(solver_node|stability_node)\b)")
-FENCE = re.compile(r"^(?P<indent>[ \t]*)```(?P<lang>[\w+-]*)[ \t]*$")
-MARKER = re.compile(r"^\s*<!--\s*docs-test:\s*(?P<body>.*?)\s*-->\s*$")
+NODE_COMMAND = re.compile(r'^(?:(solver_node|stability_node)\b|python3? -m '
+                          r'softfinger_ros\.nodes\.(solver_node|stability_node)\b)')
+FENCE = re.compile(r'^(?P<indent>[ \t]*)```(?P<lang>[\w+-]*)[ \t]*$')
+MARKER = re.compile(r'^\s*<!--\s*docs-test:\s*(?P<body>.*?)\s*-->\s*$')
 
 
 @dataclass
@@ -44,16 +48,16 @@ class Block:
     line: int           # of the opening fence, 1-based
     code: str
     timeout: float = DEFAULT_TIMEOUT
-    skip: str = ""
+    skip: str = ''
 
     @property
     def id(self) -> str:
         page = self.page.relative_to(ROOT) if self.page.is_relative_to(ROOT) else self.page.name
-        return f"{page}:{self.line}"
+        return f'{page}:{self.line}'
 
 
 def bash_blocks(page: Path) -> list[Block]:
-    """The ```bash blocks of a Markdown page, with the marker comment right before each."""
+    """Return the ```bash blocks of a Markdown page, with the marker comment right before each."""
     lines = page.read_text().splitlines()
     blocks, i = [], 0
     while i < len(lines):
@@ -62,44 +66,46 @@ def bash_blocks(page: Path) -> list[Block]:
             i += 1
             continue
         end = next((j for j in range(i + 1, len(lines))
-                    if lines[j].strip() == "```"), None)
-        assert end is not None, f"{page}:{i + 1}: unclosed code fence"
-        if fence["lang"] == "bash":
-            indent = len(fence["indent"])
-            block = Block(page, i + 1, "\n".join(line[indent:] for line in lines[i + 1:end]))
+                    if lines[j].strip() == '```'), None)
+        assert end is not None, f'{page}:{i + 1}: unclosed code fence'
+        if fence['lang'] == 'bash':
+            indent = len(fence['indent'])
+            block = Block(page, i + 1, '\n'.join(line[indent:] for line in lines[i + 1:end]))
             marker = MARKER.match(lines[i - 1]) if i > 0 else None
             if marker:
-                _apply_marker(block, marker["body"])
+                _apply_marker(block, marker['body'])
             blocks.append(block)
         i = end + 1
     return blocks
 
 
 def _apply_marker(block: Block, body: str) -> None:
-    where = f"{block.id}: docs-test marker {body!r}"
-    if body.startswith("skip"):
-        block.skip = body[len("skip"):].strip()
-        assert block.skip, f"{where}: a skip needs a reason"
-    elif body.startswith("timeout="):
-        block.timeout = float(body[len("timeout="):])
+    where = f'{block.id}: docs-test marker {body!r}'
+    if body.startswith('skip'):
+        block.skip = body[len('skip'):].strip()
+        assert block.skip, f'{where}: a skip needs a reason'
+    elif body.startswith('timeout='):
+        block.timeout = float(body[len('timeout='):])
     else:
         raise AssertionError(f"{where}: unknown (use 'skip REASON' or 'timeout=SECONDS')")
 
 
 def commands(code: str) -> list[str]:
-    """The block's commands: lines joined over trailing backslashes; comments, blanks and the
-    suite's own entry point left out."""
-    out, current = [], ""
+    """
+    The block's commands: lines joined over trailing backslashes; comments, blanks and the
+    suite's own entry point left out.
+    """
+    out, current = [], ''
     for raw in code.splitlines():
         current += raw
-        if current.endswith("\\"):
-            current = current[:-1] + " "
+        if current.endswith('\\'):
+            current = current[:-1] + ' '
             continue
         text = current.strip()
-        current = ""
-        if not text or text.startswith("#"):
+        current = ''
+        if not text or text.startswith('#'):
             continue
-        command = text.split(" #", 1)[0].strip()
+        command = text.split(' #', 1)[0].strip()
         if command != SUITE:
             out.append(command)
     return out
@@ -111,8 +117,8 @@ def all_blocks() -> list[Block]:
 
 def environment() -> dict[str, str]:
     env = dict(os.environ)
-    env["PATH"] = f"{Path(sys.prefix) / 'bin'}{os.pathsep}{env.get('PATH', '')}"
-    env["MPLBACKEND"] = "Agg"
+    env['PATH'] = f"{Path(sys.prefix) / 'bin'}{os.pathsep}{env.get('PATH', '')}"
+    env['MPLBACKEND'] = 'Agg'
     return env
 
 
@@ -127,29 +133,29 @@ def _stop(proc: subprocess.Popen) -> None:
 
 
 def run_foreground(block: Block, script: list[str]) -> None:
-    done = subprocess.run(["bash", "-euo", "pipefail", "-c", "\n".join(script)], cwd=ROOT,
+    done = subprocess.run(['bash', '-euo', 'pipefail', '-c', '\n'.join(script)], cwd=ROOT,
                           env=environment(), capture_output=True, text=True,
                           timeout=block.timeout, start_new_session=True)
-    assert done.returncode == 0, (f"{block.id}: exit {done.returncode}\n{block.code}\n"
-                                  f"--- stderr ---\n{done.stderr[-3000:]}")
+    assert done.returncode == 0, (f'{block.id}: exit {done.returncode}\n{block.code}\n'
+                                  f'--- stderr ---\n{done.stderr[-3000:]}')
 
 
 def node_names(command: str) -> str:
-    """The node name a node command starts (``__node:=`` if given)."""
+    """Return the node name a node command starts (``__node:=`` if given)."""
     match = NODE_COMMAND.match(command)
     name = match[1] or match[2]
-    renamed = re.search(r"__node:=(\S+)", command)
+    renamed = re.search(r'__node:=(\S+)', command)
     return renamed[1] if renamed else name
 
 
 def run_nodes(block: Block, script: list[str], ros) -> None:
     """Every command side by side; SIGINT once every node is in the graph; all must exit 0."""
     env = environment()
-    procs = [subprocess.Popen(["bash", "-euo", "pipefail", "-c", f"exec {command}"], cwd=ROOT,
+    procs = [subprocess.Popen(['bash', '-euo', 'pipefail', '-c', f'exec {command}'], cwd=ROOT,
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                               text=True, start_new_session=True) for command in script]
     wanted = sorted(node_names(c) for c in script if NODE_COMMAND.match(c))
-    observer = ros.node("docs_commands_observer")
+    observer = ros.node('docs_commands_observer')
     try:
         def up():
             running = sorted(n for n, _ in observer.get_node_names_and_namespaces()
@@ -157,47 +163,47 @@ def run_nodes(block: Block, script: list[str], ros) -> None:
             return running == wanted or any(p.poll() is not None for p in procs)
         ros.spin_until(up, timeout=block.timeout)
         exited = [(c, p.returncode) for c, p in zip(script, procs) if p.poll() is not None]
-        assert not exited, f"{block.id}: exited before the nodes were up: {exited}"
+        assert not exited, f'{block.id}: exited before the nodes were up: {exited}'
     finally:
         for proc in procs:
             _stop(proc)
     for command, proc in zip(script, procs):
         err = proc.stderr.read()
-        assert proc.returncode == 0, f"{block.id}: {command!r} exit {proc.returncode}\n{err[-3000:]}"
+        assert proc.returncode == 0, f'{block.id}: {command!r} exit {proc.returncode}\n{err[-3000:]}'
 
 
 BLOCKS = all_blocks()
 
 
 def test_the_docs_have_commands_to_run():
-    assert len(BLOCKS) >= 3 and any(b.page.name == "README.md" for b in BLOCKS)
+    assert len(BLOCKS) >= 3 and any(b.page.name == 'README.md' for b in BLOCKS)
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[b.id for b in BLOCKS])
+@pytest.mark.parametrize('block', BLOCKS, ids=[b.id for b in BLOCKS])
 def test_docs_command_runs(block, ros):
     if block.skip:
         pytest.skip(block.skip)
     script = commands(block.code)
     if not script:
-        pytest.skip(f"{block.id}: nothing to run but `{SUITE}`, the suite itself")
+        pytest.skip(f'{block.id}: nothing to run but `{SUITE}`, the suite itself')
     starts_nodes = [c for c in script if NODE_COMMAND.match(c)]
     if starts_nodes:
         assert len(starts_nodes) == len(script), (
-            f"{block.id}: a block that starts nodes must hold only node commands "
-            f"(run side by side), got {script}")
+            f'{block.id}: a block that starts nodes must hold only node commands '
+            f'(run side by side), got {script}')
         run_nodes(block, script, ros)
     else:
         run_foreground(block, script)
 
 
 def test_block_parser_follows_the_convention(tmp_path):
-    page = tmp_path / "page.md"
-    page.write_text("intro\n```text\nros2 run x y\n```\n<!-- docs-test: timeout=5 -->\n"
-                    "```bash\n# comment\nsolver_node --ros-args \\\n    -r __node:=a  # trailing\n"
-                    "bash scripts/test.sh\n```\n\n  ```bash\n  echo indented\n  ```\n"
-                    "<!-- docs-test: skip needs a gripper -->\n```bash\nfalse\n```\n")
+    page = tmp_path / 'page.md'
+    page.write_text('intro\n```text\nros2 run x y\n```\n<!-- docs-test: timeout=5 -->\n'
+                    '```bash\n# comment\nsolver_node --ros-args \\\n    -r __node:=a  # trailing\n'
+                    'bash scripts/test.sh\n```\n\n  ```bash\n  echo indented\n  ```\n'
+                    '<!-- docs-test: skip needs a gripper -->\n```bash\nfalse\n```\n')
     first, second, third = bash_blocks(page)
-    assert (first.line, first.timeout, second.line, third.skip) == (6, 5.0, 13, "needs a gripper")
-    assert commands(first.code) == ["solver_node --ros-args      -r __node:=a"]
-    assert node_names(commands(first.code)[0]) == "a"
-    assert commands(second.code) == ["echo indented"]
+    assert (first.line, first.timeout, second.line, third.skip) == (6, 5.0, 13, 'needs a gripper')
+    assert commands(first.code) == ['solver_node --ros-args      -r __node:=a']
+    assert node_names(commands(first.code)[0]) == 'a'
+    assert commands(second.code) == ['echo indented']

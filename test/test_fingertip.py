@@ -1,17 +1,19 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The fingertip model against an independent quadrature of eq. 6 and the facts of Fig. 5."""
 import math
 
 import numpy as np
 import pytest
-
 from softfinger_ros.core.fingertip import HemisphericalFingertip, quadrature_energy
 from softfinger_ros.core.paper_parameters import PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS
+
 
 PAPER_TIP = HemisphericalFingertip(PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS)
 
 
-@pytest.mark.parametrize("radius", [0.005, 0.02, 0.045])
-@pytest.mark.parametrize("young", [0.304e6, 2.5e6])
+@pytest.mark.parametrize('radius', [0.005, 0.02, 0.045])
+@pytest.mark.parametrize('young', [0.304e6, 2.5e6])
 def test_closed_form_energy_matches_quadrature(radius, young):
     tip = HemisphericalFingertip(radius, young)
     for d in radius * np.array([0.02, 0.2, 0.5, 0.9]):
@@ -27,7 +29,7 @@ def test_energy_is_pi_e_d3_over_3_at_zero_tilt_independently_of_radius():
     for radius in (0.01, 0.02, 0.04):
         tip = HemisphericalFingertip(radius, 1.0e6)
         assert quadrature_energy(tip, 0.004, 0.0) == pytest.approx(math.pi * 1e6 * 0.004 ** 3 / 3,
-                                                                  rel=1e-9)
+                                                                   rel=1e-9)
 
 
 def test_fig5_minimum_at_zero_tilt_and_deeper_for_larger_d():
@@ -46,7 +48,7 @@ def test_fig5_minimum_at_zero_tilt_and_deeper_for_larger_d():
     assert PAPER_TIP.energy(8e-3, math.radians(25.0)) == pytest.approx(0.1985, abs=1e-3)
 
 
-@pytest.mark.parametrize("d, theta", [(0.003, 0.1), (0.007, -0.3), (0.012, 0.2)])
+@pytest.mark.parametrize('d, theta', [(0.003, 0.1), (0.007, -0.3), (0.012, 0.2)])
 def test_force_and_moment_are_derivatives_of_the_quadrature(d, theta):
     h_d, h_t = 1e-7, 1e-5
     force = (quadrature_energy(PAPER_TIP, d + h_d, theta)
@@ -58,7 +60,7 @@ def test_force_and_moment_are_derivatives_of_the_quadrature(d, theta):
     assert np.sign(PAPER_TIP.elastic_moment(d, theta)) == -np.sign(theta)
 
 
-@pytest.mark.parametrize("d, theta", [(0.003, 0.1), (0.007, -0.3), (0.012, 0.2)])
+@pytest.mark.parametrize('d, theta', [(0.003, 0.1), (0.007, -0.3), (0.012, 0.2)])
 def test_second_derivatives_are_those_of_force_and_moment(d, theta):
     h_d, h_t = 1e-8, 1e-6
     u_dd, u_dt, u_tt = PAPER_TIP.energy_second_derivatives(d, theta)
@@ -95,15 +97,15 @@ def test_no_energy_without_contact():
     assert quadrature_energy(PAPER_TIP, 0.0, 0.3) == 0.0
 
 
-@pytest.mark.parametrize("radius, young", [(0.0, 1e6), (-0.02, 1e6), (0.02, float("nan")),
-                                           (float("inf"), 1e6), ("0.02", 1e6)])
+@pytest.mark.parametrize('radius, young', [(0.0, 1e6), (-0.02, 1e6), (0.02, float('nan')),
+                                           (float('inf'), 1e6), ('0.02', 1e6)])
 def test_bad_parameters_are_rejected(radius, young):
     with pytest.raises(ValueError):
         HemisphericalFingertip(radius, young)
 
 
 def test_quadrature_refuses_outside_the_domain():
-    with pytest.raises(ValueError, match="validity domain"):
+    with pytest.raises(ValueError, match='validity domain'):
         quadrature_energy(PAPER_TIP, 0.005, 1.2)
-    with pytest.raises(ValueError, match="validity domain"):
+    with pytest.raises(ValueError, match='validity domain'):
         quadrature_energy(PAPER_TIP, 0.025, 0.0)

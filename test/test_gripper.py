@@ -1,21 +1,27 @@
-"""The quasi-static solver against a direct 2-D minimisation of eq. 27, the geometry, the swing
-sequence's behaviour (paper Sec. V-B, Figs. 9-10) and every bad input."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The quasi-static solver against a direct 2-D minimisation of eq. 27, the geometry, the swing
+sequence's behaviour (paper Sec. V-B, Figs. 9-10) and every bad input.
+"""
 import math
 
 import numpy as np
 import pytest
 from scipy import optimize
-
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.swing import SWING_ANGLE, swing_sequence
 
+
 GRIPPER = paper_gripper()
 
 
 def direct_minimum(gripper, theta_r, theta_l):
-    """Minimise eq. 27 over (d_r, theta_obj) directly, from several starts; unique if they agree."""
+    """
+    Minimise eq. 27 over (d_r, theta_obj) directly, from several starts; unique if they agree.
+    """
     def energy(v):
         d_r, theta = v[0] * 1e-3, v[1]
         d_l = gripper.total_displacement(theta, theta_r, theta_l) - d_r
@@ -23,8 +29,8 @@ def direct_minimum(gripper, theta_r, theta_l):
             return 1e3
         return gripper.total_energy(d_r, theta, theta_r, theta_l) * 1e3
 
-    results = [optimize.minimize(energy, x0, method="Nelder-Mead",
-                                 options={"xatol": 1e-11, "fatol": 1e-15, "maxiter": 20000})
+    results = [optimize.minimize(energy, x0, method='Nelder-Mead',
+                                 options={'xatol': 1e-11, 'fatol': 1e-15, 'maxiter': 20000})
                for x0 in ([3.0, -0.1], [6.0, 0.1], [1.0, 0.0])]
     best = min(results, key=lambda r: r.fun)
     unique = all(np.allclose(r.x, best.x, atol=1e-6) for r in results)
@@ -67,8 +73,10 @@ def test_geometry_is_consistent():
         assert np.dot(right_face_point - left_face_point, n) == pytest.approx(w_obj, abs=1e-15)
         # both fingertips push with the force of eq. 27's d-derivative
         tip = gripper.fingertip
-        assert state.force_r == pytest.approx(tip.normal_force(state.d_r, state.theta_obj - theta_r))
-        assert state.force_l == pytest.approx(tip.normal_force(state.d_l, state.theta_obj + theta_l))
+        assert state.force_r == pytest.approx(
+            tip.normal_force(state.d_r, state.theta_obj - theta_r))
+        assert state.force_l == pytest.approx(
+            tip.normal_force(state.d_l, state.theta_obj + theta_l))
 
 
 def test_energy_hessian_matches_finite_differences_and_the_reduced_stiffness():
@@ -90,10 +98,11 @@ def test_energy_hessian_matches_finite_differences_and_the_reduced_stiffness():
     schur = hessian[1, 1] - hessian[0, 1] ** 2 / hessian[0, 0]
     assert schur == pytest.approx(state.rotational_stiffness, rel=1e-9)
     # and the reduced stiffness is the curvature of min over d_r of eq. 27
+
     def reduced(theta):
         total = GRIPPER.total_displacement(theta, theta_r, theta_l)
         return optimize.minimize_scalar(lambda d: u(d, theta), bounds=(0, total),
-                                        method="bounded", options={"xatol": 1e-14}).fun
+                                        method='bounded', options={'xatol': 1e-14}).fun
     curvature = (reduced(t0 + 1e-3) - 2 * reduced(t0) + reduced(t0 - 1e-3)) / 1e-6
     assert curvature == pytest.approx(state.rotational_stiffness, rel=1e-4)
 
@@ -181,24 +190,25 @@ def test_no_local_minimum_left_when_the_object_is_squeezed_out():
         statuses.append(solver.solve(math.radians(8.0) + rotation, math.radians(8.0) - rotation))
     lost = next(s for s in statuses if s.status is GraspStatus.NO_MINIMUM)
     assert not lost.converged and math.isnan(lost.theta_obj) and math.isnan(lost.x)
-    assert all(math.isnan(v) for v in (lost.d_r, lost.d_l, lost.energy, lost.force_r, lost.force_l))
+    assert all(math.isnan(v)
+               for v in (lost.d_r, lost.d_l, lost.energy, lost.force_r, lost.force_l))
     assert solver.tracked_theta_obj is None
     # just before, the right fingertip's displacement had shrunk towards zero: it was rolling off
     before = statuses[statuses.index(lost) - 1]
     assert before.converged and before.d_r < 0.1 * before.d_l
 
 
-@pytest.mark.parametrize("theta_r, theta_l", [(float("nan"), 0.1), (0.1, float("inf")),
-                                              (-float("inf"), 0.0), (None, 0.1), ("0.1", 0.1)])
+@pytest.mark.parametrize('theta_r, theta_l', [(float('nan'), 0.1), (0.1, float('inf')),
+                                              (-float('inf'), 0.0), (None, 0.1), ('0.1', 0.1)])
 def test_non_finite_input_is_a_clear_value_error(theta_r, theta_l):
     solver = QuasiStaticSolver(GRIPPER)
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match='finite'):
         solver.solve(theta_r, theta_l)
 
 
-@pytest.mark.parametrize("kwargs", [dict(finger_length=0.0), dict(finger_spacing=-0.07),
-                                    dict(object_width=float("nan")),
-                                    dict(object_offset=(float("inf"), 0.0))])
+@pytest.mark.parametrize('kwargs', [dict(finger_length=0.0), dict(finger_spacing=-0.07),
+                                    dict(object_width=float('nan')),
+                                    dict(object_offset=(float('inf'), 0.0))])
 def test_bad_geometry_is_rejected(kwargs):
     args = dict(fingertip=HemisphericalFingertip(0.02, 0.304e6), finger_length=0.051,
                 finger_spacing=0.07, object_width=0.03)

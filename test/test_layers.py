@@ -1,6 +1,7 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The layers: every import points down, the offline tools load no rclpy, the docs list every module.
+"""
+The layers: every import points down, the offline tools load no rclpy, the docs list every module.
 
 Layers, bottom first (docs/model.md, "Code layout"): ``contract`` and ``core`` (0), ``io`` (1),
 ``logic`` (2), ``nodes`` (3), ``tools`` (4). A module may import its own layer and the layers
@@ -14,6 +15,7 @@ import subprocess
 import sys
 
 import pytest
+
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / 'softfinger_ros'

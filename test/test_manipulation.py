@@ -1,33 +1,39 @@
-"""OrientationPlanner: inverse accuracy against the forward solver and an independent 2-D
-minimisation of eq. 27, branch following, the reachable range and refusals."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+OrientationPlanner: inverse accuracy against the forward solver and an independent 2-D
+minimisation of eq. 27, branch following, the reachable range and refusals.
+"""
 import math
 
 import numpy as np
 import pytest
 from scipy.optimize import minimize
-
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, REACHED, OrientationPlanner,
-                                         PlanExecution, PlanRefused)
+from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, OrientationPlanner,
+                                                     PlanExecution, PlanRefused, REACHED)
 from softfinger_ros.core.paper_parameters import paper_gripper
 
+
 GRIPPERS = {
-    "paper": paper_gripper(),
+    'paper': paper_gripper(),
     # stiffer, smaller tips on longer fingers; the tips press into the object at zero angles
-    "long fingers": TwoFingerGripper(HemisphericalFingertip(0.015, 1.0e6), finger_length=0.080,
+    'long fingers': TwoFingerGripper(HemisphericalFingertip(0.015, 1.0e6), finger_length=0.080,
                                      finger_spacing=0.076, object_width=0.050,
                                      object_offset=(0.02, 0.004)),
     # softer, small tips, a gap to close before contact
-    "small soft": TwoFingerGripper(HemisphericalFingertip(0.010, 0.1e6), finger_length=0.040,
+    'small soft': TwoFingerGripper(HemisphericalFingertip(0.010, 0.1e6), finger_length=0.040,
                                    finger_spacing=0.044, object_width=0.020),
 }
-FORCE = {"paper": 30.0, "long fingers": 40.0, "small soft": 3.0}
+FORCE = {'paper': 30.0, 'long fingers': 40.0, 'small soft': 3.0}
 
 
 def minimise_eq27(gripper, theta_r, theta_l):
-    """(theta_obj, F) by direct minimisation of eq. 27 over (d_r, theta_obj), started from
-    the symmetric guess theta_obj = 0, d_r = D/2: nothing of the solver's reduction is used."""
+    """
+    (theta_obj, F) by direct minimisation of eq. 27 over (d_r, theta_obj), started from
+    the symmetric guess theta_obj = 0, d_r = D/2: nothing of the solver's reduction is used.
+    """
     d0 = float(gripper.total_displacement(0.0, theta_r, theta_l)) / 2
     scale = np.array([1e-3, 1e-2])          # mm-ish and 10 mrad-ish unknowns
 
@@ -36,21 +42,21 @@ def minimise_eq27(gripper, theta_r, theta_l):
         return float(gripper.total_energy(d_r, th, theta_r, theta_l))
 
     x = np.array([d0, 0.0]) / scale
-    for method in ("Nelder-Mead", "BFGS"):
+    for method in ('Nelder-Mead', 'BFGS'):
         res = minimize(energy, x, method=method,
-                       options={"xatol": 1e-12, "fatol": 0.0, "maxiter": 20000} if method == "Nelder-Mead"
-                       else {"gtol": 1e-14})
+                       options={'xatol': 1e-12, 'fatol': 0.0, 'maxiter': 20000} if method == 'Nelder-Mead'
+                       else {'gtol': 1e-14})
         x = res.x
     d_r, th = x * scale
     return th, float(gripper.fingertip.normal_force(d_r, th - theta_r))
 
 
-@pytest.fixture(scope="module", params=sorted(GRIPPERS))
+@pytest.fixture(scope='module', params=sorted(GRIPPERS))
 def grasped(request):
     """(name, gripper, planner, plan of the grasp from open fingers to its force)."""
     gripper = GRIPPERS[request.param]
     planner = OrientationPlanner(gripper)
-    opening = {"paper": -0.05, "long fingers": -0.1, "small soft": 0.0}[request.param]
+    opening = {'paper': -0.05, 'long fingers': -0.1, 'small soft': 0.0}[request.param]
     return request.param, gripper, planner, planner.plan(opening, opening, None, FORCE[request.param])
 
 
@@ -61,12 +67,13 @@ def test_grasp_from_open_fingers_closes_symmetrically_to_the_force(grasped):
     assert final.theta_obj == pytest.approx(0.0, abs=1e-9)
     assert final.force_r == pytest.approx(FORCE[name], rel=1e-6)
     assert plan.angles[-1][0] == pytest.approx(plan.angles[-1][1], abs=1e-9)
-    if name == "paper":
+    if name == 'paper':
         # hand-derived: symmetric closing by c gives D = 2 L sin c, F = pi E D^2 / (2 cos c)^2
         c = plan.angles[-1][0]
         tip = gripper.fingertip
         D = 2 * gripper.finger_length * math.sin(c)
-        assert math.pi * tip.young_modulus * D ** 2 / (2 * math.cos(c)) ** 2 == pytest.approx(30.0, rel=1e-9)
+        assert math.pi * tip.young_modulus * D ** 2 / \
+            (2 * math.cos(c)) ** 2 == pytest.approx(30.0, rel=1e-9)
 
 
 def test_inverse_accuracy_over_random_goals(grasped):
@@ -92,7 +99,7 @@ def test_plan_follows_one_branch_in_small_steps(grasped):
     _, gripper, planner, grasp = grasped
     q0, s0 = grasp.angles[-1], grasp.final
     max_step = math.radians(0.3)
-    plan = planner.plan(*q0, math.radians(0.8) if grasped[0] != "small soft" else math.radians(0.3),
+    plan = planner.plan(*q0, math.radians(0.8) if grasped[0] != 'small soft' else math.radians(0.3),
                         max_step=max_step, theta_obj_seed=s0.theta_obj)
     assert np.abs(np.diff(plan.angles, axis=0)).max() <= max_step + planner.min_motion
     tracker = QuasiStaticSolver(gripper)
@@ -133,17 +140,17 @@ def test_refusals_are_one_line_reasons_with_the_range():
     low, high = refused.value.reachable
     assert low < 0 < high
     reason = refused.value.reason
-    assert "\n" not in reason and "+10.000 deg" in reason
-    assert f"[{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg" in reason
-    for goal, force, text in ((math.nan, None, "finite angle"), (None, 0.0, "> 0 N"),
-                              (None, -3.0, "> 0 N"), (None, math.inf, "> 0 N"),
+    assert '\n' not in reason and '+10.000 deg' in reason
+    assert f'[{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg' in reason
+    for goal, force, text in ((math.nan, None, 'finite angle'), (None, 0.0, '> 0 N'),
+                              (None, -3.0, '> 0 N'), (None, math.inf, '> 0 N'),
                               (None, 1e5, "beyond the model's validity domain")):
         with pytest.raises(PlanRefused, match=text) as refused:
             planner.plan(*q, goal, force)
         assert refused.value.reachable == pytest.approx((low, high), abs=1e-12)   # at 30 N
-        assert f"reachable now: [{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg at 30 N" \
-            in refused.value.reason and "\n" not in refused.value.reason
-    with pytest.raises(PlanRefused, match="no contact and no force goal.*no reachable orientation"):
+        assert f'reachable now: [{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg at 30 N' \
+            in refused.value.reason and '\n' not in refused.value.reason
+    with pytest.raises(PlanRefused, match='no contact and no force goal.*no reachable orientation'):
         planner.plan(-0.1, -0.1, 0.0)
 
 
@@ -163,6 +170,7 @@ def test_execution_is_reached_when_followed_and_diverged_when_stuck():
     # both joints close by c: at least c / 0.05 s, hardly more (Newton's tail moves back a little)
     c = plan.angles[-1][0] - plan.angles[0][0]
     assert c / 0.05 <= times[-1] < c / 0.05 * 1.001
+
     def on_plan(t):          # where a driver that follows the plan is at time t
         return np.array([np.interp(t - 100.0, times, plan.angles[:, j]) for j in (0, 1)])
 
@@ -182,17 +190,18 @@ def test_execution_is_reached_when_followed_and_diverged_when_stuck():
     end = 100.0 + times[-1]
     assert stuck.update(start, end + 0.49) == EXECUTING
     assert stuck.update(start, end + 0.5) == DIVERGED
-    assert "did not follow the plan: still" in stuck.reason
+    assert 'did not follow the plan: still' in stuck.reason
     # a driver off the path: diverged after the timeout, unless it comes back in time
     off = start + np.array([0.05, -0.05])
     away = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
     assert away.update(on_plan(100.05), 100.05) == EXECUTING       # on the path: joined
-    assert away.update(off, 100.1) == EXECUTING and away.joint_error == pytest.approx(0.05, rel=0.2)
+    assert away.update(
+        off, 100.1) == EXECUTING and away.joint_error == pytest.approx(0.05, rel=0.2)
     assert away.update(on_plan(100.4), 100.4) == EXECUTING         # back: the clock restarts
     assert away.update(off, 100.7) == EXECUTING
-    assert away.update(off, 101.2) == DIVERGED and "off its path" in away.reason
+    assert away.update(off, 101.2) == DIVERGED and 'off its path' in away.reason
     never = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)   # never joins the path
     assert never.update(off, end + 0.49) == EXECUTING
-    assert never.update(off, end + 0.5) == DIVERGED and "still" in never.reason
+    assert never.update(off, end + 0.5) == DIVERGED and 'still' in never.reason
     assert away.silent(last_input=100.0, now=100.5) == DIVERGED
-    assert "no joint states" in away.reason
+    assert 'no joint states' in away.reason

@@ -1,66 +1,74 @@
-"""colcon builds the package into a temporary directory and `ros2 run` would find what it installed;
-an installed executable starts, joins the graph and stops cleanly on SIGINT."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+colcon builds the package into a temporary directory and `ros2 run` would find what it installed;
+an installed executable starts, joins the graph and stops cleanly on SIGINT.
+"""
 import os
+from pathlib import Path
 import shutil
 import signal
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
+
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGE = "softfinger_ros"
-IGNORE = shutil.ignore_patterns(".venv", ".git", "out", "build", "install", "log", "__pycache__",
-                                "*.egg-info", ".pytest_cache")
+PACKAGE = 'softfinger_ros'
+IGNORE = shutil.ignore_patterns('.venv', '.git', 'out', 'build', 'install', 'log', '__pycache__',
+                                '*.egg-info', '.pytest_cache')
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def installed(tmp_path_factory):
-    colcon = Path(sys.executable).parent / "colcon"
+    colcon = Path(sys.executable).parent / 'colcon'
     if not colcon.exists():
-        colcon = shutil.which("colcon")
-    assert colcon, "colcon (colcon-common-extensions, requirements.txt) is not installed"
-    work = tmp_path_factory.mktemp("colcon")
-    shutil.copytree(ROOT, work / "src" / PACKAGE, ignore=IGNORE)
+        colcon = shutil.which('colcon')
+    assert colcon, 'colcon (colcon-common-extensions, requirements.txt) is not installed'
+    work = tmp_path_factory.mktemp('colcon')
+    shutil.copytree(ROOT, work / 'src' / PACKAGE, ignore=IGNORE)
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
-    done = subprocess.run([str(colcon), "--log-base", str(work / "log"), "build",
-                           "--base-paths", str(work / "src"), "--build-base", str(work / "build"),
-                           "--install-base", str(work / "install"), "--event-handlers",
-                           "console_direct-"], cwd=work, env=env, capture_output=True, text=True,
+    done = subprocess.run([str(colcon), '--log-base', str(work / 'log'), 'build',
+                           '--base-paths', str(work / 'src'), '--build-base', str(work / 'build'),
+                           '--install-base', str(work / 'install'), '--event-handlers',
+                           'console_direct-'], cwd=work, env=env, capture_output=True, text=True,
                           timeout=240)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return work / "install"
+    return work / 'install'
 
 
 def _site_packages(prefix: Path) -> Path:
-    found = sorted(prefix.glob("lib/python3*/site-packages"))
-    assert found, f"no site-packages under {prefix}"
+    found = sorted(prefix.glob('lib/python3*/site-packages'))
+    assert found, f'no site-packages under {prefix}'
     return found[0]
 
 
 def _env(prefix: Path) -> dict:
     env = dict(os.environ)
-    env["AMENT_PREFIX_PATH"] = f"{prefix}{os.pathsep}{env.get('AMENT_PREFIX_PATH', '')}".rstrip(os.pathsep)
-    env["PYTHONPATH"] = f"{_site_packages(prefix)}{os.pathsep}{env.get('PYTHONPATH', '')}".rstrip(os.pathsep)
-    env["PYTHONUNBUFFERED"] = "1"
+    env['AMENT_PREFIX_PATH'] = f"{prefix}{os.pathsep}{env.get('AMENT_PREFIX_PATH', '')}".rstrip(
+        os.pathsep)
+    env['PYTHONPATH'] = f"{_site_packages(prefix)}{os.pathsep}{env.get('PYTHONPATH', '')}".rstrip(
+        os.pathsep)
+    env['PYTHONUNBUFFERED'] = '1'
     return env
 
 
 def test_install_layout_is_what_ros2_run_expects(installed):
     prefix = installed / PACKAGE
-    marker = prefix / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE
+    marker = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / PACKAGE
     assert marker.is_file()
-    assert (prefix / "share" / PACKAGE / "package.xml").is_file()
-    assert "<name>softfinger_ros</name>" in (prefix / "share" / PACKAGE / "package.xml").read_text()
-    for name in ("softfinger.yaml", "softfinger.rviz", "softfinger.foxglove.json"):
-        assert (prefix / "share" / PACKAGE / "config" / name).is_file(), name
-    for exe in ("solver_node", "stability_node"):
-        path = prefix / "lib" / PACKAGE / exe
+    assert (prefix / 'share' / PACKAGE / 'package.xml').is_file()
+    assert '<name>softfinger_ros</name>' in (prefix / \
+                                             'share' / PACKAGE / 'package.xml').read_text()
+    for name in ('softfinger.yaml', 'softfinger.rviz', 'softfinger.foxglove.json'):
+        assert (prefix / 'share' / PACKAGE / 'config' / name).is_file(), name
+    for exe in ('solver_node', 'stability_node'):
+        path = prefix / 'lib' / PACKAGE / exe
         assert path.is_file() and os.access(path, os.X_OK), path
     # ros2 run resolves the package prefix through the ament index
-    out = subprocess.run([sys.executable, "-c",
-                          "from ament_index_python.packages import get_package_prefix as g;"
+    out = subprocess.run([sys.executable, '-c',
+                          'from ament_index_python.packages import get_package_prefix as g;'
                           "import softfinger_ros; print(g('softfinger_ros')); print(softfinger_ros.__file__)"],
                          env=_env(prefix), cwd=installed, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
@@ -69,20 +77,20 @@ def test_install_layout_is_what_ros2_run_expects(installed):
     assert Path(module).is_relative_to(prefix)          # the installed copy, not the source tree
 
 
-@pytest.mark.parametrize("exe, node_name", [("solver_node", "solver_node"),
-                                            ("stability_node", "stability_node"),
-                                            ("manipulation_node", "manipulation_node"),
-                                            ("gripper_sim", "gripper_sim")])
+@pytest.mark.parametrize('exe, node_name', [('solver_node', 'solver_node'),
+                                            ('stability_node', 'stability_node'),
+                                            ('manipulation_node', 'manipulation_node'),
+                                            ('gripper_sim', 'gripper_sim')])
 def test_installed_executable_starts_and_stops_on_sigint(installed, ros, exe, node_name):
     prefix = installed / PACKAGE
-    config = prefix / "share" / PACKAGE / "config" / "softfinger.yaml"
-    name = f"{node_name}_{os.getpid()}"
-    proc = subprocess.Popen([str(prefix / "lib" / PACKAGE / exe), "--ros-args", "--params-file",
-                             str(config), "-r", f"__node:={name}"],
+    config = prefix / 'share' / PACKAGE / 'config' / 'softfinger.yaml'
+    name = f'{node_name}_{os.getpid()}'
+    proc = subprocess.Popen([str(prefix / 'lib' / PACKAGE / exe), '--ros-args', '--params-file',
+                             str(config), '-r', f'__node:={name}'],
                             env=_env(prefix), cwd=installed, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        probe = ros.node("probe")
+        probe = ros.node('probe')
         up = ros.spin_until(lambda: name in probe.get_node_names() or proc.poll() is not None,
                             timeout=30.0)
         assert up and proc.poll() is None, proc.communicate(timeout=5)
@@ -93,4 +101,66 @@ def test_installed_executable_starts_and_stops_on_sigint(installed, ros, exe, no
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, err
-    assert "Traceback" not in err, err
+    assert 'Traceback' not in err, err
+
+
+LAUNCH_SCRIPT = '''
+import sys
+import launch
+from launch.actions import IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+path, *pairs = sys.argv[1:]
+include = IncludeLaunchDescription(PythonLaunchDescriptionSource(path),
+                                   launch_arguments=[tuple(p.split(':=', 1)) for p in pairs])
+service = launch.LaunchService(argv=[])
+service.include_launch_description(launch.LaunchDescription([include]))
+sys.exit(service.run())
+'''
+
+
+def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_path):
+    """The installed launch file, run by the real launch/launch_ros (skipped without them)."""
+    pytest.importorskip('launch')
+    pytest.importorskip('launch_ros')
+    from rclpy.parameter_client import AsyncParameterClient
+
+    prefix = installed / PACKAGE
+    launch_file = prefix / 'share' / PACKAGE / 'launch' / 'softfinger.launch.py'
+    assert launch_file.is_file()
+    params = tmp_path / 'params.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    object_width: 0.031\n'
+                      '    finger_spacing: 0.071\n')
+    namespace = f'/launched_{os.getpid()}'
+    joints = f'/remapped_joint_states_{os.getpid()}'
+    proc = subprocess.Popen([sys.executable, '-c', LAUNCH_SCRIPT, str(launch_file),
+                             f'namespace:={namespace}', f'params_file:={params}',
+                             f'joint_states:={joints}', 'sim:=true', 'manipulation:=false'],
+                            env=_env(prefix), cwd=installed, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        probe = ros.node('launch_probe')
+        wanted = {f'{namespace}/{n}' for n in ('solver_node', 'stability_node', 'gripper_sim')}
+
+        def names():
+            return {f"{ns.rstrip('/')}/{n}" for n, ns in probe.get_node_names_and_namespaces()}
+
+        def publishers():
+            return {f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                    for i in probe.get_publishers_info_by_topic(joints)}
+        up = ros.spin_until(lambda: (wanted <= names() and f'{namespace}/gripper_sim'
+                                     in publishers()) or proc.poll() is not None, timeout=60.0)
+        assert up and proc.poll() is None, proc.communicate(timeout=5)[0][-3000:]
+        assert f'{namespace}/manipulation_node' not in names()
+        client = AsyncParameterClient(probe, f'{namespace}/solver_node')
+        assert client.wait_for_services(timeout_sec=30.0)
+        future = client.get_parameters(['object_width', 'finger_spacing'])
+        assert ros.spin_until(future.done, timeout=30.0)
+        assert [v.double_value for v in future.result().values] == [0.031, 0.071]
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == 0, out[-3000:]
+    assert 'Traceback' not in out, out[-3000:]

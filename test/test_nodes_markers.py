@@ -1,5 +1,9 @@
-"""solver_node's grasp_markers: DELETEALL before any input, the latest state drawn on the timer,
-the marker_rate / object_height parameters, and the same bytes as the offline process."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+solver_node's grasp_markers: DELETEALL before any input, the latest state drawn on the timer,
+the marker_rate / object_height parameters, and the same bytes as the offline process.
+"""
 import math
 
 import pytest
@@ -7,13 +11,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from visualization_msgs.msg import Marker, MarkerArray
-
 from softfinger_ros.core.grasp_markers import MarkerStyle
 from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes, ns_to_stamp
 from softfinger_ros.nodes.solver_node import SolverNode
-from softfinger_ros.core.paper_parameters import paper_gripper
+from visualization_msgs.msg import Marker, MarkerArray
+
 
 R = math.radians
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -23,7 +27,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 def joint_state(stamp_ns, theta_r, theta_l):
     msg = JointState()
     msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.name = ["right_finger_joint", "left_finger_joint"]
+    msg.name = ['right_finger_joint', 'left_finger_joint']
     msg.position = [float(theta_r), float(theta_l)]
     return msg
 
@@ -31,10 +35,10 @@ def joint_state(stamp_ns, theta_r, theta_l):
 def setup(ros, **overrides):
     solver = ros.add(SolverNode(context=ros.context, parameter_overrides=[
         Parameter(k, value=v) for k, v in overrides.items()]))
-    driver = ros.node("driver")
-    pub = driver.create_publisher(JointState, "joint_states", 10)
+    driver = ros.node('driver')
+    pub = driver.create_publisher(JointState, 'joint_states', 10)
     got = []
-    sub = driver.create_subscription(MarkerArray, "grasp_markers", got.append, LATCHED)
+    sub = driver.create_subscription(MarkerArray, 'grasp_markers', got.append, LATCHED)
     ros.wait_matched(pub, sub, solver.marker_pub, *solver.subscriptions)
     return solver, pub, got
 
@@ -50,13 +54,13 @@ def test_markers_of_the_latest_state_equal_the_offline_bytes(ros):
         angle = R(4.0 + k)
         expected = core.solve(angle, angle)
         pub.publish(joint_state(stamp, angle, angle))
-    assert ros.spin_until(lambda: solver.pipeline.counters["inputs received"] == 10)
+    assert ros.spin_until(lambda: solver.pipeline.counters['inputs received'] == 10)
     assert ros.spin_until(lambda: got[-1].markers[0].header.stamp.nanosec == stamps[-1] % 10**9)
     latest = got[-1]
     assert latest == deserialize_message(grasp_marker_bytes(
-        paper_gripper(), expected, stamps[-1], "gripper_base", MarkerStyle(object_height=0.04)),
+        paper_gripper(), expected, stamps[-1], 'gripper_base', MarkerStyle(object_height=0.04)),
         MarkerArray)
-    cube = {(m.ns, m.id): m for m in latest.markers}["object", 0]
+    cube = {(m.ns, m.id): m for m in latest.markers}['object', 0]
     assert (cube.scale.x, cube.scale.y) == (paper_gripper().object_width, 0.04)
     assert (cube.pose.position.x, cube.pose.position.y) == pytest.approx((expected.x, expected.y),
                                                                          abs=1e-15)
@@ -68,18 +72,18 @@ def test_markers_of_the_latest_state_equal_the_offline_bytes(ros):
 
 def test_marker_rate_zero_is_off_and_a_range_guards_it(ros):
     solver, pub, got = setup(ros)
-    d = solver.describe_parameter("marker_rate")
-    assert d.floating_point_range[0].from_value == 0.0 and "[Hz]" in d.description
-    assert solver.get_parameter("marker_rate").value == 30.0
-    assert not solver.set_parameters([Parameter("marker_rate", value=-1.0)])[0].successful
-    assert not solver.set_parameters([Parameter("object_depth", value=0.0)])[0].successful
+    d = solver.describe_parameter('marker_rate')
+    assert d.floating_point_range[0].from_value == 0.0 and '[Hz]' in d.description
+    assert solver.get_parameter('marker_rate').value == 30.0
+    assert not solver.set_parameters([Parameter('marker_rate', value=-1.0)])[0].successful
+    assert not solver.set_parameters([Parameter('object_depth', value=0.0)])[0].successful
     assert ros.spin_until(lambda: got)
-    assert solver.set_parameters([Parameter("marker_rate", value=0.0)])[0].successful
+    assert solver.set_parameters([Parameter('marker_rate', value=0.0)])[0].successful
     count = len(got)
     pub.publish(joint_state(1, R(8), R(8)))
-    assert ros.spin_until(lambda: solver.pipeline.counters["inputs received"] == 1)
+    assert ros.spin_until(lambda: solver.pipeline.counters['inputs received'] == 1)
     ros.spin_until(lambda: len(got) > count, timeout=0.5)
     assert len(got) == count
-    assert solver.set_parameters([Parameter("marker_rate", value=50.0)])[0].successful
+    assert solver.set_parameters([Parameter('marker_rate', value=50.0)])[0].successful
     assert ros.spin_until(lambda: len(got) > count)
     assert len(got[-1].markers) == 7 and got[-1].markers[0].header.stamp.nanosec == 1

@@ -1,5 +1,9 @@
-"""Parameters: the shipped YAML loads into both nodes, invalid values are rejected with a reason,
-valid changes take effect atomically."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Parameters: the shipped YAML loads into both nodes, invalid values are rejected with a reason,
+valid changes take effect atomically.
+"""
 import math
 from pathlib import Path
 
@@ -7,70 +11,70 @@ import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-
 from softfinger_ros.core import paper_parameters
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.gripper import QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
-from softfinger_ros.core.paper_parameters import paper_gripper
-from test_nodes_solver import Recorder, joint_state
+from test_nodes_solver import joint_state, Recorder
 
-YAML = Path(__file__).resolve().parents[1] / "config" / "softfinger.yaml"
+
+YAML = Path(__file__).resolve().parents[1] / 'config' / 'softfinger.yaml'
 R = math.radians
 
 
 def test_shipped_yaml_loads_the_papers_values_into_both_nodes(ros_factory):
-    ros = ros_factory(["--ros-args", "--params-file", str(YAML)])
+    ros = ros_factory(['--ros-args', '--params-file', str(YAML)])
     solver = ros.add(SolverNode(context=ros.context))
     stability = ros.add(StabilityNode(context=ros.context))
     for node in (solver, stability):
         got = {n: node.get_parameter(n).value for n in
-               ("young_modulus", "fingertip_radius", "finger_length", "finger_spacing",
-                "object_width", "right_joint", "left_joint", "right_sign", "left_sign")}
-        assert got == {"young_modulus": paper_parameters.PAPER_YOUNG_MODULUS,
-                       "fingertip_radius": paper_parameters.PAPER_FINGERTIP_RADIUS,
-                       "finger_length": paper_parameters.PAPER_FINGER_LENGTH,
-                       "finger_spacing": pytest.approx(paper_parameters.DEFAULT_FINGER_SPACING),
-                       "object_width": paper_parameters.DEFAULT_OBJECT_WIDTH,
-                       "right_joint": "right_finger_joint", "left_joint": "left_finger_joint",
-                       "right_sign": 1, "left_sign": 1}
+               ('young_modulus', 'fingertip_radius', 'finger_length', 'finger_spacing',
+                'object_width', 'right_joint', 'left_joint', 'right_sign', 'left_sign')}
+        assert got == {'young_modulus': paper_parameters.PAPER_YOUNG_MODULUS,
+                       'fingertip_radius': paper_parameters.PAPER_FINGERTIP_RADIUS,
+                       'finger_length': paper_parameters.PAPER_FINGER_LENGTH,
+                       'finger_spacing': pytest.approx(paper_parameters.DEFAULT_FINGER_SPACING),
+                       'object_width': paper_parameters.DEFAULT_OBJECT_WIDTH,
+                       'right_joint': 'right_finger_joint', 'left_joint': 'left_finger_joint',
+                       'right_sign': 1, 'left_sign': 1}
     assert solver.pipeline.gripper.fingertip == paper_gripper().fingertip
     assert solver.pipeline.gripper.object_offset == paper_gripper().object_offset
-    assert solver.get_parameter("frame_id").value == "gripper_base"
-    assert stability.get_parameter("publish_rate").value == 1.0
-    assert stability.get_parameter("stale_timeout").value == 3.0
+    assert solver.get_parameter('frame_id').value == 'gripper_base'
+    assert stability.get_parameter('publish_rate').value == 1.0
+    assert stability.get_parameter('stale_timeout').value == 3.0
 
 
 def edited_yaml(tmp_path, *replacements):
-    """The shipped YAML with each (old, new) text replaced; every old text must be there."""
+    """Return the shipped YAML with each (old, new) text replaced; every old text must be there."""
     text = YAML.read_text()
     for old, new in replacements:
         assert old in text, old
         text = text.replace(old, new)
-    path = tmp_path / "edited.yaml"
+    path = tmp_path / 'edited.yaml'
     path.write_text(text)
-    return ["--ros-args", "--params-file", str(path)]
+    return ['--ros-args', '--params-file', str(path)]
 
 
 def test_node_sections_of_the_shipped_yaml_apply_in_a_namespace(ros_factory, tmp_path):
-    ros = ros_factory(edited_yaml(tmp_path, ("frame_id: gripper_base", "frame_id: left_hand_base"),
-                                  ("publish_rate: 1.0", "publish_rate: 4.0")))
-    solver = ros.add(SolverNode(context=ros.context, namespace="/gripper"))
-    stability = ros.add(StabilityNode(context=ros.context, namespace="/gripper"))
-    assert solver.get_fully_qualified_name() == "/gripper/solver_node"
-    assert solver.pipeline.frame_id == "left_hand_base"
-    assert stability.get_parameter("publish_rate").value == 4.0
+    ros = ros_factory(edited_yaml(tmp_path, ('frame_id: gripper_base', 'frame_id: left_hand_base'),
+                                  ('publish_rate: 1.0', 'publish_rate: 4.0')))
+    solver = ros.add(SolverNode(context=ros.context, namespace='/gripper'))
+    stability = ros.add(StabilityNode(context=ros.context, namespace='/gripper'))
+    assert solver.get_fully_qualified_name() == '/gripper/solver_node'
+    assert solver.pipeline.frame_id == 'left_hand_base'
+    assert stability.get_parameter('publish_rate').value == 4.0
 
 
 def test_a_yaml_file_with_other_values_takes_effect(ros_factory, tmp_path):
-    ros = ros_factory(edited_yaml(tmp_path, ("young_modulus: 304000.0", "young_modulus: 500000.0"),
-                                  ("frame_id: gripper_base", "frame_id: left_hand_base")))
+    ros = ros_factory(edited_yaml(tmp_path, ('young_modulus: 304000.0', 'young_modulus: 500000.0'),
+                                  ('frame_id: gripper_base', 'frame_id: left_hand_base')))
     solver = ros.add(SolverNode(context=ros.context))
     assert solver.pipeline.gripper.fingertip.young_modulus == 500000.0
-    assert solver.pipeline.frame_id == "left_hand_base"
+    assert solver.pipeline.frame_id == 'left_hand_base'
 
 
 def test_descriptors_have_units_and_ranges(ros):
@@ -79,22 +83,22 @@ def test_descriptors_have_units_and_ranges(ros):
         d = solver.describe_parameter(spec.name)
         assert d.description
         if d.type == ParameterType.PARAMETER_DOUBLE:
-            assert "[" in d.description and "]" in d.description, spec.name
-    e = solver.describe_parameter("young_modulus")
+            assert '[' in d.description and ']' in d.description, spec.name
+    e = solver.describe_parameter('young_modulus')
     assert e.floating_point_range[0].from_value > 0
-    assert solver.describe_parameter("right_sign").integer_range[0].step == 2
-    assert solver.describe_parameter("input_queue_depth").read_only
+    assert solver.describe_parameter('right_sign').integer_range[0].step == 2
+    assert solver.describe_parameter('input_queue_depth').read_only
 
 
-@pytest.mark.parametrize("param, reason", [
-    (Parameter("young_modulus", value=-5.0), ""),                  # range of the descriptor
-    (Parameter("fingertip_radius", value=0.0), ""),
-    (Parameter("right_sign", value=0), ""),
-    (Parameter("object_offset", value=[0.0, 0.0, 1.0]), "2 elements"),
-    (Parameter("left_joint", value="right_finger_joint"), "both"),
-    (Parameter("right_joint", value=""), "empty"),
-    (Parameter("frame_id", value=""), "frame_id"),
-    (Parameter("finger_length", value="long"), ""),                  # wrong type
+@pytest.mark.parametrize('param, reason', [
+    (Parameter('young_modulus', value=-5.0), ''),                  # range of the descriptor
+    (Parameter('fingertip_radius', value=0.0), ''),
+    (Parameter('right_sign', value=0), ''),
+    (Parameter('object_offset', value=[0.0, 0.0, 1.0]), '2 elements'),
+    (Parameter('left_joint', value='right_finger_joint'), 'both'),
+    (Parameter('right_joint', value=''), 'empty'),
+    (Parameter('frame_id', value=''), 'frame_id'),
+    (Parameter('finger_length', value='long'), ''),                  # wrong type
 ])
 def test_invalid_value_is_rejected_with_a_reason(ros, param, reason):
     solver = ros.add(SolverNode(context=ros.context))
@@ -110,15 +114,15 @@ def test_invalid_value_is_rejected_with_a_reason(ros, param, reason):
 
 def test_stability_node_rejects_invalid_values_too(ros):
     stability = ros.add(StabilityNode(context=ros.context))
-    result = stability.set_parameters([Parameter("object_offset", value=[1.0])])[0]
-    assert not result.successful and "2 elements" in result.reason
-    assert not stability.set_parameters([Parameter("publish_rate", value=0.0)])[0].successful
+    result = stability.set_parameters([Parameter('object_offset', value=[1.0])])[0]
+    assert not result.successful and '2 elements' in result.reason
+    assert not stability.set_parameters([Parameter('publish_rate', value=0.0)])[0].successful
 
 
 def test_valid_change_takes_effect_and_restarts_tracking(ros):
     solver = ros.add(SolverNode(context=ros.context))
-    driver = ros.node("driver")
-    pub = driver.create_publisher(JointState, "joint_states", 10)
+    driver = ros.node('driver')
+    pub = driver.create_publisher(JointState, 'joint_states', 10)
     rec = Recorder(driver)
     ros.wait_matched(pub, *rec.subs, solver.pose_pub, solver.disp_pub, *solver.subscriptions)
     angles = (R(9.0), R(7.0))
@@ -127,9 +131,9 @@ def test_valid_change_takes_effect_and_restarts_tracking(ros):
     assert solver.pipeline.solver.tracked_theta_obj is not None
 
     # two parameters changed together, applied atomically
-    result = solver.set_parameters_atomically([Parameter("object_width", value=0.028),
-                                               Parameter("young_modulus", value=0.6e6),
-                                               Parameter("object_offset", value=[-0.014, 0.001])])
+    result = solver.set_parameters_atomically([Parameter('object_width', value=0.028),
+                                               Parameter('young_modulus', value=0.6e6),
+                                               Parameter('object_offset', value=[-0.014, 0.001])])
     assert result.successful, result.reason
     assert solver.pipeline.solver.tracked_theta_obj is None      # tracking restarts cleanly
     gripper = TwoFingerGripper(HemisphericalFingertip(paper_parameters.PAPER_FINGERTIP_RADIUS, 0.6e6),
@@ -145,18 +149,18 @@ def test_valid_change_takes_effect_and_restarts_tracking(ros):
                                                                          rel=1e-12)
     assert list(disp.effort) == pytest.approx([expected.force_r, expected.force_l], rel=1e-12)
     assert disp.effort[0] != pytest.approx(old.force_r, rel=1e-3)   # the change did something
-    assert solver.pipeline.counters["inputs received"] == 2          # counters survive
+    assert solver.pipeline.counters['inputs received'] == 2          # counters survive
 
 
 def test_an_empty_frame_id_in_the_startup_parameters_fails_loudly(ros):
-    with pytest.raises(ValueError, match="frame_id"):
-        SolverNode(context=ros.context, parameter_overrides=[Parameter("frame_id", value="")])
+    with pytest.raises(ValueError, match='frame_id'):
+        SolverNode(context=ros.context, parameter_overrides=[Parameter('frame_id', value='')])
 
 
 def test_a_change_outside_the_model_keeps_the_tracked_minimum(ros):
     solver = ros.add(SolverNode(context=ros.context))
-    driver = ros.node("driver")
-    pub = driver.create_publisher(JointState, "joint_states", 10)
+    driver = ros.node('driver')
+    pub = driver.create_publisher(JointState, 'joint_states', 10)
     rec = Recorder(driver)
     ros.wait_matched(pub, *rec.subs, solver.pose_pub, *solver.subscriptions)
     pub.publish(joint_state(1, R(9.0), R(7.0)))
@@ -164,11 +168,11 @@ def test_a_change_outside_the_model_keeps_the_tracked_minimum(ros):
     solver_before = solver.pipeline.solver
     tracked = solver_before.tracked_theta_obj
     assert tracked is not None
-    result = solver.set_parameters_atomically([Parameter("status_period", value=0.5),
-                                               Parameter("hardware_id", value="other_gripper"),
-                                               Parameter("frame_id", value="other_base")])
+    result = solver.set_parameters_atomically([Parameter('status_period', value=0.5),
+                                               Parameter('hardware_id', value='other_gripper'),
+                                               Parameter('frame_id', value='other_base')])
     assert result.successful, result.reason
     assert solver.pipeline.solver is solver_before and solver_before.tracked_theta_obj == tracked
     pub.publish(joint_state(2, R(9.5), R(7.0)))
     assert ros.spin_until(lambda: len(rec.poses) == 2)
-    assert rec.poses[1].header.frame_id == "other_base"
+    assert rec.poses[1].header.frame_id == 'other_base'

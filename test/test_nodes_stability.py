@@ -1,23 +1,27 @@
-"""stability_node: REP-107 statuses, levels, STALE after the timeout, values equal to the core's
-Hessian for the state the solver published; the task plug-in mechanism."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+stability_node: REP-107 statuses, levels, STALE after the timeout, values equal to the core's
+Hessian for the state the solver published; the task plug-in mechanism.
+"""
 import math
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
-
 from softfinger_ros.core.energy_well import energy_well
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, StatusCheck,
-                                              StatusReporter, EvaluationContext, CheckReport)
-from softfinger_ros.nodes.solver_node import SolverNode
-from softfinger_ros.nodes.stability_node import StabilityNode
-from softfinger_ros.logic.solver_statuses import EnergyWellThresholds, energy_well_status
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.swing import swing_sequence
+from softfinger_ros.logic.solver_statuses import energy_well_status, EnergyWellThresholds
+from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext, OK,
+                                                   STALE, StatusCheck, StatusReporter, WARN)
+from softfinger_ros.nodes.solver_node import SolverNode
+from softfinger_ros.nodes.stability_node import StabilityNode
 from test_nodes_bad_input import Rig
 from test_nodes_solver import joint_state
+
 
 R = math.radians
 
@@ -36,59 +40,62 @@ def test_status_names_levels_hardware_id_and_hessian_values(ros):
         rig.send(joint_state(10**9 + i * 20_000_000, seq.theta_r[i], seq.theta_l[i]))
     assert state.status is GraspStatus.OK and state.d_l > state.d_r
     stamp = 10**9 + k * 20_000_000
-    rig.wait_status("energy well", lambda s, v: v.get("state stamp [s]") == f"{stamp // 10**9}.{stamp % 10**9:09d}")
+    rig.wait_status('energy well', lambda s, v: v.get(
+        'state stamp [s]') == f'{stamp // 10**9}.{stamp % 10**9:09d}')
 
     array = rig.diagnostics[-1]
     names = [s.name for s in array.status]
-    assert names[:2] == ["stability_node: energy well", "stability_node: solver"]
+    assert names[:2] == ['stability_node: energy well', 'stability_node: solver']
     for s in array.status:
-        assert isinstance(s.level, bytes) and s.hardware_id == "softfinger_gripper"
+        assert isinstance(s.level, bytes) and s.hardware_id == 'softfinger_gripper'
         assert all(isinstance(kv.value, str) for kv in s.values)
-    well_status = rig.status("energy well")
-    assert well_status.level == OK and well_status.message == "stable local minimum"
-    v = rig.values("energy well")
+    well_status = rig.status('energy well')
+    assert well_status.level == OK and well_status.message == 'stable local minimum'
+    v = rig.values('energy well')
     h = paper_gripper().energy_hessian(state)
-    assert _floats(v, "hessian d_r d_r [N/m]", "hessian d_r theta_obj [N/rad]",
-                   "hessian theta_obj theta_obj [N m/rad^2]") == pytest.approx(
+    assert _floats(v, 'hessian d_r d_r [N/m]', 'hessian d_r theta_obj [N/rad]',
+                   'hessian theta_obj theta_obj [N m/rad^2]') == pytest.approx(
         [h[0, 0], h[0, 1], h[1, 1]], rel=1e-9)
-    assert _floats(v, "hessian eigenvalue min [SI]", "hessian eigenvalue max [SI]") == pytest.approx(
+    assert _floats(v, 'hessian eigenvalue min [SI]', 'hessian eigenvalue max [SI]') == pytest.approx(
         list(np.linalg.eigvalsh(h)), rel=1e-9)
-    assert float(v["rotational stiffness [N m/rad]"]) == pytest.approx(state.rotational_stiffness,
+    assert float(v['rotational stiffness [N m/rad]']) == pytest.approx(state.rotational_stiffness,
                                                                        rel=1e-9)
-    assert float(v["normal stiffness [N/m]"]) == pytest.approx(h[0, 0], rel=1e-9)
+    assert float(v['normal stiffness [N/m]']) == pytest.approx(h[0, 0], rel=1e-9)
     depth, tilt = paper_gripper().fingertip.validity_margin(
         np.array([state.d_r, state.d_l]),
         np.array([state.theta_obj - state.theta_r, state.theta_obj + state.theta_l]))
-    assert _floats(v, "depth margin right [m]", "depth margin left [m]") == pytest.approx(list(depth))
-    assert _floats(v, "tilt margin right [rad]", "tilt margin left [rad]") == pytest.approx(list(tilt))
-    assert v["minimum exists"] == "true"
-    assert float(v["energy [J]"]) == pytest.approx(state.energy, rel=1e-9)
-    assert "evaluation time [ms]" in v
+    assert _floats(v, 'depth margin right [m]',
+                   'depth margin left [m]') == pytest.approx(list(depth))
+    assert _floats(v, 'tilt margin right [rad]',
+                   'tilt margin left [rad]') == pytest.approx(list(tilt))
+    assert v['minimum exists'] == 'true'
+    assert float(v['energy [J]']) == pytest.approx(state.energy, rel=1e-9)
+    assert 'evaluation time [ms]' in v
     # counters follow with the solver_status heartbeat (status_period)
-    rig.wait_status("energy well", lambda s, v: v.get("solver inputs received") == str(k + 1))
-    v = rig.values("energy well")
-    assert float(v["hessian d_r d_r [N/m]"]) == pytest.approx(h[0, 0], rel=1e-9)
-    assert "evaluation time [ms]" in v
-    solver_values = rig.values("solver")
-    assert solver_values["model matches solver"] == "true"
-    assert solver_values["inputs received"] == str(k + 1)
+    rig.wait_status('energy well', lambda s, v: v.get('solver inputs received') == str(k + 1))
+    v = rig.values('energy well')
+    assert float(v['hessian d_r d_r [N/m]']) == pytest.approx(h[0, 0], rel=1e-9)
+    assert 'evaluation time [ms]' in v
+    solver_values = rig.values('solver')
+    assert solver_values['model matches solver'] == 'true'
+    assert solver_values['inputs received'] == str(k + 1)
 
 
 def test_stale_before_data_and_after_the_timeout(ros):
     solver = ros.add(SolverNode(context=ros.context))
     stability = ros.add(StabilityNode(context=ros.context, parameter_overrides=[
-        Parameter("publish_rate", value=20.0), Parameter("stale_timeout", value=0.5)]))
-    driver = ros.node("driver")
+        Parameter('publish_rate', value=20.0), Parameter('stale_timeout', value=0.5)]))
+    driver = ros.node('driver')
     from sensor_msgs.msg import JointState
-    pub = driver.create_publisher(JointState, "joint_states", 10)
+    pub = driver.create_publisher(JointState, 'joint_states', 10)
     diags = []
-    sub = driver.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 50)
+    sub = driver.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 50)
     ros.wait_matched(pub, sub, solver.disp_pub, *stability.subscriptions, *solver.subscriptions)
 
     def status(task):
         for a in reversed(diags):
             for s in a.status:
-                if s.name == f"stability_node: {task}":
+                if s.name == f'stability_node: {task}':
                     return s
         return None
 
@@ -96,67 +103,69 @@ def test_stale_before_data_and_after_the_timeout(ros):
         s = status(task)
         return None if s is None else s.level
 
-    assert ros.spin_until(lambda: level("energy well") is not None)
-    assert level("energy well") == STALE              # nothing solved yet
-    assert status("energy well").message == "no solver output yet"
+    assert ros.spin_until(lambda: level('energy well') is not None)
+    assert level('energy well') == STALE              # nothing solved yet
+    assert status('energy well').message == 'no solver output yet'
     pub.publish(joint_state(1, R(10.0), R(10.0)))
-    assert ros.spin_until(lambda: level("energy well") == OK and level("solver") == OK)
+    assert ros.spin_until(lambda: level('energy well') == OK and level('solver') == OK)
     # the driver stops: after stale_timeout both statuses go STALE
-    assert ros.spin_until(lambda: level("energy well") == STALE and level("solver") == STALE,
+    assert ros.spin_until(lambda: level('energy well') == STALE and level('solver') == STALE,
                           timeout=5.0)
-    assert status("energy well").message.startswith("no solver output for ")
+    assert status('energy well').message.startswith('no solver output for ')
     pub.publish(joint_state(2, R(10.0), R(10.0)))
-    assert ros.spin_until(lambda: level("energy well") == OK)
+    assert ros.spin_until(lambda: level('energy well') == OK)
 
 
 def test_model_mismatch_between_nodes_is_an_error(ros):
     solver = ros.add(SolverNode(context=ros.context, parameter_overrides=[
-        Parameter("young_modulus", value=0.5e6)]))
+        Parameter('young_modulus', value=0.5e6)]))
     stability = ros.add(StabilityNode(context=ros.context, parameter_overrides=[
-        Parameter("publish_rate", value=20.0), Parameter("stale_timeout", value=60.0)]))
-    driver = ros.node("driver")
+        Parameter('publish_rate', value=20.0), Parameter('stale_timeout', value=60.0)]))
+    driver = ros.node('driver')
     diags = []
-    sub = driver.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 50)
+    sub = driver.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 50)
     from sensor_msgs.msg import JointState
-    pub = driver.create_publisher(JointState, "joint_states", 10)
+    pub = driver.create_publisher(JointState, 'joint_states', 10)
     ros.wait_matched(sub, pub, solver.status_pub, *stability.subscriptions, *solver.subscriptions)
     pub.publish(joint_state(1, R(10.0), R(10.0)))
 
     def solver_status():
         for a in reversed(diags):
             for s in a.status:
-                if s.name == "stability_node: solver":
+                if s.name == 'stability_node: solver':
                     return s
-    assert ros.spin_until(lambda: solver_status() is not None and solver_status().level == ERROR), (solver_status(), len(diags))
-    assert "different model" in solver_status().message
+    assert ros.spin_until(lambda: solver_status() is not None and solver_status(
+    ).level == ERROR), (solver_status(), len(diags))
+    assert 'different model' in solver_status().message
     # fixing the stability node's parameter clears it (no STALE either: stale_timeout is long)
-    assert stability.set_parameters([Parameter("young_modulus", value=0.5e6)])[0].successful
+    assert stability.set_parameters([Parameter('young_modulus', value=0.5e6)])[0].successful
     assert ros.spin_until(lambda: solver_status().level == OK), solver_status()
-    assert {kv.key: kv.value for kv in solver_status().values}["model matches solver"] == "true"
+    assert {kv.key: kv.value for kv in solver_status().values}['model matches solver'] == 'true'
 
 
 def test_energy_well_levels_node_free():
     g = paper_gripper()
     s = QuasiStaticSolver(g)
     ok = s.solve(R(10.0), R(10.0))
-    status = energy_well_status(g, ok, {"no contact": 2}, EnergyWellThresholds(),
-                                "stability_node: energy well", "hw")
-    assert isinstance(status, DiagnosticStatus) and status.level == OK and status.hardware_id == "hw"
-    assert {kv.key: kv.value for kv in status.values}["solver no contact"] == "2"
+    status = energy_well_status(g, ok, {'no contact': 2}, EnergyWellThresholds(),
+                                'stability_node: energy well', 'hw')
+    assert isinstance(
+        status, DiagnosticStatus) and status.level == OK and status.hardware_id == 'hw'
+    assert {kv.key: kv.value for kv in status.values}['solver no contact'] == '2'
     # tighter thresholds: the same state is close to the validity limit -> WARN
     strict = EnergyWellThresholds(depth_margin_ratio=0.99)
-    assert energy_well_status(g, ok, None, strict, "n", "hw").level == WARN
+    assert energy_well_status(g, ok, None, strict, 'n', 'hw').level == WARN
     assert energy_well_status(g, ok, None, EnergyWellThresholds(rotational_stiffness=1e3),
-                              "n", "hw").level == WARN
+                              'n', 'hw').level == WARN
     s.reset()
     ood = s.solve(R(20.0), R(20.0))
     assert ood.status is GraspStatus.OUT_OF_DOMAIN
-    out = energy_well_status(g, ood, None, EnergyWellThresholds(), "n", "hw")
+    out = energy_well_status(g, ood, None, EnergyWellThresholds(), 'n', 'hw')
     assert out.level == ERROR
     values = {kv.key: kv.value for kv in out.values}
-    assert float(values["hessian d_r d_r [N/m]"]) == pytest.approx(g.energy_hessian(ood)[0, 0])
+    assert float(values['hessian d_r d_r [N/m]']) == pytest.approx(g.energy_hessian(ood)[0, 0])
     assert energy_well(g, ood).within_domain is False
-    assert energy_well_status(g, None, None, EnergyWellThresholds(), "n", "hw").level == STALE
+    assert energy_well_status(g, None, None, EnergyWellThresholds(), 'n', 'hw').level == STALE
 
 
 def test_task_plugins_rate_limit_timing_and_isolation():
@@ -165,33 +174,33 @@ def test_task_plugins_rate_limit_timing_and_isolation():
 
     def heavy(ctx):
         calls.append(now[0])
-        return CheckReport(WARN, "heavy").add("value [m]", 0.5)
+        return CheckReport(WARN, 'heavy').add('value [m]', 0.5)
 
     def broken(ctx):
-        raise RuntimeError("boom")
+        raise RuntimeError('boom')
 
-    updater = StatusReporter("stability_node", "hw", clock=lambda: now[0])
-    updater.add(StatusCheck("heavy", heavy, min_period=1.0))
-    updater.add(StatusCheck("broken", broken))
-    updater.add(StatusCheck("independent", lambda ctx: CheckReport(OK, "fine"), needs_state=False))
+    updater = StatusReporter('stability_node', 'hw', clock=lambda: now[0])
+    updater.add(StatusCheck('heavy', heavy, min_period=1.0))
+    updater.add(StatusCheck('broken', broken))
+    updater.add(StatusCheck('independent', lambda ctx: CheckReport(OK, 'fine'), needs_state=False))
     with pytest.raises(ValueError):
-        updater.add(StatusCheck("heavy", heavy))
+        updater.add(StatusCheck('heavy', heavy))
     ctx = EvaluationContext(gripper=paper_gripper())
     for t in (0.0, 0.3, 0.6, 1.0, 1.5, 2.1):
         now[0] = t
         statuses = updater.evaluate(ctx)
     assert calls == [0.0, 1.0, 2.1]                     # at most once per min_period
     by_name = {s.name: s for s in statuses}
-    assert set(by_name) == {"stability_node: heavy", "stability_node: broken",
-                            "stability_node: independent"}
-    heavy_values = {kv.key: kv.value for kv in by_name["stability_node: heavy"].values}
-    assert heavy_values["value [m]"] == "0.5" and "evaluation time [ms]" in heavy_values
-    assert by_name["stability_node: broken"].level == ERROR
-    assert "boom" in by_name["stability_node: broken"].message
+    assert set(by_name) == {'stability_node: heavy', 'stability_node: broken',
+                            'stability_node: independent'}
+    heavy_values = {kv.key: kv.value for kv in by_name['stability_node: heavy'].values}
+    assert heavy_values['value [m]'] == '0.5' and 'evaluation time [ms]' in heavy_values
+    assert by_name['stability_node: broken'].level == ERROR
+    assert 'boom' in by_name['stability_node: broken'].message
     ctx.stale, ctx.silence = True, 9.0
     statuses = {s.name: s for s in updater.evaluate(ctx)}
-    assert statuses["stability_node: heavy"].level == STALE
-    assert statuses["stability_node: independent"].level == OK
+    assert statuses['stability_node: heavy'].level == STALE
+    assert statuses['stability_node: independent'].level == OK
 
 
 def test_joiner_rebuilds_the_published_state_in_any_arrival_order():
@@ -203,11 +212,12 @@ def test_joiner_rebuilds_the_published_state_in_any_arrival_order():
     a = core.solve(R(12.0), R(4.0))
     b = core.solve(R(14.0), R(2.0))
     joiner = StateJoiner(JointMapping())
-    pose_a, disp_a, _ = solver_outputs(a, ns_to_stamp(10), "gripper_base")
-    pose_b, disp_b, _ = solver_outputs(b, ns_to_stamp(20), "gripper_base")
+    pose_a, disp_a, _ = solver_outputs(a, ns_to_stamp(10), 'gripper_base')
+    pose_b, disp_b, _ = solver_outputs(b, ns_to_stamp(20), 'gripper_base')
     assert joiner.add_pose(pose_b) is None
     assert joiner.add_displacements(disp_a) is None
-    assert joiner.add_joint_state(joint_state(20, R(14.0), R(2.0))) is None   # b lacks displacements
+    assert joiner.add_joint_state(joint_state(20, R(14.0), R(2.0))
+                                  ) is None   # b lacks displacements
     assert joiner.add_joint_state(joint_state(10, R(12.0), R(4.0))) is None   # a lacks its pose
     done = joiner.add_pose(pose_a)
     assert done is not None and done.stamp_ns == 10
@@ -219,21 +229,24 @@ def test_joiner_rebuilds_the_published_state_in_any_arrival_order():
     assert joiner.add_displacements(disp_b).stamp_ns == 20 and joiner.latest.stamp_ns == 20
     # no contact: zero displacements complete without a pose
     open_state = core.solve(0.0, R(-3.0))
-    _, disp_open, _ = solver_outputs(open_state, ns_to_stamp(30), "gripper_base")
+    _, disp_open, _ = solver_outputs(open_state, ns_to_stamp(30), 'gripper_base')
     joiner.add_displacements(disp_open)
-    assert joiner.add_joint_state(joint_state(30, 0.0, R(-3.0))).state(g).status is GraspStatus.NO_CONTACT
+    assert joiner.add_joint_state(joint_state(30, 0.0, R(-3.0))
+                                  ).state(g).status is GraspStatus.NO_CONTACT
 
 
 def test_a_change_outside_the_model_keeps_the_joined_state(ros):
-    """A threshold or rate change re-evaluates the state already joined; a model change drops it."""
+    """
+    A threshold or rate change re-evaluates the state already joined; a model change drops it.
+    """
     rig = Rig(ros)
     rig.send_good(10**9)
-    rig.wait_status("energy well", lambda s, v: s.level == OK)
+    rig.wait_status('energy well', lambda s, v: s.level == OK)
     assert rig.stability.joiner.latest is not None
-    assert rig.stability.set_parameters([Parameter("publish_rate", value=25.0),
-                                         Parameter("warn_depth_margin_ratio", value=0.99)])[0].successful
+    assert rig.stability.set_parameters([Parameter('publish_rate', value=25.0),
+                                         Parameter('warn_depth_margin_ratio', value=0.99)])[0].successful
     assert rig.stability.joiner.latest is not None
-    rig.wait_status("energy well", lambda s, v: s.level == WARN and "compressed" in s.message
-                    and v.get("state stamp [s]") == "1.000000000")
-    assert rig.stability.set_parameters([Parameter("finger_length", value=0.052)])[0].successful
+    rig.wait_status('energy well', lambda s, v: s.level == WARN and 'compressed' in s.message
+                    and v.get('state stamp [s]') == '1.000000000')
+    assert rig.stability.set_parameters([Parameter('finger_length', value=0.052)])[0].successful
     assert rig.stability.joiner.latest is None

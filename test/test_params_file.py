@@ -1,117 +1,123 @@
-"""`softfinger process --params-file` applies exactly the nodes' validation (issue 10, item 15):
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+`softfinger process --params-file` applies exactly the nodes' validation (issue 10, item 15):
 every hostile params file is refused in one line by both the offline processing and the node
-(or accepted by both), and nothing hangs, recurses or crashes."""
+(or accepted by both), and nothing hangs, recurses or crashes.
+"""
 from pathlib import Path
 
 import pytest
-
-from softfinger_ros.tools.process import load_parameters
-from softfinger_ros.tools.cli import main
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.params_file import MAX_BYTES, read_params_file
 from softfinger_ros.nodes.runtime import START_UP_ERRORS
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
+from softfinger_ros.tools.cli import main
+from softfinger_ros.tools.process import load_parameters
+
 
 ROOT = Path(__file__).resolve().parents[1]
-BUNDLED = ROOT / "bags" / "swing_sequence.mcap"
-HEAD = "/**:\n  ros__parameters:\n"
+BUNDLED = ROOT / 'bags' / 'swing_sequence.mcap'
+HEAD = '/**:\n  ros__parameters:\n'
 
 
 def _laughs(levels=9):
     lines = ['    l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
     for i in range(1, levels):
-        lines.append(f"    l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]")
-    return HEAD + "\n".join(lines) + f"\n    hardware_id: *l{levels - 1}\n"
+        lines.append(f'    l{i}: &l{i} [' + ', '.join([f'*l{i - 1}'] * 9) + ']')
+    return HEAD + '\n'.join(lines) + f'\n    hardware_id: *l{levels - 1}\n'
 
 
 def _param(text):
-    return HEAD + "".join(f"    {line}\n" for line in text.split("\n"))
+    return HEAD + ''.join(f'    {line}\n' for line in text.split('\n'))
 
 
 SOLVER, STABILITY, BOTH = (SolverNode,), (StabilityNode,), (SolverNode, StabilityNode)
 REFUSED = [   # (params file, nodes that read the parameter, what the one-line error names)
-    (_param("young_modulus: 304000"), BOTH, "young_modulus must be a double"),      # an int
-    (_param("young_modulus: true"), BOTH, "young_modulus must be a double"),        # a bool
-    (_param("young_modulus: 1.0e15"), BOTH, "young_modulus must be in"),    # a double for rcl
-    (_param("young_modulus: 1e15"), BOTH, "young_modulus must be in"),
-    (_param("right_sign: 1.5"), BOTH, "right_sign must be an integer"),
-    (_param("right_sign: true"), BOTH, "right_sign must be an integer"),
-    (_param("frame_id: ''"), SOLVER, "frame_id must not be empty"),
-    (_param("frame_id: 12"), SOLVER, "frame_id must be a string"),
-    (_param("hardware_id: [a, b]"), BOTH, "hardware_id must be a string"),
-    (_param("young_modulus: null"), BOTH, "young_modulus must be a double"),
-    (_param("finger_length: [0.05]"), BOTH, "finger_length must be a double"),
-    (_param("object_offset: [0.0, 0]"), BOTH, "object_offset must be a list of doubles"),
-    (_param("object_offset: [1.797e308, -1.797e308]"), BOTH, "object_offset"),
-    (_param("publish_rate: 0.0"), STABILITY, "publish_rate must be in"),
-    (_param("publish_rate: -1.0"), STABILITY, "publish_rate must be in"),
-    (_param("publish_rate: 1.0e-320"), STABILITY, "publish_rate must be in"),
-    (_param("status_period: 0.0"), SOLVER, "status_period must be in"),
-    (_param("status_period: -1.0"), SOLVER, "status_period must be in"),
-    (_param("tangential_segments: 200"), STABILITY, "tangential_segments must be in"),
-    (_param("moment_segments: 200"), STABILITY, "moment_segments must be in"),
-    (_param("min_angle: 1.0\nmax_angle: 0.5"), BOTH, "min_angle"),
-    ("/**:\n  ros__parameters:\n    - young_modulus\n", BOTH, "ros__parameters must be a map"),
-    ("/**:\n  ros__parameters:\n", BOTH, "ros__parameters must be a map"),
-    ("/**: 3\n", BOTH, "must be a map"),
-    ("- 1\n", BOTH, "not a ROS 2 params file"),
-    (_param("x: &a 1.0\ny: *a"), BOTH, "aliases are not supported"),
-    (_laughs(), BOTH, "aliases are not supported"),                  # a billion laughs
-    (_param("frame_id: " + "[" * 1500 + "]" * 1500), SOLVER, "nested deeper than"),
+    (_param('young_modulus: 304000'), BOTH, 'young_modulus must be a double'),      # an int
+    (_param('young_modulus: true'), BOTH, 'young_modulus must be a double'),        # a bool
+    (_param('young_modulus: 1.0e15'), BOTH, 'young_modulus must be in'),    # a double for rcl
+    (_param('young_modulus: 1e15'), BOTH, 'young_modulus must be in'),
+    (_param('right_sign: 1.5'), BOTH, 'right_sign must be an integer'),
+    (_param('right_sign: true'), BOTH, 'right_sign must be an integer'),
+    (_param("frame_id: ''"), SOLVER, 'frame_id must not be empty'),
+    (_param('frame_id: 12'), SOLVER, 'frame_id must be a string'),
+    (_param('hardware_id: [a, b]'), BOTH, 'hardware_id must be a string'),
+    (_param('young_modulus: null'), BOTH, 'young_modulus must be a double'),
+    (_param('finger_length: [0.05]'), BOTH, 'finger_length must be a double'),
+    (_param('object_offset: [0.0, 0]'), BOTH, 'object_offset must be a list of doubles'),
+    (_param('object_offset: [1.797e308, -1.797e308]'), BOTH, 'object_offset'),
+    (_param('publish_rate: 0.0'), STABILITY, 'publish_rate must be in'),
+    (_param('publish_rate: -1.0'), STABILITY, 'publish_rate must be in'),
+    (_param('publish_rate: 1.0e-320'), STABILITY, 'publish_rate must be in'),
+    (_param('status_period: 0.0'), SOLVER, 'status_period must be in'),
+    (_param('status_period: -1.0'), SOLVER, 'status_period must be in'),
+    (_param('tangential_segments: 200'), STABILITY, 'tangential_segments must be in'),
+    (_param('moment_segments: 200'), STABILITY, 'moment_segments must be in'),
+    (_param('min_angle: 1.0\nmax_angle: 0.5'), BOTH, 'min_angle'),
+    ('/**:\n  ros__parameters:\n    - young_modulus\n', BOTH, 'ros__parameters must be a map'),
+    ('/**:\n  ros__parameters:\n', BOTH, 'ros__parameters must be a map'),
+    ('/**: 3\n', BOTH, 'must be a map'),
+    ('- 1\n', BOTH, 'not a ROS 2 params file'),
+    (_param('x: &a 1.0\ny: *a'), BOTH, 'aliases are not supported'),
+    (_laughs(), BOTH, 'aliases are not supported'),                  # a billion laughs
+    (_param('frame_id: ' + '[' * 1500 + ']' * 1500), SOLVER, 'nested deeper than'),
     # rcl reads this as the parameter "frame_id.a.a...", which no node declares; offline the
     # YAML's depth is bounded before it is interpreted, so it is refused there only
-    (_param("frame_id: " + "{a: " * 1500 + "1" + "}" * 1500), (), "nested deeper than"),
+    (_param('frame_id: ' + '{a: ' * 1500 + '1' + '}' * 1500), (), 'nested deeper than'),
 ]
 
 
 def _offline(capsys, tmp_path, text):
-    path = tmp_path / "params.yaml"
+    path = tmp_path / 'params.yaml'
     path.write_text(text)
-    status = main(["process", str(BUNDLED), str(tmp_path / "out.mcap"), "--params-file", str(path)])
+    status = main(['process', str(BUNDLED), str(
+        tmp_path / 'out.mcap'), '--params-file', str(path)])
     return status, capsys.readouterr().err, path
 
 
 def _node_refuses(ros_factory, path, node_class) -> bool:
     try:
-        ros = ros_factory(["--ros-args", "--params-file", str(path)])
+        ros = ros_factory(['--ros-args', '--params-file', str(path)])
         ros.add(node_class(context=ros.context))
     except START_UP_ERRORS:
         return True
     return False
 
 
-@pytest.mark.parametrize("text, nodes, reason", REFUSED,
-                         ids=[f"{i}-{r.split()[0]}" for i, (_, _, r) in enumerate(REFUSED)])
+@pytest.mark.parametrize('text, nodes, reason', REFUSED,
+                         ids=[f'{i}-{r.split()[0]}' for i, (_, _, r) in enumerate(REFUSED)])
 def test_what_a_node_refuses_process_refuses_in_one_line(capsys, tmp_path, ros_factory,
                                                          text, nodes, reason):
     status, err, path = _offline(capsys, tmp_path, text)
     assert status == 1, err
-    assert err.count("\n") == 1 and err.startswith("softfinger: error: ") and reason in err, err
-    assert len(err) < 400 and not (tmp_path / "out.mcap").exists() or status == 1
+    assert err.count('\n') == 1 and err.startswith('softfinger: error: ') and reason in err, err
+    assert len(err) < 400 and not (tmp_path / 'out.mcap').exists() or status == 1
     for node_class in nodes:
         assert _node_refuses(ros_factory, path, node_class), node_class.__name__
 
 
-@pytest.mark.parametrize("text, expected", [
-    (_param("fingertip_radius:\n  a: 1.0"), {}),      # rcl: the parameter "fingertip_radius.a"
-    (_param("young_modulus: .inf"), None),             # out of range for both
-    ("gripper:\n  solver_node:\n    ros__parameters:\n      frame_id: other\n", {}),  # /gripper only
-    ("/**:\n  solver_node:\n    ros__parameters:\n      frame_id: nested\n", {"frame_id": "nested"}),
-    (_param("frame_id: wild") + "/**/solver_node:\n  ros__parameters:\n    frame_id: specific\n",
-     {"frame_id": "specific"}),                        # node-specific after /** (as rcl)
+@pytest.mark.parametrize('text, expected', [
+    (_param('fingertip_radius:\n  a: 1.0'), {}),      # rcl: the parameter "fingertip_radius.a"
+    (_param('young_modulus: .inf'), None),             # out of range for both
+    ('gripper:\n  solver_node:\n    ros__parameters:\n      frame_id: other\n', {}),  # /gripper only
+    ('/**:\n  solver_node:\n    ros__parameters:\n      frame_id: nested\n',
+     {'frame_id': 'nested'}),
+    (_param('frame_id: wild') + '/**/solver_node:\n  ros__parameters:\n    frame_id: specific\n',
+     {'frame_id': 'specific'}),                        # node-specific after /** (as rcl)
 ])
 def test_offline_values_are_the_nodes_values(tmp_path, ros_factory, text, expected):
-    path = tmp_path / "params.yaml"
+    path = tmp_path / 'params.yaml'
     path.write_text(text)
     if expected is None:
         assert _node_refuses(ros_factory, path, SolverNode)
-        with pytest.raises(ValueError, match="young_modulus must be in"):
+        with pytest.raises(ValueError, match='young_modulus must be in'):
             parameter_specs.solver_config(load_parameters(path)[0])
         return
     solver, _ = load_parameters(path)
     parameter_specs.solver_config(solver)
-    ros = ros_factory(["--ros-args", "--params-file", str(path)])
+    ros = ros_factory(['--ros-args', '--params-file', str(path)])
     node = ros.add(SolverNode(context=ros.context))
     assert solver == parameter_specs.values(node, parameter_specs.SOLVER_PARAMETERS)
     defaults = {s.name: s.default for s in parameter_specs.SOLVER_PARAMETERS}
@@ -119,14 +125,14 @@ def test_offline_values_are_the_nodes_values(tmp_path, ros_factory, text, expect
 
 
 def test_an_oversized_params_file_is_refused_unread(tmp_path):
-    path = tmp_path / "huge.yaml"
-    path.write_text(HEAD + "    hardware_id: " + "x" * MAX_BYTES + "\n")
-    with pytest.raises(ValueError, match="more than the"):
+    path = tmp_path / 'huge.yaml'
+    path.write_text(HEAD + '    hardware_id: ' + 'x' * MAX_BYTES + '\n')
+    with pytest.raises(ValueError, match='more than the'):
         read_params_file(path)
 
 
 def test_the_shipped_file_gives_every_node_its_own_values():
-    solver, stability = load_parameters(ROOT / "config" / "softfinger.yaml")
+    solver, stability = load_parameters(ROOT / 'config' / 'softfinger.yaml')
     assert solver == {s.name: s.default for s in parameter_specs.SOLVER_PARAMETERS}
     assert stability == {s.name: s.default for s in parameter_specs.STABILITY_PARAMETERS}
     parameter_specs.solver_config(solver)

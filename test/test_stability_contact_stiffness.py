@@ -1,4 +1,7 @@
-"""Cutkosky & Wright Secs. 4-5: the block's grasp stiffness for pointed, curved and soft fingertips.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Cutkosky & Wright Secs. 4-5: the block's grasp stiffness for pointed, curved and soft fingertips.
 
 Every model is checked against a finite-difference Hessian of the *exact* potential written out
 here from the contact kinematics (no small-angle expansion), then against the paper's conclusions.
@@ -7,10 +10,12 @@ import math
 
 import numpy as np
 import pytest
+from softfinger_ros.core.stability.contact_stiffness import (curved_grasp_stiffness,
+                                                             FingerStiffness, PadStiffness,
+                                                             pointed_grasp_stiffness,
+                                                             soft_grasp_stiffness,
+                                                             soft_pad_stiffness)
 
-from softfinger_ros.core.stability.contact_stiffness import (
-    FingerStiffness, PadStiffness, curved_grasp_stiffness, pointed_grasp_stiffness,
-    soft_grasp_stiffness, soft_pad_stiffness)
 
 W, F, LEVER = 0.04, 5.0, 0.03          # block length [m], grasp force [N], lever [m]
 FINGER = FingerStiffness(2000.0, 1500.0, 4.0)
@@ -44,9 +49,11 @@ def curved_potential(z, finger, f, w, r):
 
 
 def soft_potential(z, finger, pad, f, w, lever, object_frame=False):
-    """The glued pad: compression and shear along the finger's axes (the library's reading), or
+    """
+    The glued pad: compression and shear along the finger's axes (the library's reading), or
     with ``object_frame`` along the object's rotated face normal and face (the pad turns with the
-    object): the two readings of Sec. 5.3's preload frame."""
+    object): the two readings of Sec. 5.3's preload frame.
+    """
     x, y, g, ul, vl, al, ur, vr, ar = z
     p = np.array([x, y])
     q_l, q_r = p - 0.5 * w * rot(g), p + 0.5 * w * rot(g)
@@ -65,7 +72,9 @@ def soft_potential(z, finger, pad, f, w, lever, object_frame=False):
 
 
 def glued_potential(q, finger, f, w, lever):
-    """A flat finger glued to the face: the finger turns with the object, its tip is the face point."""
+    """
+    Return a flat finger glued to the face: the finger turns with the object, its tip is the face point.
+    """
     x, y, g = q
     return pointed_potential([x, y, g, g, g], finger, f, w, lever)
 
@@ -109,12 +118,15 @@ def test_pointed_closed_form_with_rigid_rotation():
     """k_alpha -> inf: K = diag(2 k_a, 2 k_b, k_b w^2 / 2 - f_a w) (derived by hand)."""
     finger = FingerStiffness(2000.0, 1500.0, math.inf)
     k = pointed_grasp_stiffness(finger, F, W, LEVER).matrix
-    np.testing.assert_allclose(k, np.diag([4000.0, 3000.0, 1500.0 * W ** 2 / 2 - F * W]), atol=1e-12)
+    np.testing.assert_allclose(k, np.diag(
+        [4000.0, 3000.0, 1500.0 * W ** 2 / 2 - F * W]), atol=1e-12)
 
 
 def test_symmetric_grasp_has_no_x_coupling_in_the_exact_potentials_either():
-    """Cutkosky's three models couple x to nothing; the reduced K agrees with the Schur complement
-    of the finite-difference Hessians of the exact potentials written out above."""
+    """
+    Cutkosky's three models couple x to nothing; the reduced K agrees with the Schur complement
+    of the finite-difference Hessians of the exact potentials written out above.
+    """
     pad = PadStiffness(8000.0, 2500.0, 0.7)
     for result, exact in (
             (pointed_grasp_stiffness(FINGER, F, W, LEVER),
@@ -168,7 +180,7 @@ def test_longer_block_is_more_stable():
     assert pointed_grasp_stiffness(finger, F, 0.08, LEVER).stable
 
 
-@pytest.mark.parametrize("k_b", [1e-3, 1e-6, 0.0])
+@pytest.mark.parametrize('k_b', [1e-3, 1e-6, 0.0])
 def test_curved_tip_larger_than_half_block_is_rotationally_stable_without_finger_stiffness(k_b):
     """Sec. 5.2: fingers that do not turn (k_alpha >> k_b), k_b -> 0: K_gamma = f_a (2 r_f - w)."""
     finger = FingerStiffness(2000.0, k_b, math.inf)
@@ -181,8 +193,10 @@ def test_curved_tip_larger_than_half_block_is_rotationally_stable_without_finger
 
 
 def test_curved_with_vanishing_radius_is_a_pointed_finger_turning_about_its_tip():
-    """r_f -> 0: rolling on a vanishing arc is the pointed tip with its axis at the tip (lever 0),
-    checked against the finite-difference Hessian of the exact pointed potential."""
+    """
+    r_f -> 0: rolling on a vanishing arc is the pointed tip with its axis at the tip (lever 0),
+    checked against the finite-difference Hessian of the exact pointed potential.
+    """
     exact = fd_hessian(lambda z: pointed_potential(z, FINGER, F, W, 0.0), 5)
     np.testing.assert_allclose(curved_grasp_stiffness(FINGER, F, W, 1e-9).hessian, exact,
                                rtol=1e-5, atol=1e-4)
@@ -210,19 +224,23 @@ def test_soft_large_contact_area_tends_to_glued_flat_finger():
 
 
 def test_rigid_fingers_leave_only_the_pads():
-    """k -> inf everywhere: K = diag(2 k_n, 2 k_s, 2 k_theta + k_s w^2 / 2 - f_a w)."""
+    """K -> inf everywhere: K = diag(2 k_n, 2 k_s, 2 k_theta + k_s w^2 / 2 - f_a w)."""
     pad = PadStiffness(8000.0, 2500.0, 0.7)
-    k = soft_grasp_stiffness(FingerStiffness(math.inf, math.inf, math.inf), F, W, pad, LEVER).matrix
+    k = soft_grasp_stiffness(FingerStiffness(
+        math.inf, math.inf, math.inf), F, W, pad, LEVER).matrix
     np.testing.assert_allclose(k, np.diag([16000.0, 5000.0, 1.4 + 2500.0 * W ** 2 / 2 - F * W]),
                                atol=1e-9)
 
 
 def test_soft_pad_preload_frame_is_a_reading_and_the_other_one_is_computed_beside_it():
-    """Sec. 5.3 does not say in which frame the pad carries the preload. Chosen: along the
-    finger's axes (the glued-pad -f_a w on gamma gamma, as for the pointed finger). Other reading:
-    along the object's face, which turns with it: +f_a w instead, i.e. K_gamma gamma larger by
-    2 f_a w with rigid fingers (by hand: the face point's lever w / 2 turns the preload with it).
-    With the pad of these tests: 3.2 (chosen) vs 3.6 N m/rad."""
+    """
+    Sec. 5.3 does not say in which frame the pad carries the preload.
+
+    Chosen: along the finger's axes (the glued-pad -f_a w on gamma gamma, as for the pointed
+    finger). Other reading: along the object's face, which turns with it: +f_a w instead, i.e.
+    K_gamma gamma larger by 2 f_a w with rigid fingers (by hand: the face point's lever w / 2 turns
+    the preload with it). With the pad of these tests: 3.2 (chosen) vs 3.6 N m/rad.
+    """
     pad = PadStiffness(8000.0, 2500.0, 0.7)
     rigid = FingerStiffness(math.inf, math.inf, math.inf)
     chosen = soft_grasp_stiffness(rigid, F, W, pad, LEVER).rotational

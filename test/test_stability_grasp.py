@@ -1,16 +1,21 @@
-"""Stability of the live two-finger grasp: contacts from the solver's state and every index family."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Stability of the live two-finger grasp: contacts from the solver's state and every index family.
+"""
 import math
 
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
-
 from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.stability.contact_stiffness import FingerStiffness
-from softfinger_ros.core.stability.grasp import (
-    ALL_FAMILIES, CHEAP_FAMILIES, Family, StabilityParams, evaluate_grasp, evaluate_slip_roll,
-    evaluate_stiffness, evaluate_wrench, grasp_contacts, wrench_vertices)
+from softfinger_ros.core.stability.grasp import (ALL_FAMILIES, CHEAP_FAMILIES, evaluate_grasp,
+                                                 evaluate_slip_roll, evaluate_stiffness,
+                                                 evaluate_wrench, Family, grasp_contacts,
+                                                 StabilityParams, wrench_vertices)
+
 
 CLOSE, SWING = math.radians(8.0), math.radians(20.0)
 
@@ -33,10 +38,11 @@ SYMMETRIC, PHASE2 = STATES[0], STATES[2]
 
 def test_states_are_the_swing_ones():
     assert SYMMETRIC.valid and SYMMETRIC.theta_obj == pytest.approx(0.0, abs=1e-12)
-    assert PHASE2.valid and PHASE2.theta_obj < 0 and PHASE2.d_l > PHASE2.d_r   # docs/model.md, "The swing sequence"
+    # docs/model.md, "The swing sequence"
+    assert PHASE2.valid and PHASE2.theta_obj < 0 and PHASE2.d_l > PHASE2.d_r
 
 
-@pytest.mark.parametrize("state", STATES)
+@pytest.mark.parametrize('state', STATES)
 def test_contacts_follow_the_solver_geometry(state):
     c = grasp_contacts(GRIPPER, state)
     o_r, o_l = GRIPPER.fingertip_centres(state.theta_r, state.theta_l)
@@ -76,7 +82,7 @@ def test_families_can_be_evaluated_separately():
     assert set(ALL_FAMILIES) == set(CHEAP_FAMILIES) | {Family.WRENCH}
 
 
-@pytest.mark.parametrize("status", [GraspStatus.NO_CONTACT, GraspStatus.NO_MINIMUM])
+@pytest.mark.parametrize('status', [GraspStatus.NO_CONTACT, GraspStatus.NO_MINIMUM])
 def test_no_grasp_is_answered_for_every_family(status):
     result = evaluate_grasp(GRIPPER, GraspState(0.0, 0.0, status))
     assert not result.valid and status.value in result.reason
@@ -87,7 +93,7 @@ def test_no_grasp_is_answered_for_every_family(status):
         assert report.reason
 
 
-@pytest.mark.parametrize("state", STATES[::2])
+@pytest.mark.parametrize('state', STATES[::2])
 def test_live_wrench_index_equals_plain_convex_hull(state):
     fast = evaluate_wrench(GRIPPER, state)
     plain = (-ConvexHull(wrench_vertices(GRIPPER, state)).equations[:, -1]).min()
@@ -96,9 +102,11 @@ def test_live_wrench_index_equals_plain_convex_hull(state):
 
 
 def test_live_stiffness_of_the_symmetric_grasp_by_hand():
-    """Rigid fingers, theta_obj = 0: K_xx = 2 U_dd, K_yy = 2 k_t with k_t = ratio U_dd (the
+    """
+    Rigid fingers, theta_obj = 0: K_xx = 2 U_dd, K_yy = 2 k_t with k_t = ratio U_dd (the
     tangential model alone), K_gamma gamma = 2 (U_phiphi + F (a - d + W/2)) + 2 k_t W^2 / 4,
-    K_x gamma = -2 U_dphi, K_xy = K_y gamma = 0 (the mirror x -> -x, gamma -> -gamma keeps x gamma)."""
+    K_x gamma = -2 U_dphi, K_xy = K_y gamma = 0 (the mirror x -> -x, gamma -> -gamma keeps x gamma).
+    """
     ratio = 0.45
     k = evaluate_stiffness(GRIPPER, SYMMETRIC,
                            StabilityParams(tangential_stiffness_ratio=ratio)).stiffness.matrix
@@ -168,19 +176,19 @@ def test_out_of_domain_states_are_flagged():
     assert not result.valid and result.wrench.force_closure     # still evaluated, flagged invalid
     crushed = PHASE2._replace(status=GraspStatus.OUT_OF_DOMAIN, d_r=0.021)
     result = evaluate_grasp(GRIPPER, crushed)
-    assert "beyond its radius" in result.reason and result.wrench.index == 0.0
+    assert 'beyond its radius' in result.reason and result.wrench.index == 0.0
 
 
 def test_a_qhull_failure_is_reported_not_raised(monkeypatch):
     from scipy.spatial import QhullError
-
     import softfinger_ros.core.stability.grasp as grasp
 
     def failing(*_):
-        raise QhullError("QH6154 Qhull precision error: initial simplex is flat")
-    monkeypatch.setattr(grasp, "wrench_index", failing)
+        raise QhullError('QH6154 Qhull precision error: initial simplex is flat')
+    monkeypatch.setattr(grasp, 'wrench_index', failing)
     report = evaluate_wrench(GRIPPER, PHASE2)
-    assert math.isnan(report.index) and not report.force_closure and "qhull failed" in report.reason
+    assert math.isnan(
+        report.index) and not report.force_closure and 'qhull failed' in report.reason
 
 
 def test_a_load_that_lifts_a_fingertip_off_leaves_no_slip_margin():
@@ -189,35 +197,39 @@ def test_a_load_that_lifts_a_fingertip_off_leaves_no_slip_margin():
     push = 3.0 * PHASE2.force_l * n
     report = evaluate_slip_roll(GRIPPER, PHASE2,
                                 StabilityParams(external_wrench=(*push, 0.0, 0.0, 0.0, 0.0)))
-    assert report.slip_margin == 0.0 and "lift" in report.reason
+    assert report.slip_margin == 0.0 and 'lift' in report.reason
     assert report.normal_force_change[1] < -PHASE2.force_l            # left = index 1
     gentle = StabilityParams(external_wrench=(*(0.5 * PHASE2.force_l * n), 0.0, 0.0, 0.0, 0.0))
     assert evaluate_slip_roll(GRIPPER, PHASE2, gentle).slip_margin > 0.0
 
 
-@pytest.mark.parametrize("name", ["max_normal_force", "fingertip_weight_length", "object_length"])
-@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+@pytest.mark.parametrize('name', ['max_normal_force', 'fingertip_weight_length', 'object_length'])
+@pytest.mark.parametrize('value', [0.0, -1.0, float('nan'), float('inf')])
 def test_optional_lengths_and_force_must_be_positive(name, value):
-    """A negative xi made eq. 29's (xi / 2)^gamma complex and I_f silently wrong; NaN raised
-    LinAlgError from deep inside; 0 fell back to the default unannounced."""
+    """
+    A negative xi made eq. 29's (xi / 2)^gamma complex and I_f silently wrong; NaN raised
+    LinAlgError from deep inside; 0 fell back to the default unannounced.
+    """
     with pytest.raises(ValueError, match=name):
         StabilityParams(**{name: value})
     assert getattr(StabilityParams(**{name: 0.01}), name) == 0.01
 
 
-@pytest.mark.parametrize("kwargs", [dict(object_mass=math.inf), dict(tau_slip=math.inf),
+@pytest.mark.parametrize('kwargs', [dict(object_mass=math.inf), dict(tau_slip=math.inf),
                                     dict(roughness_shear_product=math.inf),
                                     dict(torsion_shape_constant=math.inf),
                                     dict(gravity=(math.nan, 0.0, -9.81)),
                                     dict(external_wrench=(0.0, 0.0, 0.0, math.inf, 0.0, 0.0))])
 def test_non_finite_parameters_are_rejected(kwargs):
     """They gave NaN slip margins or a LinAlgError from the least squares / the hull's SVD."""
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match='finite'):
         StabilityParams(**kwargs)
 
 
 def light_and_symmetric_states():
-    """Near first touch and the symmetric closing: the states that made the subset hull fall back."""
+    """
+    Near first touch and the symmetric closing: the states that made the subset hull fall back.
+    """
     states = []
     for close_deg in (0.05, 0.5, 2.0, 4.0):
         solver = QuasiStaticSolver(GRIPPER)
@@ -228,7 +240,7 @@ def light_and_symmetric_states():
     return states
 
 
-@pytest.mark.parametrize("state", light_and_symmetric_states())
+@pytest.mark.parametrize('state', light_and_symmetric_states())
 def test_wrench_index_of_light_and_symmetric_states_is_scipys_and_verified(state):
     vertices = wrench_vertices(GRIPPER, state)
     result = evaluate_wrench(GRIPPER, state)

@@ -1,4 +1,7 @@
-"""The live grasp stiffness is the Hessian of the grasp's total potential (eq. 27, issue 11.1).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The live grasp stiffness is the Hessian of the grasp's total potential (eq. 27, issue 11.1).
 
 Checked against finite differences of the package's own eq. 27 (``TwoFingerGripper.total_energy``)
 and of a 9-coordinate potential written out below from the rigid-body kinematics (the face as a
@@ -9,19 +12,22 @@ import math
 
 import numpy as np
 import pytest
-
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.gripper import QuasiStaticSolver, TwoFingerGripper
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.stability.contact_stiffness import FingerStiffness
-from softfinger_ros.core.stability.grasp_stiffness import CUTKOSKY_PAD_SHEAR_RATIO, live_grasp_stiffness
+from softfinger_ros.core.stability.grasp_stiffness import (CUTKOSKY_PAD_SHEAR_RATIO,
+                                                           live_grasp_stiffness)
+
 
 CLOSE, SWING = math.radians(8.0), math.radians(20.0)
 RIGID = FingerStiffness(math.inf, math.inf, math.inf)
 
 
 def swing_states():
-    """Phase-1 end, then phase 2 and phase 3 (docs/model.md, "The swing sequence") tracked by one solver."""
+    """
+    Phase-1 end, then phase 2 and phase 3 (docs/model.md, "The swing sequence") tracked by one solver.
+    """
     gripper = paper_gripper()
     solver = QuasiStaticSolver(gripper)
     for s in np.linspace(0.05, 1.0, 20):
@@ -58,7 +64,7 @@ CASES = swing_states() + random_states()
 
 
 def frame(gripper, state):
-    """n, t, the object's centre P and the fingertip centres at the minimum."""
+    """N, t, the object's centre P and the fingertip centres at the minimum."""
     a, w = gripper.fingertip.radius, gripper.object_width
     n = np.array([math.cos(state.theta_obj), math.sin(state.theta_obj)])
     t = np.array([-n[1], n[0]])
@@ -129,7 +135,7 @@ def full_potential(gripper, state, finger, ratio):
     return potential
 
 
-@pytest.mark.parametrize("gripper, state", CASES)
+@pytest.mark.parametrize('gripper, state', CASES)
 def test_energy_block_is_the_finite_difference_hessian_of_eq_27(gripper, state):
     block = live_grasp_stiffness(gripper, state).energy_block
     a = gripper.fingertip.radius
@@ -138,16 +144,16 @@ def test_energy_block_is_the_finite_difference_hessian_of_eq_27(gripper, state):
     assert block[0, 1] == pytest.approx(exact[0, 1], rel=1e-4, abs=1e-6 * abs(exact[0, 0]) * a)
 
 
-@pytest.mark.parametrize("gripper, state", CASES)
+@pytest.mark.parametrize('gripper, state', CASES)
 def test_energy_block_schur_complement_is_the_solvers_rotational_stiffness(gripper, state):
     b = live_grasp_stiffness(gripper, state).energy_block
     assert b[1, 1] - b[0, 1] ** 2 / b[0, 0] == pytest.approx(state.rotational_stiffness, rel=1e-9)
 
 
-@pytest.mark.parametrize("finger", [RIGID, FingerStiffness(3e4, 2e4, 5.0),
+@pytest.mark.parametrize('finger', [RIGID, FingerStiffness(3e4, 2e4, 5.0),
                                     FingerStiffness(math.inf, 8e3, 0.5),
                                     FingerStiffness(1e4, math.inf, math.inf)])
-@pytest.mark.parametrize("gripper, state", CASES[::3])
+@pytest.mark.parametrize('gripper, state', CASES[::3])
 def test_full_hessian_is_the_finite_difference_hessian_of_the_written_out_potential(
         gripper, state, finger):
     result = live_grasp_stiffness(gripper, state, finger, CUTKOSKY_PAD_SHEAR_RATIO)
@@ -167,10 +173,12 @@ def test_full_hessian_is_the_finite_difference_hessian_of_the_written_out_potent
     assert result.stable == bool(np.linalg.eigvalsh(exact)[0] > 0)
 
 
-@pytest.mark.parametrize("gripper, state", CASES)
+@pytest.mark.parametrize('gripper, state', CASES)
 def test_tangential_model_alone_gives_k_yy(gripper, state):
-    """Rigid fingers: K_yy = k_t,r + k_t,l, K_y gamma = (k_t,r - k_t,l) W / 2, and with ratio 0
-    the energy model gives K_yy = K_xy = K_y gamma = 0 (y moves the face along itself)."""
+    """
+    Rigid fingers: K_yy = k_t,r + k_t,l, K_y gamma = (k_t,r - k_t,l) W / 2, and with ratio 0
+    the energy model gives K_yy = K_xy = K_y gamma = 0 (y moves the face along itself).
+    """
     result = live_grasp_stiffness(gripper, state)
     k_r, k_l = result.tangential_stiffness
     tip = gripper.fingertip
@@ -188,11 +196,13 @@ def test_tangential_model_alone_gives_k_yy(gripper, state):
 
 
 def test_symmetric_phase_one_end_by_hand():
-    """theta_r = theta_l = 8 deg, theta_obj = 0, tau = 0: with U = pi E d^3 / (3 cos^2 phi),
+    """
+    theta_r = theta_l = 8 deg, theta_obj = 0, tau = 0: with U = pi E d^3 / (3 cos^2 phi),
     K_xx = 2 U_dd, K_x gamma = -2 U_dphi (the tilts are +-8 deg, U_dphi is odd), and
     K_gamma gamma = 2 (U_phiphi + F (a - d + W/2)): the preload term is stabilising with lever
     a - d + W/2 (the face rotates about the object's centre on a fingertip whose centre is fixed),
-    not Cutkosky's glued-pad -F W. The issue's numbers: 3.23 N m/rad, Schur complement 3.20."""
+    not Cutkosky's glued-pad -F W. The issue's numbers: 3.23 N m/rad, Schur complement 3.20.
+    """
     gripper, state = CASES[0]
     assert state.theta_obj == pytest.approx(0.0, abs=1e-12)
     block = live_grasp_stiffness(gripper, state).energy_block
@@ -211,15 +221,18 @@ def test_symmetric_phase_one_end_by_hand():
 
 
 def test_finger_stiffness_in_series_only_softens_and_lateral_compliance_destabilises():
-    """Springs in series lower K; a laterally compliant finger (k_b) lets the preload's
-    +-F v_i gamma term turn the object: unstable below some k_b (Cutkosky Sec. 5.1's instability)."""
+    """
+    Springs in series lower K; a laterally compliant finger (k_b) lets the preload's
+    +-F v_i gamma term turn the object: unstable below some k_b (Cutkosky Sec. 5.1's instability).
+    """
     gripper, state = CASES[0]
     rigid = live_grasp_stiffness(gripper, state).matrix
     for finger in (FingerStiffness(1e4, 1e4, 1.0), FingerStiffness(3e3, math.inf, math.inf)):
         soft = live_grasp_stiffness(gripper, state, finger).matrix
         assert np.all(np.linalg.eigvalsh(rigid - soft) >= -1e-9 * np.abs(rigid).max())
     assert live_grasp_stiffness(gripper, state, FingerStiffness(math.inf, 1e4, math.inf)).stable
-    assert not live_grasp_stiffness(gripper, state, FingerStiffness(math.inf, 100.0, math.inf)).stable
+    assert not live_grasp_stiffness(
+        gripper, state, FingerStiffness(math.inf, 100.0, math.inf)).stable
     # the x direction alone: two fingertips' U_dd each in series with k_a
     k_a = 3e3
     u_dd = live_grasp_stiffness(gripper, state, RIGID, 0.0).energy_block[0, 0] / 2

@@ -1,11 +1,16 @@
-"""Cutkosky & Wright Secs. 3 and 4.3: pad stiffnesses, shearing friction, roll and torsion limits."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Cutkosky & Wright Secs. 3 and 4.3: pad stiffnesses, shearing friction, roll and torsion limits.
+"""
 import math
 
 import pytest
+from softfinger_ros.core.stability.soft_pad import (circular_roll_moment_limit,
+                                                    round_pad_torsion_torque, SoftPad,
+                                                    torsion_full_slip_torque,
+                                                    torsion_slip_start_torque)
 
-from softfinger_ros.core.stability.soft_pad import (
-    SoftPad, circular_roll_moment_limit, round_pad_torsion_torque, torsion_full_slip_torque,
-    torsion_slip_start_torque)
 
 E, T, LOAD = 2.5e6, 5.0e-3, 4.0          # Sec. 4.3.5: modulus [Pa], thickness [m], load [N]
 SMALL = SoftPad(0.010, 0.010, T, E)      # 100 mm^2
@@ -54,19 +59,23 @@ def test_friction_coefficients_of_section_435():
 
 
 def test_maximum_torques_of_section_435():
-    """Eqs. 13-15 with the equal-area round pad: 0.015 and 0.045 N m, printed as 0.02 and 0.05 N m."""
+    """
+    Eqs. 13-15 with the equal-area round pad: 0.015 and 0.045 N m, printed as 0.02 and 0.05 N m.
+    """
     small = SMALL.torsion_full_slip_torque(4.0e4)
     large = LARGE.torsion_full_slip_torque(1.5e4)
     assert small == pytest.approx(2 * math.pi / 3 * (1e-4 / math.pi) ** 1.5 * 4.0e4, rel=1e-12)
     assert large == pytest.approx(2 * math.pi / 3 * (4e-4 / math.pi) ** 1.5 * 1.5e4, rel=1e-12)
-    assert float(f"{small:.1g}") == 0.02 and float(f"{large:.1g}") == 0.05
+    assert float(f'{small:.1g}') == 0.02 and float(f'{large:.1g}') == 0.05
     # "the contact will probably slip for the 100 mm^2 area but might not for the 400 mm^2 area"
     assert large > 2.5 * small
 
 
 def square_full_slip_torque(side, tau):
-    """tau_slip times the polar first moment of a square, int int r dA, by quadrature in polar
-    coordinates over its eight triangles: 8 int_0^(pi/4) (h / cos t)^3 / 3 dt, h = side / 2."""
+    """
+    tau_slip times the polar first moment of a square, int int r dA, by quadrature in polar
+    coordinates over its eight triangles: 8 int_0^(pi/4) (h / cos t)^3 / 3 dt, h = side / 2.
+    """
     from scipy import integrate
     half = side / 2
     value, _ = integrate.quad(lambda t: (half / math.cos(t)) ** 3 / 3, 0.0, math.pi / 4,
@@ -75,10 +84,12 @@ def square_full_slip_torque(side, tau):
 
 
 def test_full_slip_torque_square_pad_versus_the_round_pad_of_equal_area():
-    """A reading: the paper's square pads (Sec. 4.3.5) are given the round pad's eq. 15 through
+    """
+    A reading: the paper's square pads (Sec. 4.3.5) are given the round pad's eq. 15 through
     r_o = sqrt(A / pi) (chosen). The square itself: tau s^3 (sqrt 2 + ln(1 + sqrt 2)) / 6 (hand,
     checked by quadrature), 1.7 % more: 0.015304 vs 0.015045 N m (100 mm^2, 4.0e4 Pa) and 0.045912 vs
-    0.045135 N m (400 mm^2, 1.5e4 Pa); both readings print as the paper's 0.02 and 0.05 N m."""
+    0.045135 N m (400 mm^2, 1.5e4 Pa); both readings print as the paper's 0.02 and 0.05 N m.
+    """
     closed = (math.sqrt(2) + math.log(1 + math.sqrt(2))) / 6
     for pad, tau, printed, square_value, round_value in ((SMALL, 4.0e4, 0.02, 0.015304, 0.015045),
                                                          (LARGE, 1.5e4, 0.05, 0.045912, 0.045135)):
@@ -89,7 +100,7 @@ def test_full_slip_torque_square_pad_versus_the_round_pad_of_equal_area():
         assert chosen == pytest.approx(round_value, abs=5e-7)
         assert square == pytest.approx(square_value, abs=5e-7)
         assert square / chosen == pytest.approx(1.0172, abs=1e-4)
-        assert float(f"{square:.1g}") == float(f"{chosen:.1g}") == printed
+        assert float(f'{square:.1g}') == float(f'{chosen:.1g}') == printed
 
 
 def test_full_slip_needs_four_thirds_of_the_torque_that_starts_it():
@@ -113,7 +124,9 @@ def test_torsion_torque_is_elastic_then_spreads_slip_towards_four_thirds():
 
 
 def test_round_patch_roll_limit_is_its_kern():
-    """Uniform load f on a disc of radius a: tension at the rim once M a / I > f / A, M = f a / 4."""
+    """
+    Uniform load f on a disc of radius a: tension at the rim once M a / I > f / A, M = f a / 4.
+    """
     a, f = 0.004, 10.0
     inertia, area = math.pi * a ** 4 / 4, math.pi * a ** 2
     assert circular_roll_moment_limit(f, a) == pytest.approx(f / area * inertia / a)

@@ -1,4 +1,8 @@
-"""Watanabe: I_m (eqs. 8-21), the soft-finger friction set (eqs. 22-31), I_f (eqs. 32-35), Table I."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Watanabe: I_m (eqs. 8-21), the soft-finger friction set (eqs. 22-31), I_f (eqs. 32-35), Table I.
+"""
 import math
 
 import numpy as np
@@ -6,19 +10,26 @@ import pytest
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
-
-from softfinger_ros.core.stability.contact import SoftContact, deformation_from_force
-from softfinger_ros.core.stability.manipulability import (
-    fingertip_weight, manipulability_index, object_weight)
-from softfinger_ros.core.stability.paper_example import (
-    EXPONENTS, GRASP_FORCE, SECOND_CONTACT_AS_PRINTED, SECOND_CONTACT_BALANCED, STIFFNESS_RANGE,
-    contact_angles, table_one_contacts, table_one_manipulability, table_one_wrench_index,
-    table_one_wrench_vertices)
 from softfinger_ros.core.stability import wrench_space
-from softfinger_ros.core.stability.wrench_space import (
-    FrictionModel, contact_radius, friction_polyhedron, linearised_moment_limit,
-    minkowski_wrench_bounds, moment_friction_coefficient, object_wrench_vertices,
-    soft_friction_coefficient, support_function, wrench_index, wrench_index_qhull)
+from softfinger_ros.core.stability.contact import deformation_from_force, SoftContact
+from softfinger_ros.core.stability.manipulability import (fingertip_weight, manipulability_index,
+                                                          object_weight)
+from softfinger_ros.core.stability.paper_example import (contact_angles, EXPONENTS, GRASP_FORCE,
+                                                         SECOND_CONTACT_AS_PRINTED,
+                                                         SECOND_CONTACT_BALANCED, STIFFNESS_RANGE,
+                                                         table_one_contacts,
+                                                         table_one_manipulability,
+                                                         table_one_wrench_index,
+                                                         table_one_wrench_vertices)
+from softfinger_ros.core.stability.wrench_space import (contact_radius, friction_polyhedron,
+                                                        FrictionModel, linearised_moment_limit,
+                                                        minkowski_wrench_bounds,
+                                                        moment_friction_coefficient,
+                                                        object_wrench_vertices,
+                                                        soft_friction_coefficient,
+                                                        support_function, wrench_index,
+                                                        wrench_index_qhull)
+
 
 READINGS = (SECOND_CONTACT_BALANCED, SECOND_CONTACT_AS_PRINTED)
 K_FOR_WRENCH = (1e4, 3e4, 1e5)   # I_f needs a 6-D hull per point: a coarse sweep of the same range
@@ -32,9 +43,11 @@ def test_soft_friction_coefficient_is_eq_24():
     assert soft_friction_coefficient(1e4, 1e5) > soft_friction_coefficient(1e4, 1e6)
 
 
-@pytest.mark.parametrize("zeta", EXPONENTS)
+@pytest.mark.parametrize('zeta', EXPONENTS)
 def test_contact_radius_law_is_the_geometry_of_eq_1(zeta):
-    """Trap (a): eq. 26 with zeta = 1/(2 gamma) is a_c^2 = 2 r Δr with Δr from eq. 1 (the chord)."""
+    """
+    Trap (a): eq. 26 with zeta = 1/(2 gamma) is a_c^2 = 2 r Δr with Δr from eq. 1 (the chord).
+    """
     r, k = 0.01, 3e4
     for f_n in (0.1, 0.5, 1.0):
         dr = deformation_from_force(f_n, k, zeta)
@@ -84,8 +97,10 @@ def test_wrench_index_of_hand_derived_polytopes():
 
 
 def test_origin_outside_is_reported_as_no_force_closure():
-    """Facets of the cross-polytope sum |x_i| <= 1 have normals s / sqrt(6), s in {+-1}^6; shifted by
-    3 e_1 their offsets are (1 + 3 s_1) / sqrt(6): eq. 35's minimum is -2 / sqrt(6), by hand."""
+    """
+    Facets of the cross-polytope sum |x_i| <= 1 have normals s / sqrt(6), s in {+-1}^6; shifted by
+    3 e_1 their offsets are (1 + 3 s_1) / sqrt(6): eq. 35's minimum is -2 / sqrt(6), by hand.
+    """
     shifted = cross_polytope(1.0) + np.array([3.0, 0, 0, 0, 0, 0])
     result = wrench_index(shifted)
     assert not result.force_closure and result.exact
@@ -93,8 +108,10 @@ def test_origin_outside_is_reported_as_no_force_closure():
 
 
 def test_a_thin_but_force_closed_set_is_not_called_degenerate():
-    """Issue 11.3: semi-axes r_i give I_f = 1 / sqrt(sum 1 / r_i^2) (hand); with one axis 1e-11
-    of a 64 N scale the set is thin, not flat. A width at rounding level (1e-17) is flat."""
+    """
+    Issue 11.3: semi-axes r_i give I_f = 1 / sqrt(sum 1 / r_i^2) (hand); with one axis 1e-11
+    of a 64 N scale the set is thin, not flat. A width at rounding level (1e-17) is flat.
+    """
     radii = np.array([64.0] * 5 + [64e-11])
     thin = np.vstack((np.diag(radii), -np.diag(radii)))
     result = wrench_index(thin)
@@ -139,15 +156,15 @@ def test_two_point_contacts_cannot_resist_torque_about_their_line():
 
 
 def linprog_support(points, direction):
-    """max u.w over w = sum lambda_k v_k, sum lambda = 1, lambda >= 0 (independent of qhull)."""
+    """Max u.w over w = sum lambda_k v_k, sum lambda = 1, lambda >= 0 (independent of qhull)."""
     n = len(points)
     res = linprog(-(points @ direction), A_eq=np.ones((1, n)), b_eq=[1.0],
-                  bounds=[(0, None)] * n, method="highs")
+                  bounds=[(0, None)] * n, method='highs')
     return -res.fun
 
 
 def linprog_radial(points, direction):
-    """max t with t u in the hull: a point of the hull on the ray u."""
+    """Max t with t u in the hull: a point of the hull on the ray u."""
     n = len(points)
     cost = np.zeros(n + 1)
     cost[-1] = -1
@@ -156,7 +173,7 @@ def linprog_radial(points, direction):
     a_eq[:6, -1] = -direction
     a_eq[6, :n] = 1
     res = linprog(cost, A_eq=a_eq, b_eq=np.r_[np.zeros(6), 1.0],
-                  bounds=[(0, None)] * n + [(None, None)], method="highs")
+                  bounds=[(0, None)] * n + [(None, None)], method='highs')
     return -res.fun
 
 
@@ -177,10 +194,12 @@ def test_wrench_index_agrees_with_linear_programmes_bounding_the_inscribed_radiu
     assert 0.0 < lower <= result.index + 1e-12
 
 
-@pytest.mark.parametrize("reading", READINGS)
+@pytest.mark.parametrize('reading', READINGS)
 def test_fast_wrench_index_equals_scipys_convex_hull_and_its_facet_is_a_support_plane(reading):
-    """Against scipy's ConvexHull over all points (eq. 35 as the minimum facet offset) and a
-    linear programme for the support function in the reported direction (no qhull at all)."""
+    """
+    Against scipy's ConvexHull over all points (eq. 35 as the minimum facet offset) and a
+    linear programme for the support function in the reported direction (no qhull at all).
+    """
     for k in (1e4, 6e4):
         points = table_one_wrench_vertices(k, 1.5 + 1 / 6, reading)
         fast = wrench_index(points)
@@ -196,29 +215,35 @@ def test_near_degenerate_set_that_breaks_incremental_qhull_is_answered():
     assert wrench_index(points).index == pytest.approx(plain, rel=1e-9)
 
 
-@pytest.mark.parametrize("method", [wrench_index, wrench_index_qhull])
+@pytest.mark.parametrize('method', [wrench_index, wrench_index_qhull])
 def test_the_set_where_default_qhull_fails_gets_a_facet_that_bounds_every_point(method):
-    """Issue 11.2: 180 deg, zeta = 2, k = 4e4. Default qhull raises; its 'Q12' retry returned
+    """
+    Issue 11.2: 180 deg, zeta = 2, k = 4e4. Default qhull raises; its 'Q12' retry returned
     0.466947 with a facet that 4e-3 N of the points lie beyond. The joggled hull ('QJ', accurate to
     its joggle) gives 0.4672679; the reported facet must be a support plane of every point (an LP
-    computes the support independently of qhull) and the value agree with the joggled hull."""
+    computes the support independently of qhull) and the value agree with the joggled hull.
+    """
     tricky = table_one_wrench_vertices(4e4, 2.0, SECOND_CONTACT_BALANCED)
     result = method(tricky)
     assert result.exact and result.force_closure
     assert (tricky @ result.facet_normal).max() <= result.index + 1e-12 * np.abs(tricky).max()
     assert linprog_support(tricky, result.facet_normal) == pytest.approx(result.index, rel=1e-10)
-    joggled = (-ConvexHull(tricky, qhull_options="QJ").equations[:, -1]).min()
+    joggled = (-ConvexHull(tricky, qhull_options='QJ').equations[:, -1]).min()
     assert result.index == pytest.approx(joggled, rel=1e-7)
     assert abs(result.index - 0.466947) > 3e-4
 
 
-@pytest.mark.parametrize("k, zeta, reading", [(1e4, 1.5, SECOND_CONTACT_BALANCED),
-                                               (4e4, 2.0, SECOND_CONTACT_BALANCED),
-                                               (1e5, 2.0, SECOND_CONTACT_AS_PRINTED)])
+@pytest.mark.parametrize('k, zeta, reading', [(1e4, 1.5, SECOND_CONTACT_BALANCED),
+                                              (4e4, 2.0, SECOND_CONTACT_BALANCED),
+                                              (1e5, 2.0, SECOND_CONTACT_AS_PRINTED)])
 def test_hull_facets_bound_every_point_and_reach_the_default_hulls_minimum(k, zeta, reading):
-    """Issue 12.2: _hull_facets tries unmerged qhull ('Q0') first. Whatever path it takes, every
-    facet it returns must bound every point (the completeness the subset certificate needs) and
-    the nearest one match the default-option hull over the same points."""
+    """
+    Issue 12.2: _hull_facets tries unmerged qhull ('Q0') first.
+
+    Whatever path it takes, every facet it returns must bound every point (the completeness the
+    subset certificate needs) and the nearest one match the default-option hull over the same
+    points.
+    """
     points = table_one_wrench_vertices(k, zeta, reading)
     normals, offsets, joggled = wrench_space._hull_facets(points)
     scale = np.abs(points).max()
@@ -231,8 +256,10 @@ def test_hull_facets_bound_every_point_and_reach_the_default_hulls_minimum(k, ze
 
 
 def test_an_unmerged_hull_with_a_point_beyond_a_facet_is_refused(monkeypatch):
-    """A non-convex unmerged hull (a facet that some point lies beyond) must not be used: the
-    subset certificate needs every facet of hull(S). Simulated by pushing one facet inward."""
+    """
+    A non-convex unmerged hull (a facet that some point lies beyond) must not be used: the
+    subset certificate needs every facet of hull(S). Simulated by pushing one facet inward.
+    """
     cube = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)])
     assert wrench_space._unmerged_hull(cube) is not None
 
@@ -241,15 +268,17 @@ def test_an_unmerged_hull_with_a_point_beyond_a_facet_is_refused(monkeypatch):
             self.equations = ConvexHull(points).equations.copy()
             self.equations[0, -1] += 1e-9             # offset 1 - 1e-9: a vertex lies beyond
 
-    monkeypatch.setattr(wrench_space, "ConvexHull", Dented)
+    monkeypatch.setattr(wrench_space, 'ConvexHull', Dented)
     assert wrench_space._unmerged_hull(cube) is None
 
 
 def test_a_shrunk_hull_bounds_the_inscribed_radius_from_below_by_its_shrink():
-    """Issue 12.2: S' = {c_i p_i}, c_i in [1 - SHRINK, 1), lies inside hull(S) and contains
+    """
+    Issue 12.2: S' = {c_i p_i}, c_i in [1 - SHRINK, 1), lies inside hull(S) and contains
     (1 - SHRINK) hull(S), so (1 - SHRINK) I_f(S) <= I_f(S') <= I_f(S); I_f(S) here from the
     default-option hull. Table I at 180 deg (exactly coplanar rings, three-fold symmetric) and a
-    random set around the origin."""
+    random set around the origin.
+    """
     random = np.random.default_rng(4).normal(size=(60, 6))
     for points in (table_one_wrench_vertices(1e5, 2.0, SECOND_CONTACT_BALANCED), random):
         plain = (-ConvexHull(points).equations[:, -1]).min()
@@ -259,36 +288,41 @@ def test_a_shrunk_hull_bounds_the_inscribed_radius_from_below_by_its_shrink():
         assert offsets.min() < plain        # the shrink is real: the bound is not the value
 
 
-@pytest.mark.parametrize("k, zeta", [(1e5, 2.0), (4e4, 2.0), (1e5, 1.5)])
+@pytest.mark.parametrize('k, zeta', [(1e5, 2.0), (4e4, 2.0), (1e5, 1.5)])
 def test_symmetric_table_one_sets_are_certified_from_a_shrunk_subset(monkeypatch, k, zeta):
-    """Issue 12.2: the 180 deg sets where unmerged qhull fails on the exact points. wrench_index
-    hulls a shrunk subset and reports the facet of the full hull refitted through the real points:
-    equal to the default-option hull over all points (1e-9), a support plane by a linear
-    programme (no qhull), from fewer points than all."""
+    """
+    Issue 12.2: the 180 deg sets where unmerged qhull fails on the exact points.
+
+    wrench_index hulls a shrunk subset and reports the facet of the full hull refitted through the
+    real points: equal to the default-option hull over all points (1e-9), a support plane by a
+    linear programme (no qhull), from fewer points than all.
+    """
     calls = []
     shrunk = wrench_space._shrunk_facets
-    monkeypatch.setattr(wrench_space, "_shrunk_facets",
+    monkeypatch.setattr(wrench_space, '_shrunk_facets',
                         lambda subset, scale: calls.append(len(subset)) or shrunk(subset, scale))
     points = table_one_wrench_vertices(k, zeta, SECOND_CONTACT_BALANCED)
     result = table_one_wrench_index(k, zeta, SECOND_CONTACT_BALANCED)
     assert calls and result.exact and result.hull_points < len(points)
-    plain = (-ConvexHull(points, qhull_options="QJ" if (k, zeta) == (4e4, 2.0) else None)
+    plain = (-ConvexHull(points, qhull_options='QJ' if (k, zeta) == (4e4, 2.0) else None)
              .equations[:, -1]).min()
     assert result.index == pytest.approx(plain, rel=1e-9)
     assert linprog_support(points, result.facet_normal) == pytest.approx(result.index, rel=1e-10)
 
 
 def test_a_refined_facet_outside_the_certificate_is_not_reported(monkeypatch):
-    """The shrunk hull's smallest offset b' bounds I_f from below; a refined facet whose offset b
+    """
+    The shrunk hull's smallest offset b' bounds I_f from below; a refined facet whose offset b
     exceeds b' by more than CERTIFICATE_RELATIVE b' proves nothing and must not be reported
-    (simulated: every refined offset moved out by 1e-6 of itself)."""
+    (simulated: every refined offset moved out by 1e-6 of itself).
+    """
     refine = wrench_space._refine_facet
 
     def loose(points, normal, tolerance):
         refined = refine(points, normal, tolerance)
         return None if refined is None else (refined[0], refined[1] * (1.0 + 1e-6))
 
-    monkeypatch.setattr(wrench_space, "_refine_facet", loose)
+    monkeypatch.setattr(wrench_space, '_refine_facet', loose)
     points = table_one_wrench_vertices(1e5, 2.0, SECOND_CONTACT_BALANCED)
     plain = (-ConvexHull(points).equations[:, -1]).min()
     result = wrench_index(points, wrench_space.polyhedron_seed(8, 9, 3))
@@ -303,7 +337,7 @@ def test_the_origin_test_decides_force_closure_by_a_linear_programme():
 
 
 def test_indices_do_not_depend_on_the_object_frame_orientation():
-    rotation = Rotation.from_euler("xyz", [0.3, -1.1, 2.0]).as_matrix()
+    rotation = Rotation.from_euler('xyz', [0.3, -1.1, 2.0]).as_matrix()
     offset = np.array([0.01, -0.02, 0.03])
     contacts = table_one_contacts(3e4, 2.0)
     moved = [c.rotated(rotation, offset) for c in contacts]
@@ -338,7 +372,8 @@ def test_minkowski_bounds_bracket_the_exact_minkowski_sum():
 # ---------------------------------------------------------------- I_m (eqs. 8-21)
 
 def test_manipulability_of_one_contact_by_hand():
-    """One contact at the object origin, W_fi = diag(1,1,1,r^2..), W_o = I:
+    """
+    One contact at the object origin, W_fi = diag(1,1,1,r^2..), W_o = I:
     I_m = sqrt(1 + (1 - Δr/r)^2).
 
     By hand: G_fi^T W_fi^-1 G_fi = diag(I + (rho/r)^2 (I - n n^T), 1/r^2) with rho = r - Δr; after
@@ -365,42 +400,48 @@ def test_deformation_lowers_manipulability_eq_17():
 # ---------------------------------------------------------------- Table I (Figs. 7-8)
 
 def test_grasp_force_balances_only_with_the_second_contact_at_180_degrees():
-    """Trap (b): the I_m grasping force is normal to the faces and balances with p_c2 at 180 deg."""
+    """
+    Trap (b): the I_m grasping force is normal to the faces and balances with p_c2 at 180 deg.
+    """
     forces = GRASP_FORCE.reshape(3, 3)
     for reading, balanced in ((SECOND_CONTACT_BALANCED, True), (SECOND_CONTACT_AS_PRINTED, False)):
-        positions = [0.025 * np.array([math.cos(a), math.sin(a), 0]) for a in contact_angles(reading)]
+        positions = [0.025 * np.array([math.cos(a), math.sin(a), 0])
+                     for a in contact_angles(reading)]
         torque = sum(np.cross(p, f) for p, f in zip(positions, forces))
         np.testing.assert_allclose(forces.sum(axis=0), 0.0, atol=1e-12)
         assert (np.linalg.norm(torque) < 1e-6) == balanced
         contacts = table_one_contacts(3e4, 2.0, reading)
-        tangential = [np.linalg.norm(f - (f @ c.normal) * c.normal) for f, c in zip(forces, contacts)]
+        tangential = [np.linalg.norm(f - (f @ c.normal) * c.normal)
+                      for f, c in zip(forces, contacts)]
         assert (max(tangential) < 1e-3) == balanced
     printed = table_one_contacts(3e4, 2.0, SECOND_CONTACT_AS_PRINTED)
     assert [c.normal_force for c in printed] == pytest.approx([0.866, 0.433, 0.866], abs=1e-3)
 
 
-@pytest.mark.parametrize("reading", READINGS)
+@pytest.mark.parametrize('reading', READINGS)
 def test_manipulability_rises_with_stiffness_fig_7(reading):
     for zeta in EXPONENTS:
         values = [table_one_manipulability(k, zeta, reading) for k in STIFFNESS_RANGE]
         assert all(b > a for a, b in zip(values, values[1:]))
 
 
-@pytest.mark.parametrize("reading", READINGS)
+@pytest.mark.parametrize('reading', READINGS)
 def test_manipulability_falls_with_zeta_so_rises_with_gamma(reading):
-    """Trap (a): the text's 'with the increase of gamma, manipulability decreases' holds for zeta."""
+    """
+    Trap (a): the text's 'with the increase of gamma, manipulability decreases' holds for zeta.
+    """
     for k in STIFFNESS_RANGE:
         by_zeta = [table_one_manipulability(k, zeta, reading) for zeta in EXPONENTS]
         assert all(b < a for a, b in zip(by_zeta, by_zeta[1:]))          # falls with zeta
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def wrench_table():
     return {(reading, zeta, k): table_one_wrench_index(k, zeta, reading)
             for reading in READINGS for zeta in EXPONENTS for k in K_FOR_WRENCH}
 
 
-@pytest.mark.parametrize("reading", READINGS)
+@pytest.mark.parametrize('reading', READINGS)
 def test_generable_wrench_falls_with_stiffness_fig_8(wrench_table, reading):
     for zeta in EXPONENTS:
         values = [wrench_table[reading, zeta, k].index for k in K_FOR_WRENCH]
@@ -408,9 +449,10 @@ def test_generable_wrench_falls_with_stiffness_fig_8(wrench_table, reading):
         assert all(b < a for a, b in zip(values, values[1:]))
 
 
-@pytest.mark.parametrize("reading", READINGS)
+@pytest.mark.parametrize('reading', READINGS)
 def test_generable_wrench_rises_with_zeta_so_falls_with_gamma(wrench_table, reading):
-    """Trap (a): 'with the increase of gamma, generable object wrenches increase' holds for zeta.
+    """
+    Trap (a): 'with the increase of gamma, generable object wrenches increase' holds for zeta.
 
     The moment limit mu_m f^(1 + gamma) = alpha mu sqrt(2 r) (f / k)^gamma f shrinks as gamma grows
     (f / k < 1), so I_f cannot grow with gamma; the effect of k (through mu = 30000 / k) dominates.

@@ -1,12 +1,14 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The swing sequence generator (paper Sec. V-B and VI) and the Fig. 5 plot."""
 import math
 
 import numpy as np
 import pytest
-
-from softfinger_ros.tools.fingertip_figure import plot_fig5
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.swing import swing_sequence
+from softfinger_ros.tools.fingertip_figure import plot_fig5
+
 
 DEG = math.pi / 180
 
@@ -29,7 +31,7 @@ def test_swing_sequence_visits_the_papers_poses_in_order():
     assert np.max(np.abs(np.diff(seq.theta_r))) <= 20 * DEG / 100 + 1e-12
 
 
-@pytest.mark.parametrize("kwargs", [dict(rate_hz=0.0), dict(rate_hz=float("nan")),
+@pytest.mark.parametrize('kwargs', [dict(rate_hz=0.0), dict(rate_hz=float('nan')),
                                     dict(swings=0), dict(speed=-1.0), dict(hold=-0.1)])
 def test_swing_sequence_rejects_bad_options(kwargs):
     with pytest.raises(ValueError):
@@ -37,24 +39,23 @@ def test_swing_sequence_rejects_bad_options(kwargs):
 
 
 def test_fig5_png_is_written(tmp_path):
-    path = plot_fig5(paper_gripper().fingertip, tmp_path / "sub" / "fig5.png")
+    path = plot_fig5(paper_gripper().fingertip, tmp_path / 'sub' / 'fig5.png')
     data = path.read_bytes()
-    assert data.startswith(b"\x89PNG") and len(data) > 10_000
+    assert data.startswith(b'\x89PNG') and len(data) > 10_000
 
 
 def test_fig5_leaves_out_what_the_model_does_not_cover(tmp_path, monkeypatch):
     """A 10 mm fingertip at d = 8 mm holds only for |theta| <= 11.5 deg; d = 12 mm not at all."""
     import matplotlib.axes
-
     from softfinger_ros.core.fingertip import HemisphericalFingertip
     curves, plot = [], matplotlib.axes.Axes.plot
 
     def spy(self, x, y, *args, **kwargs):
         curves.append((np.asarray(x), np.asarray(y)))
         return plot(self, x, y, *args, **kwargs)
-    monkeypatch.setattr(matplotlib.axes.Axes, "plot", spy)
+    monkeypatch.setattr(matplotlib.axes.Axes, 'plot', spy)
     tip = HemisphericalFingertip(0.010, 0.304e6)
-    plot_fig5(tip, tmp_path / "fig5.png", displacements_mm=(2.0, 8.0, 12.0))
+    plot_fig5(tip, tmp_path / 'fig5.png', displacements_mm=(2.0, 8.0, 12.0))
     (x2, y2), (x8, y8), (_, y12) = curves
     assert np.all(np.isfinite(y2))                      # max_tilt(2 mm) = 53 deg > 25 deg
     limit = math.degrees(float(tip.max_tilt(0.008)))

@@ -1,4 +1,7 @@
-"""The ROS-free core: the papers' models, pure functions and classes in SI units.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The ROS-free core: the papers' models, pure functions and classes in SI units.
 
 Nothing here imports rclpy, a message package or any other layer of this package: the fingertip
 model (:mod:`.fingertip`), the two-finger solver (:mod:`.gripper`), the paper's parameters

@@ -1,4 +1,7 @@
-"""The energy well at the tracked minimum (Inoue & Hirai 2005, eq. 27): is the grasp a stable minimum?
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The energy well at the tracked minimum (Inoue & Hirai 2005, eq. 27): is the grasp a stable minimum?
 
 ROS-agnostic; SI units. For a converged :class:`~softfinger_ros.core.gripper.GraspState` this gives the
 Hessian of the total energy in (d_r [m], theta_obj [rad]) (``TwoFingerGripper.energy_hessian``),
@@ -17,14 +20,14 @@ definite exactly when both stiffnesses above are positive.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
-
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
 
-NAN = float("nan")
+
+NAN = float('nan')
 
 
 @dataclass(frozen=True)
@@ -58,7 +61,8 @@ class EnergyWell:
 
 
 def energy_well(gripper: TwoFingerGripper, state: GraspState) -> EnergyWell:
-    """The energy well of ``state`` (see the module doc). Never raises for a valid GraspState.
+    """
+    Return the energy well of ``state`` (see the module doc). Never raises for a valid GraspState.
 
     For a state without a minimum (no contact, no minimum) or without values the Hessian and stiffnesses are NaN and
     ``minimum_exists`` is False; the margins are those of the undeformed fingertips for no contact.

@@ -1,4 +1,7 @@
-"""Hemispherical soft fingertip (Inoue & Hirai, ICRA 2005, eqs. 1-9).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Hemispherical soft fingertip (Inoue & Hirai, ICRA 2005, eqs. 1-9).
 
 Fingertip frame: origin at the centre of the hemisphere's flat base, z along its axis toward
 the object. The object face is the plane ``x sin(theta) + z cos(theta) = a - d``: ``d`` is the
@@ -8,8 +11,8 @@ Everything is SI: metres, radians, pascals, newtons, joules.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 from scipy import integrate
@@ -19,12 +22,13 @@ def require_positive(**values: float) -> None:
     """ValueError naming the first value that is not a finite positive int or float."""
     for name, value in values.items():
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+            raise ValueError(f'{name} must be a finite positive number, got {value!r}')
 
 
 @dataclass(frozen=True)
 class HemisphericalFingertip:
-    """Virtual-spring model of a hemispherical soft fingertip.
+    """
+    Virtual-spring model of a hemispherical soft fingertip.
 
     ``radius`` a [m] and ``young_modulus`` E [Pa]. The double integral of eq. 6 has the closed
     form ``U = pi E d^3 / (3 cos^2 theta)`` (independent of a), checked in the tests against
@@ -48,13 +52,16 @@ class HemisphericalFingertip:
         return math.pi * self.young_modulus * d ** 2 / np.cos(theta) ** 2
 
     def elastic_moment(self, d, theta):
-        """Moment -dU/dtheta [N m] that drives the face back to theta = 0 (the minimum of Fig. 5)."""
+        """
+        Moment -dU/dtheta [N m] that drives the face back to theta = 0 (the minimum of Fig. 5).
+        """
         d = np.maximum(d, 0.0)
         c = np.cos(theta)
         return -2.0 * math.pi * self.young_modulus * d ** 3 * np.sin(theta) / (3.0 * c ** 3)
 
     def energy_second_derivatives(self, d, theta):
-        """(d^2U/dd^2 [N/m], d^2U/dd dtheta [N], d^2U/dtheta^2 [N m/rad]) of eq. 6's closed form.
+        """
+        (d^2U/dd^2 [N/m], d^2U/dd dtheta [N], d^2U/dtheta^2 [N m/rad]) of eq. 6's closed form.
 
         With k = pi E / 3: 6 k d sec^2, 6 k d^2 sec^2 tan and 2 k d^3 sec^2 (2 tan^2 + sec^2);
         0 for d <= 0.
@@ -66,7 +73,8 @@ class HemisphericalFingertip:
                 2.0 * k * d ** 3 * sec2 * (2.0 * tan * tan + sec2))
 
     def max_tilt(self, d):
-        """Largest |theta| [rad] for which the face does not cut below the base (docs/model.md, "Validity domain").
+        """
+        Largest |theta| [rad] for which the face does not cut below the base (docs/model.md, "Validity domain").
 
         ``atan((a - d) / sqrt(2 a d - d^2))``; pi/2 at d = 0, 0 at d = a.
         """
@@ -75,7 +83,8 @@ class HemisphericalFingertip:
         return np.arctan2(a - d, np.sqrt(np.maximum(2.0 * a * d - d * d, 0.0)))
 
     def validity_margin(self, d, theta):
-        """Signed distance to the model's validity domain: (a - d) [m] and max_tilt - |theta| [rad].
+        """
+        Signed distance to the model's validity domain: (a - d) [m] and max_tilt - |theta| [rad].
 
         Both must be positive (the first) and non-negative (the second) for the model to hold.
         """
@@ -87,13 +96,14 @@ class HemisphericalFingertip:
         return (np.asarray(d) >= 0) & (depth_margin > 0) & (tilt_margin >= 0)
 
     def is_valid(self, d, theta) -> bool:
-        """True if every (d, theta) is in the domain (:meth:`in_domain`)."""
+        """Return true if every (d, theta) is in the domain (:meth:`in_domain`)."""
         return bool(np.all(self.in_domain(d, theta)))
 
 
 def quadrature_energy(fingertip: HemisphericalFingertip, d: float, theta: float,
                       rel_tol: float = 1e-10) -> float:
-    """Reference U(d, theta) [J] by adaptive double quadrature of eqs. 6-9 (slow; tests, benchmark).
+    """
+    Reference U(d, theta) [J] by adaptive double quadrature of eqs. 6-9 (slow; tests, benchmark).
 
     Integrates ``1/2 E eps^2 l0`` with ``l0 = sqrt(a^2 - x^2 - y^2)``, shrinkage
     ``PQ = l0 - (a - d - x sin theta)/cos theta`` and ``eps = PQ / l0`` (eqs. 2-3) over the

@@ -1,4 +1,7 @@
-"""What the grasp looks like: marker geometry of a GraspState, without ROS (no rclpy).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+What the grasp looks like: marker geometry of a GraspState, without ROS (no rclpy).
 
 :func:`grasp_markers` turns a solved state and the gripper into a list of :class:`Marker` (the
 fields of visualization_msgs/Marker that matter here, in SI units and the ``gripper_base`` frame of
@@ -23,21 +26,21 @@ No marker ever carries NaN: only finite numbers of the state are used.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
+import math
 from typing import NamedTuple
 
 import numpy as np
-
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
+
 
 # visualization_msgs/Marker constants
 ARROW, CUBE, LINE_LIST, TEXT_VIEW_FACING, TRIANGLE_LIST = 0, 1, 5, 9, 11
 ADD, DELETE, DELETEALL = 0, 2, 3
 
 FINGERS, FINGERTIPS, OBJECT, NORMAL_FORCES, SUMMARY = (
-    "fingers", "fingertips", "object", "normal_forces", "summary")
+    'fingers', 'fingertips', 'object', 'normal_forces', 'summary')
 RIGHT, LEFT = 0, 1      # ids of the per-finger markers
 
 CASE_COLOURS = {        # RGBA of the fingertips and the object
@@ -46,8 +49,8 @@ CASE_COLOURS = {        # RGBA of the fingertips and the object
     GraspStatus.NO_MINIMUM: (0.85, 0.10, 0.10, 0.9),
     GraspStatus.NO_CONTACT: (0.55, 0.55, 0.60, 0.9),
 }
-CASE_LABELS = {GraspStatus.OK: "ok", GraspStatus.OUT_OF_DOMAIN: "out of validity domain",
-               GraspStatus.NO_MINIMUM: "no local minimum", GraspStatus.NO_CONTACT: "no contact"}
+CASE_LABELS = {GraspStatus.OK: 'ok', GraspStatus.OUT_OF_DOMAIN: 'out of validity domain',
+               GraspStatus.NO_MINIMUM: 'no local minimum', GraspStatus.NO_CONTACT: 'no contact'}
 FINGER_COLOUR = (0.25, 0.25, 0.25, 1.0)
 OBJECT_ALPHA = 0.6
 ARROW_COLOUR = (0.15, 0.35, 0.95, 1.0)
@@ -66,14 +69,16 @@ class Marker(NamedTuple):
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)        # r, g, b, a
     points: np.ndarray = np.zeros((0, 3))                                   # N x 3 [m]
-    text: str = ""
+    text: str = ''
 
 
 @dataclass(frozen=True)
 class MarkerStyle:
-    """Display-only sizes [m]: the object's extent along its faces (height) and out of the
+    """
+    Display-only sizes [m]: the object's extent along its faces (height) and out of the
     fingers' plane (depth); its width is the model's W_obj. ``force_scale`` [m/N] is the arrow
-    length per newton; ``rings`` x ``segments`` the fingertip mesh resolution."""
+    length per newton; ``rings`` x ``segments`` the fingertip mesh resolution.
+    """
 
     object_height: float = 0.05
     object_depth: float = 0.03
@@ -84,10 +89,10 @@ class MarkerStyle:
     segments: int = 16
 
     def __post_init__(self) -> None:
-        for name in ("object_height", "object_depth", "force_scale", "line_width", "text_height"):
+        for name in ('object_height', 'object_depth', 'force_scale', 'line_width', 'text_height'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+                raise ValueError(f'{name} must be a positive finite number, got {value!r}')
 
 
 def about_z(angle: float) -> tuple[float, float, float, float]:
@@ -97,11 +102,13 @@ def about_z(angle: float) -> tuple[float, float, float, float]:
 
 @lru_cache(maxsize=8)
 def _hemisphere(radius: float, rings: int, segments: int) -> np.ndarray:
-    """Triangles (3k x 3 vertices, read-only) of the hemisphere x >= 0 of ``radius`` and its
-    base disc: ``rings`` bands of polar angle from the pole (x axis), ``segments`` around it."""
+    """
+    Triangles (3k x 3 vertices, read-only) of the hemisphere x >= 0 of ``radius`` and its
+    base disc: ``rings`` bands of polar angle from the pole (x axis), ``segments`` around it.
+    """
     beta = np.linspace(0.0, 0.5 * np.pi, rings + 1)             # polar angle from the axis
     gamma = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
-    b, g = np.meshgrid(beta[1:], gamma, indexing="ij")          # rings x segments
+    b, g = np.meshgrid(beta[1:], gamma, indexing='ij')          # rings x segments
     grid = radius * np.stack([np.cos(b), np.sin(b) * np.cos(g), np.sin(b) * np.sin(g)], axis=-1)
     pole, centre = np.array([radius, 0.0, 0.0]), np.zeros(3)
     nxt = np.roll(np.arange(segments), -1)
@@ -119,11 +126,14 @@ def _hemisphere(radius: float, rings: int, segments: int) -> np.ndarray:
 
 def fingertip_mesh(radius: float, depth: float, tilt: float, rings: int = 6,
                    segments: int = 16) -> np.ndarray:
-    """Triangles (3k x 3 vertices) of the fingertip in its own frame (x: axis toward the object,
+    """
+    Triangles (3k x 3 vertices) of the fingertip in its own frame (x: axis toward the object,
     z: out of the fingers' plane): the hemisphere x >= 0 and its base disc, with every vertex
     beyond the face ``x cos(tilt) + y sin(tilt) = a - d`` moved radially onto it (eqs. 6-9: the
-    face at its maximum displacement d along its normal). ``depth`` 0 is the round fingertip."""
-    offset = radius - min(max(depth, 0.0), 0.999 * radius)   # a face through the centre has no shape
+    face at its maximum displacement d along its normal). ``depth`` 0 is the round fingertip.
+    """
+    offset = radius - min(max(depth, 0.0), 0.999 * \
+                          radius)   # a face through the centre has no shape
     vertices = _hemisphere(radius, rings, segments).copy()
     reach = vertices[:, 0] * math.cos(tilt) + vertices[:, 1] * math.sin(tilt)
     beyond = reach > offset
@@ -135,15 +145,17 @@ def _summary_text(state: GraspState) -> str:
     label = CASE_LABELS[state.status]
     if not state.converged:
         return label
-    return (f"{label}: U = {state.energy * 1e3:.3f} mJ, d_r = {state.d_r * 1e3:.3f} mm, "
-            f"d_l = {state.d_l * 1e3:.3f} mm")
+    return (f'{label}: U = {state.energy * 1e3:.3f} mJ, d_r = {state.d_r * 1e3:.3f} mm, '
+            f'd_l = {state.d_l * 1e3:.3f} mm')
 
 
 def grasp_markers(gripper: TwoFingerGripper, state: GraspState | None,
                   style: MarkerStyle = MarkerStyle()) -> list[Marker]:
-    """The markers of ``state`` (module doc); ``None`` (nothing solved yet) is one DELETEALL."""
+    """
+    Return the markers of ``state`` (module doc); ``None`` (nothing solved yet) is one DELETEALL.
+    """
     if state is None:
-        return [Marker("", 0, ARROW, DELETEALL)]
+        return [Marker('', 0, ARROW, DELETEALL)]
     a = gripper.fingertip.radius
     theta_r, theta_l, theta = state.theta_r, state.theta_l, state.theta_obj
     (rx, ry), (lx, ly) = (map(float, o) for o in gripper.fingertip_centres(theta_r, theta_l))
@@ -189,5 +201,5 @@ def grasp_markers(gripper: TwoFingerGripper, state: GraspState | None,
     if not (all(map(math.isfinite, [v for m in markers
                                     for v in (*m.position, *m.orientation, *m.scale)]))
             and all(np.isfinite(m.points).all() for m in markers)):
-        raise ValueError(f"a marker is not finite for {state!r}")
+        raise ValueError(f'a marker is not finite for {state!r}')
     return markers

@@ -1,4 +1,7 @@
-"""Two rotational fingers with soft fingertips grasping a block (Inoue & Hirai 2005, eqs. 10-28).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Two rotational fingers with soft fingertips grasping a block (Inoue & Hirai 2005, eqs. 10-28).
 
 Conventions (docs/model.md, "Frames and signs"): frame ``gripper_base`` with its origin at the left finger's pivot,
 x toward the right pivot at (W_fi, 0), y along the fingers at zero angle. Joint angles are
@@ -19,29 +22,30 @@ minimisation of eq. 27.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import enum
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-
 from softfinger_ros.core.fingertip import HemisphericalFingertip, require_positive
 
-NAN = float("nan")
+
+NAN = float('nan')
 
 
 class GraspStatus(enum.Enum):
     """What the solver could say about a pair of finger angles."""
 
-    OK = "ok"                          # tracked local minimum inside the model's validity domain
-    NO_CONTACT = "no_contact"          # fingers open: some orientation leaves the object untouched
-    OUT_OF_DOMAIN = "out_of_domain"    # minimum found, but a fingertip is beyond the model's limits
-    NO_MINIMUM = "no_minimum"          # no local minimum left near the tracked one: squeezed out
+    OK = 'ok'                          # tracked local minimum inside the model's validity domain
+    NO_CONTACT = 'no_contact'          # fingers open: some orientation leaves the object untouched
+    OUT_OF_DOMAIN = 'out_of_domain'    # minimum found, but a fingertip is beyond the model's limits
+    NO_MINIMUM = 'no_minimum'          # no local minimum left near the tracked one: squeezed out
 
 
 class GraspState(NamedTuple):
-    """The quasi-static grasp for one pair of finger angles (SI units; NaN where undefined).
+    """
+    The quasi-static grasp for one pair of finger angles (SI units; NaN where undefined).
 
     ``x, y`` is the object point (``TwoFingerGripper.object_offset``) in ``gripper_base``;
     ``force_r, force_l`` are the fingertip normal forces; ``rotational_stiffness`` is
@@ -79,7 +83,8 @@ class GraspState(NamedTuple):
 
 @dataclass(frozen=True)
 class TwoFingerGripper:
-    """Geometry of the two-finger gripper (eqs. 10-22) in the conventions of docs/model.md ("Frames and signs").
+    """
+    Geometry of the two-finger gripper (eqs. 10-22) in the conventions of docs/model.md ("Frames and signs").
 
     ``finger_length`` L (pivot to fingertip centre), ``finger_spacing`` W_fi (pivot to pivot),
     ``object_width`` W_obj (between the two contacted faces) [m]. ``object_offset = (w, h)`` is a
@@ -97,13 +102,13 @@ class TwoFingerGripper:
 
     def __post_init__(self) -> None:
         require_positive(finger_length=self.finger_length, finger_spacing=self.finger_spacing,
-                          object_width=self.object_width)
+                         object_width=self.object_width)
         if self.object_offset is None:
-            object.__setattr__(self, "object_offset", (0.5 * self.object_width, 0.0))
+            object.__setattr__(self, 'object_offset', (0.5 * self.object_width, 0.0))
         w, h = self.object_offset
         if not (math.isfinite(w) and math.isfinite(h)):
-            raise ValueError(f"object_offset must be finite, got {self.object_offset!r}")
-        object.__setattr__(self, "object_offset", (float(w), float(h)))
+            raise ValueError(f'object_offset must be finite, got {self.object_offset!r}')
+        object.__setattr__(self, 'object_offset', (float(w), float(h)))
 
     @property
     def contact_span(self) -> float:
@@ -111,7 +116,9 @@ class TwoFingerGripper:
         return 2.0 * self.fingertip.radius + self.object_width
 
     def fingertip_centres(self, theta_r: float, theta_l: float) -> tuple[np.ndarray, np.ndarray]:
-        """O_r = (W_fi - L sin theta_r, L cos theta_r), O_l = (L sin theta_l, L cos theta_l) (eqs. 10-11)."""
+        """
+        O_r = (W_fi - L sin theta_r, L cos theta_r), O_l = (L sin theta_l, L cos theta_l) (eqs. 10-11).
+        """
         L = self.finger_length
         o_r = np.array([self.finger_spacing - L * math.sin(theta_r), L * math.cos(theta_r)])
         o_l = np.array([L * math.sin(theta_l), L * math.cos(theta_l)])
@@ -130,13 +137,14 @@ class TwoFingerGripper:
         return tip.energy(d_r, theta_obj - theta_r) + tip.energy(d_l, theta_obj + theta_l)
 
     def energy_hessian(self, state: GraspState) -> np.ndarray:
-        """Hessian of eq. 27 in (d_r [m], theta_obj [rad]) at ``state`` (analytic).
+        """
+        Hessian of eq. 27 in (d_r [m], theta_obj [rad]) at ``state`` (analytic).
 
         ``H[0,0]`` is the normal stiffness [N/m]; the Schur complement
         ``H[1,1] - H[0,1]^2 / H[0,0]`` equals ``state.rotational_stiffness``.
         """
         if not state.converged:
-            raise ValueError(f"no minimum to evaluate: the grasp is {state.status.value}")
+            raise ValueError(f'no minimum to evaluate: the grasp is {state.status.value}')
         tip = self.fingertip
         o_r, o_l = self.fingertip_centres(state.theta_r, state.theta_l)
         dx, dy = o_r - o_l
@@ -154,7 +162,8 @@ class TwoFingerGripper:
 
 
 class QuasiStaticSolver:
-    """Tracks the local minimum of eq. 27 as the finger angles change (paper Sec. V-A).
+    """
+    Tracks the local minimum of eq. 27 as the finger angles change (paper Sec. V-A).
 
     Each :meth:`solve` starts Newton's method from the previous minimum. The first call after
     construction, :meth:`reset` or a lost contact starts from the orientation at which the object
@@ -187,20 +196,24 @@ class QuasiStaticSolver:
         self._theta = None
 
     def track_from(self, theta_obj: float | None) -> None:
-        """Start the next call from the minimum at ``theta_obj`` [rad] (None: from first contact),
-        e.g. to evaluate a neighbour of a tracked state without following it."""
+        """
+        Start the next call from the minimum at ``theta_obj`` [rad] (None: from first contact),
+        e.g. to evaluate a neighbour of a tracked state without following it.
+        """
         self._theta = None if theta_obj is None else float(theta_obj)
 
     def solve(self, theta_r: float, theta_l: float) -> GraspState:
-        """The quasi-static grasp for finger angles ``theta_r, theta_l`` [rad] (closing positive)."""
+        """
+        Return the quasi-static grasp for finger angles ``theta_r, theta_l`` [rad] (closing positive).
+        """
         # This runs for every solver_node input, mostly on a cold cache, where each builtin it
         # calls costs about a microsecond: so the class test before isinstance, comparisons
         # instead of abs, min and max, and no range object.
         if not ((theta_r.__class__ is float or isinstance(theta_r, (int, float)))
                 and (theta_l.__class__ is float or isinstance(theta_l, (int, float)))
                 and math.isfinite(theta_r) and math.isfinite(theta_l)):
-            raise ValueError(f"finger angles must be finite numbers, got "
-                             f"theta_r={theta_r!r}, theta_l={theta_l!r}")
+            raise ValueError(f'finger angles must be finite numbers, got '
+                             f'theta_r={theta_r!r}, theta_l={theta_l!r}')
         sin, cos = math.sin, math.cos
         L = self._length
         cr, sr, cl, sl = cos(theta_r), sin(theta_r), cos(theta_l), sin(theta_l)
@@ -249,7 +262,7 @@ class QuasiStaticSolver:
 
     def _state(self, theta_r, theta_l, th, ct, st, total, cos_r, cos_l, c_sum, curvature,
                olx, oly, iterations) -> GraspState:
-        """The state at the minimum ``th`` (``ct, st``: its cos and sin)."""
+        """Return the state at the minimum ``th`` (``ct, st``: its cos and sin)."""
         self._theta = th
         a = self._radius
         d_r = total * cos_r / c_sum

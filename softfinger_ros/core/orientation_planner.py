@@ -1,4 +1,7 @@
-"""Quasi-static manipulation: finger angles for a commanded object orientation and grasp force.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Quasi-static manipulation: finger angles for a commanded object orientation and grasp force.
 
 The forward model (``gripper.QuasiStaticSolver``, Inoue & Hirai 2005 eqs. 17-28) maps the finger
 angles q = (theta_r, theta_l) along the tracked branch of minima of eq. 27 to the object's
@@ -22,20 +25,23 @@ measured joint angles (reached / diverged). ROS-agnostic; SI units (rad, N, s).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 from scipy.optimize import brentq
+from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
+                                         TwoFingerGripper)
 
-from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver, TwoFingerGripper
 
 DEFAULT_MAX_STEP = math.radians(0.5)   # [rad] largest joint motion between two waypoints
 
 
 class PlanRefused(ValueError):
-    """A goal the planner will not plan: one-line ``reason``; ``reachable`` is the (low, high)
-    interval of theta_obj [rad] at the requested force, or None if it could not be computed."""
+    """
+    A goal the planner will not plan: one-line ``reason``; ``reachable`` is the (low, high)
+    interval of theta_obj [rad] at the requested force, or None if it could not be computed.
+    """
 
     def __init__(self, reason: str, reachable: tuple[float, float] | None = None):
         super().__init__(reason)
@@ -45,8 +51,10 @@ class PlanRefused(ValueError):
 
 @dataclass(frozen=True)
 class Plan:
-    """Joint waypoints ``angles`` (N x 2: theta_r, theta_l [rad], the first is the start) and the
-    predicted ``states`` of every waypoint (tracked in order); the goal it was planned for."""
+    """
+    Joint waypoints ``angles`` (N x 2: theta_r, theta_l [rad], the first is the start) and the
+    predicted ``states`` of every waypoint (tracked in order); the goal it was planned for.
+    """
 
     angles: np.ndarray
     states: tuple[GraspState, ...]
@@ -58,12 +66,13 @@ class Plan:
         return self.states[-1]
 
 
-EXECUTING, REACHED, DIVERGED = "executing", "reached", "diverged"
+EXECUTING, REACHED, DIVERGED = 'executing', 'reached', 'diverged'
 
 
 @dataclass
 class PlanExecution:
-    """Follows the execution of a plan timed by ``times`` [s] (one per waypoint, the first 0)
+    """
+    Follows the execution of a plan timed by ``times`` [s] (one per waypoint, the first 0)
     from ``start`` [s, any monotonic clock] with measured joint angles (:meth:`update`):
 
     - ``reached`` once the plan's time is over and the joints are within ``tolerance`` [rad]
@@ -75,7 +84,8 @@ class PlanExecution:
     The distance is to the path, not to the point the clock says: a driver that starts late or
     lags (transport, its own controller) follows the plan all the same. Being off the path counts
     only once the joints have joined it: after a pre-emption the driver still moves on the old
-    trajectory until the new one arrives (a driver that never joins is overdue at the end)."""
+    trajectory until the new one arrives (a driver that never joins is overdue at the end).
+    """
 
     plan: Plan
     times: np.ndarray
@@ -83,14 +93,16 @@ class PlanExecution:
     tolerance: float
     timeout: float
     joint_error: float = math.nan    # [rad] the latest distance to the plan's path
-    reason: str = ""
+    reason: str = ''
     _off_since: float | None = None
     _joined: bool = False            # the joints have been on the path once
 
     @staticmethod
     def timing(plan: Plan, max_joint_velocity: float) -> np.ndarray:
-        """time_from_start [s] of every waypoint (the first is 0): no joint faster than
-        ``max_joint_velocity`` [rad/s], and at least a microsecond between two points."""
+        """
+        time_from_start [s] of every waypoint (the first is 0): no joint faster than
+        ``max_joint_velocity`` [rad/s], and at least a microsecond between two points.
+        """
         steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1) / max_joint_velocity
         return np.concatenate(([0.0], np.cumsum(np.maximum(steps, 1e-6))))
 
@@ -105,12 +117,12 @@ class PlanExecution:
         if len(a) == 0:
             return float(np.abs(q - self.plan.angles[0]).max())
         ab = b - a
-        length2 = np.einsum("ij,ij->i", ab, ab)
-        f = np.clip(np.einsum("ij,ij->i", q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
+        length2 = np.einsum('ij,ij->i', ab, ab)
+        f = np.clip(np.einsum('ij,ij->i', q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
         return float(np.abs(a + ab * f[:, None] - q).max(axis=1).min())
 
     def update(self, measured, now: float) -> str:
-        """EXECUTING, REACHED or DIVERGED for the measured (theta_r, theta_l) [rad] at ``now``."""
+        """Execute, REACHED or DIVERGED for the measured (theta_r, theta_l) [rad] at ``now``."""
         measured = np.asarray(measured, float)
         final_error = float(np.abs(measured - self.plan.angles[-1]).max())
         self.joint_error = self.path_distance(measured)
@@ -123,32 +135,36 @@ class PlanExecution:
         if self.joint_error > self.tolerance and self._joined:
             self._off_since = now if self._off_since is None else self._off_since
             if now - self._off_since >= self.timeout:
-                self.reason = (f"the joints did not follow the plan: {self.joint_error:.4g} rad off "
-                               f"its path for {now - self._off_since:.2f} s (tolerance "
-                               f"{self.tolerance:g} rad)")
+                self.reason = (f'the joints did not follow the plan: {self.joint_error:.4g} rad off '
+                               f'its path for {now - self._off_since:.2f} s (tolerance '
+                               f'{self.tolerance:g} rad)')
                 return DIVERGED
         else:
             self._off_since = None
         if late >= self.timeout:
-            self.reason = (f"the joints did not follow the plan: still {final_error:.4g} rad from "
-                           f"its end {late:.2f} s after its planned end (tolerance "
-                           f"{self.tolerance:g} rad)")
+            self.reason = (f'the joints did not follow the plan: still {final_error:.4g} rad from '
+                           f'its end {late:.2f} s after its planned end (tolerance '
+                           f'{self.tolerance:g} rad)')
             return DIVERGED
         return EXECUTING
 
     def silent(self, last_input: float, now: float) -> str:
-        """DIVERGED if no angles were measured since ``last_input`` for ``timeout``, else EXECUTING."""
+        """
+        DIVERGED if no angles were measured since ``last_input`` for ``timeout``, else EXECUTING.
+        """
         if now - last_input >= self.timeout:
-            self.reason = f"no joint states for {now - last_input:.2f} s while executing"
+            self.reason = f'no joint states for {now - last_input:.2f} s while executing'
             return DIVERGED
         return EXECUTING
 
 
 def _usable(state: GraspState) -> bool:
-    """A valid grasp with an energy well: model valid for both fingertips, H positive definite.
+    """
+    Return a valid grasp with an energy well: model valid for both fingertips, H positive definite.
 
     The normal stiffness (sum of 2 pi E d / cos^2 phi) is positive exactly when the fingertips
-    push (F > 0); a converged state has a positive rotational stiffness; both are tested."""
+    push (F > 0); a converged state has a positive rotational stiffness; both are tested.
+    """
     return state.status is GraspStatus.OK and state.rotational_stiffness > 0.0 and state.force_r > 0.0
 
 
@@ -180,13 +196,17 @@ class OrientationPlanner:
 
     def current_state(self, theta_r: float, theta_l: float,
                       theta_obj_seed: float | None = None) -> GraspState:
-        """The forward solution at the current angles, from ``theta_obj_seed`` (the tracked
-        minimum, e.g. the solver's last output) or from first contact."""
+        """
+        The forward solution at the current angles, from ``theta_obj_seed`` (the tracked
+        minimum, e.g. the solver's last output) or from first contact.
+        """
         return self._solve_from((theta_r, theta_l), theta_obj_seed)
 
     # -- the continuation -------------------------------------------------------------------
     def _segment(self, q0, s0: GraspState, q1, max_step: float):
-        """Waypoints from q0 (excluded) to q1 (included), tracked from s0; _Failed if one is not usable."""
+        """
+        Waypoints from q0 (excluded) to q1 (included), tracked from s0; _Failed if one is not usable.
+        """
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
         n = max(1, math.ceil(float(np.abs(q1 - q0).max()) / max_step))
         angles, states, seed = [], [], s0.theta_obj
@@ -211,13 +231,15 @@ class OrientationPlanner:
             qh[j] += self.fd_step
             sh = self._solve_from(qh, s.theta_obj)
             if not sh.converged or sh.force_r <= 0.0:
-                raise _Failed("no minimum next to the waypoint")
+                raise _Failed('no minimum next to the waypoint')
             jac[:, j] = (np.array([sh.theta_obj, math.log(sh.force_r)]) - base) / self.fd_step
         return jac
 
     def _correct(self, q, s: GraspState, goal, max_step: float, jac):
-        """Newton from waypoint (q, s) to the angles whose tracked minimum is ``goal`` =
-        (theta_obj, log F); returns (waypoints, states, jacobian)."""
+        """
+        Newton from waypoint (q, s) to the angles whose tracked minimum is ``goal`` =
+        (theta_obj, log F); returns (waypoints, states, jacobian).
+        """
         angles, states = [], []
         for _ in range(self.newton_iterations):
             r = self._residual(s, goal)
@@ -228,20 +250,24 @@ class OrientationPlanner:
             try:
                 step = -np.linalg.solve(jac, r)
             except np.linalg.LinAlgError:
-                raise _Failed("singular Jacobian: orientation and force not independent here") from None
+                raise _Failed(
+                    'singular Jacobian: orientation and force not independent here') from None
             if not np.all(np.isfinite(step)):
-                raise _Failed("singular Jacobian")
+                raise _Failed('singular Jacobian')
             q_new = np.asarray(q, float) + step
             seg_a, seg_s = self._segment(q, s, q_new, max_step)
             angles += seg_a
             states += seg_s
             q, s = q_new, seg_s[-1]
-            jac = None if np.abs(step).max() > 10 * self.fd_step else jac   # re-linearise after big steps
+            # re-linearise after big steps
+            jac = None if np.abs(step).max() > 10 * self.fd_step else jac
         raise _Failed("Newton's method did not converge")
 
     def _follow(self, q, s: GraspState, start, end, steps: int, max_step: float):
-        """Continuation of the goal from ``start`` to ``end`` (theta_obj, log F) in ``steps``
-        steps; returns (angles, states, last reached fraction t, failure or None)."""
+        """
+        Continuation of the goal from ``start`` to ``end`` (theta_obj, log F) in ``steps``
+        steps; returns (angles, states, last reached fraction t, failure or None).
+        """
         angles, states, jac = [], [], None
         start, end = np.asarray(start, float), np.asarray(end, float)
         t_done = 0.0
@@ -259,7 +285,9 @@ class OrientationPlanner:
         return angles, states, 1.0, None
 
     def _close_until_contact(self, theta_r: float, theta_l: float, max_step: float):
-        """Waypoints closing both fingers by the same angle from open fingers to a first usable contact."""
+        """
+        Waypoints closing both fingers by the same angle from open fingers to a first usable contact.
+        """
         g = self.gripper
 
         def gap(delta):
@@ -267,11 +295,12 @@ class OrientationPlanner:
             return float(np.hypot(*(o_r - o_l))) - g.contact_span
 
         if gap(0.0) < 0.0:
-            raise PlanRefused("fingers in contact but no usable grasp at the current angles")
+            raise PlanRefused('fingers in contact but no usable grasp at the current angles')
         touch = 0.0
         while gap(touch) > 0.0:          # the first touch: scan, then refine in the bracket
             if touch >= math.pi / 2:
-                raise PlanRefused("the fingers cannot reach the object: closing them never touches it")
+                raise PlanRefused(
+                    'the fingers cannot reach the object: closing them never touches it')
             if gap(touch + max_step) <= 0.0:
                 touch = brentq(gap, touch, touch + max_step, xtol=1e-14)
                 break
@@ -284,8 +313,8 @@ class OrientationPlanner:
         q = q0 + touch + min(max_step, 1e-3)
         s = self._solve_from(q, None)
         if not _usable(s):
-            raise PlanRefused(f"no usable grasp right after the fingers touch the object "
-                              f"({s.status.value})")
+            raise PlanRefused(f'no usable grasp right after the fingers touch the object '
+                              f'({s.status.value})')
         return angles + [q], states + [s], q, s
 
     def _to_force(self, q, s, log_force_goal: float, max_step: float):
@@ -298,12 +327,14 @@ class OrientationPlanner:
             limit = self._boundary(q, s, start, (s.theta_obj, log_force_goal), steps, t, max_step)
             f_limit = math.exp(start[1] + (log_force_goal - start[1]) * limit)
             raise PlanRefused(f"force goal {math.exp(log_force_goal):.4g} N beyond the model's "
-                              f"validity domain: at most {f_limit:.4g} N at theta_obj = "
-                              f"{math.degrees(s.theta_obj):+.3f} deg from this grasp ({failure})")
+                              f'validity domain: at most {f_limit:.4g} N at theta_obj = '
+                              f'{math.degrees(s.theta_obj):+.3f} deg from this grasp ({failure})')
         return angles, states
 
     def _boundary(self, q, s, start, end, steps, t_good, max_step) -> float:
-        """The fraction t of the goal path start -> end at which the continuation fails (bisection)."""
+        """
+        Return the fraction t of the goal path start -> end at which the continuation fails (bisection).
+        """
         t_bad = min(1.0, t_good + 1.0 / steps)
         start, end = np.asarray(start, float), np.asarray(end, float)
         span = float(np.abs(end - start).max())
@@ -326,27 +357,31 @@ class OrientationPlanner:
 
     # -- public -----------------------------------------------------------------------------
     def _grasp(self, theta_r, theta_l, normal_force_goal, max_step, theta_obj_seed):
-        """Checks the inputs, then waypoints to the goal force at the current orientation
-        (0 from open fingers): (angles, states) starting with the current angles."""
-        for name, value in (("theta_r", theta_r), ("theta_l", theta_l)):
+        """
+        Checks the inputs, then waypoints to the goal force at the current orientation
+        (0 from open fingers): (angles, states) starting with the current angles.
+        """
+        for name, value in (('theta_r', theta_r), ('theta_l', theta_l)):
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise PlanRefused(f"{name} must be a finite angle, got {value!r}")
+                raise PlanRefused(f'{name} must be a finite angle, got {value!r}')
         if not (isinstance(max_step, (int, float)) and math.isfinite(max_step) and max_step > 0):
-            raise PlanRefused(f"max_step must be a positive angle, got {max_step!r}")
+            raise PlanRefused(f'max_step must be a positive angle, got {max_step!r}')
         if normal_force_goal is not None and not (math.isfinite(normal_force_goal)
                                                   and normal_force_goal > 0.0):
-            raise PlanRefused(f"force goal must be a finite force > 0 N, got {normal_force_goal!r}")
+            raise PlanRefused(
+                f'force goal must be a finite force > 0 N, got {normal_force_goal!r}')
         q = np.array([float(theta_r), float(theta_l)])
         s = self.current_state(q[0], q[1], theta_obj_seed)
         angles, states = [q], [s]
         if not s.in_contact:
             if normal_force_goal is None:
-                raise PlanRefused("no contact and no force goal: give a grasp force to close the fingers")
+                raise PlanRefused(
+                    'no contact and no force goal: give a grasp force to close the fingers')
             a, st, q, s = self._close_until_contact(q[0], q[1], max_step)
             angles += a
             states += st
         elif not _usable(s):
-            raise PlanRefused(f"no usable grasp at the current angles ({s.status.value})")
+            raise PlanRefused(f'no usable grasp at the current angles ({s.status.value})')
         if normal_force_goal is not None:
             a, st = self._to_force(q, s, math.log(normal_force_goal), max_step)
             angles += a
@@ -356,10 +391,12 @@ class OrientationPlanner:
     def plan(self, theta_r: float, theta_l: float, theta_obj_goal: float | None = None,
              normal_force_goal: float | None = None, max_step: float = DEFAULT_MAX_STEP,
              theta_obj_seed: float | None = None) -> Plan:
-        """Waypoints from (theta_r, theta_l) [rad] to angles whose tracked minimum has
+        """
+        Waypoints from (theta_r, theta_l) [rad] to angles whose tracked minimum has
         ``theta_obj_goal`` [rad] (None: keep the current orientation, 0 from open fingers) and
         ``normal_force_goal`` [N] (None: keep the current force). :class:`PlanRefused` otherwise;
-        its reason always says what is reachable (at the current force if the force goal is bad)."""
+        its reason always says what is reachable (at the current force if the force goal is bad).
+        """
         try:
             return self._plan(theta_r, theta_l, theta_obj_goal, normal_force_goal, max_step,
                               theta_obj_seed)
@@ -373,15 +410,15 @@ class OrientationPlanner:
         try:
             low, high = self.reachable_orientations(theta_r, theta_l, None, max_step, seed)
         except PlanRefused:        # no usable grasp now: nothing reachable until one is made
-            return PlanRefused(f"{refused.reason}; no grasp now, so no reachable orientation")
+            return PlanRefused(f'{refused.reason}; no grasp now, so no reachable orientation')
         s = self.current_state(theta_r, theta_l, seed)
-        return PlanRefused(f"{refused.reason}; reachable now: [{math.degrees(low):+.3f}, "
-                           f"{math.degrees(high):+.3f}] deg at {s.force_r:.4g} N", (low, high))
+        return PlanRefused(f'{refused.reason}; reachable now: [{math.degrees(low):+.3f}, '
+                           f'{math.degrees(high):+.3f}] deg at {s.force_r:.4g} N', (low, high))
 
     def _plan(self, theta_r, theta_l, theta_obj_goal, normal_force_goal, max_step, theta_obj_seed):
         if theta_obj_goal is not None and not (isinstance(theta_obj_goal, (int, float))
                                                and math.isfinite(theta_obj_goal)):
-            raise PlanRefused(f"orientation goal must be a finite angle, got {theta_obj_goal!r}")
+            raise PlanRefused(f'orientation goal must be a finite angle, got {theta_obj_goal!r}')
         angles, states = self._grasp(theta_r, theta_l, normal_force_goal, max_step, theta_obj_seed)
         q, s = angles[-1], states[-1]
         log_force = math.log(s.force_r)
@@ -391,9 +428,9 @@ class OrientationPlanner:
                                          steps, max_step)
         if failure is not None:
             low, high = self._sweep(q, s, max_step)
-            raise PlanRefused(f"orientation goal {math.degrees(goal):+.3f} deg outside the reachable "
-                              f"range [{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg at "
-                              f"{s.force_r:.4g} N from this grasp ({failure})", (low, high))
+            raise PlanRefused(f'orientation goal {math.degrees(goal):+.3f} deg outside the reachable '
+                              f'range [{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg at '
+                              f'{s.force_r:.4g} N from this grasp ({failure})', (low, high))
         angles += a
         states += st
         keep = [0] + [k for k in range(1, len(angles))            # drop steps that do not move
@@ -407,10 +444,12 @@ class OrientationPlanner:
     def reachable_orientations(self, theta_r: float, theta_l: float, normal_force: float | None = None,
                                max_step: float = DEFAULT_MAX_STEP,
                                theta_obj_seed: float | None = None) -> tuple[float, float]:
-        """(low, high) theta_obj [rad] reachable from the current grasp at ``normal_force`` [N]
+        """
+        (low, high) theta_obj [rad] reachable from the current grasp at ``normal_force`` [N]
         (None: the current force) along the tracked branch with the model valid and an energy
         well; the ends are found to :attr:`boundary_tolerance` and lie inside. PlanRefused if
-        the force itself cannot be reached."""
+        the force itself cannot be reached.
+        """
         angles, states = self._grasp(theta_r, theta_l, normal_force, max_step, theta_obj_seed)
         return self._sweep(angles[-1], states[-1], max_step)
 

@@ -1,4 +1,7 @@
-"""Streaming MCAP reader: file order, one chunk in memory at a time, errors naming the file.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Streaming MCAP reader: file order, one chunk in memory at a time, errors naming the file.
 
 Reads what any MCAP writer produces (rosbag2, Foxglove, ours): chunked or not, uncompressed,
 zstd or lz4; a bag is one file or a ``ros2 bag record`` directory (:func:`bag_files`: its
@@ -20,26 +23,27 @@ No rclpy.
 """
 from __future__ import annotations
 
-import re
-import struct
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
+import re
+import struct
 from typing import Iterator, NamedTuple
+import zlib
 
-MAGIC = b"\x89MCAP0\r\n"
+
+MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
 OP_METADATA, OP_DATA_END = 0x0C, 0x0F
-RECORD_KINDS = {OP_HEADER: "header", OP_FOOTER: "footer", OP_SCHEMA: "schema",
-                OP_CHANNEL: "channel", OP_MESSAGE: "message", OP_CHUNK: "chunk",
-                OP_METADATA: "metadata", OP_DATA_END: "data end"}
+RECORD_KINDS = {OP_HEADER: 'header', OP_FOOTER: 'footer', OP_SCHEMA: 'schema',
+                OP_CHANNEL: 'channel', OP_MESSAGE: 'message', OP_CHUNK: 'chunk',
+                OP_METADATA: 'metadata', OP_DATA_END: 'data end'}
 MAX_RECORD = 1 << 31
 
-_OP_LEN = struct.Struct("<BQ")
-_U16 = struct.Struct("<H")
-_U32 = struct.Struct("<I")
-_MSG_HEAD = struct.Struct("<HIQQ")
-_CHUNK_HEAD = struct.Struct("<QQQI")
+_OP_LEN = struct.Struct('<BQ')
+_U16 = struct.Struct('<H')
+_U32 = struct.Struct('<I')
+_MSG_HEAD = struct.Struct('<HIQQ')
+_CHUNK_HEAD = struct.Struct('<QQQI')
 
 
 class BagError(Exception):
@@ -68,7 +72,7 @@ class Channel:
 
     @property
     def type_name(self) -> str:
-        return self.schema.name if self.schema else ""
+        return self.schema.name if self.schema else ''
 
 
 class Message(NamedTuple):
@@ -90,50 +94,52 @@ def _string(buf, pos: int) -> tuple[str, int]:
     (size,) = _U32.unpack_from(buf, pos)
     end = pos + 4 + size
     if end > len(buf):
-        raise struct.error("string past end of record")
+        raise struct.error('string past end of record')
     try:
         return bytes(buf[pos + 4:end]).decode(), end
     except UnicodeDecodeError as exc:
-        raise struct.error(f"string at offset {pos} is not UTF-8 ({exc.reason} at its byte "
-                           f"{exc.start})") from None
+        raise struct.error(f'string at offset {pos} is not UTF-8 ({exc.reason} at its byte '
+                           f'{exc.start})') from None
 
 
 def _natural_key(path: Path):
     """``bag_2.mcap`` before ``bag_10.mcap``, as rosbag2 numbers its split files."""
-    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", path.name)]
+    return [int(part) if part.isdigit() else part for part in re.split(r'(\d+)', path.name)]
 
 
 def bag_files(path: str | Path) -> list[Path]:
-    """The MCAP files of a bag: ``path`` itself, or those of a ``ros2 bag record`` directory --
+    """
+    The MCAP files of a bag: ``path`` itself, or those of a ``ros2 bag record`` directory --
     its ``metadata.yaml``'s ``relative_file_paths`` in order, or without one (a recording killed
-    before writing it) its ``*.mcap`` files in split order. BagError when there are none."""
+    before writing it) its ``*.mcap`` files in split order. BagError when there are none.
+    """
     path = Path(path)
     if not path.is_dir():
         return [path]
-    metadata = path / "metadata.yaml"
+    metadata = path / 'metadata.yaml'
     if not metadata.is_file():
-        files = sorted(path.glob("*.mcap"), key=_natural_key)
+        files = sorted(path.glob('*.mcap'), key=_natural_key)
         if not files:
-            raise BagError(f"{path}: a directory with neither metadata.yaml nor *.mcap files")
+            raise BagError(f'{path}: a directory with neither metadata.yaml nor *.mcap files')
         return files
     import yaml
     try:
-        info = yaml.safe_load(metadata.read_text(errors="replace"))["rosbag2_bagfile_information"]
-        storage, names = info.get("storage_identifier"), info["relative_file_paths"]
+        info = yaml.safe_load(metadata.read_text(errors='replace'))['rosbag2_bagfile_information']
+        storage, names = info.get('storage_identifier'), info['relative_file_paths']
         if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
-            raise TypeError("relative_file_paths is not a list of file names")
+            raise TypeError('relative_file_paths is not a list of file names')
     except (yaml.YAMLError, OSError, LookupError, TypeError, AttributeError) as exc:
-        reason = " ".join(str(exc).split())
-        raise BagError(f"{metadata}: not a rosbag2 metadata.yaml ({reason})") from None
-    if storage != "mcap":
-        raise BagError(f"{path}: storage {storage!r}, not mcap (only MCAP bags are read)")
+        reason = ' '.join(str(exc).split())
+        raise BagError(f'{metadata}: not a rosbag2 metadata.yaml ({reason})') from None
+    if storage != 'mcap':
+        raise BagError(f'{path}: storage {storage!r}, not mcap (only MCAP bags are read)')
     files = []
     for name in names:
         file = path / name
         if not file.is_file() and (path.parent / name).is_file():
             file = path.parent / name           # old rosbag2 wrote paths with the directory
         if not file.is_file():
-            raise BagError(f"{metadata}: lists {name}, which is missing")
+            raise BagError(f'{metadata}: lists {name}, which is missing')
         files.append(file)
     return files
 
@@ -151,35 +157,37 @@ def _string_map(buf, pos: int) -> tuple[dict[str, str], int]:
 
 def _decompress_prefix(compression: str, data: bytes) -> bytes:
     """As much of a cut chunk's records as can be decompressed (its complete blocks)."""
-    if compression == "":
+    if compression == '':
         return data
     try:
-        if compression == "zstd":
+        if compression == 'zstd':
             import zstandard
             return zstandard.ZstdDecompressor().decompressobj().decompress(data)
-        if compression == "lz4":
+        if compression == 'lz4':
             import lz4.frame
             return lz4.frame.LZ4FrameDecompressor().decompress(data)
     except Exception:       # a cut stream: keep nothing of this chunk
         pass
-    return b""              # an unknown compression is never parsed as records
+    return b''              # an unknown compression is never parsed as records
 
 
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
-    if compression == "":
+    if compression == '':
         return data
-    if compression == "zstd":
+    if compression == 'zstd':
         import zstandard
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
+    if compression == 'lz4':
         import lz4.frame
         return lz4.frame.decompress(data)
-    raise ValueError(f"unsupported chunk compression {compression!r}")
+    raise ValueError(f'unsupported chunk compression {compression!r}')
 
 
 class BagReader:
-    """Reads one bag (a file or a rosbag2 directory) sequentially. ``messages()`` streams; the
-    other attributes fill as it goes.
+    """
+    Reads one bag (a file or a rosbag2 directory) sequentially.
+
+    ``messages()`` streams; the other attributes fill as it goes.
 
     ``channels`` holds the channels seen so far (a topic's channel in several split files is one
     channel, with the first file's id), ``metadata`` the Metadata records (name -> key/value map),
@@ -194,9 +202,9 @@ class BagReader:
         self.schemas: dict[int, Schema] = {}         # of the file being read, by its ids
         self.channels: dict[int, Channel] = {}
         self.metadata: dict[str, dict[str, str]] = {}
-        self.profile = ""
-        self.library = ""
-        self.summary_problem = ""
+        self.profile = ''
+        self.library = ''
+        self.summary_problem = ''
         self._file_channels: dict[int, Channel] = {}   # the file's channel id -> channel
         self._by_key: dict[tuple, Channel] = {}
         self._file = None
@@ -208,16 +216,16 @@ class BagReader:
     def _open(self, file: Path) -> None:
         self.file = file
         try:
-            self._file = open(file, "rb")
+            self._file = open(file, 'rb')
         except OSError as exc:
-            raise BagError(f"{file}: cannot open: {exc.strerror}") from None
+            raise BagError(f'{file}: cannot open: {exc.strerror}') from None
         if self._file.read(8) != MAGIC:
             self._file.close()
-            raise BagError(f"{file}: not an MCAP file (bad magic)")
+            raise BagError(f'{file}: not an MCAP file (bad magic)')
         self._offset = 8
         self.schemas, self._file_channels = {}, {}
 
-    def __enter__(self) -> "BagReader":
+    def __enter__(self) -> 'BagReader':
         return self
 
     def __exit__(self, *exc) -> None:
@@ -233,26 +241,28 @@ class BagReader:
 
     def _fail(self, message: str, truncated: bool = False) -> BagError:
         cls = BagTruncated if truncated else BagError
-        return cls(f"{self.file}: {message}")
+        return cls(f'{self.file}: {message}')
 
     def messages(self, topics: set[str] | None = None, check_order: bool = True
                  ) -> Iterator[Message]:
-        """Messages in file order, optionally only on ``topics``; BagError when the log times of
-        those messages go backwards, unless ``check_order`` is False."""
+        """
+        Messages in file order, optionally only on ``topics``; BagError when the log times of
+        those messages go backwards, unless ``check_order`` is False.
+        """
         if not check_order:
             yield from (m for m in self._all_messages()
                         if topics is None or m.channel.topic in topics)
             return
         last_time = -1
-        last_topic = ""
+        last_topic = ''
         for message in self._all_messages():
             channel = message.channel
             if topics is not None and channel.topic not in topics:
                 continue
             if message.log_time < last_time:
-                raise self._fail(f"messages out of order: {channel.topic} at log time "
-                                 f"{message.log_time} ns comes after {last_topic} at "
-                                 f"{last_time} ns")
+                raise self._fail(f'messages out of order: {channel.topic} at log time '
+                                 f'{message.log_time} ns comes after {last_topic} at '
+                                 f'{last_time} ns')
             last_time, last_topic = message.log_time, channel.topic
             yield message
 
@@ -269,26 +279,26 @@ class BagReader:
         while True:
             head = read(9)
             if len(head) < 9:
-                raise self._fail(f"truncated at byte {self._offset + len(head)} "
-                                 f"(no footer)", truncated=True)
+                raise self._fail(f'truncated at byte {self._offset + len(head)} '
+                                 f'(no footer)', truncated=True)
             opcode, length = _OP_LEN.unpack(head)
             if length > MAX_RECORD:
-                raise self._fail(f"record at byte {self._offset} claims {length} bytes "
-                                 f"(corrupted)")
+                raise self._fail(f'record at byte {self._offset} claims {length} bytes '
+                                 f'(corrupted)')
             body = read(length)
             start = self._offset
             self._offset += 9 + len(body)
             if len(body) < length:
                 if opcode == OP_CHUNK and summary_crc is None:
                     yield from self._cut_chunk(body)
-                what = "chunk" if opcode == OP_CHUNK else f"record (opcode {opcode:#x})"
-                raise self._fail(f"truncated at byte {self._offset} inside a {what} that starts "
-                                 f"at byte {start}", truncated=True)
+                what = 'chunk' if opcode == OP_CHUNK else f'record (opcode {opcode:#x})'
+                raise self._fail(f'truncated at byte {self._offset} inside a {what} that starts '
+                                 f'at byte {start}', truncated=True)
             try:
                 if opcode == OP_FOOTER:
                     self._check_summary(summary_crc, head, body)
                     if read(8) != MAGIC:
-                        raise self._fail("truncated after the footer (no closing magic)",
+                        raise self._fail('truncated after the footer (no closing magic)',
                                          truncated=True)
                     return
                 if summary_crc is not None:         # the summary's copies: not needed
@@ -300,32 +310,34 @@ class BagReader:
                 else:
                     yield from self._records(((opcode, memoryview(body)),))
             except struct.error as exc:
-                kind = getattr(exc, "kind", "record")
-                where = f"{kind} in the chunk at byte" if opcode == OP_CHUNK else f"{kind} at byte"
-                raise self._fail(f"malformed {where} {start}: {exc}") from None
+                kind = getattr(exc, 'kind', 'record')
+                where = f'{kind} in the chunk at byte' if opcode == OP_CHUNK else f'{kind} at byte'
+                raise self._fail(f'malformed {where} {start}: {exc}') from None
 
     def _check_summary(self, summary_crc: int | None, head: bytes, body: bytes) -> None:
         """Note a summary section whose CRC (the footer's) does not match what was read."""
-        summary_start, _, expected = struct.unpack_from("<QQI", body, 0)
+        summary_start, _, expected = struct.unpack_from('<QQI', body, 0)
         if summary_crc is None or not summary_start or not expected:
             return
         if zlib.crc32(body[:16], zlib.crc32(head, summary_crc)) != expected:
-            self.summary_problem = (f"{self.file}: the summary section at byte {summary_start} "
-                                    f"is corrupted (CRC mismatch): ignored, the data section "
-                                    f"was read instead")
+            self.summary_problem = (f'{self.file}: the summary section at byte {summary_start} '
+                                    f'is corrupted (CRC mismatch): ignored, the data section '
+                                    f'was read instead')
 
     def summary_channels(self) -> list[Channel] | None:
-        """Every file's channels from its summary section, without reading the data; None when
-        a file has no summary or one whose CRC does not match (then read the data instead)."""
+        """
+        Every file's channels from its summary section, without reading the data; None when
+        a file has no summary or one whose CRC does not match (then read the data instead).
+        """
         found: dict[int, Channel] = {}
         for file in self.files:
             try:
-                with open(file, "rb") as f:
+                with open(file, 'rb') as f:
                     size = f.seek(0, 2)
                     f.seek(size - (9 + 20 + 8))
                     footer = f.read(9 + 20 + 8)
                     opcode, length = _OP_LEN.unpack_from(footer, 0)
-                    summary_start, _, crc = struct.unpack_from("<QQI", footer, 9)
+                    summary_start, _, crc = struct.unpack_from('<QQI', footer, 9)
                     if (opcode, length, footer[-8:]) != (OP_FOOTER, 20, MAGIC) or not summary_start:
                         return None
                     f.seek(summary_start)
@@ -342,8 +354,10 @@ class BagReader:
         return list(found.values())
 
     def all_channels(self) -> list[Channel]:
-        """The bag's channels before reading its messages: from the summaries, or when one is
-        missing or corrupted from a scan of the data (of what precedes any damage)."""
+        """
+        The bag's channels before reading its messages: from the summaries, or when one is
+        missing or corrupted from a scan of the data (of what precedes any damage).
+        """
         channels = self.summary_channels()
         if channels is None:
             scan = BagReader(self.path)
@@ -360,15 +374,15 @@ class BagReader:
     def _chunk_records(self, body: bytes, start: int) -> Iterator[tuple[int, memoryview]]:
         _, _, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
         compression, pos = _string(body, 28)
-        (records_length,) = struct.unpack_from("<Q", body, pos)
+        (records_length,) = struct.unpack_from('<Q', body, pos)
         pos += 8
         try:
             data = _decompress(compression, body[pos:pos + records_length], size)
         except Exception as exc:
-            raise self._fail(f"chunk at byte {start} does not decompress ({compression}): "
-                             f"{exc}") from None
+            raise self._fail(f'chunk at byte {start} does not decompress ({compression}): '
+                             f'{exc}') from None
         if len(data) != size or (crc and zlib.crc32(data) != crc):
-            raise self._fail(f"chunk at byte {start} is corrupted (size or CRC mismatch)")
+            raise self._fail(f'chunk at byte {start} is corrupted (size or CRC mismatch)')
         return self._split(memoryview(data))
 
     @staticmethod
@@ -380,7 +394,7 @@ class BagReader:
             if pos + length > end:
                 if partial:
                     return
-                raise struct.error(f"record in chunk runs past its end (opcode {opcode:#x})")
+                raise struct.error(f'record in chunk runs past its end (opcode {opcode:#x})')
             yield opcode, data[pos:pos + length]
             pos += length
 
@@ -400,7 +414,7 @@ class BagReader:
                     channel_id, _, log_time, publish_time = _MSG_HEAD.unpack_from(rec, 0)
                     channel = self._file_channels.get(channel_id)
                     if channel is None:
-                        raise struct.error(f"message on unknown channel {channel_id}")
+                        raise struct.error(f'message on unknown channel {channel_id}')
                     yield Message(channel, log_time, publish_time, rec[22:])
                 else:
                     self._parse_record(opcode, rec)
@@ -419,13 +433,13 @@ class BagReader:
             self.schemas[schema_id] = Schema(schema_id, name, encoding,
                                              bytes(rec[pos + 4:pos + 4 + size]))
         elif opcode == OP_CHANNEL:
-            channel_id, schema_id = struct.unpack_from("<HH", rec, 0)
+            channel_id, schema_id = struct.unpack_from('<HH', rec, 0)
             topic, pos = _string(rec, 4)
             encoding, pos = _string(rec, pos)
             metadata, _ = _string_map(rec, pos)
             schema = self.schemas.get(schema_id) if schema_id else None
             if schema_id and schema is None:
-                raise struct.error(f"channel {topic} refers to unknown schema {schema_id}")
+                raise struct.error(f'channel {topic} refers to unknown schema {schema_id}')
             self._file_channels[channel_id] = self._channel(channel_id, topic, encoding, schema,
                                                             metadata)
         elif opcode == OP_METADATA:
@@ -439,8 +453,10 @@ class BagReader:
 
     def _channel(self, file_id: int, topic: str, encoding: str, schema: Schema | None,
                  metadata: dict[str, str]) -> Channel:
-        """The bag's channel for a file's channel record: the same one for the same topic, type
-        and metadata in another split file; a fresh id when the file's id is taken."""
+        """
+        The bag's channel for a file's channel record: the same one for the same topic, type
+        and metadata in another split file; a fresh id when the file's id is taken.
+        """
         key = (topic, encoding, schema and (schema.name, schema.encoding, schema.data),
                tuple(sorted(metadata.items())))
         channel = self._by_key.get(key)

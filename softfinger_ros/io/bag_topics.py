@@ -1,4 +1,7 @@
-"""Where a bag keeps the nodes' topics: found by type and name in any namespace, so recordings
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Where a bag keeps the nodes' topics: found by type and name in any namespace, so recordings
 of a namespaced set-up (``__ns:=/gripper``: ``/gripper/object_pose`` ...) read like root ones.
 
 The solver node's topics are relative (they follow ``__ns``); ``/diagnostics`` is absolute
@@ -13,6 +16,7 @@ from softfinger_ros import contract
 from softfinger_ros.io import msg_schemas
 from softfinger_ros.io.bag_reader import BagError, Channel
 
+
 SOLVER_TOPICS = {contract.OBJECT_POSE: msg_schemas.POSE_STAMPED,
                  contract.FINGERTIP_DISPLACEMENTS: msg_schemas.JOINT_STATE,
                  contract.POTENTIAL_ENERGY: msg_schemas.FLOAT64,
@@ -22,37 +26,39 @@ DIAGNOSTICS = contract.DIAGNOSTICS
 
 def namespace_prefix(namespace: str) -> str:
     """``gripper``, ``/gripper`` or ``/gripper/`` -> ``/gripper/``; ``/`` or ``''`` -> ``/``."""
-    inner = namespace.strip("/")
-    return f"/{inner}/" if inner else "/"
+    inner = namespace.strip('/')
+    return f'/{inner}/' if inner else '/'
 
 
 def solver_namespaces(channels: Iterable[Channel]) -> dict[str, dict[str, str]]:
-    """namespace prefix -> {name: topic} of every namespace with any solver node topic."""
+    """Namespace prefix -> {name: topic} of every namespace with any solver node topic."""
     found: dict[str, dict[str, str]] = {}
     for topic, type_name in sorted({(c.topic, c.type_name) for c in channels}):
-        head, _, name = topic.rpartition("/")
+        head, _, name = topic.rpartition('/')
         if SOLVER_TOPICS.get(name) == type_name:
-            found.setdefault(head + "/", {})[name] = topic
+            found.setdefault(head + '/', {})[name] = topic
     return found
 
 
 def solver_topics(channels: Iterable[Channel], namespace: str | None = None,
-                  path: str | Path = "") -> tuple[str, dict[str, str]]:
-    """(namespace prefix, name -> topic) of the solver node's topics in a bag, matched by name
+                  path: str | Path = '') -> tuple[str, dict[str, str]]:
+    """
+    (namespace prefix, name -> topic) of the solver node's topics in a bag, matched by name
     and type: in ``namespace`` if given, else in the one namespace that has any of them (BagError
     naming them when several do: two grippers need ``--namespace``). ``diagnostics`` maps to
-    ``/diagnostics`` when the bag has it. Names the bag lacks are absent."""
+    ``/diagnostics`` when the bag has it. Names the bag lacks are absent.
+    """
     channels = list(channels)
     found = solver_namespaces(channels)
     if namespace is not None:
         prefix = namespace_prefix(namespace)
         topics = found.get(prefix, {})
     elif len(found) > 1:
-        raise BagError(f"{path}: solver topics in several namespaces "
+        raise BagError(f'{path}: solver topics in several namespaces '
                        f"({', '.join(sorted(found))}): choose one with --namespace")
     else:
-        prefix, topics = next(iter(found.items()), ("/", {}))
+        prefix, topics = next(iter(found.items()), ('/', {}))
     topics = dict(topics)
     if any((c.topic, c.type_name) == (DIAGNOSTICS, msg_schemas.DIAGNOSTIC_ARRAY) for c in channels):
-        topics["diagnostics"] = DIAGNOSTICS
+        topics['diagnostics'] = DIAGNOSTICS
     return prefix, topics

@@ -1,4 +1,7 @@
-"""Hand-written little-endian CDR (XCDR1, ROS 2's 'cdr') for the few fixed message types.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Hand-written little-endian CDR (XCDR1, ROS 2's 'cdr') for the few fixed message types.
 
 Shared by the bag tools (reading and writing bags) and the nodes' serialized I/O (solver_node and
 stability_node take and publish CDR bytes); no ROS import.
@@ -14,17 +17,18 @@ encapsulation header.
 """
 from __future__ import annotations
 
-import struct
 from operator import itemgetter
+import struct
 from typing import NamedTuple
 
 import numpy as np
 
-ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR_LE, no options
-_U32 = struct.Struct("<I")
-_STAMP = struct.Struct("<iI")
-_F64 = struct.Struct("<4sd")
-_CLOCK = struct.Struct("<4siI")
+
+ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, no options
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+_F64 = struct.Struct('<4sd')
+_CLOCK = struct.Struct('<4siI')
 _CACHE_LIMIT = 256
 
 
@@ -92,17 +96,19 @@ class DiagnosticArray(NamedTuple):
 
 
 class _Layout:
-    """Compiles one JointState shape, in wire order after the stamp, into
+    """
+    Compiles one JointState shape, in wire order after the stamp, into.
 
     - an encoder: a struct and a plan of constant byte blocks (``bytes``: strings, counts, zero
       padding) and double runs (``int``: 0 position, 1 velocity, 2 effort);
     - a decoder: a struct that skips the padding (``x``: writers leave it uninitialised, so it
-      must not be compared) and the constant fields to check (``(field index, bytes)``)."""
+      must not be compared) and the constant fields to check (``(field index, bytes)``).
+    """
 
     def __init__(self) -> None:
-        self.fmt = ["<4siI"]
+        self.fmt = ['<4siI']
         self.plan: list[bytes | int] = []
-        self.decode_fmt = ["<4siI"]
+        self.decode_fmt = ['<4siI']
         self.checks: list[tuple[int, bytes]] = []
         self.runs: list[slice] = [slice(0, 0)] * 3
         self._fields = 3                    # decoded fields so far
@@ -115,7 +121,7 @@ class _Layout:
         if pad:
             self._block += bytes(pad)
             self._flush_const()
-            self.decode_fmt.append(f"{pad}x")
+            self.decode_fmt.append(f'{pad}x')
             self.size += pad
 
     def _bytes(self, raw: bytes) -> None:
@@ -128,7 +134,7 @@ class _Layout:
         self._bytes(_U32.pack(value))
 
     def string(self, text: str) -> None:
-        raw = text.encode() + b"\x00"
+        raw = text.encode() + b'\x00'
         self.u32(len(raw))
         self._bytes(raw)
 
@@ -138,34 +144,36 @@ class _Layout:
             self._pad(8)
             self._flush()
             self._flush_const()
-            self.fmt.append(f"{count}d")
+            self.fmt.append(f'{count}d')
             self.plan.append(index)
-            self.decode_fmt.append(f"{count}d")
+            self.decode_fmt.append(f'{count}d')
             self.runs[index] = slice(self._fields, self._fields + count)
             self._fields += count
             self.size += 8 * count
 
     def _flush(self) -> None:
         if self._block:
-            self.fmt.append(f"{len(self._block)}s")
+            self.fmt.append(f'{len(self._block)}s')
             self.plan.append(bytes(self._block))
             self._block = bytearray()
 
     def _flush_const(self) -> None:
         if self._const:
-            self.decode_fmt.append(f"{len(self._const)}s")
+            self.decode_fmt.append(f'{len(self._const)}s')
             self.checks.append((self._fields, bytes(self._const)))
             self._fields += 1
             self._const = bytearray()
 
     def compile(self) -> tuple:
-        """(encoder struct, plan, decoder struct, constant fields as a getter and their expected
-        value, slices of the three double runs)."""
+        """
+        (encoder struct, plan, decoder struct, constant fields as a getter and their expected
+        value, slices of the three double runs).
+        """
         self._flush()
         self._flush_const()
         indices, consts = zip(*self.checks)         # the frame_id at least: never empty
-        return (struct.Struct("".join(self.fmt)), tuple(self.plan),
-                struct.Struct("".join(self.decode_fmt)), itemgetter(*indices),
+        return (struct.Struct(''.join(self.fmt)), tuple(self.plan),
+                struct.Struct(''.join(self.decode_fmt)), itemgetter(*indices),
                 consts if len(consts) > 1 else consts[0], tuple(self.runs))
 
 
@@ -200,11 +208,13 @@ def encode_joint_state(msg) -> bytes:
 
 def joint_state_layout(frame_id: str, names: tuple[str, ...], counts: tuple[int, int, int]
                        ) -> tuple[struct.Struct, tuple[bytes | int, ...]]:
-    """The compiled form of one JointState shape (``counts``: of position, velocity, effort):
+    """
+    The compiled form of one JointState shape (``counts``: of position, velocity, effort):
     the message is ``layout.pack(ENCAPSULATION, sec, nanosec, *args)`` where ``args`` follows
     ``plan``, a ``bytes`` item standing for itself and an ``int`` for the values of position (0),
     velocity (1) or effort (2). For encoders of a fixed shape (:func:`joint_state_bytes` finds
-    it per message)."""
+    it per message).
+    """
     layout, plan, *_ = _joint_state_layout(frame_id, tuple(names), tuple(counts))
     return layout, plan
 
@@ -233,16 +243,18 @@ def encode_pose_stamped(msg) -> bytes:
 
 
 def pose_stamped_layout(frame_id: str) -> tuple[struct.Struct, bytes]:
-    """The compiled form of a PoseStamped in ``frame_id``: the message is
-    ``layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)``."""
+    """
+    The compiled form of a PoseStamped in ``frame_id``: the message is
+    ``layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)``.
+    """
     cached = _pose_layouts.get(frame_id)
     if cached is None:
-        raw = frame_id.encode() + b"\x00"
+        raw = frame_id.encode() + b'\x00'
         block = _U32.pack(len(raw)) + raw
         block += bytes(-(8 + len(block)) % 8)
         if len(_pose_layouts) >= _CACHE_LIMIT:
             _pose_layouts.clear()
-        cached = _pose_layouts[frame_id] = (struct.Struct(f"<4siI{len(block)}s7d"), block)
+        cached = _pose_layouts[frame_id] = (struct.Struct(f'<4siI{len(block)}s7d'), block)
     return cached
 
 
@@ -266,7 +278,7 @@ def encode_clock(sec: int, nanosec: int) -> bytes:
 class _Out:
     """Append-only CDR buffer for the variable-layout DiagnosticArray and MarkerArray."""
 
-    __slots__ = ("buf",)
+    __slots__ = ('buf',)
 
     def __init__(self) -> None:
         self.buf = bytearray(ENCAPSULATION)
@@ -310,20 +322,22 @@ def encode_diagnostic_array(msg) -> bytes:
     return bytes(out.buf)
 
 
-_MARKER_HEAD = struct.Struct("<3i")          # id, type, action
-_MARKER_BODY = struct.Struct("<10d4fiIB")     # pose, scale, color, lifetime, frame_locked
-_EMPTY_TEXTURE = struct.Struct("<2I")         # texture header stamp (frame_id, format follow)
+_MARKER_HEAD = struct.Struct('<3i')          # id, type, action
+_MARKER_BODY = struct.Struct('<10d4fiIB')     # pose, scale, color, lifetime, frame_locked
+_EMPTY_TEXTURE = struct.Struct('<2I')         # texture header stamp (frame_id, format follow)
 
 
 def _marker_middle() -> bytes:
-    """A Marker's fields from ``colors`` to ``uv_coordinates``, all empty: the same bytes for
-    every marker, as they always start 4-aligned (after a u32 count or 8-aligned points)."""
+    """
+    A Marker's fields from ``colors`` to ``uv_coordinates``, all empty: the same bytes for
+    every marker, as they always start 4-aligned (after a u32 count or 8-aligned points).
+    """
     out = _Out()
     out.u32(0)                                  # colors
-    out.string("")                              # texture_resource
+    out.string('')                              # texture_resource
     out.pack(_EMPTY_TEXTURE, 4, 0, 0)           # texture: header stamp, frame_id, format, data
-    out.string("")
-    out.string("")
+    out.string('')
+    out.string('')
     out.u32(0)
     out.u32(0)                                  # uv_coordinates
     return bytes(out.buf[len(ENCAPSULATION):])
@@ -333,13 +347,15 @@ _MARKER_MIDDLE = _marker_middle()
 
 
 def encode_marker_array(sec: int, nanosec: int, frame_id: str, markers) -> bytes:
-    """visualization_msgs/msg/MarkerArray of ``markers`` (objects with the fields of
+    """
+    visualization_msgs/msg/MarkerArray of ``markers`` (objects with the fields of
     :class:`softfinger_ros.core.grasp_markers.Marker`), every header stamped ``sec.nanosec`` in
-    ``frame_id``; lifetime 0 (forever), no per-point colours, textures or meshes."""
+    ``frame_id``; lifetime 0 (forever), no per-point colours, textures or meshes.
+    """
     out = _Out()
     out.u32(len(markers))
     frame = frame_id.encode()
-    header = _STAMP.pack(sec, nanosec) + _U32.pack(len(frame) + 1) + frame + b"\0"
+    header = _STAMP.pack(sec, nanosec) + _U32.pack(len(frame) + 1) + frame + b'\0'
     buf = out.buf
     for m in markers:
         out.align(4)
@@ -351,11 +367,11 @@ def encode_marker_array(sec: int, nanosec: int, frame_id: str, markers) -> bytes
         out.u32(len(points))
         if len(points):
             out.align(8)
-            buf += memoryview(np.ascontiguousarray(points, dtype="<f8")).cast("B")
+            buf += memoryview(np.ascontiguousarray(points, dtype='<f8')).cast('B')
         buf += _MARKER_MIDDLE
         out.string(m.text)
-        out.string("")                              # mesh_resource
-        out.string("")                              # mesh_file: filename, data
+        out.string('')                              # mesh_resource
+        out.string('')                              # mesh_file: filename, data
         out.u32(0)
         buf.append(0)                               # mesh_use_embedded_materials
     return bytes(buf)
@@ -364,11 +380,12 @@ def encode_marker_array(sec: int, nanosec: int, frame_id: str, markers) -> bytes
 class _In:
     """Cursor over a CDR message (positions are absolute; alignment is relative to byte 4)."""
 
-    __slots__ = ("data", "pos")
+    __slots__ = ('data', 'pos')
 
     def __init__(self, data, type_name: str) -> None:
         if len(data) < 4 or data[1] != 1:
-            raise CdrError(f"not a little-endian CDR {type_name} (encapsulation {bytes(data[:4])!r})")
+            raise CdrError(
+                f'not a little-endian CDR {type_name} (encapsulation {bytes(data[:4])!r})')
         self.data = data
         self.pos = 4
 
@@ -382,17 +399,19 @@ class _In:
         return value
 
     def string(self) -> str:
-        """As rmw_fastrtps reads it: the text up to the first NUL (a length of 0 is ''), invalid
-        UTF-8 replaced as rclpy does, so a raw subscriber sees what a message subscriber sees."""
+        """
+        As rmw_fastrtps reads it: the text up to the first NUL (a length of 0 is ''), invalid
+        UTF-8 replaced as rclpy does, so a raw subscriber sees what a message subscriber sees.
+        """
         size = self.u32()
         start = self.pos
         self.pos += size
         if self.pos > len(self.data):     # struct.error: _decode names the type
-            raise struct.error(f"string of {size} bytes at byte {start - 4} runs past the end "
-                               f"of the message ({len(self.data)} bytes)")
+            raise struct.error(f'string of {size} bytes at byte {start - 4} runs past the end '
+                               f'of the message ({len(self.data)} bytes)')
         raw = bytes(self.data[start:self.pos])
         end = raw.find(0)
-        return (raw if end < 0 else raw[:end]).decode("utf-8", "replace")
+        return (raw if end < 0 else raw[:end]).decode('utf-8', 'replace')
 
     def header(self) -> Header:
         sec, nanosec = _STAMP.unpack_from(self.data, self.pos)
@@ -404,7 +423,7 @@ class _In:
         if not count:
             return ()
         self.align(8)
-        values = struct.unpack_from(f"<{count}d", self.data, self.pos)
+        values = struct.unpack_from(f'<{count}d', self.data, self.pos)
         self.pos += 8 * count
         return values
 
@@ -413,7 +432,7 @@ def _decode(type_name: str, parse, data):
     try:
         return parse(_In(data, type_name))
     except (struct.error, IndexError) as exc:
-        raise CdrError(f"malformed {type_name}: {exc}") from None
+        raise CdrError(f'malformed {type_name}: {exc}') from None
 
 
 def _parse_joint_state(cur: _In) -> JointState:
@@ -429,8 +448,10 @@ _new = tuple.__new__
 
 
 def decode_joint_state(data) -> JointState:
-    """sensor_msgs/msg/JointState from CDR bytes (a shape seen before decodes in one unpack,
-    whatever its padding bytes hold)."""
+    """
+    sensor_msgs/msg/JointState from CDR bytes (a shape seen before decodes in one unpack,
+    whatever its padding bytes hold).
+    """
     for layout, constants, expected, (p, v, e), frame_id, names in _joint_state_decoders.get(
             len(data), ()):
         fields = layout.unpack(data)
@@ -439,14 +460,16 @@ def decode_joint_state(data) -> JointState:
             # NamedTuples' Python-level __new__ (tuple.__new__ is what they call)
             return _new(JointState, (_new(Header, (_new(Time, fields[1:3]), frame_id)), names,
                                      fields[p], fields[v], fields[e]))
-    msg = _decode("sensor_msgs/msg/JointState", _parse_joint_state, data)
+    msg = _decode('sensor_msgs/msg/JointState', _parse_joint_state, data)
     _learn_joint_state(msg, data)
     return msg
 
 
 def _learn_joint_state(msg: JointState, data) -> None:
-    """Cache the shape of ``msg`` if its decoder reads ``data`` back as ``msg`` (not so for a
-    string the generic path had to repair, or trailing bytes)."""
+    """
+    Cache the shape of ``msg`` if its decoder reads ``data`` back as ``msg`` (not so for a
+    string the generic path had to repair, or trailing bytes).
+    """
     counts = (len(msg.position), len(msg.velocity), len(msg.effort))
     *_, layout, constants, expected, slices = _joint_state_layout(msg.header.frame_id, msg.name,
                                                                   counts)
@@ -461,23 +484,23 @@ def _learn_joint_state(msg: JointState, data) -> None:
 def _parse_pose_stamped(cur: _In) -> PoseStamped:
     header = cur.header()
     cur.align(8)
-    v = struct.unpack_from("<7d", cur.data, cur.pos)
+    v = struct.unpack_from('<7d', cur.data, cur.pos)
     return PoseStamped(header, Pose(Point(*v[:3]), Quaternion(*v[3:])))
 
 
 def decode_pose_stamped(data) -> PoseStamped:
     """geometry_msgs/msg/PoseStamped from CDR bytes."""
-    return _decode("geometry_msgs/msg/PoseStamped", _parse_pose_stamped, data)
+    return _decode('geometry_msgs/msg/PoseStamped', _parse_pose_stamped, data)
 
 
 def decode_float64(data) -> float:
     """std_msgs/msg/Float64 from CDR bytes: the value."""
-    return _decode("std_msgs/msg/Float64", lambda cur: struct.unpack_from("<d", cur.data, 4)[0], data)
+    return _decode('std_msgs/msg/Float64', lambda cur: struct.unpack_from('<d', cur.data, 4)[0], data)
 
 
 def decode_clock(data) -> Time:
     """rosgraph_msgs/msg/Clock from CDR bytes."""
-    return _decode("rosgraph_msgs/msg/Clock", lambda cur: Time(*_STAMP.unpack_from(cur.data, 4)), data)
+    return _decode('rosgraph_msgs/msg/Clock', lambda cur: Time(*_STAMP.unpack_from(cur.data, 4)), data)
 
 
 def _parse_diagnostic_array(cur: _In) -> DiagnosticArray:
@@ -494,4 +517,4 @@ def _parse_diagnostic_array(cur: _In) -> DiagnosticArray:
 
 def decode_diagnostic_array(data) -> DiagnosticArray:
     """diagnostic_msgs/msg/DiagnosticArray from CDR bytes."""
-    return _decode("diagnostic_msgs/msg/DiagnosticArray", _parse_diagnostic_array, data)
+    return _decode('diagnostic_msgs/msg/DiagnosticArray', _parse_diagnostic_array, data)

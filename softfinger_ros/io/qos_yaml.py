@@ -1,4 +1,7 @@
-"""QoS profiles as rosbag2 (Jazzy, metadata version 9) stores them: a YAML sequence of maps.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+QoS profiles as rosbag2 (Jazzy, metadata version 9) stores them: a YAML sequence of maps.
 
 The channel metadata ``offered_qos_profiles`` and the ``rosbag2`` metadata record both hold what
 each recorded publisher offered, e.g. (yaml-cpp's block style, as ``YAML::Dump`` writes it)::
@@ -18,56 +21,56 @@ Policies are the lower-case names of rmw's ``*_to_str`` (``keep_last``, ``best_e
 """
 from __future__ import annotations
 
+from softfinger_ros.contract import INFINITE, QosSpec
 import yaml
 
-from softfinger_ros.contract import INFINITE, QosSpec
 
-HISTORY = ("system_default", "keep_last", "keep_all", "unknown")
-RELIABILITY = ("system_default", "reliable", "best_effort", "unknown", "best_available")
-DURABILITY = ("system_default", "transient_local", "volatile", "unknown", "best_available")
-LIVELINESS = ("system_default", "automatic", "manual_by_node", "manual_by_topic", "unknown",
-              "best_available")
-_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+HISTORY = ('system_default', 'keep_last', 'keep_all', 'unknown')
+RELIABILITY = ('system_default', 'reliable', 'best_effort', 'unknown', 'best_available')
+DURABILITY = ('system_default', 'transient_local', 'volatile', 'unknown', 'best_available')
+LIVELINESS = ('system_default', 'automatic', 'manual_by_node', 'manual_by_topic', 'unknown',
+              'best_available')
+_DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
 
 
-def profile_yaml_lines(profile: QosSpec, indent: str = "") -> list[str]:
+def profile_yaml_lines(profile: QosSpec, indent: str = '') -> list[str]:
     """Block-style lines of one sequence item, ``indent`` before the ``- ``."""
-    lines = [f"history: {profile.history}", f"depth: {profile.depth}",
-             f"reliability: {profile.reliability}", f"durability: {profile.durability}"]
-    for name in ("deadline", "lifespan"):
+    lines = [f'history: {profile.history}', f'depth: {profile.depth}',
+             f'reliability: {profile.reliability}', f'durability: {profile.durability}']
+    for name in ('deadline', 'lifespan'):
         sec, nsec = getattr(profile, name)
-        lines += [f"{name}:", f"  sec: {sec}", f"  nsec: {nsec}"]
+        lines += [f'{name}:', f'  sec: {sec}', f'  nsec: {nsec}']
     sec, nsec = profile.liveliness_lease_duration
     avoid = str(profile.avoid_ros_namespace_conventions).lower()
-    lines += [f"liveliness: {profile.liveliness}", "liveliness_lease_duration:",
-              f"  sec: {sec}", f"  nsec: {nsec}", f"avoid_ros_namespace_conventions: {avoid}"]
-    return [indent + ("- " if i == 0 else "  ") + line for i, line in enumerate(lines)]
+    lines += [f'liveliness: {profile.liveliness}', 'liveliness_lease_duration:',
+              f'  sec: {sec}', f'  nsec: {nsec}', f'avoid_ros_namespace_conventions: {avoid}']
+    return [indent + ('- ' if i == 0 else '  ') + line for i, line in enumerate(lines)]
 
 
-def dump_profiles(profiles: list[QosSpec], indent: str = "") -> str:
-    """The ``offered_qos_profiles`` YAML text (no trailing newline, like ``YAML::Dump``)."""
+def dump_profiles(profiles: list[QosSpec], indent: str = '') -> str:
+    """Return the ``offered_qos_profiles`` YAML text (no trailing newline, like ``YAML::Dump``)."""
     if not profiles:
-        return "[]"
-    return "\n".join(line for p in profiles for line in profile_yaml_lines(p, indent))
+        return '[]'
+    return '\n'.join(line for p in profiles for line in profile_yaml_lines(p, indent))
 
 
 def _policy(value, names: tuple[str, ...], what: str) -> str:
     if isinstance(value, bool) or not isinstance(value, (int, str)):
-        raise ValueError(f"bad {what} policy {value!r}")
+        raise ValueError(f'bad {what} policy {value!r}')
     if isinstance(value, int):          # metadata version <= 8: rmw enum values
         if not 0 <= value < len(names):
-            raise ValueError(f"bad {what} policy {value!r}")
+            raise ValueError(f'bad {what} policy {value!r}')
         return names[value]
     if value not in names:
-        raise ValueError(f"bad {what} policy {value!r}")
+        raise ValueError(f'bad {what} policy {value!r}')
     return value
 
 
 def _duration(value, what: str) -> tuple[int, int]:
     try:
-        return int(value["sec"]), int(value["nsec"])
+        return int(value['sec']), int(value['nsec'])
     except (TypeError, KeyError, ValueError):
-        raise ValueError(f"bad {what} duration {value!r}") from None
+        raise ValueError(f'bad {what} duration {value!r}') from None
 
 
 def parse_profiles(text_or_list) -> list[QosSpec]:
@@ -76,18 +79,19 @@ def parse_profiles(text_or_list) -> list[QosSpec]:
     if items is None:
         return []
     if not isinstance(items, list):
-        raise ValueError(f"offered_qos_profiles is not a sequence: {items!r}")
+        raise ValueError(f'offered_qos_profiles is not a sequence: {items!r}')
     profiles = []
     for item in items:
         if not isinstance(item, dict):
-            raise ValueError(f"offered_qos_profiles item is not a map: {item!r}")
+            raise ValueError(f'offered_qos_profiles item is not a map: {item!r}')
         profiles.append(QosSpec(
-            history=_policy(item.get("history", "unknown"), HISTORY, "history"),
-            depth=int(item.get("depth", 0)),
-            reliability=_policy(item.get("reliability", "reliable"), RELIABILITY, "reliability"),
-            durability=_policy(item.get("durability", "volatile"), DURABILITY, "durability"),
-            liveliness=_policy(item.get("liveliness", "automatic"), LIVELINESS, "liveliness"),
-            avoid_ros_namespace_conventions=bool(item.get("avoid_ros_namespace_conventions", False)),
+            history=_policy(item.get('history', 'unknown'), HISTORY, 'history'),
+            depth=int(item.get('depth', 0)),
+            reliability=_policy(item.get('reliability', 'reliable'), RELIABILITY, 'reliability'),
+            durability=_policy(item.get('durability', 'volatile'), DURABILITY, 'durability'),
+            liveliness=_policy(item.get('liveliness', 'automatic'), LIVELINESS, 'liveliness'),
+            avoid_ros_namespace_conventions=bool(
+                item.get('avoid_ros_namespace_conventions', False)),
             **{name: _duration(item[name], name) if name in item else INFINITE
                for name in _DURATIONS}))
     return profiles

@@ -1,4 +1,7 @@
-"""The per-message logic of the nodes, without rclpy: what a node does besides talking to DDS.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The per-message logic of the nodes, without rclpy: what a node does besides talking to DDS.
 
 Everything here takes plain core objects and messages and needs no node or context, so that the
 offline tools (:mod:`softfinger_ros.tools.process`) compute exactly what the live nodes publish:

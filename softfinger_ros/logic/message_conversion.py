@@ -1,4 +1,7 @@
-"""Node-free translation between core objects and ROS messages (REP-103 units: m, rad, N, J).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Node-free translation between core objects and ROS messages (REP-103 units: m, rad, N, J).
 
 ``solver_outputs`` is what solver_node publishes for one solved input; ``solver_output_bytes`` is
 the same as CDR bytes, built without message objects, for the node's serialized I/O and the
@@ -11,13 +14,13 @@ import math
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
+from softfinger_ros.core.grasp_markers import grasp_markers, MarkerStyle
+from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
+from softfinger_ros.io import cdr
 from std_msgs.msg import Float64
 
-from softfinger_ros.io import cdr
-from softfinger_ros.core.grasp_markers import MarkerStyle, grasp_markers
-from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
 
-FINGERTIP_NAMES = ("right_fingertip", "left_fingertip")
+FINGERTIP_NAMES = ('right_fingertip', 'left_fingertip')
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -71,7 +74,8 @@ def displacement_message(state: GraspState, stamp: Time, frame_id: str) -> Joint
 
 def solver_outputs(state: GraspState, stamp: Time, frame_id: str
                    ) -> tuple[PoseStamped | None, JointState | None, Float64 | None]:
-    """The messages solver_node publishes for one solved input, each stamped with ``stamp``.
+    """
+    Return the messages solver_node publishes for one solved input, each stamped with ``stamp``.
 
     - ``OK``: (object_pose, fingertip_displacements, potential_energy);
     - ``NO_CONTACT`` (fingers open): (None, zero displacements and forces, energy 0.0);
@@ -89,17 +93,19 @@ def solver_outputs(state: GraspState, stamp: Time, frame_id: str
 
 
 class _OutputEncoder:
-    """``solver_output_bytes`` for one frame_id: the constant parts of the three messages (header
-    frame_id, fingertip names, counts, padding) are encoded once, so a message is one ``pack``."""
+    """
+    ``solver_output_bytes`` for one frame_id: the constant parts of the three messages (header
+    frame_id, fingertip names, counts, padding) are encoded once, so a message is one ``pack``.
+    """
 
-    __slots__ = ("pose", "pose_block", "disp", "disp_head", "disp_middle")
+    __slots__ = ('pose', 'pose_block', 'disp', 'disp_head', 'disp_middle')
 
     def __init__(self, frame_id: str) -> None:
         self.pose, self.pose_block = cdr.pose_stamped_layout(frame_id)
         layout, plan = cdr.joint_state_layout(frame_id, FINGERTIP_NAMES, (2, 0, 2))
         head, position, middle, effort = plan     # up to position, its run, the counts, effort
         if (position, effort) != (0, 2):
-            raise AssertionError(f"unexpected JointState plan {plan!r}")
+            raise AssertionError(f'unexpected JointState plan {plan!r}')
         self.disp, self.disp_head, self.disp_middle = layout, head, middle
 
     def encode(self, state: GraspState, sec: int, nanosec: int):
@@ -121,8 +127,10 @@ _output_encoders: dict[str, _OutputEncoder] = {}
 
 def solver_output_bytes(state: GraspState, stamp, frame_id: str
                         ) -> tuple[bytes | None, bytes | None, bytes | None]:
-    """CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
-    potential_energy), None where the node publishes nothing."""
+    """
+    CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
+    potential_energy), None where the node publishes nothing.
+    """
     encoder = _output_encoders.get(frame_id)
     if encoder is None:
         if len(_output_encoders) >= 64:
@@ -133,8 +141,10 @@ def solver_output_bytes(state: GraspState, stamp, frame_id: str
 
 def grasp_marker_bytes(gripper: TwoFingerGripper, state: GraspState | None, stamp_ns: int,
                        frame_id: str, style: MarkerStyle) -> bytes:
-    """grasp_markers: CDR visualization_msgs/MarkerArray of :func:`grasp_markers` (None: one
+    """
+    grasp_markers: CDR visualization_msgs/MarkerArray of :func:`grasp_markers` (None: one
     DELETEALL), every marker stamped ``stamp_ns`` in ``frame_id``. solver_node publishes these
-    bytes as they are and the offline ``process`` writes them, so both carry the same markers."""
+    bytes as they are and the offline ``process`` writes them, so both carry the same markers.
+    """
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     return cdr.encode_marker_array(sec, nanosec, frame_id, grasp_markers(gripper, state, style))

@@ -1,4 +1,7 @@
-"""ROS parameters of both nodes: one table of names, defaults (the paper's values), units and ranges.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+ROS parameters of both nodes: one table of names, defaults (the paper's values), units and ranges.
 
 ``declare(node, specs)`` declares them with descriptors; ``model_from_values(values)`` builds the
 core objects and raises ValueError with a reason for anything the core or the mapping rejects, so
@@ -6,20 +9,21 @@ a node validates a run-time change by building the new model before accepting it
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
-
 from softfinger_ros import contract
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.grasp_markers import MarkerStyle
 from softfinger_ros.core.gripper import TwoFingerGripper
-from softfinger_ros.core.paper_parameters import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH, PAPER_FINGER_LENGTH,
-                      PAPER_FINGERTIP_RADIUS, PAPER_YOUNG_MODULUS)
+from softfinger_ros.core.paper_parameters import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH,
+                                                  PAPER_FINGER_LENGTH, PAPER_FINGERTIP_RADIUS,
+                                                  PAPER_YOUNG_MODULUS)
 from softfinger_ros.logic.solver_pipeline import JointMapping
 from softfinger_ros.logic.text_limits import truncate
+
 
 MAX_OFFSET = 5.0   # [m] |object_offset| per element: the largest length of the model (W_fi, L)
 
@@ -42,7 +46,8 @@ class ParamSpec:
         if self.range is not None:
             lo, hi, *step = self.range
             if isinstance(self.default, int):
-                d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=step[0] if step else 1)]
+                d.integer_range = [IntegerRange(
+                    from_value=lo, to_value=hi, step=step[0] if step else 1)]
             else:
                 d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
                                                              step=0.0)]
@@ -50,147 +55,148 @@ class ParamSpec:
 
 
 MODEL_PARAMETERS = (
-    ParamSpec("young_modulus", PAPER_YOUNG_MODULUS,
+    ParamSpec('young_modulus', PAPER_YOUNG_MODULUS,
               "Young's modulus E of the fingertip material [Pa]", (1.0e2, 1.0e11)),
-    ParamSpec("fingertip_radius", PAPER_FINGERTIP_RADIUS,
-              "radius a of the hemispherical fingertip [m]", (1.0e-4, 1.0)),
-    ParamSpec("finger_length", PAPER_FINGER_LENGTH,
-              "finger length L, joint axis to fingertip centre [m]", (1.0e-3, 5.0)),
-    ParamSpec("finger_spacing", DEFAULT_FINGER_SPACING,
-              "finger spacing W_fi, left joint axis to right joint axis [m]", (1.0e-3, 5.0)),
-    ParamSpec("object_width", DEFAULT_OBJECT_WIDTH,
-              "object width W_obj between the two grasped faces [m]", (1.0e-4, 5.0)),
-    ParamSpec("object_offset", [0.0, 0.0],
+    ParamSpec('fingertip_radius', PAPER_FINGERTIP_RADIUS,
+              'radius a of the hemispherical fingertip [m]', (1.0e-4, 1.0)),
+    ParamSpec('finger_length', PAPER_FINGER_LENGTH,
+              'finger length L, joint axis to fingertip centre [m]', (1.0e-3, 5.0)),
+    ParamSpec('finger_spacing', DEFAULT_FINGER_SPACING,
+              'finger spacing W_fi, left joint axis to right joint axis [m]', (1.0e-3, 5.0)),
+    ParamSpec('object_width', DEFAULT_OBJECT_WIDTH,
+              'object width W_obj between the two grasped faces [m]', (1.0e-4, 5.0)),
+    ParamSpec('object_offset', [0.0, 0.0],
               "point reported as object_pose, offset from the object's centre [m]: "
               "[along the left face's inward normal, along the face]; "
               "[-object_width/2, 0] is the paper's reference point on the left face; each element "
-              "within +-5 m"),
+              'within +-5 m'),
 )
 
 MAPPING_PARAMETERS = (
-    ParamSpec("right_joint", contract.RIGHT_JOINT, "JointState name of the right finger joint"),
-    ParamSpec("left_joint", contract.LEFT_JOINT, "JointState name of the left finger joint"),
-    ParamSpec("right_sign", 1, "+1 if the driver's positive right position closes the finger, "
-              "-1 if it opens it [1]", (-1, 1, 2)),
-    ParamSpec("left_sign", 1, "+1 if the driver's positive left position closes the finger, "
-              "-1 if it opens it [1]", (-1, 1, 2)),
-    ParamSpec("right_offset", 0.0, "driver position of the right joint with the finger parallel "
-              "(model angle = sign * (position - offset)) [rad]", (-2 * math.pi, 2 * math.pi)),
-    ParamSpec("left_offset", 0.0, "driver position of the left joint with the finger parallel "
-              "(model angle = sign * (position - offset)) [rad]", (-2 * math.pi, 2 * math.pi)),
-    ParamSpec("min_angle", -0.5 * math.pi, "smallest closing angle of either finger (after the "
-              "mapping) that is solved; a JointState outside [min_angle, max_angle] is refused "
+    ParamSpec('right_joint', contract.RIGHT_JOINT, 'JointState name of the right finger joint'),
+    ParamSpec('left_joint', contract.LEFT_JOINT, 'JointState name of the left finger joint'),
+    ParamSpec('right_sign', 1, "+1 if the driver's positive right position closes the finger, "
+              '-1 if it opens it [1]', (-1, 1, 2)),
+    ParamSpec('left_sign', 1, "+1 if the driver's positive left position closes the finger, "
+              '-1 if it opens it [1]', (-1, 1, 2)),
+    ParamSpec('right_offset', 0.0, 'driver position of the right joint with the finger parallel '
+              '(model angle = sign * (position - offset)) [rad]', (-2 * math.pi, 2 * math.pi)),
+    ParamSpec('left_offset', 0.0, 'driver position of the left joint with the finger parallel '
+              '(model angle = sign * (position - offset)) [rad]', (-2 * math.pi, 2 * math.pi)),
+    ParamSpec('min_angle', -0.5 * math.pi, 'smallest closing angle of either finger (after the '
+              'mapping) that is solved; a JointState outside [min_angle, max_angle] is refused '
               "as 'angle out of range' [rad]", (-math.pi, math.pi)),
-    ParamSpec("max_angle", 0.5 * math.pi, "largest closing angle of either finger (after the "
-              "mapping) that is solved [rad]", (-math.pi, math.pi)),
+    ParamSpec('max_angle', 0.5 * math.pi, 'largest closing angle of either finger (after the '
+              'mapping) that is solved [rad]', (-math.pi, math.pi)),
 )
 
-HARDWARE_ID_PARAMETER = ParamSpec("hardware_id", "softfinger_gripper",
-                        "hardware_id of the diagnostic statuses (REP-107)")
+HARDWARE_ID_PARAMETER = ParamSpec('hardware_id', 'softfinger_gripper',
+                                  'hardware_id of the diagnostic statuses (REP-107)')
 
 SOLVER_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
     HARDWARE_ID_PARAMETER,
-    ParamSpec("frame_id", contract.FRAME_ID, "frame_id of all outputs: the gripper base frame"),
-    ParamSpec("status_period", 1.0, "period of the solver_status heartbeat; it is also "
-              "published at once when the input case changes [s]", (0.01, 60.0)),
-    ParamSpec("input_queue_depth", 1000, "depth of the joint_states subscription queue [messages]",
+    ParamSpec('frame_id', contract.FRAME_ID, 'frame_id of all outputs: the gripper base frame'),
+    ParamSpec('status_period', 1.0, 'period of the solver_status heartbeat; it is also '
+              'published at once when the input case changes [s]', (0.01, 60.0)),
+    ParamSpec('input_queue_depth', 1000, 'depth of the joint_states subscription queue [messages]',
               (1, 10000), read_only=True),
-    ParamSpec("marker_rate", 30.0, "grasp_markers (visualization_msgs/MarkerArray) are published "
-              "at most this often, from the latest solved state; 0 = off [Hz]", (0.0, 1000.0)),
-    ParamSpec("object_height", MarkerStyle.object_height, "display only: the object's extent "
-              "along its grasped faces in grasp_markers (its width is object_width) [m]",
+    ParamSpec('marker_rate', 30.0, 'grasp_markers (visualization_msgs/MarkerArray) are published '
+              'at most this often, from the latest solved state; 0 = off [Hz]', (0.0, 1000.0)),
+    ParamSpec('object_height', MarkerStyle.object_height, "display only: the object's extent "
+              'along its grasped faces in grasp_markers (its width is object_width) [m]',
               (1.0e-4, 5.0)),
-    ParamSpec("object_depth", MarkerStyle.object_depth, "display only: the object's extent out "
+    ParamSpec('object_depth', MarkerStyle.object_depth, "display only: the object's extent out "
               "of the fingers' plane in grasp_markers [m]", (1.0e-4, 5.0)),
 )
 
-_RIGID = "; .inf (the default) = rigid, e.g. a position-controlled joint"
+_RIGID = '; .inf (the default) = rigid, e.g. a position-controlled joint'
 STABILITY_INDEX_PARAMETERS = (       # the four stability-index statuses (nodes/stability_tasks.py)
-    ParamSpec("object_mass", 0.05, "mass of the grasped object, whose weight the contacts hold "
-              "[kg]", (0.0, 1.0e3)),
-    ParamSpec("gravity", [0.0, 0.0, -9.81], "gravity in gripper_base, 3 elements [m/s^2]; the "
+    ParamSpec('object_mass', 0.05, 'mass of the grasped object, whose weight the contacts hold '
+              '[kg]', (0.0, 1.0e3)),
+    ParamSpec('gravity', [0.0, 0.0, -9.81], 'gravity in gripper_base, 3 elements [m/s^2]; the '
               "default has the fingers' plane horizontal"),
-    ParamSpec("external_force", [0.0, 0.0, 0.0], "external force on the object's centre that the "
-              "grasp must resist as well, in gripper_base, 3 elements [N]"),
-    ParamSpec("external_torque", [0.0, 0.0, 0.0], "external torque on the object about its "
-              "centre, in gripper_base, 3 elements [N m]"),
-    ParamSpec("tau_slip", 4.0e4, "interface shear strength of the shearing friction model "
-              "(Cutkosky eq. 2) [Pa]", (1.0, 1.0e9)),
-    ParamSpec("roughness_shear_product", 3.04e5, "Q (1 - nu^2) tau_shearing of Watanabe eq. 24: "
-              "mu_soft = this / E [Pa]", (1.0e-3, 1.0e12)),
-    ParamSpec("torsion_shape_constant", 0.6, "alpha_i of Watanabe eq. 25: torsion limit "
-              "alpha_i a_c mu f_n [1]", (1.0e-3, 10.0)),
-    ParamSpec("tangential_segments", 8, "L of the friction polyhedron (Watanabe eq. 29) "
-              "[segments]", (3, 16)),
-    ParamSpec("moment_segments", 9, "K of the friction polyhedron (Watanabe eq. 29); "
-              "L (K - 1) + 3 vertices per contact [segments]", (2, 16)),
-    ParamSpec("finger_stiffness_a", math.inf, "finger stiffness k_a along the grasp force behind "
-              "each fingertip (Cutkosky Sec. 5) [N/m]" + _RIGID, (0.0, math.inf)),
-    ParamSpec("finger_stiffness_b", math.inf, "finger stiffness k_b along the object's faces "
-              "[N/m]" + _RIGID, (0.0, math.inf)),
-    ParamSpec("finger_stiffness_alpha", math.inf, "finger rotational stiffness k_alpha "
-              "[N m/rad]" + _RIGID, (0.0, math.inf)),
-    ParamSpec("tangential_stiffness_ratio", 1.0 / 3.0, "tangential model of the grasp stiffness: "
-              "k_t = this * d^2U/dd^2 per fingertip, the only source of K_yy (Cutkosky & Wright "
-              "Sec. 5.3 pad shear, G = E / 3) [1]", (0.0, 100.0)),
-    ParamSpec("warn_slip_margin", 2.0, "slip/roll WARN when the slip margin is below this "
-              "(ERROR below 1) [1]", (1.0, 1.0e3)),
-    ParamSpec("warn_roll_margin", 1.5, "slip/roll WARN when the roll margin is below this "
-              "(ERROR below 1) [1]", (1.0, 1.0e3)),
-    ParamSpec("warn_manipulability", 0.25, "manipulability WARN when I_m (Watanabe eq. 21) is "
-              "below this [1]", (0.0, 1.0e3)),
-    ParamSpec("warn_wrench_load_ratio", 1.0, "generable wrench WARN when I_f (Watanabe eq. 35) "
-              "< this * (object weight + |external_force|); 0 disables [1]", (0.0, 1.0e3)),
-    ParamSpec("wrench_period", 0.5, "the generable wrench (a 6-D convex hull, 5-200 ms) is "
-              "evaluated at most once per this; 0 = every publish [s]", (0.0, 3600.0)),
+    ParamSpec('external_force', [0.0, 0.0, 0.0], "external force on the object's centre that the "
+              'grasp must resist as well, in gripper_base, 3 elements [N]'),
+    ParamSpec('external_torque', [0.0, 0.0, 0.0], 'external torque on the object about its '
+              'centre, in gripper_base, 3 elements [N m]'),
+    ParamSpec('tau_slip', 4.0e4, 'interface shear strength of the shearing friction model '
+              '(Cutkosky eq. 2) [Pa]', (1.0, 1.0e9)),
+    ParamSpec('roughness_shear_product', 3.04e5, 'Q (1 - nu^2) tau_shearing of Watanabe eq. 24: '
+              'mu_soft = this / E [Pa]', (1.0e-3, 1.0e12)),
+    ParamSpec('torsion_shape_constant', 0.6, 'alpha_i of Watanabe eq. 25: torsion limit '
+              'alpha_i a_c mu f_n [1]', (1.0e-3, 10.0)),
+    ParamSpec('tangential_segments', 8, 'L of the friction polyhedron (Watanabe eq. 29) '
+              '[segments]', (3, 16)),
+    ParamSpec('moment_segments', 9, 'K of the friction polyhedron (Watanabe eq. 29); '
+              'L (K - 1) + 3 vertices per contact [segments]', (2, 16)),
+    ParamSpec('finger_stiffness_a', math.inf, 'finger stiffness k_a along the grasp force behind '
+              'each fingertip (Cutkosky Sec. 5) [N/m]' + _RIGID, (0.0, math.inf)),
+    ParamSpec('finger_stiffness_b', math.inf, "finger stiffness k_b along the object's faces "
+              '[N/m]' + _RIGID, (0.0, math.inf)),
+    ParamSpec('finger_stiffness_alpha', math.inf, 'finger rotational stiffness k_alpha '
+              '[N m/rad]' + _RIGID, (0.0, math.inf)),
+    ParamSpec('tangential_stiffness_ratio', 1.0 / 3.0, 'tangential model of the grasp stiffness: '
+              'k_t = this * d^2U/dd^2 per fingertip, the only source of K_yy (Cutkosky & Wright '
+              'Sec. 5.3 pad shear, G = E / 3) [1]', (0.0, 100.0)),
+    ParamSpec('warn_slip_margin', 2.0, 'slip/roll WARN when the slip margin is below this '
+              '(ERROR below 1) [1]', (1.0, 1.0e3)),
+    ParamSpec('warn_roll_margin', 1.5, 'slip/roll WARN when the roll margin is below this '
+              '(ERROR below 1) [1]', (1.0, 1.0e3)),
+    ParamSpec('warn_manipulability', 0.25, 'manipulability WARN when I_m (Watanabe eq. 21) is '
+              'below this [1]', (0.0, 1.0e3)),
+    ParamSpec('warn_wrench_load_ratio', 1.0, 'generable wrench WARN when I_f (Watanabe eq. 35) '
+              '< this * (object weight + |external_force|); 0 disables [1]', (0.0, 1.0e3)),
+    ParamSpec('wrench_period', 0.5, 'the generable wrench (a 6-D convex hull, 5-200 ms) is '
+              'evaluated at most once per this; 0 = every publish [s]', (0.0, 3600.0)),
 )
 
 STABILITY_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
     HARDWARE_ID_PARAMETER,
-    ParamSpec("publish_rate", 1.0, "rate of the DiagnosticArray on /diagnostics [Hz]", (0.01, 100.0)),
-    ParamSpec("stale_timeout", 3.0, "statuses are STALE after this long without solver output "
-              "[s]", (0.01, 3600.0)),
-    ParamSpec("warn_depth_margin_ratio", 0.25, "energy well WARN when a fingertip's depth margin "
-              "a - d is below this fraction of the radius a [1]", (0.0, 1.0)),
-    ParamSpec("warn_tilt_margin", 0.1, "energy well WARN when a face's tilt margin to the model's "
-              "limit is below this [rad]", (0.0, math.pi / 2)),
-    ParamSpec("warn_rotational_stiffness", 0.0, "energy well WARN when the rotational stiffness is "
-              "below this; 0 disables (it scales with d^3 and depends on the grasp) [N m/rad]",
+    ParamSpec('publish_rate', 1.0,
+              'rate of the DiagnosticArray on /diagnostics [Hz]', (0.01, 100.0)),
+    ParamSpec('stale_timeout', 3.0, 'statuses are STALE after this long without solver output '
+              '[s]', (0.01, 3600.0)),
+    ParamSpec('warn_depth_margin_ratio', 0.25, "energy well WARN when a fingertip's depth margin "
+              'a - d is below this fraction of the radius a [1]', (0.0, 1.0)),
+    ParamSpec('warn_tilt_margin', 0.1, "energy well WARN when a face's tilt margin to the model's "
+              'limit is below this [rad]', (0.0, math.pi / 2)),
+    ParamSpec('warn_rotational_stiffness', 0.0, 'energy well WARN when the rotational stiffness is '
+              'below this; 0 disables (it scales with d^3 and depends on the grasp) [N m/rad]',
               (0.0, 1.0e6)),
 ) + STABILITY_INDEX_PARAMETERS
 
 
 MANIPULATION_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
     HARDWARE_ID_PARAMETER,
-    ParamSpec("frame_id", contract.FRAME_ID, "frame of the orientation goals: the "
-              "gripper base frame"),
-    ParamSpec("max_joint_velocity", 0.5, "fastest joint motion of the published "
-              "trajectories [rad/s]", (1.0e-3, 10.0)),
-    ParamSpec("max_step", math.radians(0.5), "largest joint motion between two "
-              "trajectory points, each solved warm-started from the previous [rad]",
+    ParamSpec('frame_id', contract.FRAME_ID, 'frame of the orientation goals: the '
+              'gripper base frame'),
+    ParamSpec('max_joint_velocity', 0.5, 'fastest joint motion of the published '
+              'trajectories [rad/s]', (1.0e-3, 10.0)),
+    ParamSpec('max_step', math.radians(0.5), 'largest joint motion between two '
+              'trajectory points, each solved warm-started from the previous [rad]',
               (1.0e-4, 0.1)),
-    ParamSpec("joint_tolerance", 0.02, "the joints follow the plan while they are "
-              "within this of it, and have reached it within this of its end [rad]",
+    ParamSpec('joint_tolerance', 0.02, 'the joints follow the plan while they are '
+              'within this of it, and have reached it within this of its end [rad]',
               (1.0e-5, 1.0)),
-    ParamSpec("divergence_timeout", 1.0, "diverged when the joints are off the plan, "
-              "or silent, for this long [s]", (0.01, 3600.0)),
-    ParamSpec("publish_rate", 1.0, "rate of the manipulation status on /diagnostics; "
-              "it is also published at once when the state changes [Hz]",
+    ParamSpec('divergence_timeout', 1.0, 'diverged when the joints are off the plan, '
+              'or silent, for this long [s]', (0.01, 3600.0)),
+    ParamSpec('publish_rate', 1.0, 'rate of the manipulation status on /diagnostics; '
+              'it is also published at once when the state changes [Hz]',
               (0.01, 100.0)),
 )
 
 GRIPPER_SIM_PARAMETERS = (
     MAPPING_PARAMETERS[0], MAPPING_PARAMETERS[1],     # right_joint, left_joint
-    ParamSpec("initial_positions", [0.0, 0.0], "driver positions of [right_joint, "
+    ParamSpec('initial_positions', [0.0, 0.0], 'driver positions of [right_joint, '
               "left_joint] at start, in the driver's units [rad]; with the default "
-              "mapping and widths 0 is open, the fingertips just touching the object",
+              'mapping and widths 0 is open, the fingertips just touching the object',
               read_only=True),
-    ParamSpec("publish_rate", 100.0, "rate of joint_states [Hz]", (1.0, 2000.0)),
+    ParamSpec('publish_rate', 100.0, 'rate of joint_states [Hz]', (1.0, 2000.0)),
 )
 
 
-_TYPE_NAMES = {float: "a double (written with a decimal point)", int: "an integer",
-               str: "a string", bool: "a bool", list: "a list of doubles"}
+_TYPE_NAMES = {float: 'a double (written with a decimal point)', int: 'an integer',
+               str: 'a string', bool: 'a bool', list: 'a list of doubles'}
 
 
 def _preview(value: Any) -> str:
@@ -198,26 +204,28 @@ def _preview(value: Any) -> str:
 
 
 def check_value(spec: ParamSpec, value: Any) -> None:
-    """ValueError unless ``value`` has the type of ``spec``'s descriptor and lies in its range,
-    as rclpy enforces them (an int or a bool is not a double, a bool is not an integer)."""
+    """
+    ValueError unless ``value`` has the type of ``spec``'s descriptor and lies in its range,
+    as rclpy enforces them (an int or a bool is not a double, a bool is not an integer).
+    """
     kind = type(spec.default)
     if kind is list:
         ok = isinstance(value, list) and all(type(v) is float for v in value)
     else:
         ok = type(value) is kind
     if not ok:
-        raise ValueError(f"{spec.name} must be {_TYPE_NAMES[kind]}, got {_preview(value)}")
+        raise ValueError(f'{spec.name} must be {_TYPE_NAMES[kind]}, got {_preview(value)}')
     if spec.range is None:
         return
     lo, hi, *step = spec.range
     if kind is int:
         inside = lo <= value <= hi and (value - lo) % (step[0] if step else 1) == 0
-        allowed = f"{lo}..{hi}" + (f" in steps of {step[0]}" if step else "")
+        allowed = f'{lo}..{hi}' + (f' in steps of {step[0]}' if step else '')
     else:
         inside = lo <= value <= hi          # False for NaN, as in rclpy
-        allowed = f"[{lo:g}, {hi:g}]"
+        allowed = f'[{lo:g}, {hi:g}]'
     if not inside:
-        raise ValueError(f"{spec.name} must be in {allowed}, got {_preview(value)}")
+        raise ValueError(f'{spec.name} must be in {allowed}, got {_preview(value)}')
 
 
 def check_values(values: dict[str, Any], specs) -> None:
@@ -227,18 +235,22 @@ def check_values(values: dict[str, Any], specs) -> None:
 
 
 def framed_model_config(values: dict[str, Any], specs) -> tuple[TwoFingerGripper, JointMapping, str]:
-    """(gripper, mapping, frame_id) of a node's parameter values, checked against ``specs`` (the
-    node's declarations) with a non-empty ``frame_id``; ValueError."""
+    """
+    (gripper, mapping, frame_id) of a node's parameter values, checked against ``specs`` (the
+    node's declarations) with a non-empty ``frame_id``; ValueError.
+    """
     check_values(values, specs)
     gripper, mapping = model_from_values(values)
-    if not values["frame_id"]:
-        raise ValueError("frame_id must not be empty")
-    return gripper, mapping, values["frame_id"]
+    if not values['frame_id']:
+        raise ValueError('frame_id must not be empty')
+    return gripper, mapping, values['frame_id']
 
 
 def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping, str]:
-    """(gripper, mapping, frame_id) of solver_node's parameter values, checked as solver_node
-    checks them (start-up, run-time changes and ``softfinger process``); ValueError."""
+    """
+    (gripper, mapping, frame_id) of solver_node's parameter values, checked as solver_node
+    checks them (start-up, run-time changes and ``softfinger process``); ValueError.
+    """
     config = framed_model_config(values, SOLVER_PARAMETERS)
     marker_style_from_values(values)
     marker_period_ns(values)
@@ -248,11 +260,11 @@ def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMappin
 def describe_model(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
     """One line: the model's parameters and the joint mapping (for the start-up log line)."""
     tip, (w, h), m = gripper.fingertip, gripper.object_offset, mapping
-    return (f"model E={tip.young_modulus:g} Pa, a={tip.radius:g} m, L={gripper.finger_length:g} m, "
-            f"W_fi={gripper.finger_spacing:g} m, W_obj={gripper.object_width:g} m, object point "
-            f"({w:g}, {h:g}) m; joints theta_r = {m.right_sign:+d} * ({m.right_joint!r} - "
-            f"{m.right_offset:g}), theta_l = {m.left_sign:+d} * ({m.left_joint!r} - "
-            f"{m.left_offset:g}) rad, accepted in [{m.min_angle:.4g}, {m.max_angle:.4g}] rad")
+    return (f'model E={tip.young_modulus:g} Pa, a={tip.radius:g} m, L={gripper.finger_length:g} m, '
+            f'W_fi={gripper.finger_spacing:g} m, W_obj={gripper.object_width:g} m, object point '
+            f'({w:g}, {h:g}) m; joints theta_r = {m.right_sign:+d} * ({m.right_joint!r} - '
+            f'{m.right_offset:g}), theta_l = {m.left_sign:+d} * ({m.left_joint!r} - '
+            f'{m.left_offset:g}) rad, accepted in [{m.min_angle:.4g}, {m.max_angle:.4g}] rad')
 
 
 def declare(node, specs) -> None:
@@ -266,42 +278,44 @@ def values(node, specs) -> dict[str, Any]:
 
 
 def model_from_values(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping]:
-    """The gripper and the joint mapping for a parameter dict; ValueError with a reason."""
-    offset = list(values["object_offset"])
+    """Return the gripper and the joint mapping for a parameter dict; ValueError with a reason."""
+    offset = list(values['object_offset'])
     if len(offset) != 2 or not all(abs(float(x)) <= MAX_OFFSET for x in offset):
-        raise ValueError(truncate(f"object_offset must have 2 elements within +-{MAX_OFFSET:g} m, "
-                                 f"got {offset!r}"))
-    width = float(values["object_width"])
-    tip = HemisphericalFingertip(radius=float(values["fingertip_radius"]),
-                                 young_modulus=float(values["young_modulus"]))
-    gripper = TwoFingerGripper(tip, finger_length=float(values["finger_length"]),
-                               finger_spacing=float(values["finger_spacing"]),
+        raise ValueError(truncate(f'object_offset must have 2 elements within +-{MAX_OFFSET:g} m, '
+                                  f'got {offset!r}'))
+    width = float(values['object_width'])
+    tip = HemisphericalFingertip(radius=float(values['fingertip_radius']),
+                                 young_modulus=float(values['young_modulus']))
+    gripper = TwoFingerGripper(tip, finger_length=float(values['finger_length']),
+                               finger_spacing=float(values['finger_spacing']),
                                object_width=width,
                                object_offset=(0.5 * width + float(offset[0]), float(offset[1])))
-    mapping = JointMapping(right_joint=str(values["right_joint"]), left_joint=str(values["left_joint"]),
-                           right_sign=int(values["right_sign"]), left_sign=int(values["left_sign"]),
-                           right_offset=float(values["right_offset"]),
-                           left_offset=float(values["left_offset"]),
-                           min_angle=float(values["min_angle"]), max_angle=float(values["max_angle"]))
+    mapping = JointMapping(right_joint=str(values['right_joint']), left_joint=str(values['left_joint']),
+                           right_sign=int(values['right_sign']), left_sign=int(values['left_sign']),
+                           right_offset=float(values['right_offset']),
+                           left_offset=float(values['left_offset']),
+                           min_angle=float(values['min_angle']), max_angle=float(values['max_angle']))
     return gripper, mapping
 
 
 def marker_style_from_values(values: dict[str, Any]) -> MarkerStyle:
-    """The display sizes of grasp_markers; ValueError with a reason."""
-    return MarkerStyle(object_height=float(values["object_height"]),
-                       object_depth=float(values["object_depth"]))
+    """Return the display sizes of grasp_markers; ValueError with a reason."""
+    return MarkerStyle(object_height=float(values['object_height']),
+                       object_depth=float(values['object_depth']))
 
 
 def marker_period_ns(values: dict[str, Any]) -> int:
     """1 / marker_rate [ns]; 0 = markers off; ValueError for a negative or non-finite rate."""
-    rate = float(values["marker_rate"])
+    rate = float(values['marker_rate'])
     if not (math.isfinite(rate) and rate >= 0.0):
-        raise ValueError(f"marker_rate must be a finite rate >= 0 [Hz], got {rate!r}")
+        raise ValueError(f'marker_rate must be a finite rate >= 0 [Hz], got {rate!r}')
     return round(1e9 / rate) if rate > 0.0 else 0
 
 
 def merged(node, specs, changes) -> dict[str, Any]:
-    """Current values of ``specs`` with the proposed ``changes`` (rclpy Parameters) applied."""
+    """
+    Return current values of ``specs`` with the proposed ``changes`` (rclpy Parameters) applied.
+    """
     out = values(node, specs)
     for p in changes:
         if p.name in out:

@@ -1,4 +1,7 @@
-"""ROS 2 params files read without the middleware, the way rcl reads them, for ``softfinger process``.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+ROS 2 params files read without the middleware, the way rcl reads them, for ``softfinger process``.
 
 ``node_values(path, node_fqn, specs)`` returns the values a node of that fully qualified name would
 start with: its specs' defaults overridden by every section that matches it, in file order (rcl
@@ -14,26 +17,28 @@ Structure as rcl parses it: a map of node names (nested maps join namespaces wit
 """
 from __future__ import annotations
 
-import re
 from pathlib import Path
+import re
 from typing import Any
 
+from softfinger_ros.logic.text_limits import truncate
 import yaml
 
-from softfinger_ros.logic.text_limits import truncate
 
 class _RclLoader(yaml.SafeLoader):
-    """SafeLoader that reads a number as rcl does (strtod): ``1e15`` and ``1.0e15`` are doubles,
-    where YAML 1.1 (PyYAML) wants an exponent sign and would read a string."""
+    """
+    SafeLoader that reads a number as rcl does (strtod): ``1e15`` and ``1.0e15`` are doubles,
+    where YAML 1.1 (PyYAML) wants an exponent sign and would read a string.
+    """
 
 
 _RclLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$"), list("-+0123456789."))
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$'), list('-+0123456789.'))
 
 MAX_BYTES = 1 << 20   # [bytes] the shipped file is 4 KiB
 MAX_DEPTH = 16        # [levels of maps and lists] the shipped file needs 3
-PARAMETERS_KEY = "ros__parameters"
+PARAMETERS_KEY = 'ros__parameters'
 
 
 def _bounded_events(text: str, where: str) -> None:
@@ -44,62 +49,65 @@ def _bounded_events(text: str, where: str) -> None:
             if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
                 depth += 1
                 if depth > MAX_DEPTH:
-                    raise ValueError(f"{where}: nested deeper than {MAX_DEPTH} levels at line "
-                                     f"{event.start_mark.line + 1}")
+                    raise ValueError(f'{where}: nested deeper than {MAX_DEPTH} levels at line '
+                                     f'{event.start_mark.line + 1}')
             elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
                 depth -= 1
             elif isinstance(event, yaml.AliasEvent):
-                raise ValueError(f"{where}: YAML aliases are not supported (nor by rcl) at line "
-                                 f"{event.start_mark.line + 1}")
+                raise ValueError(f'{where}: YAML aliases are not supported (nor by rcl) at line '
+                                 f'{event.start_mark.line + 1}')
     except yaml.YAMLError as exc:       # its message spans lines: keep the error one line
-        raise ValueError(truncate(f"{where}: not a ROS 2 params file: "
-                                 f"{' '.join(str(exc).split())}")) from None
+        raise ValueError(truncate(f'{where}: not a ROS 2 params file: '
+                                  f"{' '.join(str(exc).split())}")) from None
 
 
 def _flatten(params: dict, prefix: str, out: dict[str, Any], where: str) -> None:
     for key, value in params.items():
-        name = f"{prefix}{key}"
+        name = f'{prefix}{key}'
         if isinstance(value, dict):
-            _flatten(value, f"{name}.", out, where)
+            _flatten(value, f'{name}.', out, where)
         else:
             out[name] = value
 
 
 def _sections(body: Any, name: str, out: list[tuple[str, dict[str, Any]]], where: str) -> None:
     if not isinstance(body, dict):
-        raise ValueError(truncate(f"{where}: section {name!r} must be a map with "
-                                 f"{PARAMETERS_KEY}, got {type(body).__name__}"))
+        raise ValueError(truncate(f'{where}: section {name!r} must be a map with '
+                                  f'{PARAMETERS_KEY}, got {type(body).__name__}'))
     for key, value in body.items():
         if key == PARAMETERS_KEY:
             if not isinstance(value, dict):
-                raise ValueError(truncate(f"{where}: {name}: {PARAMETERS_KEY} must be a map of "
-                                         f"parameters, got {type(value).__name__}"))
+                raise ValueError(truncate(f'{where}: {name}: {PARAMETERS_KEY} must be a map of '
+                                          f'parameters, got {type(value).__name__}'))
             params: dict[str, Any] = {}
-            _flatten(value, "", params, where)
+            _flatten(value, '', params, where)
             out.append((name, params))
         else:                           # a nested namespace or node name
             _sections(value, f"{name.rstrip('/')}/{key}", out, where)
 
 
 def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
-    """The (node name pattern, {parameter: value}) sections of a params file, in file order;
-    ValueError (one line) for anything rcl would not parse or that exceeds the bounds."""
+    """
+    The (node name pattern, {parameter: value}) sections of a params file, in file order;
+    ValueError (one line) for anything rcl would not parse or that exceeds the bounds.
+    """
     path = Path(path)
     where = str(path)
     size = path.stat().st_size
     if size > MAX_BYTES:
-        raise ValueError(f"{where}: {size} bytes, more than the {MAX_BYTES} a params file may have")
-    text = path.read_text(errors="replace")
+        raise ValueError(
+            f'{where}: {size} bytes, more than the {MAX_BYTES} a params file may have')
+    text = path.read_text(errors='replace')
     _bounded_events(text, where)
     try:
         content = yaml.load(text, Loader=_RclLoader)   # noqa: S506 (a SafeLoader)
     except (yaml.YAMLError, ValueError) as exc:  # ValueError: e.g. an integer of 5000 digits
-        raise ValueError(truncate(f"{where}: not a ROS 2 params file: "
-                                 f"{' '.join(str(exc).split())}")) from None
+        raise ValueError(truncate(f'{where}: not a ROS 2 params file: '
+                                  f"{' '.join(str(exc).split())}")) from None
     if content is None:
         return []
     if not isinstance(content, dict):
-        raise ValueError(f"{where}: not a ROS 2 params file (no map of node sections)")
+        raise ValueError(f'{where}: not a ROS 2 params file (no map of node sections)')
     out: list[tuple[str, dict[str, Any]]] = []
     for name, body in content.items():
         _sections(body, str(name), out, where)
@@ -107,17 +115,21 @@ def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
 
 
 def section_matches(section: str, node_fqn: str) -> bool:
-    """Whether a params-file section applies to the node ``node_fqn`` (e.g. ``/solver_node``), as
+    """
+    Whether a params-file section applies to the node ``node_fqn`` (e.g. ``/solver_node``), as
     rcl matches them: a name without a leading slash is in the root namespace, ``/**`` stands for
-    any number of namespace tokens, ``*`` for one token."""
-    pattern = section if section.startswith("/") else "/" + section
-    regex = re.escape(pattern).replace(r"/\*\*", "(/[^/]+)*").replace(r"\*", "[^/]+")
+    any number of namespace tokens, ``*`` for one token.
+    """
+    pattern = section if section.startswith('/') else '/' + section
+    regex = re.escape(pattern).replace(r'/\*\*', '(/[^/]+)*').replace(r'\*', '[^/]+')
     return re.fullmatch(regex, node_fqn) is not None
 
 
 def node_values(sections, node_fqn: str, specs) -> dict[str, Any]:
-    """The specs' defaults overridden by the matching ``sections`` (later ones win); values are
-    not checked here (see :func:`~.parameters.check_values`)."""
+    """
+    The specs' defaults overridden by the matching ``sections`` (later ones win); values are
+    not checked here (see :func:`~.parameters.check_values`).
+    """
     values = {spec.name: spec.default for spec in specs}
     for section, params in sections:
         if section_matches(section, node_fqn):

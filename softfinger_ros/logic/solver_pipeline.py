@@ -1,4 +1,7 @@
-"""Node-free input handling of solver_node and the stamp join of stability_node.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Node-free input handling of solver_node and the stamp join of stability_node.
 
 ``SolverPipeline.handle(joint_state)`` does everything solver_node does with one message except
 publishing and logging: map the driver's joints to the model's closing angles, reject malformed
@@ -12,38 +15,41 @@ GraspState the solver published for a stamp -- the stability node never re-solve
 """
 from __future__ import annotations
 
-import enum
-import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
+import enum
+import math
 
 from sensor_msgs.msg import JointState
-
 from softfinger_ros import contract
-from softfinger_ros.core.gripper import GraspState, GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
+                                         TwoFingerGripper)
+from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, solver_output_bytes,
+                                                     solver_outputs, stamp_to_ns,
+                                                     yaw_from_quaternion)
 from softfinger_ros.logic.text_limits import truncate
-from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, solver_output_bytes, solver_outputs, stamp_to_ns,
-                       yaw_from_quaternion)
 
 
 class InputCase(enum.Enum):
     """What happened to one JointState message (the value is the counter's key)."""
 
-    OK = "solved ok"
-    NO_CONTACT = "no contact"
-    OUT_OF_DOMAIN = "out of validity domain"
-    NO_MINIMUM = "no local minimum"
-    NON_FINITE_OUTPUT = "non-finite output"
-    OTHER_JOINTS = "other joints only"
-    MISSING_JOINT = "missing finger joint"
-    LENGTH_MISMATCH = "length mismatch"
-    DUPLICATE_JOINT = "duplicate joint name"
-    NON_FINITE = "non-finite angle"
-    ANGLE_OUT_OF_RANGE = "angle out of range"
+    OK = 'solved ok'
+    NO_CONTACT = 'no contact'
+    OUT_OF_DOMAIN = 'out of validity domain'
+    NO_MINIMUM = 'no local minimum'
+    NON_FINITE_OUTPUT = 'non-finite output'
+    OTHER_JOINTS = 'other joints only'
+    MISSING_JOINT = 'missing finger joint'
+    LENGTH_MISMATCH = 'length mismatch'
+    DUPLICATE_JOINT = 'duplicate joint name'
+    NON_FINITE = 'non-finite angle'
+    ANGLE_OUT_OF_RANGE = 'angle out of range'
 
     @property
     def skipped(self) -> bool:
-        """The message is not for this node (e.g. an arm's joint_state_broadcaster): counted only."""
+        """
+        The message is not for this node (e.g. an arm's joint_state_broadcaster): counted only.
+        """
         return self is InputCase.OTHER_JOINTS
 
     @property
@@ -70,24 +76,28 @@ class InputCase(enum.Enum):
 _OK, _NO_CONTACT, _OUT_OF_DOMAIN = GraspStatus.OK, GraspStatus.NO_CONTACT, GraspStatus.OUT_OF_DOMAIN
 _CASE_OK, _CASE_NO_CONTACT = InputCase.OK, InputCase.NO_CONTACT
 
-STAMP_BACKWARDS = "stamp went backwards"
-INPUTS_RECEIVED = "inputs received"
+STAMP_BACKWARDS = 'stamp went backwards'
+INPUTS_RECEIVED = 'inputs received'
 COUNTER_KEYS = (INPUTS_RECEIVED, *(case.value for case in InputCase), STAMP_BACKWARDS)
 
 
 def _names_preview(names, shown: int = 4) -> str:
-    """The first few of a JointState's names and how many there are, without copying them all."""
-    head = ", ".join(repr(str(n)[:40]) for n in names[:shown])
+    """
+    Return the first few of a JointState's names and how many there are, without copying them all.
+    """
+    head = ', '.join(repr(str(n)[:40]) for n in names[:shown])
     return f"[{head}{', ...' if len(names) > shown else ''}] ({len(names)} names)"
 
 
 class _AcceptedNames:
-    """``last``: (names, index of the right finger joint, of the left one) of the last JointState
+    """
+    ``last``: (names, index of the right finger joint, of the left one) of the last JointState
     in which :meth:`JointMapping.angles` found both finger joints, once each. A stream repeats one
     names list (the decoder even returns the same tuple), so its checks are not redone for every
-    message. One attribute, replaced whole, so a reader never sees names with other indices."""
+    message. One attribute, replaced whole, so a reader never sees names with other indices.
+    """
 
-    __slots__ = ("last",)
+    __slots__ = ('last',)
 
     def __init__(self) -> None:
         self.last: tuple = (None, 0, 0)
@@ -103,7 +113,8 @@ class InputError(ValueError):
 
 @dataclass(frozen=True)
 class JointMapping:
-    """Driver joint -> model closing angle: ``theta = sign * (position - offset)`` [rad].
+    """
+    Driver joint -> model closing angle: ``theta = sign * (position - offset)`` [rad].
 
     ``offset`` is the driver's position at which the finger is parallel (the model's zero);
     ``sign`` is +1 if the driver's positive direction closes the finger, -1 if it opens it
@@ -122,30 +133,33 @@ class JointMapping:
                                       compare=False)
 
     def __post_init__(self) -> None:
-        for side in ("right", "left"):
-            if getattr(self, f"{side}_sign") not in (1, -1):
-                raise ValueError(f"{side}_sign must be 1 or -1, got {getattr(self, f'{side}_sign')!r}")
-            offset = getattr(self, f"{side}_offset")
+        for side in ('right', 'left'):
+            if getattr(self, f'{side}_sign') not in (1, -1):
+                raise ValueError(
+                    f"{side}_sign must be 1 or -1, got {getattr(self, f'{side}_sign')!r}")
+            offset = getattr(self, f'{side}_offset')
             if not math.isfinite(offset):
-                raise ValueError(f"{side}_offset must be finite, got {offset!r}")
-            if not getattr(self, f"{side}_joint"):
-                raise ValueError(f"{side}_joint must not be empty")
+                raise ValueError(f'{side}_offset must be finite, got {offset!r}')
+            if not getattr(self, f'{side}_joint'):
+                raise ValueError(f'{side}_joint must not be empty')
         if self.right_joint == self.left_joint:
-            raise ValueError(truncate(f"right_joint and left_joint are both {self.right_joint!r}"))
+            raise ValueError(truncate(f'right_joint and left_joint are both {self.right_joint!r}'))
         if not (-math.pi <= self.min_angle < self.max_angle <= math.pi):
-            raise ValueError(f"min_angle < max_angle within [-pi, pi] [rad] required, got "
-                             f"{self.min_angle!r} and {self.max_angle!r}")
+            raise ValueError(f'min_angle < max_angle within [-pi, pi] [rad] required, got '
+                             f'{self.min_angle!r} and {self.max_angle!r}')
 
     def angles(self, msg: JointState) -> tuple[float, float]:
-        """(theta_r, theta_l) [rad] from a JointState, or InputError: the single place where
-        solver_node and stability_node validate a JointState."""
+        """
+        (theta_r, theta_l) [rad] from a JointState, or InputError: the single place where
+        solver_node and stability_node validate a JointState.
+        """
         names, position = msg.name, msg.position
         accepted, i_r, i_l = self._accepted.last
         if names is accepted or names == accepted:
             # both finger joints, once each (_finger_indices found so for these names)
             if len(position) != len(names):
                 raise InputError(InputCase.LENGTH_MISMATCH,
-                                 f"JointState has {len(names)} names but {len(position)} positions")
+                                 f'JointState has {len(names)} names but {len(position)} positions')
         else:
             i_r, i_l = self._finger_indices(names, position)
         p_r, p_l = position[i_r], position[i_l]
@@ -153,29 +167,31 @@ class JointMapping:
             p_r, p_l = float(p_r), float(p_l)
         if not (math.isfinite(p_r) and math.isfinite(p_l)):
             raise InputError(InputCase.NON_FINITE,
-                             f"non-finite finger position(s): right={p_r}, left={p_l}")
+                             f'non-finite finger position(s): right={p_r}, left={p_l}')
         theta_r = self.right_sign * (p_r - self.right_offset)
         theta_l = self.left_sign * (p_l - self.left_offset)
         if not (self.min_angle <= theta_r <= self.max_angle
                 and self.min_angle <= theta_l <= self.max_angle):
             raise InputError(InputCase.ANGLE_OUT_OF_RANGE,
-                             f"closing angle(s) theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad "
-                             f"outside [{self.min_angle:.6g}, {self.max_angle:.6g}] rad")
+                             f'closing angle(s) theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad '
+                             f'outside [{self.min_angle:.6g}, {self.max_angle:.6g}] rad')
         return theta_r, theta_l
 
     def _finger_indices(self, names, position) -> tuple[int, int]:
-        """Where the finger joints are in ``names``, or InputError (in the order of the checks:
-        neither finger joint, lengths, one missing, duplicates). Remembers names that pass."""
+        """
+        Where the finger joints are in ``names``, or InputError (in the order of the checks:
+        neither finger joint, lengths, one missing, duplicates). Remembers names that pass.
+        """
         has_r, has_l = self.right_joint in names, self.left_joint in names
         if not (has_r or has_l):
-            raise InputError(InputCase.OTHER_JOINTS, "names neither finger joint")
+            raise InputError(InputCase.OTHER_JOINTS, 'names neither finger joint')
         if len(position) != len(names):
             raise InputError(InputCase.LENGTH_MISMATCH,
-                             f"JointState has {len(names)} names but {len(position)} positions")
+                             f'JointState has {len(names)} names but {len(position)} positions')
         if not (has_r and has_l):
             missing = self.left_joint if has_r else self.right_joint
             raise InputError(InputCase.MISSING_JOINT, truncate(
-                f"JointState lacks finger joint {missing!r} (has {_names_preview(names)})"))
+                f'JointState lacks finger joint {missing!r} (has {_names_preview(names)})'))
         if len(set(names)) != len(names):
             seen, duplicates = set(), []
             for n in names:
@@ -183,33 +199,39 @@ class JointMapping:
                     duplicates.append(n)
                 seen.add(n)
             raise InputError(InputCase.DUPLICATE_JOINT, truncate(
-                f"JointState names {_names_preview(duplicates)} more than once"))
+                f'JointState names {_names_preview(duplicates)} more than once'))
         i_r, i_l = names.index(self.right_joint), names.index(self.left_joint)
         self._accepted.last = (tuple(names), i_r, i_l)
         return i_r, i_l
 
     def positions(self, theta_r: float, theta_l: float) -> list[float]:
-        """[right, left] driver positions of model closing angles: the inverse of :meth:`angles`,
-        ``position = offset + sign * theta``."""
+        """
+        [right, left] driver positions of model closing angles: the inverse of :meth:`angles`,
+        ``position = offset + sign * theta``.
+        """
         return [self.right_offset + self.right_sign * float(theta_r),
                 self.left_offset + self.left_sign * float(theta_l)]
 
 
 def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
-    """A string that is equal for two nodes exactly when they use the same model and mapping."""
+    """
+    Return a string that is equal for two nodes exactly when they use the same model and mapping.
+    """
     tip = gripper.fingertip
     w, h = gripper.object_offset
-    return (f"E={tip.young_modulus!r} a={tip.radius!r} L={gripper.finger_length!r} "
-            f"W_fi={gripper.finger_spacing!r} W_obj={gripper.object_width!r} w={w!r} h={h!r} "
-            f"right={mapping.right_joint}:{mapping.right_sign}:{mapping.right_offset!r} "
-            f"left={mapping.left_joint}:{mapping.left_sign}:{mapping.left_offset!r}")
+    return (f'E={tip.young_modulus!r} a={tip.radius!r} L={gripper.finger_length!r} '
+            f'W_fi={gripper.finger_spacing!r} W_obj={gripper.object_width!r} w={w!r} h={h!r} '
+            f'right={mapping.right_joint}:{mapping.right_sign}:{mapping.right_offset!r} '
+            f'left={mapping.left_joint}:{mapping.left_sign}:{mapping.left_offset!r}')
 
 
 @dataclass(slots=True)
 class HandleResult:
-    """The outcome of one input: its case, the solved state (None if rejected), the messages to
+    """
+    The outcome of one input: its case, the solved state (None if rejected), the messages to
     publish (``solver_outputs``; all None if rejected), whether the case starts a new episode,
-    whether tracking was restarted because the stamp went backwards, and a reason for problems."""
+    whether tracking was restarted because the stamp went backwards, and a reason for problems.
+    """
 
     case: InputCase
     stamp_ns: int
@@ -217,12 +239,14 @@ class HandleResult:
     outputs: tuple = (None, None, None)
     new_episode: bool = False
     restarted: bool = False
-    reason: str = ""
+    reason: str = ''
 
 
 @dataclass
 class SolverPipeline:
-    """solver_node without the middleware (see the module doc). Counters survive reconfiguration."""
+    """
+    solver_node without the middleware (see the module doc). Counters survive reconfiguration.
+    """
 
     gripper: TwoFingerGripper
     mapping: JointMapping = field(default_factory=JointMapping)
@@ -233,7 +257,7 @@ class SolverPipeline:
         self.counters: dict[str, int] = {key: 0 for key in COUNTER_KEYS}
         self.last_case: InputCase | None = None
         self.last_stamp_ns: int | None = None
-        self.last_reason = ""
+        self.last_reason = ''
         self.last_state: GraspState | None = None    # of the input at last_stamp_ns (markers)
 
     def reconfigure(self, gripper: TwoFingerGripper, mapping: JointMapping, frame_id: str) -> None:
@@ -249,8 +273,10 @@ class SolverPipeline:
         return model_signature(self.gripper, self.mapping)
 
     def handle(self, msg: JointState) -> HandleResult:
-        """One input: every check (``JointMapping.angles``), the solve, and a guard that nothing
-        non-finite is published (then the case is ``NON_FINITE_OUTPUT`` and nothing is)."""
+        """
+        One input: every check (``JointMapping.angles``), the solve, and a guard that nothing
+        non-finite is published (then the case is ``NON_FINITE_OUTPUT`` and nothing is).
+        """
         self.counters[INPUTS_RECEIVED] += 1
         stamp = msg.header.stamp
         sec, nanosec = stamp.sec, stamp.nanosec
@@ -272,31 +298,33 @@ class SolverPipeline:
         self.last_stamp_ns = stamp_ns
         state = self.last_state = self.solver.solve(theta_r, theta_l)
         status = state.status
-        reason = ""
+        reason = ''
         if status is _OK:
             if not _finite_outputs(state):
                 return self._finish(HandleResult(
                     InputCase.NON_FINITE_OUTPUT, stamp_ns, restarted=restarted,
-                    reason=f"the solution at theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad is "
-                           f"not finite (x={state.x!r}, y={state.y!r}, energy={state.energy!r}): "
-                           "nothing published"))
+                    reason=f'the solution at theta_r={theta_r:.6g}, theta_l={theta_l:.6g} rad is '
+                           f'not finite (x={state.x!r}, y={state.y!r}, energy={state.energy!r}): '
+                           'nothing published'))
             case = _CASE_OK
         elif status is _NO_CONTACT:
             case = _CASE_NO_CONTACT
         elif status is _OUT_OF_DOMAIN:
             case = InputCase.OUT_OF_DOMAIN
             reason = (f"fingertip outside the model's validity domain (d_r={state.d_r:.6g} m, "
-                      f"d_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)")
+                      f'd_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)')
         else:                                   # GraspStatus.NO_MINIMUM, the last one
             case = InputCase.NO_MINIMUM
-            reason = (f"no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, "
-                      f"theta_l={theta_l:.6g} rad: the object is squeezed out")
+            reason = (f'no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, '
+                      f'theta_l={theta_l:.6g} rad: the object is squeezed out')
         return self._finish(HandleResult(case, stamp_ns, state, self.outputs(state, stamp),
                                          False, restarted, reason))
 
     def outputs(self, state: GraspState, stamp):
-        """The published form of ``state``: rclpy messages (:func:`solver_outputs`) here, CDR
-        bytes of the same messages in :class:`SerializedPipeline`."""
+        """
+        The published form of ``state``: rclpy messages (:func:`solver_outputs`) here, CDR
+        bytes of the same messages in :class:`SerializedPipeline`.
+        """
         return solver_outputs(state, stamp, self.frame_id)
 
     def _finish(self, result: HandleResult) -> HandleResult:
@@ -312,9 +340,11 @@ class SolverPipeline:
 
 
 class SerializedPipeline(SolverPipeline):
-    """``SolverPipeline`` with CDR outputs (:func:`solver_output_bytes`) in ``result.outputs``:
+    """
+    ``SolverPipeline`` with CDR outputs (:func:`solver_output_bytes`) in ``result.outputs``:
     solver_node's serialized I/O and the offline ``process``. It takes the decoded message
-    (:func:`softfinger_ros.io.cdr.decode_joint_state`), which has the attributes of a JointState."""
+    (:func:`softfinger_ros.io.cdr.decode_joint_state`), which has the attributes of a JointState.
+    """
 
     def outputs(self, state: GraspState, stamp):
         return solver_output_bytes(state, stamp, self.frame_id)
@@ -345,7 +375,7 @@ class JoinedSample:
     pose: tuple[float, float, float] | None    # (x, y, theta_obj) or None for no contact
 
     def state(self, gripper: TwoFingerGripper) -> GraspState:
-        """The GraspState the solver published (energy from eq. 27 at the same point)."""
+        """Return the GraspState the solver published (energy from eq. 27 at the same point)."""
         if self.pose is None:
             return GraspState(self.theta_r, self.theta_l, GraspStatus.NO_CONTACT)
         x, y, theta_obj = self.pose
@@ -361,7 +391,8 @@ class JoinedSample:
 
 
 class StateJoiner:
-    """Joins joint_states, fingertip_displacements and object_pose by header.stamp.
+    """
+    Joins joint_states, fingertip_displacements and object_pose by header.stamp.
 
     A stamp is complete when its joint angles and displacements are known and, unless the
     displacements are zero (no contact: the solver publishes no pose), its pose. Every complete
@@ -415,7 +446,8 @@ class StateJoiner:
     def add_pose(self, msg) -> JoinedSample | None:
         p, q = msg.pose.position, msg.pose.orientation
         key = stamp_to_ns(msg.header.stamp)
-        self._put(self._pose, key, (float(p.x), float(p.y), yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        self._put(self._pose, key, (float(p.x), float(p.y),
+                  yaw_from_quaternion(q.x, q.y, q.z, q.w)))
         return self._try(key)
 
     def _try(self, key: int) -> JoinedSample | None:

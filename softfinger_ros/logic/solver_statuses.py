@@ -1,4 +1,7 @@
-"""The statuses of this issue, node-free: the energy well and the solver's input health.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The statuses of this issue, node-free: the energy well and the solver's input health.
 
 ``energy_well_status(gripper, state, counters, thresholds, name, hardware_id)`` and
 ``solver_status_message(...)`` build the same messages the nodes publish, for offline use.
@@ -9,28 +12,29 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray
-
 from softfinger_ros.core.energy_well import energy_well
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
-from softfinger_ros.logic.status_reporting import (ERROR, OK, STALE, WARN, EvaluationContext, CheckReport, make_status,
-                          silence_text)
 from softfinger_ros.logic.message_conversion import ns_to_stamp
-from softfinger_ros.logic.solver_pipeline import (COUNTER_KEYS, InputCase, SolverPipeline)
+from softfinger_ros.logic.solver_pipeline import COUNTER_KEYS, InputCase, SolverPipeline
+from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext,
+                                                   make_status, OK, silence_text, STALE, WARN)
 from softfinger_ros.logic.text_limits import truncate
 
-ENERGY_WELL_STATUS_NAME = "energy well"
-SOLVER_STATUS_NAME = "solver"
-LAST_CASE = "last input case"
-LAST_STAMP = "last input stamp [s]"
-LAST_REASON = "last problem"
-MODEL_KEY = "model"
+
+ENERGY_WELL_STATUS_NAME = 'energy well'
+SOLVER_STATUS_NAME = 'solver'
+LAST_CASE = 'last input case'
+LAST_STAMP = 'last input stamp [s]'
+LAST_REASON = 'last problem'
+MODEL_KEY = 'model'
 STATUS_MIN_INTERVAL = 0.05   # [s] solver_status: a case change at once, but at most at 20 Hz
-STATE_STAMP_KEY = "state stamp [s]"   # header.stamp of the evaluated solver state
+STATE_STAMP_KEY = 'state stamp [s]'   # header.stamp of the evaluated solver state
 
 
 @dataclass(frozen=True)
 class EnergyWellThresholds:
-    """WARN limits of the energy-well status (ERROR is reserved for no minimum / outside the model).
+    """
+    WARN limits of the energy-well status (ERROR is reserved for no minimum / outside the model).
 
     ``depth_margin_ratio``: WARN when a - d < ratio * a for a fingertip (default 0.25: the paper's
     swing compresses the fingertips to at most 0.36 a, so WARN means well beyond the paper's
@@ -47,7 +51,7 @@ class EnergyWellThresholds:
 
 
 def _stamp_seconds(stamp_ns: int | None) -> str:
-    return "none" if stamp_ns is None else f"{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d}"
+    return 'none' if stamp_ns is None else f'{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d}'
 
 
 # an open, idle gripper is normal (OK); a grasp lost without a minimum or outside the model is not
@@ -57,23 +61,25 @@ _NO_GRASP_LEVELS = {GraspStatus.NO_CONTACT: OK, GraspStatus.NO_MINIMUM: ERROR,
 
 def grasp_report(state: GraspState | None, stamp_ns: int | None,
                  messages: Mapping[GraspStatus, str]) -> tuple[CheckReport, bool]:
-    """The start of every task that evaluates a solver state: STALE without one; OK for open
+    """
+    The start of every task that evaluates a solver state: STALE without one; OK for open
     fingers (no grasp, nothing to evaluate, not a warning), ERROR without a minimum or outside the model (``messages[status]``); then the values
     ``grasp status`` and ``state stamp [s]``. True when the state is a valid grasp, i.e. the
-    task's own thresholds apply."""
+    task's own thresholds apply.
+    """
     report = CheckReport()
     if state is None:
-        return report.summary(STALE, "no solver output yet"), False
+        return report.summary(STALE, 'no solver output yet'), False
     if state.status in _NO_GRASP_LEVELS:
         report.summary(_NO_GRASP_LEVELS[state.status], messages[state.status])
-    report.add("grasp status", state.status.value)
+    report.add('grasp status', state.status.value)
     report.add(STATE_STAMP_KEY, _stamp_seconds(stamp_ns))
     return report, state.valid
 
 
 _WELL_MESSAGES = {
-    GraspStatus.NO_CONTACT: "no contact: fingers open, nothing grasped",
-    GraspStatus.NO_MINIMUM: "no local minimum: the object is squeezed out of the grasp",
+    GraspStatus.NO_CONTACT: 'no contact: fingers open, nothing grasped',
+    GraspStatus.NO_MINIMUM: 'no local minimum: the object is squeezed out of the grasp',
     GraspStatus.OUT_OF_DOMAIN: "a fingertip is outside the model's validity domain"}
 
 
@@ -81,45 +87,47 @@ def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
                        counters: dict | None = None,
                        thresholds: EnergyWellThresholds = EnergyWellThresholds(),
                        stamp_ns: int | None = None) -> CheckReport:
-    """The energy-well report of ``state`` (see the module doc of energy_well and docs/stability.md (Diagnostics))."""
+    """
+    Return the energy-well report of ``state`` (see the module doc of energy_well and docs/stability.md (Diagnostics)).
+    """
     report, valid = grasp_report(state, stamp_ns, _WELL_MESSAGES)
     if state is not None:
         well = energy_well(gripper, state)
         if valid and not well.minimum_exists:
-            report.summary(ERROR, "the energy Hessian is not positive definite: no strict minimum")
+            report.summary(ERROR, 'the energy Hessian is not positive definite: no strict minimum')
         elif valid:
             a = gripper.fingertip.radius
             if well.depth_margin < thresholds.depth_margin_ratio * a:
-                report.summary(WARN, f"fingertip compressed close to its radius "
-                                     f"(depth margin {well.depth_margin * 1e3:.3g} mm)")
+                report.summary(WARN, f'fingertip compressed close to its radius '
+                                     f'(depth margin {well.depth_margin * 1e3:.3g} mm)')
             if well.tilt_margin < thresholds.tilt_margin:
                 report.summary(WARN, f"face tilt close to the model's limit "
-                                     f"(tilt margin {well.tilt_margin:.3g} rad)")
+                                     f'(tilt margin {well.tilt_margin:.3g} rad)')
             if well.rotational_stiffness < thresholds.rotational_stiffness:
-                report.summary(WARN, f"low rotational stiffness "
-                                     f"({well.rotational_stiffness:.3g} N m/rad)")
-            report.summary(OK, "stable local minimum")
+                report.summary(WARN, f'low rotational stiffness '
+                                     f'({well.rotational_stiffness:.3g} N m/rad)')
+            report.summary(OK, 'stable local minimum')
         h = well.hessian
-        report.add("minimum exists", well.minimum_exists)
-        report.add("theta_r [rad]", float(state.theta_r))
-        report.add("theta_l [rad]", float(state.theta_l))
-        report.add("theta_obj [rad]", float(state.theta_obj))
-        report.add("d_r [m]", float(state.d_r))
-        report.add("d_l [m]", float(state.d_l))
-        report.add("energy [J]", float(state.energy))
-        report.add("hessian d_r d_r [N/m]", float(h[0, 0]))
-        report.add("hessian d_r theta_obj [N/rad]", float(h[0, 1]))
-        report.add("hessian theta_obj theta_obj [N m/rad^2]", float(h[1, 1]))
-        report.add("hessian eigenvalue min [SI]", well.eigenvalues[0])
-        report.add("hessian eigenvalue max [SI]", well.eigenvalues[1])
-        report.add("normal stiffness [N/m]", well.normal_stiffness)
-        report.add("rotational stiffness [N m/rad]", well.rotational_stiffness)
-        report.add("depth margin right [m]", well.depth_margin_r)
-        report.add("depth margin left [m]", well.depth_margin_l)
-        report.add("tilt margin right [rad]", well.tilt_margin_r)
-        report.add("tilt margin left [rad]", well.tilt_margin_l)
+        report.add('minimum exists', well.minimum_exists)
+        report.add('theta_r [rad]', float(state.theta_r))
+        report.add('theta_l [rad]', float(state.theta_l))
+        report.add('theta_obj [rad]', float(state.theta_obj))
+        report.add('d_r [m]', float(state.d_r))
+        report.add('d_l [m]', float(state.d_l))
+        report.add('energy [J]', float(state.energy))
+        report.add('hessian d_r d_r [N/m]', float(h[0, 0]))
+        report.add('hessian d_r theta_obj [N/rad]', float(h[0, 1]))
+        report.add('hessian theta_obj theta_obj [N m/rad^2]', float(h[1, 1]))
+        report.add('hessian eigenvalue min [SI]', well.eigenvalues[0])
+        report.add('hessian eigenvalue max [SI]', well.eigenvalues[1])
+        report.add('normal stiffness [N/m]', well.normal_stiffness)
+        report.add('rotational stiffness [N m/rad]', well.rotational_stiffness)
+        report.add('depth margin right [m]', well.depth_margin_r)
+        report.add('depth margin left [m]', well.depth_margin_l)
+        report.add('tilt margin right [rad]', well.tilt_margin_r)
+        report.add('tilt margin left [rad]', well.tilt_margin_l)
     for key, value in (counters or {}).items():
-        report.add(f"solver {key}", value)
+        report.add(f'solver {key}', value)
     return report
 
 
@@ -133,26 +141,28 @@ def energy_well_status(gripper: TwoFingerGripper, state: GraspState | None, coun
 
 def _solver_level(case: InputCase | None) -> tuple[bytes, str]:
     if case is None:
-        return OK, "waiting for input"
+        return OK, 'waiting for input'
     if case.rejected:
-        return ERROR, f"input rejected: {case.value}"
+        return ERROR, f'input rejected: {case.value}'
     if case is InputCase.NON_FINITE_OUTPUT:
-        return ERROR, f"nothing published: {case.value}"
+        return ERROR, f'nothing published: {case.value}'
     if case.problem:
-        return WARN, f"no valid grasp: {case.value}"
+        return WARN, f'no valid grasp: {case.value}'
     return OK, case.value
 
 
 def solver_status_message(pipeline: SolverPipeline, name: str, hardware_id: str,
                           stamp_ns: int) -> DiagnosticArray:
-    """The solver's own status (topic ``solver_status``): last case, counters, model signature."""
+    """
+    Return the solver's own status (topic ``solver_status``): last case, counters, model signature.
+    """
     report = CheckReport()
     report.summary(*_solver_level(pipeline.last_case))
-    report.add(LAST_CASE, pipeline.last_case.name if pipeline.last_case else "none")
+    report.add(LAST_CASE, pipeline.last_case.name if pipeline.last_case else 'none')
     report.add(LAST_STAMP, _stamp_seconds(pipeline.last_stamp_ns))
     for key in COUNTER_KEYS:
         report.add(key, pipeline.counters[key])
-    report.add(LAST_REASON, pipeline.last_reason or "none")
+    report.add(LAST_REASON, pipeline.last_reason or 'none')
     report.add(MODEL_KEY, pipeline.signature)
     msg = DiagnosticArray()
     msg.header.stamp = ns_to_stamp(stamp_ns)
@@ -161,21 +171,23 @@ def solver_status_message(pipeline: SolverPipeline, name: str, hardware_id: str,
 
 
 def parse_stamp(text: str) -> int | None:
-    if text in ("", "none"):
+    if text in ('', 'none'):
         return None
-    sec, _, frac = text.partition(".")
-    return int(sec) * 1_000_000_000 + int((frac + "000000000")[:9])
+    sec, _, frac = text.partition('.')
+    return int(sec) * 1_000_000_000 + int((frac + '000000000')[:9])
 
 
 def solver_counters(solver: dict[str, str]) -> dict[str, int]:
-    """The counters out of the solver status values (missing ones are absent)."""
+    """Return the counters out of the solver status values (missing ones are absent)."""
     return {key: int(solver[key]) for key in COUNTER_KEYS if key in solver}
 
 
 class SolverStatusCheck:
-    """The stability node's view of the solver: its counters and input health, and whether both
+    """
+    The stability node's view of the solver: its counters and input health, and whether both
     nodes use the same model. WARN when an input problem or a restart happened since the last
-    evaluation even if the last input was fine."""
+    evaluation even if the last input was fine.
+    """
 
     def __init__(self, signature: str):
         self.signature = signature
@@ -185,31 +197,32 @@ class SolverStatusCheck:
         solver = ctx.solver
         report = CheckReport()
         if not solver:
-            return report.summary(STALE, "no solver status received yet")
+            return report.summary(STALE, 'no solver status received yet')
         counters = solver_counters(solver)
-        case_name = solver.get(LAST_CASE, "none")
+        case_name = solver.get(LAST_CASE, 'none')
         case = InputCase[case_name] if case_name in InputCase.__members__ else None
         report.summary(*_solver_level(case))
         new = {k: counters.get(k, 0) - self._previous.get(k, 0) for k in counters}
         for c in InputCase:
             if c.problem and new.get(c.value, 0) > 0 and self._previous:
-                report.summary(WARN, f"{new[c.value]} input(s) with {c.value} since the last report")
-        if new.get("stamp went backwards", 0) > 0 and self._previous:
-            report.summary(WARN, "tracking restarted: the input stamp went backwards")
+                report.summary(
+                    WARN, f'{new[c.value]} input(s) with {c.value} since the last report')
+        if new.get('stamp went backwards', 0) > 0 and self._previous:
+            report.summary(WARN, 'tracking restarted: the input stamp went backwards')
         matches = solver.get(MODEL_KEY) == self.signature
         if not matches:
-            report.summary(ERROR, "the solver uses different model parameters than this node")
+            report.summary(ERROR, 'the solver uses different model parameters than this node')
         self._previous = counters
         report.add(LAST_CASE, case_name)
-        report.add(LAST_STAMP, solver.get(LAST_STAMP, "none"))
+        report.add(LAST_STAMP, solver.get(LAST_STAMP, 'none'))
         for key in COUNTER_KEYS:
             if key in counters:
                 report.add(key, counters[key])
-        report.add(LAST_REASON, truncate(solver.get(LAST_REASON, "none")))
-        report.add("model matches solver", matches)
-        report.add("solver model", solver.get(MODEL_KEY, ""))
+        report.add(LAST_REASON, truncate(solver.get(LAST_REASON, 'none')))
+        report.add('model matches solver', matches)
+        report.add('solver model', solver.get(MODEL_KEY, ''))
         if ctx.stale:
-            report.summary(STALE, f"no solver progress {silence_text(ctx.silence)}")
+            report.summary(STALE, f'no solver progress {silence_text(ctx.silence)}')
         return report
 
 
@@ -219,6 +232,6 @@ def energy_well_check(ctx: EvaluationContext) -> CheckReport:
                               ctx.stamp_ns)
 
 
-__all__ = ["EnergyWellThresholds", "grasp_report", "energy_well_report", "energy_well_status",
-           "solver_status_message", "SolverStatusCheck", "energy_well_check",
-           "parse_stamp", "solver_counters", "ENERGY_WELL_STATUS_NAME", "SOLVER_STATUS_NAME"]
+__all__ = ['EnergyWellThresholds', 'grasp_report', 'energy_well_report', 'energy_well_status',
+           'solver_status_message', 'SolverStatusCheck', 'energy_well_check',
+           'parse_stamp', 'solver_counters', 'ENERGY_WELL_STATUS_NAME', 'SOLVER_STATUS_NAME']

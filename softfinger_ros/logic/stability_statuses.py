@@ -1,4 +1,7 @@
-"""The four stability-index statuses (issue 5), node-free: contact stiffness, slip/roll,
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The four stability-index statuses (issue 5), node-free: contact stiffness, slip/roll,
 manipulability, generable wrench.
 
 Each is a :class:`~.diagnostics.StatusCheck` whose ``run(ctx)`` calls the stability library for
@@ -19,30 +22,33 @@ docs/stability.md (Diagnostics).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any, Callable, Mapping
 
 import numpy as np
-
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
-from softfinger_ros.core.stability import (Family, FingerStiffness, StabilityParams, evaluate_manipulability,
-                         evaluate_slip_roll, evaluate_stiffness, evaluate_wrench)
+from softfinger_ros.core.stability import (evaluate_manipulability, evaluate_slip_roll,
+                                           evaluate_stiffness, evaluate_wrench, Family,
+                                           FingerStiffness, StabilityParams)
 from softfinger_ros.core.stability.grasp_stiffness import TANGENTIAL_MODEL
-from softfinger_ros.logic.status_reporting import ERROR, OK, WARN, StatusCheck, EvaluationContext, CheckReport
 from softfinger_ros.logic.solver_statuses import grasp_report
+from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext, OK,
+                                                   StatusCheck, WARN)
+
 
 CONTACT_STIFFNESS = Family.STIFFNESS.value
 SLIP_ROLL = Family.SLIP_ROLL.value
 MANIPULABILITY = Family.MANIPULABILITY.value
 GENERABLE_WRENCH = Family.WRENCH.value
 FAMILY_STATUS_NAMES = (CONTACT_STIFFNESS, SLIP_ROLL, MANIPULABILITY, GENERABLE_WRENCH)
-INDEX_TIME_KEY = "index computation time [ms]"   # the library's own ``elapsed`` (wall clock)
+INDEX_TIME_KEY = 'index computation time [ms]'   # the library's own ``elapsed`` (wall clock)
 
 
 @dataclass(frozen=True)
 class FamilyThresholds:
-    """WARN limits of the four statuses (ERROR limits are physical: margin < 1, not PD, no closure).
+    """
+    WARN limits of the four statuses (ERROR limits are physical: margin < 1, not PD, no closure).
 
     ``slip_margin`` [1] (2.0): safety factor on the shearing-model friction; tau_slip is a
     material constant known to a factor of about 2 (Cutkosky Sec. 4.3.5 uses 4.0e4 and 1.5e4 Pa
@@ -76,94 +82,101 @@ class FamilyConfig:
 def _vector(values: Mapping[str, Any], name: str, unit: str) -> tuple[float, float, float]:
     vector = [float(v) for v in values[name]]
     if len(vector) != 3 or not all(math.isfinite(v) for v in vector):
-        raise ValueError(f"{name} must have 3 finite elements [{unit}], got {list(values[name])!r}")
+        raise ValueError(
+            f'{name} must have 3 finite elements [{unit}], got {list(values[name])!r}')
     return vector[0], vector[1], vector[2]
 
 
 def family_config_from_values(values: Mapping[str, Any]) -> FamilyConfig:
-    """The config of the four tasks from parameter values (names of ``parameters.STABILITY_PARAMETERS``);
-    ValueError with a reason for anything the library or the mapping rejects."""
-    for name in ("tangential_segments", "moment_segments"):
+    """
+    The config of the four tasks from parameter values (names of ``parameters.STABILITY_PARAMETERS``);
+    ValueError with a reason for anything the library or the mapping rejects.
+    """
+    for name in ('tangential_segments', 'moment_segments'):
         if isinstance(values[name], bool) or not isinstance(values[name], int):
-            raise ValueError(f"{name} must be an integer, got {values[name]!r}")
+            raise ValueError(f'{name} must be an integer, got {values[name]!r}')
     params = StabilityParams(
-        object_mass=float(values["object_mass"]),
-        gravity=_vector(values, "gravity", "m/s^2"),
-        external_wrench=(_vector(values, "external_force", "N")
-                         + _vector(values, "external_torque", "N m")),
-        tau_slip=float(values["tau_slip"]),
-        roughness_shear_product=float(values["roughness_shear_product"]),
-        torsion_shape_constant=float(values["torsion_shape_constant"]),
-        tangential_segments=values["tangential_segments"],
-        moment_segments=values["moment_segments"],
-        finger_stiffness=FingerStiffness(float(values["finger_stiffness_a"]),
-                                         float(values["finger_stiffness_b"]),
-                                         float(values["finger_stiffness_alpha"])),
-        tangential_stiffness_ratio=float(values["tangential_stiffness_ratio"]))
-    thresholds = FamilyThresholds(float(values["warn_slip_margin"]),
-                                  float(values["warn_roll_margin"]),
-                                  float(values["warn_manipulability"]),
-                                  float(values["warn_wrench_load_ratio"]))
-    period = float(values["wrench_period"])
+        object_mass=float(values['object_mass']),
+        gravity=_vector(values, 'gravity', 'm/s^2'),
+        external_wrench=(_vector(values, 'external_force', 'N')
+                         + _vector(values, 'external_torque', 'N m')),
+        tau_slip=float(values['tau_slip']),
+        roughness_shear_product=float(values['roughness_shear_product']),
+        torsion_shape_constant=float(values['torsion_shape_constant']),
+        tangential_segments=values['tangential_segments'],
+        moment_segments=values['moment_segments'],
+        finger_stiffness=FingerStiffness(float(values['finger_stiffness_a']),
+                                         float(values['finger_stiffness_b']),
+                                         float(values['finger_stiffness_alpha'])),
+        tangential_stiffness_ratio=float(values['tangential_stiffness_ratio']))
+    thresholds = FamilyThresholds(float(values['warn_slip_margin']),
+                                  float(values['warn_roll_margin']),
+                                  float(values['warn_manipulability']),
+                                  float(values['warn_wrench_load_ratio']))
+    period = float(values['wrench_period'])
     if not period >= 0.0:
-        raise ValueError(f"wrench_period must be >= 0 [s], got {period!r}")
+        raise ValueError(f'wrench_period must be >= 0 [s], got {period!r}')
     return FamilyConfig(params, thresholds, period)
 
 
 _FAMILY_MESSAGES = {
-    GraspStatus.NO_CONTACT: "no contact: nothing grasped",
-    GraspStatus.NO_MINIMUM: "no local minimum: no grasp to evaluate",
+    GraspStatus.NO_CONTACT: 'no contact: nothing grasped',
+    GraspStatus.NO_MINIMUM: 'no local minimum: no grasp to evaluate',
     GraspStatus.OUT_OF_DOMAIN: "a fingertip is outside the model's validity domain: "
-                               "the indices do not hold"}
+                               'the indices do not hold'}
 
 
 def _start(state: GraspState | None, stamp_ns: int | None) -> tuple[CheckReport, bool]:
-    """The report's level for the grasp's status; True when the family's thresholds apply."""
+    """
+    Return the report's level for the grasp's status; True when the family's thresholds apply.
+    """
     return grasp_report(state, stamp_ns, _FAMILY_MESSAGES)
 
 
 def _pair(report: CheckReport, key: str, unit: str, values: tuple[float, float]) -> None:
-    report.add(f"{key} right [{unit}]", float(values[0]))
-    report.add(f"{key} left [{unit}]", float(values[1]))
+    report.add(f'{key} right [{unit}]', float(values[0]))
+    report.add(f'{key} left [{unit}]', float(values[1]))
 
 
 def stiffness_report(gripper: TwoFingerGripper, state: GraspState | None,
                      config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
                      ) -> CheckReport:
-    """The Hessian of the grasp's total potential (eq. 27 with the fingers in series and the
+    """
+    The Hessian of the grasp's total potential (eq. 27 with the fingers in series and the
     tangential model): ERROR if not positive definite. The ``energy`` keys are eq. 27's own
-    (x, gamma) block, whose Schur complement is the energy rotational stiffness."""
+    (x, gamma) block, whose Schur complement is the energy rotational stiffness.
+    """
     report, applies = _start(state, stamp_ns)
     if state is None:
         return report
     result = evaluate_stiffness(gripper, state, config.params)
     k = live = result.stiffness
     if applies and not k.stable:
-        report.summary(ERROR, "grasp stiffness not positive definite: the grasp is unstable")
+        report.summary(ERROR, 'grasp stiffness not positive definite: the grasp is unstable')
     elif applies:
-        report.summary(OK, "stable: grasp stiffness positive definite")
-    report.add("stable", bool(k is not None and k.stable))
+        report.summary(OK, 'stable: grasp stiffness positive definite')
+    report.add('stable', bool(k is not None and k.stable))
     m = k.matrix if k is not None else [[math.nan] * 3] * 3
-    report.add("stiffness x x [N/m]", float(m[0][0]))
-    report.add("stiffness y y [N/m]", float(m[1][1]))
-    report.add("stiffness gamma gamma [N m/rad]", float(m[2][2]))
-    report.add("stiffness x y [N/m]", float(m[0][1]))
-    report.add("stiffness x gamma [N/rad]", float(m[0][2]))
-    report.add("stiffness y gamma [N/rad]", float(m[1][2]))
+    report.add('stiffness x x [N/m]', float(m[0][0]))
+    report.add('stiffness y y [N/m]', float(m[1][1]))
+    report.add('stiffness gamma gamma [N m/rad]', float(m[2][2]))
+    report.add('stiffness x y [N/m]', float(m[0][1]))
+    report.add('stiffness x gamma [N/rad]', float(m[0][2]))
+    report.add('stiffness y gamma [N/rad]', float(m[1][2]))
     eig = k.eigenvalues if k is not None else [math.nan] * 3
-    report.add("stiffness eigenvalue min [SI]", float(eig[0]))
-    report.add("stiffness eigenvalue max [SI]", float(eig[-1]))
-    report.add("grasp hessian eigenvalue min [SI]",
+    report.add('stiffness eigenvalue min [SI]', float(eig[0]))
+    report.add('stiffness eigenvalue max [SI]', float(eig[-1]))
+    report.add('grasp hessian eigenvalue min [SI]',
                float(np.linalg.eigvalsh(k.hessian)[0]) if k is not None else math.nan)
     block = live.energy_block if live is not None else [[math.nan] * 2] * 2
-    report.add("energy stiffness x x [N/m]", float(block[0][0]))
-    report.add("energy stiffness x gamma [N/rad]", float(block[0][1]))
-    report.add("energy stiffness gamma gamma [N m/rad]", float(block[1][1]))
-    report.add("energy rotational stiffness [N m/rad]", float(result.energy_rotational_stiffness))
-    _pair(report, "tangential stiffness", "N/m",
+    report.add('energy stiffness x x [N/m]', float(block[0][0]))
+    report.add('energy stiffness x gamma [N/rad]', float(block[0][1]))
+    report.add('energy stiffness gamma gamma [N m/rad]', float(block[1][1]))
+    report.add('energy rotational stiffness [N m/rad]', float(result.energy_rotational_stiffness))
+    _pair(report, 'tangential stiffness', 'N/m',
           live.tangential_stiffness if live is not None else (math.nan, math.nan))
-    report.add("tangential model", f"{TANGENTIAL_MODEL}, ratio "
-               f"{config.params.tangential_stiffness_ratio:.6g}")
+    report.add('tangential model', f'{TANGENTIAL_MODEL}, ratio '
+               f'{config.params.tangential_stiffness_ratio:.6g}')
     report.add(INDEX_TIME_KEY, result.elapsed * 1e3)
     return report
 
@@ -171,8 +184,10 @@ def stiffness_report(gripper: TwoFingerGripper, state: GraspState | None,
 def slip_roll_report(gripper: TwoFingerGripper, state: GraspState | None,
                      config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
                      ) -> CheckReport:
-    """Slip margin (shearing model, Cutkosky eq. 2, torsion eq. 15) and roll margin (eq. 8's
-    analogue for the circular patch): ERROR below 1, WARN below the thresholds."""
+    """
+    Slip margin (shearing model, Cutkosky eq. 2, torsion eq. 15) and roll margin (eq. 8's
+    analogue for the circular patch): ERROR below 1, WARN below the thresholds.
+    """
     report, applies = _start(state, stamp_ns)
     if state is None:
         return report
@@ -180,26 +195,27 @@ def slip_roll_report(gripper: TwoFingerGripper, state: GraspState | None,
     t = config.thresholds
     if applies:
         if result.slip_margin < 1.0:
-            report.summary(ERROR, result.reason or f"slips: slip margin {result.slip_margin:.3g} < 1")
+            report.summary(
+                ERROR, result.reason or f'slips: slip margin {result.slip_margin:.3g} < 1')
         elif result.slip_margin < t.slip_margin:
-            report.summary(WARN, f"close to slipping: slip margin {result.slip_margin:.3g} "
-                                 f"< {t.slip_margin:g}")
+            report.summary(WARN, f'close to slipping: slip margin {result.slip_margin:.3g} '
+                                 f'< {t.slip_margin:g}')
         if result.roll_margin < 1.0:
-            report.summary(ERROR, f"rolls: roll margin {result.roll_margin:.3g} < 1")
+            report.summary(ERROR, f'rolls: roll margin {result.roll_margin:.3g} < 1')
         elif result.roll_margin < t.roll_margin:
-            report.summary(WARN, f"close to rolling: roll margin {result.roll_margin:.3g} "
-                                 f"< {t.roll_margin:g}")
-        report.summary(OK, "holds: no slip, no roll")
-    report.add("slip margin [1]", float(result.slip_margin))
-    report.add("roll margin [1]", float(result.roll_margin))
-    _pair(report, "shear capacity", "N", result.shear_capacity)
-    _pair(report, "tangential load", "N", result.tangential_load)
-    _pair(report, "torsion capacity", "N m", result.torsion_capacity)
-    _pair(report, "torsion load", "N m", result.torsion_load)
-    _pair(report, "normal force change", "N", result.normal_force_change)
-    _pair(report, "roll limit", "N m", result.roll_limit)
-    _pair(report, "bending moment", "N m", result.bending_moment)
-    report.add("reason", result.reason or "none")
+            report.summary(WARN, f'close to rolling: roll margin {result.roll_margin:.3g} '
+                                 f'< {t.roll_margin:g}')
+        report.summary(OK, 'holds: no slip, no roll')
+    report.add('slip margin [1]', float(result.slip_margin))
+    report.add('roll margin [1]', float(result.roll_margin))
+    _pair(report, 'shear capacity', 'N', result.shear_capacity)
+    _pair(report, 'tangential load', 'N', result.tangential_load)
+    _pair(report, 'torsion capacity', 'N m', result.torsion_capacity)
+    _pair(report, 'torsion load', 'N m', result.torsion_load)
+    _pair(report, 'normal force change', 'N', result.normal_force_change)
+    _pair(report, 'roll limit', 'N m', result.roll_limit)
+    _pair(report, 'bending moment', 'N m', result.bending_moment)
+    report.add('reason', result.reason or 'none')
     report.add(INDEX_TIME_KEY, result.elapsed * 1e3)
     return report
 
@@ -214,16 +230,16 @@ def manipulability_report(gripper: TwoFingerGripper, state: GraspState | None,
     result = evaluate_manipulability(gripper, state, config.params)
     limit = config.thresholds.manipulability
     if applies and result.index < limit:
-        report.summary(WARN, f"low manipulability: I_m {result.index:.3g} < {limit:g}")
+        report.summary(WARN, f'low manipulability: I_m {result.index:.3g} < {limit:g}')
     elif applies:
-        report.summary(OK, "manipulable")
-    report.add("manipulability I_m [1]", float(result.index))
+        report.summary(OK, 'manipulable')
+    report.add('manipulability I_m [1]', float(result.index))
     report.add(INDEX_TIME_KEY, result.elapsed * 1e3)
     return report
 
 
 def load_force(params: StabilityParams) -> float:
-    """m |g| + |F_ext| [N]: the load magnitude I_f is compared with."""
+    """M |g| + |F_ext| [N]: the load magnitude I_f is compared with."""
     return (params.object_mass * math.hypot(*params.gravity)
             + math.hypot(*params.external_wrench[:3]))
 
@@ -238,22 +254,22 @@ def wrench_report(gripper: TwoFingerGripper, state: GraspState | None,
     result = evaluate_wrench(gripper, state, config.params)
     floor = config.thresholds.wrench_load_ratio * load_force(config.params)
     if applies and not result.force_closure:
-        report.summary(ERROR, result.reason or "no force closure")
+        report.summary(ERROR, result.reason or 'no force closure')
     elif applies and result.index < floor:
-        report.summary(WARN, f"weak grasp: I_f {result.index:.3g} N < load {floor:.3g} N "
-                             "in some direction")
+        report.summary(WARN, f'weak grasp: I_f {result.index:.3g} N < load {floor:.3g} N '
+                             'in some direction')
     elif applies:
-        report.summary(OK, "force closure")
-    report.add("generable wrench I_f [N]", float(result.index))
-    report.add("force closure", bool(result.force_closure))
-    report.add("degenerate", bool(result.degenerate))
-    report.add("load force [N]", load_force(config.params))
+        report.summary(OK, 'force closure')
+    report.add('generable wrench I_f [N]', float(result.index))
+    report.add('force closure', bool(result.force_closure))
+    report.add('degenerate', bool(result.degenerate))
+    report.add('load force [N]', load_force(config.params))
     direction = result.weakest_direction
-    report.add("weakest direction (F, T/rho) [1]",
-               "none" if direction is None else " ".join(repr(float(x)) for x in direction))
-    report.add("hull points", int(result.hull_points))
-    report.add("exact", bool(result.exact))
-    report.add("reason", result.reason or "none")
+    report.add('weakest direction (F, T/rho) [1]',
+               'none' if direction is None else ' '.join(repr(float(x)) for x in direction))
+    report.add('hull points', int(result.hull_points))
+    report.add('exact', bool(result.exact))
+    report.add('reason', result.reason or 'none')
     report.add(INDEX_TIME_KEY, result.elapsed * 1e3)
     return report
 
@@ -272,15 +288,18 @@ def _task(name: str, build: Callable[..., CheckReport], config: FamilyConfig) ->
 
 
 def stability_family_checks(config: FamilyConfig | Mapping[str, Any]) -> list[StatusCheck]:
-    """The four tasks in publishing order, the generable wrench last and rate-limited.
+    """
+    Return the four tasks in publishing order, the generable wrench last and rate-limited.
+
     ``config``: a :class:`FamilyConfig` or the parameter values (see
-    :func:`family_config_from_values`, which raises ValueError for bad values)."""
+    :func:`family_config_from_values`, which raises ValueError for bad values).
+    """
     if not isinstance(config, FamilyConfig):
         config = family_config_from_values(config)
     return [_task(name, build, config) for name, build in _REPORTS]
 
 
-__all__ = ["CONTACT_STIFFNESS", "SLIP_ROLL", "MANIPULABILITY", "GENERABLE_WRENCH",
-           "FAMILY_STATUS_NAMES", "INDEX_TIME_KEY", "FamilyConfig", "FamilyThresholds",
-           "family_config_from_values", "stiffness_report", "slip_roll_report",
-           "manipulability_report", "wrench_report", "load_force", "stability_family_checks"]
+__all__ = ['CONTACT_STIFFNESS', 'SLIP_ROLL', 'MANIPULABILITY', 'GENERABLE_WRENCH',
+           'FAMILY_STATUS_NAMES', 'INDEX_TIME_KEY', 'FamilyConfig', 'FamilyThresholds',
+           'family_config_from_values', 'stiffness_report', 'slip_roll_report',
+           'manipulability_report', 'wrench_report', 'load_force', 'stability_family_checks']

@@ -1,4 +1,7 @@
-"""Everything that creates an rclpy node: the four nodes, their runtime, bag play and record.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Everything that creates an rclpy node: the four nodes, their runtime, bag play and record.
 
 The nodes (:mod:`.solver_node`, :mod:`.stability_node`, :mod:`.manipulation_node`,
 :mod:`.gripper_sim`) are thin shells over :mod:`softfinger_ros.logic`; they share

@@ -1,4 +1,7 @@
-"""``softfinger play``: publish a bag's messages on live topics with their recorded timing.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``softfinger play``: publish a bag's messages on live topics with their recorded timing.
 
 Messages go out in file order as serialized CDR (no decoding), message k at
 ``start + (log_time_k - log_time_0) / rate`` of the wall clock (at the end it waits up to
@@ -17,20 +20,20 @@ publishers go away.
 """
 from __future__ import annotations
 
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
 
 import rclpy
 from rclpy.duration import Duration
 from rclpy.signals import SignalHandlerOptions
-
 from softfinger_ros import contract
 from softfinger_ros.io import cdr
-from softfinger_ros.nodes.rclpy_qos import message_class, playback_qos, rclpy_qos
-from softfinger_ros.io.qos_yaml import parse_profiles
 from softfinger_ros.io.bag_reader import BagError, BagReader, Channel
+from softfinger_ros.io.qos_yaml import parse_profiles
+from softfinger_ros.nodes.rclpy_qos import message_class, playback_qos, rclpy_qos
+
 
 CLOCK_QOS = rclpy_qos(contract.CLOCK_QOS)
 ACK_TIMEOUT = 5.0    # [s] at the end, for reliable subscribers to acknowledge what they lag behind
@@ -48,15 +51,15 @@ class _Player:
     def publisher(self, path: Path, channel: Channel):
         pub = self.publishers.get(channel.topic)
         if pub is None:
-            if channel.message_encoding != "cdr":
-                raise BagError(f"{path}: cannot play {channel.topic}: encoding "
-                               f"{channel.message_encoding!r} is not cdr")
+            if channel.message_encoding != 'cdr':
+                raise BagError(f'{path}: cannot play {channel.topic}: encoding '
+                               f'{channel.message_encoding!r} is not cdr')
             try:
                 msg_type = message_class(channel.type_name)
             except (ImportError, AttributeError, ValueError):
-                raise BagError(f"{path}: cannot play {channel.topic}: unknown schema "
-                               f"{channel.type_name!r} (not installed)") from None
-            profiles = parse_profiles(channel.metadata.get("offered_qos_profiles", "") or "[]")
+                raise BagError(f'{path}: cannot play {channel.topic}: unknown schema '
+                               f'{channel.type_name!r} (not installed)') from None
+            profiles = parse_profiles(channel.metadata.get('offered_qos_profiles', '') or '[]')
             pub = self.node.create_publisher(msg_type, self.remap.get(channel.topic, channel.topic),
                                              playback_qos(profiles))
             self.publishers[channel.topic] = pub
@@ -64,14 +67,16 @@ class _Player:
 
 
 def _announce(player: _Player, path: Path) -> None:
-    """Create every publisher up front (so subscribers can match early); ValueError for a
-    ``--remap`` of a topic the bag does not have."""
+    """
+    Create every publisher up front (so subscribers can match early); ValueError for a
+    ``--remap`` of a topic the bag does not have.
+    """
     with BagReader(path) as reader:
         channels = reader.all_channels()
     missing = sorted(set(player.remap) - {c.topic for c in channels})
     if missing:
-        raise ValueError(f"--remap {missing[0]}:={player.remap[missing[0]]}: {path} has no "
-                         f"topic {missing[0]}")
+        raise ValueError(f'--remap {missing[0]}:={player.remap[missing[0]]}: {path} has no '
+                         f'topic {missing[0]}')
     for channel in channels:
         if player.topics is None or channel.topic in player.topics:
             player.publisher(path, channel)
@@ -84,13 +89,13 @@ def _remap_table(rules) -> dict[str, str]:
 
     table = {}
     for source, target in rules or ():
-        names = [name if name.startswith("/") else "/" + name for name in (source, target)]
+        names = [name if name.startswith('/') else '/' + name for name in (source, target)]
         for name in names:
             try:
                 validate_full_topic_name(name)
             except InvalidTopicNameException as exc:
-                reason = str(exc).splitlines()[0].removeprefix("Invalid topic name: ")
-                raise ValueError(f"--remap {source}:={target}: {name!r}: {reason}") from None
+                reason = str(exc).splitlines()[0].removeprefix('Invalid topic name: ')
+                raise ValueError(f'--remap {source}:={target}: {name!r}: {reason}') from None
         table[names[0]] = names[1]
     return table
 
@@ -99,8 +104,10 @@ def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,
              topics: list[str] | None = None, clock: bool = False,
              wait_subscribers: float = 2.0, min_subscribers: int = 1,
              remap: list[tuple[str, str]] | None = None, settle: float | None = None,
-             node_name: str = "softfinger_player") -> int:
-    """Play ``path`` (a file or a rosbag2 directory); returns the number of messages published.
+             node_name: str = 'softfinger_player') -> int:
+    """
+    Play ``path`` (a file or a rosbag2 directory); returns the number of messages published.
+
     BagError on bad input, ValueError on bad options.
 
     Before the first message, waits up to ``wait_subscribers`` seconds until every topic has
@@ -109,9 +116,9 @@ def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,
     """
     settle = SETTLE if settle is None else settle
     if not rate > 0:
-        raise ValueError(f"--rate must be positive, got {rate}")
+        raise ValueError(f'--rate must be positive, got {rate}')
     if not settle >= 0:
-        raise ValueError(f"--settle must not be negative, got {settle}")
+        raise ValueError(f'--settle must not be negative, got {settle}')
     path = Path(path)
     BagReader(path).close()             # fail early on a file that is not a bag
     selected = set(topics) if topics else None
@@ -136,7 +143,7 @@ def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,
         short = [p.topic_name for p in waiting if p.get_subscription_count() < min_subscribers]
         if short:
             print(f"softfinger play: no {min_subscribers} subscriber(s) on {', '.join(short)} "
-                  f"after {wait_subscribers:g} s; playing anyway", file=sys.stderr, flush=True)
+                  f'after {wait_subscribers:g} s; playing anyway', file=sys.stderr, flush=True)
         if matched:
             _sleep(settle, stop)
         while not stop:

@@ -1,4 +1,7 @@
-"""``softfinger record``: subscribe to topics and write a rosbag2-compatible bag.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``softfinger record``: subscribe to topics and write a rosbag2-compatible bag.
 
 A topic is subscribed as soon as it is discovered (with its publishers' type; the schema is the
 bundled one for the package's types, else built from the installed .msg files as rosbag2 does),
@@ -15,24 +18,23 @@ a killed one loses at most the last ``flush_period``.
 """
 from __future__ import annotations
 
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
 
 import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
-
 from softfinger_ros.io import msg_schemas
-from softfinger_ros.nodes.rclpy_qos import message_class, offered_profile, recording_qos
 from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.nodes.rclpy_qos import message_class, offered_profile, recording_qos
 
 
 def record_bag(path: str | Path, topics: list[str], duration: float | None = None,
-               compression: str = "zstd", max_messages: int | None = None,
-               flush_period: float = 0.5, node_name: str = "softfinger_recorder") -> int:
+               compression: str = 'zstd', max_messages: int | None = None,
+               flush_period: float = 0.5, node_name: str = 'softfinger_recorder') -> int:
     """Record until SIGINT/SIGTERM, ``duration`` seconds or ``max_messages``; returns the count."""
     wanted = list(dict.fromkeys(topics))
     writer = BagWriter(path, compression=compression)   # a path that cannot be written fails first
@@ -49,12 +51,12 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
         def on_message(topic):
             def callback(data: bytes, info) -> None:
                 writer.write(topic, data, clock.now().nanoseconds,
-                             info.get("source_timestamp") or None)
+                             info.get('source_timestamp') or None)
             return callback
 
         def on_matched(topic):
             def callback(info) -> None:
-                print(f"softfinger record: {topic} matched {info.current_count} publisher(s)",
+                print(f'softfinger record: {topic} matched {info.current_count} publisher(s)',
                       file=sys.stderr, flush=True)
             return callback
 
@@ -70,8 +72,8 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
                     if type_name not in msg_schemas.KNOWN_TYPES:
                         definition, type_hash = msg_schemas.installed_schema(type_name)
                 except (OSError, LookupError, ImportError, AttributeError, ValueError) as exc:
-                    print(f"softfinger record: skipping {topic}: {type_name} is not "
-                          f"installed ({exc})", file=sys.stderr)
+                    print(f'softfinger record: skipping {topic}: {type_name} is not '
+                          f'installed ({exc})', file=sys.stderr)
                     subscriptions[topic] = None
                     continue
                 offers = [info.qos_profile for info in node.get_publishers_info_by_topic(topic)]
@@ -80,7 +82,7 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
                 subscriptions[topic] = node.create_subscription(
                     msg_type, topic, on_message(topic), recording_qos(offers),
                     raw=True, event_callbacks=SubscriptionEventCallbacks(matched=on_matched(topic)))
-                print(f"softfinger record: subscribed to {topic} ({type_name})", file=sys.stderr,
+                print(f'softfinger record: subscribed to {topic} ({type_name})', file=sys.stderr,
                       flush=True)
 
         start = time.monotonic()
@@ -101,9 +103,9 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
                 last_flush = now
                 if writer.message_count != flushed_count:
                     flushed_count = writer.message_count
-                    per_topic = ", ".join(f"{t} {writer.count(t)}" for t in subscriptions
+                    per_topic = ', '.join(f'{t} {writer.count(t)}' for t in subscriptions
                                           if subscriptions[t] is not None)
-                    print(f"softfinger record: {flushed_count} messages ({per_topic})",
+                    print(f'softfinger record: {flushed_count} messages ({per_topic})',
                           file=sys.stderr, flush=True)
     finally:
         writer.close()

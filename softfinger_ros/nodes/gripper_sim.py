@@ -1,4 +1,7 @@
-"""gripper_sim: a stand-in gripper driver that executes JointTrajectory and publishes joint_states.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+gripper_sim: a stand-in gripper driver that executes JointTrajectory and publishes joint_states.
 
     ros2 run softfinger_ros gripper_sim --ros-args --params-file config/softfinger.yaml
 
@@ -25,17 +28,16 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
-
 from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.logic.text_limits import truncate
+from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, run_node
+from trajectory_msgs.msg import JointTrajectory
+
 
 TRAJECTORY_QOS = rclpy_qos(contract.TRAJECTORY_QOS)
-
 
 
 class TrajectoryError(ValueError):
@@ -73,30 +75,32 @@ class Trajectory:
 
 def parse_trajectory(msg: JointTrajectory, joints: list[str], current: list[float],
                      now_ns: int) -> Trajectory:
-    """The executable form of ``msg`` for the driver's ``joints``; TrajectoryError with a reason."""
+    """
+    Return the executable form of ``msg`` for the driver's ``joints``; TrajectoryError with a reason.
+    """
     names = list(msg.joint_names)
     unknown = [n for n in names if n not in joints]
     if unknown:
-        raise TrajectoryError(f"unknown joint(s) {unknown} (this driver has {joints})")
+        raise TrajectoryError(f'unknown joint(s) {unknown} (this driver has {joints})')
     if len(set(names)) != len(names):
-        raise TrajectoryError(f"repeated joint names in {names}")
+        raise TrajectoryError(f'repeated joint names in {names}')
     if not names:
-        raise TrajectoryError("no joint names")
+        raise TrajectoryError('no joint names')
     indices = [joints.index(n) for n in names]
     times, points, previous = [], [], -math.inf
     for i, point in enumerate(msg.points):
         t = point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
         if len(point.positions) != len(names):
-            raise TrajectoryError(f"point {i} has {len(point.positions)} positions for "
-                                  f"{len(names)} joints")
+            raise TrajectoryError(f'point {i} has {len(point.positions)} positions for '
+                                  f'{len(names)} joints')
         positions = [float(p) for p in point.positions]
         if not all(math.isfinite(p) for p in positions):
-            raise TrajectoryError(f"point {i} has a non-finite position {positions}")
+            raise TrajectoryError(f'point {i} has a non-finite position {positions}')
         if t < 0.0:
-            raise TrajectoryError(f"time_from_start of point {i} is negative ({t:.9g} s)")
+            raise TrajectoryError(f'time_from_start of point {i} is negative ({t:.9g} s)')
         if t <= previous:
-            raise TrajectoryError(f"time_from_start of point {i} ({t:.9g} s) does not increase "
-                                  f"(previous {previous:.9g} s)")
+            raise TrajectoryError(f'time_from_start of point {i} ({t:.9g} s) does not increase '
+                                  f'(previous {previous:.9g} s)')
         times.append(t)
         points.append(positions)
         previous = t
@@ -108,23 +112,23 @@ def parse_trajectory(msg: JointTrajectory, joints: list[str], current: list[floa
 
 
 class GripperSim(Node):
-    def __init__(self, node_name: str = "gripper_sim", *, io: str = "messages", **kwargs):
+    def __init__(self, node_name: str = 'gripper_sim', *, io: str = 'messages', **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
         parameter_specs.declare(self, parameter_specs.GRIPPER_SIM_PARAMETERS)
-        self.declare_parameter("extra_joints", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            name="extra_joints", type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
-            description="further joints published at position 0, to imitate a whole-robot "
-                        "/joint_states (default none)"))
+        self.declare_parameter('extra_joints', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            name='extra_joints', type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
+            description='further joints published at position 0, to imitate a whole-robot '
+                        '/joint_states (default none)'))
         values = parameter_specs.values(self, parameter_specs.GRIPPER_SIM_PARAMETERS)
         parameter_specs.check_values(values, parameter_specs.GRIPPER_SIM_PARAMETERS)
-        extra = self.get_parameter_or("extra_joints", None).value or []
-        self.joints = [values["right_joint"], values["left_joint"], *extra]
+        extra = self.get_parameter_or('extra_joints', None).value or []
+        self.joints = [values['right_joint'], values['left_joint'], *extra]
         if len(set(self.joints)) != len(self.joints) or not all(self.joints):
-            raise ValueError(f"joint names must be distinct and non-empty, got {self.joints}")
-        initial = list(values["initial_positions"])
+            raise ValueError(f'joint names must be distinct and non-empty, got {self.joints}')
+        initial = list(values['initial_positions'])
         if len(initial) != 2 or not all(math.isfinite(p) for p in initial):
-            raise ValueError(f"initial_positions must be 2 finite positions, got {initial}")
+            raise ValueError(f'initial_positions must be 2 finite positions, got {initial}')
         self.positions = initial + [0.0] * len(extra)
         self.velocities = [0.0] * len(self.joints)
         self.trajectory: Trajectory | None = None
@@ -133,11 +137,11 @@ class GripperSim(Node):
         self.pub = self.create_publisher(JointState, contract.JOINT_STATES, TRAJECTORY_QOS)
         self.create_subscription(JointTrajectory, contract.JOINT_TRAJECTORY, self._on_trajectory,
                                  TRAJECTORY_QOS)
-        self._timer = self.create_timer(1.0 / values["publish_rate"], self._tick)
+        self._timer = self.create_timer(1.0 / values['publish_rate'], self._tick)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         for p in changes:
-            if p.name == "publish_rate":
+            if p.name == 'publish_rate':
                 self.destroy_timer(self._timer)
                 self._timer = self.create_timer(1.0 / p.value, self._tick)
         return SetParametersResult(successful=True)
@@ -152,11 +156,11 @@ class GripperSim(Node):
             self.trajectory = parse_trajectory(msg, self.joints, self.positions, now)
         except TrajectoryError as error:
             self.refused += 1
-            self.get_logger().warning(truncate(f"trajectory refused: {error}"))
+            self.get_logger().warning(truncate(f'trajectory refused: {error}'))
             return
         except Exception as error:        # never die on input
             self.refused += 1
-            self.get_logger().error(f"trajectory refused: {error!r}")
+            self.get_logger().error(f'trajectory refused: {error!r}')
 
     def _advance(self, now_ns: int) -> None:
         if self.trajectory is None:
@@ -182,5 +186,5 @@ def main(args=None) -> None:
     run_node(GripperSim, args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

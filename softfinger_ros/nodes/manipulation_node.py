@@ -1,4 +1,7 @@
-"""manipulation_node: orientation and grasp-force goals in; a JointTrajectory for the driver out.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+manipulation_node: orientation and grasp-force goals in; a JointTrajectory for the driver out.
 
     ros2 run softfinger_ros manipulation_node --ros-args --params-file config/softfinger.yaml \
         -r joint_trajectory:=/gripper_controller/joint_trajectory
@@ -27,34 +30,35 @@ import time
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import QuaternionStamped
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from softfinger_ros import contract
+from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, OrientationPlanner, Plan,
+                                                     PlanExecution, PlanRefused, REACHED)
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
+from softfinger_ros.logic.status_reporting import CheckReport, ERROR, make_status, OK, WARN
+from softfinger_ros.logic.text_limits import truncate
+from softfinger_ros.nodes.rclpy_qos import rclpy_qos
+from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-import numpy as np
 
-from softfinger_ros import contract
-from softfinger_ros.core.gripper import QuasiStaticSolver
-from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, REACHED, OrientationPlanner, Plan,
-                            PlanExecution, PlanRefused)
-from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.status_reporting import ERROR, OK, WARN, CheckReport, make_status
-from softfinger_ros.logic.solver_pipeline import (InputError, JointMapping)
-from softfinger_ros.logic.text_limits import truncate
-from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
-from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-
-MANIPULATION_STATUS_NAME = "manipulation"
+MANIPULATION_STATUS_NAME = 'manipulation'
 
 
-IDLE, REFUSED = "idle", "refused"
+IDLE, REFUSED = 'idle', 'refused'
 _LEVELS = {IDLE: OK, EXECUTING: OK, REACHED: OK, REFUSED: WARN, DIVERGED: ERROR}
 
 
 def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> JointTrajectory:
-    """The plan in the driver's joint names and positions, position = offset + sign * theta."""
+    """
+    Return the plan in the driver's joint names and positions, position = offset + sign * theta.
+    """
     msg = JointTrajectory()
     msg.joint_names = [mapping.right_joint, mapping.left_joint]
     for (theta_r, theta_l), t in zip(plan.angles[1:], times[1:]):
@@ -68,12 +72,13 @@ def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> 
 
 def _model(values):
     """(gripper, mapping), checked as solver_node checks its parameters; ValueError."""
-    gripper, mapping, _ = parameter_specs.framed_model_config(values, parameter_specs.MANIPULATION_PARAMETERS)
+    gripper, mapping, _ = parameter_specs.framed_model_config(
+        values, parameter_specs.MANIPULATION_PARAMETERS)
     return gripper, mapping
 
 
 class ManipulationNode(Node):
-    def __init__(self, node_name: str = "manipulation_node", *, io: str = "messages", **kwargs):
+    def __init__(self, node_name: str = 'manipulation_node', *, io: str = 'messages', **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
         parameter_specs.declare(self, parameter_specs.MANIPULATION_PARAMETERS)
@@ -81,10 +86,10 @@ class ManipulationNode(Node):
         gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
         self._set_model(gripper)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._status_name = f"{node_label(self)}: {MANIPULATION_STATUS_NAME}"
+        self._status_name = f'{node_label(self)}: {MANIPULATION_STATUS_NAME}'
         self.state = IDLE
         self.goals_received = 0
-        self.reason = ""
+        self.reason = ''
         self.theta_goal: float | None = None
         self.force_goal: float | None = None
         self.plan: Plan | None = None
@@ -104,7 +109,8 @@ class ManipulationNode(Node):
                                          self._on_orientation_goal, rclpy_qos(contract.GOAL_QOS)),
                 self.create_subscription(Float64, contract.GRASP_FORCE_GOAL, self._on_force_goal,
                                          rclpy_qos(contract.GOAL_QOS))]
-        self._diag_timer = self.create_timer(1.0 / self._values["publish_rate"], self.publish_status)
+        self._diag_timer = self.create_timer(
+            1.0 / self._values['publish_rate'], self.publish_status)
         self.create_timer(0.1, self._watchdog)
         self.publish_status()
         self.get_logger().info(startup_line(parameter_specs.describe_model(gripper, self.mapping), subs,
@@ -124,9 +130,9 @@ class ManipulationNode(Node):
         if (gripper, mapping) != (self.gripper, self.mapping):
             self._set_model(gripper)
             self.mapping = mapping
-        if values["publish_rate"] != self._values["publish_rate"]:
+        if values['publish_rate'] != self._values['publish_rate']:
             self.destroy_timer(self._diag_timer)
-            self._diag_timer = self.create_timer(1.0 / values["publish_rate"], self.publish_status)
+            self._diag_timer = self.create_timer(1.0 / values['publish_rate'], self.publish_status)
         self._values = values
         return SetParametersResult(successful=True)
 
@@ -146,55 +152,55 @@ class ManipulationNode(Node):
         frame = msg.header.frame_id
         q = msg.quaternion
         norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
-        if frame and frame != self._values["frame_id"]:
-            return self._refuse(f"orientation goal in frame {frame!r}, expected "
+        if frame and frame != self._values['frame_id']:
+            return self._refuse(f'orientation goal in frame {frame!r}, expected '
                                 f"{self._values['frame_id']!r}")
         if not (math.isfinite(norm) and norm > 0.0):
-            return self._refuse(f"orientation goal is not a rotation (quaternion norm {norm!r})")
+            return self._refuse(f'orientation goal is not a rotation (quaternion norm {norm!r})')
         if math.hypot(q.x, q.y) > 1e-6 * norm:
-            return self._refuse("orientation goal rotates about an axis other than z "
-                                f"(x={q.x:.3g}, y={q.y:.3g})")
+            return self._refuse('orientation goal rotates about an axis other than z '
+                                f'(x={q.x:.3g}, y={q.y:.3g})')
         yaw = 2.0 * math.atan2(q.z, q.w)
         yaw = math.atan2(math.sin(yaw), math.cos(yaw))
-        self._new_goal(yaw, self.force_goal, "orientation")
+        self._new_goal(yaw, self.force_goal, 'orientation')
 
     def _on_force_goal(self, msg: Float64) -> None:
         self.goals_received += 1
-        self._new_goal(self.theta_goal, float(msg.data), "force")
+        self._new_goal(self.theta_goal, float(msg.data), 'force')
 
     # -- planning ---------------------------------------------------------------------------
     def _refuse(self, reason: str, reachable=None) -> None:
         reason = truncate(reason)
         self.reason = reason
         self.reachable = reachable
-        self.get_logger().warning(f"goal refused: {reason}")
+        self.get_logger().warning(f'goal refused: {reason}')
         self._set_state(REFUSED)
 
     def _new_goal(self, theta_goal, force_goal, kind: str) -> None:
         if self.angles is None:
-            return self._refuse(f"{kind} goal before any joint state")
+            return self._refuse(f'{kind} goal before any joint state')
         seed = self.current.theta_obj if self.current is not None and self.current.converged else None
         try:
             plan = self.planner.plan(*self.angles, theta_goal, force_goal,
-                                     max_step=self._values["max_step"], theta_obj_seed=seed)
+                                     max_step=self._values['max_step'], theta_obj_seed=seed)
             reachable = self.planner.reachable_orientations(
-                *plan.angles[-1], None, max_step=self._values["max_step"],
+                *plan.angles[-1], None, max_step=self._values['max_step'],
                 theta_obj_seed=plan.final.theta_obj)
         except PlanRefused as refused:
             return self._refuse(refused.reason, refused.reachable)
         except Exception as error:       # never die on input
-            return self._refuse(f"planning failed: {error!r}")
+            return self._refuse(f'planning failed: {error!r}')
         self.theta_goal, self.force_goal = plan.theta_obj_goal, plan.normal_force_goal
-        self.plan, self.reachable, self.reason = plan, reachable, ""
+        self.plan, self.reachable, self.reason = plan, reachable, ''
         self.execution = PlanExecution(
-            plan, PlanExecution.timing(plan, self._values["max_joint_velocity"]), time.monotonic(),
-            self._values["joint_tolerance"], self._values["divergence_timeout"])
+            plan, PlanExecution.timing(plan, self._values['max_joint_velocity']), time.monotonic(),
+            self._values['joint_tolerance'], self._values['divergence_timeout'])
         if len(plan.angles) > 1:
             self.traj_pub.publish(trajectory_message(plan, self.execution.times, self.mapping))
         self.get_logger().info(
-            f"{kind} goal: theta_obj {math.degrees(plan.theta_obj_goal):+.3f} deg, force "
-            f"{plan.normal_force_goal:.4g} N; {len(plan.angles) - 1} points over "
-            f"{self.execution.duration:.3f} s")
+            f'{kind} goal: theta_obj {math.degrees(plan.theta_obj_goal):+.3f} deg, force '
+            f'{plan.normal_force_goal:.4g} N; {len(plan.angles) - 1} points over '
+            f'{self.execution.duration:.3f} s')
         self._set_state(EXECUTING)
         self._monitor()
 
@@ -227,39 +233,40 @@ class ManipulationNode(Node):
     def report(self) -> CheckReport:
         report = CheckReport()
         plan = self.plan
-        message = {IDLE: "idle: no goal yet", EXECUTING: "executing the plan",
-                   REACHED: "goal reached", REFUSED: f"goal refused: {self.reason}",
-                   DIVERGED: f"diverged: {self.reason}"}[self.state]
+        message = {IDLE: 'idle: no goal yet', EXECUTING: 'executing the plan',
+                   REACHED: 'goal reached', REFUSED: f'goal refused: {self.reason}',
+                   DIVERGED: f'diverged: {self.reason}'}[self.state]
         report.summary(_LEVELS[self.state], message)
-        report.add("state", self.state)
-        report.add("goals received", self.goals_received)
-        report.add("goal theta_obj [rad]", self.theta_goal if self.theta_goal is not None else math.nan)
-        report.add("goal force [N]", self.force_goal if self.force_goal is not None else math.nan)
-        report.add("predicted theta_obj [rad]", plan.final.theta_obj if plan else math.nan)
-        report.add("predicted force [N]", plan.final.force_r if plan else math.nan)
+        report.add('state', self.state)
+        report.add('goals received', self.goals_received)
+        report.add('goal theta_obj [rad]',
+                   self.theta_goal if self.theta_goal is not None else math.nan)
+        report.add('goal force [N]', self.force_goal if self.force_goal is not None else math.nan)
+        report.add('predicted theta_obj [rad]', plan.final.theta_obj if plan else math.nan)
+        report.add('predicted force [N]', plan.final.force_r if plan else math.nan)
         current = self.current
         ok = current is not None and current.valid
-        report.add("theta_obj [rad]", float(current.theta_obj) if ok else math.nan)
-        report.add("force [N]", float(current.force_r) if ok else math.nan)
-        report.add("error theta_obj [rad]", float(current.theta_obj - self.theta_goal)
+        report.add('theta_obj [rad]', float(current.theta_obj) if ok else math.nan)
+        report.add('force [N]', float(current.force_r) if ok else math.nan)
+        report.add('error theta_obj [rad]', float(current.theta_obj - self.theta_goal)
                    if ok and self.theta_goal is not None else math.nan)
         execution = self.execution
-        report.add("joint error [rad]", execution.joint_error if execution else math.nan)
+        report.add('joint error [rad]', execution.joint_error if execution else math.nan)
         duration = execution.duration if execution else 0.0
         elapsed = time.monotonic() - execution.start if execution else 0.0
-        report.add("progress [1]", 1.0 if self.state == REACHED or duration == 0.0
+        report.add('progress [1]', 1.0 if self.state == REACHED or duration == 0.0
                    else round(min(1.0, elapsed / duration), 3))
         low, high = self.reachable if self.reachable else (math.nan, math.nan)
-        report.add("reachable theta_obj min [rad]", low)
-        report.add("reachable theta_obj max [rad]", high)
-        report.add("trajectory duration [s]", duration)
-        report.add("reason", self.reason or "none")
+        report.add('reachable theta_obj min [rad]', low)
+        report.add('reachable theta_obj max [rad]', high)
+        report.add('trajectory duration [s]', duration)
+        report.add('reason', self.reason or 'none')
         return report
 
     def publish_status(self) -> None:
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [make_status(self._status_name, self._values["hardware_id"], self.report())]
+        msg.status = [make_status(self._status_name, self._values['hardware_id'], self.report())]
         self.diag_pub.publish(msg)
 
 
@@ -267,5 +274,5 @@ def main(args=None) -> None:
     run_node(ManipulationNode, args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

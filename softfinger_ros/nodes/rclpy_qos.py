@@ -1,4 +1,8 @@
-"""rclpy QoS from the contract's data and back (for the nodes, play and record); message classes."""
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Rclpy QoS from the contract's data and back (for the nodes, play and record); message classes.
+"""
 from __future__ import annotations
 
 import importlib
@@ -6,17 +10,19 @@ import importlib
 from rclpy.duration import Duration, Infinite
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
+from softfinger_ros.contract import INFINITE, QosSpec, UNSPECIFIED
 
-from softfinger_ros.contract import INFINITE, UNSPECIFIED, QosSpec
 
 PLAYBACK_DEPTH = 1000    # keep_last depth of the player's publishers (it never affects matching):
-                         # reliable subscribers may lag this far behind without losing a message
+# reliable subscribers may lag this far behind without losing a message
 
 
 def message_class(type_name: str):
-    """``pkg/msg/Type`` -> the rclpy message class (ImportError/AttributeError if not installed)."""
-    package, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    """
+    ``pkg/msg/Type`` -> the rclpy message class (ImportError/AttributeError if not installed).
+    """
+    package, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 def _pair(duration: Duration) -> tuple[int, int]:
@@ -25,14 +31,14 @@ def _pair(duration: Duration) -> tuple[int, int]:
 
 
 def offered_profile(qos: QoSProfile) -> QosSpec:
-    """A discovered publisher's QoS (``TopicEndpointInfo.qos_profile``) as bag metadata."""
+    """Return a discovered publisher's QoS (``TopicEndpointInfo.qos_profile``) as bag metadata."""
     return QosSpec(history=qos.history.name.lower(), depth=qos.depth,
-                      reliability=qos.reliability.name.lower(),
-                      durability=qos.durability.name.lower(),
-                      deadline=_pair(qos.deadline), lifespan=_pair(qos.lifespan),
-                      liveliness=qos.liveliness.name.lower(),
-                      liveliness_lease_duration=_pair(qos.liveliness_lease_duration),
-                      avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
+                   reliability=qos.reliability.name.lower(),
+                   durability=qos.durability.name.lower(),
+                   deadline=_pair(qos.deadline), lifespan=_pair(qos.lifespan),
+                   liveliness=qos.liveliness.name.lower(),
+                   liveliness_lease_duration=_pair(qos.liveliness_lease_duration),
+                   avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
 
 
 def _duration(pair: tuple[int, int]) -> Duration | None:
@@ -43,19 +49,21 @@ def _duration(pair: tuple[int, int]) -> Duration | None:
 
 
 def rclpy_qos(profile: QosSpec, depth: int | None = None) -> QoSProfile:
-    """The rclpy QoS of a bag profile (keep_last, ``depth`` or the profile's); policies that
+    """
+    The rclpy QoS of a bag profile (keep_last, ``depth`` or the profile's); policies that
     rclpy cannot request ('unknown', 'system_default', infinite or unspecified durations) are
-    left at rclpy's defaults."""
+    left at rclpy's defaults.
+    """
     qos = QoSProfile(depth=profile.depth if depth is None else depth,
                      history=HistoryPolicy.KEEP_LAST)
     p = profile
-    if p.reliability in ("reliable", "best_effort"):
+    if p.reliability in ('reliable', 'best_effort'):
         qos.reliability = ReliabilityPolicy[p.reliability.upper()]
-    if p.durability in ("volatile", "transient_local"):
+    if p.durability in ('volatile', 'transient_local'):
         qos.durability = DurabilityPolicy[p.durability.upper()]
-    if p.liveliness in ("automatic", "manual_by_topic"):
+    if p.liveliness in ('automatic', 'manual_by_topic'):
         qos.liveliness = LivelinessPolicy[p.liveliness.upper()]
-    for name in ("deadline", "lifespan", "liveliness_lease_duration"):
+    for name in ('deadline', 'lifespan', 'liveliness_lease_duration'):
         value = _duration(getattr(p, name))
         if value is not None:
             setattr(qos, name, value)
@@ -63,9 +71,11 @@ def rclpy_qos(profile: QosSpec, depth: int | None = None) -> QoSProfile:
 
 
 def playback_qos(profiles: list[QosSpec]) -> QoSProfile:
-    """The publisher QoS for replaying a topic, as rosbag2's player adapts it: the recorded
+    """
+    The publisher QoS for replaying a topic, as rosbag2's player adapts it: the recorded
     offer when all recorded publishers offered the same compatibility policies, else the
-    default (reliable, volatile); keep_last history either way."""
+    default (reliable, volatile); keep_last history either way.
+    """
     compat = {(p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
               for p in profiles}
     if len(compat) != 1:
@@ -74,8 +84,10 @@ def playback_qos(profiles: list[QosSpec]) -> QoSProfile:
 
 
 def recording_qos(offers: list[QoSProfile], depth: int = 1000) -> QoSProfile:
-    """rosbag2's request for a topic: reliable only if every publisher offers reliable,
-    transient local only if every publisher offers it (so it matches them all)."""
+    """
+    rosbag2's request for a topic: reliable only if every publisher offers reliable,
+    transient local only if every publisher offers it (so it matches them all).
+    """
     qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.BEST_EFFORT,
                      durability=DurabilityPolicy.VOLATILE)

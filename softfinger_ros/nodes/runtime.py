@@ -1,16 +1,20 @@
-"""The console-script runtime every node shares: ``--executor``/``--io`` arguments, rclpy start-up
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The console-script runtime every node shares: ``--executor``/``--io`` arguments, rclpy start-up
 with one-line errors, SIGINT/SIGTERM as a stop flag (exit 0), spinning, the start-up log line and
-the node label of status names."""
+the node label of status names.
+"""
 from __future__ import annotations
 
 import argparse
 import contextlib
 import os
+from pathlib import Path
 import re
 import signal
 import sys
 import tempfile
-from pathlib import Path
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -19,32 +23,37 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-IO_MODES = ("serialized", "messages")   # --io; the first is the default
+
+IO_MODES = ('serialized', 'messages')   # --io; the first is the default
 
 
 def check_io(io: str) -> None:
     """ValueError unless ``io`` is one of IO_MODES (run_node's ``--io``, given to every node)."""
     if io not in IO_MODES:
-        raise ValueError(f"io must be one of {IO_MODES}, got {io!r}")
+        raise ValueError(f'io must be one of {IO_MODES}, got {io!r}')
 
 
 def node_label(node: Node) -> str:
-    """The node's fully qualified name without the leading slash, the first part of its status
+    """
+    The node's fully qualified name without the leading slash, the first part of its status
     names: ``solver_node`` in the root namespace, ``gripper/solver_node`` in ``/gripper``, so the
-    statuses of several grippers differ."""
-    return node.get_fully_qualified_name().lstrip("/")
+    statuses of several grippers differ.
+    """
+    return node.get_fully_qualified_name().lstrip('/')
 
 
 def startup_line(model: str, subscriptions, publishers) -> str:
-    """The one start-up log line: the model, the joint mapping and the resolved topics."""
+    """Return the one start-up log line: the model, the joint mapping and the resolved topics."""
     return (f"{model}; subscribes {', '.join(s.topic_name for s in subscriptions)}; "
             f"publishes {', '.join(p.topic_name for p in publishers)}")
 
 
 class _StopRequest:
-    """SIGINT and SIGTERM only set a flag that the spin loop checks between callbacks, so no
+    """
+    SIGINT and SIGTERM only set a flag that the spin loop checks between callbacks, so no
     callback is interrupted (no KeyboardInterrupt inside rclpy, no publish on a shut-down
-    context) and the node exits with status 0."""
+    context) and the node exits with status 0.
+    """
 
     def __init__(self) -> None:
         self.requested = False
@@ -55,10 +64,12 @@ class _StopRequest:
         self.requested = True
 
 
-def spin(node: Node, executor_name: str = "events", stop: _StopRequest | None = None) -> None:
-    """Spin ``node`` with the chosen executor until ``stop`` is requested or the context shuts
-    down, then destroy it and shut the context down."""
-    if executor_name == "events":
+def spin(node: Node, executor_name: str = 'events', stop: _StopRequest | None = None) -> None:
+    """
+    Spin ``node`` with the chosen executor until ``stop`` is requested or the context shuts
+    down, then destroy it and shut the context down.
+    """
+    if executor_name == 'events':
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor(context=node.context)
     else:
@@ -80,37 +91,39 @@ def spin(node: Node, executor_name: str = "events", stop: _StopRequest | None = 
 def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=prog, description=description,
-        usage=f"{prog} [-h] [--executor {{events,single}}] [--io {{serialized,messages}}] "
-              "[--ros-args ...]",
-        epilog="ROS arguments follow --ros-args, e.g. --ros-args --params-file "
-               "config/softfinger.yaml -p frame_id:=my_base -r __ns:=/gripper")
-    parser.add_argument("--executor", choices=("events", "single"), default="events",
-                        help="events (default: rclpy.experimental.EventsExecutor, lossless at "
-                             "1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single "
-                             "(SingleThreadedExecutor)")
-    parser.add_argument("--io", choices=IO_MODES, default=IO_MODES[0],
-                        help="serialized (default: CDR bytes in and out, decoded and encoded by "
-                             "softfinger_ros.io.cdr) or messages (rclpy message objects); both "
-                             "publish the same bytes")
+        usage=f'{prog} [-h] [--executor {{events,single}}] [--io {{serialized,messages}}] '
+              '[--ros-args ...]',
+        epilog='ROS arguments follow --ros-args, e.g. --ros-args --params-file '
+               'config/softfinger.yaml -p frame_id:=my_base -r __ns:=/gripper')
+    parser.add_argument('--executor', choices=('events', 'single'), default='events',
+                        help='events (default: rclpy.experimental.EventsExecutor, lossless at '
+                             '1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single '
+                             '(SingleThreadedExecutor)')
+    parser.add_argument('--io', choices=IO_MODES, default=IO_MODES[0],
+                        help='serialized (default: CDR bytes in and out, decoded and encoded by '
+                             'softfinger_ros.io.cdr) or messages (rclpy message objects); both '
+                             'publish the same bytes')
     return parser
 
 
-def arguments_from_argv(argv, prog: str = "solver_node", description: str = ""
+def arguments_from_argv(argv, prog: str = 'solver_node', description: str = ''
                         ) -> argparse.Namespace:
-    """``--executor events|single`` and ``--io serialized|messages`` among the non-ROS arguments;
-    ``-h`` prints the usage and exits 0, an unknown argument prints it and exits 2."""
+    """
+    ``--executor events|single`` and ``--io serialized|messages`` among the non-ROS arguments;
+    ``-h`` prints the usage and exits 0, an unknown argument prints it and exits 2.
+    """
     try:
         with _rcl_stderr_held():
             args = rclpy.utilities.remove_ros_args(argv)[1:]
     except RCLError:     # bad ROS arguments: rclpy.init reports them below, in one line
-        args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+        args = argv[1:argv.index('--ros-args')] if '--ros-args' in argv else argv[1:]
     return _argument_parser(prog, description).parse_args(args)
 
 
 def one_line(error: BaseException) -> str:
-    """An exception as one line, without rcl's source locations (``, at /src/x.c:12``)."""
-    text = re.sub(r",? at \S+\.(?:c|cpp):\d+", "", str(error))
-    return " ".join(text.split()) or type(error).__name__
+    """Return an exception as one line, without rcl's source locations (``, at /src/x.c:12``)."""
+    text = re.sub(r',? at \S+\.(?:c|cpp):\d+', '', str(error))
+    return ' '.join(text.split()) or type(error).__name__
 
 
 START_UP_ERRORS = (RCLError, ParameterException, NameValidationException, ValueError, TypeError)
@@ -118,9 +131,11 @@ START_UP_ERRORS = (RCLError, ParameterException, NameValidationException, ValueE
 
 @contextlib.contextmanager
 def _rcl_stderr_held():
-    """Hold back what rcl writes to stderr (fd 2) inside the block: passed on if the block
+    """
+    Hold back what rcl writes to stderr (fd 2) inside the block: passed on if the block
     succeeds, dropped if it raises (e.g. a params file rcl cannot parse), so that only our
-    one-line error is printed."""
+    one-line error is printed.
+    """
     sys.stderr.flush()
     saved = os.dup(2)
     with tempfile.TemporaryFile() as held:
@@ -131,15 +146,17 @@ def _rcl_stderr_held():
             os.dup2(saved, 2)
             os.close(saved)
         held.seek(0)
-        sys.stderr.write(held.read().decode(errors="replace"))
+        sys.stderr.write(held.read().decode(errors='replace'))
 
 
 def run_node(node_class, args=None) -> None:
-    """Console-script body: parse the arguments, init rclpy, build ``node_class(io=...)``, spin
-    until SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1."""
+    """
+    Console-script body: parse the arguments, init rclpy, build ``node_class(io=...)``, spin
+    until SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1.
+    """
     argv = sys.argv if args is None else list(args)
     prog = Path(argv[0]).name if argv else node_class.__name__
-    description = (sys.modules[node_class.__module__].__doc__ or "").strip().splitlines()[0]
+    description = (sys.modules[node_class.__module__].__doc__ or '').strip().splitlines()[0]
     arguments = arguments_from_argv(argv, prog, description)
     stop = _StopRequest()
     try:
@@ -148,5 +165,5 @@ def run_node(node_class, args=None) -> None:
         node = node_class(io=arguments.io)
     except START_UP_ERRORS as error:
         rclpy.try_shutdown()
-        raise SystemExit(f"{prog}: error: {one_line(error)}") from None
+        raise SystemExit(f'{prog}: error: {one_line(error)}') from None
     spin(node, arguments.executor, stop)

@@ -1,4 +1,7 @@
-"""solver_node: finger JointState in; object pose, fingertip displacements and energy out.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+solver_node: finger JointState in; object pose, fingertip displacements and energy out.
 
     ros2 run softfinger_ros solver_node --ros-args --params-file config/softfinger.yaml \
         -r joint_states:=/my_gripper/joint_states
@@ -32,34 +35,37 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from softfinger_ros import contract
+from softfinger_ros.io import cdr
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
+from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
+from softfinger_ros.logic.text_limits import truncate
+from softfinger_ros.nodes.rclpy_qos import rclpy_qos
+from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
 from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
 
-from softfinger_ros.io import cdr
-from softfinger_ros import contract
-from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.message_conversion import grasp_marker_bytes
-from softfinger_ros.logic.solver_pipeline import (InputCase, SerializedPipeline, SolverPipeline)
-from softfinger_ros.logic.text_limits import truncate
-from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
-from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL, solver_status_message
 
 OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)     # depth 1, latched
 MARKER_QOS = rclpy_qos(contract.GRASP_MARKERS_QOS)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
+
+
 class SolverNode(Node):
-    def __init__(self, node_name: str = contract.SOLVER_NODE, *, io: str = "serialized", **kwargs):
+    def __init__(self, node_name: str = contract.SOLVER_NODE, *, io: str = 'serialized', **kwargs):
         super().__init__(node_name, **kwargs)
         check_io(io)
         parameter_specs.declare(self, parameter_specs.SOLVER_PARAMETERS)
         values = parameter_specs.values(self, parameter_specs.SOLVER_PARAMETERS)
-        serialized = io == "serialized"
+        serialized = io == 'serialized'
         pipeline_class = SerializedPipeline if serialized else SolverPipeline
-        self.pipeline = pipeline_class(*parameter_specs.solver_config(values))  # bad YAML: ValueError
-        self._hardware_id = values["hardware_id"]
-        self._status_name = f"{node_label(self)}: solver"
+        self.pipeline = pipeline_class(
+            *parameter_specs.solver_config(values))  # bad YAML: ValueError
+        self._hardware_id = values['hardware_id']
+        self._status_name = f'{node_label(self)}: solver'
         self._last_log: dict[object, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -72,10 +78,10 @@ class SolverNode(Node):
         self.joint_sub = self.create_subscription(
             JointState, contract.JOINT_STATES,
             self._on_serialized_joint_state if serialized else self._on_joint_state,
-            rclpy_qos(contract.JOINT_STATES_IN, depth=values["input_queue_depth"]), raw=serialized)
-        self._status_timer = self.create_timer(values["status_period"], self.publish_status)
+            rclpy_qos(contract.JOINT_STATES_IN, depth=values['input_queue_depth']), raw=serialized)
+        self._status_timer = self.create_timer(values['status_period'], self.publish_status)
         self._status_pending = False
-        self._last_status = -float("inf")
+        self._last_status = -float('inf')
         self.create_timer(STATUS_MIN_INTERVAL, self._flush_status)
         self.marker_pub = self.create_publisher(MarkerArray, contract.GRASP_MARKERS, MARKER_QOS)
         self._marker_style = parameter_specs.marker_style_from_values(values)
@@ -96,17 +102,17 @@ class SolverNode(Node):
         # single-threaded executor: no input is handled between this swap and the next message
         if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
             self.pipeline.reconfigure(gripper, mapping, frame_id)
-            self.get_logger().info("parameters changed: model reloaded, tracking restarts")
+            self.get_logger().info('parameters changed: model reloaded, tracking restarts')
         else:    # frame_id, hardware_id, status_period: the tracked minimum stays
             self.pipeline.frame_id = frame_id
-        self._hardware_id = values["hardware_id"]
-        if any(p.name == "status_period" for p in changes):
+        self._hardware_id = values['hardware_id']
+        if any(p.name == 'status_period' for p in changes):
             self._status_timer.cancel()
             self.destroy_timer(self._status_timer)
-            self._status_timer = self.create_timer(values["status_period"], self.publish_status)
+            self._status_timer = self.create_timer(values['status_period'], self.publish_status)
         self._marker_style = parameter_specs.marker_style_from_values(values)
         self._drawn = None          # redraw: the frame, the model or the sizes may have changed
-        if any(p.name == "marker_rate" for p in changes):
+        if any(p.name == 'marker_rate' for p in changes):
             self._start_marker_timer(values)
         return SetParametersResult(successful=True)
 
@@ -134,7 +140,7 @@ class SolverNode(Node):
             data = grasp_marker_bytes(pipeline.gripper, pipeline.last_state, stamp_ns,
                                       pipeline.frame_id, self._marker_style)
         except ValueError as error:     # a non-finite marker: never published, never fatal
-            self._log("markers", f"grasp_markers not published: {error}")
+            self._log('markers', f'grasp_markers not published: {error}')
             return
         self.marker_pub.publish(data)
 
@@ -143,7 +149,7 @@ class SolverNode(Node):
         try:
             msg = cdr.decode_joint_state(data)
         except cdr.CdrError as error:
-            self._log("undecodable", truncate(f"dropped a joint_states message: {error}"))
+            self._log('undecodable', truncate(f'dropped a joint_states message: {error}'))
             return
         self._on_joint_state(msg)
 
@@ -158,12 +164,12 @@ class SolverNode(Node):
         if energy is not None:
             self.energy_pub.publish(energy)
         if result.restarted:
-            self._log("restart", "input stamp went backwards (bag restarted?): tracking restarts")
+            self._log('restart', 'input stamp went backwards (bag restarted?): tracking restarts')
         if result.new_episode:
             if result.case.problem:
-                self._log(result.case, f"{result.case.value}: {result.reason}")
+                self._log(result.case, f'{result.case.value}: {result.reason}')
             elif result.case is InputCase.OK and self._last_log:
-                self._log("recovered", "solving again", warn=False)
+                self._log('recovered', 'solving again', warn=False)
             self._status_soon()
         elif result.restarted:
             self._status_soon()
@@ -180,7 +186,7 @@ class SolverNode(Node):
 
     def _log(self, key, text: str, warn: bool = True) -> None:
         now = time.monotonic()
-        if now - self._last_log.get(key, -float("inf")) < LOG_THROTTLE:
+        if now - self._last_log.get(key, -float('inf')) < LOG_THROTTLE:
             return
         self._last_log[key] = now
         if warn:
@@ -200,5 +206,5 @@ def main(args=None) -> None:
     run_node(SolverNode, args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

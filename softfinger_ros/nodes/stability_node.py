@@ -1,4 +1,7 @@
-"""stability_node: the grasp's stability as diagnostic_msgs/DiagnosticArray on /diagnostics.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+stability_node: the grasp's stability as diagnostic_msgs/DiagnosticArray on /diagnostics.
 
     ros2 run softfinger_ros stability_node --ros-args --params-file config/softfinger.yaml
 
@@ -23,22 +26,26 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
 from sensor_msgs.msg import JointState
-
 from softfinger_ros import contract
-from softfinger_ros.io import cdr
 from softfinger_ros.core.gripper import GraspState, GraspStatus
+from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.status_reporting import StatusCheck, StatusReporter, EvaluationContext
-from softfinger_ros.logic.solver_pipeline import (INPUTS_RECEIVED as INPUTS_KEY, InputCase, StateJoiner, model_signature)
+from softfinger_ros.logic.solver_pipeline import (InputCase, INPUTS_RECEIVED as INPUTS_KEY,
+                                                  model_signature, StateJoiner)
+from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
+                                                  EnergyWellThresholds, LAST_CASE, LAST_STAMP,
+                                                  parse_stamp, SOLVER_STATUS_NAME,
+                                                  SolverStatusCheck)
+from softfinger_ros.logic.stability_statuses import (family_config_from_values,
+                                                     stability_family_checks)
+from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
 from softfinger_ros.logic.text_limits import truncate
-from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.logic.stability_statuses import family_config_from_values, stability_family_checks
-from softfinger_ros.logic.solver_statuses import (ENERGY_WELL_STATUS_NAME, LAST_CASE, LAST_STAMP, SOLVER_STATUS_NAME, EnergyWellThresholds,
-                    SolverStatusCheck, energy_well_check, parse_stamp)
+from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
+
 
 INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
 # partial stamps kept per topic: joint_states arrive at once, the solver's outputs up to its latency
@@ -53,8 +60,10 @@ _PLACEHOLDER = {InputCase.OUT_OF_DOMAIN.name: GraspStatus.OUT_OF_DOMAIN,
 
 
 def _decoding(decode, on_msg):
-    """A raw-subscription callback: ``on_msg(decode(data))``; undecodable data is dropped, as the
-    middleware drops it on a message subscription."""
+    """
+    A raw-subscription callback: ``on_msg(decode(data))``; undecodable data is dropped, as the
+    middleware drops it on a message subscription.
+    """
     def on_data(data: bytes) -> None:
         try:
             msg = decode(data)
@@ -65,7 +74,7 @@ def _decoding(decode, on_msg):
 
 
 class StabilityNode(Node):
-    def __init__(self, node_name: str = "stability_node", *, io: str = "serialized", **kwargs):
+    def __init__(self, node_name: str = 'stability_node', *, io: str = 'serialized', **kwargs):
         super().__init__(node_name, **kwargs)
         check_io(io)
         parameter_specs.declare(self, parameter_specs.STABILITY_PARAMETERS)
@@ -74,7 +83,7 @@ class StabilityNode(Node):
 
         self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
         self.solver_values: dict[str, str] = {}
-        self._last_life = -float("inf")     # monotonic time the solver last showed progress
+        self._last_life = -float('inf')     # monotonic time the solver last showed progress
         self._inputs_seen: int | None = None
         self.updater = StatusReporter(node_label(self), self.hardware_id)
         self._solver_task = SolverStatusCheck(model_signature(self.gripper, self.mapping))
@@ -83,8 +92,9 @@ class StabilityNode(Node):
         for task in stability_family_checks(self.family_config):
             self.add_task(task)
 
-        self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, DIAGNOSTICS_QOS)
-        raw = io == "serialized"
+        self.diag_pub = self.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS, DIAGNOSTICS_QOS)
+        raw = io == 'serialized'
         subscriptions = [
             self.create_subscription(msg_type, topic, _decoding(decode, on_msg) if raw else on_msg,
                                      qos, raw=raw)
@@ -103,18 +113,20 @@ class StabilityNode(Node):
 
     # -- configuration ----------------------------------------------------------------------
     def _configure(self, values) -> None:
-        """Build everything from ``values`` first (ValueError/TypeError with a reason, nothing
-        changed), then swap it in."""
+        """
+        Build everything from ``values`` first (ValueError/TypeError with a reason, nothing
+        changed), then swap it in.
+        """
         parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)
         gripper, mapping = parameter_specs.model_from_values(values)
         family_config = family_config_from_values(values)
         self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
-        self.hardware_id = values["hardware_id"]
-        self.stale_timeout = float(values["stale_timeout"])
-        self._rate = float(values["publish_rate"])
-        self.thresholds = EnergyWellThresholds(values["warn_depth_margin_ratio"],
-                                               values["warn_tilt_margin"],
-                                               values["warn_rotational_stiffness"])
+        self.hardware_id = values['hardware_id']
+        self.stale_timeout = float(values['stale_timeout'])
+        self._rate = float(values['publish_rate'])
+        self.thresholds = EnergyWellThresholds(values['warn_depth_margin_ratio'],
+                                               values['warn_tilt_margin'],
+                                               values['warn_rotational_stiffness'])
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         values = parameter_specs.merged(self, parameter_specs.STABILITY_PARAMETERS, changes)
@@ -129,7 +141,7 @@ class StabilityNode(Node):
             self.joiner.clear()
             self._solver_task.signature = model_signature(self.gripper, self.mapping)
         self.updater.hardware_id = self.hardware_id
-        if any(p.name == "publish_rate" for p in changes):
+        if any(p.name == 'publish_rate' for p in changes):
             self._timer.cancel()
             self.destroy_timer(self._timer)
             self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
@@ -161,7 +173,7 @@ class StabilityNode(Node):
         values = {kv.key: kv.value for kv in msg.status[0].values}
         self.solver_values = values
         try:    # messages for other joints only are no sign that the gripper's driver is alive
-            inputs = int(values.get(INPUTS_KEY, "0")) - int(values.get(OTHER_JOINTS_KEY, "0"))
+            inputs = int(values.get(INPUTS_KEY, '0')) - int(values.get(OTHER_JOINTS_KEY, '0'))
         except ValueError:
             return
         if self._inputs_seen is not None and inputs != self._inputs_seen:
@@ -170,15 +182,17 @@ class StabilityNode(Node):
 
     # -- evaluation -------------------------------------------------------------------------
     def current_state(self) -> tuple[GraspState | None, int | None]:
-        """The state to evaluate: the latest joined one, unless the solver reported a later input
-        that had no valid minimum (no output to join), then that case with its angles."""
+        """
+        The state to evaluate: the latest joined one, unless the solver reported a later input
+        that had no valid minimum (no output to join), then that case with its angles.
+        """
         sample = self.joiner.latest
         case = self.solver_values.get(LAST_CASE)
-        solver_stamp = parse_stamp(self.solver_values.get(LAST_STAMP, "none"))
+        solver_stamp = parse_stamp(self.solver_values.get(LAST_STAMP, 'none'))
         if case in _PLACEHOLDER and solver_stamp is not None and (
                 sample is None or solver_stamp > sample.stamp_ns):
-            angles = self.joiner.angles_at(solver_stamp) or (float("nan"), float("nan"))
-            unknown = float("nan")   # the solver published no values for this case
+            angles = self.joiner.angles_at(solver_stamp) or (float('nan'), float('nan'))
+            unknown = float('nan')   # the solver published no values for this case
             return GraspState(angles[0], angles[1], _PLACEHOLDER[case], d_r=unknown, d_l=unknown,
                               energy=unknown, force_r=unknown, force_l=unknown), solver_stamp
         if sample is None:
@@ -207,5 +221,5 @@ def main(args=None) -> None:
     run_node(StabilityNode, args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

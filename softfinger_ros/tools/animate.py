@@ -1,4 +1,7 @@
-"""``softfinger animate``: the recorded grasp_markers drawn top-down, as ``swing.gif`` and ``grasp.png``.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``softfinger animate``: the recorded grasp_markers drawn top-down, as ``swing.gif`` and ``grasp.png``.
 
 Every frame is drawn from the MarkerArray messages alone (as RViz or Foxglove would show them,
 looking down the z axis of the frame), never from the model: :class:`MarkerScene` applies each
@@ -18,20 +21,21 @@ from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+
+matplotlib.use('Agg')
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.patches import FancyArrowPatch, Polygon  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
 from mcap_ros2._dynamic import generate_dynamic  # noqa: E402
+import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
-
-from softfinger_ros.core.grasp_markers import (ADD, ARROW, CUBE, DELETE, DELETEALL, LINE_LIST, TEXT_VIEW_FACING,  # noqa: E402
-                             TRIANGLE_LIST)
+from softfinger_ros.core.grasp_markers import (ADD, ARROW, CUBE, DELETE, DELETEALL,  # noqa: E402
+                                               LINE_LIST, TEXT_VIEW_FACING, TRIANGLE_LIST)
 from softfinger_ros.io import msg_schemas  # noqa: E402
 from softfinger_ros.io.bag_reader import BagError, BagReader  # noqa: E402
 
-MARKER_SUFFIX = "grasp_markers"
+
+MARKER_SUFFIX = 'grasp_markers'
 
 
 def rotate(points: np.ndarray, orientation) -> np.ndarray:
@@ -56,8 +60,10 @@ def _points(marker) -> np.ndarray:
 
 
 def cube_footprint(marker) -> np.ndarray:
-    """The 4 xy corners of a CUBE's top face in the frame (its outline seen from above when it
-    turns about z only, as the grasped block does)."""
+    """
+    The 4 xy corners of a CUBE's top face in the frame (its outline seen from above when it
+    turns about z only, as the grasped block does).
+    """
     s = marker.scale
     half = 0.5 * np.array([[1, 1, 1], [-1, 1, 1], [-1, -1, 1], [1, -1, 1]]) * [s.x, s.y, s.z]
     return _in_frame(marker, half)[:, :2]
@@ -85,11 +91,13 @@ def _rgba(marker, alpha: float | None = None):
 
 
 def draw_scene(ax, markers) -> list:
-    """Draw ``markers`` (a :attr:`MarkerScene.markers` dict's values) top-down onto ``ax``;
-    returns the artists (each with ``gid`` ``ns/id``)."""
+    """
+    Draw ``markers`` (a :attr:`MarkerScene.markers` dict's values) top-down onto ``ax``;
+    returns the artists (each with ``gid`` ``ns/id``).
+    """
     artists = []
     for marker in sorted(markers, key=lambda m: (m.type == TEXT_VIEW_FACING, m.type, m.ns, m.id)):
-        gid = f"{marker.ns}/{marker.id}"
+        gid = f'{marker.ns}/{marker.id}'
         if marker.type == LINE_LIST:
             xy = _in_frame(marker, _points(marker))[:, :2]
             artist = LineCollection(xy[: len(xy) // 2 * 2].reshape(-1, 2, 2), colors=[_rgba(marker)],
@@ -102,22 +110,22 @@ def draw_scene(ax, markers) -> list:
                                     edgecolors=[colour], linewidths=0.3, zorder=2)
             ax.add_collection(artist)
             p = marker.pose.position
-            (centre,) = ax.plot([p.x], [p.y], "k+", ms=6, zorder=4)
-            centre.set_gid(gid + "/centre")
+            (centre,) = ax.plot([p.x], [p.y], 'k+', ms=6, zorder=4)
+            centre.set_gid(gid + '/centre')
             artists.append(centre)
         elif marker.type == CUBE:
             artist = Polygon(cube_footprint(marker), closed=True, facecolor=_rgba(marker),
-                             edgecolor="black", linewidth=1.0, zorder=1)
+                             edgecolor='black', linewidth=1.0, zorder=1)
             ax.add_patch(artist)
         elif marker.type == ARROW and len(marker.points) >= 2:
             start, end = _in_frame(marker, _points(marker)[:2])[:, :2]
-            artist = FancyArrowPatch(tuple(start), tuple(end), arrowstyle="-|>", mutation_scale=10,
+            artist = FancyArrowPatch(tuple(start), tuple(end), arrowstyle='-|>', mutation_scale=10,
                                      color=_rgba(marker), linewidth=1.5, zorder=5)
             ax.add_patch(artist)
         elif marker.type == TEXT_VIEW_FACING:
             p = marker.pose.position
-            artist = ax.text(p.x, p.y, marker.text, ha="center", va="bottom", fontsize=8,
-                             color="black", zorder=6)
+            artist = ax.text(p.x, p.y, marker.text, ha='center', va='bottom', fontsize=8,
+                             color='black', zorder=6)
         else:
             continue
         artist.set_gid(gid)
@@ -126,12 +134,14 @@ def draw_scene(ax, markers) -> list:
 
 
 def marker_topic(path, channels) -> str:
-    """The one MarkerArray topic whose name ends in ``grasp_markers``; BagError otherwise."""
+    """
+    Return the one MarkerArray topic whose name ends in ``grasp_markers``; BagError otherwise.
+    """
     found = sorted({c.topic for c in channels if c.type_name == msg_schemas.MARKER_ARRAY
-                    and c.topic.rsplit("/", 1)[-1] == MARKER_SUFFIX})
+                    and c.topic.rsplit('/', 1)[-1] == MARKER_SUFFIX})
     if len(found) != 1:
-        what = f"several ({', '.join(found)}): pass --topic" if found else "none"
-        raise BagError(f"{path}: grasp markers: {what} -- a {msg_schemas.MARKER_ARRAY} topic named "
+        what = f"several ({', '.join(found)}): pass --topic" if found else 'none'
+        raise BagError(f'{path}: grasp markers: {what} -- a {msg_schemas.MARKER_ARRAY} topic named '
                        f"'.../{MARKER_SUFFIX}' is needed (record it, or run softfinger process)")
     return found[0]
 
@@ -156,12 +166,12 @@ def read_marker_arrays(path: str | Path, topic: str | None = None) -> tuple[str,
             try:
                 arrays.setdefault(channel.topic, []).append(decoders[channel.id](bytes(msg.data)))
             except Exception as exc:   # the generic decoder raises what its parser hits
-                raise BagError(f"{path}: {channel.topic} at log time {msg.log_time} ns: "
-                               f"not a {msg_schemas.MARKER_ARRAY}: {exc}") from None
+                raise BagError(f'{path}: {channel.topic} at log time {msg.log_time} ns: '
+                               f'not a {msg_schemas.MARKER_ARRAY}: {exc}') from None
     if topic is None:
         topic = marker_topic(path, channels.values())
     elif topic not in arrays:
-        raise BagError(f"{path}: no {msg_schemas.MARKER_ARRAY} messages on {topic}")
+        raise BagError(f'{path}: no {msg_schemas.MARKER_ARRAY} messages on {topic}')
     return topic, arrays.get(topic, [])
 
 
@@ -193,9 +203,9 @@ def _figure(limits, frame_id: str):
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
     ax.set_xlim(*limits[0])
     ax.set_ylim(*limits[1])
-    ax.set_aspect("equal")
-    ax.set_xlabel(f"x [m] ({frame_id})")
-    ax.set_ylabel("y [m]")
+    ax.set_aspect('equal')
+    ax.set_xlabel(f'x [m] ({frame_id})')
+    ax.set_ylabel('y [m]')
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig, ax
@@ -211,8 +221,10 @@ def _tilt(markers) -> float:
 
 
 def _write_gif(path: Path, frames, limits, frame_id: str, title: str, fps: float) -> None:
-    """One GIF frame per scene: the axes are drawn once, each scene's artists over a copy of
-    them (blitting); each frame has its own palette (the case colours change)."""
+    """
+    One GIF frame per scene: the axes are drawn once, each scene's artists over a copy of
+    them (blitting); each frame has its own palette (the case colours change).
+    """
     fig, ax = _figure(limits, frame_id)
     ax.set_title(title, fontsize=9)
     canvas = fig.canvas
@@ -224,7 +236,8 @@ def _write_gif(path: Path, frames, limits, frame_id: str, title: str, fps: float
         artists = draw_scene(ax, markers)
         for artist in artists:
             ax.draw_artist(artist)
-        rgb = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba()).convert("RGB")
+        rgb = Image.frombuffer('RGBA', canvas.get_width_height(),
+                               canvas.buffer_rgba()).convert('RGB')
         images.append(rgb.quantize(colors=64, method=Image.Quantize.FASTOCTREE,
                                    dither=Image.Dither.NONE))
         for artist in artists:
@@ -234,28 +247,30 @@ def _write_gif(path: Path, frames, limits, frame_id: str, title: str, fps: float
                    loop=0, optimize=False)
 
 
-def animate_bag(path: str | Path, out_dir: str | Path = ".", *, topic: str | None = None,
+def animate_bag(path: str | Path, out_dir: str | Path = '.', *, topic: str | None = None,
                 fps: float = 30.0, every: int = 1) -> list[Path]:
-    """Write ``swing.gif`` (every ``every``-th marker message, at ``fps``) and ``grasp.png`` (the
-    frame whose object is turned most) into ``out_dir``; returns their paths."""
+    """
+    Write ``swing.gif`` (every ``every``-th marker message, at ``fps``) and ``grasp.png`` (the
+    frame whose object is turned most) into ``out_dir``; returns their paths.
+    """
     if every < 1 or not (math.isfinite(fps) and fps > 0):
-        raise ValueError(f"--every must be >= 1 and --fps > 0, got {every!r}, {fps!r}")
+        raise ValueError(f'--every must be >= 1 and --fps > 0, got {every!r}, {fps!r}')
     topic, arrays = read_marker_arrays(path, topic)
     frames = [f for f in _scenes(arrays) if f]
     if not frames:
-        raise BagError(f"{path}: {topic} has no markers to draw (only deletions)")
-    frame_id = arrays[0].markers[0].header.frame_id or "frame"
+        raise BagError(f'{path}: {topic} has no markers to draw (only deletions)')
+    frame_id = arrays[0].markers[0].header.frame_id or 'frame'
     limits = _limits(frames)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 
-    gif = out_dir / "swing.gif"
+    gif = out_dir / 'swing.gif'
     _write_gif(gif, frames[::every], limits, frame_id, topic, fps)
 
     fig, ax = _figure(limits, frame_id)
     draw_scene(ax, max(frames, key=_tilt))
-    ax.set_title(f"{Path(path).name}: {topic}", fontsize=9)
-    still = out_dir / "grasp.png"
+    ax.set_title(f'{Path(path).name}: {topic}', fontsize=9)
+    still = out_dir / 'grasp.png'
     fig.savefig(still, dpi=120)
     plt.close(fig)
     return [gif, still]

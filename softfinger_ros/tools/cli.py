@@ -1,4 +1,7 @@
-"""``softfinger``: bag tools for the swing sequence and the nodes' topics.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``softfinger``: bag tools for the swing sequence and the nodes' topics.
 
 Subcommands: make-bag, info, process, plot, animate (no middleware), play, record (rclpy). A BAG
 is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors print
@@ -7,8 +10,8 @@ one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
 
 def _make_bag(args) -> int:
@@ -16,7 +19,7 @@ def _make_bag(args) -> int:
     start_ns = DEFAULT_START_NS if args.start_ns is None else args.start_ns
     count = make_swing_bag(args.out, rate_hz=args.rate, swings=args.swings,
                            start_ns=start_ns, compression=args.compression)
-    print(f"wrote {count} JointState messages on /joint_states to {args.out}")
+    print(f'wrote {count} JointState messages on /joint_states to {args.out}')
     return 0
 
 
@@ -25,49 +28,49 @@ def _info(args) -> int:
     info = bag_info(args.bag)
     print(info.format())
     if info.error:
-        print(f"softfinger: error: {info.error}", file=sys.stderr)
+        print(f'softfinger: error: {info.error}', file=sys.stderr)
         return 1
     return 0
 
 
 def _process(args) -> int:
-    from softfinger_ros.tools.process import process_bag
     from softfinger_ros.io.bag_reader import BagError
+    from softfinger_ros.tools.process import process_bag
     try:
         summary = process_bag(args.input, args.output, topic=args.topic,
                               params_file=args.params_file, compression=args.compression)
     except BagError as exc:     # OUT is not written; what precedes the damage may be kept
-        if getattr(exc, "summary", None) is not None:
+        if getattr(exc, 'summary', None) is not None:
             _print_summary(exc.summary, exc.partial)
-        elif getattr(exc, "partial", None) is not None:
-            print(f"wrote {exc.partial} (the outputs before the error)")
+        elif getattr(exc, 'partial', None) is not None:
+            print(f'wrote {exc.partial} (the outputs before the error)')
         raise
     _print_summary(summary, args.output)
     return 0
 
 
 def _print_summary(summary, output) -> None:
-    print(f"read {summary.input_messages} JointState messages, solved {summary.solved}")
+    print(f'read {summary.input_messages} JointState messages, solved {summary.solved}')
     for case, count in summary.cases.items():
-        print(f"  {case}: {count}")
-    print("wrote:")
+        print(f'  {case}: {count}')
+    print('wrote:')
     for topic, count in summary.written.items():
-        print(f"  {topic}: {count}")
+        print(f'  {topic}: {count}')
     if output is not None:
-        print(f"wrote {output}")
+        print(f'wrote {output}')
 
 
 def _plot(args) -> int:
     from softfinger_ros.tools.plot import plot_outputs
     for path in plot_outputs(args.bag, args.out, namespace=args.namespace):
-        print(f"wrote {path}")
+        print(f'wrote {path}')
     return 0
 
 
 def _animate(args) -> int:
     from softfinger_ros.tools.animate import animate_bag
     for path in animate_bag(args.bag, args.out, topic=args.topic, fps=args.fps, every=args.every):
-        print(f"wrote {path}")
+        print(f'wrote {path}')
     return 0
 
 
@@ -77,7 +80,7 @@ def _play(args) -> int:
                      clock=args.clock, wait_subscribers=args.wait_subscribers,
                      min_subscribers=args.min_subscribers, remap=args.remap,
                      settle=args.settle)
-    print(f"published {count} messages")
+    print(f'published {count} messages')
     return 0
 
 
@@ -85,92 +88,92 @@ def _record(args) -> int:
     from softfinger_ros.nodes.bag_recorder import record_bag
     count = record_bag(args.bag, topics=args.topics, duration=args.duration,
                        compression=args.compression, max_messages=args.max_messages)
-    print(f"recorded {count} messages to {args.bag}")
+    print(f'recorded {count} messages to {args.bag}')
     return 0
 
 
 def _remap_rule(text: str) -> tuple[str, str]:
-    source, sep, target = text.partition(":=")
-    if not sep or not source or not target or ":=" in target:
-        raise argparse.ArgumentTypeError(f"expected FROM:=TO, got {text!r}")
+    source, sep, target = text.partition(':=')
+    if not sep or not source or not target or ':=' in target:
+        raise argparse.ArgumentTypeError(f'expected FROM:=TO, got {text!r}')
     return source, target
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="softfinger", description="Bag tools for the swing sequence and the nodes' topics.")
-    sub = parser.add_subparsers(dest="command", required=True)
-    compression = dict(choices=("zstd", "lz4", "none"), default="zstd",
-                       help="chunk compression (default zstd)")
+        prog='softfinger', description="Bag tools for the swing sequence and the nodes' topics.")
+    sub = parser.add_subparsers(dest='command', required=True)
+    compression = dict(choices=('zstd', 'lz4', 'none'), default='zstd',
+                       help='chunk compression (default zstd)')
 
-    p = sub.add_parser("make-bag", help="write the paper's swing sequence as /joint_states")
-    p.add_argument("out", type=Path, nargs="?", default=Path("swing_sequence.mcap"))
-    p.add_argument("--rate", type=float, default=100.0, help="sample rate [Hz] (default 100)")
-    p.add_argument("--swings", type=int, default=3, help="number of swings (default 3)")
-    p.add_argument("--start-ns", type=int, default=None,
-                   help="stamp of the first sample [ns since epoch] (default fixed, 2025-12-06)")
-    p.add_argument("--compression", **compression)
+    p = sub.add_parser('make-bag', help="write the paper's swing sequence as /joint_states")
+    p.add_argument('out', type=Path, nargs='?', default=Path('swing_sequence.mcap'))
+    p.add_argument('--rate', type=float, default=100.0, help='sample rate [Hz] (default 100)')
+    p.add_argument('--swings', type=int, default=3, help='number of swings (default 3)')
+    p.add_argument('--start-ns', type=int, default=None,
+                   help='stamp of the first sample [ns since epoch] (default fixed, 2025-12-06)')
+    p.add_argument('--compression', **compression)
     p.set_defaults(run=_make_bag)
 
-    p = sub.add_parser("info", help="topics, types, counts and duration of a bag")
-    p.add_argument("bag", type=Path)
+    p = sub.add_parser('info', help='topics, types, counts and duration of a bag')
+    p.add_argument('bag', type=Path)
     p.set_defaults(run=_info)
 
-    p = sub.add_parser("process", help="the nodes offline: solver and stability outputs of a "
+    p = sub.add_parser('process', help='the nodes offline: solver and stability outputs of a '
                                        "bag's JointState")
-    p.add_argument("input", type=Path)
-    p.add_argument("output", type=Path)
-    p.add_argument("--topic", default="/joint_states", help="input topic (default /joint_states)")
-    p.add_argument("--params-file", type=Path, default=None,
-                   help="ROS 2 params file of the nodes (e.g. config/softfinger.yaml); "
+    p.add_argument('input', type=Path)
+    p.add_argument('output', type=Path)
+    p.add_argument('--topic', default='/joint_states', help='input topic (default /joint_states)')
+    p.add_argument('--params-file', type=Path, default=None,
+                   help='ROS 2 params file of the nodes (e.g. config/softfinger.yaml); '
                         "default: the nodes' defaults")
-    p.add_argument("--compression", **compression)
+    p.add_argument('--compression', **compression)
     p.set_defaults(run=_process)
 
-    p = sub.add_parser("plot", help="PNG figures from an outputs bag")
-    p.add_argument("bag", type=Path)
-    p.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
-    p.add_argument("--namespace", default=None, metavar="NS",
+    p = sub.add_parser('plot', help='PNG figures from an outputs bag')
+    p.add_argument('bag', type=Path)
+    p.add_argument('--out', type=Path, default=Path('.'), help='output directory (default .)')
+    p.add_argument('--namespace', default=None, metavar='NS',
                    help="the solver's namespace in the bag, e.g. /gripper (default: the one "
                         "namespace whose topics have the solver's names and types)")
     p.set_defaults(run=_plot)
 
-    p = sub.add_parser("animate", help="swing.gif and grasp.png from a bag's grasp_markers, "
-                                       "drawn top-down")
-    p.add_argument("bag", type=Path)
-    p.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
-    p.add_argument("--topic", default=None, help="MarkerArray topic (default: the one whose "
-                                                 "name ends in grasp_markers)")
-    p.add_argument("--fps", type=float, default=30.0, help="GIF frame rate (default 30)")
-    p.add_argument("--every", type=int, default=1, help="draw every N-th message (default 1)")
+    p = sub.add_parser('animate', help="swing.gif and grasp.png from a bag's grasp_markers, "
+                                       'drawn top-down')
+    p.add_argument('bag', type=Path)
+    p.add_argument('--out', type=Path, default=Path('.'), help='output directory (default .)')
+    p.add_argument('--topic', default=None, help='MarkerArray topic (default: the one whose '
+                                                 'name ends in grasp_markers)')
+    p.add_argument('--fps', type=float, default=30.0, help='GIF frame rate (default 30)')
+    p.add_argument('--every', type=int, default=1, help='draw every N-th message (default 1)')
     p.set_defaults(run=_animate)
 
-    p = sub.add_parser("play", help="publish a bag's messages with their recorded timing")
-    p.add_argument("bag", type=Path)
-    p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
-    p.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
-    p.add_argument("--topics", nargs="+", default=None, help="only these topics")
-    p.add_argument("--clock", action="store_true", help="publish /clock from the log times")
-    p.add_argument("--remap", action="append", default=[], type=_remap_rule, metavar="FROM:=TO",
+    p = sub.add_parser('play', help="publish a bag's messages with their recorded timing")
+    p.add_argument('bag', type=Path)
+    p.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
+    p.add_argument('--loop', action='store_true', help='play again and again until Ctrl-C')
+    p.add_argument('--topics', nargs='+', default=None, help='only these topics')
+    p.add_argument('--clock', action='store_true', help='publish /clock from the log times')
+    p.add_argument('--remap', action='append', default=[], type=_remap_rule, metavar='FROM:=TO',
                    help="publish the bag's topic FROM on TO (repeatable), e.g. "
-                        "/gripper/joint_states:=/joint_states")
-    p.add_argument("--wait-subscribers", type=float, default=2.0, metavar="SECONDS",
-                   help="wait at most this long for every topic to have --min-subscribers "
-                        "subscribers before the first message (default 2)")
-    p.add_argument("--min-subscribers", type=int, default=1, metavar="N",
-                   help="subscribers to wait for on every topic (default 1)")
-    p.add_argument("--settle", type=float, default=None, metavar="SECONDS",
+                        '/gripper/joint_states:=/joint_states')
+    p.add_argument('--wait-subscribers', type=float, default=2.0, metavar='SECONDS',
+                   help='wait at most this long for every topic to have --min-subscribers '
+                        'subscribers before the first message (default 2)')
+    p.add_argument('--min-subscribers', type=int, default=1, metavar='N',
+                   help='subscribers to wait for on every topic (default 1)')
+    p.add_argument('--settle', type=float, default=None, metavar='SECONDS',
                    help="then wait this long for the subscribers' side of discovery, and as "
-                        "long at the end (best-effort subscribers drop what comes earlier; "
-                        "default 1)")
+                        'long at the end (best-effort subscribers drop what comes earlier; '
+                        'default 1)')
     p.set_defaults(run=_play)
 
-    p = sub.add_parser("record", help="record topics into a bag until Ctrl-C")
-    p.add_argument("bag", type=Path)
-    p.add_argument("--topics", nargs="+", required=True)
-    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
-    p.add_argument("--max-messages", type=int, default=None, help="stop after this many messages")
-    p.add_argument("--compression", **compression)
+    p = sub.add_parser('record', help='record topics into a bag until Ctrl-C')
+    p.add_argument('bag', type=Path)
+    p.add_argument('--topics', nargs='+', required=True)
+    p.add_argument('--duration', type=float, default=None, help='stop after this many seconds')
+    p.add_argument('--max-messages', type=int, default=None, help='stop after this many messages')
+    p.add_argument('--compression', **compression)
     p.set_defaults(run=_record)
     return parser
 
@@ -182,10 +185,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.run(args)
     except (BagError, ValueError, OSError) as exc:
         if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
-            exc = f"{exc.filename}: {exc.strerror}"      # '<file>: <what>' like the others
-        print(f"softfinger: error: {exc}", file=sys.stderr)
+            exc = f'{exc.filename}: {exc.strerror}'      # '<file>: <what>' like the others
+        print(f'softfinger: error: {exc}', file=sys.stderr)
         return 1
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -1,4 +1,7 @@
-"""The full pipeline on this machine: nodes, bag replay, recording, table and plots.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The full pipeline on this machine: nodes, bag replay, recording, table and plots.
 
     python -m softfinger_ros.tools.demo [--bag BAG] [--out DIR] [--params-file YAML] [--rate R]
 
@@ -25,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 import queue
 import re
 import signal
@@ -32,24 +36,23 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
-
 from softfinger_ros import contract
+from softfinger_ros.core.swing import PHASE_NAMES, swing_sequence
 from softfinger_ros.io import cdr
-from softfinger_ros.tools.animate import animate_bag
-from softfinger_ros.tools.plot import plot_outputs
-from softfinger_ros.tools.process import (DISPLACEMENTS_TOPIC, ENERGY_TOPIC, INPUT_TOPIC, MARKER_TOPIC,
-                                          POSE_TOPIC, SOLVER_STATUS_TOPIC, load_parameters,
-                                          process_bag)
 from softfinger_ros.io.bag_reader import BagError, BagReader
 from softfinger_ros.io.msg_schemas import schema_dir
-from softfinger_ros.tools.fingertip_figure import plot_fig5
-from softfinger_ros.logic.status_reporting import LEVEL_NAMES
 from softfinger_ros.logic.message_conversion import stamp_to_ns, yaw_from_quaternion
 from softfinger_ros.logic.parameter_specs import model_from_values
-from softfinger_ros.core.swing import PHASE_NAMES, swing_sequence
+from softfinger_ros.logic.status_reporting import LEVEL_NAMES
+from softfinger_ros.tools.animate import animate_bag
+from softfinger_ros.tools.fingertip_figure import plot_fig5
+from softfinger_ros.tools.plot import plot_outputs
+from softfinger_ros.tools.process import (DISPLACEMENTS_TOPIC, ENERGY_TOPIC, INPUT_TOPIC,
+                                          load_parameters, MARKER_TOPIC, POSE_TOPIC, process_bag,
+                                          SOLVER_STATUS_TOPIC)
+
 
 OUTPUTS = (POSE_TOPIC, DISPLACEMENTS_TOPIC, ENERGY_TOPIC)
 RECORDED = OUTPUTS + (contract.DIAGNOSTICS, SOLVER_STATUS_TOPIC)
@@ -59,7 +62,7 @@ _DECODE = {POSE_TOPIC: cdr.decode_pose_stamped,
 
 
 def _share_file(*parts: str) -> Path:
-    """A file of the package's share directory (next to msg_schemas/)."""
+    """Return a file of the package's share directory (next to msg_schemas/)."""
     return schema_dir().parent.joinpath(*parts)
 
 
@@ -76,7 +79,7 @@ class _Child:
 
     def _pump(self) -> None:
         for line in self.popen.stderr:
-            self.lines.put(line.rstrip("\n"))
+            self.lines.put(line.rstrip('\n'))
 
     def wait_for(self, predicate, timeout: float, what: str) -> None:
         if any(predicate(line) for line in self.seen):
@@ -87,13 +90,14 @@ class _Child:
                 line = self.lines.get(timeout=0.1)
             except queue.Empty:
                 if self.popen.poll() is not None:
-                    raise RuntimeError(f"{self.name} exited ({self.popen.returncode}) before {what}; "
-                                       f"last output: {self.seen[-5:]}") from None
+                    raise RuntimeError(f'{self.name} exited ({self.popen.returncode}) before {what}; '
+                                       f'last output: {self.seen[-5:]}') from None
                 continue
             self.seen.append(line)
             if predicate(line):
                 return
-        raise RuntimeError(f"{self.name}: no {what} within {timeout:g} s; last output: {self.seen[-5:]}")
+        raise RuntimeError(
+            f'{self.name}: no {what} within {timeout:g} s; last output: {self.seen[-5:]}')
 
     def stop(self, timeout: float = 15.0) -> int:
         if self.popen.poll() is None:
@@ -108,17 +112,19 @@ class _Child:
 
 def _recorded_at_least(topic: str, count: int):
     def check(line: str) -> bool:
-        match = re.match(r"softfinger record: \d+ messages \((.*)\)$", line)
+        match = re.match(r'softfinger record: \d+ messages \((.*)\)$', line)
         if not match:
             return False
-        counts = dict(item.rsplit(" ", 1) for item in match.group(1).split(", "))
+        counts = dict(item.rsplit(' ', 1) for item in match.group(1).split(', '))
         return int(counts.get(topic, 0)) >= count
     return check
 
 
 def _by_stamp(path: Path) -> dict[str, dict[int, object]]:
-    """Per topic of :data:`OUTPUTS`, its decoded messages by header stamp (Float64: by the stamps
-    of the displacements they were published with, in order); one pass over the bag."""
+    """
+    Per topic of :data:`OUTPUTS`, its decoded messages by header stamp (Float64: by the stamps
+    of the displacements they were published with, in order); one pass over the bag.
+    """
     messages: dict[str, list] = {topic: [] for topic in OUTPUTS}
     with BagReader(path) as reader:
         for m in reader.messages(set(OUTPUTS)):
@@ -128,7 +134,7 @@ def _by_stamp(path: Path) -> dict[str, dict[int, object]]:
     stamps = [stamp_to_ns(m.header.stamp) for m in messages[DISPLACEMENTS_TOPIC]]
     energies = messages[ENERGY_TOPIC]
     if len(stamps) != len(energies):
-        raise RuntimeError(f"{path}: {len(energies)} energies but {len(stamps)} displacements")
+        raise RuntimeError(f'{path}: {len(energies)} energies but {len(stamps)} displacements')
     by_stamp[ENERGY_TOPIC] = dict(zip(stamps, energies))
     return by_stamp
 
@@ -144,12 +150,12 @@ def diagnostics_summary(path: Path) -> str:
                 level = LEVEL_NAMES.get(bytes([status.level]), str(status.level))
                 counts = levels.setdefault(status.name, {})
                 counts[level] = counts.get(level, 0) + 1
-                last[status.name] = f"{level}: {status.message}"
+                last[status.name] = f'{level}: {status.message}'
     width = max((len(name) for name in levels), default=0)
-    lines = ["/diagnostics (levels over the run; last message):"]
-    lines += [f"  {name:<{width}}  " + ", ".join(f"{k} {v}" for k, v in counts.items())
-              + f"  | {last[name]}" for name, counts in levels.items()]
-    return "\n".join(lines)
+    lines = ['/diagnostics (levels over the run; last message):']
+    lines += [f'  {name:<{width}}  ' + ', '.join(f'{k} {v}' for k, v in counts.items())
+              + f'  | {last[name]}' for name, counts in levels.items()]
+    return '\n'.join(lines)
 
 
 def _inputs(path: Path) -> list[tuple[int, dict[str, float]]]:
@@ -189,100 +195,100 @@ def state_table(inputs, live: dict[str, dict[int, object]], right: str, left: st
         rows = np.unique(np.linspace(0, len(stamps) - 1, 10).round().astype(int))
     header = (f"{'t [s]':>7} {'phase':<20} {'θ_r [deg]':>9} {'θ_l [deg]':>9} {'θ_obj [deg]':>11} "
               f"{'d_r [mm]':>8} {'d_l [mm]':>8} {'U [mJ]':>8}")
-    lines = [header, "-" * len(header)]
+    lines = [header, '-' * len(header)]
     for i in rows:
         stamp, angles = inputs[i]
-        label = ""
+        label = ''
         if phases is not None:
             p = int(phases[0][i])
-            label = f"{p} {PHASE_NAMES[p]}" + (f" #{phases[1][i] + 1}" if p >= 2 else "")
+            label = f'{p} {PHASE_NAMES[p]}' + (f' #{phases[1][i] + 1}' if p >= 2 else '')
         pose = live[POSE_TOPIC].get(stamp)
         disp = live[DISPLACEMENTS_TOPIC].get(stamp)
         energy = live[ENERGY_TOPIC].get(stamp)
-        theta = (f"{math.degrees(yaw_from_quaternion(*pose.pose.orientation)):11.3f}"
+        theta = (f'{math.degrees(yaw_from_quaternion(*pose.pose.orientation)):11.3f}'
                  if pose else f"{'-':>11}")
-        d = (f"{disp.position[0] * 1e3:8.3f} {disp.position[1] * 1e3:8.3f}" if disp
+        d = (f'{disp.position[0] * 1e3:8.3f} {disp.position[1] * 1e3:8.3f}' if disp
              else f"{'no output':>17}")
-        u = f"{energy * 1e3:8.2f}" if energy is not None else f"{'-':>8}"
-        lines.append(f"{(stamp - stamps[0]) / 1e9:7.2f} {label:<20} "
-                     f"{math.degrees(angles.get(right, math.nan)):9.2f} "
-                     f"{math.degrees(angles.get(left, math.nan)):9.2f} {theta} {d} {u}")
-    return "\n".join(lines)
+        u = f'{energy * 1e3:8.2f}' if energy is not None else f"{'-':>8}"
+        lines.append(f'{(stamp - stamps[0]) / 1e9:7.2f} {label:<20} '
+                     f'{math.degrees(angles.get(right, math.nan)):9.2f} '
+                     f'{math.degrees(angles.get(left, math.nan)):9.2f} {theta} {d} {u}')
+    return '\n'.join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m softfinger_ros.tools.demo",
+    parser = argparse.ArgumentParser(prog='python -m softfinger_ros.tools.demo',
                                      description=__doc__.splitlines()[0])
-    parser.add_argument("--bag", type=Path, default=_share_file("bags", "swing_sequence.mcap"),
-                        help="input bag with /joint_states (default: the bundled swing sequence)")
-    parser.add_argument("--out", type=Path, default=Path("out") / "pipeline",
-                        help="directory for the bags and plots (default out/pipeline)")
-    parser.add_argument("--params-file", type=Path, default=_share_file("config", "softfinger.yaml"),
+    parser.add_argument('--bag', type=Path, default=_share_file('bags', 'swing_sequence.mcap'),
+                        help='input bag with /joint_states (default: the bundled swing sequence)')
+    parser.add_argument('--out', type=Path, default=Path('out') / 'pipeline',
+                        help='directory for the bags and plots (default out/pipeline)')
+    parser.add_argument('--params-file', type=Path, default=_share_file('config', 'softfinger.yaml'),
                         help="the nodes' parameters (default: config/softfinger.yaml)")
-    parser.add_argument("--rate", type=float, default=1.0, help="replay speed factor (default 1)")
-    parser.add_argument("--timeout", type=float, default=60.0,
-                        help="seconds to wait for each stage (default 60)")
-    parser.add_argument("--no-manipulation", action="store_true",
-                        help="skip the manipulation part (gripper_sim + manipulation_node)")
+    parser.add_argument('--rate', type=float, default=1.0, help='replay speed factor (default 1)')
+    parser.add_argument('--timeout', type=float, default=60.0,
+                        help='seconds to wait for each stage (default 60)')
+    parser.add_argument('--no-manipulation', action='store_true',
+                        help='skip the manipulation part (gripper_sim + manipulation_node)')
     args = parser.parse_args(argv)
     try:
         return _run(args)
     except (BagError, RuntimeError, ValueError, OSError) as exc:
-        print(f"softfinger_ros.tools.demo: error: {exc}", file=sys.stderr)
+        print(f'softfinger_ros.tools.demo: error: {exc}', file=sys.stderr)
         return 1
 
 
 def _run(args) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
-    live_bag, offline_bag = args.out / "live_outputs.mcap", args.out / "offline_outputs.mcap"
+    live_bag, offline_bag = args.out / 'live_outputs.mcap', args.out / 'offline_outputs.mcap'
     python = sys.executable
 
     summary = process_bag(args.bag, offline_bag, params_file=args.params_file)
-    print(f"offline: {summary.input_messages} inputs -> "
-          + ", ".join(f"{t} {summary.written[t]}" for t in OUTPUTS))
+    print(f'offline: {summary.input_messages} inputs -> '
+          + ', '.join(f'{t} {summary.written[t]}' for t in OUTPUTS))
 
-    ros_args = ["--ros-args", "--params-file", str(args.params_file)]
-    children = [_Child("solver_node", [python, "-m", "softfinger_ros.nodes.solver_node", *ros_args]),
-                _Child("stability_node", [python, "-m", "softfinger_ros.nodes.stability_node",
+    ros_args = ['--ros-args', '--params-file', str(args.params_file)]
+    children = [_Child('solver_node', [python, '-m', 'softfinger_ros.nodes.solver_node', *ros_args]),
+                _Child('stability_node', [python, '-m', 'softfinger_ros.nodes.stability_node',
                                           *ros_args])]
     try:
-        recorder = _Child("recorder", [python, "-m", "softfinger_ros.tools.cli", "record", str(live_bag),
-                                       "--topics", *RECORDED])
+        recorder = _Child('recorder', [python, '-m', 'softfinger_ros.tools.cli', 'record', str(live_bag),
+                                       '--topics', *RECORDED])
         children.append(recorder)
         for topic in OUTPUTS + (contract.DIAGNOSTICS,):
-            recorder.wait_for(lambda line, t=topic: line.startswith(f"softfinger record: {t} matched"),
-                              args.timeout, f"publisher of {topic}")
-        print(f"nodes up; playing {args.bag} at rate {args.rate:g}")
-        player = subprocess.run([python, "-m", "softfinger_ros.tools.cli", "play", str(args.bag),
-                                 "--rate", str(args.rate), "--min-subscribers", "2",
-                                 "--wait-subscribers", str(args.timeout)],
+            recorder.wait_for(lambda line, t=topic: line.startswith(f'softfinger record: {t} matched'),
+                              args.timeout, f'publisher of {topic}')
+        print(f'nodes up; playing {args.bag} at rate {args.rate:g}')
+        player = subprocess.run([python, '-m', 'softfinger_ros.tools.cli', 'play', str(args.bag),
+                                 '--rate', str(args.rate), '--min-subscribers', '2',
+                                 '--wait-subscribers', str(args.timeout)],
                                 capture_output=True, text=True, timeout=None)
         if player.returncode != 0:
-            raise RuntimeError(f"play failed: {player.stderr.strip()}")
+            raise RuntimeError(f'play failed: {player.stderr.strip()}')
         for topic in OUTPUTS:
             recorder.wait_for(_recorded_at_least(topic, summary.written[topic]), args.timeout,
-                              f"{summary.written[topic]} messages on {topic}")
+                              f'{summary.written[topic]} messages on {topic}')
     finally:
         for child in reversed(children):
             child.stop()
-    print(f"recorded {live_bag}")
+    print(f'recorded {live_bag}')
 
     live, offline = _by_stamp(live_bag), _by_stamp(offline_bag)
     solver_values, _ = load_parameters(args.params_file)
-    print(state_table(_inputs(args.bag), live, solver_values["right_joint"],
-                      solver_values["left_joint"]))
+    print(state_table(_inputs(args.bag), live, solver_values['right_joint'],
+                      solver_values['left_joint']))
     print(diagnostics_summary(live_bag))
     same = all(live[t] == offline[t] for t in OUTPUTS)
     for topic in OUTPUTS:
-        print(f"{topic}: live {len(live[topic])}, offline {len(offline[topic])}, "
+        print(f'{topic}: live {len(live[topic])}, offline {len(offline[topic])}, '
               f"{'identical' if live[topic] == offline[topic] else 'DIFFERENT'}")
     gripper, _ = model_from_values(solver_values)
     pictures = [*plot_outputs(live_bag, args.out),
-                plot_fig5(gripper.fingertip, args.out / "fig5_energy_vs_orientation.png")]
+                plot_fig5(gripper.fingertip, args.out / 'fig5_energy_vs_orientation.png')]
     if summary.written.get(MARKER_TOPIC):
         pictures += animate_bag(offline_bag, args.out)
     for path in pictures:
-        print(f"wrote {path}")
+        print(f'wrote {path}')
     manipulated = True if args.no_manipulation else _manipulation(args)
     return 0 if same and manipulated else 1
 
@@ -297,38 +303,38 @@ def _manipulation(args) -> bool:
     from softfinger_ros.tools.manipulation_demo import plot_manipulation, run_goals
 
     python = sys.executable
-    ros_args = ["--ros-args", "--params-file", str(args.params_file)]
-    names = ("gripper_sim", "solver_node", "stability_node", "manipulation_node")
-    children = [_Child(name, [python, "-m", f"softfinger_ros.nodes.{name}", *ros_args])
+    ros_args = ['--ros-args', '--params-file', str(args.params_file)]
+    names = ('gripper_sim', 'solver_node', 'stability_node', 'manipulation_node')
+    children = [_Child(name, [python, '-m', f'softfinger_ros.nodes.{name}', *ros_args])
                 for name in names]
-    goals = [("force", MANIPULATION_FORCE)] + [("orientation", math.radians(g))
+    goals = [('force', MANIPULATION_FORCE)] + [('orientation', math.radians(g))
                                                for g in (*MANIPULATION_GOALS, UNREACHABLE_GOAL)]
     print(f"manipulation: {', '.join(names)}; grasp {MANIPULATION_FORCE:g} N, goals "
-          + ", ".join(f"{g:+.1f}" for g in (*MANIPULATION_GOALS, UNREACHABLE_GOAL)) + " deg")
+          + ', '.join(f'{g:+.1f}' for g in (*MANIPULATION_GOALS, UNREACHABLE_GOAL)) + ' deg')
     try:
         recording = run_goals(goals, timeout=args.timeout)
     finally:
         for child in reversed(children):
             child.stop()
     header = (f"{'goal':>18} {'state':>9} {'θ_obj [deg]':>12} {'force [N]':>10}   "
-              "(achieved: from solver_node)")
-    lines, good = [header, "-" * len(header)], True
+              '(achieved: from solver_node)')
+    lines, good = [header, '-' * len(header)], True
     for r in recording.results:
-        goal = f"F {r.goal:g} N" if r.kind == "force" else f"θ_obj {math.degrees(r.goal):+.3f}°"
-        lines.append(f"{goal:>18} {r.state:>9} {math.degrees(r.theta_obj):12.4f} {r.force:10.4f}")
-        if r.kind == "orientation" and abs(math.degrees(r.goal)) >= UNREACHABLE_GOAL:
-            good &= r.state == "refused"
+        goal = f'F {r.goal:g} N' if r.kind == 'force' else f'θ_obj {math.degrees(r.goal):+.3f}°'
+        lines.append(f'{goal:>18} {r.state:>9} {math.degrees(r.theta_obj):12.4f} {r.force:10.4f}')
+        if r.kind == 'orientation' and abs(math.degrees(r.goal)) >= UNREACHABLE_GOAL:
+            good &= r.state == 'refused'
             lines.append(f"{'':>18} {r.message}")
         else:
-            theta_goal = 0.0 if r.kind == "force" else math.degrees(r.goal)
-            good &= (r.state == "reached" and abs(math.degrees(r.theta_obj) - theta_goal) < 1e-3
+            theta_goal = 0.0 if r.kind == 'force' else math.degrees(r.goal)
+            good &= (r.state == 'reached' and abs(math.degrees(r.theta_obj) - theta_goal) < 1e-3
                      and abs(r.force / MANIPULATION_FORCE - 1.0) < 5e-3)
-    print("\n".join(lines))
+    print('\n'.join(lines))
     print(f"wrote {plot_manipulation(recording, args.out / 'manipulation.png')}")
     if not good:
-        print("manipulation: a goal did not end as expected", file=sys.stderr)
+        print('manipulation: a goal did not end as expected', file=sys.stderr)
     return good
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     raise SystemExit(main())

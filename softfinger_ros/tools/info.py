@@ -1,6 +1,10 @@
-"""A bag's summary like ``ros2 bag info``: topics, types, counts, duration (streams the file, or
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A bag's summary like ``ros2 bag info``: topics, types, counts, duration (streams the file, or
 the files of a rosbag2 directory). A truncated bag, or one whose messages go back in time (e.g.
-a chunk written twice), is reported up to the damage, with the reason in ``error``."""
+a chunk written twice), is reported up to the damage, with the reason in ``error``.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -24,44 +28,44 @@ class BagInfo:
     solver_namespaces: list[str] = field(default_factory=list)   # where solver topics are
     has_rosbag2_metadata: bool = False
     compression: set[str] = field(default_factory=set)
-    error: str = ""          # why the bag could not be read to its end
-    warning: str = ""        # e.g. a corrupted summary section, read around
+    error: str = ''          # why the bag could not be read to its end
+    warning: str = ''        # e.g. a corrupted summary section, read around
 
     @property
     def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) / 1e9 if self.message_count else 0.0
 
     def format(self) -> str:
-        """The text ``softfinger info`` prints."""
+        """Return the text ``softfinger info`` prints."""
         width = max([len(t) for t in self.topics] + [5])
         names = [str(self.path)] if self.files == [self.path] else [
             str(f.relative_to(self.path)) if f.parent == self.path else str(f) for f in self.files]
-        lines = [f"Files:             {names[0]}"] + [f"                   {n}" for n in names[1:]]
+        lines = [f'Files:             {names[0]}'] + [f'                   {n}' for n in names[1:]]
         lines += [
-                 f"Bag size:          {self.size / 1024:.1f} KiB",
-                 f"Storage id:        mcap (profile {self.profile!r}, written by {self.library!r})",
+                 f'Bag size:          {self.size / 1024:.1f} KiB',
+                 f'Storage id:        mcap (profile {self.profile!r}, written by {self.library!r})',
                  f"rosbag2 metadata:  {'yes' if self.has_rosbag2_metadata else 'no'}",
-                 f"Duration:          {self.duration_s:.3f} s",
-                 f"Start:             {self.start_ns / 1e9:.9f} s",
-                 f"End:               {self.end_ns / 1e9:.9f} s",
-                 f"Messages:          {self.message_count}",
+                 f'Duration:          {self.duration_s:.3f} s',
+                 f'Start:             {self.start_ns / 1e9:.9f} s',
+                 f'End:               {self.end_ns / 1e9:.9f} s',
+                 f'Messages:          {self.message_count}',
                  f"Solver topics in:  {', '.join(self.solver_namespaces) or 'none'}",
-                 "Topic information:"]
+                 'Topic information:']
         for topic, (type_name, count, encoding) in sorted(self.topics.items()):
-            lines.append(f"  Topic: {topic:<{width}} | Type: {type_name} | Count: {count} | "
-                         f"Serialization Format: {encoding}")
+            lines.append(f'  Topic: {topic:<{width}} | Type: {type_name} | Count: {count} | '
+                         f'Serialization Format: {encoding}')
         if self.warning:
-            lines.append(f"WARNING: {self.warning}")
+            lines.append(f'WARNING: {self.warning}')
         if self.error:
-            lines.append(f"WARNING: {self.error}")
-        return "\n".join(lines)
+            lines.append(f'WARNING: {self.error}')
+        return '\n'.join(lines)
 
 
 def bag_info(path: str | Path) -> BagInfo:
     """Read the whole bag once; a damaged bag reports what precedes the damage."""
     path = Path(path)
     with BagReader(path) as reader:
-        info = BagInfo(path, reader.files, reader.size, "", "")
+        info = BagInfo(path, reader.files, reader.size, '', '')
         counts: dict[int, int] = {}
         try:
             for msg in reader.messages():     # in order, as process needs them
@@ -74,8 +78,8 @@ def bag_info(path: str | Path) -> BagInfo:
         info.profile, info.library = reader.profile, reader.library
         info.message_count = sum(counts.values())
         info.warning = reader.summary_problem
-        info.has_rosbag2_metadata = ("rosbag2" in reader.metadata
-                                     or (path.is_dir() and (path / "metadata.yaml").is_file()))
+        info.has_rosbag2_metadata = ('rosbag2' in reader.metadata
+                                     or (path.is_dir() and (path / 'metadata.yaml').is_file()))
         info.solver_namespaces = list(solver_namespaces(reader.channels.values()))
         for channel in reader.channels.values():
             entry = info.topics.setdefault(channel.topic, [channel.type_name, 0,

@@ -1,4 +1,7 @@
-"""Offline processing: what solver_node and stability_node publish, computed from a bag.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Offline processing: what solver_node and stability_node publish, computed from a bag.
 
 Streams the input (one chunk in memory) and feeds each JointState, in file order, to
 :class:`~softfinger_ros.logic.solver_pipeline.SerializedPipeline`, the one solver_node runs on its
@@ -28,33 +31,35 @@ No middleware: no rclpy import.
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
+import os
 from pathlib import Path
 from typing import Any
 
 from softfinger_ros import contract
-from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.params_file import node_values, read_params_file
-from softfinger_ros.logic.status_reporting import StatusCheck, StatusReporter, EvaluationContext
-from softfinger_ros.logic.message_conversion import grasp_marker_bytes
-from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, model_signature
-from softfinger_ros.logic.stability_statuses import (INDEX_TIME_KEY, family_config_from_values,
-                                     stability_family_checks)
-from softfinger_ros.logic.solver_statuses import (ENERGY_WELL_STATUS_NAME, SOLVER_STATUS_NAME, STATUS_MIN_INTERVAL, EnergyWellThresholds, SolverStatusCheck,
-                           energy_well_check, solver_status_message)
-from softfinger_ros.io import cdr
-from softfinger_ros.io import msg_schemas
+from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import BagError, BagReader, BagTruncated, Channel
 from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.logic.params_file import node_values, read_params_file
+from softfinger_ros.logic.solver_pipeline import InputCase, model_signature, SerializedPipeline
+from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
+                                                  EnergyWellThresholds, solver_status_message,
+                                                  SOLVER_STATUS_NAME, SolverStatusCheck,
+                                                  STATUS_MIN_INTERVAL)
+from softfinger_ros.logic.stability_statuses import (family_config_from_values, INDEX_TIME_KEY,
+                                                     stability_family_checks)
+from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
 
-INPUT_TOPIC = "/" + contract.JOINT_STATES
-POSE_TOPIC = "/" + contract.OBJECT_POSE
-DISPLACEMENTS_TOPIC = "/" + contract.FINGERTIP_DISPLACEMENTS
-ENERGY_TOPIC = "/" + contract.POTENTIAL_ENERGY
-SOLVER_STATUS_TOPIC = "/" + contract.SOLVER_STATUS
-MARKER_TOPIC = "/" + contract.GRASP_MARKERS     # when marker_rate > 0
-WALL_CLOCK_KEYS = {"evaluation time [ms]", INDEX_TIME_KEY}   # measured, so not reproducible
+
+INPUT_TOPIC = '/' + contract.JOINT_STATES
+POSE_TOPIC = '/' + contract.OBJECT_POSE
+DISPLACEMENTS_TOPIC = '/' + contract.FINGERTIP_DISPLACEMENTS
+ENERGY_TOPIC = '/' + contract.POTENTIAL_ENERGY
+SOLVER_STATUS_TOPIC = '/' + contract.SOLVER_STATUS
+MARKER_TOPIC = '/' + contract.GRASP_MARKERS     # when marker_rate > 0
+WALL_CLOCK_KEYS = {'evaluation time [ms]', INDEX_TIME_KEY}   # measured, so not reproducible
 STATUS_MIN_INTERVAL_NS = round(STATUS_MIN_INTERVAL * 1e9)
 OUTPUT_TOPICS = {POSE_TOPIC: msg_schemas.POSE_STAMPED,
                  DISPLACEMENTS_TOPIC: msg_schemas.JOINT_STATE,
@@ -72,7 +77,7 @@ class ProcessSummary:
     input_messages: int = 0
     cases: dict[str, int] = field(default_factory=dict)
     written: dict[str, int] = field(default_factory=dict)
-    truncated: str = ""
+    truncated: str = ''
 
     @property
     def solved(self) -> int:
@@ -80,60 +85,65 @@ class ProcessSummary:
 
 
 def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(solver_node, stability_node) parameter values: the defaults, overridden by a ROS 2 params
+    """
+    (solver_node, stability_node) parameter values: the defaults, overridden by a ROS 2 params
     file's sections that match ``/solver_node`` and ``/stability_node`` as rcl matches them
     (:mod:`~softfinger_ros.logic.params_file`: bounded YAML, one-line ValueError). The values are
     checked by the nodes' own code when they are used (``parameter_specs.solver_config``,
-    ``parameter_specs.check_values``)."""
+    ``parameter_specs.check_values``).
+    """
     sections = [] if params_file is None else read_params_file(params_file)
-    return (node_values(sections, f"/{contract.SOLVER_NODE}", parameter_specs.SOLVER_PARAMETERS),
-            node_values(sections, f"/{contract.STABILITY_NODE}", parameter_specs.STABILITY_PARAMETERS))
+    return (node_values(sections, f'/{contract.SOLVER_NODE}', parameter_specs.SOLVER_PARAMETERS),
+            node_values(sections, f'/{contract.STABILITY_NODE}', parameter_specs.STABILITY_PARAMETERS))
 
 
 def _field_lines(definition: str) -> list[str]:
-    """The top-level type's field and constant lines, comments and blanks removed."""
-    top = definition.split("\n" + msg_schemas.SEPARATOR + "\n", 1)[0]
-    lines = (line.split("#", 1)[0].strip() for line in top.splitlines())
-    return [" ".join(line.split()) for line in lines if line]
+    """Return the top-level type's field and constant lines, comments and blanks removed."""
+    top = definition.split('\n' + msg_schemas.SEPARATOR + '\n', 1)[0]
+    lines = (line.split('#', 1)[0].strip() for line in top.splitlines())
+    return [' '.join(line.split()) for line in lines if line]
 
 
 def check_joint_state_channel(path: Path, channel: Channel) -> None:
     """BagError unless ``channel`` carries CDR sensor_msgs/msg/JointState as Jazzy defines it."""
     if channel.type_name != msg_schemas.JOINT_STATE:
         raise BagError(f"{path}: unknown schema {channel.type_name or '(none)'!r} on "
-                       f"{channel.topic} (expected {msg_schemas.JOINT_STATE})")
-    if channel.message_encoding != "cdr":
-        raise BagError(f"{path}: {channel.topic} is encoded as {channel.message_encoding!r}, "
-                       f"not cdr")
+                       f'{channel.topic} (expected {msg_schemas.JOINT_STATE})')
+    if channel.message_encoding != 'cdr':
+        raise BagError(f'{path}: {channel.topic} is encoded as {channel.message_encoding!r}, '
+                       f'not cdr')
     schema = channel.schema
-    if schema.encoding == "ros2msg" and schema.data:
-        theirs = _field_lines(schema.data.decode(errors="replace"))
+    if schema.encoding == 'ros2msg' and schema.data:
+        theirs = _field_lines(schema.data.decode(errors='replace'))
         if theirs != _field_lines(msg_schemas.definition(msg_schemas.JOINT_STATE)):
             raise BagError(f"{path}: unknown schema: {channel.topic}'s {schema.name} definition "
                            f"differs from ROS 2 Jazzy's (fields {theirs})")
 
 
 class _Stability:
-    """stability_node's evaluation in bag time: its tasks (energy well, solver and the four
+    """
+    stability_node's evaluation in bag time: its tasks (energy well, solver and the four
     stability families) run by its StatusReporter on a clock that reads the bag's log time
     (so rate limits such as the generable wrench's, report ages and STALE follow the bag), with
-    the wall-clock measurements (:data:`WALL_CLOCK_KEYS`) left out."""
+    the wall-clock measurements (:data:`WALL_CLOCK_KEYS`) left out.
+    """
 
     def __init__(self, values: dict[str, Any]):
-        parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)    # as stability_node does
+        parameter_specs.check_values(
+            values, parameter_specs.STABILITY_PARAMETERS)    # as stability_node does
         self.gripper, self.mapping = parameter_specs.model_from_values(values)
-        self.period_ns = round(1e9 / float(values["publish_rate"]))
-        self.stale_ns = round(float(values["stale_timeout"]) * 1e9)
-        self.thresholds = EnergyWellThresholds(values["warn_depth_margin_ratio"],
-                                               values["warn_tilt_margin"],
-                                               values["warn_rotational_stiffness"])
+        self.period_ns = round(1e9 / float(values['publish_rate']))
+        self.stale_ns = round(float(values['stale_timeout']) * 1e9)
+        self.thresholds = EnergyWellThresholds(values['warn_depth_margin_ratio'],
+                                               values['warn_tilt_margin'],
+                                               values['warn_rotational_stiffness'])
         self.now_ns = 0
-        self.updater = StatusReporter(contract.STABILITY_NODE, values["hardware_id"],
-                                         clock=lambda: self.now_ns / 1e9)
+        self.updater = StatusReporter(contract.STABILITY_NODE, values['hardware_id'],
+                                      clock=lambda: self.now_ns / 1e9)
         self.updater.add(StatusCheck(ENERGY_WELL_STATUS_NAME, energy_well_check))
         self.updater.add(StatusCheck(SOLVER_STATUS_NAME, SolverStatusCheck(model_signature(self.gripper,
                                                                            self.mapping)),
-                                        needs_state=False))
+                                     needs_state=False))
         for task in stability_family_checks(family_config_from_values(values)):
             self.updater.add(task)
 
@@ -150,7 +160,7 @@ class _Stability:
 
 
 def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
-    """The output's writer, on ``temporary``; an OSError names ``out_path``."""
+    """Return the output's writer, on ``temporary``; an OSError names ``out_path``."""
     try:
         return BagWriter(temporary, compression=compression, file_name=out_path.name)
     except OSError as exc:
@@ -158,10 +168,12 @@ def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
 
 
 def _next_tick(due: int | None, t: int, period: int) -> int:
-    """When a periodic timer that fired at ``t`` is due next: a ``period`` after its previous
-    due time (after ``t`` the first time), skipping the periods the bag's time has jumped."""
+    """
+    When a periodic timer that fired at ``t`` is due next: a ``period`` after its previous
+    due time (after ``t`` the first time), skipping the periods the bag's time has jumped.
+    """
     if period <= 0:
-        raise ValueError(f"a timer period must be > 0 ns, got {period}")
+        raise ValueError(f'a timer period must be > 0 ns, got {period}')
     due = (t if due is None else due) + period
     while due <= t:
         due += period
@@ -170,13 +182,14 @@ def _next_tick(due: int | None, t: int, period: int) -> int:
 
 def partial_path(out_path: Path) -> Path:
     """Where a failed ``process`` keeps what it wrote before the error: ``out.partial.mcap``."""
-    return out_path.with_name(f"{out_path.stem}.partial{out_path.suffix}")
+    return out_path.with_name(f'{out_path.stem}.partial{out_path.suffix}')
 
 
 def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT_TOPIC,
-                params_file: str | Path | None = None, compression: str = "zstd"
+                params_file: str | Path | None = None, compression: str = 'zstd'
                 ) -> ProcessSummary:
-    """Process ``in_path`` (a file or a rosbag2 directory) into ``out_path``.
+    """
+    Process ``in_path`` (a file or a rosbag2 directory) into ``out_path``.
 
     The output is written to a temporary file next to ``out_path`` and renamed to it only on
     success, so a failed run never leaves a partial (or clobbers an earlier) ``out_path``.
@@ -186,13 +199,13 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     processing everything readable, with the summary in ``.summary``.
     """
     in_path, out_path = Path(in_path), Path(out_path)
-    temporary = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
+    temporary = out_path.with_name(f'.{out_path.name}.{os.getpid()}.tmp')
     try:
         summary = _process(in_path, out_path, temporary, topic, params_file, compression)
         os.replace(temporary, out_path)
         return summary
     except BagError as exc:
-        if getattr(exc, "partial", None) is not None:
+        if getattr(exc, 'partial', None) is not None:
             os.replace(temporary, exc.partial)
         raise
     finally:
@@ -209,15 +222,16 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
         stability = _Stability(stability_values)
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
-    pipeline = SerializedPipeline(gripper, mapping, solver_values["frame_id"])
-    status_name = f"{contract.SOLVER_NODE}: {SOLVER_STATUS_NAME}"
-    hardware_id = solver_values["hardware_id"]
-    status_period_ns = round(float(solver_values["status_period"]) * 1e9)
+    pipeline = SerializedPipeline(gripper, mapping, solver_values['frame_id'])
+    status_name = f'{contract.SOLVER_NODE}: {SOLVER_STATUS_NAME}'
+    hardware_id = solver_values['hardware_id']
+    status_period_ns = round(float(solver_values['status_period']) * 1e9)
     summary = ProcessSummary()
     checked: set[int] = set()
     next_heartbeat = next_diagnostics = next_markers = None
     drawn = None
-    output_topics = dict(OUTPUT_TOPICS, **({MARKER_TOPIC: msg_schemas.MARKER_ARRAY} if marker_period_ns else {}))
+    output_topics = dict(
+        OUTPUT_TOPICS, **({MARKER_TOPIC: msg_schemas.MARKER_ARRAY} if marker_period_ns else {}))
     last_status = None
     status_pending = False
     state = state_stamp = None
@@ -251,8 +265,8 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                 try:
                     msg = decode_joint_state(raw.data)
                 except cdr.CdrError as exc:
-                    raise BagError(f"{in_path}: message on {topic} at log time {t} ns: "
-                                   f"{exc}") from None
+                    raise BagError(f'{in_path}: message on {topic} at log time {t} ns: '
+                                   f'{exc}') from None
                 result = pipeline.handle(msg)
                 pose, disp, energy = result.outputs
                 if pose is not None:
@@ -277,7 +291,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                     stamp = cdr.Time(*divmod(state_stamp if state_stamp is not None else t,
                                              1_000_000_000))
                     write(contract.DIAGNOSTICS, encode_diagnostic_array(
-                        cdr.DiagnosticArray(cdr.Header(stamp, ""), statuses)), t)
+                        cdr.DiagnosticArray(cdr.Header(stamp, ''), statuses)), t)
                     next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
                 if marker_period_ns and (next_markers is None or t >= next_markers):
                     if state is not drawn:
@@ -303,10 +317,10 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
         error.summary, error.partial = summary, partial
         raise error
     if summary.input_messages == 0:
-        topics = sorted({f"{c.topic} ({c.type_name})" for c in reader.channels.values()})
-        raise BagError(f"{in_path}: no messages on {topic}; the bag has "
+        topics = sorted({f'{c.topic} ({c.type_name})' for c in reader.channels.values()})
+        raise BagError(f'{in_path}: no messages on {topic}; the bag has '
                        f"{', '.join(topics) or 'no topics'}")
     if summary.solved == 0:
-        raise BagError(f"{in_path}: no finger joints: no message on {topic} names both "
-                       f"{mapping.right_joint!r} and {mapping.left_joint!r} with finite positions")
+        raise BagError(f'{in_path}: no finger joints: no message on {topic} names both '
+                       f'{mapping.right_joint!r} and {mapping.left_joint!r} with finite positions')
     return summary

@@ -1,3 +1,5 @@
+// Copyright 2026 softfinger_ros developers
+// SPDX-License-Identifier: Apache-2.0
 // Reads an MCAP bag the way Foxglove does: @mcap/core's stream reader (zstd/lz4 chunks, CRCs
 // checked), @foxglove/rosmsg's ROS 2 parser of each channel's embedded ros2msg schema, and
 // @foxglove/rosmsg2-serialization's CDR MessageReader. Prints one JSON object: per topic the

@@ -1,4 +1,7 @@
-"""A fingertip contact as the stability indices see it (Watanabe, Fig. 1; SI units, 3-D).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A fingertip contact as the stability indices see it (Watanabe, Fig. 1; SI units, 3-D).
 
 Planar grasps are embedded in 3-D with z out of the plane, so every index is computed with the
 same formulas as the paper's three-finger example.
@@ -14,13 +17,14 @@ def _unit(vector) -> np.ndarray:
     v = np.asarray(vector, dtype=float).reshape(3)
     norm = float(np.linalg.norm(v))
     if not np.isfinite(norm) or norm == 0.0:
-        raise ValueError(f"expected a non-zero finite 3-vector, got {vector!r}")
+        raise ValueError(f'expected a non-zero finite 3-vector, got {vector!r}')
     return v / norm
 
 
 @dataclass(frozen=True, eq=False)
 class SoftContact:
-    """One hemispherical fingertip touching a flat face of a rigid object.
+    """
+    One hemispherical fingertip touching a flat face of a rigid object.
 
     ``position`` p_ci [m]: centre of the contact patch; ``normal`` n_i: unit normal pointing into
     the object; ``tangent`` t_1i: a unit vector in the face (t_2i = n_i x t_1i completes the frame);
@@ -42,14 +46,14 @@ class SoftContact:
         n = _unit(self.normal)
         t = np.asarray(self.tangent, dtype=float).reshape(3)
         t = _unit(t - (t @ n) * n)
-        object.__setattr__(self, "normal", n)
-        object.__setattr__(self, "tangent", t)
-        object.__setattr__(self, "position", np.asarray(self.position, dtype=float).reshape(3))
+        object.__setattr__(self, 'normal', n)
+        object.__setattr__(self, 'tangent', t)
+        object.__setattr__(self, 'position', np.asarray(self.position, dtype=float).reshape(3))
         if not (self.radius > 0 and 0 <= self.deformation <= self.radius):
-            raise ValueError(f"need radius > 0 and 0 <= deformation <= radius, got "
-                             f"{self.radius!r}, {self.deformation!r}")
+            raise ValueError(f'need radius > 0 and 0 <= deformation <= radius, got '
+                             f'{self.radius!r}, {self.deformation!r}')
         if not (self.normal_force >= 0 and self.stiffness > 0 and self.exponent > 0):
-            raise ValueError("normal_force must be >= 0, stiffness and exponent > 0")
+            raise ValueError('normal_force must be >= 0, stiffness and exponent > 0')
 
     @property
     def binormal(self) -> np.ndarray:
@@ -61,8 +65,10 @@ class SoftContact:
         """p_i = p_ci - (r_i - Δr_i) n_i (eq. 2) [m]."""
         return self.position - (self.radius - self.deformation) * self.normal
 
-    def rotated(self, rotation: np.ndarray, translation=(0.0, 0.0, 0.0)) -> "SoftContact":
-        """The same contact seen after the rigid motion x -> R x + p (for invariance checks)."""
+    def rotated(self, rotation: np.ndarray, translation=(0.0, 0.0, 0.0)) -> 'SoftContact':
+        """
+        Return the same contact seen after the rigid motion x -> R x + p (for invariance checks).
+        """
         R = np.asarray(rotation, dtype=float)
         return SoftContact(R @ self.position + np.asarray(translation, float), R @ self.normal,
                            R @ self.tangent, self.radius, self.deformation, self.normal_force,

@@ -1,4 +1,7 @@
-"""Planar stiffness of a block held between two fingers (Cutkosky & Wright 1986, Secs. 4-5).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Planar stiffness of a block held between two fingers (Cutkosky & Wright 1986, Secs. 4-5).
 
 The paper's appendix tables are missing from the text, so the stiffness is derived here from the
 potential energy. A block of length ``w`` between its two contacted faces is squeezed by two
@@ -29,47 +32,53 @@ stiff k_n, k_s is the pointed finger; with k_theta -> inf it is a flat finger gl
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
+
 
 OBJECT_DOFS = 3
 
 
 @dataclass(frozen=True)
 class FingerStiffness:
-    """K_q = diag(k_a [N/m], k_b [N/m], k_alpha [N m/rad]) of one finger; inf = that axis is rigid."""
+    """
+    K_q = diag(k_a [N/m], k_b [N/m], k_alpha [N m/rad]) of one finger; inf = that axis is rigid.
+    """
 
     k_a: float
     k_b: float
     k_alpha: float
 
     def __post_init__(self) -> None:
-        for name in ("k_a", "k_b", "k_alpha"):
+        for name in ('k_a', 'k_b', 'k_alpha'):
             value = getattr(self, name)
             if not (value >= 0.0):
-                raise ValueError(f"{name} must be >= 0 (inf allowed), got {value!r}")
+                raise ValueError(f'{name} must be >= 0 (inf allowed), got {value!r}')
 
 
 @dataclass(frozen=True)
 class PadStiffness:
-    """A soft contact's own in-plane stiffness: ``normal``, ``shear`` [N/m], ``bending`` [N m/rad]."""
+    """
+    A soft contact's own in-plane stiffness: ``normal``, ``shear`` [N/m], ``bending`` [N m/rad].
+    """
 
     normal: float
     shear: float
     bending: float
 
     def __post_init__(self) -> None:
-        for name in ("normal", "shear", "bending"):
+        for name in ('normal', 'shear', 'bending'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+                raise ValueError(f'{name} must be finite and >= 0, got {value!r}')
 
 
 @dataclass(frozen=True)
 class GraspStiffness:
-    """K (3 x 3) in (x [m], y [m], gamma [rad]): N/m, N and N m/rad; ``stable`` iff the Hessian is PD.
+    """
+    K (3 x 3) in (x [m], y [m], gamma [rad]): N/m, N and N m/rad; ``stable`` iff the Hessian is PD.
 
     ``eigenvalues`` are K's (mixed units; only their signs are a verdict); ``hessian`` is the full
     Hessian including the fingers' free coordinates, whose smallest eigenvalue decides stability.
@@ -105,8 +114,10 @@ def _hessian(springs, geometric, size) -> np.ndarray:
 
 
 def reduce_hessian(model: str, hessian: np.ndarray, fixed: set[int]) -> GraspStiffness:
-    """K: the Schur complement of ``hessian`` onto its first three (object) coordinates, the
-    ``fixed`` ones removed first; ``stable`` iff the remaining Hessian is positive definite."""
+    """
+    K: the Schur complement of ``hessian`` onto its first three (object) coordinates, the
+    ``fixed`` ones removed first; ``stable`` iff the remaining Hessian is positive definite.
+    """
     keep = [i for i in range(hessian.shape[0]) if i not in fixed]
     hessian = hessian[np.ix_(keep, keep)]
     matrix = hessian[:OBJECT_DOFS, :OBJECT_DOFS].copy()
@@ -124,24 +135,26 @@ def reduce_hessian(model: str, hessian: np.ndarray, fixed: set[int]) -> GraspSti
 
 def _finite(name: str, value: float) -> float:
     if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite for this contact model, got {value!r}")
+        raise ValueError(f'{name} must be finite for this contact model, got {value!r}')
     return value
 
 
 def _check(grasp_force: float, block_length: float) -> None:
     if not (math.isfinite(grasp_force) and grasp_force >= 0.0):
-        raise ValueError(f"grasp_force must be finite and >= 0, got {grasp_force!r}")
+        raise ValueError(f'grasp_force must be finite and >= 0, got {grasp_force!r}')
     if not (math.isfinite(block_length) and block_length > 0.0):
-        raise ValueError(f"block_length must be finite and > 0, got {block_length!r}")
+        raise ValueError(f'block_length must be finite and > 0, got {block_length!r}')
 
 
 def _hard_tip_stiffness(model: str, finger: FingerStiffness, grasp_force: float,
                         block_length: float, lever: float, geometric: dict) -> GraspStiffness:
-    """Pointed and curved tips in (x, y, gamma, alpha_l, alpha_r): springs k_a x (twice),
+    """
+    Pointed and curved tips in (x, y, gamma, alpha_l, alpha_r): springs k_a x (twice),
     k_b (y -+ w gamma / 2 -+ lever alpha), k_alpha alpha, plus the model's ``geometric`` terms;
-    an infinite k_alpha holds alpha fixed."""
+    an infinite k_alpha holds alpha fixed.
+    """
     _check(grasp_force, block_length)
-    k_a, k_b = _finite("k_a", finger.k_a), _finite("k_b", finger.k_b)
+    k_a, k_b = _finite('k_a', finger.k_a), _finite('k_b', finger.k_b)
     w, l = block_length, lever
     springs = [(k_a, [1, 0, 0, 0, 0]), (k_a, [1, 0, 0, 0, 0]),
                (k_b, [0, 1, -w / 2, -l, 0]), (k_b, [0, 1, w / 2, 0, l])]
@@ -155,7 +168,7 @@ def pointed_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_l
                             lever: float) -> GraspStiffness:
     """Pointed fingertips (Sec. 5.1); ``lever`` [m] from the finger's rotation axis to its tip."""
     w, f, l = block_length, grasp_force, lever
-    return _hard_tip_stiffness("pointed", finger, f, w, l,
+    return _hard_tip_stiffness('pointed', finger, f, w, l,
                                {(2, 2): -f * w, (3, 3): -f * l, (4, 4): -f * l})
 
 
@@ -163,14 +176,15 @@ def curved_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_le
                            tip_radius: float) -> GraspStiffness:
     """Hard curved tips of radius r_f rolling on the faces (Sec. 5.2); axis at the arc's centre."""
     w, f, r = block_length, grasp_force, tip_radius
-    return _hard_tip_stiffness("curved", finger, f, w, r,
+    return _hard_tip_stiffness('curved', finger, f, w, r,
                                {(2, 2): -f * (w - 2 * r), (2, 3): -f * r, (2, 4): -f * r})
 
 
 def soft_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
                          pads: PadStiffness | tuple[PadStiffness, PadStiffness],
                          levers: float | tuple[float, float]) -> GraspStiffness:
-    """Soft fingertips (Sec. 5.3): a pad per finger (left, right), each ``lever`` [m] ahead of its axis.
+    """
+    Soft fingertips (Sec. 5.3): a pad per finger (left, right), each ``lever`` [m] ahead of its axis.
 
     Rigid finger axes (inf in ``finger``) are held fixed; the pads must be finite.
     """
@@ -190,7 +204,7 @@ def soft_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_leng
         else:
             fixed.update(dofs)
     geometric = {(2, 2): -f * w, (5, 5): -f * l_l, (8, 8): -f * l_r}
-    return reduce_hessian("soft", _hessian(springs, geometric, 9), fixed)
+    return reduce_hessian('soft', _hessian(springs, geometric, 9), fixed)
 
 
 def soft_pad_stiffness(compressive: float, bending_fraction: float) -> PadStiffness:

@@ -1,4 +1,7 @@
-"""Every stability index for the live two-finger grasp (the solver's GraspState), one entry point.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Every stability index for the live two-finger grasp (the solver's GraspState), one entry point.
 
 Contacts come from the quasi-static state (docs/model.md, "Frames and signs"; embedded in 3-D with z out of the
 plane): the left contact is A = O_l + (a - d_l) n with normal n = (cos th_obj, sin th_obj, 0) into
@@ -25,33 +28,37 @@ long it took, so a node can rate-limit the expensive one, the generable wrench I
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import enum
 import math
 import time
-from dataclasses import dataclass, field
 from typing import Iterable
 
 import numpy as np
 from scipy.spatial import QhullError
-
 from softfinger_ros.core.fingertip import require_positive
 from softfinger_ros.core.gripper import GraspState, TwoFingerGripper
 from softfinger_ros.core.stability.contact import SoftContact
 from softfinger_ros.core.stability.contact_stiffness import FingerStiffness
-from softfinger_ros.core.stability.grasp_stiffness import CUTKOSKY_PAD_SHEAR_RATIO, LiveGraspStiffness, live_grasp_stiffness
-from softfinger_ros.core.stability.manipulability import fingertip_weight, manipulability_index, object_weight
-from softfinger_ros.core.stability.soft_pad import circular_roll_moment_limit, torsion_full_slip_torque
-from softfinger_ros.core.stability.wrench_space import (FrictionModel, WrenchIndex, contact_wrench_basis,
-                           object_wrench_vertices, polyhedron_seed, wrench_index)
+from softfinger_ros.core.stability.grasp_stiffness import (CUTKOSKY_PAD_SHEAR_RATIO,
+                                                           live_grasp_stiffness,
+                                                           LiveGraspStiffness)
+from softfinger_ros.core.stability.manipulability import (fingertip_weight, manipulability_index,
+                                                          object_weight)
+from softfinger_ros.core.stability.soft_pad import (circular_roll_moment_limit,
+                                                    torsion_full_slip_torque)
+from softfinger_ros.core.stability.wrench_space import (contact_wrench_basis, FrictionModel,
+                                                        object_wrench_vertices, polyhedron_seed,
+                                                        wrench_index, WrenchIndex)
 
 
 class Family(enum.Enum):
     """The index families, one DiagnosticStatus each in the node."""
 
-    STIFFNESS = "contact stiffness"
-    SLIP_ROLL = "slip/roll"
-    MANIPULABILITY = "manipulability"
-    WRENCH = "generable wrench"
+    STIFFNESS = 'contact stiffness'
+    SLIP_ROLL = 'slip/roll'
+    MANIPULABILITY = 'manipulability'
+    WRENCH = 'generable wrench'
 
 
 ALL_FAMILIES = frozenset(Family)
@@ -60,7 +67,8 @@ CHEAP_FAMILIES = frozenset({Family.STIFFNESS, Family.SLIP_ROLL, Family.MANIPULAB
 
 @dataclass(frozen=True)
 class StabilityParams:
-    """Parameters of the stability evaluation, SI units (defaults in brackets).
+    """
+    Parameters of the stability evaluation, SI units (defaults in brackets).
 
     object_mass [0.05 kg] and gravity [(0, 0, -9.81) m/s^2 in gripper_base, i.e. the fingers'
     plane horizontal]: the weight the contacts must hold. external_wrench [zeros]: an extra wrench
@@ -99,25 +107,25 @@ class StabilityParams:
     def __post_init__(self) -> None:
         if not (self.object_mass >= 0 and self.tau_slip > 0 and self.roughness_shear_product > 0
                 and self.torsion_shape_constant > 0):
-            raise ValueError("object_mass must be >= 0; tau_slip, roughness_shear_product and "
-                             "torsion_shape_constant > 0")
+            raise ValueError('object_mass must be >= 0; tau_slip, roughness_shear_product and '
+                             'torsion_shape_constant > 0')
         if len(self.gravity) != 3 or len(self.external_wrench) != 6:
-            raise ValueError("gravity is a 3-vector and external_wrench a 6-vector")
+            raise ValueError('gravity is a 3-vector and external_wrench a 6-vector')
         if self.tangential_segments < 3 or self.moment_segments < 2:
-            raise ValueError("need tangential_segments >= 3 and moment_segments >= 2")
+            raise ValueError('need tangential_segments >= 3 and moment_segments >= 2')
         if not all(math.isfinite(v) for v in (self.object_mass, self.tau_slip,
                                               self.roughness_shear_product,
                                               self.torsion_shape_constant, *self.gravity,
                                               *self.external_wrench)):
-            raise ValueError("object_mass, tau_slip, roughness_shear_product, "
-                             "torsion_shape_constant, gravity and external_wrench must be finite")
+            raise ValueError('object_mass, tau_slip, roughness_shear_product, '
+                             'torsion_shape_constant, gravity and external_wrench must be finite')
         if not (math.isfinite(self.tangential_stiffness_ratio)
                 and self.tangential_stiffness_ratio >= 0.0):
-            raise ValueError(f"tangential_stiffness_ratio must be finite and >= 0, got "
-                             f"{self.tangential_stiffness_ratio!r}")
-        optional = {"max_normal_force": self.max_normal_force,
-                    "fingertip_weight_length": self.fingertip_weight_length,
-                    "object_length": self.object_length}
+            raise ValueError(f'tangential_stiffness_ratio must be finite and >= 0, got '
+                             f'{self.tangential_stiffness_ratio!r}')
+        optional = {'max_normal_force': self.max_normal_force,
+                    'fingertip_weight_length': self.fingertip_weight_length,
+                    'object_length': self.object_length}
         require_positive(**{name: v for name, v in optional.items() if v is not None})
 
     @property
@@ -128,7 +136,9 @@ class StabilityParams:
 
 @dataclass(frozen=True)
 class GraspContacts:
-    """The two contacts of a grasp (right, left) and the object's centre p_o [m] in gripper_base."""
+    """
+    The two contacts of a grasp (right, left) and the object's centre p_o [m] in gripper_base.
+    """
 
     right: SoftContact
     left: SoftContact
@@ -143,7 +153,7 @@ class GraspContacts:
 def grasp_contacts(gripper: TwoFingerGripper, state: GraspState) -> GraspContacts:
     """Contacts of a converged state (positions, normals, normal forces, Δr = d, r = a)."""
     if not state.converged:
-        raise ValueError(f"no grasp to evaluate: the state is {state.status.value}")
+        raise ValueError(f'no grasp to evaluate: the state is {state.status.value}')
     tip = gripper.fingertip
     a = tip.radius
     o_r, o_l = gripper.fingertip_centres(state.theta_r, state.theta_l)
@@ -166,7 +176,8 @@ def grasp_contacts(gripper: TwoFingerGripper, state: GraspState) -> GraspContact
 
 @dataclass(frozen=True)
 class StiffnessReport:
-    """Stiffness of the live grasp (:mod:`.grasp_stiffness`); ``elapsed`` [s] of the evaluation.
+    """
+    Stiffness of the live grasp (:mod:`.grasp_stiffness`); ``elapsed`` [s] of the evaluation.
 
     ``stiffness.stiffness.matrix`` is K in the object's frame: x along n (the grasp force), y along
     the faces, gamma about z through the object's centre. ``energy_rotational_stiffness`` is the
@@ -176,12 +187,13 @@ class StiffnessReport:
     stiffness: LiveGraspStiffness | None
     energy_rotational_stiffness: float
     elapsed: float
-    reason: str = ""
+    reason: str = ''
 
 
 @dataclass(frozen=True)
 class SlipRollReport:
-    """Slip and roll margins (>= 1: holds; < 1: slips / rolls) and the per-contact (right, left) terms.
+    """
+    Slip and roll margins (>= 1: holds; < 1: slips / rolls) and the per-contact (right, left) terms.
 
     shear_capacity, tangential_load [N]; torsion_capacity, torsion_load, roll_limit,
     bending_moment [N m]; normal_force_change [N] of the load distribution.
@@ -197,7 +209,7 @@ class SlipRollReport:
     roll_limit: tuple[float, float]
     bending_moment: tuple[float, float]
     elapsed: float
-    reason: str = ""
+    reason: str = ''
 
 
 @dataclass(frozen=True)
@@ -206,13 +218,15 @@ class ManipulabilityReport:
 
     index: float
     elapsed: float
-    reason: str = ""
+    reason: str = ''
 
 
 @dataclass(frozen=True)
 class WrenchReport:
-    """I_f (eq. 35) [N, torques weighted by 1/rho], force closure, weakest direction (unit 6-vector);
-    ``exact``: the nearest facet was verified against every vertex (``WrenchIndex.exact``)."""
+    """
+    I_f (eq. 35) [N, torques weighted by 1/rho], force closure, weakest direction (unit 6-vector);
+    ``exact``: the nearest facet was verified against every vertex (``WrenchIndex.exact``).
+    """
 
     index: float
     force_closure: bool
@@ -220,7 +234,7 @@ class WrenchReport:
     weakest_direction: np.ndarray | None
     hull_points: int
     elapsed: float
-    reason: str = ""
+    reason: str = ''
     exact: bool = False
 
 
@@ -233,24 +247,26 @@ class GraspStability:
     manipulability: ManipulabilityReport | None = None
     wrench: WrenchReport | None = None
     valid: bool = False
-    reason: str = ""
+    reason: str = ''
 
 
 def _no_grasp_reason(state: GraspState, gripper: TwoFingerGripper) -> str:
     """Why the indices cannot be evaluated ("" when they can)."""
     if not state.converged:
-        return f"no grasp: {state.status.value}"
+        return f'no grasp: {state.status.value}'
     if not all(math.isfinite(v) for v in (state.theta_obj, state.d_r, state.d_l, state.force_r,
                                           state.force_l)):
-        return f"no grasp: the {state.status.value} state has no pose"
+        return f'no grasp: the {state.status.value} state has no pose'
     if max(state.d_r, state.d_l) >= gripper.fingertip.radius:
-        return "no grasp: a fingertip is compressed beyond its radius"
-    return ""
+        return 'no grasp: a fingertip is compressed beyond its radius'
+    return ''
 
 
 def evaluate_stiffness(gripper: TwoFingerGripper, state: GraspState,
                        params: StabilityParams = StabilityParams()) -> StiffnessReport:
-    """The Hessian of the grasp's total potential (eq. 27, fingers in series, tangential model)."""
+    """
+    Return the Hessian of the grasp's total potential (eq. 27, fingers in series, tangential model).
+    """
     start = time.perf_counter()
     reason = _no_grasp_reason(state, gripper)
     if reason:
@@ -305,7 +321,7 @@ def evaluate_slip_roll(gripper: TwoFingerGripper, state: GraspState,
                           tuple(tangential), tuple(torsion), tuple(torsion_load),
                           tuple(normal_change), tuple(roll_limit), tuple(bending),
                           time.perf_counter() - start,
-                          "the load would lift a fingertip off" if unloaded else "")
+                          'the load would lift a fingertip off' if unloaded else '')
 
 
 def _weights(gripper: TwoFingerGripper, params: StabilityParams) -> tuple[float, float]:
@@ -330,7 +346,9 @@ def evaluate_manipulability(gripper: TwoFingerGripper, state: GraspState,
 
 def wrench_vertices(gripper: TwoFingerGripper, state: GraspState,
                     params: StabilityParams = StabilityParams()) -> np.ndarray:
-    """The 2 (L (K - 1) + 3) object-wrench vertices of eq. 32 for the live grasp (N, M_fo-weighted)."""
+    """
+    Return the 2 (L (K - 1) + 3) object-wrench vertices of eq. 32 for the live grasp (N, M_fo-weighted).
+    """
     contacts = grasp_contacts(gripper, state)
     _, rho = _weights(gripper, params)
     forces = [params.max_normal_force or c.normal_force for c in contacts.contacts]
@@ -351,24 +369,26 @@ def evaluate_wrench(gripper: TwoFingerGripper, state: GraspState,
         result = wrench_index(wrench_vertices(gripper, state, params), seed)
     except QhullError as error:      # not seen on the swing; never let it reach a node
         return WrenchReport(math.nan, False, False, None, 0, time.perf_counter() - start,
-                            f"qhull failed: {str(error).splitlines()[0]}")
+                            f'qhull failed: {str(error).splitlines()[0]}')
     return WrenchReport(result.index, result.force_closure, result.degenerate,
                         result.facet_normal, result.hull_points, time.perf_counter() - start,
-                        "" if result.force_closure else "no force closure", result.exact)
+                        '' if result.force_closure else 'no force closure', result.exact)
 
 
 _EVALUATORS = {
-    Family.STIFFNESS: ("stiffness", evaluate_stiffness),
-    Family.SLIP_ROLL: ("slip_roll", evaluate_slip_roll),
-    Family.MANIPULABILITY: ("manipulability", evaluate_manipulability),
-    Family.WRENCH: ("wrench", evaluate_wrench),
+    Family.STIFFNESS: ('stiffness', evaluate_stiffness),
+    Family.SLIP_ROLL: ('slip_roll', evaluate_slip_roll),
+    Family.MANIPULABILITY: ('manipulability', evaluate_manipulability),
+    Family.WRENCH: ('wrench', evaluate_wrench),
 }
 
 
 def evaluate_grasp(gripper: TwoFingerGripper, state: GraspState,
                    params: StabilityParams = StabilityParams(),
                    families: Iterable[Family] = ALL_FAMILIES) -> GraspStability:
-    """All requested index families for one solver state (each report carries its own ``elapsed``)."""
+    """
+    All requested index families for one solver state (each report carries its own ``elapsed``).
+    """
     reports = {}
     for family in families:
         name, evaluator = _EVALUATORS[family]

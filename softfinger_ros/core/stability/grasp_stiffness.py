@@ -1,4 +1,7 @@
-"""Stiffness of the live grasp: the Hessian of the grasp's total potential (Inoue & Hirai eq. 27).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Stiffness of the live grasp: the Hessian of the grasp's total potential (Inoue & Hirai eq. 27).
 
 The object is displaced from the solver's minimum by ``x`` along n (the left face's inward
 normal), ``y`` along the faces and ``gamma`` about its centre P; each fingertip centre O_i by
@@ -41,23 +44,25 @@ complement ``GraspState.rotational_stiffness``.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
-
 from softfinger_ros.core.gripper import GraspState, TwoFingerGripper
-from softfinger_ros.core.stability.contact_stiffness import FingerStiffness, GraspStiffness, reduce_hessian
+from softfinger_ros.core.stability.contact_stiffness import (FingerStiffness, GraspStiffness,
+                                                             reduce_hessian)
+
 
 CUTKOSKY_PAD_SHEAR_RATIO = 1.0 / 3.0   # k_s = k_p / 3 (Cutkosky & Wright Sec. 5.3, G = E / 3)
-TANGENTIAL_MODEL = "Cutkosky & Wright Sec. 5.3 pad shear: k_t = ratio * d^2U/dd^2"
+TANGENTIAL_MODEL = 'Cutkosky & Wright Sec. 5.3 pad shear: k_t = ratio * d^2U/dd^2'
 OBJECT, LEFT, RIGHT = (0, 1, 2), (3, 4, 5), (6, 7, 8)
 SIZE = 9
 
 
 @dataclass(frozen=True)
 class LiveGraspStiffness:
-    """The stiffness of the live grasp (see the module doc); SI units, object frame (n, faces, z).
+    """
+    The stiffness of the live grasp (see the module doc); SI units, object frame (n, faces, z).
 
     ``stiffness``: K (3 x 3) in (x, y, gamma) and the full Hessian; ``energy_block``: the (x, gamma)
     Hessian of eq. 27 alone with the fingers held rigid [[N/m, N], [N, N m/rad]];
@@ -144,14 +149,14 @@ def live_grasp_stiffness(gripper: TwoFingerGripper, state: GraspState,
                          ) -> LiveGraspStiffness:
     """K of a converged state (module doc); an infinite finger stiffness holds that coordinate."""
     if not state.converged:
-        raise ValueError(f"no grasp to evaluate: the state is {state.status.value}")
+        raise ValueError(f'no grasp to evaluate: the state is {state.status.value}')
     if not (math.isfinite(tangential_ratio) and tangential_ratio >= 0.0):
-        raise ValueError(f"tangential_ratio must be finite and >= 0, got {tangential_ratio!r}")
+        raise ValueError(f'tangential_ratio must be finite and >= 0, got {tangential_ratio!r}')
     hessian, (k_t_left, k_t_right) = _potential_hessian(gripper, state, tangential_ratio, finger)
     fixed = {dof for dofs in (LEFT, RIGHT)
              for dof, k in zip(dofs, (finger.k_a, finger.k_b, finger.k_alpha)) if math.isinf(k)}
     rigid, _ = _potential_hessian(gripper, state, 0.0, None)
     x, _, gamma = OBJECT
     energy_block = rigid[np.ix_((x, gamma), (x, gamma))]
-    return LiveGraspStiffness(reduce_hessian("energy", hessian, fixed), energy_block,
+    return LiveGraspStiffness(reduce_hessian('energy', hessian, fixed), energy_block,
                               (k_t_right, k_t_left), tangential_ratio)

@@ -1,4 +1,7 @@
-"""Manipulability index I_m with fingertip deformation (Watanabe, eqs. 8-21).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Manipulability index I_m with fingertip deformation (Watanabe, eqs. 8-21).
 
 Per contact (eq. 9): G_fi^T = [[I, -(r_i - Δr_i)[n_i x]], [0, n_i^T]] maps fingertip velocity
 (p_i', w_i) to contact velocity, G_oi^T = [[I, -[c_i x]], [0, n_i^T]] maps object velocity with
@@ -16,8 +19,7 @@ import math
 from typing import Sequence
 
 import numpy as np
-
-from softfinger_ros.core.stability.contact import SoftContact, skew
+from softfinger_ros.core.stability.contact import skew, SoftContact
 
 
 def fingertip_weight(radius: float) -> np.ndarray:
@@ -26,7 +28,9 @@ def fingertip_weight(radius: float) -> np.ndarray:
 
 
 def object_weight(length: float) -> np.ndarray:
-    """W_o = diag(1, 1, 1, rho, rho, rho) (Table I, rho = 0.025 m): object rotation as speed at rho."""
+    """
+    W_o = diag(1, 1, 1, rho, rho, rho) (Table I, rho = 0.025 m): object rotation as speed at rho.
+    """
     return np.diag([1.0, 1.0, 1.0, length, length, length])
 
 
@@ -48,7 +52,9 @@ def contact_velocity_maps(contact: SoftContact, object_position) -> tuple[np.nda
 def manipulability_matrix(contacts: Sequence[SoftContact], object_position,
                           fingertip_weights: Sequence[np.ndarray], object_weights: np.ndarray
                           ) -> np.ndarray:
-    """M of eq. 20 (6 x 6) for block-diagonal W_f = diag(W_fi) (assumed by the paper after eq. 13)."""
+    """
+    M of eq. 20 (6 x 6) for block-diagonal W_f = diag(W_fi) (assumed by the paper after eq. 13).
+    """
     a3 = np.zeros((6, 6))
     for contact, w_fi in zip(contacts, fingertip_weights, strict=True):
         g_f, g_o = contact_velocity_maps(contact, object_position)
@@ -63,7 +69,9 @@ def manipulability_matrix(contacts: Sequence[SoftContact], object_position,
 def manipulability_index(contacts: Sequence[SoftContact], object_position,
                          fingertip_weights: Sequence[np.ndarray], object_weights: np.ndarray
                          ) -> float:
-    """I_m = 1 / sqrt(lambda_max(M)) (eq. 21) [m/s per unit weighted fingertip speed]; 0: no contact."""
+    """
+    I_m = 1 / sqrt(lambda_max(M)) (eq. 21) [m/s per unit weighted fingertip speed]; 0: no contact.
+    """
     if len(contacts) == 0:
         return 0.0
     m = manipulability_matrix(contacts, object_position, fingertip_weights, object_weights)

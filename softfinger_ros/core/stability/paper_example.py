@@ -1,4 +1,7 @@
-"""Watanabe's numerical example (Table I, Figs. 6-8): a hexagonal prism held by three fingertips.
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Watanabe's numerical example (Table I, Figs. 6-8): a hexagonal prism held by three fingertips.
 
 Trap (b) (docs/stability.md, "Watanabe's Table I example and the two traps"): Table I puts p_c2 at 120 deg,
 but the grasping force it gives for I_m, [-0.433 -0.75 0 | 0.866 0 0 | -0.433 0.75 0] N,
@@ -14,11 +17,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from softfinger_ros.core.stability.contact import deformation_from_force, SoftContact
+from softfinger_ros.core.stability.manipulability import (fingertip_weight, manipulability_index,
+                                                          object_weight)
+from softfinger_ros.core.stability.wrench_space import (FrictionModel, object_wrench_vertices,
+                                                        polyhedron_seed, wrench_index, WrenchIndex)
 
-from softfinger_ros.core.stability.contact import SoftContact, deformation_from_force
-from softfinger_ros.core.stability.manipulability import fingertip_weight, manipulability_index, object_weight
-from softfinger_ros.core.stability.wrench_space import (FrictionModel, WrenchIndex, object_wrench_vertices, polyhedron_seed,
-                           wrench_index)
 
 INRADIUS = 0.025                 # [m] hexagon's inscribed-circle radius
 FINGERTIP_RADIUS = 0.01          # [m] r_i
@@ -40,7 +44,8 @@ def contact_angles(second_contact_deg: float = SECOND_CONTACT_BALANCED) -> tuple
 def table_one_contacts(stiffness: float, exponent: float,
                        second_contact_deg: float = SECOND_CONTACT_BALANCED,
                        forces: np.ndarray = GRASP_FORCE) -> list[SoftContact]:
-    """The three contacts with Δr_i from the normal component of the given grasping force (eq. 1).
+    """
+    Return the three contacts with Δr_i from the normal component of the given grasping force (eq. 1).
 
     k_i = pi E (Sec. III) enters both eq. 1 and eq. 24 (E = k_i / pi).
     """
@@ -66,7 +71,9 @@ def table_one_manipulability(stiffness: float, exponent: float,
 
 def table_one_wrench_vertices(stiffness: float, exponent: float,
                               second_contact_deg: float = SECOND_CONTACT_BALANCED) -> np.ndarray:
-    """The 3 x 67 object-wrench vertices of eq. 32 with W_fo = diag(1,1,1,40,40,40) and xi_i = 1 N."""
+    """
+    Return the 3 x 67 object-wrench vertices of eq. 32 with W_fo = diag(1,1,1,40,40,40) and xi_i = 1 N.
+    """
     contacts = table_one_contacts(stiffness, exponent, second_contact_deg)
     return object_wrench_vertices(contacts, np.zeros(3), FRICTION, stiffness / math.pi,
                                   [MAX_FORCE] * 3, INRADIUS)

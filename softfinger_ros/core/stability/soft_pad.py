@@ -1,4 +1,7 @@
-"""Soft pad stiffness and its slip and roll limits (Cutkosky & Wright 1986, Secs. 3 and 4.3).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Soft pad stiffness and its slip and roll limits (Cutkosky & Wright 1986, Secs. 3 and 4.3).
 
 A rectangular elastomer pad of sides ``width`` x ``height`` (the contact area A = w h) and
 ``thickness`` t, modulus E and shear modulus G = E / (2 (1 + nu)), G = E / 3 for rubber (nu = 1/2).
@@ -10,8 +13,8 @@ stress reaches tau_slip, so the largest shear force is A tau_slip whatever the n
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 from softfinger_ros.core.fingertip import require_positive
 
@@ -30,12 +33,12 @@ class SoftPad:
         require_positive(width=self.width, height=self.height, thickness=self.thickness,
                          young_modulus=self.young_modulus)
         if not 0.0 <= self.poisson_ratio <= 0.5:
-            raise ValueError(f"poisson_ratio must lie in [0, 0.5], got {self.poisson_ratio!r}")
+            raise ValueError(f'poisson_ratio must lie in [0, 0.5], got {self.poisson_ratio!r}')
 
     @classmethod
     def square(cls, area: float, thickness: float, young_modulus: float,
-               poisson_ratio: float = 0.5) -> "SoftPad":
-        """A square pad of the given contact ``area`` [m^2]."""
+               poisson_ratio: float = 0.5) -> 'SoftPad':
+        """Return a square pad of the given contact ``area`` [m^2]."""
         side = math.sqrt(area)
         return cls(side, side, thickness, young_modulus, poisson_ratio)
 
@@ -80,11 +83,14 @@ class SoftPad:
         return self.area * tau_slip
 
     def friction_coefficient(self, tau_slip: float, normal_force: float) -> float:
-        """The Coulomb coefficient the shearing model amounts to at this load, A tau_slip / f_n."""
+        """
+        Return the Coulomb coefficient the shearing model amounts to at this load, A tau_slip / f_n.
+        """
         return self.shear_capacity(tau_slip) / normal_force
 
     def roll_moment_limit(self, normal_force: float, about_width_axis: bool = True) -> float:
-        """Bending moment f_n s / 6 [N m] at which one edge goes tensile and the pad rolls (eq. 8).
+        """
+        Bending moment f_n s / 6 [N m] at which one edge goes tensile and the pad rolls (eq. 8).
 
         ``s`` is the side perpendicular to the bending axis (h for the axis along w).
         """
@@ -96,11 +102,15 @@ class SoftPad:
         return torsion_slip_start_torque(self.equivalent_radius, tau_slip)
 
     def torsion_full_slip_torque(self, tau_slip: float) -> float:
-        """Torque [N m] for complete slip of the equal-area round pad, 4/3 of the start (eq. 15)."""
+        """
+        Torque [N m] for complete slip of the equal-area round pad, 4/3 of the start (eq. 15).
+        """
         return torsion_full_slip_torque(self.equivalent_radius, tau_slip)
 
     def torsion_torque(self, twist: float, tau_slip: float) -> float:
-        """Torque [N m] needed to twist the equal-area round pad by ``twist`` [rad] (eqs. 12-14)."""
+        """
+        Torque [N m] needed to twist the equal-area round pad by ``twist`` [rad] (eqs. 12-14).
+        """
         return round_pad_torsion_torque(twist, self.equivalent_radius, self.thickness,
                                         self.shear_modulus, tau_slip)
 
@@ -116,7 +126,7 @@ def circular_roll_moment_limit(normal_force: float, radius: float) -> float:
 
 
 def torsion_slip_start_torque(radius: float, tau_slip: float) -> float:
-    """pi r^3 tau_slip / 2 [N m]: the rim shear stress T r / J reaches tau_slip (eq. 13)."""
+    """Pi r^3 tau_slip / 2 [N m]: the rim shear stress T r / J reaches tau_slip (eq. 13)."""
     return 0.5 * math.pi * radius ** 3 * tau_slip
 
 
@@ -127,7 +137,8 @@ def torsion_full_slip_torque(radius: float, tau_slip: float) -> float:
 
 def round_pad_torsion_torque(twist: float, radius: float, thickness: float, shear_modulus: float,
                              tau_slip: float) -> float:
-    """Torque [N m] of a round pad twisted by ``twist`` [rad] with slip spreading from the rim (eq. 14).
+    """
+    Torque [N m] of a round pad twisted by ``twist`` [rad] with slip spreading from the rim (eq. 14).
 
     The stress G r twist / t is elastic inside r_slip = tau_slip t / (G twist) and equal to tau_slip
     outside it: T = (2 pi tau_slip r^3 / 3) (1 - (r_slip / r)^3 / 4) once r_slip < r.

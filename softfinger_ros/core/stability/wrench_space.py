@@ -1,4 +1,7 @@
-"""Generable object wrench and the index I_f (Watanabe, eqs. 22-35).
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Generable object wrench and the index I_f (Watanabe, eqs. 22-35).
 
 Soft-finger friction (eqs. 22-27): tangential force up to ``mu f_n`` with ``mu_soft = Q(1 - nu^2)
 tau_shearing / E`` (eq. 24) and a moment about the normal up to ``mu_m f_n^(1 + gamma)`` (eq. 27),
@@ -14,19 +17,20 @@ inside it) exactly when the grasp is force closure.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Sequence
 
 import numpy as np
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
-
 from softfinger_ros.core.stability.contact import SoftContact
 
 
 def soft_friction_coefficient(roughness_shear_product: float, young_modulus: float) -> float:
-    """mu_soft = Q (1 - nu^2) tau_shearing / E (eq. 24); ``roughness_shear_product`` [Pa], E [Pa]."""
+    """
+    mu_soft = Q (1 - nu^2) tau_shearing / E (eq. 24); ``roughness_shear_product`` [Pa], E [Pa].
+    """
     return roughness_shear_product / young_modulus
 
 
@@ -50,7 +54,8 @@ def moment_friction_coefficient(mu: float, shape_constant: float, fingertip_radi
 
 
 def linearised_moment_limit(mu_m: float, exponent: float, max_force: float) -> tuple[float, float]:
-    """(mu_mm, xi_0): mu_mm (f_n - xi_0) is the tangent of mu_m f_n^(1 + gamma) at xi / 2 (Fig. 3).
+    """
+    (mu_mm, xi_0): mu_mm (f_n - xi_0) is the tangent of mu_m f_n^(1 + gamma) at xi / 2 (Fig. 3).
 
     mu_mm = mu_m (1 + gamma) (xi / 2)^gamma and xi_0 = xi gamma / (2 (1 + gamma)).
     """
@@ -61,13 +66,14 @@ def linearised_moment_limit(mu_m: float, exponent: float, max_force: float) -> t
 
 def friction_polyhedron(mu: float, mu_mm: float, max_force: float, xi_0: float,
                         tangential_segments: int = 8, moment_segments: int = 9) -> np.ndarray:
-    """The ``L (K - 1) + 3`` vertices (eqs. 29-31) in contact coordinates (f_n, f_t1, f_t2, m).
+    """
+    Return the ``L (K - 1) + 3`` vertices (eqs. 29-31) in contact coordinates (f_n, f_t1, f_t2, m).
 
     Order: kappa = 0, then kappa = 1..K-1 with k = 1..L each, then kappa = K, then xi_0 n (eq. 31).
     """
     L, K = int(tangential_segments), int(moment_segments)
     if L < 3 or K < 2:
-        raise ValueError(f"need L >= 3 and K >= 2, got L={L}, K={K}")
+        raise ValueError(f'need L >= 3 and K >= 2, got L={L}, K={K}')
     kappa = np.concatenate(([0], np.repeat(np.arange(1, K), L), [K]))
     k = np.concatenate(([1], np.tile(np.arange(1, L + 1), K - 1), [1]))
     s, c = np.sin(math.pi * kappa / K), np.cos(math.pi * kappa / K)
@@ -89,7 +95,8 @@ def contact_wrench_basis(contact: SoftContact, object_position) -> np.ndarray:
 
 @dataclass(frozen=True)
 class FrictionModel:
-    """Parameters of the soft-finger friction set shared by the contacts (Table I for the paper).
+    """
+    Parameters of the soft-finger friction set shared by the contacts (Table I for the paper).
 
     ``roughness_shear_product`` Q (1 - nu^2) tau_shearing [Pa] (eq. 24); ``shape_constant`` alpha_i
     of eq. 25; ``tangential_segments`` L and ``moment_segments`` K of eq. 29.
@@ -104,14 +111,16 @@ class FrictionModel:
 def object_wrench_vertices(contacts: Sequence[SoftContact], object_position, friction: FrictionModel,
                            young_modulus: float | Sequence[float], max_forces: Sequence[float],
                            moment_length: float) -> np.ndarray:
-    """All contacts' vertices w_voik = M_fo G_oi w_vik in the object frame (eq. 32's point set).
+    """
+    All contacts' vertices w_voik = M_fo G_oi w_vik in the object frame (eq. 32's point set).
 
     ``young_modulus`` E [Pa] of each fingertip (eq. 24), ``max_forces`` xi_i [N] (eq. 29);
     M_fo = diag(1, 1, 1, 1/rho, 1/rho, 1/rho) with ``moment_length`` rho [m], so that every
     coordinate is in newtons. Rows are grouped by contact, ``L (K - 1) + 3`` each.
     """
     moduli = np.broadcast_to(np.asarray(young_modulus, dtype=float), (len(contacts),))
-    scale = np.array([1.0, 1.0, 1.0, 1.0 / moment_length, 1.0 / moment_length, 1.0 / moment_length])
+    scale = np.array([1.0, 1.0, 1.0, 1.0 / moment_length,
+                     1.0 / moment_length, 1.0 / moment_length])
     blocks = []
     for contact, modulus, xi in zip(contacts, moduli, max_forces, strict=True):
         mu = soft_friction_coefficient(friction.roughness_shear_product, modulus)
@@ -125,7 +134,8 @@ def object_wrench_vertices(contacts: Sequence[SoftContact], object_position, fri
 
 
 def polyhedron_seed(tangential_segments: int, moment_segments: int, contacts: int) -> np.ndarray:
-    """Rows of :func:`object_wrench_vertices` that outline each contact's polyhedron.
+    """
+    Rows of :func:`object_wrench_vertices` that outline each contact's polyhedron.
 
     Both moment poles, xi_0 n, every other vertex of the rings next to the poles (kappa = 1 and
     K - 1, staggered) and of the equator ring kappa = K // 2: a start for :func:`wrench_index`
@@ -145,7 +155,8 @@ def polyhedron_seed(tangential_segments: int, moment_segments: int, contacts: in
 
 @dataclass(frozen=True)
 class WrenchIndex:
-    """I_f (eq. 35) [N in the M_fo-weighted wrench space] and what it means.
+    """
+    I_f (eq. 35) [N in the M_fo-weighted wrench space] and what it means.
 
     ``force_closure`` is True when the origin is strictly inside the hull (I_f > 0). ``facet_normal``
     is the unit normal of the nearest facet (the weakest wrench direction), None if there is none.
@@ -165,16 +176,18 @@ class WrenchIndex:
     exact: bool = True
 
     @classmethod
-    def empty(cls) -> "WrenchIndex":
+    def empty(cls) -> 'WrenchIndex':
         """No contact: nothing can be balanced."""
         return cls(0.0, False, None, 0, True, 0)
 
 
 DEGENERACY_RELATIVE_WIDTH = 1e-13   # a direction thinner than this x the wrench scale is flat
 VERIFY_RELATIVE_TOLERANCE = 1e-12   # facet verification, relative to the wrench scale
-JOGGLE_MARGIN = 1e-6                # joggled facets this close (x scale) to the nearest are refined
+# joggled facets this close (x scale) to the nearest are refined
+JOGGLE_MARGIN = 1e-6
 NEAREST_FACETS_REFINED = 64         # facets of hull(S) checked against every point per rebuild
-SUPPORT_TIE = 1e-9                  # points this close (x scale) to a violated facet's support join S
+# points this close (x scale) to a violated facet's support join S
+SUPPORT_TIE = 1e-9
 UNMERGED_TOLERANCE = 1e-12          # a point this far beyond an unmerged facet (unit-scaled set)
 FULL_HULL_FRACTION = 0.85           # a subset past this fraction of the points: hull them all
 SHRINK = 5e-10                      # the largest inward shrink of a point of S (relative)
@@ -184,12 +197,13 @@ SHRUNK_VIOLATION = 1e-7             # a point this far (x scale) beyond a shrunk
 
 
 def wrench_scale(points: np.ndarray) -> float:
-    """max |coordinate| [N] of the point set: the scale every tolerance here is relative to."""
+    """Max |coordinate| [N] of the point set: the scale every tolerance here is relative to."""
     return float(np.abs(points).max()) if points.size else 0.0
 
 
 def _span_dimension(points: np.ndarray) -> int:
-    """Directions in which the set is wider than DEGENERACY_RELATIVE_WIDTH x its wrench scale.
+    """
+    Directions in which the set is wider than DEGENERACY_RELATIVE_WIDTH x its wrench scale.
 
     The widths are the extents along the principal axes, so a genuinely force-closed state whose
     hull is thin (I_f ~ 1e-9 N on a 64 N scale) keeps its dimension; only a flatness at the level
@@ -213,7 +227,8 @@ def _degenerate_or_none(points: np.ndarray) -> WrenchIndex | None:
 
 
 def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-    """(unit normals, offsets, joggled) of the hull of ``points`` in their own coordinates.
+    """
+    (unit normals, offsets, joggled) of the hull of ``points`` in their own coordinates.
 
     Qhull runs on an affine image of the points (an affine map keeps the facets), whose facets are
     mapped back. Unmerged ('Q0', :func:`_unmerged_hull`, several times faster) first, in three
@@ -230,12 +245,12 @@ def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     axes = np.linalg.svd(points - centre, full_matrices=False)[2]
     extent = np.ptp((points - centre) @ axes.T, axis=0)
     if not extent.min() > DEGENERACY_RELATIVE_WIDTH * scale:
-        raise QhullError("the points are flat: no hull with an interior")
+        raise QhullError('the points are flat: no hull with an interior')
     given, identity, uniform = np.zeros(dimension), np.eye(dimension), np.full(dimension, scale)
     sorted_order = np.lexsort(points.T)
-    attempts = ((given, identity, uniform, "Q0", None), (centre, identity, uniform, "Q0", None),
-                (centre, axes, extent, "Q0", None), (given, identity, uniform, "Q0 Qs", None),
-                (given, identity, uniform, "Q0", sorted_order))
+    attempts = ((given, identity, uniform, 'Q0', None), (centre, identity, uniform, 'Q0', None),
+                (centre, axes, extent, 'Q0', None), (given, identity, uniform, 'Q0 Qs', None),
+                (given, identity, uniform, 'Q0', sorted_order))
     hull, joggled = None, False
     for origin, basis, size, options, order in attempts:
         coordinates = (points - origin) @ basis.T / size
@@ -246,15 +261,16 @@ def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
         try:
             hull = ConvexHull(coordinates)
         except QhullError:
-            hull, joggled = ConvexHull(coordinates, qhull_options="QJ"), True
+            hull, joggled = ConvexHull(coordinates, qhull_options='QJ'), True
     normals = (hull.equations[:, :-1] / size) @ basis          # a_z . z + c = 0 in p
     offsets = normals @ origin - hull.equations[:, -1]
     norms = np.linalg.norm(normals, axis=1)
     return normals / norms[:, None], offsets / norms, joggled
 
 
-def _unmerged_hull(coordinates: np.ndarray, options: str = "Q0") -> ConvexHull | None:
-    """Qhull without pre-merging (``options`` with 'Q0') of unit-scaled ``coordinates``, or None.
+def _unmerged_hull(coordinates: np.ndarray, options: str = 'Q0') -> ConvexHull | None:
+    """
+    Qhull without pre-merging (``options`` with 'Q0') of unit-scaled ``coordinates``, or None.
 
     Unmerged facets may be slightly non-convex where points are nearly coplanar; qhull raises on
     many such sets, and a hull with a point beyond any facet by more than UNMERGED_TOLERANCE is
@@ -286,7 +302,8 @@ def _shrink_factors(count: int, pattern: int) -> np.ndarray:
 
 
 def _shrunk_facets(subset: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray] | None:
-    """(unit normals, offsets) of hull(S') for a subset S whose hull holds the origin, or None.
+    """
+    (unit normals, offsets) of hull(S') for a subset S whose hull holds the origin, or None.
 
     S' = {c_i p_i}: every point moved towards the origin by a factor c_i in [1 - SHRINK, 1), fixed
     per pattern. S' is generic, so unmerged qhull works where the exact coplanarities of S (the
@@ -305,7 +322,8 @@ def _shrunk_facets(subset: np.ndarray, scale: float) -> tuple[np.ndarray, np.nda
 
 def _refine_facet(points: np.ndarray, normal: np.ndarray, tolerance: float
                   ) -> tuple[np.ndarray, float] | None:
-    """The facet of hull(points) near ``normal``, fitted through the points that attain it.
+    """
+    Return the facet of hull(points) near ``normal``, fitted through the points that attain it.
 
     The points within ``delta`` of the support plane in direction ``normal`` are fitted by a
     hyperplane (the last singular vector of the centred set); it counts when they span a facet
@@ -333,10 +351,12 @@ def _refine_facet(points: np.ndarray, normal: np.ndarray, tolerance: float
 
 def _nearest_verified(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
                       joggled: bool, tolerance: float) -> tuple[np.ndarray, float, bool]:
-    """The nearest facet among (normals, offsets) after verification against all ``points``:
+    """
+    The nearest facet among (normals, offsets) after verification against all ``points``:
     (normal, offset, verified). Unjoggled: the nearest facet, verified if no point is beyond it.
     Joggled: every facet within JOGGLE_MARGIN of the nearest is refined on the real points and the
-    nearest refined one is taken."""
+    nearest refined one is taken.
+    """
     nearest = int(np.argmin(offsets))
     if not joggled:
         support = float((points @ normals[nearest]).max())
@@ -361,7 +381,8 @@ def _result(points: np.ndarray, normal: np.ndarray, offset: float, verified: boo
 
 
 def wrench_index_qhull(points: np.ndarray) -> WrenchIndex:
-    """Eq. 35 from one hull of every point (the plain reference method), verified.
+    """
+    Eq. 35 from one hull of every point (the plain reference method), verified.
 
     The nearest facet is checked against every point; where qhull needs joggled input (a
     precision error on near-degenerate sets), the joggled facets near the nearest are refined on
@@ -378,7 +399,8 @@ def wrench_index_qhull(points: np.ndarray) -> WrenchIndex:
 
 
 def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIndex:
-    """Eq. 35, equal to :func:`wrench_index_qhull` but from the hull of a subset (fast).
+    """
+    Eq. 35, equal to :func:`wrench_index_qhull` but from the hull of a subset (fast).
 
     Cutting planes: take a subset S (``seed`` indices plus the extreme points along the coordinate
     axes), hull it, and test its ``NEAREST_FACETS_REFINED`` nearest facets against every point;
@@ -470,18 +492,19 @@ def _origin_in_hull(points: np.ndarray) -> bool:
     count = len(points)
     result = linprog(np.zeros(count), A_eq=np.vstack((points.T, np.ones(count))),
                      b_eq=np.r_[np.zeros(points.shape[1]), 1.0], bounds=(0, None),
-                     method="highs")
+                     method='highs')
     return result.status != 2
 
 
 def support_function(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
-    """h(u) = max_v u.v of the hull of ``points`` for every row u of ``directions``."""
+    """H(u) = max_v u.v of the hull of ``points`` for every row u of ``directions``."""
     return (np.asarray(points, float) @ np.asarray(directions, float).T).max(axis=0)
 
 
 def minkowski_wrench_bounds(contact_points: Sequence[np.ndarray], directions: np.ndarray
                             ) -> tuple[float, float]:
-    """Lower and upper bounds of I_f for eq. 33, the Minkowski sum of the contacts' polyhedra.
+    """
+    Lower and upper bounds of I_f for eq. 33, the Minkowski sum of the contacts' polyhedra.
 
     The sum has ``l^n`` vertices, too many for a hull in 6-D, but its support function is the sum
     of the contacts' ones. Upper bound: ``min_u h(u)`` over the unit ``directions``. Lower bound:
@@ -502,7 +525,7 @@ def minkowski_wrench_bounds(contact_points: Sequence[np.ndarray], directions: np
 
 
 def _minkowski_radial_extent(contact_points: Sequence[np.ndarray], direction: np.ndarray) -> float:
-    """max t such that t u = sum_i sum_k lambda_ik v_ik, sum_k lambda_ik = 1, lambda >= 0 (LP)."""
+    """Max t such that t u = sum_i sum_k lambda_ik v_ik, sum_k lambda_ik = 1, lambda >= 0 (LP)."""
     dimension = len(direction)
     counts = [len(p) for p in contact_points]
     n_lambda = sum(counts)
@@ -517,5 +540,5 @@ def _minkowski_radial_extent(contact_points: Sequence[np.ndarray], direction: np
         start += count
     rhs = np.concatenate((np.zeros(dimension), np.ones(len(counts))))
     bounds = [(0, None)] * n_lambda + [(None, None)]
-    result = linprog(cost, A_eq=equality, b_eq=rhs, bounds=bounds, method="highs")
+    result = linprog(cost, A_eq=equality, b_eq=rhs, bounds=bounds, method='highs')
     return float(-result.fun) if result.status == 0 else 0.0
