@@ -30,7 +30,7 @@ FORCE = 30.0
 
 
 def root_finder_plan(gripper, start, seed, goal, force):
-    """Final angles by scipy.optimize.root on the forward solver (the baseline)."""
+    """Return the final angles by scipy.optimize.root on the forward solver (the baseline)."""
     solver = QuasiStaticSolver(gripper)
 
     def residual(q):
@@ -55,7 +55,7 @@ def straight_waypoints(gripper, start, seed, final, max_step=DEFAULT_MAX_STEP):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--repeats', type=int, default=50)
     args = parser.parse_args()
     gripper = paper_gripper()
@@ -84,13 +84,13 @@ def main() -> None:
                 err_slow = max(err_slow, e)
     f, s = statistics.median(fast) * 1e-6, statistics.median(slow) * 1e-6
     w = statistics.median(slow_waypoints) * 1e-6
-    print(f'OrientationPlanner.plan, 1 deg at {FORCE:g} N: median {f:7.3f} ms over {len(fast)} plans '
-          f'({points} waypoints); worst error {err_fast:.1e} (deg or %)')
+    print(f'OrientationPlanner.plan, 1 deg at {FORCE:g} N: median {f:7.3f} ms '
+          f'over {len(fast)} plans ({points} waypoints); worst error {err_fast:.1e} (deg or %)')
     print(f'scipy.optimize.root on the solver:     median {s:7.3f} ms over {len(slow)} solves '
           f'(final angles only); worst error {err_slow:.1e} (deg or %)')
     print(f'  + straight-line waypoints tracked:   median {w:7.3f} ms')
-    print(
-        f'ratio (baseline / planner): {s / f:.2f} (final angles only), {w / f:.2f} (with waypoints)')
+    print(f'ratio (baseline / planner): {s / f:.2f} (final angles only), '
+          f'{w / f:.2f} (with waypoints)')
 
 
 if __name__ == '__main__':

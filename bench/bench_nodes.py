@@ -64,11 +64,13 @@ FINGERTIPS = ('right_fingertip', 'left_fingertip')
 # ---------------------------------------------------------------------------------------------
 def relay_node(kind: str):
     """
+    Return a relay node of ``kind`` with the same QoS as solver_node (rclpy must be initialised).
+
     ``relay``: JointState -> PoseStamped; ``relay3``: -> PoseStamped, JointState, Float64;
     ``rawrelay``: CDR bytes -> PoseStamped CDR bytes; ``rawrelay3``: CDR bytes -> the three
     outputs' CDR bytes; ``rawsolve3``: rawrelay3 that publishes the bare solve of the angles
     (``QuasiStaticSolver.solve`` on position[0], position[1]: no checks, counters, status or
-    markers). Same QoS as solver_node (rclpy must be initialised).
+    markers).
     """
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
@@ -143,7 +145,8 @@ def relay_node(kind: str):
             self.pose_pub.publish(cdr.pose_stamped_bytes(sec, nanosec, 'gripper_base', s.x, s.y,
                                                          0.0, 0.0, 0.0, s.theta_obj, 1.0))
             self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, 'gripper_base', FINGERTIPS,
-                                                        (s.d_r, s.d_l), (), (s.force_r, s.force_l)))
+                                                        (s.d_r, s.d_l), (),
+                                                        (s.force_r, s.force_l)))
             self.energy_pub.publish(cdr.encode_float64(s.energy))
 
     return Relay()
@@ -159,8 +162,9 @@ def run_relay(kind: str, executor_name: str) -> None:
 
 def run_stability(io: str, executor_name: str) -> None:
     """
-    stability_node on /solver's outputs; prints at exit the stamps it joined and the messages
-    it received per topic.
+    Run stability_node on /solver's outputs.
+
+    At exit it prints the stamps it joined and the messages it received per topic.
     """
     import rclpy
     from softfinger_ros.nodes.runtime import spin
@@ -289,7 +293,9 @@ def run_busy() -> None:
 
 def _swing_messages(count: int, first: int) -> list[bytes]:
     """
-    Return the feeder's CDR JointStates (its swing at 1 kHz), stamps 1 ms apart from message ``first``.
+    Return ``count`` of the feeder's CDR JointStates (its swing at 1 kHz) from message ``first``.
+
+    Their stamps are 1 ms apart.
     """
     from softfinger_ros.io import cdr
 
@@ -305,9 +311,11 @@ def _swing_messages(count: int, first: int) -> list[bytes]:
 
 def run_callback(messages: int, passes: int) -> None:
     """
-    Section ``callback``, in one process: the per-message work of solver_node's serialized
-    callback (``SolverNode._on_serialized_joint_state``, its real publishers, no subscriber) and
-    of rawrelay3's (``on_raw3``) on the same messages, passes interleaved; ``warm``: back to back,
+    Run section ``callback``: time solver_node's serialized callback against rawrelay3's.
+
+    In one process: the per-message work of solver_node's serialized callback
+    (``SolverNode._on_serialized_joint_state``, its real publishers, no subscriber) and of
+    rawrelay3's (``on_raw3``) on the same messages, passes interleaved; ``warm``: back to back,
     ``cold``: the caches evicted (8 MiB written) before every call, as between the messages of a
     1 kHz stream on a busy machine. Then solver_node's parts, each in a warm loop. Prints JSON
     (medians over passes, us per message).
@@ -376,7 +384,8 @@ def run_callback(messages: int, passes: int) -> None:
             for pub, d in zip(publishers, triple):
                 pub.publish(d)
         t6 = clock()
-        for name, (a, b) in zip(parts, ((t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6))):
+        for name, (a, b) in zip(parts, ((t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5),
+                                        (t5, t6))):
             parts[name].append((b - a) / messages / 1e3)
     out['solver_parts_warm'] = {name: statistics.median(v) for name, v in parts.items()}
     print(json.dumps(out), flush=True)
@@ -398,7 +407,7 @@ def _percentile(values, q):
 
 
 def _cpu_seconds(pid: int) -> float:
-    """User + sys time of the process and all its threads [s]."""
+    """Return the user + sys time of the process and all its threads [s]."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICK
 
@@ -508,8 +517,9 @@ def _print_run(r: dict) -> None:
 
 def _loss_free_limit(runs: list[dict], member: str) -> float | None:
     """
-    The highest swept rate at which ``member`` lost nothing, nor at any lower rate (and the
-    feeder reached 95 % of the rate).
+    Return the highest swept rate at which ``member`` lost nothing, nor at any lower rate.
+
+    At each of those rates the feeder also reached 95 % of the rate; None if there is none.
     """
     limit = None
     for r in sorted(runs, key=lambda r: r['rate']):
@@ -524,7 +534,7 @@ def _ratio(r: dict, member: str, base: str, key: str) -> float:
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     sub = parser.add_subparsers(dest='role')
     p = sub.add_parser('relay')
     p.add_argument('--kind', default='relay', choices=('relay',

@@ -91,14 +91,14 @@ def _peak_rss_mib() -> float:
 
 
 def _run_phase(*args: str) -> dict:
-    """Return a phase in a fresh interpreter: its result, with its own peak RSS [MiB]."""
+    """Run a phase in a fresh interpreter; return its result, with its own peak RSS [MiB]."""
     done = subprocess.run([sys.executable, __file__, '--phase', *args], capture_output=True,
                           text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--minutes', type=float, default=10.0)
     parser.add_argument('--rate', type=float, default=1000.0)
     parser.add_argument('--workdir', type=Path, default=None)
@@ -159,8 +159,8 @@ def main() -> None:
               f"{run['rate'] / without['rate']:.2f}; CPU time {cpu_with:.2f} s / "
               f'{cpu_without:.2f} s = {cpu_with / cpu_without:.2f} (less sensitive to the '
               f"machine's load)")
-        print(f"  rosbags read-only pass (deserialising): {baseline['rate']:9.0f} msgs/s (all runs "
-              f'{_rates(baselines)}), peak RSS '
+        print(f"  rosbags read-only pass (deserialising): {baseline['rate']:9.0f} msgs/s "
+              f'(all runs {_rates(baselines)}), peak RSS '
               f"{max(r['peak_rss_mib'] for r in baselines):.0f} MiB")
         print(f"  ratio process / rosbags: {run['rate'] / baseline['rate']:.2f}")
     final = max(r['rate'] for r in rows[-1][2])

@@ -23,7 +23,11 @@ from softfinger_ros.core.swing import swing_sequence
 
 
 def paper_style_step(gripper, theta_r, theta_l, start):
-    """One quasi-static step the straightforward way: quadrature inside a 2-D minimisation."""
+    """
+    Solve one quasi-static step the straightforward way.
+
+    Quadrature inside a 2-D minimisation.
+    """
     tip = gripper.fingertip
 
     def energy(v):
@@ -42,7 +46,7 @@ def paper_style_step(gripper, theta_r, theta_l, start):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--baseline-steps', type=int, default=5)
     parser.add_argument('--repeats', type=int, default=20, help='passes over the sequence')
     args = parser.parse_args()

@@ -43,7 +43,7 @@ def timed(fn):
 
 
 def plain_hull_index(points: np.ndarray) -> float:
-    """Eq. 35 from scipy's ConvexHull over all points: the smallest facet offset."""
+    """Return eq. 35 from scipy's ConvexHull over all points: the smallest facet offset."""
     try:
         hull = ConvexHull(points)
     except QhullError:
@@ -71,9 +71,11 @@ def tracked(gripper, close_deg: float, swing_deg: float = 0.0, steps: int = 12):
 
 def adversarial_states(gripper, count: int, seed: int = 12):
     """
-    (kind, state, params) with a quarter each: light contacts (0.005-1 deg closing, some a
-    little asymmetric), asymmetric swings (up to the last existing minimum), symmetric closes
-    (theta_obj = 0 exactly, the coplanar-ring sets), and random mixtures; friction varied.
+    Return ``count`` adversarial (kind, state, params) cases, a quarter of each kind.
+
+    The kinds: light contacts (0.005-1 deg closing, some a little asymmetric), asymmetric swings
+    (up to the last existing minimum), symmetric closes (theta_obj = 0 exactly, the coplanar-ring
+    sets), and random mixtures; friction varied.
     """
     rng = np.random.default_rng(seed)
     cases = []
@@ -100,12 +102,14 @@ def adversarial_states(gripper, count: int, seed: int = 12):
 
 def run_set(label, point_sets, seeds, repeats=1):
     """
-    Time wrench_index and the plain hull on each point set (the median of ``repeats``
-    interleaved runs each); check agreement and exactness.
+    Time wrench_index and the plain hull on each point set; check agreement and exactness.
+
+    Each time is the median of ``repeats`` interleaved runs.
     """
     fast, plain, closure, worst_rel, full_subsets, inexact = [], [], [], 0.0, 0, 0
     for points, seed in zip(point_sets, seeds):
-        runs = [(timed(lambda: wrench_index(points, seed)), timed(lambda: plain_hull_index(points)))
+        runs = [(timed(lambda: wrench_index(points, seed)),
+                 timed(lambda: plain_hull_index(points)))
                 for _ in range(repeats)]
         (result, _), (reference, _) = runs[0]
         fast.append(statistics.median(f[1] for f, _ in runs))
@@ -126,7 +130,7 @@ def run_set(label, point_sets, seeds, repeats=1):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--repeats', type=int, default=20)
     parser.add_argument('--states', type=int, default=200)
     parser.add_argument('--set-repeats', type=int, default=3,
@@ -179,8 +183,8 @@ def main() -> None:
              for zeta in (EXPONENTS[0], EXPONENTS[-1]) for k in (1e4, 4e4, 1e5)]
     run_set('4. Table I, both readings', table, [polyhedron_seed(8, 9, 3)] * len(table),
             args.set_repeats)
-    print('load average (1, 5, 15 min) at the end: ' + \
-          ', '.join(f'{v:.1f}' for v in os.getloadavg()))
+    print('load average (1, 5, 15 min) at the end: '
+          + ', '.join(f'{v:.1f}' for v in os.getloadavg()))
 
 
 if __name__ == '__main__':

@@ -8,6 +8,9 @@ ROS_DOMAIN_ID is never used, even next to a live system), DDS traffic never leav
 and concurrent runs (developers, CI, parallel sessions) do not see each other's nodes.
 """
 import os
+import time as _time
+
+import pytest
 
 
 USER_ROS_DOMAIN_ID = os.environ.get('ROS_DOMAIN_ID')
@@ -16,6 +19,8 @@ SAFE_DOMAINS = range(1, 102)   # 0..101 are safe for any participant count on Li
 
 def suite_domain_id(environ, pid: int) -> int:
     """
+    Return the ROS domain of this test run.
+
     ``SOFTFINGER_TEST_DOMAIN_ID`` if set (separates concurrent runs on purpose), else one
     derived from the PID in 1..101 that is not the user's ROS_DOMAIN_ID (nor the default 0).
     """
@@ -38,11 +43,6 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
 # ---- ROS fixtures of the node tests (test_nodes_*.py) -------------------------------------------
-import time as _time
-
-import pytest
-
-
 class RosHarness:
     """One rclpy Context and SingleThreadedExecutor per test; waits on conditions, never sleeps."""
 

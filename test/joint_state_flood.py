@@ -1,8 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-A separate process that floods joint_states with valid finger JointStates (~3 kHz) until
-killed: the load of the shutdown tests (test_nodes_processes.py).
+Flood joint_states with valid finger JointStates (~3 kHz) until killed.
+
+A separate process: the load of the shutdown tests (test_nodes_processes.py).
 """
 import math
 import sys

@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-softfinger animate: the figure drawn from a bag's markers holds the solver's geometry, written
-out here from the gripper (docs/model.md, "Frames and signs") -- not from the marker builder.
+softfinger animate: the figure drawn from a bag's markers holds the solver's geometry.
+
+That geometry is written out here from the gripper (docs/model.md, "Frames and signs") -- not
+from the marker builder.
 """
 import math
 
@@ -43,7 +45,8 @@ def write_marker_bag(path, states, topics=('/gripper/grasp_markers',)):
             bag.add_topic(topic, msg_schemas.MARKER_ARRAY)
         for k, state in enumerate(states):
             for topic in topics:
-                bag.write(topic, grasp_marker_bytes(GRIPPER, state, 1000 + k, 'gripper_base', STYLE),
+                bag.write(topic,
+                          grasp_marker_bytes(GRIPPER, state, 1000 + k, 'gripper_base', STYLE),
                           1000 + k)
 
 

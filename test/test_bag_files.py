@@ -34,7 +34,8 @@ JOINTS = ('right_finger_joint', 'left_finger_joint')
 def rosbags_messages(path):
     """(topic, log time, message) of every message, read by rosbags."""
     with AnyReader([Path(path)], default_typestore=TYPESTORE) as reader:
-        return [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+        return [(c.topic, t, reader.deserialize(raw, c.msgtype))
+                for c, t, raw in reader.messages()]
 
 
 def mcap_decoded(path):
@@ -54,7 +55,8 @@ def test_bundled_bag_is_the_output_of_make_bag(tmp_path):
 
 def test_make_bag_is_reproducible_and_takes_rate_and_swings(tmp_path):
     (tmp_path / 'a').mkdir(), (tmp_path / 'b').mkdir()
-    a, b = tmp_path / 'a' / 'swing.mcap', tmp_path / 'b' / 'swing.mcap'   # the name is in the metadata
+    # the name is in the metadata
+    a, b = tmp_path / 'a' / 'swing.mcap', tmp_path / 'b' / 'swing.mcap'
     assert make_swing_bag(a, rate_hz=50, swings=1) == make_swing_bag(b, rate_hz=50, swings=1)
     assert a.read_bytes() == b.read_bytes()
     assert len(rosbags_messages(a)) == len(swing_sequence(rate_hz=50, swings=1))
@@ -158,9 +160,12 @@ def test_process_output_read_by_mcap_has_types_and_metadata(tmp_path):
     process_bag(BUNDLED, out)
     _, summary, metadata, messages = mcap_decoded(out)
     types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
-    assert types == {'/object_pose': msg_schemas.POSE_STAMPED, '/fingertip_displacements': msg_schemas.JOINT_STATE,
-                     '/potential_energy': msg_schemas.FLOAT64, '/solver_status': msg_schemas.DIAGNOSTIC_ARRAY,
-                     '/diagnostics': msg_schemas.DIAGNOSTIC_ARRAY, '/grasp_markers': msg_schemas.MARKER_ARRAY}
+    assert types == {'/object_pose': msg_schemas.POSE_STAMPED,
+                     '/fingertip_displacements': msg_schemas.JOINT_STATE,
+                     '/potential_energy': msg_schemas.FLOAT64,
+                     '/solver_status': msg_schemas.DIAGNOSTIC_ARRAY,
+                     '/diagnostics': msg_schemas.DIAGNOSTIC_ARRAY,
+                     '/grasp_markers': msg_schemas.MARKER_ARRAY}
     meta = yaml.safe_load(metadata['rosbag2']['serialized_metadata'])
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}
@@ -199,8 +204,9 @@ def test_process_diagnostics_report_the_solver_state_at_their_stamp(tmp_path):
 
 
 def test_console_script_runs(tmp_path):
-    result = subprocess.run([str(Path(sys.executable).parent / 'softfinger'), 'info', str(BUNDLED)],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [str(Path(sys.executable).parent / 'softfinger'), 'info', str(BUNDLED)],
+        capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert '/joint_states' in result.stdout and 'sensor_msgs/msg/JointState' in result.stdout
     assert 'Count: 1191' in result.stdout
@@ -208,8 +214,8 @@ def test_console_script_runs(tmp_path):
 
 # ---- bad input -------------------------------------------------------------------------------
 
-def _joint_bag(path, messages, type_name=msg_schemas.JOINT_STATE, chunk_size=1 << 20, compression='zstd',
-               definition=None):
+def _joint_bag(path, messages, type_name=msg_schemas.JOINT_STATE, chunk_size=1 << 20,
+               compression='zstd', definition=None):
     """Messages: (log_time, names, positions)."""
     with BagWriter(path, compression=compression, chunk_size=chunk_size) as bag:
         bag.add_topic('/joint_states', type_name, definition=definition)
@@ -276,7 +282,9 @@ def test_truncated_mid_chunk_processes_everything_before_the_damage(tmp_path, ca
 @pytest.mark.parametrize('compression', ['zstd', 'lz4'])
 def test_cut_compressed_chunk_yields_its_complete_blocks(tmp_path, compression):
     """
-    A 1 MiB chunk is several zstd (128 KiB) or lz4 (64 KiB) blocks: those before the cut are read.
+    A 1 MiB chunk is several zstd (128 KiB) or lz4 (64 KiB) blocks.
+
+    Those before the cut are read.
     """
     full = tmp_path / 'full.mcap'
     make_swing_bag(full, rate_hz=1000, swings=3, compression=compression)
@@ -432,7 +440,8 @@ def test_info_of_a_cut_bag_reports_what_it_read_and_fails(tmp_path, capsys):
 
 def test_reading_writing_and_processing_never_import_rclpy():
     code = ('import sys\n'
-            'import softfinger_ros.tools.process, softfinger_ros.tools.info, softfinger_ros.tools.plot\n'
+            'import softfinger_ros.tools.process, softfinger_ros.tools.info, '
+            'softfinger_ros.tools.plot\n'
             'import softfinger_ros.tools.make_bag, softfinger_ros.tools.cli\n'
             "assert 'rclpy' not in sys.modules, sorted(m for m in sys.modules if 'rclpy' in m)\n")
     subprocess.run([sys.executable, '-c', code], check=True, timeout=60)
@@ -455,8 +464,10 @@ def test_process_streams_in_bounded_memory(tmp_path):
 
 def test_params_file_sections_match_nodes_as_ros_does(tmp_path):
     """
-    process reads a params file's sections the way rcl matches them to /solver_node and
-    /stability_node: wildcards, plain names in the root namespace, later sections win.
+    ``process`` reads a params file's sections the way rcl matches them to the nodes.
+
+    The nodes are /solver_node and /stability_node; the rules: wildcards, plain names in the
+    root namespace, later sections win.
     """
     from softfinger_ros.logic.params_file import section_matches
     from softfinger_ros.tools.process import load_parameters

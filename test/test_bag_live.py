@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-play and record over live rclpy topics (subprocesses of the console script), and the full
-pipeline play -> solver_node + stability_node -> record against offline process.
+play and record over live rclpy topics, and the full pipeline against offline process.
+
+play and record run as subprocesses of the console script; the pipeline is play -> solver_node
++ stability_node -> record.
 """
 import os
 from pathlib import Path
@@ -45,7 +47,9 @@ class Proc:
 
     def wait_line(self, predicate, timeout=30.0):
         """
-        Return the first stderr line (seen before or arriving within ``timeout``) that matches.
+        Return the first stderr line that matches.
+
+        The line may have been seen before or arrive within ``timeout``.
         """
         for line in self.seen:
             if predicate(line):
@@ -94,7 +98,8 @@ def bag_payloads(path, topic):
 
 def read_by_rosbags(path):
     with AnyReader([Path(path)], default_typestore=TYPESTORE) as reader:
-        return [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+        return [(c.topic, t, reader.deserialize(raw, c.msgtype))
+                for c, t, raw in reader.messages()]
 
 
 @pytest.fixture
@@ -213,8 +218,9 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
 
 
 def test_pipeline_main_command(tmp_path):
-    result = subprocess.run([sys.executable, '-m', 'softfinger_ros.tools.demo', '--out', str(tmp_path),
-                             '--rate', '4'], capture_output=True, text=True, timeout=240)
+    result = subprocess.run([sys.executable, '-m', 'softfinger_ros.tools.demo',
+                             '--out', str(tmp_path), '--rate', '4'],
+                            capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-2000:] + result.stdout[-1500:]
     out = result.stdout
     assert out.count('identical') == 3 and 'DIFFERENT' not in out
@@ -257,8 +263,9 @@ def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
     with BagWriter(bag) as writer:
         writer.add_topic('/imu', imu, definition=definition, type_hash=type_hash)
         for i in range(10):
-            writer.write('/imu', encode({'header': {'stamp': {'sec': 1, 'nanosec': i}, 'frame_id': 'imu'},
-                                         'linear_acceleration': {'x': float(i), 'y': 0.0, 'z': 9.8}}),
+            writer.write('/imu',
+                         encode({'header': {'stamp': {'sec': 1, 'nanosec': i}, 'frame_id': 'imu'},
+                                 'linear_acceleration': {'x': float(i), 'y': 0.0, 'z': 9.8}}),
                          10**9 + i * 10**7)
     out = tmp_path / 'recorded.mcap'
     recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/imu')

@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-softfinger play into live subscribers: every message reaches the subscribers it waited for,
-play after play; --remap; a rosbag2 directory (issue 10, items 3-5).
+softfinger play into live subscribers (issue 10, items 3-5).
+
+Every message reaches the subscribers it waited for, play after play; --remap; a rosbag2
+directory.
 """
 from pathlib import Path
 import subprocess
@@ -110,8 +112,10 @@ def solver_node():
 
 def test_ten_plays_into_a_running_solver_node_lose_nothing(tmp_path, ros, counter, solver_node):
     """
-    The solver's best-effort input, a best-effort and a reliable subscriber here: every play
-    delivers all 1191 messages to each (the solver answers each with its displacements).
+    Every play delivers all 1191 messages to each of three subscribers.
+
+    They are the solver's best-effort input and a best-effort and a reliable subscriber here
+    (the solver answers each message with its displacements).
     """
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
@@ -163,6 +167,7 @@ def test_play_remaps_topics_and_takes_a_rosbag2_directory(tmp_path, counter):
 def test_bad_remap_is_a_one_line_error(tmp_path, rule, reason):
     bag = _bag(tmp_path / 'namespaced.mcap', 3, topic='/gripper/joint_states')
     result = subprocess.run([str(BIN / 'softfinger'), 'play', str(bag), '--remap', rule,
-                             '--wait-subscribers', '0'], capture_output=True, text=True, timeout=60)
+                             '--wait-subscribers', '0'],
+                            capture_output=True, text=True, timeout=60)
     assert result.returncode in (1, 2) and reason in result.stderr
     assert 'Traceback' not in result.stderr

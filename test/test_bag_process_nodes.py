@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-process against the nodes' own node-free code: SerializedPipeline must behave exactly like
-SolverPipeline (cases, counters, reasons, restarts) and encode exactly solver_outputs' messages.
+process against the nodes' own node-free code.
+
+SerializedPipeline must behave exactly like SolverPipeline (cases, counters, reasons, restarts)
+and encode exactly solver_outputs' messages.
 """
 import math
 
@@ -74,7 +76,8 @@ def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
             _cdr_msg(stamp, names, positions))))
         seen.add(got.case)
         assert (got.case, got.stamp_ns, got.new_episode, got.restarted, got.reason) == (
-            expected.case, expected.stamp_ns, expected.new_episode, expected.restarted, expected.reason)
+            expected.case, expected.stamp_ns, expected.new_episode, expected.restarted,
+            expected.reason)
         assert repr(got.state) == repr(expected.state)
         assert got.outputs == tuple(_encode(m) for m in expected.outputs)
         assert offline.counters == reference.counters

@@ -1,8 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Bags outside the demo (issue 10): QoS the nodes offer, mcap fallback, hostile files, rosbag2
-directories, namespaced recordings.
+Bags outside the demo (issue 10).
+
+QoS the nodes offer, mcap fallback, hostile files, rosbag2 directories, namespaced recordings.
 """
 import io
 from pathlib import Path
@@ -43,7 +44,8 @@ def test_process_records_solver_status_with_the_qos_the_live_node_offers(tmp_pat
     ros.add(SolverNode(context=ros.context))
     probe = ros.node('qos_probe')
     assert ros.spin_until(lambda: probe.get_publishers_info_by_topic('/solver_status'))
-    offers = {topic: [offered_profile(i.qos_profile) for i in probe.get_publishers_info_by_topic(topic)]
+    offers = {topic: [offered_profile(i.qos_profile)
+                      for i in probe.get_publishers_info_by_topic(topic)]
               for topic in ('/solver_status', '/object_pose', '/fingertip_displacements',
                             '/potential_energy')}
     out = tmp_path / 'out.mcap'
@@ -124,7 +126,9 @@ def _joint_bag(path, count=30, chunk_size=1 << 20, compression='none', start=10*
 
 def _with_chunk_crcs(data: bytes) -> bytes:
     """
-    Return ``data`` with the CRC of every uncompressed chunk recomputed (after an edit inside one).
+    Return ``data`` with the CRC of every uncompressed chunk recomputed.
+
+    For use after an edit inside one.
     """
     import struct
     import zlib
@@ -254,15 +258,17 @@ def test_a_failed_process_leaves_no_output_and_keeps_an_earlier_one(tmp_path, ca
 
 def _rosbag2_directory(directory, source, splits=3, with_metadata=True):
     """
-    ``source``'s messages split into ``splits`` files laid out as ``ros2 bag record -s mcap``
-    does: ``<dir>/<dir>_0.mcap`` ... and ``metadata.yaml`` (rosbag2_bagfile_information, v9).
+    Split ``source``'s messages into ``splits`` files as ``ros2 bag record -s mcap`` lays them out.
+
+    The layout: ``<dir>/<dir>_0.mcap`` ... and ``metadata.yaml`` (rosbag2_bagfile_information,
+    v9).
     """
     import yaml
 
     directory.mkdir()
     with BagReader(source) as reader:
-        messages = list((m.channel, m.log_time, m.publish_time, bytes(m.data))
-                        for m in reader.messages())
+        messages = [(m.channel, m.log_time, m.publish_time, bytes(m.data))
+                    for m in reader.messages()]
     size = -(-len(messages) // splits)
     files, names = [], []
     for k in range(splits):
@@ -299,7 +305,9 @@ def _payloads(path, topics=None):
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
     """
-    Return the bundled swing as a rosbag2 directory of three files, and process's outputs of it.
+    Return the bundled swing as a rosbag2 directory, and process's outputs of it.
+
+    The directory holds three files.
     """
     root = tmp_path_factory.mktemp('recorded')
     directory = _rosbag2_directory(root / 'rosbag2_2025_12_06-05_33_20', BUNDLED)
@@ -371,8 +379,10 @@ def test_bad_directories_are_one_line_errors(tmp_path, capsys):
 
 def _namespaced(path, outputs, namespaces):
     """
-    ``outputs`` as recorded from solver nodes in ``namespaces`` (``__ns:=/gripper``): their
-    relative topics under each namespace, /diagnostics global, /joint_states remapped global.
+    Write ``outputs`` to ``path`` as recorded from solver nodes in ``namespaces``.
+
+    The nodes run as with ``__ns:=/gripper``: their relative topics under each namespace,
+    /diagnostics global, /joint_states remapped global.
     """
     with BagReader(outputs) as reader, BagWriter(path) as writer:
         for msg in reader.messages():

@@ -1,6 +1,8 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
+The message schemas and the hand-written CDR against their references.
+
 msg_schemas/ against the interface files installed with the ROS 2 Jazzy wheels, and the
 hand-written CDR against mcap-ros2-support's generic codec and rclpy's serialisation.
 """
@@ -50,7 +52,8 @@ def test_type_hashes_match_the_installed_type_descriptions(type_name):
 
 def _generic(type_name):
     text = msg_schemas.definition(type_name)
-    return serialize_dynamic(type_name, text)[type_name], generate_dynamic(type_name, text)[type_name]
+    return (serialize_dynamic(type_name, text)[type_name],
+            generate_dynamic(type_name, text)[type_name])
 
 
 HEADER = {'stamp': {'sec': 1765000003, 'nanosec': 999_999_999}, 'frame_id': 'gripper_base'}
@@ -58,27 +61,31 @@ HEADER = {'stamp': {'sec': 1765000003, 'nanosec': 999_999_999}, 'frame_id': 'gri
 
 def test_joint_state_matches_generic_codec():
     encode, decode = _generic(msg_schemas.JOINT_STATE)
-    for names, pos, vel, eff in [(['right_finger_joint', 'left_finger_joint'], [0.1, -0.2], [], []),
-                                 (['a'], [1.5], [2.5], [3.5]), ([], [], [], [])]:
+    for names, pos, vel, eff in [
+            (['right_finger_joint', 'left_finger_joint'], [0.1, -0.2], [], []),
+            (['a'], [1.5], [2.5], [3.5]), ([], [], [], [])]:
         ours = cdr.encode_joint_state(cdr.JointState(
             cdr.Header(cdr.Time(1765000003, 999_999_999), 'gripper_base'), names, pos, vel, eff))
         assert ours == encode({'header': HEADER, 'name': names, 'position': pos,
                                'velocity': vel, 'effort': eff})
         for _ in range(2):      # the generic path, then the cached layout
             back = cdr.decode_joint_state(ours)
-            assert back == cdr.JointState(cdr.Header(cdr.Time(1765000003, 999_999_999), 'gripper_base'),
-                                          tuple(names), tuple(pos), tuple(vel), tuple(eff))
+            assert back == cdr.JointState(
+                cdr.Header(cdr.Time(1765000003, 999_999_999), 'gripper_base'),
+                tuple(names), tuple(pos), tuple(vel), tuple(eff))
         generic = decode(ours)
         assert list(generic.position) == pos and generic.header.stamp.nanosec == 999_999_999
 
 
 def test_pose_float_clock_match_generic_codec():
     encode, decode = _generic(msg_schemas.POSE_STAMPED)
-    ours = cdr.encode_pose_stamped(cdr.PoseStamped(cdr.Header(cdr.Time(5, 6), 'gripper_base'), cdr.Pose(
-        cdr.Point(0.035, 0.07, 0.0), cdr.Quaternion(0.0, 0.0, 0.1, 0.995))))
-    assert ours == encode({'header': {'stamp': {'sec': 5, 'nanosec': 6}, 'frame_id': 'gripper_base'},
-                           'pose': {'position': {'x': 0.035, 'y': 0.07, 'z': 0.0},
-                                    'orientation': {'x': 0.0, 'y': 0.0, 'z': 0.1, 'w': 0.995}}})
+    ours = cdr.encode_pose_stamped(cdr.PoseStamped(
+        cdr.Header(cdr.Time(5, 6), 'gripper_base'),
+        cdr.Pose(cdr.Point(0.035, 0.07, 0.0), cdr.Quaternion(0.0, 0.0, 0.1, 0.995))))
+    assert ours == encode({
+        'header': {'stamp': {'sec': 5, 'nanosec': 6}, 'frame_id': 'gripper_base'},
+        'pose': {'position': {'x': 0.035, 'y': 0.07, 'z': 0.0},
+                 'orientation': {'x': 0.0, 'y': 0.0, 'z': 0.1, 'w': 0.995}}})
     back = cdr.decode_pose_stamped(ours)
     assert back.pose.position == (0.035, 0.07, 0.0) and back.pose.orientation.w == 0.995
     assert back.header == cdr.Header(cdr.Time(5, 6), 'gripper_base')
@@ -93,7 +100,8 @@ def test_pose_float_clock_match_generic_codec():
 def test_diagnostic_array_matches_generic_codec():
     encode, decode = _generic(msg_schemas.DIAGNOSTIC_ARRAY)
     status = (cdr.DiagnosticStatus(1, 'softfinger: energy well', 'shallow', 'gripper',
-                                   (cdr.KeyValue('stiffness', '1.5e-3'), cdr.KeyValue('ünï', 'x'))),
+                                   (cdr.KeyValue('stiffness', '1.5e-3'),
+                                    cdr.KeyValue('ünï', 'x'))),
               cdr.DiagnosticStatus(0, 'b', '', '', ()))
     ours = cdr.encode_diagnostic_array(cdr.DiagnosticArray(cdr.Header(cdr.Time(1, 2), ''), status))
     assert ours == encode({'header': {'stamp': {'sec': 1, 'nanosec': 2}, 'frame_id': ''},

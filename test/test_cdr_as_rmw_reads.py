@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The CDR codec reads what the middleware reads: solver_node's serialized I/O must see the same
-JointState a message subscription gets, for the odd bytes a raw publisher can send as well.
+The CDR codec reads what the middleware reads.
+
+solver_node's serialized I/O must see the same JointState a message subscription gets, for the
+odd bytes a raw publisher can send as well.
 
 The reference is rclpy's own deserialisation (``rclpy.serialization.deserialize_message``: the
 rmw's type support plus rclpy's conversion), not this codec.
@@ -21,8 +23,9 @@ JOINTS = ('right_finger_joint', 'left_finger_joint')
 def _wire(frame_id=b'f', names=(b'right_finger_joint', b'left_finger_joint'), position=(0.1, 0.2),
           pad=b'\x00'):
     """
-    A JointState's CDR built by hand: raw string bytes as given (no NUL added), ``pad`` as
-    every padding byte.
+    Build a JointState's CDR by hand.
+
+    Raw string bytes as given (no NUL added), ``pad`` as every padding byte.
     """
     out = bytearray(cdr.ENCAPSULATION) + (7).to_bytes(4, 'little') + (9).to_bytes(4, 'little')
 

@@ -1,6 +1,6 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""
+r"""
 Every ```bash block of README.md and docs/*.md runs, so the docs cannot rot.
 
 The convention (also in docs/index.md):
@@ -11,7 +11,7 @@ The convention (also in docs/index.md):
   ``bin/`` first on PATH (what ``source scripts/setup_env.sh`` gives), in this test run's own
   ROS domain, and must exit 0 within ``timeout`` (default 600 s).
 - A block whose commands start a node (``solver_node``, ``stability_node``, or ``python -m
-  softfinger_ros.nodes.<name>``) is long-running: its commands (a line, with its ``\\``
+  softfinger_ros.nodes.<name>``) is long-running: its commands (a line, with its ``\``
   continuations) run side by side, as in separate terminals; once every started node is in the
   ROS graph, each gets SIGINT (Ctrl-C) and must exit 0.
 - An HTML comment right before the fence tunes the block:
@@ -51,7 +51,7 @@ class Block:
     skip: str = ''
 
     @property
-    def id(self) -> str:
+    def id(self) -> str:  # noqa: A003 (the pytest id of the block)
         page = self.page.relative_to(ROOT) if self.page.is_relative_to(ROOT) else self.page.name
         return f'{page}:{self.line}'
 
@@ -92,8 +92,10 @@ def _apply_marker(block: Block, body: str) -> None:
 
 def commands(code: str) -> list[str]:
     """
-    The block's commands: lines joined over trailing backslashes; comments, blanks and the
-    suite's own entry point left out.
+    Return the block's commands.
+
+    Lines joined over trailing backslashes; comments, blanks and the suite's own entry point
+    left out.
     """
     out, current = [], ''
     for raw in code.splitlines():
@@ -169,7 +171,8 @@ def run_nodes(block: Block, script: list[str], ros) -> None:
             _stop(proc)
     for command, proc in zip(script, procs):
         err = proc.stderr.read()
-        assert proc.returncode == 0, f'{block.id}: {command!r} exit {proc.returncode}\n{err[-3000:]}'
+        assert proc.returncode == 0, (f'{block.id}: {command!r} exit {proc.returncode}\n'
+                                      f'{err[-3000:]}')
 
 
 BLOCKS = all_blocks()

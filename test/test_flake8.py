@@ -1,6 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""ament_flake8 over the package, the tests and the benchmarks, as ``ros2 pkg create`` sets it up."""
+"""
+ament_flake8 over the package, the tests and the benchmarks.
+
+As ``ros2 pkg create`` sets it up.
+"""
 
 from pathlib import Path
 

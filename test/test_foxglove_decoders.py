@@ -1,9 +1,11 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Foxglove reads process's bag: its own MCAP reader (@mcap/core) and ROS 2 decoder
-(@foxglove/rosmsg + @foxglove/rosmsg2-serialization) decode every message of every topic to its
-exact end, and the markers they decode equal Python's decoding.
+Foxglove reads process's bag: every message to its exact end, and the same markers as Python.
+
+Its own MCAP reader (@mcap/core) and ROS 2 decoder (@foxglove/rosmsg +
+@foxglove/rosmsg2-serialization) decode every message of every topic to its exact end, and the
+markers they decode equal Python's decoding.
 
 Runs under node (test/foxglove/read_bag.mjs, packages pinned by test/foxglove/package-lock.json
 and installed once with ``npm ci`` into the venv, ``.venv/foxglove-check/``); skipped when node
@@ -54,7 +56,8 @@ def foxglove_reader():
 
 
 @pytest.mark.parametrize('compression', ['zstd', 'lz4'])
-def test_foxglove_decodes_every_message_and_the_same_markers(tmp_path, foxglove_reader, compression):
+def test_foxglove_decodes_every_message_and_the_same_markers(tmp_path, foxglove_reader,
+                                                             compression):
     inp, out = tmp_path / 'in.mcap', tmp_path / 'out.mcap'
     make_swing_bag(inp, rate_hz=50.0, swings=1)
     summary = process_bag(inp, out, compression=compression)
@@ -70,8 +73,9 @@ def test_foxglove_decodes_every_message_and_the_same_markers(tmp_path, foxglove_
     assert all(v['exact'] and v['encoding'] == 'ros2msg/cdr' for v in seen['topics'].values())
     assert seen['topics'][MARKER_TOPIC]['schema'] == msg_schemas.MARKER_ARRAY
 
-    decode = generate_dynamic(msg_schemas.MARKER_ARRAY,
-                              msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
+    decode = generate_dynamic(
+        msg_schemas.MARKER_ARRAY,
+        msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
     ours = decode(last).markers
     assert len(seen['lastMarkers']) == len(ours) == 7
     for theirs, m in zip(seen['lastMarkers'], ours):

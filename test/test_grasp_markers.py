@@ -1,7 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-grasp_markers: the geometry against the gripper written out by hand (docs/model.md, "Frames and signs"), the
+grasp_markers: the geometry, the CDR, and process's markers in bag time.
+
+The geometry against the gripper written out by hand (docs/model.md, "Frames and signs"), the
 CDR against mcap-ros2-support's generic encoder and rclpy, and process's markers in bag time,
 read back by rosbags.
 """
@@ -32,7 +34,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def tracked_state(theta_r, theta_l, steps=40):
     """
-    Return the tracked minimum at the end of a straight path from the phase-1 grasp (8 deg, 8 deg).
+    Return the tracked minimum at the end of a straight path from the phase-1 grasp.
+
+    The phase-1 grasp is (8 deg, 8 deg).
     """
     solver = QuasiStaticSolver(GRIPPER)
     start = math.radians(8.0)
@@ -56,7 +60,7 @@ def yaw(q):
     return 2.0 * math.atan2(z, w)
 
 
-# ---- the fingertip mesh (eqs. 6-9) ----------------------------------------------------------------
+# ---- the fingertip mesh (eqs. 6-9) --------------------------------------------------------------
 @pytest.mark.parametrize('depth, tilt', [(0.005, 0.0), (0.007, 0.3), (0.002, -0.5)])
 def test_mesh_is_the_hemisphere_cut_by_the_face(depth, tilt):
     v = fingertip_mesh(A, depth, tilt)
@@ -83,10 +87,12 @@ def test_round_fingertip_without_displacement():
     assert v[:, 0].max() == pytest.approx(A)
 
 
-# ---- the markers of a solved grasp -----------------------------------------------------------------
+# ---- the markers of a solved grasp --------------------------------------------------------------
 def test_markers_of_a_tilted_grasp_are_the_gripper_geometry():
     """
-    Phase 2 of the swing (theta_r = 28 deg, theta_l = -12 deg): fingers, faces, object, arrows.
+    Phase 2 of the swing (theta_r = 28 deg, theta_l = -12 deg).
+
+    Fingers, faces, object, arrows.
     """
     tr, tl = math.radians(28.0), math.radians(-12.0)
     state = tracked_state(tr, tl)
@@ -97,7 +103,8 @@ def test_markers_of_a_tilted_grasp_are_the_gripper_geometry():
     assert [(k, marker.type) for k, marker in m.items()] == [
         (('fingers', 0), LINE_LIST), (('fingertips', 0), TRIANGLE_LIST),
         (('fingertips', 1), TRIANGLE_LIST), (('object', 0), CUBE),
-        (('normal_forces', 0), ARROW), (('normal_forces', 1), ARROW), (('summary', 0), TEXT_VIEW_FACING)]
+        (('normal_forces', 0), ARROW), (('normal_forces', 1), ARROW),
+        (('summary', 0), TEXT_VIEW_FACING)]
     assert all(marker.action == ADD for marker in markers)
 
     o_r = np.array([W_FI - L * math.sin(tr), L * math.cos(tr), 0.0])       # eqs. 10-11 by hand
@@ -140,8 +147,9 @@ def test_cases_colours_deletions_and_never_nan():
                           force_r=nan, force_l=nan)
     beyond = ok._replace(status=GraspStatus.OUT_OF_DOMAIN, d_r=1.2 * A, d_l=1.2 * A)
     assert open_fingers.status is GraspStatus.NO_CONTACT
-    decode = generate_dynamic(msg_schemas.MARKER_ARRAY,
-                              msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
+    decode = generate_dynamic(
+        msg_schemas.MARKER_ARRAY,
+        msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
     colours, keys = set(), set()
     for state in (ok, open_fingers, squeezed, beyond):
         markers = grasp_markers(GRIPPER, state)
@@ -165,7 +173,7 @@ def test_cases_colours_deletions_and_never_nan():
     assert by_key(grasp_markers(GRIPPER, open_fingers))['object', 0].action == DELETE
 
 
-# ---- the CDR ---------------------------------------------------------------------------------------
+# ---- the CDR ------------------------------------------------------------------------------------
 def _as_dict(marker, sec, nanosec, frame_id):
     zero = {'sec': 0, 'nanosec': 0}
     return {'header': {'stamp': {'sec': sec, 'nanosec': nanosec}, 'frame_id': frame_id},
@@ -190,8 +198,9 @@ def test_marker_array_cdr_matches_the_generic_encoder_and_rclpy(which):
              'no_contact': QuasiStaticSolver(GRIPPER).solve(-0.2, 0.0)}[which]
     markers = grasp_markers(GRIPPER, state)
     ours = cdr.encode_marker_array(1765000003, 999_999_999, 'gripper_base', markers)
-    encode = serialize_dynamic(msg_schemas.MARKER_ARRAY,
-                               msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
+    encode = serialize_dynamic(
+        msg_schemas.MARKER_ARRAY,
+        msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
     assert ours == encode({'markers': [_as_dict(m, 1765000003, 999_999_999, 'gripper_base')
                                        for m in markers]})
     msg = deserialize_message(ours, MarkerArray)
@@ -204,7 +213,7 @@ def test_marker_array_cdr_matches_the_generic_encoder_and_rclpy(which):
                                       np.asarray(m.points).reshape(-1, 3))
 
 
-# ---- process: the markers in bag time ---------------------------------------------------------------
+# ---- process: the markers in bag time -----------------------------------------------------------
 def test_process_writes_the_markers_at_marker_rate_in_bag_time(tmp_path):
     inp, out = tmp_path / 'in.mcap', tmp_path / 'out.mcap'
     make_swing_bag(inp, rate_hz=100.0, swings=1)

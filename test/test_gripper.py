@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The quasi-static solver against a direct 2-D minimisation of eq. 27, the geometry, the swing
-sequence's behaviour (paper Sec. V-B, Figs. 9-10) and every bad input.
+The quasi-static solver, the geometry, the swing sequence and every bad input.
+
+The solver against a direct 2-D minimisation of eq. 27, the geometry, the swing sequence's
+behaviour (paper Sec. V-B, Figs. 9-10) and every bad input.
 """
 import math
 
@@ -20,7 +22,9 @@ GRIPPER = paper_gripper()
 
 def direct_minimum(gripper, theta_r, theta_l):
     """
-    Minimise eq. 27 over (d_r, theta_obj) directly, from several starts; unique if they agree.
+    Minimise eq. 27 over (d_r, theta_obj) directly, from several starts.
+
+    The minimum is unique if they agree.
     """
     def energy(v):
         d_r, theta = v[0] * 1e-3, v[1]
@@ -136,7 +140,8 @@ def test_swing_sequence_shows_the_papers_behaviour():
     extreme_cw = np.argmin(np.abs(rotation + SWING_ANGLE))
     assert theta_obj[extreme_cw] == pytest.approx(-theta_obj[extreme_ccw], rel=1e-9)
     assert d_r[extreme_cw] == pytest.approx(d_l[extreme_ccw], rel=1e-9)
-    # energy peaks at the end of phase 1, then swings between that maximum and minima at the extremes
+    # energy peaks at the end of phase 1, then swings between that maximum and minima at the
+    # extremes
     end_of_phase1 = np.flatnonzero(closing)[-1]
     assert energy.max() == pytest.approx(energy[end_of_phase1], rel=1e-12)
     swinging = energy[phase >= 2]
@@ -206,12 +211,12 @@ def test_non_finite_input_is_a_clear_value_error(theta_r, theta_l):
         solver.solve(theta_r, theta_l)
 
 
-@pytest.mark.parametrize('kwargs', [dict(finger_length=0.0), dict(finger_spacing=-0.07),
-                                    dict(object_width=float('nan')),
-                                    dict(object_offset=(float('inf'), 0.0))])
+@pytest.mark.parametrize('kwargs', [{'finger_length': 0.0}, {'finger_spacing': -0.07},
+                                    {'object_width': float('nan')},
+                                    {'object_offset': (float('inf'), 0.0)}])
 def test_bad_geometry_is_rejected(kwargs):
-    args = dict(fingertip=HemisphericalFingertip(0.02, 0.304e6), finger_length=0.051,
-                finger_spacing=0.07, object_width=0.03)
+    args = {'fingertip': HemisphericalFingertip(0.02, 0.304e6), 'finger_length': 0.051,
+            'finger_spacing': 0.07, 'object_width': 0.03}
     args.update(kwargs)
     with pytest.raises(ValueError):
         TwoFingerGripper(**args)

@@ -1,7 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The suite never joins the user's ROS graph (conftest.py): its own domain, localhost discovery.
+The suite never joins the user's ROS graph (conftest.py).
+
+Its own domain, localhost discovery.
 """
 import os
 from pathlib import Path
@@ -30,8 +32,10 @@ def test_a_derived_domain_is_never_the_users_one(user):
 
 def test_the_suite_runs_outside_a_live_users_domain(tmp_path):
     """
-    pytest run as `colcon test` would, with the user's ROS_DOMAIN_ID=7 set: every test sees
-    another domain (and localhost discovery); with SOFTFINGER_TEST_DOMAIN_ID it is that one.
+    Every test sees another domain than the user's ROS_DOMAIN_ID=7, and localhost discovery.
+
+    pytest runs as `colcon test` would, with the user's ROS_DOMAIN_ID=7 set; with
+    SOFTFINGER_TEST_DOMAIN_ID the domain is that one.
     """
     probe = tmp_path / 'test_probe.py'
     probe.write_text('import os\n\ndef test_env():\n'
@@ -45,7 +49,7 @@ def test_the_suite_runs_outside_a_live_users_domain(tmp_path):
                               str(probe)], cwd=tmp_path, env=env, capture_output=True, text=True,
                              timeout=120)
         assert run.returncode == 0, run.stdout + run.stderr
-        line = next(l for l in run.stdout.splitlines() if 'DOMAIN' in l)
+        line = next(text for text in run.stdout.splitlines() if 'DOMAIN' in text)
         domain, discovery = line.split('DOMAIN ', 1)[1].split()
         assert discovery == 'LOCALHOST'
         assert domain != '7' and (expected is None or domain == expected)

@@ -134,5 +134,6 @@ def test_code_layout_table_lists_every_module():
     table = text[text.index('## Code layout'):]
     listed = set(re.findall(r'`(softfinger_ros/[\w/]+\.py)`', table))
     present = {str(path.relative_to(ROOT)) for _, path in _modules() if path.name != '__init__.py'}
-    assert present - listed == set(), 'not in docs/model.md: ' + ', '.join(sorted(present - listed))
+    assert present - listed == set(), ('not in docs/model.md: '
+                                       + ', '.join(sorted(present - listed)))
     assert listed - present == set(), 'no such module: ' + ', '.join(sorted(listed - present))

@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-OrientationPlanner: inverse accuracy against the forward solver and an independent 2-D
-minimisation of eq. 27, branch following, the reachable range and refusals.
+OrientationPlanner: inverse accuracy, branch following, the reachable range and refusals.
+
+Inverse accuracy is checked against the forward solver and an independent 2-D minimisation of
+eq. 27.
 """
 import math
 
@@ -31,8 +33,10 @@ FORCE = {'paper': 30.0, 'long fingers': 40.0, 'small soft': 3.0}
 
 def minimise_eq27(gripper, theta_r, theta_l):
     """
-    (theta_obj, F) by direct minimisation of eq. 27 over (d_r, theta_obj), started from
-    the symmetric guess theta_obj = 0, d_r = D/2: nothing of the solver's reduction is used.
+    Return (theta_obj, F) by direct minimisation of eq. 27 over (d_r, theta_obj).
+
+    Started from the symmetric guess theta_obj = 0, d_r = D/2: nothing of the solver's
+    reduction is used.
     """
     d0 = float(gripper.total_displacement(0.0, theta_r, theta_l)) / 2
     scale = np.array([1e-3, 1e-2])          # mm-ish and 10 mrad-ish unknowns
@@ -44,8 +48,8 @@ def minimise_eq27(gripper, theta_r, theta_l):
     x = np.array([d0, 0.0]) / scale
     for method in ('Nelder-Mead', 'BFGS'):
         res = minimize(energy, x, method=method,
-                       options={'xatol': 1e-12, 'fatol': 0.0, 'maxiter': 20000} if method == 'Nelder-Mead'
-                       else {'gtol': 1e-14})
+                       options=({'xatol': 1e-12, 'fatol': 0.0, 'maxiter': 20000}
+                                if method == 'Nelder-Mead' else {'gtol': 1e-14}))
         x = res.x
     d_r, th = x * scale
     return th, float(gripper.fingertip.normal_force(d_r, th - theta_r))
@@ -57,7 +61,8 @@ def grasped(request):
     gripper = GRIPPERS[request.param]
     planner = OrientationPlanner(gripper)
     opening = {'paper': -0.05, 'long fingers': -0.1, 'small soft': 0.0}[request.param]
-    return request.param, gripper, planner, planner.plan(opening, opening, None, FORCE[request.param])
+    return (request.param, gripper, planner,
+            planner.plan(opening, opening, None, FORCE[request.param]))
 
 
 def test_grasp_from_open_fingers_closes_symmetrically_to_the_force(grasped):
@@ -99,7 +104,8 @@ def test_plan_follows_one_branch_in_small_steps(grasped):
     _, gripper, planner, grasp = grasped
     q0, s0 = grasp.angles[-1], grasp.final
     max_step = math.radians(0.3)
-    plan = planner.plan(*q0, math.radians(0.8) if grasped[0] != 'small soft' else math.radians(0.3),
+    plan = planner.plan(*q0,
+                        math.radians(0.8) if grasped[0] != 'small soft' else math.radians(0.3),
                         max_step=max_step, theta_obj_seed=s0.theta_obj)
     assert np.abs(np.diff(plan.angles, axis=0)).max() <= max_step + planner.min_motion
     tracker = QuasiStaticSolver(gripper)
@@ -117,7 +123,8 @@ def test_paper_gripper_range_and_rotation_against_the_fingers():
     grasp = planner.plan(0.0, 0.0, None, 49.0)
     c = grasp.angles[-1][0]
     low, high = planner.reachable_orientations(c, c, None)
-    # docs/model.md, "Manipulation range": a few degrees, about +-2 deg at 49 N; symmetric by the mirror symmetry
+    # docs/model.md, "Manipulation range": a few degrees, about +-2 deg at 49 N; symmetric by the
+    # mirror symmetry
     assert math.radians(1.5) < high < math.radians(3.5)
     assert low == pytest.approx(-high, abs=1e-5)
     # at the end the model is about to fail: just beyond it the tracked state is not OK
@@ -148,9 +155,10 @@ def test_refusals_are_one_line_reasons_with_the_range():
         with pytest.raises(PlanRefused, match=text) as refused:
             planner.plan(*q, goal, force)
         assert refused.value.reachable == pytest.approx((low, high), abs=1e-12)   # at 30 N
-        assert f'reachable now: [{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg at 30 N' \
-            in refused.value.reason and '\n' not in refused.value.reason
-    with pytest.raises(PlanRefused, match='no contact and no force goal.*no reachable orientation'):
+        assert (f'reachable now: [{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg '
+                'at 30 N' in refused.value.reason and '\n' not in refused.value.reason)
+    with pytest.raises(PlanRefused,
+                       match='no contact and no force goal.*no reachable orientation'):
         planner.plan(-0.1, -0.1, 0.0)
 
 

@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Each bad input, one test each: solver_node survives, publishes the right output or none, counts
-the case, and stability_node's diagnostics change level.
+Each bad input, one test each.
+
+solver_node survives, publishes the right output or none, counts the case, and stability_node's
+diagnostics change level.
 """
 import math
 
@@ -189,7 +191,9 @@ def test_no_local_minimum(ros):
 
 def test_pipeline_counts_every_message_and_flags_episodes_once():
     """
-    Node-free: a run of the same bad case is one episode (logged once) but every message counts.
+    Node-free: a run of the same bad case is one episode, logged once.
+
+    Every message of the run still counts.
     """
     from softfinger_ros.logic.solver_pipeline import InputCase, SolverPipeline
     pipeline = SolverPipeline(paper_gripper())
@@ -202,4 +206,5 @@ def test_pipeline_counts_every_message_and_flags_episodes_once():
     assert good.case is InputCase.OK and good.new_episode and good.outputs[0] is not None
     again = pipeline.handle(bad)
     assert again.new_episode
-    assert pipeline.counters['missing finger joint'] == 4 and pipeline.counters['inputs received'] == 5
+    assert (pipeline.counters['missing finger joint'] == 4
+            and pipeline.counters['inputs received'] == 5)

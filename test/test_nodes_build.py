@@ -1,8 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-colcon builds the package into a temporary directory and `ros2 run` would find what it installed;
-an installed executable starts, joins the graph and stops cleanly on SIGINT.
+colcon builds the package into a temporary directory and `ros2 run` would find what it installed.
+
+An installed executable starts, joins the graph and stops cleanly on SIGINT.
 """
 import os
 from pathlib import Path
@@ -59,8 +60,8 @@ def test_install_layout_is_what_ros2_run_expects(installed):
     marker = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / PACKAGE
     assert marker.is_file()
     assert (prefix / 'share' / PACKAGE / 'package.xml').is_file()
-    assert '<name>softfinger_ros</name>' in (prefix / \
-                                             'share' / PACKAGE / 'package.xml').read_text()
+    assert '<name>softfinger_ros</name>' in (
+        prefix / 'share' / PACKAGE / 'package.xml').read_text()
     for name in ('softfinger.yaml', 'softfinger.rviz', 'softfinger.foxglove.json'):
         assert (prefix / 'share' / PACKAGE / 'config' / name).is_file(), name
     for exe in ('solver_node', 'stability_node'):
@@ -69,8 +70,10 @@ def test_install_layout_is_what_ros2_run_expects(installed):
     # ros2 run resolves the package prefix through the ament index
     out = subprocess.run([sys.executable, '-c',
                           'from ament_index_python.packages import get_package_prefix as g;'
-                          "import softfinger_ros; print(g('softfinger_ros')); print(softfinger_ros.__file__)"],
-                         env=_env(prefix), cwd=installed, capture_output=True, text=True, timeout=60)
+                          "import softfinger_ros; print(g('softfinger_ros'));"
+                          ' print(softfinger_ros.__file__)'],
+                         env=_env(prefix), cwd=installed, capture_output=True, text=True,
+                         timeout=60)
     assert out.returncode == 0, out.stderr
     found_prefix, module = out.stdout.split()
     assert Path(found_prefix) == prefix
@@ -104,7 +107,7 @@ def test_installed_executable_starts_and_stops_on_sigint(installed, ros, exe, no
     assert 'Traceback' not in err, err
 
 
-LAUNCH_SCRIPT = '''
+LAUNCH_SCRIPT = """
 import sys
 import launch
 from launch.actions import IncludeLaunchDescription
@@ -115,7 +118,7 @@ include = IncludeLaunchDescription(PythonLaunchDescriptionSource(path),
 service = launch.LaunchService(argv=[])
 service.include_launch_description(launch.LaunchDescription([include]))
 sys.exit(service.run())
-'''
+"""
 
 
 def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_path):

@@ -88,14 +88,17 @@ class Loop:
 
     def wait_message(self, text, after=0):
         number = str(self.manip_goals_sent)
-        ok = self.ros.spin_until(lambda: any(text in s.message and self.value('goals received', s) == number
+        ok = self.ros.spin_until(lambda: any(text in s.message
+                                             and self.value('goals received', s) == number
                                              for s in self.statuses[after:]), TIMEOUT)
         assert ok, f'never {text!r}; last: {self.statuses[-1].message if self.statuses else None}'
 
     def settle(self):
         """
-        Wait until the driver has stopped, then until solver_node has published the outputs of
-        a joint state sampled after that; the achieved (theta_obj [deg], force [N]) from them.
+        Wait for the driver to stop; return the achieved (theta_obj [deg], force [N]).
+
+        After the driver has stopped, wait until solver_node has published the outputs of a joint
+        state sampled after that; the achieved values are taken from them.
         """
         if self.sim is not None:
             assert self.ros.spin_until(lambda: self.sim.trajectory is None, TIMEOUT)
@@ -105,7 +108,8 @@ class Loop:
                                    and self.disps[-1].header.stamp == self.poses[-1].header.stamp,
                                    TIMEOUT)
         pose, disp = self.poses[-1], self.disps[-1]
-        return (math.degrees(yaw_from_quaternion(*[getattr(pose.pose.orientation, a) for a in 'xyzw'])),
+        return (math.degrees(yaw_from_quaternion(*[getattr(pose.pose.orientation, a)
+                                                   for a in 'xyzw'])),
                 disp.effort[0])
 
     def mark(self):
@@ -207,8 +211,8 @@ def test_driver_with_sign_minus_one_and_offset(ros):
     traj = loop.trajectories[-1]
     assert traj.joint_names == ['r_joint', 'l_joint']
     theta_r, theta_l = loop.manip.plan.angles[-1]
-    assert list(traj.points[-1].positions) == pytest.approx([0.3 - \
-                                                             theta_r, -0.2 + theta_l], abs=1e-12)
+    assert list(traj.points[-1].positions) == pytest.approx([0.3 - theta_r, -0.2 + theta_l],
+                                                            abs=1e-12)
 
 
 def test_driver_that_stops_following_is_diverged(ros):
@@ -219,7 +223,8 @@ def test_driver_that_stops_following_is_diverged(ros):
     loop.ros.executor.remove_node(loop.sim)      # the driver is stuck: no motion, no joint states
     loop.wait_state('diverged', m)
     assert loop.statuses[-1].level == b'\x02'
-    assert 'no joint states' in loop.statuses[-1].message or 'did not follow' in loop.statuses[-1].message
+    assert ('no joint states' in loop.statuses[-1].message
+            or 'did not follow' in loop.statuses[-1].message)
     loop.ros.executor.add_node(loop.sim)
 
 

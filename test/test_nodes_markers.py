@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-solver_node's grasp_markers: DELETEALL before any input, the latest state drawn on the timer,
-the marker_rate / object_height parameters, and the same bytes as the offline process.
+solver_node's grasp_markers.
+
+DELETEALL before any input, the latest state drawn on the timer, the marker_rate / object_height
+parameters, and the same bytes as the offline process.
 """
 import math
 

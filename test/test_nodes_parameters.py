@@ -1,8 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Parameters: the shipped YAML loads into both nodes, invalid values are rejected with a reason,
-valid changes take effect atomically.
+Parameters: the shipped YAML loads into both nodes.
+
+Invalid values are rejected with a reason, valid changes take effect atomically.
 """
 import math
 from pathlib import Path
@@ -136,8 +137,10 @@ def test_valid_change_takes_effect_and_restarts_tracking(ros):
                                                Parameter('object_offset', value=[-0.014, 0.001])])
     assert result.successful, result.reason
     assert solver.pipeline.solver.tracked_theta_obj is None      # tracking restarts cleanly
-    gripper = TwoFingerGripper(HemisphericalFingertip(paper_parameters.PAPER_FINGERTIP_RADIUS, 0.6e6),
-                               paper_parameters.PAPER_FINGER_LENGTH, paper_parameters.DEFAULT_FINGER_SPACING, 0.028,
+    gripper = TwoFingerGripper(HemisphericalFingertip(paper_parameters.PAPER_FINGERTIP_RADIUS,
+                                                      0.6e6),
+                               paper_parameters.PAPER_FINGER_LENGTH,
+                               paper_parameters.DEFAULT_FINGER_SPACING, 0.028,
                                object_offset=(0.0, 0.001))
     expected = QuasiStaticSolver(gripper).solve(*angles)
     old = QuasiStaticSolver(paper_gripper()).solve(*angles)

@@ -1,9 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The console scripts as a user runs them: start-up errors in one line, -h, the start-up log
-line, and a clean exit (status 0, no traceback) on SIGINT and SIGTERM, idle or under a 3 kHz
-flood from another process, with both executors.
+The console scripts as a user runs them.
+
+Start-up errors in one line, -h, the start-up log line, and a clean exit (status 0, no traceback)
+on SIGINT and SIGTERM, idle or under a 3 kHz flood from another process, with both executors.
 """
 from pathlib import Path
 import signal
@@ -100,10 +101,12 @@ def test_every_node_exits_0_on_sigint_and_sigterm(ros, tmp_path, executor, loade
         for (node, sig), script in scripts.items():
             # the start-up line: model, joint mapping, topics
             script.wait_for('subscribes /joint_states')
-            line = next(l for l in script.text().splitlines() if 'subscribes /joint_states' in l)
+            line = next(text_line for text_line in script.text().splitlines()
+                        if 'subscribes /joint_states' in text_line)
             assert 'model E=304000 Pa, a=0.02 m' in line and "'right_finger_joint'" in line
             assert ('publishes /object_pose, /fingertip_displacements, /potential_energy, '
-                    '/solver_status' if node == 'solver_node' else 'publishes /diagnostics') in line
+                    '/solver_status' if node == 'solver_node'
+                    else 'publishes /diagnostics') in line
         if loaded:
             flood_seen = []
             watcher = ros.node('watcher')

@@ -1,9 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Real robot set-ups and hostile input (issue 10): other drivers' joints, duplicate names, absurd
-angles, unbounded reasons, non-finite values, a late status subscriber, several grippers, and -p
-over the shipped params file.
+Real robot set-ups and hostile input (issue 10).
+
+Other drivers' joints, duplicate names, absurd angles, unbounded reasons, non-finite values, a late
+status subscriber, several grippers, and -p over the shipped params file.
 """
 import math
 from pathlib import Path
@@ -39,7 +40,7 @@ def _msg(stamp, names, positions):
     return msg
 
 
-# ---- 1: several publishers on /joint_states ------------------------------------------------------
+# ---- 1: several publishers on /joint_states --------------------------------------------------
 def test_messages_for_other_joints_are_counted_and_change_nothing():
     pipeline = SolverPipeline(paper_gripper())
     first = pipeline.handle(joint_state(10, *GOOD))
@@ -47,7 +48,8 @@ def test_messages_for_other_joints_are_counted_and_change_nothing():
     assert arm.case is InputCase.OTHER_JOINTS and not arm.new_episode and not arm.restarted
     assert arm.outputs == (None, None, None) and arm.reason == ''
     assert pipeline.last_case is InputCase.OK and pipeline.last_stamp_ns == 10
-    assert pipeline.counters['other joints only'] == 1 and pipeline.counters['inputs received'] == 2
+    assert (pipeline.counters['other joints only'] == 1
+            and pipeline.counters['inputs received'] == 2)
     assert pipeline.counters['stamp went backwards'] == 0
     level = solver_status_message(pipeline, 's', 'h', 0).status[0].level
     assert first.case is InputCase.OK and level == OK
@@ -61,7 +63,8 @@ def test_two_interleaved_publishers_keep_the_solver_ok(ros):
     _baseline(rig)
     statuses = []
     rig.driver.create_subscription(DiagnosticArray, 'solver_status', statuses.append, QoSProfile(
-        depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        depth=10, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
     arm = rig.driver.create_publisher(JointState, 'joint_states', 10)   # an arm's broadcaster
     ros.wait_matched(arm, rig.solver.status_pub)
     assert ros.spin_until(lambda: len(statuses) >= 1)
@@ -81,7 +84,7 @@ def test_two_interleaved_publishers_keep_the_solver_ok(ros):
             if s.name == 'stability_node: solver'} == {OK}
 
 
-# ---- 10, 11: duplicate names, absurd angles ------------------------------------------------------
+# ---- 10, 11: duplicate names, absurd angles --------------------------------------------------
 def test_duplicate_joint_names_are_refused():
     pipeline = SolverPipeline(paper_gripper())
     result = pipeline.handle(_msg(1, JOINTS + ('right_finger_joint',), (0.1, 0.1, 0.3)))
@@ -155,7 +158,7 @@ def test_a_non_finite_solution_is_counted_and_not_published(monkeypatch):
     pipeline = SolverPipeline(paper_gripper())
     real = QuasiStaticSolver(paper_gripper()).solve(*GOOD)
     monkeypatch.setattr(pipeline.solver, 'solve',
-                        lambda r, l: real._replace(x=math.inf, energy=math.nan))
+                        lambda right, left: real._replace(x=math.inf, energy=math.nan))
     result = pipeline.handle(joint_state(1, *GOOD))
     assert result.case is InputCase.NON_FINITE_OUTPUT and result.outputs == (None, None, None)
     assert result.state is None and 'not finite' in result.reason

@@ -1,11 +1,12 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-solver_node and stability_node on serialized I/O (``io="serialized"``, the default) against the
-message-object path (``io="messages"``): fed the same bytes, every input case
-(test_bag_process_nodes' INPUTS, which must cover every InputCase) plus odd and undecodable bytes
-only a raw publisher sends, both publish the same outputs byte for byte and end in the same status
-and joined state.
+solver_node and stability_node on serialized I/O against the message-object path.
+
+Serialized I/O is ``io="serialized"`` (the default), the message-object path ``io="messages"``.
+Fed the same bytes, every input case (test_bag_process_nodes' INPUTS, which must cover every
+InputCase) plus odd and undecodable bytes only a raw publisher sends, both publish the same
+outputs byte for byte and end in the same status and joined state.
 
 Byte for byte up to the padding: the message path's bytes come from rmw_fastrtps, which leaves the
 alignment padding uninitialised (it differs between two publications of one message), so its bytes
@@ -33,8 +34,10 @@ NON_FINITE_AT = (0.1234, 0.1234)   # [rad] the solvers are made to return a non-
 
 def _inputs():
     """
-    (bytes, counted): the shared cases as the codec encodes them, then bytes a raw publisher
-    may send; ``counted`` False for bytes the middleware cannot deserialise (no input at all).
+    Return (bytes, counted) pairs: the shared cases as the codec encodes them, then raw bytes.
+
+    The raw bytes are those only a raw publisher may send; ``counted`` is False for bytes the
+    middleware cannot deserialise (no input at all).
     """
     wire = [(cdr.encode_joint_state(_cdr_msg(BASE + offset * 10**6, names, positions)), True)
             for offset, names, positions in INPUTS]

@@ -1,7 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-solver_node against the core: the swing sequence published at its own rate, every output checked.
+solver_node against the core.
+
+The swing sequence published at its own rate, every output checked.
 """
 import math
 

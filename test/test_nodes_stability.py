@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-stability_node: REP-107 statuses, levels, STALE after the timeout, values equal to the core's
-Hessian for the state the solver published; the task plug-in mechanism.
+stability_node: REP-107 statuses and the task plug-in mechanism.
+
+Levels, STALE after the timeout, values equal to the core's Hessian for the state the solver
+published.
 """
 import math
 
@@ -56,7 +58,8 @@ def test_status_names_levels_hardware_id_and_hessian_values(ros):
     assert _floats(v, 'hessian d_r d_r [N/m]', 'hessian d_r theta_obj [N/rad]',
                    'hessian theta_obj theta_obj [N m/rad^2]') == pytest.approx(
         [h[0, 0], h[0, 1], h[1, 1]], rel=1e-9)
-    assert _floats(v, 'hessian eigenvalue min [SI]', 'hessian eigenvalue max [SI]') == pytest.approx(
+    assert _floats(v, 'hessian eigenvalue min [SI]',
+                   'hessian eigenvalue max [SI]') == pytest.approx(
         list(np.linalg.eigvalsh(h)), rel=1e-9)
     assert float(v['rotational stiffness [N m/rad]']) == pytest.approx(state.rotational_stiffness,
                                                                        rel=1e-9)
@@ -237,14 +240,17 @@ def test_joiner_rebuilds_the_published_state_in_any_arrival_order():
 
 def test_a_change_outside_the_model_keeps_the_joined_state(ros):
     """
-    A threshold or rate change re-evaluates the state already joined; a model change drops it.
+    A threshold or rate change re-evaluates the state already joined.
+
+    A model change drops it.
     """
     rig = Rig(ros)
     rig.send_good(10**9)
     rig.wait_status('energy well', lambda s, v: s.level == OK)
     assert rig.stability.joiner.latest is not None
-    assert rig.stability.set_parameters([Parameter('publish_rate', value=25.0),
-                                         Parameter('warn_depth_margin_ratio', value=0.99)])[0].successful
+    assert rig.stability.set_parameters([
+        Parameter('publish_rate', value=25.0),
+        Parameter('warn_depth_margin_ratio', value=0.99)])[0].successful
     assert rig.stability.joiner.latest is not None
     rig.wait_status('energy well', lambda s, v: s.level == WARN and 'compressed' in s.message
                     and v.get('state stamp [s]') == '1.000000000')

@@ -1,9 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The four stability-index statuses (contact stiffness, slip/roll, manipulability, generable
-wrench): values equal to the library's for the same state, levels for crafted states, the wrench
-task's rate limit, parameters, and the live stability_node publishing all six statuses.
+The four stability-index statuses: contact stiffness, slip/roll, manipulability, generable wrench.
+
+Values equal to the library's for the same state, levels for crafted states, the wrench task's
+rate limit, parameters, and the live stability_node publishing all six statuses.
 """
 import math
 from pathlib import Path
@@ -46,8 +47,9 @@ def _stamp(stamp_ns):
 
 def _rotated(degrees, step=0.5):
     """
-    The tracked state with both fingers rotated counter-clockwise by ``degrees`` past the
-    8-deg closing (phase 2 of the swing goes to 20 deg).
+    Return the tracked state with both fingers rotated counter-clockwise by ``degrees``.
+
+    The rotation is past the 8-deg closing (phase 2 of the swing goes to 20 deg).
     """
     solver = QuasiStaticSolver(GRIPPER)
     for rot in np.append(np.arange(0.0, degrees, step), degrees):
@@ -105,8 +107,8 @@ def test_each_report_carries_the_librarys_values_for_the_state():
     v = _values(wrench_report(GRIPPER, PHASE2))
     w = evaluate_wrench(GRIPPER, PHASE2, params)
     assert float(v['generable wrench I_f [N]']) == w.index and v['force closure'] == 'true'
-    assert [float(x) for x in v['weakest direction (F, T/rho) [1]'].split()
-                  ] == list(w.weakest_direction)
+    assert ([float(x) for x in v['weakest direction (F, T/rho) [1]'].split()]
+            == list(w.weakest_direction))
     assert int(v['hull points']) == w.hull_points
     assert float(v['load force [N]']) == pytest.approx(0.05 * 9.81)
     for build in REPORTS:
@@ -118,7 +120,7 @@ def test_each_report_carries_the_librarys_values_for_the_state():
 @pytest.mark.parametrize('state, level', [
     (QuasiStaticSolver(GRIPPER).solve(0.0, R(-3.0)), OK),          # fingers open: idle, no grasp
     (GraspState(R(30.0), R(30.0), GraspStatus.NO_MINIMUM), ERROR),
-    (GraspState(R(20.0), R(20.0), GraspStatus.OUT_OF_DOMAIN), ERROR),        # the node's placeholder
+    (GraspState(R(20.0), R(20.0), GraspStatus.OUT_OF_DOMAIN), ERROR),  # the node's placeholder
     (None, STALE),
 ])
 def test_states_without_a_grasp_are_answered_with_a_level(state, level):
@@ -223,10 +225,11 @@ def test_the_wrench_task_is_rate_limited_and_its_older_report_republished():
     second = publish(0.4, later, 2)
     wrench = second['generable wrench']
     assert wrench['state stamp [s]'] == _stamp(1) and wrench['report age [s]'] == '0.4'
-    assert wrench['generable wrench I_f [N]'] == first['generable wrench']['generable wrench I_f [N]']
+    assert (wrench['generable wrench I_f [N]']
+            == first['generable wrench']['generable wrench I_f [N]'])
     for name in FAMILY_STATUS_NAMES[:3]:                    # the cheap ones follow every state
-        assert second[name]['state stamp [s]'] == _stamp(
-            2) and second[name]['report age [s]'] == '0.0'
+        assert (second[name]['state stamp [s]'] == _stamp(2)
+                and second[name]['report age [s]'] == '0.0')
     assert publish(0.9, later, 3)['generable wrench']['state stamp [s]'] == _stamp(1)
     third = publish(1.0, later, 3)['generable wrench']
     assert third['state stamp [s]'] == _stamp(3) and third['report age [s]'] == '0.0'

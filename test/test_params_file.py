@@ -1,9 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-`softfinger process --params-file` applies exactly the nodes' validation (issue 10, item 15):
-every hostile params file is refused in one line by both the offline processing and the node
-(or accepted by both), and nothing hangs, recurses or crashes.
+`softfinger process --params-file` applies exactly the nodes' validation (issue 10, item 15).
+
+Every hostile params file is refused in one line by both the offline processing and the node (or
+accepted by both), and nothing hangs, recurses or crashes.
 """
 from pathlib import Path
 
@@ -101,7 +102,8 @@ def test_what_a_node_refuses_process_refuses_in_one_line(capsys, tmp_path, ros_f
 @pytest.mark.parametrize('text, expected', [
     (_param('fingertip_radius:\n  a: 1.0'), {}),      # rcl: the parameter "fingertip_radius.a"
     (_param('young_modulus: .inf'), None),             # out of range for both
-    ('gripper:\n  solver_node:\n    ros__parameters:\n      frame_id: other\n', {}),  # /gripper only
+    ('gripper:\n  solver_node:\n    ros__parameters:\n'
+     '      frame_id: other\n', {}),                   # /gripper only
     ('/**:\n  solver_node:\n    ros__parameters:\n      frame_id: nested\n',
      {'frame_id': 'nested'}),
     (_param('frame_id: wild') + '/**/solver_node:\n  ros__parameters:\n    frame_id: specific\n',

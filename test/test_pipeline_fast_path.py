@@ -1,9 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The shortcuts of solver_node's per-message path give what the full checks give: the finger-joint
-indices remembered for a repeated names tuple, the one-sum finite guard, the int()/float()/
-isinstance class tests and the solver's clamps written without builtins.
+The shortcuts of solver_node's per-message path give what the full checks give.
+
+The shortcuts: the finger-joint indices remembered for a repeated names tuple, the one-sum finite
+guard, the int()/float()/isinstance class tests and the solver's clamps written without builtins.
 """
 import math
 
@@ -22,9 +23,12 @@ R, L = 'right_finger_joint', 'left_finger_joint'
 
 def _decoded(names, positions, stamp=(1, 0)):
     """
-    As solver_node's serialized path sees it (a known layout decodes to the same names tuple).
+    Return the message as solver_node's serialized path sees it.
+
+    A known layout decodes to the same names tuple.
     """
-    return cdr.decode_joint_state(cdr.joint_state_bytes(*stamp, '', tuple(names), tuple(positions)))
+    return cdr.decode_joint_state(cdr.joint_state_bytes(*stamp, '', tuple(names),
+                                                        tuple(positions)))
 
 
 def _case(mapping, msg):
@@ -75,8 +79,9 @@ def test_positions_of_other_number_types_are_converted_as_float_does():
 
 
 def _state(**values):
-    base = dict(theta_r=0.1, theta_l=0.1, status=GraspStatus.OK, theta_obj=0.0, d_r=1e-3, d_l=1e-3,
-                energy=1e-3, force_r=1.0, force_l=1.0, x=0.03, y=0.1)
+    base = {'theta_r': 0.1, 'theta_l': 0.1, 'status': GraspStatus.OK, 'theta_obj': 0.0,
+            'd_r': 1e-3, 'd_l': 1e-3, 'energy': 1e-3, 'force_r': 1.0, 'force_l': 1.0, 'x': 0.03,
+            'y': 0.1}
     return GraspState(**{**base, **values})
 
 

@@ -50,9 +50,11 @@ def curved_potential(z, finger, f, w, r):
 
 def soft_potential(z, finger, pad, f, w, lever, object_frame=False):
     """
-    The glued pad: compression and shear along the finger's axes (the library's reading), or
-    with ``object_frame`` along the object's rotated face normal and face (the pad turns with the
-    object): the two readings of Sec. 5.3's preload frame.
+    Return the potential of the glued pad in either reading of Sec. 5.3's preload frame.
+
+    Compression and shear along the finger's axes (the library's reading), or with
+    ``object_frame`` along the object's rotated face normal and face (the pad turns with the
+    object).
     """
     x, y, g, ul, vl, al, ur, vr, ar = z
     p = np.array([x, y])
@@ -73,7 +75,9 @@ def soft_potential(z, finger, pad, f, w, lever, object_frame=False):
 
 def glued_potential(q, finger, f, w, lever):
     """
-    Return a flat finger glued to the face: the finger turns with the object, its tip is the face point.
+    Return the potential of a flat finger glued to the face.
+
+    The finger turns with the object; its tip is the face point.
     """
     x, y, g = q
     return pointed_potential([x, y, g, g, g], finger, f, w, lever)
@@ -124,8 +128,10 @@ def test_pointed_closed_form_with_rigid_rotation():
 
 def test_symmetric_grasp_has_no_x_coupling_in_the_exact_potentials_either():
     """
-    Cutkosky's three models couple x to nothing; the reduced K agrees with the Schur complement
-    of the finite-difference Hessians of the exact potentials written out above.
+    Cutkosky's three models couple x to nothing.
+
+    The reduced K agrees with the Schur complement of the finite-difference Hessians of the exact
+    potentials written out above.
     """
     pad = PadStiffness(8000.0, 2500.0, 0.7)
     for result, exact in (
@@ -194,8 +200,9 @@ def test_curved_tip_larger_than_half_block_is_rotationally_stable_without_finger
 
 def test_curved_with_vanishing_radius_is_a_pointed_finger_turning_about_its_tip():
     """
-    r_f -> 0: rolling on a vanishing arc is the pointed tip with its axis at the tip (lever 0),
-    checked against the finite-difference Hessian of the exact pointed potential.
+    r_f -> 0: rolling on a vanishing arc is the pointed tip with its axis at the tip (lever 0).
+
+    Checked against the finite-difference Hessian of the exact pointed potential.
     """
     exact = fd_hessian(lambda z: pointed_potential(z, FINGER, F, W, 0.0), 5)
     np.testing.assert_allclose(curved_grasp_stiffness(FINGER, F, W, 1e-9).hessian, exact,

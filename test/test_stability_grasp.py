@@ -1,7 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Stability of the live two-finger grasp: contacts from the solver's state and every index family.
+Stability of the live two-finger grasp.
+
+Contacts from the solver's state and every index family.
 """
 import math
 
@@ -75,7 +77,8 @@ def test_full_evaluation_of_a_phase_2_state():
 
 def test_families_can_be_evaluated_separately():
     cheap = evaluate_grasp(GRIPPER, PHASE2, families=CHEAP_FAMILIES)
-    assert cheap.wrench is None and cheap.stiffness is not None and cheap.manipulability is not None
+    assert (cheap.wrench is None and cheap.stiffness is not None
+            and cheap.manipulability is not None)
     heavy = evaluate_grasp(GRIPPER, PHASE2, families={Family.WRENCH})
     plain = (-ConvexHull(wrench_vertices(GRIPPER, PHASE2)).equations[:, -1]).min()   # eq. 35
     assert heavy.stiffness is None and heavy.wrench.index == pytest.approx(plain, rel=1e-9)
@@ -103,9 +106,11 @@ def test_live_wrench_index_equals_plain_convex_hull(state):
 
 def test_live_stiffness_of_the_symmetric_grasp_by_hand():
     """
-    Rigid fingers, theta_obj = 0: K_xx = 2 U_dd, K_yy = 2 k_t with k_t = ratio U_dd (the
-    tangential model alone), K_gamma gamma = 2 (U_phiphi + F (a - d + W/2)) + 2 k_t W^2 / 4,
-    K_x gamma = -2 U_dphi, K_xy = K_y gamma = 0 (the mirror x -> -x, gamma -> -gamma keeps x gamma).
+    Rigid fingers, theta_obj = 0: the stiffness matrix of the symmetric grasp by hand.
+
+    K_xx = 2 U_dd, K_yy = 2 k_t with k_t = ratio U_dd (the tangential model alone),
+    K_gamma gamma = 2 (U_phiphi + F (a - d + W/2)) + 2 k_t W^2 / 4, K_x gamma = -2 U_dphi,
+    K_xy = K_y gamma = 0 (the mirror x -> -x, gamma -> -gamma keeps x gamma).
     """
     ratio = 0.45
     k = evaluate_stiffness(GRIPPER, SYMMETRIC,
@@ -118,8 +123,8 @@ def test_live_stiffness_of_the_symmetric_grasp_by_hand():
     u_phiphi = 2 * math.pi * E * d ** 3 / 3 / c2 * (2 * math.tan(phi) ** 2 + 1 / c2)
     assert k[0, 0] == pytest.approx(2 * u_dd, rel=1e-12)
     assert k[1, 1] == pytest.approx(2 * ratio * u_dd, rel=1e-12)
-    assert k[2, 2] == pytest.approx(2 * (u_phiphi + f * (a - d + w / 2)) + 2 * ratio * u_dd * w * w / 4,
-                                    rel=1e-9)
+    assert k[2, 2] == pytest.approx(2 * (u_phiphi + f * (a - d + w / 2))
+                                    + 2 * ratio * u_dd * w * w / 4, rel=1e-9)
     assert k[0, 2] == pytest.approx(-2 * u_dphi, rel=1e-9)
     assert abs(k[0, 1]) < 1e-12 * k[0, 0] and abs(k[1, 2]) < 1e-9 * k[2, 2]
 
@@ -207,19 +212,20 @@ def test_a_load_that_lifts_a_fingertip_off_leaves_no_slip_margin():
 @pytest.mark.parametrize('value', [0.0, -1.0, float('nan'), float('inf')])
 def test_optional_lengths_and_force_must_be_positive(name, value):
     """
-    A negative xi made eq. 29's (xi / 2)^gamma complex and I_f silently wrong; NaN raised
-    LinAlgError from deep inside; 0 fell back to the default unannounced.
+    A negative xi made eq. 29's (xi / 2)^gamma complex and I_f silently wrong.
+
+    NaN raised LinAlgError from deep inside; 0 fell back to the default unannounced.
     """
     with pytest.raises(ValueError, match=name):
         StabilityParams(**{name: value})
     assert getattr(StabilityParams(**{name: 0.01}), name) == 0.01
 
 
-@pytest.mark.parametrize('kwargs', [dict(object_mass=math.inf), dict(tau_slip=math.inf),
-                                    dict(roughness_shear_product=math.inf),
-                                    dict(torsion_shape_constant=math.inf),
-                                    dict(gravity=(math.nan, 0.0, -9.81)),
-                                    dict(external_wrench=(0.0, 0.0, 0.0, math.inf, 0.0, 0.0))])
+@pytest.mark.parametrize('kwargs', [{'object_mass': math.inf}, {'tau_slip': math.inf},
+                                    {'roughness_shear_product': math.inf},
+                                    {'torsion_shape_constant': math.inf},
+                                    {'gravity': (math.nan, 0.0, -9.81)},
+                                    {'external_wrench': (0.0, 0.0, 0.0, math.inf, 0.0, 0.0)}])
 def test_non_finite_parameters_are_rejected(kwargs):
     """They gave NaN slip margins or a LinAlgError from the least squares / the hull's SVD."""
     with pytest.raises(ValueError, match='finite'):
@@ -228,7 +234,9 @@ def test_non_finite_parameters_are_rejected(kwargs):
 
 def light_and_symmetric_states():
     """
-    Near first touch and the symmetric closing: the states that made the subset hull fall back.
+    Return states near first touch and of the symmetric closing.
+
+    These are the states that made the subset hull fall back.
     """
     states = []
     for close_deg in (0.05, 0.5, 2.0, 4.0):

@@ -26,7 +26,9 @@ RIGID = FingerStiffness(math.inf, math.inf, math.inf)
 
 def swing_states():
     """
-    Phase-1 end, then phase 2 and phase 3 (docs/model.md, "The swing sequence") tracked by one solver.
+    Return the phase-1 end, then phase 2 and phase 3, tracked by one solver.
+
+    The phases are those of docs/model.md, "The swing sequence".
     """
     gripper = paper_gripper()
     solver = QuasiStaticSolver(gripper)
@@ -176,8 +178,10 @@ def test_full_hessian_is_the_finite_difference_hessian_of_the_written_out_potent
 @pytest.mark.parametrize('gripper, state', CASES)
 def test_tangential_model_alone_gives_k_yy(gripper, state):
     """
-    Rigid fingers: K_yy = k_t,r + k_t,l, K_y gamma = (k_t,r - k_t,l) W / 2, and with ratio 0
-    the energy model gives K_yy = K_xy = K_y gamma = 0 (y moves the face along itself).
+    Rigid fingers: K_yy = k_t,r + k_t,l, K_y gamma = (k_t,r - k_t,l) W / 2.
+
+    With ratio 0 the energy model gives K_yy = K_xy = K_y gamma = 0 (y moves the face along
+    itself).
     """
     result = live_grasp_stiffness(gripper, state)
     k_r, k_l = result.tangential_stiffness
@@ -197,11 +201,13 @@ def test_tangential_model_alone_gives_k_yy(gripper, state):
 
 def test_symmetric_phase_one_end_by_hand():
     """
-    theta_r = theta_l = 8 deg, theta_obj = 0, tau = 0: with U = pi E d^3 / (3 cos^2 phi),
-    K_xx = 2 U_dd, K_x gamma = -2 U_dphi (the tilts are +-8 deg, U_dphi is odd), and
-    K_gamma gamma = 2 (U_phiphi + F (a - d + W/2)): the preload term is stabilising with lever
-    a - d + W/2 (the face rotates about the object's centre on a fingertip whose centre is fixed),
-    not Cutkosky's glued-pad -F W. The issue's numbers: 3.23 N m/rad, Schur complement 3.20.
+    theta_r = theta_l = 8 deg, theta_obj = 0, tau = 0: the symmetric phase-1 end by hand.
+
+    With U = pi E d^3 / (3 cos^2 phi), K_xx = 2 U_dd, K_x gamma = -2 U_dphi (the tilts are
+    +-8 deg, U_dphi is odd), and K_gamma gamma = 2 (U_phiphi + F (a - d + W/2)): the preload term
+    is stabilising with lever a - d + W/2 (the face rotates about the object's centre on a
+    fingertip whose centre is fixed), not Cutkosky's glued-pad -F W. The issue's numbers:
+    3.23 N m/rad, Schur complement 3.20.
     """
     gripper, state = CASES[0]
     assert state.theta_obj == pytest.approx(0.0, abs=1e-12)
@@ -222,8 +228,10 @@ def test_symmetric_phase_one_end_by_hand():
 
 def test_finger_stiffness_in_series_only_softens_and_lateral_compliance_destabilises():
     """
-    Springs in series lower K; a laterally compliant finger (k_b) lets the preload's
-    +-F v_i gamma term turn the object: unstable below some k_b (Cutkosky Sec. 5.1's instability).
+    Springs in series lower K; a laterally compliant finger (k_b) destabilises.
+
+    A laterally compliant finger lets the preload's +-F v_i gamma term turn the object: unstable
+    below some k_b (Cutkosky Sec. 5.1's instability).
     """
     gripper, state = CASES[0]
     rigid = live_grasp_stiffness(gripper, state).matrix

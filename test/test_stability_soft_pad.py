@@ -1,7 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Cutkosky & Wright Secs. 3 and 4.3: pad stiffnesses, shearing friction, roll and torsion limits.
+Cutkosky & Wright Secs. 3 and 4.3: the soft pad.
+
+Pad stiffnesses, shearing friction, roll and torsion limits.
 """
 import math
 
@@ -60,7 +62,9 @@ def test_friction_coefficients_of_section_435():
 
 def test_maximum_torques_of_section_435():
     """
-    Eqs. 13-15 with the equal-area round pad: 0.015 and 0.045 N m, printed as 0.02 and 0.05 N m.
+    Eqs. 13-15 with the equal-area round pad: 0.015 and 0.045 N m.
+
+    Printed as 0.02 and 0.05 N m.
     """
     small = SMALL.torsion_full_slip_torque(4.0e4)
     large = LARGE.torsion_full_slip_torque(1.5e4)
@@ -73,8 +77,10 @@ def test_maximum_torques_of_section_435():
 
 def square_full_slip_torque(side, tau):
     """
-    tau_slip times the polar first moment of a square, int int r dA, by quadrature in polar
-    coordinates over its eight triangles: 8 int_0^(pi/4) (h / cos t)^3 / 3 dt, h = side / 2.
+    Return tau_slip times the polar first moment of a square, int int r dA.
+
+    By quadrature in polar coordinates over its eight triangles:
+    8 int_0^(pi/4) (h / cos t)^3 / 3 dt, h = side / 2.
     """
     from scipy import integrate
     half = side / 2
@@ -85,10 +91,12 @@ def square_full_slip_torque(side, tau):
 
 def test_full_slip_torque_square_pad_versus_the_round_pad_of_equal_area():
     """
-    A reading: the paper's square pads (Sec. 4.3.5) are given the round pad's eq. 15 through
-    r_o = sqrt(A / pi) (chosen). The square itself: tau s^3 (sqrt 2 + ln(1 + sqrt 2)) / 6 (hand,
-    checked by quadrature), 1.7 % more: 0.015304 vs 0.015045 N m (100 mm^2, 4.0e4 Pa) and 0.045912 vs
-    0.045135 N m (400 mm^2, 1.5e4 Pa); both readings print as the paper's 0.02 and 0.05 N m.
+    A reading: the paper's square pads (Sec. 4.3.5) are given the round pad's eq. 15.
+
+    It is applied through r_o = sqrt(A / pi) (chosen). The square itself:
+    tau s^3 (sqrt 2 + ln(1 + sqrt 2)) / 6 (hand, checked by quadrature), 1.7 % more:
+    0.015304 vs 0.015045 N m (100 mm^2, 4.0e4 Pa) and 0.045912 vs 0.045135 N m (400 mm^2,
+    1.5e4 Pa); both readings print as the paper's 0.02 and 0.05 N m.
     """
     closed = (math.sqrt(2) + math.log(1 + math.sqrt(2))) / 6
     for pad, tau, printed, square_value, round_value in ((SMALL, 4.0e4, 0.02, 0.015304, 0.015045),
@@ -105,8 +113,8 @@ def test_full_slip_torque_square_pad_versus_the_round_pad_of_equal_area():
 
 def test_full_slip_needs_four_thirds_of_the_torque_that_starts_it():
     for radius, tau in ((0.005, 4e4), (0.011, 1.5e4)):
-        assert torsion_full_slip_torque(radius, tau) / torsion_slip_start_torque(radius, tau) == \
-            pytest.approx(4.0 / 3.0, rel=1e-14)
+        assert (torsion_full_slip_torque(radius, tau) / torsion_slip_start_torque(radius, tau)
+                == pytest.approx(4.0 / 3.0, rel=1e-14))
 
 
 def test_torsion_torque_is_elastic_then_spreads_slip_towards_four_thirds():
@@ -125,7 +133,9 @@ def test_torsion_torque_is_elastic_then_spreads_slip_towards_four_thirds():
 
 def test_round_patch_roll_limit_is_its_kern():
     """
-    Uniform load f on a disc of radius a: tension at the rim once M a / I > f / A, M = f a / 4.
+    Uniform load f on a disc of radius a.
+
+    Tension at the rim once M a / I > f / A, M = f a / 4.
     """
     a, f = 0.004, 10.0
     inertia, area = math.pi * a ** 4 / 4, math.pi * a ** 2

@@ -1,7 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Watanabe: I_m (eqs. 8-21), the soft-finger friction set (eqs. 22-31), I_f (eqs. 32-35), Table I.
+Watanabe's stability indices and Table I.
+
+I_m (eqs. 8-21), the soft-finger friction set (eqs. 22-31), I_f (eqs. 32-35), Table I.
 """
 import math
 
@@ -46,7 +48,9 @@ def test_soft_friction_coefficient_is_eq_24():
 @pytest.mark.parametrize('zeta', EXPONENTS)
 def test_contact_radius_law_is_the_geometry_of_eq_1(zeta):
     """
-    Trap (a): eq. 26 with zeta = 1/(2 gamma) is a_c^2 = 2 r Δr with Δr from eq. 1 (the chord).
+    Trap (a): eq. 26 with zeta = 1/(2 gamma) is a_c^2 = 2 r Δr.
+
+    Δr is from eq. 1 (the chord).
     """
     r, k = 0.01, 3e4
     for f_n in (0.1, 0.5, 1.0):
@@ -98,8 +102,10 @@ def test_wrench_index_of_hand_derived_polytopes():
 
 def test_origin_outside_is_reported_as_no_force_closure():
     """
+    The cross-polytope shifted by 3 e_1: eq. 35's minimum is -2 / sqrt(6), by hand.
+
     Facets of the cross-polytope sum |x_i| <= 1 have normals s / sqrt(6), s in {+-1}^6; shifted by
-    3 e_1 their offsets are (1 + 3 s_1) / sqrt(6): eq. 35's minimum is -2 / sqrt(6), by hand.
+    3 e_1 their offsets are (1 + 3 s_1) / sqrt(6).
     """
     shifted = cross_polytope(1.0) + np.array([3.0, 0, 0, 0, 0, 0])
     result = wrench_index(shifted)
@@ -109,8 +115,10 @@ def test_origin_outside_is_reported_as_no_force_closure():
 
 def test_a_thin_but_force_closed_set_is_not_called_degenerate():
     """
-    Issue 11.3: semi-axes r_i give I_f = 1 / sqrt(sum 1 / r_i^2) (hand); with one axis 1e-11
-    of a 64 N scale the set is thin, not flat. A width at rounding level (1e-17) is flat.
+    Issue 11.3: semi-axes r_i give I_f = 1 / sqrt(sum 1 / r_i^2) (hand).
+
+    With one axis 1e-11 of a 64 N scale the set is thin, not flat. A width at rounding level
+    (1e-17) is flat.
     """
     radii = np.array([64.0] * 5 + [64e-11])
     thin = np.vstack((np.diag(radii), -np.diag(radii)))
@@ -197,8 +205,10 @@ def test_wrench_index_agrees_with_linear_programmes_bounding_the_inscribed_radiu
 @pytest.mark.parametrize('reading', READINGS)
 def test_fast_wrench_index_equals_scipys_convex_hull_and_its_facet_is_a_support_plane(reading):
     """
-    Against scipy's ConvexHull over all points (eq. 35 as the minimum facet offset) and a
-    linear programme for the support function in the reported direction (no qhull at all).
+    Against scipy's ConvexHull over all points and a linear programme for the support function.
+
+    The hull gives eq. 35 as the minimum facet offset; the programme gives the support function in
+    the reported direction (no qhull at all).
     """
     for k in (1e4, 6e4):
         points = table_one_wrench_vertices(k, 1.5 + 1 / 6, reading)
@@ -218,10 +228,12 @@ def test_near_degenerate_set_that_breaks_incremental_qhull_is_answered():
 @pytest.mark.parametrize('method', [wrench_index, wrench_index_qhull])
 def test_the_set_where_default_qhull_fails_gets_a_facet_that_bounds_every_point(method):
     """
-    Issue 11.2: 180 deg, zeta = 2, k = 4e4. Default qhull raises; its 'Q12' retry returned
-    0.466947 with a facet that 4e-3 N of the points lie beyond. The joggled hull ('QJ', accurate to
-    its joggle) gives 0.4672679; the reported facet must be a support plane of every point (an LP
-    computes the support independently of qhull) and the value agree with the joggled hull.
+    Issue 11.2: 180 deg, zeta = 2, k = 4e4. Default qhull raises.
+
+    Its 'Q12' retry returned 0.466947 with a facet that 4e-3 N of the points lie beyond. The
+    joggled hull ('QJ', accurate to its joggle) gives 0.4672679; the reported facet must be a
+    support plane of every point (an LP computes the support independently of qhull) and the value
+    agree with the joggled hull.
     """
     tricky = table_one_wrench_vertices(4e4, 2.0, SECOND_CONTACT_BALANCED)
     result = method(tricky)
@@ -257,8 +269,9 @@ def test_hull_facets_bound_every_point_and_reach_the_default_hulls_minimum(k, ze
 
 def test_an_unmerged_hull_with_a_point_beyond_a_facet_is_refused(monkeypatch):
     """
-    A non-convex unmerged hull (a facet that some point lies beyond) must not be used: the
-    subset certificate needs every facet of hull(S). Simulated by pushing one facet inward.
+    A non-convex unmerged hull (a facet that some point lies beyond) must not be used.
+
+    The subset certificate needs every facet of hull(S). Simulated by pushing one facet inward.
     """
     cube = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)])
     assert wrench_space._unmerged_hull(cube) is not None
@@ -274,10 +287,11 @@ def test_an_unmerged_hull_with_a_point_beyond_a_facet_is_refused(monkeypatch):
 
 def test_a_shrunk_hull_bounds_the_inscribed_radius_from_below_by_its_shrink():
     """
-    Issue 12.2: S' = {c_i p_i}, c_i in [1 - SHRINK, 1), lies inside hull(S) and contains
-    (1 - SHRINK) hull(S), so (1 - SHRINK) I_f(S) <= I_f(S') <= I_f(S); I_f(S) here from the
-    default-option hull. Table I at 180 deg (exactly coplanar rings, three-fold symmetric) and a
-    random set around the origin.
+    Issue 12.2: the shrunk set S' gives (1 - SHRINK) I_f(S) <= I_f(S') <= I_f(S).
+
+    S' = {c_i p_i}, c_i in [1 - SHRINK, 1), lies inside hull(S) and contains (1 - SHRINK) hull(S),
+    hence the bounds; I_f(S) here from the default-option hull. Table I at 180 deg (exactly
+    coplanar rings, three-fold symmetric) and a random set around the origin.
     """
     random = np.random.default_rng(4).normal(size=(60, 6))
     for points in (table_one_wrench_vertices(1e5, 2.0, SECOND_CONTACT_BALANCED), random):
@@ -312,9 +326,10 @@ def test_symmetric_table_one_sets_are_certified_from_a_shrunk_subset(monkeypatch
 
 def test_a_refined_facet_outside_the_certificate_is_not_reported(monkeypatch):
     """
-    The shrunk hull's smallest offset b' bounds I_f from below; a refined facet whose offset b
-    exceeds b' by more than CERTIFICATE_RELATIVE b' proves nothing and must not be reported
-    (simulated: every refined offset moved out by 1e-6 of itself).
+    The shrunk hull's smallest offset b' bounds I_f from below.
+
+    A refined facet whose offset b exceeds b' by more than CERTIFICATE_RELATIVE b' proves nothing
+    and must not be reported (simulated: every refined offset moved out by 1e-6 of itself).
     """
     refine = wrench_space._refine_facet
 
@@ -373,8 +388,9 @@ def test_minkowski_bounds_bracket_the_exact_minkowski_sum():
 
 def test_manipulability_of_one_contact_by_hand():
     """
-    One contact at the object origin, W_fi = diag(1,1,1,r^2..), W_o = I:
-    I_m = sqrt(1 + (1 - Δr/r)^2).
+    One contact at the object origin: I_m = sqrt(1 + (1 - Δr/r)^2).
+
+    The weights are W_fi = diag(1,1,1,r^2..), W_o = I.
 
     By hand: G_fi^T W_fi^-1 G_fi = diag(I + (rho/r)^2 (I - n n^T), 1/r^2) with rho = r - Δr; after
     eliminating Δr', A_3 = diag((I - n n^T) / (1 + (rho/r)^2), r^2 n n^T), so for r < 1 m the
@@ -401,7 +417,9 @@ def test_deformation_lowers_manipulability_eq_17():
 
 def test_grasp_force_balances_only_with_the_second_contact_at_180_degrees():
     """
-    Trap (b): the I_m grasping force is normal to the faces and balances with p_c2 at 180 deg.
+    Trap (b): the I_m grasping force is normal to the faces.
+
+    It balances with p_c2 at 180 deg.
     """
     forces = GRASP_FORCE.reshape(3, 3)
     for reading, balanced in ((SECOND_CONTACT_BALANCED, True), (SECOND_CONTACT_AS_PRINTED, False)):
@@ -428,7 +446,9 @@ def test_manipulability_rises_with_stiffness_fig_7(reading):
 @pytest.mark.parametrize('reading', READINGS)
 def test_manipulability_falls_with_zeta_so_rises_with_gamma(reading):
     """
-    Trap (a): the text's 'with the increase of gamma, manipulability decreases' holds for zeta.
+    Trap (a): the text's 'with the increase of gamma, manipulability decreases'.
+
+    It holds for zeta.
     """
     for k in STIFFNESS_RANGE:
         by_zeta = [table_one_manipulability(k, zeta, reading) for zeta in EXPONENTS]

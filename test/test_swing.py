@@ -31,8 +31,8 @@ def test_swing_sequence_visits_the_papers_poses_in_order():
     assert np.max(np.abs(np.diff(seq.theta_r))) <= 20 * DEG / 100 + 1e-12
 
 
-@pytest.mark.parametrize('kwargs', [dict(rate_hz=0.0), dict(rate_hz=float('nan')),
-                                    dict(swings=0), dict(speed=-1.0), dict(hold=-0.1)])
+@pytest.mark.parametrize('kwargs', [{'rate_hz': 0.0}, {'rate_hz': float('nan')},
+                                    {'swings': 0}, {'speed': -1.0}, {'hold': -0.1}])
 def test_swing_sequence_rejects_bad_options(kwargs):
     with pytest.raises(ValueError):
         swing_sequence(**kwargs)

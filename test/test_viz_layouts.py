@@ -1,8 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-config/softfinger.rviz and config/softfinger.foxglove.json parse and name the topics, types and
-fields the nodes really publish (read from the nodes' own publishers, not from a list kept here).
+config/softfinger.rviz and config/softfinger.foxglove.json parse and name what the nodes publish.
+
+They name the topics, types and fields the nodes really publish (read from the nodes' own
+publishers, not from a list kept here).
 """
 import importlib
 import json
@@ -50,8 +52,9 @@ def field_type(msg_class, name: str):
 
 def check_path(path: str, published) -> str:
     """
-    Follow a Foxglove message path (``/topic.field[0].@fn``) through the real message type;
-    returns the topic. ``@rpy`` needs a Quaternion; other ``@`` functions apply to numbers.
+    Follow a Foxglove message path (``/topic.field[0].@fn``) through the real message type.
+
+    Returns the topic. ``@rpy`` needs a Quaternion; other ``@`` functions apply to numbers.
     """
     topic, _, rest = path.partition('.')
     assert topic in published, f'{path}: {topic} is not published (published: {sorted(published)})'

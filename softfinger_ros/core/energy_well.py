@@ -1,12 +1,12 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The energy well at the tracked minimum (Inoue & Hirai 2005, eq. 27): is the grasp a stable minimum?
+Energy well at the tracked minimum (Inoue & Hirai 2005, eq. 27): whether it is a stable minimum.
 
-ROS-agnostic; SI units. For a converged :class:`~softfinger_ros.core.gripper.GraspState` this gives the
-Hessian of the total energy in (d_r [m], theta_obj [rad]) (``TwoFingerGripper.energy_hessian``),
-its eigenvalues, the two physically meaningful stiffnesses and the margins to the fingertip
-model's validity domain:
+ROS-agnostic; SI units. For a converged :class:`~softfinger_ros.core.gripper.GraspState` this
+gives the Hessian of the total energy in (d_r [m], theta_obj [rad])
+(``TwoFingerGripper.energy_hessian``), its eigenvalues, the two physically meaningful stiffnesses
+and the margins to the fingertip model's validity domain:
 
 - normal stiffness ``H[0,0]`` [N/m]: how the energy rises when the object slides along the face
   normal with the fingers still (d_r up, d_l down by the same amount);
@@ -46,12 +46,12 @@ class EnergyWell:
 
     @property
     def depth_margin(self) -> float:
-        """The smaller of the two depth margins [m]."""
+        """Return the smaller of the two depth margins [m]."""
         return min(self.depth_margin_r, self.depth_margin_l)
 
     @property
     def tilt_margin(self) -> float:
-        """The smaller of the two tilt margins [rad]."""
+        """Return the smaller of the two tilt margins [rad]."""
         return min(self.tilt_margin_r, self.tilt_margin_l)
 
     @property
@@ -64,8 +64,9 @@ def energy_well(gripper: TwoFingerGripper, state: GraspState) -> EnergyWell:
     """
     Return the energy well of ``state`` (see the module doc). Never raises for a valid GraspState.
 
-    For a state without a minimum (no contact, no minimum) or without values the Hessian and stiffnesses are NaN and
-    ``minimum_exists`` is False; the margins are those of the undeformed fingertips for no contact.
+    For a state without a minimum (no contact, no minimum) or without values the Hessian and
+    stiffnesses are NaN and ``minimum_exists`` is False; the margins are those of the undeformed
+    fingertips for no contact.
     """
     tip = gripper.fingertip
     defined = all(math.isfinite(v) for v in (state.theta_obj, state.d_r, state.d_l))

@@ -19,7 +19,7 @@ from scipy import integrate
 
 
 def require_positive(**values: float) -> None:
-    """ValueError naming the first value that is not a finite positive int or float."""
+    """Raise ValueError naming the first value that is not a finite positive int or float."""
     for name, value in values.items():
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f'{name} must be a finite positive number, got {value!r}')
@@ -52,9 +52,7 @@ class HemisphericalFingertip:
         return math.pi * self.young_modulus * d ** 2 / np.cos(theta) ** 2
 
     def elastic_moment(self, d, theta):
-        """
-        Moment -dU/dtheta [N m] that drives the face back to theta = 0 (the minimum of Fig. 5).
-        """
+        """Moment -dU/dtheta [N m] driving the face back to theta = 0 (the minimum of Fig. 5)."""
         d = np.maximum(d, 0.0)
         c = np.cos(theta)
         return -2.0 * math.pi * self.young_modulus * d ** 3 * np.sin(theta) / (3.0 * c ** 3)
@@ -74,9 +72,10 @@ class HemisphericalFingertip:
 
     def max_tilt(self, d):
         """
-        Largest |theta| [rad] for which the face does not cut below the base (docs/model.md, "Validity domain").
+        Largest |theta| [rad] for which the face does not cut below the base.
 
-        ``atan((a - d) / sqrt(2 a d - d^2))``; pi/2 at d = 0, 0 at d = a.
+        See docs/model.md, "Validity domain". ``atan((a - d) / sqrt(2 a d - d^2))``; pi/2 at d = 0,
+        0 at d = a.
         """
         a = self.radius
         d = np.asarray(d, dtype=float)
@@ -103,11 +102,12 @@ class HemisphericalFingertip:
 def quadrature_energy(fingertip: HemisphericalFingertip, d: float, theta: float,
                       rel_tol: float = 1e-10) -> float:
     """
-    Reference U(d, theta) [J] by adaptive double quadrature of eqs. 6-9 (slow; tests, benchmark).
+    Compute a reference U(d, theta) [J] by adaptive double quadrature of eqs. 6-9.
 
-    Integrates ``1/2 E eps^2 l0`` with ``l0 = sqrt(a^2 - x^2 - y^2)``, shrinkage
-    ``PQ = l0 - (a - d - x sin theta)/cos theta`` and ``eps = PQ / l0`` (eqs. 2-3) over the
-    projected contact ellipse x in [A, B] (eqs. 7-8), |y| <= b(x) (eq. 9).
+    Slow; for the tests and the benchmark. Integrates ``1/2 E eps^2 l0`` with
+    ``l0 = sqrt(a^2 - x^2 - y^2)``, shrinkage ``PQ = l0 - (a - d - x sin theta)/cos theta`` and
+    ``eps = PQ / l0`` (eqs. 2-3) over the projected contact ellipse x in [A, B] (eqs. 7-8),
+    |y| <= b(x) (eq. 9).
     """
     a, young = fingertip.radius, fingertip.young_modulus
     if not fingertip.is_valid(d, theta):       # also 0 <= d < a

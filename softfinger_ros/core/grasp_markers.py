@@ -5,9 +5,9 @@ What the grasp looks like: marker geometry of a GraspState, without ROS (no rclp
 
 :func:`grasp_markers` turns a solved state and the gripper into a list of :class:`Marker` (the
 fields of visualization_msgs/Marker that matter here, in SI units and the ``gripper_base`` frame of
-docs/model.md, "Frames and signs"); ``cdr.py`` encodes them as a MarkerArray, which solver_node publishes and
-``softfinger process`` writes, and ``softfinger animate`` draws them back. Namespaces and ids are
-fixed, so every message replaces the previous one:
+docs/model.md, "Frames and signs"); ``cdr.py`` encodes them as a MarkerArray, which solver_node
+publishes and ``softfinger process`` writes, and ``softfinger animate`` draws them back.
+Namespaces and ids are fixed, so every message replaces the previous one:
 
 - ``fingers`` 0: LINE_LIST, pivot to fingertip centre, right then left (eqs. 10-11);
 - ``fingertips`` 0 (right), 1 (left): TRIANGLE_LIST, the hemisphere of radius a cut by the
@@ -61,8 +61,8 @@ class Marker(NamedTuple):
     """The visualization_msgs/Marker fields this package sets (the others keep their defaults)."""
 
     ns: str
-    id: int
-    type: int
+    id: int  # noqa: A003
+    type: int  # noqa: A003
     action: int = ADD
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)   # x, y, z, w
@@ -75,9 +75,11 @@ class Marker(NamedTuple):
 @dataclass(frozen=True)
 class MarkerStyle:
     """
-    Display-only sizes [m]: the object's extent along its faces (height) and out of the
-    fingers' plane (depth); its width is the model's W_obj. ``force_scale`` [m/N] is the arrow
-    length per newton; ``rings`` x ``segments`` the fingertip mesh resolution.
+    Display-only sizes and mesh resolution of the grasp markers.
+
+    Sizes [m]: the object's extent along its faces (height) and out of the fingers' plane
+    (depth); its width is the model's W_obj. ``force_scale`` [m/N] is the arrow length per
+    newton; ``rings`` x ``segments`` the fingertip mesh resolution.
     """
 
     object_height: float = 0.05
@@ -103,8 +105,10 @@ def about_z(angle: float) -> tuple[float, float, float, float]:
 @lru_cache(maxsize=8)
 def _hemisphere(radius: float, rings: int, segments: int) -> np.ndarray:
     """
-    Triangles (3k x 3 vertices, read-only) of the hemisphere x >= 0 of ``radius`` and its
-    base disc: ``rings`` bands of polar angle from the pole (x axis), ``segments`` around it.
+    Return the triangles (3k x 3 vertices, read-only) of the hemisphere x >= 0 and its base disc.
+
+    The hemisphere has ``radius``; ``rings`` bands of polar angle from the pole (x axis),
+    ``segments`` around it.
     """
     beta = np.linspace(0.0, 0.5 * np.pi, rings + 1)             # polar angle from the axis
     gamma = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
@@ -127,13 +131,15 @@ def _hemisphere(radius: float, rings: int, segments: int) -> np.ndarray:
 def fingertip_mesh(radius: float, depth: float, tilt: float, rings: int = 6,
                    segments: int = 16) -> np.ndarray:
     """
-    Triangles (3k x 3 vertices) of the fingertip in its own frame (x: axis toward the object,
-    z: out of the fingers' plane): the hemisphere x >= 0 and its base disc, with every vertex
-    beyond the face ``x cos(tilt) + y sin(tilt) = a - d`` moved radially onto it (eqs. 6-9: the
-    face at its maximum displacement d along its normal). ``depth`` 0 is the round fingertip.
+    Return the triangles (3k x 3 vertices) of the fingertip, deformed by the face, in its frame.
+
+    Frame: x the axis toward the object, z out of the fingers' plane. The hemisphere x >= 0 and
+    its base disc, with every vertex beyond the face ``x cos(tilt) + y sin(tilt) = a - d`` moved
+    radially onto it (eqs. 6-9: the face at its maximum displacement d along its normal).
+    ``depth`` 0 is the round fingertip.
     """
-    offset = radius - min(max(depth, 0.0), 0.999 * \
-                          radius)   # a face through the centre has no shape
+    # a face through the centre has no shape
+    offset = radius - min(max(depth, 0.0), 0.999 * radius)
     vertices = _hemisphere(radius, rings, segments).copy()
     reach = vertices[:, 0] * math.cos(tilt) + vertices[:, 1] * math.sin(tilt)
     beyond = reach > offset
@@ -151,9 +157,7 @@ def _summary_text(state: GraspState) -> str:
 
 def grasp_markers(gripper: TwoFingerGripper, state: GraspState | None,
                   style: MarkerStyle = MarkerStyle()) -> list[Marker]:
-    """
-    Return the markers of ``state`` (module doc); ``None`` (nothing solved yet) is one DELETEALL.
-    """
+    """Return the markers of ``state`` (module doc); ``None`` (nothing solved) is one DELETEALL."""
     if state is None:
         return [Marker('', 0, ARROW, DELETEALL)]
     a = gripper.fingertip.radius
@@ -179,7 +183,8 @@ def grasp_markers(gripper: TwoFingerGripper, state: GraspState | None,
         along = a - state.d_l + 0.5 * gripper.object_width   # O_l to the centre (eqs. 21-22)
         markers.append(Marker(OBJECT, 0, CUBE, position=(lx + along * nx, ly + along * ny, 0.0),
                               orientation=about_z(theta),
-                              scale=(gripper.object_width, style.object_height, style.object_depth),
+                              scale=(gripper.object_width, style.object_height,
+                                     style.object_depth),
                               color=(*colour[:3], OBJECT_ALPHA)))
         width = style.line_width
         for arrow_id, cx, cy, sign, force in (
@@ -187,7 +192,8 @@ def grasp_markers(gripper: TwoFingerGripper, state: GraspState | None,
                 (LEFT, lx + (a - state.d_l) * nx, ly + (a - state.d_l) * ny, 1.0, state.force_l)):
             length = sign * style.force_scale * force
             markers.append(Marker(NORMAL_FORCES, arrow_id, ARROW,
-                                  scale=(0.4 * width, 0.8 * width, 0.8 * width), color=ARROW_COLOUR,
+                                  scale=(0.4 * width, 0.8 * width, 0.8 * width),
+                                  color=ARROW_COLOUR,
                                   points=np.array([[cx, cy, 0.0],
                                                    [cx + length * nx, cy + length * ny, 0.0]])))
     else:

@@ -3,16 +3,16 @@
 """
 Two rotational fingers with soft fingertips grasping a block (Inoue & Hirai 2005, eqs. 10-28).
 
-Conventions (docs/model.md, "Frames and signs"): frame ``gripper_base`` with its origin at the left finger's pivot,
-x toward the right pivot at (W_fi, 0), y along the fingers at zero angle. Joint angles are
-positive when the finger closes. The object's orientation ``theta_obj`` is about z
+Conventions (docs/model.md, "Frames and signs"): frame ``gripper_base`` with its origin at the left
+finger's pivot, x toward the right pivot at (W_fi, 0), y along the fingers at zero angle. Joint
+angles are positive when the finger closes. The object's orientation ``theta_obj`` is about z
 (counter-clockwise positive); ``n = (cos theta_obj, sin theta_obj)`` is the inward normal of its
 left face. Face tilts on the fingertips: ``phi_r = theta_obj - theta_r``, ``phi_l = theta_obj +
 theta_l`` (eqs. 25-26). SI units throughout.
 
-The solver follows the *local* minimum of eq. 27 over (d_r, theta_obj) from call to call (Sec. V-A).
-At fixed theta_obj the minimum over d_r is force balance along n, ``d_r / cos phi_r = d_l / cos
-phi_l``, which reduces eq. 27 to one variable:
+The solver follows the *local* minimum of eq. 27 over (d_r, theta_obj) from call to call
+(Sec. V-A). At fixed theta_obj the minimum over d_r is force balance along n,
+``d_r / cos phi_r = d_l / cos phi_l``, which reduces eq. 27 to one variable:
 
     U*(theta_obj) = (pi E / 3) D^3 / (cos phi_r + cos phi_l)^2,   D = d_r + d_l   (eqs. 17-20)
 
@@ -37,10 +37,10 @@ NAN = float('nan')
 class GraspStatus(enum.Enum):
     """What the solver could say about a pair of finger angles."""
 
-    OK = 'ok'                          # tracked local minimum inside the model's validity domain
-    NO_CONTACT = 'no_contact'          # fingers open: some orientation leaves the object untouched
-    OUT_OF_DOMAIN = 'out_of_domain'    # minimum found, but a fingertip is beyond the model's limits
-    NO_MINIMUM = 'no_minimum'          # no local minimum left near the tracked one: squeezed out
+    OK = 'ok'                         # tracked local minimum inside the model's validity domain
+    NO_CONTACT = 'no_contact'         # fingers open: some orientation leaves the object untouched
+    OUT_OF_DOMAIN = 'out_of_domain'   # minimum found, but a fingertip is beyond the model's limits
+    NO_MINIMUM = 'no_minimum'         # no local minimum left near the tracked one: squeezed out
 
 
 class GraspState(NamedTuple):
@@ -72,26 +72,27 @@ class GraspState(NamedTuple):
 
     @property
     def converged(self) -> bool:
-        """A local minimum was found (it may still be outside the validity domain)."""
+        """Return whether a local minimum was found (maybe outside the validity domain)."""
         return self.status in (GraspStatus.OK, GraspStatus.OUT_OF_DOMAIN)
 
     @property
     def valid(self) -> bool:
-        """The state is a minimum and the model holds for both fingertips."""
+        """Return whether the state is a minimum and the model holds for both fingertips."""
         return self.status is GraspStatus.OK
 
 
 @dataclass(frozen=True)
 class TwoFingerGripper:
     """
-    Geometry of the two-finger gripper (eqs. 10-22) in the conventions of docs/model.md ("Frames and signs").
+    Geometry of the two-finger gripper (eqs. 10-22).
 
-    ``finger_length`` L (pivot to fingertip centre), ``finger_spacing`` W_fi (pivot to pivot),
-    ``object_width`` W_obj (between the two contacted faces) [m]. ``object_offset = (w, h)`` is a
-    point fixed in the object, offsets along (n, along the face) from the foot of the perpendicular
-    from O_l to the left face (eqs. 21-22); the default is the object's centre (W_obj/2, 0).
-    The paper's own w, h (eq. 22) are measured from the object's centre, so its simulation's
-    w = h = 0 is this default, not (0, 0).
+    In the conventions of docs/model.md ("Frames and signs"). ``finger_length`` L (pivot to
+    fingertip centre), ``finger_spacing`` W_fi (pivot to pivot), ``object_width`` W_obj (between
+    the two contacted faces) [m]. ``object_offset = (w, h)`` is a point fixed in the object,
+    offsets along (n, along the face) from the foot of the perpendicular from O_l to the left face
+    (eqs. 21-22); the default is the object's centre (W_obj/2, 0). The paper's own w, h (eq. 22)
+    are measured from the object's centre, so its simulation's w = h = 0 is this default, not
+    (0, 0).
     """
 
     fingertip: HemisphericalFingertip
@@ -117,7 +118,9 @@ class TwoFingerGripper:
 
     def fingertip_centres(self, theta_r: float, theta_l: float) -> tuple[np.ndarray, np.ndarray]:
         """
-        O_r = (W_fi - L sin theta_r, L cos theta_r), O_l = (L sin theta_l, L cos theta_l) (eqs. 10-11).
+        Return the fingertip centres O_r, O_l (eqs. 10-11).
+
+        O_r = (W_fi - L sin theta_r, L cos theta_r), O_l = (L sin theta_l, L cos theta_l).
         """
         L = self.finger_length
         o_r = np.array([self.finger_spacing - L * math.sin(theta_r), L * math.cos(theta_r)])
@@ -188,7 +191,7 @@ class QuasiStaticSolver:
 
     @property
     def tracked_theta_obj(self) -> float | None:
-        """The minimum the next call starts from, or None before the first contact."""
+        """Return the minimum the next call starts from, or None before the first contact."""
         return self._theta
 
     def reset(self) -> None:
@@ -197,14 +200,17 @@ class QuasiStaticSolver:
 
     def track_from(self, theta_obj: float | None) -> None:
         """
-        Start the next call from the minimum at ``theta_obj`` [rad] (None: from first contact),
-        e.g. to evaluate a neighbour of a tracked state without following it.
+        Start the next call from the minimum at ``theta_obj`` [rad] (None: from first contact).
+
+        For example, to evaluate a neighbour of a tracked state without following it.
         """
         self._theta = None if theta_obj is None else float(theta_obj)
 
     def solve(self, theta_r: float, theta_l: float) -> GraspState:
         """
-        Return the quasi-static grasp for finger angles ``theta_r, theta_l`` [rad] (closing positive).
+        Return the quasi-static grasp for finger angles ``theta_r, theta_l`` [rad].
+
+        The angles are positive when the fingers close.
         """
         # This runs for every solver_node input, mostly on a cold cache, where each builtin it
         # calls costs about a microsecond: so the class test before isinstance, comparisons

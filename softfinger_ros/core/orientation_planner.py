@@ -17,11 +17,11 @@ solved by the forward solver warm-started from the previous one, so the plan sta
 the gripper follows and never jumps to another minimum. A plan from open fingers first closes
 both fingers by the same angle until they touch the object.
 
-What is reachable is limited by the model (0 <= d < a, the tilt limit of docs/model.md, "Validity domain") and
-by the existence of the energy well (positive rotational stiffness, i.e. a positive definite
-Hessian of eq. 27): :meth:`OrientationPlanner.reachable_orientations` finds that interval by the
-same continuation, bisecting its ends. :class:`PlanExecution` follows a plan's execution from
-measured joint angles (reached / diverged). ROS-agnostic; SI units (rad, N, s).
+What is reachable is limited by the model (0 <= d < a, the tilt limit of docs/model.md, "Validity
+domain") and by the existence of the energy well (positive rotational stiffness, i.e. a positive
+definite Hessian of eq. 27): :meth:`OrientationPlanner.reachable_orientations` finds that interval
+by the same continuation, bisecting its ends. :class:`PlanExecution` follows a plan's execution
+from measured joint angles (reached / diverged). ROS-agnostic; SI units (rad, N, s).
 """
 from __future__ import annotations
 
@@ -39,8 +39,10 @@ DEFAULT_MAX_STEP = math.radians(0.5)   # [rad] largest joint motion between two 
 
 class PlanRefused(ValueError):
     """
-    A goal the planner will not plan: one-line ``reason``; ``reachable`` is the (low, high)
-    interval of theta_obj [rad] at the requested force, or None if it could not be computed.
+    A goal the planner will not plan.
+
+    ``reason`` is one line; ``reachable`` is the (low, high) interval of theta_obj [rad] at the
+    requested force, or None if it could not be computed.
     """
 
     def __init__(self, reason: str, reachable: tuple[float, float] | None = None):
@@ -52,8 +54,10 @@ class PlanRefused(ValueError):
 @dataclass(frozen=True)
 class Plan:
     """
-    Joint waypoints ``angles`` (N x 2: theta_r, theta_l [rad], the first is the start) and the
-    predicted ``states`` of every waypoint (tracked in order); the goal it was planned for.
+    Joint waypoints, their predicted states and the goal they were planned for.
+
+    ``angles`` (N x 2: theta_r, theta_l [rad], the first is the start) and the predicted
+    ``states`` of every waypoint (tracked in order).
     """
 
     angles: np.ndarray
@@ -72,8 +76,10 @@ EXECUTING, REACHED, DIVERGED = 'executing', 'reached', 'diverged'
 @dataclass
 class PlanExecution:
     """
-    Follows the execution of a plan timed by ``times`` [s] (one per waypoint, the first 0)
-    from ``start`` [s, any monotonic clock] with measured joint angles (:meth:`update`):
+    Follows the execution of a plan with measured joint angles (:meth:`update`).
+
+    The plan is timed by ``times`` [s] (one per waypoint, the first 0) from ``start`` [s, any
+    monotonic clock]. The result is:
 
     - ``reached`` once the plan's time is over and the joints are within ``tolerance`` [rad]
       of its end;
@@ -100,8 +106,10 @@ class PlanExecution:
     @staticmethod
     def timing(plan: Plan, max_joint_velocity: float) -> np.ndarray:
         """
-        time_from_start [s] of every waypoint (the first is 0): no joint faster than
-        ``max_joint_velocity`` [rad/s], and at least a microsecond between two points.
+        Return the time_from_start [s] of every waypoint (the first is 0).
+
+        No joint moves faster than ``max_joint_velocity`` [rad/s], and there is at least a
+        microsecond between two points.
         """
         steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1) / max_joint_velocity
         return np.concatenate(([0.0], np.cumsum(np.maximum(steps, 1e-6))))
@@ -122,7 +130,11 @@ class PlanExecution:
         return float(np.abs(a + ab * f[:, None] - q).max(axis=1).min())
 
     def update(self, measured, now: float) -> str:
-        """Execute, REACHED or DIVERGED for the measured (theta_r, theta_l) [rad] at ``now``."""
+        """
+        Return EXECUTING, REACHED or DIVERGED for the ``measured`` angles at ``now``.
+
+        ``measured`` is (theta_r, theta_l) [rad].
+        """
         measured = np.asarray(measured, float)
         final_error = float(np.abs(measured - self.plan.angles[-1]).max())
         self.joint_error = self.path_distance(measured)
@@ -135,9 +147,9 @@ class PlanExecution:
         if self.joint_error > self.tolerance and self._joined:
             self._off_since = now if self._off_since is None else self._off_since
             if now - self._off_since >= self.timeout:
-                self.reason = (f'the joints did not follow the plan: {self.joint_error:.4g} rad off '
-                               f'its path for {now - self._off_since:.2f} s (tolerance '
-                               f'{self.tolerance:g} rad)')
+                self.reason = (f'the joints did not follow the plan: '
+                               f'{self.joint_error:.4g} rad off its path for '
+                               f'{now - self._off_since:.2f} s (tolerance {self.tolerance:g} rad)')
                 return DIVERGED
         else:
             self._off_since = None
@@ -150,7 +162,9 @@ class PlanExecution:
 
     def silent(self, last_input: float, now: float) -> str:
         """
-        DIVERGED if no angles were measured since ``last_input`` for ``timeout``, else EXECUTING.
+        Return DIVERGED if no angles were measured for ``timeout``, else EXECUTING.
+
+        ``last_input`` is when angles were last measured.
         """
         if now - last_input >= self.timeout:
             self.reason = f'no joint states for {now - last_input:.2f} s while executing'
@@ -160,12 +174,14 @@ class PlanExecution:
 
 def _usable(state: GraspState) -> bool:
     """
-    Return a valid grasp with an energy well: model valid for both fingertips, H positive definite.
+    Return whether ``state`` is a valid grasp with an energy well.
 
-    The normal stiffness (sum of 2 pi E d / cos^2 phi) is positive exactly when the fingertips
-    push (F > 0); a converged state has a positive rotational stiffness; both are tested.
+    Valid: the model holds for both fingertips; energy well: H is positive definite. The normal
+    stiffness (sum of 2 pi E d / cos^2 phi) is positive exactly when the fingertips push (F > 0); a
+    converged state has a positive rotational stiffness; both are tested.
     """
-    return state.status is GraspStatus.OK and state.rotational_stiffness > 0.0 and state.force_r > 0.0
+    return (state.status is GraspStatus.OK and state.rotational_stiffness > 0.0
+            and state.force_r > 0.0)
 
 
 class _Failed(Exception):
@@ -197,15 +213,19 @@ class OrientationPlanner:
     def current_state(self, theta_r: float, theta_l: float,
                       theta_obj_seed: float | None = None) -> GraspState:
         """
-        The forward solution at the current angles, from ``theta_obj_seed`` (the tracked
-        minimum, e.g. the solver's last output) or from first contact.
+        Return the forward solution at the current angles.
+
+        Solved from ``theta_obj_seed`` (the tracked minimum, e.g. the solver's last output) or
+        from first contact.
         """
         return self._solve_from((theta_r, theta_l), theta_obj_seed)
 
     # -- the continuation -------------------------------------------------------------------
     def _segment(self, q0, s0: GraspState, q1, max_step: float):
         """
-        Waypoints from q0 (excluded) to q1 (included), tracked from s0; _Failed if one is not usable.
+        Return the waypoints from q0 (excluded) to q1 (included), tracked from s0.
+
+        Raise _Failed if one is not usable.
         """
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
         n = max(1, math.ceil(float(np.abs(q1 - q0).max()) / max_step))
@@ -237,8 +257,9 @@ class OrientationPlanner:
 
     def _correct(self, q, s: GraspState, goal, max_step: float, jac):
         """
-        Newton from waypoint (q, s) to the angles whose tracked minimum is ``goal`` =
-        (theta_obj, log F); returns (waypoints, states, jacobian).
+        Run Newton from waypoint (q, s) to the angles whose tracked minimum is ``goal``.
+
+        ``goal`` = (theta_obj, log F); returns (waypoints, states, jacobian).
         """
         angles, states = [], []
         for _ in range(self.newton_iterations):
@@ -265,8 +286,9 @@ class OrientationPlanner:
 
     def _follow(self, q, s: GraspState, start, end, steps: int, max_step: float):
         """
-        Continuation of the goal from ``start`` to ``end`` (theta_obj, log F) in ``steps``
-        steps; returns (angles, states, last reached fraction t, failure or None).
+        Continue the goal from ``start`` to ``end`` (theta_obj, log F) in ``steps`` steps.
+
+        Returns (angles, states, last reached fraction t, failure or None).
         """
         angles, states, jac = [], [], None
         start, end = np.asarray(start, float), np.asarray(end, float)
@@ -286,7 +308,9 @@ class OrientationPlanner:
 
     def _close_until_contact(self, theta_r: float, theta_l: float, max_step: float):
         """
-        Waypoints closing both fingers by the same angle from open fingers to a first usable contact.
+        Return the waypoints closing the fingers from open fingers to a first usable contact.
+
+        Both fingers close by the same angle.
         """
         g = self.gripper
 
@@ -319,7 +343,8 @@ class OrientationPlanner:
 
     def _to_force(self, q, s, log_force_goal: float, max_step: float):
         """Continuation of the force at the current orientation; refuses with the largest force."""
-        steps = max(1, math.ceil(abs(log_force_goal - math.log(s.force_r)) / self.log_force_substep))
+        steps = max(1, math.ceil(abs(log_force_goal - math.log(s.force_r))
+                                 / self.log_force_substep))
         start = (s.theta_obj, math.log(s.force_r))
         angles, states, t, failure = self._follow(q, s, start, (s.theta_obj, log_force_goal),
                                                   steps, max_step)
@@ -333,7 +358,9 @@ class OrientationPlanner:
 
     def _boundary(self, q, s, start, end, steps, t_good, max_step) -> float:
         """
-        Return the fraction t of the goal path start -> end at which the continuation fails (bisection).
+        Return the fraction t of the goal path start -> end at which the continuation fails.
+
+        Found by bisection.
         """
         t_bad = min(1.0, t_good + 1.0 / steps)
         start, end = np.asarray(start, float), np.asarray(end, float)
@@ -345,8 +372,8 @@ class OrientationPlanner:
         lo_goal = start + (end - start) * t_good
         while (t_bad - t_good) * span > self.boundary_tolerance:
             t_mid = 0.5 * (t_good + t_bad)
-            a, st, _, failure = self._follow(q_good, s_good, lo_goal, start + (end - start) * t_mid,
-                                             1, max_step)
+            a, st, _, failure = self._follow(q_good, s_good, lo_goal,
+                                             start + (end - start) * t_mid, 1, max_step)
             if failure is None:
                 t_good, lo_goal = t_mid, start + (end - start) * t_mid
                 if a:
@@ -358,8 +385,10 @@ class OrientationPlanner:
     # -- public -----------------------------------------------------------------------------
     def _grasp(self, theta_r, theta_l, normal_force_goal, max_step, theta_obj_seed):
         """
-        Checks the inputs, then waypoints to the goal force at the current orientation
-        (0 from open fingers): (angles, states) starting with the current angles.
+        Check the inputs, then return waypoints to the goal force at the current orientation.
+
+        The current orientation is 0 from open fingers. Returns (angles, states) starting with the
+        current angles.
         """
         for name, value in (('theta_r', theta_r), ('theta_l', theta_l)):
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
@@ -392,10 +421,12 @@ class OrientationPlanner:
              normal_force_goal: float | None = None, max_step: float = DEFAULT_MAX_STEP,
              theta_obj_seed: float | None = None) -> Plan:
         """
-        Waypoints from (theta_r, theta_l) [rad] to angles whose tracked minimum has
-        ``theta_obj_goal`` [rad] (None: keep the current orientation, 0 from open fingers) and
-        ``normal_force_goal`` [N] (None: keep the current force). :class:`PlanRefused` otherwise;
-        its reason always says what is reachable (at the current force if the force goal is bad).
+        Return the waypoints from (theta_r, theta_l) [rad] to the orientation and force goals.
+
+        They end at angles whose tracked minimum has ``theta_obj_goal`` [rad] (None: keep the
+        current orientation, 0 from open fingers) and ``normal_force_goal`` [N] (None: keep the
+        current force). :class:`PlanRefused` otherwise; its reason always says what is reachable
+        (at the current force if the force goal is bad).
         """
         try:
             return self._plan(theta_r, theta_l, theta_obj_goal, normal_force_goal, max_step,
@@ -428,9 +459,10 @@ class OrientationPlanner:
                                          steps, max_step)
         if failure is not None:
             low, high = self._sweep(q, s, max_step)
-            raise PlanRefused(f'orientation goal {math.degrees(goal):+.3f} deg outside the reachable '
-                              f'range [{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg at '
-                              f'{s.force_r:.4g} N from this grasp ({failure})', (low, high))
+            raise PlanRefused(f'orientation goal {math.degrees(goal):+.3f} deg outside the '
+                              f'reachable range [{math.degrees(low):+.3f}, '
+                              f'{math.degrees(high):+.3f}] deg at {s.force_r:.4g} N from this '
+                              f'grasp ({failure})', (low, high))
         angles += a
         states += st
         keep = [0] + [k for k in range(1, len(angles))            # drop steps that do not move
@@ -441,14 +473,16 @@ class OrientationPlanner:
         return Plan(np.array([angles[k] for k in keep]), tuple(states[k] for k in keep), goal,
                     s.force_r)
 
-    def reachable_orientations(self, theta_r: float, theta_l: float, normal_force: float | None = None,
+    def reachable_orientations(self, theta_r: float, theta_l: float,
+                               normal_force: float | None = None,
                                max_step: float = DEFAULT_MAX_STEP,
                                theta_obj_seed: float | None = None) -> tuple[float, float]:
         """
-        (low, high) theta_obj [rad] reachable from the current grasp at ``normal_force`` [N]
-        (None: the current force) along the tracked branch with the model valid and an energy
-        well; the ends are found to :attr:`boundary_tolerance` and lie inside. PlanRefused if
-        the force itself cannot be reached.
+        Return (low, high) theta_obj [rad] reachable from the current grasp at ``normal_force``.
+
+        ``normal_force`` [N] (None: the current force); along the tracked branch with the model
+        valid and an energy well; the ends are found to :attr:`boundary_tolerance` and lie inside.
+        PlanRefused if the force itself cannot be reached.
         """
         angles, states = self._grasp(theta_r, theta_l, normal_force, max_step, theta_obj_seed)
         return self._sweep(angles[-1], states[-1], max_step)

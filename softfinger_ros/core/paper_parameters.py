@@ -22,7 +22,9 @@ DEFAULT_FINGER_SPACING = DEFAULT_OBJECT_WIDTH + 2 * PAPER_FINGERTIP_RADIUS  # [m
 
 def paper_gripper(object_offset: tuple[float, float] | None = None) -> TwoFingerGripper:
     """
-    Return the gripper of the paper's simulation; ``object_offset`` defaults to the object's centre.
+    Return the gripper of the paper's simulation.
+
+    ``object_offset`` defaults to the object's centre.
     """
     return TwoFingerGripper(
         HemisphericalFingertip(radius=PAPER_FINGERTIP_RADIUS, young_modulus=PAPER_YOUNG_MODULUS),

@@ -32,7 +32,8 @@ import zlib
 
 
 MAGIC = b'\x89MCAP0\r\n'
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = (0x01, 0x02, 0x03, 0x04,
+                                                                     0x05, 0x06)
 OP_METADATA, OP_DATA_END = 0x0C, 0x0F
 RECORD_KINDS = {OP_HEADER: 'header', OP_FOOTER: 'footer', OP_SCHEMA: 'schema',
                 OP_CHANNEL: 'channel', OP_MESSAGE: 'message', OP_CHUNK: 'chunk',
@@ -56,7 +57,7 @@ class BagTruncated(BagError):
 
 @dataclass(frozen=True)
 class Schema:
-    id: int
+    id: int  # noqa: A003 (the MCAP Schema record's field, read by other modules as .id)
     name: str
     encoding: str
     data: bytes
@@ -64,7 +65,7 @@ class Schema:
 
 @dataclass(frozen=True)
 class Channel:
-    id: int
+    id: int  # noqa: A003 (the MCAP Channel record's field, read by other modules as .id)
     topic: str
     message_encoding: str
     schema: Schema | None
@@ -109,9 +110,11 @@ def _natural_key(path: Path):
 
 def bag_files(path: str | Path) -> list[Path]:
     """
-    The MCAP files of a bag: ``path`` itself, or those of a ``ros2 bag record`` directory --
-    its ``metadata.yaml``'s ``relative_file_paths`` in order, or without one (a recording killed
-    before writing it) its ``*.mcap`` files in split order. BagError when there are none.
+    Return the MCAP files of a bag: ``path`` itself, or those of a ``ros2 bag record`` directory.
+
+    For a directory: its ``metadata.yaml``'s ``relative_file_paths`` in order, or without one (a
+    recording killed before writing it) its ``*.mcap`` files in split order. BagError when there
+    are none.
     """
     path = Path(path)
     if not path.is_dir():
@@ -246,8 +249,10 @@ class BagReader:
     def messages(self, topics: set[str] | None = None, check_order: bool = True
                  ) -> Iterator[Message]:
         """
-        Messages in file order, optionally only on ``topics``; BagError when the log times of
-        those messages go backwards, unless ``check_order`` is False.
+        Yield the messages in file order, optionally only those on ``topics``.
+
+        BagError when the log times of those messages go backwards, unless ``check_order`` is
+        False.
         """
         if not check_order:
             yield from (m for m in self._all_messages()
@@ -326,8 +331,10 @@ class BagReader:
 
     def summary_channels(self) -> list[Channel] | None:
         """
-        Every file's channels from its summary section, without reading the data; None when
-        a file has no summary or one whose CRC does not match (then read the data instead).
+        Return every file's channels from its summary section, without reading the data.
+
+        None when a file has no summary or one whose CRC does not match (then read the data
+        instead).
         """
         found: dict[int, Channel] = {}
         for file in self.files:
@@ -338,7 +345,8 @@ class BagReader:
                     footer = f.read(9 + 20 + 8)
                     opcode, length = _OP_LEN.unpack_from(footer, 0)
                     summary_start, _, crc = struct.unpack_from('<QQI', footer, 9)
-                    if (opcode, length, footer[-8:]) != (OP_FOOTER, 20, MAGIC) or not summary_start:
+                    if ((opcode, length, footer[-8:]) != (OP_FOOTER, 20, MAGIC)
+                            or not summary_start):
                         return None
                     f.seek(summary_start)
                     section = f.read(size - summary_start - len(footer))
@@ -355,8 +363,10 @@ class BagReader:
 
     def all_channels(self) -> list[Channel]:
         """
-        The bag's channels before reading its messages: from the summaries, or when one is
-        missing or corrupted from a scan of the data (of what precedes any damage).
+        Return the bag's channels before reading its messages.
+
+        They come from the summaries, or when one is missing or corrupted from a scan of the data
+        (of what precedes any damage).
         """
         channels = self.summary_channels()
         if channels is None:
@@ -454,8 +464,10 @@ class BagReader:
     def _channel(self, file_id: int, topic: str, encoding: str, schema: Schema | None,
                  metadata: dict[str, str]) -> Channel:
         """
-        The bag's channel for a file's channel record: the same one for the same topic, type
-        and metadata in another split file; a fresh id when the file's id is taken.
+        Return the bag's channel for a file's channel record.
+
+        The same one for the same topic, type and metadata in another split file; a fresh id
+        when the file's id is taken.
         """
         key = (topic, encoding, schema and (schema.name, schema.encoding, schema.data),
                tuple(sorted(metadata.items())))

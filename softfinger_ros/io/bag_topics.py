@@ -1,11 +1,11 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Where a bag keeps the nodes' topics: found by type and name in any namespace, so recordings
-of a namespaced set-up (``__ns:=/gripper``: ``/gripper/object_pose`` ...) read like root ones.
+Where a bag keeps the nodes' topics: found by type and name in any namespace.
 
-The solver node's topics are relative (they follow ``__ns``); ``/diagnostics`` is absolute
-(REP-107). No rclpy.
+So recordings of a namespaced set-up (``__ns:=/gripper``: ``/gripper/object_pose`` ...) read
+like root ones. The solver node's topics are relative (they follow ``__ns``); ``/diagnostics``
+is absolute (REP-107). No rclpy.
 """
 from __future__ import annotations
 
@@ -43,10 +43,11 @@ def solver_namespaces(channels: Iterable[Channel]) -> dict[str, dict[str, str]]:
 def solver_topics(channels: Iterable[Channel], namespace: str | None = None,
                   path: str | Path = '') -> tuple[str, dict[str, str]]:
     """
-    (namespace prefix, name -> topic) of the solver node's topics in a bag, matched by name
-    and type: in ``namespace`` if given, else in the one namespace that has any of them (BagError
-    naming them when several do: two grippers need ``--namespace``). ``diagnostics`` maps to
-    ``/diagnostics`` when the bag has it. Names the bag lacks are absent.
+    Return (namespace prefix, name -> topic) of the solver node's topics in a bag.
+
+    They are matched by name and type: in ``namespace`` if given, else in the one namespace that
+    has any of them (BagError naming them when several do: two grippers need ``--namespace``).
+    ``diagnostics`` maps to ``/diagnostics`` when the bag has it. Names the bag lacks are absent.
     """
     channels = list(channels)
     found = solver_namespaces(channels)
@@ -59,6 +60,7 @@ def solver_topics(channels: Iterable[Channel], namespace: str | None = None,
     else:
         prefix, topics = next(iter(found.items()), ('/', {}))
     topics = dict(topics)
-    if any((c.topic, c.type_name) == (DIAGNOSTICS, msg_schemas.DIAGNOSTIC_ARRAY) for c in channels):
+    if any((c.topic, c.type_name) == (DIAGNOSTICS, msg_schemas.DIAGNOSTIC_ARRAY)
+           for c in channels):
         topics['diagnostics'] = DIAGNOSTICS
     return prefix, topics

@@ -6,10 +6,10 @@ rosbag2-compatible (Jazzy, MCAP storage) bag writer on top of ``mcap``'s Writer.
 What rosbag2's MCAP storage plugin writes, and so what ``ros2 bag info/play``, Foxglove and
 PlotJuggler expect: profile ``ros2``; one 'ros2msg' schema per type named ``pkg/msg/Type`` holding
 the complete definition (``msg_schemas/``); 'cdr' channels whose metadata holds
-``offered_qos_profiles`` (Jazzy YAML, see :mod:`.qos`) and ``topic_type_hash``; messages with the
-caller's log and publish times (never the wall clock, so equal inputs give equal bytes); on close,
-the ``rosbag2`` metadata record with ``serialized_metadata``, the bag's metadata.yaml content
-(version 9). No rclpy.
+``offered_qos_profiles`` (Jazzy YAML, see :mod:`.qos_yaml`) and ``topic_type_hash``; messages
+with the caller's log and publish times (never the wall clock, so equal inputs give equal bytes);
+on close, the ``rosbag2`` metadata record with ``serialized_metadata``, the bag's metadata.yaml
+content (version 9). No rclpy.
 """
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ _PRIVATE_STATE = ('_Writer__chunk_builder', '_Writer__statistics', '_Writer__chu
 
 class _McapWriter(Writer):
     """
-    Mcap's Writer with a leaner ``add_message`` for chunked files.
+    mcap's Writer with a leaner ``add_message`` for chunked files.
 
     The stock one costs about 4.5 us per message (a record object and ten small writes), which
     was half of ``process``'s time. This one does exactly the same bookkeeping (statistics, the
@@ -93,7 +93,9 @@ class _McapWriter(Writer):
 
 def _scalar(text: str) -> str:
     """
-    Return a YAML scalar: plain when unambiguous, else double-quoted (JSON strings are valid YAML).
+    Return a YAML scalar: plain when unambiguous, else double-quoted.
+
+    The double-quoted form is a JSON string (JSON strings are valid YAML).
     """
     if re.fullmatch(r'[A-Za-z_/][A-Za-z0-9_./-]*', text) and yaml.safe_load(text) == text:
         return text
@@ -176,7 +178,8 @@ class BagWriter:
         """Messages written on ``topic`` so far."""
         return self._topics[topic].count
 
-    def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None) -> None:
+    def write(self, topic: str, data: bytes, log_time: int,
+              publish_time: int | None = None) -> None:
         """One CDR message on ``topic``."""
         entry = self._topics[topic]
         self._mcap.add_message(entry.channel_id, log_time, data,
@@ -204,7 +207,9 @@ class BagWriter:
 
     def serialized_metadata(self) -> str:
         """
-        Return the bag's metadata.yaml content (rosbag2 ``BagMetadata``, version 9) as yaml-cpp emits it.
+        Return the bag's metadata.yaml content (rosbag2 ``BagMetadata``, version 9).
+
+        The text is laid out as yaml-cpp emits it.
         """
         start = self._start or 0
         duration = self._end - start if self._count else 0

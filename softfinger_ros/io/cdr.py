@@ -97,7 +97,7 @@ class DiagnosticArray(NamedTuple):
 
 class _Layout:
     """
-    Compiles one JointState shape, in wire order after the stamp, into.
+    Compiles one JointState shape, in wire order after the stamp, into an encoder and a decoder.
 
     - an encoder: a struct and a plan of constant byte blocks (``bytes``: strings, counts, zero
       padding) and double runs (``int``: 0 position, 1 velocity, 2 effort);
@@ -164,8 +164,10 @@ class _Layout:
             self._fields += 1
             self._const = bytearray()
 
-    def compile(self) -> tuple:
+    def compiled(self) -> tuple:
         """
+        Return the compiled shape.
+
         (encoder struct, plan, decoder struct, constant fields as a getter and their expected
         value, slices of the three double runs).
         """
@@ -192,7 +194,7 @@ def _joint_state_layout(frame_id: str, names: tuple[str, ...], counts: tuple[int
             build.string(name)
         for index, count in enumerate(counts):
             build.doubles(index, count)
-        layout = build.compile()
+        layout = build.compiled()
         if len(_joint_state_layouts) >= _CACHE_LIMIT:
             _joint_state_layouts.clear()
         _joint_state_layouts[key] = layout
@@ -209,8 +211,9 @@ def encode_joint_state(msg) -> bytes:
 def joint_state_layout(frame_id: str, names: tuple[str, ...], counts: tuple[int, int, int]
                        ) -> tuple[struct.Struct, tuple[bytes | int, ...]]:
     """
-    The compiled form of one JointState shape (``counts``: of position, velocity, effort):
-    the message is ``layout.pack(ENCAPSULATION, sec, nanosec, *args)`` where ``args`` follows
+    Return the compiled form of one JointState shape (``counts``: of position, velocity, effort).
+
+    The message is ``layout.pack(ENCAPSULATION, sec, nanosec, *args)`` where ``args`` follows
     ``plan``, a ``bytes`` item standing for itself and an ``int`` for the values of position (0),
     velocity (1) or effort (2). For encoders of a fixed shape (:func:`joint_state_bytes` finds
     it per message).
@@ -244,8 +247,9 @@ def encode_pose_stamped(msg) -> bytes:
 
 def pose_stamped_layout(frame_id: str) -> tuple[struct.Struct, bytes]:
     """
-    The compiled form of a PoseStamped in ``frame_id``: the message is
-    ``layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)``.
+    Return the compiled form of a PoseStamped in ``frame_id``.
+
+    The message is ``layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)``.
     """
     cached = _pose_layouts.get(frame_id)
     if cached is None:
@@ -329,8 +333,10 @@ _EMPTY_TEXTURE = struct.Struct('<2I')         # texture header stamp (frame_id, 
 
 def _marker_middle() -> bytes:
     """
-    A Marker's fields from ``colors`` to ``uv_coordinates``, all empty: the same bytes for
-    every marker, as they always start 4-aligned (after a u32 count or 8-aligned points).
+    Return a Marker's fields from ``colors`` to ``uv_coordinates``, all empty.
+
+    They are the same bytes for every marker, as they always start 4-aligned (after a u32 count
+    or 8-aligned points).
     """
     out = _Out()
     out.u32(0)                                  # colors
@@ -348,9 +354,11 @@ _MARKER_MIDDLE = _marker_middle()
 
 def encode_marker_array(sec: int, nanosec: int, frame_id: str, markers) -> bytes:
     """
-    visualization_msgs/msg/MarkerArray of ``markers`` (objects with the fields of
-    :class:`softfinger_ros.core.grasp_markers.Marker`), every header stamped ``sec.nanosec`` in
-    ``frame_id``; lifetime 0 (forever), no per-point colours, textures or meshes.
+    Encode ``markers`` as a visualization_msgs/msg/MarkerArray.
+
+    ``markers``: objects with the fields of :class:`softfinger_ros.core.grasp_markers.Marker`.
+    Every header is stamped ``sec.nanosec`` in ``frame_id``; lifetime 0 (forever), no per-point
+    colours, textures or meshes.
     """
     out = _Out()
     out.u32(len(markers))
@@ -400,8 +408,10 @@ class _In:
 
     def string(self) -> str:
         """
-        As rmw_fastrtps reads it: the text up to the first NUL (a length of 0 is ''), invalid
-        UTF-8 replaced as rclpy does, so a raw subscriber sees what a message subscriber sees.
+        Read a string as rmw_fastrtps reads it.
+
+        The text up to the first NUL (a length of 0 is ''), invalid UTF-8 replaced as rclpy does,
+        so a raw subscriber sees what a message subscriber sees.
         """
         size = self.u32()
         start = self.pos
@@ -449,8 +459,9 @@ _new = tuple.__new__
 
 def decode_joint_state(data) -> JointState:
     """
-    sensor_msgs/msg/JointState from CDR bytes (a shape seen before decodes in one unpack,
-    whatever its padding bytes hold).
+    Decode a sensor_msgs/msg/JointState from CDR bytes.
+
+    A shape seen before decodes in one unpack, whatever its padding bytes hold.
     """
     for layout, constants, expected, (p, v, e), frame_id, names in _joint_state_decoders.get(
             len(data), ()):
@@ -467,8 +478,9 @@ def decode_joint_state(data) -> JointState:
 
 def _learn_joint_state(msg: JointState, data) -> None:
     """
-    Cache the shape of ``msg`` if its decoder reads ``data`` back as ``msg`` (not so for a
-    string the generic path had to repair, or trailing bytes).
+    Cache the shape of ``msg`` if its decoder reads ``data`` back as ``msg``.
+
+    Not so for a string the generic path had to repair, or trailing bytes.
     """
     counts = (len(msg.position), len(msg.velocity), len(msg.effort))
     *_, layout, constants, expected, slices = _joint_state_layout(msg.header.frame_id, msg.name,
@@ -495,12 +507,14 @@ def decode_pose_stamped(data) -> PoseStamped:
 
 def decode_float64(data) -> float:
     """std_msgs/msg/Float64 from CDR bytes: the value."""
-    return _decode('std_msgs/msg/Float64', lambda cur: struct.unpack_from('<d', cur.data, 4)[0], data)
+    return _decode('std_msgs/msg/Float64', lambda cur: struct.unpack_from('<d', cur.data, 4)[0],
+                   data)
 
 
 def decode_clock(data) -> Time:
     """rosgraph_msgs/msg/Clock from CDR bytes."""
-    return _decode('rosgraph_msgs/msg/Clock', lambda cur: Time(*_STAMP.unpack_from(cur.data, 4)), data)
+    return _decode('rosgraph_msgs/msg/Clock', lambda cur: Time(*_STAMP.unpack_from(cur.data, 4)),
+                   data)
 
 
 def _parse_diagnostic_array(cur: _In) -> DiagnosticArray:

@@ -7,8 +7,9 @@ A bag embeds each type's *complete* definition the way rosbag2 (Jazzy) does: the
 text, then for every dependency not yet included, in sorted order and depth first, a line of 80
 ``=``, a line ``MSG: pkg/Type`` (the name as written in the field) and that .msg text, each
 dependency block preceded by a newline. The results live in ``msg_schemas/`` (one file per type,
-``pkg__msg__Type.msg``); ``python -m softfinger_ros.io.msg_schemas SHARE_DIR`` regenerates them from
-installed interface files, and a test checks them against the ones installed with the ROS wheels.
+``pkg__msg__Type.msg``); ``python -m softfinger_ros.io.msg_schemas SHARE_DIR`` regenerates them
+from installed interface files, and a test checks them against the ones installed with the ROS
+wheels.
 """
 from __future__ import annotations
 
@@ -59,8 +60,10 @@ def _dependencies(text: str, package: str) -> list[str]:
 
 def complete_definition(type_name: str, share_dir: Path | None = None) -> str:
     """
-    The complete ros2msg definition of ``type_name`` from the .msg files of
-    ``share_dir/<pkg>/msg/``, or of each package's installed share directory (ament index).
+    Return the complete ros2msg definition of ``type_name``.
+
+    It is built from the .msg files of ``share_dir/<pkg>/msg/``, or of each package's installed
+    share directory (ament index).
     """
     seen: set[str] = set()
 
@@ -91,8 +94,9 @@ def _package_share(package: str) -> Path:
 
 def installed_schema(type_name: str) -> tuple[str, str]:
     """
-    (complete definition, RIHS01 type hash or "") of any installed message type, as rosbag2
-    builds them; OSError/LookupError if the type is not installed.
+    Return (complete definition, RIHS01 type hash or "") of any installed message type.
+
+    Both as rosbag2 builds them; OSError/LookupError if the type is not installed.
     """
     package, _, name = type_name.split('/')
     text = complete_definition(type_name)
@@ -107,7 +111,9 @@ def installed_schema(type_name: str) -> tuple[str, str]:
 
 def schema_dir() -> Path:
     """
-    ``msg_schemas/`` of the source tree, else the installed ``share/softfinger_ros/msg_schemas``.
+    Return the ``msg_schemas/`` directory of the source tree, else the installed one.
+
+    The installed one is ``share/softfinger_ros/msg_schemas``.
     """
     source = Path(__file__).resolve().parents[2] / 'msg_schemas'
     if source.is_dir():

@@ -94,8 +94,10 @@ def solver_outputs(state: GraspState, stamp: Time, frame_id: str
 
 class _OutputEncoder:
     """
-    ``solver_output_bytes`` for one frame_id: the constant parts of the three messages (header
-    frame_id, fingertip names, counts, padding) are encoded once, so a message is one ``pack``.
+    The encoder behind ``solver_output_bytes`` for one frame_id.
+
+    The constant parts of the three messages (header frame_id, fingertip names, counts, padding)
+    are encoded once, so a message is one ``pack``.
     """
 
     __slots__ = ('pose', 'pose_block', 'disp', 'disp_head', 'disp_middle')
@@ -128,8 +130,10 @@ _output_encoders: dict[str, _OutputEncoder] = {}
 def solver_output_bytes(state: GraspState, stamp, frame_id: str
                         ) -> tuple[bytes | None, bytes | None, bytes | None]:
     """
-    CDR of ``solver_outputs(state, stamp, frame_id)``: (object_pose, fingertip_displacements,
-    potential_energy), None where the node publishes nothing.
+    Return the CDR of ``solver_outputs(state, stamp, frame_id)``.
+
+    (object_pose, fingertip_displacements, potential_energy), None where the node publishes
+    nothing.
     """
     encoder = _output_encoders.get(frame_id)
     if encoder is None:
@@ -142,9 +146,11 @@ def solver_output_bytes(state: GraspState, stamp, frame_id: str
 def grasp_marker_bytes(gripper: TwoFingerGripper, state: GraspState | None, stamp_ns: int,
                        frame_id: str, style: MarkerStyle) -> bytes:
     """
-    grasp_markers: CDR visualization_msgs/MarkerArray of :func:`grasp_markers` (None: one
-    DELETEALL), every marker stamped ``stamp_ns`` in ``frame_id``. solver_node publishes these
-    bytes as they are and the offline ``process`` writes them, so both carry the same markers.
+    Return grasp_markers: the CDR visualization_msgs/MarkerArray of :func:`grasp_markers`.
+
+    ``state`` None gives one DELETEALL. Every marker is stamped ``stamp_ns`` in ``frame_id``.
+    solver_node publishes these bytes as they are and the offline ``process`` writes them, so
+    both carry the same markers.
     """
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     return cdr.encode_marker_array(sec, nanosec, frame_id, grasp_markers(gripper, state, style))

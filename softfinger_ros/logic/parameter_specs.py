@@ -37,7 +37,7 @@ class ParamSpec:
     name: str
     default: Any
     description: str          # with the unit in brackets
-    range: tuple | None = None  # (from, to[, step]) for numbers
+    range: tuple | None = None  # (from, to[, step]) for numbers  # noqa: A003 (public API name)
     read_only: bool = False
 
     def descriptor(self) -> ParameterDescriptor:
@@ -49,8 +49,8 @@ class ParamSpec:
                 d.integer_range = [IntegerRange(
                     from_value=lo, to_value=hi, step=step[0] if step else 1)]
             else:
-                d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
-                                                             step=0.0)]
+                d.floating_point_range = [FloatingPointRange(
+                    from_value=float(lo), to_value=float(hi), step=0.0)]
         return d
 
 
@@ -160,9 +160,9 @@ STABILITY_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
               'a - d is below this fraction of the radius a [1]', (0.0, 1.0)),
     ParamSpec('warn_tilt_margin', 0.1, "energy well WARN when a face's tilt margin to the model's "
               'limit is below this [rad]', (0.0, math.pi / 2)),
-    ParamSpec('warn_rotational_stiffness', 0.0, 'energy well WARN when the rotational stiffness is '
-              'below this; 0 disables (it scales with d^3 and depends on the grasp) [N m/rad]',
-              (0.0, 1.0e6)),
+    ParamSpec('warn_rotational_stiffness', 0.0, 'energy well WARN when the rotational '
+              'stiffness is below this; 0 disables (it scales with d^3 and depends on the grasp) '
+              '[N m/rad]', (0.0, 1.0e6)),
 ) + STABILITY_INDEX_PARAMETERS
 
 
@@ -205,8 +205,10 @@ def _preview(value: Any) -> str:
 
 def check_value(spec: ParamSpec, value: Any) -> None:
     """
-    ValueError unless ``value`` has the type of ``spec``'s descriptor and lies in its range,
-    as rclpy enforces them (an int or a bool is not a double, a bool is not an integer).
+    Raise ValueError unless ``value`` has the type of ``spec``'s descriptor and is in its range.
+
+    The type and range are enforced as rclpy enforces them (an int or a bool is not a double, a
+    bool is not an integer).
     """
     kind = type(spec.default)
     if kind is list:
@@ -234,10 +236,13 @@ def check_values(values: dict[str, Any], specs) -> None:
         check_value(spec, values[spec.name])
 
 
-def framed_model_config(values: dict[str, Any], specs) -> tuple[TwoFingerGripper, JointMapping, str]:
+def framed_model_config(values: dict[str, Any], specs
+                        ) -> tuple[TwoFingerGripper, JointMapping, str]:
     """
-    (gripper, mapping, frame_id) of a node's parameter values, checked against ``specs`` (the
-    node's declarations) with a non-empty ``frame_id``; ValueError.
+    Return (gripper, mapping, frame_id) of a node's parameter values.
+
+    The values are checked against ``specs`` (the node's declarations), with a non-empty
+    ``frame_id``; ValueError if they fail.
     """
     check_values(values, specs)
     gripper, mapping = model_from_values(values)
@@ -248,8 +253,10 @@ def framed_model_config(values: dict[str, Any], specs) -> tuple[TwoFingerGripper
 
 def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping, str]:
     """
-    (gripper, mapping, frame_id) of solver_node's parameter values, checked as solver_node
-    checks them (start-up, run-time changes and ``softfinger process``); ValueError.
+    Return (gripper, mapping, frame_id) of solver_node's parameter values.
+
+    The values are checked as solver_node checks them (start-up, run-time changes and
+    ``softfinger process``); ValueError if they fail.
     """
     config = framed_model_config(values, SOLVER_PARAMETERS)
     marker_style_from_values(values)
@@ -260,7 +267,8 @@ def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMappin
 def describe_model(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
     """One line: the model's parameters and the joint mapping (for the start-up log line)."""
     tip, (w, h), m = gripper.fingertip, gripper.object_offset, mapping
-    return (f'model E={tip.young_modulus:g} Pa, a={tip.radius:g} m, L={gripper.finger_length:g} m, '
+    return (f'model E={tip.young_modulus:g} Pa, a={tip.radius:g} m, '
+            f'L={gripper.finger_length:g} m, '
             f'W_fi={gripper.finger_spacing:g} m, W_obj={gripper.object_width:g} m, object point '
             f'({w:g}, {h:g}) m; joints theta_r = {m.right_sign:+d} * ({m.right_joint!r} - '
             f'{m.right_offset:g}), theta_l = {m.left_sign:+d} * ({m.left_joint!r} - '
@@ -290,11 +298,14 @@ def model_from_values(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMa
                                finger_spacing=float(values['finger_spacing']),
                                object_width=width,
                                object_offset=(0.5 * width + float(offset[0]), float(offset[1])))
-    mapping = JointMapping(right_joint=str(values['right_joint']), left_joint=str(values['left_joint']),
-                           right_sign=int(values['right_sign']), left_sign=int(values['left_sign']),
+    mapping = JointMapping(right_joint=str(values['right_joint']),
+                           left_joint=str(values['left_joint']),
+                           right_sign=int(values['right_sign']),
+                           left_sign=int(values['left_sign']),
                            right_offset=float(values['right_offset']),
                            left_offset=float(values['left_offset']),
-                           min_angle=float(values['min_angle']), max_angle=float(values['max_angle']))
+                           min_angle=float(values['min_angle']),
+                           max_angle=float(values['max_angle']))
     return gripper, mapping
 
 
@@ -314,7 +325,9 @@ def marker_period_ns(values: dict[str, Any]) -> int:
 
 def merged(node, specs, changes) -> dict[str, Any]:
     """
-    Return current values of ``specs`` with the proposed ``changes`` (rclpy Parameters) applied.
+    Return the current values of ``specs`` with the proposed ``changes`` applied.
+
+    ``changes`` are rclpy Parameters.
     """
     out = values(node, specs)
     for p in changes:

@@ -7,7 +7,7 @@ ROS 2 params files read without the middleware, the way rcl reads them, for ``so
 start with: its specs' defaults overridden by every section that matches it, in file order (rcl
 merges the sections into one ordered list and rclpy applies the matching ones in that order).
 What a node would refuse is refused here with a one-line ValueError, by the same code
-(:func:`~.parameters.check_values` and the config builders run on the result).
+(:func:`~.parameter_specs.check_values` and the config builders run on the result).
 
 The YAML is bounded before it is interpreted: at most :data:`MAX_BYTES`, nesting at most
 :data:`MAX_DEPTH` levels (checked on the event stream, which needs no recursion), and no aliases
@@ -27,8 +27,10 @@ import yaml
 
 class _RclLoader(yaml.SafeLoader):
     """
-    SafeLoader that reads a number as rcl does (strtod): ``1e15`` and ``1.0e15`` are doubles,
-    where YAML 1.1 (PyYAML) wants an exponent sign and would read a string.
+    SafeLoader that reads a number as rcl does (strtod).
+
+    ``1e15`` and ``1.0e15`` are doubles, where YAML 1.1 (PyYAML) wants an exponent sign and
+    would read a string.
     """
 
 
@@ -42,7 +44,11 @@ PARAMETERS_KEY = 'ros__parameters'
 
 
 def _bounded_events(text: str, where: str) -> None:
-    """ValueError for an alias or nesting deeper than MAX_DEPTH, before anything is composed."""
+    """
+    Raise ValueError for an alias or nesting deeper than MAX_DEPTH.
+
+    The events are checked before anything is composed.
+    """
     depth = 0
     try:
         for event in yaml.parse(text, Loader=_RclLoader):
@@ -88,7 +94,8 @@ def _sections(body: Any, name: str, out: list[tuple[str, dict[str, Any]]], where
 
 def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
     """
-    The (node name pattern, {parameter: value}) sections of a params file, in file order;
+    Return the (node name pattern, {parameter: value}) sections of a params file, in file order.
+
     ValueError (one line) for anything rcl would not parse or that exceeds the bounds.
     """
     path = Path(path)
@@ -116,9 +123,10 @@ def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
 
 def section_matches(section: str, node_fqn: str) -> bool:
     """
-    Whether a params-file section applies to the node ``node_fqn`` (e.g. ``/solver_node``), as
-    rcl matches them: a name without a leading slash is in the root namespace, ``/**`` stands for
-    any number of namespace tokens, ``*`` for one token.
+    Return whether a params-file section applies to the node ``node_fqn`` (e.g. ``/solver_node``).
+
+    Sections match as rcl matches them: a name without a leading slash is in the root namespace,
+    ``/**`` stands for any number of namespace tokens, ``*`` for one token.
     """
     pattern = section if section.startswith('/') else '/' + section
     regex = re.escape(pattern).replace(r'/\*\*', '(/[^/]+)*').replace(r'\*', '[^/]+')
@@ -127,8 +135,9 @@ def section_matches(section: str, node_fqn: str) -> bool:
 
 def node_values(sections, node_fqn: str, specs) -> dict[str, Any]:
     """
-    The specs' defaults overridden by the matching ``sections`` (later ones win); values are
-    not checked here (see :func:`~.parameters.check_values`).
+    Return the specs' defaults overridden by the matching ``sections`` (later ones win).
+
+    The values are not checked here (see :func:`~.parameter_specs.check_values`).
     """
     values = {spec.name: spec.default for spec in specs}
     for section, params in sections:

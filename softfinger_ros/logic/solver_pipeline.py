@@ -48,20 +48,22 @@ class InputCase(enum.Enum):
     @property
     def skipped(self) -> bool:
         """
-        The message is not for this node (e.g. an arm's joint_state_broadcaster): counted only.
+        Return whether the message is not for this node: it is counted only.
+
+        E.g. the joint states of an arm's joint_state_broadcaster.
         """
         return self is InputCase.OTHER_JOINTS
 
     @property
     def rejected(self) -> bool:
-        """The message names a finger joint but is malformed: not solved at all."""
+        """Return whether the message names a finger joint but is malformed: not solved at all."""
         return self in (InputCase.MISSING_JOINT, InputCase.LENGTH_MISMATCH,
                         InputCase.DUPLICATE_JOINT, InputCase.NON_FINITE,
                         InputCase.ANGLE_OUT_OF_RANGE)
 
     @property
     def solved(self) -> bool:
-        """The solver ran on the message's angles (whatever it found)."""
+        """Return whether the solver ran on the message's angles (whatever it found)."""
         return not (self.skipped or self.rejected)
 
     @property
@@ -73,7 +75,8 @@ class InputCase(enum.Enum):
 # The per-message path compares members by identity (``is``) with these: a dict keyed by an Enum
 # calls its Python-level __hash__, and ``.value`` is a Python-level property (``_value_`` is the
 # plain attribute behind it).
-_OK, _NO_CONTACT, _OUT_OF_DOMAIN = GraspStatus.OK, GraspStatus.NO_CONTACT, GraspStatus.OUT_OF_DOMAIN
+_OK, _NO_CONTACT, _OUT_OF_DOMAIN = (GraspStatus.OK, GraspStatus.NO_CONTACT,
+                                    GraspStatus.OUT_OF_DOMAIN)
 _CASE_OK, _CASE_NO_CONTACT = InputCase.OK, InputCase.NO_CONTACT
 
 STAMP_BACKWARDS = 'stamp went backwards'
@@ -83,7 +86,9 @@ COUNTER_KEYS = (INPUTS_RECEIVED, *(case.value for case in InputCase), STAMP_BACK
 
 def _names_preview(names, shown: int = 4) -> str:
     """
-    Return the first few of a JointState's names and how many there are, without copying them all.
+    Return the first few of a JointState's names and how many there are.
+
+    The names are not all copied.
     """
     head = ', '.join(repr(str(n)[:40]) for n in names[:shown])
     return f"[{head}{', ...' if len(names) > shown else ''}] ({len(names)} names)"
@@ -91,6 +96,8 @@ def _names_preview(names, shown: int = 4) -> str:
 
 class _AcceptedNames:
     """
+    The finger joints' indices in the last JointState names that passed the checks.
+
     ``last``: (names, index of the right finger joint, of the left one) of the last JointState
     in which :meth:`JointMapping.angles` found both finger joints, once each. A stream repeats one
     names list (the decoder even returns the same tuple), so its checks are not redone for every
@@ -150,8 +157,9 @@ class JointMapping:
 
     def angles(self, msg: JointState) -> tuple[float, float]:
         """
-        (theta_r, theta_l) [rad] from a JointState, or InputError: the single place where
-        solver_node and stability_node validate a JointState.
+        Return (theta_r, theta_l) [rad] from a JointState, or raise InputError.
+
+        This is the single place where solver_node and stability_node validate a JointState.
         """
         names, position = msg.name, msg.position
         accepted, i_r, i_l = self._accepted.last
@@ -159,7 +167,8 @@ class JointMapping:
             # both finger joints, once each (_finger_indices found so for these names)
             if len(position) != len(names):
                 raise InputError(InputCase.LENGTH_MISMATCH,
-                                 f'JointState has {len(names)} names but {len(position)} positions')
+                                 f'JointState has {len(names)} names but '
+                                 f'{len(position)} positions')
         else:
             i_r, i_l = self._finger_indices(names, position)
         p_r, p_l = position[i_r], position[i_l]
@@ -179,8 +188,10 @@ class JointMapping:
 
     def _finger_indices(self, names, position) -> tuple[int, int]:
         """
-        Where the finger joints are in ``names``, or InputError (in the order of the checks:
-        neither finger joint, lengths, one missing, duplicates). Remembers names that pass.
+        Return where the finger joints are in ``names``, or raise InputError.
+
+        The checks run in this order: neither finger joint, lengths, one missing, duplicates.
+        Remembers names that pass.
         """
         has_r, has_l = self.right_joint in names, self.left_joint in names
         if not (has_r or has_l):
@@ -206,17 +217,16 @@ class JointMapping:
 
     def positions(self, theta_r: float, theta_l: float) -> list[float]:
         """
-        [right, left] driver positions of model closing angles: the inverse of :meth:`angles`,
-        ``position = offset + sign * theta``.
+        Return the [right, left] driver positions of model closing angles.
+
+        The inverse of :meth:`angles`: ``position = offset + sign * theta``.
         """
         return [self.right_offset + self.right_sign * float(theta_r),
                 self.left_offset + self.left_sign * float(theta_l)]
 
 
 def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
-    """
-    Return a string that is equal for two nodes exactly when they use the same model and mapping.
-    """
+    """Return a string equal for two nodes exactly when they use the same model and mapping."""
     tip = gripper.fingertip
     w, h = gripper.object_offset
     return (f'E={tip.young_modulus!r} a={tip.radius!r} L={gripper.finger_length!r} '
@@ -228,9 +238,11 @@ def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
 @dataclass(slots=True)
 class HandleResult:
     """
-    The outcome of one input: its case, the solved state (None if rejected), the messages to
-    publish (``solver_outputs``; all None if rejected), whether the case starts a new episode,
-    whether tracking was restarted because the stamp went backwards, and a reason for problems.
+    The outcome of one input.
+
+    Its case, the solved state (None if rejected), the messages to publish (``solver_outputs``;
+    all None if rejected), whether the case starts a new episode, whether tracking was restarted
+    because the stamp went backwards, and a reason for problems.
     """
 
     case: InputCase
@@ -245,7 +257,9 @@ class HandleResult:
 @dataclass
 class SolverPipeline:
     """
-    solver_node without the middleware (see the module doc). Counters survive reconfiguration.
+    solver_node without the middleware (see the module doc).
+
+    Counters survive reconfiguration.
     """
 
     gripper: TwoFingerGripper
@@ -274,8 +288,10 @@ class SolverPipeline:
 
     def handle(self, msg: JointState) -> HandleResult:
         """
-        One input: every check (``JointMapping.angles``), the solve, and a guard that nothing
-        non-finite is published (then the case is ``NON_FINITE_OUTPUT`` and nothing is).
+        Handle one input: every check (``JointMapping.angles``) and the solve.
+
+        A guard makes sure nothing non-finite is published (then the case is
+        ``NON_FINITE_OUTPUT`` and nothing is).
         """
         self.counters[INPUTS_RECEIVED] += 1
         stamp = msg.header.stamp
@@ -315,15 +331,18 @@ class SolverPipeline:
                       f'd_l={state.d_l:.6g} m, radius {self.gripper.fingertip.radius:.6g} m)')
         else:                                   # GraspStatus.NO_MINIMUM, the last one
             case = InputCase.NO_MINIMUM
-            reason = (f'no local minimum of the energy near the tracked one at theta_r={theta_r:.6g}, '
+            reason = (f'no local minimum of the energy near the tracked one at '
+                      f'theta_r={theta_r:.6g}, '
                       f'theta_l={theta_l:.6g} rad: the object is squeezed out')
         return self._finish(HandleResult(case, stamp_ns, state, self.outputs(state, stamp),
                                          False, restarted, reason))
 
     def outputs(self, state: GraspState, stamp):
         """
-        The published form of ``state``: rclpy messages (:func:`solver_outputs`) here, CDR
-        bytes of the same messages in :class:`SerializedPipeline`.
+        Return the published form of ``state``.
+
+        rclpy messages (:func:`solver_outputs`) here, CDR bytes of the same messages in
+        :class:`SerializedPipeline`.
         """
         return solver_outputs(state, stamp, self.frame_id)
 
@@ -341,8 +360,9 @@ class SolverPipeline:
 
 class SerializedPipeline(SolverPipeline):
     """
-    ``SolverPipeline`` with CDR outputs (:func:`solver_output_bytes`) in ``result.outputs``:
-    solver_node's serialized I/O and the offline ``process``. It takes the decoded message
+    ``SolverPipeline`` with CDR outputs (:func:`solver_output_bytes`) in ``result.outputs``.
+
+    For solver_node's serialized I/O and the offline ``process``. It takes the decoded message
     (:func:`softfinger_ros.io.cdr.decode_joint_state`), which has the attributes of a JointState.
     """
 

@@ -39,8 +39,8 @@ class EnergyWellThresholds:
     ``depth_margin_ratio``: WARN when a - d < ratio * a for a fingertip (default 0.25: the paper's
     swing compresses the fingertips to at most 0.36 a, so WARN means well beyond the paper's
     regime, with a quarter of the radius left before the model breaks).
-    ``tilt_margin`` [rad]: WARN when a face's tilt is within this of the limit atan((a-d)/sqrt(2ad-d^2))
-    (default 0.1 rad ~ 6 deg; the paper's swing keeps >= 0.24 rad).
+    ``tilt_margin`` [rad]: WARN when a face's tilt is within this of the limit
+    atan((a-d)/sqrt(2ad-d^2)) (default 0.1 rad ~ 6 deg; the paper's swing keeps >= 0.24 rad).
     ``rotational_stiffness`` [N m/rad]: WARN below this; 0 (default) disables it because the
     stiffness scales with d^3 and a sensible floor depends on the object and task.
     """
@@ -51,7 +51,8 @@ class EnergyWellThresholds:
 
 
 def _stamp_seconds(stamp_ns: int | None) -> str:
-    return 'none' if stamp_ns is None else f'{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d}'
+    return ('none' if stamp_ns is None
+            else f'{stamp_ns // 1_000_000_000}.{stamp_ns % 1_000_000_000:09d}')
 
 
 # an open, idle gripper is normal (OK); a grasp lost without a minimum or outside the model is not
@@ -62,8 +63,10 @@ _NO_GRASP_LEVELS = {GraspStatus.NO_CONTACT: OK, GraspStatus.NO_MINIMUM: ERROR,
 def grasp_report(state: GraspState | None, stamp_ns: int | None,
                  messages: Mapping[GraspStatus, str]) -> tuple[CheckReport, bool]:
     """
-    The start of every task that evaluates a solver state: STALE without one; OK for open
-    fingers (no grasp, nothing to evaluate, not a warning), ERROR without a minimum or outside the model (``messages[status]``); then the values
+    Return the start of the report of every task that evaluates a solver state.
+
+    STALE without one; OK for open fingers (no grasp, nothing to evaluate, not a warning), ERROR
+    without a minimum or outside the model (``messages[status]``); then the values
     ``grasp status`` and ``state stamp [s]``. True when the state is a valid grasp, i.e. the
     task's own thresholds apply.
     """
@@ -88,7 +91,9 @@ def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
                        thresholds: EnergyWellThresholds = EnergyWellThresholds(),
                        stamp_ns: int | None = None) -> CheckReport:
     """
-    Return the energy-well report of ``state`` (see the module doc of energy_well and docs/stability.md (Diagnostics)).
+    Return the energy-well report of ``state``.
+
+    See the module doc of energy_well and docs/stability.md (Diagnostics).
     """
     report, valid = grasp_report(state, stamp_ns, _WELL_MESSAGES)
     if state is not None:
@@ -134,7 +139,11 @@ def energy_well_report(gripper: TwoFingerGripper, state: GraspState | None,
 def energy_well_status(gripper: TwoFingerGripper, state: GraspState | None, counters: dict | None,
                        thresholds: EnergyWellThresholds, name: str, hardware_id: str,
                        stamp_ns: int | None = None):
-    """DiagnosticStatus ``name`` (e.g. ``"stability_node: energy well"``) for ``state``."""
+    """
+    Return the DiagnosticStatus ``name`` for ``state``.
+
+    ``name`` is e.g. ``"stability_node: energy well"``.
+    """
     return make_status(name, hardware_id,
                        energy_well_report(gripper, state, counters, thresholds, stamp_ns))
 
@@ -154,7 +163,9 @@ def _solver_level(case: InputCase | None) -> tuple[bytes, str]:
 def solver_status_message(pipeline: SolverPipeline, name: str, hardware_id: str,
                           stamp_ns: int) -> DiagnosticArray:
     """
-    Return the solver's own status (topic ``solver_status``): last case, counters, model signature.
+    Return the solver's own status (topic ``solver_status``).
+
+    It holds the last case, the counters and the model signature.
     """
     report = CheckReport()
     report.summary(*_solver_level(pipeline.last_case))
@@ -184,9 +195,10 @@ def solver_counters(solver: dict[str, str]) -> dict[str, int]:
 
 class SolverStatusCheck:
     """
-    The stability node's view of the solver: its counters and input health, and whether both
-    nodes use the same model. WARN when an input problem or a restart happened since the last
-    evaluation even if the last input was fine.
+    The stability node's view of the solver.
+
+    Its counters and input health, and whether both nodes use the same model. WARN when an input
+    problem or a restart happened since the last evaluation even if the last input was fine.
     """
 
     def __init__(self, signature: str):

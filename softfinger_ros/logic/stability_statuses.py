@@ -1,24 +1,25 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The four stability-index statuses (issue 5), node-free: contact stiffness, slip/roll,
-manipulability, generable wrench.
+The four stability-index statuses (issue 5), node-free.
 
-Each is a :class:`~.diagnostics.StatusCheck` whose ``run(ctx)`` calls the stability library for
+They are contact stiffness, slip/roll, manipulability and generable wrench. Each is a
+:class:`~.status_reporting.StatusCheck` whose ``run(ctx)`` calls the stability library for
 ``ctx.state`` (the state the solver published; never a re-solve) and translates the report into
 REP-107 key/value strings with units in the keys. stability_node and the offline processing build
 the same tasks from the same parameter values::
 
-    tasks = stability_family_checks(values)          # values: dict of parameters.STABILITY_PARAMETERS
+    # values: dict of parameter_specs.STABILITY_PARAMETERS
+    tasks = stability_family_checks(values)
     updater = StatusReporter(node_name, hardware_id, tasks, clock=...)
 
 The generable wrench (I_f, a convex hull in 6-D: ~4 ms on firm asymmetric grasps, up to ~0.1 s
 on light-contact and symmetric states, docs/benchmarks.md) is rate-limited by
-``min_period = wrench_period``; between evaluations the
-updater republishes its last report with ``report age [s]``. Every report also carries the
-library's own ``elapsed`` as ``INDEX_TIME_KEY`` (wall clock: leave it out where the output must be
-deterministic, as offline processing does with ``evaluation time [ms]``). Levels and thresholds:
-docs/stability.md (Diagnostics).
+``min_period = wrench_period``; between evaluations the updater republishes its last report
+with ``report age [s]``. Every report also carries the library's own ``elapsed`` as
+``INDEX_TIME_KEY`` (wall clock: leave it out where the output must be deterministic, as offline
+processing does with ``evaluation time [ms]``). Levels and thresholds: docs/stability.md
+(Diagnostics).
 """
 from __future__ import annotations
 
@@ -89,8 +90,10 @@ def _vector(values: Mapping[str, Any], name: str, unit: str) -> tuple[float, flo
 
 def family_config_from_values(values: Mapping[str, Any]) -> FamilyConfig:
     """
-    The config of the four tasks from parameter values (names of ``parameters.STABILITY_PARAMETERS``);
-    ValueError with a reason for anything the library or the mapping rejects.
+    Return the config of the four tasks from parameter values.
+
+    The values are named as in ``parameter_specs.STABILITY_PARAMETERS``; ValueError with a
+    reason for anything the library or the mapping rejects.
     """
     for name in ('tangential_segments', 'moment_segments'):
         if isinstance(values[name], bool) or not isinstance(values[name], int):
@@ -127,9 +130,7 @@ _FAMILY_MESSAGES = {
 
 
 def _start(state: GraspState | None, stamp_ns: int | None) -> tuple[CheckReport, bool]:
-    """
-    Return the report's level for the grasp's status; True when the family's thresholds apply.
-    """
+    """Return the report's level for the grasp's status; True if the family's thresholds apply."""
     return grasp_report(state, stamp_ns, _FAMILY_MESSAGES)
 
 
@@ -142,9 +143,11 @@ def stiffness_report(gripper: TwoFingerGripper, state: GraspState | None,
                      config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
                      ) -> CheckReport:
     """
-    The Hessian of the grasp's total potential (eq. 27 with the fingers in series and the
-    tangential model): ERROR if not positive definite. The ``energy`` keys are eq. 27's own
-    (x, gamma) block, whose Schur complement is the energy rotational stiffness.
+    Return the contact-stiffness report: the Hessian of the grasp's total potential.
+
+    The potential is eq. 27 with the fingers in series and the tangential model; ERROR if its
+    Hessian is not positive definite. The ``energy`` keys are eq. 27's own (x, gamma) block,
+    whose Schur complement is the energy rotational stiffness.
     """
     report, applies = _start(state, stamp_ns)
     if state is None:
@@ -185,8 +188,10 @@ def slip_roll_report(gripper: TwoFingerGripper, state: GraspState | None,
                      config: FamilyConfig = FamilyConfig(), stamp_ns: int | None = None
                      ) -> CheckReport:
     """
-    Slip margin (shearing model, Cutkosky eq. 2, torsion eq. 15) and roll margin (eq. 8's
-    analogue for the circular patch): ERROR below 1, WARN below the thresholds.
+    Return the slip/roll report: ERROR for a margin below 1, WARN below the thresholds.
+
+    The slip margin is of the shearing model (Cutkosky eq. 2, torsion eq. 15), the roll margin
+    of eq. 8's analogue for the circular patch.
     """
     report, applies = _start(state, stamp_ns)
     if state is None:
@@ -239,7 +244,7 @@ def manipulability_report(gripper: TwoFingerGripper, state: GraspState | None,
 
 
 def load_force(params: StabilityParams) -> float:
-    """M |g| + |F_ext| [N]: the load magnitude I_f is compared with."""
+    """Return m |g| + |F_ext| [N]: the load magnitude I_f is compared with."""
     return (params.object_mass * math.hypot(*params.gravity)
             + math.hypot(*params.external_wrench[:3]))
 

@@ -36,7 +36,9 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 
 def worst(*levels: bytes) -> bytes:
     """
-    Return the most severe level (STALE counts as the most severe, as in diagnostic_aggregator).
+    Return the most severe level.
+
+    STALE counts as the most severe, as in diagnostic_aggregator.
     """
     return max(levels, key=_ORDER.__getitem__)
 
@@ -76,7 +78,9 @@ def silence_text(seconds: float) -> str:
 
 def make_status(name: str, hardware_id: str, report: CheckReport) -> DiagnosticStatus:
     """
-    Return the REP-107 status of ``report``; its message is bounded (:func:`~softfinger_ros.logic.text_limits.truncate`).
+    Return the REP-107 status of ``report``.
+
+    Its message is bounded (:func:`~softfinger_ros.logic.text_limits.truncate`).
     """
     return DiagnosticStatus(level=report.level, name=name, message=truncate(report.message),
                             hardware_id=hardware_id,
@@ -138,8 +142,9 @@ class StatusReporter:
 
     def replace(self, tasks) -> None:
         """
-        Swap the tasks of the same names in one step (e.g. after a parameter change); their
-        last reports are dropped, so they are evaluated at the next update.
+        Swap the tasks of the same names in one step (e.g. after a parameter change).
+
+        Their last reports are dropped, so they are evaluated at the next update.
         """
         new = {task.name: task for task in tasks}
         unknown = set(new) - set(self.task_names)

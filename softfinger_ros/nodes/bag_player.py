@@ -8,8 +8,8 @@ Messages go out in file order as serialized CDR (no decoding), message k at
 ``ACK_TIMEOUT`` for reliable subscribers to acknowledge everything); ``--clock`` also publishes
 rosgraph_msgs/Clock with each message's log time on /clock first (for ``use_sim_time``). Each
 topic is published with the QoS its recorded publishers offered (``offered_qos_profiles``),
-adapted as rosbag2's player does (:func:`~softfinger_ros.nodes.rclpy_qos.playback_qos`); ``remap`` publishes a topic under
-another name. SIGINT stops cleanly.
+adapted as rosbag2's player does (:func:`~softfinger_ros.nodes.rclpy_qos.playback_qos`);
+``remap`` publishes a topic under another name. SIGINT stops cleanly.
 
 Before the first message it waits until every topic has the subscribers asked for, as the
 publisher sees them, and then ``settle`` seconds more: DDS discovery ends at different times on
@@ -60,16 +60,17 @@ class _Player:
                 raise BagError(f'{path}: cannot play {channel.topic}: unknown schema '
                                f'{channel.type_name!r} (not installed)') from None
             profiles = parse_profiles(channel.metadata.get('offered_qos_profiles', '') or '[]')
-            pub = self.node.create_publisher(msg_type, self.remap.get(channel.topic, channel.topic),
-                                             playback_qos(profiles))
+            pub = self.node.create_publisher(
+                msg_type, self.remap.get(channel.topic, channel.topic), playback_qos(profiles))
             self.publishers[channel.topic] = pub
         return pub
 
 
 def _announce(player: _Player, path: Path) -> None:
     """
-    Create every publisher up front (so subscribers can match early); ValueError for a
-    ``--remap`` of a topic the bag does not have.
+    Create every publisher up front, so subscribers can match early.
+
+    ValueError for a ``--remap`` of a topic the bag does not have.
     """
     with BagReader(path) as reader:
         channels = reader.all_channels()
@@ -83,7 +84,11 @@ def _announce(player: _Player, path: Path) -> None:
 
 
 def _remap_table(rules) -> dict[str, str]:
-    """``[(FROM, TO), ...]`` -> {absolute FROM: absolute TO}; ValueError for an invalid name."""
+    """
+    Return ``[(FROM, TO), ...]`` as {absolute FROM: absolute TO}.
+
+    ValueError for an invalid name.
+    """
     from rclpy.exceptions import InvalidTopicNameException
     from rclpy.validate_full_topic_name import validate_full_topic_name
 
@@ -106,7 +111,7 @@ def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,
              remap: list[tuple[str, str]] | None = None, settle: float | None = None,
              node_name: str = 'softfinger_player') -> int:
     """
-    Play ``path`` (a file or a rosbag2 directory); returns the number of messages published.
+    Play ``path`` (a file or a rosbag2 directory); return the number of messages published.
 
     BagError on bad input, ValueError on bad options.
 

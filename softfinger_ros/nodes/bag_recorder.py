@@ -35,7 +35,7 @@ from softfinger_ros.nodes.rclpy_qos import message_class, offered_profile, recor
 def record_bag(path: str | Path, topics: list[str], duration: float | None = None,
                compression: str = 'zstd', max_messages: int | None = None,
                flush_period: float = 0.5, node_name: str = 'softfinger_recorder') -> int:
-    """Record until SIGINT/SIGTERM, ``duration`` seconds or ``max_messages``; returns the count."""
+    """Record until SIGINT/SIGTERM, ``duration`` seconds or ``max_messages``; return the count."""
     wanted = list(dict.fromkeys(topics))
     writer = BagWriter(path, compression=compression)   # a path that cannot be written fails first
     stop: list[bool] = []
@@ -80,8 +80,8 @@ def record_bag(path: str | Path, topics: list[str], duration: float | None = Non
                 writer.add_topic(topic, type_name, [offered_profile(q) for q in offers],
                                  definition=definition, type_hash=type_hash)
                 subscriptions[topic] = node.create_subscription(
-                    msg_type, topic, on_message(topic), recording_qos(offers),
-                    raw=True, event_callbacks=SubscriptionEventCallbacks(matched=on_matched(topic)))
+                    msg_type, topic, on_message(topic), recording_qos(offers), raw=True,
+                    event_callbacks=SubscriptionEventCallbacks(matched=on_matched(topic)))
                 print(f'softfinger record: subscribed to {topic} ({type_name})', file=sys.stderr,
                       flush=True)
 

@@ -59,7 +59,7 @@ class Trajectory:
         return self.start_ns + int(self.times[-1] * 1e9)
 
     def sample(self, now_ns: int) -> tuple[list[float], list[float]]:
-        """(positions, velocities) of the trajectory's joints at ``now_ns``."""
+        """Return (positions, velocities) of the trajectory's joints at ``now_ns``."""
         t = (now_ns - self.start_ns) / 1e9
         if t <= 0.0:
             return list(self.points[0]), [0.0] * len(self.indices)
@@ -76,7 +76,9 @@ class Trajectory:
 def parse_trajectory(msg: JointTrajectory, joints: list[str], current: list[float],
                      now_ns: int) -> Trajectory:
     """
-    Return the executable form of ``msg`` for the driver's ``joints``; TrajectoryError with a reason.
+    Return the executable form of ``msg`` for the driver's ``joints``.
+
+    TrajectoryError with a reason if ``msg`` cannot be executed.
     """
     names = list(msg.joint_names)
     unknown = [n for n in names if n not in joints]

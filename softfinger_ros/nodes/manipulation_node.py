@@ -11,9 +11,9 @@ Subscribes ``joint_states`` (best effort; the joint mapping of solver_node), ``o
 means ``frame_id``) and ``grasp_force_goal`` (std_msgs/Float64, normal force per fingertip [N]).
 A goal sets one of the two targets; the other keeps its last goal (or, if none was given, the
 current orientation -- 0 from open fingers -- or the current force). The plan
-(:class:`~softfinger_ros.core.orientation_planner.OrientationPlanner`) starts at the latest joint state and
-the minimum tracked from the joint states, as solver_node tracks it; a new goal pre-empts the
-running plan. A refused goal changes nothing that runs.
+(:class:`~softfinger_ros.core.orientation_planner.OrientationPlanner`) starts at the latest
+joint state and the minimum tracked from the joint states, as solver_node tracks it; a new goal
+pre-empts the running plan. A refused goal changes nothing that runs.
 
 Publishes ``joint_trajectory`` (trajectory_msgs/JointTrajectory, reliable) in the driver's joint
 names and positions (``position = offset + sign * theta``, the inverse of solver_node's mapping),
@@ -57,7 +57,9 @@ _LEVELS = {IDLE: OK, EXECUTING: OK, REACHED: OK, REFUSED: WARN, DIVERGED: ERROR}
 
 def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> JointTrajectory:
     """
-    Return the plan in the driver's joint names and positions, position = offset + sign * theta.
+    Return the plan in the driver's joint names and positions.
+
+    Each position is offset + sign * theta.
     """
     msg = JointTrajectory()
     msg.joint_names = [mapping.right_joint, mapping.left_joint]
@@ -71,7 +73,7 @@ def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> 
 
 
 def _model(values):
-    """(gripper, mapping), checked as solver_node checks its parameters; ValueError."""
+    """Return (gripper, mapping), checked as solver_node checks its parameters; ValueError."""
     gripper, mapping, _ = parameter_specs.framed_model_config(
         values, parameter_specs.MANIPULATION_PARAMETERS)
     return gripper, mapping
@@ -113,8 +115,9 @@ class ManipulationNode(Node):
             1.0 / self._values['publish_rate'], self.publish_status)
         self.create_timer(0.1, self._watchdog)
         self.publish_status()
-        self.get_logger().info(startup_line(parameter_specs.describe_model(gripper, self.mapping), subs,
-                                            [self.traj_pub, self.diag_pub]))
+        self.get_logger().info(startup_line(
+            parameter_specs.describe_model(gripper, self.mapping), subs,
+            [self.traj_pub, self.diag_pub]))
 
     def _set_model(self, gripper) -> None:
         self.gripper = gripper
@@ -179,7 +182,8 @@ class ManipulationNode(Node):
     def _new_goal(self, theta_goal, force_goal, kind: str) -> None:
         if self.angles is None:
             return self._refuse(f'{kind} goal before any joint state')
-        seed = self.current.theta_obj if self.current is not None and self.current.converged else None
+        seed = (self.current.theta_obj if self.current is not None and self.current.converged
+                else None)
         try:
             plan = self.planner.plan(*self.angles, theta_goal, force_goal,
                                      max_step=self._values['max_step'], theta_obj_seed=seed)

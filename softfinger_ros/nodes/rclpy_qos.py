@@ -1,7 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Rclpy QoS from the contract's data and back (for the nodes, play and record); message classes.
+Rclpy QoS from the contract's data and back; message classes.
+
+Used by the nodes, play and record.
 """
 from __future__ import annotations
 
@@ -19,7 +21,9 @@ PLAYBACK_DEPTH = 1000    # keep_last depth of the player's publishers (it never 
 
 def message_class(type_name: str):
     """
-    ``pkg/msg/Type`` -> the rclpy message class (ImportError/AttributeError if not installed).
+    Return the rclpy message class of ``pkg/msg/Type``.
+
+    ImportError/AttributeError if it is not installed.
     """
     package, kind, name = type_name.split('/')
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
@@ -42,7 +46,11 @@ def offered_profile(qos: QoSProfile) -> QosSpec:
 
 
 def _duration(pair: tuple[int, int]) -> Duration | None:
-    """None for 'infinite' or 'unspecified' (leave the rmw default)."""
+    """
+    Return ``pair`` as a Duration.
+
+    None for 'infinite' or 'unspecified' (leave the rmw default).
+    """
     if pair in (INFINITE, UNSPECIFIED):
         return None
     return Duration(seconds=pair[0], nanoseconds=pair[1])
@@ -50,9 +58,10 @@ def _duration(pair: tuple[int, int]) -> Duration | None:
 
 def rclpy_qos(profile: QosSpec, depth: int | None = None) -> QoSProfile:
     """
-    The rclpy QoS of a bag profile (keep_last, ``depth`` or the profile's); policies that
-    rclpy cannot request ('unknown', 'system_default', infinite or unspecified durations) are
-    left at rclpy's defaults.
+    Return the rclpy QoS of a bag profile (keep_last, ``depth`` or the profile's).
+
+    Policies that rclpy cannot request ('unknown', 'system_default', infinite or unspecified
+    durations) are left at rclpy's defaults.
     """
     qos = QoSProfile(depth=profile.depth if depth is None else depth,
                      history=HistoryPolicy.KEEP_LAST)
@@ -72,9 +81,10 @@ def rclpy_qos(profile: QosSpec, depth: int | None = None) -> QoSProfile:
 
 def playback_qos(profiles: list[QosSpec]) -> QoSProfile:
     """
-    The publisher QoS for replaying a topic, as rosbag2's player adapts it: the recorded
-    offer when all recorded publishers offered the same compatibility policies, else the
-    default (reliable, volatile); keep_last history either way.
+    Return the publisher QoS for replaying a topic, as rosbag2's player adapts it.
+
+    The recorded offer when all recorded publishers offered the same compatibility policies,
+    else the default (reliable, volatile); keep_last history either way.
     """
     compat = {(p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
               for p in profiles}
@@ -85,8 +95,10 @@ def playback_qos(profiles: list[QosSpec]) -> QoSProfile:
 
 def recording_qos(offers: list[QoSProfile], depth: int = 1000) -> QoSProfile:
     """
-    rosbag2's request for a topic: reliable only if every publisher offers reliable,
-    transient local only if every publisher offers it (so it matches them all).
+    Return rosbag2's request for a topic.
+
+    Reliable only if every publisher offers reliable, transient local only if every publisher
+    offers it (so it matches them all).
     """
     qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.BEST_EFFORT,

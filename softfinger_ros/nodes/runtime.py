@@ -1,9 +1,10 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The console-script runtime every node shares: ``--executor``/``--io`` arguments, rclpy start-up
-with one-line errors, SIGINT/SIGTERM as a stop flag (exit 0), spinning, the start-up log line and
-the node label of status names.
+The console-script runtime every node shares.
+
+``--executor``/``--io`` arguments, rclpy start-up with one-line errors, SIGINT/SIGTERM as a stop
+flag (exit 0), spinning, the start-up log line and the node label of status names.
 """
 from __future__ import annotations
 
@@ -28,16 +29,17 @@ IO_MODES = ('serialized', 'messages')   # --io; the first is the default
 
 
 def check_io(io: str) -> None:
-    """ValueError unless ``io`` is one of IO_MODES (run_node's ``--io``, given to every node)."""
+    """Raise ValueError unless ``io`` is one of IO_MODES (run_node's ``--io``, for every node)."""
     if io not in IO_MODES:
         raise ValueError(f'io must be one of {IO_MODES}, got {io!r}')
 
 
 def node_label(node: Node) -> str:
     """
-    The node's fully qualified name without the leading slash, the first part of its status
-    names: ``solver_node`` in the root namespace, ``gripper/solver_node`` in ``/gripper``, so the
-    statuses of several grippers differ.
+    Return the node's fully qualified name without the leading slash.
+
+    It is the first part of its status names: ``solver_node`` in the root namespace,
+    ``gripper/solver_node`` in ``/gripper``, so the statuses of several grippers differ.
     """
     return node.get_fully_qualified_name().lstrip('/')
 
@@ -50,8 +52,9 @@ def startup_line(model: str, subscriptions, publishers) -> str:
 
 class _StopRequest:
     """
-    SIGINT and SIGTERM only set a flag that the spin loop checks between callbacks, so no
-    callback is interrupted (no KeyboardInterrupt inside rclpy, no publish on a shut-down
+    The stop flag: SIGINT and SIGTERM only set it, the spin loop checks it between callbacks.
+
+    So no callback is interrupted (no KeyboardInterrupt inside rclpy, no publish on a shut-down
     context) and the node exits with status 0.
     """
 
@@ -66,8 +69,9 @@ class _StopRequest:
 
 def spin(node: Node, executor_name: str = 'events', stop: _StopRequest | None = None) -> None:
     """
-    Spin ``node`` with the chosen executor until ``stop`` is requested or the context shuts
-    down, then destroy it and shut the context down.
+    Spin ``node`` with the chosen executor until ``stop`` is requested or the context shuts down.
+
+    Then destroy the node and shut the context down.
     """
     if executor_name == 'events':
         from rclpy.experimental import EventsExecutor
@@ -109,7 +113,8 @@ def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
 def arguments_from_argv(argv, prog: str = 'solver_node', description: str = ''
                         ) -> argparse.Namespace:
     """
-    ``--executor events|single`` and ``--io serialized|messages`` among the non-ROS arguments;
+    Parse ``--executor events|single`` and ``--io serialized|messages`` from the non-ROS arguments.
+
     ``-h`` prints the usage and exits 0, an unknown argument prints it and exits 2.
     """
     try:
@@ -132,9 +137,10 @@ START_UP_ERRORS = (RCLError, ParameterException, NameValidationException, ValueE
 @contextlib.contextmanager
 def _rcl_stderr_held():
     """
-    Hold back what rcl writes to stderr (fd 2) inside the block: passed on if the block
-    succeeds, dropped if it raises (e.g. a params file rcl cannot parse), so that only our
-    one-line error is printed.
+    Hold back what rcl writes to stderr (fd 2) inside the block.
+
+    It is passed on if the block succeeds, dropped if it raises (e.g. a params file rcl cannot
+    parse), so that only our one-line error is printed.
     """
     sys.stderr.flush()
     saved = os.dup(2)
@@ -151,8 +157,10 @@ def _rcl_stderr_held():
 
 def run_node(node_class, args=None) -> None:
     """
-    Console-script body: parse the arguments, init rclpy, build ``node_class(io=...)``, spin
-    until SIGINT or SIGTERM, exit 0. A bad params file or parameter prints one line and exits 1.
+    Run a node's console-script body.
+
+    Parse the arguments, init rclpy, build ``node_class(io=...)``, spin until SIGINT or SIGTERM,
+    exit 0. A bad params file or parameter prints one line and exits 1.
     """
     argv = sys.argv if args is None else list(args)
     prog = Path(argv[0]).name if argv else node_class.__name__

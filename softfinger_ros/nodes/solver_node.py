@@ -13,16 +13,16 @@ position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Flo
 ``solver_status`` (diagnostic_msgs/DiagnosticArray, reliable + transient local: last input case,
 counters, model signature; at once when the case changes, otherwise every ``status_period``) and
 ``grasp_markers`` (visualization_msgs/MarkerArray, reliable + transient local, depth 1: the
-latest solved state drawn by :mod:`softfinger_ros.core.grasp_markers`, on a ``marker_rate`` timer and
-only when the state changed, so the per-input path does no drawing).
+latest solved state drawn by :mod:`softfinger_ros.core.grasp_markers`, on a ``marker_rate``
+timer and only when the state changed, so the per-input path does no drawing).
 All the work is done by :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline`.
 
 I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
 CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.io.cdr`
 and publishes the three outputs as CDR bytes
-(:class:`~softfinger_ros.logic.solver_pipeline.SerializedPipeline`), which costs a fraction of rclpy's
-message conversion; ``messages`` uses rclpy message objects. Both
-run the same ``SolverPipeline.handle`` and publish byte-identical outputs (tested). A message that
+(:class:`~softfinger_ros.logic.solver_pipeline.SerializedPipeline`), which costs a fraction of
+rclpy's message conversion; ``messages`` uses rclpy message objects. Both run the same
+``SolverPipeline.handle`` and publish byte-identical outputs (tested). A message that
 does not decode is dropped with a (throttled) warning, as the middleware drops it silently on
 ``messages``.
 """
@@ -128,7 +128,7 @@ class SolverNode(Node):
             self._marker_timer = self.create_timer(period_ns / 1e9, self.publish_markers)
 
     def publish_markers(self) -> None:
-        """The latest solved state as grasp_markers, if it changed since the last ones."""
+        """Publish the latest solved state as grasp_markers, if it changed since the last ones."""
         pipeline = self.pipeline
         drawn = (pipeline.last_state, pipeline.gripper)
         if self._drawn is not None and drawn[0] is self._drawn[0] and drawn[1] is self._drawn[1]:
@@ -154,7 +154,7 @@ class SolverNode(Node):
         self._on_joint_state(msg)
 
     def _on_joint_state(self, msg: JointState) -> None:
-        """One input (a JointState, or its decoded form on serialized I/O): solve and publish."""
+        """Solve and publish one input (a JointState, or its decoded form on serialized I/O)."""
         result = self.pipeline.handle(msg)
         pose, disp, energy = result.outputs
         if pose is not None:

@@ -7,13 +7,14 @@ stability_node: the grasp's stability as diagnostic_msgs/DiagnosticArray on /dia
 
 Subscribes ``joint_states`` (best effort), ``fingertip_displacements``, ``object_pose`` and
 ``solver_status`` (solver_node's outputs) and joins them by header.stamp into exactly the state
-the solver published (:class:`~softfinger_ros.logic.solver_pipeline.StateJoiner`); it never re-solves.
-Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status per task, named
-``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
-``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``, ``solver`` and the four stability-index families
-``contact stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``
-(:mod:`.stability_tasks`; the last one rate-limited by ``wrench_period``). More status families
-plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
+the solver published (:class:`~softfinger_ros.logic.solver_pipeline.StateJoiner`); it never
+re-solves. Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status per
+task, named ``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
+``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``,
+``solver`` and the four stability-index families ``contact stiffness``, ``slip/roll``,
+``manipulability``, ``generable wrench`` (:mod:`.stability_tasks`; the last one rate-limited by
+``wrench_period``). More status families plug in with :meth:`StabilityNode.add_task` (see
+:mod:`.diagnostics`).
 
 I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the three per-input topics
 (``joint_states``, ``fingertip_displacements``, ``object_pose``) are taken as CDR bytes and decoded
@@ -48,8 +49,8 @@ from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup
 
 
 INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
-# partial stamps kept per topic: joint_states arrive at once, the solver's outputs up to its latency
-# later; 5000 covers 1.7 s at 3 kHz (the solver's p99 under load reaches 0.5 s)
+# partial stamps kept per topic: joint_states arrive at once, the solver's outputs up to its
+# latency later; 5000 covers 1.7 s at 3 kHz (the solver's p99 under load reaches 0.5 s)
 JOIN_CAPACITY = 5000
 SOLVER_OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT_IN.with_depth(INPUT_DEPTH))
 DIAGNOSTICS_QOS = rclpy_qos(contract.DIAGNOSTICS_QOS)
@@ -61,8 +62,9 @@ _PLACEHOLDER = {InputCase.OUT_OF_DOMAIN.name: GraspStatus.OUT_OF_DOMAIN,
 
 def _decoding(decode, on_msg):
     """
-    A raw-subscription callback: ``on_msg(decode(data))``; undecodable data is dropped, as the
-    middleware drops it on a message subscription.
+    Return a raw-subscription callback that calls ``on_msg(decode(data))``.
+
+    Undecodable data is dropped, as the middleware drops it on a message subscription.
     """
     def on_data(data: bytes) -> None:
         try:
@@ -109,13 +111,15 @@ class StabilityNode(Node):
             DiagnosticArray, contract.SOLVER_STATUS, self._on_solver_status, STATUS_QOS))
         self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
         self.get_logger().info(startup_line(
-            parameter_specs.describe_model(self.gripper, self.mapping), subscriptions, [self.diag_pub]))
+            parameter_specs.describe_model(self.gripper, self.mapping), subscriptions,
+            [self.diag_pub]))
 
     # -- configuration ----------------------------------------------------------------------
     def _configure(self, values) -> None:
         """
-        Build everything from ``values`` first (ValueError/TypeError with a reason, nothing
-        changed), then swap it in.
+        Build everything from ``values`` first, then swap it in.
+
+        On a bad value: ValueError/TypeError with a reason, and nothing changed.
         """
         parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)
         gripper, mapping = parameter_specs.model_from_values(values)
@@ -183,8 +187,10 @@ class StabilityNode(Node):
     # -- evaluation -------------------------------------------------------------------------
     def current_state(self) -> tuple[GraspState | None, int | None]:
         """
-        The state to evaluate: the latest joined one, unless the solver reported a later input
-        that had no valid minimum (no output to join), then that case with its angles.
+        Return the state to evaluate.
+
+        The latest joined one, unless the solver reported a later input that had no valid minimum
+        (no output to join), then that case with its angles.
         """
         sample = self.joiner.latest
         case = self.solver_values.get(LAST_CASE)

@@ -1,7 +1,7 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-``softfinger animate``: the recorded grasp_markers drawn top-down, as ``swing.gif`` and ``grasp.png``.
+``softfinger animate``: recorded grasp_markers drawn top-down as ``swing.gif`` and ``grasp.png``.
 
 Every frame is drawn from the MarkerArray messages alone (as RViz or Foxglove would show them,
 looking down the z axis of the frame), never from the model: :class:`MarkerScene` applies each
@@ -39,7 +39,7 @@ MARKER_SUFFIX = 'grasp_markers'
 
 
 def rotate(points: np.ndarray, orientation) -> np.ndarray:
-    """Rows of ``points`` rotated by the quaternion ``orientation`` (an object with x, y, z, w)."""
+    """Return ``points`` (rows) rotated by the quaternion ``orientation`` (with x, y, z, w)."""
     q = np.array([orientation.x, orientation.y, orientation.z, orientation.w], dtype=float)
     norm = np.linalg.norm(q)
     x, y, z, w = q / norm if norm > 0 else (0.0, 0.0, 0.0, 1.0)
@@ -50,7 +50,7 @@ def rotate(points: np.ndarray, orientation) -> np.ndarray:
 
 
 def _in_frame(marker, points: np.ndarray) -> np.ndarray:
-    """Marker-local points -> the header's frame (pose applied)."""
+    """Return marker-local points in the header's frame (pose applied)."""
     p = marker.pose.position
     return rotate(points, marker.pose.orientation) + np.array([p.x, p.y, p.z])
 
@@ -61,8 +61,9 @@ def _points(marker) -> np.ndarray:
 
 def cube_footprint(marker) -> np.ndarray:
     """
-    The 4 xy corners of a CUBE's top face in the frame (its outline seen from above when it
-    turns about z only, as the grasped block does).
+    Return the 4 xy corners of a CUBE's top face in the frame.
+
+    They are its outline seen from above when it turns about z only, as the grasped block does.
     """
     s = marker.scale
     half = 0.5 * np.array([[1, 1, 1], [-1, 1, 1], [-1, -1, 1], [1, -1, 1]]) * [s.x, s.y, s.z]
@@ -92,16 +93,17 @@ def _rgba(marker, alpha: float | None = None):
 
 def draw_scene(ax, markers) -> list:
     """
-    Draw ``markers`` (a :attr:`MarkerScene.markers` dict's values) top-down onto ``ax``;
-    returns the artists (each with ``gid`` ``ns/id``).
+    Draw ``markers`` (a :attr:`MarkerScene.markers` dict's values) top-down onto ``ax``.
+
+    Return the artists (each with ``gid`` ``ns/id``).
     """
     artists = []
     for marker in sorted(markers, key=lambda m: (m.type == TEXT_VIEW_FACING, m.type, m.ns, m.id)):
         gid = f'{marker.ns}/{marker.id}'
         if marker.type == LINE_LIST:
             xy = _in_frame(marker, _points(marker))[:, :2]
-            artist = LineCollection(xy[: len(xy) // 2 * 2].reshape(-1, 2, 2), colors=[_rgba(marker)],
-                                    linewidths=3.0, zorder=3)
+            artist = LineCollection(xy[: len(xy) // 2 * 2].reshape(-1, 2, 2),
+                                    colors=[_rgba(marker)], linewidths=3.0, zorder=3)
             ax.add_collection(artist)
         elif marker.type == TRIANGLE_LIST:
             xy = _in_frame(marker, _points(marker))[:, :2]
@@ -135,19 +137,22 @@ def draw_scene(ax, markers) -> list:
 
 def marker_topic(path, channels) -> str:
     """
-    Return the one MarkerArray topic whose name ends in ``grasp_markers``; BagError otherwise.
+    Return the one MarkerArray topic whose name ends in ``grasp_markers``.
+
+    BagError if there is none, or more than one.
     """
     found = sorted({c.topic for c in channels if c.type_name == msg_schemas.MARKER_ARRAY
                     and c.topic.rsplit('/', 1)[-1] == MARKER_SUFFIX})
     if len(found) != 1:
         what = f"several ({', '.join(found)}): pass --topic" if found else 'none'
-        raise BagError(f'{path}: grasp markers: {what} -- a {msg_schemas.MARKER_ARRAY} topic named '
-                       f"'.../{MARKER_SUFFIX}' is needed (record it, or run softfinger process)")
+        raise BagError(f'{path}: grasp markers: {what} -- a {msg_schemas.MARKER_ARRAY} topic '
+                       f"named '.../{MARKER_SUFFIX}' is needed (record it, or run softfinger "
+                       'process)')
     return found[0]
 
 
 def read_marker_arrays(path: str | Path, topic: str | None = None) -> tuple[str, list]:
-    """(topic, decoded MarkerArray messages in file order) of the bag's grasp markers."""
+    """Return (topic, decoded MarkerArray messages in file order) of the bag's grasp markers."""
     arrays: dict[str, list] = {}
     decoders: dict[int, object] = {}
     channels = {}
@@ -212,7 +217,11 @@ def _figure(limits, frame_id: str):
 
 
 def _tilt(markers) -> float:
-    """|rotation about z| of the frame's CUBE (-1 without one): the still shows the most tilted."""
+    """
+    Return |rotation about z| of the frame's CUBE (-1 without one).
+
+    The still shows the most tilted.
+    """
     for m in markers:
         if m.type == CUBE:
             q = m.pose.orientation
@@ -222,8 +231,10 @@ def _tilt(markers) -> float:
 
 def _write_gif(path: Path, frames, limits, frame_id: str, title: str, fps: float) -> None:
     """
-    One GIF frame per scene: the axes are drawn once, each scene's artists over a copy of
-    them (blitting); each frame has its own palette (the case colours change).
+    Write the GIF at ``path``, one frame per scene.
+
+    The axes are drawn once, each scene's artists over a copy of them (blitting); each frame has
+    its own palette (the case colours change).
     """
     fig, ax = _figure(limits, frame_id)
     ax.set_title(title, fontsize=9)
@@ -250,8 +261,10 @@ def _write_gif(path: Path, frames, limits, frame_id: str, title: str, fps: float
 def animate_bag(path: str | Path, out_dir: str | Path = '.', *, topic: str | None = None,
                 fps: float = 30.0, every: int = 1) -> list[Path]:
     """
-    Write ``swing.gif`` (every ``every``-th marker message, at ``fps``) and ``grasp.png`` (the
-    frame whose object is turned most) into ``out_dir``; returns their paths.
+    Write ``swing.gif`` and ``grasp.png`` into ``out_dir``; return their paths.
+
+    ``swing.gif`` shows every ``every``-th marker message, at ``fps``; ``grasp.png`` the frame
+    whose object is turned most.
     """
     if every < 1 or not (math.isfinite(fps) and fps > 0):
         raise ValueError(f'--every must be >= 1 and --fps > 0, got {every!r}, {fps!r}')

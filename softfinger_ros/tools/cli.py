@@ -4,8 +4,8 @@
 ``softfinger``: bag tools for the swing sequence and the nodes' topics.
 
 Subcommands: make-bag, info, process, plot, animate (no middleware), play, record (rclpy). A BAG
-is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors print
-one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
+is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors
+print one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
 """
 from __future__ import annotations
 
@@ -103,8 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='softfinger', description="Bag tools for the swing sequence and the nodes' topics.")
     sub = parser.add_subparsers(dest='command', required=True)
-    compression = dict(choices=('zstd', 'lz4', 'none'), default='zstd',
-                       help='chunk compression (default zstd)')
+    compression = {'choices': ('zstd', 'lz4', 'none'), 'default': 'zstd',
+                   'help': 'chunk compression (default zstd)'}
 
     p = sub.add_parser('make-bag', help="write the paper's swing sequence as /joint_states")
     p.add_argument('out', type=Path, nargs='?', default=Path('swing_sequence.mcap'))

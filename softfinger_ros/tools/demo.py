@@ -21,8 +21,9 @@ The full pipeline on this machine: nodes, bag replay, recording, table and plots
    and the refusal, and writes ``manipulation.png``.
 
 Exit status 0 when the live outputs equal the offline ones for every stamp and every reachable
-manipulation goal was reached (within 1e-3 deg and 0.5 %) and the unreachable one refused; 1 otherwise or
-on an error (one line: a bag that cannot be processed, a node or stage that fails or times out).
+manipulation goal was reached (within 1e-3 deg and 0.5 %) and the unreachable one refused; 1
+otherwise or on an error (one line: a bag that cannot be processed, a node or stage that fails or
+times out).
 """
 from __future__ import annotations
 
@@ -90,8 +91,8 @@ class _Child:
                 line = self.lines.get(timeout=0.1)
             except queue.Empty:
                 if self.popen.poll() is not None:
-                    raise RuntimeError(f'{self.name} exited ({self.popen.returncode}) before {what}; '
-                                       f'last output: {self.seen[-5:]}') from None
+                    raise RuntimeError(f'{self.name} exited ({self.popen.returncode}) before '
+                                       f'{what}; last output: {self.seen[-5:]}') from None
                 continue
             self.seen.append(line)
             if predicate(line):
@@ -122,8 +123,10 @@ def _recorded_at_least(topic: str, count: int):
 
 def _by_stamp(path: Path) -> dict[str, dict[int, object]]:
     """
-    Per topic of :data:`OUTPUTS`, its decoded messages by header stamp (Float64: by the stamps
-    of the displacements they were published with, in order); one pass over the bag.
+    Return, per topic of :data:`OUTPUTS`, its decoded messages by header stamp.
+
+    Float64 messages are keyed by the stamps of the displacements they were published with, in
+    order. One pass over the bag.
     """
     messages: dict[str, list] = {topic: [] for topic in OUTPUTS}
     with BagReader(path) as reader:
@@ -140,7 +143,11 @@ def _by_stamp(path: Path) -> dict[str, dict[int, object]]:
 
 
 def diagnostics_summary(path: Path) -> str:
-    """Per /diagnostics status name: how often each level was published, and the last message."""
+    """
+    Return a summary per /diagnostics status name.
+
+    How often each level was published, and the last message.
+    """
     levels: dict[str, dict[str, int]] = {}
     last: dict[str, str] = {}
     with BagReader(path) as reader:
@@ -168,7 +175,7 @@ def _inputs(path: Path) -> list[tuple[int, dict[str, float]]]:
 
 
 def _phases(stamps: list[int]):
-    """(phase, swing) per sample if the stamps are the swing sequence's, else None."""
+    """Return (phase, swing) per sample if the stamps are the swing sequence's, else None."""
     if len(stamps) < 2 or stamps[1] <= stamps[0]:
         return None
     rel = (np.array(stamps) - stamps[0]) / 1e9
@@ -185,7 +192,7 @@ def _phases(stamps: list[int]):
 
 
 def state_table(inputs, live: dict[str, dict[int, object]], right: str, left: str) -> str:
-    """Rows at the end of every phase (swing sequence) or at ten instants: the live outputs."""
+    """Return the live outputs at the end of every phase (swing sequence) or at ten instants."""
     stamps = [s for s, _ in inputs]
     phases = _phases(stamps)
     if phases is not None:
@@ -218,12 +225,13 @@ def state_table(inputs, live: dict[str, dict[int, object]], right: str, left: st
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='python -m softfinger_ros.tools.demo',
-                                     description=__doc__.splitlines()[0])
+                                     description=__doc__.strip().splitlines()[0])
     parser.add_argument('--bag', type=Path, default=_share_file('bags', 'swing_sequence.mcap'),
                         help='input bag with /joint_states (default: the bundled swing sequence)')
     parser.add_argument('--out', type=Path, default=Path('out') / 'pipeline',
                         help='directory for the bags and plots (default out/pipeline)')
-    parser.add_argument('--params-file', type=Path, default=_share_file('config', 'softfinger.yaml'),
+    parser.add_argument('--params-file', type=Path,
+                        default=_share_file('config', 'softfinger.yaml'),
                         help="the nodes' parameters (default: config/softfinger.yaml)")
     parser.add_argument('--rate', type=float, default=1.0, help='replay speed factor (default 1)')
     parser.add_argument('--timeout', type=float, default=60.0,
@@ -248,16 +256,18 @@ def _run(args) -> int:
           + ', '.join(f'{t} {summary.written[t]}' for t in OUTPUTS))
 
     ros_args = ['--ros-args', '--params-file', str(args.params_file)]
-    children = [_Child('solver_node', [python, '-m', 'softfinger_ros.nodes.solver_node', *ros_args]),
+    children = [_Child('solver_node', [python, '-m', 'softfinger_ros.nodes.solver_node',
+                                       *ros_args]),
                 _Child('stability_node', [python, '-m', 'softfinger_ros.nodes.stability_node',
                                           *ros_args])]
     try:
-        recorder = _Child('recorder', [python, '-m', 'softfinger_ros.tools.cli', 'record', str(live_bag),
-                                       '--topics', *RECORDED])
+        recorder = _Child('recorder', [python, '-m', 'softfinger_ros.tools.cli', 'record',
+                                       str(live_bag), '--topics', *RECORDED])
         children.append(recorder)
         for topic in OUTPUTS + (contract.DIAGNOSTICS,):
-            recorder.wait_for(lambda line, t=topic: line.startswith(f'softfinger record: {t} matched'),
-                              args.timeout, f'publisher of {topic}')
+            recorder.wait_for(
+                lambda line, t=topic: line.startswith(f'softfinger record: {t} matched'),
+                args.timeout, f'publisher of {topic}')
         print(f'nodes up; playing {args.bag} at rate {args.rate:g}')
         player = subprocess.run([python, '-m', 'softfinger_ros.tools.cli', 'play', str(args.bag),
                                  '--rate', str(args.rate), '--min-subscribers', '2',
@@ -299,7 +309,7 @@ UNREACHABLE_GOAL = 5.0                    # [deg]
 
 
 def _manipulation(args) -> bool:
-    """Step 6 of the module doc; True if every goal ended as it should."""
+    """Run step 6 of the module doc; return True if every goal ended as it should."""
     from softfinger_ros.tools.manipulation_demo import plot_manipulation, run_goals
 
     python = sys.executable

@@ -1,8 +1,9 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-PNG of the fingertip model's Fig. 5 (Inoue & Hirai 2005); Fig. 10 comes from an outputs bag
-(:mod:`softfinger_ros.tools.plot`).
+PNG of the fingertip model's Fig. 5 (Inoue & Hirai 2005).
+
+Fig. 10 comes from an outputs bag (:mod:`softfinger_ros.tools.plot`).
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from softfinger_ros.core.fingertip import HemisphericalFingertip  # noqa: E402
 def plot_fig5(fingertip: HemisphericalFingertip, path: Path,
               displacements_mm: Sequence[float] = (2.0, 4.0, 6.0, 8.0)) -> Path:
     """
-    Fig. 5: U [1e-3 N m] against the orientation theta_obj in [-25, 25] deg for several d.
+    Plot Fig. 5: U [1e-3 N m] against the orientation theta_obj in [-25, 25] deg for several d.
 
     Points outside the model's validity domain (d >= a, or |theta| > max_tilt(d)) are left out.
     """

@@ -1,9 +1,11 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-A bag's summary like ``ros2 bag info``: topics, types, counts, duration (streams the file, or
-the files of a rosbag2 directory). A truncated bag, or one whose messages go back in time (e.g.
-a chunk written twice), is reported up to the damage, with the reason in ``error``.
+A bag's summary like ``ros2 bag info``: topics, types, counts, duration.
+
+It streams the file, or the files of a rosbag2 directory. A truncated bag, or one whose messages
+go back in time (e.g. a chunk written twice), is reported up to the damage, with the reason in
+``error``.
 """
 from __future__ import annotations
 
@@ -35,22 +37,22 @@ class BagInfo:
     def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) / 1e9 if self.message_count else 0.0
 
-    def format(self) -> str:
+    def format(self) -> str:  # noqa: A003 (a method, not the builtin; cli.py calls it by name)
         """Return the text ``softfinger info`` prints."""
         width = max([len(t) for t in self.topics] + [5])
         names = [str(self.path)] if self.files == [self.path] else [
             str(f.relative_to(self.path)) if f.parent == self.path else str(f) for f in self.files]
         lines = [f'Files:             {names[0]}'] + [f'                   {n}' for n in names[1:]]
         lines += [
-                 f'Bag size:          {self.size / 1024:.1f} KiB',
-                 f'Storage id:        mcap (profile {self.profile!r}, written by {self.library!r})',
-                 f"rosbag2 metadata:  {'yes' if self.has_rosbag2_metadata else 'no'}",
-                 f'Duration:          {self.duration_s:.3f} s',
-                 f'Start:             {self.start_ns / 1e9:.9f} s',
-                 f'End:               {self.end_ns / 1e9:.9f} s',
-                 f'Messages:          {self.message_count}',
-                 f"Solver topics in:  {', '.join(self.solver_namespaces) or 'none'}",
-                 'Topic information:']
+            f'Bag size:          {self.size / 1024:.1f} KiB',
+            f'Storage id:        mcap (profile {self.profile!r}, written by {self.library!r})',
+            f"rosbag2 metadata:  {'yes' if self.has_rosbag2_metadata else 'no'}",
+            f'Duration:          {self.duration_s:.3f} s',
+            f'Start:             {self.start_ns / 1e9:.9f} s',
+            f'End:               {self.end_ns / 1e9:.9f} s',
+            f'Messages:          {self.message_count}',
+            f"Solver topics in:  {', '.join(self.solver_namespaces) or 'none'}",
+            'Topic information:']
         for topic, (type_name, count, encoding) in sorted(self.topics.items()):
             lines.append(f'  Topic: {topic:<{width}} | Type: {type_name} | Count: {count} | '
                          f'Serialization Format: {encoding}')

@@ -19,7 +19,9 @@ DEFAULT_START_NS = 1_765_000_000 * 1_000_000_000
 def make_swing_bag(path: str | Path, rate_hz: float = 100.0, swings: int = 3,
                    start_ns: int = DEFAULT_START_NS, compression: str = 'zstd') -> int:
     """
-    Write the sequence; header stamp = log time = publish time = start + t. Returns the count.
+    Write the swing sequence to ``path`` as JointState messages; return their count.
+
+    Header stamp = log time = publish time = start + t.
     """
     seq = swing_sequence(rate_hz=rate_hz, swings=swings)
     names = (contract.RIGHT_JOINT, contract.LEFT_JOINT)

@@ -1,12 +1,12 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The manipulation part of the main job: goals to a running manipulation_node, results from solver_node.
+The manipulation part of the main job: goals to manipulation_node, results from solver_node.
 
-:func:`run_goals` sends grasp-force and orientation goals one after the other, waits for each to be
-reached (or refused) on /diagnostics, and reads what the gripper achieved from solver_node's
-``object_pose`` and ``fingertip_displacements`` -- not from the planner. :func:`plot_manipulation`
-draws theta_obj and the force against time with the goals.
+:func:`run_goals` sends grasp-force and orientation goals to a running manipulation_node one
+after the other, waits for each to be reached (or refused) on /diagnostics, and reads what the
+gripper achieved from solver_node's ``object_pose`` and ``fingertip_displacements`` -- not from
+the planner. :func:`plot_manipulation` draws theta_obj and the force against time with the goals.
 """
 from __future__ import annotations
 
@@ -113,8 +113,10 @@ def _state(status) -> str:
 
 def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
     """
-    Send ``goals`` ((kind, value): "force" [N] or "orientation" [rad]) in turn; the results and
-    the time series of solver_node's outputs. RuntimeError if the nodes do not show up.
+    Send ``goals`` in turn; return the results and the time series of solver_node's outputs.
+
+    Each goal is (kind, value): "force" [N] or "orientation" [rad]. RuntimeError if the nodes do
+    not show up.
     """
     context = Context()
     rclpy.init(context=context)
@@ -141,7 +143,8 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
             number += 1
 
             def final_status():       # the first status about this goal that says how it ended
-                return next((s for _, s in probe.statuses if _value(s, 'goals received') == str(number)
+                return next((s for _, s in probe.statuses
+                             if _value(s, 'goals received') == str(number)
                              and _state(s) in ('reached', 'refused', 'diverged')), None)
             result = GoalResult(kind, value, 'timeout', sent)
             if probe.spin_until(lambda: final_status() is not None, timeout):
@@ -151,7 +154,8 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
             after = probe.node.get_clock().now().nanoseconds + int(settle * 1e9)
             if not probe.spin_until(lambda: probe.last_stamp_ns > after, timeout):
                 raise RuntimeError(f'no solver output within {timeout:g} s after the {kind} goal')
-            result.theta_obj, result.force = probe.recording.theta_obj[-1], probe.recording.force[-1]
+            result.theta_obj, result.force = (probe.recording.theta_obj[-1],
+                                              probe.recording.force[-1])
             probe.recording.results.append(result)
         return probe.recording
     finally:
@@ -160,7 +164,11 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
 
 
 def plot_manipulation(recording: Recording, path: Path) -> Path:
-    """theta_obj [deg] and force [N] from solver_node against time, with the goals as steps."""
+    """
+    Plot theta_obj [deg] and force [N] from solver_node against time.
+
+    The goals are drawn as steps.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

@@ -39,7 +39,7 @@ _I_F = re.compile(r'\bI_f\b')      # e.g. "generable wrench I_f [N]" of the stab
 
 def read_series(path: str | Path, namespace: str | None = None
                 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Name -> (stamp [s since the first stamp], value) for theta_obj, d_r, d_l, U, I_f."""
+    """Return name -> (stamp [s since the first stamp], value) for theta_obj, d_r, d_l, U, I_f."""
     series: dict[str, tuple[list, list]] = {k: ([], [])
                                             for k in ('theta_obj', 'd_r', 'd_l', 'U', 'I_f')}
 
@@ -70,7 +70,8 @@ def read_series(path: str | Path, namespace: str | None = None
                         value = next((v for k, v in values.items() if _I_F.search(k)), None)
                         if value is None:
                             continue
-                        # the stamp of the evaluated state, not the header's (the live node's wall clock)
+                        # the stamp of the evaluated state, not the header's (the live node's
+                        # wall clock)
                         stamp = parse_stamp(values.get(STATE_STAMP_KEY, 'none'))
                         add('I_f', stamp_to_ns(diag.header.stamp)
                             if stamp is None else stamp, float(value))
@@ -85,11 +86,12 @@ def read_series(path: str | Path, namespace: str | None = None
         # inputs in the same order, so the k-th energy has the k-th displacement's stamp
         series['U'] = (list(series['d_r'][0]), series['U'][1])
     start = min(min(t) for t, _ in series.values() if t)
-    return {k: ((np.array(t, dtype=np.int64) - start) / 1e9, np.array(v)) for k, (t, v) in series.items()}
+    return {k: ((np.array(t, dtype=np.int64) - start) / 1e9, np.array(v))
+            for k, (t, v) in series.items()}
 
 
 def _matched(series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sample of ``a`` and ``b`` at the stamps both have."""
+    """Return the samples of ``a`` and ``b`` at the stamps both have."""
     ta, va = series[a]
     tb, vb = series[b]
     common, ia, ib = np.intersect1d(ta, tb, return_indices=True)
@@ -98,7 +100,7 @@ def _matched(series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def plot_outputs(path: str | Path, out_dir: str | Path = '.', namespace: str | None = None
                  ) -> list[Path]:
-    """Write fig10.png and timeseries.png into ``out_dir``; returns their paths."""
+    """Write fig10.png and timeseries.png into ``out_dir``; return their paths."""
     series = read_series(path, namespace)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -5,10 +5,10 @@ Offline processing: what solver_node and stability_node publish, computed from a
 
 Streams the input (one chunk in memory) and feeds each JointState, in file order, to
 :class:`~softfinger_ros.logic.solver_pipeline.SerializedPipeline`, the one solver_node runs on its
-serialized I/O: :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline` (same mapping, input checks,
-counters, restarts and statuses) with the outputs encoded straight to CDR instead of built as rclpy
-message objects first (which costs more than solving); the tests check its bytes against
-``solver_outputs`` and its counters against ``SolverPipeline``.
+serialized I/O: :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline` (same mapping,
+input checks, counters, restarts and statuses) with the outputs encoded straight to CDR instead
+of built as rclpy message objects first (which costs more than solving); the tests check its
+bytes against ``solver_outputs`` and its counters against ``SolverPipeline``.
 Every output is stamped with its input's header stamp and logged at its input's log time:
 
 - ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
@@ -24,8 +24,8 @@ Every output is stamped with its input's header stamp and logged at its input's 
   so the output is deterministic: same input, same bytes;
 - ``/grasp_markers`` (visualization_msgs/MarkerArray): the node's marker timer in bag time --
   every 1/``marker_rate`` of bag time the latest solved state, if it changed, drawn by
-  :func:`~softfinger_ros.logic.message_conversion.grasp_marker_bytes` and stamped with its input's stamp
-  (none when ``marker_rate`` is 0).
+  :func:`~softfinger_ros.logic.message_conversion.grasp_marker_bytes` and stamped with its
+  input's stamp (none when ``marker_rate`` is 0).
 
 No middleware: no rclpy import.
 """
@@ -86,15 +86,17 @@ class ProcessSummary:
 
 def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
     """
-    (solver_node, stability_node) parameter values: the defaults, overridden by a ROS 2 params
-    file's sections that match ``/solver_node`` and ``/stability_node`` as rcl matches them
-    (:mod:`~softfinger_ros.logic.params_file`: bounded YAML, one-line ValueError). The values are
-    checked by the nodes' own code when they are used (``parameter_specs.solver_config``,
-    ``parameter_specs.check_values``).
+    Return the (solver_node, stability_node) parameter values.
+
+    The defaults, overridden by a ROS 2 params file's sections that match ``/solver_node`` and
+    ``/stability_node`` as rcl matches them (:mod:`~softfinger_ros.logic.params_file`: bounded
+    YAML, one-line ValueError). The values are checked by the nodes' own code when they are used
+    (``parameter_specs.solver_config``, ``parameter_specs.check_values``).
     """
     sections = [] if params_file is None else read_params_file(params_file)
     return (node_values(sections, f'/{contract.SOLVER_NODE}', parameter_specs.SOLVER_PARAMETERS),
-            node_values(sections, f'/{contract.STABILITY_NODE}', parameter_specs.STABILITY_PARAMETERS))
+            node_values(sections, f'/{contract.STABILITY_NODE}',
+                        parameter_specs.STABILITY_PARAMETERS))
 
 
 def _field_lines(definition: str) -> list[str]:
@@ -105,7 +107,11 @@ def _field_lines(definition: str) -> list[str]:
 
 
 def check_joint_state_channel(path: Path, channel: Channel) -> None:
-    """BagError unless ``channel`` carries CDR sensor_msgs/msg/JointState as Jazzy defines it."""
+    """
+    Check that ``channel`` carries CDR sensor_msgs/msg/JointState as Jazzy defines it.
+
+    BagError with the reason otherwise.
+    """
     if channel.type_name != msg_schemas.JOINT_STATE:
         raise BagError(f"{path}: unknown schema {channel.type_name or '(none)'!r} on "
                        f'{channel.topic} (expected {msg_schemas.JOINT_STATE})')
@@ -122,10 +128,12 @@ def check_joint_state_channel(path: Path, channel: Channel) -> None:
 
 class _Stability:
     """
-    stability_node's evaluation in bag time: its tasks (energy well, solver and the four
-    stability families) run by its StatusReporter on a clock that reads the bag's log time
-    (so rate limits such as the generable wrench's, report ages and STALE follow the bag), with
-    the wall-clock measurements (:data:`WALL_CLOCK_KEYS`) left out.
+    The evaluation of stability_node, in bag time.
+
+    Its tasks (energy well, solver and the four stability families) run by its StatusReporter on
+    a clock that reads the bag's log time (so rate limits such as the generable wrench's, report
+    ages and STALE follow the bag), with the wall-clock measurements (:data:`WALL_CLOCK_KEYS`)
+    left out.
     """
 
     def __init__(self, values: dict[str, Any]):
@@ -141,9 +149,9 @@ class _Stability:
         self.updater = StatusReporter(contract.STABILITY_NODE, values['hardware_id'],
                                       clock=lambda: self.now_ns / 1e9)
         self.updater.add(StatusCheck(ENERGY_WELL_STATUS_NAME, energy_well_check))
-        self.updater.add(StatusCheck(SOLVER_STATUS_NAME, SolverStatusCheck(model_signature(self.gripper,
-                                                                           self.mapping)),
-                                     needs_state=False))
+        self.updater.add(StatusCheck(
+            SOLVER_STATUS_NAME, SolverStatusCheck(model_signature(self.gripper, self.mapping)),
+            needs_state=False))
         for task in stability_family_checks(family_config_from_values(values)):
             self.updater.add(task)
 
@@ -169,8 +177,10 @@ def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
 
 def _next_tick(due: int | None, t: int, period: int) -> int:
     """
-    When a periodic timer that fired at ``t`` is due next: a ``period`` after its previous
-    due time (after ``t`` the first time), skipping the periods the bag's time has jumped.
+    Return when a periodic timer that fired at ``t`` is due next.
+
+    A ``period`` after its previous due time (after ``t`` the first time), skipping the periods
+    the bag's time has jumped.
     """
     if period <= 0:
         raise ValueError(f'a timer period must be > 0 ns, got {period}')
@@ -181,7 +191,11 @@ def _next_tick(due: int | None, t: int, period: int) -> int:
 
 
 def partial_path(out_path: Path) -> Path:
-    """Where a failed ``process`` keeps what it wrote before the error: ``out.partial.mcap``."""
+    """
+    Return where a failed ``process`` keeps what it wrote before the error.
+
+    ``out.partial.mcap`` for ``out.mcap``.
+    """
     return out_path.with_name(f'{out_path.stem}.partial{out_path.suffix}')
 
 
@@ -243,7 +257,8 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
         for name, type_name in output_topics.items():
             out.add_topic(name, type_name, [OFFERED_QOS.get(name, contract.DEFAULT_OFFER)])
         write = out.write
-        decode_joint_state, encode_diagnostic_array = cdr.decode_joint_state, cdr.encode_diagnostic_array
+        decode_joint_state, encode_diagnostic_array = (cdr.decode_joint_state,
+                                                       cdr.encode_diagnostic_array)
 
         def publish_status(log_time: int) -> None:
             nonlocal last_status, status_pending

@@ -24,10 +24,9 @@ def _label(zeta: float) -> str:
 def write_figures(output_dir: str | Path, second_contact_deg: float = SECOND_CONTACT_BALANCED,
                   stiffness: np.ndarray = STIFFNESS_RANGE) -> tuple[Path, Path]:
     """
-    Compute Figs.
+    Compute Figs. 7-8 over ``stiffness`` [N/m^zeta] and write them into ``output_dir``.
 
-    7-8 over ``stiffness`` [N/m^zeta] and write fig7_manipulability.png and
-    fig8_generable_wrench.png into ``output_dir``; returns their paths.
+    The files are fig7_manipulability.png and fig8_generable_wrench.png; return their paths.
     """
     import matplotlib
     matplotlib.use('Agg')
@@ -62,7 +61,7 @@ def write_figures(output_dir: str | Path, second_contact_deg: float = SECOND_CON
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('output_dir')
     parser.add_argument('--reading', type=float, default=SECOND_CONTACT_BALANCED,
                         help='angle of p_c2 [deg]: 180 (balanced, default) or 120 (as printed)')

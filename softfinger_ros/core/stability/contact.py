@@ -27,8 +27,8 @@ class SoftContact:
     One hemispherical fingertip touching a flat face of a rigid object.
 
     ``position`` p_ci [m]: centre of the contact patch; ``normal`` n_i: unit normal pointing into
-    the object; ``tangent`` t_1i: a unit vector in the face (t_2i = n_i x t_1i completes the frame);
-    ``radius`` r_i [m] of the hemisphere; ``deformation`` Δr_i [m]
+    the object; ``tangent`` t_1i: a unit vector in the face (t_2i = n_i x t_1i completes the
+    frame); ``radius`` r_i [m] of the hemisphere; ``deformation`` Δr_i [m]
     (eq. 2: p_ci = p_i + (r_i - Δr_i) n_i);
     ``normal_force`` f_ni [N]; ``stiffness`` k_i [N/m^ζ] and ``exponent`` ζ of eq. 1, f_n = k Δr^ζ.
     """
@@ -67,7 +67,9 @@ class SoftContact:
 
     def rotated(self, rotation: np.ndarray, translation=(0.0, 0.0, 0.0)) -> 'SoftContact':
         """
-        Return the same contact seen after the rigid motion x -> R x + p (for invariance checks).
+        Return the same contact seen after the rigid motion x -> R x + p.
+
+        For invariance checks.
         """
         R = np.asarray(rotation, dtype=float)
         return SoftContact(R @ self.position + np.asarray(translation, float), R @ self.normal,

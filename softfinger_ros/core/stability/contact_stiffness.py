@@ -12,9 +12,9 @@ The potential is the finger springs' energy minus the work of the preload f_a, w
 kinematics kept to second order (the geometric terms are what the preload contributes):
 
 - pointed (Sec. 5.1): the tip sticks to the object point; the finger rotation alpha moves the tip
-  sideways by l alpha and pulls it back by l alpha^2 / 2. Hessian in (x, y, gamma, alpha_l, alpha_r):
-  springs k_a x (twice), k_b (y -+ w gamma / 2 -+ l alpha), k_alpha alpha; geometric terms
-  -f_a w on gamma gamma and -f_a l on each alpha alpha;
+  sideways by l alpha and pulls it back by l alpha^2 / 2. Hessian in (x, y, gamma, alpha_l,
+  alpha_r): springs k_a x (twice), k_b (y -+ w gamma / 2 -+ l alpha), k_alpha alpha; geometric
+  terms -f_a w on gamma gamma and -f_a l on each alpha alpha;
 - curved (Sec. 5.2): the tip is an arc of radius r_f centred on the rotation axis and rolls on the
   face (arc lengths equal). Same springs with l = r_f; geometric terms -f_a (w - 2 r_f) on
   gamma gamma and -f_a r_f on gamma alpha (no alpha alpha term: the axis is the arc's centre);
@@ -44,7 +44,9 @@ OBJECT_DOFS = 3
 @dataclass(frozen=True)
 class FingerStiffness:
     """
-    K_q = diag(k_a [N/m], k_b [N/m], k_alpha [N m/rad]) of one finger; inf = that axis is rigid.
+    Stiffness K_q = diag(k_a [N/m], k_b [N/m], k_alpha [N m/rad]) of one finger.
+
+    An infinite entry (inf) makes that axis rigid.
     """
 
     k_a: float
@@ -61,7 +63,9 @@ class FingerStiffness:
 @dataclass(frozen=True)
 class PadStiffness:
     """
-    A soft contact's own in-plane stiffness: ``normal``, ``shear`` [N/m], ``bending`` [N m/rad].
+    A soft contact's own in-plane stiffness.
+
+    ``normal``, ``shear`` [N/m], ``bending`` [N m/rad].
     """
 
     normal: float
@@ -115,8 +119,10 @@ def _hessian(springs, geometric, size) -> np.ndarray:
 
 def reduce_hessian(model: str, hessian: np.ndarray, fixed: set[int]) -> GraspStiffness:
     """
-    K: the Schur complement of ``hessian`` onto its first three (object) coordinates, the
-    ``fixed`` ones removed first; ``stable`` iff the remaining Hessian is positive definite.
+    Return K: the Schur complement of ``hessian`` onto its first three (object) coordinates.
+
+    The ``fixed`` coordinates are removed first; ``stable`` iff the remaining Hessian is positive
+    definite.
     """
     keep = [i for i in range(hessian.shape[0]) if i not in fixed]
     hessian = hessian[np.ix_(keep, keep)]
@@ -149,15 +155,16 @@ def _check(grasp_force: float, block_length: float) -> None:
 def _hard_tip_stiffness(model: str, finger: FingerStiffness, grasp_force: float,
                         block_length: float, lever: float, geometric: dict) -> GraspStiffness:
     """
-    Pointed and curved tips in (x, y, gamma, alpha_l, alpha_r): springs k_a x (twice),
-    k_b (y -+ w gamma / 2 -+ lever alpha), k_alpha alpha, plus the model's ``geometric`` terms;
-    an infinite k_alpha holds alpha fixed.
+    Return the stiffness of pointed and curved tips in (x, y, gamma, alpha_l, alpha_r).
+
+    Springs k_a x (twice), k_b (y -+ w gamma / 2 -+ lever alpha), k_alpha alpha, plus the model's
+    ``geometric`` terms; an infinite k_alpha holds alpha fixed.
     """
     _check(grasp_force, block_length)
     k_a, k_b = _finite('k_a', finger.k_a), _finite('k_b', finger.k_b)
-    w, l = block_length, lever
+    w = block_length
     springs = [(k_a, [1, 0, 0, 0, 0]), (k_a, [1, 0, 0, 0, 0]),
-               (k_b, [0, 1, -w / 2, -l, 0]), (k_b, [0, 1, w / 2, 0, l])]
+               (k_b, [0, 1, -w / 2, -lever, 0]), (k_b, [0, 1, w / 2, 0, lever])]
     if math.isfinite(finger.k_alpha):
         springs += [(finger.k_alpha, [0, 0, 0, 1, 0]), (finger.k_alpha, [0, 0, 0, 0, 1])]
     fixed = set() if math.isfinite(finger.k_alpha) else {3, 4}
@@ -167,9 +174,9 @@ def _hard_tip_stiffness(model: str, finger: FingerStiffness, grasp_force: float,
 def pointed_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
                             lever: float) -> GraspStiffness:
     """Pointed fingertips (Sec. 5.1); ``lever`` [m] from the finger's rotation axis to its tip."""
-    w, f, l = block_length, grasp_force, lever
-    return _hard_tip_stiffness('pointed', finger, f, w, l,
-                               {(2, 2): -f * w, (3, 3): -f * l, (4, 4): -f * l})
+    w, f = block_length, grasp_force
+    return _hard_tip_stiffness('pointed', finger, f, w, lever,
+                               {(2, 2): -f * w, (3, 3): -f * lever, (4, 4): -f * lever})
 
 
 def curved_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_length: float,
@@ -184,9 +191,10 @@ def soft_grasp_stiffness(finger: FingerStiffness, grasp_force: float, block_leng
                          pads: PadStiffness | tuple[PadStiffness, PadStiffness],
                          levers: float | tuple[float, float]) -> GraspStiffness:
     """
-    Soft fingertips (Sec. 5.3): a pad per finger (left, right), each ``lever`` [m] ahead of its axis.
+    Return the grasp stiffness of soft fingertips (Sec. 5.3): a pad per finger (left, right).
 
-    Rigid finger axes (inf in ``finger``) are held fixed; the pads must be finite.
+    Each pad is ``lever`` [m] ahead of its finger's axis. Rigid finger axes (inf in ``finger``) are
+    held fixed; the pads must be finite.
     """
     _check(grasp_force, block_length)
     left, right = (pads, pads) if isinstance(pads, PadStiffness) else pads

@@ -3,11 +3,11 @@
 """
 Every stability index for the live two-finger grasp (the solver's GraspState), one entry point.
 
-Contacts come from the quasi-static state (docs/model.md, "Frames and signs"; embedded in 3-D with z out of the
-plane): the left contact is A = O_l + (a - d_l) n with normal n = (cos th_obj, sin th_obj, 0) into
-the object, the right one O_r - (a - d_r) n with normal -n; Δr = d (Watanabe eq. 2), r = a, the
-normal force is the fingertip's, and eq. 1 holds exactly with zeta = 2, k = pi E / cos^2 phi.
-The object frame is the block's centre, A + (W_obj / 2) n.
+Contacts come from the quasi-static state (docs/model.md, "Frames and signs"; embedded in 3-D with
+z out of the plane): the left contact is A = O_l + (a - d_l) n with normal
+n = (cos th_obj, sin th_obj, 0) into the object, the right one O_r - (a - d_r) n with normal -n;
+Δr = d (Watanabe eq. 2), r = a, the normal force is the fingertip's, and eq. 1 holds exactly with
+zeta = 2, k = pi E / cos^2 phi. The object frame is the block's centre, A + (W_obj / 2) n.
 
 Families (evaluate them together with :func:`evaluate_grasp`, or one at a time; each records how
 long it took, so a node can rate-limit the expensive one, the generable wrench I_f):
@@ -19,10 +19,11 @@ long it took, so a node can rate-limit the expensive one, the generable wrench I
 - ``SLIP_ROLL``: the shearing model on the circular patch of radius a_c = sqrt(2 a d - d^2):
   shear capacity pi a_c^2 tau_slip (eq. 2), torsion capacity 2 pi a_c^3 tau_slip / 3 (eq. 15). The
   contact wrenches that hold the object's weight and the external wrench are the least-squares
-  distribution in capacity-normalised units; slip margin = 1 / sqrt((f_t / F_max)^2 + (m / M_max)^2)
-  of the worst contact, 0 if the load would lift a fingertip off (take more than its present
-  normal force). Roll margin = (f_n a_c / 4) / |dU/dphi|, the circular patch's analogue of
-  Cutkosky's f_n w / 6, against the bending moment the tilted fingertip transmits.
+  distribution in capacity-normalised units; slip margin =
+  1 / sqrt((f_t / F_max)^2 + (m / M_max)^2) of the worst contact, 0 if the load would lift a
+  fingertip off (take more than its present normal force). Roll margin = (f_n a_c / 4) / |dU/dphi|,
+  the circular patch's analogue of Cutkosky's f_n w / 6, against the bending moment the tilted
+  fingertip transmits.
 - ``MANIPULABILITY``: Watanabe's I_m (eq. 21).
 - ``WRENCH``: Watanabe's I_f (eq. 35) of eq. 32 and the force-closure verdict.
 """
@@ -83,7 +84,8 @@ class StabilityParams:
     fingertip; inf for position-controlled joints that do not yield.
     tangential_stiffness_ratio [1/3]: the tangential model of the grasp stiffness, k_t = ratio *
     d^2U/dd^2 per fingertip (Cutkosky & Wright Sec. 5.3 pad shear, G = E / 3); eq. 27 has none.
-    fingertip_weight_length [None]: r in W_fi = diag(1,1,1,r^2,r^2,r^2) [m]; None = fingertip radius.
+    fingertip_weight_length [None]: r in W_fi = diag(1,1,1,r^2,r^2,r^2) [m]; None = fingertip
+    radius.
     object_length [None]: rho in W_o = diag(1,1,1,rho,rho,rho) and M_fo = diag(1,1,1,1/rho,...)
     [m]; None = half the object's width.
     max_normal_force, fingertip_weight_length and object_length are None or finite and > 0.
@@ -136,9 +138,7 @@ class StabilityParams:
 
 @dataclass(frozen=True)
 class GraspContacts:
-    """
-    The two contacts of a grasp (right, left) and the object's centre p_o [m] in gripper_base.
-    """
+    """Both contacts of a grasp (right, left) and the object's centre p_o [m] in gripper_base."""
 
     right: SoftContact
     left: SoftContact
@@ -193,7 +193,7 @@ class StiffnessReport:
 @dataclass(frozen=True)
 class SlipRollReport:
     """
-    Slip and roll margins (>= 1: holds; < 1: slips / rolls) and the per-contact (right, left) terms.
+    Slip and roll margins (>= 1: holds; < 1: slips / rolls) and per-contact (right, left) terms.
 
     shear_capacity, tangential_load [N]; torsion_capacity, torsion_load, roll_limit,
     bending_moment [N m]; normal_force_change [N] of the load distribution.
@@ -224,8 +224,10 @@ class ManipulabilityReport:
 @dataclass(frozen=True)
 class WrenchReport:
     """
-    I_f (eq. 35) [N, torques weighted by 1/rho], force closure, weakest direction (unit 6-vector);
-    ``exact``: the nearest facet was verified against every vertex (``WrenchIndex.exact``).
+    I_f (eq. 35) [N, torques weighted by 1/rho], force closure and the weakest direction.
+
+    The weakest direction is a unit 6-vector; ``exact``: the nearest facet was verified against
+    every vertex (``WrenchIndex.exact``).
     """
 
     index: float
@@ -265,7 +267,9 @@ def _no_grasp_reason(state: GraspState, gripper: TwoFingerGripper) -> str:
 def evaluate_stiffness(gripper: TwoFingerGripper, state: GraspState,
                        params: StabilityParams = StabilityParams()) -> StiffnessReport:
     """
-    Return the Hessian of the grasp's total potential (eq. 27, fingers in series, tangential model).
+    Return the Hessian of the grasp's total potential (eq. 27).
+
+    With the fingers in series and the tangential model.
     """
     start = time.perf_counter()
     reason = _no_grasp_reason(state, gripper)
@@ -347,7 +351,9 @@ def evaluate_manipulability(gripper: TwoFingerGripper, state: GraspState,
 def wrench_vertices(gripper: TwoFingerGripper, state: GraspState,
                     params: StabilityParams = StabilityParams()) -> np.ndarray:
     """
-    Return the 2 (L (K - 1) + 3) object-wrench vertices of eq. 32 for the live grasp (N, M_fo-weighted).
+    Return the 2 (L (K - 1) + 3) object-wrench vertices of eq. 32 for the live grasp.
+
+    In N, M_fo-weighted.
     """
     contacts = grasp_contacts(gripper, state)
     _, rho = _weights(gripper, params)
@@ -387,7 +393,9 @@ def evaluate_grasp(gripper: TwoFingerGripper, state: GraspState,
                    params: StabilityParams = StabilityParams(),
                    families: Iterable[Family] = ALL_FAMILIES) -> GraspStability:
     """
-    All requested index families for one solver state (each report carries its own ``elapsed``).
+    Evaluate all requested index families for one solver state.
+
+    Each report carries its own ``elapsed``.
     """
     reports = {}
     for family in families:

@@ -6,9 +6,9 @@ Stiffness of the live grasp: the Hessian of the grasp's total potential (Inoue &
 The object is displaced from the solver's minimum by ``x`` along n (the left face's inward
 normal), ``y`` along the faces and ``gamma`` about its centre P; each fingertip centre O_i by
 ``u_i`` along n, ``v_i`` along the faces and ``alpha_i`` about O_i, held by its finger's springs
-K_q = diag(k_a, k_b, k_alpha) (Cutkosky & Wright Sec. 5: the origin of the finger's (a, b) frame at
-the tip's centre of curvature). Coordinates q = (x, y, gamma, u_l, v_l, alpha_l, u_r, v_r, alpha_r).
-The total potential is
+K_q = diag(k_a, k_b, k_alpha) (Cutkosky & Wright Sec. 5: the origin of the finger's (a, b) frame
+at the tip's centre of curvature). Coordinates
+q = (x, y, gamma, u_l, v_l, alpha_l, u_r, v_r, alpha_r). The total potential is
 
     V(q) = U(d_l(q), phi_l(q)) + U(d_r(q), phi_r(q))                    normal model, eq. 27
            + sum_i k_t,i s_i(q)^2 / 2                                     tangential model
@@ -64,8 +64,8 @@ class LiveGraspStiffness:
     """
     The stiffness of the live grasp (see the module doc); SI units, object frame (n, faces, z).
 
-    ``stiffness``: K (3 x 3) in (x, y, gamma) and the full Hessian; ``energy_block``: the (x, gamma)
-    Hessian of eq. 27 alone with the fingers held rigid [[N/m, N], [N, N m/rad]];
+    ``stiffness``: K (3 x 3) in (x, y, gamma) and the full Hessian; ``energy_block``: the
+    (x, gamma) Hessian of eq. 27 alone with the fingers held rigid [[N/m, N], [N, N m/rad]];
     ``tangential_stiffness``: (k_t right, k_t left) [N/m]; ``tangential_ratio``: k_t / (d^2U/dd^2).
     """
 
@@ -86,7 +86,7 @@ class LiveGraspStiffness:
 
     @property
     def hessian(self) -> np.ndarray:
-        """The Hessian of V over the coordinates the fingers leave free."""
+        """Return the Hessian of V over the coordinates the fingers leave free."""
         return self.stiffness.hessian
 
     @property

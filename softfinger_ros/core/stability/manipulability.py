@@ -29,7 +29,9 @@ def fingertip_weight(radius: float) -> np.ndarray:
 
 def object_weight(length: float) -> np.ndarray:
     """
-    W_o = diag(1, 1, 1, rho, rho, rho) (Table I, rho = 0.025 m): object rotation as speed at rho.
+    W_o = diag(1, 1, 1, rho, rho, rho) (Table I, rho = 0.025 m).
+
+    It weights object rotation as speed at rho.
     """
     return np.diag([1.0, 1.0, 1.0, length, length, length])
 
@@ -53,7 +55,9 @@ def manipulability_matrix(contacts: Sequence[SoftContact], object_position,
                           fingertip_weights: Sequence[np.ndarray], object_weights: np.ndarray
                           ) -> np.ndarray:
     """
-    M of eq. 20 (6 x 6) for block-diagonal W_f = diag(W_fi) (assumed by the paper after eq. 13).
+    M of eq. 20 (6 x 6) for block-diagonal W_f = diag(W_fi).
+
+    The paper assumes a block-diagonal W_f after eq. 13.
     """
     a3 = np.zeros((6, 6))
     for contact, w_fi in zip(contacts, fingertip_weights, strict=True):
@@ -70,7 +74,9 @@ def manipulability_index(contacts: Sequence[SoftContact], object_position,
                          fingertip_weights: Sequence[np.ndarray], object_weights: np.ndarray
                          ) -> float:
     """
-    I_m = 1 / sqrt(lambda_max(M)) (eq. 21) [m/s per unit weighted fingertip speed]; 0: no contact.
+    I_m = 1 / sqrt(lambda_max(M)) (eq. 21) [m/s per unit weighted fingertip speed].
+
+    0 if there is no contact.
     """
     if len(contacts) == 0:
         return 0.0

@@ -3,14 +3,14 @@
 """
 Watanabe's numerical example (Table I, Figs. 6-8): a hexagonal prism held by three fingertips.
 
-Trap (b) (docs/stability.md, "Watanabe's Table I example and the two traps"): Table I puts p_c2 at 120 deg,
-but the grasping force it gives for I_m, [-0.433 -0.75 0 | 0.866 0 0 | -0.433 0.75 0] N,
-balances (and is normal to the faces) only with the second contact at 180 deg. This package's
-reading is **180 deg** (``SECOND_CONTACT_BALANCED``): all three contacts push with 0.866 N along
-their normals. The literal reading (``SECOND_CONTACT_
-AS_PRINTED`` = 120 deg) is also available: the second force then has a normal component of
-0.433 N (which sets Δr_2 through eq. 1) and a tangential 0.75 N, and the three forces do not sum
-to zero. Both readings give the trends of Figs. 7-8.
+Trap (b) (docs/stability.md, "Watanabe's Table I example and the two traps"): Table I puts p_c2
+at 120 deg, but the grasping force it gives for I_m,
+[-0.433 -0.75 0 | 0.866 0 0 | -0.433 0.75 0] N, balances (and is normal to the faces) only with
+the second contact at 180 deg. This package's reading is **180 deg** (``SECOND_CONTACT_BALANCED``):
+all three contacts push with 0.866 N along their normals. The literal reading
+(``SECOND_CONTACT_AS_PRINTED`` = 120 deg) is also available: the second force then has a normal
+component of 0.433 N (which sets Δr_2 through eq. 1) and a tangential 0.75 N, and the three forces
+do not sum to zero. Both readings give the trends of Figs. 7-8.
 """
 from __future__ import annotations
 
@@ -45,9 +45,10 @@ def table_one_contacts(stiffness: float, exponent: float,
                        second_contact_deg: float = SECOND_CONTACT_BALANCED,
                        forces: np.ndarray = GRASP_FORCE) -> list[SoftContact]:
     """
-    Return the three contacts with Δr_i from the normal component of the given grasping force (eq. 1).
+    Return the three contacts with Δr_i from the given grasping force (eq. 1).
 
-    k_i = pi E (Sec. III) enters both eq. 1 and eq. 24 (E = k_i / pi).
+    Δr_i follows from the force's normal component. k_i = pi E (Sec. III) enters both eq. 1
+    and eq. 24 (E = k_i / pi).
     """
     contacts = []
     for angle, force in zip(contact_angles(second_contact_deg), np.reshape(forces, (3, 3))):
@@ -72,7 +73,9 @@ def table_one_manipulability(stiffness: float, exponent: float,
 def table_one_wrench_vertices(stiffness: float, exponent: float,
                               second_contact_deg: float = SECOND_CONTACT_BALANCED) -> np.ndarray:
     """
-    Return the 3 x 67 object-wrench vertices of eq. 32 with W_fo = diag(1,1,1,40,40,40) and xi_i = 1 N.
+    Return the 3 x 67 object-wrench vertices of eq. 32 with W_fo = diag(1,1,1,40,40,40).
+
+    With xi_i = 1 N.
     """
     contacts = table_one_contacts(stiffness, exponent, second_contact_deg)
     return object_wrench_vertices(contacts, np.zeros(3), FRICTION, stiffness / math.pi,

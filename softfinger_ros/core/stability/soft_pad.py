@@ -4,12 +4,13 @@
 Soft pad stiffness and its slip and roll limits (Cutkosky & Wright 1986, Secs. 3 and 4.3).
 
 A rectangular elastomer pad of sides ``width`` x ``height`` (the contact area A = w h) and
-``thickness`` t, modulus E and shear modulus G = E / (2 (1 + nu)), G = E / 3 for rubber (nu = 1/2).
-First-order stiffnesses (Sec. 4.3, superposed): compression E A / t (4.3.3), shear G A / t (4.3.2),
-bending E I / t (4.3.1) and torsion G J / t (4.3.4), with I and J = I_ww + I_hh the section's
-second and polar moments; for a square pad bending is B k_p and torsion (2/3) B k_p with
-B = A / 12 (Sec. 5.3). Friction is the shearing model (eq. 2): the interface slips when the shear
-stress reaches tau_slip, so the largest shear force is A tau_slip whatever the normal load.
+``thickness`` t, modulus E and shear modulus G = E / (2 (1 + nu)), G = E / 3 for rubber
+(nu = 1/2). First-order stiffnesses (Sec. 4.3, superposed): compression E A / t (4.3.3), shear
+G A / t (4.3.2), bending E I / t (4.3.1) and torsion G J / t (4.3.4), with I and J = I_ww + I_hh
+the section's second and polar moments; for a square pad bending is B k_p and torsion
+(2/3) B k_p with B = A / 12 (Sec. 5.3). Friction is the shearing model (eq. 2): the interface
+slips when the shear stress reaches tau_slip, so the largest shear force is A tau_slip whatever
+the normal load.
 """
 from __future__ import annotations
 
@@ -44,7 +45,7 @@ class SoftPad:
 
     @property
     def area(self) -> float:
-        """A = w h [m^2]."""
+        """Return the contact area A = w h [m^2]."""
         return self.width * self.height
 
     @property
@@ -84,7 +85,9 @@ class SoftPad:
 
     def friction_coefficient(self, tau_slip: float, normal_force: float) -> float:
         """
-        Return the Coulomb coefficient the shearing model amounts to at this load, A tau_slip / f_n.
+        Return the Coulomb coefficient the shearing model amounts to at this load.
+
+        It is A tau_slip / f_n.
         """
         return self.shear_capacity(tau_slip) / normal_force
 
@@ -102,15 +105,11 @@ class SoftPad:
         return torsion_slip_start_torque(self.equivalent_radius, tau_slip)
 
     def torsion_full_slip_torque(self, tau_slip: float) -> float:
-        """
-        Torque [N m] for complete slip of the equal-area round pad, 4/3 of the start (eq. 15).
-        """
+        """Torque [N m] for full slip of the equal-area round pad, 4/3 of the start (eq. 15)."""
         return torsion_full_slip_torque(self.equivalent_radius, tau_slip)
 
     def torsion_torque(self, twist: float, tau_slip: float) -> float:
-        """
-        Torque [N m] needed to twist the equal-area round pad by ``twist`` [rad] (eqs. 12-14).
-        """
+        """Torque [N m] to twist the equal-area round pad by ``twist`` [rad] (eqs. 12-14)."""
         return round_pad_torsion_torque(twist, self.equivalent_radius, self.thickness,
                                         self.shear_modulus, tau_slip)
 
@@ -126,7 +125,7 @@ def circular_roll_moment_limit(normal_force: float, radius: float) -> float:
 
 
 def torsion_slip_start_torque(radius: float, tau_slip: float) -> float:
-    """Pi r^3 tau_slip / 2 [N m]: the rim shear stress T r / J reaches tau_slip (eq. 13)."""
+    """Return pi r^3 tau_slip / 2 [N m]: the rim shear stress T r / J reaches tau_slip (eq. 13)."""
     return 0.5 * math.pi * radius ** 3 * tau_slip
 
 
@@ -138,10 +137,11 @@ def torsion_full_slip_torque(radius: float, tau_slip: float) -> float:
 def round_pad_torsion_torque(twist: float, radius: float, thickness: float, shear_modulus: float,
                              tau_slip: float) -> float:
     """
-    Torque [N m] of a round pad twisted by ``twist`` [rad] with slip spreading from the rim (eq. 14).
+    Torque [N m] of a round pad twisted by ``twist`` [rad] (eq. 14).
 
-    The stress G r twist / t is elastic inside r_slip = tau_slip t / (G twist) and equal to tau_slip
-    outside it: T = (2 pi tau_slip r^3 / 3) (1 - (r_slip / r)^3 / 4) once r_slip < r.
+    Slip spreads from the rim: the stress G r twist / t is elastic inside
+    r_slip = tau_slip t / (G twist) and equal to tau_slip outside it:
+    T = (2 pi tau_slip r^3 / 3) (1 - (r_slip / r)^3 / 4) once r_slip < r.
     """
     twist = abs(twist)
     if twist == 0.0:

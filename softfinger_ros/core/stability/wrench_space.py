@@ -29,12 +29,15 @@ from softfinger_ros.core.stability.contact import SoftContact
 
 def soft_friction_coefficient(roughness_shear_product: float, young_modulus: float) -> float:
     """
-    mu_soft = Q (1 - nu^2) tau_shearing / E (eq. 24); ``roughness_shear_product`` [Pa], E [Pa].
+    mu_soft = Q (1 - nu^2) tau_shearing / E (eq. 24).
+
+    ``roughness_shear_product`` [Pa], E [Pa].
     """
     return roughness_shear_product / young_modulus
 
 
-def contact_radius_coefficient(fingertip_radius: float, stiffness: float, exponent: float) -> float:
+def contact_radius_coefficient(fingertip_radius: float, stiffness: float,
+                               exponent: float) -> float:
     """alpha_c = sqrt(2 r / k^(2 gamma)) with gamma = 1 / (2 zeta) (eq. 26)."""
     gamma = 1.0 / (2.0 * exponent)
     return math.sqrt(2.0 * fingertip_radius / stiffness ** (2.0 * gamma))
@@ -44,7 +47,8 @@ def contact_radius(normal_force: float, fingertip_radius: float, stiffness: floa
                    exponent: float) -> float:
     """a_c = alpha_c f_n^gamma (eq. 26) [m]."""
     gamma = 1.0 / (2.0 * exponent)
-    return contact_radius_coefficient(fingertip_radius, stiffness, exponent) * normal_force ** gamma
+    return (contact_radius_coefficient(fingertip_radius, stiffness, exponent)
+            * normal_force ** gamma)
 
 
 def moment_friction_coefficient(mu: float, shape_constant: float, fingertip_radius: float,
@@ -108,9 +112,9 @@ class FrictionModel:
     moment_segments: int = 9
 
 
-def object_wrench_vertices(contacts: Sequence[SoftContact], object_position, friction: FrictionModel,
-                           young_modulus: float | Sequence[float], max_forces: Sequence[float],
-                           moment_length: float) -> np.ndarray:
+def object_wrench_vertices(contacts: Sequence[SoftContact], object_position,
+                           friction: FrictionModel, young_modulus: float | Sequence[float],
+                           max_forces: Sequence[float], moment_length: float) -> np.ndarray:
     """
     All contacts' vertices w_voik = M_fo G_oi w_vik in the object frame (eq. 32's point set).
 
@@ -158,10 +162,11 @@ class WrenchIndex:
     """
     I_f (eq. 35) [N in the M_fo-weighted wrench space] and what it means.
 
-    ``force_closure`` is True when the origin is strictly inside the hull (I_f > 0). ``facet_normal``
-    is the unit normal of the nearest facet (the weakest wrench direction), None if there is none.
-    ``degenerate`` says the wrenches span fewer than 6 dimensions (e.g. two point contacts cannot
-    resist a torque about the line through them): the hull has no interior and I_f = 0.
+    ``force_closure`` is True when the origin is strictly inside the hull (I_f > 0).
+    ``facet_normal`` is the unit normal of the nearest facet (the weakest wrench direction), None
+    if there is none. ``degenerate`` says the wrenches span fewer than 6 dimensions (e.g. two point
+    contacts cannot resist a torque about the line through them): the hull has no interior and
+    I_f = 0.
     ``exact`` is True only when the reported facet was verified against every point: all of them
     lie on its inner side and it passes through the hull (its offset is the support function in
     its normal's direction), to ``VERIFY_RELATIVE_TOLERANCE`` of the wrench scale.
@@ -228,7 +233,7 @@ def _degenerate_or_none(points: np.ndarray) -> WrenchIndex | None:
 
 def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     """
-    (unit normals, offsets, joggled) of the hull of ``points`` in their own coordinates.
+    Return (unit normals, offsets, joggled) of the hull of ``points`` in their own coordinates.
 
     Qhull runs on an affine image of the points (an affine map keeps the facets), whose facets are
     mapped back. Unmerged ('Q0', :func:`_unmerged_hull`, several times faster) first, in three
@@ -237,8 +242,7 @@ def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     near-degenerate for qhull); then as given with another initial simplex ('Qs') and in sorted
     order (each rescues about a third of the sets the others fail on). Then qhull's default
     options in the last frame; on a precision error, joggled input ('QJ'), whose facets belong to
-    a perturbed set and must be refined
-    (:func:`_refine_facet`) before they count.
+    a perturbed set and must be refined (:func:`_refine_facet`) before they count.
     """
     dimension, scale = points.shape[1], wrench_scale(points)
     centre = points.mean(axis=0)
@@ -303,7 +307,7 @@ def _shrink_factors(count: int, pattern: int) -> np.ndarray:
 
 def _shrunk_facets(subset: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray] | None:
     """
-    (unit normals, offsets) of hull(S') for a subset S whose hull holds the origin, or None.
+    Return (unit normals, offsets) of hull(S') for a subset S whose hull holds the origin, or None.
 
     S' = {c_i p_i}: every point moved towards the origin by a factor c_i in [1 - SHRINK, 1), fixed
     per pattern. S' is generic, so unmerged qhull works where the exact coplanarities of S (the
@@ -352,10 +356,11 @@ def _refine_facet(points: np.ndarray, normal: np.ndarray, tolerance: float
 def _nearest_verified(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
                       joggled: bool, tolerance: float) -> tuple[np.ndarray, float, bool]:
     """
-    The nearest facet among (normals, offsets) after verification against all ``points``:
-    (normal, offset, verified). Unjoggled: the nearest facet, verified if no point is beyond it.
-    Joggled: every facet within JOGGLE_MARGIN of the nearest is refined on the real points and the
-    nearest refined one is taken.
+    Return the nearest facet among (normals, offsets) after verification against all ``points``.
+
+    As (normal, offset, verified). Unjoggled: the nearest facet, verified if no point is beyond
+    it. Joggled: every facet within JOGGLE_MARGIN of the nearest is refined on the real points and
+    the nearest refined one is taken.
     """
     nearest = int(np.argmin(offsets))
     if not joggled:

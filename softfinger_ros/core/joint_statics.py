@@ -1,0 +1,47 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The torques the finger joints hold in a grasp: statics by virtual work (Inoue & Hirai 2005).
+
+With the object held still, turning finger i by d theta_i changes the grasp's energy (eq. 27) by
+tau_i d theta_i, so the joint holds tau_i = dU/d theta_i (closing positive: a positive torque
+resists closing). Holding the object fixes its faces: the fingertip's displacement into its face
+changes as its centre moves along the face normal, d d_i / d theta_i = L cos phi_i (from the
+fingertip centres of eqs. 10-11 and the faces of eqs. 17-20), and the face tilt changes as the
+finger turns, d phi_r / d theta_r = -1, d phi_l / d theta_l = +1 (eqs. 25-26). With
+dU/dd = F (the normal force) and dU/dphi = -M (the elastic moment of eq. 6's closed form):
+
+    tau_r = F_r L cos phi_r + M_r,    tau_l = F_l L cos phi_l - M_l.
+
+At the tracked minimum these equal the derivatives of the minimum's energy along each joint
+(the envelope theorem), which is how the tests check them besides a finite difference with the
+object held. docs/model.md, "Joint torques", states the convention.
+"""
+
+from __future__ import annotations
+
+import math
+
+from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
+
+
+def joint_torques(gripper: TwoFingerGripper, state: GraspState) -> tuple[float, float]:
+    """
+    Return (tau_r, tau_l) [N m], the torques the right and left joints hold at ``state``.
+
+    Closing positive, in the model's convention (docs/model.md, "Frames and signs"). Zero with
+    no contact, NaN without a minimum; a state outside the validity domain gets its (flagged)
+    values like every other output.
+    """
+    if state.status is GraspStatus.NO_CONTACT:
+        return 0.0, 0.0
+    if not state.converged:
+        return math.nan, math.nan
+    tip, length = gripper.fingertip, gripper.finger_length
+    phi_r = state.theta_obj - state.theta_r
+    phi_l = state.theta_obj + state.theta_l
+    tau_r = (float(tip.normal_force(state.d_r, phi_r)) * length * math.cos(phi_r)
+             + float(tip.elastic_moment(state.d_r, phi_r)))
+    tau_l = (float(tip.normal_force(state.d_l, phi_l)) * length * math.cos(phi_l)
+             - float(tip.elastic_moment(state.d_l, phi_l)))
+    return tau_r, tau_l
