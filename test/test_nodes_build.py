@@ -123,8 +123,7 @@ sys.exit(service.run())
 
 def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_path):
     """The installed launch file, run by the real launch/launch_ros (skipped without them)."""
-    pytest.importorskip('launch')
-    pytest.importorskip('launch_ros')
+    pytest.importorskip('launch_ros')     # ``launch`` alone would find the repository's launch/
     from rclpy.parameter_client import AsyncParameterClient
 
     prefix = installed / PACKAGE
