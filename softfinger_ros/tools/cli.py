@@ -92,6 +92,25 @@ def _record(args) -> int:
     return 0
 
 
+def _design(args) -> int:
+    from softfinger_ros.tools.design import design_command
+    return design_command(args)
+
+
+def _design_plot(args) -> int:
+    from softfinger_ros.tools.design_plot import heat_map, pareto_plot
+    if args.pareto is not None:
+        path, front = pareto_plot(args.dir, args.pareto[0], args.pareto[1], args.out)
+        print(f'Pareto front of {args.pareto[0]} and {args.pareto[1]}: '
+              f"{len(front)} designs ({', '.join(row['design'] for row in front)})")
+    elif None in (args.x, args.y, args.metric):
+        raise ValueError('give --x, --y and --metric for a heat map, or --pareto A B')
+    else:
+        path = heat_map(args.dir, args.x, args.y, args.metric, args.out)
+    print(f'wrote {path}')
+    return 0
+
+
 def _remap_rule(text: str) -> tuple[str, str]:
     source, sep, target = text.partition(':=')
     if not sep or not source or not target or ':=' in target:
@@ -175,6 +194,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--max-messages', type=int, default=None, help='stop after this many messages')
     p.add_argument('--compression', **compression)
     p.set_defaults(run=_record)
+
+    p = sub.add_parser('design', help='sweep fingertip, finger and object parameters over a '
+                                      'task: one CSV row of metrics per design')
+    p.add_argument('--vary', action='append', default=[], metavar='NAME=LO:HI:N',
+                   help='a varied parameter (repeatable): N values from LO to HI, '
+                        'log:LO:HI:N log-spaced; NAME=LO:HI with --sample')
+    p.add_argument('--sample', type=int, default=None, metavar='N',
+                   help='N designs of a Latin hypercube over the ranges instead of a grid')
+    p.add_argument('--seed', type=int, default=0, help='seed of --sample (default 0)')
+    p.add_argument('--task', default='swing', metavar='swing|grasp:FORCE|bag:PATH',
+                   help="the paper's swing (default), a grasp at FORCE [N] turned across its "
+                        'reachable orientations, or the joint path of a recorded bag')
+    p.add_argument('--topic', default='/joint_states',
+                   help='JointState topic of --task bag:PATH (default /joint_states)')
+    p.add_argument('--metrics', default=None, metavar='A,B,...',
+                   help='metrics to compute (default all; see docs/design.md)')
+    p.add_argument('--params-file', type=Path, default=None,
+                   help="ROS 2 params file for what is not varied (stability_node's section); "
+                        "default: the nodes' defaults")
+    p.add_argument('--workers', type=int, default=None, metavar='N',
+                   help='local worker processes (default: the cores; 1 runs here)')
+    p.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                   help='run on an existing Dask cluster instead')
+    p.add_argument('--batch', type=int, default=None, metavar='N',
+                   help='designs per Dask task (default: about 2 s of compute each)')
+    p.add_argument('--out', type=Path, default=Path('design_sweep'),
+                   help='output directory (default design_sweep)')
+    p.add_argument('--resume', action='store_true',
+                   help='continue the sweep in --out, skipping its finished designs')
+    p.set_defaults(run=_design)
+
+    p = sub.add_parser('design-plot', help="a heat map or a Pareto front of a design sweep's "
+                                           'metrics')
+    p.add_argument('dir', type=Path, help='the --out directory of softfinger design')
+    p.add_argument('--x', default=None, help='varied parameter on the x axis')
+    p.add_argument('--y', default=None, help='varied parameter on the y axis')
+    p.add_argument('--metric', default=None, help='metric of the heat map')
+    p.add_argument('--pareto', nargs=2, default=None, metavar=('A', 'B'),
+                   help='the Pareto front of two metrics instead')
+    p.add_argument('--out', type=Path, default=None, help='PNG path (default in DIR)')
+    p.set_defaults(run=_design_plot)
     return parser
 
 
