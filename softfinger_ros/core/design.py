@@ -162,7 +162,7 @@ def _grasp_states(gripper: TwoFingerGripper, force: float
 
 
 def _usable(state: GraspState) -> bool:
-    """A valid grasp in an energy well (as the planner requires of every waypoint)."""
+    """Return whether ``state`` is a valid grasp in an energy well (as the planner requires)."""
     return (state.status is GraspStatus.OK and state.rotational_stiffness > 0.0
             and state.force_r > 0.0)
 
@@ -276,7 +276,7 @@ def evaluate_design(design: Design, task: Task, metrics: Sequence[str] = METRICS
 
 
 def _reachable_range(gripper: TwoFingerGripper, states, reachable) -> float:
-    """high - low [rad] of the reachable orientations at the task force (NaN if refused)."""
+    """Return high - low [rad] of the reachable orientations at the task force (NaN: refused)."""
     if reachable is None:
         force = max(s.force_r for s in states)
         try:

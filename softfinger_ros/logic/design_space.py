@@ -92,7 +92,7 @@ def parse_vary(text: str, sampled: bool = False) -> VariedParameter:
     if not sep:
         raise ValueError(f'--vary expects NAME=LO:HI:N, got {text!r}')
     if name not in DESIGN_PARAMETERS:
-        raise ValueError(f"--vary: unknown parameter {name!r} (known: "
+        raise ValueError(f'--vary: unknown parameter {name!r} (known: '
                          f"{', '.join(DESIGN_PARAMETER_NAMES)})")
     parts = spec.split(':')
     log = bool(parts) and parts[0] == 'log'
@@ -120,7 +120,7 @@ def parse_vary(text: str, sampled: bool = False) -> VariedParameter:
     spec_range, unit = DESIGN_PARAMETERS[name].range, parameter_unit(name)
     for value in (low, high):
         if not spec_range[0] <= value <= spec_range[1]:
-            raise ValueError(f'--vary {name}: {value:g} {unit} is outside the parameter\'s range '
+            raise ValueError(f"--vary {name}: {value:g} {unit} is outside the parameter's range "
                              f'[{spec_range[0]:g}, {spec_range[1]:g}] {unit}')
     if count is not None and count > 1 and low == high:
         raise ValueError(f'--vary {name}: N = {count} values of an empty range (LO = HI)')
@@ -128,7 +128,7 @@ def parse_vary(text: str, sampled: bool = False) -> VariedParameter:
 
 
 def check_varied(varied: Sequence[VariedParameter], sample: int | None) -> None:
-    """ValueError unless the parameters are distinct and the sweep's size is sensible."""
+    """Raise ValueError unless the parameters are distinct and the sweep's size is sensible."""
     names = [v.name for v in varied]
     if not names:
         raise ValueError('give at least one --vary NAME=LO:HI:N')

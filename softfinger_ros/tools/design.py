@@ -31,8 +31,8 @@ from softfinger_ros.core.design import (Design, DesignResult, evaluate_batch, ev
 from softfinger_ros.io import cdr
 from softfinger_ros.io.bag_reader import BagReader
 from softfinger_ros.logic import design_space
-from softfinger_ros.logic.params_file import node_values, read_params_file
 from softfinger_ros.logic.parameter_specs import model_from_values, STABILITY_PARAMETERS
+from softfinger_ros.logic.params_file import node_values, read_params_file
 from softfinger_ros.logic.solver_pipeline import InputError
 
 
@@ -124,7 +124,7 @@ def parse_metrics(text: str | None) -> tuple[str, ...]:
     chosen = [m.strip() for m in text.split(',') if m.strip()]
     unknown = [m for m in chosen if m not in METRIC_UNITS]
     if unknown or not chosen:
-        raise UsageError(f"--metrics: unknown metric {unknown[0] if unknown else text!r} "
+        raise UsageError(f'--metrics: unknown metric {unknown[0] if unknown else text!r} '
                          f"(known: {', '.join(METRICS)})")
     return tuple(m for m in METRICS if m in chosen)
 
@@ -174,7 +174,7 @@ def row_cells(sweep: Sweep, index: int, result: DesignResult) -> list[str]:
 
 
 def refused_result(sweep: Sweep, reason: str) -> DesignResult:
-    """The row of a design the nodes would refuse: no metrics, the reason."""
+    """Return the row of a design the nodes would refuse: no metrics, the reason."""
     return DesignResult({m: math.nan for m in sweep.metrics}, False, False, reason, 0)
 
 

@@ -44,7 +44,7 @@ _FIXED = ('design', 'clear_when_open', 'rated_states', 'valid', 'reason')
 def _column(columns: dict[str, str], name: str, what: str) -> str:
     if name not in columns or name in _FIXED:
         numeric = [n for n in columns if n not in _FIXED]
-        raise ValueError(f"{what} {name!r} is not a column of the sweep (columns: "
+        raise ValueError(f'{what} {name!r} is not a column of the sweep (columns: '
                          f"{', '.join(numeric)})")
     return columns[name]
 

@@ -1,0 +1,266 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``softfinger design`` through its command: the issue's checks that can fail, and the Dask runs.
+
+- along a young_modulus sweep, max_grasp_force and peak_joint_torque scale exactly with E
+  (eq. 27 is E times the geometry) and equal hand-derived values (the tilt limit of the
+  symmetric close; the joint torque at the end of phase 1);
+- the default design's row equals the stability library and the planner called directly;
+- an object_width sweep reproduces the no-contact boundary 2a + W_obj <= W_fi;
+- a design that cannot grasp is a row with a reason; bad arguments are one line, exit 2, and
+  nothing is started;
+- a distributed.LocalCluster with 2 workers, and 2 local workers, give the serial CSV bit for
+  bit; Ctrl-C keeps the finished designs and --resume completes the same CSV.
+"""
+import csv
+import math
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.core.joint_statics import joint_torques
+from softfinger_ros.core.orientation_planner import OrientationPlanner
+from softfinger_ros.core.paper_parameters import (DEFAULT_FINGER_SPACING, PAPER_FINGER_LENGTH,
+                                                  PAPER_FINGERTIP_RADIUS, paper_gripper,
+                                                  PAPER_YOUNG_MODULUS)
+from softfinger_ros.core.stability.grasp import evaluate_grasp, StabilityParams
+from softfinger_ros.core.swing import swing_sequence
+from softfinger_ros.tools.design_plot import pareto_front
+
+
+SOFTFINGER = str(Path(sys.executable).parent / 'softfinger')
+
+
+def run(*args, timeout=300):
+    return subprocess.run([SOFTFINGER, *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def sweep(out, *args, check=True):
+    result = run('design', *args, '--out', out)
+    if check:
+        assert result.returncode == 0, result.stderr
+    return result
+
+
+def rows(out):
+    with open(Path(out) / 'designs.csv', newline='') as stream:
+        return list(csv.DictReader(stream))
+
+
+# ---- E scaling and hand-derived values ----------------------------------------------------------
+def symmetric_close_limit_force(young_modulus):
+    """
+    Return the largest normal force of the paper's gripper closing symmetrically, by hand.
+
+    theta_obj = 0, d = L sin c on both fingertips (W_fi = 2a + W_obj), face tilt c; the close is
+    valid while c <= atan((a - d) / sqrt(2 a d - d^2)) (docs/model.md, "Validity domain"), and
+    F = pi E d^2 / cos^2 c (eq. 6's closed form).
+    """
+    a, length = PAPER_FINGERTIP_RADIUS, PAPER_FINGER_LENGTH
+
+    def margin(c):
+        d = length * math.sin(c)
+        return math.atan((a - d) / math.sqrt(2 * a * d - d * d)) - c
+
+    c = brentq(margin, 1e-3, math.asin(a / length) - 1e-9, xtol=1e-15)
+    d = length * math.sin(c)
+    return math.pi * young_modulus * d * d / math.cos(c) ** 2
+
+
+def end_of_close_torque(young_modulus):
+    """Return tau = F L cos phi + M at 8 deg, phi = -8 deg (docs/model.md, "Joint torques")."""
+    length, c = PAPER_FINGER_LENGTH, math.radians(8.0)
+    d = length * math.sin(c)
+    force = math.pi * young_modulus * d * d / math.cos(c) ** 2
+    moment = -2 * math.pi * young_modulus * d ** 3 * math.sin(-c) / (3 * math.cos(c) ** 3)
+    return force * length * math.cos(c) + moment
+
+
+@pytest.fixture(scope='module')
+def modulus_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp('modulus')
+    sweep(out, '--vary', 'young_modulus=log:1e4:1e8:5', '--workers', '1',
+          '--metrics', 'max_grasp_force,peak_joint_torque')
+    return rows(out)
+
+
+def test_grasp_force_and_joint_torque_scale_exactly_with_young_modulus(modulus_sweep):
+    assert len(modulus_sweep) == 5 and all(r['valid'] == 'true' for r in modulus_sweep)
+    moduli = [float(r['young_modulus [Pa]']) for r in modulus_sweep]
+    assert moduli[0] == 1e4 and moduli[-1] == 1e8
+    force = [float(r['max_grasp_force [N]']) / e for r, e in zip(modulus_sweep, moduli)]
+    torque = [float(r['peak_joint_torque [N m]']) / e for r, e in zip(modulus_sweep, moduli)]
+    assert max(force) - min(force) <= 1e-13 * max(force)
+    assert max(torque) - min(torque) <= 1e-13 * max(torque)
+    # the tilt limit of the close by hand; the swing's peak torque is a little above the end of
+    # the close's (the leading finger holds more while it turns)
+    assert force[0] * 1e4 == pytest.approx(symmetric_close_limit_force(1e4), rel=1e-8)
+    assert 1.0 < torque[0] / end_of_close_torque(1.0) < 1.01
+
+
+# ---- the default design against the library -----------------------------------------------------
+def test_default_design_row_equals_the_library_and_the_planner(tmp_path):
+    sweep(tmp_path, '--vary', f'young_modulus={PAPER_YOUNG_MODULUS!r}:{PAPER_YOUNG_MODULUS!r}:1',
+          '--workers', '1')
+    (row,) = rows(tmp_path)
+    gripper, params = paper_gripper(), StabilityParams()
+    sequence = swing_sequence(rate_hz=10.0, swings=1)          # 2 deg steps at 20 deg/s
+    solver = QuasiStaticSolver(gripper)
+    states = [solver.solve(float(r), float(v))
+              for r, v in zip(sequence.theta_r, sequence.theta_l)]
+    start = max(i for i, phase in enumerate(sequence.phase) if phase == 1)
+    rated = states[start:]                 # from the end of the close through the swing
+    reports = [evaluate_grasp(gripper, s, params) for s in rated]
+    force = max(s.force_r for s in rated)
+    low, high = OrientationPlanner(gripper).reachable_orientations(0.0, 0.0, force)
+    expected = {
+        'reachable_orientation_range [rad]': high - low,
+        'max_grasp_force [N]': symmetric_close_limit_force(PAPER_YOUNG_MODULUS),
+        'min_rotational_stiffness [N m/rad]': min(s.rotational_stiffness for s in rated),
+        'min_slip_margin [1]': min(r.slip_roll.slip_margin for r in reports),
+        'min_roll_margin [1]': min(r.slip_roll.roll_margin for r in reports),
+        'min_manipulability [1]': min(r.manipulability.index for r in reports),
+        'min_generable_wrench [N]': min(r.wrench.index for r in reports),
+        'peak_joint_torque [N m]': max(abs(t) for s in rated for t in joint_torques(gripper, s)),
+    }
+    assert row['valid'] == 'true' and row['reason'] == '' and row['rated_states'] == '31'
+    for column, value in expected.items():
+        tolerance = 1e-8 if column == 'max_grasp_force [N]' else 1e-12
+        assert float(row[column]) == pytest.approx(value, rel=tolerance), column
+    # the paper's numbers: +-2.57 deg at 49 N, 2.51 N m per joint, I_m 0.526-0.530
+    assert math.degrees(float(row['reachable_orientation_range [rad]'])) == pytest.approx(
+        5.14, abs=0.01)
+    assert float(row['peak_joint_torque [N m]']) == pytest.approx(2.51, abs=0.01)
+    assert 0.52 < float(row['min_manipulability [1]']) < 0.531
+
+
+def test_grasp_task_rates_the_reachable_range_at_its_force(tmp_path):
+    sweep(tmp_path, '--vary', 'young_modulus=304000.0:304000.0:1', '--task', 'grasp:30',
+          '--workers', '1', '--metrics', 'reachable_orientation_range,peak_joint_torque')
+    (row,) = rows(tmp_path)
+    low, high = OrientationPlanner(paper_gripper()).reachable_orientations(0.0, 0.0, 30.0)
+    assert row['valid'] == 'true'
+    assert float(row['reachable_orientation_range [rad]']) == pytest.approx(high - low, abs=1e-5)
+    assert math.degrees(high) == pytest.approx(2.35, abs=0.01)      # docs/model.md: +-2.35 deg
+
+
+# ---- the no-contact boundary and designs that cannot grasp --------------------------------------
+@pytest.mark.parametrize('grid', ['0.005:0.04:36', '0.03:0.0300001:2'])
+def test_object_width_sweep_reproduces_the_no_contact_boundary(tmp_path, grid):
+    sweep(tmp_path, '--vary', f'object_width={grid}', '--workers', '1',
+          '--metrics', 'peak_joint_torque')
+    table = rows(tmp_path)
+    widths = [float(r['object_width [m]']) for r in table]
+    clear = [r['clear_when_open'] == 'true' for r in table]
+    assert clear == [2.0 * PAPER_FINGERTIP_RADIUS + w <= DEFAULT_FINGER_SPACING for w in widths]
+    assert True in clear and False in clear
+
+
+def test_a_design_that_cannot_grasp_is_a_row_with_a_reason(tmp_path):
+    sweep(tmp_path, '--vary', 'object_width=0.005:0.045:3', '--workers', '1')
+    narrow, middle, wide = rows(tmp_path)
+    assert narrow['valid'] == 'false' and narrow['reason'].startswith('no contact:')
+    assert math.isnan(float(narrow['min_generable_wrench [N]']))
+    assert middle['valid'] == 'true' and float(middle['min_generable_wrench [N]']) > 0
+    assert wide['valid'] == 'false' and wide['reason'].startswith('out_of_domain at')
+    sweep(tmp_path / 'force', '--vary', 'young_modulus=304000.0:304000.0:1', '--task',
+          'grasp:5000', '--workers', '1')
+    (row,) = rows(tmp_path / 'force')
+    assert row['valid'] == 'false' and 'the planner cannot grasp at 5000 N' in row['reason']
+    assert "beyond the model's validity domain" in row['reason']
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--vary', 'young_modulus=1e6:1e5:3'], 'LO > HI'),
+    (['--vary', 'young_modulus=1e5:1e6:0'], 'N must be >= 1'),
+    (['--vary', 'youngs_modulus=1e5:1e6:3'], "unknown parameter 'youngs_modulus'"),
+    (['--vary', 'young_modulus=10:1e6:3'], "outside the parameter's range [100, 1e+11] Pa"),
+    (['--vary', 'moment_segments=2:20:3'], "outside the parameter's range [2, 16] segments"),
+    (['--vary', 'fingertip_radius=log:0:0.02:3'], 'a log range needs LO > 0'),
+    (['--vary', 'object_width=0.02:0.04'], 'expected object_width=[log:]LO:HI:N'),
+    (['--vary', 'object_width=0.02:0.04:3', '--sample', '4'], 'with --sample'),
+    (['--vary', 'object_width=0.02:0.04:3', '--task', 'grasp:-1'], 'finite force > 0 N'),
+    (['--vary', 'object_width=0.02:0.04:3', '--metrics', 'grip'], "unknown metric 'grip'"),
+    (['--vary', 'object_width=0.02:0.04:3', '--workers', '0'], '--workers must be >= 1'),
+])
+def test_an_invalid_argument_is_one_line_and_exit_2_before_any_work(tmp_path, args, message):
+    out = tmp_path / 'never'
+    result = run('design', *args, '--out', out)
+    assert result.returncode == 2
+    assert result.stderr.startswith('softfinger design: error: ')
+    assert result.stderr.count('\n') == 1 and message in result.stderr, result.stderr
+    assert result.stdout == '' and not out.exists()
+
+
+# ---- Dask: the same rows bit for bit; Ctrl-C and --resume ---------------------------------------
+GRID = ['--vary', 'young_modulus=log:1e5:1e6:2', '--vary', 'roughness_shear_product=log:1e5:1e6:3']
+
+
+def test_local_cluster_and_local_workers_give_the_serial_rows_bit_for_bit(tmp_path):
+    from distributed import LocalCluster
+    sweep(tmp_path / 'serial', *GRID, '--workers', '1')
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
+                      dashboard_address=None) as cluster:
+        result = sweep(tmp_path / 'cluster', *GRID, '--scheduler', cluster.scheduler_address,
+                       '--batch', '2')
+    assert 'on 2 worker(s)' in result.stdout
+    sweep(tmp_path / 'local', *GRID, '--workers', '2', '--batch', '1')
+    serial = (tmp_path / 'serial' / 'designs.csv').read_bytes()
+    assert len(rows(tmp_path / 'serial')) == 6
+    assert (tmp_path / 'cluster' / 'designs.csv').read_bytes() == serial
+    assert (tmp_path / 'local' / 'designs.csv').read_bytes() == serial
+    # the plots of that sweep
+    heat = run('design-plot', tmp_path / 'serial', '--x', 'young_modulus', '--y',
+               'roughness_shear_product', '--metric', 'min_generable_wrench')
+    assert heat.returncode == 0, heat.stderr
+    assert (tmp_path / 'serial' / 'heatmap_min_generable_wrench.png').stat().st_size > 1000
+    front = run('design-plot', tmp_path / 'serial', '--pareto', 'min_generable_wrench',
+                'peak_joint_torque')
+    assert front.returncode == 0 and 'Pareto front of' in front.stdout, front.stderr
+
+
+def test_ctrl_c_keeps_finished_designs_and_resume_completes_the_same_csv(tmp_path):
+    args = ['--vary', 'object_mass=0.0:1.0:24', '--metrics', 'min_generable_wrench',
+            '--workers', '1']
+    sweep(tmp_path / 'whole', *args)
+    whole = (tmp_path / 'whole' / 'designs.csv').read_text()
+    out = tmp_path / 'cut'
+    process = subprocess.Popen([SOFTFINGER, 'design', *args, '--out', str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and process.poll() is None:
+            path = out / 'designs.csv'
+            if path.exists() and path.read_text().count('\n') >= 4:    # header + 3 rows
+                break
+            time.sleep(0.02)
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == 130, err
+    assert 'interrupted:' in err and '--resume continues' in err
+    kept = (out / 'designs.csv').read_text().splitlines()
+    assert 4 <= len(kept) < 25
+    assert set(kept) <= set(whole.splitlines())          # finished rows, complete and correct
+    refused = run('design', *args, '--out', out)
+    assert refused.returncode == 2 and 'exists: --resume continues it' in refused.stderr
+    sweep(out, *args, '--resume')
+    assert (out / 'designs.csv').read_text() == whole
+
+
+def test_pareto_front_by_hand():
+    points = np.array([[1.0, 5.0], [2.0, 4.0], [1.5, 3.0], [3.0, 1.0], [0.5, 0.5]])
+    assert sorted(pareto_front(points, (False, False))) == [0, 1, 3]
+    # the second metric lower-is-better (a torque): small torque and large first metric win
+    assert sorted(pareto_front(points, (False, True))) == [3, 4]
