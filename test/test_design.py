@@ -119,6 +119,9 @@ def test_default_design_row_equals_the_library_and_the_planner(tmp_path):
     start = max(i for i, phase in enumerate(sequence.phase) if phase == 1)
     rated = states[start:]                 # from the end of the close through the swing
     reports = [evaluate_grasp(gripper, s, params) for s in rated]
+    # I_f at the key states: the largest force and both extremes of theta_obj
+    key = [max(rated, key=lambda s: s.force_r), min(rated, key=lambda s: s.theta_obj),
+           max(rated, key=lambda s: s.theta_obj)]
     force = max(s.force_r for s in rated)
     low, high = OrientationPlanner(gripper).reachable_orientations(0.0, 0.0, force)
     expected = {
@@ -128,7 +131,8 @@ def test_default_design_row_equals_the_library_and_the_planner(tmp_path):
         'min_slip_margin [1]': min(r.slip_roll.slip_margin for r in reports),
         'min_roll_margin [1]': min(r.slip_roll.roll_margin for r in reports),
         'min_manipulability [1]': min(r.manipulability.index for r in reports),
-        'min_generable_wrench [N]': min(r.wrench.index for r in reports),
+        'min_generable_wrench [N]': min(evaluate_grasp(gripper, s, params).wrench.index
+                                        for s in key),
         'peak_joint_torque [N m]': max(abs(t) for s in rated for t in joint_torques(gripper, s)),
     }
     assert row['valid'] == 'true' and row['reason'] == '' and row['rated_states'] == '31'
@@ -140,6 +144,8 @@ def test_default_design_row_equals_the_library_and_the_planner(tmp_path):
         5.14, abs=0.01)
     assert float(row['peak_joint_torque [N m]']) == pytest.approx(2.51, abs=0.01)
     assert 0.52 < float(row['min_manipulability [1]']) < 0.531
+    # the key states hold the swing's smallest I_f
+    assert float(row['min_generable_wrench [N]']) == min(r.wrench.index for r in reports)
 
 
 def test_grasp_task_rates_the_reachable_range_at_its_force(tmp_path):

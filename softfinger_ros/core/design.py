@@ -6,7 +6,8 @@ One gripper design rated over a task: the metrics of a row of ``softfinger desig
 A design is a gripper (Inoue & Hirai's fingertip, fingers and object, eqs. 1-28) with the
 stability library's parameters (Cutkosky & Wright, Watanabe). A task is a path of finger angles
 that the quasi-static solver tracks (Sec. V-A); its *rated* states are those in which the object
-is held for the task (docs/design.md, "Tasks"), and every ``min_*`` metric is the worst over them:
+is held for the task (docs/design.md, "Tasks"), and every ``min_*`` metric is the worst over them
+(I_f over the task's :func:`key_states` only):
 
 - ``swing``: the paper's swing (Figs. 9-10), one swing at 2 deg steps of the fingers; rated from
   the end of the close (phase 1), i.e. the grasp the swing starts from, through phases 2-3;
@@ -215,6 +216,20 @@ def _failure(states: Sequence[GraspState]) -> str:
     return ''
 
 
+def key_states(states: Sequence[GraspState]) -> list[GraspState]:
+    """
+    Return the rated states where the task needs I_f: the largest force and both ends of theta_obj.
+
+    The grasp the swing starts from and its two extremes; the grasp and both reachable ends.
+    I_f (a 6-D hull, 5-40 ms) is evaluated there only: along the swing its minimum is at an
+    extreme (docs/design.md, "Metrics").
+    """
+    picks = (max(range(len(states)), key=lambda i: states[i].force_r),
+             min(range(len(states)), key=lambda i: states[i].theta_obj),
+             max(range(len(states)), key=lambda i: states[i].theta_obj))
+    return [states[i] for i in sorted(set(picks))]
+
+
 def _state_metrics(design: Design, states: Sequence[GraspState], metrics) -> dict[str, float]:
     """Return the worst of each selected per-state metric over ``states`` (all valid grasps)."""
     gripper, params = design.gripper, design.stability
@@ -230,7 +245,7 @@ def _state_metrics(design: Design, states: Sequence[GraspState], metrics) -> dic
                                         for s in states)
     if 'min_generable_wrench' in metrics:
         out['min_generable_wrench'] = min(evaluate_wrench(gripper, s, params).index
-                                          for s in states)
+                                          for s in key_states(states))
     if 'peak_joint_torque' in metrics:
         out['peak_joint_torque'] = max(max(abs(t) for t in joint_torques(gripper, s))
                                        for s in states)
