@@ -11,6 +11,9 @@ Benchmark: the stability evaluation of the live grasp and I_f over an adversaria
    the friction parameters varied; baseline: scipy's ConvexHull over all points (default options,
    'QJ' where qhull raises), computed in the same run. Every I_f must agree within 1e-9 relative
    and carry a verified facet (``exact``).
+2b. I_f over the states a design sweep meets most (issue 20): 80 live states, L = 8, K = 9, half
+   light contacts near first touch, half near-symmetric grasps (the swing within +-0.05 deg of
+   symmetric), friction varied; the same baseline and checks.
 3. The same for L, K up to 16 (a few states each) and Watanabe's Table I, both readings.
 Run (it takes a few minutes on a quiet machine)::
 
@@ -100,6 +103,31 @@ def adversarial_states(gripper, count: int, seed: int = 12):
     return cases
 
 
+def sweep_hot_states(gripper, count: int, seed: int = 20):
+    """
+    Return ``count`` (kind, state, params) cases: first touch and near-symmetric, alternating.
+
+    First touch: 0.005-1 deg closing, some a little asymmetric; near-symmetric: 0.5-14 deg
+    closing swung by at most 0.05 deg; roughness_shear_product 2e4-2e6 Pa and
+    torsion_shape_constant 0.1-2 varied (the friction a fingertip sweep varies).
+    """
+    rng = np.random.default_rng(seed)
+    cases = []
+    while len(cases) < count:
+        kind = ('first touch', 'near-symmetric')[len(cases) % 2]
+        if kind == 'first touch':
+            close = 10 ** rng.uniform(-2.3, 0.0)
+            state = tracked(gripper, close, rng.choice([0.0, 0.3 * close]))
+        else:
+            state = tracked(gripper, rng.uniform(0.5, 14.0), rng.uniform(-0.05, 0.05))
+        if not state.converged or max(state.d_r, state.d_l) >= gripper.fingertip.radius:
+            continue
+        params = StabilityParams(roughness_shear_product=10 ** rng.uniform(4.3, 6.3),
+                                 torsion_shape_constant=rng.uniform(0.1, 2.0))
+        cases.append((kind, state, params))
+    return cases
+
+
 def run_set(label, point_sets, seeds, repeats=1):
     """
     Time wrench_index and the plain hull on each point set; check agreement and exactness.
@@ -133,6 +161,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--repeats', type=int, default=20)
     parser.add_argument('--states', type=int, default=200)
+    parser.add_argument('--hot-states', type=int, default=80)
     parser.add_argument('--set-repeats', type=int, default=3,
                         help='runs per point set in parts 2 and 4 (their median is its time)')
     args = parser.parse_args()
@@ -168,6 +197,15 @@ def main() -> None:
         by_kind.setdefault('force closure' if closed else 'no closure', []).append(elapsed)
     for kind, values in by_kind.items():
         print(f'   {kind:9s} {len(values):3d} states: median '
+              f'{statistics.median(values) * 1e3:.1f} ms, max {max(values) * 1e3:.1f} ms')
+
+    hot = sweep_hot_states(gripper, args.hot_states)
+    fast, _, _ = run_set('2b. first touch and near-symmetric, friction varied, L = 8, K = 9',
+                         [wrench_vertices(gripper, st, p) for _, st, p in hot],
+                         [seed] * len(hot), args.set_repeats)
+    for kind in ('first touch', 'near-symmetric'):
+        values = [t for (k, _, _), t in zip(hot, fast) if k == kind]
+        print(f'   {kind:14s} {len(values):3d} states: median '
               f'{statistics.median(values) * 1e3:.1f} ms, max {max(values) * 1e3:.1f} ms')
 
     for L, K in ((3, 2), (4, 4), (12, 12), (16, 16)):

@@ -214,7 +214,7 @@ def test_local_cluster_and_local_workers_give_the_serial_rows_bit_for_bit(tmp_pa
     from distributed import LocalCluster
     sweep(tmp_path / 'serial', *GRID, '--workers', '1')
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
-                      dashboard_address=None) as cluster:
+                      dashboard_address='127.0.0.1:0') as cluster:
         result = sweep(tmp_path / 'cluster', *GRID, '--scheduler', cluster.scheduler_address,
                        '--batch', '2')
     assert 'on 2 worker(s)' in result.stdout

@@ -284,7 +284,7 @@ def _client(workers: int, scheduler: str | None):
     if scheduler is not None:
         return Client(scheduler, timeout='20s'), None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           host='127.0.0.1', dashboard_address=None,
+                           host='127.0.0.1', dashboard_address='127.0.0.1:0',
                            silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
