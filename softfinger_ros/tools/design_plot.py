@@ -69,13 +69,17 @@ def heat_map(directory: Path, x: str, y: str, metric: str, out: Path | None = No
     xs, ys = sorted({k[0] for k in best}), sorted({k[1] for k in best})
     others = len([n for n in columns if n not in METRICS and n not in _FIXED]) > 2
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    log_x, log_y = _logarithmic(xs), _logarithmic(ys)
     if len(xs) * len(ys) == len(best) and len(xs) > 1 and len(ys) > 1:
         grid = np.array([[best[(vx, vy)] for vx in xs] for vy in ys])
-        mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(grid), shading='flat')
+        mesh = ax.pcolormesh(_edges(xs, log_x), _edges(ys, log_y), np.ma.masked_invalid(grid),
+                             shading='flat')
     else:
         points = np.array([(k[0], k[1], v) for k, v in best.items()])
         mesh = ax.scatter(points[:, 0], points[:, 1], c=points[:, 2], s=25)
     fig.colorbar(mesh, ax=ax, label=cm)
+    ax.set_xscale('log' if log_x else 'linear')
+    ax.set_yscale('log' if log_y else 'linear')
     ax.set_xlabel(cx)
     ax.set_ylabel(cy)
     title = f'{metric} over {x} and {y}'
@@ -89,11 +93,17 @@ def heat_map(directory: Path, x: str, y: str, metric: str, out: Path | None = No
     return path
 
 
-def _edges(values: list[float]) -> np.ndarray:
-    """Cell edges around sorted centres (midpoints; the ends mirrored)."""
-    centres = np.asarray(values, dtype=float)
+def _logarithmic(values: list[float]) -> bool:
+    """Return whether positive values span more than a decade (drawn on a log axis)."""
+    return len(values) > 1 and values[0] > 0.0 and values[-1] / values[0] > 10.0
+
+
+def _edges(values: list[float], log: bool) -> np.ndarray:
+    """Return the cell edges around sorted centres (midpoints, geometric on a log axis)."""
+    centres = np.log(values) if log else np.asarray(values, dtype=float)
     middle = 0.5 * (centres[1:] + centres[:-1])
-    return np.concatenate(([2 * centres[0] - middle[0]], middle, [2 * centres[-1] - middle[-1]]))
+    edges = np.concatenate(([2 * centres[0] - middle[0]], middle, [2 * centres[-1] - middle[-1]]))
+    return np.exp(edges) if log else edges
 
 
 def pareto_front(points: np.ndarray, lower_better: tuple[bool, bool]) -> np.ndarray:
