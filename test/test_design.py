@@ -158,6 +158,22 @@ def test_grasp_task_rates_the_reachable_range_at_its_force(tmp_path):
     assert math.degrees(high) == pytest.approx(2.35, abs=0.01)      # docs/model.md: +-2.35 deg
 
 
+def test_bag_task_rates_the_recorded_path_in_contact(tmp_path):
+    default = ['--vary', 'young_modulus=304000.0:304000.0:1', '--workers', '1']
+    sweep(tmp_path / 'swing', *default)
+    bag = Path(__file__).resolve().parents[1] / 'bags' / 'swing_sequence.mcap'
+    sweep(tmp_path / 'bag', *default, '--task', f'bag:{bag}')
+    (swing,), (path,) = rows(tmp_path / 'swing'), rows(tmp_path / 'bag')
+    assert path['valid'] == 'true' and int(path['rated_states']) > 100     # three swings
+    # the same swing extremes, so the same I_f; the path also rates the close from first touch
+    assert float(path['min_generable_wrench [N]']) == pytest.approx(
+        float(swing['min_generable_wrench [N]']), rel=1e-9)
+    assert float(path['min_rotational_stiffness [N m/rad]']) < 0.01 * float(
+        swing['min_rotational_stiffness [N m/rad]'])
+    assert float(path['peak_joint_torque [N m]']) == pytest.approx(
+        float(swing['peak_joint_torque [N m]']), rel=1e-3)
+
+
 # ---- the no-contact boundary and designs that cannot grasp --------------------------------------
 @pytest.mark.parametrize('grid', ['0.005:0.04:36', '0.03:0.0300001:2'])
 def test_object_width_sweep_reproduces_the_no_contact_boundary(tmp_path, grid):

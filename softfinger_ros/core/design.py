@@ -280,12 +280,17 @@ def evaluate_design(design: Design, task: Task, metrics: Sequence[str] = METRICS
         reason = _failure(states)
     except PlanRefused as refused:
         states, reason = [], f'the planner cannot grasp at {task.force:g} N: {refused.reason}'
-    if 'max_grasp_force' in metrics:
-        values['max_grasp_force'] = max_grasp_force(gripper)
-    if not reason:
-        values.update(_state_metrics(design, states, metrics))
-        if 'reachable_orientation_range' in metrics:
-            values['reachable_orientation_range'] = _reachable_range(gripper, states, reachable)
+    try:
+        if 'max_grasp_force' in metrics:
+            values['max_grasp_force'] = max_grasp_force(gripper)
+        if not reason:
+            values.update(_state_metrics(design, states, metrics))
+            if 'reachable_orientation_range' in metrics:
+                values['reachable_orientation_range'] = _reachable_range(gripper, states,
+                                                                         reachable)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:   # one design only
+        values = {name: math.nan for name in metrics}
+        reason = f'evaluation failed: {type(exc).__name__}: {exc}'
     return DesignResult(values, clear, not reason, _truncate(reason), len(states),
                         time.perf_counter() - start)
 

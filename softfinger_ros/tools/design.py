@@ -331,14 +331,15 @@ def run_sweep(sweep: Sweep, out: Path, resume: bool, workers: int, scheduler: st
 
     interrupted = False
     try:
-        if work:
+        if len(work) > 1:           # connect first: an unreachable scheduler costs no design
+            client, cluster = _client(workers, scheduler)
+            if client is not None:
+                stats.workers = len(client.scheduler_info(n_workers=-1)['workers']) or workers
+        if work:                    # here, to size the batches
             first = evaluate_design(work[0][1], sweep.task, sweep.metrics)
             done([(work[0][0], first)])
             work = work[1:]
         if work:
-            client, cluster = _client(workers, scheduler)
-            if client is not None:
-                stats.workers = len(client.scheduler_info(n_workers=-1)['workers']) or workers
             stats.batch = batch or batch_size(first.elapsed, len(work), stats.workers)
             start = time.perf_counter()
             _evaluate(client, work, sweep, stats.batch, done)
