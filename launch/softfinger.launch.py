@@ -50,7 +50,7 @@ def generate_launch_description() -> LaunchDescription:
              namespace=LaunchConfiguration('namespace'),
              parameters=[LaunchConfiguration('params_file')],
              remappings=[('joint_states', LaunchConfiguration('joint_states'))],
-             arguments=['--ros-args', '--log-level', LaunchConfiguration('log_level')],
+             ros_arguments=['--log-level', LaunchConfiguration('log_level')],
              output='screen', emulate_tty=True, condition=IfCondition(LaunchConfiguration(name)))
         for name, executable, _, _ in NODES]
     return LaunchDescription(arguments + nodes)
