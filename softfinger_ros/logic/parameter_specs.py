@@ -110,7 +110,7 @@ SOLVER_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
 )
 
 _RIGID = '; .inf (the default) = rigid, e.g. a position-controlled joint'
-STABILITY_INDEX_PARAMETERS = (       # the four stability-index statuses (nodes/stability_tasks.py)
+STABILITY_INDEX_PARAMETERS = (   # the four stability-index statuses (logic/stability_statuses.py)
     ParamSpec('object_mass', 0.05, 'mass of the grasped object, whose weight the contacts hold '
               '[kg]', (0.0, 1.0e3)),
     ParamSpec('gravity', [0.0, 0.0, -9.81], 'gravity in gripper_base, 3 elements [m/s^2]; the '

@@ -5,8 +5,9 @@
 
 A topic is subscribed as soon as it is discovered (with its publishers' type; the schema is the
 bundled one for the package's types, else built from the installed .msg files as rosbag2 does),
-with the QoS that matches all of them (:func:`.live.recording_qos`); the bag's
-``offered_qos_profiles`` are what those publishers offer. Each message is written serialized,
+with the QoS that matches all of them
+(:func:`~softfinger_ros.nodes.rclpy_qos.recording_qos`); the bag's ``offered_qos_profiles`` are
+what those publishers offer. Each message is written serialized,
 logged at the node clock's receive time (ROS time: /clock if ``use_sim_time``) and with the
 publisher's source timestamp as publish time, as rosbag2 does. Progress goes to stderr:
 ``subscribed to TOPIC (TYPE)``, ``TOPIC matched N publisher(s)`` and, after each flush,

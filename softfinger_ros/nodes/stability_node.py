@@ -12,9 +12,9 @@ re-solves. Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes
 task, named ``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
 ``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``,
 ``solver`` and the four stability-index families ``contact stiffness``, ``slip/roll``,
-``manipulability``, ``generable wrench`` (:mod:`.stability_tasks`; the last one rate-limited by
-``wrench_period``). More status families plug in with :meth:`StabilityNode.add_task` (see
-:mod:`.diagnostics`).
+``manipulability``, ``generable wrench`` (:mod:`softfinger_ros.logic.stability_statuses`;
+the last one rate-limited by ``wrench_period``). More status families plug in with
+:meth:`StabilityNode.add_task` (see :mod:`softfinger_ros.logic.status_reporting`).
 
 I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the three per-input topics
 (``joint_states``, ``fingertip_displacements``, ``object_pose``) are taken as CDR bytes and decoded

@@ -12,8 +12,8 @@
   so when the bag has none. I_f is placed at its status's ``state stamp [s]``: a live
   stability node stamps /diagnostics with its own clock.
 
-The topics are found by type and name (:func:`.topics.solver_topics`), so a recording of a
-namespaced set-up (``/gripper/object_pose`` ...) plots too; ``namespace`` picks one of several.
+The topics are found by type and name (:func:`~softfinger_ros.io.bag_topics.solver_topics`),
+so a recording of a namespaced set-up (``/gripper/object_pose`` ...) plots too; ``namespace`` picks one of several.
 Streams the bag once; keeps one float per sample and series. No rclpy.
 """
 from __future__ import annotations
