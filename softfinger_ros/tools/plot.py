@@ -13,8 +13,8 @@
   stability node stamps /diagnostics with its own clock.
 
 The topics are found by type and name (:func:`~softfinger_ros.io.bag_topics.solver_topics`),
-so a recording of a namespaced set-up (``/gripper/object_pose`` ...) plots too; ``namespace`` picks one of several.
-Streams the bag once; keeps one float per sample and series. No rclpy.
+so a recording of a namespaced set-up (``/gripper/object_pose`` ...) plots too; ``namespace``
+picks one of several. Streams the bag once; keeps one float per sample and series. No rclpy.
 """
 from __future__ import annotations
 
