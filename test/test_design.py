@@ -250,7 +250,7 @@ def test_local_cluster_and_local_workers_give_the_serial_rows_bit_for_bit(tmp_pa
 
 
 def test_ctrl_c_keeps_finished_designs_and_resume_completes_the_same_csv(tmp_path):
-    args = ['--vary', 'object_mass=0.0:1.0:24', '--metrics', 'min_generable_wrench',
+    args = ['--vary', 'object_mass=0.0:1.0:60', '--metrics', 'min_generable_wrench',
             '--workers', '1']
     sweep(tmp_path / 'whole', *args)
     whole = (tmp_path / 'whole' / 'designs.csv').read_text()
@@ -273,7 +273,7 @@ def test_ctrl_c_keeps_finished_designs_and_resume_completes_the_same_csv(tmp_pat
     assert process.returncode == 130, err
     assert 'interrupted:' in err and '--resume continues' in err
     kept = (out / 'designs.csv').read_text().splitlines()
-    assert 4 <= len(kept) < 25
+    assert 4 <= len(kept) < 61
     assert set(kept) <= set(whole.splitlines())          # finished rows, complete and correct
     refused = run('design', *args, '--out', out)
     assert refused.returncode == 2 and 'exists: --resume continues it' in refused.stderr
