@@ -218,6 +218,10 @@ class Progress:
         return (f'[{"#" * filled}{"." * (30 - filled)}] {self.done}/{self.total} designs, '
                 f'{rate:.2f}/s, {eta} left')
 
+    def restart(self) -> None:
+        """Count the rate from now."""
+        self.start_done, self.start = self.done, time.monotonic()
+
     def advance(self, count: int) -> None:
         self.done += count
         now = time.monotonic()
@@ -335,6 +339,7 @@ def run_sweep(sweep: Sweep, out: Path, resume: bool, workers: int, scheduler: st
             client, cluster = _client(workers, scheduler)
             if client is not None:
                 stats.workers = len(client.scheduler_info(n_workers=-1)['workers']) or workers
+            progress.restart()          # the rate is of designs, not of the cluster's start
         if work:                    # here, to size the batches
             first = evaluate_design(work[0][1], sweep.task, sweep.metrics)
             done([(work[0][0], first)])
