@@ -141,16 +141,20 @@ def polyhedron_seed(tangential_segments: int, moment_segments: int, contacts: in
     """
     Rows of :func:`object_wrench_vertices` that outline each contact's polyhedron.
 
-    Both moment poles, xi_0 n, every other vertex of the rings next to the poles (kappa = 1 and
-    K - 1, staggered) and of the equator ring kappa = K // 2: a start for :func:`wrench_index`
-    that only affects its speed, never its result. The rings next to the poles carry the
-    torsion-limited facets of light and symmetric grasps, the equator the friction-limited ones.
+    Both moment poles, xi_0 n, the rings next to the poles (kappa = 1 and K - 1) and the equator
+    ring kappa = K // 2: a start for :func:`wrench_index` that only affects its speed, never its
+    result. The rings next to the poles carry the torsion-limited facets of light and symmetric
+    grasps, the equator the friction-limited ones. A two-finger grasp takes every vertex of those
+    rings (its certificate needs nearly all of them at first touch: 30 % faster there, side by
+    side); three or more contacts (Table I) take every other vertex, staggered (the whole rings
+    were 40 % slower there).
     """
     L, K = int(tangential_segments), int(moment_segments)
     per_contact = L * (K - 1) + 3
+    stride = 1 if contacts == 2 else 2
 
     def ring(kappa: int, first: int) -> np.ndarray:
-        return 1 + (kappa - 1) * L + np.arange(first, L, 2)
+        return 1 + (kappa - 1) * L + np.arange(first % stride, L, stride)
 
     rings = [ring(1, 0), ring(K - 1, 1), ring(max(K // 2, 1), 0)]
     local = np.unique(np.concatenate([[0, 1 + L * (K - 1), per_contact - 1], *rings]))
