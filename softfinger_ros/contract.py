@@ -36,6 +36,7 @@ FINGERTIP_DISPLACEMENTS = 'fingertip_displacements'
 POTENTIAL_ENERGY = 'potential_energy'
 SOLVER_STATUS = 'solver_status'
 GRASP_MARKERS = 'grasp_markers'
+PREDICTED_EFFORT = 'predicted_effort'
 DIAGNOSTICS = '/diagnostics'
 ORIENTATION_GOAL = 'orientation_goal'
 GRASP_FORCE_GOAL = 'grasp_force_goal'
@@ -91,6 +92,11 @@ SOLVER_OUTPUT = _keep_last(10, 'reliable')
 """solver_node's ``object_pose``, ``fingertip_displacements`` and ``potential_energy``."""
 SOLVER_OUTPUT_IN = _keep_last(1000, 'reliable')
 """stability_node's subscriptions to the solver's outputs: a burst waits here."""
+PREDICTED_EFFORT_QOS = _keep_last(10, 'reliable')
+"""solver_node's ``predicted_effort``, like its other per-input outputs."""
+MEASUREMENTS_IN = _keep_last(1000, 'best_effort')
+"""stability_node's subscriptions to measured object poses and fingertip wrenches (sensor data:
+best effort matches reliable and best-effort publishers)."""
 SOLVER_STATUS_QOS = _keep_last(1, 'reliable', 'transient_local')
 """``solver_status``, latched: a late subscriber reads the last status."""
 GRASP_MARKERS_QOS = _keep_last(1, 'reliable', 'transient_local')

@@ -195,7 +195,7 @@ def test_two_namespaced_grippers_publish_distinct_statuses(ros):
                      solver_status_message(solver.pipeline, solver._status_name, 'h', 0)
                      .status[0].name)
     left, right = names['/left_hand'], names['/right_hand']
-    assert 'left_hand/stability_node: energy well' in left[0] and len(left[0]) == 6
+    assert 'left_hand/stability_node: energy well' in left[0] and len(left[0]) == 7
     assert not left[0] & right[0]
     assert (left[1], right[1]) == (
         'left_hand/solver_node: solver', 'right_hand/solver_node: solver')

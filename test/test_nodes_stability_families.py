@@ -4,7 +4,8 @@
 The four stability-index statuses: contact stiffness, slip/roll, manipulability, generable wrench.
 
 Values equal to the library's for the same state, levels for crafted states, the wrench task's
-rate limit, parameters, and the live stability_node publishing all six statuses.
+rate limit, parameters, and the live stability_node publishing all seven statuses (the grasp's six
+and the model residual).
 """
 import math
 from pathlib import Path
@@ -236,7 +237,7 @@ def test_the_wrench_task_is_rate_limited_and_its_older_report_republished():
     assert float(third['generable wrench I_f [N]']) == evaluate_wrench(GRIPPER, later).index
 
 
-def test_the_live_node_publishes_all_six_statuses(ros):
+def test_the_live_node_publishes_all_seven_statuses(ros):
     rig = Rig(ros)
     seq = swing_sequence(rate_hz=50.0, swings=1)
     core = QuasiStaticSolver(paper_gripper())
@@ -249,8 +250,8 @@ def test_the_live_node_publishes_all_six_statuses(ros):
         rig.wait_status(name, lambda s, v: v.get('state stamp [s]') == stamp)
     names = [s.name for s in rig.diagnostics[-1].status]
     assert names == [f'stability_node: {n}' for n in (
-        'energy well', 'solver', *FAMILY_STATUS_NAMES)]
-    for name in ('energy well', 'solver', *FAMILY_STATUS_NAMES):
+        'energy well', 'solver', *FAMILY_STATUS_NAMES, 'model residual')]
+    for name in ('energy well', 'solver', *FAMILY_STATUS_NAMES, 'model residual'):
         assert rig.status(name).level == OK, (name, rig.status(name).message)
     assert float(rig.values('slip/roll')['slip margin [1]']) == pytest.approx(
         evaluate_slip_roll(GRIPPER, state).slip_margin, rel=1e-9)

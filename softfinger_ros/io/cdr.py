@@ -77,6 +77,22 @@ class PoseStamped(NamedTuple):
     pose: Pose
 
 
+class Vector3(NamedTuple):
+    x: float
+    y: float
+    z: float
+
+
+class Wrench(NamedTuple):
+    force: Vector3
+    torque: Vector3
+
+
+class WrenchStamped(NamedTuple):
+    header: Header
+    wrench: Wrench
+
+
 class KeyValue(NamedTuple):
     key: str
     value: str
@@ -267,6 +283,16 @@ def pose_stamped_bytes(sec: int, nanosec: int, frame_id: str, x: float, y: float
     """geometry_msgs/msg/PoseStamped from its fields."""
     layout, block = _pose_layouts.get(frame_id) or pose_stamped_layout(frame_id)
     return layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)
+
+
+def encode_wrench_stamped(msg) -> bytes:
+    """geometry_msgs/msg/WrenchStamped."""
+    header, f, t = msg.header, msg.wrench.force, msg.wrench.torque
+    raw = header.frame_id.encode() + b'\x00'
+    block = _U32.pack(len(raw)) + raw
+    block += bytes(-(8 + len(block)) % 8)
+    return struct.pack(f'<4siI{len(block)}s6d', ENCAPSULATION, header.stamp.sec,
+                       header.stamp.nanosec, block, f.x, f.y, f.z, t.x, t.y, t.z)
 
 
 def encode_float64(value: float) -> bytes:
@@ -503,6 +529,18 @@ def _parse_pose_stamped(cur: _In) -> PoseStamped:
 def decode_pose_stamped(data) -> PoseStamped:
     """geometry_msgs/msg/PoseStamped from CDR bytes."""
     return _decode('geometry_msgs/msg/PoseStamped', _parse_pose_stamped, data)
+
+
+def _parse_wrench_stamped(cur: _In) -> WrenchStamped:
+    header = cur.header()
+    cur.align(8)
+    v = struct.unpack_from('<6d', cur.data, cur.pos)
+    return WrenchStamped(header, Wrench(Vector3(*v[:3]), Vector3(*v[3:])))
+
+
+def decode_wrench_stamped(data) -> WrenchStamped:
+    """geometry_msgs/msg/WrenchStamped from CDR bytes."""
+    return _decode('geometry_msgs/msg/WrenchStamped', _parse_wrench_stamped, data)
 
 
 def decode_float64(data) -> float:

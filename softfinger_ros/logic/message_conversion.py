@@ -154,3 +154,24 @@ def grasp_marker_bytes(gripper: TwoFingerGripper, state: GraspState | None, stam
     """
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     return cdr.encode_marker_array(sec, nanosec, frame_id, grasp_markers(gripper, state, style))
+
+
+def predicted_effort_message(efforts: tuple[float, float], stamp: Time, frame_id: str,
+                             joints: tuple[str, str]) -> JointState:
+    """
+    Return predicted_effort: the driver's two joint names, ``effort`` = their torques [N m].
+
+    In the driver's convention (``sign * tau``), no positions or velocities.
+    """
+    msg = JointState()
+    msg.header.stamp = copy_stamp(stamp)
+    msg.header.frame_id = frame_id
+    msg.name = list(joints)
+    msg.effort = [float(efforts[0]), float(efforts[1])]
+    return msg
+
+
+def predicted_effort_bytes(efforts: tuple[float, float], stamp, frame_id: str,
+                           joints: tuple[str, str]) -> bytes:
+    """Return the CDR of :func:`predicted_effort_message`."""
+    return cdr.joint_state_bytes(stamp.sec, stamp.nanosec, frame_id, joints, (), (), efforts)

@@ -150,6 +150,56 @@ STABILITY_INDEX_PARAMETERS = (       # the four stability-index statuses (nodes/
               'evaluated at most once per this; 0 = every publish [s]', (0.0, 3600.0)),
 )
 
+MEASUREMENT_PARAMETERS = (     # what a real gripper measures (logic/measurements.py)
+    ParamSpec('pose_topic', '', "geometry_msgs/PoseStamped of the grasped object's tracked "
+              "marker (camera, motion capture); '' = none", read_only=True),
+    ParamSpec('pose_frame_id', contract.FRAME_ID, 'frame_id the object poses must have '
+              '(others are counted as rejected): the gripper base frame'),
+    ParamSpec('marker_offset', [0.0, 0.0, 0.0], "the object's centre seen from the tracked "
+              "marker, in the marker's frame, and the object's turn from the marker's: "
+              '[x, y, yaw] [m, m, rad]'),
+    ParamSpec('right_wrench_topic', '', 'geometry_msgs/WrenchStamped of a force sensor behind '
+              "the right fingertip; '' = none", read_only=True),
+    ParamSpec('left_wrench_topic', '', 'geometry_msgs/WrenchStamped of a force sensor behind '
+              "the left fingertip; '' = none", read_only=True),
+    ParamSpec('right_wrench_frame', '', "frame_id the right wrenches must have; '' = any"),
+    ParamSpec('left_wrench_frame', '', "frame_id the left wrenches must have; '' = any"),
+    ParamSpec('right_wrench_axis', '+z', "axis of the right sensor's frame along the "
+              "fingertip's axis, towards the object: the force along it is the measured normal "
+              'force (+x, -x, +y, -y, +z or -z)'),
+    ParamSpec('left_wrench_axis', '+z', "axis of the left sensor's frame along the fingertip's "
+              'axis, towards the object (+x, -x, +y, -y, +z or -z)'),
+    ParamSpec('use_effort', False, "compare the joint_states' effort of the finger joints with "
+              'the predicted joint torques'),
+    ParamSpec('right_effort_scale', 1.0, "the driver's right effort per N m of joint torque "
+              '(1 for efforts in N m) [1/(N m)]', (-1.0e9, 1.0e9)),
+    ParamSpec('left_effort_scale', 1.0, "the driver's left effort per N m of joint torque "
+              '[1/(N m)]', (-1.0e9, 1.0e9)),
+    ParamSpec('stamp_tolerance', 0.005, 'a measurement belongs to the JointState nearest its '
+              'stamp within this; farther ones are counted as unmatched [s]', (0.0, 10.0)),
+)
+
+RESIDUAL_PARAMETERS = (        # the model residual status (logic/residual_status.py)
+    ParamSpec('residual_window', 1.0, 'the model residual status reports the errors of the '
+              'measurements of this last period [s]', (0.01, 3600.0)),
+    ParamSpec('residual_warn_orientation', math.radians(1.0), 'model residual WARN when the '
+              'RMS orientation error exceeds this [rad]', (0.0, math.pi)),
+    ParamSpec('residual_error_orientation', math.radians(3.0), 'model residual ERROR above '
+              'this RMS orientation error [rad]', (0.0, math.pi)),
+    ParamSpec('residual_warn_position', 1.0e-3, 'model residual WARN when the RMS distance of '
+              "the object's centre exceeds this [m]", (0.0, 5.0)),
+    ParamSpec('residual_error_position', 3.0e-3, 'model residual ERROR above this RMS position '
+              'error [m]', (0.0, 5.0)),
+    ParamSpec('residual_warn_force', 1.0, 'model residual WARN when the RMS error of the '
+              'fingertip forces exceeds this [N]', (0.0, 1.0e6)),
+    ParamSpec('residual_error_force', 3.0, 'model residual ERROR above this RMS force error [N]',
+              (0.0, 1.0e6)),
+    ParamSpec('residual_warn_torque', 0.05, 'model residual WARN when the RMS error of the '
+              'joint torques (efforts / effort scale) exceeds this [N m]', (0.0, 1.0e6)),
+    ParamSpec('residual_error_torque', 0.15, 'model residual ERROR above this RMS torque error '
+              '[N m]', (0.0, 1.0e6)),
+)
+
 STABILITY_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
     HARDWARE_ID_PARAMETER,
     ParamSpec('publish_rate', 1.0,
@@ -163,7 +213,7 @@ STABILITY_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
     ParamSpec('warn_rotational_stiffness', 0.0, 'energy well WARN when the rotational '
               'stiffness is below this; 0 disables (it scales with d^3 and depends on the grasp) '
               '[N m/rad]', (0.0, 1.0e6)),
-) + STABILITY_INDEX_PARAMETERS
+) + STABILITY_INDEX_PARAMETERS + MEASUREMENT_PARAMETERS + RESIDUAL_PARAMETERS
 
 
 MANIPULATION_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (

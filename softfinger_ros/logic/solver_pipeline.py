@@ -24,9 +24,11 @@ from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
                                          TwoFingerGripper)
-from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, solver_output_bytes,
-                                                     solver_outputs, stamp_to_ns,
-                                                     yaw_from_quaternion)
+from softfinger_ros.core.sensor_model import minimum_joint_torques
+from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, predicted_effort_bytes,
+                                                     predicted_effort_message,
+                                                     solver_output_bytes, solver_outputs,
+                                                     stamp_to_ns, yaw_from_quaternion)
 from softfinger_ros.logic.text_limits import truncate
 
 
@@ -224,6 +226,15 @@ class JointMapping:
         return [self.right_offset + self.right_sign * float(theta_r),
                 self.left_offset + self.left_sign * float(theta_l)]
 
+    def efforts(self, tau_r: float, tau_l: float) -> tuple[float, float]:
+        """
+        Return the (right, left) driver efforts of model joint torques [N m], closing positive.
+
+        ``effort = sign * tau``: the offset moves positions, not torques (docs/model.md,
+        "Joint torques").
+        """
+        return self.right_sign * float(tau_r), self.left_sign * float(tau_l)
+
 
 def model_signature(gripper: TwoFingerGripper, mapping: JointMapping) -> str:
     """Return a string equal for two nodes exactly when they use the same model and mapping."""
@@ -242,7 +253,8 @@ class HandleResult:
 
     Its case, the solved state (None if rejected), the messages to publish (``solver_outputs``;
     all None if rejected), whether the case starts a new episode, whether tracking was restarted
-    because the stamp went backwards, and a reason for problems.
+    because the stamp went backwards, a reason for problems, and ``predicted_effort`` (only for
+    a valid grasp).
     """
 
     case: InputCase
@@ -252,6 +264,7 @@ class HandleResult:
     new_episode: bool = False
     restarted: bool = False
     reason: str = ''
+    effort: object = None
 
 
 @dataclass
@@ -334,8 +347,9 @@ class SolverPipeline:
             reason = (f'no local minimum of the energy near the tracked one at '
                       f'theta_r={theta_r:.6g}, '
                       f'theta_l={theta_l:.6g} rad: the object is squeezed out')
+        effort = self.effort_output(state, stamp) if case is _CASE_OK else None
         return self._finish(HandleResult(case, stamp_ns, state, self.outputs(state, stamp),
-                                         False, restarted, reason))
+                                         False, restarted, reason, effort))
 
     def outputs(self, state: GraspState, stamp):
         """
@@ -345,6 +359,18 @@ class SolverPipeline:
         :class:`SerializedPipeline`.
         """
         return solver_outputs(state, stamp, self.frame_id)
+
+    def joint_efforts(self, state: GraspState) -> tuple[float, float]:
+        """Return the driver efforts [N m] the finger joints hold at a valid ``state``."""
+        return self.mapping.efforts(*minimum_joint_torques(
+            self.gripper.finger_length, state.theta_r, state.theta_l, state.theta_obj,
+            state.d_r, state.d_l, state.force_r))
+
+    def effort_output(self, state: GraspState, stamp):
+        """Return ``predicted_effort`` of a valid ``state``: a JointState message."""
+        mapping = self.mapping
+        return predicted_effort_message(self.joint_efforts(state), stamp, self.frame_id,
+                                        (mapping.right_joint, mapping.left_joint))
 
     def _finish(self, result: HandleResult) -> HandleResult:
         case = result.case
@@ -368,6 +394,11 @@ class SerializedPipeline(SolverPipeline):
 
     def outputs(self, state: GraspState, stamp):
         return solver_output_bytes(state, stamp, self.frame_id)
+
+    def effort_output(self, state: GraspState, stamp):
+        mapping = self.mapping
+        return predicted_effort_bytes(self.joint_efforts(state), stamp, self.frame_id,
+                                      (mapping.right_joint, mapping.left_joint))
 
 
 def _finite_outputs(state: GraspState) -> bool:

@@ -9,7 +9,9 @@ solver_node: finger JointState in; object pose, fingertip displacements and ener
 Subscribes ``joint_states`` (best effort, so it matches reliable and sensor-data publishers).
 Publishes (reliable, depth 10, every output stamped with the input's header.stamp):
 ``object_pose`` (geometry_msgs/PoseStamped), ``fingertip_displacements`` (sensor_msgs/JointState:
-position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Float64 [J]) and
+position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Float64 [J]),
+``predicted_effort`` (sensor_msgs/JointState: the driver's finger joints, effort = the torques
+they hold [N m] in the driver's convention, only for a valid grasp) and
 ``solver_status`` (diagnostic_msgs/DiagnosticArray, reliable + transient local: last input case,
 counters, model signature; at once when the case changes, otherwise every ``status_period``) and
 ``grasp_markers`` (visualization_msgs/MarkerArray, reliable + transient local, depth 1: the
@@ -49,6 +51,7 @@ from visualization_msgs.msg import MarkerArray
 
 
 OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT)
+EFFORT_QOS = rclpy_qos(contract.PREDICTED_EFFORT_QOS)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)     # depth 1, latched
 MARKER_QOS = rclpy_qos(contract.GRASP_MARKERS_QOS)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
@@ -73,6 +76,7 @@ class SolverNode(Node):
         self.disp_pub = self.create_publisher(JointState, contract.FINGERTIP_DISPLACEMENTS,
                                               OUTPUT_QOS)
         self.energy_pub = self.create_publisher(Float64, contract.POTENTIAL_ENERGY, OUTPUT_QOS)
+        self.effort_pub = self.create_publisher(JointState, contract.PREDICTED_EFFORT, EFFORT_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, contract.SOLVER_STATUS,
                                                 STATUS_QOS)
         self.joint_sub = self.create_subscription(
@@ -90,7 +94,8 @@ class SolverNode(Node):
         self.publish_status()
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.pipeline.gripper, self.pipeline.mapping),
-            [self.joint_sub], [self.pose_pub, self.disp_pub, self.energy_pub, self.status_pub]))
+            [self.joint_sub], [self.pose_pub, self.disp_pub, self.energy_pub, self.status_pub,
+                               self.effort_pub]))
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, changes) -> SetParametersResult:
@@ -163,6 +168,8 @@ class SolverNode(Node):
             self.disp_pub.publish(disp)
         if energy is not None:
             self.energy_pub.publish(energy)
+        if result.effort is not None:
+            self.effort_pub.publish(result.effort)
         if result.restarted:
             self._log('restart', 'input stamp went backwards (bag restarted?): tracking restarts')
         if result.new_episode:

@@ -13,8 +13,11 @@ task, named ``"<node>: <task>"`` (``<node>`` the fully qualified name without it
 ``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``,
 ``solver`` and the four stability-index families ``contact stiffness``, ``slip/roll``,
 ``manipulability``, ``generable wrench`` (:mod:`.stability_tasks`; the last one rate-limited by
-``wrench_period``). More status families plug in with :meth:`StabilityNode.add_task` (see
-:mod:`.diagnostics`).
+``wrench_period``) and ``model residual``: the solver's predictions against the measurements on
+the optional topics ``pose_topic`` (geometry_msgs/PoseStamped), ``right_wrench_topic`` and
+``left_wrench_topic`` (geometry_msgs/WrenchStamped) and the joint_states' efforts
+(``use_effort``), by :class:`~softfinger_ros.logic.residual_status.ResidualMonitor`. More status
+families plug in with :meth:`StabilityNode.add_task` (see :mod:`.diagnostics`).
 
 I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the three per-input topics
 (``joint_states``, ``fingertip_displacements``, ``object_pose``) are taken as CDR bytes and decoded
@@ -26,7 +29,7 @@ from __future__ import annotations
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -34,6 +37,9 @@ from softfinger_ros import contract
 from softfinger_ros.core.gripper import GraspState, GraspStatus
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.measurements import measurement_config_from_values, predicted_observables
+from softfinger_ros.logic.residual_status import (RESIDUAL_STATUS_NAME,
+                                                  residual_thresholds_from_values, ResidualMonitor)
 from softfinger_ros.logic.solver_pipeline import (InputCase, INPUTS_RECEIVED as INPUTS_KEY,
                                                   model_signature, StateJoiner)
 from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
@@ -53,6 +59,7 @@ INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead o
 # latency later; 5000 covers 1.7 s at 3 kHz (the solver's p99 under load reaches 0.5 s)
 JOIN_CAPACITY = 5000
 SOLVER_OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT_IN.with_depth(INPUT_DEPTH))
+MEASUREMENT_QOS = rclpy_qos(contract.MEASUREMENTS_IN)
 DIAGNOSTICS_QOS = rclpy_qos(contract.DIAGNOSTICS_QOS)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)
 OTHER_JOINTS_KEY = InputCase.OTHER_JOINTS.value
@@ -93,6 +100,7 @@ class StabilityNode(Node):
         self.add_task(StatusCheck(SOLVER_STATUS_NAME, self._solver_task, needs_state=False))
         for task in stability_family_checks(self.family_config):
             self.add_task(task)
+        self.add_task(self._residual_task())
 
         self.diag_pub = self.create_publisher(
             DiagnosticArray, contract.DIAGNOSTICS, DIAGNOSTICS_QOS)
@@ -109,6 +117,14 @@ class StabilityNode(Node):
                  SOLVER_OUTPUT_QOS))]
         subscriptions.append(self.create_subscription(
             DiagnosticArray, contract.SOLVER_STATUS, self._on_solver_status, STATUS_QOS))
+        for topic, (source, finger) in self.residuals.config.topics.items():
+            msg_type, decode = ((PoseStamped, cdr.decode_pose_stamped) if source == 'pose'
+                                else (WrenchStamped, cdr.decode_wrench_stamped))
+            on_msg = ((lambda msg: self.residuals.add_pose(msg)) if source == 'pose' else
+                      (lambda msg, f=finger: self.residuals.add_wrench(msg, f)))
+            subscriptions.append(self.create_subscription(
+                msg_type, topic, _decoding(decode, on_msg) if raw else on_msg, MEASUREMENT_QOS,
+                raw=raw))
         self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.gripper, self.mapping), subscriptions,
@@ -124,7 +140,10 @@ class StabilityNode(Node):
         parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)
         gripper, mapping = parameter_specs.model_from_values(values)
         family_config = family_config_from_values(values)
+        residuals = ResidualMonitor(measurement_config_from_values(values),
+                                    residual_thresholds_from_values(values))
         self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
+        self.residuals = residuals
         self.hardware_id = values['hardware_id']
         self.stale_timeout = float(values['stale_timeout'])
         self._rate = float(values['publish_rate'])
@@ -139,7 +158,8 @@ class StabilityNode(Node):
             self._configure(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
-        self.updater.replace(stability_family_checks(self.family_config))
+        self.updater.replace([*stability_family_checks(self.family_config),
+                              self._residual_task()])
         if (self.gripper, self.mapping) != model_before:   # joined samples belong to the old model
             self.joiner.mapping = self.mapping
             self.joiner.clear()
@@ -151,6 +171,10 @@ class StabilityNode(Node):
             self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
         return SetParametersResult(successful=True)
 
+    def _residual_task(self) -> StatusCheck:
+        """Return the model residual status of the current monitor (OK without measurements)."""
+        return StatusCheck(RESIDUAL_STATUS_NAME, self.residuals.check, needs_state=False)
+
     def add_task(self, task: StatusCheck) -> None:
         """Plug in a status family: ``task.run(ctx: EvaluationContext) -> CheckReport``."""
         self.updater.add(task)
@@ -160,16 +184,28 @@ class StabilityNode(Node):
         self._last_life = time.monotonic()
 
     def _on_joint_state(self, msg: JointState) -> None:
-        if self.joiner.add_joint_state(msg) is not None:
-            self._alive()
+        self.residuals.add_joint_state(msg, self.mapping)
+        self._joined(self.joiner.add_joint_state(msg))
 
     def _on_displacements(self, msg: JointState) -> None:
-        if self.joiner.add_displacements(msg) is not None:
-            self._alive()
+        self._joined(self.joiner.add_displacements(msg))
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        if self.joiner.add_pose(msg) is not None:
-            self._alive()
+        self._joined(self.joiner.add_pose(msg))
+
+    def _joined(self, sample) -> None:
+        """Take a complete solver state: a sign of life, and a prediction to compare with."""
+        if sample is None:
+            return
+        self._alive()
+        if self.residuals.configured:
+            state = GraspState(
+                sample.theta_r, sample.theta_l,
+                GraspStatus.NO_CONTACT if sample.pose is None else GraspStatus.OK,
+                theta_obj=sample.pose[2] if sample.pose else float('nan'), d_r=sample.d_r,
+                d_l=sample.d_l, force_r=sample.force_r, force_l=sample.force_l)
+            self.residuals.add_prediction(
+                sample.stamp_ns, predicted_observables(self.gripper, self.mapping, state))
 
     def _on_solver_status(self, msg: DiagnosticArray) -> None:
         if not msg.status:

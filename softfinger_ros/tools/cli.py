@@ -3,9 +3,10 @@
 """
 ``softfinger``: bag tools for the swing sequence and the nodes' topics.
 
-Subcommands: make-bag, info, process, plot, animate (no middleware), play, record (rclpy). A BAG
-is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors
-print one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
+Subcommands: make-bag, info, process, plot, animate, fit, compare (no middleware), play, record
+(rclpy). A BAG is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap
+files). Errors print one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad
+usage, and for every bad input of fit and compare).
 """
 from __future__ import annotations
 
@@ -92,6 +93,40 @@ def _record(args) -> int:
     return 0
 
 
+def _fit(args) -> int:
+    from softfinger_ros.tools.calibrate import run_fit
+    return _calibration(lambda: run_fit(
+        args.bag, args.fit, params_file=args.params_file, topic=args.topic,
+        pose_topic=args.pose_topic, wrench_topics=args.wrench_topics, effort=args.effort,
+        out_yaml=args.out, plot=args.plot, max_evaluations=args.max_evaluations))
+
+
+def _compare(args) -> int:
+    from softfinger_ros.tools.calibrate import run_compare
+    return _calibration(lambda: run_compare(
+        args.bag, params_file=args.params_file, topic=args.topic, pose_topic=args.pose_topic,
+        wrench_topics=args.wrench_topics, effort=args.effort, plot=args.plot))
+
+
+def _calibration(run) -> int:
+    """Run fit or compare: bad input is one line and exit status 2, and nothing is written."""
+    from softfinger_ros.io.bag_reader import BagError
+    try:
+        return run()
+    except (BagError, ValueError, OSError) as exc:
+        if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+            exc = f'{exc.filename}: {exc.strerror}'
+        print(f'softfinger: error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _topic_pair(text: str) -> tuple[str, str]:
+    right, sep, left = text.partition(',')
+    if not sep or ',' in left or not (right or left):
+        raise argparse.ArgumentTypeError(f'expected RIGHT,LEFT (one may be empty), got {text!r}')
+    return right.strip(), left.strip()
+
+
 def _remap_rule(text: str) -> tuple[str, str]:
     source, sep, target = text.partition(':=')
     if not sep or not source or not target or ':=' in target:
@@ -175,6 +210,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--max-messages', type=int, default=None, help='stop after this many messages')
     p.add_argument('--compression', **compression)
     p.set_defaults(run=_record)
+
+    for name, help_text in (
+            ('fit', "calibrate the model: fit parameters to a recording's measurements"),
+            ('compare', "the model's predictions against a recording's measurements")):
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument('bag', type=Path)
+        if name == 'fit':
+            p.add_argument('--fit', required=True, metavar='NAME[,NAME...]',
+                           help='the parameters to fit, comma-separated (docs/calibration.md; '
+                                'a name that is not fittable is answered with the list)')
+        p.add_argument('--topic', default='/joint_states',
+                       help='the JointState topic (default /joint_states)')
+        p.add_argument('--pose-topic', default=None, metavar='T',
+                       help="the object's measured PoseStamped (default: pose_topic of "
+                            '--params-file)')
+        p.add_argument('--wrench-topics', type=_topic_pair, default=None, metavar='R,L',
+                       help='the right and left fingertip WrenchStamped topics, one may be '
+                            'empty (default: right/left_wrench_topic of --params-file)')
+        p.add_argument('--effort', action='store_true',
+                       help="compare the JointStates' finger efforts too (use_effort)")
+        p.add_argument('--params-file', type=Path, default=None,
+                       help="ROS 2 params file: the model to start from (stability_node's "
+                            "values) and the measurement parameters; default: the nodes' "
+                            'defaults')
+        if name == 'fit':
+            p.add_argument('--out', type=Path, default=None, metavar='PARAMS.yaml',
+                           help='write the fitted parameters as a params file')
+            p.add_argument('--max-evaluations', type=int, default=100, metavar='N',
+                           help='give up after N re-trackings of the path (default 100)')
+        p.add_argument('--plot', type=Path, default=None, metavar='DIR',
+                       help='write measured_vs_predicted.png and residuals.png into DIR')
+        p.set_defaults(run=_fit if name == 'fit' else _compare)
     return parser
 
 

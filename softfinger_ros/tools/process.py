@@ -13,11 +13,14 @@ Every output is stamped with its input's header stamp and logged at its input's 
 
 - ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
   (sensor_msgs/JointState), ``/potential_energy`` (std_msgs/Float64): per input, as the node;
+- ``/predicted_effort`` (sensor_msgs/JointState): per input with a valid grasp, as the node;
 - ``/solver_status`` (diagnostic_msgs/DiagnosticArray): every ``status_period`` of bag time, and
   when the input case changes or tracking restarts, at most every 50 ms (a change within that
   interval is reported 50 ms after the previous report), as the node does in wall time;
 - ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``, ``contact
-  stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``) of the latest state
+  stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``, ``model residual``
+  against the bag's measurement topics named by the stability node's parameters) of the latest
+  state
   every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
   StatusReporter on a bag-time clock. Offline the state is the solver's own (no stamp join
   needed) and the wall-clock measurements (evaluation and index computation times) are left out,
@@ -41,8 +44,12 @@ from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import BagError, BagReader, BagTruncated, Channel
 from softfinger_ros.io.bag_writer import BagWriter
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.measurements import (measurement_config_from_values,
+                                               predicted_observables, SIDES)
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
 from softfinger_ros.logic.params_file import node_values, read_params_file
+from softfinger_ros.logic.residual_status import (RESIDUAL_STATUS_NAME,
+                                                  residual_thresholds_from_values, ResidualMonitor)
 from softfinger_ros.logic.solver_pipeline import InputCase, model_signature, SerializedPipeline
 from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
                                                   EnergyWellThresholds, solver_status_message,
@@ -57,6 +64,7 @@ INPUT_TOPIC = '/' + contract.JOINT_STATES
 POSE_TOPIC = '/' + contract.OBJECT_POSE
 DISPLACEMENTS_TOPIC = '/' + contract.FINGERTIP_DISPLACEMENTS
 ENERGY_TOPIC = '/' + contract.POTENTIAL_ENERGY
+EFFORT_TOPIC = '/' + contract.PREDICTED_EFFORT
 SOLVER_STATUS_TOPIC = '/' + contract.SOLVER_STATUS
 MARKER_TOPIC = '/' + contract.GRASP_MARKERS     # when marker_rate > 0
 WALL_CLOCK_KEYS = {'evaluation time [ms]', INDEX_TIME_KEY}   # measured, so not reproducible
@@ -64,6 +72,7 @@ STATUS_MIN_INTERVAL_NS = round(STATUS_MIN_INTERVAL * 1e9)
 OUTPUT_TOPICS = {POSE_TOPIC: msg_schemas.POSE_STAMPED,
                  DISPLACEMENTS_TOPIC: msg_schemas.JOINT_STATE,
                  ENERGY_TOPIC: msg_schemas.FLOAT64,
+                 EFFORT_TOPIC: msg_schemas.JOINT_STATE,
                  SOLVER_STATUS_TOPIC: msg_schemas.DIAGNOSTIC_ARRAY,
                  contract.DIAGNOSTICS: msg_schemas.DIAGNOSTIC_ARRAY}
 # what the live nodes offer, as a recorder sees it; the other topics are reliable and volatile
@@ -154,6 +163,38 @@ class _Stability:
             needs_state=False))
         for task in stability_family_checks(family_config_from_values(values)):
             self.updater.add(task)
+        self.residuals = ResidualMonitor(measurement_config_from_values(values),
+                                         residual_thresholds_from_values(values),
+                                         clock=lambda: self.now_ns)
+        self.updater.add(StatusCheck(RESIDUAL_STATUS_NAME, self.residuals.check,
+                                     needs_state=False))
+
+    def measure(self, path: Path, raw) -> None:
+        """Give a measurement message of the bag to the model residual status."""
+        self.now_ns = raw.log_time
+        source, finger = self.residuals.config.topics[raw.channel.topic]
+        expected = msg_schemas.POSE_STAMPED if source == 'pose' else msg_schemas.WRENCH_STAMPED
+        if raw.channel.type_name != expected:
+            raise BagError(f"{path}: {raw.channel.topic} is {raw.channel.type_name or 'untyped'}, "
+                           f'not {expected}')
+        try:
+            if source == 'pose':
+                self.residuals.add_pose(cdr.decode_pose_stamped(raw.data))
+            else:
+                self.residuals.add_wrench(cdr.decode_wrench_stamped(raw.data), finger)
+        except cdr.CdrError as exc:
+            self.residuals.reject('pose' if source == 'pose' else f'{SIDES[finger]} wrench',
+                                  str(exc))
+
+    def solved(self, log_time: int, msg, result) -> None:
+        """Give a solved JointState and its prediction to the model residual status."""
+        if not self.residuals.configured:
+            return
+        self.now_ns = log_time
+        self.residuals.add_joint_state(msg, self.mapping)
+        if result.state is not None:
+            self.residuals.add_prediction(
+                result.stamp_ns, predicted_observables(self.gripper, self.mapping, result.state))
 
     def statuses(self, now_ns: int, state, stamp_ns, solver_values: dict[str, str],
                  silence_ns: int) -> list:
@@ -268,8 +309,12 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
             solver_values_seen.update({kv.key: kv.value for kv in msg.status[0].values})
             write(SOLVER_STATUS_TOPIC, encode_diagnostic_array(msg), log_time)
 
+        measured = set(stability.residuals.config.topics) - {topic}
         try:
-            for raw in reader.messages({topic}):
+            for raw in reader.messages({topic} | measured):
+                if raw.channel.topic in measured:
+                    stability.measure(in_path, raw)
+                    continue
                 if raw.channel.id not in checked:
                     check_joint_state_channel(in_path, raw.channel)
                     checked.add(raw.channel.id)
@@ -290,6 +335,9 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                     write(DISPLACEMENTS_TOPIC, disp, t)
                 if energy is not None:
                     write(ENERGY_TOPIC, energy, t)
+                if result.effort is not None:
+                    write(EFFORT_TOPIC, result.effort, t)
+                stability.solved(t, msg, result)
                 if result.state is not None:
                     state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
                 if next_heartbeat is None or t >= next_heartbeat:

@@ -1,0 +1,605 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Calibration of the model from recorded measurements: predictions along a joint path, the fit.
+
+A recording is the finger joints' path (:class:`JointPath`, the driver's positions in the order
+the node solves them) and measurements matched to its samples (:class:`Measurements`, one kind
+each, :mod:`softfinger_ros.core.sensor_model`). :func:`predict_path` re-tracks the minimum of
+eq. 27 along the whole path as solver_node does (Sec. V-A: warm-started from sample to sample,
+restarting where the node restarts); :func:`fit_parameters` fits any of :data:`FITTABLE` by
+nonlinear least squares (``scipy.optimize.least_squares``, soft-L1 loss, every residual divided
+by its kind's noise level), re-tracking the path for every trial parameter set.
+
+Before fitting, the Jacobian's rank says which requested parameters the measurements determine:
+the tracked equilibrium does not depend on E (eq. 27 is E times a function of the geometry), the
+model depends on the fingertip radius and the object's width only through 2a + W_obj
+(eqs. 17-22), and efforts in unknown units determine only E times their scale. Such parameters
+are held at their start values, with a one-line verdict; docs/calibration.md has the table.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+import math
+import time
+from typing import Callable
+
+import numpy as np
+from scipy import optimize
+from softfinger_ros.core.fingertip import HemisphericalFingertip
+from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.sensor_model import (axial_forces, KINDS, minimum_joint_torques,
+                                              object_centre, wrapped)
+
+
+FITTABLE = ('young_modulus', 'fingertip_radius', 'finger_length', 'finger_spacing',
+            'object_width', 'right_offset', 'left_offset', 'right_effort_scale',
+            'left_effort_scale')
+OFFSETS = ('right_offset', 'left_offset')
+EFFORT_SCALES = ('right_effort_scale', 'left_effort_scale')
+UNITS = {'young_modulus': 'Pa', 'fingertip_radius': 'm', 'finger_length': 'm',
+         'finger_spacing': 'm', 'object_width': 'm', 'right_offset': 'rad', 'left_offset': 'rad',
+         'right_effort_scale': 'effort units per N m', 'left_effort_scale': 'effort units per N m'}
+# parameters held first when the measurements determine only a combination of several
+HOLD_ORDER = ('young_modulus', 'fingertip_radius', 'right_effort_scale', 'left_effort_scale',
+              'finger_spacing', 'finger_length', 'object_width', 'right_offset', 'left_offset')
+DEFAULT_NOISE = {'orientation': math.radians(0.1), 'position': 2e-4, 'force': 0.1,
+                 'effort': 0.01}
+RANK_TOLERANCE = 1e-4     # singular value / largest below this: a direction the data do not see
+CORRELATION_SHOWN = 0.9
+LOSS_SCALE = 3.0          # soft-L1 loss: residuals beyond 3 noise levels weigh less and less
+PENALTY = 10.0            # [noise levels] a measurement the trial model cannot predict
+STEP = 1e-6               # forward-difference step of the fit coordinates
+NO_GRASP_LIMIT = 0.5      # more unpredictable measurements than this fraction: no converged fit
+_OK, _NO_CONTACT = GraspStatus.OK, GraspStatus.NO_CONTACT
+
+
+class CalibrationError(ValueError):
+    """Measurements or a fit that cannot give a calibrated model; the message says why."""
+
+
+@dataclass(frozen=True)
+class CalibrationParameters:
+    """
+    Everything the predicted measurements depend on, in SI units.
+
+    The model (docs/model.md, "The paper's parameters"), the joint mapping's offsets and signs
+    (``theta = sign * (position - offset)``) and each joint effort's scale (driver effort units
+    per N m of joint torque: 1 for efforts in N m).
+    """
+
+    young_modulus: float
+    fingertip_radius: float
+    finger_length: float
+    finger_spacing: float
+    object_width: float
+    right_offset: float = 0.0
+    left_offset: float = 0.0
+    right_effort_scale: float = 1.0
+    left_effort_scale: float = 1.0
+    right_sign: int = 1
+    left_sign: int = 1
+
+    def gripper(self) -> TwoFingerGripper:
+        """Return the model's two-finger gripper, its object point at the object's centre."""
+        return TwoFingerGripper(HemisphericalFingertip(self.fingertip_radius, self.young_modulus),
+                                self.finger_length, self.finger_spacing, self.object_width)
+
+    def value(self, name: str) -> float:
+        return float(getattr(self, name))
+
+    def with_values(self, values: dict[str, float]) -> CalibrationParameters:
+        return replace(self, **values)
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """
+    The finger joints' path as the node solves it: stamps [ns] and driver positions [rad].
+
+    ``restart[i]`` is true where the node restarts tracking before sample i (its stamp went
+    backwards).
+    """
+
+    stamps_ns: np.ndarray
+    right_position: np.ndarray
+    left_position: np.ndarray
+    restart: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.stamps_ns)
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """
+    Measured values of one kind, each matched to a path sample.
+
+    ``index`` [sample], ``channel`` (:data:`sensor_model.CHANNELS`), ``value`` (SI, efforts in
+    the driver's units).
+    """
+
+    kind: str
+    index: np.ndarray
+    channel: np.ndarray
+    value: np.ndarray
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f'unknown measurement kind {self.kind!r}; known: {KINDS}')
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+
+@dataclass(frozen=True)
+class PathPrediction:
+    """
+    The tracked grasp at every path sample and what each kind of sensor would read there.
+
+    ``channels(kind)`` is an (N, channels) array: NaN where the node publishes no prediction
+    (no valid grasp; for forces and efforts, open fingers predict 0).
+    """
+
+    params: CalibrationParameters
+    status: np.ndarray            # GraspStatus values
+    theta_r: np.ndarray
+    theta_l: np.ndarray
+    theta_obj: np.ndarray
+    d_r: np.ndarray
+    d_l: np.ndarray
+    force: np.ndarray
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self.status == _OK.value
+
+    def channels(self, kind: str) -> np.ndarray:
+        p, valid = self.params, self.valid
+        if kind in ('orientation', 'position'):
+            if kind == 'orientation':
+                columns = (self.theta_obj,)
+            else:
+                columns = object_centre(p.gripper(), self.theta_r, self.theta_l, self.theta_obj,
+                                        self.d_l)
+            return np.where(valid[:, None], np.column_stack(columns), np.nan)
+        open_fingers = self.status == _NO_CONTACT.value
+        force = np.where(valid, self.force, 0.0)
+        if kind == 'force':
+            columns = axial_forces(self.theta_r, self.theta_l, self.theta_obj, force, force)
+        else:
+            tau_r, tau_l = minimum_joint_torques(p.finger_length, self.theta_r, self.theta_l,
+                                                 self.theta_obj, self.d_r, self.d_l, force)
+            columns = (p.right_effort_scale * p.right_sign * tau_r,
+                       p.left_effort_scale * p.left_sign * tau_l)
+        values = np.column_stack(columns)
+        values[open_fingers] = 0.0
+        return np.where((valid | open_fingers)[:, None], values, np.nan)
+
+
+def predict_path(params: CalibrationParameters, path: JointPath) -> PathPrediction:
+    """Track the minimum along ``path`` as solver_node does and return the predictions."""
+    theta_r = params.right_sign * (path.right_position - params.right_offset)
+    theta_l = params.left_sign * (path.left_position - params.left_offset)
+    solver = QuasiStaticSolver(params.gripper())
+    solve, reset = solver.solve, solver.reset
+    states = []
+    append = states.append
+    for r, left, restart in zip(theta_r.tolist(), theta_l.tolist(), path.restart.tolist()):
+        if restart:
+            reset()
+        append(solve(r, left))
+    if not states:
+        raise CalibrationError('the joint path is empty')
+    columns = list(zip(*states))
+    status = np.array([s.value for s in columns[2]])
+    theta_obj, d_r, d_l, force = (np.array(columns[i], dtype=float) for i in (3, 4, 5, 7))
+    return PathPrediction(params, status, theta_r, theta_l, theta_obj, d_r, d_l, force)
+
+
+def settle_path(params: CalibrationParameters, path: JointPath, branch: PathPrediction
+                ) -> PathPrediction:
+    """
+    Return the minima of eq. 27 for ``params`` next to a tracked ``branch``, all samples at once.
+
+    Newton's method on d log U*/d theta_obj (U* = (pi E / 3) D^3 / C^2, C = cos phi_r +
+    cos phi_l, D'' = 2a + W_obj - D, C'' = -C) from the branch's theta_obj at every valid sample:
+    for parameters a small step from the branch's, this is the branch's continuation, as tracking
+    would find it; the Jacobian of a fit uses it instead of re-tracking the path per column.
+    Samples where the branch has no valid grasp keep its status; so does one whose Newton step
+    leaves the model (a face turned away).
+    """
+    theta_r = params.right_sign * (path.right_position - params.right_offset)
+    theta_l = params.left_sign * (path.left_position - params.left_offset)
+    gripper = params.gripper()
+    length, span = gripper.finger_length, gripper.contact_span
+    dx = gripper.finger_spacing - length * (np.sin(theta_r) + np.sin(theta_l))
+    dy = length * (np.cos(theta_r) - np.cos(theta_l))
+    theta = np.where(branch.valid, branch.theta_obj, 0.0)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        for _ in range(3):
+            total = span - dx * np.cos(theta) - dy * np.sin(theta)
+            total_slope = (dx * np.sin(theta) - dy * np.cos(theta)) / total
+            cos_r, cos_l = np.cos(theta - theta_r), np.cos(theta + theta_l)
+            tilt_slope = -(np.sin(theta - theta_r) + np.sin(theta + theta_l)) / (cos_r + cos_l)
+            slope = 3.0 * total_slope - 2.0 * tilt_slope
+            curvature = (3.0 * ((span - total) / total - total_slope ** 2) + 2.0
+                         + 2.0 * tilt_slope ** 2)
+            theta = theta - slope / curvature
+        total = span - dx * np.cos(theta) - dy * np.sin(theta)
+        cos_r, cos_l = np.cos(theta - theta_r), np.cos(theta + theta_l)
+        c_sum = cos_r + cos_l
+        held = branch.valid & (total > 0.0) & (cos_r > 0.0) & (cos_l > 0.0) & np.isfinite(theta)
+    status = np.where(held | ~branch.valid, branch.status, GraspStatus.NO_MINIMUM.value)
+    force = math.pi * params.young_modulus * total ** 2 / c_sum ** 2
+    return PathPrediction(params, status, theta_r, theta_l, theta, total * cos_r / c_sum,
+                          total * cos_l / c_sum, force)
+
+
+def residuals(measurements: Measurements, prediction: PathPrediction) -> np.ndarray:
+    """Return measured minus predicted (orientations wrapped), NaN where nothing is predicted."""
+    predicted = prediction.channels(measurements.kind)[measurements.index, measurements.channel]
+    difference = measurements.value - predicted
+    return wrapped(difference) if measurements.kind == 'orientation' else difference
+
+
+def noise_level(residual: np.ndarray, channel: np.ndarray) -> float | None:
+    """
+    Estimate white measurement noise [unit of the kind] from consecutive residuals.
+
+    The model's error along a smooth joint path changes little from one sample to the next, so
+    the differences of consecutive residuals of a channel are the noise's (variance 2 sigma^2);
+    their median absolute deviation makes the estimate robust to outliers. None with fewer than
+    eight differences.
+    """
+    deviations = []
+    for c in np.unique(channel):
+        r = residual[(channel == c) & np.isfinite(residual)]
+        if len(r) > 1:
+            deviations.append(np.diff(r))
+    if not deviations or sum(len(d) for d in deviations) < 8:
+        return None
+    pooled = np.concatenate(deviations)
+    return float(1.4826 * np.median(np.abs(pooled - np.median(pooled))) / math.sqrt(2.0))
+
+
+def kinds_text(kinds) -> str:
+    """Return 'object poses alone', 'fingertip forces and joint efforts', ... for verdicts."""
+    pose = {'orientation', 'position'} & set(kinds)
+    names = (['object poses'] if pose else []) + (['fingertip forces'] if 'force' in kinds else [])
+    names += ['joint efforts'] if 'effort' in kinds else []
+    if len(names) == 1:
+        return names[0] + ' alone'
+    return ', '.join(names[:-1]) + ' and ' + names[-1]
+
+
+def format_value(name: str, value: float) -> str:
+    """Return a parameter's value with its unit, offsets also in degrees."""
+    if name in OFFSETS:
+        return f'{value:.6g} rad ({math.degrees(value):.4g} deg)'
+    return f'{value:.6g} {UNITS[name]}'
+
+
+@dataclass
+class FitResult:
+    """
+    What :func:`fit_parameters` found.
+
+    ``fitted``: the names fitted; ``held``: requested names held at their start values, each
+    with its verdict; ``standard_errors`` [the parameter's unit]; ``correlations``: pairs above
+    :data:`CORRELATION_SHOWN`; ``combinations``: what the data determine of held parameters,
+    as (description, value, standard error, unit); ``noise`` per kind; residuals per kind before
+    (at ``start``) and after (at ``estimate``).
+    """
+
+    start: CalibrationParameters
+    estimate: CalibrationParameters
+    fitted: list[str]
+    held: list[tuple[str, str]]
+    standard_errors: dict[str, float]
+    correlations: list[tuple[str, str, float]]
+    combinations: list[tuple[str, float, float, str]]
+    noise: dict[str, float]
+    residuals_before: dict[str, np.ndarray]
+    residuals_after: dict[str, np.ndarray]
+    evaluations: int
+    seconds: float
+    condition_number: float
+    message: str
+    excluded: dict[str, int] = field(default_factory=dict)
+
+
+class _Objective:
+    """The scaled residual vector of a fit and its forward-difference Jacobian."""
+
+    def __init__(self, path: JointPath, measurements: list[Measurements],
+                 start: CalibrationParameters, names: list[str], noise: dict[str, float],
+                 usable: list[np.ndarray], progress: Callable | None):
+        self.path, self.measurements, self.start, self.names = path, measurements, start, names
+        self.noise, self.usable, self.progress = noise, usable, progress
+        self.evaluations = 0
+        self.jacobians = 0
+        self.iterates: list[np.ndarray] = []
+        self.started = time.monotonic()
+        self._cache: tuple[bytes, np.ndarray, np.ndarray, PathPrediction] | None = None
+
+    def params(self, u: np.ndarray) -> CalibrationParameters:
+        values = {}
+        for name, x in zip(self.names, u.tolist()):
+            base = self.start.value(name)
+            values[name] = base + x if name in OFFSETS else base * math.exp(x)
+        return self.start.with_values(values)
+
+    def _evaluate(self, u: np.ndarray, branch: PathPrediction | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, PathPrediction]:
+        """
+        Return (scaled residuals with penalties, whether each was predicted, the prediction).
+
+        The path is re-tracked (:func:`predict_path`), or settled next to ``branch``.
+        """
+        key = u.tobytes()
+        if branch is None and self._cache is not None and self._cache[0] == key:
+            return self._cache[1:]
+        if branch is None:
+            self.evaluations += 1
+            prediction = predict_path(self.params(u), self.path)
+        else:
+            prediction = settle_path(self.params(u), self.path, branch)
+        parts, masks = [], []
+        for m, usable in zip(self.measurements, self.usable):
+            r = residuals(m, prediction)[usable] / self.noise[m.kind]
+            predicted = np.isfinite(r)
+            parts.append(np.where(predicted, r, PENALTY))
+            masks.append(predicted)
+        vector, mask = np.concatenate(parts), np.concatenate(masks)
+        if branch is None:
+            self._cache = (key, vector, mask, prediction)
+        return vector, mask, prediction
+
+    def residuals(self, u: np.ndarray) -> np.ndarray:
+        return self._evaluate(u)[0]
+
+    def jacobian(self, u: np.ndarray) -> np.ndarray:
+        """
+        Forward differences along the tracked branch (:func:`settle_path`).
+
+        A residual that loses or gains its prediction counts as flat.
+        """
+        base, mask, branch = self._evaluate(u)
+        settled, _, _ = self._evaluate(u, branch)   # the branch settled again: the same minima
+        columns = []
+        for j in range(len(u)):
+            step = np.array(u, dtype=float)
+            step[j] += STEP
+            perturbed, perturbed_mask, _ = self._evaluate(step, branch)
+            columns.append(np.where(mask & perturbed_mask, (perturbed - settled) / STEP, 0.0))
+        self.jacobians += 1
+        self.iterates.append(np.array(u))
+        if self.progress is not None:
+            self.progress(self.jacobians, self.evaluations, _cost(base),
+                          time.monotonic() - self.started)
+        return np.column_stack(columns) if columns else np.zeros((len(base), 0))
+
+
+def _cost(scaled: np.ndarray) -> float:
+    """Return the soft-L1 cost least_squares minimises, 0.5 sum f^2 rho((r / f)^2)."""
+    z = (scaled / LOSS_SCALE) ** 2
+    return float(0.5 * LOSS_SCALE ** 2 * np.sum(2.0 * (np.sqrt(1.0 + z) - 1.0)))
+
+
+def _structural_verdict(involved: list[str], held: str, kinds: set[str],
+                        start: CalibrationParameters) -> str:
+    """Return the one-line verdict on parameters the data determine only in combination."""
+    group = set(involved)
+    at = f'{held} is held at {format_value(held, start.value(held))}'
+    if group == {'young_modulus'} and not kinds & {'force', 'effort'}:
+        return ('young_modulus is not identifiable from object poses alone: the equilibrium '
+                f'does not depend on E (eq. 27 is E times a function of the geometry); {at}')
+    if len(group) == 1 and held in EFFORT_SCALES and 'effort' not in kinds:
+        return (f'{held} is not identifiable without joint efforts: nothing else depends on '
+                f'it; {at}')
+    if group == {'fingertip_radius', 'object_width'}:
+        return ('fingertip_radius and object_width are not separately identifiable: the model '
+                f'depends on 2a + W_obj only (eqs. 17-22); {at}')
+    if ('young_modulus' in group and group - {'young_modulus'} <= set(EFFORT_SCALES)
+            and 'force' not in kinds):
+        names = ['young_modulus'] + [n for n in EFFORT_SCALES if n in group]
+        return (f"{', '.join(names[:-1])} and {names[-1]} are not separately identifiable "
+                f'from efforts in unknown units: only E x scale is; {at}')
+    if len(group) == 1:
+        return (f'{held} is not identifiable from {kinds_text(kinds)}: no measurement depends '
+                f'on it; {at}')
+    return (f"{', '.join(involved)} are not separately identifiable from {kinds_text(kinds)}: "
+            f'only a combination of them is; {at}')
+
+
+def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
+                 start: CalibrationParameters) -> tuple[list[str], list[tuple[str, str]]]:
+    """
+    Return (names to fit, [(name held, verdict)]) from the Jacobian's rank.
+
+    Columns are normalised first; a zero column is a parameter nothing depends on, a singular
+    value below :data:`RANK_TOLERANCE` of the largest a combination the data do not see, whose
+    parameter first in :data:`HOLD_ORDER` is held.
+    """
+    free, held = list(names), []
+    norms = np.linalg.norm(jacobian, axis=0)
+    for name, norm in zip(names, norms.tolist()):
+        if not norm > 1e-12 * max(float(norms.max(initial=0.0)), 1e-300):
+            free.remove(name)
+            held.append((name, _structural_verdict([name], name, kinds, start)))
+    while len(free) > 1:
+        columns = jacobian[:, [names.index(n) for n in free]]
+        scaled = columns / np.linalg.norm(columns, axis=0)
+        _, singular, vt = np.linalg.svd(scaled, full_matrices=False)
+        if singular[-1] >= RANK_TOLERANCE * singular[0]:
+            break
+        null = np.abs(vt[-1])
+        involved = [n for n, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
+        name = next(n for n in HOLD_ORDER if n in involved)
+        free.remove(name)
+        held.append((name, _structural_verdict(involved, name, kinds, start)))
+    return free, held
+
+
+def _combinations(held: list[tuple[str, str]], estimate: CalibrationParameters,
+                  errors: dict[str, float]) -> list[tuple[str, float, float, str]]:
+    """Return what the data determine of held parameters: 2a + W_obj, E x effort scale."""
+    out = []
+    held_names = {name for name, _ in held}
+    if 'fingertip_radius' in held_names and 'object_width' in errors:
+        out.append(('2 fingertip_radius + object_width',
+                    2.0 * estimate.fingertip_radius + estimate.object_width,
+                    errors['object_width'], 'm'))
+    if 'young_modulus' in held_names:
+        for scale in EFFORT_SCALES:
+            if scale in errors:
+                out.append((f'young_modulus x {scale}',
+                            estimate.young_modulus * estimate.value(scale),
+                            estimate.young_modulus * errors[scale], 'Pa effort units per N m'))
+    return out
+
+
+def _noise(measurements, residual_sets, given) -> dict[str, float]:
+    noise = {}
+    for kind in {m.kind for m in measurements}:
+        if kind in given:
+            noise[kind] = float(given[kind])
+            continue
+        pairs = [(r, m) for m, r in zip(measurements, residual_sets) if m.kind == kind]
+        r = np.concatenate([r for r, _ in pairs])
+        channel = np.concatenate([m.channel for _, m in pairs])
+        estimate = noise_level(r, channel)
+        if estimate is None:
+            estimate = DEFAULT_NOISE[kind]
+        scale = float(np.nanmedian(np.abs(np.concatenate([m.value for _, m in pairs]))))
+        noise[kind] = max(estimate, 1e-9 * scale, 1e-15)
+    return noise
+
+
+def fit_parameters(path: JointPath, measurements: list[Measurements],
+                   start: CalibrationParameters, names: list[str], *,
+                   noise: dict[str, float] | None = None, progress: Callable | None = None,
+                   max_evaluations: int = 100) -> FitResult:
+    """
+    Fit ``names`` (of :data:`FITTABLE`) to the measurements from ``start``.
+
+    Noise levels not given in ``noise`` are estimated from the residuals (:func:`noise_level`)
+    at the start and again at the estimate (the fit is repeated once if they changed by more
+    than a quarter). ``progress(iteration, evaluations, cost, seconds)`` is called once per
+    Jacobian. CalibrationError if no measurement can be predicted, or the fit does not converge.
+    """
+    unknown = [n for n in names if n not in FITTABLE]
+    if unknown:
+        raise CalibrationError(f"not fittable: {', '.join(unknown)} (fittable: "
+                               f"{', '.join(FITTABLE)})")
+    measurements = [m for m in measurements if len(m)]
+    if not measurements:
+        raise CalibrationError('no measurements matched to the joint path')
+    started = time.monotonic()
+    before = predict_path(start, path)
+    raw_before = [residuals(m, before) for m in measurements]
+    usable = [np.isfinite(r) for r in raw_before]
+    if not any(u.any() for u in usable):
+        raise CalibrationError('no measurement can be compared with the model: the start model '
+                               'has no grasp at any matched JointState (check the joint mapping '
+                               'and object_width)')
+    given = dict(noise or {})
+    noise = _noise(measurements, raw_before, given)
+    kinds = {m.kind for m in measurements}
+    names = list(dict.fromkeys(names))
+    probe = _Objective(path, measurements, start, names, noise, usable, None)
+    free, held = identifiable(probe.jacobian(np.zeros(len(names))), names, kinds, start)
+    u = np.zeros(len(free))
+    message, evaluations = 'nothing to fit: every requested parameter is held', probe.evaluations
+    for attempt in range(2):
+        objective = _Objective(path, measurements, start, free, noise, usable, progress)
+        if free:
+            result = optimize.least_squares(objective.residuals, u, jac=objective.jacobian,
+                                            loss='soft_l1', f_scale=LOSS_SCALE, x_scale='jac',
+                                            method='trf', max_nfev=max_evaluations)
+            if result.status <= 0:
+                raise CalibrationError(_not_converged(objective, result, free))
+            u, message = result.x, str(result.message)
+        evaluations += objective.evaluations
+        estimate = objective.params(u)
+        after = predict_path(estimate, path)
+        raw_after = [residuals(m, after) for m in measurements]
+        renewed = _noise(measurements, [np.where(us, r, np.nan)
+                                        for r, us in zip(raw_after, usable)], given)
+        if attempt or all(0.75 < renewed[k] / noise[k] < 1.33 for k in noise):
+            break
+        noise = renewed
+    lost = sum(int((~np.isfinite(r[us])).sum()) for r, us in zip(raw_after, usable))
+    used = sum(int(us.sum()) for us in usable)
+    if lost > NO_GRASP_LIMIT * used:
+        raise CalibrationError(f'the fit did not converge to a grasp: at the estimate {lost} of '
+                               f'{used} measurements have no valid grasp to compare with')
+    errors, correlations, condition = _uncertainty(objective, u, free)
+    excluded = {}
+    for m, us in zip(measurements, usable):
+        excluded[m.kind] = excluded.get(m.kind, 0) + int((~us).sum())
+    return FitResult(
+        start=start, estimate=estimate, fitted=free, held=held, standard_errors=errors,
+        correlations=correlations, combinations=_combinations(held, estimate, errors),
+        noise=noise, residuals_before=_by_kind(measurements, raw_before),
+        residuals_after=_by_kind(measurements, raw_after), evaluations=evaluations,
+        seconds=time.monotonic() - started, condition_number=condition, message=message,
+        excluded=excluded)
+
+
+def _by_kind(measurements, residual_sets) -> dict[str, np.ndarray]:
+    out: dict[str, list] = {}
+    for m, r in zip(measurements, residual_sets):
+        out.setdefault(m.kind, []).append(r)
+    return {kind: np.concatenate(parts) for kind, parts in out.items()}
+
+
+def _not_converged(objective: _Objective, result, free: list[str]) -> str:
+    """Return why least_squares stopped without converging, and what was still moving."""
+    moving = []
+    if len(objective.iterates) >= 2:
+        change = np.abs(objective.iterates[-1] - objective.iterates[-2])
+        moving = [n for n, c in zip(free, change.tolist()) if c > 1e-4]
+    what = f": {', '.join(moving)} still moving" if moving else ''
+    if result.status == 0:
+        return (f'the fit did not converge within {objective.evaluations} evaluations of the '
+                f'path{what} (start values far off? give a --params-file closer to the gripper)')
+    return f'the fit did not converge: {result.message}{what}'
+
+
+def _uncertainty(objective: _Objective, u: np.ndarray, free: list[str]
+                 ) -> tuple[dict[str, float], list[tuple[str, str, float]], float]:
+    """
+    Return standard errors, correlations above the limit and the Jacobian's condition number.
+
+    The covariance of the robust fit, s^2 (J^T W J)^-1, with W the soft-L1 loss's weights and
+    s^2 their weighted residual variance; standard errors in the parameters' own units.
+    """
+    if not free:
+        return {}, [], 1.0
+    jacobian = objective.jacobian(u)
+    scaled = objective.residuals(u)
+    weights = 1.0 / np.sqrt(1.0 + (scaled / LOSS_SCALE) ** 2)
+    dof = max(len(scaled) - len(free), 1)
+    variance = float(np.sum(weights * scaled ** 2) / dof)
+    information = jacobian.T @ (weights[:, None] * jacobian)
+    covariance = variance * np.linalg.pinv(information)
+    sd = np.sqrt(np.maximum(np.diag(covariance), 0.0))
+    estimate = objective.params(u)
+    errors = {n: float(s if n in OFFSETS else s * estimate.value(n))
+              for n, s in zip(free, sd.tolist())}
+    correlations = []
+    for i in range(len(free)):
+        for j in range(i + 1, len(free)):
+            rho = covariance[i, j] / (sd[i] * sd[j]) if sd[i] * sd[j] > 0 else 0.0
+            if abs(rho) > CORRELATION_SHOWN:
+                correlations.append((free[i], free[j], float(rho)))
+    singular = np.linalg.svd(jacobian / np.linalg.norm(jacobian, axis=0), compute_uv=False)
+    return errors, correlations, float(singular[0] / singular[-1])
+
+
+def parameters_from(values: dict) -> CalibrationParameters:
+    """Return the calibration parameters of a node's parameter values (names as the nodes')."""
+    return CalibrationParameters(**{f.name: (int if f.name.endswith('_sign') else float)(
+        values[f.name]) for f in fields(CalibrationParameters) if f.name in values})

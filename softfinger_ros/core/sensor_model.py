@@ -1,0 +1,79 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+What a gripper's sensors see of a grasp, as the model predicts it (Inoue & Hirai 2005).
+
+Four kinds of measurement (docs/calibration.md), each compared channel by channel:
+
+- ``orientation``: theta_obj [rad], the object's turn about z (a camera, motion capture);
+- ``position``: the object's centre (x, y) in ``gripper_base`` [m], A + (W_obj / 2) n with
+  A = O_l + (a - d_l) n (eqs. 10-11, 21-22);
+- ``force``: the normal force's component along each fingertip's axis, F cos phi_i [N], what a
+  load cell behind the fingertip reads (the face normal is tilted by phi_i from the fingertip's
+  axis, eqs. 25-26);
+- ``effort``: each joint's effort in the driver's convention and units,
+  ``scale_i * sign_i * tau_i`` (docs/model.md, "Joint torques").
+
+Every function takes numpy arrays or floats. The joint torques here come from the envelope
+theorem on the reduced energy U*(theta_obj) of the tracked minimum, at fixed theta_obj: with
+D = d_r + d_l, C = cos phi_r + cos phi_l, dD/dtheta_i = L cos phi_i (eqs. 17-20) and
+dC/dtheta_r = sin phi_r, dC/dtheta_l = -sin phi_l,
+
+    tau_r = F (L cos phi_r - 2 D sin phi_r / (3 C)),
+    tau_l = F (L cos phi_l + 2 D sin phi_l / (3 C)),
+
+which the tests check against ``joint_statics.joint_torques`` (virtual work with the object held).
+"""
+from __future__ import annotations
+
+import numpy as np
+from softfinger_ros.core.gripper import TwoFingerGripper
+
+
+KINDS = ('orientation', 'position', 'force', 'effort')
+CHANNELS = {'orientation': ('theta_obj',), 'position': ('x', 'y'),
+            'force': ('right', 'left'), 'effort': ('right', 'left')}
+UNITS = {'orientation': 'rad', 'position': 'm', 'force': 'N', 'effort': 'effort units'}
+
+
+def object_centre(gripper: TwoFingerGripper, theta_r, theta_l, theta_obj, d_l):
+    """Return (x, y) [m] of the object's centre in ``gripper_base`` (eqs. 10-11, 21-22)."""
+    length = gripper.finger_length
+    along_n = gripper.fingertip.radius - d_l + 0.5 * gripper.object_width
+    return (length * np.sin(theta_l) + along_n * np.cos(theta_obj),
+            length * np.cos(theta_l) + along_n * np.sin(theta_obj))
+
+
+def axial_forces(theta_r, theta_l, theta_obj, force_r, force_l):
+    """Return F_i cos phi_i [N]: each normal force along its fingertip's axis (eqs. 25-26)."""
+    return force_r * np.cos(theta_obj - theta_r), force_l * np.cos(theta_obj + theta_l)
+
+
+def minimum_joint_torques(finger_length: float, theta_r, theta_l, theta_obj, d_r, d_l, force):
+    """
+    Return (tau_r, tau_l) [N m] at a tracked minimum, closing positive (see the module doc).
+
+    ``force`` is the normal force of both fingertips there; 0 force (no contact) gives 0.
+    """
+    cos_r, cos_l = np.cos(theta_obj - theta_r), np.cos(theta_obj + theta_l)
+    sin_r, sin_l = np.sin(theta_obj - theta_r), np.sin(theta_obj + theta_l)
+    moment_arm = 2.0 * (d_r + d_l) / (3.0 * (cos_r + cos_l))
+    return (force * (finger_length * cos_r - moment_arm * sin_r),
+            force * (finger_length * cos_l + moment_arm * sin_l))
+
+
+def wrapped(angle):
+    """Return ``angle`` [rad] wrapped into [-pi, pi) (orientation residuals)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def centre_from_marker(x, y, yaw, marker_offset):
+    """
+    Return (x, y, theta_obj) of the object's centre from a tracked marker's planar pose.
+
+    ``marker_offset = (along, across, yaw)``: the centre as seen from the marker, in the marker's
+    frame [m, m], and the object's turn from the marker's [rad].
+    """
+    along, across, turn = marker_offset
+    c, s = np.cos(yaw), np.sin(yaw)
+    return x + c * along - s * across, y + s * along + c * across, wrapped(yaw + turn)

@@ -1,0 +1,270 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``softfinger fit`` and ``softfinger compare``: the model against a real gripper's recording.
+
+``fit`` estimates the requested parameters (:func:`~softfinger_ros.core.calibration.
+fit_parameters`), prints each estimate with its standard error, the correlations above 0.9,
+the residuals per kind before and after and the identifiability verdicts, and writes a params
+file every node's ``--params-file`` takes. ``compare`` prints the residual statistics of the
+model as given, without fitting. Both optionally plot measured against predicted and the
+residuals over time (:mod:`.calibration_plots`). Offline: no middleware. Outputs are written
+only once everything succeeded. docs/calibration.md has the workflow.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+import sys
+from typing import Callable
+
+import numpy as np
+from softfinger_ros.core.calibration import (CalibrationParameters, fit_parameters, FitResult,
+                                             FITTABLE, noise_level, OFFSETS, predict_path,
+                                             residuals, UNITS)
+from softfinger_ros.core.sensor_model import CHANNELS, KINDS
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.measurements import residual_statistics
+from softfinger_ros.tools.recording import read_recording, Recording, RecordingError
+
+# how each kind is shown: factor from SI and unit
+SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
+OUTLIER_SPREADS = 5.0     # a residual this many robust spreads from the median is an outlier
+
+
+def shown(kind: str, recording: Recording) -> tuple[float, str]:
+    """Return (factor, unit) a kind's values are printed in; efforts in the driver's units."""
+    if kind == 'effort':
+        scales = recording.config.effort_scales
+        return 1.0, 'N m' if scales == (1.0, 1.0) else 'effort units'
+    return SHOWN[kind]
+
+
+def parse_fit_names(text: str) -> list[str]:
+    """Return the names of ``--fit a,b``; RecordingError for one that is not fittable."""
+    names = [n.strip() for n in text.split(',') if n.strip()]
+    bad = [n for n in names if n not in FITTABLE]
+    if not names or bad:
+        raise RecordingError(f"--fit: {', '.join(repr(n) for n in bad) or 'nothing'} is not "
+                             f"fittable (fittable: {', '.join(FITTABLE)})")
+    return names
+
+
+def describe_recording(recording: Recording) -> list[str]:
+    """Return the lines saying what was read and matched."""
+    lines = [f'{recording.bag}: {len(recording.path)} JointStates on {recording.topic} '
+             f'({recording.seconds:.1f} s)'
+             + (f', {recording.skipped} not solved (skipped as the node skips them)'
+                if recording.skipped else '')]
+    tolerance = recording.config.stamp_tolerance_ns
+    for label, count in recording.counts.items():
+        lines.append(f'  {label} ({recording.sources[label]}): {count.line(tolerance)}')
+    return lines
+
+
+def channel_residuals(recording: Recording, residual_sets: dict[int, np.ndarray]
+                      ) -> list[tuple[str, str, np.ndarray]]:
+    """Return (kind, channel name, finite residuals in path order) of every measured channel."""
+    rows = []
+    for kind, names in CHANNELS.items():
+        sets = [m for m in recording.measurements if m.kind == kind]
+        for c, name in enumerate(names):
+            parts = [residual_sets[id(m)][m.channel == c] for m in sets]
+            values = np.concatenate(parts) if parts else np.zeros(0)
+            values = values[np.isfinite(values)]
+            if len(values):
+                rows.append((kind, name, values))
+    return rows
+
+
+def _inliers(values: np.ndarray) -> np.ndarray:
+    """Return which residuals are within :data:`OUTLIER_SPREADS` robust spreads of the median."""
+    spread = residual_statistics(values).robust_spread
+    return np.abs(values - np.median(values)) <= OUTLIER_SPREADS * spread
+
+
+def statistics_table(recording: Recording, residual_sets: dict[int, np.ndarray]) -> list[str]:
+    """Return the residual statistics of every channel, as ``compare`` prints them."""
+    lines = [f"{'measurement':<22}{'n':>7}{'RMS':>11}{'RMS w/o outl.':>15}{'max':>11}"
+             f"{'mean':>11}{'noise':>11}{'outliers':>10}  unit"]
+    for kind, name, values in channel_residuals(recording, residual_sets):
+        factor, unit = shown(kind, recording)
+        stats = residual_statistics(values)
+        inliers = _inliers(values)
+        clean = residual_statistics(values[inliers])
+        noise = noise_level(values, np.zeros(len(values), dtype=int))
+        lines.append(f"{kind + ' ' + name:<22}{stats.count:>7}{stats.rms * factor:>11.4g}"
+                     f'{clean.rms * factor:>15.4g}{stats.max_abs * factor:>11.4g}'
+                     f'{stats.bias * factor:>11.4g}'
+                     f'{(math.nan if noise is None else noise * factor):>11.4g}'
+                     f'{int((~inliers).sum()):>10}  {unit}')
+    return lines
+
+
+def compare(recording: Recording, params: CalibrationParameters | None = None
+            ) -> dict[int, np.ndarray]:
+    """Return the residuals of every measurement set (by ``id``) at ``params``."""
+    prediction = predict_path(params or recording.start, recording.path)
+    return {id(m): residuals(m, prediction) for m in recording.measurements}
+
+
+def run_compare(bag, *, params_file=None, topic: str, pose_topic=None, wrench_topics=None,
+                effort: bool = False, plot: Path | None = None,
+                out: Callable[[str], None] = print) -> int:
+    """``softfinger compare``: print the residual statistics; return the exit status."""
+    from softfinger_ros.tools.recording import recording_values
+    values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
+                              effort=effort)
+    recording = read_recording(bag, values, topic=topic)
+    residual_sets = compare(recording)
+    lines = describe_recording(recording)
+    prediction = predict_path(recording.start, recording.path)
+    missing = sum(int((~np.isfinite(r)).sum()) for r in residual_sets.values())
+    if missing:
+        lines.append(f'  {missing} matched values without a prediction (no valid grasp '
+                     'there): left out')
+    lines.append('residuals (measured - predicted):')
+    lines += ['  ' + line for line in statistics_table(recording, residual_sets)]
+    written = []
+    if plot is not None:
+        from softfinger_ros.tools.calibration_plots import plot_recording
+        written = plot_recording(plot, recording, [('model', prediction)])
+    for line in lines:
+        out(line)
+    for path in written:
+        out(f'wrote {path}')
+    return 0
+
+
+def fit_report(recording: Recording, result: FitResult) -> list[str]:
+    """Return the printed report of a fit."""
+    noise = ', '.join(f'{k} {result.noise[k] * shown(k, recording)[0]:.3g} '
+                      f'{shown(k, recording)[1]}' for k in KINDS if k in result.noise)
+    lines = [f"fitted {', '.join(result.fitted) or 'nothing'}; noise levels (from consecutive "
+             f'residuals): {noise}']
+    lines += [f'  {verdict}' for _, verdict in result.held]
+    lines.append(f'{result.evaluations} evaluations of the path in {result.seconds:.1f} s '
+                 f'({result.message}); condition number {result.condition_number:.3g}')
+    lines.append(f"{'parameter':<20}{'start':>16}{'estimate':>16}{'standard error':>16}")
+    for name in result.fitted:
+        start, estimate = result.start.value(name), result.estimate.value(name)
+        error = result.standard_errors[name]
+        line = (f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {UNITS[name]}')
+        if name in OFFSETS:
+            line += f'  ({math.degrees(estimate):+.3f} +- {math.degrees(error):.3f} deg)'
+        lines.append(line)
+    for name, value, error, unit in result.combinations:
+        lines.append(f'determined: {name} = {value:.6g} +- {error:.3g} {unit}')
+    lines.append('correlations above 0.9: ' + (', '.join(
+        f'{a} ~ {b} {rho:+.3f}' for a, b, rho in result.correlations) or 'none'))
+    lines.append(f"residual RMS{'before':>18}{'after':>12}{'after w/o outliers':>20}"
+                 f"{'noise':>10}")
+    for kind in KINDS:
+        if kind not in result.residuals_before:
+            continue
+        factor, unit = shown(kind, recording)
+        before = residual_statistics(result.residuals_before[kind]).rms * factor
+        after = result.residuals_after[kind]
+        after = after[np.isfinite(after)]
+        clean = residual_statistics(after[_inliers(after)]).rms * factor
+        lines.append(f'  {kind:<12}{before:>16.4g}{residual_statistics(after).rms * factor:>12.4g}'
+                     f'{clean:>20.4g}{result.noise[kind] * factor:>10.3g}  {unit}')
+    if any(result.excluded.values()):
+        lines.append('  left out (no valid grasp at the start): ' + ', '.join(
+            f'{n} {k}' for k, n in result.excluded.items() if n))
+    return lines
+
+
+def _yaml_value(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        text = repr(value)
+        if 'inf' in text or 'nan' in text:
+            return {'inf': '.inf', '-inf': '-.inf'}.get(text, '.nan')
+        mantissa, e, exponent = text.partition('e')
+        return (mantissa if '.' in mantissa else mantissa + '.0') + e + exponent
+    if isinstance(value, list):
+        return '[' + ', '.join(_yaml_value(v) for v in value) + ']'
+    return "'" + str(value).replace("'", "''") + "'"
+
+
+def params_yaml(recording: Recording, result: FitResult, command: str) -> str:
+    """
+    Return a ROS 2 params file of the fitted model, mapping and measurement parameters.
+
+    One ``/**`` section, so every node takes what it declares; load it after your own file.
+    """
+    values = dict(recording.values)
+    for name in result.fitted:
+        values[name] = float(result.estimate.value(name))
+    lines = [f'# {command}',
+             '# the fitted gripper: load it after your own params file, e.g.',
+             '#   solver_node --ros-args --params-file config/softfinger.yaml --params-file '
+             'THIS_FILE',
+             '/**:', '  ros__parameters:']
+    errors = result.standard_errors
+    for spec in (parameter_specs.MODEL_PARAMETERS + parameter_specs.MAPPING_PARAMETERS
+                 + parameter_specs.MEASUREMENT_PARAMETERS):
+        note = (f'  # fitted, standard error {errors[spec.name]:.3g}' if spec.name in errors
+                else '')
+        note += '  # held: see the fit' if spec.name in dict(result.held) else ''
+        lines.append(f'    {spec.name}: {_yaml_value(values[spec.name])}{note}')
+    return '\n'.join(lines) + '\n'
+
+
+def _stderr_progress() -> Callable[[str], None]:
+    """Return a progress printer: one line rewritten in place on a terminal, else lines."""
+    terminal = sys.stderr.isatty()
+
+    def say(text: str) -> None:
+        if terminal:
+            print(f'\r\033[K{text}', end='', file=sys.stderr, flush=True)
+        elif text:
+            print(text, file=sys.stderr, flush=True)
+    return say
+
+
+def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=None,
+            wrench_topics=None, effort: bool = False, out_yaml: Path | None = None,
+            plot: Path | None = None, max_evaluations: int = 100,
+            out: Callable[[str], None] = print,
+            progress: Callable[[str], None] | None = None) -> int:
+    """``softfinger fit``: fit, print the report, write the params file and plots."""
+    from softfinger_ros.tools.recording import recording_values
+    names = parse_fit_names(names_text)
+    values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
+                              effort=effort)
+    recording = read_recording(bag, values, topic=topic)
+    say = progress or _stderr_progress()
+
+    def report(iteration, evaluations, cost, seconds):
+        say(f'softfinger fit: iteration {iteration}, cost {cost:.6g}, {evaluations} path '
+            f'evaluations, {seconds:.1f} s')
+
+    try:
+        result = fit_parameters(recording.path, recording.measurements, recording.start, names,
+                                progress=report, max_evaluations=max_evaluations)
+    finally:
+        say('')
+    lines = describe_recording(recording) + fit_report(recording, result)
+    text = None
+    if out_yaml is not None:
+        command = f"softfinger fit {bag} --fit {','.join(names)}"
+        text = params_yaml(recording, result, command)
+    written = []
+    if plot is not None:
+        from softfinger_ros.tools.calibration_plots import plot_recording
+        written = plot_recording(plot, recording, [
+            ('before', predict_path(result.start, recording.path)),
+            ('after', predict_path(result.estimate, recording.path))])
+    if text is not None:
+        out_yaml.write_text(text)
+        written.insert(0, out_yaml)
+    for line in lines:
+        out(line)
+    for path in written:
+        out(f'wrote {path}')
+    return 0
