@@ -1,0 +1,250 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``softfinger fit`` and ``softfinger compare`` as a user runs them, on synthetic recordings.
+
+The recordings come from "true" grippers that are not the defaults (E x 0.6, object width
+-2 mm, joint offsets of +-1.5 deg, finger length, spacing and fingertip radius drawn at random)
+with Gaussian noise, a few outliers and a 2 ms measurement delay. The fit must recover every
+parameter the measurements determine within three standard errors and a stated tolerance, say
+in one line which ones they do not determine, and write a params file that brings ``compare``
+to the noise level and that every node's ``--params-file`` takes.
+"""
+import math
+from pathlib import Path
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from softfinger_ros.core.calibration import CalibrationParameters
+from softfinger_ros.core.paper_parameters import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH,
+                                                  PAPER_FINGER_LENGTH, PAPER_FINGERTIP_RADIUS,
+                                                  PAPER_YOUNG_MODULUS)
+from softfinger_ros.logic.params_file import read_params_file
+from softfinger_ros.tools.synthetic_recording import (NOISE, POSE_TOPIC, WRENCH_TOPICS,
+                                                      write_synthetic_recording)
+
+
+BIN = Path(sys.executable).parent
+R = math.radians
+SENSORS = ['--pose-topic', POSE_TOPIC, '--wrench-topics', ','.join(WRENCH_TOPICS), '--effort']
+GEOMETRY = 'finger_length,finger_spacing,object_width,right_offset,left_offset'
+# how close each estimate must come to the truth (besides three standard errors)
+TOLERANCE = {'young_modulus': 0.01 * 0.6 * PAPER_YOUNG_MODULUS, 'finger_length': 1e-4,
+             'finger_spacing': 2e-4, 'object_width': 2e-4, 'right_offset': R(0.1),
+             'left_offset': R(0.1), 'right_effort_scale': 0.05, 'left_effort_scale': 0.05}
+
+
+def _truth(seed: int, **values) -> CalibrationParameters:
+    rng = np.random.default_rng(seed)
+    return CalibrationParameters(
+        young_modulus=0.6 * PAPER_YOUNG_MODULUS,
+        fingertip_radius=PAPER_FINGERTIP_RADIUS + rng.uniform(-1e-3, 1e-3),
+        finger_length=PAPER_FINGER_LENGTH + rng.uniform(-2e-3, 2e-3),
+        finger_spacing=DEFAULT_FINGER_SPACING + rng.uniform(-1e-3, 1e-3),
+        object_width=DEFAULT_OBJECT_WIDTH - 0.002, right_offset=R(1.5), left_offset=R(-1.5)
+    ).with_values(values)
+
+
+def softfinger(*args, timeout=240):
+    return subprocess.run([str(BIN / 'softfinger'), *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def estimates(stdout: str) -> dict[str, tuple[float, float]]:
+    """Return name -> (estimate, standard error) from the fit's table."""
+    rows = re.findall(r'^(\w+)\s+(\S+)\s+(\S+)\s+(\S+) (?:Pa|m|rad|effort units per N m)',
+                      stdout, re.MULTILINE)
+    return {name: (float(estimate), float(error)) for name, _, estimate, error in rows}
+
+
+def _with_held_radius(truth: CalibrationParameters) -> CalibrationParameters:
+    """Return the truth as a fit holding the radius at the default sees it: the same 2a + W_obj."""
+    return truth.with_values({'fingertip_radius': PAPER_FINGERTIP_RADIUS,
+                              'object_width': 2 * truth.fingertip_radius + truth.object_width
+                              - 2 * PAPER_FINGERTIP_RADIUS})
+
+
+def _check(found, truth, names):
+    for name in names:
+        estimate, error = found[name]
+        true = truth.value(name)
+        assert abs(estimate - true) < 3.0 * error, (name, estimate, true, error)
+        assert abs(estimate - true) < TOLERANCE[name], (name, estimate, true)
+
+
+@pytest.fixture(scope='module')
+def full(tmp_path_factory):
+    """A recording with poses, wrenches and efforts, and its fit."""
+    tmp = tmp_path_factory.mktemp('full')
+    truth = _truth(7)
+    bag = tmp / 'recording.mcap'
+    write_synthetic_recording(bag, truth, seed=11)
+    fitted = tmp / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus,fingertip_radius,' + GEOMETRY,
+                     *SENSORS, '--out', fitted, '--plot', tmp / 'plots')
+    return truth, bag, fitted, run, tmp
+
+
+def test_the_fit_recovers_every_identifiable_parameter(full):
+    truth, _, fitted, run, tmp = full
+    assert run.returncode == 0, run.stderr
+    found = estimates(run.stdout)
+    _check(found, _with_held_radius(truth), ['young_modulus', *GEOMETRY.split(',')])
+    # a and W_obj enter only as 2a + W_obj: the radius is held, the sum is determined
+    assert ('fingertip_radius and object_width are not separately identifiable: the model '
+            'depends on 2a + W_obj only') in run.stdout
+    assert 'fingertip_radius' not in found
+    value, error = map(float, re.search(r'determined: 2 fingertip_radius \+ object_width = '
+                                        r'(\S+) \+- (\S+) m', run.stdout).groups())
+    span = 2 * truth.fingertip_radius + truth.object_width
+    assert abs(value - span) < 3 * error and abs(value - span) < 2e-4
+    assert re.search(r'softfinger fit: iteration \d+, cost', run.stderr)      # progress
+    sections = dict(read_params_file(fitted))['/**']
+    assert sections['young_modulus'] == pytest.approx(found['young_modulus'][0], rel=1e-5)
+    assert sections['fingertip_radius'] == PAPER_FINGERTIP_RADIUS       # held at the start
+    assert sections['pose_topic'] == POSE_TOPIC and sections['use_effort'] is True
+    for name in ('measured_vs_predicted.png', 'residuals.png'):
+        assert (tmp / 'plots' / name).stat().st_size > 20_000
+
+
+def _compare_rows(stdout: str) -> dict[str, list[float]]:
+    rows = {}
+    for line in stdout.splitlines():
+        match = re.match(r'\s+(orientation theta_obj|position [xy]|force \w+|effort \w+)\s+'
+                         r'(\d+)\s+(.*?)\s+(deg|mm|N m|N)$', line)
+        if match:
+            rows[match.group(1)] = [float(match.group(2))] + [
+                float(v) for v in match.group(3).split()]
+    return rows
+
+
+SHOWN_NOISE = {'orientation theta_obj': math.degrees(NOISE['orientation']),
+               'position x': 1e3 * NOISE['position'], 'position y': 1e3 * NOISE['position'],
+               'force right': NOISE['force'], 'force left': NOISE['force'],
+               'effort right': NOISE['effort'], 'effort left': NOISE['effort']}
+
+
+def test_the_written_params_bring_compare_to_the_noise_level(full):
+    _, bag, fitted, _, tmp = full
+    run = softfinger('compare', bag, '--params-file', fitted, '--plot', tmp / 'compared')
+    assert run.returncode == 0, run.stderr
+    rows = _compare_rows(run.stdout)
+    assert set(rows) == set(SHOWN_NOISE)
+    for name, noise in SHOWN_NOISE.items():
+        count, rms, clean, largest, mean, estimated, outliers = rows[name]
+        assert abs(clean - noise) < 0.1 * noise, (name, clean, noise)        # the noise level
+        assert abs(mean) < 0.2 * noise, (name, mean)                         # no bias left
+        assert outliers == 5 and rms > clean                     # the recording's outliers
+        assert abs(estimated - noise) < 0.15 * noise, (name, estimated)
+    defaults = _compare_rows(softfinger('compare', bag, *SENSORS).stdout)     # not fitted
+    assert all(defaults[name][2] > 2 * noise for name, noise in SHOWN_NOISE.items())
+
+
+def test_poses_alone_leave_young_modulus_unidentified(tmp_path):
+    truth = _truth(8)
+    bag = tmp_path / 'poses.mcap'
+    write_synthetic_recording(bag, truth, seed=12, wrenches=False, effort=False)
+    fitted = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus,' + GEOMETRY, '--pose-topic',
+                     POSE_TOPIC, '--out', fitted)
+    assert run.returncode == 0, run.stderr
+    assert ('young_modulus is not identifiable from object poses alone: the equilibrium does '
+            'not depend on E') in run.stdout
+    found = estimates(run.stdout)
+    assert 'young_modulus' not in found
+    _check(found, _with_held_radius(truth), GEOMETRY.split(','))
+    assert dict(read_params_file(fitted))['/**']['young_modulus'] == PAPER_YOUNG_MODULUS
+
+
+def test_efforts_in_unknown_units_give_e_times_their_scale(tmp_path):
+    truth = _truth(9, right_effort_scale=7.5, left_effort_scale=6.0)
+    bag = tmp_path / 'current.mcap'
+    write_synthetic_recording(bag, truth, seed=13, wrenches=False,
+                              noise={'effort': 7.0 * NOISE['effort']})
+    run = softfinger('fit', bag, '--fit',
+                     'young_modulus,right_effort_scale,left_effort_scale,' + GEOMETRY,
+                     '--pose-topic', POSE_TOPIC, '--effort')
+    assert run.returncode == 0, run.stderr
+    assert ('young_modulus, right_effort_scale and left_effort_scale are not separately '
+            'identifiable from efforts in unknown units: only E x scale is') in run.stdout
+    for side in ('right', 'left'):
+        value, error = map(float, re.search(
+            rf'determined: young_modulus x {side}_effort_scale = (\S+) \+- (\S+)',
+            run.stdout).groups())
+        product = truth.young_modulus * truth.value(f'{side}_effort_scale')
+        assert abs(value - product) < 3 * error and abs(value - product) < 0.01 * product
+
+
+def _no_outputs(tmp_path):
+    return not (tmp_path / 'out.yaml').exists() and not (tmp_path / 'plots').exists()
+
+
+@pytest.fixture(scope='module')
+def plain(tmp_path_factory):
+    bag = tmp_path_factory.mktemp('plain') / 'recording.mcap'
+    write_synthetic_recording(bag, _truth(10), seed=14, swings=1)
+    late = bag.with_name('late.mcap')
+    # a camera whose clock runs 30 s ahead: no JointState near any of its stamps
+    write_synthetic_recording(late, _truth(10), seed=14, swings=1, delay=30.0)
+    return bag, late
+
+
+@pytest.mark.parametrize('case, args, message', [
+    ('no topics', ['--fit', 'object_width'], 'no measurement topics: give --pose-topic'),
+    ('late stamps', ['--fit', 'object_width', '--pose-topic', POSE_TOPIC],
+     f'{POSE_TOPIC}: no measurement matched: no JointState stamp within 5 ms of any of its'),
+    ('not fittable', ['--fit', 'object_width,object_mass', '--effort'],
+     "--fit: 'object_mass' is not fittable (fittable: young_modulus,"),
+    ('no convergence', ['--fit', 'young_modulus,' + GEOMETRY, *SENSORS, '--max-evaluations',
+                        '2'], 'the fit did not converge within 2 evaluations of the path: '),
+    ('missing topic', ['--fit', 'object_width', '--pose-topic', '/mocap/pose'],
+     'no topic /mocap/pose (the bag has /camera/object_pose, /joint_states'),
+])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(plain, tmp_path, case, args, message):
+    bag = plain[1] if case == 'late stamps' else plain[0]
+    run = softfinger('fit', bag, *args, '--out', tmp_path / 'out.yaml', '--plot',
+                     tmp_path / 'plots')
+    assert run.returncode == 2, (run.stdout, run.stderr)
+    error = run.stderr.strip().splitlines()[-1]
+    assert error.startswith('softfinger: error: ') and message in error, error
+    assert 'Traceback' not in run.stderr and run.stdout == ''
+    assert _no_outputs(tmp_path)
+    if case != 'not fittable' and case != 'no convergence':
+        compared = softfinger('compare', bag, *args[2:], '--plot', tmp_path / 'plots')
+        assert compared.returncode == 2 and compared.stderr.count('\n') == 1
+        assert _no_outputs(tmp_path)
+
+
+def test_every_node_starts_with_the_written_params(full, tmp_path, ros):
+    """solver_node, stability_node, manipulation_node and gripper_sim take the fitted file."""
+    import signal
+
+    from sensor_msgs.msg import JointState
+    from test_nodes_processes import Script
+
+    _, _, fitted, _, _ = full
+    params = dict(read_params_file(fitted))['/**']
+    model = (f"E={params['young_modulus']:g} Pa, a={params['fingertip_radius']:g} m, "
+             f"L={params['finger_length']:g} m, W_fi={params['finger_spacing']:g} m, "
+             f"W_obj={params['object_width']:g} m")
+    offset = f"theta_r = +1 * ('right_finger_joint' - {params['right_offset']:g})"
+    scripts = {node: Script(tmp_path, node, '--ros-args', '--params-file', fitted, '-r',
+                            f'__ns:=/fitted_{node}')
+               for node in ('solver_node', 'stability_node', 'manipulation_node', 'gripper_sim')}
+    seen = []
+    ros.node('probe').create_subscription(JointState, '/fitted_gripper_sim/joint_states',
+                                          seen.append, 10)
+    try:
+        for node in ('solver_node', 'stability_node', 'manipulation_node'):
+            scripts[node].wait_for('subscribes ')
+            line = next(t for t in scripts[node].text().splitlines() if 'subscribes ' in t)
+            assert model in line and offset in line, line
+        assert '/camera/object_pose, /right_sensor/wrench' in scripts['stability_node'].text()
+        assert ros.spin_until(lambda: len(seen) >= 3, timeout=60.0)    # the stand-in driver
+        assert seen[-1].name == ['right_finger_joint', 'left_finger_joint']
+    finally:
+        codes = {node: script.stop(signal.SIGINT) for node, script in scripts.items()}
+    assert codes == dict.fromkeys(scripts, 0), {n: s.text()[-500:] for n, s in scripts.items()}
