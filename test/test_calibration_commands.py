@@ -77,7 +77,7 @@ def _check(found, truth, names):
 
 @pytest.fixture(scope='module')
 def full(tmp_path_factory):
-    """A recording with poses, wrenches and efforts, and its fit."""
+    """Return a recording with poses, wrenches and efforts, and its fit."""
     tmp = tmp_path_factory.mktemp('full')
     truth = _truth(7)
     bag = tmp / 'recording.mcap'
