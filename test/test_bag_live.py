@@ -158,7 +158,8 @@ def test_record_stopped_by_sigint_leaves_a_valid_bag(tmp_path, procs):
 def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
     """Play -> solver_node, stability_node -> record, against process of the same bag."""
     params = ROOT / 'config' / 'softfinger.yaml'
-    outputs = ['/object_pose', '/fingertip_displacements', '/potential_energy']
+    outputs = ['/object_pose', '/fingertip_displacements', '/potential_energy',
+               '/predicted_effort']
     procs(BIN / 'solver_node', '--ros-args', '--params-file', params)
     procs(BIN / 'stability_node', '--ros-args', '--params-file', params)
     live = tmp_path / 'live.mcap'
@@ -180,7 +181,7 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
         assert len(live_msgs) == len(offline_msgs) == summary.written[topic]     # none lost
         # same values for the same stamps (rclpy may leave padding bytes uninitialised: decode)
         decode = cdr.decode_pose_stamped if topic == '/object_pose' else (
-            cdr.decode_joint_state if topic == '/fingertip_displacements' else cdr.decode_float64)
+            cdr.decode_float64 if topic == '/potential_energy' else cdr.decode_joint_state)
         assert [decode(d) for d in live_msgs] == [decode(d) for d in offline_msgs]
     diagnostics = [cdr.decode_diagnostic_array(d) for _, d in bag_payloads(live, '/diagnostics')]
     assert diagnostics and {s.name for d in diagnostics for s in d.status} >= {

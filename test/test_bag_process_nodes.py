@@ -80,6 +80,8 @@ def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
             expected.reason)
         assert repr(got.state) == repr(expected.state)
         assert got.outputs == tuple(_encode(m) for m in expected.outputs)
+        assert got.effort == _encode(expected.effort)
+        assert (got.effort is not None) == (got.case is InputCase.OK)
         assert offline.counters == reference.counters
         assert cdr.encode_diagnostic_array(solver_status_message(offline, 's', 'h', stamp)) == \
             cdr.encode_diagnostic_array(solver_status_message(reference, 's', 'h', stamp))
@@ -103,15 +105,16 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
         result = reference.handle(_ros_msg(BASE + offset * 10**6, names, positions))
         if result.state is not None:
             solved.append((BASE + i * 10**6, result.state, result.stamp_ns))
-        for topic, msg in zip(['/object_pose', '/fingertip_displacements', '/potential_energy'],
-                              result.outputs):
+        for topic, msg in zip(['/object_pose', '/fingertip_displacements', '/potential_energy',
+                               '/predicted_effort'], (*result.outputs, result.effort)):
             if msg is not None:
                 expected[topic].append((BASE + i * 10**6, _encode(msg)))
     got = {topic: [] for topic in (*OUTPUT_TOPICS, MARKER_TOPIC)}
     with BagReader(out) as reader:
         for msg in reader.messages():
             got[msg.channel.topic].append((msg.log_time, bytes(msg.data)))
-    for topic in ['/object_pose', '/fingertip_displacements', '/potential_energy']:
+    for topic in ['/object_pose', '/fingertip_displacements', '/potential_energy',
+                  '/predicted_effort']:
         assert got[topic] == expected[topic] and got[topic]
     # markers: the node's drawing of the latest solved state at each 30 Hz tick of bag time
     assert got[MARKER_TOPIC]

@@ -248,3 +248,31 @@ def test_every_node_starts_with_the_written_params(full, tmp_path, ros):
     finally:
         codes = {node: script.stop(signal.SIGINT) for node, script in scripts.items()}
     assert codes == dict.fromkeys(scripts, 0), {n: s.text()[-500:] for n, s in scripts.items()}
+
+
+def _last_residual_status(path):
+    from softfinger_ros.io import cdr
+    from softfinger_ros.io.bag_reader import BagReader
+    with BagReader(path) as reader:
+        arrays = [cdr.decode_diagnostic_array(m.data) for m in reader.messages({'/diagnostics'})]
+    return [s for s in arrays[-1].status if s.name == 'stability_node: model residual'][0]
+
+
+def test_process_reports_the_model_residual_of_the_bags_measurements(full, tmp_path):
+    """Offline, the stability node's status on bag time: fitted OK, the defaults ERROR."""
+    _, bag, fitted, _, _ = full
+    run = softfinger('process', bag, tmp_path / 'fitted.mcap', '--params-file', fitted)
+    assert run.returncode == 0, run.stderr
+    status = _last_residual_status(tmp_path / 'fitted.mcap')
+    values = {kv.key: kv.value for kv in status.values}
+    assert status.level == 0, status.message
+    assert float(values['orientation error RMS [deg]']) < 3 * math.degrees(NOISE['orientation'])
+    assert float(values['force error RMS [N]']) < 3 * NOISE['force']
+    assert int(values['right wrench matched']) > 1000 and values['pose unmatched'] == '0'
+    sensors = tmp_path / 'sensors.yaml'
+    sensors.write_text(f"/**:\n  ros__parameters:\n    pose_topic: '{POSE_TOPIC}'\n"
+                       f"    right_wrench_topic: '{WRENCH_TOPICS[0]}'\n    use_effort: true\n")
+    assert softfinger('process', bag, tmp_path / 'defaults.mcap', '--params-file',
+                      sensors).returncode == 0
+    status = _last_residual_status(tmp_path / 'defaults.mcap')
+    assert status.level == 2 and 'force error' in status.message        # E x 0.6 unfitted

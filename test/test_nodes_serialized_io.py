@@ -27,7 +27,8 @@ from test_cdr_as_rmw_reads import _wire
 IO_MODES = ('messages', 'serialized')
 OUTPUTS = {'object_pose': (cdr.decode_pose_stamped, cdr.encode_pose_stamped),
            'fingertip_displacements': (cdr.decode_joint_state, cdr.encode_joint_state),
-           'potential_energy': (cdr.decode_float64, cdr.encode_float64)}
+           'potential_energy': (cdr.decode_float64, cdr.encode_float64),
+           'predicted_effort': (cdr.decode_joint_state, cdr.encode_joint_state)}
 FINGERS = (b'right_finger_joint\x00', b'left_finger_joint\x00')
 NON_FINITE_AT = (0.1234, 0.1234)   # [rad] the solvers are made to return a non-finite state here
 
@@ -82,7 +83,8 @@ def _types():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
     return {'object_pose': PoseStamped, 'fingertip_displacements': JointState,
-            'potential_energy': Float64, 'solver_status': DiagnosticArray}
+            'potential_energy': Float64, 'predicted_effort': JointState,
+            'solver_status': DiagnosticArray}
 
 
 def _canonical(topic, data):
@@ -128,6 +130,7 @@ def test_both_io_modes_publish_the_same_bytes_for_every_input(ros):
                 'fingertip_displacements': counters[InputCase.OK.value]
                 + counters[InputCase.NO_CONTACT.value]}
     expected['potential_energy'] = expected['fingertip_displacements']
+    expected['predicted_effort'] = expected['object_pose']      # a valid grasp only
 
     def all_outputs_in():
         return all(len(probes[io].data[t]) >= n for io in IO_MODES for t, n in expected.items())
