@@ -118,7 +118,9 @@ def test_no_layer_below_nodes_imports_rclpy():
 @pytest.mark.parametrize('module', [
     'softfinger_ros.tools.cli', 'softfinger_ros.tools.process', 'softfinger_ros.tools.info',
     'softfinger_ros.tools.plot', 'softfinger_ros.tools.animate', 'softfinger_ros.tools.make_bag',
-    'softfinger_ros.tools.fingertip_figure', 'softfinger_ros.tools.stability_figures'])
+    'softfinger_ros.tools.fingertip_figure', 'softfinger_ros.tools.stability_figures',
+    'softfinger_ros.tools.calibrate', 'softfinger_ros.tools.recording',
+    'softfinger_ros.tools.calibration_plots', 'softfinger_ros.tools.synthetic_recording'])
 def test_offline_tools_load_no_rclpy(module):
     code = (f'import sys, {module}\n'
             "loaded = sorted(m for m in sys.modules if m == 'rclpy' or m.startswith('rclpy.'))\n"

@@ -404,19 +404,21 @@ def _structural_verdict(involved: list[str], held: str, kinds: set[str],
     if ('young_modulus' in group and group - {'young_modulus'} <= set(EFFORT_SCALES)
             and 'force' not in kinds):
         names = ['young_modulus'] + [n for n in EFFORT_SCALES if n in group]
-        return (f"{', '.join(names[:-1])} and {names[-1]} are not separately identifiable "
-                f'from efforts in unknown units: only E x scale is; {at}')
+        return (f'{_listed(names)} are not separately identifiable from efforts in unknown '
+                f'units: only E x scale is; {at}')
     if len(group) == 1:
         return (f'{held} is not identifiable from {kinds_text(kinds)}: no measurement depends '
                 f'on it; {at}')
-    return (f"{', '.join(involved)} are not separately identifiable from {kinds_text(kinds)}: "
-            f'only a combination of them is; {at}')
+    others = _listed([n for n in involved if n != held])
+    return (f'{_listed(involved)} are not separately identifiable from {kinds_text(kinds)}: '
+            f'only a combination of them is; {at}, and {others} fitted with it held')
 
 
 def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
-                 start: CalibrationParameters) -> tuple[list[str], list[tuple[str, str]]]:
+                 start: CalibrationParameters
+                 ) -> tuple[list[str], list[tuple[str, str, frozenset[str]]]]:
     """
-    Return (names to fit, [(name held, verdict)]) from the Jacobian's rank.
+    Return (names to fit, [(name held, verdict, the combination)]) from the Jacobian's rank.
 
     Columns are normalised first; a zero column is a parameter nothing depends on, a singular
     value below :data:`RANK_TOLERANCE` of the largest a combination the data do not see, whose
@@ -427,7 +429,8 @@ def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
     for name, norm in zip(names, norms.tolist()):
         if not norm > 1e-12 * max(float(norms.max(initial=0.0)), 1e-300):
             free.remove(name)
-            held.append((name, _structural_verdict([name], name, kinds, start)))
+            held.append((name, _structural_verdict([name], name, kinds, start),
+                         frozenset([name])))
     while len(free) > 1:
         columns = jacobian[:, [names.index(n) for n in free]]
         scaled = columns / np.linalg.norm(columns, axis=0)
@@ -438,26 +441,34 @@ def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
         involved = [n for n, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
         name = next(n for n in HOLD_ORDER if n in involved)
         free.remove(name)
-        held.append((name, _structural_verdict(involved, name, kinds, start)))
+        held.append((name, _structural_verdict(involved, name, kinds, start),
+                     frozenset(involved)))
     return free, held
 
 
-def _combinations(held: list[tuple[str, str]], estimate: CalibrationParameters,
-                  errors: dict[str, float]) -> list[tuple[str, float, float, str]]:
+def _combinations(held: list[tuple[str, str, frozenset[str]]],
+                  estimate: CalibrationParameters, errors: dict[str, float]
+                  ) -> list[tuple[str, float, float, str]]:
     """Return what the data determine of held parameters: 2a + W_obj, E x effort scale."""
     out = []
-    held_names = {name for name, _ in held}
-    if 'fingertip_radius' in held_names and 'object_width' in errors:
-        out.append(('2 fingertip_radius + object_width',
-                    2.0 * estimate.fingertip_radius + estimate.object_width,
-                    errors['object_width'], 'm'))
-    if 'young_modulus' in held_names:
-        for scale in EFFORT_SCALES:
-            if scale in errors:
-                out.append((f'young_modulus x {scale}',
-                            estimate.young_modulus * estimate.value(scale),
-                            estimate.young_modulus * errors[scale], 'Pa effort units per N m'))
+    for name, _, group in held:
+        if group == {'fingertip_radius', 'object_width'} and 'object_width' in errors:
+            out.append(('2 fingertip_radius + object_width',
+                        2.0 * estimate.fingertip_radius + estimate.object_width,
+                        errors['object_width'], 'm'))
+        elif name == 'young_modulus' and len(group) > 1 and group <= {name, *EFFORT_SCALES}:
+            for scale in EFFORT_SCALES:
+                if scale in errors and scale in group:
+                    out.append((f'young_modulus x {scale}',
+                                estimate.young_modulus * estimate.value(scale),
+                                estimate.young_modulus * errors[scale],
+                                'Pa effort units per N m'))
     return out
+
+
+def _listed(names: list[str]) -> str:
+    """Return 'a', 'a and b', 'a, b and c'."""
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
 
 
 def _noise(measurements, residual_sets, given) -> dict[str, float]:
@@ -540,7 +551,8 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
     for m, us in zip(measurements, usable):
         excluded[m.kind] = excluded.get(m.kind, 0) + int((~us).sum())
     return FitResult(
-        start=start, estimate=estimate, fitted=free, held=held, standard_errors=errors,
+        start=start, estimate=estimate, fitted=free,
+        held=[(name, verdict) for name, verdict, _ in held], standard_errors=errors,
         correlations=correlations, combinations=_combinations(held, estimate, errors),
         noise=noise, residuals_before=_by_kind(measurements, raw_before),
         residuals_after=_by_kind(measurements, raw_after), evaluations=evaluations,

@@ -145,7 +145,7 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
     lines += [f'  {verdict}' for _, verdict in result.held]
     lines.append(f'{result.evaluations} evaluations of the path in {result.seconds:.1f} s '
                  f'({result.message}); condition number {result.condition_number:.3g}')
-    lines.append(f"{'parameter':<20}{'start':>16}{'estimate':>16}{'standard error':>16}")
+    lines.append(f"{'parameter':<20}{'start':>16}{'estimate':>16}{'standard error':>16} unit")
     for name in result.fitted:
         start, estimate = result.start.value(name), result.estimate.value(name)
         error = result.standard_errors[name]
@@ -235,6 +235,8 @@ def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=No
     """``softfinger fit``: fit, print the report, write the params file and plots."""
     from softfinger_ros.tools.recording import recording_values
     names = parse_fit_names(names_text)
+    if out_yaml is not None and not out_yaml.parent.is_dir():
+        raise RecordingError(f'--out {out_yaml}: no directory {out_yaml.parent}')
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
                               effort=effort)
     recording = read_recording(bag, values, topic=topic)
@@ -255,14 +257,14 @@ def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=No
         command = f"softfinger fit {bag} --fit {','.join(names)}"
         text = params_yaml(recording, result, command)
     written = []
-    if plot is not None:
-        from softfinger_ros.tools.calibration_plots import plot_recording
-        written = plot_recording(plot, recording, [
-            ('before', predict_path(result.start, recording.path)),
-            ('after', predict_path(result.estimate, recording.path))])
     if text is not None:
         out_yaml.write_text(text)
-        written.insert(0, out_yaml)
+        written.append(out_yaml)
+    if plot is not None:
+        from softfinger_ros.tools.calibration_plots import plot_recording
+        written += plot_recording(plot, recording, [
+            ('before', predict_path(result.start, recording.path)),
+            ('after', predict_path(result.estimate, recording.path))])
     for line in lines:
         out(line)
     for path in written:

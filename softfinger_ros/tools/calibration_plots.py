@@ -54,11 +54,11 @@ def plot_recording(out_dir: str | Path, recording: Recording,
         residual_ax = figures['residuals'][1][row, 0]
         for m in sets:
             mine = m.channel == c
-            measured_ax.plot(t[m.index[mine]], m.value[mine] * factor, '.', color='0.55',
-                             markersize=2, label='measured' if m is sets[0] else None)
+            measured_ax.plot(t[m.index[mine]], m.value[mine] * factor, '.', color='0.6',
+                             markersize=2.5, label='measured' if m is sets[0] else None)
         for (label, prediction), colour in zip(predictions, COLOURS):
             measured_ax.plot(t, prediction.channels(kind)[:, c] * factor, color=colour,
-                             linewidth=1.2, label=label)
+                             linewidth=1.0, label=label)
             for m in sets:
                 mine = m.channel == c
                 r = residuals(m, prediction)[mine]

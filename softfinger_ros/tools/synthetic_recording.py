@@ -124,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--swings', type=int, default=3, help='swings of the sequence (3)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the noise (0)')
     args = parser.parse_args(argv)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     counts = write_synthetic_recording(args.out, swings=args.swings, seed=args.seed)
     truth = ', '.join(f'{f.name}={getattr(DEMO_TRUTH, f.name):.6g}' for f in fields(DEMO_TRUTH))
     print(f"wrote {args.out}: {', '.join(f'{t} {c}' for t, c in counts.items())}")
