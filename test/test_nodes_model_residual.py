@@ -20,8 +20,8 @@ from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.sensor_model import object_centre
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.logic.status_reporting import ERROR, OK, WARN
-from test_joint_statics import _held_energy
 from test_nodes_processes import Script
+from test_sensor_model import held_gradient
 
 
 R = math.radians
@@ -73,14 +73,9 @@ def test_predicted_effort_is_the_held_energys_derivative_in_the_drivers_conventi
         assert solver.stop(signal.SIGINT) == 0
     assert len(efforts) == 120 and all(
         states[stamp_to_ns(m.header.stamp)].status is GraspStatus.OK for m in efforts)
-    h = 1e-6
     for msg in efforts[::10]:
         state = states[stamp_to_ns(msg.header.stamp)]
-        r, left = state.theta_r, state.theta_l
-        tau_r = (_held_energy(paper_gripper(), state, r + h, left)
-                 - _held_energy(paper_gripper(), state, r - h, left)) / (2 * h)
-        tau_l = (_held_energy(paper_gripper(), state, r, left + h)
-                 - _held_energy(paper_gripper(), state, r, left - h)) / (2 * h)
+        tau_r, tau_l = held_gradient(paper_gripper(), state)
         assert msg.name == ['right_finger_joint', 'left_finger_joint']
         assert list(msg.position) == [] and msg.header.frame_id == 'gripper_base'
         assert msg.effort[0] == pytest.approx(tau_r, rel=1e-6)

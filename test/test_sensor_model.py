@@ -25,19 +25,21 @@ from test_joint_statics import _held_energy, _solve, CASES
 R = math.radians
 
 
+def held_gradient(gripper, state, h=1e-6):
+    """Return (dU/dtheta_r, dU/dtheta_l) of eq. 27 with the object held, central differences."""
+    r, left = state.theta_r, state.theta_l
+    return tuple((_held_energy(gripper, state, r + dr, left + dl)
+                  - _held_energy(gripper, state, r - dr, left - dl)) / (2 * h)
+                 for dr, dl in ((h, 0.0), (0.0, h)))
+
+
 @pytest.mark.parametrize('gripper, right_deg, left_deg', CASES)
 def test_minimum_torques_are_the_held_energy_derivatives(gripper, right_deg, left_deg):
     _, state = _solve(gripper, R(right_deg), R(left_deg))
     tau = minimum_joint_torques(gripper.finger_length, state.theta_r, state.theta_l,
                                 state.theta_obj, state.d_r, state.d_l, state.force_r)
     assert tau == pytest.approx(joint_torques(gripper, state), rel=1e-10)
-    h = 1e-6
-    r, left = state.theta_r, state.theta_l
-    fd_r = (_held_energy(gripper, state, r + h, left)
-            - _held_energy(gripper, state, r - h, left)) / (2 * h)
-    fd_l = (_held_energy(gripper, state, r, left + h)
-            - _held_energy(gripper, state, r, left - h)) / (2 * h)
-    assert tau == pytest.approx((fd_r, fd_l), rel=1e-6)
+    assert tau == pytest.approx(held_gradient(gripper, state), rel=1e-6)
 
 
 def test_centre_and_axial_forces_of_the_symmetric_grasp_by_hand():
