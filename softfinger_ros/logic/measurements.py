@@ -167,16 +167,13 @@ def wrench_sample(msg, finger: int, config: MeasurementConfig) -> tuple[int, flo
     return stamp_to_ns(msg.header.stamp), value
 
 
-def effort_sample(msg, mapping: JointMapping) -> tuple[int, tuple[float, float]] | None:
+def effort_sample(msg, mapping: JointMapping) -> tuple[int, tuple[float, float]]:
     """
-    Return (stamp [ns], (right, left) effort [driver units]) of a JointState.
+    Return (stamp [ns], (right, left) effort [driver units]) of a finger JointState.
 
-    None when it names neither finger joint (another driver's message, as the solver skips it);
-    MeasurementRejected when it lacks their efforts.
+    MeasurementRejected when it lacks the finger joints' efforts.
     """
     names = msg.name
-    if mapping.right_joint not in names and mapping.left_joint not in names:
-        return None
     try:
         i_r, i_l = names.index(mapping.right_joint), names.index(mapping.left_joint)
         efforts = float(msg.effort[i_r]), float(msg.effort[i_l])

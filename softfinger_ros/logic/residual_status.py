@@ -84,11 +84,6 @@ def residual_thresholds_from_values(values: Mapping[str, Any]) -> ResidualThresh
     return thresholds
 
 
-def _source_kinds(source: str) -> tuple[str, ...]:
-    return ('orientation', 'position') if source == 'pose' else (
-        ('force',) if source.endswith('wrench') else ('effort',))
-
-
 class ResidualMonitor:
     """
     Measurements against the solver's predictions (see the module doc).

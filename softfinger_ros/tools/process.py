@@ -20,8 +20,7 @@ Every output is stamped with its input's header stamp and logged at its input's 
 - ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``, ``contact
   stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``, ``model residual``
   against the bag's measurement topics named by the stability node's parameters) of the latest
-  state
-  every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
+  state every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
   StatusReporter on a bag-time clock. Offline the state is the solver's own (no stamp join
   needed) and the wall-clock measurements (evaluation and index computation times) are left out,
   so the output is deterministic: same input, same bytes;
