@@ -61,6 +61,29 @@
     warn_manipulability: 0.25      # manipulability WARN when I_m is below
     warn_wrench_load_ratio: 1.0    # generable wrench WARN when I_f < ratio * (m |g| + |F_ext|)
     wrench_period: 0.5             # [s] I_f evaluated at most once per period
+    # measurements and the model residual status (docs/calibration.md); '' = no such sensor
+    pose_topic: ''                 # PoseStamped of the object's tracked marker
+    pose_frame_id: gripper_base
+    marker_offset: [0.0, 0.0, 0.0] # [m, m, rad] the object's centre seen from the marker
+    right_wrench_topic: ''         # WrenchStamped of a force sensor behind each fingertip
+    left_wrench_topic: ''
+    right_wrench_frame: ''         # '' = any frame_id
+    left_wrench_frame: ''
+    right_wrench_axis: '+z'        # the sensor axis along the fingertip's axis, towards the object
+    left_wrench_axis: '+z'
+    use_effort: false              # compare the finger joints' JointState effort
+    right_effort_scale: 1.0        # [1/(N m)] driver effort per N m (1: efforts in N m)
+    left_effort_scale: 1.0
+    stamp_tolerance: 0.005         # [s] nearest JointState within this, else unmatched
+    residual_window: 1.0           # [s]
+    residual_warn_orientation: 0.017453292519943295   # [rad] 1 deg (ERROR at 3 deg)
+    residual_error_orientation: 0.05235987755982988
+    residual_warn_position: 0.001  # [m] (ERROR at 3 mm)
+    residual_error_position: 0.003
+    residual_warn_force: 1.0       # [N] (ERROR at 3 N)
+    residual_error_force: 3.0
+    residual_warn_torque: 0.05     # [N m] (ERROR at 0.15 N m)
+    residual_error_torque: 0.15
 
     # manipulation_node (docs/manipulation.md)
     max_joint_velocity: 0.5        # [rad/s] fastest joint motion of the published trajectories

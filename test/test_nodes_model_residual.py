@@ -163,3 +163,22 @@ def test_model_residual_follows_the_measured_pose_and_says_when_there_is_nothing
     finally:
         codes = [script.stop(signal.SIGINT) for script in scripts]
     assert codes == [0, 0, 0]
+
+
+def test_residual_parameters_are_checked_and_a_change_takes_effect(ros):
+    from rclpy.parameter import Parameter
+    from softfinger_ros.nodes.stability_node import StabilityNode
+
+    node = ros.add(StabilityNode(context=ros.context, namespace='/params'))
+    for param, reason in ((Parameter('residual_warn_force', value=5.0),
+                           'residual_warn_force (5.0) must not exceed residual_error_force'),
+                          (Parameter('right_wrench_axis', value='up'), 'right_wrench_axis must be'),
+                          (Parameter('marker_offset', value=[0.0, 0.0]), '3 finite elements'),
+                          (Parameter('stamp_tolerance', value=-1.0), 'stamp_tolerance')):
+        result = node.set_parameters([param])[0]
+        assert not result.successful and reason in result.reason, result.reason
+    assert node.describe_parameter('pose_topic').read_only
+    assert node.set_parameters([Parameter('residual_window', value=2.5)])[0].successful
+    [status] = [s for s in node.evaluate().status if s.name.endswith('model residual')]
+    assert status.message.startswith('no measurement topics')
+    assert node.residuals.thresholds.window == 2.5
