@@ -172,7 +172,8 @@ def test_residual_parameters_are_checked_and_a_change_takes_effect(ros):
     node = ros.add(StabilityNode(context=ros.context, namespace='/params'))
     for param, reason in ((Parameter('residual_warn_force', value=5.0),
                            'residual_warn_force (5.0) must not exceed residual_error_force'),
-                          (Parameter('right_wrench_axis', value='up'), 'right_wrench_axis must be'),
+                          (Parameter('right_wrench_axis', value='up'),
+                           'right_wrench_axis must be'),
                           (Parameter('marker_offset', value=[0.0, 0.0]), '3 finite elements'),
                           (Parameter('stamp_tolerance', value=-1.0), 'stamp_tolerance')):
         result = node.set_parameters([param])[0]
