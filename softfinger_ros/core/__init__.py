@@ -7,5 +7,7 @@ Nothing here imports rclpy, a message package or any other layer of this package
 model (:mod:`.fingertip`), the two-finger solver (:mod:`.gripper`), the paper's parameters
 (:mod:`.paper_parameters`), the swing sequence (:mod:`.swing`), the energy well
 (:mod:`.energy_well`), the orientation planner (:mod:`.orientation_planner`), the grasp's marker
-geometry (:mod:`.grasp_markers`) and the stability indices (:mod:`.stability`).
+geometry (:mod:`.grasp_markers`), the stability indices (:mod:`.stability`), the joint torques
+(:mod:`.joint_statics`), what sensors see of a grasp (:mod:`.sensor_model`) and the fit of the
+model to measurements (:mod:`.calibration`).
 """

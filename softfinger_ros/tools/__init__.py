@@ -4,6 +4,7 @@
 The command-line tools: ``softfinger`` (:mod:`.cli`) and the main job (:mod:`.demo`).
 
 The offline tools (:mod:`.make_bag`, :mod:`.info`, :mod:`.process`, :mod:`.plot`,
-:mod:`.animate`, :mod:`.fingertip_figure`, :mod:`.stability_figures`) never load rclpy; ``play``,
-``record`` and the demo use :mod:`softfinger_ros.nodes`.
+:mod:`.animate`, :mod:`.fingertip_figure`, :mod:`.stability_figures`, and ``fit`` and ``compare``:
+:mod:`.calibrate`, :mod:`.recording`, :mod:`.calibration_plots`, :mod:`.synthetic_recording`)
+never load rclpy; ``play``, ``record`` and the demo use :mod:`softfinger_ros.nodes`.
 """
