@@ -77,7 +77,7 @@
     stamp_tolerance: 0.005         # [s] nearest JointState within this, else unmatched
     residual_window: 1.0           # [s]
     residual_warn_orientation: 0.017453292519943295   # [rad] 1 deg (ERROR at 3 deg)
-    residual_error_orientation: 0.05235987755982988
+    residual_error_orientation: 0.05235987755982989
     residual_warn_position: 0.001  # [m] (ERROR at 3 mm)
     residual_error_position: 0.003
     residual_warn_force: 1.0       # [N] (ERROR at 3 N)

@@ -163,6 +163,7 @@ def test_process_output_read_by_mcap_has_types_and_metadata(tmp_path):
     assert types == {'/object_pose': msg_schemas.POSE_STAMPED,
                      '/fingertip_displacements': msg_schemas.JOINT_STATE,
                      '/potential_energy': msg_schemas.FLOAT64,
+                     '/predicted_effort': msg_schemas.JOINT_STATE,
                      '/solver_status': msg_schemas.DIAGNOSTIC_ARRAY,
                      '/diagnostics': msg_schemas.DIAGNOSTIC_ARRAY,
                      '/grasp_markers': msg_schemas.MARKER_ARRAY}
@@ -189,7 +190,8 @@ def test_process_diagnostics_report_the_solver_state_at_their_stamp(tmp_path):
         assert list(by_name) == ['stability_node: energy well', 'stability_node: solver',
                                  'stability_node: contact stiffness', 'stability_node: slip/roll',
                                  'stability_node: manipulability',
-                                 'stability_node: generable wrench']     # the node's order
+                                 'stability_node: generable wrench',
+                                 'stability_node: model residual']     # the node's order
         well = by_name['stability_node: energy well']
         assert {s.hardware_id for s in msg.status} == {'softfinger_gripper'}
         assert not any('time [ms]' in kv.key for s in msg.status for kv in s.values)

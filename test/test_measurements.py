@@ -167,3 +167,21 @@ def test_monitor_levels_follow_the_thresholds(offset_deg, level):
 def test_without_measurement_topics_the_status_says_so_at_ok():
     report = ResidualMonitor(_config(), ResidualThresholds()).check()
     assert report.level == OK and report.message.startswith('no measurement topics')
+
+
+def test_monitor_forgets_the_stamps_of_a_run_that_restarted():
+    monitor = ResidualMonitor(_config(pose_topic='/pose'), ResidualThresholds(), clock=lambda: 0)
+    mapping = JointMapping()
+    old = predicted_observables(paper_gripper(), mapping, _state(14.0, 2.0))
+    new = predicted_observables(paper_gripper(), mapping, _state())
+    for i in range(1000):                   # a first run, 3 ms off the replay's stamps
+        monitor.add_prediction(10**9 + 3_000_000 + i * 10**7, old)
+    monitor.add_prediction(10**9, new)      # the bag played again from its start
+    monitor.add_measurement('pose', 10**9 + 2_000_000, (new['orientation'][0] + R(2.0),
+                                                        *new['position']))
+    assert monitor.counts['pose']['matched'] == 0   # waits for this run's next JointState
+    monitor.add_prediction(10**9 + 10**7, new)
+    monitor.resolve()
+    assert monitor.counts['pose']['matched'] == 1
+    values = dict(monitor.check().values)
+    assert float(values['orientation error RMS [deg]']) == pytest.approx(2.0, abs=1e-9)

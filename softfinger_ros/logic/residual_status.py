@@ -39,6 +39,7 @@ RESIDUAL_STATUS_NAME = 'model residual'
 MAX_WAIT_NS = 1_000_000_000      # a measurement waits at most 1 s for its JointState's output
 REFERENCE_CAPACITY = 20_000      # JointState stamps kept (20 s at 1 kHz)
 PENDING_CAPACITY = 20_000        # measurements waiting
+RESTART_NS = 1_000_000_000       # a JointState stamp this far back: the input restarted (a bag)
 # what the status shows of each kind: its name, the factor to the shown unit, the unit
 SHOWN = {'orientation': ('orientation error', 180.0 / math.pi, 'deg'),
          'position': ('position error', 1e3, 'mm'),
@@ -116,6 +117,9 @@ class ResidualMonitor:
         if not self.configured:
             return
         refs = self._references
+        if refs and stamp_ns < refs[-1] - RESTART_NS:      # the earlier stamps are another run's
+            refs.clear()
+            self._predictions.clear()
         if not refs or stamp_ns > refs[-1]:
             refs.append(stamp_ns)
         else:

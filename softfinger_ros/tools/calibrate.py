@@ -19,24 +19,30 @@ import sys
 from typing import Callable
 
 import numpy as np
-from softfinger_ros.core.calibration import (CalibrationParameters, fit_parameters, FitResult,
-                                             FITTABLE, noise_level, OFFSETS, predict_path,
-                                             residuals, UNITS)
+from softfinger_ros.core.calibration import (EFFORT_SCALES, fit_parameters, FitResult, FITTABLE,
+                                             noise_level, OFFSETS, predict_path, residuals,
+                                             UNITS)
 from softfinger_ros.core.sensor_model import CHANNELS, KINDS
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.measurements import residual_statistics
-from softfinger_ros.tools.recording import read_recording, Recording, RecordingError
+from softfinger_ros.tools.recording import (read_recording, Recording, recording_values,
+                                            RecordingError)
 
 # how each kind is shown: factor from SI and unit
 SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
 OUTLIER_SPREADS = 5.0     # a residual this many robust spreads from the median is an outlier
 
 
-def shown(kind: str, recording: Recording) -> tuple[float, str]:
-    """Return (factor, unit) a kind's values are printed in; efforts in the driver's units."""
+def shown(kind: str, recording: Recording, fitted=()) -> tuple[float, str]:
+    """
+    Return (factor, unit) a kind's values are printed in.
+
+    Efforts in the driver's units: N m when both effort scales are 1 and none is ``fitted``.
+    """
     if kind == 'effort':
-        scales = recording.config.effort_scales
-        return 1.0, 'N m' if scales == (1.0, 1.0) else 'effort units'
+        newton_metres = (recording.config.effort_scales == (1.0, 1.0)
+                         and not set(fitted) & set(EFFORT_SCALES))
+        return 1.0, 'N m' if newton_metres else 'effort units'
     return SHOWN[kind]
 
 
@@ -62,14 +68,18 @@ def describe_recording(recording: Recording) -> list[str]:
     return lines
 
 
-def channel_residuals(recording: Recording, residual_sets: dict[int, np.ndarray]
+def channel_residuals(recording: Recording, residual_sets: list[np.ndarray]
                       ) -> list[tuple[str, str, np.ndarray]]:
-    """Return (kind, channel name, finite residuals in path order) of every measured channel."""
+    """
+    Return (kind, channel name, finite residuals in path order) of every measured channel.
+
+    ``residual_sets``: the residuals of each of the recording's measurement sets, in order.
+    """
     rows = []
     for kind, names in CHANNELS.items():
-        sets = [m for m in recording.measurements if m.kind == kind]
+        sets = [(m, r) for m, r in zip(recording.measurements, residual_sets) if m.kind == kind]
         for c, name in enumerate(names):
-            parts = [residual_sets[id(m)][m.channel == c] for m in sets]
+            parts = [r[m.channel == c] for m, r in sets]
             values = np.concatenate(parts) if parts else np.zeros(0)
             values = values[np.isfinite(values)]
             if len(values):
@@ -83,7 +93,7 @@ def _inliers(values: np.ndarray) -> np.ndarray:
     return np.abs(values - np.median(values)) <= OUTLIER_SPREADS * spread
 
 
-def statistics_table(recording: Recording, residual_sets: dict[int, np.ndarray]) -> list[str]:
+def statistics_table(recording: Recording, residual_sets: list[np.ndarray]) -> list[str]:
     """Return the residual statistics of every channel, as ``compare`` prints them."""
     lines = [f"{'measurement':<22}{'n':>7}{'RMS':>11}{'RMS w/o outl.':>15}{'max':>11}"
              f"{'mean':>11}{'noise':>11}{'outliers':>10}  unit"]
@@ -101,25 +111,17 @@ def statistics_table(recording: Recording, residual_sets: dict[int, np.ndarray])
     return lines
 
 
-def compare(recording: Recording, params: CalibrationParameters | None = None
-            ) -> dict[int, np.ndarray]:
-    """Return the residuals of every measurement set (by ``id``) at ``params``."""
-    prediction = predict_path(params or recording.start, recording.path)
-    return {id(m): residuals(m, prediction) for m in recording.measurements}
-
-
 def run_compare(bag, *, params_file=None, topic: str, pose_topic=None, wrench_topics=None,
                 effort: bool = False, plot: Path | None = None,
                 out: Callable[[str], None] = print) -> int:
     """``softfinger compare``: print the residual statistics; return the exit status."""
-    from softfinger_ros.tools.recording import recording_values
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
                               effort=effort)
     recording = read_recording(bag, values, topic=topic)
-    residual_sets = compare(recording)
-    lines = describe_recording(recording)
     prediction = predict_path(recording.start, recording.path)
-    missing = sum(int((~np.isfinite(r)).sum()) for r in residual_sets.values())
+    residual_sets = [residuals(m, prediction) for m in recording.measurements]
+    lines = describe_recording(recording)
+    missing = sum(int((~np.isfinite(r)).sum()) for r in residual_sets)
     if missing:
         lines.append(f'  {missing} matched values without a prediction (no valid grasp '
                      'there): left out')
@@ -138,8 +140,10 @@ def run_compare(bag, *, params_file=None, topic: str, pose_topic=None, wrench_to
 
 def fit_report(recording: Recording, result: FitResult) -> list[str]:
     """Return the printed report of a fit."""
-    noise = ', '.join(f'{k} {result.noise[k] * shown(k, recording)[0]:.3g} '
-                      f'{shown(k, recording)[1]}' for k in KINDS if k in result.noise)
+    requested = result.fitted + [name for name, _ in result.held]
+    units = {k: shown(k, recording, requested) for k in result.noise}
+    noise = ', '.join(f'{k} {result.noise[k] * units[k][0]:.3g} {units[k][1]}'
+                      for k in KINDS if k in result.noise)
     lines = [f"fitted {', '.join(result.fitted) or 'nothing'}; noise levels (from consecutive "
              f'residuals): {noise}']
     lines += [f'  {verdict}' for _, verdict in result.held]
@@ -162,7 +166,7 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
     for kind in KINDS:
         if kind not in result.residuals_before:
             continue
-        factor, unit = shown(kind, recording)
+        factor, unit = units[kind]
         before = residual_statistics(result.residuals_before[kind]).rms * factor
         after = result.residuals_after[kind]
         after = after[np.isfinite(after)]
@@ -233,7 +237,6 @@ def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=No
             out: Callable[[str], None] = print,
             progress: Callable[[str], None] | None = None) -> int:
     """``softfinger fit``: fit, print the report, write the params file and plots."""
-    from softfinger_ros.tools.recording import recording_values
     names = parse_fit_names(names_text)
     if out_yaml is not None and not out_yaml.parent.is_dir():
         raise RecordingError(f'--out {out_yaml}: no directory {out_yaml.parent}')
@@ -264,7 +267,7 @@ def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=No
         from softfinger_ros.tools.calibration_plots import plot_recording
         written += plot_recording(plot, recording, [
             ('before', predict_path(result.start, recording.path)),
-            ('after', predict_path(result.estimate, recording.path))])
+            ('after', predict_path(result.estimate, recording.path))], names)
     for line in lines:
         out(line)
     for path in written:

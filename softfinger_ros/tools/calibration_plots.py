@@ -39,8 +39,12 @@ def _channels(recording: Recording):
 
 
 def plot_recording(out_dir: str | Path, recording: Recording,
-                   predictions: list[tuple[str, PathPrediction]]) -> list[Path]:
-    """Write the two figures into ``out_dir`` (created); return their paths."""
+                   predictions: list[tuple[str, PathPrediction]], fitted=()) -> list[Path]:
+    """
+    Write the two figures into ``out_dir`` (created); return their paths.
+
+    ``fitted``: the parameters a fit was asked for (efforts are in N m unless a scale is one).
+    """
     out_dir = Path(out_dir)
     channels = list(_channels(recording))
     stamps = recording.path.stamps_ns
@@ -49,7 +53,7 @@ def plot_recording(out_dir: str | Path, recording: Recording,
                                   sharex=True, squeeze=False)
                for name in ('measured_vs_predicted', 'residuals')}
     for row, (kind, c, name, sets) in enumerate(channels):
-        factor, unit = shown(kind, recording)
+        factor, unit = shown(kind, recording, fitted)
         measured_ax = figures['measured_vs_predicted'][1][row, 0]
         residual_ax = figures['residuals'][1][row, 0]
         for m in sets:
