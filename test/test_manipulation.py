@@ -7,10 +7,11 @@ Inverse accuracy is checked against the forward solver and an independent 2-D mi
 eq. 27.
 """
 import math
+import re
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
+from scipy.optimize import brentq, minimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
 from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, OrientationPlanner,
@@ -123,19 +124,80 @@ def test_paper_gripper_range_and_rotation_against_the_fingers():
     grasp = planner.plan(0.0, 0.0, None, 49.0)
     c = grasp.angles[-1][0]
     low, high = planner.reachable_orientations(c, c, None)
-    # docs/model.md, "Manipulation range": a few degrees, about +-2 deg at 49 N; symmetric by the
-    # mirror symmetry
-    assert math.radians(1.5) < high < math.radians(3.5)
+    # docs/model.md, "Manipulation range": +-2.57 deg at 49 N; symmetric by the mirror symmetry
+    assert math.degrees(high) == pytest.approx(2.57, abs=0.005)
     assert low == pytest.approx(-high, abs=1e-5)
-    # at the end the model is about to fail: just beyond it the tracked state is not OK
+    # the range ends where the leading fingertip's face reaches the tilt limit: just inside the
+    # tracked state is OK with almost no tilt margin left (the swing keeps >= 0.24 rad), just
+    # beyond the goal is refused
     plan = planner.plan(c, c, high - 1e-5)
-    assert plan.final.status is GraspStatus.OK
+    final = plan.final
+    assert final.status is GraspStatus.OK
+    _, tilt_margin = paper_gripper().fingertip.validity_margin(
+        np.array([final.d_r, final.d_l]),
+        np.array([final.theta_obj - final.theta_r, final.theta_obj + final.theta_l]))
+    assert 0.0 < tilt_margin.min() < 1e-3
+    with pytest.raises(PlanRefused, match='outside the reachable range'):
+        planner.plan(c, c, high + 1e-4)
     # rotating the fingers counter-clockwise (s > 0: theta_r up, theta_l down) turns the object
     # clockwise, about -0.07 deg per deg of s at 49 N (docs/model.md, "Manipulation range")
     plan = planner.plan(c, c, math.radians(-1.0))
     s = 0.5 * (plan.angles[-1][0] - plan.angles[-1][1])
     assert s > 0
-    assert -1.0 / math.degrees(s) == pytest.approx(-0.07, abs=0.02)
+    assert -1.0 / math.degrees(s) == pytest.approx(-0.07, abs=0.005)
+    # and -1.41 deg at s = 20 deg, the swing's (28 deg, -12 deg) tracked from (8 deg, 8 deg)
+    solver = QuasiStaticSolver(paper_gripper())
+    for k in range(41):
+        state = solver.solve(math.radians(8.0 + 0.5 * k), math.radians(8.0 - 0.5 * k))
+    assert math.degrees(state.theta_obj) == pytest.approx(-1.41, abs=0.005)
+
+
+@pytest.mark.parametrize('force, closing, reach, right, left', [
+    (10.0, 3.63, 1.58, -62.9, 70.0), (30.0, 6.27, 2.35, -43.9, 56.3),
+    (49.0, 7.99, 2.57, -32.1, 48.0), (100.0, 11.35, 2.25, -10.9, 33.6)])
+def test_the_documented_range_table(force, closing, reach, right, left):
+    """docs/manipulation.md, "What it cannot do": each row at the table's precision."""
+    planner = OrientationPlanner(paper_gripper())
+    c = planner.plan(0.0, 0.0, None, force).angles[-1][0]
+    assert math.degrees(c) == pytest.approx(closing, abs=0.005)
+    low, high = planner.reachable_orientations(c, c, None)
+    assert (math.degrees(low), math.degrees(high)) == pytest.approx((-reach, reach), abs=0.005)
+    end = planner.plan(c, c, high).angles[-1]
+    assert tuple(np.degrees(end)) == pytest.approx((right, left), abs=0.05)
+
+
+def test_the_documented_numbers_at_30_n():
+    """
+    docs/manipulation.md and docs/errors.md at 30 N.
+
+    The range +-2.349 deg, -0.055 deg of theta_obj per degree of s, and the largest force of the
+    model, 214.1 N, against a hand derivation: closing both fingers by c keeps theta_obj = 0 and
+    d = L sin c (2a + W_obj = W_fi); the force is largest where the tilt c reaches the limit
+    atan((a - d) / sqrt(2ad - d^2)) (docs/model.md, "Validity domain"), and is
+    F = pi E (2d)^2 / (2 cos c)^2 there (eqs. 25-28).
+    """
+    gripper = paper_gripper()
+    planner = OrientationPlanner(gripper)
+    q = planner.plan(0.0, 0.0, None, 30.0).angles[-1]
+    low, high = planner.reachable_orientations(*q, None)
+    assert (math.degrees(low), math.degrees(high)) == pytest.approx((-2.349, 2.349), abs=0.0005)
+    plan = planner.plan(*q, math.radians(-1.0))
+    s = 0.5 * (plan.angles[-1][0] - plan.angles[-1][1])
+    assert -1.0 / math.degrees(s) == pytest.approx(-0.055, abs=0.0005)
+    a, length = gripper.fingertip.radius, gripper.finger_length
+    assert 2 * a + gripper.object_width == pytest.approx(gripper.finger_spacing, abs=1e-15)
+
+    def beyond_the_tilt_limit(c):
+        d = length * math.sin(c)
+        return c - math.atan((a - d) / math.sqrt(2 * a * d - d * d))
+    c = brentq(beyond_the_tilt_limit, 1e-3, 0.5, xtol=1e-14)
+    largest = (math.pi * gripper.fingertip.young_modulus * (2 * length * math.sin(c)) ** 2
+               / (2 * math.cos(c)) ** 2)
+    assert largest == pytest.approx(214.1, abs=0.05)
+    with pytest.raises(PlanRefused) as refused:
+        planner.plan(*q, None, 1e5)
+    printed = re.search(r'at most ([0-9.]+) N at theta_obj = [+-]0\.000 deg', refused.value.reason)
+    assert printed and float(printed[1]) == pytest.approx(largest, abs=0.05)
 
 
 def test_refusals_are_one_line_reasons_with_the_range():
@@ -174,30 +236,34 @@ def test_execution_is_reached_when_followed_and_diverged_when_stuck():
     plan = planner.plan(0.0, 0.0, None, 30.0)
     times = PlanExecution.timing(plan, 0.05)      # about 2.2 s
     steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1)
-    assert np.all(np.diff(times) >= steps / 0.05 - 1e-15) and times[0] == 0.0
+    # every step at the velocity limit (none faster, none slower), a microsecond at least
+    np.testing.assert_allclose(np.diff(times), np.maximum(steps / 0.05, 1e-6), rtol=1e-9)
+    assert times[0] == 0.0
     # both joints close by c: at least c / 0.05 s, hardly more (Newton's tail moves back a little)
     c = plan.angles[-1][0] - plan.angles[0][0]
-    assert c / 0.05 <= times[-1] < c / 0.05 * 1.001
+    assert c / 0.05 * (1 - 1e-9) <= times[-1] < c / 0.05 * 1.001
 
     def on_plan(t):          # where a driver that follows the plan is at time t
         return np.array([np.interp(t - 100.0, times, plan.angles[:, j]) for j in (0, 1)])
 
+    # every probe in time below is 0.01 s or more from the boundary it tests (0, the timeout)
+    end = 100.0 + times[-1]
     followed = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
-    for t in np.linspace(100.0, 100.0 + times[-1], 50)[:-1]:
+    for t in np.linspace(100.0, end, 50)[:-1]:
         assert followed.update(on_plan(t), t) == EXECUTING
         assert followed.joint_error < 1e-12
-    assert followed.update(plan.angles[-1], 100.0 + times[-1] + 1e-9) == REACHED
+    assert followed.update(plan.angles[-1], end - 0.01) == EXECUTING     # at the end too early
+    assert followed.update(plan.angles[-1], end + 0.01) == REACHED
     # a driver 0.3 s late is on the path all the time: it follows, and reaches the end late
     late = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
-    for t in [*np.linspace(100.0, 100.0 + times[-1], 60), 100.05 + times[-1]]:
+    for t in [*np.linspace(100.0, end, 60), end + 0.05]:
         assert late.update(on_plan(t - 0.3), t) == EXECUTING     # 0.0125 rad short at the end
-    assert late.update(plan.angles[-1], 100.4 + times[-1]) == REACHED
+    assert late.update(plan.angles[-1], end + 0.4) == REACHED
     # a driver that stays where it is: on the path (its start), but never at the end
     stuck = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
     start = plan.angles[0]
-    end = 100.0 + times[-1]
     assert stuck.update(start, end + 0.49) == EXECUTING
-    assert stuck.update(start, end + 0.5) == DIVERGED
+    assert stuck.update(start, end + 0.51) == DIVERGED
     assert 'did not follow the plan: still' in stuck.reason
     # a driver off the path: diverged after the timeout, unless it comes back in time
     off = start + np.array([0.05, -0.05])
@@ -207,9 +273,11 @@ def test_execution_is_reached_when_followed_and_diverged_when_stuck():
         off, 100.1) == EXECUTING and away.joint_error == pytest.approx(0.05, rel=0.2)
     assert away.update(on_plan(100.4), 100.4) == EXECUTING         # back: the clock restarts
     assert away.update(off, 100.7) == EXECUTING
-    assert away.update(off, 101.2) == DIVERGED and 'off its path' in away.reason
+    assert away.update(off, 101.19) == EXECUTING
+    assert away.update(off, 101.21) == DIVERGED and 'off its path' in away.reason
     never = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)   # never joins the path
     assert never.update(off, end + 0.49) == EXECUTING
-    assert never.update(off, end + 0.5) == DIVERGED and 'still' in never.reason
-    assert away.silent(last_input=100.0, now=100.5) == DIVERGED
+    assert never.update(off, end + 0.51) == DIVERGED and 'still' in never.reason
+    assert away.silent(last_input=100.0, now=100.49) == EXECUTING
+    assert away.silent(last_input=100.0, now=100.51) == DIVERGED
     assert 'no joint states' in away.reason
