@@ -58,6 +58,28 @@ def test_messages_for_other_joints_are_counted_and_change_nothing():
     assert one.case is InputCase.MISSING_JOINT and 'left_finger_joint' in one.reason
 
 
+class StatusCounts:
+    """
+    Count, on solver_node itself, its solver_status publications and its heartbeat ticks.
+
+    So "heartbeats only" is a count read from the node, not a bound on wall-clock time.
+    """
+
+    def __init__(self, solver):
+        self.published, self.heartbeats = [], 0
+        (timer,) = [t for t in solver.timers if t.callback == solver.publish_status]
+        heartbeat, publish = timer.callback, solver.status_pub.publish
+
+        def counted_heartbeat():
+            self.heartbeats += 1
+            heartbeat()
+
+        def counted_publish(msg):
+            self.published.append(msg)
+            publish(msg)
+        timer.callback, solver.status_pub.publish = counted_heartbeat, counted_publish
+
+
 def test_two_interleaved_publishers_keep_the_solver_ok(ros):
     rig = Rig(ros)
     _baseline(rig)
@@ -68,6 +90,8 @@ def test_two_interleaved_publishers_keep_the_solver_ok(ros):
     arm = rig.driver.create_publisher(JointState, 'joint_states', 10)   # an arm's broadcaster
     ros.wait_matched(arm, rig.solver.status_pub)
     assert ros.spin_until(lambda: len(statuses) >= 1)
+    counts = StatusCounts(rig.solver)
+    since = len(rig.diagnostics)         # stability_node's statuses from here (STALE before data)
     n = 25
     for i in range(n):
         arm.publish(_msg(2 * 10**9 + i, ARM, (0.1 * i, 0.2, 0.3)))
@@ -75,12 +99,13 @@ def test_two_interleaved_publishers_keep_the_solver_ok(ros):
         assert ros.spin_until(lambda: len(rig.rec.poses) >= 2 + i), i
     assert ros.spin_until(lambda: rig.solver.pipeline.counters['other joints only'] == n)
     assert rig.solver.pipeline.counters['solved ok'] == 1 + n
+    # heartbeats only, not a status per message (nor per switch between the publishers)
+    assert len(counts.published) == counts.heartbeats
     rig.wait_status('solver', lambda s, v: v.get('other joints only') == str(n))
     assert rig.status('solver').level == OK
     levels = [s.level for a in statuses for s in a.status]
     assert set(levels) == {OK}, levels            # no ERROR, no flapping between cases
-    assert len(statuses) < 10                    # heartbeats only, not a status per message
-    assert {s.level for a in rig.diagnostics for s in a.status
+    assert {s.level for a in rig.diagnostics[since:] for s in a.status
             if s.name == 'stability_node: solver'} == {OK}
 
 
@@ -170,19 +195,27 @@ def test_a_non_finite_solution_is_counted_and_not_published(monkeypatch):
 def test_a_late_status_subscriber_gets_only_the_latest(ros):
     solver = ros.add(SolverNode(context=ros.context, parameter_overrides=[
         Parameter('status_period', value=0.02)]))
+    counts = StatusCounts(solver)
     watcher = ros.node('watcher')
     latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     early = []
     watcher.create_subscription(DiagnosticArray, 'solver_status', early.append, latched)
     assert ros.spin_until(lambda: len(early) >= 5, timeout=20.0)
+    # the solver's callbacks stop (its DDS writer serves late subscribers on its own): what a
+    # late subscriber gets now can only come from the durability
+    ros.executor.remove_node(solver)
+    newest = counts.published[-1]
     late = []
     watcher.create_subscription(DiagnosticArray, 'solver_status', late.append, latched)
-    newest_before = early[-1].header.stamp
-    assert ros.spin_until(lambda: len(late) >= 1, timeout=20.0)
-    first = late[0].header.stamp
-    assert (first.sec, first.nanosec) >= (newest_before.sec, newest_before.nanosec)
-    assert solver.status_pub.qos_profile.depth == 1
+    assert ros.spin_until(lambda: len(late) >= 1, timeout=20.0), 'nothing latched'
+    assert counts.published[-1] is newest
+    ros.executor.add_node(solver)
+    solver.publish_status()      # a sentinel: all that was latched arrives before it
+    sentinel = counts.published[-1]
+    assert ros.spin_until(lambda: late[-1].header.stamp == sentinel.header.stamp, timeout=20.0)
+    assert [m.header.stamp for m in late] == [newest.header.stamp, sentinel.header.stamp]
+    assert len(counts.published) >= 6 and solver.status_pub.qos_profile.depth == 1
 
 
 # ---- 7: several grippers ---------------------------------------------------------------------
