@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.params_file import MAX_BYTES, read_params_file
-from softfinger_ros.nodes.runtime import START_UP_ERRORS
+from softfinger_ros.nodes.runtime import one_line, START_UP_ERRORS
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
 from softfinger_ros.tools.cli import main
@@ -79,10 +79,22 @@ def _offline(capsys, tmp_path, text):
 
 
 def _node_refuses(ros_factory, path, node_class) -> bool:
+    """
+    Return whether the node refuses the params file for what the file is about.
+
+    The refusal, as its console script prints it (``one_line``), must name the file's first
+    parameter or be rcl's parse error of the file: a refusal for anything else is no refusal of
+    this file.
+    """
+    text = Path(path).read_text()
+    parameter = text[len(HEAD):].split(':', 1)[0].strip() if text.startswith(HEAD) else None
     try:
         ros = ros_factory(['--ros-args', '--params-file', str(path)])
         ros.add(node_class(context=ros.context))
-    except START_UP_ERRORS:
+    except START_UP_ERRORS as error:
+        refusal = one_line(error)
+        assert (parameter and parameter in refusal
+                or "Couldn't parse params file" in refusal), refusal
         return True
     return False
 
@@ -94,7 +106,7 @@ def test_what_a_node_refuses_process_refuses_in_one_line(capsys, tmp_path, ros_f
     status, err, path = _offline(capsys, tmp_path, text)
     assert status == 1, err
     assert err.count('\n') == 1 and err.startswith('softfinger: error: ') and reason in err, err
-    assert len(err) < 400 and not (tmp_path / 'out.mcap').exists() or status == 1
+    assert len(err) < 400 and not (tmp_path / 'out.mcap').exists(), err
     for node_class in nodes:
         assert _node_refuses(ros_factory, path, node_class), node_class.__name__
 
