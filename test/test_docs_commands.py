@@ -1,19 +1,21 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 r"""
-Every ```bash block of README.md and docs/*.md runs, so the docs cannot rot.
+Every ```bash and ```python block of README.md and docs/*.md runs, so the docs cannot rot.
 
 The convention (also in docs/index.md):
 
-- A ```bash fenced block is run; any other block (```text for apt-only `ros2`/`colcon` lines,
-  ```yaml, ```python, a bare ```) is not.
-- A block runs as one ``bash -euo pipefail`` script from the repository root, with the venv's
-  ``bin/`` first on PATH (what ``source scripts/setup_env.sh`` gives), in this test run's own
-  ROS domain, and must exit 0 within ``timeout`` (default 600 s).
-- A block whose commands start a node (``solver_node``, ``stability_node``, or ``python -m
-  softfinger_ros.nodes.<name>``) is long-running: its commands (a line, with its ``\``
-  continuations) run side by side, as in separate terminals; once every started node is in the
-  ROS graph, each gets SIGINT (Ctrl-C) and must exit 0.
+- A ```bash or ```python fenced block is run; any other block (```text for apt-only
+  `ros2`/`colcon` lines, ```yaml, a bare ```) is not.
+- A bash block runs as one ``bash -euo pipefail`` script, a python block as one script of the
+  venv's python, from the repository root, with the venv's ``bin/`` first on PATH (what
+  ``source scripts/setup_env.sh`` gives), in this test run's own ROS domain, and must exit 0
+  within ``timeout`` (default 600 s).
+- A bash block whose commands start a node (``solver_node``, ``stability_node``,
+  ``manipulation_node``, ``gripper_sim``, or ``python -m softfinger_ros.nodes.<name>``) is
+  long-running: its commands (a line, with its ``\`` continuations) run side by side, as in
+  separate terminals; every started node must join the ROS graph within ``timeout``, then each
+  gets SIGINT (Ctrl-C) and must exit 0.
 - An HTML comment right before the fence tunes the block:
   ``<!-- docs-test: timeout=SECONDS -->``, or ``<!-- docs-test: skip REASON -->`` (not run; the
   reason is required and shown as the skip reason).
@@ -36,8 +38,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))]
 SUITE = 'bash scripts/test.sh'
 DEFAULT_TIMEOUT = 600.0
-NODE_COMMAND = re.compile(r'^(?:(solver_node|stability_node)\b|python3? -m '
-                          r'softfinger_ros\.nodes\.(solver_node|stability_node)\b)')
+NODES = 'solver_node|stability_node|manipulation_node|gripper_sim'
+NODE_COMMAND = re.compile(rf'^(?:({NODES})\b|python3? -m softfinger_ros\.nodes\.({NODES})\b)')
+LANGUAGES = ('bash', 'python')
 FENCE = re.compile(r'^(?P<indent>[ \t]*)```(?P<lang>[\w+-]*)[ \t]*$')
 MARKER = re.compile(r'^\s*<!--\s*docs-test:\s*(?P<body>.*?)\s*-->\s*$')
 
@@ -47,6 +50,7 @@ class Block:
     page: Path
     line: int           # of the opening fence, 1-based
     code: str
+    lang: str = 'bash'
     timeout: float = DEFAULT_TIMEOUT
     skip: str = ''
 
@@ -56,8 +60,8 @@ class Block:
         return f'{page}:{self.line}'
 
 
-def bash_blocks(page: Path) -> list[Block]:
-    """Return the ```bash blocks of a Markdown page, with the marker comment right before each."""
+def runnable_blocks(page: Path) -> list[Block]:
+    """Return the ```bash and ```python blocks of a page, each with its marker comment."""
     lines = page.read_text().splitlines()
     blocks, i = [], 0
     while i < len(lines):
@@ -68,9 +72,10 @@ def bash_blocks(page: Path) -> list[Block]:
         end = next((j for j in range(i + 1, len(lines))
                     if lines[j].strip() == '```'), None)
         assert end is not None, f'{page}:{i + 1}: unclosed code fence'
-        if fence['lang'] == 'bash':
+        if fence['lang'] in LANGUAGES:
             indent = len(fence['indent'])
-            block = Block(page, i + 1, '\n'.join(line[indent:] for line in lines[i + 1:end]))
+            block = Block(page, i + 1, '\n'.join(line[indent:] for line in lines[i + 1:end]),
+                          fence['lang'])
             marker = MARKER.match(lines[i - 1]) if i > 0 else None
             if marker:
                 _apply_marker(block, marker['body'])
@@ -114,7 +119,7 @@ def commands(code: str) -> list[str]:
 
 
 def all_blocks() -> list[Block]:
-    return [block for page in PAGES for block in bash_blocks(page)]
+    return [block for page in PAGES for block in runnable_blocks(page)]
 
 
 def environment() -> dict[str, str]:
@@ -135,8 +140,9 @@ def _stop(proc: subprocess.Popen) -> None:
 
 
 def run_foreground(block: Block, script: list[str]) -> None:
-    done = subprocess.run(['bash', '-euo', 'pipefail', '-c', '\n'.join(script)], cwd=ROOT,
-                          env=environment(), capture_output=True, text=True,
+    command = ([sys.executable, '-c', block.code] if block.lang == 'python'
+               else ['bash', '-euo', 'pipefail', '-c', '\n'.join(script)])
+    done = subprocess.run(command, cwd=ROOT, env=environment(), capture_output=True, text=True,
                           timeout=block.timeout, start_new_session=True)
     assert done.returncode == 0, (f'{block.id}: exit {done.returncode}\n{block.code}\n'
                                   f'--- stderr ---\n{done.stderr[-3000:]}')
@@ -151,7 +157,7 @@ def node_names(command: str) -> str:
 
 
 def run_nodes(block: Block, script: list[str], ros) -> None:
-    """Every command side by side; SIGINT once every node is in the graph; all must exit 0."""
+    """Every command side by side; SIGINT once every node joined the graph; all must exit 0."""
     env = environment()
     procs = [subprocess.Popen(['bash', '-euo', 'pipefail', '-c', f'exec {command}'], cwd=ROOT,
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -163,9 +169,11 @@ def run_nodes(block: Block, script: list[str], ros) -> None:
             running = sorted(n for n, _ in observer.get_node_names_and_namespaces()
                              if n in wanted)
             return running == wanted or any(p.poll() is not None for p in procs)
-        ros.spin_until(up, timeout=block.timeout)
+        joined = ros.spin_until(up, timeout=block.timeout)
         exited = [(c, p.returncode) for c, p in zip(script, procs) if p.poll() is not None]
         assert not exited, f'{block.id}: exited before the nodes were up: {exited}'
+        assert joined, (f'{block.id}: {wanted} not all in the ROS graph after {block.timeout} s: '
+                        f'{sorted(n for n, _ in observer.get_node_names_and_namespaces())}')
     finally:
         for proc in procs:
             _stop(proc)
@@ -180,12 +188,19 @@ BLOCKS = all_blocks()
 
 def test_the_docs_have_commands_to_run():
     assert len(BLOCKS) >= 3 and any(b.page.name == 'README.md' for b in BLOCKS)
+    started = {node_names(c) for b in BLOCKS if b.lang == 'bash' and not b.skip
+               for c in commands(b.code) if NODE_COMMAND.match(c)}
+    assert started == set(NODES.split('|'))                  # every node's command is run
+    assert any(b.page.name == 'manipulation.md' and b.lang == 'python' and not b.skip
+               for b in BLOCKS)
 
 
 @pytest.mark.parametrize('block', BLOCKS, ids=[b.id for b in BLOCKS])
 def test_docs_command_runs(block, ros):
     if block.skip:
         pytest.skip(block.skip)
+    if block.lang == 'python':
+        return run_foreground(block, [])
     script = commands(block.code)
     if not script:
         pytest.skip(f'{block.id}: nothing to run but `{SUITE}`, the suite itself')
@@ -204,9 +219,11 @@ def test_block_parser_follows_the_convention(tmp_path):
     page.write_text('intro\n```text\nros2 run x y\n```\n<!-- docs-test: timeout=5 -->\n'
                     '```bash\n# comment\nsolver_node --ros-args \\\n    -r __node:=a  # trailing\n'
                     'bash scripts/test.sh\n```\n\n  ```bash\n  echo indented\n  ```\n'
-                    '<!-- docs-test: skip needs a gripper -->\n```bash\nfalse\n```\n')
-    first, second, third = bash_blocks(page)
+                    '<!-- docs-test: skip needs a gripper -->\n```bash\nfalse\n```\n'
+                    '```python\nprint(1)\n```\n```yaml\na: 1\n```\n')
+    first, second, third, fourth = runnable_blocks(page)
     assert (first.line, first.timeout, second.line, third.skip) == (6, 5.0, 13, 'needs a gripper')
+    assert (fourth.lang, fourth.code, first.lang) == ('python', 'print(1)', 'bash')
     assert commands(first.code) == ['solver_node --ros-args      -r __node:=a']
     assert node_names(commands(first.code)[0]) == 'a'
     assert commands(second.code) == ['echo indented']
