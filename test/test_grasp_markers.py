@@ -139,7 +139,28 @@ def test_markers_of_a_tilted_grasp_are_the_gripper_geometry():
     assert f'U = {state.energy * 1e3:.3f} mJ' in text and f'd_l = {state.d_l * 1e3:.3f} mm' in text
 
 
+def colour_name(rgba):
+    """Name an RGBA colour with the words of docs/nodes.md ("Colour by case")."""
+    r, g, b, _ = rgba
+    if max(r, g, b) - min(r, g, b) < 0.15:
+        return 'grey'
+    if g > 1.5 * max(r, b):
+        return 'green'
+    if r > 0.8 and 0.3 < g < 0.75 and b < 0.3:
+        return 'orange'
+    if r > 0.6 and max(g, b) < 0.3:
+        return 'red'
+    return f'unnamed {rgba}'
+
+
 def test_cases_colours_deletions_and_never_nan():
+    """
+    Colour and deletions by case, as docs/nodes.md says (not as the code's own state says).
+
+    Green = valid grasp, orange = outside the validity domain, red = no local minimum, grey = no
+    contact; without a minimum (no contact, no minimum) the fingertips are round and the object
+    and the arrows are deleted.
+    """
     ok = tracked_state(math.radians(10.0), math.radians(10.0))
     open_fingers = QuasiStaticSolver(GRIPPER).solve(-0.1, -0.1)
     nan = float('nan')
@@ -150,16 +171,19 @@ def test_cases_colours_deletions_and_never_nan():
     decode = generate_dynamic(
         msg_schemas.MARKER_ARRAY,
         msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
-    colours, keys = set(), set()
-    for state in (ok, open_fingers, squeezed, beyond):
+    keys = set()
+    for state, colour, object_shown in ((ok, 'green', True), (beyond, 'orange', True),
+                                        (squeezed, 'red', False), (open_fingers, 'grey', False)):
         markers = grasp_markers(GRIPPER, state)
         m = by_key(markers)
         keys.add(frozenset(m))
-        colours.add(m['fingertips', 0].color)
-        object_shown = state.converged
+        assert colour_name(m['fingertips', 0].color) == colour, state.status
+        assert colour_name(m['fingertips', 1].color) == colour, state.status
         assert (m['object', 0].action == ADD) is object_shown
         assert all((m['normal_forces', i].action == ADD) is object_shown for i in (0, 1))
-        if not object_shown:       # round fingertips
+        if object_shown:
+            assert colour_name(m['object', 0].color) == colour
+        else:               # round fingertips
             assert np.linalg.norm(m['fingertips', 0].points, axis=1).max() == pytest.approx(A)
         decoded = decode(grasp_marker_bytes(GRIPPER, state, 5, 'gripper_base', MarkerStyle()))
         values = [v for mk in decoded.markers
@@ -167,7 +191,7 @@ def test_cases_colours_deletions_and_never_nan():
                             mk.pose.orientation.w, mk.scale.x, mk.scale.y, mk.scale.z)]
         values += [c for mk in decoded.markers for p in mk.points for c in (p.x, p.y, p.z)]
         assert all(math.isfinite(v) for v in values)
-    assert len(colours) == 4 and len(keys) == 1     # one colour per case; the same ns/ids always
+    assert len(keys) == 1     # the same ns/ids always
     (only,) = grasp_markers(GRIPPER, None)
     assert only.action == DELETEALL
     assert by_key(grasp_markers(GRIPPER, open_fingers))['object', 0].action == DELETE
