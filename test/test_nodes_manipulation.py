@@ -187,18 +187,34 @@ def test_unreachable_goal_and_other_frame_are_refused_and_change_nothing(ros):
 def test_new_goal_preempts_the_running_one(ros):
     loop = Loop(ros)
     _grasp_and_turn(loop, 0.0)
-    m = loop.mark()
+    # a slow first trajectory (about 7 s), so the new goal reaches the driver while it runs
+    assert loop.manip.set_parameters([Parameter('max_joint_velocity', value=0.1)])[0].successful
+    arrivals = []       # for each trajectory the driver gets: was another one still running?
+    (trajectory_sub,) = loop.sim.subscriptions
+    execute = trajectory_sub.callback
+
+    def arrive(msg):
+        running = loop.sim.trajectory
+        arrivals.append(running is not None
+                        and loop.sim.get_clock().now().nanoseconds < running.end_ns)
+        execute(msg)
+    trajectory_sub.callback = arrive
+    n, m = len(loop.trajectories), loop.mark()
     loop.send_orientation(2.0)
-    assert ros.spin_until(lambda: loop.manip.state == 'executing', TIMEOUT)
-    first = loop.trajectories[-1] if loop.trajectories else None
-    # pre-empt half way
-    assert ros.spin_until(lambda: loop.sim.positions[0] < loop.manip.plan.angles[len(
-        loop.manip.plan.angles) // 3][0], TIMEOUT)
+    assert ros.spin_until(lambda: arrivals, TIMEOUT)
+    first_plan = loop.manip.plan
+    start = loop.sim.positions[0]
+    assert ros.spin_until(lambda: abs(loop.sim.positions[0] - start) > 0.01, TIMEOUT)  # moving
+    assert loop.manip.set_parameters([Parameter('max_joint_velocity', value=1.0)])[0].successful
     loop.send_orientation(-0.5)
     loop.wait_state('reached', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(-0.5, abs=1e-3) and f == pytest.approx(30.0, rel=2e-3)
-    assert first is not None and len(loop.trajectories) >= 2
+    # the driver got the +2 deg trajectory, then the -0.5 deg one while the first still ran
+    assert arrivals == [False, True]
+    assert len(loop.trajectories) == n + 2
+    assert list(loop.trajectories[n].points[-1].positions) == pytest.approx(
+        list(first_plan.angles[-1]), abs=1e-12)
     assert all(loop.value('state', s) != 'diverged' for s in loop.statuses[m:])
 
 
