@@ -265,9 +265,11 @@ def test_process_writes_the_markers_at_marker_rate_in_bag_time(tmp_path):
         if stamp in poses:      # solved ok: the cube sits at the published object pose
             pose = poses[stamp].pose
             cube = by['object', 0].pose
-            assert (cube.position.x, cube.position.y) == (pose.position.x, pose.position.y)
-            assert (cube.orientation.z, cube.orientation.w) == (
-                pose.orientation.z, pose.orientation.w)
+            # two computations (the marker's eqs. 21-22, the solver's): equal to a picometre
+            assert (cube.position.x, cube.position.y) == pytest.approx(
+                (pose.position.x, pose.position.y), abs=1e-12)
+            assert (cube.orientation.z, cube.orientation.w) == pytest.approx(
+                (pose.orientation.z, pose.orientation.w), abs=1e-12)
             compared += 1
         else:
             assert by['object', 0].action == DELETE

@@ -189,10 +189,10 @@ def test_task_plugins_rate_limit_timing_and_isolation():
     with pytest.raises(ValueError):
         updater.add(StatusCheck('heavy', heavy))
     ctx = EvaluationContext(gripper=paper_gripper())
-    for t in (0.0, 0.3, 0.6, 1.0, 1.5, 2.1):
+    for t in (0.0, 0.3, 0.95, 1.05, 1.5, 2.1):         # 0.05 s or more from each period's end
         now[0] = t
         statuses = updater.evaluate(ctx)
-    assert calls == [0.0, 1.0, 2.1]                     # at most once per min_period
+    assert calls == [0.0, 1.05, 2.1]                    # at most once per min_period
     by_name = {s.name: s for s in statuses}
     assert set(by_name) == {'stability_node: heavy', 'stability_node: broken',
                             'stability_node: independent'}

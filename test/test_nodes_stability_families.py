@@ -230,8 +230,8 @@ def test_the_wrench_task_is_rate_limited_and_its_older_report_republished():
     for name in FAMILY_STATUS_NAMES[:3]:                    # the cheap ones follow every state
         assert (second[name]['state stamp [s]'] == _stamp(2)
                 and second[name]['report age [s]'] == '0.0')
-    assert publish(0.9, later, 3)['generable wrench']['state stamp [s]'] == _stamp(1)
-    third = publish(1.0, later, 3)['generable wrench']
+    assert publish(0.95, later, 3)['generable wrench']['state stamp [s]'] == _stamp(1)
+    third = publish(1.05, later, 3)['generable wrench']           # 0.05 s past its period
     assert third['state stamp [s]'] == _stamp(3) and third['report age [s]'] == '0.0'
     assert float(third['generable wrench I_f [N]']) == evaluate_wrench(GRIPPER, later).index
 
