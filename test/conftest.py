@@ -42,6 +42,12 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
+# A console script's start (imports of rclpy, numpy, scipy; DDS discovery) takes about 2 s on a
+# quiet machine and more than 30 s on a loaded 2-core host: every wait on a process (its start,
+# its lines, joining the graph, its exit) is a condition, and this deadline only ends a failure.
+PROCESS_TIMEOUT = 300.0
+
+
 # ---- ROS fixtures of the node tests (test_nodes_*.py) -------------------------------------------
 class RosHarness:
     """One rclpy Context and SingleThreadedExecutor per test; waits on conditions, never sleeps."""

@@ -16,6 +16,7 @@ import sys
 import threading
 import time
 
+from conftest import PROCESS_TIMEOUT
 from mcap.reader import make_reader
 import pytest
 from rosbags.highlevel import AnyReader
@@ -45,7 +46,7 @@ class Proc:
         for line in self.popen.stderr:
             self.lines.put(line.rstrip('\n'))
 
-    def wait_line(self, predicate, timeout=30.0):
+    def wait_line(self, predicate, timeout=PROCESS_TIMEOUT):
         """
         Return the first stderr line that matches.
 
@@ -67,7 +68,7 @@ class Proc:
                 return line
         raise AssertionError(f'no matching line within {timeout} s; stderr: {self.seen[-10:]}')
 
-    def stop(self, sig=signal.SIGINT, timeout=20.0):
+    def stop(self, sig=signal.SIGINT, timeout=PROCESS_TIMEOUT):
         if self.popen.poll() is None:
             self.popen.send_signal(sig)
         return self.popen.wait(timeout=timeout)
@@ -96,6 +97,12 @@ def bag_payloads(path, topic):
         return [(m.log_time, bytes(m.data)) for m in reader.messages({topic})]
 
 
+def publish_times(path, topic):
+    """Return the publish times [ns] the recorder stored: the publisher's source timestamps."""
+    with BagReader(path) as reader:
+        return [m.publish_time for m in reader.messages({topic})]
+
+
 def read_by_rosbags(path):
     with AnyReader([Path(path)], default_typestore=TYPESTORE) as reader:
         return [(c.topic, t, reader.deserialize(raw, c.msgtype))
@@ -113,19 +120,22 @@ def procs():
 def test_play_into_record_round_trip_with_clock(tmp_path, procs):
     out = tmp_path / 'recorded.mcap'
     recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/joint_states', '/clock')
-    # play waits (up to 30 s) for the recorder to subscribe to both topics: none lost
+    # play waits for the recorder to subscribe to both topics: none lost
     player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '4', '--clock',
-                   '--wait-subscribers', '30')
-    assert player.popen.wait(timeout=60) == 0
+                   '--wait-subscribers', str(PROCESS_TIMEOUT))
+    assert player.popen.wait(timeout=PROCESS_TIMEOUT) == 0
     recorder.wait_line(progress_at_least(2 * 1191))
     assert recorder.stop() == 0
     original = bag_payloads(BUNDLED, '/joint_states')
     recorded = bag_payloads(out, '/joint_states')
     assert [data for _, data in recorded] == [
         data for _, data in original]     # none lost, in order
-    # recorded timing: the bag's spacing divided by the rate
-    span = (recorded[-1][0] - recorded[0][0]) / 1e9
-    assert span == pytest.approx((original[-1][0] - original[0][0]) / 1e9 / 4, abs=0.5)
+    # the timing play published with (the source timestamps the recorder stored, not its own
+    # receive times, which a loaded recorder stretches): the bag's spacing divided by the rate
+    published = publish_times(out, '/joint_states')
+    due = [(t - original[0][0]) / 4 for t, _ in original]
+    lateness = [(p - published[0] - d) / 1e9 for p, d in zip(published, due)]
+    assert max(abs(x) for x in lateness) < 0.5, (min(lateness), max(lateness))
     clocks = [cdr.decode_clock(data) for _, data in bag_payloads(out, '/clock')]
     assert [c.sec * 10**9 + c.nanosec for c in clocks] == [t for t, _ in original]
     messages = read_by_rosbags(out)     # an independent reader agrees
@@ -164,15 +174,15 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
     live = tmp_path / 'live.mcap'
     recorder = procs(BIN / 'softfinger', 'record', live, '--topics', *outputs, '/diagnostics')
     for topic in outputs + ['/diagnostics']:      # the nodes are up and matched to the recorder
-        recorder.wait_line(lambda line, t=topic: f'{t} matched 1 publisher' in line, timeout=30)
+        recorder.wait_line(lambda line, t=topic: f'{t} matched 1 publisher' in line)
     # both nodes subscribe to /joint_states
     player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '2', '--min-subscribers', '2',
-                   '--wait-subscribers', '20')
-    assert player.popen.wait(timeout=60) == 0
+                   '--wait-subscribers', str(PROCESS_TIMEOUT))
+    assert player.popen.wait(timeout=PROCESS_TIMEOUT) == 0
     offline = tmp_path / 'offline.mcap'
     summary = process_bag(BUNDLED, offline, params_file=params)
     for topic in outputs:
-        recorder.wait_line(progress_at_least(summary.written[topic], topic), timeout=30)
+        recorder.wait_line(progress_at_least(summary.written[topic], topic))
     assert recorder.stop() == 0
     for topic in outputs:
         live_msgs = [data for _, data in bag_payloads(live, topic)]
@@ -205,9 +215,9 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
     out = tmp_path / 'replayed.mcap'
     recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/latched', '/other')
     player = procs(BIN / 'softfinger', 'play', bag, '--topics', '/latched',
-                   '--wait-subscribers', '30')
+                   '--wait-subscribers', str(PROCESS_TIMEOUT))
     recorder.wait_line(progress_at_least(20, '/latched'))
-    assert player.popen.wait(timeout=60) == 0
+    assert player.popen.wait(timeout=PROCESS_TIMEOUT) == 0
     assert recorder.stop() == 0
     with BagReader(out) as reader:
         values = [cdr.decode_float64(m.data) for m in reader.messages()]
@@ -217,10 +227,12 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
     assert (offer.reliability, offer.durability) == ('reliable', 'transient_local')
 
 
+@pytest.mark.timeout(4 * PROCESS_TIMEOUT)     # about 60 s quiet; many process starts loaded
 def test_pipeline_main_command(tmp_path):
     result = subprocess.run([sys.executable, '-m', 'softfinger_ros.tools.demo',
-                             '--out', str(tmp_path), '--rate', '4'],
-                            capture_output=True, text=True, timeout=240)
+                             '--out', str(tmp_path), '--rate', '4',
+                             '--timeout', str(PROCESS_TIMEOUT)],
+                            capture_output=True, text=True, timeout=3.5 * PROCESS_TIMEOUT)
     assert result.returncode == 0, result.stderr[-2000:] + result.stdout[-1500:]
     out = result.stdout
     assert out.count('identical') == 3 and 'DIFFERENT' not in out
@@ -269,9 +281,9 @@ def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
                          10**9 + i * 10**7)
     out = tmp_path / 'recorded.mcap'
     recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/imu')
-    player = procs(BIN / 'softfinger', 'play', bag, '--wait-subscribers', '30')
+    player = procs(BIN / 'softfinger', 'play', bag, '--wait-subscribers', str(PROCESS_TIMEOUT))
     recorder.wait_line(progress_at_least(10, '/imu'))
-    assert player.popen.wait(timeout=60) == 0 and recorder.stop() == 0
+    assert player.popen.wait(timeout=PROCESS_TIMEOUT) == 0 and recorder.stop() == 0
     messages = read_by_rosbags(out)
     assert [m.linear_acceleration.x for _, _, m in messages] == [float(i) for i in range(10)]
     with BagReader(out) as reader:

@@ -31,6 +31,7 @@ import signal
 import subprocess
 import sys
 
+from conftest import PROCESS_TIMEOUT
 import pytest
 
 
@@ -133,7 +134,7 @@ def _stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         os.killpg(proc.pid, signal.SIGINT)
         try:
-            proc.wait(timeout=30)
+            proc.wait(timeout=PROCESS_TIMEOUT)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
@@ -195,7 +196,8 @@ def test_the_docs_have_commands_to_run():
                for b in BLOCKS)
 
 
-@pytest.mark.parametrize('block', BLOCKS, ids=[b.id for b in BLOCKS])
+@pytest.mark.parametrize('block', [pytest.param(b, marks=pytest.mark.timeout(b.timeout + 60))
+                                   for b in BLOCKS], ids=[b.id for b in BLOCKS])
 def test_docs_command_runs(block, ros):
     if block.skip:
         pytest.skip(block.skip)

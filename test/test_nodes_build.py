@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 
+from conftest import PROCESS_TIMEOUT
 import pytest
 
 
@@ -95,10 +96,11 @@ def test_installed_executable_starts_and_stops_on_sigint(installed, ros, exe, no
     try:
         probe = ros.node('probe')
         up = ros.spin_until(lambda: name in probe.get_node_names() or proc.poll() is not None,
-                            timeout=30.0)
-        assert up and proc.poll() is None, proc.communicate(timeout=5)
+                            timeout=PROCESS_TIMEOUT)
+        assert proc.poll() is None, proc.communicate()
+        assert up, f'{name} not in the graph after {PROCESS_TIMEOUT} s'
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=15)
+        out, err = proc.communicate(timeout=PROCESS_TIMEOUT)
     finally:
         if proc.poll() is None:
             proc.kill()
