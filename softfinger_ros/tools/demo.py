@@ -234,8 +234,10 @@ def main(argv: list[str] | None = None) -> int:
                         default=_share_file('config', 'softfinger.yaml'),
                         help="the nodes' parameters (default: config/softfinger.yaml)")
     parser.add_argument('--rate', type=float, default=1.0, help='replay speed factor (default 1)')
-    parser.add_argument('--timeout', type=float, default=60.0,
-                        help='seconds to wait for each stage (default 60)')
+    parser.add_argument('--timeout', type=float, default=300.0,
+                        help='seconds to wait at most for each stage, e.g. the nodes to start '
+                             '(default 300: a few seconds suffice on a quiet machine, more than '
+                             '60 on a loaded one; the waits end as soon as the stage is done)')
     parser.add_argument('--no-manipulation', action='store_true',
                         help='skip the manipulation part (gripper_sim + manipulation_node)')
     args = parser.parse_args(argv)
