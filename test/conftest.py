@@ -99,6 +99,36 @@ class RosHarness:
         self.rclpy.try_shutdown(context=self.context)
 
 
+def timers_calling(node, callback):
+    """Return the node's timers whose callback is ``callback`` (e.g. a bound method of it)."""
+    return [t for t in node.timers if t.callback == callback]
+
+
+class NodeCounts:
+    """
+    Count a node's own timer ticks and publications, on the node itself.
+
+    ``ticks``: the calls of its timer whose callback is ``callback``; ``published``: what
+    ``publisher`` published, in order. So "nothing more was published" and "heartbeats only" are
+    read from the node after a counted number of ticks, not guessed from a quiet wait of a
+    subscriber nor bounded by wall-clock time.
+    """
+
+    def __init__(self, node, callback, publisher):
+        self.ticks, self.published = 0, []
+        (timer,) = timers_calling(node, callback)
+        tick, publish = timer.callback, publisher.publish
+
+        def counted_tick():
+            self.ticks += 1
+            tick()
+
+        def counted_publish(msg):
+            self.published.append(msg)
+            publish(msg)
+        timer.callback, publisher.publish = counted_tick, counted_publish
+
+
 @pytest.fixture
 def ros():
     harness = RosHarness()

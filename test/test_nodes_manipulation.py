@@ -142,8 +142,8 @@ def test_grasp_then_orientation_goals_are_reached(ros):
     assert float(loop.value('predicted theta_obj [rad]', last)) == pytest.approx(
         math.radians(-1.0), abs=1e-9)
     low, high = (float(loop.value(f'reachable theta_obj {k} [rad]', last)) for k in ('min', 'max'))
-    # about +-2 deg (docs/model.md, "Manipulation range")
-    assert low < math.radians(-2.0) and high > math.radians(2.0)
+    # +-2.349 deg at 30 N (docs/manipulation.md, docs/errors.md)
+    assert (math.degrees(low), math.degrees(high)) == pytest.approx((-2.349, 2.349), abs=0.0005)
 
 
 def test_loop_with_the_driver_at_1_khz(ros):

@@ -8,6 +8,7 @@ parameters, and the same bytes as the offline process.
 """
 import math
 
+from conftest import NodeCounts, timers_calling
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -45,36 +46,13 @@ def setup(ros, **overrides):
     return solver, pub, got
 
 
-class MarkerCounts:
-    """
-    Count, on solver_node itself, its marker timer's ticks and the marker arrays it publishes.
-
-    So that "nothing more was published" is read from the node after a counted number of ticks,
-    not guessed from a quiet wait of the subscriber.
-    """
-
-    def __init__(self, solver):
-        self.ticks = self.published = 0
-        (self.timer,) = marker_timers(solver)
-        tick, publish = self.timer.callback, solver.marker_pub.publish
-
-        def counted_tick():
-            self.ticks += 1
-            tick()
-
-        def counted_publish(msg):
-            self.published += 1
-            publish(msg)
-        self.timer.callback, solver.marker_pub.publish = counted_tick, counted_publish
-
-
-def marker_timers(solver):
-    return [t for t in solver.timers if t.callback == solver.publish_markers]
+def marker_counts(solver):
+    return NodeCounts(solver, solver.publish_markers, solver.marker_pub)
 
 
 def test_markers_of_the_latest_state_equal_the_offline_bytes(ros):
     solver, pub, got = setup(ros, object_height=0.04)
-    counts = MarkerCounts(solver)
+    counts = marker_counts(solver)
     # the first message, before any input, clears whatever a viewer still shows
     assert ros.spin_until(lambda: got)
     assert [m.action for m in got[0].markers] == [Marker.DELETEALL]
@@ -95,15 +73,15 @@ def test_markers_of_the_latest_state_equal_the_offline_bytes(ros):
     assert (cube.pose.position.x, cube.pose.position.y) == pytest.approx((expected.x, expected.y),
                                                                          abs=1e-15)
     # nothing new: three more ticks of the timer publish nothing more ...
-    published, ticks = counts.published, counts.ticks
+    published, ticks = len(counts.published), counts.ticks
     assert ros.spin_until(lambda: counts.ticks >= ticks + 3)
-    assert counts.published == published
+    assert len(counts.published) == published
     # ... and the next array the viewer gets is that of the next input
     count = len(got)
     pub.publish(joint_state(stamps[-1] + 10_000_000, R(14.5), R(14.5)))
     assert ros.spin_until(lambda: len(got) > count)
     assert got[count].markers[0].header.stamp.nanosec == (stamps[-1] + 10_000_000) % 10**9
-    assert len(got) == count + 1 and counts.published == published + 1
+    assert len(got) == count + 1 and len(counts.published) == published + 1
 
 
 def test_marker_rate_zero_is_off_and_a_range_guards_it(ros):
@@ -113,20 +91,20 @@ def test_marker_rate_zero_is_off_and_a_range_guards_it(ros):
     assert solver.get_parameter('marker_rate').value == 30.0
     assert not solver.set_parameters([Parameter('marker_rate', value=-1.0)])[0].successful
     assert not solver.set_parameters([Parameter('object_depth', value=0.0)])[0].successful
-    counts = MarkerCounts(solver)
+    counts = marker_counts(solver)
     assert ros.spin_until(lambda: got and counts.ticks >= 1)
     assert solver.set_parameters([Parameter('marker_rate', value=0.0)])[0].successful
-    assert marker_timers(solver) == []              # off: no timer left that could draw
-    count, published = len(got), counts.published
+    assert timers_calling(solver, solver.publish_markers) == []     # off: no timer to draw
+    count, published = len(got), len(counts.published)
     pub.publish(joint_state(1, R(8), R(8)))
     assert ros.spin_until(lambda: solver.pipeline.counters['inputs received'] == 1)
-    assert counts.published == published            # nor does an input draw
+    assert len(counts.published) == published       # nor does an input draw
     # on again, with another height: the first array after the switch is the latest state's
     assert solver.set_parameters([Parameter('marker_rate', value=50.0),
                                   Parameter('object_height', value=0.061)])[0].successful
-    (timer,) = marker_timers(solver)
+    (timer,) = timers_calling(solver, solver.publish_markers)
     assert timer.timer_period_ns == 20_000_000
     assert ros.spin_until(lambda: len(got) > count)
     cube = {(m.ns, m.id): m for m in got[count].markers}['object', 0]
     assert len(got[count].markers) == 7 and got[count].markers[0].header.stamp.nanosec == 1
-    assert cube.scale.y == 0.061 and counts.published == published + 1
+    assert cube.scale.y == 0.061 and len(counts.published) == published + 1
