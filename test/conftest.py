@@ -42,6 +42,12 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
+# A console script's start (imports of rclpy, numpy, scipy; DDS discovery) takes about 2 s on a
+# quiet machine and more than 30 s on a loaded 2-core host: every wait on a process (its start,
+# its lines, joining the graph, its exit) is a condition, and this deadline only ends a failure.
+PROCESS_TIMEOUT = 300.0
+
+
 # ---- ROS fixtures of the node tests (test_nodes_*.py) -------------------------------------------
 class RosHarness:
     """One rclpy Context and SingleThreadedExecutor per test; waits on conditions, never sleeps."""
@@ -91,6 +97,36 @@ class RosHarness:
             node.destroy_node()
         self.executor.shutdown()
         self.rclpy.try_shutdown(context=self.context)
+
+
+def timers_calling(node, callback):
+    """Return the node's timers whose callback is ``callback`` (e.g. a bound method of it)."""
+    return [t for t in node.timers if t.callback == callback]
+
+
+class NodeCounts:
+    """
+    Count a node's own timer ticks and publications, on the node itself.
+
+    ``ticks``: the calls of its timer whose callback is ``callback``; ``published``: what
+    ``publisher`` published, in order. So "nothing more was published" and "heartbeats only" are
+    read from the node after a counted number of ticks, not guessed from a quiet wait of a
+    subscriber nor bounded by wall-clock time.
+    """
+
+    def __init__(self, node, callback, publisher):
+        self.ticks, self.published = 0, []
+        (timer,) = timers_calling(node, callback)
+        tick, publish = timer.callback, publisher.publish
+
+        def counted_tick():
+            self.ticks += 1
+            tick()
+
+        def counted_publish(msg):
+            self.published.append(msg)
+            publish(msg)
+        timer.callback, publisher.publish = counted_tick, counted_publish
 
 
 @pytest.fixture
