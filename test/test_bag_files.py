@@ -1,6 +1,7 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """Bags written by the package, read back by rosbags and mcap; process vs the core; bad inputs."""
+import io
 import math
 from pathlib import Path
 import subprocess
@@ -407,26 +408,51 @@ def test_reader_salvages_and_reports_a_file_cut_after_the_data(tmp_path):
     assert str(error.value).startswith(f'{cut}: ')
 
 
-@pytest.mark.parametrize('compression', ['none', 'zstd', 'lz4'])
-def test_lean_add_message_writes_what_mcaps_writer_writes(tmp_path, compression):
-    import io
+def _write_mcap(writer_class, compression, chunk_size):
+    """Write one call sequence with ``writer_class``'s public methods; return the bytes."""
+    from mcap.writer import CompressionType, Writer
 
-    from mcap.writer import Writer
-    from softfinger_ros.io.bag_writer import _McapWriter, COMPRESSIONS
-
-    def write(cls):
-        buf = io.BytesIO()
-        w = cls(buf, chunk_size=2000, compression=COMPRESSIONS[compression])
+    buf = io.BytesIO()
+    if writer_class is Writer:
+        w = Writer(buf, chunk_size=chunk_size, compression={
+            'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+            'none': CompressionType.NONE}[compression])
         w.start(profile='ros2', library='test')
-        schema = w.register_schema('a/msg/B', 'ros2msg', b'float64 x\n')
-        channels = [w.register_channel(f'/t{i}', 'cdr', schema, {'k': 'v'}) for i in range(3)]
-        for i in range(500):    # several chunks, interleaved channels, a log time going back
-            t = 1000 + i * 7 - (50 if i == 300 else 0)
-            w.add_message(channels[i % 3], t, bytes([i % 256]) * (i % 40), t + 1, sequence=i)
-        w.finish()
-        return buf.getvalue()
+    else:
+        w = writer_class(buf, chunk_size=chunk_size, compression=compression, profile='ros2',
+                         library='test')
+    schema = w.register_schema('a/msg/B', 'ros2msg', b'float64 x\n')
+    channels = [w.register_channel(f'/t{i}', 'cdr', schema, {'k': 'v', 'q': 'w' * i})
+                for i in range(3)]
+    for i in range(500):    # several chunks, interleaved channels, a log time going back
+        t = 1000 + i * 7 - (50 if i == 300 else 0)
+        w.add_message(channels[i % 3], t, bytes([i % 256]) * (i % 40), t + 1, sequence=i)
+        if i == 120:
+            w.flush()
+        if i == 200:        # a channel and a schema registered between messages
+            other = w.register_schema('c/msg/D', 'ros2msg', b'int32 y\n')
+            channels.append(w.register_channel('/late', 'cdr', other, {}))
+        if i == 250:
+            w.add_metadata('halfway', {'a': 'b'})
+    w.register_channel('/never', 'cdr', schema, {})     # after the last message
+    w.add_metadata('rosbag2', {'serialized_metadata': 'version: 9'})
+    w.finish()
+    return buf.getvalue()
 
-    assert write(_McapWriter) == write(Writer)
+
+@pytest.mark.parametrize('compression', ['none', 'zstd', 'lz4'])
+@pytest.mark.parametrize('chunk_size', [700, 1 << 20])
+def test_own_chunk_writer_writes_what_mcaps_public_writer_writes(compression, chunk_size):
+    from mcap.writer import Writer
+    from softfinger_ros.io.bag_writer import McapWriter
+
+    ours = _write_mcap(McapWriter, compression, chunk_size)
+    assert ours == _write_mcap(Writer, compression, chunk_size)
+    reader = make_reader(io.BytesIO(ours))      # and mcap's reader takes it, summary and all
+    summary = reader.get_summary()
+    assert summary.statistics.message_count == 500
+    assert summary.statistics.chunk_count > (10 if chunk_size == 700 else 1)
+    assert len(list(reader.iter_messages())) == 500
 
 
 def test_info_of_a_cut_bag_reports_what_it_read_and_fails(tmp_path, capsys):

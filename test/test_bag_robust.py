@@ -5,7 +5,6 @@ Bags outside the demo (issue 10).
 
 QoS the nodes offer, mcap fallback, hostile files, rosbag2 directories, namespaced recordings.
 """
-import io
 from pathlib import Path
 
 import pytest
@@ -57,58 +56,6 @@ def test_process_records_solver_status_with_the_qos_the_live_node_offers(tmp_pat
             [(p.reliability, p.durability, p.history, p.depth) for p in offered], topic
     [status] = parse_profiles(channels['/solver_status'].metadata['offered_qos_profiles'])
     assert (status.reliability, status.durability) == ('reliable', 'transient_local')
-
-
-# ---- item 18: the lean mcap path is only taken on the checked mcap version ------------------
-
-def _bag_bytes(tmp_path, name, compression):
-    path = tmp_path / name / 'same_name.mcap'      # the file name is in the rosbag2 metadata
-    path.parent.mkdir()
-    with BagWriter(path, compression=compression, chunk_size=4000) as bag:
-        bag.add_topic('/joint_states', msg_schemas.JOINT_STATE)
-        bag.add_topic('/energy', msg_schemas.FLOAT64)
-        for i in range(600):
-            header = cdr.Header(cdr.Time(1, i), '')
-            bag.write('/joint_states', cdr.encode_joint_state(
-                cdr.JointState(header, JOINTS, (0.01 * i, 0.02), (), ())), 10**9 + i * 10**6)
-            if i % 3 == 0:
-                bag.write('/energy', cdr.encode_float64(i / 7), 10**9 + i * 10**6 + 1)
-    return path.read_bytes()
-
-
-@pytest.mark.parametrize('compression', ['none', 'zstd'])
-def test_stock_mcap_writer_fallback_writes_the_same_bytes(tmp_path, monkeypatch, compression):
-    import mcap
-    from mcap.writer import Writer
-    from softfinger_ros.io import bag_writer
-
-    assert bag_writer._McapWriter.lean == (mcap.__version__ in bag_writer.LEAN_MCAP_VERSIONS)
-    stock_calls = []
-    stock = Writer.add_message
-
-    def counting(self, *args, **kwargs):
-        stock_calls.append(1)
-        return stock(self, *args, **kwargs)
-
-    monkeypatch.setattr(Writer, 'add_message', counting)
-    lean = _bag_bytes(tmp_path, 'lean', compression)
-    assert stock_calls == [] or not bag_writer._McapWriter.lean    # the pinned mcap: lean path
-    # e.g. an apt mcap of another version
-    monkeypatch.setattr(bag_writer._McapWriter, 'lean', False)
-    fallback = _bag_bytes(tmp_path, 'fallback', compression)
-    assert len(stock_calls) == 800
-    assert fallback == lean
-
-
-def test_writer_falls_back_when_mcaps_private_state_is_missing(tmp_path, monkeypatch):
-    from softfinger_ros.io import bag_writer
-
-    monkeypatch.setattr(bag_writer, '_PRIVATE_STATE',
-                        bag_writer._PRIVATE_STATE + ('_Writer__gone',))
-    buf = io.BytesIO()
-    w = bag_writer._McapWriter(buf)
-    w.start(profile='ros2', library='test')
-    assert w.lean is False
 
 
 # ---- item 16: hostile files ------------------------------------------------------------------

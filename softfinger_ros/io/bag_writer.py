@@ -1,7 +1,7 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-rosbag2-compatible (Jazzy, MCAP storage) bag writer on top of ``mcap``'s Writer.
+rosbag2-compatible (Jazzy, MCAP storage) bag writer, with an MCAP chunk writer of its own.
 
 What rosbag2's MCAP storage plugin writes, and so what ``ros2 bag info/play``, Foxglove and
 PlotJuggler expect: profile ``ros2``; one 'ros2msg' schema per type named ``pkg/msg/Type`` holding
@@ -10,85 +10,269 @@ the complete definition (``msg_schemas/``); 'cdr' channels whose metadata holds
 with the caller's log and publish times (never the wall clock, so equal inputs give equal bytes);
 on close, the ``rosbag2`` metadata record with ``serialized_metadata``, the bag's metadata.yaml
 content (version 9). No rclpy.
+
+:class:`McapWriter` lays the file out record for record as the public ``mcap.writer.Writer``
+(mcap 1.6, its defaults: chunked, every index, summary with repeated schemas and channels,
+statistics and summary offsets, chunk and summary CRCs, no data-section CRC) does, which a test
+checks byte for byte; it is its own because that Writer costs about 4.5 us per message, half of
+``softfinger process``'s time (docs/benchmarks.md). A finished chunk is compressed and written
+by one background thread (zstd and lz4 release the GIL) while the next one fills.
 """
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 import json
 from pathlib import Path
 import re
 import struct
+from typing import BinaryIO
+import zlib
 
-import mcap
-from mcap.records import MessageIndex
-from mcap.writer import CompressionType, Writer
 from softfinger_ros.contract import DEFAULT_OFFER, QosSpec
 from softfinger_ros.io import msg_schemas
 from softfinger_ros.io.qos_yaml import dump_profiles
 import yaml
 
 
-LIBRARY = f'softfinger_ros; mcap {mcap.__version__}'
-COMPRESSIONS = {'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD,
-                'lz4': CompressionType.LZ4}
+LIBRARY = 'softfinger_ros'
+COMPRESSIONS = ('zstd', 'lz4', 'none')
 METADATA_VERSION = 9
 ROS_DISTRO = 'jazzy'
 
+MAGIC = b'\x89MCAP0\r\n'
+(OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX,
+ OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET,
+ OP_DATA_END) = (0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08, 0x0B, 0x0C, 0x0D, 0x0E, 0x0F)
+ATTACHMENT_INDEX = 0x0A      # an empty group of the summary, as mcap's Writer lists it
 
-_MESSAGE_RECORD = struct.Struct('<BQHIQQ')     # opcode, length, channel, sequence, log, publish
-LEAN_MCAP_VERSIONS = ('1.6.0',)   # mcap versions whose Writer internals _McapWriter was checked on
-_PRIVATE_STATE = ('_Writer__chunk_builder', '_Writer__statistics', '_Writer__chunk_size',
-                  '_Writer__finalize_chunk')
+_OP_LEN = struct.Struct('<BQ')
+_MESSAGE = struct.Struct('<BQHIQQ')      # opcode, length, channel, sequence, log, publish time
+_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
 
 
-class _McapWriter(Writer):
+def _record(opcode: int, *parts: bytes) -> bytes:
+    body = b''.join(parts)
+    return _OP_LEN.pack(opcode, len(body)) + body
+
+
+def _string(text: str) -> bytes:
+    raw = text.encode()
+    return _U32.pack(len(raw)) + raw
+
+
+def _string_map(items: dict[str, str]) -> bytes:
+    body = b''.join(_string(k) + _string(v) for k, v in items.items())
+    return _U32.pack(len(body)) + body
+
+
+def _compress(compression: str, data: bytes) -> bytes:
+    """Return ``data`` compressed as mcap's Writer compresses a chunk (library defaults)."""
+    if compression == 'zstd':
+        import zstandard
+        return zstandard.compress(data)
+    if compression == 'lz4':
+        import lz4.frame
+        return lz4.frame.compress(data)
+    return data
+
+
+class McapWriter:
     """
-    mcap's Writer with a leaner ``add_message`` for chunked files.
+    A chunked, indexed MCAP file on ``stream``: header, chunks, metadata, summary, footer.
 
-    The stock one costs about 4.5 us per message (a record object and ten small writes), which
-    was half of ``process``'s time. This one does exactly the same bookkeeping (statistics, the
-    chunk's time range and message index) and appends the record in one write; a test checks
-    that both produce the same bytes. It relies on the Writer's private state, so it is used only
-    with the mcap versions of :data:`LEAN_MCAP_VERSIONS` (``lean`` is False otherwise, e.g. with
-    an apt or rosdep mcap): any other version gets the stock, public ``Writer.add_message``.
+    Schemas and channels go into the chunk in progress (a chunk is written only once it holds a
+    message, as mcap's Writer does), every chunk is followed by its message indexes, and
+    :meth:`finish` writes the data end, the summary (schemas, channels, statistics, chunk
+    indexes, the empty attachment indexes, metadata indexes, summary offsets) and the footer.
+    ``compression`` is 'zstd', 'lz4' or 'none'.
     """
 
-    lean = mcap.__version__ in LEAN_MCAP_VERSIONS
+    def __init__(self, stream: BinaryIO, chunk_size: int = 1 << 20, compression: str = 'zstd',
+                 profile: str = 'ros2', library: str = LIBRARY):
+        if compression not in COMPRESSIONS:
+            raise ValueError(f'compression must be one of {list(COMPRESSIONS)}, '
+                             f'got {compression!r}')
+        self._stream = stream
+        self._chunk_size = chunk_size
+        self._compression = '' if compression == 'none' else compression
+        self._chunk = bytearray()
+        self._indexes: dict[int, list[int]] = {}    # channel id -> [log time, offset, ...]
+        self._schemas: list[bytes] = []             # records, for the summary
+        self._channels: list[bytes] = []
+        self._chunk_indexes: list[bytes] = []
+        self._metadata_indexes: list[bytes] = []
+        self._counts: dict[int, int] = {}           # of written chunks, in first-message order
+        self._start = self._end = 0                 # log times of written chunks
+        self._chunk_count = self._metadata_count = 0
+        self._pending: Future | None = None         # the chunk being compressed and written
+        self._executor: ThreadPoolExecutor | None = None
+        stream.write(MAGIC + _record(OP_HEADER, _string(profile), _string(library)))
 
-    def start(self, *args, **kwargs) -> None:
-        super().start(*args, **kwargs)
-        builder = getattr(self, '_Writer__chunk_builder', None)
-        self.lean = (type(self).lean and all(hasattr(self, name) for name in _PRIVATE_STATE)
-                     and hasattr(getattr(builder, 'record_writer', None), '_buffer'))
+    def register_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Add a schema; return its id (1, 2, ...)."""
+        schema_id = len(self._schemas) + 1
+        record = _record(OP_SCHEMA, _U16.pack(schema_id), _string(name), _string(encoding),
+                         _U32.pack(len(data)), data)
+        self._schemas.append(record)
+        self._chunk += record
+        self._finish_full_chunk()
+        return schema_id
+
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int,
+                         metadata: dict[str, str]) -> int:
+        """Add a channel; return its id (1, 2, ...)."""
+        channel_id = len(self._channels) + 1
+        record = _record(OP_CHANNEL, struct.pack('<HH', channel_id, schema_id), _string(topic),
+                         _string(message_encoding), _string_map(metadata))
+        self._channels.append(record)
+        self._chunk += record
+        self._finish_full_chunk()
+        return channel_id
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
-        builder = self._Writer__chunk_builder if self.lean else None
-        if builder is None:
-            return super().add_message(channel_id, log_time, data, publish_time, sequence)
-        stats = self._Writer__statistics
-        if stats.message_count == 0 or log_time < stats.message_start_time:
-            stats.message_start_time = log_time
-        if log_time > stats.message_end_time:
-            stats.message_end_time = log_time
-        stats.channel_message_counts[channel_id] += 1
-        stats.message_count += 1
-        if builder.num_messages == 0 or log_time < builder.message_start_time:
-            builder.message_start_time = log_time
-        if log_time > builder.message_end_time:
-            builder.message_end_time = log_time
-        index = builder.message_indices.get(channel_id)
+        """Append a message to the chunk in progress (written once the chunk is full)."""
+        chunk = self._chunk
+        index = self._indexes.get(channel_id)
         if index is None:
-            index = builder.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
-                                                                       records=[])
-        buffer = builder.record_writer._buffer
-        index.records.append((log_time, buffer.tell()))
-        builder.num_messages += 1
-        buffer.write(_MESSAGE_RECORD.pack(0x05, 22 + len(data), channel_id, sequence, log_time,
-                                          publish_time))
-        buffer.write(data)
-        if buffer.tell() > self._Writer__chunk_size:
-            self._Writer__finalize_chunk()
+            index = self._indexes[channel_id] = []
+        index += (log_time, len(chunk))
+        chunk += _MESSAGE.pack(OP_MESSAGE, 22 + len(data), channel_id, sequence, log_time,
+                               publish_time)
+        chunk += data
+        if len(chunk) > self._chunk_size:
+            self._finish_chunk()
+
+    def message_count(self, channel_id: int | None = None) -> int:
+        """Return the messages added so far, on ``channel_id`` or on all channels."""
+        if channel_id is not None:
+            return (self._counts.get(channel_id, 0)
+                    + len(self._indexes.get(channel_id, ())) // 2)
+        return sum(self._counts.values()) + sum(map(len, self._indexes.values())) // 2
+
+    def time_range(self) -> tuple[int, int]:
+        """Return the smallest and largest log time added so far ((0, 0) without messages)."""
+        times = [t for index in self._indexes.values() for t in (min(index[::2]),
+                                                                 max(index[::2]))]
+        if self._counts:
+            times += [self._start, self._end]
+        return (min(times), max(times)) if times else (0, 0)
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write a Metadata record (the chunk in progress stays open, as with mcap's Writer)."""
+        self._wait()
+        offset = self._stream.tell()
+        record = _record(OP_METADATA, _string(name), _string_map(data))
+        self._stream.write(record)
+        self._metadata_count += 1
+        self._metadata_indexes.append(_record(OP_METADATA_INDEX, _U64.pack(offset),
+                                              _U64.pack(len(record)), _string(name)))
+
+    def flush(self) -> None:
+        """Write the chunk in progress (if it holds a message) and flush the stream."""
+        self._finish_chunk()
+        self._wait()
+        self._stream.flush()
+
+    def finish(self) -> None:
+        """Write the last chunk, the data end record, the summary and the footer."""
+        self._finish_chunk()
+        self._wait()
+        if self._executor is not None:
+            self._executor.shutdown()
+        stream = self._stream
+        stream.write(_record(OP_DATA_END, _U32.pack(0)))
+        summary_start = stream.tell()
+        counts = self._counts
+        start, end = self._start, self._end
+        statistics = _record(
+            OP_STATISTICS,
+            struct.pack('<QHIIIIQQ', sum(counts.values()), len(self._schemas),
+                        len(self._channels), 0, self._metadata_count, self._chunk_count,
+                        start, end),
+            _U32.pack(10 * len(counts)),
+            b''.join(struct.pack('<HQ', channel_id, n) for channel_id, n in counts.items()))
+        groups = [(OP_SCHEMA, self._schemas), (OP_CHANNEL, self._channels),
+                  (OP_STATISTICS, [statistics]), (OP_CHUNK_INDEX, self._chunk_indexes),
+                  (ATTACHMENT_INDEX, []), (OP_METADATA_INDEX, self._metadata_indexes)]
+        summary, offsets = bytearray(), bytearray()
+        for opcode, records in groups:
+            group_start = len(summary)
+            for record in records:
+                summary += record
+            offsets += _record(OP_SUMMARY_OFFSET, struct.pack(
+                '<BQQ', opcode, summary_start + group_start, len(summary) - group_start))
+        offsets_start = summary_start + len(summary)
+        summary += offsets
+        footer_head = struct.pack('<BQQQ', OP_FOOTER, 20, summary_start, offsets_start)
+        crc = zlib.crc32(footer_head, zlib.crc32(summary))
+        stream.write(summary)
+        stream.write(footer_head + _U32.pack(crc) + MAGIC)
+
+    def _finish_full_chunk(self) -> None:
+        if len(self._chunk) > self._chunk_size:
+            self._finish_chunk()
+
+    def _finish_chunk(self) -> None:
+        """Hand the chunk in progress, if it holds a message, to the writing thread."""
+        indexes = self._indexes
+        if not indexes:
+            return
+        records, self._chunk, self._indexes = bytes(self._chunk), bytearray(), {}
+        start = min(min(index[::2]) for index in indexes.values())
+        end = max(max(index[::2]) for index in indexes.values())
+        first = self._chunk_count == 0
+        self._start = start if first else min(start, self._start)
+        self._end = max(end, self._end)
+        counts = self._counts
+        for channel_id, index in indexes.items():
+            counts[channel_id] = counts.get(channel_id, 0) + len(index) // 2
+        self._chunk_count += 1
+        self._wait()
+        if self._executor is None:
+            self._executor = ThreadPoolExecutor(max_workers=1,
+                                                thread_name_prefix='mcap-chunk-writer')
+        self._pending = self._executor.submit(self._write_chunk, records, indexes, start, end)
+
+    def _write_chunk(self, records: bytes, indexes: dict[int, list[int]], start: int,
+                     end: int) -> None:
+        """Compress and write one chunk and its message indexes; note its chunk index."""
+        compression = self._compression
+        data = _compress(compression, records)
+        stream = self._stream
+        chunk_start = stream.tell()
+        head = struct.pack('<QQQI', start, end, len(records), zlib.crc32(records))
+        chunk = _record(OP_CHUNK, head, _string(compression), _U64.pack(len(data)), data)
+        stream.write(chunk)
+        index_start = chunk_start + len(chunk)
+        index_records, offsets = [], []
+        position = index_start
+        for channel_id, index in indexes.items():
+            record = _record(OP_MESSAGE_INDEX, _U16.pack(channel_id),
+                             _U32.pack(8 * len(index)), struct.pack(f'<{len(index)}Q', *index))
+            offsets.append(struct.pack('<HQ', channel_id, position))
+            position += len(record)
+            index_records.append(record)
+        stream.write(b''.join(index_records))
+        self._chunk_indexes.append(_record(
+            OP_CHUNK_INDEX, struct.pack('<QQQQ', start, end, chunk_start, len(chunk)),
+            _U32.pack(10 * len(offsets)), *offsets, _U64.pack(position - index_start),
+            _string(compression), struct.pack('<QQ', len(data), len(records))))
+
+    def _wait(self) -> None:
+        """Wait for the chunk being written (raising what writing it raised)."""
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.result()
+
+    def abandon(self) -> None:
+        """Stop the writing thread without finishing the file (after a failure)."""
+        try:
+            self._wait()
+        finally:
+            if self._executor is not None:
+                self._executor.shutdown()
 
 
 def _scalar(text: str) -> str:
@@ -109,7 +293,6 @@ class _Topic:
     channel_id: int
     profiles: tuple[QosSpec, ...]
     type_hash: str
-    count: int = 0
 
 
 class BagWriter:
@@ -129,14 +312,10 @@ class BagWriter:
         self.path = Path(path)
         self.file_name = self.path.name if file_name is None else file_name
         self._file = open(self.path, 'wb')
-        self._mcap = _McapWriter(self._file, chunk_size=chunk_size,
-                                 compression=COMPRESSIONS[compression])
-        self._mcap.start(profile='ros2', library=LIBRARY)
+        self._mcap = McapWriter(self._file, chunk_size=chunk_size, compression=compression)
         self._schema_ids: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
-        self._start: int | None = None
-        self._end = 0
-        self._count = 0
+        self._channel_ids: dict[str, int] = {}
         self.closed = False
 
     def __enter__(self) -> 'BagWriter':
@@ -147,13 +326,13 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
-        return self._count
+        return self._mcap.message_count()
 
     def add_topic(self, topic: str, type_name: str,
                   profiles: tuple[QosSpec, ...] | list[QosSpec] = (DEFAULT_OFFER,),
                   definition: str | None = None, type_hash: str | None = None) -> int:
         """
-        Register ``topic`` of ``type_name``; returns the channel id.
+        Register ``topic`` of ``type_name``; return the channel id.
 
         ``definition`` (complete ros2msg text) and ``type_hash`` default to the bundled ones.
         """
@@ -169,27 +348,21 @@ class BagWriter:
             topic, 'cdr', schema_id,
             {'offered_qos_profiles': dump_profiles(list(profiles)), 'topic_type_hash': type_hash})
         self._topics[topic] = _Topic(topic, type_name, channel_id, tuple(profiles), type_hash)
+        self._channel_ids[topic] = channel_id
         return channel_id
 
     def has_topic(self, topic: str) -> bool:
         return topic in self._topics
 
     def count(self, topic: str) -> int:
-        """Messages written on ``topic`` so far."""
-        return self._topics[topic].count
+        """Return the messages written on ``topic`` so far."""
+        return self._mcap.message_count(self._topics[topic].channel_id)
 
     def write(self, topic: str, data: bytes, log_time: int,
               publish_time: int | None = None) -> None:
-        """One CDR message on ``topic``."""
-        entry = self._topics[topic]
-        self._mcap.add_message(entry.channel_id, log_time, data,
+        """Write one CDR message on ``topic``."""
+        self._mcap.add_message(self._channel_ids[topic], log_time, data,
                                log_time if publish_time is None else publish_time)
-        entry.count += 1
-        self._count += 1
-        if self._start is None or log_time < self._start:
-            self._start = log_time
-        if log_time > self._end:
-            self._end = log_time
 
     def flush(self) -> None:
         """Write the chunk in progress to disk (a crash then loses nothing written so far)."""
@@ -200,10 +373,16 @@ class BagWriter:
         if self.closed:
             return
         self.closed = True
-        self._mcap.flush()
-        self._mcap.add_metadata('rosbag2', {'serialized_metadata': self.serialized_metadata()})
-        self._mcap.finish()
-        self._file.close()
+        try:
+            self._mcap.flush()
+            self._mcap.add_metadata('rosbag2',
+                                    {'serialized_metadata': self.serialized_metadata()})
+            self._mcap.finish()
+        except BaseException:
+            self._mcap.abandon()
+            raise
+        finally:
+            self._file.close()
 
     def serialized_metadata(self) -> str:
         """
@@ -211,13 +390,14 @@ class BagWriter:
 
         The text is laid out as yaml-cpp emits it.
         """
-        start = self._start or 0
-        duration = self._end - start if self._count else 0
+        count = self.message_count
+        start, end = self._mcap.time_range()
+        duration = end - start if count else 0
         name = self.file_name
         lines = [f'version: {METADATA_VERSION}', 'storage_identifier: mcap',
                  'duration:', f'  nanoseconds: {duration}',
                  'starting_time:', f'  nanoseconds_since_epoch: {start}',
-                 f'message_count: {self._count}']
+                 f'message_count: {count}']
         if self._topics:
             lines.append('topics_with_message_count:')
             for entry in self._topics.values():
@@ -231,7 +411,7 @@ class BagWriter:
                 else:
                     lines.append('      offered_qos_profiles: []')
                 lines += [f'      type_description_hash: {_scalar(entry.type_hash)}',
-                          f'    message_count: {entry.count}']
+                          f'    message_count: {self._mcap.message_count(entry.channel_id)}']
         else:
             lines.append('topics_with_message_count: []')
         lines += ['compression_format: ""', 'compression_mode: ""',
@@ -239,6 +419,6 @@ class BagWriter:
                   'files:', f'  - path: {_scalar(name)}',
                   '    starting_time:', f'      nanoseconds_since_epoch: {start}',
                   '    duration:', f'      nanoseconds: {duration}',
-                  f'    message_count: {self._count}',
+                  f'    message_count: {count}',
                   'custom_data: ~', f'ros_distro: {ROS_DISTRO}']
         return '\n'.join(lines)
