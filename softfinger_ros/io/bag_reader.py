@@ -19,6 +19,14 @@ naming the file (and the record and byte offset where it applies):
   UTF-8);
 - messages out of order (a log time earlier than the previous message's on the selected topics).
 
+Refused (:class:`BagRefused`, also a :class:`~softfinger_ros.io.bounded_input.Refused`) before
+more than a bound is read or allocated: a path that is neither a regular file nor a directory
+(a FIFO would block), a ``metadata.yaml`` larger than :data:`MAX_METADATA_BYTES` or nested deeper
+than :data:`MAX_METADATA_DEPTH`, and a chunk that declares more uncompressed bytes than
+``max_chunk_bytes`` (default :data:`MAX_CHUNK_BYTES`) or than its compression can produce from
+its compressed bytes (:data:`MAX_RATIO`); a chunk is decompressed into at most its declared size,
+in steps, so a frame that claims more (or decompresses to more) is caught without allocating it.
+
 No rclpy.
 """
 from __future__ import annotations
@@ -30,6 +38,9 @@ import struct
 from typing import Iterator, NamedTuple
 import zlib
 
+from softfinger_ros.io.bounded_input import (check_file_or_directory, load_yaml, open_regular,
+                                             read_bounded, Refused)
+
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = (0x01, 0x02, 0x03, 0x04,
@@ -39,6 +50,14 @@ RECORD_KINDS = {OP_HEADER: 'header', OP_FOOTER: 'footer', OP_SCHEMA: 'schema',
                 OP_CHANNEL: 'channel', OP_MESSAGE: 'message', OP_CHUNK: 'chunk',
                 OP_METADATA: 'metadata', OP_DATA_END: 'data end'}
 MAX_RECORD = 1 << 31
+MAX_CHUNK_BYTES = 256 << 20      # [bytes] default bound of a chunk's uncompressed size
+# the most uncompressed bytes per compressed byte each format can produce (zstd: a 4-byte RLE
+# block gives at most 128 KiB; lz4: a match of n bytes costs at least n/255 bytes)
+MAX_RATIO = {'': 1, 'zstd': 32768, 'lz4': 256}
+MAX_METADATA_BYTES = 16 << 20    # [bytes] of a rosbag2 metadata.yaml (a real one: a few KiB)
+MAX_METADATA_DEPTH = 32          # [levels] of it (a real one: 8)
+DECOMPRESSION_STEP = 16 << 20    # [bytes] decompressed per step when a frame's size is unknown
+CHUNK_OPCODES = {0x03, 0x04, 0x05}   # schema, channel, message: what a chunk may hold
 
 _OP_LEN = struct.Struct('<BQ')
 _U16 = struct.Struct('<H')
@@ -53,6 +72,10 @@ class BagError(Exception):
 
 class BagTruncated(BagError):
     """The file ends early; everything before the damage was yielded."""
+
+
+class BagRefused(BagError, Refused):
+    """A bag refused by a bound or because of what its path is (exit status 2)."""
 
 
 @dataclass(frozen=True)
@@ -117,31 +140,40 @@ def bag_files(path: str | Path) -> list[Path]:
     are none.
     """
     path = Path(path)
+    try:
+        check_file_or_directory(path)
+    except Refused as exc:
+        raise BagRefused(str(exc)) from None
+    except OSError as exc:
+        raise BagError(f'{path}: cannot open: {exc.strerror}') from None
     if not path.is_dir():
         return [path]
     metadata = path / 'metadata.yaml'
-    if not metadata.is_file():
+    if not metadata.exists():
         files = sorted(path.glob('*.mcap'), key=_natural_key)
         if not files:
             raise BagError(f'{path}: a directory with neither metadata.yaml nor *.mcap files')
         return files
     import yaml
     try:
-        info = yaml.safe_load(metadata.read_text(errors='replace'))['rosbag2_bagfile_information']
+        text = read_bounded(metadata, MAX_METADATA_BYTES).decode(errors='replace')
+        info = load_yaml(text, str(metadata), MAX_METADATA_DEPTH)['rosbag2_bagfile_information']
         storage, names = info.get('storage_identifier'), info['relative_file_paths']
         if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
             raise TypeError('relative_file_paths is not a list of file names')
-    except (yaml.YAMLError, OSError, LookupError, TypeError, AttributeError) as exc:
-        reason = ' '.join(str(exc).split())
+    except Refused as exc:
+        raise BagRefused(str(exc)) from None
+    except (yaml.YAMLError, OSError, LookupError, TypeError, AttributeError, ValueError) as exc:
+        reason = ' '.join(str(exc).split()) if not isinstance(exc, OSError) else exc.strerror
         raise BagError(f'{metadata}: not a rosbag2 metadata.yaml ({reason})') from None
     if storage != 'mcap':
         raise BagError(f'{path}: storage {storage!r}, not mcap (only MCAP bags are read)')
     files = []
     for name in names:
         file = path / name
-        if not file.is_file() and (path.parent / name).is_file():
+        if not file.exists() and (path.parent / name).exists():
             file = path.parent / name           # old rosbag2 wrote paths with the directory
-        if not file.is_file():
+        if not file.exists():
             raise BagError(f'{metadata}: lists {name}, which is missing')
         files.append(file)
     return files
@@ -158,32 +190,66 @@ def _string_map(buf, pos: int) -> tuple[dict[str, str], int]:
     return result, end
 
 
-def _decompress_prefix(compression: str, data: bytes) -> bytes:
-    """As much of a cut chunk's records as can be decompressed (its complete blocks)."""
+def _decompress_stream(compression: str, data, cap: int) -> bytes:
+    """
+    Return what ``data`` decompresses to, at most ``cap`` bytes, in bounded steps.
+
+    A cut stream gives the output of its complete blocks.
+    """
+    out = bytearray()
+    if compression == 'zstd':
+        import zstandard
+        with zstandard.ZstdDecompressor().stream_reader(data) as stream:
+            while len(out) < cap:
+                piece = stream.read(min(DECOMPRESSION_STEP, cap - len(out)))
+                if not piece:
+                    break
+                out += piece
+    else:
+        import lz4.frame
+        decompressor = lz4.frame.LZ4FrameDecompressor()
+        piece = decompressor.decompress(data, max_length=min(DECOMPRESSION_STEP, cap))
+        out += piece
+        while piece and len(out) < cap and not decompressor.eof:
+            step = min(DECOMPRESSION_STEP, cap - len(out))
+            piece = decompressor.decompress(b'', max_length=step)
+            out += piece
+    return bytes(out)
+
+
+def _decompress_prefix(compression: str, data: bytes, cap: int) -> bytes:
+    """Return as much of a cut chunk's records as can be decompressed (its complete blocks)."""
     if compression == '':
         return data
+    if compression not in MAX_RATIO:
+        return b''          # an unknown compression is never parsed as records
     try:
-        if compression == 'zstd':
-            import zstandard
-            return zstandard.ZstdDecompressor().decompressobj().decompress(data)
-        if compression == 'lz4':
-            import lz4.frame
-            return lz4.frame.LZ4FrameDecompressor().decompress(data)
-    except Exception:       # a cut stream: keep nothing of this chunk
-        pass
-    return b''              # an unknown compression is never parsed as records
+        return _decompress_stream(compression, data, cap)
+    except Exception:       # a damaged stream: keep nothing of this chunk
+        return b''
 
 
-def _decompress(compression: str, data: bytes, size: int) -> bytes:
+def _decompress(compression: str, data, size: int) -> bytes:
+    """
+    Return the records of a chunk that declares ``size`` uncompressed bytes.
+
+    At most ``size`` + 1 bytes are ever produced (one more shows a chunk that holds more than
+    it declares); a frame that states its own content size, equal to ``size``, is decompressed
+    in one call.
+    """
     if compression == '':
         return data
     if compression == 'zstd':
         import zstandard
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == 'lz4':
+        if zstandard.frame_content_size(data) == size:
+            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    elif compression == 'lz4':
         import lz4.frame
-        return lz4.frame.decompress(data)
-    raise ValueError(f'unsupported chunk compression {compression!r}')
+        if lz4.frame.get_frame_info(data)['content_size'] == size:
+            return lz4.frame.decompress(data)
+    else:
+        raise ValueError(f'unsupported chunk compression {compression!r}')
+    return _decompress_stream(compression, data, size + 1)
 
 
 class BagReader:
@@ -198,8 +264,9 @@ class BagReader:
     the one being read. ``summary_problem`` says why a file's summary section was not trusted.
     """
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, max_chunk_bytes: int = MAX_CHUNK_BYTES):
         self.path = Path(path)
+        self.max_chunk_bytes = max_chunk_bytes
         self.files = bag_files(self.path)
         self.file = self.files[0]
         self.schemas: dict[int, Schema] = {}         # of the file being read, by its ids
@@ -211,6 +278,7 @@ class BagReader:
         self._file_channels: dict[int, Channel] = {}   # the file's channel id -> channel
         self._by_key: dict[tuple, Channel] = {}
         self._file = None
+        self._last_time, self._last_topic = -1, ''     # of the order check
         for file in self.files:                         # fail early on a file that is not a bag
             self._open(file)
             self._file.close()
@@ -219,7 +287,9 @@ class BagReader:
     def _open(self, file: Path) -> None:
         self.file = file
         try:
-            self._file = open(file, 'rb')
+            self._file = open_regular(file)
+        except Refused as exc:
+            raise BagRefused(str(exc)) from None
         except OSError as exc:
             raise BagError(f'{file}: cannot open: {exc.strerror}') from None
         if self._file.read(8) != MAGIC:
@@ -254,32 +324,25 @@ class BagReader:
         BagError when the log times of those messages go backwards, unless ``check_order`` is
         False.
         """
-        if not check_order:
-            yield from (m for m in self._all_messages()
-                        if topics is None or m.channel.topic in topics)
-            return
-        last_time = -1
-        last_topic = ''
-        for message in self._all_messages():
-            channel = message.channel
-            if topics is not None and channel.topic not in topics:
-                continue
-            if message.log_time < last_time:
-                raise self._fail(f'messages out of order: {channel.topic} at log time '
-                                 f'{message.log_time} ns comes after {last_topic} at '
-                                 f'{last_time} ns')
-            last_time, last_topic = message.log_time, channel.topic
-            yield message
-
-    def _all_messages(self) -> Iterator[Message]:
+        self._last_time, self._last_topic = -1, ''
         for index, file in enumerate(self.files):
             if index:
                 self._file.close()
                 self._open(file)
-            yield from self._file_messages()
+            yield from self._file_messages(topics, check_order)
 
-    def _file_messages(self) -> Iterator[Message]:
+    def _out_of_order(self, topic: str, log_time: int) -> BagError:
+        return self._fail(f'messages out of order: {topic} at log time {log_time} ns comes '
+                          f'after {self._last_topic} at {self._last_time} ns')
+
+    def _file_messages(self, topics: set[str] | None, check_order: bool) -> Iterator[Message]:
+        """
+        Yield the file's messages (on ``topics``), reading one record, or chunk, at a time.
+
+        The records of a chunk are parsed here, in one loop: this is the hot path of every tool.
+        """
         read = self._file.read
+        unpack_record, unpack_message = _OP_LEN.unpack_from, _MSG_HEAD.unpack_from
         summary_crc = None        # after the data end record: the CRC of the summary so far
         while True:
             head = read(9)
@@ -290,12 +353,15 @@ class BagReader:
             if length > MAX_RECORD:
                 raise self._fail(f'record at byte {self._offset} claims {length} bytes '
                                  f'(corrupted)')
-            body = read(length)
             start = self._offset
+            if opcode == OP_CHUNK and summary_crc is None:
+                self._check_chunk_head(read(min(length, _CHUNK_HEAD.size + 4)), length, start)
+                self._file.seek(start + 9)
+            body = read(length)
             self._offset += 9 + len(body)
             if len(body) < length:
                 if opcode == OP_CHUNK and summary_crc is None:
-                    yield from self._cut_chunk(body)
+                    yield from self._cut_chunk(body, topics, check_order)
                 what = 'chunk' if opcode == OP_CHUNK else f'record (opcode {opcode:#x})'
                 raise self._fail(f'truncated at byte {self._offset} inside a {what} that starts '
                                  f'at byte {start}', truncated=True)
@@ -308,16 +374,64 @@ class BagReader:
                     return
                 if summary_crc is not None:         # the summary's copies: not needed
                     summary_crc = zlib.crc32(body, zlib.crc32(head, summary_crc))
-                elif opcode == OP_DATA_END:
+                    continue
+                if opcode == OP_DATA_END:
                     summary_crc = 0
-                elif opcode == OP_CHUNK:
-                    yield from self._records(self._chunk_records(body, start))
-                else:
-                    yield from self._records(((opcode, memoryview(body)),))
+                    continue
+                if opcode != OP_CHUNK:
+                    yield from self._selected(self._records(((opcode, memoryview(body)),)),
+                                              topics, check_order)
+                    continue
+                data = self._chunk_data(body, start)
+                pos, end = 0, len(data)
+                while pos + 9 <= end:
+                    kind, size = unpack_record(data, pos)
+                    pos += 9
+                    if pos + size > end:
+                        raise struct.error(f'record in chunk runs past its end (opcode '
+                                           f'{kind:#x})')
+                    if kind != OP_MESSAGE:
+                        if kind not in CHUNK_OPCODES:
+                            raise _Malformed(f'opcode {kind:#x} record', 'not a record a chunk '
+                                             'may hold (schema, channel or message)')
+                        for _ in self._records(((kind, data[pos:pos + size]),)):
+                            pass        # a schema or channel: parsed, nothing to yield
+                        pos += size
+                        continue
+                    if size < 22:
+                        raise _Malformed('message record', f'{size} bytes, fewer than the 22 '
+                                         'of its header')
+                    channel_id, _, log_time, publish_time = unpack_message(data, pos)
+                    channel = self._file_channels.get(channel_id)
+                    if channel is None:
+                        raise _Malformed('message record',
+                                         f'message on unknown channel {channel_id}')
+                    message_start, pos = pos, pos + size
+                    if topics is not None and channel.topic not in topics:
+                        continue
+                    if check_order:
+                        if log_time < self._last_time:
+                            raise self._out_of_order(channel.topic, log_time)
+                        self._last_time, self._last_topic = log_time, channel.topic
+                    yield Message(channel, log_time, publish_time,
+                                  data[message_start + 22:pos])
             except struct.error as exc:
                 kind = getattr(exc, 'kind', 'record')
                 where = f'{kind} in the chunk at byte' if opcode == OP_CHUNK else f'{kind} at byte'
                 raise self._fail(f'malformed {where} {start}: {exc}') from None
+
+    def _selected(self, messages: Iterator[Message], topics: set[str] | None,
+                  check_order: bool) -> Iterator[Message]:
+        """Return ``messages`` on ``topics``, in order (BagError otherwise) if ``check_order``."""
+        for message in messages:
+            topic = message.channel.topic
+            if topics is not None and topic not in topics:
+                continue
+            if check_order:
+                if message.log_time < self._last_time:
+                    raise self._out_of_order(topic, message.log_time)
+                self._last_time, self._last_topic = message.log_time, topic
+            yield message
 
     def _check_summary(self, summary_crc: int | None, head: bytes, body: bytes) -> None:
         """Note a summary section whose CRC (the footer's) does not match what was read."""
@@ -381,19 +495,47 @@ class BagReader:
             channels = list(scan.channels.values())
         return channels
 
-    def _chunk_records(self, body: bytes, start: int) -> Iterator[tuple[int, memoryview]]:
+    def _check_chunk_head(self, head: bytes, length: int, start: int) -> None:
+        """
+        Refuse a chunk whose declared uncompressed size is beyond a bound, before reading it.
+
+        The bounds: ``max_chunk_bytes``, and what its compression can produce from the bytes
+        the record holds (:data:`MAX_RATIO`). A head too short to tell is left to the parser.
+        """
+        if len(head) < _CHUNK_HEAD.size + 4:
+            return
+        _, _, size, _ = _CHUNK_HEAD.unpack_from(head, 0)
+        (name_length,) = _U32.unpack_from(head, _CHUNK_HEAD.size)
+        compression = ''
+        if name_length <= 8:      # 'zstd', 'lz4' or '': read it; a longer name is left to parse
+            self._file.seek(start + 9 + _CHUNK_HEAD.size + 4)
+            compression = self._file.read(name_length).decode(errors='replace')
+        if size > self.max_chunk_bytes:
+            raise self._refuse(f'chunk at byte {start} declares {size} uncompressed bytes, more '
+                               f'than the limit of {self.max_chunk_bytes} (--max-chunk-mib)')
+        ratio = MAX_RATIO.get(compression)
+        if ratio is not None and size > ratio * length:
+            raise self._refuse(f'chunk at byte {start} declares {size} uncompressed bytes, more '
+                               f"than {compression or 'an uncompressed chunk'} can produce from "
+                               f'its {length} bytes (corrupted or hostile)')
+
+    def _refuse(self, message: str) -> BagRefused:
+        return BagRefused(f'{self.file}: {message}')
+
+    def _chunk_data(self, body: bytes, start: int) -> memoryview:
+        """Return the records of a complete chunk, decompressed and checked (size, CRC)."""
         _, _, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
         compression, pos = _string(body, 28)
         (records_length,) = struct.unpack_from('<Q', body, pos)
         pos += 8
         try:
-            data = _decompress(compression, body[pos:pos + records_length], size)
+            data = _decompress(compression, memoryview(body)[pos:pos + records_length], size)
         except Exception as exc:
             raise self._fail(f'chunk at byte {start} does not decompress ({compression}): '
                              f'{exc}') from None
         if len(data) != size or (crc and zlib.crc32(data) != crc):
             raise self._fail(f'chunk at byte {start} is corrupted (size or CRC mismatch)')
-        return self._split(memoryview(data))
+        return memoryview(data)
 
     @staticmethod
     def _split(data: memoryview, partial: bool = False) -> Iterator[tuple[int, memoryview]]:
@@ -408,12 +550,16 @@ class BagReader:
             yield opcode, data[pos:pos + length]
             pos += length
 
-    def _cut_chunk(self, body: bytes) -> Iterator[Message]:
-        """Complete messages at the start of a chunk the file cuts off."""
+    def _cut_chunk(self, body: bytes, topics: set[str] | None,
+                   check_order: bool) -> Iterator[Message]:
+        """Yield the complete messages at the start of a chunk the file cuts off."""
         try:
+            _, _, size, _ = _CHUNK_HEAD.unpack_from(body, 0)
             compression, pos = _string(body, 28)
-            data = _decompress_prefix(compression, body[pos + 8:])
-            yield from self._records(self._split(memoryview(data), partial=True))
+            cap = min(size, self.max_chunk_bytes)
+            data = _decompress_prefix(compression, body[pos + 8:], cap)
+            yield from self._selected(self._records(self._split(memoryview(data), partial=True)),
+                                      topics, check_order)
         except struct.error:
             return
 
