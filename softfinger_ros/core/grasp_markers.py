@@ -128,6 +128,15 @@ def _hemisphere(radius: float, rings: int, segments: int) -> np.ndarray:
     return vertices
 
 
+@lru_cache(maxsize=8)
+def _hemisphere_columns(radius: float, rings: int, segments: int) -> tuple[np.ndarray, ...]:
+    """Return :func:`_hemisphere`'s vertices and their x and y columns, contiguous (read-only)."""
+    vertices = _hemisphere(radius, rings, segments)
+    x, y = np.ascontiguousarray(vertices[:, 0]), np.ascontiguousarray(vertices[:, 1])
+    x.flags.writeable = y.flags.writeable = False
+    return vertices, x, y
+
+
 def fingertip_mesh(radius: float, depth: float, tilt: float, rings: int = 6,
                    segments: int = 16) -> np.ndarray:
     """
@@ -140,11 +149,11 @@ def fingertip_mesh(radius: float, depth: float, tilt: float, rings: int = 6,
     """
     # a face through the centre has no shape
     offset = radius - min(max(depth, 0.0), 0.999 * radius)
-    vertices = _hemisphere(radius, rings, segments).copy()
-    reach = vertices[:, 0] * math.cos(tilt) + vertices[:, 1] * math.sin(tilt)
-    beyond = reach > offset
-    vertices[beyond] *= (offset / reach[beyond])[:, None]
-    return vertices
+    vertices, x, y = _hemisphere_columns(radius, rings, segments)
+    reach = x * math.cos(tilt) + y * math.sin(tilt)
+    scale = np.ones_like(reach)                     # 1 where the vertex stays (exactly itself)
+    np.divide(offset, reach, out=scale, where=reach > offset)
+    return vertices * scale[:, None]
 
 
 def _summary_text(state: GraspState) -> str:
@@ -204,8 +213,18 @@ def grasp_markers(gripper: TwoFingerGripper, state: GraspState | None,
                           position=(0.5 * gripper.finger_spacing, top + style.text_height, 0.0),
                           scale=(0.0, 0.0, style.text_height), color=TEXT_COLOUR,
                           text=_summary_text(state)))
-    if not (all(map(math.isfinite, [v for m in markers
-                                    for v in (*m.position, *m.orientation, *m.scale)]))
-            and all(np.isfinite(m.points).all() for m in markers)):
+    if not _finite(markers):
         raise ValueError(f'a marker is not finite for {state!r}')
     return markers
+
+
+def _finite(markers: list[Marker]) -> bool:
+    """Return whether every number of ``markers`` is finite."""
+    # A NaN or infinite term makes a sum non-finite, so a finite sum settles it in one call per
+    # array; only a non-finite one (or an overflow of finite terms) is checked term by term.
+    scalars = [v for m in markers for v in (*m.position, *m.orientation, *m.scale)]
+    if math.isfinite(sum(scalars)) and math.isfinite(
+            float(np.concatenate([m.points.ravel() for m in markers]).sum())):
+        return True
+    return (all(map(math.isfinite, scalars))
+            and all(np.isfinite(m.points).all() for m in markers))

@@ -317,6 +317,8 @@ class BagWriter:
         self._topics: dict[str, _Topic] = {}
         self._channel_ids: dict[str, int] = {}
         self.closed = False
+        # add_message(channel id from add_topic, log_time, data, publish_time): write's fast path
+        self.add_message = self._mcap.add_message
 
     def __enter__(self) -> 'BagWriter':
         return self

@@ -352,36 +352,77 @@ def _marker_middle() -> bytes:
 _MARKER_MIDDLE = _marker_middle()
 
 
+_PADS = tuple(bytes(n) for n in range(8))
+_MARKER_PREFIXES: dict[tuple, bytes] = {}   # (ns, id, type, action, phase) -> bytes
+
+
+def _marker_prefix(ns: str, marker_id: int, marker_type: int, action: int, phase: int) -> bytes:
+    """
+    Return a Marker's bytes from its ``ns`` to the 8-alignment of its pose.
+
+    They depend only on these fields and on where they start modulo 8 (``phase``).
+    """
+    out = _Out()
+    out.buf += bytes(8 + phase)                 # a start at that phase (from byte 4)
+    start = len(out.buf)
+    out.string(ns)
+    out.pack(_MARKER_HEAD, 4, marker_id, marker_type, action)
+    out.align(8)
+    return bytes(out.buf[start:])
+
+
+def _text_tail(phase: int) -> bytes:
+    """Return the bytes after a Marker's text whose string ends at ``phase`` modulo 4."""
+    out = _Out()
+    out.buf += bytes(4 + phase)
+    start = len(out.buf)
+    out.string('')                              # mesh_resource
+    out.string('')                              # mesh_file: filename, data
+    out.u32(0)
+    out.buf.append(0)                           # mesh_use_embedded_materials
+    return bytes(out.buf[start:])
+
+
+_TEXT_TAILS = tuple(_text_tail(phase) for phase in range(4))   # by (len(text) + 1) % 4
+
+
 def encode_marker_array(sec: int, nanosec: int, frame_id: str, markers) -> bytes:
     """
     Encode ``markers`` as a visualization_msgs/msg/MarkerArray.
 
     ``markers``: objects with the fields of :class:`softfinger_ros.core.grasp_markers.Marker`.
     Every header is stamped ``sec.nanosec`` in ``frame_id``; lifetime 0 (forever), no per-point
-    colours, textures or meshes.
+    colours, textures or meshes. What depends only on a marker's ns, id, type and action and on
+    its alignment is encoded once.
     """
-    out = _Out()
-    out.u32(len(markers))
     frame = frame_id.encode()
     header = _STAMP.pack(sec, nanosec) + _U32.pack(len(frame) + 1) + frame + b'\0'
-    buf = out.buf
+    buf = bytearray(ENCAPSULATION)
+    buf += _U32.pack(len(markers))
+    prefixes, pads, body, u32 = _MARKER_PREFIXES, _PADS, _MARKER_BODY.pack, _U32.pack
     for m in markers:
-        out.align(4)
+        buf += pads[-len(buf) % 4]              # alignment counts from byte 4: 4-aligned too
         buf += header
-        out.string(m.ns)
-        out.pack(_MARKER_HEAD, 4, m.id, m.type, m.action)
-        out.pack(_MARKER_BODY, 8, *m.position, *m.orientation, *m.scale, *m.color, 0, 0, 0)
+        key = (m.ns, m.id, m.type, m.action, (len(buf) - 4) % 8)
+        prefix = prefixes.get(key)
+        if prefix is None:
+            if len(prefixes) >= _CACHE_LIMIT:
+                prefixes.clear()
+            prefix = prefixes[key] = _marker_prefix(*key)
+        buf += prefix
+        buf += body(*m.position, *m.orientation, *m.scale, *m.color, 0, 0, 0)
         points = m.points
-        out.u32(len(points))
+        buf += pads[-len(buf) % 4]
+        buf += u32(len(points))
         if len(points):
-            out.align(8)
+            buf += pads[-(len(buf) - 4) % 8]
             buf += memoryview(np.ascontiguousarray(points, dtype='<f8')).cast('B')
-        buf += _MARKER_MIDDLE
-        out.string(m.text)
-        out.string('')                              # mesh_resource
-        out.string('')                              # mesh_file: filename, data
-        out.u32(0)
-        buf.append(0)                               # mesh_use_embedded_materials
+        buf += _MARKER_MIDDLE                   # 4-aligned after a count or 8-byte points
+        text = m.text.encode()
+        buf += u32(len(text) + 1)
+        buf += text
+        buf.append(0)
+        buf += _TEXT_TAILS[(len(text) + 1) % 4]
     return bytes(buf)
 
 
