@@ -30,10 +30,10 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'solver_node = softfinger_ros.nodes.solver_node:main',
-            'stability_node = softfinger_ros.nodes.stability_node:main',
-            'manipulation_node = softfinger_ros.nodes.manipulation_node:main',
-            'gripper_sim = softfinger_ros.nodes.gripper_sim:main',
+            'solver_node = softfinger_ros.nodes.console_scripts:solver_node',
+            'stability_node = softfinger_ros.nodes.console_scripts:stability_node',
+            'manipulation_node = softfinger_ros.nodes.console_scripts:manipulation_node',
+            'gripper_sim = softfinger_ros.nodes.console_scripts:gripper_sim',
             'softfinger = softfinger_ros.tools.cli:main',
         ],
     },

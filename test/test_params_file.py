@@ -92,7 +92,7 @@ def _node_refuses(ros_factory, path, node_class) -> bool:
 def test_what_a_node_refuses_process_refuses_in_one_line(capsys, tmp_path, ros_factory,
                                                          text, nodes, reason):
     status, err, path = _offline(capsys, tmp_path, text)
-    assert status == 1, err
+    assert status == (2 if 'nested deeper' in reason else 1), err     # 2: refused by a bound
     assert err.count('\n') == 1 and err.startswith('softfinger: error: ') and reason in err, err
     assert len(err) < 400 and not (tmp_path / 'out.mcap').exists() or status == 1
     for node_class in nodes:

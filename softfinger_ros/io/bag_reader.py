@@ -156,7 +156,8 @@ def bag_files(path: str | Path) -> list[Path]:
         return files
     import yaml
     try:
-        text = read_bounded(metadata, MAX_METADATA_BYTES).decode(errors='replace')
+        text = read_bounded(metadata, MAX_METADATA_BYTES, 'a rosbag2 metadata.yaml').decode(
+            errors='replace')
         info = load_yaml(text, str(metadata), MAX_METADATA_DEPTH)['rosbag2_bagfile_information']
         storage, names = info.get('storage_identifier'), info['relative_file_paths']
         if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):

@@ -61,12 +61,16 @@ def check_file_or_directory(path: str | Path) -> None:
         raise Refused(f'{path}: not a regular file or directory ({_kind(mode)})')
 
 
-def read_bounded(path: str | Path, limit: int) -> bytes:
-    """Return the content of the regular file ``path``; Refused if it has more than ``limit``."""
+def read_bounded(path: str | Path, limit: int, what: str = 'it') -> bytes:
+    """
+    Return the content of the regular file ``path``; Refused if it has more than ``limit``.
+
+    ``what`` names the file in the message (e.g. 'a params file').
+    """
     with open_regular(path) as file:
         data = file.read(limit + 1)
     if len(data) > limit:
-        raise Refused(f'{path}: more than the {limit} bytes it may have')
+        raise Refused(f'{path}: more than the {limit} bytes {what} may have')
     return data
 
 
@@ -88,7 +92,7 @@ def check_yaml_bounds(text: str, where: str, max_depth: int,
         elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
             depth -= 1
         elif isinstance(event, yaml.AliasEvent):
-            raise ValueError(f'{where}: YAML aliases are not supported (nor by rcl) at line '
+            raise ValueError(f'{where}: YAML aliases are not supported at line '
                              f'{event.start_mark.line + 1}')
 
 

@@ -22,6 +22,7 @@ Policies are the lower-case names of rmw's ``*_to_str`` (``keep_last``, ``best_e
 from __future__ import annotations
 
 from softfinger_ros.contract import INFINITE, QosSpec
+from softfinger_ros.io.bounded_input import load_yaml
 import yaml
 
 
@@ -31,6 +32,7 @@ DURABILITY = ('system_default', 'transient_local', 'volatile', 'unknown', 'best_
 LIVELINESS = ('system_default', 'automatic', 'manual_by_node', 'manual_by_topic', 'unknown',
               'best_available')
 _DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
+MAX_DEPTH = 8     # [levels] of the YAML: a list of maps of durations needs 3
 
 
 def profile_yaml_lines(profile: QosSpec, indent: str = '') -> list[str]:
@@ -74,16 +76,27 @@ def _duration(value, what: str) -> tuple[int, int]:
 
 
 def parse_profiles(text_or_list) -> list[QosSpec]:
-    """Profiles from the YAML text of a channel's metadata or an already-parsed list."""
-    items = yaml.safe_load(text_or_list) if isinstance(text_or_list, str) else text_or_list
+    """
+    Return the profiles of the YAML text of a channel's metadata or an already-parsed list.
+
+    ValueError (one line) for anything else; Refused for YAML nested deeper than MAX_DEPTH.
+    """
+    if isinstance(text_or_list, str):
+        try:
+            items = load_yaml(text_or_list, 'offered_qos_profiles', MAX_DEPTH)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"offered_qos_profiles is not YAML: {' '.join(str(exc).split())}"
+                             ) from None
+    else:
+        items = text_or_list
     if items is None:
         return []
     if not isinstance(items, list):
-        raise ValueError(f'offered_qos_profiles is not a sequence: {items!r}')
+        raise ValueError(f'offered_qos_profiles is not a sequence: {items!r:.200}')
     profiles = []
     for item in items:
         if not isinstance(item, dict):
-            raise ValueError(f'offered_qos_profiles item is not a map: {item!r}')
+            raise ValueError(f'offered_qos_profiles item is not a map: {item!r:.200}')
         profiles.append(QosSpec(
             history=_policy(item.get('history', 'unknown'), HISTORY, 'history'),
             depth=int(item.get('depth', 0)),

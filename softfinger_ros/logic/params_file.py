@@ -9,9 +9,12 @@ merges the sections into one ordered list and rclpy applies the matching ones in
 What a node would refuse is refused here with a one-line ValueError, by the same code
 (:func:`~.parameter_specs.check_values` and the config builders run on the result).
 
-The YAML is bounded before it is interpreted: at most :data:`MAX_BYTES`, nesting at most
+The YAML is bounded before it is interpreted (:mod:`softfinger_ros.io.bounded_input`): a regular
+file (a FIFO would block, a device never end), at most :data:`MAX_BYTES` read, nesting at most
 :data:`MAX_DEPTH` levels (checked on the event stream, which needs no recursion), and no aliases
-(rcl refuses them too: "Will not support aliasing"), so no input can hang or exhaust the stack.
+(rcl refuses them too: "Will not support aliasing"), so no input can hang or exhaust the stack
+or memory. Every message is one line of at most :data:`~.text_limits.REASON_LIMIT` characters
+of the reason after the file name.
 Structure as rcl parses it: a map of node names (nested maps join namespaces with ``/``) down to a
 ``ros__parameters`` map, whose nested maps are dotted parameter names (``a: {b: 1}`` is ``a.b``).
 """
@@ -21,6 +24,7 @@ from pathlib import Path
 import re
 from typing import Any
 
+from softfinger_ros.io.bounded_input import check_yaml_bounds, read_bounded, Refused
 from softfinger_ros.logic.text_limits import truncate
 import yaml
 
@@ -45,23 +49,16 @@ PARAMETERS_KEY = 'ros__parameters'
 
 def _bounded_events(text: str, where: str) -> None:
     """
-    Raise ValueError for an alias or nesting deeper than MAX_DEPTH.
+    Raise Refused for nesting deeper than MAX_DEPTH, ValueError for an alias or bad YAML.
 
     The events are checked before anything is composed.
     """
-    depth = 0
     try:
-        for event in yaml.parse(text, Loader=_RclLoader):
-            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
-                depth += 1
-                if depth > MAX_DEPTH:
-                    raise ValueError(f'{where}: nested deeper than {MAX_DEPTH} levels at line '
-                                     f'{event.start_mark.line + 1}')
-            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
-                depth -= 1
-            elif isinstance(event, yaml.AliasEvent):
-                raise ValueError(f'{where}: YAML aliases are not supported (nor by rcl) at line '
-                                 f'{event.start_mark.line + 1}')
+        check_yaml_bounds(text, where, MAX_DEPTH, _RclLoader)
+    except Refused:
+        raise
+    except ValueError as exc:
+        raise ValueError(f'{exc} (nor by rcl)') from None
     except yaml.YAMLError as exc:       # its message spans lines: keep the error one line
         raise ValueError(truncate(f'{where}: not a ROS 2 params file: '
                                   f"{' '.join(str(exc).split())}")) from None
@@ -100,11 +97,7 @@ def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
     """
     path = Path(path)
     where = str(path)
-    size = path.stat().st_size
-    if size > MAX_BYTES:
-        raise ValueError(
-            f'{where}: {size} bytes, more than the {MAX_BYTES} a params file may have')
-    text = path.read_text(errors='replace')
+    text = read_bounded(path, MAX_BYTES, 'a params file').decode(errors='replace')
     _bounded_events(text, where)
     try:
         content = yaml.load(text, Loader=_RclLoader)   # noqa: S506 (a SafeLoader)

@@ -30,7 +30,8 @@ from rclpy.duration import Duration
 from rclpy.signals import SignalHandlerOptions
 from softfinger_ros import contract
 from softfinger_ros.io import cdr
-from softfinger_ros.io.bag_reader import BagError, BagReader, Channel
+from softfinger_ros.io.bag_reader import BagError, BagReader, BagRefused, Channel
+from softfinger_ros.io.bounded_input import Refused
 from softfinger_ros.io.qos_yaml import parse_profiles
 from softfinger_ros.nodes.rclpy_qos import message_class, playback_qos, rclpy_qos
 
@@ -59,7 +60,13 @@ class _Player:
             except (ImportError, AttributeError, ValueError):
                 raise BagError(f'{path}: cannot play {channel.topic}: unknown schema '
                                f'{channel.type_name!r} (not installed)') from None
-            profiles = parse_profiles(channel.metadata.get('offered_qos_profiles', '') or '[]')
+            try:
+                profiles = parse_profiles(
+                    channel.metadata.get('offered_qos_profiles', '') or '[]')
+            except Refused as exc:
+                raise BagRefused(f'{path}: {channel.topic}: {exc}') from None
+            except (ValueError, TypeError) as exc:
+                raise BagError(f'{path}: {channel.topic}: {exc}') from None
             pub = self.node.create_publisher(
                 msg_type, self.remap.get(channel.topic, channel.topic), playback_qos(profiles))
             self.publishers[channel.topic] = pub

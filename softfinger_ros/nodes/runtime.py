@@ -4,7 +4,10 @@
 The console-script runtime every node shares.
 
 ``--executor``/``--io`` arguments, rclpy start-up with one-line errors, SIGINT/SIGTERM as a stop
-flag (exit 0), spinning, the start-up log line and the node label of status names.
+flag (exit 0; installed by :mod:`.console_scripts` before the node is imported), spinning with
+the shutdown handling of ros2/examples (KeyboardInterrupt and ExternalShutdownException end it
+quietly, ``rclpy.try_shutdown``), the start-up log line and the node label of status names. Only
+rclpy's public API: rcl's errors are RuntimeErrors there.
 """
 from __future__ import annotations
 
@@ -13,16 +16,15 @@ import contextlib
 import os
 from pathlib import Path
 import re
-import signal
 import sys
 import tempfile
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from softfinger_ros.nodes.console_scripts import stop_request, StopRequest
 
 
 IO_MODES = ('serialized', 'messages')   # --io; the first is the default
@@ -50,24 +52,7 @@ def startup_line(model: str, subscriptions, publishers) -> str:
             f"publishes {', '.join(p.topic_name for p in publishers)}")
 
 
-class _StopRequest:
-    """
-    The stop flag: SIGINT and SIGTERM only set it, the spin loop checks it between callbacks.
-
-    So no callback is interrupted (no KeyboardInterrupt inside rclpy, no publish on a shut-down
-    context) and the node exits with status 0.
-    """
-
-    def __init__(self) -> None:
-        self.requested = False
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._request)
-
-    def _request(self, signum, frame) -> None:
-        self.requested = True
-
-
-def spin(node: Node, executor_name: str = 'events', stop: _StopRequest | None = None) -> None:
+def spin(node: Node, executor_name: str = 'events', stop: StopRequest | None = None) -> None:
     """
     Spin ``node`` with the chosen executor until ``stop`` is requested or the context shuts down.
 
@@ -120,7 +105,7 @@ def arguments_from_argv(argv, prog: str = 'solver_node', description: str = ''
     try:
         with _rcl_stderr_held():
             args = rclpy.utilities.remove_ros_args(argv)[1:]
-    except RCLError:     # bad ROS arguments: rclpy.init reports them below, in one line
+    except RuntimeError:     # rcl's error for bad ROS arguments: rclpy.init reports them below
         args = argv[1:argv.index('--ros-args')] if '--ros-args' in argv else argv[1:]
     return _argument_parser(prog, description).parse_args(args)
 
@@ -131,7 +116,9 @@ def one_line(error: BaseException) -> str:
     return ' '.join(text.split()) or type(error).__name__
 
 
-START_UP_ERRORS = (RCLError, ParameterException, NameValidationException, ValueError, TypeError)
+# rcl's errors are rclpy's RCLError, not public API; its base class RuntimeError is
+START_UP_ERRORS = (RuntimeError, ParameterException, NameValidationException, ValueError,
+                   TypeError)
 
 
 @contextlib.contextmanager
@@ -160,13 +147,16 @@ def run_node(node_class, args=None) -> None:
     Run a node's console-script body.
 
     Parse the arguments, init rclpy, build ``node_class(io=...)``, spin until SIGINT or SIGTERM,
-    exit 0. A bad params file or parameter prints one line and exits 1.
+    exit 0 (also for a signal during start-up, checked between its steps). A bad params file or
+    parameter prints one line and exits 1.
     """
+    stop = stop_request()
     argv = sys.argv if args is None else list(args)
     prog = Path(argv[0]).name if argv else node_class.__name__
     description = (sys.modules[node_class.__module__].__doc__ or '').strip().splitlines()[0]
     arguments = arguments_from_argv(argv, prog, description)
-    stop = _StopRequest()
+    if stop.requested:
+        return
     try:
         with _rcl_stderr_held():
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
@@ -174,4 +164,7 @@ def run_node(node_class, args=None) -> None:
     except START_UP_ERRORS as error:
         rclpy.try_shutdown()
         raise SystemExit(f'{prog}: error: {one_line(error)}') from None
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rclpy.try_shutdown()
+        return
     spin(node, arguments.executor, stop)

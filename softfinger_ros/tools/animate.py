@@ -12,12 +12,16 @@ texts, each marker's points moved by its pose. Artists carry ``gid = "ns/id"``, 
 
 The marker topic is found by type (visualization_msgs/msg/MarkerArray) and name (ending in
 ``grasp_markers``), so ``/gripper/grasp_markers`` of a namespaced recording works; the messages
-are decoded with mcap-ros2-support from the definition the bag embeds. No rclpy.
+are decoded with mcap-ros2-support's public ``DecoderFactory`` from the definition the bag
+embeds. The messages are drawn in log-time order: a bag whose messages go back in time (e.g. a
+chunk written twice) is sorted, each repeated message drawn once, with a warning; a marker with a
+non-finite number is an error naming the file, the message and the marker. No rclpy.
 """
 from __future__ import annotations
 
 import math
 from pathlib import Path
+import sys
 
 import matplotlib
 
@@ -26,13 +30,14 @@ matplotlib.use('Agg')
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.patches import FancyArrowPatch, Polygon  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
-from mcap_ros2._dynamic import generate_dynamic  # noqa: E402
+from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 from softfinger_ros.core.grasp_markers import (ADD, ARROW, CUBE, DELETE, DELETEALL,  # noqa: E402
                                                LINE_LIST, TEXT_VIEW_FACING, TRIANGLE_LIST)
 from softfinger_ros.io import msg_schemas  # noqa: E402
-from softfinger_ros.io.bag_reader import BagError, BagReader  # noqa: E402
+from softfinger_ros.io.bag_reader import (BagError, BagReader, MAX_CHUNK_BYTES,  # noqa: E402
+                                          Schema)
 
 
 MARKER_SUFFIX = 'grasp_markers'
@@ -151,12 +156,27 @@ def marker_topic(path, channels) -> str:
     return found[0]
 
 
-def read_marker_arrays(path: str | Path, topic: str | None = None) -> tuple[str, list]:
-    """Return (topic, decoded MarkerArray messages in file order) of the bag's grasp markers."""
-    arrays: dict[str, list] = {}
+def _finite_marker(marker) -> bool:
+    """Return whether every number a drawing uses of ``marker`` is finite."""
+    p, q, s = marker.pose.position, marker.pose.orientation, marker.scale
+    numbers = [p.x, p.y, p.z, q.x, q.y, q.z, q.w, s.x, s.y, s.z]
+    numbers += [c for point in marker.points for c in (point.x, point.y, point.z)]
+    return all(map(math.isfinite, numbers))
+
+
+def read_marker_arrays(path: str | Path, topic: str | None = None,
+                       max_chunk_bytes: int = MAX_CHUNK_BYTES) -> tuple[str, list]:
+    """
+    Return (topic, decoded MarkerArray messages in log-time order) of the bag's grasp markers.
+
+    A bag out of log-time order is sorted, each repeated message (same log time, same bytes)
+    kept once, with a warning on stderr. BagError naming the file for a message that does not
+    decode or a marker with a non-finite number.
+    """
+    raw: dict[str, list] = {}
     decoders: dict[int, object] = {}
     channels = {}
-    with BagReader(path) as reader:
+    with BagReader(path, max_chunk_bytes) as reader:
         for msg in reader.messages(None, check_order=False):
             channel = msg.channel
             channels[channel.id] = channel
@@ -164,20 +184,40 @@ def read_marker_arrays(path: str | Path, topic: str | None = None) -> tuple[str,
                     topic is not None and channel.topic != topic):
                 continue
             if channel.id not in decoders:
-                definition = channel.schema.data.decode() if channel.schema.data else \
-                    msg_schemas.definition(msg_schemas.MARKER_ARRAY)
-                decoders[channel.id] = generate_dynamic(msg_schemas.MARKER_ARRAY,
-                                                        definition)[msg_schemas.MARKER_ARRAY]
-            try:
-                arrays.setdefault(channel.topic, []).append(decoders[channel.id](bytes(msg.data)))
-            except Exception as exc:   # the generic decoder raises what its parser hits
-                raise BagError(f'{path}: {channel.topic} at log time {msg.log_time} ns: '
-                               f'not a {msg_schemas.MARKER_ARRAY}: {exc}') from None
+                schema = channel.schema
+                if not schema.data:
+                    schema = Schema(schema.id, schema.name, 'ros2msg', msg_schemas.definition(
+                        msg_schemas.MARKER_ARRAY).encode())
+                try:
+                    decoders[channel.id] = DecoderFactory().decoder_for('cdr', schema)
+                except Exception as exc:   # the definition's parser raises what it hits
+                    raise BagError(f'{path}: {channel.topic}: its {schema.name} definition does '
+                                   f'not parse: {exc}') from None
+            raw.setdefault(channel.topic, []).append((msg.log_time, bytes(msg.data),
+                                                      channel.id))
     if topic is None:
         topic = marker_topic(path, channels.values())
-    elif topic not in arrays:
+    elif topic not in raw:
         raise BagError(f'{path}: no {msg_schemas.MARKER_ARRAY} messages on {topic}')
-    return topic, arrays.get(topic, [])
+    messages = raw.get(topic, [])
+    ordered = sorted(dict.fromkeys(messages), key=lambda m: m[0])   # stable, repeats once
+    if ordered != messages:
+        print(f'softfinger animate: warning: {path}: {topic} goes back in time (e.g. a chunk '
+              f'written twice): drawn in log-time order, {len(messages) - len(ordered)} '
+              'repeated messages dropped', file=sys.stderr, flush=True)
+    arrays = []
+    for log_time, data, channel_id in ordered:
+        try:
+            array = decoders[channel_id](data)
+        except Exception as exc:   # the generic decoder raises what its parser hits
+            raise BagError(f'{path}: {topic} at log time {log_time} ns: '
+                           f'not a {msg_schemas.MARKER_ARRAY}: {exc}') from None
+        for marker in array.markers:
+            if not _finite_marker(marker):
+                raise BagError(f'{path}: {topic} at log time {log_time} ns: marker '
+                               f'{marker.ns}/{marker.id} has a non-finite pose, scale or point')
+        arrays.append(array)
+    return topic, arrays
 
 
 def _scenes(arrays) -> list[list]:
@@ -259,7 +299,8 @@ def _write_gif(path: Path, frames, limits, frame_id: str, title: str, fps: float
 
 
 def animate_bag(path: str | Path, out_dir: str | Path = '.', *, topic: str | None = None,
-                fps: float = 30.0, every: int = 1) -> list[Path]:
+                fps: float = 30.0, every: int = 1,
+                max_chunk_bytes: int = MAX_CHUNK_BYTES) -> list[Path]:
     """
     Write ``swing.gif`` and ``grasp.png`` into ``out_dir``; return their paths.
 
@@ -268,7 +309,7 @@ def animate_bag(path: str | Path, out_dir: str | Path = '.', *, topic: str | Non
     """
     if every < 1 or not (math.isfinite(fps) and fps > 0):
         raise ValueError(f'--every must be >= 1 and --fps > 0, got {every!r}, {fps!r}')
-    topic, arrays = read_marker_arrays(path, topic)
+    topic, arrays = read_marker_arrays(path, topic, max_chunk_bytes)
     frames = [f for f in _scenes(arrays) if f]
     if not frames:
         raise BagError(f'{path}: {topic} has no markers to draw (only deletions)')

@@ -5,13 +5,54 @@
 
 Subcommands: make-bag, info, process, plot, animate (no middleware), play, record (rclpy). A BAG
 is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors
-print one line, ``softfinger: error: ...``, and exit with status 1 (2 for bad usage).
+print one line, ``softfinger: error: ...`` (at most :data:`MESSAGE_LIMIT` characters), and exit
+with status 1, or 2 for bad usage and for what a bound or a check refuses before reading or
+writing (:class:`~softfinger_ros.io.bounded_input.Refused`: an output that is an input, a FIFO,
+a file or chunk beyond its size, YAML nested too deep). SIGINT and SIGTERM are handled from the
+first line of :func:`main`, before any heavy import: one line, ``softfinger: interrupted by
+SIGINT``, and status 130 (143 for SIGTERM); ``process`` stops before its next input and keeps
+what it wrote in ``OUT.partial.mcap``; a second signal changes nothing; ``play`` and
+``record`` stop cleanly (status 0) once they run.
 """
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+import signal
 import sys
+
+
+MESSAGE_LIMIT = 1000    # [characters] of an error line (a reason can quote a whole input)
+EXIT_ERROR, EXIT_REFUSED = 1, 2
+MIB = 1 << 20
+
+
+class _Signals:
+    """
+    SIGINT and SIGTERM, from the first line of main: each is recorded in :attr:`received`.
+
+    The first one raises KeyboardInterrupt (main prints one line and exits 128 + its number)
+    unless :attr:`raise_first` is False (process checks :attr:`received` before every input
+    instead); any later one is only recorded, so a second Ctrl-C cannot interrupt the clean-up.
+    """
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self.raise_first = True
+        self.previous = {sig: signal.signal(sig, self._handle)
+                         for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _handle(self, signum, frame) -> None:
+        self.received.append(signum)
+        if len(self.received) == 1 and self.raise_first:
+            raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+
+
+_signals: _Signals | None = None
 
 
 def _make_bag(args) -> int:
@@ -25,7 +66,7 @@ def _make_bag(args) -> int:
 
 def _info(args) -> int:
     from softfinger_ros.tools.info import bag_info
-    info = bag_info(args.bag)
+    info = bag_info(args.bag, max_chunk_bytes=args.max_chunk_mib * MIB)
     print(info.format())
     if info.error:
         print(f'softfinger: error: {info.error}', file=sys.stderr)
@@ -35,10 +76,15 @@ def _info(args) -> int:
 
 def _process(args) -> int:
     from softfinger_ros.io.bag_reader import BagError
-    from softfinger_ros.tools.process import process_bag
+    from softfinger_ros.tools.process import process_bag, ProcessInterrupted
+    _signals.raise_first = False        # process stops before its next input instead
     try:
         summary = process_bag(args.input, args.output, topic=args.topic,
-                              params_file=args.params_file, compression=args.compression)
+                              params_file=args.params_file, compression=args.compression,
+                              max_chunk_bytes=args.max_chunk_mib * MIB,
+                              parallel=args.jobs > 1, stop_requests=_signals.received)
+    except ProcessInterrupted:
+        raise
     except BagError as exc:     # OUT is not written; what precedes the damage may be kept
         if getattr(exc, 'summary', None) is not None:
             _print_summary(exc.summary, exc.partial)
@@ -60,16 +106,29 @@ def _print_summary(summary, output) -> None:
         print(f'wrote {output}')
 
 
+def _check_outputs(bag: Path, out_dir: Path, names: tuple[str, ...]) -> None:
+    """Refuse to write a figure over a file of ``bag``."""
+    from softfinger_ros.io.bag_reader import bag_files
+    from softfinger_ros.io.bounded_input import check_not_an_input
+    inputs = bag_files(bag)
+    for name in names:
+        check_not_an_input(out_dir / name, inputs)
+
+
 def _plot(args) -> int:
     from softfinger_ros.tools.plot import plot_outputs
-    for path in plot_outputs(args.bag, args.out, namespace=args.namespace):
+    _check_outputs(args.bag, args.out, ('fig10.png', 'timeseries.png'))
+    for path in plot_outputs(args.bag, args.out, namespace=args.namespace,
+                             max_chunk_bytes=args.max_chunk_mib * MIB):
         print(f'wrote {path}')
     return 0
 
 
 def _animate(args) -> int:
     from softfinger_ros.tools.animate import animate_bag
-    for path in animate_bag(args.bag, args.out, topic=args.topic, fps=args.fps, every=args.every):
+    _check_outputs(args.bag, args.out, ('swing.gif', 'grasp.png'))
+    for path in animate_bag(args.bag, args.out, topic=args.topic, fps=args.fps, every=args.every,
+                            max_chunk_bytes=args.max_chunk_mib * MIB):
         print(f'wrote {path}')
     return 0
 
@@ -92,6 +151,16 @@ def _record(args) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f'expected a positive integer, got {text!r}')
+    return value
+
+
 def _remap_rule(text: str) -> tuple[str, str]:
     source, sep, target = text.partition(':=')
     if not sep or not source or not target or ':=' in target:
@@ -106,6 +175,11 @@ def build_parser() -> argparse.ArgumentParser:
     compression = {'choices': ('zstd', 'lz4', 'none'), 'default': 'zstd',
                    'help': 'chunk compression (default zstd)'}
 
+    def max_chunk(p) -> None:
+        p.add_argument('--max-chunk-mib', type=_positive_int, default=256, metavar='MIB',
+                       help='refuse a chunk that declares more uncompressed MiB (default 256, '
+                            'far above any real chunk: rosbag2 and these tools write 1 MiB)')
+
     p = sub.add_parser('make-bag', help="write the paper's swing sequence as /joint_states")
     p.add_argument('out', type=Path, nargs='?', default=Path('swing_sequence.mcap'))
     p.add_argument('--rate', type=float, default=100.0, help='sample rate [Hz] (default 100)')
@@ -117,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('info', help='topics, types, counts and duration of a bag')
     p.add_argument('bag', type=Path)
+    max_chunk(p)
     p.set_defaults(run=_info)
 
     p = sub.add_parser('process', help='the nodes offline: solver and stability outputs of a '
@@ -128,6 +203,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help='ROS 2 params file of the nodes (e.g. config/softfinger.yaml); '
                         "default: the nodes' defaults")
     p.add_argument('--compression', **compression)
+    max_chunk(p)
+    p.add_argument('--jobs', type=int, choices=(1, 2), default=2,
+                   help='processes: 2 (default) computes the diagnostics and markers in a '
+                        'second one, 1 everything in one; the same output')
     p.set_defaults(run=_process)
 
     p = sub.add_parser('plot', help='PNG figures from an outputs bag')
@@ -136,6 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--namespace', default=None, metavar='NS',
                    help="the solver's namespace in the bag, e.g. /gripper (default: the one "
                         "namespace whose topics have the solver's names and types)")
+    max_chunk(p)
     p.set_defaults(run=_plot)
 
     p = sub.add_parser('animate', help="swing.gif and grasp.png from a bag's grasp_markers, "
@@ -146,6 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                  'name ends in grasp_markers)')
     p.add_argument('--fps', type=float, default=30.0, help='GIF frame rate (default 30)')
     p.add_argument('--every', type=int, default=1, help='draw every N-th message (default 1)')
+    max_chunk(p)
     p.set_defaults(run=_animate)
 
     p = sub.add_parser('play', help="publish a bag's messages with their recorded timing")
@@ -179,15 +260,59 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    from softfinger_ros.io.bag_reader import BagError
+    """
+    Run ``softfinger`` with ``argv`` (default: the command line); return the exit status.
+
+    Signals are handled from here on (:class:`_Signals`); called with ``argv`` (from Python),
+    the previous handlers are restored at the end.
+    """
+    global _signals
+    signals = _signals = _Signals()
     try:
-        return args.run(args)
-    except (BagError, ValueError, OSError) as exc:
-        if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
-            exc = f'{exc.filename}: {exc.strerror}'      # '<file>: <what>' like the others
-        print(f'softfinger: error: {exc}', file=sys.stderr)
-        return 1
+        return _run(argv, signals)
+    finally:
+        if argv is not None:
+            signals.restore()
+
+
+def _run(argv: list[str] | None, signals: _Signals) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        from softfinger_ros.io.bag_reader import BagError
+        from softfinger_ros.io.bounded_input import Refused
+        from softfinger_ros.logic.text_limits import truncate
+        try:
+            return args.run(args)
+        except Refused as exc:
+            _error(truncate(str(exc), MESSAGE_LIMIT))
+            return EXIT_REFUSED
+        except (BagError, ValueError, OSError) as exc:
+            if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+                exc = f'{exc.filename}: {exc.strerror}'      # '<file>: <what>' like the others
+            if signals.received:            # the error a stop request ended the command with
+                return _interrupted(signals, truncate(_kept(exc), MESSAGE_LIMIT))
+            _error(truncate(str(exc), MESSAGE_LIMIT))
+            return EXIT_ERROR
+    except KeyboardInterrupt:
+        return _interrupted(signals, '')
+
+
+def _kept(exc) -> str:
+    partial = getattr(exc, 'partial', None)
+    return f'{exc}; what was done is kept in {partial}' if partial else f'{exc}'
+
+
+def _error(message: str) -> None:
+    print(f'softfinger: error: {message}', file=sys.stderr, flush=True)
+
+
+def _interrupted(signals: _Signals, what: str) -> int:
+    """Print the one line of an interrupted command; return 128 + the first signal's number."""
+    signum = signals.received[0] if signals.received else signal.SIGINT
+    detail = f': {what}' if what else ''
+    print(f'softfinger: interrupted by {signal.Signals(signum).name}{detail}', file=sys.stderr,
+          flush=True)
+    return 128 + signum
 
 
 if __name__ == '__main__':

@@ -12,8 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from softfinger_ros.io.bag_reader import BagError, BagReader
+from softfinger_ros.io.bag_reader import BagError, BagReader, BagRefused, MAX_CHUNK_BYTES
 from softfinger_ros.io.bag_topics import solver_namespaces
+from softfinger_ros.logic.text_limits import truncate
 
 
 @dataclass
@@ -39,7 +40,9 @@ class BagInfo:
 
     def format(self) -> str:  # noqa: A003 (a method, not the builtin; cli.py calls it by name)
         """Return the text ``softfinger info`` prints."""
-        width = max([len(t) for t in self.topics] + [5])
+        topics = {truncate(topic): (truncate(type_name), count, truncate(encoding))
+                  for topic, (type_name, count, encoding) in self.topics.items()}
+        width = max([len(t) for t in topics] + [5])
         names = [str(self.path)] if self.files == [self.path] else [
             str(f.relative_to(self.path)) if f.parent == self.path else str(f) for f in self.files]
         lines = [f'Files:             {names[0]}'] + [f'                   {n}' for n in names[1:]]
@@ -51,22 +54,26 @@ class BagInfo:
             f'Start:             {self.start_ns / 1e9:.9f} s',
             f'End:               {self.end_ns / 1e9:.9f} s',
             f'Messages:          {self.message_count}',
-            f"Solver topics in:  {', '.join(self.solver_namespaces) or 'none'}",
+            f"Solver topics in:  {truncate(', '.join(self.solver_namespaces)) or 'none'}",
             'Topic information:']
-        for topic, (type_name, count, encoding) in sorted(self.topics.items()):
+        for topic, (type_name, count, encoding) in sorted(topics.items()):
             lines.append(f'  Topic: {topic:<{width}} | Type: {type_name} | Count: {count} | '
                          f'Serialization Format: {encoding}')
         if self.warning:
-            lines.append(f'WARNING: {self.warning}')
+            lines.append(f'WARNING: {truncate(self.warning, 1000)}')
         if self.error:
-            lines.append(f'WARNING: {self.error}')
+            lines.append(f'WARNING: {truncate(self.error, 1000)}')
         return '\n'.join(lines)
 
 
-def bag_info(path: str | Path) -> BagInfo:
-    """Read the whole bag once; a damaged bag reports what precedes the damage."""
+def bag_info(path: str | Path, max_chunk_bytes: int = MAX_CHUNK_BYTES) -> BagInfo:
+    """
+    Read the whole bag once; a damaged bag reports what precedes the damage.
+
+    A chunk refused by a bound (:class:`~softfinger_ros.io.bag_reader.BagRefused`) is raised.
+    """
     path = Path(path)
-    with BagReader(path) as reader:
+    with BagReader(path, max_chunk_bytes) as reader:
         info = BagInfo(path, reader.files, reader.size, '', '')
         counts: dict[int, int] = {}
         try:
@@ -75,6 +82,8 @@ def bag_info(path: str | Path) -> BagInfo:
                 if info.start_ns == 0:
                     info.start_ns = msg.log_time
                 info.end_ns = msg.log_time
+        except BagRefused:
+            raise
         except BagError as exc:
             info.error = str(exc)
         info.profile, info.library = reader.profile, reader.library

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from pathlib import Path
 import re
+import sys
 
 import matplotlib
 
@@ -28,7 +29,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from softfinger_ros.io import cdr  # noqa: E402
-from softfinger_ros.io.bag_reader import BagError, BagReader  # noqa: E402
+from softfinger_ros.io.bag_reader import BagError, BagReader, MAX_CHUNK_BYTES  # noqa: E402
 from softfinger_ros.io.bag_topics import solver_topics  # noqa: E402
 from softfinger_ros.logic.message_conversion import stamp_to_ns, yaw_from_quaternion  # noqa: E402
 from softfinger_ros.logic.solver_statuses import parse_stamp, STATE_STAMP_KEY  # noqa: E402
@@ -37,9 +38,14 @@ from softfinger_ros.logic.solver_statuses import parse_stamp, STATE_STAMP_KEY  #
 _I_F = re.compile(r'\bI_f\b')      # e.g. "generable wrench I_f [N]" of the stability node
 
 
-def read_series(path: str | Path, namespace: str | None = None
+def read_series(path: str | Path, namespace: str | None = None,
+                max_chunk_bytes: int = MAX_CHUNK_BYTES
                 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Return name -> (stamp [s since the first stamp], value) for theta_obj, d_r, d_l, U, I_f."""
+    """
+    Return name -> (stamp [s since the first stamp], value) for theta_obj, d_r, d_l, U, I_f.
+
+    In file order (see :func:`in_stamp_order`).
+    """
     series: dict[str, tuple[list, list]] = {k: ([], [])
                                             for k in ('theta_obj', 'd_r', 'd_l', 'U', 'I_f')}
 
@@ -48,7 +54,7 @@ def read_series(path: str | Path, namespace: str | None = None
         series[name][1].append(value)
 
     try:
-        with BagReader(path) as reader:
+        with BagReader(path, max_chunk_bytes) as reader:
             prefix, topics = solver_topics(reader.all_channels(), namespace, path)
             role = {topic: name for name, topic in topics.items() if name != 'solver_status'}
             for msg in reader.messages(set(role), check_order=False):
@@ -90,6 +96,31 @@ def read_series(path: str | Path, namespace: str | None = None
             for k, (t, v) in series.items()}
 
 
+def in_stamp_order(series, path) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], str]:
+    """
+    Return the series sorted by stamp, each repeated sample (same stamp, same value) once.
+
+    And a warning when a series was not in order (e.g. a chunk written twice), else ''.
+    A line drawn in file order would go back in time without a word.
+    """
+    ordered, unordered, repeated = {}, [], 0
+    for name, (t, v) in series.items():
+        if len(t) > 1 and (np.diff(t) < 0).any():
+            unordered.append(name)
+            order = np.lexsort((v, t))
+            t, v = t[order], v[order]
+            keep = np.ones(len(t), dtype=bool)
+            keep[1:] = (np.diff(t) != 0) | (v[1:] != v[:-1])
+            repeated += int(len(t) - keep.sum())
+            t, v = t[keep], v[keep]
+        ordered[name] = (t, v)
+    warning = ''
+    if unordered:
+        warning = (f"{path}: the stamps of {', '.join(unordered)} go back in time (e.g. a chunk "
+                   f'written twice): drawn in stamp order, {repeated} repeated samples dropped')
+    return ordered, warning
+
+
 def _matched(series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return the samples of ``a`` and ``b`` at the stamps both have."""
     ta, va = series[a]
@@ -98,10 +129,16 @@ def _matched(series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return common, va[ia], vb[ib]
 
 
-def plot_outputs(path: str | Path, out_dir: str | Path = '.', namespace: str | None = None
-                 ) -> list[Path]:
-    """Write fig10.png and timeseries.png into ``out_dir``; return their paths."""
-    series = read_series(path, namespace)
+def plot_outputs(path: str | Path, out_dir: str | Path = '.', namespace: str | None = None,
+                 max_chunk_bytes: int = MAX_CHUNK_BYTES) -> list[Path]:
+    """
+    Write fig10.png and timeseries.png into ``out_dir``; return their paths.
+
+    Series out of stamp order are sorted, with a warning on stderr (:func:`in_stamp_order`).
+    """
+    series, warning = in_stamp_order(read_series(path, namespace, max_chunk_bytes), path)
+    if warning:
+        print(f'softfinger plot: warning: {warning}', file=sys.stderr, flush=True)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 

@@ -38,8 +38,10 @@ from typing import Any
 
 from softfinger_ros import contract
 from softfinger_ros.io import cdr, msg_schemas
-from softfinger_ros.io.bag_reader import BagError, BagReader, BagTruncated, Channel
+from softfinger_ros.io.bag_reader import (bag_files, BagError, BagReader, BagTruncated, Channel,
+                                          MAX_CHUNK_BYTES)
 from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.io.bounded_input import check_not_an_input
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
 from softfinger_ros.logic.params_file import node_values, read_params_file
@@ -51,6 +53,7 @@ from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL
 from softfinger_ros.logic.stability_statuses import (family_config_from_values, INDEX_TIME_KEY,
                                                      stability_family_checks)
 from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
+from softfinger_ros.tools.output_worker import OrderedOutputs
 
 
 INPUT_TOPIC = '/' + contract.JOINT_STATES
@@ -167,6 +170,28 @@ class _Stability:
         return statuses
 
 
+class _TimerOutputs:
+    """
+    What process writes on its timers, as CDR: the stability statuses and the grasp markers.
+
+    Called in order, in this process or in :class:`~.output_worker.OrderedOutputs`'s worker.
+    """
+
+    def __init__(self, stability: _Stability, gripper, frame_id: str, marker_style):
+        self.stability = stability
+        self.gripper, self.frame_id, self.marker_style = gripper, frame_id, marker_style
+
+    def diagnostics(self, now_ns: int, state, stamp_ns, solver_values: dict[str, str],
+                    silence_ns: int) -> bytes:
+        statuses = self.stability.statuses(now_ns, state, stamp_ns, solver_values, silence_ns)
+        stamp = cdr.Time(*divmod(stamp_ns if stamp_ns is not None else now_ns, 1_000_000_000))
+        return cdr.encode_diagnostic_array(cdr.DiagnosticArray(cdr.Header(stamp, ''), statuses))
+
+    def markers(self, state, stamp_ns) -> bytes:
+        return grasp_marker_bytes(self.gripper, state, stamp_ns, self.frame_id,
+                                  self.marker_style)
+
+
 def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
     """Return the output's writer, on ``temporary``; an OSError names ``out_path``."""
     try:
@@ -199,9 +224,14 @@ def partial_path(out_path: Path) -> Path:
     return out_path.with_name(f'{out_path.stem}.partial{out_path.suffix}')
 
 
+class ProcessInterrupted(BagError):
+    """A signal stopped process; ``.summary`` says what was done, ``.partial`` where it is."""
+
+
 def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT_TOPIC,
-                params_file: str | Path | None = None, compression: str = 'zstd'
-                ) -> ProcessSummary:
+                params_file: str | Path | None = None, compression: str = 'zstd',
+                max_chunk_bytes: int = MAX_CHUNK_BYTES, parallel: bool = True,
+                stop_requests: list | None = None) -> ProcessSummary:
     """
     Process ``in_path`` (a file or a rosbag2 directory) into ``out_path``.
 
@@ -210,12 +240,24 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     BagError on bad input; when the input fails part way (damaged, out of order, a malformed
     message), what was processed before the error is a complete bag at :func:`partial_path`,
     named in the error's ``.partial``. A truncated input raises :class:`BagTruncated` after
-    processing everything readable, with the summary in ``.summary``.
+    processing everything readable, with the summary in ``.summary``. Refused
+    (:class:`~softfinger_ros.io.bounded_input.Refused`) before anything is read: an output (or
+    its partial path) that is an input file, a chunk beyond ``max_chunk_bytes``.
+
+    ``parallel``: the timers' outputs (diagnostics, markers) are computed by a second process
+    (:mod:`.output_worker`; the same bytes). ``stop_requests``: a list a signal handler appends
+    the signal number to; processing stops before the next input and raises
+    :class:`ProcessInterrupted` with what was done, kept at :func:`partial_path`.
     """
     in_path, out_path = Path(in_path), Path(out_path)
+    inputs = bag_files(in_path) + ([in_path / 'metadata.yaml'] if in_path.is_dir() else [])
+    inputs += [Path(params_file)] if params_file is not None else []
+    for output in (out_path, partial_path(out_path)):
+        check_not_an_input(output, inputs)
     temporary = out_path.with_name(f'.{out_path.name}.{os.getpid()}.tmp')
     try:
-        summary = _process(in_path, out_path, temporary, topic, params_file, compression)
+        summary = _process(in_path, out_path, temporary, topic, params_file, compression,
+                           max_chunk_bytes, parallel, stop_requests)
         os.replace(temporary, out_path)
         return summary
     except BagError as exc:
@@ -227,7 +269,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
 
 
 def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_file,
-             compression: str) -> ProcessSummary:
+             compression: str, max_chunk_bytes: int, parallel: bool,
+             stop_requests: list | None) -> ProcessSummary:
     solver_values, stability_values = load_parameters(params_file)
     try:
         gripper, mapping, _ = parameter_specs.solver_config(solver_values)   # as solver_node does
@@ -253,10 +296,14 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
     solver_values_seen: dict[str, str] = {}
 
     read_error = None
-    with BagReader(in_path) as reader, _writer(temporary, out_path, compression) as out:
+    stop_requests = [] if stop_requests is None else stop_requests
+    timers = _TimerOutputs(stability, gripper, pipeline.frame_id, marker_style)
+    with BagReader(in_path, max_chunk_bytes) as reader, \
+            _writer(temporary, out_path, compression) as out, \
+            OrderedOutputs(out.write, timers, parallel) as outputs:
         for name, type_name in output_topics.items():
             out.add_topic(name, type_name, [OFFERED_QOS.get(name, contract.DEFAULT_OFFER)])
-        write = out.write
+        write, write_call = outputs.put, outputs.put_call
         decode_joint_state, encode_diagnostic_array = (cdr.decode_joint_state,
                                                        cdr.encode_diagnostic_array)
 
@@ -270,6 +317,8 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
 
         try:
             for raw in reader.messages({topic}):
+                if stop_requests:
+                    break
                 if raw.channel.id not in checked:
                     check_joint_state_channel(in_path, raw.channel)
                     checked.add(raw.channel.id)
@@ -301,18 +350,13 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                     else:
                         status_pending = True
                 if next_diagnostics is None or t >= next_diagnostics:
-                    statuses = stability.statuses(t, state, state_stamp, dict(solver_values_seen),
-                                                  t - last_input_ns)
-                    stamp = cdr.Time(*divmod(state_stamp if state_stamp is not None else t,
-                                             1_000_000_000))
-                    write(contract.DIAGNOSTICS, encode_diagnostic_array(
-                        cdr.DiagnosticArray(cdr.Header(stamp, ''), statuses)), t)
+                    write_call(contract.DIAGNOSTICS, t, 'diagnostics', t, state, state_stamp,
+                               dict(solver_values_seen), t - last_input_ns)
                     next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
                 if marker_period_ns and (next_markers is None or t >= next_markers):
                     if state is not drawn:
                         drawn = state
-                        write(MARKER_TOPIC, grasp_marker_bytes(gripper, state, state_stamp,
-                                                               pipeline.frame_id, marker_style), t)
+                        write_call(MARKER_TOPIC, t, 'markers', state, state_stamp)
                     next_markers = _next_tick(next_markers, t, marker_period_ns)
         except BagTruncated as exc:
             summary.truncated = str(exc)
@@ -320,6 +364,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
             read_error = exc
         if status_pending:
             publish_status(last_status + STATUS_MIN_INTERVAL_NS)
+        outputs.finish()
         summary.cases = {case: n for case, n in pipeline.counters.items()
                          if case in {c.value for c in InputCase} and n}
         summary.written = {name: out.count(name) for name in output_topics}
@@ -327,6 +372,11 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
     if read_error is not None:
         read_error.partial = partial
         raise read_error
+    if stop_requests:
+        error = ProcessInterrupted(f'{in_path}: stopped after {summary.input_messages} input '
+                                   'messages')
+        error.summary, error.partial = summary, partial
+        raise error
     if summary.truncated:
         error = BagTruncated(summary.truncated)
         error.summary, error.partial = summary, partial

@@ -1,0 +1,157 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Messages written in the order they are put, some of them computed by a second process.
+
+``softfinger process`` writes, beside the outputs of every input, the outputs of its timers (the
+stability statuses at 1 Hz of bag time, the markers at 30 Hz): a few milliseconds each, a third
+of its time in one process. :class:`OrderedOutputs` hands those calls to a worker process (a fork,
+so it starts with everything the parent holds) and goes on with the next inputs; every message
+is still written in the order it was put, so the output is byte for byte the one process's
+(tested). The worker answers in order; a call that raises there raises here, when its turn to be
+written comes, after every message put before it. The worker ignores SIGINT and SIGTERM (the
+parent decides when to stop) and ends when the parent closes the pipe or dies. Without ``fork``
+(or with ``parallel`` False) every call runs here, at once. No rclpy.
+"""
+from __future__ import annotations
+
+from collections import deque
+import multiprocessing
+import signal
+from typing import Any, Callable
+
+
+MAX_OUTSTANDING = 16        # calls the worker may be behind before put_call waits for it
+DRAIN_EVERY = 256           # puts between looks at what the worker has answered
+
+
+def fork_available() -> bool:
+    return 'fork' in multiprocessing.get_all_start_methods()
+
+
+_PENDING = object()
+
+
+def _serve(connection, target: Any) -> None:
+    """Answer ``(method, args)`` requests with ``(True, result)`` or ``(False, exception)``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    while True:
+        try:
+            request = connection.recv()
+        except (EOFError, OSError):
+            return
+        if request is None:
+            return
+        method, args = request
+        try:
+            answer = (True, getattr(target, method)(*args))
+        except Exception as exc:   # handed to the parent, which raises it in order
+            answer = (False, exc)
+        try:
+            connection.send(answer)
+        except (BrokenPipeError, OSError):
+            return
+
+
+class OrderedOutputs:
+    """
+    ``put`` and ``put_call`` messages; ``write(topic, data, log_time)`` gets them in that order.
+
+    ``put_call(topic, log_time, method, *args)``'s data is ``target.method(*args)``, computed by
+    the worker process when ``parallel`` (and ``fork`` exists), else at once. Call
+    :meth:`finish` to write what is still pending and :meth:`close` to stop the worker.
+    """
+
+    def __init__(self, write: Callable[[str, bytes, int], None], target: Any, parallel: bool):
+        self._write = write
+        self._target = target
+        self._queue: deque = deque()        # [topic, data or _PENDING, log_time]
+        self._outstanding = 0
+        self._puts = 0
+        self._connection = self._process = None
+        if parallel and fork_available():
+            context = multiprocessing.get_context('fork')
+            self._connection, child = context.Pipe()
+            self._process = context.Process(target=_serve, args=(child, target), daemon=True,
+                                            name='softfinger-process-timers')
+            self._process.start()
+            child.close()
+
+    def __enter__(self) -> 'OrderedOutputs':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def parallel(self) -> bool:
+        return self._process is not None
+
+    def put(self, topic: str, data: bytes, log_time: int) -> None:
+        """Write ``data`` now, or after the messages still being computed."""
+        if self._queue:
+            self._queue.append((topic, data, log_time))
+            self._puts += 1
+            if self._puts >= DRAIN_EVERY:
+                self._puts = 0
+                self._drain(wait_above=None)
+        else:
+            self._write(topic, data, log_time)
+
+    def put_call(self, topic: str, log_time: int, method: str, *args) -> None:
+        """Write what ``target.method(*args)`` returns, in this message's turn."""
+        if self._process is None:
+            self._write(topic, getattr(self._target, method)(*args), log_time)
+            return
+        self._connection.send((method, args))
+        self._queue.append((topic, _PENDING, log_time))
+        self._outstanding += 1
+        if self._outstanding > MAX_OUTSTANDING:
+            self._drain(wait_above=MAX_OUTSTANDING // 2)
+
+    def finish(self) -> None:
+        """Write everything put so far (waiting for the worker)."""
+        self._drain(wait_above=-1)
+
+    def close(self) -> None:
+        """Stop the worker (what is still pending is dropped)."""
+        process, self._process = self._process, None
+        if process is None:
+            return
+        try:
+            self._connection.send(None)
+        except OSError:
+            pass
+        self._connection.close()
+        process.join(timeout=5.0)
+        if process.is_alive():
+            process.kill()
+            process.join()
+        self._queue.clear()
+
+    def _drain(self, wait_above: int | None) -> None:
+        """
+        Write from the front of the queue what the worker has answered.
+
+        It waits for the worker while more than ``wait_above`` calls are outstanding (never if
+        None, until all are answered if -1).
+        """
+        queue, connection = self._queue, self._connection
+        while queue:
+            topic, data, log_time = queue[0]
+            if data is _PENDING:
+                waiting = wait_above is not None and self._outstanding > wait_above
+                if not waiting and not connection.poll():
+                    return
+                try:
+                    ok, data = connection.recv()
+                except (EOFError, OSError):
+                    raise RuntimeError('the worker process of softfinger process ended '
+                                       'unexpectedly') from None
+                self._outstanding -= 1
+                if not ok:
+                    queue.clear()
+                    raise data
+            queue.popleft()
+            self._write(topic, data, log_time)
