@@ -513,7 +513,7 @@ class BagReader:
             compression = self._file.read(name_length).decode(errors='replace')
         if size > self.max_chunk_bytes:
             raise self._refuse(f'chunk at byte {start} declares {size} uncompressed bytes, more '
-                               f'than the limit of {self.max_chunk_bytes} (--max-chunk-mib)')
+                               f'than the limit of {self.max_chunk_bytes} bytes (--max-chunk-mib)')
         ratio = MAX_RATIO.get(compression)
         if ratio is not None and size > ratio * length:
             raise self._refuse(f'chunk at byte {start} declares {size} uncompressed bytes, more '

@@ -110,13 +110,17 @@ def _identity(path: Path) -> tuple[int, int] | None:
     return info.st_dev, info.st_ino
 
 
-def check_not_an_input(output: str | Path, inputs: Iterable[str | Path]) -> None:
-    """Refused when ``output`` is one of ``inputs`` (same file); a missing output passes."""
+def check_not_an_input(output: str | Path, inputs: Iterable[str | Path],
+                       what: str = 'the output') -> None:
+    """
+    Refused when ``output`` is one of ``inputs`` (the same file); a missing output passes.
+
+    ``what`` names the output in the message (e.g. 'the partial output of a failed run').
+    """
     target = _identity(Path(output))
     if target is None:
         return
     for source in inputs:
         if _identity(Path(source)) == target:
-            same = '' if Path(source) == Path(output) else f' (the same file as {source})'
-            raise Refused(f'{output}: is an input of this command{same}: refusing to overwrite '
-                          'it')
+            same = '' if Path(source) == Path(output) else f' ({source}, the same file)'
+            raise Refused(f'{output}: {what} would overwrite an input{same}: refusing')

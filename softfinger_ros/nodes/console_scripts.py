@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import importlib
 import signal
-import sys
 
 
 class StopRequest:
@@ -49,9 +48,12 @@ def stop_request() -> StopRequest:
 def _run(module: str) -> None:
     stop = stop_request()                      # first: before any heavy import
     node_main = importlib.import_module(f'softfinger_ros.nodes.{module}').main
-    if stop.requested:
-        sys.exit(0)
-    node_main()
+    try:
+        if not stop.requested:
+            node_main()
+    finally:    # ignored while the interpreter shuts down, which would restore SIG_DFL
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
 
 
 def solver_node() -> None:

@@ -264,7 +264,9 @@ def main(argv: list[str] | None = None) -> int:
     Run ``softfinger`` with ``argv`` (default: the command line); return the exit status.
 
     Signals are handled from here on (:class:`_Signals`); called with ``argv`` (from Python),
-    the previous handlers are restored at the end.
+    the previous handlers are restored at the end, else (the console script) they are ignored
+    while the interpreter shuts down, which would otherwise restore their default action (a
+    second Ctrl-C would kill the process with another status).
     """
     global _signals
     signals = _signals = _Signals()
@@ -273,6 +275,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if argv is not None:
             signals.restore()
+        else:       # ignored from here on: the interpreter's shutdown restores SIG_DFL otherwise
+            _ignore_signals()
 
 
 def _run(argv: list[str] | None, signals: _Signals) -> int:
@@ -300,6 +304,11 @@ def _run(argv: list[str] | None, signals: _Signals) -> int:
 def _kept(exc) -> str:
     partial = getattr(exc, 'partial', None)
     return f'{exc}; what was done is kept in {partial}' if partial else f'{exc}'
+
+
+def _ignore_signals() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
 
 
 def _error(message: str) -> None:

@@ -252,8 +252,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     in_path, out_path = Path(in_path), Path(out_path)
     inputs = bag_files(in_path) + ([in_path / 'metadata.yaml'] if in_path.is_dir() else [])
     inputs += [Path(params_file)] if params_file is not None else []
-    for output in (out_path, partial_path(out_path)):
-        check_not_an_input(output, inputs)
+    check_not_an_input(out_path, inputs)
+    check_not_an_input(partial_path(out_path), inputs, 'the partial output of a failed run')
     temporary = out_path.with_name(f'.{out_path.name}.{os.getpid()}.tmp')
     try:
         summary = _process(in_path, out_path, temporary, topic, params_file, compression,
@@ -373,8 +373,9 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
         read_error.partial = partial
         raise read_error
     if stop_requests:
-        error = ProcessInterrupted(f'{in_path}: stopped after {summary.input_messages} input '
-                                   'messages')
+        count = summary.input_messages
+        plural = '' if count == 1 else 's'
+        error = ProcessInterrupted(f'{in_path}: stopped after {count} input message{plural}')
         error.summary, error.partial = summary, partial
         raise error
     if summary.truncated:
