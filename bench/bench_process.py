@@ -3,28 +3,31 @@
 """
 Benchmark of ``softfinger process``: throughput and memory on a 10-minute 1 kHz bag.
 
-    python bench/bench_process.py [--minutes 10] [--rate 1000] [--workdir DIR]
+    python bench/bench_process.py [--swings 150] [--rate 1000] [--repeat 3] [--workdir DIR]
 
-Writes a swing-sequence bag of JointState at ``--rate`` Hz for ``--minutes`` (603,901 messages by
-default: whole swings), then, each in a fresh subprocess so peak RSS is its own:
+Writes the swing sequence with ``softfinger make-bag --rate 1000 --swings 150`` (599,901
+JointState messages, 599.9 s), then, each in a fresh interpreter so peak RSS is its own, and
+``--repeat`` times, interleaved (the machine is shared: the best run of each is reported):
 
-1. ``process`` end to end (read, solve, write /object_pose, /fingertip_displacements,
-   /potential_energy, /solver_status, /diagnostics, /grasp_markers at 30 Hz of bag time): input
-   messages per second and peak RSS; and the same with ``marker_rate: 0.0`` (no markers), so the
-   report gives the markers' cost as a ratio;
-2. the same with tracemalloc: peak traced Python memory while streaming;
-3. a read-only pass of rosbags over the same bag (AnyReader, deserialising every JointState):
-   messages per second -- the baseline; the report gives process / baseline.
-
-Memory is bounded when the peaks do not grow with the bag: the report repeats 1-3 on a bag a
-tenth as long for comparison. Each phase runs ``--repeat`` times, interleaved, and the best
-rate is reported (this machine may be shared, so single runs are noisy).
+1. ``softfinger process`` end to end (read, solve, write every output, /grasp_markers at 30 Hz
+   and the stability statuses at 1 Hz of bag time), as installed: the timers' outputs in a
+   second process (``--jobs 2``); input messages per second, CPU seconds of both processes,
+   peak RSS;
+2. the same in one process (``--jobs 1``);
+3. the same without markers (``marker_rate: 0.0``), so the report gives the markers' share;
+4. the baseline: a read-only pass of rosbags over the same bag (AnyReader, deserialising every
+   JointState), messages per second; the report gives process / baseline;
+5. the writers: the messages of a process output written with mcap's public
+   ``Writer.add_message`` and with the package's own chunk writer (``McapWriter``), microseconds
+   per message, and the check that both wrote the same bytes;
+6. tracemalloc's peak while processing (one process), which must not grow with the bag: the
+   report repeats it on a bag a tenth as long.
 """
 from __future__ import annotations
 
 import argparse
+import io
 import json
-import math
 from pathlib import Path
 import resource
 import subprocess
@@ -33,31 +36,31 @@ import tempfile
 import time
 
 
-TARGET = 20_000     # input JointState messages per second (issue 4)
+TARGET_RATE = 30_000     # input JointState messages per second with markers (issue 16)
+TARGET_RATIO = 0.66      # of the rosbags read-only pass, in the same run
 
 
-def _make(path: Path, minutes: float, rate: float) -> tuple[int, float]:
-    from softfinger_ros.core.swing import swing_sequence
-    from softfinger_ros.tools.make_bag import make_swing_bag
-
-    # the first swing takes 3 s after the 0.9 s hold and close, every further one 4 s
-    swings = max(1, math.ceil((minutes * 60.0 - 3.9) / 4.0) + 1)
-    count = make_swing_bag(path, rate_hz=rate, swings=swings)
-    duration = swing_sequence(rate_hz=1.0, swings=swings).t[-1]
-    return count, duration
+def _peak_rss_mib() -> float:
+    """Return this process's peak resident set (VmHWM: reset by exec, unlike ru_maxrss) [MiB]."""
+    for line in Path('/proc/self/status').read_text().splitlines():
+        if line.startswith('VmHWM:'):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def _phase_process(bag: Path, out: Path, trace: bool, params: Path | None = None) -> dict:
+def _phase_process(bag: Path, out: Path, params: str, jobs: str, trace: bool) -> dict:
     from softfinger_ros.tools.process import process_bag
     if trace:
         import tracemalloc
         tracemalloc.start()
     start, cpu_start = time.perf_counter(), time.process_time()
-    summary = process_bag(bag, out, params_file=params)
+    summary = process_bag(bag, out, params_file=params or None, parallel=jobs == '2')
     elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
     result = {'inputs': summary.input_messages, 'seconds': elapsed,
               'rate': summary.input_messages / elapsed, 'written': summary.written,
-              'out_mib': out.stat().st_size / 2**20, 'cpu_seconds': cpu}
+              'out_mib': out.stat().st_size / 2**20,
+              'cpu_seconds': cpu + children.ru_utime + children.ru_stime}
     if trace:
         import tracemalloc
         result['traced_peak_mib'] = tracemalloc.get_traced_memory()[1] / 2**20
@@ -78,16 +81,45 @@ def _phase_rosbags(bag: Path) -> dict:
     return {'inputs': count, 'seconds': elapsed, 'rate': count / elapsed}
 
 
-def _rates(results: list[dict]) -> str:
-    return ', '.join(f"{r['rate']:.0f}" for r in results)
+def _phase_writers(outputs: Path, repeat: int) -> dict:
+    """Write ``outputs``' messages with mcap's public Writer and with McapWriter, interleaved."""
+    from mcap.writer import CompressionType, Writer
+    from softfinger_ros.io.bag_reader import BagReader
+    from softfinger_ros.io.bag_writer import McapWriter
 
+    with BagReader(outputs) as reader:
+        messages = [(m.channel.id, m.log_time, bytes(m.data)) for m in reader.messages()]
+        channels = {c.id: c for c in reader.channels.values()}
 
-def _peak_rss_mib() -> float:
-    """Return this process's peak resident set (VmHWM: reset by exec, unlike ru_maxrss) [MiB]."""
-    for line in Path('/proc/self/status').read_text().splitlines():
-        if line.startswith('VmHWM:'):
-            return int(line.split()[1]) / 1024
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    def write(kind: str) -> tuple[float, bytes]:
+        buf = io.BytesIO()
+        if kind == 'mcap':
+            writer = Writer(buf, compression=CompressionType.ZSTD)
+            writer.start(profile='ros2', library='bench')
+        else:
+            writer = McapWriter(buf, compression='zstd', profile='ros2', library='bench')
+        schemas = {}
+        for channel in channels.values():
+            schema = channel.schema
+            if schema.name not in schemas:
+                schemas[schema.name] = writer.register_schema(schema.name, schema.encoding,
+                                                              schema.data)
+            writer.register_channel(channel.topic, 'cdr', schemas[schema.name], channel.metadata)
+        add = writer.add_message
+        start = time.process_time()
+        for channel_id, log_time, data in messages:
+            add(channel_id, log_time, data, log_time)
+        writer.finish()
+        return (time.process_time() - start) / len(messages) * 1e6, buf.getvalue()
+
+    runs: dict[str, list[float]] = {'mcap': [], 'own': []}
+    written = {}
+    for _ in range(repeat):
+        for kind, seconds in runs.items():
+            per_message, written[kind] = write(kind)
+            seconds.append(per_message)
+    return {'messages': len(messages), 'mcap_us': min(runs['mcap']), 'own_us': min(runs['own']),
+            'same_bytes': written['mcap'] == written['own']}
 
 
 def _run_phase(*args: str) -> dict:
@@ -97,27 +129,45 @@ def _run_phase(*args: str) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _make(bag: Path, swings: int, rate: float) -> int:
+    subprocess.run([sys.executable, '-m', 'softfinger_ros.tools.cli', 'make-bag', str(bag),
+                    '--rate', f'{rate:g}', '--swings', str(swings)], check=True,
+                   capture_output=True)
+    from softfinger_ros.io.bag_reader import BagReader
+    with BagReader(bag) as reader:
+        return sum(1 for _ in reader.messages())
+
+
+def _best(runs: list[dict]) -> dict:
+    return max(runs, key=lambda r: r['rate'])
+
+
+def _rates(runs: list[dict]) -> str:
+    return ', '.join(f"{r['rate']:.0f}" for r in runs)
+
+
+def _load() -> str:
+    return ' '.join(Path('/proc/loadavg').read_text().split()[:3])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
-    parser.add_argument('--minutes', type=float, default=10.0)
+    parser.add_argument('--swings', type=int, default=150, help='swings (150: 599.9 s)')
     parser.add_argument('--rate', type=float, default=1000.0)
     parser.add_argument('--workdir', type=Path, default=None)
     parser.add_argument('--repeat', type=int, default=3,
-                        help='runs of process and of rosbags, interleaved; the best is reported '
-                             '(the machine may be shared)')
+                        help='interleaved runs of each phase; the best is reported')
     parser.add_argument('--phase', nargs='+', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.phase:
-        kind, *paths = args.phase
-        if kind == 'make':
-            count, duration = _make(Path(paths[0]), float(paths[1]), float(paths[2]))
-            result = {'inputs': count, 'duration': duration}
-        elif kind == 'rosbags':
-            result = _phase_rosbags(Path(paths[0]))
-        elif kind == 'nomarkers':
-            result = _phase_process(Path(paths[0]), Path(paths[1]), False, Path(paths[2]))
-        else:
-            result = _phase_process(Path(paths[0]), Path(paths[1]), trace=(kind == 'trace'))
+        kind, *rest = args.phase
+        if kind == 'rosbags':
+            result = _phase_rosbags(Path(rest[0]))
+        elif kind == 'writers':
+            result = _phase_writers(Path(rest[0]), int(rest[1]))
+        else:       # process: bag, out, params ('' for none), jobs, trace
+            result = _phase_process(Path(rest[0]), Path(rest[1]), rest[2], rest[3],
+                                    rest[4] == 'trace')
         result['peak_rss_mib'] = _peak_rss_mib()
         print(json.dumps(result))
         return
@@ -126,45 +176,55 @@ def main() -> None:
     workdir.mkdir(parents=True, exist_ok=True)
     no_markers = workdir / 'no_markers.yaml'
     no_markers.write_text('/**:\n  ros__parameters:\n    marker_rate: 0.0\n')
-    rows = []
-    for minutes in (args.minutes / 10.0, args.minutes):
-        bag = workdir / f'swing_{minutes:g}min_{args.rate:g}Hz.mcap'
-        made = _run_phase('make', str(bag), str(minutes), str(args.rate))
-        out = workdir / f'outputs_{minutes:g}min.mcap'
-        runs, bare, baselines = [], [], []
-        for _ in range(args.repeat):
-            runs.append(_run_phase('process', str(bag), str(out)))
-            bare.append(_run_phase('nomarkers', str(bag), str(out), str(no_markers)))
-            baselines.append(_run_phase('rosbags', str(bag)))
-        traced = _run_phase('trace', str(bag), str(out))
-        rows.append((made, bag.stat().st_size, runs, traced, baselines, bare))
-
     print(f'softfinger process benchmark (Python {sys.version.split()[0]}, {args.rate:g} Hz '
-          f'JointState, best of {args.repeat} interleaved runs)')
-    for made, size, runs, traced, baselines, bare in rows:
-        run = max(runs, key=lambda r: r['rate'])
-        baseline = max(baselines, key=lambda r: r['rate'])
-        without = max(bare, key=lambda r: r['rate'])
-        print(f"\nbag: {made['inputs']} JointState messages, {made['duration']:.1f} s, "
-              f'{size / 2**20:.1f} MiB')
-        print(f"  process:  {run['rate']:9.0f} msgs/s ({run['seconds']:.2f} s; all runs "
-              f'{_rates(runs)}), peak RSS '
-              f"{max(r['peak_rss_mib'] for r in runs):.0f} MiB, tracemalloc peak "
+          f'JointState, best of {args.repeat} interleaved runs; load average at the start '
+          f'{_load()})')
+    rows = []
+    for swings in (max(1, args.swings // 10), args.swings):
+        bag = workdir / f'swing_{swings}_{args.rate:g}Hz.mcap'
+        inputs = _make(bag, swings, args.rate)
+        out = workdir / f'outputs_{swings}.mcap'
+        runs = {'jobs2': [], 'jobs1': [], 'nomarkers': [], 'rosbags': []}
+        for _ in range(args.repeat):
+            runs['jobs2'].append(_run_phase('process', str(bag), str(out), '', '2', '-'))
+            runs['rosbags'].append(_run_phase('rosbags', str(bag)))
+            runs['jobs1'].append(_run_phase('process', str(bag), str(out), '', '1', '-'))
+            runs['nomarkers'].append(_run_phase('process', str(bag), str(out), str(no_markers),
+                                                '2', '-'))
+        traced = _run_phase('process', str(bag), str(out), '', '1', 'trace')
+        rows.append((swings, inputs, bag.stat().st_size, runs, traced, out))
+
+    for swings, inputs, size, runs, traced, out in rows:
+        jobs2, jobs1 = _best(runs['jobs2']), _best(runs['jobs1'])
+        bare, baseline = _best(runs['nomarkers']), _best(runs['rosbags'])
+        print(f'\nbag: {inputs} JointState messages ({swings} swings), {size / 2**20:.1f} MiB')
+        for name, run, all_runs in (('process (--jobs 2)', jobs2, runs['jobs2']),
+                                    ('process --jobs 1', jobs1, runs['jobs1']),
+                                    ('process, no markers', bare, runs['nomarkers'])):
+            print(f"  {name:20s} {run['rate']:8.0f} inputs/s ({run['seconds']:.2f} s; all runs "
+                  f"{_rates(all_runs)}), CPU {run['cpu_seconds'] / run['inputs'] * 1e6:.1f} us "
+                  f"per input, peak RSS {run['peak_rss_mib']:.0f} MiB")
+        print(f"  rosbags read-only    {baseline['rate']:8.0f} msgs/s (all runs "
+              f"{_rates(runs['rosbags'])}), peak RSS {baseline['peak_rss_mib']:.0f} MiB")
+        print(f"  ratio to rosbags: --jobs 2 {jobs2['rate'] / baseline['rate']:.2f}, --jobs 1 "
+              f"{jobs1['rate'] / baseline['rate']:.2f}, no markers "
+              f"{bare['rate'] / baseline['rate']:.2f}")
+        print(f"  markers' share of the time (1 - with / without): "
+              f"{1 - bare['rate'] / jobs2['rate']:+.2f} wall, "
+              f"{1 - bare['cpu_seconds'] / jobs2['cpu_seconds']:+.2f} CPU")
+        print(f"  wrote {jobs2['written']}, {jobs2['out_mib']:.1f} MiB; tracemalloc peak "
               f"{traced['traced_peak_mib']:.1f} MiB")
-        print(f"            wrote {run['written']}, {run['out_mib']:.1f} MiB")
-        cpu_with = min(r['cpu_seconds'] for r in runs)
-        cpu_without = min(r['cpu_seconds'] for r in bare)
-        print(f"  process without markers: {without['rate']:9.0f} msgs/s (all runs "
-              f"{_rates(bare)}), {without['out_mib']:.1f} MiB; rate with / without "
-              f"{run['rate'] / without['rate']:.2f}; CPU time {cpu_with:.2f} s / "
-              f'{cpu_without:.2f} s = {cpu_with / cpu_without:.2f} (less sensitive to the '
-              f"machine's load)")
-        print(f"  rosbags read-only pass (deserialising): {baseline['rate']:9.0f} msgs/s "
-              f'(all runs {_rates(baselines)}), peak RSS '
-              f"{max(r['peak_rss_mib'] for r in baselines):.0f} MiB")
-        print(f"  ratio process / rosbags: {run['rate'] / baseline['rate']:.2f}")
-    final = max(r['rate'] for r in rows[-1][2])
-    print(f"\ntarget >= {TARGET} msgs/s: {'met' if final >= TARGET else 'NOT met'} ({final:.0f})")
+    writers = _run_phase('writers', str(rows[0][5]), str(args.repeat))
+    print(f"\nwriters, {writers['messages']} messages of a process output, zstd: mcap's public "
+          f"Writer.add_message {writers['mcap_us']:.2f} us/message, McapWriter "
+          f"{writers['own_us']:.2f} us/message ({writers['mcap_us'] / writers['own_us']:.1f}x); "
+          f"same bytes: {writers['same_bytes']}")
+    swings, inputs, size, runs, traced, out = rows[-1]
+    rate, baseline = _best(runs['jobs2'])['rate'], _best(runs['rosbags'])['rate']
+    met = rate >= TARGET_RATE and rate >= TARGET_RATIO * baseline
+    verdict = 'met' if met else 'NOT met'
+    print(f'\ntargets >= {TARGET_RATE} inputs/s and >= {TARGET_RATIO} x rosbags: {verdict} '
+          f'({rate:.0f}, {rate / baseline:.2f}); load average at the end {_load()}')
 
 
 if __name__ == '__main__':

@@ -133,3 +133,49 @@ def test_marker_topic_by_type_and_suffix(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith(f'softfinger: error: {other}: grasp markers: none')
     assert err.count('\n') == 1
+
+
+def test_a_chunk_written_twice_is_animated_in_log_time_order_with_a_warning(tmp_path, capsys):
+    from test_bag_plot import _with_a_chunk_twice
+    states = swing_states() * 40                 # 200 arrays of ~29 kB: several 1 MiB chunks
+    bag = tmp_path / 'markers.mcap'
+    write_marker_bag(bag, states)
+    doubled = tmp_path / 'doubled.mcap'
+    assert _with_a_chunk_twice(bag, doubled) >= 3
+    assert main(['animate', str(doubled), '--out', str(tmp_path / 'pics')]) == 0
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1
+    assert err.startswith(f'softfinger animate: warning: {doubled}: /gripper/grasp_markers goes '
+                          'back in time (e.g. a chunk written twice): drawn in log-time order, ')
+    _, arrays = animate.read_marker_arrays(doubled)
+    _, original = animate.read_marker_arrays(bag)
+    assert len(arrays) == len(original) == len(states)
+    assert [a.markers[0].header.stamp.nanosec for a in arrays] == \
+        [a.markers[0].header.stamp.nanosec for a in original]
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize('value', [math.nan, math.inf])
+def test_a_non_finite_marker_is_an_error_naming_the_file(tmp_path, capsys, value):
+    from mcap_ros2.writer import Writer as Ros2Writer
+    from softfinger_ros.io.bag_reader import BagReader
+    bag = tmp_path / 'markers.mcap'
+    write_marker_bag(bag, swing_states()[:3])
+    with BagReader(bag) as reader:
+        [channel] = [c for c in reader.all_channels() if c.type_name == msg_schemas.MARKER_ARRAY]
+    arrays = animate.read_marker_arrays(bag)[1]
+    arrays[2].markers[3].pose.position.y = value         # the object of the third message
+    bad = tmp_path / 'bad.mcap'
+    with open(bad, 'wb') as f:          # re-encoded by mcap-ros2-support's public writer
+        writer = Ros2Writer(f)
+        schema = writer.register_msgdef(msg_schemas.MARKER_ARRAY, channel.schema.data.decode())
+        for k, array in enumerate(arrays):
+            writer.write_message('/grasp_markers', schema, array, log_time=1000 + k,
+                                 publish_time=1000 + k)
+        writer.finish()
+    assert main(['animate', str(bad), '--out', str(tmp_path / 'pics')]) == 1
+    err = capsys.readouterr().err
+    marker = arrays[2].markers[3]
+    assert err == (f'softfinger: error: {bad}: /grasp_markers at log time 1002 ns: marker '
+                   f'{marker.ns}/{marker.id} has a non-finite pose, scale or point\n')
+    assert not (tmp_path / 'pics').exists() or not list((tmp_path / 'pics').iterdir())

@@ -94,3 +94,40 @@ def test_plot_of_a_garbled_message_names_the_file(tmp_path, capsys):
     assert main(['plot', str(bag), '--out', str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip()
     assert err.count('\n') == 0 and str(bag) in err and 'malformed std_msgs/msg/Float64' in err
+
+
+def _with_a_chunk_twice(path, copy_path, chunk=1):
+    """Copy the bag at ``path`` with its ``chunk``-th chunk record written twice in a row."""
+    import struct
+    data, pos, chunks = path.read_bytes(), 8, []
+    while data[pos] != 0x0F:                       # top-level records up to the data end
+        opcode, length = struct.unpack_from('<BQ', data, pos)
+        if opcode == 0x06:
+            chunks.append((pos, pos + 9 + length))
+        pos += 9 + length
+    start, end = chunks[chunk]
+    copy_path.write_bytes(data[:end] + data[start:end] + data[end:])
+    return len(chunks)
+
+
+def test_a_chunk_written_twice_is_plotted_in_stamp_order_with_a_warning(tmp_path, capsys):
+    from softfinger_ros.tools.make_bag import make_swing_bag
+    from softfinger_ros.tools.plot import in_stamp_order
+    bag, outputs = tmp_path / 'swing.mcap', tmp_path / 'outputs.mcap'
+    make_swing_bag(bag, rate_hz=1000, swings=1)
+    process_bag(bag, outputs)
+    doubled = tmp_path / 'doubled.mcap'
+    assert _with_a_chunk_twice(outputs, doubled) >= 3
+    assert main(['plot', str(doubled), '--out', str(tmp_path / 'figures')]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.count('\n') == 1
+    assert captured.err.startswith(f'softfinger plot: warning: {doubled}: the stamps of ')
+    assert 'go back in time (e.g. a chunk written twice): drawn in stamp order, ' in captured.err
+    original, read = read_series(outputs), read_series(doubled)
+    assert any((np.diff(t) < 0).any() for t, _ in read.values())       # as read: back in time
+    drawn, warning = in_stamp_order(read, doubled)
+    assert warning and warning in captured.err
+    for name, (t, v) in original.items():       # what is drawn: the bag without the copy
+        np.testing.assert_array_equal(drawn[name][0], t)
+        np.testing.assert_array_equal(drawn[name][1], v)
+    assert in_stamp_order(original, outputs)[1] == ''

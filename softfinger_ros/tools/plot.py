@@ -100,25 +100,23 @@ def in_stamp_order(series, path) -> tuple[dict[str, tuple[np.ndarray, np.ndarray
     """
     Return the series sorted by stamp, each repeated sample (same stamp, same value) once.
 
-    And a warning when a series was not in order (e.g. a chunk written twice), else ''.
-    A line drawn in file order would go back in time without a word.
+    And a warning when a series was not in order (e.g. a chunk written twice), else '' (the
+    series as they are). A line drawn in file order would go back in time without a word.
     """
-    ordered, unordered, repeated = {}, [], 0
+    unordered = [name for name, (t, _) in series.items() if (np.diff(t) < 0).any()]
+    if not unordered:
+        return series, ''
+    ordered, repeated = {}, 0
     for name, (t, v) in series.items():
-        if len(t) > 1 and (np.diff(t) < 0).any():
-            unordered.append(name)
-            order = np.lexsort((v, t))
-            t, v = t[order], v[order]
-            keep = np.ones(len(t), dtype=bool)
-            keep[1:] = (np.diff(t) != 0) | (v[1:] != v[:-1])
-            repeated += int(len(t) - keep.sum())
-            t, v = t[keep], v[keep]
-        ordered[name] = (t, v)
-    warning = ''
-    if unordered:
-        warning = (f"{path}: the stamps of {', '.join(unordered)} go back in time (e.g. a chunk "
-                   f'written twice): drawn in stamp order, {repeated} repeated samples dropped')
-    return ordered, warning
+        order = np.lexsort((v, t))
+        t, v = t[order], v[order]
+        keep = np.ones(len(t), dtype=bool)
+        keep[1:] = (np.diff(t) != 0) | (v[1:] != v[:-1])
+        repeated += int(len(t) - keep.sum())
+        ordered[name] = (t[keep], v[keep])
+    return ordered, (f"{path}: the stamps of {', '.join(unordered)} go back in time (e.g. a "
+                     f'chunk written twice): drawn in stamp order, {repeated} repeated samples '
+                     'dropped')
 
 
 def _matched(series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

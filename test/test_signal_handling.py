@@ -1,0 +1,157 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+SIGINT and SIGTERM at any time of a node's or the softfinger command's life (issue 19, 9 and 13).
+
+A node exits 0 without a traceback, the command prints one line and exits 130 (143 for
+SIGTERM), a second signal 0.1 s later changes nothing, and Ctrl-C during ``process`` keeps what
+was done: ``OUT.partial.mcap`` holds exactly what processing those inputs alone writes. Each
+signal is sent once the program's own handlers are installed (SIGTERM appears among the caught
+signals in ``/proc/PID/status``): before that the interpreter itself is starting (tens of
+milliseconds), which no program can handle.
+"""
+from pathlib import Path
+import re
+import select
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from softfinger_ros.io import msg_schemas
+from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.tools.make_bag import make_swing_bag
+
+
+BIN = Path(sys.executable).parent
+pytestmark = pytest.mark.skipif(not Path('/proc/self/status').exists(),
+                                reason='reads /proc/PID/status')
+
+
+def _catches_sigterm(pid: int) -> bool:
+    try:
+        status = Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return False
+    mask = next(int(line.split()[1], 16) for line in status.splitlines()
+                if line.startswith('SigCgt:'))
+    return bool(mask >> (signal.SIGTERM - 1) & 1)
+
+
+def _start(command, cwd, timeout=60.0) -> subprocess.Popen:
+    """Start ``command``; return once its signal handlers are installed."""
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             cwd=cwd)
+    deadline = time.monotonic() + timeout
+    while not _catches_sigterm(child.pid):
+        assert child.poll() is None, child.communicate()
+        assert time.monotonic() < deadline, 'the handlers were never installed'
+        time.sleep(0.002)
+    return child
+
+
+def _signal(child: subprocess.Popen, signum: int, double: bool, timeout=120.0):
+    child.send_signal(signum)
+    if double:
+        time.sleep(0.1)
+        if child.poll() is None:
+            child.send_signal(signum)
+    out, err = child.communicate(timeout=timeout)
+    return child.returncode, out, err
+
+
+NODES = [('solver_node', signal.SIGINT, False, 0.0),
+         ('stability_node', signal.SIGTERM, False, 0.0),
+         ('manipulation_node', signal.SIGINT, True, 0.0),
+         ('gripper_sim', signal.SIGTERM, True, 0.0),
+         ('solver_node', signal.SIGINT, True, 0.5),
+         ('solver_node', signal.SIGTERM, False, 1.0)]
+
+
+@pytest.mark.parametrize('node, signum, double, delay', NODES,
+                         ids=[f'{n}-{s.name}-{"twice" if t else "once"}-{d}s'
+                              for n, s, t, d in NODES])
+def test_a_node_stopped_during_start_up_exits_0_quietly(tmp_path, node, signum, double, delay):
+    child = _start([str(BIN / node)], tmp_path)
+    time.sleep(delay)
+    status, out, err = _signal(child, signum, double)
+    assert status == 0, err
+    assert 'Traceback' not in err and 'KeyboardInterrupt' not in err, err
+
+
+def test_a_running_node_stopped_twice_exits_0(tmp_path):
+    child = _start([str(BIN / 'solver_node')], tmp_path)
+    ready, _, _ = select.select([child.stderr], [], [], 60.0)
+    line = child.stderr.readline() if ready else ''
+    assert 'subscribes' in line, line       # the start-up log line: it is spinning now
+    status, _, err = _signal(child, signal.SIGINT, True)
+    assert status == 0 and 'Traceback' not in err, err
+
+
+TOOLS = [(signal.SIGINT, False, 0.0), (signal.SIGINT, True, 0.0), (signal.SIGTERM, False, 0.3),
+         (signal.SIGTERM, True, 0.0)]
+
+
+@pytest.mark.parametrize('signum, double, delay', TOOLS,
+                         ids=[f'{s.name}-{"twice" if t else "once"}-{d}s' for s, t, d in TOOLS])
+def test_the_command_stopped_during_start_up_prints_one_line(tmp_path, signum, double, delay):
+    bag = Path(__file__).resolve().parents[1] / 'bags' / 'swing_sequence.mcap'
+    child = _start([str(BIN / 'softfinger'), 'process', str(bag), 'out.mcap'], tmp_path)
+    time.sleep(delay)
+    status, out, err = _signal(child, signum, double)
+    name = signal.Signals(signum).name
+    assert status == 128 + signum, err
+    assert re.fullmatch(rf'softfinger: interrupted by {name}(: .*)?\n', err), err
+    assert not (tmp_path / 'out.mcap').exists()
+    assert not list(tmp_path.glob('.out.mcap.*'))            # no temporary left behind
+
+
+def _first_inputs(bag: Path, count: int, path: Path) -> None:
+    """Write the first ``count`` messages of ``bag`` to ``path`` (same times, same bytes)."""
+    with BagReader(bag) as reader, BagWriter(path) as out:
+        out.add_topic('/joint_states', msg_schemas.JOINT_STATE)
+        for k, message in enumerate(reader.messages()):
+            if k == count:
+                break
+            out.write('/joint_states', bytes(message.data), message.log_time,
+                      message.publish_time)
+
+
+def _messages(path: Path):
+    with BagReader(path) as reader:
+        return [(m.channel.topic, m.log_time, bytes(m.data)) for m in reader.messages()]
+
+
+@pytest.mark.parametrize('signum, double', [(signal.SIGINT, False), (signal.SIGINT, True),
+                                            (signal.SIGTERM, False)])
+def test_ctrl_c_during_process_keeps_exactly_what_was_processed(tmp_path, signum, double):
+    bag = tmp_path / 'swing.mcap'
+    make_swing_bag(bag, rate_hz=1000, swings=15)             # 59,901 inputs: seconds of work
+    child = _start([str(BIN / 'softfinger'), 'process', str(bag), 'out.mcap'], tmp_path)
+    deadline = time.monotonic() + 120
+    while True:                              # processing: a first chunk of outputs is written
+        temporary = list(tmp_path.glob('.out.mcap.*.tmp'))
+        if temporary and temporary[0].stat().st_size > 1 << 20:
+            break
+        assert child.poll() is None and time.monotonic() < deadline, child.communicate()
+        time.sleep(0.005)
+    status, out, err = _signal(child, signum, double)
+    name = signal.Signals(signum).name
+    assert status == 128 + signum and out == '', err
+    match = re.fullmatch(rf'softfinger: interrupted by {name}: {re.escape(str(bag))}: stopped '
+                         r'after (\d+) input messages; what was done is kept in '
+                         rf'{re.escape("out.partial.mcap")}\n', err)
+    assert match, err
+    count = int(match.group(1))
+    assert 1000 < count < 59_901
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['out.partial.mcap', 'swing.mcap']
+    # the partial output is what a run over those inputs alone writes, message for message
+    _first_inputs(bag, count, tmp_path / 'first.mcap')
+    done = subprocess.run([str(BIN / 'softfinger'), 'process', 'first.mcap', 'whole.mcap'],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    partial = _messages(tmp_path / 'out.partial.mcap')
+    assert partial == _messages(tmp_path / 'whole.mcap')
+    assert sum(1 for topic, _, _ in partial if topic == '/fingertip_displacements') == count
