@@ -285,21 +285,32 @@ def test_play_refuses_a_deeply_nested_offered_qos_profiles(tmp_path, variant):
                            f'deeper than 8 levels at line {line}\n')
 
 
-def test_params_file_that_is_a_device_or_endless_is_refused_unread(tmp_path, capsys):
-    status, out, err = _run(capsys, 'process', BUNDLED, tmp_path / 'out.mcap', '--params-file',
-                            '/dev/zero')
-    assert status == 2 and out == ''
-    assert err == 'softfinger: error: /dev/zero: not a regular file (a character device)\n'
-    # a regular file that reports no size but has more than the bound: read up to the bound
-    endless = Path('/proc/self/pagemap')       # 8 bytes per page of the address space
+def _bounded_run(*args) -> subprocess.CompletedProcess:
+    """Run the command with 4 GiB of address space, so a regression fails instead of swapping."""
+    return subprocess.run([SOFTFINGER, *map(str, args)], capture_output=True, text=True,
+                          timeout=120, preexec_fn=_limit_memory)
+
+
+def test_params_file_that_is_a_device_or_endless_is_refused_unread(tmp_path):
+    done = _bounded_run('process', BUNDLED, tmp_path / 'out.mcap', '--params-file', '/dev/zero')
+    assert done.returncode == 2 and done.stdout == ''
+    assert done.stderr == ('softfinger: error: /dev/zero: not a regular file (a character '
+                           'device)\n')
+    # a regular file that reports no size but holds more than the bound: read up to the bound
+    # (8 bytes per page of the address space: terabytes; memory is limited so a regression
+    # fails instead of swapping)
+    endless = Path('/proc/self/pagemap')
     if endless.exists() and os.access(endless, os.R_OK):
-        status, _, err, peak = _traced_run(capsys, 'process', BUNDLED, tmp_path / 'out.mcap',
-                                           '--params-file', endless)
-        assert status == 2
-        assert err == (f'softfinger: error: {endless}: more than the 1048576 bytes a params '
-                       'file may have\n')
-        assert peak < 8 << 20
+        done = _bounded_run('process', BUNDLED, tmp_path / 'out.mcap', '--params-file', endless)
+        assert done.returncode == 2, done.stderr
+        assert done.stderr == (f'softfinger: error: {endless}: more than the 1048576 bytes a '
+                               'params file may have\n')
     assert _files(tmp_path) == []
+
+
+def _limit_memory() -> None:
+    import resource
+    resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
 
 
 @pytest.mark.parametrize('where', ['bag', 'params file', 'bag in a directory'])

@@ -4,11 +4,12 @@
 SIGINT and SIGTERM at any time of a node's or the softfinger command's life (issue 19, 9 and 13).
 
 A node exits 0 without a traceback, the command prints one line and exits 130 (143 for
-SIGTERM), a second signal 0.1 s later changes nothing, and Ctrl-C during ``process`` keeps what
-was done: ``OUT.partial.mcap`` holds exactly what processing those inputs alone writes. Each
-signal is sent once the program's own handlers are installed (SIGTERM appears among the caught
-signals in ``/proc/PID/status``): before that the interpreter itself is starting (tens of
-milliseconds), which no program can handle.
+SIGTERM), more signals every 20 ms until it exits (Ctrl-C held down) change nothing, and Ctrl-C
+during ``process`` keeps what was done: ``OUT.partial.mcap`` holds exactly what processing those
+inputs alone writes. The first signal comes while the heavy imports run (rclpy's or numpy's
+native library is being mapped, ``/proc/PID/maps``), and the program's own handlers must already
+be installed (``/proc/PID/status``); only the interpreter's own start-up, tens of milliseconds
+before the entry point runs, is not covered.
 """
 from pathlib import Path
 import re
@@ -30,34 +31,48 @@ pytestmark = pytest.mark.skipif(not Path('/proc/self/status').exists(),
                                 reason='reads /proc/PID/status')
 
 
-def _catches_sigterm(pid: int) -> bool:
+def _status_mask(pid: int, field: str) -> int:
+    status = Path(f'/proc/{pid}/status').read_text()
+    return next(int(line.split()[1], 16) for line in status.splitlines()
+                if line.startswith(f'{field}:'))
+
+
+def _loaded(pid: int, library: str) -> bool:
     try:
-        status = Path(f'/proc/{pid}/status').read_text()
+        return library in Path(f'/proc/{pid}/maps').read_text()
     except OSError:
         return False
-    mask = next(int(line.split()[1], 16) for line in status.splitlines()
-                if line.startswith('SigCgt:'))
-    return bool(mask >> (signal.SIGTERM - 1) & 1)
 
 
-def _start(command, cwd, timeout=60.0) -> subprocess.Popen:
-    """Start ``command``; return once its signal handlers are installed."""
+def _start(command, cwd, library: str, timeout=60.0) -> subprocess.Popen:
+    """
+    Start ``command``; return as soon as its heavy imports began (``library`` is mapped).
+
+    Its own handlers must be installed by then (SIGTERM among its caught signals), which is what
+    handling signals from the first line of main means.
+    """
     child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              cwd=cwd)
     deadline = time.monotonic() + timeout
-    while not _catches_sigterm(child.pid):
+    while not _loaded(child.pid, library):
         assert child.poll() is None, child.communicate()
-        assert time.monotonic() < deadline, 'the handlers were never installed'
-        time.sleep(0.002)
+        assert time.monotonic() < deadline, f'{library} was never loaded'
+        time.sleep(0.001)
+    assert _status_mask(child.pid, 'SigCgt') >> (signal.SIGTERM - 1) & 1, \
+        f'no SIGTERM handler yet while {library} loads'
     return child
 
 
-def _signal(child: subprocess.Popen, signum: int, double: bool, timeout=120.0):
+def _signal(child: subprocess.Popen, signum: int, again: bool, timeout=120.0):
+    """Send ``signum``; if ``again``, every 20 ms until the child exits (Ctrl-C held down)."""
     child.send_signal(signum)
-    if double:
-        time.sleep(0.1)
-        if child.poll() is None:
+    deadline = time.monotonic() + timeout
+    while again and child.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+        try:
             child.send_signal(signum)
+        except ProcessLookupError:
+            break
     out, err = child.communicate(timeout=timeout)
     return child.returncode, out, err
 
@@ -71,18 +86,18 @@ NODES = [('solver_node', signal.SIGINT, False, 0.0),
 
 
 @pytest.mark.parametrize('node, signum, double, delay', NODES,
-                         ids=[f'{n}-{s.name}-{"twice" if t else "once"}-{d}s'
+                         ids=[f'{n}-{s.name}-{"held" if t else "once"}-{d}s'
                               for n, s, t, d in NODES])
 def test_a_node_stopped_during_start_up_exits_0_quietly(tmp_path, node, signum, double, delay):
-    child = _start([str(BIN / node)], tmp_path)
+    child = _start([str(BIN / node)], tmp_path, '_rclpy_pybind11')
     time.sleep(delay)
     status, out, err = _signal(child, signum, double)
     assert status == 0, err
     assert 'Traceback' not in err and 'KeyboardInterrupt' not in err, err
 
 
-def test_a_running_node_stopped_twice_exits_0(tmp_path):
-    child = _start([str(BIN / 'solver_node')], tmp_path)
+def test_a_running_node_with_ctrl_c_held_exits_0(tmp_path):
+    child = _start([str(BIN / 'solver_node')], tmp_path, '_rclpy_pybind11')
     ready, _, _ = select.select([child.stderr], [], [], 60.0)
     line = child.stderr.readline() if ready else ''
     assert 'subscribes' in line, line       # the start-up log line: it is spinning now
@@ -95,10 +110,11 @@ TOOLS = [(signal.SIGINT, False, 0.0), (signal.SIGINT, True, 0.0), (signal.SIGTER
 
 
 @pytest.mark.parametrize('signum, double, delay', TOOLS,
-                         ids=[f'{s.name}-{"twice" if t else "once"}-{d}s' for s, t, d in TOOLS])
+                         ids=[f'{s.name}-{"held" if t else "once"}-{d}s' for s, t, d in TOOLS])
 def test_the_command_stopped_during_start_up_prints_one_line(tmp_path, signum, double, delay):
     bag = Path(__file__).resolve().parents[1] / 'bags' / 'swing_sequence.mcap'
-    child = _start([str(BIN / 'softfinger'), 'process', str(bag), 'out.mcap'], tmp_path)
+    child = _start([str(BIN / 'softfinger'), 'process', str(bag), 'out.mcap'], tmp_path,
+                   '_multiarray_umath')
     time.sleep(delay)
     status, out, err = _signal(child, signum, double)
     name = signal.Signals(signum).name
@@ -125,11 +141,13 @@ def _messages(path: Path):
 
 
 @pytest.mark.parametrize('signum, double', [(signal.SIGINT, False), (signal.SIGINT, True),
-                                            (signal.SIGTERM, False)])
+                                            (signal.SIGTERM, False)],
+                         ids=['SIGINT-once', 'SIGINT-held', 'SIGTERM-once'])
 def test_ctrl_c_during_process_keeps_exactly_what_was_processed(tmp_path, signum, double):
     bag = tmp_path / 'swing.mcap'
     make_swing_bag(bag, rate_hz=1000, swings=15)             # 59,901 inputs: seconds of work
-    child = _start([str(BIN / 'softfinger'), 'process', str(bag), 'out.mcap'], tmp_path)
+    child = _start([str(BIN / 'softfinger'), 'process', str(bag), 'out.mcap'], tmp_path,
+                   '_multiarray_umath')
     deadline = time.monotonic() + 120
     while True:                              # processing: a first chunk of outputs is written
         temporary = list(tmp_path.glob('.out.mcap.*.tmp'))
