@@ -44,6 +44,20 @@ def _loaded(pid: int, library: str) -> bool:
         return False
 
 
+_started: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def _no_child_left():
+    """Kill what a test started and left running (e.g. after a failed assertion)."""
+    yield
+    while _started:
+        child = _started.pop()
+        if child.poll() is None:
+            child.kill()
+        child.communicate()
+
+
 def _start(command, cwd, library: str, timeout=60.0) -> subprocess.Popen:
     """
     Start ``command``; return as soon as its heavy imports began (``library`` is mapped).
@@ -53,6 +67,7 @@ def _start(command, cwd, library: str, timeout=60.0) -> subprocess.Popen:
     """
     child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              cwd=cwd)
+    _started.append(child)
     deadline = time.monotonic() + timeout
     while not _loaded(child.pid, library):
         assert child.poll() is None, child.communicate()
