@@ -6,12 +6,16 @@ The message schemas and the hand-written CDR against their references.
 msg_schemas/ against the interface files installed with the ROS 2 Jazzy wheels, and the
 hand-written CDR against mcap-ros2-support's generic codec and rclpy's serialisation.
 """
+import io
 import json
 import math
 from pathlib import Path
 import sys
 
-from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+from mcap.reader import make_reader
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+from mcap_ros2.writer import Writer as Ros2Writer
 import pytest
 from softfinger_ros.io import cdr, msg_schemas
 
@@ -51,9 +55,20 @@ def test_type_hashes_match_the_installed_type_descriptions(type_name):
 
 
 def _generic(type_name):
+    """Return mcap-ros2-support's generic (encode, decode) of ``type_name``, its public API."""
     text = msg_schemas.definition(type_name)
-    return (serialize_dynamic(type_name, text)[type_name],
-            generate_dynamic(type_name, text)[type_name])
+
+    def encode(message) -> bytes:
+        buf = io.BytesIO()
+        with Ros2Writer(buf) as writer:
+            writer.write_message('/t', writer.register_msgdef(type_name, text), message,
+                                 log_time=1, publish_time=1)
+        buf.seek(0)
+        [(_, _, record)] = list(make_reader(buf).iter_messages())
+        return record.data
+
+    schema = Schema(id=1, name=type_name, encoding='ros2msg', data=text.encode())
+    return encode, DecoderFactory().decoder_for('cdr', schema)
 
 
 HEADER = {'stamp': {'sec': 1765000003, 'nanosec': 999_999_999}, 'frame_id': 'gripper_base'}

@@ -18,7 +18,8 @@ import shutil
 import subprocess
 import sys
 
-from mcap_ros2._dynamic import generate_dynamic
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
 import pytest
 from softfinger_ros.io import msg_schemas
 from softfinger_ros.io.bag_reader import BagReader
@@ -73,9 +74,9 @@ def test_foxglove_decodes_every_message_and_the_same_markers(tmp_path, foxglove_
     assert all(v['exact'] and v['encoding'] == 'ros2msg/cdr' for v in seen['topics'].values())
     assert seen['topics'][MARKER_TOPIC]['schema'] == msg_schemas.MARKER_ARRAY
 
-    decode = generate_dynamic(
-        msg_schemas.MARKER_ARRAY,
-        msg_schemas.definition(msg_schemas.MARKER_ARRAY))[msg_schemas.MARKER_ARRAY]
+    decode = DecoderFactory().decoder_for('cdr', Schema(
+        id=1, name=msg_schemas.MARKER_ARRAY, encoding='ros2msg',
+        data=msg_schemas.definition(msg_schemas.MARKER_ARRAY).encode()))
     ours = decode(last).markers
     assert len(seen['lastMarkers']) == len(ours) == 7
     for theirs, m in zip(seen['lastMarkers'], ours):
