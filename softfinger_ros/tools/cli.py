@@ -66,11 +66,12 @@ def _make_bag(args) -> int:
 
 def _info(args) -> int:
     from softfinger_ros.tools.info import bag_info
+    from softfinger_ros.logic.text_limits import truncate
     info = bag_info(args.bag, max_chunk_bytes=args.max_chunk_mib * MIB)
     print(info.format())
     if info.error:
-        print(f'softfinger: error: {info.error}', file=sys.stderr)
-        return 1
+        _error(truncate(info.error, MESSAGE_LIMIT))
+        return EXIT_ERROR
     return 0
 
 
