@@ -8,8 +8,9 @@ stability statuses at 1 Hz of bag time, the markers at 30 Hz): a few millisecond
 of its time in one process. :class:`OrderedOutputs` hands those calls to a worker process (a fork,
 so it starts with everything the parent holds) and goes on with the next inputs; every message
 is still written in the order it was put, so the output is byte for byte the one process's
-(tested). The worker answers in order; a call that raises there raises here, when its turn to be
-written comes, after every message put before it. The worker ignores SIGINT and SIGTERM (the
+(tested). Calls go over the pipe in batches of :data:`BATCH`, answered in order in one message
+each (a wake-up of each process per batch, not per call); a call that raises there raises
+here, when its turn to be written comes, after every message put before it. The worker ignores SIGINT and SIGTERM (the
 parent decides when to stop) and ends when the parent closes the pipe or dies. Without ``fork``
 (or with ``parallel`` False) every call runs here, at once. No rclpy.
 """
@@ -21,7 +22,8 @@ import signal
 from typing import Any, Callable
 
 
-MAX_OUTSTANDING = 16        # calls the worker may be behind before put_call waits for it
+BATCH = 8                   # calls sent to the worker in one message
+MAX_OUTSTANDING = 4 * BATCH     # calls the worker may be behind before put_call waits for it
 DRAIN_EVERY = 256           # puts between looks at what the worker has answered
 
 
@@ -33,23 +35,24 @@ _PENDING = object()
 
 
 def _serve(connection, target: Any) -> None:
-    """Answer ``(method, args)`` requests with ``(True, result)`` or ``(False, exception)``."""
+    """Answer each batch of ``(method, args)`` calls: ``(True, result)`` or ``(False, error)``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     while True:
         try:
-            request = connection.recv()
+            batch = connection.recv()
         except (EOFError, OSError):
             return
-        if request is None:
+        if batch is None:
             return
-        method, args = request
+        answers = []
+        for method, args in batch:
+            try:
+                answers.append((True, getattr(target, method)(*args)))
+            except Exception as exc:   # handed to the parent, which raises it in order
+                answers.append((False, exc))
         try:
-            answer = (True, getattr(target, method)(*args))
-        except Exception as exc:   # handed to the parent, which raises it in order
-            answer = (False, exc)
-        try:
-            connection.send(answer)
+            connection.send(answers)
         except (BrokenPipeError, OSError):
             return
 
@@ -67,7 +70,9 @@ class OrderedOutputs:
         self._write = write
         self._target = target
         self._queue: deque = deque()        # [topic, data or _PENDING, log_time]
-        self._outstanding = 0
+        self._batch: list = []              # calls not sent yet
+        self._answers: deque = deque()      # answers not written yet, in order
+        self._outstanding = 0               # calls put and not yet written
         self._puts = 0
         self._connection = self._process = None
         if parallel and fork_available():
@@ -104,11 +109,18 @@ class OrderedOutputs:
         if self._process is None:
             self._write(topic, getattr(self._target, method)(*args), log_time)
             return
-        self._connection.send((method, args))
+        self._batch.append((method, args))
         self._queue.append((topic, _PENDING, log_time))
         self._outstanding += 1
+        if len(self._batch) >= BATCH:
+            self._send()
         if self._outstanding > MAX_OUTSTANDING:
             self._drain(wait_above=MAX_OUTSTANDING // 2)
+
+    def _send(self) -> None:
+        if self._batch:
+            self._connection.send(self._batch)
+            self._batch = []
 
     def finish(self) -> None:
         """Write everything put so far (waiting for the worker)."""
@@ -137,21 +149,32 @@ class OrderedOutputs:
         It waits for the worker while more than ``wait_above`` calls are outstanding (never if
         None, until all are answered if -1).
         """
-        queue, connection = self._queue, self._connection
+        queue, answers = self._queue, self._answers
         while queue:
             topic, data, log_time = queue[0]
             if data is _PENDING:
-                waiting = wait_above is not None and self._outstanding > wait_above
-                if not waiting and not connection.poll():
-                    return
-                try:
-                    ok, data = connection.recv()
-                except (EOFError, OSError):
-                    raise RuntimeError('the worker process of softfinger process ended '
-                                       'unexpectedly') from None
+                if not answers:
+                    waiting = wait_above is not None and self._outstanding > wait_above
+                    if waiting:
+                        self._send()                # what it waits for must have been sent
+                    if not self._receive(waiting):
+                        return
+                ok, data = answers.popleft()
                 self._outstanding -= 1
                 if not ok:
                     queue.clear()
                     raise data
             queue.popleft()
             self._write(topic, data, log_time)
+
+    def _receive(self, wait: bool) -> bool:
+        """Take the worker's next batch of answers, if it sent one (or wait for it)."""
+        connection = self._connection
+        if not wait and not connection.poll():
+            return False
+        try:
+            self._answers.extend(connection.recv())
+        except (EOFError, OSError):
+            raise RuntimeError('the worker process of softfinger process ended '
+                               'unexpectedly') from None
+        return True
