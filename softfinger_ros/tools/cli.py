@@ -3,16 +3,17 @@
 """
 ``softfinger``: bag tools for the swing sequence and the nodes' topics.
 
-Subcommands: make-bag, info, process, plot, animate (no middleware), play, record (rclpy). A BAG
-is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap files). Errors
-print one line, ``softfinger: error: ...`` (at most :data:`MESSAGE_LIMIT` characters), and exit
-with status 1, or 2 for bad usage and for what a bound or a check refuses before reading or
-writing (:class:`~softfinger_ros.io.bounded_input.Refused`: an output that is an input, a FIFO,
-a file or chunk beyond its size, YAML nested too deep). SIGINT and SIGTERM are handled from the
-first line of :func:`main`, before any heavy import: one line, ``softfinger: interrupted by
-SIGINT``, and status 130 (143 for SIGTERM); ``process`` stops before its next input and keeps
-what it wrote in ``OUT.partial.mcap``; a second signal changes nothing; ``play`` and
-``record`` stop cleanly (status 0) once they run.
+Subcommands: make-bag, info, process, plot, animate, fit, compare (no middleware), play, record
+(rclpy). A BAG is an MCAP file or a ``ros2 bag record`` directory (metadata.yaml and its *.mcap
+files). Errors print one line, ``softfinger: error: ...`` (at most :data:`MESSAGE_LIMIT`
+characters), and exit with status 1, or 2 for bad usage, for every bad input of fit and compare,
+and for what a bound or a check refuses before reading or writing
+(:class:`~softfinger_ros.io.bounded_input.Refused`: an output that is an input, a FIFO, a file
+or chunk beyond its size, YAML nested too deep). SIGINT and SIGTERM are handled from the first
+line of :func:`main`, before any heavy import: one line, ``softfinger: interrupted by SIGINT``,
+and status 130 (143 for SIGTERM); ``process`` stops before its next input and keeps what it
+wrote in ``OUT.partial.mcap``; a second signal changes nothing; ``play`` and ``record`` stop
+cleanly (status 0) once they run.
 """
 from __future__ import annotations
 
@@ -162,6 +163,64 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _design(args) -> int:
+    from softfinger_ros.tools.design import design_command
+    return design_command(args)
+
+
+def _design_plot(args) -> int:
+    from softfinger_ros.tools.design_plot import heat_map, pareto_plot
+    if args.pareto is not None:
+        path, front = pareto_plot(args.dir, args.pareto[0], args.pareto[1], args.out)
+        print(f'Pareto front of {args.pareto[0]} and {args.pareto[1]}: '
+              f"{len(front)} designs ({', '.join(row['design'] for row in front)})")
+    elif None in (args.x, args.y, args.metric):
+        raise ValueError('give --x, --y and --metric for a heat map, or --pareto A B')
+    else:
+        path = heat_map(args.dir, args.x, args.y, args.metric, args.out)
+    print(f'wrote {path}')
+    return 0
+
+
+def _fit(args) -> int:
+    from softfinger_ros.tools.calibrate import run_fit
+    if args.out is not None:            # the fitted params file must not overwrite an input
+        from softfinger_ros.io.bag_reader import bag_files
+        from softfinger_ros.io.bounded_input import check_not_an_input
+        inputs = bag_files(args.bag) + ([args.params_file] if args.params_file else [])
+        check_not_an_input(args.out, inputs)
+    return _calibration(lambda: run_fit(
+        args.bag, args.fit, params_file=args.params_file, topic=args.topic,
+        pose_topic=args.pose_topic, wrench_topics=args.wrench_topics, effort=args.effort,
+        out_yaml=args.out, plot=args.plot, max_evaluations=args.max_evaluations))
+
+
+def _compare(args) -> int:
+    from softfinger_ros.tools.calibrate import run_compare
+    return _calibration(lambda: run_compare(
+        args.bag, params_file=args.params_file, topic=args.topic, pose_topic=args.pose_topic,
+        wrench_topics=args.wrench_topics, effort=args.effort, plot=args.plot))
+
+
+def _calibration(run) -> int:
+    """Run fit or compare: bad input is one line and exit status 2, and nothing is written."""
+    from softfinger_ros.io.bag_reader import BagError
+    try:
+        return run()
+    except (BagError, ValueError, OSError) as exc:
+        if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+            exc = f'{exc.filename}: {exc.strerror}'
+        print(f'softfinger: error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _topic_pair(text: str) -> tuple[str, str]:
+    right, sep, left = text.partition(',')
+    if not sep or ',' in left or not (right or left):
+        raise argparse.ArgumentTypeError(f'expected RIGHT,LEFT (one may be empty), got {text!r}')
+    return right.strip(), left.strip()
+
+
 def _remap_rule(text: str) -> tuple[str, str]:
     source, sep, target = text.partition(':=')
     if not sep or not source or not target or ':=' in target:
@@ -257,6 +316,79 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--max-messages', type=int, default=None, help='stop after this many messages')
     p.add_argument('--compression', **compression)
     p.set_defaults(run=_record)
+
+    p = sub.add_parser('design', help='sweep fingertip, finger and object parameters over a '
+                                      'task: one CSV row of metrics per design')
+    p.add_argument('--vary', action='append', default=[], metavar='NAME=LO:HI:N',
+                   help='a varied parameter (repeatable): N values from LO to HI, '
+                        'log:LO:HI:N log-spaced; NAME=LO:HI with --sample')
+    p.add_argument('--sample', type=int, default=None, metavar='N',
+                   help='N designs of a Latin hypercube over the ranges instead of a grid')
+    p.add_argument('--seed', type=int, default=0, help='seed of --sample (default 0)')
+    p.add_argument('--task', default='swing', metavar='swing|grasp:FORCE|bag:PATH',
+                   help="the paper's swing (default), a grasp at FORCE [N] turned across its "
+                        'reachable orientations, or the joint path of a recorded bag')
+    p.add_argument('--topic', default='/joint_states',
+                   help='JointState topic of --task bag:PATH (default /joint_states)')
+    p.add_argument('--metrics', default=None, metavar='A,B,...',
+                   help='metrics to compute (default all; see docs/design.md)')
+    p.add_argument('--params-file', type=Path, default=None,
+                   help="ROS 2 params file for what is not varied (stability_node's section); "
+                        "default: the nodes' defaults")
+    p.add_argument('--workers', type=int, default=None, metavar='N',
+                   help='local worker processes (default: the cores; 1 runs here)')
+    p.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                   help='run on an existing Dask cluster instead')
+    p.add_argument('--batch', type=int, default=None, metavar='N',
+                   help='designs per Dask task (default: about 2 s of compute each)')
+    p.add_argument('--out', type=Path, default=Path('design_sweep'),
+                   help='output directory (default design_sweep)')
+    p.add_argument('--resume', action='store_true',
+                   help='continue the sweep in --out, skipping its finished designs')
+    p.set_defaults(run=_design)
+
+    p = sub.add_parser('design-plot', help="a heat map or a Pareto front of a design sweep's "
+                                           'metrics')
+    p.add_argument('dir', type=Path, help='the --out directory of softfinger design')
+    p.add_argument('--x', default=None, help='varied parameter on the x axis')
+    p.add_argument('--y', default=None, help='varied parameter on the y axis')
+    p.add_argument('--metric', default=None, help='metric of the heat map')
+    p.add_argument('--pareto', nargs=2, default=None, metavar=('A', 'B'),
+                   help='the Pareto front of two metrics instead')
+    p.add_argument('--out', type=Path, default=None, help='PNG path (default in DIR)')
+    p.set_defaults(run=_design_plot)
+
+    for name, help_text in (
+            ('fit', "calibrate the model: fit parameters to a recording's measurements"),
+            ('compare', "the model's predictions against a recording's measurements")):
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument('bag', type=Path)
+        if name == 'fit':
+            p.add_argument('--fit', required=True, metavar='NAME[,NAME...]',
+                           help='the parameters to fit, comma-separated (docs/calibration.md; '
+                                'a name that is not fittable is answered with the list)')
+        p.add_argument('--topic', default='/joint_states',
+                       help='the JointState topic (default /joint_states)')
+        p.add_argument('--pose-topic', default=None, metavar='T',
+                       help="the object's measured PoseStamped (default: pose_topic of "
+                            '--params-file)')
+        p.add_argument('--wrench-topics', type=_topic_pair, default=None, metavar='R,L',
+                       help='the right and left fingertip WrenchStamped topics, one may be '
+                            'empty (default: right/left_wrench_topic of --params-file)')
+        p.add_argument('--effort', action='store_true',
+                       help="compare the JointStates' finger efforts too (use_effort)")
+        p.add_argument('--params-file', type=Path, default=None,
+                       help="ROS 2 params file: the model to start from (stability_node's "
+                            "values) and the measurement parameters; default: the nodes' "
+                            'defaults')
+        if name == 'fit':
+            p.add_argument('--out', type=Path, default=None, metavar='PARAMS.yaml',
+                           help='write the fitted parameters as a params file')
+            p.add_argument('--max-evaluations', type=int, default=100, metavar='N',
+                           help='give up after N re-trackings of the path (default 100)')
+        p.add_argument('--plot', type=Path, default=None, metavar='DIR',
+                       help='write measured_vs_predicted.png and residuals.png into DIR')
+        p.set_defaults(run=_fit if name == 'fit' else _compare)
     return parser
 
 
