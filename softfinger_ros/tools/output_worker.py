@@ -8,11 +8,11 @@ stability statuses at 1 Hz of bag time, the markers at 30 Hz): a few millisecond
 of its time in one process. :class:`OrderedOutputs` hands those calls to a worker process (a fork,
 so it starts with everything the parent holds) and goes on with the next inputs; every message
 is still written in the order it was put, so the output is byte for byte the one process's
-(tested). Calls go over the pipe in batches of :data:`BATCH`, answered in order in one message
-each (a wake-up of each process per batch, not per call); a call that raises there raises
-here, when its turn to be written comes, after every message put before it. The worker ignores SIGINT and SIGTERM (the
-parent decides when to stop) and ends when the parent closes the pipe or dies. Without ``fork``
-(or with ``parallel`` False) every call runs here, at once. No rclpy.
+(tested). Calls go over the pipe in batches of :data:`BATCH`, each answered in order in one
+message (a wake-up of each process per batch, not per call); a call that raises there raises
+here, when its turn to be written comes, after every message put before it. The worker ignores
+SIGINT and SIGTERM (the parent decides when to stop) and ends when the parent closes the pipe or
+dies. Without ``fork`` (or with ``parallel`` False) every call runs here, at once. No rclpy.
 """
 from __future__ import annotations
 

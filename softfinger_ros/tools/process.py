@@ -286,8 +286,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
 
     ``parallel``: the timers' outputs (diagnostics, markers) are computed by a second process
     (:mod:`.output_worker`; the same bytes); the diagnostics stay here when the model residual
-    status is configured, as every input feeds it. ``stop_requests``: a list a signal handler appends
-    the signal number to; processing stops before the next input and raises
+    status is configured, as every input feeds it. ``stop_requests``: a list a signal handler
+    appends the signal number to; processing stops before the next input and raises
     :class:`ProcessInterrupted` with what was done, kept at :func:`partial_path`.
     """
     in_path, out_path = Path(in_path), Path(out_path)
