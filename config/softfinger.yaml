@@ -3,8 +3,9 @@
 #   ros2 run softfinger_ros solver_node --ros-args --params-file <this file>
 #   ros2 run softfinger_ros stability_node --ros-args --params-file <this file>
 # One "/**" section (it matches every node, in any namespace): each node takes the parameters it
-# declares and ignores the others. The model and the joint mapping are shared: both nodes must
-# use the same values, or stability_node reports ERROR ("model matches solver": false).
+# declares and ignores the others. The model and the joint mapping are set on solver_node;
+# stability_node and manipulation_node start with these values and then follow solver_node's
+# (published on its solver_status), so a run-time change is made on solver_node only.
 # Everything is in "/**" so that -p on the command line wins over this file: rcl applies a
 # node-specific section (e.g. "/**/solver_node") after "/**", where -p values go.
 # Doubles must be written with a decimal point (304000.0, not 304000).
@@ -36,8 +37,8 @@
     object_height: 0.05            # [m] display only: the object's extent along its faces
     object_depth: 0.03             # [m] display only: out of the fingers' plane
 
-    # stability_node (publish_rate: also manipulation_node's status rate)
-    publish_rate: 1.0              # /diagnostics [Hz]
+    # stability_node (diagnostics_rate: also manipulation_node's status rate)
+    diagnostics_rate: 1.0          # /diagnostics [Hz]
     stale_timeout: 3.0             # [s] without solver output -> STALE
     warn_depth_margin_ratio: 0.25  # WARN when a - d < 0.25 a
     warn_tilt_margin: 0.1          # [rad] WARN when the tilt is within this of the model's limit
@@ -70,10 +71,4 @@
 
     # gripper_sim (the stand-in driver; joint names above)
     initial_positions: [0.0, 0.0]  # driver positions [rad] at start: open, the tips just touching
-
-# gripper_sim's publish_rate is joint_states' rate, not the /diagnostics rate above, so it needs
-# its own section; override it with -p gripper_sim:publish_rate:=1000.0 (the node-specific
-# section wins over a plain -p publish_rate:=...).
-/**/gripper_sim:
-  ros__parameters:
-    publish_rate: 100.0            # [Hz] joint_states (1 kHz works)
+    joint_state_rate: 100.0        # [Hz] joint_states (1 kHz works)

@@ -45,6 +45,34 @@ CLOCK = '/clock'
 SOLVER_OUTPUTS = (OBJECT_POSE, FINGERTIP_DISPLACEMENTS, POTENTIAL_ENERGY)
 """What solver_node publishes for every solved JointState, each with the input's stamp."""
 
+_JOINT_STATE = 'sensor_msgs/msg/JointState'
+_DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
+NODE_TOPICS = {
+    SOLVER_NODE: {
+        'subscribes': ((JOINT_STATES, _JOINT_STATE),),
+        'publishes': ((OBJECT_POSE, 'geometry_msgs/msg/PoseStamped'),
+                      (FINGERTIP_DISPLACEMENTS, _JOINT_STATE),
+                      (POTENTIAL_ENERGY, 'std_msgs/msg/Float64'),
+                      (SOLVER_STATUS, _DIAGNOSTIC_ARRAY),
+                      (GRASP_MARKERS, 'visualization_msgs/msg/MarkerArray'))},
+    STABILITY_NODE: {
+        'subscribes': ((JOINT_STATES, _JOINT_STATE), (FINGERTIP_DISPLACEMENTS, _JOINT_STATE),
+                       (OBJECT_POSE, 'geometry_msgs/msg/PoseStamped'),
+                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY)),
+        'publishes': ((DIAGNOSTICS, _DIAGNOSTIC_ARRAY),)},
+    MANIPULATION_NODE: {
+        'subscribes': ((JOINT_STATES, _JOINT_STATE),
+                       (ORIENTATION_GOAL, 'geometry_msgs/msg/QuaternionStamped'),
+                       (GRASP_FORCE_GOAL, 'std_msgs/msg/Float64'),
+                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY)),
+        'publishes': ((JOINT_TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory'),
+                      (DIAGNOSTICS, _DIAGNOSTIC_ARRAY))},
+    GRIPPER_SIM: {
+        'subscribes': ((JOINT_TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory'),),
+        'publishes': ((JOINT_STATES, _JOINT_STATE),)},
+}
+"""Every node's topics and their types, by default node name (``-h`` lists them)."""
+
 INFINITE = (9223372036, 854775807)
 """RMW_DURATION_INFINITE as (sec, nsec)."""
 UNSPECIFIED = (0, 0)

@@ -180,7 +180,7 @@ def test_process_diagnostics_report_the_solver_state_at_their_stamp(tmp_path):
     energy_at = {DEFAULT_START_NS + round(t * 1e9): solver.solve(r, l).energy
                  for t, r, l in zip(seq.t, seq.theta_r.tolist(), seq.theta_l.tolist())}
     diagnostics = [(t, m) for topic, t, m in rosbags_messages(out) if topic == '/diagnostics']
-    # publish_rate 1 Hz of bag time over 11.9 s
+    # diagnostics_rate 1 Hz of bag time over 11.9 s
     assert len(diagnostics) == 12
     assert [t for t, _ in diagnostics] == [DEFAULT_START_NS + k * 10**9 for k in range(12)]
     levels = []
@@ -479,15 +479,15 @@ def test_params_file_sections_match_nodes_as_ros_does(tmp_path):
     assert not section_matches('/gripper/solver_node', '/solver_node')
     assert not section_matches('/**/stability_node', '/solver_node')
     path = tmp_path / 'p.yaml'
-    path.write_text('/**:\n  ros__parameters:\n    frame_id: a\n    publish_rate: 2.0\n'
+    path.write_text('/**:\n  ros__parameters:\n    frame_id: a\n    diagnostics_rate: 2.0\n'
                     '/**/solver_node:\n  ros__parameters:\n    frame_id: b\n'
-                    '/gripper/stability_node:\n  ros__parameters:\n    publish_rate: 9.0\n'
+                    '/gripper/stability_node:\n  ros__parameters:\n    diagnostics_rate: 9.0\n'
                     'stability_node:\n  ros__parameters:\n    stale_timeout: 7.0\n')
     solver, stability = load_parameters(path)
     assert solver['frame_id'] == 'b'
-    assert stability['publish_rate'] == 2.0 and stability['stale_timeout'] == 7.0
+    assert stability['diagnostics_rate'] == 2.0 and stability['stale_timeout'] == 7.0
     shipped = (ROOT / 'config' / 'softfinger.yaml').read_text()
     edited = shipped.replace('frame_id: gripper_base', 'frame_id: left_hand_base')
-    path.write_text(edited.replace('publish_rate: 1.0', 'publish_rate: 4.0'))
+    path.write_text(edited.replace('diagnostics_rate: 1.0', 'diagnostics_rate: 4.0'))
     solver, stability = load_parameters(path)
-    assert solver['frame_id'] == 'left_hand_base' and stability['publish_rate'] == 4.0
+    assert solver['frame_id'] == 'left_hand_base' and stability['diagnostics_rate'] == 4.0

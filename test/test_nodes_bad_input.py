@@ -30,7 +30,7 @@ class Rig:
         self.ros = ros
         self.solver = ros.add(SolverNode(context=ros.context))
         self.stability = ros.add(StabilityNode(context=ros.context, parameter_overrides=[
-            Parameter('publish_rate', value=20.0), Parameter('stale_timeout', value=60.0)]))
+            Parameter('diagnostics_rate', value=20.0), Parameter('stale_timeout', value=60.0)]))
         self.driver = ros.node('driver')
         self.pub = self.driver.create_publisher(JointState, 'joint_states', 10)
         self.rec = Recorder(self.driver)

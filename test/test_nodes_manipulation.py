@@ -40,7 +40,7 @@ class Loop:
             Parameter(k, value=v) for k, v in sim_params])) if sim else None
         self.solver = ros.add(SolverNode(context=ros.context, parameter_overrides=params))
         self.manip = ros.add(ManipulationNode(context=ros.context, parameter_overrides=params + [
-            Parameter('max_joint_velocity', value=1.0), Parameter('publish_rate', value=20.0),
+            Parameter('max_joint_velocity', value=1.0), Parameter('diagnostics_rate', value=20.0),
             Parameter('divergence_timeout', value=divergence_timeout)]))
         probe = ros.node('probe')
         self.orientation = probe.create_publisher(QuaternionStamped, 'orientation_goal', 10)
@@ -148,7 +148,7 @@ def test_grasp_then_orientation_goals_are_reached(ros):
 
 def test_loop_with_the_driver_at_1_khz(ros):
     # generous timeout: one single-threaded executor runs all nodes and the 1 kHz stream
-    loop = Loop(ros, sim_params=(('publish_rate', 1000.0),), divergence_timeout=10.0)
+    loop = Loop(ros, sim_params=(('joint_state_rate', 1000.0),), divergence_timeout=10.0)
     _grasp_and_turn(loop, -1.5)
     assert all(loop.value('state', s) != 'diverged' for s in loop.statuses)
 
@@ -239,7 +239,7 @@ def test_driver_that_publishes_but_does_not_move_is_diverged(ros):
 
 def test_gripper_sim_refuses_bad_trajectories_and_goes_on(ros):
     sim = ros.add(GripperSim(context=ros.context, parameter_overrides=[
-        Parameter('publish_rate', value=1000.0)]))
+        Parameter('joint_state_rate', value=1000.0)]))
     probe = ros.node('probe')
     pub = probe.create_publisher(JointTrajectory, 'joint_trajectory', 10)
     states = []
@@ -280,7 +280,7 @@ def test_shipped_yaml_configures_both_new_nodes(ros_factory):
     assert manip.get_parameter('max_step').value == pytest.approx(math.radians(0.5))
     assert manip.get_parameter('max_joint_velocity').value == 0.5
     assert manip.gripper == paper_gripper() and manip.mapping == JointMapping()
-    assert sim.get_parameter('publish_rate').value == 100.0
+    assert sim.get_parameter('joint_state_rate').value == 100.0
     assert sim.joints == ['right_finger_joint', 'left_finger_joint']
 
 

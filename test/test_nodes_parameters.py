@@ -45,7 +45,7 @@ def test_shipped_yaml_loads_the_papers_values_into_both_nodes(ros_factory):
     assert solver.pipeline.gripper.fingertip == paper_gripper().fingertip
     assert solver.pipeline.gripper.object_offset == paper_gripper().object_offset
     assert solver.get_parameter('frame_id').value == 'gripper_base'
-    assert stability.get_parameter('publish_rate').value == 1.0
+    assert stability.get_parameter('diagnostics_rate').value == 1.0
     assert stability.get_parameter('stale_timeout').value == 3.0
 
 
@@ -62,12 +62,12 @@ def edited_yaml(tmp_path, *replacements):
 
 def test_node_sections_of_the_shipped_yaml_apply_in_a_namespace(ros_factory, tmp_path):
     ros = ros_factory(edited_yaml(tmp_path, ('frame_id: gripper_base', 'frame_id: left_hand_base'),
-                                  ('publish_rate: 1.0', 'publish_rate: 4.0')))
+                                  ('diagnostics_rate: 1.0', 'diagnostics_rate: 4.0')))
     solver = ros.add(SolverNode(context=ros.context, namespace='/gripper'))
     stability = ros.add(StabilityNode(context=ros.context, namespace='/gripper'))
     assert solver.get_fully_qualified_name() == '/gripper/solver_node'
     assert solver.pipeline.frame_id == 'left_hand_base'
-    assert stability.get_parameter('publish_rate').value == 4.0
+    assert stability.get_parameter('diagnostics_rate').value == 4.0
 
 
 def test_a_yaml_file_with_other_values_takes_effect(ros_factory, tmp_path):
@@ -117,7 +117,7 @@ def test_stability_node_rejects_invalid_values_too(ros):
     stability = ros.add(StabilityNode(context=ros.context))
     result = stability.set_parameters([Parameter('object_offset', value=[1.0])])[0]
     assert not result.successful and '2 elements' in result.reason
-    assert not stability.set_parameters([Parameter('publish_rate', value=0.0)])[0].successful
+    assert not stability.set_parameters([Parameter('diagnostics_rate', value=0.0)])[0].successful
 
 
 def test_valid_change_takes_effect_and_restarts_tracking(ros):

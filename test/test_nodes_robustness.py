@@ -206,13 +206,13 @@ def test_two_namespaced_grippers_publish_distinct_statuses(ros):
 # ---- 2: -p wins over the shipped params file -------------------------------------------------
 def test_command_line_parameters_win_over_the_shipped_file(ros_factory):
     ros = ros_factory(['--ros-args', '--params-file', str(YAML), '-p', 'frame_id:=cli_frame',
-                       '-p', 'young_modulus:=500000.0', '-p', 'publish_rate:=4.0',
+                       '-p', 'young_modulus:=500000.0', '-p', 'diagnostics_rate:=4.0',
                        '-p', 'hardware_id:=cli_gripper'])
     solver = ros.add(SolverNode(context=ros.context))
     stability = ros.add(StabilityNode(context=ros.context))
     assert solver.get_parameter('frame_id').value == 'cli_frame'      # solver_node only
     assert solver.pipeline.frame_id == 'cli_frame'
-    assert stability.get_parameter('publish_rate').value == 4.0      # stability_node only
+    assert stability.get_parameter('diagnostics_rate').value == 4.0      # stability_node only
     for node in (solver, stability):                                  # shared
         assert node.get_parameter('young_modulus').value == 500000.0
         assert node.get_parameter('hardware_id').value == 'cli_gripper'

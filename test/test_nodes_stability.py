@@ -87,7 +87,7 @@ def test_status_names_levels_hardware_id_and_hessian_values(ros):
 def test_stale_before_data_and_after_the_timeout(ros):
     solver = ros.add(SolverNode(context=ros.context))
     stability = ros.add(StabilityNode(context=ros.context, parameter_overrides=[
-        Parameter('publish_rate', value=20.0), Parameter('stale_timeout', value=0.5)]))
+        Parameter('diagnostics_rate', value=20.0), Parameter('stale_timeout', value=0.5)]))
     driver = ros.node('driver')
     from sensor_msgs.msg import JointState
     pub = driver.create_publisher(JointState, 'joint_states', 10)
@@ -119,11 +119,11 @@ def test_stale_before_data_and_after_the_timeout(ros):
     assert ros.spin_until(lambda: level('energy well') == OK)
 
 
-def test_model_mismatch_between_nodes_is_an_error(ros):
+def test_stability_node_follows_the_solvers_model(ros):
     solver = ros.add(SolverNode(context=ros.context, parameter_overrides=[
         Parameter('young_modulus', value=0.5e6)]))
     stability = ros.add(StabilityNode(context=ros.context, parameter_overrides=[
-        Parameter('publish_rate', value=20.0), Parameter('stale_timeout', value=60.0)]))
+        Parameter('diagnostics_rate', value=20.0), Parameter('stale_timeout', value=60.0)]))
     driver = ros.node('driver')
     diags = []
     sub = driver.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 50)
@@ -137,13 +137,47 @@ def test_model_mismatch_between_nodes_is_an_error(ros):
             for s in a.status:
                 if s.name == 'stability_node: solver':
                     return s
-    assert ros.spin_until(lambda: solver_status() is not None and solver_status(
-    ).level == ERROR), (solver_status(), len(diags))
-    assert 'different model' in solver_status().message
-    # fixing the stability node's parameter clears it (no STALE either: stale_timeout is long)
-    assert stability.set_parameters([Parameter('young_modulus', value=0.5e6)])[0].successful
-    assert ros.spin_until(lambda: solver_status().level == OK), solver_status()
+    # the start-up value 304000 is replaced by the solver's at once: never a model mismatch
+    assert ros.spin_until(lambda: solver_status() is not None and solver_status().level == OK)
+    assert stability.get_parameter('young_modulus').value == 0.5e6
+    assert stability.gripper.fingertip.young_modulus == 0.5e6
+    assert all(s.level != ERROR for a in diags for s in a.status if s.name.endswith('solver'))
     assert {kv.key: kv.value for kv in solver_status().values}['model matches solver'] == 'true'
+    # the model is set on the solver only: a change here is refused, naming the solver
+    result = stability.set_parameters([Parameter('young_modulus', value=0.4e6)])[0]
+    assert not result.successful and 'follows /solver_node' in result.reason
+    assert 'ros2 param set /solver_node young_modulus' in result.reason
+    assert stability.set_parameters([Parameter('young_modulus', value=0.5e6)])[0].successful
+    # ... and a change on the solver reaches it
+    assert solver.set_parameters([Parameter('object_width', value=0.032)])[0].successful
+    assert ros.spin_until(lambda: stability.get_parameter('object_width').value == 0.032)
+    assert stability.gripper.object_width == 0.032
+
+
+def test_a_solver_status_of_another_model_without_its_values_is_an_error(ros):
+    from softfinger_ros.logic.status_reporting import CheckReport, make_status
+    stability = ros.add(StabilityNode(
+        context=ros.context, namespace='/other', parameter_overrides=[
+            Parameter('diagnostics_rate', value=20.0), Parameter('stale_timeout', value=60.0)]))
+    foreign = ros.node('foreign')
+    latched = next(s.qos_profile for s in stability.subscriptions
+                   if s.topic_name == '/other/solver_status')
+    status_pub = foreign.create_publisher(DiagnosticArray, '/other/solver_status', latched)
+    diags = []
+    sub = foreign.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 50)
+    ros.wait_matched(status_pub, sub)
+    for inputs in (1, 2):        # progress: the solver is alive, not STALE
+        report = CheckReport().add('last input case', 'OK').add('inputs received', inputs)
+        status_pub.publish(DiagnosticArray(status=[make_status(
+            'other/solver_node: solver', 'h', report.add('model', 'E=1.0 a=2.0'))]))
+        assert ros.spin_until(lambda: stability.solver_values.get('inputs received') == str(inputs))
+
+    def solver_status():
+        return next((s for a in reversed(diags) for s in a.status
+                     if s.name == 'other/stability_node: solver'), None)
+    assert ros.spin_until(lambda: solver_status() is not None and solver_status().level == ERROR)
+    assert 'different model' in solver_status().message
+    assert stability.get_parameter('young_modulus').value == 304000.0     # nothing to follow
 
 
 def test_energy_well_levels_node_free():
@@ -249,10 +283,12 @@ def test_a_change_outside_the_model_keeps_the_joined_state(ros):
     rig.wait_status('energy well', lambda s, v: s.level == OK)
     assert rig.stability.joiner.latest is not None
     assert rig.stability.set_parameters([
-        Parameter('publish_rate', value=25.0),
+        Parameter('diagnostics_rate', value=25.0),
         Parameter('warn_depth_margin_ratio', value=0.99)])[0].successful
     assert rig.stability.joiner.latest is not None
     rig.wait_status('energy well', lambda s, v: s.level == WARN and 'compressed' in s.message
                     and v.get('state stamp [s]') == '1.000000000')
-    assert rig.stability.set_parameters([Parameter('finger_length', value=0.052)])[0].successful
+    # the model is set on the solver; the stability node follows it and drops the joined state
+    assert rig.solver.set_parameters([Parameter('finger_length', value=0.052)])[0].successful
+    assert rig.ros.spin_until(lambda: rig.stability.gripper.finger_length == 0.052)
     assert rig.stability.joiner.latest is None

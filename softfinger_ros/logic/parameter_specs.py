@@ -1,15 +1,22 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-ROS parameters of both nodes: one table of names, defaults (the paper's values), units and ranges.
+ROS parameters of every node: one table of names, defaults (the paper's values), units and ranges.
 
 ``declare(node, specs)`` declares them with descriptors; ``model_from_values(values)`` builds the
 core objects and raises ValueError with a reason for anything the core or the mapping rejects, so
-a node validates a run-time change by building the new model before accepting it.
+a node validates a run-time change by building the new model before accepting it. Values come
+as rclpy hands them over (a double array set through the parameter service is an
+``array.array``); :func:`plain` turns them into lists first.
+
+solver_node is the one place the model and the joint mapping are set (:data:`FOLLOWED_NAMES`):
+it publishes their values on ``solver_status`` (:func:`followed_status_items`), and
+stability_node and manipulation_node apply them (:func:`followed_from_status`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import array
+from dataclasses import dataclass, replace
 import math
 from typing import Any
 
@@ -29,7 +36,9 @@ MAX_OFFSET = 5.0   # [m] |object_offset| per element: the largest length of the 
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
-          list: ParameterType.PARAMETER_DOUBLE_ARRAY}
+          list: ParameterType.PARAMETER_DOUBLE_ARRAY, type(None): ParameterType.PARAMETER_NOT_SET}
+# a default of None: a list of strings or nothing (rclpy cannot declare an empty string array:
+# dynamic typing, checked by check_value)
 
 
 @dataclass(frozen=True)
@@ -39,10 +48,13 @@ class ParamSpec:
     description: str          # with the unit in brackets
     range: tuple | None = None  # (from, to[, step]) for numbers  # noqa: A003 (public API name)
     read_only: bool = False
+    constraints: str = ''       # the descriptor's additional_constraints
 
     def descriptor(self) -> ParameterDescriptor:
         d = ParameterDescriptor(name=self.name, type=_TYPES[type(self.default)],
-                                description=self.description, read_only=self.read_only)
+                                description=self.description, read_only=self.read_only,
+                                additional_constraints=self.constraints,
+                                dynamic_typing=self.default is None)
         if self.range is not None:
             lo, hi, *step = self.range
             if isinstance(self.default, int):
@@ -89,6 +101,14 @@ MAPPING_PARAMETERS = (
     ParamSpec('max_angle', 0.5 * math.pi, 'largest closing angle of either finger (after the '
               'mapping) that is solved [rad]', (-math.pi, math.pi)),
 )
+
+FOLLOWED_NAMES = tuple(spec.name for spec in MODEL_PARAMETERS + MAPPING_PARAMETERS)
+"""Set on solver_node only; stability_node and manipulation_node follow its values."""
+FOLLOWED_PARAMETERS = tuple(
+    replace(spec, constraints='follows solver_node (its solver_status in this namespace): set '
+                              'it there; this value applies until solver_node is heard')
+    for spec in MODEL_PARAMETERS + MAPPING_PARAMETERS)
+"""The followers' declarations of the model and mapping parameters."""
 
 HARDWARE_ID_PARAMETER = ParamSpec('hardware_id', 'softfinger_gripper',
                                   'hardware_id of the diagnostic statuses (REP-107)')
@@ -150,9 +170,9 @@ STABILITY_INDEX_PARAMETERS = (       # the four stability-index statuses (nodes/
               'evaluated at most once per this; 0 = every publish [s]', (0.0, 3600.0)),
 )
 
-STABILITY_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
+STABILITY_PARAMETERS = FOLLOWED_PARAMETERS + (
     HARDWARE_ID_PARAMETER,
-    ParamSpec('publish_rate', 1.0,
+    ParamSpec('diagnostics_rate', 1.0,
               'rate of the DiagnosticArray on /diagnostics [Hz]', (0.01, 100.0)),
     ParamSpec('stale_timeout', 3.0, 'statuses are STALE after this long without solver output '
               '[s]', (0.01, 3600.0)),
@@ -166,7 +186,7 @@ STABILITY_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
 ) + STABILITY_INDEX_PARAMETERS
 
 
-MANIPULATION_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
+MANIPULATION_PARAMETERS = FOLLOWED_PARAMETERS + (
     HARDWARE_ID_PARAMETER,
     ParamSpec('frame_id', contract.FRAME_ID, 'frame of the orientation goals: the '
               'gripper base frame'),
@@ -180,27 +200,53 @@ MANIPULATION_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
               (1.0e-5, 1.0)),
     ParamSpec('divergence_timeout', 1.0, 'diverged when the joints are off the plan, '
               'or silent, for this long [s]', (0.01, 3600.0)),
-    ParamSpec('publish_rate', 1.0, 'rate of the manipulation status on /diagnostics; '
+    ParamSpec('diagnostics_rate', 1.0, 'rate of the manipulation status on /diagnostics; '
               'it is also published at once when the state changes [Hz]',
               (0.01, 100.0)),
 )
 
 GRIPPER_SIM_PARAMETERS = (
-    MAPPING_PARAMETERS[0], MAPPING_PARAMETERS[1],     # right_joint, left_joint
+    # the driver's joint names, fixed at start like a driver's
+    replace(MAPPING_PARAMETERS[0], read_only=True),
+    replace(MAPPING_PARAMETERS[1], read_only=True),
     ParamSpec('initial_positions', [0.0, 0.0], 'driver positions of [right_joint, '
               "left_joint] at start, in the driver's units [rad]; with the default "
               'mapping and widths 0 is open, the fingertips just touching the object',
               read_only=True),
-    ParamSpec('publish_rate', 100.0, 'rate of joint_states [Hz]', (1.0, 2000.0)),
+    ParamSpec('joint_state_rate', 100.0, 'rate of joint_states [Hz]', (1.0, 2000.0)),
+    ParamSpec('extra_joints', None, 'further joints published at position 0, to imitate a '
+              'whole-robot /joint_states: a list of names (default none)', read_only=True),
 )
+
+NODE_PARAMETERS = {contract.SOLVER_NODE: SOLVER_PARAMETERS,
+                   contract.STABILITY_NODE: STABILITY_PARAMETERS,
+                   contract.MANIPULATION_NODE: MANIPULATION_PARAMETERS,
+                   contract.GRIPPER_SIM: GRIPPER_SIM_PARAMETERS}
+"""Every node's parameters, by default node name."""
+
+RENAMED = {contract.STABILITY_NODE: {'publish_rate': 'diagnostics_rate'},
+           contract.MANIPULATION_NODE: {'publish_rate': 'diagnostics_rate'},
+           contract.GRIPPER_SIM: {'publish_rate': 'joint_state_rate'}}
+"""Old parameter names a node refuses at start-up with a hint (:func:`refuse_renamed`)."""
 
 
 _TYPE_NAMES = {float: 'a double (written with a decimal point)', int: 'an integer',
-               str: 'a string', bool: 'a bool', list: 'a list of doubles'}
+               str: 'a string', bool: 'a bool', list: 'a list of doubles',
+               type(None): 'a list of strings'}
 
 
 def _preview(value: Any) -> str:
     return truncate(repr(value), 60)
+
+
+def plain(value: Any) -> Any:
+    """
+    Return a parameter value as the specs hold it: an ``array.array`` as a list.
+
+    rclpy hands double and integer arrays set through the parameter service (``ros2 param set``,
+    ``ros2 param load``) over as ``array.array``, and start-up values as lists.
+    """
+    return value.tolist() if isinstance(value, array.array) else value
 
 
 def check_value(spec: ParamSpec, value: Any) -> None:
@@ -211,8 +257,11 @@ def check_value(spec: ParamSpec, value: Any) -> None:
     bool is not an integer).
     """
     kind = type(spec.default)
+    value = plain(value)
     if kind is list:
         ok = isinstance(value, list) and all(type(v) is float for v in value)
+    elif spec.default is None:
+        ok = value is None or isinstance(value, list) and all(type(v) is str for v in value)
     else:
         ok = type(value) is kind
     if not ok:
@@ -282,7 +331,34 @@ def declare(node, specs) -> None:
 
 
 def values(node, specs) -> dict[str, Any]:
-    return {spec.name: node.get_parameter(spec.name).value for spec in specs}
+    """Return the node's current values of ``specs`` (arrays as lists)."""
+    return {spec.name: plain(node.get_parameter(spec.name).value) for spec in specs}
+
+
+def refuse_renamed(node, node_name: str) -> None:
+    """
+    Raise ValueError if a start-up value (params file, ``-p``) sets a renamed parameter.
+
+    The old names of :data:`RENAMED` would otherwise be ignored without a word. Each is
+    declared for the check and undeclared again.
+    """
+    for old, new in RENAMED.get(node_name, {}).items():
+        node.declare_parameter(old, None, ParameterDescriptor(dynamic_typing=True))
+        given = node.get_parameter(old).value is not None
+        node.undeclare_parameter(old)
+        if given:
+            raise ValueError(f'parameter {old} of {node_name} is now called {new}: rename it in '
+                             'the params file or the -p argument')
+
+
+def _shown(value: Any) -> str:
+    return truncate(repr(plain(value)), 80)
+
+
+def changes_text(before: dict[str, Any], after: dict[str, Any]) -> list[str]:
+    """Return ``name: old -> new`` for every value of ``after`` that differs from ``before``."""
+    return [f'{name}: {_shown(before.get(name))} -> {_shown(value)}'
+            for name, value in after.items() if plain(before.get(name)) != plain(value)]
 
 
 def model_from_values(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMapping]:
@@ -332,5 +408,60 @@ def merged(node, specs, changes) -> dict[str, Any]:
     out = values(node, specs)
     for p in changes:
         if p.name in out:
-            out[p.name] = p.value
+            out[p.name] = plain(p.value)
+    return out
+
+
+FOLLOWED_KEY_PREFIX = 'model '
+"""solver_status key of a followed parameter: ``model object_width``."""
+_FOLLOWED_SPECS = {spec.name: spec for spec in MODEL_PARAMETERS + MAPPING_PARAMETERS}
+
+
+def followed_status_items(values: dict[str, Any]) -> list[tuple[str, str]]:
+    """
+    Return (key, text) of every followed parameter, for solver_status.
+
+    Doubles as ``repr`` (exact), lists as lists of those, integers and strings as they are.
+    """
+    return [(FOLLOWED_KEY_PREFIX + name, repr(plain(values[name]))
+             if isinstance(values[name], (float, list, array.array)) else str(values[name]))
+            for name in FOLLOWED_NAMES]
+
+
+def _parse(spec: ParamSpec, text: str) -> Any:
+    kind = type(spec.default)
+    if kind is str:
+        return text
+    if kind is int:
+        return int(text)
+    if kind is float:
+        return float(text)
+    inside = text.strip()
+    if not (inside.startswith('[') and inside.endswith(']')):
+        raise ValueError(f'not a list: {text!r}')
+    return [float(item) for item in inside[1:-1].split(',') if item.strip()]
+
+
+def followed_from_status(status: dict[str, str]) -> dict[str, Any] | None:
+    """
+    Return the followed parameters' values out of solver_status's values.
+
+    None if the status carries none of them (a solver that does not publish them); ValueError
+    with a reason if some are missing or do not parse, or if they fail the model's checks.
+    """
+    keys = {name: FOLLOWED_KEY_PREFIX + name for name in FOLLOWED_NAMES}
+    present = [name for name, key in keys.items() if key in status]
+    if not present:
+        return None
+    missing = [name for name in FOLLOWED_NAMES if name not in present]
+    if missing:
+        raise ValueError(f'solver_status lacks {", ".join(missing)}')
+    out = {}
+    for name, key in keys.items():
+        try:
+            out[name] = _parse(_FOLLOWED_SPECS[name], status[key])
+        except ValueError:
+            raise ValueError(truncate(f'solver_status has {key} = {status[key]!r}')) from None
+    check_values(out, FOLLOWED_PARAMETERS)
+    model_from_values(out)
     return out

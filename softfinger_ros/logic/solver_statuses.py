@@ -9,7 +9,7 @@ The statuses of this issue, node-free: the energy well and the solver's input he
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Any, Mapping, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
 from softfinger_ros.core.energy_well import energy_well
@@ -161,20 +161,26 @@ def _solver_level(case: InputCase | None) -> tuple[bytes, str]:
 
 
 def solver_status_message(pipeline: SolverPipeline, name: str, hardware_id: str,
-                          stamp_ns: int) -> DiagnosticArray:
+                          stamp_ns: int, extra: Sequence[tuple[str, Any]] = (),
+                          warning: str = '') -> DiagnosticArray:
     """
     Return the solver's own status (topic ``solver_status``).
 
-    It holds the last case, the counters and the model signature.
+    It holds the last case, the counters and the model signature, then the ``extra`` values
+    (the model's parameters, the finger joints' publishers); a ``warning`` raises it to WARN.
     """
     report = CheckReport()
     report.summary(*_solver_level(pipeline.last_case))
+    if warning:
+        report.summary(WARN, warning)
     report.add(LAST_CASE, pipeline.last_case.name if pipeline.last_case else 'none')
     report.add(LAST_STAMP, _stamp_seconds(pipeline.last_stamp_ns))
     for key in COUNTER_KEYS:
         report.add(key, pipeline.counters[key])
     report.add(LAST_REASON, pipeline.last_reason or 'none')
     report.add(MODEL_KEY, pipeline.signature)
+    for key, value in extra:
+        report.add(key, value)
     msg = DiagnosticArray()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.status = [make_status(name, hardware_id, report)]

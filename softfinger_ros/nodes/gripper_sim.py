@@ -10,10 +10,11 @@ ros2_control joint_trajectory_controller: linear interpolation of the positions 
 their ``time_from_start``, counted from ``header.stamp`` (zero: on arrival); a new trajectory
 replaces the running one from the current position; an empty one stops where the joints are.
 Joints the trajectory does not name hold their position. Publishes ``joint_states``
-(sensor_msgs/JointState, reliable, depth 10, like joint_state_broadcaster) at ``publish_rate``
-with the driver's joint names (``right_joint``, ``left_joint``, then ``extra_joints`` at 0) in the
-driver's units: positions are what ``theta = sign * (position - offset)`` maps to model angles,
-so solver_node and manipulation_node with the same mapping see it as they would a real driver.
+(sensor_msgs/JointState, reliable, depth 10, like joint_state_broadcaster) at
+``joint_state_rate`` with the driver's joint names (``right_joint``, ``left_joint``, then
+``extra_joints`` at 0) in the driver's units: positions are what ``theta = sign * (position -
+offset)`` maps to model angles, so solver_node and manipulation_node with the same mapping see it
+as they would a real driver.
 
 Bad trajectories (unknown or repeated joint names, a point whose positions do not match the names,
 non-finite positions, times that do not increase) are refused with a logged reason; the running
@@ -24,9 +25,8 @@ from __future__ import annotations
 import bisect
 import math
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
@@ -114,17 +114,14 @@ def parse_trajectory(msg: JointTrajectory, joints: list[str], current: list[floa
 
 
 class GripperSim(Node):
-    def __init__(self, node_name: str = 'gripper_sim', *, io: str = 'messages', **kwargs):
+    def __init__(self, node_name: str = contract.GRIPPER_SIM, *, io: str = 'messages', **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
+        parameter_specs.refuse_renamed(self, contract.GRIPPER_SIM)
         parameter_specs.declare(self, parameter_specs.GRIPPER_SIM_PARAMETERS)
-        self.declare_parameter('extra_joints', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            name='extra_joints', type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
-            description='further joints published at position 0, to imitate a whole-robot '
-                        '/joint_states (default none)'))
         values = parameter_specs.values(self, parameter_specs.GRIPPER_SIM_PARAMETERS)
         parameter_specs.check_values(values, parameter_specs.GRIPPER_SIM_PARAMETERS)
-        extra = self.get_parameter_or('extra_joints', None).value or []
+        extra = values['extra_joints'] or []
         self.joints = [values['right_joint'], values['left_joint'], *extra]
         if len(set(self.joints)) != len(self.joints) or not all(self.joints):
             raise ValueError(f'joint names must be distinct and non-empty, got {self.joints}')
@@ -139,13 +136,18 @@ class GripperSim(Node):
         self.pub = self.create_publisher(JointState, contract.JOINT_STATES, TRAJECTORY_QOS)
         self.create_subscription(JointTrajectory, contract.JOINT_TRAJECTORY, self._on_trajectory,
                                  TRAJECTORY_QOS)
-        self._timer = self.create_timer(1.0 / values['publish_rate'], self._tick)
+        self._values = values
+        self._timer = self.create_timer(1.0 / values['joint_state_rate'], self._tick)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        for p in changes:
-            if p.name == 'publish_rate':
-                self.destroy_timer(self._timer)
-                self._timer = self.create_timer(1.0 / p.value, self._tick)
+        """Apply a run-time change (only joint_state_rate is writable, its range checked)."""
+        values = parameter_specs.merged(self, parameter_specs.GRIPPER_SIM_PARAMETERS, changes)
+        for line in parameter_specs.changes_text(self._values, values):
+            self.get_logger().info(line)
+        if values['joint_state_rate'] != self._values['joint_state_rate']:
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(1.0 / values['joint_state_rate'], self._tick)
+        self._values = values
         return SetParametersResult(successful=True)
 
     def _now_ns(self) -> int:

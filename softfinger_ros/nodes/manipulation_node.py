@@ -21,6 +21,8 @@ names and positions (``position = offset + sign * theta``, the inverse of solver
 ``max_joint_velocity``. On ``/diagnostics`` (REP-107) the status ``<node>: manipulation``: idle,
 executing, reached (OK), refused (WARN, with the reason and the reachable range) or diverged
 (ERROR: the joints were further than ``joint_tolerance`` from the plan for ``divergence_timeout``).
+
+The model and the joint mapping follow solver_node's ``solver_status`` (:mod:`.model_follower`).
 """
 from __future__ import annotations
 
@@ -42,6 +44,7 @@ from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.logic.status_reporting import CheckReport, ERROR, make_status, OK, WARN
 from softfinger_ros.logic.text_limits import truncate
+from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
 from std_msgs.msg import Float64
@@ -83,10 +86,12 @@ class ManipulationNode(Node):
     def __init__(self, node_name: str = 'manipulation_node', *, io: str = 'messages', **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
+        parameter_specs.refuse_renamed(self, contract.MANIPULATION_NODE)
         parameter_specs.declare(self, parameter_specs.MANIPULATION_PARAMETERS)
         self._values = parameter_specs.values(self, parameter_specs.MANIPULATION_PARAMETERS)
         gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
         self._set_model(gripper)
+        self.follower = ModelFollower(self, self.resolve_topic_name(contract.SOLVER_STATUS))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._status_name = f'{node_label(self)}: {MANIPULATION_STATUS_NAME}'
         self.state = IDLE
@@ -111,8 +116,12 @@ class ManipulationNode(Node):
                                          self._on_orientation_goal, rclpy_qos(contract.GOAL_QOS)),
                 self.create_subscription(Float64, contract.GRASP_FORCE_GOAL, self._on_force_goal,
                                          rclpy_qos(contract.GOAL_QOS))]
+        subs.append(self.create_subscription(
+            DiagnosticArray, contract.SOLVER_STATUS,
+            lambda msg: msg.status and self.follower.on_solver_status(msg.status[0]),
+            rclpy_qos(contract.SOLVER_STATUS_QOS)))
         self._diag_timer = self.create_timer(
-            1.0 / self._values['publish_rate'], self.publish_status)
+            1.0 / self._values['diagnostics_rate'], self.publish_status)
         self.create_timer(0.1, self._watchdog)
         self.publish_status()
         self.get_logger().info(startup_line(
@@ -125,17 +134,22 @@ class ManipulationNode(Node):
         self.tracker = QuasiStaticSolver(gripper)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
+        refusal = self.follower.refusal(changes)
+        if refusal:
+            return SetParametersResult(successful=False, reason=refusal)
         values = parameter_specs.merged(self, parameter_specs.MANIPULATION_PARAMETERS, changes)
         try:
             gripper, mapping = _model(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
+        self.follower.log_changes(self._values, values)
         if (gripper, mapping) != (self.gripper, self.mapping):
             self._set_model(gripper)
             self.mapping = mapping
-        if values['publish_rate'] != self._values['publish_rate']:
+        if values['diagnostics_rate'] != self._values['diagnostics_rate']:
             self.destroy_timer(self._diag_timer)
-            self._diag_timer = self.create_timer(1.0 / values['publish_rate'], self.publish_status)
+            self._diag_timer = self.create_timer(1.0 / values['diagnostics_rate'],
+                                                 self.publish_status)
         self._values = values
         return SetParametersResult(successful=True)
 

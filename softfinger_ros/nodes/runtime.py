@@ -23,6 +23,7 @@ from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from softfinger_ros.logic import node_help
 
 
 IO_MODES = ('serialized', 'messages')   # --io; the first is the default
@@ -92,13 +93,12 @@ def spin(node: Node, executor_name: str = 'events', stop: _StopRequest | None = 
         rclpy.try_shutdown(context=node.context)
 
 
-def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
+def _argument_parser(prog: str, description: str, epilog: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog=prog, description=description,
+        prog=prog, description=description, epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         usage=f'{prog} [-h] [--executor {{events,single}}] [--io {{serialized,messages}}] '
-              '[--ros-args ...]',
-        epilog='ROS arguments follow --ros-args, e.g. --ros-args --params-file '
-               'config/softfinger.yaml -p frame_id:=my_base -r __ns:=/gripper')
+              '[--ros-args ...]')
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='events (default: rclpy.experimental.EventsExecutor, lossless at '
                              '1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single '
@@ -110,19 +110,20 @@ def _argument_parser(prog: str, description: str) -> argparse.ArgumentParser:
     return parser
 
 
-def arguments_from_argv(argv, prog: str = 'solver_node', description: str = ''
-                        ) -> argparse.Namespace:
+def arguments_from_argv(argv, prog: str = 'solver_node', description: str = '',
+                        node_name: str = 'solver_node') -> argparse.Namespace:
     """
     Parse ``--executor events|single`` and ``--io serialized|messages`` from the non-ROS arguments.
 
-    ``-h`` prints the usage and exits 0, an unknown argument prints it and exits 2.
+    ``-h`` prints the usage with ``node_name``'s topics and parameters and exits 0, an unknown
+    argument prints the usage and exits 2.
     """
     try:
         with _rcl_stderr_held():
             args = rclpy.utilities.remove_ros_args(argv)[1:]
     except RCLError:     # bad ROS arguments: rclpy.init reports them below, in one line
         args = argv[1:argv.index('--ros-args')] if '--ros-args' in argv else argv[1:]
-    return _argument_parser(prog, description).parse_args(args)
+    return _argument_parser(prog, description, node_help.epilog(node_name)).parse_args(args)
 
 
 def one_line(error: BaseException) -> str:
@@ -160,12 +161,15 @@ def run_node(node_class, args=None) -> None:
     Run a node's console-script body.
 
     Parse the arguments, init rclpy, build ``node_class(io=...)``, spin until SIGINT or SIGTERM,
-    exit 0. A bad params file or parameter prints one line and exits 1.
+    exit 0. A bad params file or parameter prints one line and exits 1. The node's module is
+    named after its default node name (``nodes/solver_node.py``), which picks its ``-h`` text.
     """
     argv = sys.argv if args is None else list(args)
     prog = Path(argv[0]).name if argv else node_class.__name__
-    description = (sys.modules[node_class.__module__].__doc__ or '').strip().splitlines()[0]
-    arguments = arguments_from_argv(argv, prog, description)
+    module = sys.modules[node_class.__module__]
+    description = (module.__doc__ or '').strip().splitlines()[0]
+    arguments = arguments_from_argv(argv, prog, description,
+                                    node_class.__module__.rsplit('.', 1)[-1])
     stop = _StopRequest()
     try:
         with _rcl_stderr_held():

@@ -17,6 +17,11 @@ latest solved state drawn by :mod:`softfinger_ros.core.grasp_markers`, on a ``ma
 timer and only when the state changed, so the per-input path does no drawing).
 All the work is done by :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline`.
 
+solver_node is the one place the model and the joint mapping are set: ``solver_status`` carries
+their values (``model <parameter>``), which stability_node and manipulation_node follow. It also
+tells finger-joint messages of several publishers apart by their publication sequence numbers
+(:mod:`~softfinger_ros.logic.publisher_sources`) and says so there (WARN, and a counter).
+
 I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
 CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.io.cdr`
 and publishes the three outputs as CDR bytes
@@ -39,6 +44,7 @@ from softfinger_ros import contract
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.logic.publisher_sources import PublisherSources
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
 from softfinger_ros.logic.text_limits import truncate
@@ -52,6 +58,8 @@ OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)     # depth 1, latched
 MARKER_QOS = rclpy_qos(contract.GRASP_MARKERS_QOS)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
+PUBLISHERS_KEY = 'finger-joint publishers'            # solver_status: sources in the last 2 s
+SWITCHES_KEY = 'finger-joint publisher switches'      # and messages that switched source
 
 
 class SolverNode(Node):
@@ -65,6 +73,10 @@ class SolverNode(Node):
         self.pipeline = pipeline_class(
             *parameter_specs.solver_config(values))  # bad YAML: ValueError
         self._hardware_id = values['hardware_id']
+        self._values = values
+        self._model_items = parameter_specs.followed_status_items(values)
+        self._sources = PublisherSources()
+        self._sources_warned = False
         self._status_name = f'{node_label(self)}: solver'
         self._last_log: dict[object, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -77,7 +89,7 @@ class SolverNode(Node):
                                                 STATUS_QOS)
         self.joint_sub = self.create_subscription(
             JointState, contract.JOINT_STATES,
-            self._on_serialized_joint_state if serialized else self._on_joint_state,
+            self._on_serialized_input if serialized else self._on_input,
             rclpy_qos(contract.JOINT_STATES_IN, depth=values['input_queue_depth']), raw=serialized)
         self._status_timer = self.create_timer(values['status_period'], self.publish_status)
         self._status_pending = False
@@ -99,6 +111,12 @@ class SolverNode(Node):
             gripper, mapping, frame_id = parameter_specs.solver_config(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
+        for line in parameter_specs.changes_text(self._values, values):
+            self.get_logger().info(line)
+        self._values = values
+        model_items = parameter_specs.followed_status_items(values)
+        followed_changed = model_items != self._model_items
+        self._model_items = model_items
         # single-threaded executor: no input is handled between this swap and the next message
         if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
             self.pipeline.reconfigure(gripper, mapping, frame_id)
@@ -114,6 +132,8 @@ class SolverNode(Node):
         self._drawn = None          # redraw: the frame, the model or the sizes may have changed
         if any(p.name == 'marker_rate' for p in changes):
             self._start_marker_timer(values)
+        if followed_changed:
+            self._status_soon()     # the followers apply the new model at once
         return SetParametersResult(successful=True)
 
     # -- markers ----------------------------------------------------------------------------
@@ -122,16 +142,33 @@ class SolverNode(Node):
             self._marker_timer.cancel()
             self.destroy_timer(self._marker_timer)
             self._marker_timer = None
-        self._drawn = None          # (state, gripper) of the last published markers
+        self._drawn = None          # what the last published markers show (_drawing)
         period_ns = parameter_specs.marker_period_ns(values)
         if period_ns:
             self._marker_timer = self.create_timer(period_ns / 1e9, self.publish_markers)
 
+    def _drawing(self) -> tuple:
+        """
+        Return what the markers of the latest state show.
+
+        The state's values (NaN as None, so that an unchanged NaN compares equal; without the
+        solver's iteration count) and the model they are drawn with.
+        """
+        state = self.pipeline.last_state
+        values = None if state is None else tuple(
+            None if v != v else v for v in state[:-1])
+        return values, self.pipeline.gripper
+
     def publish_markers(self) -> None:
-        """Publish the latest solved state as grasp_markers, if it changed since the last ones."""
+        """
+        Publish the latest solved state as grasp_markers, if it changed since the last ones.
+
+        Equal inputs (a driver at rest) give equal states: nothing is re-sent, and the latched
+        topic keeps the last markers for late subscribers.
+        """
         pipeline = self.pipeline
-        drawn = (pipeline.last_state, pipeline.gripper)
-        if self._drawn is not None and drawn[0] is self._drawn[0] and drawn[1] is self._drawn[1]:
+        drawn = self._drawing()
+        if drawn == self._drawn:
             return
         self._drawn = drawn
         stamp_ns = (pipeline.last_stamp_ns if pipeline.last_state is not None
@@ -145,15 +182,35 @@ class SolverNode(Node):
         self.marker_pub.publish(data)
 
     # -- input ------------------------------------------------------------------------------
-    def _on_serialized_joint_state(self, data: bytes) -> None:
+    def _on_serialized_input(self, data: bytes, info) -> None:
+        result = self._on_serialized_joint_state(data)
+        if result is not None and result.case is not InputCase.OTHER_JOINTS:
+            self._count_source(info)
+
+    def _on_input(self, msg: JointState, info) -> None:
+        if self._on_joint_state(msg).case is not InputCase.OTHER_JOINTS:
+            self._count_source(info)
+
+    def _count_source(self, info) -> None:
+        """Account a finger-joint message's publisher; a new WARN is reported at once."""
+        now = time.monotonic()
+        self._sources.add(info.get('publication_sequence_number'), now)
+        warned = now - self._sources.last_switch <= self._sources.timeout
+        if warned != self._sources_warned:
+            self._sources_warned = warned
+            if warned:
+                self._log('publishers', self._sources.warning(now))
+            self._status_soon()
+
+    def _on_serialized_joint_state(self, data: bytes):
         try:
             msg = cdr.decode_joint_state(data)
         except cdr.CdrError as error:
             self._log('undecodable', truncate(f'dropped a joint_states message: {error}'))
-            return
-        self._on_joint_state(msg)
+            return None
+        return self._on_joint_state(msg)
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, msg: JointState):
         """Solve and publish one input (a JointState, or its decoded form on serialized I/O)."""
         result = self.pipeline.handle(msg)
         pose, disp, energy = result.outputs
@@ -173,6 +230,7 @@ class SolverNode(Node):
             self._status_soon()
         elif result.restarted:
             self._status_soon()
+        return result
 
     def _status_soon(self) -> None:
         if time.monotonic() - self._last_status >= STATUS_MIN_INTERVAL:
@@ -195,11 +253,16 @@ class SolverNode(Node):
             self.get_logger().info(text)
 
     def publish_status(self) -> None:
+        """Publish solver_status: the input case, the counters, the model, the publishers."""
         self._status_pending = False
-        self._last_status = time.monotonic()
+        now = self._last_status = time.monotonic()
+        sources = self._sources
+        self._sources_warned = now - sources.last_switch <= sources.timeout
+        extra = [(PUBLISHERS_KEY, sources.publishers(now)), (SWITCHES_KEY, sources.switches),
+                 *self._model_items]
         self.status_pub.publish(solver_status_message(
             self.pipeline, self._status_name, self._hardware_id,
-            self.get_clock().now().nanoseconds))
+            self.get_clock().now().nanoseconds, extra, sources.warning(now)))
 
 
 def main(args=None) -> None:

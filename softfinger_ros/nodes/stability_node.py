@@ -8,7 +8,7 @@ stability_node: the grasp's stability as diagnostic_msgs/DiagnosticArray on /dia
 Subscribes ``joint_states`` (best effort), ``fingertip_displacements``, ``object_pose`` and
 ``solver_status`` (solver_node's outputs) and joins them by header.stamp into exactly the state
 the solver published (:class:`~softfinger_ros.logic.solver_pipeline.StateJoiner`); it never
-re-solves. Every 1/``publish_rate`` s it runs its diagnostic tasks and publishes one status per
+re-solves. Every 1/``diagnostics_rate`` s it runs its diagnostic tasks and publishes one status per
 task, named ``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
 ``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``,
 ``solver`` and the four stability-index families ``contact stiffness``, ``slip/roll``,
@@ -20,6 +20,9 @@ I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the three 
 (``joint_states``, ``fingertip_displacements``, ``object_pose``) are taken as CDR bytes and decoded
 with :mod:`softfinger_ros.io.cdr`, so the node keeps up with the solver at its highest rate;
 ``solver_status`` (at most 20 Hz) stays a message subscription.
+
+The model and the joint mapping follow solver_node's (:mod:`.model_follower`): its values on
+``solver_status`` are applied as they arrive, and ``ros2 param set`` of them here is refused.
 """
 from __future__ import annotations
 
@@ -44,6 +47,7 @@ from softfinger_ros.logic.stability_statuses import (family_config_from_values,
                                                      stability_family_checks)
 from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
 from softfinger_ros.logic.text_limits import truncate
+from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
 
@@ -76,11 +80,16 @@ def _decoding(decode, on_msg):
 
 
 class StabilityNode(Node):
-    def __init__(self, node_name: str = 'stability_node', *, io: str = 'serialized', **kwargs):
+    def __init__(self, node_name: str = contract.STABILITY_NODE, *, io: str = 'serialized',
+                 **kwargs):
         super().__init__(node_name, **kwargs)
         check_io(io)
+        parameter_specs.refuse_renamed(self, contract.STABILITY_NODE)
         parameter_specs.declare(self, parameter_specs.STABILITY_PARAMETERS)
-        self._configure(parameter_specs.values(self, parameter_specs.STABILITY_PARAMETERS))
+        self._values = parameter_specs.values(self, parameter_specs.STABILITY_PARAMETERS)
+        self._configure(self._values)
+        self.follower = ModelFollower(
+            self, self.resolve_topic_name(contract.SOLVER_STATUS))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
@@ -127,25 +136,30 @@ class StabilityNode(Node):
         self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
         self.hardware_id = values['hardware_id']
         self.stale_timeout = float(values['stale_timeout'])
-        self._rate = float(values['publish_rate'])
+        self._rate = float(values['diagnostics_rate'])
         self.thresholds = EnergyWellThresholds(values['warn_depth_margin_ratio'],
                                                values['warn_tilt_margin'],
                                                values['warn_rotational_stiffness'])
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
+        refusal = self.follower.refusal(changes)
+        if refusal:
+            return SetParametersResult(successful=False, reason=refusal)
         values = parameter_specs.merged(self, parameter_specs.STABILITY_PARAMETERS, changes)
         model_before = (self.gripper, self.mapping)
         try:
             self._configure(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
+        self.follower.log_changes(self._values, values)
+        self._values = values
         self.updater.replace(stability_family_checks(self.family_config))
         if (self.gripper, self.mapping) != model_before:   # joined samples belong to the old model
             self.joiner.mapping = self.mapping
             self.joiner.clear()
             self._solver_task.signature = model_signature(self.gripper, self.mapping)
         self.updater.hardware_id = self.hardware_id
-        if any(p.name == 'publish_rate' for p in changes):
+        if any(p.name == 'diagnostics_rate' for p in changes):
             self._timer.cancel()
             self.destroy_timer(self._timer)
             self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
@@ -174,6 +188,7 @@ class StabilityNode(Node):
     def _on_solver_status(self, msg: DiagnosticArray) -> None:
         if not msg.status:
             return
+        self.follower.on_solver_status(msg.status[0])
         values = {kv.key: kv.value for kv in msg.status[0].values}
         self.solver_values = values
         try:    # messages for other joints only are no sign that the gripper's driver is alive

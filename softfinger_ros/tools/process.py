@@ -18,7 +18,7 @@ Every output is stamped with its input's header stamp and logged at its input's 
   interval is reported 50 ms after the previous report), as the node does in wall time;
 - ``/diagnostics``: the stability node's statuses (``energy well``, ``solver``, ``contact
   stiffness``, ``slip/roll``, ``manipulability``, ``generable wrench``) of the latest state
-  every 1/``publish_rate`` of bag time, stamped with that input's stamp, by the node's own
+  every 1/``diagnostics_rate`` of bag time, stamped with that input's stamp, by the node's own
   StatusReporter on a bag-time clock. Offline the state is the solver's own (no stamp join
   needed) and the wall-clock measurements (evaluation and index computation times) are left out,
   so the output is deterministic: same input, same bytes;
@@ -140,7 +140,7 @@ class _Stability:
         parameter_specs.check_values(
             values, parameter_specs.STABILITY_PARAMETERS)    # as stability_node does
         self.gripper, self.mapping = parameter_specs.model_from_values(values)
-        self.period_ns = round(1e9 / float(values['publish_rate']))
+        self.period_ns = round(1e9 / float(values['diagnostics_rate']))
         self.stale_ns = round(float(values['stale_timeout']) * 1e9)
         self.thresholds = EnergyWellThresholds(values['warn_depth_margin_ratio'],
                                                values['warn_tilt_margin'],
