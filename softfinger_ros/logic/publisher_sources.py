@@ -1,70 +1,66 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-How many publishers the finger joints come from, told apart by their sequence numbers.
+Finger-joint messages from more than one publisher, told by their angles jumping between sources.
 
-rclpy's message info carries no publisher GID, but every DDS writer numbers its messages 1, 2,
-3, ... (``publication_sequence_number``), and one writer's numbers only grow (by more than one
-when a best-effort reader loses some). So each message continues the *source* whose last number
-is the largest below its own; a message that continues none starts a new source (a second
-publisher, or the driver restarted). Only a message that goes back to another source still
-sending -- a second publisher interleaving with the first -- is a *switch*: a restarted driver
-never returns to its old numbers and counts none. Sources silent for ``timeout`` are forgotten.
+A second publisher of the finger joints (a stand-in driver left running beside the real one, a
+test publisher) interleaves its angles with the driver's: the stream jumps away and back, A B A.
+A joint does not do that: between two samples it moves a little, and a fast move goes on in one
+direction. So a message whose angles are more than :data:`SOURCE_JUMP` from the previous one's,
+and back within half of that of the one before (which was itself as far from the previous),
+went back to another source: a *switch*. A single move, however fast, and a driver that restarts
+elsewhere count none; an offset below the threshold goes unseen (and changes the grasp little).
+
+(rclpy's message info has no publisher GID, and the publication sequence numbers it does have
+reach no callback on rclpy 7.1's EventsExecutor, the nodes' default: it fails with a SystemError
+on a callback that takes the message info, so the angles are what every executor sees.)
 """
 from __future__ import annotations
 
 import math
+import time
 
 
-SOURCE_TIMEOUT = 2.0   # [s] a source silent this long is forgotten (and the WARN clears)
-MAX_SOURCES = 8        # a hostile stream of numbers keeps at most this many
+SOURCE_JUMP = 0.05     # [rad] larger than a joint moves between two samples (0.5 rad/s at 10 Hz)
+SOURCE_TIMEOUT = 2.0   # [s] the WARN lasts this long after the latest switch
+SWITCHES_KEY = 'finger joints from another publisher'   # solver_status: the switches counter
 
 
-class PublisherSources:
-    """The finger-joint messages' sources (see the module doc); ``add`` one per message."""
+class SourceSwitches:
+    """Count switches between sources of finger-joint angles (see the module doc)."""
 
-    __slots__ = ('timeout', 'switches', 'last_switch', '_sources', '_previous')
+    __slots__ = ('switches', 'last_switch', '_previous', '_before')
 
-    def __init__(self, timeout: float = SOURCE_TIMEOUT):
-        self.timeout = timeout
-        self.switches = 0               # messages that went back to another live source
+    def __init__(self) -> None:
+        self.switches = 0               # messages that went back to another source
         self.last_switch = -math.inf    # arrival time of the latest switch [s]
-        self._sources: list[list] = []  # [last sequence number, last arrival time [s]]
-        self._previous: list | None = None
+        self._previous: tuple[float, float] | None = None
+        self._before: tuple[float, float] | None = None
 
-    def add(self, sequence: int | None, now: float) -> None:
-        """Account one message: its publication sequence number (None: unknown) and arrival."""
-        if sequence is None:
-            return
-        previous = self._previous
-        if len(self._sources) == 1 and previous[0] < sequence:     # one publisher: the usual
-            previous[0], previous[1] = sequence, now
-            return
-        sources = [s for s in self._sources if now - s[1] <= self.timeout]
-        best = None
-        for source in sources:
-            if source[0] < sequence and (best is None or source[0] > best[0]):
-                best = source
-        if best is None:
-            best = [sequence, now]
-            sources.append(best)
-            if len(sources) > MAX_SOURCES:
-                sources.remove(min(sources, key=lambda s: s[1]))
-        else:
-            if previous is not None and best is not previous:
-                self.switches += 1
-                self.last_switch = now
-            best[0], best[1] = sequence, now
-        self._sources = sources
-        self._previous = best
+    def add(self, theta_r: float, theta_l: float) -> bool:
+        """Account one message's model angles; True if it switched source."""
+        previous, before = self._previous, self._before
+        self._before, self._previous = previous, (theta_r, theta_l)
+        if before is None:
+            return False
+        away = max(abs(theta_r - previous[0]), abs(theta_l - previous[1]))
+        if away <= SOURCE_JUMP:
+            return False
+        back = max(abs(theta_r - before[0]), abs(theta_l - before[1]))
+        left = max(abs(previous[0] - before[0]), abs(previous[1] - before[1]))
+        if back >= 0.5 * SOURCE_JUMP or left <= SOURCE_JUMP:
+            return False
+        self.switches += 1
+        self.last_switch = time.monotonic()
+        return True
 
-    def publishers(self, now: float) -> int:
-        """Return how many sources sent within the last ``timeout``."""
-        return sum(1 for s in self._sources if now - s[1] <= self.timeout)
+    def active(self, now: float) -> bool:
+        """Return whether a switch happened within :data:`SOURCE_TIMEOUT` of monotonic ``now``."""
+        return now - self.last_switch <= SOURCE_TIMEOUT
 
     def warning(self, now: float) -> str:
-        """Return the WARN reason while sources switch (within ``timeout``), else ''."""
-        if now - self.last_switch > self.timeout:
+        """Return the WARN reason while :meth:`active`, else ''."""
+        if not self.active(now):
             return ''
         return (f'finger joints from more than one publisher: {self.switches} message(s) '
-                f'switched between {max(2, self.publishers(now))} sources')
+                f'jumped back to another source by more than {SOURCE_JUMP:g} rad')

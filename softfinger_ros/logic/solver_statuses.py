@@ -15,6 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from softfinger_ros.core.energy_well import energy_well
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
 from softfinger_ros.logic.message_conversion import ns_to_stamp
+from softfinger_ros.logic.publisher_sources import SWITCHES_KEY
 from softfinger_ros.logic.solver_pipeline import COUNTER_KEYS, InputCase, SolverPipeline
 from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext,
                                                    make_status, OK, silence_text, STALE, WARN)
@@ -210,6 +211,7 @@ class SolverStatusCheck:
     def __init__(self, signature: str):
         self.signature = signature
         self._previous: dict[str, int] = {}
+        self._switches: str | None = None     # the solver's count of source switches
 
     def __call__(self, ctx: EvaluationContext) -> CheckReport:
         solver = ctx.solver
@@ -227,6 +229,11 @@ class SolverStatusCheck:
                     WARN, f'{new[c.value]} input(s) with {c.value} since the last report')
         if new.get('stamp went backwards', 0) > 0 and self._previous:
             report.summary(WARN, 'tracking restarted: the input stamp went backwards')
+        switches = solver.get(SWITCHES_KEY)
+        if self._switches is not None and switches != self._switches:
+            report.summary(WARN, 'finger joints from more than one publisher: their angles '
+                                 'jumped between sources since the last report')
+        self._switches = switches
         matches = solver.get(MODEL_KEY) == self.signature
         if not matches:
             report.summary(ERROR, 'the solver uses different model parameters than this node')
@@ -237,6 +244,8 @@ class SolverStatusCheck:
             if key in counters:
                 report.add(key, counters[key])
         report.add(LAST_REASON, truncate(solver.get(LAST_REASON, 'none')))
+        if switches is not None:
+            report.add(SWITCHES_KEY, truncate(switches))
         report.add('model matches solver', matches)
         report.add('solver model', solver.get(MODEL_KEY, ''))
         if ctx.stale:

@@ -19,8 +19,8 @@ All the work is done by :class:`~softfinger_ros.logic.solver_pipeline.SolverPipe
 
 solver_node is the one place the model and the joint mapping are set: ``solver_status`` carries
 their values (``model <parameter>``), which stability_node and manipulation_node follow. It also
-tells finger-joint messages of several publishers apart by their publication sequence numbers
-(:mod:`~softfinger_ros.logic.publisher_sources`) and says so there (WARN, and a counter).
+tells when the finger joints come from more than one publisher (their angles jump between two
+sources, :mod:`~softfinger_ros.logic.publisher_sources`) and says so there (WARN, and a counter).
 
 I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
 CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.io.cdr`
@@ -44,7 +44,7 @@ from softfinger_ros import contract
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
-from softfinger_ros.logic.publisher_sources import PublisherSources
+from softfinger_ros.logic.publisher_sources import SourceSwitches, SWITCHES_KEY
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
 from softfinger_ros.logic.text_limits import truncate
@@ -58,8 +58,6 @@ OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)     # depth 1, latched
 MARKER_QOS = rclpy_qos(contract.GRASP_MARKERS_QOS)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
-PUBLISHERS_KEY = 'finger-joint publishers'            # solver_status: sources in the last 2 s
-SWITCHES_KEY = 'finger-joint publisher switches'      # and messages that switched source
 
 
 class SolverNode(Node):
@@ -75,7 +73,7 @@ class SolverNode(Node):
         self._hardware_id = values['hardware_id']
         self._values = values
         self._model_items = parameter_specs.followed_status_items(values)
-        self._sources = PublisherSources()
+        self._sources = SourceSwitches()
         self._sources_warned = False
         self._status_name = f'{node_label(self)}: solver'
         self._last_log: dict[object, float] = {}
@@ -89,7 +87,7 @@ class SolverNode(Node):
                                                 STATUS_QOS)
         self.joint_sub = self.create_subscription(
             JointState, contract.JOINT_STATES,
-            self._on_serialized_input if serialized else self._on_input,
+            self._on_serialized_joint_state if serialized else self._on_joint_state,
             rclpy_qos(contract.JOINT_STATES_IN, depth=values['input_queue_depth']), raw=serialized)
         self._status_timer = self.create_timer(values['status_period'], self.publish_status)
         self._status_pending = False
@@ -182,37 +180,23 @@ class SolverNode(Node):
         self.marker_pub.publish(data)
 
     # -- input ------------------------------------------------------------------------------
-    def _on_serialized_input(self, data: bytes, info) -> None:
-        result = self._on_serialized_joint_state(data)
-        if result is not None and result.case is not InputCase.OTHER_JOINTS:
-            self._count_source(info)
-
-    def _on_input(self, msg: JointState, info) -> None:
-        if self._on_joint_state(msg).case is not InputCase.OTHER_JOINTS:
-            self._count_source(info)
-
-    def _count_source(self, info) -> None:
-        """Account a finger-joint message's publisher; a new WARN is reported at once."""
-        now = time.monotonic()
-        self._sources.add(info.get('publication_sequence_number'), now)
-        warned = now - self._sources.last_switch <= self._sources.timeout
-        if warned != self._sources_warned:
-            self._sources_warned = warned
-            if warned:
-                self._log('publishers', self._sources.warning(now))
-            self._status_soon()
-
-    def _on_serialized_joint_state(self, data: bytes):
+    def _on_serialized_joint_state(self, data: bytes) -> None:
         try:
             msg = cdr.decode_joint_state(data)
         except cdr.CdrError as error:
             self._log('undecodable', truncate(f'dropped a joint_states message: {error}'))
-            return None
-        return self._on_joint_state(msg)
+            return
+        self._on_joint_state(msg)
 
-    def _on_joint_state(self, msg: JointState):
+    def _on_joint_state(self, msg: JointState) -> None:
         """Solve and publish one input (a JointState, or its decoded form on serialized I/O)."""
         result = self.pipeline.handle(msg)
+        state = result.state
+        if state is not None and self._sources.add(state[0], state[1]) and (
+                not self._sources_warned):
+            self._sources_warned = True         # a second publisher: say so at once
+            self._log('publishers', self._sources.warning(time.monotonic()))
+            self._status_soon()
         pose, disp, energy = result.outputs
         if pose is not None:
             self.pose_pub.publish(pose)
@@ -230,7 +214,6 @@ class SolverNode(Node):
             self._status_soon()
         elif result.restarted:
             self._status_soon()
-        return result
 
     def _status_soon(self) -> None:
         if time.monotonic() - self._last_status >= STATUS_MIN_INTERVAL:
@@ -257,9 +240,8 @@ class SolverNode(Node):
         self._status_pending = False
         now = self._last_status = time.monotonic()
         sources = self._sources
-        self._sources_warned = now - sources.last_switch <= sources.timeout
-        extra = [(PUBLISHERS_KEY, sources.publishers(now)), (SWITCHES_KEY, sources.switches),
-                 *self._model_items]
+        self._sources_warned = sources.active(now)
+        extra = [(SWITCHES_KEY, sources.switches), *self._model_items]
         self.status_pub.publish(solver_status_message(
             self.pipeline, self._status_name, self._hardware_id,
             self.get_clock().now().nanoseconds, extra, sources.warning(now)))
