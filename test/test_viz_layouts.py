@@ -4,15 +4,19 @@
 config/softfinger.rviz and config/softfinger.foxglove.json parse and name what the nodes publish.
 
 They name the topics, types and fields the nodes really publish (read from the nodes' own
-publishers, not from a list kept here).
+publishers, not from a list kept here), in the root namespace as shipped and in /gripper as the
+one-line change of docs/nodes.md makes them.
 """
 import importlib
 import json
+import os
 from pathlib import Path
 import re
+import subprocess
 
 import pytest
 from softfinger_ros.logic import parameter_specs
+from test_docs_commands import bash_blocks, ROOT
 import yaml
 
 
@@ -28,14 +32,42 @@ def type_name(msg_class) -> str:
     return f'{package}/msg/{msg_class.__name__}'
 
 
-@pytest.fixture
-def published(ros):
-    """Topic -> message class of everything solver_node and stability_node publish."""
+NAMESPACE = '/gripper'      # the docs' example
+
+
+def _namespaced_configs(tmp_path):
+    """Run the bash block of docs/nodes.md that makes the /gripper layouts; return their dir."""
+    [block] = [b for b in bash_blocks(ROOT / 'docs' / 'nodes.md')
+               if 'config/softfinger.rviz' in b.code and 'sed' in b.code]
+    assert f'ns={NAMESPACE}' in block.code
+    subprocess.run(['bash', '-euo', 'pipefail', '-c', block.code], cwd=ROOT, check=True,
+                   env={**os.environ, 'TMPDIR': str(tmp_path)}, timeout=60)
+    return tmp_path
+
+
+@pytest.fixture(params=['', NAMESPACE], ids=['root', 'namespaced'])
+def layouts(request, ros, tmp_path):
+    """(rviz text, foxglove text, namespace, topic -> class of what the nodes there publish)."""
     from softfinger_ros.nodes.solver_node import SolverNode
     from softfinger_ros.nodes.stability_node import StabilityNode
-    nodes = [ros.add(SolverNode(context=ros.context)), ros.add(StabilityNode(context=ros.context))]
-    return {pub.topic_name: pub.msg_type for node in nodes for pub in node.publishers
-            if not pub.topic_name.startswith(('/rosout', '/parameter_events'))}
+    namespace = request.param
+    nodes = [ros.add(SolverNode(context=ros.context, namespace=namespace or '/')),
+             ros.add(StabilityNode(context=ros.context, namespace=namespace or '/'))]
+    published = {pub.topic_name: pub.msg_type for node in nodes for pub in node.publishers
+                 if not pub.topic_name.startswith(('/rosout', '/parameter_events'))}
+    if namespace:
+        directory = _namespaced_configs(tmp_path)
+        rviz = (directory / 'softfinger_gripper.rviz').read_text()
+        foxglove = (directory / 'softfinger_gripper.foxglove.json').read_text()
+    else:
+        rviz = (CONFIG / 'softfinger.rviz').read_text()
+        foxglove = (CONFIG / 'softfinger.foxglove.json').read_text()
+    return rviz, foxglove, namespace, published
+
+
+@pytest.fixture
+def published(layouts):
+    return layouts[3]
 
 
 def field_type(msg_class, name: str):
@@ -80,8 +112,9 @@ def check_path(path: str, published) -> str:
     return topic
 
 
-def test_rviz_config_shows_the_markers_and_the_pose_in_the_nodes_frame(published):
-    config = yaml.safe_load((CONFIG / 'softfinger.rviz').read_text())
+def test_rviz_config_shows_the_markers_and_the_pose_in_the_nodes_frame(layouts):
+    text, _, ns, published = layouts
+    config = yaml.safe_load(text)
     manager = config['Visualization Manager']
     frame_id = next(s.default for s in parameter_specs.SOLVER_PARAMETERS if s.name == 'frame_id')
     assert manager['Global Options']['Fixed Frame'] == frame_id == 'gripper_base'
@@ -92,8 +125,8 @@ def test_rviz_config_shows_the_markers_and_the_pose_in_the_nodes_frame(published
             assert topic in published, topic
             assert type_name(published[topic]) == RVIZ_TYPES[display['Class']], topic
             shown[display['Class']] = topic
-    assert shown == {'rviz_default_plugins/MarkerArray': '/grasp_markers',
-                     'rviz_default_plugins/Pose': '/object_pose'}
+    assert shown == {'rviz_default_plugins/MarkerArray': f'{ns}/grasp_markers',
+                     'rviz_default_plugins/Pose': f'{ns}/object_pose'}
     markers = next(d for d in manager['Displays']
                    if d['Class'] == 'rviz_default_plugins/MarkerArray')
     from softfinger_ros.core.grasp_markers import (FINGERS, FINGERTIPS, NORMAL_FORCES, OBJECT,
@@ -109,15 +142,16 @@ def _panel_ids(tree):
     return _panel_ids(tree['first']) + _panel_ids(tree['second'])
 
 
-def test_foxglove_layout_plots_the_grasp_from_real_topics_and_fields(published):
-    layout = json.loads((CONFIG / 'softfinger.foxglove.json').read_text())
+def test_foxglove_layout_plots_the_grasp_from_real_topics_and_fields(layouts):
+    _, text, ns, published = layouts
+    layout = json.loads(text)
     panels = layout['configById']
     assert sorted(_panel_ids(layout['layout'])) == sorted(panels)      # every panel is placed
     kinds = {panel_id.split('!')[0] for panel_id in panels}
     assert kinds <= FOXGLOVE_PANELS and {'3D', 'Plot', 'DiagnosticSummary'} <= kinds
     three_d = [p for k, p in panels.items() if k.startswith('3D!')]
     topics_3d = {t for p in three_d for t, v in p['topics'].items() if v.get('visible')}
-    assert '/grasp_markers' in topics_3d
+    assert f'{ns}/grasp_markers' in topics_3d
     for topic in topics_3d:
         assert type_name(published[topic]) in FOXGLOVE_3D_TYPES, topic
     assert all(p['followTf'] == 'gripper_base' for p in three_d)
@@ -130,9 +164,10 @@ def test_foxglove_layout_plots_the_grasp_from_real_topics_and_fields(published):
                 if path['timestampMethod'] == 'headerStamp':
                     assert 'header' in published[topic].get_fields_and_field_types(), path
     assert set(plotted) == {'θ_obj', 'd_r', 'd_l', 'U'}
-    assert plotted['θ_obj'].startswith('/object_pose.pose.orientation.@rpy.yaw')
-    assert plotted['d_r'] == '/fingertip_displacements.position[0]'       # FINGERTIP_NAMES order
-    assert plotted['d_l'] == '/fingertip_displacements.position[1]'
+    assert plotted['θ_obj'].startswith(f'{ns}/object_pose.pose.orientation.@rpy.yaw')
+    assert plotted['d_r'] == f'{ns}/fingertip_displacements.position[0]'  # FINGERTIP_NAMES order
+    assert plotted['d_l'] == f'{ns}/fingertip_displacements.position[1]'
+    assert plotted['U'] == f'{ns}/potential_energy.data'
     diagnostics = [p['topicToRender'] for k, p in panels.items() if k.startswith('Diagnostic')]
     assert diagnostics and all(type_name(published[t]) == 'diagnostic_msgs/msg/DiagnosticArray'
                                for t in diagnostics)
