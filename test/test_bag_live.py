@@ -4,7 +4,8 @@
 play and record over live rclpy topics, and the full pipeline against offline process.
 
 play and record run as subprocesses of the console script; the pipeline is play -> solver_node
-+ stability_node -> record.
++ stability_node -> record. record subscribes before it says it is recording, prints its
+progress when something changes and at the end, and takes -a/--all and -e/--regex.
 """
 import os
 from pathlib import Path
@@ -78,17 +79,16 @@ class Proc:
             self.popen.wait()
 
 
-def progress_at_least(count, topic=None):
-    """Return a recorder progress line with at least ``count`` messages (on ``topic`` if given)."""
-    def check(line):
-        match = re.match(r'softfinger record: (\d+) messages \((.*)\)$', line)
-        if not match:
-            return False
-        if topic is None:
-            return int(match.group(1)) >= count
-        counts = dict(item.rsplit(' ', 1) for item in match.group(2).split(', '))
-        return int(counts.get(topic, 0)) >= count
-    return check
+def recording(line):
+    """Return whether ``line`` is the recorder's announcement that it records."""
+    return line.startswith('softfinger record: recording ')
+
+
+def final_counts(recorder):
+    """Return the recorder's last line (at the end): {topic: count}."""
+    line = recorder.wait_line(lambda text: re.match(r'softfinger record: \d+ messages \(', text))
+    inside = line[line.index('(') + 1:-1]
+    return {t: int(n) for t, n in (item.rsplit(' ', 1) for item in inside.split(', ') if item)}
 
 
 def bag_payloads(path, topic):
@@ -112,13 +112,16 @@ def procs():
 
 def test_play_into_record_round_trip_with_clock(tmp_path, procs):
     out = tmp_path / 'recorded.mcap'
-    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/joint_states', '/clock')
+    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/joint_states', '/clock',
+                     '--max-messages', 2 * 1191)
     # play waits (up to 30 s) for the recorder to subscribe to both topics: none lost
     player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '4', '--clock',
                    '--wait-subscribers', '30')
     assert player.popen.wait(timeout=60) == 0
-    recorder.wait_line(progress_at_least(2 * 1191))
-    assert recorder.stop() == 0
+    assert recorder.popen.wait(timeout=60) == 0          # it stops at --max-messages
+    assert final_counts(recorder) == {'/joint_states': 1191, '/clock': 1191}
+    # progress only when something changes and at the end: a handful of lines, not one per flush
+    assert len(recorder.seen) < 10, recorder.seen
     original = bag_payloads(BUNDLED, '/joint_states')
     recorded = bag_payloads(out, '/joint_states')
     assert [data for _, data in recorded] == [
@@ -135,15 +138,23 @@ def test_play_into_record_round_trip_with_clock(tmp_path, procs):
     assert summary.statistics.message_count == 2 * 1191
 
 
-def test_record_stopped_by_sigint_leaves_a_valid_bag(tmp_path, procs):
+def test_record_stopped_by_sigint_leaves_a_valid_bag(tmp_path, procs, ros):
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    seen = []
+    ros.node('probe').create_subscription(JointState, '/joint_states', seen.append,
+                                          qos_profile_sensor_data)
     out = tmp_path / 'stopped.mcap'
     recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/joint_states')
+    recorder.wait_line(recording)
     player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '5', '--loop')
-    recorder.wait_line(progress_at_least(200))
+    # the stream runs: the recorder's subscription gets what this one gets
+    assert ros.spin_until(lambda: len(seen) >= 400, timeout=60.0), len(seen)
     assert recorder.stop(signal.SIGINT) == 0            # mid-stream
     assert player.stop(signal.SIGINT) == 0
     recorded = bag_payloads(out, '/joint_states')
-    assert len(recorded) >= 200
+    assert len(recorded) >= 200 and final_counts(recorder) == {'/joint_states': len(recorded)}
     known = {data for _, data in bag_payloads(BUNDLED, '/joint_states')}
     assert all(data in known for _, data in recorded)
     with open(out, 'rb') as f:
@@ -161,19 +172,23 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
     outputs = ['/object_pose', '/fingertip_displacements', '/potential_energy']
     procs(BIN / 'solver_node', '--ros-args', '--params-file', params)
     procs(BIN / 'stability_node', '--ros-args', '--params-file', params)
-    live = tmp_path / 'live.mcap'
-    recorder = procs(BIN / 'softfinger', 'record', live, '--topics', *outputs, '/diagnostics')
-    for topic in outputs + ['/diagnostics']:      # the nodes are up and matched to the recorder
-        recorder.wait_line(lambda line, t=topic: f'{t} matched 1 publisher' in line, timeout=30)
+    offline = tmp_path / 'offline.mcap'
+    summary = process_bag(BUNDLED, offline, params_file=params)
+    live, diagnostics_bag = tmp_path / 'live.mcap', tmp_path / 'diagnostics.mcap'
+    # the outputs: the recorder stops when it has every one of them
+    recorder = procs(BIN / 'softfinger', 'record', live, '--topics', *outputs,
+                     '--max-messages', sum(summary.written[t] for t in outputs))
+    diagnostics = procs(BIN / 'softfinger', 'record', diagnostics_bag, '--topics', '/diagnostics')
+    for topic in outputs:                 # the nodes are up and matched to the recorder
+        recorder.wait_line(lambda line, t=topic: line == f'softfinger record: {t}: 1 '
+                           'publisher(s)', timeout=30)
+    diagnostics.wait_line(lambda line: line.endswith('/diagnostics: 1 publisher(s)'), timeout=30)
     # both nodes subscribe to /joint_states
     player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '2', '--min-subscribers', '2',
                    '--wait-subscribers', '20')
     assert player.popen.wait(timeout=60) == 0
-    offline = tmp_path / 'offline.mcap'
-    summary = process_bag(BUNDLED, offline, params_file=params)
-    for topic in outputs:
-        recorder.wait_line(progress_at_least(summary.written[topic], topic), timeout=30)
-    assert recorder.stop() == 0
+    assert recorder.popen.wait(timeout=60) == 0
+    assert diagnostics.stop() == 0
     for topic in outputs:
         live_msgs = [data for _, data in bag_payloads(live, topic)]
         offline_msgs = [data for _, data in bag_payloads(offline, topic)]
@@ -182,7 +197,8 @@ def test_live_pipeline_gives_the_values_of_process(tmp_path, procs):
         decode = cdr.decode_pose_stamped if topic == '/object_pose' else (
             cdr.decode_joint_state if topic == '/fingertip_displacements' else cdr.decode_float64)
         assert [decode(d) for d in live_msgs] == [decode(d) for d in offline_msgs]
-    diagnostics = [cdr.decode_diagnostic_array(d) for _, d in bag_payloads(live, '/diagnostics')]
+    diagnostics = [cdr.decode_diagnostic_array(d)
+                   for _, d in bag_payloads(diagnostics_bag, '/diagnostics')]
     assert diagnostics and {s.name for d in diagnostics for s in d.status} >= {
         'stability_node: energy well', 'stability_node: solver'}
 
@@ -203,12 +219,12 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
             writer.write('/latched', cdr.encode_float64(float(i)), 10**9 + i * 10**7)
             writer.write('/other', cdr.encode_float64(-1.0), 10**9 + i * 10**7 + 1)
     out = tmp_path / 'replayed.mcap'
-    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/latched', '/other')
+    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/latched', '/other',
+                     '--max-messages', 20)
     player = procs(BIN / 'softfinger', 'play', bag, '--topics', '/latched',
                    '--wait-subscribers', '30')
-    recorder.wait_line(progress_at_least(20, '/latched'))
     assert player.popen.wait(timeout=60) == 0
-    assert recorder.stop() == 0
+    assert recorder.popen.wait(timeout=60) == 0
     with BagReader(out) as reader:
         values = [cdr.decode_float64(m.data) for m in reader.messages()]
         [channel] = reader.channels.values()
@@ -268,10 +284,9 @@ def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
                                  'linear_acceleration': {'x': float(i), 'y': 0.0, 'z': 9.8}}),
                          10**9 + i * 10**7)
     out = tmp_path / 'recorded.mcap'
-    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/imu')
+    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/imu', '--max-messages', 10)
     player = procs(BIN / 'softfinger', 'play', bag, '--wait-subscribers', '30')
-    recorder.wait_line(progress_at_least(10, '/imu'))
-    assert player.popen.wait(timeout=60) == 0 and recorder.stop() == 0
+    assert player.popen.wait(timeout=60) == 0 and recorder.popen.wait(timeout=60) == 0
     messages = read_by_rosbags(out)
     assert [m.linear_acceleration.x for _, _, m in messages] == [float(i) for i in range(10)]
     with BagReader(out) as reader:
@@ -279,3 +294,65 @@ def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
         [channel] = reader.channels.values()
     assert channel.schema.data.decode() == definition
     assert channel.metadata['topic_type_hash'] == type_hash
+
+
+ONE_SHOT = Path(__file__).resolve().parent / 'one_shot_publisher.py'
+
+
+def test_a_one_shot_message_right_after_the_announcement_is_recorded(tmp_path, procs):
+    """The recorder subscribes, then says it records: a goal sent at that line is in the bag."""
+    publisher = subprocess.Popen([sys.executable, str(ONE_SHOT), '/one_shot_goal', '2.5'],
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert publisher.stdout.readline().strip() == 'ready'
+        out = tmp_path / 'one_shot.mcap'
+        recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/one_shot_goal')
+        line = recorder.wait_line(recording)
+        assert '/one_shot_goal' in line and 'waiting' not in line, line
+        publisher.stdin.write('go\n')        # at once, as a user would
+        publisher.stdin.flush()
+        assert publisher.stdout.readline().strip() == 'published'
+        assert publisher.wait(timeout=30) == 0
+        assert recorder.stop() == 0
+    finally:
+        if publisher.poll() is None:
+            publisher.kill()
+            publisher.wait()
+    assert [cdr.decode_float64(d) for _, d in bag_payloads(out, '/one_shot_goal')] == [2.5]
+
+
+def test_record_all_and_by_regex_like_ros2_bag(tmp_path, procs, ros):
+    from rclpy.duration import Duration
+    from std_msgs.msg import Float64
+
+    node = ros.node('sources')
+    pubs = {topic: node.create_publisher(Float64, topic, 10)
+            for topic in ('/rec_a/x', '/rec_b/y', '/rec_a/_hidden')}
+    all_bag, regex_bag = tmp_path / 'all.mcap', tmp_path / 'regex.mcap'
+    everything = procs(BIN / 'softfinger', 'record', all_bag, '-a')
+    chosen = procs(BIN / 'softfinger', 'record', regex_bag, '--regex', '^/rec_a/')
+    for recorder in (everything, chosen):
+        recorder.wait_line(recording, timeout=60.0)
+    assert ros.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()))
+    for k in range(5):
+        for pub in pubs.values():
+            pub.publish(Float64(data=float(k)))
+    for pub in pubs.values():
+        pub.wait_for_all_acked(Duration(seconds=10))
+    assert everything.stop() == 0 and chosen.stop() == 0
+    with BagReader(all_bag) as reader:
+        recorded = {c.topic for c in reader.all_channels()}
+    assert {'/rec_a/x', '/rec_b/y'} <= recorded and '/rec_a/_hidden' not in recorded
+    for topic in ('/rec_a/x', '/rec_b/y'):
+        assert [cdr.decode_float64(d) for _, d in bag_payloads(all_bag, topic)] == [
+            0.0, 1.0, 2.0, 3.0, 4.0]
+    with BagReader(regex_bag) as reader:
+        assert {c.topic for c in reader.all_channels()} == {'/rec_a/x', '/rec_a/_hidden'}
+    assert len(bag_payloads(regex_bag, '/rec_a/_hidden')) == 5    # a name asked for by pattern
+
+
+def test_record_without_a_selection_is_a_usage_error(tmp_path):
+    run = subprocess.run([str(BIN / 'softfinger'), 'record', str(tmp_path / 'x.mcap')],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 1 and run.stderr.count('\n') == 1
+    assert 'nothing to record: give --topics, -a/--all or -e/--regex' in run.stderr

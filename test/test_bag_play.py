@@ -156,6 +156,8 @@ def test_play_remaps_topics_and_takes_a_rosbag2_directory(tmp_path, counter):
     result = _play(directory, '--rate', '4', '--remap', '/gripper/joint_states:=/joint_states',
                    '--wait-subscribers', '30')
     assert 'published 200 messages' in result.stdout
+    # the rule goes to the player, not to rcl (which would warn of its deprecated remap syntax)
+    assert 'deprecated' not in result.stderr and '[rcl]' not in result.stderr, result.stderr
     assert subs.wait_for({'remapped': 200})
     assert subs.take('remapped') == list(range(200)) and subs.take('original') == []
 

@@ -128,7 +128,8 @@ def play_bag(path: str | Path, rate: float = 1.0, loop: bool = False,
     BagReader(path).close()             # fail early on a file that is not a bag
     selected = set(topics) if topics else None
     table = _remap_table(remap)
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    # not sys.argv: rcl would read a --remap FROM:=TO of ours as its deprecated remap syntax
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     stop = []
     previous = signal.signal(signal.SIGINT, lambda *_: stop.append(True))
     count = 0

@@ -168,8 +168,8 @@ def run_node(node_class, args=None) -> None:
     prog = Path(argv[0]).name if argv else node_class.__name__
     module = sys.modules[node_class.__module__]
     description = (module.__doc__ or '').strip().splitlines()[0]
-    arguments = arguments_from_argv(argv, prog, description,
-                                    node_class.__module__.rsplit('.', 1)[-1])
+    module_name = module.__spec__.name if module.__spec__ else Path(module.__file__).stem
+    arguments = arguments_from_argv(argv, prog, description, module_name.rsplit('.', 1)[-1])
     stop = _StopRequest()
     try:
         with _rcl_stderr_held():

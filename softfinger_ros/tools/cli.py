@@ -86,8 +86,9 @@ def _play(args) -> int:
 
 def _record(args) -> int:
     from softfinger_ros.nodes.bag_recorder import record_bag
-    count = record_bag(args.bag, topics=args.topics, duration=args.duration,
-                       compression=args.compression, max_messages=args.max_messages)
+    count = record_bag(args.bag, topics=args.topics or (), duration=args.duration,
+                       compression=args.compression, max_messages=args.max_messages,
+                       all_topics=args.all, regex=args.regex)
     print(f'recorded {count} messages to {args.bag}')
     return 0
 
@@ -170,7 +171,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('record', help='record topics into a bag until Ctrl-C')
     p.add_argument('bag', type=Path)
-    p.add_argument('--topics', nargs='+', required=True)
+    p.add_argument('--topics', nargs='+', default=None, help='these topics')
+    p.add_argument('-a', '--all', action='store_true', help='every topic that is not hidden')
+    p.add_argument('-e', '--regex', default=None, metavar='REGEX',
+                   help='every topic whose name matches REGEX (searched, as ros2 bag record)')
     p.add_argument('--duration', type=float, default=None, help='stop after this many seconds')
     p.add_argument('--max-messages', type=int, default=None, help='stop after this many messages')
     p.add_argument('--compression', **compression)

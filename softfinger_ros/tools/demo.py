@@ -6,8 +6,11 @@ The full pipeline on this machine: nodes, bag replay, recording, table and plots
     python -m softfinger_ros.tools.demo [--bag BAG] [--out DIR] [--params-file YAML] [--rate R]
 
 1. ``softfinger process`` of the bag offline (the reference, and the counts to wait for);
-2. starts solver_node and stability_node, and ``softfinger record`` of their outputs;
-3. plays the bag (default: the bundled swing sequence) into the nodes once all have matched;
+2. starts solver_node and stability_node, and records their outputs (the recorder of
+   ``softfinger record``, in this process);
+3. waits on the ROS graph -- both nodes present, the recorder subscribed to every output and
+   matched with its publisher, both nodes subscribed to ``joint_states`` -- and plays the bag
+   (default: the bundled swing sequence) into the nodes;
 4. when every expected output has been recorded, stops everything with SIGINT;
 5. prints the state at the end of every phase (or at ten instants for a bag that is not the
    swing sequence) from the live recording, checks it against the offline outputs, and writes
@@ -23,15 +26,14 @@ The full pipeline on this machine: nodes, bag replay, recording, table and plots
 Exit status 0 when the live outputs equal the offline ones for every stamp and every reachable
 manipulation goal was reached (within 1e-3 deg and 0.5 %) and the unreachable one refused; 1
 otherwise or on an error (one line: a bag that cannot be processed, a node or stage that fails or
-times out).
+times out, each wait with its own deadline of ``--timeout`` seconds).
 """
 from __future__ import annotations
 
 import argparse
+from collections import deque
 import math
 from pathlib import Path
-import queue
-import re
 import signal
 import subprocess
 import sys
@@ -39,6 +41,9 @@ import threading
 import time
 
 import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
 from softfinger_ros import contract
 from softfinger_ros.core.swing import PHASE_NAMES, swing_sequence
 from softfinger_ros.io import cdr
@@ -47,6 +52,7 @@ from softfinger_ros.io.msg_schemas import schema_dir
 from softfinger_ros.logic.message_conversion import stamp_to_ns, yaw_from_quaternion
 from softfinger_ros.logic.parameter_specs import model_from_values
 from softfinger_ros.logic.status_reporting import LEVEL_NAMES
+from softfinger_ros.nodes.bag_recorder import BagRecorder
 from softfinger_ros.tools.animate import animate_bag
 from softfinger_ros.tools.fingertip_figure import plot_fig5
 from softfinger_ros.tools.plot import plot_outputs
@@ -68,37 +74,24 @@ def _share_file(*parts: str) -> Path:
 
 
 class _Child:
-    """A subprocess whose stderr lines are collected, so we can wait for what it reports."""
+    """A subprocess; the last lines of its stderr are kept for the error message if it fails."""
 
     def __init__(self, name: str, args: list[str]):
         self.name = name
         self.popen = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                       text=True)
-        self.lines: queue.Queue = queue.Queue()
-        self.seen: list[str] = []
+        self.last: deque = deque(maxlen=5)
         threading.Thread(target=self._pump, daemon=True).start()
 
     def _pump(self) -> None:
         for line in self.popen.stderr:
-            self.lines.put(line.rstrip('\n'))
+            self.last.append(line.rstrip('\n'))
 
-    def wait_for(self, predicate, timeout: float, what: str) -> None:
-        if any(predicate(line) for line in self.seen):
-            return
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            try:
-                line = self.lines.get(timeout=0.1)
-            except queue.Empty:
-                if self.popen.poll() is not None:
-                    raise RuntimeError(f'{self.name} exited ({self.popen.returncode}) before '
-                                       f'{what}; last output: {self.seen[-5:]}') from None
-                continue
-            self.seen.append(line)
-            if predicate(line):
-                return
-        raise RuntimeError(
-            f'{self.name}: no {what} within {timeout:g} s; last output: {self.seen[-5:]}')
+    def check(self, what: str) -> None:
+        """Raise RuntimeError if the child has exited (before ``what``)."""
+        if self.popen.poll() is not None:
+            raise RuntimeError(f'{self.name} exited ({self.popen.returncode}) before {what}; '
+                               f'last output: {list(self.last)}')
 
     def stop(self, timeout: float = 15.0) -> int:
         if self.popen.poll() is None:
@@ -111,14 +104,34 @@ class _Child:
         return self.popen.returncode
 
 
-def _recorded_at_least(topic: str, count: int):
-    def check(line: str) -> bool:
-        match = re.match(r'softfinger record: \d+ messages \((.*)\)$', line)
-        if not match:
-            return False
-        counts = dict(item.rsplit(' ', 1) for item in match.group(1).split(', '))
-        return int(counts.get(topic, 0)) >= count
-    return check
+class _Graph:
+    """The ROS graph as this process sees it, with the recorder spun: waits with deadlines."""
+
+    def __init__(self, recorder: BagRecorder, children: list[_Child], timeout: float):
+        self.recorder, self.node = recorder, recorder.node
+        self.children, self.timeout = children, timeout
+        self.executor = SingleThreadedExecutor(context=self.node.context)
+        self.executor.add_node(self.node)
+
+    def wait(self, condition, what: str) -> None:
+        """Spin until ``condition()``; RuntimeError after ``timeout`` or if a child exits."""
+        end = time.monotonic() + self.timeout
+        while not condition():
+            for child in self.children:
+                child.check(what)
+            if time.monotonic() > end:
+                raise RuntimeError(f'no {what} within {self.timeout:g} s')
+            self.executor.spin_once(timeout_sec=0.05)
+            self.recorder.discover()
+
+    def nodes_present(self, *names: str) -> bool:
+        present = {ns.rstrip('/') + '/' + name
+                   for name, ns in self.node.get_node_names_and_namespaces()}
+        return all(f'/{name}' in present for name in names)
+
+    def close(self) -> None:
+        self.executor.remove_node(self.node)
+        self.executor.shutdown()
 
 
 def _by_stamp(path: Path) -> dict[str, dict[int, object]]:
@@ -256,31 +269,41 @@ def _run(args) -> int:
           + ', '.join(f'{t} {summary.written[t]}' for t in OUTPUTS))
 
     ros_args = ['--ros-args', '--params-file', str(args.params_file)]
-    children = [_Child('solver_node', [python, '-m', 'softfinger_ros.nodes.solver_node',
-                                       *ros_args]),
-                _Child('stability_node', [python, '-m', 'softfinger_ros.nodes.stability_node',
-                                          *ros_args])]
+    children = [_Child(name, [python, '-m', f'softfinger_ros.nodes.{name}', *ros_args])
+                for name in (contract.SOLVER_NODE, contract.STABILITY_NODE)]
+    context = Context()
+    rclpy.init(args=[], context=context)
+    recorder = graph = None
     try:
-        recorder = _Child('recorder', [python, '-m', 'softfinger_ros.tools.cli', 'record',
-                                       str(live_bag), '--topics', *RECORDED])
-        children.append(recorder)
-        for topic in OUTPUTS + (contract.DIAGNOSTICS,):
-            recorder.wait_for(
-                lambda line, t=topic: line.startswith(f'softfinger record: {t} matched'),
-                args.timeout, f'publisher of {topic}')
+        recorder = BagRecorder(live_bag, RECORDED, node_name='demo_recorder', context=context,
+                               say=lambda text: None)
+        graph = _Graph(recorder, children, args.timeout)
+        graph.wait(lambda: graph.nodes_present(contract.SOLVER_NODE, contract.STABILITY_NODE),
+                   'solver_node and stability_node in the ROS graph')
+        graph.wait(lambda: recorder.matched() and all(
+            recorder.node.count_publishers(t) >= 1 for t in RECORDED),
+            'publisher of every recorded topic matched with the recorder')
+        joint_states = '/' + contract.JOINT_STATES
+        graph.wait(lambda: recorder.node.count_subscribers(joint_states) >= 2,
+                   f'subscriptions of both nodes to {joint_states}')
         print(f'nodes up; playing {args.bag} at rate {args.rate:g}')
-        player = subprocess.run([python, '-m', 'softfinger_ros.tools.cli', 'play', str(args.bag),
+        player = _Child('play', [python, '-m', 'softfinger_ros.tools.cli', 'play', str(args.bag),
                                  '--rate', str(args.rate), '--min-subscribers', '2',
-                                 '--wait-subscribers', str(args.timeout)],
-                                capture_output=True, text=True, timeout=None)
-        if player.returncode != 0:
-            raise RuntimeError(f'play failed: {player.stderr.strip()}')
+                                 '--wait-subscribers', str(args.timeout)])
+        graph.wait(lambda: player.popen.poll() is not None, 'end of play')
+        if player.popen.wait() != 0:
+            raise RuntimeError(f'play failed: {list(player.last)}')
         for topic in OUTPUTS:
-            recorder.wait_for(_recorded_at_least(topic, summary.written[topic]), args.timeout,
-                              f'{summary.written[topic]} messages on {topic}')
+            graph.wait(lambda t=topic: recorder.count(t) >= summary.written[t],
+                       f'{summary.written[topic]} messages on {topic}')
     finally:
         for child in reversed(children):
             child.stop()
+        if graph is not None:
+            graph.close()
+        if recorder is not None:
+            recorder.close()
+        rclpy.try_shutdown(context=context)
     print(f'recorded {live_bag}')
 
     live, offline = _by_stamp(live_bag), _by_stamp(offline_bag)

@@ -6,8 +6,9 @@
 - ``fig10.png``: the paper's Fig. 10 -- (a) U against theta_obj, (b) d_l against d_r -- with the
   samples coloured by time (an outputs bag carries no phase);
 - ``timeseries.png``: theta_obj, d_r, d_l, U and I_f against their header stamps (U, which has
-  no header, takes the stamps of the displacements it was published with; the log time if the
-  counts differ). I_f is the value of the first /diagnostics key naming ``I_f`` (the stability
+  no header, takes the stamp of the displacements it was published with, :func:`pair_energies`;
+  what has no partner is left out, with a warning that gives the counts). I_f is the value of
+  the first /diagnostics key naming ``I_f`` (the stability
   node's generable-wrench index, e.g. ``generable wrench I_f [N]``); the panel says
   so when the bag has none. I_f is placed at its status's ``state stamp [s]``: a live
   stability node stamps /diagnostics with its own clock.
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 from pathlib import Path
 import re
+import sys
 
 import matplotlib
 
@@ -37,6 +39,34 @@ from softfinger_ros.logic.solver_statuses import parse_stamp, STATE_STAMP_KEY  #
 _I_F = re.compile(r'\bI_f\b')      # e.g. "generable wrench I_f [N]" of the stability node
 
 
+def pair_energies(displacements: list[tuple[int, int]], energies: list[tuple[int, float]]
+                  ) -> tuple[list[int], list[float], int, int]:
+    """
+    Return the stamps and values of the energies paired with their displacements, and the misses.
+
+    ``displacements`` are (publish time, header stamp), ``energies`` (publish time, value), each
+    in the bag's order. solver_node publishes an input's displacements and then its energy in one
+    callback, so in publish-time order each energy follows its own displacements and precedes the
+    next input's: an energy takes the stamp of the displacements right before it. A recording
+    that starts or stops between the two leaves one without a partner: returned are the counts of
+    energies and of displacements left out.
+    """
+    merged = sorted([(t, 0, i) for i, (t, _) in enumerate(displacements)]
+                    + [(t, 1, i) for i, (t, _) in enumerate(energies)])
+    stamps, values, pending, lone_energies, lone_displacements = [], [], None, 0, 0
+    for _, kind, i in merged:
+        if kind == 0:
+            lone_displacements += pending is not None
+            pending = displacements[i][1]
+        elif pending is None:
+            lone_energies += 1
+        else:
+            stamps.append(pending)
+            values.append(energies[i][1])
+            pending = None
+    return stamps, values, lone_energies, lone_displacements + (pending is not None)
+
+
 def read_series(path: str | Path, namespace: str | None = None
                 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Return name -> (stamp [s since the first stamp], value) for theta_obj, d_r, d_l, U, I_f."""
@@ -46,6 +76,7 @@ def read_series(path: str | Path, namespace: str | None = None
     def add(name, stamp_ns, value):
         series[name][0].append(stamp_ns)
         series[name][1].append(value)
+    displacements, energies = [], []      # (publish time, stamp or value): paired below
 
     try:
         with BagReader(path) as reader:
@@ -61,8 +92,9 @@ def read_series(path: str | Path, namespace: str | None = None
                     disp = cdr.decode_joint_state(msg.data)
                     add('d_r', stamp_to_ns(disp.header.stamp), disp.position[0])
                     add('d_l', stamp_to_ns(disp.header.stamp), disp.position[1])
+                    displacements.append((msg.publish_time, stamp_to_ns(disp.header.stamp)))
                 elif topic == 'potential_energy':
-                    add('U', msg.log_time, cdr.decode_float64(msg.data))
+                    energies.append((msg.publish_time, cdr.decode_float64(msg.data)))
                 else:
                     diag = cdr.decode_diagnostic_array(msg.data)
                     for status in diag.status:
@@ -78,13 +110,23 @@ def read_series(path: str | Path, namespace: str | None = None
                         break
     except cdr.CdrError as exc:     # a message that is not the type its channel says
         raise BagError(f'{path}: {exc}') from None
-    if not series['U'][0]:
+    if not energies:
         raise BagError(f'{path}: no {prefix}potential_energy: not an outputs bag (run softfinger '
                        f'process)')
-    if len(series['U'][0]) == len(series['d_r'][0]):
+    if len(energies) == len(displacements):
         # Float64 has no header: the solver publishes energy and displacements for the same
         # inputs in the same order, so the k-th energy has the k-th displacement's stamp
-        series['U'] = (list(series['d_r'][0]), series['U'][1])
+        series['U'] = ([s for _, s in displacements], [v for _, v in energies])
+    else:                   # a live recording: its topics start and stop at other messages
+        stamps, values, lone_u, lone_d = pair_energies(displacements, energies)
+        series['U'] = (stamps, values)
+        print(f'softfinger plot: {path}: {len(energies)} {prefix}potential_energy against '
+              f'{len(displacements)} {prefix}fingertip_displacements; {len(values)} paired by '
+              f'publish time, {lone_u} energies and {lone_d} displacements without a partner '
+              'left out', file=sys.stderr)
+        if not values:
+            raise BagError(f'{path}: no {prefix}potential_energy pairs with a '
+                           f'{prefix}fingertip_displacements message by publish time')
     start = min(min(t) for t, _ in series.values() if t)
     return {k: ((np.array(t, dtype=np.int64) - start) / 1e9, np.array(v))
             for k, (t, v) in series.items()}
