@@ -23,6 +23,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
+import yaml
 
 
 BIN = Path(sys.executable).parent
@@ -90,21 +91,21 @@ class Service:
         self.client = AsyncParameterClient(client_node, self.name)
         assert self.client.wait_for_services(timeout_sec=60.0), self.name
 
-    def _result(self, future):
+    def result(self, future):
         assert self.ros.spin_until(future.done, timeout=30.0), 'no answer'
         return future.result()
 
     def names(self):
-        return list(self._result(self.client.list_parameters()).result.names)
+        return list(self.result(self.client.list_parameters()).result.names)
 
     def get(self, names):
-        values = self._result(self.client.get_parameters(names)).values
+        values = self.result(self.client.get_parameters(names)).values
         assert len(values) == len(names), (self.name, names)
         return {n: parameter_value_to_python(v) for n, v in zip(names, values)}
 
     def set_each(self, parameters):
         """Set each parameter on its own (SetParameters, as ros2 param set and load do)."""
-        return self._result(self.client.set_parameters(parameters)).results
+        return self.result(self.client.set_parameters(parameters)).results
 
     def set_one(self, name, value):
         [result] = self.set_each([Parameter(name, value=value)])
@@ -173,14 +174,19 @@ def _wait_followed(ros, services, name, value):
 
 
 @pytest.mark.parametrize('node_name', NODES)
-def test_dump_then_load_sets_every_writable_parameter_and_refuses_the_read_only(rig, node_name):
+def test_dump_then_load_sets_every_writable_parameter_and_refuses_the_read_only(
+        rig, node_name, tmp_path):
     ros, _, services, _ = rig
     service = services[node_name]
-    names = service.names()
+    names = sorted(service.names())
     assert set(names) == set(_specs(node_name)) | RCLPY_OWN        # what -h and the docs list
-    before = service.get(names)                                    # ros2 param dump
-    results = service.set_each([Parameter(n, value=v) for n, v in before.items()])  # param load
-    for name, result in zip(before, results):
+    before = service.get(names)
+    dump = tmp_path / 'dump.yaml'          # as ros2 param dump writes it, and ros2 param load
+    dump.write_text(yaml.dump({service.name: {'ros__parameters': before}},
+                              default_flow_style=False))
+    results = service.result(service.client.load_parameter_file(str(dump))).results
+    assert len(results) == len(names)
+    for name, result in zip(names, results):
         if name in _read_only(node_name):
             assert not result.successful and 'read-only' in result.reason, (name, result)
         else:

@@ -351,6 +351,23 @@ def refuse_renamed(node, node_name: str) -> None:
                              'the params file or the -p argument')
 
 
+_INFINITIES = {'inf': math.inf, '.inf': math.inf, '+inf': math.inf, '+.inf': math.inf,
+               'infinity': math.inf, '-inf': -math.inf, '-.inf': -math.inf,
+               '-infinity': -math.inf}
+
+
+def infinity_for(spec: ParamSpec | None, value: Any) -> float | None:
+    """
+    Return the infinity a string stands for, for a double parameter (else None).
+
+    ``ros2 param load`` of a node's own dump reads ``.inf`` back as the string ``'inf'`` (rclpy
+    parses the file's values again from ``str(value)``), which a double parameter would refuse.
+    """
+    if spec is None or type(spec.default) is not float or not isinstance(value, str):
+        return None
+    return _INFINITIES.get(value.strip().lower())
+
+
 def _shown(value: Any) -> str:
     return truncate(repr(plain(value)), 80)
 

@@ -32,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.core.gripper import GraspState, GraspStatus
@@ -90,6 +91,7 @@ class StabilityNode(Node):
         self._configure(self._values)
         self.follower = ModelFollower(
             self, self.resolve_topic_name(contract.SOLVER_STATUS))
+        self.add_pre_set_parameters_callback(self._infinities_as_doubles)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
@@ -140,6 +142,15 @@ class StabilityNode(Node):
         self.thresholds = EnergyWellThresholds(values['warn_depth_margin_ratio'],
                                                values['warn_tilt_margin'],
                                                values['warn_rotational_stiffness'])
+
+    def _infinities_as_doubles(self, parameters: list[Parameter]) -> list[Parameter]:
+        """Take ``'inf'`` for a double (the finger stiffnesses) as rclpy's load of a dump gives it."""
+        specs = {spec.name: spec for spec in parameter_specs.STABILITY_PARAMETERS}
+        out = []
+        for p in parameters:
+            infinity = parameter_specs.infinity_for(specs.get(p.name), p.value)
+            out.append(p if infinity is None else Parameter(p.name, value=infinity))
+        return out
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         refusal = self.follower.refusal(changes)
