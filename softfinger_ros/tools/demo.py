@@ -19,7 +19,8 @@ The full pipeline on this machine: nodes, bag replay, recording, table and plots
    from the offline bag's ``/grasp_markers`` (``swing.gif``, ``grasp.png``; none when the
    parameters set ``marker_rate`` to 0) into DIR;
 6. the manipulation part (skip it with ``--no-manipulation``): starts gripper_sim, solver_node,
-   stability_node and manipulation_node, grasps with 30 N, turns the object to +1, -1 and 0 deg,
+   stability_node and manipulation_node, waits on the graph until they are connected, grasps
+   with 30 N, turns the object to +1, -1 and 0 deg,
    sends one unreachable goal, prints goal against the theta_obj and force solver_node reports,
    and the refusal, and writes ``manipulation.png``.
 
@@ -105,10 +106,11 @@ class _Child:
 
 
 class _Graph:
-    """The ROS graph as this process sees it, with the recorder spun: waits with deadlines."""
+    """The ROS graph as ``node`` sees it, spun (with a recorder that records): deadline waits."""
 
-    def __init__(self, recorder: BagRecorder, children: list[_Child], timeout: float):
-        self.recorder, self.node = recorder, recorder.node
+    def __init__(self, node, children: list[_Child], timeout: float,
+                 recorder: BagRecorder | None = None):
+        self.recorder, self.node = recorder, node
         self.children, self.timeout = children, timeout
         self.executor = SingleThreadedExecutor(context=self.node.context)
         self.executor.add_node(self.node)
@@ -122,7 +124,8 @@ class _Graph:
             if time.monotonic() > end:
                 raise RuntimeError(f'no {what} within {self.timeout:g} s')
             self.executor.spin_once(timeout_sec=0.05)
-            self.recorder.discover()
+            if self.recorder is not None:
+                self.recorder.discover()
 
     def nodes_present(self, *names: str) -> bool:
         present = {ns.rstrip('/') + '/' + name
@@ -277,7 +280,7 @@ def _run(args) -> int:
     try:
         recorder = BagRecorder(live_bag, RECORDED, node_name='demo_recorder', context=context,
                                say=lambda text: None)
-        graph = _Graph(recorder, children, args.timeout)
+        graph = _Graph(recorder.node, children, args.timeout, recorder)
         graph.wait(lambda: graph.nodes_present(contract.SOLVER_NODE, contract.STABILITY_NODE),
                    'solver_node and stability_node in the ROS graph')
         graph.wait(lambda: recorder.matched() and all(
@@ -326,6 +329,35 @@ def _run(args) -> int:
     return 0 if same and manipulated else 1
 
 
+def _wait_for_the_loop(children: list[_Child], timeout: float) -> None:
+    """
+    Wait on the ROS graph until the four nodes of the loop are there and connected.
+
+    The nodes present, gripper_sim's ``joint_states`` subscribed by solver_node, stability_node
+    and manipulation_node, ``joint_trajectory`` by gripper_sim, the goal topics by
+    manipulation_node; RuntimeError after ``timeout`` or if a node exits.
+    """
+    context = Context()
+    rclpy.init(args=[], context=context)
+    node = rclpy.create_node('demo_graph', context=context)
+    graph = _Graph(node, children, timeout)
+    try:
+        graph.wait(lambda: graph.nodes_present(contract.GRIPPER_SIM, contract.SOLVER_NODE,
+                                               contract.STABILITY_NODE,
+                                               contract.MANIPULATION_NODE),
+                   'gripper_sim, solver_node, stability_node, manipulation_node in the graph')
+        links = {contract.JOINT_STATES: (1, 3), contract.JOINT_TRAJECTORY: (1, 1),
+                 contract.ORIENTATION_GOAL: (0, 1), contract.GRASP_FORCE_GOAL: (0, 1)}
+        graph.wait(lambda: all(node.count_publishers('/' + topic) >= publishers
+                               and node.count_subscribers('/' + topic) >= subscribers
+                               for topic, (publishers, subscribers) in links.items()),
+                   'publishers and subscribers of joint_states, joint_trajectory and the goals')
+    finally:
+        graph.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
 MANIPULATION_FORCE = 30.0                 # [N]
 MANIPULATION_GOALS = (1.0, -1.0, 0.0)     # [deg], then one out of reach
 UNREACHABLE_GOAL = 5.0                    # [deg]
@@ -345,6 +377,7 @@ def _manipulation(args) -> bool:
     print(f"manipulation: {', '.join(names)}; grasp {MANIPULATION_FORCE:g} N, goals "
           + ', '.join(f'{g:+.1f}' for g in (*MANIPULATION_GOALS, UNREACHABLE_GOAL)) + ' deg')
     try:
+        _wait_for_the_loop(children, args.timeout)
         recording = run_goals(goals, timeout=args.timeout)
     finally:
         for child in reversed(children):
