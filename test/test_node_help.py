@@ -50,8 +50,8 @@ def test_the_contract_names_every_endpoint_of_the_running_node(ros, node_name):
     topics = contract.NODE_TOPICS[node_name]
     assert published == {(_resolved(t), k) for t, k in topics['publishes']}
     assert subscribed == {(_resolved(t), k) for t, k in topics['subscribes']}
-    declared = set(node.get_parameters_by_prefix('')) - {'use_sim_time',
-                                                        'start_type_description_service'}
+    own = {'use_sim_time', 'start_type_description_service'}       # every rclpy node's
+    declared = set(node.get_parameters_by_prefix('')) - own
     assert declared == {s.name for s in parameter_specs.NODE_PARAMETERS[node_name]}
 
 

@@ -170,7 +170,8 @@ def test_a_solver_status_of_another_model_without_its_values_is_an_error(ros):
         report = CheckReport().add('last input case', 'OK').add('inputs received', inputs)
         status_pub.publish(DiagnosticArray(status=[make_status(
             'other/solver_node: solver', 'h', report.add('model', 'E=1.0 a=2.0'))]))
-        assert ros.spin_until(lambda: stability.solver_values.get('inputs received') == str(inputs))
+        assert ros.spin_until(
+            lambda: stability.solver_values.get('inputs received') == str(inputs))
 
     def solver_status():
         return next((s for a in reversed(diags) for s in a.status
