@@ -144,7 +144,7 @@ class StabilityNode(Node):
                                                values['warn_rotational_stiffness'])
 
     def _infinities_as_doubles(self, parameters: list[Parameter]) -> list[Parameter]:
-        """Take ``'inf'``, as rclpy's load of a dump gives ``.inf``, as the double it stands for."""
+        """Take ``'inf'`` (rclpy's load of a dumped ``.inf``) as the double it stands for."""
         specs = {spec.name: spec for spec in parameter_specs.STABILITY_PARAMETERS}
         out = []
         for p in parameters:
