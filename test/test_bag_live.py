@@ -306,7 +306,8 @@ def test_a_one_shot_message_right_after_the_announcement_is_recorded(tmp_path, p
     try:
         assert publisher.stdout.readline().strip() == 'ready'
         out = tmp_path / 'one_shot.mcap'
-        recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/one_shot_goal')
+        recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/one_shot_goal',
+                         '--discovery-timeout', '60')      # its start and discovery, loaded
         line = recorder.wait_line(recording)
         assert '/one_shot_goal' in line and 'waiting' not in line, line
         publisher.stdin.write('go\n')        # at once, as a user would

@@ -138,7 +138,8 @@ def test_stability_node_follows_the_solvers_model(ros):
                 if s.name == 'stability_node: solver':
                     return s
     # the start-up value 304000 is replaced by the solver's at once: never a model mismatch
-    assert ros.spin_until(lambda: solver_status() is not None and solver_status().level == OK)
+    ok = ros.spin_until(lambda: solver_status() is not None and solver_status().level == OK)
+    assert ok, (solver_status(), [(s.level, s.message) for a in diags[-3:] for s in a.status])
     assert stability.get_parameter('young_modulus').value == 0.5e6
     assert stability.gripper.fingertip.young_modulus == 0.5e6
     assert all(s.level != ERROR for a in diags for s in a.status if s.name.endswith('solver'))

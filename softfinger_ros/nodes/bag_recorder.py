@@ -13,8 +13,9 @@ logged at the node clock's receive time (ROS time: /clock if ``use_sim_time``) a
 publisher's source timestamp as publish time, as rosbag2 does.
 
 It subscribes first and then says so: it waits until every topic in the graph that it records is
-subscribed and matched with the publishers seen there (at most ``discovery_timeout``; a
-``-a``/``--regex`` recording lets discovery run that long), then ``settle`` more for the
+subscribed and matched with the publishers seen there (at most ``discovery_timeout``,
+``--discovery-timeout``; a ``-a``/``--regex`` recording lets discovery run 1 s), then
+``settle`` more for the
 publishers' side of the match, and only then prints ``softfinger record: recording ...``, so a
 message published after that line is in the bag. Progress goes to stderr when something
 changes (``subscribed to TOPIC (TYPE)``, ``TOPIC: N publisher(s)``) and once at the end (the
@@ -44,7 +45,8 @@ from softfinger_ros.io.bag_writer import BagWriter
 from softfinger_ros.nodes.rclpy_qos import message_class, offered_profile, recording_qos
 
 
-DISCOVERY_TIMEOUT = 2.0   # [s] at most, before announcing, for the topics in the graph
+DISCOVERY_TIMEOUT = 5.0   # [s] default: at most, before announcing, for the topics in the graph
+DISCOVERY_WINDOW = 1.0    # [s] -a/--regex: discovery runs this long (at most the timeout)
 SETTLE = 0.3              # [s] then, for the publishers' side of each match
 DRAIN_SPINS = 5           # on stop: the queued messages are written until this many idle spins
 DRAIN_LIMIT = 2.0         # [s] ... or for this long at most
@@ -193,7 +195,7 @@ def record_bag(path: str | Path, topics: list[str] = (), duration: float | None 
         if recorder.names and not (all_topics or regex is not None):
             _spin_while(executor, lambda: not stop and not recorder.matched(), discovery_timeout)
         else:             # no list to wait for: discovery runs its time
-            _spin_while(executor, lambda: not stop, discovery_timeout)
+            _spin_while(executor, lambda: not stop, min(DISCOVERY_WINDOW, discovery_timeout))
         _spin_while(executor, lambda: not stop, settle)
         waiting = [name for name in recorder.names if name not in recorder.subscriptions]
         later = f" (waiting for {', '.join(waiting)})" if waiting else ''

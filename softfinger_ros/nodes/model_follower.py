@@ -30,6 +30,11 @@ class ModelFollower:
         self._applying: str | bool = False   # 'first' / 'again' while applying the solver's
 
     @property
+    def adopting(self) -> bool:
+        """Return whether the node replaces its start-up values by the solver's, at first."""
+        return self._applying == 'first'
+
+    @property
     def following(self) -> bool:
         """Return whether solver_node's values have been applied."""
         return bool(self.solver)
@@ -85,7 +90,7 @@ class ModelFollower:
         logger = self.node.get_logger()
         suffix = f' (following {self.solver})' if self._applying else ''
         for line in parameter_specs.changes_text(before, after):
-            if self._applying == 'first':     # rclpy: one severity per call site
+            if self.adopting:     # rclpy: one severity per call site
                 logger.warning(line + suffix)
             else:
                 logger.info(line + suffix)

@@ -165,9 +165,13 @@ class StabilityNode(Node):
         self.follower.log_changes(self._values, values)
         self._values = values
         self.updater.replace(stability_family_checks(self.family_config))
-        if (self.gripper, self.mapping) != model_before:   # joined samples belong to the old model
+        if (self.gripper, self.mapping) != model_before:
+            # joined samples belong to the solver's old model, or their angles to another
+            # mapping; not so when this node adopts the solver's model at first: they are the
+            # solver's outputs of that model
+            if self.mapping != model_before[1] or not self.follower.adopting:
+                self.joiner.clear()
             self.joiner.mapping = self.mapping
-            self.joiner.clear()
             self._solver_task.signature = model_signature(self.gripper, self.mapping)
         self.updater.hardware_id = self.hardware_id
         if any(p.name == 'diagnostics_rate' for p in changes):

@@ -88,7 +88,8 @@ def _record(args) -> int:
     from softfinger_ros.nodes.bag_recorder import record_bag
     count = record_bag(args.bag, topics=args.topics or (), duration=args.duration,
                        compression=args.compression, max_messages=args.max_messages,
-                       all_topics=args.all, regex=args.regex)
+                       all_topics=args.all, regex=args.regex,
+                       discovery_timeout=args.discovery_timeout)
     print(f'recorded {count} messages to {args.bag}')
     return 0
 
@@ -175,6 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('-a', '--all', action='store_true', help='every topic that is not hidden')
     p.add_argument('-e', '--regex', default=None, metavar='REGEX',
                    help='every topic whose name matches REGEX (searched, as ros2 bag record)')
+    p.add_argument('--discovery-timeout', type=float, default=5.0, metavar='SECONDS',
+                   help='before it says it records: wait at most this long for the named topics '
+                        'to be discovered and matched (default 5; -a, -e: discovery runs 1 s)')
     p.add_argument('--duration', type=float, default=None, help='stop after this many seconds')
     p.add_argument('--max-messages', type=int, default=None, help='stop after this many messages')
     p.add_argument('--compression', **compression)
