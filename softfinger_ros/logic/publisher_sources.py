@@ -43,8 +43,9 @@ class SourceSwitches:
         self._before, self._previous = previous, (theta_r, theta_l)
         if before is None:
             return False
-        away = max(abs(theta_r - previous[0]), abs(theta_l - previous[1]))
-        if away <= SOURCE_JUMP:
+        # the usual case first, in comparisons only (no builtins on the per-message path)
+        step_r, step_l = theta_r - previous[0], theta_l - previous[1]
+        if -SOURCE_JUMP <= step_r <= SOURCE_JUMP and -SOURCE_JUMP <= step_l <= SOURCE_JUMP:
             return False
         back = max(abs(theta_r - before[0]), abs(theta_l - before[1]))
         left = max(abs(previous[0] - before[0]), abs(previous[1] - before[1]))
