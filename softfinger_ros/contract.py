@@ -36,6 +36,7 @@ FINGERTIP_DISPLACEMENTS = 'fingertip_displacements'
 POTENTIAL_ENERGY = 'potential_energy'
 SOLVER_STATUS = 'solver_status'
 GRASP_MARKERS = 'grasp_markers'
+PREDICTED_EFFORT = 'predicted_effort'
 DIAGNOSTICS = '/diagnostics'
 ORIENTATION_GOAL = 'orientation_goal'
 GRASP_FORCE_GOAL = 'grasp_force_goal'
@@ -54,6 +55,7 @@ NODE_TOPICS = {
                       (FINGERTIP_DISPLACEMENTS, _JOINT_STATE),
                       (POTENTIAL_ENERGY, 'std_msgs/msg/Float64'),
                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY),
+                      (PREDICTED_EFFORT, _JOINT_STATE),
                       (GRASP_MARKERS, 'visualization_msgs/msg/MarkerArray'))},
     STABILITY_NODE: {
         'subscribes': ((JOINT_STATES, _JOINT_STATE), (FINGERTIP_DISPLACEMENTS, _JOINT_STATE),
@@ -71,7 +73,8 @@ NODE_TOPICS = {
         'subscribes': ((JOINT_TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory'),),
         'publishes': ((JOINT_STATES, _JOINT_STATE),)},
 }
-"""Every node's topics and their types, by default node name (``-h`` lists them)."""
+"""Every node's topics and their types, by default node name (``-h`` lists them); stability_node
+also subscribes the measurement topics its parameters name (``pose_topic``, ...)."""
 
 INFINITE = (9223372036, 854775807)
 """RMW_DURATION_INFINITE as (sec, nsec)."""
@@ -119,6 +122,11 @@ SOLVER_OUTPUT = _keep_last(10, 'reliable')
 """solver_node's ``object_pose``, ``fingertip_displacements`` and ``potential_energy``."""
 SOLVER_OUTPUT_IN = _keep_last(1000, 'reliable')
 """stability_node's subscriptions to the solver's outputs: a burst waits here."""
+PREDICTED_EFFORT_QOS = _keep_last(10, 'reliable')
+"""solver_node's ``predicted_effort``, like its other per-input outputs."""
+MEASUREMENTS_IN = _keep_last(1000, 'best_effort')
+"""stability_node's subscriptions to measured object poses and fingertip wrenches (sensor data:
+best effort matches reliable and best-effort publishers)."""
 SOLVER_STATUS_QOS = _keep_last(1, 'reliable', 'transient_local')
 """``solver_status``, latched: a late subscriber reads the last status."""
 GRASP_MARKERS_QOS = _keep_last(1, 'reliable', 'transient_local')

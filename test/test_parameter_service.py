@@ -53,6 +53,14 @@ CHANGED = {
     'warn_manipulability': 0.3, 'warn_wrench_load_ratio': 2.0, 'wrench_period': 1.0,
     'max_joint_velocity': 0.3, 'max_step': 0.005, 'joint_tolerance': 0.03,
     'divergence_timeout': 2.0, 'joint_state_rate': 200.0,
+    'pose_frame_id': 'camera_base', 'marker_offset': [0.001, 0.0, 0.1],
+    'right_wrench_frame': 'right_sensor', 'left_wrench_frame': 'left_sensor',
+    'right_wrench_axis': '-x', 'left_wrench_axis': '+y', 'use_effort': True,
+    'right_effort_scale': 2.0, 'left_effort_scale': -1.0, 'stamp_tolerance': 0.01,
+    'residual_window': 2.0, 'residual_warn_orientation': 0.02, 'residual_error_orientation': 0.06,
+    'residual_warn_position': 0.002, 'residual_error_position': 0.004,
+    'residual_warn_force': 2.0, 'residual_error_force': 4.0, 'residual_warn_torque': 0.1,
+    'residual_error_torque': 0.2,
 }
 # Values each node's own checks refuse (beyond the type and range every descriptor enforces)
 SEMANTIC = {
@@ -64,6 +72,10 @@ SEMANTIC = {
     'gravity': [([0.0, -9.81], '3'), ([math.nan, 0.0, 0.0], 'finite')],
     'external_force': [([0.0, 0.0], '3')],
     'external_torque': [([math.inf, 0.0, 0.0], 'finite')],
+    'marker_offset': [([0.0], '3 finite elements')],
+    'right_wrench_axis': [('+w', 'must be one of')], 'left_wrench_axis': [('+w', 'must be one of')],
+    'right_effort_scale': [(0.0, 'non-zero')],
+    'residual_warn_force': [(5.0, 'must not exceed residual_error_force')],
 }
 
 
@@ -226,7 +238,8 @@ def test_bad_values_are_refused_with_a_reason_and_change_nothing(rig, node_name)
             bad += SEMANTIC.get(name, [])
         for value, reason in bad:
             result = service.set_one(name, value)
-            assert not result.successful and reason in result.reason, (name, value, result)
+            assert not result.successful and result.reason and reason in result.reason, (
+                name, value, result)
             assert _same(service.get([name])[name], before), name
 
 
