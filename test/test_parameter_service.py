@@ -73,7 +73,8 @@ SEMANTIC = {
     'external_force': [([0.0, 0.0], '3')],
     'external_torque': [([math.inf, 0.0, 0.0], 'finite')],
     'marker_offset': [([0.0], '3 finite elements')],
-    'right_wrench_axis': [('+w', 'must be one of')], 'left_wrench_axis': [('+w', 'must be one of')],
+    'right_wrench_axis': [('+w', 'must be one of')],
+    'left_wrench_axis': [('+w', 'must be one of')],
     'right_effort_scale': [(0.0, 'non-zero')],
     'residual_warn_force': [(5.0, 'must not exceed residual_error_force')],
 }
