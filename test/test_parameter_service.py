@@ -31,6 +31,7 @@ YAML = Path(__file__).resolve().parents[1] / 'config' / 'softfinger.yaml'
 NS = '/paramtest'
 NODES = (contract.SOLVER_NODE, contract.STABILITY_NODE, contract.MANIPULATION_NODE,
          contract.GRIPPER_SIM)
+FOLLOWERS = (contract.STABILITY_NODE, contract.MANIPULATION_NODE)    # of solver_node's model
 RCLPY_OWN = {'use_sim_time', 'start_type_description_service'}   # every rclpy node has these
 READ_ONLY_OWN = {'start_type_description_service'}
 CLOSED = 0.14       # [rad] gripper_sim's joints: a symmetric grasp, theta_obj = 0
@@ -181,8 +182,7 @@ def _same(a, b):
 
 def _wait_followed(ros, services, name, value):
     def followed():
-        return all(services[n].get([name])[name] == value
-                   for n in (contract.STABILITY_NODE, contract.MANIPULATION_NODE))
+        return all(services[n].get([name])[name] == value for n in FOLLOWERS)
     return ros.spin_until(followed, timeout=30.0)
 
 
@@ -226,7 +226,6 @@ def test_read_only_parameters_are_refused_with_the_reason(rig, node_name):
 def test_bad_values_are_refused_with_a_reason_and_change_nothing(rig, node_name):
     _, _, services, _ = rig
     service = services[node_name]
-    following = node_name in (contract.STABILITY_NODE, contract.MANIPULATION_NODE)
     for name, spec in _specs(node_name).items():
         if spec.read_only:
             continue
@@ -235,7 +234,7 @@ def test_bad_values_are_refused_with_a_reason_and_change_nothing(rig, node_name)
                 'Wrong parameter type')]
         if _outside(spec) is not None:
             bad.append((_outside(spec), 'out of range'))
-        if not (following and name in parameter_specs.FOLLOWED_NAMES):
+        if not (node_name in FOLLOWERS and name in parameter_specs.FOLLOWED_NAMES):
             bad += SEMANTIC.get(name, [])
         for value, reason in bad:
             result = service.set_one(name, value)
@@ -253,7 +252,7 @@ def test_the_model_is_set_on_solver_node_and_the_others_follow(rig):
     assert solver.set_one('object_width', 0.032).successful
     assert _wait_followed(ros, services, 'object_width', 0.032)
     # a follower refuses a change of its own, naming the solver; its value stays the solver's
-    for follower in (contract.STABILITY_NODE, contract.MANIPULATION_NODE):
+    for follower in FOLLOWERS:
         result = services[follower].set_one('object_width', 0.04)
         assert not result.successful, follower
         assert f'follows {NS}/solver_node' in result.reason, result.reason
@@ -280,9 +279,9 @@ def test_the_model_is_set_on_solver_node_and_the_others_follow(rig):
 def test_every_writable_parameter_takes_a_new_value_and_logs_it(rig, node_name):
     ros, _, services, processes = rig
     service = services[node_name]
-    following = node_name in (contract.STABILITY_NODE, contract.MANIPULATION_NODE)
     for name, spec in _specs(node_name).items():
-        if spec.read_only or (following and name in parameter_specs.FOLLOWED_NAMES):
+        if spec.read_only or (node_name in FOLLOWERS
+                              and name in parameter_specs.FOLLOWED_NAMES):
             continue            # followed parameters: set on the solver (test above, and here)
         before = service.get([name])[name]
         result = service.set_one(name, CHANGED[name])
