@@ -264,7 +264,8 @@ def test_the_model_is_set_on_solver_node_and_the_others_follow(rig):
                           timeout=30.0)
     statuses = [s for a in diagnostics for s in a.status if s.name == name]
     assert all('different model' not in s.message for s in statuses)
-    assert {kv.key: kv.value for kv in statuses[-1].values}['model matches solver'] == 'true'
+    values = {kv.key: kv.value for kv in statuses[-1].values}
+    assert values.get('model matches solver') == 'true', statuses[-1]
     assert solver.set_one('object_width', 0.03).successful
     assert _wait_followed(ros, services, 'object_width', 0.03)
     for node_name in (contract.SOLVER_NODE, contract.STABILITY_NODE,
