@@ -135,7 +135,7 @@ def test_model_residual_follows_the_measured_pose_and_says_when_there_is_nothing
     solver = Script(tmp_path, 'solver_node', '--ros-args', '-r', '__ns:=/live', *common)
     measured = Script(tmp_path, 'stability_node', '--ros-args', '-r', '__ns:=/live', '-p',
                       'pose_topic:=/rig_camera/pose', '-p', 'residual_window:=0.5', '-p',
-                      'publish_rate:=5.0')
+                      'diagnostics_rate:=5.0')
     plain = Script(tmp_path, 'stability_node', '--ros-args', '-r', '__ns:=/plain')
     scripts = (solver, measured, plain)
     try:

@@ -9,12 +9,13 @@ The statuses of this issue, node-free: the energy well and the solver's input he
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Any, Mapping, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
 from softfinger_ros.core.energy_well import energy_well
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
 from softfinger_ros.logic.message_conversion import ns_to_stamp
+from softfinger_ros.logic.publisher_sources import SWITCHES_KEY
 from softfinger_ros.logic.solver_pipeline import COUNTER_KEYS, InputCase, SolverPipeline
 from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext,
                                                    make_status, OK, silence_text, STALE, WARN)
@@ -161,20 +162,26 @@ def _solver_level(case: InputCase | None) -> tuple[bytes, str]:
 
 
 def solver_status_message(pipeline: SolverPipeline, name: str, hardware_id: str,
-                          stamp_ns: int) -> DiagnosticArray:
+                          stamp_ns: int, extra: Sequence[tuple[str, Any]] = (),
+                          warning: str = '') -> DiagnosticArray:
     """
     Return the solver's own status (topic ``solver_status``).
 
-    It holds the last case, the counters and the model signature.
+    It holds the last case, the counters and the model signature, then the ``extra`` values
+    (the model's parameters, the finger joints' publishers); a ``warning`` raises it to WARN.
     """
     report = CheckReport()
     report.summary(*_solver_level(pipeline.last_case))
+    if warning:
+        report.summary(WARN, warning)
     report.add(LAST_CASE, pipeline.last_case.name if pipeline.last_case else 'none')
     report.add(LAST_STAMP, _stamp_seconds(pipeline.last_stamp_ns))
     for key in COUNTER_KEYS:
         report.add(key, pipeline.counters[key])
     report.add(LAST_REASON, pipeline.last_reason or 'none')
     report.add(MODEL_KEY, pipeline.signature)
+    for key, value in extra:
+        report.add(key, value)
     msg = DiagnosticArray()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.status = [make_status(name, hardware_id, report)]
@@ -204,6 +211,7 @@ class SolverStatusCheck:
     def __init__(self, signature: str):
         self.signature = signature
         self._previous: dict[str, int] = {}
+        self._switches: str | None = None     # the solver's count of source switches
 
     def __call__(self, ctx: EvaluationContext) -> CheckReport:
         solver = ctx.solver
@@ -221,6 +229,11 @@ class SolverStatusCheck:
                     WARN, f'{new[c.value]} input(s) with {c.value} since the last report')
         if new.get('stamp went backwards', 0) > 0 and self._previous:
             report.summary(WARN, 'tracking restarted: the input stamp went backwards')
+        switches = solver.get(SWITCHES_KEY)
+        if self._switches is not None and switches != self._switches:
+            report.summary(WARN, 'finger joints from more than one publisher: their angles '
+                                 'jumped between sources since the last report')
+        self._switches = switches
         matches = solver.get(MODEL_KEY) == self.signature
         if not matches:
             report.summary(ERROR, 'the solver uses different model parameters than this node')
@@ -231,6 +244,8 @@ class SolverStatusCheck:
             if key in counters:
                 report.add(key, counters[key])
         report.add(LAST_REASON, truncate(solver.get(LAST_REASON, 'none')))
+        if switches is not None:
+            report.add(SWITCHES_KEY, truncate(switches))
         report.add('model matches solver', matches)
         report.add('solver model', solver.get(MODEL_KEY, ''))
         if ctx.stale:
