@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
-# Creates ./.venv (Python 3.11) with the pinned requirements if missing or out of date.
-# Sourced by demo.sh and test.sh; a machine with apt-installed ROS 2 Jazzy can use colcon instead.
+# Creates ./.venv (Python 3.11) with the pinned requirements if missing or out of date, and
+# builds the interface package softfinger_msgs/ into it (scripts/build_msgs.sh, skipped when up
+# to date). Sourced by demo.sh and test.sh; a machine with apt-installed ROS 2 Jazzy can use
+# colcon instead (docs/nodes.md).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${SOFTFINGER_VENV:-$ROOT/.venv}"
@@ -21,5 +23,6 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; then
   "$VENV/bin/python" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$ROOT" >&2
   echo "$WANT" > "$STAMP"
 fi
+bash "$ROOT/scripts/build_msgs.sh" "$VENV"
 export PATH="$VENV/bin:$PATH"
 export MPLBACKEND="${MPLBACKEND:-Agg}"

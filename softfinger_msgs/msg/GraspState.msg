@@ -1,0 +1,36 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+#
+# The quasi-static grasp solver_node predicts for one JointState (Inoue & Hirai 2005): SI units,
+# REP-103 frames. Values the status leaves undefined are NaN.
+
+# stamp: that of the JointState it was solved from; frame_id: the frame of pose (gripper_base).
+std_msgs/Header header
+
+# The object point (object_offset, default the object's centre) [m] and the object's
+# orientation about z. NaN without contact and without a minimum.
+geometry_msgs/Pose pose
+
+# Fingertip displacements (compression depth) of the right and left fingertip [m].
+float64 d_r
+float64 d_l
+
+# Normal force of the right and left fingertip on the object [N].
+float64 normal_force_r
+float64 normal_force_l
+
+# Torques the right and left finger joints hold, tau_i = dU/dtheta_i with the object held [N m],
+# in the model's convention: closing positive (a positive torque resists closing), NOT the
+# driver's sign; a driver's effort is sign * tau_i of the joint mapping.
+float64 torque_r
+float64 torque_l
+
+# Elastic potential energy of both fingertips together (eq. 27) [J].
+float64 potential_energy
+
+# The solver's case, as on solver_status.
+uint8 STATUS_OK = 1             # tracked local minimum inside the model's validity domain
+uint8 STATUS_NO_CONTACT = 2     # fingers open: zero displacements, forces, torques and energy
+uint8 STATUS_OUT_OF_DOMAIN = 3  # a minimum, but a fingertip is beyond the model's validity limits
+uint8 STATUS_NO_MINIMUM = 4     # the minimum was lost (the object is squeezed out): NaN values
+uint8 status
