@@ -7,14 +7,19 @@ Inverse accuracy is checked against the forward solver and an independent 2-D mi
 eq. 27.
 """
 import math
+import re
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 from scipy.optimize import minimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
-from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, OrientationPlanner,
-                                                     PlanExecution, PlanRefused, REACHED)
+from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
+                                         TwoFingerGripper)
+from softfinger_ros.core.orientation_planner import (continued_path, DELIVERY_ALLOWANCE, DIVERGED,
+                                                     EXECUTING, OrientationPlanner, Plan,
+                                                     PlanExecution, PlanRefused, REACHED,
+                                                     trajectory_times)
 from softfinger_ros.core.paper_parameters import paper_gripper
 
 
@@ -148,10 +153,14 @@ def test_refusals_are_one_line_reasons_with_the_range():
     assert low < 0 < high
     reason = refused.value.reason
     assert '\n' not in reason and '+10.000 deg' in reason
+    assert "beyond it a fingertip leaves the model's validity domain" in reason
+    assert not any(f'({status.value})' in reason for status in GraspStatus)   # no internal tags
     assert f'[{math.degrees(low):+.3f}, {math.degrees(high):+.3f}] deg' in reason
     for goal, force, text in ((math.nan, None, 'finite angle'), (None, 0.0, '> 0 N'),
                               (None, -3.0, '> 0 N'), (None, math.inf, '> 0 N'),
-                              (None, 1e5, "beyond the model's validity domain")):
+                              (None, 1e5, 'out of reach from this grasp: at most .* N at '
+                               'theta_obj = [+-]0.000 deg; above that a fingertip leaves the '
+                               "model's validity domain")):
         with pytest.raises(PlanRefused, match=text) as refused:
             planner.plan(*q, goal, force)
         assert refused.value.reachable == pytest.approx((low, high), abs=1e-12)   # at 30 N
@@ -169,47 +178,184 @@ def test_goal_at_the_current_state_is_an_empty_plan():
     assert len(plan.angles) == 1 and plan.final.force_r == pytest.approx(30.0, rel=1e-9)
 
 
+def _execution(plan, max_joint_velocity, start=100.0, tolerance=0.01, timeout=0.5):
+    """Return the execution of ``plan`` from its start, timed without the delivery allowance."""
+    angles, seeds = continued_path(plan)
+    times = trajectory_times(angles, max_joint_velocity, allowance=0.0)
+    return PlanExecution(angles, times, seeds, start, tolerance, timeout)
+
+
+def test_trajectory_times_keep_every_joint_within_the_velocity_limit():
+    planner = OrientationPlanner(paper_gripper())
+    plan = planner.plan(0.0, 0.0, None, 30.0)
+    times = trajectory_times(plan.angles, 0.05)
+    steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1)
+    assert times[0] == 0.0 and np.all(np.diff(times) >= steps / 0.05 - 1e-15)
+    # the first point comes the delivery allowance later, the others as the limit allows
+    assert times[1] == pytest.approx(steps[0] / 0.05 + DELIVERY_ALLOWANCE, rel=1e-12)
+    # both joints close by c: at least c / 0.05 s, hardly more (Newton's tail moves back a little)
+    c = plan.angles[-1][0] - plan.angles[0][0]
+    assert c / 0.05 + DELIVERY_ALLOWANCE <= times[-1] < c / 0.05 * 1.001 + DELIVERY_ALLOWANCE
+
+
 def test_execution_is_reached_when_followed_and_diverged_when_stuck():
     planner = OrientationPlanner(paper_gripper())
     plan = planner.plan(0.0, 0.0, None, 30.0)
-    times = PlanExecution.timing(plan, 0.05)      # about 2.2 s
-    steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1)
-    assert np.all(np.diff(times) >= steps / 0.05 - 1e-15) and times[0] == 0.0
-    # both joints close by c: at least c / 0.05 s, hardly more (Newton's tail moves back a little)
-    c = plan.angles[-1][0] - plan.angles[0][0]
-    assert c / 0.05 <= times[-1] < c / 0.05 * 1.001
+    followed = _execution(plan, 0.05)           # about 2.2 s
+    times = followed.times
 
     def on_plan(t):          # where a driver that follows the plan is at time t
         return np.array([np.interp(t - 100.0, times, plan.angles[:, j]) for j in (0, 1)])
 
-    followed = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
     for t in np.linspace(100.0, 100.0 + times[-1], 50)[:-1]:
         assert followed.update(on_plan(t), t) == EXECUTING
         assert followed.joint_error < 1e-12
+        assert followed.commanded(t) == pytest.approx(on_plan(t), abs=1e-15)
     assert followed.update(plan.angles[-1], 100.0 + times[-1] + 1e-9) == REACHED
     # a driver 0.3 s late is on the path all the time: it follows, and reaches the end late
-    late = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    late = _execution(plan, 0.05)
     for t in [*np.linspace(100.0, 100.0 + times[-1], 60), 100.05 + times[-1]]:
         assert late.update(on_plan(t - 0.3), t) == EXECUTING     # 0.0125 rad short at the end
     assert late.update(plan.angles[-1], 100.4 + times[-1]) == REACHED
-    # a driver that stays where it is: on the path (its start), but never at the end
-    stuck = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    # a driver that stays where it is: on the path (its start), but it does not move while the
+    # plan moves 0.025 rad away in the timeout: diverged when the timeout is over, not later
+    stuck = _execution(plan, 0.05)
     start = plan.angles[0]
-    end = 100.0 + times[-1]
-    assert stuck.update(start, end + 0.49) == EXECUTING
-    assert stuck.update(start, end + 0.5) == DIVERGED
-    assert 'did not follow the plan: still' in stuck.reason
+    assert stuck.update(start, 100.0) == EXECUTING
+    assert stuck.update(start, 100.49) == EXECUTING
+    assert stuck.update(start, 100.51) == DIVERGED
+    assert 'the joints stopped: they have not moved for 0.51 s' in stuck.reason
+    # one that follows, then stops half way: diverged a timeout after it stopped
+    halted = _execution(plan, 0.05)
+    for t in np.arange(100.0, 101.0, 0.01):
+        assert halted.update(on_plan(t), t) == EXECUTING
+    stop = on_plan(101.0)
+    assert halted.update(stop, 101.0) == EXECUTING
+    assert halted.update(stop, 101.3) == EXECUTING
+    assert halted.update(stop, 101.51) == DIVERGED and 'stopped' in halted.reason
     # a driver off the path: diverged after the timeout, unless it comes back in time
     off = start + np.array([0.05, -0.05])
-    away = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)
+    away = _execution(plan, 0.05)
     assert away.update(on_plan(100.05), 100.05) == EXECUTING       # on the path: joined
     assert away.update(
         off, 100.1) == EXECUTING and away.joint_error == pytest.approx(0.05, rel=0.2)
     assert away.update(on_plan(100.4), 100.4) == EXECUTING         # back: the clock restarts
     assert away.update(off, 100.7) == EXECUTING
-    assert away.update(off, 101.2) == DIVERGED and 'off its path' in away.reason
-    never = PlanExecution(plan, times, 100.0, tolerance=0.01, timeout=0.5)   # never joins the path
+    assert away.update(off, 101.21) == DIVERGED and 'off its path' in away.reason
+    end = 100.0 + times[-1]
+    never = _execution(plan, 0.05)                  # never joins the path
     assert never.update(off, end + 0.49) == EXECUTING
-    assert never.update(off, end + 0.5) == DIVERGED and 'still' in never.reason
-    assert away.silent(last_input=100.0, now=100.5) == DIVERGED
-    assert 'no joint states' in away.reason
+    assert never.update(off, end + 0.51) == DIVERGED and 'still' in never.reason
+    assert away.silent(last_input=100.0, now=100.51) == DIVERGED
+    assert 'no joint states for 0.51 s' in away.reason
+    assert away.silent(last_input=100.0, now=100.49) == EXECUTING
+
+
+def _tilt_margins(gripper, state):
+    """Return each fingertip's margin [rad] to the tilt limit of docs/model.md, by hand."""
+    a = gripper.fingertip.radius
+    margins = []
+    for d, phi in ((state.d_r, state.theta_obj - state.theta_r),
+                   (state.d_l, state.theta_obj + state.theta_l)):
+        margins.append(math.atan2(a - d, math.sqrt(2 * a * d - d * d)) - abs(phi))
+    return margins
+
+
+def test_force_goal_below_the_smallest_reachable_force_says_at_least():
+    gripper = paper_gripper()
+    planner = OrientationPlanner(gripper)
+    grasp = planner.plan(0.0, 0.0, None, 30.0)
+    turned = planner.plan(*grasp.angles[-1], math.radians(1.0),
+                          theta_obj_seed=grasp.final.theta_obj)
+    q, seed = turned.angles[-1], turned.final.theta_obj
+    with pytest.raises(PlanRefused) as refused:
+        planner.plan(*q, None, 0.01, theta_obj_seed=seed)
+    reason = refused.value.reason
+    found = re.search(r'force goal 0\.01 N out of reach from this grasp: at least ([0-9.]+) N at '
+                      r'theta_obj = \+1\.000 deg; below that a fingertip leaves the model', reason)
+    assert found, reason
+    assert 'at most' not in reason
+    smallest = float(found.group(1))
+    assert 0.01 < smallest < 30.0
+    # the bound is the validity domain, as the reason says: just above it the plan holds, with a
+    # fingertip's tilt margin (from the closed-form tilt limit, not the solver's flag) about 0
+    # (the bound is printed to 4 digits: 5e-4 above it is above the bound itself)
+    near = planner.plan(*q, None, smallest * 1.0005, theta_obj_seed=seed)
+    assert near.final.force_r == pytest.approx(smallest * 1.0005, rel=1e-6)
+    assert near.final.theta_obj == pytest.approx(math.radians(1.0), abs=1e-9)
+    assert 0.0 <= min(_tilt_margins(gripper, near.final)) < 3e-3
+    assert min(_tilt_margins(gripper, turned.final)) > 0.1           # at 30 N, far from it
+    with pytest.raises(PlanRefused, match='at least'):
+        planner.plan(*q, None, smallest * 0.99, theta_obj_seed=seed)
+
+
+@pytest.mark.parametrize('limits', [(-0.35, 0.35), (-0.2, 0.3)])
+def test_planner_and_its_reachable_range_honour_the_joint_limits(limits):
+    low_limit, high_limit = limits
+    free = OrientationPlanner(paper_gripper())
+    bounded = OrientationPlanner(paper_gripper(), limits)
+    grasp = bounded.plan(0.0, 0.0, None, 30.0)
+    q, seed = grasp.angles[-1], grasp.final.theta_obj
+    free_range = free.reachable_orientations(*q, None, theta_obj_seed=seed)
+    low, high = bounded.reachable_orientations(*q, None, theta_obj_seed=seed)
+    assert free_range[0] < low < 0.0 < high < free_range[1]      # the limits cut the range
+    for end in (low, high):
+        plan = bounded.plan(*q, end, theta_obj_seed=seed)
+        assert plan.angles.min() >= low_limit and plan.angles.max() <= high_limit
+        # at each end of the range a joint is at its limit: that is what ended it
+        to_limit = min(abs(plan.angles[-1] - high_limit).min(),
+                       abs(plan.angles[-1] - low_limit).min())
+        assert to_limit < 1e-4
+    with pytest.raises(PlanRefused, match=r'beyond it a finger passes m(ax|in)_angle'):
+        bounded.plan(*q, math.radians(2.0), theta_obj_seed=seed)
+    # the fingertips touch the object at 0 rad and hold 30 N at 0.109 rad: a max_angle of
+    # 0.05 rad lets them touch but not squeeze that hard, one of -0.2 rad not even touch
+    with pytest.raises(PlanRefused, match='at most .* N .*above that a finger passes max_angle '
+                                          '= 0.05 rad'):
+        OrientationPlanner(paper_gripper(), (-0.5, 0.05)).plan(-0.1, -0.1, None, 30.0)
+    with pytest.raises(PlanRefused, match='never touches it within max_angle = -0.2 rad'):
+        OrientationPlanner(paper_gripper(), (-0.5, -0.2)).plan(-0.45, -0.45, None, 30.0)
+
+
+# -- the trajectory a driver is sent, for any previous trajectory and any timing ---------------
+V_MAX = 0.5
+polylines = st.lists(st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)), min_size=1,
+                     max_size=6)
+
+
+def _plan_of(points, theta0=0.0):
+    angles = np.array(points, float)
+    states = tuple(GraspState(float(a[0]), float(a[1]), GraspStatus.OK, theta_obj=theta0 + k)
+                   for k, a in enumerate(angles))
+    return Plan(angles, states, 0.0, 1.0)
+
+
+def _speeds(points, times):
+    """Return the largest joint speed of each segment of a piecewise-linear trajectory [rad/s]."""
+    points, times = np.asarray(points, float), np.asarray(times, float)
+    return np.abs(np.diff(points, axis=0)).max(axis=1) / np.diff(times)
+
+
+@settings(max_examples=300, deadline=None)
+@given(old=polylines, new=polylines, sent=st.floats(-0.5, 3.0), ahead=st.floats(-1.0, 1.0),
+       delay=st.floats(0.0, DELIVERY_ALLOWANCE))
+def test_a_pre_empting_trajectory_starts_where_the_driver_is_commanded(old, new, sent, ahead,
+                                                                       delay):
+    old_plan = _plan_of([(0.0, 0.0), *old])
+    angles, seeds = continued_path(old_plan)
+    previous = PlanExecution(angles, trajectory_times(angles, V_MAX), seeds, 0.0, 0.02, 1.0)
+    plan_start = max(0.0, sent + ahead)      # planned from there, sent at ``sent``
+    start = previous.commanded(plan_start)
+    path, path_seeds = continued_path(_plan_of([start, *new], 10.0), previous, sent, plan_start)
+    times = trajectory_times(path, V_MAX)
+    assert np.all(np.isfinite(path)) and np.all(np.diff(times) > 0)
+    assert path[0] == pytest.approx(previous.commanded(sent), abs=1e-12)
+    # the new trajectory goes through the old one's points back or forth to the plan's start
+    k_start = next(k for k in range(len(path)) if np.abs(path[k] - start).max() <= 1e-7)
+    assert all(previous.path_distance(path[k]) < 1e-9 for k in range(k_start + 1))
+    assert np.abs(path[-1] - new[-1]).max() <= 1e-7         # within min_motion
+    # a driver that gets it ``delay`` late replaces its trajectory from where it is then
+    # commanded (joint_trajectory_controller): no joint is faster than the limit
+    arrived = previous.commanded(sent + delay)
+    assert np.all(_speeds([arrived, *path[1:]], [0.0, *times[1:]]) <= V_MAX * (1 + 1e-9))
+    assert len(path) >= 2 or sent >= previous.end      # a driver still moving is always told

@@ -18,10 +18,13 @@ the gripper follows and never jumps to another minimum. A plan from open fingers
 both fingers by the same angle until they touch the object.
 
 What is reachable is limited by the model (0 <= d < a, the tilt limit of docs/model.md, "Validity
-domain") and by the existence of the energy well (positive rotational stiffness, i.e. a positive
-definite Hessian of eq. 27): :meth:`OrientationPlanner.reachable_orientations` finds that interval
-by the same continuation, bisecting its ends. :class:`PlanExecution` follows a plan's execution
-from measured joint angles (reached / diverged). ROS-agnostic; SI units (rad, N, s).
+domain"), by the existence of the energy well (positive rotational stiffness, i.e. a positive
+definite Hessian of eq. 27) and by the joints' ``angle_limits``:
+:meth:`OrientationPlanner.reachable_orientations` finds that interval by the same continuation,
+bisecting its ends. :func:`continued_path` and :func:`trajectory_times` make the trajectory a
+driver is sent (starting where it is commanded now, at most ``max_joint_velocity``), and
+:class:`PlanExecution` follows its execution from measured joint angles (reached / diverged).
+ROS-agnostic; SI units (rad, N, s).
 """
 from __future__ import annotations
 
@@ -72,58 +75,109 @@ class Plan:
 
 EXECUTING, REACHED, DIVERGED = 'executing', 'reached', 'diverged'
 
+DELIVERY_ALLOWANCE = 0.05   # [s] the first point of a trajectory is this much later than needed
+MIN_POINT_INTERVAL = 1e-6   # [s] between two trajectory points, so that their times increase
+
+
+def trajectory_times(angles, max_joint_velocity: float,
+                     allowance: float = DELIVERY_ALLOWANCE) -> np.ndarray:
+    """
+    Return the time_from_start [s] of every vertex of a path; the first vertex is at 0.
+
+    The first vertex is where the driver is commanded when the trajectory is sent. Each step takes
+    its largest joint motion over ``max_joint_velocity`` [rad/s] (at least
+    :data:`MIN_POINT_INTERVAL`), and the first point comes ``allowance`` [s] later still: a driver
+    that replaces its trajectory on arrival, from where it is commanded then (as
+    joint_trajectory_controller and gripper_sim do), stays within the velocity limit even if the
+    message arrives up to ``allowance`` late, while the previous trajectory moved it on at that
+    limit.
+    """
+    angles = np.asarray(angles, float)
+    if len(angles) < 2:
+        return np.zeros(len(angles))
+    steps = np.maximum(np.abs(np.diff(angles, axis=0)).max(axis=1) / max_joint_velocity,
+                       MIN_POINT_INTERVAL)
+    steps[0] += allowance
+    return np.concatenate(([0.0], np.cumsum(steps)))
+
 
 @dataclass
 class PlanExecution:
     """
-    Follows the execution of a plan with measured joint angles (:meth:`update`).
+    A trajectory as sent to the driver, and the monitor of its execution (:meth:`update`).
 
-    The plan is timed by ``times`` [s] (one per waypoint, the first 0) from ``start`` [s, any
-    monotonic clock]. The result is:
+    ``angles`` (N x 2: theta_r, theta_l [rad]) are the path's vertices: the first is where the
+    driver is commanded when the trajectory is sent, the others are the published points, at
+    ``times`` [s] (the first 0) from ``start`` [s, any monotonic clock]; ``seeds`` [rad] is the
+    tracked minimum's theta_obj at each vertex (to warm-start a plan from there). The result is:
 
-    - ``reached`` once the plan's time is over and the joints are within ``tolerance`` [rad]
-      of its end;
-    - ``diverged`` once they have been further than ``tolerance`` from the plan's path for
-      ``timeout`` [s], or are still short of its end ``timeout`` after its planned end, or
-      nothing was measured for ``timeout`` (:meth:`silent`).
+    - ``reached`` once the path's time is over and the joints are within ``tolerance`` [rad] of
+      its end;
+    - ``diverged`` once they have been further than ``tolerance`` from the path for ``timeout``
+      [s], or have not moved (by ``tolerance / 2``) for ``timeout`` while more than ``tolerance``
+      from where the path commands them, or are still short of its end ``timeout`` after its
+      planned end, or nothing was measured for ``timeout`` (:meth:`silent`).
 
     The distance is to the path, not to the point the clock says: a driver that starts late or
-    lags (transport, its own controller) follows the plan all the same. Being off the path counts
-    only once the joints have joined it: after a pre-emption the driver still moves on the old
-    trajectory until the new one arrives (a driver that never joins is overdue at the end).
+    lags (transport, its own controller) follows all the same, as long as it moves. Being off the
+    path counts only once the joints have joined it.
     """
 
-    plan: Plan
+    angles: np.ndarray
     times: np.ndarray
+    seeds: np.ndarray
     start: float
     tolerance: float
     timeout: float
-    joint_error: float = math.nan    # [rad] the latest distance to the plan's path
+    joint_error: float = math.nan    # [rad] the latest distance to the path
     reason: str = ''
     _off_since: float | None = None
     _joined: bool = False            # the joints have been on the path once
-
-    @staticmethod
-    def timing(plan: Plan, max_joint_velocity: float) -> np.ndarray:
-        """
-        Return the time_from_start [s] of every waypoint (the first is 0).
-
-        No joint moves faster than ``max_joint_velocity`` [rad/s], and there is at least a
-        microsecond between two points.
-        """
-        steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1) / max_joint_velocity
-        return np.concatenate(([0.0], np.cumsum(np.maximum(steps, 1e-6))))
+    _still_at: np.ndarray | None = None   # where the joints were when they last moved
+    _still_since: float = -math.inf
 
     @property
     def duration(self) -> float:
         return float(self.times[-1])
 
+    @property
+    def end(self) -> float:
+        """Return when the path's time is over [s, the clock of ``start``]."""
+        return self.start + self.duration
+
+    def commanded(self, now: float) -> np.ndarray:
+        """Return where the path commands the joints at ``now`` (its end after it)."""
+        t = now - self.start
+        return np.array([np.interp(t, self.times, self.angles[:, j]) for j in (0, 1)])
+
+    def seed(self, now: float) -> float:
+        """Return the tracked theta_obj [rad] at the vertex the path has reached at ``now``."""
+        k = int(np.searchsorted(self.times, now - self.start, side='right')) - 1
+        return float(self.seeds[min(max(k, 0), len(self.seeds) - 1)])
+
+    def stretch(self, t_from: float, t_to: float) -> tuple[list, list]:
+        """
+        Return the path from its commanded position at ``t_from`` to that at ``t_to``.
+
+        (angles, seeds) of both ends and of the vertices between, in travel order: backwards
+        along the path if ``t_to < t_from``. Times on the clock of ``start``.
+        """
+        a, b = t_from - self.start, t_to - self.start
+        lo, hi = min(a, b), max(a, b)
+        inner = [k for k in range(len(self.times)) if lo < self.times[k] < hi]
+        if b < a:
+            inner.reverse()
+        angles = ([self.commanded(t_from)] + [self.angles[k] for k in inner]
+                  + [self.commanded(t_to)])
+        seeds = [self.seed(t_from)] + [float(self.seeds[k]) for k in inner] + [self.seed(t_to)]
+        return angles, seeds
+
     def path_distance(self, measured) -> float:
-        """Largest joint deviation [rad] from the nearest point of the plan's polyline."""
+        """Largest joint deviation [rad] from the nearest point of the path's polyline."""
         q = np.asarray(measured, float)
-        a, b = self.plan.angles[:-1], self.plan.angles[1:]
+        a, b = self.angles[:-1], self.angles[1:]
         if len(a) == 0:
-            return float(np.abs(q - self.plan.angles[0]).max())
+            return float(np.abs(q - self.angles[0]).max())
         ab = b - a
         length2 = np.einsum('ij,ij->i', ab, ab)
         f = np.clip(np.einsum('ij,ij->i', q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
@@ -136,12 +190,16 @@ class PlanExecution:
         ``measured`` is (theta_r, theta_l) [rad].
         """
         measured = np.asarray(measured, float)
-        final_error = float(np.abs(measured - self.plan.angles[-1]).max())
+        final_error = float(np.abs(measured - self.angles[-1]).max())
         self.joint_error = self.path_distance(measured)
-        late = now - self.start - self.duration
+        late = now - self.end
         if late >= 0.0 and final_error <= self.tolerance:
             self.joint_error, self._off_since = final_error, None
             return REACHED
+        moved = (self._still_at is None
+                 or np.abs(measured - self._still_at).max() > 0.5 * self.tolerance)
+        if moved:
+            self._still_at, self._still_since = measured, now
         if self.joint_error <= self.tolerance:
             self._joined = True
         if self.joint_error > self.tolerance and self._joined:
@@ -153,6 +211,12 @@ class PlanExecution:
                 return DIVERGED
         else:
             self._off_since = None
+        behind = float(np.abs(measured - self.commanded(now)).max())
+        if behind > self.tolerance and now - self._still_since >= self.timeout:
+            self.reason = (f'the joints stopped: they have not moved for '
+                           f'{now - self._still_since:.2f} s while the plan moved on '
+                           f'({behind:.4g} rad away, tolerance {self.tolerance:g} rad)')
+            return DIVERGED
         if late >= self.timeout:
             self.reason = (f'the joints did not follow the plan: still {final_error:.4g} rad from '
                            f'its end {late:.2f} s after its planned end (tolerance '
@@ -164,12 +228,41 @@ class PlanExecution:
         """
         Return DIVERGED if no angles were measured for ``timeout``, else EXECUTING.
 
-        ``last_input`` is when angles were last measured.
+        ``last_input`` is when angles last arrived (their arrival, not when they were handled).
         """
         if now - last_input >= self.timeout:
             self.reason = f'no joint states for {now - last_input:.2f} s while executing'
             return DIVERGED
         return EXECUTING
+
+
+def continued_path(plan: Plan, previous: PlanExecution | None = None, now: float = 0.0,
+                   plan_start: float = 0.0,
+                   min_motion: float = 1e-7) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (angles, seeds) of the path a driver is sent for ``plan``.
+
+    Without ``previous`` the path is the plan. When ``plan`` pre-empts the trajectory
+    ``previous``, it was planned from that trajectory's commanded position at ``plan_start``
+    [s, its clock]; the path starts at its commanded position at ``now`` (where the driver is
+    commanded when the new trajectory is sent) and follows it to ``plan_start`` -- forwards if
+    planning ended earlier, backwards if later -- so the driver never jumps. Consecutive
+    vertices closer than ``min_motion`` [rad] are merged.
+    """
+    angles = [np.asarray(q, float) for q in plan.angles]
+    seeds = [float(s.theta_obj) for s in plan.states]
+    if len(seeds) < len(angles):           # a plan that does not move keeps one state
+        seeds = [seeds[-1]] * len(angles)
+    if previous is not None:
+        head, head_seeds = previous.stretch(now, plan_start)
+        angles, seeds = head[:-1] + angles, head_seeds[:-1] + seeds
+    keep = [0] + [k for k in range(1, len(angles))
+                  if np.abs(angles[k] - angles[k - 1]).max() > min_motion]
+    if len(keep) > 1:
+        keep[-1] = len(angles) - 1          # the end is the plan's (within min_motion)
+    elif previous is not None and now < previous.end:
+        keep.append(0)                      # a hold point: the driver must stop the old motion
+    return np.array([angles[k] for k in keep]), np.array([seeds[k] for k in keep])
 
 
 def _usable(state: GraspState) -> bool:
@@ -182,6 +275,17 @@ def _usable(state: GraspState) -> bool:
     """
     return (state.status is GraspStatus.OK and state.rotational_stiffness > 0.0
             and state.force_r > 0.0)
+
+
+def unusable_reason(state: GraspState) -> str:
+    """Return, in plain words, why ``state`` is not a usable grasp (see :func:`_usable`)."""
+    if state.status is GraspStatus.OUT_OF_DOMAIN:
+        return "a fingertip leaves the model's validity domain"
+    if state.status is GraspStatus.NO_MINIMUM:
+        return 'the object loses its energy minimum (it would be squeezed out)'
+    if state.status is GraspStatus.NO_CONTACT or not state.force_r > 0.0:
+        return 'a fingertip loses contact with the object'
+    return 'the grasp loses its energy well (no positive rotational stiffness)'
 
 
 class _Failed(Exception):
@@ -201,9 +305,29 @@ class OrientationPlanner:
     boundary_tolerance = 1e-6    # [rad] ends of the reachable interval; [1] in log F
     sweep_limit = math.radians(45.0)     # [rad] the reachable interval is searched this far
 
-    def __init__(self, gripper: TwoFingerGripper):
+    def __init__(self, gripper: TwoFingerGripper,
+                 angle_limits: tuple[float, float] = (-math.pi, math.pi)):
+        """
+        Plan for ``gripper`` with both joints' closing angles within ``angle_limits``.
+
+        ``angle_limits`` = (min_angle, max_angle) [rad], the mapping's limits: every waypoint,
+        and so the reachable range, stays inside them.
+        """
+        low, high = (float(v) for v in angle_limits)
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise ValueError(f'angle_limits must be finite with min < max, got {angle_limits!r}')
         self.gripper = gripper
+        self.angle_limits = (low, high)
         self._solver = QuasiStaticSolver(gripper)
+
+    def _limit_reason(self, q) -> str | None:
+        """Return which limit the angles ``q`` pass, in plain words, or None inside."""
+        low, high = self.angle_limits
+        if max(q[0], q[1]) > high:
+            return f'a finger passes max_angle = {high:.4g} rad'
+        if min(q[0], q[1]) < low:
+            return f'a finger passes min_angle = {low:.4g} rad'
+        return None
 
     # -- forward evaluations ----------------------------------------------------------------
     def _solve_from(self, q, seed: float | None) -> GraspState:
@@ -232,9 +356,12 @@ class OrientationPlanner:
         angles, states, seed = [], [], s0.theta_obj
         for k in range(1, n + 1):
             q = q0 + (q1 - q0) * (k / n)
+            beyond = self._limit_reason(q)
+            if beyond is not None:
+                raise _Failed(beyond)
             s = self._solve_from(q, seed)
             if not _usable(s):
-                raise _Failed(s.status.value)
+                raise _Failed(unusable_reason(s))
             angles.append(q)
             states.append(s)
             seed = s.theta_obj
@@ -251,7 +378,7 @@ class OrientationPlanner:
             qh[j] += self.fd_step
             sh = self._solve_from(qh, s.theta_obj)
             if not sh.converged or sh.force_r <= 0.0:
-                raise _Failed('no minimum next to the waypoint')
+                raise _Failed('the object loses its energy minimum next to a waypoint')
             jac[:, j] = (np.array([sh.theta_obj, math.log(sh.force_r)]) - base) / self.fd_step
         return jac
 
@@ -272,9 +399,11 @@ class OrientationPlanner:
                 step = -np.linalg.solve(jac, r)
             except np.linalg.LinAlgError:
                 raise _Failed(
-                    'singular Jacobian: orientation and force not independent here') from None
+                    'orientation and force are not independent there (singular Jacobian)'
+                ) from None
             if not np.all(np.isfinite(step)):
-                raise _Failed('singular Jacobian')
+                raise _Failed('orientation and force are not independent there '
+                              '(singular Jacobian)')
             q_new = np.asarray(q, float) + step
             seg_a, seg_s = self._segment(q, s, q_new, max_step)
             angles += seg_a
@@ -321,10 +450,13 @@ class OrientationPlanner:
         if gap(0.0) < 0.0:
             raise PlanRefused('fingers in contact but no usable grasp at the current angles')
         touch = 0.0
+        reach = min(math.pi / 2, self.angle_limits[1] - max(theta_r, theta_l))
         while gap(touch) > 0.0:          # the first touch: scan, then refine in the bracket
-            if touch >= math.pi / 2:
+            if touch >= reach:
                 raise PlanRefused(
-                    'the fingers cannot reach the object: closing them never touches it')
+                    'the fingers cannot reach the object: closing them never touches it'
+                    + (f' within max_angle = {self.angle_limits[1]:.4g} rad'
+                       if reach < math.pi / 2 else ''))
             if gap(touch + max_step) <= 0.0:
                 touch = brentq(gap, touch, touch + max_step, xtol=1e-14)
                 break
@@ -335,10 +467,13 @@ class OrientationPlanner:
         states = [GraspState(float(q[0]), float(q[1]), GraspStatus.NO_CONTACT) for q in angles]
         angles[-1] = q0 + touch          # the solver says no contact exactly at touch
         q = q0 + touch + min(max_step, 1e-3)
+        beyond = self._limit_reason(q)
+        if beyond is not None:
+            raise PlanRefused(f'no grasp right after the fingers touch the object: {beyond}')
         s = self._solve_from(q, None)
         if not _usable(s):
-            raise PlanRefused(f'no usable grasp right after the fingers touch the object '
-                              f'({s.status.value})')
+            raise PlanRefused(f'no usable grasp right after the fingers touch the object: '
+                              f'{unusable_reason(s)}')
         return angles + [q], states + [s], q, s
 
     def _to_force(self, q, s, log_force_goal: float, max_step: float):
@@ -351,9 +486,11 @@ class OrientationPlanner:
         if failure is not None:
             limit = self._boundary(q, s, start, (s.theta_obj, log_force_goal), steps, t, max_step)
             f_limit = math.exp(start[1] + (log_force_goal - start[1]) * limit)
-            raise PlanRefused(f"force goal {math.exp(log_force_goal):.4g} N beyond the model's "
-                              f'validity domain: at most {f_limit:.4g} N at theta_obj = '
-                              f'{math.degrees(s.theta_obj):+.3f} deg from this grasp ({failure})')
+            below = log_force_goal < start[1]
+            bound, side = ('at least', 'below') if below else ('at most', 'above')
+            raise PlanRefused(f'force goal {math.exp(log_force_goal):.4g} N out of reach from '
+                              f'this grasp: {bound} {f_limit:.4g} N at theta_obj = '
+                              f'{math.degrees(s.theta_obj):+.3f} deg; {side} that {failure}')
         return angles, states
 
     def _boundary(self, q, s, start, end, steps, t_good, max_step) -> float:
@@ -400,6 +537,10 @@ class OrientationPlanner:
             raise PlanRefused(
                 f'force goal must be a finite force > 0 N, got {normal_force_goal!r}')
         q = np.array([float(theta_r), float(theta_l)])
+        beyond = self._limit_reason(q)
+        if beyond is not None:
+            raise PlanRefused(f'the current angles ({q[0]:.4g}, {q[1]:.4g}) rad are outside '
+                              f'[min_angle, max_angle]: {beyond}')
         s = self.current_state(q[0], q[1], theta_obj_seed)
         angles, states = [q], [s]
         if not s.in_contact:
@@ -410,7 +551,7 @@ class OrientationPlanner:
             angles += a
             states += st
         elif not _usable(s):
-            raise PlanRefused(f'no usable grasp at the current angles ({s.status.value})')
+            raise PlanRefused(f'no usable grasp at the current angles: {unusable_reason(s)}')
         if normal_force_goal is not None:
             a, st = self._to_force(q, s, math.log(normal_force_goal), max_step)
             angles += a
@@ -462,7 +603,7 @@ class OrientationPlanner:
             raise PlanRefused(f'orientation goal {math.degrees(goal):+.3f} deg outside the '
                               f'reachable range [{math.degrees(low):+.3f}, '
                               f'{math.degrees(high):+.3f}] deg at {s.force_r:.4g} N from this '
-                              f'grasp ({failure})', (low, high))
+                              f'grasp; beyond it {failure}', (low, high))
         angles += a
         states += st
         keep = [0] + [k for k in range(1, len(angles))            # drop steps that do not move
