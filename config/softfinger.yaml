@@ -67,6 +67,7 @@
     max_step: 0.008726646259971648 # [rad] (0.5 deg) largest joint motion between trajectory points
     joint_tolerance: 0.02          # [rad] following / reached tolerance
     divergence_timeout: 1.0        # [s] off the plan (or silent) this long -> diverged
+    joint_state_timeout: 0.5       # [s] goals refused while the latest joint state is older
 
     # gripper_sim (the stand-in driver; joint names above)
     initial_positions: [0.0, 0.0]  # driver positions [rad] at start: open, the tips just touching

@@ -41,6 +41,10 @@ ORIENTATION_GOAL = 'orientation_goal'
 GRASP_FORCE_GOAL = 'grasp_force_goal'
 JOINT_TRAJECTORY = 'joint_trajectory'
 CLOCK = '/clock'
+GRASP_STATE = 'grasp_state'
+"""softfinger_msgs/GraspState: solver_node's whole grasp in one stamped message."""
+MANIPULATE = 'manipulate'
+"""The softfinger_msgs/action/Manipulate action manipulation_node serves."""
 
 SOLVER_OUTPUTS = (OBJECT_POSE, FINGERTIP_DISPLACEMENTS, POTENTIAL_ENERGY)
 """What solver_node publishes for every solved JointState, each with the input's stamp."""
@@ -101,6 +105,8 @@ TRAJECTORY_QOS = _keep_last(10, 'reliable')
 """``joint_trajectory`` (manipulation_node to the driver) and gripper_sim's ``joint_states``."""
 GOAL_QOS = _keep_last(10, 'reliable')
 """``orientation_goal`` and ``grasp_force_goal`` subscriptions."""
+GRASP_STATE_QOS = _keep_last(10, 'reliable')
+"""``grasp_state``, like the other solver outputs."""
 CLOCK_QOS = _keep_last(100, 'reliable')
 """``/clock`` while ``softfinger play --clock`` runs."""
 DEFAULT_OFFER = QosSpec()

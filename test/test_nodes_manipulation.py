@@ -53,7 +53,7 @@ class Loop:
         probe.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
         self.probe = probe
         ros.wait_matched(self.orientation, self.force, timeout=TIMEOUT)
-        assert ros.spin_until(lambda: self.manip.angles is not None or not sim, TIMEOUT)
+        assert ros.spin_until(lambda: self.manip.loop.angles is not None or not sim, TIMEOUT)
 
     def _on_diag(self, msg):
         for s in msg.status:
@@ -79,12 +79,20 @@ class Loop:
         self.orientation.publish(msg)
 
     def wait_state(self, state, after=0):
-        """Wait for ``state`` in a status about the goal sent last (goals received counts them)."""
+        """Wait for ``state`` in a status about the goal sent last (its ``goal number``)."""
         number = str(self.manip_goals_sent)
         ok = self.ros.spin_until(lambda: any(self.value('state', s) == state
-                                             and self.value('goals received', s) == number
+                                             and self.value('goal number', s) == number
                                              for s in self.statuses[after:]), TIMEOUT)
         assert ok, f'never {state}; last: {self.statuses[-1].message if self.statuses else None}'
+
+    def wait_goal(self, outcome, after=0):
+        """Wait for the goal sent last to be ``outcome`` (the status's ``goal``)."""
+        number = str(self.manip_goals_sent)
+        ok = self.ros.spin_until(lambda: any(self.value('goal', s) == outcome
+                                             and self.value('goals received', s) == number
+                                             for s in self.statuses[after:]), TIMEOUT)
+        assert ok, f'never {outcome}; last: {self.statuses[-1].message if self.statuses else None}'
 
     def wait_message(self, text, after=0):
         number = str(self.manip_goals_sent)
@@ -159,8 +167,8 @@ def test_unreachable_goal_and_other_frame_are_refused_and_change_nothing(ros):
     n_traj = len(loop.trajectories)
     m = loop.mark()
     loop.send_orientation(10.0)
-    loop.wait_state('refused', m)
-    status = next(s for s in loop.statuses[m:] if loop.value('state', s) == 'refused'
+    loop.wait_goal('refused', m)
+    status = next(s for s in loop.statuses[m:] if loop.value('goal', s) == 'refused'
                   and loop.value('goals received', s) == str(loop.manip_goals_sent))
     assert status.level == b'\x01'
     assert 'outside the reachable range' in status.message and '+10.000 deg' in status.message
@@ -189,11 +197,11 @@ def test_new_goal_preempts_the_running_one(ros):
     _grasp_and_turn(loop, 0.0)
     m = loop.mark()
     loop.send_orientation(2.0)
-    assert ros.spin_until(lambda: loop.manip.state == 'executing', TIMEOUT)
+    assert ros.spin_until(lambda: loop.manip.loop.state == 'executing', TIMEOUT)
     first = loop.trajectories[-1] if loop.trajectories else None
     # pre-empt half way
-    assert ros.spin_until(lambda: loop.sim.positions[0] < loop.manip.plan.angles[len(
-        loop.manip.plan.angles) // 3][0], TIMEOUT)
+    assert ros.spin_until(lambda: loop.sim.positions[0] < loop.manip.loop.plan.angles[len(
+        loop.manip.loop.plan.angles) // 3][0], TIMEOUT)
     loop.send_orientation(-0.5)
     loop.wait_state('reached', m)
     theta, f = loop.settle()
@@ -210,7 +218,7 @@ def test_driver_with_sign_minus_one_and_offset(ros):
     _grasp_and_turn(loop, 1.0)
     traj = loop.trajectories[-1]
     assert traj.joint_names == ['r_joint', 'l_joint']
-    theta_r, theta_l = loop.manip.plan.angles[-1]
+    theta_r, theta_l = loop.manip.loop.plan.angles[-1]
     assert list(traj.points[-1].positions) == pytest.approx([0.3 - theta_r, -0.2 + theta_l],
                                                             abs=1e-12)
 
@@ -219,7 +227,7 @@ def test_driver_that_stops_following_is_diverged(ros):
     loop = Loop(ros)
     m = loop.mark()
     loop.send_force(20.0)
-    assert ros.spin_until(lambda: loop.manip.state == 'executing', TIMEOUT)
+    assert ros.spin_until(lambda: loop.manip.loop.state == 'executing', TIMEOUT)
     loop.ros.executor.remove_node(loop.sim)      # the driver is stuck: no motion, no joint states
     loop.wait_state('diverged', m)
     assert loop.statuses[-1].level == b'\x02'
@@ -234,7 +242,7 @@ def test_driver_that_publishes_but_does_not_move_is_diverged(ros):
     loop.sim.destroy_subscription(next(iter(loop.sim.subscriptions)))   # ignores trajectories
     loop.send_force(20.0)
     loop.wait_state('diverged', m)
-    assert 'did not follow the plan' in loop.statuses[-1].message
+    assert 'the joints stopped: they have not moved' in loop.statuses[-1].message
 
 
 def test_gripper_sim_refuses_bad_trajectories_and_goes_on(ros):
@@ -279,7 +287,7 @@ def test_shipped_yaml_configures_both_new_nodes(ros_factory):
     sim = ros.add(GripperSim(context=ros.context))
     assert manip.get_parameter('max_step').value == pytest.approx(math.radians(0.5))
     assert manip.get_parameter('max_joint_velocity').value == 0.5
-    assert manip.gripper == paper_gripper() and manip.mapping == JointMapping()
+    assert manip.loop.gripper == paper_gripper() and manip.mapping == JointMapping()
     assert sim.get_parameter('publish_rate').value == 100.0
     assert sim.joints == ['right_finger_joint', 'left_finger_joint']
 

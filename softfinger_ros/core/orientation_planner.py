@@ -172,6 +172,15 @@ class PlanExecution:
         seeds = [self.seed(t_from)] + [float(self.seeds[k]) for k in inner] + [self.seed(t_to)]
         return angles, seeds
 
+    def watch_on(self, previous: PlanExecution) -> None:
+        """
+        Take over ``previous``'s watch of the joints' motion (this trajectory pre-empted it).
+
+        A driver that stopped under the previous trajectory is not given a new timeout by each
+        pre-empting goal.
+        """
+        self._still_at, self._still_since = previous._still_at, previous._still_since
+
     def path_distance(self, measured) -> float:
         """Largest joint deviation [rad] from the nearest point of the path's polyline."""
         q = np.asarray(measured, float)

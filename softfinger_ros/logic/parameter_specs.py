@@ -180,6 +180,8 @@ MANIPULATION_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
               (1.0e-5, 1.0)),
     ParamSpec('divergence_timeout', 1.0, 'diverged when the joints are off the plan, '
               'or silent, for this long [s]', (0.01, 3600.0)),
+    ParamSpec('joint_state_timeout', 0.5, 'a goal is refused while the latest joint state is '
+              'older than this [s]', (0.01, 3600.0)),
     ParamSpec('publish_rate', 1.0, 'rate of the manipulation status on /diagnostics; '
               'it is also published at once when the state changes [Hz]',
               (0.01, 100.0)),

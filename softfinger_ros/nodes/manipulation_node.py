@@ -6,41 +6,47 @@ manipulation_node: orientation and grasp-force goals in; a JointTrajectory for t
     ros2 run softfinger_ros manipulation_node --ros-args --params-file config/softfinger.yaml \
         -r joint_trajectory:=/gripper_controller/joint_trajectory
 
-Subscribes ``joint_states`` (best effort; the joint mapping of solver_node), ``orientation_goal``
+Goals come as the action ``manipulate`` (softfinger_msgs/action/Manipulate: accepted or rejected,
+feedback, result, cancel) or, for scripts, on the topics ``orientation_goal``
 (geometry_msgs/QuaternionStamped: the object's yaw about z in ``frame_id``; an empty frame_id
 means ``frame_id``) and ``grasp_force_goal`` (std_msgs/Float64, normal force per fingertip [N]).
-A goal sets one of the two targets; the other keeps its last goal (or, if none was given, the
-current orientation -- 0 from open fingers -- or the current force). The plan
-(:class:`~softfinger_ros.core.orientation_planner.OrientationPlanner`) starts at the latest
-joint state and the minimum tracked from the joint states, as solver_node tracks it; a new goal
-pre-empts the running plan. A refused goal changes nothing that runs.
+A goal sets its targets; the others keep the present ones. A goal is refused while the latest
+joint state is older than ``joint_state_timeout``, as joint_trajectory_controller refuses one
+without a current state. Planning runs on a thread of its own, so joint states, timers and the
+status go on while a plan is computed; goals that arrive meanwhile are coalesced (the latest
+wins). All the logic is :class:`~softfinger_ros.logic.manipulation_loop.ManipulationLoop`: a
+refusal changes nothing that runs, and a goal that pre-empts a running trajectory is sent joined
+to it, starting where the driver is commanded now.
 
 Publishes ``joint_trajectory`` (trajectory_msgs/JointTrajectory, reliable) in the driver's joint
 names and positions (``position = offset + sign * theta``, the inverse of solver_node's mapping),
-``header.stamp`` zero (start on arrival), each point timed so that no joint is faster than
-``max_joint_velocity``. On ``/diagnostics`` (REP-107) the status ``<node>: manipulation``: idle,
-executing, reached (OK), refused (WARN, with the reason and the reachable range) or diverged
-(ERROR: the joints were further than ``joint_tolerance`` from the plan for ``divergence_timeout``).
+``header.stamp`` zero (start on arrival), timed so that no joint is faster than
+``max_joint_velocity``; on ``/diagnostics`` (REP-107) the status ``<node>: manipulation``.
 """
 from __future__ import annotations
 
+from collections import deque
 import math
+import threading
 import time
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import QuaternionStamped
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
+from softfinger_msgs.action import Manipulate
 from softfinger_ros import contract
-from softfinger_ros.core.gripper import QuasiStaticSolver
-from softfinger_ros.core.orientation_planner import (DIVERGED, EXECUTING, OrientationPlanner, Plan,
-                                                     PlanExecution, PlanRefused, REACHED)
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame, Goal,
+                                                    GoalRefused, LoopSettings, ManipulationLoop,
+                                                    PlanJob, Trajectory, yaw_of_quaternion)
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
-from softfinger_ros.logic.status_reporting import CheckReport, ERROR, make_status, OK, WARN
+from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
+from softfinger_ros.logic.status_reporting import make_status
 from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
@@ -49,21 +55,18 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 
 MANIPULATION_STATUS_NAME = 'manipulation'
+FEEDBACK_PERIOD = 0.1     # [s] of the action's feedback
 
 
-IDLE, REFUSED = 'idle', 'refused'
-_LEVELS = {IDLE: OK, EXECUTING: OK, REACHED: OK, REFUSED: WARN, DIVERGED: ERROR}
-
-
-def trajectory_message(plan: Plan, times: np.ndarray, mapping: JointMapping) -> JointTrajectory:
+def trajectory_message(trajectory: Trajectory, mapping: JointMapping) -> JointTrajectory:
     """
-    Return the plan in the driver's joint names and positions.
+    Return the trajectory in the driver's joint names and positions.
 
     Each position is offset + sign * theta.
     """
     msg = JointTrajectory()
     msg.joint_names = [mapping.right_joint, mapping.left_joint]
-    for (theta_r, theta_l), t in zip(plan.angles[1:], times[1:]):
+    for (theta_r, theta_l), t in zip(trajectory.angles, trajectory.times):
         point = JointTrajectoryPoint()
         point.positions = mapping.positions(theta_r, theta_l)
         sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
@@ -79,27 +82,69 @@ def _model(values):
     return gripper, mapping
 
 
+def _settings(values) -> LoopSettings:
+    return LoopSettings(*(float(values[k]) for k in (
+        'max_joint_velocity', 'max_step', 'joint_tolerance', 'divergence_timeout',
+        'joint_state_timeout')))
+
+
+class PlanWorker:
+    """
+    One thread that runs plan jobs, one at a time, and says when one is done.
+
+    ``done()`` is called on the worker thread (a guard condition's trigger, which is
+    thread-safe); the finished jobs wait in ``finished``.
+    """
+
+    def __init__(self, done):
+        self._done = done
+        self._jobs: deque[PlanJob] = deque()
+        self.finished: deque[PlanJob] = deque()
+        self._wake = threading.Condition()
+        self._stopping = False
+        self._thread = threading.Thread(target=self._run, name='planner', daemon=True)
+        self._thread.start()
+
+    def put(self, job: PlanJob) -> None:
+        with self._wake:
+            self._jobs.append(job)
+            self._wake.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._wake:
+                while not self._jobs and not self._stopping:
+                    self._wake.wait()
+                if self._stopping:
+                    return
+                job = self._jobs.popleft()
+            self.finished.append(job.run())
+            if not self._stopping:
+                self._done()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        with self._wake:
+            self._stopping = True
+            self._wake.notify()
+        self._thread.join(timeout)
+
+
 class ManipulationNode(Node):
-    def __init__(self, node_name: str = 'manipulation_node', *, io: str = 'messages', **kwargs):
+    def __init__(self, node_name: str = contract.MANIPULATION_NODE, *, io: str = 'messages',
+                 **kwargs):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
         parameter_specs.declare(self, parameter_specs.MANIPULATION_PARAMETERS)
         self._values = parameter_specs.values(self, parameter_specs.MANIPULATION_PARAMETERS)
         gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
-        self._set_model(gripper)
+        self.loop = ManipulationLoop(gripper, (self.mapping.min_angle, self.mapping.max_angle),
+                                     _settings(self._values))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._status_name = f'{node_label(self)}: {MANIPULATION_STATUS_NAME}'
-        self.state = IDLE
-        self.goals_received = 0
-        self.reason = ''
-        self.theta_goal: float | None = None
-        self.force_goal: float | None = None
-        self.plan: Plan | None = None
-        self.reachable: tuple[float, float] | None = None
-        self.angles: tuple[float, float] | None = None
-        self.current = None
-        self.execution: PlanExecution | None = None
-        self._last_input = -math.inf
+        self._results: dict[int, Future] = {}      # id(goal handle) -> the result's future
+        self._cancels: list = []
+        self._last_status = -math.inf
+        self._last_feedback = -math.inf
 
         self.traj_pub = self.create_publisher(JointTrajectory, contract.JOINT_TRAJECTORY,
                                               rclpy_qos(contract.TRAJECTORY_QOS))
@@ -111,18 +156,28 @@ class ManipulationNode(Node):
                                          self._on_orientation_goal, rclpy_qos(contract.GOAL_QOS)),
                 self.create_subscription(Float64, contract.GRASP_FORCE_GOAL, self._on_force_goal,
                                          rclpy_qos(contract.GOAL_QOS))]
+        self._planned = self.create_guard_condition(self._on_planned)
+        self._worker = PlanWorker(self._planned.trigger)
+        self.action_server = ActionServer(
+            self, Manipulate, contract.MANIPULATE, self._execute,
+            goal_callback=self._on_action_goal, handle_accepted_callback=self._on_action_accepted,
+            cancel_callback=self._on_cancel)
         self._diag_timer = self.create_timer(
             1.0 / self._values['publish_rate'], self.publish_status)
-        self.create_timer(0.1, self._watchdog)
+        self._watchdog = self.create_timer(self._watchdog_period(), self._tick)
         self.publish_status()
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(gripper, self.mapping), subs,
-            [self.traj_pub, self.diag_pub]))
+            [self.traj_pub, self.diag_pub])
+            + f'; serves the action {self.resolve_topic_name(contract.MANIPULATE)}')
 
-    def _set_model(self, gripper) -> None:
-        self.gripper = gripper
-        self.planner = OrientationPlanner(gripper)
-        self.tracker = QuasiStaticSolver(gripper)
+    def _watchdog_period(self) -> float:
+        return min(0.05, self._values['divergence_timeout'] / 4)
+
+    def destroy_node(self) -> None:
+        self._worker.stop()
+        self.action_server.destroy()
+        super().destroy_node()
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         values = parameter_specs.merged(self, parameter_specs.MANIPULATION_PARAMETERS, changes)
@@ -130,147 +185,165 @@ class ManipulationNode(Node):
             gripper, mapping = _model(values)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
-        if (gripper, mapping) != (self.gripper, self.mapping):
-            self._set_model(gripper)
-            self.mapping = mapping
+        self.loop.reconfigure(gripper, (mapping.min_angle, mapping.max_angle), _settings(values),
+                              mapping_changed=mapping != self.mapping)
+        self.mapping = mapping
         if values['publish_rate'] != self._values['publish_rate']:
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(1.0 / values['publish_rate'], self.publish_status)
+        timeout_changed = values['divergence_timeout'] != self._values['divergence_timeout']
         self._values = values
+        if timeout_changed:
+            self.destroy_timer(self._watchdog)
+            self._watchdog = self.create_timer(self._watchdog_period(), self._tick)
         return SetParametersResult(successful=True)
 
     # -- input ------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
+        now = time.monotonic()        # arrival: silence is timed from here, never from planning
         try:
-            self.angles = self.mapping.angles(msg)
-        except InputError:
-            return                      # solver_node reports malformed input; not ours
-        self.current = self.tracker.solve(*self.angles)
-        self._last_input = time.monotonic()
-        if self.state == EXECUTING:
-            self._monitor()
+            angles = self.mapping.angles(msg)
+        except InputError as error:
+            if not error.case.skipped:          # names a finger joint but cannot be used
+                self.loop.bad_joint_state(str(error), now)
+            return
+        self.loop.joint_state(angles, now)
+        self._flush(now)
 
     def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
-        self.goals_received += 1
-        frame = msg.header.frame_id
+        now = time.monotonic()
         q = msg.quaternion
-        norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
-        if frame and frame != self._values['frame_id']:
-            return self._refuse(f'orientation goal in frame {frame!r}, expected '
-                                f"{self._values['frame_id']!r}")
-        if not (math.isfinite(norm) and norm > 0.0):
-            return self._refuse(f'orientation goal is not a rotation (quaternion norm {norm!r})')
-        if math.hypot(q.x, q.y) > 1e-6 * norm:
-            return self._refuse('orientation goal rotates about an axis other than z '
-                                f'(x={q.x:.3g}, y={q.y:.3g})')
-        yaw = 2.0 * math.atan2(q.z, q.w)
-        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
-        self._new_goal(yaw, self.force_goal, 'orientation')
+        goal = Goal(kind='orientation')
+        try:
+            check_frame(msg.header.frame_id, self._values['frame_id'])
+            goal.theta_obj = yaw_of_quaternion(q.x, q.y, q.z, q.w)
+        except GoalRefused as refused:
+            self.loop.refuse(goal, str(refused))
+        else:
+            self.loop.submit(goal, now)
+        self._flush(now)
 
     def _on_force_goal(self, msg: Float64) -> None:
-        self.goals_received += 1
-        self._new_goal(self.theta_goal, float(msg.data), 'force')
+        now = time.monotonic()
+        force = float(msg.data)
+        goal = Goal(normal_force=force, kind='force')
+        if math.isfinite(force) and force > 0.0:
+            self.loop.submit(goal, now)
+        else:
+            self.loop.refuse(goal, f'force goal must be a finite force > 0 N, got {force!r}')
+        self._flush(now)
+
+    # -- the action -------------------------------------------------------------------------
+    def _action_goal(self, request) -> Goal:
+        theta, force = action_targets(request.yaw, request.normal_force, request.frame_id,
+                                      self._values['frame_id'])
+        return Goal(theta, force, 'action')
+
+    def _on_action_goal(self, request) -> GoalResponse:
+        """Accept a goal that parses while the joint states are recent; reject with a reason."""
+        now = time.monotonic()
+        try:
+            self._action_goal(request)
+            reason = self.loop.stale_reason(now)
+        except GoalRefused as refused:
+            reason = str(refused)
+        if not reason:
+            return GoalResponse.ACCEPT
+        self.loop.refuse(Goal(kind='action'), reason)
+        self.get_logger().warning(f'action goal rejected: {self.loop.reason}')
+        self._flush(now)
+        return GoalResponse.REJECT
+
+    def _on_action_accepted(self, handle) -> None:
+        now = time.monotonic()
+        self._results[id(handle)] = Future()
+        handle.execute()
+        try:
+            goal = self._action_goal(handle.request)
+        except GoalRefused as refused:         # accepted just before: cannot happen
+            self.loop.refuse(Goal(kind='action', token=handle), str(refused))
+        else:
+            goal.token = handle
+            self.loop.submit(goal, now)
+        self._flush(now)
+
+    def _on_cancel(self, handle) -> CancelResponse:
+        self._cancels.append(handle)          # acted on by the next tick, once it is CANCELING
+        return CancelResponse.ACCEPT
+
+    async def _execute(self, handle):
+        end = await self._results[id(handle)]
+        del self._results[id(handle)]
+        if end.reached:
+            handle.succeed()
+        elif handle.is_cancel_requested:
+            handle.canceled()
+        else:
+            handle.abort()
+        yaw, force = self.loop.tracked()
+        return Manipulate.Result(reached=end.reached, reason=end.reason, yaw=yaw,
+                                 normal_force=force)
 
     # -- planning ---------------------------------------------------------------------------
-    def _refuse(self, reason: str, reachable=None) -> None:
-        reason = truncate(reason)
-        self.reason = reason
-        self.reachable = reachable
-        self.get_logger().warning(f'goal refused: {reason}')
-        self._set_state(REFUSED)
+    def _on_planned(self) -> None:
+        now = time.monotonic()
+        while self._worker.finished:
+            job = self._worker.finished.popleft()
+            self._send(self.loop.finish_job(job, now))
+            if job.plan is not None and job.goal is self.loop.active:
+                self.get_logger().info(
+                    f'{job.goal.kind} goal {job.goal.number}: theta_obj '
+                    f'{math.degrees(job.plan.theta_obj_goal):+.3f} deg, force '
+                    f'{job.plan.normal_force_goal:.4g} N; '
+                    f'{len(self.loop.execution.angles) - 1} points over '
+                    f'{self.loop.execution.duration:.3f} s (planned in {job.duration:.3f} s)')
+        self._flush(now)
 
-    def _new_goal(self, theta_goal, force_goal, kind: str) -> None:
-        if self.angles is None:
-            return self._refuse(f'{kind} goal before any joint state')
-        seed = (self.current.theta_obj if self.current is not None and self.current.converged
-                else None)
-        try:
-            plan = self.planner.plan(*self.angles, theta_goal, force_goal,
-                                     max_step=self._values['max_step'], theta_obj_seed=seed)
-            reachable = self.planner.reachable_orientations(
-                *plan.angles[-1], None, max_step=self._values['max_step'],
-                theta_obj_seed=plan.final.theta_obj)
-        except PlanRefused as refused:
-            return self._refuse(refused.reason, refused.reachable)
-        except Exception as error:       # never die on input
-            return self._refuse(f'planning failed: {error!r}')
-        self.theta_goal, self.force_goal = plan.theta_obj_goal, plan.normal_force_goal
-        self.plan, self.reachable, self.reason = plan, reachable, ''
-        self.execution = PlanExecution(
-            plan, PlanExecution.timing(plan, self._values['max_joint_velocity']), time.monotonic(),
-            self._values['joint_tolerance'], self._values['divergence_timeout'])
-        if len(plan.angles) > 1:
-            self.traj_pub.publish(trajectory_message(plan, self.execution.times, self.mapping))
-        self.get_logger().info(
-            f'{kind} goal: theta_obj {math.degrees(plan.theta_obj_goal):+.3f} deg, force '
-            f'{plan.normal_force_goal:.4g} N; {len(plan.angles) - 1} points over '
-            f'{self.execution.duration:.3f} s')
-        self._set_state(EXECUTING)
-        self._monitor()
+    def _send(self, trajectory: Trajectory | None) -> None:
+        if trajectory is not None:
+            self.traj_pub.publish(trajectory_message(trajectory, self.mapping))
 
-    def _monitor(self) -> None:
-        if self.angles is not None:
-            self._follow(self.execution.update(self.angles, time.monotonic()))
-
-    def _watchdog(self) -> None:
-        if self.state != EXECUTING:
-            return
-        state = self.execution.silent(self._last_input, time.monotonic())
-        if state == EXECUTING:
-            self._monitor()
-        else:
-            self._follow(state)
-
-    def _follow(self, state: str) -> None:
-        if state == DIVERGED:
-            self.reason = self.execution.reason
-            self.get_logger().error(self.reason)
-        self._set_state(state)
-
-    # -- diagnostics ------------------------------------------------------------------------
-    def _set_state(self, state: str) -> None:
-        changed = state != self.state
-        self.state = state
-        if changed or state == REFUSED:
+    def _flush(self, now: float) -> None:
+        """Start the next plan, end the goals that ended, publish the status if it changed."""
+        job = self.loop.take_job(now)
+        if job is not None:
+            self._worker.put(job)
+        for end in self.loop.ended:
+            if not end.reached:
+                self.get_logger().warning(f'{end.goal.kind} goal {end.goal.number} ended: '
+                                          f'{end.reason}')
+            future = (self._results.get(id(end.goal.token)) if end.goal.token is not None
+                      else None)
+            if future is not None and not future.done():
+                future.set_result(end)
+        self.loop.ended.clear()
+        if self.loop.changed and now - self._last_status >= STATUS_MIN_INTERVAL:
             self.publish_status()
 
-    def report(self) -> CheckReport:
-        report = CheckReport()
-        plan = self.plan
-        message = {IDLE: 'idle: no goal yet', EXECUTING: 'executing the plan',
-                   REACHED: 'goal reached', REFUSED: f'goal refused: {self.reason}',
-                   DIVERGED: f'diverged: {self.reason}'}[self.state]
-        report.summary(_LEVELS[self.state], message)
-        report.add('state', self.state)
-        report.add('goals received', self.goals_received)
-        report.add('goal theta_obj [rad]',
-                   self.theta_goal if self.theta_goal is not None else math.nan)
-        report.add('goal force [N]', self.force_goal if self.force_goal is not None else math.nan)
-        report.add('predicted theta_obj [rad]', plan.final.theta_obj if plan else math.nan)
-        report.add('predicted force [N]', plan.final.force_r if plan else math.nan)
-        current = self.current
-        ok = current is not None and current.valid
-        report.add('theta_obj [rad]', float(current.theta_obj) if ok else math.nan)
-        report.add('force [N]', float(current.force_r) if ok else math.nan)
-        report.add('error theta_obj [rad]', float(current.theta_obj - self.theta_goal)
-                   if ok and self.theta_goal is not None else math.nan)
-        execution = self.execution
-        report.add('joint error [rad]', execution.joint_error if execution else math.nan)
-        duration = execution.duration if execution else 0.0
-        elapsed = time.monotonic() - execution.start if execution else 0.0
-        report.add('progress [1]', 1.0 if self.state == REACHED or duration == 0.0
-                   else round(min(1.0, elapsed / duration), 3))
-        low, high = self.reachable if self.reachable else (math.nan, math.nan)
-        report.add('reachable theta_obj min [rad]', low)
-        report.add('reachable theta_obj max [rad]', high)
-        report.add('trajectory duration [s]', duration)
-        report.add('reason', self.reason or 'none')
-        return report
+    def _tick(self) -> None:
+        now = time.monotonic()
+        while self._cancels:
+            handle = self._cancels.pop(0)
+            self._send(self.loop.cancel(handle, now))
+        self.loop.tick(now)
+        active = self.loop.active
+        if (active is not None and active.token is not None
+                and now - self._last_feedback >= FEEDBACK_PERIOD):
+            self._last_feedback = now
+            yaw, force = self.loop.tracked()
+            active.token.publish_feedback(Manipulate.Feedback(
+                yaw=yaw, normal_force=force, progress=self.loop.progress(now)))
+        self._flush(now)
 
+    # -- diagnostics ------------------------------------------------------------------------
     def publish_status(self) -> None:
+        now = time.monotonic()
+        self._last_status = now
+        self.loop.changed = False
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [make_status(self._status_name, self._values['hardware_id'], self.report())]
+        msg.status = [make_status(self._status_name, self._values['hardware_id'],
+                                  self.loop.report(now))]
         self.diag_pub.publish(msg)
 
 

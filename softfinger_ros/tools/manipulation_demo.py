@@ -144,12 +144,15 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
 
             def final_status():       # the first status about this goal that says how it ended
                 return next((s for _, s in probe.statuses
-                             if _value(s, 'goals received') == str(number)
-                             and _state(s) in ('reached', 'refused', 'diverged')), None)
+                             if (_value(s, 'goal number') == str(number)
+                                 and _state(s) in ('reached', 'diverged'))
+                             or (_value(s, 'goals received') == str(number)
+                                 and _value(s, 'goal') == 'refused')), None)
             result = GoalResult(kind, value, 'timeout', sent)
             if probe.spin_until(lambda: final_status() is not None, timeout):
                 status = final_status()
-                result.state, result.message = _state(status), status.message
+                result.state = 'refused' if _value(status, 'goal') == 'refused' else _state(status)
+                result.message = status.message
             # the outputs of a joint state sampled ``settle`` after the goal ended
             after = probe.node.get_clock().now().nanoseconds + int(settle * 1e9)
             if not probe.spin_until(lambda: probe.last_stamp_ns > after, timeout):

@@ -1,0 +1,319 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+ManipulationLoop against a simulated driver, for any sequence of goals, stalls and silences.
+
+The driver is simulated here, independently of gripper_sim, as joint_trajectory_controller
+behaves: a trajectory that arrives replaces the running one from where the driver is commanded
+at that instant, positions interpolated linearly to each point at its time_from_start. Time is
+simulated too (10 ms steps), so the planning time, the delivery delay and the silences are drawn
+by hypothesis while the real OrientationPlanner plans on the paper's gripper.
+"""
+import math
+
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
+from softfinger_ros.core.orientation_planner import DELIVERY_ALLOWANCE
+from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.logic.manipulation_loop import (action_targets, DIVERGED, EXECUTING, Goal,
+                                                    GoalRefused, IDLE, LoopSettings,
+                                                    ManipulationLoop, REACHED,
+                                                    yaw_of_quaternion)
+
+
+STEP = 0.01             # [s] of the simulation, and the driver's joint_states period
+TICK = 0.05             # [s] of the loop's timer
+SETTINGS = LoopSettings(max_joint_velocity=0.5, joint_tolerance=0.02, divergence_timeout=0.5,
+                        joint_state_timeout=0.5)
+LIMITS = {'wide': (-0.5 * math.pi, 0.5 * math.pi), 'tight': (-0.3, 0.35)}
+SLACK = 1e-9            # relative, on the velocity limit (float rounding of the times)
+
+
+class Driver:
+    """A joint_trajectory_controller: piecewise-linear in time, replaced from where it is."""
+
+    def __init__(self, position=(0.0, 0.0)):
+        self.times = [0.0]
+        self.points = [np.array(position, float)]
+        self.fastest = 0.0          # [rad/s] the largest joint speed it was commanded
+
+    def commanded(self, t: float) -> np.ndarray:
+        return np.array([np.interp(t, self.times, [p[j] for p in self.points]) for j in (0, 1)])
+
+    def receive(self, trajectory, t: float) -> None:
+        start = self.commanded(t)
+        self.times = [t, *(t + trajectory.times)]
+        self.points = [start, *trajectory.angles]
+        for k in range(1, len(self.times)):
+            step = float(np.abs(self.points[k] - self.points[k - 1]).max())
+            self.fastest = max(self.fastest, step / (self.times[k] - self.times[k - 1]))
+
+
+class Simulation:
+    """The loop, the driver, a planner thread with a drawn duration, a clock."""
+
+    def __init__(self, limits, planning_times, delays):
+        self.loop = ManipulationLoop(paper_gripper(), limits, SETTINGS)
+        self.limits = limits
+        self.driver = Driver()
+        self.t = 0.0
+        self.planning_times, self.delays = list(planning_times), list(delays)
+        self.job = None             # (job, when it is done)
+        self.in_flight = []         # (trajectory, when it arrives)
+        self.published = []
+        self.stalled_at = None      # (time, position) once the driver stopped moving
+        self.silent_until = -1.0
+        self.last_sent = -math.inf  # of the driver's latest joint state
+        self.fresh_since = 0.0      # when the execution started without a previous one running
+        self.diverged_at = []
+        self.ends = []
+
+    def position(self) -> np.ndarray:
+        return (self.stalled_at[1] if self.stalled_at is not None
+                else self.driver.commanded(self.t))
+
+    def step(self) -> None:
+        loop, t = self.loop, self.t
+        if self.job is None:
+            job = loop.take_job(t)
+            if job is not None:
+                job.run()
+                self.job = (job, t + (self.planning_times.pop(0) if self.planning_times
+                                      else 0.05))
+        if self.job is not None and t >= self.job[1] - 1e-12:
+            job, _ = self.job
+            self.job = None
+            before = loop.execution, loop.state
+            was_running = loop.state == EXECUTING
+            trajectory = loop.finish_job(job, t)
+            if trajectory is None and loop.execution is before[0]:   # refused or planned again
+                assert loop.state == before[1]       # nothing changes
+            elif loop.execution is not before[0] and not was_running:
+                self.fresh_since = t
+            self._send(trajectory)
+        for item in list(self.in_flight):
+            if t >= item[1] - 1e-12:
+                self.in_flight.remove(item)
+                self.driver.receive(item[0], item[1])
+        if t >= self.silent_until:
+            loop.joint_state(tuple(self.position()), t)
+            self.last_sent = t
+        if round(t / STEP) % round(TICK / STEP) == 0:
+            loop.tick(t)
+        if loop.state == DIVERGED and (not self.diverged_at or self.diverged_at[-1] < t - STEP):
+            self.diverged_at.append(t)
+        self.ends += loop.ended
+        loop.ended.clear()
+        self.check_reported()
+        self.t = round(t + STEP, 9)
+
+    def _send(self, trajectory) -> None:
+        if trajectory is None:
+            return
+        self.published.append(trajectory)
+        delay = self.delays.pop(0) if self.delays else 0.0
+        self.in_flight.append((trajectory, self.t + delay))
+
+    def check_reported(self) -> None:
+        """Check that a stopped or silent driver is diverged within divergence_timeout (+ a tick)."""
+        loop, t, timeout = self.loop, self.t, SETTINGS.divergence_timeout
+        if loop.state != EXECUTING:
+            return
+        late = timeout + TICK + 2 * STEP
+        assert t - self.last_sent < late, f'silent since {self.last_sent:.2f} s, still executing'
+        if self.stalled_at is None:
+            return
+        since = max(self.stalled_at[0], self.fresh_since)
+        stop = self.stalled_at[1]
+
+        def far(at):
+            return np.abs(loop.execution.commanded(at) - stop).max() > SETTINGS.joint_tolerance
+
+        if t - since >= late and far(t) and far(t - TICK - STEP):
+            raise AssertionError(f'stopped at {self.stalled_at[0]:.2f} s, still executing at '
+                                 f'{t:.2f} s')
+
+    def run_until(self, t_end: float) -> None:
+        while self.t < t_end - 1e-12:
+            self.step()
+
+
+def _grasped(limits=LIMITS['wide'], planning_times=(), delays=()):
+    sim = Simulation(limits, planning_times, delays)
+    sim.run_until(0.1)
+    assert sim.loop.submit(Goal(normal_force=30.0, kind='force'), sim.t) == ''
+    sim.run_until(2.0)
+    assert sim.loop.state == REACHED
+    return sim
+
+
+events = st.lists(st.one_of(
+    st.tuples(st.just('goal'), st.floats(0.0, 1.2),
+              st.one_of(st.none(), st.floats(-3.5, 3.5)),       # [deg]: some out of reach
+              st.one_of(st.none(), st.floats(5.0, 120.0))),     # [N]
+    st.tuples(st.just('unparsed'), st.floats(0.0, 0.5)),
+    st.tuples(st.just('stall'), st.floats(0.0, 1.0)),
+    st.tuples(st.just('silence'), st.floats(0.0, 1.0), st.floats(0.05, 1.5)),
+    st.tuples(st.just('cancel'), st.floats(0.0, 0.5))), min_size=1, max_size=8)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(events=events, limits=st.sampled_from(sorted(LIMITS)),
+       planning_times=st.lists(st.floats(0.0, 0.8), max_size=10),
+       delays=st.lists(st.floats(0.0, DELIVERY_ALLOWANCE), max_size=10))
+def test_any_sequence_of_goals_stalls_and_silences(events, limits, planning_times, delays):
+    sim = _grasped(LIMITS[limits], planning_times, delays)
+    loop = sim.loop
+    goals, longest_silence = [], 0.0
+    for event in events:
+        sim.run_until(sim.t + event[1])
+        kind = event[0]
+        if kind == 'goal':
+            theta = None if event[2] is None else math.radians(event[2])
+            goal = Goal(theta, event[3], 'action', token=object())
+            goals.append(goal)
+            before = loop.execution, loop.state
+            if loop.submit(goal, sim.t):           # refused at once: nothing changes
+                assert (loop.execution, loop.state) == before
+        elif kind == 'unparsed':
+            before = loop.execution, loop.state
+            goal = Goal(kind='orientation')
+            goals.append(goal)
+            loop.refuse(goal, 'orientation goal is not a rotation (quaternion norm 0.0)')
+            assert (loop.execution, loop.state) == before
+            assert loop.goal_state == ('planning' if loop.pending or loop.job else 'refused')
+        elif kind == 'stall' and sim.stalled_at is None:
+            sim.stalled_at = (sim.t, sim.position())
+        elif kind == 'silence':
+            sim.silent_until = sim.t + event[2]
+            longest_silence = max(longest_silence, event[2])
+        elif kind == 'cancel' and goals:
+            sim._send(loop.cancel(goals[-1].token, sim.t))
+    sim.run_until(sim.t + 3.0)
+    low, high = LIMITS[limits]
+    for trajectory in sim.published:     # every point finite and within min/max_angle
+        assert np.all(np.isfinite(trajectory.angles)) and np.all(np.isfinite(trajectory.times))
+        assert trajectory.angles.min() >= low and trajectory.angles.max() <= high
+        assert np.all(np.diff([0.0, *trajectory.times]) > 0.0)
+    # from where the driver was commanded when each trajectory arrived: never too fast
+    assert sim.driver.fastest <= SETTINGS.max_joint_velocity * (1 + SLACK)
+    # a driver that follows and talks is never called diverged
+    if sim.stalled_at is None and longest_silence < SETTINGS.divergence_timeout - 2 * TICK:
+        assert not sim.diverged_at, loop.diverged_reason
+    # every goal ends once, or is the one that runs or waits
+    ended = [end.goal for end in sim.ends]
+    running = {id(g) for g in (loop.active, loop.pending) if g is not None}
+    for goal in goals:
+        assert ended.count(goal) + (id(goal) in running) == 1
+
+
+def test_a_refusal_changes_nothing_that_runs_and_a_stop_is_still_reported():
+    # issue 19, item 1: +1.5 deg, 0.3 s later an unparsable goal, then the driver stops
+    sim = _grasped()
+    loop = sim.loop
+    loop.submit(Goal(math.radians(1.5), kind='orientation'), sim.t)
+    sim.run_until(sim.t + 0.3)
+    execution = loop.execution
+    assert loop.state == EXECUTING
+    loop.refuse(Goal(kind='orientation'), 'orientation goal is not a rotation (quaternion norm '
+                                          '0.0)')
+    assert loop.execution is execution and loop.state == EXECUTING
+    report = loop.report(sim.t)
+    assert report.level == b'\x01' and report.message.startswith('goal refused: orientation goal '
+                                                                 'is not a rotation')
+    assert report.message.endswith('; the previous plan goes on')
+    stopped = sim.t
+    sim.stalled_at = (sim.t, sim.position())
+    sim.run_until(stopped + SETTINGS.divergence_timeout + TICK + 2 * STEP)
+    assert loop.state == DIVERGED and 'the joints stopped' in loop.diverged_reason
+    assert loop.report(sim.t).level == b'\x02'
+
+
+def test_goals_on_stale_joint_states_are_refused():
+    sim = _grasped()
+    loop = sim.loop
+    sim.silent_until = sim.t + 10.0
+    sim.run_until(sim.t + 0.4)
+    assert loop.submit(Goal(math.radians(0.5), kind='orientation'), sim.t) == ''   # 0.4 s old
+    sim.run_until(sim.t + 1.6)
+    reason = loop.submit(Goal(math.radians(1.0), kind='orientation'), sim.t)
+    assert reason.startswith('the latest joint state is 2.0') and reason.endswith(
+        's old (joint_state_timeout 0.5 s): is the driver running?')
+    assert ManipulationLoop(paper_gripper(), LIMITS['wide'], SETTINGS).submit(
+        Goal(normal_force=20.0), 0.0) == 'no joint state yet: is the driver running?'
+    loop.bad_joint_state('closing angle(s) theta_r=2, theta_l=0 rad outside [-1.5, 1.5] rad',
+                         sim.t)
+    assert loop.submit(Goal(normal_force=20.0), sim.t).startswith(
+        'the joint states cannot be used: closing angle(s) theta_r=2')
+
+
+def test_a_goal_flood_is_coalesced_latest_wins():
+    sim = _grasped(planning_times=[0.5] * 5)
+    loop = sim.loop
+    flood = [Goal(math.radians(d), kind='orientation', token=object())
+             for d in np.linspace(-1.0, 1.0, 200)]
+    first, *others = flood
+    loop.submit(first, sim.t)
+    sim.step()                                  # the first is being planned
+    for goal in others:
+        loop.submit(goal, sim.t)                # 199 goals in one step
+    sim.run_until(sim.t + 4.0)
+    assert loop.state == REACHED and loop.theta_goal == pytest.approx(math.radians(1.0))
+    reasons = [end.reason for end in sim.ends]
+    assert sum('superseded' in r for r in reasons) == 198      # all but the first and the last
+    assert sum('pre-empted by goal' in r for r in reasons) == 1  # the first, by the last
+    assert [end.goal for end in sim.ends[1:] if end.reached] == [flood[-1]]   # [0]: the grasp
+    assert len(sim.published) == 3          # the grasp, the first and the last
+
+
+def test_a_pre_empting_goal_starts_where_the_driver_is_commanded():
+    # issue 19, item 2: pre-emption mid-motion with planning time and delivery delay
+    sim = _grasped(planning_times=[0.0, 0.3, 0.05], delays=[0.0, 0.03, 0.05, 0.0])
+    loop = sim.loop
+    loop.submit(Goal(math.radians(2.0), kind='orientation'), sim.t)
+    sim.run_until(sim.t + 0.6)
+    assert loop.state == EXECUTING
+    loop.submit(Goal(math.radians(-0.5), kind='orientation'), sim.t)
+    sim.run_until(sim.t + 0.4)
+    loop.submit(Goal(math.radians(1.0), kind='orientation'), sim.t)
+    sim.run_until(sim.t + 4.0)
+    assert loop.state == REACHED and len(sim.published) == 4
+    assert sim.driver.fastest <= SETTINGS.max_joint_velocity * (1 + SLACK)
+    assert not sim.diverged_at
+
+
+@pytest.mark.parametrize('scale', [1.0, 1e160, 1e-170, 1e300, 1e-300])
+def test_a_quaternion_of_any_scale_is_a_rotation(scale):
+    yaw = math.radians(1.25)
+    q = (0.0, 0.0, math.sin(yaw / 2) * scale, math.cos(yaw / 2) * scale)
+    assert yaw_of_quaternion(*q) == pytest.approx(yaw, abs=1e-12)
+    assert yaw_of_quaternion(*(-v for v in q)) == pytest.approx(yaw, abs=1e-12)   # -q: the same
+    with pytest.raises(GoalRefused, match='axis other than z'):
+        yaw_of_quaternion(0.1 * scale, 0.0, 0.0, scale)
+
+
+def test_quaternions_that_are_no_rotations_and_action_goals_that_do_not_parse():
+    with pytest.raises(GoalRefused, match=r'not a rotation \(quaternion norm 0.0\)'):
+        yaw_of_quaternion(0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(GoalRefused, match='not a rotation'):
+        yaw_of_quaternion(0.0, 0.0, math.inf, 1.0)
+    assert action_targets(math.nan, math.nan, '', 'gripper_base') == (None, None)
+    assert action_targets(0.1, 20.0, 'gripper_base', 'gripper_base') == (0.1, 20.0)
+    assert action_targets(2 * math.pi + 0.1, math.nan, '', 'gripper_base')[0] == pytest.approx(0.1)
+    for args, text in (((0.1, 20.0, 'world', 'gripper_base'),
+                        "orientation goal in frame 'world', expected 'gripper_base'"),
+                       ((math.inf, 20.0, '', 'gripper_base'), 'finite angle or NaN'),
+                       ((0.0, -1.0, '', 'gripper_base'), r'finite force > 0 N or NaN, got -1.0'),
+                       ((0.0, math.inf, '', 'gripper_base'), 'finite force > 0 N')):
+        with pytest.raises(GoalRefused, match=text):
+            action_targets(*args)
+
+
+def test_idle_and_stale_status():
+    loop = ManipulationLoop(paper_gripper(), LIMITS['wide'], SETTINGS)
+    report = loop.report(0.0)
+    assert loop.state == IDLE and report.level == b'\x01'
+    assert report.message == 'idle: no goal yet; no joint state yet: is the driver running?'
+    loop.joint_state((0.0, 0.0), 1.0)
+    assert loop.report(1.2).level == b'\x00' and loop.report(1.2).message == 'idle: no goal yet'
