@@ -182,7 +182,7 @@ def _execution(plan, max_joint_velocity, start=100.0, tolerance=0.01, timeout=0.
     """Return the execution of ``plan`` from its start, timed without the delivery allowance."""
     angles, seeds = continued_path(plan)
     times = trajectory_times(angles, max_joint_velocity, allowance=0.0)
-    return PlanExecution(angles, times, seeds, start, tolerance, timeout)
+    return PlanExecution(angles, times, seeds, start, tolerance, timeout, settle=0.0)
 
 
 def test_trajectory_times_keep_every_joint_within_the_velocity_limit():
@@ -212,6 +212,13 @@ def test_execution_is_reached_when_followed_and_diverged_when_stuck():
         assert followed.joint_error < 1e-12
         assert followed.commanded(t) == pytest.approx(on_plan(t), abs=1e-15)
     assert followed.update(plan.angles[-1], 100.0 + times[-1] + 1e-9) == REACHED
+    # with the delivery allowance: reached only once the trajectory is over even if it came late
+    settled = PlanExecution(followed.angles, times, followed.seeds, 100.0, 0.01, 0.5)
+    assert settled.settle == DELIVERY_ALLOWANCE
+    assert settled.update(plan.angles[-1], 100.0 + times[-1] + 0.9 * DELIVERY_ALLOWANCE) \
+        == EXECUTING
+    assert settled.update(plan.angles[-1], 100.0 + times[-1] + 1.1 * DELIVERY_ALLOWANCE) \
+        == REACHED
     # a driver 0.3 s late is on the path all the time: it follows, and reaches the end late
     late = _execution(plan, 0.05)
     for t in [*np.linspace(100.0, 100.0 + times[-1], 60), 100.05 + times[-1]]:

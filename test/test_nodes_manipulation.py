@@ -53,6 +53,10 @@ class Loop:
         probe.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
         self.probe = probe
         ros.wait_matched(self.orientation, self.force, timeout=TIMEOUT)
+        # the driver (and this probe) subscribe to joint_trajectory: a trajectory published
+        # before discovery matched them would be lost (volatile)
+        assert ros.spin_until(lambda: self.manip.traj_pub.get_subscription_count()
+                              >= (2 if sim else 1), TIMEOUT)
         assert ros.spin_until(lambda: self.manip.loop.angles is not None or not sim, TIMEOUT)
 
     def _on_diag(self, msg):

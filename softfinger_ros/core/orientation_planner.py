@@ -75,12 +75,12 @@ class Plan:
 
 EXECUTING, REACHED, DIVERGED = 'executing', 'reached', 'diverged'
 
-DELIVERY_ALLOWANCE = 0.05   # [s] the first point of a trajectory is this much later than needed
+DELIVERY_ALLOWANCE = 0.1    # [s] the first point of a trajectory is this much later than needed
 MIN_POINT_INTERVAL = 1e-6   # [s] between two trajectory points, so that their times increase
 
 
-def trajectory_times(angles, max_joint_velocity: float,
-                     allowance: float = DELIVERY_ALLOWANCE) -> np.ndarray:
+def trajectory_times(angles, max_joint_velocity: float, allowance: float = DELIVERY_ALLOWANCE,
+                     also_from=None) -> np.ndarray:
     """
     Return the time_from_start [s] of every vertex of a path; the first vertex is at 0.
 
@@ -90,13 +90,17 @@ def trajectory_times(angles, max_joint_velocity: float,
     that replaces its trajectory on arrival, from where it is commanded then (as
     joint_trajectory_controller and gripper_sim do), stays within the velocity limit even if the
     message arrives up to ``allowance`` late, while the previous trajectory moved it on at that
-    limit.
+    limit. ``also_from`` (2 angles [rad]) is another position the driver may be commanded at:
+    the first step is timed from the farther of the two.
     """
     angles = np.asarray(angles, float)
     if len(angles) < 2:
         return np.zeros(len(angles))
     steps = np.maximum(np.abs(np.diff(angles, axis=0)).max(axis=1) / max_joint_velocity,
                        MIN_POINT_INTERVAL)
+    if also_from is not None:
+        steps[0] = max(steps[0], float(np.abs(angles[1] - np.asarray(also_from, float)).max())
+                       / max_joint_velocity)
     steps[0] += allowance
     return np.concatenate(([0.0], np.cumsum(steps)))
 
@@ -111,8 +115,9 @@ class PlanExecution:
     ``times`` [s] (the first 0) from ``start`` [s, any monotonic clock]; ``seeds`` [rad] is the
     tracked minimum's theta_obj at each vertex (to warm-start a plan from there). The result is:
 
-    - ``reached`` once the path's time is over and the joints are within ``tolerance`` [rad] of
-      its end;
+    - ``reached`` once the path's time is over by ``settle`` [s] (the delivery allowance: the
+      driver may have got the trajectory that late) and the joints are within ``tolerance``
+      [rad] of its end;
     - ``diverged`` once they have been further than ``tolerance`` from the path for ``timeout``
       [s], or have not moved (by ``tolerance / 2``) for ``timeout`` while more than ``tolerance``
       from where the path commands them, or are still short of its end ``timeout`` after its
@@ -129,6 +134,7 @@ class PlanExecution:
     start: float
     tolerance: float
     timeout: float
+    settle: float = DELIVERY_ALLOWANCE
     joint_error: float = math.nan    # [rad] the latest distance to the path
     reason: str = ''
     _off_since: float | None = None
@@ -202,7 +208,7 @@ class PlanExecution:
         final_error = float(np.abs(measured - self.angles[-1]).max())
         self.joint_error = self.path_distance(measured)
         late = now - self.end
-        if late >= 0.0 and final_error <= self.tolerance:
+        if late >= self.settle and final_error <= self.tolerance:
             self.joint_error, self._off_since = final_error, None
             return REACHED
         moved = (self._still_at is None

@@ -14,9 +14,9 @@ and the tests run the same code:
   latest joint state is older than ``joint_state_timeout``; goals that arrive while another is
   planned are coalesced (the latest wins, its None targets filled from the earlier ones);
 - :meth:`~ManipulationLoop.take_job` hands out the next :class:`PlanJob`, which the caller runs
-  where it likes (manipulation_node: a thread, so planning never blocks the joint states and
-  timers) and gives back to :meth:`~ManipulationLoop.finish_job`, which returns the trajectory
-  to send, if any;
+  where it likes (manipulation_node: in a process of its own, so planning never holds up the
+  joint states and timers, not even through Python's global lock) and gives back to
+  :meth:`~ManipulationLoop.finish_job`, which returns the trajectory to send, if any;
 - :meth:`~ManipulationLoop.tick` on a timer: silence and divergence are judged there too.
 
 A refusal changes nothing that runs: the running trajectory, its targets and its monitoring go
@@ -142,16 +142,50 @@ class Trajectory:
     times: np.ndarray
 
 
+_planners: dict = {}      # of this process, by (gripper, angle limits)
+
+
+def plan_goal(gripper: TwoFingerGripper, angle_limits: tuple[float, float], start, seed,
+              theta_obj: float | None, normal_force: float | None, max_step: float
+              ) -> tuple[Plan | None, tuple[float, float] | None, str, float]:
+    """
+    Return (plan, reachable range at its end, refusal, duration [s]) of one goal.
+
+    A module-level function of plain arguments, so that it runs in another process as well as
+    here; a refusal is ('' if planned) the planner's one-line reason.
+    """
+    began = time.monotonic()
+    key = (gripper, tuple(angle_limits))
+    planner = _planners.get(key)
+    if planner is None:
+        if len(_planners) >= 8:
+            _planners.clear()
+        planner = _planners[key] = OrientationPlanner(gripper, angle_limits)
+    plan = reachable = None
+    refusal = ''
+    try:
+        plan = planner.plan(*start, theta_obj, normal_force, max_step=max_step,
+                            theta_obj_seed=seed)
+        reachable = planner.reachable_orientations(*plan.angles[-1], None, max_step=max_step,
+                                                   theta_obj_seed=plan.final.theta_obj)
+    except PlanRefused as refused:
+        plan, refusal, reachable = None, refused.reason, refused.reachable
+    except Exception as error:       # never die on input
+        plan, refusal = None, f'planning failed: {error!r}'
+    return plan, reachable, refusal, time.monotonic() - began
+
+
 @dataclass
 class PlanJob:
     """
-    One planning task: run :meth:`run` anywhere (it touches only ``planner``).
+    One planning task: :func:`plan_goal` of :meth:`arguments`, anywhere, then :meth:`take`.
 
     ``start`` and ``seed`` are where the plan starts; ``previous`` is the trajectory it
     pre-empts, whose commanded position at ``plan_start`` [s] is ``start``.
     """
 
-    planner: OrientationPlanner
+    gripper: TwoFingerGripper
+    angle_limits: tuple[float, float]
     goal: Goal
     theta_obj: float | None
     normal_force: float | None
@@ -167,21 +201,19 @@ class PlanJob:
     duration: float = 0.0       # [s] wall time of run()
     canceled: bool = False      # its plan is not used
 
-    def run(self) -> PlanJob:
-        """Plan (and the reachable range at its end); a refusal is kept in ``refusal``."""
-        began = time.monotonic()
-        try:
-            self.plan = self.planner.plan(*self.start, self.theta_obj, self.normal_force,
-                                          max_step=self.max_step, theta_obj_seed=self.seed)
-            self.reachable = self.planner.reachable_orientations(
-                *self.plan.angles[-1], None, max_step=self.max_step,
-                theta_obj_seed=self.plan.final.theta_obj)
-        except PlanRefused as refused:
-            self.plan, self.refusal, self.reachable = None, refused.reason, refused.reachable
-        except Exception as error:       # never die on input
-            self.plan, self.refusal = None, f'planning failed: {error!r}'
-        self.duration = time.monotonic() - began
+    def arguments(self) -> tuple:
+        """Return the arguments of :func:`plan_goal` for this job."""
+        return (self.gripper, self.angle_limits, tuple(float(v) for v in self.start), self.seed,
+                self.theta_obj, self.normal_force, self.max_step)
+
+    def take(self, outcome) -> PlanJob:
+        """Keep the outcome of :func:`plan_goal`."""
+        self.plan, self.reachable, self.refusal, self.duration = outcome
         return self
+
+    def run(self) -> PlanJob:
+        """Plan here and now."""
+        return self.take(plan_goal(*self.arguments()))
 
 
 class ManipulationLoop:
@@ -217,8 +249,8 @@ class ManipulationLoop:
         self.changed = True               # the status has news
 
     def _set_model(self, gripper: TwoFingerGripper, angle_limits) -> None:
-        self.gripper, self.angle_limits = gripper, tuple(angle_limits)
-        self.planner = OrientationPlanner(gripper, self.angle_limits)
+        OrientationPlanner(gripper, angle_limits)           # ValueError for bad limits
+        self.gripper, self.angle_limits = gripper, tuple(float(v) for v in angle_limits)
         self.tracker = QuasiStaticSolver(gripper)
 
     def reconfigure(self, gripper: TwoFingerGripper, angle_limits, settings: LoopSettings,
@@ -350,8 +382,8 @@ class ManipulationLoop:
             plan_start, previous = now, None
             start = np.array(self.angles, float)
             seed = current.theta_obj if current is not None and current.converged else None
-        self.job = PlanJob(self.planner, goal, theta, force, start, seed, plan_start, previous,
-                           self.settings.max_step, self.generation)
+        self.job = PlanJob(self.gripper, self.angle_limits, goal, theta, force, start, seed,
+                           plan_start, previous, self.settings.max_step, self.generation)
         return self.job
 
     def _horizon(self) -> float:
@@ -384,7 +416,11 @@ class ManipulationLoop:
             self._settle_goal_state()
             return None
         angles, seeds = continued_path(job.plan, job.previous, now, job.plan_start,
-                                       self.planner.min_motion)
+                                       OrientationPlanner.min_motion)
+        # after a divergence the plan starts at the measured joints, but the driver may still be
+        # commanded where the diverged trajectory is now: the first point is timed from both
+        also_from = (self.execution.commanded(now) if self.state == DIVERGED and job.previous
+                     is None else None)
         if self.active is not None:
             self.ended.append(GoalEnd(self.active, False, f'pre-empted by goal {goal.number}'))
         self.active, self.plan, self.reachable = goal, job.plan, job.reachable
@@ -392,7 +428,7 @@ class ManipulationLoop:
         self.theta_goal, self.force_goal = job.plan.theta_obj_goal, job.plan.normal_force_goal
         self.reason = ''
         self._settle_goal_state(GOAL_ACCEPTED)
-        return self._start(angles, seeds, now)
+        return self._start(angles, seeds, now, also_from)
 
     def _settle_goal_state(self, done: str | None = None) -> None:
         if self.pending is not None or self.job is not None:
@@ -403,9 +439,10 @@ class ManipulationLoop:
             self.goal_state = GOAL_REFUSED if self.reason else GOAL_NONE
         self.changed = True
 
-    def _start(self, angles: np.ndarray, seeds: np.ndarray, now: float) -> Trajectory | None:
+    def _start(self, angles: np.ndarray, seeds: np.ndarray, now: float,
+               also_from: np.ndarray | None = None) -> Trajectory | None:
         s = self.settings
-        times = trajectory_times(angles, s.max_joint_velocity)
+        times = trajectory_times(angles, s.max_joint_velocity, also_from=also_from)
         previous = self.execution if self.state == EXECUTING else None
         self.execution = PlanExecution(angles, times, seeds, now, s.joint_tolerance,
                                        s.divergence_timeout)
@@ -422,7 +459,7 @@ class ManipulationLoop:
 
     # -- monitoring ---------------------------------------------------------------------------
     def tick(self, now: float) -> None:
-        """Judge silence and divergence at ``now`` (call it on a timer)."""
+        """Judge silence at ``now`` (call it on a timer; the joint states judge the rest)."""
         if self.state != EXECUTING:
             return
         state = self.execution.silent(self.last_arrival, now)
@@ -430,8 +467,6 @@ class ManipulationLoop:
                 self.settings.divergence_timeout:
             self.execution.reason = truncate(f'joint states arrive but cannot be used for '
                                              f'{now - self.last_arrival:.2f} s: {self.bad_input}')
-        if state == EXECUTING and self.angles is not None:
-            state = self.execution.update(self.angles, now)
         self._follow(state)
 
     def _follow(self, state: str) -> None:

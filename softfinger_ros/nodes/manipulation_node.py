@@ -12,7 +12,7 @@ feedback, result, cancel) or, for scripts, on the topics ``orientation_goal``
 means ``frame_id``) and ``grasp_force_goal`` (std_msgs/Float64, normal force per fingertip [N]).
 A goal sets its targets; the others keep the present ones. A goal is refused while the latest
 joint state is older than ``joint_state_timeout``, as joint_trajectory_controller refuses one
-without a current state. Planning runs on a thread of its own, so joint states, timers and the
+without a current state. Planning runs in a process of its own, so joint states, timers and the
 status go on while a plan is computed; goals that arrive meanwhile are coalesced (the latest
 wins). All the logic is :class:`~softfinger_ros.logic.manipulation_loop.ManipulationLoop`: a
 refusal changes nothing that runs, and a goal that pre-empts a running trajectory is sent joined
@@ -26,8 +26,11 @@ names and positions (``position = offset + sign * theta``, the inverse of solver
 from __future__ import annotations
 
 from collections import deque
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 import math
-import threading
+import multiprocessing
+import signal
 import time
 
 from builtin_interfaces.msg import Duration
@@ -43,7 +46,8 @@ from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame, Goal,
                                                     GoalRefused, LoopSettings, ManipulationLoop,
-                                                    PlanJob, Trajectory, yaw_of_quaternion)
+                                                    plan_goal, PlanJob, Trajectory,
+                                                    yaw_of_quaternion)
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
 from softfinger_ros.logic.status_reporting import make_status
@@ -56,6 +60,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 MANIPULATION_STATUS_NAME = 'manipulation'
 FEEDBACK_PERIOD = 0.1     # [s] of the action's feedback
+WATCHDOG_PERIOD = 0.02    # [s] finished plans are taken, silence and divergence judged this often
 
 
 def trajectory_message(trajectory: Trajectory, mapping: JointMapping) -> JointTrajectory:
@@ -88,45 +93,54 @@ def _settings(values) -> LoopSettings:
         'joint_state_timeout')))
 
 
+def _ignore_interrupts() -> None:
+    """Let the planner process leave SIGINT (a Ctrl-C of the terminal's group) to the node."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class PlanWorker:
     """
-    One thread that runs plan jobs, one at a time, and says when one is done.
+    A process of its own that plans, one job at a time; finished jobs wait in ``finished``.
 
-    ``done()`` is called on the worker thread (a guard condition's trigger, which is
-    thread-safe); the finished jobs wait in ``finished``.
+    A process, not a thread: a plan is pure Python, and in a thread it would hold Python's global
+    lock for most of its time, holding up the joint states, timers and statuses of the node.
+    The node takes the finished jobs on its timer. If the process dies, the job is refused with
+    the reason and a new process is started.
     """
 
-    def __init__(self, done):
-        self._done = done
-        self._jobs: deque[PlanJob] = deque()
-        self.finished: deque[PlanJob] = deque()
-        self._wake = threading.Condition()
-        self._stopping = False
-        self._thread = threading.Thread(target=self._run, name='planner', daemon=True)
-        self._thread.start()
+    def __init__(self):
+        self.finished: deque[tuple[PlanJob, object]] = deque()
+        self._pool = self._start()
+
+    @staticmethod
+    def _start() -> ProcessPoolExecutor:
+        pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context('spawn'),
+                                   initializer=_ignore_interrupts)
+        pool.submit(int)            # start it now: the first goal does not wait for its imports
+        return pool
 
     def put(self, job: PlanJob) -> None:
-        with self._wake:
-            self._jobs.append(job)
-            self._wake.notify()
+        try:
+            future = self._pool.submit(plan_goal, *job.arguments())
+        except BrokenProcessPool:
+            self._pool = self._start()
+            future = self._pool.submit(plan_goal, *job.arguments())
+        future.add_done_callback(lambda done: self.finished.append((job, done)))
 
-    def _run(self) -> None:
-        while True:
-            with self._wake:
-                while not self._jobs and not self._stopping:
-                    self._wake.wait()
-                if self._stopping:
-                    return
-                job = self._jobs.popleft()
-            self.finished.append(job.run())
-            if not self._stopping:
-                self._done()
+    def take(self) -> PlanJob | None:
+        """Return a finished job with its outcome, or None."""
+        if not self.finished:
+            return None
+        job, future = self.finished.popleft()
+        try:
+            return job.take(future.result())
+        except Exception as error:         # the process died (killed, out of memory)
+            if isinstance(error, BrokenProcessPool):
+                self._pool = self._start()
+            return job.take((None, None, f'planning failed: {error!r}', 0.0))
 
-    def stop(self, timeout: float = 5.0) -> None:
-        with self._wake:
-            self._stopping = True
-            self._wake.notify()
-        self._thread.join(timeout)
+    def stop(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 class ManipulationNode(Node):
@@ -156,8 +170,7 @@ class ManipulationNode(Node):
                                          self._on_orientation_goal, rclpy_qos(contract.GOAL_QOS)),
                 self.create_subscription(Float64, contract.GRASP_FORCE_GOAL, self._on_force_goal,
                                          rclpy_qos(contract.GOAL_QOS))]
-        self._planned = self.create_guard_condition(self._on_planned)
-        self._worker = PlanWorker(self._planned.trigger)
+        self._worker = PlanWorker()
         self.action_server = ActionServer(
             self, Manipulate, contract.MANIPULATE, self._execute,
             goal_callback=self._on_action_goal, handle_accepted_callback=self._on_action_accepted,
@@ -172,7 +185,7 @@ class ManipulationNode(Node):
             + f'; serves the action {self.resolve_topic_name(contract.MANIPULATE)}')
 
     def _watchdog_period(self) -> float:
-        return min(0.05, self._values['divergence_timeout'] / 4)
+        return min(WATCHDOG_PERIOD, self._values['divergence_timeout'] / 4)
 
     def destroy_node(self) -> None:
         self._worker.stop()
@@ -285,10 +298,8 @@ class ManipulationNode(Node):
                                  normal_force=force)
 
     # -- planning ---------------------------------------------------------------------------
-    def _on_planned(self) -> None:
-        now = time.monotonic()
-        while self._worker.finished:
-            job = self._worker.finished.popleft()
+    def _take_plans(self, now: float) -> None:
+        while (job := self._worker.take()) is not None:
             self._send(self.loop.finish_job(job, now))
             if job.plan is not None and job.goal is self.loop.active:
                 self.get_logger().info(
@@ -297,7 +308,6 @@ class ManipulationNode(Node):
                     f'{job.plan.normal_force_goal:.4g} N; '
                     f'{len(self.loop.execution.angles) - 1} points over '
                     f'{self.loop.execution.duration:.3f} s (planned in {job.duration:.3f} s)')
-        self._flush(now)
 
     def _send(self, trajectory: Trajectory | None) -> None:
         if trajectory is not None:
@@ -322,6 +332,7 @@ class ManipulationNode(Node):
 
     def _tick(self) -> None:
         now = time.monotonic()
+        self._take_plans(now)
         while self._cancels:
             handle = self._cancels.pop(0)
             self._send(self.loop.cancel(handle, now))
