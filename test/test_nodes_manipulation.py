@@ -8,13 +8,21 @@ prediction: the achieved orientation and force, against the goals.
 """
 import math
 from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
 
+from action_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
+import numpy as np
 import pytest
+from rclpy.action import ActionClient
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from softfinger_msgs.action import Manipulate
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.logic.message_conversion import (quaternion_about_z, stamp_to_ns,
                                                      yaw_from_quaternion)
@@ -305,3 +313,276 @@ def test_bad_parameter_changes_are_rejected_with_a_reason(ros):
     result = manip.set_parameters([Parameter('max_joint_velocity', value=-1.0)])[0]
     assert not result.successful
     assert manip.set_parameters([Parameter('max_joint_velocity', value=1.5)])[0].successful
+
+
+# -- the console scripts in processes of their own, driven over DDS -------------------------------
+BIN = Path(sys.executable).parent
+PAPER = paper_gripper()
+
+
+class Script:
+    """A console script in a process of its own, its stderr in a file (no pipe to fill)."""
+
+    def __init__(self, tmp_path, name, *params):
+        self.name = name
+        self.log = tmp_path / f'{name}-{len(list(tmp_path.iterdir()))}.log'
+        self.file = self.log.open('w')
+        args = [str(BIN / name), '--ros-args',
+                *(a for k, v in params for a in ('-p', f'{k}:={v}'))]
+        self.popen = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=self.file)
+
+    def stop(self, sig=signal.SIGINT, timeout=60.0):
+        """Stop it; return (exit status, its log)."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+        try:
+            self.popen.wait(timeout=timeout)
+        finally:
+            if self.popen.poll() is None:
+                self.popen.kill()
+                self.popen.wait()
+            self.file.close()
+        return self.popen.returncode, self.log.read_text()
+
+
+@pytest.fixture
+def scripts(tmp_path):
+    """Start console scripts; at the end each must stop on SIGINT with 0 and no traceback."""
+    started = []
+
+    def start(name, *params):
+        started.append(Script(tmp_path, name, *params))
+        return started[-1]
+
+    yield start
+    for script in started:
+        if script.popen.poll() is None or not script.file.closed:
+            status, log = script.stop()
+            if script.popen.returncode != -signal.SIGKILL:
+                assert status == 0 and 'Traceback' not in log, f'{script.name}: {log[-3000:]}'
+
+
+class Remote:
+    """A probe in this process for manipulation_node and gripper_sim running elsewhere."""
+
+    def __init__(self, ros):
+        self.ros = ros
+        self.node = ros.node('remote_probe')
+        self.joint_states, self.statuses, self.trajectories = [], [], []
+        self.node.create_subscription(JointState, 'joint_states', self.joint_states.append, 1000)
+        self.node.create_subscription(JointTrajectory, 'joint_trajectory',
+                                      self.trajectories.append, 100)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 1000)
+        self.orientation = self.node.create_publisher(QuaternionStamped, 'orientation_goal', 10)
+        self.force = self.node.create_publisher(Float64, 'grasp_force_goal', 10)
+        self.action = ActionClient(self.node, Manipulate, 'manipulate')
+
+    def _on_diag(self, msg):
+        self.statuses += [(time.monotonic(), s) for s in msg.status if s.name == STATUS]
+
+    def value(self, status, key):
+        return next(kv.value for kv in status.values if kv.key == key)
+
+    def wait_up(self):
+        """Wait until manipulation_node hears the driver and the goals and action are matched."""
+        assert self.ros.spin_until(lambda: self.statuses and self.joint_states and float(
+            self.value(self.statuses[-1][1], 'joint state age [s]')) < 0.2, TIMEOUT)
+        self.ros.wait_matched(self.orientation, self.force, timeout=TIMEOUT)
+        assert self.action.wait_for_server(timeout_sec=TIMEOUT)
+
+    def send(self, yaw=math.nan, force=math.nan, frame='', feedback=None):
+        """Send an action goal; return its handle once accepted or rejected."""
+        future = self.action.send_goal_async(
+            Manipulate.Goal(yaw=yaw, normal_force=force, frame_id=frame),
+            feedback_callback=(lambda m: feedback.append(m.feedback)) if feedback is not None
+            else None)
+        assert self.ros.spin_until(future.done, TIMEOUT)
+        return future.result()
+
+    def result(self, handle):
+        future = handle.get_result_async()
+        assert self.ros.spin_until(future.done, TIMEOUT)
+        return future.result().status, future.result().result
+
+    def orientation_goal(self, degrees, scale=1.0):
+        msg = QuaternionStamped()
+        msg.header.frame_id = 'gripper_base'
+        q = msg.quaternion
+        q.x, q.y, q.z, q.w = (scale * v for v in quaternion_about_z(math.radians(degrees)))
+        self.orientation.publish(msg)
+
+    def status_after(self, since, predicate):
+        ok = self.ros.spin_until(lambda: any(t >= since and predicate(s)
+                                             for t, s in self.statuses), TIMEOUT)
+        assert ok, f'no such status; last: {self.statuses[-1][1].message}'
+        return next(s for t, s in self.statuses if t >= since and predicate(s))
+
+    def closing_force(self):
+        """Return the normal force of the symmetric grasp at the latest joint state, by hand."""
+        positions = self.joint_states[-1].position
+        assert positions[0] == pytest.approx(positions[1], abs=1e-9)   # Newton's last digits
+        # D = 2 L sin c, F = pi E D^2 / (2 cos c)^2 (docs/model.md, symmetric closing by c)
+        tip = PAPER.fingertip
+        return math.pi * tip.young_modulus * (PAPER.finger_length * math.tan(positions[0])) ** 2
+
+
+def _joint_speeds(states):
+    """Return the largest joint speed [rad/s] between consecutive joint states (by stamp)."""
+    dt = np.diff([stamp_to_ns(s.header.stamp) for s in states]) * 1e-9   # whole ns first
+    q = np.array([list(s.position[:2]) for s in states])
+    keep = dt > 0
+    return (np.abs(np.diff(q, axis=0)).max(axis=1)[keep] / dt[keep]).max()
+
+
+def test_driver_joint_speed_under_repeated_pre_emption(ros, scripts):
+    """Issue 19, item 2: gripper_sim's joints, not only the published points, within the limit."""
+    scripts('gripper_sim', ('publish_rate', 200.0))
+    scripts('manipulation_node', ('max_joint_velocity', 0.5), ('publish_rate', 10.0),
+            ('divergence_timeout', 1.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    status, result = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    first = len(remote.joint_states)
+    sent = time.monotonic()
+    for k in range(12):              # +-1.5 deg every 0.25 s: each pre-empts the one before
+        remote.orientation_goal(1.5 if k % 2 == 0 else -1.5)
+        until = time.monotonic() + 0.25
+        ros.spin_until(lambda: time.monotonic() > until, 1.0)
+    remote.orientation_goal(0.5, scale=1e160)      # a valid quaternion, however scaled
+    remote.status_after(sent, lambda s: remote.value(s, 'state') == 'reached'
+                        and remote.value(s, 'goal number') == '14')
+    states = remote.joint_states[first:]
+    fastest = _joint_speeds(states)
+    print(f'fastest joint of gripper_sim under 12 pre-emptions: {fastest:.4f} rad/s '
+          f'({len(states)} joint states, {len(remote.trajectories)} trajectories)')
+    assert fastest <= 0.5 * (1 + 1e-6)
+    assert len(remote.trajectories) >= 10          # most goals pre-empted a running trajectory
+    assert not any(remote.value(s, 'state') == 'diverged' for _, s in remote.statuses)
+    assert math.degrees(float(remote.value(remote.statuses[-1][1], 'theta_obj [rad]'))) == \
+        pytest.approx(0.5, abs=1e-6)
+
+
+def test_the_action_from_a_client_in_another_process(ros, scripts):
+    sim = scripts('gripper_sim')
+    scripts('manipulation_node', ('publish_rate', 10.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    feedback = []
+    handle = remote.send(force=30.0, feedback=feedback)          # NaN yaw keeps theta_obj = 0
+    assert handle.accepted
+    status, result = remote.result(handle)
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached and result.reason == ''
+    assert result.normal_force == pytest.approx(30.0, rel=1e-6)
+    assert result.normal_force == pytest.approx(remote.closing_force(), rel=1e-6)
+    assert result.yaw == pytest.approx(0.0, abs=1e-9)
+    assert feedback and all(0.0 <= f.progress <= 1.0 for f in feedback)
+    feedback.clear()
+    status, result = remote.result(remote.send(yaw=math.radians(1.0), feedback=feedback))
+    assert status == GoalStatus.STATUS_SUCCEEDED
+    assert result.yaw == pytest.approx(math.radians(1.0), abs=1e-8)
+    assert result.normal_force == pytest.approx(30.0, rel=1e-6)          # NaN kept the force
+    assert [f.progress for f in feedback] == sorted(f.progress for f in feedback)
+    # refused by the planner: accepted, then aborted with the reason and the reachable range
+    status, result = remote.result(remote.send(yaw=math.radians(10.0)))
+    assert status == GoalStatus.STATUS_ABORTED and not result.reached
+    assert result.reason.startswith('orientation goal +10.000 deg outside the reachable range [')
+    assert result.yaw == pytest.approx(math.radians(1.0), abs=1e-8)     # nothing moved
+    # rejected: the reason is on /diagnostics (the action protocol carries none)
+    since = time.monotonic()
+    assert not remote.send(yaw=0.0, frame='world').accepted
+    remote.status_after(since, lambda s: "goal refused: orientation goal in frame 'world', "
+                        "expected 'gripper_base'" in s.message)
+    # pre-empted by a newer goal
+    feedback.clear()
+    first = remote.send(yaw=math.radians(-2.0), feedback=feedback)
+    assert ros.spin_until(lambda: feedback, TIMEOUT)
+    second = remote.send(yaw=math.radians(0.5))
+    status, result = remote.result(first)
+    assert status == GoalStatus.STATUS_ABORTED and result.reason.startswith('pre-empted by goal')
+    status, result = remote.result(second)
+    assert status == GoalStatus.STATUS_SUCCEEDED
+    assert result.yaw == pytest.approx(math.radians(0.5), abs=1e-8)
+    # canceled: the driver stops where it was commanded, between the start and the goal
+    feedback.clear()
+    handle = remote.send(yaw=math.radians(-2.0), feedback=feedback)
+    assert ros.spin_until(lambda: any(f.progress > 0.2 for f in feedback), TIMEOUT)
+    cancel = handle.cancel_goal_async()
+    assert ros.spin_until(cancel.done, TIMEOUT) and len(cancel.result().goals_canceling) == 1
+    status, result = remote.result(handle)
+    assert status == GoalStatus.STATUS_CANCELED and result.reason == 'canceled'
+    assert math.radians(-2.0) < result.yaw < math.radians(0.5)
+    canceled = time.monotonic()
+
+    def still():            # the last 0.2 s of joint states at one position
+        last = remote.joint_states[-20:]
+        return len(last) == 20 and all(list(s.position) == list(last[0].position) for s in last)
+    assert ros.spin_until(still, TIMEOUT)
+    assert time.monotonic() - canceled < 1.0      # stopped (within 0.1 s of motion), and held
+    since = time.monotonic()
+    settled = remote.status_after(since, lambda s: True)
+    assert math.radians(-2.0) < float(remote.value(settled, 'theta_obj [rad]')) < \
+        math.radians(0.5)
+    # NaN and NaN: keep both, nothing to do
+    status, result = remote.result(remote.send())
+    assert status == GoalStatus.STATUS_SUCCEEDED
+    # stale joint states: rejected (issue 18, item 4), the topic goals refused with the reason
+    assert sim.stop()[0] == 0
+    stopped = time.monotonic()
+    ros.spin_until(lambda: time.monotonic() > stopped + 0.7, 5.0)
+    since = time.monotonic()
+    assert not remote.send(force=20.0).accepted
+    status = remote.status_after(since, lambda s: 'goal refused: the latest joint state is ' in
+                                 s.message)
+    assert 's old (joint_state_timeout 0.5 s): is the driver running?' in status.message
+    since = time.monotonic()
+    remote.force.publish(Float64(data=20.0))
+    remote.status_after(since, lambda s: remote.value(s, 'goal') == 'refused'
+                        and 'the latest joint state is' in remote.value(s, 'reason'))
+
+
+def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, scripts):
+    """Issue 19, item 4: 1 kHz goals; the status on its period; a killed driver reported."""
+    sim = scripts('gripper_sim')
+    scripts('manipulation_node', ('publish_rate', 10.0), ('divergence_timeout', 0.5))
+    remote = Remote(ros)
+    remote.wait_up()
+    status, _ = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED
+    start = time.monotonic()
+    killed = None
+    sent = 0
+    while time.monotonic() < start + 4.0:
+        remote.orientation_goal(1.0 if sent % 2 else -1.0)
+        sent += 1
+        if killed is None and time.monotonic() > start + 2.0:
+            sim.popen.kill()                       # the driver dies in the middle of the flood
+            killed = time.monotonic()
+        ros.executor.spin_once(timeout_sec=0.0)
+        deadline = start + sent * 1e-3
+        while time.monotonic() < deadline:
+            ros.executor.spin_once(timeout_sec=max(0.0, deadline - time.monotonic()))
+    during = [t for t, _ in remote.statuses if start + 0.5 <= t <= killed]
+    print(f'{sent} goals in {time.monotonic() - start:.2f} s; {len(during)} statuses in the '
+          f'{killed - start - 0.5:.2f} s before the kill')
+    assert sent > 2500
+    assert len(during) >= 0.8 * 10.0 * (killed - start - 0.5)       # at least its 10 Hz
+    reported = remote.status_after(killed, lambda s: 'no joint states for' in s.message
+                                   or 'the latest joint state is' in s.message)
+    after = next(t for t, s in remote.statuses if s is reported) - killed
+    print(f'the dead driver reported {after:.2f} s after the kill: {reported.message}')
+    assert after < 0.5 + 0.5       # divergence_timeout, and a status period
+
+
+def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
+    """Issue 19, item 5: a plan longer than divergence_timeout, a healthy driver: no divergence."""
+    scripts('gripper_sim')
+    scripts('manipulation_node', ('max_step', 1e-4), ('divergence_timeout', 0.5),
+            ('publish_rate', 10.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    status, result = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    planning = float(remote.value(remote.statuses[-1][1], 'planning time [s]'))
+    assert planning > 0.5
+    assert not any(remote.value(s, 'state') == 'diverged' for _, s in remote.statuses)

@@ -86,7 +86,8 @@ def trajectory_times(angles, max_joint_velocity: float, allowance: float = DELIV
 
     The first vertex is where the driver is commanded when the trajectory is sent. Each step takes
     its largest joint motion over ``max_joint_velocity`` [rad/s] (at least
-    :data:`MIN_POINT_INTERVAL`), and the first point comes ``allowance`` [s] later still: a driver
+    :data:`MIN_POINT_INTERVAL`, in whole nanoseconds rounded up), and the first point comes
+    ``allowance`` [s] later still: a driver
     that replaces its trajectory on arrival, from where it is commanded then (as
     joint_trajectory_controller and gripper_sim do), stays within the velocity limit even if the
     message arrives up to ``allowance`` late, while the previous trajectory moved it on at that
@@ -102,7 +103,9 @@ def trajectory_times(angles, max_joint_velocity: float, allowance: float = DELIV
         steps[0] = max(steps[0], float(np.abs(angles[1] - np.asarray(also_from, float)).max())
                        / max_joint_velocity)
     steps[0] += allowance
-    return np.concatenate(([0.0], np.cumsum(steps)))
+    # whole nanoseconds, each step rounded up: a message's time_from_start holds them exactly,
+    # so no step of a few microseconds is made faster by the rounding
+    return np.concatenate(([0.0], np.cumsum(np.ceil(steps * 1e9)))) / 1e9
 
 
 @dataclass

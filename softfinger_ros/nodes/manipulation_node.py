@@ -61,6 +61,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 MANIPULATION_STATUS_NAME = 'manipulation'
 FEEDBACK_PERIOD = 0.1     # [s] of the action's feedback
 WATCHDOG_PERIOD = 0.02    # [s] finished plans are taken, silence and divergence judged this often
+LOG_THROTTLE = 1.0        # [s] at most one log line per kind of goal end
 
 
 def trajectory_message(trajectory: Trajectory, mapping: JointMapping) -> JointTrajectory:
@@ -159,6 +160,7 @@ class ManipulationNode(Node):
         self._cancels: list = []
         self._last_status = -math.inf
         self._last_feedback = -math.inf
+        self._last_log: dict[str, tuple[float, int]] = {}
 
         self.traj_pub = self.create_publisher(JointTrajectory, contract.JOINT_TRAJECTORY,
                                               rclpy_qos(contract.TRAJECTORY_QOS))
@@ -213,14 +215,17 @@ class ManipulationNode(Node):
 
     # -- input ------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
-        now = time.monotonic()        # arrival: silence is timed from here, never from planning
+        # silence is timed from here, never from planning (another process); every callback is
+        # short, so a flood of goals does not hold the joint states up (rclpy's EventsExecutor
+        # cannot give a callback the message's arrival time)
+        now = arrival = time.monotonic()
         try:
             angles = self.mapping.angles(msg)
         except InputError as error:
             if not error.case.skipped:          # names a finger joint but cannot be used
-                self.loop.bad_joint_state(str(error), now)
+                self.loop.bad_joint_state(str(error), arrival)
             return
-        self.loop.joint_state(angles, now)
+        self.loop.joint_state(angles, arrival)
         self._flush(now)
 
     def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
@@ -320,8 +325,7 @@ class ManipulationNode(Node):
             self._worker.put(job)
         for end in self.loop.ended:
             if not end.reached:
-                self.get_logger().warning(f'{end.goal.kind} goal {end.goal.number} ended: '
-                                          f'{end.reason}')
+                self._log_end(end, now)
             future = (self._results.get(id(end.goal.token)) if end.goal.token is not None
                       else None)
             if future is not None and not future.done():
@@ -329,6 +333,18 @@ class ManipulationNode(Node):
         self.loop.ended.clear()
         if self.loop.changed and now - self._last_status >= STATUS_MIN_INTERVAL:
             self.publish_status()
+
+    def _log_end(self, end, now: float) -> None:
+        """Log a goal that ended without reaching, at most once a second for each kind of end."""
+        kind = end.reason.split(':', 1)[0].split(' goal ', 1)[0]
+        last, suppressed = self._last_log.get(kind, (-math.inf, 0))
+        if now - last < LOG_THROTTLE:
+            self._last_log[kind] = (last, suppressed + 1)
+            return
+        self._last_log[kind] = (now, 0)
+        more = f' ({suppressed} more like it in the last second)' if suppressed else ''
+        self.get_logger().warning(f'{end.goal.kind} goal {end.goal.number} ended: '
+                                  f'{end.reason}{more}')
 
     def _tick(self) -> None:
         now = time.monotonic()
