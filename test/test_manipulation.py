@@ -192,7 +192,8 @@ def test_trajectory_times_keep_every_joint_within_the_velocity_limit():
     steps = np.abs(np.diff(plan.angles, axis=0)).max(axis=1)
     assert times[0] == 0.0 and np.all(np.diff(times) >= steps / 0.05 - 1e-15)
     # the first point comes the delivery allowance later, the others as the limit allows
-    assert times[1] == pytest.approx(steps[0] / 0.05 + DELIVERY_ALLOWANCE, rel=1e-12)
+    assert times[1] == pytest.approx(steps[0] / 0.05 + DELIVERY_ALLOWANCE, abs=1.5e-9)   # ns
+    assert np.abs(times * 1e9 - np.round(times * 1e9)).max() < 1e-3   # whole ns, as messages hold
     # both joints close by c: at least c / 0.05 s, hardly more (Newton's tail moves back a little)
     c = plan.angles[-1][0] - plan.angles[0][0]
     assert c / 0.05 + DELIVERY_ALLOWANCE <= times[-1] < c / 0.05 * 1.001 + DELIVERY_ALLOWANCE

@@ -116,7 +116,7 @@ class Simulation:
         self.in_flight.append((trajectory, self.t + delay))
 
     def check_reported(self) -> None:
-        """Check that a stopped or silent driver is diverged within divergence_timeout (+ a tick)."""
+        """Check that a stopped or silent driver is diverged within divergence_timeout."""
         loop, t, timeout = self.loop, self.t, SETTINGS.divergence_timeout
         if loop.state != EXECUTING:
             return

@@ -244,7 +244,7 @@ def test_driver_that_stops_following_is_diverged(ros):
     loop.wait_state('diverged', m)
     assert loop.statuses[-1].level == b'\x02'
     assert ('no joint states' in loop.statuses[-1].message
-            or 'did not follow' in loop.statuses[-1].message)
+            or 'the joints stopped' in loop.statuses[-1].message)
     loop.ros.executor.add_node(loop.sim)
 
 

@@ -144,6 +144,7 @@ class PlanExecution:
     _joined: bool = False            # the joints have been on the path once
     _still_at: np.ndarray | None = None   # where the joints were when they last moved
     _still_since: float = -math.inf
+    _seen_at: float | None = None         # when the latest measurement was taken
 
     @property
     def duration(self) -> float:
@@ -189,6 +190,7 @@ class PlanExecution:
         pre-empting goal.
         """
         self._still_at, self._still_since = previous._still_at, previous._still_since
+        self._seen_at = previous._seen_at
 
     def path_distance(self, measured) -> float:
         """Largest joint deviation [rad] from the nearest point of the path's polyline."""
@@ -201,11 +203,13 @@ class PlanExecution:
         f = np.clip(np.einsum('ij,ij->i', q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
         return float(np.abs(a + ab * f[:, None] - q).max(axis=1).min())
 
-    def update(self, measured, now: float) -> str:
+    def update(self, measured, now: float, measured_at: float | None = None) -> str:
         """
         Return EXECUTING, REACHED or DIVERGED for the ``measured`` angles at ``now``.
 
-        ``measured`` is (theta_r, theta_l) [rad].
+        ``measured`` is (theta_r, theta_l) [rad], taken at ``measured_at`` (default ``now``; an
+        earlier time when the latest measurement is judged again later). Motion seen in a
+        measurement may have happened any time since the one before, so it counts from then.
         """
         measured = np.asarray(measured, float)
         final_error = float(np.abs(measured - self.angles[-1]).max())
@@ -216,8 +220,11 @@ class PlanExecution:
             return REACHED
         moved = (self._still_at is None
                  or np.abs(measured - self._still_at).max() > 0.5 * self.tolerance)
+        seen = now if measured_at is None else measured_at
         if moved:
-            self._still_at, self._still_since = measured, now
+            self._still_at = measured
+            self._still_since = seen if self._seen_at is None else min(seen, self._seen_at)
+        self._seen_at = seen
         if self.joint_error <= self.tolerance:
             self._joined = True
         if self.joint_error > self.tolerance and self._joined:

@@ -459,7 +459,12 @@ class ManipulationLoop:
 
     # -- monitoring ---------------------------------------------------------------------------
     def tick(self, now: float) -> None:
-        """Judge silence at ``now`` (call it on a timer; the joint states judge the rest)."""
+        """
+        Judge silence and divergence at ``now`` (call it on a timer).
+
+        Between joint states the latest one stands for the joints: one that stopped moving and
+        then fell silent is reported by whichever comes first.
+        """
         if self.state != EXECUTING:
             return
         state = self.execution.silent(self.last_arrival, now)
@@ -467,6 +472,8 @@ class ManipulationLoop:
                 self.settings.divergence_timeout:
             self.execution.reason = truncate(f'joint states arrive but cannot be used for '
                                              f'{now - self.last_arrival:.2f} s: {self.bad_input}')
+        if state == EXECUTING and self.angles is not None:
+            state = self.execution.update(self.angles, now, self.last_arrival)
         self._follow(state)
 
     def _follow(self, state: str) -> None:
