@@ -269,6 +269,26 @@ def pose_stamped_bytes(sec: int, nanosec: int, frame_id: str, x: float, y: float
     return layout.pack(ENCAPSULATION, sec, nanosec, block, x, y, z, qx, qy, qz, qw)
 
 
+_grasp_layouts: dict[str, tuple[struct.Struct, bytes]] = {}
+
+
+def grasp_state_bytes(sec: int, nanosec: int, frame_id: str, values, status: int) -> bytes:
+    """
+    softfinger_msgs/msg/GraspState from its fields.
+
+    ``values``: the pose (x, y, z, qx, qy, qz, qw), then d_r, d_l, normal_force_r,
+    normal_force_l, torque_r, torque_l and potential_energy, 14 floats; ``status`` a uint8.
+    """
+    cached = _grasp_layouts.get(frame_id)
+    if cached is None:
+        _, block = pose_stamped_layout(frame_id)      # the same header, padded to the doubles
+        if len(_grasp_layouts) >= _CACHE_LIMIT:
+            _grasp_layouts.clear()
+        cached = _grasp_layouts[frame_id] = (struct.Struct(f'<4siI{len(block)}s14dB'), block)
+    layout, block = cached
+    return layout.pack(ENCAPSULATION, sec, nanosec, block, *values, status)
+
+
 def encode_float64(value: float) -> bytes:
     """std_msgs/msg/Float64 of ``value``."""
     return _F64.pack(ENCAPSULATION, value)

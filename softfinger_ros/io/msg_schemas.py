@@ -25,7 +25,9 @@ FLOAT64 = 'std_msgs/msg/Float64'
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 MARKER_ARRAY = 'visualization_msgs/msg/MarkerArray'
-KNOWN_TYPES = (JOINT_STATE, POSE_STAMPED, FLOAT64, DIAGNOSTIC_ARRAY, CLOCK, MARKER_ARRAY)
+GRASP_STATE = 'softfinger_msgs/msg/GraspState'
+KNOWN_TYPES = (JOINT_STATE, POSE_STAMPED, FLOAT64, DIAGNOSTIC_ARRAY, CLOCK, MARKER_ARRAY,
+               GRASP_STATE)
 
 # RIHS01 type description hashes (REP-2011) of the Jazzy interfaces, written as rosbag2 writes
 # `topic_type_hash`; checked against the wheels' <pkg>/msg/<Type>.json by the tests.
@@ -36,6 +38,7 @@ TYPE_HASHES = {
     DIAGNOSTIC_ARRAY: 'RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e',
     CLOCK: 'RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564',
     MARKER_ARRAY: 'RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf',
+    GRASP_STATE: 'RIHS01_cc7fb092c94fc8ade4ccb5a8b7de00490c72c5bb0aab284c17592f89401a28c4',
 }
 
 SEPARATOR = '=' * 80

@@ -35,9 +35,11 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from softfinger_msgs.msg import GraspState
 from softfinger_ros import contract
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
@@ -73,6 +75,8 @@ class SolverNode(Node):
         self.disp_pub = self.create_publisher(JointState, contract.FINGERTIP_DISPLACEMENTS,
                                               OUTPUT_QOS)
         self.energy_pub = self.create_publisher(Float64, contract.POTENTIAL_ENERGY, OUTPUT_QOS)
+        self.grasp_pub = self.create_publisher(GraspState, contract.GRASP_STATE,
+                                               rclpy_qos(contract.GRASP_STATE_QOS))
         self.status_pub = self.create_publisher(DiagnosticArray, contract.SOLVER_STATUS,
                                                 STATUS_QOS)
         self.joint_sub = self.create_subscription(
@@ -163,6 +167,9 @@ class SolverNode(Node):
             self.disp_pub.publish(disp)
         if energy is not None:
             self.energy_pub.publish(energy)
+        if result.state is not None:        # the whole grasp, one stamped message
+            self.grasp_pub.publish(grasp_state_bytes(
+                self.pipeline.gripper, result.state, result.stamp_ns, self.pipeline.frame_id))
         if result.restarted:
             self._log('restart', 'input stamp went backwards (bag restarted?): tracking restarts')
         if result.new_episode:

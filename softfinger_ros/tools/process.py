@@ -41,6 +41,7 @@ from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import BagError, BagReader, BagTruncated, Channel
 from softfinger_ros.io.bag_writer import BagWriter
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
 from softfinger_ros.logic.params_file import node_values, read_params_file
 from softfinger_ros.logic.solver_pipeline import InputCase, model_signature, SerializedPipeline
@@ -58,6 +59,7 @@ POSE_TOPIC = '/' + contract.OBJECT_POSE
 DISPLACEMENTS_TOPIC = '/' + contract.FINGERTIP_DISPLACEMENTS
 ENERGY_TOPIC = '/' + contract.POTENTIAL_ENERGY
 SOLVER_STATUS_TOPIC = '/' + contract.SOLVER_STATUS
+GRASP_STATE_TOPIC = '/' + contract.GRASP_STATE
 MARKER_TOPIC = '/' + contract.GRASP_MARKERS     # when marker_rate > 0
 WALL_CLOCK_KEYS = {'evaluation time [ms]', INDEX_TIME_KEY}   # measured, so not reproducible
 STATUS_MIN_INTERVAL_NS = round(STATUS_MIN_INTERVAL * 1e9)
@@ -65,7 +67,8 @@ OUTPUT_TOPICS = {POSE_TOPIC: msg_schemas.POSE_STAMPED,
                  DISPLACEMENTS_TOPIC: msg_schemas.JOINT_STATE,
                  ENERGY_TOPIC: msg_schemas.FLOAT64,
                  SOLVER_STATUS_TOPIC: msg_schemas.DIAGNOSTIC_ARRAY,
-                 contract.DIAGNOSTICS: msg_schemas.DIAGNOSTIC_ARRAY}
+                 contract.DIAGNOSTICS: msg_schemas.DIAGNOSTIC_ARRAY,
+                 GRASP_STATE_TOPIC: msg_schemas.GRASP_STATE}
 # what the live nodes offer, as a recorder sees it; the other topics are reliable and volatile
 OFFERED_QOS = {SOLVER_STATUS_TOPIC: contract.SOLVER_STATUS_QOS.as_discovered()}
 
@@ -292,6 +295,8 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                     write(ENERGY_TOPIC, energy, t)
                 if result.state is not None:
                     state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
+                    write(GRASP_STATE_TOPIC, grasp_state_bytes(gripper, state, state_stamp,
+                                                               pipeline.frame_id), t)
                 if next_heartbeat is None or t >= next_heartbeat:
                     publish_status(t)
                     next_heartbeat = _next_tick(next_heartbeat, t, status_period_ns)
