@@ -11,6 +11,8 @@
   <maintainer email="dev@softfinger.invalid">softfinger_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- the interface package beside this one (softfinger_msgs/): the action and GraspState -->
+  <depend>softfinger_msgs</depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

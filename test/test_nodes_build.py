@@ -1,10 +1,14 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-colcon builds the package into a temporary directory and `ros2 run` would find what it installed.
+colcon builds both packages into a temporary workspace and `ros2 run` would find what it installed.
 
-An installed executable starts, joins the graph and stops cleanly on SIGINT.
+The workspace is laid out as an apt user's (docs/nodes.md): the repository in src/softfinger_ros,
+softfinger_msgs nested in it, found through the workspace's colcon_defaults.yaml. An installed
+executable starts, joins the graph and stops cleanly on SIGINT; the installed manipulation_node
+serves its action with the installed interfaces.
 """
+import math
 import os
 from pathlib import Path
 import shutil
@@ -17,6 +21,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'softfinger_ros'
+MSGS = 'softfinger_msgs'
+# docs/nodes.md, "Building with colcon": colcon stops at the repository's package.xml, so the
+# workspace names the nested interface package as a second base path
+COLCON_DEFAULTS = ''.join(f'{verb}: {{base-paths: [src, src/softfinger_ros/softfinger_msgs]}}\n'
+                          for verb in ('build', 'test', 'list'))
 IGNORE = shutil.ignore_patterns('.venv', '.git', 'out', 'build', 'install', 'log', '__pycache__',
                                 '*.egg-info', '.pytest_cache')
 
@@ -29,12 +38,21 @@ def installed(tmp_path_factory):
     assert colcon, 'colcon (colcon-common-extensions, requirements.txt) is not installed'
     work = tmp_path_factory.mktemp('colcon')
     shutil.copytree(ROOT, work / 'src' / PACKAGE, ignore=IGNORE)
-    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    (work / 'colcon_defaults.yaml').write_text(COLCON_DEFAULTS)
+    venv = Path(sys.prefix)
+    env = {k: v for k, v in os.environ.items() if k not in (
+        'PYTHONPATH', 'CMAKE_PREFIX_PATH', 'COLCON_PREFIX_PATH', 'AMENT_CURRENT_PREFIX',
+        'LD_LIBRARY_PATH', '_ROS_WHEELS_BOOTSTRAP_COMPLETE')}
+    env.update(PATH=f"{venv / 'bin'}{os.pathsep}{os.environ['PATH']}", AMENT_PREFIX_PATH=str(venv))
+    listed = subprocess.run([str(colcon), '--log-base', str(work / 'log'), 'list', '--names-only'],
+                            cwd=work, env=env, capture_output=True, text=True, timeout=120)
+    assert sorted(listed.stdout.split()) == [MSGS, PACKAGE], listed.stdout + listed.stderr
     done = subprocess.run([str(colcon), '--log-base', str(work / 'log'), 'build',
-                           '--base-paths', str(work / 'src'), '--build-base', str(work / 'build'),
+                           '--build-base', str(work / 'build'),
                            '--install-base', str(work / 'install'), '--event-handlers',
-                           'console_direct-'], cwd=work, env=env, capture_output=True, text=True,
-                          timeout=240)
+                           'console_direct-', '--cmake-args', '-DBUILD_TESTING=OFF',
+                           f"-DPython3_EXECUTABLE={venv / 'bin' / 'python3'}"],
+                          cwd=work, env=env, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return work / 'install'
 
@@ -46,11 +64,13 @@ def _site_packages(prefix: Path) -> Path:
 
 
 def _env(prefix: Path) -> dict:
+    """Return the environment of the installed packages (what install/setup.bash sets)."""
     env = dict(os.environ)
-    env['AMENT_PREFIX_PATH'] = f"{prefix}{os.pathsep}{env.get('AMENT_PREFIX_PATH', '')}".rstrip(
-        os.pathsep)
-    env['PYTHONPATH'] = f"{_site_packages(prefix)}{os.pathsep}{env.get('PYTHONPATH', '')}".rstrip(
-        os.pathsep)
+    msgs = prefix.parent / MSGS
+    for key, paths in (('AMENT_PREFIX_PATH', [prefix, msgs]),
+                       ('PYTHONPATH', [_site_packages(prefix), _site_packages(msgs)]),
+                       ('LD_LIBRARY_PATH', [msgs / 'lib'])):
+        env[key] = os.pathsep.join([*map(str, paths), *filter(None, [env.get(key, '')])])
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
@@ -166,3 +186,44 @@ def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_
             proc.communicate()
     assert proc.returncode == 0, out[-3000:]
     assert 'Traceback' not in out, out[-3000:]
+
+
+def test_installed_manipulation_node_serves_the_action_with_the_installed_interfaces(
+        installed, ros):
+    from action_msgs.msg import GoalStatus
+    from rclpy.action import ActionClient
+    from softfinger_msgs.action import Manipulate
+
+    msgs = installed / MSGS
+    assert (msgs / 'share' / MSGS / 'action' / 'Manipulate.action').is_file()
+    prefix = installed / PACKAGE
+    env = _env(prefix)
+    where = subprocess.run([sys.executable, '-c', 'import softfinger_msgs; '
+                            'print(softfinger_msgs.__file__)'], env=env, capture_output=True,
+                           text=True, timeout=60)
+    assert Path(where.stdout.strip()).is_relative_to(msgs), where.stdout + where.stderr
+    namespace = f'/built_{os.getpid()}'
+    procs = [subprocess.Popen([str(prefix / 'lib' / PACKAGE / exe), '--ros-args', '-r',
+                               f'__ns:={namespace}'], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)
+             for exe in ('gripper_sim', 'manipulation_node')]
+    try:
+        client = ActionClient(ros.node('build_probe'), Manipulate, f'{namespace}/manipulate')
+        assert client.wait_for_server(timeout_sec=60.0)
+        for _ in range(60):                        # until the driver's joint states are there
+            sent = client.send_goal_async(Manipulate.Goal(yaw=math.nan, normal_force=20.0))
+            assert ros.spin_until(sent.done, timeout=30.0)
+            if sent.result().accepted:
+                break
+            ros.spin_until(lambda: False, timeout=0.5)
+        assert sent.result().accepted
+        result = sent.result().get_result_async()
+        assert ros.spin_until(result.done, timeout=60.0)
+        assert result.result().status == GoalStatus.STATUS_SUCCEEDED
+        assert result.result().result.normal_force == pytest.approx(20.0, rel=1e-6)
+        client.destroy()
+    finally:
+        for proc in procs:
+            proc.send_signal(signal.SIGINT)
+        outputs = [proc.communicate(timeout=30)[1] for proc in procs]
+    assert [proc.returncode for proc in procs] == [0, 0], outputs
