@@ -37,11 +37,13 @@ def joint_torques(gripper: TwoFingerGripper, state: GraspState) -> tuple[float, 
         return 0.0, 0.0
     if not state.converged:
         return math.nan, math.nan
-    tip, length = gripper.fingertip, gripper.finger_length
-    phi_r = state.theta_obj - state.theta_r
-    phi_l = state.theta_obj + state.theta_l
-    tau_r = (float(tip.normal_force(state.d_r, phi_r)) * length * math.cos(phi_r)
-             + float(tip.elastic_moment(state.d_r, phi_r)))
-    tau_l = (float(tip.normal_force(state.d_l, phi_l)) * length * math.cos(phi_l)
-             - float(tip.elastic_moment(state.d_l, phi_l)))
-    return tau_r, tau_l
+    length, stiffness = gripper.finger_length, math.pi * gripper.fingertip.young_modulus
+    torques = []
+    for d, phi, side in ((state.d_r, state.theta_obj - state.theta_r, 1.0),
+                         (state.d_l, state.theta_obj + state.theta_l, -1.0)):
+        # the fingertip's closed forms (eq. 6) in scalars: solver_node calls this per message
+        d, cos = max(float(d), 0.0), math.cos(phi)
+        force = stiffness * d * d / (cos * cos)                          # F = pi E d^2 / cos^2
+        moment = -2.0 * force * d * math.sin(phi) / (3.0 * cos)         # M = -dU/dphi
+        torques.append(force * length * cos + side * moment)
+    return torques[0], torques[1]
