@@ -165,7 +165,8 @@ def test_process_output_read_by_mcap_has_types_and_metadata(tmp_path):
                      '/potential_energy': msg_schemas.FLOAT64,
                      '/solver_status': msg_schemas.DIAGNOSTIC_ARRAY,
                      '/diagnostics': msg_schemas.DIAGNOSTIC_ARRAY,
-                     '/grasp_markers': msg_schemas.MARKER_ARRAY}
+                     '/grasp_markers': msg_schemas.MARKER_ARRAY,
+                     '/grasp_state': msg_schemas.GRASP_STATE}
     meta = yaml.safe_load(metadata['rosbag2']['serialized_metadata'])
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}
