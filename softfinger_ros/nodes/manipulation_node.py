@@ -267,8 +267,7 @@ class ManipulationNode(Node):
             reason = str(refused)
         if not reason:
             return GoalResponse.ACCEPT
-        self.loop.refuse(Goal(kind='action'), reason)
-        self.get_logger().warning(f'action goal rejected: {self.loop.reason}')
+        self.loop.refuse(Goal(kind='action'), reason)        # logged as it ends
         self._flush(now)
         return GoalResponse.REJECT
 
