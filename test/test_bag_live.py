@@ -299,7 +299,8 @@ def test_record_takes_any_installed_type_with_rosbag2s_schema(tmp_path, procs):
     out = tmp_path / 'recorded.mcap'
     recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/imu', '--max-messages', 10)
     player = procs(BIN / 'softfinger', 'play', bag, '--wait-subscribers', str(PROCESS_TIMEOUT))
-    assert player.popen.wait(timeout=PROCESS_TIMEOUT) == 0 and recorder.popen.wait(timeout=PROCESS_TIMEOUT) == 0
+    assert player.popen.wait(timeout=PROCESS_TIMEOUT) == 0
+    assert recorder.popen.wait(timeout=PROCESS_TIMEOUT) == 0
     messages = read_by_rosbags(out)
     assert [m.linear_acceleration.x for _, _, m in messages] == [float(i) for i in range(10)]
     with BagReader(out) as reader:

@@ -26,8 +26,9 @@ DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 MARKER_ARRAY = 'visualization_msgs/msg/MarkerArray'
 WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
+GRASP_STATE = 'softfinger_msgs/msg/GraspState'
 KNOWN_TYPES = (JOINT_STATE, POSE_STAMPED, FLOAT64, DIAGNOSTIC_ARRAY, CLOCK, MARKER_ARRAY,
-               WRENCH_STAMPED)
+               WRENCH_STAMPED, GRASP_STATE)
 
 # RIHS01 type description hashes (REP-2011) of the Jazzy interfaces, written as rosbag2 writes
 # `topic_type_hash`; checked against the wheels' <pkg>/msg/<Type>.json by the tests.
@@ -39,6 +40,7 @@ TYPE_HASHES = {
     CLOCK: 'RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564',
     MARKER_ARRAY: 'RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf',
     WRENCH_STAMPED: 'RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77',
+    GRASP_STATE: 'RIHS01_cc7fb092c94fc8ade4ccb5a8b7de00490c72c5bb0aab284c17592f89401a28c4',
 }
 
 SEPARATOR = '=' * 80

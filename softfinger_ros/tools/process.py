@@ -45,6 +45,7 @@ from softfinger_ros.io.bag_reader import (bag_files, BagError, BagReader, BagTru
 from softfinger_ros.io.bag_writer import BagWriter
 from softfinger_ros.io.bounded_input import check_not_an_input
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
 from softfinger_ros.logic.measurements import (measurement_config_from_values,
                                                predicted_observables, SIDES)
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
@@ -68,6 +69,7 @@ DISPLACEMENTS_TOPIC = '/' + contract.FINGERTIP_DISPLACEMENTS
 ENERGY_TOPIC = '/' + contract.POTENTIAL_ENERGY
 EFFORT_TOPIC = '/' + contract.PREDICTED_EFFORT
 SOLVER_STATUS_TOPIC = '/' + contract.SOLVER_STATUS
+GRASP_STATE_TOPIC = '/' + contract.GRASP_STATE
 MARKER_TOPIC = '/' + contract.GRASP_MARKERS     # when marker_rate > 0
 WALL_CLOCK_KEYS = {'evaluation time [ms]', INDEX_TIME_KEY}   # measured, so not reproducible
 STATUS_MIN_INTERVAL_NS = round(STATUS_MIN_INTERVAL * 1e9)
@@ -76,7 +78,8 @@ OUTPUT_TOPICS = {POSE_TOPIC: msg_schemas.POSE_STAMPED,
                  ENERGY_TOPIC: msg_schemas.FLOAT64,
                  EFFORT_TOPIC: msg_schemas.JOINT_STATE,
                  SOLVER_STATUS_TOPIC: msg_schemas.DIAGNOSTIC_ARRAY,
-                 contract.DIAGNOSTICS: msg_schemas.DIAGNOSTIC_ARRAY}
+                 contract.DIAGNOSTICS: msg_schemas.DIAGNOSTIC_ARRAY,
+                 GRASP_STATE_TOPIC: msg_schemas.GRASP_STATE}
 # what the live nodes offer, as a recorder sees it; the other topics are reliable and volatile
 OFFERED_QOS = {SOLVER_STATUS_TOPIC: contract.SOLVER_STATUS_QOS.as_discovered()}
 
@@ -389,6 +392,8 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                 stability.solved(t, msg, result)
                 if result.state is not None:
                     state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
+                    write(GRASP_STATE_TOPIC, grasp_state_bytes(gripper, state, state_stamp,
+                                                               pipeline.frame_id), t)
                 if next_heartbeat is None or t >= next_heartbeat:
                     publish_status(t)
                     next_heartbeat = _next_tick(next_heartbeat, t, status_period_ns)
