@@ -16,7 +16,7 @@ import subprocess
 
 import pytest
 from softfinger_ros.logic import parameter_specs
-from test_docs_commands import bash_blocks, ROOT
+from test_docs_commands import ROOT, runnable_blocks
 import yaml
 
 
@@ -37,8 +37,8 @@ NAMESPACE = '/gripper'      # the docs' example
 
 def _namespaced_configs(tmp_path):
     """Run the bash block of docs/nodes.md that makes the /gripper layouts; return their dir."""
-    [block] = [b for b in bash_blocks(ROOT / 'docs' / 'nodes.md')
-               if 'config/softfinger.rviz' in b.code and 'sed' in b.code]
+    [block] = [b for b in runnable_blocks(ROOT / 'docs' / 'nodes.md')
+               if b.lang == 'bash' and 'config/softfinger.rviz' in b.code and 'sed' in b.code]
     assert f'ns={NAMESPACE}' in block.code
     subprocess.run(['bash', '-euo', 'pipefail', '-c', block.code], cwd=ROOT, check=True,
                    env={**os.environ, 'TMPDIR': str(tmp_path)}, timeout=60)
