@@ -60,6 +60,7 @@ NODE_TOPICS = {
                       (POTENTIAL_ENERGY, 'std_msgs/msg/Float64'),
                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY),
                       (PREDICTED_EFFORT, _JOINT_STATE),
+                      (GRASP_STATE, 'softfinger_msgs/msg/GraspState'),
                       (GRASP_MARKERS, 'visualization_msgs/msg/MarkerArray'))},
     STABILITY_NODE: {
         'subscribes': ((JOINT_STATES, _JOINT_STATE), (FINGERTIP_DISPLACEMENTS, _JOINT_STATE),
@@ -72,13 +73,15 @@ NODE_TOPICS = {
                        (GRASP_FORCE_GOAL, 'std_msgs/msg/Float64'),
                        (SOLVER_STATUS, _DIAGNOSTIC_ARRAY)),
         'publishes': ((JOINT_TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory'),
-                      (DIAGNOSTICS, _DIAGNOSTIC_ARRAY))},
+                      (DIAGNOSTICS, _DIAGNOSTIC_ARRAY)),
+        'serves': ((MANIPULATE, 'softfinger_msgs/action/Manipulate'),)},
     GRIPPER_SIM: {
         'subscribes': ((JOINT_TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory'),),
         'publishes': ((JOINT_STATES, _JOINT_STATE),)},
 }
-"""Every node's topics and their types, by default node name (``-h`` lists them); stability_node
-also subscribes the measurement topics its parameters name (``pose_topic``, ...)."""
+"""Every node's topics (and actions it serves) with their types, by default node name (``-h``
+lists them); stability_node also subscribes the measurement topics its parameters name
+(``pose_topic``, ...)."""
 
 INFINITE = (9223372036, 854775807)
 """RMW_DURATION_INFINITE as (sec, nsec)."""

@@ -197,7 +197,7 @@ def test_a_design_that_cannot_grasp_is_a_row_with_a_reason(tmp_path):
           'grasp:5000', '--workers', '1')
     (row,) = rows(tmp_path / 'force')
     assert row['valid'] == 'false' and 'the planner cannot grasp at 5000 N' in row['reason']
-    assert "beyond the model's validity domain" in row['reason']
+    assert "leaves the model's validity domain" in row['reason']
 
 
 @pytest.mark.parametrize('args, message', [

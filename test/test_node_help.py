@@ -12,6 +12,7 @@ import subprocess
 import sys
 
 import pytest
+from rclpy.action import get_action_server_names_and_types_by_node
 from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.nodes.gripper_sim import GripperSim
@@ -50,6 +51,10 @@ def test_the_contract_names_every_endpoint_of_the_running_node(ros, node_name):
     topics = contract.NODE_TOPICS[node_name]
     assert published == {(_resolved(t), k) for t, k in topics['publishes']}
     assert subscribed == {(_resolved(t), k) for t, k in topics['subscribes']}
+    served = {(_resolved(t), k) for t, k in topics.get('serves', ())}
+    assert ros.spin_until(lambda: {
+        (name, kind) for name, kinds in get_action_server_names_and_types_by_node(
+            node, node.get_name(), node.get_namespace()) for kind in kinds} == served, 60.0)
     own = {'use_sim_time', 'start_type_description_service'}       # every rclpy node's
     declared = set(node.get_parameters_by_prefix('')) - own
     assert declared == {s.name for s in parameter_specs.NODE_PARAMETERS[node_name]}
@@ -62,8 +67,8 @@ def test_help_lists_the_topics_and_parameters(helps, node_name):
         f'usage: {node_name} ')
     lines = run.stdout.splitlines()
     topics = contract.NODE_TOPICS[node_name]
-    for label, direction in (('in ', 'subscribes'), ('out', 'publishes')):
-        for topic, type_name in topics[direction]:
+    for label, direction in (('in ', 'subscribes'), ('out', 'publishes'), ('action', 'serves')):
+        for topic, type_name in topics.get(direction, ()):
             assert f'  {label} {topic} [{type_name}]' in lines, (node_name, topic)
     for spec in parameter_specs.NODE_PARAMETERS[node_name]:
         assert any(line.startswith(f'  {spec.name} (default ') for line in lines), spec.name

@@ -50,9 +50,10 @@ def _parameter_line(spec: parameter_specs.ParamSpec) -> str:
 def epilog(node_name: str) -> str:
     """Return the text after the options: topics, parameters, a ROS-arguments example."""
     topics = contract.NODE_TOPICS[node_name]
-    lines = ['topics (relative names follow the namespace, __ns:=/gripper):']
-    for direction, label in (('subscribes', 'in '), ('publishes', 'out')):
-        lines += [f'  {label} {topic} [{type_name}]' for topic, type_name in topics[direction]]
+    lines = ['topics and actions (relative names follow the namespace, __ns:=/gripper):']
+    for direction, label in (('subscribes', 'in '), ('publishes', 'out'), ('serves', 'action')):
+        lines += [f'  {label} {topic} [{type_name}]'
+                  for topic, type_name in topics.get(direction, ())]
     lines += ['', 'parameters (docs/nodes.md; ros2 param describe for ranges and units):']
     lines += [_parameter_line(spec) for spec in parameter_specs.NODE_PARAMETERS[node_name]]
     name, value = EXAMPLES[node_name]
