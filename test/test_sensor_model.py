@@ -14,10 +14,10 @@ import pytest
 from softfinger_ros.core.calibration import (CalibrationParameters, JointPath, predict_path,
                                              settle_path)
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
-from softfinger_ros.core.joint_statics import joint_torques
+from softfinger_ros.core.joint_statics import joint_torques, minimum_joint_torques
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.sensor_model import (axial_forces, centre_from_marker,
-                                              minimum_joint_torques, object_centre, wrapped)
+                                              object_centre, wrapped)
 from softfinger_ros.core.swing import swing_sequence
 from test_joint_statics import _held_energy, _solve, CASES
 

@@ -28,8 +28,8 @@ import numpy as np
 from scipy import optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
-from softfinger_ros.core.sensor_model import (axial_forces, KINDS, minimum_joint_torques,
-                                              object_centre, wrapped)
+from softfinger_ros.core.joint_statics import minimum_joint_torques
+from softfinger_ros.core.sensor_model import axial_forces, KINDS, object_centre, wrapped
 
 
 FITTABLE = ('young_modulus', 'fingertip_radius', 'finger_length', 'finger_spacing',

@@ -16,11 +16,23 @@ dU/dd = F (the normal force) and dU/dphi = -M (the elastic moment of eq. 6's clo
 At the tracked minimum these equal the derivatives of the minimum's energy along each joint
 (the envelope theorem), which is how the tests check them besides a finite difference with the
 object held. docs/model.md, "Joint torques", states the convention.
+
+Along a recorded path (calibration) the same torques come from the envelope theorem on the
+reduced energy U*(theta_obj) of the tracked minimum, at fixed theta_obj, where both fingertips
+push with the same force F: with D = d_r + d_l, C = cos phi_r + cos phi_l,
+dD/dtheta_i = L cos phi_i (eqs. 17-20) and dC/dtheta_r = sin phi_r, dC/dtheta_l = -sin phi_l,
+
+    tau_r = F (L cos phi_r - 2 D sin phi_r / (3 C)),
+    tau_l = F (L cos phi_l + 2 D sin phi_l / (3 C)),
+
+on numpy arrays (:func:`minimum_joint_torques`; the tests hold both derivations equal).
 """
 
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
 
@@ -47,3 +59,16 @@ def joint_torques(gripper: TwoFingerGripper, state: GraspState) -> tuple[float, 
         moment = -2.0 * force * d * math.sin(phi) / (3.0 * cos)         # M = -dU/dphi
         torques.append(force * length * cos + side * moment)
     return torques[0], torques[1]
+
+
+def minimum_joint_torques(finger_length: float, theta_r, theta_l, theta_obj, d_r, d_l, force):
+    """
+    Return (tau_r, tau_l) [N m] at a tracked minimum, closing positive, on arrays (module doc).
+
+    ``force`` is the normal force of both fingertips there; 0 force (no contact) gives 0.
+    """
+    cos_r, cos_l = np.cos(theta_obj - theta_r), np.cos(theta_obj + theta_l)
+    sin_r, sin_l = np.sin(theta_obj - theta_r), np.sin(theta_obj + theta_l)
+    moment_arm = 2.0 * (d_r + d_l) / (3.0 * (cos_r + cos_l))
+    return (force * (finger_length * cos_r - moment_arm * sin_r),
+            force * (finger_length * cos_l + moment_arm * sin_l))

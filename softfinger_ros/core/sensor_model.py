@@ -14,15 +14,8 @@ Four kinds of measurement (docs/calibration.md), each compared channel by channe
 - ``effort``: each joint's effort in the driver's convention and units,
   ``scale_i * sign_i * tau_i`` (docs/model.md, "Joint torques").
 
-Every function takes numpy arrays or floats. The joint torques here come from the envelope
-theorem on the reduced energy U*(theta_obj) of the tracked minimum, at fixed theta_obj: with
-D = d_r + d_l, C = cos phi_r + cos phi_l, dD/dtheta_i = L cos phi_i (eqs. 17-20) and
-dC/dtheta_r = sin phi_r, dC/dtheta_l = -sin phi_l,
-
-    tau_r = F (L cos phi_r - 2 D sin phi_r / (3 C)),
-    tau_l = F (L cos phi_l + 2 D sin phi_l / (3 C)),
-
-which the tests check against ``joint_statics.joint_torques`` (virtual work with the object held).
+Every function takes numpy arrays or floats. The predicted efforts are
+``joint_statics.minimum_joint_torques`` along the recording.
 """
 from __future__ import annotations
 
@@ -47,19 +40,6 @@ def object_centre(gripper: TwoFingerGripper, theta_r, theta_l, theta_obj, d_l):
 def axial_forces(theta_r, theta_l, theta_obj, force_r, force_l):
     """Return F_i cos phi_i [N]: each normal force along its fingertip's axis (eqs. 25-26)."""
     return force_r * np.cos(theta_obj - theta_r), force_l * np.cos(theta_obj + theta_l)
-
-
-def minimum_joint_torques(finger_length: float, theta_r, theta_l, theta_obj, d_r, d_l, force):
-    """
-    Return (tau_r, tau_l) [N m] at a tracked minimum, closing positive (see the module doc).
-
-    ``force`` is the normal force of both fingertips there; 0 force (no contact) gives 0.
-    """
-    cos_r, cos_l = np.cos(theta_obj - theta_r), np.cos(theta_obj + theta_l)
-    sin_r, sin_l = np.sin(theta_obj - theta_r), np.sin(theta_obj + theta_l)
-    moment_arm = 2.0 * (d_r + d_l) / (3.0 * (cos_r + cos_l))
-    return (force * (finger_length * cos_r - moment_arm * sin_r),
-            force * (finger_length * cos_l + moment_arm * sin_l))
 
 
 def wrapped(angle):

@@ -27,8 +27,8 @@ from typing import Any, Mapping
 
 import numpy as np
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
-from softfinger_ros.core.sensor_model import (axial_forces, centre_from_marker,
-                                              minimum_joint_torques, object_centre)
+from softfinger_ros.core.joint_statics import minimum_joint_torques
+from softfinger_ros.core.sensor_model import axial_forces, centre_from_marker, object_centre
 from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import JointMapping
 from softfinger_ros.logic.text_limits import truncate

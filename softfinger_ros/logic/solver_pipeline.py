@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
                                          TwoFingerGripper)
-from softfinger_ros.core.sensor_model import minimum_joint_torques
+from softfinger_ros.core.joint_statics import joint_torques
 from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, predicted_effort_bytes,
                                                      predicted_effort_message,
                                                      solver_output_bytes, solver_outputs,
@@ -362,9 +362,7 @@ class SolverPipeline:
 
     def joint_efforts(self, state: GraspState) -> tuple[float, float]:
         """Return the driver efforts [N m] the finger joints hold at a valid ``state``."""
-        return self.mapping.efforts(*minimum_joint_torques(
-            self.gripper.finger_length, state.theta_r, state.theta_l, state.theta_obj,
-            state.d_r, state.d_l, state.force_r))
+        return self.mapping.efforts(*joint_torques(self.gripper, state))
 
     def effort_output(self, state: GraspState, stamp):
         """Return ``predicted_effort`` of a valid ``state``: a JointState message."""
