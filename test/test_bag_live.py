@@ -367,7 +367,15 @@ def test_record_all_and_by_regex_like_ros2_bag(tmp_path, procs, ros):
 
 
 def test_record_without_a_selection_is_a_usage_error(tmp_path):
+    """One of --topics, -a, -e, and only one, as ros2 bag record takes them."""
     run = subprocess.run([str(BIN / 'softfinger'), 'record', str(tmp_path / 'x.mcap')],
                          capture_output=True, text=True, timeout=60)
-    assert run.returncode == 1 and run.stderr.count('\n') == 1
-    assert 'nothing to record: give --topics, -a/--all or -e/--regex' in run.stderr
+    # bad usage, as argparse reports it (status 2), before anything is started
+    assert run.returncode == 2 and run.stderr.startswith('usage: softfinger record ')
+    assert ('error: one of the arguments --topics -a/--all -e/--regex is required'
+            in run.stderr.splitlines()[-1])
+    assert not (tmp_path / 'x.mcap').exists()
+    both = subprocess.run([str(BIN / 'softfinger'), 'record', str(tmp_path / 'x.mcap'), '-a',
+                           '-e', '/joint'], capture_output=True, text=True, timeout=60)
+    assert both.returncode == 2
+    assert 'argument -e/--regex: not allowed with argument -a/--all' in both.stderr

@@ -313,10 +313,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('record', help='record topics into a bag until Ctrl-C')
     p.add_argument('bag', type=Path)
-    p.add_argument('--topics', nargs='+', default=None, help='these topics')
-    p.add_argument('-a', '--all', action='store_true', help='every topic that is not hidden')
-    p.add_argument('-e', '--regex', default=None, metavar='REGEX',
-                   help='every topic whose name matches REGEX (searched, as ros2 bag record)')
+    selection = p.add_mutually_exclusive_group(required=True)     # what to record: one of
+    selection.add_argument('--topics', nargs='+', default=None, help='these topics')
+    selection.add_argument('-a', '--all', action='store_true',
+                           help='every topic that is not hidden')
+    selection.add_argument('-e', '--regex', default=None, metavar='REGEX',
+                           help='every topic whose name matches REGEX (searched, as ros2 bag '
+                                'record)')
     p.add_argument('--discovery-timeout', type=float, default=5.0, metavar='SECONDS',
                    help='before it says it records: wait at most this long for the named topics '
                         'to be discovered and matched (default 5; -a, -e: discovery runs 1 s)')
