@@ -176,11 +176,11 @@ class ManipulationNode(Node):
                 self.create_subscription(QuaternionStamped, contract.ORIENTATION_GOAL,
                                          self._on_orientation_goal, rclpy_qos(contract.GOAL_QOS)),
                 self.create_subscription(Float64, contract.GRASP_FORCE_GOAL, self._on_force_goal,
-                                         rclpy_qos(contract.GOAL_QOS))]
-        subs.append(self.create_subscription(
-            DiagnosticArray, contract.SOLVER_STATUS,
-            lambda msg: msg.status and self.follower.on_solver_status(msg.status[0]),
-            rclpy_qos(contract.SOLVER_STATUS_QOS)))
+                                         rclpy_qos(contract.GOAL_QOS)),
+                self.create_subscription(
+                    DiagnosticArray, contract.SOLVER_STATUS,
+                    lambda msg: msg.status and self.follower.on_solver_status(msg.status[0]),
+                    rclpy_qos(contract.SOLVER_STATUS_QOS))]
         self._worker = PlanWorker()
         self.action_server = ActionServer(
             self, Manipulate, contract.MANIPULATE, self._execute,
