@@ -8,6 +8,7 @@ model (:mod:`.fingertip`), the two-finger solver (:mod:`.gripper`), the paper's 
 (:mod:`.paper_parameters`), the swing sequence (:mod:`.swing`), the energy well
 (:mod:`.energy_well`), the orientation planner (:mod:`.orientation_planner`), the grasp's marker
 geometry (:mod:`.grasp_markers`), the stability indices (:mod:`.stability`), the joint torques
-(:mod:`.joint_statics`), what sensors see of a grasp (:mod:`.sensor_model`) and the fit of the
-model to measurements (:mod:`.calibration`).
+(:mod:`.joint_statics`), what sensors see of a grasp (:mod:`.sensor_model`), the fit of the
+model to measurements (:mod:`.calibration`) and one design rated over a task
+(:mod:`.design_rating`).
 """

@@ -19,7 +19,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 from scipy.stats import qmc
-from softfinger_ros.core.design import Design
+from softfinger_ros.core.design_rating import Design
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.stability_statuses import family_config_from_values
 

@@ -3,8 +3,8 @@
 """
 ``softfinger design``: sweep fingertip, finger and object parameters over a task.
 
-Every design is rated by ``core.design.evaluate_design`` (ROS-free) and written as one row of
-``DIR/designs.csv`` as soon as it is done, so Ctrl-C keeps every finished design and
+Every design is rated by ``core.design_rating.evaluate_design`` (ROS-free) and written as one
+row of ``DIR/designs.csv`` as soon as it is done, so Ctrl-C keeps every finished design and
 ``--resume`` skips them. Designs run here (``--workers 1``), on local worker processes
 (``--workers N``: a ``distributed.LocalCluster``) or on an existing Dask cluster
 (``--scheduler tcp://HOST:PORT``), in batches sized so that scheduling costs well under 5 % of
@@ -26,8 +26,9 @@ import time
 from typing import Any, Callable, Sequence
 
 from softfinger_ros import contract
-from softfinger_ros.core.design import (Design, DesignResult, evaluate_batch, evaluate_design,
-                                        LOWER_IS_BETTER, METRIC_UNITS, METRICS, Task)
+from softfinger_ros.core.design_rating import (Design, DesignResult, evaluate_batch,
+                                               evaluate_design, LOWER_IS_BETTER, METRIC_UNITS,
+                                               METRICS, Task)
 from softfinger_ros.io import cdr
 from softfinger_ros.io.bag_reader import BagReader
 from softfinger_ros.logic import design_space

@@ -23,7 +23,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from softfinger_ros.core.design import LOWER_IS_BETTER, METRICS  # noqa: E402
+from softfinger_ros.core.design_rating import LOWER_IS_BETTER, METRICS  # noqa: E402
 from softfinger_ros.tools.design import CSV_NAME  # noqa: E402
 
 
