@@ -69,7 +69,8 @@ def test_hand_written_cdr_is_rclpys_for_every_status():
         state = solver.solve(*angles)
         seen.add(state.status.value)
         for frame in ('gripper_base', 'a_longer_frame_name_1'):
-            ours = grasp_state_bytes(gripper, state, 1_765_000_003_999_999_999, frame)
+            ours = grasp_state_bytes(state, joint_torques(gripper, state),
+                                     1_765_000_003_999_999_999, frame)
             built = _built(gripper, state, 1_765_000_003_999_999_999, frame)
             # rclpy reads our bytes as the message, and its bytes are as long as ours
             assert _fields(deserialize_message(ours, GraspState)) == _fields(built)

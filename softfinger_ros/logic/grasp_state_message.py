@@ -4,16 +4,16 @@
 softfinger_msgs/GraspState of a solved state, as CDR bytes, without the message classes.
 
 solver_node publishes these bytes on ``grasp_state`` and ``softfinger process`` writes them, so
-both carry the same message. The joint torques are
-:func:`~softfinger_ros.core.joint_statics.joint_torques`: tau_i = dU/dtheta_i with the object
-held, in the model's closing-positive convention (docs/model.md, "Joint torques").
+both carry the same message. The joint torques are the pipeline's
+(:func:`~softfinger_ros.core.joint_statics.joint_torques`, computed once per input for this and
+``predicted_effort``): tau_i = dU/dtheta_i with the object held, in the model's closing-positive
+convention (docs/model.md, "Joint torques").
 """
 from __future__ import annotations
 
 import math
 
-from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
-from softfinger_ros.core.joint_statics import joint_torques
+from softfinger_ros.core.gripper import GraspState, GraspStatus
 from softfinger_ros.io import cdr
 from softfinger_ros.logic.message_conversion import quaternion_about_z
 
@@ -23,15 +23,17 @@ STATUS_CODES = {GraspStatus.OK: 1, GraspStatus.NO_CONTACT: 2, GraspStatus.OUT_OF
 """GraspState.STATUS_OK, _NO_CONTACT, _OUT_OF_DOMAIN, _NO_MINIMUM of softfinger_msgs."""
 
 
-def grasp_state_bytes(gripper: TwoFingerGripper, state: GraspState, stamp_ns: int,
+def grasp_state_bytes(state: GraspState, torques: tuple[float, float], stamp_ns: int,
                       frame_id: str) -> bytes:
     """
     Return the CDR softfinger_msgs/msg/GraspState of ``state``, stamped ``stamp_ns``.
 
+    ``torques`` are (tau_r, tau_l) [N m] of ``state`` (``HandleResult.torques``).
+
     The pose is NaN without contact or without a minimum; displacements, forces, torques and
     energy are 0 without contact and NaN without a minimum.
     """
-    tau_r, tau_l = joint_torques(gripper, state)
+    tau_r, tau_l = torques
     if state.status is GraspStatus.NO_CONTACT:
         pose = (math.nan,) * 7
     else:

@@ -253,8 +253,9 @@ class HandleResult:
 
     Its case, the solved state (None if rejected), the messages to publish (``solver_outputs``;
     all None if rejected), whether the case starts a new episode, whether tracking was restarted
-    because the stamp went backwards, a reason for problems, and ``predicted_effort`` (only for
-    a valid grasp).
+    because the stamp went backwards, a reason for problems, the joint torques of the solved
+    state (:func:`~softfinger_ros.core.joint_statics.joint_torques`; None if rejected) and
+    ``predicted_effort`` (only for a valid grasp).
     """
 
     case: InputCase
@@ -264,6 +265,7 @@ class HandleResult:
     new_episode: bool = False
     restarted: bool = False
     reason: str = ''
+    torques: tuple[float, float] | None = None
     effort: object = None
 
 
@@ -347,9 +349,10 @@ class SolverPipeline:
             reason = (f'no local minimum of the energy near the tracked one at '
                       f'theta_r={theta_r:.6g}, '
                       f'theta_l={theta_l:.6g} rad: the object is squeezed out')
-        effort = self.effort_output(state, stamp) if case is _CASE_OK else None
+        torques = joint_torques(self.gripper, state)
+        effort = self.effort_output(torques, stamp) if case is _CASE_OK else None
         return self._finish(HandleResult(case, stamp_ns, state, self.outputs(state, stamp),
-                                         False, restarted, reason, effort))
+                                         False, restarted, reason, torques, effort))
 
     def outputs(self, state: GraspState, stamp):
         """
@@ -360,14 +363,10 @@ class SolverPipeline:
         """
         return solver_outputs(state, stamp, self.frame_id)
 
-    def joint_efforts(self, state: GraspState) -> tuple[float, float]:
-        """Return the driver efforts [N m] the finger joints hold at a valid ``state``."""
-        return self.mapping.efforts(*joint_torques(self.gripper, state))
-
-    def effort_output(self, state: GraspState, stamp):
-        """Return ``predicted_effort`` of a valid ``state``: a JointState message."""
+    def effort_output(self, torques: tuple[float, float], stamp):
+        """Return ``predicted_effort`` of a valid state's joint ``torques``: a JointState."""
         mapping = self.mapping
-        return predicted_effort_message(self.joint_efforts(state), stamp, self.frame_id,
+        return predicted_effort_message(mapping.efforts(*torques), stamp, self.frame_id,
                                         (mapping.right_joint, mapping.left_joint))
 
     def _finish(self, result: HandleResult) -> HandleResult:
@@ -393,9 +392,9 @@ class SerializedPipeline(SolverPipeline):
     def outputs(self, state: GraspState, stamp):
         return solver_output_bytes(state, stamp, self.frame_id)
 
-    def effort_output(self, state: GraspState, stamp):
+    def effort_output(self, torques: tuple[float, float], stamp):
         mapping = self.mapping
-        return predicted_effort_bytes(self.joint_efforts(state), stamp, self.frame_id,
+        return predicted_effort_bytes(mapping.efforts(*torques), stamp, self.frame_id,
                                       (mapping.right_joint, mapping.left_joint))
 
 

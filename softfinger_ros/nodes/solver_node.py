@@ -217,7 +217,7 @@ class SolverNode(Node):
             self.effort_pub.publish(result.effort)
         if result.state is not None:        # the whole grasp, one stamped message
             self.grasp_pub.publish(grasp_state_bytes(
-                self.pipeline.gripper, result.state, result.stamp_ns, self.pipeline.frame_id))
+                result.state, result.torques, result.stamp_ns, self.pipeline.frame_id))
         if result.restarted:
             self._log('restart', 'input stamp went backwards (bag restarted?): tracking restarts')
         if result.new_episode:

@@ -392,7 +392,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
                 stability.solved(t, msg, result)
                 if result.state is not None:
                     state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
-                    write(GRASP_STATE_TOPIC, grasp_state_bytes(gripper, state, state_stamp,
+                    write(GRASP_STATE_TOPIC, grasp_state_bytes(state, result.torques, state_stamp,
                                                                pipeline.frame_id), t)
                 if next_heartbeat is None or t >= next_heartbeat:
                     publish_status(t)
