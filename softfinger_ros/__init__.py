@@ -7,6 +7,7 @@ The core (``fingertip``, ``gripper``, ``paper_parameters``, ``swing``) is ROS-ag
 throughout; its classes are importable from here, loaded on first use.
 """
 import importlib
+import os
 
 
 _EXPORTS = {'HemisphericalFingertip': 'fingertip', 'quadrature_energy': 'fingertip',
@@ -26,3 +27,14 @@ def __getattr__(name: str):
     if name not in _EXPORTS:
         raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
     return getattr(importlib.import_module(f'softfinger_ros.core.{_EXPORTS[name]}'), name)
+
+
+def one_blas_thread() -> None:
+    """
+    Make OpenBLAS compute in the calling thread, unless ``OPENBLAS_NUM_THREADS`` is set.
+
+    The package's matrices are small (6 x 134 at most): OpenBLAS's extra threads only spin, and
+    took a second core from ``softfinger process`` (docs/benchmarks.md). Effective only before
+    numpy is first imported: the console scripts call it first.
+    """
+    os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')

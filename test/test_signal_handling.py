@@ -11,6 +11,7 @@ native library is being mapped, ``/proc/PID/maps``), and the program's own handl
 be installed (``/proc/PID/status``); only the interpreter's own start-up, tens of milliseconds
 before the entry point runs, is not covered.
 """
+import os
 from pathlib import Path
 import re
 import select
@@ -188,3 +189,44 @@ def test_ctrl_c_during_process_keeps_exactly_what_was_processed(tmp_path, signum
     partial = _messages(tmp_path / 'out.partial.mcap')
     assert partial == _messages(tmp_path / 'whole.mcap')
     assert sum(1 for topic, _, _ in partial if topic == '/fingertip_displacements') == count
+
+
+BLAS_THREADS = """
+import os, sys
+sys.argv = ['x']
+if {node}:
+    import signal
+    from softfinger_ros.nodes import console_scripts
+    console_scripts.stop_request()              # a stop already requested: the node won't run
+    os.kill(os.getpid(), signal.SIGINT)
+    console_scripts.solver_node()
+else:
+    from softfinger_ros.tools.cli import main
+    main(['make-bag', {bag!r}, '--swings', '1'])
+import numpy                                    # loaded by then: OpenBLAS started its threads
+print(os.environ.get('OPENBLAS_NUM_THREADS'), len(os.listdir('/proc/self/task')))
+"""
+
+
+def _blas_run(tmp_path, node: bool, preset: str | None) -> tuple[str, int]:
+    env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
+    if preset is not None:
+        env['OPENBLAS_NUM_THREADS'] = preset
+    code = BLAS_THREADS.format(node=node, bag=str(tmp_path / 'swing.mcap'))
+    done = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    value, threads = done.stdout.split()[-2:]
+    return value, int(threads)
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason='OpenBLAS starts no thread on one core')
+@pytest.mark.parametrize('node', [False, True])
+def test_entry_points_keep_openblas_in_one_thread_unless_told(tmp_path, node):
+    """The package's small matrices gain nothing from OpenBLAS's threads, which spin on a core."""
+    value, threads = _blas_run(tmp_path, node, None)
+    told, told_threads = _blas_run(tmp_path, node, '2')
+    assert (value, told) == ('1', '2')
+    assert threads < told_threads           # OpenBLAS's workers (numpy's, scipy's) only if told
+    if not node:
+        assert threads == 1                 # the interpreter's own alone (rclpy starts others)

@@ -61,6 +61,28 @@ def joint_torques(gripper: TwoFingerGripper, state: GraspState) -> tuple[float, 
     return torques[0], torques[1]
 
 
+def converged_joint_torques(gripper: TwoFingerGripper, theta_r, theta_l, theta_obj, d_r, d_l
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return :func:`joint_torques` of many converged states, on arrays, bit for bit.
+
+    The same operations in the same order, with ``math.cos`` and ``math.sin`` (numpy's may differ
+    from them in the last bit), so the offline ``process`` writes what solver_node publishes.
+    """
+    length, stiffness = gripper.finger_length, math.pi * gripper.fingertip.young_modulus
+    torques = []
+    for d, phi, side in ((np.asarray(d_r, float), np.asarray(theta_obj) - theta_r, 1.0),
+                         (np.asarray(d_l, float), np.asarray(theta_obj) + theta_l, -1.0)):
+        angles = phi.tolist()
+        d = np.maximum(d, 0.0)
+        cos = np.fromiter(map(math.cos, angles), float, len(angles))
+        sin = np.fromiter(map(math.sin, angles), float, len(angles))
+        force = stiffness * d * d / (cos * cos)
+        moment = -2.0 * force * d * sin / (3.0 * cos)
+        torques.append(force * length * cos + side * moment)
+    return torques[0], torques[1]
+
+
 def minimum_joint_torques(finger_length: float, theta_r, theta_l, theta_obj, d_r, d_l, force):
     """
     Return (tau_r, tau_l) [N m] at a tracked minimum, closing positive, on arrays (module doc).

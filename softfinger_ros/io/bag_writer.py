@@ -26,8 +26,10 @@ import json
 from pathlib import Path
 import re
 import struct
-from typing import BinaryIO
+from typing import BinaryIO, Sequence
 import zlib
+
+import numpy as np
 
 from softfinger_ros.contract import DEFAULT_OFFER, QosSpec
 from softfinger_ros.io import msg_schemas
@@ -49,6 +51,8 @@ ATTACHMENT_INDEX = 0x0A      # an empty group of the summary, as mcap's Writer l
 _OP_LEN = struct.Struct('<BQ')
 _MESSAGE = struct.Struct('<BQHIQQ')      # opcode, length, channel, sequence, log, publish time
 _U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
+_MESSAGE_HEAD = np.dtype([('opcode', 'u1'), ('length', '<u8'), ('channel', '<u2'),
+                          ('sequence', '<u4'), ('log', '<u8'), ('publish', '<u8')])
 
 
 def _record(opcode: int, *parts: bytes) -> bytes:
@@ -75,6 +79,59 @@ def _compress(compression: str, data: bytes) -> bytes:
         import lz4.frame
         return lz4.frame.compress(data)
     return data
+
+
+class MessageRows:
+    """
+    Rows of messages, one on each of ``channel_ids`` per row, as MCAP message records.
+
+    Row i is ``payloads[k][i]`` (structured arrays of fixed-size messages, such as
+    ``cdr.pack_rows`` returns) on ``channel_ids[k]``, logged and published at ``log_times[i]``,
+    sequence 0, for :meth:`McapWriter.add_rows`.
+    """
+
+    def __init__(self, channel_ids: Sequence[int], payloads: Sequence[np.ndarray], log_times):
+        self.channel_ids = tuple(channel_ids)
+        self.log_times = np.asarray(log_times, dtype=np.int64)
+        count = len(self.log_times)
+        fields, starts, at = [], [], 0
+        for k, payload in enumerate(payloads):
+            if len(payload) != count:
+                raise ValueError(f'payload {k} has {len(payload)} rows, not {count}')
+            fields += [(f'h{k}', _MESSAGE_HEAD), (f'm{k}', f'V{payload.dtype.itemsize}')]
+            starts.append(at)
+            at += _MESSAGE.size + payload.dtype.itemsize
+        self.row_size = at
+        self.record_starts = np.asarray(starts, dtype=np.int64)
+        self.record_ends = np.append(self.record_starts[1:], at)
+        records = np.empty(count, np.dtype(fields))
+        for k, (channel_id, payload) in enumerate(zip(self.channel_ids, payloads, strict=True)):
+            head = records[f'h{k}']
+            head['opcode'], head['length'] = OP_MESSAGE, 22 + payload.dtype.itemsize
+            head['channel'], head['sequence'] = channel_id, 0
+            head['log'] = head['publish'] = self.log_times
+            records[f'm{k}'] = np.ascontiguousarray(payload).view(f'V{payload.dtype.itemsize}')
+        self.data = memoryview(records.tobytes())
+
+    def __len__(self) -> int:
+        return len(self.log_times)
+
+    def message_start(self, message: int) -> int:
+        """Return where message ``message`` (row-major: row * channels + k) starts in data."""
+        row, k = divmod(message, len(self.channel_ids))
+        return row * self.row_size + int(self.record_starts[k])
+
+    def message_end(self, message: int) -> int:
+        row, k = divmod(message, len(self.channel_ids))
+        return row * self.row_size + int(self.record_ends[k])
+
+    def message_ends(self, first: int, stop: int) -> np.ndarray:
+        """Return the ends in data of messages ``first`` to ``stop``."""
+        per_row = len(self.channel_ids)
+        rows = np.arange(first // per_row, (stop - 1) // per_row + 1, dtype=np.int64)
+        ends = (rows[:, None] * self.row_size + self.record_ends).ravel()
+        offset = first - (first // per_row) * per_row
+        return ends[offset:offset + stop - first]
 
 
 class McapWriter:
@@ -143,6 +200,48 @@ class McapWriter:
         chunk += data
         if len(chunk) > self._chunk_size:
             self._finish_chunk()
+
+    def add_rows(self, rows: MessageRows, start: int = 0, stop: int | None = None) -> None:
+        """
+        Append rows ``start`` to ``stop`` of ``rows``: as ``add_message`` in a loop, faster.
+
+        The chunks end where ``add_message`` would end them, after the message that takes one
+        past ``chunk_size`` (a test checks the bytes).
+        """
+        per_row = len(rows.channel_ids)
+        first, end = start * per_row, (len(rows) if stop is None else stop) * per_row
+        while first < end:                          # messages first .. end - 1 to add
+            base = len(self._chunk) - rows.message_start(first)    # chunk offset of data[0]
+            room = self._chunk_size - base
+            last = end - 1
+            if rows.message_end(last) > room:       # add_message would end the chunk earlier
+                last = first + int(np.searchsorted(rows.message_ends(first, end), room,
+                                                   side='right'))
+            self._index_rows(rows, first, last + 1, base)
+            self._chunk += rows.data[rows.message_start(first):rows.message_end(last)]
+            first = last + 1
+            if len(self._chunk) > self._chunk_size:
+                self._finish_chunk()
+
+    def _index_rows(self, rows: MessageRows, first: int, stop: int, base: int) -> None:
+        """Add messages ``first`` to ``stop`` of ``rows`` to the message indexes."""
+        indexes, per_row = self._indexes, len(rows.channel_ids)
+        row_first, row_stop = first // per_row, (stop - 1) // per_row + 1
+        pairs = np.empty((row_stop - row_first, 2 * per_row), dtype=np.int64)
+        pairs[:, 0::2] = rows.log_times[row_first:row_stop, None]
+        pairs[:, 1::2] = (np.arange(row_first, row_stop, dtype=np.int64)[:, None] * rows.row_size
+                          + rows.record_starts + base)
+        for step in range(min(per_row, stop - first)):
+            k = (first + step) % per_row
+            channel_id = rows.channel_ids[k]
+            index = indexes.get(channel_id)
+            if index is None:
+                index = indexes[channel_id] = []
+            # this channel's messages among first .. stop - 1: rows from the one of message
+            # first + step, every row up to the one of its last message
+            row_start = (first + step) // per_row - row_first
+            row_end = (stop - 1 - k) // per_row + 1 - row_first
+            index += pairs[row_start:row_end, 2 * k:2 * k + 2].ravel().tolist()
 
     def message_count(self, channel_id: int | None = None) -> int:
         """Return the messages added so far, on ``channel_id`` or on all channels."""
@@ -365,6 +464,22 @@ class BagWriter:
         """Write one CDR message on ``topic``."""
         self._mcap.add_message(self._channel_ids[topic], log_time, data,
                                log_time if publish_time is None else publish_time)
+
+    def message_rows(self, topics: Sequence[str], payloads: Sequence, log_times) -> MessageRows:
+        """
+        Return rows of messages, one on each of ``topics`` per row, for :meth:`write_rows`.
+
+        ``payloads[k]`` holds the messages on ``topics[k]`` (``cdr.pack_rows``), or None for
+        none on this topic.
+        """
+        pairs = [(self._channel_ids[topic], payload)
+                 for topic, payload in zip(topics, payloads, strict=True) if payload is not None]
+        return MessageRows([channel for channel, _ in pairs], [payload for _, payload in pairs],
+                           log_times)
+
+    def write_rows(self, rows: MessageRows, start: int = 0, stop: int | None = None) -> None:
+        """Write rows ``start`` to ``stop`` of ``rows`` (``McapWriter.add_rows``)."""
+        self._mcap.add_rows(rows, start, stop)
 
     def flush(self) -> None:
         """Write the chunk in progress to disk (a crash then loses nothing written so far)."""

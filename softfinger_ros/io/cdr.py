@@ -18,8 +18,9 @@ encapsulation header.
 from __future__ import annotations
 
 from operator import itemgetter
+import re
 import struct
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
@@ -27,7 +28,7 @@ import numpy as np
 ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, no options
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
-_F64 = struct.Struct('<4sd')
+FLOAT64_LAYOUT = struct.Struct('<4sd')     # std_msgs/msg/Float64: ENCAPSULATION, data
 _CLOCK = struct.Struct('<4siI')
 _CACHE_LIMIT = 256
 
@@ -238,6 +239,27 @@ def joint_state_layout(frame_id: str, names: tuple[str, ...], counts: tuple[int,
     return layout, plan
 
 
+def joint_state_rows(sec, nanosec, frame_id: str, names: tuple[str, ...], position=(),
+                     velocity=(), effort=()) -> np.ndarray:
+    """
+    Return many :func:`joint_state_bytes` of one shape as rows (:func:`pack_rows`).
+
+    ``sec``, ``nanosec`` and each item of ``position``, ``velocity``, ``effort`` (one per
+    joint) are arrays of one value per message, or scalars.
+    """
+    values = (position, velocity, effort)
+    layout, plan, *_ = _joint_state_layout(frame_id, names,
+                                           (len(position), len(velocity), len(effort)))
+    args = [ENCAPSULATION, sec, nanosec]
+    for item in plan:
+        if item.__class__ is int:
+            args.extend(values[item])
+        else:
+            args.append(item)
+    return pack_rows(layout, np.broadcast(sec, nanosec, *position, *velocity, *effort).size,
+                     *args)
+
+
 def joint_state_bytes(sec: int, nanosec: int, frame_id: str, names: tuple[str, ...],
                       position, velocity=(), effort=()) -> bytes:
     """sensor_msgs/msg/JointState from its fields (``names`` a tuple)."""
@@ -288,12 +310,12 @@ def pose_stamped_bytes(sec: int, nanosec: int, frame_id: str, x: float, y: float
 _grasp_layouts: dict[str, tuple[struct.Struct, bytes]] = {}
 
 
-def grasp_state_bytes(sec: int, nanosec: int, frame_id: str, values, status: int) -> bytes:
+def grasp_state_layout(frame_id: str) -> tuple[struct.Struct, bytes]:
     """
-    softfinger_msgs/msg/GraspState from its fields.
+    Return the compiled form of a softfinger_msgs/GraspState in ``frame_id``.
 
-    ``values``: the pose (x, y, z, qx, qy, qz, qw), then d_r, d_l, normal_force_r,
-    normal_force_l, torque_r, torque_l and potential_energy, 14 floats; ``status`` a uint8.
+    The message is ``layout.pack(ENCAPSULATION, sec, nanosec, block, *values, status)`` (see
+    :func:`grasp_state_bytes`).
     """
     cached = _grasp_layouts.get(frame_id)
     if cached is None:
@@ -301,7 +323,17 @@ def grasp_state_bytes(sec: int, nanosec: int, frame_id: str, values, status: int
         if len(_grasp_layouts) >= _CACHE_LIMIT:
             _grasp_layouts.clear()
         cached = _grasp_layouts[frame_id] = (struct.Struct(f'<4siI{len(block)}s14dB'), block)
-    layout, block = cached
+    return cached
+
+
+def grasp_state_bytes(sec: int, nanosec: int, frame_id: str, values, status: int) -> bytes:
+    """
+    softfinger_msgs/msg/GraspState from its fields.
+
+    ``values``: the pose (x, y, z, qx, qy, qz, qw), then d_r, d_l, normal_force_r,
+    normal_force_l, torque_r, torque_l and potential_energy, 14 floats; ``status`` a uint8.
+    """
+    layout, block = _grasp_layouts.get(frame_id) or grasp_state_layout(frame_id)
     return layout.pack(ENCAPSULATION, sec, nanosec, block, *values, status)
 
 
@@ -317,7 +349,7 @@ def encode_wrench_stamped(msg) -> bytes:
 
 def encode_float64(value: float) -> bytes:
     """std_msgs/msg/Float64 of ``value``."""
-    return _F64.pack(ENCAPSULATION, value)
+    return FLOAT64_LAYOUT.pack(ENCAPSULATION, value)
 
 
 def encode_clock(sec: int, nanosec: int) -> bytes:
@@ -578,6 +610,103 @@ def _learn_joint_state(msg: JointState, data) -> None:
         _joint_state_decoders.clear()
     _joint_state_decoders.setdefault(len(data), []).append(
         (layout, constants, expected, slices, msg.header.frame_id, msg.name))
+
+
+class JointStateBlock(NamedTuple):
+    """Consecutive JointStates of one shape, decoded as columns (``position``: one row each)."""
+
+    frame_id: str
+    names: tuple[str, ...]
+    sec: np.ndarray
+    nanosec: np.ndarray
+    position: np.ndarray
+
+
+def decode_joint_state_block(datas: Sequence) -> JointStateBlock | None:
+    """
+    Decode the longest prefix of ``datas`` whose messages have the first one's shape.
+
+    One size, frame_id, names and sequence lengths (the padding may differ), so each decodes as
+    :func:`decode_joint_state` decodes it. None when :func:`decode_joint_state` has not learned
+    the first one's shape (decode it once first).
+    """
+    first = datas[0]
+    size = len(first)
+    for layout, constants, expected, (p, _, _), frame_id, names in _joint_state_decoders.get(
+            size, ()):
+        fields = layout.unpack(first)
+        if fields[0][1] == 1 and constants(fields) == expected:
+            break
+    else:
+        return None
+    count = 0
+    for data in datas:
+        if len(data) != size:
+            break
+        count += 1
+    rows = np.frombuffer(b''.join(datas[:count]), np.uint8).reshape(count, size)
+    offsets = _field_offsets(layout.format)
+    constant = np.concatenate([[1]] + [np.arange(at, at + n) for at, n, code in offsets[1:]
+                                       if code == 's'])
+    same = (rows[:, constant] == rows[0, constant]).all(axis=1)
+    if not same.all():
+        rows = rows[:int(np.argmin(same))]
+    start = offsets[p.start][0] if p.stop > p.start else 0
+    return JointStateBlock(
+        frame_id, names, rows[:, 4:8].copy().view('<i4').ravel().astype(np.int64),
+        rows[:, 8:12].copy().view('<u4').ravel().astype(np.int64),
+        rows[:, start:start + 8 * (p.stop - p.start)].copy().view('<f8'))
+
+
+_FORMAT_ITEM = re.compile(r'(\d*)([a-zA-Z?])')
+_NUMPY_TYPES = {'b': 'i1', 'B': 'u1', 'h': '<i2', 'H': '<u2', 'i': '<i4', 'I': '<u4',
+                'q': '<i8', 'Q': '<u8', 'd': '<f8'}
+_row_dtypes: dict[str, np.dtype] = {}
+
+
+def _field_offsets(fmt: str) -> list[tuple[int, int, str]]:
+    """Return (offset, size, code) of each value a little-endian struct of ``fmt`` packs."""
+    offsets, at = [], 0
+    for count, code in _FORMAT_ITEM.findall(fmt):
+        repeat = int(count) if count else 1
+        if code == 'x':
+            at += repeat
+        elif code == 's':
+            offsets.append((at, repeat, code))
+            at += repeat
+        else:
+            size = struct.calcsize('<' + code)
+            offsets += [(at + i * size, size, code) for i in range(repeat)]
+            at += repeat * size
+    return offsets
+
+
+def row_dtype(layout: struct.Struct) -> np.dtype:
+    """Return the numpy structured type of one ``layout`` message: fields f0, f1, ... packed."""
+    dtype = _row_dtypes.get(layout.format)
+    if dtype is None:
+        offsets = _field_offsets(layout.format)
+        dtype = np.dtype({'names': [f'f{i}' for i in range(len(offsets))],
+                          'formats': [f'S{n}' if code == 's' else _NUMPY_TYPES[code]
+                                      for _, n, code in offsets],
+                          'offsets': [at for at, _, _ in offsets], 'itemsize': layout.size})
+        if len(_row_dtypes) >= _CACHE_LIMIT:
+            _row_dtypes.clear()
+        _row_dtypes[layout.format] = dtype
+    return dtype
+
+
+def pack_rows(layout: struct.Struct, count: int, *args) -> np.ndarray:
+    """
+    Return ``count`` messages of ``layout`` as a structured array (:func:`row_dtype`).
+
+    Row i holds the bytes of ``layout.pack(*args)`` with each array argument's i-th value in
+    place of the array (a scalar argument is the same in every row).
+    """
+    rows = np.zeros(count, row_dtype(layout))
+    for name, arg in zip(rows.dtype.names, args, strict=True):
+        rows[name] = arg
+    return rows
 
 
 def _parse_pose_stamped(cur: _In) -> PoseStamped:

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from softfinger_ros.core.gripper import GraspState, GraspStatus
 from softfinger_ros.io import cdr
-from softfinger_ros.logic.message_conversion import quaternion_about_z
+from softfinger_ros.logic.message_conversion import quaternion_about_z, quaternions_about_z
 
 
 STATUS_CODES = {GraspStatus.OK: 1, GraspStatus.NO_CONTACT: 2, GraspStatus.OUT_OF_DOMAIN: 3,
@@ -42,3 +44,22 @@ def grasp_state_bytes(state: GraspState, torques: tuple[float, float], stamp_ns:
     return cdr.grasp_state_bytes(sec, nanosec, frame_id, (
         *pose, state.d_r, state.d_l, state.force_r, state.force_l, tau_r, tau_l, state.energy),
         STATUS_CODES[state.status])
+
+
+def grasp_state_rows(run, contact: bool, frame_id: str):
+    """
+    Return :func:`grasp_state_bytes` of the inputs of a run as rows, one per input.
+
+    ``run``: a :class:`~softfinger_ros.logic.solver_pipeline.SolvedRun`; a row is those bytes for
+    an input that is a valid grasp (``contact``) or has no contact (``cdr.pack_rows``).
+    """
+    sec, nanosec = np.divmod(run.stamps_ns, 1_000_000_000)
+    if contact:
+        pose = (run.x, run.y, 0.0, 0.0, 0.0, *quaternions_about_z(run.theta_obj))
+        status = STATUS_CODES[GraspStatus.OK]
+    else:
+        pose, status = (math.nan,) * 7, STATUS_CODES[GraspStatus.NO_CONTACT]
+    layout, block = cdr.grasp_state_layout(frame_id)
+    return cdr.pack_rows(layout, len(sec), cdr.ENCAPSULATION, sec, nanosec, block, *pose,
+                         run.d_r, run.d_l, run.force_r, run.force_l, run.tau_r, run.tau_l,
+                         run.energy, status)

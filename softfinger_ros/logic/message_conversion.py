@@ -13,6 +13,7 @@ import math
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 from sensor_msgs.msg import JointState
 from softfinger_ros.core.grasp_markers import grasp_markers, MarkerStyle
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
@@ -143,6 +144,36 @@ def solver_output_bytes(state: GraspState, stamp, frame_id: str
     return encoder.encode(state, stamp.sec, stamp.nanosec)
 
 
+def quaternions_about_z(theta) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return the z and w components of :func:`quaternion_about_z` of each of ``theta`` [rad].
+
+    Bit for bit: ``math``'s sine and cosine, not numpy's.
+    """
+    half = (0.5 * np.asarray(theta, dtype=float)).tolist()
+    return (np.fromiter(map(math.sin, half), float, len(half)),
+            np.fromiter(map(math.cos, half), float, len(half)))
+
+
+def solver_output_rows(frame_id: str, sec, nanosec, contact: bool, x, y, theta_obj, d_r, d_l,
+                       force_r, force_l, energy) -> tuple:
+    """
+    Return :func:`solver_output_bytes` of many valid grasps, or of many without contact, as rows.
+
+    Arrays of one value per state (``cdr.pack_rows``): (object_pose, fingertip_displacements,
+    potential_energy), object_pose None without ``contact``.
+    """
+    disp = cdr.joint_state_rows(sec, nanosec, frame_id, FINGERTIP_NAMES, (d_r, d_l), (),
+                                (force_r, force_l))
+    count = len(disp)
+    if not contact:
+        return None, disp, cdr.pack_rows(cdr.FLOAT64_LAYOUT, count, cdr.ENCAPSULATION, 0.0)
+    layout, block = cdr.pose_stamped_layout(frame_id)
+    pose = cdr.pack_rows(layout, count, cdr.ENCAPSULATION, sec, nanosec, block, x, y, 0.0, 0.0,
+                         0.0, *quaternions_about_z(theta_obj))
+    return pose, disp, cdr.pack_rows(cdr.FLOAT64_LAYOUT, count, cdr.ENCAPSULATION, energy)
+
+
 def grasp_marker_bytes(gripper: TwoFingerGripper, state: GraspState | None, stamp_ns: int,
                        frame_id: str, style: MarkerStyle) -> bytes:
     """
@@ -175,3 +206,9 @@ def predicted_effort_bytes(efforts: tuple[float, float], stamp, frame_id: str,
                            joints: tuple[str, str]) -> bytes:
     """Return the CDR of :func:`predicted_effort_message`."""
     return cdr.joint_state_bytes(stamp.sec, stamp.nanosec, frame_id, joints, (), (), efforts)
+
+
+def predicted_effort_rows(efforts: tuple, sec, nanosec, frame_id: str,
+                          joints: tuple[str, str]) -> np.ndarray:
+    """Return many :func:`predicted_effort_bytes` as rows: ``efforts`` (right, left) arrays."""
+    return cdr.joint_state_rows(sec, nanosec, frame_id, joints, (), (), efforts)

@@ -20,14 +20,17 @@ from dataclasses import dataclass, field
 import enum
 import math
 
+import numpy as np
 from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
                                          TwoFingerGripper)
-from softfinger_ros.core.joint_statics import joint_torques
+from softfinger_ros.core.joint_statics import converged_joint_torques, joint_torques
+from softfinger_ros.io import cdr
 from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, predicted_effort_bytes,
                                                      predicted_effort_message,
-                                                     solver_output_bytes, solver_outputs,
+                                                     predicted_effort_rows, solver_output_bytes,
+                                                     solver_output_rows, solver_outputs,
                                                      stamp_to_ns, yaw_from_quaternion)
 from softfinger_ros.logic.text_limits import truncate
 
@@ -217,6 +220,27 @@ class JointMapping:
         self._accepted.last = (tuple(names), i_r, i_l)
         return i_r, i_l
 
+    def block_angles(self, names, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return (theta_r, theta_l) [rad] of the rows of ``position`` that :meth:`angles` accepts.
+
+        The longest such prefix of the rows of a block of JointStates with ``names`` (one row of
+        positions each), computed as :meth:`angles` computes them; empty arrays unless
+        ``names`` are those :meth:`angles` accepted last (their checks are done once per
+        names list).
+        """
+        accepted, i_r, i_l = self._accepted.last
+        if not (names is accepted or names == accepted) or position.shape[1] != len(names):
+            return np.empty(0), np.empty(0)
+        p_r, p_l = position[:, i_r], position[:, i_l]
+        theta_r = self.right_sign * (p_r - self.right_offset)
+        theta_l = self.left_sign * (p_l - self.left_offset)
+        good = (np.isfinite(p_r) & np.isfinite(p_l)
+                & (self.min_angle <= theta_r) & (theta_r <= self.max_angle)
+                & (self.min_angle <= theta_l) & (theta_l <= self.max_angle))
+        count = len(good) if good.all() else int(np.argmin(good))
+        return theta_r[:count], theta_l[:count]
+
     def positions(self, theta_r: float, theta_l: float) -> list[float]:
         """
         Return the [right, left] driver positions of model closing angles.
@@ -354,6 +378,47 @@ class SolverPipeline:
         return self._finish(HandleResult(case, stamp_ns, state, self.outputs(state, stamp),
                                          False, restarted, reason, torques, effort))
 
+    def handle_run(self, block: cdr.JointStateBlock) -> SolvedRun | None:
+        """
+        Handle the first inputs of ``block`` at once, exactly as :meth:`handle` would.
+
+        The run: the longest prefix whose angles :meth:`JointMapping.block_angles` accepts, whose
+        stamps do not go backwards and whose solutions are valid grasps (finite outputs) or no
+        contact: the cases that need no reason. None if the first input is not such. The
+        solver tracks from the run's last state (an input solved past it is solved again by
+        :meth:`handle`); the counters and the last case, stamp and state change only with
+        :meth:`SolvedRun.commit`.
+        """
+        theta_r, theta_l = self.mapping.block_angles(block.names, block.position)
+        stamps_ns = block.sec[:len(theta_r)] * 1_000_000_000 + block.nanosec[:len(theta_r)]
+        previous = np.empty_like(stamps_ns)
+        previous[1:] = stamps_ns[:-1]
+        if len(previous):
+            previous[0] = stamps_ns[0] if self.last_stamp_ns is None else self.last_stamp_ns
+        forward = stamps_ns >= previous
+        count = len(forward) if forward.all() else int(np.argmin(forward))
+        solver = self.solver
+        tracked = solver.tracked_theta_obj
+        solve, states = solver.solve, []
+        for theta_r_i, theta_l_i in zip(theta_r[:count].tolist(), theta_l[:count].tolist()):
+            state = solve(theta_r_i, theta_l_i)
+            if state.status is not _OK and state.status is not _NO_CONTACT:
+                break
+            states.append(state)
+        columns = np.array([state[3:11] for state in states], dtype=float).reshape(-1, 8)
+        ok = np.array([state.status is _OK for state in states], dtype=bool)
+        finite = ~ok | np.isfinite(columns).all(axis=1)
+        count = len(states) if finite.all() else int(np.argmin(finite))
+        if count < len(states) or count < len(theta_r):     # solve the next one again in handle
+            last = states[count - 1] if count else None
+            solver.track_from(tracked if last is None else
+                              last.theta_obj if last.status is _OK else None)
+        if count == 0:
+            return None
+        return SolvedRun(self, block.sec[:count], block.nanosec[:count], stamps_ns[:count],
+                         states[:count], ok[:count], columns[:count], theta_r[:count],
+                         theta_l[:count])
+
     def outputs(self, state: GraspState, stamp):
         """
         Return the published form of ``state``.
@@ -381,6 +446,49 @@ class SolverPipeline:
         return result
 
 
+class SolvedRun:
+    """
+    Consecutive inputs solved by :meth:`SolverPipeline.handle_run`: valid grasps or no contact.
+
+    Columns of the run (stamps, ``x, y, theta_obj, d_r, d_l, energy, force_r, force_l``, the
+    joint torques, 0 without contact) for :meth:`SerializedPipeline.output_rows`, and
+    ``new_episode`` (an input whose case is not its predecessor's). The pipeline counts inputs
+    only as :meth:`commit` reaches them, so a status in between reports the inputs up to it.
+    """
+
+    def __init__(self, pipeline: SolverPipeline, sec, nanosec, stamps_ns, states, ok, columns,
+                 theta_r, theta_l):
+        self.pipeline, self.sec, self.nanosec, self.stamps_ns = pipeline, sec, nanosec, stamps_ns
+        self.states, self.ok = states, ok
+        (self.theta_obj, self.d_r, self.d_l, self.energy, self.force_r, self.force_l, self.x,
+         self.y) = columns.T
+        tau_r, tau_l = converged_joint_torques(pipeline.gripper, theta_r, theta_l,
+                                               self.theta_obj, self.d_r, self.d_l)
+        self.tau_r, self.tau_l = np.where(ok, tau_r, 0.0), np.where(ok, tau_l, 0.0)
+        cases = np.where(ok, 1, 2)
+        before = {_CASE_OK: 1, _CASE_NO_CONTACT: 2}.get(pipeline.last_case, 0)
+        self.new_episode = cases != np.concatenate([[before], cases[:-1]])
+        self.committed = 0
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def commit(self, stop: int) -> None:
+        """Count the inputs up to ``stop`` (exclusive) as :meth:`SolverPipeline.handle` does."""
+        start = self.committed
+        if stop <= start:
+            return
+        pipeline, counters = self.pipeline, self.pipeline.counters
+        ok = int(np.count_nonzero(self.ok[start:stop]))
+        counters[INPUTS_RECEIVED] += stop - start
+        counters[_CASE_OK._value_] += ok
+        counters[_CASE_NO_CONTACT._value_] += stop - start - ok
+        pipeline.last_case = _CASE_OK if self.ok[stop - 1] else _CASE_NO_CONTACT
+        pipeline.last_stamp_ns = int(self.stamps_ns[stop - 1])
+        pipeline.last_state = self.states[stop - 1]
+        self.committed = stop
+
+
 class SerializedPipeline(SolverPipeline):
     """
     ``SolverPipeline`` with CDR outputs (:func:`solver_output_bytes`) in ``result.outputs``.
@@ -391,6 +499,26 @@ class SerializedPipeline(SolverPipeline):
 
     def outputs(self, state: GraspState, stamp):
         return solver_output_bytes(state, stamp, self.frame_id)
+
+    def output_rows(self, run: SolvedRun, contact: bool) -> tuple:
+        """
+        Return the outputs of the inputs of ``run`` as rows (``cdr.pack_rows``), one per input.
+
+        (object_pose, fingertip_displacements, potential_energy, predicted_effort) as
+        :meth:`outputs` and :meth:`effort_output` encode them for a valid grasp (``contact``)
+        or without contact (the first and last None): a row is those bytes for an input of that
+        case.
+        """
+        pose, disp, energy = solver_output_rows(
+            self.frame_id, run.sec, run.nanosec, contact, run.x, run.y, run.theta_obj, run.d_r,
+            run.d_l, run.force_r, run.force_l, run.energy)
+        if not contact:
+            return pose, disp, energy, None
+        mapping = self.mapping
+        efforts = (mapping.right_sign * run.tau_r, mapping.left_sign * run.tau_l)
+        joints = (mapping.right_joint, mapping.left_joint)
+        return pose, disp, energy, predicted_effort_rows(efforts, run.sec, run.nanosec,
+                                                         self.frame_id, joints)
 
     def effort_output(self, torques: tuple[float, float], stamp):
         mapping = self.mapping

@@ -16,6 +16,8 @@ from __future__ import annotations
 import importlib
 import signal
 
+from softfinger_ros import one_blas_thread
+
 
 class StopRequest:
     """
@@ -47,6 +49,7 @@ def stop_request() -> StopRequest:
 
 def _run(module: str) -> None:
     stop = stop_request()                      # first: before any heavy import
+    one_blas_thread()
     node_main = importlib.import_module(f'softfinger_ros.nodes.{module}').main
     try:
         if not stop.requested:

@@ -22,6 +22,8 @@ from pathlib import Path
 import signal
 import sys
 
+from softfinger_ros import one_blas_thread
+
 
 MESSAGE_LIMIT = 1000    # [characters] of an error line (a reason can quote a whole input)
 EXIT_ERROR, EXIT_REFUSED = 1, 2
@@ -414,6 +416,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     global _signals
     signals = _signals = _Signals()
+    one_blas_thread()
     try:
         return _run(argv, signals)
     finally:

@@ -10,7 +10,10 @@ so it starts with everything the parent holds) and goes on with the next inputs;
 is still written in the order it was put, so the output is byte for byte the one process's
 (tested). Calls go over the pipe in batches of :data:`BATCH`, each answered in order in one
 message (a wake-up of each process per batch, not per call); a call that raises there raises
-here, when its turn to be written comes, after every message put before it. The worker ignores
+here, when its turn to be written comes, after every message put before it. A stateless call
+(its result depends on its arguments only, such as the markers) is made here while the worker is
+:data:`BUSY` calls behind (with the statuses), so the two processes share the work. Rows of
+messages (``put_rows``) keep their turn like single messages. The worker ignores
 SIGINT and SIGTERM (the parent decides when to stop) and ends when the parent closes the pipe or
 dies. Without ``fork`` (or with ``parallel`` False) every call runs here, at once. No rclpy.
 """
@@ -24,6 +27,7 @@ from typing import Any, Callable
 
 BATCH = 8                   # calls sent to the worker in one message
 MAX_OUTSTANDING = 4 * BATCH     # calls the worker may be behind before put_call waits for it
+BUSY = 2 * BATCH            # calls behind at which a stateless call is made here instead
 DRAIN_EVERY = 256           # puts between looks at what the worker has answered
 
 
@@ -59,15 +63,17 @@ def _serve(connection, target: Any) -> None:
 
 class OrderedOutputs:
     """
-    ``put`` and ``put_call`` messages; ``write(topic, data, log_time)`` gets them in that order.
+    ``put``, ``put_rows``, ``put_call``: ``write`` and ``write_rows`` get them in that order.
 
     ``put_call(topic, log_time, method, *args)``'s data is ``target.method(*args)``, computed by
     the worker process when ``parallel`` (and ``fork`` exists), else at once. Call
     :meth:`finish` to write what is still pending and :meth:`close` to stop the worker.
     """
 
-    def __init__(self, write: Callable[[str, bytes, int], None], target: Any, parallel: bool):
+    def __init__(self, write: Callable[[str, bytes, int], None], target: Any, parallel: bool,
+                 write_rows: Callable[[Any, int, int], None] | None = None):
         self._write = write
+        self._write_rows = write_rows
         self._target = target
         self._queue: deque = deque()        # [topic, data or _PENDING, log_time]
         self._batch: list = []              # calls not sent yet
@@ -104,10 +110,29 @@ class OrderedOutputs:
         else:
             self._write(topic, data, log_time)
 
-    def put_call(self, topic: str, log_time: int, method: str, *args) -> None:
-        """Write what ``target.method(*args)`` returns, in this message's turn."""
-        if self._process is None:
-            self._write(topic, getattr(self._target, method)(*args), log_time)
+    def put_rows(self, rows: Any, start: int, stop: int) -> None:
+        """Write rows ``start`` to ``stop`` of ``rows`` (``write_rows``) in their turn."""
+        if self._queue:
+            self._queue.append((rows, start, stop))
+            self._drain(wait_above=None)
+        else:
+            self._write_rows(rows, start, stop)
+
+    def put_call(self, topic: str, log_time: int, method: str, *args,
+                 stateless: bool = False) -> None:
+        """
+        Write what ``target.method(*args)`` returns, in this message's turn.
+
+        A ``stateless`` call (its result depends on its arguments only) is made here when the
+        worker is :data:`BUSY` calls behind, so both processes share such calls.
+        """
+        if self._process is None or (stateless and self._outstanding >= BUSY):
+            try:
+                data = getattr(self._target, method)(*args)
+            except Exception:
+                self.finish()           # raised in its turn: after everything put before it
+                raise
+            self.put(topic, data, log_time)
             return
         self._batch.append((method, args))
         self._queue.append((topic, _PENDING, log_time))
@@ -165,7 +190,10 @@ class OrderedOutputs:
                     queue.clear()
                     raise data
             queue.popleft()
-            self._write(topic, data, log_time)
+            if topic.__class__ is str:
+                self._write(topic, data, log_time)
+            else:                               # put_rows: (rows, start, stop)
+                self._write_rows(topic, data, log_time)
 
     def _receive(self, wait: bool) -> bool:
         """Take the worker's next batch of answers, if it sent one (or wait for it)."""

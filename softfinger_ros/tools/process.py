@@ -38,6 +38,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from softfinger_ros import contract
 from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import (bag_files, BagError, BagReader, BagTruncated, Channel,
@@ -45,7 +47,7 @@ from softfinger_ros.io.bag_reader import (bag_files, BagError, BagReader, BagTru
 from softfinger_ros.io.bag_writer import BagWriter
 from softfinger_ros.io.bounded_input import check_not_an_input
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
+from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, grasp_state_rows
 from softfinger_ros.logic.measurements import (measurement_config_from_values,
                                                predicted_observables, SIDES)
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
@@ -73,6 +75,7 @@ GRASP_STATE_TOPIC = '/' + contract.GRASP_STATE
 MARKER_TOPIC = '/' + contract.GRASP_MARKERS     # when marker_rate > 0
 WALL_CLOCK_KEYS = {'evaluation time [ms]', INDEX_TIME_KEY}   # measured, so not reproducible
 STATUS_MIN_INTERVAL_NS = round(STATUS_MIN_INTERVAL * 1e9)
+ROW_TOPICS = (POSE_TOPIC, DISPLACEMENTS_TOPIC, ENERGY_TOPIC, EFFORT_TOPIC, GRASP_STATE_TOPIC)
 OUTPUT_TOPICS = {POSE_TOPIC: msg_schemas.POSE_STAMPED,
                  DISPLACEMENTS_TOPIC: msg_schemas.JOINT_STATE,
                  ENERGY_TOPIC: msg_schemas.FLOAT64,
@@ -312,6 +315,177 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
         temporary.unlink(missing_ok=True)
 
 
+BATCH_INPUTS = 1024     # input messages read before they are handled (:meth:`_Run.inputs`)
+RUN_INPUTS = 256        # the most inputs solved as one run (a short run costs the window)
+
+
+class _Run:
+    """
+    One run's pipeline, timers and output in bag time: the two nodes' work on its inputs.
+
+    :meth:`handle_one` handles one JointState as solver_node does (then the stability node's
+    timers); :meth:`inputs` handles many: between the inputs at which a timer or a status is
+    due, a run of valid grasps (or of inputs without contact) of one shape is solved by
+    :meth:`~softfinger_ros.logic.solver_pipeline.SolverPipeline.handle_run` and written as rows
+    (``BagWriter.write_rows``), the same bytes in the same order, without a Python call per
+    message (tested against :meth:`handle_one` alone).
+    """
+
+    def __init__(self, in_path: Path, pipeline: SerializedPipeline, stability: _Stability,
+                 timers: _TimerOutputs, outputs: OrderedOutputs, message_rows,
+                 solver_values: dict[str, Any], summary: ProcessSummary):
+        self.in_path, self.pipeline = in_path, pipeline
+        self.stability, self.timers = stability, timers
+        self.outputs, self.message_rows, self.summary = outputs, message_rows, summary
+        self.status_name = f'{contract.SOLVER_NODE}: {SOLVER_STATUS_NAME}'
+        self.hardware_id = solver_values['hardware_id']
+        self.status_period_ns = round(float(solver_values['status_period']) * 1e9)
+        self.marker_period_ns = parameter_specs.marker_period_ns(solver_values)
+        self.next_heartbeat = self.next_diagnostics = self.next_markers = None
+        self.drawn = self.state = self.state_stamp = self.last_status = None
+        self.status_pending = False
+        self.last_input_ns = 0
+        self.solver_values_seen: dict[str, str] = {}
+        # the model residual needs every message decoded; RUN_INPUTS 0: one input at a time
+        self.in_runs = RUN_INPUTS > 0 and not stability.residuals.configured
+
+    def publish_status(self, log_time: int) -> None:
+        self.last_status, self.status_pending = log_time, False
+        msg = solver_status_message(self.pipeline, self.status_name, self.hardware_id, log_time)
+        self.solver_values_seen = {kv.key: kv.value for kv in msg.status[0].values}
+        self.outputs.put(SOLVER_STATUS_TOPIC, cdr.encode_diagnostic_array(msg), log_time)
+
+    def _flush_status(self, t: int) -> None:
+        """Publish a status held back by the 50 ms limit once due (the node's flush timer)."""
+        if self.status_pending and t >= self.last_status + STATUS_MIN_INTERVAL_NS:
+            self.publish_status(self.last_status + STATUS_MIN_INTERVAL_NS)
+
+    def handle_one(self, raw) -> None:
+        """Handle one input message, logged at ``raw.log_time``."""
+        t = raw.log_time
+        self._flush_status(t)
+        self.summary.input_messages += 1
+        try:
+            msg = cdr.decode_joint_state(raw.data)
+        except cdr.CdrError as exc:
+            raise BagError(f'{self.in_path}: message on {raw.channel.topic} at log time {t} ns: '
+                           f'{exc}') from None
+        result = self.pipeline.handle(msg)
+        self._write_outputs(t, result)
+        self.stability.solved(t, msg, result)
+        self._timers(t, result.new_episode or result.restarted)
+
+    def _write_outputs(self, t: int, result) -> None:
+        put = self.outputs.put
+        pose, disp, energy = result.outputs
+        if pose is not None:
+            put(POSE_TOPIC, pose, t)
+        if disp is not None:
+            put(DISPLACEMENTS_TOPIC, disp, t)
+        if energy is not None:
+            put(ENERGY_TOPIC, energy, t)
+        if result.effort is not None:
+            put(EFFORT_TOPIC, result.effort, t)
+        if result.state is not None:
+            self.state, self.state_stamp, self.last_input_ns = result.state, result.stamp_ns, t
+            put(GRASP_STATE_TOPIC, grasp_state_bytes(self.state, result.torques,
+                                                     self.state_stamp, self.pipeline.frame_id), t)
+
+    def _timers(self, t: int, new_episode: bool) -> None:
+        """
+        After an input: the solver status, the stability statuses and the markers, if due.
+
+        ``new_episode``: the input starts an episode of its case or restarts tracking.
+        """
+        if self.next_heartbeat is None or t >= self.next_heartbeat:
+            self.publish_status(t)
+            self.next_heartbeat = _next_tick(self.next_heartbeat, t, self.status_period_ns)
+        elif new_episode:
+            if t - self.last_status >= STATUS_MIN_INTERVAL_NS:
+                self.publish_status(t)
+            else:
+                self.status_pending = True
+        if self.next_diagnostics is None or t >= self.next_diagnostics:
+            evaluation = (t, self.state, self.state_stamp, dict(self.solver_values_seen),
+                          t - self.last_input_ns)
+            if self.stability.residuals.configured:   # fed by every input here: computed here
+                self.outputs.put(contract.DIAGNOSTICS, self.timers.diagnostics(*evaluation), t)
+            else:
+                self.outputs.put_call(contract.DIAGNOSTICS, t, 'diagnostics', *evaluation)
+            self.next_diagnostics = _next_tick(self.next_diagnostics, t, self.stability.period_ns)
+        if self.marker_period_ns and (self.next_markers is None or t >= self.next_markers):
+            if self.state is not self.drawn:
+                self.drawn = self.state
+                self.outputs.put_call(MARKER_TOPIC, t, 'markers', self.state, self.state_stamp,
+                                      stateless=True)
+            self.next_markers = _next_tick(self.next_markers, t, self.marker_period_ns)
+
+    def inputs(self, raws: list) -> None:
+        """Handle consecutive input messages, as :meth:`handle_one` one after the other would."""
+        datas = [raw.data for raw in raws]
+        i = 0
+        while i < len(raws):
+            self.handle_one(raws[i])
+            i += 1
+            if self.in_runs and i < len(raws):
+                block = cdr.decode_joint_state_block(datas[i:i + RUN_INPUTS])
+                run = None if block is None else self.pipeline.handle_run(block)
+                if run is not None:
+                    self._run(run, np.fromiter((raw.log_time for raw in raws[i:i + len(run)]),
+                                               np.int64, len(run)))
+                    i += len(run)
+
+    def _next_due(self, times: np.ndarray, start: int, episodes: np.ndarray) -> int:
+        """Return the first input from ``start`` at which a timer or a status is due."""
+        due = [len(times)]
+        for deadline in (self.next_heartbeat, self.next_diagnostics,
+                         self.next_markers if self.marker_period_ns else -1,
+                         self.last_status + STATUS_MIN_INTERVAL_NS if self.status_pending else -1):
+            if deadline is None:
+                return start
+            if deadline >= 0:
+                due.append(int(np.searchsorted(times, deadline)))   # the first t >= deadline
+        due.append(int(episodes[np.searchsorted(episodes, start)]))
+        return max(start, min(due))
+
+    def _run(self, run, times: np.ndarray) -> None:
+        """Write a solved run (log times ``times``): rows between the inputs with timers due."""
+        episodes = np.append(np.flatnonzero(run.new_episode), len(times))
+        rows = {}                           # valid grasp (True) or no contact: all the run's rows
+        for contact in {bool(ok) for ok in run.ok[episodes[:-1]]} | {bool(run.ok[0])}:
+            rows[contact] = self.message_rows(ROW_TOPICS, (
+                *self.pipeline.output_rows(run, contact),
+                grasp_state_rows(run, contact, self.pipeline.frame_id)), times)
+        start = 0
+        while start < len(times):
+            due = self._next_due(times, start, episodes)
+            if due == len(times):
+                self._put_rows(run, rows, times, start, due)
+                break
+            t = int(times[due])
+            if self.status_pending and t >= self.last_status + STATUS_MIN_INTERVAL_NS:
+                self._put_rows(run, rows, times, start, due)
+                run.commit(due)
+                self._flush_status(t)
+                start = due
+            self._put_rows(run, rows, times, start, due + 1)
+            run.commit(due + 1)
+            self._timers(t, bool(run.new_episode[due]))
+            start = due + 1
+        run.commit(len(times))
+
+    def _put_rows(self, run, rows: dict, times: np.ndarray, start: int, stop: int) -> None:
+        """Write the outputs of inputs ``start`` to ``stop`` of a run as rows, case by case."""
+        if stop > start:
+            ok = run.ok[start:stop]
+            changes = [0, *(np.flatnonzero(ok[1:] != ok[:-1]) + 1).tolist(), len(ok)]
+            for first, end in zip(changes, changes[1:]):
+                self.outputs.put_rows(rows[bool(ok[first])], start + first, start + end)
+            self.summary.input_messages += stop - start
+            self.state, self.state_stamp = run.states[stop - 1], int(run.stamps_ns[stop - 1])
+            self.last_input_ns = int(times[stop - 1])
+
+
 def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_file,
              compression: str, max_chunk_bytes: int, parallel: bool,
              stop_requests: list | None) -> ProcessSummary:
@@ -324,103 +498,47 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
     pipeline = SerializedPipeline(gripper, mapping, solver_values['frame_id'])
-    status_name = f'{contract.SOLVER_NODE}: {SOLVER_STATUS_NAME}'
-    hardware_id = solver_values['hardware_id']
-    status_period_ns = round(float(solver_values['status_period']) * 1e9)
     summary = ProcessSummary()
     checked: set[int] = set()
-    next_heartbeat = next_diagnostics = next_markers = None
-    drawn = None
     output_topics = dict(
         OUTPUT_TOPICS, **({MARKER_TOPIC: msg_schemas.MARKER_ARRAY} if marker_period_ns else {}))
-    last_status = None
-    status_pending = False
-    state = state_stamp = None
-    last_input_ns = 0
-    solver_values_seen: dict[str, str] = {}
-
     read_error = None
     stop_requests = [] if stop_requests is None else stop_requests
     timers = _TimerOutputs(stability, gripper, pipeline.frame_id, marker_style)
     with BagReader(in_path, max_chunk_bytes) as reader, \
             _writer(temporary, out_path, compression) as out, \
-            OrderedOutputs(out.write, timers, parallel) as outputs:
+            OrderedOutputs(out.write, timers, parallel, out.write_rows) as outputs:
         for name, type_name in output_topics.items():
             out.add_topic(name, type_name, [OFFERED_QOS.get(name, contract.DEFAULT_OFFER)])
-        write, write_call = outputs.put, outputs.put_call
-        decode_joint_state, encode_diagnostic_array = (cdr.decode_joint_state,
-                                                       cdr.encode_diagnostic_array)
-
-        def publish_status(log_time: int) -> None:
-            nonlocal last_status, status_pending
-            last_status, status_pending = log_time, False
-            msg = solver_status_message(pipeline, status_name, hardware_id, log_time)
-            solver_values_seen.clear()
-            solver_values_seen.update({kv.key: kv.value for kv in msg.status[0].values})
-            write(SOLVER_STATUS_TOPIC, encode_diagnostic_array(msg), log_time)
-
+        run = _Run(in_path, pipeline, stability, timers, outputs, out.message_rows,
+                   solver_values, summary)
         measured = set(stability.residuals.config.topics) - {topic}
+        batch: list = []
         try:
-            for raw in reader.messages({topic} | measured):
-                if stop_requests:
-                    break
-                if raw.channel.topic in measured:
-                    stability.measure(in_path, raw)
-                    continue
-                if raw.channel.id not in checked:
-                    check_joint_state_channel(in_path, raw.channel)
-                    checked.add(raw.channel.id)
-                t = raw.log_time
-                if status_pending and t >= last_status + STATUS_MIN_INTERVAL_NS:
-                    publish_status(last_status + STATUS_MIN_INTERVAL_NS)   # the node's flush timer
-                summary.input_messages += 1
-                try:
-                    msg = decode_joint_state(raw.data)
-                except cdr.CdrError as exc:
-                    raise BagError(f'{in_path}: message on {topic} at log time {t} ns: '
-                                   f'{exc}') from None
-                result = pipeline.handle(msg)
-                pose, disp, energy = result.outputs
-                if pose is not None:
-                    write(POSE_TOPIC, pose, t)
-                if disp is not None:
-                    write(DISPLACEMENTS_TOPIC, disp, t)
-                if energy is not None:
-                    write(ENERGY_TOPIC, energy, t)
-                if result.effort is not None:
-                    write(EFFORT_TOPIC, result.effort, t)
-                stability.solved(t, msg, result)
-                if result.state is not None:
-                    state, state_stamp, last_input_ns = result.state, result.stamp_ns, t
-                    write(GRASP_STATE_TOPIC, grasp_state_bytes(state, result.torques, state_stamp,
-                                                               pipeline.frame_id), t)
-                if next_heartbeat is None or t >= next_heartbeat:
-                    publish_status(t)
-                    next_heartbeat = _next_tick(next_heartbeat, t, status_period_ns)
-                elif result.new_episode or result.restarted:
-                    if t - last_status >= STATUS_MIN_INTERVAL_NS:
-                        publish_status(t)
-                    else:
-                        status_pending = True
-                if next_diagnostics is None or t >= next_diagnostics:
-                    evaluation = (t, state, state_stamp, dict(solver_values_seen),
-                                  t - last_input_ns)
-                    if stability.residuals.configured:   # fed by every input here: computed here
-                        write(contract.DIAGNOSTICS, timers.diagnostics(*evaluation), t)
-                    else:
-                        write_call(contract.DIAGNOSTICS, t, 'diagnostics', *evaluation)
-                    next_diagnostics = _next_tick(next_diagnostics, t, stability.period_ns)
-                if marker_period_ns and (next_markers is None or t >= next_markers):
-                    if state is not drawn:
-                        drawn = state
-                        write_call(MARKER_TOPIC, t, 'markers', state, state_stamp)
-                    next_markers = _next_tick(next_markers, t, marker_period_ns)
+            try:
+                for raw in reader.messages({topic} | measured):
+                    if stop_requests:
+                        break
+                    if raw.channel.topic in measured:
+                        pending, batch = batch, []
+                        run.inputs(pending)
+                        stability.measure(in_path, raw)
+                        continue
+                    if raw.channel.id not in checked:
+                        check_joint_state_channel(in_path, raw.channel)
+                        checked.add(raw.channel.id)
+                    batch.append(raw)
+                    if len(batch) >= BATCH_INPUTS:
+                        pending, batch = batch, []
+                        run.inputs(pending)
+            finally:        # what was read before an error or a stop is handled (and kept)
+                run.inputs(batch)
         except BagTruncated as exc:
             summary.truncated = str(exc)
         except BagError as exc:         # the outputs so far are kept, as for a truncated bag
             read_error = exc
-        if status_pending:
-            publish_status(last_status + STATUS_MIN_INTERVAL_NS)
+        if run.status_pending:
+            run.publish_status(run.last_status + STATUS_MIN_INTERVAL_NS)
         outputs.finish()
         summary.cases = {case: n for case, n in pipeline.counters.items()
                          if case in {c.value for c in InputCase} and n}
