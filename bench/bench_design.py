@@ -8,7 +8,12 @@ roughness_shear_product; the swing task, every metric) is run, in the same run:
 
 1. serially in this process (``--workers 1``, the baseline);
 2. on 2 local worker processes (``--workers 2``: the command starts its own LocalCluster);
-3. on an existing 2-worker ``distributed.LocalCluster`` (``--scheduler``), started beforehand.
+3. on an existing 2-worker ``distributed.LocalCluster`` (``--scheduler``), started beforehand
+   as docs/design.md starts workers (without Dask's profiler) and warm (the evaluation
+   imported, as after a first sweep); it runs only during its own run, so that its idle
+   processes disturb no other.
+
+This process keeps OpenBLAS to one thread, as the ``softfinger`` command does.
 
 For each: designs per second over the evaluation (cluster start-up excluded; the end-to-end time
 with it is printed too), the compute summed over the designs, and the scheduling overhead
@@ -21,13 +26,17 @@ byte. Run::
 from __future__ import annotations
 
 import argparse
+import importlib
 import io
 import os
 from pathlib import Path
 import tempfile
 import time
 
-from softfinger_ros.tools.design import CSV_NAME, prepare_sweep, run_sweep
+from softfinger_ros import one_blas_thread
+one_blas_thread()       # as the softfinger command does, before numpy is imported
+from softfinger_ros.tools.design import (CSV_NAME, LOCAL_WORKER_CONFIG,  # noqa: E402, I100
+                                         prepare_sweep, run_sweep)
 
 
 VARY = ['young_modulus=log:1e5:3e6', 'fingertip_radius=0.015:0.025', 'object_width=0.025:0.035',
@@ -52,11 +61,10 @@ def main() -> None:
     parser.add_argument('--designs', type=int, default=160)
     parser.add_argument('--repeats', type=int, default=2)
     args = parser.parse_args()
-    from distributed import LocalCluster
+    import dask
+    from distributed import Client, LocalCluster
     sweep = prepare_sweep(VARY, args.designs, 7, 'swing', None, None, '/joint_states')
-    with tempfile.TemporaryDirectory() as tmp, LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
-            dashboard_address='127.0.0.1:0') as cluster:
+    with tempfile.TemporaryDirectory() as tmp:
         for repeat in range(args.repeats):
             print(f'run {repeat + 1}: load average (1, 5, 15 min) '
                   + ', '.join(f'{v:.1f}' for v in os.getloadavg()))
@@ -64,8 +72,13 @@ def main() -> None:
             serial, reference = one_run('1 worker (serial)', sweep, base / 'serial', 1)
             local, rows = one_run('2 local workers', sweep, base / 'local', 2)
             assert rows == reference, 'the 2-worker rows differ from the serial ones'
-            shared, rows = one_run('2-worker LocalCluster', sweep, base / 'cluster', 2,
-                                   cluster.scheduler_address)
+            with dask.config.set(LOCAL_WORKER_CONFIG):  # as docs/design.md starts workers
+                cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       host='127.0.0.1', dashboard_address='127.0.0.1:0')
+            with cluster, Client(cluster) as client:    # for this run alone: it disturbs no other
+                client.run(importlib.import_module, 'softfinger_ros.core.design_rating')  # warm
+                shared, rows = one_run('2-worker LocalCluster', sweep, base / 'cluster', 2,
+                                       cluster.scheduler_address)
             assert rows == reference, 'the LocalCluster rows differ from the serial ones'
             print(f'speed-up over 1 worker: 2 local workers {local / serial:.2f}x, '
                   f'LocalCluster {shared / serial:.2f}x; rows identical')

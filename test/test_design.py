@@ -249,6 +249,24 @@ def test_local_cluster_and_local_workers_give_the_serial_rows_bit_for_bit(tmp_pa
     assert front.returncode == 0 and 'Pareto front of' in front.stdout, front.stderr
 
 
+def _worker_state():
+    import sys
+    import dask
+    return (dask.config.get('distributed.worker.profile.enabled'),
+            'softfinger_ros.core.design_rating' in sys.modules)
+
+
+def test_local_workers_are_ready_and_run_without_the_profiler():
+    """The profiler took the GIL from the designs every 10 ms: 10-45 % slower on 2 workers."""
+    from softfinger_ros.tools.design import _client
+    client, cluster = _client(2, None)
+    try:
+        assert list(client.run(_worker_state).values()) == [(False, True)] * 2
+    finally:
+        client.close()
+        cluster.close()
+
+
 def test_ctrl_c_keeps_finished_designs_and_resume_completes_the_same_csv(tmp_path):
     args = ['--vary', 'object_mass=0.0:1.0:60', '--metrics', 'min_generable_wrench',
             '--workers', '1']

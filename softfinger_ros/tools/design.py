@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 import hashlib
+import importlib
 import json
 import math
 import os
@@ -41,6 +42,9 @@ CSV_NAME, SWEEP_NAME = 'designs.csv', 'sweep.json'
 BATCH_SECONDS = 2.0         # [s] of compute per batch: scheduling stays far below 5 % of it
 BATCHES_PER_WORKER = 4      # at least this many batches per worker (a short tail)
 PROGRESS_PERIOD = 5.0       # [s] between progress lines when stderr is not a terminal
+# The profiler samples the worker's stack every 10 ms and takes the GIL from the computation to do
+# so: the designs ran 10-45 % slower on 2 workers than serially here (docs/benchmarks.md).
+LOCAL_WORKER_CONFIG = {'distributed.worker.profile.enabled': False}
 
 
 class UsageError(ValueError):
@@ -281,17 +285,28 @@ def _evaluate(client, work: list[tuple[int, Design]], sweep: Sweep, batch: int,
 
 
 def _client(workers: int, scheduler: str | None):
-    """Return (client, cluster) of ``--scheduler`` or of N local processes; (None, None) for 1."""
+    """
+    Return (client, cluster) of ``--scheduler`` or of N local processes; (None, None) for 1.
+
+    Every worker has imported the designs' evaluation when it returns (about a second a
+    process: part of the start-up, not of the designs' rate). The local workers run without
+    Dask's statistical profiler (:data:`LOCAL_WORKER_CONFIG`).
+    """
     if scheduler is None and workers == 1:
         return None, None
     import logging
+    import dask
     from distributed import Client, LocalCluster
     if scheduler is not None:
-        return Client(scheduler, timeout='20s'), None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           host='127.0.0.1', dashboard_address='127.0.0.1:0',
-                           silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+        client, cluster = Client(scheduler, timeout='20s'), None
+    else:
+        with dask.config.set(LOCAL_WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host='127.0.0.1', dashboard_address='127.0.0.1:0',
+                                   silence_logs=logging.ERROR)
+        client = Client(cluster)
+    client.run(importlib.import_module, evaluate_batch.__module__)
+    return client, cluster
 
 
 def run_sweep(sweep: Sweep, out: Path, resume: bool, workers: int, scheduler: str | None,
