@@ -160,6 +160,8 @@ def main() -> None:
     parser.add_argument('--phase', nargs='+', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.phase:
+        from softfinger_ros import one_blas_thread
+        one_blas_thread()       # every phase as the softfinger command runs
         kind, *rest = args.phase
         if kind == 'rosbags':
             result = _phase_rosbags(Path(rest[0]))

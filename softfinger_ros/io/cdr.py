@@ -247,15 +247,7 @@ def joint_state_rows(sec, nanosec, frame_id: str, names: tuple[str, ...], positi
     ``sec``, ``nanosec`` and each item of ``position``, ``velocity``, ``effort`` (one per
     joint) are arrays of one value per message, or scalars.
     """
-    values = (position, velocity, effort)
-    layout, plan, *_ = _joint_state_layout(frame_id, names,
-                                           (len(position), len(velocity), len(effort)))
-    args = [ENCAPSULATION, sec, nanosec]
-    for item in plan:
-        if item.__class__ is int:
-            args.extend(values[item])
-        else:
-            args.append(item)
+    layout, args = _joint_state_args(sec, nanosec, frame_id, names, position, velocity, effort)
     return pack_rows(layout, np.broadcast(sec, nanosec, *position, *velocity, *effort).size,
                      *args)
 
@@ -263,6 +255,12 @@ def joint_state_rows(sec, nanosec, frame_id: str, names: tuple[str, ...], positi
 def joint_state_bytes(sec: int, nanosec: int, frame_id: str, names: tuple[str, ...],
                       position, velocity=(), effort=()) -> bytes:
     """sensor_msgs/msg/JointState from its fields (``names`` a tuple)."""
+    layout, args = _joint_state_args(sec, nanosec, frame_id, names, position, velocity, effort)
+    return layout.pack(*args)
+
+
+def _joint_state_args(sec, nanosec, frame_id, names, position, velocity, effort) -> tuple:
+    """Return a JointState shape's struct and the arguments of its ``pack``."""
     values = (position, velocity, effort)
     layout, plan, *_ = _joint_state_layout(frame_id, names,
                                            (len(position), len(velocity), len(effort)))
@@ -272,7 +270,7 @@ def joint_state_bytes(sec: int, nanosec: int, frame_id: str, names: tuple[str, .
             args.extend(values[item])
         else:
             args.append(item)
-    return layout.pack(*args)
+    return layout, args
 
 
 def encode_pose_stamped(msg) -> bytes:

@@ -8,7 +8,9 @@ Streams the input (one chunk in memory) and feeds each JointState, in file order
 serialized I/O: :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline` (same mapping,
 input checks, counters, restarts and statuses) with the outputs encoded straight to CDR instead
 of built as rclpy message objects first (which costs more than solving); the tests check its
-bytes against ``solver_outputs`` and its counters against ``SolverPipeline``.
+bytes against ``solver_outputs`` and its counters against ``SolverPipeline``. Runs of inputs of
+one shape that are valid grasps or open fingers are solved in one loop and encoded and written
+as arrays (:class:`_Run`): the same bytes as one message at a time, faster (docs/benchmarks.md).
 Every output is stamped with its input's header stamp and logged at its input's log time:
 
 - ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
@@ -451,8 +453,8 @@ class _Run:
     def _run(self, run, times: np.ndarray) -> None:
         """Write a solved run (log times ``times``): rows between the inputs with timers due."""
         episodes = np.append(np.flatnonzero(run.new_episode), len(times))
-        rows = {}                           # valid grasp (True) or no contact: all the run's rows
-        for contact in {bool(ok) for ok in run.ok[episodes[:-1]]} | {bool(run.ok[0])}:
+        rows = {}       # of a valid grasp (True) or of no contact: every input's, for each case
+        for contact in {bool(ok) for ok in np.unique(run.ok)}:
             rows[contact] = self.message_rows(ROW_TOPICS, (
                 *self.pipeline.output_rows(run, contact),
                 grasp_state_rows(run, contact, self.pipeline.frame_id)), times)
