@@ -593,12 +593,15 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
 def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
     """Issue 19, item 5: a plan longer than divergence_timeout, a healthy driver: no divergence."""
     scripts('gripper_sim')
-    scripts('manipulation_node', ('max_step', 1e-4), ('divergence_timeout', 0.5),
+    # the finest steps at a light grasp (its reachable range is swept at the end of the plan:
+    # 0.46 s here at 10 N, 0.37 s at 30 N, 0.17 s at 100 N, OpenBLAS in one thread): a plan
+    # twice the timeout, still beyond it on a machine twice as fast
+    scripts('manipulation_node', ('max_step', 1e-4), ('divergence_timeout', 0.2),
             ('diagnostics_rate', 10.0))
     remote = Remote(ros)
     remote.wait_up()
-    status, result = remote.result(remote.send(force=30.0))
+    status, result = remote.result(remote.send(force=10.0))
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
     planning = float(remote.value(remote.statuses[-1][1], 'planning time [s]'))
-    assert planning > 0.5
+    assert planning > 0.2
     assert not any(remote.value(s, 'state') == 'diverged' for _, s in remote.statuses)
