@@ -11,7 +11,7 @@ by hypothesis while the real OrientationPlanner plans on the paper's gripper.
 """
 import math
 
-from hypothesis import given, HealthCheck, settings, strategies as st
+from hypothesis import example, given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 from softfinger_ros.core.orientation_planner import DELIVERY_ALLOWANCE
@@ -158,7 +158,16 @@ events = st.lists(st.one_of(
     st.tuples(st.just('cancel'), st.floats(0.0, 0.5))), min_size=1, max_size=8)
 
 
+# found by this test: a goal pre-empting a trajectory whose first step was timed from where the
+# driver was commanded after a divergence planned from the wrong one of the two positions
+STALL_THEN_GOALS = [('stall', 0.0), ('goal', 0.0, 1.0, None), ('goal', 1.0, None, None),
+                    ('goal', 0.5, None, None)]
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@example(events=STALL_THEN_GOALS, limits='wide', planning_times=[], delays=[])
+@example(events=STALL_THEN_GOALS, limits='wide', planning_times=[],
+         delays=[0.0442, 0.0650, 0.0613, 0.0129, 0.0660, 0.0471, 0.0, 0.0661])
 @given(events=events, limits=st.sampled_from(sorted(LIMITS)),
        planning_times=st.lists(st.floats(0.0, 0.8), max_size=10),
        delays=st.lists(st.floats(0.0, DELIVERY_ALLOWANCE), max_size=10))

@@ -91,8 +91,8 @@ def trajectory_times(angles, max_joint_velocity: float, allowance: float = DELIV
     that replaces its trajectory on arrival, from where it is commanded then (as
     joint_trajectory_controller and gripper_sim do), stays within the velocity limit even if the
     message arrives up to ``allowance`` late, while the previous trajectory moved it on at that
-    limit. ``also_from`` (2 angles [rad]) is another position the driver may be commanded at:
-    the first step is timed from the farther of the two.
+    limit. ``also_from`` (2 angles [rad], or k x 2) are other positions the driver may be
+    commanded at: the first step is timed from the farthest.
     """
     angles = np.asarray(angles, float)
     if len(angles) < 2:
@@ -138,6 +138,7 @@ class PlanExecution:
     tolerance: float
     timeout: float
     settle: float = DELIVERY_ALLOWANCE
+    also_from: np.ndarray | None = None   # k x 2: where else the driver may have been commanded
     joint_error: float = math.nan    # [rad] the latest distance to the path
     reason: str = ''
     _off_since: float | None = None
@@ -159,6 +160,21 @@ class PlanExecution:
         """Return where the path commands the joints at ``now`` (its end after it)."""
         t = now - self.start
         return np.array([np.interp(t, self.times, self.angles[:, j]) for j in (0, 1)])
+
+    def commanded_also(self, now: float) -> list[np.ndarray]:
+        """
+        Return where else the driver may be commanded at ``now`` (``also_from``).
+
+        A driver commanded at one of ``also_from`` when the trajectory came moves from there to
+        the first published point, reached at the same time; after it, the paths agree (empty).
+        """
+        if self.also_from is None or len(self.angles) < 2:
+            return []
+        t = now - self.start
+        if t >= self.times[1]:
+            return []
+        share = max(t, 0.0) / self.times[1]
+        return [c + (self.angles[1] - c) * share for c in np.atleast_2d(self.also_from)]
 
     def seed(self, now: float) -> float:
         """Return the tracked theta_obj [rad] at the vertex the path has reached at ``now``."""

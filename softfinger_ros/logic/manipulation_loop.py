@@ -418,9 +418,13 @@ class ManipulationLoop:
         angles, seeds = continued_path(job.plan, job.previous, now, job.plan_start,
                                        OrientationPlanner.min_motion)
         # after a divergence the plan starts at the measured joints, but the driver may still be
-        # commanded where the diverged trajectory is now: the first point is timed from both
-        also_from = (self.execution.commanded(now) if self.state == DIVERGED and job.previous
-                     is None else None)
+        # commanded where the diverged trajectory is now; a trajectory whose first step was so
+        # timed may have the driver on that step from elsewhere: the first point is timed from all
+        also_from = []
+        if self.state == DIVERGED and job.previous is None:
+            also_from = [self.execution.commanded(now), *self.execution.commanded_also(now)]
+        elif job.previous is not None:
+            also_from = job.previous.commanded_also(now)
         if self.active is not None:
             self.ended.append(GoalEnd(self.active, False, f'pre-empted by goal {goal.number}'))
         self.active, self.plan, self.reachable = goal, job.plan, job.reachable
@@ -428,7 +432,7 @@ class ManipulationLoop:
         self.theta_goal, self.force_goal = job.plan.theta_obj_goal, job.plan.normal_force_goal
         self.reason = ''
         self._settle_goal_state(GOAL_ACCEPTED)
-        return self._start(angles, seeds, now, also_from)
+        return self._start(angles, seeds, now, np.array(also_from) if also_from else None)
 
     def _settle_goal_state(self, done: str | None = None) -> None:
         if self.pending is not None or self.job is not None:
@@ -445,7 +449,7 @@ class ManipulationLoop:
         times = trajectory_times(angles, s.max_joint_velocity, also_from=also_from)
         previous = self.execution if self.state == EXECUTING else None
         self.execution = PlanExecution(angles, times, seeds, now, s.joint_tolerance,
-                                       s.divergence_timeout)
+                                       s.divergence_timeout, also_from=also_from)
         if previous is not None:
             self.execution.watch_on(previous)
         self.diverged_reason = ''
