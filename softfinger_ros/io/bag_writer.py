@@ -130,7 +130,7 @@ class MessageRows:
         per_row = len(self.channel_ids)
         rows = np.arange(first // per_row, (stop - 1) // per_row + 1, dtype=np.int64)
         ends = (rows[:, None] * self.row_size + self.record_ends).ravel()
-        offset = first - (first // per_row) * per_row
+        offset = first % per_row
         return ends[offset:offset + stop - first]
 
 

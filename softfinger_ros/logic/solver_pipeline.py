@@ -238,7 +238,7 @@ class JointMapping:
         good = (np.isfinite(p_r) & np.isfinite(p_l)
                 & (self.min_angle <= theta_r) & (theta_r <= self.max_angle)
                 & (self.min_angle <= theta_l) & (theta_l <= self.max_angle))
-        count = len(good) if good.all() else int(np.argmin(good))
+        count = _leading(good)
         return theta_r[:count], theta_l[:count]
 
     def positions(self, theta_r: float, theta_l: float) -> list[float]:
@@ -396,7 +396,7 @@ class SolverPipeline:
         if len(previous):
             previous[0] = stamps_ns[0] if self.last_stamp_ns is None else self.last_stamp_ns
         forward = stamps_ns >= previous
-        count = len(forward) if forward.all() else int(np.argmin(forward))
+        count = _leading(forward)
         solver = self.solver
         tracked = solver.tracked_theta_obj
         solve, states = solver.solve, []
@@ -408,7 +408,7 @@ class SolverPipeline:
         columns = np.array([state[3:11] for state in states], dtype=float).reshape(-1, 8)
         ok = np.array([state.status is _OK for state in states], dtype=bool)
         finite = ~ok | np.isfinite(columns).all(axis=1)
-        count = len(states) if finite.all() else int(np.argmin(finite))
+        count = _leading(finite)
         if count < len(states) or count < len(theta_r):     # solve the next one again in handle
             last = states[count - 1] if count else None
             solver.track_from(tracked if last is None else
@@ -524,6 +524,11 @@ class SerializedPipeline(SolverPipeline):
         mapping = self.mapping
         return predicted_effort_bytes(mapping.efforts(*torques), stamp, self.frame_id,
                                       (mapping.right_joint, mapping.left_joint))
+
+
+def _leading(mask: np.ndarray) -> int:
+    """Return how many of ``mask``'s first values are all True."""
+    return len(mask) if mask.all() else int(np.argmin(mask))
 
 
 def _finite_outputs(state: GraspState) -> bool:

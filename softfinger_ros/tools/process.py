@@ -357,9 +357,13 @@ class _Run:
         self.solver_values_seen = {kv.key: kv.value for kv in msg.status[0].values}
         self.outputs.put(SOLVER_STATUS_TOPIC, cdr.encode_diagnostic_array(msg), log_time)
 
+    def _flush_due(self, t: int) -> bool:
+        """Return whether a status held back by the 50 ms limit is due at ``t``."""
+        return self.status_pending and t >= self.last_status + STATUS_MIN_INTERVAL_NS
+
     def _flush_status(self, t: int) -> None:
         """Publish a status held back by the 50 ms limit once due (the node's flush timer)."""
-        if self.status_pending and t >= self.last_status + STATUS_MIN_INTERVAL_NS:
+        if self._flush_due(t):
             self.publish_status(self.last_status + STATUS_MIN_INTERVAL_NS)
 
     def handle_one(self, raw) -> None:
@@ -465,7 +469,7 @@ class _Run:
                 self._put_rows(run, rows, times, start, due)
                 break
             t = int(times[due])
-            if self.status_pending and t >= self.last_status + STATUS_MIN_INTERVAL_NS:
+            if self._flush_due(t):
                 self._put_rows(run, rows, times, start, due)
                 run.commit(due)
                 self._flush_status(t)
