@@ -17,6 +17,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml', 'README.md']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml') + glob('config/*.rviz')
          + glob('config/*.foxglove.json')),
+        (f'share/{PACKAGE}/config/dask', glob('config/dask/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
         (f'share/{PACKAGE}/msg_schemas', glob('msg_schemas/*.msg')),
         (f'share/{PACKAGE}/bags', glob('bags/*.mcap')),

@@ -9,9 +9,10 @@ roughness_shear_product; the swing task, every metric) is run, in the same run:
 1. serially in this process (``--workers 1``, the baseline);
 2. on 2 local worker processes (``--workers 2``: the command starts its own LocalCluster);
 3. on an existing 2-worker ``distributed.LocalCluster`` (``--scheduler``), started beforehand
-   as docs/design.md starts workers (without Dask's profiler) and warm (the evaluation
-   imported, as after a first sweep); it runs only during its own run, so that its idle
-   processes disturb no other.
+   with the settings docs/design.md starts workers with (``LOCAL_WORKER_CONFIG``) and warm (the
+   evaluation imported, as after a first sweep); it runs only during its own run, so that its
+   idle processes disturb no other;
+4. the same with Dask's default settings: what those settings change.
 
 This process keeps OpenBLAS to one thread, as the ``softfinger`` command does.
 
@@ -72,16 +73,24 @@ def main() -> None:
             serial, reference = one_run('1 worker (serial)', sweep, base / 'serial', 1)
             local, rows = one_run('2 local workers', sweep, base / 'local', 2)
             assert rows == reference, 'the 2-worker rows differ from the serial ones'
-            with dask.config.set(LOCAL_WORKER_CONFIG):  # as docs/design.md starts workers
-                cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       host='127.0.0.1', dashboard_address='127.0.0.1:0')
-            with cluster, Client(cluster) as client:    # for this run alone: it disturbs no other
-                client.run(importlib.import_module, 'softfinger_ros.core.design_rating')  # warm
-                shared, rows = one_run('2-worker LocalCluster', sweep, base / 'cluster', 2,
-                                       cluster.scheduler_address)
-            assert rows == reference, 'the LocalCluster rows differ from the serial ones'
+            rates = {}
+            for label, config in (('2-worker LocalCluster', LOCAL_WORKER_CONFIG),
+                                  ("2-worker LocalCluster, Dask's defaults", {})):
+                environ = dict(os.environ)      # a nanny leaks its pre-spawn-environ into it
+                with dask.config.set(config):
+                    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                           host='127.0.0.1', dashboard_address='127.0.0.1:0')
+                with cluster, Client(cluster) as client:    # for this run alone
+                    client.run(importlib.import_module, 'softfinger_ros.core.design_rating')
+                    rates[label], rows = one_run(label, sweep, base / label, 2,
+                                                 cluster.scheduler_address)
+                os.environ.clear()
+                os.environ.update(environ)
+                assert rows == reference, f'the rows of the {label} differ from the serial ones'
+            shared, default = rates.values()
             print(f'speed-up over 1 worker: 2 local workers {local / serial:.2f}x, '
-                  f'LocalCluster {shared / serial:.2f}x; rows identical')
+                  f'LocalCluster {shared / serial:.2f}x, with Dask\'s defaults '
+                  f'{default / serial:.2f}x; rows identical')
         print('load average at the end: ' + ', '.join(f'{v:.1f}' for v in os.getloadavg()))
 
 

@@ -15,6 +15,7 @@
 """
 import csv
 import math
+import os
 from pathlib import Path
 import signal
 import subprocess
@@ -250,21 +251,83 @@ def test_local_cluster_and_local_workers_give_the_serial_rows_bit_for_bit(tmp_pa
 
 
 def _worker_state():
+    import os
     import sys
     import dask
-    return (dask.config.get('distributed.worker.profile.enabled'),
-            'softfinger_ros.core.design_rating' in sys.modules)
+    return {'profile': dask.config.get('distributed.worker.profile.enabled'),
+            'tick': dask.config.get('distributed.admin.tick.interval'),
+            'malloc_trim_threshold': os.environ.get('MALLOC_TRIM_THRESHOLD_'),
+            'imported': 'softfinger_ros.core.design_rating' in sys.modules}
 
 
-def test_local_workers_are_ready_and_run_without_the_profiler():
-    """The profiler took the GIL from the designs every 10 ms: 10-45 % slower on 2 workers."""
+READY_WORKER = {'profile': False, 'tick': '1s', 'malloc_trim_threshold': None, 'imported': True}
+
+
+def test_local_workers_are_ready_and_run_with_the_worker_config(monkeypatch):
+    """
+    Profiler off, glibc's own trimming, a 1 s tick, the evaluation imported.
+
+    Each of the first three took compute from the designs on 2 workers (docs/benchmarks.md).
+    A nanny leaks its MALLOC_TRIM_THRESHOLD_ into this process (an earlier test's cluster).
+    """
     from softfinger_ros.tools.design import _client
+    monkeypatch.delenv('MALLOC_TRIM_THRESHOLD_', raising=False)
     client, cluster = _client(2, None)
     try:
-        assert list(client.run(_worker_state).values()) == [(False, True)] * 2
+        assert list(client.run(_worker_state).values()) == [READY_WORKER] * 2
     finally:
         client.close()
         cluster.close()
+
+
+def test_docs_dask_worker_config_is_the_commands_and_gives_the_serial_rows(tmp_path, monkeypatch):
+    """docs/design.md's scheduler and `DASK_CONFIG=config/dask dask worker`, on loopback."""
+    import dask
+    from distributed import Client
+    from softfinger_ros.tools.design import LOCAL_WORKER_CONFIG
+    folder = Path(__file__).resolve().parents[1] / 'config' / 'dask'
+    shipped = dask.config.collect(paths=[str(folder)], env={})
+    for key, value in LOCAL_WORKER_CONFIG.items():
+        assert dask.config.get(key, config=shipped) == value, key
+    monkeypatch.delenv('MALLOC_TRIM_THRESHOLD_', raising=False)
+    dask_cli = str(Path(sys.executable).parent / 'dask')
+    address_file = tmp_path / 'scheduler.json'
+    env = {**os.environ, 'DASK_CONFIG': str(folder),       # and _worker_state's module
+           'PYTHONPATH': os.pathsep.join(filter(None, [str(Path(__file__).parent),
+                                                       os.environ.get('PYTHONPATH')]))}
+    scheduler = subprocess.Popen([dask_cli, 'scheduler', '--host', '127.0.0.1', '--port', '0',
+                                  '--no-dashboard', '--scheduler-file', str(address_file)],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    workers = None
+    try:
+        deadline = time.monotonic() + 60
+        while not address_file.exists() and time.monotonic() < deadline:
+            assert scheduler.poll() is None, scheduler.communicate()
+            time.sleep(0.05)
+        workers = subprocess.Popen([dask_cli, 'worker', '--scheduler-file', str(address_file),
+                                    '--nworkers', '2', '--nthreads', '1', '--no-dashboard'],
+                                   env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        with Client(scheduler_file=str(address_file), timeout='60s') as client:
+            client.wait_for_workers(2, timeout=120)
+            address = client.scheduler.address
+            states = [{**state, 'imported': True} for state in client.run(_worker_state).values()]
+            assert states == [READY_WORKER] * 2        # (this module imports the evaluation)
+        sweep(tmp_path / 'serial', *GRID, '--workers', '1')
+        result = sweep(tmp_path / 'cluster', *GRID, '--scheduler', address, '--batch', '2')
+        assert 'on 2 worker(s)' in result.stdout
+        assert ((tmp_path / 'cluster' / 'designs.csv').read_bytes()
+                == (tmp_path / 'serial' / 'designs.csv').read_bytes())
+    finally:
+        for process in (workers, scheduler):
+            if process is not None and process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        for process in (workers, scheduler):
+            if process is not None:
+                try:
+                    process.communicate(timeout=60)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.communicate()
 
 
 def test_ctrl_c_keeps_finished_designs_and_resume_completes_the_same_csv(tmp_path):

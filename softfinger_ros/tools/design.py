@@ -42,9 +42,16 @@ CSV_NAME, SWEEP_NAME = 'designs.csv', 'sweep.json'
 BATCH_SECONDS = 2.0         # [s] of compute per batch: scheduling stays far below 5 % of it
 BATCHES_PER_WORKER = 4      # at least this many batches per worker (a short tail)
 PROGRESS_PERIOD = 5.0       # [s] between progress lines when stderr is not a terminal
-# The profiler samples the worker's stack every 10 ms and takes the GIL from the computation to do
-# so: the designs ran 10-45 % slower on 2 workers than serially here (docs/benchmarks.md).
-LOCAL_WORKER_CONFIG = {'distributed.worker.profile.enabled': False}
+# Dask settings of the workers, also shipped as config/dask/softfinger-workers.yaml for
+# `dask worker` (docs/design.md, "Scale"); each took compute from the designs (docs/benchmarks.md):
+# - the statistical profiler samples the worker's stack every 10 ms, taking the GIL to do so;
+# - the nanny sets MALLOC_TRIM_THRESHOLD_=65536 (None unsets it): glibc then gives freed memory
+#   back at once and the next arrays fault it in again (5x the page faults, 10 % of the time);
+# - the event loop's 20 ms tick wakes the worker's main thread (5x the context switches).
+LOCAL_WORKER_CONFIG = {'distributed.worker.profile.enabled': False,
+                       'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None,
+                       'distributed.admin.tick.interval': '1s',
+                       'distributed.admin.tick.limit': '60s'}
 
 
 class UsageError(ValueError):
@@ -289,8 +296,8 @@ def _client(workers: int, scheduler: str | None):
     Return (client, cluster) of ``--scheduler`` or of N local processes; (None, None) for 1.
 
     Every worker has imported the designs' evaluation when it returns (about a second a
-    process: part of the start-up, not of the designs' rate). The local workers run without
-    Dask's statistical profiler (:data:`LOCAL_WORKER_CONFIG`).
+    process: part of the start-up, not of the designs' rate). The local workers run with
+    :data:`LOCAL_WORKER_CONFIG`.
     """
     if scheduler is None and workers == 1:
         return None, None
