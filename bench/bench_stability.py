@@ -128,15 +128,20 @@ def sweep_hot_states(gripper, count: int, seed: int = 20):
     return cases
 
 
-def run_set(label, point_sets, seeds, repeats=1):
+def run_set(label, point_sets, tangential_segments, moment_segments, repeats=1):
     """
     Time wrench_index and the plain hull on each point set; check agreement and exactness.
 
-    Each time is the median of ``repeats`` interleaved runs.
+    wrench_index's time includes choosing its seed (``polyhedron_seed``), as evaluate_wrench
+    does. Each time is the median of ``repeats`` interleaved runs.
     """
     fast, plain, closure, worst_rel, full_subsets, inexact = [], [], [], 0.0, 0, 0
-    for points, seed in zip(point_sets, seeds):
-        runs = [(timed(lambda: wrench_index(points, seed)),
+    for points in point_sets:
+        def fast_index():
+            return wrench_index(points, polyhedron_seed(tangential_segments, moment_segments,
+                                                        points))
+
+        runs = [(timed(fast_index),
                  timed(lambda: plain_hull_index(points)))
                 for _ in range(repeats)]
         (result, _), (reference, _) = runs[0]
@@ -187,11 +192,10 @@ def main() -> None:
           f'{statistics.median(baseline) / statistics.median(full):.1f}x')
 
     cases = adversarial_states(gripper, args.states)
-    seed = polyhedron_seed(8, 9, 2)
     by_kind: dict[str, list[float]] = {}
     fast, plain, closure = run_set('2. adversarial live states, L = 8, K = 9',
                                    [wrench_vertices(gripper, st, p) for _, st, p in cases],
-                                   [seed] * len(cases), args.set_repeats)
+                                   8, 9, args.set_repeats)
     for (kind, _, _), elapsed, closed in zip(cases, fast, closure):
         by_kind.setdefault(kind, []).append(elapsed)
         by_kind.setdefault('force closure' if closed else 'no closure', []).append(elapsed)
@@ -201,8 +205,8 @@ def main() -> None:
 
     hot = sweep_hot_states(gripper, args.hot_states)
     fast, _, _ = run_set('2b. first touch and near-symmetric, friction varied, L = 8, K = 9',
-                         [wrench_vertices(gripper, st, p) for _, st, p in hot],
-                         [seed] * len(hot), args.set_repeats)
+                         [wrench_vertices(gripper, st, p) for _, st, p in hot], 8, 9,
+                         args.set_repeats)
     for kind in ('first touch', 'near-symmetric'):
         values = [t for (k, _, _), t in zip(hot, fast) if k == kind]
         print(f'   {kind:14s} {len(values):3d} states: median '
@@ -214,13 +218,12 @@ def main() -> None:
                                       torsion_shape_constant=p.torsion_shape_constant))
                  for _, st, p in cases[:8 if L * K < 100 else 4]]   # the plain hull takes ~10 s
         run_set(f'3. L = {L}, K = {K}', [wrench_vertices(gripper, st, p) for st, p in sized],
-                [polyhedron_seed(L, K, 2)] * len(sized))
+                L, K)
 
     table = [table_one_wrench_vertices(k, zeta, reading)
              for reading in (SECOND_CONTACT_BALANCED, SECOND_CONTACT_AS_PRINTED)
              for zeta in (EXPONENTS[0], EXPONENTS[-1]) for k in (1e4, 4e4, 1e5)]
-    run_set('4. Table I, both readings', table, [polyhedron_seed(8, 9, 3)] * len(table),
-            args.set_repeats)
+    run_set('4. Table I, both readings', table, 8, 9, args.set_repeats)
     print('load average (1, 5, 15 min) at the end: '
           + ', '.join(f'{v:.1f}' for v in os.getloadavg()))
 

@@ -163,6 +163,28 @@ def test_two_point_contacts_cannot_resist_torque_about_their_line():
     assert soft.index > 0.0 and soft.force_closure
 
 
+def test_torsion_ratio_is_the_poles_distance_over_the_rings_diameter_by_hand():
+    """
+    Eqs. 29-31 with the contacts at the object's reference point (no lever arm).
+
+    The poles differ by 2 mu_mm (xi - xi_0) / rho along n, the ring kappa = K // 2 has the
+    diameter 2 mu xi sin(pi (K // 2) / K); the ratio falls as xi^gamma (eq. 27): the lighter
+    contact gives the smaller one, which is returned.
+    """
+    forces, rho, modulus, friction = [5.0, 0.2], 0.02, 3e4 / math.pi, FrictionModel(2e4)
+    contacts = [SoftContact(np.zeros(3), [1, 0, 0], [0, 1, 0], 0.01, 0.002, xi, 3e4)
+                for xi in forces]
+    points = object_wrench_vertices(contacts, np.zeros(3), friction, modulus, forces, rho)
+    mu = soft_friction_coefficient(friction.roughness_shear_product, modulus)
+    mu_m = moment_friction_coefficient(mu, friction.shape_constant, 0.01, 3e4, 2.0)
+    by_hand = []
+    for xi in forces:
+        mu_mm, xi_0 = linearised_moment_limit(mu_m, 2.0, xi)
+        by_hand.append(mu_mm * (xi - xi_0) / (rho * mu * xi * math.sin(math.pi * 4 / 9)))
+    assert by_hand[1] < by_hand[0]
+    assert wrench_space.torsion_ratio(points, 8, 9) == pytest.approx(by_hand[1], rel=1e-12)
+
+
 def linprog_support(points, direction):
     """Max u.w over w = sum lambda_k v_k, sum lambda = 1, lambda >= 0 (independent of qhull)."""
     n = len(points)
@@ -302,6 +324,27 @@ def test_a_shrunk_hull_bounds_the_inscribed_radius_from_below_by_its_shrink():
         assert offsets.min() < plain        # the shrink is real: the bound is not the value
 
 
+def test_a_hull_shrunk_towards_an_inner_point_stays_inside_and_within_its_shrink():
+    """
+    S shrunk towards z in hull(S): hull(S') inside hull(S), h_S' >= h_S - SHRINK (h_S - u.z).
+
+    The first round of wrench_index, before the origin is known to be inside: z is the centroid
+    of S, here far from the origin (a set around (3, 0, ..)), so that shrinking towards the
+    origin instead would leave hull(S) and fail the first bound. Every facet (u, b') of hull(S')
+    is checked against h_S(u), the support of S in its direction.
+    """
+    random = np.random.default_rng(5).normal(size=(60, 6)) + [3.0, 0, 0, 0, 0, 0]
+    for points in (table_one_wrench_vertices(1e5, 2.0, SECOND_CONTACT_BALANCED), random):
+        centre = points.mean(axis=0)
+        normals, offsets = wrench_space._shrunk_facets(points, np.abs(points).max(), centre)
+        support = (points @ normals.T).max(axis=0)
+        scale = np.abs(points).max()
+        assert np.all(offsets <= support + 1e-13 * scale)          # inside hull(S)
+        gap = wrench_space.SHRINK * (support - normals @ centre)
+        assert np.all(offsets >= support - gap - 1e-13 * scale)    # by its shrink at most
+        assert (support - offsets).max() > 1e-3 * gap.max()        # the shrink is real
+
+
 @pytest.mark.parametrize('k, zeta', [(1e5, 2.0), (4e4, 2.0), (1e5, 1.5)])
 def test_symmetric_table_one_sets_are_certified_from_a_shrunk_subset(monkeypatch, k, zeta):
     """
@@ -314,7 +357,8 @@ def test_symmetric_table_one_sets_are_certified_from_a_shrunk_subset(monkeypatch
     calls = []
     shrunk = wrench_space._shrunk_facets
     monkeypatch.setattr(wrench_space, '_shrunk_facets',
-                        lambda subset, scale: calls.append(len(subset)) or shrunk(subset, scale))
+                        lambda subset, scale, centre=None: calls.append(len(subset))
+                        or shrunk(subset, scale, centre))
     points = table_one_wrench_vertices(k, zeta, SECOND_CONTACT_BALANCED)
     result = table_one_wrench_index(k, zeta, SECOND_CONTACT_BALANCED)
     assert calls and result.exact and result.hull_points < len(points)
@@ -340,7 +384,7 @@ def test_a_refined_facet_outside_the_certificate_is_not_reported(monkeypatch):
     monkeypatch.setattr(wrench_space, '_refine_facet', loose)
     points = table_one_wrench_vertices(1e5, 2.0, SECOND_CONTACT_BALANCED)
     plain = (-ConvexHull(points).equations[:, -1]).min()
-    result = wrench_index(points, wrench_space.polyhedron_seed(8, 9, 3))
+    result = wrench_index(points, wrench_space.polyhedron_seed(8, 9, points))
     assert result.index == pytest.approx(plain, rel=1e-9)
 
 

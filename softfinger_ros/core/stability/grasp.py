@@ -370,9 +370,10 @@ def evaluate_wrench(gripper: TwoFingerGripper, state: GraspState,
     if reason:
         empty = WrenchIndex.empty()
         return WrenchReport(empty.index, False, True, None, 0, time.perf_counter() - start, reason)
-    seed = polyhedron_seed(params.tangential_segments, params.moment_segments, 2)
+    points = wrench_vertices(gripper, state, params)
     try:
-        result = wrench_index(wrench_vertices(gripper, state, params), seed)
+        result = wrench_index(points, polyhedron_seed(params.tangential_segments,
+                                                      params.moment_segments, points))
     except QhullError as error:      # not seen on the swing; never let it reach a node
         return WrenchReport(math.nan, False, False, None, 0, time.perf_counter() - start,
                             f'qhull failed: {str(error).splitlines()[0]}')

@@ -85,5 +85,6 @@ def table_one_wrench_vertices(stiffness: float, exponent: float,
 def table_one_wrench_index(stiffness: float, exponent: float,
                            second_contact_deg: float = SECOND_CONTACT_BALANCED) -> WrenchIndex:
     """I_f (eq. 35) from eq. 32."""
-    seed = polyhedron_seed(FRICTION.tangential_segments, FRICTION.moment_segments, 3)
-    return wrench_index(table_one_wrench_vertices(stiffness, exponent, second_contact_deg), seed)
+    points = table_one_wrench_vertices(stiffness, exponent, second_contact_deg)
+    return wrench_index(points, polyhedron_seed(FRICTION.tangential_segments,
+                                                FRICTION.moment_segments, points))

@@ -137,26 +137,51 @@ def object_wrench_vertices(contacts: Sequence[SoftContact], object_position,
     return np.vstack(blocks)
 
 
-def polyhedron_seed(tangential_segments: int, moment_segments: int, contacts: int) -> np.ndarray:
-    """
-    Rows of :func:`object_wrench_vertices` that outline each contact's polyhedron.
+TORSION_LIMITED_RATIO = 0.2     # torsion extent / tangential extent below which (seed choice)
 
-    Both moment poles, xi_0 n, the rings next to the poles (kappa = 1 and K - 1) and the equator
-    ring kappa = K // 2: a start for :func:`wrench_index` that only affects its speed, never its
-    result. The rings next to the poles carry the torsion-limited facets of light and symmetric
-    grasps, the equator the friction-limited ones. A two-finger grasp takes every vertex of those
-    rings (its certificate needs nearly all of them at first touch: 30 % faster there, side by
-    side); three or more contacts (Table I) take every other vertex, staggered (the whole rings
-    were 40 % slower there).
+
+def torsion_ratio(points: np.ndarray, tangential_segments: int, moment_segments: int) -> float:
+    """
+    Smallest, over the contacts, of the torsion extent over the tangential extent (eqs. 29-31).
+
+    Of :func:`object_wrench_vertices`' rows: the distance between the two moment poles over the
+    diameter of the ring next to the equator (kappa = K // 2), in the M_fo-weighted wrench space.
+    Small at light contacts, whose torsion limit mu_m f_n^(1 + gamma) vanishes faster than the
+    tangential one mu f_n (eq. 27).
     """
     L, K = int(tangential_segments), int(moment_segments)
     per_contact = L * (K - 1) + 3
-    stride = 1 if contacts == 2 else 2
+    ratios = []
+    for block in np.asarray(points, dtype=float).reshape(-1, per_contact, points.shape[1]):
+        ring = block[1 + (max(K // 2, 1) - 1) * L:][:L]
+        diameter = 2.0 * np.linalg.norm(ring - ring.mean(axis=0), axis=1).max()
+        ratios.append(np.linalg.norm(block[0] - block[1 + L * (K - 1)]) / diameter)
+    return float(min(ratios))
 
-    def ring(kappa: int, first: int) -> np.ndarray:
-        return 1 + (kappa - 1) * L + np.arange(first % stride, L, stride)
 
-    rings = [ring(1, 0), ring(K - 1, 1), ring(max(K // 2, 1), 0)]
+def polyhedron_seed(tangential_segments: int, moment_segments: int, points: np.ndarray
+                    ) -> np.ndarray:
+    """
+    Rows of :func:`object_wrench_vertices`' ``points`` that outline each contact's polyhedron.
+
+    A start for :func:`wrench_index` that only affects its speed, never its result: both moment
+    poles, xi_0 n and rings of vertices, chosen by :func:`torsion_ratio`. The rings next to the
+    poles (kappa = 1 and K - 1) carry the torsion-limited facets, the equator ring
+    (kappa = K // 2) the friction-limited ones. Below TORSION_LIMITED_RATIO (light contacts) the
+    nearest facet is torsion-limited and its certificate needs nearly every vertex of the rings
+    next to the poles: those, whole, for a two-finger grasp. Otherwise, and for three or more
+    contacts (Table I, where whole rings were up to twice as slow), every other vertex of the
+    three rings, staggered. On the bench's live states this choice halves I_f's median time
+    against the three rings whole (docs/benchmarks.md).
+    """
+    L, K = int(tangential_segments), int(moment_segments)
+    per_contact = L * (K - 1) + 3
+    contacts = len(points) // per_contact
+    if contacts == 2 and torsion_ratio(points, L, K) < TORSION_LIMITED_RATIO:
+        rings = [1 + (kappa - 1) * L + np.arange(L) for kappa in (1, K - 1)]
+    else:
+        rings = [1 + (kappa - 1) * L + np.arange(first, L, 2)
+                 for kappa, first in ((1, 0), (K - 1, 1), (max(K // 2, 1), 0))]
     local = np.unique(np.concatenate([[0, 1 + L * (K - 1), per_contact - 1], *rings]))
     return np.concatenate([local + i * per_contact for i in range(contacts)])
 
@@ -309,20 +334,25 @@ def _shrink_factors(count: int, pattern: int) -> np.ndarray:
     return _SHRINK_CACHE[key]
 
 
-def _shrunk_facets(subset: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray] | None:
+def _shrunk_facets(subset: np.ndarray, scale: float, centre: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray] | None:
     """
-    Return (unit normals, offsets) of hull(S') for a subset S whose hull holds the origin, or None.
+    Return (unit normals, offsets) of hull(S'), S' the subset S shrunk towards ``centre``, or None.
 
-    S' = {c_i p_i}: every point moved towards the origin by a factor c_i in [1 - SHRINK, 1), fixed
-    per pattern. S' is generic, so unmerged qhull works where the exact coplanarities of S (the
-    rings of the friction polyhedra, symmetric grasps) make it fail or need slow merging, and
-    hull(S') lies inside hull(S) (c_i p_i is on the segment from the origin to p_i) and contains
-    (1 - SHRINK) hull(S) (in every direction u with h_S(u) > 0 the point attaining it keeps at
-    least that fraction), so (1 - SHRINK) I_f(S) <= I_f(S') <= I_f(S).
+    S' = {z + c_i (p_i - z)}: every point moved towards z (the origin if ``centre`` is None) by
+    a factor c_i in [1 - SHRINK, 1), fixed per pattern. S' is generic, so unmerged qhull works
+    where the exact coplanarities of S (the rings of the friction polyhedra, symmetric grasps)
+    make it fail or need slow merging, and hull(S') lies inside hull(S) whenever z does (each
+    point of S' is on the segment from z to p_i). Towards the origin, with the origin inside
+    hull(S), hull(S') also contains (1 - SHRINK) hull(S) (in every direction u with h_S(u) > 0
+    the point attaining it keeps at least that fraction), so (1 - SHRINK) I_f(S) <= I_f(S') <=
+    I_f(S); towards another point z of hull(S) the gap is SHRINK (h_S(u) - u.z) at most.
     """
     coordinates = subset / scale
+    inner = np.zeros(subset.shape[1]) if centre is None else centre / scale
     for pattern in range(SHRINK_PATTERNS):
-        hull = _unmerged_hull(coordinates * _shrink_factors(len(subset), pattern))
+        factors = _shrink_factors(len(subset), pattern)
+        hull = _unmerged_hull(inner + (coordinates - inner) * factors)
         if hull is not None:
             return hull.equations[:, :-1], -hull.equations[:, -1] * scale
     return None
@@ -418,15 +448,19 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
     inside the full hull, so I_f(S) <= I_f, and a facet of hull(S) with no point beyond it is a
     facet of the full hull: once the nearest one is, I_f(S) = I_f.
 
-    The first hull is :func:`_hull_facets` of S. Once the origin is inside hull(S), S is hulled
-    shrunk towards the origin (:func:`_shrunk_facets`, always unmerged): the smallest offset b'
-    of hull(S') bounds I_f from below, the facet of the full hull fitted through the points that
-    attain the support in the direction of its nearest facet (:func:`_refine_facet`, checked
-    against every point) bounds it from above with its offset b, and b is reported once
-    b - b' <= CERTIFICATE_RELATIVE b': I_f to 1e-9 of itself, from a facet of the full hull.
-    With the origin outside hull(S), a linear programme decides whether it is inside the full
-    hull; if not, there is no force closure and eq. 35's value depends on every facet. The full
-    hull (verified, :func:`wrench_index_qhull`) is used then, and when S outgrows
+    Each round hulls S shrunk (:func:`_shrunk_facets`, always unmerged, so the exact
+    coplanarities of the polyhedra's rings cost no failed or merged hull): towards the centroid
+    of S until the origin is found inside hull(S'), towards the origin from then on
+    (:func:`_hull_facets` of S only where every shrink pattern fails). hull(S') lies inside the
+    full hull, so with the origin inside it the smallest offset b' of hull(S') bounds I_f from
+    below; the facet of the full hull fitted through the points that attain the support in the
+    direction of its nearest facet (:func:`_refine_facet`, checked against every point) bounds
+    it from above with its offset b, and b is reported once b - b' <= CERTIFICATE_RELATIVE b':
+    I_f to 1e-9 of itself, from a facet of the full hull. (Shrunk towards the centroid the gap
+    may exceed that; the next round shrinks towards the origin, by SHRINK b at most.) With the
+    origin outside hull(S'), a linear programme decides whether it is inside the full hull; if
+    not, there is no force closure and eq. 35's value depends on every facet. The full hull
+    (verified, :func:`wrench_index_qhull`) is used then, and when S outgrows
     ``FULL_HULL_FRACTION`` of the points with the origin outside hull(S) or no certificate is
     reached.
     """
@@ -448,13 +482,15 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
             if not origin_inside:
                 break
             chosen[:] = True
-        facets = _shrunk_facets(points[chosen], scale) if origin_inside else None
+        subset = points[chosen]
+        facets = _shrunk_facets(subset, scale, None if origin_inside else subset.mean(axis=0))
         shrunk, joggled = facets is not None, False
+        towards_origin = shrunk and origin_inside
         if shrunk:
             normals, offsets = facets
         else:
             try:
-                normals, offsets, joggled = _hull_facets(points[chosen])
+                normals, offsets, joggled = _hull_facets(subset)
             except QhullError:               # the subset is flat: grow it
                 missing = np.flatnonzero(~chosen)
                 chosen[missing[: max(dimension + 1, missing.size // 4)]] = True
@@ -490,8 +526,10 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
         beyond[chosen] = -np.inf
         attaining = beyond >= beyond.max(axis=0) - SUPPORT_TIE * scale
         new = np.flatnonzero((attaining & (beyond > threshold)).any(axis=1))
-        if new.size == 0:        # no point to add (qhull's precision): hull all
-            break
+        if new.size == 0:
+            if origin_inside and shrunk and not towards_origin:
+                continue         # certify with S shrunk towards the origin, now inside it
+            break                # no point to add (qhull's precision): hull all
         chosen[new] = True
     return wrench_index_qhull(points)
 
