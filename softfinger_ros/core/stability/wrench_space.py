@@ -154,9 +154,10 @@ def torsion_ratio(points: np.ndarray, tangential_segments: int, moment_segments:
     ratios = []
     for block in np.asarray(points, dtype=float).reshape(-1, per_contact, points.shape[1]):
         ring = block[1 + (max(K // 2, 1) - 1) * L:][:L]
-        diameter = 2.0 * np.linalg.norm(ring - ring.mean(axis=0), axis=1).max()
-        ratios.append(np.linalg.norm(block[0] - block[1 + L * (K - 1)]) / diameter)
-    return float(min(ratios))
+        diameter = 2.0 * float(np.linalg.norm(ring - ring.mean(axis=0), axis=1).max())
+        torsion = float(np.linalg.norm(block[0] - block[1 + L * (K - 1)]))
+        ratios.append(torsion / diameter if diameter > 0.0 else math.inf)
+    return min(ratios)
 
 
 def polyhedron_seed(tangential_segments: int, moment_segments: int, points: np.ndarray
