@@ -89,7 +89,7 @@ def main() -> None:
                 assert rows == reference, f'the rows of the {label} differ from the serial ones'
             shared, default = rates.values()
             print(f'speed-up over 1 worker: 2 local workers {local / serial:.2f}x, '
-                  f'LocalCluster {shared / serial:.2f}x, with Dask\'s defaults '
+                  f"LocalCluster {shared / serial:.2f}x, with Dask's defaults "
                   f'{default / serial:.2f}x; rows identical')
         print('load average at the end: ' + ', '.join(f'{v:.1f}' for v in os.getloadavg()))
 
