@@ -159,8 +159,12 @@ def test_record_stopped_by_sigint_leaves_a_valid_bag(tmp_path, procs, ros):
     recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/joint_states')
     recorder.wait_line(recording)
     player = procs(BIN / 'softfinger', 'play', BUNDLED, '--rate', '5', '--loop')
-    # the stream runs: the recorder's subscription gets what this one gets
-    assert ros.spin_until(lambda: len(seen) >= 400, timeout=PROCESS_TIMEOUT), len(seen)
+    # the recorder is matched to the player (discovery between those two processes can take
+    # longer than this probe's: a stop before it left an empty bag once), then the stream runs:
+    # the recorder's subscription gets what this one gets
+    recorder.wait_line(lambda line: line == 'softfinger record: /joint_states: 1 publisher(s)')
+    matched = len(seen)
+    assert ros.spin_until(lambda: len(seen) >= matched + 400, timeout=PROCESS_TIMEOUT), len(seen)
     assert recorder.stop(signal.SIGINT) == 0            # mid-stream
     assert player.stop(signal.SIGINT) == 0
     recorded = bag_payloads(out, '/joint_states')
