@@ -509,7 +509,7 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
         nearest = nearest[np.argsort(offsets[nearest])]
         excess = points @ normals[nearest].T - offsets[nearest]
         threshold = tolerance
-        if shrunk:          # S lies up to SHRINK |p| beyond hull(S'), whose facets are tilted
+        if shrunk:          # S lies up to SHRINK |p - z| beyond hull(S'), its facets tilted
             excess[chosen] = -np.inf
             threshold = SHRUNK_VIOLATION * scale
         if closest > 0.0 and excess[:, 0].max() <= threshold:
