@@ -5,12 +5,17 @@
 # rosidl_generate_interfaces) with colcon from the ROS 2 Jazzy wheels of VENV and installs it
 # into VENV itself (lib/, lib/python3.11/site-packages/, share/), next to the wheels' interfaces,
 # so that every console script of VENV imports it without further environment. Called by
-# setup_env.sh. Skips the build when VENV/.softfinger_msgs.sha256 matches the sources, the
-# requirements and this recipe; checks the install every time (the generated Python type support
-# loads). Needs cmake (>= 3.8), a C/C++ compiler and the Python headers. Prints nothing when up to
-# date; one line on success after a build; one line 'build_msgs.sh: error: ...' on failure (exit 1).
+# setup_env.sh. tf2_msgs is not a wheel: the one message solver_node publishes on /tf,
+# tf2_msgs/msg/TFMessage, is built beside it from its wire contract (one field,
+# geometry_msgs/TransformStamped[] transforms: the type name and RIHS01 hash of the real package),
+# from sources this script writes into VENV's work folder, never a package of the repository
+# (on the apt path the system's tf2_msgs is used, package.xml). Skips the build when
+# VENV/.softfinger_msgs.sha256 matches the sources, the requirements and this recipe; checks the
+# install every time (the generated Python type support loads). Needs cmake (>= 3.8), a C/C++
+# compiler and the Python headers. Prints nothing when up to date; one line on success after a
+# build; one line 'build_msgs.sh: error: ...' on failure (exit 1).
 set -uo pipefail
-RECIPE=1
+RECIPE=2
 PROG=build_msgs.sh
 die() { echo "$PROG: error: $*" >&2; exit 1; }
 [ $# -eq 1 ] || die "usage: $PROG VENV"
@@ -22,7 +27,44 @@ PY="$VENV/bin/python"
 WORK="$VENV/.softfinger_msgs"
 LOG="$WORK/build.log"
 STAMP="$VENV/.softfinger_msgs.sha256"
+TF2="$WORK/tf2_msgs"       # the generated tf2_msgs sources (TFMessage only)
 mkdir -p "$WORK" || die "cannot create $WORK"
+
+# tf2_msgs/msg/TFMessage as geometry2's tf2_msgs (Jazzy) declares it; the type hash covers the
+# fields and the types they name, not comments, so these sources give the real package's hash
+write_tf2_msgs() {
+  rm -rf "$TF2" && mkdir -p "$TF2/msg" || return 1
+  printf '%s\n' 'geometry_msgs/TransformStamped[] transforms' > "$TF2/msg/TFMessage.msg"
+  cat > "$TF2/package.xml" <<'XML'
+<?xml version="1.0"?>
+<package format="3">
+  <name>tf2_msgs</name>
+  <version>0.36.4</version>
+  <description>tf2_msgs/msg/TFMessage only, for a venv without ROS (softfinger_ros)</description>
+  <maintainer email="dev@softfinger.invalid">softfinger_ros developers</maintainer>
+  <license>BSD</license>
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+  <depend>builtin_interfaces</depend>
+  <depend>geometry_msgs</depend>
+  <exec_depend>rosidl_default_runtime</exec_depend>
+  <member_of_group>rosidl_interface_packages</member_of_group>
+  <export><build_type>ament_cmake</build_type></export>
+</package>
+XML
+  cat > "$TF2/CMakeLists.txt" <<'CMAKE'
+cmake_minimum_required(VERSION 3.8)
+project(tf2_msgs)
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(geometry_msgs REQUIRED)
+rosidl_generate_interfaces(${PROJECT_NAME} "msg/TFMessage.msg"
+  DEPENDENCIES builtin_interfaces geometry_msgs)
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
+CMAKE
+}
 
 # Nothing from a sourced ROS install or another workspace: only the wheels of VENV.
 clean_env() {
@@ -36,8 +78,11 @@ check() {      # the generated messages import and their C type support loads, a
 from rclpy.type_support import check_for_type_support
 from softfinger_msgs.action import Manipulate
 from softfinger_msgs.msg import GraspState
+from tf2_msgs.msg import TFMessage
 check_for_type_support(Manipulate)
 check_for_type_support(GraspState)
+check_for_type_support(TFMessage)
+TFMessage(transforms=[])
 GraspState(status=GraspState.STATUS_OK)
 Manipulate.Goal(yaw=float("nan"), normal_force=1.0, frame_id="")' 2>&1 | tail -1
   return "${PIPESTATUS[0]}"
@@ -45,7 +90,7 @@ Manipulate.Goal(yaw=float("nan"), normal_force=1.0, frame_id="")' 2>&1 | tail -1
 
 want="$( {
   echo "recipe $RECIPE $("$PY" -c 'import sys; print(sys.version)')"
-  sha256sum "$ROOT/requirements.txt" | cut -d' ' -f1
+  sha256sum "$ROOT/requirements.txt" "${BASH_SOURCE[0]}" | cut -d' ' -f1
   (cd "$SRC" && find . -type f | LC_ALL=C sort | xargs sha256sum)
 } | sha256sum | cut -d' ' -f1)"
 
@@ -92,18 +137,20 @@ for path in glob.glob(os.path.join(prefix, 'share', '*', 'cmake',
 EOF
 )" || die "cannot adapt the wheels' CMake exports: $fixed"
 
-echo "[setup] building softfinger_msgs into $VENV (about a minute; log $LOG)" >&2
+write_tf2_msgs || die "cannot write the tf2_msgs sources into $TF2"
+echo "[setup] building softfinger_msgs and tf2_msgs/msg/TFMessage into $VENV (about a minute;" \
+     "log $LOG)" >&2
 t0=$(date +%s)
 ( cd "$WORK" && clean_env CMAKE_BUILD_PARALLEL_LEVEL="${BUILD_MSGS_JOBS:-2}" \
-    "$VENV/bin/colcon" --log-base "$WORK/log" build --base-paths "$SRC" \
+    "$VENV/bin/colcon" --log-base "$WORK/log" build --base-paths "$SRC" "$TF2" \
       --build-base "$WORK/build" --install-base "$VENV" --merge-install \
       --event-handlers console_cohesion+ summary+ \
       --cmake-args -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release \
                    -DPython3_EXECUTABLE="$VENV/bin/python3" ) >"$LOG" 2>&1 || {
   line="$(grep -m1 -E 'CMake Error|error:|Error:|No module named|Failed' "$LOG" | sed 's/^ *//' \
           | cut -c1-200)"
-  die "colcon build of softfinger_msgs failed: ${line:-see the log}; see $LOG"
+  die "colcon build of softfinger_msgs or tf2_msgs failed: ${line:-see the log}; see $LOG"
 }
 out="$(check)" || die "softfinger_msgs was built but does not load: $out; see $LOG"
 echo "$want" > "$STAMP"
-echo "[setup] softfinger_msgs built in $(( $(date +%s) - t0 )) s" >&2
+echo "[setup] softfinger_msgs and tf2_msgs built in $(( $(date +%s) - t0 )) s" >&2

@@ -2,8 +2,8 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 # Creates ./.venv (Python 3.11) with the pinned requirements if missing or out of date, and
-# builds the interface package softfinger_msgs/ into it (scripts/build_msgs.sh, skipped when up
-# to date). Sourced by demo.sh and test.sh; a machine with apt-installed ROS 2 Jazzy can use
+# builds the interface package softfinger_msgs/ and tf2_msgs/msg/TFMessage (not a wheel) into it
+# (scripts/build_msgs.sh, skipped when up to date). Sourced by demo.sh and test.sh; a machine with apt-installed ROS 2 Jazzy can use
 # colcon instead (docs/nodes.md).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
