@@ -21,6 +21,10 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- /tf; on the wheel path scripts/build_msgs.sh builds its TFMessage into the venv -->
+  <exec_depend>tf2_msgs</exec_depend>
+  <!-- the launch file's robot_description:=true (urdf/softfinger_gripper.urdf) -->
+  <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ros2launch</exec_depend>

@@ -36,6 +36,8 @@
     marker_rate: 30.0              # [Hz] grasp_markers (MarkerArray) at most this often; 0 = off
     object_height: 0.05            # [m] display only: the object's extent along its faces
     object_depth: 0.03             # [m] display only: out of the fingers' plane
+    publish_tf: true               # the object on /tf: frame_id -> object_frame_id, valid grasps
+    object_frame_id: object        # child frame of the object on /tf
 
     # stability_node (diagnostics_rate: also manipulation_node's status rate)
     diagnostics_rate: 1.0          # /diagnostics [Hz]

@@ -5,8 +5,8 @@ The topic contract: the names, frame and QoS that the nodes, the tools and the b
 
 A leaf module: it imports nothing of this package and nothing of ROS, so that every layer can
 read it. Topic names are relative (they follow the node's namespace: ``__ns:=/gripper`` gives
-``/gripper/object_pose``) except ``/diagnostics`` and ``/clock``, which are global by REP-107
-and by ROS time. QoS profiles are plain data (:class:`QosSpec`); ``softfinger_ros.nodes.rclpy_qos``
+``/gripper/object_pose``) except ``/diagnostics``, ``/clock`` and ``/tf``, which are global by
+REP-107, by ROS time and by tf2. QoS profiles are plain data (:class:`QosSpec`); ``softfinger_ros.nodes.rclpy_qos``
 turns them into rclpy profiles, ``softfinger_ros.io.qos_yaml`` into the ``offered_qos_profiles``
 text of a bag. docs/nodes.md lists the same table for users.
 """
@@ -19,6 +19,9 @@ from dataclasses import dataclass, replace
 FRAME_ID = 'gripper_base'
 """The gripper's base frame (docs/model.md, "Frames and signs"): origin at the left finger's
 pivot, x towards the right pivot, y along the fingers at zero angle, z = x cross y."""
+OBJECT_FRAME_ID = 'object'
+"""The object's frame on /tf (parameter ``object_frame_id``): origin at the object_pose point, x
+along the left face's inward normal, y along the face, z = x cross y."""
 
 RIGHT_JOINT = 'right_finger_joint'
 LEFT_JOINT = 'left_finger_joint'
@@ -46,6 +49,8 @@ GRASP_STATE = 'grasp_state'
 """softfinger_msgs/GraspState: solver_node's whole grasp in one stamped message."""
 MANIPULATE = 'manipulate'
 """The softfinger_msgs/action/Manipulate action manipulation_node serves."""
+TF = '/tf'
+"""tf2's topic of changing transforms (tf2_msgs/TFMessage): solver_node's frame_id -> object."""
 
 SOLVER_OUTPUTS = (OBJECT_POSE, FINGERTIP_DISPLACEMENTS, POTENTIAL_ENERGY)
 """What solver_node publishes for every solved JointState, each with the input's stamp."""
@@ -61,7 +66,8 @@ NODE_TOPICS = {
                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY),
                       (PREDICTED_EFFORT, _JOINT_STATE),
                       (GRASP_STATE, 'softfinger_msgs/msg/GraspState'),
-                      (GRASP_MARKERS, 'visualization_msgs/msg/MarkerArray'))},
+                      (GRASP_MARKERS, 'visualization_msgs/msg/MarkerArray'),
+                      (TF, 'tf2_msgs/msg/TFMessage'))},
     STABILITY_NODE: {
         'subscribes': ((JOINT_STATES, _JOINT_STATE), (FINGERTIP_DISPLACEMENTS, _JOINT_STATE),
                        (OBJECT_POSE, 'geometry_msgs/msg/PoseStamped'),
@@ -146,6 +152,9 @@ GOAL_QOS = _keep_last(10, 'reliable')
 """``orientation_goal`` and ``grasp_force_goal`` subscriptions."""
 GRASP_STATE_QOS = _keep_last(10, 'reliable')
 """``grasp_state``, like the other solver outputs."""
+TF_QOS = _keep_last(100, 'reliable')
+"""``/tf``, as tf2's broadcasters publish it (tf2_ros DynamicBroadcasterQoS: reliable, volatile,
+depth 100)."""
 CLOCK_QOS = _keep_last(100, 'reliable')
 """``/clock`` while ``softfinger play --clock`` runs."""
 DEFAULT_OFFER = QosSpec()

@@ -5,11 +5,13 @@ Node-free translation between core objects and ROS messages (REP-103 units: m, r
 
 ``solver_outputs`` is what solver_node publishes for one solved input; ``solver_output_bytes`` is
 the same as CDR bytes, built without message objects, for the node's serialized I/O and the
-offline bag processing (the tests check the two are byte-identical).
+offline bag processing (the tests check the two are byte-identical). ``transform_bytes`` and
+``transform_message`` are the object's pose as a tf2_msgs/TFMessage on /tf.
 """
 from __future__ import annotations
 
 import math
+import struct
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
@@ -212,3 +214,61 @@ def predicted_effort_rows(efforts: tuple, sec, nanosec, frame_id: str,
                           joints: tuple[str, str]) -> np.ndarray:
     """Return many :func:`predicted_effort_bytes` as rows: ``efforts`` (right, left) arrays."""
     return cdr.joint_state_rows(sec, nanosec, frame_id, joints, (), (), efforts)
+
+
+_tf_layouts: dict[tuple[str, str], tuple[struct.Struct, bytes]] = {}
+
+
+def _tf_layout(frame_id: str, child_frame_id: str) -> tuple[struct.Struct, bytes]:
+    """
+    Return the compiled CDR of a TFMessage holding one TransformStamped.
+
+    ``layout.pack(ENCAPSULATION, 1, sec, nanosec, block, tx, ty, tz, qx, qy, qz, qw)``; ``block``
+    holds both frame names, padded so the doubles are 8-aligned.
+    """
+    key = (frame_id, child_frame_id)
+    cached = _tf_layouts.get(key)
+    if cached is None:
+        block = b''
+        for name in key:
+            block += bytes(-(12 + len(block)) % 4)      # after count, sec, nanosec
+            raw = name.encode() + b'\x00'
+            block += struct.pack('<I', len(raw)) + raw
+        block += bytes(-(12 + len(block)) % 8)
+        if len(_tf_layouts) >= 64:
+            _tf_layouts.clear()
+        cached = _tf_layouts[key] = (struct.Struct(f'<4sIiI{len(block)}s7d'), block)
+    return cached
+
+
+def _transform_values(state: GraspState) -> tuple[float, ...]:
+    """Translation and rotation of the object frame: the object_pose point, turned by theta."""
+    return (float(state.x), float(state.y), 0.0, *quaternion_about_z(state.theta_obj))
+
+
+def transform_bytes(state: GraspState, stamp_ns: int, frame_id: str,
+                    child_frame_id: str) -> bytes:
+    """
+    Return the CDR tf2_msgs/TFMessage of the object's pose: ``frame_id`` -> ``child_frame_id``.
+
+    One transform, stamped ``stamp_ns``: the object_pose point and orientation (a valid grasp).
+    """
+    layout, block = _tf_layout(frame_id, child_frame_id)
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return layout.pack(cdr.ENCAPSULATION, 1, sec, nanosec, block, *_transform_values(state))
+
+
+def transform_message(state: GraspState, stamp_ns: int, frame_id: str, child_frame_id: str):
+    """Return :func:`transform_bytes` as a tf2_msgs/TFMessage object (``--io messages``)."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage      # not a wheel: built into the venv (build_msgs.sh)
+
+    t = TransformStamped()
+    t.header.stamp = ns_to_stamp(stamp_ns)
+    t.header.frame_id = frame_id
+    t.child_frame_id = child_frame_id
+    values = _transform_values(state)
+    tr, q = t.transform.translation, t.transform.rotation
+    tr.x, tr.y, tr.z = values[:3]
+    q.x, q.y, q.z, q.w = values[3:]
+    return TFMessage(transforms=[t])

@@ -127,6 +127,10 @@ SOLVER_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
               (1.0e-4, 5.0)),
     ParamSpec('object_depth', MarkerStyle.object_depth, "display only: the object's extent out "
               "of the fingers' plane in grasp_markers [m]", (1.0e-4, 5.0)),
+    ParamSpec('publish_tf', True, 'publish the object on /tf (tf2_msgs/TFMessage) as the '
+              'transform frame_id -> object_frame_id, for every valid grasp'),
+    ParamSpec('object_frame_id', contract.OBJECT_FRAME_ID, "child frame of the object on /tf: "
+              "origin at the object_pose point, x along the left face's inward normal"),
 )
 
 _RIGID = '; .inf (the default) = rigid, e.g. a position-controlled joint'
@@ -362,6 +366,11 @@ def solver_config(values: dict[str, Any]) -> tuple[TwoFingerGripper, JointMappin
     config = framed_model_config(values, SOLVER_PARAMETERS)
     marker_style_from_values(values)
     marker_period_ns(values)
+    child = values['object_frame_id']
+    if not child or child == config[2]:
+        raise ValueError(truncate(f'object_frame_id must not be empty nor frame_id '
+                                  f'({config[2]!r}): tf2 refuses a frame as its own child, '
+                                  f'got {child!r}'))
     return config
 
 

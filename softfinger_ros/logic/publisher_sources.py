@@ -29,11 +29,12 @@ SWITCHES_KEY = 'finger joints from another publisher'   # solver_status: the swi
 class SourceSwitches:
     """Count switches between sources of finger-joint angles (see the module doc)."""
 
-    __slots__ = ('switches', 'last_switch', '_previous', '_before')
+    __slots__ = ('switches', 'last_switch', 'clock', '_previous', '_before')
 
-    def __init__(self) -> None:
+    def __init__(self, clock=time.monotonic) -> None:
         self.switches = 0               # messages that went back to another source
-        self.last_switch = -math.inf    # arrival time of the latest switch [s]
+        self.last_switch = -math.inf    # arrival time of the latest switch [s] on ``clock``
+        self.clock = clock              # [s]: the node's clock in solver_node
         self._previous: tuple[float, float] | None = None
         self._before: tuple[float, float] | None = None
 
@@ -52,11 +53,11 @@ class SourceSwitches:
         if back >= 0.5 * SOURCE_JUMP or left <= SOURCE_JUMP:
             return False
         self.switches += 1
-        self.last_switch = time.monotonic()
+        self.last_switch = self.clock()
         return True
 
     def active(self, now: float) -> bool:
-        """Return whether a switch happened within :data:`SOURCE_TIMEOUT` of monotonic ``now``."""
+        """Return whether a switch happened within :data:`SOURCE_TIMEOUT` of ``now`` [s]."""
         return now - self.last_switch <= SOURCE_TIMEOUT
 
     def warning(self, now: float) -> str:

@@ -33,7 +33,6 @@ from concurrent.futures.process import BrokenProcessPool
 import math
 import multiprocessing
 import signal
-import time
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
@@ -198,6 +197,10 @@ class ManipulationNode(Node):
     def _watchdog_period(self) -> float:
         return min(WATCHDOG_PERIOD, self._values['divergence_timeout'] / 4)
 
+    def _now(self) -> float:
+        """Return the node's clock [s] (with ``use_sim_time``, /clock's): the loop's ``now``."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def destroy_node(self) -> None:
         self._worker.stop()
         self.action_server.destroy()
@@ -232,7 +235,7 @@ class ManipulationNode(Node):
         # silence is timed from here, never from planning (another process); every callback is
         # short, so a flood of goals does not hold the joint states up (rclpy's EventsExecutor
         # cannot give a callback the message's arrival time)
-        now = arrival = time.monotonic()
+        now = arrival = self._now()
         try:
             angles = self.mapping.angles(msg)
         except InputError as error:
@@ -243,7 +246,7 @@ class ManipulationNode(Node):
         self._flush(now)
 
     def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
-        now = time.monotonic()
+        now = self._now()
         q = msg.quaternion
         goal = Goal(kind='orientation')
         try:
@@ -256,7 +259,7 @@ class ManipulationNode(Node):
         self._flush(now)
 
     def _on_force_goal(self, msg: Float64) -> None:
-        now = time.monotonic()
+        now = self._now()
         force = float(msg.data)
         goal = Goal(normal_force=force, kind='force')
         if math.isfinite(force) and force > 0.0:
@@ -273,7 +276,7 @@ class ManipulationNode(Node):
 
     def _on_action_goal(self, request) -> GoalResponse:
         """Accept a goal that parses while the joint states are recent; reject with a reason."""
-        now = time.monotonic()
+        now = self._now()
         try:
             self._action_goal(request)
             reason = self.loop.stale_reason(now)
@@ -286,7 +289,7 @@ class ManipulationNode(Node):
         return GoalResponse.REJECT
 
     def _on_action_accepted(self, handle) -> None:
-        now = time.monotonic()
+        now = self._now()
         self._results[id(handle)] = Future()
         handle.execute()
         try:
@@ -360,7 +363,7 @@ class ManipulationNode(Node):
                                   f'{end.reason}{more}')
 
     def _tick(self) -> None:
-        now = time.monotonic()
+        now = self._now()
         self._take_plans(now)
         while self._cancels:
             handle = self._cancels.pop(0)
@@ -377,7 +380,7 @@ class ManipulationNode(Node):
 
     # -- diagnostics ------------------------------------------------------------------------
     def publish_status(self) -> None:
-        now = time.monotonic()
+        now = self._now()
         self._last_status = now
         self.loop.changed = False
         msg = DiagnosticArray()

@@ -16,7 +16,11 @@ they hold [N m] in the driver's convention, only for a valid grasp) and
 counters, model signature; at once when the case changes, otherwise every ``status_period``) and
 ``grasp_markers`` (visualization_msgs/MarkerArray, reliable + transient local, depth 1: the
 latest solved state drawn by :mod:`softfinger_ros.core.grasp_markers`, on a ``marker_rate``
-timer and only when the state changed, so the per-input path does no drawing).
+timer and only when the state changed, so the per-input path does no drawing) and, for every
+valid grasp while ``publish_tf`` is true, the transform ``frame_id`` -> ``object_frame_id`` on
+``/tf`` (tf2_msgs/TFMessage, tf2's broadcaster QoS): the object_pose point and orientation.
+Its timers, status periods and the window of the publisher-switch warning run on the node's clock
+(with ``use_sim_time``, /clock's time).
 All the work is done by :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline`.
 
 solver_node is the one place the model and the joint mapping are set: ``solver_status`` carries
@@ -47,7 +51,8 @@ from softfinger_ros import contract
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
-from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.logic.message_conversion import (grasp_marker_bytes, transform_bytes,
+                                                     transform_message)
 from softfinger_ros.logic.publisher_sources import SourceSwitches, SWITCHES_KEY
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
@@ -55,6 +60,7 @@ from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
 from std_msgs.msg import Float64
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 
@@ -62,7 +68,10 @@ OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT)
 EFFORT_QOS = rclpy_qos(contract.PREDICTED_EFFORT_QOS)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)     # depth 1, latched
 MARKER_QOS = rclpy_qos(contract.GRASP_MARKERS_QOS)
+TF_QOS = rclpy_qos(contract.TF_QOS)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
+# (flood guards, the log's throttle and the 20 Hz bound of solver_status, stay on the monotonic
+# clock: they bound output per real second, and sim time may stand still)
 
 
 class SolverNode(Node):
@@ -77,8 +86,10 @@ class SolverNode(Node):
             *parameter_specs.solver_config(values))  # bad YAML: ValueError
         self._hardware_id = values['hardware_id']
         self._values = values
+        self._serialized = serialized
+        self._tf_child = _tf_child(values)
         self._model_items = parameter_specs.followed_status_items(values)
-        self._sources = SourceSwitches()
+        self._sources = SourceSwitches(clock=self._now)
         self._sources_warned = False
         self._status_name = f'{node_label(self)}: solver'
         self._last_log: dict[object, float] = {}
@@ -91,6 +102,7 @@ class SolverNode(Node):
         self.effort_pub = self.create_publisher(JointState, contract.PREDICTED_EFFORT, EFFORT_QOS)
         self.grasp_pub = self.create_publisher(GraspState, contract.GRASP_STATE,
                                                rclpy_qos(contract.GRASP_STATE_QOS))
+        self.tf_pub = self.create_publisher(TFMessage, contract.TF, TF_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, contract.SOLVER_STATUS,
                                                 STATUS_QOS)
         self.joint_sub = self.create_subscription(
@@ -109,7 +121,11 @@ class SolverNode(Node):
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.pipeline.gripper, self.pipeline.mapping),
             [self.joint_sub], [self.pose_pub, self.disp_pub, self.energy_pub, self.status_pub,
-                               self.effort_pub]))
+                               self.effort_pub, self.tf_pub]))
+
+    def _now(self) -> float:
+        """Return the node's clock [s]: ROS time, so /clock's under ``use_sim_time``."""
+        return self.get_clock().now().nanoseconds * 1e-9
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, changes) -> SetParametersResult:
@@ -128,9 +144,10 @@ class SolverNode(Node):
         if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
             self.pipeline.reconfigure(gripper, mapping, frame_id)
             self.get_logger().info('parameters changed: model reloaded, tracking restarts')
-        else:    # frame_id, hardware_id, status_period: the tracked minimum stays
+        else:    # frame_id, hardware_id, status_period, the TF: the tracked minimum stays
             self.pipeline.frame_id = frame_id
         self._hardware_id = values['hardware_id']
+        self._tf_child = _tf_child(values)
         if any(p.name == 'status_period' for p in changes):
             self._status_timer.cancel()
             self.destroy_timer(self._status_timer)
@@ -204,11 +221,14 @@ class SolverNode(Node):
         if state is not None and self._sources.add(state[0], state[1]) and (
                 not self._sources_warned):
             self._sources_warned = True         # a second publisher: say so at once
-            self._log('publishers', self._sources.warning(time.monotonic()))
+            self._log('publishers', self._sources.warning(self._now()))
             self._status_soon()
         pose, disp, energy = result.outputs
         if pose is not None:
             self.pose_pub.publish(pose)
+            if self._tf_child is not None:      # a valid grasp: the object in the TF tree
+                self.tf_pub.publish((transform_bytes if self._serialized else transform_message)(
+                    state, result.stamp_ns, self.pipeline.frame_id, self._tf_child))
         if disp is not None:
             self.disp_pub.publish(disp)
         if energy is not None:
@@ -252,13 +272,19 @@ class SolverNode(Node):
     def publish_status(self) -> None:
         """Publish solver_status: the input case, the counters, the model, the publishers."""
         self._status_pending = False
-        now = self._last_status = time.monotonic()
+        self._last_status = time.monotonic()
+        now = self._now()
         sources = self._sources
         self._sources_warned = sources.active(now)
         extra = [(SWITCHES_KEY, sources.switches), *self._model_items]
         self.status_pub.publish(solver_status_message(
             self.pipeline, self._status_name, self._hardware_id,
             self.get_clock().now().nanoseconds, extra, sources.warning(now)))
+
+
+def _tf_child(values) -> str | None:
+    """Return the object's child frame on /tf, None while ``publish_tf`` is off."""
+    return values['object_frame_id'] if values['publish_tf'] else None
 
 
 def main(args=None) -> None:

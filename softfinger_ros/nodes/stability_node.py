@@ -27,10 +27,10 @@ with :mod:`softfinger_ros.io.cdr`, so the node keeps up with the solver at its h
 
 The model and the joint mapping follow solver_node's (:mod:`.model_follower`): its values on
 ``solver_status`` are applied as they arrive, and ``ros2 param set`` of them here is refused.
+The publish timer, ``stale_timeout``, ``wrench_period`` and the residual window run on the node's
+clock (with ``use_sim_time``, /clock's time).
 """
 from __future__ import annotations
-
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -104,9 +104,9 @@ class StabilityNode(Node):
 
         self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
         self.solver_values: dict[str, str] = {}
-        self._last_life = -float('inf')     # monotonic time the solver last showed progress
+        self._last_life = -float('inf')     # node time [s] the solver last showed progress
         self._inputs_seen: int | None = None
-        self.updater = StatusReporter(node_label(self), self.hardware_id)
+        self.updater = StatusReporter(node_label(self), self.hardware_id, clock=self._now)
         self._solver_task = SolverStatusCheck(model_signature(self.gripper, self.mapping))
         self.add_task(StatusCheck(ENERGY_WELL_STATUS_NAME, energy_well_check))
         self.add_task(StatusCheck(SOLVER_STATUS_NAME, self._solver_task, needs_state=False))
@@ -153,7 +153,8 @@ class StabilityNode(Node):
         gripper, mapping = parameter_specs.model_from_values(values)
         family_config = family_config_from_values(values)
         residuals = ResidualMonitor(measurement_config_from_values(values),
-                                    residual_thresholds_from_values(values))
+                                    residual_thresholds_from_values(values),
+                                    clock=self._now_ns)
         self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
         self.residuals = residuals
         self.hardware_id = values['hardware_id']
@@ -209,9 +210,17 @@ class StabilityNode(Node):
         """Plug in a status family: ``task.run(ctx: EvaluationContext) -> CheckReport``."""
         self.updater.add(task)
 
+    def _now_ns(self) -> int:
+        """Return the node's clock [ns]: ROS time, so /clock's under ``use_sim_time``."""
+        return self.get_clock().now().nanoseconds
+
+    def _now(self) -> float:
+        """Return the node's clock [s]: staleness and the statuses' periods run on it."""
+        return self._now_ns() * 1e-9
+
     # -- input ------------------------------------------------------------------------------
     def _alive(self) -> None:
-        self._last_life = time.monotonic()
+        self._last_life = self._now()
 
     def _on_joint_state(self, msg: JointState) -> None:
         self.residuals.add_joint_state(msg, self.mapping)
@@ -274,7 +283,7 @@ class StabilityNode(Node):
 
     def evaluation_context(self) -> EvaluationContext:
         state, stamp_ns = self.current_state()
-        silence = time.monotonic() - self._last_life
+        silence = self._now() - self._last_life
         return EvaluationContext(gripper=self.gripper, state=state, stamp_ns=stamp_ns,
                                  solver=dict(self.solver_values),
                                  stale=silence > self.stale_timeout, silence=silence,
