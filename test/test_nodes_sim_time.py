@@ -1,0 +1,180 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The nodes on bag time: ``softfinger play --clock --rate 4`` into nodes started with use_sim_time.
+
+The bag is a whole robot's /joint_states at 50 Hz for 20 s of bag time: the finger joints hold a
+grasp for the first 4 s, then only an arm joint goes on (the gripper's driver stopped, the arm's
+joint_state_broadcaster did not), so /clock advances while the finger joints go stale. Played four
+times faster than recorded, every period and timeout must be one of bag time: solver_node's
+``status_period`` heartbeat, stability_node's ``diagnostics_rate`` and ``stale_timeout`` (STALE),
+manipulation_node's ``joint_state_timeout`` (the age of the latest joint state it reports). On
+the wall clock each would come four times later in bag time.
+"""
+import os
+from pathlib import Path
+import re
+import signal
+import subprocess
+import sys
+
+from conftest import PROCESS_TIMEOUT
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from softfinger_ros import contract
+from softfinger_ros.io import cdr, msg_schemas
+from softfinger_ros.io.bag_writer import BagWriter
+from softfinger_ros.logic.message_conversion import stamp_to_ns
+
+
+BIN = Path(sys.executable).parent
+YAML = Path(__file__).resolve().parents[1] / 'config' / 'softfinger.yaml'
+NS = f'/simtime_{os.getpid()}'
+T0 = 1000 * 10**9            # [ns] the bag's first stamp: far from the wall clock and from 0
+DURATION = 20.0              # [s] of bag time
+FINGERS_UNTIL = 4.0          # [s] the finger joints are in the messages before this
+RATE = 50.0                  # [Hz] of the bag's /joint_states
+SPEED = 4.0                  # softfinger play --rate
+PERIOD = 2.0                 # [s] status_period and 1 / diagnostics_rate
+STALE_TIMEOUT = 3.0          # [s] stability_node
+JOINT_STATE_TIMEOUT = 1.5    # [s] manipulation_node
+CLOSED = 0.14                # [rad] both fingers: a valid symmetric grasp
+LAG = 1.5                    # [s] of bag time a loaded machine's nodes may lag the player by
+LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _write_bag(path: Path) -> int:
+    """Return the stamp [ns] of the last message with the finger joints."""
+    topic = f'{NS}/joint_states'
+    last = None
+    with BagWriter(path) as bag:
+        bag.add_topic(topic, msg_schemas.JOINT_STATE)
+        for k in range(int(DURATION * RATE) + 1):
+            stamp = T0 + round(k * 1e9 / RATE)
+            fingers = k / RATE < FINGERS_UNTIL
+            names = ((contract.RIGHT_JOINT, contract.LEFT_JOINT, 'arm_joint') if fingers
+                     else ('arm_joint',))
+            positions = (CLOSED, CLOSED, 0.3) if fingers else (0.3,)
+            header = cdr.Header(cdr.Time(*divmod(stamp, 10**9)), '')
+            bag.write(topic, cdr.encode_joint_state(
+                cdr.JointState(header, names, positions, (), ())), stamp)
+            if fingers:
+                last = stamp
+    return last
+
+
+class Script:
+    """A console script as a subprocess, its log in a file."""
+
+    def __init__(self, tmp_path, name, *args):
+        self.log = tmp_path / f'{name}.log'
+        self.file = self.log.open('w')
+        self.popen = subprocess.Popen([str(BIN / name), *args], stdout=self.file,
+                                      stderr=subprocess.STDOUT)
+
+    def stop(self):
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        self.file.close()
+        return self.log.read_text()
+
+
+def _statuses(arrays, name):
+    """Return (stamp [s], status) of every status ``name`` on or after the bag's start."""
+    return [(stamp_to_ns(a.header.stamp) * 1e-9, s) for a in arrays for s in a.status
+            if s.name == name and stamp_to_ns(a.header.stamp) >= T0]
+
+
+def _periods(stamps, after):
+    return [b - a for a, b in zip(stamps, stamps[1:]) if a >= after]
+
+
+def test_periods_and_timeouts_run_in_bag_time(ros, tmp_path):
+    bag = tmp_path / 'sim_time.mcap'
+    last_fingers = _write_bag(bag) * 1e-9
+    common = ['--ros-args', '--params-file', str(YAML), '-r', f'__ns:={NS}',
+              '-p', 'use_sim_time:=true']
+    nodes = {
+        'solver_node': Script(tmp_path, 'solver_node', *common, '-p', f'status_period:={PERIOD}'),
+        'stability_node': Script(tmp_path, 'stability_node', *common,
+                                 '-p', f'diagnostics_rate:={1 / PERIOD}',
+                                 '-p', f'stale_timeout:={STALE_TIMEOUT}'),
+        'manipulation_node': Script(tmp_path, 'manipulation_node', *common,
+                                    '-p', f'diagnostics_rate:={1 / PERIOD}',
+                                    '-p', f'joint_state_timeout:={JOINT_STATE_TIMEOUT}'),
+    }
+    player = None
+    try:
+        probe = ros.node('sim_time_probe')
+        diagnostics, solver_status = [], []
+        probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, diagnostics.append, 1000)
+        probe.create_subscription(DiagnosticArray, f'{NS}/{contract.SOLVER_STATUS}',
+                                  solver_status.append, LATCHED)
+
+        def ready():
+            assert all(s.popen.poll() is None for s in nodes.values()), {
+                n: s.log.read_text()[-2000:] for n, s in nodes.items()}
+            return (probe.count_subscribers(f'{NS}/joint_states') >= 3
+                    and probe.count_subscribers(contract.CLOCK) >= 3
+                    and probe.count_publishers(contract.DIAGNOSTICS) >= 2)
+        assert ros.spin_until(ready, timeout=PROCESS_TIMEOUT)
+        player = subprocess.Popen(
+            [str(BIN / 'softfinger'), 'play', str(bag), '--clock', '--rate', str(SPEED),
+             '--wait-subscribers', '120', '--min-subscribers', '3'],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        assert ros.spin_until(lambda: player.poll() is not None, timeout=PROCESS_TIMEOUT)
+        assert player.returncode == 0, player.communicate()[0]
+        # the last /diagnostics of bag time in flight reach the probe
+        ros.spin_until(lambda: False, timeout=1.0)
+    finally:
+        if player is not None and player.poll() is None:
+            player.kill()
+            player.communicate()
+        logs = {name: script.stop() for name, script in nodes.items()}
+    for name, text in logs.items():
+        assert 'Traceback' not in text, (name, text[-3000:])
+    end = T0 * 1e-9 + DURATION
+
+    # solver_status: the heartbeat every status_period of bag time, stamped in bag time
+    heartbeats = [t for t, _ in _statuses(solver_status, f'{NS[1:]}/solver_node: solver')]
+    assert heartbeats and max(heartbeats) <= end + 0.1, heartbeats
+    periods = _periods(heartbeats, after=last_fingers + 0.5)
+    assert len(periods) >= 5, heartbeats
+    assert all(abs(p - PERIOD) < 0.5 for p in periods), periods
+
+    # stability_node: /diagnostics every 1 / diagnostics_rate of bag time
+    well = _statuses(diagnostics, f'{NS[1:]}/stability_node: energy well')
+    periods = _periods([t for t, _ in well], after=T0 * 1e-9 + 0.5)
+    assert len(periods) >= 7, [t for t, _ in well]
+    assert all(abs(p - PERIOD) < 0.5 for p in periods), periods
+    # ... OK while the finger joints come, STALE stale_timeout of bag time after the last one
+    assert any(s.level == DiagnosticStatus.OK and t < last_fingers for t, s in well), well
+    stale = [t for t, s in well if s.level == DiagnosticStatus.STALE and t > last_fingers]
+    assert stale, [(t, s.level, s.message) for t, s in well]
+    first = min(stale)
+    # (LAG: the nodes may take the last finger joints a little after the player sent them)
+    assert STALE_TIMEOUT - 0.1 <= first - last_fingers <= STALE_TIMEOUT + PERIOD + LAG, (
+        first - last_fingers)
+    assert all(s.level == DiagnosticStatus.STALE for t, s in well if t >= first)
+    assert all(s.level != DiagnosticStatus.STALE for t, s in well
+               if T0 * 1e-9 + PERIOD <= t < last_fingers + STALE_TIMEOUT - 0.1)
+    silences = [(t - last_fingers, float(re.search(r'for ([0-9.]+) s', s.message).group(1)))
+                for t, s in well if t >= first]
+    assert all(-LAG <= said - age <= 0.1 for age, said in silences), silences
+
+    # manipulation_node: the latest joint state's age, in bag time, past joint_state_timeout
+    manipulation = _statuses(diagnostics, f'{NS[1:]}/manipulation_node: manipulation')
+    ages = [(t - last_fingers, re.search(r'latest joint state is ([0-9.]+) s old', s.message))
+            for t, s in manipulation]
+    assert all(found is None for age, found in ages if age < JOINT_STATE_TIMEOUT - 0.1), ages
+    late = [(age, float(found.group(1))) for age, found in ages if age >= 6.0]
+    assert len(late) >= 3, [(t, s.message) for t, s in manipulation]
+    assert all(found is not None for age, found in ages if age >= JOINT_STATE_TIMEOUT + LAG)
+    # on the wall clock the age would be a quarter of this
+    assert all(-LAG <= said - age <= 0.1 for age, said in late), late
