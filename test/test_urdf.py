@@ -1,0 +1,139 @@
+# Copyright 2026 softfinger_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+urdf/softfinger_gripper.urdf is the gripper of the params file and of the model.
+
+Its forward kinematics, for driver positions across the joint limits, put the fingertip frames
+where ``TwoFingerGripper.fingertip_centres`` puts the fingertip centres for the angles the
+params file's joint mapping gives (finger length, spacing, the joints' axes and signs), their z
+axes along the fingertips' axes towards the object; the joints are named as in the params file,
+the root is ``frame_id``, the fingertips are spheres of ``fingertip_radius`` and the limits are
+``min_angle`` / ``max_angle`` in driver positions.
+"""
+import itertools
+import math
+from pathlib import Path
+import xml.etree.ElementTree as ElementTree
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from softfinger_ros import contract
+from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.params_file import node_values, read_params_file
+
+
+ROOT = Path(__file__).resolve().parents[1]
+URDF = ROOT / 'urdf' / 'softfinger_gripper.urdf'
+YAML = ROOT / 'config' / 'softfinger.yaml'
+
+
+def _floats(text, default='0 0 0'):
+    return np.array([float(v) for v in (text or default).split()])
+
+
+def _rotation(rpy):
+    (cr, cp, cy), (sr, sp, sy) = np.cos(rpy), np.sin(rpy)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _about(axis, angle):
+    """Rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+class Robot:
+    def __init__(self, path):
+        self.root = ElementTree.parse(path).getroot()
+        self.links = {link.get('name'): link for link in self.root.iter('link')}
+        self.joints = {joint.get('name'): joint for joint in self.root.iter('joint')}
+        self.origins, self.axes = {}, {}
+        for name, joint in self.joints.items():
+            origin, axis = joint.find('origin'), joint.find('axis')
+            self.origins[name] = (_floats(origin.get('xyz') if origin is not None else None),
+                                  _floats(origin.get('rpy') if origin is not None else None))
+            self.axes[name] = _floats(axis.get('xyz') if axis is not None else None, '1 0 0')
+        self.parent_joint = {j.find('child').get('link'): j for j in self.joints.values()}
+
+    def roots(self):
+        return [name for name in self.links if name not in self.parent_joint]
+
+    def pose(self, link, positions):
+        """Return (R, p) of ``link`` in the root frame for joint ``positions`` by name."""
+        rotation, position = np.eye(3), np.zeros(3)
+        chain = []
+        while link in self.parent_joint:
+            joint = self.parent_joint[link]
+            chain.append(joint)
+            link = joint.find('parent').get('link')
+        for joint in reversed(chain):
+            name = joint.get('name')
+            xyz, rpy = self.origins[name]
+            position = position + rotation @ xyz
+            rotation = rotation @ _rotation(rpy)
+            if joint.get('type') != 'fixed':
+                rotation = rotation @ _about(self.axes[name], positions[name])
+        return rotation, position
+
+
+@pytest.fixture(scope='module')
+def model():
+    values = node_values(read_params_file(YAML), f'/{contract.SOLVER_NODE}',
+                         parameter_specs.SOLVER_PARAMETERS)
+    gripper, mapping, frame_id = parameter_specs.solver_config(values)
+    return gripper, mapping, frame_id
+
+
+def test_the_tree_is_the_params_files_gripper(model):
+    gripper, mapping, frame_id = model
+    robot = Robot(URDF)
+    assert robot.roots() == [frame_id]
+    movable = {name: j for name, j in robot.joints.items() if j.get('type') != 'fixed'}
+    assert set(movable) == {mapping.right_joint, mapping.left_joint}
+    assert {j.get('type') for j in movable.values()} == {'revolute'}
+    for index, side in enumerate(('right', 'left')):
+        joint = movable[getattr(mapping, f'{side}_joint')]
+        assert joint.find('child').get('link') == f'{side}_finger'
+        assert robot.parent_joint[f'{side}_fingertip'].find('parent').get('link') == (
+            f'{side}_finger')
+        for kind in ('visual', 'collision'):
+            (sphere,) = robot.links[f'{side}_fingertip'].findall(f'{kind}/geometry/sphere')
+            assert float(sphere.get('radius')) == gripper.fingertip.radius
+        # the limits are the accepted closing angles, in the driver's positions
+        limit = joint.find('limit')
+        ends = sorted(mapping.positions(a, a)[index] for a in (mapping.min_angle,
+                                                               mapping.max_angle))
+        assert (float(limit.get('lower')), float(limit.get('upper'))) == pytest.approx(
+            ends, abs=1e-15), side
+
+
+def test_forward_kinematics_put_the_fingertips_where_the_model_does(model):
+    gripper, mapping, _ = model
+    robot = Robot(URDF)
+    grid = np.linspace(mapping.min_angle, mapping.max_angle, 9)
+    for theta_r, theta_l in itertools.product(grid, grid):
+        positions = dict(zip((mapping.right_joint, mapping.left_joint),
+                             mapping.positions(theta_r, theta_l)))
+        msg = JointState(name=list(positions), position=list(positions.values()))
+        angles = mapping.angles(msg)            # the driver positions as solver_node reads them
+        assert angles == pytest.approx((theta_r, theta_l), abs=1e-12)
+        centres = gripper.fingertip_centres(*angles)
+        for side, centre, axis in (
+                ('right', centres[0], math.pi + angles[0]),
+                ('left', centres[1], -angles[1])):
+            rotation, position = robot.pose(f'{side}_fingertip', positions)
+            assert position == pytest.approx([*centre, 0.0], abs=1e-12), (side, angles)
+            # the fingertip's frame is the model's: z along its axis, towards the object
+            assert rotation[:, 2] == pytest.approx([math.cos(axis), math.sin(axis), 0.0],
+                                                   abs=1e-12), (side, angles)
+            assert np.linalg.det(rotation) == pytest.approx(1.0, abs=1e-12)
+    # and the fingers' lengths and spacing as the model has them, at zero
+    _, left = robot.pose('left_finger', dict.fromkeys(positions, 0.0))
+    assert left == pytest.approx([0.0, 0.0, 0.0], abs=1e-15)
+    _, right = robot.pose('right_finger', dict.fromkeys(positions, 0.0))
+    assert right == pytest.approx([gripper.finger_spacing, 0.0, 0.0], abs=1e-15)
+    _, tip = robot.pose('left_fingertip', dict.fromkeys(positions, 0.0))
+    assert tip == pytest.approx([0.0, gripper.finger_length, 0.0], abs=1e-15)
