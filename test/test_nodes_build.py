@@ -85,6 +85,8 @@ def test_install_layout_is_what_ros2_run_expects(installed):
         prefix / 'share' / PACKAGE / 'package.xml').read_text()
     for name in ('softfinger.yaml', 'softfinger.rviz', 'softfinger.foxglove.json'):
         assert (prefix / 'share' / PACKAGE / 'config' / name).is_file(), name
+    urdf = prefix / 'share' / PACKAGE / 'urdf' / 'softfinger_gripper.urdf'
+    assert urdf.read_text() == (ROOT / 'urdf' / 'softfinger_gripper.urdf').read_text()
     for exe in ('solver_node', 'stability_node'):
         path = prefix / 'lib' / PACKAGE / exe
         assert path.is_file() and os.access(path, os.X_OK), path
@@ -143,8 +145,21 @@ sys.exit(service.run())
 """
 
 
+def _installed_elsewhere(env: dict, package: str) -> bool:
+    """Return whether the ament index of ``env`` has ``package`` (robot_state_publisher)."""
+    found = subprocess.run([sys.executable, '-c', 'import sys; from ament_index_python import '
+                            'packages as p; sys.exit(sys.argv[1] not in p.get_packages_with_'
+                            'prefixes())', package], env=env, capture_output=True, timeout=60)
+    return found.returncode == 0
+
+
 def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_path):
-    """The installed launch file, run by the real launch/launch_ros (skipped without them)."""
+    """
+    The installed launch file, run by the real launch/launch_ros (skipped without them).
+
+    ``use_sim_time:=true`` reaches every node; ``robot_description:=true`` starts
+    robot_state_publisher with the installed URDF where it is installed and says so where not.
+    """
     pytest.importorskip('launch_ros')     # ``launch`` alone would find the repository's launch/
     from rclpy.parameter_client import AsyncParameterClient
 
@@ -156,14 +171,19 @@ def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_
                       '    finger_spacing: 0.071\n')
     namespace = f'/launched_{os.getpid()}'
     joints = f'/remapped_joint_states_{os.getpid()}'
+    env = _env(prefix)
+    publisher = _installed_elsewhere(env, 'robot_state_publisher')
     proc = subprocess.Popen([sys.executable, '-c', LAUNCH_SCRIPT, str(launch_file),
                              f'namespace:={namespace}', f'params_file:={params}',
-                             f'joint_states:={joints}', 'sim:=true', 'manipulation:=false'],
-                            env=_env(prefix), cwd=installed, stdout=subprocess.PIPE,
+                             f'joint_states:={joints}', 'sim:=true', 'manipulation:=false',
+                             'use_sim_time:=true', 'robot_description:=true'],
+                            env=env, cwd=installed, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         probe = ros.node('launch_probe')
-        wanted = {f'{namespace}/{n}' for n in ('solver_node', 'stability_node', 'gripper_sim')}
+        started = ('solver_node', 'stability_node', 'gripper_sim')
+        wanted = {f'{namespace}/{n}' for n in started + (
+            ('robot_state_publisher',) if publisher else ())}
 
         def names():
             return {f"{ns.rstrip('/')}/{n}" for n, ns in probe.get_node_names_and_namespaces()}
@@ -180,6 +200,12 @@ def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_
         future = client.get_parameters(['object_width', 'finger_spacing'])
         assert ros.spin_until(future.done, timeout=30.0)
         assert [v.double_value for v in future.result().values] == [0.031, 0.071]
+        for node_name in started:           # use_sim_time reached every node
+            client = AsyncParameterClient(probe, f'{namespace}/{node_name}')
+            assert client.wait_for_services(timeout_sec=30.0), node_name
+            future = client.get_parameters(['use_sim_time'])
+            assert ros.spin_until(future.done, timeout=30.0)
+            assert [v.bool_value for v in future.result().values] == [True], node_name
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=30)
     finally:
@@ -188,6 +214,9 @@ def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_
             proc.communicate()
     assert proc.returncode == 0, out[-3000:]
     assert 'Traceback' not in out, out[-3000:]
+    if not publisher:
+        assert ('robot_description:=true: robot_state_publisher is not installed' in out
+                and 'share/softfinger_ros/urdf/softfinger_gripper.urdf' in out), out[-3000:]
 
 
 def test_installed_manipulation_node_serves_the_action_with_the_installed_interfaces(
