@@ -61,7 +61,7 @@ CHANGED = {
     'residual_window': 2.0, 'residual_warn_orientation': 0.02, 'residual_error_orientation': 0.06,
     'residual_warn_position': 0.002, 'residual_error_position': 0.004,
     'residual_warn_force': 2.0, 'residual_error_force': 4.0, 'residual_warn_torque': 0.1,
-    'residual_error_torque': 0.2,
+    'residual_error_torque': 0.2, 'publish_tf': False, 'object_frame_id': 'held_object',
 }
 # Values each node's own checks refuse (beyond the type and range every descriptor enforces)
 SEMANTIC = {
@@ -70,6 +70,7 @@ SEMANTIC = {
     'left_joint': [('right_finger_joint', 'both')],
     'min_angle': [(2.0, 'min_angle < max_angle')],
     'frame_id': [('', 'frame_id must not be empty')],
+    'object_frame_id': [('', 'object_frame_id must not be empty'), ('gripper_base', 'frame_id')],
     'gravity': [([0.0, -9.81], '3'), ([math.nan, 0.0, 0.0], 'finite')],
     'external_force': [([0.0, 0.0], '3')],
     'external_torque': [([math.inf, 0.0, 0.0], 'finite')],
