@@ -40,7 +40,7 @@ def _sim_time():
 
 
 def _robot_state_publisher(context):
-    """Return robot_state_publisher with the gripper's URDF, or a plain line where it is missing."""
+    """Return robot_state_publisher with the gripper's URDF, or a plain line if it is missing."""
     if LaunchConfiguration('robot_description').perform(context) != 'true':
         return []
     from ament_index_python.packages import (get_package_share_directory,

@@ -6,9 +6,9 @@ The topic contract: the names, frame and QoS that the nodes, the tools and the b
 A leaf module: it imports nothing of this package and nothing of ROS, so that every layer can
 read it. Topic names are relative (they follow the node's namespace: ``__ns:=/gripper`` gives
 ``/gripper/object_pose``) except ``/diagnostics``, ``/clock`` and ``/tf``, which are global by
-REP-107, by ROS time and by tf2. QoS profiles are plain data (:class:`QosSpec`); ``softfinger_ros.nodes.rclpy_qos``
-turns them into rclpy profiles, ``softfinger_ros.io.qos_yaml`` into the ``offered_qos_profiles``
-text of a bag. docs/nodes.md lists the same table for users.
+REP-107, by ROS time and by tf2. QoS profiles are plain data (:class:`QosSpec`);
+``softfinger_ros.nodes.rclpy_qos`` turns them into rclpy profiles, ``softfinger_ros.io.qos_yaml``
+into the ``offered_qos_profiles`` text of a bag. docs/nodes.md lists the same table for users.
 """
 
 from __future__ import annotations

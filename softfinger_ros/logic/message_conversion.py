@@ -242,7 +242,7 @@ def _tf_layout(frame_id: str, child_frame_id: str) -> tuple[struct.Struct, bytes
 
 
 def _transform_values(state: GraspState) -> tuple[float, ...]:
-    """Translation and rotation of the object frame: the object_pose point, turned by theta."""
+    """Return the object frame's translation and rotation: the object_pose point and theta."""
     return (float(state.x), float(state.y), 0.0, *quaternion_about_z(state.theta_obj))
 
 

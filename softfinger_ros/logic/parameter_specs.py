@@ -129,7 +129,7 @@ SOLVER_PARAMETERS = MODEL_PARAMETERS + MAPPING_PARAMETERS + (
               "of the fingers' plane in grasp_markers [m]", (1.0e-4, 5.0)),
     ParamSpec('publish_tf', True, 'publish the object on /tf (tf2_msgs/TFMessage) as the '
               'transform frame_id -> object_frame_id, for every valid grasp'),
-    ParamSpec('object_frame_id', contract.OBJECT_FRAME_ID, "child frame of the object on /tf: "
+    ParamSpec('object_frame_id', contract.OBJECT_FRAME_ID, 'child frame of the object on /tf: '
               "origin at the object_pose point, x along the left face's inward normal"),
 )
 
