@@ -20,6 +20,7 @@ setup(
         (f'share/{PACKAGE}/config/dask', glob('config/dask/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.urdf')),
+        (f'share/{PACKAGE}/urdf/meshes', glob('urdf/meshes/*.stl')),
         (f'share/{PACKAGE}/msg_schemas', glob('msg_schemas/*.msg')),
         (f'share/{PACKAGE}/bags', glob('bags/*.mcap')),
     ],

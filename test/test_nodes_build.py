@@ -87,6 +87,7 @@ def test_install_layout_is_what_ros2_run_expects(installed):
         assert (prefix / 'share' / PACKAGE / 'config' / name).is_file(), name
     urdf = prefix / 'share' / PACKAGE / 'urdf' / 'softfinger_gripper.urdf'
     assert urdf.read_text() == (ROOT / 'urdf' / 'softfinger_gripper.urdf').read_text()
+    assert (prefix / 'share' / PACKAGE / 'urdf' / 'meshes' / 'hemisphere.stl').is_file()
     for exe in ('solver_node', 'stability_node'):
         path = prefix / 'lib' / PACKAGE / exe
         assert path.is_file() and os.access(path, os.X_OK), path

@@ -7,8 +7,8 @@ Its forward kinematics, for driver positions across the joint limits, put the fi
 where ``TwoFingerGripper.fingertip_centres`` puts the fingertip centres for the angles the
 params file's joint mapping gives (finger length, spacing, the joints' axes and signs), their z
 axes along the fingertips' axes towards the object; the joints are named as in the params file,
-the root is ``frame_id``, the fingertips are spheres of ``fingertip_radius`` and the limits are
-``min_angle`` / ``max_angle`` in driver positions.
+the root is ``frame_id``, the fingertips are hemispheres of ``fingertip_radius`` (a closed unit
+hemisphere mesh, scaled) and the limits are ``min_angle`` / ``max_angle`` in driver positions.
 """
 import itertools
 import math
@@ -25,6 +25,7 @@ from softfinger_ros.logic.params_file import node_values, read_params_file
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / 'urdf' / 'softfinger_gripper.urdf'
+MESH = ROOT / 'urdf' / 'meshes' / 'hemisphere.stl'
 YAML = ROOT / 'config' / 'softfinger.yaml'
 
 
@@ -99,9 +100,12 @@ def test_the_tree_is_the_params_files_gripper(model):
         assert joint.find('child').get('link') == f'{side}_finger'
         assert robot.parent_joint[f'{side}_fingertip'].find('parent').get('link') == (
             f'{side}_finger')
-        for kind in ('visual', 'collision'):
-            (sphere,) = robot.links[f'{side}_fingertip'].findall(f'{kind}/geometry/sphere')
-            assert float(sphere.get('radius')) == gripper.fingertip.radius
+        # drawn as the unit hemisphere scaled by a, colliding as its sphere
+        (mesh,) = robot.links[f'{side}_fingertip'].findall('visual/geometry/mesh')
+        assert mesh.get('filename') == f'package://softfinger_ros/urdf/meshes/{MESH.name}'
+        assert list(_floats(mesh.get('scale'))) == 3 * [gripper.fingertip.radius]
+        (sphere,) = robot.links[f'{side}_fingertip'].findall('collision/geometry/sphere')
+        assert float(sphere.get('radius')) == gripper.fingertip.radius
         # the limits are the accepted closing angles, in the driver's positions
         limit = joint.find('limit')
         ends = sorted(mapping.positions(a, a)[index] for a in (mapping.min_angle,
@@ -137,3 +141,29 @@ def test_forward_kinematics_put_the_fingertips_where_the_model_does(model):
     assert right == pytest.approx([gripper.finger_spacing, 0.0, 0.0], abs=1e-15)
     _, tip = robot.pose('left_fingertip', dict.fromkeys(positions, 0.0))
     assert tip == pytest.approx([0.0, gripper.finger_length, 0.0], abs=1e-15)
+
+
+def test_the_fingertip_mesh_is_a_closed_unit_hemisphere():
+    """Flat base on z = 0, dome to z = 1 on the unit sphere, every edge shared by two facets."""
+    text = MESH.read_text()
+    vertices = np.array([[float(v) for v in line.split()[1:]] for line in text.splitlines()
+                         if line.strip().startswith('vertex')]).reshape(-1, 3, 3)
+    normals = np.array([[float(v) for v in line.split()[2:]] for line in text.splitlines()
+                        if line.startswith('facet normal')])
+    assert len(vertices) == len(normals) > 100
+    points = vertices.reshape(-1, 3)
+    radius = np.linalg.norm(points, axis=1)
+    dome = points[:, 2] > 1e-12
+    assert np.all(points[:, 2] >= 0.0) and points[:, 2].max() == 1.0
+    assert np.allclose(radius[dome], 1.0, atol=1e-9)
+    rim = ~dome & (radius > 1e-12)
+    assert np.allclose(radius[rim], 1.0, atol=1e-9)
+    # facets wound outward: the normal points away from the solid's inside (0, 0, 0.25)
+    centroids = vertices.mean(axis=1)
+    assert np.all(np.einsum('ij,ij->i', normals, centroids - [0.0, 0.0, 0.25]) > 0.0)
+    edges = {}
+    for facet in np.round(vertices, 9):
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            key = (tuple(facet[a]), tuple(facet[b]))
+            edges[key] = edges.get(key, 0) + 1
+    assert all(edges.get((b, a)) == 1 for a, b in edges) and set(edges.values()) == {1}

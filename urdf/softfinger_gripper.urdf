@@ -12,8 +12,9 @@
   positive position: the right finger turns about +z, the left about -z. A fingertip's frame is
   the model's: origin at the centre of the hemisphere's flat base, z along its axis towards the
   object. test/test_urdf.py checks all of this against the params file and the model.
-  URDF has no hemisphere: each fingertip is drawn and collides as the sphere of its hemisphere,
-  whose back half lies in the finger.
+  Each fingertip is drawn as the unit hemisphere of meshes/hemisphere.stl scaled by a (flat base
+  at the origin, dome along z); it collides as the sphere of that hemisphere (URDF has no
+  hemisphere primitive), whose back half lies in the finger.
 -->
 <robot name="softfinger_gripper">
   <material name="finger_grey"><color rgba="0.25 0.25 0.25 1.0"/></material>
@@ -48,7 +49,10 @@
   </joint>
   <link name="right_fingertip">
     <visual>
-      <geometry><sphere radius="0.020"/></geometry>
+      <geometry>
+        <mesh filename="package://softfinger_ros/urdf/meshes/hemisphere.stl"
+              scale="0.020 0.020 0.020"/>
+      </geometry>
       <material name="fingertip_green"/>
     </visual>
     <collision>
@@ -77,7 +81,10 @@
   </joint>
   <link name="left_fingertip">
     <visual>
-      <geometry><sphere radius="0.020"/></geometry>
+      <geometry>
+        <mesh filename="package://softfinger_ros/urdf/meshes/hemisphere.stl"
+              scale="0.020 0.020 0.020"/>
+      </geometry>
       <material name="fingertip_green"/>
     </visual>
     <collision>
