@@ -18,8 +18,10 @@ import signal
 import subprocess
 import sys
 
+from builtin_interfaces.msg import Time
 from conftest import PROCESS_TIMEOUT
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from softfinger_ros import contract
 from softfinger_ros.io import cdr, msg_schemas
@@ -42,6 +44,10 @@ CLOSED = 0.14                # [rad] both fingers: a valid symmetric grasp
 LAG = 1.5                    # [s] of bag time a loaded machine's nodes may lag the player by
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _time(seconds: int) -> Time:
+    return Time(sec=seconds, nanosec=0)
 
 
 def _write_bag(path: Path) -> int:
@@ -178,3 +184,55 @@ def test_periods_and_timeouts_run_in_bag_time(ros, tmp_path):
     assert all(found is not None for age, found in ages if age >= JOINT_STATE_TIMEOUT + LAG)
     # on the wall clock the age would be a quarter of this
     assert all(-LAG <= said - age <= 0.1 for age, said in late), late
+
+
+def test_a_clock_that_goes_back_restarts_the_silence_and_the_rate_limits(ros):
+    """A bag played again (``--loop``) turns /clock back: nothing may wait for the old time."""
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    from softfinger_ros.logic.status_reporting import CheckReport, StatusCheck, StatusReporter
+    from softfinger_ros.nodes.stability_node import StabilityNode
+
+    node = ros.add(StabilityNode(context=ros.context, parameter_overrides=[
+        Parameter('use_sim_time', value=True),
+        Parameter('stale_timeout', value=STALE_TIMEOUT)]))
+    probe = ros.node('clock_source')
+    clock = probe.create_publisher(Clock, contract.CLOCK, 10)
+    status = probe.create_publisher(DiagnosticArray, contract.SOLVER_STATUS, LATCHED)
+    ros.wait_matched(clock, status)
+
+    def at(seconds):
+        clock.publish(Clock(clock=_time(seconds)))
+        assert ros.spin_until(lambda: node.get_clock().now().nanoseconds == seconds * 10**9)
+        return node.evaluation_context()
+
+    def progress(inputs):       # the solver reports more inputs: a sign of life
+        msg = DiagnosticArray(status=[DiagnosticStatus(name='solver_node: solver')])
+        msg.status[0].values = [KeyValue(key='inputs received', value=str(inputs))]
+        status.publish(msg)
+        assert ros.spin_until(lambda: node._inputs_seen == inputs)
+
+    at(1000)
+    progress(1)
+    progress(2)
+    assert not at(1001).stale and at(1001).silence == pytest.approx(1.0)
+    assert at(1010).stale and at(1010).silence == pytest.approx(10.0)
+    back = at(500)                       # played again: silent from here, not for -500 s
+    assert not back.stale and back.silence == 0.0
+    assert not at(502).stale and at(504).stale and at(504).silence == pytest.approx(4.0)
+
+    # a rate-limited status (wrench_period's kind) is evaluated again after the clock went back
+    now, runs = [1000.0], []
+    reporter = StatusReporter('n', 'hw', [StatusCheck('slow', lambda ctx: runs.append(now[0])
+                                                      or CheckReport(), min_period=100.0,
+                                                      needs_state=False)], clock=lambda: now[0])
+    for t in (1000.0, 1050.0, 400.0, 450.0, 500.0):
+        now[0] = t
+        reporter.evaluate(node.evaluation_context())
+    assert runs == [1000.0, 400.0, 500.0]
+
+    # and the second-publisher warning ends when the clock goes back past its switch
+    from softfinger_ros.logic.publisher_sources import SourceSwitches
+    sources = SourceSwitches(clock=lambda: 1000.0)
+    assert [sources.add(*a) for a in ((0.0, 0.0), (0.2, 0.2), (0.0, 0.0))] == [False, False, True]
+    assert sources.active(1001.0) and not sources.active(1003.0) and not sources.active(400.0)

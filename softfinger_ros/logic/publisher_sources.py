@@ -57,8 +57,12 @@ class SourceSwitches:
         return True
 
     def active(self, now: float) -> bool:
-        """Return whether a switch happened within :data:`SOURCE_TIMEOUT` of ``now`` [s]."""
-        return now - self.last_switch <= SOURCE_TIMEOUT
+        """
+        Return whether a switch happened within :data:`SOURCE_TIMEOUT` before ``now`` [s].
+
+        Not after a clock that went back past the switch (sim time, a bag played again).
+        """
+        return 0.0 <= now - self.last_switch <= SOURCE_TIMEOUT
 
     def warning(self, now: float) -> str:
         """Return the WARN reason while :meth:`active`, else ''."""

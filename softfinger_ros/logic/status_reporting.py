@@ -124,7 +124,12 @@ class _CheckRecord:
 
 
 class StatusReporter:
-    """Evaluates tasks (see the module doc). ``clock`` returns monotonic seconds."""
+    """
+    Evaluates tasks (see the module doc).
+
+    ``clock`` returns seconds: monotonic, or the node's clock (which may go back under sim time:
+    a rate-limited task is then evaluated again).
+    """
 
     def __init__(self, node_name: str, hardware_id: str, tasks=(),
                  clock: Callable[[], float] = time.monotonic):
@@ -169,7 +174,8 @@ class StatusReporter:
                 report = CheckReport(STALE, f'no solver output {silence_text(context.silence)}')
                 record.report, record.evaluated_at, record.duration = None, -float('inf'), 0.0
             else:
-                if record.report is None or now - record.evaluated_at >= task.min_period:
+                elapsed = now - record.evaluated_at      # < 0: the clock went back (sim time)
+                if record.report is None or not 0.0 <= elapsed < task.min_period:
                     start = time.perf_counter()
                     try:
                         record.report = task.run(context)

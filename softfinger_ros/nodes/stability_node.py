@@ -283,7 +283,10 @@ class StabilityNode(Node):
 
     def evaluation_context(self) -> EvaluationContext:
         state, stamp_ns = self.current_state()
-        silence = self._now() - self._last_life
+        now = self._now()
+        if now < self._last_life:       # the clock went back (sim time): silence from there
+            self._last_life = now
+        silence = now - self._last_life
         return EvaluationContext(gripper=self.gripper, state=state, stamp_ns=stamp_ns,
                                  solver=dict(self.solver_values),
                                  stale=silence > self.stale_timeout, silence=silence,
