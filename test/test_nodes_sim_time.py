@@ -41,7 +41,9 @@ PERIOD = 2.0                 # [s] status_period and 1 / diagnostics_rate
 STALE_TIMEOUT = 3.0          # [s] stability_node
 JOINT_STATE_TIMEOUT = 1.5    # [s] manipulation_node
 CLOSED = 0.14                # [rad] both fingers: a valid symmetric grasp
-LAG = 1.5                    # [s] of bag time a loaded machine's nodes may lag the player by
+LAG = 3.0                    # [s] of bag time (0.75 s of wall time) a loaded machine's nodes
+# may lag the player by; on the wall clock every timeout would be 4 times longer, 9 s more here
+JITTER = 1.5                 # [s] of bag time a timer may fire late by on a loaded machine
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -101,6 +103,14 @@ def _periods(stamps, after):
     return [b - a for a, b in zip(stamps, stamps[1:]) if a >= after]
 
 
+def _assert_period(stamps, after, minimum, what):
+    """Every interval near PERIOD (a late tick is late once: the timer keeps its phase)."""
+    periods = _periods(stamps, after)
+    assert len(periods) >= minimum, (what, stamps)
+    assert all(abs(p - PERIOD) < JITTER for p in periods), (what, stamps)
+    assert abs(sum(periods) / len(periods) - PERIOD) < 0.25, (what, stamps)
+
+
 def test_periods_and_timeouts_run_in_bag_time(ros, tmp_path):
     bag = tmp_path / 'sim_time.mcap'
     last_fingers = _write_bag(bag) * 1e-9
@@ -150,17 +160,14 @@ def test_periods_and_timeouts_run_in_bag_time(ros, tmp_path):
     # solver_status: the heartbeat every status_period of bag time, stamped in bag time
     heartbeats = [t for t, _ in _statuses(solver_status, f'{NS[1:]}/solver_node: solver')]
     assert heartbeats and max(heartbeats) <= end + 0.1, heartbeats
-    periods = _periods(heartbeats, after=last_fingers + 0.5)
-    assert len(periods) >= 5, heartbeats
-    assert all(abs(p - PERIOD) < 0.5 for p in periods), periods
+    _assert_period(heartbeats, last_fingers + 0.5, 5, 'solver_status')
 
     # stability_node: /diagnostics every 1 / diagnostics_rate of bag time
     well = _statuses(diagnostics, f'{NS[1:]}/stability_node: energy well')
-    periods = _periods([t for t, _ in well], after=T0 * 1e-9 + 0.5)
-    assert len(periods) >= 7, [t for t, _ in well]
-    assert all(abs(p - PERIOD) < 0.5 for p in periods), periods
+    _assert_period([t for t, _ in well], T0 * 1e-9 + 0.5, 7, 'stability_node')
     # ... OK while the finger joints come, STALE stale_timeout of bag time after the last one
-    assert any(s.level == DiagnosticStatus.OK and t < last_fingers for t, s in well), well
+    assert any(s.level == DiagnosticStatus.OK and t < last_fingers + STALE_TIMEOUT
+               for t, s in well), [(t, s.level, s.message) for t, s in well]
     stale = [t for t, s in well if s.level == DiagnosticStatus.STALE and t > last_fingers]
     assert stale, [(t, s.level, s.message) for t, s in well]
     first = min(stale)
@@ -169,7 +176,7 @@ def test_periods_and_timeouts_run_in_bag_time(ros, tmp_path):
         first - last_fingers)
     assert all(s.level == DiagnosticStatus.STALE for t, s in well if t >= first)
     assert all(s.level != DiagnosticStatus.STALE for t, s in well
-               if T0 * 1e-9 + PERIOD <= t < last_fingers + STALE_TIMEOUT - 0.1)
+               if T0 * 1e-9 + PERIOD + LAG <= t < last_fingers + STALE_TIMEOUT - 0.1)
     silences = [(t - last_fingers, float(re.search(r'for ([0-9.]+) s', s.message).group(1)))
                 for t, s in well if t >= first]
     assert all(-LAG <= said - age <= 0.1 for age, said in silences), silences

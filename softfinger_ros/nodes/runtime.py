@@ -57,8 +57,15 @@ def spin(node: Node, executor_name: str = 'events', stop: StopRequest | None = N
     """
     Spin ``node`` with the chosen executor until ``stop`` is requested or the context shuts down.
 
-    Then destroy the node and shut the context down.
+    Then destroy the node and shut the context down. With ``use_sim_time`` the
+    SingleThreadedExecutor is spun whatever was chosen: rclpy's EventsExecutor sleeps for its
+    timers on the wall clock (the TimersManager it shares with rclcpp, ros2/rclcpp#2480), so on
+    /clock they fire early or late, where rcl's wait set wakes on every /clock jump.
     """
+    if executor_name == 'events' and node.get_parameter('use_sim_time').value:
+        node.get_logger().info("use_sim_time: spinning the SingleThreadedExecutor (rclpy's "
+                               'EventsExecutor times its timers on the wall clock)')
+        executor_name = 'single'
     if executor_name == 'events':
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor(context=node.context)
