@@ -19,7 +19,7 @@ from softfinger_ros.logic.measurements import (match_nearest, measurement_config
                                                predicted_observables, wrench_sample)
 from softfinger_ros.logic.residual_status import ResidualMonitor, ResidualThresholds
 from softfinger_ros.logic.solver_pipeline import JointMapping
-from softfinger_ros.logic.status_reporting import ERROR, OK, WARN
+from softfinger_ros.logic.status_reporting import ERROR, OK, STALE, WARN
 from test_joint_statics import _solve
 
 
@@ -140,7 +140,13 @@ def test_monitor_matches_in_any_order_and_counts_the_rest():
     clock[0] += 1_500_000_000
     monitor.resolve()
     assert monitor.counts['pose']['without prediction'] == 1
-    # and the window forgets the old errors
+    # and the window forgets the old errors; 1.5 s after the last measurement is silence
+    report = monitor.check()
+    assert report.level == STALE and report.message.startswith('no measurement for 1.5 s'), \
+        report.message
+    monitor.add_measurement('pose', base + 60_000_000, (0.0, 0.0, 0.0))
+    monitor.add_prediction(base + 60_000_000, None)         # the solver found no grasp
+    monitor.add_reference(base + 80_000_000)
     assert monitor.check().message.startswith('no grasp to compare with')
 
 
@@ -185,3 +191,48 @@ def test_monitor_forgets_the_stamps_of_a_run_that_restarted():
     assert monitor.counts['pose']['matched'] == 1
     values = dict(monitor.check().values)
     assert float(values['orientation error RMS [deg]']) == pytest.approx(2.0, abs=1e-9)
+
+
+def _feed(monitor, clock, predicted, offset, first, count):
+    """Feed ``count`` poses 10 ms of clock apart, ``offset`` [rad] off the prediction."""
+    for i in range(first, first + count):
+        stamp = 10**9 + i * 10**7
+        clock[0] = i * 10**7
+        monitor.add_prediction(stamp, predicted)
+        monitor.add_measurement('pose', stamp + 1_000_000,
+                                (predicted['orientation'][0] + offset, *predicted['position']))
+        monitor.add_reference(stamp + 10**7)
+
+
+def test_silence_is_stale_and_an_error_stays_until_a_window_with_data_clears_it():
+    """Issue 25 section 3: never OK without measurements, an ERROR is not forgotten."""
+    clock = [0]
+    monitor = ResidualMonitor(_config(pose_topic='/pose'), ResidualThresholds(window=1.0),
+                              clock=lambda: clock[0])
+    first = monitor.check()
+    assert first.level == STALE and first.message.startswith('no measurement yet'), first.message
+    predicted = predicted_observables(paper_gripper(), JointMapping(), _state())
+    _feed(monitor, clock, predicted, R(0.2), 0, 150)
+    assert monitor.check().level == OK
+    _feed(monitor, clock, predicted, R(5.0), 150, 150)      # 1.5 s of a 5 deg error: ERROR
+    error = monitor.check()
+    assert error.level == ERROR and 'orientation error 5 deg RMS (ERROR above 3 deg)' in \
+        error.message
+    stopped = clock[0]
+    for late_ms in (500, 1_100, 3_200, 60_000):             # the tracker stopped
+        clock[0] = stopped + late_ms * 1_000_000
+        report = monitor.check()
+        assert report.level == ERROR, (late_ms, report.message)
+        assert 'orientation error 5 deg RMS' in report.message
+    assert f'no measurement for {60.0:.1f} s' in report.message
+    _feed(monitor, clock, predicted, R(0.2), 10_000, 150)  # a window with data clears it
+    assert monitor.check().level == OK
+    clock[0] += 3_200_000_000                               # silence after OK: STALE
+    stale = monitor.check()
+    assert stale.level == STALE and stale.message.startswith('no measurement for 3.2 s'), \
+        stale.message
+    # a WARN is not kept: silence after it is STALE as well
+    _feed(monitor, clock, predicted, R(2.0), 20_000, 150)
+    assert monitor.check().level == WARN
+    clock[0] += 1_200_000_000
+    assert monitor.check().level == STALE

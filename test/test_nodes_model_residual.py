@@ -19,7 +19,7 @@ from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.sensor_model import object_centre
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
-from softfinger_ros.logic.status_reporting import ERROR, OK, WARN
+from softfinger_ros.logic.status_reporting import ERROR, OK, STALE, WARN
 from test_nodes_processes import Script
 from test_sensor_model import held_gradient
 
@@ -94,7 +94,8 @@ class Rig:
         self.ros, self.node = ros, ros.node('rig')
         self.js = self.node.create_publisher(JointState, f'{namespace}/joint_states', 100)
         self.camera = self.node.create_publisher(PoseStamped, '/rig_camera/pose', 100)
-        self.statuses = {}
+        self.statuses, self.history = {}, []
+        self.camera_on = True        # the tracker publishes
         self.sub = self.node.create_subscription(DiagnosticArray, '/diagnostics',
                                                  self._on_diagnostics, 100)
         self.core = QuasiStaticSolver(paper_gripper())
@@ -105,6 +106,7 @@ class Rig:
     def _on_diagnostics(self, msg):
         for status in msg.status:
             self.statuses[status.name] = status
+            self.history.append((status.name, status.level, status.message))
 
     def _tick(self):
         stamp = BASE + self.i * 10**7
@@ -118,7 +120,8 @@ class Rig:
         pose.pose.position.x, pose.pose.position.y = float(x), float(y)
         yaw = state.theta_obj + self.offset
         pose.pose.orientation.z, pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
-        self.camera.publish(pose)
+        if self.camera_on:
+            self.camera.publish(pose)
         self.i += 1
 
     def wait_level(self, name, level, text, timeout=60.0):
@@ -154,7 +157,20 @@ def test_model_residual_follows_the_measured_pose_and_says_when_there_is_nothing
         rig.offset = R(5.0)                       # ERROR above 3 deg
         error = rig.wait_level(name, ERROR, 'orientation error 5 deg RMS (ERROR above 3 deg)')
         assert float(_values(error)['orientation error mean [deg]']) == pytest.approx(5.0)
-        rig.offset = 0.0
+        # the tracker stops: the ERROR stays, and says for how long nothing came
+        seen = len(rig.history)
+        rig.camera_on = False
+        rig.wait_level(name, ERROR, 'no measurement for ')
+        held = rig.wait_level(name, ERROR, 'no measurement for 2.', timeout=60.0)
+        assert 'orientation error 5 deg RMS (ERROR above 3 deg)' in held.message
+        after = [(lv, m) for n, lv, m in rig.history[seen:] if n == name]
+        assert len(after) >= 5 and all(lv == ERROR for lv, _ in after), after
+        rig.offset, rig.camera_on = 0.0, True           # a window with data clears it
+        rig.wait_level(name, OK, 'orientation error 0 deg RMS')
+        rig.camera_on = False                           # silence after OK is STALE
+        stale = rig.wait_level(name, STALE, 'no measurement for ')
+        assert '(pose on /rig_camera/pose)' in stale.message, stale.message
+        rig.camera_on = True
         rig.wait_level(name, OK, 'orientation error 0 deg RMS')
         assert ros.spin_until(lambda: 'plain/stability_node: model residual' in rig.statuses,
                               timeout=30.0)

@@ -14,7 +14,9 @@ that input: no valid grasp). The status reports, over the last ``window`` second
 largest and mean error of each kind -- orientation [deg], position [mm], force along the
 fingertips' axes [N], joint torque [N m] -- and its level against the thresholds: a growing
 disagreement is slip, a wrong object width or a wrong model. Without measurement topics it is
-OK and says so. stability_node runs it on the wall clock, ``softfinger process`` on bag time.
+OK and says so; with them, silence is never OK: after ``window`` without a measurement it is STALE
+("no measurement for 3.2 s"), and an ERROR stays ERROR until a window with compared measurements
+says otherwise. stability_node runs it on the wall clock, ``softfinger process`` on bag time.
 """
 from __future__ import annotations
 
@@ -31,8 +33,8 @@ from softfinger_ros.logic.measurements import (effort_sample, MeasurementConfig,
                                                residual_statistics, SIDES, wrench_sample)
 from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import JointMapping
-from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext, OK, WARN,
-                                                   worst)
+from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext, OK, STALE,
+                                                   WARN, worst)
 
 
 RESIDUAL_STATUS_NAME = 'model residual'
@@ -106,6 +108,9 @@ class ResidualMonitor:
         self._predictions: dict[int, dict | None] = {}
         self._pending: deque = deque()
         self._window: deque = deque()       # (resolved at [ns], source, outcome, residuals)
+        self._started: int | None = None    # the first check [ns]: silence is timed from it
+        self._last_measurement: int | None = None   # when the latest usable one arrived [ns]
+        self._error: str | None = None      # the latest window with data's ERROR, kept
 
     @property
     def configured(self) -> bool:
@@ -140,7 +145,8 @@ class ResidualMonitor:
     def add_measurement(self, source: str, stamp_ns: int, values: tuple) -> None:
         """Queue a measurement: ``source`` 'pose', 'right wrench', 'left wrench' or 'effort'."""
         self.counts[source]['received'] += 1
-        self._pending.append((source, stamp_ns, values, self.clock()))
+        self._last_measurement = self.clock()
+        self._pending.append((source, stamp_ns, values, self._last_measurement))
         self.resolve()
 
     def add_joint_state(self, msg, mapping: JointMapping) -> None:
@@ -279,22 +285,20 @@ class ResidualMonitor:
             if kind != 'position':
                 report.add(f'{label} mean [{unit}]', stats.bias * factor)
             report.add(f'{label} samples', stats.count)
+        now = self.clock()
+        if self._started is None:
+            self._started = now
         if problems:
             level = worst(*(level for level, _ in problems))
-            report.summary(level, '; '.join(text for lv, text in problems if lv == level)
-                           + f' over the last {window:g} s')
+            message = ('; '.join(text for lv, text in problems if lv == level)
+                       + f' over the last {window:g} s')
+            self._error = message if level == ERROR else None
+            report.summary(level, message)
         elif fine:
+            self._error = None
             report.summary(OK, f"{', '.join(fine)} over the last {window:g} s")
-        elif outcomes['unmatched']:
-            report.summary(WARN, f"{outcomes['unmatched']} measurement(s) in the last "
-                                 f'{window:g} s with no JointState within '
-                                 f'{self.config.stamp_tolerance_ns / 1e6:g} ms of their stamps')
-        elif outcomes['without grasp'] or outcomes['without prediction']:
-            report.summary(OK, 'no grasp to compare with in the last '
-                               f'{window:g} s')
         else:
-            report.summary(OK, f'no measurement in the last {window:g} s '
-                               f'({self.config.describe()})')
+            self._quiet_summary(report, outcomes, now)
         report.add('measurements', self.config.describe())
         report.add('stamp tolerance [s]', self.config.stamp_tolerance_ns / 1e9)
         report.add('window [s]', window)
@@ -304,3 +308,27 @@ class ResidualMonitor:
         if self.last_rejection:
             report.add('last rejection', self.last_rejection)
         return report
+
+    def _quiet_summary(self, report: CheckReport, outcomes: dict, now: int) -> None:
+        """Summarise a window without compared measurements: silence is never OK."""
+        window = self.thresholds.window
+        last = self._last_measurement
+        silent = (now - (self._started if last is None else last)) / 1e9
+        quiet = (f'no measurement yet ({silent:.1f} s)' if last is None
+                 else f'no measurement for {silent:.1f} s')
+        if self._error is not None:         # only a window with data clears an ERROR
+            since = f': {quiet}' if silent > window else ''
+            report.summary(ERROR, f'{self._error} (the latest window with data; nothing compared '
+                                  f'since{since})')
+        elif last is None or silent > window:
+            reason = f'; last rejection: {self.last_rejection}' if self.last_rejection else ''
+            report.summary(STALE, f'{quiet} ({self.config.describe()}){reason}')
+        elif outcomes['unmatched']:
+            report.summary(WARN, f"{outcomes['unmatched']} measurement(s) in the last "
+                                 f'{window:g} s with no JointState within '
+                                 f'{self.config.stamp_tolerance_ns / 1e6:g} ms of their stamps')
+        elif outcomes['without grasp'] or outcomes['without prediction']:
+            report.summary(OK, f'no grasp to compare with in the last {window:g} s')
+        else:
+            report.summary(OK, f'measurements waiting for their JointStates\' outputs '
+                               f'({self.config.describe()})')
