@@ -276,3 +276,99 @@ def test_process_reports_the_model_residual_of_the_bags_measurements(full, tmp_p
                       sensors).returncode == 0
     status = _last_residual_status(tmp_path / 'defaults.mcap')
     assert status.level == 2 and 'force error' in status.message        # E x 0.6 unfitted
+
+
+def _residual_statuses(path):
+    from softfinger_ros.io import cdr
+    from softfinger_ros.io.bag_reader import BagReader
+    with BagReader(path) as reader:
+        arrays = [cdr.decode_diagnostic_array(m.data) for m in reader.messages({'/diagnostics'})]
+    return [s for a in arrays for s in a.status if s.name == 'stability_node: model residual']
+
+
+def test_the_written_residual_limits_sit_above_the_noise_so_the_fitted_model_reads_ok(tmp_path):
+    """Issue 25 section 3: 2 % effort noise on a 2.6 N m gripper: the right model reads OK."""
+    truth = _truth(10)
+    effort_noise = 0.05
+    bag = tmp_path / 'noisy.mcap'
+    write_synthetic_recording(bag, truth, seed=21, swings=3, noise={'effort': effort_noise})
+    fitted = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus,' + GEOMETRY, *SENSORS, '--out', fitted)
+    assert run.returncode == 0, run.stderr
+    params = dict(read_params_file(fitted))['/**']
+    # 4 and 8 times the noise RMS of what the live status compares (the centre's distance:
+    # sqrt 2 times the per-axis noise), from the recording's known noise and its five
+    # 30-sigma outliers per channel
+    matched = {kind: int(re.search(rf'{kind} \(.*?\): \d+ measurements, (\d+) matched',
+                                   run.stdout).group(1)) for kind in ('pose', 'right wrench',
+                                                                      'effort')}
+    spoiled = {kind: math.sqrt(1 + 5 * 30.0 ** 2 / n) for kind, n in matched.items()}
+    expected = {'orientation': NOISE['orientation'] * spoiled['pose'],
+                'position': math.sqrt(2) * NOISE['position'] * spoiled['pose'],
+                'force': NOISE['force'] * spoiled['right wrench'],
+                'torque': effort_noise * spoiled['effort']}
+    for name, noise in expected.items():
+        assert params[f'residual_warn_{name}'] == pytest.approx(4 * noise, rel=0.15), name
+        assert params[f'residual_error_{name}'] == pytest.approx(
+            2 * params[f'residual_warn_{name}'], rel=0.01), name
+    assert ('model residual limits WARN / ERROR (4 / 8 x the fitted residual RMS, outliers '
+            'included): ') in run.stdout
+    assert f"torque {params['residual_warn_torque']:.3g} / " in run.stdout
+    # offline on bag time, as stability_node: every report with data is OK
+    assert softfinger('process', bag, tmp_path / 'fitted.mcap', '--params-file',
+                      fitted).returncode == 0
+    statuses = _residual_statuses(tmp_path / 'fitted.mcap')
+    with_data = [s for s in statuses if 'RMS' in s.message]
+    assert len(with_data) >= 9, [s.message for s in statuses]     # 1 Hz of bag time
+    assert all(s.level == 0 for s in with_data), [s.message for s in with_data if s.level]
+    # the default limits (0.05 N m) are the noise: the same model without the written limits
+    plain = tmp_path / 'plain.yaml'
+    plain.write_text(''.join(line for line in fitted.read_text().splitlines(keepends=True)
+                             if 'residual_' not in line))
+    assert softfinger('process', bag, tmp_path / 'plain.mcap', '--params-file',
+                      plain).returncode == 0
+    levels = [s.level for s in _residual_statuses(tmp_path / 'plain.mcap') if 'RMS' in s.message]
+    assert sum(level != 0 for level in levels) >= 3, levels
+    # the same limits still catch a model that is wrong: E 10 % off
+    wrong = tmp_path / 'wrong.yaml'
+    wrong.write_text(re.sub(r'(young_modulus: )(\S+)',
+                            lambda m: m.group(1) + repr(1.1 * float(m.group(2))),
+                            fitted.read_text()))
+    assert softfinger('process', bag, tmp_path / 'wrong.mcap', '--params-file',
+                      wrong).returncode == 0
+    levels = [s.level for s in _residual_statuses(tmp_path / 'wrong.mcap') if 'RMS' in s.message]
+    assert levels.count(2) >= 5, levels
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--fit', 'object_width', '--max-evaluations', '0'],
+     '--max-evaluations 0: must be at least 1 (the number of re-trackings of the path'),
+    (['--fit', 'object_width', '--max-evaluations', '-3'], '--max-evaluations -3: must be at'),
+    (['--fit', ''], "--fit '': no parameter named (fittable: young_modulus,"),
+    (['--fit', 'object_width,,finger_length'],
+     "--fit 'object_width,,finger_length': an empty name between commas"),
+    (['--fit', 'object_width,finger_length,object_width'],
+     '--fit: object_width named more than once'),
+    (['--fit', 'object_width', '--out', '{tmp}/missing/fitted.yaml'],
+     '--out {tmp}/missing/fitted.yaml: no directory {tmp}/missing'),
+    (['--fit', 'object_width', '--out', '{tmp}'], '--out {tmp}: exists and is not a regular file'),
+    (['--fit', 'object_width', '--plot', '{tmp}/file'],
+     '--plot {tmp}/file: exists and is not a directory'),
+    (['--fit', 'object_width', '--plot', '{tmp}/file/plots'],
+     '--plot {tmp}/file/plots: {tmp}/file is not a directory'),
+])
+def test_fit_checks_its_options_before_reading_the_bag(tmp_path, args, message):
+    """Issue 25 section 5: the option's own words, before the bag (here not an MCAP) is read."""
+    bag = tmp_path / 'recording.mcap'
+    bag.write_bytes(b'not a bag at all' * 100)
+    (tmp_path / 'file').write_text('a regular file\n')
+    args = [a.format(tmp=tmp_path) for a in args]
+    run = softfinger('fit', bag, *args, '--effort')
+    assert run.returncode == 2, (run.stdout, run.stderr)
+    assert run.stderr.count('\n') == 1 and run.stdout == '', run.stderr
+    assert run.stderr.startswith('softfinger: error: ' + message.format(tmp=tmp_path)), run.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['file', 'recording.mcap']
+    if '--plot' in args:
+        compared = softfinger('compare', bag, *args[2:], '--effort')
+        assert compared.returncode == 2 and compared.stderr.startswith(
+            'softfinger: error: ' + message.format(tmp=tmp_path)), compared.stderr

@@ -33,8 +33,8 @@ from softfinger_ros.logic.measurements import (effort_sample, MeasurementConfig,
                                                residual_statistics, SIDES, wrench_sample)
 from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import JointMapping
-from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext, OK, STALE,
-                                                   WARN, worst)
+from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext, OK,
+                                                   STALE, WARN, worst)
 
 
 RESIDUAL_STATUS_NAME = 'model residual'
@@ -330,5 +330,5 @@ class ResidualMonitor:
         elif outcomes['without grasp'] or outcomes['without prediction']:
             report.summary(OK, f'no grasp to compare with in the last {window:g} s')
         else:
-            report.summary(OK, f'measurements waiting for their JointStates\' outputs '
+            report.summary(OK, "measurements waiting for their JointStates' outputs "
                                f'({self.config.describe()})')

@@ -14,6 +14,7 @@ only once everything succeeded. docs/calibration.md has the workflow.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 import sys
 from typing import Callable
@@ -31,6 +32,10 @@ from softfinger_ros.tools.recording import (read_recording, Recording, recording
 # how each kind is shown: factor from SI and unit
 SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
 OUTLIER_SPREADS = 5.0     # a residual this many robust spreads from the median is an outlier
+LIMIT_FACTORS = (4.0, 8.0)  # the written residual_warn_* / _error_*, in the fitted RMS
+# the live status's kind (residual_status.SHOWN) and its limits' name of each fitted kind
+LIMIT_NAMES = {'orientation': 'orientation', 'position': 'position', 'force': 'force',
+               'effort': 'torque'}
 
 
 def shown(kind: str, recording: Recording, fitted=()) -> tuple[float, str]:
@@ -47,13 +52,54 @@ def shown(kind: str, recording: Recording, fitted=()) -> tuple[float, str]:
 
 
 def parse_fit_names(text: str) -> list[str]:
-    """Return the names of ``--fit a,b``; RecordingError for one that is not fittable."""
-    names = [n.strip() for n in text.split(',') if n.strip()]
+    """Return the names of ``--fit a,b``; RecordingError for none, a repeat, or not fittable."""
+    names = [n.strip() for n in text.split(',')]
+    fittable = f"(fittable: {', '.join(FITTABLE)})"
+    if not any(names):
+        raise RecordingError(f'--fit {text!r}: no parameter named {fittable}')
+    if not all(names):
+        raise RecordingError(f'--fit {text!r}: an empty name between commas {fittable}')
     bad = [n for n in names if n not in FITTABLE]
-    if not names or bad:
-        raise RecordingError(f"--fit: {', '.join(repr(n) for n in bad) or 'nothing'} is not "
-                             f"fittable (fittable: {', '.join(FITTABLE)})")
+    if bad:
+        raise RecordingError(f"--fit: {', '.join(repr(n) for n in bad)} is not fittable "
+                             f'{fittable}')
+    repeated = sorted({n for n in names if names.count(n) > 1}, key=names.index)
+    if repeated:
+        raise RecordingError(f"--fit: {', '.join(repeated)} named more than once")
     return names
+
+
+def check_max_evaluations(count: int) -> None:
+    """Refuse (RecordingError) a ``--max-evaluations`` below one re-tracking of the path."""
+    if count < 1:
+        raise RecordingError(f'--max-evaluations {count}: must be at least 1 (the number of '
+                             're-trackings of the path the fit may take)')
+
+
+def check_outputs(out_yaml: Path | None, plot: Path | None) -> None:
+    """
+    Refuse (RecordingError) an ``--out`` or ``--plot`` that cannot be written, before reading.
+
+    ``--out``: a regular file or a new name in an existing, writable directory; ``--plot``: a
+    directory, or a new one whose first existing ancestor is a writable directory.
+    """
+    if out_yaml is not None:
+        if out_yaml.exists() and not out_yaml.is_file():
+            raise RecordingError(f'--out {out_yaml}: exists and is not a regular file')
+        if not out_yaml.parent.is_dir():
+            raise RecordingError(f'--out {out_yaml}: no directory {out_yaml.parent}')
+        if not os.access(out_yaml.parent, os.W_OK):
+            raise RecordingError(f'--out {out_yaml}: directory {out_yaml.parent} is not writable')
+    if plot is not None:
+        if plot.exists() and not plot.is_dir():
+            raise RecordingError(f'--plot {plot}: exists and is not a directory')
+        ancestor = plot
+        while not ancestor.exists() and ancestor != ancestor.parent:
+            ancestor = ancestor.parent
+        if not ancestor.is_dir():
+            raise RecordingError(f'--plot {plot}: {ancestor} is not a directory')
+        if not os.access(ancestor, os.W_OK):
+            raise RecordingError(f'--plot {plot}: directory {ancestor} is not writable')
 
 
 def describe_recording(recording: Recording) -> list[str]:
@@ -115,6 +161,7 @@ def run_compare(bag, *, params_file=None, topic: str, pose_topic=None, wrench_to
                 effort: bool = False, plot: Path | None = None,
                 out: Callable[[str], None] = print) -> int:
     """``softfinger compare``: print the residual statistics; return the exit status."""
+    check_outputs(None, plot)
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
                               effort=effort)
     recording = read_recording(bag, values, topic=topic)
@@ -176,7 +223,46 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
     if any(result.excluded.values()):
         lines.append('  left out (no valid grasp at the start): ' + ', '.join(
             f'{n} {k}' for k, n in result.excluded.items() if n))
+    lines.append(limits_line(residual_limits(recording, result)))
     return lines
+
+
+def residual_limits(recording: Recording, result: FitResult) -> dict[str, float]:
+    """
+    Return the ``residual_warn_*`` / ``residual_error_*`` of the measured kinds, scaled from noise.
+
+    A kind's noise RMS is the larger of its noise level and the fitted residuals' RMS, outliers
+    included (a window of the right model holds them too), in what the live status compares:
+    the orientation [rad], the centre's distance (sqrt 2 times the per-axis RMS) [m], each
+    fingertip's force [N], the joint torques (efforts / effort scale) [N m]. WARN and ERROR are
+    :data:`LIMIT_FACTORS` times it.
+    """
+    limits = {}
+    for kind, name in LIMIT_NAMES.items():
+        if kind not in result.noise:
+            continue
+        after = result.residuals_after[kind]
+        after = after[np.isfinite(after)]
+        rms = max(result.noise[kind], residual_statistics(after).rms)
+        if kind == 'position':
+            rms *= math.sqrt(2.0)
+        elif kind == 'effort':
+            rms /= min(abs(result.estimate.right_effort_scale),
+                       abs(result.estimate.left_effort_scale))
+        for level, factor in zip(('warn', 'error'), LIMIT_FACTORS):
+            limits[f'residual_{level}_{name}'] = float(f'{factor * rms:.3g}')
+    return limits
+
+
+def limits_line(limits: dict[str, float]) -> str:
+    """Return the report's line of the written residual limits."""
+    shown_as = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'),
+                'force': (1.0, 'N'), 'torque': (1.0, 'N m')}
+    parts = [f'{name} {limits[f"residual_warn_{name}"] * factor:.3g} / '
+             f'{limits[f"residual_error_{name}"] * factor:.3g} {unit}'
+             for name, (factor, unit) in shown_as.items() if f'residual_warn_{name}' in limits]
+    return (f'model residual limits WARN / ERROR ({LIMIT_FACTORS[0]:g} / {LIMIT_FACTORS[1]:g} '
+            f"x the fitted residual RMS, outliers included): {', '.join(parts)}")
 
 
 def _yaml_value(value) -> str:
@@ -204,6 +290,8 @@ def params_yaml(recording: Recording, result: FitResult, command: str) -> str:
     values = dict(recording.values)
     for name in result.fitted:
         values[name] = float(result.estimate.value(name))
+    limits = residual_limits(recording, result)
+    values.update(limits)
     lines = [f'# {command}',
              '# the fitted gripper: load it after your own params file, e.g.',
              '#   solver_node --ros-args --params-file config/softfinger.yaml --params-file '
@@ -211,9 +299,12 @@ def params_yaml(recording: Recording, result: FitResult, command: str) -> str:
              '/**:', '  ros__parameters:']
     errors = result.standard_errors
     for spec in (parameter_specs.MODEL_PARAMETERS + parameter_specs.MAPPING_PARAMETERS
-                 + parameter_specs.MEASUREMENT_PARAMETERS):
+                 + parameter_specs.MEASUREMENT_PARAMETERS
+                 + parameter_specs.RESIDUAL_PARAMETERS):
         note = (f'  # fitted, standard error {errors[spec.name]:.3g}' if spec.name in errors
                 else '')
+        note += (f'  # {LIMIT_FACTORS[spec.name.startswith("residual_error")]:g} x the fitted '
+                 'residual RMS' if spec.name in limits else '')
         note += '  # held: see the fit' if spec.name in dict(result.held) else ''
         lines.append(f'    {spec.name}: {_yaml_value(values[spec.name])}{note}')
     return '\n'.join(lines) + '\n'
@@ -238,8 +329,8 @@ def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=No
             progress: Callable[[str], None] | None = None) -> int:
     """``softfinger fit``: fit, print the report, write the params file and plots."""
     names = parse_fit_names(names_text)
-    if out_yaml is not None and not out_yaml.parent.is_dir():
-        raise RecordingError(f'--out {out_yaml}: no directory {out_yaml.parent}')
+    check_max_evaluations(max_evaluations)
+    check_outputs(out_yaml, plot)
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
                               effort=effort)
     recording = read_recording(bag, values, topic=topic)
