@@ -372,3 +372,53 @@ def test_fit_checks_its_options_before_reading_the_bag(tmp_path, args, message):
         compared = softfinger('compare', bag, *args[2:], '--effort')
         assert compared.returncode == 2 and compared.stderr.startswith(
             'softfinger: error: ' + message.format(tmp=tmp_path)), compared.stderr
+
+
+@pytest.fixture(scope='module')
+def swing(tmp_path_factory):
+    """Return one swing of the worked example's gripper, with poses and efforts."""
+    from softfinger_ros.tools.synthetic_recording import DEMO_TRUTH
+    bag = tmp_path_factory.mktemp('swing') / 'swing.mcap'
+    write_synthetic_recording(bag, DEMO_TRUTH, seed=5, swings=1, wrenches=False)
+    return DEMO_TRUTH, bag
+
+
+def test_samples_without_a_grasp_at_a_far_start_come_back_in_as_the_estimate_moves(swing,
+                                                                                   tmp_path):
+    """Issue 26 section 2: from E = 1000 Pa and L = 0.2 m, 315 of 334 poses had no grasp."""
+    truth, bag = swing
+    start = tmp_path / 'far.yaml'
+    start.write_text('/**:\n  ros__parameters:\n    young_modulus: 1000.0\n'
+                     '    finger_length: 0.2\n')
+    run = softfinger('fit', bag, '--fit', 'young_modulus,' + GEOMETRY, '--pose-topic',
+                     POSE_TOPIC, '--effort', '--params-file', start, '--out',
+                     tmp_path / 'fitted.yaml')
+    assert run.returncode == 0, run.stderr
+    assert 'left out' not in run.stdout, run.stdout
+    _check(estimates(run.stdout), truth, ['young_modulus', *GEOMETRY.split(',')])
+
+
+def _one_configuration(tmp_path, n=300):
+    """Return a recording whose every sample is at one joint configuration (8 deg, 8 deg)."""
+    from softfinger_ros.tools.synthetic_recording import DEMO_TRUTH
+    bag = tmp_path / 'one.mcap'
+    write_synthetic_recording(bag, DEMO_TRUTH, seed=3, wrenches=False,
+                              angles=(np.full(n, R(8.0)), np.full(n, R(8.0))))
+    return bag
+
+
+def test_a_recording_at_one_joint_configuration_never_writes_young_modulus_as_fitted(tmp_path):
+    """Issue 26 section 1: judged at the estimate, reported, held at the start."""
+    bag = _one_configuration(tmp_path)
+    fitted = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus,object_width,right_offset,left_offset',
+                     '--pose-topic', POSE_TOPIC, '--effort', '--max-evaluations', '1000',
+                     '--out', fitted)
+    text = run.stdout + run.stderr
+    assert re.search(r'young_modulus(, \w+)* and \w+ are not separately identifiable from this '
+                     r'recording: it holds one joint configuration; young_modulus is held at '
+                     r'304000 Pa', text), text
+    assert 'young_modulus' not in estimates(run.stdout)
+    if fitted.exists():
+        line = next(t for t in fitted.read_text().splitlines() if 'young_modulus:' in t)
+        assert 'young_modulus: 304000.0' in line and 'fitted' not in line, line

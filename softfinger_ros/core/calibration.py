@@ -15,7 +15,9 @@ Before fitting, the Jacobian's rank says which requested parameters the measurem
 the tracked equilibrium does not depend on E (eq. 27 is E times a function of the geometry), the
 model depends on the fingertip radius and the object's width only through 2a + W_obj
 (eqs. 17-22), and efforts in unknown units determine only E times their scale. Such parameters
-are held at their start values, with a one-line verdict; docs/calibration.md has the table.
+are held at their start values, with a one-line verdict; docs/calibration.md has the table. The
+rank is judged again at the estimate (a parameter undetermined there is held and the rest fitted
+again), and samples without a grasp at the start come back in once the estimate predicts them.
 """
 from __future__ import annotations
 
@@ -51,6 +53,8 @@ LOSS_SCALE = 3.0          # soft-L1 loss: residuals beyond 3 noise levels weigh 
 PENALTY = 10.0            # [noise levels] a measurement the trial model cannot predict
 STEP = 1e-6               # forward-difference step of the fit coordinates
 NO_GRASP_LIMIT = 0.5      # more unpredictable measurements than this fraction: no converged fit
+MAX_ROUNDS = 4            # fits again while samples come back in or the noise levels change
+CONFIGURATION_SPAN = 1e-3  # [rad] used samples within this of one another: one configuration
 _OK, _NO_CONTACT = GraspStatus.OK, GraspStatus.NO_CONTACT
 
 
@@ -388,10 +392,21 @@ def _cost(scaled: np.ndarray) -> float:
 
 
 def _structural_verdict(involved: list[str], held: str, kinds: set[str],
-                        start: CalibrationParameters) -> str:
-    """Return the one-line verdict on parameters the data determine only in combination."""
+                        start: CalibrationParameters, where: str = '') -> str:
+    """
+    Return the one-line verdict on parameters the data determine only in combination.
+
+    ``where``: '' (the start), ' at the estimate', or ': it holds one joint configuration'
+    (then the verdict is on "this recording").
+    """
     group = set(involved)
     at = f'{held} is held at {format_value(held, start.value(held))}'
+    if where.startswith(':'):
+        if len(group) == 1:
+            return f'{held} is not identifiable from this recording{where}; {at}'
+        others = _listed([n for n in involved if n != held])
+        return (f'{_listed(involved)} are not separately identifiable from this recording'
+                f'{where}; {at}, and {others} fitted with it held')
     if group == {'young_modulus'} and not kinds & {'force', 'effort'}:
         return ('young_modulus is not identifiable from object poses alone: the equilibrium '
                 f'does not depend on E (eq. 27 is E times a function of the geometry); {at}')
@@ -407,29 +422,29 @@ def _structural_verdict(involved: list[str], held: str, kinds: set[str],
         return (f'{_listed(names)} are not separately identifiable from efforts in unknown '
                 f'units: only E x scale is; {at}')
     if len(group) == 1:
-        return (f'{held} is not identifiable from {kinds_text(kinds)}: no measurement depends '
-                f'on it; {at}')
+        return (f'{held} is not identifiable from {kinds_text(kinds)}{where}: no measurement '
+                f'depends on it; {at}')
     others = _listed([n for n in involved if n != held])
-    return (f'{_listed(involved)} are not separately identifiable from {kinds_text(kinds)}: '
-            f'only a combination of them is; {at}, and {others} fitted with it held')
+    return (f'{_listed(involved)} are not separately identifiable from {kinds_text(kinds)}'
+            f'{where}: only a combination of them is; {at}, and {others} fitted with it held')
 
 
 def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
-                 start: CalibrationParameters
+                 start: CalibrationParameters, where: str = ''
                  ) -> tuple[list[str], list[tuple[str, str, frozenset[str]]]]:
     """
     Return (names to fit, [(name held, verdict, the combination)]) from the Jacobian's rank.
 
     Columns are normalised first; a zero column is a parameter nothing depends on, a singular
     value below :data:`RANK_TOLERANCE` of the largest a combination the data do not see, whose
-    parameter first in :data:`HOLD_ORDER` is held.
+    parameter first in :data:`HOLD_ORDER` is held. ``where`` as :func:`_structural_verdict`.
     """
     free, held = list(names), []
     norms = np.linalg.norm(jacobian, axis=0)
     for name, norm in zip(names, norms.tolist()):
         if not norm > 1e-12 * max(float(norms.max(initial=0.0)), 1e-300):
             free.remove(name)
-            held.append((name, _structural_verdict([name], name, kinds, start),
+            held.append((name, _structural_verdict([name], name, kinds, start, where),
                          frozenset([name])))
     while len(free) > 1:
         columns = jacobian[:, [names.index(n) for n in free]]
@@ -441,7 +456,7 @@ def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
         involved = [n for n, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
         name = next(n for n in HOLD_ORDER if n in involved)
         free.remove(name)
-        held.append((name, _structural_verdict(involved, name, kinds, start),
+        held.append((name, _structural_verdict(involved, name, kinds, start, where),
                      frozenset(involved)))
     return free, held
 
@@ -519,28 +534,46 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
     noise = _noise(measurements, raw_before, given)
     kinds = {m.kind for m in measurements}
     names = list(dict.fromkeys(names))
+    single = _one_configuration(path, measurements, usable)
+    where = ': it holds one joint configuration' if single else ''
     probe = _Objective(path, measurements, start, names, noise, usable, None)
-    free, held = identifiable(probe.jacobian(np.zeros(len(names))), names, kinds, start)
+    free, held = identifiable(probe.jacobian(np.zeros(len(names))), names, kinds, start, where)
     u = np.zeros(len(free))
     message, evaluations = 'nothing to fit: every requested parameter is held', probe.evaluations
-    for attempt in range(2):
+    rounds = 0
+    while True:
         objective = _Objective(path, measurements, start, free, noise, usable, progress)
+        converged = True
         if free:
             result = optimize.least_squares(objective.residuals, u, jac=objective.jacobian,
                                             loss='soft_l1', f_scale=LOSS_SCALE, x_scale='jac',
                                             method='trf', max_nfev=max_evaluations)
-            if result.status <= 0:
-                raise CalibrationError(_not_converged(objective, result, free))
+            converged = result.status > 0
             u, message = result.x, str(result.message)
+            why = '' if converged else _not_converged(objective, result, free)
         evaluations += objective.evaluations
+        if free:        # identifiability at the estimate (or the last iterate) as well
+            kept, more = identifiable(objective.jacobian(u), free, kinds, start,
+                                      where or ' at the estimate')
+            if more:        # fit the rest again from the start, these held at their starts
+                held += more
+                free, u = kept, np.zeros(len(kept))
+                continue
+        if not converged:
+            raise CalibrationError(why + ''.join(f'; {verdict}' for _, verdict, _ in held))
         estimate = objective.params(u)
         after = predict_path(estimate, path)
         raw_after = [residuals(m, after) for m in measurements]
+        # samples without a grasp at the start come back in once the estimate predicts them
+        readmitted = [us | np.isfinite(r) for us, r in zip(usable, raw_after)]
+        grown = any(int(new.sum()) > int(old.sum()) for new, old in zip(readmitted, usable))
         renewed = _noise(measurements, [np.where(us, r, np.nan)
-                                        for r, us in zip(raw_after, usable)], given)
-        if attempt or all(0.75 < renewed[k] / noise[k] < 1.33 for k in noise):
+                                        for r, us in zip(raw_after, readmitted)], given)
+        settled = all(0.75 < renewed[k] / noise[k] < 1.33 for k in noise)
+        rounds += 1
+        if (not grown and settled) or rounds >= MAX_ROUNDS:
             break
-        noise = renewed
+        usable, noise = readmitted, renewed
     lost = sum(int((~np.isfinite(r[us])).sum()) for r, us in zip(raw_after, usable))
     used = sum(int(us.sum()) for us in usable)
     if lost > NO_GRASP_LIMIT * used:
@@ -558,6 +591,16 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
         residuals_after=_by_kind(measurements, raw_after), evaluations=evaluations,
         seconds=time.monotonic() - started, condition_number=condition, message=message,
         excluded=excluded)
+
+
+def _one_configuration(path: JointPath, measurements: list[Measurements],
+                       usable: list[np.ndarray]) -> bool:
+    """Return whether every usable measurement is at one joint configuration (within a span)."""
+    index = np.concatenate([m.index[us] for m, us in zip(measurements, usable)])
+    if not len(index):
+        return False
+    return bool(np.ptp(path.right_position[index]) < CONFIGURATION_SPAN
+                and np.ptp(path.left_position[index]) < CONFIGURATION_SPAN)
 
 
 def _by_kind(measurements, residual_sets) -> dict[str, np.ndarray]:

@@ -221,7 +221,7 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
         lines.append(f'  {kind:<12}{before:>16.4g}{residual_statistics(after).rms * factor:>12.4g}'
                      f'{clean:>20.4g}{result.noise[kind] * factor:>10.3g}  {unit}')
     if any(result.excluded.values()):
-        lines.append('  left out (no valid grasp at the start): ' + ', '.join(
+        lines.append('  left out (no valid grasp at the start nor at the estimate): ' + ', '.join(
             f'{n} {k}' for k, n in result.excluded.items() if n))
     lines.append(limits_line(residual_limits(recording, result)))
     return lines

@@ -53,15 +53,27 @@ def write_synthetic_recording(path: str | Path, truth: CalibrationParameters = D
                               outlier_size: float = 30.0, delay: float = 0.002,
                               pose: bool = True, wrenches: bool = True, effort: bool = True,
                               marker_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                              start_ns: int = DEFAULT_START_NS) -> dict[str, int]:
-    """Write the recording to ``path``; return the message count per topic."""
+                              start_ns: int = DEFAULT_START_NS,
+                              angles: tuple[np.ndarray, np.ndarray] | None = None
+                              ) -> dict[str, int]:
+    """
+    Write the recording to ``path``; return the message count per topic.
+
+    ``angles``: the closing angles (theta_r, theta_l) [rad] of every sample, at ``rate_hz``,
+    instead of the swing sequence.
+    """
     noise = dict(NOISE, **(noise or {}))
     rng = np.random.default_rng(seed)
-    seq = swing_sequence(rate_hz=rate_hz, swings=swings)
-    n = len(seq)
-    stamps = start_ns + np.round(seq.t * 1e9).astype(np.int64)
-    right = truth.right_offset + truth.right_sign * seq.theta_r
-    left = truth.left_offset + truth.left_sign * seq.theta_l
+    if angles is None:
+        seq = swing_sequence(rate_hz=rate_hz, swings=swings)
+        t, theta_r, theta_l = seq.t, seq.theta_r, seq.theta_l
+    else:
+        theta_r, theta_l = (np.asarray(a, dtype=float) for a in angles)
+        t = np.arange(len(theta_r)) / rate_hz
+    n = len(t)
+    stamps = start_ns + np.round(t * 1e9).astype(np.int64)
+    right = truth.right_offset + truth.right_sign * theta_r
+    left = truth.left_offset + truth.left_sign * theta_l
     prediction = predict_path(truth, JointPath(stamps, right, left, np.zeros(n, dtype=bool)))
     grasped = np.nonzero(prediction.valid)[0]
 
