@@ -408,17 +408,137 @@ def _one_configuration(tmp_path, n=300):
 
 
 def test_a_recording_at_one_joint_configuration_never_writes_young_modulus_as_fitted(tmp_path):
-    """Issue 26 section 1: judged at the estimate, reported, held at the start."""
+    """Issue 26 section 1: judged at the estimate, reported, and no params file."""
     bag = _one_configuration(tmp_path)
     fitted = tmp_path / 'fitted.yaml'
     run = softfinger('fit', bag, '--fit', 'young_modulus,object_width,right_offset,left_offset',
                      '--pose-topic', POSE_TOPIC, '--effort', '--max-evaluations', '1000',
                      '--out', fitted)
-    text = run.stdout + run.stderr
     assert re.search(r'young_modulus(, \w+)* and \w+ are not separately identifiable from this '
                      r'recording: it holds one joint configuration; young_modulus is held at '
-                     r'304000 Pa', text), text
+                     r'304000 Pa', run.stdout), run.stdout
     assert 'young_modulus' not in estimates(run.stdout)
-    if fitted.exists():
-        line = next(t for t in fitted.read_text().splitlines() if 'young_modulus:' in t)
-        assert 'young_modulus: 304000.0' in line and 'fitted' not in line, line
+    # what is left does not explain the recording (held at a wrong start): refused
+    assert run.returncode == 2 and not fitted.exists(), run.stderr
+    assert 'the model does not explain the recording: ' in run.stderr
+
+
+@pytest.fixture(scope='module')
+def wide(tmp_path_factory):
+    """Return a 41 mm object's recording (efforts only) and a start 14 mm too narrow."""
+    from softfinger_ros.tools.synthetic_recording import DEMO_TRUTH
+    tmp = tmp_path_factory.mktemp('wide')
+    truth = DEMO_TRUTH.with_values({'object_width': 0.041, 'finger_spacing': 0.083})
+    bag = tmp / 'wide.mcap'
+    write_synthetic_recording(bag, truth, seed=8, swings=1, pose=False, wrenches=False)
+    start = tmp / 'narrow.yaml'
+    start.write_text('/**:\n  ros__parameters:\n    object_width: 0.027\n'
+                     '    finger_spacing: 0.083\n')
+    return truth, bag, start
+
+
+def test_a_start_without_any_grasp_begins_at_the_first_contact_and_says_so(wide, tmp_path):
+    """Issue 26 section 2: 27 mm for a 41 mm object was 'fitted nothing' with exit 0."""
+    truth, bag, start = wide
+    run = softfinger('fit', bag, '--fit', 'young_modulus,object_width,right_offset,left_offset',
+                     '--effort', '--params-file', start, '--out', tmp_path / 'fitted.yaml')
+    assert run.returncode == 0, run.stderr
+    match = re.search(r'the start has no grasp at any measured sample: object_width starts at '
+                      r'(\S+) m instead, from the first contact at (\S+) s', run.stdout)
+    assert match, run.stdout
+    # the span at the first contact of the true gripper, from its driver positions
+    assert abs(float(match.group(1)) - truth.object_width) < 5e-3
+    found = estimates(run.stdout)
+    _check(found, truth, ['object_width'])
+    assert 'no measurement depends on it' not in run.stdout
+
+
+def test_a_start_that_never_grasps_is_refused_and_writes_nothing(wide, tmp_path):
+    _, bag, start = wide
+    out = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus', '--effort', '--params-file', start,
+                     '--out', out)
+    assert run.returncode == 2, (run.stdout, run.stderr)
+    assert run.stderr.startswith('softfinger: error: the start model has no grasp at any '
+                                 'measured sample: nothing to fit'), run.stderr
+    assert not out.exists() and run.stdout == ''
+
+
+@pytest.fixture(scope='module')
+def slipped(tmp_path_factory):
+    """Return a recording whose object slipped out from 4 to 7 s while the fingers went on."""
+    from softfinger_ros.tools.synthetic_recording import DEMO_TRUTH
+    bag = tmp_path_factory.mktemp('slipped') / 'slipped.mcap'
+    write_synthetic_recording(bag, DEMO_TRUTH, seed=9, slip=(4.0, 7.0))
+    return DEMO_TRUTH, bag
+
+
+def _fit_slipped(bag, tmp_path, *exclude):
+    out = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus,' + GEOMETRY, *SENSORS, *exclude,
+                     '--out', out)
+    return run, out
+
+
+def test_a_spoiled_interval_is_found_left_out_and_the_fit_is_right(slipped, tmp_path):
+    """Issue 26 section 3: by default the slip is found, said, left out, and fitted again."""
+    truth, bag = slipped
+    run, out = _fit_slipped(bag, tmp_path)
+    assert run.returncode == 0, run.stderr
+    spans = [(float(a), float(b)) for a, b in re.findall(
+        r'left out \w+ residuals far above the noise \(\S+ noise levels, median\) from (\S+) '
+        r'to (\S+) s \(--exclude auto\); fitted again', run.stdout)]
+    assert spans, run.stdout
+    assert min(a for a, _ in spans) == pytest.approx(4.0, abs=0.15)
+    assert max(b for _, b in spans) == pytest.approx(7.0, abs=0.15)
+    _check(estimates(run.stdout), _with_held_radius(truth), ['young_modulus',
+                                                             *GEOMETRY.split(',')])
+    assert out.exists()
+
+
+def test_with_exclude_none_a_spoiled_recording_is_refused(slipped, tmp_path):
+    _, bag = slipped
+    run, out = _fit_slipped(bag, tmp_path, '--exclude', 'none')
+    assert run.returncode == 2 and not out.exists(), run.stdout
+    [error] = run.stderr.strip().splitlines()[-1:]
+    assert error.startswith('softfinger: error: the model does not explain the recording: ')
+    assert re.search(r'force residuals far above the noise \(\S+ noise levels, median\) from '
+                     r'(3\.\d+|4\.0\d) to (6\.9\d|7\.\d+) s', error), error
+    assert 'no params file written' in error
+
+
+def test_exclude_given_intervals_leaves_them_out(slipped, tmp_path):
+    truth, bag = slipped
+    run, out = _fit_slipped(bag, tmp_path, '--exclude', '3.9:7.1')
+    assert run.returncode == 0, run.stderr
+    assert 'left out 3.90-7.10 s (--exclude)' in run.stdout
+    assert 'exclude auto' not in run.stdout
+    _check(estimates(run.stdout), _with_held_radius(truth), ['young_modulus',
+                                                             *GEOMETRY.split(',')])
+
+
+def test_the_report_gives_95_percent_intervals_outliers_and_reduced_chi_square(full):
+    """On the clean recording: chi-square near 1, the recording's five outliers per channel."""
+    _, _, _, run, _ = full
+    found = estimates(run.stdout)
+    for name, (estimate, error) in found.items():
+        line = next(t for t in run.stdout.splitlines() if t.startswith(name + ' '))
+        low, high = map(float, re.search(r'\[(\S+), (\S+)\]$', line).groups())
+        assert low == pytest.approx(estimate - 1.96 * error, rel=1e-4, abs=1e-12), line
+        assert high == pytest.approx(estimate + 1.96 * error, rel=1e-4, abs=1e-12), line
+    channels = {'orientation': 1, 'position': 2, 'force': 2, 'effort': 2}
+    for kind, count in channels.items():
+        row = re.search(rf'^  {kind}\s+\S+\s+\S+\s+\S+\s+\S+\s+(\d+)\s+(\S+)  ', run.stdout,
+                        re.MULTILINE)
+        assert row, run.stdout
+        assert int(row.group(1)) == 5 * count                  # five outliers per channel
+        assert 0.7 < float(row.group(2)) < 1.3                 # explained down to the noise
+
+
+@pytest.mark.parametrize('text', ['7:3', 'a:b', '1', '-1:2', '1:2,'])
+def test_a_bad_exclude_is_refused_before_the_bag_is_read(tmp_path, text):
+    bag = tmp_path / 'recording.mcap'
+    bag.write_bytes(b'not a bag at all')
+    run = softfinger('fit', bag, '--fit', 'object_width', '--effort', f'--exclude={text}')
+    assert run.returncode == 2 and run.stderr.startswith(
+        f'softfinger: error: --exclude {text!r}: expected auto, none or T0:T1'), run.stderr

@@ -27,7 +27,7 @@ import time
 from typing import Callable
 
 import numpy as np
-from scipy import optimize
+from scipy import ndimage, optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
 from softfinger_ros.core.joint_statics import minimum_joint_torques
@@ -55,6 +55,11 @@ STEP = 1e-6               # forward-difference step of the fit coordinates
 NO_GRASP_LIMIT = 0.5      # more unpredictable measurements than this fraction: no converged fit
 MAX_ROUNDS = 4            # fits again while samples come back in or the noise levels change
 CONFIGURATION_SPAN = 1e-3  # [rad] used samples within this of one another: one configuration
+CONTACT_FRACTION = 0.05   # a measured force or effort above this part of its largest: contact
+CONTACT_RUN = 5           # ... in this many consecutive samples
+SPOILED_LEVEL = 3.0       # running median of |residual| / noise above this: not explained
+SPOILED_SECONDS = 0.5     # [s] ... for this long (the running median's window too)
+CHI2_LIMIT = 4.0          # a kind's reduced chi-square above this: the model does not explain it
 _OK, _NO_CONTACT = GraspStatus.OK, GraspStatus.NO_CONTACT
 
 
@@ -311,6 +316,9 @@ class FitResult:
     condition_number: float
     message: str
     excluded: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    after_sets: list[np.ndarray] = field(default_factory=list)   # per measurement set, NaN: out
+    chi_square: dict[str, float] = field(default_factory=dict)   # reduced, per kind
 
 
 class _Objective:
@@ -506,13 +514,15 @@ def _noise(measurements, residual_sets, given) -> dict[str, float]:
 def fit_parameters(path: JointPath, measurements: list[Measurements],
                    start: CalibrationParameters, names: list[str], *,
                    noise: dict[str, float] | None = None, progress: Callable | None = None,
-                   max_evaluations: int = 100) -> FitResult:
+                   max_evaluations: int = 100, left_out: np.ndarray | None = None
+                   ) -> FitResult:
     """
     Fit ``names`` (of :data:`FITTABLE`) to the measurements from ``start``.
 
     Noise levels not given in ``noise`` are estimated from the residuals (:func:`noise_level`)
-    at the start and again at the estimate (the fit is repeated once if they changed by more
-    than a quarter). ``progress(iteration, evaluations, cost, seconds)`` is called once per
+    at the start and again at each estimate, and samples the estimate predicts are taken back
+    in, for at most :data:`MAX_ROUNDS` fits. ``left_out``: path samples whose measurements are
+    not fitted. ``progress(iteration, evaluations, cost, seconds)`` is called once per
     Jacobian. CalibrationError if no measurement can be predicted, or the fit does not converge.
     """
     unknown = [n for n in names if n not in FITTABLE]
@@ -524,12 +534,26 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
         raise CalibrationError('no measurements matched to the joint path')
     started = time.monotonic()
     before = predict_path(start, path)
+    notes = []
+    if not _grasps_anywhere(before, measurements):
+        guess = first_contact_start(path, measurements, start) if 'object_width' in names \
+            else None
+        if guess is None or not _grasps_anywhere(predict_path(guess[0], path), measurements):
+            raise CalibrationError(
+                'the start model has no grasp at any measured sample'
+                + (', nor with object_width from the first contact' if guess else '')
+                + ': nothing to fit (check the joint mapping and object_width, or fit '
+                  'object_width with forces or efforts)')
+        start, note = guess
+        notes.append(note)
+        before = predict_path(start, path)
     raw_before = [residuals(m, before) for m in measurements]
+    fitted_in = [np.ones(len(m), dtype=bool) if left_out is None else ~left_out[m.index]
+                 for m in measurements]
+    raw_before = [np.where(k, r, np.nan) for k, r in zip(fitted_in, raw_before)]
     usable = [np.isfinite(r) for r in raw_before]
-    if not any(u.any() for u in usable):
-        raise CalibrationError('no measurement can be compared with the model: the start model '
-                               'has no grasp at any matched JointState (check the joint mapping '
-                               'and object_width)')
+    if not any(us.any() for us in usable):
+        raise CalibrationError('no measurement is left to fit: every one is left out')
     given = dict(noise or {})
     noise = _noise(measurements, raw_before, given)
     kinds = {m.kind for m in measurements}
@@ -563,7 +587,8 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
             raise CalibrationError(why + ''.join(f'; {verdict}' for _, verdict, _ in held))
         estimate = objective.params(u)
         after = predict_path(estimate, path)
-        raw_after = [residuals(m, after) for m in measurements]
+        raw_after = [np.where(k, residuals(m, after), np.nan)
+                     for k, m in zip(fitted_in, measurements)]
         # samples without a grasp at the start come back in once the estimate predicts them
         readmitted = [us | np.isfinite(r) for us, r in zip(usable, raw_after)]
         grown = any(int(new.sum()) > int(old.sum()) for new, old in zip(readmitted, usable))
@@ -581,8 +606,8 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
                                f'{used} measurements have no valid grasp to compare with')
     errors, correlations, condition = _uncertainty(objective, u, free)
     excluded = {}
-    for m, us in zip(measurements, usable):
-        excluded[m.kind] = excluded.get(m.kind, 0) + int((~us).sum())
+    for m, us, k in zip(measurements, usable, fitted_in):
+        excluded[m.kind] = excluded.get(m.kind, 0) + int((~us & k).sum())
     return FitResult(
         start=start, estimate=estimate, fitted=free,
         held=[(name, verdict) for name, verdict, _ in held], standard_errors=errors,
@@ -590,7 +615,106 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
         noise=noise, residuals_before=_by_kind(measurements, raw_before),
         residuals_after=_by_kind(measurements, raw_after), evaluations=evaluations,
         seconds=time.monotonic() - started, condition_number=condition, message=message,
-        excluded=excluded)
+        excluded=excluded, notes=notes, after_sets=raw_after)
+
+
+def first_contact_start(path: JointPath, measurements: list[Measurements],
+                        start: CalibrationParameters
+                        ) -> tuple[CalibrationParameters, str] | None:
+    """
+    Return a start whose 2a + W_obj is the recording's span at first contact, and a note.
+
+    First contact: the first of :data:`CONTACT_RUN` consecutive samples whose measured force or
+    effort exceeds :data:`CONTACT_FRACTION` of its channel's largest (99th percentile). There
+    the fingertips just touch the upright object, D = 0 in eqs. 17-20:
+    2a + W_obj = W_fi - L (sin theta_r + sin theta_l). None without forces or efforts.
+    """
+    first = None
+    for m in measurements:
+        if m.kind not in ('force', 'effort'):
+            continue
+        for c in np.unique(m.channel):
+            order = np.argsort(m.index[m.channel == c], kind='stable')
+            values = np.abs(m.value[m.channel == c][order])
+            index = m.index[m.channel == c][order]
+            if len(values) < CONTACT_RUN or not np.isfinite(values).all():
+                continue
+            above = values > CONTACT_FRACTION * np.percentile(values, 99)
+            held = np.convolve(above, np.ones(CONTACT_RUN, dtype=int), 'valid') == CONTACT_RUN
+            if held.any():          # the first of a run of samples in contact (not an outlier)
+                hit = int(index[int(np.argmax(held))])
+                first = hit if first is None else min(first, hit)
+    if first is None:
+        return None
+    theta_r = start.right_sign * (path.right_position[first] - start.right_offset)
+    theta_l = start.left_sign * (path.left_position[first] - start.left_offset)
+    span = start.finger_spacing - start.finger_length * (math.sin(theta_r) + math.sin(theta_l))
+    width = span - 2.0 * start.fingertip_radius
+    if not width > 0.0:
+        return None
+    seconds = (int(path.stamps_ns[first]) - int(path.stamps_ns[0])) / 1e9
+    note = (f'the start has no grasp at any measured sample: object_width starts at {width:.6g} m '
+            f'instead, from the first contact at {seconds:.2f} s (closing angles '
+            f'{math.degrees(theta_r):+.2f} and {math.degrees(theta_l):+.2f} deg, where '
+            f'2a + W_obj = W_fi - L (sin theta_r + sin theta_l))')
+    return start.with_values({'object_width': width}), note
+
+
+def spoiled_intervals(path: JointPath, measurements: list[Measurements],
+                      residual_sets: list[np.ndarray], noise: dict[str, float]
+                      ) -> list[tuple[str, int, int, float]]:
+    """
+    Return (kind, first stamp, last stamp [ns], median |residual| / noise) of spoiled intervals.
+
+    An interval is spoiled where a kind's running median of |residual| / noise level, over
+    :data:`SPOILED_SECONDS`, stays above :data:`SPOILED_LEVEL` for that long (slip, a release, a
+    tracker that lost its marker, a bump): the median ignores isolated outliers, the noise level
+    (from consecutive residuals) does not grow with a lasting offset.
+    """
+    found = []
+    for kind in KINDS:
+        parts = [(path.stamps_ns[m.index], r) for m, r in zip(measurements, residual_sets)
+                 if m.kind == kind]
+        if not parts:
+            continue
+        stamps = np.concatenate([t for t, _ in parts])
+        z = np.abs(np.concatenate([r for _, r in parts])) / noise[kind]
+        finite = np.isfinite(z)
+        stamps, z = stamps[finite], z[finite]
+        order = np.argsort(stamps, kind='stable')
+        stamps, z = stamps[order], z[order]
+        if len(z) < 3:
+            continue
+        step = float(stamps[-1] - stamps[0]) / (len(z) - 1)    # channels share stamps
+        width = max(3, int(round(SPOILED_SECONDS * 1e9 / max(step, 1.0))) | 1)
+        running = ndimage.median_filter(z, size=min(width, len(z) - (len(z) % 2 == 0)),
+                                        mode='nearest')
+        flagged = running > SPOILED_LEVEL
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], flagged.astype(int), [0]))))
+        for first, end in zip(edges[::2].tolist(), edges[1::2].tolist()):
+            t0, t1 = int(stamps[first]), int(stamps[end - 1])
+            if t1 - t0 >= SPOILED_SECONDS * 1e9:
+                found.append((kind, t0, t1, float(np.median(z[first:end]))))
+    return found
+
+
+def reduced_chi_square(residual: np.ndarray, noise: float) -> float:
+    """
+    Return the reduced chi-square of residuals within five robust spreads of their median.
+
+    sum((r / noise)^2) / n: about 1 where the model explains the recording down to its noise.
+    """
+    r = residual[np.isfinite(residual)]
+    if not len(r):
+        return math.nan
+    spread = 1.4826 * float(np.median(np.abs(r - np.median(r))))
+    inliers = r[np.abs(r - np.median(r)) <= 5.0 * max(spread, 1e-300)]
+    return float(np.mean((inliers / noise) ** 2)) if len(inliers) else math.nan
+
+
+def _grasps_anywhere(prediction: PathPrediction, measurements: list[Measurements]) -> bool:
+    """Return whether the prediction has a valid grasp at any measured sample."""
+    return any(bool(prediction.valid[m.index].any()) for m in measurements)
 
 
 def _one_configuration(path: JointPath, measurements: list[Measurements],

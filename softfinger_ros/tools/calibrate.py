@@ -20,8 +20,9 @@ import sys
 from typing import Callable
 
 import numpy as np
-from softfinger_ros.core.calibration import (EFFORT_SCALES, fit_parameters, FitResult, FITTABLE,
-                                             noise_level, OFFSETS, predict_path, residuals,
+from softfinger_ros.core.calibration import (CHI2_LIMIT, EFFORT_SCALES, fit_parameters, FitResult,
+                                             FITTABLE, noise_level, OFFSETS, predict_path,
+                                             reduced_chi_square, residuals, spoiled_intervals,
                                              UNITS)
 from softfinger_ros.core.sensor_model import CHANNELS, KINDS
 from softfinger_ros.logic import parameter_specs
@@ -32,6 +33,8 @@ from softfinger_ros.tools.recording import (read_recording, Recording, recording
 # how each kind is shown: factor from SI and unit
 SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
 OUTLIER_SPREADS = 5.0     # a residual this many robust spreads from the median is an outlier
+Z95 = 1.959964            # the two-sided 95 % quantile of the normal distribution
+MOST = 0.5                # --exclude auto leaves out at most this part of the recording
 LIMIT_FACTORS = (4.0, 8.0)  # the written residual_warn_* / _error_*, in the fitted RMS
 # the live status's kind (residual_status.SHOWN) and its limits' name of each fitted kind
 LIMIT_NAMES = {'orientation': 'orientation', 'position': 'position', 'force': 'force',
@@ -193,23 +196,26 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
                       for k in KINDS if k in result.noise)
     lines = [f"fitted {', '.join(result.fitted) or 'nothing'}; noise levels (from consecutive "
              f'residuals): {noise}']
+    lines += [f'  {note}' for note in result.notes]
     lines += [f'  {verdict}' for _, verdict in result.held]
     lines.append(f'{result.evaluations} evaluations of the path in {result.seconds:.1f} s '
                  f'({result.message}); condition number {result.condition_number:.3g}')
-    lines.append(f"{'parameter':<20}{'start':>16}{'estimate':>16}{'standard error':>16} unit")
+    lines.append(f"{'parameter':<20}{'start':>16}{'estimate':>16}{'standard error':>16} unit"
+                 '  [95 % interval]')
     for name in result.fitted:
         start, estimate = result.start.value(name), result.estimate.value(name)
         error = result.standard_errors[name]
         line = (f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {UNITS[name]}')
         if name in OFFSETS:
             line += f'  ({math.degrees(estimate):+.3f} +- {math.degrees(error):.3f} deg)'
+        line += f'  [{estimate - Z95 * error:.6g}, {estimate + Z95 * error:.6g}]'
         lines.append(line)
     for name, value, error, unit in result.combinations:
         lines.append(f'determined: {name} = {value:.6g} +- {error:.3g} {unit}')
     lines.append('correlations above 0.9: ' + (', '.join(
         f'{a} ~ {b} {rho:+.3f}' for a, b, rho in result.correlations) or 'none'))
     lines.append(f"residual RMS{'before':>18}{'after':>12}{'after w/o outliers':>20}"
-                 f"{'noise':>10}")
+                 f"{'noise':>10}{'outliers':>10}{'chi2/n':>9}")
     for kind in KINDS:
         if kind not in result.residuals_before:
             continue
@@ -217,9 +223,12 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
         before = residual_statistics(result.residuals_before[kind]).rms * factor
         after = result.residuals_after[kind]
         after = after[np.isfinite(after)]
-        clean = residual_statistics(after[_inliers(after)]).rms * factor
+        inliers = _inliers(after)
+        clean = residual_statistics(after[inliers]).rms * factor
+        chi2 = result.chi_square.get(kind, math.nan)
         lines.append(f'  {kind:<12}{before:>16.4g}{residual_statistics(after).rms * factor:>12.4g}'
-                     f'{clean:>20.4g}{result.noise[kind] * factor:>10.3g}  {unit}')
+                     f'{clean:>20.4g}{result.noise[kind] * factor:>10.3g}'
+                     f'{int((~inliers).sum()):>10}{chi2:>9.3g}  {unit}')
     if any(result.excluded.values()):
         lines.append('  left out (no valid grasp at the start nor at the estimate): ' + ', '.join(
             f'{n} {k}' for k, n in result.excluded.items() if n))
@@ -322,13 +331,57 @@ def _stderr_progress() -> Callable[[str], None]:
     return say
 
 
+def parse_exclude(text: str):
+    """Return ``--exclude``: 'auto', 'none' or [(t0, t1)] [s]; RecordingError otherwise."""
+    if text in ('auto', 'none'):
+        return text
+    intervals = []
+    for part in text.split(','):
+        first, sep, last = part.partition(':')
+        try:
+            t0, t1 = float(first), float(last)
+        except ValueError:
+            t0 = t1 = math.nan
+        if not sep or not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1):
+            raise RecordingError(f'--exclude {text!r}: expected auto, none or T0:T1[,T0:T1...] '
+                                 f'in seconds from the first JointState (0 <= T0 < T1), got '
+                                 f'{part!r}')
+        intervals.append((t0, t1))
+    return intervals
+
+
+def _within(path, intervals, ns: bool = False) -> np.ndarray:
+    """Return the path samples inside any interval (seconds from the first stamp, or ns)."""
+    stamps = path.stamps_ns - (0 if ns else int(path.stamps_ns[0]))
+    inside = np.zeros(len(path), dtype=bool)
+    for t0, t1 in intervals:
+        lo, hi = (t0, t1) if ns else (round(t0 * 1e9), round(t1 * 1e9))
+        inside |= (stamps >= lo) & (stamps <= hi)
+    return inside
+
+
+def _spoiled_text(path, item) -> str:
+    """Return 'position residuals 60 noise levels (median) from 4.00 to 7.00 s'."""
+    kind, t0, t1, level = item
+    origin = int(path.stamps_ns[0])
+    return (f'{kind} residuals far above the noise ({level:.3g} noise levels, median) from '
+            f'{(t0 - origin) / 1e9:.2f} to {(t1 - origin) / 1e9:.2f} s')
+
+
 def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=None,
             wrench_topics=None, effort: bool = False, out_yaml: Path | None = None,
-            plot: Path | None = None, max_evaluations: int = 100,
+            plot: Path | None = None, max_evaluations: int = 100, exclude='auto',
             out: Callable[[str], None] = print,
             progress: Callable[[str], None] | None = None) -> int:
-    """``softfinger fit``: fit, print the report, write the params file and plots."""
+    """
+    ``softfinger fit``: fit, check the residuals, print the report, write the outputs.
+
+    ``exclude``: 'auto' (spoiled intervals left out and fitted again), 'none' (refused), or
+    [(t0, t1)] seconds from the first JointState to leave out.
+    """
     names = parse_fit_names(names_text)
+    if isinstance(exclude, str):
+        exclude = parse_exclude(exclude)
     check_max_evaluations(max_evaluations)
     check_outputs(out_yaml, plot)
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
@@ -340,11 +393,44 @@ def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=No
         say(f'softfinger fit: iteration {iteration}, cost {cost:.6g}, {evaluations} path '
             f'evaluations, {seconds:.1f} s')
 
+    path = recording.path
+    left_out = np.zeros(len(path), dtype=bool)
+    for t0, t1 in ([] if exclude in ('auto', 'none') else exclude):
+        left_out |= _within(path, [(t0, t1)])
     try:
-        result = fit_parameters(recording.path, recording.measurements, recording.start, names,
-                                progress=report, max_evaluations=max_evaluations)
+        result = fit_parameters(path, recording.measurements, recording.start, names,
+                                progress=report, max_evaluations=max_evaluations,
+                                left_out=left_out if left_out.any() else None)
+        spoiled = spoiled_intervals(path, recording.measurements, result.after_sets,
+                                    result.noise)
+        notes = [f'  left out {t0:.2f}-{t1:.2f} s (--exclude)' for t0, t1 in
+                 ([] if exclude in ('auto', 'none') else exclude)]
+        spoiled_out = left_out | _within(path, [(a, b) for _, a, b, _ in spoiled], ns=True)
+        if spoiled and exclude == 'auto' and spoiled_out.mean() <= MOST:
+            left_out = spoiled_out
+            notes += [f'  left out {_spoiled_text(path, item)} (--exclude auto); fitted again'
+                      for item in spoiled]
+            result = fit_parameters(path, recording.measurements, recording.start, names,
+                                    progress=report, max_evaluations=max_evaluations,
+                                    left_out=left_out)
+            spoiled = spoiled_intervals(path, recording.measurements, result.after_sets,
+                                        result.noise)
     finally:
         say('')
+    chi2 = {kind: reduced_chi_square(result.residuals_after[kind], result.noise[kind])
+            for kind in result.residuals_after}
+    unexplained = [f'{kind} reduced chi-square {value:.3g}' for kind, value in chi2.items()
+                   if value > CHI2_LIMIT]
+    unexplained += [_spoiled_text(path, item) for item in spoiled]
+    result.notes.extend(note.strip() for note in notes)
+    result.chi_square = chi2
+    if unexplained:
+        for line in describe_recording(recording) + fit_report(recording, result):
+            out(line)
+        hint = ('' if exclude == 'auto' else
+                '; --exclude auto leaves such intervals out, --exclude T0:T1 given ones')
+        raise RecordingError('the model does not explain the recording: '
+                             + '; '.join(unexplained) + f': no params file written{hint}')
     lines = describe_recording(recording) + fit_report(recording, result)
     text = None
     if out_yaml is not None:

@@ -196,7 +196,8 @@ def _fit(args) -> int:
     return _calibration(lambda: run_fit(
         args.bag, args.fit, params_file=args.params_file, topic=args.topic,
         pose_topic=args.pose_topic, wrench_topics=args.wrench_topics, effort=args.effort,
-        out_yaml=args.out, plot=args.plot, max_evaluations=args.max_evaluations))
+        out_yaml=args.out, plot=args.plot, max_evaluations=args.max_evaluations,
+        exclude=args.exclude))
 
 
 def _compare(args) -> int:
@@ -399,6 +400,10 @@ def build_parser() -> argparse.ArgumentParser:
                            help='write the fitted parameters as a params file')
             p.add_argument('--max-evaluations', type=int, default=100, metavar='N',
                            help='give up after N re-trackings of the path (default 100)')
+            p.add_argument('--exclude', default='auto', metavar='auto|none|T0:T1[,T0:T1]',
+                           help='intervals whose residuals stay far above the noise: left out '
+                                'and fitted again (auto, the default), refused (none), or '
+                                'the given ones left out (seconds from the first JointState)')
         p.add_argument('--plot', type=Path, default=None, metavar='DIR',
                        help='write measured_vs_predicted.png and residuals.png into DIR')
         p.set_defaults(run=_fit if name == 'fit' else _compare)

@@ -54,13 +54,14 @@ def write_synthetic_recording(path: str | Path, truth: CalibrationParameters = D
                               pose: bool = True, wrenches: bool = True, effort: bool = True,
                               marker_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
                               start_ns: int = DEFAULT_START_NS,
-                              angles: tuple[np.ndarray, np.ndarray] | None = None
-                              ) -> dict[str, int]:
+                              angles: tuple[np.ndarray, np.ndarray] | None = None,
+                              slip: tuple[float, float] | None = None) -> dict[str, int]:
     """
     Write the recording to ``path``; return the message count per topic.
 
     ``angles``: the closing angles (theta_r, theta_l) [rad] of every sample, at ``rate_hz``,
-    instead of the swing sequence.
+    instead of the swing sequence. ``slip``: (t0, t1) [s] in which the object has slipped out
+    while the fingers go on: no force or effort, the object 30 mm lower (the tracker sees it).
     """
     noise = dict(NOISE, **(noise or {}))
     rng = np.random.default_rng(seed)
@@ -76,6 +77,7 @@ def write_synthetic_recording(path: str | Path, truth: CalibrationParameters = D
     left = truth.left_offset + truth.left_sign * theta_l
     prediction = predict_path(truth, JointPath(stamps, right, left, np.zeros(n, dtype=bool)))
     grasped = np.nonzero(prediction.valid)[0]
+    slipped = np.zeros(n, dtype=bool) if slip is None else (t >= slip[0]) & (t <= slip[1])
 
     def noisy(values: np.ndarray, kind: str) -> np.ndarray:
         out = values + rng.normal(0.0, noise[kind], values.shape)
@@ -87,6 +89,7 @@ def write_synthetic_recording(path: str | Path, truth: CalibrationParameters = D
     records: list[tuple[int, str, bytes]] = []
     names = (contract.RIGHT_JOINT, contract.LEFT_JOINT)
     efforts = prediction.channels('effort')
+    efforts[slipped] = 0.0
     efforts = np.column_stack([noisy(np.nan_to_num(efforts[:, c]), 'effort') for c in (0, 1)])
     for i in range(n):
         header = cdr.Header(cdr.Time(*divmod(int(stamps[i]), 1_000_000_000)), '')
@@ -98,6 +101,7 @@ def write_synthetic_recording(path: str | Path, truth: CalibrationParameters = D
         theta = noisy(prediction.channels('orientation')[grasped, 0], 'orientation')
         centre = prediction.channels('position')[grasped]
         x, y = noisy(centre[:, 0], 'position'), noisy(centre[:, 1], 'position')
+        y = y - 0.03 * slipped[grasped]
         along, across, turn = marker_offset
         yaw = theta - turn
         marker_x = x - np.cos(yaw) * along + np.sin(yaw) * across
@@ -109,7 +113,7 @@ def write_synthetic_recording(path: str | Path, truth: CalibrationParameters = D
             records.append((stamp, POSE_TOPIC, cdr.encode_pose_stamped(cdr.PoseStamped(
                 header, cdr.Pose(cdr.Point(mx, my, 0.0), q)))))
     if wrenches:
-        forces = prediction.channels('force')[grasped]
+        forces = np.where(slipped[grasped, None], 0.0, prediction.channels('force')[grasped])
         frames = ('right_sensor', 'left_sensor')
         for finger, (topic, frame) in enumerate(zip(WRENCH_TOPICS, frames)):
             for stamp, f in zip(seen.tolist(), noisy(forces[:, finger], 'force').tolist()):
