@@ -236,3 +236,96 @@ def test_silence_is_stale_and_an_error_stays_until_a_window_with_data_clears_it(
     assert monitor.check().level == WARN
     clock[0] += 1_200_000_000
     assert monitor.check().level == STALE
+
+
+def _pose_monitor(window=1.0, **config):
+    clock = [0]
+    monitor = ResidualMonitor(_config(pose_topic='/pose', **config),
+                              ResidualThresholds(window=window), clock=lambda: clock[0])
+    return monitor, clock, predicted_observables(paper_gripper(), JointMapping(), _state())
+
+
+def test_the_status_rms_is_a_root_mean_square_not_the_mean():
+    """Issue 29 section 3: +-2 deg alternating has mean 0 and RMS 2 deg (WARN above 1 deg)."""
+    monitor, clock, predicted = _pose_monitor()
+    for i in range(40):
+        stamp = 10**9 + i * 10**7
+        monitor.add_prediction(stamp, predicted)
+        monitor.add_measurement('pose', stamp + 10**6, (predicted['orientation'][0]
+                                                        + R(2.0) * (-1) ** i,
+                                                        *predicted['position']))
+        monitor.add_reference(stamp + 10**7)
+    report = monitor.check()
+    values = dict(report.values)
+    assert float(values['orientation error RMS [deg]']) == pytest.approx(2.0, rel=1e-9)
+    assert float(values['orientation error mean [deg]']) == pytest.approx(0.0, abs=1e-9)
+    assert report.level == WARN
+
+
+def test_the_window_is_in_seconds():
+    """Errors resolved 0.9 s ago are in a 1 s window, those 1.1 s ago are not."""
+    monitor, clock, predicted = _pose_monitor(window=1.0)
+    for i, offset in enumerate((R(5.0), R(2.0))):     # first 5 deg (ERROR), then 2 deg
+        clock[0] = i * 200_000_000                      # resolved at 0 s and at 0.2 s
+        stamp = 10**9 + i * 10**7
+        monitor.add_prediction(stamp, predicted)
+        monitor.add_measurement('pose', stamp, (predicted['orientation'][0] + offset,
+                                                *predicted['position']))
+        monitor.add_reference(stamp + 10**7)
+        monitor.resolve()
+    clock[0] = 900_000_000
+    values = dict(monitor.check().values)
+    assert values['orientation error samples'] == '2'
+    assert float(values['orientation error max [deg]']) == pytest.approx(5.0)
+    clock[0] = 1_100_000_000                            # the 5 deg one is 1.1 s old
+    values = dict(monitor.check().values)
+    assert values['orientation error samples'] == '1'
+    assert float(values['orientation error max [deg]']) == pytest.approx(2.0)
+
+
+def test_efforts_are_divided_by_their_scale():
+    """A driver reporting 2 units per N m: 2 x (torque + 0.1 N m) is a 0.1 N m error."""
+    clock = [0]
+    monitor = ResidualMonitor(_config(use_effort=True, right_effort_scale=2.0,
+                                      left_effort_scale=-4.0),
+                              ResidualThresholds(), clock=lambda: clock[0])
+    predicted = predicted_observables(paper_gripper(), JointMapping(), _state())
+    tau_r, tau_l = predicted['effort']
+    monitor.add_prediction(10**9, predicted)
+    monitor.add_measurement('effort', 10**9, (2.0 * (tau_r + 0.1), -4.0 * (tau_l - 0.1)))
+    monitor.add_reference(10**9 + 10**7)
+    values = dict(monitor.check().values)
+    assert float(values['torque error RMS [N m]']) == pytest.approx(0.1, rel=1e-9)
+    assert float(values['torque error mean [N m]']) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_measurement_exactly_the_tolerance_away_is_matched():
+    """The tolerance includes its boundary, live and offline: 5 ms matched, 5 ms + 1 ns not."""
+    tolerance = _config().stamp_tolerance_ns
+    assert match_nearest([10**9], [10**9 + tolerance, 10**9 - tolerance,
+                                   10**9 + tolerance + 1], tolerance).tolist() == [0, 0, -1]
+    monitor, clock, predicted = _pose_monitor()
+    monitor.add_prediction(10**9, predicted)
+    for stamp in (10**9 + tolerance, 10**9 - tolerance, 10**9 + tolerance + 1):
+        monitor.add_measurement('pose', stamp, (predicted['orientation'][0],
+                                                *predicted['position']))
+    monitor.add_reference(10**9 + 10**8)
+    monitor.resolve()
+    assert monitor.counts['pose']['matched'] == 2
+    assert monitor.counts['pose']['unmatched'] == 1
+
+
+@pytest.mark.parametrize('yaw, pitch, roll', [(30.0, 20.0, 15.0), (-120.0, -25.0, 30.0),
+                                              (170.0, 10.0, -40.0)])
+def test_the_yaw_of_a_tilted_quaternion_is_the_turn_of_its_x_axis_in_the_plane(yaw, pitch,
+                                                                                roll):
+    """A tracker's tilt out of the plane: the yaw is where the object's x axis points."""
+    from scipy.spatial.transform import Rotation
+    qx, qy, qz, qw = Rotation.from_euler('ZYX', [yaw, pitch, roll], degrees=True).as_quat()
+    msg = cdr.PoseStamped(cdr.Header(cdr.Time(1, 0), 'gripper_base'),
+                          cdr.Pose(cdr.Point(0.01, 0.06, 0.0), cdr.Quaternion(qx, qy, qz, qw)))
+    _, (theta, x, y) = pose_sample(msg, _config())
+    axis = Rotation.from_quat([qx, qy, qz, qw]).apply([1.0, 0.0, 0.0])
+    assert theta == pytest.approx(math.atan2(axis[1], axis[0]), abs=1e-12)
+    assert theta == pytest.approx(R(yaw), abs=1e-12)
+    assert (x, y) == pytest.approx((0.01, 0.06), abs=1e-15)
