@@ -31,7 +31,7 @@ from softfinger_ros.tools.synthetic_recording import POSE_TOPIC, write_synthetic
 
 NAMES = ('young_modulus,fingertip_radius,finger_length,finger_spacing,object_width,'
          'right_offset,left_offset')
-TARGET = 30.0       # [s] the whole command
+TARGET = 10.0       # [s] the whole command (issue 26: a 60 s, 100 Hz recording)
 
 
 def main() -> None:
