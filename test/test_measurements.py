@@ -317,8 +317,7 @@ def test_a_measurement_exactly_the_tolerance_away_is_matched():
 
 @pytest.mark.parametrize('yaw, pitch, roll', [(30.0, 20.0, 15.0), (-120.0, -25.0, 30.0),
                                               (170.0, 10.0, -40.0)])
-def test_the_yaw_of_a_tilted_quaternion_is_the_turn_of_its_x_axis_in_the_plane(yaw, pitch,
-                                                                                roll):
+def test_the_yaw_of_a_tilted_quaternion_is_where_its_x_axis_points(yaw, pitch, roll):
     """A tracker's tilt out of the plane: the yaw is where the object's x axis points."""
     from scipy.spatial.transform import Rotation
     qx, qy, qz, qw = Rotation.from_euler('ZYX', [yaw, pitch, roll], degrees=True).as_quat()
