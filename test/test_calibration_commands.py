@@ -542,3 +542,16 @@ def test_a_bad_exclude_is_refused_before_the_bag_is_read(tmp_path, text):
     run = softfinger('fit', bag, '--fit', 'object_width', '--effort', f'--exclude={text}')
     assert run.returncode == 2 and run.stderr.startswith(
         f'softfinger: error: --exclude {text!r}: expected auto, none or T0:T1'), run.stderr
+
+
+def test_a_fit_that_does_not_converge_still_gives_its_verdicts(plain, tmp_path):
+    """Issue 26 section 1: the one-line error ends with what was held and why."""
+    run = softfinger('fit', plain[0], '--fit', 'young_modulus,fingertip_radius,' + GEOMETRY,
+                     *SENSORS, '--max-evaluations', '2', '--out', tmp_path / 'out.yaml')
+    assert run.returncode == 2 and not (tmp_path / 'out.yaml').exists()
+    [error] = run.stderr.strip().splitlines()[-1:]
+    assert error.startswith('softfinger: error: the fit did not converge within 2 evaluations'
+                            ), error
+    assert error.endswith('; fingertip_radius and object_width are not separately identifiable: '
+                          'the model depends on 2a + W_obj only (eqs. 17-22); fingertip_radius '
+                          'is held at 0.02 m'), error
