@@ -276,3 +276,282 @@ def test_process_reports_the_model_residual_of_the_bags_measurements(full, tmp_p
                       sensors).returncode == 0
     status = _last_residual_status(tmp_path / 'defaults.mcap')
     assert status.level == 2 and 'force error' in status.message        # E x 0.6 unfitted
+
+
+def _residual_statuses(path):
+    from softfinger_ros.io import cdr
+    from softfinger_ros.io.bag_reader import BagReader
+    with BagReader(path) as reader:
+        arrays = [cdr.decode_diagnostic_array(m.data) for m in reader.messages({'/diagnostics'})]
+    return [s for a in arrays for s in a.status if s.name == 'stability_node: model residual']
+
+
+def test_the_written_residual_limits_sit_above_the_noise_so_the_fitted_model_reads_ok(tmp_path):
+    """Issue 25 section 3: 2 % effort noise on a 2.6 N m gripper: the right model reads OK."""
+    truth = _truth(10)
+    effort_noise = 0.05
+    bag = tmp_path / 'noisy.mcap'
+    write_synthetic_recording(bag, truth, seed=21, swings=3, noise={'effort': effort_noise})
+    fitted = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus,' + GEOMETRY, *SENSORS, '--out', fitted)
+    assert run.returncode == 0, run.stderr
+    params = dict(read_params_file(fitted))['/**']
+    # 4 and 8 times the noise RMS of what the live status compares (the centre's distance:
+    # sqrt 2 times the per-axis noise), from the recording's known noise and its five
+    # 30-sigma outliers per channel
+    matched = {kind: int(re.search(rf'{kind} \(.*?\): \d+ measurements, (\d+) matched',
+                                   run.stdout).group(1)) for kind in ('pose', 'right wrench',
+                                                                      'effort')}
+    spoiled = {kind: math.sqrt(1 + 5 * 30.0 ** 2 / n) for kind, n in matched.items()}
+    expected = {'orientation': NOISE['orientation'] * spoiled['pose'],
+                'position': math.sqrt(2) * NOISE['position'] * spoiled['pose'],
+                'force': NOISE['force'] * spoiled['right wrench'],
+                'torque': effort_noise * spoiled['effort']}
+    for name, noise in expected.items():
+        assert params[f'residual_warn_{name}'] == pytest.approx(4 * noise, rel=0.15), name
+        assert params[f'residual_error_{name}'] == pytest.approx(
+            2 * params[f'residual_warn_{name}'], rel=0.01), name
+    assert ('model residual limits WARN / ERROR (4 / 8 x the fitted residual RMS, outliers '
+            'included): ') in run.stdout
+    assert f"torque {params['residual_warn_torque']:.3g} / " in run.stdout
+    # offline on bag time, as stability_node: every report with data is OK
+    assert softfinger('process', bag, tmp_path / 'fitted.mcap', '--params-file',
+                      fitted).returncode == 0
+    statuses = _residual_statuses(tmp_path / 'fitted.mcap')
+    with_data = [s for s in statuses if 'RMS' in s.message]
+    assert len(with_data) >= 9, [s.message for s in statuses]     # 1 Hz of bag time
+    assert all(s.level == 0 for s in with_data), [s.message for s in with_data if s.level]
+    # the default limits (0.05 N m) are the noise: the same model without the written limits
+    plain = tmp_path / 'plain.yaml'
+    plain.write_text(''.join(line for line in fitted.read_text().splitlines(keepends=True)
+                             if 'residual_' not in line))
+    assert softfinger('process', bag, tmp_path / 'plain.mcap', '--params-file',
+                      plain).returncode == 0
+    levels = [s.level for s in _residual_statuses(tmp_path / 'plain.mcap') if 'RMS' in s.message]
+    assert sum(level != 0 for level in levels) >= 3, levels
+    # the same limits still catch a model that is wrong: E 10 % off
+    wrong = tmp_path / 'wrong.yaml'
+    wrong.write_text(re.sub(r'(young_modulus: )(\S+)',
+                            lambda m: m.group(1) + repr(1.1 * float(m.group(2))),
+                            fitted.read_text()))
+    assert softfinger('process', bag, tmp_path / 'wrong.mcap', '--params-file',
+                      wrong).returncode == 0
+    levels = [s.level for s in _residual_statuses(tmp_path / 'wrong.mcap') if 'RMS' in s.message]
+    assert levels.count(2) >= 5, levels
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--fit', 'object_width', '--max-evaluations', '0'],
+     '--max-evaluations 0: must be at least 1 (the number of re-trackings of the path'),
+    (['--fit', 'object_width', '--max-evaluations', '-3'], '--max-evaluations -3: must be at'),
+    (['--fit', ''], "--fit '': no parameter named (fittable: young_modulus,"),
+    (['--fit', 'object_width,,finger_length'],
+     "--fit 'object_width,,finger_length': an empty name between commas"),
+    (['--fit', 'object_width,finger_length,object_width'],
+     '--fit: object_width named more than once'),
+    (['--fit', 'object_width', '--out', '{tmp}/missing/fitted.yaml'],
+     '--out {tmp}/missing/fitted.yaml: no directory {tmp}/missing'),
+    (['--fit', 'object_width', '--out', '{tmp}'], '--out {tmp}: exists and is not a regular file'),
+    (['--fit', 'object_width', '--plot', '{tmp}/file'],
+     '--plot {tmp}/file: exists and is not a directory'),
+    (['--fit', 'object_width', '--plot', '{tmp}/file/plots'],
+     '--plot {tmp}/file/plots: {tmp}/file is not a directory'),
+])
+def test_fit_checks_its_options_before_reading_the_bag(tmp_path, args, message):
+    """Issue 25 section 5: the option's own words, before the bag (here not an MCAP) is read."""
+    bag = tmp_path / 'recording.mcap'
+    bag.write_bytes(b'not a bag at all' * 100)
+    (tmp_path / 'file').write_text('a regular file\n')
+    args = [a.format(tmp=tmp_path) for a in args]
+    run = softfinger('fit', bag, *args, '--effort')
+    assert run.returncode == 2, (run.stdout, run.stderr)
+    assert run.stderr.count('\n') == 1 and run.stdout == '', run.stderr
+    assert run.stderr.startswith('softfinger: error: ' + message.format(tmp=tmp_path)), run.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['file', 'recording.mcap']
+    if '--plot' in args:
+        compared = softfinger('compare', bag, *args[2:], '--effort')
+        assert compared.returncode == 2 and compared.stderr.startswith(
+            'softfinger: error: ' + message.format(tmp=tmp_path)), compared.stderr
+
+
+@pytest.fixture(scope='module')
+def swing(tmp_path_factory):
+    """Return one swing of the worked example's gripper, with poses and efforts."""
+    from softfinger_ros.tools.synthetic_recording import DEMO_TRUTH
+    bag = tmp_path_factory.mktemp('swing') / 'swing.mcap'
+    write_synthetic_recording(bag, DEMO_TRUTH, seed=5, swings=1, wrenches=False)
+    return DEMO_TRUTH, bag
+
+
+def test_samples_without_a_grasp_at_a_far_start_come_back_in_as_the_estimate_moves(swing,
+                                                                                   tmp_path):
+    """Issue 26 section 2: from E = 1000 Pa and L = 0.2 m, 315 of 334 poses had no grasp."""
+    truth, bag = swing
+    start = tmp_path / 'far.yaml'
+    start.write_text('/**:\n  ros__parameters:\n    young_modulus: 1000.0\n'
+                     '    finger_length: 0.2\n')
+    run = softfinger('fit', bag, '--fit', 'young_modulus,' + GEOMETRY, '--pose-topic',
+                     POSE_TOPIC, '--effort', '--params-file', start, '--out',
+                     tmp_path / 'fitted.yaml')
+    assert run.returncode == 0, run.stderr
+    assert 'left out' not in run.stdout, run.stdout
+    _check(estimates(run.stdout), truth, ['young_modulus', *GEOMETRY.split(',')])
+
+
+def _one_configuration(tmp_path, n=300):
+    """Return a recording whose every sample is at one joint configuration (8 deg, 8 deg)."""
+    from softfinger_ros.tools.synthetic_recording import DEMO_TRUTH
+    bag = tmp_path / 'one.mcap'
+    write_synthetic_recording(bag, DEMO_TRUTH, seed=3, wrenches=False,
+                              angles=(np.full(n, R(8.0)), np.full(n, R(8.0))))
+    return bag
+
+
+def test_a_recording_at_one_joint_configuration_never_writes_young_modulus_as_fitted(tmp_path):
+    """Issue 26 section 1: judged at the estimate, reported, and no params file."""
+    bag = _one_configuration(tmp_path)
+    fitted = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus,object_width,right_offset,left_offset',
+                     '--pose-topic', POSE_TOPIC, '--effort', '--max-evaluations', '1000',
+                     '--out', fitted)
+    assert re.search(r'young_modulus(, \w+)* and \w+ are not separately identifiable from this '
+                     r'recording: it holds one joint configuration; young_modulus is held at '
+                     r'304000 Pa', run.stdout), run.stdout
+    assert 'young_modulus' not in estimates(run.stdout)
+    # what is left does not explain the recording (held at a wrong start): refused
+    assert run.returncode == 2 and not fitted.exists(), run.stderr
+    assert 'the model does not explain the recording: ' in run.stderr
+
+
+@pytest.fixture(scope='module')
+def wide(tmp_path_factory):
+    """Return a 41 mm object's recording (efforts only) and a start 14 mm too narrow."""
+    from softfinger_ros.tools.synthetic_recording import DEMO_TRUTH
+    tmp = tmp_path_factory.mktemp('wide')
+    truth = DEMO_TRUTH.with_values({'object_width': 0.041, 'finger_spacing': 0.083})
+    bag = tmp / 'wide.mcap'
+    write_synthetic_recording(bag, truth, seed=8, swings=1, pose=False, wrenches=False)
+    start = tmp / 'narrow.yaml'
+    start.write_text('/**:\n  ros__parameters:\n    object_width: 0.027\n'
+                     '    finger_spacing: 0.083\n')
+    return truth, bag, start
+
+
+def test_a_start_without_any_grasp_begins_at_the_first_contact_and_says_so(wide, tmp_path):
+    """Issue 26 section 2: 27 mm for a 41 mm object was 'fitted nothing' with exit 0."""
+    truth, bag, start = wide
+    run = softfinger('fit', bag, '--fit', 'young_modulus,object_width,right_offset,left_offset',
+                     '--effort', '--params-file', start, '--out', tmp_path / 'fitted.yaml')
+    assert run.returncode == 0, run.stderr
+    match = re.search(r'the start has no grasp at any measured sample: object_width starts at '
+                      r'(\S+) m instead, from the first contact at (\S+) s', run.stdout)
+    assert match, run.stdout
+    # the span at the first contact of the true gripper, from its driver positions
+    assert abs(float(match.group(1)) - truth.object_width) < 5e-3
+    found = estimates(run.stdout)
+    _check(found, truth, ['object_width'])
+    assert 'no measurement depends on it' not in run.stdout
+
+
+def test_a_start_that_never_grasps_is_refused_and_writes_nothing(wide, tmp_path):
+    _, bag, start = wide
+    out = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus', '--effort', '--params-file', start,
+                     '--out', out)
+    assert run.returncode == 2, (run.stdout, run.stderr)
+    assert run.stderr.startswith('softfinger: error: the start model has no grasp at any '
+                                 'measured sample: nothing to fit'), run.stderr
+    assert not out.exists() and run.stdout == ''
+
+
+@pytest.fixture(scope='module')
+def slipped(tmp_path_factory):
+    """Return a recording whose object slipped out from 4 to 7 s while the fingers went on."""
+    from softfinger_ros.tools.synthetic_recording import DEMO_TRUTH
+    bag = tmp_path_factory.mktemp('slipped') / 'slipped.mcap'
+    write_synthetic_recording(bag, DEMO_TRUTH, seed=9, slip=(4.0, 7.0))
+    return DEMO_TRUTH, bag
+
+
+def _fit_slipped(bag, tmp_path, *exclude):
+    out = tmp_path / 'fitted.yaml'
+    run = softfinger('fit', bag, '--fit', 'young_modulus,' + GEOMETRY, *SENSORS, *exclude,
+                     '--out', out)
+    return run, out
+
+
+def test_a_spoiled_interval_is_found_left_out_and_the_fit_is_right(slipped, tmp_path):
+    """Issue 26 section 3: by default the slip is found, said, left out, and fitted again."""
+    truth, bag = slipped
+    run, out = _fit_slipped(bag, tmp_path)
+    assert run.returncode == 0, run.stderr
+    spans = [(float(a), float(b)) for a, b in re.findall(
+        r'left out \w+ residuals far above the noise \(\S+ noise levels, median\) from (\S+) '
+        r'to (\S+) s \(--exclude auto\); fitted again', run.stdout)]
+    assert spans, run.stdout
+    assert min(a for a, _ in spans) == pytest.approx(4.0, abs=0.15)
+    assert max(b for _, b in spans) == pytest.approx(7.0, abs=0.15)
+    _check(estimates(run.stdout), _with_held_radius(truth), ['young_modulus',
+                                                             *GEOMETRY.split(',')])
+    assert out.exists()
+
+
+def test_with_exclude_none_a_spoiled_recording_is_refused(slipped, tmp_path):
+    _, bag = slipped
+    run, out = _fit_slipped(bag, tmp_path, '--exclude', 'none')
+    assert run.returncode == 2 and not out.exists(), run.stdout
+    [error] = run.stderr.strip().splitlines()[-1:]
+    assert error.startswith('softfinger: error: the model does not explain the recording: ')
+    assert re.search(r'force residuals far above the noise \(\S+ noise levels, median\) from '
+                     r'(3\.\d+|4\.0\d) to (6\.9\d|7\.\d+) s', error), error
+    assert 'no params file written' in error
+
+
+def test_exclude_given_intervals_leaves_them_out(slipped, tmp_path):
+    truth, bag = slipped
+    run, out = _fit_slipped(bag, tmp_path, '--exclude', '3.9:7.1')
+    assert run.returncode == 0, run.stderr
+    assert 'left out 3.90-7.10 s (--exclude)' in run.stdout
+    assert 'exclude auto' not in run.stdout
+    _check(estimates(run.stdout), _with_held_radius(truth), ['young_modulus',
+                                                             *GEOMETRY.split(',')])
+
+
+def test_the_report_gives_95_percent_intervals_outliers_and_reduced_chi_square(full):
+    """On the clean recording: chi-square near 1, the recording's five outliers per channel."""
+    _, _, _, run, _ = full
+    found = estimates(run.stdout)
+    for name, (estimate, error) in found.items():
+        line = next(t for t in run.stdout.splitlines() if t.startswith(name + ' '))
+        low, high = map(float, re.search(r'\[(\S+), (\S+)\]$', line).groups())
+        assert low == pytest.approx(estimate - 1.96 * error, rel=1e-4, abs=1e-12), line
+        assert high == pytest.approx(estimate + 1.96 * error, rel=1e-4, abs=1e-12), line
+    channels = {'orientation': 1, 'position': 2, 'force': 2, 'effort': 2}
+    for kind, count in channels.items():
+        row = re.search(rf'^  {kind}\s+\S+\s+\S+\s+\S+\s+\S+\s+(\d+)\s+(\S+)  ', run.stdout,
+                        re.MULTILINE)
+        assert row, run.stdout
+        assert int(row.group(1)) == 5 * count                  # five outliers per channel
+        assert 0.7 < float(row.group(2)) < 1.3                 # explained down to the noise
+
+
+@pytest.mark.parametrize('text', ['7:3', 'a:b', '1', '-1:2', '1:2,'])
+def test_a_bad_exclude_is_refused_before_the_bag_is_read(tmp_path, text):
+    bag = tmp_path / 'recording.mcap'
+    bag.write_bytes(b'not a bag at all')
+    run = softfinger('fit', bag, '--fit', 'object_width', '--effort', f'--exclude={text}')
+    assert run.returncode == 2 and run.stderr.startswith(
+        f'softfinger: error: --exclude {text!r}: expected auto, none or T0:T1'), run.stderr
+
+
+def test_a_fit_that_does_not_converge_still_gives_its_verdicts(plain, tmp_path):
+    """Issue 26 section 1: the one-line error ends with what was held and why."""
+    run = softfinger('fit', plain[0], '--fit', 'young_modulus,fingertip_radius,' + GEOMETRY,
+                     *SENSORS, '--max-evaluations', '2', '--out', tmp_path / 'out.yaml')
+    assert run.returncode == 2 and not (tmp_path / 'out.yaml').exists()
+    [error] = run.stderr.strip().splitlines()[-1:]
+    assert error.startswith('softfinger: error: the fit did not converge within 2 evaluations'
+                            ), error
+    assert error.endswith('; fingertip_radius and object_width are not separately identifiable: '
+                          'the model depends on 2a + W_obj only (eqs. 17-22); fingertip_radius '
+                          'is held at 0.02 m'), error

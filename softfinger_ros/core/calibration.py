@@ -15,7 +15,9 @@ Before fitting, the Jacobian's rank says which requested parameters the measurem
 the tracked equilibrium does not depend on E (eq. 27 is E times a function of the geometry), the
 model depends on the fingertip radius and the object's width only through 2a + W_obj
 (eqs. 17-22), and efforts in unknown units determine only E times their scale. Such parameters
-are held at their start values, with a one-line verdict; docs/calibration.md has the table.
+are held at their start values, with a one-line verdict; docs/calibration.md has the table. The
+rank is judged again at the estimate (a parameter undetermined there is held and the rest fitted
+again), and samples without a grasp at the start come back in once the estimate predicts them.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ import time
 from typing import Callable
 
 import numpy as np
-from scipy import optimize
+from scipy import ndimage, optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
 from softfinger_ros.core.joint_statics import minimum_joint_torques
@@ -51,6 +53,13 @@ LOSS_SCALE = 3.0          # soft-L1 loss: residuals beyond 3 noise levels weigh 
 PENALTY = 10.0            # [noise levels] a measurement the trial model cannot predict
 STEP = 1e-6               # forward-difference step of the fit coordinates
 NO_GRASP_LIMIT = 0.5      # more unpredictable measurements than this fraction: no converged fit
+MAX_ROUNDS = 4            # fits again while samples come back in or the noise levels change
+CONFIGURATION_SPAN = 1e-3  # [rad] used samples within this of one another: one configuration
+CONTACT_FRACTION = 0.05   # a measured force or effort above this part of its largest: contact
+CONTACT_RUN = 5           # ... in this many consecutive samples
+SPOILED_LEVEL = 3.0       # running median of |residual| / noise above this: not explained
+SPOILED_SECONDS = 0.5     # [s] ... for this long (the running median's window too)
+CHI2_LIMIT = 4.0          # a kind's reduced chi-square above this: the model does not explain it
 _OK, _NO_CONTACT = GraspStatus.OK, GraspStatus.NO_CONTACT
 
 
@@ -307,6 +316,9 @@ class FitResult:
     condition_number: float
     message: str
     excluded: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    after_sets: list[np.ndarray] = field(default_factory=list)   # per measurement set, NaN: out
+    chi_square: dict[str, float] = field(default_factory=dict)   # reduced, per kind
 
 
 class _Objective:
@@ -388,10 +400,21 @@ def _cost(scaled: np.ndarray) -> float:
 
 
 def _structural_verdict(involved: list[str], held: str, kinds: set[str],
-                        start: CalibrationParameters) -> str:
-    """Return the one-line verdict on parameters the data determine only in combination."""
+                        start: CalibrationParameters, where: str = '') -> str:
+    """
+    Return the one-line verdict on parameters the data determine only in combination.
+
+    ``where``: '' (the start), ' at the estimate', or ': it holds one joint configuration'
+    (then the verdict is on "this recording").
+    """
     group = set(involved)
     at = f'{held} is held at {format_value(held, start.value(held))}'
+    if where.startswith(':'):
+        if len(group) == 1:
+            return f'{held} is not identifiable from this recording{where}; {at}'
+        others = _listed([n for n in involved if n != held])
+        return (f'{_listed(involved)} are not separately identifiable from this recording'
+                f'{where}; {at}, and {others} fitted with it held')
     if group == {'young_modulus'} and not kinds & {'force', 'effort'}:
         return ('young_modulus is not identifiable from object poses alone: the equilibrium '
                 f'does not depend on E (eq. 27 is E times a function of the geometry); {at}')
@@ -407,29 +430,29 @@ def _structural_verdict(involved: list[str], held: str, kinds: set[str],
         return (f'{_listed(names)} are not separately identifiable from efforts in unknown '
                 f'units: only E x scale is; {at}')
     if len(group) == 1:
-        return (f'{held} is not identifiable from {kinds_text(kinds)}: no measurement depends '
-                f'on it; {at}')
+        return (f'{held} is not identifiable from {kinds_text(kinds)}{where}: no measurement '
+                f'depends on it; {at}')
     others = _listed([n for n in involved if n != held])
-    return (f'{_listed(involved)} are not separately identifiable from {kinds_text(kinds)}: '
-            f'only a combination of them is; {at}, and {others} fitted with it held')
+    return (f'{_listed(involved)} are not separately identifiable from {kinds_text(kinds)}'
+            f'{where}: only a combination of them is; {at}, and {others} fitted with it held')
 
 
 def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
-                 start: CalibrationParameters
+                 start: CalibrationParameters, where: str = ''
                  ) -> tuple[list[str], list[tuple[str, str, frozenset[str]]]]:
     """
     Return (names to fit, [(name held, verdict, the combination)]) from the Jacobian's rank.
 
     Columns are normalised first; a zero column is a parameter nothing depends on, a singular
     value below :data:`RANK_TOLERANCE` of the largest a combination the data do not see, whose
-    parameter first in :data:`HOLD_ORDER` is held.
+    parameter first in :data:`HOLD_ORDER` is held. ``where`` as :func:`_structural_verdict`.
     """
     free, held = list(names), []
     norms = np.linalg.norm(jacobian, axis=0)
     for name, norm in zip(names, norms.tolist()):
         if not norm > 1e-12 * max(float(norms.max(initial=0.0)), 1e-300):
             free.remove(name)
-            held.append((name, _structural_verdict([name], name, kinds, start),
+            held.append((name, _structural_verdict([name], name, kinds, start, where),
                          frozenset([name])))
     while len(free) > 1:
         columns = jacobian[:, [names.index(n) for n in free]]
@@ -441,7 +464,7 @@ def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
         involved = [n for n, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
         name = next(n for n in HOLD_ORDER if n in involved)
         free.remove(name)
-        held.append((name, _structural_verdict(involved, name, kinds, start),
+        held.append((name, _structural_verdict(involved, name, kinds, start, where),
                      frozenset(involved)))
     return free, held
 
@@ -491,13 +514,15 @@ def _noise(measurements, residual_sets, given) -> dict[str, float]:
 def fit_parameters(path: JointPath, measurements: list[Measurements],
                    start: CalibrationParameters, names: list[str], *,
                    noise: dict[str, float] | None = None, progress: Callable | None = None,
-                   max_evaluations: int = 100) -> FitResult:
+                   max_evaluations: int = 100, left_out: np.ndarray | None = None
+                   ) -> FitResult:
     """
     Fit ``names`` (of :data:`FITTABLE`) to the measurements from ``start``.
 
     Noise levels not given in ``noise`` are estimated from the residuals (:func:`noise_level`)
-    at the start and again at the estimate (the fit is repeated once if they changed by more
-    than a quarter). ``progress(iteration, evaluations, cost, seconds)`` is called once per
+    at the start and again at each estimate, and samples the estimate predicts are taken back
+    in, for at most :data:`MAX_ROUNDS` fits. ``left_out``: path samples whose measurements are
+    not fitted. ``progress(iteration, evaluations, cost, seconds)`` is called once per
     Jacobian. CalibrationError if no measurement can be predicted, or the fit does not converge.
     """
     unknown = [n for n in names if n not in FITTABLE]
@@ -509,38 +534,71 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
         raise CalibrationError('no measurements matched to the joint path')
     started = time.monotonic()
     before = predict_path(start, path)
+    notes = []
+    if not _grasps_anywhere(before, measurements):
+        guess = first_contact_start(path, measurements, start) if 'object_width' in names \
+            else None
+        if guess is None or not _grasps_anywhere(predict_path(guess[0], path), measurements):
+            raise CalibrationError(
+                'the start model has no grasp at any measured sample'
+                + (', nor with object_width from the first contact' if guess else '')
+                + ': nothing to fit (check the joint mapping and object_width, or fit '
+                  'object_width with forces or efforts)')
+        start, note = guess
+        notes.append(note)
+        before = predict_path(start, path)
     raw_before = [residuals(m, before) for m in measurements]
+    fitted_in = [np.ones(len(m), dtype=bool) if left_out is None else ~left_out[m.index]
+                 for m in measurements]
+    raw_before = [np.where(k, r, np.nan) for k, r in zip(fitted_in, raw_before)]
     usable = [np.isfinite(r) for r in raw_before]
-    if not any(u.any() for u in usable):
-        raise CalibrationError('no measurement can be compared with the model: the start model '
-                               'has no grasp at any matched JointState (check the joint mapping '
-                               'and object_width)')
+    if not any(us.any() for us in usable):
+        raise CalibrationError('no measurement is left to fit: every one is left out')
     given = dict(noise or {})
     noise = _noise(measurements, raw_before, given)
     kinds = {m.kind for m in measurements}
     names = list(dict.fromkeys(names))
+    single = _one_configuration(path, measurements, usable)
+    where = ': it holds one joint configuration' if single else ''
     probe = _Objective(path, measurements, start, names, noise, usable, None)
-    free, held = identifiable(probe.jacobian(np.zeros(len(names))), names, kinds, start)
+    free, held = identifiable(probe.jacobian(np.zeros(len(names))), names, kinds, start, where)
     u = np.zeros(len(free))
     message, evaluations = 'nothing to fit: every requested parameter is held', probe.evaluations
-    for attempt in range(2):
+    rounds = 0
+    while True:
         objective = _Objective(path, measurements, start, free, noise, usable, progress)
+        converged = True
         if free:
             result = optimize.least_squares(objective.residuals, u, jac=objective.jacobian,
                                             loss='soft_l1', f_scale=LOSS_SCALE, x_scale='jac',
                                             method='trf', max_nfev=max_evaluations)
-            if result.status <= 0:
-                raise CalibrationError(_not_converged(objective, result, free))
+            converged = result.status > 0
             u, message = result.x, str(result.message)
+            why = '' if converged else _not_converged(objective, result, free)
         evaluations += objective.evaluations
+        if free:        # identifiability at the estimate (or the last iterate) as well
+            kept, more = identifiable(objective.jacobian(u), free, kinds, start,
+                                      where or ' at the estimate')
+            if more:        # fit the rest again from the start, these held at their starts
+                held += more
+                free, u = kept, np.zeros(len(kept))
+                continue
+        if not converged:
+            raise CalibrationError(why + ''.join(f'; {verdict}' for _, verdict, _ in held))
         estimate = objective.params(u)
         after = predict_path(estimate, path)
-        raw_after = [residuals(m, after) for m in measurements]
+        raw_after = [np.where(k, residuals(m, after), np.nan)
+                     for k, m in zip(fitted_in, measurements)]
+        # samples without a grasp at the start come back in once the estimate predicts them
+        readmitted = [us | np.isfinite(r) for us, r in zip(usable, raw_after)]
+        grown = any(int(new.sum()) > int(old.sum()) for new, old in zip(readmitted, usable))
         renewed = _noise(measurements, [np.where(us, r, np.nan)
-                                        for r, us in zip(raw_after, usable)], given)
-        if attempt or all(0.75 < renewed[k] / noise[k] < 1.33 for k in noise):
+                                        for r, us in zip(raw_after, readmitted)], given)
+        settled = all(0.75 < renewed[k] / noise[k] < 1.33 for k in noise)
+        rounds += 1
+        if (not grown and settled) or rounds >= MAX_ROUNDS:
             break
-        noise = renewed
+        usable, noise = readmitted, renewed
     lost = sum(int((~np.isfinite(r[us])).sum()) for r, us in zip(raw_after, usable))
     used = sum(int(us.sum()) for us in usable)
     if lost > NO_GRASP_LIMIT * used:
@@ -548,8 +606,8 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
                                f'{used} measurements have no valid grasp to compare with')
     errors, correlations, condition = _uncertainty(objective, u, free)
     excluded = {}
-    for m, us in zip(measurements, usable):
-        excluded[m.kind] = excluded.get(m.kind, 0) + int((~us).sum())
+    for m, us, k in zip(measurements, usable, fitted_in):
+        excluded[m.kind] = excluded.get(m.kind, 0) + int((~us & k).sum())
     return FitResult(
         start=start, estimate=estimate, fitted=free,
         held=[(name, verdict) for name, verdict, _ in held], standard_errors=errors,
@@ -557,7 +615,116 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
         noise=noise, residuals_before=_by_kind(measurements, raw_before),
         residuals_after=_by_kind(measurements, raw_after), evaluations=evaluations,
         seconds=time.monotonic() - started, condition_number=condition, message=message,
-        excluded=excluded)
+        excluded=excluded, notes=notes, after_sets=raw_after)
+
+
+def first_contact_start(path: JointPath, measurements: list[Measurements],
+                        start: CalibrationParameters
+                        ) -> tuple[CalibrationParameters, str] | None:
+    """
+    Return a start whose 2a + W_obj is the recording's span at first contact, and a note.
+
+    First contact: the first of :data:`CONTACT_RUN` consecutive samples whose measured force or
+    effort exceeds :data:`CONTACT_FRACTION` of its channel's largest (99th percentile). There
+    the fingertips just touch the upright object, D = 0 in eqs. 17-20:
+    2a + W_obj = W_fi - L (sin theta_r + sin theta_l). None without forces or efforts.
+    """
+    first = None
+    for m in measurements:
+        if m.kind not in ('force', 'effort'):
+            continue
+        for c in np.unique(m.channel):
+            order = np.argsort(m.index[m.channel == c], kind='stable')
+            values = np.abs(m.value[m.channel == c][order])
+            index = m.index[m.channel == c][order]
+            if len(values) < CONTACT_RUN or not np.isfinite(values).all():
+                continue
+            above = values > CONTACT_FRACTION * np.percentile(values, 99)
+            held = np.convolve(above, np.ones(CONTACT_RUN, dtype=int), 'valid') == CONTACT_RUN
+            if held.any():          # the first of a run of samples in contact (not an outlier)
+                hit = int(index[int(np.argmax(held))])
+                first = hit if first is None else min(first, hit)
+    if first is None:
+        return None
+    theta_r = start.right_sign * (path.right_position[first] - start.right_offset)
+    theta_l = start.left_sign * (path.left_position[first] - start.left_offset)
+    span = start.finger_spacing - start.finger_length * (math.sin(theta_r) + math.sin(theta_l))
+    width = span - 2.0 * start.fingertip_radius
+    if not width > 0.0:
+        return None
+    seconds = (int(path.stamps_ns[first]) - int(path.stamps_ns[0])) / 1e9
+    note = (f'the start has no grasp at any measured sample: object_width starts at {width:.6g} m '
+            f'instead, from the first contact at {seconds:.2f} s (closing angles '
+            f'{math.degrees(theta_r):+.2f} and {math.degrees(theta_l):+.2f} deg, where '
+            f'2a + W_obj = W_fi - L (sin theta_r + sin theta_l))')
+    return start.with_values({'object_width': width}), note
+
+
+def spoiled_intervals(path: JointPath, measurements: list[Measurements],
+                      residual_sets: list[np.ndarray], noise: dict[str, float]
+                      ) -> list[tuple[str, int, int, float]]:
+    """
+    Return (kind, first stamp, last stamp [ns], median |residual| / noise) of spoiled intervals.
+
+    An interval is spoiled where a kind's running median of |residual| / noise level, over
+    :data:`SPOILED_SECONDS`, stays above :data:`SPOILED_LEVEL` for that long (slip, a release, a
+    tracker that lost its marker, a bump): the median ignores isolated outliers, the noise level
+    (from consecutive residuals) does not grow with a lasting offset.
+    """
+    found = []
+    for kind in KINDS:
+        parts = [(path.stamps_ns[m.index], r) for m, r in zip(measurements, residual_sets)
+                 if m.kind == kind]
+        if not parts:
+            continue
+        stamps = np.concatenate([t for t, _ in parts])
+        z = np.abs(np.concatenate([r for _, r in parts])) / noise[kind]
+        finite = np.isfinite(z)
+        stamps, z = stamps[finite], z[finite]
+        order = np.argsort(stamps, kind='stable')
+        stamps, z = stamps[order], z[order]
+        if len(z) < 3:
+            continue
+        step = float(stamps[-1] - stamps[0]) / (len(z) - 1)    # channels share stamps
+        width = max(3, int(round(SPOILED_SECONDS * 1e9 / max(step, 1.0))) | 1)
+        running = ndimage.median_filter(z, size=min(width, len(z) - (len(z) % 2 == 0)),
+                                        mode='nearest')
+        flagged = running > SPOILED_LEVEL
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], flagged.astype(int), [0]))))
+        for first, end in zip(edges[::2].tolist(), edges[1::2].tolist()):
+            t0, t1 = int(stamps[first]), int(stamps[end - 1])
+            if t1 - t0 >= SPOILED_SECONDS * 1e9:
+                found.append((kind, t0, t1, float(np.median(z[first:end]))))
+    return found
+
+
+def reduced_chi_square(residual: np.ndarray, noise: float) -> float:
+    """
+    Return the reduced chi-square of residuals within five robust spreads of their median.
+
+    sum((r / noise)^2) / n: about 1 where the model explains the recording down to its noise.
+    """
+    r = residual[np.isfinite(residual)]
+    if not len(r):
+        return math.nan
+    spread = 1.4826 * float(np.median(np.abs(r - np.median(r))))
+    inliers = r[np.abs(r - np.median(r)) <= 5.0 * max(spread, 1e-300)]
+    return float(np.mean((inliers / noise) ** 2)) if len(inliers) else math.nan
+
+
+def _grasps_anywhere(prediction: PathPrediction, measurements: list[Measurements]) -> bool:
+    """Return whether the prediction has a valid grasp at any measured sample."""
+    return any(bool(prediction.valid[m.index].any()) for m in measurements)
+
+
+def _one_configuration(path: JointPath, measurements: list[Measurements],
+                       usable: list[np.ndarray]) -> bool:
+    """Return whether every usable measurement is at one joint configuration (within a span)."""
+    index = np.concatenate([m.index[us] for m, us in zip(measurements, usable)])
+    if not len(index):
+        return False
+    return bool(np.ptp(path.right_position[index]) < CONFIGURATION_SPAN
+                and np.ptp(path.left_position[index]) < CONFIGURATION_SPAN)
 
 
 def _by_kind(measurements, residual_sets) -> dict[str, np.ndarray]:

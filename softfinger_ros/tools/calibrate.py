@@ -14,13 +14,15 @@ only once everything succeeded. docs/calibration.md has the workflow.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 import sys
 from typing import Callable
 
 import numpy as np
-from softfinger_ros.core.calibration import (EFFORT_SCALES, fit_parameters, FitResult, FITTABLE,
-                                             noise_level, OFFSETS, predict_path, residuals,
+from softfinger_ros.core.calibration import (CHI2_LIMIT, EFFORT_SCALES, fit_parameters, FitResult,
+                                             FITTABLE, noise_level, OFFSETS, predict_path,
+                                             reduced_chi_square, residuals, spoiled_intervals,
                                              UNITS)
 from softfinger_ros.core.sensor_model import CHANNELS, KINDS
 from softfinger_ros.logic import parameter_specs
@@ -31,6 +33,12 @@ from softfinger_ros.tools.recording import (read_recording, Recording, recording
 # how each kind is shown: factor from SI and unit
 SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
 OUTLIER_SPREADS = 5.0     # a residual this many robust spreads from the median is an outlier
+Z95 = 1.959964            # the two-sided 95 % quantile of the normal distribution
+MOST = 0.5                # --exclude auto leaves out at most this part of the recording
+LIMIT_FACTORS = (4.0, 8.0)  # the written residual_warn_* / _error_*, in the fitted RMS
+# the live status's kind (residual_status.SHOWN) and its limits' name of each fitted kind
+LIMIT_NAMES = {'orientation': 'orientation', 'position': 'position', 'force': 'force',
+               'effort': 'torque'}
 
 
 def shown(kind: str, recording: Recording, fitted=()) -> tuple[float, str]:
@@ -47,13 +55,54 @@ def shown(kind: str, recording: Recording, fitted=()) -> tuple[float, str]:
 
 
 def parse_fit_names(text: str) -> list[str]:
-    """Return the names of ``--fit a,b``; RecordingError for one that is not fittable."""
-    names = [n.strip() for n in text.split(',') if n.strip()]
+    """Return the names of ``--fit a,b``; RecordingError for none, a repeat, or not fittable."""
+    names = [n.strip() for n in text.split(',')]
+    fittable = f"(fittable: {', '.join(FITTABLE)})"
+    if not any(names):
+        raise RecordingError(f'--fit {text!r}: no parameter named {fittable}')
+    if not all(names):
+        raise RecordingError(f'--fit {text!r}: an empty name between commas {fittable}')
     bad = [n for n in names if n not in FITTABLE]
-    if not names or bad:
-        raise RecordingError(f"--fit: {', '.join(repr(n) for n in bad) or 'nothing'} is not "
-                             f"fittable (fittable: {', '.join(FITTABLE)})")
+    if bad:
+        raise RecordingError(f"--fit: {', '.join(repr(n) for n in bad)} is not fittable "
+                             f'{fittable}')
+    repeated = sorted({n for n in names if names.count(n) > 1}, key=names.index)
+    if repeated:
+        raise RecordingError(f"--fit: {', '.join(repeated)} named more than once")
     return names
+
+
+def check_max_evaluations(count: int) -> None:
+    """Refuse (RecordingError) a ``--max-evaluations`` below one re-tracking of the path."""
+    if count < 1:
+        raise RecordingError(f'--max-evaluations {count}: must be at least 1 (the number of '
+                             're-trackings of the path the fit may take)')
+
+
+def check_outputs(out_yaml: Path | None, plot: Path | None) -> None:
+    """
+    Refuse (RecordingError) an ``--out`` or ``--plot`` that cannot be written, before reading.
+
+    ``--out``: a regular file or a new name in an existing, writable directory; ``--plot``: a
+    directory, or a new one whose first existing ancestor is a writable directory.
+    """
+    if out_yaml is not None:
+        if out_yaml.exists() and not out_yaml.is_file():
+            raise RecordingError(f'--out {out_yaml}: exists and is not a regular file')
+        if not out_yaml.parent.is_dir():
+            raise RecordingError(f'--out {out_yaml}: no directory {out_yaml.parent}')
+        if not os.access(out_yaml.parent, os.W_OK):
+            raise RecordingError(f'--out {out_yaml}: directory {out_yaml.parent} is not writable')
+    if plot is not None:
+        if plot.exists() and not plot.is_dir():
+            raise RecordingError(f'--plot {plot}: exists and is not a directory')
+        ancestor = plot
+        while not ancestor.exists() and ancestor != ancestor.parent:
+            ancestor = ancestor.parent
+        if not ancestor.is_dir():
+            raise RecordingError(f'--plot {plot}: {ancestor} is not a directory')
+        if not os.access(ancestor, os.W_OK):
+            raise RecordingError(f'--plot {plot}: directory {ancestor} is not writable')
 
 
 def describe_recording(recording: Recording) -> list[str]:
@@ -115,6 +164,7 @@ def run_compare(bag, *, params_file=None, topic: str, pose_topic=None, wrench_to
                 effort: bool = False, plot: Path | None = None,
                 out: Callable[[str], None] = print) -> int:
     """``softfinger compare``: print the residual statistics; return the exit status."""
+    check_outputs(None, plot)
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
                               effort=effort)
     recording = read_recording(bag, values, topic=topic)
@@ -146,23 +196,26 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
                       for k in KINDS if k in result.noise)
     lines = [f"fitted {', '.join(result.fitted) or 'nothing'}; noise levels (from consecutive "
              f'residuals): {noise}']
+    lines += [f'  {note}' for note in result.notes]
     lines += [f'  {verdict}' for _, verdict in result.held]
     lines.append(f'{result.evaluations} evaluations of the path in {result.seconds:.1f} s '
                  f'({result.message}); condition number {result.condition_number:.3g}')
-    lines.append(f"{'parameter':<20}{'start':>16}{'estimate':>16}{'standard error':>16} unit")
+    lines.append(f"{'parameter':<20}{'start':>16}{'estimate':>16}{'standard error':>16} unit"
+                 '  [95 % interval]')
     for name in result.fitted:
         start, estimate = result.start.value(name), result.estimate.value(name)
         error = result.standard_errors[name]
         line = (f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {UNITS[name]}')
         if name in OFFSETS:
             line += f'  ({math.degrees(estimate):+.3f} +- {math.degrees(error):.3f} deg)'
+        line += f'  [{estimate - Z95 * error:.6g}, {estimate + Z95 * error:.6g}]'
         lines.append(line)
     for name, value, error, unit in result.combinations:
         lines.append(f'determined: {name} = {value:.6g} +- {error:.3g} {unit}')
     lines.append('correlations above 0.9: ' + (', '.join(
         f'{a} ~ {b} {rho:+.3f}' for a, b, rho in result.correlations) or 'none'))
     lines.append(f"residual RMS{'before':>18}{'after':>12}{'after w/o outliers':>20}"
-                 f"{'noise':>10}")
+                 f"{'noise':>10}{'outliers':>10}{'chi2/n':>9}")
     for kind in KINDS:
         if kind not in result.residuals_before:
             continue
@@ -170,13 +223,55 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
         before = residual_statistics(result.residuals_before[kind]).rms * factor
         after = result.residuals_after[kind]
         after = after[np.isfinite(after)]
-        clean = residual_statistics(after[_inliers(after)]).rms * factor
+        inliers = _inliers(after)
+        clean = residual_statistics(after[inliers]).rms * factor
+        chi2 = result.chi_square.get(kind, math.nan)
         lines.append(f'  {kind:<12}{before:>16.4g}{residual_statistics(after).rms * factor:>12.4g}'
-                     f'{clean:>20.4g}{result.noise[kind] * factor:>10.3g}  {unit}')
+                     f'{clean:>20.4g}{result.noise[kind] * factor:>10.3g}'
+                     f'{int((~inliers).sum()):>10}{chi2:>9.3g}  {unit}')
     if any(result.excluded.values()):
-        lines.append('  left out (no valid grasp at the start): ' + ', '.join(
+        lines.append('  left out (no valid grasp at the start nor at the estimate): ' + ', '.join(
             f'{n} {k}' for k, n in result.excluded.items() if n))
+    lines.append(limits_line(residual_limits(recording, result)))
     return lines
+
+
+def residual_limits(recording: Recording, result: FitResult) -> dict[str, float]:
+    """
+    Return the ``residual_warn_*`` / ``residual_error_*`` of the measured kinds, scaled from noise.
+
+    A kind's noise RMS is the larger of its noise level and the fitted residuals' RMS, outliers
+    included (a window of the right model holds them too), in what the live status compares:
+    the orientation [rad], the centre's distance (sqrt 2 times the per-axis RMS) [m], each
+    fingertip's force [N], the joint torques (efforts / effort scale) [N m]. WARN and ERROR are
+    :data:`LIMIT_FACTORS` times it.
+    """
+    limits = {}
+    for kind, name in LIMIT_NAMES.items():
+        if kind not in result.noise:
+            continue
+        after = result.residuals_after[kind]
+        after = after[np.isfinite(after)]
+        rms = max(result.noise[kind], residual_statistics(after).rms)
+        if kind == 'position':
+            rms *= math.sqrt(2.0)
+        elif kind == 'effort':
+            rms /= min(abs(result.estimate.right_effort_scale),
+                       abs(result.estimate.left_effort_scale))
+        for level, factor in zip(('warn', 'error'), LIMIT_FACTORS):
+            limits[f'residual_{level}_{name}'] = float(f'{factor * rms:.3g}')
+    return limits
+
+
+def limits_line(limits: dict[str, float]) -> str:
+    """Return the report's line of the written residual limits."""
+    shown_as = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'),
+                'force': (1.0, 'N'), 'torque': (1.0, 'N m')}
+    parts = [f'{name} {limits[f"residual_warn_{name}"] * factor:.3g} / '
+             f'{limits[f"residual_error_{name}"] * factor:.3g} {unit}'
+             for name, (factor, unit) in shown_as.items() if f'residual_warn_{name}' in limits]
+    return (f'model residual limits WARN / ERROR ({LIMIT_FACTORS[0]:g} / {LIMIT_FACTORS[1]:g} '
+            f"x the fitted residual RMS, outliers included): {', '.join(parts)}")
 
 
 def _yaml_value(value) -> str:
@@ -204,6 +299,8 @@ def params_yaml(recording: Recording, result: FitResult, command: str) -> str:
     values = dict(recording.values)
     for name in result.fitted:
         values[name] = float(result.estimate.value(name))
+    limits = residual_limits(recording, result)
+    values.update(limits)
     lines = [f'# {command}',
              '# the fitted gripper: load it after your own params file, e.g.',
              '#   solver_node --ros-args --params-file config/softfinger.yaml --params-file '
@@ -211,9 +308,12 @@ def params_yaml(recording: Recording, result: FitResult, command: str) -> str:
              '/**:', '  ros__parameters:']
     errors = result.standard_errors
     for spec in (parameter_specs.MODEL_PARAMETERS + parameter_specs.MAPPING_PARAMETERS
-                 + parameter_specs.MEASUREMENT_PARAMETERS):
+                 + parameter_specs.MEASUREMENT_PARAMETERS
+                 + parameter_specs.RESIDUAL_PARAMETERS):
         note = (f'  # fitted, standard error {errors[spec.name]:.3g}' if spec.name in errors
                 else '')
+        note += (f'  # {LIMIT_FACTORS[spec.name.startswith("residual_error")]:g} x the fitted '
+                 'residual RMS' if spec.name in limits else '')
         note += '  # held: see the fit' if spec.name in dict(result.held) else ''
         lines.append(f'    {spec.name}: {_yaml_value(values[spec.name])}{note}')
     return '\n'.join(lines) + '\n'
@@ -231,15 +331,59 @@ def _stderr_progress() -> Callable[[str], None]:
     return say
 
 
+def parse_exclude(text: str):
+    """Return ``--exclude``: 'auto', 'none' or [(t0, t1)] [s]; RecordingError otherwise."""
+    if text in ('auto', 'none'):
+        return text
+    intervals = []
+    for part in text.split(','):
+        first, sep, last = part.partition(':')
+        try:
+            t0, t1 = float(first), float(last)
+        except ValueError:
+            t0 = t1 = math.nan
+        if not sep or not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1):
+            raise RecordingError(f'--exclude {text!r}: expected auto, none or T0:T1[,T0:T1...] '
+                                 f'in seconds from the first JointState (0 <= T0 < T1), got '
+                                 f'{part!r}')
+        intervals.append((t0, t1))
+    return intervals
+
+
+def _within(path, intervals, ns: bool = False) -> np.ndarray:
+    """Return the path samples inside any interval (seconds from the first stamp, or ns)."""
+    stamps = path.stamps_ns - (0 if ns else int(path.stamps_ns[0]))
+    inside = np.zeros(len(path), dtype=bool)
+    for t0, t1 in intervals:
+        lo, hi = (t0, t1) if ns else (round(t0 * 1e9), round(t1 * 1e9))
+        inside |= (stamps >= lo) & (stamps <= hi)
+    return inside
+
+
+def _spoiled_text(path, item) -> str:
+    """Return 'position residuals 60 noise levels (median) from 4.00 to 7.00 s'."""
+    kind, t0, t1, level = item
+    origin = int(path.stamps_ns[0])
+    return (f'{kind} residuals far above the noise ({level:.3g} noise levels, median) from '
+            f'{(t0 - origin) / 1e9:.2f} to {(t1 - origin) / 1e9:.2f} s')
+
+
 def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=None,
             wrench_topics=None, effort: bool = False, out_yaml: Path | None = None,
-            plot: Path | None = None, max_evaluations: int = 100,
+            plot: Path | None = None, max_evaluations: int = 100, exclude='auto',
             out: Callable[[str], None] = print,
             progress: Callable[[str], None] | None = None) -> int:
-    """``softfinger fit``: fit, print the report, write the params file and plots."""
+    """
+    ``softfinger fit``: fit, check the residuals, print the report, write the outputs.
+
+    ``exclude``: 'auto' (spoiled intervals left out and fitted again), 'none' (refused), or
+    [(t0, t1)] seconds from the first JointState to leave out.
+    """
     names = parse_fit_names(names_text)
-    if out_yaml is not None and not out_yaml.parent.is_dir():
-        raise RecordingError(f'--out {out_yaml}: no directory {out_yaml.parent}')
+    if isinstance(exclude, str):
+        exclude = parse_exclude(exclude)
+    check_max_evaluations(max_evaluations)
+    check_outputs(out_yaml, plot)
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
                               effort=effort)
     recording = read_recording(bag, values, topic=topic)
@@ -249,11 +393,44 @@ def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=No
         say(f'softfinger fit: iteration {iteration}, cost {cost:.6g}, {evaluations} path '
             f'evaluations, {seconds:.1f} s')
 
+    path = recording.path
+    left_out = np.zeros(len(path), dtype=bool)
+    for t0, t1 in ([] if exclude in ('auto', 'none') else exclude):
+        left_out |= _within(path, [(t0, t1)])
     try:
-        result = fit_parameters(recording.path, recording.measurements, recording.start, names,
-                                progress=report, max_evaluations=max_evaluations)
+        result = fit_parameters(path, recording.measurements, recording.start, names,
+                                progress=report, max_evaluations=max_evaluations,
+                                left_out=left_out if left_out.any() else None)
+        spoiled = spoiled_intervals(path, recording.measurements, result.after_sets,
+                                    result.noise)
+        notes = [f'  left out {t0:.2f}-{t1:.2f} s (--exclude)' for t0, t1 in
+                 ([] if exclude in ('auto', 'none') else exclude)]
+        spoiled_out = left_out | _within(path, [(a, b) for _, a, b, _ in spoiled], ns=True)
+        if spoiled and exclude == 'auto' and spoiled_out.mean() <= MOST:
+            left_out = spoiled_out
+            notes += [f'  left out {_spoiled_text(path, item)} (--exclude auto); fitted again'
+                      for item in spoiled]
+            result = fit_parameters(path, recording.measurements, recording.start, names,
+                                    progress=report, max_evaluations=max_evaluations,
+                                    left_out=left_out)
+            spoiled = spoiled_intervals(path, recording.measurements, result.after_sets,
+                                        result.noise)
     finally:
         say('')
+    chi2 = {kind: reduced_chi_square(result.residuals_after[kind], result.noise[kind])
+            for kind in result.residuals_after}
+    unexplained = [f'{kind} reduced chi-square {value:.3g}' for kind, value in chi2.items()
+                   if value > CHI2_LIMIT]
+    unexplained += [_spoiled_text(path, item) for item in spoiled]
+    result.notes.extend(note.strip() for note in notes)
+    result.chi_square = chi2
+    if unexplained:
+        for line in describe_recording(recording) + fit_report(recording, result):
+            out(line)
+        hint = ('' if exclude == 'auto' else
+                '; --exclude auto leaves such intervals out, --exclude T0:T1 given ones')
+        raise RecordingError('the model does not explain the recording: '
+                             + '; '.join(unexplained) + f': no params file written{hint}')
     lines = describe_recording(recording) + fit_report(recording, result)
     text = None
     if out_yaml is not None:
