@@ -1,13 +1,21 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Test isolation: every test run gets a ROS domain of its own and localhost-only discovery.
+Test isolation: every test process gets a ROS domain of its own and localhost-only discovery.
 
 Set before rclpy is imported anywhere, so the suite never touches the user's ROS graph (their
 ROS_DOMAIN_ID is never used, even next to a live system), DDS traffic never leaves this machine
-and concurrent runs (developers, CI, parallel sessions) do not see each other's nodes.
+and concurrent runs (developers, CI, parallel sessions) and the parallel workers of one run
+(pytest-xdist, ``-n``) do not see each other's nodes: a derived domain is claimed with a lock
+file, so no two live test processes on this machine hold the same one. Each worker has its own
+temporary directory (``TMPDIR``, under pytest's basetemp). Tests marked ``serial`` run alone,
+after the parallel part, on one worker (:class:`SerialLastScheduling`); docs/benchmarks.md.
 """
+import fcntl
 import os
+from pathlib import Path
+import re
+import tempfile
 import time as _time
 
 import pytest
@@ -15,24 +23,74 @@ import pytest
 
 USER_ROS_DOMAIN_ID = os.environ.get('ROS_DOMAIN_ID')
 SAFE_DOMAINS = range(1, 102)   # 0..101 are safe for any participant count on Linux; 0 is default
+MAX_DOMAIN = 232
+DOMAIN_LOCKS = Path(tempfile.gettempdir()) / 'softfinger_ros-test-domains'
+SERIAL_GROUP = 'serial'
 
 
-def suite_domain_id(environ, pid: int) -> int:
+def worker_index(environ) -> int:
+    """Return the pytest-xdist worker's number (``gw3`` -> 3), 0 outside xdist."""
+    match = re.fullmatch(r'gw(\d+)', environ.get('PYTEST_XDIST_WORKER', ''))
+    return int(match[1]) if match else 0
+
+
+def domain_candidates(environ, pid: int) -> list[int]:
     """
-    Return the ROS domain of this test run.
+    Return the ROS domains this test process may take, in the order it tries them.
 
-    ``SOFTFINGER_TEST_DOMAIN_ID`` if set (separates concurrent runs on purpose), else one
-    derived from the PID in 1..101 that is not the user's ROS_DOMAIN_ID (nor the default 0).
+    ``SOFTFINGER_TEST_DOMAIN_ID`` if set (separates concurrent runs on purpose): that domain for
+    the first (or only) worker, the next ones (never the user's ROS_DOMAIN_ID nor 0) for the
+    other workers. Else every domain in 1..101 but the user's ROS_DOMAIN_ID, starting at one
+    derived from the PID, so that concurrent runs seldom have to try twice.
     """
+    user = environ.get('ROS_DOMAIN_ID', '').strip()
     explicit = environ.get('SOFTFINGER_TEST_DOMAIN_ID', '').strip()
     if explicit:
-        domain = int(explicit)
-        if not 0 <= domain <= 232:
-            raise ValueError(f'SOFTFINGER_TEST_DOMAIN_ID must be in 0..232, got {explicit!r}')
-        return domain
-    user = environ.get('ROS_DOMAIN_ID', '').strip()
+        base = int(explicit)
+        if not 0 <= base <= MAX_DOMAIN:
+            raise ValueError(f'SOFTFINGER_TEST_DOMAIN_ID must be in 0..{MAX_DOMAIN}, '
+                             f'got {explicit!r}')
+        others = [d for d in range(base + 1, MAX_DOMAIN + 1) if str(d) != user]
+        worker = worker_index(environ)
+        if worker > len(others):
+            raise ValueError(f'SOFTFINGER_TEST_DOMAIN_ID={base} leaves no domain <= '
+                             f'{MAX_DOMAIN} for worker {worker}')
+        return [([base] + others)[worker]]
     candidates = [d for d in SAFE_DOMAINS if str(d) != user]
-    return candidates[pid % len(candidates)]
+    start = pid % len(candidates)
+    return candidates[start:] + candidates[:start]
+
+
+_held_locks: list[int] = []      # the open lock files: the domain is this process's until exit
+
+
+def claim_domain(candidates: list[int], locks: Path = DOMAIN_LOCKS) -> int:
+    """
+    Return the first of ``candidates`` no other live process holds, and hold it until exit.
+
+    A domain is held by an exclusive ``flock`` on ``locks/DOMAIN.lock``, released by the kernel
+    when the process ends however it ends (the file is not inherited by its children). A single
+    candidate (an explicit domain) is taken as it is. RuntimeError when every one is held.
+    """
+    if len(candidates) == 1:
+        return candidates[0]
+    locks.mkdir(parents=True, exist_ok=True)
+    for domain in candidates:
+        fd = os.open(locks / f'{domain}.lock', os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        _held_locks.append(fd)
+        return domain
+    raise RuntimeError(f'every ROS domain of {candidates[0]}..{candidates[-1]} is held by other '
+                       f'test processes ({locks})')
+
+
+def suite_domain_id(environ, pid: int, locks: Path = DOMAIN_LOCKS) -> int:
+    """Return (and claim) the ROS domain of this test process (:func:`domain_candidates`)."""
+    return claim_domain(domain_candidates(environ, pid), locks)
 
 
 os.environ['ROS_DOMAIN_ID'] = str(suite_domain_id(os.environ, os.getpid()))
@@ -148,3 +206,134 @@ def ros_factory():
     yield make
     for harness in made:
         harness.close()
+
+
+# ---- parallel runs (pytest-xdist): own temporary directories, serial tests last and alone -------
+@pytest.fixture(scope='session', autouse=True)
+def _own_temporary_directory(tmp_path_factory):
+    """
+    ``TMPDIR`` (and :mod:`tempfile`) of this test process: a directory of its own basetemp.
+
+    With xdist each worker has its own basetemp (``popen-gwN``), so what tests, nodes, Dask or
+    the tools put into a temporary directory is never another worker's.
+    """
+    path = tmp_path_factory.getbasetemp() / 'tmpdir'
+    path.mkdir(exist_ok=True)
+    saved = os.environ.get('TMPDIR')
+    os.environ['TMPDIR'] = str(path)
+    tempfile.tempdir = None
+    yield path
+    if saved is None:
+        os.environ.pop('TMPDIR', None)
+    else:
+        os.environ['TMPDIR'] = saved
+    tempfile.tempdir = None
+
+
+def pytest_configure(config):
+    if hasattr(config, 'workerinput'):
+        # a worker tells the controller each test's xdist_group (what --dist loadgroup does),
+        # so SerialLastScheduling knows the serial tests
+        config.option.loadgroup = True
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config, items):
+    """Put the tests marked ``serial`` last (in every worker alike), in the xdist group serial."""
+    serial = [item for item in items if item.get_closest_marker('serial')]
+    if not serial:
+        return
+    for item in serial:
+        item.add_marker(pytest.mark.xdist_group(SERIAL_GROUP))
+    chosen = set(serial)
+    items[:] = [item for item in items if item not in chosen] + serial
+
+
+try:
+    from xdist.scheduler import LoadScheduling
+except ImportError:             # pytest without xdist: the serial tests just run last
+    LoadScheduling = None
+else:
+    class SerialLastScheduling(LoadScheduling):
+        """
+        xdist's load scheduling of the parallel tests, then the serial ones alone.
+
+        The tests marked ``serial`` are held back until every other test has run: then every
+        worker but one is shut down and, once their last tests ended, the serial tests go to
+        that one worker, in collection order, with no other test running.
+        """
+
+        def __init__(self, config, log=None):
+            super().__init__(config, log)
+            self.serial: list[int] = []        # indices not yet sent
+            self.serial_node = None
+
+        def add_node_collection(self, node, collection, group_names=None):
+            super().add_node_collection(node, collection, group_names)
+            if group_names is not None and not self.serial and self.collection is None:
+                self.serial = [i for i, g in enumerate(group_names) if g == SERIAL_GROUP]
+
+        @property
+        def tests_finished(self):
+            return not self.serial and super().tests_finished
+
+        @property
+        def has_pending(self):
+            return bool(self.serial) or super().has_pending
+
+        def schedule(self):
+            if self.collection is not None or not self.serial:
+                return super().schedule()
+            if not self._check_nodes_have_same_collection():
+                self.log('**Different tests collected, aborting run**')
+                return
+            self.collection = next(iter(self.node2collection.values()))
+            held = set(self.serial)
+            self.pending[:] = [i for i in range(len(self.collection)) if i not in held]
+            if self.maxschedchunk is None:
+                self.maxschedchunk = len(self.collection)
+            chunk = max(2, min(len(self.pending) // len(self.nodes) // 4, self.maxschedchunk))
+            for node in self.nodes:
+                self._send_tests(node, chunk)
+            self._send_serial_when_alone()
+
+        def check_schedule(self, node, duration=0):
+            if self.pending or not self.serial:
+                return super().check_schedule(node, duration)
+            self._send_serial_when_alone()
+
+        def mark_test_complete(self, node, item_index, duration=0):
+            super().mark_test_complete(node, item_index, duration)
+            self._send_serial_when_alone()
+
+        def remove_node(self, node):
+            crashed = super().remove_node(node)
+            if node is self.serial_node:
+                self.serial_node = None
+            self._send_serial_when_alone()
+            return crashed
+
+        def _send_serial_when_alone(self):
+            if self.pending or not self.serial or not self.nodes:
+                return
+            if self.serial_node is None:
+                running = [n for n in self.nodes if not n.shutting_down]
+                if not running:
+                    return
+                self.serial_node = min(running, key=lambda n: len(self.node2pending[n]))
+            others = [n for n in self.nodes if n is not self.serial_node]
+            for node in others:
+                if not node.shutting_down:
+                    node.shutdown()         # it runs its last queued test, then ends
+            if any(self.node2pending[n] for n in others):
+                return                      # a parallel test still runs
+            serial, self.serial = self.serial, []
+            self.node2pending[self.serial_node].extend(serial)
+            self.serial_node.send_runtest_some(serial)
+            self.serial_node.shutdown()
+
+    @pytest.hookimpl(tryfirst=True, optionalhook=True)
+    def pytest_xdist_make_scheduler(config, log):
+        if config.getvalue('dist') == 'load':
+            return SerialLastScheduling(config, log)
+        return None
