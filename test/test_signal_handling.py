@@ -93,20 +93,31 @@ def _signal(child: subprocess.Popen, signum: int, again: bool, timeout=120.0):
     return child.returncode, out, err
 
 
-NODES = [('solver_node', signal.SIGINT, False, 0.0),
-         ('stability_node', signal.SIGTERM, False, 0.0),
-         ('manipulation_node', signal.SIGINT, True, 0.0),
-         ('gripper_sim', signal.SIGTERM, True, 0.0),
-         ('solver_node', signal.SIGINT, True, 0.5),
-         ('solver_node', signal.SIGTERM, False, 1.0)]
+# the signal comes as the heavy imports start (_start) or at a later stage of the start-up, when
+# its library is mapped: DDS (rclpy.init) or the node's publishers (diagnostic_msgs' type support)
+NODES = [('solver_node', signal.SIGINT, False, None),
+         ('stability_node', signal.SIGTERM, False, None),
+         ('manipulation_node', signal.SIGINT, True, None),
+         ('gripper_sim', signal.SIGTERM, True, None),
+         ('solver_node', signal.SIGINT, True, 'libfastrtps.so'),
+         ('solver_node', signal.SIGTERM, False, 'libdiagnostic_msgs__rosidl_typesupport_c')]
 
 
-@pytest.mark.parametrize('node, signum, double, delay', NODES,
-                         ids=[f'{n}-{s.name}-{"held" if t else "once"}-{d}s'
+def _reach(child: subprocess.Popen, library: str | None, timeout=300.0) -> None:
+    """Wait until ``child`` mapped ``library`` (a later stage of its start-up), if one is given."""
+    deadline = time.monotonic() + timeout
+    while library is not None and not _loaded(child.pid, library):
+        assert child.poll() is None, child.communicate()
+        assert time.monotonic() < deadline, f'{library} was never loaded'
+        time.sleep(0.001)
+
+
+@pytest.mark.parametrize('node, signum, double, stage', NODES,
+                         ids=[f'{n}-{s.name}-{"held" if t else "once"}-{d or "imports"}'
                               for n, s, t, d in NODES])
-def test_a_node_stopped_during_start_up_exits_0_quietly(tmp_path, node, signum, double, delay):
+def test_a_node_stopped_during_start_up_exits_0_quietly(tmp_path, node, signum, double, stage):
     child = _start([str(BIN / node)], tmp_path, '_rclpy_pybind11')
-    time.sleep(delay)
+    _reach(child, stage)
     status, out, err = _signal(child, signum, double)
     assert status == 0, err
     assert 'Traceback' not in err and 'KeyboardInterrupt' not in err, err
@@ -121,17 +132,19 @@ def test_a_running_node_with_ctrl_c_held_exits_0(tmp_path):
     assert status == 0 and 'Traceback' not in err, err
 
 
-TOOLS = [(signal.SIGINT, False, 0.0), (signal.SIGINT, True, 0.0), (signal.SIGTERM, False, 0.3),
-         (signal.SIGTERM, True, 0.0)]
+# a later stage of the command's start-up: scipy's own OpenBLAS mapped (scipy is being imported)
+TOOLS = [(signal.SIGINT, False, None), (signal.SIGINT, True, None),
+         (signal.SIGTERM, False, 'libscipy_openblas-'), (signal.SIGTERM, True, None)]
 
 
-@pytest.mark.parametrize('signum, double, delay', TOOLS,
-                         ids=[f'{s.name}-{"held" if t else "once"}-{d}s' for s, t, d in TOOLS])
-def test_the_command_stopped_during_start_up_prints_one_line(tmp_path, signum, double, delay):
+@pytest.mark.parametrize('signum, double, stage', TOOLS,
+                         ids=[f'{s.name}-{"held" if t else "once"}-{d or "imports"}'
+                              for s, t, d in TOOLS])
+def test_the_command_stopped_during_start_up_prints_one_line(tmp_path, signum, double, stage):
     bag = Path(__file__).resolve().parents[1] / 'bags' / 'swing_sequence.mcap'
     child = _start([str(BIN / 'softfinger'), 'process', str(bag), 'out.mcap'], tmp_path,
                    '_multiarray_umath')
-    time.sleep(delay)
+    _reach(child, stage)
     status, out, err = _signal(child, signum, double)
     name = signal.Signals(signum).name
     assert status == 128 + signum, err
@@ -192,8 +205,11 @@ def test_ctrl_c_during_process_keeps_exactly_what_was_processed(tmp_path, signum
 
 
 BLAS_THREADS = """
-import os, sys
+import os, sys, threading, time
 sys.argv = ['x']
+started = []                                    # every thread Python starts (e.g. a bag writer's)
+_start = threading.Thread.start
+threading.Thread.start = lambda self: (_start(self), started.append(self))
 if {node}:
     import signal
     from softfinger_ros.nodes import console_scripts
@@ -204,6 +220,13 @@ else:
     from softfinger_ros.tools.cli import main
     main(['make-bag', {bag!r}, '--swings', '1'])
 import numpy                                    # loaded by then: OpenBLAS started its threads
+# a joined thread can still be ending in the kernel (in /proc/self/task) for a while on a loaded
+# machine: wait until every ended one is gone, so only the threads that live are counted
+ended = [t.native_id for t in started if not t.is_alive()]
+deadline = time.monotonic() + 120
+while any(os.path.exists(f'/proc/self/task/{{tid}}') for tid in ended):
+    assert time.monotonic() < deadline, 'an ended thread never left /proc/self/task'
+    time.sleep(0.005)
 print(os.environ.get('OPENBLAS_NUM_THREADS'), len(os.listdir('/proc/self/task')))
 """
 
