@@ -7,12 +7,16 @@ Its own MCAP reader (@mcap/core) and ROS 2 decoder (@foxglove/rosmsg +
 @foxglove/rosmsg2-serialization) decode every message of every topic to its exact end, and the
 markers they decode equal Python's decoding.
 
-Runs under node (test/foxglove/read_bag.mjs, packages pinned by test/foxglove/package-lock.json
-and installed once with ``npm ci`` into the venv, ``.venv/foxglove-check/``); skipped when node
-or npm is missing or the npm packages cannot be installed.
+Runs under node (test/foxglove/read_bag.mjs) against the packages pinned by
+test/foxglove/package-lock.json, which the suite installs once with ``npm ci`` into the venv
+(``.venv/foxglove-check/``, reinstalled when the lock file changes; one worker installs while the
+others wait on its lock). Without node and npm, or when ``npm ci`` fails, the test fails: it never
+passes without having read the bag with Foxglove's code.
 """
+import fcntl
 import json
 import math
+import os
 from pathlib import Path
 import shutil
 import subprocess
@@ -30,26 +34,50 @@ from softfinger_ros.tools.process import MARKER_TOPIC, process_bag
 HERE = Path(__file__).resolve().parent / 'foxglove'
 
 
-@pytest.fixture(scope='module')
-def foxglove_reader():
-    if shutil.which('node') is None or shutil.which('npm') is None:
-        pytest.skip('node/npm not installed')
-    work = Path(sys.prefix) / 'foxglove-check'
+def foxglove_install(work: Path) -> None:
+    """
+    Install test/foxglove's pinned packages and reader into ``work``, unless already there.
+
+    The install is complete when ``work/installed.lock`` holds the lock file it installed; an
+    exclusive lock on ``work.lock`` keeps concurrent test processes from installing at once.
+    """
+    for tool in ('node', 'npm'):
+        assert shutil.which(tool), f'{tool} is not installed: the Foxglove check needs Node.js'
     lock = (HERE / 'package-lock.json').read_text()
-    if not (work / 'node_modules').is_dir() or (work / 'package-lock.json').read_text() != lock:
+    work.parent.mkdir(parents=True, exist_ok=True)
+    with open(work.with_name(work.name + '.lock'), 'w') as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        stamp = work / 'installed.lock'
+        if stamp.is_file() and stamp.read_text() == lock:
+            _place(HERE / 'read_bag.mjs', work / 'read_bag.mjs')
+            return
         shutil.rmtree(work, ignore_errors=True)
         work.mkdir(parents=True)
         for name in ('package.json', 'package-lock.json'):
             shutil.copy(HERE / name, work / name)
         done = subprocess.run(['npm', 'ci', '--no-audit', '--no-fund'], cwd=work,
                               capture_output=True, text=True, timeout=600)
-        if done.returncode != 0:
-            shutil.rmtree(work / 'node_modules', ignore_errors=True)
-            pytest.skip(f'npm ci failed: {done.stderr.strip()[-300:]}')
-    shutil.copy(HERE / 'read_bag.mjs', work / 'read_bag.mjs')
+        assert done.returncode == 0, f'npm ci failed: {done.stderr.strip()[-1000:]}'
+        stamp.write_text(lock)
+        _place(HERE / 'read_bag.mjs', work / 'read_bag.mjs')
+
+
+def _place(source: Path, target: Path) -> None:
+    """Put ``source`` at ``target`` at once (a reader elsewhere sees the old or the new file)."""
+    if not target.is_file() or target.read_bytes() != source.read_bytes():
+        part = target.with_name(f'{target.name}.{os.getpid()}.part')
+        shutil.copy(source, part)
+        os.replace(part, target)
+
+
+@pytest.fixture(scope='module')
+def foxglove_reader():
+    work = Path(sys.prefix) / 'foxglove-check'
+    foxglove_install(work)
+    script = work / 'read_bag.mjs'
 
     def read(path):
-        done = subprocess.run(['node', str(work / 'read_bag.mjs'), str(path)], capture_output=True,
+        done = subprocess.run(['node', str(script), str(path)], capture_output=True,
                               text=True, timeout=300)
         assert done.returncode == 0, done.stderr
         return json.loads(done.stdout)
