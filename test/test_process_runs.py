@@ -19,7 +19,7 @@ from softfinger_ros.core.gripper import QuasiStaticSolver
 from softfinger_ros.core.joint_statics import converged_joint_torques, joint_torques
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.io import cdr, msg_schemas
-from softfinger_ros.io.bag_writer import BagWriter, McapWriter, MessageRows
+from softfinger_ros.io.bag_writer import BagWriter, LIBRARY, McapWriter, MessageRows
 from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, grasp_state_rows
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline
 from softfinger_ros.tools import process
@@ -62,9 +62,24 @@ def test_joint_state_rows_are_joint_state_bytes():
     efforts = rng.normal(size=(2, 20))
     rows = cdr.joint_state_rows(sec, nanosec, 'odd_frame', ('a', 'bb', 'ccc')[:2],
                                 (), (), tuple(efforts))
+    from rclpy.serialization import deserialize_message
+    from rosbags.typesys import get_typestore, Stores
+    from sensor_msgs.msg import JointState
+
+    store = get_typestore(Stores.ROS2_JAZZY)         # another CDR serializer: rosbags'
+    types = store.types
     for i in range(20):
-        assert rows[i].tobytes() == cdr.joint_state_bytes(
-            int(sec[i]), int(nanosec[i]), 'odd_frame', ('a', 'bb'), (), (), tuple(efforts[:, i]))
+        row = rows[i].tobytes()
+        msg = JointState(name=['a', 'bb'], effort=efforts[:, i].tolist())
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(sec[i]), int(nanosec[i])
+        msg.header.frame_id = 'odd_frame'
+        assert deserialize_message(row, JointState) == msg          # the rmw reads the message
+        theirs = types['sensor_msgs/msg/JointState'](
+            header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](
+                sec=int(sec[i]), nanosec=int(nanosec[i])), frame_id='odd_frame'),
+            name=['a', 'bb'], position=np.zeros(0), velocity=np.zeros(0),
+            effort=np.ascontiguousarray(efforts[:, i]))
+        assert row == bytes(store.serialize_cdr(theirs, 'sensor_msgs/msg/JointState'))
 
 
 def test_a_block_decodes_as_each_message_and_ends_at_another_shape():
@@ -90,12 +105,22 @@ def test_a_block_decodes_as_each_message_and_ends_at_another_shape():
         is None
 
 
-def _written(rows_mode: bool, chunk_size: int, seed: int) -> bytes:
-    """One random sequence of rows and single messages, written by add_rows or add_message."""
+def _written(rows_mode: bool, chunk_size: int, seed: int, mcaps: bool = False) -> bytes:
+    """
+    One random sequence of rows and single messages, written by add_rows or add_message.
+
+    ``mcaps``: by mcap's own public Writer, one message at a time (an independent writer).
+    """
     pose, block = cdr.pose_stamped_layout('world')
     rng = np.random.default_rng(seed)
     stream = io.BytesIO()
-    writer = McapWriter(stream, chunk_size=chunk_size, compression='none')
+    if mcaps:
+        from mcap.writer import CompressionType, Writer
+
+        writer = Writer(stream, chunk_size=chunk_size, compression=CompressionType.NONE)
+        writer.start(profile='ros2', library=LIBRARY)
+    else:
+        writer = McapWriter(stream, chunk_size=chunk_size, compression='none')
     schema = writer.register_schema('a', 'ros2msg', b'')
     first, second = (writer.register_channel(t, 'cdr', schema, {}) for t in ('/a', '/b'))
     t = 0
@@ -124,7 +149,7 @@ def _written(rows_mode: bool, chunk_size: int, seed: int) -> bytes:
 @pytest.mark.parametrize('chunk_size', [1, 150, 1000, 5000, 1 << 20])
 def test_rows_are_written_as_message_by_message(chunk_size):
     for seed in (1, 2):
-        assert _written(True, chunk_size, seed) == _written(False, chunk_size, seed)
+        assert _written(True, chunk_size, seed) == _written(False, chunk_size, seed, mcaps=True)
 
 
 def test_converged_joint_torques_are_joint_torques_bit_for_bit():
