@@ -258,9 +258,20 @@ def test_pipeline_main_command(tmp_path):
     out = result.stdout
     assert out.count('identical') == 3 and 'DIFFERENT' not in out
     assert '3 clockwise #3' in out and '1 close' in out
+    # the swing stays a valid, stable grasp: each task's last level while the solver was live is
+    # OK (a loaded machine can take longer than stale_timeout, 3 s, from the last output to the
+    # stop, so the very last status may be STALE: "no solver output for ...")
+    levels = {}
+    for topic, _, msg in read_by_rosbags(tmp_path / 'live_outputs.mcap'):
+        for status in msg.status if topic == '/diagnostics' else ():
+            levels.setdefault(status.name, []).append((status.level, status.message))
     for task in ('energy well', 'solver', 'contact stiffness', 'slip/roll', 'manipulability',
-                 'generable wrench'):   # the swing stays a valid, stable grasp: last level OK
-        assert re.search(rf'stability_node: {re.escape(task)} .*\| OK: ', out), task
+                 'generable wrench'):
+        assert f'stability_node: {task} ' in out, task
+        seen = levels[f'stability_node: {task}']
+        live = [level for level, message in seen
+                if not (level == 3 and message.startswith('no solver output'))]    # 3: STALE
+        assert live and live[-1] == 0, (task, seen[-5:])                           # 0: OK
     # the manipulation part: achieved values (from solver_node) equal to the goals, the refusal
     for goal, theta in (('F 30 N', '0.0000'), ('θ_obj +1.000°', '1.0000'),
                         ('θ_obj -1.000°', '-1.0000'), ('θ_obj +0.000°', '0.0000')):
