@@ -193,6 +193,7 @@ def test_launch_file_starts_the_chosen_nodes_in_a_namespace(installed, ros, tmp_
 def test_installed_manipulation_node_serves_the_action_with_the_installed_interfaces(
         installed, ros):
     from action_msgs.msg import GoalStatus
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.action import ActionClient
     from softfinger_msgs.action import Manipulate
 
@@ -210,14 +211,25 @@ def test_installed_manipulation_node_serves_the_action_with_the_installed_interf
                               stderr=subprocess.PIPE, text=True)
              for exe in ('gripper_sim', 'manipulation_node')]
     try:
-        client = ActionClient(ros.node('build_probe'), Manipulate, f'{namespace}/manipulate')
-        assert client.wait_for_server(timeout_sec=60.0)
-        for _ in range(60):                        # until the driver's joint states are there
+        probe = ros.node('build_probe')
+        client = ActionClient(probe, Manipulate, f'{namespace}/manipulate')
+        recent = []     # the node's own word that the driver's joint states reach it
+
+        def on_diagnostics(msg):
+            for status in msg.status:
+                age = {kv.key: kv.value for kv in status.values}.get('joint state age [s]')
+                if status.name.endswith(': manipulation') and age is not None \
+                        and float(age) <= 0.5:          # joint_state_timeout: goals accepted
+                    recent.append(float(age))
+        probe.create_subscription(DiagnosticArray, f'{namespace}/diagnostics', on_diagnostics, 10)
+        assert client.wait_for_server(timeout_sec=PROCESS_TIMEOUT)
+        for _ in range(10):     # a goal each time the node reports recent joint states
+            seen = len(recent)
+            assert ros.spin_until(lambda: len(recent) > seen, timeout=PROCESS_TIMEOUT)
             sent = client.send_goal_async(Manipulate.Goal(yaw=math.nan, normal_force=20.0))
-            assert ros.spin_until(sent.done, timeout=30.0)
+            assert ros.spin_until(sent.done, timeout=PROCESS_TIMEOUT)
             if sent.result().accepted:
                 break
-            ros.spin_until(lambda: False, timeout=0.5)
         assert sent.result().accepted
         result = sent.result().get_result_async()
         assert ros.spin_until(result.done, timeout=60.0)
