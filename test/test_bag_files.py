@@ -276,11 +276,30 @@ def test_truncated_mid_chunk_processes_everything_before_the_damage(tmp_path, ca
     assert before <= len(energies) < len(seq)
     if compression == 'none':   # the complete records at the start of the cut chunk too
         assert len(energies) > before
-    # each one equals the solver's, in order
-    solver = QuasiStaticSolver(paper_gripper())
-    expect = [solver.solve(r, l).energy for r, l in zip(
-        seq.theta_r.tolist(), seq.theta_l.tolist())]
-    assert [m[2].data for m in energies] == expect[:len(energies)]
+    # each one, in order, is the minimum over theta_obj of the reduced energy (docs/model.md)
+    # U* = pi E D^3 / (3 (cos phi_r + cos phi_l)^2), found here by scipy, not by the solver
+    from scipy import optimize
+
+    gripper = paper_gripper()
+    tip, length, spacing = gripper.fingertip, gripper.finger_length, gripper.finger_spacing
+    span = 2 * tip.radius + gripper.object_width
+
+    def reduced(theta, right, left):
+        dx = spacing - length * math.sin(right) - length * math.sin(left)
+        dy = length * math.cos(right) - length * math.cos(left)
+        depth = max(span - dx * math.cos(theta) - dy * math.sin(theta), 0.0)
+        return (math.pi * tip.young_modulus * depth ** 3
+                / (3 * (math.cos(theta - right) + math.cos(theta + left)) ** 2))
+    expect = []
+    for right, left in zip(seq.theta_r.tolist()[:len(energies)],
+                           seq.theta_l.tolist()[:len(energies)]):
+        gap = math.hypot(spacing - length * (math.sin(right) + math.sin(left)),
+                         length * (math.cos(right) - math.cos(left)))
+        expect.append(0.0 if span <= gap else optimize.minimize_scalar(     # open: no contact
+            reduced, bounds=(-0.5, 0.5), args=(right, left), method='bounded',
+            options={'xatol': 1e-12}).fun)
+    assert sum(e > 0 for e in expect) > 10
+    assert [m[2].data for m in energies] == pytest.approx(expect, rel=1e-9, abs=1e-15)
 
 
 @pytest.mark.parametrize('compression', ['zstd', 'lz4'])
