@@ -54,30 +54,57 @@ def test_status_names_levels_hardware_id_and_hessian_values(ros):
     well_status = rig.status('energy well')
     assert well_status.level == OK and well_status.message == 'stable local minimum'
     v = rig.values('energy well')
-    h = paper_gripper().energy_hessian(state)
+    # independent values: finite differences of eq. 27 and of its reduced form U*(theta_obj)
+    # (docs/model.md), written out here; the margins from their definitions (a - d, and the tilt
+    # limit atan((a - d) / sqrt(2ad - d^2)) less |phi|)
+    gripper = paper_gripper()
+    a, young = gripper.fingertip.radius, gripper.fingertip.young_modulus
+    tr, tl, length = state.theta_r, state.theta_l, gripper.finger_length
+    dx = gripper.finger_spacing - length * (math.sin(tr) + math.sin(tl))
+    dy = length * (math.cos(tr) - math.cos(tl))
+
+    def depth(theta):
+        return 2 * a + gripper.object_width - dx * math.cos(theta) - dy * math.sin(theta)
+
+    def energy(x):
+        d_r, theta = x
+        return math.pi * young / 3 * (d_r ** 3 / math.cos(theta - tr) ** 2
+                                      + (depth(theta) - d_r) ** 3 / math.cos(theta + tl) ** 2)
+
+    def reduced(theta):
+        return (math.pi * young / 3 * depth(theta) ** 3
+                / (math.cos(theta - tr) + math.cos(theta + tl)) ** 2)
+
+    def hessian(steps):
+        x, h = np.array([state.d_r, state.theta_obj]), np.zeros((2, 2))
+        for i, j in np.ndindex(2, 2):
+            e_i, e_j = np.eye(2)[i] * steps[i], np.eye(2)[j] * steps[j]
+            h[i, j] = (energy(x + e_i + e_j) - energy(x + e_i - e_j) - energy(x - e_i + e_j)
+                       + energy(x - e_i - e_j)) / (4 * steps[i] * steps[j])
+        return h
+    h = (4 * hessian([5e-7, 5e-5]) - hessian([1e-6, 1e-4])) / 3            # Richardson
     assert _floats(v, 'hessian d_r d_r [N/m]', 'hessian d_r theta_obj [N/rad]',
                    'hessian theta_obj theta_obj [N m/rad^2]') == pytest.approx(
-        [h[0, 0], h[0, 1], h[1, 1]], rel=1e-9)
+        [h[0, 0], h[0, 1], h[1, 1]], rel=1e-6)
     assert _floats(v, 'hessian eigenvalue min [SI]',
                    'hessian eigenvalue max [SI]') == pytest.approx(
-        list(np.linalg.eigvalsh(h)), rel=1e-9)
-    assert float(v['rotational stiffness [N m/rad]']) == pytest.approx(state.rotational_stiffness,
-                                                                       rel=1e-9)
-    assert float(v['normal stiffness [N/m]']) == pytest.approx(h[0, 0], rel=1e-9)
-    depth, tilt = paper_gripper().fingertip.validity_margin(
-        np.array([state.d_r, state.d_l]),
-        np.array([state.theta_obj - state.theta_r, state.theta_obj + state.theta_l]))
+        list(np.linalg.eigvalsh(h)), rel=1e-6)
+    step, th = 1e-4, state.theta_obj
+    assert float(v['rotational stiffness [N m/rad]']) == pytest.approx(
+        (reduced(th + step) - 2 * reduced(th) + reduced(th - step)) / step ** 2, rel=1e-6)
+    assert float(v['normal stiffness [N/m]']) == pytest.approx(h[0, 0], rel=1e-6)
     assert _floats(v, 'depth margin right [m]',
-                   'depth margin left [m]') == pytest.approx(list(depth))
-    assert _floats(v, 'tilt margin right [rad]',
-                   'tilt margin left [rad]') == pytest.approx(list(tilt))
+                   'depth margin left [m]') == pytest.approx([a - state.d_r, a - state.d_l])
+    limits = [math.atan((a - d) / math.sqrt(2 * a * d - d * d)) for d in (state.d_r, state.d_l)]
+    assert _floats(v, 'tilt margin right [rad]', 'tilt margin left [rad]') == pytest.approx(
+        [limits[0] - abs(th - tr), limits[1] - abs(th + tl)])
     assert v['minimum exists'] == 'true'
     assert float(v['energy [J]']) == pytest.approx(state.energy, rel=1e-9)
     assert 'evaluation time [ms]' in v
     # counters follow with the solver_status heartbeat (status_period)
     rig.wait_status('energy well', lambda s, v: v.get('solver inputs received') == str(k + 1))
     v = rig.values('energy well')
-    assert float(v['hessian d_r d_r [N/m]']) == pytest.approx(h[0, 0], rel=1e-9)
+    assert float(v['hessian d_r d_r [N/m]']) == pytest.approx(h[0, 0], rel=1e-6)
     assert 'evaluation time [ms]' in v
     solver_values = rig.values('solver')
     assert solver_values['model matches solver'] == 'true'
