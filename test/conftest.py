@@ -237,16 +237,27 @@ def pytest_configure(config):
         config.option.loadgroup = True
 
 
+# the modules of the slowest tests (--durations, docs/benchmarks.md), handed out first: a
+# two-minute test that starts last makes the run two minutes longer than its other workers
+SLOW_FIRST = ('test_bag_live.py', 'test_bag_play.py', 'test_nodes_build.py', 'test_flake8.py',
+              'test_docs_commands.py', 'test_design.py', 'test_gripper.py', 'test_bag_files.py')
+
+
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
-    """Put the tests marked ``serial`` last (in every worker alike), in the xdist group serial."""
+    """
+    Order the tests: the slow modules' first, those marked ``serial`` last.
+
+    The same order in every xdist worker (each collects); whole modules move, so a module's
+    fixtures still serve its tests in a row. The serial ones join the xdist group serial.
+    """
     serial = [item for item in items if item.get_closest_marker('serial')]
-    if not serial:
-        return
     for item in serial:
         item.add_marker(pytest.mark.xdist_group(SERIAL_GROUP))
     chosen = set(serial)
-    items[:] = [item for item in items if item not in chosen] + serial
+    rest = [item for item in items if item not in chosen]
+    rest.sort(key=lambda item: item.path.name not in SLOW_FIRST)       # stable: a module stays
+    items[:] = rest + serial
 
 
 try:
