@@ -218,10 +218,10 @@ def test_installed_manipulation_node_serves_the_action_with_the_installed_interf
         def on_diagnostics(msg):
             for status in msg.status:
                 age = {kv.key: kv.value for kv in status.values}.get('joint state age [s]')
-                if status.name.endswith(': manipulation') and age is not None \
+                if status.name == f'{namespace[1:]}/manipulation_node: manipulation' \
                         and float(age) <= 0.5:          # joint_state_timeout: goals accepted
                     recent.append(float(age))
-        probe.create_subscription(DiagnosticArray, f'{namespace}/diagnostics', on_diagnostics, 10)
+        probe.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
         assert client.wait_for_server(timeout_sec=PROCESS_TIMEOUT)
         for _ in range(10):     # a goal each time the node reports recent joint states
             seen = len(recent)
