@@ -24,7 +24,10 @@ import pytest
 USER_ROS_DOMAIN_ID = os.environ.get('ROS_DOMAIN_ID')
 SAFE_DOMAINS = range(1, 102)   # 0..101 are safe for any participant count on Linux; 0 is default
 MAX_DOMAIN = 232
-DOMAIN_LOCKS = Path(tempfile.gettempdir()) / 'softfinger_ros-test-domains'
+# one lock directory for every test process of this machine, nested runs too (they inherit the
+# variable, not the worker's TMPDIR)
+DOMAIN_LOCKS = Path(os.environ.setdefault('SOFTFINGER_TEST_DOMAIN_LOCKS', os.path.join(
+    tempfile.gettempdir(), 'softfinger_ros-test-domains')))
 SERIAL_GROUP = 'serial'
 
 
@@ -70,10 +73,9 @@ def claim_domain(candidates: list[int], locks: Path = DOMAIN_LOCKS) -> int:
 
     A domain is held by an exclusive ``flock`` on ``locks/DOMAIN.lock``, released by the kernel
     when the process ends however it ends (the file is not inherited by its children). A single
-    candidate (an explicit domain) is taken as it is. RuntimeError when every one is held.
+    candidate (an explicit domain) is taken even when held, and held too if it is free, so that
+    derived domains avoid it. RuntimeError when every one of several is held.
     """
-    if len(candidates) == 1:
-        return candidates[0]
     locks.mkdir(parents=True, exist_ok=True)
     for domain in candidates:
         fd = os.open(locks / f'{domain}.lock', os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
@@ -81,6 +83,8 @@ def claim_domain(candidates: list[int], locks: Path = DOMAIN_LOCKS) -> int:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             os.close(fd)
+            if len(candidates) == 1:
+                return domain
             continue
         _held_locks.append(fd)
         return domain

@@ -106,6 +106,8 @@ def test_the_suite_runs_outside_a_live_users_domain(tmp_path):
         domain, discovery = line.split('DOMAIN ', 1)[1].split()
         assert discovery == 'LOCALHOST'
         assert domain != '7' and (expected is None or domain == expected)
+        if expected is None:        # a nested run avoids this process's domain (its lock)
+            assert domain != os.environ['ROS_DOMAIN_ID']
 
 
 PARALLEL_PROBE = """
