@@ -11,7 +11,7 @@ from pathlib import Path
 import subprocess
 import sys
 
-from conftest import claim_domain, domain_candidates, suite_domain_id
+from conftest import claim_domain, domain_candidates, PROCESS_TIMEOUT, suite_domain_id
 import pytest
 
 
@@ -76,14 +76,15 @@ def test_live_processes_never_share_a_derived_domain(tmp_path):
         with pytest.raises(RuntimeError, match='held by other test processes'):
             claim_domain([3, 4, 5, 6], tmp_path)
         freed = held[2]
-        holders[2].communicate('\n', timeout=60)
+        holders[2].communicate('\n', timeout=PROCESS_TIMEOUT)
         assert claim_domain([3, 4, 5, 6], tmp_path) == freed
     finally:
         for p in holders:
             if p.poll() is None:
-                p.communicate('\n', timeout=60)
+                p.communicate('\n', timeout=PROCESS_TIMEOUT)
 
 
+@pytest.mark.timeout(3 * PROCESS_TIMEOUT)        # two nested runs, each up to PROCESS_TIMEOUT
 def test_the_suite_runs_outside_a_live_users_domain(tmp_path):
     """
     Every test sees another domain than the user's ROS_DOMAIN_ID=7, and localhost discovery.
@@ -100,7 +101,7 @@ def test_the_suite_runs_outside_a_live_users_domain(tmp_path):
         env = _clean_env(ROS_DOMAIN_ID='7', ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', **extra)
         run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-s', '-p', 'no:cacheprovider',
                               str(probe)], cwd=tmp_path, env=env, capture_output=True, text=True,
-                             timeout=120)
+                             timeout=PROCESS_TIMEOUT)
         assert run.returncode == 0, run.stdout + run.stderr
         line = next(text for text in run.stdout.splitlines() if 'DOMAIN' in text)
         domain, discovery = line.split('DOMAIN ', 1)[1].split()
@@ -147,6 +148,7 @@ def test_later_parallel():
 """
 
 
+@pytest.mark.timeout(3 * PROCESS_TIMEOUT)
 def test_workers_have_their_own_domains_and_directories_and_serial_tests_run_alone(tmp_path):
     """Run ``pytest -n 3`` as scripts/test.sh does, with the user's ROS_DOMAIN_ID=7."""
     log = tmp_path / 'log.txt'
@@ -159,7 +161,7 @@ def test_workers_have_their_own_domains_and_directories_and_serial_tests_run_alo
     run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
                           '-n', '3', '--basetemp', str(tmp_path / 'basetemp')], cwd=run_dir,
                          env=_clean_env(ROS_DOMAIN_ID='7'), capture_output=True, text=True,
-                         timeout=300)
+                         timeout=2 * PROCESS_TIMEOUT)        # four interpreters start, loaded
     assert run.returncode == 0, run.stdout + run.stderr
     assert run.stdout.splitlines()[-1].startswith('11 passed')
     rows = [line.split() for line in log.read_text().splitlines()]
