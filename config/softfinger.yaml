@@ -92,6 +92,9 @@
     joint_tolerance: 0.02          # [rad] following / reached tolerance
     divergence_timeout: 1.0        # [s] off the plan (or silent) this long -> diverged
     joint_state_timeout: 0.5       # [s] goals refused while the latest joint state is older
+    goal_tolerance_force: 0.5      # [N] succeeded only with the solved force within this of the goal
+    goal_tolerance_yaw: 0.0017453292519943296   # [rad] (0.1 deg) the same for the yaw
+    goal_time: 1.0                 # [s] after the trajectory's end, then aborted if not within them
 
     # gripper_sim (the stand-in driver; joint names above)
     initial_positions: [0.0, 0.0]  # driver positions [rad] at start: open, the tips just touching

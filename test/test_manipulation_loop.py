@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from softfinger_ros.core.orientation_planner import DELIVERY_ALLOWANCE
 from softfinger_ros.core.paper_parameters import paper_gripper
-from softfinger_ros.logic.manipulation_loop import (action_targets, DIVERGED, EXECUTING, Goal,
+from softfinger_ros.logic.manipulation_loop import (ABORTED, action_targets, EXECUTING, Goal,
                                                     GoalRefused, IDLE, LoopSettings,
-                                                    ManipulationLoop, REACHED,
+                                                    ManipulationLoop, SUCCEEDED,
                                                     yaw_of_quaternion)
 
 
@@ -68,6 +68,8 @@ class Simulation:
         self.fresh_since = 0.0      # when the execution started without a previous one running
         self.diverged_at = []
         self.ends = []
+        self.reported = None        # the joints the driver reported last
+        self.sent = []              # (trajectory, the joints the driver reported when it was sent)
 
     def position(self) -> np.ndarray:
         return (self.stalled_at[1] if self.stalled_at is not None
@@ -90,18 +92,20 @@ class Simulation:
             if trajectory is None and loop.execution is before[0]:   # refused or planned again
                 assert loop.state == before[1]       # nothing changes
             elif loop.execution is not before[0] and not was_running:
-                self.fresh_since = t
+                # judged from when its first point is due at the driver
+                self.fresh_since = t + (trajectory.times[0] if trajectory is not None else 0.0)
             self._send(trajectory)
         for item in list(self.in_flight):
             if t >= item[1] - 1e-12:
                 self.in_flight.remove(item)
                 self.driver.receive(item[0], item[1])
         if t >= self.silent_until:
-            loop.joint_state(tuple(self.position()), t)
+            self.reported = self.position()
+            loop.joint_state(tuple(self.reported), t)
             self.last_sent = t
         if round(t / STEP) % round(TICK / STEP) == 0:
             loop.tick(t)
-        if loop.state == DIVERGED and (not self.diverged_at or self.diverged_at[-1] < t - STEP):
+        if loop.diverged_reason and (not self.diverged_at or self.diverged_at[-1] < t - STEP):
             self.diverged_at.append(t)
         self.ends += loop.ended
         loop.ended.clear()
@@ -112,6 +116,7 @@ class Simulation:
         if trajectory is None:
             return
         self.published.append(trajectory)
+        self.sent.append((trajectory, self.reported))
         delay = self.delays.pop(0) if self.delays else 0.0
         self.in_flight.append((trajectory, self.t + delay))
 
@@ -134,6 +139,22 @@ class Simulation:
             raise AssertionError(f'stopped at {self.stalled_at[0]:.2f} s, still executing at '
                                  f'{t:.2f} s')
 
+    def move_driver(self, position) -> None:
+        """Put the driver elsewhere (restarted, moved by hand): it holds there."""
+        self.driver.times, self.driver.points = [self.t], [np.array(position, float)]
+        self.in_flight.clear()
+        self.stalled_at = None
+
+    def fastest_from_reported(self) -> float:
+        """Return the fastest segment [rad/s] of what was sent, from the joints reported then."""
+        fastest = 0.0
+        for trajectory, reported in self.sent:
+            points = np.vstack([reported, trajectory.angles])
+            times = np.concatenate(([0.0], trajectory.times))
+            fastest = max(fastest, float((np.abs(np.diff(points, axis=0)).max(axis=1)
+                                          / np.diff(times)).max()))
+        return fastest
+
     def run_until(self, t_end: float) -> None:
         while self.t < t_end - 1e-12:
             self.step()
@@ -144,7 +165,7 @@ def _grasped(limits=LIMITS['wide'], planning_times=(), delays=()):
     sim.run_until(0.1)
     assert sim.loop.submit(Goal(normal_force=30.0, kind='force'), sim.t) == ''
     sim.run_until(2.0)
-    assert sim.loop.state == REACHED
+    assert sim.loop.state == SUCCEEDED
     return sim
 
 
@@ -217,6 +238,62 @@ def test_any_sequence_of_goals_stalls_and_silences(events, limits, planning_time
         assert ended.count(goal) + (id(goal) in running) == 1
 
 
+histories = st.lists(st.one_of(
+    st.tuples(st.just('goal'), st.floats(0.0, 1.2),
+              st.one_of(st.none(), st.floats(-2.0, 2.0)),       # [deg]
+              st.one_of(st.none(), st.floats(10.0, 60.0))),     # [N]
+    st.tuples(st.just('restart'), st.floats(0.0, 1.0), st.floats(0.0, 1.5)),   # down this long
+    st.tuples(st.just('jump'), st.floats(0.0, 1.0), st.floats(-0.08, 0.08),
+              st.floats(-0.08, 0.08)),
+    st.tuples(st.just('freeze'), st.floats(0.0, 1.0), st.floats(0.0, 2.0)),   # this long
+    st.tuples(st.just('cancel'), st.floats(0.0, 0.5))), min_size=1, max_size=7)
+
+# issue 25: grasped at 30 N, the driver restarts open, a 30 N goal (today planned from the old
+# command, 0.1136 rad, and sent at 1.04 rad/s from where the driver is)
+RESTART_THEN_GRASP = [('restart', 0.0, 1.0), ('goal', 0.5, None, 30.0)]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@example(history=RESTART_THEN_GRASP, planning_times=[], delays=[])
+@example(history=[('goal', 0.0, 2.0, None), ('jump', 0.3, -0.05, 0.05), ('goal', 0.1, 0.0, None)],
+         planning_times=[0.1], delays=[])
+@example(history=[('goal', 0.0, 2.0, None), ('freeze', 0.3, 1.0), ('goal', 0.1, -1.0, None)],
+         planning_times=[0.05], delays=[])
+@given(history=histories, planning_times=st.lists(st.floats(0.0, 0.6), max_size=8),
+       delays=st.lists(st.floats(0.0, DELIVERY_ALLOWANCE), max_size=8))
+def test_no_segment_is_faster_than_the_limit_from_the_joints_the_driver_reports(
+        history, planning_times, delays):
+    """Issue 25, item 1: restarts, jumps, frozen drivers, pre-emptions; measured joints rule."""
+    sim = _grasped(LIMITS['wide'], planning_times, delays)
+    loop = sim.loop
+    goals, frozen_until = [], None
+    for event in history:
+        sim.run_until(sim.t + event[1])
+        kind = event[0]
+        if frozen_until is not None and (sim.t >= frozen_until or kind in ('restart', 'jump')):
+            sim.move_driver(sim.stalled_at[1])     # thawed where it stood
+            frozen_until = None
+        if kind == 'goal':
+            theta = None if event[2] is None else math.radians(event[2])
+            goals.append(Goal(theta, event[3], 'action', token=object()))
+            loop.submit(goals[-1], sim.t)
+        elif kind == 'restart':            # back open at (0, 0) after being down a while
+            sim.move_driver((0.0, 0.0))
+            sim.silent_until = sim.t + event[2]
+        elif kind == 'jump':               # someone moved the fingers
+            sim.move_driver(np.clip(sim.position() + event[2:], -0.3, 0.3))
+        elif kind == 'freeze' and sim.stalled_at is None:
+            sim.stalled_at = (sim.t, sim.position())
+            frozen_until = sim.t + event[2]
+        elif kind == 'cancel' and goals:
+            sim._send(loop.cancel(goals[-1].token, sim.t))
+    sim.run_until(sim.t + 3.0)
+    fastest = sim.fastest_from_reported()
+    assert fastest <= SETTINGS.max_joint_velocity * (1 + SLACK), (
+        f'a segment at {fastest:.4f} rad/s from the joints the driver reported')
+    assert sim.driver.fastest <= SETTINGS.max_joint_velocity * (1 + SLACK)
+
+
 def test_a_refusal_changes_nothing_that_runs_and_a_stop_is_still_reported():
     # issue 19, item 1: +1.5 deg, 0.3 s later an unparsable goal, then the driver stops
     sim = _grasped()
@@ -235,7 +312,7 @@ def test_a_refusal_changes_nothing_that_runs_and_a_stop_is_still_reported():
     stopped = sim.t
     sim.stalled_at = (sim.t, sim.position())
     sim.run_until(stopped + SETTINGS.divergence_timeout + TICK + 2 * STEP)
-    assert loop.state == DIVERGED and 'the joints stopped' in loop.diverged_reason
+    assert loop.state == ABORTED and 'the joints stopped' in loop.diverged_reason
     assert loop.report(sim.t).level == b'\x02'
 
 
@@ -268,7 +345,7 @@ def test_a_goal_flood_is_coalesced_latest_wins():
     for goal in others:
         loop.submit(goal, sim.t)                # 199 goals in one step
     sim.run_until(sim.t + 4.0)
-    assert loop.state == REACHED and loop.theta_goal == pytest.approx(math.radians(1.0))
+    assert loop.state == SUCCEEDED and loop.theta_goal == pytest.approx(math.radians(1.0))
     reasons = [end.reason for end in sim.ends]
     assert sum('superseded' in r for r in reasons) == 198      # all but the first and the last
     assert sum('pre-empted by goal' in r for r in reasons) == 1  # the first, by the last
@@ -287,7 +364,7 @@ def test_a_pre_empting_goal_starts_where_the_driver_is_commanded():
     sim.run_until(sim.t + 0.4)
     loop.submit(Goal(math.radians(1.0), kind='orientation'), sim.t)
     sim.run_until(sim.t + 4.0)
-    assert loop.state == REACHED and len(sim.published) == 4
+    assert loop.state == SUCCEEDED and len(sim.published) == 4
     assert sim.driver.fastest <= SETTINGS.max_joint_velocity * (1 + SLACK)
     assert not sim.diverged_at
 

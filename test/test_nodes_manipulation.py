@@ -139,12 +139,12 @@ class Loop:
 def _grasp_and_turn(loop, degrees=1.0, force=30.0):
     m = loop.mark()
     loop.send_force(force)
-    loop.wait_state('reached', m)
+    loop.wait_state('succeeded', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(0.0, abs=1e-3) and f == pytest.approx(force, rel=2e-3)
     m = loop.mark()
     loop.send_orientation(degrees)
-    loop.wait_state('reached', m)
+    loop.wait_state('succeeded', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(degrees, abs=1e-3)
     assert f == pytest.approx(force, rel=2e-3)
@@ -155,7 +155,7 @@ def test_grasp_then_orientation_goals_are_reached(ros):
     _grasp_and_turn(loop, 1.0)
     m = loop.mark()
     loop.send_orientation(-1.0)
-    loop.wait_state('reached', m)
+    loop.wait_state('succeeded', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(-1.0, abs=1e-3) and f == pytest.approx(30.0, rel=2e-3)
     last = loop.statuses[-1]
@@ -170,7 +170,7 @@ def test_loop_with_the_driver_at_1_khz(ros):
     # generous timeout: one single-threaded executor runs all nodes and the 1 kHz stream
     loop = Loop(ros, sim_params=(('joint_state_rate', 1000.0),), divergence_timeout=10.0)
     _grasp_and_turn(loop, -1.5)
-    assert all(loop.value('state', s) != 'diverged' for s in loop.statuses)
+    assert all(loop.value('state', s) != 'aborted' for s in loop.statuses)
 
 
 def test_unreachable_goal_and_other_frame_are_refused_and_change_nothing(ros):
@@ -227,7 +227,7 @@ def test_new_goal_preempts_the_running_one(ros):
     assert ros.spin_until(lambda: abs(loop.sim.positions[0] - start) > 0.01, TIMEOUT)  # moving
     assert loop.manip.set_parameters([Parameter('max_joint_velocity', value=1.0)])[0].successful
     loop.send_orientation(-0.5)
-    loop.wait_state('reached', m)
+    loop.wait_state('succeeded', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(-0.5, abs=1e-3) and f == pytest.approx(30.0, rel=2e-3)
     # the driver got the +2 deg trajectory, then the -0.5 deg one while the first still ran
@@ -235,7 +235,7 @@ def test_new_goal_preempts_the_running_one(ros):
     assert len(loop.trajectories) == n + 2
     assert list(loop.trajectories[n].points[-1].positions) == pytest.approx(
         list(first_plan.angles[-1]), abs=1e-12)
-    assert all(loop.value('state', s) != 'diverged' for s in loop.statuses[m:])
+    assert all(loop.value('state', s) != 'aborted' for s in loop.statuses[m:])
 
 
 def test_driver_with_sign_minus_one_and_offset(ros):
@@ -257,8 +257,9 @@ def test_driver_that_stops_following_is_diverged(ros):
     loop.send_force(20.0)
     assert ros.spin_until(lambda: loop.manip.loop.state == 'executing', TIMEOUT)
     loop.ros.executor.remove_node(loop.sim)      # the driver is stuck: no motion, no joint states
-    loop.wait_state('diverged', m)
+    loop.wait_state('aborted', m)
     assert loop.statuses[-1].level == b'\x02'
+    assert loop.statuses[-1].message.startswith('aborted: diverged: ')
     assert ('no joint states' in loop.statuses[-1].message
             or 'the joints stopped' in loop.statuses[-1].message)
     loop.ros.executor.add_node(loop.sim)
@@ -269,8 +270,9 @@ def test_driver_that_publishes_but_does_not_move_is_diverged(ros):
     m = loop.mark()
     loop.sim.destroy_subscription(next(iter(loop.sim.subscriptions)))   # ignores trajectories
     loop.send_force(20.0)
-    loop.wait_state('diverged', m)
-    assert 'the joints stopped: they have not moved' in loop.statuses[-1].message
+    loop.wait_state('aborted', m)
+    assert loop.statuses[-1].message.startswith('aborted: diverged: the joints stopped: they '
+                                                'have not moved')
 
 
 def test_gripper_sim_refuses_bad_trajectories_and_goes_on(ros):
@@ -466,7 +468,7 @@ def test_driver_joint_speed_under_repeated_pre_emption(ros, scripts):
         until = time.monotonic() + 0.25
         ros.spin_until(lambda: time.monotonic() > until, 1.0)
     remote.orientation_goal(0.5, scale=1e160)      # a valid quaternion, however scaled
-    remote.status_after(sent, lambda s: remote.value(s, 'state') == 'reached'
+    remote.status_after(sent, lambda s: remote.value(s, 'state') == 'succeeded'
                         and remote.value(s, 'goal number') == '14')
     states = remote.joint_states[first:]
     fastest = _joint_speeds(states)
@@ -474,7 +476,7 @@ def test_driver_joint_speed_under_repeated_pre_emption(ros, scripts):
           f'({len(states)} joint states, {len(remote.trajectories)} trajectories)')
     assert fastest <= 0.5 * (1 + 1e-6)
     assert len(remote.trajectories) >= 10          # most goals pre-empted a running trajectory
-    assert not any(remote.value(s, 'state') == 'diverged' for _, s in remote.statuses)
+    assert not any(remote.value(s, 'state') == 'aborted' for _, s in remote.statuses)
     assert math.degrees(float(remote.value(remote.statuses[-1][1], 'theta_obj [rad]'))) == \
         pytest.approx(0.5, abs=1e-6)
 
@@ -565,6 +567,8 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
     remote.wait_up()
     status, _ = remote.result(remote.send(force=30.0))
     assert status == GoalStatus.STATUS_SUCCEEDED
+    before = int(remote.value(remote.status_after(time.monotonic(), lambda s: True),
+                              'goals received'))
     start = time.monotonic()
     killed = None
     sent = 0
@@ -581,7 +585,10 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
     during = [t for t, _ in remote.statuses if start + 0.5 <= t <= killed]
     print(f'{sent} goals in {time.monotonic() - start:.2f} s; {len(during)} statuses in the '
           f'{killed - start - 0.5:.2f} s before the kill')
-    assert sent > 2500
+    # the node's own count: it took a flood (today about 4000 goals in the 4 s), not a trickle
+    flooded = remote.status_after(killed, lambda s: int(remote.value(s, 'goals received'))
+                                  - before >= 1000)
+    print(f"manipulation_node took {int(remote.value(flooded, 'goals received')) - before} goals")
     assert len(during) >= 0.8 * 10.0 * (killed - start - 0.5)       # at least its 10 Hz
     reported = remote.status_after(killed, lambda s: 'no joint states for' in s.message
                                    or 'the latest joint state is' in s.message)
@@ -604,4 +611,4 @@ def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
     planning = float(remote.value(remote.statuses[-1][1], 'planning time [s]'))
     assert planning > 0.2
-    assert not any(remote.value(s, 'state') == 'diverged' for _, s in remote.statuses)
+    assert not any(remote.value(s, 'state') == 'aborted' for _, s in remote.statuses)

@@ -128,7 +128,9 @@ class PlanExecution:
 
     The distance is to the path, not to the point the clock says: a driver that starts late or
     lags (transport, its own controller) follows all the same, as long as it moves. Being off the
-    path counts only once the joints have joined it.
+    path counts only once the joints have joined it. A trajectory that starts from rest is
+    judged from ``watch_from`` (when its first point is due at the driver, :meth:`from_rest`):
+    a driver is never called stopped before it could have moved.
     """
 
     angles: np.ndarray
@@ -139,6 +141,7 @@ class PlanExecution:
     timeout: float
     settle: float = DELIVERY_ALLOWANCE
     also_from: np.ndarray | None = None   # k x 2: where else the driver may have been commanded
+    watch_from: float = -math.inf    # [s] motion and path are judged from then on
     joint_error: float = math.nan    # [rad] the latest distance to the path
     reason: str = ''
     _off_since: float | None = None
@@ -198,6 +201,20 @@ class PlanExecution:
         seeds = [self.seed(t_from)] + [float(self.seeds[k]) for k in inner] + [self.seed(t_to)]
         return angles, seeds
 
+    def from_rest(self) -> None:
+        """Judge motion from when the first point is due at the driver (nothing ran before)."""
+        self.watch_from = self.start + float(self.times[min(1, len(self.times) - 1)])
+
+    def following(self, measured, at: float) -> bool:
+        """
+        Return whether the joints ``measured`` at ``at`` [s] follow the path.
+
+        Following: within ``tolerance`` of where the path commanded them at some time of the
+        last ``settle`` (a driver may have got the trajectory that late).
+        """
+        angles, _ = self.stretch(at - self.settle, at)
+        return polyline_distance(angles, measured) <= self.tolerance
+
     def watch_on(self, previous: PlanExecution) -> None:
         """
         Take over ``previous``'s watch of the joints' motion (this trajectory pre-empted it).
@@ -210,14 +227,7 @@ class PlanExecution:
 
     def path_distance(self, measured) -> float:
         """Largest joint deviation [rad] from the nearest point of the path's polyline."""
-        q = np.asarray(measured, float)
-        a, b = self.angles[:-1], self.angles[1:]
-        if len(a) == 0:
-            return float(np.abs(q - self.angles[0]).max())
-        ab = b - a
-        length2 = np.einsum('ij,ij->i', ab, ab)
-        f = np.clip(np.einsum('ij,ij->i', q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
-        return float(np.abs(a + ab * f[:, None] - q).max(axis=1).min())
+        return polyline_distance(self.angles, measured)
 
     def update(self, measured, now: float, measured_at: float | None = None) -> str:
         """
@@ -241,9 +251,10 @@ class PlanExecution:
             self._still_at = measured
             self._still_since = seen if self._seen_at is None else min(seen, self._seen_at)
         self._seen_at = seen
+        self._still_since = max(self._still_since, self.watch_from)
         if self.joint_error <= self.tolerance:
             self._joined = True
-        if self.joint_error > self.tolerance and self._joined:
+        if self.joint_error > self.tolerance and self._joined and now >= self.watch_from:
             self._off_since = now if self._off_since is None else self._off_since
             if now - self._off_since >= self.timeout:
                 self.reason = (f'the joints did not follow the plan: '
@@ -275,6 +286,19 @@ class PlanExecution:
             self.reason = f'no joint states for {now - last_input:.2f} s while executing'
             return DIVERGED
         return EXECUTING
+
+
+def polyline_distance(vertices, measured) -> float:
+    """Largest joint deviation [rad] of ``measured`` from the nearest point of a polyline."""
+    q = np.asarray(measured, float)
+    vertices = np.asarray(vertices, float)
+    a, b = vertices[:-1], vertices[1:]
+    if len(a) == 0:
+        return float(np.abs(q - vertices[0]).max())
+    ab = b - a
+    length2 = np.einsum('ij,ij->i', ab, ab)
+    f = np.clip(np.einsum('ij,ij->i', q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
+    return float(np.abs(a + ab * f[:, None] - q).max(axis=1).min())
 
 
 def continued_path(plan: Plan, previous: PlanExecution | None = None, now: float = 0.0,

@@ -20,30 +20,42 @@ and the tests run the same code:
 - :meth:`~ManipulationLoop.tick` on a timer: silence and divergence are judged there too.
 
 A refusal changes nothing that runs: the running trajectory, its targets and its monitoring go
-on. A plan that pre-empts a running trajectory is planned from where that trajectory will command
-the driver when planning is expected to end, and is sent joined to it
-(:func:`~softfinger_ros.core.orientation_planner.continued_path`), so the driver never jumps.
-Every goal ends in a :class:`GoalEnd` (reached, refused, superseded, pre-empted, canceled,
-diverged) in :attr:`~ManipulationLoop.ended`.
+on. Every trajectory starts where the driver is: while the measured joints follow the running
+(or finished) trajectory, a new plan starts where that trajectory will command the driver when
+planning is expected to end and is sent joined to it
+(:func:`~softfinger_ros.core.orientation_planner.continued_path`); when they are more than
+``joint_tolerance`` off it (a restarted driver, fingers moved by hand, a fault), the plan starts at
+the measured joints; the first point is always timed from the measured joints too. A plan whose
+start the joints have left while it was computed is planned again.
+
+A goal succeeds only when the state solved from the measured joints is within
+``goal_tolerance_force`` and ``goal_tolerance_yaw`` of its targets once its trajectory's time is
+over; otherwise it is aborted ``goal_time`` later with the numbers. Every goal ends in a
+:class:`GoalEnd` (succeeded, refused, superseded, pre-empted, canceled, aborted) in
+:attr:`~ManipulationLoop.ended`, with the state achieved when it ended.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import re
 import time
 
 import numpy as np
 from softfinger_ros.core.gripper import GraspState, QuasiStaticSolver, TwoFingerGripper
 from softfinger_ros.core.orientation_planner import (continued_path, DELIVERY_ALLOWANCE, DIVERGED,
                                                      EXECUTING, OrientationPlanner, Plan,
-                                                     PlanExecution, PlanRefused, REACHED,
+                                                     PlanExecution, PlanRefused,
                                                      trajectory_times)
 from softfinger_ros.logic.status_reporting import CheckReport, ERROR, OK, WARN
 from softfinger_ros.logic.text_limits import truncate
 
 
 IDLE = 'idle'
-LEVELS = {IDLE: OK, EXECUTING: OK, REACHED: OK, DIVERGED: ERROR}
+SUCCEEDED, ABORTED, CANCELED = 'succeeded', 'aborted', 'canceled'   # the action's terminal states
+LEVELS = {IDLE: OK, EXECUTING: OK, SUCCEEDED: OK, ABORTED: ERROR, CANCELED: OK}
+MAX_FRAME_ID = 256     # [characters] of a goal's frame_id
+_FRAME_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*')
 GOAL_NONE, GOAL_PLANNING, GOAL_ACCEPTED, GOAL_REFUSED = 'none', 'planning', 'accepted', 'refused'
 MAX_HORIZON = 1.0      # [s] a pre-empting plan starts at most this far ahead on the running one
 
@@ -72,8 +84,31 @@ def yaw_of_quaternion(x: float, y: float, z: float, w: float) -> float:
     return math.atan2(math.sin(yaw), math.cos(yaw))
 
 
+def frame_name_problem(frame_id: str) -> str:
+    """
+    Return why ``frame_id`` is not a valid frame name, or ''.
+
+    Valid, as tf2 takes them: at most :data:`MAX_FRAME_ID` characters, names of letters, digits
+    and underscores (not starting with a digit) joined by single slashes, no leading slash.
+    """
+    if len(frame_id) > MAX_FRAME_ID:
+        return (f'frame_id of {len(frame_id)} characters is not a valid frame name (at most '
+                f'{MAX_FRAME_ID})')
+    if not _FRAME_NAME.fullmatch(frame_id):
+        return truncate(f'frame_id {frame_id!r} is not a valid frame name (names of letters, '
+                        "digits and '_' joined by single '/', no leading '/')")
+    return ''
+
+
 def check_frame(frame_id: str, node_frame: str) -> None:
-    """Raise GoalRefused unless ``frame_id`` is empty (the node's frame) or ``node_frame``."""
+    """
+    Raise GoalRefused unless ``frame_id`` is empty (the node's frame) or ``node_frame``.
+
+    A frame_id that is not a valid frame name is refused as such.
+    """
+    problem = frame_name_problem(frame_id) if frame_id else ''
+    if problem:
+        raise GoalRefused(f'orientation goal {problem}')
     if frame_id and frame_id != node_frame:
         raise GoalRefused(truncate(f'orientation goal in frame {frame_id!r}, expected '
                                    f'{node_frame!r}'))
@@ -108,6 +143,9 @@ class LoopSettings:
     joint_tolerance: float = 0.02
     divergence_timeout: float = 1.0
     joint_state_timeout: float = 0.5
+    goal_tolerance_force: float = 0.5
+    goal_tolerance_yaw: float = math.radians(0.1)
+    goal_time: float = 1.0
 
 
 @dataclass
@@ -127,11 +165,19 @@ class Goal:
 
 @dataclass(frozen=True)
 class GoalEnd:
-    """How a goal ended: ``reached``, else ``reason`` (one line)."""
+    """
+    How a goal ended: ``reached`` (succeeded), else ``reason`` (one line).
+
+    ``theta_obj`` [rad] and ``normal_force`` [N] are the state solved from the joints measured
+    last when it ended (NaN without a valid grasp), ``stamp`` [ns] that joint state's stamp.
+    """
 
     goal: Goal
     reached: bool
     reason: str = ''
+    theta_obj: float = math.nan
+    normal_force: float = math.nan
+    stamp: int = 0
 
 
 @dataclass(frozen=True)
@@ -228,7 +274,8 @@ class ManipulationLoop:
         self.goal_state = GOAL_NONE
         self.goals_received = 0
         self.reason = ''                  # why the latest goal was refused
-        self.diverged_reason = ''
+        self.end_reason = ''              # why the latest trajectory's goal was aborted
+        self.diverged_reason = ''         # set while the latest trajectory has diverged
         self.theta_goal: float | None = None    # targets of the running plan
         self.force_goal: float | None = None
         self.plan: Plan | None = None
@@ -236,6 +283,7 @@ class ManipulationLoop:
         self.execution: PlanExecution | None = None
         self.angles: tuple[float, float] | None = None
         self.current: GraspState | None = None
+        self.stamp = 0                    # [ns] of the latest usable joint state
         self.last_arrival = -math.inf     # of the latest usable joint state
         self.bad_input = ''               # why the latest unusable one was not used
         self.last_bad_arrival = -math.inf
@@ -246,6 +294,7 @@ class ManipulationLoop:
         self.ended: list[GoalEnd] = []
         self.planning_time = 0.0          # [s] of the latest plan
         self._expected_planning = 0.05    # [s] a running estimate
+        self._final_progress = 0.0        # of a trajectory whose goal ended before its end
         self.changed = True               # the status has news
 
     def _set_model(self, gripper: TwoFingerGripper, angle_limits) -> None:
@@ -269,14 +318,15 @@ class ManipulationLoop:
         self.settings = settings
 
     # -- joint states -------------------------------------------------------------------------
-    def joint_state(self, angles: tuple[float, float], now: float) -> None:
-        """Take the model angles of a JointState that arrived at ``now``."""
+    def joint_state(self, angles: tuple[float, float], now: float, stamp: int = 0) -> None:
+        """Take the model angles of a JointState that arrived at ``now`` (its ``stamp`` [ns])."""
         self.angles = (float(angles[0]), float(angles[1]))
         self.current = self.tracker.solve(*self.angles)
+        self.stamp = int(stamp)
         self.last_arrival = now
         self.bad_input = ''
         if self.state == EXECUTING:
-            self._follow(self.execution.update(self.angles, now))
+            self._judge(self.execution.update(self.angles, now), now)
 
     def bad_joint_state(self, reason: str, now: float) -> None:
         """Take a JointState that names the finger joints but cannot be used, and why."""
@@ -300,6 +350,11 @@ class ManipulationLoop:
         goal.number = self.goals_received
         return goal
 
+    def _close(self, goal: Goal, reached: bool, reason: str = '') -> None:
+        """End ``goal``, with the state solved from the latest measured joints."""
+        theta, force = self.tracked()
+        self.ended.append(GoalEnd(goal, reached, reason, theta, force, self.stamp))
+
     def refuse(self, goal: Goal, reason: str, reachable=None, counted: bool = False) -> None:
         """Refuse ``goal`` with ``reason``: nothing that runs changes."""
         if not counted:
@@ -309,7 +364,7 @@ class ManipulationLoop:
             self.reachable = reachable
         if self.pending is None and self.job is None:
             self.goal_state = GOAL_REFUSED
-        self.ended.append(GoalEnd(goal, False, self.reason))
+        self._close(goal, False, self.reason)
         self.changed = True
 
     def submit(self, goal: Goal, now: float) -> str:
@@ -330,8 +385,7 @@ class ManipulationLoop:
                 goal.theta_obj = earlier.theta_obj
             if goal.normal_force is None:
                 goal.normal_force = earlier.normal_force
-            self.ended.append(GoalEnd(earlier, False, f'superseded by goal {goal.number} before '
-                                                      'it was planned'))
+            self._close(earlier, False, f'superseded by goal {goal.number} before it was planned')
         self.pending = goal
         self.goal_state = GOAL_PLANNING
         self.changed = True
@@ -341,28 +395,42 @@ class ManipulationLoop:
         """
         Cancel the goal of ``token``; return the trajectory that stops the driver, if one runs.
 
-        The driver stops on the running trajectory, where it is commanded ``DELIVERY_ALLOWANCE``
-        from now.
+        A driver that follows the running trajectory stops on it, where it is commanded
+        ``DELIVERY_ALLOWANCE`` from now; one that does not is held where it was measured.
         """
         if self.pending is not None and self.pending.token is token:
-            self.ended.append(GoalEnd(self.pending, False, 'canceled'))
+            self._close(self.pending, False, 'canceled')
             self.pending = None
         elif self.job is not None and self.job.goal.token is token and not self.job.canceled:
             self.job.canceled = True
-            self.ended.append(GoalEnd(self.job.goal, False, 'canceled'))
+            self._close(self.job.goal, False, 'canceled')
         elif self.active is not None and self.active.token is token:
-            goal, self.active = self.active, None
-            self.ended.append(GoalEnd(goal, False, 'canceled'))
+            self._end(CANCELED, 'canceled', now)
             self.theta_goal = self.force_goal = self.plan = None
-            if self.state == EXECUTING and now < self.execution.end:
-                angles, seeds = self.execution.stretch(now, now + DELIVERY_ALLOWANCE)
-                return self._start(np.array(angles), np.array(seeds), now)
+            execution = self.execution
+            if now < execution.end:
+                if self.angles is not None and not execution.following(self.angles,
+                                                                       self.last_arrival):
+                    return self._start(np.array([self.angles, self.angles]),
+                                       np.array([execution.seed(now)] * 2), now, state=CANCELED)
+                angles, seeds = execution.stretch(now, now + DELIVERY_ALLOWANCE)
+                return self._start(np.array(angles), np.array(seeds), now,
+                                   self._measured_also(), state=CANCELED)
         self.changed = True
         return None
 
     # -- planning -----------------------------------------------------------------------------
+    def _follows(self, execution: PlanExecution | None) -> bool:
+        """Return whether the latest measured joints follow ``execution`` (never once diverged)."""
+        return (execution is not None and self.angles is not None and not self.diverged_reason
+                and execution.following(self.angles, self.last_arrival))
+
     def take_job(self, now: float) -> PlanJob | None:
-        """Return the next planning job (the latest queued goal), or None."""
+        """
+        Return the next planning job (the latest queued goal), or None.
+
+        It starts on the latest trajectory while the measured joints follow it, else at them.
+        """
         if self.job is not None or self.pending is None:
             return None
         goal, self.pending = self.pending, None
@@ -373,7 +441,7 @@ class ManipulationLoop:
         theta = goal.theta_obj if goal.theta_obj is not None else self.theta_goal
         force = goal.normal_force if goal.normal_force is not None else self.force_goal
         execution = self.execution
-        if execution is not None and self.state in (EXECUTING, REACHED):
+        if self._follows(execution):
             plan_start = min(now + self._horizon(), max(now, execution.end))
             start, seed, previous = (execution.commanded(plan_start), execution.seed(plan_start),
                                      execution)
@@ -389,6 +457,17 @@ class ManipulationLoop:
     def _horizon(self) -> float:
         return min(MAX_HORIZON, 1.5 * self._expected_planning)
 
+    def _left_start(self, job: PlanJob) -> bool:
+        """Return whether the driver is no longer where ``job``'s plan starts."""
+        if job.previous is not None:
+            return (self.execution is not job.previous or bool(self.diverged_reason)
+                    or not self._follows(job.previous))
+        return (self.angles is None or float(np.abs(np.asarray(self.angles) - job.start).max())
+                > self.settings.joint_tolerance)
+
+    def _measured_also(self) -> list:
+        return [np.array(self.angles, float)] if self.angles is not None else []
+
     def finish_job(self, job: PlanJob, now: float) -> Trajectory | None:
         """Take a job's result; return the trajectory to send (None: nothing to send)."""
         if job is not self.job:
@@ -400,16 +479,13 @@ class ManipulationLoop:
         if job.canceled:
             self._settle_goal_state()
             return None
-        stale_start = job.previous is not None and (self.execution is not job.previous
-                                                    or self.state == DIVERGED)
-        if job.generation != self.generation or stale_start:
+        stale = self.stale_reason(now)
+        if job.generation != self.generation or (not stale and self._left_start(job)):
             if self.pending is None:      # plan it again, from where the driver is now
                 self.pending = goal
             else:
-                self.ended.append(GoalEnd(goal, False, f'superseded by goal '
-                                                       f'{self.pending.number}'))
+                self._close(goal, False, f'superseded by goal {self.pending.number}')
             return None
-        stale = self.stale_reason(now)
         if job.plan is None or stale:
             self.refuse(goal, f'{stale} (while the goal was planned)' if stale else job.refusal,
                         job.reachable, counted=True)
@@ -417,22 +493,23 @@ class ManipulationLoop:
             return None
         angles, seeds = continued_path(job.plan, job.previous, now, job.plan_start,
                                        OrientationPlanner.min_motion)
-        # after a divergence the plan starts at the measured joints, but the driver may still be
-        # commanded where the diverged trajectory is now; a trajectory whose first step was so
-        # timed may have the driver on that step from elsewhere: the first point is timed from all
-        also_from = []
-        if self.state == DIVERGED and job.previous is None:
-            also_from = [self.execution.commanded(now), *self.execution.commanded_also(now)]
+        # the first point is timed from every position the driver may be at: where it was
+        # measured last, and where a trajectory it may still run commands it now
+        also_from = self._measured_also()
+        old = self.execution
+        if job.previous is None and old is not None and (self.diverged_reason
+                                                         or now < old.end + old.settle):
+            also_from += [old.commanded(now), *old.commanded_also(now)]
         elif job.previous is not None:
-            also_from = job.previous.commanded_also(now)
+            also_from += job.previous.commanded_also(now)
         if self.active is not None:
-            self.ended.append(GoalEnd(self.active, False, f'pre-empted by goal {goal.number}'))
+            self._close(self.active, False, f'pre-empted by goal {goal.number}')
         self.active, self.plan, self.reachable = goal, job.plan, job.reachable
         self.plan_goal = goal.number
         self.theta_goal, self.force_goal = job.plan.theta_obj_goal, job.plan.normal_force_goal
         self.reason = ''
         self._settle_goal_state(GOAL_ACCEPTED)
-        return self._start(angles, seeds, now, np.array(also_from) if also_from else None)
+        return self._start(angles, seeds, now, also_from)
 
     def _settle_goal_state(self, done: str | None = None) -> None:
         if self.pending is not None or self.job is not None:
@@ -443,20 +520,23 @@ class ManipulationLoop:
             self.goal_state = GOAL_REFUSED if self.reason else GOAL_NONE
         self.changed = True
 
-    def _start(self, angles: np.ndarray, seeds: np.ndarray, now: float,
-               also_from: np.ndarray | None = None) -> Trajectory | None:
+    def _start(self, angles: np.ndarray, seeds: np.ndarray, now: float, also_from=(),
+               state: str = EXECUTING) -> Trajectory | None:
         s = self.settings
+        also_from = np.array(also_from) if len(also_from) else None
         times = trajectory_times(angles, s.max_joint_velocity, also_from=also_from)
         previous = self.execution if self.state == EXECUTING else None
         self.execution = PlanExecution(angles, times, seeds, now, s.joint_tolerance,
                                        s.divergence_timeout, also_from=also_from)
         if previous is not None:
             self.execution.watch_on(previous)
-        self.diverged_reason = ''
-        self.state = EXECUTING
+        else:
+            self.execution.from_rest()
+        self.diverged_reason = self.end_reason = ''
+        self.state = state
         self.changed = True
-        if self.angles is not None:
-            self._follow(self.execution.update(self.angles, now))
+        if self.angles is not None and state == EXECUTING:
+            self._judge(self.execution.update(self.angles, now), now)
         if len(angles) < 2:
             return None
         return Trajectory(angles[1:], times[1:])
@@ -464,7 +544,7 @@ class ManipulationLoop:
     # -- monitoring ---------------------------------------------------------------------------
     def tick(self, now: float) -> None:
         """
-        Judge silence and divergence at ``now`` (call it on a timer).
+        Judge silence, divergence and the goal at ``now`` (call it on a timer).
 
         Between joint states the latest one stands for the joints: one that stopped moving and
         then fell silent is reported by whichever comes first.
@@ -478,20 +558,52 @@ class ManipulationLoop:
                                              f'{now - self.last_arrival:.2f} s: {self.bad_input}')
         if state == EXECUTING and self.angles is not None:
             state = self.execution.update(self.angles, now, self.last_arrival)
-        self._follow(state)
+        self._judge(state, now)
 
-    def _follow(self, state: str) -> None:
-        if state == self.state:
+    def _judge(self, monitored: str, now: float) -> None:
+        """End the goal: aborted if diverged; once the time is over, by the achieved state."""
+        execution = self.execution
+        if monitored == DIVERGED:
+            self.diverged_reason = execution.reason
+            self._end(ABORTED, f'diverged: {execution.reason}', now)
             return
-        self.state = state
+        over = now - (execution.end + execution.settle)
+        if over < 0.0:
+            return
+        miss = self.miss()
+        if not miss:
+            self._end(SUCCEEDED, '', now)
+        elif over >= self.settings.goal_time:
+            self._end(ABORTED, f'not reached: {miss}', now)
+
+    def miss(self) -> str:
+        """Return how the achieved state misses the targets (beyond the tolerances), or ''."""
+        s, current = self.settings, self.current
+        if current is None or not current.valid:
+            status = current.status.value if current is not None else 'no joint state'
+            return f'no valid grasp at the measured joints ({status})'
+        misses = []
+        if self.force_goal is not None and not abs(current.force_r - self.force_goal) <= \
+                s.goal_tolerance_force:
+            digits = _digits(s.goal_tolerance_force)
+            misses.append(f'normal force {current.force_r:.{digits}f} N, goal '
+                          f'{self.force_goal:.{digits}f} ± {s.goal_tolerance_force:.{digits}f} N')
+        if self.theta_goal is not None and not abs(current.theta_obj - self.theta_goal) <= \
+                s.goal_tolerance_yaw:
+            digits = _digits(math.degrees(s.goal_tolerance_yaw)) + 1
+            misses.append(f'yaw {math.degrees(current.theta_obj):+.{digits}f} deg, goal '
+                          f'{math.degrees(self.theta_goal):+.{digits}f} ± '
+                          f'{math.degrees(s.goal_tolerance_yaw):.{digits}f} deg')
+        return ', '.join(misses)
+
+    def _end(self, state: str, reason: str, now: float) -> None:
+        """End the running trajectory's goal as ``state`` (the action's terminal state)."""
+        self._final_progress = self.progress(now)
+        self.state, self.end_reason = state, reason
         self.changed = True
-        if state == DIVERGED:
-            self.diverged_reason = self.execution.reason
         if self.active is not None:
-            self.ended.append(GoalEnd(self.active, state == REACHED,
-                                      '' if state == REACHED else f'diverged: '
-                                                                  f'{self.diverged_reason}'))
-            self.active = None
+            goal, self.active = self.active, None
+            self._close(goal, state == SUCCEEDED, reason)
 
     # -- what is reported ---------------------------------------------------------------------
     def tracked(self) -> tuple[float, float]:
@@ -502,10 +614,20 @@ class ManipulationLoop:
         return float(current.theta_obj), float(current.force_r)
 
     def progress(self, now: float) -> float:
-        """Return the fraction [0, 1] of the running trajectory's time that is over."""
+        """
+        Return the fraction [0, 1] of the latest goal's trajectory time that is over.
+
+        1 once succeeded; a goal aborted or canceled keeps the fraction it ended at.
+        """
         execution = self.execution
-        if self.state == REACHED or execution is None or execution.duration == 0.0:
-            return 1.0 if execution is not None else 0.0
+        if execution is None:
+            return 0.0
+        if self.state == SUCCEEDED:
+            return 1.0
+        if self.state != EXECUTING:
+            return self._final_progress
+        if execution.duration == 0.0:
+            return 1.0
         return round(min(1.0, max(0.0, (now - execution.start) / execution.duration)), 3)
 
     def report(self, now: float) -> CheckReport:
@@ -545,11 +667,13 @@ class ManipulationLoop:
         """Return the status's level and message: the execution's, a refusal, stale joints."""
         state = self.state
         text = {IDLE: 'idle: no goal yet', EXECUTING: 'executing the plan',
-                REACHED: 'goal reached', DIVERGED: f'diverged: {self.diverged_reason}'}[state]
+                SUCCEEDED: 'succeeded: goal reached',
+                ABORTED: f'aborted: {self.end_reason}',
+                CANCELED: 'canceled: the driver was stopped'}[state]
         level = LEVELS[state]
         if self.goal_state == GOAL_REFUSED:
             refused = f'goal refused: {self.reason}'
-            if state == DIVERGED:
+            if level == ERROR:
                 return level, f'{text}; {refused}'
             return WARN, refused + ('; the previous plan goes on' if state == EXECUTING else '')
         if self.goal_state == GOAL_PLANNING:
@@ -558,6 +682,13 @@ class ManipulationLoop:
         if stale and level == OK:
             return WARN, f'{text}; {stale}'
         return level, text
+
+
+def _digits(tolerance: float) -> int:
+    """Return the decimals that show ``tolerance`` (at least 1, at most 9)."""
+    if not tolerance > 0.0:
+        return 3
+    return min(9, max(1, math.ceil(-math.log10(tolerance) - 1e-9)))
 
 
 def _or_nan(value: float | None) -> float:

@@ -252,6 +252,14 @@ MANIPULATION_PARAMETERS = FOLLOWED_PARAMETERS + (
               'or silent, for this long [s]', (0.01, 3600.0)),
     ParamSpec('joint_state_timeout', 0.5, 'a goal is refused while the latest joint state is '
               'older than this [s]', (0.01, 3600.0)),
+    ParamSpec('goal_tolerance_force', 0.5, 'a goal succeeds only when the normal force solved '
+              'from the measured joints is within this of its target [N]', (1.0e-6, 1.0e6)),
+    ParamSpec('goal_tolerance_yaw', math.radians(0.1), "a goal succeeds only when the object's "
+              'yaw solved from the measured joints is within this of its target [rad]',
+              (1.0e-9, math.pi)),
+    ParamSpec('goal_time', 1.0, 'a goal not within its tolerances this long after its '
+              "trajectory's end (plus the 0.1 s delivery allowance) is aborted [s]",
+              (0.0, 3600.0)),
     ParamSpec('diagnostics_rate', 1.0, 'rate of the manipulation status on /diagnostics; '
               'it is also published at once when the state changes [Hz]',
               (0.01, 100.0)),

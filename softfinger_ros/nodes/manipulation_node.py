@@ -50,6 +50,7 @@ from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame,
                                                     GoalRefused, LoopSettings, ManipulationLoop,
                                                     plan_goal, PlanJob, Trajectory,
                                                     yaw_of_quaternion)
+from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
 from softfinger_ros.logic.status_reporting import make_status
@@ -92,9 +93,9 @@ def _model(values):
 
 
 def _settings(values) -> LoopSettings:
-    return LoopSettings(*(float(values[k]) for k in (
+    return LoopSettings(**{k: float(values[k]) for k in (
         'max_joint_velocity', 'max_step', 'joint_tolerance', 'divergence_timeout',
-        'joint_state_timeout')))
+        'joint_state_timeout', 'goal_tolerance_force', 'goal_tolerance_yaw', 'goal_time')})
 
 
 def _ignore_interrupts() -> None:
@@ -144,7 +145,21 @@ class PlanWorker:
             return job.take((None, None, f'planning failed: {error!r}', 0.0))
 
     def stop(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        """
+        Stop at once: the planner process is ended, not waited for.
+
+        A plan or the process's own start-up (its imports) can take seconds on a loaded machine;
+        the node's exit does not wait for either.
+        """
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        children = multiprocessing.active_children()
+        for child in children:
+            child.terminate()
+        for child in children:
+            child.join(timeout=0.5)
+            if child.is_alive():
+                child.kill()
+                child.join(timeout=0.5)
 
 
 class ManipulationNode(Node):
@@ -239,7 +254,7 @@ class ManipulationNode(Node):
             if not error.case.skipped:          # names a finger joint but cannot be used
                 self.loop.bad_joint_state(str(error), arrival)
             return
-        self.loop.joint_state(angles, arrival)
+        self.loop.joint_state(angles, arrival, stamp_to_ns(msg.header.stamp))
         self._flush(now)
 
     def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
@@ -311,9 +326,8 @@ class ManipulationNode(Node):
             handle.canceled()
         else:
             handle.abort()
-        yaw, force = self.loop.tracked()
-        return Manipulate.Result(reached=end.reached, reason=end.reason, yaw=yaw,
-                                 normal_force=force)
+        return Manipulate.Result(reached=end.reached, reason=end.reason, yaw=end.theta_obj,
+                                 normal_force=end.normal_force, stamp=ns_to_stamp(end.stamp))
 
     # -- planning ---------------------------------------------------------------------------
     def _take_plans(self, now: float) -> None:
