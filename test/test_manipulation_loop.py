@@ -9,6 +9,7 @@ at that instant, positions interpolated linearly to each point at its time_from_
 simulated too (10 ms steps), so the planning time, the delivery delay and the silences are drawn
 by hypothesis while the real OrientationPlanner plans on the paper's gripper.
 """
+from dataclasses import replace
 import math
 
 from hypothesis import example, given, HealthCheck, settings, strategies as st
@@ -403,3 +404,42 @@ def test_idle_and_stale_status():
     assert report.message == 'idle: no goal yet; no joint state yet: is the driver running?'
     loop.joint_state((0.0, 0.0), 1.0)
     assert loop.report(1.2).level == b'\x00' and loop.report(1.2).message == 'idle: no goal yet'
+
+
+def test_divergence_from_rest_is_timed_from_when_the_first_point_is_due():
+    """Issue 25, item 3: a driver that never moves, divergence_timeout 0.2 s."""
+    sim = Simulation(LIMITS['wide'], [0.0], [])
+    loop = sim.loop
+    loop.settings = replace(SETTINGS, divergence_timeout=0.2)
+    sim.run_until(0.1)
+    sim.stalled_at = (sim.t, sim.position())      # it reports, but never moves
+    loop.submit(Goal(normal_force=30.0, kind='force'), sim.t)
+    while not sim.published:
+        sim.step()
+    sent, due = sim.t - STEP, sim.published[0].times[0]
+    while loop.state == EXECUTING:
+        sim.step()
+    assert loop.state == ABORTED and 'the joints stopped' in loop.end_reason
+    print(f'diverged {sim.t - STEP - sent:.3f} s after the trajectory was sent, its first point '
+          f'due at {due:.3f} s')
+    assert sim.t - STEP - sent >= due + 0.2 - 1e-9
+
+
+def test_a_canceled_goal_says_canceled_and_keeps_its_progress():
+    """Issue 25, item 3: canceled (not 'goal reached', progress 1) on the status."""
+    sim = _grasped()
+    loop = sim.loop
+    goal = Goal(math.radians(-2.0), kind='action', token=object())
+    loop.submit(goal, sim.t)
+    sim.run_until(sim.t + 0.5)
+    assert loop.state == EXECUTING
+    progress = loop.progress(sim.t)
+    sim._send(loop.cancel(goal.token, sim.t))
+    sim.run_until(sim.t + 1.0)
+    report = loop.report(sim.t)
+    assert loop.state == 'canceled' and report.level == b'\x00'
+    assert report.message.startswith('canceled')
+    kept = float(dict(report.values)['progress [1]'])
+    assert kept == pytest.approx(progress, abs=0.01) and kept < 1.0
+    assert [(end.goal, end.reached, end.reason) for end in sim.ends[-1:]] == [
+        (goal, False, 'canceled')]

@@ -23,6 +23,7 @@ from rclpy.action import ActionClient
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from softfinger_msgs.action import Manipulate
+from softfinger_msgs.msg import GraspState
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.logic.message_conversion import (quaternion_about_z, stamp_to_ns,
                                                      yaw_from_quaternion)
@@ -387,13 +388,38 @@ class Remote:
         self.ros = ros
         self.node = ros.node('remote_probe')
         self.joint_states, self.statuses, self.trajectories = [], [], []
+        self.trajectory_times = []      # (arrival, message)
         self.node.create_subscription(JointState, 'joint_states', self.joint_states.append, 1000)
         self.node.create_subscription(JointTrajectory, 'joint_trajectory',
-                                      self.trajectories.append, 100)
+                                      self._on_trajectory, 100)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 1000)
         self.orientation = self.node.create_publisher(QuaternionStamped, 'orientation_goal', 10)
         self.force = self.node.create_publisher(Float64, 'grasp_force_goal', 10)
         self.action = ActionClient(self.node, Manipulate, 'manipulate')
+        self.solved = {}        # solver_node's grasp_state by stamp [ns]: (yaw [rad], force [N])
+        self.node.create_subscription(GraspState, 'grasp_state', self._on_grasp_state, 1000)
+
+    def _on_grasp_state(self, msg):
+        o = msg.pose.orientation
+        self.solved[stamp_to_ns(msg.header.stamp)] = (yaw_from_quaternion(o.x, o.y, o.z, o.w),
+                                                      msg.normal_force_r)
+
+    def solver_output(self, stamp):
+        """Return solver_node's (yaw, force) for the joint state of ``stamp``, once it came."""
+        ns = stamp_to_ns(stamp)
+        assert ns > 0, 'the result carries no stamp'
+        assert self.ros.spin_until(lambda: ns in self.solved, TIMEOUT), 'no solver output'
+        return self.solved[ns]
+
+    def assert_achieved(self, result):
+        """Check that the result's state is solver_node's for the joint state of its stamp."""
+        yaw, force = self.solver_output(result.stamp)
+        assert result.yaw == pytest.approx(yaw, abs=1e-9)
+        assert result.normal_force == pytest.approx(force, rel=1e-9)
+
+    def _on_trajectory(self, msg):
+        self.trajectories.append(msg)
+        self.trajectory_times.append((time.monotonic(), msg))
 
     def _on_diag(self, msg):
         self.statuses += [(time.monotonic(), s) for s in msg.status if s.name == STATUS]
@@ -435,9 +461,13 @@ class Remote:
         assert ok, f'no such status; last: {self.statuses[-1][1].message}'
         return next(s for t, s in self.statuses if t >= since and predicate(s))
 
-    def closing_force(self):
-        """Return the normal force of the symmetric grasp at the latest joint state, by hand."""
-        positions = self.joint_states[-1].position
+    def closing_force(self, stamp):
+        """Return the normal force of the symmetric grasp at the joint state of ``stamp``."""
+        ns = stamp_to_ns(stamp)
+        assert self.ros.spin_until(lambda: any(stamp_to_ns(m.header.stamp) == ns
+                                               for m in self.joint_states), TIMEOUT)
+        positions = next(m for m in self.joint_states
+                         if stamp_to_ns(m.header.stamp) == ns).position
         assert positions[0] == pytest.approx(positions[1], abs=1e-9)   # Newton's last digits
         # D = 2 L sin c, F = pi E D^2 / (2 cos c)^2 (docs/model.md, symmetric closing by c)
         tip = PAPER.fingertip
@@ -491,26 +521,35 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     assert handle.accepted
     status, result = remote.result(handle)
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached and result.reason == ''
-    assert result.normal_force == pytest.approx(30.0, rel=1e-6)
-    assert result.normal_force == pytest.approx(remote.closing_force(), rel=1e-6)
+    assert abs(result.normal_force - 30.0) <= 0.5        # goal_tolerance_force
+    assert result.normal_force == pytest.approx(remote.closing_force(result.stamp), rel=1e-6)
     assert result.yaw == pytest.approx(0.0, abs=1e-9)
     assert feedback and all(0.0 <= f.progress <= 1.0 for f in feedback)
     feedback.clear()
     status, result = remote.result(remote.send(yaw=math.radians(1.0), feedback=feedback))
     assert status == GoalStatus.STATUS_SUCCEEDED
-    assert result.yaw == pytest.approx(math.radians(1.0), abs=1e-8)
-    assert result.normal_force == pytest.approx(30.0, rel=1e-6)          # NaN kept the force
+    assert abs(result.yaw - math.radians(1.0)) <= math.radians(0.1)      # goal_tolerance_yaw
+    assert abs(result.normal_force - 30.0) <= 0.5                        # NaN kept the force
     assert [f.progress for f in feedback] == sorted(f.progress for f in feedback)
     # refused by the planner: accepted, then aborted with the reason and the reachable range
     status, result = remote.result(remote.send(yaw=math.radians(10.0)))
     assert status == GoalStatus.STATUS_ABORTED and not result.reached
     assert result.reason.startswith('orientation goal +10.000 deg outside the reachable range [')
-    assert result.yaw == pytest.approx(math.radians(1.0), abs=1e-8)     # nothing moved
+    assert abs(result.yaw - math.radians(1.0)) <= math.radians(0.1)     # nothing moved
     # rejected: the reason is on /diagnostics (the action protocol carries none)
     since = time.monotonic()
     assert not remote.send(yaw=0.0, frame='world').accepted
     remote.status_after(since, lambda s: "goal refused: orientation goal in frame 'world', "
                         "expected 'gripper_base'" in s.message)
+    # not a frame name at all (issue 25, item 5): refused as such, at once
+    for frame, text in (('/a b//', "goal refused: orientation goal frame_id '/a b//' is not a "
+                                   'valid frame name'),
+                        ('x' * 1_000_000, 'goal refused: orientation goal frame_id of 1000000 '
+                                          'characters is not a valid frame name')):
+        since = time.monotonic()
+        assert not remote.send(yaw=0.0, frame=frame).accepted
+        refused = remote.status_after(since, lambda s: text in s.message)
+        assert len(refused.message) < 300
     # pre-empted by a newer goal
     feedback.clear()
     first = remote.send(yaw=math.radians(-2.0), feedback=feedback)
@@ -520,7 +559,7 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     assert status == GoalStatus.STATUS_ABORTED and result.reason.startswith('pre-empted by goal')
     status, result = remote.result(second)
     assert status == GoalStatus.STATUS_SUCCEEDED
-    assert result.yaw == pytest.approx(math.radians(0.5), abs=1e-8)
+    assert abs(result.yaw - math.radians(0.5)) <= math.radians(0.1)
     # canceled: the driver stops where it was commanded, between the start and the goal
     feedback.clear()
     handle = remote.send(yaw=math.radians(-2.0), feedback=feedback)
@@ -531,6 +570,10 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     assert status == GoalStatus.STATUS_CANCELED and result.reason == 'canceled'
     assert math.radians(-2.0) < result.yaw < math.radians(0.5)
     canceled = time.monotonic()
+    # on /diagnostics too (issue 25, item 3): canceled, not "goal reached", progress short of 1
+    said = remote.status_after(canceled - 1.0, lambda s: remote.value(s, 'state') == 'canceled')
+    assert said.level == b'\x00' and said.message.startswith('canceled')
+    assert 0.2 <= float(remote.value(said, 'progress [1]')) < 1.0
 
     def still():            # the last 0.2 s of joint states at one position
         last = remote.joint_states[-20:]
@@ -588,7 +631,8 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
     # the node's own count: it took a flood (today about 4000 goals in the 4 s), not a trickle
     flooded = remote.status_after(killed, lambda s: int(remote.value(s, 'goals received'))
                                   - before >= 1000)
-    print(f"manipulation_node took {int(remote.value(flooded, 'goals received')) - before} goals")
+    taken = int(remote.value(flooded, 'goals received')) - before
+    print(f'manipulation_node had taken {taken} goals by then')
     assert len(during) >= 0.8 * 10.0 * (killed - start - 0.5)       # at least its 10 Hz
     reported = remote.status_after(killed, lambda s: 'no joint states for' in s.message
                                    or 'the latest joint state is' in s.message)
@@ -612,3 +656,92 @@ def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
     planning = float(remote.value(remote.statuses[-1][1], 'planning time [s]'))
     assert planning > 0.2
     assert not any(remote.value(s, 'state') == 'aborted' for _, s in remote.statuses)
+
+
+def _speeds_since(remote, since_ns):
+    """Return the fastest joint speed of the driver's joint states stamped after ``since_ns``."""
+    return _joint_speeds([m for m in remote.joint_states
+                          if stamp_to_ns(m.header.stamp) > since_ns])
+
+
+def test_a_restarted_driver_is_commanded_from_where_it_is(ros, scripts):
+    """Issue 25, items 1-2: grasp, restart gripper_sim (open), grasp again; its joints measured."""
+    sim = scripts('gripper_sim')
+    scripts('solver_node')
+    scripts('manipulation_node', ('diagnostics_rate', 10.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    status, result = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    remote.assert_achieved(result)
+    assert abs(result.normal_force - 30.0) <= 0.5 and abs(result.yaw) <= math.radians(0.1)
+    assert sim.stop()[0] == 0
+    stopped_ns = ros.node('clock').get_clock().now().nanoseconds
+    scripts('gripper_sim')                          # back open, at (0, 0)
+    assert ros.spin_until(lambda: remote.joint_states and stamp_to_ns(
+        remote.joint_states[-1].header.stamp) > stopped_ns, TIMEOUT)
+    since = time.monotonic()
+    remote.status_after(since, lambda s: float(remote.value(s, 'joint state age [s]')) < 0.2)
+    n = len(remote.trajectories)
+    status, result = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    remote.assert_achieved(result)
+    assert abs(result.normal_force - 30.0) <= 0.5
+    first = remote.trajectories[n]
+    print(f'after the restart: first point {list(first.points[0].positions)} at '
+          f'{stamp_to_ns(first.points[0].time_from_start) * 1e-9:.3f} s')
+    fastest = _speeds_since(remote, stopped_ns)
+    print(f'fastest joint of the restarted gripper_sim: {fastest:.4f} rad/s')
+    assert fastest <= 0.5 * (1 + 1e-6)
+
+
+class ShortDriver(GripperSim):
+    """A driver whose joints stop at ``reach`` [rad] (an obstacle, a joint limit)."""
+
+    reach = 0.107
+
+    def _advance(self, now_ns):
+        super()._advance(now_ns)
+        self.positions[:2] = [min(p, self.reach) for p in self.positions[:2]]
+
+
+def test_a_goal_not_reached_is_aborted_with_the_numbers(ros, scripts):
+    """Issue 25, item 2: joints within joint_tolerance of the end, the force 27 N: not reached."""
+    ros.add(ShortDriver(context=ros.context))
+    scripts('solver_node')
+    scripts('manipulation_node', ('diagnostics_rate', 10.0), ('goal_time', 0.5))
+    remote = Remote(ros)
+    remote.wait_up()
+    n = len(remote.trajectories)
+    handle = remote.send(force=30.0)
+    assert handle.accepted
+    status, result = remote.result(handle)
+    ended = time.monotonic()
+    assert status == GoalStatus.STATUS_ABORTED and not result.reached
+    remote.assert_achieved(result)
+    assert result.normal_force < 29.5
+    assert result.reason == (f'not reached: normal force {result.normal_force:.1f} N, goal '
+                             '30.0 ± 0.5 N'), result.reason
+    # not before goal_time after the trajectory's end (and its delivery allowance)
+    sent = next(t for t, m in remote.trajectory_times if m is remote.trajectories[n])
+    duration = stamp_to_ns(remote.trajectories[n].points[-1].time_from_start) * 1e-9
+    assert ended - sent >= duration + 0.1 + 0.5 - 0.02
+    aborted = remote.status_after(sent, lambda s: remote.value(s, 'state') == 'aborted')
+    assert aborted.level == b'\x02' and aborted.message == f'aborted: {result.reason}'
+
+
+def test_sigint_ends_the_node_within_2_s_while_it_plans(ros, scripts):
+    """Issue 25, item 5: the exit does not wait for a plan (nor for the planner's start-up)."""
+    scripts('gripper_sim')
+    node = scripts('manipulation_node', ('max_step', 1e-4), ('diagnostics_rate', 10.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    since = time.monotonic()
+    remote.force.publish(Float64(data=5.0))        # a plan of 1.5 s when quiet, longer loaded
+    remote.status_after(since, lambda s: remote.value(s, 'goal') == 'planning')
+    began = time.monotonic()
+    status, log = node.stop(signal.SIGINT)
+    took = time.monotonic() - began
+    print(f'manipulation_node exited {took:.2f} s after SIGINT, while planning')
+    assert status == 0 and 'Traceback' not in log, log[-2000:]
+    assert took < 2.0

@@ -32,7 +32,9 @@ from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 import math
 import multiprocessing
+import os
 import signal
+import sys
 import time
 
 from builtin_interfaces.msg import Duration
@@ -402,7 +404,17 @@ class ManipulationNode(Node):
 
 
 def main(args=None) -> None:
+    """
+    Run the node; after a clean stop, leave at once.
+
+    The node, its planner process and rclpy are shut down by then; the interpreter's own
+    teardown of numpy, scipy and rclpy would add about 0.5 s, several seconds on a loaded
+    machine, so the process ends without it (streams flushed): it exits within 2 s of SIGINT.
+    """
     run_node(ManipulationNode, args)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == '__main__':
