@@ -34,7 +34,7 @@ STATUS_SUFFIX = ': manipulation'
 class GoalResult:
     kind: str                   # "force" or "orientation"
     goal: float                 # [N] or [rad]
-    state: str                  # reached / refused / diverged / timeout
+    state: str                  # reached (succeeded) / refused / aborted / timeout
     sent_at: float              # [s] since the start
     theta_obj: float = math.nan   # achieved, from solver_node [rad]
     force: float = math.nan       # achieved, from solver_node [N]
@@ -145,13 +145,14 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
             def final_status():       # the first status about this goal that says how it ended
                 return next((s for _, s in probe.statuses
                              if (_value(s, 'goal number') == str(number)
-                                 and _state(s) in ('reached', 'diverged'))
+                                 and _state(s) in ('succeeded', 'aborted'))
                              or (_value(s, 'goals received') == str(number)
                                  and _value(s, 'goal') == 'refused')), None)
             result = GoalResult(kind, value, 'timeout', sent)
             if probe.spin_until(lambda: final_status() is not None, timeout):
                 status = final_status()
-                result.state = 'refused' if _value(status, 'goal') == 'refused' else _state(status)
+                result.state = ('refused' if _value(status, 'goal') == 'refused'
+                                else {'succeeded': 'reached'}.get(_state(status), _state(status)))
                 result.message = status.message
             # the outputs of a joint state sampled ``settle`` after the goal ended
             after = probe.node.get_clock().now().nanoseconds + int(settle * 1e9)
