@@ -54,6 +54,7 @@ CHANGED = {
     'warn_manipulability': 0.3, 'warn_wrench_load_ratio': 2.0, 'wrench_period': 1.0,
     'max_joint_velocity': 0.3, 'max_step': 0.005, 'joint_tolerance': 0.03,
     'divergence_timeout': 2.0, 'joint_state_timeout': 1.5, 'joint_state_rate': 200.0,
+    'goal_tolerance_force': 1.0, 'goal_tolerance_yaw': 0.003, 'goal_time': 2.0,
     'pose_frame_id': 'camera_base', 'marker_offset': [0.001, 0.0, 0.1],
     'right_wrench_frame': 'right_sensor', 'left_wrench_frame': 'left_sensor',
     'right_wrench_axis': '-x', 'left_wrench_axis': '+y', 'use_effort': True,
