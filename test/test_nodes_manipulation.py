@@ -19,7 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 import numpy as np
 import pytest
-from rclpy.action import ActionClient
+from rclpy.action import ActionClient, get_action_names_and_types
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from softfinger_msgs.action import Manipulate
@@ -342,12 +342,13 @@ PAPER = paper_gripper()
 class Script:
     """A console script in a process of its own, its stderr in a file (no pipe to fill)."""
 
-    def __init__(self, tmp_path, name, *params):
+    def __init__(self, tmp_path, name, *params, remaps=()):
         self.name = name
         self.log = tmp_path / f'{name}-{len(list(tmp_path.iterdir()))}.log'
         self.file = self.log.open('w')
         args = [str(BIN / name), '--ros-args',
-                *(a for k, v in params for a in ('-p', f'{k}:={v}'))]
+                *(a for k, v in params for a in ('-p', f'{k}:={v}')),
+                *(a for rule in remaps for a in ('-r', rule))]
         self.popen = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=self.file)
 
     def stop(self, sig=signal.SIGINT, timeout=60.0):
@@ -369,8 +370,8 @@ def scripts(tmp_path):
     """Start console scripts; at the end each must stop on SIGINT with 0 and no traceback."""
     started = []
 
-    def start(name, *params):
-        started.append(Script(tmp_path, name, *params))
+    def start(name, *params, remaps=()):
+        started.append(Script(tmp_path, name, *params, remaps=remaps))
         return started[-1]
 
     yield start
@@ -384,7 +385,7 @@ def scripts(tmp_path):
 class Remote:
     """A probe in this process for manipulation_node and gripper_sim running elsewhere."""
 
-    def __init__(self, ros):
+    def __init__(self, ros, action='manipulate'):
         self.ros = ros
         self.node = ros.node('remote_probe')
         self.joint_states, self.statuses, self.trajectories = [], [], []
@@ -395,7 +396,7 @@ class Remote:
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 1000)
         self.orientation = self.node.create_publisher(QuaternionStamped, 'orientation_goal', 10)
         self.force = self.node.create_publisher(Float64, 'grasp_force_goal', 10)
-        self.action = ActionClient(self.node, Manipulate, 'manipulate')
+        self.action = ActionClient(self.node, Manipulate, action)
         self.solved = {}        # solver_node's grasp_state by stamp [ns]: (yaw [rad], force [N])
         self.node.create_subscription(GraspState, 'grasp_state', self._on_grasp_state, 1000)
 
@@ -745,3 +746,16 @@ def test_sigint_ends_the_node_within_2_s_while_it_plans(ros, scripts):
     print(f'manipulation_node exited {took:.2f} s after SIGINT, while planning')
     assert status == 0 and 'Traceback' not in log, log[-2000:]
     assert took < 2.0
+
+
+def test_the_action_is_renamed_by_the_remap_rules(ros, scripts):
+    """Issue 28, item 3: -r manipulate:=my_gripper/manipulate moves the action, as for topics."""
+    scripts('gripper_sim')
+    scripts('manipulation_node', ('diagnostics_rate', 10.0),
+            remaps=('manipulate:=my_gripper/manipulate',))
+    remote = Remote(ros, action='my_gripper/manipulate')
+    remote.wait_up()
+    status, result = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    names = [name for name, _ in get_action_names_and_types(remote.node)]
+    assert '/my_gripper/manipulate' in names and '/manipulate' not in names, names

@@ -199,8 +199,11 @@ class ManipulationNode(Node):
                     lambda msg: msg.status and self.follower.on_solver_status(msg.status[0]),
                     rclpy_qos(contract.SOLVER_STATUS_QOS))]
         self._worker = PlanWorker()
+        # rcl_action of Jazzy applies no remap rules to action names: the name is resolved with
+        # the node's rules here, so that -r manipulate:=... works as for topics
+        self.action_name = self.resolve_topic_name(contract.MANIPULATE)
         self.action_server = ActionServer(
-            self, Manipulate, contract.MANIPULATE, self._execute,
+            self, Manipulate, self.action_name, self._execute,
             goal_callback=self._on_action_goal, handle_accepted_callback=self._on_action_accepted,
             cancel_callback=self._on_cancel)
         self._diag_timer = self.create_timer(
@@ -210,7 +213,7 @@ class ManipulationNode(Node):
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(gripper, self.mapping), subs,
             [self.traj_pub, self.diag_pub])
-            + f'; serves the action {self.resolve_topic_name(contract.MANIPULATE)}')
+            + f'; serves the action {self.action_name}')
 
     def _watchdog_period(self) -> float:
         return min(WATCHDOG_PERIOD, self._values['divergence_timeout'] / 4)
