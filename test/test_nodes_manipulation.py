@@ -8,6 +8,7 @@ prediction: the achieved orientation and force, against the goals.
 """
 import math
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -744,7 +745,7 @@ def test_sigint_ends_the_node_within_2_s_while_it_plans(ros, scripts):
     status, log = node.stop(signal.SIGINT)
     took = time.monotonic() - began
     print(f'manipulation_node exited {took:.2f} s after SIGINT, while planning')
-    assert status == 0 and 'Traceback' not in log, log[-2000:]
+    assert status == 0 and 'Traceback' not in log and 'leaked' not in log, log[-2000:]
     assert took < 2.0
 
 
@@ -759,3 +760,32 @@ def test_the_action_is_renamed_by_the_remap_rules(ros, scripts):
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
     names = [name for name, _ in get_action_names_and_types(remote.node)]
     assert '/my_gripper/manipulate' in names and '/manipulate' not in names, names
+
+
+def test_force_without_contact_and_refusals_in_the_log(ros, scripts):
+    """Issue 28, item 5: feedback says 0 N without contact as GraspState does; refusals logged."""
+    scripts('gripper_sim', ('initial_positions', '[-0.5, -0.5]'))     # open, 1 s from contact
+    scripts('solver_node', ('status_period', 0.2))
+    node = scripts('manipulation_node', ('diagnostics_rate', 10.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    assert ros.spin_until(lambda: remote.solved, TIMEOUT)
+    open_state = next(iter(remote.solved.values()))
+    assert open_state[1] == 0.0                            # solver_node: 0 N without contact
+    feedback = []
+    status, result = remote.result(remote.send(force=30.0, feedback=feedback))
+    assert status == GoalStatus.STATUS_SUCCEEDED
+    assert feedback and all(not math.isnan(f.normal_force) for f in feedback)
+    assert feedback[0].normal_force == 0.0 and math.isnan(feedback[0].yaw)   # still open
+    # a goal rejected at once and one the planner refuses: logged as refused, not as ended
+    since = time.monotonic()
+    assert not remote.send(yaw=0.0, frame='world').accepted
+    status, result = remote.result(remote.send(yaw=math.radians(10.0)))
+    assert status == GoalStatus.STATUS_ABORTED
+    remote.status_after(since, lambda s: 'outside the reachable range' in s.message)
+    code, log = node.stop()
+    assert code == 0
+    # (the second within a second of the first: counted in the next line of its kind)
+    assert re.search(r"action goal \d+ refused: orientation goal in frame 'world'", log), log
+    assert ' ended: orientation goal' not in log and 'Traceback' not in log
+    assert 'leaked' not in log                    # the planner process ended cleanly

@@ -42,7 +42,8 @@ import re
 import time
 
 import numpy as np
-from softfinger_ros.core.gripper import GraspState, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
+                                         TwoFingerGripper)
 from softfinger_ros.core.orientation_planner import (continued_path, DELIVERY_ALLOWANCE, DIVERGED,
                                                      EXECUTING, OrientationPlanner, Plan,
                                                      PlanExecution, PlanRefused,
@@ -169,7 +170,8 @@ class GoalEnd:
     How a goal ended: ``reached`` (succeeded), else ``reason`` (one line).
 
     ``theta_obj`` [rad] and ``normal_force`` [N] are the state solved from the joints measured
-    last when it ended (NaN without a valid grasp), ``stamp`` [ns] that joint state's stamp.
+    last when it ended (as :meth:`ManipulationLoop.tracked`), ``stamp`` [ns] that joint state's
+    stamp.
     """
 
     goal: Goal
@@ -178,6 +180,7 @@ class GoalEnd:
     theta_obj: float = math.nan
     normal_force: float = math.nan
     stamp: int = 0
+    refused: bool = False     # refused before it started (never planned or sent)
 
 
 @dataclass(frozen=True)
@@ -350,10 +353,10 @@ class ManipulationLoop:
         goal.number = self.goals_received
         return goal
 
-    def _close(self, goal: Goal, reached: bool, reason: str = '') -> None:
+    def _close(self, goal: Goal, reached: bool, reason: str = '', refused: bool = False) -> None:
         """End ``goal``, with the state solved from the latest measured joints."""
         theta, force = self.tracked()
-        self.ended.append(GoalEnd(goal, reached, reason, theta, force, self.stamp))
+        self.ended.append(GoalEnd(goal, reached, reason, theta, force, self.stamp, refused))
 
     def refuse(self, goal: Goal, reason: str, reachable=None, counted: bool = False) -> None:
         """Refuse ``goal`` with ``reason``: nothing that runs changes."""
@@ -364,7 +367,7 @@ class ManipulationLoop:
             self.reachable = reachable
         if self.pending is None and self.job is None:
             self.goal_state = GOAL_REFUSED
-        self._close(goal, False, self.reason)
+        self._close(goal, False, self.reason, refused=True)
         self.changed = True
 
     def submit(self, goal: Goal, now: float) -> str:
@@ -607,8 +610,15 @@ class ManipulationLoop:
 
     # -- what is reported ---------------------------------------------------------------------
     def tracked(self) -> tuple[float, float]:
-        """Return (theta_obj [rad], force [N]) tracked from the joint states (NaN if invalid)."""
+        """
+        Return (theta_obj [rad], force [N]) tracked from the joint states.
+
+        As solver_node's GraspState: without contact the force is 0 and theta_obj NaN; NaN both
+        without a minimum or a joint state.
+        """
         current = self.current
+        if current is not None and current.status is GraspStatus.NO_CONTACT:
+            return math.nan, 0.0
         if current is None or not current.valid:
             return math.nan, math.nan
         return float(current.theta_obj), float(current.force_r)

@@ -30,6 +30,7 @@ from __future__ import annotations
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+import gc
 import math
 import multiprocessing
 import os
@@ -162,6 +163,9 @@ class PlanWorker:
             if child.is_alive():
                 child.kill()
                 child.join(timeout=0.5)
+        self._pool.shutdown(wait=True)     # quick now: its queues' semaphores are released
+        self._pool = None
+        gc.collect()
 
 
 class ManipulationNode(Node):
@@ -369,13 +373,15 @@ class ManipulationNode(Node):
     def _log_end(self, end, now: float) -> None:
         """Log a goal that ended without reaching, at most once a second for each kind of end."""
         kind = end.reason.split(':', 1)[0].split(' goal ', 1)[0]
+        kind = f'refused {kind}' if end.refused else kind
         last, suppressed = self._last_log.get(kind, (-math.inf, 0))
         if now - last < LOG_THROTTLE:
             self._last_log[kind] = (last, suppressed + 1)
             return
         self._last_log[kind] = (now, 0)
         more = f' ({suppressed} more like it in the last second)' if suppressed else ''
-        self.get_logger().warning(f'{end.goal.kind} goal {end.goal.number} ended: '
+        verb = 'refused' if end.refused else 'ended'     # refused: it never started
+        self.get_logger().warning(f'{end.goal.kind} goal {end.goal.number} {verb}: '
                                   f'{end.reason}{more}')
 
     def _tick(self) -> None:
