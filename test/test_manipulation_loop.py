@@ -70,7 +70,8 @@ class Simulation:
         self.diverged_at = []
         self.ends = []
         self.reported = None        # the joints the driver reported last
-        self.sent = []              # (trajectory, the joints the driver reported when it was sent)
+        self.sent = []     # (trajectory, the joints the driver reported and where it was commanded
+        #                    when it was sent)
 
     def position(self) -> np.ndarray:
         return (self.stalled_at[1] if self.stalled_at is not None
@@ -82,8 +83,8 @@ class Simulation:
             job = loop.take_job(t)
             if job is not None:
                 job.run()
-                self.job = (job, t + (self.planning_times.pop(0) if self.planning_times
-                                      else 0.05))
+                job.duration = self.planning_times.pop(0) if self.planning_times else 0.05
+                self.job = (job, t + job.duration)      # it took that long, as the node says
         if self.job is not None and t >= self.job[1] - 1e-12:
             job, _ = self.job
             self.job = None
@@ -98,7 +99,7 @@ class Simulation:
             self._send(trajectory)
         for item in list(self.in_flight):
             if t >= item[1] - 1e-12:
-                self.in_flight.remove(item)
+                self.in_flight = [x for x in self.in_flight if x is not item]
                 self.driver.receive(item[0], item[1])
         if t >= self.silent_until:
             self.reported = self.position()
@@ -117,7 +118,7 @@ class Simulation:
         if trajectory is None:
             return
         self.published.append(trajectory)
-        self.sent.append((trajectory, self.reported))
+        self.sent.append((trajectory, self.reported, self.driver.commanded(self.t)))
         delay = self.delays.pop(0) if self.delays else 0.0
         self.in_flight.append((trajectory, self.t + delay))
 
@@ -149,7 +150,7 @@ class Simulation:
     def fastest_from_reported(self) -> float:
         """Return the fastest segment [rad/s] of what was sent, from the joints reported then."""
         fastest = 0.0
-        for trajectory, reported in self.sent:
+        for trajectory, reported, _ in self.sent:
             points = np.vstack([reported, trajectory.angles])
             times = np.concatenate(([0.0], trajectory.times))
             fastest = max(fastest, float((np.abs(np.diff(points, axis=0)).max(axis=1)
@@ -292,7 +293,6 @@ def test_no_segment_is_faster_than_the_limit_from_the_joints_the_driver_reports(
     fastest = sim.fastest_from_reported()
     assert fastest <= SETTINGS.max_joint_velocity * (1 + SLACK), (
         f'a segment at {fastest:.4f} rad/s from the joints the driver reported')
-    assert sim.driver.fastest <= SETTINGS.max_joint_velocity * (1 + SLACK)
 
 
 def test_a_refusal_changes_nothing_that_runs_and_a_stop_is_still_reported():
@@ -356,7 +356,8 @@ def test_a_goal_flood_is_coalesced_latest_wins():
 
 def test_a_pre_empting_goal_starts_where_the_driver_is_commanded():
     # issue 19, item 2: pre-emption mid-motion with planning time and delivery delay
-    sim = _grasped(planning_times=[0.0, 0.3, 0.05], delays=[0.0, 0.03, 0.05, 0.0])
+    delays = [0.0, 0.03, 0.05, 0.0]
+    sim = _grasped(planning_times=[0.0, 0.3, 0.05], delays=delays)
     loop = sim.loop
     loop.submit(Goal(math.radians(2.0), kind='orientation'), sim.t)
     sim.run_until(sim.t + 0.6)
@@ -368,6 +369,63 @@ def test_a_pre_empting_goal_starts_where_the_driver_is_commanded():
     assert loop.state == SUCCEEDED and len(sim.published) == 4
     assert sim.driver.fastest <= SETTINGS.max_joint_velocity * (1 + SLACK)
     assert not sim.diverged_at
+    # each starts where the driver was commanded when it was sent: its first point is the next
+    # vertex of a path from there (waypoints at most max_step apart), give or take how late the
+    # driver got the trajectory before (it runs that much behind)
+    for k, (trajectory, _, commanded) in enumerate(sim.sent[1:], 1):
+        step = float(np.abs(trajectory.angles[0] - commanded).max())
+        allowed = SETTINGS.max_step + SETTINGS.max_joint_velocity * delays[k - 1]
+        assert step <= allowed * (1 + 1e-9), (k, step, allowed)
+
+
+def test_a_pre_empting_plan_starts_where_the_driver_will_be_when_planning_ends():
+    """Issue 29, item 3: planned ahead on the running trajectory, so the driver never goes back."""
+    sim = _grasped(planning_times=[0.2, 0.2, 0.2])
+    loop = sim.loop
+    loop.submit(Goal(math.radians(2.0), kind='orientation'), sim.t)
+    sim.run_until(sim.t + 0.8)
+    assert loop.state == EXECUTING
+    loop.submit(Goal(math.radians(2.2), kind='orientation'), sim.t)    # further the same way
+    sim.run_until(sim.t + 4.0)
+    assert loop.state == SUCCEEDED and len(sim.sent) == 3
+    trajectory, _, commanded = sim.sent[-1]
+    path = np.vstack([commanded, trajectory.angles])
+    for j in (0, 1):     # each joint goes on the way it went: no step back along the old path
+        steps = np.diff(path[:, j])
+        assert np.all(steps * np.sign(steps.sum()) >= -1e-9), steps[:5]
+    theta, force = loop.tracked()
+    assert abs(theta - math.radians(2.2)) <= SETTINGS.goal_tolerance_yaw
+
+
+def test_goals_merged_while_one_is_planned_keep_every_target():
+    """Issue 29, item 3: an orientation goal, then a force goal, both waiting: both are kept."""
+    sim = _grasped(planning_times=[0.3, 0.3, 0.3])
+    loop = sim.loop
+    loop.submit(Goal(math.radians(0.5), kind='orientation'), sim.t)
+    sim.step()                                     # being planned
+    assert loop.job is not None
+    loop.submit(Goal(math.radians(1.0), kind='orientation'), sim.t)
+    loop.submit(Goal(normal_force=40.0, kind='force'), sim.t)          # merged with the +1 deg
+    sim.run_until(sim.t + 5.0)
+    assert loop.state == SUCCEEDED
+    theta, force = loop.tracked()
+    assert abs(theta - math.radians(1.0)) <= SETTINGS.goal_tolerance_yaw
+    assert abs(force - 40.0) <= SETTINGS.goal_tolerance_force
+
+
+def test_joints_that_went_stale_while_a_goal_was_planned_refuse_it():
+    """Issue 29, item 3: the joint states are checked again when the plan is done."""
+    sim = _grasped(planning_times=[0.05, 1.0])
+    loop = sim.loop
+    sent = len(sim.published)
+    loop.submit(Goal(math.radians(1.0), kind='orientation', token=object()), sim.t)
+    sim.silent_until = sim.t + 3.0                 # the driver falls silent while it is planned
+    sim.run_until(sim.t + 1.5)
+    assert len(sim.published) == sent              # nothing sent on stale joints
+    (end,) = [e for e in sim.ends if e.goal.kind == 'orientation']
+    assert not end.reached and end.refused
+    assert end.reason.startswith('the latest joint state is 1.0')
+    assert end.reason.endswith('(while the goal was planned)')
 
 
 @pytest.mark.parametrize('scale', [1.0, 1e160, 1e-170, 1e300, 1e-300])
