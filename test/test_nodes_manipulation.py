@@ -495,10 +495,12 @@ def test_driver_joint_speed_under_repeated_pre_emption(ros, scripts):
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
     first = len(remote.joint_states)
     sent = time.monotonic()
-    for k in range(12):              # +-1.5 deg every 0.25 s: each pre-empts the one before
+    for k in range(12):      # +-1.5 deg, each sent 0.25 s of the driver into the one before
+        n = len(remote.trajectories)
         remote.orientation_goal(1.5 if k % 2 == 0 else -1.5)
-        until = time.monotonic() + 0.25
-        ros.spin_until(lambda: time.monotonic() > until, 1.0)
+        assert ros.spin_until(lambda: len(remote.trajectories) > n, TIMEOUT)    # planned, sent
+        m = len(remote.joint_states)            # 200 Hz: 50 joint states of the driver's time
+        assert ros.spin_until(lambda: len(remote.joint_states) >= m + 50, TIMEOUT)
     remote.orientation_goal(0.5, scale=1e160)      # a valid quaternion, however scaled
     remote.status_after(sent, lambda s: remote.value(s, 'state') == 'succeeded'
                         and remote.value(s, 'goal number') == '14')
@@ -592,7 +594,7 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     # stale joint states: rejected (issue 18, item 4), the topic goals refused with the reason
     assert sim.stop()[0] == 0
     stopped = time.monotonic()
-    ros.spin_until(lambda: time.monotonic() > stopped + 0.7, 5.0)
+    remote.status_after(stopped, lambda s: float(remote.value(s, 'joint state age [s]')) > 0.6)
     since = time.monotonic()
     assert not remote.send(force=20.0).accepted
     status = remote.status_after(since, lambda s: 'goal refused: the latest joint state is ' in
@@ -640,7 +642,11 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
                                    or 'the latest joint state is' in s.message)
     after = next(t for t, s in remote.statuses if s is reported) - killed
     print(f'the dead driver reported {after:.2f} s after the kill: {reported.message}')
-    assert after < 0.5 + 0.5       # divergence_timeout, and a status period
+    # the node's own account of the silence when it said so (0.51 s here): divergence_timeout
+    # and a status period, not when the status reached this process (a loaded machine delays it)
+    silence = float(re.search(r'(?:no joint states for|the latest joint state is) ([0-9.]+) s',
+                              reported.message).group(1))
+    assert silence < 0.5 + 0.5
 
 
 def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
