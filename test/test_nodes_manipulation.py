@@ -764,8 +764,10 @@ def test_the_action_is_renamed_by_the_remap_rules(ros, scripts):
     remote.wait_up()
     status, result = remote.result(remote.send(force=30.0))
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
-    names = [name for name, _ in get_action_names_and_types(remote.node)]
-    assert '/my_gripper/manipulate' in names and '/manipulate' not in names, names
+    assert '/my_gripper/manipulate' in [n for n, _ in get_action_names_and_types(remote.node)]
+    # no server at the old name (clients of earlier tests in this process may still be listed)
+    stray = ActionClient(remote.node, Manipulate, '/manipulate')
+    assert not stray.wait_for_server(timeout_sec=2.0)
 
 
 def test_force_without_contact_and_refusals_in_the_log(ros, scripts):

@@ -45,6 +45,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
 from rclpy.task import Future
+from rclpy.utilities import get_default_context
 from sensor_msgs.msg import JointState
 from softfinger_msgs.action import Manipulate
 from softfinger_ros import contract
@@ -416,11 +417,13 @@ def main(args=None) -> None:
     """
     Run the node; after a clean stop, leave at once.
 
-    The node, its planner process and rclpy are shut down by then; the interpreter's own
+    The node, its planner process and rclpy are shut down by then, and the context is
+    destroyed (so that other nodes see this one leave at once); the interpreter's own
     teardown of numpy, scipy and rclpy would add about 0.5 s, several seconds on a loaded
     machine, so the process ends without it (streams flushed): it exits within 2 s of SIGINT.
     """
     run_node(ManipulationNode, args)
+    get_default_context().destroy()     # the DDS participant leaves the graph now, not by lease
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)
