@@ -9,6 +9,7 @@ at that instant, positions interpolated linearly to each point at its time_from_
 simulated too (10 ms steps), so the planning time, the delivery delay and the silences are drawn
 by hypothesis while the real OrientationPlanner plans on the paper's gripper.
 """
+from dataclasses import replace
 import math
 
 from hypothesis import example, given, HealthCheck, settings, strategies as st
@@ -16,9 +17,9 @@ import numpy as np
 import pytest
 from softfinger_ros.core.orientation_planner import DELIVERY_ALLOWANCE
 from softfinger_ros.core.paper_parameters import paper_gripper
-from softfinger_ros.logic.manipulation_loop import (action_targets, DIVERGED, EXECUTING, Goal,
+from softfinger_ros.logic.manipulation_loop import (ABORTED, action_targets, EXECUTING, Goal,
                                                     GoalRefused, IDLE, LoopSettings,
-                                                    ManipulationLoop, REACHED,
+                                                    ManipulationLoop, SUCCEEDED,
                                                     yaw_of_quaternion)
 
 
@@ -68,6 +69,9 @@ class Simulation:
         self.fresh_since = 0.0      # when the execution started without a previous one running
         self.diverged_at = []
         self.ends = []
+        self.reported = None        # the joints the driver reported last
+        self.sent = []     # (trajectory, the joints the driver reported and where it was commanded
+        #                    when it was sent)
 
     def position(self) -> np.ndarray:
         return (self.stalled_at[1] if self.stalled_at is not None
@@ -79,8 +83,8 @@ class Simulation:
             job = loop.take_job(t)
             if job is not None:
                 job.run()
-                self.job = (job, t + (self.planning_times.pop(0) if self.planning_times
-                                      else 0.05))
+                job.duration = self.planning_times.pop(0) if self.planning_times else 0.05
+                self.job = (job, t + job.duration)      # it took that long, as the node says
         if self.job is not None and t >= self.job[1] - 1e-12:
             job, _ = self.job
             self.job = None
@@ -90,18 +94,20 @@ class Simulation:
             if trajectory is None and loop.execution is before[0]:   # refused or planned again
                 assert loop.state == before[1]       # nothing changes
             elif loop.execution is not before[0] and not was_running:
-                self.fresh_since = t
+                # judged from when its first point is due at the driver
+                self.fresh_since = t + (trajectory.times[0] if trajectory is not None else 0.0)
             self._send(trajectory)
         for item in list(self.in_flight):
             if t >= item[1] - 1e-12:
-                self.in_flight.remove(item)
+                self.in_flight = [x for x in self.in_flight if x is not item]
                 self.driver.receive(item[0], item[1])
         if t >= self.silent_until:
-            loop.joint_state(tuple(self.position()), t)
+            self.reported = self.position()
+            loop.joint_state(tuple(self.reported), t)
             self.last_sent = t
         if round(t / STEP) % round(TICK / STEP) == 0:
             loop.tick(t)
-        if loop.state == DIVERGED and (not self.diverged_at or self.diverged_at[-1] < t - STEP):
+        if loop.diverged_reason and (not self.diverged_at or self.diverged_at[-1] < t - STEP):
             self.diverged_at.append(t)
         self.ends += loop.ended
         loop.ended.clear()
@@ -112,6 +118,7 @@ class Simulation:
         if trajectory is None:
             return
         self.published.append(trajectory)
+        self.sent.append((trajectory, self.reported, self.driver.commanded(self.t)))
         delay = self.delays.pop(0) if self.delays else 0.0
         self.in_flight.append((trajectory, self.t + delay))
 
@@ -134,6 +141,22 @@ class Simulation:
             raise AssertionError(f'stopped at {self.stalled_at[0]:.2f} s, still executing at '
                                  f'{t:.2f} s')
 
+    def move_driver(self, position) -> None:
+        """Put the driver elsewhere (restarted, moved by hand): it holds there."""
+        self.driver.times, self.driver.points = [self.t], [np.array(position, float)]
+        self.in_flight.clear()
+        self.stalled_at = None
+
+    def fastest_from_reported(self) -> float:
+        """Return the fastest segment [rad/s] of what was sent, from the joints reported then."""
+        fastest = 0.0
+        for trajectory, reported, _ in self.sent:
+            points = np.vstack([reported, trajectory.angles])
+            times = np.concatenate(([0.0], trajectory.times))
+            fastest = max(fastest, float((np.abs(np.diff(points, axis=0)).max(axis=1)
+                                          / np.diff(times)).max()))
+        return fastest
+
     def run_until(self, t_end: float) -> None:
         while self.t < t_end - 1e-12:
             self.step()
@@ -144,7 +167,7 @@ def _grasped(limits=LIMITS['wide'], planning_times=(), delays=()):
     sim.run_until(0.1)
     assert sim.loop.submit(Goal(normal_force=30.0, kind='force'), sim.t) == ''
     sim.run_until(2.0)
-    assert sim.loop.state == REACHED
+    assert sim.loop.state == SUCCEEDED
     return sim
 
 
@@ -217,6 +240,61 @@ def test_any_sequence_of_goals_stalls_and_silences(events, limits, planning_time
         assert ended.count(goal) + (id(goal) in running) == 1
 
 
+histories = st.lists(st.one_of(
+    st.tuples(st.just('goal'), st.floats(0.0, 1.2),
+              st.one_of(st.none(), st.floats(-2.0, 2.0)),       # [deg]
+              st.one_of(st.none(), st.floats(10.0, 60.0))),     # [N]
+    st.tuples(st.just('restart'), st.floats(0.0, 1.0), st.floats(0.0, 1.5)),   # down this long
+    st.tuples(st.just('jump'), st.floats(0.0, 1.0), st.floats(-0.08, 0.08),
+              st.floats(-0.08, 0.08)),
+    st.tuples(st.just('freeze'), st.floats(0.0, 1.0), st.floats(0.0, 2.0)),   # this long
+    st.tuples(st.just('cancel'), st.floats(0.0, 0.5))), min_size=1, max_size=7)
+
+# issue 25: grasped at 30 N, the driver restarts open, a 30 N goal (today planned from the old
+# command, 0.1136 rad, and sent at 1.04 rad/s from where the driver is)
+RESTART_THEN_GRASP = [('restart', 0.0, 1.0), ('goal', 0.5, None, 30.0)]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@example(history=RESTART_THEN_GRASP, planning_times=[], delays=[])
+@example(history=[('goal', 0.0, 2.0, None), ('jump', 0.3, -0.05, 0.05), ('goal', 0.1, 0.0, None)],
+         planning_times=[0.1], delays=[])
+@example(history=[('goal', 0.0, 2.0, None), ('freeze', 0.3, 1.0), ('goal', 0.1, -1.0, None)],
+         planning_times=[0.05], delays=[])
+@given(history=histories, planning_times=st.lists(st.floats(0.0, 0.6), max_size=8),
+       delays=st.lists(st.floats(0.0, DELIVERY_ALLOWANCE), max_size=8))
+def test_no_segment_is_faster_than_the_limit_from_the_joints_the_driver_reports(
+        history, planning_times, delays):
+    """Issue 25, item 1: restarts, jumps, frozen drivers, pre-emptions; measured joints rule."""
+    sim = _grasped(LIMITS['wide'], planning_times, delays)
+    loop = sim.loop
+    goals, frozen_until = [], None
+    for event in history:
+        sim.run_until(sim.t + event[1])
+        kind = event[0]
+        if frozen_until is not None and (sim.t >= frozen_until or kind in ('restart', 'jump')):
+            sim.move_driver(sim.stalled_at[1])     # thawed where it stood
+            frozen_until = None
+        if kind == 'goal':
+            theta = None if event[2] is None else math.radians(event[2])
+            goals.append(Goal(theta, event[3], 'action', token=object()))
+            loop.submit(goals[-1], sim.t)
+        elif kind == 'restart':            # back open at (0, 0) after being down a while
+            sim.move_driver((0.0, 0.0))
+            sim.silent_until = sim.t + event[2]
+        elif kind == 'jump':               # someone moved the fingers
+            sim.move_driver(np.clip(sim.position() + event[2:], -0.3, 0.3))
+        elif kind == 'freeze' and sim.stalled_at is None:
+            sim.stalled_at = (sim.t, sim.position())
+            frozen_until = sim.t + event[2]
+        elif kind == 'cancel' and goals:
+            sim._send(loop.cancel(goals[-1].token, sim.t))
+    sim.run_until(sim.t + 3.0)
+    fastest = sim.fastest_from_reported()
+    assert fastest <= SETTINGS.max_joint_velocity * (1 + SLACK), (
+        f'a segment at {fastest:.4f} rad/s from the joints the driver reported')
+
+
 def test_a_refusal_changes_nothing_that_runs_and_a_stop_is_still_reported():
     # issue 19, item 1: +1.5 deg, 0.3 s later an unparsable goal, then the driver stops
     sim = _grasped()
@@ -235,7 +313,7 @@ def test_a_refusal_changes_nothing_that_runs_and_a_stop_is_still_reported():
     stopped = sim.t
     sim.stalled_at = (sim.t, sim.position())
     sim.run_until(stopped + SETTINGS.divergence_timeout + TICK + 2 * STEP)
-    assert loop.state == DIVERGED and 'the joints stopped' in loop.diverged_reason
+    assert loop.state == ABORTED and 'the joints stopped' in loop.diverged_reason
     assert loop.report(sim.t).level == b'\x02'
 
 
@@ -268,7 +346,7 @@ def test_a_goal_flood_is_coalesced_latest_wins():
     for goal in others:
         loop.submit(goal, sim.t)                # 199 goals in one step
     sim.run_until(sim.t + 4.0)
-    assert loop.state == REACHED and loop.theta_goal == pytest.approx(math.radians(1.0))
+    assert loop.state == SUCCEEDED and loop.theta_goal == pytest.approx(math.radians(1.0))
     reasons = [end.reason for end in sim.ends]
     assert sum('superseded' in r for r in reasons) == 198      # all but the first and the last
     assert sum('pre-empted by goal' in r for r in reasons) == 1  # the first, by the last
@@ -278,7 +356,8 @@ def test_a_goal_flood_is_coalesced_latest_wins():
 
 def test_a_pre_empting_goal_starts_where_the_driver_is_commanded():
     # issue 19, item 2: pre-emption mid-motion with planning time and delivery delay
-    sim = _grasped(planning_times=[0.0, 0.3, 0.05], delays=[0.0, 0.03, 0.05, 0.0])
+    delays = [0.0, 0.03, 0.05, 0.0]
+    sim = _grasped(planning_times=[0.0, 0.3, 0.05], delays=delays)
     loop = sim.loop
     loop.submit(Goal(math.radians(2.0), kind='orientation'), sim.t)
     sim.run_until(sim.t + 0.6)
@@ -287,9 +366,66 @@ def test_a_pre_empting_goal_starts_where_the_driver_is_commanded():
     sim.run_until(sim.t + 0.4)
     loop.submit(Goal(math.radians(1.0), kind='orientation'), sim.t)
     sim.run_until(sim.t + 4.0)
-    assert loop.state == REACHED and len(sim.published) == 4
+    assert loop.state == SUCCEEDED and len(sim.published) == 4
     assert sim.driver.fastest <= SETTINGS.max_joint_velocity * (1 + SLACK)
     assert not sim.diverged_at
+    # each starts where the driver was commanded when it was sent: its first point is the next
+    # vertex of a path from there (waypoints at most max_step apart), give or take how late the
+    # driver got the trajectory before (it runs that much behind)
+    for k, (trajectory, _, commanded) in enumerate(sim.sent[1:], 1):
+        step = float(np.abs(trajectory.angles[0] - commanded).max())
+        allowed = SETTINGS.max_step + SETTINGS.max_joint_velocity * delays[k - 1]
+        assert step <= allowed * (1 + 1e-9), (k, step, allowed)
+
+
+def test_a_pre_empting_plan_starts_where_the_driver_will_be_when_planning_ends():
+    """Issue 29, item 3: planned ahead on the running trajectory, so the driver never goes back."""
+    sim = _grasped(planning_times=[0.2, 0.2, 0.2])
+    loop = sim.loop
+    loop.submit(Goal(math.radians(2.0), kind='orientation'), sim.t)
+    sim.run_until(sim.t + 0.8)
+    assert loop.state == EXECUTING
+    loop.submit(Goal(math.radians(2.2), kind='orientation'), sim.t)    # further the same way
+    sim.run_until(sim.t + 4.0)
+    assert loop.state == SUCCEEDED and len(sim.sent) == 3
+    trajectory, _, commanded = sim.sent[-1]
+    path = np.vstack([commanded, trajectory.angles])
+    for j in (0, 1):     # each joint goes on the way it went: no step back along the old path
+        steps = np.diff(path[:, j])
+        assert np.all(steps * np.sign(steps.sum()) >= -1e-9), steps[:5]
+    theta, force = loop.tracked()
+    assert abs(theta - math.radians(2.2)) <= SETTINGS.goal_tolerance_yaw
+
+
+def test_goals_merged_while_one_is_planned_keep_every_target():
+    """Issue 29, item 3: an orientation goal, then a force goal, both waiting: both are kept."""
+    sim = _grasped(planning_times=[0.3, 0.3, 0.3])
+    loop = sim.loop
+    loop.submit(Goal(math.radians(0.5), kind='orientation'), sim.t)
+    sim.step()                                     # being planned
+    assert loop.job is not None
+    loop.submit(Goal(math.radians(1.0), kind='orientation'), sim.t)
+    loop.submit(Goal(normal_force=40.0, kind='force'), sim.t)          # merged with the +1 deg
+    sim.run_until(sim.t + 5.0)
+    assert loop.state == SUCCEEDED
+    theta, force = loop.tracked()
+    assert abs(theta - math.radians(1.0)) <= SETTINGS.goal_tolerance_yaw
+    assert abs(force - 40.0) <= SETTINGS.goal_tolerance_force
+
+
+def test_joints_that_went_stale_while_a_goal_was_planned_refuse_it():
+    """Issue 29, item 3: the joint states are checked again when the plan is done."""
+    sim = _grasped(planning_times=[0.05, 1.0])
+    loop = sim.loop
+    sent = len(sim.published)
+    loop.submit(Goal(math.radians(1.0), kind='orientation', token=object()), sim.t)
+    sim.silent_until = sim.t + 3.0                 # the driver falls silent while it is planned
+    sim.run_until(sim.t + 1.5)
+    assert len(sim.published) == sent              # nothing sent on stale joints
+    (end,) = [e for e in sim.ends if e.goal.kind == 'orientation']
+    assert not end.reached and end.refused
+    assert end.reason.startswith('the latest joint state is 1.0')
+    assert end.reason.endswith('(while the goal was planned)')
 
 
 @pytest.mark.parametrize('scale', [1.0, 1e160, 1e-170, 1e300, 1e-300])
@@ -326,3 +462,42 @@ def test_idle_and_stale_status():
     assert report.message == 'idle: no goal yet; no joint state yet: is the driver running?'
     loop.joint_state((0.0, 0.0), 1.0)
     assert loop.report(1.2).level == b'\x00' and loop.report(1.2).message == 'idle: no goal yet'
+
+
+def test_divergence_from_rest_is_timed_from_when_the_first_point_is_due():
+    """Issue 25, item 3: a driver that never moves, divergence_timeout 0.2 s."""
+    sim = Simulation(LIMITS['wide'], [0.0], [])
+    loop = sim.loop
+    loop.settings = replace(SETTINGS, divergence_timeout=0.2)
+    sim.run_until(0.1)
+    sim.stalled_at = (sim.t, sim.position())      # it reports, but never moves
+    loop.submit(Goal(normal_force=30.0, kind='force'), sim.t)
+    while not sim.published:
+        sim.step()
+    sent, due = sim.t - STEP, sim.published[0].times[0]
+    while loop.state == EXECUTING:
+        sim.step()
+    assert loop.state == ABORTED and 'the joints stopped' in loop.end_reason
+    print(f'diverged {sim.t - STEP - sent:.3f} s after the trajectory was sent, its first point '
+          f'due at {due:.3f} s')
+    assert sim.t - STEP - sent >= due + 0.2 - 1e-9
+
+
+def test_a_canceled_goal_says_canceled_and_keeps_its_progress():
+    """Issue 25, item 3: canceled (not 'goal reached', progress 1) on the status."""
+    sim = _grasped()
+    loop = sim.loop
+    goal = Goal(math.radians(-2.0), kind='action', token=object())
+    loop.submit(goal, sim.t)
+    sim.run_until(sim.t + 0.5)
+    assert loop.state == EXECUTING
+    progress = loop.progress(sim.t)
+    sim._send(loop.cancel(goal.token, sim.t))
+    sim.run_until(sim.t + 1.0)
+    report = loop.report(sim.t)
+    assert loop.state == 'canceled' and report.level == b'\x00'
+    assert report.message.startswith('canceled')
+    kept = float(dict(report.values)['progress [1]'])
+    assert kept == pytest.approx(progress, abs=0.01) and kept < 1.0
+    assert [(end.goal, end.reached, end.reason) for end in sim.ends[-1:]] == [
+        (goal, False, 'canceled')]

@@ -8,6 +8,7 @@ prediction: the achieved orientation and force, against the goals.
 """
 import math
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -19,10 +20,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 import numpy as np
 import pytest
-from rclpy.action import ActionClient
+from rclpy.action import ActionClient, get_action_names_and_types
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from softfinger_msgs.action import Manipulate
+from softfinger_msgs.msg import GraspState
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.logic.message_conversion import (quaternion_about_z, stamp_to_ns,
                                                      yaw_from_quaternion)
@@ -139,12 +141,12 @@ class Loop:
 def _grasp_and_turn(loop, degrees=1.0, force=30.0):
     m = loop.mark()
     loop.send_force(force)
-    loop.wait_state('reached', m)
+    loop.wait_state('succeeded', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(0.0, abs=1e-3) and f == pytest.approx(force, rel=2e-3)
     m = loop.mark()
     loop.send_orientation(degrees)
-    loop.wait_state('reached', m)
+    loop.wait_state('succeeded', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(degrees, abs=1e-3)
     assert f == pytest.approx(force, rel=2e-3)
@@ -155,7 +157,7 @@ def test_grasp_then_orientation_goals_are_reached(ros):
     _grasp_and_turn(loop, 1.0)
     m = loop.mark()
     loop.send_orientation(-1.0)
-    loop.wait_state('reached', m)
+    loop.wait_state('succeeded', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(-1.0, abs=1e-3) and f == pytest.approx(30.0, rel=2e-3)
     last = loop.statuses[-1]
@@ -170,7 +172,7 @@ def test_loop_with_the_driver_at_1_khz(ros):
     # generous timeout: one single-threaded executor runs all nodes and the 1 kHz stream
     loop = Loop(ros, sim_params=(('joint_state_rate', 1000.0),), divergence_timeout=10.0)
     _grasp_and_turn(loop, -1.5)
-    assert all(loop.value('state', s) != 'diverged' for s in loop.statuses)
+    assert all(loop.value('state', s) != 'aborted' for s in loop.statuses)
 
 
 def test_unreachable_goal_and_other_frame_are_refused_and_change_nothing(ros):
@@ -227,7 +229,7 @@ def test_new_goal_preempts_the_running_one(ros):
     assert ros.spin_until(lambda: abs(loop.sim.positions[0] - start) > 0.01, TIMEOUT)  # moving
     assert loop.manip.set_parameters([Parameter('max_joint_velocity', value=1.0)])[0].successful
     loop.send_orientation(-0.5)
-    loop.wait_state('reached', m)
+    loop.wait_state('succeeded', m)
     theta, f = loop.settle()
     assert theta == pytest.approx(-0.5, abs=1e-3) and f == pytest.approx(30.0, rel=2e-3)
     # the driver got the +2 deg trajectory, then the -0.5 deg one while the first still ran
@@ -235,7 +237,7 @@ def test_new_goal_preempts_the_running_one(ros):
     assert len(loop.trajectories) == n + 2
     assert list(loop.trajectories[n].points[-1].positions) == pytest.approx(
         list(first_plan.angles[-1]), abs=1e-12)
-    assert all(loop.value('state', s) != 'diverged' for s in loop.statuses[m:])
+    assert all(loop.value('state', s) != 'aborted' for s in loop.statuses[m:])
 
 
 def test_driver_with_sign_minus_one_and_offset(ros):
@@ -257,8 +259,9 @@ def test_driver_that_stops_following_is_diverged(ros):
     loop.send_force(20.0)
     assert ros.spin_until(lambda: loop.manip.loop.state == 'executing', TIMEOUT)
     loop.ros.executor.remove_node(loop.sim)      # the driver is stuck: no motion, no joint states
-    loop.wait_state('diverged', m)
+    loop.wait_state('aborted', m)
     assert loop.statuses[-1].level == b'\x02'
+    assert loop.statuses[-1].message.startswith('aborted: diverged: ')
     assert ('no joint states' in loop.statuses[-1].message
             or 'the joints stopped' in loop.statuses[-1].message)
     loop.ros.executor.add_node(loop.sim)
@@ -269,8 +272,9 @@ def test_driver_that_publishes_but_does_not_move_is_diverged(ros):
     m = loop.mark()
     loop.sim.destroy_subscription(next(iter(loop.sim.subscriptions)))   # ignores trajectories
     loop.send_force(20.0)
-    loop.wait_state('diverged', m)
-    assert 'the joints stopped: they have not moved' in loop.statuses[-1].message
+    loop.wait_state('aborted', m)
+    assert loop.statuses[-1].message.startswith('aborted: diverged: the joints stopped: they '
+                                                'have not moved')
 
 
 def test_gripper_sim_refuses_bad_trajectories_and_goes_on(ros):
@@ -339,12 +343,13 @@ PAPER = paper_gripper()
 class Script:
     """A console script in a process of its own, its stderr in a file (no pipe to fill)."""
 
-    def __init__(self, tmp_path, name, *params):
+    def __init__(self, tmp_path, name, *params, remaps=()):
         self.name = name
         self.log = tmp_path / f'{name}-{len(list(tmp_path.iterdir()))}.log'
         self.file = self.log.open('w')
         args = [str(BIN / name), '--ros-args',
-                *(a for k, v in params for a in ('-p', f'{k}:={v}'))]
+                *(a for k, v in params for a in ('-p', f'{k}:={v}')),
+                *(a for rule in remaps for a in ('-r', rule))]
         self.popen = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=self.file)
 
     def stop(self, sig=signal.SIGINT, timeout=60.0):
@@ -366,8 +371,8 @@ def scripts(tmp_path):
     """Start console scripts; at the end each must stop on SIGINT with 0 and no traceback."""
     started = []
 
-    def start(name, *params):
-        started.append(Script(tmp_path, name, *params))
+    def start(name, *params, remaps=()):
+        started.append(Script(tmp_path, name, *params, remaps=remaps))
         return started[-1]
 
     yield start
@@ -381,17 +386,55 @@ def scripts(tmp_path):
 class Remote:
     """A probe in this process for manipulation_node and gripper_sim running elsewhere."""
 
-    def __init__(self, ros):
+    def __init__(self, ros, action='manipulate'):
         self.ros = ros
         self.node = ros.node('remote_probe')
         self.joint_states, self.statuses, self.trajectories = [], [], []
+        self.trajectory_times = []      # (arrival, message)
         self.node.create_subscription(JointState, 'joint_states', self.joint_states.append, 1000)
         self.node.create_subscription(JointTrajectory, 'joint_trajectory',
-                                      self.trajectories.append, 100)
+                                      self._on_trajectory, 100)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 1000)
         self.orientation = self.node.create_publisher(QuaternionStamped, 'orientation_goal', 10)
         self.force = self.node.create_publisher(Float64, 'grasp_force_goal', 10)
-        self.action = ActionClient(self.node, Manipulate, 'manipulate')
+        self.action = ActionClient(self.node, Manipulate, action)
+        self.solved = {}        # solver_node's grasp_state by stamp [ns]: (yaw [rad], force [N])
+        self.node.create_subscription(GraspState, 'grasp_state', self._on_grasp_state, 1000)
+
+    def _on_grasp_state(self, msg):
+        o = msg.pose.orientation
+        self.solved[stamp_to_ns(msg.header.stamp)] = (yaw_from_quaternion(o.x, o.y, o.z, o.w),
+                                                      msg.normal_force_r)
+
+    def solver_output(self, stamp):
+        """
+        Return solver_node's (yaw, force) for the joint state of ``stamp``, once it came.
+
+        If that one output was lost on the way (best effort, a loaded machine), the output of a
+        later joint state at the very same positions stands for it.
+        """
+        ns = stamp_to_ns(stamp)
+        assert ns > 0, 'the result carries no stamp'
+
+        def found():
+            if ns in self.solved:
+                return ns
+            joints = {stamp_to_ns(m.header.stamp): tuple(m.position[:2])
+                      for m in self.joint_states}
+            return next((k for k in sorted(self.solved) if k > ns and k in joints
+                         and ns in joints and joints[k] == joints[ns]), None)
+        assert self.ros.spin_until(lambda: found() is not None, TIMEOUT), 'no solver output'
+        return self.solved[found()]
+
+    def assert_achieved(self, result):
+        """Check that the result's state is solver_node's for the joint state of its stamp."""
+        yaw, force = self.solver_output(result.stamp)
+        assert result.yaw == pytest.approx(yaw, abs=1e-9)
+        assert result.normal_force == pytest.approx(force, rel=1e-9)
+
+    def _on_trajectory(self, msg):
+        self.trajectories.append(msg)
+        self.trajectory_times.append((time.monotonic(), msg))
 
     def _on_diag(self, msg):
         self.statuses += [(time.monotonic(), s) for s in msg.status if s.name == STATUS]
@@ -433,9 +476,13 @@ class Remote:
         assert ok, f'no such status; last: {self.statuses[-1][1].message}'
         return next(s for t, s in self.statuses if t >= since and predicate(s))
 
-    def closing_force(self):
-        """Return the normal force of the symmetric grasp at the latest joint state, by hand."""
-        positions = self.joint_states[-1].position
+    def closing_force(self, stamp):
+        """Return the normal force of the symmetric grasp at the joint state of ``stamp``."""
+        ns = stamp_to_ns(stamp)
+        assert self.ros.spin_until(lambda: any(stamp_to_ns(m.header.stamp) == ns
+                                               for m in self.joint_states), TIMEOUT)
+        positions = next(m for m in self.joint_states
+                         if stamp_to_ns(m.header.stamp) == ns).position
         assert positions[0] == pytest.approx(positions[1], abs=1e-9)   # Newton's last digits
         # D = 2 L sin c, F = pi E D^2 / (2 cos c)^2 (docs/model.md, symmetric closing by c)
         tip = PAPER.fingertip
@@ -461,12 +508,14 @@ def test_driver_joint_speed_under_repeated_pre_emption(ros, scripts):
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
     first = len(remote.joint_states)
     sent = time.monotonic()
-    for k in range(12):              # +-1.5 deg every 0.25 s: each pre-empts the one before
+    for k in range(12):      # +-1.5 deg, each sent 0.25 s of the driver into the one before
+        n = len(remote.trajectories)
         remote.orientation_goal(1.5 if k % 2 == 0 else -1.5)
-        until = time.monotonic() + 0.25
-        ros.spin_until(lambda: time.monotonic() > until, 1.0)
+        assert ros.spin_until(lambda: len(remote.trajectories) > n, TIMEOUT)    # planned, sent
+        m = len(remote.joint_states)            # 200 Hz: 50 joint states of the driver's time
+        assert ros.spin_until(lambda: len(remote.joint_states) >= m + 50, TIMEOUT)
     remote.orientation_goal(0.5, scale=1e160)      # a valid quaternion, however scaled
-    remote.status_after(sent, lambda s: remote.value(s, 'state') == 'reached'
+    remote.status_after(sent, lambda s: remote.value(s, 'state') == 'succeeded'
                         and remote.value(s, 'goal number') == '14')
     states = remote.joint_states[first:]
     fastest = _joint_speeds(states)
@@ -474,7 +523,7 @@ def test_driver_joint_speed_under_repeated_pre_emption(ros, scripts):
           f'({len(states)} joint states, {len(remote.trajectories)} trajectories)')
     assert fastest <= 0.5 * (1 + 1e-6)
     assert len(remote.trajectories) >= 10          # most goals pre-empted a running trajectory
-    assert not any(remote.value(s, 'state') == 'diverged' for _, s in remote.statuses)
+    assert not any(remote.value(s, 'state') == 'aborted' for _, s in remote.statuses)
     assert math.degrees(float(remote.value(remote.statuses[-1][1], 'theta_obj [rad]'))) == \
         pytest.approx(0.5, abs=1e-6)
 
@@ -489,26 +538,35 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     assert handle.accepted
     status, result = remote.result(handle)
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached and result.reason == ''
-    assert result.normal_force == pytest.approx(30.0, rel=1e-6)
-    assert result.normal_force == pytest.approx(remote.closing_force(), rel=1e-6)
+    assert abs(result.normal_force - 30.0) <= 0.5        # goal_tolerance_force
+    assert result.normal_force == pytest.approx(remote.closing_force(result.stamp), rel=1e-6)
     assert result.yaw == pytest.approx(0.0, abs=1e-9)
     assert feedback and all(0.0 <= f.progress <= 1.0 for f in feedback)
     feedback.clear()
     status, result = remote.result(remote.send(yaw=math.radians(1.0), feedback=feedback))
     assert status == GoalStatus.STATUS_SUCCEEDED
-    assert result.yaw == pytest.approx(math.radians(1.0), abs=1e-8)
-    assert result.normal_force == pytest.approx(30.0, rel=1e-6)          # NaN kept the force
+    assert abs(result.yaw - math.radians(1.0)) <= math.radians(0.1)      # goal_tolerance_yaw
+    assert abs(result.normal_force - 30.0) <= 0.5                        # NaN kept the force
     assert [f.progress for f in feedback] == sorted(f.progress for f in feedback)
     # refused by the planner: accepted, then aborted with the reason and the reachable range
     status, result = remote.result(remote.send(yaw=math.radians(10.0)))
     assert status == GoalStatus.STATUS_ABORTED and not result.reached
     assert result.reason.startswith('orientation goal +10.000 deg outside the reachable range [')
-    assert result.yaw == pytest.approx(math.radians(1.0), abs=1e-8)     # nothing moved
+    assert abs(result.yaw - math.radians(1.0)) <= math.radians(0.1)     # nothing moved
     # rejected: the reason is on /diagnostics (the action protocol carries none)
     since = time.monotonic()
     assert not remote.send(yaw=0.0, frame='world').accepted
     remote.status_after(since, lambda s: "goal refused: orientation goal in frame 'world', "
                         "expected 'gripper_base'" in s.message)
+    # not a frame name at all (issue 25, item 5): refused as such, at once
+    for frame, text in (('/a b//', "goal refused: orientation goal frame_id '/a b//' is not a "
+                                   'valid frame name'),
+                        ('x' * 1_000_000, 'goal refused: orientation goal frame_id of 1000000 '
+                                          'characters is not a valid frame name')):
+        since = time.monotonic()
+        assert not remote.send(yaw=0.0, frame=frame).accepted
+        refused = remote.status_after(since, lambda s: text in s.message)
+        assert len(refused.message) < 300
     # pre-empted by a newer goal
     feedback.clear()
     first = remote.send(yaw=math.radians(-2.0), feedback=feedback)
@@ -518,7 +576,7 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     assert status == GoalStatus.STATUS_ABORTED and result.reason.startswith('pre-empted by goal')
     status, result = remote.result(second)
     assert status == GoalStatus.STATUS_SUCCEEDED
-    assert result.yaw == pytest.approx(math.radians(0.5), abs=1e-8)
+    assert abs(result.yaw - math.radians(0.5)) <= math.radians(0.1)
     # canceled: the driver stops where it was commanded, between the start and the goal
     feedback.clear()
     handle = remote.send(yaw=math.radians(-2.0), feedback=feedback)
@@ -529,6 +587,10 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     assert status == GoalStatus.STATUS_CANCELED and result.reason == 'canceled'
     assert math.radians(-2.0) < result.yaw < math.radians(0.5)
     canceled = time.monotonic()
+    # on /diagnostics too (issue 25, item 3): canceled, not "goal reached", progress short of 1
+    said = remote.status_after(canceled - 1.0, lambda s: remote.value(s, 'state') == 'canceled')
+    assert said.level == b'\x00' and said.message.startswith('canceled')
+    assert 0.2 <= float(remote.value(said, 'progress [1]')) < 1.0
 
     def still():            # the last 0.2 s of joint states at one position
         last = remote.joint_states[-20:]
@@ -545,7 +607,7 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     # stale joint states: rejected (issue 18, item 4), the topic goals refused with the reason
     assert sim.stop()[0] == 0
     stopped = time.monotonic()
-    ros.spin_until(lambda: time.monotonic() > stopped + 0.7, 5.0)
+    remote.status_after(stopped, lambda s: float(remote.value(s, 'joint state age [s]')) > 0.6)
     since = time.monotonic()
     assert not remote.send(force=20.0).accepted
     status = remote.status_after(since, lambda s: 'goal refused: the latest joint state is ' in
@@ -565,6 +627,8 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
     remote.wait_up()
     status, _ = remote.result(remote.send(force=30.0))
     assert status == GoalStatus.STATUS_SUCCEEDED
+    before = int(remote.value(remote.status_after(time.monotonic(), lambda s: True),
+                              'goals received'))
     start = time.monotonic()
     killed = None
     sent = 0
@@ -581,13 +645,21 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
     during = [t for t, _ in remote.statuses if start + 0.5 <= t <= killed]
     print(f'{sent} goals in {time.monotonic() - start:.2f} s; {len(during)} statuses in the '
           f'{killed - start - 0.5:.2f} s before the kill')
-    assert sent > 2500
+    # the node's own count: it took a flood (today about 4000 goals in the 4 s), not a trickle
+    flooded = remote.status_after(killed, lambda s: int(remote.value(s, 'goals received'))
+                                  - before >= 1000)
+    taken = int(remote.value(flooded, 'goals received')) - before
+    print(f'manipulation_node had taken {taken} goals by then')
     assert len(during) >= 0.8 * 10.0 * (killed - start - 0.5)       # at least its 10 Hz
     reported = remote.status_after(killed, lambda s: 'no joint states for' in s.message
                                    or 'the latest joint state is' in s.message)
     after = next(t for t, s in remote.statuses if s is reported) - killed
     print(f'the dead driver reported {after:.2f} s after the kill: {reported.message}')
-    assert after < 0.5 + 0.5       # divergence_timeout, and a status period
+    # the node's own account of the silence when it said so (0.51 s here): divergence_timeout
+    # and a status period, not when the status reached this process (a loaded machine delays it)
+    silence = float(re.search(r'(?:no joint states for|the latest joint state is) ([0-9.]+) s',
+                              reported.message).group(1))
+    assert silence < 0.5 + 0.5
 
 
 def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
@@ -604,4 +676,137 @@ def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
     planning = float(remote.value(remote.statuses[-1][1], 'planning time [s]'))
     assert planning > 0.2
-    assert not any(remote.value(s, 'state') == 'diverged' for _, s in remote.statuses)
+    assert not any(remote.value(s, 'state') == 'aborted' for _, s in remote.statuses)
+
+
+def _speeds_since(remote, since_ns):
+    """Return the fastest joint speed of the driver's joint states stamped after ``since_ns``."""
+    return _joint_speeds([m for m in remote.joint_states
+                          if stamp_to_ns(m.header.stamp) > since_ns])
+
+
+def test_a_restarted_driver_is_commanded_from_where_it_is(ros, scripts):
+    """Issue 25, items 1-2: grasp, restart gripper_sim (open), grasp again; its joints measured."""
+    sim = scripts('gripper_sim')
+    scripts('solver_node')
+    scripts('manipulation_node', ('diagnostics_rate', 10.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    status, result = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    remote.assert_achieved(result)
+    assert abs(result.normal_force - 30.0) <= 0.5 and abs(result.yaw) <= math.radians(0.1)
+    assert sim.stop()[0] == 0
+    stopped_ns = ros.node('clock').get_clock().now().nanoseconds
+    scripts('gripper_sim')                          # back open, at (0, 0)
+    assert ros.spin_until(lambda: remote.joint_states and stamp_to_ns(
+        remote.joint_states[-1].header.stamp) > stopped_ns, TIMEOUT)
+    since = time.monotonic()
+    remote.status_after(since, lambda s: float(remote.value(s, 'joint state age [s]')) < 0.2)
+    n = len(remote.trajectories)
+    status, result = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    remote.assert_achieved(result)
+    assert abs(result.normal_force - 30.0) <= 0.5
+    first = remote.trajectories[n]
+    print(f'after the restart: first point {list(first.points[0].positions)} at '
+          f'{stamp_to_ns(first.points[0].time_from_start) * 1e-9:.3f} s')
+    fastest = _speeds_since(remote, stopped_ns)
+    print(f'fastest joint of the restarted gripper_sim: {fastest:.4f} rad/s')
+    assert fastest <= 0.5 * (1 + 1e-6)
+
+
+class ShortDriver(GripperSim):
+    """A driver whose joints stop at ``reach`` [rad] (an obstacle, a joint limit)."""
+
+    reach = 0.107
+
+    def _advance(self, now_ns):
+        super()._advance(now_ns)
+        self.positions[:2] = [min(p, self.reach) for p in self.positions[:2]]
+
+
+def test_a_goal_not_reached_is_aborted_with_the_numbers(ros, scripts):
+    """Issue 25, item 2: joints within joint_tolerance of the end, the force 27 N: not reached."""
+    ros.add(ShortDriver(context=ros.context))
+    scripts('solver_node')
+    scripts('manipulation_node', ('diagnostics_rate', 10.0), ('goal_time', 0.5))
+    remote = Remote(ros)
+    remote.wait_up()
+    n = len(remote.trajectories)
+    handle = remote.send(force=30.0)
+    assert handle.accepted
+    status, result = remote.result(handle)
+    ended = time.monotonic()
+    assert status == GoalStatus.STATUS_ABORTED and not result.reached
+    remote.assert_achieved(result)
+    assert result.normal_force < 29.5
+    assert result.reason == (f'not reached: normal force {result.normal_force:.1f} N, goal '
+                             '30.0 ± 0.5 N'), result.reason
+    # not before goal_time after the trajectory's end (and its delivery allowance)
+    sent = next(t for t, m in remote.trajectory_times if m is remote.trajectories[n])
+    duration = stamp_to_ns(remote.trajectories[n].points[-1].time_from_start) * 1e-9
+    assert ended - sent >= duration + 0.1 + 0.5 - 0.02
+    aborted = remote.status_after(sent, lambda s: remote.value(s, 'state') == 'aborted')
+    assert aborted.level == b'\x02' and aborted.message == f'aborted: {result.reason}'
+
+
+def test_sigint_ends_the_node_within_2_s_while_it_plans(ros, scripts):
+    """Issue 25, item 5: the exit does not wait for a plan (nor for the planner's start-up)."""
+    scripts('gripper_sim')
+    node = scripts('manipulation_node', ('max_step', 1e-4), ('diagnostics_rate', 10.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    since = time.monotonic()
+    remote.force.publish(Float64(data=5.0))        # a plan of 1.5 s when quiet, longer loaded
+    remote.status_after(since, lambda s: remote.value(s, 'goal') == 'planning')
+    began = time.monotonic()
+    status, log = node.stop(signal.SIGINT)
+    took = time.monotonic() - began
+    print(f'manipulation_node exited {took:.2f} s after SIGINT, while planning')
+    assert status == 0 and 'Traceback' not in log and 'leaked' not in log, log[-2000:]
+    assert took < 2.0
+
+
+def test_the_action_is_renamed_by_the_remap_rules(ros, scripts):
+    """Issue 28, item 3: -r manipulate:=my_gripper/manipulate moves the action, as for topics."""
+    scripts('gripper_sim')
+    scripts('manipulation_node', ('diagnostics_rate', 10.0),
+            remaps=('manipulate:=my_gripper/manipulate',))
+    remote = Remote(ros, action='my_gripper/manipulate')
+    remote.wait_up()
+    status, result = remote.result(remote.send(force=30.0))
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    assert '/my_gripper/manipulate' in [n for n, _ in get_action_names_and_types(remote.node)]
+    # no server at the old name (clients of earlier tests in this process may still be listed)
+    stray = ActionClient(remote.node, Manipulate, '/manipulate')
+    assert not stray.wait_for_server(timeout_sec=2.0)
+
+
+def test_force_without_contact_and_refusals_in_the_log(ros, scripts):
+    """Issue 28, item 5: feedback says 0 N without contact as GraspState does; refusals logged."""
+    scripts('gripper_sim', ('initial_positions', '[-0.5, -0.5]'))     # open, 1 s from contact
+    scripts('solver_node', ('status_period', 0.2))
+    node = scripts('manipulation_node', ('diagnostics_rate', 10.0))
+    remote = Remote(ros)
+    remote.wait_up()
+    assert ros.spin_until(lambda: remote.solved, TIMEOUT)
+    open_state = next(iter(remote.solved.values()))
+    assert open_state[1] == 0.0                            # solver_node: 0 N without contact
+    feedback = []
+    status, result = remote.result(remote.send(force=30.0, feedback=feedback))
+    assert status == GoalStatus.STATUS_SUCCEEDED
+    assert feedback and all(not math.isnan(f.normal_force) for f in feedback)
+    assert feedback[0].normal_force == 0.0 and math.isnan(feedback[0].yaw)   # still open
+    # a goal rejected at once and one the planner refuses: logged as refused, not as ended
+    since = time.monotonic()
+    assert not remote.send(yaw=0.0, frame='world').accepted
+    status, result = remote.result(remote.send(yaw=math.radians(10.0)))
+    assert status == GoalStatus.STATUS_ABORTED
+    remote.status_after(since, lambda s: 'outside the reachable range' in s.message)
+    code, log = node.stop()
+    assert code == 0
+    # (the second within a second of the first: counted in the next line of its kind)
+    assert re.search(r"action goal \d+ refused: orientation goal in frame 'world'", log), log
+    assert ' ended: orientation goal' not in log and 'Traceback' not in log
+    assert 'leaked' not in log                    # the planner process ended cleanly

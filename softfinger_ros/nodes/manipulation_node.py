@@ -30,9 +30,12 @@ from __future__ import annotations
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+import gc
 import math
 import multiprocessing
+import os
 import signal
+import sys
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
@@ -41,6 +44,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
 from rclpy.task import Future
+from rclpy.utilities import get_default_context
 from sensor_msgs.msg import JointState
 from softfinger_msgs.action import Manipulate
 from softfinger_ros import contract
@@ -49,6 +53,7 @@ from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame,
                                                     GoalRefused, LoopSettings, ManipulationLoop,
                                                     plan_goal, PlanJob, Trajectory,
                                                     yaw_of_quaternion)
+from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
 from softfinger_ros.logic.status_reporting import make_status
@@ -91,9 +96,9 @@ def _model(values):
 
 
 def _settings(values) -> LoopSettings:
-    return LoopSettings(*(float(values[k]) for k in (
+    return LoopSettings(**{k: float(values[k]) for k in (
         'max_joint_velocity', 'max_step', 'joint_tolerance', 'divergence_timeout',
-        'joint_state_timeout')))
+        'joint_state_timeout', 'goal_tolerance_force', 'goal_tolerance_yaw', 'goal_time')})
 
 
 def _ignore_interrupts() -> None:
@@ -143,7 +148,24 @@ class PlanWorker:
             return job.take((None, None, f'planning failed: {error!r}', 0.0))
 
     def stop(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        """
+        Stop at once: the planner process is ended, not waited for.
+
+        A plan or the process's own start-up (its imports) can take seconds on a loaded machine;
+        the node's exit does not wait for either.
+        """
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        children = multiprocessing.active_children()
+        for child in children:
+            child.terminate()
+        for child in children:
+            child.join(timeout=0.5)
+            if child.is_alive():
+                child.kill()
+                child.join(timeout=0.5)
+        self._pool.shutdown(wait=True)     # quick now: its queues' semaphores are released
+        self._pool = None
+        gc.collect()
 
 
 class ManipulationNode(Node):
@@ -181,8 +203,11 @@ class ManipulationNode(Node):
                     lambda msg: msg.status and self.follower.on_solver_status(msg.status[0]),
                     rclpy_qos(contract.SOLVER_STATUS_QOS))]
         self._worker = PlanWorker()
+        # rcl_action of Jazzy applies no remap rules to action names: the name is resolved with
+        # the node's rules here, so that -r manipulate:=... works as for topics
+        self.action_name = self.resolve_topic_name(contract.MANIPULATE)
         self.action_server = ActionServer(
-            self, Manipulate, contract.MANIPULATE, self._execute,
+            self, Manipulate, self.action_name, self._execute,
             goal_callback=self._on_action_goal, handle_accepted_callback=self._on_action_accepted,
             cancel_callback=self._on_cancel)
         self._diag_timer = self.create_timer(
@@ -192,7 +217,7 @@ class ManipulationNode(Node):
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(gripper, self.mapping), subs,
             [self.traj_pub, self.diag_pub])
-            + f'; serves the action {self.resolve_topic_name(contract.MANIPULATE)}')
+            + f'; serves the action {self.action_name}')
 
     def _watchdog_period(self) -> float:
         return min(WATCHDOG_PERIOD, self._values['divergence_timeout'] / 4)
@@ -242,7 +267,7 @@ class ManipulationNode(Node):
             if not error.case.skipped:          # names a finger joint but cannot be used
                 self.loop.bad_joint_state(str(error), arrival)
             return
-        self.loop.joint_state(angles, arrival)
+        self.loop.joint_state(angles, arrival, stamp_to_ns(msg.header.stamp))
         self._flush(now)
 
     def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
@@ -314,9 +339,8 @@ class ManipulationNode(Node):
             handle.canceled()
         else:
             handle.abort()
-        yaw, force = self.loop.tracked()
-        return Manipulate.Result(reached=end.reached, reason=end.reason, yaw=yaw,
-                                 normal_force=force)
+        return Manipulate.Result(reached=end.reached, reason=end.reason, yaw=end.theta_obj,
+                                 normal_force=end.normal_force, stamp=ns_to_stamp(end.stamp))
 
     # -- planning ---------------------------------------------------------------------------
     def _take_plans(self, now: float) -> None:
@@ -353,13 +377,15 @@ class ManipulationNode(Node):
     def _log_end(self, end, now: float) -> None:
         """Log a goal that ended without reaching, at most once a second for each kind of end."""
         kind = end.reason.split(':', 1)[0].split(' goal ', 1)[0]
+        kind = f'refused {kind}' if end.refused else kind
         last, suppressed = self._last_log.get(kind, (-math.inf, 0))
         if now - last < LOG_THROTTLE:
             self._last_log[kind] = (last, suppressed + 1)
             return
         self._last_log[kind] = (now, 0)
         more = f' ({suppressed} more like it in the last second)' if suppressed else ''
-        self.get_logger().warning(f'{end.goal.kind} goal {end.goal.number} ended: '
+        verb = 'refused' if end.refused else 'ended'     # refused: it never started
+        self.get_logger().warning(f'{end.goal.kind} goal {end.goal.number} {verb}: '
                                   f'{end.reason}{more}')
 
     def _tick(self) -> None:
@@ -391,7 +417,19 @@ class ManipulationNode(Node):
 
 
 def main(args=None) -> None:
+    """
+    Run the node; after a clean stop, leave at once.
+
+    The node, its planner process and rclpy are shut down by then, and the context is
+    destroyed (so that other nodes see this one leave at once); the interpreter's own
+    teardown of numpy, scipy and rclpy would add about 0.5 s, several seconds on a loaded
+    machine, so the process ends without it (streams flushed): it exits within 2 s of SIGINT.
+    """
     run_node(ManipulationNode, args)
+    get_default_context().destroy()     # the DDS participant leaves the graph now, not by lease
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == '__main__':
