@@ -619,6 +619,7 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
                         and 'the latest joint state is' in remote.value(s, 'reason'))
 
 
+@pytest.mark.serial     # it measures the node against the clock: nothing else runs
 def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, scripts):
     """Issue 19, item 4: 1 kHz goals; the status on its period; a killed driver reported."""
     sim = scripts('gripper_sim')
@@ -662,6 +663,7 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
     assert silence < 0.5 + 0.5
 
 
+@pytest.mark.serial     # it measures the node against the clock: nothing else runs
 def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
     """Issue 19, item 5: a plan longer than divergence_timeout, a healthy driver: no divergence."""
     scripts('gripper_sim')
@@ -751,6 +753,7 @@ def test_a_goal_not_reached_is_aborted_with_the_numbers(ros, scripts):
     assert aborted.level == b'\x02' and aborted.message == f'aborted: {result.reason}'
 
 
+@pytest.mark.serial     # it measures the node against the clock: nothing else runs
 def test_sigint_ends_the_node_within_2_s_while_it_plans(ros, scripts):
     """Issue 25, item 5: the exit does not wait for a plan (nor for the planner's start-up)."""
     scripts('gripper_sim')
