@@ -10,9 +10,11 @@ the ``softfinger`` command and checks its exact line, its status and that nothin
 import hashlib
 import os
 from pathlib import Path
+import stat
 import struct
 import subprocess
 import sys
+import time
 import tracemalloc
 import zlib
 
@@ -334,12 +336,91 @@ def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path, where):
     assert not (tmp_path / 'out.mcap').exists()
 
 
+# ---- issue 25 section 4: outputs that are not regular files are never replaced -------------
+
+def _special(path: Path, kind: str) -> Path:
+    """Make a FIFO, or a character device with /dev/null's numbers (root: os.mknod)."""
+    if kind == 'fifo':
+        os.mkfifo(path)
+    else:
+        os.mknod(path, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    return path
+
+
+KIND_NAMES = {'fifo': 'a FIFO', 'char device': 'a character device'}
+
+
+@pytest.mark.parametrize('kind', list(KIND_NAMES))
+@pytest.mark.parametrize('command', ['process', 'process partial', 'make-bag', 'plot',
+                                     'design-plot', 'record'])
+def test_an_output_that_is_not_a_regular_file_is_refused_and_left_alone(tmp_path, kind,
+                                                                         command):
+    if kind == 'char device' and os.geteuid() != 0:
+        pytest.skip('os.mknod of a character device needs root')
+    out_dir = tmp_path / 'out'
+    out_dir.mkdir()
+    outputs = tmp_path / 'outputs.mcap'
+    if command in ('plot', 'design-plot'):
+        assert main(['process', str(BUNDLED), str(outputs)]) == 0
+    target = {'process': out_dir / 'out.mcap', 'process partial': out_dir / 'out.partial.mcap',
+              'make-bag': out_dir / 'swing.mcap', 'plot': out_dir / 'fig10.png',
+              'design-plot': out_dir / 'pareto.png', 'record': out_dir / 'rec.mcap'}[command]
+    _special(target, kind)
+    if command == 'design-plot':
+        assert subprocess.run([SOFTFINGER, 'design', '--vary', 'young_modulus=2e5:3e5:2',
+                               '--workers', '1', '--out', str(tmp_path / 'sweep')],
+                              capture_output=True, timeout=300).returncode == 0
+    args = {'process': ['process', BUNDLED, out_dir / 'out.mcap'],
+            'process partial': ['process', BUNDLED, out_dir / 'out.mcap'],
+            'make-bag': ['make-bag', target], 'plot': ['plot', outputs, '--out', out_dir],
+            'design-plot': ['design-plot', tmp_path / 'sweep', '--pareto', 'max_grasp_force',
+                            'peak_joint_torque', '--out', target],
+            'record': ['record', target, '--topics', '/nothing', '--discovery-timeout', '0',
+                       '--duration', '0']}[command]
+    done = subprocess.run([SOFTFINGER, *map(str, args)], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.splitlines()[-1:] == [
+        f'softfinger: error: {target}: not a regular file ({KIND_NAMES[kind]}): refusing to '
+        'write it']
+    assert done.stderr.count('softfinger: error') == 1
+    mode = os.lstat(target).st_mode         # still the node it was: not renamed over
+    assert (stat.S_ISFIFO(mode) if kind == 'fifo' else
+            stat.S_ISCHR(mode) and os.lstat(target).st_rdev == os.makedev(1, 3))
+    assert _files(out_dir) == [target.name]     # and no temporary left beside it
+
+
+# ---- issue 25 section 4: a params file is bounded by its element count before it is parsed --
+
+def test_a_params_file_of_100000_values_is_refused_within_two_seconds(tmp_path):
+    params = tmp_path / 'params.yaml'       # under 1 MiB: only the element count refuses it
+    params.write_text('/**:\n  ros__parameters:\n    hardware_id: ['
+                      + ', '.join(['0'] * 100_000) + ']\n')
+    assert params.stat().st_size < 1 << 20
+    start = time.monotonic()
+    done = _bounded_run('process', BUNDLED, tmp_path / 'out.mcap', '--params-file', params)
+    # the command's start-up (imports) is part of it; the bound itself costs a fraction
+    assert time.monotonic() - start < 2.0 + _startup_seconds()
+    assert done.returncode == 2 and done.stdout == ''
+    assert done.stderr == (f'softfinger: error: {params}: more than the 10000 elements (values, '
+                           'maps and lists) it may have, at line 3\n')
+    assert _files(tmp_path) == ['params.yaml']
+
+
+def _startup_seconds() -> float:
+    """Return how long the command takes to refuse at once (a missing bag): its start-up."""
+    start = time.monotonic()
+    subprocess.run([SOFTFINGER, 'process', '/nonexistent.mcap', '/tmp/x.mcap'],
+                   capture_output=True, timeout=120)
+    return time.monotonic() - start
+
+
 # ---- item 10: every message a user sees is bounded ------------------------------------------
 
-def test_a_params_file_with_a_huge_list_gives_a_short_line(tmp_path, capsys):
-    params = tmp_path / 'params.yaml'
+def test_a_params_file_with_a_long_list_gives_a_short_line(tmp_path, capsys):
+    params = tmp_path / 'params.yaml'       # within the element bound: the value is refused
     params.write_text('/**:\n  ros__parameters:\n    hardware_id: ['
-                      + ', '.join(['0'] * 200_000) + ']\n')
+                      + ', '.join(['0'] * 5_000) + ']\n')
     status, out, err = _run(capsys, 'process', BUNDLED, tmp_path / 'out.mcap', '--params-file',
                             params)
     assert status == 1 and err.count('\n') == 1

@@ -26,6 +26,7 @@ import json
 from pathlib import Path
 import re
 import struct
+import time
 from typing import BinaryIO, Sequence
 import zlib
 
@@ -33,6 +34,7 @@ import numpy as np
 
 from softfinger_ros.contract import DEFAULT_OFFER, QosSpec
 from softfinger_ros.io import msg_schemas
+from softfinger_ros.io.bounded_input import check_output
 from softfinger_ros.io.qos_yaml import dump_profiles
 import yaml
 
@@ -401,21 +403,28 @@ class BagWriter:
     Topics are added with :meth:`add_topic` (any time before their first message). Times are
     integer nanoseconds; ``publish_time`` defaults to ``log_time``. ``file_name`` is the name the
     rosbag2 metadata gives the file (default: ``path``'s; another when writing to a temporary).
+    ``flush_period`` [s]: a chunk ends by time as well as by size, :meth:`write` flushes it
+    once that long has passed since the last flush (a recording then loses at most that much
+    when killed); None (writing from data): by size only.
     """
 
     def __init__(self, path: str | Path, compression: str = 'zstd',
-                 chunk_size: int = 1 << 20, file_name: str | None = None):
+                 chunk_size: int = 1 << 20, file_name: str | None = None,
+                 flush_period: float | None = None):
         if compression not in COMPRESSIONS:
             raise ValueError(f'compression must be one of {sorted(COMPRESSIONS)}, '
                              f'got {compression!r}')
         self.path = Path(path)
         self.file_name = self.path.name if file_name is None else file_name
+        check_output(self.path)     # never a device, FIFO or socket (Refused)
         self._file = open(self.path, 'wb')
         self._mcap = McapWriter(self._file, chunk_size=chunk_size, compression=compression)
         self._schema_ids: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._channel_ids: dict[str, int] = {}
         self.closed = False
+        self._flush_period = flush_period
+        self._flush_due = time.monotonic() + (flush_period or 0.0)
         # add_message(channel id from add_topic, log_time, data, publish_time): write's fast path
         self.add_message = self._mcap.add_message
 
@@ -461,9 +470,16 @@ class BagWriter:
 
     def write(self, topic: str, data: bytes, log_time: int,
               publish_time: int | None = None) -> None:
-        """Write one CDR message on ``topic``."""
+        """Write one CDR message on ``topic`` (flushed when ``flush_period`` has passed)."""
         self._mcap.add_message(self._channel_ids[topic], log_time, data,
                                log_time if publish_time is None else publish_time)
+        if self._flush_period is not None:
+            self.flush_if_due()
+
+    def flush_if_due(self) -> None:
+        """Flush when ``flush_period`` has passed since the last flush."""
+        if self._flush_period is not None and time.monotonic() >= self._flush_due:
+            self.flush()
 
     def message_rows(self, topics: Sequence[str], payloads: Sequence, log_times) -> MessageRows:
         """
@@ -484,6 +500,8 @@ class BagWriter:
     def flush(self) -> None:
         """Write the chunk in progress to disk (a crash then loses nothing written so far)."""
         self._mcap.flush()
+        if self._flush_period is not None:
+            self._flush_due = time.monotonic() + self._flush_period
 
     def close(self) -> None:
         """Write the ``rosbag2`` metadata record and the summary, and close the file."""

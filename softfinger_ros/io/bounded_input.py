@@ -9,8 +9,10 @@ than the bound is read or anything is composed: a FIFO, device or socket where a
 most the bound and one byte, so ``/dev/zero`` or a growing file cannot exhaust memory), YAML
 nested deeper than its bound (checked on the event stream, which needs no recursion: composing
 thousands of levels overflows the stack) or with aliases, and an output that is one of the inputs
-(by device and inode, so a hard link or a symlink is caught too). The ``softfinger`` command exits
-with status 2 for a refusal (docs/errors.md). No rclpy.
+(by device and inode, so a hard link or a symlink is caught too), or an output that exists and is
+not a regular file (a device, FIFO or socket is never written to nor renamed over: renaming a
+temporary file onto ``/dev/null`` replaces the machine's device node). The ``softfinger``
+command exits with status 2 for a refusal (docs/errors.md). No rclpy.
 """
 from __future__ import annotations
 
@@ -61,6 +63,21 @@ def check_file_or_directory(path: str | Path) -> None:
         raise Refused(f'{path}: not a regular file or directory ({_kind(mode)})')
 
 
+def check_output(path: str | Path) -> None:
+    """
+    Refused when ``path`` exists and is not a regular file (a symlink is followed).
+
+    A missing path passes (it is created); a directory is refused too.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return
+    if not stat.S_ISREG(mode):
+        what = 'a directory' if stat.S_ISDIR(mode) else _kind(mode)
+        raise Refused(f'{path}: not a regular file ({what}): refusing to write it')
+
+
 def read_bounded(path: str | Path, limit: int, what: str = 'it') -> bytes:
     """
     Return the content of the regular file ``path``; Refused if it has more than ``limit``.
@@ -75,15 +92,21 @@ def read_bounded(path: str | Path, limit: int, what: str = 'it') -> bytes:
 
 
 def check_yaml_bounds(text: str, where: str, max_depth: int,
-                      loader: type = yaml.SafeLoader) -> None:
+                      loader: type = yaml.SafeLoader, max_elements: int | None = None) -> None:
     """
     Raise Refused for YAML nested deeper than ``max_depth`` levels, ValueError for an alias.
 
-    The events are checked one by one, before anything is composed; yaml.YAMLError passes for
-    the caller to word.
+    ``max_elements``: Refused for more scalars, maps and lists than that (the parse stops at the
+    first one too many, so a huge list costs nothing more). The events are checked one by one,
+    before anything is composed; yaml.YAMLError passes for the caller to word.
     """
-    depth = 0
+    depth = elements = 0
     for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, (yaml.ScalarEvent, yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            elements += 1
+            if max_elements is not None and elements > max_elements:
+                raise Refused(f'{where}: more than the {max_elements} elements (values, maps '
+                              f'and lists) it may have, at line {event.start_mark.line + 1}')
         if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
             depth += 1
             if depth > max_depth:

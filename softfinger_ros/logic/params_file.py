@@ -11,7 +11,8 @@ What a node would refuse is refused here with a one-line ValueError, by the same
 
 The YAML is bounded before it is interpreted (:mod:`softfinger_ros.io.bounded_input`): a regular
 file (a FIFO would block, a device never end), at most :data:`MAX_BYTES` read, nesting at most
-:data:`MAX_DEPTH` levels (checked on the event stream, which needs no recursion), and no aliases
+:data:`MAX_DEPTH` levels and at most :data:`MAX_ELEMENTS` values, maps and lists (checked on the
+event stream, which needs no recursion and stops at the first one too many), and no aliases
 (rcl refuses them too: "Will not support aliasing"), so no input can hang or exhaust the stack
 or memory. Every message is one line of at most :data:`~.text_limits.REASON_LIMIT` characters
 of the reason after the file name.
@@ -44,17 +45,18 @@ _RclLoader.add_implicit_resolver(
 
 MAX_BYTES = 1 << 20   # [bytes] the shipped file is 4 KiB
 MAX_DEPTH = 16        # [levels of maps and lists] the shipped file needs 3
+MAX_ELEMENTS = 10_000  # [scalars, maps and lists] the shipped file has about 200
 PARAMETERS_KEY = 'ros__parameters'
 
 
 def _bounded_events(text: str, where: str) -> None:
     """
-    Raise Refused for nesting deeper than MAX_DEPTH, ValueError for an alias or bad YAML.
+    Raise Refused beyond MAX_DEPTH or MAX_ELEMENTS, ValueError for an alias or bad YAML.
 
     The events are checked before anything is composed.
     """
     try:
-        check_yaml_bounds(text, where, MAX_DEPTH, _RclLoader)
+        check_yaml_bounds(text, where, MAX_DEPTH, _RclLoader, MAX_ELEMENTS)
     except Refused:
         raise
     except ValueError as exc:

@@ -111,12 +111,13 @@ def _print_summary(summary, output) -> None:
 
 
 def _check_outputs(bag: Path, out_dir: Path, names: tuple[str, ...]) -> None:
-    """Refuse to write a figure over a file of ``bag``."""
+    """Refuse to write a figure over a file of ``bag``, or into what is not a regular file."""
     from softfinger_ros.io.bag_reader import bag_files
-    from softfinger_ros.io.bounded_input import check_not_an_input
+    from softfinger_ros.io.bounded_input import check_not_an_input, check_output
     inputs = bag_files(bag)
     for name in names:
         check_not_an_input(out_dir / name, inputs)
+        check_output(out_dir / name)
 
 
 def _plot(args) -> int:

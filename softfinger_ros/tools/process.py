@@ -47,7 +47,7 @@ from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import (bag_files, BagError, BagReader, BagTruncated, Channel,
                                           MAX_CHUNK_BYTES)
 from softfinger_ros.io.bag_writer import BagWriter
-from softfinger_ros.io.bounded_input import check_not_an_input
+from softfinger_ros.io.bounded_input import check_not_an_input, check_output
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, grasp_state_rows
 from softfinger_ros.logic.measurements import (measurement_config_from_values,
@@ -292,6 +292,9 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     (:class:`~softfinger_ros.io.bounded_input.Refused`) before anything is read: an output (or
     its partial path) that is an input file, a chunk beyond ``max_chunk_bytes``.
 
+    A device, FIFO or socket as ``out_path`` (or as its partial path) is refused too, before
+    anything is read: the rename into place applies to regular files only.
+
     ``parallel``: the timers' outputs (diagnostics, markers) are computed by a second process
     (:mod:`.output_worker`; the same bytes); the diagnostics stay here when the model residual
     status is configured, as every input feeds it. ``stop_requests``: a list a signal handler
@@ -303,6 +306,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     inputs += [Path(params_file)] if params_file is not None else []
     check_not_an_input(out_path, inputs)
     check_not_an_input(partial_path(out_path), inputs, 'the partial output of a failed run')
+    check_output(out_path)              # renamed onto: a regular file or nothing
+    check_output(partial_path(out_path))
     temporary = out_path.with_name(f'.{out_path.name}.{os.getpid()}.tmp')
     try:
         summary = _process(in_path, out_path, temporary, topic, params_file, compression,
