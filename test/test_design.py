@@ -367,3 +367,43 @@ def test_pareto_front_by_hand():
     assert sorted(pareto_front(points, (False, False))) == [0, 1, 3]
     # the second metric lower-is-better (a torque): small torque and large first metric win
     assert sorted(pareto_front(points, (False, True))) == [3, 4]
+
+
+# ---- issue 25 section 5: a binary or foreign designs.csv is exit 2 with the file's name -----
+@pytest.fixture(scope='module')
+def small_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp('small') / 'sweep'
+    sweep(out, '--vary', 'young_modulus=2e5:3e5:2', '--workers', '1')
+    return out
+
+
+FOREIGN = {
+    'binary': b'\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe',
+    'latin-1 text': 'design,valid\n0,Ja\xe9\n'.encode('latin-1'),
+    'NUL bytes': b'design,valid\n0,\x00\x00\n',
+    'another CSV': b'name,age\nada,36\n',
+}
+
+
+@pytest.mark.parametrize('content', list(FOREIGN))
+@pytest.mark.parametrize('command', ['design --resume', 'design-plot'])
+def test_a_binary_or_foreign_designs_csv_is_exit_2_with_its_name(tmp_path, small_sweep,
+                                                                 content, command):
+    out = tmp_path / 'sweep'
+    out.mkdir()
+    for name in ('designs.csv', 'sweep.json'):
+        (out / name).write_bytes((small_sweep / name).read_bytes())
+    csv_path = out / 'designs.csv'
+    csv_path.write_bytes(FOREIGN[content])
+    if command == 'design-plot':
+        done = run('design-plot', out, '--pareto', 'max_grasp_force', 'peak_joint_torque')
+        prefix = 'softfinger: error: '
+    else:
+        done = run('design', '--vary', 'young_modulus=2e5:3e5:2', '--workers', '1', '--out',
+                   out, '--resume')
+        prefix = 'softfinger design: error: '
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count('\n') == 1 and done.stderr.startswith(f'{prefix}{csv_path}: ')
+    assert 'Traceback' not in done.stderr and 'codec' not in done.stderr
+    assert csv_path.read_bytes() == FOREIGN[content]     # left as it was
+    assert sorted(p.name for p in out.iterdir()) == ['designs.csv', 'sweep.json']

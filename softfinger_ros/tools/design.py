@@ -18,6 +18,7 @@ import csv
 from dataclasses import dataclass
 import hashlib
 import importlib
+import io
 import json
 import math
 import os
@@ -32,6 +33,7 @@ from softfinger_ros.core.design_rating import (Design, DesignResult, evaluate_ba
                                                METRICS, Task)
 from softfinger_ros.io import cdr
 from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.io.bounded_input import check_output, read_bounded, Refused
 from softfinger_ros.logic import design_space
 from softfinger_ros.logic.parameter_specs import model_from_values, STABILITY_PARAMETERS
 from softfinger_ros.logic.params_file import node_values, read_params_file
@@ -39,6 +41,7 @@ from softfinger_ros.logic.solver_pipeline import InputError
 
 
 CSV_NAME, SWEEP_NAME = 'designs.csv', 'sweep.json'
+MAX_CSV_BYTES = 1 << 30     # [bytes] of a designs.csv read back (a million designs: ~300 MB)
 BATCH_SECONDS = 2.0         # [s] of compute per batch: scheduling stays far below 5 % of it
 BATCHES_PER_WORKER = 4      # at least this many batches per worker (a short tail)
 PROGRESS_PERIOD = 5.0       # [s] between progress lines when stderr is not a terminal
@@ -54,8 +57,30 @@ LOCAL_WORKER_CONFIG = {'distributed.worker.profile.enabled': False,
                        'distributed.admin.tick.limit': '60s'}
 
 
-class UsageError(ValueError):
-    """A bad argument: one line, exit status 2, nothing started."""
+class UsageError(Refused):
+    """A bad argument or file: one line, exit status 2, nothing started."""
+
+
+def read_csv(path: Path) -> list[list[str]]:
+    """
+    Return the rows of the designs.csv ``path``: UsageError (naming it) unless it is CSV text.
+
+    A regular file of at most MAX_CSV_BYTES, UTF-8 without NUL bytes (a binary file is refused
+    by its first bad byte, not by a bare decoding error).
+    """
+    data = read_bounded(path, MAX_CSV_BYTES, 'a designs.csv')
+    try:
+        text = data.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise UsageError(f'{path}: not a designs.csv of softfinger design (byte {exc.start} '
+                         'is not UTF-8 text)') from None
+    if '\0' in text:
+        raise UsageError(f'{path}: not a designs.csv of softfinger design (byte '
+                         f"{len(text[:text.index(chr(0))].encode())} is a NUL: binary)")
+    try:
+        return list(csv.reader(io.StringIO(text, newline='')))
+    except csv.Error as exc:
+        raise UsageError(f'{path}: not a designs.csv of softfinger design ({exc})') from None
 
 
 @dataclass(frozen=True)
@@ -193,13 +218,12 @@ def refused_result(sweep: Sweep, reason: str) -> DesignResult:
 def read_rows(path: Path, header: list[str]) -> dict[int, list[str]]:
     """Return the complete rows of an earlier run's CSV by design index (``--resume``)."""
     rows: dict[int, list[str]] = {}
-    with open(path, newline='') as stream:
-        reader = csv.reader(stream)
-        if next(reader, None) != header:
-            raise UsageError(f'{path}: its header is not that of this sweep: cannot --resume it')
-        for cells in reader:
-            if len(cells) == len(header) and cells[0].isdigit():
-                rows[int(cells[0])] = cells
+    table = read_csv(path)
+    if not table or table[0] != header:
+        raise UsageError(f'{path}: its header is not that of this sweep: cannot --resume it')
+    for cells in table[1:]:
+        if len(cells) == len(header) and cells[0].isdigit():
+            rows[int(cells[0])] = cells
     return rows
 
 
@@ -326,6 +350,8 @@ def run_sweep(sweep: Sweep, out: Path, resume: bool, workers: int, scheduler: st
     """
     out.mkdir(parents=True, exist_ok=True)
     csv_path, sweep_path = out / CSV_NAME, out / SWEEP_NAME
+    check_output(csv_path)      # never a device, FIFO or socket
+    check_output(sweep_path)
     rows: dict[int, list[str]] = {}
     if csv_path.exists():
         if not resume:

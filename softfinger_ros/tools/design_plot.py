@@ -13,7 +13,6 @@ No rclpy.
 """
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -24,15 +23,23 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from softfinger_ros.core.design_rating import LOWER_IS_BETTER, METRICS  # noqa: E402
-from softfinger_ros.tools.design import CSV_NAME  # noqa: E402
+from softfinger_ros.io.bounded_input import check_output  # noqa: E402
+from softfinger_ros.tools.design import CSV_NAME, read_csv, UsageError  # noqa: E402
 
 
 def read_table(directory: Path) -> tuple[dict[str, str], list[dict[str, str]]]:
-    """Return ({name: column header}, rows as {header: cell}) of ``DIR/designs.csv``."""
+    """
+    Return ({name: column header}, rows as {header: cell}) of ``DIR/designs.csv``.
+
+    UsageError (exit status 2, naming the file) for a binary file or a CSV that is not a sweep's.
+    """
     path = Path(directory) / CSV_NAME
-    with open(path, newline='') as stream:
-        rows = list(csv.DictReader(stream))
-        header = list(rows[0]) if rows else []
+    table = read_csv(path)
+    header = table[0] if table else []
+    if header[:1] != ['design'] or 'valid' not in header:
+        raise UsageError(f'{path}: not a designs.csv of softfinger design (its header has no '
+                         "'design' and 'valid' columns)")
+    rows = [dict(zip(header, cells)) for cells in table[1:] if len(cells) == len(header)]
     if not rows:
         raise ValueError(f'{path}: no designs')
     return {column.split(' [')[0]: column for column in header}, rows
@@ -87,6 +94,7 @@ def heat_map(directory: Path, x: str, y: str, metric: str, out: Path | None = No
         title += '\n(best over the other varied parameters; blank: no valid design)'
     ax.set_title(title, fontsize=9)
     path = Path(out) if out is not None else Path(directory) / f'heatmap_{metric}.png'
+    check_output(path)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -138,6 +146,7 @@ def pareto_plot(directory: Path, first: str, second: str, out: Path | None = Non
     ax.set_title(f'Pareto front of {first} and {second} ({len(front)} of {len(valid)} designs)',
                  fontsize=9)
     path = Path(out) if out is not None else Path(directory) / f'pareto_{first}_{second}.png'
+    check_output(path)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
