@@ -75,8 +75,9 @@ def read_csv(path: Path) -> list[list[str]]:
         raise UsageError(f'{path}: not a designs.csv of softfinger design (byte {exc.start} '
                          'is not UTF-8 text)') from None
     if '\0' in text:
-        raise UsageError(f'{path}: not a designs.csv of softfinger design (byte '
-                         f"{len(text[:text.index(chr(0))].encode())} is a NUL: binary)")
+        offset = data.index(b'\0')
+        raise UsageError(f'{path}: not a designs.csv of softfinger design (byte {offset} is a '
+                         'NUL: binary)')
     try:
         return list(csv.reader(io.StringIO(text, newline='')))
     except csv.Error as exc:
