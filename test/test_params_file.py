@@ -7,6 +7,9 @@ Every hostile params file is refused in one line by both the offline processing 
 accepted by both), and nothing hangs, recurses or crashes.
 """
 from pathlib import Path
+import subprocess
+import sys
+import time
 
 import pytest
 from softfinger_ros.logic import parameter_specs
@@ -151,3 +154,37 @@ def test_the_shipped_file_gives_every_node_its_own_values():
     assert stability == {s.name: s.default for s in parameter_specs.STABILITY_PARAMETERS}
     parameter_specs.solver_config(solver)
     parameter_specs.check_values(stability, parameter_specs.STABILITY_PARAMETERS)
+
+
+# ---- issue 25 section 4: a node reads --params-file with the bounded reader before rcl ------
+HOSTILE = {   # file content, the line the node answers with after '<file>: '
+    'nested brackets': ('[' * 100_000 + ']' * 100_000 + '\n',
+                        'nested deeper than 16 levels at line 1'),
+    'a 100,000-value list': (HEAD + '    hardware_id: [' + ', '.join(['0'] * 100_000) + ']\n',
+                             'more than the 10000 elements (values, maps and lists) it may '
+                             'have, at line 3'),
+}
+
+
+def _node_run(executable, *args, timeout=120):
+    start = time.monotonic()
+    done = subprocess.run([str(Path(sys.executable).parent / executable), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+    return done, time.monotonic() - start
+
+
+@pytest.mark.parametrize('hostile', list(HOSTILE))
+@pytest.mark.parametrize('executable', ['solver_node', 'stability_node', 'manipulation_node',
+                                        'gripper_sim'])
+def test_a_node_answers_a_hostile_params_file_in_one_line_at_once(tmp_path, executable,
+                                                                  hostile):
+    text, reason = HOSTILE[hostile]
+    params = tmp_path / 'params.yaml'
+    params.write_text(text)
+    assert params.stat().st_size < MAX_BYTES
+    _, startup = _node_run(executable, '-h')     # imports and argument parsing, on this machine
+    done, seconds = _node_run(executable, '--ros-args', '--params-file', params)
+    assert done.returncode == 1, done.stderr
+    assert done.stderr == f'{executable}: error: {params}: {reason}\n'
+    assert done.stdout == ''
+    assert seconds < startup + 2.0, (seconds, startup)

@@ -25,6 +25,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from softfinger_ros.logic import node_help
+from softfinger_ros.logic.params_file import read_params_file
 from softfinger_ros.nodes.console_scripts import stop_request, StopRequest
 
 
@@ -111,6 +112,36 @@ def arguments_from_argv(argv, prog: str = 'solver_node', description: str = '',
     return _argument_parser(prog, description, node_help.epilog(node_name)).parse_args(args)
 
 
+def params_files(argv) -> list[str]:
+    """Return the ``--params-file`` arguments of the ROS-argument sections of ``argv``."""
+    files, ros, args = [], False, list(argv)
+    for i, arg in enumerate(args):
+        if arg == '--ros-args':
+            ros = True
+        elif arg == '--':
+            ros = False
+        elif ros and arg == '--params-file' and i + 1 < len(args):
+            files.append(args[i + 1])
+    return files
+
+
+def check_params_files(argv, prog: str) -> None:
+    """
+    Read every ``--params-file`` of ``argv`` with the package's bounded reader, before rcl does.
+
+    rcl parses them with the arguments, unbounded (100,000 nested brackets kept a node deaf to
+    SIGINT for 20 s); here a file beyond the bounds, or that is not a params file, is one line
+    and exit status 1 at once.
+    """
+    for path in params_files(argv):
+        try:
+            read_params_file(path)
+        except ValueError as error:
+            raise SystemExit(f'{prog}: error: {one_line(error)}') from None
+        except OSError as error:
+            raise SystemExit(f'{prog}: error: {path}: {error.strerror or error}') from None
+
+
 def one_line(error: BaseException) -> str:
     """Return an exception as one line, without rcl's source locations (``, at /src/x.c:12``)."""
     text = re.sub(r',? at \S+\.(?:c|cpp):\d+', '', str(error))
@@ -149,7 +180,8 @@ def run_node(node_class, args=None) -> None:
 
     Parse the arguments, init rclpy, build ``node_class(io=...)``, spin until SIGINT or SIGTERM,
     exit 0 (also for a signal during start-up, checked between its steps). A bad params file or
-    parameter prints one line and exits 1. The node's module is named after its default node
+    parameter prints one line and exits 1; a params file is read by the package's bounded reader
+    first (:func:`check_params_files`). The node's module is named after its default node
     name (``nodes/solver_node.py``), which picks its ``-h`` text.
     """
     stop = stop_request()
@@ -158,6 +190,7 @@ def run_node(node_class, args=None) -> None:
     module = sys.modules[node_class.__module__]
     description = (module.__doc__ or '').strip().splitlines()[0]
     module_name = module.__spec__.name if module.__spec__ else Path(module.__file__).stem
+    check_params_files(argv, prog)      # before rcl parses them (with the arguments)
     arguments = arguments_from_argv(argv, prog, description, module_name.rsplit('.', 1)[-1])
     if stop.requested:
         return
