@@ -23,7 +23,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 from softfinger_ros.io import cdr
-from softfinger_ros.io.bag_reader import BagReader
+from softfinger_ros.io.bag_reader import BagError, BagReader
 from softfinger_ros.tools.process import process_bag
 
 
@@ -383,3 +383,49 @@ def test_record_without_a_selection_is_a_usage_error(tmp_path):
                            '-e', '/joint'], capture_output=True, text=True, timeout=60)
     assert both.returncode == 2
     assert 'argument -e/--regex: not allowed with argument -a/--all' in both.stderr
+
+
+def _kept_log_times(path):
+    """Return {topic: [log times]} of what a killed recording kept (read up to its damage)."""
+    kept: dict[str, list[int]] = {}
+    reader = BagReader(path)
+    try:
+        for message in reader.messages():
+            kept.setdefault(message.channel.topic, []).append(message.log_time)
+    except BagError:        # a killed recording ends in a cut chunk or without a summary
+        pass
+    finally:
+        reader.close()
+    return kept
+
+
+def test_a_killed_recorder_keeps_every_topic_up_to_the_last_half_second(tmp_path, procs, ros):
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    node = ros.node('kill_probe')
+    seen = []
+    node.create_subscription(JointState, '/joint_states', seen.append, qos_profile_sensor_data)
+    slow = node.create_publisher(Float64, '/kill_probe/slow', 10)
+    node.create_timer(0.02, lambda: slow.publish(Float64(data=1.0)))       # 50 Hz
+    procs(sys.executable, ROOT / 'test' / 'joint_state_flood.py', '1000')  # 1 kHz
+    out = tmp_path / 'new' / 'folder' / 'killed.mcap'       # parents made, as ros2 bag record
+    recorder = procs(BIN / 'softfinger', 'record', out, '--topics', '/joint_states',
+                     '/kill_probe/slow')
+    for topic in ('/joint_states', '/kill_probe/slow'):
+        recorder.wait_line(lambda line, t=topic: line.startswith(f'softfinger record: {t}: 1 '))
+    recorder.wait_line(recording)
+    assert ros.spin_until(lambda: len(seen) >= 3000, timeout=PROCESS_TIMEOUT), len(seen)
+    start = len(seen)
+    assert ros.spin_until(lambda: len(seen) >= start + 3000, timeout=PROCESS_TIMEOUT)
+    killed = time.time_ns()     # the recorder's log times are its ROS (wall) clock
+    recorder.popen.send_signal(signal.SIGKILL)
+    recorder.popen.wait(timeout=PROCESS_TIMEOUT)
+    kept = _kept_log_times(out)
+    assert set(kept) == {'/joint_states', '/kill_probe/slow'}, {t: len(v) for t, v in
+                                                                 kept.items()}
+    assert len(kept['/joint_states']) >= 2000
+    for topic, times in kept.items():
+        # flushed every 0.5 s by the writer as messages come; 0.5 s more for a loaded machine
+        assert (killed - max(times)) / 1e9 < 1.0, (topic, (killed - max(times)) / 1e9)

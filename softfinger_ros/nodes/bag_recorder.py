@@ -21,8 +21,10 @@ message published after that line is in the bag. Progress goes to stderr when so
 changes (``subscribed to TOPIC (TYPE)``, ``TOPIC: N publisher(s)``) and once at the end (the
 counts per topic), not periodically.
 
-The chunk in progress is flushed every ``flush_period`` s. SIGINT or SIGTERM stops it after the
-messages already delivered to its subscriptions are written, and closes the bag properly
+The chunk in progress is flushed every ``flush_period`` s, by the writer as messages come (a
+chunk ends by time as well as by size) and by the spin loop when none come. SIGINT or SIGTERM
+stops it after the messages already delivered to its subscriptions are written, and closes the
+bag properly
 (summary and ``rosbag2`` metadata), so a stopped recording is always a complete bag and a killed
 one loses at most the last ``flush_period``. :class:`BagRecorder` is the same recorder for use in
 a process that spins it itself (the main job).
@@ -67,7 +69,8 @@ class BagRecorder:
 
     def __init__(self, path: str | Path, topics=(), all_topics: bool = False,
                  regex: str | None = None, compression: str = 'zstd',
-                 node_name: str = 'softfinger_recorder', context=None, say=_say):
+                 node_name: str = 'softfinger_recorder', context=None, say=_say,
+                 flush_period: float = 0.5):
         self.names = list(dict.fromkeys(topics))
         self.all_topics = all_topics
         try:
@@ -77,7 +80,9 @@ class BagRecorder:
         if not (self.names or all_topics or regex is not None):
             raise ValueError('nothing to record: give --topics, -a/--all or -e/--regex')
         self.say = say
-        self.writer = BagWriter(path, compression=compression)   # a bad path fails first
+        Path(path).parent.mkdir(parents=True, exist_ok=True)     # as ros2 bag record does
+        self.writer = BagWriter(path, compression=compression,   # a bad path fails first
+                                flush_period=flush_period)
         self.node = rclpy.create_node(node_name, context=context)
         self.clock = self.node.get_clock()
         self.subscriptions: dict[str, object] = {}    # topic -> subscription (None: skipped)
@@ -187,7 +192,8 @@ def record_bag(path: str | Path, topics: list[str] = (), duration: float | None 
             handlers[sig] = signal.signal(sig, lambda *_: stop.append(True))
         # not sys.argv: our options are not ROS arguments
         rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-        recorder = BagRecorder(path, topics, all_topics, regex, compression, node_name)
+        recorder = BagRecorder(path, topics, all_topics, regex, compression, node_name,
+                               flush_period=flush_period)
         executor = SingleThreadedExecutor()
         executor.add_node(recorder.node)
         recorder.node.create_timer(0.1, recorder.discover)
@@ -200,17 +206,14 @@ def record_bag(path: str | Path, topics: list[str] = (), duration: float | None 
         waiting = [name for name in recorder.names if name not in recorder.subscriptions]
         later = f" (waiting for {', '.join(waiting)})" if waiting else ''
         _say(f"recording {', '.join(recorder.recording()) or 'nothing yet'}{later}")
-        start = last_flush = time.monotonic()
+        start = time.monotonic()
         while not stop:
             executor.spin_once(timeout_sec=0.05)
-            now = time.monotonic()
-            if duration is not None and now - start >= duration:
+            if duration is not None and time.monotonic() - start >= duration:
                 break
             if max_messages is not None and recorder.writer.message_count >= max_messages:
                 break
-            if now - last_flush >= flush_period:
-                recorder.writer.flush()
-                last_flush = now
+            recorder.writer.flush_if_due()      # also when no message comes
         if stop:          # what was delivered before the stop is written too
             _drain(executor, recorder.writer)
     finally:
