@@ -429,3 +429,4 @@ def test_a_killed_recorder_keeps_every_topic_up_to_the_last_half_second(tmp_path
     for topic, times in kept.items():
         # flushed every 0.5 s by the writer as messages come; 0.5 s more for a loaded machine
         assert (killed - max(times)) / 1e9 < 1.0, (topic, (killed - max(times)) / 1e9)
+

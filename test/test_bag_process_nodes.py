@@ -149,3 +149,40 @@ def test_solver_status_reports_each_case_change_when_inputs_are_slow(tmp_path):
     cases = [dict(s.values)['last input case'] for s in statuses]
     assert {'OUT_OF_DOMAIN', 'NO_MINIMUM', 'NO_CONTACT', 'MISSING_JOINT', 'LENGTH_MISMATCH',
             'NON_FINITE', 'OK'} <= set(cases)
+
+
+def test_a_driver_at_rest_is_drawn_once_as_solver_node_draws_it(tmp_path):
+    """process's markers: at marker_rate in bag time, only when the drawing changes (issue 28)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from softfinger_ros.core.swing import swing_sequence
+
+    seq = swing_sequence(rate_hz=100.0, swings=1)
+    k = len(seq.t) // 3                 # in contact, turning
+    moving = list(zip(seq.theta_r[k:k + 200], seq.theta_l[k:k + 200]))    # 2 s
+    path = [moving[0]] * 400 + moving + [moving[-1]] * 400                # rest 4 s on each side
+    bag, out = tmp_path / 'rest.mcap', tmp_path / 'out.mcap'
+    with BagWriter(bag) as writer:
+        writer.add_topic('/joint_states', msg_schemas.JOINT_STATE)
+        for i, positions in enumerate(path):
+            stamp = BASE + i * 10_000_000
+            writer.write('/joint_states', cdr.joint_state_bytes(
+                *divmod(stamp, 10**9), '', ('right_finger_joint', 'left_finger_joint'),
+                tuple(float(p) for p in positions)), stamp)
+    done = subprocess.run([str(Path(sys.executable).parent / 'softfinger'), 'process', str(bag),
+                           str(out)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    with BagReader(out) as reader:
+        times = [m.log_time for m in reader.messages({MARKER_TOPIC})]
+    # the 30 Hz ticks of bag time that see a new drawing: the first input, every tick of the 2 s
+    # of motion (60), the first tick of the last rest; a tick while at rest draws nothing (the
+    # node's rule), where 30 Hz for all 10 s would be 300
+    period = 1_000_000_000 // 30       # a tick is written at the first input at or after it
+    ticks = [BASE + -(-(n * period) // 10**7) * 10**7 for n in range(300)]
+    moving_ticks = [t for t in ticks if BASE + 400 * 10**7 < t <= BASE + 600 * 10**7]
+    assert len(moving_ticks) in (59, 60, 61)
+    assert times[0] == BASE and set(moving_ticks) <= set(times)
+    assert len(times) <= 1 + 60 + 2, len(times)
+    assert all(BASE + 400 * 10**7 < t <= BASE + 601 * 10**7 for t in times[1:])

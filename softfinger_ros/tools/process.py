@@ -248,6 +248,16 @@ def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
         raise OSError(exc.errno, exc.strerror, str(out_path)) from None
 
 
+def _drawing(state) -> tuple | None:
+    """
+    Return what the markers of ``state`` show, as solver_node compares them.
+
+    Its values, NaN as None (an unchanged NaN compares equal), without the iteration count: a
+    driver at rest gives equal states, drawn once (``SolverNode._drawing``).
+    """
+    return None if state is None else tuple(None if v != v else v for v in state[:-1])
+
+
 def _next_tick(due: int | None, t: int, period: int) -> int:
     """
     Return when a periodic timer that fired at ``t`` is due next.
@@ -425,8 +435,9 @@ class _Run:
                 self.outputs.put_call(contract.DIAGNOSTICS, t, 'diagnostics', *evaluation)
             self.next_diagnostics = _next_tick(self.next_diagnostics, t, self.stability.period_ns)
         if self.marker_period_ns and (self.next_markers is None or t >= self.next_markers):
-            if self.state is not self.drawn:
-                self.drawn = self.state
+            drawing = _drawing(self.state)
+            if drawing != self.drawn:       # as the node: only a state that looks different
+                self.drawn = drawing
                 self.outputs.put_call(MARKER_TOPIC, t, 'markers', self.state, self.state_stamp,
                                       stateless=True)
             self.next_markers = _next_tick(self.next_markers, t, self.marker_period_ns)
