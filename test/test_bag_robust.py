@@ -392,3 +392,23 @@ def test_two_grippers_need_a_namespace(recorded, tmp_path, capsys):
     assert status == 1 and 'no /nobody/potential_energy: not an outputs bag' in err
     status, stdout, _ = _run(capsys, 'info', both)
     assert 'Solver topics in:  /left_hand/, /right_hand/\n' in stdout
+
+
+def test_a_camera_object_pose_is_no_solver_namespace(recorded, tmp_path, capsys):
+    """The solver is known by its set of topics, not by any object_pose (issue 28)."""
+    _, outputs = recorded
+    gripper = _namespaced(tmp_path / 'gripper.mcap', outputs, ['/gripper'])
+    both = tmp_path / 'camera.mcap'
+    with BagReader(gripper) as reader, BagWriter(both) as writer:
+        for msg in reader.messages():
+            for topic in ([msg.channel.topic, '/camera/object_pose']
+                          if msg.channel.topic == '/gripper/object_pose' else [msg.channel.topic]):
+                if not writer.has_topic(topic):
+                    writer.add_topic(topic, msg.channel.type_name)
+                writer.write(topic, bytes(msg.data), msg.log_time)
+    status, stdout, _ = _run(capsys, 'info', both)
+    assert status == 0 and 'Solver topics in:  /gripper/\n' in stdout
+    assert '/camera/object_pose' in stdout
+    status, stdout, err = _run(capsys, 'plot', both, '--out', tmp_path / 'png')
+    assert status == 0, err
+    assert (tmp_path / 'png' / 'timeseries.png').stat().st_size > 10_000

@@ -30,8 +30,24 @@ def namespace_prefix(namespace: str) -> str:
     return f'/{inner}/' if inner else '/'
 
 
+# what makes a namespace the solver's: these together (a camera's object_pose alone does not)
+SOLVER_SET = (contract.FINGERTIP_DISPLACEMENTS, contract.POTENTIAL_ENERGY)
+
+
 def solver_namespaces(channels: Iterable[Channel]) -> dict[str, dict[str, str]]:
-    """Namespace prefix -> {name: topic} of every namespace with any solver node topic."""
+    """
+    Namespace prefix -> {name: topic} of every namespace with the solver node's set of topics.
+
+    A namespace is the solver's when it holds fingertip_displacements and potential_energy of
+    their types (the solver publishes both for every input it solves); its object_pose and
+    solver_status are taken with them. ``/camera/object_pose`` alone is no solver.
+    """
+    return {prefix: topics for prefix, topics in _by_namespace(channels).items()
+            if all(name in topics for name in SOLVER_SET)}
+
+
+def _by_namespace(channels: Iterable[Channel]) -> dict[str, dict[str, str]]:
+    """Namespace prefix -> {name: topic} of every topic with a solver topic's name and type."""
     found: dict[str, dict[str, str]] = {}
     for topic, type_name in sorted({(c.topic, c.type_name) for c in channels}):
         head, _, name = topic.rpartition('/')
@@ -46,14 +62,15 @@ def solver_topics(channels: Iterable[Channel], namespace: str | None = None,
     Return (namespace prefix, name -> topic) of the solver node's topics in a bag.
 
     They are matched by name and type: in ``namespace`` if given, else in the one namespace that
-    has any of them (BagError naming them when several do: two grippers need ``--namespace``).
+    has the solver's set of them (:func:`solver_namespaces`; BagError naming them when several
+    do: two grippers need ``--namespace``).
     ``diagnostics`` maps to ``/diagnostics`` when the bag has it. Names the bag lacks are absent.
     """
     channels = list(channels)
     found = solver_namespaces(channels)
-    if namespace is not None:
+    if namespace is not None:           # the user's choice: whatever solver topics it has
         prefix = namespace_prefix(namespace)
-        topics = found.get(prefix, {})
+        topics = _by_namespace(channels).get(prefix, {})
     elif len(found) > 1:
         raise BagError(f'{path}: solver topics in several namespaces '
                        f"({', '.join(sorted(found))}): choose one with --namespace")
