@@ -88,7 +88,8 @@ def test_plot_of_a_garbled_message_names_the_file(tmp_path, capsys):
     from softfinger_ros.io.bag_writer import BagWriter
 
     bag = tmp_path / 'garbled.mcap'
-    with BagWriter(bag) as writer:
+    with BagWriter(bag) as writer:      # the solver's set of topics, one message garbled
+        writer.add_topic('/fingertip_displacements', msg_schemas.JOINT_STATE)
         writer.add_topic('/potential_energy', msg_schemas.FLOAT64)
         writer.write('/potential_energy', b'\x00\x01\x00\x00\x01', 1)
     assert main(['plot', str(bag), '--out', str(tmp_path)]) == 1
@@ -131,3 +132,39 @@ def test_a_chunk_written_twice_is_plotted_in_stamp_order_with_a_warning(tmp_path
         np.testing.assert_array_equal(drawn[name][0], t)
         np.testing.assert_array_equal(drawn[name][1], v)
     assert in_stamp_order(original, outputs)[1] == ''
+
+
+def _line_columns(png: Path) -> np.ndarray:
+    """Return the x pixel columns of timeseries.png that hold the lines' colour (C0)."""
+    from PIL import Image
+
+    pixels = np.asarray(Image.open(png).convert('RGB')).astype(int)
+    c0 = np.array([0x1f, 0x77, 0xb4])
+    return np.flatnonzero((np.abs(pixels - c0).sum(axis=2) < 40).any(axis=0))
+
+
+def test_plot_breaks_its_lines_where_the_data_stop(tmp_path, capsys):
+    """5 s of the swing, 56 s with the driver off, 5 s more: no line drawn across the 56 s."""
+    from softfinger_ros.io import msg_schemas
+    from softfinger_ros.io.bag_writer import BagWriter
+
+    seq = swing_sequence(rate_hz=100.0, swings=3)
+    k = len(seq.t) // 4
+    bag = tmp_path / 'gap.mcap'
+    start = 1_765_000_000 * 10**9
+    with BagWriter(bag) as writer:
+        writer.add_topic('/joint_states', msg_schemas.JOINT_STATE)
+        for i in range(1000):
+            j = k + i % 500
+            stamp = start + i * 10_000_000 + (56 * 10**9 if i >= 500 else 0)
+            writer.write('/joint_states', cdr.joint_state_bytes(
+                *divmod(stamp, 10**9), '', ('right_finger_joint', 'left_finger_joint'),
+                (float(seq.theta_r[j]), float(seq.theta_l[j]))), stamp)
+    assert main(['process', str(bag), str(tmp_path / 'out.mcap')]) == 0
+    assert main(['plot', str(tmp_path / 'out.mcap'), '--out', str(tmp_path)]) == 0
+    columns = _line_columns(tmp_path / 'timeseries.png')
+    span = columns[-1] - columns[0]
+    holes = np.diff(columns)
+    # the 56 s of 66 s: one run of columns without a line, most of the width
+    assert holes.max() > 0.75 * span, (holes.max(), span)
+    assert np.count_nonzero(holes > 0.05 * span) == 1

@@ -5,7 +5,8 @@
 
 - ``fig10.png``: the paper's Fig. 10 -- (a) U against theta_obj, (b) d_l against d_r -- with the
   samples coloured by time (an outputs bag carries no phase);
-- ``timeseries.png``: theta_obj, d_r, d_l, U and I_f against their header stamps (U, which has
+- ``timeseries.png``: theta_obj, d_r, d_l, U and I_f against their header stamps, each line
+  broken where its data stop (:func:`with_gaps`) (U, which has
   no header, takes the stamp of the displacements it was published with, :func:`pair_energies`;
   what has no partner is left out, with a warning that gives the counts). I_f is the value of
   the first /diagnostics key naming ``I_f`` (the stability
@@ -160,6 +161,26 @@ def in_stamp_order(series, path) -> tuple[dict[str, tuple[np.ndarray, np.ndarray
                      'dropped')
 
 
+GAP_STEPS = 10      # a line breaks where the stamps jump by more than this many median steps
+MIN_GAP = 0.5       # [s] ... and by more than this (a live driver's jitter is no gap)
+
+
+def with_gaps(t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return ``t``, ``v`` with a NaN between two samples where the data stop (the line breaks).
+
+    A gap: a step of more than GAP_STEPS median steps and MIN_GAP seconds (56 s with the driver
+    off is a gap in the line, not a slow linear change).
+    """
+    if len(t) < 2:
+        return t, v
+    steps = np.diff(t)
+    limit = max(GAP_STEPS * float(np.median(steps)), MIN_GAP)
+    cuts = np.flatnonzero(steps > limit) + 1
+    return (np.insert(t.astype(float), cuts, np.nan),
+            np.insert(v.astype(float), cuts, np.nan))
+
+
 def _matched(series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return the samples of ``a`` and ``b`` at the stamps both have."""
     ta, va = series[a]
@@ -204,7 +225,7 @@ def plot_outputs(path: str | Path, out_dir: str | Path = '.', namespace: str | N
     for ax, (name, label, scale) in zip(axes, panels):
         t, v = series[name]
         if len(t):
-            ax.plot(t, scale(v), lw=1.2, marker='.' if len(t) < 100 else None)
+            ax.plot(*with_gaps(t, scale(v)), lw=1.2, marker='.' if len(t) < 100 else None)
         else:
             ax.text(0.5, 0.5, f'no {name} in {Path(path).name}', ha='center', va='center',
                     transform=ax.transAxes, color='grey')
