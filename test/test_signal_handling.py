@@ -230,3 +230,31 @@ def test_entry_points_keep_openblas_in_one_thread_unless_told(tmp_path, node):
     assert threads < told_threads           # OpenBLAS's workers (numpy's, scipy's) only if told
     if not node:
         assert threads == 1                 # the interpreter's own alone (rclpy starts others)
+
+
+def test_gripper_sim_prints_a_start_up_line_like_the_other_nodes():
+    """Its joints, start, rate and resolved topics, in one log line (issue 28)."""
+    node = subprocess.Popen([str(BIN / 'gripper_sim'), '--ros-args', '-r', '__ns:=/startup',
+                             '-p', 'joint_state_rate:=250.0'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and not any('publishes' in x for x in lines):
+            ready, _, _ = select.select([node.stdout], [], [], 1.0)
+            if ready:
+                line = node.stdout.readline()
+                if not line:
+                    break
+                lines.append(line.rstrip('\n'))
+        node.send_signal(signal.SIGINT)
+        assert node.wait(timeout=300) == 0
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.wait()
+    started = [x for x in lines if 'publishes' in x]
+    assert len(started) == 1, lines
+    assert started[0].endswith(
+        '[startup.gripper_sim]: joints right_finger_joint, left_finger_joint from [0.0, 0.0] '
+        'rad at 250 Hz; subscribes /startup/joint_trajectory; publishes /startup/joint_states')

@@ -33,7 +33,7 @@ from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import check_io, run_node
+from softfinger_ros.nodes.runtime import check_io, run_node, startup_line
 from trajectory_msgs.msg import JointTrajectory
 
 
@@ -134,8 +134,11 @@ class GripperSim(Node):
         self.refused = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.pub = self.create_publisher(JointState, contract.JOINT_STATES, TRAJECTORY_QOS)
-        self.create_subscription(JointTrajectory, contract.JOINT_TRAJECTORY, self._on_trajectory,
-                                 TRAJECTORY_QOS)
+        trajectories = self.create_subscription(JointTrajectory, contract.JOINT_TRAJECTORY,
+                                                self._on_trajectory, TRAJECTORY_QOS)
+        self.get_logger().info(startup_line(
+            f"joints {', '.join(self.joints)} from {initial} rad at "
+            f"{values['joint_state_rate']:g} Hz", [trajectories], [self.pub]))
         self._values = values
         self._timer = self.create_timer(1.0 / values['joint_state_rate'], self._tick)
 
