@@ -188,3 +188,35 @@ def test_a_node_answers_a_hostile_params_file_in_one_line_at_once(tmp_path, exec
     assert done.stderr == f'{executable}: error: {params}: {reason}\n'
     assert done.stdout == ''
     assert seconds < startup + 2.0, (seconds, startup)
+
+
+# ---- issue 28 section 5: the diagnostic aggregator's analyzers for the package's statuses ---
+def test_the_diagnostic_aggregator_config_groups_every_status_once():
+    from softfinger_ros.logic.residual_status import RESIDUAL_STATUS_NAME
+    from softfinger_ros.logic.solver_statuses import ENERGY_WELL_STATUS_NAME, SOLVER_STATUS_NAME
+    from softfinger_ros.logic.stability_statuses import FAMILY_STATUS_NAMES
+    from softfinger_ros.nodes.manipulation_node import MANIPULATION_STATUS_NAME
+
+    sections = read_params_file(ROOT / 'config' / 'diagnostic_aggregator.yaml')
+    assert [name for name, _ in sections] == ['analyzers']     # the aggregator node's name
+    params = sections[0][1]
+    assert isinstance(params.pop('path'), str)
+    analyzers: dict[str, dict] = {}
+    for key, value in params.items():        # dotted: <analyzer>.<field>
+        analyzer, _, field = key.partition('.')
+        analyzers.setdefault(analyzer, {})[field] = value
+    for analyzer, fields in analyzers.items():
+        assert fields['type'] == 'diagnostic_aggregator/GenericAnalyzer', analyzer
+        assert isinstance(fields['path'], str) and fields['path'], analyzer
+        assert isinstance(fields['timeout'], float) and fields['timeout'] > 0, analyzer
+        assert set(fields) == {'type', 'path', 'contains', 'timeout'}, analyzer
+        assert all(isinstance(c, str) for c in fields['contains']), analyzer
+    names = [ENERGY_WELL_STATUS_NAME, SOLVER_STATUS_NAME, *FAMILY_STATUS_NAMES,
+             RESIDUAL_STATUS_NAME, MANIPULATION_STATUS_NAME]
+    for prefix in ('stability_node', 'left_hand/stability_node', 'manipulation_node'):
+        for name in names:      # as published: '<node label>: <check>'
+            status = f'{prefix}: {name}'
+            takers = [a for a, f in analyzers.items() if any(c in status for c in f['contains'])]
+            assert len(takers) == 1, (status, takers)
+    contains = [c for f in analyzers.values() for c in f['contains']]
+    assert sorted(contains) == sorted(f': {name}' for name in names)   # none matches nothing
