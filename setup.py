@@ -37,5 +37,8 @@ setup(
             'gripper_sim = softfinger_ros.nodes.console_scripts:gripper_sim',
             'softfinger = softfinger_ros.tools.cli:main',
         ],
+        'ros2cli.command': [        # ros2 softfinger <verb>, where ros2cli is installed
+            'softfinger = softfinger_ros.tools.ros2_command:SoftfingerCommand',
+        ],
     },
 )
