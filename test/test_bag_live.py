@@ -423,10 +423,9 @@ def test_a_killed_recorder_keeps_every_topic_up_to_the_last_half_second(tmp_path
     recorder.popen.send_signal(signal.SIGKILL)
     recorder.popen.wait(timeout=PROCESS_TIMEOUT)
     kept = _kept_log_times(out)
-    assert set(kept) == {'/joint_states', '/kill_probe/slow'}, {t: len(v) for t, v in
-                                                                 kept.items()}
+    counts = {t: len(v) for t, v in kept.items()}
+    assert set(kept) == {'/joint_states', '/kill_probe/slow'}, counts
     assert len(kept['/joint_states']) >= 2000
     for topic, times in kept.items():
         # flushed every 0.5 s by the writer as messages come; 0.5 s more for a loaded machine
         assert (killed - max(times)) / 1e9 < 1.0, (topic, (killed - max(times)) / 1e9)
-

@@ -152,7 +152,7 @@ def test_solver_status_reports_each_case_change_when_inputs_are_slow(tmp_path):
 
 
 def test_a_driver_at_rest_is_drawn_once_as_solver_node_draws_it(tmp_path):
-    """process's markers: at marker_rate in bag time, only when the drawing changes (issue 28)."""
+    """Markers of process: at marker_rate in bag time, only when the drawing changes."""
     import subprocess
     import sys
     from pathlib import Path

@@ -353,8 +353,8 @@ KIND_NAMES = {'fifo': 'a FIFO', 'char device': 'a character device'}
 @pytest.mark.parametrize('kind', list(KIND_NAMES))
 @pytest.mark.parametrize('command', ['process', 'process partial', 'make-bag', 'plot',
                                      'design-plot', 'record'])
-def test_an_output_that_is_not_a_regular_file_is_refused_and_left_alone(tmp_path, kind,
-                                                                         command):
+def test_an_output_that_is_not_a_regular_file_is_refused_and_left_alone(
+        tmp_path, kind, command):
     if kind == 'char device' and os.geteuid() != 0:
         pytest.skip('os.mknod of a character device needs root')
     out_dir = tmp_path / 'out'
