@@ -17,6 +17,7 @@ import csv
 import math
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -407,3 +408,24 @@ def test_a_binary_or_foreign_designs_csv_is_exit_2_with_its_name(tmp_path, small
     assert 'Traceback' not in done.stderr and 'codec' not in done.stderr
     assert csv_path.read_bytes() == FOREIGN[content]     # left as it was
     assert sorted(p.name for p in out.iterdir()) == ['designs.csv', 'sweep.json']
+
+
+# ---- issue 29 section 3: --resume neither trusts a cut last row nor redoes a finished one ----
+def test_resume_redoes_a_cut_last_row_and_no_finished_design(tmp_path):
+    # designs 0 and 1 cannot grasp: their rows end in a reason, so a cut one keeps its cells
+    args = ['--vary', 'object_width=0.005:0.04:6', '--metrics', 'min_generable_wrench',
+            '--workers', '1']
+    sweep(tmp_path / 'whole', *args)
+    whole = (tmp_path / 'whole' / 'designs.csv').read_text()
+    lines = whole.splitlines()
+    assert len(lines) == 7 and lines[2].endswith('never touch the object along the task')
+    out = tmp_path / 'cut'
+    out.mkdir()
+    (out / 'sweep.json').write_text((tmp_path / 'whole' / 'sweep.json').read_text())
+    # killed while writing row 1: all its cells there, the reason cut short, no line end
+    (out / 'designs.csv').write_text('\n'.join(lines[:2]) + '\n' + lines[2][:-10])
+    resumed = sweep(out, *args, '--resume')
+    assert (out / 'designs.csv').read_text() == whole
+    # row 0 kept, rows 1-5 computed (the cut one again, not the finished one): the line counts
+    # the designs after the first, which is timed alone
+    assert re.search(r'^4 designs on 1 worker\(s\)', resumed.stdout, re.M), resumed.stdout

@@ -61,12 +61,14 @@ class UsageError(Refused):
     """A bad argument or file: one line, exit status 2, nothing started."""
 
 
-def read_csv(path: Path) -> list[list[str]]:
+def read_csv(path: Path, whole_lines: bool = False) -> list[list[str]]:
     """
     Return the rows of the designs.csv ``path``: UsageError (naming it) unless it is CSV text.
 
     A regular file of at most MAX_CSV_BYTES, UTF-8 without NUL bytes (a binary file is refused
-    by its first bad byte, not by a bare decoding error).
+    by its first bad byte, not by a bare decoding error). ``whole_lines``: without a last line
+    that has no line end (a row cut by a kill while it was written, which may still have all
+    its cells, the last one shortened).
     """
     data = read_bounded(path, MAX_CSV_BYTES, 'a designs.csv')
     try:
@@ -78,6 +80,8 @@ def read_csv(path: Path) -> list[list[str]]:
         offset = data.index(b'\0')
         raise UsageError(f'{path}: not a designs.csv of softfinger design (byte {offset} is a '
                          'NUL: binary)')
+    if whole_lines:
+        text = text[:text.rfind('\n') + 1]
     try:
         return list(csv.reader(io.StringIO(text, newline='')))
     except csv.Error as exc:
@@ -219,7 +223,7 @@ def refused_result(sweep: Sweep, reason: str) -> DesignResult:
 def read_rows(path: Path, header: list[str]) -> dict[int, list[str]]:
     """Return the complete rows of an earlier run's CSV by design index (``--resume``)."""
     rows: dict[int, list[str]] = {}
-    table = read_csv(path)
+    table = read_csv(path, whole_lines=True)
     if not table or table[0] != header:
         raise UsageError(f'{path}: its header is not that of this sweep: cannot --resume it')
     for cells in table[1:]:
