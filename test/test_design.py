@@ -429,3 +429,15 @@ def test_resume_redoes_a_cut_last_row_and_no_finished_design(tmp_path):
     # row 0 kept, rows 1-5 computed (the cut one again, not the finished one): the line counts
     # the designs after the first, which is timed alone
     assert re.search(r'^4 designs on 1 worker\(s\)', resumed.stdout, re.M), resumed.stdout
+
+
+def test_sample_spreads_a_log_range_evenly_over_its_decades(tmp_path):
+    """--sample of log:1e4:1e8: a Latin hypercube in log space, 10 of 40 designs per decade."""
+    sweep(tmp_path, '--vary', 'young_modulus=log:1e4:1e8', '--sample', '40', '--metrics',
+          'min_generable_wrench', '--workers', '1')
+    values = [float(row['young_modulus [Pa]']) for row in rows(tmp_path)]
+    assert len(values) == 40 and all(1e4 <= v <= 1e8 for v in values)
+    decades = sorted(math.floor(math.log10(v)) for v in values)
+    assert decades == [4] * 10 + [5] * 10 + [6] * 10 + [7] * 10    # linear: 36 above 1e7
+    # one value per stratum of log space: 40 strata of a tenth of a decade each
+    assert sorted(int((math.log10(v) - 4) * 10) for v in values) == list(range(40))
