@@ -17,6 +17,7 @@ import csv
 import math
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -367,3 +368,76 @@ def test_pareto_front_by_hand():
     assert sorted(pareto_front(points, (False, False))) == [0, 1, 3]
     # the second metric lower-is-better (a torque): small torque and large first metric win
     assert sorted(pareto_front(points, (False, True))) == [3, 4]
+
+
+# ---- issue 25 section 5: a binary or foreign designs.csv is exit 2 with the file's name -----
+@pytest.fixture(scope='module')
+def small_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp('small') / 'sweep'
+    sweep(out, '--vary', 'young_modulus=2e5:3e5:2', '--workers', '1')
+    return out
+
+
+FOREIGN = {
+    'binary': b'\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe',
+    'latin-1 text': 'design,valid\n0,Ja\xe9\n'.encode('latin-1'),
+    'NUL bytes': b'design,valid\n0,\x00\x00\n',
+    'another CSV': b'name,age\nada,36\n',
+}
+
+
+@pytest.mark.parametrize('content', list(FOREIGN))
+@pytest.mark.parametrize('command', ['design --resume', 'design-plot'])
+def test_a_binary_or_foreign_designs_csv_is_exit_2_with_its_name(tmp_path, small_sweep,
+                                                                 content, command):
+    out = tmp_path / 'sweep'
+    out.mkdir()
+    for name in ('designs.csv', 'sweep.json'):
+        (out / name).write_bytes((small_sweep / name).read_bytes())
+    csv_path = out / 'designs.csv'
+    csv_path.write_bytes(FOREIGN[content])
+    if command == 'design-plot':
+        done = run('design-plot', out, '--pareto', 'max_grasp_force', 'peak_joint_torque')
+        prefix = 'softfinger: error: '
+    else:
+        done = run('design', '--vary', 'young_modulus=2e5:3e5:2', '--workers', '1', '--out',
+                   out, '--resume')
+        prefix = 'softfinger design: error: '
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count('\n') == 1 and done.stderr.startswith(f'{prefix}{csv_path}: ')
+    assert 'Traceback' not in done.stderr and 'codec' not in done.stderr
+    assert csv_path.read_bytes() == FOREIGN[content]     # left as it was
+    assert sorted(p.name for p in out.iterdir()) == ['designs.csv', 'sweep.json']
+
+
+# ---- issue 29 section 3: --resume neither trusts a cut last row nor redoes a finished one ----
+def test_resume_redoes_a_cut_last_row_and_no_finished_design(tmp_path):
+    # designs 0 and 1 cannot grasp: their rows end in a reason, so a cut one keeps its cells
+    args = ['--vary', 'object_width=0.005:0.04:6', '--metrics', 'min_generable_wrench',
+            '--workers', '1']
+    sweep(tmp_path / 'whole', *args)
+    whole = (tmp_path / 'whole' / 'designs.csv').read_text()
+    lines = whole.splitlines()
+    assert len(lines) == 7 and lines[2].endswith('never touch the object along the task')
+    out = tmp_path / 'cut'
+    out.mkdir()
+    (out / 'sweep.json').write_text((tmp_path / 'whole' / 'sweep.json').read_text())
+    # killed while writing row 1: all its cells there, the reason cut short, no line end
+    (out / 'designs.csv').write_text('\n'.join(lines[:2]) + '\n' + lines[2][:-10])
+    resumed = sweep(out, *args, '--resume')
+    assert (out / 'designs.csv').read_text() == whole
+    # row 0 kept, rows 1-5 computed (the cut one again, not the finished one): the line counts
+    # the designs after the first, which is timed alone
+    assert re.search(r'^4 designs on 1 worker\(s\)', resumed.stdout, re.M), resumed.stdout
+
+
+def test_sample_spreads_a_log_range_evenly_over_its_decades(tmp_path):
+    """--sample of log:1e4:1e8: a Latin hypercube in log space, 10 of 40 designs per decade."""
+    sweep(tmp_path, '--vary', 'young_modulus=log:1e4:1e8', '--sample', '40', '--metrics',
+          'min_generable_wrench', '--workers', '1')
+    values = [float(row['young_modulus [Pa]']) for row in rows(tmp_path)]
+    assert len(values) == 40 and all(1e4 <= v <= 1e8 for v in values)
+    decades = sorted(math.floor(math.log10(v)) for v in values)
+    assert decades == [4] * 10 + [5] * 10 + [6] * 10 + [7] * 10    # linear: 36 above 1e7
+    # one value per stratum of log space: 40 strata of a tenth of a decade each
+    assert sorted(int((math.log10(v) - 4) * 10) for v in values) == list(range(40))

@@ -7,6 +7,9 @@ Every hostile params file is refused in one line by both the offline processing 
 accepted by both), and nothing hangs, recurses or crashes.
 """
 from pathlib import Path
+import subprocess
+import sys
+import time
 
 import pytest
 from softfinger_ros.logic import parameter_specs
@@ -151,3 +154,69 @@ def test_the_shipped_file_gives_every_node_its_own_values():
     assert stability == {s.name: s.default for s in parameter_specs.STABILITY_PARAMETERS}
     parameter_specs.solver_config(solver)
     parameter_specs.check_values(stability, parameter_specs.STABILITY_PARAMETERS)
+
+
+# ---- issue 25 section 4: a node reads --params-file with the bounded reader before rcl ------
+HOSTILE = {   # file content, the line the node answers with after '<file>: '
+    'nested brackets': ('[' * 100_000 + ']' * 100_000 + '\n',
+                        'nested deeper than 16 levels at line 1'),
+    'a 100,000-value list': (HEAD + '    hardware_id: [' + ', '.join(['0'] * 100_000) + ']\n',
+                             'more than the 10000 elements (values, maps and lists) it may '
+                             'have, at line 3'),
+}
+
+
+def _node_run(executable, *args, timeout=120):
+    start = time.monotonic()
+    done = subprocess.run([str(Path(sys.executable).parent / executable), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+    return done, time.monotonic() - start
+
+
+@pytest.mark.parametrize('hostile', list(HOSTILE))
+@pytest.mark.parametrize('executable', ['solver_node', 'stability_node', 'manipulation_node',
+                                        'gripper_sim'])
+def test_a_node_answers_a_hostile_params_file_in_one_line_at_once(tmp_path, executable,
+                                                                  hostile):
+    text, reason = HOSTILE[hostile]
+    params = tmp_path / 'params.yaml'
+    params.write_text(text)
+    assert params.stat().st_size < MAX_BYTES
+    _, startup = _node_run(executable, '-h')     # imports and argument parsing, on this machine
+    done, seconds = _node_run(executable, '--ros-args', '--params-file', params)
+    assert done.returncode == 1, done.stderr
+    assert done.stderr == f'{executable}: error: {params}: {reason}\n'
+    assert done.stdout == ''
+    assert seconds < startup + 2.0, (seconds, startup)
+
+
+# ---- issue 28 section 5: the diagnostic aggregator's analyzers for the package's statuses ---
+def test_the_diagnostic_aggregator_config_groups_every_status_once():
+    from softfinger_ros.logic.residual_status import RESIDUAL_STATUS_NAME
+    from softfinger_ros.logic.solver_statuses import ENERGY_WELL_STATUS_NAME, SOLVER_STATUS_NAME
+    from softfinger_ros.logic.stability_statuses import FAMILY_STATUS_NAMES
+    from softfinger_ros.nodes.manipulation_node import MANIPULATION_STATUS_NAME
+
+    sections = read_params_file(ROOT / 'config' / 'diagnostic_aggregator.yaml')
+    assert [name for name, _ in sections] == ['analyzers']     # the aggregator node's name
+    params = sections[0][1]
+    assert isinstance(params.pop('path'), str)
+    analyzers: dict[str, dict] = {}
+    for key, value in params.items():        # dotted: <analyzer>.<field>
+        analyzer, _, field = key.partition('.')
+        analyzers.setdefault(analyzer, {})[field] = value
+    for analyzer, fields in analyzers.items():
+        assert fields['type'] == 'diagnostic_aggregator/GenericAnalyzer', analyzer
+        assert isinstance(fields['path'], str) and fields['path'], analyzer
+        assert isinstance(fields['timeout'], float) and fields['timeout'] > 0, analyzer
+        assert set(fields) == {'type', 'path', 'contains', 'timeout'}, analyzer
+        assert all(isinstance(c, str) for c in fields['contains']), analyzer
+    names = [ENERGY_WELL_STATUS_NAME, SOLVER_STATUS_NAME, *FAMILY_STATUS_NAMES,
+             RESIDUAL_STATUS_NAME, MANIPULATION_STATUS_NAME]
+    for prefix in ('stability_node', 'left_hand/stability_node', 'manipulation_node'):
+        for name in names:      # as published: '<node label>: <check>'
+            status = f'{prefix}: {name}'
+            takers = [a for a, f in analyzers.items() if any(c in status for c in f['contains'])]
+            assert len(takers) == 1, (status, takers)
+    contains = [c for f in analyzers.values() for c in f['contains']]
+    assert sorted(contains) == sorted(f': {name}' for name in names)   # none matches nothing

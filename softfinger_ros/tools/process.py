@@ -47,7 +47,7 @@ from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import (bag_files, BagError, BagReader, BagTruncated, Channel,
                                           MAX_CHUNK_BYTES)
 from softfinger_ros.io.bag_writer import BagWriter
-from softfinger_ros.io.bounded_input import check_not_an_input
+from softfinger_ros.io.bounded_input import check_not_an_input, check_output
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, grasp_state_rows
 from softfinger_ros.logic.measurements import (measurement_config_from_values,
@@ -248,6 +248,16 @@ def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
         raise OSError(exc.errno, exc.strerror, str(out_path)) from None
 
 
+def _drawing(state) -> tuple | None:
+    """
+    Return what the markers of ``state`` show, as solver_node compares them.
+
+    Its values, NaN as None (an unchanged NaN compares equal), without the iteration count: a
+    driver at rest gives equal states, drawn once (``SolverNode._drawing``).
+    """
+    return None if state is None else tuple(None if v != v else v for v in state[:-1])
+
+
 def _next_tick(due: int | None, t: int, period: int) -> int:
     """
     Return when a periodic timer that fired at ``t`` is due next.
@@ -292,6 +302,9 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     (:class:`~softfinger_ros.io.bounded_input.Refused`) before anything is read: an output (or
     its partial path) that is an input file, a chunk beyond ``max_chunk_bytes``.
 
+    A device, FIFO or socket as ``out_path`` (or as its partial path) is refused too, before
+    anything is read: the rename into place applies to regular files only.
+
     ``parallel``: the timers' outputs (diagnostics, markers) are computed by a second process
     (:mod:`.output_worker`; the same bytes); the diagnostics stay here when the model residual
     status is configured, as every input feeds it. ``stop_requests``: a list a signal handler
@@ -303,6 +316,8 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     inputs += [Path(params_file)] if params_file is not None else []
     check_not_an_input(out_path, inputs)
     check_not_an_input(partial_path(out_path), inputs, 'the partial output of a failed run')
+    check_output(out_path)              # renamed onto: a regular file or nothing
+    check_output(partial_path(out_path))
     temporary = out_path.with_name(f'.{out_path.name}.{os.getpid()}.tmp')
     try:
         summary = _process(in_path, out_path, temporary, topic, params_file, compression,
@@ -420,8 +435,9 @@ class _Run:
                 self.outputs.put_call(contract.DIAGNOSTICS, t, 'diagnostics', *evaluation)
             self.next_diagnostics = _next_tick(self.next_diagnostics, t, self.stability.period_ns)
         if self.marker_period_ns and (self.next_markers is None or t >= self.next_markers):
-            if self.state is not self.drawn:
-                self.drawn = self.state
+            drawing = _drawing(self.state)
+            if drawing != self.drawn:       # as the node: only a state that looks different
+                self.drawn = drawing
                 self.outputs.put_call(MARKER_TOPIC, t, 'markers', self.state, self.state_stamp,
                                       stateless=True)
             self.next_markers = _next_tick(self.next_markers, t, self.marker_period_ns)
