@@ -38,10 +38,30 @@ def test_swing_sequence_rejects_bad_options(kwargs):
         swing_sequence(**kwargs)
 
 
-def test_fig5_png_is_written(tmp_path):
-    path = plot_fig5(paper_gripper().fingertip, tmp_path / 'sub' / 'fig5.png')
-    data = path.read_bytes()
-    assert data.startswith(b'\x89PNG') and len(data) > 10_000
+def test_fig5_draws_the_quadrature_of_eq_6(tmp_path, monkeypatch):
+    """Each curve is U(d, theta) of an independent quadrature of eq. 6, drawn into a real PNG."""
+    import matplotlib.axes
+    import matplotlib.image
+    from softfinger_ros.core.fingertip import quadrature_energy
+    curves, plot = [], matplotlib.axes.Axes.plot
+
+    def spy(self, x, y, *args, **kwargs):
+        curves.append((np.asarray(x), np.asarray(y), kwargs.get('label')))
+        return plot(self, x, y, *args, **kwargs)
+    monkeypatch.setattr(matplotlib.axes.Axes, 'plot', spy)
+    tip = paper_gripper().fingertip
+    path = plot_fig5(tip, tmp_path / 'sub' / 'fig5.png')
+    assert [label for _, _, label in curves] == [f'd = {d:.1f} mm' for d in (2, 4, 6, 8)]
+    for (x, y, _), d_mm in zip(curves, (2.0, 4.0, 6.0, 8.0)):
+        np.testing.assert_allclose(x, np.linspace(-25.0, 25.0, 201))
+        for i in (0, 57, 100, 163, 200):               # -25, -10.75, 0, 15.75, 25 deg
+            if np.isfinite(y[i]):                       # [1e-3 N m] on the axis
+                assert y[i] == pytest.approx(
+                    1e3 * quadrature_energy(tip, d_mm * 1e-3, math.radians(x[i])), rel=1e-6)
+        assert np.nanargmin(y) == 100                    # the minimum of Fig. 5 at theta = 0
+    image = matplotlib.image.imread(path)
+    assert image.shape[:2] == (480, 660)                 # 5.5 x 4.0 in at 120 dpi
+    assert float(image[..., :3].std()) > 0.05            # drawn on, not a blank page
 
 
 def test_fig5_leaves_out_what_the_model_does_not_cover(tmp_path, monkeypatch):
