@@ -321,72 +321,113 @@ class FitResult:
     chi_square: dict[str, float] = field(default_factory=dict)   # reduced, per kind
 
 
-class _Objective:
-    """The scaled residual vector of a fit and its forward-difference Jacobian."""
+@dataclass(frozen=True)
+class Recorded:
+    """
+    One recording of a joint fit (:func:`fit_recordings`).
 
-    def __init__(self, path: JointPath, measurements: list[Measurements],
-                 start: CalibrationParameters, names: list[str], noise: dict[str, float],
-                 usable: list[np.ndarray], progress: Callable | None):
-        self.path, self.measurements, self.start, self.names = path, measurements, start, names
-        self.noise, self.usable, self.progress = noise, usable, progress
+    Its path, its measurements, its start, the samples not fitted (``left_out``, or None) and
+    the label its verdicts and correlations are given under.
+    """
+
+    path: JointPath
+    measurements: list[Measurements]
+    start: CalibrationParameters
+    left_out: np.ndarray | None = None
+    label: str = ''
+
+
+Column = tuple[str, int | None]     # (parameter, its recording; None: shared by all)
+
+
+def predict_serially(jobs: list[tuple[CalibrationParameters, JointPath]]
+                     ) -> list[PathPrediction]:
+    """Return :func:`predict_path` of every (parameters, path), one after the other."""
+    return [predict_path(params, path) for params, path in jobs]
+
+
+class _Objective:
+    """
+    The scaled residual vector of a joint fit and its forward-difference Jacobian.
+
+    Coordinates (one per column): log(value / start), offsets value - start; the residuals of
+    every recording in order; ``predict_many`` re-tracks all the recordings' paths.
+    """
+
+    def __init__(self, recorded: list[Recorded], columns: list[Column],
+                 noise: list[dict[str, float]], usable: list[list[np.ndarray]],
+                 progress: Callable | None, predict_many: Callable):
+        self.recorded, self.columns, self.noise, self.usable = recorded, columns, noise, usable
+        self.progress, self.predict_many = progress, predict_many
         self.evaluations = 0
         self.jacobians = 0
         self.iterates: list[np.ndarray] = []
         self.started = time.monotonic()
-        self._cache: tuple[bytes, np.ndarray, np.ndarray, PathPrediction] | None = None
+        self._cache = None
 
-    def params(self, u: np.ndarray) -> CalibrationParameters:
+    def params(self, u: np.ndarray, i: int) -> CalibrationParameters:
+        """Return recording ``i``'s parameters at ``u``: the shared columns and its own."""
+        start = self.recorded[i].start
         values = {}
-        for name, x in zip(self.names, u.tolist()):
-            base = self.start.value(name)
-            values[name] = base + x if name in OFFSETS else base * math.exp(x)
-        return self.start.with_values(values)
+        for (name, owner), x in zip(self.columns, u.tolist()):
+            if owner is None or owner == i:
+                base = start.value(name)
+                values[name] = base + x if name in OFFSETS else base * math.exp(x)
+        return start.with_values(values)
 
-    def _evaluate(self, u: np.ndarray, branch: PathPrediction | None = None
-                  ) -> tuple[np.ndarray, np.ndarray, PathPrediction]:
-        """
-        Return (scaled residuals with penalties, whether each was predicted, the prediction).
-
-        The path is re-tracked (:func:`predict_path`), or settled next to ``branch``.
-        """
-        key = u.tobytes()
-        if branch is None and self._cache is not None and self._cache[0] == key:
-            return self._cache[1:]
-        if branch is None:
-            self.evaluations += 1
-            prediction = predict_path(self.params(u), self.path)
-        else:
-            prediction = settle_path(self.params(u), self.path, branch)
+    def _scaled(self, i: int, prediction: PathPrediction) -> tuple[np.ndarray, np.ndarray]:
+        """Return recording ``i``'s scaled residuals with penalties, and which were predicted."""
         parts, masks = [], []
-        for m, usable in zip(self.measurements, self.usable):
-            r = residuals(m, prediction)[usable] / self.noise[m.kind]
+        for m, usable in zip(self.recorded[i].measurements, self.usable[i]):
+            r = residuals(m, prediction)[usable] / self.noise[i][m.kind]
             predicted = np.isfinite(r)
             parts.append(np.where(predicted, r, PENALTY))
             masks.append(predicted)
-        vector, mask = np.concatenate(parts), np.concatenate(masks)
-        if branch is None:
-            self._cache = (key, vector, mask, prediction)
-        return vector, mask, prediction
+        return np.concatenate(parts), np.concatenate(masks)
+
+    def _evaluate(self, u: np.ndarray):
+        """Return ([(scaled, predicted)] per recording, the predictions): all paths re-tracked."""
+        key = u.tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1:]
+        self.evaluations += 1
+        predictions = self.predict_many([(self.params(u, i), r.path)
+                                         for i, r in enumerate(self.recorded)])
+        parts = [self._scaled(i, p) for i, p in enumerate(predictions)]
+        self._cache = (key, parts, predictions)
+        return parts, predictions
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
-        return self._evaluate(u)[0]
+        return np.concatenate([vector for vector, _ in self._evaluate(u)[0]])
+
+    def _settled(self, u: np.ndarray, i: int, branch: PathPrediction):
+        return self._scaled(i, settle_path(self.params(u, i), self.recorded[i].path, branch))
 
     def jacobian(self, u: np.ndarray) -> np.ndarray:
         """
-        Forward differences along the tracked branch (:func:`settle_path`).
+        Forward differences along the tracked branches (:func:`settle_path`).
 
-        A residual that loses or gains its prediction counts as flat.
+        A residual that loses or gains its prediction counts as flat; a recording's residuals
+        do not depend on another recording's own columns.
         """
-        base, mask, branch = self._evaluate(u)
-        settled, _, _ = self._evaluate(u, branch)   # the branch settled again: the same minima
+        parts, branches = self._evaluate(u)
+        settled = [self._settled(u, i, b)[0] for i, b in enumerate(branches)]
         columns = []
-        for j in range(len(u)):
+        for j, (_, owner) in enumerate(self.columns):
             step = np.array(u, dtype=float)
             step[j] += STEP
-            perturbed, perturbed_mask, _ = self._evaluate(step, branch)
-            columns.append(np.where(mask & perturbed_mask, (perturbed - settled) / STEP, 0.0))
+            column = []
+            for i, ((_, mask), branch) in enumerate(zip(parts, branches)):
+                if owner is not None and owner != i:
+                    column.append(np.zeros(len(mask)))
+                    continue
+                perturbed, perturbed_mask = self._settled(step, i, branch)
+                column.append(np.where(mask & perturbed_mask, (perturbed - settled[i]) / STEP,
+                                       0.0))
+            columns.append(np.concatenate(column))
         self.jacobians += 1
         self.iterates.append(np.array(u))
+        base = np.concatenate([vector for vector, _ in parts])
         if self.progress is not None:
             self.progress(self.jacobians, self.evaluations, _cost(base),
                           time.monotonic() - self.started)
@@ -437,44 +478,55 @@ def _structural_verdict(involved: list[str], held: str, kinds: set[str],
             f'{where}: only a combination of them is; {at}, and {others} fitted with it held')
 
 
-def identifiable(jacobian: np.ndarray, names: list[str], kinds: set[str],
-                 start: CalibrationParameters, where: str = ''
-                 ) -> tuple[list[str], list[tuple[str, str, frozenset[str]]]]:
+def identifiable(jacobian: np.ndarray, columns: list[Column], kinds: set[str],
+                 recorded: list[Recorded], where: str = ''
+                 ) -> tuple[list[Column], list[tuple[Column, str, frozenset[str]]]]:
     """
-    Return (names to fit, [(name held, verdict, the combination)]) from the Jacobian's rank.
+    Return (columns to fit, [(column held, verdict, the combination)]) from the Jacobian's rank.
 
     Columns are normalised first; a zero column is a parameter nothing depends on, a singular
     value below :data:`RANK_TOLERANCE` of the largest a combination the data do not see, whose
-    parameter first in :data:`HOLD_ORDER` is held. ``where`` as :func:`_structural_verdict`.
+    parameter first in :data:`HOLD_ORDER` is held (a shared one before a recording's own).
+    ``where`` as :func:`_structural_verdict`; a recording's own parameter's verdict begins
+    with its label when there are several.
     """
-    free, held = list(names), []
+    free, held = list(range(len(columns))), []
+
+    def verdict(involved: list[int], k: int) -> str:
+        name, owner = columns[k]
+        text = _structural_verdict(list(dict.fromkeys(columns[i][0] for i in involved)), name,
+                                   kinds, recorded[owner or 0].start, where)
+        return (f'{recorded[owner].label}: {text}' if owner is not None and len(recorded) > 1
+                else text)
+
     norms = np.linalg.norm(jacobian, axis=0)
-    for name, norm in zip(names, norms.tolist()):
+    for k, norm in enumerate(norms.tolist()):
         if not norm > 1e-12 * max(float(norms.max(initial=0.0)), 1e-300):
-            free.remove(name)
-            held.append((name, _structural_verdict([name], name, kinds, start, where),
-                         frozenset([name])))
+            free.remove(k)
+            held.append((columns[k], verdict([k], k), frozenset([columns[k][0]])))
     while len(free) > 1:
-        columns = jacobian[:, [names.index(n) for n in free]]
-        scaled = columns / np.linalg.norm(columns, axis=0)
+        selected = jacobian[:, free]
+        scaled = selected / np.linalg.norm(selected, axis=0)
         _, singular, vt = np.linalg.svd(scaled, full_matrices=False)
         if singular[-1] >= RANK_TOLERANCE * singular[0]:
             break
         null = np.abs(vt[-1])
-        involved = [n for n, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
-        name = next(n for n in HOLD_ORDER if n in involved)
-        free.remove(name)
-        held.append((name, _structural_verdict(involved, name, kinds, start, where),
-                     frozenset(involved)))
-    return free, held
+        involved = [k for k, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
+        names = {columns[k][0] for k in involved}
+        name = next(n for n in HOLD_ORDER if n in names)
+        k = next(k for k in involved if columns[k][0] == name)
+        free.remove(k)
+        held.append((columns[k], verdict(involved, k),
+                     frozenset(columns[i][0] for i in involved)))
+    return [columns[k] for k in free], held
 
 
-def _combinations(held: list[tuple[str, str, frozenset[str]]],
+def _combinations(held: list[tuple[Column, str, frozenset[str]]],
                   estimate: CalibrationParameters, errors: dict[str, float]
                   ) -> list[tuple[str, float, float, str]]:
     """Return what the data determine of held parameters: 2a + W_obj, E x effort scale."""
     out = []
-    for name, _, group in held:
+    for (name, _), _, group in held:
         if group == {'fingertip_radius', 'object_width'} and 'object_width' in errors:
             out.append(('2 fingertip_radius + object_width',
                         2.0 * estimate.fingertip_radius + estimate.object_width,
@@ -516,57 +568,88 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
                    noise: dict[str, float] | None = None, progress: Callable | None = None,
                    max_evaluations: int = 100, left_out: np.ndarray | None = None
                    ) -> FitResult:
-    """
-    Fit ``names`` (of :data:`FITTABLE`) to the measurements from ``start``.
+    """Fit ``names`` to one recording: :func:`fit_recordings` of it alone."""
+    return fit_recordings([Recorded(path, measurements, start, left_out)], names, noise=noise,
+                          progress=progress, max_evaluations=max_evaluations)[0]
 
-    Noise levels not given in ``noise`` are estimated from the residuals (:func:`noise_level`)
-    at the start and again at each estimate, and samples the estimate predicts are taken back
-    in, for at most :data:`MAX_ROUNDS` fits. ``left_out``: path samples whose measurements are
-    not fitted. ``progress(iteration, evaluations, cost, seconds)`` is called once per
-    Jacobian. CalibrationError if no measurement can be predicted, or the fit does not converge.
+
+def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(), *,
+                   noise: dict[str, float] | None = None, progress: Callable | None = None,
+                   max_evaluations: int = 100, predict_many: Callable = predict_serially
+                   ) -> list[FitResult]:
     """
-    unknown = [n for n in names if n not in FITTABLE]
+    Fit ``names`` (of :data:`FITTABLE`) to several recordings at once; one result each.
+
+    The names in ``per_recording`` are fitted once per recording (an object's width), the
+    others once for all (the fingertip, the fingers, the joint offsets); the identifiability is
+    judged on the joint Jacobian. Noise levels not given in ``noise`` are estimated per
+    recording from its residuals (:func:`noise_level`) at the start and again at each estimate,
+    and samples the estimate predicts are taken back in, for at most :data:`MAX_ROUNDS` fits.
+    ``predict_many`` re-tracks a list of (parameters, path) (:func:`predict_serially`, or in
+    parallel: the recordings are independent). ``progress(iteration, evaluations, cost,
+    seconds)`` is called once per Jacobian. CalibrationError if no measurement can be
+    predicted, or the fit does not converge.
+    """
+    unknown = [n for n in [*names, *per_recording] if n not in FITTABLE]
     if unknown:
         raise CalibrationError(f"not fittable: {', '.join(unknown)} (fittable: "
                                f"{', '.join(FITTABLE)})")
-    measurements = [m for m in measurements if len(m)]
-    if not measurements:
-        raise CalibrationError('no measurements matched to the joint path')
+    stray = [n for n in per_recording if n not in names]
+    if stray:
+        raise CalibrationError(f"fitted per recording but not fitted: {', '.join(stray)}")
+    several = len(recorded) > 1
+
+    def named(i: int, text: str) -> str:
+        return f'{recorded[i].label}: {text}' if several else text
+
+    recorded = [replace(r, measurements=[m for m in r.measurements if len(m)]) for r in recorded]
+    for i, r in enumerate(recorded):
+        if not r.measurements:
+            raise CalibrationError(named(i, 'no measurements matched to the joint path'))
     started = time.monotonic()
-    before = predict_path(start, path)
-    notes = []
-    if not _grasps_anywhere(before, measurements):
-        guess = first_contact_start(path, measurements, start) if 'object_width' in names \
-            else None
-        if guess is None or not _grasps_anywhere(predict_path(guess[0], path), measurements):
-            raise CalibrationError(
+    befores = predict_many([(r.start, r.path) for r in recorded])
+    notes: list[list[str]] = [[] for _ in recorded]
+    own_width = 'object_width' in names and ('object_width' in per_recording or not several)
+    for i, r in enumerate(recorded):
+        if _grasps_anywhere(befores[i], r.measurements):
+            continue
+        guess = first_contact_start(r.path, r.measurements, r.start) if own_width else None
+        if guess is None or not _grasps_anywhere(predict_path(guess[0], r.path),
+                                                 r.measurements):
+            raise CalibrationError(named(i, (
                 'the start model has no grasp at any measured sample'
                 + (', nor with object_width from the first contact' if guess else '')
                 + ': nothing to fit (check the joint mapping and object_width, or fit '
-                  'object_width with forces or efforts)')
-        start, note = guess
-        notes.append(note)
-        before = predict_path(start, path)
-    raw_before = [residuals(m, before) for m in measurements]
-    fitted_in = [np.ones(len(m), dtype=bool) if left_out is None else ~left_out[m.index]
-                 for m in measurements]
-    raw_before = [np.where(k, r, np.nan) for k, r in zip(fitted_in, raw_before)]
-    usable = [np.isfinite(r) for r in raw_before]
-    if not any(us.any() for us in usable):
+                  'object_width' + (' per recording' if several else '')
+                + ' with forces or efforts)')))
+        recorded[i] = replace(r, start=guess[0])
+        notes[i].append(guess[1])
+        befores[i] = predict_path(guess[0], r.path)
+    fitted_in, raw_before = [], []
+    for r, before in zip(recorded, befores):
+        fitted_in.append([np.ones(len(m), dtype=bool) if r.left_out is None
+                          else ~r.left_out[m.index] for m in r.measurements])
+        raw_before.append([np.where(k, residuals(m, before), np.nan)
+                           for k, m in zip(fitted_in[-1], r.measurements)])
+    usable = [[np.isfinite(x) for x in sets] for sets in raw_before]
+    if not any(us.any() for sets in usable for us in sets):
         raise CalibrationError('no measurement is left to fit: every one is left out')
     given = dict(noise or {})
-    noise = _noise(measurements, raw_before, given)
-    kinds = {m.kind for m in measurements}
+    noises = [_noise(r.measurements, sets, given) for r, sets in zip(recorded, raw_before)]
+    kinds = {m.kind for r in recorded for m in r.measurements}
     names = list(dict.fromkeys(names))
-    single = _one_configuration(path, measurements, usable)
+    columns: list[Column] = [(n, None) for n in names if n not in per_recording]
+    columns += [(n, i) for i in range(len(recorded)) for n in names if n in per_recording]
+    single = _one_configuration(recorded, usable)
     where = ': it holds one joint configuration' if single else ''
-    probe = _Objective(path, measurements, start, names, noise, usable, None)
-    free, held = identifiable(probe.jacobian(np.zeros(len(names))), names, kinds, start, where)
+    probe = _Objective(recorded, columns, noises, usable, None, predict_many)
+    free, held = identifiable(probe.jacobian(np.zeros(len(columns))), columns, kinds, recorded,
+                              where)
     u = np.zeros(len(free))
     message, evaluations = 'nothing to fit: every requested parameter is held', probe.evaluations
     rounds = 0
     while True:
-        objective = _Objective(path, measurements, start, free, noise, usable, progress)
+        objective = _Objective(recorded, free, noises, usable, progress, predict_many)
         converged = True
         if free:
             result = optimize.least_squares(objective.residuals, u, jac=objective.jacobian,
@@ -577,7 +660,7 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
             why = '' if converged else _not_converged(objective, result, free)
         evaluations += objective.evaluations
         if free:        # identifiability at the estimate (or the last iterate) as well
-            kept, more = identifiable(objective.jacobian(u), free, kinds, start,
+            kept, more = identifiable(objective.jacobian(u), free, kinds, recorded,
                                       where or ' at the estimate')
             if more:        # fit the rest again from the start, these held at their starts
                 held += more
@@ -585,37 +668,52 @@ def fit_parameters(path: JointPath, measurements: list[Measurements],
                 continue
         if not converged:
             raise CalibrationError(why + ''.join(f'; {verdict}' for _, verdict, _ in held))
-        estimate = objective.params(u)
-        after = predict_path(estimate, path)
-        raw_after = [np.where(k, residuals(m, after), np.nan)
-                     for k, m in zip(fitted_in, measurements)]
+        estimates = [objective.params(u, i) for i in range(len(recorded))]
+        afters = predict_many([(e, r.path) for e, r in zip(estimates, recorded)])
+        raw_after = [[np.where(k, residuals(m, after), np.nan)
+                      for k, m in zip(ins, r.measurements)]
+                     for ins, r, after in zip(fitted_in, recorded, afters)]
         # samples without a grasp at the start come back in once the estimate predicts them
-        readmitted = [us | np.isfinite(r) for us, r in zip(usable, raw_after)]
-        grown = any(int(new.sum()) > int(old.sum()) for new, old in zip(readmitted, usable))
-        renewed = _noise(measurements, [np.where(us, r, np.nan)
-                                        for r, us in zip(raw_after, readmitted)], given)
-        settled = all(0.75 < renewed[k] / noise[k] < 1.33 for k in noise)
+        readmitted = [[us | np.isfinite(x) for us, x in zip(u_sets, r_sets)]
+                      for u_sets, r_sets in zip(usable, raw_after)]
+        grown = any(int(new.sum()) > int(old.sum()) for new_sets, old_sets
+                    in zip(readmitted, usable) for new, old in zip(new_sets, old_sets))
+        renewed = [_noise(r.measurements, [np.where(us, x, np.nan)
+                                           for x, us in zip(r_sets, u_sets)], given)
+                   for r, r_sets, u_sets in zip(recorded, raw_after, readmitted)]
+        settled = all(0.75 < new[k] / old[k] < 1.33 for new, old in zip(renewed, noises)
+                      for k in old)
         rounds += 1
         if (not grown and settled) or rounds >= MAX_ROUNDS:
             break
-        usable, noise = readmitted, renewed
-    lost = sum(int((~np.isfinite(r[us])).sum()) for r, us in zip(raw_after, usable))
-    used = sum(int(us.sum()) for us in usable)
-    if lost > NO_GRASP_LIMIT * used:
-        raise CalibrationError(f'the fit did not converge to a grasp: at the estimate {lost} of '
-                               f'{used} measurements have no valid grasp to compare with')
-    errors, correlations, condition = _uncertainty(objective, u, free)
-    excluded = {}
-    for m, us, k in zip(measurements, usable, fitted_in):
-        excluded[m.kind] = excluded.get(m.kind, 0) + int((~us & k).sum())
-    return FitResult(
-        start=start, estimate=estimate, fitted=free,
-        held=[(name, verdict) for name, verdict, _ in held], standard_errors=errors,
-        correlations=correlations, combinations=_combinations(held, estimate, errors),
-        noise=noise, residuals_before=_by_kind(measurements, raw_before),
-        residuals_after=_by_kind(measurements, raw_after), evaluations=evaluations,
-        seconds=time.monotonic() - started, condition_number=condition, message=message,
-        excluded=excluded, notes=notes, after_sets=raw_after)
+        usable, noises = readmitted, renewed
+    for i, (r_sets, u_sets) in enumerate(zip(raw_after, usable)):
+        lost = sum(int((~np.isfinite(x[us])).sum()) for x, us in zip(r_sets, u_sets))
+        used = sum(int(us.sum()) for us in u_sets)
+        if lost > NO_GRASP_LIMIT * used:
+            raise CalibrationError(named(i, (
+                f'the fit did not converge to a grasp: at the estimate {lost} of {used} '
+                'measurements have no valid grasp to compare with')))
+    errors, correlations, condition = _uncertainty(objective, u, free, estimates)
+    seconds = time.monotonic() - started
+    results = []
+    for i, r in enumerate(recorded):
+        mine = [column for column in free if column[1] in (None, i)]
+        own_held = [h for h in held if h[0][1] in (None, i)]
+        own_errors = {name: errors[(name, owner)] for name, owner in mine}
+        excluded: dict[str, int] = {}
+        for m, us, k in zip(r.measurements, usable[i], fitted_in[i]):
+            excluded[m.kind] = excluded.get(m.kind, 0) + int((~us & k).sum())
+        results.append(FitResult(
+            start=r.start, estimate=estimates[i], fitted=[name for name, _ in mine],
+            held=[(name, verdict) for (name, _), verdict, _ in own_held],
+            standard_errors=own_errors, correlations=correlations,
+            combinations=_combinations(own_held, estimates[i], own_errors), noise=noises[i],
+            residuals_before=_by_kind(r.measurements, raw_before[i]),
+            residuals_after=_by_kind(r.measurements, raw_after[i]), evaluations=evaluations,
+            seconds=seconds, condition_number=condition, message=message, excluded=excluded,
+            notes=notes[i], after_sets=raw_after[i]))
+    return results
 
 
 def first_contact_start(path: JointPath, measurements: list[Measurements],
@@ -717,14 +815,17 @@ def _grasps_anywhere(prediction: PathPrediction, measurements: list[Measurements
     return any(bool(prediction.valid[m.index].any()) for m in measurements)
 
 
-def _one_configuration(path: JointPath, measurements: list[Measurements],
-                       usable: list[np.ndarray]) -> bool:
+def _one_configuration(recorded: list[Recorded], usable: list[list[np.ndarray]]) -> bool:
     """Return whether every usable measurement is at one joint configuration (within a span)."""
-    index = np.concatenate([m.index[us] for m, us in zip(measurements, usable)])
-    if not len(index):
+    right, left = [], []
+    for r, sets in zip(recorded, usable):
+        index = np.concatenate([m.index[us] for m, us in zip(r.measurements, sets)])
+        right.append(r.path.right_position[index])
+        left.append(r.path.left_position[index])
+    right, left = np.concatenate(right), np.concatenate(left)
+    if not len(right):
         return False
-    return bool(np.ptp(path.right_position[index]) < CONFIGURATION_SPAN
-                and np.ptp(path.left_position[index]) < CONFIGURATION_SPAN)
+    return bool(np.ptp(right) < CONFIGURATION_SPAN and np.ptp(left) < CONFIGURATION_SPAN)
 
 
 def _by_kind(measurements, residual_sets) -> dict[str, np.ndarray]:
@@ -734,12 +835,19 @@ def _by_kind(measurements, residual_sets) -> dict[str, np.ndarray]:
     return {kind: np.concatenate(parts) for kind, parts in out.items()}
 
 
-def _not_converged(objective: _Objective, result, free: list[str]) -> str:
+def column_label(column: Column, recorded: list[Recorded]) -> str:
+    """Return 'object_width' for a shared column, 'object_width[LABEL]' for a recording's own."""
+    name, owner = column
+    return name if owner is None or len(recorded) == 1 else f'{name}[{recorded[owner].label}]'
+
+
+def _not_converged(objective: _Objective, result, free: list[Column]) -> str:
     """Return why least_squares stopped without converging, and what was still moving."""
     moving = []
     if len(objective.iterates) >= 2:
         change = np.abs(objective.iterates[-1] - objective.iterates[-2])
-        moving = [n for n, c in zip(free, change.tolist()) if c > 1e-4]
+        moving = [column_label(n, objective.recorded) for n, c in zip(free, change.tolist())
+                  if c > 1e-4]
     what = f": {', '.join(moving)} still moving" if moving else ''
     if result.status == 0:
         return (f'the fit did not converge within {objective.evaluations} evaluations of the '
@@ -747,8 +855,9 @@ def _not_converged(objective: _Objective, result, free: list[str]) -> str:
     return f'the fit did not converge: {result.message}{what}'
 
 
-def _uncertainty(objective: _Objective, u: np.ndarray, free: list[str]
-                 ) -> tuple[dict[str, float], list[tuple[str, str, float]], float]:
+def _uncertainty(objective: _Objective, u: np.ndarray, free: list[Column],
+                 estimates: list[CalibrationParameters]
+                 ) -> tuple[dict[Column, float], list[tuple[str, str, float]], float]:
     """
     Return standard errors, correlations above the limit and the Jacobian's condition number.
 
@@ -765,15 +874,15 @@ def _uncertainty(objective: _Objective, u: np.ndarray, free: list[str]
     information = jacobian.T @ (weights[:, None] * jacobian)
     covariance = variance * np.linalg.pinv(information)
     sd = np.sqrt(np.maximum(np.diag(covariance), 0.0))
-    estimate = objective.params(u)
-    errors = {n: float(s if n in OFFSETS else s * estimate.value(n))
-              for n, s in zip(free, sd.tolist())}
+    errors = {(n, owner): float(s if n in OFFSETS else s * estimates[owner or 0].value(n))
+              for (n, owner), s in zip(free, sd.tolist())}
+    labels = [column_label(c, objective.recorded) for c in free]
     correlations = []
     for i in range(len(free)):
         for j in range(i + 1, len(free)):
             rho = covariance[i, j] / (sd[i] * sd[j]) if sd[i] * sd[j] > 0 else 0.0
             if abs(rho) > CORRELATION_SHOWN:
-                correlations.append((free[i], free[j], float(rho)))
+                correlations.append((labels[i], labels[j], float(rho)))
     singular = np.linalg.svd(jacobian / np.linalg.norm(jacobian, axis=0), compute_uv=False)
     return errors, correlations, float(singular[0] / singular[-1])
 
