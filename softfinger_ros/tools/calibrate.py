@@ -20,8 +20,9 @@ import sys
 from typing import Callable
 
 import numpy as np
-from softfinger_ros.core.calibration import (CHI2_LIMIT, EFFORT_SCALES, fit_parameters, FitResult,
-                                             FITTABLE, noise_level, OFFSETS, predict_path,
+from softfinger_ros.core.calibration import (CHI2_LIMIT, EFFORT_SCALES, fit_recordings,
+                                             FitResult, FITTABLE, noise_level, OFFSETS,
+                                             predict_path, predict_serially, Recorded,
                                              reduced_chi_square, residuals, spoiled_intervals,
                                              UNITS)
 from softfinger_ros.core.sensor_model import CHANNELS, KINDS
@@ -368,83 +369,254 @@ def _spoiled_text(path, item) -> str:
             f'{(t0 - origin) / 1e9:.2f} to {(t1 - origin) / 1e9:.2f} s')
 
 
-def run_fit(bag, names_text: str, *, params_file=None, topic: str, pose_topic=None,
-            wrench_topics=None, effort: bool = False, out_yaml: Path | None = None,
-            plot: Path | None = None, max_evaluations: int = 100, exclude='auto',
+def parse_per_recording(text: str | None, names: list[str]) -> list[str]:
+    """Return the names of ``--per-recording a,b``: each also in ``--fit``; RecordingError else."""
+    if text is None:
+        return []
+    per = parse_fit_names(text)
+    stray = [n for n in per if n not in names]
+    if stray:
+        raise RecordingError(f"--per-recording: {', '.join(stray)} not in --fit (a name fitted "
+                             'per recording must be fitted)')
+    return per
+
+
+def check_parallel(workers: int, scheduler: str | None) -> None:
+    """Refuse (RecordingError) ``--workers`` below 1, both options, or a scheduler not tcp://."""
+    if workers < 1:
+        raise RecordingError(f'--workers {workers}: must be at least 1')
+    if scheduler is not None and workers != 1:
+        raise RecordingError('give --workers or --scheduler, not both')
+    if scheduler is not None and not scheduler.startswith(('tcp://', 'tls://')):
+        raise RecordingError(f'--scheduler must be tcp://HOST:PORT, got {scheduler!r}')
+
+
+def bag_stems(bags: list[Path]) -> list[str]:
+    """Return each bag's file stem (its params file's name); RecordingError for a repeat."""
+    stems = [Path(bag).stem for bag in bags]
+    repeated = sorted({s for s in stems if stems.count(s) > 1}, key=stems.index)
+    if repeated:
+        raise RecordingError(f"two bags with the stem {', '.join(repeated)}: --out DIR writes "
+                             'DIR/<stem>.yaml for each, rename one')
+    return stems
+
+
+def fit_outputs(bags: list[Path], out: Path | None) -> list[Path | None]:
+    """Return the params file of each bag: ``--out`` for one, ``--out``/<stem>.yaml for several."""
+    if out is None:
+        return [None] * len(bags)
+    if len(bags) == 1:
+        return [out]
+    return [out / f'{stem}.yaml' for stem in bag_stems(bags)]
+
+
+def _check_directory(option: str, path: Path) -> None:
+    """Refuse (RecordingError) a directory option that is a file or cannot be created."""
+    if path.exists() and not path.is_dir():
+        raise RecordingError(f'{option} {path}: exists and is not a directory')
+    ancestor = path
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise RecordingError(f'{option} {path}: {ancestor} is not a directory')
+    if not os.access(ancestor, os.W_OK):
+        raise RecordingError(f'{option} {path}: directory {ancestor} is not writable')
+
+
+def parallel_predictions(workers: int, scheduler: str | None):
+    """
+    Return (predict_many, close) re-tracking the recordings' paths on Dask workers.
+
+    The executor of ``softfinger design`` (:func:`~softfinger_ros.tools.design._client`: N
+    local processes, or the cluster of ``scheduler``); each path is sent to the workers once.
+    (None, None) for one local worker: the paths are re-tracked here.
+    """
+    from softfinger_ros.tools.design import _client
+    client, cluster = _client(workers, scheduler)
+    if client is None:
+        return None, None
+    scattered: dict[int, object] = {}
+
+    def predict_many(jobs):
+        for _, path in jobs:
+            if id(path) not in scattered:
+                scattered[id(path)] = (path, client.scatter(path, broadcast=True))
+        futures = client.map(predict_path, [params for params, _ in jobs],
+                             [scattered[id(path)][1] for _, path in jobs], pure=False)
+        return client.gather(futures)
+
+    def close():
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return predict_many, close
+
+
+def multi_report(recordings: list[Recording], stems: list[str], results: list[FitResult],
+                 per: list[str]) -> list[str]:
+    """Return the report of a joint fit: the shared estimates once, then a row per recording."""
+    first = results[0]
+    shared = [n for n in first.fitted if n not in per]
+    requested = [n for r in results for n in r.fitted + [name for name, _ in r.held]]
+    lines = [f"fitted {len(results)} recordings jointly: shared {', '.join(shared) or 'nothing'}"
+             f"; per recording {', '.join(per) or 'nothing'}"]
+    verdicts = list(dict.fromkeys(v for r in results for _, v in r.held))
+    lines += [f'  {stem}: {note}' for stem, r in zip(stems, results) for note in r.notes]
+    lines += [f'  {verdict}' for verdict in verdicts]
+    lines.append(f'{first.evaluations} evaluations of the {len(results)} paths in '
+                 f'{first.seconds:.1f} s ({first.message}); condition number '
+                 f'{first.condition_number:.3g}')
+    lines.append(f"{'shared parameter':<20}{'start':>16}{'estimate':>16}{'standard error':>16} "
+                 'unit  [95 % interval]')
+    for name in shared:
+        start, estimate = first.start.value(name), first.estimate.value(name)
+        error = first.standard_errors[name]
+        line = f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {UNITS[name]}'
+        if name in OFFSETS:
+            line += f'  ({math.degrees(estimate):+.3f} +- {math.degrees(error):.3f} deg)'
+        lines.append(line + f'  [{estimate - Z95 * error:.6g}, {estimate + Z95 * error:.6g}]')
+    lines.append('correlations above 0.9: ' + (', '.join(
+        f'{a} ~ {b} {rho:+.3f}' for a, b, rho in first.correlations) or 'none'))
+    lines.append('per recording: its own estimates +- standard error; residual RMS after the '
+                 'fit, outliers, chi2/n per kind')
+    for recording, stem, result in zip(recordings, stems, results):
+        parts = [f'{name} {result.estimate.value(name):.6g} +- '
+                 f'{result.standard_errors[name]:.3g} {UNITS[name]}'
+                 for name in per if name in result.standard_errors]
+        parts += [f'{name} held' for name in per if name in dict(result.held)]
+        parts += [f'determined {what} = {value:.6g} +- {error:.3g} {unit}'
+                  for what, value, error, unit in result.combinations]
+        for kind in KINDS:
+            if kind not in result.residuals_after:
+                continue
+            factor, unit = shown(kind, recording, requested)
+            after = result.residuals_after[kind]
+            after = after[np.isfinite(after)]
+            parts.append(f'{kind} {residual_statistics(after).rms * factor:.4g} {unit}, '
+                         f'{int((~_inliers(after)).sum())} outliers, chi2/n '
+                         f'{result.chi_square.get(kind, math.nan):.3g}')
+        lines.append(f'{stem}: ' + '; '.join(parts))
+        if any(result.excluded.values()):
+            lines.append(f'  {stem}: left out (no valid grasp at the start nor at the '
+                         'estimate): ' + ', '.join(f'{n} {k}' for k, n in result.excluded.items()
+                                                   if n))
+    return lines
+
+
+def run_fit(bags, names_text: str, *, per_recording: str | None = None, params_file=None,
+            topic: str, pose_topic=None, wrench_topics=None, effort: bool = False,
+            out_yaml: Path | None = None, plot: Path | None = None, max_evaluations: int = 100,
+            exclude='auto', workers: int = 1, scheduler: str | None = None,
             out: Callable[[str], None] = print,
             progress: Callable[[str], None] | None = None) -> int:
     """
     ``softfinger fit``: fit, check the residuals, print the report, write the outputs.
 
-    ``exclude``: 'auto' (spoiled intervals left out and fitted again), 'none' (refused), or
-    [(t0, t1)] seconds from the first JointState to leave out.
+    ``bags``: one or several; with several, the names of ``per_recording`` are fitted per bag,
+    ``out_yaml`` and ``plot`` are directories (``<stem>.yaml``, ``<stem>/``). ``exclude``: 'auto'
+    (spoiled intervals left out and fitted again), 'none' (refused), or [(t0, t1)] seconds from
+    the first JointState to leave out (one bag only). ``workers`` / ``scheduler``: where the
+    paths are re-tracked (:func:`parallel_predictions`).
     """
+    bags = [Path(bags)] if isinstance(bags, (str, Path)) else [Path(b) for b in bags]
+    several = len(bags) > 1
     names = parse_fit_names(names_text)
+    per = parse_per_recording(per_recording, names)
+    stems = bag_stems(bags) if several else [bags[0].stem]
     if isinstance(exclude, str):
         exclude = parse_exclude(exclude)
+    if several and exclude not in ('auto', 'none'):
+        raise RecordingError('--exclude T0:T1 with several bags: give auto or none (each '
+                             'recording is checked on its own), or fit that bag alone')
     check_max_evaluations(max_evaluations)
-    check_outputs(out_yaml, plot)
+    check_parallel(workers, scheduler)
+    if several:
+        for option, path in (('--out', out_yaml), ('--plot', plot)):
+            if path is not None:
+                _check_directory(option, path)
+    else:
+        check_outputs(out_yaml, plot)
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
                               effort=effort)
-    recording = read_recording(bag, values, topic=topic)
+    recordings = [read_recording(bag, values, topic=topic) for bag in bags]
     say = progress or _stderr_progress()
 
     def report(iteration, evaluations, cost, seconds):
         say(f'softfinger fit: iteration {iteration}, cost {cost:.6g}, {evaluations} path '
             f'evaluations, {seconds:.1f} s')
 
-    path = recording.path
-    left_out = np.zeros(len(path), dtype=bool)
+    left_out = [np.zeros(len(r.path), dtype=bool) for r in recordings]
     for t0, t1 in ([] if exclude in ('auto', 'none') else exclude):
-        left_out |= _within(path, [(t0, t1)])
+        left_out[0] |= _within(recordings[0].path, [(t0, t1)])
+    predict_many, close = parallel_predictions(workers, scheduler)
+
+    def fit() -> list[FitResult]:
+        recorded = [Recorded(r.path, r.measurements, r.start, out_ if out_.any() else None,
+                             stem) for r, out_, stem in zip(recordings, left_out, stems)]
+        return fit_recordings(recorded, names, per, progress=report,
+                              max_evaluations=max_evaluations,
+                              predict_many=predict_many or predict_serially)
+
+    def spoiled_of(results):
+        return [spoiled_intervals(r.path, r.measurements, result.after_sets, result.noise)
+                for r, result in zip(recordings, results)]
+
+    notes: list[list[str]] = [[f'left out {t0:.2f}-{t1:.2f} s (--exclude)' for t0, t1 in
+                               ([] if exclude in ('auto', 'none') else exclude)]]
+    notes += [[] for _ in recordings[1:]]
     try:
-        result = fit_parameters(path, recording.measurements, recording.start, names,
-                                progress=report, max_evaluations=max_evaluations,
-                                left_out=left_out if left_out.any() else None)
-        spoiled = spoiled_intervals(path, recording.measurements, result.after_sets,
-                                    result.noise)
-        notes = [f'  left out {t0:.2f}-{t1:.2f} s (--exclude)' for t0, t1 in
-                 ([] if exclude in ('auto', 'none') else exclude)]
-        spoiled_out = left_out | _within(path, [(a, b) for _, a, b, _ in spoiled], ns=True)
-        if spoiled and exclude == 'auto' and spoiled_out.mean() <= MOST:
-            left_out = spoiled_out
-            notes += [f'  left out {_spoiled_text(path, item)} (--exclude auto); fitted again'
-                      for item in spoiled]
-            result = fit_parameters(path, recording.measurements, recording.start, names,
-                                    progress=report, max_evaluations=max_evaluations,
-                                    left_out=left_out)
-            spoiled = spoiled_intervals(path, recording.measurements, result.after_sets,
-                                        result.noise)
+        results = fit()
+        spoiled = spoiled_of(results)
+        again = False
+        for i, (r, found) in enumerate(zip(recordings, spoiled)):
+            spoiled_out = left_out[i] | _within(r.path, [(a, b) for _, a, b, _ in found],
+                                                ns=True)
+            if found and exclude == 'auto' and spoiled_out.mean() <= MOST:
+                left_out[i], again = spoiled_out, True
+                notes[i] += [f'left out {_spoiled_text(r.path, item)} (--exclude auto); fitted '
+                             'again' for item in found]
+        if again:
+            results = fit()
+            spoiled = spoiled_of(results)
     finally:
         say('')
-    chi2 = {kind: reduced_chi_square(result.residuals_after[kind], result.noise[kind])
-            for kind in result.residuals_after}
-    unexplained = [f'{kind} reduced chi-square {value:.3g}' for kind, value in chi2.items()
-                   if value > CHI2_LIMIT]
-    unexplained += [_spoiled_text(path, item) for item in spoiled]
-    result.notes.extend(note.strip() for note in notes)
-    result.chi_square = chi2
+        if close is not None:
+            close()
+    unexplained = []
+    for stem, r, result, found, mine in zip(stems, recordings, results, spoiled, notes):
+        chi2 = {kind: reduced_chi_square(result.residuals_after[kind], result.noise[kind])
+                for kind in result.residuals_after}
+        what = [f'{kind} reduced chi-square {value:.3g}' for kind, value in chi2.items()
+                if value > CHI2_LIMIT] + [_spoiled_text(r.path, item) for item in found]
+        unexplained += [f'{stem}: {w}' if several else w for w in what]
+        result.notes.extend(mine)
+        result.chi_square = chi2
+    lines = [line for r in recordings for line in describe_recording(r)]
+    lines += (multi_report(recordings, stems, results, per) if several
+              else fit_report(recordings[0], results[0]))
     if unexplained:
-        for line in describe_recording(recording) + fit_report(recording, result):
+        for line in lines:
             out(line)
         hint = ('' if exclude == 'auto' else
                 '; --exclude auto leaves such intervals out, --exclude T0:T1 given ones')
-        raise RecordingError('the model does not explain the recording: '
+        raise RecordingError(f"the model does not explain the recording{'s' * several}: "
                              + '; '.join(unexplained) + f': no params file written{hint}')
-    lines = describe_recording(recording) + fit_report(recording, result)
-    text = None
-    if out_yaml is not None:
-        command = f"softfinger fit {bag} --fit {','.join(names)}"
-        text = params_yaml(recording, result, command)
+    command = (f"softfinger fit {' '.join(str(b) for b in bags)} --fit {','.join(names)}"
+               + (f" --per-recording {','.join(per)}" if per else ''))
+    texts = [(path, params_yaml(r, result, command)) for path, r, result
+             in zip(fit_outputs(bags, out_yaml), recordings, results) if path is not None]
     written = []
-    if text is not None:
-        out_yaml.write_text(text)
-        written.append(out_yaml)
+    if texts and several:
+        out_yaml.mkdir(parents=True, exist_ok=True)
+    for path, text in texts:
+        path.write_text(text)
+        written.append(path)
     if plot is not None:
         from softfinger_ros.tools.calibration_plots import plot_recording
-        written += plot_recording(plot, recording, [
-            ('before', predict_path(result.start, recording.path)),
-            ('after', predict_path(result.estimate, recording.path))], names)
+        for stem, r, result in zip(stems, recordings, results):
+            written += plot_recording(plot / stem if several else plot, r, [
+                ('before', predict_path(result.start, r.path)),
+                ('after', predict_path(result.estimate, r.path))], names)
     for line in lines:
         out(line)
     for path in written:

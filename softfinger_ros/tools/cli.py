@@ -187,17 +187,24 @@ def _design_plot(args) -> int:
 
 
 def _fit(args) -> int:
-    from softfinger_ros.tools.calibrate import run_fit
-    if args.out is not None:            # the fitted params file must not overwrite an input
+    from softfinger_ros.tools.calibrate import fit_outputs, run_fit
+    if args.out is not None:            # the fitted params files must not overwrite an input
         from softfinger_ros.io.bag_reader import bag_files
         from softfinger_ros.io.bounded_input import check_not_an_input
-        inputs = bag_files(args.bag) + ([args.params_file] if args.params_file else [])
-        check_not_an_input(args.out, inputs)
+        inputs = [f for bag in args.bag for f in bag_files(bag)]
+        inputs += [args.params_file] if args.params_file else []
+        try:
+            outputs = fit_outputs(args.bag, args.out)
+        except ValueError:      # two bags of one stem: run_fit refuses them with the reason
+            outputs = []
+        for out in outputs:
+            check_not_an_input(out, inputs)
     return _calibration(lambda: run_fit(
-        args.bag, args.fit, params_file=args.params_file, topic=args.topic,
-        pose_topic=args.pose_topic, wrench_topics=args.wrench_topics, effort=args.effort,
-        out_yaml=args.out, plot=args.plot, max_evaluations=args.max_evaluations,
-        exclude=args.exclude))
+        args.bag, args.fit, per_recording=args.per_recording, params_file=args.params_file,
+        topic=args.topic, pose_topic=args.pose_topic, wrench_topics=args.wrench_topics,
+        effort=args.effort, out_yaml=args.out, plot=args.plot,
+        max_evaluations=args.max_evaluations, exclude=args.exclude, workers=args.workers,
+        scheduler=args.scheduler))
 
 
 def _compare(args) -> int:
@@ -376,11 +383,17 @@ def build_parser() -> argparse.ArgumentParser:
             ('fit', "calibrate the model: fit parameters to a recording's measurements"),
             ('compare', "the model's predictions against a recording's measurements")):
         p = sub.add_parser(name, help=help_text)
-        p.add_argument('bag', type=Path)
         if name == 'fit':
+            p.add_argument('bag', type=Path, nargs='+',
+                           help='one or several recordings of the same gripper')
             p.add_argument('--fit', required=True, metavar='NAME[,NAME...]',
                            help='the parameters to fit, comma-separated (docs/calibration.md; '
                                 'a name that is not fittable is answered with the list)')
+            p.add_argument('--per-recording', default=None, metavar='NAME[,NAME...]',
+                           help='of --fit, the parameters fitted once per bag (e.g. '
+                                'object_width); the others are shared by all the bags')
+        else:
+            p.add_argument('bag', type=Path)
         p.add_argument('--topic', default='/joint_states',
                        help='the JointState topic (default /joint_states)')
         p.add_argument('--pose-topic', default=None, metavar='T',
@@ -396,16 +409,24 @@ def build_parser() -> argparse.ArgumentParser:
                             "values) and the measurement parameters; default: the nodes' "
                             'defaults')
         if name == 'fit':
-            p.add_argument('--out', type=Path, default=None, metavar='PARAMS.yaml',
-                           help='write the fitted parameters as a params file')
+            p.add_argument('--out', type=Path, default=None, metavar='PARAMS.yaml|DIR',
+                           help='write the fitted parameters as a params file; with several '
+                                'bags a directory of <bag stem>.yaml')
+            p.add_argument('--workers', type=int, default=1, metavar='N',
+                           help="re-track the recordings' paths on N local processes "
+                                '(default 1: here)')
+            p.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                           help='re-track them on an existing Dask cluster instead')
             p.add_argument('--max-evaluations', type=int, default=100, metavar='N',
                            help='give up after N re-trackings of the path (default 100)')
             p.add_argument('--exclude', default='auto', metavar='auto|none|T0:T1[,T0:T1]',
                            help='intervals whose residuals stay far above the noise: left out '
                                 'and fitted again (auto, the default), refused (none), or '
-                                'the given ones left out (seconds from the first JointState)')
+                                'the given ones left out (seconds from the first JointState; '
+                                'one bag only)')
         p.add_argument('--plot', type=Path, default=None, metavar='DIR',
-                       help='write measured_vs_predicted.png and residuals.png into DIR')
+                       help='write measured_vs_predicted.png and residuals.png into DIR (with '
+                            'several bags into DIR/<bag stem>)')
         p.set_defaults(run=_fit if name == 'fit' else _compare)
     return parser
 

@@ -14,7 +14,8 @@ swing sequence (Sec. VI) and its sensors record it, as a lab would with ``softfi
   fingertip's axis on +z, as delayed.
 
 Every channel gets Gaussian noise and a few outliers of ``outlier_size`` noise levels. Run
-``python -m softfinger_ros.tools.synthetic_recording OUT.mcap`` for :data:`DEMO_TRUTH`.
+``python -m softfinger_ros.tools.synthetic_recording OUT.mcap [--object-width W]`` for
+:data:`DEMO_TRUTH` (grasping an object of another width).
 """
 from __future__ import annotations
 
@@ -139,12 +140,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('out', type=Path)
     parser.add_argument('--swings', type=int, default=3, help='swings of the sequence (3)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the noise (0)')
+    parser.add_argument('--object-width', type=float, default=DEMO_TRUTH.object_width,
+                        metavar='W', help="the grasped object's width [m] (default "
+                                          f'{DEMO_TRUTH.object_width:g})')
     args = parser.parse_args(argv)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    counts = write_synthetic_recording(args.out, swings=args.swings, seed=args.seed)
-    truth = ', '.join(f'{f.name}={getattr(DEMO_TRUTH, f.name):.6g}' for f in fields(DEMO_TRUTH))
+    truth = DEMO_TRUTH.with_values({'object_width': args.object_width})
+    counts = write_synthetic_recording(args.out, truth, swings=args.swings, seed=args.seed)
+    text = ', '.join(f'{f.name}={getattr(truth, f.name):.6g}' for f in fields(truth))
     print(f"wrote {args.out}: {', '.join(f'{t} {c}' for t, c in counts.items())}")
-    print(f'true gripper: {truth}')
+    print(f'true gripper: {text}')
     return 0
 
 
