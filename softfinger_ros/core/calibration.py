@@ -7,9 +7,11 @@ A recording is the finger joints' path (:class:`JointPath`, the driver's positio
 the node solves them) and measurements matched to its samples (:class:`Measurements`, one kind
 each, :mod:`softfinger_ros.core.sensor_model`). :func:`predict_path` re-tracks the minimum of
 eq. 27 along the whole path as solver_node does (Sec. V-A: warm-started from sample to sample,
-restarting where the node restarts); :func:`fit_parameters` fits any of :data:`FITTABLE` by
+restarting where the node restarts); :func:`fit_recordings` fits any of :data:`FITTABLE` to one
+or several recordings (each name shared by all, or fitted per recording: an object's width) by
 nonlinear least squares (``scipy.optimize.least_squares``, soft-L1 loss, every residual divided
-by its kind's noise level), re-tracking the path for every trial parameter set.
+by its recording's noise level of its kind), re-tracking every path for every trial parameter
+set (:func:`fit_parameters`: one recording).
 
 Before fitting, the Jacobian's rank says which requested parameters the measurements determine:
 the tracked equilibrium does not depend on E (eq. 27 is E times a function of the geometry), the

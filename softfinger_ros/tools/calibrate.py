@@ -3,10 +3,13 @@
 """
 ``softfinger fit`` and ``softfinger compare``: the model against a real gripper's recording.
 
-``fit`` estimates the requested parameters (:func:`~softfinger_ros.core.calibration.
-fit_parameters`), prints each estimate with its standard error, the correlations above 0.9,
-the residuals per kind before and after and the identifiability verdicts, and writes a params
-file every node's ``--params-file`` takes. ``compare`` prints the residual statistics of the
+``fit`` estimates the requested parameters from one or several recordings
+(:func:`~softfinger_ros.core.calibration.fit_recordings`: some names shared, some per
+recording), prints each estimate with its standard error, the correlations above 0.9, the
+residuals per kind before and after and the identifiability verdicts, and writes a params file
+every node's ``--params-file`` takes (one per recording, ``DIR/<bag stem>.yaml``, from several).
+The recordings' paths are re-tracked here, on local worker processes or on a Dask cluster
+(:func:`parallel_predictions`). ``compare`` prints the residual statistics of the
 model as given, without fitting. Both optionally plot measured against predicted and the
 residuals over time (:mod:`.calibration_plots`). Offline: no middleware. Outputs are written
 only once everything succeeded. docs/calibration.md has the workflow.
@@ -95,15 +98,20 @@ def check_outputs(out_yaml: Path | None, plot: Path | None) -> None:
         if not os.access(out_yaml.parent, os.W_OK):
             raise RecordingError(f'--out {out_yaml}: directory {out_yaml.parent} is not writable')
     if plot is not None:
-        if plot.exists() and not plot.is_dir():
-            raise RecordingError(f'--plot {plot}: exists and is not a directory')
-        ancestor = plot
-        while not ancestor.exists() and ancestor != ancestor.parent:
-            ancestor = ancestor.parent
-        if not ancestor.is_dir():
-            raise RecordingError(f'--plot {plot}: {ancestor} is not a directory')
-        if not os.access(ancestor, os.W_OK):
-            raise RecordingError(f'--plot {plot}: directory {ancestor} is not writable')
+        check_directory('--plot', plot)
+
+
+def check_directory(option: str, path: Path) -> None:
+    """Refuse (RecordingError) a directory option that is a file or cannot be created."""
+    if path.exists() and not path.is_dir():
+        raise RecordingError(f'{option} {path}: exists and is not a directory')
+    ancestor = path
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise RecordingError(f'{option} {path}: {ancestor} is not a directory')
+    if not os.access(ancestor, os.W_OK):
+        raise RecordingError(f'{option} {path}: directory {ancestor} is not writable')
 
 
 def describe_recording(recording: Recording) -> list[str]:
@@ -410,19 +418,6 @@ def fit_outputs(bags: list[Path], out: Path | None) -> list[Path | None]:
     return [out / f'{stem}.yaml' for stem in bag_stems(bags)]
 
 
-def _check_directory(option: str, path: Path) -> None:
-    """Refuse (RecordingError) a directory option that is a file or cannot be created."""
-    if path.exists() and not path.is_dir():
-        raise RecordingError(f'{option} {path}: exists and is not a directory')
-    ancestor = path
-    while not ancestor.exists() and ancestor != ancestor.parent:
-        ancestor = ancestor.parent
-    if not ancestor.is_dir():
-        raise RecordingError(f'{option} {path}: {ancestor} is not a directory')
-    if not os.access(ancestor, os.W_OK):
-        raise RecordingError(f'{option} {path}: directory {ancestor} is not writable')
-
-
 def parallel_predictions(workers: int, scheduler: str | None):
     """
     Return (predict_many, close) re-tracking the recordings' paths on Dask workers.
@@ -533,7 +528,7 @@ def run_fit(bags, names_text: str, *, per_recording: str | None = None, params_f
     if several:
         for option, path in (('--out', out_yaml), ('--plot', plot)):
             if path is not None:
-                _check_directory(option, path)
+                check_directory(option, path)
     else:
         check_outputs(out_yaml, plot)
     values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
