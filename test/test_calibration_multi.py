@@ -180,3 +180,57 @@ def test_several_bags_refused_before_reading_exit_2_nothing_written(bags, tmp_pa
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f'softfinger: error: {message}'), lines
     assert not out.exists() and afile.read_text() == 'x'
+
+
+def _marker_params(path: Path, marker_offset, finger_length=None) -> Path:
+    extra = f'\n    finger_length: {finger_length!r}' if finger_length is not None else ''
+    path.write_text('/**:\n  ros__parameters:\n'
+                    f'    marker_offset: {list(marker_offset)!r}{extra}\n')
+    return path
+
+
+def test_each_object_its_own_marker_offset_from_its_own_params_file(tmp_path):
+    """A params file per bag: each object's marker_offset; one file for all does not fit."""
+    offsets = {'cup': (0.012, -0.004, 0.0), 'box': (-0.008, 0.006, 0.0)}     # [m, m, rad]
+    widths = {'cup': 0.026, 'box': 0.034}
+    bags, files = [], []
+    for seed, stem in enumerate(offsets):
+        bags.append(tmp_path / f'{stem}.mcap')
+        write_synthetic_recording(bags[-1], TRUTH.with_values({'object_width': widths[stem]}),
+                                  seed=40 + seed, marker_offset=offsets[stem])
+        files.append(_marker_params(tmp_path / f'{stem}_start.yaml', offsets[stem]))
+    fit = ['--fit', NAMES, '--per-recording', 'object_width', *SENSORS]
+    run = softfinger('fit', *bags, *fit, '--params-file', files[0], '--params-file', files[1],
+                     '--out', tmp_path / 'fitted')
+    assert run.returncode == 0, run.stderr
+    rows = _rows(run.stdout)
+    for stem, width in widths.items():
+        fitted = recording_values(tmp_path / 'fitted' / f'{stem}.yaml')
+        assert fitted['marker_offset'] == pytest.approx(list(offsets[stem]))
+        estimate = float(re.search(r'object_width (\S+) \+-', rows[stem]).group(1))
+        # a is held at its start, the truth's: the width is the object's
+        assert estimate == pytest.approx(width, abs=2e-4), (stem, estimate)
+    # the cup's offset for both: the box's centre is 2.3 cm off, against 0.2 mm of noise
+    shared = softfinger('fit', *bags, *fit, '--params-file', files[0], '--exclude', 'none',
+                        '--out', tmp_path / 'one')
+    assert shared.returncode == 2 and not (tmp_path / 'one').exists(), shared.stdout
+    chi2 = float(re.search(r'box: position reduced chi-square (\S+);', shared.stderr).group(1))
+    assert chi2 > 100.0, shared.stderr
+
+
+@pytest.mark.parametrize('case', ['count', 'shared value'])
+def test_per_bag_params_files_that_do_not_fit_the_bags_are_refused(bags, tmp_path, case):
+    first = _marker_params(tmp_path / 'a.yaml', (0.0, 0.0, 0.0))
+    other = _marker_params(tmp_path / 'b.yaml', (0.0, 0.0, 0.0),
+                           finger_length=TRUTH.finger_length + 0.002)
+    files, message = {
+        'count': ([first, first], '--params-file given 2 times for 3 bags'),
+        'shared value': ([first, other, first], f'{other}: finger_length'),
+    }[case]
+    out = tmp_path / 'out'
+    run = softfinger('fit', *bags, '--fit', 'object_width', '--per-recording', 'object_width',
+                     *SENSORS, *[a for f in files for a in ('--params-file', f)], '--out', out)
+    assert run.returncode == 2, run.stdout
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'softfinger: error: {message}'), lines
+    assert not out.exists()

@@ -299,6 +299,41 @@ def _yaml_value(value) -> str:
     return "'" + str(value).replace("'", "''") + "'"
 
 
+def params_files_of(params_file, bags) -> list:
+    """
+    Return the params file of each bag: none, one for all, or one per bag in their order.
+
+    A file per bag gives each object its own measurement parameters (its ``marker_offset``,
+    topics) and start values; RecordingError for another count.
+    """
+    given = [] if params_file is None else (
+        [params_file] if isinstance(params_file, (str, Path)) else list(params_file))
+    if len(given) in (0, 1):
+        return (given or [None]) * len(bags)
+    if len(given) != len(bags):
+        raise RecordingError(f'--params-file given {len(given)} times for {len(bags)} bags: '
+                             'give one for all the bags or one per bag, in their order')
+    return given
+
+
+def check_shared_values(files, values, per_recording) -> None:
+    """
+    Refuse per-bag params files that disagree on a shared model or mapping parameter.
+
+    Only the names of ``--per-recording`` and the measurement parameters may differ by bag.
+    """
+    shared = [spec.name for spec in (parameter_specs.MODEL_PARAMETERS
+                                     + parameter_specs.MAPPING_PARAMETERS)
+              if spec.name not in per_recording]
+    for f, v in zip(files[1:], values[1:]):
+        for name in shared:
+            if v[name] != values[0][name]:
+                raise RecordingError(
+                    f'{f}: {name} {v[name]!r} differs from {values[0][name]!r} in {files[0]}: '
+                    'a shared parameter has one value for all the bags (or fit it '
+                    '--per-recording)')
+
+
 def params_yaml(recording: Recording, result: FitResult, command: str) -> str:
     """
     Return a ROS 2 params file of the fitted model, mapping and measurement parameters.
@@ -531,9 +566,11 @@ def run_fit(bags, names_text: str, *, per_recording: str | None = None, params_f
                 check_directory(option, path)
     else:
         check_outputs(out_yaml, plot)
-    values = recording_values(params_file, pose_topic=pose_topic, wrench_topics=wrench_topics,
-                              effort=effort)
-    recordings = [read_recording(bag, values, topic=topic) for bag in bags]
+    files = params_files_of(params_file, bags)
+    values = [recording_values(f, pose_topic=pose_topic, wrench_topics=wrench_topics,
+                               effort=effort) for f in files]
+    check_shared_values(files, values, per)
+    recordings = [read_recording(bag, v, topic=topic) for bag, v in zip(bags, values)]
     say = progress or _stderr_progress()
 
     def report(iteration, evaluations, cost, seconds):

@@ -193,7 +193,7 @@ def _fit(args) -> int:
         from softfinger_ros.io.bag_reader import bag_files
         from softfinger_ros.io.bounded_input import check_not_an_input
         inputs = [f for bag in args.bag for f in bag_files(bag)]
-        inputs += [args.params_file] if args.params_file else []
+        inputs += args.params_file or []
         try:
             outputs = fit_outputs(args.bag, args.out)
         except ValueError:      # two bags of one stem: run_fit refuses them with the reason
@@ -405,10 +405,17 @@ def build_parser() -> argparse.ArgumentParser:
                             'empty (default: right/left_wrench_topic of --params-file)')
         p.add_argument('--effort', action='store_true',
                        help="compare the JointStates' finger efforts too (use_effort)")
-        p.add_argument('--params-file', type=Path, default=None,
-                       help="ROS 2 params file: the model to start from (stability_node's "
-                            "values) and the measurement parameters; default: the nodes' "
-                            'defaults')
+        if name == 'fit':
+            p.add_argument('--params-file', type=Path, action='append', default=None,
+                           help="ROS 2 params file: the model to start from (stability_node's "
+                                'values) and the measurement parameters; once for all the '
+                                'bags, or once per bag in their order (each object its own '
+                                "marker_offset); default: the nodes' defaults")
+        else:
+            p.add_argument('--params-file', type=Path, default=None,
+                           help="ROS 2 params file: the model to start from (stability_node's "
+                                "values) and the measurement parameters; default: the nodes' "
+                                'defaults')
         if name == 'fit':
             p.add_argument('--out', type=Path, default=None, metavar='PARAMS.yaml|DIR',
                            help='write the fitted parameters as a params file; with several '
