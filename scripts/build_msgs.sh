@@ -77,13 +77,15 @@ check() {      # the generated messages import and their C type support loads, a
   clean_env "$PY" -c '
 from rclpy.type_support import check_for_type_support
 from softfinger_msgs.action import Manipulate
-from softfinger_msgs.msg import GraspState
+from softfinger_msgs.msg import GraspState, GripperModel
 from tf2_msgs.msg import TFMessage
 check_for_type_support(Manipulate)
 check_for_type_support(GraspState)
+check_for_type_support(GripperModel)
 check_for_type_support(TFMessage)
 TFMessage(transforms=[])
 GraspState(status=GraspState.STATUS_OK)
+GripperModel(right_sign=GripperModel.SIGN_CLOSES)
 Manipulate.Goal(yaw=float("nan"), normal_force=1.0, frame_id="")' 2>&1 | tail -1
   return "${PIPESTATUS[0]}"
 }

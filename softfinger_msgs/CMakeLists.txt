@@ -10,6 +10,7 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GraspState.msg"
+  "msg/GripperModel.msg"
   "action/Manipulate.action"
   DEPENDENCIES std_msgs geometry_msgs
 )

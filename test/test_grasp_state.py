@@ -18,7 +18,7 @@ from softfinger_msgs.msg import GraspState
 from softfinger_ros.core.gripper import QuasiStaticSolver
 from softfinger_ros.core.joint_statics import joint_torques
 from softfinger_ros.core.paper_parameters import paper_gripper
-from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
+from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, state_from_message
 from softfinger_ros.logic.message_conversion import quaternion_about_z
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.tools.process import GRASP_STATE_TOPIC, process_bag
@@ -44,6 +44,8 @@ def _built(gripper, state, stamp_ns, frame_id):
     msg.normal_force_r, msg.normal_force_l = state.force_r, state.force_l
     msg.torque_r, msg.torque_l = joint_torques(gripper, state)
     msg.potential_energy = state.energy
+    msg.theta_r, msg.theta_l = state.theta_r, state.theta_l
+    msg.theta_obj, msg.rotational_stiffness = state.theta_obj, state.rotational_stiffness
     msg.status = {'ok': GraspState.STATUS_OK, 'no_contact': GraspState.STATUS_NO_CONTACT,
                   'out_of_domain': GraspState.STATUS_OUT_OF_DOMAIN,
                   'no_minimum': GraspState.STATUS_NO_MINIMUM}[state.status.value]
@@ -55,7 +57,8 @@ def _fields(msg):
     h, p, o = msg.header, msg.pose.position, msg.pose.orientation
     values = (h.stamp.sec, h.stamp.nanosec, h.frame_id, p.x, p.y, p.z, o.x, o.y, o.z, o.w,
               msg.d_r, msg.d_l, msg.normal_force_r, msg.normal_force_l, msg.torque_r,
-              msg.torque_l, msg.potential_energy, msg.status)
+              msg.torque_l, msg.potential_energy, msg.theta_r, msg.theta_l, msg.theta_obj,
+              msg.rotational_stiffness, msg.status)
     return tuple('nan' if isinstance(v, float) and math.isnan(v) else v for v in values)
 
 
@@ -114,8 +117,33 @@ def test_process_writes_a_grasp_state_for_every_solved_input(tmp_path):
     for _, _, message, generic in decoded[::50]:
         ours = deserialize_message(message.data, GraspState)
         assert generic.d_r == ours.d_r and generic.torque_l == ours.torque_l
+        assert generic.theta_obj == ours.theta_obj or math.isnan(ours.theta_obj)
+        assert (generic.theta_r, generic.theta_l) == (ours.theta_r, ours.theta_l)
         statuses.add(ours.status)
         if ours.status == GraspState.STATUS_OK:
             assert ours.normal_force_r == pytest.approx(ours.normal_force_l, abs=1e-9)
             assert ours.torque_r > 0.0 and ours.torque_l > 0.0     # the joints squeeze
     assert statuses == {GraspState.STATUS_OK, GraspState.STATUS_NO_CONTACT}
+
+
+def test_a_grasp_state_gives_back_the_solvers_state_exactly():
+    """Node-free: what stability_node reads of a GraspState is the solved state, bit for bit."""
+    g = paper_gripper()
+    core = QuasiStaticSolver(g)
+    states = []
+    for angles in ((R(8.0), R(8.0)), (R(12.0), R(4.0)),       # the second tilted: theta_obj != 0
+                   (0.0, R(-3.0)), (R(20.0), R(20.0)), (0.0, R(56.0))):  # open, out, squeezed
+        core.reset()
+        states.append(core.solve(*angles))
+    assert [s.status.value for s in states] == ['ok', 'ok', 'no_contact', 'out_of_domain',
+                                                'no_minimum']
+    for k, state in enumerate(states):
+        data = grasp_state_bytes(state, joint_torques(g, state), 10**9 * k + 7, 'gripper_base')
+        back, stamp_ns = state_from_message(deserialize_message(data, GraspState))
+        assert stamp_ns == 10**9 * k + 7
+        # every field but the iteration count, NaN where the solver has NaN
+        assert [('nan' if v != v else v) for v in back[:-1]] == [
+            ('nan' if v != v else v) for v in state[:-1]], state.status
+    bad = GraspState(status=9)
+    with pytest.raises(ValueError, match='9'):
+        state_from_message(bad)

@@ -40,7 +40,7 @@ def _joint_state(stamp_ns, positions, names=JOINTS, frame_id=''):
      [cdr.ENCAPSULATION, 'sec', 'nanosec', cdr.pose_stamped_layout('gripper_base')[1]]
      + ['f'] * 7),
     (cdr.grasp_state_layout('x')[0],
-     [cdr.ENCAPSULATION, 'sec', 'nanosec', cdr.grasp_state_layout('x')[1]] + ['f'] * 14 + [3]),
+     [cdr.ENCAPSULATION, 'sec', 'nanosec', cdr.grasp_state_layout('x')[1]] + ['f'] * 18 + [3]),
     (cdr.FLOAT64_LAYOUT, [cdr.ENCAPSULATION, 'f']),
 ])
 def test_pack_rows_holds_what_struct_packs(layout, args):

@@ -28,7 +28,21 @@ float64 torque_l
 # Elastic potential energy of both fingertips together (eq. 27) [J].
 float64 potential_energy
 
-# The solver's case, as on solver_status.
+# The model's closing angles of the right and left finger the state was solved for [rad]:
+# theta_i = sign_i * (position_i - offset_i) of the JointState (GripperModel's joint mapping).
+float64 theta_r
+float64 theta_l
+
+# The object's orientation about z as solved [rad] (the same as pose.orientation, without the
+# quaternion's rounding). NaN without contact and without a minimum.
+float64 theta_obj
+
+# Rotational stiffness d^2 U*/d theta_obj^2 of the reduced energy at the minimum [N m/rad].
+# NaN without contact and without a minimum.
+float64 rotational_stiffness
+
+# The input's case, as solver_status's 'last input case' names it; every other case (a
+# rejected JointState, a non-finite solution) publishes no GraspState.
 uint8 STATUS_OK = 1             # tracked local minimum inside the model's validity domain
 uint8 STATUS_NO_CONTACT = 2     # fingers open: zero displacements, forces, torques and energy
 uint8 STATUS_OUT_OF_DOMAIN = 3  # a minimum, but a fingertip is beyond the model's validity limits

@@ -320,7 +320,7 @@ def grasp_state_layout(frame_id: str) -> tuple[struct.Struct, bytes]:
         _, block = pose_stamped_layout(frame_id)      # the same header, padded to the doubles
         if len(_grasp_layouts) >= _CACHE_LIMIT:
             _grasp_layouts.clear()
-        cached = _grasp_layouts[frame_id] = (struct.Struct(f'<4siI{len(block)}s14dB'), block)
+        cached = _grasp_layouts[frame_id] = (struct.Struct(f'<4siI{len(block)}s18dB'), block)
     return cached
 
 
@@ -329,7 +329,8 @@ def grasp_state_bytes(sec: int, nanosec: int, frame_id: str, values, status: int
     softfinger_msgs/msg/GraspState from its fields.
 
     ``values``: the pose (x, y, z, qx, qy, qz, qw), then d_r, d_l, normal_force_r,
-    normal_force_l, torque_r, torque_l and potential_energy, 14 floats; ``status`` a uint8.
+    normal_force_l, torque_r, torque_l, potential_energy, theta_r, theta_l, theta_obj and
+    rotational_stiffness, 18 floats; ``status`` a uint8.
     """
     layout, block = _grasp_layouts.get(frame_id) or grasp_state_layout(frame_id)
     return layout.pack(ENCAPSULATION, sec, nanosec, block, *values, status)

@@ -23,6 +23,7 @@ from softfinger_ros.logic.message_conversion import quaternion_about_z, quaterni
 STATUS_CODES = {GraspStatus.OK: 1, GraspStatus.NO_CONTACT: 2, GraspStatus.OUT_OF_DOMAIN: 3,
                 GraspStatus.NO_MINIMUM: 4}
 """GraspState.STATUS_OK, _NO_CONTACT, _OUT_OF_DOMAIN, _NO_MINIMUM of softfinger_msgs."""
+STATUSES = {code: status for status, code in STATUS_CODES.items()}
 
 
 def grasp_state_bytes(state: GraspState, torques: tuple[float, float], stamp_ns: int,
@@ -42,7 +43,8 @@ def grasp_state_bytes(state: GraspState, torques: tuple[float, float], stamp_ns:
         pose = (state.x, state.y, 0.0, *quaternion_about_z(state.theta_obj))
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     return cdr.grasp_state_bytes(sec, nanosec, frame_id, (
-        *pose, state.d_r, state.d_l, state.force_r, state.force_l, tau_r, tau_l, state.energy),
+        *pose, state.d_r, state.d_l, state.force_r, state.force_l, tau_r, tau_l, state.energy,
+        state.theta_r, state.theta_l, state.theta_obj, state.rotational_stiffness),
         STATUS_CODES[state.status])
 
 
@@ -62,4 +64,25 @@ def grasp_state_rows(run, contact: bool, frame_id: str):
     layout, block = cdr.grasp_state_layout(frame_id)
     return cdr.pack_rows(layout, len(sec), cdr.ENCAPSULATION, sec, nanosec, block, *pose,
                          run.d_r, run.d_l, run.force_r, run.force_l, run.tau_r, run.tau_l,
-                         run.energy, status)
+                         run.energy, run.theta_r, run.theta_l, run.theta_obj,
+                         run.rotational_stiffness, status)
+
+
+def state_from_message(msg) -> tuple[GraspState, int]:
+    """
+    Return the solver's state and its stamp [ns] out of a softfinger_msgs/GraspState.
+
+    The inverse of :func:`grasp_state_bytes`: every field the statuses read, exactly as solved
+    (the solver's iteration count is not carried: 0). ValueError for an unknown status.
+    """
+    status = STATUSES.get(msg.status)
+    if status is None:
+        raise ValueError(f'GraspState.status {msg.status!r} is none of its constants')
+    stamp = msg.header.stamp
+    p = msg.pose.position
+    return GraspState(float(msg.theta_r), float(msg.theta_l), status,
+                      theta_obj=float(msg.theta_obj), d_r=float(msg.d_r), d_l=float(msg.d_l),
+                      energy=float(msg.potential_energy), force_r=float(msg.normal_force_r),
+                      force_l=float(msg.normal_force_l), x=float(p.x), y=float(p.y),
+                      rotational_stiffness=float(msg.rotational_stiffness)), (
+        stamp.sec * 1_000_000_000 + stamp.nanosec)
