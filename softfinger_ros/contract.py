@@ -46,7 +46,11 @@ GRASP_FORCE_GOAL = 'grasp_force_goal'
 JOINT_TRAJECTORY = 'joint_trajectory'
 CLOCK = '/clock'
 GRASP_STATE = 'grasp_state'
-"""softfinger_msgs/GraspState: solver_node's whole grasp in one stamped message."""
+"""softfinger_msgs/GraspState: solver_node's whole grasp in one stamped message, the one solver
+output the other nodes read."""
+GRIPPER_MODEL = 'gripper_model'
+"""softfinger_msgs/GripperModel: solver_node's model and joint mapping, latched; the other nodes
+follow it."""
 MANIPULATE = 'manipulate'
 """The softfinger_msgs/action/Manipulate action manipulation_node serves."""
 TF = '/tf'
@@ -57,6 +61,8 @@ SOLVER_OUTPUTS = (OBJECT_POSE, FINGERTIP_DISPLACEMENTS, POTENTIAL_ENERGY)
 
 _JOINT_STATE = 'sensor_msgs/msg/JointState'
 _DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
+_GRASP_STATE = 'softfinger_msgs/msg/GraspState'
+_GRIPPER_MODEL = 'softfinger_msgs/msg/GripperModel'
 NODE_TOPICS = {
     SOLVER_NODE: {
         'subscribes': ((JOINT_STATES, _JOINT_STATE),),
@@ -65,19 +71,19 @@ NODE_TOPICS = {
                       (POTENTIAL_ENERGY, 'std_msgs/msg/Float64'),
                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY),
                       (PREDICTED_EFFORT, _JOINT_STATE),
-                      (GRASP_STATE, 'softfinger_msgs/msg/GraspState'),
+                      (GRASP_STATE, _GRASP_STATE),
+                      (GRIPPER_MODEL, _GRIPPER_MODEL),
                       (GRASP_MARKERS, 'visualization_msgs/msg/MarkerArray'),
                       (TF, 'tf2_msgs/msg/TFMessage'))},
     STABILITY_NODE: {
-        'subscribes': ((JOINT_STATES, _JOINT_STATE), (FINGERTIP_DISPLACEMENTS, _JOINT_STATE),
-                       (OBJECT_POSE, 'geometry_msgs/msg/PoseStamped'),
+        'subscribes': ((GRASP_STATE, _GRASP_STATE), (GRIPPER_MODEL, _GRIPPER_MODEL),
                        (SOLVER_STATUS, _DIAGNOSTIC_ARRAY)),
         'publishes': ((DIAGNOSTICS, _DIAGNOSTIC_ARRAY),)},
     MANIPULATION_NODE: {
         'subscribes': ((JOINT_STATES, _JOINT_STATE),
                        (ORIENTATION_GOAL, 'geometry_msgs/msg/QuaternionStamped'),
                        (GRASP_FORCE_GOAL, 'std_msgs/msg/Float64'),
-                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY)),
+                       (GRIPPER_MODEL, _GRIPPER_MODEL)),
         'publishes': ((JOINT_TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory'),
                       (DIAGNOSTICS, _DIAGNOSTIC_ARRAY)),
         'serves': ((MANIPULATE, 'softfinger_msgs/action/Manipulate'),)},
@@ -87,7 +93,8 @@ NODE_TOPICS = {
 }
 """Every node's topics (and actions it serves) with their types, by default node name (``-h``
 lists them); stability_node also subscribes the measurement topics its parameters name
-(``pose_topic``, ...)."""
+(``pose_topic``, ...) and, while any is set or ``use_effort`` is true, ``joint_states`` (the
+inputs' stamps and measured efforts of the model residual)."""
 
 INFINITE = (9223372036, 854775807)
 """RMW_DURATION_INFINITE as (sec, nsec)."""
@@ -133,8 +140,8 @@ JOINT_STATES_IN = _keep_last(1000, 'best_effort')
 ``input_queue_depth``."""
 SOLVER_OUTPUT = _keep_last(10, 'reliable')
 """solver_node's ``object_pose``, ``fingertip_displacements`` and ``potential_energy``."""
-SOLVER_OUTPUT_IN = _keep_last(1000, 'reliable')
-"""stability_node's subscriptions to the solver's outputs: a burst waits here."""
+GRASP_STATE_IN = _keep_last(1000, 'reliable')
+"""stability_node's subscription to ``grasp_state``: a burst waits here."""
 PREDICTED_EFFORT_QOS = _keep_last(10, 'reliable')
 """solver_node's ``predicted_effort``, like its other per-input outputs."""
 MEASUREMENTS_IN = _keep_last(1000, 'best_effort')
@@ -152,6 +159,8 @@ GOAL_QOS = _keep_last(10, 'reliable')
 """``orientation_goal`` and ``grasp_force_goal`` subscriptions."""
 GRASP_STATE_QOS = _keep_last(10, 'reliable')
 """``grasp_state``, like the other solver outputs."""
+GRIPPER_MODEL_QOS = _keep_last(1, 'reliable', 'transient_local')
+"""``gripper_model``, latched: a follower started later reads the model at once."""
 TF_QOS = _keep_last(100, 'reliable')
 """``/tf``, as tf2's broadcasters publish it (tf2_ros DynamicBroadcasterQoS: reliable, volatile,
 depth 100)."""

@@ -179,3 +179,57 @@ def test_a_change_outside_the_model_keeps_the_tracked_minimum(ros):
     pub.publish(joint_state(2, R(9.5), R(7.0)))
     assert ros.spin_until(lambda: len(rec.poses) == 2)
     assert rec.poses[1].header.frame_id == 'other_base'
+
+
+def _get_parameters(ros, client, names):
+    """Return {name: value} of ``names`` through a node's get_parameters service."""
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    assert ros.spin_until(future.done, 30.0)
+    return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
+
+
+@pytest.mark.parametrize('follower', ['stability_node', 'manipulation_node'])
+def test_a_follower_adopts_a_gripper_model_latched_before_it_started(ros, follower):
+    """Through DDS: a latched GripperModel published first is the follower's model at once."""
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from softfinger_msgs.msg import GripperModel
+    from softfinger_ros import contract
+    from softfinger_ros.nodes.rclpy_qos import rclpy_qos
+    from test_bag_live import BIN, Proc
+
+    values = {spec.name: spec.default for spec in parameter_specs.FOLLOWED_PARAMETERS}
+    values.update(young_modulus=512000.0, object_width=0.0331, object_offset=[0.001, -0.002],
+                  right_joint='gripper_r', right_sign=-1, right_offset=0.125, max_angle=1.25)
+    model = parameter_specs.gripper_model_message(values, '/latched/solver_node')
+    source = ros.node('model_source')
+    pub = source.create_publisher(GripperModel, '/latched/gripper_model',
+                                  rclpy_qos(contract.GRIPPER_MODEL_QOS))
+    pub.publish(model)                      # before the follower exists: only latching brings it
+    node = Proc(BIN / follower, '--ros-args', '-r', '__ns:=/latched')
+    try:
+        client = source.create_client(GetParameters, f'/latched/{follower}/get_parameters')
+        assert ros.spin_until(client.service_is_ready, 60.0)
+        names = list(values)
+        assert ros.spin_until(
+            lambda: _get_parameters(ros, client, ['young_modulus'])['young_modulus'] == 512000.0,
+            60.0)
+        got = _get_parameters(ros, client, names)
+        assert got == values
+        # the model is now the solver's: a change of one of its values is refused, naming it
+        setter = source.create_client(SetParameters, f'/latched/{follower}/set_parameters')
+        assert ros.spin_until(setter.service_is_ready, 30.0)
+        future = setter.call_async(SetParameters.Request(parameters=[
+            Parameter('object_width', value=0.04).to_parameter_msg()]))
+        assert ros.spin_until(future.done, 30.0)
+        [result] = future.result().results
+        assert not result.successful and 'follows /latched/solver_node' in result.reason
+        # a new model reaches it too
+        values['object_width'] = 0.0299
+        pub.publish(parameter_specs.gripper_model_message(values, '/latched/solver_node'))
+        assert ros.spin_until(lambda: _get_parameters(
+            ros, client, ['object_width'])['object_width'] == 0.0299, 60.0)
+    finally:
+        assert node.stop() == 0

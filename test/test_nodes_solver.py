@@ -158,3 +158,42 @@ def test_namespace_and_remapping(ros):
         '/gripper/joint_states', '/gripper/fingertip_displacements', '/gripper/object_pose',
         '/gripper/solver_status'}
     assert stability.diag_pub.topic_name == '/diagnostics'           # REP-107: absolute
+
+
+def test_solver_status_is_the_solvers_own_and_the_model_a_latched_message(ros):
+    """Through DDS: no ``model <parameter>`` text on solver_status; GripperModel is latched."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from softfinger_msgs.msg import GripperModel
+    from softfinger_ros import contract
+    from softfinger_ros.logic import parameter_specs
+    from softfinger_ros.nodes.rclpy_qos import rclpy_qos
+    from test_bag_live import BIN, Proc
+
+    node = Proc(BIN / 'solver_node', '--ros-args', '-r', '__ns:=/typed', '-p',
+                'young_modulus:=512000.0', '-p', 'right_sign:=-1', '-p', 'left_offset:=0.25')
+    try:
+        probe = ros.node('probe')
+        statuses, models = [], []
+        probe.create_subscription(DiagnosticArray, '/typed/solver_status', statuses.append,
+                                  rclpy_qos(contract.SOLVER_STATUS_QOS))
+        assert ros.spin_until(lambda: statuses, 60.0)
+        # subscribed after the solver published it: the latched model arrives all the same
+        assert ros.spin_until(lambda: probe.get_publishers_info_by_topic(
+            '/typed/gripper_model'), 30.0)
+        probe.create_subscription(GripperModel, '/typed/gripper_model', models.append,
+                                  rclpy_qos(contract.GRIPPER_MODEL_QOS))
+        assert ros.spin_until(lambda: models, 30.0)
+        keys = [kv.key for kv in statuses[-1].status[0].values]
+        assert 'inputs received' in keys and 'last input case' in keys
+        assert not [k for k in keys if k.startswith('model ')], keys
+        [info] = probe.get_publishers_info_by_topic('/typed/gripper_model')
+        assert info.qos_profile.durability.name == 'TRANSIENT_LOCAL'
+        assert info.qos_profile.reliability.name == 'RELIABLE'
+        model = models[-1]
+        assert model.solver_node == '/typed/solver_node'
+        assert (model.young_modulus, model.right_sign, model.left_offset) == (512000.0, -1, 0.25)
+        defaults = {spec.name: spec.default for spec in parameter_specs.FOLLOWED_PARAMETERS}
+        defaults.update(young_modulus=512000.0, right_sign=-1, left_offset=0.25)
+        assert parameter_specs.followed_from_model(model) == defaults
+    finally:
+        assert node.stop() == 0

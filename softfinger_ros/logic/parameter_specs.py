@@ -10,8 +10,9 @@ as rclpy hands them over (a double array set through the parameter service is an
 ``array.array``); :func:`plain` turns them into lists first.
 
 solver_node is the one place the model and the joint mapping are set (:data:`FOLLOWED_NAMES`):
-it publishes their values on ``solver_status`` (:func:`followed_status_items`), and
-stability_node and manipulation_node apply them (:func:`followed_from_status`).
+it publishes their values as softfinger_msgs/GripperModel on ``gripper_model``
+(:func:`gripper_model_message`), and stability_node and manipulation_node apply them
+(:func:`followed_from_model`).
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ import math
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from softfinger_msgs.msg import GripperModel
 from softfinger_ros import contract
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.grasp_markers import MarkerStyle
@@ -105,7 +107,7 @@ MAPPING_PARAMETERS = (
 FOLLOWED_NAMES = tuple(spec.name for spec in MODEL_PARAMETERS + MAPPING_PARAMETERS)
 """Set on solver_node only; stability_node and manipulation_node follow its values."""
 FOLLOWED_PARAMETERS = tuple(
-    replace(spec, constraints='follows solver_node (its solver_status in this namespace): set '
+    replace(spec, constraints='follows solver_node (its gripper_model in this namespace): set '
                               'it there; this value applies until solver_node is heard')
     for spec in MODEL_PARAMETERS + MAPPING_PARAMETERS)
 """The followers' declarations of the model and mapping parameters."""
@@ -490,56 +492,34 @@ def merged(node, specs, changes) -> dict[str, Any]:
     return out
 
 
-FOLLOWED_KEY_PREFIX = 'model '
-"""solver_status key of a followed parameter: ``model object_width``."""
-_FOLLOWED_SPECS = {spec.name: spec for spec in MODEL_PARAMETERS + MAPPING_PARAMETERS}
-
-
-def followed_status_items(values: dict[str, Any]) -> list[tuple[str, str]]:
+def gripper_model_message(values: dict[str, Any], solver_node: str):
     """
-    Return (key, text) of every followed parameter, for solver_status.
+    Return the softfinger_msgs/GripperModel of the followed parameters in ``values``.
 
-    Doubles as ``repr`` (exact), lists as lists of those, integers and strings as they are.
+    ``solver_node``: the publisher's fully qualified name. The fields are the parameters of
+    the same names, exactly (doubles as doubles, the signs as int8).
     """
-    return [(FOLLOWED_KEY_PREFIX + name, repr(plain(values[name]))
-             if isinstance(values[name], (float, list, array.array)) else str(values[name]))
-            for name in FOLLOWED_NAMES]
+    msg = GripperModel(solver_node=solver_node)
+    for name in FOLLOWED_NAMES:
+        value = plain(values[name])
+        setattr(msg, name, [float(v) for v in value] if name == 'object_offset' else value)
+    return msg
 
 
-def _parse(spec: ParamSpec, text: str) -> Any:
-    kind = type(spec.default)
-    if kind is str:
-        return text
-    if kind is int:
-        return int(text)
-    if kind is float:
-        return float(text)
-    inside = text.strip()
-    if not (inside.startswith('[') and inside.endswith(']')):
-        raise ValueError(f'not a list: {text!r}')
-    return [float(item) for item in inside[1:-1].split(',') if item.strip()]
-
-
-def followed_from_status(status: dict[str, str]) -> dict[str, Any] | None:
+def followed_from_model(msg) -> dict[str, Any]:
     """
-    Return the followed parameters' values out of solver_status's values.
+    Return the followed parameters' values out of a softfinger_msgs/GripperModel.
 
-    None if the status carries none of them (a solver that does not publish them); ValueError
-    with a reason if some are missing or do not parse, or if they fail the model's checks.
+    ValueError with a reason if they fail the parameters' or the model's checks.
     """
-    keys = {name: FOLLOWED_KEY_PREFIX + name for name in FOLLOWED_NAMES}
-    present = [name for name, key in keys.items() if key in status]
-    if not present:
-        return None
-    missing = [name for name in FOLLOWED_NAMES if name not in present]
-    if missing:
-        raise ValueError(f'solver_status lacks {", ".join(missing)}')
     out = {}
-    for name, key in keys.items():
-        try:
-            out[name] = _parse(_FOLLOWED_SPECS[name], status[key])
-        except ValueError:
-            raise ValueError(truncate(f'solver_status has {key} = {status[key]!r}')) from None
+    for name in FOLLOWED_NAMES:
+        value = getattr(msg, name)
+        kind = type(_FOLLOWED_SPECS[name].default)
+        out[name] = [float(v) for v in value] if kind is list else kind(value)
     check_values(out, FOLLOWED_PARAMETERS)
     model_from_values(out)
     return out
+
+
+_FOLLOWED_SPECS = {spec.name: spec for spec in MODEL_PARAMETERS + MAPPING_PARAMETERS}

@@ -23,7 +23,7 @@ names and positions (``position = offset + sign * theta``, the inverse of solver
 ``header.stamp`` zero (start on arrival), timed so that no joint is faster than
 ``max_joint_velocity``; on ``/diagnostics`` (REP-107) the status ``<node>: manipulation``.
 
-The model and the joint mapping follow solver_node's ``solver_status`` (:mod:`.model_follower`).
+The model and the joint mapping follow solver_node's ``gripper_model`` (:mod:`.model_follower`).
 """
 from __future__ import annotations
 
@@ -157,7 +157,7 @@ class ManipulationNode(Node):
         gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
         self.loop = ManipulationLoop(gripper, (self.mapping.min_angle, self.mapping.max_angle),
                                      _settings(self._values))
-        self.follower = ModelFollower(self, self.resolve_topic_name(contract.SOLVER_STATUS))
+        self.follower = ModelFollower(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._status_name = f'{node_label(self)}: {MANIPULATION_STATUS_NAME}'
         self._results: dict[int, Future] = {}      # id(goal handle) -> the result's future
@@ -176,10 +176,7 @@ class ManipulationNode(Node):
                                          self._on_orientation_goal, rclpy_qos(contract.GOAL_QOS)),
                 self.create_subscription(Float64, contract.GRASP_FORCE_GOAL, self._on_force_goal,
                                          rclpy_qos(contract.GOAL_QOS)),
-                self.create_subscription(
-                    DiagnosticArray, contract.SOLVER_STATUS,
-                    lambda msg: msg.status and self.follower.on_solver_status(msg.status[0]),
-                    rclpy_qos(contract.SOLVER_STATUS_QOS))]
+                self.follower.subscription]
         self._worker = PlanWorker()
         self.action_server = ActionServer(
             self, Manipulate, contract.MANIPULATE, self._execute,

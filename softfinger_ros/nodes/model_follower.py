@@ -3,31 +3,41 @@
 """
 The model and joint mapping of stability_node and manipulation_node follow solver_node's.
 
-solver_node publishes the values of its model and mapping parameters on ``solver_status``
-(``model <parameter>``, :func:`~softfinger_ros.logic.parameter_specs.followed_status_items`).
-A follower declares the same parameters (:data:`~softfinger_ros.logic.parameter_specs.
-FOLLOWED_PARAMETERS`), uses its own values until it hears solver_node, then sets them to
-solver_node's through its own parameter interface (so ``ros2 param get`` shows what it uses and
-``/parameter_events`` tells; the node logs each ``name: old -> new (following ...)``, as a warning
-when its start-up values differed). From then on a user's change of one of them is refused with
-a reason that names solver_node; setting the value it already has (``ros2 param load`` of a
-dump) is accepted.
+solver_node publishes its model and mapping parameters as softfinger_msgs/GripperModel on
+``gripper_model``, latched (:data:`~softfinger_ros.contract.GRIPPER_MODEL_QOS`;
+:func:`~softfinger_ros.logic.parameter_specs.gripper_model_message`). A follower declares the
+same parameters (:data:`~softfinger_ros.logic.parameter_specs.FOLLOWED_PARAMETERS`), uses its
+own values until it hears solver_node, then sets them to solver_node's through its own parameter
+interface (so ``ros2 param get`` shows what it uses and ``/parameter_events`` tells; the node logs
+each ``name: old -> new (following ...)``, as a warning when its start-up values differed). From
+then on a user's change of one of them is refused with a reason that names solver_node; setting
+the value it already has (``ros2 param load`` of a dump) is accepted.
 """
 from __future__ import annotations
 
 from rclpy.parameter import Parameter
+from softfinger_msgs.msg import GripperModel
+from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.text_limits import truncate
+from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 
 
 class ModelFollower:
-    """Apply solver_node's model to ``node`` (see the module doc)."""
+    """
+    Apply solver_node's model to ``node`` (see the module doc).
 
-    def __init__(self, node, status_topic: str):
+    It subscribes ``model_topic`` (``gripper_model``) itself: :attr:`subscription`.
+    """
+
+    def __init__(self, node, model_topic: str = contract.GRIPPER_MODEL):
         self.node = node
-        self.status_topic = status_topic     # the resolved solver_status topic
+        self.model_topic = node.resolve_topic_name(model_topic)
         self.solver = ''                     # fully qualified name of the followed solver_node
+        self.model: GripperModel | None = None   # the last one applied or already in use
         self._applying: str | bool = False   # 'first' / 'again' while applying the solver's
+        self.subscription = node.create_subscription(
+            GripperModel, model_topic, self.on_model, rclpy_qos(contract.GRIPPER_MODEL_QOS))
 
     @property
     def adopting(self) -> bool:
@@ -50,25 +60,23 @@ class ModelFollower:
                                 f'solver_node only): ros2 param set {self.solver} {p.name} ...')
         return ''
 
-    def on_solver_status(self, status) -> None:
-        """Apply the model values of one solver_status DiagnosticStatus, if they changed."""
-        values = {kv.key: kv.value for kv in status.values}
+    def on_model(self, msg: GripperModel) -> None:
+        """Apply the values of one GripperModel, if they differ from the node's."""
         logger = self.node.get_logger()
         try:
-            followed = parameter_specs.followed_from_status(values)
-        except ValueError as error:
-            logger.error(truncate(f'cannot follow {self.status_topic}: {error}'),
+            followed = parameter_specs.followed_from_model(msg)
+        except (ValueError, TypeError) as error:
+            logger.error(truncate(f'cannot follow {self.model_topic}: {error}'),
                          throttle_duration_sec=5.0)
             return
-        if followed is None:         # a solver that does not publish its model
-            return
-        solver = '/' + status.name.rsplit(': ', 1)[0]
+        solver = msg.solver_node or self.model_topic
         current = parameter_specs.values(self.node, parameter_specs.FOLLOWED_PARAMETERS)
         changes = [Parameter(name, value=value) for name, value in followed.items()
                    if parameter_specs.plain(current[name]) != value]
         first = not self.following
         self.solver = solver
         if not changes:
+            self.model = msg
             if first:
                 logger.info(f'the model and joint mapping follow {solver}')
             return
@@ -77,7 +85,9 @@ class ModelFollower:
             result = self.node.set_parameters_atomically(changes)
         finally:
             self._applying = False
-        if not result.successful:
+        if result.successful:
+            self.model = msg
+        else:
             logger.error(truncate(f'cannot follow {solver}: {result.reason}'))
 
     def log_changes(self, before: dict, after: dict) -> None:

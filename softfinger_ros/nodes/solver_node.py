@@ -11,7 +11,10 @@ Publishes (reliable, depth 10, every output stamped with the input's header.stam
 ``object_pose`` (geometry_msgs/PoseStamped), ``fingertip_displacements`` (sensor_msgs/JointState:
 position = d [m], effort = normal force [N]), ``potential_energy`` (std_msgs/Float64 [J]),
 ``predicted_effort`` (sensor_msgs/JointState: the driver's finger joints, effort = the torques
-they hold [N m] in the driver's convention, only for a valid grasp) and
+they hold [N m] in the driver's convention, only for a valid grasp), ``grasp_state``
+(softfinger_msgs/GraspState: the whole solved grasp of every solved input, the one output the
+other nodes read), ``gripper_model`` (softfinger_msgs/GripperModel, reliable + transient local,
+depth 1: the model and joint mapping, at start and whenever they change),
 ``solver_status`` (diagnostic_msgs/DiagnosticArray, reliable + transient local: last input case,
 counters, model signature; at once when the case changes, otherwise every ``status_period``) and
 ``grasp_markers`` (visualization_msgs/MarkerArray, reliable + transient local, depth 1: the
@@ -23,8 +26,8 @@ Its timers, status periods and the window of the publisher-switch warning run on
 (with ``use_sim_time``, /clock's time).
 All the work is done by :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline`.
 
-solver_node is the one place the model and the joint mapping are set: ``solver_status`` carries
-their values (``model <parameter>``), which stability_node and manipulation_node follow. It also
+solver_node is the one place the model and the joint mapping are set: ``gripper_model`` carries
+them, and stability_node and manipulation_node follow it. It also
 tells when the finger joints come from more than one publisher (their angles jump between two
 sources, :mod:`~softfinger_ros.logic.publisher_sources`) and says so there (WARN, and a counter).
 
@@ -46,7 +49,7 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from softfinger_msgs.msg import GraspState
+from softfinger_msgs.msg import GraspState, GripperModel
 from softfinger_ros import contract
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
@@ -67,6 +70,7 @@ from visualization_msgs.msg import MarkerArray
 OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT)
 EFFORT_QOS = rclpy_qos(contract.PREDICTED_EFFORT_QOS)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)     # depth 1, latched
+MODEL_QOS = rclpy_qos(contract.GRIPPER_MODEL_QOS)      # depth 1, latched
 MARKER_QOS = rclpy_qos(contract.GRASP_MARKERS_QOS)
 TF_QOS = rclpy_qos(contract.TF_QOS)
 LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if episodes flap
@@ -88,7 +92,8 @@ class SolverNode(Node):
         self._values = values
         self._serialized = serialized
         self._tf_child = _tf_child(values)
-        self._model_items = parameter_specs.followed_status_items(values)
+        self._model = parameter_specs.gripper_model_message(
+            values, self.get_fully_qualified_name())
         self._sources = SourceSwitches(clock=self._now)
         self._sources_warned = False
         self._status_name = f'{node_label(self)}: solver'
@@ -105,6 +110,8 @@ class SolverNode(Node):
         self.tf_pub = self.create_publisher(TFMessage, contract.TF, TF_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, contract.SOLVER_STATUS,
                                                 STATUS_QOS)
+        self.model_pub = self.create_publisher(GripperModel, contract.GRIPPER_MODEL, MODEL_QOS)
+        self.model_pub.publish(self._model)
         self.joint_sub = self.create_subscription(
             JointState, contract.JOINT_STATES,
             self._on_serialized_joint_state if serialized else self._on_joint_state,
@@ -121,7 +128,7 @@ class SolverNode(Node):
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.pipeline.gripper, self.pipeline.mapping),
             [self.joint_sub], [self.pose_pub, self.disp_pub, self.energy_pub, self.status_pub,
-                               self.effort_pub, self.tf_pub]))
+                               self.effort_pub, self.grasp_pub, self.model_pub, self.tf_pub]))
 
     def _now(self) -> float:
         """Return the node's clock [s]: ROS time, so /clock's under ``use_sim_time``."""
@@ -137,9 +144,9 @@ class SolverNode(Node):
         for line in parameter_specs.changes_text(self._values, values):
             self.get_logger().info(line)
         self._values = values
-        model_items = parameter_specs.followed_status_items(values)
-        followed_changed = model_items != self._model_items
-        self._model_items = model_items
+        model = parameter_specs.gripper_model_message(values, self.get_fully_qualified_name())
+        followed_changed = model != self._model
+        self._model = model
         # single-threaded executor: no input is handled between this swap and the next message
         if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
             self.pipeline.reconfigure(gripper, mapping, frame_id)
@@ -157,7 +164,7 @@ class SolverNode(Node):
         if any(p.name == 'marker_rate' for p in changes):
             self._start_marker_timer(values)
         if followed_changed:
-            self._status_soon()     # the followers apply the new model at once
+            self.model_pub.publish(model)   # the followers apply the new model at once
         return SetParametersResult(successful=True)
 
     # -- markers ----------------------------------------------------------------------------
@@ -270,13 +277,13 @@ class SolverNode(Node):
             self.get_logger().info(text)
 
     def publish_status(self) -> None:
-        """Publish solver_status: the input case, the counters, the model, the publishers."""
+        """Publish solver_status: the input case, the counters, the model's signature, sources."""
         self._status_pending = False
         self._last_status = time.monotonic()
         now = self._now()
         sources = self._sources
         self._sources_warned = sources.active(now)
-        extra = [(SWITCHES_KEY, sources.switches), *self._model_items]
+        extra = [(SWITCHES_KEY, sources.switches)]
         self.status_pub.publish(solver_status_message(
             self.pipeline, self._status_name, self._hardware_id,
             self.get_clock().now().nanoseconds, extra, sources.warning(now)))
