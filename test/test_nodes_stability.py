@@ -120,7 +120,7 @@ def test_stale_before_data_and_after_the_timeout(ros):
     pub = driver.create_publisher(JointState, 'joint_states', 10)
     diags = []
     sub = driver.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 50)
-    ros.wait_matched(pub, sub, solver.disp_pub, *stability.subscriptions, *solver.subscriptions)
+    ros.wait_matched(pub, sub, solver.grasp_pub, *stability.subscriptions, *solver.subscriptions)
 
     def status(task):
         for a in reversed(diags):
@@ -269,55 +269,92 @@ def test_task_plugins_rate_limit_timing_and_isolation():
     assert statuses['stability_node: independent'].level == OK
 
 
-def test_joiner_rebuilds_the_published_state_in_any_arrival_order():
-    """Node-free: the joined state is the solver's state for that stamp, whatever arrives first."""
-    from softfinger_ros.logic.message_conversion import ns_to_stamp, solver_outputs
-    from softfinger_ros.logic.solver_pipeline import JointMapping, StateJoiner
-    g = paper_gripper()
-    core = QuasiStaticSolver(g)
-    a = core.solve(R(12.0), R(4.0))
-    b = core.solve(R(14.0), R(2.0))
-    joiner = StateJoiner(JointMapping())
-    pose_a, disp_a, _ = solver_outputs(a, ns_to_stamp(10), 'gripper_base')
-    pose_b, disp_b, _ = solver_outputs(b, ns_to_stamp(20), 'gripper_base')
-    assert joiner.add_pose(pose_b) is None
-    assert joiner.add_displacements(disp_a) is None
-    assert joiner.add_joint_state(joint_state(20, R(14.0), R(2.0))
-                                  ) is None   # b lacks displacements
-    assert joiner.add_joint_state(joint_state(10, R(12.0), R(4.0))) is None   # a lacks its pose
-    done = joiner.add_pose(pose_a)
-    assert done is not None and done.stamp_ns == 10
-    state = done.state(g)
-    assert (state.theta_obj, state.d_r, state.d_l, state.x, state.y) == pytest.approx(
-        (a.theta_obj, a.d_r, a.d_l, a.x, a.y), rel=1e-12, abs=1e-15)
-    assert state.rotational_stiffness == pytest.approx(a.rotational_stiffness, rel=1e-9)
-    assert state.energy == pytest.approx(a.energy, rel=1e-12)
-    assert joiner.add_displacements(disp_b).stamp_ns == 20 and joiner.latest.stamp_ns == 20
-    # no contact: zero displacements complete without a pose
-    open_state = core.solve(0.0, R(-3.0))
-    _, disp_open, _ = solver_outputs(open_state, ns_to_stamp(30), 'gripper_base')
-    joiner.add_displacements(disp_open)
-    assert joiner.add_joint_state(joint_state(30, 0.0, R(-3.0))
-                                  ).state(g).status is GraspStatus.NO_CONTACT
-
-
-def test_a_change_outside_the_model_keeps_the_joined_state(ros):
+def test_a_change_outside_the_model_keeps_the_last_state(ros):
     """
-    A threshold or rate change re-evaluates the state already joined.
+    A threshold or rate change re-evaluates the last grasp_state.
 
     A model change drops it.
     """
     rig = Rig(ros)
     rig.send_good(10**9)
     rig.wait_status('energy well', lambda s, v: s.level == OK)
-    assert rig.stability.joiner.latest is not None
+    assert rig.stability.latest is not None
     assert rig.stability.set_parameters([
         Parameter('diagnostics_rate', value=25.0),
         Parameter('warn_depth_margin_ratio', value=0.99)])[0].successful
-    assert rig.stability.joiner.latest is not None
+    assert rig.stability.latest is not None
     rig.wait_status('energy well', lambda s, v: s.level == WARN and 'compressed' in s.message
                     and v.get('state stamp [s]') == '1.000000000')
-    # the model is set on the solver; the stability node follows it and drops the joined state
+    # the model is set on the solver; the stability node follows it and drops the last state
     assert rig.solver.set_parameters([Parameter('finger_length', value=0.052)])[0].successful
     assert rig.ros.spin_until(lambda: rig.stability.gripper.finger_length == 0.052)
-    assert rig.stability.joiner.latest is None
+    assert rig.stability.latest is None
+
+
+def _status_values(diags, name):
+    """Return the latest (status, {key: value}) named ``name`` in the arrays ``diags``."""
+    for array in reversed(diags):
+        for s in array.status:
+            if s.name == name:
+                return s, {kv.key: kv.value for kv in s.values}
+    return None, {}
+
+
+def test_stability_node_fed_only_grasp_state_gives_its_statuses(ros):
+    """Through DDS, the console script: a GraspState alone is the state every family evaluates."""
+    from softfinger_msgs.msg import GraspState as GraspStateMsg
+    from softfinger_ros.core.joint_statics import joint_torques
+    from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
+    from test_bag_live import BIN, Proc
+
+    g = paper_gripper()
+    core = QuasiStaticSolver(g)
+    state = core.solve(R(12.0), R(4.0))          # tilted: theta_obj, d_r != d_l
+    assert state.status is GraspStatus.OK and abs(state.theta_obj) > 1e-3
+    node = Proc(BIN / 'stability_node', '--ros-args', '-r', '__ns:=/only', '-p',
+                'diagnostics_rate:=20.0', '-p', 'stale_timeout:=60.0')
+    try:
+        probe = ros.node('probe')
+        diags = []
+        probe.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 100)
+        pub = probe.create_publisher(GraspStateMsg, '/only/grasp_state', 10)
+        ros.wait_matched(pub, timeout=60.0)
+        # nothing else is read: no joint_states, no solver outputs besides grasp_state
+        for topic in ('/only/joint_states', '/only/object_pose', '/only/fingertip_displacements'):
+            assert probe.get_subscriptions_info_by_topic(topic) == [], topic
+        pub.publish(grasp_state_bytes(state, joint_torques(g, state), 5 * 10**9 + 17,
+                                      'gripper_base'))
+
+        def well():
+            return _status_values(diags, 'only/stability_node: energy well')
+        assert ros.spin_until(lambda: well()[1].get('state stamp [s]') == '5.000000017', 60.0), \
+            well()
+        status, v = well()
+        assert status.level == OK and status.message == 'stable local minimum'
+        assert v['theta_obj [rad]'] == repr(state.theta_obj)      # the solver's, exactly
+        assert (float(v['theta_r [rad]']), float(v['theta_l [rad]'])) == (R(12.0), R(4.0))
+        assert float(v['energy [J]']) == state.energy
+        expected = energy_well(g, state)
+        assert float(v['rotational stiffness [N m/rad]']) == pytest.approx(
+            expected.rotational_stiffness, rel=1e-9)
+        assert float(v['rotational stiffness [N m/rad]']) == pytest.approx(
+            state.rotational_stiffness, rel=1e-9)
+        assert float(v['hessian d_r d_r [N/m]']) == pytest.approx(expected.hessian[0, 0],
+                                                                  rel=1e-9)
+        for family in ('contact stiffness', 'slip/roll', 'manipulability', 'generable wrench'):
+            s, values = _status_values(diags, f'only/stability_node: {family}')
+            assert s is not None and s.level == OK, (family, s)
+            assert values['state stamp [s]'] == '5.000000017', family
+        # a later input without a minimum: the statuses say so, with the solver's NaN values
+        core.reset()
+        lost = core.solve(0.0, R(56.0))
+        assert lost.status is GraspStatus.NO_MINIMUM
+        pub.publish(grasp_state_bytes(lost, joint_torques(g, lost), 6 * 10**9, 'gripper_base'))
+        assert ros.spin_until(lambda: well()[1].get('state stamp [s]') == '6.000000000', 60.0)
+        status, v = well()
+        assert status.level == ERROR and 'no local minimum' in status.message
+        assert v['grasp status'] == 'no_minimum' and v['d_r [m]'] == 'nan'
+        s, _ = _status_values(diags, 'only/stability_node: contact stiffness')
+        assert s.level == ERROR
+    finally:
+        assert node.stop() == 0

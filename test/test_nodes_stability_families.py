@@ -121,7 +121,8 @@ def test_each_report_carries_the_librarys_values_for_the_state():
 @pytest.mark.parametrize('state, level', [
     (QuasiStaticSolver(GRIPPER).solve(0.0, R(-3.0)), OK),          # fingers open: idle, no grasp
     (GraspState(R(30.0), R(30.0), GraspStatus.NO_MINIMUM), ERROR),
-    (GraspState(R(20.0), R(20.0), GraspStatus.OUT_OF_DOMAIN), ERROR),  # the node's placeholder
+    (GraspState(R(20.0), R(20.0), GraspStatus.OUT_OF_DOMAIN), ERROR),  # no values at all
+    (QuasiStaticSolver(GRIPPER).solve(R(20.0), R(20.0)), ERROR),   # the solved one (grasp_state)
     (None, STALE),
 ])
 def test_states_without_a_grasp_are_answered_with_a_level(state, level):

@@ -1,7 +1,7 @@
 # Copyright 2026 softfinger_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Node-free input handling of solver_node and the stamp join of stability_node.
+Node-free input handling of solver_node.
 
 ``SolverPipeline.handle(joint_state)`` does everything solver_node does with one message except
 publishing and logging: map the driver's joints to the model's closing angles, reject malformed
@@ -10,12 +10,9 @@ and tell when a new episode of a case starts (for logging once per episode). On 
 serialized I/O, :class:`SerializedPipeline` does the same with the decoded message and returns
 the outputs as CDR bytes.
 
-``StateJoiner`` rebuilds, from solver_node's own outputs and the joint angles, exactly the
-GraspState the solver published for a stamp -- the stability node never re-solves.
 """
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass, field
 import enum
 import math
@@ -27,11 +24,10 @@ from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSol
                                          TwoFingerGripper)
 from softfinger_ros.core.joint_statics import converged_joint_torques, joint_torques
 from softfinger_ros.io import cdr
-from softfinger_ros.logic.message_conversion import (FINGERTIP_NAMES, predicted_effort_bytes,
+from softfinger_ros.logic.message_conversion import (predicted_effort_bytes,
                                                      predicted_effort_message,
                                                      predicted_effort_rows, solver_output_bytes,
-                                                     solver_output_rows, solver_outputs,
-                                                     stamp_to_ns, yaw_from_quaternion)
+                                                     solver_output_rows, solver_outputs)
 from softfinger_ros.logic.text_limits import truncate
 
 
@@ -164,7 +160,7 @@ class JointMapping:
         """
         Return (theta_r, theta_l) [rad] from a JointState, or raise InputError.
 
-        This is the single place where solver_node and stability_node validate a JointState.
+        This is the single place where a JointState's finger joints are validated.
         """
         names, position = msg.name, msg.position
         accepted, i_r, i_l = self._accepted.last
@@ -451,9 +447,10 @@ class SolvedRun:
     Consecutive inputs solved by :meth:`SolverPipeline.handle_run`: valid grasps or no contact.
 
     Columns of the run (stamps, ``x, y, theta_obj, d_r, d_l, energy, force_r, force_l``, the
-    joint torques, 0 without contact) for :meth:`SerializedPipeline.output_rows`, and
-    ``new_episode`` (an input whose case is not its predecessor's). The pipeline counts inputs
-    only as :meth:`commit` reaches them, so a status in between reports the inputs up to it.
+    joint torques, 0 without contact, ``theta_r, theta_l, rotational_stiffness``) for
+    :meth:`SerializedPipeline.output_rows` and ``grasp_state_rows``, and ``new_episode`` (an
+    input whose case is not its predecessor's). The pipeline counts inputs only as
+    :meth:`commit` reaches them, so a status in between reports the inputs up to it.
     """
 
     def __init__(self, pipeline: SolverPipeline, sec, nanosec, stamps_ns, states, ok, columns,
@@ -462,6 +459,9 @@ class SolvedRun:
         self.states, self.ok = states, ok
         (self.theta_obj, self.d_r, self.d_l, self.energy, self.force_r, self.force_l, self.x,
          self.y) = columns.T
+        self.theta_r, self.theta_l = theta_r, theta_l
+        self.rotational_stiffness = np.array([state.rotational_stiffness for state in states],
+                                             dtype=float)
         tau_r, tau_l = converged_joint_torques(pipeline.gripper, theta_r, theta_l,
                                                self.theta_obj, self.d_r, self.d_l)
         self.tau_r, self.tau_l = np.where(ok, tau_r, 0.0), np.where(ok, tau_l, 0.0)
@@ -540,109 +540,3 @@ def _finite_outputs(state: GraspState) -> bool:
         return True
     return all(math.isfinite(v) for v in (state.x, state.y, state.theta_obj, state.d_r,
                                           state.d_l, state.energy, state.force_r, state.force_l))
-
-
-@dataclass(frozen=True)
-class JoinedSample:
-    """The pieces of one published solver state, joined by stamp."""
-
-    stamp_ns: int
-    theta_r: float
-    theta_l: float
-    d_r: float
-    d_l: float
-    force_r: float
-    force_l: float
-    pose: tuple[float, float, float] | None    # (x, y, theta_obj) or None for no contact
-
-    def state(self, gripper: TwoFingerGripper) -> GraspState:
-        """Return the GraspState the solver published (energy from eq. 27 at the same point)."""
-        if self.pose is None:
-            return GraspState(self.theta_r, self.theta_l, GraspStatus.NO_CONTACT)
-        x, y, theta_obj = self.pose
-        energy = float(gripper.total_energy(self.d_r, theta_obj, self.theta_r, self.theta_l))
-        partial = GraspState(self.theta_r, self.theta_l, GraspStatus.OK, theta_obj=theta_obj,
-                             d_r=self.d_r, d_l=self.d_l, energy=energy, force_r=self.force_r,
-                             force_l=self.force_l, x=x, y=y)
-        h = gripper.energy_hessian(partial)
-        rot = float(h[1, 1] - h[0, 1] ** 2 / h[0, 0])
-        return GraspState(self.theta_r, self.theta_l, GraspStatus.OK, theta_obj=theta_obj,
-                          d_r=self.d_r, d_l=self.d_l, energy=energy, force_r=self.force_r,
-                          force_l=self.force_l, x=x, y=y, rotational_stiffness=rot)
-
-
-class StateJoiner:
-    """
-    Joins joint_states, fingertip_displacements and object_pose by header.stamp.
-
-    A stamp is complete when its joint angles and displacements are known and, unless the
-    displacements are zero (no contact: the solver publishes no pose), its pose. Every complete
-    stamp replaces :attr:`latest` (arrival order, so a bag that restarts is followed). Partial
-    stamps are kept in bounded FIFO buffers.
-    """
-
-    def __init__(self, mapping: JointMapping, capacity: int = 1000):
-        self.mapping = mapping
-        self.capacity = capacity
-        self.latest: JoinedSample | None = None
-        self._angles: OrderedDict[int, tuple[float, float]] = OrderedDict()
-        self._disp: OrderedDict[int, tuple[float, float, float, float]] = OrderedDict()
-        self._pose: OrderedDict[int, tuple[float, float, float]] = OrderedDict()
-
-    def clear(self) -> None:
-        self._angles.clear()
-        self._disp.clear()
-        self._pose.clear()
-        self.latest = None
-
-    def _put(self, buffer: OrderedDict, key: int, value) -> None:
-        buffer[key] = value
-        buffer.move_to_end(key)
-        while len(buffer) > self.capacity:
-            buffer.popitem(last=False)
-
-    def angles_at(self, stamp_ns: int) -> tuple[float, float] | None:
-        return self._angles.get(stamp_ns)
-
-    def add_joint_state(self, msg: JointState) -> JoinedSample | None:
-        try:
-            angles = self.mapping.angles(msg)
-        except InputError:
-            return None
-        key = stamp_to_ns(msg.header.stamp)
-        self._put(self._angles, key, angles)
-        return self._try(key)
-
-    def add_displacements(self, msg: JointState) -> JoinedSample | None:
-        try:
-            i_r, i_l = msg.name.index(FINGERTIP_NAMES[0]), msg.name.index(FINGERTIP_NAMES[1])
-            value = (float(msg.position[i_r]), float(msg.position[i_l]),
-                     float(msg.effort[i_r]), float(msg.effort[i_l]))
-        except (ValueError, IndexError):
-            return None
-        key = stamp_to_ns(msg.header.stamp)
-        self._put(self._disp, key, value)
-        return self._try(key)
-
-    def add_pose(self, msg) -> JoinedSample | None:
-        p, q = msg.pose.position, msg.pose.orientation
-        key = stamp_to_ns(msg.header.stamp)
-        self._put(self._pose, key, (float(p.x), float(p.y),
-                  yaw_from_quaternion(q.x, q.y, q.z, q.w)))
-        return self._try(key)
-
-    def _try(self, key: int) -> JoinedSample | None:
-        angles = self._angles.get(key)
-        disp = self._disp.get(key)
-        if angles is None or disp is None:
-            return None
-        contact = disp[0] != 0.0 or disp[1] != 0.0
-        pose = self._pose.get(key) if contact else None
-        if contact and pose is None:
-            return None
-        sample = JoinedSample(key, angles[0], angles[1], *disp, pose)
-        del self._angles[key]
-        del self._disp[key]
-        self._pose.pop(key, None)
-        self.latest = sample
-        return sample

@@ -5,28 +5,28 @@ stability_node: the grasp's stability as diagnostic_msgs/DiagnosticArray on /dia
 
     ros2 run softfinger_ros stability_node --ros-args --params-file config/softfinger.yaml
 
-Subscribes ``joint_states`` (best effort), ``fingertip_displacements``, ``object_pose`` and
-``solver_status`` (solver_node's outputs) and joins them by header.stamp into exactly the state
-the solver published (:class:`~softfinger_ros.logic.solver_pipeline.StateJoiner`); it never
-re-solves. Every 1/``diagnostics_rate`` s it runs its diagnostic tasks and publishes one status per
-task, named ``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
+Subscribes ``grasp_state`` (softfinger_msgs/GraspState: solver_node's whole solved state of
+every solved input, :func:`~softfinger_ros.logic.grasp_state_message.state_from_message`; it
+never re-solves nor recomputes), ``gripper_model`` and ``solver_status``. Every
+1/``diagnostics_rate`` s it runs its diagnostic tasks and publishes one status per task, named
+``"<node>: <task>"`` (``<node>`` the fully qualified name without its leading slash,
 ``gripper/stability_node`` in ``/gripper``: two grippers' statuses differ): ``energy well``,
 ``solver`` and the four stability-index families ``contact stiffness``, ``slip/roll``,
 ``manipulability``, ``generable wrench`` (:mod:`softfinger_ros.logic.stability_statuses`;
 the last one rate-limited by ``wrench_period``) and ``model residual``: the solver's predictions
-against the measurements on the optional topics ``pose_topic`` (geometry_msgs/PoseStamped),
-``right_wrench_topic`` and ``left_wrench_topic`` (geometry_msgs/WrenchStamped) and the
-joint_states' efforts (``use_effort``), by
+(from ``grasp_state``) against the measurements on the optional topics ``pose_topic``
+(geometry_msgs/PoseStamped), ``right_wrench_topic`` and ``left_wrench_topic``
+(geometry_msgs/WrenchStamped) and the joint_states' efforts (``use_effort``; with any
+measurement, ``joint_states`` (best effort) is subscribed for the inputs' stamps), by
 :class:`~softfinger_ros.logic.residual_status.ResidualMonitor`. More status families plug in with
 :meth:`StabilityNode.add_task` (see :mod:`softfinger_ros.logic.status_reporting`).
 
-I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the three per-input topics
-(``joint_states``, ``fingertip_displacements``, ``object_pose``) are taken as CDR bytes and decoded
-with :mod:`softfinger_ros.io.cdr`, so the node keeps up with the solver at its highest rate;
-``solver_status`` (at most 20 Hz) stays a message subscription.
+I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the measurement topics and
+``joint_states`` are taken as CDR bytes and decoded with :mod:`softfinger_ros.io.cdr`;
+``grasp_state``, ``gripper_model`` and ``solver_status`` are message subscriptions.
 
-The model and the joint mapping follow solver_node's (:mod:`.model_follower`): its values on
-``solver_status`` are applied as they arrive, and ``ros2 param set`` of them here is refused.
+The model and the joint mapping follow solver_node's (:mod:`.model_follower`): its
+``gripper_model`` is applied as it arrives, and ``ros2 param set`` of them here is refused.
 The publish timer, ``stale_timeout``, ``wrench_period`` and the residual window run on the node's
 clock (with ``use_sim_time``, /clock's time).
 """
@@ -38,18 +38,19 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from softfinger_msgs.msg import GraspState as GraspStateMsg
 from softfinger_ros import contract
-from softfinger_ros.core.gripper import GraspState, GraspStatus
+from softfinger_ros.core.gripper import GraspState
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.grasp_state_message import state_from_message
 from softfinger_ros.logic.measurements import measurement_config_from_values, predicted_observables
 from softfinger_ros.logic.residual_status import (RESIDUAL_STATUS_NAME,
                                                   residual_thresholds_from_values, ResidualMonitor)
 from softfinger_ros.logic.solver_pipeline import (InputCase, INPUTS_RECEIVED as INPUTS_KEY,
-                                                  model_signature, StateJoiner)
+                                                  model_signature)
 from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
-                                                  EnergyWellThresholds, LAST_CASE, LAST_STAMP,
-                                                  parse_stamp, SOLVER_STATUS_NAME,
+                                                  EnergyWellThresholds, SOLVER_STATUS_NAME,
                                                   SolverStatusCheck)
 from softfinger_ros.logic.stability_statuses import (family_config_from_values,
                                                      stability_family_checks)
@@ -61,16 +62,11 @@ from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup
 
 
 INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
-# partial stamps kept per topic: joint_states arrive at once, the solver's outputs up to its
-# latency later; 5000 covers 1.7 s at 3 kHz (the solver's p99 under load reaches 0.5 s)
-JOIN_CAPACITY = 5000
-SOLVER_OUTPUT_QOS = rclpy_qos(contract.SOLVER_OUTPUT_IN.with_depth(INPUT_DEPTH))
+GRASP_STATE_QOS = rclpy_qos(contract.GRASP_STATE_IN.with_depth(INPUT_DEPTH))
 MEASUREMENT_QOS = rclpy_qos(contract.MEASUREMENTS_IN)
 DIAGNOSTICS_QOS = rclpy_qos(contract.DIAGNOSTICS_QOS)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)
 OTHER_JOINTS_KEY = InputCase.OTHER_JOINTS.value
-_PLACEHOLDER = {InputCase.OUT_OF_DOMAIN.name: GraspStatus.OUT_OF_DOMAIN,
-                InputCase.NO_MINIMUM.name: GraspStatus.NO_MINIMUM}
 
 
 def _decoding(decode, on_msg):
@@ -97,12 +93,11 @@ class StabilityNode(Node):
         parameter_specs.declare(self, parameter_specs.STABILITY_PARAMETERS)
         self._values = parameter_specs.values(self, parameter_specs.STABILITY_PARAMETERS)
         self._configure(self._values)
-        self.follower = ModelFollower(
-            self, self.resolve_topic_name(contract.SOLVER_STATUS))
+        self.follower = ModelFollower(self)
         self.add_pre_set_parameters_callback(self._infinities_as_doubles)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.joiner = StateJoiner(self.mapping, JOIN_CAPACITY)
+        self.latest: tuple[GraspState, int] | None = None    # the last grasp_state, its stamp
         self.solver_values: dict[str, str] = {}
         self._last_life = -float('inf')     # node time [s] the solver last showed progress
         self._inputs_seen: int | None = None
@@ -118,17 +113,17 @@ class StabilityNode(Node):
             DiagnosticArray, contract.DIAGNOSTICS, DIAGNOSTICS_QOS)
         raw = io == 'serialized'
         subscriptions = [
-            self.create_subscription(msg_type, topic, _decoding(decode, on_msg) if raw else on_msg,
-                                     qos, raw=raw)
-            for msg_type, topic, on_msg, decode, qos in (
-                (JointState, contract.JOINT_STATES, self._on_joint_state, cdr.decode_joint_state,
-                 rclpy_qos(contract.JOINT_STATES_IN.with_depth(INPUT_DEPTH))),
-                (JointState, contract.FINGERTIP_DISPLACEMENTS, self._on_displacements,
-                 cdr.decode_joint_state, SOLVER_OUTPUT_QOS),
-                (PoseStamped, contract.OBJECT_POSE, self._on_pose, cdr.decode_pose_stamped,
-                 SOLVER_OUTPUT_QOS))]
-        subscriptions.append(self.create_subscription(
-            DiagnosticArray, contract.SOLVER_STATUS, self._on_solver_status, STATUS_QOS))
+            self.create_subscription(GraspStateMsg, contract.GRASP_STATE, self._on_grasp_state,
+                                     GRASP_STATE_QOS),
+            self.follower.subscription,
+            self.create_subscription(DiagnosticArray, contract.SOLVER_STATUS,
+                                     self._on_solver_status, STATUS_QOS)]
+        if self.residuals.configured:     # the inputs' stamps, and their measured efforts
+            subscriptions.append(self.create_subscription(
+                JointState, contract.JOINT_STATES,
+                _decoding(cdr.decode_joint_state, self._on_joint_state) if raw
+                else self._on_joint_state,
+                rclpy_qos(contract.JOINT_STATES_IN.with_depth(INPUT_DEPTH)), raw=raw))
         for topic, (source, finger) in self.residuals.config.topics.items():
             msg_type, decode = ((PoseStamped, cdr.decode_pose_stamped) if source == 'pose'
                                 else (WrenchStamped, cdr.decode_wrench_stamped))
@@ -188,12 +183,10 @@ class StabilityNode(Node):
         self.updater.replace([*stability_family_checks(self.family_config),
                               self._residual_task()])
         if (self.gripper, self.mapping) != model_before:
-            # joined samples belong to the solver's old model, or their angles to another
-            # mapping; not so when this node adopts the solver's model at first: they are the
-            # solver's outputs of that model
-            if self.mapping != model_before[1] or not self.follower.adopting:
-                self.joiner.clear()
-            self.joiner.mapping = self.mapping
+            # the last state belongs to the solver's old model; not so when this node adopts
+            # the solver's model at first: it is the solver's output of that model
+            if not self.follower.adopting:
+                self.latest = None
             self._solver_task.signature = model_signature(self.gripper, self.mapping)
         self.updater.hardware_id = self.hardware_id
         if any(p.name == 'diagnostics_rate' for p in changes):
@@ -223,33 +216,26 @@ class StabilityNode(Node):
         self._last_life = self._now()
 
     def _on_joint_state(self, msg: JointState) -> None:
+        """Take an input's stamp (and measured efforts) for the model residual."""
         self.residuals.add_joint_state(msg, self.mapping)
-        self._joined(self.joiner.add_joint_state(msg))
 
-    def _on_displacements(self, msg: JointState) -> None:
-        self._joined(self.joiner.add_displacements(msg))
-
-    def _on_pose(self, msg: PoseStamped) -> None:
-        self._joined(self.joiner.add_pose(msg))
-
-    def _joined(self, sample) -> None:
-        """Take a complete solver state: a sign of life, and a prediction to compare with."""
-        if sample is None:
+    def _on_grasp_state(self, msg: GraspStateMsg) -> None:
+        """Take a solved state: a sign of life, and a prediction to compare with."""
+        try:
+            state, stamp_ns = state_from_message(msg)
+        except ValueError as error:
+            self.get_logger().error(truncate(f'dropped a grasp_state message: {error}'),
+                                    throttle_duration_sec=5.0)
             return
+        self.latest = state, stamp_ns
         self._alive()
         if self.residuals.configured:
-            state = GraspState(
-                sample.theta_r, sample.theta_l,
-                GraspStatus.NO_CONTACT if sample.pose is None else GraspStatus.OK,
-                theta_obj=sample.pose[2] if sample.pose else float('nan'), d_r=sample.d_r,
-                d_l=sample.d_l, force_r=sample.force_r, force_l=sample.force_l)
             self.residuals.add_prediction(
-                sample.stamp_ns, predicted_observables(self.gripper, self.mapping, state))
+                stamp_ns, predicted_observables(self.gripper, self.mapping, state))
 
     def _on_solver_status(self, msg: DiagnosticArray) -> None:
         if not msg.status:
             return
-        self.follower.on_solver_status(msg.status[0])
         values = {kv.key: kv.value for kv in msg.status[0].values}
         self.solver_values = values
         try:    # messages for other joints only are no sign that the gripper's driver is alive
@@ -262,24 +248,8 @@ class StabilityNode(Node):
 
     # -- evaluation -------------------------------------------------------------------------
     def current_state(self) -> tuple[GraspState | None, int | None]:
-        """
-        Return the state to evaluate.
-
-        The latest joined one, unless the solver reported a later input that had no valid minimum
-        (no output to join), then that case with its angles.
-        """
-        sample = self.joiner.latest
-        case = self.solver_values.get(LAST_CASE)
-        solver_stamp = parse_stamp(self.solver_values.get(LAST_STAMP, 'none'))
-        if case in _PLACEHOLDER and solver_stamp is not None and (
-                sample is None or solver_stamp > sample.stamp_ns):
-            angles = self.joiner.angles_at(solver_stamp) or (float('nan'), float('nan'))
-            unknown = float('nan')   # the solver published no values for this case
-            return GraspState(angles[0], angles[1], _PLACEHOLDER[case], d_r=unknown, d_l=unknown,
-                              energy=unknown, force_r=unknown, force_l=unknown), solver_stamp
-        if sample is None:
-            return None, None
-        return sample.state(self.gripper), sample.stamp_ns
+        """Return the state to evaluate: the latest grasp_state's, with its stamp [ns]."""
+        return self.latest if self.latest is not None else (None, None)
 
     def evaluation_context(self) -> EvaluationContext:
         state, stamp_ns = self.current_state()
