@@ -21,7 +21,7 @@ reliable outputs of depth 10):
   JointState, Float64 -- without solving: the CPU baseline), ``rawrelay`` (raw JointState bytes
   in -> PoseStamped bytes out: the lightest relay rclpy allows), ``rawrelay3`` (the same with the
   three outputs: solver_node's messaging without the solve) and ``stability`` (stability_node on
-  solver's outputs, counting the stamps it joins);
+  solver's grasp_state, counting the messages it takes);
 - receiver: raw subscriptions to every member's object_pose (reliable, depth 1000), latency =
   wall clock at reception - header.stamp;
 - with ``load``: one busy process per core at normal priority for the whole run.
@@ -30,7 +30,7 @@ CPU per input message = user + sys time of a member's process (all threads, /pro
 the feeder's first message until the receiver has every output, over the messages fed.
 
 Sections: ``sweep`` (rates up to the loss limit: the highest loss-free rate of solver, relay and
-rawrelay), ``stability`` (stability_node joining solver's outputs at solver's highest loss-free
+rawrelay), ``stability`` (stability_node taking solver's grasp_state at solver's highest loss-free
 rate: does it keep up?), ``3k`` (3 kHz latency, solver vs relay and rawrelay), ``loaded`` (the same
 at 1 kHz with both cores busy), ``cpu`` (1 kHz, CPU per message of solver, solver_messages,
 relay3 and rawrelay3 in the same runs).
@@ -164,7 +164,8 @@ def run_stability(io: str, executor_name: str) -> None:
     """
     Run stability_node on /solver's outputs.
 
-    At exit it prints the stamps it joined and the messages it received per topic.
+    At exit it prints the grasp_state messages it took (``joined``: every solved input's) and the
+    messages it received per topic.
     """
     import rclpy
     from softfinger_ros.nodes.runtime import spin
@@ -173,19 +174,15 @@ def run_stability(io: str, executor_name: str) -> None:
     rclpy.init(args=['x', '--ros-args', '--log-level', 'error',
                      '-r', 'joint_states:=/joint_states'])
     node = StabilityNode(namespace='/solver', io=io)
-    counts = {'joined': 0, 'joint_states': 0, 'fingertip_displacements': 0, 'object_pose': 0}
-    joiner = node.joiner
+    counts = {'joined': 0, 'grasp_state': 0}
+    take = node._on_grasp_state
+    [sub] = [s for s in node.subscriptions if s.topic_name == '/solver/grasp_state']
 
-    def counting(method, key):
-        def counted(*args):
-            sample = method(*args)
-            counts[key] += 1
-            counts['joined'] += sample is not None
-            return sample
-        return counted
-    joiner.add_joint_state = counting(joiner.add_joint_state, 'joint_states')
-    joiner.add_displacements = counting(joiner.add_displacements, 'fingertip_displacements')
-    joiner.add_pose = counting(joiner.add_pose, 'object_pose')
+    def counted(msg):
+        take(msg)
+        counts['grasp_state'] += 1
+        counts['joined'] += 1
+    sub.callback = counted
     spin(node, executor_name)
     print(json.dumps(counts), flush=True)
 
@@ -484,7 +481,7 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
             row.update(received=r['received'], lost=fed['sent'] - r['unique'],
                        p50_ms=_percentile(lat_ms, 0.5), p99_ms=_percentile(lat_ms, 0.99),
                        max_ms=max(lat_ms) if lat_ms else float('nan'))
-        if m == 'stability':      # lost: stamps not joined; per topic: messages received
+        if m == 'stability':      # lost: inputs without a grasp_state taken
             row.update(joined, lost=fed['sent'] - joined.get('joined', 0))
         out['members'][m] = row
     return out
@@ -508,8 +505,7 @@ def _print_run(r: dict) -> None:
         text = (f"    {m:>16}: lost {row.get('lost', '-'):>6}  "
                 f"cpu {row['cpu_us_per_msg']:7.1f} us/msg")
         if m == 'stability':
-            text += '  received ' + ', '.join(f'{t} {row.get(t)}' for t in (
-                'joint_states', 'fingertip_displacements', 'object_pose'))
+            text += f"  received grasp_state {row.get('grasp_state')}"
         if 'p50_ms' in row:
             text += f"  p50 {row['p50_ms']:8.3f} ms  p99 {row['p99_ms']:8.3f} ms"
         print(text, flush=True)
@@ -602,7 +598,7 @@ def main(argv=None) -> None:
               f"{results['max_lossless_rate']}")
     if 'stability' in sections:
         rate = args.stability_rate or results.get('max_lossless_rate', {}).get('solver') or 3000.0
-        print(f"\nstability: stability_node joining solver's outputs at {rate:.0f} Hz")
+        print(f"\nstability: stability_node taking solver's grasp_state at {rate:.0f} Hz")
         runs = results['stability'] = []
         for _ in range(args.repeat):
             r = one_run(rate, args.sweep_duration, ['solver', 'stability'], args.executor)

@@ -77,7 +77,7 @@ NODE_TOPICS = {
                       (TF, 'tf2_msgs/msg/TFMessage'))},
     STABILITY_NODE: {
         'subscribes': ((GRASP_STATE, _GRASP_STATE), (GRIPPER_MODEL, _GRIPPER_MODEL),
-                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY)),
+                       (SOLVER_STATUS, _DIAGNOSTIC_ARRAY), (JOINT_STATES, _JOINT_STATE)),
         'publishes': ((DIAGNOSTICS, _DIAGNOSTIC_ARRAY),)},
     MANIPULATION_NODE: {
         'subscribes': ((JOINT_STATES, _JOINT_STATE),
@@ -93,8 +93,8 @@ NODE_TOPICS = {
 }
 """Every node's topics (and actions it serves) with their types, by default node name (``-h``
 lists them); stability_node also subscribes the measurement topics its parameters name
-(``pose_topic``, ...) and, while any is set or ``use_effort`` is true, ``joint_states`` (the
-inputs' stamps and measured efforts of the model residual)."""
+(``pose_topic``, ...); it reads ``joint_states`` only for the model residual (the inputs' stamps
+and measured efforts)."""
 
 INFINITE = (9223372036, 854775807)
 """RMW_DURATION_INFINITE as (sec, nsec)."""

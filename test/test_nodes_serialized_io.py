@@ -155,13 +155,13 @@ def test_both_io_modes_publish_the_same_bytes_for_every_input(ros):
     by_messages, by_serialized = final_statuses()
     assert by_messages == by_serialized
 
-    # stability_node: the same joined state on both I/O modes (the last solved input's)
+    # stability_node: the same state on both I/O modes (the last solved input's grasp_state)
     last_ok = cdr.decode_pose_stamped(probes['messages'].data['object_pose'][-1]).header.stamp
     last_ok_ns = last_ok.sec * 10**9 + last_ok.nanosec
     assert ros.spin_until(lambda: all(
-        n.joiner.latest is not None and n.joiner.latest.stamp_ns == last_ok_ns
+        n.latest is not None and n.latest[1] == last_ok_ns
         for n in stabilities.values()), timeout=20.0)
-    assert stabilities['messages'].joiner.latest == stabilities['serialized'].joiner.latest
+    assert stabilities['messages'].latest == stabilities['serialized'].latest
 
 
 @pytest.mark.parametrize('io', ['bytes', ''])

@@ -154,9 +154,11 @@ def test_namespace_and_remapping(ros):
     assert solver.disp_pub.topic_name == '/gripper/fingertip_displacements'
     assert solver.energy_pub.topic_name == '/gripper/potential_energy'
     assert solver.status_pub.topic_name == '/gripper/solver_status'
+    assert solver.grasp_pub.topic_name == '/gripper/grasp_state'
+    assert solver.model_pub.topic_name == '/gripper/gripper_model'
     assert {s.topic_name for s in stability.subscriptions} == {
-        '/gripper/joint_states', '/gripper/fingertip_displacements', '/gripper/object_pose',
-        '/gripper/solver_status'}
+        '/gripper/grasp_state', '/gripper/gripper_model', '/gripper/solver_status',
+        '/gripper/joint_states'}
     assert stability.diag_pub.topic_name == '/diagnostics'           # REP-107: absolute
 
 

@@ -319,8 +319,9 @@ def test_stability_node_fed_only_grasp_state_gives_its_statuses(ros):
         probe.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 100)
         pub = probe.create_publisher(GraspStateMsg, '/only/grasp_state', 10)
         ros.wait_matched(pub, timeout=60.0)
-        # nothing else is read: no joint_states, no solver outputs besides grasp_state
-        for topic in ('/only/joint_states', '/only/object_pose', '/only/fingertip_displacements'):
+        # nothing else is fed (no joint_states, no solver), and no other solver output is read
+        for topic in ('/only/object_pose', '/only/fingertip_displacements',
+                      '/only/potential_energy'):
             assert probe.get_subscriptions_info_by_topic(topic) == [], topic
         pub.publish(grasp_state_bytes(state, joint_torques(g, state), 5 * 10**9 + 17,
                                       'gripper_base'))

@@ -16,13 +16,14 @@ never re-solves nor recomputes), ``gripper_model`` and ``solver_status``. Every
 the last one rate-limited by ``wrench_period``) and ``model residual``: the solver's predictions
 (from ``grasp_state``) against the measurements on the optional topics ``pose_topic``
 (geometry_msgs/PoseStamped), ``right_wrench_topic`` and ``left_wrench_topic``
-(geometry_msgs/WrenchStamped) and the joint_states' efforts (``use_effort``; with any
-measurement, ``joint_states`` (best effort) is subscribed for the inputs' stamps), by
+(geometry_msgs/WrenchStamped) and the joint_states' efforts (``use_effort``; ``joint_states``,
+best effort, is read only for this: the inputs' stamps and measured efforts), by
 :class:`~softfinger_ros.logic.residual_status.ResidualMonitor`. More status families plug in with
 :meth:`StabilityNode.add_task` (see :mod:`softfinger_ros.logic.status_reporting`).
 
 I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the measurement topics and
-``joint_states`` are taken as CDR bytes and decoded with :mod:`softfinger_ros.io.cdr`;
+``joint_states`` are taken as CDR bytes and decoded with :mod:`softfinger_ros.io.cdr` (and
+``joint_states`` not at all without a measurement);
 ``grasp_state``, ``gripper_model`` and ``solver_status`` are message subscriptions.
 
 The model and the joint mapping follow solver_node's (:mod:`.model_follower`): its
@@ -118,12 +119,10 @@ class StabilityNode(Node):
             self.follower.subscription,
             self.create_subscription(DiagnosticArray, contract.SOLVER_STATUS,
                                      self._on_solver_status, STATUS_QOS)]
-        if self.residuals.configured:     # the inputs' stamps, and their measured efforts
-            subscriptions.append(self.create_subscription(
-                JointState, contract.JOINT_STATES,
-                _decoding(cdr.decode_joint_state, self._on_joint_state) if raw
-                else self._on_joint_state,
-                rclpy_qos(contract.JOINT_STATES_IN.with_depth(INPUT_DEPTH)), raw=raw))
+        subscriptions.append(self.create_subscription(     # for the model residual only
+            JointState, contract.JOINT_STATES,
+            self._on_serialized_joint_state if raw else self._on_joint_state,
+            rclpy_qos(contract.JOINT_STATES_IN.with_depth(INPUT_DEPTH)), raw=raw))
         for topic, (source, finger) in self.residuals.config.topics.items():
             msg_type, decode = ((PoseStamped, cdr.decode_pose_stamped) if source == 'pose'
                                 else (WrenchStamped, cdr.decode_wrench_stamped))
@@ -214,6 +213,14 @@ class StabilityNode(Node):
     # -- input ------------------------------------------------------------------------------
     def _alive(self) -> None:
         self._last_life = self._now()
+
+    def _on_serialized_joint_state(self, data: bytes) -> None:
+        if self.residuals.configured:       # not even decoded without measurements
+            try:
+                msg = cdr.decode_joint_state(data)
+            except cdr.CdrError:
+                return
+            self.residuals.add_joint_state(msg, self.mapping)
 
     def _on_joint_state(self, msg: JointState) -> None:
         """Take an input's stamp (and measured efforts) for the model residual."""
