@@ -35,6 +35,7 @@ class ModelFollower:
         self.model_topic = node.resolve_topic_name(model_topic)
         self.solver = ''                     # fully qualified name of the followed solver_node
         self.model: GripperModel | None = None   # the last one applied or already in use
+        self.received: GripperModel | None = None    # the last one received
         self._applying: str | bool = False   # 'first' / 'again' while applying the solver's
         self.subscription = node.create_subscription(
             GripperModel, model_topic, self.on_model, rclpy_qos(contract.GRIPPER_MODEL_QOS))
@@ -63,6 +64,7 @@ class ModelFollower:
     def on_model(self, msg: GripperModel) -> None:
         """Apply the values of one GripperModel, if they differ from the node's."""
         logger = self.node.get_logger()
+        self.received = msg
         try:
             followed = parameter_specs.followed_from_model(msg)
         except (ValueError, TypeError) as error:

@@ -27,11 +27,15 @@ I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the measur
 ``grasp_state``, ``gripper_model`` and ``solver_status`` are message subscriptions.
 
 The model and the joint mapping follow solver_node's (:mod:`.model_follower`): its
-``gripper_model`` is applied as it arrives, and ``ros2 param set`` of them here is refused.
+``gripper_model`` is applied as it arrives, and ``ros2 param set`` of them here is refused. A
+``solver_status`` naming another model waits (at most ``MODEL_WAIT``) for that model's
+``gripper_model``, which travels on its own topic, so a change is never reported as a mismatch.
 The publish timer, ``stale_timeout``, ``wrench_period`` and the residual window run on the node's
 clock (with ``use_sim_time``, /clock's time).
 """
 from __future__ import annotations
+
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -51,8 +55,8 @@ from softfinger_ros.logic.residual_status import (RESIDUAL_STATUS_NAME,
 from softfinger_ros.logic.solver_pipeline import (InputCase, INPUTS_RECEIVED as INPUTS_KEY,
                                                   model_signature)
 from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
-                                                  EnergyWellThresholds, SOLVER_STATUS_NAME,
-                                                  SolverStatusCheck)
+                                                  EnergyWellThresholds, MODEL_KEY,
+                                                  SOLVER_STATUS_NAME, SolverStatusCheck)
 from softfinger_ros.logic.stability_statuses import (family_config_from_values,
                                                      stability_family_checks)
 from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
@@ -68,6 +72,9 @@ MEASUREMENT_QOS = rclpy_qos(contract.MEASUREMENTS_IN)
 DIAGNOSTICS_QOS = rclpy_qos(contract.DIAGNOSTICS_QOS)
 STATUS_QOS = rclpy_qos(contract.SOLVER_STATUS_QOS)
 OTHER_JOINTS_KEY = InputCase.OTHER_JOINTS.value
+# [s] a solver_status of another model waits at most this long for that model's gripper_model
+# (two topics: either may arrive first), so the node never reports a mismatch it is about to end
+MODEL_WAIT = 3.0
 
 
 def _decoding(decode, on_msg):
@@ -102,6 +109,8 @@ class StabilityNode(Node):
         self.solver_values: dict[str, str] = {}
         self._last_life = -float('inf')     # node time [s] the solver last showed progress
         self._inputs_seen: int | None = None
+        self._held: DiagnosticArray | None = None   # a solver_status waiting for its model
+        self._held_since = 0.0                      # since when [s, monotonic]
         self.updater = StatusReporter(node_label(self), self.hardware_id, clock=self._now)
         self._solver_task = SolverStatusCheck(model_signature(self.gripper, self.mapping))
         self.add_task(StatusCheck(ENERGY_WELL_STATUS_NAME, energy_well_check))
@@ -244,6 +253,14 @@ class StabilityNode(Node):
         if not msg.status:
             return
         values = {kv.key: kv.value for kv in msg.status[0].values}
+        if self._model_on_its_way(values.get(MODEL_KEY)):
+            now = time.monotonic()
+            if self._held is None:
+                self._held_since = now
+            if now - self._held_since < MODEL_WAIT:
+                self._held = msg        # taken again at the next evaluation
+                return
+        self._held = None
         self.solver_values = values
         try:    # messages for other joints only are no sign that the gripper's driver is alive
             inputs = int(values.get(INPUTS_KEY, '0')) - int(values.get(OTHER_JOINTS_KEY, '0'))
@@ -253,12 +270,29 @@ class StabilityNode(Node):
             self._alive()    # inputs arrive even if none of them gives an output
         self._inputs_seen = inputs
 
+    def _model_on_its_way(self, signature: str | None) -> bool:
+        """Return whether solver_status names another model whose gripper_model is yet to come."""
+        if (signature is None or signature == self._solver_task.signature
+                or not self.follower.subscription.get_publisher_count()):
+            return False
+        received = self.follower.received
+        if received is None:
+            return True
+        try:
+            gripper, mapping = parameter_specs.model_from_values(
+                parameter_specs.followed_from_model(received))
+        except (ValueError, TypeError):
+            return False
+        return model_signature(gripper, mapping) != signature
+
     # -- evaluation -------------------------------------------------------------------------
     def current_state(self) -> tuple[GraspState | None, int | None]:
         """Return the state to evaluate: the latest grasp_state's, with its stamp [ns]."""
         return self.latest if self.latest is not None else (None, None)
 
     def evaluation_context(self) -> EvaluationContext:
+        if self._held is not None:
+            self._on_solver_status(self._held)
         state, stamp_ns = self.current_state()
         now = self._now()
         if now < self._last_life:       # the clock went back (sim time): silence from there
