@@ -11,6 +11,7 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GraspState.msg"
+  "msg/GripperModel.msg"
   "action/Manipulate.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
