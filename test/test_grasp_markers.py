@@ -252,12 +252,24 @@ def test_process_writes_the_markers_at_marker_rate_in_bag_time(tmp_path):
     poses = {(m.header.stamp.sec, m.header.stamp.nanosec): m for topic, _, m in rows
              if topic == '/object_pose'}
     assert summary.written[MARKER_TOPIC] == len(markers)
-    times = np.array([t for t, _ in markers])
-    period = 1e9 / 30.0
-    gaps = np.diff(times)
-    # a 30 Hz timer on 100 Hz input: each tick is taken by the first input at or after it
-    assert gaps.min() >= period - 10e6 and gaps.max() <= period + 10e6
-    assert len(markers) == pytest.approx((times[-1] - times[0]) / period + 1, abs=1)
+    times = [t for t, _ in markers]
+    with AnyReader([inp], default_typestore=typestore) as reader:
+        inputs = [(t, tuple(reader.deserialize(raw, c.msgtype).position))
+                  for c, t, raw in reader.messages() if c.topic == '/joint_states']
+    # solver_node's rule, in bag time: a 30 Hz timer whose tick is taken by the first input at or
+    # after it, drawing the latest state only when it differs from the one drawn last (the
+    # fingers at rest in the holds are drawn once)
+    period, first = 1e9 / 30.0, inputs[0][0]
+    expected, drawn, n = [], None, 0
+    for t, positions in inputs:
+        if t < first + n * period:
+            continue
+        n = int((t - first) // period) + 1
+        if positions != drawn:
+            expected.append(t)
+            drawn = positions
+    assert times == expected
+    assert len(expected) < (inputs[-1][0] - first) / period       # the holds drew nothing new
     compared = 0
     for _, array in markers:
         by = {(mk.ns, mk.id): mk for mk in array.markers}

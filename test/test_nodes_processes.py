@@ -59,11 +59,11 @@ def _run(*args, timeout=60):
 
 @pytest.mark.parametrize('node', ['solver_node', 'stability_node'])
 @pytest.mark.parametrize('text, reason', [
-    ('/**:\n  ros__parameters:\n    young_modulus: [\n', "Couldn't parse params file"),
+    ('/**:\n  ros__parameters:\n    young_modulus: [\n', 'not a ROS 2 params file'),
     ('/**:\n  ros__parameters:\n    young_modulus: -5.0\n', 'young_modulus out of range'),
     ('/**:\n  ros__parameters:\n    fingertip_radius: 5\n', "expecting type 'DOUBLE'"),
     ('/**:\n  ros__parameters:\n    object_offset: [9.0, 0.0]\n', 'object_offset'),
-    ('/**:\n  ros__parameters:\n    x: &a 1.0\n    y: *a\n', 'aliasing'),
+    ('/**:\n  ros__parameters:\n    x: &a 1.0\n    y: *a\n', 'YAML aliases are not supported'),
 ])
 def test_a_bad_params_file_is_one_line_and_exit_1(tmp_path, node, text, reason):
     path = tmp_path / 'bad.yaml'

@@ -33,6 +33,7 @@ from concurrent.futures.process import BrokenProcessPool
 import gc
 import math
 import multiprocessing
+import multiprocessing.util
 import os
 import signal
 import sys
@@ -424,6 +425,10 @@ def main(args=None) -> None:
     """
     run_node(ManipulationNode, args)
     get_default_context().destroy()     # the DDS participant leaves the graph now, not by lease
+    # what the interpreter's exit runs for multiprocessing: the planner pool's queue semaphores
+    # are unlinked now, whether or not its manager thread has let go of them yet (else the
+    # resource tracker reports them leaked)
+    multiprocessing.util._exit_function()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)
