@@ -161,6 +161,33 @@ class RosHarness:
         self.rclpy.try_shutdown(context=self.context)
 
 
+class ConsoleScript:
+    """One of the package's console scripts as a subprocess, its output in a log file."""
+
+    def __init__(self, log_path, name, *args):
+        import subprocess
+        import sys
+        from pathlib import Path
+        self.log = Path(log_path)
+        self.file = self.log.open('w')
+        self.popen = subprocess.Popen([str(Path(sys.executable).parent / name), *map(str, args)],
+                                      stdout=self.file, stderr=subprocess.STDOUT)
+
+    def stop(self) -> tuple[int, str]:
+        """SIGINT (a kill after 60 s without exit); return (exit status, log)."""
+        import signal
+        import subprocess
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        self.file.close()
+        return self.popen.returncode, self.log.read_text()
+
+
 def timers_calling(node, callback):
     """Return the node's timers whose callback is ``callback`` (e.g. a bound method of it)."""
     return [t for t in node.timers if t.callback == callback]

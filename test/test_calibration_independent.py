@@ -30,6 +30,7 @@ from softfinger_ros.core.swing import swing_sequence
 from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_writer import BagWriter
 from test_calibration_commands import estimates
+from test_gripper import eq27_energy
 from test_joint_statics import _held_energy
 
 
@@ -48,14 +49,7 @@ RATE_HZ = 100.0
 
 def _minimum(gripper, theta_r, theta_l, guess):
     """Return (d_r, theta_obj) minimising eq. 27 over both, from ``guess`` (mm, rad)."""
-    def energy(v):
-        d_r, theta = v[0] * 1e-3, v[1]
-        d_l = gripper.total_displacement(theta, theta_r, theta_l) - d_r
-        if d_r <= 0 or d_l <= 0:
-            return 1e3
-        return gripper.total_energy(d_r, theta, theta_r, theta_l) * 1e3
-
-    result = optimize.minimize(energy, guess, method='Nelder-Mead',
+    result = optimize.minimize(eq27_energy(gripper, theta_r, theta_l), guess, method='Nelder-Mead',
                                options={'xatol': 1e-10, 'fatol': 1e-16, 'maxiter': 20000})
     return result.x
 

@@ -20,19 +20,24 @@ from softfinger_ros.core.swing import SWING_ANGLE, swing_sequence
 GRIPPER = paper_gripper()
 
 
-def direct_minimum(gripper, theta_r, theta_l):
-    """
-    Minimise eq. 27 over (d_r, theta_obj) directly, from several starts.
-
-    The minimum is unique if they agree.
-    """
+def eq27_energy(gripper, theta_r, theta_l):
+    """Return eq. 27 as a function of (d_r [mm], theta_obj [rad]) in mJ, for a 2-D minimiser."""
     def energy(v):
         d_r, theta = v[0] * 1e-3, v[1]
         d_l = gripper.total_displacement(theta, theta_r, theta_l) - d_r
         if d_r <= 0 or d_l <= 0:
             return 1e3
         return gripper.total_energy(d_r, theta, theta_r, theta_l) * 1e3
+    return energy
 
+
+def direct_minimum(gripper, theta_r, theta_l):
+    """
+    Minimise eq. 27 over (d_r, theta_obj) directly, from several starts.
+
+    The minimum is unique if they agree.
+    """
+    energy = eq27_energy(gripper, theta_r, theta_l)
     results = [optimize.minimize(energy, x0, method='Nelder-Mead',
                                  options={'xatol': 1e-11, 'fatol': 1e-15, 'maxiter': 20000})
                for x0 in ([3.0, -0.1], [6.0, 0.1], [1.0, 0.0])]

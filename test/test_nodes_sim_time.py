@@ -14,12 +14,11 @@ the wall clock each would come four times later in bag time.
 import os
 from pathlib import Path
 import re
-import signal
 import subprocess
 import sys
 
 from builtin_interfaces.msg import Time
-from conftest import PROCESS_TIMEOUT
+from conftest import ConsoleScript, PROCESS_TIMEOUT
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -72,27 +71,6 @@ def _write_bag(path: Path) -> int:
     return last
 
 
-class Script:
-    """A console script as a subprocess, its log in a file."""
-
-    def __init__(self, tmp_path, name, *args):
-        self.log = tmp_path / f'{name}.log'
-        self.file = self.log.open('w')
-        self.popen = subprocess.Popen([str(BIN / name), *args], stdout=self.file,
-                                      stderr=subprocess.STDOUT)
-
-    def stop(self):
-        if self.popen.poll() is None:
-            self.popen.send_signal(signal.SIGINT)
-            try:
-                self.popen.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                self.popen.kill()
-                self.popen.wait()
-        self.file.close()
-        return self.log.read_text()
-
-
 def _statuses(arrays, name):
     """Return (stamp [s], status) of every status ``name`` on or after the bag's start."""
     return [(stamp_to_ns(a.header.stamp) * 1e-9, s) for a in arrays for s in a.status
@@ -116,15 +94,13 @@ def test_periods_and_timeouts_run_in_bag_time(ros, tmp_path):
     last_fingers = _write_bag(bag) * 1e-9
     common = ['--ros-args', '--params-file', str(YAML), '-r', f'__ns:={NS}',
               '-p', 'use_sim_time:=true']
-    nodes = {
-        'solver_node': Script(tmp_path, 'solver_node', *common, '-p', f'status_period:={PERIOD}'),
-        'stability_node': Script(tmp_path, 'stability_node', *common,
-                                 '-p', f'diagnostics_rate:={1 / PERIOD}',
-                                 '-p', f'stale_timeout:={STALE_TIMEOUT}'),
-        'manipulation_node': Script(tmp_path, 'manipulation_node', *common,
-                                    '-p', f'diagnostics_rate:={1 / PERIOD}',
-                                    '-p', f'joint_state_timeout:={JOINT_STATE_TIMEOUT}'),
-    }
+    extras = {'solver_node': ['-p', f'status_period:={PERIOD}'],
+              'stability_node': ['-p', f'diagnostics_rate:={1 / PERIOD}',
+                                 '-p', f'stale_timeout:={STALE_TIMEOUT}'],
+              'manipulation_node': ['-p', f'diagnostics_rate:={1 / PERIOD}',
+                                    '-p', f'joint_state_timeout:={JOINT_STATE_TIMEOUT}']}
+    nodes = {name: ConsoleScript(tmp_path / f'{name}.log', name, *common, *extra)
+             for name, extra in extras.items()}
     player = None
     try:
         probe = ros.node('sim_time_probe')
@@ -152,7 +128,7 @@ def test_periods_and_timeouts_run_in_bag_time(ros, tmp_path):
         if player is not None and player.poll() is None:
             player.kill()
             player.communicate()
-        logs = {name: script.stop() for name, script in nodes.items()}
+        logs = {name: script.stop()[1] for name, script in nodes.items()}
     for name, text in logs.items():
         assert 'Traceback' not in text, (name, text[-3000:])
     end = T0 * 1e-9 + DURATION

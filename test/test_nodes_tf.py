@@ -14,11 +14,8 @@ from dataclasses import replace
 import math
 import os
 from pathlib import Path
-import signal
-import subprocess
-import sys
 
-from conftest import PROCESS_TIMEOUT
+from conftest import ConsoleScript, PROCESS_TIMEOUT
 from geometry_msgs.msg import PoseStamped
 import pytest
 from rclpy.parameter import Parameter
@@ -28,13 +25,13 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
-from softfinger_ros.logic.message_conversion import (ns_to_stamp, stamp_to_ns, transform_bytes,
+from softfinger_ros.logic.message_conversion import (stamp_to_ns, transform_bytes,
                                                      transform_message)
+from test_nodes_markers import joint_state
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 
-BIN = Path(sys.executable).parent
 YAML = Path(__file__).resolve().parents[1] / 'config' / 'softfinger.yaml'
 # tf2_msgs/msg/TFMessage of ROS 2 Jazzy (geometry2's tf2_msgs): the hash rmw and Foxglove match
 TF_TYPE_HASH = 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087'
@@ -53,14 +50,6 @@ ANGLES = [(D(-2), D(-2)), (D(8), D(8)), (D(12), D(6)), (D(18), D(-2)), (D(-4), D
 def _gripper():
     paper = paper_gripper()
     return replace(paper, object_offset=(0.5 * paper.object_width + OFFSET[0], OFFSET[1]))
-
-
-def _joint_state(stamp_ns, theta_r, theta_l):
-    msg = JointState()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.name = ['right_finger_joint', 'left_finger_joint']
-    msg.position = [float(theta_r), float(theta_l)]
-    return msg
 
 
 def _yaw(q):
@@ -86,28 +75,15 @@ def test_transform_bytes_are_the_message_rclpy_serializes():
         assert _yaw(t.transform.rotation) == pytest.approx(state.theta_obj, abs=1e-15)
 
 
-class Solver:
+class Solver(ConsoleScript):
     """solver_node as a console script in a namespace of its own."""
 
     def __init__(self, tmp_path, io):
         self.ns = f'/tf_{io}_{os.getpid()}'
-        self.log = tmp_path / 'solver_node.log'
-        self.file = self.log.open('w')
-        self.popen = subprocess.Popen(
-            [str(BIN / 'solver_node'), '--io', io, '--ros-args', '--params-file', str(YAML),
-             '-r', f'__ns:={self.ns}', '-p', f'object_offset:=[{OFFSET[0]}, {OFFSET[1]}]',
-             '-p', f'object_frame_id:={CHILD}'], stdout=self.file, stderr=subprocess.STDOUT)
-
-    def stop(self):
-        if self.popen.poll() is None:
-            self.popen.send_signal(signal.SIGINT)
-            try:
-                self.popen.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                self.popen.kill()
-                self.popen.wait()
-        self.file.close()
-        return self.popen.returncode, self.log.read_text()
+        super().__init__(tmp_path / 'solver_node.log', 'solver_node', '--io', io, '--ros-args',
+                         '--params-file', YAML, '-r', f'__ns:={self.ns}',
+                         '-p', f'object_offset:=[{OFFSET[0]}, {OFFSET[1]}]',
+                         '-p', f'object_frame_id:={CHILD}')
 
 
 @pytest.mark.parametrize('io', ['serialized', 'messages'])
@@ -142,7 +118,7 @@ def test_tf_agrees_with_object_pose_markers_and_the_core(ros, tmp_path, io):
         for k, angles in enumerate(ANGLES):
             stamp = 5_000_000_000 + k * 100_000_000
             expected[stamp] = core.solve(*angles)
-            pub.publish(_joint_state(stamp, *angles))
+            pub.publish(joint_state(stamp, *angles))
             assert ros.spin_until(lambda: any(
                 stamp_to_ns(m.markers[0].header.stamp) == stamp for m in markers), 60.0), k
         valid = [s for s, state in expected.items() if state.status is GraspStatus.OK]
@@ -185,11 +161,11 @@ def test_tf_agrees_with_object_pose_markers_and_the_core(ros, tmp_path, io):
         assert set_one('publish_tf', False).successful
         count = len(tfs)
         quiet, loud = 9_000_000_000, 9_100_000_000
-        pub.publish(_joint_state(quiet, D(9.5), D(9.5)))
+        pub.publish(joint_state(quiet, D(9.5), D(9.5)))
         assert ros.spin_until(lambda: any(stamp_to_ns(p.header.stamp) == quiet for p in poses))
         assert set_one('publish_tf', True).successful
         assert set_one('object_frame_id', 'object').successful
-        pub.publish(_joint_state(loud, D(10), D(10)))
+        pub.publish(joint_state(loud, D(10), D(10)))
         assert ros.spin_until(lambda: len(tfs) > count, 30.0)
         # reliable, in order: a transform of the quiet input would have come first
         (t,) = [t for msg in tfs[count:] for t in msg.transforms]
