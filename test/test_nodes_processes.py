@@ -100,10 +100,13 @@ def test_every_node_exits_0_on_sigint_and_sigterm(ros, tmp_path, executor, loade
     try:
         for (node, sig), script in scripts.items():
             # the start-up line: model, joint mapping, topics
-            script.wait_for('subscribes /joint_states')
+            script.wait_for('; subscribes /')
             line = next(text_line for text_line in script.text().splitlines()
-                        if 'subscribes /joint_states' in text_line)
+                        if '; subscribes /' in text_line)
             assert 'model E=304000 Pa, a=0.02 m' in line and "'right_finger_joint'" in line
+            assert ('subscribes /joint_states;' if node == 'solver_node' else
+                    'subscribes /grasp_state, /gripper_model, /solver_status, /joint_states;'
+                    ) in line
             assert ('publishes /object_pose, /fingertip_displacements, /potential_energy, '
                     '/solver_status' if node == 'solver_node'
                     else 'publishes /diagnostics') in line

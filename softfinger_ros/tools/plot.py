@@ -50,12 +50,18 @@ def pair_energies(displacements: list[tuple[int, int]], energies: list[tuple[int
     callback, so in publish-time order each energy follows its own displacements and precedes the
     next input's: an energy takes the stamp of the displacements right before it. A recording
     that starts or stops between the two leaves one without a partner: returned are the counts of
-    energies and of displacements left out.
+    energies and of displacements left out. A message recorded twice (a chunk written twice: the
+    same publish time and content) is one message.
     """
     merged = sorted([(t, 0, i) for i, (t, _) in enumerate(displacements)]
                     + [(t, 1, i) for i, (t, _) in enumerate(energies)])
     stamps, values, pending, lone_energies, lone_displacements = [], [], None, 0, 0
-    for _, kind, i in merged:
+    last = None             # the latest message taken, (kind, publish time, content)
+    for t, kind, i in merged:
+        record = (kind, t, (displacements if kind == 0 else energies)[i][1])
+        if record == last:
+            continue
+        last = record
         if kind == 0:
             lone_displacements += pending is not None
             pending = displacements[i][1]
@@ -126,10 +132,11 @@ def read_series(path: str | Path, namespace: str | None = None,
     else:                   # a live recording: its topics start and stop at other messages
         stamps, values, lone_u, lone_d = pair_energies(displacements, energies)
         series['U'] = (stamps, values)
-        print(f'softfinger plot: {path}: {len(energies)} {prefix}potential_energy against '
-              f'{len(displacements)} {prefix}fingertip_displacements; {len(values)} paired by '
-              f'publish time, {lone_u} energies and {lone_d} displacements without a partner '
-              'left out', file=sys.stderr)
+        if lone_u or lone_d:
+            print(f'softfinger plot: {path}: {len(energies)} {prefix}potential_energy against '
+                  f'{len(displacements)} {prefix}fingertip_displacements; {len(values)} paired '
+                  f'by publish time, {lone_u} energies and {lone_d} displacements without a '
+                  'partner left out', file=sys.stderr)
         if not values:
             raise BagError(f'{path}: no {prefix}potential_energy pairs with a '
                            f'{prefix}fingertip_displacements message by publish time')
