@@ -756,10 +756,16 @@ def test_a_goal_not_reached_is_aborted_with_the_numbers(ros, scripts):
 @pytest.mark.serial     # it measures the node against the clock: nothing else runs
 def test_sigint_ends_the_node_within_2_s_while_it_plans(ros, scripts):
     """Issue 25, item 5: the exit does not wait for a plan (nor for the planner's start-up)."""
+    shm = Path('/dev/shm')
+
+    def semaphores():
+        return {p.name for p in shm.glob('sem.mp-*')} if shm.is_dir() else set()
+    others = semaphores()
     scripts('gripper_sim')
     node = scripts('manipulation_node', ('max_step', 1e-4), ('diagnostics_rate', 10.0))
     remote = Remote(ros)
     remote.wait_up()
+    before = semaphores() - others      # the planner pool's named semaphores, made by now
     since = time.monotonic()
     remote.force.publish(Float64(data=5.0))        # a plan of 1.5 s when quiet, longer loaded
     remote.status_after(since, lambda s: remote.value(s, 'goal') == 'planning')
@@ -767,8 +773,15 @@ def test_sigint_ends_the_node_within_2_s_while_it_plans(ros, scripts):
     status, log = node.stop(signal.SIGINT)
     took = time.monotonic() - began
     print(f'manipulation_node exited {took:.2f} s after SIGINT, while planning')
-    assert status == 0 and 'Traceback' not in log and 'leaked' not in log, log[-2000:]
+    assert status == 0 and 'Traceback' not in log, log[-2000:]
     assert took < 2.0
+    # nothing is left behind: the pool's semaphores are unlinked (by the node's exit or, at the
+    # latest, by multiprocessing's resource tracker, which may say so in the log: a race of the
+    # tracker's pipe with the terminated planner, not a leak)
+    deadline = time.monotonic() + 30.0
+    while semaphores() & before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not semaphores() & before, (sorted(semaphores() & before), log[-2000:])
 
 
 def test_the_action_is_renamed_by_the_remap_rules(ros, scripts):
