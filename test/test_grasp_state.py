@@ -15,11 +15,11 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from softfinger_msgs.msg import GraspState
+from softfinger_ros.core.frames import quaternion_about_z
 from softfinger_ros.core.gripper import QuasiStaticSolver
 from softfinger_ros.core.joint_statics import joint_torques
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, state_from_message
-from softfinger_ros.logic.message_conversion import quaternion_about_z
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.tools.process import GRASP_STATE_TOPIC, process_bag
 

@@ -25,9 +25,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from softfinger_msgs.action import Manipulate
 from softfinger_msgs.msg import GraspState
+from softfinger_ros.core.frames import quaternion_about_z, yaw_from_quaternion
 from softfinger_ros.core.paper_parameters import paper_gripper
-from softfinger_ros.logic.message_conversion import (quaternion_about_z, stamp_to_ns,
-                                                     yaw_from_quaternion)
+from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import JointMapping
 from softfinger_ros.nodes.gripper_sim import GripperSim
 from softfinger_ros.nodes.manipulation_node import ManipulationNode

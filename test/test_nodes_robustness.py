@@ -17,9 +17,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from softfinger_ros.core.gripper import QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
+from softfinger_ros.core.text_limits import REASON_LIMIT, truncate
 from softfinger_ros.logic.solver_pipeline import InputCase, JointMapping, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message
-from softfinger_ros.logic.text_limits import REASON_LIMIT, truncate
 from softfinger_ros.nodes.solver_node import SolverNode
 from softfinger_ros.nodes.stability_node import StabilityNode
 from test_nodes_bad_input import _baseline, _malformed, GOOD, Rig

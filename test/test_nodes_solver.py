@@ -10,10 +10,11 @@ import math
 from geometry_msgs.msg import PoseStamped
 import pytest
 from sensor_msgs.msg import JointState
+from softfinger_ros.core.frames import yaw_from_quaternion
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.swing import swing_sequence
-from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns, yaw_from_quaternion
+from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.nodes.solver_node import SolverNode
 from std_msgs.msg import Float64
 

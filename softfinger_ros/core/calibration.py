@@ -31,6 +31,7 @@ from typing import Callable
 import numpy as np
 from scipy import ndimage, optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
+from softfinger_ros.core.frames import closing_angle
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
 from softfinger_ros.core.joint_statics import minimum_joint_torques
 from softfinger_ros.core.sensor_model import axial_forces, KINDS, object_centre, wrapped
@@ -190,8 +191,8 @@ class PathPrediction:
 
 def predict_path(params: CalibrationParameters, path: JointPath) -> PathPrediction:
     """Track the minimum along ``path`` as solver_node does and return the predictions."""
-    theta_r = params.right_sign * (path.right_position - params.right_offset)
-    theta_l = params.left_sign * (path.left_position - params.left_offset)
+    theta_r = closing_angle(params.right_sign, path.right_position, params.right_offset)
+    theta_l = closing_angle(params.left_sign, path.left_position, params.left_offset)
     solver = QuasiStaticSolver(params.gripper())
     solve, reset = solver.solve, solver.reset
     states = []
@@ -220,8 +221,8 @@ def settle_path(params: CalibrationParameters, path: JointPath, branch: PathPred
     Samples where the branch has no valid grasp keep its status; so does one whose Newton step
     leaves the model (a face turned away).
     """
-    theta_r = params.right_sign * (path.right_position - params.right_offset)
-    theta_l = params.left_sign * (path.left_position - params.left_offset)
+    theta_r = closing_angle(params.right_sign, path.right_position, params.right_offset)
+    theta_l = closing_angle(params.left_sign, path.left_position, params.left_offset)
     gripper = params.gripper()
     length, span = gripper.finger_length, gripper.contact_span
     dx = gripper.finger_spacing - length * (np.sin(theta_r) + np.sin(theta_l))
@@ -746,8 +747,8 @@ def first_contact_start(path: JointPath, measurements: list[Measurements],
                 first = hit if first is None else min(first, hit)
     if first is None:
         return None
-    theta_r = start.right_sign * (path.right_position[first] - start.right_offset)
-    theta_l = start.left_sign * (path.left_position[first] - start.left_offset)
+    theta_r = closing_angle(start.right_sign, path.right_position[first], start.right_offset)
+    theta_l = closing_angle(start.left_sign, path.left_position[first], start.left_offset)
     span = start.finger_spacing - start.finger_length * (math.sin(theta_r) + math.sin(theta_l))
     width = span - 2.0 * start.fingertip_radius
     if not width > 0.0:

@@ -36,13 +36,13 @@ from softfinger_ros.core.orientation_planner import OrientationPlanner, PlanRefu
 from softfinger_ros.core.stability.grasp import (evaluate_manipulability, evaluate_slip_roll,
                                                  evaluate_wrench, StabilityParams)
 from softfinger_ros.core.swing import swing_sequence
+from softfinger_ros.core.text_limits import truncate
 
 
 TASK_STEP = math.radians(2.0)          # [rad] finger motion between two rated states
 SWING_RATE = 10.0                      # [Hz] the swing's samples: 2 deg steps at 20 deg/s
 CLOSE_SCAN_STEP = math.radians(0.5)    # [rad] scan of the symmetric close (max_grasp_force)
 CLOSE_TOLERANCE = 1e-10                # [rad] bisection of the close's last usable angle
-REASON_LENGTH = 200                    # characters of a reason kept in a row
 
 # metric name -> unit, in the order of the CSV's columns
 METRIC_UNITS = {
@@ -110,9 +110,9 @@ class DesignResult:
     elapsed: float = 0.0
 
 
-def _truncate(text: str) -> str:
-    text = ' '.join(text.split())
-    return text if len(text) <= REASON_LENGTH else text[:REASON_LENGTH - 3] + '...'
+def _one_line(text: str) -> str:
+    """Return ``text`` on one line (a CSV cell), bounded as every reason is."""
+    return truncate(' '.join(text.split()))
 
 
 def _tracked(gripper: TwoFingerGripper, angles) -> list[GraspState]:
@@ -291,7 +291,7 @@ def evaluate_design(design: Design, task: Task, metrics: Sequence[str] = METRICS
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:   # one design only
         values = {name: math.nan for name in metrics}
         reason = f'evaluation failed: {type(exc).__name__}: {exc}'
-    return DesignResult(values, clear, not reason, _truncate(reason), len(states),
+    return DesignResult(values, clear, not reason, _one_line(reason), len(states),
                         time.perf_counter() - start)
 
 

@@ -15,9 +15,10 @@ import math
 
 import numpy as np
 
+from softfinger_ros.core.frames import quaternion_about_z
 from softfinger_ros.core.gripper import GraspState, GraspStatus
 from softfinger_ros.io import cdr
-from softfinger_ros.logic.message_conversion import quaternion_about_z, quaternions_about_z
+from softfinger_ros.logic.message_conversion import quaternions_about_z
 
 
 STATUS_CODES = {GraspStatus.OK: 1, GraspStatus.NO_CONTACT: 2, GraspStatus.OUT_OF_DOMAIN: 3,

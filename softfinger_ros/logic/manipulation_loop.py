@@ -42,14 +42,15 @@ import re
 import time
 
 import numpy as np
+from softfinger_ros.core.frames import yaw_from_quaternion
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
                                          TwoFingerGripper)
 from softfinger_ros.core.orientation_planner import (continued_path, DELIVERY_ALLOWANCE, DIVERGED,
                                                      EXECUTING, OrientationPlanner, Plan,
                                                      PlanExecution, PlanRefused,
                                                      trajectory_times)
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic.status_reporting import CheckReport, ERROR, OK, WARN
-from softfinger_ros.logic.text_limits import truncate
 
 
 IDLE = 'idle'
@@ -81,8 +82,7 @@ def yaw_of_quaternion(x: float, y: float, z: float, w: float) -> float:
     if math.hypot(x, y) > 1e-6 * norm:
         raise GoalRefused('orientation goal rotates about an axis other than z '
                           f'(x={x / norm:.3g}, y={y / norm:.3g} normalised)')
-    yaw = 2.0 * math.atan2(z, w)
-    return math.atan2(math.sin(yaw), math.cos(yaw))
+    return yaw_from_quaternion(x, y, z, w)
 
 
 def frame_name_problem(frame_id: str) -> str:

@@ -26,12 +26,13 @@ import math
 from typing import Any, Mapping
 
 import numpy as np
+from softfinger_ros.core.frames import yaw_from_quaternion
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
 from softfinger_ros.core.joint_statics import minimum_joint_torques
 from softfinger_ros.core.sensor_model import axial_forces, centre_from_marker, object_centre
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import JointMapping
-from softfinger_ros.logic.text_limits import truncate
 
 
 AXES = {'+x': (1.0, 0.0, 0.0), '-x': (-1.0, 0.0, 0.0), '+y': (0.0, 1.0, 0.0),
@@ -148,7 +149,7 @@ def pose_sample(msg, config: MeasurementConfig) -> tuple[int, tuple[float, float
     x, y, qx, qy, qz, qw = (float(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w))
     if not _finite(x, y, qx, qy, qz, qw) or qx * qx + qy * qy + qz * qz + qw * qw < 1e-12:
         raise MeasurementRejected('pose not finite or not a rotation')
-    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    yaw = yaw_from_quaternion(qx, qy, qz, qw)
     cx, cy, theta = centre_from_marker(x, y, yaw, config.marker_offset)
     return stamp_to_ns(msg.header.stamp), (float(theta), float(cx), float(cy))
 

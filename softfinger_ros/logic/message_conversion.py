@@ -17,6 +17,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 from sensor_msgs.msg import JointState
+from softfinger_ros.core.frames import quaternion_about_z
 from softfinger_ros.core.grasp_markers import grasp_markers, MarkerStyle
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
 from softfinger_ros.io import cdr
@@ -39,16 +40,6 @@ def ns_to_stamp(ns: int) -> Time:
 
 def copy_stamp(stamp: Time) -> Time:
     return Time(sec=stamp.sec, nanosec=stamp.nanosec)
-
-
-def quaternion_about_z(theta: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation by ``theta`` [rad] about z."""
-    return 0.0, 0.0, math.sin(0.5 * theta), math.cos(0.5 * theta)
-
-
-def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Rotation about z [rad] of a quaternion that rotates about z only."""
-    return 2.0 * math.atan2(z, w)
 
 
 def pose_message(state: GraspState, stamp: Time, frame_id: str) -> PoseStamped:

@@ -30,8 +30,8 @@ from softfinger_ros.core.gripper import TwoFingerGripper
 from softfinger_ros.core.paper_parameters import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH,
                                                   PAPER_FINGER_LENGTH, PAPER_FINGERTIP_RADIUS,
                                                   PAPER_YOUNG_MODULUS)
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic.solver_pipeline import JointMapping
-from softfinger_ros.logic.text_limits import truncate
 
 
 MAX_OFFSET = 5.0   # [m] |object_offset| per element: the largest length of the model (W_fi, L)

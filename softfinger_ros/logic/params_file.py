@@ -14,8 +14,9 @@ file (a FIFO would block, a device never end), at most :data:`MAX_BYTES` read, n
 :data:`MAX_DEPTH` levels and at most :data:`MAX_ELEMENTS` values, maps and lists (checked on the
 event stream, which needs no recursion and stops at the first one too many), and no aliases
 (rcl refuses them too: "Will not support aliasing"), so no input can hang or exhaust the stack
-or memory. Every message is one line of at most :data:`~.text_limits.REASON_LIMIT` characters
-of the reason after the file name.
+or memory. Every message is one line of at most
+:data:`~softfinger_ros.core.text_limits.REASON_LIMIT` characters of the reason after the file
+name.
 Structure as rcl parses it: a map of node names (nested maps join namespaces with ``/``) down to a
 ``ros__parameters`` map, whose nested maps are dotted parameter names (``a: {b: 1}`` is ``a.b``).
 """
@@ -25,8 +26,8 @@ from pathlib import Path
 import re
 from typing import Any
 
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io.bounded_input import check_yaml_bounds, read_bounded, Refused
-from softfinger_ros.logic.text_limits import truncate
 import yaml
 
 

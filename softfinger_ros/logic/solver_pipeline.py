@@ -20,15 +20,16 @@ import math
 import numpy as np
 from sensor_msgs.msg import JointState
 from softfinger_ros import contract
+from softfinger_ros.core.frames import closing_angle, driver_position
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
                                          TwoFingerGripper)
 from softfinger_ros.core.joint_statics import converged_joint_torques, joint_torques
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
 from softfinger_ros.logic.message_conversion import (predicted_effort_bytes,
                                                      predicted_effort_message,
                                                      predicted_effort_rows, solver_output_bytes,
                                                      solver_output_rows, solver_outputs)
-from softfinger_ros.logic.text_limits import truncate
 
 
 class InputCase(enum.Enum):
@@ -178,8 +179,8 @@ class JointMapping:
         if not (math.isfinite(p_r) and math.isfinite(p_l)):
             raise InputError(InputCase.NON_FINITE,
                              f'non-finite finger position(s): right={p_r}, left={p_l}')
-        theta_r = self.right_sign * (p_r - self.right_offset)
-        theta_l = self.left_sign * (p_l - self.left_offset)
+        theta_r = closing_angle(self.right_sign, p_r, self.right_offset)
+        theta_l = closing_angle(self.left_sign, p_l, self.left_offset)
         if not (self.min_angle <= theta_r <= self.max_angle
                 and self.min_angle <= theta_l <= self.max_angle):
             raise InputError(InputCase.ANGLE_OUT_OF_RANGE,
@@ -229,8 +230,8 @@ class JointMapping:
         if not (names is accepted or names == accepted) or position.shape[1] != len(names):
             return np.empty(0), np.empty(0)
         p_r, p_l = position[:, i_r], position[:, i_l]
-        theta_r = self.right_sign * (p_r - self.right_offset)
-        theta_l = self.left_sign * (p_l - self.left_offset)
+        theta_r = closing_angle(self.right_sign, p_r, self.right_offset)
+        theta_l = closing_angle(self.left_sign, p_l, self.left_offset)
         good = (np.isfinite(p_r) & np.isfinite(p_l)
                 & (self.min_angle <= theta_r) & (theta_r <= self.max_angle)
                 & (self.min_angle <= theta_l) & (theta_l <= self.max_angle))
@@ -243,8 +244,8 @@ class JointMapping:
 
         The inverse of :meth:`angles`: ``position = offset + sign * theta``.
         """
-        return [self.right_offset + self.right_sign * float(theta_r),
-                self.left_offset + self.left_sign * float(theta_l)]
+        return [driver_position(self.right_sign, float(theta_r), self.right_offset),
+                driver_position(self.left_sign, float(theta_l), self.left_offset)]
 
     def efforts(self, tau_r: float, tau_l: float) -> tuple[float, float]:
         """

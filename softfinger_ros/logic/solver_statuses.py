@@ -14,12 +14,12 @@ from typing import Any, Mapping, Sequence
 from diagnostic_msgs.msg import DiagnosticArray
 from softfinger_ros.core.energy_well import energy_well
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic.message_conversion import ns_to_stamp
 from softfinger_ros.logic.publisher_sources import SWITCHES_KEY
 from softfinger_ros.logic.solver_pipeline import COUNTER_KEYS, InputCase, SolverPipeline
 from softfinger_ros.logic.status_reporting import (CheckReport, ERROR, EvaluationContext,
                                                    make_status, OK, silence_text, STALE, WARN)
-from softfinger_ros.logic.text_limits import truncate
 
 
 ENERGY_WELL_STATUS_NAME = 'energy well'

@@ -23,7 +23,7 @@ import time
 from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from softfinger_ros.logic.text_limits import truncate
+from softfinger_ros.core.text_limits import truncate
 
 
 OK = DiagnosticStatus.OK
@@ -80,7 +80,7 @@ def make_status(name: str, hardware_id: str, report: CheckReport) -> DiagnosticS
     """
     Return the REP-107 status of ``report``.
 
-    Its message is bounded (:func:`~softfinger_ros.logic.text_limits.truncate`).
+    Its message is bounded (:func:`~softfinger_ros.core.text_limits.truncate`).
     """
     return DiagnosticStatus(level=report.level, name=name, message=truncate(report.message),
                             hardware_id=hardware_id,

@@ -29,9 +29,9 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from softfinger_ros import contract
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
-from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, run_node, startup_line
 from trajectory_msgs.msg import JointTrajectory

@@ -49,6 +49,7 @@ from rclpy.utilities import get_default_context
 from sensor_msgs.msg import JointState
 from softfinger_msgs.action import Manipulate
 from softfinger_ros import contract
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame, Goal,
                                                     GoalRefused, LoopSettings, ManipulationLoop,
@@ -58,7 +59,6 @@ from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
 from softfinger_ros.logic.status_reporting import make_status
-from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line

@@ -18,8 +18,8 @@ from __future__ import annotations
 from rclpy.parameter import Parameter
 from softfinger_msgs.msg import GripperModel
 from softfinger_ros import contract
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 
 

@@ -51,6 +51,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from softfinger_msgs.msg import GraspState, GripperModel
 from softfinger_ros import contract
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
@@ -59,7 +60,6 @@ from softfinger_ros.logic.message_conversion import (grasp_marker_bytes, transfo
 from softfinger_ros.logic.publisher_sources import SourceSwitches, SWITCHES_KEY
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
-from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
 from std_msgs.msg import Float64

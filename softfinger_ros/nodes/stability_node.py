@@ -46,6 +46,7 @@ from sensor_msgs.msg import JointState
 from softfinger_msgs.msg import GraspState as GraspStateMsg
 from softfinger_ros import contract
 from softfinger_ros.core.gripper import GraspState
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.grasp_state_message import state_from_message
@@ -60,7 +61,6 @@ from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL
 from softfinger_ros.logic.stability_statuses import (family_config_from_values,
                                                      stability_family_checks)
 from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
-from softfinger_ros.logic.text_limits import truncate
 from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line

@@ -33,6 +33,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
+from softfinger_ros.core.frames import yaw_from_quaternion  # noqa: E402
 from softfinger_ros.core.grasp_markers import (ADD, ARROW, CUBE, DELETE, DELETEALL,  # noqa: E402
                                                LINE_LIST, TEXT_VIEW_FACING, TRIANGLE_LIST)
 from softfinger_ros.io import msg_schemas  # noqa: E402
@@ -265,7 +266,7 @@ def _tilt(markers) -> float:
     for m in markers:
         if m.type == CUBE:
             q = m.pose.orientation
-            return abs(2.0 * math.atan2(q.z, q.w))
+            return abs(yaw_from_quaternion(q.x, q.y, q.z, q.w))
     return -1.0
 
 

@@ -69,7 +69,7 @@ def _make_bag(args) -> int:
 
 def _info(args) -> int:
     from softfinger_ros.tools.info import bag_info
-    from softfinger_ros.logic.text_limits import truncate
+    from softfinger_ros.core.text_limits import truncate
     info = bag_info(args.bag, max_chunk_bytes=args.max_chunk_mib * MIB)
     print(info.format())
     if info.error:
@@ -465,7 +465,7 @@ def _run(argv: list[str] | None, signals: _Signals) -> int:
         args = build_parser().parse_args(argv)
         from softfinger_ros.io.bag_reader import BagError
         from softfinger_ros.io.bounded_input import Refused
-        from softfinger_ros.logic.text_limits import truncate
+        from softfinger_ros.core.text_limits import truncate
         try:
             return args.run(args)
         except Refused as exc:

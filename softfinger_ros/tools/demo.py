@@ -46,11 +46,12 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from softfinger_ros import contract
+from softfinger_ros.core.frames import yaw_from_quaternion
 from softfinger_ros.core.swing import PHASE_NAMES, swing_sequence
 from softfinger_ros.io import cdr
 from softfinger_ros.io.bag_reader import BagError, BagReader
 from softfinger_ros.io.msg_schemas import schema_dir
-from softfinger_ros.logic.message_conversion import stamp_to_ns, yaw_from_quaternion
+from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.logic.parameter_specs import model_from_values
 from softfinger_ros.logic.status_reporting import LEVEL_NAMES
 from softfinger_ros.nodes.bag_recorder import BagRecorder

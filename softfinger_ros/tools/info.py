@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io.bag_reader import BagError, BagReader, BagRefused, MAX_CHUNK_BYTES
 from softfinger_ros.io.bag_topics import solver_namespaces
-from softfinger_ros.logic.text_limits import truncate
 
 
 @dataclass

@@ -22,8 +22,8 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from softfinger_ros import contract
-from softfinger_ros.logic.message_conversion import (quaternion_about_z, stamp_to_ns,
-                                                     yaw_from_quaternion)
+from softfinger_ros.core.frames import quaternion_about_z, yaw_from_quaternion
+from softfinger_ros.logic.message_conversion import stamp_to_ns
 from std_msgs.msg import Float64
 
 

@@ -30,10 +30,11 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from softfinger_ros.core.frames import yaw_from_quaternion  # noqa: E402
 from softfinger_ros.io import cdr  # noqa: E402
 from softfinger_ros.io.bag_reader import BagError, BagReader, MAX_CHUNK_BYTES  # noqa: E402
 from softfinger_ros.io.bag_topics import solver_topics  # noqa: E402
-from softfinger_ros.logic.message_conversion import stamp_to_ns, yaw_from_quaternion  # noqa: E402
+from softfinger_ros.logic.message_conversion import stamp_to_ns  # noqa: E402
 from softfinger_ros.logic.solver_statuses import parse_stamp, STATE_STAMP_KEY  # noqa: E402
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from softfinger_ros import contract
 from softfinger_ros.core.calibration import CalibrationParameters, JointPath, predict_path
+from softfinger_ros.core.frames import driver_position
 from softfinger_ros.core.paper_parameters import (DEFAULT_FINGER_SPACING, DEFAULT_OBJECT_WIDTH,
                                                   PAPER_FINGER_LENGTH, PAPER_FINGERTIP_RADIUS,
                                                   PAPER_YOUNG_MODULUS)
@@ -74,8 +75,8 @@ def write_synthetic_recording(path: str | Path, truth: CalibrationParameters = D
         t = np.arange(len(theta_r)) / rate_hz
     n = len(t)
     stamps = start_ns + np.round(t * 1e9).astype(np.int64)
-    right = truth.right_offset + truth.right_sign * theta_r
-    left = truth.left_offset + truth.left_sign * theta_l
+    right = driver_position(truth.right_sign, theta_r, truth.right_offset)
+    left = driver_position(truth.left_sign, theta_l, truth.left_offset)
     prediction = predict_path(truth, JointPath(stamps, right, left, np.zeros(n, dtype=bool)))
     grasped = np.nonzero(prediction.valid)[0]
     slipped = np.zeros(n, dtype=bool) if slip is None else (t >= slip[0]) & (t <= slip[1])
