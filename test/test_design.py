@@ -26,7 +26,9 @@ import time
 import numpy as np
 import pytest
 from scipy.optimize import brentq
-from softfinger_ros.core.gripper import QuasiStaticSolver
+from softfinger_ros.core.design_rating import Design, evaluate_design, Task
+from softfinger_ros.core.fingertip import HemisphericalFingertip
+from softfinger_ros.core.gripper import QuasiStaticSolver, TwoFingerGripper
 from softfinger_ros.core.joint_statics import joint_torques
 from softfinger_ros.core.orientation_planner import OrientationPlanner
 from softfinger_ros.core.paper_parameters import (DEFAULT_FINGER_SPACING, PAPER_FINGER_LENGTH,
@@ -148,6 +150,50 @@ def test_default_design_row_equals_the_library_and_the_planner(tmp_path):
     assert 0.52 < float(row['min_manipulability [1]']) < 0.531
     # the key states hold the swing's smallest I_f
     assert float(row['min_generable_wrench [N]']) == min(r.wrench.index for r in reports)
+
+
+# ---- issue 29 section 1: the peak torque is the largest |tau|, also where a joint pulls ------
+def held_object_torques(gripper, state, step=1e-6):
+    """
+    Return (tau_r, tau_l) [N m] = dU/dtheta_i of eq. 27, the object held, by central differences.
+
+    The object is held where the other fingertip and its face are: turning the right finger at
+    fixed theta_obj and d_l moves the right fingertip against a fixed face (d_r = D - d_l), and
+    the left one at fixed d_r likewise. Only the energy (eq. 6) and the geometry (eqs. 17-20).
+    """
+    def right(theta_r):
+        d_r = gripper.total_displacement(state.theta_obj, theta_r, state.theta_l) - state.d_l
+        return gripper.total_energy(d_r, state.theta_obj, theta_r, state.theta_l)
+
+    def left(theta_l):
+        return gripper.total_energy(state.d_r, state.theta_obj, state.theta_r, theta_l)
+
+    return tuple((energy(theta + step) - energy(theta - step)) / (2 * step)
+                 for energy, theta in ((right, state.theta_r), (left, state.theta_l)))
+
+
+def test_peak_joint_torque_is_the_largest_magnitude_where_the_joints_pull():
+    """
+    Short fingers (L = 1 mm) opened past parallel on a wide object: both joints pull (tau < 0).
+
+    tau_i = F (L cos phi - 2 d tan phi / 3) turns negative once the patch's tilt moment beats the
+    lever arm (phi > 0 here, the fingers opening); the peak is then |tau| at the widest opening,
+    not the largest signed torque (0.096 N m at parallel).
+    """
+    tip = HemisphericalFingertip(radius=0.05, young_modulus=PAPER_YOUNG_MODULUS)
+    gripper = TwoFingerGripper(tip, finger_length=0.001, finger_spacing=0.12, object_width=0.04)
+    path = tuple((math.radians(r), math.radians(v))
+                 for r, v in ((0, 0), (-10, -10), (-20, -20), (-30, -30), (-40, -36)))
+    result = evaluate_design(Design(gripper, StabilityParams()), Task('path', path=path),
+                             ['peak_joint_torque'])
+    assert result.valid and result.rated_states == 5, result.reason
+    solver = QuasiStaticSolver(gripper)
+    torques = [held_object_torques(gripper, solver.solve(r, v)) for r, v in path]
+    assert torques[0][0] > 0.09 and torques[0][1] > 0.09                # parallel: they push
+    assert all(t < -0.01 for pair in torques[2:] for t in pair)         # opened: they pull
+    peak = max(abs(t) for pair in torques for t in pair)
+    assert peak > 5 * max(t for pair in torques for t in pair)
+    assert result.metrics['peak_joint_torque'] == pytest.approx(peak, rel=1e-7)
 
 
 def test_grasp_task_rates_the_reachable_range_at_its_force(tmp_path):
@@ -359,8 +405,10 @@ def test_ctrl_c_keeps_finished_designs_and_resume_completes_the_same_csv(tmp_pat
     assert set(kept) <= set(whole.splitlines())          # finished rows, complete and correct
     refused = run('design', *args, '--out', out)
     assert refused.returncode == 2 and 'exists: --resume continues it' in refused.stderr
-    sweep(out, *args, '--resume')
+    resumed = sweep(out, *args, '--resume')
     assert (out / 'designs.csv').read_text() == whole
+    # each design evaluated once: the resumed run starts after the kept rows
+    assert progress_counts(resumed.stderr, 60)[0] == len(kept), resumed.stderr
 
 
 def test_pareto_front_by_hand():
@@ -411,24 +459,55 @@ def test_a_binary_or_foreign_designs_csv_is_exit_2_with_its_name(tmp_path, small
 
 
 # ---- issue 29 section 3: --resume neither trusts a cut last row nor redoes a finished one ----
-def test_resume_redoes_a_cut_last_row_and_no_finished_design(tmp_path):
-    # designs 0 and 1 cannot grasp: their rows end in a reason, so a cut one keeps its cells
-    args = ['--vary', 'object_width=0.005:0.04:6', '--metrics', 'min_generable_wrench',
-            '--workers', '1']
-    sweep(tmp_path / 'whole', *args)
-    whole = (tmp_path / 'whole' / 'designs.csv').read_text()
-    lines = whole.splitlines()
-    assert len(lines) == 7 and lines[2].endswith('never touch the object along the task')
-    out = tmp_path / 'cut'
+WIDTHS = ['--vary', 'object_width=0.005:0.04:6', '--metrics', 'min_generable_wrench',
+          '--workers', '1']
+
+
+@pytest.fixture(scope='module')
+def width_sweep(tmp_path_factory):
+    """Return the whole CSV and sweep.json of WIDTHS (designs 0 and 1 cannot grasp)."""
+    whole = tmp_path_factory.mktemp('widths')
+    sweep(whole, *WIDTHS)
+    return (whole / 'designs.csv').read_text(), (whole / 'sweep.json').read_text()
+
+
+def resumed_from(out, width_sweep, csv_text):
+    """Resume WIDTHS in ``out`` from ``csv_text``; return the run (the CSV must be the whole)."""
     out.mkdir()
-    (out / 'sweep.json').write_text((tmp_path / 'whole' / 'sweep.json').read_text())
+    (out / 'sweep.json').write_text(width_sweep[1])
+    (out / 'designs.csv').write_text(csv_text)
+    resumed = sweep(out, *WIDTHS, '--resume')
+    assert (out / 'designs.csv').read_text() == width_sweep[0]
+    return resumed
+
+
+def progress_counts(stderr, total):
+    """Return the designs done of each progress line (the first one follows the first design)."""
+    return [int(done) for done in re.findall(rf'\] (\d+)/{total} designs', stderr)]
+
+
+def test_resume_redoes_a_cut_last_row_and_no_finished_design(tmp_path, width_sweep):
+    lines = width_sweep[0].splitlines()
+    assert len(lines) == 7 and lines[2].endswith('never touch the object along the task')
     # killed while writing row 1: all its cells there, the reason cut short, no line end
-    (out / 'designs.csv').write_text('\n'.join(lines[:2]) + '\n' + lines[2][:-10])
-    resumed = sweep(out, *args, '--resume')
-    assert (out / 'designs.csv').read_text() == whole
+    resumed = resumed_from(tmp_path / 'cut', width_sweep,
+                           '\n'.join(lines[:2]) + '\n' + lines[2][:-10])
     # row 0 kept, rows 1-5 computed (the cut one again, not the finished one): the line counts
     # the designs after the first, which is timed alone
     assert re.search(r'^4 designs on 1 worker\(s\)', resumed.stdout, re.M), resumed.stdout
+    assert progress_counts(resumed.stderr, 6)[0] == 2, resumed.stderr
+
+
+def test_resume_after_whole_rows_evaluates_each_missing_design_once(tmp_path, width_sweep):
+    """As Ctrl-C leaves it (every row whole): rows 0-2 kept, exactly designs 3-5 evaluated."""
+    lines = width_sweep[0].splitlines()
+    resumed = resumed_from(tmp_path / 'whole_rows', width_sweep, '\n'.join(lines[:4]) + '\n')
+    assert re.search(r'^2 designs on 1 worker\(s\)', resumed.stdout, re.M), resumed.stdout
+    counts = progress_counts(resumed.stderr, 6)
+    assert counts[0] == 4 and counts[-1] == 6, resumed.stderr
+    # a whole sweep resumed evaluates nothing and leaves the CSV as it was
+    done = resumed_from(tmp_path / 'all', width_sweep, width_sweep[0])
+    assert 'designs on' not in done.stdout and progress_counts(done.stderr, 6) == []
 
 
 def test_sample_spreads_a_log_range_evenly_over_its_decades(tmp_path):

@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import linprog
+import scipy.spatial
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 from softfinger_ros.core.stability import wrench_space
@@ -303,7 +304,7 @@ def test_an_unmerged_hull_with_a_point_beyond_a_facet_is_refused(monkeypatch):
             self.equations = ConvexHull(points).equations.copy()
             self.equations[0, -1] += 1e-9             # offset 1 - 1e-9: a vertex lies beyond
 
-    monkeypatch.setattr(wrench_space, 'ConvexHull', Dented)
+    monkeypatch.setattr(scipy.spatial, 'ConvexHull', Dented)    # imported where it is used
     assert wrench_space._unmerged_hull(cube) is None
 
 

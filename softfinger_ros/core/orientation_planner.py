@@ -32,7 +32,6 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
                                          TwoFingerGripper)
 
@@ -523,6 +522,7 @@ class OrientationPlanner:
                     + (f' within max_angle = {self.angle_limits[1]:.4g} rad'
                        if reach < math.pi / 2 else ''))
             if gap(touch + max_step) <= 0.0:
+                from scipy.optimize import brentq   # here: the nodes start without scipy
                 touch = brentq(gap, touch, touch + max_step, xtol=1e-14)
                 break
             touch += max_step

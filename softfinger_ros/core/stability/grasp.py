@@ -36,7 +36,6 @@ import time
 from typing import Iterable
 
 import numpy as np
-from scipy.spatial import QhullError
 from softfinger_ros.core.fingertip import require_positive
 from softfinger_ros.core.gripper import GraspState, TwoFingerGripper
 from softfinger_ros.core.stability.contact import SoftContact
@@ -370,6 +369,7 @@ def evaluate_wrench(gripper: TwoFingerGripper, state: GraspState,
     if reason:
         empty = WrenchIndex.empty()
         return WrenchReport(empty.index, False, True, None, 0, time.perf_counter() - start, reason)
+    from scipy.spatial import QhullError         # here: the nodes start without scipy
     points = wrench_vertices(gripper, state, params)
     try:
         result = wrench_index(points, polyhedron_seed(params.tangential_segments,

@@ -19,12 +19,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Sequence
+from typing import Sequence, TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, QhullError
 from softfinger_ros.core.stability.contact import SoftContact
+
+if TYPE_CHECKING:
+    from scipy.spatial import ConvexHull
 
 
 def soft_friction_coefficient(roughness_shear_product: float, young_modulus: float) -> float:
@@ -274,6 +275,7 @@ def _hull_facets(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     options in the last frame; on a precision error, joggled input ('QJ'), whose facets belong to
     a perturbed set and must be refined (:func:`_refine_facet`) before they count.
     """
+    from scipy.spatial import ConvexHull, QhullError   # here: the nodes start without scipy
     dimension, scale = points.shape[1], wrench_scale(points)
     centre = points.mean(axis=0)
     axes = np.linalg.svd(points - centre, full_matrices=False)[2]
@@ -312,6 +314,7 @@ def _unmerged_hull(coordinates: np.ndarray, options: str = 'Q0') -> ConvexHull |
     and every point on the inner side of each of them: the boundary of the hull, whose smallest
     offset the subset certificate of :func:`wrench_index` takes as I_f of the subset.
     """
+    from scipy.spatial import ConvexHull, QhullError
     try:
         hull = ConvexHull(coordinates, qhull_options=options)
     except QhullError:
@@ -465,6 +468,7 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
     ``FULL_HULL_FRACTION`` of the points with the origin outside hull(S) or no certificate is
     reached.
     """
+    from scipy.spatial import QhullError
     points = np.asarray(points, dtype=float)
     degenerate = _degenerate_or_none(points)
     if degenerate is not None:
@@ -537,6 +541,7 @@ def wrench_index(points: np.ndarray, seed: np.ndarray | None = None) -> WrenchIn
 
 def _origin_in_hull(points: np.ndarray) -> bool:
     """Whether a convex combination of ``points`` is the origin (a linear programme)."""
+    from scipy.optimize import linprog
     count = len(points)
     result = linprog(np.zeros(count), A_eq=np.vstack((points.T, np.ones(count))),
                      b_eq=np.r_[np.zeros(points.shape[1]), 1.0], bounds=(0, None),
@@ -574,6 +579,7 @@ def minkowski_wrench_bounds(contact_points: Sequence[np.ndarray], directions: np
 
 def _minkowski_radial_extent(contact_points: Sequence[np.ndarray], direction: np.ndarray) -> float:
     """Max t such that t u = sum_i sum_k lambda_ik v_ik, sum_k lambda_ik = 1, lambda >= 0 (LP)."""
+    from scipy.optimize import linprog
     dimension = len(direction)
     counts = [len(p) for p in contact_points]
     n_lambda = sum(counts)
