@@ -11,7 +11,10 @@
 - a design that cannot grasp is a row with a reason; bad arguments are one line, exit 2, and
   nothing is started;
 - a distributed.LocalCluster with 2 workers, and 2 local workers, give the serial CSV bit for
-  bit; Ctrl-C keeps the finished designs and --resume completes the same CSV.
+  bit; Ctrl-C keeps the finished designs and --resume completes the same CSV, evaluating each
+  design once;
+- peak_joint_torque is the largest |tau| also where the joints pull (tau < 0), against eq. 27
+  by finite differences with the object held.
 """
 import csv
 import math
