@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-from scipy import integrate
 
 
 def require_positive(**values: float) -> None:
@@ -128,6 +127,8 @@ def quadrature_energy(fingertip: HemisphericalFingertip, d: float, theta: float,
             return 0.0
         shrinkage = l0 - (c - x * s) / co
         return 0.5 * young * shrinkage * shrinkage / l0
+
+    from scipy import integrate     # here: the nodes never need it, and it costs their start-up
 
     value, _ = integrate.dblquad(energy_density, x_a, x_b, lambda x: -half_width(x), half_width,
                                  epsabs=0.0, epsrel=rel_tol)

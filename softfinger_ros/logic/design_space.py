@@ -18,7 +18,6 @@ import re
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from scipy.stats import qmc
 from softfinger_ros.core.design_rating import Design
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.stability_statuses import family_config_from_values
@@ -155,6 +154,8 @@ def design_points(varied: Sequence[VariedParameter], sample: int | None = None,
     if sample is None:
         return [dict(zip((v.name for v in varied), values))
                 for values in itertools.product(*(v.grid() for v in varied))]
+    from scipy.stats import qmc     # here: solver_node imports this module's specs only
+
     unit = qmc.LatinHypercube(d=len(varied), rng=np.random.default_rng(seed)).random(sample)
     return [{v.name: v.value(float(row[j])) for j, v in enumerate(varied)} for row in unit]
 
