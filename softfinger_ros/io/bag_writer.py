@@ -22,9 +22,8 @@ from __future__ import annotations
 
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-import json
+import math
 from pathlib import Path
-import re
 import struct
 import time
 from typing import BinaryIO, Sequence
@@ -376,15 +375,18 @@ class McapWriter:
                 self._executor.shutdown()
 
 
-def _scalar(text: str) -> str:
-    """
-    Return a YAML scalar: plain when unambiguous, else double-quoted.
+class _YamlCppQuotes(yaml.SafeDumper):
+    """``yaml.safe_dump``'s emitter; a scalar it would quote is double-quoted, as by yaml-cpp."""
 
-    The double-quoted form is a JSON string (JSON strings are valid YAML).
-    """
-    if re.fullmatch(r'[A-Za-z_/][A-Za-z0-9_./-]*', text) and yaml.safe_load(text) == text:
-        return text
-    return json.dumps(text)
+    def choose_scalar_style(self):
+        style = super().choose_scalar_style()
+        return '"' if style == "'" else style
+
+
+def _scalar(text: str) -> str:
+    """Return a YAML scalar of metadata.yaml: plain when unambiguous, else double-quoted."""
+    dumped = yaml.dump(str(text), Dumper=_YamlCppQuotes, width=math.inf, allow_unicode=True)
+    return dumped.removesuffix('\n...\n').removesuffix('\n')
 
 
 @dataclass

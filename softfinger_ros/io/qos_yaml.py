@@ -21,6 +21,8 @@ Policies are the lower-case names of rmw's ``*_to_str`` (``keep_last``, ``best_e
 """
 from __future__ import annotations
 
+import math
+
 from softfinger_ros.contract import INFINITE, QosSpec
 from softfinger_ros.io.bounded_input import load_yaml
 import yaml
@@ -35,25 +37,33 @@ _DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
 MAX_DEPTH = 8     # [levels] of the YAML: a list of maps of durations needs 3
 
 
-def profile_yaml_lines(profile: QosSpec, indent: str = '') -> list[str]:
-    """Block-style lines of one sequence item, ``indent`` before the ``- ``."""
-    lines = [f'history: {profile.history}', f'depth: {profile.depth}',
-             f'reliability: {profile.reliability}', f'durability: {profile.durability}']
-    for name in ('deadline', 'lifespan'):
-        sec, nsec = getattr(profile, name)
-        lines += [f'{name}:', f'  sec: {sec}', f'  nsec: {nsec}']
-    sec, nsec = profile.liveliness_lease_duration
-    avoid = str(profile.avoid_ros_namespace_conventions).lower()
-    lines += [f'liveliness: {profile.liveliness}', 'liveliness_lease_duration:',
-              f'  sec: {sec}', f'  nsec: {nsec}', f'avoid_ros_namespace_conventions: {avoid}']
-    return [indent + ('- ' if i == 0 else '  ') + line for i, line in enumerate(lines)]
+def _profile_items(profiles: list[QosSpec]) -> list[dict]:
+    """Return the profiles as rosbag2's maps, in its key order (durations as sec and nsec)."""
+    return [{'history': p.history, 'depth': p.depth, 'reliability': p.reliability,
+             'durability': p.durability, 'deadline': _sec_nsec(p.deadline),
+             'lifespan': _sec_nsec(p.lifespan), 'liveliness': p.liveliness,
+             'liveliness_lease_duration': _sec_nsec(p.liveliness_lease_duration),
+             'avoid_ros_namespace_conventions': bool(p.avoid_ros_namespace_conventions)}
+            for p in profiles]
+
+
+def _sec_nsec(duration: tuple[int, int]) -> dict[str, int]:
+    sec, nsec = duration
+    return {'sec': int(sec), 'nsec': int(nsec)}
 
 
 def dump_profiles(profiles: list[QosSpec], indent: str = '') -> str:
-    """Return the ``offered_qos_profiles`` YAML text (no trailing newline, like ``YAML::Dump``)."""
+    """
+    Return the ``offered_qos_profiles`` YAML text (no trailing newline, like ``YAML::Dump``).
+
+    ``yaml.safe_dump``'s block style is yaml-cpp's for a sequence of maps; ``indent`` goes before
+    every line (the sequence nested in metadata.yaml).
+    """
     if not profiles:
         return '[]'
-    return '\n'.join(line for p in profiles for line in profile_yaml_lines(p, indent))
+    text = yaml.safe_dump(_profile_items(profiles), default_flow_style=False, sort_keys=False,
+                          width=math.inf)
+    return '\n'.join(indent + line for line in text.rstrip('\n').split('\n'))
 
 
 def _policy(value, names: tuple[str, ...], what: str) -> str:

@@ -33,6 +33,7 @@ from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.measurements import residual_statistics
 from softfinger_ros.tools.recording import (read_recording, Recording, recording_values,
                                             RecordingError)
+import yaml
 
 # how each kind is shown: factor from SI and unit
 SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
@@ -283,20 +284,33 @@ def limits_line(limits: dict[str, float]) -> str:
             f"x the fitted residual RMS, outliers included): {', '.join(parts)}")
 
 
-def _yaml_value(value) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        text = repr(value)
-        if 'inf' in text or 'nan' in text:
-            return {'inf': '.inf', '-inf': '-.inf'}.get(text, '.nan')
-        mantissa, e, exponent = text.partition('e')
-        return (mantissa if '.' in mantissa else mantissa + '.0') + e + exponent
-    if isinstance(value, list):
-        return '[' + ', '.join(_yaml_value(v) for v in value) + ']'
-    return "'" + str(value).replace("'", "''") + "'"
+class _Quoted(str):
+    """A string value of the params file: single-quoted, as it always was."""
+
+
+class _ParamsDumper(yaml.SafeDumper):
+    """``yaml.safe_dump`` with string values single-quoted (the names stay plain), lists flow."""
+
+
+_ParamsDumper.add_representer(_Quoted, lambda dumper, value: dumper.represent_scalar(
+    'tag:yaml.org,2002:str', value, style="'"))
+_ParamsDumper.add_representer(list, lambda dumper, value: dumper.represent_sequence(
+    'tag:yaml.org,2002:seq', value, flow_style=True))
+
+
+def _quoted(value):
+    """Return ``value`` with its strings (in lists too) as :class:`_Quoted`."""
+    if isinstance(value, str):
+        return _Quoted(value)
+    return [_quoted(v) for v in value] if isinstance(value, list) else value
+
+
+def _yaml_line(name: str, value) -> list[str]:
+    """Return ``name: value`` as YAML (lists in flow style), one line unless a string breaks."""
+    text = yaml.dump({name: _quoted(value)},
+                     Dumper=_ParamsDumper, default_flow_style=False, sort_keys=False,
+                     width=math.inf, allow_unicode=True)
+    return text.rstrip('\n').split('\n')
 
 
 def params_files_of(params_file, bags) -> list:
@@ -359,7 +373,8 @@ def params_yaml(recording: Recording, result: FitResult, command: str) -> str:
         note += (f'  # {LIMIT_FACTORS[spec.name.startswith("residual_error")]:g} x the fitted '
                  'residual RMS' if spec.name in limits else '')
         note += '  # held: see the fit' if spec.name in dict(result.held) else ''
-        lines.append(f'    {spec.name}: {_yaml_value(values[spec.name])}{note}')
+        entry = ['    ' + line for line in _yaml_line(spec.name, values[spec.name])]
+        lines += entry[:-1] + [entry[-1] + note]
     return '\n'.join(lines) + '\n'
 
 
