@@ -32,7 +32,8 @@ import numpy as np
 from scipy import ndimage, optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.frames import closing_angle
-from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.gripper import (GraspStatus, newton_terms, QuasiStaticSolver,
+                                         TwoFingerGripper)
 from softfinger_ros.core.joint_statics import minimum_joint_torques
 from softfinger_ros.core.sensor_model import axial_forces, KINDS, object_centre, wrapped
 
@@ -215,9 +216,10 @@ def settle_path(params: CalibrationParameters, path: JointPath, branch: PathPred
     Return the minima of eq. 27 for ``params`` next to a tracked ``branch``, all samples at once.
 
     Newton's method on d log U*/d theta_obj (U* = (pi E / 3) D^3 / C^2, C = cos phi_r +
-    cos phi_l, D'' = 2a + W_obj - D, C'' = -C) from the branch's theta_obj at every valid sample:
-    for parameters a small step from the branch's, this is the branch's continuation, as tracking
-    would find it; the Jacobian of a fit uses it instead of re-tracking the path per column.
+    cos phi_l; the solver's step, :func:`~softfinger_ros.core.gripper.newton_terms`, on arrays)
+    from the branch's theta_obj at every valid sample: for parameters a small step from the
+    branch's, this is the branch's continuation, as tracking would find it; the Jacobian of a fit
+    uses it instead of re-tracking the path per column.
     Samples where the branch has no valid grasp keep its status; so does one whose Newton step
     leaves the model (a face turned away).
     """
@@ -225,22 +227,18 @@ def settle_path(params: CalibrationParameters, path: JointPath, branch: PathPred
     theta_l = closing_angle(params.left_sign, path.left_position, params.left_offset)
     gripper = params.gripper()
     length, span = gripper.finger_length, gripper.contact_span
-    dx = gripper.finger_spacing - length * (np.sin(theta_r) + np.sin(theta_l))
-    dy = length * (np.cos(theta_r) - np.cos(theta_l))
+    joints = cos_jr, sin_jr, cos_jl, sin_jl = (np.cos(theta_r), np.sin(theta_r), np.cos(theta_l),
+                                               np.sin(theta_l))
+    dx = gripper.finger_spacing - length * (sin_jr + sin_jl)
+    dy = length * (cos_jr - cos_jl)
     theta = np.where(branch.valid, branch.theta_obj, 0.0)
     with np.errstate(divide='ignore', invalid='ignore'):
         for _ in range(3):
-            total = span - dx * np.cos(theta) - dy * np.sin(theta)
-            total_slope = (dx * np.sin(theta) - dy * np.cos(theta)) / total
-            cos_r, cos_l = np.cos(theta - theta_r), np.cos(theta + theta_l)
-            tilt_slope = -(np.sin(theta - theta_r) + np.sin(theta + theta_l)) / (cos_r + cos_l)
-            slope = 3.0 * total_slope - 2.0 * tilt_slope
-            curvature = (3.0 * ((span - total) / total - total_slope ** 2) + 2.0
-                         + 2.0 * tilt_slope ** 2)
+            *_, slope, curvature = newton_terms(dx, dy, span, np.cos(theta), np.sin(theta),
+                                                *joints)
             theta = theta - slope / curvature
-        total = span - dx * np.cos(theta) - dy * np.sin(theta)
-        cos_r, cos_l = np.cos(theta - theta_r), np.cos(theta + theta_l)
-        c_sum = cos_r + cos_l
+        total, cos_r, cos_l, c_sum, _, _ = newton_terms(dx, dy, span, np.cos(theta),
+                                                        np.sin(theta), *joints)
         held = branch.valid & (total > 0.0) & (cos_r > 0.0) & (cos_l > 0.0) & np.isfinite(theta)
     status = np.where(held | ~branch.valid, branch.status, GraspStatus.NO_MINIMUM.value)
     force = math.pi * params.young_modulus * total ** 2 / c_sum ** 2

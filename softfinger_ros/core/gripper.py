@@ -164,6 +164,29 @@ class TwoFingerGripper:
         return np.array([[h_dd, h_dt], [h_dt, h_tt]])
 
 
+def newton_terms(dx, dy, span, ct, st, cr, sr, cl, sl):
+    """
+    Return the terms of one Newton step on d log U*/d theta_obj (eq. 27 reduced, eqs. 17-20).
+
+    (D, cos phi_r, cos phi_l, cos phi_r + cos phi_l, slope, curvature) at theta_obj, from
+    ``dx, dy`` = O_r - O_l, ``span`` = 2a + W_obj and the cos and sin of theta_obj, theta_r and
+    theta_l: U* = (pi E / 3) D^3 / C^2 with C = cos phi_r + cos phi_l, D'' = 2a + W_obj - D and
+    C'' = -C, so slope = 3 D'/D - 2 C'/C and curvature = its derivative plus slope^2 (Gauss-Newton
+    on log U*, exact at the minimum). The step is -slope / curvature. Floats or numpy arrays
+    alike: the solver's warm-started iteration and the calibration's settling of a whole path
+    (:func:`softfinger_ros.core.calibration.settle_path`) share it. A face turned away (D <= 0
+    or a cosine <= 0) is the caller's to refuse.
+    """
+    dxc, dys = dx * ct, dy * st
+    total = span - dxc - dys
+    cos_r, cos_l = ct * cr + st * sr, ct * cl - st * sl      # phi_r = th - theta_r, th + theta_l
+    c_sum = cos_r + cos_l
+    u = (dx * st - dy * ct) / total
+    v = -((st * cr - ct * sr) + (st * cl + ct * sl)) / c_sum
+    return (total, cos_r, cos_l, c_sum, 3.0 * u - 2.0 * v,
+            3.0 * ((dxc + dys) / total - u * u) + 2.0 + 2.0 * v * v)
+
+
 class QuasiStaticSolver:
     """
     Tracks the local minimum of eq. 27 as the finger angles change (paper Sec. V-A).
@@ -235,21 +258,18 @@ class QuasiStaticSolver:
         start = self._theta if warm else math.atan2(dy, dx)
         th = start
         max_step, tolerance, max_iterations = self.max_step, self.tolerance, self.max_iterations
+        terms = newton_terms
         iteration = 0
         while iteration < max_iterations:
             iteration += 1
             ct, st = cos(th), sin(th)
-            dxc, dys = dx * ct, dy * st
-            total = span - dxc - dys
-            # cos and sin of the face tilts phi_r = th - theta_r, phi_l = th + theta_l
-            cos_r, cos_l = ct * cr + st * sr, ct * cl - st * sl
+            try:
+                total, cos_r, cos_l, c_sum, slope, curvature = terms(dx, dy, span, ct, st, cr,
+                                                                     sr, cl, sl)
+            except ZeroDivisionError:
+                break                        # a face just lost (D = 0 or C = 0)
             if total <= 0.0 or cos_r <= 0.0 or cos_l <= 0.0:
                 break                        # a face turned away or lost: no minimum here
-            c_sum = cos_r + cos_l
-            u = (dx * st - dy * ct) / total
-            v = -((st * cr - ct * sr) + (st * cl + ct * sl)) / c_sum
-            slope = 3.0 * u - 2.0 * v                                   # d log U* / d theta
-            curvature = 3.0 * ((dxc + dys) / total - u * u) + 2.0 + 2.0 * v * v
             step = -slope / curvature if curvature > 0.0 else -math.copysign(max_step, slope)
             if -tolerance < step < tolerance and curvature > 0.0:      # abs(step) < tolerance
                 jump = th - start
