@@ -555,3 +555,71 @@ def test_a_fit_that_does_not_converge_still_gives_its_verdicts(plain, tmp_path):
     assert error.endswith('; fingertip_radius and object_width are not separately identifiable: '
                           'the model depends on 2a + W_obj only (eqs. 17-22); fingertip_radius '
                           'is held at 0.02 m'), error
+
+
+LEAST_SQUARES_LOG = """
+import json
+import os
+
+from scipy import optimize
+
+_least_squares = optimize.least_squares
+
+
+def least_squares(*args, **kwargs):
+    result = _least_squares(*args, **kwargs)
+    with open(os.environ['LEAST_SQUARES_LOG'], 'a') as log:
+        log.write(json.dumps({'nfev': int(result.nfev), 'njev': int(result.njev),
+                              'status': int(result.status),
+                              'callback': kwargs.get('callback') is not None}) + '\\n')
+    return result
+
+
+optimize.least_squares = least_squares
+"""
+
+
+def test_progress_is_one_line_per_least_squares_iteration_from_its_callback(plain, tmp_path):
+    """
+    Issue 27 section 4: progress from ``least_squares(callback=...)``, not from the Jacobian.
+
+    The fit runs as a user runs it; a ``sitecustomize`` in that process logs what each
+    ``least_squares`` call returned. Every completed iteration of the trust-region method
+    evaluates one Jacobian at its accepted iterate (the start's is the first), so a run that
+    converged printed njev - 1 lines, numbered 1, 2, ..., with a falling cost and its
+    evaluations so far rising to at most the call's nfev: the Jacobians at the estimate (for
+    identifiability and the standard errors) print nothing.
+    """
+    import json
+    import os
+    hook = tmp_path / 'hook'
+    hook.mkdir()
+    (hook / 'sitecustomize.py').write_text(LEAST_SQUARES_LOG)
+    log = tmp_path / 'least_squares.jsonl'
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(hook)] + [p for p in [os.environ.get('PYTHONPATH')] if p]),
+        LEAST_SQUARES_LOG=str(log))
+    run = subprocess.run([str(BIN / 'softfinger'), 'fit', str(plain[0]), '--fit',
+                          'young_modulus,' + GEOMETRY, *SENSORS], capture_output=True,
+                         text=True, timeout=240, env=env)
+    assert run.returncode == 0, run.stderr
+    calls = [json.loads(line) for line in log.read_text().splitlines()]
+    assert calls and all(c['callback'] and c['status'] > 0 for c in calls), calls
+    lines = [re.fullmatch(r'softfinger fit: iteration (\d+), cost (\S+), (\d+) path '
+                          r'evaluations, \S+ s', line) for line in run.stderr.splitlines()]
+    assert all(lines), run.stderr
+    runs: list[list[tuple[int, float, int]]] = []
+    for match in lines:
+        iteration, cost, evaluations = int(match[1]), float(match[2]), int(match[3])
+        if iteration == 1:
+            runs.append([])
+        runs[-1].append((iteration, cost, evaluations))
+    assert [len(r) for r in runs] == [c['njev'] - 1 for c in calls if c['njev'] > 1], (
+        runs, calls)
+    for rows, call in zip(runs, [c for c in calls if c['njev'] > 1]):
+        assert [i for i, _, _ in rows] == list(range(1, len(rows) + 1))
+        costs, evaluations = [c for _, c, _ in rows], [e for _, _, e in rows]
+        assert costs == sorted(costs, reverse=True), costs
+        assert evaluations == sorted(set(evaluations)) and evaluations[-1] <= call['nfev']
+    total = int(re.search(r'^(\d+) evaluations of the path', run.stdout, re.MULTILINE)[1])
+    assert sum(c['nfev'] for c in calls) <= total

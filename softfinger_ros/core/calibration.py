@@ -428,17 +428,18 @@ class _Objective:
             columns.append(np.concatenate(column))
         self.jacobians += 1
         self.iterates.append(np.array(u))
-        base = np.concatenate([vector for vector, _ in parts])
-        if self.progress is not None:
-            self.progress(self.jacobians, self.evaluations, _cost(base),
-                          time.monotonic() - self.started)
-        return np.column_stack(columns) if columns else np.zeros((len(base), 0))
+        rows = sum(len(mask) for _, mask in parts)
+        return np.column_stack(columns) if columns else np.zeros((rows, 0))
 
+    def iterated(self, intermediate_result) -> None:
+        """
+        ``least_squares``' callback after each iteration: one ``progress`` call.
 
-def _cost(scaled: np.ndarray) -> float:
-    """Return the soft-L1 cost least_squares minimises, 0.5 sum f^2 rho((r / f)^2)."""
-    z = (scaled / LOSS_SCALE) ** 2
-    return float(0.5 * LOSS_SCALE ** 2 * np.sum(2.0 * (np.sqrt(1.0 + z) - 1.0)))
+        Its iteration count, the path evaluations so far, the soft-L1 cost
+        0.5 sum f^2 rho((r / f)^2) at the iterate and the seconds since the fit began.
+        """
+        self.progress(int(intermediate_result.nit), int(intermediate_result.nfev),
+                      float(intermediate_result.cost), time.monotonic() - self.started)
 
 
 def _structural_verdict(involved: list[str], held: str, kinds: set[str],
@@ -588,8 +589,8 @@ def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(),
     and samples the estimate predicts are taken back in, for at most :data:`MAX_ROUNDS` fits.
     ``predict_many`` re-tracks a list of (parameters, path) (:func:`predict_serially`, or in
     parallel: the recordings are independent). ``progress(iteration, evaluations, cost,
-    seconds)`` is called once per Jacobian. CalibrationError if no measurement can be
-    predicted, or the fit does not converge.
+    seconds)`` is called after every iteration of ``least_squares`` (its callback).
+    CalibrationError if no measurement can be predicted, or the fit does not converge.
     """
     unknown = [n for n in [*names, *per_recording] if n not in FITTABLE]
     if unknown:
@@ -655,7 +656,9 @@ def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(),
         if free:
             result = optimize.least_squares(objective.residuals, u, jac=objective.jacobian,
                                             loss='soft_l1', f_scale=LOSS_SCALE, x_scale='jac',
-                                            method='trf', max_nfev=max_evaluations)
+                                            method='trf', max_nfev=max_evaluations,
+                                            callback=None if progress is None
+                                            else objective.iterated)
             converged = result.status > 0
             u, message = result.x, str(result.message)
             why = '' if converged else _not_converged(objective, result, free)
