@@ -107,6 +107,30 @@ def test_contract_and_core_import_no_ros_and_contract_is_a_leaf():
     assert not wrong, '\n'.join(wrong)
 
 
+def test_no_two_modules_import_each_other():
+    """Issue 27 section 4: no import cycle, a function's own imports counted too."""
+    modules = dict(_modules())
+    graph = {m: sorted({i for _, i in _imports(p, m) if i in modules and i != m})
+             for m, p in modules.items()}
+    cycles, done = [], set()
+    for start in graph:         # depth-first, the path so far on the stack
+        stack = [(start, iter(graph[start]))]
+        path = [start]
+        while stack:
+            module, children = stack[-1]
+            child = next(children, None)
+            if child is None:
+                stack.pop()
+                path.pop()
+                done.add(module)
+            elif child in path:
+                cycles.append(' -> '.join(path[path.index(child):] + [child]))
+            elif child not in done:
+                stack.append((child, iter(graph[child])))
+                path.append(child)
+    assert not cycles, '\n'.join(sorted(set(cycles)))
+
+
 def test_no_layer_below_nodes_imports_rclpy():
     wrong = [f'{path.relative_to(ROOT)}:{line} imports {imported}'
              for module, path in _modules()

@@ -11,8 +11,9 @@ every node's ``--params-file`` takes (one per recording, ``DIR/<bag stem>.yaml``
 The recordings' paths are re-tracked here, on local worker processes or on a Dask cluster
 (:func:`parallel_predictions`). ``compare`` prints the residual statistics of the
 model as given, without fitting. Both optionally plot measured against predicted and the
-residuals over time (:mod:`.calibration_plots`). Offline: no middleware. Outputs are written
-only once everything succeeded. docs/calibration.md has the workflow.
+residuals over time (:mod:`.calibration_plots`, which imports nothing of this module).
+Offline: no middleware. Outputs are written only once everything succeeded.
+docs/calibration.md has the workflow.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ import sys
 from typing import Callable
 
 import numpy as np
-from softfinger_ros.core.calibration import (CHI2_LIMIT, EFFORT_SCALES, fit_recordings,
+from softfinger_ros.core.calibration import (CHI2_LIMIT, fit_recordings,
                                              FitResult, FITTABLE, noise_level, OFFSETS,
                                              predict_path, predict_serially, Recorded,
                                              reduced_chi_square, residuals, spoiled_intervals,
@@ -32,11 +33,9 @@ from softfinger_ros.core.sensor_model import CHANNELS, KINDS
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.measurements import residual_statistics
 from softfinger_ros.tools.recording import (read_recording, Recording, recording_values,
-                                            RecordingError)
+                                            RecordingError, shown)
 import yaml
 
-# how each kind is shown: factor from SI and unit
-SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
 OUTLIER_SPREADS = 5.0     # a residual this many robust spreads from the median is an outlier
 Z95 = 1.959964            # the two-sided 95 % quantile of the normal distribution
 MOST = 0.5                # --exclude auto leaves out at most this part of the recording
@@ -44,19 +43,6 @@ LIMIT_FACTORS = (4.0, 8.0)  # the written residual_warn_* / _error_*, in the fit
 # the live status's kind (residual_status.SHOWN) and its limits' name of each fitted kind
 LIMIT_NAMES = {'orientation': 'orientation', 'position': 'position', 'force': 'force',
                'effort': 'torque'}
-
-
-def shown(kind: str, recording: Recording, fitted=()) -> tuple[float, str]:
-    """
-    Return (factor, unit) a kind's values are printed in.
-
-    Efforts in the driver's units: N m when both effort scales are 1 and none is ``fitted``.
-    """
-    if kind == 'effort':
-        newton_metres = (recording.config.effort_scales == (1.0, 1.0)
-                         and not set(fitted) & set(EFFORT_SCALES))
-        return 1.0, 'N m' if newton_metres else 'effort units'
-    return SHOWN[kind]
 
 
 def parse_fit_names(text: str) -> list[str]:

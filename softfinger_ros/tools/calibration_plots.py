@@ -21,8 +21,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 from softfinger_ros.core.calibration import PathPrediction, residuals  # noqa: E402
 from softfinger_ros.core.sensor_model import CHANNELS  # noqa: E402
-from softfinger_ros.tools.calibrate import shown  # noqa: E402
-from softfinger_ros.tools.recording import Recording  # noqa: E402
+from softfinger_ros.tools.recording import Recording, shown  # noqa: E402
 
 
 COLOURS = ('tab:orange', 'tab:blue', 'tab:green')

@@ -13,12 +13,13 @@ reason), matched, unmatched. Bad input raises :class:`RecordingError` with one l
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from softfinger_ros.core.calibration import (CalibrationParameters, JointPath, Measurements,
-                                             parameters_from)
+from softfinger_ros.core.calibration import (CalibrationParameters, EFFORT_SCALES, JointPath,
+                                             Measurements, parameters_from)
 from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import BagReader
 from softfinger_ros.logic import parameter_specs
@@ -29,6 +30,10 @@ from softfinger_ros.logic.measurements import (effort_sample, match_nearest,
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.tools.process import (check_joint_state_channel, INPUT_TOPIC,
                                           load_parameters)
+
+
+# how each kind is shown: factor from SI and unit
+SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
 
 
 class RecordingError(ValueError):
@@ -75,6 +80,19 @@ class Recording:
     def seconds(self) -> float:
         stamps = self.path.stamps_ns
         return float(stamps.max() - stamps.min()) / 1e9 if len(stamps) else 0.0
+
+
+def shown(kind: str, recording: Recording, fitted=()) -> tuple[float, str]:
+    """
+    Return (factor, unit) a kind's values are printed in.
+
+    Efforts in the driver's units: N m when both effort scales are 1 and none is ``fitted``.
+    """
+    if kind == 'effort':
+        newton_metres = (recording.config.effort_scales == (1.0, 1.0)
+                         and not set(fitted) & set(EFFORT_SCALES))
+        return 1.0, 'N m' if newton_metres else 'effort units'
+    return SHOWN[kind]
 
 
 def recording_values(params_file, *, pose_topic: str | None = None,
