@@ -38,17 +38,38 @@ from softfinger_ros.core.joint_statics import minimum_joint_torques
 from softfinger_ros.core.sensor_model import axial_forces, KINDS, object_centre, wrapped
 
 
-FITTABLE = ('young_modulus', 'fingertip_radius', 'finger_length', 'finger_spacing',
-            'object_width', 'right_offset', 'left_offset', 'right_effort_scale',
-            'left_effort_scale')
-OFFSETS = ('right_offset', 'left_offset')
-EFFORT_SCALES = ('right_effort_scale', 'left_effort_scale')
-UNITS = {'young_modulus': 'Pa', 'fingertip_radius': 'm', 'finger_length': 'm',
-         'finger_spacing': 'm', 'object_width': 'm', 'right_offset': 'rad', 'left_offset': 'rad',
-         'right_effort_scale': 'effort units per N m', 'left_effort_scale': 'effort units per N m'}
-# parameters held first when the measurements determine only a combination of several
-HOLD_ORDER = ('young_modulus', 'fingertip_radius', 'right_effort_scale', 'left_effort_scale',
-              'finger_spacing', 'finger_length', 'object_width', 'right_offset', 'left_offset')
+EFFORT_UNITS = 'effort units per N m'
+
+
+@dataclass(frozen=True)
+class Fittable:
+    """
+    One parameter the fit can estimate (a field of :class:`CalibrationParameters`).
+
+    ``unit`` of its value; ``hold_rank``: where the measurements determine only a combination
+    of several, the one of lowest rank is held; ``offset``: a joint offset, fitted as value -
+    start and shown in degrees too (the others as log(value / start)); ``effort_scale``: a joint
+    effort's scale, which only efforts depend on.
+    """
+
+    name: str
+    unit: str
+    hold_rank: int
+    offset: bool = False
+    effort_scale: bool = False
+
+
+FITTABLE = {p.name: p for p in (        # in the order they are listed
+    Fittable('young_modulus', 'Pa', 0),
+    Fittable('fingertip_radius', 'm', 1),
+    Fittable('finger_length', 'm', 5),
+    Fittable('finger_spacing', 'm', 4),
+    Fittable('object_width', 'm', 6),
+    Fittable('right_offset', 'rad', 7, offset=True),
+    Fittable('left_offset', 'rad', 8, offset=True),
+    Fittable('right_effort_scale', EFFORT_UNITS, 2, effort_scale=True),
+    Fittable('left_effort_scale', EFFORT_UNITS, 3, effort_scale=True))}
+EFFORT_SCALES = tuple(name for name, p in FITTABLE.items() if p.effort_scale)
 DEFAULT_NOISE = {'orientation': math.radians(0.1), 'position': 2e-4, 'force': 0.1,
                  'effort': 0.01}
 RANK_TOLERANCE = 1e-4     # singular value / largest below this: a direction the data do not see
@@ -285,9 +306,9 @@ def kinds_text(kinds) -> str:
 
 def format_value(name: str, value: float) -> str:
     """Return a parameter's value with its unit, offsets also in degrees."""
-    if name in OFFSETS:
+    if FITTABLE[name].offset:
         return f'{value:.6g} rad ({math.degrees(value):.4g} deg)'
-    return f'{value:.6g} {UNITS[name]}'
+    return f'{value:.6g} {FITTABLE[name].unit}'
 
 
 @dataclass
@@ -373,7 +394,7 @@ class _Objective:
         for (name, owner), x in zip(self.columns, u.tolist()):
             if owner is None or owner == i:
                 base = start.value(name)
-                values[name] = base + x if name in OFFSETS else base * math.exp(x)
+                values[name] = base + x if FITTABLE[name].offset else base * math.exp(x)
         return start.with_values(values)
 
     def _scaled(self, i: int, prediction: PathPrediction) -> tuple[np.ndarray, np.ndarray]:
@@ -488,7 +509,7 @@ def identifiable(jacobian: np.ndarray, columns: list[Column], kinds: set[str],
 
     Columns are normalised first; a zero column is a parameter nothing depends on, a singular
     value below :data:`RANK_TOLERANCE` of the largest a combination the data do not see, whose
-    parameter first in :data:`HOLD_ORDER` is held (a shared one before a recording's own).
+    parameter of lowest :attr:`Fittable.hold_rank` is held (a shared one before a recording's own).
     ``where`` as :func:`_structural_verdict`; a recording's own parameter's verdict begins
     with its label when there are several.
     """
@@ -515,7 +536,7 @@ def identifiable(jacobian: np.ndarray, columns: list[Column], kinds: set[str],
         null = np.abs(vt[-1])
         involved = [k for k, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
         names = {columns[k][0] for k in involved}
-        name = next(n for n in HOLD_ORDER if n in names)
+        name = min(names, key=lambda n: FITTABLE[n].hold_rank)
         k = next(k for k in involved if columns[k][0] == name)
         free.remove(k)
         held.append((columns[k], verdict(involved, k),
@@ -878,7 +899,7 @@ def _uncertainty(objective: _Objective, u: np.ndarray, free: list[Column],
     information = jacobian.T @ (weights[:, None] * jacobian)
     covariance = variance * np.linalg.pinv(information)
     sd = np.sqrt(np.maximum(np.diag(covariance), 0.0))
-    errors = {(n, owner): float(s if n in OFFSETS else s * estimates[owner or 0].value(n))
+    errors = {(n, owner): float(s if FITTABLE[n].offset else s * estimates[owner or 0].value(n))
               for (n, owner), s in zip(free, sd.tolist())}
     labels = [column_label(c, objective.recorded) for c in free]
     correlations = []

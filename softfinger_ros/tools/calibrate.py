@@ -24,11 +24,10 @@ import sys
 from typing import Callable
 
 import numpy as np
-from softfinger_ros.core.calibration import (CHI2_LIMIT, fit_recordings,
-                                             FitResult, FITTABLE, noise_level, OFFSETS,
-                                             predict_path, predict_serially, Recorded,
-                                             reduced_chi_square, residuals, spoiled_intervals,
-                                             UNITS)
+from softfinger_ros.core.calibration import (CHI2_LIMIT, fit_recordings, FitResult, FITTABLE,
+                                             noise_level, predict_path, predict_serially,
+                                             Recorded, reduced_chi_square, residuals,
+                                             spoiled_intervals)
 from softfinger_ros.core.sensor_model import CHANNELS, KINDS
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.measurements import residual_statistics
@@ -201,8 +200,8 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
     for name in result.fitted:
         start, estimate = result.start.value(name), result.estimate.value(name)
         error = result.standard_errors[name]
-        line = (f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {UNITS[name]}')
-        if name in OFFSETS:
+        line = (f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {FITTABLE[name].unit}')
+        if FITTABLE[name].offset:
             line += f'  ({math.degrees(estimate):+.3f} +- {math.degrees(error):.3f} deg)'
         line += f'  [{estimate - Z95 * error:.6g}, {estimate + Z95 * error:.6g}]'
         lines.append(line)
@@ -502,8 +501,8 @@ def multi_report(recordings: list[Recording], stems: list[str], results: list[Fi
     for name in shared:
         start, estimate = first.start.value(name), first.estimate.value(name)
         error = first.standard_errors[name]
-        line = f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {UNITS[name]}'
-        if name in OFFSETS:
+        line = f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {FITTABLE[name].unit}'
+        if FITTABLE[name].offset:
             line += f'  ({math.degrees(estimate):+.3f} +- {math.degrees(error):.3f} deg)'
         lines.append(line + f'  [{estimate - Z95 * error:.6g}, {estimate + Z95 * error:.6g}]')
     lines.append('correlations above 0.9: ' + (', '.join(
@@ -512,7 +511,7 @@ def multi_report(recordings: list[Recording], stems: list[str], results: list[Fi
                  'fit, outliers, chi2/n per kind')
     for recording, stem, result in zip(recordings, stems, results):
         parts = [f'{name} {result.estimate.value(name):.6g} +- '
-                 f'{result.standard_errors[name]:.3g} {UNITS[name]}'
+                 f'{result.standard_errors[name]:.3g} {FITTABLE[name].unit}'
                  for name in per if name in result.standard_errors]
         parts += [f'{name} held' for name in per if name in dict(result.held)]
         parts += [f'determined {what} = {value:.6g} +- {error:.3g} {unit}'
