@@ -32,8 +32,8 @@ import numpy as np
 from scipy import ndimage, optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.frames import closing_angle
-from softfinger_ros.core.gripper import (GraspStatus, newton_terms, QuasiStaticSolver,
-                                         TwoFingerGripper)
+from softfinger_ros.core.gripper import (GraspState, GraspStatus, newton_terms,
+                                         QuasiStaticSolver, TwoFingerGripper)
 from softfinger_ros.core.joint_statics import minimum_joint_torques
 from softfinger_ros.core.sensor_model import axial_forces, KINDS, object_centre, wrapped
 
@@ -225,9 +225,10 @@ def predict_path(params: CalibrationParameters, path: JointPath) -> PathPredicti
         append(solve(r, left))
     if not states:
         raise CalibrationError('the joint path is empty')
-    columns = list(zip(*states))
-    status = np.array([s.value for s in columns[2]])
-    theta_obj, d_r, d_l, force = (np.array(columns[i], dtype=float) for i in (3, 4, 5, 7))
+    columns = dict(zip(GraspState._fields, zip(*states)))
+    status = np.array([s.value for s in columns['status']])
+    theta_obj, d_r, d_l, force = (np.array(columns[name], dtype=float)
+                                  for name in ('theta_obj', 'd_r', 'd_l', 'force_r'))
     return PathPrediction(params, status, theta_r, theta_l, theta_obj, d_r, d_l, force)
 
 
