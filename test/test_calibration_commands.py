@@ -351,7 +351,8 @@ def test_the_written_residual_limits_sit_above_the_noise_so_the_fitted_model_rea
      '--fit: object_width named more than once'),
     (['--fit', 'object_width', '--out', '{tmp}/missing/fitted.yaml'],
      '--out {tmp}/missing/fitted.yaml: no directory {tmp}/missing'),
-    (['--fit', 'object_width', '--out', '{tmp}'], '--out {tmp}: exists and is not a regular file'),
+    (['--fit', 'object_width', '--out', '{tmp}'],
+     '--out {tmp}: not a regular file (a directory): refusing to write it'),
     (['--fit', 'object_width', '--plot', '{tmp}/file'],
      '--plot {tmp}/file: exists and is not a directory'),
     (['--fit', 'object_width', '--plot', '{tmp}/file/plots'],
@@ -623,3 +624,29 @@ def test_progress_is_one_line_per_least_squares_iteration_from_its_callback(plai
         assert evaluations == sorted(set(evaluations)) and evaluations[-1] <= call['nfev']
     total = int(re.search(r'^(\d+) evaluations of the path', run.stdout, re.MULTILINE)[1])
     assert sum(c['nfev'] for c in calls) <= total
+
+
+def test_a_params_file_that_fails_to_be_written_leaves_the_earlier_one_whole(
+        plain, tmp_path, monkeypatch):
+    """The params file is written to a temporary file renamed over ``--out``, as process does."""
+    from softfinger_ros.tools import calibrate
+    out = tmp_path / 'fitted.yaml'
+    out.write_text('# an earlier fit\n')
+    names = 'young_modulus,' + GEOMETRY
+    options = {'topic': '/joint_states', 'pose_topic': POSE_TOPIC,
+               'wrench_topics': WRENCH_TOPICS, 'effort': True, 'out_yaml': out,
+               'out': lambda line: None, 'progress': lambda line: None}
+
+    def full_disk(source, target):
+        raise OSError(28, 'No space left on device', str(target))
+
+    with monkeypatch.context() as patch:
+        patch.setattr(calibrate.os, 'replace', full_disk)
+        with pytest.raises(OSError, match='No space left on device'):
+            calibrate.run_fit(plain[0], names, **options)
+    assert out.read_text() == '# an earlier fit\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['fitted.yaml']     # no temporary left
+    assert calibrate.run_fit(plain[0], names, **options) == 0
+    assert out.read_text().startswith('# softfinger fit ')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['fitted.yaml']
+    assert dict(read_params_file(out))['/**']['use_effort'] is True

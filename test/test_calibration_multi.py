@@ -234,3 +234,16 @@ def test_per_bag_params_files_that_do_not_fit_the_bags_are_refused(bags, tmp_pat
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f'softfinger: error: {message}'), lines
     assert not out.exists()
+
+
+def test_a_bags_params_file_that_is_a_directory_is_refused_before_reading(bags, tmp_path):
+    """Each ``--out DIR/<stem>.yaml`` is checked as one ``--out`` file is, before reading."""
+    out = tmp_path / 'out'
+    taken = out / f'{bags[0].stem}.yaml'
+    taken.mkdir(parents=True)
+    run = softfinger('fit', *bags, '--fit', 'object_width,right_offset', *SENSORS, '--out', out)
+    assert run.returncode == 2, run.stdout
+    lines = run.stderr.strip().splitlines()
+    assert lines == [f'softfinger: error: --out {taken}: not a regular file (a directory): '
+                     'refusing to write it'], lines
+    assert [p.name for p in out.iterdir()] == [taken.name] and not any(taken.iterdir())

@@ -29,6 +29,7 @@ from softfinger_ros.core.calibration import (CHI2_LIMIT, fit_recordings, FitResu
                                              Recorded, reduced_chi_square, residuals,
                                              spoiled_intervals)
 from softfinger_ros.core.sensor_model import CHANNELS, KINDS
+from softfinger_ros.io.bounded_input import check_output, Refused
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.measurements import residual_statistics
 from softfinger_ros.tools.recording import (read_recording, Recording, recording_values,
@@ -73,18 +74,41 @@ def check_outputs(out_yaml: Path | None, plot: Path | None) -> None:
     """
     Refuse (RecordingError) an ``--out`` or ``--plot`` that cannot be written, before reading.
 
-    ``--out``: a regular file or a new name in an existing, writable directory; ``--plot``: a
-    directory, or a new one whose first existing ancestor is a writable directory.
+    ``--out``: a regular file or a new name
+    (:func:`~softfinger_ros.io.bounded_input.check_output`) in an existing, writable directory;
+    ``--plot``: a directory, or a new one whose first existing ancestor is a writable directory.
     """
     if out_yaml is not None:
-        if out_yaml.exists() and not out_yaml.is_file():
-            raise RecordingError(f'--out {out_yaml}: exists and is not a regular file')
+        check_out_file(out_yaml)
         if not out_yaml.parent.is_dir():
             raise RecordingError(f'--out {out_yaml}: no directory {out_yaml.parent}')
         if not os.access(out_yaml.parent, os.W_OK):
             raise RecordingError(f'--out {out_yaml}: directory {out_yaml.parent} is not writable')
     if plot is not None:
         check_directory('--plot', plot)
+
+
+def check_out_file(path: Path) -> None:
+    """Refuse (RecordingError) a params file to write that exists and is not a regular file."""
+    try:
+        check_output(path)
+    except Refused as exc:
+        raise RecordingError(f'--out {exc}') from None
+
+
+def write_replacing(path: Path, text: str) -> None:
+    """
+    Write ``text`` to ``path`` through a temporary file next to it, renamed over it.
+
+    As ``softfinger process`` writes its bag: a crash or a full disk leaves the earlier file (or
+    none), never half of the new one.
+    """
+    temporary = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
+    try:
+        temporary.write_text(text)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 def check_directory(option: str, path: Path) -> None:
@@ -564,6 +588,9 @@ def run_fit(bags, names_text: str, *, per_recording: str | None = None, params_f
         for option, path in (('--out', out_yaml), ('--plot', plot)):
             if path is not None:
                 check_directory(option, path)
+        for path in fit_outputs(bags, out_yaml):
+            if path is not None:
+                check_out_file(path)
     else:
         check_outputs(out_yaml, plot)
     files = params_files_of(params_file, bags)
@@ -641,7 +668,7 @@ def run_fit(bags, names_text: str, *, per_recording: str | None = None, params_f
     if texts and several:
         out_yaml.mkdir(parents=True, exist_ok=True)
     for path, text in texts:
-        path.write_text(text)
+        write_replacing(path, text)
         written.append(path)
     if plot is not None:
         from softfinger_ros.tools.calibration_plots import plot_recording
