@@ -32,22 +32,44 @@ import numpy as np
 from scipy import ndimage, optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.frames import closing_angle
-from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.gripper import (GraspState, GraspStatus, newton_terms,
+                                         QuasiStaticSolver, TwoFingerGripper)
 from softfinger_ros.core.joint_statics import minimum_joint_torques
 from softfinger_ros.core.sensor_model import axial_forces, KINDS, object_centre, wrapped
 
 
-FITTABLE = ('young_modulus', 'fingertip_radius', 'finger_length', 'finger_spacing',
-            'object_width', 'right_offset', 'left_offset', 'right_effort_scale',
-            'left_effort_scale')
-OFFSETS = ('right_offset', 'left_offset')
-EFFORT_SCALES = ('right_effort_scale', 'left_effort_scale')
-UNITS = {'young_modulus': 'Pa', 'fingertip_radius': 'm', 'finger_length': 'm',
-         'finger_spacing': 'm', 'object_width': 'm', 'right_offset': 'rad', 'left_offset': 'rad',
-         'right_effort_scale': 'effort units per N m', 'left_effort_scale': 'effort units per N m'}
-# parameters held first when the measurements determine only a combination of several
-HOLD_ORDER = ('young_modulus', 'fingertip_radius', 'right_effort_scale', 'left_effort_scale',
-              'finger_spacing', 'finger_length', 'object_width', 'right_offset', 'left_offset')
+EFFORT_UNITS = 'effort units per N m'
+
+
+@dataclass(frozen=True)
+class Fittable:
+    """
+    One parameter the fit can estimate (a field of :class:`CalibrationParameters`).
+
+    ``unit`` of its value; ``hold_rank``: where the measurements determine only a combination
+    of several, the one of lowest rank is held; ``offset``: a joint offset, fitted as value -
+    start and shown in degrees too (the others as log(value / start)); ``effort_scale``: a joint
+    effort's scale, which only efforts depend on.
+    """
+
+    name: str
+    unit: str
+    hold_rank: int
+    offset: bool = False
+    effort_scale: bool = False
+
+
+FITTABLE = {p.name: p for p in (        # in the order they are listed
+    Fittable('young_modulus', 'Pa', 0),
+    Fittable('fingertip_radius', 'm', 1),
+    Fittable('finger_length', 'm', 5),
+    Fittable('finger_spacing', 'm', 4),
+    Fittable('object_width', 'm', 6),
+    Fittable('right_offset', 'rad', 7, offset=True),
+    Fittable('left_offset', 'rad', 8, offset=True),
+    Fittable('right_effort_scale', EFFORT_UNITS, 2, effort_scale=True),
+    Fittable('left_effort_scale', EFFORT_UNITS, 3, effort_scale=True))}
+EFFORT_SCALES = tuple(name for name, p in FITTABLE.items() if p.effort_scale)
 DEFAULT_NOISE = {'orientation': math.radians(0.1), 'position': 2e-4, 'force': 0.1,
                  'effort': 0.01}
 RANK_TOLERANCE = 1e-4     # singular value / largest below this: a direction the data do not see
@@ -203,9 +225,10 @@ def predict_path(params: CalibrationParameters, path: JointPath) -> PathPredicti
         append(solve(r, left))
     if not states:
         raise CalibrationError('the joint path is empty')
-    columns = list(zip(*states))
-    status = np.array([s.value for s in columns[2]])
-    theta_obj, d_r, d_l, force = (np.array(columns[i], dtype=float) for i in (3, 4, 5, 7))
+    columns = dict(zip(GraspState._fields, zip(*states)))
+    status = np.array([s.value for s in columns['status']])
+    theta_obj, d_r, d_l, force = (np.array(columns[name], dtype=float)
+                                  for name in ('theta_obj', 'd_r', 'd_l', 'force_r'))
     return PathPrediction(params, status, theta_r, theta_l, theta_obj, d_r, d_l, force)
 
 
@@ -215,9 +238,10 @@ def settle_path(params: CalibrationParameters, path: JointPath, branch: PathPred
     Return the minima of eq. 27 for ``params`` next to a tracked ``branch``, all samples at once.
 
     Newton's method on d log U*/d theta_obj (U* = (pi E / 3) D^3 / C^2, C = cos phi_r +
-    cos phi_l, D'' = 2a + W_obj - D, C'' = -C) from the branch's theta_obj at every valid sample:
-    for parameters a small step from the branch's, this is the branch's continuation, as tracking
-    would find it; the Jacobian of a fit uses it instead of re-tracking the path per column.
+    cos phi_l; the solver's step, :func:`~softfinger_ros.core.gripper.newton_terms`, on arrays)
+    from the branch's theta_obj at every valid sample: for parameters a small step from the
+    branch's, this is the branch's continuation, as tracking would find it; the Jacobian of a fit
+    uses it instead of re-tracking the path per column.
     Samples where the branch has no valid grasp keep its status; so does one whose Newton step
     leaves the model (a face turned away).
     """
@@ -225,22 +249,18 @@ def settle_path(params: CalibrationParameters, path: JointPath, branch: PathPred
     theta_l = closing_angle(params.left_sign, path.left_position, params.left_offset)
     gripper = params.gripper()
     length, span = gripper.finger_length, gripper.contact_span
-    dx = gripper.finger_spacing - length * (np.sin(theta_r) + np.sin(theta_l))
-    dy = length * (np.cos(theta_r) - np.cos(theta_l))
+    joints = cos_jr, sin_jr, cos_jl, sin_jl = (np.cos(theta_r), np.sin(theta_r), np.cos(theta_l),
+                                               np.sin(theta_l))
+    dx = gripper.finger_spacing - length * (sin_jr + sin_jl)
+    dy = length * (cos_jr - cos_jl)
     theta = np.where(branch.valid, branch.theta_obj, 0.0)
     with np.errstate(divide='ignore', invalid='ignore'):
         for _ in range(3):
-            total = span - dx * np.cos(theta) - dy * np.sin(theta)
-            total_slope = (dx * np.sin(theta) - dy * np.cos(theta)) / total
-            cos_r, cos_l = np.cos(theta - theta_r), np.cos(theta + theta_l)
-            tilt_slope = -(np.sin(theta - theta_r) + np.sin(theta + theta_l)) / (cos_r + cos_l)
-            slope = 3.0 * total_slope - 2.0 * tilt_slope
-            curvature = (3.0 * ((span - total) / total - total_slope ** 2) + 2.0
-                         + 2.0 * tilt_slope ** 2)
+            *_, slope, curvature = newton_terms(dx, dy, span, np.cos(theta), np.sin(theta),
+                                                *joints)
             theta = theta - slope / curvature
-        total = span - dx * np.cos(theta) - dy * np.sin(theta)
-        cos_r, cos_l = np.cos(theta - theta_r), np.cos(theta + theta_l)
-        c_sum = cos_r + cos_l
+        total, cos_r, cos_l, c_sum, _, _ = newton_terms(dx, dy, span, np.cos(theta),
+                                                        np.sin(theta), *joints)
         held = branch.valid & (total > 0.0) & (cos_r > 0.0) & (cos_l > 0.0) & np.isfinite(theta)
     status = np.where(held | ~branch.valid, branch.status, GraspStatus.NO_MINIMUM.value)
     force = math.pi * params.young_modulus * total ** 2 / c_sum ** 2
@@ -287,9 +307,9 @@ def kinds_text(kinds) -> str:
 
 def format_value(name: str, value: float) -> str:
     """Return a parameter's value with its unit, offsets also in degrees."""
-    if name in OFFSETS:
+    if FITTABLE[name].offset:
         return f'{value:.6g} rad ({math.degrees(value):.4g} deg)'
-    return f'{value:.6g} {UNITS[name]}'
+    return f'{value:.6g} {FITTABLE[name].unit}'
 
 
 @dataclass
@@ -375,7 +395,7 @@ class _Objective:
         for (name, owner), x in zip(self.columns, u.tolist()):
             if owner is None or owner == i:
                 base = start.value(name)
-                values[name] = base + x if name in OFFSETS else base * math.exp(x)
+                values[name] = base + x if FITTABLE[name].offset else base * math.exp(x)
         return start.with_values(values)
 
     def _scaled(self, i: int, prediction: PathPrediction) -> tuple[np.ndarray, np.ndarray]:
@@ -430,17 +450,18 @@ class _Objective:
             columns.append(np.concatenate(column))
         self.jacobians += 1
         self.iterates.append(np.array(u))
-        base = np.concatenate([vector for vector, _ in parts])
-        if self.progress is not None:
-            self.progress(self.jacobians, self.evaluations, _cost(base),
-                          time.monotonic() - self.started)
-        return np.column_stack(columns) if columns else np.zeros((len(base), 0))
+        rows = sum(len(mask) for _, mask in parts)
+        return np.column_stack(columns) if columns else np.zeros((rows, 0))
 
+    def iterated(self, intermediate_result) -> None:
+        """
+        ``least_squares``' callback after each iteration: one ``progress`` call.
 
-def _cost(scaled: np.ndarray) -> float:
-    """Return the soft-L1 cost least_squares minimises, 0.5 sum f^2 rho((r / f)^2)."""
-    z = (scaled / LOSS_SCALE) ** 2
-    return float(0.5 * LOSS_SCALE ** 2 * np.sum(2.0 * (np.sqrt(1.0 + z) - 1.0)))
+        Its iteration count, the path evaluations so far, the soft-L1 cost
+        0.5 sum f^2 rho((r / f)^2) at the iterate and the seconds since the fit began.
+        """
+        self.progress(int(intermediate_result.nit), int(intermediate_result.nfev),
+                      float(intermediate_result.cost), time.monotonic() - self.started)
 
 
 def _structural_verdict(involved: list[str], held: str, kinds: set[str],
@@ -489,7 +510,7 @@ def identifiable(jacobian: np.ndarray, columns: list[Column], kinds: set[str],
 
     Columns are normalised first; a zero column is a parameter nothing depends on, a singular
     value below :data:`RANK_TOLERANCE` of the largest a combination the data do not see, whose
-    parameter first in :data:`HOLD_ORDER` is held (a shared one before a recording's own).
+    parameter of lowest :attr:`Fittable.hold_rank` is held (a shared one before a recording's own).
     ``where`` as :func:`_structural_verdict`; a recording's own parameter's verdict begins
     with its label when there are several.
     """
@@ -516,7 +537,7 @@ def identifiable(jacobian: np.ndarray, columns: list[Column], kinds: set[str],
         null = np.abs(vt[-1])
         involved = [k for k, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
         names = {columns[k][0] for k in involved}
-        name = next(n for n in HOLD_ORDER if n in names)
+        name = min(names, key=lambda n: FITTABLE[n].hold_rank)
         k = next(k for k in involved if columns[k][0] == name)
         free.remove(k)
         held.append((columns[k], verdict(involved, k),
@@ -590,8 +611,8 @@ def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(),
     and samples the estimate predicts are taken back in, for at most :data:`MAX_ROUNDS` fits.
     ``predict_many`` re-tracks a list of (parameters, path) (:func:`predict_serially`, or in
     parallel: the recordings are independent). ``progress(iteration, evaluations, cost,
-    seconds)`` is called once per Jacobian. CalibrationError if no measurement can be
-    predicted, or the fit does not converge.
+    seconds)`` is called after every iteration of ``least_squares`` (its callback).
+    CalibrationError if no measurement can be predicted, or the fit does not converge.
     """
     unknown = [n for n in [*names, *per_recording] if n not in FITTABLE]
     if unknown:
@@ -657,7 +678,9 @@ def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(),
         if free:
             result = optimize.least_squares(objective.residuals, u, jac=objective.jacobian,
                                             loss='soft_l1', f_scale=LOSS_SCALE, x_scale='jac',
-                                            method='trf', max_nfev=max_evaluations)
+                                            method='trf', max_nfev=max_evaluations,
+                                            callback=None if progress is None
+                                            else objective.iterated)
             converged = result.status > 0
             u, message = result.x, str(result.message)
             why = '' if converged else _not_converged(objective, result, free)
@@ -877,7 +900,7 @@ def _uncertainty(objective: _Objective, u: np.ndarray, free: list[Column],
     information = jacobian.T @ (weights[:, None] * jacobian)
     covariance = variance * np.linalg.pinv(information)
     sd = np.sqrt(np.maximum(np.diag(covariance), 0.0))
-    errors = {(n, owner): float(s if n in OFFSETS else s * estimates[owner or 0].value(n))
+    errors = {(n, owner): float(s if FITTABLE[n].offset else s * estimates[owner or 0].value(n))
               for (n, owner), s in zip(free, sd.tolist())}
     labels = [column_label(c, objective.recorded) for c in free]
     correlations = []

@@ -11,8 +11,9 @@ every node's ``--params-file`` takes (one per recording, ``DIR/<bag stem>.yaml``
 The recordings' paths are re-tracked here, on local worker processes or on a Dask cluster
 (:func:`parallel_predictions`). ``compare`` prints the residual statistics of the
 model as given, without fitting. Both optionally plot measured against predicted and the
-residuals over time (:mod:`.calibration_plots`). Offline: no middleware. Outputs are written
-only once everything succeeded. docs/calibration.md has the workflow.
+residuals over time (:mod:`.calibration_plots`, which imports nothing of this module).
+Offline: no middleware. Outputs are written only once everything succeeded.
+docs/calibration.md has the workflow.
 """
 from __future__ import annotations
 
@@ -23,19 +24,18 @@ import sys
 from typing import Callable
 
 import numpy as np
-from softfinger_ros.core.calibration import (CHI2_LIMIT, EFFORT_SCALES, fit_recordings,
-                                             FitResult, FITTABLE, noise_level, OFFSETS,
-                                             predict_path, predict_serially, Recorded,
-                                             reduced_chi_square, residuals, spoiled_intervals,
-                                             UNITS)
+from softfinger_ros.core.calibration import (CHI2_LIMIT, fit_recordings, FitResult, FITTABLE,
+                                             noise_level, predict_path, predict_serially,
+                                             Recorded, reduced_chi_square, residuals,
+                                             spoiled_intervals)
 from softfinger_ros.core.sensor_model import CHANNELS, KINDS
+from softfinger_ros.io.bounded_input import check_output, Refused
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.measurements import residual_statistics
 from softfinger_ros.tools.recording import (read_recording, Recording, recording_values,
-                                            RecordingError)
+                                            RecordingError, shown)
+import yaml
 
-# how each kind is shown: factor from SI and unit
-SHOWN = {'orientation': (180.0 / math.pi, 'deg'), 'position': (1e3, 'mm'), 'force': (1.0, 'N')}
 OUTLIER_SPREADS = 5.0     # a residual this many robust spreads from the median is an outlier
 Z95 = 1.959964            # the two-sided 95 % quantile of the normal distribution
 MOST = 0.5                # --exclude auto leaves out at most this part of the recording
@@ -43,19 +43,6 @@ LIMIT_FACTORS = (4.0, 8.0)  # the written residual_warn_* / _error_*, in the fit
 # the live status's kind (residual_status.SHOWN) and its limits' name of each fitted kind
 LIMIT_NAMES = {'orientation': 'orientation', 'position': 'position', 'force': 'force',
                'effort': 'torque'}
-
-
-def shown(kind: str, recording: Recording, fitted=()) -> tuple[float, str]:
-    """
-    Return (factor, unit) a kind's values are printed in.
-
-    Efforts in the driver's units: N m when both effort scales are 1 and none is ``fitted``.
-    """
-    if kind == 'effort':
-        newton_metres = (recording.config.effort_scales == (1.0, 1.0)
-                         and not set(fitted) & set(EFFORT_SCALES))
-        return 1.0, 'N m' if newton_metres else 'effort units'
-    return SHOWN[kind]
 
 
 def parse_fit_names(text: str) -> list[str]:
@@ -87,18 +74,41 @@ def check_outputs(out_yaml: Path | None, plot: Path | None) -> None:
     """
     Refuse (RecordingError) an ``--out`` or ``--plot`` that cannot be written, before reading.
 
-    ``--out``: a regular file or a new name in an existing, writable directory; ``--plot``: a
-    directory, or a new one whose first existing ancestor is a writable directory.
+    ``--out``: a regular file or a new name
+    (:func:`~softfinger_ros.io.bounded_input.check_output`) in an existing, writable directory;
+    ``--plot``: a directory, or a new one whose first existing ancestor is a writable directory.
     """
     if out_yaml is not None:
-        if out_yaml.exists() and not out_yaml.is_file():
-            raise RecordingError(f'--out {out_yaml}: exists and is not a regular file')
+        check_out_file(out_yaml)
         if not out_yaml.parent.is_dir():
             raise RecordingError(f'--out {out_yaml}: no directory {out_yaml.parent}')
         if not os.access(out_yaml.parent, os.W_OK):
             raise RecordingError(f'--out {out_yaml}: directory {out_yaml.parent} is not writable')
     if plot is not None:
         check_directory('--plot', plot)
+
+
+def check_out_file(path: Path) -> None:
+    """Refuse (RecordingError) a params file to write that exists and is not a regular file."""
+    try:
+        check_output(path)
+    except Refused as exc:
+        raise RecordingError(f'--out {exc}') from None
+
+
+def write_replacing(path: Path, text: str) -> None:
+    """
+    Write ``text`` to ``path`` through a temporary file next to it, renamed over it.
+
+    As ``softfinger process`` writes its bag: a crash or a full disk leaves the earlier file (or
+    none), never half of the new one.
+    """
+    temporary = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
+    try:
+        temporary.write_text(text)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 def check_directory(option: str, path: Path) -> None:
@@ -214,8 +224,8 @@ def fit_report(recording: Recording, result: FitResult) -> list[str]:
     for name in result.fitted:
         start, estimate = result.start.value(name), result.estimate.value(name)
         error = result.standard_errors[name]
-        line = (f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {UNITS[name]}')
-        if name in OFFSETS:
+        line = (f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {FITTABLE[name].unit}')
+        if FITTABLE[name].offset:
             line += f'  ({math.degrees(estimate):+.3f} +- {math.degrees(error):.3f} deg)'
         line += f'  [{estimate - Z95 * error:.6g}, {estimate + Z95 * error:.6g}]'
         lines.append(line)
@@ -283,20 +293,33 @@ def limits_line(limits: dict[str, float]) -> str:
             f"x the fitted residual RMS, outliers included): {', '.join(parts)}")
 
 
-def _yaml_value(value) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        text = repr(value)
-        if 'inf' in text or 'nan' in text:
-            return {'inf': '.inf', '-inf': '-.inf'}.get(text, '.nan')
-        mantissa, e, exponent = text.partition('e')
-        return (mantissa if '.' in mantissa else mantissa + '.0') + e + exponent
-    if isinstance(value, list):
-        return '[' + ', '.join(_yaml_value(v) for v in value) + ']'
-    return "'" + str(value).replace("'", "''") + "'"
+class _Quoted(str):
+    """A string value of the params file: single-quoted, as it always was."""
+
+
+class _ParamsDumper(yaml.SafeDumper):
+    """``yaml.safe_dump`` with string values single-quoted (the names stay plain), lists flow."""
+
+
+_ParamsDumper.add_representer(_Quoted, lambda dumper, value: dumper.represent_scalar(
+    'tag:yaml.org,2002:str', value, style="'"))
+_ParamsDumper.add_representer(list, lambda dumper, value: dumper.represent_sequence(
+    'tag:yaml.org,2002:seq', value, flow_style=True))
+
+
+def _quoted(value):
+    """Return ``value`` with its strings (in lists too) as :class:`_Quoted`."""
+    if isinstance(value, str):
+        return _Quoted(value)
+    return [_quoted(v) for v in value] if isinstance(value, list) else value
+
+
+def _yaml_line(name: str, value) -> list[str]:
+    """Return ``name: value`` as YAML (lists in flow style), one line unless a string breaks."""
+    text = yaml.dump({name: _quoted(value)},
+                     Dumper=_ParamsDumper, default_flow_style=False, sort_keys=False,
+                     width=math.inf, allow_unicode=True)
+    return text.rstrip('\n').split('\n')
 
 
 def params_files_of(params_file, bags) -> list:
@@ -359,7 +382,8 @@ def params_yaml(recording: Recording, result: FitResult, command: str) -> str:
         note += (f'  # {LIMIT_FACTORS[spec.name.startswith("residual_error")]:g} x the fitted '
                  'residual RMS' if spec.name in limits else '')
         note += '  # held: see the fit' if spec.name in dict(result.held) else ''
-        lines.append(f'    {spec.name}: {_yaml_value(values[spec.name])}{note}')
+        entry = ['    ' + line for line in _yaml_line(spec.name, values[spec.name])]
+        lines += entry[:-1] + [entry[-1] + note]
     return '\n'.join(lines) + '\n'
 
 
@@ -501,8 +525,8 @@ def multi_report(recordings: list[Recording], stems: list[str], results: list[Fi
     for name in shared:
         start, estimate = first.start.value(name), first.estimate.value(name)
         error = first.standard_errors[name]
-        line = f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {UNITS[name]}'
-        if name in OFFSETS:
+        line = f'{name:<20}{start:>16.6g}{estimate:>16.6g}{error:>16.3g} {FITTABLE[name].unit}'
+        if FITTABLE[name].offset:
             line += f'  ({math.degrees(estimate):+.3f} +- {math.degrees(error):.3f} deg)'
         lines.append(line + f'  [{estimate - Z95 * error:.6g}, {estimate + Z95 * error:.6g}]')
     lines.append('correlations above 0.9: ' + (', '.join(
@@ -511,7 +535,7 @@ def multi_report(recordings: list[Recording], stems: list[str], results: list[Fi
                  'fit, outliers, chi2/n per kind')
     for recording, stem, result in zip(recordings, stems, results):
         parts = [f'{name} {result.estimate.value(name):.6g} +- '
-                 f'{result.standard_errors[name]:.3g} {UNITS[name]}'
+                 f'{result.standard_errors[name]:.3g} {FITTABLE[name].unit}'
                  for name in per if name in result.standard_errors]
         parts += [f'{name} held' for name in per if name in dict(result.held)]
         parts += [f'determined {what} = {value:.6g} +- {error:.3g} {unit}'
@@ -564,6 +588,9 @@ def run_fit(bags, names_text: str, *, per_recording: str | None = None, params_f
         for option, path in (('--out', out_yaml), ('--plot', plot)):
             if path is not None:
                 check_directory(option, path)
+        for path in fit_outputs(bags, out_yaml):
+            if path is not None:
+                check_out_file(path)
     else:
         check_outputs(out_yaml, plot)
     files = params_files_of(params_file, bags)
@@ -641,7 +668,7 @@ def run_fit(bags, names_text: str, *, per_recording: str | None = None, params_f
     if texts and several:
         out_yaml.mkdir(parents=True, exist_ok=True)
     for path, text in texts:
-        path.write_text(text)
+        write_replacing(path, text)
         written.append(path)
     if plot is not None:
         from softfinger_ros.tools.calibration_plots import plot_recording
