@@ -15,13 +15,14 @@ reliable outputs of depth 10):
   valid grasp, so every input yields an object_pose). It publishes pre-built CDR bytes so that
   the feeder's own cost does not decide the result;
 - members, each in its own namespace and process, all fed by the same messages:
-  ``solver`` (solver_node ``--io serialized``, the default), ``solver_messages`` (``--io
-  messages``), ``relay`` (JointState in -> PoseStamped out, rclpy messages: the latency baseline),
-  ``relay3`` (the naive message relay that publishes the solver's three outputs -- PoseStamped,
-  JointState, Float64 -- without solving: the CPU baseline), ``rawrelay`` (raw JointState bytes
-  in -> PoseStamped bytes out: the lightest relay rclpy allows), ``rawrelay3`` (the same with the
-  three outputs: solver_node's messaging without the solve) and ``stability`` (stability_node on
-  solver's grasp_state, counting the messages it takes);
+  ``solver`` (solver_node), ``relay`` (JointState in -> PoseStamped out, rclpy messages: the
+  latency baseline), ``relay3`` (the naive message relay that publishes three outputs --
+  PoseStamped, JointState, Float64 -- without solving), ``rawrelay`` (raw JointState bytes in ->
+  PoseStamped bytes out: the lightest relay rclpy allows), ``rawrelay3`` (the same with those
+  three outputs), ``rawrelay6`` (raw bytes in, the CDR bytes of everything solver_node publishes
+  for a valid grasp out -- object_pose, fingertip_displacements, potential_energy,
+  predicted_effort, grasp_state and the /tf TFMessage -- without solving: the CPU baseline) and
+  ``stability`` (stability_node on solver's grasp_state, counting the messages it takes);
 - receiver: raw subscriptions to every member's object_pose (reliable, depth 1000), latency =
   wall clock at reception - header.stamp;
 - with ``load``: one busy process per core at normal priority for the whole run.
@@ -32,8 +33,8 @@ the feeder's first message until the receiver has every output, over the message
 Sections: ``sweep`` (rates up to the loss limit: the highest loss-free rate of solver, relay and
 rawrelay), ``stability`` (stability_node taking solver's grasp_state at solver's highest loss-free
 rate: does it keep up?), ``3k`` (3 kHz latency, solver vs relay and rawrelay), ``loaded`` (the same
-at 1 kHz with both cores busy), ``cpu`` (1 kHz, CPU per message of solver, solver_messages,
-relay3 and rawrelay3 in the same runs).
+at 1 kHz with both cores busy), ``cpu`` (1 kHz, CPU per message of solver, rawrelay6 and rawrelay3
+in the same runs).
 """
 from __future__ import annotations
 
@@ -50,8 +51,9 @@ import time
 
 
 ROOT = Path(__file__).resolve().parents[1]
-POSE_TOPICS = {'solver': '/solver/object_pose', 'solver_messages': '/solver_messages/object_pose',
+POSE_TOPICS = {'solver': '/solver/object_pose',
                'solver_nomarkers': '/solver_nomarkers/object_pose',
+               'rawrelay6': '/rawrelay6/object_pose',
                'relay': '/relay/object_pose', 'relay3': '/relay3/object_pose',
                'rawrelay': '/rawrelay/object_pose', 'rawrelay3': '/rawrelay3/object_pose',
                'rawsolve3': '/rawsolve3/object_pose'}
@@ -68,7 +70,9 @@ def relay_node(kind: str):
 
     ``relay``: JointState -> PoseStamped; ``relay3``: -> PoseStamped, JointState, Float64;
     ``rawrelay``: CDR bytes -> PoseStamped CDR bytes; ``rawrelay3``: CDR bytes -> the three
-    outputs' CDR bytes; ``rawsolve3``: rawrelay3 that publishes the bare solve of the angles
+    outputs' CDR bytes; ``rawrelay6``: CDR bytes -> the CDR bytes of solver_node's six outputs of
+    a valid grasp (the five topics and /tf); ``rawsolve3``: rawrelay3 that publishes the bare
+    solve of the angles
     (``QuasiStaticSolver.solve`` on position[0], position[1]: no checks, counters, status or
     markers).
     """
@@ -78,21 +82,31 @@ def relay_node(kind: str):
     from softfinger_ros import contract
     from softfinger_ros.core.gripper import QuasiStaticSolver
     from softfinger_ros.core.paper_parameters import paper_gripper
+    from softfinger_msgs.msg import GraspState
     from softfinger_ros.io import cdr
+    from softfinger_ros.logic import hot_path
     from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-    from softfinger_ros.nodes.solver_node import OUTPUT_QOS
+    from softfinger_ros.nodes.solver_node import EFFORT_QOS, OUTPUT_QOS, TF_QOS
     from std_msgs.msg import Float64
+    from tf2_msgs.msg import TFMessage
 
     class Relay(Node):
         def __init__(self):
             super().__init__(kind, namespace=f'/{kind}')
             self.pose_pub = self.create_publisher(PoseStamped, 'object_pose', OUTPUT_QOS)
-            if kind in ('relay3', 'rawrelay3', 'rawsolve3'):
+            if kind in ('relay3', 'rawrelay3', 'rawsolve3', 'rawrelay6'):
                 self.disp_pub = self.create_publisher(JointState, 'fingertip_displacements',
                                                       OUTPUT_QOS)
                 self.energy_pub = self.create_publisher(Float64, 'potential_energy', OUTPUT_QOS)
+            if kind == 'rawrelay6':
+                self.effort_pub = self.create_publisher(JointState, 'predicted_effort',
+                                                        EFFORT_QOS)
+                self.grasp_pub = self.create_publisher(GraspState, 'grasp_state',
+                                                       rclpy_qos(contract.GRASP_STATE_QOS))
+                self.tf_pub = self.create_publisher(TFMessage, '/tf', TF_QOS)
             callback = {'relay': self.on_msg, 'relay3': self.on_msg3, 'rawrelay': self.on_raw,
-                        'rawrelay3': self.on_raw3, 'rawsolve3': self.on_rawsolve3}[kind]
+                        'rawrelay3': self.on_raw3, 'rawsolve3': self.on_rawsolve3,
+                        'rawrelay6': self.on_raw6}[kind]
             self.solve = QuasiStaticSolver(paper_gripper()).solve
             self.create_subscription(JointState, '/joint_states', callback,
                                      rclpy_qos(contract.JOINT_STATES_IN),
@@ -137,6 +151,21 @@ def relay_node(kind: str):
                                                         (p[0], p[1]), (), (p[0], p[1])))
             self.energy_pub.publish(cdr.encode_float64(p[0]))
 
+        def on_raw6(self, data):
+            msg = cdr.decode_joint_state(data)
+            sec, nanosec = msg.header.stamp
+            a, b = msg.position
+            frame = 'gripper_base'
+            self.pose_pub.publish(cdr.pose_stamped_bytes(sec, nanosec, frame, a, b, 0.0, 0.0,
+                                                         0.0, 0.0, 1.0))
+            self.disp_pub.publish(cdr.joint_state_bytes(sec, nanosec, frame, FINGERTIPS,
+                                                        (a, b), (), (a, b)))
+            self.energy_pub.publish(cdr.encode_float64(a))
+            self.effort_pub.publish(cdr.joint_state_bytes(sec, nanosec, frame, msg.name, (),
+                                                          (), (a, b)))
+            self.grasp_pub.publish(cdr.grasp_state_bytes(sec, nanosec, frame, (a,) * 18, 1))
+            self.tf_pub.publish(hot_path.transform(frame, 'object', sec, nanosec, a, b, 0.0))
+
         def on_rawsolve3(self, data):
             msg = cdr.decode_joint_state(data)
             sec, nanosec = msg.header.stamp
@@ -160,7 +189,7 @@ def run_relay(kind: str, executor_name: str) -> None:
     spin(relay_node(kind), executor_name)
 
 
-def run_stability(io: str, executor_name: str) -> None:
+def run_stability(executor_name: str) -> None:
     """
     Run stability_node on /solver's outputs.
 
@@ -173,7 +202,7 @@ def run_stability(io: str, executor_name: str) -> None:
 
     rclpy.init(args=['x', '--ros-args', '--log-level', 'error',
                      '-r', 'joint_states:=/joint_states'])
-    node = StabilityNode(namespace='/solver', io=io)
+    node = StabilityNode(namespace='/solver')
     counts = {'joined': 0, 'grasp_state': 0}
     take = node._on_grasp_state
     [sub] = [s for s in node.subscriptions if s.topic_name == '/solver/grasp_state']
@@ -321,7 +350,7 @@ def run_callback(messages: int, passes: int) -> None:
 
     import rclpy
     from softfinger_ros.io import cdr
-    from softfinger_ros.logic.solver_pipeline import SerializedPipeline
+    from softfinger_ros.logic.solver_pipeline import SolverPipeline
     from softfinger_ros.nodes.solver_node import SolverNode
 
     rclpy.init(args=['x', '--ros-args', '--log-level', 'error'])
@@ -358,10 +387,11 @@ def run_callback(messages: int, passes: int) -> None:
         out[f'extra_{mode}'] = out[f'solver_{mode}'] - out[f'rawrelay3_{mode}']
 
     # solver_node's parts, warm, on a pipeline of its own
-    pipeline = SerializedPipeline(solver.pipeline.gripper, solver.pipeline.mapping,
-                                  solver.pipeline.frame_id)
-    parts = {name: [] for name in ('decode', 'angles', 'solve', 'encode', 'handle', 'publish')}
-    publishers = (solver.pose_pub, solver.disp_pub, solver.energy_pub)
+    pipeline = SolverPipeline(solver.pipeline.gripper, solver.pipeline.mapping,
+                              solver.pipeline.frame_id)
+    parts = {name: [] for name in ('decode', 'angles', 'solve', 'handle', 'publish')}
+    publishers = (solver.pose_pub, solver.disp_pub, solver.energy_pub, solver.effort_pub,
+                  solver.grasp_pub)
     for _ in range(passes):
         data = _swing_messages(messages, first)
         first += messages
@@ -370,19 +400,17 @@ def run_callback(messages: int, passes: int) -> None:
         t1 = clock()
         angles = [pipeline.mapping.angles(m) for m in decoded]
         t2 = clock()
-        states = [pipeline.solver.solve(*a) for a in angles]
+        for a in angles:
+            pipeline.solver.solve(*a)
         t3 = clock()
-        outputs = [pipeline.outputs(s, m.header.stamp) for s, m in zip(states, decoded)]
+        pipeline.solver.reset()
+        results = [pipeline.handle(m) for m in decoded]     # angles, solve and encoding
         t4 = clock()
-        for m in decoded:
-            pipeline.handle(m)
-        t5 = clock()
-        for triple in outputs:
-            for pub, d in zip(publishers, triple):
+        for r in results:
+            for pub, d in zip(publishers, (*r.outputs, r.effort, r.grasp)):
                 pub.publish(d)
-        t6 = clock()
-        for name, (a, b) in zip(parts, ((t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5),
-                                        (t5, t6))):
+        t5 = clock()
+        for name, (a, b) in zip(parts, ((t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5))):
             parts[name].append((b - a) / messages / 1e3)
     out['solver_parts_warm'] = {name: statistics.median(v) for name, v in parts.items()}
     print(json.dumps(out), flush=True)
@@ -411,9 +439,9 @@ def _cpu_seconds(pid: int) -> float:
 
 def _member_command(member: str, executor_name: str, me: str) -> list[str]:
     py = sys.executable
-    if member in ('solver', 'solver_messages', 'solver_nomarkers'):
+    if member in ('solver', 'solver_nomarkers'):
         return [py, '-m', 'softfinger_ros.nodes.solver_node', '--executor', executor_name,
-                '--io', 'messages' if member == 'solver_messages' else 'serialized', '--ros-args',
+                '--ros-args',
                 '--log-level', 'error', '-r', f'__ns:=/{member}',
                 '-r', 'joint_states:=/joint_states',
                 *(['-p', 'marker_rate:=0.0'] if member == 'solver_nomarkers' else [])]
@@ -534,11 +562,10 @@ def main(argv=None) -> None:
     sub = parser.add_subparsers(dest='role')
     p = sub.add_parser('relay')
     p.add_argument('--kind', default='relay', choices=('relay',
-                   'relay3', 'rawrelay', 'rawrelay3', 'rawsolve3'))
+                   'relay3', 'rawrelay', 'rawrelay3', 'rawrelay6', 'rawsolve3'))
     p.add_argument('--executor', default='events')
     p = sub.add_parser('stability')
     p.add_argument('--executor', default='events')
-    p.add_argument('--io', default='serialized')
     p = sub.add_parser('feeder')
     p.add_argument('--rate', type=float)
     p.add_argument('--duration', type=float)
@@ -558,7 +585,7 @@ def main(argv=None) -> None:
     parser.add_argument('--repeat', type=int, default=3, help='runs of 3k, loaded and cpu')
     parser.add_argument('--duration', type=float, default=5.0, help='[s] of 3k and loaded runs')
     parser.add_argument('--cpu-duration', type=float, default=10.0)
-    parser.add_argument('--cpu-members', default='solver,solver_messages,relay3,rawrelay3',
+    parser.add_argument('--cpu-members', default='solver,rawrelay6,rawrelay3',
                         help='members of the cpu section; also solver_nomarkers (solver_node '
                              'with marker_rate 0) and rawsolve3 (rawrelay3 + the bare solve)')
     parser.add_argument('--sweep', default='1000,2000,3000,4000,5000,6000')
@@ -571,7 +598,7 @@ def main(argv=None) -> None:
     if args.role == 'relay':
         return run_relay(args.kind, args.executor)
     if args.role == 'stability':
-        return run_stability(args.io, args.executor)
+        return run_stability(args.executor)
     if args.role == 'feeder':
         return run_feeder(args.rate, args.duration, args.subscribers)
     if args.role == 'receiver':
@@ -626,7 +653,7 @@ def main(argv=None) -> None:
             r = one_run(1000.0, args.cpu_duration, members, args.executor)
             runs.append(r)
             _print_run(r)
-            for base in ('relay3', 'rawrelay3'):
+            for base in ('rawrelay6', 'relay3', 'rawrelay3'):
                 if base in members:
                     print(f'    /{base}: ' + '  '.join(
                         f"{m} {_ratio(r, m, base, 'cpu_us_per_msg'):.2f}"

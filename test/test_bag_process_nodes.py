@@ -3,22 +3,21 @@
 """
 process against the nodes' own node-free code.
 
-SerializedPipeline must behave exactly like SolverPipeline (cases, counters, reasons, restarts)
-and encode exactly solver_outputs' messages.
+SolverPipeline over every input case must publish exactly the messages built independently
+(test_output_encoders: rclpy message objects, mcap-ros2-support's serialisation), and process must
+write exactly what SolverPipeline.handle gives one input at a time.
 """
 import math
 
-from builtin_interfaces.msg import Time
-from sensor_msgs.msg import JointState
 from softfinger_ros.core.grasp_markers import MarkerStyle
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import BagReader
 from softfinger_ros.io.bag_writer import BagWriter
 from softfinger_ros.logic.message_conversion import grasp_marker_bytes
-from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
-from softfinger_ros.logic.solver_statuses import solver_status_message
+from softfinger_ros.logic.solver_pipeline import InputCase, JointMapping, SolverPipeline
 from softfinger_ros.tools.process import MARKER_TOPIC, OUTPUT_TOPICS, process_bag
+from test_output_encoders import _expected, _same
 
 
 R = math.radians
@@ -43,51 +42,35 @@ INPUTS = ([(i, JOINTS, (R(0.1 * i), R(0.1 * i))) for i in range(0, 60)]
 BASE = 1_765_000_000 * 10**9
 
 
-def _ros_msg(stamp_ns, names, positions):
-    msg = JointState()
-    msg.header.stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
-    msg.name = list(names)
-    msg.position = [float(p) for p in positions]
-    return msg
-
-
 def _cdr_msg(stamp_ns, names, positions):
     return cdr.JointState(cdr.Header(cdr.Time(*divmod(stamp_ns, 10**9)), ''), tuple(names),
                           tuple(float(p) for p in positions), (), ())
 
 
-def _encode(msg):
-    if msg is None:
-        return None
-    if hasattr(msg, 'pose'):
-        return cdr.encode_pose_stamped(msg)
-    if hasattr(msg, 'name'):
-        return cdr.encode_joint_state(msg)
-    return cdr.encode_float64(msg.data)
+def _handle(pipeline, stamp_ns, names, positions):
+    """Return what ``pipeline`` makes of the wire bytes of one JointState, as solver_node."""
+    return pipeline.handle(cdr.decode_joint_state(cdr.encode_joint_state(
+        _cdr_msg(stamp_ns, names, positions))))
 
 
-def test_offline_pipeline_is_solver_pipeline_with_encoded_outputs():
-    reference, offline = SolverPipeline(paper_gripper()), SerializedPipeline(paper_gripper())
+def test_pipeline_publishes_the_independently_built_messages_of_every_case():
+    pipeline = SolverPipeline(paper_gripper())
     seen = set()
     for offset, names, positions in INPUTS:
         stamp = BASE + offset * 10**6
-        expected = reference.handle(_ros_msg(stamp, names, positions))
-        got = offline.handle(cdr.decode_joint_state(cdr.encode_joint_state(
-            _cdr_msg(stamp, names, positions))))
+        got = _handle(pipeline, stamp, names, positions)
         seen.add(got.case)
-        assert (got.case, got.stamp_ns, got.new_episode, got.restarted, got.reason) == (
-            expected.case, expected.stamp_ns, expected.new_episode, expected.restarted,
-            expected.reason)
-        assert repr(got.state) == repr(expected.state)
-        assert got.outputs == tuple(_encode(m) for m in expected.outputs)
-        assert got.effort == _encode(expected.effort)
+        published = (*got.outputs, got.effort, got.grasp)
+        if got.state is None:           # rejected or skipped: nothing at all
+            assert published == (None,) * 5 and got.torques is None
+            continue
+        expected = _expected(got.state, stamp, 'gripper_base', JointMapping())
+        assert [_same(g, e) for g, e in zip(published, expected)] == [True] * 5, got.case
         assert (got.effort is not None) == (got.case is InputCase.OK)
-        assert offline.counters == reference.counters
-        assert cdr.encode_diagnostic_array(solver_status_message(offline, 's', 'h', stamp)) == \
-            cdr.encode_diagnostic_array(solver_status_message(reference, 's', 'h', stamp))
     # a non-finite solution is guarded against but the paper's gripper never produces one
     assert seen == set(InputCase) - {InputCase.NON_FINITE_OUTPUT}
-    assert reference.counters['stamp went backwards'] == 1
+    assert pipeline.counters['stamp went backwards'] == 1
+    assert sum(pipeline.counters[case.value] for case in InputCase) == len(INPUTS)
 
 
 def test_process_writes_exactly_the_nodes_outputs(tmp_path):
@@ -102,19 +85,20 @@ def test_process_writes_exactly_the_nodes_outputs(tmp_path):
     expected = {topic: [] for topic in OUTPUT_TOPICS}
     solved = []             # (log time, state, stamp) of every solved input
     for i, (offset, names, positions) in enumerate(INPUTS):
-        result = reference.handle(_ros_msg(BASE + offset * 10**6, names, positions))
+        result = _handle(reference, BASE + offset * 10**6, names, positions)
         if result.state is not None:
             solved.append((BASE + i * 10**6, result.state, result.stamp_ns))
-        for topic, msg in zip(['/object_pose', '/fingertip_displacements', '/potential_energy',
-                               '/predicted_effort'], (*result.outputs, result.effort)):
-            if msg is not None:
-                expected[topic].append((BASE + i * 10**6, _encode(msg)))
+        for topic, data in zip(['/object_pose', '/fingertip_displacements', '/potential_energy',
+                                '/predicted_effort', '/grasp_state'],
+                               (*result.outputs, result.effort, result.grasp)):
+            if data is not None:
+                expected[topic].append((BASE + i * 10**6, data))
     got = {topic: [] for topic in (*OUTPUT_TOPICS, MARKER_TOPIC)}
     with BagReader(out) as reader:
         for msg in reader.messages():
             got[msg.channel.topic].append((msg.log_time, bytes(msg.data)))
     for topic in ['/object_pose', '/fingertip_displacements', '/potential_energy',
-                  '/predicted_effort']:
+                  '/predicted_effort', '/grasp_state']:
         assert got[topic] == expected[topic] and got[topic]
     # markers: the node's drawing of the latest solved state at each 30 Hz tick of bag time
     assert got[MARKER_TOPIC]

@@ -25,8 +25,8 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver
 from softfinger_ros.core.paper_parameters import paper_gripper
-from softfinger_ros.logic.message_conversion import (stamp_to_ns, transform_bytes,
-                                                     transform_message)
+from softfinger_ros.logic import hot_path
+from softfinger_ros.logic.message_conversion import stamp_to_ns
 from test_nodes_markers import joint_state
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
@@ -66,10 +66,10 @@ def _in_object_frame(transform, point):
 def test_transform_bytes_are_the_message_rclpy_serializes():
     state = QuasiStaticSolver(paper_gripper()).solve(D(12), D(6))
     for frames in (('gripper_base', 'object'), ('a', 'b'), ('', 'x' * 7), ('x' * 5, 'y' * 3)):
-        message = transform_message(state, 1_234_567_890_123, *frames)
-        assert deserialize_message(transform_bytes(state, 1_234_567_890_123, *frames),
-                                   TFMessage) == message
-        (t,) = message.transforms
+        (t,) = deserialize_message(hot_path.transform(*frames, 1234, 567_890_123, state.x,
+                                                      state.y, state.theta_obj),
+                                   TFMessage).transforms
+        assert (t.header.stamp.sec, t.header.stamp.nanosec) == (1234, 567_890_123)
         assert (t.header.frame_id, t.child_frame_id) == frames
         assert (t.transform.translation.x, t.transform.translation.y) == (state.x, state.y)
         assert _yaw(t.transform.rotation) == pytest.approx(state.theta_obj, abs=1e-15)
@@ -78,17 +78,16 @@ def test_transform_bytes_are_the_message_rclpy_serializes():
 class Solver(ConsoleScript):
     """solver_node as a console script in a namespace of its own."""
 
-    def __init__(self, tmp_path, io):
-        self.ns = f'/tf_{io}_{os.getpid()}'
-        super().__init__(tmp_path / 'solver_node.log', 'solver_node', '--io', io, '--ros-args',
+    def __init__(self, tmp_path):
+        self.ns = f'/tf_{os.getpid()}'
+        super().__init__(tmp_path / 'solver_node.log', 'solver_node', '--ros-args',
                          '--params-file', YAML, '-r', f'__ns:={self.ns}',
                          '-p', f'object_offset:=[{OFFSET[0]}, {OFFSET[1]}]',
                          '-p', f'object_frame_id:={CHILD}')
 
 
-@pytest.mark.parametrize('io', ['serialized', 'messages'])
-def test_tf_agrees_with_object_pose_markers_and_the_core(ros, tmp_path, io):
-    solver = Solver(tmp_path, io)
+def test_tf_agrees_with_object_pose_markers_and_the_core(ros, tmp_path):
+    solver = Solver(tmp_path)
     try:
         probe = ros.node('tf_probe')
         tfs, markers, poses = [], [], []

@@ -15,7 +15,7 @@ from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.io import cdr
 from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import (_finite_outputs, InputCase, InputError,
-                                                  JointMapping, SerializedPipeline)
+                                                  JointMapping, SolverPipeline)
 
 
 R, L = 'right_finger_joint', 'left_finger_joint'
@@ -102,7 +102,7 @@ def test_finite_guard_is_the_term_by_term_check(values, finite):
 
 
 def test_stamps_of_other_integer_types_count_as_stamp_to_ns_does():
-    pipeline = SerializedPipeline(paper_gripper())
+    pipeline = SolverPipeline(paper_gripper())
     good = _decoded((R, L), (0.14, 0.14))
     for sec, nanosec in ((5, 7), (np.int64(6), np.uint32(8)), (np.int16(7), True)):
         stamp = cdr.Time(sec, nanosec)

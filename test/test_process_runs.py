@@ -20,8 +20,7 @@ from softfinger_ros.core.joint_statics import converged_joint_torques, joint_tor
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_writer import BagWriter, LIBRARY, McapWriter, MessageRows
-from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, grasp_state_rows
-from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline
+from softfinger_ros.logic.solver_pipeline import InputCase, SolverPipeline
 from softfinger_ros.tools import process
 
 
@@ -203,12 +202,12 @@ def _flapping_inputs():
 
 def _outcome(result):
     return (result.case, result.stamp_ns, result.new_episode, result.restarted, result.reason,
-            repr(result.state), result.outputs, result.effort)
+            repr(result.state), result.outputs, result.effort, result.grasp)
 
 
 def test_handle_run_gives_handle_s_results_and_counts():
     inputs = [data for _, data in _flapping_inputs()]
-    one, runs = SerializedPipeline(paper_gripper()), SerializedPipeline(paper_gripper())
+    one, runs = SolverPipeline(paper_gripper()), SolverPipeline(paper_gripper())
     cases, i, in_runs = set(), 0, 0
     while i < len(inputs):
         expected = one.handle(cdr.decode_joint_state(inputs[i]))
@@ -220,9 +219,7 @@ def test_handle_run_gives_handle_s_results_and_counts():
         run = None if block is None else runs.handle_run(block)
         if run is None:
             continue
-        rows = {contact: (*runs.output_rows(run, contact),
-                          grasp_state_rows(run, contact, runs.frame_id))
-                for contact in (True, False)}
+        rows = {contact: runs.encode_run(run, contact) for contact in (True, False)}
         for j in range(len(run)):
             expected = one.handle(cdr.decode_joint_state(inputs[i + j]))
             run.commit(j + 1)
@@ -231,9 +228,7 @@ def test_handle_run_gives_handle_s_results_and_counts():
             assert expected.case in (InputCase.OK, InputCase.NO_CONTACT)
             assert bool(run.new_episode[j]) == expected.new_episode
             assert repr(run.states[j]) == repr(expected.state)
-            wanted = (*expected.outputs, expected.effort,
-                      grasp_state_bytes(expected.state, expected.torques, expected.stamp_ns,
-                                        runs.frame_id))
+            wanted = (*expected.outputs, expected.effort, expected.grasp)
             assert [None if r is None else r[j].tobytes()
                     for r in rows[expected.case is InputCase.OK]] == list(wanted)
         in_runs += len(run)

@@ -5,10 +5,12 @@ Node-free input handling of solver_node.
 
 ``SolverPipeline.handle(joint_state)`` does everything solver_node does with one message except
 publishing and logging: map the driver's joints to the model's closing angles, reject malformed
-input, restart tracking when the stamp goes backwards, solve, build the outputs, count every case
-and tell when a new episode of a case starts (for logging once per episode). On the node's
-serialized I/O, :class:`SerializedPipeline` does the same with the decoded message and returns
-the outputs as CDR bytes.
+input, restart tracking when the stamp goes backwards, solve, encode the outputs as CDR bytes
+(:mod:`~softfinger_ros.logic.hot_path`), count every case and tell when a new episode of a case
+starts (for logging once per episode). It takes the decoded message
+(:func:`softfinger_ros.io.cdr.decode_joint_state`, or anything with a JointState's attributes).
+``SolverPipeline.handle_run(block)`` does the same for a run of inputs at once (``softfinger
+process``); :meth:`SolverPipeline.encode_run` encodes them with the same encoders.
 
 """
 from __future__ import annotations
@@ -16,9 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import enum
 import math
+from operator import attrgetter
 
 import numpy as np
-from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.core.frames import closing_angle, driver_position
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
@@ -26,10 +28,8 @@ from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSol
 from softfinger_ros.core.joint_statics import converged_joint_torques, joint_torques
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
-from softfinger_ros.logic.message_conversion import (predicted_effort_bytes,
-                                                     predicted_effort_message,
-                                                     predicted_effort_rows, solver_output_bytes,
-                                                     solver_output_rows, solver_outputs)
+from softfinger_ros.logic import hot_path
+from softfinger_ros.logic.grasp_state_message import STATUS_CODES
 
 
 class InputCase(enum.Enum):
@@ -157,7 +157,7 @@ class JointMapping:
             raise ValueError(f'min_angle < max_angle within [-pi, pi] [rad] required, got '
                              f'{self.min_angle!r} and {self.max_angle!r}')
 
-    def angles(self, msg: JointState) -> tuple[float, float]:
+    def angles(self, msg) -> tuple[float, float]:
         """
         Return (theta_r, theta_l) [rad] from a JointState, or raise InputError.
 
@@ -173,9 +173,7 @@ class JointMapping:
                                  f'{len(position)} positions')
         else:
             i_r, i_l = self._finger_indices(names, position)
-        p_r, p_l = position[i_r], position[i_l]
-        if not (p_r.__class__ is float and p_l.__class__ is float):    # float() only if needed
-            p_r, p_l = float(p_r), float(p_l)
+        p_r, p_l = hot_path.as_floats(position[i_r], position[i_l])
         if not (math.isfinite(p_r) and math.isfinite(p_l)):
             raise InputError(InputCase.NON_FINITE,
                              f'non-finite finger position(s): right={p_r}, left={p_l}')
@@ -272,11 +270,13 @@ class HandleResult:
     """
     The outcome of one input.
 
-    Its case, the solved state (None if rejected), the messages to publish (``solver_outputs``;
-    all None if rejected), whether the case starts a new episode, whether tracking was restarted
-    because the stamp went backwards, a reason for problems, the joint torques of the solved
-    state (:func:`~softfinger_ros.core.joint_statics.joint_torques`; None if rejected) and
-    ``predicted_effort`` (only for a valid grasp).
+    Its case, the solved state (None if rejected), the CDR bytes to publish (``outputs``:
+    object_pose, fingertip_displacements, potential_energy, each None where nothing is
+    published; all None if rejected), whether the case starts a new episode, whether tracking
+    was restarted because the stamp went backwards, a reason for problems, the joint torques of
+    the solved state (:func:`~softfinger_ros.core.joint_statics.joint_torques`; None if
+    rejected), ``predicted_effort`` (only for a valid grasp) and ``grasp_state`` (every solved
+    input).
     """
 
     case: InputCase
@@ -287,7 +287,8 @@ class HandleResult:
     restarted: bool = False
     reason: str = ''
     torques: tuple[float, float] | None = None
-    effort: object = None
+    effort: bytes | None = None
+    grasp: bytes | None = None
 
 
 @dataclass
@@ -322,19 +323,16 @@ class SolverPipeline:
     def signature(self) -> str:
         return model_signature(self.gripper, self.mapping)
 
-    def handle(self, msg: JointState) -> HandleResult:
+    def handle(self, msg) -> HandleResult:
         """
-        Handle one input: every check (``JointMapping.angles``) and the solve.
+        Handle one input: every check (``JointMapping.angles``), the solve and its outputs.
 
         A guard makes sure nothing non-finite is published (then the case is
         ``NON_FINITE_OUTPUT`` and nothing is).
         """
         self.counters[INPUTS_RECEIVED] += 1
         stamp = msg.header.stamp
-        sec, nanosec = stamp.sec, stamp.nanosec
-        if not (sec.__class__ is int and nanosec.__class__ is int):        # int() only if needed
-            sec, nanosec = int(sec), int(nanosec)
-        stamp_ns = sec * 1_000_000_000 + nanosec                            # stamp_to_ns
+        stamp_ns = hot_path.stamp_ns(stamp)
         try:
             theta_r, theta_l = self.mapping.angles(msg)
         except InputError as error:
@@ -371,9 +369,33 @@ class SolverPipeline:
                       f'theta_r={theta_r:.6g}, '
                       f'theta_l={theta_l:.6g} rad: the object is squeezed out')
         torques = joint_torques(self.gripper, state)
-        effort = self.effort_output(torques, stamp) if case is _CASE_OK else None
-        return self._finish(HandleResult(case, stamp_ns, state, self.outputs(state, stamp),
-                                         False, restarted, reason, torques, effort))
+        sec, nanosec = stamp.sec, stamp.nanosec
+        frame_id = self.frame_id
+        if case is _CASE_OK:
+            mapping = self.mapping
+            effort_r, effort_l = mapping.efforts(*torques)
+            effort = hot_path.predicted_effort(frame_id, (mapping.right_joint, mapping.left_joint),
+                                               sec, nanosec, effort_r, effort_l)
+            outputs = (hot_path.object_pose(frame_id, sec, nanosec, state.x, state.y,
+                                            state.theta_obj),
+                       hot_path.fingertip_displacements(frame_id, sec, nanosec, state.d_r,
+                                                        state.d_l, state.force_r, state.force_l),
+                       hot_path.potential_energy(state.energy))
+        elif case is _CASE_NO_CONTACT:
+            effort = None
+            outputs = (None, hot_path.fingertip_displacements(frame_id, sec, nanosec, state.d_r,
+                                                              state.d_l, state.force_r,
+                                                              state.force_l),
+                       hot_path.potential_energy(0.0))
+        else:       # the model does not hold or has no minimum: only grasp_state says so
+            effort, outputs = None, (None, None, None)
+        grasp_sec, grasp_nanosec = divmod(stamp_ns, 1_000_000_000)
+        grasp = hot_path.grasp_state(
+            frame_id, grasp_sec, grasp_nanosec, STATUS_CODES[status], state.x, state.y,
+            state.theta_obj, state.d_r, state.d_l, state.force_r, state.force_l, *torques,
+            state.energy, state.theta_r, state.theta_l, state.rotational_stiffness)
+        return self._finish(HandleResult(case, stamp_ns, state, outputs, False, restarted,
+                                         reason, torques, effort, grasp))
 
     def handle_run(self, block: cdr.JointStateBlock) -> SolvedRun | None:
         """
@@ -402,9 +424,10 @@ class SolverPipeline:
             if state.status is not _OK and state.status is not _NO_CONTACT:
                 break
             states.append(state)
-        columns = np.array([state[3:11] for state in states], dtype=float).reshape(-1, 8)
+        columns = np.array([_RUN_FIELDS(state) for state in states],
+                           dtype=float).reshape(-1, len(RUN_FIELDS))
         ok = np.array([state.status is _OK for state in states], dtype=bool)
-        finite = ~ok | np.isfinite(columns).all(axis=1)
+        finite = ~ok | np.isfinite(columns[:, :len(PUBLISHED_FIELDS)]).all(axis=1)
         count = _leading(finite)
         if count < len(states) or count < len(theta_r):     # solve the next one again in handle
             last = states[count - 1] if count else None
@@ -416,20 +439,31 @@ class SolverPipeline:
                          states[:count], ok[:count], columns[:count], theta_r[:count],
                          theta_l[:count])
 
-    def outputs(self, state: GraspState, stamp):
+    def encode_run(self, run: SolvedRun, contact: bool) -> tuple:
         """
-        Return the published form of ``state``.
+        Return the outputs of every input of ``run`` as rows, as :meth:`handle` encodes them.
 
-        rclpy messages (:func:`solver_outputs`) here, CDR bytes of the same messages in
-        :class:`SerializedPipeline`.
+        (object_pose, fingertip_displacements, potential_energy, predicted_effort, grasp_state)
+        by the :mod:`~softfinger_ros.logic.hot_path` encoders, for a valid grasp (``contact``)
+        or without contact (object_pose and predicted_effort None): row i is input i's bytes
+        had it that case.
         """
-        return solver_outputs(state, stamp, self.frame_id)
-
-    def effort_output(self, torques: tuple[float, float], stamp):
-        """Return ``predicted_effort`` of a valid state's joint ``torques``: a JointState."""
+        frame_id, sec, nanosec = self.frame_id, run.sec, run.nanosec
+        disp = hot_path.fingertip_displacements(frame_id, sec, nanosec, run.d_r, run.d_l,
+                                                run.force_r, run.force_l)
+        grasp_sec, grasp_nanosec = np.divmod(run.stamps_ns, 1_000_000_000)
+        grasp = hot_path.grasp_state(
+            frame_id, grasp_sec, grasp_nanosec, STATUS_CODES[_OK if contact else _NO_CONTACT],
+            run.x, run.y, run.theta_obj, run.d_r, run.d_l, run.force_r, run.force_l, run.tau_r,
+            run.tau_l, run.energy, run.theta_r, run.theta_l, run.rotational_stiffness)
+        if not contact:
+            return (None, disp, hot_path.potential_energy(np.zeros(len(run))), None, grasp)
         mapping = self.mapping
-        return predicted_effort_message(mapping.efforts(*torques), stamp, self.frame_id,
-                                        (mapping.right_joint, mapping.left_joint))
+        pose = hot_path.object_pose(frame_id, sec, nanosec, run.x, run.y, run.theta_obj)
+        effort = hot_path.predicted_effort(frame_id, (mapping.right_joint, mapping.left_joint),
+                                           sec, nanosec, mapping.right_sign * run.tau_r,
+                                           mapping.left_sign * run.tau_l)
+        return pose, disp, hot_path.potential_energy(run.energy), effort, grasp
 
     def _finish(self, result: HandleResult) -> HandleResult:
         case = result.case
@@ -443,26 +477,30 @@ class SolverPipeline:
         return result
 
 
+# the GraspState fields a run keeps as columns; the published ones must be finite
+PUBLISHED_FIELDS = ('x', 'y', 'theta_obj', 'd_r', 'd_l', 'energy', 'force_r', 'force_l')
+RUN_FIELDS = PUBLISHED_FIELDS + ('rotational_stiffness',)
+_RUN_FIELDS = attrgetter(*RUN_FIELDS)
+
+
 class SolvedRun:
     """
     Consecutive inputs solved by :meth:`SolverPipeline.handle_run`: valid grasps or no contact.
 
-    Columns of the run (stamps, ``x, y, theta_obj, d_r, d_l, energy, force_r, force_l``, the
-    joint torques, 0 without contact, ``theta_r, theta_l, rotational_stiffness``) for
-    :meth:`SerializedPipeline.output_rows` and ``grasp_state_rows``, and ``new_episode`` (an
-    input whose case is not its predecessor's). The pipeline counts inputs only as
-    :meth:`commit` reaches them, so a status in between reports the inputs up to it.
+    Columns of the run, named as GraspState's fields (stamps, :data:`RUN_FIELDS`, the joint
+    torques ``tau_r, tau_l``, 0 without contact, ``theta_r, theta_l``) for
+    :meth:`SolverPipeline.encode_run`, and ``new_episode`` (an input whose case is not its
+    predecessor's). The pipeline counts inputs only as :meth:`commit` reaches them, so a status
+    in between reports the inputs up to it.
     """
 
     def __init__(self, pipeline: SolverPipeline, sec, nanosec, stamps_ns, states, ok, columns,
                  theta_r, theta_l):
         self.pipeline, self.sec, self.nanosec, self.stamps_ns = pipeline, sec, nanosec, stamps_ns
         self.states, self.ok = states, ok
-        (self.theta_obj, self.d_r, self.d_l, self.energy, self.force_r, self.force_l, self.x,
-         self.y) = columns.T
+        for name, column in zip(RUN_FIELDS, columns.T):
+            setattr(self, name, column)
         self.theta_r, self.theta_l = theta_r, theta_l
-        self.rotational_stiffness = np.array([state.rotational_stiffness for state in states],
-                                             dtype=float)
         tau_r, tau_l = converged_joint_torques(pipeline.gripper, theta_r, theta_l,
                                                self.theta_obj, self.d_r, self.d_l)
         self.tau_r, self.tau_l = np.where(ok, tau_r, 0.0), np.where(ok, tau_l, 0.0)
@@ -490,50 +528,13 @@ class SolvedRun:
         self.committed = stop
 
 
-class SerializedPipeline(SolverPipeline):
-    """
-    ``SolverPipeline`` with CDR outputs (:func:`solver_output_bytes`) in ``result.outputs``.
-
-    For solver_node's serialized I/O and the offline ``process``. It takes the decoded message
-    (:func:`softfinger_ros.io.cdr.decode_joint_state`), which has the attributes of a JointState.
-    """
-
-    def outputs(self, state: GraspState, stamp):
-        return solver_output_bytes(state, stamp, self.frame_id)
-
-    def output_rows(self, run: SolvedRun, contact: bool) -> tuple:
-        """
-        Return the outputs of the inputs of ``run`` as rows (``cdr.pack_rows``), one per input.
-
-        (object_pose, fingertip_displacements, potential_energy, predicted_effort) as
-        :meth:`outputs` and :meth:`effort_output` encode them for a valid grasp (``contact``)
-        or without contact (the first and last None): a row is those bytes for an input of that
-        case.
-        """
-        pose, disp, energy = solver_output_rows(
-            self.frame_id, run.sec, run.nanosec, contact, run.x, run.y, run.theta_obj, run.d_r,
-            run.d_l, run.force_r, run.force_l, run.energy)
-        if not contact:
-            return pose, disp, energy, None
-        mapping = self.mapping
-        efforts = (mapping.right_sign * run.tau_r, mapping.left_sign * run.tau_l)
-        joints = (mapping.right_joint, mapping.left_joint)
-        return pose, disp, energy, predicted_effort_rows(efforts, run.sec, run.nanosec,
-                                                         self.frame_id, joints)
-
-    def effort_output(self, torques: tuple[float, float], stamp):
-        mapping = self.mapping
-        return predicted_effort_bytes(mapping.efforts(*torques), stamp, self.frame_id,
-                                      (mapping.right_joint, mapping.left_joint))
-
-
 def _leading(mask: np.ndarray) -> int:
     """Return how many of ``mask``'s first values are all True."""
     return len(mask) if mask.all() else int(np.argmin(mask))
 
 
 def _finite_outputs(state: GraspState) -> bool:
-    """Whether every value solver_outputs would publish for a solved ``state`` is finite."""
+    """Whether every value published of a solved ``state`` (:data:`PUBLISHED_FIELDS`) is finite."""
     # A NaN or infinite term makes the sum non-finite, so a finite sum settles it in one call;
     # only a non-finite one (or an overflow of finite terms) needs the terms checked one by one.
     if math.isfinite(state.x + state.y + state.theta_obj + state.d_r + state.d_l + state.energy

@@ -33,7 +33,7 @@ from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import check_io, run_node, startup_line
+from softfinger_ros.nodes.runtime import run_node, startup_line
 from trajectory_msgs.msg import JointTrajectory
 
 
@@ -114,8 +114,7 @@ def parse_trajectory(msg: JointTrajectory, joints: list[str], current: list[floa
 
 
 class GripperSim(Node):
-    def __init__(self, node_name: str = contract.GRIPPER_SIM, *, io: str = 'messages', **kwargs):
-        check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
+    def __init__(self, node_name: str = contract.GRIPPER_SIM, **kwargs):
         super().__init__(node_name, **kwargs)
         parameter_specs.refuse_renamed(self, contract.GRIPPER_SIM)
         parameter_specs.declare(self, parameter_specs.GRIPPER_SIM_PARAMETERS)

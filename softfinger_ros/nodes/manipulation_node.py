@@ -61,7 +61,7 @@ from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
 from softfinger_ros.logic.status_reporting import make_status
 from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
+from softfinger_ros.nodes.runtime import node_label, run_node, startup_line
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -170,9 +170,7 @@ class PlanWorker:
 
 
 class ManipulationNode(Node):
-    def __init__(self, node_name: str = contract.MANIPULATION_NODE, *, io: str = 'messages',
-                 **kwargs):
-        check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
+    def __init__(self, node_name: str = contract.MANIPULATION_NODE, **kwargs):
         super().__init__(node_name, **kwargs)
         parameter_specs.refuse_renamed(self, contract.MANIPULATION_NODE)
         parameter_specs.declare(self, parameter_specs.MANIPULATION_PARAMETERS)

@@ -3,7 +3,7 @@
 """
 The console-script runtime every node shares.
 
-``--executor``/``--io`` arguments, rclpy start-up with one-line errors, SIGINT/SIGTERM as a stop
+``--executor`` argument, rclpy start-up with one-line errors, SIGINT/SIGTERM as a stop
 flag (exit 0; installed by :mod:`.console_scripts` before the node is imported), spinning with
 the shutdown handling of ros2/examples (KeyboardInterrupt and ExternalShutdownException end it
 quietly, ``rclpy.try_shutdown``), the start-up log line and the node label of status names. Only
@@ -27,15 +27,6 @@ from rclpy.signals import SignalHandlerOptions
 from softfinger_ros.logic import node_help
 from softfinger_ros.logic.params_file import read_params_file
 from softfinger_ros.nodes.console_scripts import stop_request, StopRequest
-
-
-IO_MODES = ('serialized', 'messages')   # --io; the first is the default
-
-
-def check_io(io: str) -> None:
-    """Raise ValueError unless ``io`` is one of IO_MODES (run_node's ``--io``, for every node)."""
-    if io not in IO_MODES:
-        raise ValueError(f'io must be one of {IO_MODES}, got {io!r}')
 
 
 def node_label(node: Node) -> str:
@@ -90,23 +81,18 @@ def _argument_parser(prog: str, description: str, epilog: str) -> argparse.Argum
     parser = argparse.ArgumentParser(
         prog=prog, description=description, epilog=epilog,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        usage=f'{prog} [-h] [--executor {{events,single}}] [--io {{serialized,messages}}] '
-              '[--ros-args ...]')
+        usage=f'{prog} [-h] [--executor {{events,single}}] [--ros-args ...]')
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='events (default: rclpy.experimental.EventsExecutor, lossless at '
                              '1 kHz in bench/bench_nodes.py, see docs/benchmarks.md) or single '
                              '(SingleThreadedExecutor)')
-    parser.add_argument('--io', choices=IO_MODES, default=IO_MODES[0],
-                        help='serialized (default: CDR bytes in and out, decoded and encoded by '
-                             'softfinger_ros.io.cdr) or messages (rclpy message objects); both '
-                             'publish the same bytes')
     return parser
 
 
 def arguments_from_argv(argv, prog: str = 'solver_node', description: str = '',
                         node_name: str = 'solver_node') -> argparse.Namespace:
     """
-    Parse ``--executor events|single`` and ``--io serialized|messages`` from the non-ROS arguments.
+    Parse ``--executor events|single`` from the non-ROS arguments.
 
     ``-h`` prints the usage with ``node_name``'s topics and parameters and exits 0, an unknown
     argument prints the usage and exits 2.
@@ -185,7 +171,7 @@ def run_node(node_class, args=None) -> None:
     """
     Run a node's console-script body.
 
-    Parse the arguments, init rclpy, build ``node_class(io=...)``, spin until SIGINT or SIGTERM,
+    Parse the arguments, init rclpy, build ``node_class()``, spin until SIGINT or SIGTERM,
     exit 0 (also for a signal during start-up, checked between its steps). A bad params file or
     parameter prints one line and exits 1; a params file is read by the package's bounded reader
     first (:func:`check_params_files`). The node's module is named after its default node
@@ -204,7 +190,7 @@ def run_node(node_class, args=None) -> None:
     try:
         with _rcl_stderr_held():
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        node = node_class(io=arguments.io)
+        node = node_class()
     except START_UP_ERRORS as error:
         rclpy.try_shutdown()
         raise SystemExit(f'{prog}: error: {one_line(error)}') from None

@@ -31,14 +31,11 @@ them, and stability_node and manipulation_node follow it. It also
 tells when the finger joints come from more than one publisher (their angles jump between two
 sources, :mod:`~softfinger_ros.logic.publisher_sources`) and says so there (WARN, and a counter).
 
-I/O (``--io serialized|messages``, default ``serialized``): on ``serialized`` the node takes the
-CDR bytes of ``joint_states`` (a raw subscription), decodes them with :mod:`softfinger_ros.io.cdr`
-and publishes the three outputs as CDR bytes
-(:class:`~softfinger_ros.logic.solver_pipeline.SerializedPipeline`), which costs a fraction of
-rclpy's message conversion; ``messages`` uses rclpy message objects. Both run the same
-``SolverPipeline.handle`` and publish byte-identical outputs (tested). A message that
-does not decode is dropped with a (throttled) warning, as the middleware drops it silently on
-``messages``.
+I/O: the node takes the CDR bytes of ``joint_states`` (a raw subscription), decodes them with
+:mod:`softfinger_ros.io.cdr` and publishes CDR bytes encoded by
+:mod:`softfinger_ros.logic.hot_path` (the encoders ``softfinger process`` writes with), which
+costs a fraction of rclpy's message conversion. A message that does not decode is dropped with a
+(throttled) warning.
 """
 from __future__ import annotations
 
@@ -53,15 +50,13 @@ from softfinger_msgs.msg import GraspState, GripperModel
 from softfinger_ros import contract
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
-from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
-from softfinger_ros.logic.message_conversion import (grasp_marker_bytes, transform_bytes,
-                                                     transform_message)
+from softfinger_ros.logic import hot_path, parameter_specs
+from softfinger_ros.logic.message_conversion import drawing, grasp_marker_bytes
 from softfinger_ros.logic.publisher_sources import SourceSwitches, SWITCHES_KEY
-from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
+from softfinger_ros.logic.solver_pipeline import InputCase, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
+from softfinger_ros.nodes.runtime import node_label, run_node, startup_line
 from std_msgs.msg import Float64
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
@@ -79,18 +74,14 @@ LOG_THROTTLE = 1.0  # [s] at most one log line per case and second, even if epis
 
 
 class SolverNode(Node):
-    def __init__(self, node_name: str = contract.SOLVER_NODE, *, io: str = 'serialized', **kwargs):
+    def __init__(self, node_name: str = contract.SOLVER_NODE, **kwargs):
         super().__init__(node_name, **kwargs)
-        check_io(io)
         parameter_specs.declare(self, parameter_specs.SOLVER_PARAMETERS)
         values = parameter_specs.values(self, parameter_specs.SOLVER_PARAMETERS)
-        serialized = io == 'serialized'
-        pipeline_class = SerializedPipeline if serialized else SolverPipeline
-        self.pipeline = pipeline_class(
+        self.pipeline = SolverPipeline(
             *parameter_specs.solver_config(values))  # bad YAML: ValueError
         self._hardware_id = values['hardware_id']
         self._values = values
-        self._serialized = serialized
         self._tf_child = _tf_child(values)
         self._model = parameter_specs.gripper_model_message(
             values, self.get_fully_qualified_name())
@@ -113,9 +104,8 @@ class SolverNode(Node):
         self.model_pub = self.create_publisher(GripperModel, contract.GRIPPER_MODEL, MODEL_QOS)
         self.model_pub.publish(self._model)
         self.joint_sub = self.create_subscription(
-            JointState, contract.JOINT_STATES,
-            self._on_serialized_joint_state if serialized else self._on_joint_state,
-            rclpy_qos(contract.JOINT_STATES_IN, depth=values['input_queue_depth']), raw=serialized)
+            JointState, contract.JOINT_STATES, self._on_serialized_joint_state,
+            rclpy_qos(contract.JOINT_STATES_IN, depth=values['input_queue_depth']), raw=True)
         self._status_timer = self.create_timer(values['status_period'], self.publish_status)
         self._status_pending = False
         self._last_status = -float('inf')
@@ -179,16 +169,8 @@ class SolverNode(Node):
             self._marker_timer = self.create_timer(period_ns / 1e9, self.publish_markers)
 
     def _drawing(self) -> tuple:
-        """
-        Return what the markers of the latest state show.
-
-        The state's values (NaN as None, so that an unchanged NaN compares equal; without the
-        solver's iteration count) and the model they are drawn with.
-        """
-        state = self.pipeline.last_state
-        values = None if state is None else tuple(
-            None if v != v else v for v in state[:-1])
-        return values, self.pipeline.gripper
+        """Return what the markers of the latest state show and the model they are drawn with."""
+        return drawing(self.pipeline.last_state), self.pipeline.gripper
 
     def publish_markers(self) -> None:
         """
@@ -221,11 +203,11 @@ class SolverNode(Node):
             return
         self._on_joint_state(msg)
 
-    def _on_joint_state(self, msg: JointState) -> None:
-        """Solve and publish one input (a JointState, or its decoded form on serialized I/O)."""
+    def _on_joint_state(self, msg) -> None:
+        """Solve and publish one input (a decoded JointState: :func:`cdr.decode_joint_state`)."""
         result = self.pipeline.handle(msg)
         state = result.state
-        if state is not None and self._sources.add(state[0], state[1]) and (
+        if state is not None and self._sources.add(state.theta_r, state.theta_l) and (
                 not self._sources_warned):
             self._sources_warned = True         # a second publisher: say so at once
             self._log('publishers', self._sources.warning(self._now()))
@@ -234,17 +216,18 @@ class SolverNode(Node):
         if pose is not None:
             self.pose_pub.publish(pose)
             if self._tf_child is not None:      # a valid grasp: the object in the TF tree
-                self.tf_pub.publish((transform_bytes if self._serialized else transform_message)(
-                    state, result.stamp_ns, self.pipeline.frame_id, self._tf_child))
+                sec, nanosec = divmod(result.stamp_ns, 1_000_000_000)
+                self.tf_pub.publish(hot_path.transform(self.pipeline.frame_id, self._tf_child,
+                                                       sec, nanosec, state.x, state.y,
+                                                       state.theta_obj))
         if disp is not None:
             self.disp_pub.publish(disp)
         if energy is not None:
             self.energy_pub.publish(energy)
         if result.effort is not None:
             self.effort_pub.publish(result.effort)
-        if result.state is not None:        # the whole grasp, one stamped message
-            self.grasp_pub.publish(grasp_state_bytes(
-                result.state, result.torques, result.stamp_ns, self.pipeline.frame_id))
+        if result.grasp is not None:        # the whole grasp, one stamped message
+            self.grasp_pub.publish(result.grasp)
         if result.restarted:
             self._log('restart', 'input stamp went backwards (bag restarted?): tracking restarts')
         if result.new_episode:

@@ -21,9 +21,8 @@ best effort, is read only for this: the inputs' stamps and measured efforts), by
 :class:`~softfinger_ros.logic.residual_status.ResidualMonitor`. More status families plug in with
 :meth:`StabilityNode.add_task` (see :mod:`softfinger_ros.logic.status_reporting`).
 
-I/O (``--io serialized|messages``, as solver_node): on ``serialized`` the measurement topics and
-``joint_states`` are taken as CDR bytes and decoded with :mod:`softfinger_ros.io.cdr` (and
-``joint_states`` not at all without a measurement);
+I/O: the measurement topics and ``joint_states`` are taken as CDR bytes and decoded with
+:mod:`softfinger_ros.io.cdr` (and ``joint_states`` not at all without a measurement);
 ``grasp_state``, ``gripper_model`` and ``solver_status`` are message subscriptions.
 
 The model and the joint mapping follow solver_node's (:mod:`.model_follower`): its
@@ -63,7 +62,7 @@ from softfinger_ros.logic.stability_statuses import (family_config_from_values,
 from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
 from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import check_io, node_label, run_node, startup_line
+from softfinger_ros.nodes.runtime import node_label, run_node, startup_line
 
 
 INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
@@ -81,7 +80,7 @@ def _decoding(decode, on_msg):
     """
     Return a raw-subscription callback that calls ``on_msg(decode(data))``.
 
-    Undecodable data is dropped, as the middleware drops it on a message subscription.
+    Undecodable data is dropped, as the middleware would drop it on a message subscription.
     """
     def on_data(data: bytes) -> None:
         try:
@@ -93,10 +92,8 @@ def _decoding(decode, on_msg):
 
 
 class StabilityNode(Node):
-    def __init__(self, node_name: str = contract.STABILITY_NODE, *, io: str = 'serialized',
-                 **kwargs):
+    def __init__(self, node_name: str = contract.STABILITY_NODE, **kwargs):
         super().__init__(node_name, **kwargs)
-        check_io(io)
         parameter_specs.refuse_renamed(self, contract.STABILITY_NODE)
         parameter_specs.declare(self, parameter_specs.STABILITY_PARAMETERS)
         self._values = parameter_specs.values(self, parameter_specs.STABILITY_PARAMETERS)
@@ -121,7 +118,6 @@ class StabilityNode(Node):
 
         self.diag_pub = self.create_publisher(
             DiagnosticArray, contract.DIAGNOSTICS, DIAGNOSTICS_QOS)
-        raw = io == 'serialized'
         subscriptions = [
             self.create_subscription(GraspStateMsg, contract.GRASP_STATE, self._on_grasp_state,
                                      GRASP_STATE_QOS),
@@ -129,17 +125,15 @@ class StabilityNode(Node):
             self.create_subscription(DiagnosticArray, contract.SOLVER_STATUS,
                                      self._on_solver_status, STATUS_QOS)]
         subscriptions.append(self.create_subscription(     # for the model residual only
-            JointState, contract.JOINT_STATES,
-            self._on_serialized_joint_state if raw else self._on_joint_state,
-            rclpy_qos(contract.JOINT_STATES_IN.with_depth(INPUT_DEPTH)), raw=raw))
+            JointState, contract.JOINT_STATES, self._on_serialized_joint_state,
+            rclpy_qos(contract.JOINT_STATES_IN.with_depth(INPUT_DEPTH)), raw=True))
         for topic, (source, finger) in self.residuals.config.topics.items():
             msg_type, decode = ((PoseStamped, cdr.decode_pose_stamped) if source == 'pose'
                                 else (WrenchStamped, cdr.decode_wrench_stamped))
             on_msg = ((lambda msg: self.residuals.add_pose(msg)) if source == 'pose' else
                       (lambda msg, f=finger: self.residuals.add_wrench(msg, f)))
             subscriptions.append(self.create_subscription(
-                msg_type, topic, _decoding(decode, on_msg) if raw else on_msg, MEASUREMENT_QOS,
-                raw=raw))
+                msg_type, topic, _decoding(decode, on_msg), MEASUREMENT_QOS, raw=True))
         self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.gripper, self.mapping), subscriptions,
@@ -230,10 +224,6 @@ class StabilityNode(Node):
             except cdr.CdrError:
                 return
             self.residuals.add_joint_state(msg, self.mapping)
-
-    def _on_joint_state(self, msg: JointState) -> None:
-        """Take an input's stamp (and measured efforts) for the model residual."""
-        self.residuals.add_joint_state(msg, self.mapping)
 
     def _on_grasp_state(self, msg: GraspStateMsg) -> None:
         """Take a solved state: a sign of life, and a prediction to compare with."""

@@ -4,13 +4,11 @@
 Offline processing: what solver_node and stability_node publish, computed from a bag.
 
 Streams the input (one chunk in memory) and feeds each JointState, in file order, to
-:class:`~softfinger_ros.logic.solver_pipeline.SerializedPipeline`, the one solver_node runs on its
-serialized I/O: :class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline` (same mapping,
-input checks, counters, restarts and statuses) with the outputs encoded straight to CDR instead
-of built as rclpy message objects first (which costs more than solving); the tests check its
-bytes against ``solver_outputs`` and its counters against ``SolverPipeline``. Runs of inputs of
-one shape that are valid grasps or open fingers are solved in one loop and encoded and written
-as arrays (:class:`_Run`): the same bytes as one message at a time, faster (docs/benchmarks.md).
+:class:`~softfinger_ros.logic.solver_pipeline.SolverPipeline`, the one solver_node runs (same
+mapping, input checks, counters, restarts and statuses, outputs encoded to CDR by the same
+:mod:`~softfinger_ros.logic.hot_path` encoders). Runs of inputs of one shape that are valid
+grasps or open fingers are solved in one loop and encoded and written as arrays (:class:`_Run`):
+the same encoders and bytes as one message at a time, faster (docs/benchmarks.md).
 Every output is stamped with its input's header stamp and logged at its input's log time:
 
 - ``/object_pose`` (geometry_msgs/PoseStamped), ``/fingertip_displacements``
@@ -49,14 +47,13 @@ from softfinger_ros.io.bag_reader import (bag_files, BagError, BagReader, BagTru
 from softfinger_ros.io.bag_writer import BagWriter
 from softfinger_ros.io.bounded_input import check_not_an_input, check_output
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, grasp_state_rows
 from softfinger_ros.logic.measurements import (measurement_config_from_values,
                                                predicted_observables, SIDES)
-from softfinger_ros.logic.message_conversion import grasp_marker_bytes
+from softfinger_ros.logic.message_conversion import drawing, grasp_marker_bytes
 from softfinger_ros.logic.params_file import node_values, read_params_file
 from softfinger_ros.logic.residual_status import (RESIDUAL_STATUS_NAME,
                                                   residual_thresholds_from_values, ResidualMonitor)
-from softfinger_ros.logic.solver_pipeline import InputCase, model_signature, SerializedPipeline
+from softfinger_ros.logic.solver_pipeline import InputCase, model_signature, SolverPipeline
 from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
                                                   EnergyWellThresholds, solver_status_message,
                                                   SOLVER_STATUS_NAME, SolverStatusCheck,
@@ -248,16 +245,6 @@ def _writer(temporary: Path, out_path: Path, compression: str) -> BagWriter:
         raise OSError(exc.errno, exc.strerror, str(out_path)) from None
 
 
-def _drawing(state) -> tuple | None:
-    """
-    Return what the markers of ``state`` show, as solver_node compares them.
-
-    Its values, NaN as None (an unchanged NaN compares equal), without the iteration count: a
-    driver at rest gives equal states, drawn once (``SolverNode._drawing``).
-    """
-    return None if state is None else tuple(None if v != v else v for v in state[:-1])
-
-
 def _next_tick(due: int | None, t: int, period: int) -> int:
     """
     Return when a periodic timer that fired at ``t`` is due next.
@@ -348,7 +335,7 @@ class _Run:
     message (tested against :meth:`handle_one` alone).
     """
 
-    def __init__(self, in_path: Path, pipeline: SerializedPipeline, stability: _Stability,
+    def __init__(self, in_path: Path, pipeline: SolverPipeline, stability: _Stability,
                  timers: _TimerOutputs, outputs: OrderedOutputs, message_rows,
                  solver_values: dict[str, Any], summary: ProcessSummary):
         self.in_path, self.pipeline = in_path, pipeline
@@ -407,10 +394,9 @@ class _Run:
             put(ENERGY_TOPIC, energy, t)
         if result.effort is not None:
             put(EFFORT_TOPIC, result.effort, t)
-        if result.state is not None:
+        if result.grasp is not None:
             self.state, self.state_stamp, self.last_input_ns = result.state, result.stamp_ns, t
-            put(GRASP_STATE_TOPIC, grasp_state_bytes(self.state, result.torques,
-                                                     self.state_stamp, self.pipeline.frame_id), t)
+            put(GRASP_STATE_TOPIC, result.grasp, t)
 
     def _timers(self, t: int, new_episode: bool) -> None:
         """
@@ -435,9 +421,9 @@ class _Run:
                 self.outputs.put_call(contract.DIAGNOSTICS, t, 'diagnostics', *evaluation)
             self.next_diagnostics = _next_tick(self.next_diagnostics, t, self.stability.period_ns)
         if self.marker_period_ns and (self.next_markers is None or t >= self.next_markers):
-            drawing = _drawing(self.state)
-            if drawing != self.drawn:       # as the node: only a state that looks different
-                self.drawn = drawing
+            drawn = drawing(self.state)
+            if drawn != self.drawn:         # as the node: only a state that looks different
+                self.drawn = drawn
                 self.outputs.put_call(MARKER_TOPIC, t, 'markers', self.state, self.state_stamp,
                                       stateless=True)
             self.next_markers = _next_tick(self.next_markers, t, self.marker_period_ns)
@@ -475,9 +461,8 @@ class _Run:
         episodes = np.append(np.flatnonzero(run.new_episode), len(times))
         rows = {}       # of a valid grasp (True) or of no contact: every input's, for each case
         for contact in {bool(ok) for ok in np.unique(run.ok)}:
-            rows[contact] = self.message_rows(ROW_TOPICS, (
-                *self.pipeline.output_rows(run, contact),
-                grasp_state_rows(run, contact, self.pipeline.frame_id)), times)
+            rows[contact] = self.message_rows(ROW_TOPICS, self.pipeline.encode_run(run, contact),
+                                              times)
         start = 0
         while start < len(times):
             due = self._next_due(times, start, episodes)
@@ -519,7 +504,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
         stability = _Stability(stability_values)
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None
-    pipeline = SerializedPipeline(gripper, mapping, solver_values['frame_id'])
+    pipeline = SolverPipeline(gripper, mapping, solver_values['frame_id'])
     summary = ProcessSummary()
     checked: set[int] = set()
     output_topics = dict(
