@@ -19,9 +19,11 @@ reliable outputs of depth 10):
   latency baseline), ``relay3`` (the naive message relay that publishes three outputs --
   PoseStamped, JointState, Float64 -- without solving), ``rawrelay`` (raw JointState bytes in ->
   PoseStamped bytes out: the lightest relay rclpy allows), ``rawrelay3`` (the same with those
-  three outputs), ``rawrelay6`` (raw bytes in, the CDR bytes of everything solver_node publishes
-  for a valid grasp out -- object_pose, fingertip_displacements, potential_energy,
-  predicted_effort, grasp_state and the /tf TFMessage -- without solving: the CPU baseline) and
+  three outputs), ``relay6`` (the naive message relay that publishes, as rclpy message objects,
+  everything solver_node publishes for a valid grasp -- object_pose, fingertip_displacements,
+  potential_energy, predicted_effort, grasp_state and the /tf TFMessage -- without solving: the
+  CPU baseline of the issue), ``rawrelay6`` (the same outputs as CDR bytes from raw bytes: the
+  lightest relay with them), ``solver_base`` (solver_node of the ``--base`` worktree) and
   ``stability`` (stability_node on solver's grasp_state, counting the messages it takes);
 - receiver: raw subscriptions to every member's object_pose (reliable, depth 1000), latency =
   wall clock at reception - header.stamp;
@@ -53,11 +55,16 @@ import time
 ROOT = Path(__file__).resolve().parents[1]
 POSE_TOPICS = {'solver': '/solver/object_pose',
                'solver_nomarkers': '/solver_nomarkers/object_pose',
-               'rawrelay6': '/rawrelay6/object_pose',
+               'rawrelay6': '/rawrelay6/object_pose', 'relay6': '/relay6/object_pose',
+               'solver_base': '/solver_base/object_pose',
+               'traced': '/traced/object_pose', 'traced_base': '/traced_base/object_pose',
                'relay': '/relay/object_pose', 'relay3': '/relay3/object_pose',
                'rawrelay': '/rawrelay/object_pose', 'rawrelay3': '/rawrelay3/object_pose',
                'rawsolve3': '/rawsolve3/object_pose'}
 CLOCK_TICK = os.sysconf('SC_CLK_TCK')
+WITH_REPORT = ('stability', 'traced', 'traced_base')     # print JSON at SIGINT
+# the members named *_base run the package of this tree (--base): main before a change
+BASE_TREE = os.environ.get('SOFTFINGER_BENCH_BASE', '')
 FINGERTIPS = ('right_fingertip', 'left_fingertip')
 
 
@@ -94,11 +101,11 @@ def relay_node(kind: str):
         def __init__(self):
             super().__init__(kind, namespace=f'/{kind}')
             self.pose_pub = self.create_publisher(PoseStamped, 'object_pose', OUTPUT_QOS)
-            if kind in ('relay3', 'rawrelay3', 'rawsolve3', 'rawrelay6'):
+            if kind in ('relay3', 'rawrelay3', 'rawsolve3', 'rawrelay6', 'relay6'):
                 self.disp_pub = self.create_publisher(JointState, 'fingertip_displacements',
                                                       OUTPUT_QOS)
                 self.energy_pub = self.create_publisher(Float64, 'potential_energy', OUTPUT_QOS)
-            if kind == 'rawrelay6':
+            if kind in ('rawrelay6', 'relay6'):
                 self.effort_pub = self.create_publisher(JointState, 'predicted_effort',
                                                         EFFORT_QOS)
                 self.grasp_pub = self.create_publisher(GraspState, 'grasp_state',
@@ -106,7 +113,7 @@ def relay_node(kind: str):
                 self.tf_pub = self.create_publisher(TFMessage, '/tf', TF_QOS)
             callback = {'relay': self.on_msg, 'relay3': self.on_msg3, 'rawrelay': self.on_raw,
                         'rawrelay3': self.on_raw3, 'rawsolve3': self.on_rawsolve3,
-                        'rawrelay6': self.on_raw6}[kind]
+                        'rawrelay6': self.on_raw6, 'relay6': self.on_msg6}[kind]
             self.solve = QuasiStaticSolver(paper_gripper()).solve
             self.create_subscription(JointState, '/joint_states', callback,
                                      rclpy_qos(contract.JOINT_STATES_IN),
@@ -133,6 +140,29 @@ def relay_node(kind: str):
             disp.effort = [msg.position[0], msg.position[1]]
             self.disp_pub.publish(disp)
             self.energy_pub.publish(Float64(data=msg.position[0]))
+
+        def on_msg6(self, msg):
+            from geometry_msgs.msg import TransformStamped
+            self.on_msg3(msg)
+            effort = JointState()
+            effort.header.stamp = msg.header.stamp
+            effort.header.frame_id = 'gripper_base'
+            effort.name = list(msg.name)
+            effort.effort = [msg.position[0], msg.position[1]]
+            self.effort_pub.publish(effort)
+            grasp = GraspState()
+            grasp.header.stamp = msg.header.stamp
+            grasp.header.frame_id = 'gripper_base'
+            grasp.pose.position.x = grasp.d_r = grasp.d_l = msg.position[0]
+            grasp.status = 1
+            self.grasp_pub.publish(grasp)
+            t = TransformStamped()
+            t.header.stamp = msg.header.stamp
+            t.header.frame_id = 'gripper_base'
+            t.child_frame_id = 'object'
+            t.transform.translation.x = msg.position[0]
+            t.transform.rotation.w = 1.0
+            self.tf_pub.publish(TFMessage(transforms=[t]))
 
         def on_raw(self, data):
             msg = cdr.decode_joint_state(data)
@@ -214,6 +244,69 @@ def run_stability(executor_name: str) -> None:
     sub.callback = counted
     spin(node, executor_name)
     print(json.dumps(counts), flush=True)
+
+
+def run_traced(namespace: str, executor_name: str) -> None:
+    """
+    Run solver_node with every callback timed, to find where inputs are lost.
+
+    At exit (SIGINT) it prints JSON: the inputs its subscription delivered, gaps > 100 ms between
+    two of them, the longest callbacks (input, marker and status timers) and the garbage
+    collector's pauses.
+    """
+    import gc
+
+    import rclpy
+    from softfinger_ros.logic.solver_pipeline import INPUTS_RECEIVED
+    from softfinger_ros.nodes.runtime import spin
+    from softfinger_ros.nodes.solver_node import SolverNode
+
+    rclpy.init(args=['x', '--ros-args', '--log-level', 'error',
+                     '-r', 'joint_states:=/joint_states'])
+    node = SolverNode(namespace=f'/{namespace}')
+    import struct
+
+    clock = time.monotonic
+    inputs, slow, gcs, behind = [], [], [], []
+    stamp_of = struct.Struct('<iI').unpack_from
+
+    def timed(name, callback, record_input):
+        def call(*args):
+            t0 = clock()
+            if record_input:        # how far behind the feeder: wall clock - header.stamp
+                sec, nanosec = stamp_of(args[0], 4)
+                behind.append(time.time_ns() - sec * 1_000_000_000 - nanosec)
+            callback(*args)
+            dt = clock() - t0
+            if record_input:
+                inputs.append(t0)
+            if dt > 0.005:
+                slow.append((name, len(inputs), round(dt * 1e3, 1)))
+        return call
+    node.joint_sub.callback = timed('input', node.joint_sub.callback, True)
+    for timer in node.timers:
+        timer.callback = timed(getattr(timer.callback, '__name__', 'timer'), timer.callback, False)
+    gc_start = {}
+
+    def on_gc(phase, info):
+        if phase == 'start':
+            gc_start[0] = clock()
+        elif 0 in gc_start:
+            gcs.append((info['generation'], clock() - gc_start.pop(0)))
+    gc.callbacks.append(on_gc)
+    counters = node.pipeline.counters
+    spin(node, executor_name)
+    gaps = [(i, round((b - inputs[0]) * 1e3), round((b - a) * 1e3))
+            for i, (a, b) in enumerate(zip(inputs, inputs[1:]), 1) if b - a > 0.1]
+    marks = sorted({0, 1, 10, 100, 300, 1000, 2000, 4000, len(behind) - 1} & set(
+        range(len(behind))))
+    print(json.dumps({'delivered': len(inputs), 'counted': counters[INPUTS_RECEIVED],
+                      'behind_ms_at_input': {i: round(behind[i] / 1e6, 1) for i in marks},
+                      'gaps_over_100ms': gaps,
+                      'slow_callbacks': sorted(slow, key=lambda x: -x[2])[:8],
+                      'gc': {g: [sum(1 for gen, _ in gcs if gen == g),
+                                 round(max([d for gen, d in gcs if gen == g] or [0]) * 1e3, 2)]
+                             for g in (0, 1, 2)}}), flush=True)
 
 
 def run_feeder(rate: float, duration: float, subscribers: int) -> None:
@@ -422,6 +515,16 @@ def run_callback(messages: int, passes: int) -> None:
 # ---------------------------------------------------------------------------------------------
 # orchestration
 # ---------------------------------------------------------------------------------------------
+def _domain_id() -> str:
+    """
+    Return the ROS_DOMAIN_ID of a run: SOFTFINGER_BENCH_DOMAIN_ID, else a random one in 101-200.
+
+    On a shared machine set it to a domain of your own: a run that meets another's feeder counts
+    its inputs too (a negative loss).
+    """
+    return os.environ.get('SOFTFINGER_BENCH_DOMAIN_ID') or str(random.randint(101, 200))
+
+
 def _percentile(values, q):
     if not values:
         return float('nan')
@@ -445,6 +548,12 @@ def _member_command(member: str, executor_name: str, me: str) -> list[str]:
                 '--log-level', 'error', '-r', f'__ns:=/{member}',
                 '-r', 'joint_states:=/joint_states',
                 *(['-p', 'marker_rate:=0.0'] if member == 'solver_nomarkers' else [])]
+    if member == 'solver_base':
+        return [py, '-m', 'softfinger_ros.nodes.solver_node', '--executor', executor_name,
+                '--ros-args', '--log-level', 'error', '-r', f'__ns:=/{member}',
+                '-r', 'joint_states:=/joint_states']
+    if member in ('traced', 'traced_base'):
+        return [py, me, 'traced', '--namespace', member, '--executor', executor_name]
     if member == 'stability':
         return [py, me, 'stability', '--executor', executor_name]
     return [py, me, 'relay', '--kind', member, '--executor', executor_name]
@@ -452,7 +561,7 @@ def _member_command(member: str, executor_name: str, me: str) -> list[str]:
 
 def one_run(rate: float, duration: float, members: list[str], executor_name: str = 'events',
             load: bool = False) -> dict:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)),
+    env = dict(os.environ, ROS_DOMAIN_ID=_domain_id(),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                RMW_IMPLEMENTATION=os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp'),
                PYTHONUNBUFFERED='1')
@@ -464,8 +573,12 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
         if load:
             busy = [subprocess.Popen([sys.executable, me, 'busy']) for _ in range(os.cpu_count())]
         for m in members:
-            procs[m] = subprocess.Popen(_member_command(m, executor_name, me), env=env, cwd=ROOT,
-                                        stdout=subprocess.PIPE if m == 'stability'
+            member_env = env
+            if m.endswith('_base'):         # the package of BASE_TREE shadows this one
+                member_env = dict(env, PYTHONPATH=os.pathsep.join(
+                    [BASE_TREE, *filter(None, [env.get('PYTHONPATH')])]))
+            procs[m] = subprocess.Popen(_member_command(m, executor_name, me), env=member_env,
+                                        cwd=ROOT, stdout=subprocess.PIPE if m in WITH_REPORT
                                         else subprocess.DEVNULL, text=True)
         receiver = subprocess.Popen([sys.executable, me, 'receiver', '--members',
                                      ','.join(pose_members), '--expected', str(n),
@@ -485,11 +598,13 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
         received = json.loads(receiver.stdout.readline())
         cpu1 = {m: _cpu_seconds(procs[m].pid) for m in members}
         receiver.wait(timeout=30)
-        joined = None
-        if 'stability' in procs:
-            procs['stability'].send_signal(signal.SIGINT)
-            joined = json.loads(procs['stability'].stdout.readline() or '{}')
-            procs['stability'].wait(timeout=30)
+        joined, reports = None, {}
+        for m in WITH_REPORT:
+            if m in procs:
+                procs[m].send_signal(signal.SIGINT)
+                reports[m] = json.loads(procs[m].stdout.readline() or '{}')
+                procs[m].wait(timeout=30)
+        joined = reports.get('stability')
     finally:
         for p in list(procs.values()) + busy:
             if p.poll() is None:
@@ -511,12 +626,14 @@ def one_run(rate: float, duration: float, members: list[str], executor_name: str
                        max_ms=max(lat_ms) if lat_ms else float('nan'))
         if m == 'stability':      # lost: inputs without a grasp_state taken
             row.update(joined, lost=fed['sent'] - joined.get('joined', 0))
+        elif m in reports:
+            row['trace'] = reports[m]
         out['members'][m] = row
     return out
 
 
 def _callback_run(messages: int, passes: int) -> dict:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)),
+    env = dict(os.environ, ROS_DOMAIN_ID=_domain_id(),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                RMW_IMPLEMENTATION=os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp'))
     out = subprocess.run([sys.executable, str(Path(__file__).resolve()), 'callback', '--messages',
@@ -537,6 +654,8 @@ def _print_run(r: dict) -> None:
         if 'p50_ms' in row:
             text += f"  p50 {row['p50_ms']:8.3f} ms  p99 {row['p99_ms']:8.3f} ms"
         print(text, flush=True)
+        if 'trace' in row:
+            print(f"      trace: {json.dumps(row['trace'])}", flush=True)
 
 
 def _loss_free_limit(runs: list[dict], member: str) -> float | None:
@@ -562,9 +681,12 @@ def main(argv=None) -> None:
     sub = parser.add_subparsers(dest='role')
     p = sub.add_parser('relay')
     p.add_argument('--kind', default='relay', choices=('relay',
-                   'relay3', 'rawrelay', 'rawrelay3', 'rawrelay6', 'rawsolve3'))
+                   'relay3', 'rawrelay', 'rawrelay3', 'rawrelay6', 'relay6', 'rawsolve3'))
     p.add_argument('--executor', default='events')
     p = sub.add_parser('stability')
+    p.add_argument('--executor', default='events')
+    p = sub.add_parser('traced')
+    p.add_argument('--namespace', default='traced')
     p.add_argument('--executor', default='events')
     p = sub.add_parser('feeder')
     p.add_argument('--rate', type=float)
@@ -585,7 +707,7 @@ def main(argv=None) -> None:
     parser.add_argument('--repeat', type=int, default=3, help='runs of 3k, loaded and cpu')
     parser.add_argument('--duration', type=float, default=5.0, help='[s] of 3k and loaded runs')
     parser.add_argument('--cpu-duration', type=float, default=10.0)
-    parser.add_argument('--cpu-members', default='solver,rawrelay6,rawrelay3',
+    parser.add_argument('--cpu-members', default='solver,relay6,rawrelay6',
                         help='members of the cpu section; also solver_nomarkers (solver_node '
                              'with marker_rate 0) and rawsolve3 (rawrelay3 + the bare solve)')
     parser.add_argument('--sweep', default='1000,2000,3000,4000,5000,6000')
@@ -594,11 +716,19 @@ def main(argv=None) -> None:
                         help='messages per pass of the callback section')
     parser.add_argument('--callback-passes', type=int, default=7)
     parser.add_argument('--json', type=Path, default=None)
+    parser.add_argument('--base', default=None,
+                        help='a worktree of the commit to compare with: the members solver_base '
+                             'and traced_base run its package (PYTHONPATH)')
     args = parser.parse_args(argv)
+    if args.base:
+        global BASE_TREE
+        BASE_TREE = os.environ['SOFTFINGER_BENCH_BASE'] = str(Path(args.base).resolve())
     if args.role == 'relay':
         return run_relay(args.kind, args.executor)
     if args.role == 'stability':
         return run_stability(args.executor)
+    if args.role == 'traced':
+        return run_traced(args.namespace, args.executor)
     if args.role == 'feeder':
         return run_feeder(args.rate, args.duration, args.subscribers)
     if args.role == 'receiver':
@@ -653,7 +783,7 @@ def main(argv=None) -> None:
             r = one_run(1000.0, args.cpu_duration, members, args.executor)
             runs.append(r)
             _print_run(r)
-            for base in ('rawrelay6', 'relay3', 'rawrelay3'):
+            for base in ('relay6', 'rawrelay6', 'relay3', 'rawrelay3'):
                 if base in members:
                     print(f'    /{base}: ' + '  '.join(
                         f"{m} {_ratio(r, m, base, 'cpu_us_per_msg'):.2f}"

@@ -4,10 +4,12 @@
 Benchmark of ``softfinger process``: throughput and memory on a 10-minute 1 kHz bag.
 
     python bench/bench_process.py [--swings 150] [--rate 1000] [--repeat 3] [--workdir DIR]
+                                  [--base WORKTREE]
 
 Writes the swing sequence with ``softfinger make-bag --rate 1000 --swings 150`` (599,901
 JointState messages, 599.9 s), then, each in a fresh interpreter so peak RSS is its own, and
-``--repeat`` times, interleaved (the machine is shared: the best run of each is reported):
+``--repeat`` times, interleaved (the machine is shared: the median of each and the median of the
+per-repeat ratios are reported, the best in brackets):
 
 1. ``softfinger process`` end to end (read, solve, write every output, /grasp_markers at 30 Hz
    and the stability statuses at 1 Hz of bag time), as installed: the timers' outputs in a
@@ -15,8 +17,11 @@ JointState messages, 599.9 s), then, each in a fresh interpreter so peak RSS is 
    peak RSS;
 2. the same in one process (``--jobs 1``);
 3. the same without markers (``marker_rate: 0.0``), so the report gives the markers' share;
-4. the baseline: a read-only pass of rosbags over the same bag (AnyReader, deserialising every
-   JointState), messages per second; the report gives process / baseline;
+4. the baseline: a read-only pass of rosbags over the same bag as a user writes it
+   (``AnyReader([bag])``, the types from the bag's own definitions, ``reader.deserialize`` of
+   every message), messages per second; the report gives process / baseline;
+4b. with ``--base``: ``softfinger process`` (``--jobs 2``) of another worktree (its package first
+   on PYTHONPATH), e.g. main before a change, in the same runs;
 5. the writers: the messages of a process output written with mcap's public
    ``Writer.add_message`` and with the package's own chunk writer (``McapWriter``), microseconds
    per message, and the check that both wrote the same bytes;
@@ -28,7 +33,9 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import os
 from pathlib import Path
+import statistics
 import resource
 import subprocess
 import sys
@@ -69,11 +76,9 @@ def _phase_process(bag: Path, out: Path, params: str, jobs: str, trace: bool) ->
 
 def _phase_rosbags(bag: Path) -> dict:
     from rosbags.highlevel import AnyReader
-    from rosbags.typesys import get_typestore, Stores
-    typestore = get_typestore(Stores.ROS2_JAZZY)
     start = time.perf_counter()
     count = 0
-    with AnyReader([bag], default_typestore=typestore) as reader:
+    with AnyReader([bag]) as reader:        # the types from the bag's own definitions
         for connection, _, raw in reader.messages():
             reader.deserialize(raw, connection.msgtype)
             count += 1
@@ -122,10 +127,18 @@ def _phase_writers(outputs: Path, repeat: int) -> dict:
             'same_bytes': written['mcap'] == written['own']}
 
 
-def _run_phase(*args: str) -> dict:
-    """Run a phase in a fresh interpreter; return its result, with its own peak RSS [MiB]."""
+def _run_phase(*args: str, base: str | None = None) -> dict:
+    """
+    Run a phase in a fresh interpreter; return its result, with its own peak RSS [MiB].
+
+    ``base``: a worktree whose package runs it (first on PYTHONPATH).
+    """
+    env = None
+    if base:
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+            [base, *filter(None, [os.environ.get('PYTHONPATH')])]))
     done = subprocess.run([sys.executable, __file__, '--phase', *args], capture_output=True,
-                          text=True, check=True)
+                          text=True, check=True, env=env)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -140,6 +153,18 @@ def _make(bag: Path, swings: int, rate: float) -> int:
 
 def _best(runs: list[dict]) -> dict:
     return max(runs, key=lambda r: r['rate'])
+
+
+def _median(runs: list[dict]) -> dict:
+    """Return the run of the median rate (the lower middle one of an even count)."""
+    ordered = sorted(runs, key=lambda r: r['rate'])
+    return ordered[(len(ordered) - 1) // 2]
+
+
+def _ratio(runs: dict, name: str) -> str:
+    """Return the median and range of run i of ``name`` over run i of rosbags."""
+    ratios = [a['rate'] / b['rate'] for a, b in zip(runs[name], runs['rosbags'])]
+    return f'{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f})'
 
 
 def _rates(runs: list[dict]) -> str:
@@ -157,6 +182,11 @@ def main() -> None:
     parser.add_argument('--workdir', type=Path, default=None)
     parser.add_argument('--repeat', type=int, default=3,
                         help='interleaved runs of each phase; the best is reported')
+    parser.add_argument('--base', default=None,
+                        help='a worktree of the commit to compare with (e.g. main before a '
+                             'change): its softfinger process runs in the same runs')
+    parser.add_argument('--sizes', default='10,1',
+                        help='bags of swings/N for each N (default: a tenth, then the whole)')
     parser.add_argument('--phase', nargs='+', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.phase:
@@ -182,14 +212,18 @@ def main() -> None:
           f'JointState, best of {args.repeat} interleaved runs; load average at the start '
           f'{_load()})')
     rows = []
-    for swings in (max(1, args.swings // 10), args.swings):
+    base = str(Path(args.base).resolve()) if args.base else None
+    for swings in (max(1, args.swings // int(n)) for n in args.sizes.split(',')):
         bag = workdir / f'swing_{swings}_{args.rate:g}Hz.mcap'
         inputs = _make(bag, swings, args.rate)
         out = workdir / f'outputs_{swings}.mcap'
-        runs = {'jobs2': [], 'jobs1': [], 'nomarkers': [], 'rosbags': []}
+        runs = {'jobs2': [], 'jobs1': [], 'nomarkers': [], 'rosbags': [], 'base': []}
         for _ in range(args.repeat):
             runs['jobs2'].append(_run_phase('process', str(bag), str(out), '', '2', '-'))
             runs['rosbags'].append(_run_phase('rosbags', str(bag)))
+            if base:
+                runs['base'].append(_run_phase('process', str(bag), str(out.with_name(
+                    f'base_{out.name}')), '', '2', '-', base=base))
             runs['jobs1'].append(_run_phase('process', str(bag), str(out), '', '1', '-'))
             runs['nomarkers'].append(_run_phase('process', str(bag), str(out), str(no_markers),
                                                 '2', '-'))
@@ -197,20 +231,24 @@ def main() -> None:
         rows.append((swings, inputs, bag.stat().st_size, runs, traced, out))
 
     for swings, inputs, size, runs, traced, out in rows:
-        jobs2, jobs1 = _best(runs['jobs2']), _best(runs['jobs1'])
-        bare, baseline = _best(runs['nomarkers']), _best(runs['rosbags'])
-        print(f'\nbag: {inputs} JointState messages ({swings} swings), {size / 2**20:.1f} MiB')
+        jobs2, jobs1 = _median(runs['jobs2']), _median(runs['jobs1'])
+        bare, baseline = _median(runs['nomarkers']), _median(runs['rosbags'])
+        print(f'\nbag: {inputs} JointState messages ({swings} swings), {size / 2**20:.1f} MiB; '
+              'medians')
         for name, run, all_runs in (('process (--jobs 2)', jobs2, runs['jobs2']),
                                     ('process --jobs 1', jobs1, runs['jobs1']),
-                                    ('process, no markers', bare, runs['nomarkers'])):
+                                    ('process, no markers', bare, runs['nomarkers']),
+                                    *((('base (--jobs 2)', _median(runs['base']),
+                                        runs['base']),) if runs['base'] else ())):
             print(f"  {name:20s} {run['rate']:8.0f} inputs/s ({run['seconds']:.2f} s; all runs "
                   f"{_rates(all_runs)}), CPU {run['cpu_seconds'] / run['inputs'] * 1e6:.1f} us "
                   f"per input, peak RSS {run['peak_rss_mib']:.0f} MiB")
         print(f"  rosbags read-only    {baseline['rate']:8.0f} msgs/s (all runs "
               f"{_rates(runs['rosbags'])}), peak RSS {baseline['peak_rss_mib']:.0f} MiB")
-        print(f"  ratio to rosbags: --jobs 2 {jobs2['rate'] / baseline['rate']:.2f}, --jobs 1 "
-              f"{jobs1['rate'] / baseline['rate']:.2f}, no markers "
-              f"{bare['rate'] / baseline['rate']:.2f}")
+        base_ratio = f", base {_ratio(runs, 'base')}" if runs['base'] else ''
+        print(f"  ratio to rosbags, median of the runs' (range): --jobs 2 {_ratio(runs, 'jobs2')}"
+              f", --jobs 1 {_ratio(runs, 'jobs1')}, no markers {_ratio(runs, 'nomarkers')}"
+              f'{base_ratio}')
         print(f"  markers' share of the time (1 - with / without): "
               f"{1 - bare['rate'] / jobs2['rate']:+.2f} wall, "
               f"{1 - bare['cpu_seconds'] / jobs2['cpu_seconds']:+.2f} CPU")
@@ -222,7 +260,7 @@ def main() -> None:
           f"{writers['own_us']:.2f} us/message ({writers['mcap_us'] / writers['own_us']:.1f}x); "
           f"same bytes: {writers['same_bytes']}")
     swings, inputs, size, runs, traced, out = rows[-1]
-    rate, baseline = _best(runs['jobs2'])['rate'], _best(runs['rosbags'])['rate']
+    rate, baseline = _median(runs['jobs2'])['rate'], _median(runs['rosbags'])['rate']
     met = rate >= TARGET_RATE and rate >= TARGET_RATIO * baseline
     verdict = 'met' if met else 'NOT met'
     print(f'\ntargets >= {TARGET_RATE} inputs/s and >= {TARGET_RATIO} x rosbags: {verdict} '

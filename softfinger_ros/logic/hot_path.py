@@ -105,6 +105,7 @@ def grasp_state(frame_id: str, sec, nanosec, status, x, y, theta_obj, d_r, d_l, 
     softfinger_msgs/GraspState; ``status`` its STATUS_ code (uint8).
 
     The pose is NaN without contact (``STATUS_NO_CONTACT``); every other field is the state's.
+    For a block, ``status`` is one code for all its inputs or an array of one per input.
     """
     layout, block = cdr.grasp_state_layout(frame_id)
     if _one(sec):
@@ -115,10 +116,15 @@ def grasp_state(frame_id: str, sec, nanosec, status, x, y, theta_obj, d_r, d_l, 
         return layout.pack(_ENC, sec, nanosec, block, *pose, d_r, d_l, force_r, force_l, tau_r,
                            tau_l, energy, theta_r, theta_l, theta_obj, rotational_stiffness,
                            status)
-    status = np.asarray(status)
-    open_ = np.broadcast_to(status == STATUS_NO_CONTACT, (len(sec),))
-    qz, qw = quaternions_about_z(np.broadcast_to(theta_obj, (len(sec),)))
-    pose = [np.where(open_, math.nan, v) for v in (x, y, 0.0, 0.0, 0.0, qz, qw)]
+    if _one(status):                        # one status for the block (process's runs)
+        if status == STATUS_NO_CONTACT:
+            pose = (math.nan,) * 7
+        else:
+            pose = (x, y, 0.0, 0.0, 0.0, *quaternions_about_z(theta_obj))
+    else:
+        open_ = status == STATUS_NO_CONTACT
+        qz, qw = quaternions_about_z(theta_obj)
+        pose = [np.where(open_, math.nan, v) for v in (x, y, 0.0, 0.0, 0.0, qz, qw)]
     return cdr.pack_rows(layout, len(sec), _ENC, sec, nanosec, block, *pose, d_r, d_l, force_r,
                          force_l, tau_r, tau_l, energy, theta_r, theta_l, theta_obj,
                          rotational_stiffness, status)

@@ -457,7 +457,7 @@ class SolverPipeline:
             run.x, run.y, run.theta_obj, run.d_r, run.d_l, run.force_r, run.force_l, run.tau_r,
             run.tau_l, run.energy, run.theta_r, run.theta_l, run.rotational_stiffness)
         if not contact:
-            return (None, disp, hot_path.potential_energy(np.zeros(len(run))), None, grasp)
+            return None, disp, hot_path.potential_energy(np.zeros(len(run))), None, grasp
         mapping = self.mapping
         pose = hot_path.object_pose(frame_id, sec, nanosec, run.x, run.y, run.theta_obj)
         effort = hot_path.predicted_effort(frame_id, (mapping.right_joint, mapping.left_joint),
