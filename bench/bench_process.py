@@ -209,7 +209,7 @@ def main() -> None:
     no_markers = workdir / 'no_markers.yaml'
     no_markers.write_text('/**:\n  ros__parameters:\n    marker_rate: 0.0\n')
     print(f'softfinger process benchmark (Python {sys.version.split()[0]}, {args.rate:g} Hz '
-          f'JointState, best of {args.repeat} interleaved runs; load average at the start '
+          f'JointState, medians of {args.repeat} interleaved runs; load average at the start '
           f'{_load()})')
     rows = []
     base = str(Path(args.base).resolve()) if args.base else None
