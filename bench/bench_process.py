@@ -35,8 +35,8 @@ import io
 import json
 import os
 from pathlib import Path
-import statistics
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
