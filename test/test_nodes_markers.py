@@ -91,10 +91,11 @@ def test_marker_rate_zero_is_off_and_a_range_guards_it(ros):
     assert solver.get_parameter('marker_rate').value == 30.0
     assert not solver.set_parameters([Parameter('marker_rate', value=-1.0)])[0].successful
     assert not solver.set_parameters([Parameter('object_depth', value=0.0)])[0].successful
+    (timer,) = timers_calling(solver, solver.publish_markers)
     counts = marker_counts(solver)
     assert ros.spin_until(lambda: got and counts.ticks >= 1)
     assert solver.set_parameters([Parameter('marker_rate', value=0.0)])[0].successful
-    assert timers_calling(solver, solver.publish_markers) == []     # off: no timer to draw
+    assert timer.is_canceled()          # off: the timer that draws is stopped
     count, published = len(got), len(counts.published)
     pub.publish(joint_state(1, R(8), R(8)))
     assert ros.spin_until(lambda: solver.pipeline.counters['inputs received'] == 1)
@@ -102,8 +103,8 @@ def test_marker_rate_zero_is_off_and_a_range_guards_it(ros):
     # on again, with another height: the first array after the switch is the latest state's
     assert solver.set_parameters([Parameter('marker_rate', value=50.0),
                                   Parameter('object_height', value=0.061)])[0].successful
-    (timer,) = timers_calling(solver, solver.publish_markers)
-    assert timer.timer_period_ns == 20_000_000
+    assert timer in solver.timers       # the same timer, its period set
+    assert not timer.is_canceled() and timer.timer_period_ns == 20_000_000
     assert ros.spin_until(lambda: len(got) > count)
     cube = {(m.ns, m.id): m for m in got[count].markers}['object', 0]
     assert len(got[count].markers) == 7 and got[count].markers[0].header.stamp.nanosec == 1

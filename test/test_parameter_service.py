@@ -7,8 +7,9 @@ The four console scripts run as processes in one namespace; a client node in thi
 gets and sets their parameters with rclpy's AsyncParameterClient (the client ``ros2 param``
 uses): the dump-then-load round trip, a valid change of every writable parameter (taking
 effect: logged ``name: old -> new``, and for the list parameters in the published values), a
-refusal with a reason for bad values, read-only ones refused, and the model set on solver_node
-only, followed by stability_node and manipulation_node.
+refusal with a reason for bad values, read-only ones refused, the model set on solver_node
+only, followed by stability_node and manipulation_node, and a period set at run time changing
+the published rate.
 """
 import math
 from pathlib import Path
@@ -21,6 +22,7 @@ from geometry_msgs.msg import PoseStamped
 import pytest
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
 import yaml
@@ -351,3 +353,50 @@ def test_a_renamed_parameter_is_refused_at_start_up_with_a_hint(node_name, old, 
     assert run.returncode == 1, run.stderr
     assert run.stderr.count('\n') == 1 and run.stderr.startswith(f'{node_name}: error: ')
     assert f'parameter {old} of {node_name} is now called {new}' in run.stderr
+
+
+def _median_interval(ros, arrivals, count=8, timeout=30.0):
+    """Return the median interval [s] of the next ``count`` + 1 arrivals (None on timeout)."""
+    start = len(arrivals)
+    if not ros.spin_until(lambda: len(arrivals) >= start + count + 1, timeout):
+        return None
+    times = arrivals[start:start + count + 1]
+    return sorted(b - a for a, b in zip(times, times[1:]))[count // 2]
+
+
+@pytest.mark.parametrize('node_name, name, values, period', [
+    (contract.GRIPPER_SIM, 'joint_state_rate', (10.0, 50.0), lambda v: 1.0 / v),
+    (contract.SOLVER_NODE, 'status_period', (0.1, 1.0), lambda v: v),
+    (contract.STABILITY_NODE, 'diagnostics_rate', (10.0, 1.0), lambda v: 1.0 / v),
+    (contract.MANIPULATION_NODE, 'diagnostics_rate', (10.0, 1.0), lambda v: 1.0 / v),
+])
+def test_a_period_set_at_run_time_changes_the_published_rate(rig, node_name, name, values,
+                                                             period):
+    """The timer's period is set in place (``timer_period_ns``) and counts from the change."""
+    ros, client, services, _ = rig
+    service = services[node_name]
+    arrivals = []
+
+    def arrived(*_):
+        arrivals.append(time.monotonic())
+
+    def diagnostics(array):
+        if any(s.name.startswith(f'{NS[1:]}/{node_name}: ') for s in array.status):
+            arrived()
+    topic, msg_type, callback = {
+        contract.GRIPPER_SIM: (f'{NS}/{contract.JOINT_STATES}', JointState, arrived),
+        contract.SOLVER_NODE: (f'{NS}/{contract.SOLVER_STATUS}', DiagnosticArray, arrived),
+    }.get(node_name, (contract.DIAGNOSTICS, DiagnosticArray, diagnostics))
+    subscription = client.create_subscription(msg_type, topic, callback, 100)
+    before = service.get([name])[name]
+    try:
+        for value in values:
+            assert service.set_one(name, value).successful
+            _median_interval(ros, arrivals, count=1)       # the change's own first interval
+            count = 8 if period(value) < 0.5 else 3
+            interval = _median_interval(ros, arrivals, count)
+            assert interval is not None, (node_name, name, value)
+            assert interval == pytest.approx(period(value), rel=0.5), (node_name, name, value)
+    finally:
+        assert service.set_one(name, before).successful
+        client.destroy_subscription(subscription)

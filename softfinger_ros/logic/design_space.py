@@ -14,14 +14,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 import itertools
 import math
-import re
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 from scipy.stats import qmc
 from softfinger_ros.core.design_rating import Design
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.stability_statuses import family_config_from_values
+from softfinger_ros.logic.stability_statuses import FamilyConfig
 
 
 DESIGN_PARAMETER_NAMES = (
@@ -36,8 +35,8 @@ MAX_DESIGNS = 10_000_000
 
 
 def parameter_unit(name: str) -> str:
-    """Return the unit of a design parameter, as its ROS parameter's description gives it."""
-    return re.findall(r'\[([^\]]+)\]', DESIGN_PARAMETERS[name].description)[-1]
+    """Return the unit of a design parameter: its ROS parameter's."""
+    return DESIGN_PARAMETERS[name].unit
 
 
 @dataclass(frozen=True)
@@ -168,5 +167,5 @@ def build_design(base: Mapping[str, Any], point: Mapping[str, float | int]) -> D
     values = dict(base)
     values.update(point)
     parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)
-    gripper, _ = parameter_specs.model_from_values(values)
-    return Design(gripper, family_config_from_values(values).params)
+    gripper, _ = parameter_specs.ModelConfig.from_values(values)
+    return Design(gripper, FamilyConfig.from_values(values).params)

@@ -87,6 +87,44 @@ class MeasurementConfig:
         parts += ['joint efforts'] if self.use_effort else []
         return ', '.join(parts) or 'nothing'
 
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> MeasurementConfig:
+        """Return the measurement config of parameter values; ValueError with a reason."""
+        offset = [float(v) for v in values['marker_offset']]
+        if len(offset) != 3 or not all(math.isfinite(v) for v in offset):
+            raise ValueError(truncate(f'marker_offset must have 3 finite elements [m, m, rad], '
+                                      f"got {list(values['marker_offset'])!r}"))
+        axes = []
+        for side in SIDES:
+            axis = _text(values, f'{side}_wrench_axis').strip()
+            axis = axis if axis[:1] in '+-' else '+' + axis
+            if axis not in AXES:
+                raise ValueError(truncate(
+                    f"{side}_wrench_axis must be one of {', '.join(AXES)}, got "
+                    f"{values[f'{side}_wrench_axis']!r}"))
+            axes.append(AXES[axis])
+        scales = tuple(float(values[f'{side}_effort_scale']) for side in SIDES)
+        if not all(math.isfinite(s) and s != 0.0 for s in scales):
+            raise ValueError(f'the effort scales must be finite and non-zero, got {scales!r}')
+        tolerance = float(values['stamp_tolerance'])
+        if not (math.isfinite(tolerance) and tolerance >= 0.0):
+            raise ValueError(f'stamp_tolerance must be a finite time >= 0 [s], got '
+                             f'{tolerance!r}')
+        topics = tuple(_text(values, f'{side}_wrench_topic') for side in SIDES)
+        pose_topic = _text(values, 'pose_topic')
+        used = [t for t in (pose_topic, *topics) if t]
+        if len(set(used)) != len(used):
+            raise ValueError(truncate(f'pose_topic, right_wrench_topic and left_wrench_topic '
+                                      f'must differ, got {used!r}'))
+        if not isinstance(values['use_effort'], bool):
+            raise ValueError(f"use_effort must be a bool, got {values['use_effort']!r}")
+        return cls(
+            pose_topic=pose_topic, pose_frame_id=_text(values, 'pose_frame_id'),
+            marker_offset=(offset[0], offset[1], offset[2]), wrench_topics=topics,
+            wrench_frames=tuple(_text(values, f'{side}_wrench_frame') for side in SIDES),
+            wrench_axes=(axes[0], axes[1]), use_effort=values['use_effort'],
+            effort_scales=scales, stamp_tolerance_ns=round(tolerance * 1e9))
+
 
 def _text(values: Mapping[str, Any], name: str) -> str:
     value = values[name]
@@ -95,40 +133,8 @@ def _text(values: Mapping[str, Any], name: str) -> str:
     return value
 
 
-def measurement_config_from_values(values: Mapping[str, Any]) -> MeasurementConfig:
-    """Return the measurement config of parameter values; ValueError with a reason."""
-    offset = [float(v) for v in values['marker_offset']]
-    if len(offset) != 3 or not all(math.isfinite(v) for v in offset):
-        raise ValueError(truncate(f'marker_offset must have 3 finite elements [m, m, rad], got '
-                                  f"{list(values['marker_offset'])!r}"))
-    axes = []
-    for side in SIDES:
-        axis = _text(values, f'{side}_wrench_axis').strip()
-        axis = axis if axis[:1] in '+-' else '+' + axis
-        if axis not in AXES:
-            raise ValueError(truncate(f'{side}_wrench_axis must be one of '
-                                      f"{', '.join(AXES)}, got {values[f'{side}_wrench_axis']!r}"))
-        axes.append(AXES[axis])
-    scales = tuple(float(values[f'{side}_effort_scale']) for side in SIDES)
-    if not all(math.isfinite(s) and s != 0.0 for s in scales):
-        raise ValueError(f'the effort scales must be finite and non-zero, got {scales!r}')
-    tolerance = float(values['stamp_tolerance'])
-    if not (math.isfinite(tolerance) and tolerance >= 0.0):
-        raise ValueError(f'stamp_tolerance must be a finite time >= 0 [s], got {tolerance!r}')
-    topics = tuple(_text(values, f'{side}_wrench_topic') for side in SIDES)
-    pose_topic = _text(values, 'pose_topic')
-    used = [t for t in (pose_topic, *topics) if t]
-    if len(set(used)) != len(used):
-        raise ValueError(truncate(f'pose_topic, right_wrench_topic and left_wrench_topic must '
-                                  f'differ, got {used!r}'))
-    if not isinstance(values['use_effort'], bool):
-        raise ValueError(f"use_effort must be a bool, got {values['use_effort']!r}")
-    return MeasurementConfig(
-        pose_topic=pose_topic, pose_frame_id=_text(values, 'pose_frame_id'),
-        marker_offset=(offset[0], offset[1], offset[2]), wrench_topics=topics,
-        wrench_frames=tuple(_text(values, f'{side}_wrench_frame') for side in SIDES),
-        wrench_axes=(axes[0], axes[1]), use_effort=values['use_effort'], effort_scales=scales,
-        stamp_tolerance_ns=round(tolerance * 1e9))
+measurement_config_from_values = MeasurementConfig.from_values
+"""The old name, kept for tools/process.py and tools/recording.py."""
 
 
 def _finite(*values: float) -> bool:

@@ -73,18 +73,21 @@ class ResidualThresholds:
         name = 'torque' if kind == 'effort' else kind
         return getattr(self, f'warn_{name}'), getattr(self, f'error_{name}')
 
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> ResidualThresholds:
+        """Return the thresholds of parameter values; ValueError unless each WARN <= its ERROR."""
+        thresholds = cls(**{name: float(values[f'residual_{name}'])
+                            for name in cls.__dataclass_fields__})
+        for kind in ('orientation', 'position', 'force', 'torque'):
+            warn, error = thresholds.limits(kind)
+            if not warn <= error:
+                raise ValueError(f'residual_warn_{kind} ({warn!r}) must not exceed '
+                                 f'residual_error_{kind} ({error!r})')
+        return thresholds
 
-def residual_thresholds_from_values(values: Mapping[str, Any]) -> ResidualThresholds:
-    """Return the thresholds of parameter values; ValueError unless each WARN <= its ERROR."""
-    thresholds = ResidualThresholds(**{
-        name: float(values[f'residual_{name}'])
-        for name in ResidualThresholds.__dataclass_fields__})
-    for kind in ('orientation', 'position', 'force', 'torque'):
-        warn, error = getattr(thresholds, f'warn_{kind}'), getattr(thresholds, f'error_{kind}')
-        if not warn <= error:
-            raise ValueError(f'residual_warn_{kind} ({warn!r}) must not exceed '
-                             f'residual_error_{kind} ({error!r})')
-    return thresholds
+
+residual_thresholds_from_values = ResidualThresholds.from_values
+"""The old name, kept for tools/process.py and tools/recording.py."""
 
 
 class ResidualMonitor:

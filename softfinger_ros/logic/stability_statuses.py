@@ -79,6 +79,40 @@ class FamilyConfig:
     thresholds: FamilyThresholds = FamilyThresholds()
     wrench_period: float = 0.5
 
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> FamilyConfig:
+        """
+        Return the config of the four tasks from parameter values.
+
+        The values are named as in ``parameter_specs.STABILITY_PARAMETERS``; ValueError with a
+        reason for anything the library or the mapping rejects.
+        """
+        for name in ('tangential_segments', 'moment_segments'):
+            if isinstance(values[name], bool) or not isinstance(values[name], int):
+                raise ValueError(f'{name} must be an integer, got {values[name]!r}')
+        params = StabilityParams(
+            object_mass=float(values['object_mass']),
+            gravity=_vector(values, 'gravity', 'm/s^2'),
+            external_wrench=(_vector(values, 'external_force', 'N')
+                             + _vector(values, 'external_torque', 'N m')),
+            tau_slip=float(values['tau_slip']),
+            roughness_shear_product=float(values['roughness_shear_product']),
+            torsion_shape_constant=float(values['torsion_shape_constant']),
+            tangential_segments=values['tangential_segments'],
+            moment_segments=values['moment_segments'],
+            finger_stiffness=FingerStiffness(float(values['finger_stiffness_a']),
+                                             float(values['finger_stiffness_b']),
+                                             float(values['finger_stiffness_alpha'])),
+            tangential_stiffness_ratio=float(values['tangential_stiffness_ratio']))
+        thresholds = FamilyThresholds(float(values['warn_slip_margin']),
+                                      float(values['warn_roll_margin']),
+                                      float(values['warn_manipulability']),
+                                      float(values['warn_wrench_load_ratio']))
+        period = float(values['wrench_period'])
+        if not period >= 0.0:
+            raise ValueError(f'wrench_period must be >= 0 [s], got {period!r}')
+        return cls(params, thresholds, period)
+
 
 def _vector(values: Mapping[str, Any], name: str, unit: str) -> tuple[float, float, float]:
     vector = [float(v) for v in values[name]]
@@ -88,38 +122,8 @@ def _vector(values: Mapping[str, Any], name: str, unit: str) -> tuple[float, flo
     return vector[0], vector[1], vector[2]
 
 
-def family_config_from_values(values: Mapping[str, Any]) -> FamilyConfig:
-    """
-    Return the config of the four tasks from parameter values.
-
-    The values are named as in ``parameter_specs.STABILITY_PARAMETERS``; ValueError with a
-    reason for anything the library or the mapping rejects.
-    """
-    for name in ('tangential_segments', 'moment_segments'):
-        if isinstance(values[name], bool) or not isinstance(values[name], int):
-            raise ValueError(f'{name} must be an integer, got {values[name]!r}')
-    params = StabilityParams(
-        object_mass=float(values['object_mass']),
-        gravity=_vector(values, 'gravity', 'm/s^2'),
-        external_wrench=(_vector(values, 'external_force', 'N')
-                         + _vector(values, 'external_torque', 'N m')),
-        tau_slip=float(values['tau_slip']),
-        roughness_shear_product=float(values['roughness_shear_product']),
-        torsion_shape_constant=float(values['torsion_shape_constant']),
-        tangential_segments=values['tangential_segments'],
-        moment_segments=values['moment_segments'],
-        finger_stiffness=FingerStiffness(float(values['finger_stiffness_a']),
-                                         float(values['finger_stiffness_b']),
-                                         float(values['finger_stiffness_alpha'])),
-        tangential_stiffness_ratio=float(values['tangential_stiffness_ratio']))
-    thresholds = FamilyThresholds(float(values['warn_slip_margin']),
-                                  float(values['warn_roll_margin']),
-                                  float(values['warn_manipulability']),
-                                  float(values['warn_wrench_load_ratio']))
-    period = float(values['wrench_period'])
-    if not period >= 0.0:
-        raise ValueError(f'wrench_period must be >= 0 [s], got {period!r}')
-    return FamilyConfig(params, thresholds, period)
+family_config_from_values = FamilyConfig.from_values
+"""The old name, kept for tools/process.py and tools/recording.py."""
 
 
 _FAMILY_MESSAGES = {
@@ -297,10 +301,10 @@ def stability_family_checks(config: FamilyConfig | Mapping[str, Any]) -> list[St
     Return the four tasks in publishing order, the generable wrench last and rate-limited.
 
     ``config``: a :class:`FamilyConfig` or the parameter values (see
-    :func:`family_config_from_values`, which raises ValueError for bad values).
+    :meth:`FamilyConfig.from_values`, which raises ValueError for bad values).
     """
     if not isinstance(config, FamilyConfig):
-        config = family_config_from_values(config)
+        config = FamilyConfig.from_values(config)
     return [_task(name, build, config) for name, build in _REPORTS]
 
 

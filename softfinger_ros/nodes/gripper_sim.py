@@ -32,6 +32,8 @@ from softfinger_ros import contract
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
+from softfinger_ros.logic.node_configs import GripperSimConfig
+from softfinger_ros.logic.parameter_specs import Rebuild
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import check_io, run_node, startup_line
 from trajectory_msgs.msg import JointTrajectory
@@ -118,17 +120,12 @@ class GripperSim(Node):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
         parameter_specs.refuse_renamed(self, contract.GRIPPER_SIM)
-        parameter_specs.declare(self, parameter_specs.GRIPPER_SIM_PARAMETERS)
-        values = parameter_specs.values(self, parameter_specs.GRIPPER_SIM_PARAMETERS)
-        parameter_specs.check_values(values, parameter_specs.GRIPPER_SIM_PARAMETERS)
-        extra = values['extra_joints'] or []
-        self.joints = [values['right_joint'], values['left_joint'], *extra]
-        if len(set(self.joints)) != len(self.joints) or not all(self.joints):
-            raise ValueError(f'joint names must be distinct and non-empty, got {self.joints}')
-        initial = list(values['initial_positions'])
-        if len(initial) != 2 or not all(math.isfinite(p) for p in initial):
-            raise ValueError(f'initial_positions must be 2 finite positions, got {initial}')
-        self.positions = initial + [0.0] * len(extra)
+        parameter_specs.declare(self, GripperSimConfig.SPECS)
+        config = GripperSimConfig.from_values(
+            parameter_specs.values(self, GripperSimConfig.SPECS))
+        self.joints = list(config.joints)
+        initial = list(config.initial_positions)
+        self.positions = initial + [0.0] * (len(self.joints) - 2)
         self.velocities = [0.0] * len(self.joints)
         self.trajectory: Trajectory | None = None
         self.refused = 0
@@ -138,19 +135,23 @@ class GripperSim(Node):
                                                 self._on_trajectory, TRAJECTORY_QOS)
         self.get_logger().info(startup_line(
             f"joints {', '.join(self.joints)} from {initial} rad at "
-            f"{values['joint_state_rate']:g} Hz", [trajectories], [self.pub]))
-        self._values = values
-        self._timer = self.create_timer(1.0 / values['joint_state_rate'], self._tick)
+            f"{config.values['joint_state_rate']:g} Hz", [trajectories], [self.pub]))
+        self.config = config
+        self._timer = self.create_timer(config.joint_state_period, self._tick)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         """Apply a run-time change (only joint_state_rate is writable, its range checked)."""
-        values = parameter_specs.merged(self, parameter_specs.GRIPPER_SIM_PARAMETERS, changes)
-        for line in parameter_specs.changes_text(self._values, values):
+        try:
+            config = GripperSimConfig.from_values(
+                parameter_specs.merged(self, GripperSimConfig.SPECS, changes))
+        except (ValueError, TypeError) as error:
+            return SetParametersResult(successful=False, reason=truncate(str(error)))
+        old, self.config = self.config, config
+        for line in parameter_specs.changes_text(old.values, config.values):
             self.get_logger().info(line)
-        if values['joint_state_rate'] != self._values['joint_state_rate']:
-            self.destroy_timer(self._timer)
-            self._timer = self.create_timer(1.0 / values['joint_state_rate'], self._tick)
-        self._values = values
+        if Rebuild.TIMER in config.rebuilds(old):
+            self._timer.timer_period_ns = round(config.joint_state_period * 1e9)
+            self._timer.reset()     # the new period counts from now
         return SetParametersResult(successful=True)
 
     def _now_ns(self) -> int:

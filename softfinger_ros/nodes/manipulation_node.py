@@ -52,10 +52,12 @@ from softfinger_ros import contract
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame, Goal,
-                                                    GoalRefused, LoopSettings, ManipulationLoop,
+                                                    GoalRefused, ManipulationLoop,
                                                     plan_goal, PlanJob, Trajectory,
                                                     yaw_of_quaternion)
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
+from softfinger_ros.logic.node_configs import ManipulationConfig
+from softfinger_ros.logic.parameter_specs import Rebuild
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
 from softfinger_ros.logic.status_reporting import make_status
@@ -68,7 +70,6 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 MANIPULATION_STATUS_NAME = 'manipulation'
 FEEDBACK_PERIOD = 0.1     # [s] of the action's feedback
-WATCHDOG_PERIOD = 0.02    # [s] finished plans are taken, silence and divergence judged this often
 LOG_THROTTLE = 1.0        # [s] at most one log line per kind of goal end
 
 
@@ -87,19 +88,6 @@ def trajectory_message(trajectory: Trajectory, mapping: JointMapping) -> JointTr
         point.time_from_start = Duration(sec=sec, nanosec=nanosec)
         msg.points.append(point)
     return msg
-
-
-def _model(values):
-    """Return (gripper, mapping), checked as solver_node checks its parameters; ValueError."""
-    gripper, mapping, _ = parameter_specs.framed_model_config(
-        values, parameter_specs.MANIPULATION_PARAMETERS)
-    return gripper, mapping
-
-
-def _settings(values) -> LoopSettings:
-    return LoopSettings(**{k: float(values[k]) for k in (
-        'max_joint_velocity', 'max_step', 'joint_tolerance', 'divergence_timeout',
-        'joint_state_timeout', 'goal_tolerance_force', 'goal_tolerance_yaw', 'goal_time')})
 
 
 def _ignore_interrupts() -> None:
@@ -175,11 +163,11 @@ class ManipulationNode(Node):
         check_io(io)       # run_node's --io is accepted; this node's light traffic uses messages
         super().__init__(node_name, **kwargs)
         parameter_specs.refuse_renamed(self, contract.MANIPULATION_NODE)
-        parameter_specs.declare(self, parameter_specs.MANIPULATION_PARAMETERS)
-        self._values = parameter_specs.values(self, parameter_specs.MANIPULATION_PARAMETERS)
-        gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
-        self.loop = ManipulationLoop(gripper, (self.mapping.min_angle, self.mapping.max_angle),
-                                     _settings(self._values))
+        parameter_specs.declare(self, ManipulationConfig.SPECS)
+        self.config = ManipulationConfig.from_values(   # a bad YAML fails loudly here
+            parameter_specs.values(self, ManipulationConfig.SPECS))
+        self.loop = ManipulationLoop(self.config.model.gripper, self.config.angle_limits,
+                                     self.config.settings)
         self.follower = ModelFollower(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._status_name = f'{node_label(self)}: {MANIPULATION_STATUS_NAME}'
@@ -208,17 +196,13 @@ class ManipulationNode(Node):
             self, Manipulate, self.action_name, self._execute,
             goal_callback=self._on_action_goal, handle_accepted_callback=self._on_action_accepted,
             cancel_callback=self._on_cancel)
-        self._diag_timer = self.create_timer(
-            1.0 / self._values['diagnostics_rate'], self.publish_status)
-        self._watchdog = self.create_timer(self._watchdog_period(), self._tick)
+        self._diag_timer = self.create_timer(self.config.diagnostics_period, self.publish_status)
+        self._watchdog = self.create_timer(self.config.watchdog_period, self._tick)
         self.publish_status()
         self.get_logger().info(startup_line(
-            parameter_specs.describe_model(gripper, self.mapping), subs,
+            parameter_specs.describe_model(*self.config.model), subs,
             [self.traj_pub, self.diag_pub])
             + f'; serves the action {self.action_name}')
-
-    def _watchdog_period(self) -> float:
-        return min(WATCHDOG_PERIOD, self._values['divergence_timeout'] / 4)
 
     def _now(self) -> float:
         """Return the node's clock [s] (with ``use_sim_time``, /clock's): the loop's ``now``."""
@@ -233,25 +217,27 @@ class ManipulationNode(Node):
         refusal = self.follower.refusal(changes)
         if refusal:
             return SetParametersResult(successful=False, reason=refusal)
-        values = parameter_specs.merged(self, parameter_specs.MANIPULATION_PARAMETERS, changes)
         try:
-            gripper, mapping = _model(values)
+            config = ManipulationConfig.from_values(
+                parameter_specs.merged(self, ManipulationConfig.SPECS, changes))
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
-        self.follower.log_changes(self._values, values)
-        self.loop.reconfigure(gripper, (mapping.min_angle, mapping.max_angle), _settings(values),
-                              mapping_changed=mapping != self.mapping)
-        self.mapping = mapping
-        if values['diagnostics_rate'] != self._values['diagnostics_rate']:
-            self.destroy_timer(self._diag_timer)
-            self._diag_timer = self.create_timer(1.0 / values['diagnostics_rate'],
-                                                 self.publish_status)
-        timeout_changed = values['divergence_timeout'] != self._values['divergence_timeout']
-        self._values = values
-        if timeout_changed:
-            self.destroy_timer(self._watchdog)
-            self._watchdog = self.create_timer(self._watchdog_period(), self._tick)
+        old, self.config = self.config, config
+        self.follower.log_changes(old.values, config.values)
+        rebuilds = config.rebuilds(old)
+        self.loop.reconfigure(config.model.gripper, config.angle_limits, config.settings,
+                              mapping_changed=config.model.mapping != old.model.mapping)
+        for flag, timer, period in ((Rebuild.TIMER, self._diag_timer, config.diagnostics_period),
+                                    (Rebuild.WATCHDOG, self._watchdog, config.watchdog_period)):
+            if flag in rebuilds:
+                timer.timer_period_ns = round(period * 1e9)
+                timer.reset()       # the new period counts from now
         return SetParametersResult(successful=True)
+
+    @property
+    def mapping(self) -> JointMapping:
+        """Return the joint mapping in use (solver_node's, once heard)."""
+        return self.config.model.mapping
 
     # -- input ------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
@@ -273,7 +259,7 @@ class ManipulationNode(Node):
         q = msg.quaternion
         goal = Goal(kind='orientation')
         try:
-            check_frame(msg.header.frame_id, self._values['frame_id'])
+            check_frame(msg.header.frame_id, self.config.frame_id)
             goal.theta_obj = yaw_of_quaternion(q.x, q.y, q.z, q.w)
         except GoalRefused as refused:
             self.loop.refuse(goal, str(refused))
@@ -294,7 +280,7 @@ class ManipulationNode(Node):
     # -- the action -------------------------------------------------------------------------
     def _action_goal(self, request) -> Goal:
         theta, force = action_targets(request.yaw, request.normal_force, request.frame_id,
-                                      self._values['frame_id'])
+                                      self.config.frame_id)
         return Goal(theta, force, 'action')
 
     def _on_action_goal(self, request) -> GoalResponse:
@@ -409,7 +395,7 @@ class ManipulationNode(Node):
         self.loop.changed = False
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [make_status(self._status_name, self._values['hardware_id'],
+        msg.status = [make_status(self._status_name, self.config.hardware_id,
                                   self.loop.report(now))]
         self.diag_pub.publish(msg)
 

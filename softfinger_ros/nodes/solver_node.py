@@ -57,6 +57,8 @@ from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
 from softfinger_ros.logic.message_conversion import (grasp_marker_bytes, transform_bytes,
                                                      transform_message)
+from softfinger_ros.logic.node_configs import SolverConfig
+from softfinger_ros.logic.parameter_specs import Rebuild
 from softfinger_ros.logic.publisher_sources import SourceSwitches, SWITCHES_KEY
 from softfinger_ros.logic.solver_pipeline import InputCase, SerializedPipeline, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
@@ -82,18 +84,17 @@ class SolverNode(Node):
     def __init__(self, node_name: str = contract.SOLVER_NODE, *, io: str = 'serialized', **kwargs):
         super().__init__(node_name, **kwargs)
         check_io(io)
-        parameter_specs.declare(self, parameter_specs.SOLVER_PARAMETERS)
-        values = parameter_specs.values(self, parameter_specs.SOLVER_PARAMETERS)
+        parameter_specs.declare(self, SolverConfig.SPECS)
+        config = SolverConfig.from_values(    # bad YAML: ValueError
+            parameter_specs.values(self, SolverConfig.SPECS))
         serialized = io == 'serialized'
         pipeline_class = SerializedPipeline if serialized else SolverPipeline
-        self.pipeline = pipeline_class(
-            *parameter_specs.solver_config(values))  # bad YAML: ValueError
-        self._hardware_id = values['hardware_id']
-        self._values = values
+        self.pipeline = pipeline_class(config.model.gripper, config.model.mapping,
+                                       config.frame_id)
+        self.config = config
         self._serialized = serialized
-        self._tf_child = _tf_child(values)
         self._model = parameter_specs.gripper_model_message(
-            values, self.get_fully_qualified_name())
+            config.values, self.get_fully_qualified_name())
         self._sources = SourceSwitches(clock=self._now)
         self._sources_warned = False
         self._status_name = f'{node_label(self)}: solver'
@@ -115,15 +116,16 @@ class SolverNode(Node):
         self.joint_sub = self.create_subscription(
             JointState, contract.JOINT_STATES,
             self._on_serialized_joint_state if serialized else self._on_joint_state,
-            rclpy_qos(contract.JOINT_STATES_IN, depth=values['input_queue_depth']), raw=serialized)
-        self._status_timer = self.create_timer(values['status_period'], self.publish_status)
+            rclpy_qos(contract.JOINT_STATES_IN, depth=config.input_queue_depth), raw=serialized)
+        self._status_timer = self.create_timer(config.status_period, self.publish_status)
         self._status_pending = False
         self._last_status = -float('inf')
         self.create_timer(STATUS_MIN_INTERVAL, self._flush_status)
         self.marker_pub = self.create_publisher(MarkerArray, contract.GRASP_MARKERS, MARKER_QOS)
-        self._marker_style = parameter_specs.marker_style_from_values(values)
-        self._marker_timer = None
-        self._start_marker_timer(values)
+        self._drawn = None          # what the last published markers show (_drawing)
+        self._marker_timer = self.create_timer(  # a period of 1 s while off: it is canceled
+            (config.marker_period_ns or 1_000_000_000) / 1e9, self.publish_markers,
+            autostart=bool(config.marker_period_ns))
         self.publish_status()
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.pipeline.gripper, self.pipeline.mapping),
@@ -136,47 +138,46 @@ class SolverNode(Node):
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        values = parameter_specs.merged(self, parameter_specs.SOLVER_PARAMETERS, changes)
         try:
-            gripper, mapping, frame_id = parameter_specs.solver_config(values)
+            config = SolverConfig.from_values(
+                parameter_specs.merged(self, SolverConfig.SPECS, changes))
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
-        for line in parameter_specs.changes_text(self._values, values):
+        old, self.config = self.config, config
+        for line in parameter_specs.changes_text(old.values, config.values):
             self.get_logger().info(line)
-        self._values = values
-        model = parameter_specs.gripper_model_message(values, self.get_fully_qualified_name())
+        rebuilds = config.rebuilds(old)
+        model = parameter_specs.gripper_model_message(config.values,
+                                                      self.get_fully_qualified_name())
         followed_changed = model != self._model
         self._model = model
         # single-threaded executor: no input is handled between this swap and the next message
-        if (gripper, mapping) != (self.pipeline.gripper, self.pipeline.mapping):
-            self.pipeline.reconfigure(gripper, mapping, frame_id)
+        if Rebuild.MODEL in rebuilds and config.model != (self.pipeline.gripper,
+                                                          self.pipeline.mapping):
+            self.pipeline.reconfigure(config.model.gripper, config.model.mapping,
+                                      config.frame_id)
             self.get_logger().info('parameters changed: model reloaded, tracking restarts')
         else:    # frame_id, hardware_id, status_period, the TF: the tracked minimum stays
-            self.pipeline.frame_id = frame_id
-        self._hardware_id = values['hardware_id']
-        self._tf_child = _tf_child(values)
-        if any(p.name == 'status_period' for p in changes):
-            self._status_timer.cancel()
-            self.destroy_timer(self._status_timer)
-            self._status_timer = self.create_timer(values['status_period'], self.publish_status)
-        self._marker_style = parameter_specs.marker_style_from_values(values)
+            self.pipeline.frame_id = config.frame_id
+        if Rebuild.TIMER in rebuilds:
+            self._status_timer.timer_period_ns = round(config.status_period * 1e9)
+            self._status_timer.reset()      # the new period counts from now
         self._drawn = None          # redraw: the frame, the model or the sizes may have changed
-        if any(p.name == 'marker_rate' for p in changes):
-            self._start_marker_timer(values)
+        if Rebuild.MARKERS in rebuilds:
+            self._set_marker_period(config.marker_period_ns)
         if followed_changed:
             self.model_pub.publish(model)   # the followers apply the new model at once
         return SetParametersResult(successful=True)
 
     # -- markers ----------------------------------------------------------------------------
-    def _start_marker_timer(self, values) -> None:
-        if self._marker_timer is not None:
-            self._marker_timer.cancel()
-            self.destroy_timer(self._marker_timer)
-            self._marker_timer = None
-        self._drawn = None          # what the last published markers show (_drawing)
-        period_ns = parameter_specs.marker_period_ns(values)
-        if period_ns:
-            self._marker_timer = self.create_timer(period_ns / 1e9, self.publish_markers)
+    def _set_marker_period(self, period_ns: int) -> None:
+        """Run the marker timer at ``period_ns`` (0: stop it)."""
+        timer = self._marker_timer
+        if not period_ns:
+            timer.cancel()
+            return
+        timer.timer_period_ns = period_ns
+        timer.reset()       # the new period counts from now (and a stopped timer starts)
 
     def _drawing(self) -> tuple:
         """
@@ -206,7 +207,7 @@ class SolverNode(Node):
                     else self.get_clock().now().nanoseconds)
         try:
             data = grasp_marker_bytes(pipeline.gripper, pipeline.last_state, stamp_ns,
-                                      pipeline.frame_id, self._marker_style)
+                                      pipeline.frame_id, self.config.marker_style)
         except ValueError as error:     # a non-finite marker: never published, never fatal
             self._log('markers', f'grasp_markers not published: {error}')
             return
@@ -233,9 +234,10 @@ class SolverNode(Node):
         pose, disp, energy = result.outputs
         if pose is not None:
             self.pose_pub.publish(pose)
-            if self._tf_child is not None:      # a valid grasp: the object in the TF tree
+            child = self.config.tf_child
+            if child is not None:      # a valid grasp: the object in the TF tree
                 self.tf_pub.publish((transform_bytes if self._serialized else transform_message)(
-                    state, result.stamp_ns, self.pipeline.frame_id, self._tf_child))
+                    state, result.stamp_ns, self.pipeline.frame_id, child))
         if disp is not None:
             self.disp_pub.publish(disp)
         if energy is not None:
@@ -285,13 +287,8 @@ class SolverNode(Node):
         self._sources_warned = sources.active(now)
         extra = [(SWITCHES_KEY, sources.switches)]
         self.status_pub.publish(solver_status_message(
-            self.pipeline, self._status_name, self._hardware_id,
+            self.pipeline, self._status_name, self.config.hardware_id,
             self.get_clock().now().nanoseconds, extra, sources.warning(now)))
-
-
-def _tf_child(values) -> str | None:
-    """Return the object's child frame on /tf, None while ``publish_tf`` is off."""
-    return values['object_frame_id'] if values['publish_tf'] else None
 
 
 def main(args=None) -> None:

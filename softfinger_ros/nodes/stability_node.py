@@ -50,16 +50,16 @@ from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.grasp_state_message import state_from_message
-from softfinger_ros.logic.measurements import measurement_config_from_values, predicted_observables
-from softfinger_ros.logic.residual_status import (RESIDUAL_STATUS_NAME,
-                                                  residual_thresholds_from_values, ResidualMonitor)
+from softfinger_ros.logic.measurements import predicted_observables
+from softfinger_ros.logic.node_configs import StabilityConfig
+from softfinger_ros.logic.parameter_specs import Rebuild
+from softfinger_ros.logic.residual_status import RESIDUAL_STATUS_NAME, ResidualMonitor
 from softfinger_ros.logic.solver_pipeline import (InputCase, INPUTS_RECEIVED as INPUTS_KEY,
                                                   model_signature)
 from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
-                                                  EnergyWellThresholds, MODEL_KEY,
+                                                  MODEL_KEY,
                                                   SOLVER_STATUS_NAME, SolverStatusCheck)
-from softfinger_ros.logic.stability_statuses import (family_config_from_values,
-                                                     stability_family_checks)
+from softfinger_ros.logic.stability_statuses import stability_family_checks
 from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
 from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
@@ -98,9 +98,9 @@ class StabilityNode(Node):
         super().__init__(node_name, **kwargs)
         check_io(io)
         parameter_specs.refuse_renamed(self, contract.STABILITY_NODE)
-        parameter_specs.declare(self, parameter_specs.STABILITY_PARAMETERS)
-        self._values = parameter_specs.values(self, parameter_specs.STABILITY_PARAMETERS)
-        self._configure(self._values)
+        parameter_specs.declare(self, StabilityConfig.SPECS)
+        self._configure(StabilityConfig.from_values(
+            parameter_specs.values(self, StabilityConfig.SPECS)))
         self.follower = ModelFollower(self)
         self.add_pre_set_parameters_callback(self._infinities_as_doubles)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -111,7 +111,7 @@ class StabilityNode(Node):
         self._inputs_seen: int | None = None
         self._held: DiagnosticArray | None = None   # a solver_status waiting for its model
         self._held_since = 0.0                      # since when [s, monotonic]
-        self.updater = StatusReporter(node_label(self), self.hardware_id, clock=self._now)
+        self.updater = StatusReporter(node_label(self), self.config.hardware_id, clock=self._now)
         self._solver_task = SolverStatusCheck(model_signature(self.gripper, self.mapping))
         self.add_task(StatusCheck(ENERGY_WELL_STATUS_NAME, energy_well_check))
         self.add_task(StatusCheck(SOLVER_STATUS_NAME, self._solver_task, needs_state=False))
@@ -140,36 +140,36 @@ class StabilityNode(Node):
             subscriptions.append(self.create_subscription(
                 msg_type, topic, _decoding(decode, on_msg) if raw else on_msg, MEASUREMENT_QOS,
                 raw=raw))
-        self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
+        self._timer = self.create_timer(self.config.diagnostics_period, self.publish_diagnostics)
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.gripper, self.mapping), subscriptions,
             [self.diag_pub]))
 
     # -- configuration ----------------------------------------------------------------------
-    def _configure(self, values) -> None:
-        """
-        Build everything from ``values`` first, then swap it in.
+    def _configure(self, config: StabilityConfig) -> None:
+        """Take a new config: a new residual monitor of its measurements."""
+        self.config = config
+        self.residuals = ResidualMonitor(config.measurements, config.residual_thresholds,
+                                         clock=self._now_ns)
 
-        On a bad value: ValueError/TypeError with a reason, and nothing changed.
-        """
-        parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)
-        gripper, mapping = parameter_specs.model_from_values(values)
-        family_config = family_config_from_values(values)
-        residuals = ResidualMonitor(measurement_config_from_values(values),
-                                    residual_thresholds_from_values(values),
-                                    clock=self._now_ns)
-        self.gripper, self.mapping, self.family_config = gripper, mapping, family_config
-        self.residuals = residuals
-        self.hardware_id = values['hardware_id']
-        self.stale_timeout = float(values['stale_timeout'])
-        self._rate = float(values['diagnostics_rate'])
-        self.thresholds = EnergyWellThresholds(values['warn_depth_margin_ratio'],
-                                               values['warn_tilt_margin'],
-                                               values['warn_rotational_stiffness'])
+    @property
+    def gripper(self):
+        """Return the gripper model in use (solver_node's, once heard)."""
+        return self.config.model.gripper
+
+    @property
+    def mapping(self):
+        """Return the joint mapping in use."""
+        return self.config.model.mapping
+
+    @property
+    def family_config(self):
+        """Return the config of the four stability-index statuses."""
+        return self.config.family
 
     def _infinities_as_doubles(self, parameters: list[Parameter]) -> list[Parameter]:
         """Take ``'inf'`` (rclpy's load of a dumped ``.inf``) as the double it stands for."""
-        specs = {spec.name: spec for spec in parameter_specs.STABILITY_PARAMETERS}
+        specs = {spec.name: spec for spec in StabilityConfig.SPECS}
         out = []
         for p in parameters:
             infinity = parameter_specs.infinity_for(specs.get(p.name), p.value)
@@ -180,27 +180,26 @@ class StabilityNode(Node):
         refusal = self.follower.refusal(changes)
         if refusal:
             return SetParametersResult(successful=False, reason=refusal)
-        values = parameter_specs.merged(self, parameter_specs.STABILITY_PARAMETERS, changes)
-        model_before = (self.gripper, self.mapping)
         try:
-            self._configure(values)
+            config = StabilityConfig.from_values(
+                parameter_specs.merged(self, StabilityConfig.SPECS, changes))
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
-        self.follower.log_changes(self._values, values)
-        self._values = values
-        self.updater.replace([*stability_family_checks(self.family_config),
-                              self._residual_task()])
-        if (self.gripper, self.mapping) != model_before:
+        old = self.config
+        self._configure(config)
+        self.follower.log_changes(old.values, config.values)
+        rebuilds = config.rebuilds(old)
+        self.updater.replace([*stability_family_checks(config.family), self._residual_task()])
+        if Rebuild.MODEL in rebuilds and config.model != old.model:
             # the last state belongs to the solver's old model; not so when this node adopts
             # the solver's model at first: it is the solver's output of that model
             if not self.follower.adopting:
                 self.latest = None
             self._solver_task.signature = model_signature(self.gripper, self.mapping)
-        self.updater.hardware_id = self.hardware_id
-        if any(p.name == 'diagnostics_rate' for p in changes):
-            self._timer.cancel()
-            self.destroy_timer(self._timer)
-            self._timer = self.create_timer(1.0 / self._rate, self.publish_diagnostics)
+        self.updater.hardware_id = config.hardware_id
+        if Rebuild.TIMER in rebuilds:
+            self._timer.timer_period_ns = round(config.diagnostics_period * 1e9)
+            self._timer.reset()     # the new period counts from now
         return SetParametersResult(successful=True)
 
     def _residual_task(self) -> StatusCheck:
@@ -279,7 +278,7 @@ class StabilityNode(Node):
         if received is None:
             return True
         try:
-            gripper, mapping = parameter_specs.model_from_values(
+            gripper, mapping = parameter_specs.ModelConfig.from_values(
                 parameter_specs.followed_from_model(received))
         except (ValueError, TypeError):
             return False
@@ -300,8 +299,8 @@ class StabilityNode(Node):
         silence = now - self._last_life
         return EvaluationContext(gripper=self.gripper, state=state, stamp_ns=stamp_ns,
                                  solver=dict(self.solver_values),
-                                 stale=silence > self.stale_timeout, silence=silence,
-                                 thresholds=self.thresholds)
+                                 stale=silence > self.config.stale_timeout, silence=silence,
+                                 thresholds=self.config.energy_well)
 
     def evaluate(self) -> DiagnosticArray:
         msg = DiagnosticArray()
