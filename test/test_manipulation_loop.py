@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from softfinger_ros.core.orientation_planner import DELIVERY_ALLOWANCE
 from softfinger_ros.core.paper_parameters import paper_gripper
-from softfinger_ros.logic.manipulation_loop import (ABORTED, action_targets, EXECUTING, Goal,
-                                                    GoalRefused, IDLE, LoopSettings,
+from softfinger_ros.logic.manipulation_loop import (ABORTED, action_targets, EndKind, EXECUTING,
+                                                    Goal, GoalRefused, IDLE, LoopSettings,
                                                     ManipulationLoop, SUCCEEDED,
                                                     yaw_of_quaternion)
 
@@ -109,8 +109,7 @@ class Simulation:
             loop.tick(t)
         if loop.diverged_reason and (not self.diverged_at or self.diverged_at[-1] < t - STEP):
             self.diverged_at.append(t)
-        self.ends += loop.ended
-        loop.ended.clear()
+        self.ends += loop.take_ended()
         self.check_reported()
         self.t = round(t + STEP, 9)
 
@@ -423,7 +422,7 @@ def test_joints_that_went_stale_while_a_goal_was_planned_refuse_it():
     sim.run_until(sim.t + 1.5)
     assert len(sim.published) == sent              # nothing sent on stale joints
     (end,) = [e for e in sim.ends if e.goal.kind == 'orientation']
-    assert not end.reached and end.refused
+    assert not end.reached and end.refused and end.kind is EndKind.REFUSED
     assert end.reason.startswith('the latest joint state is 1.0')
     assert end.reason.endswith('(while the goal was planned)')
 
@@ -468,7 +467,7 @@ def test_divergence_from_rest_is_timed_from_when_the_first_point_is_due():
     """Issue 25, item 3: a driver that never moves, divergence_timeout 0.2 s."""
     sim = Simulation(LIMITS['wide'], [0.0], [])
     loop = sim.loop
-    loop.settings = replace(SETTINGS, divergence_timeout=0.2)
+    loop.reconfigure(loop.gripper, loop.angle_limits, replace(SETTINGS, divergence_timeout=0.2))
     sim.run_until(0.1)
     sim.stalled_at = (sim.t, sim.position())      # it reports, but never moves
     loop.submit(Goal(normal_force=30.0, kind='force'), sim.t)
@@ -499,5 +498,6 @@ def test_a_canceled_goal_says_canceled_and_keeps_its_progress():
     assert report.message.startswith('canceled')
     kept = float(dict(report.values)['progress [1]'])
     assert kept == pytest.approx(progress, abs=0.01) and kept < 1.0
-    assert [(end.goal, end.reached, end.reason) for end in sim.ends[-1:]] == [
-        (goal, False, 'canceled')]
+    assert [(end.goal, end.reached, end.reason, end.kind) for end in sim.ends[-1:]] == [
+        (goal, False, 'canceled', EndKind.CANCELED)]
+    assert EndKind.CANCELED.terminal == 'canceled' and EndKind.DIVERGED.terminal == 'aborted'

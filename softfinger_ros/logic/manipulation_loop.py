@@ -31,12 +31,16 @@ start the joints have left while it was computed is planned again.
 A goal succeeds only when the state solved from the measured joints is within
 ``goal_tolerance_force`` and ``goal_tolerance_yaw`` of its targets once its trajectory's time is
 over; otherwise it is aborted ``goal_time`` later with the numbers. Every goal ends in a
-:class:`GoalEnd` (succeeded, refused, superseded, pre-empted, canceled, aborted) in
-:attr:`~ManipulationLoop.ended`, with the state achieved when it ended.
+:class:`GoalEnd` whose ``kind`` (:class:`EndKind`: succeeded, refused, superseded, pre-empted,
+canceled, diverged, not reached) the caller reads with :meth:`~ManipulationLoop.take_ended`, with
+the state achieved when it ended. The loop keeps its state private: the caller reads it through
+properties, :meth:`~ManipulationLoop.report` and :attr:`~ManipulationLoop.has_news`. Goals carry
+the caller's key (``token``: manipulation_node's action goal UUID), never a ROS object.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum, StrEnum
 import math
 import re
 import time
@@ -53,12 +57,59 @@ from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic.status_reporting import CheckReport, ERROR, OK, WARN
 
 
-IDLE = 'idle'
-SUCCEEDED, ABORTED, CANCELED = 'succeeded', 'aborted', 'canceled'   # the action's terminal states
+class LoopState(StrEnum):
+    """The status's ``state``: idle, executing, or the action's terminal state of the last goal."""
+
+    IDLE = 'idle'
+    EXECUTING = EXECUTING
+    SUCCEEDED = 'succeeded'
+    ABORTED = 'aborted'
+    CANCELED = 'canceled'
+
+
+IDLE, SUCCEEDED, ABORTED, CANCELED = (LoopState.IDLE, LoopState.SUCCEEDED, LoopState.ABORTED,
+                                      LoopState.CANCELED)
+EXECUTING = LoopState.EXECUTING
 LEVELS = {IDLE: OK, EXECUTING: OK, SUCCEEDED: OK, ABORTED: ERROR, CANCELED: OK}
 MAX_FRAME_ID = 256     # [characters] of a goal's frame_id
 _FRAME_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*')
-GOAL_NONE, GOAL_PLANNING, GOAL_ACCEPTED, GOAL_REFUSED = 'none', 'planning', 'accepted', 'refused'
+
+
+class GoalState(StrEnum):
+    """The status's ``goal``: what became of the latest goal received."""
+
+    NONE = 'none'
+    PLANNING = 'planning'
+    ACCEPTED = 'accepted'
+    REFUSED = 'refused'
+
+
+class GoalKind(StrEnum):
+    """Where a goal came from (the logs name it: ``orientation goal 3 ...``)."""
+
+    GOAL = 'goal'
+    ORIENTATION = 'orientation'     # the orientation_goal topic
+    FORCE = 'force'                 # the grasp_force_goal topic
+    ACTION = 'action'               # the manipulate action
+
+
+class EndKind(Enum):
+    """How a goal ended (:class:`GoalEnd`); ``terminal`` is the action's terminal state."""
+
+    SUCCEEDED = 'succeeded'
+    REFUSED = 'refused'             # before it started: never planned or sent
+    SUPERSEDED = 'superseded'       # by a later goal before it was planned, or while planned
+    PREEMPTED = 'pre-empted'        # by a later goal's trajectory
+    CANCELED = 'canceled'
+    DIVERGED = 'diverged'           # aborted: the joints left the plan or fell silent
+    NOT_REACHED = 'not reached'     # aborted: not within the tolerances in time
+
+    @property
+    def terminal(self) -> LoopState:
+        """Return the action's terminal state of a goal that ended so."""
+        return {EndKind.SUCCEEDED: SUCCEEDED, EndKind.CANCELED: CANCELED}.get(self, ABORTED)
+
+
 MAX_HORIZON = 1.0      # [s] a pre-empting plan starts at most this far ahead on the running one
 
 
@@ -152,14 +203,16 @@ class LoopSettings:
 @dataclass
 class Goal:
     """
-    One goal: targets (None keeps the present one), where it came from, the caller's handle.
+    One goal: targets (None keeps the present one), where it came from, the caller's key.
 
-    ``number`` is set by the loop: the count of goals received when it arrived.
+    ``token``: the caller's key of the goal (manipulation_node: the action goal's UUID bytes),
+    never a ROS object. ``number`` is set by the loop: the count of goals received when it
+    arrived.
     """
 
     theta_obj: float | None = None
     normal_force: float | None = None
-    kind: str = 'goal'
+    kind: GoalKind = GoalKind.GOAL
     token: object = None
     number: int = 0
 
@@ -167,7 +220,7 @@ class Goal:
 @dataclass(frozen=True)
 class GoalEnd:
     """
-    How a goal ended: ``reached`` (succeeded), else ``reason`` (one line).
+    How a goal ended: ``kind``, and unless it succeeded the ``reason`` (one line).
 
     ``theta_obj`` [rad] and ``normal_force`` [N] are the state solved from the joints measured
     last when it ended (as :meth:`ManipulationLoop.tracked`), ``stamp`` [ns] that joint state's
@@ -175,12 +228,21 @@ class GoalEnd:
     """
 
     goal: Goal
-    reached: bool
+    kind: EndKind
     reason: str = ''
     theta_obj: float = math.nan
     normal_force: float = math.nan
     stamp: int = 0
-    refused: bool = False     # refused before it started (never planned or sent)
+
+    @property
+    def reached(self) -> bool:
+        """Return whether the goal succeeded."""
+        return self.kind is EndKind.SUCCEEDED
+
+    @property
+    def refused(self) -> bool:
+        """Return whether it was refused before it started (never planned or sent)."""
+        return self.kind is EndKind.REFUSED
 
 
 @dataclass(frozen=True)
@@ -270,40 +332,122 @@ class ManipulationLoop:
 
     def __init__(self, gripper: TwoFingerGripper, angle_limits: tuple[float, float],
                  settings: LoopSettings):
-        self.settings = settings
-        self.generation = 0
+        self._settings = settings
+        self._generation = 0
         self._set_model(gripper, angle_limits)
-        self.state = IDLE
-        self.goal_state = GOAL_NONE
-        self.goals_received = 0
-        self.reason = ''                  # why the latest goal was refused
-        self.end_reason = ''              # why the latest trajectory's goal was aborted
-        self.diverged_reason = ''         # set while the latest trajectory has diverged
-        self.theta_goal: float | None = None    # targets of the running plan
-        self.force_goal: float | None = None
-        self.plan: Plan | None = None
-        self.reachable: tuple[float, float] | None = None
-        self.execution: PlanExecution | None = None
-        self.angles: tuple[float, float] | None = None
-        self.current: GraspState | None = None
-        self.stamp = 0                    # [ns] of the latest usable joint state
-        self.last_arrival = -math.inf     # of the latest usable joint state
-        self.bad_input = ''               # why the latest unusable one was not used
-        self.last_bad_arrival = -math.inf
-        self.pending: Goal | None = None
-        self.job: PlanJob | None = None
-        self.active: Goal | None = None   # the goal whose trajectory runs
-        self.plan_goal = 0                # the number of the goal ``state`` is about
-        self.ended: list[GoalEnd] = []
-        self.planning_time = 0.0          # [s] of the latest plan
+        self._state = IDLE
+        self._goal_state = GoalState.NONE
+        self._goals_received = 0
+        self._reason = ''                  # why the latest goal was refused
+        self._end_reason = ''              # why the latest trajectory's goal was aborted
+        self._diverged_reason = ''         # set while the latest trajectory has diverged
+        self._theta_goal: float | None = None    # targets of the running plan
+        self._force_goal: float | None = None
+        self._plan: Plan | None = None
+        self._reachable: tuple[float, float] | None = None
+        self._execution: PlanExecution | None = None
+        self._angles: tuple[float, float] | None = None
+        self._current: GraspState | None = None
+        self._stamp = 0                    # [ns] of the latest usable joint state
+        self._last_arrival = -math.inf     # of the latest usable joint state
+        self._bad_input = ''               # why the latest unusable one was not used
+        self._last_bad_arrival = -math.inf
+        self._pending: Goal | None = None
+        self._job: PlanJob | None = None
+        self._active: Goal | None = None   # the goal whose trajectory runs
+        self._plan_goal = 0                # the number of the goal ``state`` is about
+        self._ended: list[GoalEnd] = []
+        self._planning_time = 0.0          # [s] of the latest plan
         self._expected_planning = 0.05    # [s] a running estimate
         self._final_progress = 0.0        # of a trajectory whose goal ended before its end
-        self.changed = True               # the status has news
+        self._changed = True               # the status has news
 
     def _set_model(self, gripper: TwoFingerGripper, angle_limits) -> None:
         OrientationPlanner(gripper, angle_limits)           # ValueError for bad limits
-        self.gripper, self.angle_limits = gripper, tuple(float(v) for v in angle_limits)
-        self.tracker = QuasiStaticSolver(gripper)
+        self._gripper, self._angle_limits = gripper, tuple(float(v) for v in angle_limits)
+        self._tracker = QuasiStaticSolver(gripper)
+
+    # -- what the caller reads ----------------------------------------------------------------
+    @property
+    def state(self) -> LoopState:
+        """Return the execution's state: idle, executing, or how the last trajectory ended."""
+        return self._state
+
+    @property
+    def goal_state(self) -> GoalState:
+        """Return what became of the latest goal: none, planning, accepted, refused."""
+        return self._goal_state
+
+    @property
+    def gripper(self) -> TwoFingerGripper:
+        return self._gripper
+
+    @property
+    def angle_limits(self) -> tuple[float, float]:
+        return self._angle_limits
+
+    @property
+    def settings(self) -> LoopSettings:
+        return self._settings
+
+    @property
+    def active(self) -> Goal | None:
+        """Return the goal whose trajectory runs, or None."""
+        return self._active
+
+    @property
+    def pending(self) -> Goal | None:
+        """Return the goal queued for planning, or None."""
+        return self._pending
+
+    @property
+    def job(self) -> PlanJob | None:
+        """Return the planning job handed out and not yet finished, or None."""
+        return self._job
+
+    @property
+    def plan(self) -> Plan | None:
+        """Return the plan of the latest trajectory, None once canceled."""
+        return self._plan
+
+    @property
+    def execution(self) -> PlanExecution | None:
+        """Return the monitor of the latest trajectory sent, or None."""
+        return self._execution
+
+    @property
+    def angles(self) -> tuple[float, float] | None:
+        """Return the model angles of the latest usable joint state, or None."""
+        return self._angles
+
+    @property
+    def theta_goal(self) -> float | None:
+        """Return the running plan's yaw target [rad], or None."""
+        return self._theta_goal
+
+    @property
+    def diverged_reason(self) -> str:
+        """Return why the latest trajectory diverged, '' while it has not."""
+        return self._diverged_reason
+
+    @property
+    def end_reason(self) -> str:
+        """Return why the latest trajectory's goal was aborted, or ''."""
+        return self._end_reason
+
+    @property
+    def has_news(self) -> bool:
+        """Return whether the status changed since :meth:`mark_reported`."""
+        return self._changed
+
+    def mark_reported(self) -> None:
+        """Take note that the status was published."""
+        self._changed = False
+
+    def take_ended(self) -> list[GoalEnd]:
+        """Return the goals that ended since the last call, oldest first, and forget them."""
+        ended, self._ended = self._ended, []
+        return ended
 
     def reconfigure(self, gripper: TwoFingerGripper, angle_limits, settings: LoopSettings,
                     mapping_changed: bool = False) -> None:
@@ -312,63 +456,63 @@ class ManipulationLoop:
 
         A plan being computed for the old model or mapping is planned again for the new one.
         """
-        if mapping_changed or (gripper, tuple(angle_limits)) != (self.gripper,
-                                                                 self.angle_limits):
+        if mapping_changed or (gripper, tuple(angle_limits)) != (self._gripper,
+                                                                 self._angle_limits):
             self._set_model(gripper, angle_limits)
-            self.generation += 1
-            self.angles = self.current = None
-            self.last_arrival = -math.inf
-        self.settings = settings
+            self._generation += 1
+            self._angles = self._current = None
+            self._last_arrival = -math.inf
+        self._settings = settings
 
     # -- joint states -------------------------------------------------------------------------
     def joint_state(self, angles: tuple[float, float], now: float, stamp: int = 0) -> None:
         """Take the model angles of a JointState that arrived at ``now`` (its ``stamp`` [ns])."""
-        self.angles = (float(angles[0]), float(angles[1]))
-        self.current = self.tracker.solve(*self.angles)
-        self.stamp = int(stamp)
-        self.last_arrival = now
-        self.bad_input = ''
-        if self.state == EXECUTING:
-            self._judge(self.execution.update(self.angles, now), now)
+        self._angles = (float(angles[0]), float(angles[1]))
+        self._current = self._tracker.solve(*self._angles)
+        self._stamp = int(stamp)
+        self._last_arrival = now
+        self._bad_input = ''
+        if self._state == EXECUTING:
+            self._judge(self._execution.update(self._angles, now), now)
 
     def bad_joint_state(self, reason: str, now: float) -> None:
         """Take a JointState that names the finger joints but cannot be used, and why."""
-        self.bad_input, self.last_bad_arrival = truncate(reason), now
+        self._bad_input, self._last_bad_arrival = truncate(reason), now
 
     def stale_reason(self, now: float) -> str:
         """Return why no goal can be planned now (no recent usable joint state), or ''."""
-        limit = self.settings.joint_state_timeout
-        if self.angles is not None and now - self.last_arrival <= limit:
+        limit = self._settings.joint_state_timeout
+        if self._angles is not None and now - self._last_arrival <= limit:
             return ''
-        if self.bad_input and now - self.last_bad_arrival <= limit:
-            return truncate(f'the joint states cannot be used: {self.bad_input}')
-        if self.angles is None:
+        if self._bad_input and now - self._last_bad_arrival <= limit:
+            return truncate(f'the joint states cannot be used: {self._bad_input}')
+        if self._angles is None:
             return 'no joint state yet: is the driver running?'
-        return (f'the latest joint state is {now - self.last_arrival:.2f} s old '
+        return (f'the latest joint state is {now - self._last_arrival:.2f} s old '
                 f'(joint_state_timeout {limit:g} s): is the driver running?')
 
     # -- goals --------------------------------------------------------------------------------
     def _count(self, goal: Goal) -> Goal:
-        self.goals_received += 1
-        goal.number = self.goals_received
+        self._goals_received += 1
+        goal.number = self._goals_received
         return goal
 
-    def _close(self, goal: Goal, reached: bool, reason: str = '', refused: bool = False) -> None:
+    def _close(self, goal: Goal, kind: EndKind, reason: str = '') -> None:
         """End ``goal``, with the state solved from the latest measured joints."""
         theta, force = self.tracked()
-        self.ended.append(GoalEnd(goal, reached, reason, theta, force, self.stamp, refused))
+        self._ended.append(GoalEnd(goal, kind, reason, theta, force, self._stamp))
 
     def refuse(self, goal: Goal, reason: str, reachable=None, counted: bool = False) -> None:
         """Refuse ``goal`` with ``reason``: nothing that runs changes."""
         if not counted:
             self._count(goal)
-        self.reason = truncate(reason)
+        self._reason = truncate(reason)
         if reachable is not None:
-            self.reachable = reachable
-        if self.pending is None and self.job is None:
-            self.goal_state = GOAL_REFUSED
-        self._close(goal, False, self.reason, refused=True)
-        self.changed = True
+            self._reachable = reachable
+        if self._pending is None and self._job is None:
+            self._goal_state = GoalState.REFUSED
+        self._close(goal, EndKind.REFUSED, self._reason)
+        self._changed = True
 
     def submit(self, goal: Goal, now: float) -> str:
         """
@@ -381,17 +525,18 @@ class ManipulationLoop:
         reason = self.stale_reason(now)
         if reason:
             self.refuse(goal, reason, counted=True)
-            return self.reason
-        earlier = self.pending
+            return self._reason
+        earlier = self._pending
         if earlier is not None:
             if goal.theta_obj is None:
                 goal.theta_obj = earlier.theta_obj
             if goal.normal_force is None:
                 goal.normal_force = earlier.normal_force
-            self._close(earlier, False, f'superseded by goal {goal.number} before it was planned')
-        self.pending = goal
-        self.goal_state = GOAL_PLANNING
-        self.changed = True
+            self._close(earlier, EndKind.SUPERSEDED,
+                        f'superseded by goal {goal.number} before it was planned')
+        self._pending = goal
+        self._goal_state = GoalState.PLANNING
+        self._changed = True
         return ''
 
     def cancel(self, token, now: float) -> Trajectory | None:
@@ -401,32 +546,32 @@ class ManipulationLoop:
         A driver that follows the running trajectory stops on it, where it is commanded
         ``DELIVERY_ALLOWANCE`` from now; one that does not is held where it was measured.
         """
-        if self.pending is not None and self.pending.token is token:
-            self._close(self.pending, False, 'canceled')
-            self.pending = None
-        elif self.job is not None and self.job.goal.token is token and not self.job.canceled:
-            self.job.canceled = True
-            self._close(self.job.goal, False, 'canceled')
-        elif self.active is not None and self.active.token is token:
-            self._end(CANCELED, 'canceled', now)
-            self.theta_goal = self.force_goal = self.plan = None
-            execution = self.execution
+        if self._pending is not None and self._pending.token == token:
+            self._close(self._pending, EndKind.CANCELED, 'canceled')
+            self._pending = None
+        elif self._job is not None and self._job.goal.token == token and not self._job.canceled:
+            self._job.canceled = True
+            self._close(self._job.goal, EndKind.CANCELED, 'canceled')
+        elif self._active is not None and self._active.token == token:
+            self._end(EndKind.CANCELED, 'canceled', now)
+            self._theta_goal = self._force_goal = self._plan = None
+            execution = self._execution
             if now < execution.end:
-                if self.angles is not None and not execution.following(self.angles,
-                                                                       self.last_arrival):
-                    return self._start(np.array([self.angles, self.angles]),
+                if self._angles is not None and not execution.following(
+                        self._angles, self._last_arrival):
+                    return self._start(np.array([self._angles, self._angles]),
                                        np.array([execution.seed(now)] * 2), now, state=CANCELED)
                 angles, seeds = execution.stretch(now, now + DELIVERY_ALLOWANCE)
                 return self._start(np.array(angles), np.array(seeds), now,
                                    self._measured_also(), state=CANCELED)
-        self.changed = True
+        self._changed = True
         return None
 
     # -- planning -----------------------------------------------------------------------------
     def _follows(self, execution: PlanExecution | None) -> bool:
         """Return whether the latest measured joints follow ``execution`` (never once diverged)."""
-        return (execution is not None and self.angles is not None and not self.diverged_reason
-                and execution.following(self.angles, self.last_arrival))
+        return (execution is not None and self._angles is not None and not self._diverged_reason
+                and execution.following(self._angles, self._last_arrival))
 
     def take_job(self, now: float) -> PlanJob | None:
         """
@@ -434,28 +579,28 @@ class ManipulationLoop:
 
         It starts on the latest trajectory while the measured joints follow it, else at them.
         """
-        if self.job is not None or self.pending is None:
+        if self._job is not None or self._pending is None:
             return None
-        goal, self.pending = self.pending, None
+        goal, self._pending = self._pending, None
         reason = self.stale_reason(now)
         if reason:
             self.refuse(goal, reason, counted=True)
             return None
-        theta = goal.theta_obj if goal.theta_obj is not None else self.theta_goal
-        force = goal.normal_force if goal.normal_force is not None else self.force_goal
-        execution = self.execution
+        theta = goal.theta_obj if goal.theta_obj is not None else self._theta_goal
+        force = goal.normal_force if goal.normal_force is not None else self._force_goal
+        execution = self._execution
         if self._follows(execution):
             plan_start = min(now + self._horizon(), max(now, execution.end))
             start, seed, previous = (execution.commanded(plan_start), execution.seed(plan_start),
                                      execution)
         else:
-            current = self.current
+            current = self._current
             plan_start, previous = now, None
-            start = np.array(self.angles, float)
+            start = np.array(self._angles, float)
             seed = current.theta_obj if current is not None and current.converged else None
-        self.job = PlanJob(self.gripper, self.angle_limits, goal, theta, force, start, seed,
-                           plan_start, previous, self.settings.max_step, self.generation)
-        return self.job
+        self._job = PlanJob(self._gripper, self._angle_limits, goal, theta, force, start, seed,
+                            plan_start, previous, self._settings.max_step, self._generation)
+        return self._job
 
     def _horizon(self) -> float:
         return min(MAX_HORIZON, 1.5 * self._expected_planning)
@@ -463,31 +608,31 @@ class ManipulationLoop:
     def _left_start(self, job: PlanJob) -> bool:
         """Return whether the driver is no longer where ``job``'s plan starts."""
         if job.previous is not None:
-            return (self.execution is not job.previous or bool(self.diverged_reason)
+            return (self._execution is not job.previous or bool(self._diverged_reason)
                     or not self._follows(job.previous))
-        return (self.angles is None or float(np.abs(np.asarray(self.angles) - job.start).max())
-                > self.settings.joint_tolerance)
+        return (self._angles is None or float(np.abs(np.asarray(self._angles) - job.start).max())
+                > self._settings.joint_tolerance)
 
     def _measured_also(self) -> list:
-        return [np.array(self.angles, float)] if self.angles is not None else []
+        return [np.array(self._angles, float)] if self._angles is not None else []
 
     def finish_job(self, job: PlanJob, now: float) -> Trajectory | None:
         """Take a job's result; return the trajectory to send (None: nothing to send)."""
-        if job is not self.job:
+        if job is not self._job:
             return None
-        self.job = None
-        self.planning_time = job.duration
+        self._job = None
+        self._planning_time = job.duration
         self._expected_planning = 0.5 * (self._expected_planning + job.duration)
         goal = job.goal
         if job.canceled:
             self._settle_goal_state()
             return None
         stale = self.stale_reason(now)
-        if job.generation != self.generation or (not stale and self._left_start(job)):
-            if self.pending is None:      # plan it again, from where the driver is now
-                self.pending = goal
+        if job.generation != self._generation or (not stale and self._left_start(job)):
+            if self._pending is None:      # plan it again, from where the driver is now
+                self._pending = goal
             else:
-                self._close(goal, False, f'superseded by goal {self.pending.number}')
+                self._close(goal, EndKind.SUPERSEDED, f'superseded by goal {self._pending.number}')
             return None
         if job.plan is None or stale:
             self.refuse(goal, f'{stale} (while the goal was planned)' if stale else job.refusal,
@@ -499,47 +644,47 @@ class ManipulationLoop:
         # the first point is timed from every position the driver may be at: where it was
         # measured last, and where a trajectory it may still run commands it now
         also_from = self._measured_also()
-        old = self.execution
-        if job.previous is None and old is not None and (self.diverged_reason
+        old = self._execution
+        if job.previous is None and old is not None and (self._diverged_reason
                                                          or now < old.end + old.settle):
             also_from += [old.commanded(now), *old.commanded_also(now)]
         elif job.previous is not None:
             also_from += job.previous.commanded_also(now)
-        if self.active is not None:
-            self._close(self.active, False, f'pre-empted by goal {goal.number}')
-        self.active, self.plan, self.reachable = goal, job.plan, job.reachable
-        self.plan_goal = goal.number
-        self.theta_goal, self.force_goal = job.plan.theta_obj_goal, job.plan.normal_force_goal
-        self.reason = ''
-        self._settle_goal_state(GOAL_ACCEPTED)
+        if self._active is not None:
+            self._close(self._active, EndKind.PREEMPTED, f'pre-empted by goal {goal.number}')
+        self._active, self._plan, self._reachable = goal, job.plan, job.reachable
+        self._plan_goal = goal.number
+        self._theta_goal, self._force_goal = job.plan.theta_obj_goal, job.plan.normal_force_goal
+        self._reason = ''
+        self._settle_goal_state(GoalState.ACCEPTED)
         return self._start(angles, seeds, now, also_from)
 
-    def _settle_goal_state(self, done: str | None = None) -> None:
-        if self.pending is not None or self.job is not None:
-            self.goal_state = GOAL_PLANNING
+    def _settle_goal_state(self, done: GoalState | None = None) -> None:
+        if self._pending is not None or self._job is not None:
+            self._goal_state = GoalState.PLANNING
         elif done is not None:
-            self.goal_state = done
-        elif self.goal_state == GOAL_PLANNING:
-            self.goal_state = GOAL_REFUSED if self.reason else GOAL_NONE
-        self.changed = True
+            self._goal_state = done
+        elif self._goal_state == GoalState.PLANNING:
+            self._goal_state = GoalState.REFUSED if self._reason else GoalState.NONE
+        self._changed = True
 
     def _start(self, angles: np.ndarray, seeds: np.ndarray, now: float, also_from=(),
-               state: str = EXECUTING) -> Trajectory | None:
-        s = self.settings
+               state: LoopState = EXECUTING) -> Trajectory | None:
+        s = self._settings
         also_from = np.array(also_from) if len(also_from) else None
         times = trajectory_times(angles, s.max_joint_velocity, also_from=also_from)
-        previous = self.execution if self.state == EXECUTING else None
-        self.execution = PlanExecution(angles, times, seeds, now, s.joint_tolerance,
-                                       s.divergence_timeout, also_from=also_from)
+        previous = self._execution if self._state == EXECUTING else None
+        self._execution = PlanExecution(angles, times, seeds, now, s.joint_tolerance,
+                                        s.divergence_timeout, also_from=also_from)
         if previous is not None:
-            self.execution.watch_on(previous)
+            self._execution.watch_on(previous)
         else:
-            self.execution.from_rest()
-        self.diverged_reason = self.end_reason = ''
-        self.state = state
-        self.changed = True
-        if self.angles is not None and state == EXECUTING:
-            self._judge(self.execution.update(self.angles, now), now)
+            self._execution.from_rest()
+        self._diverged_reason = self._end_reason = ''
+        self._state = state
+        self._changed = True
+        if self._angles is not None and state == EXECUTING:
+            self._judge(self._execution.update(self._angles, now), now)
         if len(angles) < 2:
             return None
         return Trajectory(angles[1:], times[1:])
@@ -552,61 +697,62 @@ class ManipulationLoop:
         Between joint states the latest one stands for the joints: one that stopped moving and
         then fell silent is reported by whichever comes first.
         """
-        if self.state != EXECUTING:
+        if self._state != EXECUTING:
             return
-        state = self.execution.silent(self.last_arrival, now)
-        if state == DIVERGED and self.bad_input and now - self.last_bad_arrival < \
-                self.settings.divergence_timeout:
-            self.execution.reason = truncate(f'joint states arrive but cannot be used for '
-                                             f'{now - self.last_arrival:.2f} s: {self.bad_input}')
-        if state == EXECUTING and self.angles is not None:
-            state = self.execution.update(self.angles, now, self.last_arrival)
+        state = self._execution.silent(self._last_arrival, now)
+        if state == DIVERGED and self._bad_input and now - self._last_bad_arrival < \
+                self._settings.divergence_timeout:
+            self._execution.reason = truncate(
+                f'joint states arrive but cannot be used for '
+                f'{now - self._last_arrival:.2f} s: {self._bad_input}')
+        if state == EXECUTING and self._angles is not None:
+            state = self._execution.update(self._angles, now, self._last_arrival)
         self._judge(state, now)
 
     def _judge(self, monitored: str, now: float) -> None:
         """End the goal: aborted if diverged; once the time is over, by the achieved state."""
-        execution = self.execution
+        execution = self._execution
         if monitored == DIVERGED:
-            self.diverged_reason = execution.reason
-            self._end(ABORTED, f'diverged: {execution.reason}', now)
+            self._diverged_reason = execution.reason
+            self._end(EndKind.DIVERGED, f'diverged: {execution.reason}', now)
             return
         over = now - (execution.end + execution.settle)
         if over < 0.0:
             return
         miss = self.miss()
         if not miss:
-            self._end(SUCCEEDED, '', now)
-        elif over >= self.settings.goal_time:
-            self._end(ABORTED, f'not reached: {miss}', now)
+            self._end(EndKind.SUCCEEDED, '', now)
+        elif over >= self._settings.goal_time:
+            self._end(EndKind.NOT_REACHED, f'not reached: {miss}', now)
 
     def miss(self) -> str:
         """Return how the achieved state misses the targets (beyond the tolerances), or ''."""
-        s, current = self.settings, self.current
+        s, current = self._settings, self._current
         if current is None or not current.valid:
             status = current.status.value if current is not None else 'no joint state'
             return f'no valid grasp at the measured joints ({status})'
         misses = []
-        if self.force_goal is not None and not abs(current.force_r - self.force_goal) <= \
+        if self._force_goal is not None and not abs(current.force_r - self._force_goal) <= \
                 s.goal_tolerance_force:
             digits = _digits(s.goal_tolerance_force)
             misses.append(f'normal force {current.force_r:.{digits}f} N, goal '
-                          f'{self.force_goal:.{digits}f} ± {s.goal_tolerance_force:.{digits}f} N')
-        if self.theta_goal is not None and not abs(current.theta_obj - self.theta_goal) <= \
+                          f'{self._force_goal:.{digits}f} ± {s.goal_tolerance_force:.{digits}f} N')
+        if self._theta_goal is not None and not abs(current.theta_obj - self._theta_goal) <= \
                 s.goal_tolerance_yaw:
             digits = _digits(math.degrees(s.goal_tolerance_yaw)) + 1
             misses.append(f'yaw {math.degrees(current.theta_obj):+.{digits}f} deg, goal '
-                          f'{math.degrees(self.theta_goal):+.{digits}f} ± '
+                          f'{math.degrees(self._theta_goal):+.{digits}f} ± '
                           f'{math.degrees(s.goal_tolerance_yaw):.{digits}f} deg')
         return ', '.join(misses)
 
-    def _end(self, state: str, reason: str, now: float) -> None:
-        """End the running trajectory's goal as ``state`` (the action's terminal state)."""
+    def _end(self, kind: EndKind, reason: str, now: float) -> None:
+        """End the running trajectory's goal so (``state``: the action's terminal state)."""
         self._final_progress = self.progress(now)
-        self.state, self.end_reason = state, reason
-        self.changed = True
-        if self.active is not None:
-            goal, self.active = self.active, None
-            self._close(goal, state == SUCCEEDED, reason)
+        self._state, self._end_reason = kind.terminal, reason
+        self._changed = True
+        if self._active is not None:
+            goal, self._active = self._active, None
+            self._close(goal, kind, reason)
 
     # -- what is reported ---------------------------------------------------------------------
     def tracked(self) -> tuple[float, float]:
@@ -616,7 +762,7 @@ class ManipulationLoop:
         As solver_node's GraspState: without contact the force is 0 and theta_obj NaN; NaN both
         without a minimum or a joint state.
         """
-        current = self.current
+        current = self._current
         if current is not None and current.status is GraspStatus.NO_CONTACT:
             return math.nan, 0.0
         if current is None or not current.valid:
@@ -629,12 +775,12 @@ class ManipulationLoop:
 
         1 once succeeded; a goal aborted or canceled keeps the fraction it ended at.
         """
-        execution = self.execution
+        execution = self._execution
         if execution is None:
             return 0.0
-        if self.state == SUCCEEDED:
+        if self._state == SUCCEEDED:
             return 1.0
-        if self.state != EXECUTING:
+        if self._state != EXECUTING:
             return self._final_progress
         if execution.duration == 0.0:
             return 1.0
@@ -644,49 +790,49 @@ class ManipulationLoop:
         """Return the status ``<node>: manipulation`` (REP-107) at ``now``."""
         report = CheckReport()
         report.summary(*self._summary(now))
-        plan = self.plan
+        plan = self._plan
         theta, force = self.tracked()
-        execution = self.execution
-        low, high = self.reachable if self.reachable else (math.nan, math.nan)
+        execution = self._execution
+        low, high = self._reachable if self._reachable else (math.nan, math.nan)
         for key, value in (
-                ('state', self.state),
-                ('goal', self.goal_state),
-                ('goals received', self.goals_received),
-                ('goal number', self.plan_goal),
-                ('goal theta_obj [rad]', _or_nan(self.theta_goal)),
-                ('goal force [N]', _or_nan(self.force_goal)),
+                ('state', self._state),
+                ('goal', self._goal_state),
+                ('goals received', self._goals_received),
+                ('goal number', self._plan_goal),
+                ('goal theta_obj [rad]', _or_nan(self._theta_goal)),
+                ('goal force [N]', _or_nan(self._force_goal)),
                 ('predicted theta_obj [rad]', plan.final.theta_obj if plan else math.nan),
                 ('predicted force [N]', plan.final.force_r if plan else math.nan),
                 ('theta_obj [rad]', theta),
                 ('force [N]', force),
-                ('error theta_obj [rad]', theta - self.theta_goal
-                 if self.theta_goal is not None else math.nan),
+                ('error theta_obj [rad]', theta - self._theta_goal
+                 if self._theta_goal is not None else math.nan),
                 ('joint error [rad]', execution.joint_error if execution else math.nan),
                 ('progress [1]', self.progress(now)),
                 ('reachable theta_obj min [rad]', low),
                 ('reachable theta_obj max [rad]', high),
                 ('trajectory duration [s]', execution.duration if execution else 0.0),
-                ('joint state age [s]', round(now - self.last_arrival, 3)
-                 if math.isfinite(self.last_arrival) else math.inf),
-                ('planning time [s]', round(self.planning_time, 4)),
-                ('reason', self.reason or 'none')):
+                ('joint state age [s]', round(now - self._last_arrival, 3)
+                 if math.isfinite(self._last_arrival) else math.inf),
+                ('planning time [s]', round(self._planning_time, 4)),
+                ('reason', self._reason or 'none')):
             report.add(key, value)
         return report
 
     def _summary(self, now: float) -> tuple[bytes, str]:
         """Return the status's level and message: the execution's, a refusal, stale joints."""
-        state = self.state
+        state = self._state
         text = {IDLE: 'idle: no goal yet', EXECUTING: 'executing the plan',
                 SUCCEEDED: 'succeeded: goal reached',
-                ABORTED: f'aborted: {self.end_reason}',
+                ABORTED: f'aborted: {self._end_reason}',
                 CANCELED: 'canceled: the driver was stopped'}[state]
         level = LEVELS[state]
-        if self.goal_state == GOAL_REFUSED:
-            refused = f'goal refused: {self.reason}'
+        if self._goal_state == GoalState.REFUSED:
+            refused = f'goal refused: {self._reason}'
             if level == ERROR:
                 return level, f'{text}; {refused}'
             return WARN, refused + ('; the previous plan goes on' if state == EXECUTING else '')
-        if self.goal_state == GOAL_PLANNING:
+        if self._goal_state == GoalState.PLANNING:
             text += '; planning a new goal'
         stale = self.stale_reason(now) if state != EXECUTING else ''
         if stale and level == OK:

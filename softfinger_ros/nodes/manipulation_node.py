@@ -43,6 +43,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import QuaternionStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
 from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.utilities import get_default_context
@@ -51,10 +52,10 @@ from softfinger_msgs.action import Manipulate
 from softfinger_ros import contract
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame, Goal,
-                                                    GoalRefused, ManipulationLoop,
-                                                    plan_goal, PlanJob, Trajectory,
-                                                    yaw_of_quaternion)
+from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame, EndKind, Goal,
+                                                    GoalEnd, GoalKind, GoalRefused,
+                                                    ManipulationLoop, plan_goal, PlanJob,
+                                                    Trajectory, yaw_of_quaternion)
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.logic.node_configs import ManipulationConfig
 from softfinger_ros.logic.parameter_specs import Rebuild
@@ -157,6 +158,11 @@ class PlanWorker:
         gc.collect()
 
 
+def _goal_key(handle: ServerGoalHandle) -> bytes:
+    """Return the goal's UUID as bytes: how rclpy keys its goals, and the loop's token."""
+    return bytes(handle.goal_id.uuid)
+
+
 class ManipulationNode(Node):
     def __init__(self, node_name: str = contract.MANIPULATION_NODE, *, io: str = 'messages',
                  **kwargs):
@@ -171,11 +177,13 @@ class ManipulationNode(Node):
         self.follower = ModelFollower(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._status_name = f'{node_label(self)}: {MANIPULATION_STATUS_NAME}'
-        self._results: dict[int, Future] = {}      # id(goal handle) -> the result's future
-        self._cancels: list = []
+        # by the goal's UUID (bytes), as rclpy keys them: the loop's Goal.token
+        self._handles: dict[bytes, ServerGoalHandle] = {}
+        self._results: dict[bytes, Future] = {}     # the future of each goal's GoalEnd
+        self._cancels: list[bytes] = []
         self._last_status = -math.inf
         self._last_feedback = -math.inf
-        self._last_log: dict[str, tuple[float, int]] = {}
+        self._last_log: dict[tuple[EndKind, GoalKind], tuple[float, int]] = {}
 
         self.traj_pub = self.create_publisher(JointTrajectory, contract.JOINT_TRAJECTORY,
                                               rclpy_qos(contract.TRAJECTORY_QOS))
@@ -257,7 +265,7 @@ class ManipulationNode(Node):
     def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
         now = self._now()
         q = msg.quaternion
-        goal = Goal(kind='orientation')
+        goal = Goal(kind=GoalKind.ORIENTATION)
         try:
             check_frame(msg.header.frame_id, self.config.frame_id)
             goal.theta_obj = yaw_of_quaternion(q.x, q.y, q.z, q.w)
@@ -270,7 +278,7 @@ class ManipulationNode(Node):
     def _on_force_goal(self, msg: Float64) -> None:
         now = self._now()
         force = float(msg.data)
-        goal = Goal(normal_force=force, kind='force')
+        goal = Goal(normal_force=force, kind=GoalKind.FORCE)
         if math.isfinite(force) and force > 0.0:
             self.loop.submit(goal, now)
         else:
@@ -281,7 +289,7 @@ class ManipulationNode(Node):
     def _action_goal(self, request) -> Goal:
         theta, force = action_targets(request.yaw, request.normal_force, request.frame_id,
                                       self.config.frame_id)
-        return Goal(theta, force, 'action')
+        return Goal(theta, force, GoalKind.ACTION)
 
     def _on_action_goal(self, request) -> GoalResponse:
         """Accept a goal that parses while the joint states are recent; reject with a reason."""
@@ -293,31 +301,34 @@ class ManipulationNode(Node):
             reason = str(refused)
         if not reason:
             return GoalResponse.ACCEPT
-        self.loop.refuse(Goal(kind='action'), reason)        # logged as it ends
+        self.loop.refuse(Goal(kind=GoalKind.ACTION), reason)        # logged as it ends
         self._flush(now)
         return GoalResponse.REJECT
 
-    def _on_action_accepted(self, handle) -> None:
+    def _on_action_accepted(self, handle: ServerGoalHandle) -> None:
         now = self._now()
-        self._results[id(handle)] = Future()
+        key = _goal_key(handle)
+        self._handles[key] = handle
+        self._results[key] = Future()
         handle.execute()
         try:
             goal = self._action_goal(handle.request)
         except GoalRefused as refused:         # accepted just before: cannot happen
-            self.loop.refuse(Goal(kind='action', token=handle), str(refused))
+            self.loop.refuse(Goal(kind=GoalKind.ACTION, token=key), str(refused))
         else:
-            goal.token = handle
+            goal.token = key
             self.loop.submit(goal, now)
         self._flush(now)
 
-    def _on_cancel(self, handle) -> CancelResponse:
-        self._cancels.append(handle)          # acted on by the next tick, once it is CANCELING
+    def _on_cancel(self, handle: ServerGoalHandle) -> CancelResponse:
+        self._cancels.append(_goal_key(handle))   # acted on by the next tick, once CANCELING
         return CancelResponse.ACCEPT
 
-    async def _execute(self, handle):
-        end = await self._results[id(handle)]
-        del self._results[id(handle)]
-        if end.reached:
+    async def _execute(self, handle: ServerGoalHandle):
+        key = _goal_key(handle)
+        end = await self._results[key]
+        del self._results[key], self._handles[key]
+        if end.kind is EndKind.SUCCEEDED:
             handle.succeed()
         elif handle.is_cancel_requested:
             handle.canceled()
@@ -347,21 +358,22 @@ class ManipulationNode(Node):
         job = self.loop.take_job(now)
         if job is not None:
             self._worker.put(job)
-        for end in self.loop.ended:
+        for end in self.loop.take_ended():
             if not end.reached:
                 self._log_end(end, now)
-            future = (self._results.get(id(end.goal.token)) if end.goal.token is not None
-                      else None)
+            future = self._results.get(end.goal.token)
             if future is not None and not future.done():
                 future.set_result(end)
-        self.loop.ended.clear()
-        if self.loop.changed and now - self._last_status >= STATUS_MIN_INTERVAL:
+        if self.loop.has_news and now - self._last_status >= STATUS_MIN_INTERVAL:
             self.publish_status()
 
-    def _log_end(self, end, now: float) -> None:
-        """Log a goal that ended without reaching, at most once a second for each kind of end."""
-        kind = end.reason.split(':', 1)[0].split(' goal ', 1)[0]
-        kind = f'refused {kind}' if end.refused else kind
+    def _log_end(self, end: GoalEnd, now: float) -> None:
+        """
+        Log a goal that ended without reaching it.
+
+        At most once a second for each kind of end and of goal.
+        """
+        kind = (end.kind, end.goal.kind)
         last, suppressed = self._last_log.get(kind, (-math.inf, 0))
         if now - last < LOG_THROTTLE:
             self._last_log[kind] = (last, suppressed + 1)
@@ -376,15 +388,14 @@ class ManipulationNode(Node):
         now = self._now()
         self._take_plans(now)
         while self._cancels:
-            handle = self._cancels.pop(0)
-            self._send(self.loop.cancel(handle, now))
+            self._send(self.loop.cancel(self._cancels.pop(0), now))
         self.loop.tick(now)
         active = self.loop.active
-        if (active is not None and active.token is not None
-                and now - self._last_feedback >= FEEDBACK_PERIOD):
+        handle = self._handles.get(active.token) if active is not None else None
+        if handle is not None and now - self._last_feedback >= FEEDBACK_PERIOD:
             self._last_feedback = now
             yaw, force = self.loop.tracked()
-            active.token.publish_feedback(Manipulate.Feedback(
+            handle.publish_feedback(Manipulate.Feedback(
                 yaw=yaw, normal_force=force, progress=self.loop.progress(now)))
         self._flush(now)
 
@@ -392,7 +403,7 @@ class ManipulationNode(Node):
     def publish_status(self) -> None:
         now = self._now()
         self._last_status = now
-        self.loop.changed = False
+        self.loop.mark_reported()
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [make_status(self._status_name, self.config.hardware_id,
