@@ -24,6 +24,7 @@ same bit for bit wherever and in whatever batch it is computed. ROS-free; SI uni
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 import math
 import time
 from typing import Sequence
@@ -59,6 +60,14 @@ METRICS = tuple(METRIC_UNITS)
 LOWER_IS_BETTER = frozenset({'peak_joint_torque'})   # the others: higher is better
 
 
+class TaskKind(StrEnum):
+    """What a task rates: the paper's swing, one grasp at a force, or a recorded joint path."""
+
+    SWING = 'swing'
+    GRASP = 'grasp'
+    PATH = 'path'
+
+
 @dataclass(frozen=True)
 class Task:
     """
@@ -67,13 +76,16 @@ class Task:
     ``path`` holds the (theta_r, theta_l) [rad] samples of a recorded joint path (kind 'path').
     """
 
-    kind: str
+    kind: TaskKind
     force: float | None = None
     path: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        if self.kind not in ('swing', 'grasp', 'path'):
-            raise ValueError(f"task must be 'swing', 'grasp' or 'path', got {self.kind!r}")
+        try:
+            object.__setattr__(self, 'kind', TaskKind(self.kind))
+        except (ValueError, TypeError):
+            raise ValueError(f"task must be 'swing', 'grasp' or 'path', got {self.kind!r}"
+                             ) from None
         if self.kind == 'grasp' and not (self.force is not None and math.isfinite(self.force)
                                          and self.force > 0.0):
             raise ValueError(f'the grasp force must be a finite force > 0 N, got {self.force!r}')

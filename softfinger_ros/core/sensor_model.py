@@ -19,11 +19,22 @@ Every function takes numpy arrays or floats. The predicted efforts are
 """
 from __future__ import annotations
 
+from enum import StrEnum
+
 import numpy as np
 from softfinger_ros.core.gripper import TwoFingerGripper
 
 
-KINDS = ('orientation', 'position', 'force', 'effort')
+class MeasurementKind(StrEnum):
+    """What a measurement measures; the value is the name the statuses and files use."""
+
+    ORIENTATION = 'orientation'     # the object's yaw theta_obj [rad]
+    POSITION = 'position'           # its centre (x, y) [m]
+    FORCE = 'force'                 # the fingertips' normal forces [N]
+    EFFORT = 'effort'               # the finger joints' efforts [the driver's units]
+
+
+KINDS = tuple(kind.value for kind in MeasurementKind)
 CHANNELS = {'orientation': ('theta_obj',), 'position': ('x', 'y'),
             'force': ('right', 'left'), 'effort': ('right', 'left')}
 UNITS = {'orientation': 'rad', 'position': 'm', 'force': 'N', 'effort': 'effort units'}

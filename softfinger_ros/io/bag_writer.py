@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from enum import StrEnum
 import json
 from pathlib import Path
 import re
@@ -40,7 +41,17 @@ import yaml
 
 
 LIBRARY = 'softfinger_ros'
-COMPRESSIONS = ('zstd', 'lz4', 'none')
+
+
+class Compression(StrEnum):
+    """The chunk compression of a bag; the value is the option's text (``--compression``)."""
+
+    ZSTD = 'zstd'
+    LZ4 = 'lz4'
+    NONE = 'none'
+
+
+COMPRESSIONS = tuple(c.value for c in Compression)
 METADATA_VERSION = 9
 ROS_DISTRO = 'jazzy'
 
@@ -154,7 +165,8 @@ class McapWriter:
                              f'got {compression!r}')
         self._stream = stream
         self._chunk_size = chunk_size
-        self._compression = '' if compression == 'none' else compression
+        self._compression = ('' if compression == Compression.NONE
+                             else Compression(compression).value)   # the chunks' field
         self._chunk = bytearray()
         self._indexes: dict[int, list[int]] = {}    # channel id -> [log time, offset, ...]
         self._schemas: list[bytes] = []             # records, for the summary

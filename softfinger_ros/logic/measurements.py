@@ -29,7 +29,8 @@ import numpy as np
 from softfinger_ros.core.frames import yaw_from_quaternion
 from softfinger_ros.core.gripper import GraspState, GraspStatus, TwoFingerGripper
 from softfinger_ros.core.joint_statics import minimum_joint_torques
-from softfinger_ros.core.sensor_model import axial_forces, centre_from_marker, object_centre
+from softfinger_ros.core.sensor_model import (axial_forces, centre_from_marker, MeasurementKind,
+                                              object_centre)
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic.message_conversion import stamp_to_ns
 from softfinger_ros.logic.solver_pipeline import JointMapping
@@ -65,11 +66,12 @@ class MeasurementConfig:
     stamp_tolerance_ns: int = 5_000_000
 
     @property
-    def kinds(self) -> list[str]:
+    def kinds(self) -> list[MeasurementKind]:
         """Return the measurement kinds of :mod:`~softfinger_ros.core.sensor_model` there are."""
-        return ((['orientation', 'position'] if self.pose_topic else [])
-                + (['force'] if any(self.wrench_topics) else [])
-                + (['effort'] if self.use_effort else []))
+        return (([MeasurementKind.ORIENTATION, MeasurementKind.POSITION] if self.pose_topic
+                 else [])
+                + ([MeasurementKind.FORCE] if any(self.wrench_topics) else [])
+                + ([MeasurementKind.EFFORT] if self.use_effort else []))
 
     @property
     def topics(self) -> dict[str, tuple[str, int]]:

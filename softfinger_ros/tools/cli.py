@@ -245,6 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='softfinger', description="Bag tools for the swing sequence and the nodes' topics.")
     sub = parser.add_subparsers(dest='command', required=True)
+    # io.bag_writer.Compression's values, not imported here: the CLI starts without numpy
     compression = {'choices': ('zstd', 'lz4', 'none'), 'default': 'zstd',
                    'help': 'chunk compression (default zstd)'}
 

@@ -52,7 +52,7 @@ from softfinger_ros.io import cdr
 from softfinger_ros.io.bag_reader import BagError, BagReader
 from softfinger_ros.io.msg_schemas import schema_dir
 from softfinger_ros.logic.message_conversion import stamp_to_ns
-from softfinger_ros.logic.parameter_specs import model_from_values
+from softfinger_ros.logic.parameter_specs import ModelConfig
 from softfinger_ros.logic.status_reporting import LEVEL_NAMES
 from softfinger_ros.nodes.bag_recorder import BagRecorder
 from softfinger_ros.tools.animate import animate_bag
@@ -321,7 +321,7 @@ def _run(args) -> int:
     for topic in OUTPUTS:
         print(f'{topic}: live {len(live[topic])}, offline {len(offline[topic])}, '
               f"{'identical' if live[topic] == offline[topic] else 'DIFFERENT'}")
-    gripper, _ = model_from_values(solver_values)
+    gripper, _ = ModelConfig.from_values(solver_values)
     pictures = [*plot_outputs(live_bag, args.out),
                 plot_fig5(gripper.fingertip, args.out / 'fig5_energy_vs_orientation.png')]
     if summary.written.get(MARKER_TOPIC):

@@ -35,7 +35,7 @@ from softfinger_ros.io import cdr
 from softfinger_ros.io.bag_reader import BagReader
 from softfinger_ros.io.bounded_input import check_output, read_bounded, Refused
 from softfinger_ros.logic import design_space
-from softfinger_ros.logic.parameter_specs import model_from_values, STABILITY_PARAMETERS
+from softfinger_ros.logic.parameter_specs import ModelConfig, STABILITY_PARAMETERS
 from softfinger_ros.logic.params_file import node_values, read_params_file
 from softfinger_ros.logic.solver_pipeline import InputError
 
@@ -118,7 +118,7 @@ def joint_path(bag: Path, topic: str, values: dict[str, Any]) -> tuple[list, int
     ``values``); a message the mapping refuses (missing joint, NaN, angle out of range) is
     skipped and counted, as solver_node would skip it.
     """
-    _, mapping = model_from_values(values)
+    _, mapping = ModelConfig.from_values(values)
     path, refused = [], 0
     with BagReader(bag) as reader:
         for message in reader.messages({topic}):
