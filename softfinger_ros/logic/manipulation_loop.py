@@ -327,6 +327,11 @@ class PlanJob:
         return self.take(plan_goal(*self.arguments()))
 
 
+def _read_only(attribute: str, doc: str) -> property:
+    """Return a property that reads ``attribute`` (the loop's state stays its own)."""
+    return property(lambda self: getattr(self, attribute), doc=doc)
+
+
 class ManipulationLoop:
     """manipulation_node's goals, plans, execution monitor and status (see the module doc)."""
 
@@ -367,73 +372,21 @@ class ManipulationLoop:
         self._gripper, self._angle_limits = gripper, tuple(float(v) for v in angle_limits)
         self._tracker = QuasiStaticSolver(gripper)
 
-    # -- what the caller reads ----------------------------------------------------------------
-    @property
-    def state(self) -> LoopState:
-        """Return the execution's state: idle, executing, or how the last trajectory ended."""
-        return self._state
-
-    @property
-    def goal_state(self) -> GoalState:
-        """Return what became of the latest goal: none, planning, accepted, refused."""
-        return self._goal_state
-
-    @property
-    def gripper(self) -> TwoFingerGripper:
-        return self._gripper
-
-    @property
-    def angle_limits(self) -> tuple[float, float]:
-        return self._angle_limits
-
-    @property
-    def settings(self) -> LoopSettings:
-        return self._settings
-
-    @property
-    def active(self) -> Goal | None:
-        """Return the goal whose trajectory runs, or None."""
-        return self._active
-
-    @property
-    def pending(self) -> Goal | None:
-        """Return the goal queued for planning, or None."""
-        return self._pending
-
-    @property
-    def job(self) -> PlanJob | None:
-        """Return the planning job handed out and not yet finished, or None."""
-        return self._job
-
-    @property
-    def plan(self) -> Plan | None:
-        """Return the plan of the latest trajectory, None once canceled."""
-        return self._plan
-
-    @property
-    def execution(self) -> PlanExecution | None:
-        """Return the monitor of the latest trajectory sent, or None."""
-        return self._execution
-
-    @property
-    def angles(self) -> tuple[float, float] | None:
-        """Return the model angles of the latest usable joint state, or None."""
-        return self._angles
-
-    @property
-    def theta_goal(self) -> float | None:
-        """Return the running plan's yaw target [rad], or None."""
-        return self._theta_goal
-
-    @property
-    def diverged_reason(self) -> str:
-        """Return why the latest trajectory diverged, '' while it has not."""
-        return self._diverged_reason
-
-    @property
-    def end_reason(self) -> str:
-        """Return why the latest trajectory's goal was aborted, or ''."""
-        return self._end_reason
+    # -- what the caller reads (read-only) --------------------------------------------------
+    state = _read_only('_state', 'The execution: idle, executing, or how the last one ended.')
+    goal_state = _read_only('_goal_state', 'The latest goal: none, planning, accepted, refused.')
+    gripper = _read_only('_gripper', 'The gripper model planned with.')
+    angle_limits = _read_only('_angle_limits', "The planner's (min, max) closing angles [rad].")
+    settings = _read_only('_settings', 'The settings in use.')
+    active = _read_only('_active', 'The goal whose trajectory runs, or None.')
+    pending = _read_only('_pending', 'The goal queued for planning, or None.')
+    job = _read_only('_job', 'The planning job handed out and not yet finished, or None.')
+    plan = _read_only('_plan', 'The plan of the latest trajectory, None once canceled.')
+    execution = _read_only('_execution', 'The monitor of the latest trajectory sent, or None.')
+    angles = _read_only('_angles', 'The model angles of the latest usable joint state, or None.')
+    theta_goal = _read_only('_theta_goal', "The running plan's yaw target [rad], or None.")
+    diverged_reason = _read_only('_diverged_reason', "Why the latest trajectory diverged, or ''.")
+    end_reason = _read_only('_end_reason', "Why the latest trajectory's goal was aborted, or ''.")
 
     @property
     def has_news(self) -> bool:

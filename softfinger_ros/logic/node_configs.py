@@ -4,12 +4,13 @@
 Each node's configuration: one frozen dataclass, built from and checked against its parameters.
 
 ``XConfig.from_values(values)`` checks ``values`` (a node's parameter values, as
-:func:`~.parameter_specs.values` and :func:`~.parameter_specs.merged` give them) against the
-node's table of :class:`~.parameter_specs.ParamSpec` and builds every object the node uses;
-ValueError with the reason for a value the node refuses, so a node validates a run-time change by
-building its new config before it accepts the change. ``new.rebuilds(old)`` says what the change
-from ``old`` rebuilds (the union of the changed specs' :class:`~.parameter_specs.Rebuild`).
-The per-concern configs (:class:`~.parameter_specs.ModelConfig`,
+:func:`~.parameter_specs.values` gives them) against the node's table of
+:class:`~.parameter_specs.ParamSpec` and builds every object the node uses; ValueError with the
+reason for a value the node refuses, so a node validates a run-time change by building its new
+config (``config.with_changes(changes)``) before it accepts the change. ``new.rebuilds(old)``
+says what the change from ``old`` rebuilds (the union of the changed specs'
+:class:`~.parameter_specs.Rebuild`). The per-concern configs
+(:class:`~.parameter_specs.ModelConfig`,
 :class:`~softfinger_ros.core.grasp_markers.MarkerStyle`,
 :class:`~.measurements.MeasurementConfig`, :class:`~.residual_status.ResidualThresholds`,
 :class:`~.stability_statuses.FamilyConfig`, :class:`~.manipulation_loop.LoopSettings`) are
@@ -55,6 +56,19 @@ class NodeConfig:
     def _build(cls: type[C], values: dict[str, Any]) -> C:
         raise NotImplementedError
 
+    def with_changes(self: C, changes) -> C:
+        """
+        Return the config of this one's values with ``changes`` applied; ValueError.
+
+        ``changes``: rclpy Parameters (``name``, ``value``) of a set-parameters callback;
+        names this config has no spec for are left out, as rclpy's own ones.
+        """
+        values = dict(self.values)
+        for p in changes:
+            if p.name in values:
+                values[p.name] = plain(p.value)
+        return self.from_values(values)
+
     def rebuilds(self, old: NodeConfig) -> Rebuild:
         """Return what changing from ``old`` to this config rebuilds; NOTHING for no change."""
         out = Rebuild.NOTHING
@@ -71,13 +85,19 @@ def _nonempty_frame(values: Mapping[str, Any]) -> str:
 
 
 @dataclass(frozen=True)
-class SolverConfig(NodeConfig):
-    """solver_node's parameters (also ``softfinger process``'s checks of them)."""
+class _FramedModelConfig(NodeConfig):
+    """The model, the frame of a node's outputs or goals, and its statuses' hardware_id."""
 
-    SPECS = parameter_specs.SOLVER_PARAMETERS
     model: ModelConfig
     frame_id: str
     hardware_id: str
+
+
+@dataclass(frozen=True)
+class SolverConfig(_FramedModelConfig):
+    """solver_node's parameters (also ``softfinger process``'s checks of them)."""
+
+    SPECS = parameter_specs.SOLVER_PARAMETERS
     status_period: float            # [s]
     marker_style: MarkerStyle
     marker_period_ns: int           # 0: markers off
@@ -134,13 +154,10 @@ WATCHDOG_PERIOD = 0.02    # [s] manipulation_node judges finished plans, silence
 
 
 @dataclass(frozen=True)
-class ManipulationConfig(NodeConfig):
+class ManipulationConfig(_FramedModelConfig):
     """manipulation_node's parameters."""
 
     SPECS = parameter_specs.MANIPULATION_PARAMETERS
-    model: ModelConfig
-    frame_id: str
-    hardware_id: str
     settings: LoopSettings
     diagnostics_period: float       # [s]
     watchdog_period: float          # [s] at most WATCHDOG_PERIOD, a quarter of divergence_timeout

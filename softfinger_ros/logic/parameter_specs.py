@@ -521,19 +521,6 @@ def marker_period_ns(values: dict[str, Any]) -> int:
     return round(1e9 / rate) if rate > 0.0 else 0
 
 
-def merged(node, specs, changes) -> dict[str, Any]:
-    """
-    Return the current values of ``specs`` with the proposed ``changes`` applied.
-
-    ``changes`` are rclpy Parameters.
-    """
-    out = values(node, specs)
-    for p in changes:
-        if p.name in out:
-            out[p.name] = plain(p.value)
-    return out
-
-
 def gripper_model_message(values: dict[str, Any], solver_node: str):
     """
     Return the softfinger_msgs/GripperModel of the followed parameters in ``values``.

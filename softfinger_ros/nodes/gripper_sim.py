@@ -142,8 +142,7 @@ class GripperSim(Node):
     def _on_set_parameters(self, changes) -> SetParametersResult:
         """Apply a run-time change (only joint_state_rate is writable, its range checked)."""
         try:
-            config = GripperSimConfig.from_values(
-                parameter_specs.merged(self, GripperSimConfig.SPECS, changes))
+            config = self.config.with_changes(changes)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
         old, self.config = self.config, config

@@ -226,8 +226,7 @@ class ManipulationNode(Node):
         if refusal:
             return SetParametersResult(successful=False, reason=refusal)
         try:
-            config = ManipulationConfig.from_values(
-                parameter_specs.merged(self, ManipulationConfig.SPECS, changes))
+            config = self.config.with_changes(changes)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
         old, self.config = self.config, config

@@ -139,14 +139,13 @@ class SolverNode(Node):
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, changes) -> SetParametersResult:
         try:
-            config = SolverConfig.from_values(
-                parameter_specs.merged(self, SolverConfig.SPECS, changes))
+            config = self.config.with_changes(changes)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
         old, self.config = self.config, config
+        rebuilds = config.rebuilds(old)
         for line in parameter_specs.changes_text(old.values, config.values):
             self.get_logger().info(line)
-        rebuilds = config.rebuilds(old)
         model = parameter_specs.gripper_model_message(config.values,
                                                       self.get_fully_qualified_name())
         followed_changed = model != self._model

@@ -181,8 +181,7 @@ class StabilityNode(Node):
         if refusal:
             return SetParametersResult(successful=False, reason=refusal)
         try:
-            config = StabilityConfig.from_values(
-                parameter_specs.merged(self, StabilityConfig.SPECS, changes))
+            config = self.config.with_changes(changes)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
         old = self.config
