@@ -14,7 +14,7 @@ import pytest
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.measurements import (match_nearest, measurement_config_from_values,
+from softfinger_ros.logic.measurements import (match_nearest, MeasurementConfig,
                                                MeasurementRejected, pose_sample,
                                                predicted_observables, wrench_sample)
 from softfinger_ros.logic.residual_status import ResidualMonitor, ResidualThresholds
@@ -28,7 +28,7 @@ DEFAULTS = {s.name: s.default for s in parameter_specs.STABILITY_PARAMETERS}
 
 
 def _config(**values):
-    return measurement_config_from_values(dict(DEFAULTS, **values))
+    return MeasurementConfig.from_values(dict(DEFAULTS, **values))
 
 
 def _wrench(stamp_ns, frame, force):

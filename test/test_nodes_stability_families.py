@@ -19,8 +19,7 @@ from softfinger_ros.core.stability import (evaluate_manipulability, evaluate_sli
                                            evaluate_stiffness, evaluate_wrench, StabilityParams)
 from softfinger_ros.core.swing import swing_sequence
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.stability_statuses import (family_config_from_values,
-                                                     FAMILY_STATUS_NAMES, FamilyConfig,
+from softfinger_ros.logic.stability_statuses import (FAMILY_STATUS_NAMES, FamilyConfig,
                                                      FamilyThresholds, load_force,
                                                      manipulability_report, slip_roll_report,
                                                      stability_family_checks, stiffness_report,
@@ -63,7 +62,7 @@ PHASE2 = _rotated(6.0)          # tilted, d_l > d_r, well inside the model
 
 
 def _config(**overrides):
-    return family_config_from_values({**DEFAULTS, **overrides})
+    return FamilyConfig.from_values({**DEFAULTS, **overrides})
 
 
 def test_defaults_of_the_parameters_are_the_librarys():

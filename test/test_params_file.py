@@ -13,6 +13,7 @@ import time
 
 import pytest
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.node_configs import SolverConfig
 from softfinger_ros.logic.params_file import MAX_BYTES, read_params_file
 from softfinger_ros.nodes.runtime import one_line, START_UP_ERRORS
 from softfinger_ros.nodes.solver_node import SolverNode
@@ -130,10 +131,10 @@ def test_offline_values_are_the_nodes_values(tmp_path, ros_factory, text, expect
     if expected is None:
         assert _node_refuses(ros_factory, path, SolverNode)
         with pytest.raises(ValueError, match='young_modulus must be in'):
-            parameter_specs.solver_config(load_parameters(path)[0])
+            SolverConfig.from_values(load_parameters(path)[0])
         return
     solver, _ = load_parameters(path)
-    parameter_specs.solver_config(solver)
+    SolverConfig.from_values(solver)
     ros = ros_factory(['--ros-args', '--params-file', str(path)])
     node = ros.add(SolverNode(context=ros.context))
     assert solver == parameter_specs.values(node, parameter_specs.SOLVER_PARAMETERS)
@@ -152,7 +153,7 @@ def test_the_shipped_file_gives_every_node_its_own_values():
     solver, stability = load_parameters(ROOT / 'config' / 'softfinger.yaml')
     assert solver == {s.name: s.default for s in parameter_specs.SOLVER_PARAMETERS}
     assert stability == {s.name: s.default for s in parameter_specs.STABILITY_PARAMETERS}
-    parameter_specs.solver_config(solver)
+    SolverConfig.from_values(solver)
     parameter_specs.check_values(stability, parameter_specs.STABILITY_PARAMETERS)
 
 

@@ -20,6 +20,7 @@ import pytest
 from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.node_configs import SolverConfig
 from softfinger_ros.logic.params_file import node_values, read_params_file
 
 
@@ -84,7 +85,8 @@ class Robot:
 def model():
     values = node_values(read_params_file(YAML), f'/{contract.SOLVER_NODE}',
                          parameter_specs.SOLVER_PARAMETERS)
-    gripper, mapping, frame_id = parameter_specs.solver_config(values)
+    config = SolverConfig.from_values(values)
+    (gripper, mapping), frame_id = config.model, config.frame_id
     return gripper, mapping, frame_id
 
 

@@ -43,6 +43,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import QuaternionStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
 from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.utilities import get_default_context
@@ -51,11 +52,13 @@ from softfinger_msgs.action import Manipulate
 from softfinger_ros import contract
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame, Goal,
-                                                    GoalRefused, LoopSettings, ManipulationLoop,
-                                                    plan_goal, PlanJob, Trajectory,
-                                                    yaw_of_quaternion)
+from softfinger_ros.logic.manipulation_loop import (action_targets, check_frame, EndKind, Goal,
+                                                    GoalEnd, GoalKind, GoalRefused,
+                                                    ManipulationLoop, plan_goal, PlanJob,
+                                                    Trajectory, yaw_of_quaternion)
 from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
+from softfinger_ros.logic.node_configs import ManipulationConfig
+from softfinger_ros.logic.parameter_specs import Rebuild
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
 from softfinger_ros.logic.status_reporting import make_status
@@ -68,7 +71,6 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 MANIPULATION_STATUS_NAME = 'manipulation'
 FEEDBACK_PERIOD = 0.1     # [s] of the action's feedback
-WATCHDOG_PERIOD = 0.02    # [s] finished plans are taken, silence and divergence judged this often
 LOG_THROTTLE = 1.0        # [s] at most one log line per kind of goal end
 
 
@@ -87,19 +89,6 @@ def trajectory_message(trajectory: Trajectory, mapping: JointMapping) -> JointTr
         point.time_from_start = Duration(sec=sec, nanosec=nanosec)
         msg.points.append(point)
     return msg
-
-
-def _model(values):
-    """Return (gripper, mapping), checked as solver_node checks its parameters; ValueError."""
-    gripper, mapping, _ = parameter_specs.framed_model_config(
-        values, parameter_specs.MANIPULATION_PARAMETERS)
-    return gripper, mapping
-
-
-def _settings(values) -> LoopSettings:
-    return LoopSettings(**{k: float(values[k]) for k in (
-        'max_joint_velocity', 'max_step', 'joint_tolerance', 'divergence_timeout',
-        'joint_state_timeout', 'goal_tolerance_force', 'goal_tolerance_yaw', 'goal_time')})
 
 
 def _ignore_interrupts() -> None:
@@ -169,23 +158,30 @@ class PlanWorker:
         gc.collect()
 
 
+def _goal_key(handle: ServerGoalHandle) -> bytes:
+    """Return the goal's UUID as bytes: how rclpy keys its goals, and the loop's token."""
+    return bytes(handle.goal_id.uuid)
+
+
 class ManipulationNode(Node):
     def __init__(self, node_name: str = contract.MANIPULATION_NODE, **kwargs):
         super().__init__(node_name, **kwargs)
         parameter_specs.refuse_renamed(self, contract.MANIPULATION_NODE)
-        parameter_specs.declare(self, parameter_specs.MANIPULATION_PARAMETERS)
-        self._values = parameter_specs.values(self, parameter_specs.MANIPULATION_PARAMETERS)
-        gripper, self.mapping = _model(self._values)    # a bad YAML fails loudly here
-        self.loop = ManipulationLoop(gripper, (self.mapping.min_angle, self.mapping.max_angle),
-                                     _settings(self._values))
+        parameter_specs.declare(self, ManipulationConfig.SPECS)
+        self.config = ManipulationConfig.from_values(   # a bad YAML fails loudly here
+            parameter_specs.values(self, ManipulationConfig.SPECS))
+        self.loop = ManipulationLoop(self.config.model.gripper, self.config.angle_limits,
+                                     self.config.settings)
         self.follower = ModelFollower(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._status_name = f'{node_label(self)}: {MANIPULATION_STATUS_NAME}'
-        self._results: dict[int, Future] = {}      # id(goal handle) -> the result's future
-        self._cancels: list = []
+        # by the goal's UUID (bytes), as rclpy keys them: the loop's Goal.token
+        self._handles: dict[bytes, ServerGoalHandle] = {}
+        self._results: dict[bytes, Future] = {}     # the future of each goal's GoalEnd
+        self._cancels: list[bytes] = []
         self._last_status = -math.inf
         self._last_feedback = -math.inf
-        self._last_log: dict[str, tuple[float, int]] = {}
+        self._last_log: dict[tuple[EndKind, GoalKind], tuple[float, int]] = {}
 
         self.traj_pub = self.create_publisher(JointTrajectory, contract.JOINT_TRAJECTORY,
                                               rclpy_qos(contract.TRAJECTORY_QOS))
@@ -206,17 +202,13 @@ class ManipulationNode(Node):
             self, Manipulate, self.action_name, self._execute,
             goal_callback=self._on_action_goal, handle_accepted_callback=self._on_action_accepted,
             cancel_callback=self._on_cancel)
-        self._diag_timer = self.create_timer(
-            1.0 / self._values['diagnostics_rate'], self.publish_status)
-        self._watchdog = self.create_timer(self._watchdog_period(), self._tick)
+        self._diag_timer = self.create_timer(self.config.diagnostics_period, self.publish_status)
+        self._watchdog = self.create_timer(self.config.watchdog_period, self._tick)
         self.publish_status()
         self.get_logger().info(startup_line(
-            parameter_specs.describe_model(gripper, self.mapping), subs,
+            parameter_specs.describe_model(*self.config.model), subs,
             [self.traj_pub, self.diag_pub])
             + f'; serves the action {self.action_name}')
-
-    def _watchdog_period(self) -> float:
-        return min(WATCHDOG_PERIOD, self._values['divergence_timeout'] / 4)
 
     def _now(self) -> float:
         """Return the node's clock [s] (with ``use_sim_time``, /clock's): the loop's ``now``."""
@@ -231,25 +223,26 @@ class ManipulationNode(Node):
         refusal = self.follower.refusal(changes)
         if refusal:
             return SetParametersResult(successful=False, reason=refusal)
-        values = parameter_specs.merged(self, parameter_specs.MANIPULATION_PARAMETERS, changes)
         try:
-            gripper, mapping = _model(values)
+            config = self.config.with_changes(changes)
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=truncate(str(error)))
-        self.follower.log_changes(self._values, values)
-        self.loop.reconfigure(gripper, (mapping.min_angle, mapping.max_angle), _settings(values),
-                              mapping_changed=mapping != self.mapping)
-        self.mapping = mapping
-        if values['diagnostics_rate'] != self._values['diagnostics_rate']:
-            self.destroy_timer(self._diag_timer)
-            self._diag_timer = self.create_timer(1.0 / values['diagnostics_rate'],
-                                                 self.publish_status)
-        timeout_changed = values['divergence_timeout'] != self._values['divergence_timeout']
-        self._values = values
-        if timeout_changed:
-            self.destroy_timer(self._watchdog)
-            self._watchdog = self.create_timer(self._watchdog_period(), self._tick)
+        old, self.config = self.config, config
+        self.follower.log_changes(old.values, config.values)
+        rebuilds = config.rebuilds(old)
+        self.loop.reconfigure(config.model.gripper, config.angle_limits, config.settings,
+                              mapping_changed=config.model.mapping != old.model.mapping)
+        for flag, timer, period in ((Rebuild.TIMER, self._diag_timer, config.diagnostics_period),
+                                    (Rebuild.WATCHDOG, self._watchdog, config.watchdog_period)):
+            if flag in rebuilds:
+                timer.timer_period_ns = round(period * 1e9)
+                timer.reset()       # the new period counts from now
         return SetParametersResult(successful=True)
+
+    @property
+    def mapping(self) -> JointMapping:
+        """Return the joint mapping in use (solver_node's, once heard)."""
+        return self.config.model.mapping
 
     # -- input ------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
@@ -269,9 +262,9 @@ class ManipulationNode(Node):
     def _on_orientation_goal(self, msg: QuaternionStamped) -> None:
         now = self._now()
         q = msg.quaternion
-        goal = Goal(kind='orientation')
+        goal = Goal(kind=GoalKind.ORIENTATION)
         try:
-            check_frame(msg.header.frame_id, self._values['frame_id'])
+            check_frame(msg.header.frame_id, self.config.frame_id)
             goal.theta_obj = yaw_of_quaternion(q.x, q.y, q.z, q.w)
         except GoalRefused as refused:
             self.loop.refuse(goal, str(refused))
@@ -282,7 +275,7 @@ class ManipulationNode(Node):
     def _on_force_goal(self, msg: Float64) -> None:
         now = self._now()
         force = float(msg.data)
-        goal = Goal(normal_force=force, kind='force')
+        goal = Goal(normal_force=force, kind=GoalKind.FORCE)
         if math.isfinite(force) and force > 0.0:
             self.loop.submit(goal, now)
         else:
@@ -292,8 +285,8 @@ class ManipulationNode(Node):
     # -- the action -------------------------------------------------------------------------
     def _action_goal(self, request) -> Goal:
         theta, force = action_targets(request.yaw, request.normal_force, request.frame_id,
-                                      self._values['frame_id'])
-        return Goal(theta, force, 'action')
+                                      self.config.frame_id)
+        return Goal(theta, force, GoalKind.ACTION)
 
     def _on_action_goal(self, request) -> GoalResponse:
         """Accept a goal that parses while the joint states are recent; reject with a reason."""
@@ -305,31 +298,34 @@ class ManipulationNode(Node):
             reason = str(refused)
         if not reason:
             return GoalResponse.ACCEPT
-        self.loop.refuse(Goal(kind='action'), reason)        # logged as it ends
+        self.loop.refuse(Goal(kind=GoalKind.ACTION), reason)        # logged as it ends
         self._flush(now)
         return GoalResponse.REJECT
 
-    def _on_action_accepted(self, handle) -> None:
+    def _on_action_accepted(self, handle: ServerGoalHandle) -> None:
         now = self._now()
-        self._results[id(handle)] = Future()
+        key = _goal_key(handle)
+        self._handles[key] = handle
+        self._results[key] = Future()
         handle.execute()
         try:
             goal = self._action_goal(handle.request)
         except GoalRefused as refused:         # accepted just before: cannot happen
-            self.loop.refuse(Goal(kind='action', token=handle), str(refused))
+            self.loop.refuse(Goal(kind=GoalKind.ACTION, token=key), str(refused))
         else:
-            goal.token = handle
+            goal.token = key
             self.loop.submit(goal, now)
         self._flush(now)
 
-    def _on_cancel(self, handle) -> CancelResponse:
-        self._cancels.append(handle)          # acted on by the next tick, once it is CANCELING
+    def _on_cancel(self, handle: ServerGoalHandle) -> CancelResponse:
+        self._cancels.append(_goal_key(handle))   # acted on by the next tick, once CANCELING
         return CancelResponse.ACCEPT
 
-    async def _execute(self, handle):
-        end = await self._results[id(handle)]
-        del self._results[id(handle)]
-        if end.reached:
+    async def _execute(self, handle: ServerGoalHandle):
+        key = _goal_key(handle)
+        end = await self._results[key]
+        del self._results[key], self._handles[key]
+        if end.kind is EndKind.SUCCEEDED:
             handle.succeed()
         elif handle.is_cancel_requested:
             handle.canceled()
@@ -359,21 +355,22 @@ class ManipulationNode(Node):
         job = self.loop.take_job(now)
         if job is not None:
             self._worker.put(job)
-        for end in self.loop.ended:
+        for end in self.loop.take_ended():
             if not end.reached:
                 self._log_end(end, now)
-            future = (self._results.get(id(end.goal.token)) if end.goal.token is not None
-                      else None)
+            future = self._results.get(end.goal.token)
             if future is not None and not future.done():
                 future.set_result(end)
-        self.loop.ended.clear()
-        if self.loop.changed and now - self._last_status >= STATUS_MIN_INTERVAL:
+        if self.loop.has_news and now - self._last_status >= STATUS_MIN_INTERVAL:
             self.publish_status()
 
-    def _log_end(self, end, now: float) -> None:
-        """Log a goal that ended without reaching, at most once a second for each kind of end."""
-        kind = end.reason.split(':', 1)[0].split(' goal ', 1)[0]
-        kind = f'refused {kind}' if end.refused else kind
+    def _log_end(self, end: GoalEnd, now: float) -> None:
+        """
+        Log a goal that ended without reaching it.
+
+        At most once a second for each kind of end and of goal.
+        """
+        kind = (end.kind, end.goal.kind)
         last, suppressed = self._last_log.get(kind, (-math.inf, 0))
         if now - last < LOG_THROTTLE:
             self._last_log[kind] = (last, suppressed + 1)
@@ -388,15 +385,14 @@ class ManipulationNode(Node):
         now = self._now()
         self._take_plans(now)
         while self._cancels:
-            handle = self._cancels.pop(0)
-            self._send(self.loop.cancel(handle, now))
+            self._send(self.loop.cancel(self._cancels.pop(0), now))
         self.loop.tick(now)
         active = self.loop.active
-        if (active is not None and active.token is not None
-                and now - self._last_feedback >= FEEDBACK_PERIOD):
+        handle = self._handles.get(active.token) if active is not None else None
+        if handle is not None and now - self._last_feedback >= FEEDBACK_PERIOD:
             self._last_feedback = now
             yaw, force = self.loop.tracked()
-            active.token.publish_feedback(Manipulate.Feedback(
+            handle.publish_feedback(Manipulate.Feedback(
                 yaw=yaw, normal_force=force, progress=self.loop.progress(now)))
         self._flush(now)
 
@@ -404,10 +400,10 @@ class ManipulationNode(Node):
     def publish_status(self) -> None:
         now = self._now()
         self._last_status = now
-        self.loop.changed = False
+        self.loop.mark_reported()
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [make_status(self._status_name, self._values['hardware_id'],
+        msg.status = [make_status(self._status_name, self.config.hardware_id,
                                   self.loop.report(now))]
         self.diag_pub.publish(msg)
 

@@ -47,19 +47,17 @@ from softfinger_ros.io.bag_reader import (bag_files, BagError, BagReader, BagTru
 from softfinger_ros.io.bag_writer import BagWriter
 from softfinger_ros.io.bounded_input import check_not_an_input, check_output
 from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.measurements import (measurement_config_from_values,
-                                               predicted_observables, SIDES)
+from softfinger_ros.logic.measurements import predicted_observables, SIDES
 from softfinger_ros.logic.message_conversion import drawing, grasp_marker_bytes
+from softfinger_ros.logic.node_configs import SolverConfig, StabilityConfig
 from softfinger_ros.logic.params_file import node_values, read_params_file
-from softfinger_ros.logic.residual_status import (RESIDUAL_STATUS_NAME,
-                                                  residual_thresholds_from_values, ResidualMonitor)
+from softfinger_ros.logic.residual_status import RESIDUAL_STATUS_NAME, ResidualMonitor
 from softfinger_ros.logic.solver_pipeline import InputCase, model_signature, SolverPipeline
 from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL_STATUS_NAME,
-                                                  EnergyWellThresholds, solver_status_message,
+                                                  solver_status_message,
                                                   SOLVER_STATUS_NAME, SolverStatusCheck,
                                                   STATUS_MIN_INTERVAL)
-from softfinger_ros.logic.stability_statuses import (family_config_from_values, INDEX_TIME_KEY,
-                                                     stability_family_checks)
+from softfinger_ros.logic.stability_statuses import INDEX_TIME_KEY, stability_family_checks
 from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
 from softfinger_ros.tools.output_worker import OrderedOutputs
 
@@ -107,7 +105,7 @@ def load_parameters(params_file: str | Path | None) -> tuple[dict[str, Any], dic
     The defaults, overridden by a ROS 2 params file's sections that match ``/solver_node`` and
     ``/stability_node`` as rcl matches them (:mod:`~softfinger_ros.logic.params_file`: bounded
     YAML, one-line ValueError). The values are checked by the nodes' own code when they are used
-    (``parameter_specs.solver_config``, ``parameter_specs.check_values``).
+    (``SolverConfig.from_values``, ``StabilityConfig.from_values``).
     """
     sections = [] if params_file is None else read_params_file(params_file)
     return (node_values(sections, f'/{contract.SOLVER_NODE}', parameter_specs.SOLVER_PARAMETERS),
@@ -153,14 +151,11 @@ class _Stability:
     """
 
     def __init__(self, values: dict[str, Any]):
-        parameter_specs.check_values(
-            values, parameter_specs.STABILITY_PARAMETERS)    # as stability_node does
-        self.gripper, self.mapping = parameter_specs.model_from_values(values)
+        config = StabilityConfig.from_values(values)    # as stability_node does
+        self.gripper, self.mapping = config.model
         self.period_ns = round(1e9 / float(values['diagnostics_rate']))
-        self.stale_ns = round(float(values['stale_timeout']) * 1e9)
-        self.thresholds = EnergyWellThresholds(values['warn_depth_margin_ratio'],
-                                               values['warn_tilt_margin'],
-                                               values['warn_rotational_stiffness'])
+        self.stale_ns = round(config.stale_timeout * 1e9)
+        self.thresholds = config.energy_well
         self.now_ns = 0
         self.updater = StatusReporter(contract.STABILITY_NODE, values['hardware_id'],
                                       clock=lambda: self.now_ns / 1e9)
@@ -168,10 +163,9 @@ class _Stability:
         self.updater.add(StatusCheck(
             SOLVER_STATUS_NAME, SolverStatusCheck(model_signature(self.gripper, self.mapping)),
             needs_state=False))
-        for task in stability_family_checks(family_config_from_values(values)):
+        for task in stability_family_checks(config.family):
             self.updater.add(task)
-        self.residuals = ResidualMonitor(measurement_config_from_values(values),
-                                         residual_thresholds_from_values(values),
+        self.residuals = ResidualMonitor(config.measurements, config.residual_thresholds,
                                          clock=lambda: self.now_ns)
         self.updater.add(StatusCheck(RESIDUAL_STATUS_NAME, self.residuals.check,
                                      needs_state=False))
@@ -344,7 +338,7 @@ class _Run:
         self.status_name = f'{contract.SOLVER_NODE}: {SOLVER_STATUS_NAME}'
         self.hardware_id = solver_values['hardware_id']
         self.status_period_ns = round(float(solver_values['status_period']) * 1e9)
-        self.marker_period_ns = parameter_specs.marker_period_ns(solver_values)
+        self.marker_period_ns = SolverConfig.from_values(solver_values).marker_period_ns
         self.next_heartbeat = self.next_diagnostics = self.next_markers = None
         self.drawn = self.state = self.state_stamp = self.last_status = None
         self.status_pending = False
@@ -498,9 +492,9 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
              stop_requests: list | None) -> ProcessSummary:
     solver_values, stability_values = load_parameters(params_file)
     try:
-        gripper, mapping, _ = parameter_specs.solver_config(solver_values)   # as solver_node does
-        marker_style = parameter_specs.marker_style_from_values(solver_values)
-        marker_period_ns = parameter_specs.marker_period_ns(solver_values)
+        solver_config = SolverConfig.from_values(solver_values)     # as solver_node does
+        (gripper, mapping), marker_style = solver_config.model, solver_config.marker_style
+        marker_period_ns = solver_config.marker_period_ns
         stability = _Stability(stability_values)
     except ValueError as exc:   # a value the nodes would refuse: say where it comes from
         raise ValueError(f"{params_file or 'default parameters'}: {exc}") from None

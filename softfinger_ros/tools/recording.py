@@ -22,11 +22,11 @@ from softfinger_ros.core.calibration import (CalibrationParameters, EFFORT_SCALE
                                              Measurements, parameters_from)
 from softfinger_ros.io import cdr, msg_schemas
 from softfinger_ros.io.bag_reader import BagReader
-from softfinger_ros.logic import parameter_specs
-from softfinger_ros.logic.measurements import (effort_sample, match_nearest,
-                                               measurement_config_from_values, MeasurementConfig,
+from softfinger_ros.logic.measurements import (effort_sample, match_nearest, MeasurementConfig,
                                                MeasurementRejected, pose_sample, SIDES,
                                                wrench_sample)
+from softfinger_ros.logic.node_configs import StabilityConfig
+from softfinger_ros.logic.parameter_specs import ModelConfig
 from softfinger_ros.logic.solver_pipeline import InputError, JointMapping
 from softfinger_ros.tools.process import (check_joint_state_channel, INPUT_TOPIC,
                                           load_parameters)
@@ -112,9 +112,7 @@ def recording_values(params_file, *, pose_topic: str | None = None,
     if effort:
         values['use_effort'] = True
     try:
-        parameter_specs.check_values(values, parameter_specs.STABILITY_PARAMETERS)
-        parameter_specs.model_from_values(values)
-        measurement_config_from_values(values)
+        StabilityConfig.from_values(values)
     except ValueError as exc:
         raise RecordingError(f"{params_file or 'default parameters'}: {exc}") from None
     return values
@@ -138,12 +136,12 @@ def read_recording(bag: str | Path, values: dict[str, Any], *, topic: str = INPU
                    ) -> Recording:
     """Read ``bag`` with the parameter ``values`` (:func:`recording_values`) into a recording."""
     bag = Path(bag)
-    config = measurement_config_from_values(values)
+    config = MeasurementConfig.from_values(values)
     if not config.kinds:
         raise RecordingError('no measurement topics: give --pose-topic, --wrench-topics or '
                              '--effort (or pose_topic, right_wrench_topic, left_wrench_topic, '
                              'use_effort in --params-file)')
-    _, mapping = parameter_specs.model_from_values(values)
+    _, mapping = ModelConfig.from_values(values)
     stamps, right, left, restart = [], [], [], []
     efforts: list[tuple[int, float, float]] = []    # (path index, right, left)
     taken: dict[str, list] = {'pose': [], 'right wrench': [], 'left wrench': []}
