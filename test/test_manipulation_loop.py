@@ -184,10 +184,16 @@ events = st.lists(st.one_of(
 # driver was commanded after a divergence planned from the wrong one of the two positions
 STALL_THEN_GOALS = [('stall', 0.0), ('goal', 0.0, 1.0, None), ('goal', 1.0, None, None),
                     ('goal', 0.5, None, None)]
+# and a goal after the trajectory of a stalled driver was over, timed from the measured joints
+# only, while the driver held that trajectory's last point (0.52 rad/s)
+STALL_AFTER_THE_END = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('goal', 0.5, None, None)]
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @example(events=STALL_THEN_GOALS, limits='wide', planning_times=[], delays=[])
+@example(events=STALL_AFTER_THE_END, limits='tight', planning_times=[], delays=[])
+@example(events=[('stall', 0.0), ('goal', 0.0, None, 5.0), ('cancel', 0.3)], limits='tight',
+         planning_times=[], delays=[])
 @example(events=STALL_THEN_GOALS, limits='wide', planning_times=[],
          delays=[0.0442, 0.0650, 0.0613, 0.0129, 0.0660, 0.0471, 0.0, 0.0661])
 @given(events=events, limits=st.sampled_from(sorted(LIMITS)),

@@ -513,7 +513,9 @@ class ManipulationLoop:
                 if self._angles is not None and not execution.following(
                         self._angles, self._last_arrival):
                     return self._start(np.array([self._angles, self._angles]),
-                                       np.array([execution.seed(now)] * 2), now, state=CANCELED)
+                                       np.array([execution.seed(now)] * 2), now,
+                                       [execution.commanded(now), *execution.commanded_also(now)],
+                                       state=CANCELED)
                 angles, seeds = execution.stretch(now, now + DELIVERY_ALLOWANCE)
                 return self._start(np.array(angles), np.array(seeds), now,
                                    self._measured_also(), state=CANCELED)
@@ -595,11 +597,11 @@ class ManipulationLoop:
         angles, seeds = continued_path(job.plan, job.previous, now, job.plan_start,
                                        OrientationPlanner.min_motion)
         # the first point is timed from every position the driver may be at: where it was
-        # measured last, and where a trajectory it may still run commands it now
+        # measured last, and where the latest trajectory commands it now (a driver that stalled
+        # or lags is still commanded there once the trajectory is over: it holds its last point)
         also_from = self._measured_also()
         old = self._execution
-        if job.previous is None and old is not None and (self._diverged_reason
-                                                         or now < old.end + old.settle):
+        if job.previous is None and old is not None:
             also_from += [old.commanded(now), *old.commanded_also(now)]
         elif job.previous is not None:
             also_from += job.previous.commanded_also(now)
