@@ -132,9 +132,10 @@ def test_a_running_node_with_ctrl_c_held_exits_0(tmp_path):
     assert status == 0 and 'Traceback' not in err, err
 
 
-# a later stage of the command's start-up: scipy's own OpenBLAS mapped (scipy is being imported)
+# a later stage of the command's start-up: its modules imported, the output worker being started
+# (multiprocessing's C part mapped)
 TOOLS = [(signal.SIGINT, False, None), (signal.SIGINT, True, None),
-         (signal.SIGTERM, False, 'libscipy_openblas-'), (signal.SIGTERM, True, None)]
+         (signal.SIGTERM, False, '_multiprocessing.cpython'), (signal.SIGTERM, True, None)]
 
 
 @pytest.mark.parametrize('signum, double, stage', TOOLS,

@@ -41,6 +41,10 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+# the wrench index's solvers (core/stability imports them where it uses them): loaded at start-up,
+# so that the first evaluation does not stall the diagnostics timer while scipy is imported
+import scipy.optimize  # noqa: F401
+import scipy.spatial  # noqa: F401
 from sensor_msgs.msg import JointState
 from softfinger_msgs.msg import GraspState as GraspStateMsg
 from softfinger_ros import contract
