@@ -262,14 +262,18 @@ def test_the_model_is_set_on_solver_node_and_the_others_follow(rig):
         assert f'follows {NS}/solver_node' in result.reason, result.reason
         assert services[follower].get(['object_width'])['object_width'] == 0.032
         assert services[follower].set_one('object_width', 0.032).successful     # no change
-    # stability_node's solver status: the same model, at the next publish and ever since
+    # stability_node's solver status: the same model, at its next judgement and ever since
+    # (one published before it heard solver_status has no verdict yet: waited past)
     name = f'{NS.lstrip("/")}/stability_node: solver'
-    assert ros.spin_until(lambda: any(s.name == name for a in diagnostics for s in a.status),
-                          timeout=30.0)
+
+    def judged():
+        return [s for a in diagnostics for s in a.status if s.name == name
+                and any(kv.key == 'model matches solver' for kv in s.values)]
+    assert ros.spin_until(lambda: judged(), timeout=30.0), diagnostics[-1:]
     statuses = [s for a in diagnostics for s in a.status if s.name == name]
     assert all('different model' not in s.message for s in statuses)
-    values = {kv.key: kv.value for kv in statuses[-1].values}
-    assert values.get('model matches solver') == 'true', statuses[-1]
+    values = {kv.key: kv.value for kv in judged()[-1].values}
+    assert values.get('model matches solver') == 'true', judged()[-1]
     assert solver.set_one('object_width', 0.03).successful
     assert _wait_followed(ros, services, 'object_width', 0.03)
     for node_name in (contract.SOLVER_NODE, contract.STABILITY_NODE,
