@@ -51,11 +51,10 @@ def state_from_message(msg) -> tuple[GraspState, int]:
     status = STATUSES.get(msg.status)
     if status is None:
         raise ValueError(f'GraspState.status {msg.status!r} is none of its constants')
-    stamp = msg.header.stamp
     p = msg.pose.position
     return GraspState(float(msg.theta_r), float(msg.theta_l), status,
                       theta_obj=float(msg.theta_obj), d_r=float(msg.d_r), d_l=float(msg.d_l),
                       energy=float(msg.potential_energy), force_r=float(msg.normal_force_r),
                       force_l=float(msg.normal_force_l), x=float(p.x), y=float(p.y),
-                      rotational_stiffness=float(msg.rotational_stiffness)), (
-        stamp.sec * 1_000_000_000 + stamp.nanosec)
+                      rotational_stiffness=float(msg.rotational_stiffness)), hot_path.stamp_ns(
+        msg.header.stamp)
