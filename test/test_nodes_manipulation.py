@@ -736,6 +736,7 @@ def test_a_goal_not_reached_is_aborted_with_the_numbers(ros, scripts):
     remote = Remote(ros)
     remote.wait_up()
     n = len(remote.trajectories)
+    asked = time.monotonic()
     handle = remote.send(force=30.0)
     assert handle.accepted
     status, result = remote.result(handle)
@@ -745,12 +746,16 @@ def test_a_goal_not_reached_is_aborted_with_the_numbers(ros, scripts):
     assert result.normal_force < 29.5
     assert result.reason == (f'not reached: normal force {result.normal_force:.1f} N, goal '
                              '30.0 ± 0.5 N'), result.reason
-    # not before goal_time after the trajectory's end (and its delivery allowance)
     sent = next(t for t, m in remote.trajectory_times if m is remote.trajectories[n])
-    duration = stamp_to_ns(remote.trajectories[n].points[-1].time_from_start) * 1e-9
-    assert ended - sent >= duration + 0.1 + 0.5 - 0.02
     aborted = remote.status_after(sent, lambda s: remote.value(s, 'state') == 'aborted')
     assert aborted.level == b'\x02' and aborted.message == f'aborted: {result.reason}'
+    # not before goal_time after the trajectory's end (and its delivery allowance). The node
+    # sent the trajectory no sooner than the plan's time after the goal was asked for, and the
+    # result arrives no sooner than the abort: this span never understates the node's wait,
+    # however late the test process hears the trajectory
+    duration = stamp_to_ns(remote.trajectories[n].points[-1].time_from_start) * 1e-9
+    planning = float(remote.value(aborted, 'planning time [s]'))
+    assert ended - asked - planning >= duration + 0.1 + 0.5 - 0.02
 
 
 @pytest.mark.serial     # it measures the node against the clock: nothing else runs

@@ -360,7 +360,7 @@ def test_a_renamed_parameter_is_refused_at_start_up_with_a_hint(node_name, old, 
 
 
 def _median_interval(ros, arrivals, count=8, timeout=30.0):
-    """Return the median interval [s] of the next ``count`` + 1 arrivals (None on timeout)."""
+    """Return the median interval [s] of the next ``count`` + 1 stamps (None on timeout)."""
     start = len(arrivals)
     if not ros.spin_until(lambda: len(arrivals) >= start + count + 1, timeout):
         return None
@@ -376,17 +376,22 @@ def _median_interval(ros, arrivals, count=8, timeout=30.0):
 ])
 def test_a_period_set_at_run_time_changes_the_published_rate(rig, node_name, name, values,
                                                              period):
-    """The timer's period is set in place (``timer_period_ns``) and counts from the change."""
+    """
+    The timer's period is set in place (``timer_period_ns``) and counts from the change.
+
+    Intervals are timed by the messages' header stamps (the publisher's clock), not by their
+    arrival: a test process held up under load receives a backlog at once.
+    """
     ros, client, services, _ = rig
     service = services[node_name]
     arrivals = []
 
-    def arrived(*_):
-        arrivals.append(time.monotonic())
+    def arrived(msg):
+        arrivals.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) * 1e-9)
 
     def diagnostics(array):
         if any(s.name.startswith(f'{NS[1:]}/{node_name}: ') for s in array.status):
-            arrived()
+            arrived(array)
     topic, msg_type, callback = {
         contract.GRIPPER_SIM: (f'{NS}/{contract.JOINT_STATES}', JointState, arrived),
         contract.SOLVER_NODE: (f'{NS}/{contract.SOLVER_STATUS}', DiagnosticArray, arrived),
