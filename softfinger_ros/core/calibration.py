@@ -26,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 import math
 import time
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 from scipy import ndimage, optimize
@@ -360,7 +360,11 @@ class Recorded:
     label: str = ''
 
 
-Column = tuple[str, int | None]     # (parameter, its recording; None: shared by all)
+class Column(NamedTuple):
+    """A fitted coordinate: a parameter, of one recording or (``recording`` None) of all."""
+
+    parameter: str
+    recording: int | None
 
 
 def predict_serially(jobs: list[tuple[CalibrationParameters, JointPath]]
@@ -518,8 +522,8 @@ def identifiable(jacobian: np.ndarray, columns: list[Column], kinds: set[str],
 
     def verdict(involved: list[int], k: int) -> str:
         name, owner = columns[k]
-        text = _structural_verdict(list(dict.fromkeys(columns[i][0] for i in involved)), name,
-                                   kinds, recorded[owner or 0].start, where)
+        names = list(dict.fromkeys(columns[i].parameter for i in involved))
+        text = _structural_verdict(names, name, kinds, recorded[owner or 0].start, where)
         return (f'{recorded[owner].label}: {text}' if owner is not None and len(recorded) > 1
                 else text)
 
@@ -527,7 +531,7 @@ def identifiable(jacobian: np.ndarray, columns: list[Column], kinds: set[str],
     for k, norm in enumerate(norms.tolist()):
         if not norm > 1e-12 * max(float(norms.max(initial=0.0)), 1e-300):
             free.remove(k)
-            held.append((columns[k], verdict([k], k), frozenset([columns[k][0]])))
+            held.append((columns[k], verdict([k], k), frozenset([columns[k].parameter])))
     while len(free) > 1:
         selected = jacobian[:, free]
         scaled = selected / np.linalg.norm(selected, axis=0)
@@ -536,12 +540,12 @@ def identifiable(jacobian: np.ndarray, columns: list[Column], kinds: set[str],
             break
         null = np.abs(vt[-1])
         involved = [k for k, v in zip(free, null.tolist()) if v >= 0.2 * null.max()]
-        names = {columns[k][0] for k in involved}
+        names = {columns[k].parameter for k in involved}
         name = min(names, key=lambda n: FITTABLE[n].hold_rank)
-        k = next(k for k in involved if columns[k][0] == name)
+        k = next(k for k in involved if columns[k].parameter == name)
         free.remove(k)
         held.append((columns[k], verdict(involved, k),
-                     frozenset(columns[i][0] for i in involved)))
+                     frozenset(columns[i].parameter for i in involved)))
     return [columns[k] for k in free], held
 
 
@@ -662,8 +666,9 @@ def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(),
     noises = [_noise(r.measurements, sets, given) for r, sets in zip(recorded, raw_before)]
     kinds = {m.kind for r in recorded for m in r.measurements}
     names = list(dict.fromkeys(names))
-    columns: list[Column] = [(n, None) for n in names if n not in per_recording]
-    columns += [(n, i) for i in range(len(recorded)) for n in names if n in per_recording]
+    columns = [Column(n, None) for n in names if n not in per_recording]
+    columns += [Column(n, i) for i in range(len(recorded)) for n in names
+                if n in per_recording]
     single = _one_configuration(recorded, usable)
     where = ': it holds one joint configuration' if single else ''
     probe = _Objective(recorded, columns, noises, usable, None, predict_many)
@@ -724,7 +729,7 @@ def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(),
     seconds = time.monotonic() - started
     results = []
     for i, r in enumerate(recorded):
-        mine = [column for column in free if column[1] in (None, i)]
+        mine = [column for column in free if column.recording in (None, i)]
         own_held = [h for h in held if h[0][1] in (None, i)]
         own_errors = {name: errors[(name, owner)] for name, owner in mine}
         excluded: dict[str, int] = {}

@@ -15,11 +15,10 @@ from builtin_interfaces.msg import Time
 from softfinger_ros.core.grasp_markers import grasp_markers, MarkerStyle
 from softfinger_ros.core.gripper import GraspState, TwoFingerGripper
 from softfinger_ros.io import cdr
+from softfinger_ros.logic import hot_path
 
 
-def stamp_to_ns(stamp: Time) -> int:
-    """builtin_interfaces/Time -> integer nanoseconds (the join key)."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+stamp_to_ns = hot_path.stamp_ns    # builtin_interfaces/Time -> integer nanoseconds, as solved
 
 
 def ns_to_stamp(ns: int) -> Time:

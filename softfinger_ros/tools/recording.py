@@ -164,9 +164,8 @@ def read_recording(bag: str | Path, values: dict[str, Any], *, topic: str = INPU
                         taken[label].append(pose_sample(cdr.decode_pose_stamped(raw.data),
                                                         config))
                     else:
-                        stamp, value = wrench_sample(cdr.decode_wrench_stamped(raw.data),
-                                                     finger, config)
-                        taken[label].append((stamp, (value,)))
+                        taken[label].append(wrench_sample(cdr.decode_wrench_stamped(raw.data),
+                                                          finger, config))
                 except (MeasurementRejected, cdr.CdrError) as exc:
                     counts[label].rejected += 1
                     counts[label].last_rejection = str(exc)
@@ -237,7 +236,7 @@ def _matched(path: JointPath, taken, efforts, counts, config) -> list[Measuremen
             count = counts[f'{side} wrench']
             count.matched, count.unmatched = int(keep.sum()), int((~keep).sum())
             out.append(Measurements('force', index[keep], np.full(int(keep.sum()), finger),
-                                    np.array([v[0] for _, v in samples])[keep]))
+                                    np.array([force for _, force in samples])[keep]))
     if efforts:
         e = np.array(efforts)
         i = e[:, 0].astype(int)
