@@ -54,8 +54,10 @@ class Driver:
 class Simulation:
     """The loop, the driver, a planner thread with a drawn duration, a clock."""
 
-    def __init__(self, limits, planning_times, delays):
+    def __init__(self, limits, planning_times, delays, wall_per_clock=1.0):
         self.loop = ManipulationLoop(paper_gripper(), limits, SETTINGS)
+        self.wall_per_clock = wall_per_clock    # the planner's wall seconds per clock second
+        self.taken = []     # (a job's plan start, when its result is taken, the running end)
         self.limits = limits
         self.driver = Driver()
         self.t = 0.0
@@ -83,8 +85,12 @@ class Simulation:
             job = loop.take_job(t)
             if job is not None:
                 job.run()
-                job.duration = self.planning_times.pop(0) if self.planning_times else 0.05
-                self.job = (job, t + job.duration)      # it took that long, as the node says
+                took = self.planning_times.pop(0) if self.planning_times else 0.05
+                job.duration = took * self.wall_per_clock       # as the planner measures it
+                self.job = (job, t + took)
+                running = loop.execution
+                self.taken.append((job.plan_start, t + took,
+                                   running.end if running is not None else -math.inf))
         if self.job is not None and t >= self.job[1] - 1e-12:
             job, _ = self.job
             self.job = None
@@ -161,8 +167,8 @@ class Simulation:
             self.step()
 
 
-def _grasped(limits=LIMITS['wide'], planning_times=(), delays=()):
-    sim = Simulation(limits, planning_times, delays)
+def _grasped(limits=LIMITS['wide'], planning_times=(), delays=(), wall_per_clock=1.0):
+    sim = Simulation(limits, planning_times, delays, wall_per_clock)
     sim.run_until(0.1)
     assert sim.loop.submit(Goal(normal_force=30.0, kind='force'), sim.t) == ''
     sim.run_until(2.0)
@@ -400,6 +406,29 @@ def test_a_pre_empting_plan_starts_where_the_driver_will_be_when_planning_ends()
         assert np.all(steps * np.sign(steps.sum()) >= -1e-9), steps[:5]
     theta, force = loop.tracked()
     assert abs(theta - math.radians(2.2)) <= SETTINGS.goal_tolerance_yaw
+
+
+def test_a_pre_empting_plan_is_timed_on_the_loops_clock_not_the_planners():
+    """
+    With sim time 4x faster than the wall, a plan of 0.1 s takes 0.4 s of /clock.
+
+    The horizon learns the 0.4 s (hand-out to result on the loop's clock): from the third
+    pre-empting plan on, one that starts on the running trajectory (before its end) starts no
+    sooner than its result is taken (timed by the planner's wall time, each started 0.25-0.27 s
+    in the driver's past).
+    """
+    sim = _grasped(planning_times=[0.4] * 8, wall_per_clock=0.25)
+    loop = sim.loop
+    for k in range(5):          # each goal pre-empts the running one (1.7-2.4 s long)
+        loop.submit(Goal(math.radians(2.2 * (-1) ** k), kind='orientation'), sim.t)
+        sim.run_until(sim.t + 0.6)
+        assert loop.state == EXECUTING
+    ahead = [(start - taken, end - start) for start, taken, end in sim.taken[-3:]]
+    print(f'plan start minus result taken, running end minus plan start: {ahead}')
+    assert all(before_end > 1e-6 for _, before_end in ahead), ahead     # on the running one
+    assert all(late >= -1e-9 for late, _ in ahead), ahead
+    reported = dict(loop.report(sim.t).values)['planning time [s]']
+    assert float(reported) == pytest.approx(0.1)        # what the planner measured
 
 
 def test_goals_merged_while_one_is_planned_keep_every_target():

@@ -363,7 +363,8 @@ class ManipulationLoop:
         self._plan_goal = 0                # the number of the goal ``state`` is about
         self._ended: list[GoalEnd] = []
         self._planning_time = 0.0          # [s] of the latest plan
-        self._expected_planning = 0.05    # [s] a running estimate
+        self._expected_planning = 0.05    # [s] on the loop's clock: a running estimate
+        self._job_taken = 0.0              # [s] when the job out was handed out (loop's clock)
         self._final_progress = 0.0        # of a trajectory whose goal ended before its end
         self._changed = True               # the status has news
 
@@ -555,6 +556,7 @@ class ManipulationLoop:
             seed = current.theta_obj if current is not None and current.converged else None
         self._job = PlanJob(self._gripper, self._angle_limits, goal, theta, force, start, seed,
                             plan_start, previous, self._settings.max_step, self._generation)
+        self._job_taken = now
         return self._job
 
     def _horizon(self) -> float:
@@ -577,7 +579,9 @@ class ManipulationLoop:
             return None
         self._job = None
         self._planning_time = job.duration
-        self._expected_planning = 0.5 * (self._expected_planning + job.duration)
+        # the horizon is on the loop's clock (with use_sim_time, /clock's): how long a plan took
+        # from its hand-out to its result, not the planner's wall time
+        self._expected_planning = 0.5 * (self._expected_planning + now - self._job_taken)
         goal = job.goal
         if job.canceled:
             self._settle_goal_state()
