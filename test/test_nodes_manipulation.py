@@ -596,7 +596,16 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
         last = remote.joint_states[-20:]
         return len(last) == 20 and all(list(s.position) == list(last[0].position) for s in last)
     assert ros.spin_until(still, TIMEOUT)
-    assert time.monotonic() - canceled < 1.0      # stopped (within 0.1 s of motion), and held
+    # stopped (within 0.1 s of motion) and held, timed by the driver's stamps (the test may hear
+    # them late): the first joint state of the still position, after the result's own
+    states = [m for m in remote.joint_states
+              if stamp_to_ns(m.header.stamp) >= stamp_to_ns(result.stamp)]
+    held = list(states[-1].position)
+    first_still = len(states) - next((k for k, m in enumerate(reversed(states))
+                                      if list(m.position) != held), len(states))
+    stopped = (stamp_to_ns(states[first_still].header.stamp) - stamp_to_ns(result.stamp)) * 1e-9
+    print(f'stopped {stopped:.3f} s after the canceled result\'s joint state')
+    assert stopped < 1.0
     since = time.monotonic()
     settled = remote.status_after(since, lambda s: True)
     assert math.radians(-2.0) < float(remote.value(settled, 'theta_obj [rad]')) < \
