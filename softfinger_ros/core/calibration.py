@@ -730,7 +730,7 @@ def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(),
     results = []
     for i, r in enumerate(recorded):
         mine = [column for column in free if column.recording in (None, i)]
-        own_held = [h for h in held if h[0][1] in (None, i)]
+        own_held = [h for h in held if h[0].recording in (None, i)]     # (column, verdict, group)
         own_errors = {name: errors[(name, owner)] for name, owner in mine}
         excluded: dict[str, int] = {}
         for m, us, k in zip(r.measurements, usable[i], fitted_in[i]):
