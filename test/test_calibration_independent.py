@@ -48,9 +48,16 @@ RATE_HZ = 100.0
 
 
 def _minimum(gripper, theta_r, theta_l, guess):
-    """Return (d_r, theta_obj) minimising eq. 27 over both, from ``guess`` (mm, rad)."""
+    """
+    Return (d_r, theta_obj) minimising eq. 27 over both, from ``guess`` (mm, rad).
+
+    Converged when the simplex is within 1e-10 (mm, rad) and its energies within 1e-12 mJ. A
+    tighter ``fatol`` is below the resolution of energies of ~200 mJ (one ulp is 3e-14 mJ): it
+    asks for equal values, which some samples never reach, running to ``maxiter`` unconverged.
+    """
     result = optimize.minimize(eq27_energy(gripper, theta_r, theta_l), guess, method='Nelder-Mead',
-                               options={'xatol': 1e-10, 'fatol': 1e-16, 'maxiter': 20000})
+                               options={'xatol': 1e-10, 'fatol': 1e-12, 'maxiter': 20000})
+    assert result.success, result.message
     return result.x
 
 
