@@ -248,11 +248,16 @@ def test_play_offers_the_recorded_qos_and_only_the_chosen_topics(tmp_path, procs
     assert (offer.reliability, offer.durability) == ('reliable', 'transient_local')
 
 
+# README's main job, as the README writes it (test_docs_commands checks that it is, and leaves
+# it to this test: one run of the demo instead of two); its options are the README's too
+MAIN_COMMAND = ('bash', 'scripts/demo.sh')
+
+
 @pytest.mark.timeout(4 * PROCESS_TIMEOUT)     # about 60 s quiet; many process starts loaded
 def test_pipeline_main_command(tmp_path):
-    result = subprocess.run([sys.executable, '-m', 'softfinger_ros.tools.demo',
-                             '--out', str(tmp_path), '--rate', '4',
-                             '--timeout', str(PROCESS_TIMEOUT)],
+    env = dict(os.environ, SOFTFINGER_VENV=sys.prefix)     # the venv of this test run
+    result = subprocess.run([*MAIN_COMMAND, '--out', str(tmp_path), '--rate', '4',
+                             '--timeout', str(PROCESS_TIMEOUT)], cwd=ROOT, env=env,
                             capture_output=True, text=True, timeout=3.5 * PROCESS_TIMEOUT)
     assert result.returncode == 0, result.stderr[-2000:] + result.stdout[-1500:]
     out = result.stdout

@@ -20,10 +20,14 @@ The convention (also in docs/index.md):
   ``<!-- docs-test: timeout=SECONDS -->``, or ``<!-- docs-test: skip REASON -->`` (not run; the
   reason is required and shown as the skip reason).
 - The line ``bash scripts/test.sh`` is never run: it is the suite that runs this test.
+- A command of ``RUN_ELSEWHERE`` is left to the test named there, which runs it (the same words,
+  checked here, with more checks of its output): README's ``bash scripts/demo.sh`` is
+  test_bag_live's ``test_pipeline_main_command`` (one run of the demo instead of two).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+import inspect
 import os
 from pathlib import Path
 import re
@@ -38,6 +42,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))]
 SUITE = 'bash scripts/test.sh'
+# command -> (module, test, the module's name of the command that test runs, as arguments)
+RUN_ELSEWHERE = {'bash scripts/demo.sh': ('test_bag_live', 'test_pipeline_main_command',
+                                          'MAIN_COMMAND')}
 DEFAULT_TIMEOUT = 600.0
 NODES = 'solver_node|stability_node|manipulation_node|gripper_sim'
 NODE_COMMAND = re.compile(rf'^(?:({NODES})\b|python3? -m softfinger_ros\.nodes\.({NODES})\b)')
@@ -114,9 +121,15 @@ def commands(code: str) -> list[str]:
         if not text or text.startswith('#'):
             continue
         command = text.split(' #', 1)[0].strip()
-        if command != SUITE:
+        if command != SUITE and command not in RUN_ELSEWHERE:
             out.append(command)
     return out
+
+
+def run_elsewhere(code: str) -> list[str]:
+    """Return the block's commands of ``RUN_ELSEWHERE``, each as its test's pytest id."""
+    found = {line.split(' #', 1)[0].strip() for line in code.splitlines()} & set(RUN_ELSEWHERE)
+    return [f'{RUN_ELSEWHERE[c][0]}.py::{RUN_ELSEWHERE[c][1]}' for c in sorted(found)]
 
 
 def all_blocks() -> list[Block]:
@@ -205,7 +218,8 @@ def test_docs_command_runs(block, ros):
         return run_foreground(block, [])
     script = commands(block.code)
     if not script:
-        pytest.skip(f'{block.id}: nothing to run but `{SUITE}`, the suite itself')
+        elsewhere = ''.join(f'; the rest is run by {test}' for test in run_elsewhere(block.code))
+        pytest.skip(f'{block.id}: nothing to run but `{SUITE}`, the suite itself{elsewhere}')
     starts_nodes = [c for c in script if NODE_COMMAND.match(c)]
     if starts_nodes:
         assert len(starts_nodes) == len(script), (
@@ -214,6 +228,24 @@ def test_docs_command_runs(block, ros):
         run_nodes(block, script, ros)
     else:
         run_foreground(block, script)
+
+
+def test_a_command_left_to_another_test_is_what_that_test_runs():
+    import importlib
+    import shlex
+
+    for command, (module, test, name) in RUN_ELSEWHERE.items():
+        assert any(f'{module}.py::{test}' in run_elsewhere(b.code)
+                   for b in BLOCKS if b.lang == 'bash' and not b.skip), (
+            f'{command!r} is in no docs block any more: drop it from RUN_ELSEWHERE')
+        runner = importlib.import_module(module)
+        assert callable(getattr(runner, test, None)), f'{module}.py has no {test}'
+        assert tuple(getattr(runner, name)) == tuple(shlex.split(command)), (module, name)
+        # the test runs that very constant, not a copy of it
+        source = inspect.getsource(getattr(runner, test))
+        assert re.search(rf'\[\*{name}\b', source), f'{module}.{test} does not run {name}'
+    assert run_elsewhere('bash scripts/demo.sh   # the main job\nbash scripts/test.sh') == [
+        'test_bag_live.py::test_pipeline_main_command']
 
 
 def test_block_parser_follows_the_convention(tmp_path):
