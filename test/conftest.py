@@ -302,7 +302,8 @@ else:
 
         The tests marked ``serial`` are held back until every other test has run: then every
         worker but one is shut down and, once their last tests ended, the serial tests go to
-        that one worker, in collection order, with no other test running.
+        that one worker, in collection order, with no other test running. The parallel tests
+        are handed out by whole modules (:meth:`_send_tests`).
         """
 
         def __init__(self, config, log=None):
@@ -338,6 +339,23 @@ else:
             for node in self.nodes:
                 self._send_tests(node, chunk)
             self._send_serial_when_alone()
+
+        def _send_tests(self, node, num):
+            """
+            Send the next ``num`` pending tests to ``node``, and the rest of the last one's module.
+
+            So a module's tests all run on one worker and its module fixtures (a colcon build,
+            nodes, fits) are set up once in the run, not once per worker that gets some of them.
+            """
+            num = min(num, len(self.pending))
+            if num > 0:
+                module = self._module(self.pending[num - 1])
+                while num < len(self.pending) and self._module(self.pending[num]) == module:
+                    num += 1
+            super()._send_tests(node, num)
+
+        def _module(self, index):
+            return self.collection[index].split('::', 1)[0]
 
         def check_schedule(self, node, duration=0):
             if self.pending or not self.serial:

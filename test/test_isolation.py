@@ -132,20 +132,25 @@ def _run(name):
     _log(name, 'end')
 
 
-@pytest.mark.parametrize('i', range(8))
+@pytest.mark.parametrize('i', {parallel})
 def test_parallel(i):
     _run(f'parallel{{i}}')
-
+"""
+# the last of the three probe modules (each three parallel tests: the scheduler hands out whole
+# modules, one to each worker) also has the serial tests and a parallel one after them
+SERIAL_PROBE = """
 
 @pytest.mark.serial
 @pytest.mark.parametrize('i', range(2))
 def test_serial(i):
-    _run(f'serial{{i}}')
+    _run(f'serial{i}')
 
 
 def test_later_parallel():
     _run('parallel8')
 """
+PROBE_MODULES = {'test_probe_a.py': range(0, 3), 'test_probe_b.py': range(3, 6),
+                 'test_probe_c.py': range(6, 8)}
 
 
 @pytest.mark.timeout(3 * PROCESS_TIMEOUT)
@@ -154,7 +159,9 @@ def test_workers_have_their_own_domains_and_directories_and_serial_tests_run_alo
     log = tmp_path / 'log.txt'
     run_dir = tmp_path / 'run'
     run_dir.mkdir()
-    (run_dir / 'test_probe.py').write_text(PARALLEL_PROBE.format(log=str(log)))
+    for name, parallel in PROBE_MODULES.items():
+        (run_dir / name).write_text(PARALLEL_PROBE.format(log=str(log), parallel=list(parallel))
+                                    + (SERIAL_PROBE if name == 'test_probe_c.py' else ''))
     (run_dir / 'conftest.py').write_text((TEST_DIR / 'conftest.py').read_text())
     (run_dir / 'pytest.ini').write_text((TEST_DIR.parent / 'pytest.ini').read_text()
                                         .replace('testpaths = test', 'testpaths = .'))
@@ -180,5 +187,7 @@ def test_workers_have_their_own_domains_and_directories_and_serial_tests_run_alo
                         if name.startswith('parallel') and what == 'end')
     serial = [times[(f'serial{i}', what)] for i in range(2) for what in ('start', 'end')]
     assert all(t > last_parallel for t, _ in serial)          # after every other test ...
+    for tests in ([0, 1, 2], [3, 4, 5], [6, 7, 8]):               # a module's on one worker
+        assert len({times[(f'parallel{i}', 'start')][1] for i in tests}) == 1, times
     assert len({worker for _, worker in serial}) == 1          # ... on one worker
     assert serial[1][0] < serial[2][0]                         # one after the other
