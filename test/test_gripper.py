@@ -38,9 +38,12 @@ def direct_minimum(gripper, theta_r, theta_l):
     The minimum is unique if they agree.
     """
     energy = eq27_energy(gripper, theta_r, theta_l)
+    # fatol in mJ: tighter than the energies' resolution (one ulp of 200 mJ is 3e-14 mJ) asks
+    # for equal values, which some starts never reach, running to maxiter unconverged
     results = [optimize.minimize(energy, x0, method='Nelder-Mead',
-                                 options={'xatol': 1e-11, 'fatol': 1e-15, 'maxiter': 20000})
+                                 options={'xatol': 1e-11, 'fatol': 1e-12, 'maxiter': 20000})
                for x0 in ([3.0, -0.1], [6.0, 0.1], [1.0, 0.0])]
+    assert all(r.success for r in results), [r.message for r in results]
     best = min(results, key=lambda r: r.fun)
     unique = all(np.allclose(r.x, best.x, atol=1e-6) for r in results)
     return best.x[0] * 1e-3, best.x[1], best.fun * 1e-3, unique
