@@ -9,4 +9,8 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
 cd "$ROOT"
+# the package's bytecode once, for every process of the suite (hundreds start the nodes and
+# tools): the editable install runs from the sources, so with PYTHONDONTWRITEBYTECODE set each
+# process would compile them again (about 0.1-0.2 s of CPU per start)
+python -m compileall -q softfinger_ros >/dev/null
 exec python -m pytest -p no:cacheprovider -n "${SOFTFINGER_TEST_WORKERS:-3}" "$@"
