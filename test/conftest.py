@@ -336,8 +336,14 @@ else:
             if self.maxschedchunk is None:
                 self.maxschedchunk = len(self.collection)
             chunk = max(2, min(len(self.pending) // len(self.nodes) // 4, self.maxschedchunk))
-            for node in self.nodes:
-                self._send_tests(node, chunk)
+            # one module to each worker in turn until each has its chunk: the slow modules,
+            # first in the order (SLOW_FIRST), are spread over the workers, not all on the first
+            while self.pending:
+                short = [n for n in self.nodes if len(self.node2pending[n]) < chunk]
+                if not short:
+                    break
+                for node in short:
+                    self._send_tests(node, 1)
             self._send_serial_when_alone()
 
         def _send_tests(self, node, num):
