@@ -29,7 +29,6 @@ import time
 from typing import Callable
 
 import numpy as np
-from scipy import ndimage, optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
 from softfinger_ros.core.frames import closing_angle
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, newton_terms,
@@ -672,6 +671,7 @@ def fit_recordings(recorded: list[Recorded], names: list[str], per_recording=(),
     u = np.zeros(len(free))
     message, evaluations = 'nothing to fit: every requested parameter is held', probe.evaluations
     rounds = 0
+    from scipy import optimize     # here: what reads recordings without fitting never loads it
     while True:
         objective = _Objective(recorded, free, noises, usable, progress, predict_many)
         converged = True
@@ -795,6 +795,7 @@ def spoiled_intervals(path: JointPath, measurements: list[Measurements],
     tracker that lost its marker, a bump): the median ignores isolated outliers, the noise level
     (from consecutive residuals) does not grow with a lasting offset.
     """
+    from scipy import ndimage      # here: what reads recordings without fitting never loads it
     found = []
     for kind in KINDS:
         parts = [(path.stamps_ns[m.index], r) for m, r in zip(measurements, residual_sets)
