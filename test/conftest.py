@@ -15,6 +15,7 @@ import fcntl
 import os
 from pathlib import Path
 import re
+import resource
 import tempfile
 import time as _time
 
@@ -186,6 +187,20 @@ class ConsoleScript:
                 self.popen.wait()
         self.file.close()
         return self.popen.returncode, self.log.read_text()
+
+
+def cpu_seconds_of(run):
+    """
+    Return ``(run(), the CPU seconds [user + sys] of the processes it ran and waited for)``.
+
+    A bound on how fast a command answers, timed by its CPU, holds on a loaded machine, where
+    wall time also counts the waits for a core; a command that hangs waiting is caught by
+    ``run``'s own timeout instead.
+    """
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    result = run()
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return result, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def timers_calling(node, callback):

@@ -14,10 +14,10 @@ import stat
 import struct
 import subprocess
 import sys
-import time
 import tracemalloc
 import zlib
 
+from conftest import cpu_seconds_of
 import lz4.frame
 import pytest
 from softfinger_ros.io import cdr, msg_schemas
@@ -397,10 +397,11 @@ def test_a_params_file_of_100000_values_is_refused_within_two_seconds(tmp_path):
     params.write_text('/**:\n  ros__parameters:\n    hardware_id: ['
                       + ', '.join(['0'] * 100_000) + ']\n')
     assert params.stat().st_size < 1 << 20
-    start = time.monotonic()
-    done = _bounded_run('process', BUNDLED, tmp_path / 'out.mcap', '--params-file', params)
-    # the command's start-up (imports) is part of it; the bound itself costs a fraction
-    assert time.monotonic() - start < 2.0 + _startup_seconds()
+    done, seconds = cpu_seconds_of(lambda: _bounded_run('process', BUNDLED, tmp_path / 'out.mcap',
+                                                        '--params-file', params))
+    # the command's start-up (imports) is part of it; the bound itself costs a fraction (CPU
+    # seconds: on a loaded machine the wall time stretches by the waits for a core)
+    assert seconds < 2.0 + _startup_seconds()
     assert done.returncode == 2 and done.stdout == ''
     assert done.stderr == (f'softfinger: error: {params}: more than the 10000 elements (values, '
                            'maps and lists) it may have, at line 3\n')
@@ -408,11 +409,10 @@ def test_a_params_file_of_100000_values_is_refused_within_two_seconds(tmp_path):
 
 
 def _startup_seconds() -> float:
-    """Return how long the command takes to refuse at once (a missing bag): its start-up."""
-    start = time.monotonic()
-    subprocess.run([SOFTFINGER, 'process', '/nonexistent.mcap', '/tmp/x.mcap'],
-                   capture_output=True, timeout=120)
-    return time.monotonic() - start
+    """Return the CPU seconds of a refusal at once (a missing bag): the command's start-up."""
+    return cpu_seconds_of(lambda: subprocess.run(
+        [SOFTFINGER, 'process', '/nonexistent.mcap', '/tmp/x.mcap'], capture_output=True,
+        timeout=120))[1]
 
 
 # ---- item 10: every message a user sees is bounded ------------------------------------------

@@ -604,7 +604,7 @@ def test_the_action_from_a_client_in_another_process(ros, scripts):
     first_still = len(states) - next((k for k, m in enumerate(reversed(states))
                                       if list(m.position) != held), len(states))
     stopped = (stamp_to_ns(states[first_still].header.stamp) - stamp_to_ns(result.stamp)) * 1e-9
-    print(f'stopped {stopped:.3f} s after the canceled result\'s joint state')
+    print(f"stopped {stopped:.3f} s after the canceled result's joint state")
     assert stopped < 1.0
     since = time.monotonic()
     settled = remote.status_after(since, lambda s: True)

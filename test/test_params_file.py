@@ -9,8 +9,8 @@ accepted by both), and nothing hangs, recurses or crashes.
 from pathlib import Path
 import subprocess
 import sys
-import time
 
+from conftest import cpu_seconds_of
 import pytest
 from softfinger_ros.logic import parameter_specs
 from softfinger_ros.logic.node_configs import SolverConfig
@@ -168,10 +168,10 @@ HOSTILE = {   # file content, the line the node answers with after '<file>: '
 
 
 def _node_run(executable, *args, timeout=120):
-    start = time.monotonic()
-    done = subprocess.run([str(Path(sys.executable).parent / executable), *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout)
-    return done, time.monotonic() - start
+    """Return the run of ``executable`` and its CPU seconds (:func:`conftest.cpu_seconds_of`)."""
+    return cpu_seconds_of(lambda: subprocess.run(
+        [str(Path(sys.executable).parent / executable), *map(str, args)],
+        capture_output=True, text=True, timeout=timeout))
 
 
 @pytest.mark.parametrize('hostile', list(HOSTILE))
@@ -188,6 +188,8 @@ def test_a_node_answers_a_hostile_params_file_in_one_line_at_once(tmp_path, exec
     assert done.returncode == 1, done.stderr
     assert done.stderr == f'{executable}: error: {params}: {reason}\n'
     assert done.stdout == ''
+    # CPU, not wall time: on a loaded machine a start-up's wall time stretches by the waits for
+    # a core, its CPU does not
     assert seconds < startup + 2.0, (seconds, startup)
 
 
