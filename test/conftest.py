@@ -22,7 +22,10 @@ import time as _time
 import pytest
 
 
-USER_ROS_DOMAIN_ID = os.environ.get('ROS_DOMAIN_ID')
+# the user's own ROS_DOMAIN_ID, kept for the workers: the domain the controller claims below
+# replaces ROS_DOMAIN_ID in the environment they inherit, and they must avoid the user's too
+USER_DOMAIN = 'SOFTFINGER_TEST_USER_ROS_DOMAIN_ID'
+os.environ.setdefault(USER_DOMAIN, os.environ.get('ROS_DOMAIN_ID', ''))
 SAFE_DOMAINS = range(1, 102)   # 0..101 are safe for any participant count on Linux; 0 is default
 MAX_DOMAIN = 232
 # one lock directory for every test process of this machine, nested runs too (they inherit the
@@ -47,7 +50,7 @@ def domain_candidates(environ, pid: int) -> list[int]:
     other workers. Else every domain in 1..101 but the user's ROS_DOMAIN_ID, starting at one
     derived from the PID, so that concurrent runs seldom have to try twice.
     """
-    user = environ.get('ROS_DOMAIN_ID', '').strip()
+    user = environ.get(USER_DOMAIN, environ.get('ROS_DOMAIN_ID', '')).strip()
     explicit = environ.get('SOFTFINGER_TEST_DOMAIN_ID', '').strip()
     if explicit:
         base = int(explicit)

@@ -11,7 +11,8 @@ from pathlib import Path
 import subprocess
 import sys
 
-from conftest import claim_domain, domain_candidates, PROCESS_TIMEOUT, suite_domain_id
+from conftest import (claim_domain, domain_candidates, PROCESS_TIMEOUT, suite_domain_id,
+                      USER_DOMAIN)
 import pytest
 
 
@@ -21,7 +22,8 @@ TEST_DIR = Path(__file__).resolve().parent
 def _clean_env(**extra):
     """Return this environment without the run's settings (a nested run is a run of its own)."""
     env = {k: v for k, v in os.environ.items()
-           if k not in ('SOFTFINGER_TEST_DOMAIN_ID', 'PYTEST_XDIST_WORKER',
+           if k not in ('SOFTFINGER_TEST_DOMAIN_ID', 'SOFTFINGER_TEST_USER_ROS_DOMAIN_ID',
+                        'PYTEST_XDIST_WORKER',
                         'PYTEST_XDIST_TESTRUNUID', 'PYTEST_XDIST_WORKER_COUNT')}
     env.update(extra)
     return env
@@ -52,6 +54,14 @@ def test_a_derived_domain_is_never_the_users_one(user):
         assert sorted(candidates) == [d for d in range(1, 102) if str(d) != user]
     firsts = {domain_candidates({'ROS_DOMAIN_ID': user}, pid)[0] for pid in range(300)}
     assert len(firsts) > 50                                        # spread over PIDs
+
+
+def test_a_worker_avoids_the_users_domain_after_the_controller_took_another():
+    """The controller's claim is the ROS_DOMAIN_ID its workers inherit; the user's 7 is kept."""
+    for pid in range(300):
+        candidates = domain_candidates({'ROS_DOMAIN_ID': '12', USER_DOMAIN: '7',
+                                        'PYTEST_XDIST_WORKER': 'gw2'}, pid)
+        assert 7 not in candidates and len(candidates) == 100
 
 
 HOLDER = """
