@@ -29,7 +29,7 @@ from softfinger_ros.core.joint_statics import converged_joint_torques, joint_tor
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import hot_path
-from softfinger_ros.logic.grasp_state_message import STATUS_CODES
+from softfinger_ros.logic.grasp_state_message import grasp_state_bytes, STATUS_CODES
 
 
 class InputCase(enum.Enum):
@@ -389,11 +389,7 @@ class SolverPipeline:
                        hot_path.potential_energy(0.0))
         else:       # the model does not hold or has no minimum: only grasp_state says so
             effort, outputs = None, (None, None, None)
-        grasp_sec, grasp_nanosec = divmod(stamp_ns, 1_000_000_000)
-        grasp = hot_path.grasp_state(
-            frame_id, grasp_sec, grasp_nanosec, STATUS_CODES[status], state.x, state.y,
-            state.theta_obj, state.d_r, state.d_l, state.force_r, state.force_l, *torques,
-            state.energy, state.theta_r, state.theta_l, state.rotational_stiffness)
+        grasp = grasp_state_bytes(state, torques, stamp_ns, frame_id)
         return self._finish(HandleResult(case, stamp_ns, state, outputs, False, restarted,
                                          reason, torques, effort, grasp))
 
