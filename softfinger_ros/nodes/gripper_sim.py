@@ -35,7 +35,7 @@ from softfinger_ros.logic.message_conversion import ns_to_stamp, stamp_to_ns
 from softfinger_ros.logic.node_configs import GripperSimConfig
 from softfinger_ros.logic.parameter_specs import Rebuild
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import run_node, startup_line
+from softfinger_ros.nodes.runtime import restart_timer, run_node, startup_line
 from trajectory_msgs.msg import JointTrajectory
 
 
@@ -148,8 +148,7 @@ class GripperSim(Node):
         for line in parameter_specs.changes_text(old.values, config.values):
             self.get_logger().info(line)
         if Rebuild.TIMER in config.rebuilds(old):
-            self._timer.timer_period_ns = round(config.joint_state_period * 1e9)
-            self._timer.reset()     # the new period counts from now
+            restart_timer(self._timer, round(config.joint_state_period * 1e9))
         return SetParametersResult(successful=True)
 
     def _now_ns(self) -> int:

@@ -64,7 +64,7 @@ from softfinger_ros.logic.solver_statuses import STATUS_MIN_INTERVAL
 from softfinger_ros.logic.status_reporting import make_status
 from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import node_label, run_node, startup_line
+from softfinger_ros.nodes.runtime import node_label, restart_timer, run_node, startup_line
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -235,8 +235,7 @@ class ManipulationNode(Node):
         for flag, timer, period in ((Rebuild.TIMER, self._diag_timer, config.diagnostics_period),
                                     (Rebuild.WATCHDOG, self._watchdog, config.watchdog_period)):
             if flag in rebuilds:
-                timer.timer_period_ns = round(period * 1e9)
-                timer.reset()       # the new period counts from now
+                restart_timer(timer, round(period * 1e9))
         return SetParametersResult(successful=True)
 
     @property

@@ -29,6 +29,12 @@ from softfinger_ros.logic.params_file import read_params_file
 from softfinger_ros.nodes.console_scripts import stop_request, StopRequest
 
 
+def restart_timer(timer, period_ns: int) -> None:
+    """Set ``timer``'s period [ns] in place; it counts from now (a canceled timer starts again)."""
+    timer.timer_period_ns = period_ns
+    timer.reset()
+
+
 def node_label(node: Node) -> str:
     """
     Return the node's fully qualified name without the leading slash.

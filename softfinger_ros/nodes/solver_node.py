@@ -58,7 +58,7 @@ from softfinger_ros.logic.publisher_sources import SourceSwitches, SWITCHES_KEY
 from softfinger_ros.logic.solver_pipeline import InputCase, SolverPipeline
 from softfinger_ros.logic.solver_statuses import solver_status_message, STATUS_MIN_INTERVAL
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import node_label, run_node, startup_line
+from softfinger_ros.nodes.runtime import node_label, restart_timer, run_node, startup_line
 from std_msgs.msg import Float64
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
@@ -149,8 +149,7 @@ class SolverNode(Node):
         else:    # frame_id, hardware_id, status_period, the TF: the tracked minimum stays
             self.pipeline.frame_id = config.frame_id
         if Rebuild.TIMER in rebuilds:
-            self._status_timer.timer_period_ns = round(config.status_period * 1e9)
-            self._status_timer.reset()      # the new period counts from now
+            restart_timer(self._status_timer, round(config.status_period * 1e9))
         self._drawn = None          # redraw: the frame, the model or the sizes may have changed
         if Rebuild.MARKERS in rebuilds:
             self._set_marker_period(config.marker_period_ns)
@@ -165,8 +164,7 @@ class SolverNode(Node):
         if not period_ns:
             timer.cancel()
             return
-        timer.timer_period_ns = period_ns
-        timer.reset()       # the new period counts from now (and a stopped timer starts)
+        restart_timer(timer, period_ns)
 
     def _drawing(self) -> tuple:
         """Return what the markers of the latest state show and the model they are drawn with."""

@@ -66,7 +66,7 @@ from softfinger_ros.logic.stability_statuses import stability_family_checks
 from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
 from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
-from softfinger_ros.nodes.runtime import node_label, run_node, startup_line
+from softfinger_ros.nodes.runtime import node_label, restart_timer, run_node, startup_line
 
 
 INPUT_DEPTH = 1000   # per topic: a burst of 0.3 s at 3 kHz waits here instead of being dropped
@@ -195,8 +195,7 @@ class StabilityNode(Node):
             self._solver_task.signature = model_signature(self.gripper, self.mapping)
         self.updater.hardware_id = config.hardware_id
         if Rebuild.TIMER in rebuilds:
-            self._timer.timer_period_ns = round(config.diagnostics_period * 1e9)
-            self._timer.reset()     # the new period counts from now
+            restart_timer(self._timer, round(config.diagnostics_period * 1e9))
         return SetParametersResult(successful=True)
 
     def _residual_task(self) -> StatusCheck:
