@@ -41,14 +41,11 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-# the wrench index's solvers (core/stability imports them where it uses them): loaded at start-up,
-# so that the first evaluation does not stall the diagnostics timer while scipy is imported
-import scipy.optimize  # noqa: F401
-import scipy.spatial  # noqa: F401
 from sensor_msgs.msg import JointState
 from softfinger_msgs.msg import GraspState as GraspStateMsg
 from softfinger_ros import contract
 from softfinger_ros.core.gripper import GraspState
+from softfinger_ros.core.stability import wrench_space
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
 from softfinger_ros.logic import parameter_specs
@@ -98,6 +95,8 @@ def _decoding(decode, on_msg):
 class StabilityNode(Node):
     def __init__(self, node_name: str = contract.STABILITY_NODE, **kwargs):
         super().__init__(node_name, **kwargs)
+        # now, not in the first evaluation, which would hold the diagnostics timer up meanwhile
+        wrench_space.import_solvers()
         parameter_specs.refuse_renamed(self, contract.STABILITY_NODE)
         parameter_specs.declare(self, StabilityConfig.SPECS)
         self._configure(StabilityConfig.from_values(

@@ -28,6 +28,18 @@ if TYPE_CHECKING:
     from scipy.spatial import ConvexHull
 
 
+def import_solvers() -> None:
+    """
+    Import the scipy solvers of the wrench index now (qhull, linprog).
+
+    The functions below import them where they use them, so that what never evaluates I_f starts
+    without scipy; a process that evaluates it on a timer calls this at start-up, so that its
+    first evaluation does not wait the import out.
+    """
+    from scipy.optimize import linprog  # noqa: F401
+    from scipy.spatial import ConvexHull  # noqa: F401
+
+
 def soft_friction_coefficient(roughness_shear_product: float, young_modulus: float) -> float:
     """
     mu_soft = Q (1 - nu^2) tau_shearing / E (eq. 24).
