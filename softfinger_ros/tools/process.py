@@ -331,14 +331,14 @@ class _Run:
 
     def __init__(self, in_path: Path, pipeline: SolverPipeline, stability: _Stability,
                  timers: _TimerOutputs, outputs: OrderedOutputs, message_rows,
-                 solver_values: dict[str, Any], summary: ProcessSummary):
+                 solver_config: SolverConfig, summary: ProcessSummary):
         self.in_path, self.pipeline = in_path, pipeline
         self.stability, self.timers = stability, timers
         self.outputs, self.message_rows, self.summary = outputs, message_rows, summary
         self.status_name = f'{contract.SOLVER_NODE}: {SOLVER_STATUS_NAME}'
-        self.hardware_id = solver_values['hardware_id']
-        self.status_period_ns = round(float(solver_values['status_period']) * 1e9)
-        self.marker_period_ns = SolverConfig.from_values(solver_values).marker_period_ns
+        self.hardware_id = solver_config.hardware_id
+        self.status_period_ns = round(float(solver_config.status_period) * 1e9)
+        self.marker_period_ns = solver_config.marker_period_ns
         self.next_heartbeat = self.next_diagnostics = self.next_markers = None
         self.drawn = self.state = self.state_stamp = self.last_status = None
         self.status_pending = False
@@ -512,7 +512,7 @@ def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_
         for name, type_name in output_topics.items():
             out.add_topic(name, type_name, [OFFERED_QOS.get(name, contract.DEFAULT_OFFER)])
         run = _Run(in_path, pipeline, stability, timers, outputs, out.message_rows,
-                   solver_values, summary)
+                   solver_config, summary)
         measured = set(stability.residuals.config.topics) - {topic}
         batch: list = []
         try:
