@@ -364,7 +364,7 @@ class ManipulationLoop:
         self._ended: list[GoalEnd] = []
         self._planning_time = 0.0          # [s] of the latest plan
         self._expected_planning = 0.05    # [s] on the loop's clock: a running estimate
-        self._job_taken = 0.0              # [s] when the job out was handed out (loop's clock)
+        self._job_taken = 0.0              # [s] when the latest job was handed out (loop's clock)
         self._final_progress = 0.0        # of a trajectory whose goal ended before its end
         self._changed = True               # the status has news
 
