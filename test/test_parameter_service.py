@@ -25,6 +25,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from softfinger_ros import contract
 from softfinger_ros.logic import parameter_specs
+from softfinger_ros.logic.message_conversion import stamp_to_ns
 import yaml
 
 
@@ -387,7 +388,7 @@ def test_a_period_set_at_run_time_changes_the_published_rate(rig, node_name, nam
     arrivals = []
 
     def arrived(msg):
-        arrivals.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) * 1e-9)
+        arrivals.append(stamp_to_ns(msg.header.stamp) * 1e-9)
 
     def diagnostics(array):
         if any(s.name.startswith(f'{NS[1:]}/{node_name}: ') for s in array.status):
