@@ -536,3 +536,40 @@ def test_a_canceled_goal_says_canceled_and_keeps_its_progress():
     assert [(end.goal, end.reached, end.reason, end.kind) for end in sim.ends[-1:]] == [
         (goal, False, 'canceled', EndKind.CANCELED)]
     assert EndKind.CANCELED.terminal == 'canceled' and EndKind.DIVERGED.terminal == 'aborted'
+
+
+def test_a_hold_up_of_the_node_is_never_the_drivers_silence():
+    """
+    A node held up for 0.8 s (its timer first, the queued joint states after): no divergence.
+
+    The driver went on publishing; its joint states wait in the node's queue. The tick that
+    comes first after the hold-up judges nothing; the next one, after the joint states, does.
+    """
+    sim = _grasped()
+    loop = sim.loop
+    loop.submit(Goal(math.radians(1.5), kind='orientation'), sim.t)
+    sim.run_until(sim.t + 0.3)
+    assert loop.state == EXECUTING
+    held = 0.8
+    assert held > SETTINGS.divergence_timeout + TICK
+    sim.t = round(sim.t + held, 9)       # the driver moves on; the loop hears nothing
+    loop.tick(sim.t)
+    assert loop.state == EXECUTING and loop.diverged_reason == ''
+    sim.run_until(sim.t + 2.0)
+    assert loop.state == SUCCEEDED, loop.end_reason
+
+
+def test_a_silent_driver_is_reported_by_a_node_that_is_always_late():
+    """Every tick 0.6 divergence_timeout after the one before: at most one is passed over."""
+    sim = _grasped()
+    loop = sim.loop
+    loop.submit(Goal(math.radians(1.5), kind='orientation'), sim.t)
+    sim.run_until(sim.t + 0.3)
+    assert loop.state == EXECUTING
+    gap, silent_since = 0.6 * SETTINGS.divergence_timeout, sim.t - STEP
+    loop.tick(round(sim.t + gap, 9))                    # passed over
+    assert loop.state == EXECUTING
+    loop.tick(round(sim.t + 2 * gap, 9))                # 1.2 timeouts of silence: judged
+    assert loop.state == ABORTED and 'no joint states for' in loop.end_reason
+    silence = float(loop.end_reason.split('no joint states for ')[1].split(' s')[0])
+    assert silence == pytest.approx(sim.t + 2 * gap - silent_since, abs=0.006)

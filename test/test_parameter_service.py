@@ -360,12 +360,13 @@ def test_a_renamed_parameter_is_refused_at_start_up_with_a_hint(node_name, old, 
     assert f'parameter {old} of {node_name} is now called {new}' in run.stderr
 
 
-def _median_interval(ros, arrivals, count=8, timeout=30.0):
-    """Return the median interval [s] of the next ``count`` + 1 stamps (None on timeout)."""
-    start = len(arrivals)
-    if not ros.spin_until(lambda: len(arrivals) >= start + count + 1, timeout):
+def _median_interval(ros, stamps, since, count=8, timeout=30.0):
+    """Return the median interval [s] of the first count + 1 stamps after ``since``, or None."""
+    def after():
+        return [t for t in stamps if t > since][:count + 1]
+    if not ros.spin_until(lambda: len(after()) >= count + 1, timeout):
         return None
-    times = arrivals[start:start + count + 1]
+    times = after()
     return sorted(b - a for a, b in zip(times, times[1:]))[count // 2]
 
 
@@ -380,15 +381,16 @@ def test_a_period_set_at_run_time_changes_the_published_rate(rig, node_name, nam
     """
     The timer's period is set in place (``timer_period_ns``) and counts from the change.
 
-    Intervals are timed by the messages' header stamps (the publisher's clock), not by their
-    arrival: a test process held up under load receives a backlog at once.
+    Intervals are timed by the messages' header stamps (the publisher's clock, the system time of
+    this host), not by their arrival, and only between stamps after the change was answered: a
+    test process held up under load receives a backlog at once, stamped before the change.
     """
     ros, client, services, _ = rig
     service = services[node_name]
-    arrivals = []
+    stamps = []
 
     def arrived(msg):
-        arrivals.append(stamp_to_ns(msg.header.stamp) * 1e-9)
+        stamps.append(stamp_to_ns(msg.header.stamp) * 1e-9)
 
     def diagnostics(array):
         if any(s.name.startswith(f'{NS[1:]}/{node_name}: ') for s in array.status):
@@ -402,9 +404,9 @@ def test_a_period_set_at_run_time_changes_the_published_rate(rig, node_name, nam
     try:
         for value in values:
             assert service.set_one(name, value).successful
-            _median_interval(ros, arrivals, count=1)       # the change's own first interval
+            changed = time.time()       # the change is made: later stamps are at the new rate
             count = 8 if period(value) < 0.5 else 3
-            interval = _median_interval(ros, arrivals, count)
+            interval = _median_interval(ros, stamps, changed, count)
             assert interval is not None, (node_name, name, value)
             assert interval == pytest.approx(period(value), rel=0.5), (node_name, name, value)
     finally:
