@@ -505,7 +505,7 @@ def test_driver_joint_speed_under_repeated_pre_emption(ros, scripts):
     remote = Remote(ros)
     remote.wait_up()
     status, result = remote.result(remote.send(force=30.0))
-    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached, result.reason
     first = len(remote.joint_states)
     sent = time.monotonic()
     for k in range(12):      # +-1.5 deg, each sent 0.25 s of the driver into the one before
@@ -672,9 +672,28 @@ def test_a_goal_flood_neither_starves_the_status_nor_hides_a_dead_driver(ros, sc
     assert silence < 0.5 + 0.5
 
 
+def _driver_gap(remote, since_ns):
+    """
+    Return the longest interval [s] between the driver's joint states stamped after ``since_ns``.
+
+    Counted once one stamped after now has come (the latest interval counts too).
+    """
+    now_ns = remote.node.get_clock().now().nanoseconds
+    assert remote.ros.spin_until(lambda: any(stamp_to_ns(m.header.stamp) > now_ns
+                                             for m in remote.joint_states[-100:]), TIMEOUT)
+    stamps = sorted(stamp_to_ns(m.header.stamp) for m in remote.joint_states)
+    stamps = [t for t in stamps if t > since_ns]
+    return max(np.diff(stamps), default=0) * 1e-9
+
+
 @pytest.mark.serial     # it measures the node against the clock: nothing else runs
 def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
-    """Issue 19, item 5: a plan longer than divergence_timeout, a healthy driver: no divergence."""
+    """
+    Issue 19, item 5: a plan longer than divergence_timeout, a healthy driver: no divergence.
+
+    Healthy is checked by the driver's own stamps: a goal during which a loaded machine held
+    gripper_sim up for most of the timeout (the node rightly says so) is sent again, twice at most.
+    """
     scripts('gripper_sim')
     # the finest steps at a light grasp (its reachable range is swept at the end of the plan:
     # 0.46 s here at 10 N, 0.37 s at 30 N, 0.17 s at 100 N, OpenBLAS in one thread): a plan
@@ -683,11 +702,56 @@ def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
             ('diagnostics_rate', 10.0))
     remote = Remote(ros)
     remote.wait_up()
-    status, result = remote.result(remote.send(force=10.0))
-    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    for attempt in range(3):
+        sent_ns = remote.node.get_clock().now().nanoseconds
+        status, result = remote.result(remote.send(force=10.0 + attempt))
+        gap = _driver_gap(remote, sent_ns)
+        if status == GoalStatus.STATUS_SUCCEEDED or gap < 0.8 * 0.2:
+            break
+        print(f'attempt {attempt}: gripper_sim was silent for {gap:.3f} s: {result.reason}')
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached, (result.reason, gap)
     planning = float(remote.value(remote.statuses[-1][1], 'planning time [s]'))
     assert planning > 0.2
-    assert not any(remote.value(s, 'state') == 'aborted' for _, s in remote.statuses)
+
+
+def _goal_through_stops(ros, remote, force, process, stops, min_duration):
+    """Send a force goal; stop ``process`` (SIGSTOP) ``stops`` times for 0.6 s while it runs."""
+    handle = remote.send(force=force)
+    count = len(remote.trajectories)
+    assert ros.spin_until(lambda: len(remote.trajectories) > count, TIMEOUT)
+    last = remote.trajectories[-1].points[-1].time_from_start
+    assert last.sec + last.nanosec * 1e-9 > min_duration       # it runs through the stops
+    stopped_ns = remote.node.get_clock().now().nanoseconds
+    for _ in range(stops):
+        ros.spin_until(lambda: False, 0.3)
+        process.popen.send_signal(signal.SIGSTOP)
+        time.sleep(0.6)
+        process.popen.send_signal(signal.SIGCONT)
+    status, result = remote.result(handle)
+    gap = _driver_gap(remote, stopped_ns)
+    print(f"{process.name} stopped: {result.reason or 'succeeded'}; the driver's longest gap "
+          f'{gap:.3f} s')
+    return status, result, gap
+
+
+@pytest.mark.serial     # it measures the node against the clock: nothing else runs
+def test_a_held_up_node_never_calls_the_driver_silent(ros, scripts):
+    """
+    manipulation_node stopped twice for 0.6 s (SIGSTOP) while a trajectory runs: it succeeds.
+
+    Its divergence_timeout is 0.2 s; the joint states that came meanwhile wait in its queue.
+    Stopping the driver instead is divergence.
+    """
+    sim = scripts('gripper_sim')
+    node = scripts('manipulation_node', ('divergence_timeout', 0.2), ('diagnostics_rate', 10.0),
+                   ('max_joint_velocity', 0.02))
+    remote = Remote(ros)
+    remote.wait_up()
+    status, result, _ = _goal_through_stops(ros, remote, 10.0, node, 2, 2.5)
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.reason
+    status, result, gap = _goal_through_stops(ros, remote, 30.0, sim, 1, 1.2)
+    assert gap > 0.5
+    assert status == GoalStatus.STATUS_ABORTED and 'no joint states for' in result.reason
 
 
 def _speeds_since(remote, since_ns):
@@ -704,7 +768,7 @@ def test_a_restarted_driver_is_commanded_from_where_it_is(ros, scripts):
     remote = Remote(ros)
     remote.wait_up()
     status, result = remote.result(remote.send(force=30.0))
-    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached, result.reason
     remote.assert_achieved(result)
     assert abs(result.normal_force - 30.0) <= 0.5 and abs(result.yaw) <= math.radians(0.1)
     assert sim.stop()[0] == 0
@@ -716,7 +780,7 @@ def test_a_restarted_driver_is_commanded_from_where_it_is(ros, scripts):
     remote.status_after(since, lambda s: float(remote.value(s, 'joint state age [s]')) < 0.2)
     n = len(remote.trajectories)
     status, result = remote.result(remote.send(force=30.0))
-    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached, result.reason
     remote.assert_achieved(result)
     assert abs(result.normal_force - 30.0) <= 0.5
     first = remote.trajectories[n]
@@ -806,7 +870,7 @@ def test_the_action_is_renamed_by_the_remap_rules(ros, scripts):
     remote = Remote(ros, action='my_gripper/manipulate')
     remote.wait_up()
     status, result = remote.result(remote.send(force=30.0))
-    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached, result.reason
     assert '/my_gripper/manipulate' in [n for n, _ in get_action_names_and_types(remote.node)]
     # no server at the old name (clients of earlier tests in this process may still be listed)
     stray = ActionClient(remote.node, Manipulate, '/manipulate')

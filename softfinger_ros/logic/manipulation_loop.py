@@ -19,6 +19,13 @@ and the tests run the same code:
   :meth:`~ManipulationLoop.finish_job`, which returns the trajectory to send, if any;
 - :meth:`~ManipulationLoop.tick` on a timer: silence and divergence are judged there too.
 
+The loop never takes its caller's hold-ups for the driver's: a call (joint state, finished job or
+tick) that comes more than half a ``divergence_timeout`` after the loop's previous one finds the
+caller held up (a loaded machine, a stopped process), and the joint states that arrived meanwhile
+may still wait in its queue. So nothing is judged until a tick later than that call, which judges
+whatever it finds; at most one tick is passed over in a row, so a node that is always late still
+judges.
+
 A refusal changes nothing that runs: the running trajectory, its targets and its monitoring go
 on. Every trajectory starts where the driver is: while the measured joints follow the running
 (or finished) trajectory, a new plan starts where that trajectory will command the driver when
@@ -357,6 +364,9 @@ class ManipulationLoop:
         self._last_arrival = -math.inf     # of the latest usable joint state
         self._bad_input = ''               # why the latest unusable one was not used
         self._last_bad_arrival = -math.inf
+        self._last_call: float | None = None     # of joint_state, finish_job or tick
+        self._held_at: float | None = None       # the call that found a hold-up of the caller
+        self._passed_over = False          # the latest tick judged nothing (a hold-up)
         self._pending: Goal | None = None
         self._job: PlanJob | None = None
         self._active: Goal | None = None   # the goal whose trajectory runs
@@ -426,8 +436,18 @@ class ManipulationLoop:
         self._stamp = int(stamp)
         self._last_arrival = now
         self._bad_input = ''
+        self._note_call(now)
         if self._state == EXECUTING:
-            self._judge(self._execution.update(self._angles, now), now)
+            state = self._execution.update(self._angles, now)
+            if self._held_at is None:
+                self._judge(state, now)
+
+    def _note_call(self, now: float) -> None:
+        """Note a call at ``now``; one long after the one before finds a hold-up (module doc)."""
+        if self._last_call is not None and \
+                now - self._last_call > 0.5 * self._settings.divergence_timeout:
+            self._held_at = now
+        self._last_call = now
 
     def bad_joint_state(self, reason: str, now: float) -> None:
         """Take a JointState that names the finger joints but cannot be used, and why."""
@@ -575,6 +595,7 @@ class ManipulationLoop:
 
     def finish_job(self, job: PlanJob, now: float) -> Trajectory | None:
         """Take a job's result; return the trajectory to send (None: nothing to send)."""
+        self._note_call(now)
         if job is not self._job:
             return None
         self._job = None
@@ -643,7 +664,9 @@ class ManipulationLoop:
         self._state = state
         self._changed = True
         if self._angles is not None and state == EXECUTING:
-            self._judge(self._execution.update(self._angles, now), now)
+            monitored = self._execution.update(self._angles, now)
+            if self._held_at is None:
+                self._judge(monitored, now)
         if len(angles) < 2:
             return None
         return Trajectory(angles[1:], times[1:])
@@ -654,8 +677,16 @@ class ManipulationLoop:
         Judge silence, divergence and the goal at ``now`` (call it on a timer).
 
         Between joint states the latest one stands for the joints: one that stopped moving and
-        then fell silent is reported by whichever comes first.
+        then fell silent is reported by whichever comes first. After a hold-up of the caller,
+        the first tick judges nothing (module doc).
         """
+        self._note_call(now)
+        if self._held_at is not None:
+            if now <= self._held_at and not self._passed_over:
+                self._passed_over = True
+                return
+            self._held_at = None
+        self._passed_over = False
         if self._state != EXECUTING:
             return
         state = self._execution.silent(self._last_arrival, now)
