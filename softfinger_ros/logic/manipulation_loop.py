@@ -19,10 +19,11 @@ and the tests run the same code:
   :meth:`~ManipulationLoop.finish_job`, which returns the trajectory to send, if any;
 - :meth:`~ManipulationLoop.tick` on a timer: silence and divergence are judged there too.
 
-The loop never takes its caller's hold-ups for the driver's: a call (joint state, finished job or
-tick) that comes more than half a ``divergence_timeout`` after the loop's previous one finds the
-caller held up (a loaded machine, a stopped process), and the joint states that arrived meanwhile
-may still wait in its queue. So nothing is judged until a tick later than that call, which judges
+The loop never takes its caller's hold-ups for the driver's: a call (a joint state, a goal, a
+cancel, a finished job or a tick) that comes more than half a ``divergence_timeout`` after the
+loop's previous one finds the caller held up (a loaded machine, a stopped process), and the joint
+states that arrived meanwhile may still wait in its queue. A caller busy with other input (a goal
+flood) is not held up: it reads its queue in order. So nothing is judged until a tick later than that call, which judges
 whatever it finds; at most one tick is passed over in a row, so a node that is always late still
 judges.
 
@@ -364,7 +365,7 @@ class ManipulationLoop:
         self._last_arrival = -math.inf     # of the latest usable joint state
         self._bad_input = ''               # why the latest unusable one was not used
         self._last_bad_arrival = -math.inf
-        self._last_call: float | None = None     # of joint_state, finish_job or tick
+        self._last_call: float | None = None     # of any input, finish_job or tick
         self._held_at: float | None = None       # the call that found a hold-up of the caller
         self._passed_over = False          # the latest tick judged nothing (a hold-up)
         self._pending: Goal | None = None
@@ -451,6 +452,7 @@ class ManipulationLoop:
 
     def bad_joint_state(self, reason: str, now: float) -> None:
         """Take a JointState that names the finger joints but cannot be used, and why."""
+        self._note_call(now)
         self._bad_input, self._last_bad_arrival = truncate(reason), now
 
     def stale_reason(self, now: float) -> str:
@@ -495,6 +497,7 @@ class ManipulationLoop:
         A goal queued before and not yet planned is superseded: the latest wins, its None
         targets filled from the one it replaces.
         """
+        self._note_call(now)
         self._count(goal)
         reason = self.stale_reason(now)
         if reason:
@@ -520,6 +523,7 @@ class ManipulationLoop:
         A driver that follows the running trajectory stops on it, where it is commanded
         ``DELIVERY_ALLOWANCE`` from now; one that does not is held where it was measured.
         """
+        self._note_call(now)
         if self._pending is not None and self._pending.token == token:
             self._close(self._pending, EndKind.CANCELED, 'canceled')
             self._pending = None
