@@ -22,10 +22,10 @@ and the tests run the same code:
 The loop never takes its caller's hold-ups for the driver's: a call (a joint state, a goal, a
 cancel, a finished job or a tick) that comes more than half a ``divergence_timeout`` after the
 loop's previous one finds the caller held up (a loaded machine, a stopped process), and the joint
-states that arrived meanwhile may still wait in its queue. A caller busy with other input (a goal
-flood) is not held up: it reads its queue in order. So nothing is judged until a tick later than that call, which judges
-whatever it finds; at most one tick is passed over in a row, so a node that is always late still
-judges.
+states that arrived meanwhile may still wait in its queue. So nothing is judged until a tick
+later than that call, which judges whatever it finds; at most one tick is passed over in a row,
+so a node that is always late still judges. A caller busy with other input (a goal flood) is not
+held up: it reads its queue in order.
 
 A refusal changes nothing that runs: the running trajectory, its targets and its monitoring go
 on. Every trajectory starts where the driver is: while the measured joints follow the running
