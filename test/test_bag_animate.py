@@ -142,7 +142,8 @@ def test_a_chunk_written_twice_is_animated_in_log_time_order_with_a_warning(tmp_
     write_marker_bag(bag, states)
     doubled = tmp_path / 'doubled.mcap'
     assert _with_a_chunk_twice(bag, doubled) >= 3
-    assert main(['animate', str(doubled), '--out', str(tmp_path / 'pics')]) == 0
+    # every 20th array drawn: the order and the warning come from reading them all
+    assert main(['animate', str(doubled), '--out', str(tmp_path / 'pics'), '--every', '20']) == 0
     err = capsys.readouterr().err
     assert err.count('\n') == 1
     assert err.startswith(f'softfinger animate: warning: {doubled}: /gripper/grasp_markers goes '

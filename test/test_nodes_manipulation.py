@@ -715,7 +715,7 @@ def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
 
 
 def _goal_through_stops(ros, remote, force, process, stops, min_duration):
-    """Send a force goal; stop ``process`` (SIGSTOP) ``stops`` times for 0.6 s while it runs."""
+    """Send a force goal; stop ``process`` (SIGSTOP) ``stops`` times for 1.5 s while it runs."""
     handle = remote.send(force=force)
     count = len(remote.trajectories)
     assert ros.spin_until(lambda: len(remote.trajectories) > count, TIMEOUT)
@@ -725,7 +725,7 @@ def _goal_through_stops(ros, remote, force, process, stops, min_duration):
     for _ in range(stops):
         ros.spin_until(lambda: False, 0.3)
         process.popen.send_signal(signal.SIGSTOP)
-        time.sleep(0.6)
+        time.sleep(1.5)
         process.popen.send_signal(signal.SIGCONT)
     status, result = remote.result(handle)
     gap = _driver_gap(remote, stopped_ns)
@@ -734,23 +734,21 @@ def _goal_through_stops(ros, remote, force, process, stops, min_duration):
     return status, result, gap
 
 
-@pytest.mark.serial     # it measures the node against the clock: nothing else runs
 def test_a_held_up_node_never_calls_the_driver_silent(ros, scripts):
     """
-    manipulation_node stopped twice for 0.6 s (SIGSTOP) while a trajectory runs: it succeeds.
+    manipulation_node stopped twice for 1.5 s (SIGSTOP) while a trajectory runs: it succeeds.
 
-    Its divergence_timeout is 0.2 s; the joint states that came meanwhile wait in its queue.
-    Stopping the driver instead is divergence.
+    Its divergence_timeout is the default 1 s; the joint states that came meanwhile wait in its
+    queue. Stopping the driver instead is divergence.
     """
     sim = scripts('gripper_sim')
-    node = scripts('manipulation_node', ('divergence_timeout', 0.2), ('diagnostics_rate', 10.0),
-                   ('max_joint_velocity', 0.02))
+    node = scripts('manipulation_node', ('diagnostics_rate', 10.0), ('max_joint_velocity', 0.01))
     remote = Remote(ros)
     remote.wait_up()
-    status, result, _ = _goal_through_stops(ros, remote, 10.0, node, 2, 2.5)
+    status, result, _ = _goal_through_stops(ros, remote, 10.0, node, 2, 4.5)
     assert status == GoalStatus.STATUS_SUCCEEDED, result.reason
-    status, result, gap = _goal_through_stops(ros, remote, 30.0, sim, 1, 1.2)
-    assert gap > 0.5
+    status, result, gap = _goal_through_stops(ros, remote, 30.0, sim, 1, 2.5)
+    assert gap > 1.4
     assert status == GoalStatus.STATUS_ABORTED and 'no joint states for' in result.reason
 
 
