@@ -286,10 +286,15 @@ def pytest_configure(config):
         config.option.loadgroup = True
 
 
-# the modules of the slowest tests (--durations, docs/benchmarks.md), handed out first: a
-# two-minute test that starts last makes the run two minutes longer than its other workers
-SLOW_FIRST = ('test_bag_live.py', 'test_bag_play.py', 'test_nodes_build.py', 'test_flake8.py',
-              'test_docs_commands.py', 'test_design.py', 'test_gripper.py', 'test_bag_files.py')
+# the slowest modules, longest first (their tests' summed wall time in a 3-worker run,
+# docs/benchmarks.md), handed out first and in this order: a two-minute module that starts last
+# makes the run two minutes longer than its other workers
+SLOW_FIRST = ('test_bag_live.py', 'test_calibration_commands.py', 'test_nodes_manipulation.py',
+              'test_design.py', 'test_nodes_build.py', 'test_bag_play.py',
+              'test_calibration_independent.py', 'test_nodes_processes.py',
+              'test_calibration_multi.py', 'test_bag_refusals.py', 'test_docs_commands.py',
+              'test_signal_handling.py', 'test_parameter_service.py', 'test_bag_files.py',
+              'test_flake8.py')
 
 
 @pytest.hookimpl(trylast=True)
@@ -305,7 +310,8 @@ def pytest_collection_modifyitems(config, items):
         item.add_marker(pytest.mark.xdist_group(SERIAL_GROUP))
     chosen = set(serial)
     rest = [item for item in items if item not in chosen]
-    rest.sort(key=lambda item: item.path.name not in SLOW_FIRST)       # stable: a module stays
+    rest.sort(key=lambda item: SLOW_FIRST.index(item.path.name) if item.path.name in SLOW_FIRST
+              else len(SLOW_FIRST))                     # stable: a module stays together
     items[:] = rest + serial
 
 
