@@ -143,7 +143,10 @@ class RosHarness:
         while not predicate():
             if _time.monotonic() > deadline:
                 return predicate()
-            self.executor.spin_once(timeout_sec=0.01)
+            # a message wakes it at once; the timeout paces only the predicates on other things
+            # (a process's exit, a file, the clock): an idle wake-up of an executor with three
+            # nodes costs 8 % of a core at 100 Hz, 2 % at 20 Hz, in every waiting test process
+            self.executor.spin_once(timeout_sec=0.05)
         return True
 
     def wait_matched(self, *endpoints, timeout=10.0):
