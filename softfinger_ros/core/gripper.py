@@ -32,6 +32,10 @@ from softfinger_ros.core.fingertip import HemisphericalFingertip, require_positi
 
 
 NAN = float('nan')
+# QuasiStaticSolver.solve_run's columns: 1.0 for OK (0.0 for NO_CONTACT), then GraspState's fields
+RUN_COLUMNS = ('ok', 'theta_obj', 'd_r', 'd_l', 'energy', 'force', 'x', 'y',
+               'rotational_stiffness', 'iterations')
+_NO_CONTACT_ROW = (0.0, NAN, 0.0, 0.0, 0.0, 0.0, NAN, NAN, NAN, 0)
 
 
 class GraspStatus(enum.Enum):
@@ -285,6 +289,79 @@ class QuasiStaticSolver:
         self._theta = None
         return GraspState(theta_r, theta_l, GraspStatus.NO_MINIMUM, d_r=NAN, d_l=NAN, energy=NAN,
                           force_r=NAN, force_l=NAN, iterations=iteration)
+
+    def solve_run(self, theta_r: list[float], theta_l: list[float]) -> list[tuple]:
+        """
+        Solve consecutive finger angles as :meth:`solve` one after the other, as columns.
+
+        One tuple per pair, the :data:`RUN_COLUMNS` of the state :meth:`solve` returns, up to
+        the first pair whose state is neither OK nor NO_CONTACT (left out); the next call tracks
+        from the last state returned. The same arithmetic in the same order, so the same numbers,
+        without a GraspState each. The angles must be finite floats.
+        """
+        sin, cos, hypot, atan2, sqrt = math.sin, math.cos, math.hypot, math.atan2, math.sqrt
+        L, spacing, span, a = self._length, self._spacing, self._span, self._radius
+        stiffness = self._stiffness
+        w, h = self._offset
+        max_step, tolerance, max_iterations = self.max_step, self.tolerance, self.max_iterations
+        max_jump = self.max_tracking_jump
+        theta = self._theta
+        rows = []
+        for theta_r_i, theta_l_i in zip(theta_r, theta_l):
+            cr, sr, cl, sl = cos(theta_r_i), sin(theta_r_i), cos(theta_l_i), sin(theta_l_i)
+            olx, oly = L * sl, L * cl
+            dx = spacing - L * sr - olx
+            dy = L * cr - oly
+            if span - hypot(dx, dy) <= 0.0:
+                theta = None
+                rows.append(_NO_CONTACT_ROW)
+                continue
+            start = th = theta if theta is not None else atan2(dy, dx)
+            iteration, converged = 0, False
+            while iteration < max_iterations:      # solve's loop, newton_terms inlined
+                iteration += 1
+                ct, st = cos(th), sin(th)
+                dxc, dys = dx * ct, dy * st
+                total = span - dxc - dys
+                cos_r, cos_l = ct * cr + st * sr, ct * cl - st * sl
+                if total <= 0.0 or cos_r <= 0.0 or cos_l <= 0.0:
+                    break                          # solve's ZeroDivisionError cases among them
+                c_sum = cos_r + cos_l
+                u = (dx * st - dy * ct) / total
+                v = -((st * cr - ct * sr) + (st * cl + ct * sl)) / c_sum
+                slope = 3.0 * u - 2.0 * v
+                curvature = 3.0 * ((dxc + dys) / total - u * u) + 2.0 + 2.0 * v * v
+                step = -slope / curvature if curvature > 0.0 else -math.copysign(max_step, slope)
+                if -tolerance < step < tolerance and curvature > 0.0:
+                    converged = True
+                    break
+                if not step < max_step:
+                    step = max_step
+                if not step > -max_step:
+                    step = -max_step
+                th += step
+            if not converged:
+                break                              # no minimum (a face turned away or lost)
+            jump = th - start
+            if theta is not None and (jump > max_jump or jump < -max_jump):
+                break                              # not tracked
+            d_r = total * cos_r / c_sum            # _state's arithmetic
+            d_l = total * cos_l / c_sum
+            if not (d_r < a and d_l < a):
+                break                              # out of the validity domain
+            limit_r = atan2(a - d_r, sqrt(2.0 * a * d_r - d_r * d_r))
+            limit_l = atan2(a - d_l, sqrt(2.0 * a * d_l - d_l * d_l))
+            phi_r, phi_l = th - theta_r_i, th + theta_l_i
+            if not (-limit_r <= phi_r <= limit_r and -limit_l <= phi_l <= limit_l):
+                break
+            theta = th
+            force = stiffness * total * total / (c_sum * c_sum)
+            energy = force * total / 3.0
+            along_n = a - d_l + w
+            rows.append((1.0, th, d_r, d_l, energy, force, olx + along_n * ct - h * st,
+                         oly + along_n * st + h * ct, energy * curvature, iteration))
+        self._theta = theta
+        return rows
 
     def _state(self, theta_r, theta_l, th, ct, st, total, cos_r, cos_l, c_sum, curvature,
                olx, oly, iterations) -> GraspState:

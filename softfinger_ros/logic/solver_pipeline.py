@@ -15,16 +15,16 @@ process``); :meth:`SolverPipeline.encode_run` encodes them with the same encoder
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 import enum
 import math
-from operator import attrgetter
 
 import numpy as np
 from softfinger_ros import contract
 from softfinger_ros.core.frames import closing_angle, driver_position
 from softfinger_ros.core.gripper import (GraspState, GraspStatus, QuasiStaticSolver,
-                                         TwoFingerGripper)
+                                         RUN_COLUMNS, TwoFingerGripper)
 from softfinger_ros.core.joint_statics import converged_joint_torques, joint_torques
 from softfinger_ros.core.text_limits import truncate
 from softfinger_ros.io import cdr
@@ -414,26 +414,18 @@ class SolverPipeline:
         count = _leading(forward)
         solver = self.solver
         tracked = solver.tracked_theta_obj
-        solve, states = solver.solve, []
-        for theta_r_i, theta_l_i in zip(theta_r[:count].tolist(), theta_l[:count].tolist()):
-            state = solve(theta_r_i, theta_l_i)
-            if state.status is not _OK and state.status is not _NO_CONTACT:
-                break
-            states.append(state)
-        columns = np.array([_RUN_FIELDS(state) for state in states],
-                           dtype=float).reshape(-1, len(RUN_FIELDS))
-        ok = np.array([state.status is _OK for state in states], dtype=bool)
-        finite = ~ok | np.isfinite(columns[:, :len(PUBLISHED_FIELDS)]).all(axis=1)
-        count = _leading(finite)
-        if count < len(states) or count < len(theta_r):     # solve the next one again in handle
-            last = states[count - 1] if count else None
-            solver.track_from(tracked if last is None else
-                              last.theta_obj if last.status is _OK else None)
+        columns = np.array(solver.solve_run(theta_r[:count].tolist(), theta_l[:count].tolist()),
+                           dtype=float).reshape(-1, len(RUN_COLUMNS))
+        ok = columns[:, 0] == 1.0
+        finite = ~ok | np.isfinite(columns[:, _PUBLISHED_COLUMNS]).all(axis=1)
+        solved, count = len(columns), _leading(finite)
+        if count < solved or count < len(theta_r):      # solve the next one again in handle
+            solver.track_from(tracked if count == 0 else
+                              columns[count - 1, 1] if ok[count - 1] else None)
         if count == 0:
             return None
         return SolvedRun(self, block.sec[:count], block.nanosec[:count], stamps_ns[:count],
-                         states[:count], ok[:count], columns[:count], theta_r[:count],
-                         theta_l[:count])
+                         ok[:count], columns[:count], theta_r[:count], theta_l[:count])
 
     def encode_run(self, run: SolvedRun, contact: bool) -> tuple:
         """
@@ -473,29 +465,32 @@ class SolverPipeline:
         return result
 
 
-# the GraspState fields a run keeps as columns; the published ones must be finite
-PUBLISHED_FIELDS = ('x', 'y', 'theta_obj', 'd_r', 'd_l', 'energy', 'force_r', 'force_l')
-RUN_FIELDS = PUBLISHED_FIELDS + ('rotational_stiffness',)
-_RUN_FIELDS = attrgetter(*RUN_FIELDS)
+# the published values (GraspState's fields x, y, theta_obj, d_r, d_l, energy, force_r and
+# force_l, which equals force_r) must be finite: their columns of solve_run
+_PUBLISHED_COLUMNS = [RUN_COLUMNS.index(name)
+                      for name in ('x', 'y', 'theta_obj', 'd_r', 'd_l', 'energy', 'force')]
 
 
 class SolvedRun:
     """
     Consecutive inputs solved by :meth:`SolverPipeline.handle_run`: valid grasps or no contact.
 
-    Columns of the run, named as GraspState's fields (stamps, :data:`RUN_FIELDS`, the joint
-    torques ``tau_r, tau_l``, 0 without contact, ``theta_r, theta_l``) for
-    :meth:`SolverPipeline.encode_run`, and ``new_episode`` (an input whose case is not its
+    Columns of the run, named as GraspState's fields (stamps, ``x, y, theta_obj, d_r, d_l,
+    energy, force_r, force_l, rotational_stiffness``, the joint torques ``tau_r, tau_l``, 0
+    without contact, ``theta_r, theta_l``) for :meth:`SolverPipeline.encode_run`, ``states``
+    (GraspStates made on demand) and ``new_episode`` (an input whose case is not its
     predecessor's). The pipeline counts inputs only as :meth:`commit` reaches them, so a status
     in between reports the inputs up to it.
     """
 
-    def __init__(self, pipeline: SolverPipeline, sec, nanosec, stamps_ns, states, ok, columns,
+    def __init__(self, pipeline: SolverPipeline, sec, nanosec, stamps_ns, ok, columns,
                  theta_r, theta_l):
         self.pipeline, self.sec, self.nanosec, self.stamps_ns = pipeline, sec, nanosec, stamps_ns
-        self.states, self.ok = states, ok
-        for name, column in zip(RUN_FIELDS, columns.T):
-            setattr(self, name, column)
+        self.ok, self.columns = ok, columns
+        (_, self.theta_obj, self.d_r, self.d_l, self.energy, self.force_r, self.x, self.y,
+         self.rotational_stiffness, _) = columns.T
+        self.force_l = self.force_r
+        self.states = _RunStates(self)
         self.theta_r, self.theta_l = theta_r, theta_l
         tau_r, tau_l = converged_joint_torques(pipeline.gripper, theta_r, theta_l,
                                                self.theta_obj, self.d_r, self.d_l)
@@ -506,7 +501,7 @@ class SolvedRun:
         self.committed = 0
 
     def __len__(self) -> int:
-        return len(self.states)
+        return len(self.ok)
 
     def commit(self, stop: int) -> None:
         """Count the inputs up to ``stop`` (exclusive) as :meth:`SolverPipeline.handle` does."""
@@ -524,13 +519,31 @@ class SolvedRun:
         self.committed = stop
 
 
+class _RunStates(Sequence):
+    """The GraspState of each input of a :class:`SolvedRun`, as :meth:`SolverPipeline.handle`."""
+
+    def __init__(self, run: SolvedRun):
+        self.run = run
+
+    def __len__(self) -> int:
+        return len(self.run)
+
+    def __getitem__(self, i: int) -> GraspState:
+        run = self.run
+        ok, theta_obj, d_r, d_l, energy, force, x, y, stiffness, iterations = (
+            run.columns[i].tolist())
+        return GraspState(float(run.theta_r[i]), float(run.theta_l[i]),
+                          _OK if ok else _NO_CONTACT, theta_obj, d_r, d_l, energy, force, force,
+                          x, y, stiffness, int(iterations))
+
+
 def _leading(mask: np.ndarray) -> int:
     """Return how many of ``mask``'s first values are all True."""
     return len(mask) if mask.all() else int(np.argmin(mask))
 
 
 def _finite_outputs(state: GraspState) -> bool:
-    """Whether every value published of a solved ``state`` (:data:`PUBLISHED_FIELDS`) is finite."""
+    """Whether every value published of a solved ``state`` (x, y, theta_obj, d, U, F) is finite."""
     # A NaN or infinite term makes the sum non-finite, so a finite sum settles it in one call;
     # only a non-finite one (or an overflow of finite terms) needs the terms checked one by one.
     if math.isfinite(state.x + state.y + state.theta_obj + state.d_r + state.d_l + state.energy
