@@ -124,6 +124,11 @@ class MessageRows:
             head['log'] = head['publish'] = self.log_times
             records[f'm{k}'] = np.ascontiguousarray(payload).view(f'V{payload.dtype.itemsize}')
         self.data = memoryview(records.tobytes())
+        # the message index entries (log time, offset in data) of each channel's messages
+        self.index_pairs = np.empty((len(self.channel_ids), count, 2), dtype=np.int64)
+        self.index_pairs[:, :, 0] = self.log_times
+        self.index_pairs[:, :, 1] = (np.arange(count, dtype=np.int64) * self.row_size
+                                     + self.record_starts[:, None])
 
     def __len__(self) -> int:
         return len(self.log_times)
@@ -240,21 +245,23 @@ class McapWriter:
         """Add messages ``first`` to ``stop`` of ``rows`` to the message indexes."""
         indexes, per_row = self._indexes, len(rows.channel_ids)
         row_first, row_stop = first // per_row, (stop - 1) // per_row + 1
-        pairs = np.empty((row_stop - row_first, 2 * per_row), dtype=np.int64)
-        pairs[:, 0::2] = rows.log_times[row_first:row_stop, None]
-        pairs[:, 1::2] = (np.arange(row_first, row_stop, dtype=np.int64)[:, None] * rows.row_size
-                          + rows.record_starts + base)
-        for step in range(min(per_row, stop - first)):
-            k = (first + step) % per_row
-            channel_id = rows.channel_ids[k]
+        pairs = rows.index_pairs[:, row_first:row_stop] + (0, base)
+        if first % per_row == 0 and stop % per_row == 0:    # whole rows: one list per channel
+            entries = zip(rows.channel_ids, pairs.reshape(per_row, -1).tolist())
+        else:
+            entries = []
+            for step in range(min(per_row, stop - first)):
+                k = (first + step) % per_row
+                # this channel's messages among first .. stop - 1: rows from the one of message
+                # first + step, every row up to the one of its last message
+                row_start = (first + step) // per_row - row_first
+                row_end = (stop - 1 - k) // per_row + 1 - row_first
+                entries.append((rows.channel_ids[k], pairs[k, row_start:row_end].ravel().tolist()))
+        for channel_id, entry in entries:
             index = indexes.get(channel_id)
             if index is None:
                 index = indexes[channel_id] = []
-            # this channel's messages among first .. stop - 1: rows from the one of message
-            # first + step, every row up to the one of its last message
-            row_start = (first + step) // per_row - row_first
-            row_end = (stop - 1 - k) // per_row + 1 - row_first
-            index += pairs[row_start:row_end, 2 * k:2 * k + 2].ravel().tolist()
+            index += entry
 
     def message_count(self, channel_id: int | None = None) -> int:
         """Return the messages added so far, on ``channel_id`` or on all channels."""
