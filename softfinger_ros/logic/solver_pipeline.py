@@ -499,6 +499,7 @@ class SolvedRun:
         before = {_CASE_OK: 1, _CASE_NO_CONTACT: 2}.get(pipeline.last_case, 0)
         self.new_episode = cases != np.concatenate([[before], cases[:-1]])
         self.committed = 0
+        self._ok_before = [0, *np.cumsum(ok).tolist()]     # valid grasps before each input
 
     def __len__(self) -> int:
         return len(self.ok)
@@ -509,11 +510,13 @@ class SolvedRun:
         if stop <= start:
             return
         pipeline, counters = self.pipeline, self.pipeline.counters
-        ok = int(np.count_nonzero(self.ok[start:stop]))
+        ok_before = self._ok_before
+        ok = ok_before[stop] - ok_before[start]
         counters[INPUTS_RECEIVED] += stop - start
         counters[_CASE_OK._value_] += ok
         counters[_CASE_NO_CONTACT._value_] += stop - start - ok
-        pipeline.last_case = _CASE_OK if self.ok[stop - 1] else _CASE_NO_CONTACT
+        last_ok = ok_before[stop] > ok_before[stop - 1]
+        pipeline.last_case = _CASE_OK if last_ok else _CASE_NO_CONTACT
         pipeline.last_stamp_ns = int(self.stamps_ns[stop - 1])
         pipeline.last_state = self.states[stop - 1]
         self.committed = stop

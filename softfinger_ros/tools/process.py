@@ -33,6 +33,7 @@ No middleware: no rclpy import.
 """
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
@@ -437,7 +438,7 @@ class _Run:
                                                np.int64, len(run)))
                     i += len(run)
 
-    def _next_due(self, times: np.ndarray, start: int, episodes: np.ndarray) -> int:
+    def _next_due(self, times: list[int], start: int, episodes: list[int]) -> int:
         """Return the first input from ``start`` at which a timer or a status is due."""
         due = [len(times)]
         for deadline in (self.next_heartbeat, self.next_diagnostics,
@@ -446,45 +447,53 @@ class _Run:
             if deadline is None:
                 return start
             if deadline >= 0:
-                due.append(int(np.searchsorted(times, deadline)))   # the first t >= deadline
-        due.append(int(episodes[np.searchsorted(episodes, start)]))
+                due.append(bisect_left(times, deadline))    # the first t >= deadline
+        due.append(episodes[bisect_left(episodes, start)])
         return max(start, min(due))
 
     def _run(self, run, times: np.ndarray) -> None:
         """Write a solved run (log times ``times``): rows between the inputs with timers due."""
-        episodes = np.append(np.flatnonzero(run.new_episode), len(times))
         rows = {}       # of a valid grasp (True) or of no contact: every input's, for each case
         for contact in {bool(ok) for ok in np.unique(run.ok)}:
             rows[contact] = self.message_rows(ROW_TOPICS, self.pipeline.encode_run(run, contact),
                                               times)
+        times = times.tolist()      # as lists: looked up once per timer, numpy's calls cost more
+        episodes = [*np.flatnonzero(run.new_episode).tolist(), len(times)]
+        cases = (run.ok.tolist(), (np.flatnonzero(run.ok[1:] != run.ok[:-1]) + 1).tolist())
         start = 0
         while start < len(times):
             due = self._next_due(times, start, episodes)
             if due == len(times):
-                self._put_rows(run, rows, times, start, due)
+                self._put_rows(run, rows, times, cases, start, due)
                 break
-            t = int(times[due])
+            t = times[due]
             if self._flush_due(t):
-                self._put_rows(run, rows, times, start, due)
+                self._put_rows(run, rows, times, cases, start, due)
                 run.commit(due)
                 self._flush_status(t)
                 start = due
-            self._put_rows(run, rows, times, start, due + 1)
+            self._put_rows(run, rows, times, cases, start, due + 1)
             run.commit(due + 1)
             self._timers(t, bool(run.new_episode[due]))
             start = due + 1
         run.commit(len(times))
 
-    def _put_rows(self, run, rows: dict, times: np.ndarray, start: int, stop: int) -> None:
-        """Write the outputs of inputs ``start`` to ``stop`` of a run as rows, case by case."""
+    def _put_rows(self, run, rows: dict, times: list[int], cases: tuple, start: int,
+                  stop: int) -> None:
+        """
+        Write the outputs of inputs ``start`` to ``stop`` of a run as rows, case by case.
+
+        ``cases``: whether each input of the run is a valid grasp, and where that changes.
+        """
         if stop > start:
-            ok = run.ok[start:stop]
-            changes = [0, *(np.flatnonzero(ok[1:] != ok[:-1]) + 1).tolist(), len(ok)]
-            for first, end in zip(changes, changes[1:]):
-                self.outputs.put_rows(rows[bool(ok[first])], start + first, start + end)
+            ok, changes = cases
+            cuts = [start, *changes[bisect_right(changes, start):bisect_left(changes, stop)],
+                    stop]
+            for first, end in zip(cuts, cuts[1:]):
+                self.outputs.put_rows(rows[ok[first]], first, end)
             self.summary.input_messages += stop - start
             self.state, self.state_stamp = run.states[stop - 1], int(run.stamps_ns[stop - 1])
-            self.last_input_ns = int(times[stop - 1])
+            self.last_input_ns = times[stop - 1]
 
 
 def _process(in_path: Path, out_path: Path, temporary: Path, topic: str, params_file,
