@@ -279,8 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--compression', **compression)
     max_chunk(p)
     p.add_argument('--jobs', type=int, choices=(1, 2), default=2,
-                   help='processes: 2 (default) computes the diagnostics and markers in a '
-                        'second one, 1 everything in one; the same output')
+                   help='processes: 2 (default) computes the diagnostics in a second one, '
+                        '1 everything in one; the same output')
     p.set_defaults(run=_process)
 
     p = sub.add_parser('plot', help='PNG figures from an outputs bag')

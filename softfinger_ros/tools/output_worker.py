@@ -10,10 +10,10 @@ so it starts with everything the parent holds) and goes on with the next inputs;
 is still written in the order it was put, so the output is byte for byte the one process's
 (tested). Calls go over the pipe in batches of :data:`BATCH`, each answered in order in one
 message (a wake-up of each process per batch, not per call); a call that raises there raises
-here, when its turn to be written comes, after every message put before it. A stateless call
-(its result depends on its arguments only, such as the markers) is made here while the worker is
-:data:`BUSY` calls behind (with the statuses), so the two processes share the work. Rows of
-messages (``put_rows``) keep their turn like single messages. The worker ignores
+here, when its turn to be written comes, after every message put before it. A call can be made
+``here`` instead (the markers: 30 KB each, which cost more to pass through the pipe than to
+draw, docs/benchmarks.md). Rows of messages (``put_rows``) keep their turn like single messages.
+The worker ignores
 SIGINT and SIGTERM (the parent decides when to stop) and ends when the parent closes the pipe or
 dies. Without ``fork`` (or with ``parallel`` False) every call runs here, at once. No rclpy.
 """
@@ -27,7 +27,6 @@ from typing import Any, Callable
 
 BATCH = 8                   # calls sent to the worker in one message
 MAX_OUTSTANDING = 4 * BATCH     # calls the worker may be behind before put_call waits for it
-BUSY = 2 * BATCH            # calls behind at which a stateless call is made here instead
 DRAIN_EVERY = 256           # puts between looks at what the worker has answered
 
 
@@ -119,14 +118,13 @@ class OrderedOutputs:
             self._write_rows(rows, start, stop)
 
     def put_call(self, topic: str, log_time: int, method: str, *args,
-                 stateless: bool = False) -> None:
+                 here: bool = False) -> None:
         """
         Write what ``target.method(*args)`` returns, in this message's turn.
 
-        A ``stateless`` call (its result depends on its arguments only) is made here when the
-        worker is :data:`BUSY` calls behind, so both processes share such calls.
+        Computed by the worker, or at once in this process if ``here`` (or without a worker).
         """
-        if self._process is None or (stateless and self._outstanding >= BUSY):
+        if self._process is None or here:
             try:
                 data = getattr(self._target, method)(*args)
             except Exception:

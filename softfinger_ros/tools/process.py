@@ -287,9 +287,9 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
     A device, FIFO or socket as ``out_path`` (or as its partial path) is refused too, before
     anything is read: the rename into place applies to regular files only.
 
-    ``parallel``: the timers' outputs (diagnostics, markers) are computed by a second process
-    (:mod:`.output_worker`; the same bytes); the diagnostics stay here when the model residual
-    status is configured, as every input feeds it. ``stop_requests``: a list a signal handler
+    ``parallel``: the stability statuses are computed by a second process
+    (:mod:`.output_worker`; the same bytes), unless the model residual status is configured, as
+    every input feeds it; the markers are drawn here. ``stop_requests``: a list a signal handler
     appends the signal number to; processing stops before the next input and raises
     :class:`ProcessInterrupted` with what was done, kept at :func:`partial_path`.
     """
@@ -420,7 +420,7 @@ class _Run:
             if drawn != self.drawn:         # as the node: only a state that looks different
                 self.drawn = drawn
                 self.outputs.put_call(MARKER_TOPIC, t, 'markers', self.state, self.state_stamp,
-                                      stateless=True)
+                                      here=True)
             self.next_markers = _next_tick(self.next_markers, t, self.marker_period_ns)
 
     def inputs(self, raws: list) -> None:
