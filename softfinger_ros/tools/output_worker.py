@@ -28,6 +28,7 @@ from typing import Any, Callable
 BATCH = 8                   # calls sent to the worker in one message
 MAX_OUTSTANDING = 4 * BATCH     # calls the worker may be behind before put_call waits for it
 DRAIN_EVERY = 256           # puts between looks at what the worker has answered
+MAX_HELD = 1 << 20          # bytes put behind the worker's calls beyond which put waits for it
 
 
 def fork_available() -> bool:
@@ -79,6 +80,7 @@ class OrderedOutputs:
         self._answers: deque = deque()      # answers not written yet, in order
         self._outstanding = 0               # calls put and not yet written
         self._puts = 0
+        self._held = 0                      # bytes of the messages put and not yet written
         self._connection = self._process = None
         if parallel and fork_available():
             context = multiprocessing.get_context('fork')
@@ -102,8 +104,11 @@ class OrderedOutputs:
         """Write ``data`` now, or after the messages still being computed."""
         if self._queue:
             self._queue.append((topic, data, log_time))
+            self._held += len(data)
             self._puts += 1
-            if self._puts >= DRAIN_EVERY:
+            if self._held > MAX_HELD:
+                self._drain(wait_above=0)
+            elif self._puts >= DRAIN_EVERY:
                 self._puts = 0
                 self._drain(wait_above=None)
         else:
@@ -187,6 +192,8 @@ class OrderedOutputs:
                 if not ok:
                     queue.clear()
                     raise data
+            elif topic.__class__ is str:
+                self._held -= len(data)
             queue.popleft()
             if topic.__class__ is str:
                 self._write(topic, data, log_time)
