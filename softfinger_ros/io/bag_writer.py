@@ -16,10 +16,11 @@ content (version 9). No rclpy.
 statistics and summary offsets, chunk and summary CRCs, no data-section CRC) does, which a test
 checks byte for byte; it is its own because that Writer costs about 4.5 us per message, half of
 ``softfinger process``'s time (docs/benchmarks.md). A finished chunk is compressed and written
-by one background thread (zstd and lz4 release the GIL) while the next one fills.
+by one background thread (zstd and lz4 release the GIL) while the next ones fill.
 """
 from __future__ import annotations
 
+from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from enum import StrEnum
@@ -60,6 +61,7 @@ MAGIC = b'\x89MCAP0\r\n'
  OP_DATA_END) = (0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08, 0x0B, 0x0C, 0x0D, 0x0E, 0x0F)
 ATTACHMENT_INDEX = 0x0A      # an empty group of the summary, as mcap's Writer lists it
 
+PENDING_CHUNKS = 2      # chunks handed to the writing thread before the next one waits
 _OP_LEN = struct.Struct('<BQ')
 _MESSAGE = struct.Struct('<BQHIQQ')      # opcode, length, channel, sequence, log, publish time
 _U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
@@ -180,7 +182,7 @@ class McapWriter:
         self._counts: dict[int, int] = {}           # of written chunks, in first-message order
         self._start = self._end = 0                 # log times of written chunks
         self._chunk_count = self._metadata_count = 0
-        self._pending: Future | None = None         # the chunk being compressed and written
+        self._pending: deque[Future] = deque()      # the chunks being compressed and written
         self._executor: ThreadPoolExecutor | None = None
         stream.write(MAGIC + _record(OP_HEADER, _string(profile), _string(library)))
 
@@ -338,7 +340,7 @@ class McapWriter:
         indexes = self._indexes
         if not indexes:
             return
-        records, self._chunk, self._indexes = bytes(self._chunk), bytearray(), {}
+        records, self._chunk, self._indexes = self._chunk, bytearray(), {}    # records: as is
         start = min(min(index[::2]) for index in indexes.values())
         end = max(max(index[::2]) for index in indexes.values())
         first = self._chunk_count == 0
@@ -348,13 +350,14 @@ class McapWriter:
         for channel_id, index in indexes.items():
             counts[channel_id] = counts.get(channel_id, 0) + len(index) // 2
         self._chunk_count += 1
-        self._wait()
+        self._wait(keep=PENDING_CHUNKS - 1)
         if self._executor is None:
             self._executor = ThreadPoolExecutor(max_workers=1,
                                                 thread_name_prefix='mcap-chunk-writer')
-        self._pending = self._executor.submit(self._write_chunk, records, indexes, start, end)
+        self._pending.append(self._executor.submit(self._write_chunk, records, indexes, start,
+                                                   end))
 
-    def _write_chunk(self, records: bytes, indexes: dict[int, list[int]], start: int,
+    def _write_chunk(self, records: bytearray, indexes: dict[int, list[int]], start: int,
                      end: int) -> None:
         """Compress and write one chunk and its message indexes; note its chunk index."""
         compression = self._compression
@@ -379,11 +382,11 @@ class McapWriter:
             _U32.pack(10 * len(offsets)), *offsets, _U64.pack(position - index_start),
             _string(compression), struct.pack('<QQ', len(data), len(records))))
 
-    def _wait(self) -> None:
-        """Wait for the chunk being written (raising what writing it raised)."""
-        pending, self._pending = self._pending, None
-        if pending is not None:
-            pending.result()
+    def _wait(self, keep: int = 0) -> None:
+        """Wait until ``keep`` chunks at most are being written (raising what writing raised)."""
+        pending = self._pending
+        while len(pending) > keep:
+            pending.popleft().result()
 
     def abandon(self) -> None:
         """Stop the writing thread without finishing the file (after a failure)."""
