@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from scipy import optimize
 from softfinger_ros.core.fingertip import HemisphericalFingertip
-from softfinger_ros.core.gripper import GraspStatus, QuasiStaticSolver, TwoFingerGripper
+from softfinger_ros.core.gripper import (GraspStatus, QuasiStaticSolver, RUN_COLUMNS,
+                                         TwoFingerGripper)
 from softfinger_ros.core.paper_parameters import paper_gripper
 from softfinger_ros.core.swing import SWING_ANGLE, swing_sequence
 
@@ -209,6 +210,28 @@ def test_no_local_minimum_left_when_the_object_is_squeezed_out():
     # just before, the right fingertip's displacement had shrunk towards zero: it was rolling off
     before = statuses[statuses.index(lost) - 1]
     assert before.converged and before.d_r < 0.1 * before.d_l
+
+
+def test_solve_run_gives_solve_s_numbers_up_to_the_first_other_case():
+    """Swings, open fingers, then a squeeze out of the domain: the columns of solve's states."""
+    seq = swing_sequence(rate_hz=200.0, swings=1)
+    opened = [(math.radians(-5.0), math.radians(-5.0))] * 3
+    squeeze = [(math.radians(8.0) + r, math.radians(8.0) - r) for r in np.radians(range(90))]
+    angles = [*zip(seq.theta_r.tolist(), seq.theta_l.tolist()), *opened, *squeeze]
+    one, run = QuasiStaticSolver(GRIPPER), QuasiStaticSolver(GRIPPER)
+    states = [one.solve(r, l) for r, l in angles]
+    rows = run.solve_run([r for r, _ in angles], [l for _, l in angles])
+    last = next(i for i, s in enumerate(states)
+                if s.status not in (GraspStatus.OK, GraspStatus.NO_CONTACT))
+    assert len(rows) == last > len(seq.theta_r) + len(opened)
+    for state, row in zip(states, rows):
+        assert RUN_COLUMNS[0] == 'ok' and row[0] == (state.status is GraspStatus.OK)
+        assert state.force_r == state.force_l
+        expected = tuple(getattr(state, name if name != 'force' else 'force_r')
+                         for name in RUN_COLUMNS[1:])
+        assert repr(tuple(row[1:])) == repr(expected)
+    tracked = states[last - 1].theta_obj if states[last - 1].valid else None
+    assert run.tracked_theta_obj == tracked
 
 
 @pytest.mark.parametrize('theta_r, theta_l', [(float('nan'), 0.1), (0.1, float('inf')),
