@@ -28,7 +28,7 @@ from typing import Any, Callable
 BATCH = 8                   # calls sent to the worker in one message
 MAX_OUTSTANDING = 4 * BATCH     # calls the worker may be behind before put_call waits for it
 DRAIN_EVERY = 256           # puts between looks at what the worker has answered
-MAX_HELD = 1 << 20          # bytes put behind the worker's calls beyond which put waits for it
+MAX_HELD = 1 << 20          # bytes put behind the worker's calls beyond which put sends them
 
 
 def fork_available() -> bool:
@@ -106,8 +106,9 @@ class OrderedOutputs:
             self._queue.append((topic, data, log_time))
             self._held += len(data)
             self._puts += 1
-            if self._held > MAX_HELD:
-                self._drain(wait_above=0)
+            if self._held > MAX_HELD:       # send the calls they wait for; wait at twice that
+                self._send()
+                self._drain(wait_above=0 if self._held > 2 * MAX_HELD else None)
             elif self._puts >= DRAIN_EVERY:
                 self._puts = 0
                 self._drain(wait_above=None)
