@@ -16,10 +16,11 @@ content (version 9). No rclpy.
 statistics and summary offsets, chunk and summary CRCs, no data-section CRC) does, which a test
 checks byte for byte; it is its own because that Writer costs about 4.5 us per message, half of
 ``softfinger process``'s time (docs/benchmarks.md). A finished chunk is compressed and written
-by one background thread (zstd and lz4 release the GIL) while the next one fills.
+by one background thread (zstd and lz4 release the GIL) while the next ones fill.
 """
 from __future__ import annotations
 
+from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from enum import StrEnum
@@ -60,6 +61,7 @@ MAGIC = b'\x89MCAP0\r\n'
  OP_DATA_END) = (0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08, 0x0B, 0x0C, 0x0D, 0x0E, 0x0F)
 ATTACHMENT_INDEX = 0x0A      # an empty group of the summary, as mcap's Writer lists it
 
+PENDING_CHUNKS = 2      # chunks handed to the writing thread before the next one waits
 _OP_LEN = struct.Struct('<BQ')
 _MESSAGE = struct.Struct('<BQHIQQ')      # opcode, length, channel, sequence, log, publish time
 _U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
@@ -124,6 +126,11 @@ class MessageRows:
             head['log'] = head['publish'] = self.log_times
             records[f'm{k}'] = np.ascontiguousarray(payload).view(f'V{payload.dtype.itemsize}')
         self.data = memoryview(records.tobytes())
+        # the message index entries (log time, offset in data) of each channel's messages
+        self.index_pairs = np.empty((len(self.channel_ids), count, 2), dtype=np.int64)
+        self.index_pairs[:, :, 0] = self.log_times
+        self.index_pairs[:, :, 1] = (np.arange(count, dtype=np.int64) * self.row_size
+                                     + self.record_starts[:, None])
 
     def __len__(self) -> int:
         return len(self.log_times)
@@ -175,7 +182,7 @@ class McapWriter:
         self._counts: dict[int, int] = {}           # of written chunks, in first-message order
         self._start = self._end = 0                 # log times of written chunks
         self._chunk_count = self._metadata_count = 0
-        self._pending: Future | None = None         # the chunk being compressed and written
+        self._pending: deque[Future] = deque()      # the chunks being compressed and written
         self._executor: ThreadPoolExecutor | None = None
         stream.write(MAGIC + _record(OP_HEADER, _string(profile), _string(library)))
 
@@ -240,21 +247,23 @@ class McapWriter:
         """Add messages ``first`` to ``stop`` of ``rows`` to the message indexes."""
         indexes, per_row = self._indexes, len(rows.channel_ids)
         row_first, row_stop = first // per_row, (stop - 1) // per_row + 1
-        pairs = np.empty((row_stop - row_first, 2 * per_row), dtype=np.int64)
-        pairs[:, 0::2] = rows.log_times[row_first:row_stop, None]
-        pairs[:, 1::2] = (np.arange(row_first, row_stop, dtype=np.int64)[:, None] * rows.row_size
-                          + rows.record_starts + base)
-        for step in range(min(per_row, stop - first)):
-            k = (first + step) % per_row
-            channel_id = rows.channel_ids[k]
+        pairs = rows.index_pairs[:, row_first:row_stop] + (0, base)
+        if first % per_row == 0 and stop % per_row == 0:    # whole rows: one list per channel
+            entries = zip(rows.channel_ids, pairs.reshape(per_row, -1).tolist())
+        else:
+            entries = []
+            for step in range(min(per_row, stop - first)):
+                k = (first + step) % per_row
+                # this channel's messages among first .. stop - 1: rows from the one of message
+                # first + step, every row up to the one of its last message
+                row_start = (first + step) // per_row - row_first
+                row_end = (stop - 1 - k) // per_row + 1 - row_first
+                entries.append((rows.channel_ids[k], pairs[k, row_start:row_end].ravel().tolist()))
+        for channel_id, entry in entries:
             index = indexes.get(channel_id)
             if index is None:
                 index = indexes[channel_id] = []
-            # this channel's messages among first .. stop - 1: rows from the one of message
-            # first + step, every row up to the one of its last message
-            row_start = (first + step) // per_row - row_first
-            row_end = (stop - 1 - k) // per_row + 1 - row_first
-            index += pairs[row_start:row_end, 2 * k:2 * k + 2].ravel().tolist()
+            index += entry
 
     def message_count(self, channel_id: int | None = None) -> int:
         """Return the messages added so far, on ``channel_id`` or on all channels."""
@@ -331,7 +340,7 @@ class McapWriter:
         indexes = self._indexes
         if not indexes:
             return
-        records, self._chunk, self._indexes = bytes(self._chunk), bytearray(), {}
+        records, self._chunk, self._indexes = self._chunk, bytearray(), {}    # records: as is
         start = min(min(index[::2]) for index in indexes.values())
         end = max(max(index[::2]) for index in indexes.values())
         first = self._chunk_count == 0
@@ -341,13 +350,14 @@ class McapWriter:
         for channel_id, index in indexes.items():
             counts[channel_id] = counts.get(channel_id, 0) + len(index) // 2
         self._chunk_count += 1
-        self._wait()
+        self._wait(keep=PENDING_CHUNKS - 1)
         if self._executor is None:
             self._executor = ThreadPoolExecutor(max_workers=1,
                                                 thread_name_prefix='mcap-chunk-writer')
-        self._pending = self._executor.submit(self._write_chunk, records, indexes, start, end)
+        self._pending.append(self._executor.submit(self._write_chunk, records, indexes, start,
+                                                   end))
 
-    def _write_chunk(self, records: bytes, indexes: dict[int, list[int]], start: int,
+    def _write_chunk(self, records: bytearray, indexes: dict[int, list[int]], start: int,
                      end: int) -> None:
         """Compress and write one chunk and its message indexes; note its chunk index."""
         compression = self._compression
@@ -372,11 +382,11 @@ class McapWriter:
             _U32.pack(10 * len(offsets)), *offsets, _U64.pack(position - index_start),
             _string(compression), struct.pack('<QQ', len(data), len(records))))
 
-    def _wait(self) -> None:
-        """Wait for the chunk being written (raising what writing it raised)."""
-        pending, self._pending = self._pending, None
-        if pending is not None:
-            pending.result()
+    def _wait(self, keep: int = 0) -> None:
+        """Wait until ``keep`` chunks at most are being written (raising what writing raised)."""
+        pending = self._pending
+        while len(pending) > keep:
+            pending.popleft().result()
 
     def abandon(self) -> None:
         """Stop the writing thread without finishing the file (after a failure)."""
