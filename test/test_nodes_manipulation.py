@@ -712,6 +712,8 @@ def test_planning_time_is_never_silence_from_the_joints(ros, scripts):
     assert status == GoalStatus.STATUS_SUCCEEDED and result.reached, (result.reason, gap)
     planning = float(remote.value(remote.statuses[-1][1], 'planning time [s]'))
     assert planning > 0.2
+    if attempt == 0:        # no status of the goal ever said aborted
+        assert not any(remote.value(s, 'state') == 'aborted' for _, s in remote.statuses)
 
 
 def _goal_through_stops(ros, remote, force, process, stops, min_duration):
