@@ -125,7 +125,10 @@ class Simulation:
         self.published.append(trajectory)
         self.sent.append((trajectory, self.reported, self.driver.commanded(self.t)))
         delay = self.delays.pop(0) if self.delays else 0.0
-        self.in_flight.append((trajectory, self.t + delay))
+        # one publisher's messages arrive in the order sent (DDS keeps a writer's order): a
+        # trajectory is never overtaken by a later one, however short the later one's delay
+        arrival = max([self.t + delay, *(when for _, when in self.in_flight)])
+        self.in_flight.append((trajectory, arrival))
 
     def check_reported(self) -> None:
         """Check that a stopped or silent driver is diverged within divergence_timeout."""
@@ -193,6 +196,17 @@ STALL_THEN_GOALS = [('stall', 0.0), ('goal', 0.0, 1.0, None), ('goal', 1.0, None
 # and a goal after the trajectory of a stalled driver was over, timed from the measured joints
 # only, while the driver held that trajectory's last point (0.52 rad/s)
 STALL_AFTER_THE_END = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('goal', 0.5, None, None)]
+# and a cancel after a stalled driver's trajectory was over (nothing sent), a goal with no
+# targets (nothing sent), then a goal: timed from the measured joints only, while the driver
+# held the canceled trajectory's end (0.52 rad/s)
+CANCEL_AFTER_THE_END = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('cancel', 0.5),
+                        ('goal', 0.0, None, None), ('goal', 1.0, None, 5.0)]
+# and a cancel sent 0.01 s after a goal's trajectory, with a shorter delay: the simulated
+# driver got the hold first, then ran the canceled trajectory (0.83 rad/s to the next goal);
+# DDS keeps one writer's order, so the simulation now does too
+STALL_CANCEL_PREEMPT = [('stall', 0.0), ('goal', 0.0, None, None),
+                        ('goal', 0.426982680024557, None, 105.28622118189739),
+                        ('cancel', 0.11189652234765315), ('goal', 0.426982680024557, None, 5.0)]
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -202,6 +216,9 @@ STALL_AFTER_THE_END = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('goal', 0.5, N
          planning_times=[], delays=[])
 @example(events=STALL_THEN_GOALS, limits='wide', planning_times=[],
          delays=[0.0442, 0.0650, 0.0613, 0.0129, 0.0660, 0.0471, 0.0, 0.0661])
+@example(events=CANCEL_AFTER_THE_END, limits='tight', planning_times=[], delays=[])
+@example(events=STALL_CANCEL_PREEMPT, limits='tight', planning_times=[0.0, 0.0, 0.10343938747131481],
+         delays=[0.0, 0.041375528877342985])
 @given(events=events, limits=st.sampled_from(sorted(LIMITS)),
        planning_times=st.lists(st.floats(0.0, 0.8), max_size=10),
        delays=st.lists(st.floats(0.0, DELIVERY_ALLOWANCE), max_size=10))

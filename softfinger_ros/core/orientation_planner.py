@@ -169,9 +169,12 @@ class PlanExecution:
 
         A driver commanded at one of ``also_from`` when the trajectory came moves from there to
         the first published point, reached at the same time; after it, the paths agree (empty).
+        A path of one vertex publishes nothing: such a driver stays where it was commanded.
         """
-        if self.also_from is None or len(self.angles) < 2:
+        if self.also_from is None:
             return []
+        if len(self.angles) < 2:
+            return list(np.atleast_2d(self.also_from))
         t = now - self.start
         if t >= self.times[1]:
             return []
