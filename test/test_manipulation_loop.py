@@ -201,6 +201,10 @@ STALL_AFTER_THE_END = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('goal', 0.5, N
 # held the canceled trajectory's end (0.52 rad/s)
 CANCEL_AFTER_THE_END = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('cancel', 0.5),
                         ('goal', 0.0, None, None), ('goal', 1.0, None, 5.0)]
+# and a cancel 0.02 s into a trajectory from a stalled driver that was still commanded at the
+# aborted one's end: the hold on the new path was timed from the measured joints only (0.52)
+CANCEL_ON_ITS_WAY = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('goal', 1.0, None, None),
+                     ('cancel', 0.0625)]
 # and a cancel sent 0.01 s after a goal's trajectory, with a shorter delay: the simulated
 # driver got the hold first, then ran the canceled trajectory (0.83 rad/s to the next goal);
 # DDS keeps one writer's order, so the simulation now does too
@@ -216,9 +220,10 @@ STALL_CANCEL_PREEMPT = [('stall', 0.0), ('goal', 0.0, None, None),
          planning_times=[], delays=[])
 @example(events=STALL_THEN_GOALS, limits='wide', planning_times=[],
          delays=[0.0442, 0.0650, 0.0613, 0.0129, 0.0660, 0.0471, 0.0, 0.0661])
+@example(events=CANCEL_ON_ITS_WAY, limits='tight', planning_times=[], delays=[])
 @example(events=CANCEL_AFTER_THE_END, limits='tight', planning_times=[], delays=[])
-@example(events=STALL_CANCEL_PREEMPT, limits='tight', planning_times=[0.0, 0.0, 0.10343938747131481],
-         delays=[0.0, 0.041375528877342985])
+@example(events=STALL_CANCEL_PREEMPT, limits='tight',
+         planning_times=[0.0, 0.0, 0.10343938747131481], delays=[0.0, 0.041375528877342985])
 @given(events=events, limits=st.sampled_from(sorted(LIMITS)),
        planning_times=st.lists(st.floats(0.0, 0.8), max_size=10),
        delays=st.lists(st.floats(0.0, DELIVERY_ALLOWANCE), max_size=10))
@@ -553,6 +558,25 @@ def test_a_canceled_goal_says_canceled_and_keeps_its_progress():
     assert [(end.goal, end.reached, end.reason, end.kind) for end in sim.ends[-1:]] == [
         (goal, False, 'canceled', EndKind.CANCELED)]
     assert EndKind.CANCELED.terminal == 'canceled' and EndKind.DIVERGED.terminal == 'aborted'
+
+
+def test_a_cancel_after_the_end_holds_a_stalled_driver_where_it_is():
+    """A cancel once a stalled driver's trajectory is over: held at the joints it reports."""
+    sim = _grasped(LIMITS['tight'])
+    loop = sim.loop
+    sim.stalled_at = (sim.t, sim.position())
+    goal = Goal(normal_force=5.0, kind='action', token=object())     # opening, 0.065 rad
+    loop.submit(goal, sim.t)
+    sim.run_until(sim.t + 0.5)
+    assert loop.state == EXECUTING and sim.t > loop.execution.end
+    pushed_to = sim.driver.commanded(sim.t)
+    assert np.abs(pushed_to - sim.stalled_at[1]).max() > 0.05      # commanded far from it
+    hold = loop.cancel(goal.token, sim.t)
+    assert hold is not None and loop.state == 'canceled'
+    sim._send(hold)
+    sim.run_until(sim.t + 1.0)
+    assert np.abs(sim.driver.commanded(sim.t) - sim.stalled_at[1]).max() < 1e-9
+    assert sim.driver.fastest <= SETTINGS.max_joint_velocity * (1 + SLACK)
 
 
 def test_a_hold_up_of_the_node_is_never_the_drivers_silence():

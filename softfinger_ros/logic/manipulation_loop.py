@@ -521,7 +521,8 @@ class ManipulationLoop:
         Cancel the goal of ``token``; return the trajectory that stops the driver, if one runs.
 
         A driver that follows the running trajectory stops on it, where it is commanded
-        ``DELIVERY_ALLOWANCE`` from now; one that does not is held where it was measured.
+        ``DELIVERY_ALLOWANCE`` from now; one that does not is held where it was measured, also
+        after the trajectory's time is over (a stalled driver would push on to its end).
         """
         self._note_call(now)
         if self._pending is not None and self._pending.token == token:
@@ -534,16 +535,17 @@ class ManipulationLoop:
             self._end(EndKind.CANCELED, 'canceled', now)
             self._theta_goal = self._force_goal = self._plan = None
             execution = self._execution
+            if self._angles is not None and not execution.following(
+                    self._angles, self._last_arrival):
+                return self._start(np.array([self._angles, self._angles]),
+                                   np.array([execution.seed(now)] * 2), now,
+                                   [execution.commanded(now), *execution.commanded_also(now)],
+                                   state=CANCELED)
             if now < execution.end:
-                if self._angles is not None and not execution.following(
-                        self._angles, self._last_arrival):
-                    return self._start(np.array([self._angles, self._angles]),
-                                       np.array([execution.seed(now)] * 2), now,
-                                       [execution.commanded(now), *execution.commanded_also(now)],
-                                       state=CANCELED)
                 angles, seeds = execution.stretch(now, now + DELIVERY_ALLOWANCE)
                 return self._start(np.array(angles), np.array(seeds), now,
-                                   self._measured_also(), state=CANCELED)
+                                   self._measured_also() + execution.commanded_also(now),
+                                   state=CANCELED)
         self._changed = True
         return None
 
