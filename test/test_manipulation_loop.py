@@ -205,6 +205,15 @@ CANCEL_AFTER_THE_END = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('cancel', 0.5
 # aborted one's end: the hold on the new path was timed from the measured joints only (0.52)
 CANCEL_ON_ITS_WAY = [('stall', 0.0), ('goal', 0.0, None, 5.0), ('goal', 1.0, None, None),
                      ('cancel', 0.0625)]
+# and a pre-emption planned while the driver was silent for 0.37 s, delivered 0.09 s late:
+# the driver had gone on along the latest trajectory, 0.02 rad from where the loop thought it
+# was commanded and moving slowly back, and was called stopped (a following driver, aborted)
+SILENT_PRE_EMPTION = [('goal', 0.0, 2.336018333279423, None),
+                      ('goal', 1.0237604367724178, None, 79.626338218126),
+                      ('unparsed', 0.0284422699985798), ('unparsed', 0.49999999999999994),
+                      ('unparsed', 0.0), ('unparsed', 0.2585639647008923),
+                      ('goal', 0.5860377539516394, None, None),
+                      ('silence', 0.02, 0.3736691830738712)]
 # and a cancel sent 0.01 s after a goal's trajectory, with a shorter delay: the simulated
 # driver got the hold first, then ran the canceled trajectory (0.83 rad/s to the next goal);
 # DDS keeps one writer's order, so the simulation now does too
@@ -220,6 +229,9 @@ STALL_CANCEL_PREEMPT = [('stall', 0.0), ('goal', 0.0, None, None),
          planning_times=[], delays=[])
 @example(events=STALL_THEN_GOALS, limits='wide', planning_times=[],
          delays=[0.0442, 0.0650, 0.0613, 0.0129, 0.0660, 0.0471, 0.0, 0.0661])
+@example(events=SILENT_PRE_EMPTION, limits='wide',
+         planning_times=[0.2846952121487537, 0.0, 0.3435626009876576, 0.2797056915701362],
+         delays=[0.0, 0.08196610515912904, 0.0, 0.09115269965775381])
 @example(events=CANCEL_ON_ITS_WAY, limits='tight', planning_times=[], delays=[])
 @example(events=CANCEL_AFTER_THE_END, limits='tight', planning_times=[], delays=[])
 @example(events=STALL_CANCEL_PREEMPT, limits='tight',

@@ -628,14 +628,14 @@ class ManipulationLoop:
         angles, seeds = continued_path(job.plan, job.previous, now, job.plan_start,
                                        OrientationPlanner.min_motion)
         # the first point is timed from every position the driver may be at: where it was
-        # measured last, and where the latest trajectory commands it now (a driver that stalled
-        # or lags is still commanded there once the trajectory is over: it holds its last point)
+        # measured last, and where the latest trajectory commands it until this one arrives (a
+        # driver that stalled or lags is still commanded there once the trajectory is over: it
+        # holds its last point; one that gets this trajectory late went on along the latest)
         also_from = self._measured_also()
         old = self._execution
-        if job.previous is None and old is not None:
-            also_from += [old.commanded(now), *old.commanded_also(now)]
-        elif job.previous is not None:
-            also_from += job.previous.commanded_also(now)
+        if old is not None:
+            also_from += [*old.stretch(now, now + DELIVERY_ALLOWANCE)[0],
+                          *old.commanded_also(now)]
         if self._active is not None:
             self._close(self._active, EndKind.PREEMPTED, f'pre-empted by goal {goal.number}')
         self._active, self._plan, self._reachable = goal, job.plan, job.reachable
