@@ -7,6 +7,7 @@ Levels, STALE after the timeout, values equal to the core's Hessian for the stat
 published.
 """
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
@@ -359,3 +360,46 @@ def test_stability_node_fed_only_grasp_state_gives_its_statuses(ros):
         assert s.level == ERROR
     finally:
         assert node.stop() == 0
+
+
+def test_a_held_up_stability_node_never_calls_the_solver_silent(ros):
+    """
+    stability_node held up for 1.5 s (not spun) while grasp states arrive: never STALE.
+
+    On waking its timer runs before the grasp states waiting in its queue (rclpy takes a node's
+    timers first); that tick is passed over. Silence after it is still STALE.
+    """
+    from softfinger_msgs.msg import GraspState as GraspStateMsg
+    from softfinger_ros.core.joint_statics import joint_torques
+    from softfinger_ros.logic.grasp_state_message import grasp_state_bytes
+
+    g = paper_gripper()
+    state = QuasiStaticSolver(g).solve(R(10.0), R(10.0))
+    ros.add(StabilityNode(context=ros.context, parameter_overrides=[
+        Parameter('diagnostics_rate', value=20.0), Parameter('stale_timeout', value=1.0)]))
+    probe = ros.node('probe')
+    diags = []
+    sub = probe.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 100)
+    pub = probe.create_publisher(GraspStateMsg, 'grasp_state', 10)
+    ros.wait_matched(pub, sub)
+    sent = []
+
+    def feed():                         # one grasp state, as solver_node publishes it
+        sent.append(len(sent) + 1)
+        pub.publish(grasp_state_bytes(state, joint_torques(g, state), sent[-1] * 10**7,
+                                      'gripper_base'))
+
+    def levels(since):
+        return [s.level for a in diags[since:] for s in a.status
+                if s.name == 'stability_node: energy well']
+
+    feed()
+    assert ros.spin_until(lambda: OK in levels(0))
+    for _ in range(75):                 # 1.5 s at 50 Hz, the node not spun
+        feed()
+        time.sleep(0.02)
+    woke = len(diags)
+    ros.spin_until(lambda: feed() and False, 0.5)       # it wakes; the grasp states go on
+    assert OK in levels(woke) and STALE not in levels(woke), levels(woke)
+    silent = len(diags)                 # nothing more is fed: STALE after stale_timeout
+    assert ros.spin_until(lambda: STALE in levels(silent), 5.0)

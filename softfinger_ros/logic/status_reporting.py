@@ -107,6 +107,30 @@ class EvaluationContext:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+class LateTicks:
+    """
+    Pass over a tick that comes long after it was due: the node itself was held up.
+
+    A process that was stopped (SIGSTOP, swap, a debugger) runs its timer first on waking, before
+    the messages waiting in its queue: judged then, a publisher that never stopped looks silent.
+    A tick later than ``allowance`` [s] past its period is passed over, so that the queue is read
+    before the next one; never two in a row, so a node that is always late still reports.
+    """
+
+    def __init__(self):
+        self._last: float | None = None
+        self._passed_over = False
+
+    def passes_over(self, now: float, period: float, allowance: float) -> bool:
+        """Return whether the tick at ``now`` [s] is to be passed over (``period`` [s])."""
+        last, self._last = self._last, now
+        if last is not None and now - last - period > allowance and not self._passed_over:
+            self._passed_over = True
+            return True
+        self._passed_over = False
+        return False
+
+
 @dataclass
 class StatusCheck:
     name: str

@@ -30,7 +30,8 @@ The model and the joint mapping follow solver_node's (:mod:`.model_follower`): i
 ``solver_status`` naming another model waits (at most ``MODEL_WAIT``) for that model's
 ``gripper_model``, which travels on its own topic, so a change is never reported as a mismatch.
 The publish timer, ``stale_timeout``, ``wrench_period`` and the residual window run on the node's
-clock (with ``use_sim_time``, /clock's time).
+clock (with ``use_sim_time``, /clock's time). A tick more than half a ``stale_timeout`` late
+publishes nothing: the node was held up, and its queue is read before the next tick.
 """
 from __future__ import annotations
 
@@ -60,7 +61,8 @@ from softfinger_ros.logic.solver_statuses import (energy_well_check, ENERGY_WELL
                                                   MODEL_KEY,
                                                   SOLVER_STATUS_NAME, SolverStatusCheck)
 from softfinger_ros.logic.stability_statuses import stability_family_checks
-from softfinger_ros.logic.status_reporting import EvaluationContext, StatusCheck, StatusReporter
+from softfinger_ros.logic.status_reporting import (EvaluationContext, LateTicks, StatusCheck,
+                                                   StatusReporter)
 from softfinger_ros.nodes.model_follower import ModelFollower
 from softfinger_ros.nodes.rclpy_qos import rclpy_qos
 from softfinger_ros.nodes.runtime import node_label, restart_timer, run_node, startup_line
@@ -137,6 +139,7 @@ class StabilityNode(Node):
                       (lambda msg, f=finger: self.residuals.add_wrench(msg, f)))
             subscriptions.append(self.create_subscription(
                 msg_type, topic, _decoding(decode, on_msg), MEASUREMENT_QOS, raw=True))
+        self._late_ticks = LateTicks()
         self._timer = self.create_timer(self.config.diagnostics_period, self.publish_diagnostics)
         self.get_logger().info(startup_line(
             parameter_specs.describe_model(self.gripper, self.mapping), subscriptions,
@@ -300,6 +303,10 @@ class StabilityNode(Node):
         return msg
 
     def publish_diagnostics(self) -> None:
+        """Publish the statuses, unless this tick finds the node held up (:class:`LateTicks`)."""
+        if self._late_ticks.passes_over(self._now(), self.config.diagnostics_period,
+                                        0.5 * self.config.stale_timeout):
+            return
         self.diag_pub.publish(self.evaluate())
 
 
