@@ -68,6 +68,7 @@ class Simulation:
         self.stalled_at = None      # (time, position) once the driver stopped moving
         self.silent_until = -1.0
         self.last_sent = -math.inf  # of the driver's latest joint state
+        self.longest_gap = 0.0      # [s] between two of its joint states (silences end to end)
         self.fresh_since = 0.0      # when the execution started without a previous one running
         self.diverged_at = []
         self.ends = []
@@ -110,6 +111,8 @@ class Simulation:
         if t >= self.silent_until:
             self.reported = self.position()
             loop.joint_state(tuple(self.reported), t)
+            if self.last_sent > -math.inf:
+                self.longest_gap = max(self.longest_gap, t - self.last_sent)
             self.last_sent = t
         if round(t / STEP) % round(TICK / STEP) == 0:
             loop.tick(t)
@@ -232,6 +235,8 @@ STALL_CANCEL_PREEMPT = [('stall', 0.0), ('goal', 0.0, None, None),
 @example(events=SILENT_PRE_EMPTION, limits='wide',
          planning_times=[0.2846952121487537, 0.0, 0.3435626009876576, 0.2797056915701362],
          delays=[0.0, 0.08196610515912904, 0.0, 0.09115269965775381])
+@example(events=[('silence', 0.0, 0.25), ('silence', 0.25, 0.375), ('goal', 0.125, None, None)],
+         limits='tight', planning_times=[], delays=[])
 @example(events=CANCEL_ON_ITS_WAY, limits='tight', planning_times=[], delays=[])
 @example(events=CANCEL_AFTER_THE_END, limits='tight', planning_times=[], delays=[])
 @example(events=STALL_CANCEL_PREEMPT, limits='tight',
@@ -242,7 +247,7 @@ STALL_CANCEL_PREEMPT = [('stall', 0.0), ('goal', 0.0, None, None),
 def test_any_sequence_of_goals_stalls_and_silences(events, limits, planning_times, delays):
     sim = _grasped(LIMITS[limits], planning_times, delays)
     loop = sim.loop
-    goals, longest_silence = [], 0.0
+    goals = []
     for event in events:
         sim.run_until(sim.t + event[1])
         kind = event[0]
@@ -264,10 +269,10 @@ def test_any_sequence_of_goals_stalls_and_silences(events, limits, planning_time
             sim.stalled_at = (sim.t, sim.position())
         elif kind == 'silence':
             sim.silent_until = sim.t + event[2]
-            longest_silence = max(longest_silence, event[2])
         elif kind == 'cancel' and goals:
             sim._send(loop.cancel(goals[-1].token, sim.t))
     sim.run_until(sim.t + 3.0)
+    longest_silence = sim.longest_gap - STEP      # silences one after the other are one
     low, high = LIMITS[limits]
     for trajectory in sim.published:     # every point finite and within min/max_angle
         assert np.all(np.isfinite(trajectory.angles)) and np.all(np.isfinite(trajectory.times))
