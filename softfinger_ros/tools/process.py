@@ -314,8 +314,9 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
         temporary.unlink(missing_ok=True)
 
 
-BATCH_INPUTS = 1024     # input messages read before they are handled (:meth:`_Run.inputs`)
-RUN_INPUTS = 256        # the most inputs solved as one run (a short run costs the window)
+BATCH_INPUTS = 4096     # input messages read before they are handled (:meth:`_Run.inputs`)
+RUN_INPUTS = 256        # the inputs first tried as one run (a short run costs the window)
+MAX_RUN_INPUTS = 4096   # a run that fills its window doubles the next one's, up to this
 
 
 class _Run:
@@ -347,6 +348,7 @@ class _Run:
         self.solver_values_seen: dict[str, str] = {}
         # the model residual needs every message decoded; RUN_INPUTS 0: one input at a time
         self.in_runs = RUN_INPUTS > 0 and not stability.residuals.configured
+        self.window = RUN_INPUTS
 
     def publish_status(self, log_time: int) -> None:
         self.last_status, self.status_pending = log_time, False
@@ -431,8 +433,11 @@ class _Run:
             self.handle_one(raws[i])
             i += 1
             if self.in_runs and i < len(raws):
-                block = cdr.decode_joint_state_block(datas[i:i + RUN_INPUTS])
+                window = datas[i:i + self.window]
+                block = cdr.decode_joint_state_block(window)
                 run = None if block is None else self.pipeline.handle_run(block)
+                full = run is not None and len(run) == len(window)
+                self.window = min(2 * self.window, MAX_RUN_INPUTS) if full else RUN_INPUTS
                 if run is not None:
                     self._run(run, np.fromiter((raw.log_time for raw in raws[i:i + len(run)]),
                                                np.int64, len(run)))
