@@ -314,9 +314,9 @@ def process_bag(in_path: str | Path, out_path: str | Path, *, topic: str = INPUT
         temporary.unlink(missing_ok=True)
 
 
-BATCH_INPUTS = 4096     # input messages read before they are handled (:meth:`_Run.inputs`)
+BATCH_INPUTS = 1024     # input messages read before they are handled (:meth:`_Run.inputs`)
 RUN_INPUTS = 256        # the inputs first tried as one run (a short run costs the window)
-MAX_RUN_INPUTS = 4096   # a run that fills its window doubles the next one's, up to this
+MAX_RUN_INPUTS = 1024   # a run that fills its window doubles the next one's, up to this
 
 
 class _Run:
