@@ -496,18 +496,30 @@ def test_reading_writing_and_processing_never_import_rclpy():
 
 
 def test_process_streams_in_bounded_memory(tmp_path):
-    import tracemalloc
+    """
+    The peak does not grow with the bag beyond what is in flight by design.
 
+    In flight: the chunk being written and the ``PENDING_CHUNKS`` handed to the writing thread
+    (1 MiB each), and up to twice ``MAX_HELD`` behind the worker. How much of it is alive at the
+    peak depends on how far those threads lag (a loaded machine: 3.2 MiB more for 24k messages
+    than for 4k), so the long bag is long enough that keeping 120 bytes per message would show.
+    """
+    import tracemalloc
+    from softfinger_ros.io.bag_writer import PENDING_CHUNKS
+    from softfinger_ros.tools.output_worker import MAX_HELD
+
+    in_flight = (PENDING_CHUNKS + 1) * 2**20 + 2 * MAX_HELD
     peaks = []
-    for swings in (1, 6):       # ~4k and ~24k messages at 1 kHz
+    for swings in (1, 12):      # ~4k and ~48k messages at 1 kHz
         bag = tmp_path / f'swing_{swings}.mcap'
         make_swing_bag(bag, rate_hz=1000, swings=swings)
         tracemalloc.start()
         process_bag(bag, tmp_path / f'out_{swings}.mcap')
         peaks.append(tracemalloc.get_traced_memory()[1])
         tracemalloc.stop()
-    assert (tmp_path / 'out_6.mcap').stat().st_size > 2 * 2**20       # more than is held
-    assert peaks[1] < peaks[0] + 2 * 2**20 and peaks[1] < 16 * 2**20
+    print(f'peaks {peaks[0] / 2**20:.1f} and {peaks[1] / 2**20:.1f} MiB')
+    assert (tmp_path / 'out_12.mcap').stat().st_size > 2 * in_flight      # more than is held
+    assert peaks[1] < peaks[0] + in_flight and peaks[1] < 16 * 2**20
 
 
 def test_params_file_sections_match_nodes_as_ros_does(tmp_path):
