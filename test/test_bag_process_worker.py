@@ -7,6 +7,8 @@ process with its timers' outputs in a second process writes the one process's by
 whatever the worker's timing, raises a worker's error in its turn, and ``--jobs 1`` and
 ``--jobs 2`` write the same file.
 """
+import gc
+import os
 from pathlib import Path
 import random
 import time
@@ -110,3 +112,40 @@ def test_a_timer_output_that_fails_fails_process_alike_in_both_modes(tmp_path, m
         with pytest.raises(ValueError, match='^a marker is not finite$'):
             process.process_bag(bag, out, parallel=parallel)
         assert not out.exists() and not list(tmp_path.glob('.*.tmp'))
+
+
+class _Finalised:
+    """Garbage in a cycle (as an rclpy node dropped without destroy_node) that logs its end."""
+
+    def __init__(self, log: Path) -> None:
+        self.log, self.me = log, self
+
+    def __del__(self) -> None:
+        with open(self.log, 'a') as log:
+            log.write(f'{os.getpid()}\n')
+
+
+class _Collector:
+    def collect(self) -> bytes:
+        return b'%d' % gc.collect()
+
+
+@needs_fork
+def test_the_worker_never_finalises_what_its_parent_left_for_the_collector(tmp_path):
+    """
+    Only the parent frees its garbage, once each: in the worker, an rclpy node's end segfaulted.
+
+    The worker runs a full collection while the parent's cycles are still uncollected.
+    """
+    log = tmp_path / 'finalised.txt'
+    gc.collect()
+    for _ in range(100):
+        _Finalised(log)
+    written = []
+    with OrderedOutputs(lambda *m: written.append(m), _Collector(), True) as outputs:
+        outputs.put_call('/collected', 0, 'collect')
+        outputs.finish()
+    assert len(written) == 1
+    gc.collect()
+    pids = log.read_text().split() if log.exists() else []
+    assert pids == [str(os.getpid())] * 100, f'finalised in processes {sorted(set(pids))}'

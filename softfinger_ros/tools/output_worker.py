@@ -15,11 +15,14 @@ here, when its turn to be written comes, after every message put before it. A ca
 draw, docs/benchmarks.md). Rows of messages (``put_rows``) keep their turn like single messages.
 The worker ignores
 SIGINT and SIGTERM (the parent decides when to stop) and ends when the parent closes the pipe or
-dies. Without ``fork`` (or with ``parallel`` False) every call runs here, at once. No rclpy.
+dies. It never collects the garbage it inherits: a cycle left in the parent (an rclpy node that
+was dropped, not destroyed) would be finalised in a process whose DDS threads were not forked,
+which crashed it; so the parent's objects are frozen (``gc.freeze``) across the fork. Without ``fork`` (or with ``parallel`` False) every call runs here, at once. No rclpy.
 """
 from __future__ import annotations
 
 from collections import deque
+import gc
 import multiprocessing
 import signal
 from typing import Any, Callable
@@ -87,7 +90,11 @@ class OrderedOutputs:
             self._connection, child = context.Pipe()
             self._process = context.Process(target=_serve, args=(child, target), daemon=True,
                                             name='softfinger-process-timers')
-            self._process.start()
+            gc.freeze()     # the worker's collector never sees (and frees) what it inherits
+            try:
+                self._process.start()
+            finally:
+                gc.unfreeze()
             child.close()
 
     def __enter__(self) -> 'OrderedOutputs':
