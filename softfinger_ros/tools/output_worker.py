@@ -13,11 +13,11 @@ message (a wake-up of each process per batch, not per call); a call that raises 
 here, when its turn to be written comes, after every message put before it. A call can be made
 ``here`` instead (the markers: 30 KB each, which cost more to pass through the pipe than to
 draw, docs/benchmarks.md). Rows of messages (``put_rows``) keep their turn like single messages.
-The worker ignores
-SIGINT and SIGTERM (the parent decides when to stop) and ends when the parent closes the pipe or
-dies. It never collects the garbage it inherits: a cycle left in the parent (an rclpy node that
-was dropped, not destroyed) would be finalised in a process whose DDS threads were not forked,
-which crashed it; so the parent's objects are frozen (``gc.freeze``) across the fork. Without ``fork`` (or with ``parallel`` False) every call runs here, at once. No rclpy.
+The worker ignores SIGINT and SIGTERM (the parent decides when to stop) and ends when the parent
+closes the pipe or dies. It never collects the garbage it inherits: a cycle left in the parent
+(an rclpy node dropped, not destroyed) would be freed in a process whose DDS threads were not
+forked, which crashed it; so the parent's objects are frozen (``gc.freeze``) across the fork.
+Without ``fork`` (or with ``parallel`` False) every call runs here, at once. No rclpy.
 """
 from __future__ import annotations
 
