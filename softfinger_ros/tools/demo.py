@@ -396,8 +396,12 @@ def _manipulation(args) -> bool:
             lines.append(f"{'':>18} {r.message}")
         else:
             theta_goal = 0.0 if r.kind == 'force' else math.degrees(r.goal)
-            good &= (r.state == 'reached' and abs(math.degrees(r.theta_obj) - theta_goal) < 1e-3
-                     and abs(r.force / MANIPULATION_FORCE - 1.0) < 5e-3)
+            as_expected = (r.state == 'reached'
+                           and abs(math.degrees(r.theta_obj) - theta_goal) < 1e-3
+                           and abs(r.force / MANIPULATION_FORCE - 1.0) < 5e-3)
+            if not as_expected:         # say why, from manipulation_node's status
+                lines.append(f"{'':>18} {r.message or 'no status said how it ended'}")
+            good &= as_expected
     print('\n'.join(lines))
     print(f"wrote {plot_manipulation(recording, args.out / 'manipulation.png')}")
     if not good:

@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 import rclpy
 from rclpy.context import Context
@@ -122,12 +122,17 @@ def run_goals(goals, timeout: float = 30.0, settle: float = 0.3) -> Recording:
     rclpy.init(context=context)
     probe = _Probe(context)
     try:
+        # manipulation_node itself says OK: it has fresh joint states and would plan a goal now
+        # (solver outputs here do not mean that its own joint_states have arrived yet)
         ready = probe.spin_until(lambda: probe.outputs >= 3 and probe.statuses
+                                 and probe.statuses[-1][1].level == DiagnosticStatus.OK
                                  and probe.orientation.get_subscription_count() > 0
                                  and probe.force.get_subscription_count() > 0, timeout)
         if not ready:
+            latest = probe.statuses[-1][1].message if probe.statuses else 'none'
             raise RuntimeError(f'manipulation loop not up within {timeout:g} s (solver outputs '
-                               f'{probe.outputs}, manipulation statuses {len(probe.statuses)})')
+                               f'{probe.outputs}, manipulation statuses {len(probe.statuses)}, '
+                               f'the latest: {latest})')
         number = int(_value(probe.statuses[-1][1], 'goals received') or 0)
         for kind, value in goals:
             sent = probe.now()
