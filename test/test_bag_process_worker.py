@@ -135,16 +135,22 @@ def test_the_worker_never_finalises_what_its_parent_left_for_the_collector(tmp_p
     """
     Only the parent frees its garbage, once each: in the worker, an rclpy node's end segfaulted.
 
-    The worker runs a full collection while the parent's cycles are still uncollected.
+    The worker runs a full collection while the parent's cycles are still uncollected (the
+    parent's collector is off until the fork, so that it cannot free them first).
     """
     log = tmp_path / 'finalised.txt'
     gc.collect()
-    for _ in range(100):
-        _Finalised(log)
-    written = []
-    with OrderedOutputs(lambda *m: written.append(m), _Collector(), True) as outputs:
-        outputs.put_call('/collected', 0, 'collect')
-        outputs.finish()
+    gc.disable()
+    try:
+        for _ in range(100):
+            _Finalised(log)
+        written = []
+        with OrderedOutputs(lambda *m: written.append(m), _Collector(), True) as outputs:
+            gc.enable()
+            outputs.put_call('/collected', 0, 'collect')
+            outputs.finish()
+    finally:
+        gc.enable()
     assert len(written) == 1
     gc.collect()
     pids = log.read_text().split() if log.exists() else []
