@@ -140,17 +140,17 @@ def test_the_worker_never_finalises_what_its_parent_left_for_the_collector(tmp_p
     """
     log = tmp_path / 'finalised.txt'
     gc.collect()
+    written = []
     gc.disable()
     try:
         for _ in range(100):
             _Finalised(log)
-        written = []
-        with OrderedOutputs(lambda *m: written.append(m), _Collector(), True) as outputs:
-            gc.enable()
-            outputs.put_call('/collected', 0, 'collect')
-            outputs.finish()
+        outputs = OrderedOutputs(lambda *m: written.append(m), _Collector(), True)
     finally:
         gc.enable()
+    with outputs:
+        outputs.put_call('/collected', 0, 'collect')
+        outputs.finish()
     assert len(written) == 1
     gc.collect()
     pids = log.read_text().split() if log.exists() else []
